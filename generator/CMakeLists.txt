@@ -1,0 +1,35 @@
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GINAC REQUIRED IMPORTED_TARGET ginac)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+
+# One folder per pipeline stage; the library is everything but the command line.
+add_library(ctrlgen_core STATIC
+  symbolic/calculus.cpp
+  symbolic/canonical.cpp
+  spec/parse.cpp
+  analysis/lie.cpp
+  analysis/relative_degree.cpp
+  analysis/decoupling.cpp
+  analysis/normal_form.cpp
+  analysis/derivation.cpp
+  synthesis/law.cpp
+  synthesis/keys.cpp
+  synthesis/methods.cpp
+  synthesis/io_linearization.cpp
+  emit/expression_graph.cpp
+  emit/latex.cpp
+  emit/sha256.cpp
+  emit/cpp_emitter.cpp
+  emit/report.cpp
+  pipeline.cpp)
+target_include_directories(ctrlgen_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
+target_compile_options(ctrlgen_core PRIVATE -Wall -Wextra)
+target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
+
+add_executable(ctrlgen cli/main.cpp)
+target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
+target_compile_options(ctrlgen PRIVATE -Wall -Wextra)

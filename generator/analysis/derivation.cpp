@@ -1,0 +1,28 @@
+#include "analysis/derivation.hpp"
+
+namespace ctrlgen {
+
+Derivation derive(const Model& model, const std::vector<size_t>& chosen) {
+    std::vector<size_t> indices = chosen;
+    if (indices.empty())
+        for (size_t i = 0; i < model.outputs.size(); ++i) indices.push_back(i);
+    Derivation d;
+    const GiNaC::lst x = model.state_symbols();
+    for (size_t i : indices) {
+        d.output_names.push_back(model.outputs[i].name);
+        d.outputs.push_back(relative_degree(model.outputs[i].expr, model.f, model.g, x));
+    }
+    if (d.outputs.empty()) return d;
+    d.decoupling = decoupling(d.outputs, model.inputs.size(), x);
+    NormalFormInput in{d.outputs,
+                       d.decoupling,
+                       model.rate,
+                       x,
+                       model.input_symbols(),
+                       model.disturbance_symbols(),
+                       model.parameter_values()};
+    d.normal_form = normal_form(in);
+    return d;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,26 @@
+// Everything the analysis derives for a model and a choice of outputs, in the
+// order a person checks it: Lie derivatives, relative degrees, decoupling
+// matrix and singular set, normal form and zero dynamics.
+#pragma once
+
+#include "analysis/decoupling.hpp"
+#include "analysis/normal_form.hpp"
+#include "analysis/relative_degree.hpp"
+#include "spec/model.hpp"
+
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+struct Derivation {
+    std::vector<std::string> output_names;
+    std::vector<OutputDegree> outputs;
+    Decoupling decoupling;
+    NormalForm normal_form;
+};
+
+// Outputs by index into model.outputs; empty means all of them.
+Derivation derive(const Model& model, const std::vector<size_t>& outputs = {});
+
+}  // namespace ctrlgen

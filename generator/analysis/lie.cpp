@@ -1,0 +1,56 @@
+#include "analysis/lie.hpp"
+
+#include "symbolic/calculus.hpp"
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+matrix jacobian(const matrix& F, const lst& x) {
+    matrix J(F.rows(), static_cast<unsigned>(x.nops()));
+    for (unsigned i = 0; i < F.rows(); ++i)
+        for (unsigned j = 0; j < x.nops(); ++j) J(i, j) = simplify(derivative(F(i, 0), ex_to<symbol>(x.op(j))));
+    return J;
+}
+
+matrix gradient(const ex& h, const lst& x) {
+    matrix row(1, 1);
+    row(0, 0) = h;
+    return jacobian(row, x);
+}
+
+ex lie_derivative(const ex& h, const matrix& f, const lst& x) {
+    ex sum = 0;
+    for (unsigned i = 0; i < x.nops(); ++i) {
+        if (f(i, 0).is_zero()) continue;
+        sum += derivative(h, ex_to<symbol>(x.op(i))) * f(i, 0);
+    }
+    return simplify(sum);
+}
+
+ex lie_derivative(const ex& h, const matrix& f, const lst& x, int k) {
+    ex result = h;
+    for (int i = 0; i < k; ++i) result = lie_derivative(result, f, x);
+    return result;
+}
+
+matrix column(const matrix& G, unsigned j) {
+    matrix c(G.rows(), 1);
+    for (unsigned i = 0; i < G.rows(); ++i) c(i, 0) = G(i, j);
+    return c;
+}
+
+matrix lie_bracket(const matrix& f, const matrix& g, const lst& x) {
+    const matrix bracket = jacobian(g, x).mul(f).sub(jacobian(f, x).mul(g));
+    matrix out(bracket.rows(), 1);
+    for (unsigned i = 0; i < bracket.rows(); ++i) out(i, 0) = simplify(bracket(i, 0));
+    return out;
+}
+
+matrix ad(const matrix& f, const matrix& g, const lst& x, int k) {
+    matrix result = g;
+    for (int i = 0; i < k; ++i) result = lie_bracket(f, result, x);
+    return result;
+}
+
+}  // namespace ctrlgen

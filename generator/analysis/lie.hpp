@@ -1,0 +1,27 @@
+// Lie derivatives and brackets of vector fields given as GiNaC column matrices
+// over the state symbols. Every result is simplified (symbolic/calculus.hpp).
+#pragma once
+
+#include <ginac/ginac.h>
+
+namespace ctrlgen {
+
+// d F / d x: rows of F, columns of x.
+GiNaC::matrix jacobian(const GiNaC::matrix& F, const GiNaC::lst& x);
+// Gradient of a scalar as a row.
+GiNaC::matrix gradient(const GiNaC::ex& h, const GiNaC::lst& x);
+
+// L_f h = (dh/dx) f.
+GiNaC::ex lie_derivative(const GiNaC::ex& h, const GiNaC::matrix& f, const GiNaC::lst& x);
+// L_f^k h (k >= 0).
+GiNaC::ex lie_derivative(const GiNaC::ex& h, const GiNaC::matrix& f, const GiNaC::lst& x, int k);
+
+// Column j of a matrix.
+GiNaC::matrix column(const GiNaC::matrix& G, unsigned j);
+
+// [f, g] = (dg/dx) f - (df/dx) g.
+GiNaC::matrix lie_bracket(const GiNaC::matrix& f, const GiNaC::matrix& g, const GiNaC::lst& x);
+// ad_f^k g: ad_f^0 g = g, ad_f^k g = [f, ad_f^(k-1) g].
+GiNaC::matrix ad(const GiNaC::matrix& f, const GiNaC::matrix& g, const GiNaC::lst& x, int k);
+
+}  // namespace ctrlgen

@@ -1,0 +1,60 @@
+#include "analysis/relative_degree.hpp"
+
+#include "analysis/lie.hpp"
+#include "symbolic/calculus.hpp"
+
+#include <cmath>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+OutputDegree relative_degree(const ex& h, const matrix& f, const matrix& g, const lst& x) {
+    OutputDegree out;
+    out.h = h;
+    const int n = static_cast<int>(x.nops());
+    ex current = simplify(h);
+    for (int k = 0; k < n; ++k) {
+        out.lie_f.push_back(current);
+        std::vector<ex> row;
+        bool nonzero = false;
+        for (unsigned j = 0; j < g.cols(); ++j) {
+            row.push_back(lie_derivative(current, column(g, j), x));
+            nonzero = nonzero || !vanishes(row.back());
+        }
+        if (nonzero) {
+            out.relative_degree = k + 1;
+            out.lg_lf = row;
+            out.lie_f.push_back(lie_derivative(current, f, x));
+            return out;
+        }
+        current = lie_derivative(current, f, x);
+    }
+    out.diagnostic = "no relative degree: L_g L_f^k h vanishes identically for k = 0.." + std::to_string(n - 1) +
+                     ", so no input ever reaches this output";
+    return out;
+}
+
+PointDegree relative_degree_at(const OutputDegree& generic, const lst& point) {
+    PointDegree out;
+    if (!generic.relative_degree) {
+        out.diagnostic = generic.diagnostic;
+        return out;
+    }
+    bool nonzero = false;
+    for (const ex& e : generic.lg_lf) {
+        const double value = to_double(e, point);
+        nonzero = nonzero || (std::isfinite(value) && value != 0.0);
+    }
+    if (nonzero) {
+        out.relative_degree = generic.relative_degree;
+        return out;
+    }
+    out.diagnostic = "undefined at this point: L_g L_f^" + std::to_string(*generic.relative_degree - 1) +
+                     " h vanishes here although it is not identically zero (the point is on the singular set; "
+                     "no input reaches the output's derivative " +
+                     std::to_string(*generic.relative_degree) + " here)";
+    return out;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,438 @@
+// ctrlgen: generate, analyze, eval. Exit 0 on success, 1 on bad input (the
+// spec), 2 on bad usage (the command line).
+#include "analysis/derivation.hpp"
+#include "pipeline.hpp"
+#include "spec/parse.hpp"
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+using namespace ctrlgen;
+using GiNaC::ex;
+using GiNaC::lst;
+using nlohmann::json;
+
+namespace {
+
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+const char* const kUsage =
+    "usage: ctrlgen generate SPEC... [-o DIR]\n"
+    "       ctrlgen analyze  SPEC [--json]\n"
+    "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json]\n"
+    "       ctrlgen VERB --help\n";
+
+const char* const kGenerateHelp =
+    "usage: ctrlgen generate SPEC... [-o DIR]\n\n"
+    "Emits, for every SPEC, DIR/NAME/model.hpp (the plant), DIR/NAME/CONTROLLER.hpp (one per\n"
+    "[[controller]]) and DIR/NAME/derivation.md (the derivation, in LaTeX). DIR defaults to\n"
+    "generated/. The same spec always gives the same bytes.\n";
+
+const char* const kAnalyzeHelp =
+    "usage: ctrlgen analyze SPEC [--json]\n\n"
+    "Prints the derivation for all outputs of SPEC: f and g, Lie derivatives, relative\n"
+    "degrees, decoupling matrix and its determinant, singular set, the i/o-linearizing\n"
+    "law, the normal form and the zero dynamics with a stability verdict.\n";
+
+const char* const kEvalHelp =
+    "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json]\n\n"
+    "Evaluates the derivation and every controller at a point. --at gives states, inputs\n"
+    "and disturbances (those not given are 0); --set overrides parameters (those not\n"
+    "given keep their spec values). Unknown names are errors. With --json, prints one\n"
+    "object: model, f, g, outputs (name, relative_degree or null with a diagnostic,\n"
+    "lie_f, lg_lf), decoupling_matrix, controllers (u, mode and the law's signals).\n";
+
+std::string matrix_text(const GiNaC::matrix& M) {
+    std::string s = "[";
+    for (unsigned i = 0; i < M.rows(); ++i) {
+        s += i ? ", [" : "[";
+        for (unsigned j = 0; j < M.cols(); ++j) s += (j ? ", " : "") + to_text(M(i, j));
+        s += "]";
+    }
+    return s + "]";
+}
+
+std::string lie_label(size_t k) { return k == 0 ? "h" : k == 1 ? "L_f h" : fmt::format("L_f^{} h", k); }
+
+json analysis_json(const Compiled& c) {
+    const Model& m = c.model;
+    const Derivation& d = c.derivation;
+    json j;
+    j["model"] = m.name;
+    j["f"] = json::array();
+    for (unsigned i = 0; i < m.f.rows(); ++i) j["f"].push_back(to_text(m.f(i, 0)));
+    j["g"] = json::array();
+    for (unsigned i = 0; i < m.g.rows(); ++i) {
+        json row = json::array();
+        for (unsigned k = 0; k < m.g.cols(); ++k) row.push_back(to_text(m.g(i, k)));
+        j["g"].push_back(row);
+    }
+    j["outputs"] = json::array();
+    for (size_t i = 0; i < d.outputs.size(); ++i) {
+        const OutputDegree& o = d.outputs[i];
+        json out;
+        out["name"] = d.output_names[i];
+        out["relative_degree"] = o.relative_degree ? json(*o.relative_degree) : json(nullptr);
+        if (!o.relative_degree) out["diagnostic"] = o.diagnostic;
+        out["lie_f"] = json::array();
+        for (const ex& e : o.lie_f) out["lie_f"].push_back(to_text(e));
+        out["lg_lf"] = json::array();
+        for (const ex& e : o.lg_lf) out["lg_lf"].push_back(to_text(e));
+        j["outputs"].push_back(out);
+    }
+    const Decoupling& dec = d.decoupling;
+    if (dec.defined) {
+        j["decoupling_matrix"] = json::array();
+        for (unsigned r = 0; r < dec.A.rows(); ++r) {
+            json row = json::array();
+            for (unsigned k = 0; k < dec.A.cols(); ++k) row.push_back(to_text(dec.A(r, k)));
+            j["decoupling_matrix"].push_back(row);
+        }
+        if (dec.A.rows() == dec.A.cols()) j["determinant"] = to_text(dec.determinant);
+        j["singular_set"] = json::array();
+        for (const SingularFactor& f : dec.singular_set) j["singular_set"].push_back(f.description);
+        if (!dec.singular_everywhere && dec.A.rows() == dec.A.cols()) {
+            GiNaC::matrix v(dec.A.rows(), 1);
+            for (unsigned r = 0; r < dec.A.rows(); ++r) v(r, 0) = GiNaC::realsymbol("v" + std::to_string(r + 1));
+            const GiNaC::matrix law = linearizing_law(dec, v);
+            json u = json::array();
+            for (unsigned r = 0; r < law.rows(); ++r) u.push_back(to_text(law(r, 0)));
+            j["linearizing_law"] = u;
+        }
+    } else {
+        j["decoupling_matrix"] = nullptr;
+    }
+    if (!dec.diagnostic.empty()) j["diagnostic"] = dec.diagnostic;
+    const NormalForm& nf = d.normal_form;
+    json n;
+    n["available"] = nf.available;
+    if (!nf.available) n["diagnostic"] = nf.diagnostic;
+    else {
+        n["coordinates"] = json::array();
+        for (size_t i = 0; i < nf.coordinates.size(); ++i)
+            n["coordinates"].push_back(to_text(nf.z.op(i)) + " = " + to_text(nf.coordinates[i]));
+        n["internal_dynamics"] = json::array();
+        n["zero_dynamics"] = json::array();
+        for (size_t i = 0; i < nf.internal.size(); ++i) {
+            const std::string z = to_text(nf.z.op(nf.linear_part + i));
+            n["internal_dynamics"].push_back("d" + z + "/dt = " + to_text(nf.internal[i]));
+            n["zero_dynamics"].push_back("d" + z + "/dt = " + to_text(nf.zero_dynamics[i]));
+        }
+        n["stable"] = nf.stable;
+        n["stability"] = nf.stability;
+    }
+    j["normal_form"] = n;
+    return j;
+}
+
+void print_analysis(const Compiled& c) {
+    const Model& m = c.model;
+    const Derivation& d = c.derivation;
+    auto names = [](const auto& list) {
+        std::string s;
+        for (const auto& v : list) s += (s.empty() ? "" : ", ") + v.name;
+        return s.empty() ? std::string("none") : s;
+    };
+    std::cout << "model " << m.name << (m.title.empty() ? "" : ": " + m.title) << "\n";
+    std::cout << "states: " << names(m.states) << "; inputs: " << names(m.inputs)
+              << "; disturbances: " << names(m.disturbances) << "\n\n";
+    std::cout << "f(x) = " << matrix_text(m.f) << "\n";
+    std::cout << "g(x) = " << matrix_text(m.g) << "\n\n";
+    for (size_t i = 0; i < d.outputs.size(); ++i) {
+        const OutputDegree& o = d.outputs[i];
+        std::cout << "output " << d.output_names[i] << "\n";
+        for (size_t k = 0; k < o.lie_f.size(); ++k)
+            std::cout << fmt::format("  {:<12} = ", lie_label(k)) << to_text(o.lie_f[k]) << "\n";
+        if (o.relative_degree) {
+            for (size_t j = 0; j < o.lg_lf.size(); ++j)
+                std::cout << fmt::format("  {:<12} = ", fmt::format("L_g{} L_f^{} h", j + 1, *o.relative_degree - 1))
+                          << to_text(o.lg_lf[j]) << "\n";
+            std::cout << "  relative degree " << *o.relative_degree << "\n";
+        } else {
+            std::cout << "  relative degree: undefined (" << o.diagnostic << ")\n";
+        }
+    }
+    std::cout << "\n";
+    const Decoupling& dec = d.decoupling;
+    if (dec.defined) {
+        std::cout << "decoupling matrix A(x) = " << matrix_text(dec.A) << "\n";
+        std::cout << "b(x) = L_f^r h = " << matrix_text(dec.b) << "\n";
+        if (dec.A.rows() == dec.A.cols()) std::cout << "det A = " << to_text(dec.determinant) << "\n";
+        if (!dec.diagnostic.empty()) std::cout << dec.diagnostic << "\n";
+        if (!dec.singular_everywhere && dec.A.rows() == dec.A.cols()) {
+            std::cout << "singular set: ";
+            if (dec.singular_set.empty()) std::cout << "empty (A is non-singular everywhere)";
+            for (size_t i = 0; i < dec.singular_set.size(); ++i)
+                std::cout << (i ? "; " : "") << dec.singular_set[i].description;
+            std::cout << "\n";
+            GiNaC::matrix v(dec.A.rows(), 1);
+            for (unsigned r = 0; r < dec.A.rows(); ++r) v(r, 0) = GiNaC::realsymbol("v" + std::to_string(r + 1));
+            const GiNaC::matrix law = linearizing_law(dec, v);
+            std::cout << "i/o-linearizing law u = A^-1 (v - b):\n";
+            for (unsigned r = 0; r < law.rows(); ++r)
+                std::cout << "  " << m.inputs[r].name << " = " << to_text(law(r, 0)) << "\n";
+        }
+    } else {
+        std::cout << dec.diagnostic << "\n";
+    }
+    std::cout << "\n";
+    const NormalForm& nf = d.normal_form;
+    if (!nf.available) {
+        std::cout << nf.diagnostic << "\n";
+    } else if (nf.linear_part == m.states.size()) {
+        std::cout << "normal form: the relative degrees sum to n = " << m.states.size()
+                  << ", no internal dynamics\n";
+    } else {
+        std::cout << "normal form (relative degrees sum to " << nf.linear_part << " < n = " << m.states.size() << "):\n";
+        for (size_t i = 0; i < nf.coordinates.size(); ++i)
+            std::cout << "  " << to_text(nf.z.op(i)) << " = " << to_text(nf.coordinates[i]) << "\n";
+        std::cout << "  inverse: ";
+        for (size_t i = 0; i < nf.inverse.nops(); ++i)
+            std::cout << (i ? ", " : "") << to_text(nf.inverse.op(i).op(0)) << " = " << to_text(nf.inverse.op(i).op(1));
+        std::cout << "\ninternal dynamics under the linearizing law (dz/dt = v for the linear part):\n";
+        for (size_t i = 0; i < nf.internal.size(); ++i)
+            std::cout << "  d" << to_text(nf.z.op(nf.linear_part + i)) << "/dt = " << to_text(nf.internal[i]) << "\n";
+        std::cout << "zero dynamics (outputs held at 0, v = 0):\n";
+        for (size_t i = 0; i < nf.zero_dynamics.size(); ++i)
+            std::cout << "  d" << to_text(nf.z.op(nf.linear_part + i)) << "/dt = " << to_text(nf.zero_dynamics[i]) << "\n";
+        std::cout << nf.stability << "\n";
+    }
+}
+
+// "a=1,b=2" -> pairs; a malformed item is a usage error.
+std::vector<std::pair<std::string, double>> assignments(const std::string& text, const std::string& flag) {
+    std::vector<std::pair<std::string, double>> out;
+    size_t start = 0;
+    while (start <= text.size()) {
+        const size_t comma = text.find(',', start);
+        const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        const size_t eq = item.find('=');
+        if (eq == std::string::npos || eq == 0) throw UsageError(flag + ": expected name=value, got `" + item + "`");
+        try {
+            size_t used = 0;
+            const double v = std::stod(item.substr(eq + 1), &used);
+            if (used != item.size() - eq - 1) throw std::invalid_argument("");
+            out.emplace_back(item.substr(0, eq), v);
+        } catch (const std::exception&) {
+            throw UsageError(flag + ": `" + item.substr(eq + 1) + "` is not a number (in `" + item + "`)");
+        }
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return out;
+}
+
+json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+int run_eval(const Compiled& c, const std::string& at, const std::string& set, bool as_json) {
+    const Model& m = c.model;
+    std::map<std::string, double> values;
+    for (const State& x : m.states) values[x.name] = 0;
+    for (const Variable& v : m.inputs) values[v.name] = 0;
+    for (const Variable& v : m.disturbances) values[v.name] = 0;
+    std::map<std::string, double> params;
+    for (const Parameter& p : m.parameters) params[p.name] = p.value;
+    if (!at.empty())
+        for (const auto& [k, v] : assignments(at, "--at")) {
+            if (!values.count(k)) {
+                if (params.count(k)) throw UsageError("--at: `" + k + "` is a parameter: give it with --set");
+                throw UsageError("--at: unknown state, input or disturbance `" + k + "`");
+            }
+            values[k] = v;
+        }
+    if (!set.empty())
+        for (const auto& [k, v] : assignments(set, "--set")) {
+            if (!params.count(k)) {
+                if (values.count(k)) throw UsageError("--set: `" + k + "` is not a parameter: give it with --at");
+                throw UsageError("--set: unknown parameter `" + k + "`");
+            }
+            params[k] = v;
+        }
+    lst point;
+    for (const Parameter& p : m.parameters) point.append(p.symbol == params[p.name]);
+    for (const State& x : m.states) point.append(x.symbol == values[x.name]);
+    for (const Variable& v : m.inputs) point.append(v.symbol == values[v.name]);
+    for (const Variable& v : m.disturbances) point.append(v.symbol == values[v.name]);
+    auto value = [&](const ex& e) {
+        try {
+            return to_double(e, point);
+        } catch (const std::exception&) {
+            return std::nan("");
+        }
+    };
+
+    json j;
+    j["model"] = m.name;
+    j["f"] = json::array();
+    for (unsigned i = 0; i < m.f.rows(); ++i) j["f"].push_back(number(value(m.f(i, 0))));
+    j["g"] = json::array();
+    for (unsigned i = 0; i < m.g.rows(); ++i) {
+        json row = json::array();
+        for (unsigned k = 0; k < m.g.cols(); ++k) row.push_back(number(value(m.g(i, k))));
+        j["g"].push_back(row);
+    }
+    const Derivation& d = c.derivation;
+    j["outputs"] = json::array();
+    for (size_t i = 0; i < d.outputs.size(); ++i) {
+        const OutputDegree& o = d.outputs[i];
+        json out;
+        out["name"] = d.output_names[i];
+        const PointDegree here = relative_degree_at(o, point);
+        out["relative_degree"] = here.relative_degree ? json(*here.relative_degree) : json(nullptr);
+        if (!here.relative_degree) out["diagnostic"] = here.diagnostic;
+        out["lie_f"] = json::array();
+        for (const ex& e : o.lie_f) out["lie_f"].push_back(number(value(e)));
+        out["lg_lf"] = json::array();
+        for (const ex& e : o.lg_lf) out["lg_lf"].push_back(number(value(e)));
+        j["outputs"].push_back(out);
+    }
+    if (d.decoupling.defined) {
+        j["decoupling_matrix"] = json::array();
+        for (unsigned r = 0; r < d.decoupling.A.rows(); ++r) {
+            json row = json::array();
+            for (unsigned k = 0; k < d.decoupling.A.cols(); ++k) row.push_back(number(value(d.decoupling.A(r, k))));
+            j["decoupling_matrix"].push_back(row);
+        }
+    } else {
+        j["decoupling_matrix"] = nullptr;
+    }
+    j["controllers"] = json::object();
+    for (const Law& law : c.laws) {
+        lst full = point;
+        for (const LawParameter& p : law.parameters) full.append(p.symbol == p.value);
+        json cj;
+        try {
+            const LawValue lv = evaluate(law, full);
+            cj["u"] = json::array();
+            for (double u : lv.outputs) cj["u"].push_back(number(u));
+            cj["mode"] = law.modes[lv.mode].name;
+            for (size_t s = 0; s < law.signals.size(); ++s) cj[law.signals[s].name] = number(lv.signals[s]);
+        } catch (const std::exception& e) {
+            cj["u"] = nullptr;
+            cj["diagnostic"] = std::string("cannot evaluate here: ") + e.what();
+        }
+        j["controllers"][law.name] = cj;
+    }
+    if (as_json) {
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::cout << "model " << m.name << " at";
+    for (const auto& [k, v] : values) std::cout << " " << k << "=" << v;
+    std::cout << "\n";
+    auto list = [](const json& a) {
+        std::string s = "[";
+        for (size_t i = 0; i < a.size(); ++i) s += (i ? ", " : "") + a[i].dump();
+        return s + "]";
+    };
+    std::cout << "f = " << list(j["f"]) << "\ng = " << j["g"].dump() << "\n";
+    for (const json& o : j["outputs"]) {
+        std::cout << "output " << o["name"].get<std::string>() << ": relative degree "
+                  << (o["relative_degree"].is_null() ? "undefined (" + o["diagnostic"].get<std::string>() + ")"
+                                                      : o["relative_degree"].dump())
+                  << "\n  lie_f = " << list(o["lie_f"]) << "\n  lg_lf = " << list(o["lg_lf"]) << "\n";
+    }
+    std::cout << "decoupling matrix = " << j["decoupling_matrix"].dump() << "\n";
+    for (const auto& [name, cj] : j["controllers"].items()) std::cout << "controller " << name << ": " << cj.dump() << "\n";
+    return 0;
+}
+
+int run(int argc, char** argv) {
+    std::vector<std::string> args(argv + 1, argv + argc);
+    if (args.empty()) throw UsageError("no verb given");
+    const std::string verb = args[0];
+    args.erase(args.begin());
+    if (verb == "--help" || verb == "-h" || verb == "help") {
+        std::cout << kUsage;
+        return 0;
+    }
+    auto wants_help = [&] {
+        for (const auto& a : args)
+            if (a == "--help" || a == "-h") return true;
+        return false;
+    };
+    if (verb == "generate") {
+        if (wants_help()) return std::cout << kGenerateHelp, 0;
+        std::string out = "generated";
+        std::vector<std::string> specs;
+        for (size_t i = 0; i < args.size(); ++i) {
+            if (args[i] == "-o") {
+                if (i + 1 >= args.size()) throw UsageError("generate: -o needs a directory");
+                out = args[++i];
+            } else if (!args[i].empty() && args[i][0] == '-') {
+                throw UsageError("generate: unknown option `" + args[i] + "`");
+            } else {
+                specs.push_back(args[i]);
+            }
+        }
+        if (specs.empty()) throw UsageError("generate: no SPEC given");
+        std::vector<Compiled> compiled;
+        for (const auto& s : specs) compiled.push_back(compile_spec(s));  // all or nothing
+        for (const Compiled& c : compiled)
+            for (const std::string& path : write_files(generated_files(c), out)) std::cout << path << "\n";
+        return 0;
+    }
+    if (verb == "analyze") {
+        if (wants_help()) return std::cout << kAnalyzeHelp, 0;
+        bool as_json = false;
+        std::vector<std::string> specs;
+        for (const auto& a : args) {
+            if (a == "--json") as_json = true;
+            else if (!a.empty() && a[0] == '-') throw UsageError("analyze: unknown option `" + a + "`");
+            else specs.push_back(a);
+        }
+        if (specs.size() != 1) throw UsageError("analyze: give exactly one SPEC");
+        const Compiled c = compile_spec(specs[0]);
+        if (as_json) std::cout << analysis_json(c).dump(2) << "\n";
+        else print_analysis(c);
+        return 0;
+    }
+    if (verb == "eval") {
+        if (wants_help()) return std::cout << kEvalHelp, 0;
+        bool as_json = false;
+        std::string at, set;
+        std::vector<std::string> specs;
+        for (size_t i = 0; i < args.size(); ++i) {
+            if (args[i] == "--json") as_json = true;
+            else if (args[i] == "--at" || args[i] == "--set") {
+                if (i + 1 >= args.size()) throw UsageError("eval: " + args[i] + " needs name=value,...");
+                (args[i] == "--at" ? at : set) = args[i + 1];
+                ++i;
+            } else if (!args[i].empty() && args[i][0] == '-') throw UsageError("eval: unknown option `" + args[i] + "`");
+            else specs.push_back(args[i]);
+        }
+        if (specs.size() != 1) throw UsageError("eval: give exactly one SPEC");
+        if (at.empty()) throw UsageError("eval: --at is required (states not given are 0: write --at x1=0 for the origin)");
+        const Compiled c = compile_spec(specs[0]);
+        return run_eval(c, at, set, as_json);
+    }
+    throw UsageError("unknown verb `" + verb + "`");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    try {
+        return run(argc, argv);
+    } catch (const UsageError& e) {
+        std::cerr << "ctrlgen: " << e.what() << "\n" << kUsage;
+        return 2;
+    } catch (const SpecError& e) {
+        std::cerr << e.what() << "\n";
+        return 1;
+    } catch (const std::exception& e) {
+        std::cerr << "ctrlgen: internal error: " << e.what() << "\n";
+        return 1;
+    }
+}

@@ -1,0 +1,201 @@
+#include "emit/expression_graph.hpp"
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+std::string scalar_literal(const numeric& n) {
+    if (n.is_integer() && abs(n) < numeric(1000000000000000LL)) return "Scalar(" + std::to_string(n.to_long()) + ")";
+    return fmt::format("Scalar({})", n.to_double());
+}
+
+int ExpressionGraph::add(const ex& e) { return add(to_term(e)); }
+
+int ExpressionGraph::add(const Term& t) {
+    const auto found = by_key_.find(t.key);
+    if (found != by_key_.end()) return found->second;
+    Node n{t.op, t.value, t.name, {}};
+    for (const Term& a : t.args) n.args.push_back(add(a));
+    nodes_.push_back(n);
+    const int id = static_cast<int>(nodes_.size() - 1);
+    by_key_[t.key] = id;
+    return id;
+}
+
+const std::string& ExpressionGraph::access(const std::string& symbol) const {
+    const auto it = access_.find(symbol);
+    if (it == access_.end()) throw std::logic_error("the emitter has no C++ name for the symbol `" + symbol + "`");
+    return it->second;
+}
+
+CppBlock::CppBlock(const ExpressionGraph& graph, std::string indent, const CppBlock* parent, int* counter)
+    : graph_(graph), indent_(std::move(indent)), parent_(parent), counter_(counter ? counter : &own_counter_) {}
+
+namespace {
+bool leaf(const ExpressionGraph::Node& n) { return n.op == Term::Op::number || n.op == Term::Op::symbol; }
+bool integer_power(const ExpressionGraph::Node& n) { return n.op == Term::Op::power && n.value.is_integer(); }
+}  // namespace
+
+bool CppBlock::defined(int id) const {
+    for (const CppBlock* b = this; b; b = b->parent_)
+        if (b->names_.count(id)) return true;
+    return false;
+}
+
+void CppBlock::count(int id, std::map<int, int>& uses, std::set<int>& seen) const {
+    ++uses[id];
+    if (!seen.insert(id).second || defined(id)) return;
+    for (int a : graph_.node(id).args) count(a, uses, seen);
+}
+
+void CppBlock::plan(const std::vector<int>& roots) {
+    std::map<int, int> uses;
+    std::set<int> seen;
+    for (int r : roots) count(r, uses, seen);
+    for (const auto& [id, n] : uses) {
+        const auto& node = graph_.node(id);
+        if (leaf(node) || defined(id)) continue;
+        if (n >= 2) hoist_.insert(id);
+        // The base of x^k is computed once, whatever it is.
+        if (integer_power(node) && !leaf(graph_.node(node.args[0]))) hoist_.insert(node.args[0]);
+    }
+}
+
+std::string CppBlock::take_lines() {
+    std::string out;
+    out.swap(lines_);
+    return out;
+}
+
+std::string CppBlock::expression(int root) { return print(root, true); }
+
+std::string CppBlock::print(int id, bool) {
+    for (const CppBlock* b = this; b; b = b->parent_) {
+        const auto it = b->names_.find(id);
+        if (it != b->names_.end()) return it->second;
+    }
+    if (hoist_.count(id)) {
+        const std::string text = text_of(id);
+        const std::string name = "t" + std::to_string((*counter_)++);
+        lines_ += indent_ + "const Scalar " + name + " = " + text + ";\n";
+        names_[id] = name;
+        return name;
+    }
+    return text_of(id);
+}
+
+namespace {
+// Sums bind loosest: they need parentheses inside products and powers.
+bool needs_parentheses(const ExpressionGraph::Node& n) { return n.op == Term::Op::add || n.op == Term::Op::relation; }
+}  // namespace
+
+std::string CppBlock::text_of(int id) {
+    const auto& n = graph_.node(id);
+    auto factor = [&](int child) {
+        const std::string s = print(child, false);
+        const bool named = defined(child);
+        return (!named && needs_parentheses(graph_.node(child))) ? "(" + s + ")" : s;
+    };
+    // x^k for integer k > 0 as a product of k copies of x.
+    auto repeated = [&](int base, long k) {
+        const std::string b = factor(base);
+        std::string s = b;
+        for (long i = 1; i < k; ++i) s += "*" + b;
+        ++operations_;
+        return s;
+    };
+    // A factor of a product: returns text and whether it belongs to the denominator.
+    auto product_part = [&](int child, bool& denominator) -> std::string {
+        const auto& c = graph_.node(child);
+        denominator = false;
+        if (c.op == Term::Op::power && c.value.is_negative() && !defined(child)) {
+            denominator = true;
+            const numeric e = -c.value;
+            if (e.is_integer()) return e.is_equal(numeric(1)) ? factor(c.args[0]) : repeated(c.args[0], e.to_long());
+            if (e.is_equal(numeric(1, 2))) return "std::sqrt(" + print(c.args[0], true) + ")";
+            return "std::pow(" + print(c.args[0], true) + ", " + scalar_literal(e) + ")";
+        }
+        return factor(child);
+    };
+    auto product = [&](const ExpressionGraph::Node& p, bool flip) {
+        numeric coefficient = flip ? -1 : 1;
+        std::vector<std::string> numerator, denominator;
+        for (int a : p.args) {
+            if (graph_.node(a).op == Term::Op::number) {
+                coefficient *= graph_.node(a).value;
+                continue;
+            }
+            bool below = false;
+            std::string s = product_part(a, below);
+            (below ? denominator : numerator).push_back(s);
+        }
+        std::string sign;
+        if (coefficient.is_equal(numeric(-1))) sign = "-";
+        else if (!coefficient.is_equal(numeric(1))) numerator.insert(numerator.begin(), scalar_literal(coefficient));
+        std::string top;
+        for (const auto& s : numerator) top += (top.empty() ? "" : "*") + s;
+        if (top.empty()) top = "Scalar(1)";
+        if (denominator.empty()) return sign + top;
+        std::string bottom;
+        for (const auto& s : denominator) bottom += (bottom.empty() ? "" : "*") + s;
+        operations_ += static_cast<int>(numerator.size() + denominator.size());
+        return sign + top + "/" + (denominator.size() > 1 ? "(" + bottom + ")" : bottom);
+    };
+    auto negative = [&](int child) {
+        const auto& c = graph_.node(child);
+        if (defined(child) || hoist_.count(child)) return false;
+        if (c.op == Term::Op::number) return c.value.is_negative();
+        if (c.op == Term::Op::mul)
+            for (int a : c.args)
+                if (graph_.node(a).op == Term::Op::number && graph_.node(a).value.is_negative()) return true;
+        return false;
+    };
+
+    switch (n.op) {
+        case Term::Op::number: return scalar_literal(n.value);
+        case Term::Op::symbol: return graph_.access(n.name);
+        case Term::Op::add: {
+            std::string s;
+            for (int a : n.args) {
+                const auto& c = graph_.node(a);
+                if (!s.empty() && negative(a)) {
+                    s += " - " + (c.op == Term::Op::number ? scalar_literal(-c.value) : product(c, true));
+                } else {
+                    s += (s.empty() ? "" : " + ") + print(a, false);
+                }
+                ++operations_;
+            }
+            return s;
+        }
+        case Term::Op::mul: return product(n, false);
+        case Term::Op::power: {
+            if (n.value.is_integer()) {
+                const long k = n.value.to_long();
+                if (k > 0) return repeated(n.args[0], k);
+                return "Scalar(1)/" + (k == -1 ? factor(n.args[0]) : "(" + repeated(n.args[0], -k) + ")");
+            }
+            if (n.value.is_equal(numeric(1, 2))) return "std::sqrt(" + print(n.args[0], true) + ")";
+            if (n.value.is_equal(numeric(-1, 2))) return "Scalar(1)/std::sqrt(" + print(n.args[0], true) + ")";
+            if ((n.value * 2).is_integer() && n.value.is_positive()) {
+                const long k = (n.value - numeric(1, 2)).to_long();
+                return repeated(n.args[0], k) + "*std::sqrt(" + print(n.args[0], true) + ")";
+            }
+            return "std::pow(" + print(n.args[0], true) + ", " + scalar_literal(n.value) + ")";
+        }
+        case Term::Op::call: {
+            std::string name = n.name == "sign" ? "ctrlgen::sign" : "std::" + n.name;
+            std::string s = name + "(";
+            for (size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + print(n.args[i], true);
+            ++operations_;
+            return s + ")";
+        }
+        case Term::Op::relation: return print(n.args[0], true) + " " + n.name + " " + print(n.args[1], true);
+    }
+    throw std::logic_error("unknown node");
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,77 @@
+// Common-subexpression elimination and C++ printing over canonical terms.
+// Every distinct subterm is one node (equal canonical keys, one node); nodes
+// used more than once become `const Scalar tN = ...;` temporaries, emitted in
+// a deterministic order (depth-first, operands in canonical order).
+#pragma once
+
+#include "symbolic/canonical.hpp"
+
+#include <ginac/ginac.h>
+
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+class CppBlock;
+
+class ExpressionGraph {
+public:
+    // `access` maps symbol names to C++ (e.g. "x1" -> "x[0]", "m" -> "p.m").
+    explicit ExpressionGraph(std::map<std::string, std::string> access) : access_(std::move(access)) {}
+
+    int add(const GiNaC::ex& e);
+
+    struct Node {
+        Term::Op op;
+        GiNaC::numeric value;
+        std::string name;
+        std::vector<int> args;
+    };
+    const Node& node(int id) const { return nodes_[static_cast<size_t>(id)]; }
+    const std::string& access(const std::string& symbol) const;
+
+private:
+    int add(const Term& t);
+    std::vector<Node> nodes_;
+    std::map<std::string, int> by_key_;
+    std::map<std::string, std::string> access_;
+};
+
+// A scope of generated statements. Temporaries emitted in a parent scope are
+// visible in its children (branches of a mode switch).
+class CppBlock {
+public:
+    CppBlock(const ExpressionGraph& graph, std::string indent, const CppBlock* parent = nullptr, int* counter = nullptr);
+
+    // Plans the expressions this block will print: nodes they share become temporaries.
+    void plan(const std::vector<int>& roots);
+    // Emits the temporaries `root` needs and returns its C++ text.
+    std::string expression(int root);
+    // Lines emitted so far (temporaries).
+    std::string take_lines();
+    int operations() const { return operations_; }
+
+private:
+    std::string print(int id, bool top);
+    std::string text_of(int id);
+    void count(int id, std::map<int, int>& uses, std::set<int>& seen) const;
+    bool defined(int id) const;
+
+    const ExpressionGraph& graph_;
+    std::string indent_;
+    const CppBlock* parent_;
+    int own_counter_ = 0;
+    int* counter_;
+    std::set<int> hoist_;
+    std::map<int, std::string> names_;
+    std::string lines_;
+    int operations_ = 0;
+};
+
+// Literal of the scalar type for a number: Scalar(2), Scalar(0.5).
+std::string scalar_literal(const GiNaC::numeric& n);
+
+}  // namespace ctrlgen

@@ -1,0 +1,16 @@
+// The derivation report (generated/NAME/derivation.md): the equations in the
+// order a person checks them against a paper.
+#pragma once
+
+#include "analysis/derivation.hpp"
+#include "spec/model.hpp"
+#include "synthesis/law.hpp"
+
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+std::string derivation_report(const Model& model, const Derivation& derivation, const std::vector<Law>& laws);
+
+}  // namespace ctrlgen

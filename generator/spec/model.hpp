@@ -1,0 +1,117 @@
+// The model a spec describes: symbols, the plant's rates, outputs and the
+// controller requests, with the source line of everything so that later stages
+// can still point at the spec when they reject something.
+#pragma once
+
+#include <ginac/ginac.h>
+
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+// Where something was written: file and 1-based line (0 when unknown).
+struct Location {
+    std::string file;
+    int line = 0;
+    std::string str() const { return line > 0 ? file + ":" + std::to_string(line) : file; }
+};
+
+// Every rejected input is reported as one of these; the message already starts
+// with "FILE:LINE: ".
+class SpecError : public std::runtime_error {
+public:
+    SpecError(const Location& where, const std::string& what)
+        : std::runtime_error(where.str() + ": " + what) {}
+};
+
+// A generic TOML value, kept for the controller keys that only a synthesis
+// method knows how to read (the parser stays ignorant of methods).
+struct Value {
+    enum class Kind { number, string, boolean, array, table };
+    Kind kind = Kind::number;
+    double number = 0;
+    bool boolean = false;
+    std::string string;
+    std::vector<Value> items;                             // array
+    std::vector<std::pair<std::string, Value>> entries;   // table, in file order
+    Location where;
+
+    const Value* find(const std::string& key) const {
+        for (const auto& [k, v] : entries)
+            if (k == key) return &v;
+        return nullptr;
+    }
+};
+
+// A named scalar of the model: a state, an input, a disturbance or a parameter.
+struct Variable {
+    std::string name;
+    GiNaC::realsymbol symbol;
+    std::string unit;
+    std::string doc;
+    Location where;
+};
+
+struct Parameter : Variable {
+    double value = 0;
+};
+
+struct State : Variable {
+    GiNaC::ex rate;       // full right-hand side, definitions substituted
+    Location rate_where;
+};
+
+struct Definition {
+    std::string name;
+    GiNaC::ex expr;       // resolved: refers only to model variables
+    Location where;
+};
+
+struct Output {
+    std::string name;
+    GiNaC::ex expr;
+    Location where;
+};
+
+struct ControllerRequest {
+    std::string name;
+    std::string method;
+    Location where;          // the [[controller]] table
+    Location method_where;
+    Value keys;              // every key of the table except name and method
+};
+
+struct Model {
+    std::string file;
+    std::string name;
+    std::string title;
+    std::string source;
+    std::string text;        // the spec's bytes, for the hash in generated headers
+
+    std::vector<Parameter> parameters;
+    std::vector<Definition> definitions;
+    std::vector<State> states;
+    std::vector<Variable> inputs;
+    std::vector<Variable> disturbances;
+    std::vector<Output> outputs;
+    std::vector<ControllerRequest> controllers;
+
+    // Control-affine split: rate = f + g u + (terms in the disturbances).
+    GiNaC::matrix f;         // n x 1, rate at u = 0 and d = 0
+    GiNaC::matrix g;         // n x m, d rate / d u_j
+    GiNaC::matrix rate;      // n x 1, the full rate (for the plant and the zero dynamics)
+
+    GiNaC::lst state_symbols() const;
+    GiNaC::lst input_symbols() const;
+    GiNaC::lst disturbance_symbols() const;
+    // Parameters as substitution x == value.
+    GiNaC::lst parameter_values() const;
+    // Any variable by name, or nullptr.
+    const Variable* find(const std::string& name) const;
+    Location location_of(const std::string& name) const;
+};
+
+}  // namespace ctrlgen

@@ -1,0 +1,525 @@
+#include "spec/parse.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <toml++/toml.h>
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
+int line_of(const toml::key& key) { return static_cast<int>(key.source().begin.line); }
+
+// "a", "a or b", "a, b or c", for messages.
+std::string one_of(const std::vector<std::string>& names) {
+    std::string out;
+    for (size_t i = 0; i < names.size(); ++i) {
+        if (i > 0) out += (i + 1 == names.size()) ? " or " : ", ";
+        out += "`" + names[i] + "`";
+    }
+    return out;
+}
+
+// False, with the offset of the first bad byte, when s is not UTF-8.
+bool valid_utf8(const std::string& s, size_t& bad) {
+    for (size_t i = 0; i < s.size();) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        const size_t continuation = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : 4;
+        bool ok = continuation < 4 && i + continuation < s.size();
+        for (size_t k = 1; ok && k <= continuation; ++k) ok = (static_cast<unsigned char>(s[i + k]) >> 6) == 0x2;
+        if (!ok) {
+            bad = i;
+            return false;
+        }
+        i += continuation + 1;
+    }
+    return true;
+}
+
+int line_at(const std::string& text, size_t offset) {
+    int line = 1;
+    for (size_t i = 0; i < offset && i < text.size(); ++i)
+        if (text[i] == '\n') ++line;
+    return line;
+}
+
+class SpecReader {
+public:
+    SpecReader(const std::string& text, const std::string& file) { model_.file = file; model_.text = text; }
+
+    Model read() {
+        check_text();
+        toml::table root;
+        try {
+            root = toml::parse(model_.text, model_.file);
+        } catch (const toml::parse_error& e) {
+            throw SpecError(at(static_cast<int>(e.source().begin.line)),
+                            "TOML syntax error: " + std::string(e.description()));
+        }
+        check_keys(root, "the top level",
+                   {"name", "title", "source", "parameters", "definitions", "state", "input", "disturbance",
+                    "output", "controller"});
+        read_header(root);
+        read_parameters(root);
+        read_variables(root, "input", model_.inputs);
+        read_variables(root, "disturbance", model_.disturbances);
+        read_state_names(root);
+        read_definitions(root);
+        read_rates();
+        read_outputs(root);
+        read_controllers(root);
+        split_affine();
+        return std::move(model_);
+    }
+
+private:
+    Model model_;
+    // Every name declared so far and where; also what kind of thing it is.
+    std::map<std::string, std::pair<std::string, Location>> declared_;
+    symtab symbols_;
+    std::vector<const toml::table*> state_tables_;
+
+    Location at(int line) const { return {model_.file, line}; }
+
+    void check_text() {
+        const auto first = model_.text.find_first_not_of(" \t\r\n");
+        if (first == std::string::npos)
+            throw SpecError(at(1), "the spec is empty: it needs at least `name` and one [[state]]");
+        const auto nul = model_.text.find('\0');
+        if (nul != std::string::npos)
+            throw SpecError(at(line_at(model_.text, nul)),
+                            "binary data (a NUL byte at offset " + std::to_string(nul) +
+                                "): a spec is a UTF-8 TOML text file");
+        size_t bad = 0;
+        if (!valid_utf8(model_.text, bad))
+            throw SpecError(at(line_at(model_.text, bad)), "binary data (invalid UTF-8 at offset " +
+                                                               std::to_string(bad) +
+                                                               "): a spec is a UTF-8 TOML text file");
+    }
+
+    void check_keys(const toml::table& table, const std::string& owner, const std::vector<std::string>& allowed) {
+        for (auto&& [key, node] : table) {
+            bool ok = false;
+            for (const auto& a : allowed) ok = ok || key.str() == a;
+            if (!ok)
+                throw SpecError(at(line_of(key)), "unknown key `" + std::string(key.str()) + "` in " + owner +
+                                                      " (expected " + one_of(allowed) + ")");
+        }
+    }
+
+    std::string string_key(const toml::table& table, const std::string& key, const std::string& owner,
+                           int owner_line, bool required) {
+        const toml::node* node = table.get(key);
+        if (!node) {
+            if (required) throw SpecError(at(owner_line), owner + ": missing key `" + key + "`");
+            return {};
+        }
+        if (!node->is_string())
+            throw SpecError(at(line_of(*node)), "key `" + key + "` of " + owner + " must be a string");
+        return std::string(**node->as_string());
+    }
+
+    void declare(const std::string& name, const std::string& kind, const Location& where) {
+        if (!is_cpp_identifier(name))
+            throw SpecError(where, kind + " name `" + name + "` is not a C++ identifier");
+        if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "I" ||
+            name == "Pi" || name == "Euler" || name == "Catalan")
+            throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
+        auto it = declared_.find(name);
+        if (it != declared_.end())
+            throw SpecError(where, "duplicate name `" + name + "`: the " + kind + " `" + name +
+                                       "` is already declared as a " + it->second.first + " at " +
+                                       it->second.second.str());
+        declared_[name] = {kind, where};
+    }
+
+    void read_header(const toml::table& root) {
+        const int top = 1;
+        model_.name = string_key(root, "name", "the spec", top, true);
+        const toml::node* name_node = root.get("name");
+        if (!is_cpp_identifier(model_.name))
+            throw SpecError(at(line_of(*name_node)),
+                            "key `name`: model name `" + model_.name + "` is not a C++ identifier (it becomes the namespace of the generated code)");
+        model_.title = string_key(root, "title", "the spec", top, false);
+        model_.source = string_key(root, "source", "the spec", top, false);
+    }
+
+    void read_parameters(const toml::table& root) {
+        const toml::node* node = root.get("parameters");
+        if (!node) return;
+        if (!node->is_table()) throw SpecError(at(line_of(*node)), "`parameters` must be a table");
+        for (auto&& [key, value] : *node->as_table()) {
+            const std::string name(key.str());
+            const Location where = at(line_of(key));
+            declare(name, "parameter", where);
+            Parameter p;
+            p.name = name;
+            p.symbol = realsymbol(name);
+            p.where = where;
+            if (value.is_number()) {
+                p.value = *value.value<double>();
+            } else if (value.is_table()) {
+                const toml::table& t = *value.as_table();
+                check_keys(t, "parameter `" + name + "`", {"value", "unit", "doc"});
+                const toml::node* v = t.get("value");
+                if (!v || !v->is_number())
+                    throw SpecError(where, "parameter `" + name + "`: key `value` must be a number");
+                p.value = *v->value<double>();
+                p.unit = string_key(t, "unit", "parameter `" + name + "`", where.line, false);
+                p.doc = string_key(t, "doc", "parameter `" + name + "`", where.line, false);
+            } else {
+                throw SpecError(where, "parameter `" + name + "` must be a number or { value, unit, doc }");
+            }
+            symbols_[name] = p.symbol;
+            model_.parameters.push_back(p);
+        }
+    }
+
+    const toml::array* array_of_tables(const toml::table& root, const std::string& key) {
+        const toml::node* node = root.get(key);
+        if (!node) return nullptr;
+        if (!node->is_array_of_tables())
+            throw SpecError(at(line_of(*node)), "`" + key + "` must be an array of tables: write [[" + key + "]]");
+        return node->as_array();
+    }
+
+    template <typename Variable_>
+    Variable_ read_variable(const toml::table& t, const std::string& kind, const std::vector<std::string>& keys) {
+        const int line = line_of(t);
+        check_keys(t, "[[" + kind + "]]", keys);
+        Variable_ v;
+        v.name = string_key(t, "name", "[[" + kind + "]]", line, true);
+        v.where = at(line_of(*t.get("name")));
+        declare(v.name, kind, v.where);
+        v.symbol = realsymbol(v.name);
+        v.unit = string_key(t, "unit", kind + " `" + v.name + "`", line, false);
+        v.doc = string_key(t, "doc", kind + " `" + v.name + "`", line, false);
+        symbols_[v.name] = v.symbol;
+        return v;
+    }
+
+    void read_variables(const toml::table& root, const std::string& kind, std::vector<Variable>& out) {
+        const toml::array* array = array_of_tables(root, kind);
+        if (!array) return;
+        for (const toml::node& n : *array)
+            out.push_back(read_variable<Variable>(*n.as_table(), kind, {"name", "unit", "doc"}));
+    }
+
+    void read_state_names(const toml::table& root) {
+        const toml::array* array = array_of_tables(root, "state");
+        if (!array || array->empty())
+            throw SpecError(at(1), "the spec declares no [[state]]: a model needs at least one state");
+        for (const toml::node& n : *array) {
+            const toml::table& t = *n.as_table();
+            State s = read_variable<State>(t, "state", {"name", "rate", "unit", "doc"});
+            if (!t.get("rate"))
+                throw SpecError(at(line_of(t)), "[[state]] `" + s.name + "`: missing key `rate` (its time derivative)");
+            model_.states.push_back(s);
+            state_tables_.push_back(&t);
+        }
+    }
+
+    // Parses with definition names bound to placeholders, for the definitions themselves.
+    void read_definitions(const toml::table& root) {
+        const toml::node* node = root.get("definitions");
+        if (!node) return;
+        if (!node->is_table()) throw SpecError(at(line_of(*node)), "`definitions` must be a table");
+        struct Raw {
+            std::string name;
+            std::string text;
+            Location where;
+            realsymbol placeholder;
+            ex expr;
+        };
+        std::vector<Raw> raw;
+        for (auto&& [key, value] : *node->as_table()) {
+            const std::string name(key.str());
+            const Location where = at(line_of(key));
+            declare(name, "definition", where);
+            if (!value.is_string())
+                throw SpecError(where, "definition `" + name + "` must be a string holding an expression");
+            raw.push_back({name, std::string(**value.as_string()), where, realsymbol(name), 0});
+        }
+        symtab with_placeholders = symbols_;
+        for (const Raw& r : raw) with_placeholders[r.name] = r.placeholder;
+        for (Raw& r : raw) r.expr = parse_with(with_placeholders, r.text, r.where, "definition `" + r.name + "`");
+
+        // Resolve in dependency order; a definition met again while it is being
+        // resolved closes a cycle.
+        std::map<std::string, int> state;  // 0 new, 1 in progress, 2 done
+        std::map<std::string, ex> resolved;
+        std::vector<std::string> path;
+        std::function<ex(Raw&)> resolve = [&](Raw& r) -> ex {
+            if (state[r.name] == 2) return resolved[r.name];
+            if (state[r.name] == 1) {
+                std::string cycle;
+                bool in = false;
+                for (const auto& p : path) {
+                    in = in || p == r.name;
+                    if (in) cycle += p + " -> ";
+                }
+                throw SpecError(r.where, "cycle in [definitions]: " + cycle + r.name);
+            }
+            state[r.name] = 1;
+            path.push_back(r.name);
+            lst substitution;
+            for (Raw& other : raw)
+                if (r.expr.has(other.placeholder)) substitution.append(other.placeholder == resolve(other));
+            resolved[r.name] = r.expr.subs(substitution);
+            path.pop_back();
+            state[r.name] = 2;
+            return resolved[r.name];
+        };
+        for (Raw& r : raw) {
+            resolve(r);
+            model_.definitions.push_back({r.name, resolved[r.name], r.where});
+        }
+        for (const Definition& d : model_.definitions) symbols_[d.name] = d.expr;
+    }
+
+    ex parse_with(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
+        try {
+            parser p(table, true, spec_functions());
+            return p(text);
+        } catch (const std::exception& e) {
+            std::string what = e.what();
+            const auto bracket = what.find("\n[");
+            if (bracket != std::string::npos) what = what.substr(0, bracket);
+            const std::string unknown = "find_or_insert_symbol: symbol \"";
+            if (what.rfind(unknown, 0) == 0) {
+                const std::string name = what.substr(unknown.size(), what.find('"', unknown.size()) - unknown.size());
+                throw SpecError(where, context + ": unknown name `" + name + "` in `" + text + "`");
+            }
+            const std::string no_function = "no function \"";
+            const auto f = what.find(no_function);
+            if (f != std::string::npos) {
+                const auto end = what.find('"', f + no_function.size());
+                const std::string name = what.substr(f + no_function.size(), end - f - no_function.size());
+                throw SpecError(where, context + ": unknown function `" + name + "` (or wrong number of arguments) in `" +
+                                           text + "`");
+            }
+            const auto colon = what.find(": ", what.find("column"));
+            if (what.find("parse error") != std::string::npos && colon != std::string::npos)
+                what = what.substr(colon + 2);
+            throw SpecError(where, context + ": expression does not parse (" + what + "): `" + text + "`");
+        }
+    }
+
+    ex expression_key(const toml::table& t, const std::string& key, const std::string& owner) {
+        const toml::node* node = t.get(key);
+        if (!node) throw SpecError(at(line_of(t)), owner + ": missing key `" + key + "`");
+        if (!node->is_string())
+            throw SpecError(at(line_of(*node)), "key `" + key + "` of " + owner + " must be a string holding an expression");
+        return parse_with(symbols_, std::string(**node->as_string()), at(line_of(*node)),
+                          "key `" + key + "` of " + owner);
+    }
+
+    void read_rates() {
+        for (size_t i = 0; i < model_.states.size(); ++i) {
+            State& s = model_.states[i];
+            const toml::table& t = *state_tables_[i];
+            s.rate_where = at(line_of(*t.get("rate")));
+            s.rate = expression_key(t, "rate", "[[state]] `" + s.name + "`");
+        }
+    }
+
+    void read_outputs(const toml::table& root) {
+        const toml::array* array = array_of_tables(root, "output");
+        if (!array) return;
+        for (const toml::node& n : *array) {
+            const toml::table& t = *n.as_table();
+            check_keys(t, "[[output]]", {"name", "expr", "unit", "doc"});
+            Output o;
+            o.name = string_key(t, "name", "[[output]]", line_of(t), true);
+            o.where = at(line_of(*t.get("name")));
+            declare(o.name, "output", o.where);
+            const std::string owner = "[[output]] `" + o.name + "`";
+            o.expr = expression_key(t, "expr", owner);
+            const Location expr_where = at(line_of(*t.get("expr")));
+            for (const Variable& v : model_.inputs)
+                if (o.expr.has(v.symbol))
+                    throw SpecError(expr_where, "key `expr` of " + owner + ": an output may depend on states and parameters only, not on the input `" + v.name + "`");
+            for (const Variable& v : model_.disturbances)
+                if (o.expr.has(v.symbol))
+                    throw SpecError(expr_where, "key `expr` of " + owner + ": an output may depend on states and parameters only, not on the disturbance `" + v.name + "`");
+            model_.outputs.push_back(o);
+        }
+    }
+
+    static Value to_value(const toml::node& node, const std::string& file) {
+        Value v;
+        v.where = {file, line_of(node)};
+        if (node.is_number()) {
+            v.kind = Value::Kind::number;
+            v.number = *node.value<double>();
+        } else if (node.is_string()) {
+            v.kind = Value::Kind::string;
+            v.string = std::string(**node.as_string());
+        } else if (node.is_boolean()) {
+            v.kind = Value::Kind::boolean;
+            v.boolean = **node.as_boolean();
+        } else if (node.is_array()) {
+            v.kind = Value::Kind::array;
+            for (const toml::node& item : *node.as_array()) v.items.push_back(to_value(item, file));
+        } else if (node.is_table()) {
+            v.kind = Value::Kind::table;
+            for (auto&& [key, item] : *node.as_table()) {
+                Value child = to_value(item, file);
+                if (item.is_table()) child.where.line = line_of(key);
+                v.entries.emplace_back(std::string(key.str()), child);
+            }
+        } else {
+            throw SpecError({file, line_of(node)}, "dates and times have no meaning in a spec");
+        }
+        return v;
+    }
+
+    void read_controllers(const toml::table& root) {
+        const toml::array* array = array_of_tables(root, "controller");
+        if (!array) return;
+        std::set<std::string> names;
+        for (const toml::node& n : *array) {
+            const toml::table& t = *n.as_table();
+            ControllerRequest c;
+            c.where = at(line_of(t));
+            c.name = string_key(t, "name", "[[controller]]", line_of(t), true);
+            const Location name_where = at(line_of(*t.get("name")));
+            if (!is_cpp_identifier(c.name))
+                throw SpecError(name_where, "[[controller]] name `" + c.name + "` is not a C++ identifier (it names the generated header and namespace)");
+            if (!names.insert(c.name).second)
+                throw SpecError(name_where, "duplicate [[controller]] name `" + c.name + "`");
+            c.method = string_key(t, "method", "[[controller]] `" + c.name + "`", line_of(t), true);
+            c.method_where = at(line_of(*t.get("method")));
+            c.keys.kind = Value::Kind::table;
+            c.keys.where = c.where;
+            for (auto&& [key, item] : t) {
+                if (key.str() == "name" || key.str() == "method") continue;
+                Value child = to_value(item, model_.file);
+                child.where.line = line_of(key);
+                c.keys.entries.emplace_back(std::string(key.str()), child);
+            }
+            model_.controllers.push_back(c);
+        }
+    }
+
+    // rate = f(x) + g(x) u + (disturbance terms); rejects what is not affine in u.
+    void split_affine() {
+        const size_t n = model_.states.size(), m = model_.inputs.size();
+        model_.f = matrix(static_cast<unsigned>(n), 1);
+        model_.g = matrix(static_cast<unsigned>(n), static_cast<unsigned>(m == 0 ? 1 : m));
+        if (m == 0) model_.g = matrix(static_cast<unsigned>(n), 0);
+        model_.rate = matrix(static_cast<unsigned>(n), 1);
+        lst zero;
+        for (const Variable& u : model_.inputs) zero.append(u.symbol == 0);
+        for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
+        const lst inputs = model_.input_symbols();
+        for (size_t i = 0; i < n; ++i) {
+            const State& s = model_.states[i];
+            model_.rate(static_cast<unsigned>(i), 0) = s.rate;
+            model_.f(static_cast<unsigned>(i), 0) = s.rate.subs(zero);
+            for (size_t j = 0; j < m; ++j) {
+                const ex gij = simplify(derivative(s.rate, ex_to<symbol>(model_.inputs[j].symbol)));
+                if (depends_on(gij, inputs))
+                    throw SpecError(s.rate_where, "key `rate` of [[state]] `" + s.name +
+                                                      "`: not affine in the inputs: d(rate)/d" + model_.inputs[j].name +
+                                                      " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
+                model_.g(static_cast<unsigned>(i), static_cast<unsigned>(j)) = gij.subs(zero);
+            }
+        }
+    }
+};
+
+}  // namespace
+
+bool is_cpp_identifier(const std::string& name) {
+    static const std::set<std::string> keywords = {
+        "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
+        "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
+        "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
+        "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
+        "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
+        "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
+        "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
+        "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
+        "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
+    if (name.empty() || keywords.count(name)) return false;
+    if (!(std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_')) return false;
+    for (char c : name)
+        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
+    // Names with a double underscore or _Capital are reserved to the implementation.
+    if (name.find("__") != std::string::npos) return false;
+    if (name.size() > 1 && name[0] == '_' && std::isupper(static_cast<unsigned char>(name[1]))) return false;
+    return true;
+}
+
+Model parse_spec(const std::string& text, const std::string& file) { return SpecReader(text, file).read(); }
+
+Model parse_spec_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw SpecError({path, 0}, "cannot open the spec file");
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    return parse_spec(buffer.str(), path);
+}
+
+ex parse_expression(const Model& model, const std::string& text, const Location& where, const std::string& context) {
+    symtab table;
+    for (const Parameter& p : model.parameters) table[p.name] = p.symbol;
+    for (const State& s : model.states) table[s.name] = s.symbol;
+    for (const Variable& v : model.inputs) table[v.name] = v.symbol;
+    for (const Variable& v : model.disturbances) table[v.name] = v.symbol;
+    for (const Definition& d : model.definitions) table[d.name] = d.expr;
+    for (const Output& o : model.outputs) table[o.name] = o.expr;
+    try {
+        parser p(table, true, spec_functions());
+        return p(text);
+    } catch (const std::exception& e) {
+        std::string what = e.what();
+        const auto bracket = what.find("\n[");
+        if (bracket != std::string::npos) what = what.substr(0, bracket);
+        throw SpecError(where, context + ": " + what + " in `" + text + "`");
+    }
+}
+
+GiNaC::lst Model::state_symbols() const {
+    lst l;
+    for (const State& s : states) l.append(s.symbol);
+    return l;
+}
+GiNaC::lst Model::input_symbols() const {
+    lst l;
+    for (const Variable& v : inputs) l.append(v.symbol);
+    return l;
+}
+GiNaC::lst Model::disturbance_symbols() const {
+    lst l;
+    for (const Variable& v : disturbances) l.append(v.symbol);
+    return l;
+}
+GiNaC::lst Model::parameter_values() const {
+    lst l;
+    for (const Parameter& p : parameters) l.append(p.symbol == p.value);
+    return l;
+}
+const Variable* Model::find(const std::string& n) const {
+    for (const Parameter& p : parameters) if (p.name == n) return &p;
+    for (const State& s : states) if (s.name == n) return &s;
+    for (const Variable& v : inputs) if (v.name == n) return &v;
+    for (const Variable& v : disturbances) if (v.name == n) return &v;
+    return nullptr;
+}
+Location Model::location_of(const std::string& n) const {
+    const Variable* v = find(n);
+    return v ? v->where : Location{file, 0};
+}
+
+}  // namespace ctrlgen

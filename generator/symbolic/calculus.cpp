@@ -1,0 +1,259 @@
+#include "symbolic/calculus.hpp"
+
+#include <set>
+#include <stdexcept>
+#include <vector>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+// sign(c) for a real numeric c, exact.
+int numeric_sign(const numeric& c) { return c.is_zero() ? 0 : (c.is_positive() ? 1 : -1); }
+
+// The numeric factor of a product (1 when there is none).
+numeric coefficient_of(const ex& e) {
+    if (is_exactly_a<numeric>(e)) return ex_to<numeric>(e);
+    if (is_exactly_a<mul>(e)) {
+        const ex last = e.op(e.nops() - 1);
+        if (is_exactly_a<numeric>(last)) return ex_to<numeric>(last);
+    }
+    return numeric(1);
+}
+
+ex sign_eval(const ex& arg) {
+    if (is_exactly_a<numeric>(arg) && ex_to<numeric>(arg).is_real())
+        return numeric_sign(ex_to<numeric>(arg));
+    if (arg.info(info_flags::positive)) return 1;
+    if (arg.info(info_flags::negative)) return -1;
+    if (is_ex_the_function(arg, sign)) return arg;
+    const numeric c = coefficient_of(arg);
+    if (c.is_real() && !c.is_equal(numeric(1)) && !c.is_zero())
+        return numeric_sign(c) * sign(arg / c);
+    return sign(arg).hold();
+}
+
+ex sign_evalf(const ex& arg) {
+    if (is_exactly_a<numeric>(arg) && ex_to<numeric>(arg).is_real())
+        return numeric_sign(ex_to<numeric>(arg));
+    return sign(arg).hold();
+}
+
+ex sign_derivative(const ex&, unsigned) { return 0; }
+
+void sign_print_latex(const ex& arg, const print_context& c) {
+    c.s << "\\operatorname{sign}(";
+    arg.print(c);
+    c.s << ")";
+}
+
+}  // namespace
+
+REGISTER_FUNCTION(sign, eval_func(sign_eval)
+                            .evalf_func(sign_evalf)
+                            .derivative_func(sign_derivative)
+                            .print_func<print_latex>(sign_print_latex))
+
+const prototype_table& spec_functions() {
+    static const prototype_table table = [] {
+        static const std::set<std::string> allowed = {
+            "abs",  "sign", "sqrt", "pow",  "exp",  "log",   "sin",  "cos",
+            "tan",  "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh"};
+        prototype_table t;
+        for (const auto& [proto, reader] : get_default_reader())
+            if (allowed.count(proto.first)) t[proto] = reader;
+        if (!t.count({"sign", 1})) throw std::logic_error("sign() is not registered with GiNaC");
+        return t;
+    }();
+    return table;
+}
+
+ex derivative(const ex& e, const symbol& x) {
+    if (!e.has(x)) return 0;
+    if (is_a<symbol>(e)) return e.is_equal(x) ? 1 : 0;
+    if (is_a<add>(e)) {
+        ex sum = 0;
+        for (size_t i = 0; i < e.nops(); ++i) sum += derivative(e.op(i), x);
+        return sum;
+    }
+    if (is_a<mul>(e)) {
+        ex sum = 0;
+        for (size_t i = 0; i < e.nops(); ++i) {
+            ex term = derivative(e.op(i), x);
+            if (term.is_zero()) continue;
+            for (size_t j = 0; j < e.nops(); ++j)
+                if (j != i) term *= e.op(j);
+            sum += term;
+        }
+        return sum;
+    }
+    if (is_a<power>(e)) {
+        const ex base = e.op(0), exponent = e.op(1);
+        if (!exponent.has(x)) return exponent * pow(base, exponent - 1) * derivative(base, x);
+        return e * (derivative(exponent, x) * log(base) + exponent * derivative(base, x) / base);
+    }
+    if (is_ex_the_function(e, abs)) return sign(e.op(0)) * derivative(e.op(0), x);
+    if (is_ex_the_function(e, sign)) return 0;
+    if (is_a<function>(e)) {
+        // Chain rule, with GiNaC differentiating the outer function only: its
+        // arguments are replaced by fresh symbols so that GiNaC never
+        // differentiates an abs itself.
+        const function& fn = ex_to<function>(e);
+        exvector placeholders;
+        lst back;
+        for (size_t i = 0; i < e.nops(); ++i) {
+            realsymbol t;
+            placeholders.push_back(t);
+            back.append(t == e.op(i));
+        }
+        const ex outer = function(fn.get_serial(), placeholders);
+        ex sum = 0;
+        for (size_t i = 0; i < e.nops(); ++i) {
+            const ex inner = derivative(e.op(i), x);
+            if (inner.is_zero()) continue;
+            sum += outer.diff(ex_to<symbol>(placeholders[i])).subs(back) * inner;
+        }
+        return sum;
+    }
+    throw std::runtime_error("cannot differentiate this kind of expression");
+}
+
+namespace {
+
+// abs(c*u) = |c| abs(u), abs(u^k) = abs(u)^k, sign(u^k) = sign(u)^k.
+ex normalize_nonsmooth_call(const ex& e) {
+    if (is_ex_the_function(e, abs)) {
+        const ex arg = e.op(0);
+        const numeric c = coefficient_of(arg);
+        if (c.is_real() && !c.is_zero() && !c.is_equal(numeric(1)) && !is_exactly_a<numeric>(arg))
+            return abs(c) * abs(arg / c);
+        if (is_a<power>(arg) && arg.op(1).info(info_flags::integer))
+            return pow(abs(arg.op(0)), arg.op(1));
+    }
+    if (is_ex_the_function(e, sign)) {
+        const ex arg = e.op(0);
+        if (is_a<power>(arg) && arg.op(1).info(info_flags::integer))
+            return pow(sign(arg.op(0)), arg.op(1));
+    }
+    return e;
+}
+
+struct Factor {
+    ex base;
+    ex exponent;
+};
+
+Factor split_power(const ex& e) {
+    if (is_a<power>(e)) return {e.op(0), e.op(1)};
+    return {e, 1};
+}
+
+long integer_of(const ex& e) { return ex_to<numeric>(e).to_long(); }
+
+// The product of `terms`, with the factors in u, |u| and sign(u) combined.
+ex combine_product(const exvector& terms) {
+    std::vector<Factor> factors;
+    ex product = 1;
+    for (const ex& t : terms) {
+        factors.push_back(split_power(t));
+        product *= t;
+    }
+
+    // The arguments u of every abs(u)^k and sign(u)^k with integer k.
+    std::vector<ex> bases;
+    auto known = [&](const ex& u) {
+        for (const ex& b : bases)
+            if (b.is_equal(u)) return true;
+        return false;
+    };
+    for (const Factor& f : factors) {
+        if (!f.exponent.info(info_flags::integer)) continue;
+        if ((is_ex_the_function(f.base, abs) || is_ex_the_function(f.base, sign)) && !known(f.base.op(0)))
+            bases.push_back(f.base.op(0));
+    }
+    if (bases.empty()) return product;
+
+    ex result = 1;
+    std::vector<bool> used(factors.size(), false);
+    for (const ex& u : bases) {
+        long plain = 0, absolute = 0, signs = 0;
+        for (size_t i = 0; i < factors.size(); ++i) {
+            const Factor& f = factors[i];
+            if (used[i] || !f.exponent.info(info_flags::integer)) continue;
+            if (f.base.is_equal(u)) {
+                plain += integer_of(f.exponent);
+            } else if (is_ex_the_function(f.base, abs) && f.base.op(0).is_equal(u)) {
+                absolute += integer_of(f.exponent);
+            } else if (is_ex_the_function(f.base, sign) && f.base.op(0).is_equal(u)) {
+                signs += integer_of(f.exponent);
+            } else {
+                continue;
+            }
+            used[i] = true;
+        }
+        // u^plain |u|^absolute sign(u)^signs = u^q sign(u)^t, t in {0, 1}.
+        const long q = plain + absolute;
+        const long t = ((absolute + signs) % 2 + 2) % 2;
+        if (t == 0)
+            result *= pow(u, q);
+        else if (q > 0)
+            result *= pow(u, q - 1) * abs(u);
+        else if (q == 0)
+            result *= sign(u);
+        else
+            result *= pow(u, q + 1) / abs(u);
+    }
+    for (size_t i = 0; i < factors.size(); ++i)
+        if (!used[i]) result *= pow(factors[i].base, factors[i].exponent);
+    return result;
+}
+
+struct NonsmoothRewrite : public map_function {
+    ex operator()(const ex& e) override {
+        ex mapped = e.map(*this);
+        mapped = normalize_nonsmooth_call(mapped);
+        if (is_a<power>(mapped)) return combine_product({mapped});
+        if (is_a<mul>(mapped)) {
+            exvector terms(mapped.begin(), mapped.end());
+            return combine_product(terms);
+        }
+        return mapped;
+    }
+};
+
+}  // namespace
+
+ex simplify_nonsmooth(const ex& e) {
+    NonsmoothRewrite rewrite;
+    ex current = rewrite(e);
+    // The rewrite can create new products (abs(c*u) -> |c| abs(u)); a second
+    // pass reaches a fixed point for everything the spec language produces.
+    ex next = rewrite(current);
+    return next;
+}
+
+ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expand()); }
+
+bool vanishes(const ex& e) {
+    const ex s = simplify(e);
+    if (s.is_zero()) return true;
+    return simplify_nonsmooth(s.normal()).is_zero();
+}
+
+bool depends_on(const ex& e, const lst& symbols) {
+    for (const ex& s : symbols)
+        if (e.has(s)) return true;
+    return false;
+}
+
+double to_double(const ex& e, const lst& substitution) {
+    const ex v = e.subs(substitution).evalf();
+    if (!is_a<numeric>(v)) throw std::runtime_error("expression is not numeric after substitution");
+    const numeric n = ex_to<numeric>(v);
+    if (!n.is_real()) throw std::runtime_error("expression has a non-real value");
+    return n.to_double();
+}
+
+}  // namespace ctrlgen

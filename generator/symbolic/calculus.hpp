@@ -1,0 +1,42 @@
+// Symbolic primitives every stage shares: the function table of the spec
+// language, differentiation that treats abs and sign as first-class non-smooth
+// functions, and the simplifications that go with them.
+#pragma once
+
+#include <ginac/ginac.h>
+
+namespace ctrlgen {
+
+// sign(x): -1, 0 or 1. GiNaC has none (csgn is for complex numbers).
+DECLARE_FUNCTION_1P(sign)
+
+// The functions a spec expression may call: GiNaC's own, with `sign` added.
+const GiNaC::prototype_table& spec_functions();
+
+// d e / d x, almost everywhere: d|u|/dx = sign(u) du/dx and d sign(u)/dx = 0.
+// (GiNaC's own abs derivative is conj(u)/|u| style, which divides by |u|.)
+GiNaC::ex derivative(const GiNaC::ex& e, const GiNaC::symbol& x);
+
+// Rewrites products of u, |u| and sign(u) with the identities that hold for
+// real u almost everywhere: |u| = u sign(u), sign(u)^2 = 1. The result has at
+// most one of |u|^k or sign(u) per base u: x*sign(x) -> |x|, x*|x| stays,
+// |x|^2 -> x^2, sign(x)/x -> 1/|x|.
+GiNaC::ex simplify_nonsmooth(const GiNaC::ex& e);
+
+// The simplification the analysis applies after every derivation step:
+// expand, then the non-smooth identities. Keeps the result a sum of products
+// (GiNaC's normal() picks signs of denominators by hash order, which would
+// make the output change from run to run).
+GiNaC::ex simplify(const GiNaC::ex& e);
+
+// True when e is zero almost everywhere (tested symbolically, with normal()).
+bool vanishes(const GiNaC::ex& e);
+
+// True when e depends on any of the symbols.
+bool depends_on(const GiNaC::ex& e, const GiNaC::lst& symbols);
+
+// Numeric value of e after substitution, or throws std::runtime_error when
+// something symbolic remains or the value is not real.
+double to_double(const GiNaC::ex& e, const GiNaC::lst& substitution);
+
+}  // namespace ctrlgen

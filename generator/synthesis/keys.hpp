@@ -1,0 +1,48 @@
+// Reading a [[controller]] table's method-specific keys, with errors that name
+// the file, line, controller and key.
+#pragma once
+
+#include "spec/model.hpp"
+
+#include <complex>
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+class ControllerKeys {
+public:
+    // Rejects every key not in `allowed`.
+    ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed);
+
+    const Value* get(const std::string& key) const { return request_.keys.find(key); }
+    std::string owner() const { return "[[controller]] `" + request_.name + "`"; }
+    [[noreturn]] void fail(const Value& at, const std::string& key, const std::string& what) const;
+    [[noreturn]] void fail(const std::string& what) const;
+
+    // `outputs = [...]`: indices into model.outputs; all outputs when absent.
+    std::vector<size_t> outputs() const;
+    double number(const Value& v, const std::string& key) const;
+    std::string string(const Value& v, const std::string& key) const;
+    // Rejects keys of a sub-table not in `allowed`.
+    void check_table(const Value& table, const std::string& key, const std::vector<std::string>& allowed) const;
+    // An array of arrays of numbers, one row per output.
+    std::vector<std::vector<double>> number_rows(const Value& v, const std::string& key) const;
+    // Poles: per output an array of numbers (real poles) or [re, im] pairs
+    // (re +- i im, counting twice).
+    std::vector<std::vector<std::complex<double>>> pole_rows(const Value& v, const std::string& key) const;
+
+    const Model& model() const { return model_; }
+    const ControllerRequest& request() const { return request_; }
+
+private:
+    const Model& model_;
+    const ControllerRequest& request_;
+};
+
+// Coefficients alpha^0..alpha^(r-1) of prod (s - p) = s^r + alpha^(r-1) s^(r-1) + ... + alpha^0.
+std::vector<double> characteristic_coefficients(const std::vector<std::complex<double>>& poles);
+// Roots of s^r + alpha^(r-1) s^(r-1) + ... + alpha^0.
+std::vector<std::complex<double>> characteristic_roots(const std::vector<double>& alpha);
+
+}  // namespace ctrlgen

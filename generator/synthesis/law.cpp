@@ -1,0 +1,38 @@
+#include "synthesis/law.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <stdexcept>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+bool holds(const ex& relation, const lst& point) {
+    const ex r = relation.subs(point).evalf();
+    if (!is_a<relational>(r)) throw std::runtime_error("a guard is not a relation");
+    if (!is_a<numeric>((r.op(0) - r.op(1)).evalf()))
+        throw std::runtime_error("a guard does not evaluate to a number");
+    // With a numeric difference, GiNaC's relational converts to its truth value.
+    return static_cast<bool>(ex_to<relational>(r));
+}
+
+LawValue evaluate(const Law& law, const lst& point) {
+    LawValue out;
+    lst known = point;
+    for (const Signal& s : law.signals) {
+        const double value = to_double(s.expr, known);
+        out.signals.push_back(value);
+        known.append(s.symbol == value);
+    }
+    for (size_t m = 0; m < law.modes.size(); ++m) {
+        const bool last = m + 1 == law.modes.size();
+        if (!last && !holds(law.modes[m].guard, known)) continue;
+        out.mode = m;
+        for (const ex& e : law.modes[m].outputs) out.outputs.push_back(to_double(e, known));
+        break;
+    }
+    return out;
+}
+
+}  // namespace ctrlgen

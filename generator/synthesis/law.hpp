@@ -1,0 +1,80 @@
+// The Law: what every synthesis method produces and the emitter consumes, the
+// only thing both sides know. A law reads measurements, its own parameters and
+// its own states; computes named signals in order; picks the first mode whose
+// guard holds (the last mode has none); and yields one expression per output
+// in that mode. Controller-state derivatives make it a dynamic law.
+#pragma once
+
+#include "spec/model.hpp"
+
+#include <ginac/ginac.h>
+
+#include <string>
+#include <vector>
+
+namespace ctrlgen {
+
+struct LawParameter {
+    std::string name;
+    GiNaC::realsymbol symbol;
+    double value = 0;
+    std::string doc;
+};
+
+// A named intermediate value; its expression may use earlier signals.
+struct Signal {
+    std::string name;
+    GiNaC::realsymbol symbol;
+    GiNaC::ex expr;
+    std::string doc;
+};
+
+struct ControllerState {
+    std::string name;
+    GiNaC::realsymbol symbol;
+    double initial = 0;
+    GiNaC::ex derivative;
+    std::string doc;
+};
+
+struct Mode {
+    std::string name;
+    GiNaC::ex guard;                 // a relational; unused for the last mode
+    std::vector<GiNaC::ex> outputs;  // one per Law::outputs
+    std::string doc;
+};
+
+// A paragraph of the derivation report: text, then equations `lhs = rhs`
+// (lhs in LaTeX, rhs printed by the emitter).
+struct ReportItem {
+    std::string text;
+    std::vector<std::pair<std::string, GiNaC::ex>> equations;
+};
+
+struct Law {
+    std::string name;                // the controller's name
+    std::string method;
+    std::string doc;
+    std::vector<Variable> measurements;   // what the law reads of the plant
+    std::vector<LawParameter> parameters; // gains and design constants, spec values as defaults
+    std::vector<ControllerState> states;
+    std::vector<Signal> signals;
+    std::vector<Mode> modes;
+    std::vector<std::string> outputs;     // names (the plant's inputs)
+    std::vector<ReportItem> report;       // for derivation.md
+};
+
+// The law evaluated by GiNaC at a point (model parameters, measurements and
+// law parameters substituted), the reference the generated code is tested
+// against.
+struct LawValue {
+    size_t mode = 0;
+    std::vector<double> outputs;
+    std::vector<double> signals;
+};
+LawValue evaluate(const Law& law, const GiNaC::lst& point);
+
+// True when the relational holds numerically after substitution.
+bool holds(const GiNaC::ex& relation, const GiNaC::lst& point);
+
+}  // namespace ctrlgen
