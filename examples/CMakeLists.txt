@@ -1,1 +1,13 @@
+# The closed-loop demo and the usage example, against headers the build
+# regenerates from specs/ (ctrlgen_add_controller).
+ctrlgen_add_controller(example_flux3 ${PROJECT_SOURCE_DIR}/specs/amb_flux3.toml)
 
+add_executable(demo_flux3 demo_flux3.cpp)
+target_link_libraries(demo_flux3 PRIVATE example_flux3)
+target_include_directories(demo_flux3 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(demo_flux3 PRIVATE cxx_std_17)
+
+add_executable(use_controller use_controller.cpp)
+target_link_libraries(use_controller PRIVATE example_flux3)
+target_compile_features(use_controller PRIVATE cxx_std_17)
+target_compile_options(use_controller PRIVATE -Wall -Wextra -Wpedantic -Wconversion -Werror)

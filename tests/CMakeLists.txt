@@ -1,1 +1,44 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# The project's own build regenerates its controllers with the same CMake
+# function users call; tests compile against these fresh headers, and
+# test_determinism checks they equal the checked-in generated/.
+ctrlgen_add_controller(flux3_controllers ${PROJECT_SOURCE_DIR}/specs/amb_flux3.toml)
+ctrlgen_add_controller(selfsensing4_controllers ${PROJECT_SOURCE_DIR}/specs/amb_selfsensing4.toml)
+
+# ctrlgen_test(NAME SOURCES... [LIBS libs...])
+function(ctrlgen_test name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ctrlgen_core GTest::gtest_main ${ARG_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    CTRLGEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CTRLGEN_EXE="$<TARGET_FILE:ctrlgen>"
+    CTRLGEN_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+  add_dependencies(${name} ctrlgen)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endfunction()
+
+# Each area of tests in its own file; see the file headers for what they check.
+foreach(area IN ITEMS calculus analysis models cli spec_errors determinism)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
+    ctrlgen_test(test_${area} test_${area}.cpp)
+  endif()
+endforeach()
+
+foreach(area IN ITEMS generated_numeric closed_loop)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
+    ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers)
+    target_include_directories(test_${area} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
+  endif()
+endforeach()
+
+# The usage example of the README runs as a test, so it cannot rot.
+add_test(NAME example_use_controller COMMAND use_controller)
+
+# Allocation, firmware and warning checks of the generated code.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/generated_code.cmake)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/generated_code.cmake)
+endif()

@@ -1,6 +1,7 @@
 #include "spec/parse.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
 
 #include <toml++/toml.h>
 
@@ -50,6 +51,35 @@ int line_at(const std::string& text, size_t offset) {
     for (size_t i = 0; i < offset && i < text.size(); ++i)
         if (text[i] == '\n') ++line;
     return line;
+}
+
+const std::set<std::string>& cpp_keywords() {
+    static const std::set<std::string> keywords = {
+        "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
+        "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
+        "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
+        "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
+        "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
+        "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
+        "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
+        "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
+        "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
+    return keywords;
+}
+
+// Why `name` cannot name something in generated code: a keyword is spelled
+// like an identifier, so "not a C++ identifier" alone would puzzle the user.
+std::string not_identifier(const std::string& name) {
+    return cpp_keywords().count(name) ? "is a C++ keyword" : "is not a C++ identifier";
+}
+
+// "[[state]] `x1`", or "[[state]]" when the table has no string name yet:
+// unknown keys are checked before the name is read, and a message that says
+// which of several [[state]] tables is at fault saves counting them.
+std::string table_owner(const toml::table& t, const std::string& kind) {
+    const toml::node* name = t.get("name");
+    const std::string owner = "[[" + kind + "]]";
+    return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
 }
 
 class SpecReader {
@@ -130,7 +160,7 @@ private:
 
     void declare(const std::string& name, const std::string& kind, const Location& where) {
         if (!is_cpp_identifier(name))
-            throw SpecError(where, kind + " name `" + name + "` is not a C++ identifier");
+            throw SpecError(where, kind + " name `" + name + "` " + not_identifier(name));
         if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "I" ||
             name == "Pi" || name == "Euler" || name == "Catalan")
             throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
@@ -148,7 +178,7 @@ private:
         const toml::node* name_node = root.get("name");
         if (!is_cpp_identifier(model_.name))
             throw SpecError(at(line_of(*name_node)),
-                            "key `name`: model name `" + model_.name + "` is not a C++ identifier (it becomes the namespace of the generated code)");
+                            "key `name`: model name `" + model_.name + "` " + not_identifier(model_.name) + " (it becomes the namespace of the generated code)");
         model_.title = string_key(root, "title", "the spec", top, false);
         model_.source = string_key(root, "source", "the spec", top, false);
     }
@@ -195,7 +225,7 @@ private:
     template <typename Variable_>
     Variable_ read_variable(const toml::table& t, const std::string& kind, const std::vector<std::string>& keys) {
         const int line = line_of(t);
-        check_keys(t, "[[" + kind + "]]", keys);
+        check_keys(t, table_owner(t, kind), keys);
         Variable_ v;
         v.name = string_key(t, "name", "[[" + kind + "]]", line, true);
         v.where = at(line_of(*t.get("name")));
@@ -337,7 +367,7 @@ private:
         if (!array) return;
         for (const toml::node& n : *array) {
             const toml::table& t = *n.as_table();
-            check_keys(t, "[[output]]", {"name", "expr", "unit", "doc"});
+            check_keys(t, table_owner(t, "output"), {"name", "expr", "unit", "doc"});
             Output o;
             o.name = string_key(t, "name", "[[output]]", line_of(t), true);
             o.where = at(line_of(*t.get("name")));
@@ -394,7 +424,7 @@ private:
             c.name = string_key(t, "name", "[[controller]]", line_of(t), true);
             const Location name_where = at(line_of(*t.get("name")));
             if (!is_cpp_identifier(c.name))
-                throw SpecError(name_where, "[[controller]] name `" + c.name + "` is not a C++ identifier (it names the generated header and namespace)");
+                throw SpecError(name_where, "[[controller]] name `" + c.name + "` " + not_identifier(c.name) + " (it names the generated header and namespace)");
             if (!names.insert(c.name).second)
                 throw SpecError(name_where, "duplicate [[controller]] name `" + c.name + "`");
             c.method = string_key(t, "method", "[[controller]] `" + c.name + "`", line_of(t), true);
@@ -418,22 +448,33 @@ private:
         model_.g = matrix(static_cast<unsigned>(n), static_cast<unsigned>(m == 0 ? 1 : m));
         if (m == 0) model_.g = matrix(static_cast<unsigned>(n), 0);
         model_.rate = matrix(static_cast<unsigned>(n), 1);
-        lst zero;
-        for (const Variable& u : model_.inputs) zero.append(u.symbol == 0);
+        lst no_input;
+        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
+        lst zero = no_input;
         for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
         const lst inputs = model_.input_symbols();
         for (size_t i = 0; i < n; ++i) {
             const State& s = model_.states[i];
             model_.rate(static_cast<unsigned>(i), 0) = s.rate;
             model_.f(static_cast<unsigned>(i), 0) = s.rate.subs(zero);
+            // What rate = rate|u=0 + sum g_j u_j leaves over; derivative() says
+            // d sign(u)/du = 0, so a sign(u) term passes the test on g and only
+            // shows up here.
+            ex residual = s.rate - s.rate.subs(no_input);
             for (size_t j = 0; j < m; ++j) {
                 const ex gij = simplify(derivative(s.rate, ex_to<symbol>(model_.inputs[j].symbol)));
                 if (depends_on(gij, inputs))
                     throw SpecError(s.rate_where, "key `rate` of [[state]] `" + s.name +
                                                       "`: not affine in the inputs: d(rate)/d" + model_.inputs[j].name +
                                                       " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
+                residual -= gij * model_.inputs[j].symbol;
                 model_.g(static_cast<unsigned>(i), static_cast<unsigned>(j)) = gij.subs(zero);
             }
+            if (!vanishes(residual))
+                throw SpecError(s.rate_where, "key `rate` of [[state]] `" + s.name +
+                                                  "`: not affine in the inputs: rate - rate(u=0) - g u = " +
+                                                  to_text(simplify(residual)) +
+                                                  " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
         }
     }
 };
@@ -441,16 +482,7 @@ private:
 }  // namespace
 
 bool is_cpp_identifier(const std::string& name) {
-    static const std::set<std::string> keywords = {
-        "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
-        "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
-        "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
-        "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
-        "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
-        "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
-        "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
-        "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
-        "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
+    const auto& keywords = cpp_keywords();
     if (name.empty() || keywords.count(name)) return false;
     if (!(std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_')) return false;
     for (char c : name)

@@ -1,0 +1,268 @@
+// Generated code against GiNaC's own evaluation of the same expressions, at
+// random points of each model's operating region (fluxes of both signs, a third
+// of the points within epsilon of the singular set), in double (relative error
+// <= 1e-12) and float (<= 1e-4); and every Lie derivative against a central
+// finite difference of the one before it along f.
+#include "amb_flux3/fl.hpp"
+#include "amb_flux3/fl_paper.hpp"
+#include "amb_flux3/fl_sign_band.hpp"
+#include "amb_flux3/model.hpp"
+#include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/model.hpp"
+#include "support.hpp"
+
+#include <functional>
+
+using namespace GiNaC;
+using namespace ctrlgen;
+using ctrlgen::test::close;
+using ctrlgen::test::compiled;
+
+namespace {
+
+constexpr int kPoints = 300;
+
+struct Point {
+    std::vector<double> x, u, d;
+};
+
+// Uniform in [-wide, wide]; where near > 0, every third point in [-near, near].
+struct Range {
+    double wide;
+    double near = 0;
+};
+
+std::vector<Point> random_points(const Model& m, const std::vector<Range>& states, double input, double load,
+                                 unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    std::vector<Point> points;
+    for (int k = 0; k < kPoints; ++k) {
+        Point p;
+        for (const Range& r : states) p.x.push_back((r.near > 0 && k % 3 == 0 ? r.near : r.wide) * unit(rng));
+        for (size_t j = 0; j < m.inputs.size(); ++j) p.u.push_back(input * unit(rng));
+        for (size_t j = 0; j < m.disturbances.size(); ++j) p.d.push_back(load * unit(rng));
+        points.push_back(p);
+    }
+    return points;
+}
+
+lst substitution(const Model& m, const Point& p) {
+    lst s = m.parameter_values();
+    for (size_t i = 0; i < m.states.size(); ++i) s.append(m.states[i].symbol == p.x[i]);
+    for (size_t i = 0; i < m.inputs.size(); ++i) s.append(m.inputs[i].symbol == p.u[i]);
+    for (size_t i = 0; i < m.disturbances.size(); ++i) s.append(m.disturbances[i].symbol == p.d[i]);
+    return s;
+}
+
+template <typename Vector>
+Vector vector_of(const std::vector<double>& v) {
+    Vector out{};
+    for (int i = 0; i < Vector::size(); ++i) out[i] = static_cast<std::remove_reference_t<decltype(out[0])>>(v[static_cast<size_t>(i)]);
+    return out;
+}
+
+template <typename Container>
+std::vector<double> doubles(const Container& c, int n) {
+    std::vector<double> out;
+    for (int i = 0; i < n; ++i) out.push_back(static_cast<double>(c.data[i]));
+    return out;
+}
+
+// What a generated function returned at a point, and what GiNaC says.
+class Comparison {
+public:
+    Comparison(std::string what, double tolerance) : what_(std::move(what)), tolerance_(tolerance) {}
+    void compare(const std::vector<double>& got, const std::vector<double>& want) {
+        ASSERT_EQ(got.size(), want.size()) << what_;
+        for (size_t i = 0; i < got.size(); ++i) {
+            ++compared_;
+            const auto verdict = close(got[i], want[i], tolerance_, 1e-300);
+            if (!verdict && failures_++ < 3) ADD_FAILURE() << what_ << "[" << i << "]: " << verdict.message();
+        }
+    }
+    ~Comparison() {
+        EXPECT_EQ(failures_, 0) << what_;
+        EXPECT_GE(compared_, kPoints) << what_;
+    }
+
+private:
+    std::string what_;
+    double tolerance_;
+    int failures_ = 0;
+    int compared_ = 0;
+};
+
+std::vector<double> evaluated(const std::vector<ex>& exprs, const lst& at) {
+    std::vector<double> out;
+    for (const ex& e : exprs) out.push_back(to_double(e, at));
+    return out;
+}
+
+std::vector<ex> entries(const matrix& M) {
+    std::vector<ex> out;
+    for (unsigned i = 0; i < M.rows(); ++i)
+        for (unsigned j = 0; j < M.cols(); ++j) out.push_back(M(i, j));
+    return out;
+}
+
+// The plant's four functions, generated, against f, g, the full rate and h.
+template <typename Scalar, typename Plant>
+void check_plant(const Model& m, const std::vector<Point>& points, double tolerance) {
+    using S = typename Plant::template State<Scalar>;
+    const typename Plant::template Params<Scalar> p{};
+    std::vector<ex> h;
+    for (const Output& o : m.outputs) h.push_back(o.expr);
+    const int n = static_cast<int>(m.states.size()), inputs = static_cast<int>(m.inputs.size());
+    Comparison drift("drift", tolerance), input_matrix("input_matrix", tolerance), rate("rate", tolerance),
+        outputs("outputs", tolerance);
+    for (const Point& pt : points) {
+        const lst at = substitution(m, pt);
+        const S x = vector_of<S>(pt.x);
+        drift.compare(doubles(Plant::drift(p, x), n), evaluated(entries(m.f), at));
+        input_matrix.compare(doubles(Plant::input_matrix(p, x), n * inputs), evaluated(entries(m.g), at));
+        rate.compare(doubles(Plant::rate(p, x, vector_of<typename Plant::template Input<Scalar>>(pt.u),
+                                         vector_of<typename Plant::template Disturbance<Scalar>>(pt.d)),
+                             n),
+                     evaluated(entries(m.rate), at));
+        outputs.compare(doubles(Plant::outputs(p, x), static_cast<int>(h.size())), evaluated(h, at));
+    }
+}
+
+// A generated controller against GiNaC's evaluation of its Law: mode, inputs
+// and signals. guard_margin skips points that close to a guard (float
+// rounding may put them on the other side).
+template <typename Scalar, typename Plant, typename Evaluate>
+void check_law(const Model& m, const Law& law, const std::vector<Point>& points, double tolerance,
+               double guard_margin, const Evaluate& evaluate) {
+    using S = typename Plant::template State<Scalar>;
+    Comparison inputs(law.name + ".u", tolerance), signals(law.name + " signals", tolerance);
+    int mode_mismatches = 0;
+    std::vector<int> visits(law.modes.size(), 0);
+    for (const Point& pt : points) {
+        lst at = substitution(m, pt);
+        for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
+        if (law.modes.size() > 1) {
+            const double lhs = to_double(law.modes[0].guard.op(0), at), rhs = to_double(law.modes[0].guard.op(1), at);
+            if (std::abs(lhs - rhs) <= guard_margin * std::abs(rhs)) continue;
+        }
+        const LawValue want = ctrlgen::evaluate(law, at);
+        const auto got = evaluate(typename Plant::template Params<Scalar>{}, vector_of<S>(pt.x));
+        ++visits[want.mode];
+        if (static_cast<size_t>(got.mode) != want.mode && mode_mismatches++ < 3)
+            ADD_FAILURE() << law.name << ": generated mode " << static_cast<int>(got.mode) << ", GiNaC " << want.mode;
+        inputs.compare(doubles(got.u, static_cast<int>(law.outputs.size())), want.outputs);
+        signals.compare(Plant::signals(got), want.signals);
+    }
+    EXPECT_EQ(mode_mismatches, 0) << law.name;
+    for (size_t k = 0; k < visits.size(); ++k) EXPECT_GT(visits[k], 0) << law.name << ": no point in mode " << law.modes[k].name;
+}
+
+struct Flux3 {
+    template <typename S> using Params = amb_flux3::Params<S>;
+    template <typename S> using State = amb_flux3::StateVector<S>;
+    template <typename S> using Input = amb_flux3::InputVector<S>;
+    template <typename S> using Disturbance = amb_flux3::DisturbanceVector<S>;
+    template <typename... A> static auto drift(const A&... a) { return amb_flux3::drift(a...); }
+    template <typename... A> static auto input_matrix(const A&... a) { return amb_flux3::input_matrix(a...); }
+    template <typename... A> static auto rate(const A&... a) { return amb_flux3::rate(a...); }
+    template <typename... A> static auto outputs(const A&... a) { return amb_flux3::outputs(a...); }
+    template <typename Out> static std::vector<double> signals(const Out& o) { return {static_cast<double>(o.v_y)}; }
+    static std::vector<Point> points() {
+        const Model& m = compiled("amb_flux3.toml").model;
+        const double s0 = 0.00058, epsilon = 1e-6;
+        return random_points(m, {{0.95 * s0}, {0.05}, {2e-4, 1.5 * epsilon}}, 10.0, 1.0, 1);
+    }
+};
+
+struct SelfSensing4 {
+    template <typename S> using Params = amb_selfsensing4::Params<S>;
+    template <typename S> using State = amb_selfsensing4::StateVector<S>;
+    template <typename S> using Input = amb_selfsensing4::InputVector<S>;
+    template <typename S> using Disturbance = amb_selfsensing4::DisturbanceVector<S>;
+    template <typename... A> static auto drift(const A&... a) { return amb_selfsensing4::drift(a...); }
+    template <typename... A> static auto input_matrix(const A&... a) { return amb_selfsensing4::input_matrix(a...); }
+    template <typename... A> static auto rate(const A&... a) { return amb_selfsensing4::rate(a...); }
+    template <typename... A> static auto outputs(const A&... a) { return amb_selfsensing4::outputs(a...); }
+    template <typename Out> static std::vector<double> signals(const Out& o) {
+        return {static_cast<double>(o.v_y1), static_cast<double>(o.v_y2)};
+    }
+    static std::vector<Point> points() {
+        const Model& m = compiled("amb_selfsensing4.toml").model;
+        const double s0 = 0.00058;
+        return random_points(m, {{0.95 * s0}, {0.05}, {2e-4, 1e-6}, {2e-4, 1e-6}}, 10.0, 1.0, 2);
+    }
+};
+
+const Law& law_named(const Compiled& c, const std::string& name) {
+    for (const Law& l : c.laws)
+        if (l.name == name) return l;
+    throw std::runtime_error("no controller " + name);
+}
+
+template <typename Scalar>
+void check_flux3(double tolerance, double guard_margin) {
+    const Compiled& c = compiled("amb_flux3.toml");
+    const auto points = Flux3::points();
+    check_plant<Scalar, Flux3>(c.model, points, tolerance);
+    check_law<Scalar, Flux3>(c.model, law_named(c, "fl"), points, tolerance, guard_margin,
+                             [](const auto& p, const auto& x) { return amb_flux3::fl::evaluate(p, amb_flux3::fl::Gains<Scalar>{}, x); });
+    check_law<Scalar, Flux3>(c.model, law_named(c, "fl_paper"), points, tolerance, guard_margin, [](const auto& p, const auto& x) {
+        return amb_flux3::fl_paper::evaluate(p, amb_flux3::fl_paper::Gains<Scalar>{}, x);
+    });
+    check_law<Scalar, Flux3>(c.model, law_named(c, "fl_sign_band"), points, tolerance, guard_margin,
+                             [](const auto& p, const auto& x) {
+                                 return amb_flux3::fl_sign_band::evaluate(p, amb_flux3::fl_sign_band::Gains<Scalar>{}, x);
+                             });
+}
+
+template <typename Scalar>
+void check_selfsensing4(double tolerance) {
+    const Compiled& c = compiled("amb_selfsensing4.toml");
+    const auto points = SelfSensing4::points();
+    check_plant<Scalar, SelfSensing4>(c.model, points, tolerance);
+    check_law<Scalar, SelfSensing4>(c.model, law_named(c, "currents"), points, tolerance, 0, [](const auto& p, const auto& x) {
+        return amb_selfsensing4::currents::evaluate(p, amb_selfsensing4::currents::Gains<Scalar>{}, x);
+    });
+}
+
+}  // namespace
+
+TEST(GeneratedNumeric, Flux3Double) { check_flux3<double>(1e-12, 0); }
+TEST(GeneratedNumeric, Flux3Float) { check_flux3<float>(1e-4, 1e-5); }
+TEST(GeneratedNumeric, SelfSensing4Double) { check_selfsensing4<double>(1e-12); }
+TEST(GeneratedNumeric, SelfSensing4Float) { check_selfsensing4<float>(1e-4); }
+
+// L_f^(k+1) h = d/dt L_f^k h along f: a central difference of L_f^k h in the
+// direction f(x), at random points, for every output of every spec.
+TEST(LieDerivatives, AgreeWithFiniteDifferences) {
+    for (const char* spec : {"amb_flux3.toml", "amb_selfsensing4.toml"}) {
+        const Compiled& c = compiled(spec);
+        const Model& m = c.model;
+        const auto points = std::string(spec) == "amb_flux3.toml" ? Flux3::points() : SelfSensing4::points();
+        int compared = 0;
+        for (size_t k = 0; k < 60; ++k) {
+            Point pt = points[k];
+            if (std::string(spec) == "amb_flux3.toml") pt.x[2] = 1e-5 + std::abs(pt.x[2]);  // away from the kink of |x3|
+            const lst at = substitution(m, pt);
+            std::vector<double> f = evaluated(entries(m.f), at);
+            double norm = 0;
+            for (size_t i = 0; i < f.size(); ++i) norm = std::max(norm, std::abs(f[i]) / std::max(std::abs(pt.x[i]), 1e-9));
+            const double delta = 1e-6 / std::max(norm, 1e-12);  // a relative step of 1e-6 in every state
+            for (const OutputDegree& o : c.derivation.outputs)
+                for (size_t j = 0; j + 1 < o.lie_f.size(); ++j) {
+                    auto shifted = [&](double sign) {
+                        Point q = pt;
+                        for (size_t i = 0; i < f.size(); ++i) q.x[i] += sign * delta * f[i];
+                        return to_double(o.lie_f[j], substitution(m, q));
+                    };
+                    const double difference = (shifted(1) - shifted(-1)) / (2 * delta);
+                    const double derived = to_double(o.lie_f[j + 1], at);
+                    EXPECT_TRUE(close(derived, difference, 1e-5, 1e-9 * std::abs(to_double(o.lie_f[j], at)) / delta))
+                        << spec << ": L_f^" << j + 1 << " h at point " << k;
+                    ++compared;
+                }
+        }
+        EXPECT_GT(compared, 60) << spec;
+    }
+}

@@ -1,0 +1,149 @@
+// The two flux-controlled bearing models of Mystkowski et al. (2017): every
+// derived quantity against the closed form the paper prints (eq. 10-13 and
+// 17-24), compared as expressions. The derivations come from the generator;
+// the closed forms are typed from the paper (corrected where
+// docs/paper-errata.md says so).
+#include "analysis/derivation.hpp"
+#include "support.hpp"
+
+using namespace GiNaC;
+using namespace ctrlgen;
+using ctrlgen::test::compiled;
+using ctrlgen::test::same_expression;
+
+namespace {
+
+ex symbol_of(const Model& m, const std::string& name) {
+    const Variable* v = m.find(name);
+    if (!v) throw std::runtime_error("no symbol " + name);
+    return v->symbol;
+}
+
+struct Flux3 {
+    const Compiled& c = compiled("amb_flux3.toml");
+    const Model& m = c.model;
+    ex x1 = symbol_of(m, "x1"), x2 = symbol_of(m, "x2"), x3 = symbol_of(m, "x3");
+    ex N = symbol_of(m, "N"), kappa = symbol_of(m, "m") * symbol_of(m, "mu0") * symbol_of(m, "Ag");
+    const OutputDegree& y = c.derivation.outputs.at(0);
+};
+
+struct SelfSensing4 {
+    const Compiled& c = compiled("amb_selfsensing4.toml");
+    const Model& m = c.model;
+    ex x1 = symbol_of(m, "x1"), x2 = symbol_of(m, "x2"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
+    ex u1 = symbol_of(m, "u1"), u2 = symbol_of(m, "u2"), fe = symbol_of(m, "fe");
+    ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
+    ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
+    const Derivation& d = c.derivation;
+};
+
+}  // namespace
+
+TEST(Flux3, OutputDerivativesEq10) {
+    Flux3 s;
+    ASSERT_EQ(s.y.lie_f.size(), 4u);
+    EXPECT_TRUE(same_expression(s.y.lie_f[1], s.x2));
+    EXPECT_TRUE(same_expression(s.y.lie_f[2], s.x3 * abs(s.x3) / s.kappa));
+    EXPECT_TRUE(same_expression(s.y.lie_f[3], 0));  // L_f^3 h = 0, used for (13)
+}
+
+TEST(Flux3, RelativeDegreeAndDecouplingEq11And12) {
+    Flux3 s;
+    ASSERT_TRUE(s.y.relative_degree.has_value());
+    EXPECT_EQ(*s.y.relative_degree, 3);
+    // The paper's (|x3| + sgn(x3) x3)/(N kappa) is 2|x3|/(N kappa).
+    const ex paper = (abs(s.x3) + sign(s.x3) * s.x3) / (s.N * s.kappa);
+    EXPECT_TRUE(same_expression(s.y.lg_lf[0], paper));
+    EXPECT_TRUE(s.y.lg_lf[0].is_equal(simplify(2 * abs(s.x3) / (s.N * s.kappa)))) << to_text(s.y.lg_lf[0]);
+    // No division by |x3| anywhere in the derivatives.
+    for (const ex& e : s.y.lie_f) EXPECT_FALSE(e.has(pow(abs(s.x3), -1))) << to_text(e);
+    ASSERT_EQ(s.c.derivation.decoupling.singular_set.size(), 1u);
+    EXPECT_EQ(s.c.derivation.decoupling.singular_set[0].description, "x3 = 0");
+}
+
+TEST(Flux3, LinearizingLawEq13) {
+    Flux3 s;
+    const realsymbol v("v");
+    matrix vv(1, 1);
+    vv(0, 0) = v;
+    const matrix u = linearizing_law(s.c.derivation.decoupling, vv);
+    EXPECT_TRUE(same_expression(u(0, 0), v * s.N * s.kappa / (abs(s.x3) + sign(s.x3) * s.x3)));
+    // Closing the loop: y''' = L_f^3 h + L_g L_f^2 h u = v.
+    EXPECT_TRUE(same_expression(s.y.lie_f[3] + s.y.lg_lf[0] * u(0, 0), v));
+}
+
+TEST(SelfSensing4, CurrentDerivativesEq17) {
+    SelfSensing4 s;
+    const ex c = s.Ag * s.N * s.mu0;
+    const ex dy1 = 2 * (s.s0 - s.x1) * s.u1 / (s.Ag * pow(s.N, 2) * s.mu0) -
+                   4 * s.R * pow(s.s0 - s.x1, 2) * s.x3 / (pow(c, 2) * s.N) - 2 * s.x2 * s.x3 / c;
+    const ex dy2 = 2 * (s.s0 + s.x1) * s.u2 / (s.Ag * pow(s.N, 2) * s.mu0) -
+                   4 * s.R * pow(s.s0 + s.x1, 2) * s.x4 / (pow(c, 2) * s.N) + 2 * s.x2 * s.x4 / c;
+    const ex derived[2] = {s.d.outputs[0].lie_f[1] + s.d.outputs[0].lg_lf[0] * s.u1 + s.d.outputs[0].lg_lf[1] * s.u2,
+                           s.d.outputs[1].lie_f[1] + s.d.outputs[1].lg_lf[0] * s.u1 + s.d.outputs[1].lg_lf[1] * s.u2};
+    EXPECT_TRUE(same_expression(derived[0], dy1));
+    EXPECT_TRUE(same_expression(derived[1], dy2));
+    // The L_f h the paper prints after (19).
+    const ex lfh1 = 2 * s.x3 * (-2 * s.R * pow(s.s0 - s.x1, 2) - s.Ag * pow(s.N, 2) * s.mu0 * s.x2) /
+                    (pow(s.Ag, 2) * pow(s.N, 3) * pow(s.mu0, 2));
+    const ex lfh2 = 2 * s.x4 * (-2 * s.R * pow(s.s0 + s.x1, 2) + s.Ag * pow(s.N, 2) * s.mu0 * s.x2) /
+                    (pow(s.Ag, 2) * pow(s.N, 3) * pow(s.mu0, 2));
+    EXPECT_TRUE(same_expression(s.d.outputs[0].lie_f[1], lfh1));
+    EXPECT_TRUE(same_expression(s.d.outputs[1].lie_f[1], lfh2));
+}
+
+TEST(SelfSensing4, RelativeDegreesAndDecouplingEq18And19) {
+    SelfSensing4 s;
+    EXPECT_EQ(*s.d.outputs[0].relative_degree, 1);
+    EXPECT_EQ(*s.d.outputs[1].relative_degree, 1);
+    const matrix& A = s.d.decoupling.A;
+    EXPECT_TRUE(same_expression(A(0, 0), 2 * (s.s0 - s.x1) / (s.Ag * pow(s.N, 2) * s.mu0)));
+    EXPECT_TRUE(same_expression(A(0, 1), 0));
+    EXPECT_TRUE(same_expression(A(1, 0), 0));
+    EXPECT_TRUE(same_expression(A(1, 1), 2 * (s.s0 + s.x1) / (s.Ag * pow(s.N, 2) * s.mu0)));
+    ASSERT_EQ(s.d.decoupling.singular_set.size(), 2u);  // the edges of the air gap
+    EXPECT_EQ(s.d.decoupling.singular_set[0].description, "x1 = -s0");
+    EXPECT_EQ(s.d.decoupling.singular_set[1].description, "x1 = s0");
+}
+
+TEST(SelfSensing4, LinearizingLawEq20) {
+    SelfSensing4 s;
+    const realsymbol v1("v1"), v2("v2");
+    matrix v(2, 1);
+    v(0, 0) = v1;
+    v(1, 0) = v2;
+    const matrix u = linearizing_law(s.d.decoupling, v);
+    const ex c = s.Ag * s.N * s.mu0;
+    const ex paper_u1 = 2 * s.R * s.x3 * (s.s0 - s.x1) / c + s.N * (c * v1 + 2 * s.x2 * s.x3) / (2 * (s.s0 - s.x1));
+    const ex paper_u2 = 2 * s.R * s.x4 * (s.s0 + s.x1) / c + s.N * (c * v2 - 2 * s.x2 * s.x4) / (2 * (s.s0 + s.x1));
+    EXPECT_TRUE(same_expression(u(0, 0), paper_u1));
+    EXPECT_TRUE(same_expression(u(1, 0), paper_u2));
+}
+
+TEST(SelfSensing4, NormalFormEq21And23) {
+    SelfSensing4 s;
+    const NormalForm& nf = s.d.normal_form;
+    ASSERT_TRUE(nf.available) << nf.diagnostic;
+    ASSERT_EQ(nf.linear_part, 2u);
+    const ex c = s.Ag * s.N * s.mu0;
+    EXPECT_TRUE(same_expression(nf.coordinates[0], 2 * (s.s0 - s.x1) * s.x3 / c));
+    EXPECT_TRUE(same_expression(nf.coordinates[1], 2 * (s.s0 + s.x1) * s.x4 / c));
+    EXPECT_TRUE(same_expression(nf.coordinates[2], s.x1));
+    EXPECT_TRUE(same_expression(nf.coordinates[3], s.x2));
+    const ex z1 = nf.z.op(0), z2 = nf.z.op(1), z3 = nf.z.op(2), z4 = nf.z.op(3);
+    ASSERT_EQ(nf.internal.size(), 2u);
+    EXPECT_TRUE(same_expression(nf.internal[0], z4));
+    const ex k = s.Ag * pow(s.N, 2) * s.mu0;
+    EXPECT_TRUE(same_expression(nf.internal[1], s.fe / s.mass + k * pow(z1, 2) / (4 * s.mass * pow(s.s0 - z3, 2)) -
+                                                    k * pow(z2, 2) / (4 * s.mass * pow(s.s0 + z3, 2))));
+}
+
+TEST(SelfSensing4, ZeroDynamicsEq24AreUnstable) {
+    SelfSensing4 s;
+    const NormalForm& nf = s.d.normal_form;
+    EXPECT_TRUE(same_expression(nf.zero_dynamics[0], nf.z.op(3)));
+    EXPECT_TRUE(same_expression(nf.zero_dynamics[1], s.fe / s.mass));
+    EXPECT_FALSE(nf.stable);
+    EXPECT_NE(nf.stability.find("double integrator"), std::string::npos) << nf.stability;
+    EXPECT_NE(nf.stability.find("driven by the disturbance fe"), std::string::npos) << nf.stability;
+}
