@@ -39,7 +39,7 @@ int main() {
     using namespace amb_flux3;
     std::printf("amb_flux3 closed loop from x1 = 250 um, x2 = 0, x3 = 1 uWb (Mystkowski et al. 2017, Table 1)\n\n");
 
-    std::printf("placed poles (-15, -18, -21), regularized singular band (controller fl):\n");
+    std::printf("controller fl: the spec's placed poles, regularized singular band:\n");
     for (double h : {1e-6, 1e-5, 1e-4}) print("fl", h, amb_flux3_scenario::run(law_of(fl::Gains<double>{}, fl::evaluate<double>), h, 2.0));
 
     std::printf("\nthe paper's gains alpha = (0.2, 8, 180) with the regularized band (the poles of\n"
