@@ -34,19 +34,17 @@ template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
     Output<Scalar> out{};
-    const Scalar v_y1 = Scalar(-2)*c.alpha_y1_0*p.s0*x[2]/(p.Ag*p.N*p.mu0) + Scalar(2)*c.alpha_y1_0*x[0]*x[2]/(p.Ag*p.N*p.mu0);
+    const Scalar v_y1 = Scalar(-2)*(p.s0 - x[0])*c.alpha_y1_0*x[2]/(p.Ag*p.N*p.mu0);
     out.v_y1 = v_y1;
-    const Scalar v_y2 = Scalar(-2)*c.alpha_y2_0*p.s0*x[3]/(p.Ag*p.N*p.mu0) - Scalar(2)*c.alpha_y2_0*x[0]*x[3]/(p.Ag*p.N*p.mu0);
+    const Scalar v_y2 = Scalar(-2)*(p.s0 + x[0])*c.alpha_y2_0*x[3]/(p.Ag*p.N*p.mu0);
     out.v_y2 = v_y2;
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t0 = p.s0*p.s0;
-    const Scalar t1 = x[0]*x[0];
-    const Scalar t2 = p.s0/(p.Ag*p.N*p.N*p.mu0);
-    const Scalar t3 = t2 - x[0]/(p.Ag*p.N*p.N*p.mu0);
-    out.u[0] = Scalar(0.5)*(Scalar(2)*x[1]*x[2]/(p.Ag*p.N*p.mu0) + Scalar(4)*t0*p.R*x[2]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) + Scalar(4)*t1*p.R*x[2]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) - Scalar(8)*p.R*p.s0*x[0]*x[2]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) + v_y1)/t3;
-    const Scalar t4 = t2 + x[0]/(p.Ag*p.N*p.N*p.mu0);
-    out.u[1] = Scalar(-0.5)*(Scalar(2)*x[1]*x[3]/(p.Ag*p.N*p.mu0) - Scalar(4)*t0*p.R*x[3]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) - Scalar(4)*t1*p.R*x[3]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) - Scalar(8)*p.R*p.s0*x[0]*x[3]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) - v_y2)/t4;
+    const Scalar t0 = p.s0 - x[0];
+    const Scalar t1 = p.N*p.N;
+    out.u[0] = Scalar(0.5)*(Scalar(4)*t0*t0*p.R*x[2]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) + Scalar(2)*x[1]*x[2]/(p.Ag*p.N*p.mu0) + v_y1)*t1*p.Ag*p.mu0/t0;
+    const Scalar t2 = p.s0 + x[0];
+    out.u[1] = Scalar(0.5)*(Scalar(4)*t2*t2*p.R*x[3]/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0) - Scalar(2)*x[1]*x[3]/(p.Ag*p.N*p.mu0) + v_y2)*t1*p.Ag*p.mu0/t2;
     return out;
 }
 

@@ -9,7 +9,7 @@ using namespace GiNaC;
 matrix jacobian(const matrix& F, const lst& x) {
     matrix J(F.rows(), static_cast<unsigned>(x.nops()));
     for (unsigned i = 0; i < F.rows(); ++i)
-        for (unsigned j = 0; j < x.nops(); ++j) J(i, j) = simplify(derivative(F(i, 0), ex_to<symbol>(x.op(j))));
+        for (unsigned j = 0; j < x.nops(); ++j) J(i, j) = simplify_nonsmooth(derivative(F(i, 0), ex_to<symbol>(x.op(j))));
     return J;
 }
 
@@ -25,7 +25,7 @@ ex lie_derivative(const ex& h, const matrix& f, const lst& x) {
         if (f(i, 0).is_zero()) continue;
         sum += derivative(h, ex_to<symbol>(x.op(i))) * f(i, 0);
     }
-    return simplify(sum);
+    return simplify_nonsmooth(sum);
 }
 
 ex lie_derivative(const ex& h, const matrix& f, const lst& x, int k) {

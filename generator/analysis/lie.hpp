@@ -1,5 +1,7 @@
 // Lie derivatives and brackets of vector fields given as GiNaC column matrices
-// over the state symbols. Every result is simplified (symbolic/calculus.hpp).
+// over the state symbols. Results are simplified with the non-smooth identities
+// but not expanded: factored forms like (s0 - x1)^2 give shorter generated code
+// that loses less precision in float than their expansion.
 #pragma once
 
 #include <ginac/ginac.h>

@@ -13,7 +13,7 @@ OutputDegree relative_degree(const ex& h, const matrix& f, const matrix& g, cons
     OutputDegree out;
     out.h = h;
     const int n = static_cast<int>(x.nops());
-    ex current = simplify(h);
+    ex current = simplify_nonsmooth(h);
     for (int k = 0; k < n; ++k) {
         out.lie_f.push_back(current);
         std::vector<ex> row;

@@ -106,7 +106,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request) {
             vi -= p.symbol * d.outputs[i].lie_f[k];
             law.parameters.push_back(p);
         }
-        Signal s{"v_" + d.output_names[i], realsymbol("v_" + d.output_names[i]), simplify(vi),
+        Signal s{"v_" + d.output_names[i], realsymbol("v_" + d.output_names[i]), simplify_nonsmooth(vi),
                  "new input: y_" + d.output_names[i] + "^(r) = v in the linearised loop"};
         law.signals.push_back(s);
         v(static_cast<unsigned>(i), 0) = s.symbol;

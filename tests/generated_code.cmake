@@ -1,0 +1,70 @@
+# Checks of the checked-in generated/ headers, none of which needs GiNaC:
+#   allocation  every generated function, float and double, runs without the heap
+#   warnings    every generated header compiles cleanly under strict warnings
+#   firmware    ... and for a Cortex-M4F, with no heap or exception symbols
+#
+# What they exercise comes from generated/ itself: generated_headers.hpp,
+# written here, includes every generated/SPEC/*.hpp and lists them as X-macros
+# (model.hpp is the plant, any other header a controller), so a new controller
+# is tested without anyone listing it. CONFIGURE_DEPENDS makes the build
+# reconfigure when headers are added to or removed from generated/.
+
+set(gen_source_dir ${PROJECT_SOURCE_DIR}/generated)
+set(gen_manifest_dir ${CMAKE_CURRENT_BINARY_DIR}/generated_code)
+
+file(GLOB gen_headers CONFIGURE_DEPENDS RELATIVE ${gen_source_dir} ${gen_source_dir}/*/*.hpp)
+list(SORT gen_headers)
+if(NOT gen_headers)
+  message(FATAL_ERROR "no headers in ${gen_source_dir}: the generated-code tests would check nothing")
+endif()
+
+set(CTRLGEN_GENERATED_INCLUDES "")
+set(CTRLGEN_GENERATED_MODELS "")
+set(CTRLGEN_GENERATED_CONTROLLERS "")
+foreach(header IN LISTS gen_headers)
+  get_filename_component(spec ${header} DIRECTORY)
+  get_filename_component(name ${header} NAME_WLE)
+  if(NOT EXISTS ${gen_source_dir}/${spec}/model.hpp)
+    message(FATAL_ERROR "generated/${header} has no generated/${spec}/model.hpp beside it")
+  endif()
+  string(APPEND CTRLGEN_GENERATED_INCLUDES "#include \"${header}\"\n")
+  if(name STREQUAL "model")
+    string(APPEND CTRLGEN_GENERATED_MODELS " \\\n    X(${spec})")
+  else()
+    string(APPEND CTRLGEN_GENERATED_CONTROLLERS " \\\n    X(${spec}, ${name})")
+  endif()
+endforeach()
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/generated_code/generated_headers.hpp.in
+               ${gen_manifest_dir}/generated_headers.hpp @ONLY)
+message(STATUS "Generated-code tests cover: ${gen_headers}")
+
+# allocation: linked against the checked-in headers only, never GiNaC or ctrlgen_core.
+add_executable(test_allocation allocation/test_allocation.cpp allocation/counting_allocator.cpp)
+target_link_libraries(test_allocation PRIVATE ctrlgen_generated GTest::gtest_main)
+target_include_directories(test_allocation PRIVATE ${gen_manifest_dir})
+target_compile_features(test_allocation PRIVATE cxx_std_17)
+add_test(NAME allocation COMMAND test_allocation)
+set_tests_properties(allocation PROPERTIES TIMEOUT 600)
+
+# The flags generated code promises to compile cleanly under (DESIGN.md), as a
+# test, not as build flags: a warning fails `warnings`, not the whole build.
+set(gen_strict_flags -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)
+set(gen_include_flags -I${PROJECT_SOURCE_DIR}/runtime -I${gen_source_dir} -I${gen_manifest_dir})
+set(gen_calls ${CMAKE_CURRENT_SOURCE_DIR}/generated_code/call_every_function.cpp)
+
+# warnings: -O2 -c rather than -fsyntax-only, because the flow-based warnings
+# of -Wall (-Wmaybe-uninitialized, -Warray-bounds, ...) need the optimiser.
+add_test(NAME warnings
+  COMMAND ${CMAKE_CXX_COMPILER} ${gen_strict_flags} -O2 ${gen_include_flags}
+          -c ${gen_calls} -o ${CMAKE_CURRENT_BINARY_DIR}/warnings.o)
+
+# firmware: registered even without the toolchain, and then reported as skipped.
+find_program(CTRLGEN_ARM_CXX arm-none-eabi-g++)
+find_program(CTRLGEN_ARM_NM arm-none-eabi-nm)
+find_program(CTRLGEN_ARM_SIZE arm-none-eabi-size)
+add_test(NAME firmware
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/firmware/check_firmware.sh
+          ${CTRLGEN_ARM_CXX} ${CTRLGEN_ARM_NM} ${CTRLGEN_ARM_SIZE} ${CMAKE_CURRENT_BINARY_DIR}/firmware.o
+          -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti -O2
+          ${gen_strict_flags} -DCTRLGEN_FLOAT_ONLY ${gen_include_flags} -c ${gen_calls})
+set_tests_properties(firmware PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,0 +1,58 @@
+// Calls every function of every generated header, compiled (never linked) by two
+// tests with -Werror and strict warnings:
+//   warnings: the host compiler, for float and double;
+//   firmware: arm-none-eabi-g++ for a Cortex-M4F, float only (CTRLGEN_FLOAT_ONLY),
+//             then nm must find no heap or exception symbols in the object.
+//
+// Each generated function gets a wrapper with external linkage, so the compiler
+// must instantiate and emit it (and nm can report its size). The wrappers read
+// Params and Gains from mutable globals, as firmware with tunable parameters
+// would: the spec's values are not constant-folded into the code, and the
+// default member initialisers of Params and Gains are instantiated (and
+// warning-checked) too, which merely taking a function's address would not do.
+#include "generated_headers.hpp"
+
+#define CALL_MODEL(spec)                                                                     \
+    namespace spec {                                                                         \
+    ::spec::Params<Scalar> params{};                                                         \
+    auto drift(const ::spec::StateVector<Scalar>& x) noexcept {                              \
+        return ::spec::drift(params, x);                                                     \
+    }                                                                                        \
+    auto input_matrix(const ::spec::StateVector<Scalar>& x) noexcept {                       \
+        return ::spec::input_matrix(params, x);                                              \
+    }                                                                                        \
+    auto rate(const ::spec::StateVector<Scalar>& x, const ::spec::InputVector<Scalar>& u,    \
+              const ::spec::DisturbanceVector<Scalar>& d) noexcept {                         \
+        return ::spec::rate(params, x, u, d);                                                \
+    }                                                                                        \
+    auto outputs(const ::spec::StateVector<Scalar>& x) noexcept {                            \
+        return ::spec::outputs(params, x);                                                   \
+    }                                                                                        \
+    }
+
+// Expanded after every CALL_MODEL, so `params` is the model's.
+#define CALL_CONTROLLER(spec, controller)                                                    \
+    namespace spec {                                                                         \
+    namespace controller {                                                                   \
+    ::spec::controller::Gains<Scalar> gains{};                                               \
+    auto evaluate(const ::spec::StateVector<Scalar>& x) noexcept {                           \
+        return ::spec::controller::evaluate(params, gains, x);                               \
+    }                                                                                        \
+    }                                                                                        \
+    }
+
+namespace calls_float {
+using Scalar = float;
+CTRLGEN_FOR_EACH_MODEL(CALL_MODEL)
+CTRLGEN_FOR_EACH_CONTROLLER(CALL_CONTROLLER)
+}  // namespace calls_float
+
+// A Cortex-M4F has no double-precision FPU: double code there would be soft-float
+// and would only blur the firmware size, so the firmware test leaves it out.
+#ifndef CTRLGEN_FLOAT_ONLY
+namespace calls_double {
+using Scalar = double;
+CTRLGEN_FOR_EACH_MODEL(CALL_MODEL)
+CTRLGEN_FOR_EACH_CONTROLLER(CALL_CONTROLLER)
+}  // namespace calls_double
+#endif
