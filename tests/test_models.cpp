@@ -147,3 +147,16 @@ TEST(SelfSensing4, ZeroDynamicsEq24AreUnstable) {
     EXPECT_NE(nf.stability.find("double integrator"), std::string::npos) << nf.stability;
     EXPECT_NE(nf.stability.find("driven by the disturbance fe"), std::string::npos) << nf.stability;
 }
+
+TEST(Flux3, ZeroBiasLeavesTheRelativeDegreeUndefinedAtTheOrigin) {
+    // The operating point x = 0 lies on the singular set |x3| = 0.
+    Flux3 s;
+    ASSERT_EQ(s.c.derivation.at_origin.size(), 1u);
+    EXPECT_FALSE(s.c.derivation.at_origin[0].relative_degree.has_value());
+    EXPECT_NE(s.c.derivation.at_origin[0].diagnostic.find("vanishes here"), std::string::npos);
+}
+
+TEST(SelfSensing4, RelativeDegreesAreDefinedAtTheOrigin) {
+    SelfSensing4 s;
+    for (const PointDegree& p : s.d.at_origin) EXPECT_EQ(p.relative_degree, 1) << p.diagnostic;
+}

@@ -12,6 +12,15 @@ Derivation derive(const Model& model, const std::vector<size_t>& chosen) {
         d.output_names.push_back(model.outputs[i].name);
         d.outputs.push_back(relative_degree(model.outputs[i].expr, model.f, model.g, x));
     }
+    GiNaC::lst origin = model.parameter_values();
+    for (const State& s : model.states) origin.append(s.symbol == 0);
+    for (const OutputDegree& o : d.outputs) {
+        try {
+            d.at_origin.push_back(relative_degree_at(o, origin));
+        } catch (const std::exception& e) {  // e.g. a division by zero at x = 0
+            d.at_origin.push_back({std::nullopt, std::string("cannot be evaluated at the origin: ") + e.what()});
+        }
+    }
     if (d.outputs.empty()) return d;
     d.decoupling = decoupling(d.outputs, model.inputs.size(), x);
     NormalFormInput in{d.outputs,

@@ -16,6 +16,9 @@ namespace ctrlgen {
 struct Derivation {
     std::vector<std::string> output_names;
     std::vector<OutputDegree> outputs;
+    // At the origin x = 0 with the spec's parameters: for zero-bias bearings
+    // the operating point is on the singular set, and this says so.
+    std::vector<PointDegree> at_origin;
     Decoupling decoupling;
     NormalForm normal_form;
 };

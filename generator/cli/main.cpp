@@ -85,6 +85,9 @@ json analysis_json(const Compiled& c) {
         out["name"] = d.output_names[i];
         out["relative_degree"] = o.relative_degree ? json(*o.relative_degree) : json(nullptr);
         if (!o.relative_degree) out["diagnostic"] = o.diagnostic;
+        const PointDegree& origin = d.at_origin[i];
+        out["relative_degree_at_origin"] = origin.relative_degree ? json(*origin.relative_degree) : json(nullptr);
+        if (!origin.relative_degree) out["diagnostic_at_origin"] = origin.diagnostic;
         out["lie_f"] = json::array();
         for (const ex& e : o.lie_f) out["lie_f"].push_back(to_text(e));
         out["lg_lf"] = json::array();
@@ -159,6 +162,9 @@ void print_analysis(const Compiled& c) {
                 std::cout << fmt::format("  {:<12} = ", fmt::format("L_g{} L_f^{} h", j + 1, *o.relative_degree - 1))
                           << to_text(o.lg_lf[j]) << "\n";
             std::cout << "  relative degree " << *o.relative_degree << "\n";
+            const PointDegree& origin = d.at_origin[i];
+            if (origin.relative_degree) std::cout << "  at the origin x = 0: relative degree " << *origin.relative_degree << "\n";
+            else std::cout << "  at the origin x = 0: " << origin.diagnostic << "\n";
         } else {
             std::cout << "  relative degree: undefined (" << o.diagnostic << ")\n";
         }

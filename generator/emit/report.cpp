@@ -54,6 +54,9 @@ std::string derivation_report(const Model& model, const Derivation& d, const std
             for (size_t j = 0; j < o.lg_lf.size(); ++j)
                 s += display("L_{g_{" + std::to_string(j + 1) + "}} " + lie_name(r - 1, "h"), o.lg_lf[j]);
             s += fmt::format("Relative degree $r = {}$ (the lowest derivative of ${}$ the input reaches).\n\n", r, h);
+            const PointDegree& origin = d.at_origin[i];
+            if (origin.relative_degree) s += fmt::format("At the origin $x = 0$ it is {} too.\n\n", *origin.relative_degree);
+            else s += "At the origin $x = 0$ the relative degree is " + origin.diagnostic + ".\n\n";
         } else {
             s += "No relative degree: " + o.diagnostic + ".\n\n";
         }
