@@ -28,6 +28,13 @@ foreach(area IN ITEMS calculus analysis models cli spec_errors determinism)
   endif()
 endforeach()
 
+# test_cli parses the executable's --json output (the generator's imported
+# target is not visible from this folder, hence the find_package).
+if(TARGET test_cli)
+  find_package(nlohmann_json REQUIRED)
+  target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
+endif()
+
 foreach(area IN ITEMS generated_numeric closed_loop)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers)
@@ -42,3 +49,13 @@ add_test(NAME example_use_controller COMMAND use_controller)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/generated_code.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/generated_code.cmake)
 endif()
+
+# CTRLGEN_FIRMWARE_ONLY: a project that builds the usage example from
+# generated/ and runtime/ alone, with no generator target (hence no GiNaC).
+add_test(NAME firmware_only_build
+  COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
+          ${CMAKE_CTEST_COMMAND} --build-and-test
+          ${PROJECT_SOURCE_DIR}/examples/firmware_consumer ${CMAKE_CURRENT_BINARY_DIR}/firmware_consumer
+          --build-generator ${CMAKE_GENERATOR}
+          --build-options -DCTRLGEN_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+          --test-command use_controller)

@@ -31,7 +31,9 @@ std::string number_latex(const numeric& n) {
     }
     if (n.is_rational()) {
         s << "\\frac{" << abs(n.numer()) << "}{" << n.denom() << "}";
-        return (n.is_negative() ? "-" : "") + s.str();
+        std::string text = n.is_negative() ? "-" : "";
+        text += s.str();
+        return text;
     }
     s << n.to_double();
     std::string t = s.str();
