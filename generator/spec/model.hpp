@@ -36,7 +36,7 @@ struct Value {
     bool boolean = false;
     std::string string;
     std::vector<Value> items;                             // array
-    std::vector<std::pair<std::string, Value>> entries;   // table, in file order
+    std::vector<std::pair<std::string, Value>> entries;   // table, in key order (toml++ sorts keys)
     Location where;
 
     const Value* find(const std::string& key) const {

@@ -1,0 +1,251 @@
+// The command line through the built executable: help (exit 0), usage errors
+// (exit 2, message and usage on stderr), `analyze --json`, and `eval --json`
+// with its keys as DESIGN.md lists them and its numbers checked against
+// closed forms worked out by hand from the specs' parameter values.
+#include "run_ctrlgen.hpp"
+#include "spec/parse.hpp"
+#include "support.hpp"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace ctrlgen::test {
+namespace {
+
+using nlohmann::json;
+
+// specs/amb_flux3.toml and specs/amb_selfsensing4.toml share these values.
+constexpr double m = 2.5, mu0 = 1.25e-6, Ag = 0.0014, N = 108, s0 = 0.00058;
+constexpr double kappa = m * mu0 * Ag;
+constexpr double kTolerance = 1e-12;
+
+const std::string kFlux3 = spec_path("amb_flux3.toml");
+const std::string kSelfSensing4 = spec_path("amb_selfsensing4.toml");
+
+// A JSON number within kTolerance (relative) of the value worked out by hand.
+::testing::AssertionResult near(const json& value, double expected) {
+    if (!value.is_number()) return ::testing::AssertionFailure() << value << " is not a number";
+    return close(value.get<double>(), expected, kTolerance);
+}
+
+std::set<std::string> keys_of(const json& object) {
+    std::set<std::string> keys;
+    for (const auto& [key, value] : object.items()) keys.insert(key);
+    return keys;
+}
+
+// Exit 0 and stdout parsed as JSON (a parse error fails the test by throwing).
+json run_json(const std::vector<std::string>& args) {
+    const RunResult run = run_ctrlgen(args);
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.err, "");
+    return json::parse(run.out);
+}
+
+json eval_json(const std::string& spec, const std::string& at, const std::vector<std::string>& more = {}) {
+    std::vector<std::string> args = {"eval", spec, "--at", at, "--json"};
+    args.insert(args.end(), more.begin(), more.end());
+    return run_json(args);
+}
+
+// Exit 2, nothing on stdout, "ctrlgen: MESSAGE" and the usage on stderr.
+::testing::AssertionResult usage_error(const std::vector<std::string>& args, const std::string& message) {
+    const RunResult run = run_ctrlgen(args);
+    if (run.exit_code != 2)
+        return ::testing::AssertionFailure() << "exit code " << run.exit_code << ", expected 2; stderr:\n" << run.err;
+    if (!run.out.empty()) return ::testing::AssertionFailure() << "stdout is not empty:\n" << run.out;
+    if (run.err.rfind("ctrlgen: " + message, 0) != 0)
+        return ::testing::AssertionFailure() << "stderr does not start with `ctrlgen: " << message << "`:\n" << run.err;
+    if (run.err.find("usage: ctrlgen generate SPEC...") == std::string::npos)
+        return ::testing::AssertionFailure() << "stderr lacks the usage:\n" << run.err;
+    return ::testing::AssertionSuccess();
+}
+
+// Coefficients c0..c(r-1) of prod (s - p) = s^r + c(r-1) s^(r-1) + ... + c0.
+std::vector<double> monic_coefficients(const std::vector<double>& poles) {
+    std::vector<double> c{1.0};  // c[k]: coefficient of s^k
+    for (double p : poles) {
+        std::vector<double> next(c.size() + 1, 0.0);
+        for (size_t k = 0; k < c.size(); ++k) {
+            next[k + 1] += c[k];
+            next[k] -= p * c[k];
+        }
+        c = next;
+    }
+    c.pop_back();
+    return c;
+}
+
+TEST(Cli, HelpWithoutVerb) {
+    const RunResult run = run_ctrlgen({"--help"});
+    EXPECT_EQ(run.exit_code, 0);
+    EXPECT_EQ(run.out.rfind("usage: ctrlgen generate SPEC... [-o DIR]\n", 0), 0u) << run.out;
+    EXPECT_NE(run.out.find("ctrlgen eval"), std::string::npos) << run.out;
+}
+
+TEST(Cli, HelpForEveryVerb) {
+    for (const std::string verb : {"generate", "analyze", "eval"}) {
+        SCOPED_TRACE(verb);
+        const RunResult run = run_ctrlgen({verb, "--help"});
+        EXPECT_EQ(run.exit_code, 0);
+        EXPECT_EQ(run.err, "");
+        EXPECT_EQ(run.out.rfind("usage: ctrlgen " + verb + " SPEC", 0), 0u) << run.out;
+    }
+}
+
+TEST(Cli, NoVerb) { EXPECT_TRUE(usage_error({}, "no verb given")); }
+
+TEST(Cli, UnknownVerb) { EXPECT_TRUE(usage_error({"frobnicate"}, "unknown verb `frobnicate`")); }
+
+TEST(Cli, UnknownOption) { EXPECT_TRUE(usage_error({"analyze", kFlux3, "--frob"}, "analyze: unknown option `--frob`")); }
+
+TEST(Cli, EvalWithoutAt) { EXPECT_TRUE(usage_error({"eval", kFlux3, "--json"}, "eval: --at is required")); }
+
+TEST(Cli, AtWithAnUnknownName) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=0,q=1"}, "--at: unknown state, input or disturbance `q`"));
+}
+
+TEST(Cli, AtWithAParameter) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "m=5"}, "--at: `m` is a parameter: give it with --set"));
+}
+
+TEST(Cli, SetWithAnUnknownName) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=0", "--set", "zz=1"}, "--set: unknown parameter `zz`"));
+}
+
+TEST(Cli, MalformedAt) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1"}, "--at: expected name=value, got `x1`"));
+}
+
+TEST(Cli, AnalyzeJson) {
+    const json j = run_json({"analyze", kFlux3, "--json"});
+    EXPECT_EQ(j.at("model"), "amb_flux3");
+    const json& y = j.at("outputs").at(0);
+    EXPECT_EQ(y.at("name"), "y");
+    EXPECT_EQ(y.at("relative_degree"), 3);
+    EXPECT_EQ(y.at("lie_f"), json({"x1", "x2", "abs(x3)*x3/(Ag*m*mu0)", "0"}));
+    EXPECT_EQ(j.at("decoupling_matrix"), json({{"2*abs(x3)/(Ag*N*m*mu0)"}}));
+}
+
+TEST(Cli, EvalJsonHasTheDocumentedKeys) {
+    const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "f", "g", "outputs", "decoupling_matrix", "controllers"}));
+    ASSERT_EQ(j.at("outputs").size(), 1u);
+    EXPECT_EQ(keys_of(j.at("outputs").at(0)), (std::set<std::string>{"name", "relative_degree", "lie_f", "lg_lf"}));
+    EXPECT_EQ(keys_of(j.at("controllers")), (std::set<std::string>{"fl", "fl_paper", "fl_sign_band"}));
+    for (const auto& [name, controller] : j.at("controllers").items()) {
+        SCOPED_TRACE(name);
+        EXPECT_EQ(controller.at("u").size(), 1u);
+        EXPECT_TRUE(controller.at("mode").is_string());
+    }
+}
+
+// x1 = 0.00025, x2 = 0, x3 = 1e-6: f = [x2, x3|x3|/kappa, 0], g = [0, 0, 1/N],
+// L_f^k h = [x1, x2, x3|x3|/kappa, 0], L_g L_f^2 h = 2|x3|/(N kappa).
+TEST(Cli, EvalNumbersMatchTheHandComputation) {
+    const double x1 = 0.00025, x3 = 1e-6;
+    const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
+    const double force = x3 * std::abs(x3) / kappa, lg_lf = 2 * std::abs(x3) / (N * kappa);
+    EXPECT_EQ(j.at("model"), "amb_flux3");
+    EXPECT_EQ(j.at("f").at(0), 0.0);
+    EXPECT_TRUE(near(j.at("f").at(1), force));
+    EXPECT_EQ(j.at("f").at(2), 0.0);
+    EXPECT_EQ(j.at("g").at(0), json({0.0}));
+    EXPECT_EQ(j.at("g").at(1), json({0.0}));
+    EXPECT_TRUE(near(j.at("g").at(2).at(0), 1 / N));
+    const json& y = j.at("outputs").at(0);
+    EXPECT_EQ(y.at("relative_degree"), 3);
+    ASSERT_EQ(y.at("lie_f").size(), 4u);
+    EXPECT_TRUE(near(y.at("lie_f").at(0), x1));
+    EXPECT_EQ(y.at("lie_f").at(1), 0.0);
+    EXPECT_TRUE(near(y.at("lie_f").at(2), force));
+    EXPECT_EQ(y.at("lie_f").at(3), 0.0);
+    ASSERT_EQ(y.at("lg_lf").size(), 1u);
+    EXPECT_TRUE(near(y.at("lg_lf").at(0), lg_lf));
+    EXPECT_TRUE(near(j.at("decoupling_matrix").at(0).at(0), lg_lf));
+}
+
+TEST(Cli, EvalOnTheSingularSet) {
+    const json y = eval_json(kFlux3, "x1=0.00025,x3=0").at("outputs").at(0);
+    EXPECT_TRUE(y.at("relative_degree").is_null());
+    EXPECT_NE(y.at("diagnostic").get<std::string>().find("singular set"), std::string::npos) << y.at("diagnostic");
+    EXPECT_EQ(y.at("lg_lf"), json({0.0}));
+}
+
+TEST(Cli, EvalSetOverridesAParameter) {
+    const double x3 = 1e-6;
+    const json j = eval_json(kFlux3, "x3=1e-6", {"--set", "m=5"});
+    EXPECT_TRUE(near(j.at("f").at(1), x3 * std::abs(x3) / (5 * mu0 * Ag)));
+}
+
+// The real poles controller `fl` asks for in amb_flux3.toml, read from the
+// spec so that retuning it does not break the test.
+std::vector<double> fl_poles() {
+    const Model model = parse_spec_file(kFlux3);
+    for (const ControllerRequest& c : model.controllers) {
+        if (c.name != "fl") continue;
+        std::vector<double> poles;
+        for (const Value& p : c.keys.find("poles")->items.at(0).items) {
+            if (p.kind != Value::Kind::number) throw std::logic_error("test expects real poles for `fl`");
+            poles.push_back(p.number);
+        }
+        return poles;
+    }
+    throw std::logic_error("amb_flux3.toml has no controller `fl`");
+}
+
+// Outside the band |x3| <= 1e-6 the law is u = N kappa v / (2|x3|) with
+// v = -(a0 x1 + a1 x2 + a2 x3|x3|/kappa), prod (s - p) = s^3 + a2 s^2 + a1 s + a0
+// over fl's poles p.
+::testing::AssertionResult fl_matches(double x1, double x2, double x3) {
+    const std::vector<double> a = monic_coefficients(fl_poles());
+    if (a.size() != 3) return ::testing::AssertionFailure() << a.size() << " poles for a relative degree 3 output";
+    const double v = -(a[0] * x1 + a[1] * x2 + a[2] * x3 * std::abs(x3) / kappa);
+    const json fl = eval_json(kFlux3, fmt::format("x1={},x2={},x3={}", x1, x2, x3)).at("controllers").at("fl");
+    if (fl.at("mode") != "regular") return ::testing::AssertionFailure() << "mode " << fl.at("mode");
+    const auto v_ok = near(fl.at("v_y"), v);
+    if (!v_ok) return ::testing::AssertionFailure() << "v_y: " << v_ok.message();
+    const auto u_ok = near(fl.at("u").at(0), N * kappa * v / (2 * std::abs(x3)));
+    if (!u_ok) return ::testing::AssertionFailure() << "u: " << u_ok.message();
+    return ::testing::AssertionSuccess();
+}
+
+TEST(Cli, EvalIoLinearizationOutsideTheBand) {
+    EXPECT_TRUE(fl_matches(0.00025, 0.01, 2e-5));
+    EXPECT_TRUE(fl_matches(-0.0001, 0.003, -3e-5));  // |x3| and sign(x3) enter differently
+}
+
+// The gains the test derives from the poles are the ones the generated header carries.
+TEST(Cli, GeneratedFlGainsComeFromThePoles) {
+    const std::string header = file_bytes(std::string(CTRLGEN_SOURCE_DIR) + "/generated/amb_flux3/fl.hpp");
+    const std::vector<double> a = monic_coefficients(fl_poles());
+    ASSERT_EQ(a.size(), 3u);
+    for (size_t k = 0; k < a.size(); ++k) {
+        const std::string line = "Scalar alpha_y_" + std::to_string(k) + " = Scalar(" + std::to_string(std::lround(a[k])) + ")";
+        EXPECT_NE(header.find(line), std::string::npos) << line;
+    }
+}
+
+// Currents i1 = 2(s0 - x1) x3/(Ag N mu0), i2 = 2(s0 + x1) x4/(Ag N mu0): each
+// has relative degree 1 and only its own coil's voltage reaches it.
+TEST(Cli, SelfSensing4DecouplingMatrixIsDiagonal) {
+    const double x1 = 1e-4;
+    const json j = eval_json(kSelfSensing4, "x1=1e-4,x3=1e-4,x4=2e-4");
+    ASSERT_EQ(j.at("outputs").size(), 2u);
+    EXPECT_EQ(j.at("outputs").at(0).at("relative_degree"), 1);
+    EXPECT_EQ(j.at("outputs").at(1).at("relative_degree"), 1);
+    const json& A = j.at("decoupling_matrix");
+    EXPECT_TRUE(near(A.at(0).at(0), 2 * (s0 - x1) / (Ag * N * N * mu0)));
+    EXPECT_EQ(A.at(0).at(1), 0.0);
+    EXPECT_EQ(A.at(1).at(0), 0.0);
+    EXPECT_TRUE(near(A.at(1).at(1), 2 * (s0 + x1) / (Ag * N * N * mu0)));
+}
+
+}  // namespace
+}  // namespace ctrlgen::test

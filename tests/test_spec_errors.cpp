@@ -1,0 +1,302 @@
+// Rejected specs: every error names the file and the right line, the key and
+// the name at fault. Each test changes one thing in a small valid spec, so the
+// error can only come from that change; the line expected is found from the
+// changed text itself, not counted by hand. The last tests run the executable
+// on bad files: exit code 1, the message on stderr, no crash, nothing written.
+#include "pipeline.hpp"
+#include "run_ctrlgen.hpp"
+#include "spec/parse.hpp"
+
+#include <gtest/gtest.h>
+
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+using namespace std::string_literals;
+
+namespace ctrlgen::test {
+namespace {
+
+// Third order with relative degree 3, a definition and a parameter: enough
+// for every kind of error, and valid (see TheBaseSpecIsValid).
+const std::string kValid = R"(name = "plant"
+
+[parameters]
+k = 2
+
+[definitions]
+d = "k*x3"
+
+[[state]]
+name = "x1"
+rate = "x2"
+
+[[state]]
+name = "x2"
+rate = "x3"
+
+[[state]]
+name = "x3"
+rate = "-d + u"
+
+[[input]]
+name = "u"
+
+[[output]]
+name = "y"
+expr = "x1"
+
+[[controller]]
+name = "c"
+method = "io_linearization"
+poles = [[-1, -2, -3]]
+)";
+
+// Where `needle` starts; missing or ambiguous, it is a mistake in the test.
+size_t unique_offset(const std::string& text, const std::string& needle) {
+    const size_t at = text.find(needle);
+    if (at == std::string::npos || text.find(needle, at + 1) != std::string::npos)
+        throw std::logic_error("test setup: `" + needle + "` must occur exactly once in the spec");
+    return at;
+}
+
+// kValid with the one change: the text `from` (which occurs once) becomes `to`.
+std::string valid_with(const std::string& from, const std::string& to) {
+    std::string spec = kValid;
+    return spec.replace(unique_offset(spec, from), from.size(), to);
+}
+
+// "FILE:LINE" for the line where `needle` (once in `spec`) starts.
+std::string location(const std::string& spec, const std::string& needle, const std::string& file = "bad.toml") {
+    const size_t at = unique_offset(spec, needle);
+    int line = 1;
+    for (size_t i = 0; i < at; ++i) line += spec[i] == '\n';
+    return file + ":" + std::to_string(line);
+}
+
+// The prefix of a message about that line.
+std::string where(const std::string& spec, const std::string& needle, const std::string& file = "bad.toml") {
+    return location(spec, needle, file) + ": ";
+}
+
+std::string rejection(const std::function<void()>& action) {
+    try {
+        action();
+    } catch (const SpecError& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "accepted, but a SpecError was expected";
+    return {};
+}
+
+std::string parse_error(const std::string& spec) {
+    return rejection([&] { parse_spec(spec, "bad.toml"); });
+}
+
+// For what only synthesis can see (methods, gains): the parser must accept
+// the spec, or the test would pass for the wrong reason.
+std::string compile_error(const std::string& spec) {
+    const Model model = parse_spec(spec, "bad.toml");
+    return rejection([&] { compile_model(model); });
+}
+
+// The message starts with `prefix` ("FILE:LINE: ") and contains every part.
+::testing::AssertionResult reported(const std::string& message, const std::string& prefix,
+                                    const std::vector<std::string>& parts) {
+    if (message.rfind(prefix, 0) != 0)
+        return ::testing::AssertionFailure() << "message does not start with `" << prefix << "`:\n" << message;
+    for (const std::string& part : parts)
+        if (message.find(part) == std::string::npos)
+            return ::testing::AssertionFailure() << "message lacks `" << part << "`:\n" << message;
+    return ::testing::AssertionSuccess();
+}
+
+// x3's rate replaced by `rate`, which is not affine in u.
+::testing::AssertionResult rejected_as_not_affine(const std::string& rate, std::vector<std::string> parts = {}) {
+    const std::string line = "rate = \"" + rate + "\"";
+    const std::string spec = valid_with("rate = \"-d + u\"", line);
+    parts.insert(parts.begin(), {"key `rate` of [[state]] `x3`: not affine in the inputs", "f(x) + g(x) u"});
+    return reported(parse_error(spec), where(spec, line), parts);
+}
+
+TEST(SpecErrors, TheBaseSpecIsValid) {
+    const Compiled c = compile_model(parse_spec(kValid, "good.toml"));
+    EXPECT_EQ(c.model.states.size(), 3u);
+    ASSERT_EQ(c.laws.size(), 1u);
+    EXPECT_EQ(c.laws[0].name, "c");
+}
+
+TEST(SpecErrors, TomlSyntaxError) {
+    const std::string spec = valid_with("k = 2", "k = = 2");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "k = = 2"), {"TOML syntax error"}));
+}
+
+TEST(SpecErrors, ExpressionThatDoesNotParse) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 +* 3\"");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"x2 +* 3\""),
+                         {"key `rate` of [[state]] `x1`: expression does not parse", "`x2 +* 3`"}));
+}
+
+TEST(SpecErrors, UnknownNameInAnExpression) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 + q\"");
+    EXPECT_EQ(parse_error(spec),
+              where(spec, "rate = \"x2 + q\"") + "key `rate` of [[state]] `x1`: unknown name `q` in `x2 + q`");
+}
+
+TEST(SpecErrors, ParameterAndStateWithTheSameName) {
+    const std::string spec = valid_with("k = 2", "k = 2\nx1 = 3");
+    EXPECT_EQ(parse_error(spec), where(spec, "name = \"x1\"") +
+                                     "duplicate name `x1`: the state `x1` is already declared as a parameter at " +
+                                     location(spec, "x1 = 3"));
+}
+
+TEST(SpecErrors, StateWithoutRate) {
+    const std::string spec = valid_with("rate = \"x2\"\n", "");
+    EXPECT_EQ(parse_error(spec), where(spec, "[[state]]\nname = \"x1\"") +
+                                     "[[state]] `x1`: missing key `rate` (its time derivative)");
+}
+
+TEST(SpecErrors, RateQuadraticInTheInput) { EXPECT_TRUE(rejected_as_not_affine("-d + u^2", {"d(rate)/du"})); }
+
+TEST(SpecErrors, RateWithAbsOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("abs(u)", {"d(rate)/du"})); }
+
+// d sign(u)/du = 0 almost everywhere, so the derivative test alone passes it.
+TEST(SpecErrors, RateWithSignOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("sign(u)*x1", {"sign(u)*x1"})); }
+
+TEST(SpecErrors, CycleInDefinitions) {
+    const std::string spec = valid_with("d = \"k*x3\"", "d = \"k*x3\"\na = \"b\"\nb = \"a\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "a = \"b\"") + "cycle in [definitions]: a -> b -> a");
+}
+
+TEST(SpecErrors, UnknownKeyInAState) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2\"\nunti = \"m\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "unti") +
+                                     "unknown key `unti` in [[state]] `x1` (expected `name`, `rate`, `unit` or `doc`)");
+}
+
+TEST(SpecErrors, UnknownTopLevelKey) {
+    const std::string spec = valid_with("name = \"plant\"", "name = \"plant\"\ncolour = \"red\"");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "colour"),
+                         {"unknown key `colour` in the top level", "`parameters`", "`controller`"}));
+}
+
+TEST(SpecErrors, UnknownControllerKey) {
+    const std::string spec = valid_with("poles = ", "colour = 1\npoles = ");
+    EXPECT_EQ(compile_error(spec), where(spec, "colour") +
+                                       "[[controller]] `c`: unknown key `colour` for method `io_linearization` "
+                                       "(expected `outputs`, `gains`, `poles` or `singular_band`)");
+}
+
+TEST(SpecErrors, ModelNameNotAnIdentifier) {
+    const std::string spec = valid_with("name = \"plant\"", "name = \"1-dof\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "name = \"1-dof\"") +
+                                     "key `name`: model name `1-dof` is not a C++ identifier (it becomes the "
+                                     "namespace of the generated code)");
+}
+
+TEST(SpecErrors, ModelNameIsACppKeyword) {
+    const std::string spec = valid_with("name = \"plant\"", "name = \"class\"");
+    EXPECT_TRUE(
+        reported(parse_error(spec), where(spec, "name = \"class\""), {"key `name`: model name `class` is a C++ keyword"}));
+}
+
+TEST(SpecErrors, UnknownControllerMethod) {
+    const std::string spec = valid_with("io_linearization", "magic");
+    EXPECT_TRUE(reported(compile_error(spec), where(spec, "method = \"magic\""),
+                         {"[[controller]] `c`: key `method`: unknown method `magic`", "`io_linearization`"}));
+}
+
+TEST(SpecErrors, GainCountDoesNotMatchTheRelativeDegree) {
+    const std::string spec = valid_with("poles = [[-1, -2, -3]]", "gains = [[6, 11]]");
+    EXPECT_EQ(compile_error(spec), where(spec, "gains") +
+                                       "[[controller]] `c`: key `gains`: output `y` has relative degree 3, so it "
+                                       "needs 3 gains (alpha^0..alpha^2), got 2");
+}
+
+TEST(SpecErrors, EmptyFile) {
+    EXPECT_EQ(parse_error(""), "bad.toml:1: the spec is empty: it needs at least `name` and one [[state]]");
+}
+
+TEST(SpecErrors, WhitespaceOnlyFile) {
+    EXPECT_EQ(parse_error(" \n\t\r\n  \n"), "bad.toml:1: the spec is empty: it needs at least `name` and one [[state]]");
+}
+
+TEST(SpecErrors, NulByte) {
+    const std::string spec = valid_with("name = \"u\"", "name = \"u\0\""s);
+    EXPECT_EQ(parse_error(spec), where(spec, "name = \"u") + "binary data (a NUL byte at offset " +
+                                     std::to_string(spec.find('\0')) + "): a spec is a UTF-8 TOML text file");
+}
+
+// A comment saved as Latin-1: the e-acute is one byte 0xE9, not UTF-8.
+TEST(SpecErrors, InvalidUtf8) {
+    const std::string spec = valid_with("[[input]]", "# voltage of the caf\xe9 machine\n[[input]]");
+    EXPECT_EQ(parse_error(spec), where(spec, "# voltage") + "binary data (invalid UTF-8 at offset " +
+                                     std::to_string(spec.find('\xe9')) + "): a spec is a UTF-8 TOML text file");
+}
+
+TEST(SpecErrors, UnknownOutputInOutputsList) {
+    const std::string spec = valid_with("poles = ", "outputs = [\"z\"]\npoles = ");
+    EXPECT_EQ(compile_error(spec), where(spec, "outputs") + "[[controller]] `c`: key `outputs`: unknown output `z`");
+}
+
+TEST(SpecErrors, BothGainsAndPoles) {
+    const std::string spec = valid_with("poles = ", "gains = [[6, 11, 6]]\npoles = ");
+    EXPECT_EQ(compile_error(spec),
+              where(spec, "poles") + "[[controller]] `c`: key `poles`: give either `gains` or `poles`, not both");
+}
+
+TEST(SpecErrors, PoleInTheRightHalfPlane) {
+    const std::string spec = valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, 2, -3]]");
+    EXPECT_EQ(compile_error(spec),
+              where(spec, "poles") + "[[controller]] `c`: key `poles`: pole 2 is not in the open left half-plane");
+}
+
+// s^3 + 6 s^2 + 11 s - 6 has the real root 0.434841 (and -3.21742 +- 1.85643i).
+TEST(SpecErrors, NonHurwitzGains) {
+    const std::string spec = valid_with("poles = [[-1, -2, -3]]", "gains = [[-6, 11, 6]]");
+    EXPECT_TRUE(reported(compile_error(spec), where(spec, "gains"),
+                         {"[[controller]] `c`: key `gains`: the gains of output `y` do not make", "Hurwitz",
+                          "roots 0.434841, "}));
+}
+
+TEST(SpecErrors, OutputDependingOnAnInput) {
+    const std::string spec = valid_with("expr = \"x1\"", "expr = \"x1 + u\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "expr") +
+                                     "key `expr` of [[output]] `y`: an output may depend on states and parameters "
+                                     "only, not on the input `u`");
+}
+
+// `ctrlgen generate` on `spec` written to a file: exit code 1 without a crash,
+// the message on stderr at the line of `needle`, and no file written.
+::testing::AssertionResult generate_rejects(const std::string& spec, const std::string& needle,
+                                            const std::vector<std::string>& parts) {
+    const ScratchDir input, output;
+    const std::string path = input.write("bad.toml", spec);
+    const RunResult run = run_ctrlgen({"generate", path, "-o", output.path()});
+    if (run.exit_code > 128) return ::testing::AssertionFailure() << "crashed (exit code " << run.exit_code << ")";
+    if (run.exit_code != 1)
+        return ::testing::AssertionFailure() << "exit code " << run.exit_code << ", expected 1; stderr:\n" << run.err;
+    if (!output.is_empty()) return ::testing::AssertionFailure() << "files were written for a rejected spec";
+    if (!run.out.empty()) return ::testing::AssertionFailure() << "stdout is not empty:\n" << run.out;
+    return reported(run.err, where(spec, needle, path), parts);
+}
+
+TEST(SpecErrorsExecutable, ExpressionThatDoesNotParse) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 +* 3\"");
+    EXPECT_TRUE(generate_rejects(spec, "rate = \"x2 +* 3\"", {"key `rate` of [[state]] `x1`: expression does not parse"}));
+}
+
+TEST(SpecErrorsExecutable, UnknownControllerMethod) {
+    const std::string spec = valid_with("io_linearization", "magic");
+    EXPECT_TRUE(generate_rejects(spec, "method = \"magic\"", {"[[controller]] `c`: key `method`: unknown method `magic`"}));
+}
+
+TEST(SpecErrorsExecutable, NulByte) {
+    const std::string spec = valid_with("name = \"u\"", "name = \"u\0\""s);
+    EXPECT_TRUE(generate_rejects(spec, "name = \"u", {"binary data (a NUL byte at offset"}));
+}
+
+}  // namespace
+}  // namespace ctrlgen::test
