@@ -20,16 +20,6 @@ namespace {
 int line_of(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
 int line_of(const toml::key& key) { return static_cast<int>(key.source().begin.line); }
 
-// "a", "a or b", "a, b or c", for messages.
-std::string one_of(const std::vector<std::string>& names) {
-    std::string out;
-    for (size_t i = 0; i < names.size(); ++i) {
-        if (i > 0) out += (i + 1 == names.size()) ? " or " : ", ";
-        out += "`" + names[i] + "`";
-    }
-    return out;
-}
-
 // False, with the offset of the first bad byte, when s is not UTF-8.
 bool valid_utf8(const std::string& s, size_t& bad) {
     for (size_t i = 0; i < s.size();) {
@@ -80,6 +70,36 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
     const toml::node* name = t.get("name");
     const std::string owner = "[[" + kind + "]]";
     return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
+}
+
+// A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors
+// that name the key, the unknown name or function, and the text.
+ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
+    try {
+        parser p(table, true, spec_functions());
+        return p(text);
+    } catch (const std::exception& e) {
+        std::string what = e.what();
+        const auto bracket = what.find("\n[");
+        if (bracket != std::string::npos) what = what.substr(0, bracket);
+        const std::string unknown = "find_or_insert_symbol: symbol \"";
+        if (what.rfind(unknown, 0) == 0) {
+            const std::string name = what.substr(unknown.size(), what.find('"', unknown.size()) - unknown.size());
+            throw SpecError(where, context + ": unknown name `" + name + "` in `" + text + "`");
+        }
+        const std::string no_function = "no function \"";
+        const auto f = what.find(no_function);
+        if (f != std::string::npos) {
+            const auto end = what.find('"', f + no_function.size());
+            const std::string name = what.substr(f + no_function.size(), end - f - no_function.size());
+            throw SpecError(where, context + ": unknown function `" + name + "` (or wrong number of arguments) in `" +
+                                       text + "`");
+        }
+        const auto colon = what.find(": ", what.find("column"));
+        if (what.find("parse error") != std::string::npos && colon != std::string::npos)
+            what = what.substr(colon + 2);
+        throw SpecError(where, context + ": expression does not parse (" + what + "): `" + text + "`");
+    }
 }
 
 class SpecReader {
@@ -317,31 +337,7 @@ private:
     }
 
     ex parse_with(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
-        try {
-            parser p(table, true, spec_functions());
-            return p(text);
-        } catch (const std::exception& e) {
-            std::string what = e.what();
-            const auto bracket = what.find("\n[");
-            if (bracket != std::string::npos) what = what.substr(0, bracket);
-            const std::string unknown = "find_or_insert_symbol: symbol \"";
-            if (what.rfind(unknown, 0) == 0) {
-                const std::string name = what.substr(unknown.size(), what.find('"', unknown.size()) - unknown.size());
-                throw SpecError(where, context + ": unknown name `" + name + "` in `" + text + "`");
-            }
-            const std::string no_function = "no function \"";
-            const auto f = what.find(no_function);
-            if (f != std::string::npos) {
-                const auto end = what.find('"', f + no_function.size());
-                const std::string name = what.substr(f + no_function.size(), end - f - no_function.size());
-                throw SpecError(where, context + ": unknown function `" + name + "` (or wrong number of arguments) in `" +
-                                           text + "`");
-            }
-            const auto colon = what.find(": ", what.find("column"));
-            if (what.find("parse error") != std::string::npos && colon != std::string::npos)
-                what = what.substr(colon + 2);
-            throw SpecError(where, context + ": expression does not parse (" + what + "): `" + text + "`");
-        }
+        return parse_over(table, text, where, context);
     }
 
     ex expression_key(const toml::table& t, const std::string& key, const std::string& owner) {
@@ -493,6 +489,15 @@ bool is_cpp_identifier(const std::string& name) {
     return true;
 }
 
+std::string one_of(const std::vector<std::string>& names) {
+    std::string out;
+    for (size_t i = 0; i < names.size(); ++i) {
+        if (i > 0) out += (i + 1 == names.size()) ? " or " : ", ";
+        out += "`" + names[i] + "`";
+    }
+    return out;
+}
+
 Model parse_spec(const std::string& text, const std::string& file) { return SpecReader(text, file).read(); }
 
 Model parse_spec_file(const std::string& path) {
@@ -511,15 +516,7 @@ ex parse_expression(const Model& model, const std::string& text, const Location&
     for (const Variable& v : model.disturbances) table[v.name] = v.symbol;
     for (const Definition& d : model.definitions) table[d.name] = d.expr;
     for (const Output& o : model.outputs) table[o.name] = o.expr;
-    try {
-        parser p(table, true, spec_functions());
-        return p(text);
-    } catch (const std::exception& e) {
-        std::string what = e.what();
-        const auto bracket = what.find("\n[");
-        if (bracket != std::string::npos) what = what.substr(0, bracket);
-        throw SpecError(where, context + ": " + what + " in `" + text + "`");
-    }
+    return parse_over(table, text, where, context);
 }
 
 GiNaC::lst Model::state_symbols() const {

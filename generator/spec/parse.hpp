@@ -5,11 +5,15 @@
 #include "spec/model.hpp"
 
 #include <string>
+#include <vector>
 
 namespace ctrlgen {
 
 Model parse_spec_file(const std::string& path);
 Model parse_spec(const std::string& text, const std::string& file);
+
+// "`a`", "`a` or `b`", "`a`, `b` or `c`": alternatives in an error message.
+std::string one_of(const std::vector<std::string>& names);
 
 // True for a valid C++ identifier that is not a keyword.
 bool is_cpp_identifier(const std::string& name);

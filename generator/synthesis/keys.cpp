@@ -1,21 +1,13 @@
 #include "synthesis/keys.hpp"
 
+#include "spec/parse.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
 
 namespace ctrlgen {
 
-namespace {
-std::string one_of(const std::vector<std::string>& names) {
-    std::string out;
-    for (size_t i = 0; i < names.size(); ++i) {
-        if (i > 0) out += (i + 1 == names.size()) ? " or " : ", ";
-        out += "`" + names[i] + "`";
-    }
-    return out;
-}
-}  // namespace
 
 ControllerKeys::ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed)
     : model_(model), request_(request) {
