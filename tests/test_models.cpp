@@ -4,7 +4,11 @@
 // the closed forms are typed from the paper (corrected where
 // docs/paper-errata.md says so).
 #include "analysis/derivation.hpp"
+#include "spec/parse.hpp"
 #include "support.hpp"
+
+#include <fstream>
+#include <sstream>
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -159,4 +163,83 @@ TEST(Flux3, ZeroBiasLeavesTheRelativeDegreeUndefinedAtTheOrigin) {
 TEST(SelfSensing4, RelativeDegreesAreDefinedAtTheOrigin) {
     SelfSensing4 s;
     for (const PointDegree& p : s.d.at_origin) EXPECT_EQ(p.relative_degree, 1) << p.diagnostic;
+}
+
+namespace {
+
+// The fourth-order model with the flat-output candidates (x1, second) of
+// section 3.2.2 as its outputs.
+Compiled flat_candidate(const std::string& second) {
+    std::ifstream in(ctrlgen::test::spec_path("amb_selfsensing4.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string spec = text.str();
+    spec = spec.substr(0, spec.find("[[output]]"));
+    spec += "[[output]]\nname = \"yt1\"\nexpr = \"x1\"\n[[output]]\nname = \"yt2\"\nexpr = \"" + second + "\"\n";
+    return compile_model(parse_spec(spec, "flat.toml"));
+}
+
+}  // namespace
+
+TEST(SelfSensing4, FlatOutputsX1X3Eq29To32) {
+    const Compiled c = flat_candidate("x3");
+    const Derivation& d = c.derivation;
+    // The symbols of this model are the same names but new objects: rebuild the closed forms over them.
+    const Model& m = c.model;
+    const ex x1 = symbol_of(m, "x1"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
+    const ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
+    const ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
+    EXPECT_EQ(*d.outputs[0].relative_degree, 3);
+    EXPECT_EQ(*d.outputs[1].relative_degree, 1);
+    // (29) as printed, [[2 x3, -2 x4], [1/N, 0]], lacks the factor 1/(Ag m N mu0) of its first row.
+    const ex k = Ag * mass * N * mu0;
+    EXPECT_TRUE(same_expression(d.decoupling.A(0, 0), 2 * x3 / k));
+    EXPECT_TRUE(same_expression(d.decoupling.A(0, 1), -2 * x4 / k));
+    EXPECT_TRUE(same_expression(d.decoupling.A(1, 0), 1 / N));
+    EXPECT_FALSE(vanishes(d.decoupling.A(0, 0) - 2 * x3)) << "the misprinted (29) would pass";
+    // (31)
+    EXPECT_TRUE(same_expression(d.outputs[0].lie_f[3], 4 * R * ((-s0 + x1) * pow(x3, 2) + (s0 + x1) * pow(x4, 2)) /
+                                                          (pow(Ag, 2) * mass * pow(N, 2) * pow(mu0, 2))));
+    EXPECT_TRUE(same_expression(d.outputs[1].lie_f[1], 2 * R * (-s0 + x1) * x3 / (Ag * pow(N, 2) * mu0)));
+    // (32)
+    const realsymbol v1("v1"), v2("v2");
+    matrix v(2, 1);
+    v(0, 0) = v1;
+    v(1, 0) = v2;
+    const matrix u = linearizing_law(d.decoupling, v);
+    const ex c1 = Ag * N * mu0;
+    EXPECT_TRUE(same_expression(u(0, 0), 2 * R * (s0 - x1) * x3 / c1 + N * v2));
+    EXPECT_TRUE(same_expression(u(1, 0), 2 * R * (s0 + x1) * x4 / c1 - N * Ag * mass * mu0 * v1 / (2 * x4) + N * x3 * v2 / x4));
+    ASSERT_EQ(d.decoupling.singular_set.size(), 1u);
+    EXPECT_EQ(d.decoupling.singular_set[0].description, "x4 = 0");
+}
+
+TEST(SelfSensing4, FlatOutputsX1X4Eq33To36) {
+    const Compiled c = flat_candidate("x4");
+    const Derivation& d = c.derivation;
+    const Model& m = c.model;
+    const ex x1 = symbol_of(m, "x1"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
+    const ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
+    const ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
+    const ex k = Ag * mass * N * mu0;
+    // (33)
+    EXPECT_TRUE(same_expression(d.decoupling.A(0, 0), 2 * x3 / k));
+    EXPECT_TRUE(same_expression(d.decoupling.A(0, 1), -2 * x4 / k));
+    EXPECT_TRUE(same_expression(d.decoupling.A(1, 0), 0));
+    EXPECT_TRUE(same_expression(d.decoupling.A(1, 1), 1 / N));
+    // (35)
+    EXPECT_TRUE(same_expression(d.outputs[0].lie_f[3], 4 * R * (s0 * (-pow(x3, 2) + pow(x4, 2)) + x1 * (pow(x3, 2) + pow(x4, 2))) /
+                                                          (pow(Ag, 2) * mass * pow(N, 2) * pow(mu0, 2))));
+    EXPECT_TRUE(same_expression(d.outputs[1].lie_f[1], -2 * R * (s0 + x1) * x4 / (Ag * pow(N, 2) * mu0)));
+    // (36)
+    const realsymbol v1("v1"), v2("v2");
+    matrix v(2, 1);
+    v(0, 0) = v1;
+    v(1, 0) = v2;
+    const matrix u = linearizing_law(d.decoupling, v);
+    const ex c1 = Ag * N * mu0;
+    EXPECT_TRUE(same_expression(u(0, 0), 2 * R * (s0 - x1) * x3 / c1 + N * Ag * mass * mu0 * v1 / (2 * x3) + N * x4 * v2 / x3));
+    EXPECT_TRUE(same_expression(u(1, 0), 2 * R * (s0 + x1) * x4 / c1 + N * v2));
+    ASSERT_EQ(d.decoupling.singular_set.size(), 1u);
+    EXPECT_EQ(d.decoupling.singular_set[0].description, "x3 = 0");
 }
