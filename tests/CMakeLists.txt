@@ -59,3 +59,8 @@ add_test(NAME firmware_only_build
           --build-generator ${CMAKE_GENERATOR}
           --build-options -DCTRLGEN_SOURCE_DIR=${PROJECT_SOURCE_DIR}
           --test-command use_controller)
+
+# The README's code example is taken from the example the tests run.
+add_test(NAME readme_example
+  COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
+          -DEXAMPLE=${PROJECT_SOURCE_DIR}/examples/use_controller.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/readme_example.cmake)
