@@ -143,7 +143,8 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
         lst at = substitution(m, pt);
         for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
         if (law.modes.size() > 1) {
-            const double lhs = to_double(law.modes[0].guard.op(0), at), rhs = to_double(law.modes[0].guard.op(1), at);
+            const ex& guard = law.modes[0].guards.at(0);
+            const double lhs = to_double(guard.op(0), at), rhs = to_double(guard.op(1), at);
             if (std::abs(lhs - rhs) <= guard_margin * std::abs(rhs)) continue;
         }
         const LawValue want = ctrlgen::evaluate(law, at);

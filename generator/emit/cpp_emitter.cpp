@@ -145,6 +145,7 @@ std::string controller_header(const Model& model, const Law& law) {
     auto access = model_access(model);
     for (const LawParameter& p : law.parameters) access[p.name] = "c." + p.name;
     for (const Signal& sig : law.signals) access[sig.name] = sig.name;
+    if (law.remembers_mode) access[law.previous_mode.get_name()] = "static_cast<Scalar>(memory.mode)";
 
     std::string s = generated_banner(model);
     s += "// Controller `" + law.name + "` (method " + law.method + "): " + law.doc + ".\n";
@@ -169,7 +170,12 @@ std::string controller_header(const Model& model, const Law& law) {
     ExpressionGraph graph(access);
     std::vector<int> common;
     for (const Signal& sig : law.signals) common.push_back(graph.add(sig.expr));
-    for (size_t i = 0; i + 1 < law.modes.size(); ++i) common.push_back(graph.add(law.modes[i].guard));
+    std::vector<std::vector<int>> guards(law.modes.size());
+    for (size_t i = 0; i + 1 < law.modes.size(); ++i)
+        for (const ex& g : law.modes[i].guards) {
+            guards[i].push_back(graph.add(g));
+            common.push_back(guards[i].back());
+        }
     int counter = 0;
     const std::string indent = "    ";
     CppBlock top(graph, indent, nullptr, &counter);
@@ -186,7 +192,11 @@ std::string controller_header(const Model& model, const Law& law) {
         const bool last = i + 1 == law.modes.size();
         std::string branch_indent = last ? indent : indent + "    ";
         if (!last) {
-            const std::string guard = top.expression(common[law.signals.size() + i]);
+            std::string guard;
+            for (int g : guards[i]) {
+                const std::string text = guards[i].size() > 1 ? "(" + top.expression(g) + ")" : top.expression(g);
+                guard += (guard.empty() ? "" : " && ") + text;
+            }
             body += top.take_lines();
             body += indent + "if (" + guard + ") {" + (mode.doc.empty() ? "" : "  // " + mode.doc) + "\n";
         } else if (!mode.doc.empty()) {
@@ -197,6 +207,7 @@ std::string controller_header(const Model& model, const Law& law) {
         for (const ex& e : mode.outputs) roots.push_back(graph.add(e));
         branch.plan(roots);
         body += branch_indent + "out.mode = Mode::" + mode.name + ";\n";
+        if (law.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
         for (size_t j = 0; j < roots.size(); ++j) {
             const std::string text = branch.expression(roots[j]);
             body += branch.take_lines();
@@ -205,9 +216,17 @@ std::string controller_header(const Model& model, const Law& law) {
         body += branch_indent + "return out;\n";
         if (!last) body += indent + "}\n";
     }
-    s += "// The control law at the measured state x.\n";
-    s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-         "                                const StateVector<Scalar>& x) noexcept {\n";
+    if (law.remembers_mode) {
+        s += "// What the law remembers between calls (it switches with hysteresis); the caller owns it.\n";
+        s += "struct Memory {\n    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n};\n\n";
+        s += "// The control law at the measured state x; reads and updates memory.\n";
+        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+             "                                const StateVector<Scalar>& x, Memory& memory) noexcept {\n";
+    } else {
+        s += "// The control law at the measured state x.\n";
+        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+             "                                const StateVector<Scalar>& x) noexcept {\n";
+    }
     s += unused(body, {{"p", "p."}, {"c", "c."}, {"x", "x["}}, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
     s += "}  // namespace " + law.name + "\n}  // namespace " + model.name + "\n";

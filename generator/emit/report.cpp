@@ -113,7 +113,9 @@ std::string derivation_report(const Model& model, const Derivation& d, const std
         for (size_t m = 0; m < law.modes.size(); ++m) {
             const Mode& mode = law.modes[m];
             const bool last = m + 1 == law.modes.size();
-            s += "Mode `" + mode.name + "`" + (last ? (law.modes.size() > 1 ? " (otherwise)" : "") : " when $" + latex(mode.guard) + "$") +
+            std::string when;
+            for (const ex& g : mode.guards) when += (when.empty() ? "" : " \\wedge ") + latex(g);
+            s += "Mode `" + mode.name + "`" + (last ? (law.modes.size() > 1 ? " (otherwise)" : "") : " when $" + when + "$") +
                  (mode.doc.empty() ? "" : ": " + mode.doc) + "\n\n";
             for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.outputs[j]), mode.outputs[j]);
         }

@@ -114,7 +114,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request) {
 
     const matrix numerator = law_numerator(d.decoupling, v);
     const ex determinant = d.decoupling.determinant;
-    Mode regular{"regular", 0, {}, "u = A^-1 (v - b)"};
+    Mode regular{"regular", {}, {}, "u = A^-1 (v - b)"};
     for (unsigned j = 0; j < numerator.rows(); ++j) regular.outputs.push_back(simplify_nonsmooth(numerator(j, 0) / determinant));
 
     const Value* band = keys.get("singular_band");
@@ -153,7 +153,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request) {
 
     LawParameter eps{"epsilon", realsymbol("epsilon"), epsilon, "half-width of the singular band |" + to_text(factor) + "| <= epsilon"};
     law.parameters.push_back(eps);
-    Mode in_band{"band", abs(factor) <= eps.symbol, {}, ""};
+    Mode in_band{"band", {abs(factor) <= eps.symbol}, {}, ""};
 
     if (behaviour == "regularized") {
         if (band->find("k")) keys.fail(*band->find("k"), "singular_band.k", "only law = \"sign\" takes a gain k");

@@ -27,7 +27,9 @@ LawValue evaluate(const Law& law, const lst& point) {
     }
     for (size_t m = 0; m < law.modes.size(); ++m) {
         const bool last = m + 1 == law.modes.size();
-        if (!last && !holds(law.modes[m].guard, known)) continue;
+        bool all = true;
+        for (const ex& g : law.modes[m].guards) all = all && holds(g, known);
+        if (!last && !all) continue;
         out.mode = m;
         for (const ex& e : law.modes[m].outputs) out.outputs.push_back(to_double(e, known));
         break;

@@ -1,8 +1,9 @@
 // The Law: what every synthesis method produces and the emitter consumes, the
 // only thing both sides know. A law reads measurements, its own parameters and
 // its own states; computes named signals in order; picks the first mode whose
-// guard holds (the last mode has none); and yields one expression per output
-// in that mode. Controller-state derivatives make it a dynamic law.
+// guards all hold (the last mode has none); and yields one expression per
+// output in that mode. Controller-state derivatives make it a dynamic law; a
+// law that switches with hysteresis remembers its mode between calls.
 #pragma once
 
 #include "spec/model.hpp"
@@ -39,7 +40,7 @@ struct ControllerState {
 
 struct Mode {
     std::string name;
-    GiNaC::ex guard;                 // a relational; unused for the last mode
+    std::vector<GiNaC::ex> guards;   // relationals that must all hold; empty for the last mode
     std::vector<GiNaC::ex> outputs;  // one per Law::outputs
     std::string doc;
 };
@@ -62,6 +63,12 @@ struct Law {
     std::vector<Mode> modes;
     std::vector<std::string> outputs;     // names (the plant's inputs)
     std::vector<ReportItem> report;       // for derivation.md
+
+    // Guards may read `previous_mode`, the index of the mode of the previous
+    // call, when the law remembers it (switching with hysteresis).
+    bool remembers_mode = false;
+    GiNaC::realsymbol previous_mode{"previous_mode"};
+    size_t initial_mode = 0;
 };
 
 // The law evaluated by GiNaC at a point (model parameters, measurements and
