@@ -40,7 +40,7 @@ int main() {
     std::printf("amb_flux3 closed loop from x1 = 250 um, x2 = 0, x3 = 1 uWb (Mystkowski et al. 2017, Table 1)\n\n");
 
     std::printf("controller fl: the spec's placed poles, regularized singular band:\n");
-    for (double h : {1e-6, 1e-5, 1e-4}) print("fl", h, amb_flux3_scenario::run(law_of(fl::Gains<double>{}, fl::evaluate<double>), h, 2.0));
+    for (double h : {1e-6, 1e-5, 1e-4}) print("fl", h, amb_flux3_scenario::run(law_of(fl::Gains<double>{}, [](const auto&... a) { return fl::evaluate(a...); }), h, 2.0));
 
     std::printf("\nthe paper's gains alpha = (0.2, 8, 180) with the regularized band (the poles of\n"
                 "s^3 + 180 s^2 + 8 s + 0.2 are in generated/amb_flux3/derivation.md, controller fl_paper):\n");
@@ -50,14 +50,14 @@ int main() {
     paper_gains.alpha_y_0 = table1.alpha_y_0;
     paper_gains.alpha_y_1 = table1.alpha_y_1;
     paper_gains.alpha_y_2 = table1.alpha_y_2;
-    print("fl with Table 1 gains", 1e-4, amb_flux3_scenario::run(law_of(paper_gains, fl::evaluate<double>), 1e-4, 400.0));
+    print("fl with Table 1 gains", 1e-4, amb_flux3_scenario::run(law_of(paper_gains, [](const auto&... a) { return fl::evaluate(a...); }), 1e-4, 400.0));
 
     std::printf("\nthe paper's band law (14), u = -k sgn(x3) with k = 1000 V in |x3| <= 1 uWb:\n");
     for (double h : {1e-6, 1e-5, 1e-4}) {
         print("placed poles (fl_sign_band)", h,
-              amb_flux3_scenario::run(law_of(fl_sign_band::Gains<double>{}, fl_sign_band::evaluate<double>), h, 2.0));
+              amb_flux3_scenario::run(law_of(fl_sign_band::Gains<double>{}, [](const auto&... a) { return fl_sign_band::evaluate(a...); }), h, 2.0));
         print("Table 1 gains (fl_paper)", h,
-              amb_flux3_scenario::run(law_of(fl_paper::Gains<double>{}, fl_paper::evaluate<double>), h, 2.0));
+              amb_flux3_scenario::run(law_of(fl_paper::Gains<double>{}, [](const auto&... a) { return fl_paper::evaluate(a...); }), h, 2.0));
     }
     std::printf("\nThe band law (14) holds the flux at zero (no force) and its outcome depends on the step;\n"
                 "the regularized band gives the same result at every step. See docs/paper-errata.md.\n");

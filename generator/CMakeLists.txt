@@ -15,10 +15,13 @@ add_library(ctrlgen_core STATIC
   analysis/decoupling.cpp
   analysis/normal_form.cpp
   analysis/derivation.cpp
+  analysis/flatness.cpp
   synthesis/law.cpp
   synthesis/keys.cpp
   synthesis/methods.cpp
+  synthesis/linearizing.cpp
   synthesis/io_linearization.cpp
+  synthesis/flat_linearization.cpp
   emit/expression_graph.cpp
   emit/latex.cpp
   emit/sha256.cpp

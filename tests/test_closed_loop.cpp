@@ -28,7 +28,7 @@ auto law_of(const Gains& gains, const Evaluate& evaluate) {
 }  // namespace
 
 TEST(ClosedLoop, PlacedPolesConvergeAtEveryStep) {
-    const auto law = law_of(amb_flux3::fl::Gains<double>{}, amb_flux3::fl::evaluate<double>);
+    const auto law = law_of(amb_flux3::fl::Gains<double>{}, [](const auto&... a) { return amb_flux3::fl::evaluate(a...); });
     std::vector<Result> runs;
     for (double h : kSteps) {
         const Result r = amb_flux3_scenario::run(law, h, 2.0);
@@ -56,8 +56,8 @@ TEST(ClosedLoop, PlacedPolesConvergeAtEveryStep) {
 TEST(ClosedLoop, PaperBandLawDependsOnTheStepAndDoesNotSettle) {
     // u = -k sgn(x3) in the band pushes the flux back to zero, where there is
     // no force: the outcome is decided by how far one step overshoots the band.
-    const auto placed = law_of(amb_flux3::fl_sign_band::Gains<double>{}, amb_flux3::fl_sign_band::evaluate<double>);
-    const auto paper = law_of(amb_flux3::fl_paper::Gains<double>{}, amb_flux3::fl_paper::evaluate<double>);
+    const auto placed = law_of(amb_flux3::fl_sign_band::Gains<double>{}, [](const auto&... a) { return amb_flux3::fl_sign_band::evaluate(a...); });
+    const auto paper = law_of(amb_flux3::fl_paper::Gains<double>{}, [](const auto&... a) { return amb_flux3::fl_paper::evaluate(a...); });
     int settled = 0;
     for (double h : kSteps) {
         const Result a = amb_flux3_scenario::run(placed, h, 2.0), b = amb_flux3_scenario::run(paper, h, 2.0);
@@ -76,7 +76,7 @@ TEST(ClosedLoop, TableOneGainsSettleInMinutesNotUnderOneSecond) {
     gains.alpha_y_0 = table1.alpha_y_0;
     gains.alpha_y_1 = table1.alpha_y_1;
     gains.alpha_y_2 = table1.alpha_y_2;
-    const Result r = amb_flux3_scenario::run(law_of(gains, amb_flux3::fl::evaluate<double>), 1e-3, 400.0);
+    const Result r = amb_flux3_scenario::run(law_of(gains, [](const auto&... a) { return amb_flux3::fl::evaluate(a...); }), 1e-3, 400.0);
     EXPECT_TRUE(r.finite);
     EXPECT_GT(r.settling_time, 150.0);
     EXPECT_LT(r.settling_time, 250.0);

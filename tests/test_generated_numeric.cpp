@@ -8,6 +8,7 @@
 #include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
 #include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "support.hpp"
 
@@ -131,7 +132,10 @@ void check_plant(const Model& m, const std::vector<Point>& points, double tolera
 
 // A generated controller against GiNaC's evaluation of its Law: mode, inputs
 // and signals. guard_margin skips points that close to a guard (float
-// rounding may put them on the other side).
+// rounding may put them on the other side). evaluate(params, x, previous_mode)
+// returns the Output and the mode the law remembers afterwards (laws without
+// memory ignore previous_mode and return their mode); for laws that remember
+// their mode every point is tried with a random previous mode.
 template <typename Scalar, typename Plant, typename Evaluate>
 void check_law(const Model& m, const Law& law, const std::vector<Point>& points, double tolerance,
                double guard_margin, const Evaluate& evaluate) {
@@ -139,19 +143,28 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
     Comparison inputs(law.name + ".u", tolerance), signals(law.name + " signals", tolerance);
     int mode_mismatches = 0;
     std::vector<int> visits(law.modes.size(), 0);
+    std::mt19937 rng(7);
     for (const Point& pt : points) {
         lst at = substitution(m, pt);
         for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
-        if (law.modes.size() > 1) {
-            const ex& guard = law.modes[0].guards.at(0);
-            const double lhs = to_double(guard.op(0), at), rhs = to_double(guard.op(1), at);
-            if (std::abs(lhs - rhs) <= guard_margin * std::abs(rhs)) continue;
-        }
+        const int previous = law.remembers_mode ? static_cast<int>(rng() % law.modes.size()) : 0;
+        if (law.remembers_mode) at.append(law.previous_mode == previous);
+        bool near_a_guard = false;
+        lst with_signals = at;  // guards may read the signals
+        for (const Signal& signal : law.signals) with_signals.append(signal.symbol == to_double(signal.expr, with_signals));
+        for (const Mode& mode : law.modes)
+            for (const ex& guard : mode.guards) {
+                const double lhs = to_double(guard.op(0), with_signals), rhs = to_double(guard.op(1), with_signals);
+                near_a_guard = near_a_guard || std::abs(lhs - rhs) <= guard_margin * std::max(std::abs(lhs), std::abs(rhs));
+            }
+        if (near_a_guard) continue;
         const LawValue want = ctrlgen::evaluate(law, at);
-        const auto got = evaluate(typename Plant::template Params<Scalar>{}, vector_of<S>(pt.x));
+        const auto [got, remembered] = evaluate(typename Plant::template Params<Scalar>{}, vector_of<S>(pt.x), previous);
         ++visits[want.mode];
         if (static_cast<size_t>(got.mode) != want.mode && mode_mismatches++ < 3)
             ADD_FAILURE() << law.name << ": generated mode " << static_cast<int>(got.mode) << ", GiNaC " << want.mode;
+        if (remembered != static_cast<int>(got.mode) && mode_mismatches++ < 3)
+            ADD_FAILURE() << law.name << ": remembers mode " << remembered << " after mode " << static_cast<int>(got.mode);
         inputs.compare(doubles(got.u, static_cast<int>(law.outputs.size())), want.outputs);
         signals.compare(Plant::signals(got), want.signals);
     }
@@ -195,6 +208,15 @@ struct SelfSensing4 {
     }
 };
 
+// (params, x, previous_mode) -> {Output, remembered mode} for a law without memory.
+template <typename Evaluate>
+auto memoryless(const Evaluate& evaluate) {
+    return [evaluate](const auto& p, const auto& x, int) {
+        const auto out = evaluate(p, x);
+        return std::pair{out, static_cast<int>(out.mode)};
+    };
+}
+
 const Law& law_named(const Compiled& c, const std::string& name) {
     for (const Law& l : c.laws)
         if (l.name == name) return l;
@@ -207,32 +229,46 @@ void check_flux3(double tolerance, double guard_margin) {
     const auto points = Flux3::points();
     check_plant<Scalar, Flux3>(c.model, points, tolerance);
     check_law<Scalar, Flux3>(c.model, law_named(c, "fl"), points, tolerance, guard_margin,
-                             [](const auto& p, const auto& x) { return amb_flux3::fl::evaluate(p, amb_flux3::fl::Gains<Scalar>{}, x); });
-    check_law<Scalar, Flux3>(c.model, law_named(c, "fl_paper"), points, tolerance, guard_margin, [](const auto& p, const auto& x) {
+                             memoryless([](const auto& p, const auto& x) { return amb_flux3::fl::evaluate(p, amb_flux3::fl::Gains<Scalar>{}, x); }));
+    check_law<Scalar, Flux3>(c.model, law_named(c, "fl_paper"), points, tolerance, guard_margin, memoryless([](const auto& p, const auto& x) {
         return amb_flux3::fl_paper::evaluate(p, amb_flux3::fl_paper::Gains<Scalar>{}, x);
-    });
+    }));
     check_law<Scalar, Flux3>(c.model, law_named(c, "fl_sign_band"), points, tolerance, guard_margin,
-                             [](const auto& p, const auto& x) {
+                             memoryless([](const auto& p, const auto& x) {
                                  return amb_flux3::fl_sign_band::evaluate(p, amb_flux3::fl_sign_band::Gains<Scalar>{}, x);
-                             });
+                             }));
 }
 
+// The flat law's signals are its distances from the two singular sets.
+struct SelfSensing4Flat : SelfSensing4 {
+    template <typename Out> static std::vector<double> signals(const Out& o) {
+        return {static_cast<double>(o.distance_a1), static_cast<double>(o.distance_a2)};
+    }
+};
+
 template <typename Scalar>
-void check_selfsensing4(double tolerance) {
+void check_selfsensing4(double tolerance, double guard_margin) {
     const Compiled& c = compiled("amb_selfsensing4.toml");
     const auto points = SelfSensing4::points();
     check_plant<Scalar, SelfSensing4>(c.model, points, tolerance);
-    check_law<Scalar, SelfSensing4>(c.model, law_named(c, "currents"), points, tolerance, 0, [](const auto& p, const auto& x) {
+    check_law<Scalar, SelfSensing4>(c.model, law_named(c, "currents"), points, tolerance, 0, memoryless([](const auto& p, const auto& x) {
         return amb_selfsensing4::currents::evaluate(p, amb_selfsensing4::currents::Gains<Scalar>{}, x);
-    });
+    }));
+    check_law<Scalar, SelfSensing4Flat>(c.model, law_named(c, "flat"), points, tolerance, guard_margin,
+                                        [](const auto& p, const auto& x, int previous) {
+                                            amb_selfsensing4::flat::Memory memory;
+                                            memory.mode = static_cast<amb_selfsensing4::flat::Mode>(previous);
+                                            const auto out = amb_selfsensing4::flat::evaluate(p, amb_selfsensing4::flat::Gains<Scalar>{}, x, memory);
+                                            return std::pair{out, static_cast<int>(memory.mode)};
+                                        });
 }
 
 }  // namespace
 
 TEST(GeneratedNumeric, Flux3Double) { check_flux3<double>(1e-12, 0); }
 TEST(GeneratedNumeric, Flux3Float) { check_flux3<float>(1e-4, 1e-5); }
-TEST(GeneratedNumeric, SelfSensing4Double) { check_selfsensing4<double>(1e-12); }
-TEST(GeneratedNumeric, SelfSensing4Float) { check_selfsensing4<float>(1e-4); }
+TEST(GeneratedNumeric, SelfSensing4Double) { check_selfsensing4<double>(1e-12, 0); }
+TEST(GeneratedNumeric, SelfSensing4Float) { check_selfsensing4<float>(1e-4, 1e-5); }
 
 // L_f^(k+1) h = d/dt L_f^k h along f: a central difference of L_f^k h in the
 // direction f(x), at random points, for every output of every spec.

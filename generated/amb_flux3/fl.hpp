@@ -38,7 +38,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = std::abs(x[2]);
     const Scalar v_y = -t0*c.alpha_y_2*x[2]/(p.Ag*p.m*p.mu0) - c.alpha_y_0*x[0] - c.alpha_y_1*x[1];
     out.v_y = v_y;
-    if (t0 <= c.epsilon) {  // u = adj(A) (v - b) / det A with |x3| replaced by epsilon
+    if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = Scalar(0.5)*p.Ag*p.N*p.m*p.mu0*v_y/c.epsilon;
         return out;
@@ -47,6 +47,16 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = Scalar(0.5)*p.Ag*p.N*p.m*p.mu0*v_y/t0;
     return out;
+}
+
+// This law remembers nothing; Memory and the overload below give every controller
+// the same evaluate(p, c, x, memory).
+struct Memory {};
+
+template <typename Scalar>
+inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory&) noexcept {
+    return evaluate(p, c, x);
 }
 
 }  // namespace fl

@@ -50,5 +50,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// This law remembers nothing; Memory and the overload below give every controller
+// the same evaluate(p, c, x, memory).
+struct Memory {};
+
+template <typename Scalar>
+inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory&) noexcept {
+    return evaluate(p, c, x);
+}
+
 }  // namespace fl_sign_band
 }  // namespace amb_flux3

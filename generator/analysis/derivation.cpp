@@ -6,12 +6,20 @@ Derivation derive(const Model& model, const std::vector<size_t>& chosen) {
     std::vector<size_t> indices = chosen;
     if (indices.empty())
         for (size_t i = 0; i < model.outputs.size(); ++i) indices.push_back(i);
+    std::vector<std::string> names;
+    std::vector<GiNaC::ex> outputs;
+    for (size_t i : indices) {
+        names.push_back(model.outputs[i].name);
+        outputs.push_back(model.outputs[i].expr);
+    }
+    return derive(model, names, outputs);
+}
+
+Derivation derive(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs) {
     Derivation d;
     const GiNaC::lst x = model.state_symbols();
-    for (size_t i : indices) {
-        d.output_names.push_back(model.outputs[i].name);
-        d.outputs.push_back(relative_degree(model.outputs[i].expr, model.f, model.g, x));
-    }
+    d.output_names = names;
+    for (const GiNaC::ex& h : outputs) d.outputs.push_back(relative_degree(h, model.f, model.g, x));
     GiNaC::lst origin = model.parameter_values();
     for (const State& s : model.states) origin.append(s.symbol == 0);
     for (const OutputDegree& o : d.outputs) {

@@ -25,5 +25,7 @@ struct Derivation {
 
 // Outputs by index into model.outputs; empty means all of them.
 Derivation derive(const Model& model, const std::vector<size_t>& outputs = {});
+// Any outputs y_i = h_i(x), named: candidate flat outputs, for instance.
+Derivation derive(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
 
 }  // namespace ctrlgen

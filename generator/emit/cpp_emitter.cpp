@@ -229,6 +229,15 @@ std::string controller_header(const Model& model, const Law& law) {
     }
     s += unused(body, {{"p", "p."}, {"c", "c."}, {"x", "x["}}, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
+    if (!law.remembers_mode) {
+        // Every controller can be called as evaluate(p, c, x, memory), so
+        // code that drives any generated law needs one calling convention.
+        s += "// This law remembers nothing; Memory and the overload below give every controller\n"
+             "// the same evaluate(p, c, x, memory).\nstruct Memory {};\n\n";
+        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+             "                                const StateVector<Scalar>& x, Memory&) noexcept {\n"
+             "    return evaluate(p, c, x);\n}\n\n";
+    }
     s += "}  // namespace " + law.name + "\n}  // namespace " + model.name + "\n";
     return s;
 }

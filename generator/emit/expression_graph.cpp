@@ -81,7 +81,8 @@ std::string CppBlock::print(int id, bool) {
     if (hoist_.count(id)) {
         const std::string text = text_of(id);
         const std::string name = "t" + std::to_string((*counter_)++);
-        lines_ += indent_ + "const Scalar " + name + " = " + text + ";\n";
+        const char* type = graph_.node(id).op == Term::Op::relation ? "bool" : "Scalar";
+        lines_ += indent_ + "const " + type + " " + name + " = " + text + ";\n";
         names_[id] = name;
         return name;
     }
@@ -187,7 +188,7 @@ std::string CppBlock::text_of(int id) {
             return "std::pow(" + print(n.args[0], true) + ", " + scalar_literal(n.value) + ")";
         }
         case Term::Op::call: {
-            std::string name = n.name == "sign" ? "ctrlgen::sign" : "std::" + n.name;
+            std::string name = (n.name == "sign" || n.name == "side") ? "ctrlgen::" + n.name : "std::" + n.name;
             std::string s = name + "(";
             for (size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + print(n.args[i], true);
             ++operations_;

@@ -49,7 +49,30 @@ void sign_print_latex(const ex& arg, const print_context& c) {
     c.s << ")";
 }
 
+ex side_eval(const ex& arg) {
+    if (is_exactly_a<numeric>(arg) && ex_to<numeric>(arg).is_real()) return ex_to<numeric>(arg).is_negative() ? -1 : 1;
+    if (arg.info(info_flags::nonnegative)) return 1;
+    if (arg.info(info_flags::negative)) return -1;
+    return side(arg).hold();
+}
+
+ex side_evalf(const ex& arg) {
+    if (is_exactly_a<numeric>(arg) && ex_to<numeric>(arg).is_real()) return ex_to<numeric>(arg).is_negative() ? -1 : 1;
+    return side(arg).hold();
+}
+
+void side_print_latex(const ex& arg, const print_context& c) {
+    c.s << "\\operatorname{side}(";
+    arg.print(c);
+    c.s << ")";
+}
+
 }  // namespace
+
+REGISTER_FUNCTION(side, eval_func(side_eval)
+                            .evalf_func(side_evalf)
+                            .derivative_func(sign_derivative)
+                            .print_func<print_latex>(side_print_latex))
 
 REGISTER_FUNCTION(sign, eval_func(sign_eval)
                             .evalf_func(sign_evalf)
@@ -95,7 +118,7 @@ ex derivative(const ex& e, const symbol& x) {
         return e * (derivative(exponent, x) * log(base) + exponent * derivative(base, x) / base);
     }
     if (is_ex_the_function(e, abs)) return sign(e.op(0)) * derivative(e.op(0), x);
-    if (is_ex_the_function(e, sign)) return 0;
+    if (is_ex_the_function(e, sign) || is_ex_the_function(e, side)) return 0;
     if (is_a<function>(e)) {
         // Chain rule, with GiNaC differentiating the outer function only: its
         // arguments are replaced by fresh symbols so that GiNaC never

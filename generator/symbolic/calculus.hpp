@@ -9,6 +9,9 @@ namespace ctrlgen {
 
 // sign(x): -1, 0 or 1. GiNaC has none (csgn is for complex numbers).
 DECLARE_FUNCTION_1P(sign)
+// side(x): 1 for x >= 0, -1 for x < 0; a sign that is never 0, for laws that
+// must pick a side of a singular set even on it.
+DECLARE_FUNCTION_1P(side)
 
 // The functions a spec expression may call: GiNaC's own, with `sign` added.
 const GiNaC::prototype_table& spec_functions();

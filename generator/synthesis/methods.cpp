@@ -9,6 +9,7 @@ using Method = Law (*)(const Model&, const ControllerRequest&);
 const std::map<std::string, Method>& registry() {
     static const std::map<std::string, Method> methods = {
         {"io_linearization", &io_linearization},
+        {"flat_linearization", &flat_linearization},
     };
     return methods;
 }

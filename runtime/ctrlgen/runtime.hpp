@@ -47,6 +47,12 @@ constexpr Scalar sign(Scalar x) noexcept {
     return x > Scalar(0) ? Scalar(1) : (x < Scalar(0) ? Scalar(-1) : Scalar(0));
 }
 
+// side(x): 1 for x >= 0, -1 otherwise (never 0).
+template <typename Scalar>
+constexpr Scalar side(Scalar x) noexcept {
+    return x < Scalar(0) ? Scalar(-1) : Scalar(1);
+}
+
 // x clamped to [lo, hi].
 template <typename Scalar>
 constexpr Scalar saturate(Scalar x, Scalar lo, Scalar hi) noexcept {

@@ -190,8 +190,9 @@ TYPED_TEST_SUITE(HeapFree, Scalars);
         using Scalar = TypeParam;                                                                  \
         const spec::Params<Scalar> p{};                                                            \
         const spec::controller::Gains<Scalar> c{};                                                 \
+        spec::controller::Memory memory{};                                                         \
         expect_controller_heap_free(#spec "::" #controller "::evaluate", [&](Sequence& s) {        \
-            return spec::controller::evaluate(p, c, spec##_region<Scalar>(s));                     \
+            return spec::controller::evaluate(p, c, spec##_region<Scalar>(s), memory);             \
         });                                                                                        \
     }
 

@@ -35,8 +35,9 @@
     namespace spec {                                                                         \
     namespace controller {                                                                   \
     ::spec::controller::Gains<Scalar> gains{};                                               \
+    ::spec::controller::Memory memory{};                                                     \
     auto evaluate(const ::spec::StateVector<Scalar>& x) noexcept {                           \
-        return ::spec::controller::evaluate(params, gains, x);                               \
+        return ::spec::controller::evaluate(params, gains, x, memory);                       \
     }                                                                                        \
     }                                                                                        \
     }

@@ -1,0 +1,780 @@
+#include "analysis/flatness.hpp"
+
+#include "analysis/lie.hpp"
+#include "analysis/relative_degree.hpp"
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <map>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+using Row = std::vector<ex>;
+
+// ---------------------------------------------------------------------------
+// Zero test over the field of functions of x.
+//
+// vanishes() decides what normal() can, but normal() treats sin and cos as
+// unrelated atoms, so sin(t)^2 + cos(t)^2 - 1 would pass for non-zero and
+// become a pivot. An expression that is also numerically zero, relative to
+// the size of its terms, at three fixed pseudo-random points is taken as zero.
+
+// A value in [0.6, 1.6) for a symbol name and a point index: fixed, so that
+// runs agree, and away from 0 where sqrt, log and 1/x misbehave.
+double sample(const std::string& name, int point) {
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+    for (char c : name + "#" + std::to_string(point)) {
+        h ^= static_cast<unsigned char>(c);
+        h *= 1099511628211ull;
+    }
+    return 0.6 + static_cast<double>(h % 1000003ull) / 1000003.0;
+}
+
+void collect_symbols(const ex& e, exset& out) {
+    if (is_a<symbol>(e)) {
+        out.insert(e);
+        return;
+    }
+    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out);
+}
+
+std::optional<double> magnitude(const ex& e, const lst& at) {
+    const ex v = e.subs(at).evalf();
+    if (!is_a<numeric>(v)) return std::nullopt;
+    return abs(ex_to<numeric>(v)).to_double();
+}
+
+// |e| / (sum of |terms of e|) at the point; empty where e cannot be evaluated.
+std::optional<double> relative_size(const ex& e, int point) {
+    exset symbols;
+    collect_symbols(e, symbols);
+    lst at;
+    for (const ex& s : symbols) at.append(s == numeric(sample(ex_to<symbol>(s).get_name(), point)));
+    try {
+        const std::optional<double> value = magnitude(e, at);
+        if (!value) return std::nullopt;
+        const ex terms = e.expand();
+        double scale = *value;
+        if (is_a<add>(terms)) {
+            scale = 0;
+            for (const ex& t : terms) {
+                const std::optional<double> part = magnitude(t, at);
+                if (!part) return std::nullopt;
+                scale += *part;
+            }
+        }
+        if (scale == 0) return 0.0;
+        return *value / scale;
+    } catch (const std::exception&) {  // a pole at this point
+        return std::nullopt;
+    }
+}
+
+bool zero_function(const ex& e) {
+    constexpr double tolerance = 1e-9;
+    if (e.is_zero()) return true;
+    const std::optional<double> first = relative_size(e, 0);
+    if (first && *first > tolerance) return false;
+    if (vanishes(e)) return true;
+    for (int point = 0; point < 3; ++point) {
+        const std::optional<double> size = relative_size(e, point);
+        if (!size || *size > tolerance) return false;
+    }
+    return true;
+}
+
+// ---------------------------------------------------------------------------
+// Entries of the elimination kept small and deterministic.
+
+// cos(a)^2 -> 1 - sin(a)^2 in a polynomial: a normal form modulo
+// sin^2 + cos^2 = 1, so that identities cancel instead of piling up.
+ex reduce_trig(const ex& e) {
+    if (!e.has(cos(wild(0)))) return e;
+    return e.subs(pow(cos(wild(0)), 2) == 1 - pow(sin(wild(0)), 2), subs_options::algebraic).expand();
+}
+
+// e as numerator / denominator, both expanded, the common factors cancelled
+// (normal()), and the sign of the denominator chosen by canonical text:
+// normal() picks it by hash order, which changes from run to run.
+ex tidy(const ex& e) {
+    ex nd = simplify_nonsmooth(e).normal().numer_denom();
+    ex num = simplify(nd.op(0)), den = simplify(nd.op(1));
+    const ex num_reduced = reduce_trig(num), den_reduced = reduce_trig(den);
+    if (!num_reduced.is_equal(num) || !den_reduced.is_equal(den)) {  // an identity may now cancel
+        nd = (num_reduced / den_reduced).normal().numer_denom();
+        num = simplify(nd.op(0));
+        den = simplify(nd.op(1));
+    }
+    if (num.is_zero()) return 0;
+    const ex minus = (-den).expand();
+    const std::string a = to_text(den), b = to_text(minus);
+    if (b.size() < a.size() || (b.size() == a.size() && b < a)) {
+        num = (-num).expand();
+        den = minus;
+    }
+    return simplify_nonsmooth(num / den);
+}
+
+size_t complexity(const ex& e) { return to_text(e).size(); }
+
+// ---------------------------------------------------------------------------
+// Linear algebra over the functions of x.
+
+struct Echelon {
+    std::vector<Row> rows;        // reduced: rows[r][pivots[r]] = 1, 0 in the other pivot columns
+    std::vector<size_t> pivots;
+};
+
+void eliminate(std::vector<Row>& rows, size_t pivot_row, size_t column) {
+    Row& p = rows[pivot_row];
+    const ex pivot = p[column];
+    for (ex& entry : p) entry = tidy(entry / pivot);
+    p[column] = 1;
+    for (size_t i = 0; i < rows.size(); ++i) {
+        if (i == pivot_row || rows[i][column].is_zero()) continue;
+        const ex factor = rows[i][column];
+        for (size_t j = 0; j < p.size(); ++j)
+            if (!p[j].is_zero()) rows[i][j] = tidy(rows[i][j] - factor * p[j]);
+        rows[i][column] = 0;
+    }
+}
+
+// Gauss-Jordan elimination; the pivot of each column is its simplest
+// non-zero entry, which keeps the entries short.
+Echelon echelon(std::vector<Row> rows, size_t columns) {
+    Echelon out;
+    size_t r = 0;
+    for (size_t c = 0; c < columns && r < rows.size(); ++c) {
+        std::optional<size_t> best;
+        for (size_t i = r; i < rows.size(); ++i) {
+            if (zero_function(rows[i][c])) {
+                rows[i][c] = 0;
+                continue;
+            }
+            if (!best || complexity(rows[i][c]) < complexity(rows[*best][c])) best = i;
+        }
+        if (!best) continue;
+        std::swap(rows[r], rows[*best]);
+        eliminate(rows, r, c);
+        out.pivots.push_back(c);
+        ++r;
+    }
+    rows.resize(r);  // the rest are zero: every column was found zero in them
+    out.rows = std::move(rows);
+    return out;
+}
+
+size_t rank(const std::vector<Row>& rows, size_t columns) { return echelon(rows, columns).rows.size(); }
+
+// A basis of {c : M c = 0}, M given by its rows: one vector per free column.
+std::vector<Row> kernel(const std::vector<Row>& M, size_t columns) {
+    const Echelon E = echelon(M, columns);
+    std::vector<Row> out;
+    for (size_t q = 0; q < columns; ++q) {
+        if (std::find(E.pivots.begin(), E.pivots.end(), q) != E.pivots.end()) continue;
+        Row c(columns, 0);
+        c[q] = 1;
+        for (size_t r = 0; r < E.rows.size(); ++r) c[E.pivots[r]] = tidy(-E.rows[r][q]);
+        out.push_back(c);
+    }
+    return out;
+}
+
+ex dot(const Row& w, const Row& v) {
+    ex sum = 0;
+    for (size_t i = 0; i < w.size(); ++i)
+        if (!w[i].is_zero() && !v[i].is_zero()) sum += w[i] * v[i];
+    return tidy(sum);
+}
+
+Row column_row(const matrix& M, unsigned j) {
+    Row out;
+    for (unsigned i = 0; i < M.rows(); ++i) out.push_back(M(i, j));
+    return out;
+}
+
+matrix as_column(const Row& v) {
+    matrix out(static_cast<unsigned>(v.size()), 1);
+    for (unsigned i = 0; i < v.size(); ++i) out(i, 0) = v[i];
+    return out;
+}
+
+std::vector<Row> rows_of(const Codistribution& H) {
+    std::vector<Row> out;
+    for (const OneForm& w : H.basis) out.push_back(w.coefficients);
+    return out;
+}
+
+Codistribution span_of(const std::vector<Row>& rows, size_t n) {
+    Codistribution H;
+    for (Row& r : echelon(rows, n).rows) H.basis.push_back({std::move(r)});
+    return H;
+}
+
+Row lie_row(const Row& w, const matrix& F, const lst& x) {
+    return lie_derivative(OneForm{w}, F, x).coefficients;
+}
+
+// ---------------------------------------------------------------------------
+// The sequence H_k.
+
+// The conditions on c for omega = sum_l c_l beta_l (beta_l the basis of H_k)
+// to lie in H_(k+1): omega . g_j = 0, and (L_f omega) . z = (L_gj omega) . z = 0
+// for every z of the distribution H_k annihilates. The derivatives of c
+// multiply beta_l, which is in H_k already, so the conditions are linear in c.
+std::vector<Row> next_conditions(const std::vector<Row>& basis, const matrix& f, const matrix& g, const lst& x) {
+    const size_t n = x.nops();
+    const std::vector<Row> Z = kernel(basis, n);
+    std::vector<Row> per_form;  // per_form[l]: every condition's coefficient of c_l
+    for (const Row& beta : basis) {
+        Row conditions;
+        for (unsigned j = 0; j < g.cols(); ++j) conditions.push_back(dot(beta, column_row(g, j)));
+        const Row lf = lie_row(beta, f, x);
+        for (const Row& z : Z) conditions.push_back(dot(lf, z));
+        for (unsigned j = 0; j < g.cols(); ++j) {
+            const Row lg = lie_row(beta, column(g, j), x);
+            for (const Row& z : Z) conditions.push_back(dot(lg, z));
+        }
+        per_form.push_back(conditions);
+    }
+    std::vector<Row> M;  // one row per condition
+    const size_t count = per_form.empty() ? 0 : per_form[0].size();
+    for (size_t p = 0; p < count; ++p) {
+        Row row;
+        for (const Row& c : per_form) row.push_back(c[p]);
+        M.push_back(row);
+    }
+    return M;
+}
+
+Codistribution next_codistribution(const Codistribution& H, const matrix& f, const matrix& g, const lst& x) {
+    const std::vector<Row> basis = rows_of(H);
+    const std::vector<Row> K = kernel(next_conditions(basis, f, g, x), basis.size());
+    std::vector<Row> forms;
+    for (const Row& c : K) {
+        Row w(x.nops(), 0);
+        for (size_t l = 0; l < basis.size(); ++l)
+            if (!c[l].is_zero())
+                for (size_t i = 0; i < w.size(); ++i) w[i] += c[l] * basis[l][i];
+        for (ex& e : w) e = tidy(e);
+        forms.push_back(w);
+    }
+    return span_of(forms, x.nops());
+}
+
+// Frobenius: H is integrable iff the distribution it annihilates is
+// involutive, i.e. beta . [z_a, z_b] = 0 for the basis of both.
+bool is_integrable(const Codistribution& H, const lst& x) {
+    const std::vector<Row> basis = rows_of(H);
+    const std::vector<Row> Z = kernel(basis, x.nops());
+    for (size_t a = 0; a < Z.size(); ++a)
+        for (size_t b = a + 1; b < Z.size(); ++b) {
+            const Row bracket = column_row(lie_bracket(as_column(Z[a]), as_column(Z[b]), x), 0);
+            for (const Row& beta : basis)
+                if (!zero_function(dot(beta, bracket))) return false;
+        }
+    return true;
+}
+
+// ---------------------------------------------------------------------------
+// Integration of exact forms.
+
+// d u / d x when u is linear in x (the slope is free of x and not zero).
+std::optional<ex> slope(const ex& u, const symbol& x) {
+    const ex a = simplify(derivative(u, x));
+    if (a.has(x) || a.is_zero()) return std::nullopt;
+    return a;
+}
+
+// Antiderivative in x of the few kinds of terms exact chain starts have in
+// practice; empty for anything else.
+std::optional<ex> antiderivative(const ex& e, const symbol& x) {
+    if (!e.has(x)) return e * x;
+    if (e.is_equal(x)) return pow(x, 2) / 2;
+    if (is_a<add>(e)) {
+        ex sum = 0;
+        for (const ex& t : e) {
+            const std::optional<ex> part = antiderivative(t, x);
+            if (!part) return std::nullopt;
+            sum += *part;
+        }
+        return sum;
+    }
+    if (is_a<mul>(e)) {
+        ex constant = 1, varying = 1;
+        int factors = 0;
+        for (const ex& t : e) {
+            if (t.has(x)) {
+                varying *= t;
+                ++factors;
+            } else {
+                constant *= t;
+            }
+        }
+        if (factors == 1) {
+            const std::optional<ex> inner = antiderivative(varying, x);
+            return inner ? std::optional<ex>(constant * *inner) : std::nullopt;
+        }
+        const ex expanded = e.expand();
+        return expanded.is_equal(e) ? std::nullopt : antiderivative(expanded, x);
+    }
+    if (is_a<power>(e)) {
+        const ex base = e.op(0), p = e.op(1);
+        const std::optional<ex> a = slope(base, x);
+        if (p.has(x) || !a) return std::nullopt;
+        if (p.is_equal(-1)) return log(abs(base)) / *a;  // d log|u| = du / u
+        return pow(base, p + 1) / ((p + 1) * *a);
+    }
+    if (is_a<function>(e) && e.nops() == 1) {
+        const std::optional<ex> a = slope(e.op(0), x);
+        if (!a) return std::nullopt;
+        if (is_ex_the_function(e, exp)) return e / *a;
+        if (is_ex_the_function(e, sin)) return -cos(e.op(0)) / *a;
+        if (is_ex_the_function(e, cos)) return sin(e.op(0)) / *a;
+    }
+    return std::nullopt;
+}
+
+// y with dy = lambda omega for a cheap integrating factor: lambda = 1, or
+// 1 / w_i for a coefficient w_i that depends on the states (dx1 + x1^2 dx2 is
+// not exact; divided by x1^2 it is d(x2 - 1/x1)). The fallback when the flows
+// below do not solve.
+std::optional<ex> first_integral(const Row& omega, const lst& x) {
+    if (const std::optional<ex> y = potential(OneForm{omega}, x)) return y;
+    for (const ex& w : omega) {
+        if (w.is_zero() || !depends_on(w, x)) continue;
+        Row scaled;
+        for (const ex& c : omega) scaled.push_back(tidy(c / w));
+        if (const std::optional<ex> y = potential(OneForm{scaled}, x)) return y;
+    }
+    return std::nullopt;
+}
+
+// ---------------------------------------------------------------------------
+// First integrals of an integrable codistribution, by flows.
+//
+// H in echelon form is span{dx_p + sum_(q free) a_pq dx_q}; it annihilates
+// z_q = d/dx_q - sum_p a_pq d/dx_p. When H is integrable these commute
+// ([z_q, z_r] lies in the distribution and has no d/dx_free part, so it is 0),
+// and flowing x along each z_q until x_q reaches a section value lands on
+// {x_free = const}, where the pivot coordinates label the leaves: y_p(x) =
+// x_p at the end of the flows is constant along every z_q, and the dy_p span H.
+// This finds starts that are combinations of the echelon basis
+// (d(x1 + x2 x3) = (dx1 + x2 dx3) + x3 dx2) and integrating factors
+// (d(x1 exp(x2)) = exp(x2) (dx1 + x1 dx2)).
+
+// x_p(s) solving dx_p/ds = -(alpha(s) x_p + beta(s)) with x_p(xq) = xp:
+// with mu = exp(A), A' = alpha, (mu x_p)' = -mu beta.
+std::optional<ex> solve_linear(const ex& alpha, const ex& beta, const ex& xp, const ex& xq, const symbol& s) {
+    if (alpha.is_zero()) {
+        const std::optional<ex> B = antiderivative(beta, s);
+        if (!B) return std::nullopt;
+        return xp - (*B - B->subs(s == xq));
+    }
+    const std::optional<ex> A = antiderivative(alpha, s);
+    if (!A) return std::nullopt;
+    if (beta.is_zero()) return xp * exp(A->subs(s == xq) - *A);
+    const ex mu = exp(*A);
+    const std::optional<ex> C = antiderivative(simplify(mu * beta), s);
+    if (!C) return std::nullopt;
+    return (mu.subs(s == xq) * xp - (*C - C->subs(s == xq))) / mu;
+}
+
+// The end point x_i == value of the flow of z_q from x to x_q = section. The
+// pivot coordinates are solved one at a time, each when its equation
+// dx_p/ds = -a_pq is linear in x_p and free of the unsolved others; empty
+// when none is. Throws where the section is singular (log 0, 1/0).
+std::optional<lst> flow_to_section(const Echelon& H, size_t q, const ex& section, const lst& x) {
+    const realsymbol s("s");
+    std::map<size_t, ex> solved;  // pivot column -> x_p(s)
+    std::vector<size_t> open;     // rows whose pivot is not solved
+    for (size_t r = 0; r < H.rows.size(); ++r) open.push_back(r);
+    lst along{x.op(q) == s};
+    bool progress = true;
+    while (!open.empty() && progress) {
+        progress = false;
+        for (auto r = open.begin(); r != open.end(); ++r) {
+            const size_t p = H.pivots[*r];
+            const ex a = tidy(H.rows[*r][q].subs(along));
+            bool coupled = false;
+            for (size_t other : open) coupled = coupled || (other != *r && a.has(x.op(H.pivots[other])));
+            const ex alpha = tidy(derivative(a, ex_to<symbol>(x.op(p))));
+            if (coupled || alpha.has(x.op(p))) continue;
+            const std::optional<ex> xs = solve_linear(alpha, tidy(a - alpha * x.op(p)), x.op(p), x.op(q), s);
+            if (!xs) continue;
+            solved[p] = *xs;
+            along.append(x.op(p) == *xs);
+            open.erase(r);
+            progress = true;
+            break;
+        }
+    }
+    if (!open.empty()) return std::nullopt;
+    lst end;
+    for (size_t i = 0; i < x.nops(); ++i) {
+        if (i == q) end.append(x.op(i) == section);
+        else if (solved.count(i)) end.append(x.op(i) == solved[i].subs(s == section));
+        else end.append(x.op(i) == x.op(i));
+    }
+    return end;
+}
+
+Row gradient_row(const ex& y, const lst& x) {
+    Row out;
+    for (const ex& xi : x) out.push_back(tidy(derivative(y, ex_to<symbol>(xi))));
+    return out;
+}
+
+// y_p constant along every z_q, with independent differentials.
+bool are_first_integrals(const std::vector<ex>& ys, const Echelon& H, const lst& x) {
+    const std::vector<Row> Z = kernel(H.rows, x.nops());
+    std::vector<Row> differentials;
+    for (const ex& y : ys) {
+        differentials.push_back(gradient_row(y, x));
+        for (const Row& z : Z)
+            if (!zero_function(dot(differentials.back(), z))) return false;
+    }
+    return rank(differentials, x.nops()) == ys.size();
+}
+
+std::optional<std::vector<ex>> first_integrals(const Codistribution& H, const lst& x) {
+    Echelon E;
+    for (const OneForm& w : H.basis) {
+        E.rows.push_back(w.coefficients);
+        const auto pivot = std::find_if(w.coefficients.begin(), w.coefficients.end(), [](const ex& c) { return !c.is_zero(); });
+        E.pivots.push_back(static_cast<size_t>(pivot - w.coefficients.begin()));
+    }
+    std::vector<ex> point(x.begin(), x.end());  // where the flows so far take x
+    for (size_t q = 0; q < x.nops(); ++q) {
+        if (std::find(E.pivots.begin(), E.pivots.end(), q) != E.pivots.end()) continue;
+        std::optional<lst> end;
+        try {
+            end = flow_to_section(E, q, 0, x);
+        } catch (const std::exception&) {  // singular at x_q = 0: another section
+            try {
+                end = flow_to_section(E, q, 1, x);
+            } catch (const std::exception&) {
+                return std::nullopt;
+            }
+        }
+        if (!end) return std::nullopt;
+        lst at;
+        for (size_t j = 0; j < x.nops(); ++j) at.append(x.op(j) == point[j]);
+        for (size_t i = 0; i < x.nops(); ++i) point[i] = end->op(i).rhs().subs(at);
+    }
+    std::vector<ex> ys;
+    for (size_t p : E.pivots) ys.push_back(tidy(point[p]));
+    if (!are_first_integrals(ys, E, x)) return std::nullopt;
+    return ys;
+}
+
+// ---------------------------------------------------------------------------
+// Brunovsky chains: dim H_k = sum_i max(kappa_i - k + 1, 0) for chains of
+// lengths kappa_i, so dim H_k - dim H_(k+1) chains have length >= k.
+
+int dim_at(const std::vector<int>& dims, int k) {
+    return k >= 1 && k <= static_cast<int>(dims.size()) ? dims[static_cast<size_t>(k - 1)] : 0;
+}
+int at_least(const std::vector<int>& dims, int k) { return dim_at(dims, k) - dim_at(dims, k + 1); }
+int exactly(const std::vector<int>& dims, int k) { return at_least(dims, k) - at_least(dims, k + 1); }
+
+// Index sets of size k out of n, in lexicographic order.
+std::vector<std::vector<size_t>> subsets(size_t n, size_t k) {
+    std::vector<std::vector<size_t>> out;
+    if (k > n) return out;
+    std::vector<bool> chosen(n, false);
+    std::fill(chosen.begin(), chosen.begin() + static_cast<long>(k), true);
+    do {
+        std::vector<size_t> s;
+        for (size_t i = 0; i < n; ++i)
+            if (chosen[i]) s.push_back(i);
+        out.push_back(s);
+    } while (std::prev_permutation(chosen.begin(), chosen.end()));
+    return out;
+}
+
+// A possible chain start, with the function it is the differential of (up
+// to a factor) when one was found.
+struct Start {
+    Row form;
+    std::optional<ex> output;
+};
+
+// The forms to choose the starts in H_k from: the differentials of its first
+// integrals when the flows find them, else its echelon basis, each
+// integrated on its own where a cheap integrating factor makes it exact.
+std::vector<Start> start_pool(const Codistribution& H, const lst& x) {
+    std::vector<Start> pool;
+    if (const std::optional<std::vector<ex>> ys = first_integrals(H, x)) {
+        for (const ex& y : *ys) pool.push_back({gradient_row(y, x), y});
+        return pool;
+    }
+    for (const OneForm& w : H.basis) pool.push_back({w.coefficients, first_integral(w.coefficients, x)});
+    return pool;
+}
+
+// The ways to start the `count` chains of length exactly k: sets of pool
+// forms of H_k that complete S_k = H_(k+1) + L_f H_(k+1) (the derivatives of
+// the longer chains) to a basis of H_k. As in section 3.2.2: dx1, dx2 and
+// d(x1'') do not span H_1, and dx3 or dx4 completes them.
+std::vector<std::vector<Start>> starts_of_length(const std::vector<Codistribution>& H, int k, int count,
+                                                 const matrix& f, const lst& x) {
+    const size_t n = x.nops();
+    const std::vector<Start> pool = start_pool(H[static_cast<size_t>(k - 1)], x);
+    std::vector<Row> S;
+    if (static_cast<size_t>(k) < H.size())
+        for (const Row& beta : rows_of(H[static_cast<size_t>(k)])) {
+            S.push_back(beta);
+            S.push_back(lie_row(beta, f, x));
+        }
+    const size_t base = rank(S, n);
+    std::vector<std::vector<Start>> out;
+    for (const std::vector<size_t>& s : subsets(pool.size(), static_cast<size_t>(count))) {
+        std::vector<Row> trial = S;
+        std::vector<Start> chosen;
+        for (size_t i : s) {
+            trial.push_back(pool[i].form);
+            chosen.push_back(pool[i]);
+        }
+        if (rank(trial, n) == base + static_cast<size_t>(count)) out.push_back(chosen);
+    }
+    return out;
+}
+
+// ---------------------------------------------------------------------------
+// Diagnostics.
+
+std::string join(const std::vector<int>& values) {
+    std::string out;
+    for (size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + std::to_string(values[i]);
+    return out;
+}
+
+std::string dimensions_text(const std::vector<int>& dims) { return "dim H_k = " + join(dims) + " for k = 1.." + std::to_string(dims.size()); }
+
+// Why the sequence shows there is no static feedback linearization; empty when it does not.
+std::string obstruction(const FlatnessAnalysis& a) {
+    std::string why;
+    for (size_t k = 0; k < a.H.size(); ++k)
+        if (!a.H[k].integrable) {
+            why = "H_" + std::to_string(k + 1) +
+                  " is not integrable (the distribution it annihilates is not involutive), so no static feedback "
+                  "linearizes the system; it may still be flat, with flat outputs that need a dynamic extension "
+                  "(inputs delayed through integrators), which this analysis does not search for";
+            break;
+        }
+    const int last = a.dimensions.back();
+    if (last != 0) {
+        const size_t k = a.H.size();
+        if (!why.empty()) why += "; and ";
+        why += "the sequence stops at H_" + std::to_string(k) + " = H_" + std::to_string(k - 1) + " of dimension " +
+               std::to_string(last) + ", not 0: these one-forms never meet an input however often they are "
+               "differentiated (the system is not accessible), so it has no flat outputs and a dynamic extension "
+               "does not help either";
+    }
+    return why.empty() ? why : "not static feedback linearizable: " + why + " (" + dimensions_text(a.dimensions) + ")";
+}
+
+FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matrix& f, const matrix& g, const lst& x) {
+    std::vector<ex> outputs;
+    for (size_t i = 0; i < starts.size(); ++i) {
+        if (!starts[i].output) {
+            FlatOutputCandidate c;
+            for (const Start& s : starts) c.starts.push_back({s.form});
+            c.diagnostic = "the start of chain " + std::to_string(i + 1) + ", " + to_text(OneForm{starts[i].form}, x) +
+                           ", is not integrated: the flows along the distribution H_k annihilates did not solve "
+                           "symbolically, the form is not exact, and neither is its quotient by any of its "
+                           "coefficients; the chain is returned as this one-form";
+            return c;
+        }
+        outputs.push_back(*starts[i].output);
+    }
+    FlatOutputCandidate c = verify_flat_outputs(outputs, f, g, x);
+    for (const Start& s : starts) c.starts.push_back({s.form});
+    return c;
+}
+
+// Every combination of one choice per chain length, longest chains first.
+std::vector<std::vector<Start>> combinations(const std::vector<std::vector<std::vector<Start>>>& levels, size_t cap) {
+    std::vector<std::vector<Start>> out{{}};
+    for (const auto& choices : levels) {
+        std::vector<std::vector<Start>> next;
+        for (const std::vector<Start>& prefix : out)
+            for (const std::vector<Start>& choice : choices) {
+                if (next.size() == cap) break;
+                std::vector<Start> c = prefix;
+                c.insert(c.end(), choice.begin(), choice.end());
+                next.push_back(c);
+            }
+        out = next;
+    }
+    return out;
+}
+
+void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const lst& x) {
+    constexpr size_t cap = 16;
+    const int longest = static_cast<int>(a.dimensions.size()) - 1;  // the last H_k is 0
+    std::vector<std::vector<std::vector<Start>>> levels;
+    std::vector<int> lengths;
+    for (int k = longest; k >= 1; --k) {
+        const int count = exactly(a.dimensions, k);
+        if (count <= 0) continue;
+        levels.push_back(starts_of_length(a.H, k, count, f, x));
+        for (int i = 0; i < count; ++i) lengths.push_back(k);
+        if (levels.back().empty()) {
+            a.diagnostic = "static feedback linearizable (" + dimensions_text(a.dimensions) +
+                           "), but no set of H_" + std::to_string(k) + "'s basis forms completes the derivatives of "
+                           "the longer chains: the elimination lost a rank, so no chains are reported";
+            return;
+        }
+    }
+    const std::vector<Start> first = combinations(levels, 1).front();
+    for (size_t i = 0; i < lengths.size(); ++i) a.chains.push_back({lengths[i], OneForm{first[i].form}});
+    for (const std::vector<Start>& starts : combinations(levels, cap)) a.candidates.push_back(candidate_from(starts, f, g, x));
+
+    size_t valid = 0;
+    for (const FlatOutputCandidate& c : a.candidates) valid += c.valid ? 1 : 0;
+    a.diagnostic = "static feedback linearizable: " + dimensions_text(a.dimensions) +
+                   ", every H_k integrable; Brunovsky chains of lengths " + join(lengths) + "; " +
+                   std::to_string(a.candidates.size()) + " flat-output candidate(s), " + std::to_string(valid) +
+                   " verified";
+    if (lengths.size() < g.cols())
+        a.diagnostic += "; only " + std::to_string(lengths.size()) + " chains for " + std::to_string(g.cols()) +
+                        " inputs: the columns of g are dependent, so some inputs are redundant";
+}
+
+}  // namespace
+
+OneForm lie_derivative(const OneForm& omega, const matrix& F, const lst& x) {
+    const size_t n = x.nops();
+    OneForm out;
+    for (size_t i = 0; i < n; ++i) {
+        const symbol& xi = ex_to<symbol>(x.op(i));
+        ex sum = 0;
+        for (size_t k = 0; k < n; ++k) {
+            const symbol& xk = ex_to<symbol>(x.op(k));
+            const ex Fk = F(static_cast<unsigned>(k), 0);
+            if (!Fk.is_zero()) sum += Fk * derivative(omega.coefficients[i], xk);
+            if (!omega.coefficients[k].is_zero()) sum += omega.coefficients[k] * derivative(Fk, xi);
+        }
+        out.coefficients.push_back(tidy(sum));
+    }
+    return out;
+}
+
+bool closed(const OneForm& omega, const lst& x) {
+    const Row& w = omega.coefficients;
+    for (size_t i = 0; i < w.size(); ++i)
+        for (size_t j = i + 1; j < w.size(); ++j)
+            if (!zero_function(derivative(w[i], ex_to<symbol>(x.op(j))) - derivative(w[j], ex_to<symbol>(x.op(i)))))
+                return false;
+    return true;
+}
+
+// Integrates along x_1, then x_2, ...: once y accounts for the dx_1..dx_(i-1)
+// parts, closedness makes the remaining w_i - dy/dx_i free of x_1..x_(i-1).
+std::optional<ex> potential(const OneForm& omega, const lst& x) {
+    if (!closed(omega, x)) return std::nullopt;
+    ex y = 0;
+    for (size_t i = 0; i < x.nops(); ++i) {
+        const symbol& xi = ex_to<symbol>(x.op(i));
+        const ex rest = tidy(omega.coefficients[i] - derivative(y, xi));
+        if (rest.is_zero()) continue;
+        const std::optional<ex> part = antiderivative(rest, xi);
+        if (!part) return std::nullopt;
+        y += *part;
+    }
+    y = simplify_nonsmooth(y);
+    for (size_t i = 0; i < x.nops(); ++i)
+        if (!zero_function(derivative(y, ex_to<symbol>(x.op(i))) - omega.coefficients[i])) return std::nullopt;
+    return y;
+}
+
+std::string to_text(const OneForm& omega, const lst& x) {
+    std::string out;
+    for (size_t i = 0; i < omega.coefficients.size(); ++i) {
+        const ex& c = omega.coefficients[i];
+        if (c.is_zero()) continue;
+        const std::string d = "d" + to_text(x.op(i));
+        const std::string term = c.is_equal(1) ? d : c.is_equal(-1) ? "-" + d : "(" + to_text(c) + ")*" + d;
+        out += (out.empty() ? "" : " + ") + term;
+    }
+    return out.empty() ? "0" : out;
+}
+
+FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& f, const matrix& g, const lst& x) {
+    FlatOutputCandidate c;
+    c.outputs = h;
+    const size_t n = x.nops(), m = g.cols();
+    if (h.size() != m) {
+        c.diagnostic = "not flat outputs: " + std::to_string(h.size()) + " functions for " + std::to_string(m) +
+                       " inputs (a flat output has one component per input)";
+        return c;
+    }
+    std::vector<OutputDegree> degrees;
+    std::vector<std::string> names;
+    int sum = 0;
+    for (const ex& y : h) {
+        degrees.push_back(relative_degree(y, f, g, x));
+        names.push_back(to_text(y));
+        if (!degrees.back().relative_degree) {
+            c.diagnostic = "not flat outputs: " + names.back() + " has " + degrees.back().diagnostic;
+            return c;
+        }
+        c.relative_degrees.push_back(*degrees.back().relative_degree);
+        sum += c.relative_degrees.back();
+    }
+    const Decoupling d = decoupling(degrees, m, x);
+    c.decoupling = d.A;
+    const std::string degrees_text = "relative degrees (" + join(c.relative_degrees) + ")";
+    if (sum != static_cast<int>(n)) {
+        c.diagnostic = "not flat outputs: " + degrees_text + " sum to " + std::to_string(sum) + ", not n = " +
+                       std::to_string(n) +
+                       (sum < static_cast<int>(n)
+                            ? ": linearizing them leaves zero dynamics of dimension " + std::to_string(static_cast<int>(n) - sum)
+                            : "");
+        return c;
+    }
+    if (d.singular_everywhere) {
+        c.diagnostic = "not flat outputs: " + degrees_text + " sum to n = " + std::to_string(n) + ", but " + d.diagnostic;
+        return c;
+    }
+    for (const SingularFactor& s : d.singular_set)
+        if (!is_ex_the_function(s.factor, exp)) c.singular_set.push_back(s);  // exp(u) is never 0
+    c.valid = true;
+    std::string where;
+    for (const SingularFactor& s : c.singular_set) where += (where.empty() ? "" : ", ") + s.description;
+    c.diagnostic = "flat outputs: " + degrees_text + " sum to n = " + std::to_string(n) + " and the decoupling matrix " +
+                   (where.empty() ? "is regular everywhere" : "is singular only where " + where);
+    return c;
+}
+
+FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
+    FlatnessAnalysis a;
+    const size_t n = x.nops();
+    std::vector<Row> identity(n, Row(n, 0));
+    for (size_t i = 0; i < n; ++i) identity[i][i] = 1;
+    a.H.push_back(span_of(identity, n));
+    // H_(k+1) is a subspace of H_k: equal dimensions mean equal spaces, and every later one is the same.
+    while (a.H.back().dimension() != 0) {
+        Codistribution next = next_codistribution(a.H.back(), f, g, x);
+        next.integrable = is_integrable(next, x);
+        const bool stationary = next.dimension() == a.H.back().dimension();
+        a.H.push_back(std::move(next));
+        if (stationary) break;
+    }
+    for (const Codistribution& H : a.H) a.dimensions.push_back(static_cast<int>(H.dimension()));
+    a.diagnostic = obstruction(a);
+    if (!a.diagnostic.empty()) return a;
+    a.static_feedback_linearizable = true;
+    find_chains(a, f, g, x);
+    return a;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,170 @@
+// Linearization with respect to flat outputs (Mystkowski et al. 2017, section
+// 3.2.2, eqs. (29)-(37)): i/o linearization of outputs whose relative degrees
+// sum to n, so there are no zero dynamics. Where two choices of flat outputs
+// have different singular sets ((32) needs x4 != 0, (36) needs x3 != 0), one
+// switched law selects, with hysteresis, the alternative farther from its
+// singular set; a regularized band covers the states near both.
+#include "spec/parse.hpp"
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+#include "synthesis/linearizing.hpp"
+#include "synthesis/methods.hpp"
+
+#include <fmt/format.h>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+// One choice of flat outputs with its derivation and its singular factor.
+struct Alternative {
+    std::vector<std::string> texts;
+    Derivation derivation;
+    ex factor;     // det A vanishes where factor = 0
+};
+
+std::string joined(const std::vector<std::string>& parts) {
+    std::string s;
+    for (const auto& p : parts) s += (s.empty() ? "" : ", ") + p;
+    return s;
+}
+
+Alternative read_alternative(const ControllerKeys& keys, const Value& row, size_t index) {
+    const Model& model = keys.model();
+    if (row.kind != Value::Kind::array || row.items.size() != model.inputs.size())
+        keys.fail(row, "alternatives", fmt::format("each alternative is an array of {} flat outputs (one per input)", model.inputs.size()));
+    Alternative a;
+    std::vector<std::string> names;
+    std::vector<ex> outputs;
+    for (size_t i = 0; i < row.items.size(); ++i) {
+        a.texts.push_back(keys.string(row.items[i], "alternatives"));
+        names.push_back(fmt::format("flat{}", i + 1));
+        outputs.push_back(parse_expression(model, a.texts.back(), row.items[i].where, keys.owner() + ": key `alternatives`"));
+    }
+    a.derivation = derive(model, names, outputs);
+    const std::string which = fmt::format("alternative {} ({})", index + 1, joined(a.texts));
+    int sum = 0;
+    for (size_t i = 0; i < a.derivation.outputs.size(); ++i) {
+        const auto& o = a.derivation.outputs[i];
+        if (!o.relative_degree) keys.fail(row, "alternatives", which + ": `" + a.texts[i] + "` " + o.diagnostic);
+        sum += *o.relative_degree;
+    }
+    if (sum != static_cast<int>(model.states.size()))
+        keys.fail(row, "alternatives", fmt::format("{} is not a set of flat outputs: the relative degrees sum to {}, not n = {}",
+                                                   which, sum, model.states.size()));
+    if (a.derivation.decoupling.singular_everywhere) keys.fail(row, "alternatives", which + ": " + a.derivation.decoupling.diagnostic);
+    const auto& set = a.derivation.decoupling.singular_set;
+    if (set.size() > 1) {
+        std::string parts;
+        for (const auto& f : set) parts += (parts.empty() ? "" : ", ") + f.description;
+        keys.fail(row, "alternatives", which + ": the singular set has several parts (" + parts + "); the switching uses one");
+    }
+    a.factor = set.empty() ? ex(0) : set[0].factor;
+    return a;
+}
+
+}  // namespace
+
+Law flat_linearization(const Model& model, const ControllerRequest& request) {
+    const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band"});
+    const Value* rows = keys.get("alternatives");
+    if (!rows) keys.fail("needs `alternatives`: the choices of flat outputs, e.g. [[\"x1\", \"x3\"], [\"x1\", \"x4\"]]");
+    if (rows->kind != Value::Kind::array || rows->items.empty() || rows->items.size() > 2)
+        keys.fail(*rows, "alternatives", "one or two choices of flat outputs (arrays of expressions)");
+    std::vector<Alternative> alternatives;
+    for (size_t i = 0; i < rows->items.size(); ++i) alternatives.push_back(read_alternative(keys, rows->items[i], i));
+    for (const Alternative& a : alternatives)
+        for (size_t i = 0; i < a.derivation.outputs.size(); ++i)
+            if (*a.derivation.outputs[i].relative_degree != *alternatives[0].derivation.outputs[i].relative_degree)
+                keys.fail(*rows, "alternatives", "the alternatives' flat outputs must have the same relative degrees, position by position (the gains are shared)");
+
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    law.doc = "linearization with respect to flat outputs, switching between " + std::to_string(alternatives.size()) + " choice" +
+              (alternatives.size() > 1 ? "s" : "");
+    for (const State& s : model.states) law.measurements.push_back(s);
+    for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
+
+    const auto alpha = gain_parameters(alternatives[0].derivation, read_gains(keys, alternatives[0].derivation, law.report));
+    for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());
+
+    // The band: every alternative's factor held at epsilon near its singular set.
+    std::optional<LawParameter> epsilon;
+    if (const Value* table = keys.get("singular_band")) {
+        keys.check_table(*table, "singular_band", {"epsilon"});
+        const Value* e = table->find("epsilon");
+        if (!e) keys.fail(*table, "singular_band", "missing key `epsilon`");
+        const double value = keys.number(*e, "singular_band.epsilon");
+        if (!(value > 0)) keys.fail(*e, "singular_band.epsilon", "must be positive");
+        epsilon = LawParameter{"epsilon", realsymbol("epsilon"), value, "half-width of the band around each alternative's singular set"};
+        law.parameters.push_back(*epsilon);
+    } else {
+        for (const Alternative& a : alternatives)
+            if (!a.factor.is_zero())
+                keys.fail("needs a `singular_band` with `epsilon`: the alternatives are singular where " + to_text(a.factor) +
+                          " = 0, and near both singular sets at once no alternative is defined");
+    }
+
+    // Distances from the singular sets; the law selects the larger one.
+    for (size_t i = 0; i < alternatives.size(); ++i) {
+        const std::string name = fmt::format("distance_a{}", i + 1);
+        law.signals.push_back({name, realsymbol(name), abs(alternatives[i].factor),
+                               "|" + to_text(alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
+                                   " is from its singular set"});
+    }
+
+    auto modes_of = [&](size_t i, std::vector<ex> select) {
+        const Alternative& a = alternatives[i];
+        const matrix v = new_inputs(a.derivation, alpha);
+        const std::string outputs = joined(a.texts);
+        std::vector<Mode> modes;
+        if (epsilon && !a.factor.is_zero()) {
+            std::vector<ex> band_guards = select;
+            band_guards.push_back(law.signals[i].symbol <= epsilon->symbol);
+            Mode band{fmt::format("a{}_band", i + 1), band_guards, {}, "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
+            for (const ex& u : linearizing_inputs(a.derivation, v)) {
+                const auto held = regularized(u, a.factor, epsilon->symbol);
+                if (!held) keys.fail(*rows, "alternatives", "the law of (" + outputs + ") divides by " + to_text(a.factor) + " in a form the band cannot hold");
+                band.outputs.push_back(*held);
+            }
+            modes.push_back(band);
+        }
+        modes.push_back({fmt::format("a{}", i + 1), select, linearizing_inputs(a.derivation, v), "flat outputs (" + outputs + ")"});
+        return modes;
+    };
+
+    if (alternatives.size() == 1) {
+        for (Mode& m : modes_of(0, {})) law.modes.push_back(m);
+        law.modes.back().guards.clear();
+        return law;
+    }
+
+    // Hysteresis: the active alternative's distance counts `hysteresis` times,
+    // so a switch needs the other one to be that much farther from its set.
+    const Value* h = keys.get("hysteresis");
+    const double ratio = h ? keys.number(*h, "hysteresis") : 2.0;
+    if (h && !(ratio >= 1)) keys.fail(*h, "hysteresis", "must be at least 1 (1: no hysteresis)");
+    LawParameter hysteresis{"hysteresis", realsymbol("hysteresis"), ratio, "a switch needs the other alternative this many times farther from its singular set"};
+    law.parameters.push_back(hysteresis);
+    law.remembers_mode = true;
+    const std::vector<Mode> first_modes = modes_of(0, {});
+    const ex in_second = (1 + side(law.previous_mode - static_cast<long>(first_modes.size()))) / 2;  // previous mode was of alternative 2
+    const ex weight1 = 1 + (hysteresis.symbol - 1) * (1 - in_second), weight2 = 1 + (hysteresis.symbol - 1) * in_second;
+    const ex select_first = weight1 * law.signals[0].symbol >= weight2 * law.signals[1].symbol;
+    for (Mode& m : modes_of(0, {select_first})) law.modes.push_back(m);
+    law.initial_mode = law.modes.size() - 1;
+    for (Mode& m : modes_of(1, {})) law.modes.push_back(m);
+    law.modes.back().guards.clear();
+    law.report.push_back({fmt::format("The law switches between the alternatives ({}) and ({}) by their distance from their singular "
+                                      "sets, with hysteresis {}: while alternative 1 is active, alternative 2 takes over when "
+                                      "|{}| > {} |{}|, and back symmetrically.",
+                                      joined(alternatives[0].texts), joined(alternatives[1].texts), ratio,
+                                      to_text(alternatives[1].factor), ratio, to_text(alternatives[0].factor)),
+                          {}});
+    return law;
+}
+
+}  // namespace ctrlgen

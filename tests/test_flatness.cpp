@@ -1,0 +1,339 @@
+// analysis/flatness: the codistributions H_k of eq. (25), Brunovsky chains,
+// flat outputs and their verifier, on the fourth-order bearing of section
+// 3.2.2 and on systems with known answers that are not from the papers.
+#include "analysis/flatness.hpp"
+#include "support.hpp"
+
+using namespace GiNaC;
+using namespace ctrlgen;
+using ctrlgen::test::same_expression;
+
+namespace {
+
+matrix column_of(std::initializer_list<ex> entries) {
+    matrix m(static_cast<unsigned>(entries.size()), 1);
+    unsigned i = 0;
+    for (const ex& e : entries) m(i++, 0) = e;
+    return m;
+}
+
+// g from its columns g_1, ..., g_m.
+matrix columns_of(std::initializer_list<matrix> columns) {
+    const unsigned n = columns.begin()->rows();
+    matrix g(n, static_cast<unsigned>(columns.size()));
+    unsigned j = 0;
+    for (const matrix& c : columns) {
+        for (unsigned i = 0; i < n; ++i) g(i, j) = c(i, 0);
+        ++j;
+    }
+    return g;
+}
+
+::testing::AssertionResult form_is(const OneForm& omega, std::initializer_list<ex> expected, const lst& x) {
+    if (omega.coefficients.size() != expected.size())
+        return ::testing::AssertionFailure() << "wrong length: " << to_text(omega, x);
+    size_t i = 0;
+    for (const ex& e : expected) {
+        if (!vanishes(omega.coefficients[i] - e))
+            return ::testing::AssertionFailure() << to_text(omega, x) << ": coefficient of d" << to_text(x.op(i))
+                                                 << " is not " << to_text(e);
+        ++i;
+    }
+    return ::testing::AssertionSuccess();
+}
+
+std::vector<std::string> descriptions(const std::vector<SingularFactor>& set) {
+    std::vector<std::string> out;
+    for (const SingularFactor& s : set) out.push_back(s.description);
+    return out;
+}
+
+std::vector<int> lengths(const FlatnessAnalysis& a) {
+    std::vector<int> out;
+    for (const Chain& c : a.chains) out.push_back(c.length);
+    return out;
+}
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// The paper's system: eqs. (26)-(28) and the two choices of section 3.2.2.
+
+TEST(Flatness, SelfSensingBearingHasTheChainsOfSection322) {
+    const Model& model = ctrlgen::test::compiled("amb_selfsensing4.toml").model;
+    const lst x = model.state_symbols();
+    const ex x1 = x.op(0), x3 = x.op(2), x4 = x.op(3);
+    const FlatnessAnalysis a = flatness(model.f, model.g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    // H_2 is the annihilator of g = (e3, e4)/N: span{dx1, dx2} (27); H_3 = span{dx1} (26).
+    EXPECT_EQ(a.dimensions, (std::vector<int>{4, 2, 1, 0}));
+    ASSERT_EQ(a.H[1].dimension(), 2u);
+    EXPECT_TRUE(form_is(a.H[1].basis[0], {1, 0, 0, 0}, x));
+    EXPECT_TRUE(form_is(a.H[1].basis[1], {0, 1, 0, 0}, x));
+    ASSERT_EQ(a.H[2].dimension(), 1u);
+    EXPECT_TRUE(form_is(a.H[2].basis[0], {1, 0, 0, 0}, x));
+    for (const Codistribution& H : a.H) EXPECT_TRUE(H.integrable);
+    // dim H_k - dim H_(k+1) = 2, 1, 1 chains of length >= 1, 2, 3: lengths 3 and 1.
+    EXPECT_EQ(lengths(a), (std::vector<int>{3, 1}));
+    EXPECT_TRUE(form_is(a.chains[0].start, {1, 0, 0, 0}, x));
+    EXPECT_TRUE(form_is(a.chains[1].start, {0, 0, 1, 0}, x));
+    // (28): dx3 or dx4 completes dx1, dx2, d(x1'') to a basis of H_1.
+    ASSERT_EQ(a.candidates.size(), 2u);
+    const FlatOutputCandidate& with_x3 = a.candidates[0];
+    const FlatOutputCandidate& with_x4 = a.candidates[1];
+    ASSERT_TRUE(with_x3.valid) << with_x3.diagnostic;
+    ASSERT_TRUE(with_x4.valid) << with_x4.diagnostic;
+    ASSERT_EQ(with_x3.outputs.size(), 2u);
+    EXPECT_TRUE(same_expression(with_x3.outputs[0], x1));
+    EXPECT_TRUE(same_expression(with_x3.outputs[1], x3));
+    EXPECT_TRUE(same_expression(with_x4.outputs[0], x1));
+    EXPECT_TRUE(same_expression(with_x4.outputs[1], x4));
+    EXPECT_EQ(with_x3.relative_degrees, (std::vector<int>{3, 1}));
+    EXPECT_EQ(with_x4.relative_degrees, (std::vector<int>{3, 1}));
+    // (32) needs x4 != 0, (36) needs x3 != 0.
+    EXPECT_EQ(descriptions(with_x3.singular_set), std::vector<std::string>{"x4 = 0"});
+    EXPECT_EQ(descriptions(with_x4.singular_set), std::vector<std::string>{"x3 = 0"});
+    EXPECT_TRUE(contains(with_x3.diagnostic, "x4 = 0")) << with_x3.diagnostic;
+}
+
+TEST(Flatness, VerifierRejectsWrongCandidatesForTheBearing) {
+    const Model& model = ctrlgen::test::compiled("amb_selfsensing4.toml").model;
+    const lst x = model.state_symbols();
+    // (x1, x2): relative degrees 3 and 2 overcount n = 4.
+    const FlatOutputCandidate c = verify_flat_outputs({x.op(0), x.op(1)}, model.f, model.g, x);
+    EXPECT_FALSE(c.valid);
+    EXPECT_EQ(c.relative_degrees, (std::vector<int>{3, 2}));
+    EXPECT_TRUE(contains(c.diagnostic, "relative degrees (3, 2) sum to 5, not n = 4")) << c.diagnostic;
+    // One function for two inputs.
+    const FlatOutputCandidate one = verify_flat_outputs({x.op(0)}, model.f, model.g, x);
+    EXPECT_FALSE(one.valid);
+    EXPECT_TRUE(contains(one.diagnostic, "1 functions for 2 inputs")) << one.diagnostic;
+}
+
+// ---------------------------------------------------------------------------
+// Systems not from the papers.
+
+TEST(Flatness, CascadedTanksAreFlatInTheLowerLevel) {
+    // dh1 = -c1 sqrt(h1) + u, dh2 = c1 sqrt(h1) - c2 sqrt(h2). H_2 = span{dh2}
+    // (the annihilator of g = e1), and L_f dh2 = c1/(2 sqrt(h1)) dh1 + ...
+    // leaves it, so H_3 = 0: one chain of length 2 starting at dh2, flat output
+    // h2, with L_g L_f h2 = c1/(2 sqrt(h1)): valid where the upper tank is not empty.
+    const realsymbol h1("h1"), h2("h2"), c1("c1"), c2("c2");
+    const lst x{h1, h2};
+    const matrix f = column_of({-c1 * sqrt(h1), c1 * sqrt(h1) - c2 * sqrt(h2)}), g = column_of({1, 0});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{2, 1, 0}));
+    EXPECT_TRUE(form_is(a.H[1].basis[0], {0, 1}, x));
+    EXPECT_EQ(lengths(a), std::vector<int>{2});
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    ASSERT_TRUE(c.valid) << c.diagnostic;
+    EXPECT_TRUE(same_expression(c.outputs[0], h2));
+    EXPECT_EQ(c.relative_degrees, std::vector<int>{2});
+    EXPECT_TRUE(same_expression(c.decoupling(0, 0), c1 / (2 * sqrt(h1))));
+    EXPECT_EQ(descriptions(c.singular_set), std::vector<std::string>{"h1 = 0"});
+}
+
+TEST(Flatness, TwoInputsWithChainsOfDifferentLengths) {
+    // dx1 = x2 + x3^2, dx2 = -sin(x1) + u1, dx3 = u2. H_2 = span{dx1};
+    // L_f dx1 = dx2 + 2 x3 dx3 leaves it, so H_3 = 0: dims 3, 1, 0, chains of
+    // lengths 2 (dx1) and 1. dx1, dx2 + 2 x3 dx3 are completed by dx2 or by
+    // dx3: (x1, x2) with A = [[1, 2 x3], [1, 0]], singular where x3 = 0, and
+    // (x1, x3) with A = [[1, 2 x3], [0, 1]], regular everywhere.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({x2 + pow(x3, 2), -sin(x1), 0});
+    const matrix g = columns_of({column_of({0, 1, 0}), column_of({0, 0, 1})});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 1, 0}));
+    EXPECT_EQ(lengths(a), (std::vector<int>{2, 1}));
+    ASSERT_EQ(a.candidates.size(), 2u);
+    const FlatOutputCandidate& with_x2 = a.candidates[0];
+    const FlatOutputCandidate& with_x3 = a.candidates[1];
+    ASSERT_TRUE(with_x2.valid) << with_x2.diagnostic;
+    ASSERT_TRUE(with_x3.valid) << with_x3.diagnostic;
+    EXPECT_TRUE(same_expression(with_x2.outputs[0], x1));
+    EXPECT_TRUE(same_expression(with_x2.outputs[1], x2));
+    EXPECT_TRUE(same_expression(with_x3.outputs[1], x3));
+    EXPECT_EQ(with_x2.relative_degrees, (std::vector<int>{2, 1}));
+    EXPECT_TRUE(same_expression(with_x2.decoupling(0, 1), 2 * x3));
+    EXPECT_EQ(descriptions(with_x2.singular_set), std::vector<std::string>{"x3 = 0"});
+    EXPECT_TRUE(with_x3.singular_set.empty());
+    EXPECT_TRUE(contains(with_x3.diagnostic, "regular everywhere")) << with_x3.diagnostic;
+}
+
+TEST(Flatness, PvtolNeedsADynamicExtension) {
+    // The planar VTOL aircraft: x'' = -u1 sin(th) + eps u2 cos(th),
+    // z'' = u1 cos(th) + eps u2 sin(th) - 1, th'' = u2. It is flat, with
+    // outputs (x - eps sin(th), z + eps cos(th)), but only through a dynamic
+    // extension of the thrust u1: H_3 = span{g, ad_f g}^perp has dimension 2 and
+    // is not integrable ([g2, ad_f g1] = -(cos(th), sin(th)) in the velocity
+    // directions is not in span{g, ad_f g}).
+    const realsymbol px("x"), vx("vx"), pz("z"), vz("vz"), th("th"), om("om"), eps("eps");
+    const lst x{px, vx, pz, vz, th, om};
+    const matrix f = column_of({vx, 0, vz, -1, om, 0});
+    const matrix g = columns_of({column_of({0, -sin(th), 0, cos(th), 0, 0}),
+                                 column_of({0, eps * cos(th), 0, eps * sin(th), 0, 1})});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    EXPECT_TRUE(a.candidates.empty());
+    EXPECT_TRUE(a.chains.empty());
+    ASSERT_GE(a.dimensions.size(), 3u);
+    EXPECT_EQ(a.dimensions[1], 4);
+    EXPECT_EQ(a.dimensions[2], 2);
+    EXPECT_TRUE(a.H[1].integrable);
+    EXPECT_FALSE(a.H[2].integrable);
+    EXPECT_TRUE(contains(a.diagnostic, "not static feedback linearizable: H_3 is not integrable")) << a.diagnostic;
+    EXPECT_TRUE(contains(a.diagnostic, "dynamic extension")) << a.diagnostic;
+    // The known flat outputs, as static outputs: relative degrees (2, 2), 4 of 6 states.
+    const FlatOutputCandidate c = verify_flat_outputs({px - eps * sin(th), pz + eps * cos(th)}, f, g, x);
+    EXPECT_FALSE(c.valid);
+    EXPECT_TRUE(contains(c.diagnostic, "relative degrees (2, 2) sum to 4, not n = 6")) << c.diagnostic;
+}
+
+TEST(Flatness, AnUnreachableStateStopsTheSequence) {
+    // dx1 = x2, dx2 = u, dx3 = -x3: dx3 is differentiated into itself and
+    // never meets u. H = span{dx}, span{dx1, dx3}, span{dx3}, span{dx3}.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const FlatnessAnalysis a = flatness(column_of({x2, 0, -x3}), column_of({0, 1, 0}), x);
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 1}));
+    EXPECT_TRUE(form_is(a.H[3].basis[0], {0, 0, 1}, x));
+    EXPECT_TRUE(a.candidates.empty());
+    EXPECT_TRUE(contains(a.diagnostic, "not accessible")) << a.diagnostic;
+    EXPECT_TRUE(contains(a.diagnostic, "H_4 = H_3 of dimension 1")) << a.diagnostic;
+}
+
+TEST(Flatness, SingleInputChainInCurvedCoordinates) {
+    // The chain z1' = z2, z2' = z3, z3' = u in the coordinates x1 = z1 - z2^2,
+    // x2 = z2, x3 = z3: dx1 = x2 - 2 x2 x3, dx2 = x3, dx3 = u. H_2 = span{dx1, dx2},
+    // H_3 = span{dx1 + 2 x2 dx2}, closed, integrating to the flat output x1 + x2^2 = z1.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({x2 - 2 * x2 * x3, x3, 0}), g = column_of({0, 0, 1});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    EXPECT_TRUE(form_is(a.H[2].basis[0], {1, 2 * x2, 0}, x));
+    EXPECT_EQ(lengths(a), std::vector<int>{3});
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    ASSERT_TRUE(c.valid) << c.diagnostic;
+    EXPECT_TRUE(same_expression(c.outputs[0], x1 + pow(x2, 2)));
+    EXPECT_EQ(c.relative_degrees, std::vector<int>{3});
+    EXPECT_TRUE(c.singular_set.empty());
+    // x1 alone is not flat: L_g L_f x1 = -2 x2, relative degree 2 of 3.
+    const FlatOutputCandidate wrong = verify_flat_outputs({x1}, f, g, x);
+    EXPECT_FALSE(wrong.valid);
+    EXPECT_EQ(wrong.relative_degrees, std::vector<int>{2});
+    EXPECT_TRUE(contains(wrong.diagnostic, "relative degrees (2) sum to 2, not n = 3")) << wrong.diagnostic;
+    EXPECT_TRUE(contains(wrong.diagnostic, "zero dynamics of dimension 1")) << wrong.diagnostic;
+}
+
+TEST(Flatness, StartFormThatNeedsAnIntegratingFactor) {
+    // The chain z1 = x1 exp(x2), z2 = x2, z3 = x3: dx1 = x2 exp(-x2) - x1 x3,
+    // dx2 = x3, dx3 = u. H_3 = span{dx1 + x1 dx2} = span{dz1 / exp(x2)}, not
+    // closed. Its first integral, by the flow of d/dx2 - x1 d/dx1 to x2 = 0,
+    // is x1 exp(x2) = z1 itself, so L_g L_f^2 y = 1: regular everywhere.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({x2 * exp(-x2) - x1 * x3, x3, 0}), g = column_of({0, 0, 1});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    EXPECT_TRUE(form_is(a.H[2].basis[0], {1, x1, 0}, x));
+    EXPECT_FALSE(closed(a.H[2].basis[0], x));
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    ASSERT_TRUE(c.valid) << c.diagnostic;
+    EXPECT_TRUE(same_expression(c.outputs[0], x1 * exp(x2)));
+    EXPECT_TRUE(form_is(a.chains[0].start, {exp(x2), x1 * exp(x2), 0}, x));
+    EXPECT_EQ(c.relative_degrees, std::vector<int>{3});
+    EXPECT_TRUE(same_expression(c.decoupling(0, 0), 1));
+    EXPECT_TRUE(c.singular_set.empty());
+}
+
+TEST(Flatness, StartFormExactAfterDividingByACoefficient) {
+    // The chain z1 = x2 - 1/x1, z2 = x2, z3 = x3: dx1 = x1^2 (x2 - x3), dx2 = x3,
+    // dx3 = u. H_3 = span{dx1 + x1^2 dx2}; its flow dx1/ds = -x1^2 is not
+    // linear, but divided by x1^2 the form is d(x2 - 1/x1) = dz1.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({pow(x1, 2) * (x2 - x3), x3, 0}), g = column_of({0, 0, 1});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    EXPECT_TRUE(form_is(a.H[2].basis[0], {1, pow(x1, 2), 0}, x));
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    ASSERT_TRUE(c.valid) << c.diagnostic;
+    EXPECT_TRUE(same_expression(c.outputs[0], x2 - 1 / x1));
+    EXPECT_EQ(c.relative_degrees, std::vector<int>{3});
+}
+
+TEST(Flatness, StartsThatCombineTheEchelonBasis) {
+    // Flat outputs y1 = x1 + x2 x3, y2 = x2 with y1' = x4, y2' = x3:
+    // dx1 = x4 - x3^2 - x2 u2, dx2 = x3, dx3 = u2, dx4 = u1. H_2 = ann(g) =
+    // span{dx1 + x2 dx3, dx2}, H_3 = 0: two chains of length 2. Neither
+    // dx1 + x2 dx3 nor its quotient by x2 is exact; dy1 = (dx1 + x2 dx3) + x3 dx2
+    // is, and the flow of d/dx3 - x2 d/dx1 to x3 = 0 finds it. A = I.
+    const realsymbol x1("x1"), x2("x2"), x3("x3"), x4("x4");
+    const lst x{x1, x2, x3, x4};
+    const matrix f = column_of({x4 - pow(x3, 2), x3, 0, 0});
+    const matrix g = columns_of({column_of({0, 0, 0, 1}), column_of({-x2, 0, 1, 0})});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{4, 2, 0}));
+    EXPECT_TRUE(form_is(a.H[1].basis[0], {1, 0, x2, 0}, x));
+    EXPECT_TRUE(form_is(a.H[1].basis[1], {0, 1, 0, 0}, x));
+    EXPECT_EQ(lengths(a), (std::vector<int>{2, 2}));
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    ASSERT_TRUE(c.valid) << c.diagnostic;
+    EXPECT_TRUE(same_expression(c.outputs[0], x1 + x2 * x3));
+    EXPECT_TRUE(same_expression(c.outputs[1], x2));
+    EXPECT_EQ(c.relative_degrees, (std::vector<int>{2, 2}));
+    EXPECT_TRUE(same_expression(c.decoupling(0, 0), 1));
+    EXPECT_TRUE(same_expression(c.decoupling(0, 1), 0));
+    EXPECT_TRUE(c.singular_set.empty());
+}
+
+TEST(Flatness, StartWithoutASymbolicFirstIntegralIsReturnedAsAForm) {
+    // dx1 = 1 - (x1^2 + x2) x3, dx2 = x3, dx3 = u: H_3 = span{dx1 + (x1^2 + x2) dx2},
+    // integrable, so the system is static feedback linearizable, but the flat
+    // output is a first integral of the Riccati equation dx1/dx2 = -(x1^2 + x2)
+    // (Airy functions): not found, and said so.
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({1 - (pow(x1, 2) + x2) * x3, x3, 0}), g = column_of({0, 0, 1});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    ASSERT_EQ(a.candidates.size(), 1u);
+    const FlatOutputCandidate& c = a.candidates[0];
+    EXPECT_FALSE(c.valid);
+    EXPECT_TRUE(c.outputs.empty());
+    ASSERT_EQ(c.starts.size(), 1u);
+    EXPECT_TRUE(form_is(c.starts[0], {1, pow(x1, 2) + x2, 0}, x));
+    EXPECT_TRUE(contains(c.diagnostic, "is not integrated")) << c.diagnostic;
+    EXPECT_TRUE(contains(c.diagnostic, "returned as this one-form")) << c.diagnostic;
+}
+
+TEST(Flatness, PotentialsOfExactForms) {
+    const realsymbol x1("x1"), x2("x2");
+    const lst x{x1, x2};
+    const std::optional<ex> square = potential(OneForm{{2 * x1, 0}}, x);
+    ASSERT_TRUE(square.has_value());
+    EXPECT_TRUE(same_expression(*square, pow(x1, 2)));
+    const std::optional<ex> mixed = potential(OneForm{{x2, x1 + 3 * pow(x2, 2)}}, x);
+    ASSERT_TRUE(mixed.has_value());
+    EXPECT_TRUE(same_expression(*mixed, x1 * x2 + pow(x2, 3)));
+    EXPECT_FALSE(potential(OneForm{{x2, 0}}, x).has_value());  // d(x2 dx1) = -dx1 ^ dx2
+    EXPECT_FALSE(closed(OneForm{{x2, 0}}, x));
+    EXPECT_EQ(to_text(OneForm{{1, 2 * x2}}, x), "dx1 + (2*x2)*dx2");
+}
