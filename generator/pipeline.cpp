@@ -14,6 +14,7 @@ namespace ctrlgen {
 Compiled compile_model(Model model) {
     Compiled c;
     c.derivation = derive(model);
+    c.flatness = flatness(model.f, model.g, model.state_symbols());
     for (const ControllerRequest& request : model.controllers) {
         if (request.name == "model" || request.name == "derivation")
             throw SpecError(request.where, "[[controller]] name `" + request.name +
@@ -31,7 +32,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));
     for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
-    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.laws));
+    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness, c.laws));
     return files;
 }
 

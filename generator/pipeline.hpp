@@ -2,6 +2,7 @@
 #pragma once
 
 #include "analysis/derivation.hpp"
+#include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
 
@@ -14,6 +15,7 @@ namespace ctrlgen {
 struct Compiled {
     Model model;
     Derivation derivation;      // of all the model's outputs
+    FlatnessAnalysis flatness;  // H_k sequence, chains, flat outputs of the model
     std::vector<Law> laws;      // one per [[controller]], in spec order
 };
 

@@ -135,7 +135,7 @@ TEST(Cli, AnalyzeJson) {
 
 TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "f", "g", "outputs", "decoupling_matrix", "controllers"}));
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "f", "g", "outputs", "decoupling_matrix", "flat_outputs", "controllers"}));
     ASSERT_EQ(j.at("outputs").size(), 1u);
     EXPECT_EQ(keys_of(j.at("outputs").at(0)), (std::set<std::string>{"name", "relative_degree", "lie_f", "lg_lf"}));
     EXPECT_EQ(keys_of(j.at("controllers")), (std::set<std::string>{"fl", "fl_paper", "fl_sign_band"}));
@@ -245,6 +245,35 @@ TEST(Cli, SelfSensing4DecouplingMatrixIsDiagonal) {
     EXPECT_EQ(A.at(0).at(1), 0.0);
     EXPECT_EQ(A.at(1).at(0), 0.0);
     EXPECT_TRUE(near(A.at(1).at(1), 2 * (s0 + x1) / (Ag * N * N * mu0)));
+}
+
+TEST(Cli, AnalyzeShowsTheFlatnessAnalysis) {
+    const json f = run_json({"analyze", kSelfSensing4, "--json"}).at("flatness");
+    EXPECT_EQ(f.at("dimensions"), json({4, 2, 1, 0}));
+    EXPECT_EQ(f.at("H").at(2), json({"dx1"}));
+    EXPECT_EQ(f.at("chains"), json({{{"length", 3}, {"start", "dx1"}}, {{"length", 1}, {"start", "dx3"}}}));
+    ASSERT_EQ(f.at("candidates").size(), 2u);
+    EXPECT_EQ(f.at("candidates").at(0).at("functions"), json({"x1", "x3"}));
+    EXPECT_EQ(f.at("candidates").at(0).at("singular_set"), json({"x4 = 0"}));
+    EXPECT_EQ(f.at("candidates").at(1).at("functions"), json({"x1", "x4"}));
+    EXPECT_EQ(f.at("candidates").at(1).at("singular_set"), json({"x3 = 0"}));
+    const RunResult text = run_ctrlgen({"analyze", kSelfSensing4});
+    EXPECT_NE(text.out.find("H_3 (dim 1) = span{dx1}"), std::string::npos) << text.out;
+    EXPECT_NE(text.out.find("flat outputs (x1, x4): relative degrees (3, 1), singular where x3 = 0"), std::string::npos);
+}
+
+TEST(Cli, EvalGivesFlatOutputsAndTheSwitchedLawsMode) {
+    // x3 = 2 uWb, x4 = 1 uWb: (x1, x3) has A = [[2 x3/k, -2 x4/k], [1/N, 0]], k = Ag m N mu0.
+    const json j = eval_json(kSelfSensing4, "x1=1e-4,x3=2e-6,x4=1e-6");
+    ASSERT_EQ(j.at("flat_outputs").size(), 2u);
+    const json& first = j.at("flat_outputs").at(0);
+    EXPECT_EQ(first.at("relative_degrees"), json({3, 1}));
+    const double k = Ag * m * N * mu0;
+    EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(0).get<double>(), 2 * 2e-6 / k, 1e-9);
+    EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(1).get<double>(), -2 * 1e-6 / k, 1e-9);
+    EXPECT_NEAR(first.at("decoupling_matrix").at(1).at(0).get<double>(), 1.0 / N, 1e-15);
+    // The switched law starts with (x1, x3); |x4| = 1e-6 is in its band.
+    EXPECT_EQ(j.at("controllers").at("flat").at("mode"), "a1_band");
 }
 
 }  // namespace

@@ -117,3 +117,22 @@ TEST(FlatLinearization, RejectsWhatIsNotFlat) {
                   .find("must be at least 1"),
               std::string::npos);
 }
+
+TEST(FlatLinearization, ProposesTheAlternativesOfTheFlatnessAnalysis) {
+    // Without `alternatives` the law switches between what the flatness
+    // analysis finds, (x1, x3) and (x1, x4): the same law as the spec's.
+    const std::string controller =
+        "[[controller]]\nname = \"flat\"\nmethod = \"flat_linearization\"\ngains = [[9000, 24000, 2200], [0.1]]\n"
+        "hysteresis = 2\n[controller.singular_band]\nepsilon = 1e-6\n";
+    const Compiled proposed = compile_model(parse_spec(spec_with_controller(controller), "flat.toml"));
+    const Law& law = proposed.laws.at(0);
+    const Law& written = flat_law();
+    ASSERT_EQ(law.modes.size(), written.modes.size());
+    // Both laws' symbols come from different parses: compare their printed forms.
+    for (size_t m = 0; m < law.modes.size(); ++m) {
+        EXPECT_EQ(law.modes[m].name, written.modes[m].name);
+        for (size_t j = 0; j < law.modes[m].outputs.size(); ++j)
+            EXPECT_EQ(to_text(law.modes[m].outputs[j]), to_text(written.modes[m].outputs[j])) << law.modes[m].name;
+    }
+    EXPECT_NE(law.report.at(0).text.find("proposed (x1, x3), (x1, x4)"), std::string::npos) << law.report.at(0).text;
+}

@@ -43,7 +43,9 @@ const char* const kAnalyzeHelp =
     "usage: ctrlgen analyze SPEC [--json]\n\n"
     "Prints the derivation for all outputs of SPEC: f and g, Lie derivatives, relative\n"
     "degrees, decoupling matrix and its determinant, singular set, the i/o-linearizing\n"
-    "law, the normal form and the zero dynamics with a stability verdict.\n";
+    "law, the normal form and the zero dynamics with a stability verdict, and the\n"
+    "flatness analysis: the sequence H_k, the Brunovsky chains, the flat outputs and\n"
+    "their singular sets.\n";
 
 const char* const kEvalHelp =
     "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json]\n\n"
@@ -51,7 +53,9 @@ const char* const kEvalHelp =
     "and disturbances (those not given are 0); --set overrides parameters (those not\n"
     "given keep their spec values). Unknown names are errors. With --json, prints one\n"
     "object: model, f, g, outputs (name, relative_degree or null with a diagnostic,\n"
-    "lie_f, lg_lf), decoupling_matrix, controllers (u, mode and the law's signals).\n";
+    "lie_f, lg_lf), decoupling_matrix, flat_outputs (functions, relative_degrees,\n"
+    "decoupling_matrix), controllers (u, mode and the law's signals; a law that switches\n"
+    "with hysteresis is evaluated as on its first call).\n";
 
 std::string matrix_text(const GiNaC::matrix& M) {
     std::string s = "[";
@@ -64,6 +68,68 @@ std::string matrix_text(const GiNaC::matrix& M) {
 }
 
 std::string lie_label(size_t k) { return k == 0 ? "h" : k == 1 ? "L_f h" : fmt::format("L_f^{} h", k); }
+
+// The flatness analysis as JSON: H_k, chains, flat-output candidates.
+json flatness_json(const Compiled& c) {
+    const FlatnessAnalysis& fa = c.flatness;
+    const lst x = c.model.state_symbols();
+    json j;
+    j["dimensions"] = fa.dimensions;
+    j["H"] = json::array();
+    for (const Codistribution& h : fa.H) {
+        json basis = json::array();
+        for (const OneForm& w : h.basis) basis.push_back(to_text(w, x));
+        j["H"].push_back(basis);
+    }
+    j["chains"] = json::array();
+    for (const Chain& ch : fa.chains) j["chains"].push_back({{"length", ch.length}, {"start", to_text(ch.start, x)}});
+    j["static_feedback_linearizable"] = fa.static_feedback_linearizable;
+    if (!fa.diagnostic.empty()) j["diagnostic"] = fa.diagnostic;
+    j["candidates"] = json::array();
+    for (const FlatOutputCandidate& cand : fa.candidates) {
+        json o;
+        o["functions"] = json::array();
+        for (const ex& y : cand.outputs) o["functions"].push_back(to_text(y));
+        o["relative_degrees"] = cand.relative_degrees;
+        o["valid"] = cand.valid;
+        o["singular_set"] = json::array();
+        for (const SingularFactor& f : cand.singular_set) o["singular_set"].push_back(f.description);
+        if (!cand.diagnostic.empty()) o["diagnostic"] = cand.diagnostic;
+        j["candidates"].push_back(o);
+    }
+    return j;
+}
+
+void print_flatness(const Compiled& c) {
+    const FlatnessAnalysis& fa = c.flatness;
+    const lst x = c.model.state_symbols();
+    std::cout << "\nflatness (H_1 = span{dx}, H_k+1 = {w in H_k : dw/dt in H_k}):\n";
+    for (size_t k = 0; k < fa.H.size(); ++k) {
+        std::cout << "  H_" << k + 1 << " (dim " << fa.dimensions[k] << ") = span{";
+        for (size_t i = 0; i < fa.H[k].basis.size(); ++i) std::cout << (i ? ", " : "") << to_text(fa.H[k].basis[i], x);
+        std::cout << "}" << (fa.H[k].integrable ? "" : "  (not integrable)") << "\n";
+    }
+    if (!fa.static_feedback_linearizable) {
+        std::cout << "  " << fa.diagnostic << "\n";
+        return;
+    }
+    for (const Chain& ch : fa.chains) std::cout << "  Brunovsky chain of length " << ch.length << " from " << to_text(ch.start, x) << "\n";
+    for (const FlatOutputCandidate& cand : fa.candidates) {
+        std::cout << "  flat outputs (";
+        for (size_t i = 0; i < cand.outputs.size(); ++i) std::cout << (i ? ", " : "") << to_text(cand.outputs[i]);
+        if (cand.outputs.empty()) for (size_t i = 0; i < cand.starts.size(); ++i) std::cout << (i ? ", " : "") << to_text(cand.starts[i], x);
+        std::cout << "): relative degrees (";
+        for (size_t i = 0; i < cand.relative_degrees.size(); ++i) std::cout << (i ? ", " : "") << cand.relative_degrees[i];
+        std::cout << ")";
+        if (!cand.valid) std::cout << ", not valid: " << cand.diagnostic;
+        else if (cand.singular_set.empty()) std::cout << ", decoupling matrix non-singular everywhere";
+        else {
+            std::cout << ", singular where ";
+            for (size_t i = 0; i < cand.singular_set.size(); ++i) std::cout << (i ? " or " : "") << cand.singular_set[i].description;
+        }
+        std::cout << "\n";
+    }
+}
 
 json analysis_json(const Compiled& c) {
     const Model& m = c.model;
@@ -136,6 +202,7 @@ json analysis_json(const Compiled& c) {
         n["stability"] = nf.stability;
     }
     j["normal_form"] = n;
+    j["flatness"] = flatness_json(c);
     return j;
 }
 
@@ -214,6 +281,7 @@ void print_analysis(const Compiled& c) {
             std::cout << "  d" << to_text(nf.z.op(nf.linear_part + i)) << "/dt = " << to_text(nf.zero_dynamics[i]) << "\n";
         std::cout << nf.stability << "\n";
     }
+    print_flatness(c);
 }
 
 // "a=1,b=2" -> pairs; a malformed item is a usage error.
@@ -313,10 +381,27 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     } else {
         j["decoupling_matrix"] = nullptr;
     }
+    j["flat_outputs"] = json::array();
+    for (const FlatOutputCandidate& cand : c.flatness.candidates) {
+        if (!cand.valid) continue;
+        json o;
+        o["functions"] = json::array();
+        for (const ex& y : cand.outputs) o["functions"].push_back(to_text(y));
+        o["relative_degrees"] = cand.relative_degrees;
+        o["decoupling_matrix"] = json::array();
+        for (unsigned r = 0; r < cand.decoupling.rows(); ++r) {
+            json row = json::array();
+            for (unsigned k = 0; k < cand.decoupling.cols(); ++k) row.push_back(number(value(cand.decoupling(r, k))));
+            o["decoupling_matrix"].push_back(row);
+        }
+        j["flat_outputs"].push_back(o);
+    }
     j["controllers"] = json::object();
     for (const Law& law : c.laws) {
         lst full = point;
         for (const LawParameter& p : law.parameters) full.append(p.symbol == p.value);
+        // A law that remembers its mode is evaluated as on its first call.
+        if (law.remembers_mode) full.append(law.previous_mode == static_cast<int>(law.initial_mode));
         json cj;
         try {
             const LawValue lv = evaluate(law, full);

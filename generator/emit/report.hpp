@@ -3,6 +3,7 @@
 #pragma once
 
 #include "analysis/derivation.hpp"
+#include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
 
@@ -11,6 +12,7 @@
 
 namespace ctrlgen {
 
-std::string derivation_report(const Model& model, const Derivation& derivation, const std::vector<Law>& laws);
+std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis& flatness,
+                              const std::vector<Law>& laws);
 
 }  // namespace ctrlgen

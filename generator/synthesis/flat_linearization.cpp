@@ -4,6 +4,7 @@
 // have different singular sets ((32) needs x4 != 0, (36) needs x3 != 0), one
 // switched law selects, with hysteresis, the alternative farther from its
 // singular set; a regularized band covers the states near both.
+#include "analysis/flatness.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
@@ -31,18 +32,14 @@ std::string joined(const std::vector<std::string>& parts) {
     return s;
 }
 
-Alternative read_alternative(const ControllerKeys& keys, const Value& row, size_t index) {
+// The alternative with flat outputs `outputs` (their texts for messages).
+Alternative make_alternative(const ControllerKeys& keys, const Value& row, size_t index, const std::vector<ex>& outputs,
+                             std::vector<std::string> texts) {
     const Model& model = keys.model();
-    if (row.kind != Value::Kind::array || row.items.size() != model.inputs.size())
-        keys.fail(row, "alternatives", fmt::format("each alternative is an array of {} flat outputs (one per input)", model.inputs.size()));
     Alternative a;
+    a.texts = std::move(texts);
     std::vector<std::string> names;
-    std::vector<ex> outputs;
-    for (size_t i = 0; i < row.items.size(); ++i) {
-        a.texts.push_back(keys.string(row.items[i], "alternatives"));
-        names.push_back(fmt::format("flat{}", i + 1));
-        outputs.push_back(parse_expression(model, a.texts.back(), row.items[i].where, keys.owner() + ": key `alternatives`"));
-    }
+    for (size_t i = 0; i < outputs.size(); ++i) names.push_back(fmt::format("flat{}", i + 1));
     a.derivation = derive(model, names, outputs);
     const std::string which = fmt::format("alternative {} ({})", index + 1, joined(a.texts));
     int sum = 0;
@@ -65,16 +62,56 @@ Alternative read_alternative(const ControllerKeys& keys, const Value& row, size_
     return a;
 }
 
+// An alternative the spec writes: an array of expressions, one per input.
+Alternative read_alternative(const ControllerKeys& keys, const Value& row, size_t index) {
+    const Model& model = keys.model();
+    if (row.kind != Value::Kind::array || row.items.size() != model.inputs.size())
+        keys.fail(row, "alternatives", fmt::format("each alternative is an array of {} flat outputs (one per input)", model.inputs.size()));
+    std::vector<std::string> texts;
+    std::vector<ex> outputs;
+    for (const Value& item : row.items) {
+        texts.push_back(keys.string(item, "alternatives"));
+        outputs.push_back(parse_expression(model, texts.back(), item.where, keys.owner() + ": key `alternatives`"));
+    }
+    return make_alternative(keys, row, index, outputs, texts);
+}
+
+// Without `alternatives`: the valid flat outputs the flatness analysis
+// finds, at most two, in the order it finds them.
+std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, std::vector<ReportItem>& report) {
+    const Model& model = keys.model();
+    const FlatnessAnalysis analysis = flatness(model.f, model.g, model.state_symbols());
+    if (!analysis.static_feedback_linearizable)
+        keys.fail("no `alternatives` given, and the flatness analysis finds no flat outputs: " + analysis.diagnostic);
+    std::vector<Alternative> found;
+    for (const FlatOutputCandidate& c : analysis.candidates) {
+        if (!c.valid || c.outputs.empty() || found.size() == 2) continue;
+        std::vector<std::string> texts;
+        for (const ex& y : c.outputs) texts.push_back(to_text(y));
+        found.push_back(make_alternative(keys, keys.request().keys, found.size(), c.outputs, texts));
+    }
+    if (found.empty()) keys.fail("no `alternatives` given, and no candidate of the flatness analysis integrates to flat outputs");
+    std::string list;
+    for (const Alternative& a : found) list += (list.empty() ? "(" : ", (") + joined(a.texts) + ")";
+    report.push_back({"No `alternatives` in the spec: the flatness analysis proposed " + list + ".", {}});
+    return found;
+}
+
 }  // namespace
 
 Law flat_linearization(const Model& model, const ControllerRequest& request) {
     const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band"});
+    std::vector<ReportItem> proposals;
     const Value* rows = keys.get("alternatives");
-    if (!rows) keys.fail("needs `alternatives`: the choices of flat outputs, e.g. [[\"x1\", \"x3\"], [\"x1\", \"x4\"]]");
-    if (rows->kind != Value::Kind::array || rows->items.empty() || rows->items.size() > 2)
-        keys.fail(*rows, "alternatives", "one or two choices of flat outputs (arrays of expressions)");
     std::vector<Alternative> alternatives;
-    for (size_t i = 0; i < rows->items.size(); ++i) alternatives.push_back(read_alternative(keys, rows->items[i], i));
+    if (rows) {
+        if (rows->kind != Value::Kind::array || rows->items.empty() || rows->items.size() > 2)
+            keys.fail(*rows, "alternatives", "one or two choices of flat outputs (arrays of expressions)");
+        for (size_t i = 0; i < rows->items.size(); ++i) alternatives.push_back(read_alternative(keys, rows->items[i], i));
+    } else {
+        alternatives = proposed_alternatives(keys, proposals);
+        rows = &keys.request().keys;
+    }
     for (const Alternative& a : alternatives)
         for (size_t i = 0; i < a.derivation.outputs.size(); ++i)
             if (*a.derivation.outputs[i].relative_degree != *alternatives[0].derivation.outputs[i].relative_degree)
@@ -87,6 +124,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
               (alternatives.size() > 1 ? "s" : "");
     for (const State& s : model.states) law.measurements.push_back(s);
     for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
+    law.report = proposals;
 
     const auto alpha = gain_parameters(alternatives[0].derivation, read_gains(keys, alternatives[0].derivation, law.report));
     for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());
