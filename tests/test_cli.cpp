@@ -272,8 +272,9 @@ TEST(Cli, EvalGivesFlatOutputsAndTheSwitchedLawsMode) {
     EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(0).get<double>(), 2 * 2e-6 / k, 1e-9);
     EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(1).get<double>(), -2 * 1e-6 / k, 1e-9);
     EXPECT_NEAR(first.at("decoupling_matrix").at(1).at(0).get<double>(), 1.0 / N, 1e-15);
-    // The switched law starts with (x1, x3); |x4| = 1e-6 is in its band.
-    EXPECT_EQ(j.at("controllers").at("flat").at("mode"), "a1_band");
+    // The switched law starts with (x1, x3); |x3| = 2 |x4| is not more than hysteresis 2 times |x4|.
+    EXPECT_EQ(j.at("controllers").at("flat").at("mode"), "a1");
+    EXPECT_EQ(eval_json(kSelfSensing4, "x1=1e-4,x3=2e-8,x4=1e-8").at("controllers").at("flat").at("mode"), "a1_band");
 }
 
 }  // namespace

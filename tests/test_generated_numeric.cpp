@@ -9,6 +9,7 @@
 #include "amb_flux3/model.hpp"
 #include "amb_selfsensing4/currents.hpp"
 #include "amb_selfsensing4/flat.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "support.hpp"
 
@@ -204,7 +205,8 @@ struct SelfSensing4 {
     static std::vector<Point> points() {
         const Model& m = compiled("amb_selfsensing4.toml").model;
         const double s0 = 0.00058;
-        return random_points(m, {{0.95 * s0}, {0.05}, {2e-4, 1e-6}, {2e-4, 1e-6}}, 10.0, 1.0, 2);
+        const double epsilon = 1e-7;  // the flat laws' band
+        return random_points(m, {{0.95 * s0}, {0.05}, {2e-4, 1.5 * epsilon}, {2e-4, 1.5 * epsilon}}, 10.0, 1.0, 2);
     }
 };
 
@@ -256,9 +258,16 @@ void check_selfsensing4(double tolerance, double guard_margin) {
     }));
     check_law<Scalar, SelfSensing4Flat>(c.model, law_named(c, "flat"), points, tolerance, guard_margin,
                                         [](const auto& p, const auto& x, int previous) {
-                                            amb_selfsensing4::flat::Memory memory;
-                                            memory.mode = static_cast<amb_selfsensing4::flat::Mode>(previous);
-                                            const auto out = amb_selfsensing4::flat::evaluate(p, amb_selfsensing4::flat::Gains<Scalar>{}, x, memory);
+                                            namespace law = amb_selfsensing4::flat;
+                                            law::Memory memory{static_cast<law::Mode>(previous)};
+                                            const auto out = law::evaluate(p, law::Gains<Scalar>{}, x, memory);
+                                            return std::pair{out, static_cast<int>(memory.mode)};
+                                        });
+    check_law<Scalar, SelfSensing4Flat>(c.model, law_named(c, "flat_placed"), points, tolerance, guard_margin,
+                                        [](const auto& p, const auto& x, int previous) {
+                                            namespace law = amb_selfsensing4::flat_placed;
+                                            law::Memory memory{static_cast<law::Mode>(previous)};
+                                            const auto out = law::evaluate(p, law::Gains<Scalar>{}, x, memory);
                                             return std::pair{out, static_cast<int>(memory.mode)};
                                         });
 }

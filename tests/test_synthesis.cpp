@@ -99,8 +99,9 @@ TEST(FlatLinearization, SwitchesWithHysteresis) {
     EXPECT_EQ(mode_at(1e-5, 1.5e-5, "a2"), "a2");  // and back only past the same ratio
     EXPECT_EQ(mode_at(1e-5, 3e-5, "a2"), "a1");
     EXPECT_EQ(mode_at(1e-5, 1.5e-5, "a2_band"), "a2");
-    EXPECT_EQ(mode_at(6e-7, 5e-7, "a1"), "a1_band");  // both fluxes below epsilon
-    EXPECT_EQ(mode_at(5e-7, 6e-7, "a2_band"), "a2_band");
+    EXPECT_EQ(mode_at(6e-8, 5e-8, "a1"), "a1_band");  // both fluxes below epsilon = 1e-7
+    EXPECT_EQ(mode_at(5e-8, 6e-8, "a2_band"), "a2_band");
+    EXPECT_EQ(mode_at(6e-7, 5e-7, "a1"), "a1");
 }
 
 TEST(FlatLinearization, RejectsWhatIsNotFlat) {
