@@ -31,14 +31,25 @@ struct Flux3 {
     const OutputDegree& y = c.derivation.outputs.at(0);
 };
 
+// The fourth-order model's symbols, for the closed forms (of any compiled
+// variant of the spec: its symbols are new objects with the same names).
 struct SelfSensing4 {
-    const Compiled& c = compiled("amb_selfsensing4.toml");
+    explicit SelfSensing4(const Compiled& compiled_spec = compiled("amb_selfsensing4.toml")) : c(compiled_spec) {}
+    const Compiled& c;
     const Model& m = c.model;
     ex x1 = symbol_of(m, "x1"), x2 = symbol_of(m, "x2"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
     ex u1 = symbol_of(m, "u1"), u2 = symbol_of(m, "u2"), fe = symbol_of(m, "fe");
     ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
     ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
     const Derivation& d = c.derivation;
+
+    // u = A^-1 (v - b) with v = (v1, v2).
+    matrix law(const realsymbol& v1, const realsymbol& v2) const {
+        matrix v(2, 1);
+        v(0, 0) = v1;
+        v(1, 0) = v2;
+        return linearizing_law(d.decoupling, v);
+    }
 };
 
 }  // namespace
@@ -113,10 +124,7 @@ TEST(SelfSensing4, RelativeDegreesAndDecouplingEq18And19) {
 TEST(SelfSensing4, LinearizingLawEq20) {
     SelfSensing4 s;
     const realsymbol v1("v1"), v2("v2");
-    matrix v(2, 1);
-    v(0, 0) = v1;
-    v(1, 0) = v2;
-    const matrix u = linearizing_law(s.d.decoupling, v);
+    const matrix u = s.law(v1, v2);
     const ex c = s.Ag * s.N * s.mu0;
     const ex paper_u1 = 2 * s.R * s.x3 * (s.s0 - s.x1) / c + s.N * (c * v1 + 2 * s.x2 * s.x3) / (2 * (s.s0 - s.x1));
     const ex paper_u2 = 2 * s.R * s.x4 * (s.s0 + s.x1) / c + s.N * (c * v2 - 2 * s.x2 * s.x4) / (2 * (s.s0 + s.x1));
@@ -182,13 +190,10 @@ Compiled flat_candidate(const std::string& second) {
 }  // namespace
 
 TEST(SelfSensing4, FlatOutputsX1X3Eq29To32) {
-    const Compiled c = flat_candidate("x3");
-    const Derivation& d = c.derivation;
-    // The symbols of this model are the same names but new objects: rebuild the closed forms over them.
-    const Model& m = c.model;
-    const ex x1 = symbol_of(m, "x1"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
-    const ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
-    const ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
+    const Compiled candidate = flat_candidate("x3");
+    const SelfSensing4 s(candidate);
+    const Derivation& d = s.d;
+    const ex x1 = s.x1, x3 = s.x3, x4 = s.x4, N = s.N, R = s.R, Ag = s.Ag, mu0 = s.mu0, s0 = s.s0, mass = s.mass;
     EXPECT_EQ(*d.outputs[0].relative_degree, 3);
     EXPECT_EQ(*d.outputs[1].relative_degree, 1);
     // (29) as printed, [[2 x3, -2 x4], [1/N, 0]], lacks the factor 1/(Ag m N mu0) of its first row.
@@ -203,10 +208,7 @@ TEST(SelfSensing4, FlatOutputsX1X3Eq29To32) {
     EXPECT_TRUE(same_expression(d.outputs[1].lie_f[1], 2 * R * (-s0 + x1) * x3 / (Ag * pow(N, 2) * mu0)));
     // (32)
     const realsymbol v1("v1"), v2("v2");
-    matrix v(2, 1);
-    v(0, 0) = v1;
-    v(1, 0) = v2;
-    const matrix u = linearizing_law(d.decoupling, v);
+    const matrix u = s.law(v1, v2);
     const ex c1 = Ag * N * mu0;
     EXPECT_TRUE(same_expression(u(0, 0), 2 * R * (s0 - x1) * x3 / c1 + N * v2));
     EXPECT_TRUE(same_expression(u(1, 0), 2 * R * (s0 + x1) * x4 / c1 - N * Ag * mass * mu0 * v1 / (2 * x4) + N * x3 * v2 / x4));
@@ -215,12 +217,10 @@ TEST(SelfSensing4, FlatOutputsX1X3Eq29To32) {
 }
 
 TEST(SelfSensing4, FlatOutputsX1X4Eq33To36) {
-    const Compiled c = flat_candidate("x4");
-    const Derivation& d = c.derivation;
-    const Model& m = c.model;
-    const ex x1 = symbol_of(m, "x1"), x3 = symbol_of(m, "x3"), x4 = symbol_of(m, "x4");
-    const ex N = symbol_of(m, "N"), R = symbol_of(m, "R"), Ag = symbol_of(m, "Ag"), mu0 = symbol_of(m, "mu0");
-    const ex s0 = symbol_of(m, "s0"), mass = symbol_of(m, "m");
+    const Compiled candidate = flat_candidate("x4");
+    const SelfSensing4 s(candidate);
+    const Derivation& d = s.d;
+    const ex x1 = s.x1, x3 = s.x3, x4 = s.x4, N = s.N, R = s.R, Ag = s.Ag, mu0 = s.mu0, s0 = s.s0, mass = s.mass;
     const ex k = Ag * mass * N * mu0;
     // (33)
     EXPECT_TRUE(same_expression(d.decoupling.A(0, 0), 2 * x3 / k));
@@ -233,10 +233,7 @@ TEST(SelfSensing4, FlatOutputsX1X4Eq33To36) {
     EXPECT_TRUE(same_expression(d.outputs[1].lie_f[1], -2 * R * (s0 + x1) * x4 / (Ag * pow(N, 2) * mu0)));
     // (36)
     const realsymbol v1("v1"), v2("v2");
-    matrix v(2, 1);
-    v(0, 0) = v1;
-    v(1, 0) = v2;
-    const matrix u = linearizing_law(d.decoupling, v);
+    const matrix u = s.law(v1, v2);
     const ex c1 = Ag * N * mu0;
     EXPECT_TRUE(same_expression(u(0, 0), 2 * R * (s0 - x1) * x3 / c1 + N * Ag * mass * mu0 * v1 / (2 * x3) + N * x4 * v2 / x3));
     EXPECT_TRUE(same_expression(u(1, 0), 2 * R * (s0 + x1) * x4 / c1 + N * v2));
