@@ -16,13 +16,14 @@ function(ctrlgen_test name)
   target_compile_definitions(${name} PRIVATE
     CTRLGEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CTRLGEN_EXE="$<TARGET_FILE:ctrlgen>"
-    CTRLGEN_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+    CTRLGEN_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+    CTRLGEN_CXX="${CMAKE_CXX_COMPILER}")
   add_dependencies(${name} ctrlgen)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
-foreach(area IN ITEMS calculus analysis flatness models cli spec_errors determinism synthesis)
+foreach(area IN ITEMS calculus analysis flatness models cli spec_errors determinism synthesis fold)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp)
   endif()
@@ -35,7 +36,7 @@ if(TARGET test_cli)
   target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
 endif()
 
-foreach(area IN ITEMS generated_numeric closed_loop)
+foreach(area IN ITEMS generated_numeric closed_loop section4)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers)
     target_include_directories(test_${area} PRIVATE ${PROJECT_SOURCE_DIR}/examples)

@@ -26,11 +26,20 @@ std::string doc_comment(const std::string& unit, const std::string& doc) {
 // Symbols of the model as the generated functions name them.
 std::map<std::string, std::string> model_access(const Model& model) {
     std::map<std::string, std::string> a;
-    for (const Parameter& p : model.parameters) a[p.name] = "p." + p.name;
+    for (const Parameter& p : model.parameters)
+        if (!p.fold) a[p.name] = "p." + p.name;
     for (size_t i = 0; i < model.states.size(); ++i) a[model.states[i].name] = fmt::format("x[{}]", i);
     for (size_t i = 0; i < model.inputs.size(); ++i) a[model.inputs[i].name] = fmt::format("u[{}]", i);
     for (size_t i = 0; i < model.disturbances.size(); ++i) a[model.disturbances[i].name] = fmt::format("d[{}]", i);
     return a;
+}
+
+// The parameters the spec folds into the code, as exact constants.
+lst folded_constants(const Model& model) {
+    lst constants;
+    for (const Parameter& p : model.parameters)
+        if (p.fold) constants.append(p.symbol == exact_decimal(p.value));
+    return constants;
 }
 
 struct Assignment {
@@ -39,9 +48,9 @@ struct Assignment {
 };
 
 // Statements computing every target, temporaries shared.
-std::string assignments(const std::map<std::string, std::string>& access, const std::vector<Assignment>& targets,
-                        const std::string& indent) {
-    ExpressionGraph graph(access);
+std::string assignments(const std::map<std::string, std::string>& access, const lst& constants,
+                        const std::vector<Assignment>& targets, const std::string& indent) {
+    ExpressionGraph graph(access, constants);
     std::vector<int> roots;
     for (const Assignment& a : targets) roots.push_back(graph.add(a.value));
     CppBlock block(graph, indent);
@@ -108,15 +117,20 @@ std::string model_header(const Model& model) {
     s += "template <typename Scalar>\nusing DisturbanceVector = ctrlgen::Vector<Scalar, kDisturbances>;\n";
     s += "template <typename Scalar>\nusing OutputVector = ctrlgen::Vector<Scalar, kOutputs>;\n\n";
 
-    s += "// Model parameters; the defaults are the spec's values.\ntemplate <typename Scalar>\nstruct Params {\n";
+    s += "// Model parameters; the defaults are the spec's values.\n";
+    std::string folded;
     for (const Parameter& p : model.parameters)
-        s += "    Scalar " + p.name + " = Scalar(" + shortest(p.value) + ");" + doc_comment(p.unit, p.doc) + "\n";
+        if (p.fold) folded += (folded.empty() ? "" : ", ") + p.name + " = " + shortest(p.value);
+    if (!folded.empty()) s += "// Folded into the code as constants (fold = true in the spec): " + folded + ".\n";
+    s += "template <typename Scalar>\nstruct Params {\n";
+    for (const Parameter& p : model.parameters)
+        if (!p.fold) s += "    Scalar " + p.name + " = Scalar(" + shortest(p.value) + ");" + doc_comment(p.unit, p.doc) + "\n";
     s += "};\n\n";
 
     const std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"x", "x["}, {"u", "u["}, {"d", "d["}};
     auto function = [&](const std::string& comment, const std::string& result, const std::string& name,
                         const std::string& parameters, const std::vector<Assignment>& targets, size_t arg_count) {
-        const std::string body = assignments(access, targets, "    ");
+        const std::string body = assignments(access, folded_constants(model), targets, "    ");
         std::vector<std::pair<std::string, std::string>> used(args.begin(), args.begin() + static_cast<long>(arg_count));
         std::string t = "// " + comment + "\ntemplate <typename Scalar>\ninline " + result + " " + name + "(" + parameters + ") noexcept {\n";
         t += unused(body, used, "    ");
@@ -167,7 +181,7 @@ std::string controller_header(const Model& model, const Law& law) {
 
     // Signals and guards first, then each mode in its own branch, so that a
     // mode's divisions are evaluated only where its guard allows them.
-    ExpressionGraph graph(access);
+    ExpressionGraph graph(access, folded_constants(model));
     std::vector<int> common;
     for (const Signal& sig : law.signals) common.push_back(graph.add(sig.expr));
     std::vector<std::vector<int>> guards(law.modes.size());

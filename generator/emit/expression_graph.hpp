@@ -20,7 +20,10 @@ class CppBlock;
 class ExpressionGraph {
 public:
     // `access` maps symbol names to C++ (e.g. "x1" -> "x[0]", "m" -> "p.m").
-    explicit ExpressionGraph(std::map<std::string, std::string> access) : access_(std::move(access)) {}
+    // `constants` are substituted before anything is added: the parameters
+    // the spec folds into the code.
+    explicit ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants = {})
+        : access_(std::move(access)), constants_(std::move(constants)) {}
 
     int add(const GiNaC::ex& e);
 
@@ -38,6 +41,7 @@ private:
     std::vector<Node> nodes_;
     std::map<std::string, int> by_key_;
     std::map<std::string, std::string> access_;
+    GiNaC::lst constants_;
 };
 
 // A scope of generated statements. Temporaries emitted in a parent scope are
@@ -73,5 +77,9 @@ private:
 
 // Literal of the scalar type for a number: Scalar(2), Scalar(0.5).
 std::string scalar_literal(const GiNaC::numeric& n);
+
+// The rational a double's shortest decimal form denotes: 0.0014 -> 7/5000,
+// so that folded constants combine exactly (and deterministically).
+GiNaC::numeric exact_decimal(double value);
 
 }  // namespace ctrlgen

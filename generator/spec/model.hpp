@@ -57,6 +57,9 @@ struct Variable {
 
 struct Parameter : Variable {
     double value = 0;
+    // Folded into the generated code as a constant (spec: fold = true)
+    // instead of a run-time field of Params; derivations keep the symbol.
+    bool fold = false;
 };
 
 struct State : Variable {

@@ -219,15 +219,20 @@ private:
                 p.value = *value.value<double>();
             } else if (value.is_table()) {
                 const toml::table& t = *value.as_table();
-                check_keys(t, "parameter `" + name + "`", {"value", "unit", "doc"});
+                check_keys(t, "parameter `" + name + "`", {"value", "unit", "doc", "fold"});
                 const toml::node* v = t.get("value");
                 if (!v || !v->is_number())
                     throw SpecError(where, "parameter `" + name + "`: key `value` must be a number");
                 p.value = *v->value<double>();
                 p.unit = string_key(t, "unit", "parameter `" + name + "`", where.line, false);
                 p.doc = string_key(t, "doc", "parameter `" + name + "`", where.line, false);
+                if (const toml::node* fold = t.get("fold")) {
+                    if (!fold->is_boolean())
+                        throw SpecError(at(line_of(*fold)), "parameter `" + name + "`: key `fold` must be true or false");
+                    p.fold = **fold->as_boolean();
+                }
             } else {
-                throw SpecError(where, "parameter `" + name + "` must be a number or { value, unit, doc }");
+                throw SpecError(where, "parameter `" + name + "` must be a number or { value, unit, doc, fold }");
             }
             symbols_[name] = p.symbol;
             model_.parameters.push_back(p);
