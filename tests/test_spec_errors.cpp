@@ -215,6 +215,18 @@ TEST(SpecErrors, GainCountDoesNotMatchTheRelativeDegree) {
                                        "needs 3 gains (alpha^0..alpha^2), got 2");
 }
 
+TEST(SpecErrors, NumberThatDoesNotFitADouble) {
+    // It would be printed as Scalar(inf) in the generated code.
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 + 1e400\"");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"x2 + 1e400\""),
+                         {"key `rate` of [[state]] `x1`: the number", "does not fit a double", "`x2 + 1e400`"}));
+}
+
+TEST(SpecErrors, ParameterThatIsNotFinite) {
+    const std::string spec = valid_with("k = 2", "k = inf");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "k = inf"), {"parameter `k`: the value must be a finite number"}));
+}
+
 TEST(SpecErrors, EmptyFile) {
     EXPECT_EQ(parse_error(""), "bad.toml:1: the spec is empty: it needs at least `name` and one [[state]]");
 }

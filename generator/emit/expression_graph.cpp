@@ -125,13 +125,26 @@ std::string CppBlock::text_of(int id) {
         const bool named = defined(child);
         return (!named && needs_parentheses(graph_.node(child))) ? "(" + s + ")" : s;
     };
-    // x^k for integer k > 0 as a product of k copies of x.
+    // x^k for integer k > 0 as products: k copies of x up to x^4, beyond
+    // that by repeated squaring into temporaries (x^1000 is 15 products).
     auto repeated = [&](int base, long k) {
         const std::string b = factor(base);
-        std::string s = b;
-        for (long i = 1; i < k; ++i) s += "*" + b;
         ++operations_;
-        return s;
+        if (k <= 4) {
+            std::string s = b;
+            for (long i = 1; i < k; ++i) s += "*" + b;
+            return s;
+        }
+        std::string result, square = b;
+        for (long e = k; e > 0; e >>= 1) {
+            if (e & 1) result += (result.empty() ? "" : "*") + square;
+            if (e > 1) {
+                const std::string name = "t" + std::to_string((*counter_)++);
+                lines_ += indent_ + "const Scalar " + name + " = " + square + "*" + square + ";\n";
+                square = name;
+            }
+        }
+        return result;
     };
     // A factor of a product: returns text and whether it belongs to the denominator.
     auto product_part = [&](int child, bool& denominator) -> std::string {

@@ -5,8 +5,10 @@
 
 #include <toml++/toml.h>
 
+#include <cmath>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -72,12 +74,35 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
     return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
 }
 
+// A number of the expression that the generated code could not hold as a
+// double (it would print as inf or 0), or nothing.
+std::optional<numeric> out_of_range(const ex& e) {
+    if (is_a<numeric>(e)) {
+        const numeric n = ex_to<numeric>(e);
+        if (!n.is_real()) return n;
+        const double d = n.to_double();
+        if (!std::isfinite(d) || (d == 0.0 && !n.is_zero())) return n;
+        return std::nullopt;
+    }
+    for (size_t i = 0; i < e.nops(); ++i)
+        if (auto bad = out_of_range(e.op(i))) return bad;
+    return std::nullopt;
+}
+
 // A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors
 // that name the key, the unknown name or function, and the text.
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
     try {
         parser p(table, true, spec_functions());
-        return p(text);
+        const ex e = p(text);
+        if (const auto bad = out_of_range(e)) {
+            std::ostringstream s;
+            s << *bad;
+            throw SpecError(where, context + ": the number " + s.str() + " does not fit a double in `" + text + "`");
+        }
+        return e;
+    } catch (const SpecError&) {
+        throw;
     } catch (const std::exception& e) {
         std::string what = e.what();
         const auto bracket = what.find("\n[");
@@ -234,6 +259,7 @@ private:
             } else {
                 throw SpecError(where, "parameter `" + name + "` must be a number or { value, unit, doc, fold }");
             }
+            if (!std::isfinite(p.value)) throw SpecError(where, "parameter `" + name + "`: the value must be a finite number");
             symbols_[name] = p.symbol;
             model_.parameters.push_back(p);
         }
