@@ -123,6 +123,11 @@ TEST(Cli, MalformedAt) {
     EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1"}, "--at: expected name=value, got `x1`"));
 }
 
+TEST(Cli, NonFiniteValuesAreUsageErrors) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=nan"}, "--at: `nan` is not a finite number"));
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=0", "--set", "m=inf"}, "--set: `inf` is not a finite number"));
+}
+
 TEST(Cli, AnalyzeJson) {
     const json j = run_json({"analyze", kFlux3, "--json"});
     EXPECT_EQ(j.at("model"), "amb_flux3");

@@ -296,10 +296,10 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
         try {
             size_t used = 0;
             const double v = std::stod(item.substr(eq + 1), &used);
-            if (used != item.size() - eq - 1) throw std::invalid_argument("");
+            if (used != item.size() - eq - 1 || !std::isfinite(v)) throw std::invalid_argument("");
             out.emplace_back(item.substr(0, eq), v);
         } catch (const std::exception&) {
-            throw UsageError(flag + ": `" + item.substr(eq + 1) + "` is not a number (in `" + item + "`)");
+            throw UsageError(flag + ": `" + item.substr(eq + 1) + "` is not a finite number (in `" + item + "`)");
         }
         if (comma == std::string::npos) break;
         start = comma + 1;
