@@ -137,3 +137,52 @@ TEST(FlatLinearization, ProposesTheAlternativesOfTheFlatnessAnalysis) {
     }
     EXPECT_NE(law.report.at(0).text.find("proposed (x1, x3), (x1, x4)"), std::string::npos) << law.report.at(0).text;
 }
+
+TEST(FlatLinearization, RefusesAPlantThatNeedsADynamicExtension) {
+    // The planar VTOL aircraft is flat only after a dynamic extension: asked
+    // for a flat-output law without alternatives, the generator must say so
+    // and emit nothing.
+    const std::string spec = R"SPEC(name = "pvtol"
+[parameters]
+eps = 0.1
+[[state]]
+name = "px"
+rate = "vx"
+[[state]]
+name = "vx"
+rate = "-u1*sin(th) + eps*u2*cos(th)"
+[[state]]
+name = "pz"
+rate = "vz"
+[[state]]
+name = "vz"
+rate = "u1*cos(th) + eps*u2*sin(th) - 1"
+[[state]]
+name = "th"
+rate = "om"
+[[state]]
+name = "om"
+rate = "u2"
+[[input]]
+name = "u1"
+[[input]]
+name = "u2"
+[[controller]]
+name = "flat"
+method = "flat_linearization"
+gains = [[1, 2], [1, 2]]
+)SPEC";
+    try {
+        compile_model(parse_spec(spec, "pvtol.toml"));
+        FAIL() << "a law was synthesised for a plant without static feedback linearization";
+    } catch (const SpecError& e) {
+        const std::string what = e.what();
+        const auto line = std::count(spec.begin(), spec.begin() + static_cast<long>(spec.find("[[controller]]")), '\n') + 1;
+        EXPECT_EQ(what.rfind("pvtol.toml:" + std::to_string(line) +
+                                 ": [[controller]] `flat`: no `alternatives` given, and the flatness analysis finds no flat outputs",
+                             0),
+                  0u)
+            << what;
+        EXPECT_NE(what.find("dynamic extension"), std::string::npos) << what;
+    }
+}
