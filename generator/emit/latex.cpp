@@ -2,6 +2,7 @@
 
 #include "symbolic/canonical.hpp"
 
+#include <algorithm>
 #include <set>
 #include <sstream>
 
@@ -19,6 +20,10 @@ const std::set<std::string> greek = {"alpha", "beta",  "gamma", "delta", "epsilo
 
 std::string word(const std::string& w) {
     if (greek.count(w)) return "\\" + w;
+    // Ag -> A_g: a capital letter with a lowercase tail, as areas and gains are written.
+    if (w.size() > 1 && std::isupper(static_cast<unsigned char>(w[0])) &&
+        std::all_of(w.begin() + 1, w.end(), [](char c) { return std::islower(static_cast<unsigned char>(c)); }))
+        return std::string(1, w[0]) + "_{" + w.substr(1) + "}";
     if (w.size() > 1) return "\\mathrm{" + w + "}";
     return w;
 }
