@@ -11,3 +11,11 @@ add_executable(use_controller use_controller.cpp)
 target_link_libraries(use_controller PRIVATE example_flux3)
 target_compile_features(use_controller PRIVATE cxx_std_17)
 target_compile_options(use_controller PRIVATE -Wall -Wextra -Wpedantic -Wconversion -Werror)
+
+# The scenarios of section 4 of the paper (figures: tools/figures.sh).
+ctrlgen_add_controller(example_selfsensing4 ${PROJECT_SOURCE_DIR}/specs/amb_selfsensing4.toml)
+
+add_executable(section4 section4.cpp)
+target_link_libraries(section4 PRIVATE example_flux3 example_selfsensing4)
+target_include_directories(section4 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(section4 PRIVATE cxx_std_17)

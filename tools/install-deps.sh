@@ -9,6 +9,7 @@ packages=(
   googletest libgtest-dev libbenchmark-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi
   valgrind
+  gnuplot-nox
 )
 
 missing=()

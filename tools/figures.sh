@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# Figures of section 4 of Mystkowski et al. (2017) from the generated code:
+# builds examples/section4, runs it into build/figures/ (one CSV per scenario
+# and gain set, costs.csv) and draws one PNG per scenario with gnuplot
+# (positions, velocities, fluxes, voltages against time) and a bar chart of
+# the costs J1, J2 of eq. (38). Needs gnuplot (tools/install-deps.sh).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${BUILD_DIR:-build}
+out=$build/figures
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release > /dev/null
+fi
+cmake --build "$build" --target section4 -j"$(nproc)" > /dev/null
+mkdir -p "$out"
+"$build/examples/section4" "$out"
+
+# plot SCENARIO GAINS TITLE: a 2x2 panel PNG of $out/SCENARIO_GAINS.csv
+plot() {
+  local scenario=$1 gains=$2 title=$3 csv="$out/$1_$2.csv" png="$out/$1_$2.png"
+  local fluxes voltages extra=""
+  if [ "$scenario" = flux3 ]; then
+    fluxes="'$csv' using 1:(\$4*1e6) title 'x_3 = {/Symbol f}_1 - {/Symbol f}_2' with lines lw 2, \
+            '' using 1:(\$6*1e6) title '{/Symbol f}_1' with lines dt 2, \
+            '' using 1:(\$7*1e6) title '{/Symbol f}_2' with lines dt 3"
+    voltages="'$csv' using 1:5 title 'u' with lines lw 2, '' using 1:8 title 'V_1' with lines dt 2, \
+              '' using 1:9 title 'V_2' with lines dt 3"
+  else
+    fluxes="'$csv' using 1:(\$4*1e6) title 'x_3 = {/Symbol f}_1' with lines lw 2, \
+            '' using 1:(\$5*1e6) title 'x_4 = {/Symbol f}_2' with lines lw 2"
+    voltages="'$csv' using 1:6 title 'u_1 = V_1' with lines lw 2, '' using 1:7 title 'u_2 = V_2' with lines lw 2"
+    if [ "$scenario" = ripple ]; then extra=", '' using 1:(\$12*1e3) title 'x_1 without ripple' with lines dt 2"; fi
+    if [ "$scenario" = load ]; then extra=", '' using 1:(\$8/0.1*0.3) title 'f_e: on (0.3) / off (0)' with lines dt 3"; fi
+  fi
+  gnuplot <<GP
+set terminal pngcairo size 1400,900 font "sans,12"
+set output '$png'
+set datafile separator ','
+set key autotitle columnhead
+set grid
+set multiplot layout 2,2 title "$title" font "sans,14"
+set xlabel 't [s]'
+set ylabel 'x_1 [mm]'
+plot '$csv' using 1:(\$2*1e3) title 'x_1 (position)' with lines lw 2, \
+     0.58 title 'air gap s_0' with lines lc rgb 'red' dt 4, -0.58 notitle with lines lc rgb 'red' dt 4 $extra
+set ylabel 'x_2 [mm/s]'
+plot '$csv' using 1:(\$3*1e3) title 'x_2 (velocity)' with lines lw 2
+set ylabel 'flux [{/Symbol m}Wb]'
+plot $fluxes
+set ylabel 'voltage [V]'
+plot $voltages
+unset multiplot
+GP
+  echo "$png"
+}
+
+for gains in table1 placed; do
+  label=$([ "$gains" = table1 ] && echo "Table 1 gains" || echo "placed poles")
+  plot flux3 "$gains" "third order from Table 1's x(0), law fl, $label (Figs. 3-5)"
+  plot flat "$gains" "fourth order from Table 1's x(0), switched flat law, $label (Fig. 6)"
+  plot load "$gains" "fourth order, load pulse f_e = 0.1 N in [0.5, 1) s, $label (Fig. 7)"
+  plot ripple "$gains" "fourth order, current ripple 0.45 A at 18 kHz in [0, 0.1] s, $label (Fig. 8)"
+done
+
+# Costs (38) over 5 s, third against fourth order (Fig. 9).
+awk -F, 'NR > 1 && $3 == 5 { print $1 "-order\\n" $2, $5, $6 }' "$out/costs.csv" > "$out/costs_5s.dat"
+gnuplot <<GP
+set terminal pngcairo size 1200,560 font "sans,12"
+set bmargin 4
+set output '$out/costs.png'
+set style data histograms
+set style fill solid 0.8 border -1
+set boxwidth 0.8
+set logscale y
+set format y '10^{%L}'
+set grid y
+set multiplot layout 1,2 title "costs (38) over 5 s from Table 1's x(0) (Fig. 9)" font "sans,14"
+set title 'J_1 = {/Symbol \\362} (x_1^2 + x_2^2 + x_3^2 + x_4^2) dt'
+plot '$out/costs_5s.dat' using 2:xtic(1) notitle lc rgb '#4477aa'
+set title 'J_2 = {/Symbol \\362} (u_1^2 + u_2^2) dt'
+plot '$out/costs_5s.dat' using 3:xtic(1) notitle lc rgb '#cc6677'
+unset multiplot
+GP
+echo "$out/costs.png"
