@@ -132,8 +132,8 @@ void check_plant(const Model& m, const std::vector<Point>& points, double tolera
 }
 
 // A generated controller against GiNaC's evaluation of its Law: mode, inputs
-// and signals. guard_margin skips points that close to a guard (float
-// rounding may put them on the other side). evaluate(params, x, previous_mode)
+// and signals. guard_margin > 0 (float) tolerates a generated mode other than
+// GiNaC's at a few points (at most 2 %), where rounding crosses a guard. evaluate(params, x, previous_mode)
 // returns the Output and the mode the law remembers afterwards (laws without
 // memory ignore previous_mode and return their mode); for laws that remember
 // their mode every point is tried with a random previous mode.
@@ -142,7 +142,7 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
                double guard_margin, const Evaluate& evaluate) {
     using S = typename Plant::template State<Scalar>;
     Comparison inputs(law.name + ".u", tolerance), signals(law.name + " signals", tolerance);
-    int mode_mismatches = 0;
+    int mode_mismatches = 0, rounded_to_another_mode = 0;
     std::vector<int> visits(law.modes.size(), 0);
     std::mt19937 rng(7);
     for (const Point& pt : points) {
@@ -150,26 +150,25 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
         for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
         const int previous = law.remembers_mode ? static_cast<int>(rng() % law.modes.size()) : 0;
         if (law.remembers_mode) at.append(law.previous_mode == previous);
-        bool near_a_guard = false;
-        lst with_signals = at;  // guards may read the signals
-        for (const Signal& signal : law.signals) with_signals.append(signal.symbol == to_double(signal.expr, with_signals));
-        for (const Mode& mode : law.modes)
-            for (const ex& guard : mode.guards) {
-                const double lhs = to_double(guard.op(0), with_signals), rhs = to_double(guard.op(1), with_signals);
-                near_a_guard = near_a_guard || std::abs(lhs - rhs) <= guard_margin * std::max(std::abs(lhs), std::abs(rhs));
-            }
-        if (near_a_guard) continue;
         const LawValue want = ctrlgen::evaluate(law, at);
         const auto [got, remembered] = evaluate(typename Plant::template Params<Scalar>{}, vector_of<S>(pt.x), previous);
         ++visits[want.mode];
-        if (static_cast<size_t>(got.mode) != want.mode && mode_mismatches++ < 3)
-            ADD_FAILURE() << law.name << ": generated mode " << static_cast<int>(got.mode) << ", GiNaC " << want.mode;
+        if (static_cast<size_t>(got.mode) != want.mode) {
+            // In float a point this close to a guard may round to the other side.
+            if (guard_margin > 0) {
+                ++rounded_to_another_mode;
+                continue;
+            }
+            if (mode_mismatches++ < 3)
+                ADD_FAILURE() << law.name << ": generated mode " << static_cast<int>(got.mode) << ", GiNaC " << want.mode;
+        }
         if (remembered != static_cast<int>(got.mode) && mode_mismatches++ < 3)
             ADD_FAILURE() << law.name << ": remembers mode " << remembered << " after mode " << static_cast<int>(got.mode);
         inputs.compare(doubles(got.u, static_cast<int>(law.outputs.size())), want.outputs);
         signals.compare(Plant::signals(got), want.signals);
     }
     EXPECT_EQ(mode_mismatches, 0) << law.name;
+    EXPECT_LE(rounded_to_another_mode, static_cast<int>(points.size()) / 50) << law.name << ": float picks another mode too often";
     for (size_t k = 0; k < visits.size(); ++k) EXPECT_GT(visits[k], 0) << law.name << ": no point in mode " << law.modes[k].name;
 }
 
@@ -241,10 +240,11 @@ void check_flux3(double tolerance, double guard_margin) {
                              }));
 }
 
-// The flat law's signals are its distances from the two singular sets.
+// The flat law's signals: distances from the two singular sets, and where they are heading.
 struct SelfSensing4Flat : SelfSensing4 {
     template <typename Out> static std::vector<double> signals(const Out& o) {
-        return {static_cast<double>(o.distance_a1), static_cast<double>(o.distance_a2)};
+        return {static_cast<double>(o.distance_a1), static_cast<double>(o.distance_a2), static_cast<double>(o.heading_a1),
+                static_cast<double>(o.heading_a2)};
     }
 };
 

@@ -116,7 +116,10 @@ TEST(Section4, FlatPlacedPolesConvergeAndSwitchWithoutJumps) {
         SCOPED_TRACE("h = " + std::to_string(h));
         const auto r = section4::flat(Gains::placed, h, 2.0, csv_at(h, "flat_placed"));
         EXPECT_TRUE(r.finite);
-        EXPECT_EQ(r.switches, 1) << "one switch between (x1, x3) and (x1, x4)";
+        // One switch from (x1, x3) to (x1, x4) at 0.11 s; one more hand-back near
+        // the equilibrium (about 1.57 s), where the small remaining force reverses.
+        EXPECT_GE(r.switches, 1) << "switches between (x1, x3) and (x1, x4)";
+        EXPECT_LE(r.switches, 2);
         EXPECT_GT(r.settling_time, 0.3);
         EXPECT_LT(r.settling_time, 0.5);
         EXPECT_LT(r.final_error, 1e-6);
@@ -129,7 +132,8 @@ TEST(Section4, FlatPlacedPolesConvergeAndSwitchWithoutJumps) {
         const auto& r = runs[k];
         const double h = kSteps[k];
         EXPECT_NEAR(r.settling_time, runs[0].settling_time, 1e-3);
-        expect_relative(r.peak_voltage, runs[0].peak_voltage, tolerance(h, 3e-3, 6e-2), "peak |u|");
+        // The peak voltage is at the handover, where the law jumps: how the step samples it matters.
+        expect_relative(r.peak_voltage, runs[0].peak_voltage, 6e-2, "peak |u|");
         expect_relative(r.J1, runs[0].J1, 1e-3, "J1");
         expect_relative(r.J2, runs[0].J2, tolerance(h, 1e-2, 6e-2), "J2");
     }
@@ -184,29 +188,28 @@ TEST(Section4, LoadPulseTableOneGainsTouchDown) {
     }
 }
 
-TEST(Section4, LoadPulsePlacedPolesStayInTheGapWhileOnButCannotBrakeAfter) {
+TEST(Section4, LoadPulsePlacedPolesStayInTheGapAndBrakeAfter) {
     // While the load acts x1 goes to alpha_1^2 fe / (m alpha_1^0) = 54 * 0.04 / 5670
     // = 0.381 mm, inside the gap. When it ends the rotor must be braked by coil 1,
-    // whose flux the law (x1, x3) has driven to ~1e-11 Wb (v2 = -20 x3): the law
-    // never switches to (x1, x4), keeps pulling with coil 2 and the rotor leaves
-    // the gap on the other side. A limitation of the generated switching rule.
-    // At h = 1e-4 s a coarse step lands x4 close enough to zero for one switch,
-    // and the loop then diverges (to NaN): touchdown at every step.
+    // whose flux the law (x1, x3) has driven to ~1e-11 Wb (v2 = -20 x3): the
+    // switched law hands over to (x1, x4) as soon as its own law drives x4 into
+    // zero while the other's drives x3 away from it, and the rotor comes back.
     std::vector<section4::LoadEffect> runs;
     for (double h : kSteps) {
         SCOPED_TRACE("h = " + std::to_string(h));
         const auto e = section4::load(Gains::placed, h, section4::kLoadHorizon, csv_at(h, "load_placed"));
+        EXPECT_TRUE(e.run.finite);
         EXPECT_LT(e.peak_while_on, section4::kGap);
         EXPECT_NEAR(e.peak_while_on, 54 * 0.04 / 5670, 0.02e-3);
-        EXPECT_GT(e.peak_after, section4::kGap) << "touchdown after the pulse";
-        if (h < 5e-5) {
-            EXPECT_TRUE(e.run.finite);
-            EXPECT_EQ(e.run.switches, 0);
-            EXPECT_GT(e.peak_after, 5 * section4::kGap);
-        }
+        EXPECT_LT(e.peak_after, section4::kGap) << "braked after the pulse, no touchdown";
+        EXPECT_GE(e.run.switches, 1) << "the other coil takes over to brake";
+        EXPECT_LT(e.run.final_error, 1e-5);
         runs.push_back(e);
     }
-    for (const auto& e : runs) expect_relative(e.peak_while_on, runs[0].peak_while_on, 1e-3, "peak |x1| while on");
+    for (const auto& e : runs) {
+        expect_relative(e.peak_while_on, runs[0].peak_while_on, 1e-3, "peak |x1| while on");
+        expect_relative(e.peak_after, runs[0].peak_after, 1e-2, "peak |x1| after");
+    }
 }
 
 // ---- 4. current ripple 0.45 A at 18 kHz in [0, 0.1] s (Fig. 8) ------------------

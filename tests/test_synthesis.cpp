@@ -100,8 +100,29 @@ TEST(FlatLinearization, SwitchesWithHysteresis) {
     EXPECT_EQ(mode_at(1e-5, 3e-5, "a2"), "a1");
     EXPECT_EQ(mode_at(1e-5, 1.5e-5, "a2_band"), "a2");
     EXPECT_EQ(mode_at(6e-8, 5e-8, "a1"), "a1_band");  // both fluxes below epsilon = 1e-7
-    EXPECT_EQ(mode_at(5e-8, 6e-8, "a2_band"), "a2_band");
+    EXPECT_EQ(mode_at(6e-8, 5e-8, "a1_band"), "a1_band");
     EXPECT_EQ(mode_at(6e-7, 5e-7, "a1"), "a1");
+}
+
+TEST(FlatLinearization, HandsOverInsideTheBandWhenItsFluxHeadsIntoZero) {
+    // At x1 = 1e-4, x2 = 0 with both fluxes tiny, the rotor must be pulled back
+    // (negative force: coil 2, x4). (x1, x4)'s band law drives x3 towards zero
+    // and (x1, x3)'s drives x4 away from it: from a2's band the law hands over
+    // to a1; from a1's band it stays.
+    const Law& law = flat_law();
+    const Model& m = compiled("amb_selfsensing4.toml").model;
+    lst at = m.parameter_values();
+    const double x[4] = {1e-4, 0, 5e-8, 6e-8};
+    for (size_t i = 0; i < 4; ++i) at.append(m.states[i].symbol == x[i]);
+    for (const LawParameter& p : law.parameters) at.append(p.symbol == p.value);
+    at.append(law.previous_mode == static_cast<int>(mode_index(law, "a2_band")));
+    const LawValue v = evaluate(law, at);
+    // signals: distance_a1, distance_a2, heading_a1, heading_a2
+    ASSERT_EQ(v.signals.size(), 4u);
+    EXPECT_GE(v.signals[2], 0.0) << "a1 drives x4 away from zero";
+    EXPECT_LT(v.signals[3], 0.0) << "a2 drives x3 into zero";
+    EXPECT_EQ(law.modes[v.mode].name, "a1_band");
+    EXPECT_EQ(mode_at(5e-8, 6e-8, "a1_band"), "a1_band");
 }
 
 TEST(FlatLinearization, RejectsWhatIsNotFlat) {

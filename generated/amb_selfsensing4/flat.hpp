@@ -31,6 +31,8 @@ struct Output {
     Mode mode;
     Scalar distance_a1;  // |x4|: how far alternative 1 is from its singular set
     Scalar distance_a2;  // |x3|: how far alternative 2 is from its singular set
+    Scalar heading_a1;  // x4 d/dt x4 under the band law of alternative 1: negative when it heads into its singular set
+    Scalar heading_a2;  // x3 d/dt x3 under the band law of alternative 2: negative when it heads into its singular set
 };
 
 // What the law remembers between calls (it switches with hysteresis); the caller owns it.
@@ -47,53 +49,56 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
-    const Scalar t0 = Scalar(1) - c.hysteresis;
-    const Scalar t1 = ctrlgen::side(Scalar(-2) + static_cast<Scalar>(memory.mode));
-    const bool t2 = Scalar(0.5)*(Scalar(2) - (Scalar(1) - t1)*t0)*distance_a1 >= Scalar(0.5)*(Scalar(2) - t0*(Scalar(1) + t1))*distance_a2;
-    if ((t2) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
+    const Scalar t0 = x[2]*x[2];
+    const Scalar t1 = x[3]*x[3];
+    const Scalar t2 = p.s0 - x[0];
+    const Scalar t3 = p.s0 + x[0];
+    const Scalar t4 = ((t0 - t1)*c.alpha_flat1_2/(p.Ag*p.m*p.mu0) - Scalar(4)*t2*t0*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + Scalar(4)*t3*t1*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + c.alpha_flat1_0*x[0] + c.alpha_flat1_1*x[1])/p.N;
+    const Scalar t5 = ctrlgen::side(x[3]);
+    const Scalar heading_a1 = Scalar(0.5)*((t4 + Scalar(2)*(Scalar(2)*t2*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[2])*x[2]/(p.Ag*p.N*p.m*p.mu0))*p.Ag*p.N*p.m*p.mu0/(t5*c.epsilon) - Scalar(4)*t3*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0))*x[3];
+    out.heading_a1 = heading_a1;
+    const Scalar t6 = ctrlgen::side(x[2]);
+    const Scalar heading_a2 = Scalar(-0.5)*((t4 - Scalar(2)*(Scalar(2)*t3*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[3])*x[3]/(p.Ag*p.N*p.m*p.mu0))*p.Ag*p.N*p.m*p.mu0/(t6*c.epsilon) + Scalar(4)*t2*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0))*x[2];
+    out.heading_a2 = heading_a2;
+    const Scalar t7 = ctrlgen::side(Scalar(-2) + static_cast<Scalar>(memory.mode));
+    const Scalar t8 = Scalar(1) - t7;
+    const Scalar t9 = Scalar(1) + ctrlgen::side(-distance_a1 + c.epsilon);
+    const Scalar t10 = Scalar(1) + ctrlgen::side(-distance_a2 + c.epsilon);
+    const Scalar t11 = Scalar(1) + t7;
+    const Scalar t12 = ctrlgen::side(heading_a1);
+    const Scalar t13 = ctrlgen::side(heading_a2);
+    const Scalar t14 = Scalar(1) - c.hysteresis;
+    const bool t15 = Scalar(0.03125)*(t8*t9 + t10*t11)*(t8*(Scalar(4) - (Scalar(1) - t12)*(Scalar(1) + t13)) + (Scalar(1) - t13)*t11*(Scalar(1) + t12)) + Scalar(0.125)*(Scalar(1) + ctrlgen::side(Scalar(0.5)*(Scalar(2) - t8*t14)*distance_a1 - Scalar(0.5)*(Scalar(2) - t14*t11)*distance_a2))*(Scalar(4) - t8*t9 - t10*t11) >= Scalar(1);
+    if ((t15) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         memory.mode = Mode::a1_band;
-        const Scalar t3 = p.s0 - x[0];
-        const Scalar t4 = Scalar(2)*t3*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[2];
-        out.u[0] = t4*p.N;
-        const Scalar t5 = x[2]*x[2];
-        const Scalar t6 = x[3]*x[3];
-        const Scalar t7 = ctrlgen::side(x[3]);
-        out.u[1] = Scalar(0.5)*(((t5 - t6)*c.alpha_flat1_2/(p.Ag*p.m*p.mu0) - Scalar(4)*t3*t5*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + Scalar(4)*(p.s0 + x[0])*t6*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + c.alpha_flat1_0*x[0] + c.alpha_flat1_1*x[1])/p.N + Scalar(2)*t4*x[2]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/(t7*c.epsilon);
+        const Scalar t16 = Scalar(2)*t2*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[2];
+        out.u[0] = t16*p.N;
+        out.u[1] = Scalar(0.5)*(t4 + Scalar(2)*t16*x[2]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/(t5*c.epsilon);
         return out;
     }
-    if (t2) {  // flat outputs (x1, x3)
+    if (t15) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         memory.mode = Mode::a1;
-        const Scalar t8 = p.s0 - x[0];
-        const Scalar t9 = Scalar(2)*t8*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[2];
-        out.u[0] = t9*p.N;
-        const Scalar t10 = x[2]*x[2];
-        const Scalar t11 = x[3]*x[3];
-        out.u[1] = Scalar(0.5)*(((t10 - t11)*c.alpha_flat1_2/(p.Ag*p.m*p.mu0) - Scalar(4)*t8*t10*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + Scalar(4)*(p.s0 + x[0])*t11*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + c.alpha_flat1_0*x[0] + c.alpha_flat1_1*x[1])/p.N + Scalar(2)*t9*x[2]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/x[3];
+        const Scalar t17 = Scalar(2)*t2*p.R*x[2]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[2];
+        out.u[0] = t17*p.N;
+        out.u[1] = Scalar(0.5)*(t4 + Scalar(2)*t17*x[2]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/x[3];
         return out;
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         memory.mode = Mode::a2_band;
-        const Scalar t12 = x[2]*x[2];
-        const Scalar t13 = x[3]*x[3];
-        const Scalar t14 = p.s0 + x[0];
-        const Scalar t15 = Scalar(2)*t14*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[3];
-        const Scalar t16 = ctrlgen::side(x[2]);
-        out.u[0] = Scalar(-0.5)*(((t12 - t13)*c.alpha_flat1_2/(p.Ag*p.m*p.mu0) - Scalar(4)*(p.s0 - x[0])*t12*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + Scalar(4)*t14*t13*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + c.alpha_flat1_0*x[0] + c.alpha_flat1_1*x[1])/p.N - Scalar(2)*t15*x[3]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/(t16*c.epsilon);
-        out.u[1] = t15*p.N;
+        const Scalar t18 = Scalar(2)*t3*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[3];
+        out.u[0] = Scalar(-0.5)*(t4 - Scalar(2)*t18*x[3]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/(t6*c.epsilon);
+        out.u[1] = t18*p.N;
         return out;
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     memory.mode = Mode::a2;
-    const Scalar t17 = x[2]*x[2];
-    const Scalar t18 = x[3]*x[3];
-    const Scalar t19 = p.s0 + x[0];
-    const Scalar t20 = Scalar(2)*t19*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[3];
-    out.u[0] = Scalar(-0.5)*(((t17 - t18)*c.alpha_flat1_2/(p.Ag*p.m*p.mu0) - Scalar(4)*(p.s0 - x[0])*t17*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + Scalar(4)*t19*t18*p.R/(p.Ag*p.Ag*p.N*p.N*p.m*p.mu0*p.mu0) + c.alpha_flat1_0*x[0] + c.alpha_flat1_1*x[1])/p.N - Scalar(2)*t20*x[3]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/x[2];
-    out.u[1] = t20*p.N;
+    const Scalar t19 = Scalar(2)*t3*p.R*x[3]/(p.Ag*p.N*p.N*p.mu0) - c.alpha_flat2_0*x[3];
+    out.u[0] = Scalar(-0.5)*(t4 - Scalar(2)*t19*x[3]/(p.Ag*p.N*p.m*p.mu0))*p.N*p.N*p.Ag*p.m*p.mu0/x[2];
+    out.u[1] = t19*p.N;
     return out;
 }
 

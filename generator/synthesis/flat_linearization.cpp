@@ -189,16 +189,58 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
     law.parameters.push_back(hysteresis);
     law.remembers_mode = true;
     const std::vector<Mode> first_modes = modes_of(0, {});
-    const ex in_second = (1 + side(law.previous_mode - static_cast<long>(first_modes.size()))) / 2;  // previous mode was of alternative 2
+    // 1 where e >= 0, else 0.
+    auto holds = [](const ex& e) { return (1 + side(e)) / 2; };
+    const ex in_second = holds(law.previous_mode - static_cast<long>(first_modes.size()));  // previous mode was of alternative 2
     const ex weight1 = 1 + (hysteresis.symbol - 1) * (1 - in_second), weight2 = 1 + (hysteresis.symbol - 1) * in_second;
-    const ex select_first = weight1 * law.signals[0].symbol >= weight2 * law.signals[1].symbol;
+    ex prefer_first = holds(weight1 * law.signals[0].symbol - weight2 * law.signals[1].symbol);
+    if (epsilon) {
+        // Handover: inside its band, an alternative whose own law drives its
+        // singular factor towards zero is about to divide by it (for the
+        // bearing: the force must change sign, the other coil has to take
+        // over). It hands over to the other alternative if that one's band
+        // law drives its factor away from zero.
+        std::vector<ex> heading;
+        for (size_t i = 0; i < 2; ++i) {
+            const Alternative& a = alternatives[i];
+            const Mode band = modes_of(i, {}).front();
+            lst u_is_band;
+            for (size_t j = 0; j < model.inputs.size(); ++j) u_is_band.append(model.inputs[j].symbol == band.outputs[j]);
+            ex rate_of_factor = 0;
+            for (size_t k = 0; k < model.states.size(); ++k)
+                rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) *
+                                  model.f(static_cast<unsigned>(k), 0);
+            for (size_t k = 0; k < model.states.size(); ++k)
+                for (size_t j = 0; j < model.inputs.size(); ++j)
+                    rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) *
+                                      model.g(static_cast<unsigned>(k), static_cast<unsigned>(j)) * band.outputs[j];
+            const std::string name = fmt::format("heading_a{}", i + 1);
+            law.signals.push_back({name, realsymbol(name), simplify_nonsmooth(a.factor * rate_of_factor),
+                                   to_text(a.factor) + " d/dt " + to_text(a.factor) + " under the band law of alternative " +
+                                       std::to_string(i + 1) + ": negative when it heads into its singular set"});
+            heading.push_back(law.signals.back().symbol);
+        }
+        // Inside the active alternative's band only the handover decides
+        // (the distances there are both tiny and would chatter); outside it,
+        // the distances with hysteresis.
+        const ex in_band = (1 - in_second) * holds(epsilon->symbol - law.signals[0].symbol) +
+                           in_second * holds(epsilon->symbol - law.signals[1].symbol);
+        const ex hand_over_to_second = (1 - holds(heading[0])) * holds(heading[1]);
+        const ex hand_over_to_first = (1 - holds(heading[1])) * holds(heading[0]);
+        const ex keep_or_hand_over = (1 - in_second) * (1 - hand_over_to_second) + in_second * hand_over_to_first;
+        prefer_first = (1 - in_band) * prefer_first + in_band * keep_or_hand_over;
+    }
+    const ex select_first = prefer_first >= 1;
     for (Mode& m : modes_of(0, {select_first})) law.modes.push_back(m);
     law.initial_mode = law.modes.size() - 1;
     for (Mode& m : modes_of(1, {})) law.modes.push_back(m);
     law.modes.back().guards.clear();
     law.report.push_back({fmt::format("The law switches between the alternatives ({}) and ({}) by their distance from their singular "
                                       "sets, with hysteresis {}: while alternative 1 is active, alternative 2 takes over when "
-                                      "|{}| > {} |{}|, and back symmetrically.",
+                                      "|{}| > {} |{}|, and back symmetrically. Inside its band only a handover "
+                                      "switches: an alternative whose law drives its singular factor towards zero hands over to "
+                                      "the other if that one's band law drives its own factor away from zero (the bearing's force "
+                                      "changes sign: the other coil takes over).",
                                       joined(alternatives[0].texts), joined(alternatives[1].texts), ratio,
                                       to_text(alternatives[1].factor), ratio, to_text(alternatives[0].factor)),
                           {}});
