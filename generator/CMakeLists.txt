@@ -30,7 +30,10 @@ add_library(ctrlgen_core STATIC
   pipeline.cpp)
 target_include_directories(ctrlgen_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
-target_compile_options(ctrlgen_core PRIVATE -Wall -Wextra)
+# -Wno-restrict: GCC 12 at -O2/-O3 reports impossible overlaps in
+# "literal" + std::string (GCC bug 105329), a false positive in every file
+# that builds strings; the generated code is checked with the full set.
+target_compile_options(ctrlgen_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
 
 add_executable(ctrlgen cli/main.cpp)
