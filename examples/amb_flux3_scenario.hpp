@@ -8,9 +8,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <functional>
 
 namespace amb_flux3_scenario {
+
+// "0.428 s", or "never" for a time the run never reached (-1): for printing results.
+inline std::string time_text(double t) {
+    if (t < 0) return "never";
+    char s[32];
+    std::snprintf(s, sizeof s, "%.3f s", t);
+    return s;
+}
 
 using State = amb_flux3::StateVector<double>;
 

@@ -20,16 +20,8 @@ auto law_of(const Gains& gains, const Evaluate& evaluate) {
 }
 
 void print(const char* what, double h, const amb_flux3_scenario::Result& r) {
-    auto time = [](double t) {
-        static char text[4][32];
-        static int slot = 0;
-        char* s = text[slot++ % 4];
-        if (t < 0) std::snprintf(s, 32, "never");
-        else std::snprintf(s, 32, "%.3f s", t);
-        return s;
-    };
     std::printf("  %-34s h = %-6g settling (2%%) %-9s |x1| < 1 um from %-9s peak |u| %8.3g V  final |x1| %9.3g m  peak |x3| %8.3g Wb%s\n",
-                what, h, time(r.settling_time), time(r.micron_time), r.peak_voltage, r.final_error, r.peak_flux,
+                what, h, amb_flux3_scenario::time_text(r.settling_time).c_str(), amb_flux3_scenario::time_text(r.micron_time).c_str(), r.peak_voltage, r.final_error, r.peak_flux,
                 r.finite ? "" : "  NaN/inf!");
 }
 

@@ -11,14 +11,6 @@ namespace {
 
 using section4::Gains;
 
-const char* time_text(double t) {
-    static char text[4][32];
-    static int slot = 0;
-    char* s = text[slot++ % 4];
-    if (t < 0) std::snprintf(s, 32, "never");
-    else std::snprintf(s, 32, "%.3f s", t);
-    return s;
-}
 
 }  // namespace
 
@@ -41,11 +33,11 @@ int main(int argc, char** argv) {
         const double h3 = g == Gains::table1 ? 1e-4 : 1e-5;
         const auto a = section4::flux3(g, h3, section4::flux3_horizon(g), path("flux3", g));
         std::printf("flux3  %-6s h=%g: settling (2%%) %s, < 1 um from %s, peak |u| %.3g V, peak |x3| %.3g Wb, coil overlap %g\n",
-                    gn, h3, time_text(a.settling_time), time_text(a.micron_time), a.peak_voltage, a.peak_flux, a.coil_overlap);
+                    gn, h3, amb_flux3_scenario::time_text(a.settling_time).c_str(), amb_flux3_scenario::time_text(a.micron_time).c_str(), a.peak_voltage, a.peak_flux, a.coil_overlap);
         // Fourth order from Table 1's x(0) (Fig. 6).
         const auto b = section4::flat(g, 1e-5, section4::flat_horizon(g), path("flat", g));
         std::printf("flat   %-6s h=1e-5: settling (2%%) %s, < 1 um from %s, peak |u| %.3g V, switches %d\n", gn,
-                    time_text(b.settling_time), time_text(b.micron_time), b.peak_voltage, b.switches);
+                    amb_flux3_scenario::time_text(b.settling_time).c_str(), amb_flux3_scenario::time_text(b.micron_time).c_str(), b.peak_voltage, b.switches);
         // Load pulse (Fig. 7).
         const auto e = section4::load(g, 1e-5, section4::kLoadHorizon, path("load", g));
         const auto& c = e.run;

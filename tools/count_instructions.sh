@@ -26,6 +26,8 @@
 #            rt_u    parameters and gains by reference (loaded), returns u
 #            rt_out  parameters and gains by reference (loaded), returns the Output struct
 #            num/rt  (model rate) constant / by-reference parameters
+# The switched flat laws (amb_selfsensing4::flat, flat_placed) keep one Memory
+# per wrapper across the N calls, as in a control loop.
 # Inputs:    mixed   1 state in 8 in the singular band |x3| <= 1e-6 (flux3)
 #            regular no state in the band;  band: every state in the band
 #
@@ -101,6 +103,9 @@ for law in fl fl_paper fl_sign_band; do
     [[ $law == fl ]] && row hand rt_u "${tables[@]}"
 done
 for variant in num_u num_out rt_u rt_out; do row currents "$variant" regular; done
+for law in flat_placed flat; do
+    for variant in num_u num_out rt_u rt_out; do row "$law" "$variant" regular; done
+done
 for fn in rate3 rate4; do
     for variant in num rt; do row "$fn" "$variant" regular; done
 done
@@ -109,7 +114,7 @@ name() {
     case $1 in
         hand) echo "hand-written fl" ;;
         fl|fl_paper|fl_sign_band) echo "amb_flux3::$1" ;;
-        currents) echo "amb_selfsensing4::currents" ;;
+        currents|flat_placed|flat) echo "amb_selfsensing4::$1" ;;
         rate3) echo "amb_flux3::rate" ;;
         rate4) echo "amb_selfsensing4::rate" ;;
     esac
@@ -122,7 +127,7 @@ echo "code: generated/ at $(git -C "$root" describe --always --dirty 2>/dev/null
 echo "inputs: regular = no state in the band |x3| <= 1e-6, mixed = 1 in 8 in it, band = all in it"
 echo "        (the selfsensing4 table has no band: one column)"
 echo
-tabulate() { printf '%-27s %-8s %8s %8s %8s   %8s %8s %8s\n' "$@"; }
+tabulate() { printf '%-31s %-8s %8s %8s %8s   %8s %8s %8s\n' "$@"; }
 tabulate "" "" "double" "" "" "float" "" ""
 tabulate function variant regular mixed band regular mixed band
 tabulate -------- ------- ------- ----- ---- ------- ----- ----
@@ -153,8 +158,25 @@ for s in d f; do
         -v hr="${ir[hand.rt_u.regular.$s]}" -v s="$s" 'BEGIN {
         printf "  %-6s generated / hand-written (regular): num_u %.2f, rt_u %.2f\n", (s == "d" ? "double" : "float"), g / h, gr / hr }'
 done
-echo "  (the fourth-order flat-output law of the bar, 44..59, has no generated counterpart yet:"
-echo "   amb_selfsensing4::currents is a first-order-per-output io_linearization law, shown above for reference)"
+
+# The issue's bar for the fourth-order flat-output law: CasADi 44..59, so at
+# most 35.2..47.2. The switched laws keep one Memory per wrapper across calls.
+echo
+echo "Against the bar: CasADi's C for the fourth-order flat-output law (numeric parameters, gcc -O2) needs"
+echo "44..59 instructions per call; ctrlgen must need at most 0.8 x that = 35.2..47.2. The switched flat laws"
+echo "(distances, handover signals, hysteresis and the active alternative's u; one Memory per wrapper, kept):"
+for law in flat_placed flat; do
+    for variant in num_u num_out rt_u rt_out; do
+        for s in d f; do
+            awk -v w="${ir[$law.$variant.regular.$s]}" -v law="$law" -v var="$variant" -v s="$s" 'BEGIN {
+                verdict = w <= 35.2 ? "meets 0.8 x 44" : (w <= 47.2 ? "meets 0.8 x 59 only" : "MISSES the bar")
+                printf "  %-11s %-7s %-6s %7.2f = %.2f..%.2f x CasADi: %s%s\n", law, var, (s == "d" ? "double" : "float"),
+                       w, w / 59, w / 44, verdict, (var == "num_u" ? "  (the comparable variant)" : "") }'
+        done
+    done
+done
+echo "Modes the selfsensing4 table drives the switched laws through (num_out wrappers, same N, same order):"
+"$work/driver" --modes "$n" | sed 's/^/  /'
 
 if [[ $show_asm -eq 1 ]]; then
     echo

@@ -1,4 +1,5 @@
 // Driver for tools/count_instructions.sh:  driver WRAPPER N [mixed|regular|band]
+// (and driver --modes N, driver --list)
 // calls the wrapper WRAPPER (wrappers.cpp) N times over the 1024-state table of
 // bench/inputs.hpp (entry i & 1023 on call i). Building the table and the loop
 // run here, outside the wrapper, so callgrind --toggle-collect=WRAPPER counts
@@ -13,6 +14,8 @@
 #include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
 #include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/flat.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "hand_written.hpp"
 #include "inputs.hpp"
@@ -49,6 +52,18 @@ DECLARE_HAND(f, float)
                                                                 const s4::StateVector<S>&) noexcept;
 DECLARE_SS4_LAW(d, double)
 DECLARE_SS4_LAW(f, float)
+
+#define DECLARE_SS4_FLAT_LAW(LAW, SUFFIX, S)                                                       \
+    extern "C" s4::InputVector<S> LAW##_num_u_##SUFFIX(const s4::StateVector<S>&) noexcept;        \
+    extern "C" s4::LAW::Output<S> LAW##_num_out_##SUFFIX(const s4::StateVector<S>&) noexcept;      \
+    extern "C" s4::InputVector<S> LAW##_rt_u_##SUFFIX(const s4::Params<S>&, const s4::LAW::Gains<S>&, \
+                                                      const s4::StateVector<S>&) noexcept;         \
+    extern "C" s4::LAW::Output<S> LAW##_rt_out_##SUFFIX(const s4::Params<S>&, const s4::LAW::Gains<S>&, \
+                                                        const s4::StateVector<S>&) noexcept;
+DECLARE_SS4_FLAT_LAW(flat_placed, d, double)
+DECLARE_SS4_FLAT_LAW(flat_placed, f, float)
+DECLARE_SS4_FLAT_LAW(flat, d, double)
+DECLARE_SS4_FLAT_LAW(flat, f, float)
 
 #define DECLARE_RATE(NAME, NS, SUFFIX, S)                                                           \
     extern "C" NS::StateVector<S> NAME##_num_##SUFFIX(const NS::StateVector<S>&, const NS::InputVector<S>&, \
@@ -107,6 +122,13 @@ struct Entry { const char* name; Runner run; };
          return currents_rt_u_##SUFFIX(runtime_params<s4::Params<S>>, runtime_params<s4::currents::Gains<S>>, ss4<S>().x[i]); }); }}, \
     {"currents_rt_out_" #SUFFIX, [](long n) { repeat(n, [](int i) {                                \
          return currents_rt_out_##SUFFIX(runtime_params<s4::Params<S>>, runtime_params<s4::currents::Gains<S>>, ss4<S>().x[i]); }); }},
+#define SS4_FLAT_ENTRIES(LAW, SUFFIX, S)                                                            \
+    {#LAW "_num_u_" #SUFFIX, [](long n) { repeat(n, [](int i) { return LAW##_num_u_##SUFFIX(ss4<S>().x[i]); }); }}, \
+    {#LAW "_num_out_" #SUFFIX, [](long n) { repeat(n, [](int i) { return LAW##_num_out_##SUFFIX(ss4<S>().x[i]); }); }}, \
+    {#LAW "_rt_u_" #SUFFIX, [](long n) { repeat(n, [](int i) {                                     \
+         return LAW##_rt_u_##SUFFIX(runtime_params<s4::Params<S>>, runtime_params<s4::LAW::Gains<S>>, ss4<S>().x[i]); }); }}, \
+    {#LAW "_rt_out_" #SUFFIX, [](long n) { repeat(n, [](int i) {                                   \
+         return LAW##_rt_out_##SUFFIX(runtime_params<s4::Params<S>>, runtime_params<s4::LAW::Gains<S>>, ss4<S>().x[i]); }); }},
 #define RATE_ENTRIES(NAME, NS, TABLE, SUFFIX, S)                                                    \
     {#NAME "_num_" #SUFFIX, [](long n) { repeat(n, [](int i) {                                     \
          auto& t = TABLE<S>(); return NAME##_num_##SUFFIX(t.x[i], t.u[i], t.d[i]); }); }},          \
@@ -119,9 +141,33 @@ const Entry kEntries[] = {
     FLUX3_ENTRIES(fl_sign_band, d, double) FLUX3_ENTRIES(fl_sign_band, f, float)
     HAND_ENTRIES(d, double) HAND_ENTRIES(f, float)
     SS4_ENTRIES(d, double) SS4_ENTRIES(f, float)
+    SS4_FLAT_ENTRIES(flat_placed, d, double) SS4_FLAT_ENTRIES(flat_placed, f, float)
+    SS4_FLAT_ENTRIES(flat, d, double) SS4_FLAT_ENTRIES(flat, f, float)
     RATE_ENTRIES(rate3, f3, flux3, d, double) RATE_ENTRIES(rate3, f3, flux3, f, float)
     RATE_ENTRIES(rate4, s4, ss4, d, double) RATE_ENTRIES(rate4, s4, ss4, f, float)
 };
+
+// driver --modes N: which modes the switched flat laws take over N calls of
+// their num_out wrappers (the same table and order as the counted runs), and
+// how often the mode changes. Run outside callgrind by count_instructions.sh.
+template <typename Output, typename Call>
+void print_modes(const char* name, long n, Call&& call) {
+    long count[4] = {0, 0, 0, 0};
+    long switches = 0;
+    int last = -1;
+    for (long i = 0; i < n; ++i) {
+        const Output out = call(static_cast<int>(i & kTableMask));
+        const int m = static_cast<int>(out.mode);
+        ++count[m & 3];
+        if (last >= 0 && m != last) ++switches;
+        last = m;
+    }
+    std::printf("%-18s a1_band %ld, a1 %ld, a2_band %ld, a2 %ld; %ld mode changes in %ld calls\n", name,
+                count[0], count[1], count[2], count[3], switches, n);
+}
+
+#define PRINT_MODES(LAW, SUFFIX, S)                                                                 \
+    print_modes<s4::LAW::Output<S>>(#LAW "_" #SUFFIX, n, [](int i) { return LAW##_num_out_##SUFFIX(ss4<S>().x[i]); });
 
 }  // namespace
 
@@ -130,8 +176,16 @@ int main(int argc, char** argv) {
         for (const Entry& e : kEntries) std::printf("%s\n", e.name);
         return 0;
     }
+    if (argc == 3 && std::strcmp(argv[1], "--modes") == 0) {
+        const long n = std::atol(argv[2]);
+        ctrlgen_bench::fill(ss4_d);
+        ctrlgen_bench::fill(ss4_f);
+        PRINT_MODES(flat_placed, d, double) PRINT_MODES(flat_placed, f, float)
+        PRINT_MODES(flat, d, double) PRINT_MODES(flat, f, float)
+        return 0;
+    }
     if (argc < 3 || argc > 4) {
-        std::fprintf(stderr, "usage: driver WRAPPER N [mixed|regular|band] | driver --list\n");
+        std::fprintf(stderr, "usage: driver WRAPPER N [mixed|regular|band] | driver --list | driver --modes N\n");
         return 2;
     }
     ctrlgen_bench::Mix mix = ctrlgen_bench::Mix::mixed;

@@ -22,11 +22,19 @@
 //   rt_out   parameters and gains passed by reference, returns the whole
 //            Output: how the tests and firmware call it.
 // The hand-written law has num_u and rt_u only (it computes nothing but u).
+//
+// The switched flat-output laws (amb_selfsensing4::flat, flat_placed) take a
+// fourth argument, Memory& (the mode, read and updated on every call). Each
+// wrapper has its own Memory, a global of this file with internal linkage,
+// kept across calls as in a control loop, so the hysteresis logic runs on the
+// remembered mode; it starts at the default (Mode::a1) once per driver run.
 #include "amb_flux3/fl.hpp"
 #include "amb_flux3/fl_paper.hpp"
 #include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
 #include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/flat.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "hand_written.hpp"
 
@@ -95,6 +103,32 @@ HAND(f, float)
 
 SS4_LAW(d, double)
 SS4_LAW(f, float)
+
+// amb_selfsensing4: the switched flat-output laws, with a Memory per wrapper.
+#define SS4_FLAT_LAW(LAW, SUFFIX, S)                                                                \
+    namespace { s4::LAW::Memory LAW##_memory_num_u_##SUFFIX, LAW##_memory_num_out_##SUFFIX,       \
+                                LAW##_memory_rt_u_##SUFFIX, LAW##_memory_rt_out_##SUFFIX; }        \
+    WRAPPER s4::InputVector<S> LAW##_num_u_##SUFFIX(const s4::StateVector<S>& x) noexcept {        \
+        return s4::LAW::evaluate(kDefaults<s4::Params<S>>, kDefaults<s4::LAW::Gains<S>>, x,        \
+                                 LAW##_memory_num_u_##SUFFIX).u;                                    \
+    }                                                                                               \
+    WRAPPER s4::LAW::Output<S> LAW##_num_out_##SUFFIX(const s4::StateVector<S>& x) noexcept {      \
+        return s4::LAW::evaluate(kDefaults<s4::Params<S>>, kDefaults<s4::LAW::Gains<S>>, x,        \
+                                 LAW##_memory_num_out_##SUFFIX);                                    \
+    }                                                                                               \
+    WRAPPER s4::InputVector<S> LAW##_rt_u_##SUFFIX(const s4::Params<S>& p, const s4::LAW::Gains<S>& c, \
+                                                   const s4::StateVector<S>& x) noexcept {          \
+        return s4::LAW::evaluate(p, c, x, LAW##_memory_rt_u_##SUFFIX).u;                            \
+    }                                                                                               \
+    WRAPPER s4::LAW::Output<S> LAW##_rt_out_##SUFFIX(const s4::Params<S>& p, const s4::LAW::Gains<S>& c, \
+                                                     const s4::StateVector<S>& x) noexcept {        \
+        return s4::LAW::evaluate(p, c, x, LAW##_memory_rt_out_##SUFFIX);                            \
+    }
+
+SS4_FLAT_LAW(flat_placed, d, double)
+SS4_FLAT_LAW(flat_placed, f, float)
+SS4_FLAT_LAW(flat, d, double)
+SS4_FLAT_LAW(flat, f, float)
 
 // The model right-hand sides dx/dt = rate(p, x, u, d).
 #define RATE(NAME, NS, SUFFIX, S)                                                                   \
