@@ -146,14 +146,4 @@ Result run_with(Law& law, double h, double t_end, const Options& options) {
     return r;
 }
 
-// The scenario without load, measurement model or recorder (what the closed-loop tests run).
-template <typename Law>
-Result run(Law& law, double h, double t_end, const amb_selfsensing4::Params<double>& p = {},
-           State x0 = paper_initial_state()) {
-    Options options;
-    options.p = p;
-    options.x0 = x0;
-    return run_with(law, h, t_end, options);
-}
-
 }  // namespace amb_selfsensing4_scenario

@@ -3,6 +3,7 @@
 // fixed steps spanning two decades: the placed-pole law with the regularized
 // band converges the same way at every step; the paper's band law (14) and
 // its Table 1 gains do not do what the paper claims (docs/paper-errata.md).
+// The fourth-order model's closed loops are in test_section4.cpp.
 #include "amb_flux3/fl.hpp"
 #include "amb_flux3/fl_paper.hpp"
 #include "amb_flux3/fl_sign_band.hpp"
@@ -10,7 +11,6 @@
 
 #include <gtest/gtest.h>
 
-#include <tuple>
 #include <utility>
 
 namespace {
@@ -83,57 +83,3 @@ TEST(ClosedLoop, TableOneGainsSettleInMinutesNotUnderOneSecond) {
     EXPECT_LT(r.settling_time, 250.0);
 }
 
-// The fourth-order self-sensing model under the switched flat-output laws
-// (section 4.2): the law remembers its mode between steps.
-#include "amb_selfsensing4/flat.hpp"
-#include "amb_selfsensing4/flat_placed.hpp"
-#include "amb_selfsensing4_scenario.hpp"
-
-namespace {
-
-// {u1, u2, alternative} of a generated switched law; alternative 0 is
-// (x1, x3) (modes a1, a1_band), 1 is (x1, x4).
-template <typename Gains, typename Memory, typename Evaluate>
-auto switched_law(const Gains& gains, Memory& memory, const Evaluate& evaluate) {
-    return [&gains, &memory, evaluate](const amb_selfsensing4::StateVector<double>& x) {
-        const auto out = evaluate(amb_selfsensing4::Params<double>{}, gains, x, memory);
-        return std::tuple<double, double, int>{out.u[0], out.u[1], static_cast<int>(out.mode) / 2};
-    };
-}
-
-}  // namespace
-
-TEST(ClosedLoop, SwitchedFlatLawWithPlacedPolesConvergesAtEveryStep) {
-    namespace law = amb_selfsensing4::flat_placed;
-    std::vector<amb_selfsensing4_scenario::Result> runs;
-    for (double h : kSteps) {
-        SCOPED_TRACE("h = " + std::to_string(h));
-        const law::Gains<double> gains;
-        law::Memory memory;
-        auto control = switched_law(gains, memory, [](const auto& p, const auto& c, const auto& x, auto& m) { return law::evaluate(p, c, x, m); });
-        const auto r = amb_selfsensing4_scenario::run(control, h, 2.0);
-        EXPECT_TRUE(r.finite);
-        EXPECT_GE(r.switches, 1) << "switches at least once between (x1, x3) and (x1, x4)";
-        EXPECT_GE(r.settling_time, 0.0);
-        EXPECT_LT(r.settling_time, 1.0);
-        EXPECT_GE(r.micron_time, 0.0);
-        EXPECT_LT(r.final_error, 1e-6);
-        EXPECT_LT(r.peak_position, 0.58e-3) << "stays inside the air gap";
-        EXPECT_LT(r.peak_voltage, 5.0);
-        runs.push_back(r);
-    }
-    for (const auto& r : runs) EXPECT_NEAR(r.settling_time, runs[0].settling_time, 1e-3);
-}
-
-TEST(ClosedLoop, SwitchedFlatLawWithTableOneGainsSettlesInTenSeconds) {
-    // s^3 + 2200 s^2 + 24000 s + 9000 has a pole near -0.39: about 10 s, not under 1 s.
-    namespace law = amb_selfsensing4::flat;
-    const law::Gains<double> gains;
-    law::Memory memory;
-    auto control = switched_law(gains, memory, [](const auto& p, const auto& c, const auto& x, auto& m) { return law::evaluate(p, c, x, m); });
-    const auto r = amb_selfsensing4_scenario::run(control, 1e-4, 30.0);
-    EXPECT_TRUE(r.finite);
-    EXPECT_GT(r.settling_time, 8.0);
-    EXPECT_LT(r.settling_time, 13.0);
-    EXPECT_LT(r.peak_position, 0.58e-3);
-}

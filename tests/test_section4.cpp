@@ -122,7 +122,9 @@ TEST(Section4, FlatPlacedPolesConvergeAndSwitchWithoutJumps) {
         EXPECT_LE(r.switches, 2);
         EXPECT_GT(r.settling_time, 0.3);
         EXPECT_LT(r.settling_time, 0.5);
+        EXPECT_GE(r.micron_time, 0.0) << "stays within 1 um";
         EXPECT_LT(r.final_error, 1e-6);
+        EXPECT_LT(r.peak_voltage, 5.0);
         for (int i = 1; i < 4; ++i) EXPECT_LT(std::abs(r.final_state[i]), 1e-6) << "x" << i + 1 << " converges";
         EXPECT_LT(r.peak_position, section4::kGap);
         expect_no_jump_at_switches(r, h);
