@@ -2,6 +2,7 @@
 // squaring beyond x^4), shared subexpressions as temporaries, folded
 // constants as exact rationals.
 #include "emit/expression_graph.hpp"
+#include "emit/printed_form.hpp"
 #include "support.hpp"
 
 using namespace GiNaC;
@@ -9,11 +10,13 @@ using namespace ctrlgen;
 
 namespace {
 
-const realsymbol x("x"), y("y");
+const realsymbol x("x"), y("y"), a("a"), b("b"), k("k");
+const std::set<std::string> parameters = {"a", "b", "k"};
 
-// The statements and the expression printing e, with x -> x[0], y -> x[1].
+// The statements and the expression printing e, with x -> x[0], y -> x[1],
+// and the parameters a, b, k -> p.a, p.b, p.k.
 std::string printed(const ex& e) {
-    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}});
+    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
     const int root = graph.add(e);
     CppBlock block(graph, "");
     block.plan({root});
@@ -39,7 +42,56 @@ TEST(Emit, LargeIntegerPowersAreRepeatedSquares) {
 
 TEST(Emit, SharedSubexpressionsBecomeTemporaries) {
     const ex shared = sin(x + y);
-    EXPECT_EQ(printed(shared * shared + 2 * shared), "const Scalar t0 = std::sin(x[0] + x[1]);\n= t0*t0 + Scalar(2)*t0");
+    // t0^2 + 2 t0 in Horner form: (2 + t0) t0, one operation less.
+    EXPECT_EQ(printed(shared * shared + 2 * shared), "const Scalar t0 = std::sin(x[0] + x[1]);\n= (Scalar(2) + t0)*t0");
+}
+
+TEST(Emit, ParameterFactorsAreGroupedToFold) {
+    // The parameters' part of a product comes first, in one parenthesis, so
+    // that a compiler folds it when the parameters are constants.
+    EXPECT_EQ(printed(4 * a * x * y / b), "= (Scalar(4)*p.a/p.b)*x[0]*x[1]");
+    EXPECT_EQ(printed(-4 * a * x / b), "= -(Scalar(4)*p.a/p.b)*x[0]");
+    // ... and of a sum: the parameters' terms first.
+    EXPECT_EQ(printed(a + x + b), "= (p.a + p.b) + x[0]");
+    // A single parameter factor needs no parenthesis.
+    EXPECT_EQ(printed(a * x), "= p.a*x[0]");
+}
+
+TEST(Emit, ParameterFactorsGoIntoSumsThatAbsorbThem) {
+    // (4/k) (k a x + b y): k cancels, the constants combine, no product outside.
+    EXPECT_EQ(printed(4 / k * (k * a * x + b * y)), "= (Scalar(4)*p.b/p.k)*x[1] + (Scalar(4)*p.a)*x[0]");
+    // A sum with two bare terms keeps the factor outside: a (x + y) is cheaper than a x + a y.
+    EXPECT_EQ(printed(a * (x + y)), "= (x[0] + x[1])*p.a");
+}
+
+TEST(Emit, PolynomialsInNestedForm) {
+    // a x^2 y + b x^2 + k y: x^2 (a y + b) + k y, 5 operations instead of 7.
+    const ex e = a * pow(x, 2) * y + b * pow(x, 2) + k * y;
+    const ex form = printed_form(e, parameters);
+    EXPECT_TRUE((form - e).expand().is_zero()) << form;
+    EXPECT_LT(evaluation_cost(form, parameters), evaluation_cost(e, parameters)) << form;
+    EXPECT_EQ(printed(e), "= (p.a*x[1] + p.b)*x[0]*x[0] + p.k*x[1]");
+    // Expanding a product of sums is kept only when it is cheaper: (x + y)^3 is
+    // 3 operations as it stands.
+    EXPECT_EQ(printed(pow(x + y, 3)), "const Scalar t0 = x[0] + x[1];\n= t0*t0*t0");
+}
+
+TEST(Emit, PrintedFormIsEqualAndNotDearer) {
+    // Random sums of products of sums; the printed form is the same
+    // expression and never costs more to evaluate.
+    std::mt19937 rng(3);
+    const std::vector<ex> atoms = {x, y, a, b, k, abs(x), pow(y, -1), x - a, y + b * x};
+    for (int trial = 0; trial < 200; ++trial) {
+        ex e = 0;
+        for (int t = 0; t < 1 + static_cast<int>(rng() % 4); ++t) {
+            ex term = static_cast<int>(rng() % 5) - 2;
+            for (int f = 0; f < 1 + static_cast<int>(rng() % 3); ++f) term *= pow(atoms[rng() % atoms.size()], 1 + rng() % 2);
+            e += term;
+        }
+        const ex form = printed_form(e, parameters);
+        EXPECT_TRUE(normal(form - e).is_zero()) << e << " printed as " << form;
+        EXPECT_LE(evaluation_cost(form, parameters), evaluation_cost(e, parameters)) << e << " printed as " << form;
+    }
 }
 
 TEST(Emit, ExactDecimals) {

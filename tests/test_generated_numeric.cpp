@@ -10,6 +10,7 @@
 #include "amb_selfsensing4/currents.hpp"
 #include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "support.hpp"
 
@@ -165,7 +166,10 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
         if (remembered != static_cast<int>(got.mode) && mode_mismatches++ < 3)
             ADD_FAILURE() << law.name << ": remembers mode " << remembered << " after mode " << static_cast<int>(got.mode);
         inputs.compare(doubles(got.u, static_cast<int>(law.outputs.size())), want.outputs);
-        signals.compare(Plant::signals(got), want.signals);
+        std::vector<double> reported;
+        for (size_t k = 0; k < law.signals.size(); ++k)
+            if (law.signals[k].in_output) reported.push_back(want.signals[k]);
+        signals.compare(Plant::signals(got), reported);
     }
     EXPECT_EQ(mode_mismatches, 0) << law.name;
     EXPECT_LE(rounded_to_another_mode, static_cast<int>(points.size()) / 50) << law.name << ": float picks another mode too often";
@@ -240,12 +244,17 @@ void check_flux3(double tolerance, double guard_margin) {
                              }));
 }
 
-// The flat law's signals: distances from the two singular sets, and where they are heading.
+// The flat law's signals in its Output: the distances from the two singular
+// sets (where they are heading is computed only inside a band, not output).
 struct SelfSensing4Flat : SelfSensing4 {
     template <typename Out> static std::vector<double> signals(const Out& o) {
-        return {static_cast<double>(o.distance_a1), static_cast<double>(o.distance_a2), static_cast<double>(o.heading_a1),
-                static_cast<double>(o.heading_a2)};
+        return {static_cast<double>(o.distance_a1), static_cast<double>(o.distance_a2)};
     }
+};
+
+// The single flat law (x1, x3): its one distance.
+struct SelfSensing4FlatX1X3 : SelfSensing4 {
+    template <typename Out> static std::vector<double> signals(const Out& o) { return {static_cast<double>(o.distance_a1)}; }
 };
 
 template <typename Scalar>
@@ -270,6 +279,11 @@ void check_selfsensing4(double tolerance, double guard_margin) {
                                             const auto out = law::evaluate(p, law::Gains<Scalar>{}, x, memory);
                                             return std::pair{out, static_cast<int>(memory.mode)};
                                         });
+    check_law<Scalar, SelfSensing4FlatX1X3>(c.model, law_named(c, "flat_x1_x3"), points, tolerance, guard_margin,
+                                            memoryless([](const auto& p, const auto& x) {
+                                                namespace law = amb_selfsensing4::flat_x1_x3;
+                                                return law::evaluate(p, law::Gains<Scalar>{}, x);
+                                            }));
 }
 
 }  // namespace

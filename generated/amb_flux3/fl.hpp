@@ -36,16 +36,16 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
     Output<Scalar> out{};
     const Scalar t0 = std::abs(x[2]);
-    const Scalar v_y = -t0*c.alpha_y_2*x[2]/(p.Ag*p.m*p.mu0) - c.alpha_y_0*x[0] - c.alpha_y_1*x[1];
+    const Scalar v_y = -(c.alpha_y_2/(p.Ag*p.m*p.mu0))*t0*x[2] - c.alpha_y_0*x[0] - c.alpha_y_1*x[1];
     out.v_y = v_y;
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
-        out.u[0] = Scalar(0.5)*p.Ag*p.N*p.m*p.mu0*v_y/c.epsilon;
+        out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
         return out;
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    out.u[0] = Scalar(0.5)*p.Ag*p.N*p.m*p.mu0*v_y/t0;
+    out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
     return out;
 }
 

@@ -55,7 +55,7 @@ template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
-    out[1] = std::abs(x[2])*x[2]/(p.Ag*p.m*p.mu0);
+    out[1] = (Scalar(1)/(p.Ag*p.m*p.mu0))*std::abs(x[2])*x[2];
     out[2] = Scalar(0);
     return out;
 }
@@ -76,7 +76,7 @@ template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
-    out[1] = std::abs(x[2])*x[2]/(p.Ag*p.m*p.mu0) + d[0]/p.m;
+    out[1] = (Scalar(1)/(p.Ag*p.m*p.mu0))*std::abs(x[2])*x[2] + d[0]/p.m;
     out[2] = u[0]/p.N;
     return out;
 }

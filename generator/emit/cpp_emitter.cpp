@@ -6,7 +6,10 @@
 
 #include <fmt/format.h>
 
+#include <deque>
 #include <filesystem>
+#include <optional>
+#include <set>
 
 namespace ctrlgen {
 
@@ -34,6 +37,13 @@ std::map<std::string, std::string> model_access(const Model& model) {
     return a;
 }
 
+// The symbols that do not change within a call: the model's parameters.
+std::set<std::string> model_parameters(const Model& model) {
+    std::set<std::string> names;
+    for (const Parameter& p : model.parameters) names.insert(p.name);
+    return names;
+}
+
 // The parameters the spec folds into the code, as exact constants.
 lst folded_constants(const Model& model) {
     lst constants;
@@ -49,8 +59,9 @@ struct Assignment {
 
 // Statements computing every target, temporaries shared.
 std::string assignments(const std::map<std::string, std::string>& access, const lst& constants,
-                        const std::vector<Assignment>& targets, const std::string& indent) {
-    ExpressionGraph graph(access, constants);
+                        const std::set<std::string>& parameters, const std::vector<Assignment>& targets,
+                        const std::string& indent) {
+    ExpressionGraph graph(access, constants, parameters);
     std::vector<int> roots;
     for (const Assignment& a : targets) roots.push_back(graph.add(a.value));
     CppBlock block(graph, indent);
@@ -130,7 +141,7 @@ std::string model_header(const Model& model) {
     const std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"x", "x["}, {"u", "u["}, {"d", "d["}};
     auto function = [&](const std::string& comment, const std::string& result, const std::string& name,
                         const std::string& parameters, const std::vector<Assignment>& targets, size_t arg_count) {
-        const std::string body = assignments(access, folded_constants(model), targets, "    ");
+        const std::string body = assignments(access, folded_constants(model), model_parameters(model), targets, "    ");
         std::vector<std::pair<std::string, std::string>> used(args.begin(), args.begin() + static_cast<long>(arg_count));
         std::string t = "// " + comment + "\ntemplate <typename Scalar>\ninline " + result + " " + name + "(" + parameters + ") noexcept {\n";
         t += unused(body, used, "    ");
@@ -155,10 +166,167 @@ std::string model_header(const Model& model) {
     return s;
 }
 
+namespace {
+
+std::string conjunction(const std::vector<std::string>& relations) {
+    if (relations.size() == 1) return relations[0];
+    std::string s;
+    for (const auto& r : relations) s += (s.empty() ? "(" : " && (") + r + ")";
+    return s;
+}
+
+// The statements of a controller's evaluate: signals, decisions, then each
+// mode in its own branch, so that a mode's divisions are evaluated only where
+// its guard allows them.
+class ControllerBody {
+public:
+    ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access)
+        : law_(law), graph_(std::move(access), folded_constants(model), parameters(model, law)), top_(graph_, indent_, nullptr, &counter_) {
+        // Signals outside the Output are names for their expressions only.
+        for (const Signal& sig : law.signals)
+            if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
+    }
+
+    std::string statements() {
+        std::vector<int> common;
+        std::vector<const Signal*> reported;
+        for (const Signal& sig : law_.signals)
+            if (sig.in_output) {
+                reported.push_back(&sig);
+                common.push_back(graph_.add(sig.expr.subs(inline_)));
+            }
+        for (size_t i = 0; i + 1 < law_.modes.size(); ++i)
+            for (const ex& g : law_.modes[i].guards)
+                if (!special(g)) common.push_back(graph_.add(g.subs(inline_)));
+        top_.plan(common);
+        std::string body;
+        for (size_t i = 0; i < reported.size(); ++i) {
+            const std::string text = top_.expression(common[i]);
+            body += top_.take_lines();
+            body += indent_ + "const Scalar " + reported[i]->name + " = " + text + ";\n";
+            body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
+        }
+        for (const Decision& d : law_.decisions) body += decision(d);
+        for (size_t i = 0; i < law_.modes.size(); ++i) body += mode(i);
+        return body;
+    }
+
+private:
+    static std::set<std::string> parameters(const Model& model, const Law& law) {
+        std::set<std::string> names = model_parameters(model);
+        for (const LawParameter& p : law.parameters) names.insert(p.name);
+        return names;
+    }
+
+    // The text of a relation the graph does not print: a decision tested
+    // (`is_true`), or the previous mode compared with a mode's index.
+    std::optional<std::string> special(const ex& relation) const {
+        if (!is_a<relational>(relation)) return std::nullopt;
+        const ex lhs = relation.op(0), rhs = relation.op(1);
+        for (const Decision& d : law_.decisions)
+            if (relation.is_equal(is_true(d))) return d.name;
+        if (law_.remembers_mode && lhs.is_equal(law_.previous_mode) && rhs.info(info_flags::nonnegint) &&
+            ex_to<numeric>(rhs).to_long() < static_cast<long>(law_.modes.size())) {
+            return "memory.mode " + to_term(relation).name + " Mode::" +
+                   law_.modes[static_cast<size_t>(ex_to<numeric>(rhs).to_long())].name;
+        }
+        return std::nullopt;
+    }
+
+    // `bool name = false;`, then each clause: its relations in order, each
+    // evaluated only when those before it hold; the temporaries a relation
+    // needs are computed inside the branch where it is evaluated.
+    std::string decision(const Decision& d) {
+        std::string out = indent_ + "// " + d.name + ": " + d.doc + "\n";
+        for (size_t c = 0; c < d.clauses.size(); ++c) {
+            std::string indent = indent_;
+            std::vector<std::string> pending;
+            if (c > 0) pending.push_back("!" + d.name);
+            std::deque<CppBlock> blocks;
+            const CppBlock* parent = &top_;
+            int open = 0;
+            for (const ex& r : d.clauses[c]) {
+                if (const auto text = special(r)) {
+                    pending.push_back(*text);
+                    continue;
+                }
+                const int id = graph_.add(r.subs(inline_));
+                const std::string inner = pending.empty() ? indent : indent + "    ";
+                CppBlock& block = blocks.emplace_back(graph_, inner, parent, &counter_);
+                block.plan({id});
+                const std::string text = block.expression(id);
+                const std::string lines = block.take_lines();
+                if (!lines.empty() && !pending.empty()) {
+                    out += indent + "if (" + conjunction(pending) + ") {\n";
+                    indent = inner;
+                    pending.clear();
+                    ++open;
+                }
+                out += lines;
+                parent = &block;
+                pending.push_back(text);
+            }
+            if (c == 0 && open == 0) {
+                out += indent + "bool " + d.name + " = " + conjunction(pending) + ";\n";
+                continue;
+            }
+            if (c == 0) out = out.insert(out.find('\n') + 1, indent_ + "bool " + d.name + " = false;\n");
+            out += indent + "if (" + conjunction(pending) + ") " + d.name + " = true;\n";
+            for (; open > 0; --open) {
+                indent.resize(indent.size() - 4);
+                out += indent + "}\n";
+            }
+        }
+        return out;
+    }
+
+    std::string mode(size_t i) {
+        const Mode& mode = law_.modes[i];
+        const bool last = i + 1 == law_.modes.size();
+        const std::string branch_indent = last ? indent_ : indent_ + "    ";
+        std::string body;
+        if (!last) {
+            std::vector<std::string> guard;
+            for (const ex& g : mode.guards) {
+                const auto text = special(g);
+                guard.push_back(text ? *text : top_.expression(graph_.add(g.subs(inline_))));
+            }
+            body += top_.take_lines();
+            body += indent_ + "if (" + conjunction(guard) + ") {" + (mode.doc.empty() ? "" : "  // " + mode.doc) + "\n";
+        } else if (!mode.doc.empty()) {
+            body += indent_ + "// " + mode.name + ": " + mode.doc + "\n";
+        }
+        CppBlock branch(graph_, branch_indent, &top_, &counter_);
+        std::vector<int> roots;
+        for (const ex& e : mode.outputs) roots.push_back(graph_.add(e.subs(inline_)));
+        branch.plan(roots);
+        body += branch_indent + "out.mode = Mode::" + mode.name + ";\n";
+        if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
+        for (size_t j = 0; j < roots.size(); ++j) {
+            const std::string text = branch.expression(roots[j]);
+            body += branch.take_lines();
+            body += branch_indent + fmt::format("out.u[{}] = ", j) + text + ";\n";
+        }
+        body += branch_indent + "return out;\n";
+        if (!last) body += indent_ + "}\n";
+        return body;
+    }
+
+    const Law& law_;
+    const std::string indent_ = "    ";
+    int counter_ = 0;
+    ExpressionGraph graph_;
+    CppBlock top_;
+    lst inline_;
+};
+
+}  // namespace
+
 std::string controller_header(const Model& model, const Law& law) {
     auto access = model_access(model);
     for (const LawParameter& p : law.parameters) access[p.name] = "c." + p.name;
-    for (const Signal& sig : law.signals) access[sig.name] = sig.name;
+    for (const Signal& sig : law.signals)
+        if (sig.in_output) access[sig.name] = sig.name;
     if (law.remembers_mode) access[law.previous_mode.get_name()] = "static_cast<Scalar>(memory.mode)";
 
     std::string s = generated_banner(model);
@@ -176,60 +344,13 @@ std::string controller_header(const Model& model, const Law& law) {
     s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;  // ", law.outputs.size());
     for (size_t i = 0; i < law.outputs.size(); ++i) s += (i ? ", " : "") + law.outputs[i];
     s += "\n    Mode mode;\n";
-    for (const Signal& sig : law.signals) s += "    Scalar " + sig.name + ";" + doc_comment("", sig.doc) + "\n";
+    for (const Signal& sig : law.signals)
+        if (sig.in_output) s += "    Scalar " + sig.name + ";" + doc_comment("", sig.doc) + "\n";
     s += "};\n\n";
 
-    // Signals and guards first, then each mode in its own branch, so that a
-    // mode's divisions are evaluated only where its guard allows them.
-    ExpressionGraph graph(access, folded_constants(model));
-    std::vector<int> common;
-    for (const Signal& sig : law.signals) common.push_back(graph.add(sig.expr));
-    std::vector<std::vector<int>> guards(law.modes.size());
-    for (size_t i = 0; i + 1 < law.modes.size(); ++i)
-        for (const ex& g : law.modes[i].guards) {
-            guards[i].push_back(graph.add(g));
-            common.push_back(guards[i].back());
-        }
-    int counter = 0;
+    ControllerBody statements(model, law, access);
+    const std::string body = statements.statements();
     const std::string indent = "    ";
-    CppBlock top(graph, indent, nullptr, &counter);
-    top.plan(common);
-    std::string body;
-    for (size_t i = 0; i < law.signals.size(); ++i) {
-        const std::string text = top.expression(common[i]);
-        body += top.take_lines();
-        body += indent + "const Scalar " + law.signals[i].name + " = " + text + ";\n";
-        body += indent + "out." + law.signals[i].name + " = " + law.signals[i].name + ";\n";
-    }
-    for (size_t i = 0; i < law.modes.size(); ++i) {
-        const Mode& mode = law.modes[i];
-        const bool last = i + 1 == law.modes.size();
-        std::string branch_indent = last ? indent : indent + "    ";
-        if (!last) {
-            std::string guard;
-            for (int g : guards[i]) {
-                const std::string text = guards[i].size() > 1 ? "(" + top.expression(g) + ")" : top.expression(g);
-                guard += (guard.empty() ? "" : " && ") + text;
-            }
-            body += top.take_lines();
-            body += indent + "if (" + guard + ") {" + (mode.doc.empty() ? "" : "  // " + mode.doc) + "\n";
-        } else if (!mode.doc.empty()) {
-            body += indent + "// " + mode.name + ": " + mode.doc + "\n";
-        }
-        CppBlock branch(graph, branch_indent, &top, &counter);
-        std::vector<int> roots;
-        for (const ex& e : mode.outputs) roots.push_back(graph.add(e));
-        branch.plan(roots);
-        body += branch_indent + "out.mode = Mode::" + mode.name + ";\n";
-        if (law.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
-        for (size_t j = 0; j < roots.size(); ++j) {
-            const std::string text = branch.expression(roots[j]);
-            body += branch.take_lines();
-            body += branch_indent + fmt::format("out.u[{}] = ", j) + text + ";\n";
-        }
-        body += branch_indent + "return out;\n";
-        if (!last) body += indent + "}\n";
-    }
     if (law.remembers_mode) {
         s += "// What the law remembers between calls (it switches with hysteresis); the caller owns it.\n";
         s += "struct Memory {\n    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n};\n\n";

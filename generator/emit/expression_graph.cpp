@@ -1,7 +1,11 @@
 #include "emit/expression_graph.hpp"
 
+#include "emit/printed_form.hpp"
+
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <optional>
 #include <stdexcept>
 
 namespace ctrlgen {
@@ -37,17 +41,110 @@ numeric exact_decimal(double value) {
     return negative ? -n : n;
 }
 
-int ExpressionGraph::add(const ex& e) { return add(to_term(constants_.nops() ? e.subs(constants_) : e)); }
+int ExpressionGraph::add(const ex& e) {
+    return add(to_term(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_)));
+}
 
 int ExpressionGraph::add(const Term& t) {
     const auto found = by_key_.find(t.key);
     if (found != by_key_.end()) return found->second;
+    if (t.op == Term::Op::mul)
+        if (const auto inner = coefficient_into_sum(t)) {
+            const int id = add(*inner);
+            by_key_[t.key] = id;
+            return id;
+        }
     Node n{t.op, t.value, t.name, {}};
-    for (const Term& a : t.args) n.args.push_back(add(a));
+    if (t.op == Term::Op::mul) n.args = product_factors(t);
+    else if (t.op == Term::Op::add) n.args = sum_terms(t);
+    else
+        for (const Term& a : t.args) n.args.push_back(add(a));
     nodes_.push_back(n);
     const int id = static_cast<int>(nodes_.size() - 1);
     by_key_[t.key] = id;
     return id;
+}
+
+bool ExpressionGraph::fixed(const Term& t) const {
+    if (t.op == Term::Op::number) return true;
+    if (t.op == Term::Op::symbol) return parameters_.count(t.name) > 0;
+    if (t.op == Term::Op::relation || t.args.empty()) return false;
+    for (const Term& a : t.args)
+        if (!fixed(a)) return false;
+    return true;
+}
+
+// GiNaC keeps a number outside a sum (1/2 (a x + b y)); inside, it combines
+// with the terms' constants (a x/2 + b y/2 costs no product), unless two or
+// more terms have none.
+std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) const {
+    numeric coefficient = 1;
+    const Term* sum = nullptr;
+    std::vector<Term> others;
+    for (const Term& a : product.args) {
+        if (a.op == Term::Op::number) coefficient *= a.value;
+        else if (fixed(a)) return std::nullopt;  // the coefficient joins the parameters' factor instead
+        else if (a.op == Term::Op::add && !sum) sum = &a;
+        else others.push_back(a);
+    }
+    if (!sum || abs(coefficient).is_equal(numeric(1))) return std::nullopt;
+    int bare_terms = 0;
+    for (const Term& a : sum->args) {
+        bool has_constant = fixed(a);
+        if (a.op == Term::Op::mul)
+            for (const Term& f : a.args)
+                has_constant = has_constant || (f.op == Term::Op::number ? !abs(f.value).is_equal(numeric(1)) : fixed(f));
+        bare_terms += has_constant ? 0 : 1;
+    }
+    if (bare_terms > 1) return std::nullopt;
+    std::vector<Term> terms;
+    for (const Term& a : sum->args) terms.push_back(scaled_term(a, coefficient));
+    others.push_back(sum_term(std::move(terms)));
+    return others.size() == 1 ? others[0] : product_term(std::move(others));
+}
+
+// The operands of a product: its sign, then the product of its factors that
+// do not change within a call (parameters and the coefficient's magnitude),
+// then the others. 4 R t2 x3^2 / (Ag^2 N^2) is (4 R / (Ag^2 N^2)) t2 x3^2.
+std::vector<int> ExpressionGraph::product_factors(const Term& product) {
+    numeric coefficient = 1;
+    std::vector<Term> fixed_factors;
+    std::vector<const Term*> varying;
+    for (const Term& a : product.args) {
+        if (a.op == Term::Op::number) coefficient *= a.value;
+        else if (fixed(a)) fixed_factors.push_back(a);
+        else varying.push_back(&a);
+    }
+    const bool unit = abs(coefficient).is_equal(numeric(1));
+    std::vector<int> args;
+    if (varying.empty() || fixed_factors.size() + (unit ? 0 : 1) < 2) {
+        for (const Term& a : product.args) args.push_back(add(a));
+        return args;
+    }
+    if (coefficient.is_negative()) args.push_back(add(number_term(-1)));
+    if (!unit) fixed_factors.push_back(number_term(abs(coefficient)));
+    args.push_back(add(product_term(std::move(fixed_factors))));
+    for (const Term* a : varying) args.push_back(add(*a));
+    return args;
+}
+
+// The operands of a sum: the sum of its terms that do not change within a
+// call first (one number when the parameters are constants), then the others.
+std::vector<int> ExpressionGraph::sum_terms(const Term& sum) {
+    std::vector<Term> fixed_terms;
+    std::vector<const Term*> varying;
+    for (const Term& a : sum.args) {
+        if (fixed(a)) fixed_terms.push_back(a);
+        else varying.push_back(&a);
+    }
+    std::vector<int> args;
+    if (varying.empty() || fixed_terms.size() < 2) {
+        for (const Term& a : sum.args) args.push_back(add(a));
+        return args;
+    }
+    args.push_back(add(sum_term(std::move(fixed_terms))));
+    for (const Term* a : varying) args.push_back(add(*a));
+    return args;
 }
 
 const std::string& ExpressionGraph::access(const std::string& symbol) const {
@@ -167,6 +264,11 @@ std::string CppBlock::text_of(int id) {
                 coefficient *= graph_.node(a).value;
                 continue;
             }
+            if (graph_.node(a).op == Term::Op::mul) {  // the parameters' factor (see product_factors)
+                const std::string s = print(a, false);
+                numerator.push_back(defined(a) ? s : "(" + s + ")");
+                continue;
+            }
             bool below = false;
             std::string s = product_part(a, below);
             (below ? denominator : numerator).push_back(s);
@@ -200,7 +302,9 @@ std::string CppBlock::text_of(int id) {
             std::string s;
             for (int a : n.args) {
                 const auto& c = graph_.node(a);
-                if (!s.empty() && negative(a)) {
+                if (c.op == Term::Op::add && !defined(a)) {  // the parameters' terms (see sum_terms)
+                    s += (s.empty() ? "(" : " + (") + print(a, false) + ")";
+                } else if (!s.empty() && negative(a)) {
                     s += " - " + (c.op == Term::Op::number ? scalar_literal(-c.value) : product(c, true));
                 } else {
                     s += (s.empty() ? "" : " + ") + print(a, false);

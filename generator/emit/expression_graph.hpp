@@ -9,6 +9,7 @@
 #include <ginac/ginac.h>
 
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -21,9 +22,15 @@ class ExpressionGraph {
 public:
     // `access` maps symbol names to C++ (e.g. "x1" -> "x[0]", "m" -> "p.m").
     // `constants` are substituted before anything is added: the parameters
-    // the spec folds into the code.
-    explicit ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants = {})
-        : access_(std::move(access)), constants_(std::move(constants)) {}
+    // the spec folds into the code. `parameters` name the symbols that do not
+    // change within a call (model parameters, gains): in a product, the
+    // factors made of them alone are grouped into one factor, evaluated first,
+    // so that a compiler folds it into one number when the parameters are
+    // compile-time constants, and one temporary serves every use of it when
+    // they are not.
+    explicit ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants = {},
+                             std::set<std::string> parameters = {})
+        : access_(std::move(access)), constants_(std::move(constants)), parameters_(std::move(parameters)) {}
 
     int add(const GiNaC::ex& e);
 
@@ -38,10 +45,15 @@ public:
 
 private:
     int add(const Term& t);
+    std::vector<int> product_factors(const Term& product);
+    std::vector<int> sum_terms(const Term& sum);
+    std::optional<Term> coefficient_into_sum(const Term& product) const;
+    bool fixed(const Term& t) const;
     std::vector<Node> nodes_;
     std::map<std::string, int> by_key_;
     std::map<std::string, std::string> access_;
     GiNaC::lst constants_;
+    std::set<std::string> parameters_;
 };
 
 // A scope of generated statements. Temporaries emitted in a parent scope are

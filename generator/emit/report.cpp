@@ -145,11 +145,25 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
             s += "\n";
         }
         for (const Signal& sig : law.signals) s += display(latex_symbol(sig.name), sig.expr);
+        for (const Decision& d : law.decisions) {
+            std::string any;
+            for (const auto& clause : d.clauses) {
+                std::string all;
+                for (const ex& r : clause) all += (all.empty() ? "" : " \\wedge ") + latex(r);
+                any += (any.empty() ? "" : " \\;\\vee\\; ") + (clause.size() > 1 ? "(" + all + ")" : all);
+            }
+            s += "Decision `" + d.name + "` (" + d.doc + ") holds when $" + any + "$.\n\n";
+        }
         for (size_t m = 0; m < law.modes.size(); ++m) {
             const Mode& mode = law.modes[m];
             const bool last = m + 1 == law.modes.size();
             std::string when;
-            for (const ex& g : mode.guards) when += (when.empty() ? "" : " \\wedge ") + latex(g);
+            for (const ex& g : mode.guards) {
+                std::string text = latex(g);
+                for (const Decision& d : law.decisions)
+                    if (g.is_equal(is_true(d))) text = latex_symbol(d.name);
+                when += (when.empty() ? "" : " \\wedge ") + text;
+            }
             s += "Mode `" + mode.name + "`" + (last ? (law.modes.size() > 1 ? " (otherwise)" : "") : " when $" + when + "$") +
                  (mode.doc.empty() ? "" : ": " + mode.doc) + "\n\n";
             for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.outputs[j]), mode.outputs[j]);

@@ -28,8 +28,6 @@ std::string relation_operator(const relational& r) {
 
 }  // namespace
 
-namespace {
-
 Term number_term(const numeric& n) {
     Term t;
     t.op = Term::Op::number;
@@ -37,6 +35,8 @@ Term number_term(const numeric& n) {
     t.key = numeric_text(n);
     return t;
 }
+
+namespace {
 
 // The numeric coefficient of a term (1 if none) and the key of the rest.
 numeric term_coefficient(const Term& t) {
@@ -325,6 +325,32 @@ std::string to_text(const Term& t) {
     }
     return {};
 }
+
+Term product_term(std::vector<Term> factors) {
+    Term t;
+    t.op = Term::Op::mul;
+    numeric coefficient = 1;
+    for (Term& f : factors) {
+        if (f.op == Term::Op::number) coefficient *= f.value;
+        else t.args.push_back(std::move(f));
+    }
+    if (coefficient.is_zero()) return number_term(0);
+    if (!coefficient.is_equal(numeric(1)) || t.args.empty()) t.args.push_back(number_term(coefficient));
+    if (t.args.size() == 1) return t.args[0];
+    finish(t);
+    return t;
+}
+
+Term sum_term(std::vector<Term> terms) {
+    if (terms.size() == 1) return terms[0];
+    Term t;
+    t.op = Term::Op::add;
+    t.args = std::move(terms);
+    finish(t);
+    return t;
+}
+
+Term scaled_term(const Term& t, const numeric& factor) { return scaled(t, factor); }
 
 std::string to_text(const ex& e) { return to_text(to_term(e)); }
 

@@ -22,6 +22,13 @@ struct Term {
 
 Term to_term(const GiNaC::ex& e);
 
+// Canonical terms built from parts: a number, and the product of factors
+// (none of them a product; their numbers multiply into one coefficient).
+Term number_term(const GiNaC::numeric& n);
+Term product_term(std::vector<Term> factors);
+Term sum_term(std::vector<Term> terms);
+Term scaled_term(const Term& t, const GiNaC::numeric& factor);  // factor * t
+
 // Plain text in GiNaC's input syntax (parseable back), deterministic.
 std::string to_text(const GiNaC::ex& e);
 std::string to_text(const Term& t);

@@ -188,49 +188,52 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
     LawParameter hysteresis{"hysteresis", realsymbol("hysteresis"), ratio, "a switch needs the other alternative this many times farther from its singular set"};
     law.parameters.push_back(hysteresis);
     law.remembers_mode = true;
-    const std::vector<Mode> first_modes = modes_of(0, {});
-    // 1 where e >= 0, else 0.
-    auto holds = [](const ex& e) { return (1 + side(e)) / 2; };
-    const ex in_second = holds(law.previous_mode - static_cast<long>(first_modes.size()));  // previous mode was of alternative 2
-    const ex weight1 = 1 + (hysteresis.symbol - 1) * (1 - in_second), weight2 = 1 + (hysteresis.symbol - 1) * in_second;
-    ex prefer_first = holds(weight1 * law.signals[0].symbol - weight2 * law.signals[1].symbol);
-    if (epsilon) {
+    const ex distance1 = law.signals[0].symbol, distance2 = law.signals[1].symbol, ratio_symbol = hysteresis.symbol;
+    // Modes of alternative 1 come first: the previous mode was one of them when its index is below theirs.
+    const ex was_first = law.previous_mode < static_cast<long>(modes_of(0, {}).size());
+    const ex was_second = law.previous_mode >= static_cast<long>(modes_of(0, {}).size());
+    Decision select{"select_a1", realsymbol("select_a1"), {}, "alternative 1, by distance with hysteresis, or by handover inside a band"};
+    if (!epsilon) {
+        select.clauses = {{was_first, ratio_symbol * distance1 >= distance2}, {was_second, distance1 >= ratio_symbol * distance2}};
+    } else {
         // Handover: inside its band, an alternative whose own law drives its
         // singular factor towards zero is about to divide by it (for the
         // bearing: the force must change sign, the other coil has to take
         // over). It hands over to the other alternative if that one's band
-        // law drives its factor away from zero.
+        // law drives its factor away from zero. These rates are computed
+        // only inside a band: they are signals outside the Output.
         std::vector<ex> heading;
         for (size_t i = 0; i < 2; ++i) {
             const Alternative& a = alternatives[i];
             const Mode band = modes_of(i, {}).front();
-            lst u_is_band;
-            for (size_t j = 0; j < model.inputs.size(); ++j) u_is_band.append(model.inputs[j].symbol == band.outputs[j]);
             ex rate_of_factor = 0;
-            for (size_t k = 0; k < model.states.size(); ++k)
-                rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) *
-                                  model.f(static_cast<unsigned>(k), 0);
-            for (size_t k = 0; k < model.states.size(); ++k)
+            for (size_t k = 0; k < model.states.size(); ++k) {
+                ex rate = model.f(static_cast<unsigned>(k), 0);
                 for (size_t j = 0; j < model.inputs.size(); ++j)
-                    rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) *
-                                      model.g(static_cast<unsigned>(k), static_cast<unsigned>(j)) * band.outputs[j];
+                    rate += model.g(static_cast<unsigned>(k), static_cast<unsigned>(j)) * band.outputs[j];
+                rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) * rate;
+            }
             const std::string name = fmt::format("heading_a{}", i + 1);
             law.signals.push_back({name, realsymbol(name), simplify_nonsmooth(a.factor * rate_of_factor),
                                    to_text(a.factor) + " d/dt " + to_text(a.factor) + " under the band law of alternative " +
-                                       std::to_string(i + 1) + ": negative when it heads into its singular set"});
+                                       std::to_string(i + 1) + ": negative when it heads into its singular set",
+                                   false});
             heading.push_back(law.signals.back().symbol);
         }
-        // Inside the active alternative's band only the handover decides
-        // (the distances there are both tiny and would chatter); outside it,
-        // the distances with hysteresis.
-        const ex in_band = (1 - in_second) * holds(epsilon->symbol - law.signals[0].symbol) +
-                           in_second * holds(epsilon->symbol - law.signals[1].symbol);
-        const ex hand_over_to_second = (1 - holds(heading[0])) * holds(heading[1]);
-        const ex hand_over_to_first = (1 - holds(heading[1])) * holds(heading[0]);
-        const ex keep_or_hand_over = (1 - in_second) * (1 - hand_over_to_second) + in_second * hand_over_to_first;
-        prefer_first = (1 - in_band) * prefer_first + in_band * keep_or_hand_over;
+        // Outside the active alternative's band the distances decide, with
+        // hysteresis; inside it only the handover (the distances there are
+        // both tiny and would chatter).
+        const ex eps = epsilon->symbol;
+        select.clauses = {
+            {was_first, distance1 > eps, ratio_symbol * distance1 >= distance2},
+            {was_first, distance1 <= eps, heading[0] >= 0},  // not heading into its set: keep
+            {was_first, distance1 <= eps, heading[1] < 0},   // the other could not take over: keep
+            {was_second, distance2 > eps, distance1 >= ratio_symbol * distance2},
+            {was_second, distance2 <= eps, heading[1] < 0, heading[0] >= 0},  // hand over to alternative 1
+        };
     }
-    const ex select_first = prefer_first >= 1;
+    law.decisions.push_back(select);
+    const ex select_first = is_true(select);
     for (Mode& m : modes_of(0, {select_first})) law.modes.push_back(m);
     law.initial_mode = law.modes.size() - 1;
     for (Mode& m : modes_of(1, {})) law.modes.push_back(m);

@@ -25,6 +25,17 @@ LawValue evaluate(const Law& law, const lst& point) {
         out.signals.push_back(value);
         known.append(s.symbol == value);
     }
+    for (const Decision& d : law.decisions) {
+        bool yes = false;
+        for (const auto& clause : d.clauses) {
+            bool all = true;
+            for (const ex& r : clause) all = all && holds(r, known);  // in order, as far as needed
+            yes = yes || all;
+            if (yes) break;
+        }
+        out.decisions.push_back(yes);
+        known.append(d.symbol == (yes ? 1 : 0));
+    }
     for (size_t m = 0; m < law.modes.size(); ++m) {
         const bool last = m + 1 == law.modes.size();
         bool all = true;

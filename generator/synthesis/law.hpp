@@ -1,8 +1,8 @@
 // The Law: what every synthesis method produces and the emitter consumes, the
 // only thing both sides know. A law reads measurements, its own parameters and
-// its own states; computes named signals in order; picks the first mode whose
-// guards all hold (the last mode has none); and yields one expression per
-// output in that mode. Controller-state derivatives make it a dynamic law; a
+// its own states; computes named signals in order; takes its decisions in
+// order; picks the first mode whose guards all hold (the last mode has none);
+// and yields one expression per output in that mode. Controller-state derivatives make it a dynamic law; a
 // law that switches with hysteresis remembers its mode between calls.
 #pragma once
 
@@ -22,13 +22,30 @@ struct LawParameter {
     std::string doc;
 };
 
-// A named intermediate value; its expression may use earlier signals.
+// A named intermediate value; its expression may use earlier signals. A
+// signal in the Output is computed on every call; one that is not is only a
+// name for a subexpression, computed where a guard or decision reads it (a
+// decision evaluates its relations one by one, so that is often never).
 struct Signal {
     std::string name;
     GiNaC::realsymbol symbol;
     GiNaC::ex expr;
     std::string doc;
+    bool in_output = true;
 };
+
+// A yes/no the modes' guards can test (`is_true`): true when any clause
+// holds, a clause when all its relations hold. Relations are evaluated in
+// order and only as far as needed, so a clause should test the cheap ones
+// first. May read signals and earlier decisions.
+struct Decision {
+    std::string name;
+    GiNaC::realsymbol symbol;
+    std::vector<std::vector<GiNaC::ex>> clauses;
+    std::string doc;
+};
+// The guard that holds when the decision is yes (its symbol is 1 then, 0 otherwise).
+inline GiNaC::ex is_true(const Decision& d) { return d.symbol == 1; }
 
 struct ControllerState {
     std::string name;
@@ -60,12 +77,14 @@ struct Law {
     std::vector<LawParameter> parameters; // gains and design constants, spec values as defaults
     std::vector<ControllerState> states;
     std::vector<Signal> signals;
+    std::vector<Decision> decisions;
     std::vector<Mode> modes;
     std::vector<std::string> outputs;     // names (the plant's inputs)
     std::vector<ReportItem> report;       // for derivation.md
 
-    // Guards may read `previous_mode`, the index of the mode of the previous
-    // call, when the law remembers it (switching with hysteresis).
+    // Guards and decisions may compare `previous_mode`, the index of the mode
+    // of the previous call, with a mode's index, when the law remembers it
+    // (switching with hysteresis).
     bool remembers_mode = false;
     GiNaC::realsymbol previous_mode{"previous_mode"};
     size_t initial_mode = 0;
@@ -77,7 +96,8 @@ struct Law {
 struct LawValue {
     size_t mode = 0;
     std::vector<double> outputs;
-    std::vector<double> signals;
+    std::vector<double> signals;    // every signal, in or out of the Output
+    std::vector<bool> decisions;
 };
 LawValue evaluate(const Law& law, const GiNaC::lst& point);
 
