@@ -32,6 +32,9 @@
 #include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
 #include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/flat.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "hand_written.hpp"
 #include "inputs.hpp"
@@ -142,6 +145,33 @@ void ss4_currents(benchmark::State& state) {
     over_table(state, [&](unsigned i) INLINE_ALL { return amb_selfsensing4::currents::evaluate(p.get(), c.get(), t.x[i]).u; });
 }
 
+// A flat-output law with its Memory, kept across calls as in a control loop
+// (the switched laws remember their mode; flat_x1_x3's Memory is empty).
+template <typename Law, typename S, Params kMode>
+void ss4_flat(benchmark::State& state) {
+    const Param<kMode, amb_selfsensing4::Params<S>> p;
+    const Param<kMode, typename Law::template G<S>> c;
+    typename Law::Memory memory{};
+    const auto& t = ss4_table<S>;
+    over_table(state, [&](unsigned i) INLINE_ALL { return Law::evaluate(p.get(), c.get(), t.x[i], memory).u; });
+}
+
+#define FLAT_LAW(TYPE, NAME)                                                                                  \
+    struct TYPE {                                                                                             \
+        template <typename S>                                                                                 \
+        using G = amb_selfsensing4::NAME::Gains<S>;                                                           \
+        using Memory = amb_selfsensing4::NAME::Memory;                                                        \
+        template <typename S>                                                                                 \
+        static auto evaluate(const amb_selfsensing4::Params<S>& p, const G<S>& c,                             \
+                             const amb_selfsensing4::StateVector<S>& x, Memory& m) {                          \
+            return amb_selfsensing4::NAME::evaluate(p, c, x, m);                                              \
+        }                                                                                                     \
+    };
+FLAT_LAW(Flat, flat)
+FLAT_LAW(FlatPlaced, flat_placed)
+FLAT_LAW(FlatX1X3, flat_x1_x3)
+#undef FLAT_LAW
+
 template <typename S, Params kMode>
 void ss4_rate(benchmark::State& state) {
     const Param<kMode, amb_selfsensing4::Params<S>> p;
@@ -172,6 +202,9 @@ void register_all() {
     add("amb_flux3/fl_sign_band" + suffix, flux3_law<FlSignBand, S, kMode>);
     add("amb_flux3/rate" + suffix, flux3_rate<S, kMode>);
     add("amb_selfsensing4/currents" + suffix, ss4_currents<S, kMode>);
+    add("amb_selfsensing4/flat" + suffix, ss4_flat<Flat, S, kMode>);
+    add("amb_selfsensing4/flat_placed" + suffix, ss4_flat<FlatPlaced, S, kMode>);
+    add("amb_selfsensing4/flat_x1_x3" + suffix, ss4_flat<FlatX1X3, S, kMode>);
     add("amb_selfsensing4/rate" + suffix, ss4_rate<S, kMode>);
 }
 
@@ -203,7 +236,10 @@ int main(int argc, char** argv) {
     ctrlgen_bench::fill(flux3_table<float>);
     ctrlgen_bench::fill(ss4_table<double>);
     ctrlgen_bench::fill(ss4_table<float>);
-    if (!hand_equals_generated<double>(1e-12) || !hand_equals_generated<float>(1e-5)) return EXIT_FAILURE;
+    // float: the tests' tolerance (test_generated_numeric). The two round in
+    // different orders, and v = -(k0 |x3| x3 + a0 x1 + a1 x2) nearly cancels
+    // at some states of the table (2e-5 relative there).
+    if (!hand_equals_generated<double>(1e-12) || !hand_equals_generated<float>(1e-4)) return EXIT_FAILURE;
 
     register_all<double, Params::numeric>();
     register_all<float, Params::numeric>();

@@ -27,7 +27,8 @@
 #            rt_out  parameters and gains by reference (loaded), returns the Output struct
 #            num/rt  (model rate) constant / by-reference parameters
 # The switched flat laws (amb_selfsensing4::flat, flat_placed) keep one Memory
-# per wrapper across the N calls, as in a control loop.
+# per wrapper across the N calls, as in a control loop; flat_x1_x3 is the
+# single flat law (32), without switching.
 # Inputs:    mixed   1 state in 8 in the singular band |x3| <= 1e-6 (flux3)
 #            regular no state in the band;  band: every state in the band
 #
@@ -103,7 +104,7 @@ for law in fl fl_paper fl_sign_band; do
     [[ $law == fl ]] && row hand rt_u "${tables[@]}"
 done
 for variant in num_u num_out rt_u rt_out; do row currents "$variant" regular; done
-for law in flat_placed flat; do
+for law in flat_placed flat flat_x1_x3; do
     for variant in num_u num_out rt_u rt_out; do row "$law" "$variant" regular; done
 done
 for fn in rate3 rate4; do
@@ -114,7 +115,7 @@ name() {
     case $1 in
         hand) echo "hand-written fl" ;;
         fl|fl_paper|fl_sign_band) echo "amb_flux3::$1" ;;
-        currents|flat_placed|flat) echo "amb_selfsensing4::$1" ;;
+        currents|flat_placed|flat|flat_x1_x3) echo "amb_selfsensing4::$1" ;;
         rate3) echo "amb_flux3::rate" ;;
         rate4) echo "amb_selfsensing4::rate" ;;
     esac
@@ -164,8 +165,9 @@ done
 echo
 echo "Against the bar: CasADi's C for the fourth-order flat-output law (numeric parameters, gcc -O2) needs"
 echo "44..59 instructions per call; ctrlgen must need at most 0.8 x that = 35.2..47.2. The switched flat laws"
-echo "(distances, handover signals, hysteresis and the active alternative's u; one Memory per wrapper, kept):"
-for law in flat_placed flat; do
+echo "(distances, hysteresis and the active alternative's u; one Memory per wrapper, kept), and the single"
+echo "flat law (32), flat_x1_x3 (one formula, and its band, as another generator would emit it):"
+for law in flat_placed flat flat_x1_x3; do
     for variant in num_u num_out rt_u rt_out; do
         for s in d f; do
             awk -v w="${ir[$law.$variant.regular.$s]}" -v law="$law" -v var="$variant" -v s="$s" 'BEGIN {

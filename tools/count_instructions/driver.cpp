@@ -16,6 +16,7 @@
 #include "amb_selfsensing4/currents.hpp"
 #include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "hand_written.hpp"
 #include "inputs.hpp"
@@ -64,6 +65,8 @@ DECLARE_SS4_FLAT_LAW(flat_placed, d, double)
 DECLARE_SS4_FLAT_LAW(flat_placed, f, float)
 DECLARE_SS4_FLAT_LAW(flat, d, double)
 DECLARE_SS4_FLAT_LAW(flat, f, float)
+DECLARE_SS4_FLAT_LAW(flat_x1_x3, d, double)
+DECLARE_SS4_FLAT_LAW(flat_x1_x3, f, float)
 
 #define DECLARE_RATE(NAME, NS, SUFFIX, S)                                                           \
     extern "C" NS::StateVector<S> NAME##_num_##SUFFIX(const NS::StateVector<S>&, const NS::InputVector<S>&, \
@@ -143,6 +146,7 @@ const Entry kEntries[] = {
     SS4_ENTRIES(d, double) SS4_ENTRIES(f, float)
     SS4_FLAT_ENTRIES(flat_placed, d, double) SS4_FLAT_ENTRIES(flat_placed, f, float)
     SS4_FLAT_ENTRIES(flat, d, double) SS4_FLAT_ENTRIES(flat, f, float)
+    SS4_FLAT_ENTRIES(flat_x1_x3, d, double) SS4_FLAT_ENTRIES(flat_x1_x3, f, float)
     RATE_ENTRIES(rate3, f3, flux3, d, double) RATE_ENTRIES(rate3, f3, flux3, f, float)
     RATE_ENTRIES(rate4, s4, ss4, d, double) RATE_ENTRIES(rate4, s4, ss4, f, float)
 };

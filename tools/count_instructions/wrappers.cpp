@@ -35,6 +35,7 @@
 #include "amb_selfsensing4/currents.hpp"
 #include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "hand_written.hpp"
 
@@ -129,6 +130,9 @@ SS4_FLAT_LAW(flat_placed, d, double)
 SS4_FLAT_LAW(flat_placed, f, float)
 SS4_FLAT_LAW(flat, d, double)
 SS4_FLAT_LAW(flat, f, float)
+// The single flat law (32): no switching, its Memory is empty.
+SS4_FLAT_LAW(flat_x1_x3, d, double)
+SS4_FLAT_LAW(flat_x1_x3, f, float)
 
 // The model right-hand sides dx/dt = rate(p, x, u, d).
 #define RATE(NAME, NS, SUFFIX, S)                                                                   \
