@@ -22,6 +22,7 @@ add_library(ctrlgen_core STATIC
   synthesis/linearizing.cpp
   synthesis/io_linearization.cpp
   synthesis/flat_linearization.cpp
+  synthesis/adaptive_output_backstepping.cpp
   emit/expression_graph.cpp
   emit/printed_form.cpp
   emit/latex.cpp

@@ -30,6 +30,8 @@ TEST(Emit, SmallIntegerPowersAreProducts) {
     EXPECT_EQ(printed(pow(x, 3)), "= x[0]*x[0]*x[0]");
     EXPECT_EQ(printed(pow(x, -2)), "= Scalar(1)/(x[0]*x[0])");
     EXPECT_EQ(printed(sqrt(x)), "= std::sqrt(x[0])");
+    // A square in a denominator keeps its parenthesis: x/(y*y), not x/y*y.
+    EXPECT_EQ(printed(x * pow(y, -2)), "= x[0]/(x[1]*x[1])");
 }
 
 TEST(Emit, LargeIntegerPowersAreRepeatedSquares) {

@@ -11,6 +11,8 @@
 #include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/flat_x1_x3.hpp"
+#include "amb_flywheel/model.hpp"
+#include "amb_switching_axis/model.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "support.hpp"
 
@@ -286,8 +288,39 @@ void check_selfsensing4(double tolerance, double guard_margin) {
                                             }));
 }
 
+// The plants of the other specs (their controllers are checked in their own
+// tests: test_adaptive.cpp); currents u = i^2 up to 4 A^2, base accelerations
+// up to 20 m/s^2.
+#define PLANT_TRAITS(NAME, NS)                                                                          \
+    struct NAME {                                                                                       \
+        template <typename S> using Params = NS::Params<S>;                                             \
+        template <typename S> using State = NS::StateVector<S>;                                         \
+        template <typename S> using Input = NS::InputVector<S>;                                         \
+        template <typename S> using Disturbance = NS::DisturbanceVector<S>;                             \
+        template <typename... A> static auto drift(const A&... a) { return NS::drift(a...); }           \
+        template <typename... A> static auto input_matrix(const A&... a) { return NS::input_matrix(a...); } \
+        template <typename... A> static auto rate(const A&... a) { return NS::rate(a...); }             \
+        template <typename... A> static auto outputs(const A&... a) { return NS::outputs(a...); }       \
+    };
+PLANT_TRAITS(Flywheel, amb_flywheel)
+PLANT_TRAITS(SwitchingAxis, amb_switching_axis)
+#undef PLANT_TRAITS
+
+template <typename Scalar>
+void check_bearing_plants(double tolerance) {
+    const double gap = 0.9 * 0.0005;  // X0 = Y0 = 0.5 mm
+    const Model& flywheel = compiled("amb_flywheel.toml").model;
+    std::vector<Range> ranges(4, Range{gap});
+    ranges.resize(8, Range{0.05});
+    check_plant<Scalar, Flywheel>(flywheel, random_points(flywheel, ranges, 4.0, 20.0, 3), tolerance);
+    const Model& axis = compiled("amb_switching_axis.toml").model;
+    check_plant<Scalar, SwitchingAxis>(axis, random_points(axis, {{gap}, {0.05}}, 4.0, 20.0, 4), tolerance);
+}
+
 }  // namespace
 
+TEST(GeneratedNumeric, BearingPlantsDouble) { check_bearing_plants<double>(1e-12); }
+TEST(GeneratedNumeric, BearingPlantsFloat) { check_bearing_plants<float>(1e-4); }
 TEST(GeneratedNumeric, Flux3Double) { check_flux3<double>(1e-12, 0); }
 TEST(GeneratedNumeric, Flux3Float) { check_flux3<float>(1e-4, 1e-5); }
 TEST(GeneratedNumeric, SelfSensing4Double) { check_selfsensing4<double>(1e-12, 0); }

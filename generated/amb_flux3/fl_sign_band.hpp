@@ -60,5 +60,19 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return evaluate(p, c, x);
 }
 
+// One control period; this law has no states to advance: evaluate(p, c, x, memory).
+template <typename Scalar>
+inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
+                           Memory& memory, Scalar) noexcept {
+    return evaluate(p, c, x, memory);
+}
+
+// What evaluate() measures and what it keeps, spelled the same for every controller.
+template <typename Scalar>
+using Measurements = StateVector<Scalar>;
+template <typename Scalar>
+using ControllerMemory = Memory;
+constexpr bool kHasStates = false;  // step() is evaluate()
+
 }  // namespace fl_sign_band
 }  // namespace amb_flux3

@@ -322,12 +322,68 @@ private:
 
 }  // namespace
 
+namespace {
+
+// The C++ names of what a law reads: its measurements (x[i], or y[i] for
+// output feedback) and its states (`states` + ".name", or z[i]).
+void law_access(const Law& law, std::map<std::string, std::string>& access, const std::string& states) {
+    for (size_t i = 0; i < law.measurements.size(); ++i)
+        access[law.measurements[i].name] = fmt::format("{}[{}]", law.reads_outputs ? "y" : "x", i);
+    for (size_t i = 0; i < law.states.size(); ++i)
+        access[law.states[i].name] = states.empty() ? fmt::format("z[{}]", i) : states + "." + law.states[i].name;
+}
+
+// controller_rates() and step() of a dynamic law.
+std::string dynamics(const Model& model, const Law& law, std::map<std::string, std::string> access, const std::string& measured) {
+    law_access(law, access, "");
+    for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("u[{}]", j);
+    // Signals are computed by evaluate(); here they are their expressions.
+    lst signals;
+    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+    std::vector<Assignment> targets;
+    for (size_t i = 0; i < law.states.size(); ++i)
+        targets.push_back({fmt::format("out[{}]", i), law.states[i].derivative.subs(signals)});
+    std::set<std::string> parameters = model_parameters(model);
+    for (const LawParameter& p : law.parameters) parameters.insert(p.name);
+    const std::string body = assignments(access, folded_constants(model), parameters, targets, "    ");
+    const std::string measured_type = std::string(law.reads_outputs ? "OutputVector" : "StateVector") + "<Scalar>";
+    const std::string input = fmt::format("ctrlgen::Vector<Scalar, {}>", law.outputs.size());
+    std::string s = "// d/dt of the controller's states z at the measurements " + measured +
+                    " with the inputs u applied.\ntemplate <typename Scalar>\n"
+                    "inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+                    "        const " + measured_type + "& " + measured + ", const " + input +
+                    "& u, const ControllerStateVector<Scalar>& z) noexcept {\n";
+    s += unused(body, {{"p", "p."}, {"c", "c."}, {measured, measured + "["}, {"u", "u["}, {"z", "z["}}, "    ");
+    s += "    ControllerStateVector<Scalar> out{};\n" + body + "    return out;\n}\n\n";
+    s += "// One control period: u = evaluate(...) at " + measured +
+         ", applied and held for dt; the controller's\n// states advance by dt (classical Runge-Kutta, " + measured +
+         " and u held).\ntemplate <typename Scalar>\n"
+         "inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " + measured_type + "& " +
+         measured + ",\n                           Memory<Scalar>& memory, Scalar dt) noexcept {\n";
+    s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
+    s += "    ControllerStateVector<Scalar> z{};\n";
+    for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
+    s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
+         "        return controller_rates(p, c, " + measured + ", out.u, at);\n    };\n";
+    s += "    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);\n";
+    for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    memory.{} = z[{}];\n", law.states[i].name, i);
+    s += "    return out;\n}\n\n";
+    return s;
+}
+
+}  // namespace
+
 std::string controller_header(const Model& model, const Law& law) {
     auto access = model_access(model);
     for (const LawParameter& p : law.parameters) access[p.name] = "c." + p.name;
+    const auto plain_access = access;
     for (const Signal& sig : law.signals)
         if (sig.in_output) access[sig.name] = sig.name;
     if (law.remembers_mode) access[law.previous_mode.get_name()] = "static_cast<Scalar>(memory.mode)";
+    law_access(law, access, "memory");
+    const bool dynamic = !law.states.empty();
+    const std::string measured = law.reads_outputs ? "y" : "x";
+    const std::string measured_type = std::string(law.reads_outputs ? "OutputVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
     s += "// Controller `" + law.name + "` (method " + law.method + "): " + law.doc + ".\n";
@@ -351,28 +407,64 @@ std::string controller_header(const Model& model, const Law& law) {
     ControllerBody statements(model, law, access);
     const std::string body = statements.statements();
     const std::string indent = "    ";
-    if (law.remembers_mode) {
+    if (dynamic) {
+        s += fmt::format("constexpr int kControllerStates = {};\n", law.states.size());
+        s += "namespace controller_state {\nenum : int {";
+        for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("{} {} = {}", i ? "," : "", law.states[i].name, i);
+        s += " };\n}  // namespace controller_state\n";
+        s += "template <typename Scalar>\nusing ControllerStateVector = ctrlgen::Vector<Scalar, kControllerStates>;\n\n";
+        s += "// The controller's own states";
+        s += law.remembers_mode ? " and the mode it switched to last" : "";
+        s += "; the caller owns it, one per controller instance.\n";
+        s += "template <typename Scalar>\nstruct Memory {\n";
+        for (const ControllerState& z : law.states)
+            s += "    Scalar " + z.name + " = Scalar(" + shortest(z.initial) + ");" + doc_comment("", z.doc) + "\n";
+        if (law.remembers_mode) s += "    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n";
+        s += "};\n\n";
+        s += "// The control law at the measurements " + measured + " and the controller's states in memory";
+        s += law.remembers_mode ? " (updates the mode).\n" : " (does not change them: step() does).\n";
+        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+             "                                const " + measured_type + "& " + measured + ", " +
+             (law.remembers_mode ? "" : "const ") + "Memory<Scalar>& memory) noexcept {\n";
+    } else if (law.remembers_mode) {
         s += "// What the law remembers between calls (it switches with hysteresis); the caller owns it.\n";
         s += "struct Memory {\n    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n};\n\n";
         s += "// The control law at the measured state x; reads and updates memory.\n";
         s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const StateVector<Scalar>& x, Memory& memory) noexcept {\n";
+             "                                const " + measured_type + "& " + measured + ", Memory& memory) noexcept {\n";
     } else {
         s += "// The control law at the measured state x.\n";
         s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const StateVector<Scalar>& x) noexcept {\n";
+             "                                const " + measured_type + "& " + measured + ") noexcept {\n";
     }
-    s += unused(body, {{"p", "p."}, {"c", "c."}, {"x", "x["}}, indent);
+    std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"c", "c."}, {measured, measured + "["}};
+    if (dynamic) args.push_back({"memory", "memory."});
+    s += unused(body, args, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
-    if (!law.remembers_mode) {
+    if (dynamic) {
+        s += dynamics(model, law, plain_access, measured);
+    } else if (!law.remembers_mode) {
         // Every controller can be called as evaluate(p, c, x, memory), so
         // code that drives any generated law needs one calling convention.
         s += "// This law remembers nothing; Memory and the overload below give every controller\n"
              "// the same evaluate(p, c, x, memory).\nstruct Memory {};\n\n";
         s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const StateVector<Scalar>& x, Memory&) noexcept {\n"
-             "    return evaluate(p, c, x);\n}\n\n";
+             "                                const " + measured_type + "& " + measured + ", Memory&) noexcept {\n"
+             "    return evaluate(p, c, " + measured + ");\n}\n\n";
     }
+    if (!dynamic) {
+        s += "// One control period; this law has no states to advance: evaluate(p, c, " + measured + ", memory).\n";
+        s += "template <typename Scalar>\ninline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " +
+             measured_type + "& " + measured + ",\n                           Memory& memory, Scalar) noexcept {\n"
+             "    return evaluate(p, c, " + measured + ", memory);\n}\n\n";
+    }
+    // The same spelling for every controller, for code that drives any of them.
+    s += "// What evaluate() measures and what it keeps, spelled the same for every controller.\n";
+    s += "template <typename Scalar>\nusing Measurements = " + measured_type + ";\n";
+    s += "template <typename Scalar>\nusing ControllerMemory = " + std::string(dynamic ? "Memory<Scalar>" : "Memory") + ";\n";
+    s += std::string("constexpr bool kHasStates = ") +
+         (dynamic ? "true;  // step(p, c, " + measured + ", memory, dt) advances them" : "false;  // step() is evaluate()") +
+         "\n\n";
     s += "}  // namespace " + law.name + "\n}  // namespace " + model.name + "\n";
     return s;
 }

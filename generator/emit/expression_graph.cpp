@@ -283,7 +283,9 @@ std::string CppBlock::text_of(int id) {
         std::string bottom;
         for (const auto& s : denominator) bottom += (bottom.empty() ? "" : "*") + s;
         operations_ += static_cast<int>(numerator.size() + denominator.size());
-        return sign + top + "/" + (denominator.size() > 1 ? "(" + bottom + ")" : bottom);
+        // One factor x*x (a square) needs the parenthesis as much as two factors.
+        const bool compound = denominator.size() > 1 || bottom.find('*') != std::string::npos;
+        return sign + top + "/" + (compound ? "(" + bottom + ")" : bottom);
     };
     auto negative = [&](int child) {
         const auto& c = graph_.node(child);

@@ -45,6 +45,11 @@ LawValue evaluate(const Law& law, const lst& point) {
         for (const ex& e : law.modes[m].outputs) out.outputs.push_back(to_double(e, known));
         break;
     }
+    if (!law.states.empty()) {
+        if (law.output_symbols.size() != out.outputs.size()) throw std::logic_error("a dynamic law needs its output symbols");
+        for (size_t j = 0; j < out.outputs.size(); ++j) known.append(law.output_symbols[j] == out.outputs[j]);
+        for (const ControllerState& z : law.states) out.state_rates.push_back(to_double(z.derivative, known));
+    }
     return out;
 }
 

@@ -47,6 +47,10 @@ struct Decision {
 // The guard that holds when the decision is yes (its symbol is 1 then, 0 otherwise).
 inline GiNaC::ex is_true(const Decision& d) { return d.symbol == 1; }
 
+// A state of a dynamic law (a filter, an observer, a parameter estimate). Its
+// derivative may read the measurements, the law's states and parameters, its
+// signals, and the inputs the law applies (Law::output_symbols): the
+// generated step() holds u over a control period, as the plant sees it.
 struct ControllerState {
     std::string name;
     GiNaC::realsymbol symbol;
@@ -80,6 +84,10 @@ struct Law {
     std::vector<Decision> decisions;
     std::vector<Mode> modes;
     std::vector<std::string> outputs;     // names (the plant's inputs)
+    std::vector<GiNaC::realsymbol> output_symbols;  // the plant inputs' symbols, for state derivatives
+    // The law measures the plant's outputs y = h(x) (output feedback) rather
+    // than its states; `measurements` are then the outputs, in model order.
+    bool reads_outputs = false;
     std::vector<ReportItem> report;       // for derivation.md
 
     // Guards and decisions may compare `previous_mode`, the index of the mode
@@ -98,6 +106,7 @@ struct LawValue {
     std::vector<double> outputs;
     std::vector<double> signals;    // every signal, in or out of the Output
     std::vector<bool> decisions;
+    std::vector<double> state_rates;  // d/dt of Law::states with the outputs applied
 };
 LawValue evaluate(const Law& law, const GiNaC::lst& point);
 

@@ -10,6 +10,7 @@ const std::map<std::string, Method>& registry() {
     static const std::map<std::string, Method> methods = {
         {"io_linearization", &io_linearization},
         {"flat_linearization", &flat_linearization},
+        {"adaptive_output_backstepping", &adaptive_output_backstepping},
     };
     return methods;
 }

@@ -102,6 +102,35 @@ amb_selfsensing4::StateVector<Scalar> amb_selfsensing4_region(Sequence& s) noexc
              s.uniform<Scalar>(-kMaxFlux, kMaxFlux), s.uniform<Scalar>(-kMaxFlux, kMaxFlux)}};
 }
 
+template <typename Scalar>
+amb_switching_axis::StateVector<Scalar> amb_switching_axis_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_switching_axis::Params<double>{}.X0;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity)}};
+}
+
+template <typename Scalar>
+amb_flywheel::StateVector<Scalar> amb_flywheel_region(Sequence& s) noexcept {
+    // Bearing displacements within the gap, velocities as for the other rotors.
+    const double max_position = kMaxGapFraction * 0.0005;
+    amb_flywheel::StateVector<Scalar> x{};
+    for (int i = 0; i < amb_flywheel::kStates; ++i)
+        x[i] = i < amb_flywheel::kStates / 2 ? s.uniform<Scalar>(-max_position, max_position)
+                                             : s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity);
+    return x;
+}
+
+// What a controller measures of a plant state: the state itself, or the
+// outputs y = h(x) for an output-feedback law.
+template <typename Measured, typename Params, typename State>
+Measured measurements(const Params& p, const State& x) noexcept {
+    if constexpr (std::is_same_v<Measured, State>) {
+        static_cast<void>(p);
+        return x;
+    } else {
+        return outputs(p, x);  // found by argument-dependent lookup in the spec's namespace
+    }
+}
+
 // The sum of a ctrlgen::Vector's or ctrlgen::Matrix's entries.
 template <typename VectorOrMatrix>
 double checksum(const VectorOrMatrix& v) noexcept {
@@ -190,9 +219,16 @@ TYPED_TEST_SUITE(HeapFree, Scalars);
         using Scalar = TypeParam;                                                                  \
         const spec::Params<Scalar> p{};                                                            \
         const spec::controller::Gains<Scalar> c{};                                                 \
-        spec::controller::Memory memory{};                                                         \
+        spec::controller::ControllerMemory<Scalar> memory{};                                       \
         expect_controller_heap_free(#spec "::" #controller "::evaluate", [&](Sequence& s) {        \
-            return spec::controller::evaluate(p, c, spec##_region<Scalar>(s), memory);             \
+            const auto y = measurements<spec::controller::Measurements<Scalar>>(p, spec##_region<Scalar>(s)); \
+            return spec::controller::evaluate(p, c, y, memory);                                    \
+        });                                                                                        \
+        /* From the initial memory each time: random measurements are no trajectory to adapt on. */ \
+        expect_heap_free(#spec "::" #controller "::step", [&](Sequence& s) {                       \
+            const auto y = measurements<spec::controller::Measurements<Scalar>>(p, spec##_region<Scalar>(s)); \
+            spec::controller::ControllerMemory<Scalar> fresh{};                                    \
+            return checksum(spec::controller::step(p, c, y, fresh, Scalar(1e-5)).u);               \
         });                                                                                        \
     }
 

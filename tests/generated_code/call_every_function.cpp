@@ -35,9 +35,12 @@
     namespace spec {                                                                         \
     namespace controller {                                                                   \
     ::spec::controller::Gains<Scalar> gains{};                                               \
-    ::spec::controller::Memory memory{};                                                     \
-    auto evaluate(const ::spec::StateVector<Scalar>& x) noexcept {                           \
+    ::spec::controller::ControllerMemory<Scalar> memory{};                                   \
+    auto evaluate(const ::spec::controller::Measurements<Scalar>& x) noexcept {              \
         return ::spec::controller::evaluate(params, gains, x, memory);                       \
+    }                                                                                        \
+    auto step(const ::spec::controller::Measurements<Scalar>& x, Scalar dt) noexcept {       \
+        return ::spec::controller::step(params, gains, x, memory, dt);                       \
     }                                                                                        \
     }                                                                                        \
     }

@@ -1,0 +1,290 @@
+// The adaptive output backstepping law of amb_switching_axis (Sivrioglu 2007,
+// eqs. (5)-(25)), generated, in closed loop with the generated plant:
+//   - the generated evaluate() and controller_rates() equal GiNaC's evaluation
+//     of the Law at random points (the derivation is what the code computes);
+//   - the partial derivatives of alpha1 agree with central differences of
+//     the generated alpha1;
+//   - the observer error eps = x2 - (eta + theta lambda + k y) decays as
+//     exp(-k t) (eq. 7), the closer the smaller the control period;
+//   - V2 of eq. (23) never increases along the closed loop with the
+//     estimates started 30 % off either way, while the rotor converges with
+//     realisable inputs (u >= 0, one coil at a time, within the limit).
+// The plant gets the inputs of each control period held (zero-order hold);
+// the controller's step() integrates its states over the same period.
+#include "amb_switching_axis/adaptive.hpp"
+#include "support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+using namespace GiNaC;
+using namespace ctrlgen;
+using ctrlgen::test::close;
+using ctrlgen::test::compiled;
+
+namespace {
+
+namespace axis = amb_switching_axis;
+namespace law = amb_switching_axis::adaptive;
+
+const Law& adaptive_law() {
+    const Compiled& c = compiled("amb_switching_axis.toml");
+    for (const Law& l : c.laws)
+        if (l.name == "adaptive") return l;
+    throw std::runtime_error("no controller adaptive");
+}
+
+// The plant's true theta = a_u K and rho = 1/theta.
+double true_theta(const axis::Params<double>& p) { return (1 / p.M + p.l_u * p.l_u / p.I_r) * p.K; }
+
+struct Sample {
+    double t, y, x2, eps, V2;
+    law::Output<double> out;
+};
+
+// Closed loop from y(0) = y0, dy/dt(0) = v0, with the estimates scaled by
+// (1 + rho_off), (1 + theta_off) from their true values; control period h.
+std::vector<Sample> closed_loop(double y0, double v0, double rho_off, double theta_off, double h, double t_end) {
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p), rho = 1 / theta;
+    law::Memory<double> memory{};
+    memory.rho_hat = rho * (1 + rho_off);
+    memory.theta_hat = theta * (1 + theta_off);
+    axis::StateVector<double> x{{y0, v0}};
+    std::vector<Sample> samples;
+    const long steps = std::lround(t_end / h);
+    for (long i = 0; i <= steps; ++i) {
+        const axis::OutputVector<double> y = axis::outputs(p, x);
+        const double eps = x[1] - (memory.eta + theta * memory.lambda + c.k * y[0]);
+        const auto now = law::evaluate(p, c, y, memory);
+        const double rho_tilde = rho - memory.rho_hat, theta_tilde = theta - memory.theta_hat;
+        const double V2 = 0.5 * y[0] * y[0] + theta * rho_tilde * rho_tilde / (2 * c.gamma_rho) + eps * eps / (2 * c.k * c.d1) +
+                          0.5 * now.z2 * now.z2 + theta_tilde * theta_tilde / (2 * c.gamma_theta) + eps * eps / (2 * c.k * c.d2);
+        samples.push_back({static_cast<double>(i) * h, y[0], x[1], eps, V2, now});
+        const auto out = law::step(p, c, y, memory, h);
+        const axis::DisturbanceVector<double> d{};
+        const auto rate = [&](double, const axis::StateVector<double>& s) { return axis::rate(p, s, out.u, d); };
+        x = ctrlgen::rk4_step(rate, 0.0, x, h);
+    }
+    return samples;
+}
+
+}  // namespace
+
+TEST(AdaptiveBackstepping, GeneratedCodeEqualsTheDerivation) {
+    const Law& l = adaptive_law();
+    const Model& m = compiled("amb_switching_axis.toml").model;
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    std::vector<int> visits(l.modes.size(), 0);
+    for (int trial = 0; trial < 300; ++trial) {
+        law::Memory<double> memory{};
+        const double y = 0.45e-3 * unit(rng);
+        memory.eta = 0.05 * unit(rng);
+        memory.lambda = 2e4 * unit(rng);
+        memory.rho_hat = (1.0 + 0.5 * unit(rng)) / theta;
+        memory.theta_hat = (1.0 + 0.5 * unit(rng)) * theta;
+        lst at = m.parameter_values();
+        at.append(l.measurements[0].symbol == y);
+        const double z[] = {memory.eta, memory.lambda, memory.rho_hat, memory.theta_hat};
+        for (size_t i = 0; i < l.states.size(); ++i) at.append(l.states[i].symbol == z[i]);
+        for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
+        const LawValue want = evaluate(l, at);
+        const axis::OutputVector<double> yv{{y}};
+        const auto got = law::evaluate(p, c, yv, memory);
+        ASSERT_EQ(static_cast<size_t>(got.mode), want.mode) << "y = " << y;
+        ++visits[want.mode];
+        for (int j = 0; j < 2; ++j) EXPECT_TRUE(close(got.u[j], want.outputs[static_cast<size_t>(j)], 1e-10, 1e-12));
+        const double signals[] = {got.z1, got.alpha1, got.z2, got.dalpha1_dy, got.dalpha1_deta, got.dalpha1_drho_hat, got.x2_hat, got.beta_u};
+        for (size_t s = 0; s < l.signals.size(); ++s) EXPECT_TRUE(close(signals[s], want.signals[s], 1e-10, 1e-12)) << l.signals[s].name;
+        const law::ControllerStateVector<double> zv{{z[0], z[1], z[2], z[3]}};
+        const auto rates = law::controller_rates(p, c, yv, got.u, zv);
+        for (int i = 0; i < law::kControllerStates; ++i)
+            EXPECT_TRUE(close(rates[i], want.state_rates[static_cast<size_t>(i)], 1e-10, 1e-30)) << l.states[static_cast<size_t>(i)].name;
+    }
+    for (size_t k = 0; k < visits.size(); ++k) EXPECT_GT(visits[k], 0) << "no point in mode " << l.modes[k].name;
+}
+
+TEST(AdaptiveBackstepping, PartialDerivativesOfAlpha1MatchFiniteDifferences) {
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    auto alpha1 = [&](double y, const law::Memory<double>& m) { return law::evaluate(p, c, axis::OutputVector<double>{{y}}, m).alpha1; };
+    for (int trial = 0; trial < 100; ++trial) {
+        law::Memory<double> m{};
+        const double y = 0.4e-3 * unit(rng);
+        m.eta = 0.05 * unit(rng);
+        m.lambda = 2e4 * unit(rng);
+        m.rho_hat = (1.0 + 0.5 * unit(rng)) / theta;
+        const auto out = law::evaluate(p, c, axis::OutputVector<double>{{y}}, m);
+        const double hy = 1e-9, heta = 1e-6, hrho = 1e-3 * m.rho_hat;
+        EXPECT_TRUE(close((alpha1(y + hy, m) - alpha1(y - hy, m)) / (2 * hy), out.dalpha1_dy, 1e-6));
+        law::Memory<double> up = m, down = m;
+        up.eta += heta;
+        down.eta -= heta;
+        EXPECT_TRUE(close((alpha1(y, up) - alpha1(y, down)) / (2 * heta), out.dalpha1_deta, 1e-6));
+        up = m;
+        down = m;
+        up.rho_hat += hrho;
+        down.rho_hat -= hrho;
+        EXPECT_TRUE(close((alpha1(y, up) - alpha1(y, down)) / (2 * hrho), out.dalpha1_drho_hat, 1e-6, 1e-9));
+    }
+}
+
+TEST(AdaptiveBackstepping, ObserverErrorDecaysAsExpMinusKt) {
+    // eps(0) = v0 - k y0 with the filters at zero; over five time constants
+    // eps follows eps(0) exp(-k t) up to the error of holding y and u over a
+    // control period, which shrinks with the period.
+    const double k = law::Gains<double>{}.k;
+    const double y0 = 1e-4, v0 = 0.02;
+    std::vector<double> worst;
+    for (double h : {1e-5, 1e-6}) {
+        const auto run = closed_loop(y0, v0, 0.3, -0.3, h, 5 / k);
+        const double eps0 = run.front().eps;
+        ASSERT_TRUE(close(eps0, v0 - k * y0, 1e-12));
+        double w = 0;
+        for (const Sample& s : run) w = std::max(w, std::abs(s.eps - eps0 * std::exp(-k * s.t)) / std::abs(eps0));
+        worst.push_back(w);
+        EXPECT_LT(std::abs(run.back().eps), 0.01 * std::abs(eps0)) << "h = " << h;
+    }
+    EXPECT_LT(worst[0], 2e-2) << "h = 1e-5";
+    EXPECT_LT(worst[1], worst[0] / 5) << "the deviation from exp(-k t) does not shrink with the period";
+}
+
+TEST(AdaptiveBackstepping, LyapunovFunctionNeverIncreasesWithEstimates30PercentOff) {
+    const double limit = law::Gains<double>{}.input_limit;
+    for (const auto& [rho_off, theta_off] : {std::pair{0.3, -0.3}, std::pair{-0.3, 0.3}}) {
+        for (double h : {1e-5, 2e-6}) {
+            SCOPED_TRACE("rho_hat(0) = " + std::to_string(1 + rho_off) + " rho, theta_hat(0) = " + std::to_string(1 + theta_off) +
+                         " theta, h = " + std::to_string(h));
+            const auto run = closed_loop(1e-4, 0, rho_off, theta_off, h, 0.5);
+            const double decrease = run.front().V2 - run.back().V2;
+            ASSERT_GT(decrease, 0.5 * run.front().V2) << "V2 hardly decreased";
+            double worst_rise = 0, settled = -1;
+            for (size_t i = 0; i < run.size(); ++i) {
+                const Sample& s = run[i];
+                if (i > 0) worst_rise = std::max(worst_rise, s.V2 - run[i - 1].V2);
+                ASSERT_TRUE(std::isfinite(s.V2) && std::isfinite(s.y));
+                // Realisable: u = i^2 >= 0, one coil at a time, within the limit (the
+                // Lyapunov argument needs the requested beta u applied: never limited here).
+                EXPECT_GE(s.out.u[0], 0.0);
+                EXPECT_GE(s.out.u[1], 0.0);
+                EXPECT_TRUE(s.out.u[0] == 0.0 || s.out.u[1] == 0.0);
+                EXPECT_TRUE(s.out.mode == law::Mode::plus || s.out.mode == law::Mode::minus) << "limited at t = " << s.t;
+                EXPECT_LE(std::max(s.out.u[0], s.out.u[1]), limit);
+                if (std::abs(s.y) > 1e-6) settled = -1;
+                else if (settled < 0) settled = s.t;
+            }
+            // Up to integration error: a rise is a tiny fraction of what V2 loses.
+            EXPECT_LE(worst_rise, 1e-9 * decrease);
+            EXPECT_GE(settled, 0.0) << "never within 1 um";
+            EXPECT_LT(settled, 0.4);
+        }
+    }
+}
+
+TEST(AdaptiveBackstepping, LyapunovRateIsTheClosedFormAndNegative) {
+    // dV2/dt along the continuous closed loop, by the chain rule through the
+    // generated code (plant rate, controller_rates, the partials of alpha1),
+    // at random states and estimates far off, against the closed form the
+    // design leaves, eq. (24) before its inequality:
+    //   -(c1 + d1) z1^2 + z1 eps - c2 z2^2 - d2 (dalpha1/dy)^2 z2^2
+    //   - dalpha1/dy eps z2 - eps^2/d1 - eps^2/d2  (<= 0 by completing squares).
+    // Only where the requested beta u is applied (not at the input limit).
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p), rho = 1 / theta;
+    std::mt19937 rng(23);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    int compared = 0;
+    for (int trial = 0; trial < 20000; ++trial) {
+        law::Memory<double> m{};
+        const axis::StateVector<double> x{{0.3e-3 * unit(rng), 0.02 * unit(rng)}};
+        m.eta = 0.02 * unit(rng);
+        m.lambda = 1e4 * unit(rng);
+        m.rho_hat = (1.0 + 0.5 * unit(rng)) * rho;
+        m.theta_hat = (1.0 + 0.5 * unit(rng)) * theta;
+        const axis::OutputVector<double> y{{x[0]}};
+        const auto out = law::evaluate(p, c, y, m);
+        if (out.mode != law::Mode::plus && out.mode != law::Mode::minus) continue;
+        const law::ControllerStateVector<double> z{{m.eta, m.lambda, m.rho_hat, m.theta_hat}};
+        const auto zdot = law::controller_rates(p, c, y, out.u, z);
+        const auto xdot = axis::rate(p, x, out.u, axis::DisturbanceVector<double>{});
+        const double eps = x[1] - (m.eta + theta * m.lambda + c.k * x[0]);
+        const double eps_rate = xdot[1] - zdot[0] - theta * zdot[1] - c.k * xdot[0];
+        const double z1 = out.z1, z2 = out.z2, da = out.dalpha1_dy;
+        const double alpha1_rate = da * xdot[0] + out.dalpha1_deta * zdot[0] + out.dalpha1_drho_hat * zdot[2];
+        const double z2_rate = zdot[1] - alpha1_rate;
+        const double rho_tilde = rho - m.rho_hat, theta_tilde = theta - m.theta_hat;
+        const double terms[] = {z1 * xdot[0], -theta * rho_tilde * zdot[2] / c.gamma_rho, eps * eps_rate / (c.k * c.d1),
+                                z2 * z2_rate, -theta_tilde * zdot[3] / c.gamma_theta, eps * eps_rate / (c.k * c.d2)};
+        double V_rate = 0, scale = 0;
+        for (double t : terms) V_rate += t, scale += std::abs(t);
+        const double closed = -(c.c1 + c.d1) * z1 * z1 + z1 * eps - c.c2 * z2 * z2 - c.d2 * da * da * z2 * z2 - da * eps * z2 -
+                              eps * eps / c.d1 - eps * eps / c.d2;
+        ASSERT_LE(std::abs(V_rate - closed), 1e-9 * scale) << "trial " << trial << ": " << V_rate << " vs " << closed;
+        ASSERT_LE(closed, 0.0);
+        // The terms of V2 differ by up to 25 orders of magnitude (theta ~ 1e-7,
+        // rho ~ 1e7), so the estimation errors' terms are below the rounding of
+        // the sum: check that each group cancels on its own, as the update laws
+        // are built to do. rho_tilde: -theta rho_tilde abar1 z1 (from dz1/dt)
+        // against the rate of theta rho_tilde^2/(2 gamma_rho).
+        const double abar1 = out.alpha1 / m.rho_hat;
+        const double rho_a = -theta * rho_tilde * abar1 * z1, rho_b = -theta * rho_tilde * zdot[2] / c.gamma_rho;
+        ASSERT_LE(std::abs(rho_a + rho_b), 1e-9 * (std::abs(rho_a) + std::abs(rho_b))) << "trial " << trial;
+        // theta_tilde: z1 z2 (from theta z1 z2) - dalpha1/dy lambda z2 (from dz2/dt)
+        // against the rate of theta_tilde^2/(2 gamma_theta).
+        const double th_a = z1 * z2, th_b = -da * m.lambda * z2, th_c = -zdot[3] / c.gamma_theta;
+        ASSERT_LE(std::abs(th_a + th_b + th_c), 1e-9 * (std::abs(th_a) + std::abs(th_b) + std::abs(th_c))) << "trial " << trial;
+        ++compared;
+    }
+    EXPECT_GT(compared, 5000);
+}
+
+TEST(AdaptiveBackstepping, PaperSwitchingRuleAsksForNegativeCurrentSquared) {
+    // The paper's rule (4) picks the coil by the side the rotor is on and sets
+    // u = beta_u / beta of that coil: whenever the requested force points to
+    // that side (braking on the way back to the centre), u = i^2 < 0. The
+    // generated law picks the coil by the sign of the requested force instead.
+    // Same loop as closed_loop(), with the paper's rule clamped at 0.
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p), h = 1e-5;
+    law::Memory<double> m{};
+    m.rho_hat = 1.3 / theta;
+    m.theta_hat = 0.7 * theta;
+    axis::StateVector<double> x{{1e-4, 0}};
+    long negative = 0, periods = 0;
+    for (; periods < 50000; ++periods) {
+        const axis::OutputVector<double> y{{x[0]}};
+        auto out = law::evaluate(p, c, y, m);
+        const double beta1 = 1 / ((p.X0 - x[0]) * (p.X0 - x[0])), beta3 = -1 / ((p.X0 + x[0]) * (p.X0 + x[0]));
+        const double u = out.beta_u / (x[0] >= 0 ? beta3 : beta1);
+        negative += u < 0 ? 1 : 0;
+        out.u[0] = x[0] >= 0 ? 0.0 : std::clamp(u, 0.0, c.input_limit);
+        out.u[1] = x[0] >= 0 ? std::clamp(u, 0.0, c.input_limit) : 0.0;
+        law::ControllerStateVector<double> z{{m.eta, m.lambda, m.rho_hat, m.theta_hat}};
+        const auto rates = [&](double, const law::ControllerStateVector<double>& at) { return law::controller_rates(p, c, y, out.u, at); };
+        z = ctrlgen::rk4_step(rates, 0.0, z, h);
+        m.eta = z[0], m.lambda = z[1], m.rho_hat = z[2], m.theta_hat = z[3];
+        const auto rate = [&](double, const axis::StateVector<double>& s) { return axis::rate(p, s, out.u, axis::DisturbanceVector<double>{}); };
+        x = ctrlgen::rk4_step(rate, 0.0, x, h);
+        ASSERT_LT(std::abs(x[0]), p.X0);
+    }
+    // Measured: 26568 of 50000 periods (53 %) from 100 um with the estimates 30 % off.
+    EXPECT_GT(negative, periods / 4);
+    for (const Sample& s : closed_loop(1e-4, 0, 0.3, -0.3, h, 0.5)) {
+        ASSERT_GE(s.out.u[0], 0.0);
+        ASSERT_GE(s.out.u[1], 0.0);
+    }
+}
