@@ -23,6 +23,7 @@ add_library(ctrlgen_core STATIC
   synthesis/io_linearization.cpp
   synthesis/flat_linearization.cpp
   synthesis/adaptive_output_backstepping.cpp
+  synthesis/pid.cpp
   emit/expression_graph.cpp
   emit/printed_form.cpp
   emit/latex.cpp

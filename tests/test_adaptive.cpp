@@ -12,6 +12,7 @@
 // The plant gets the inputs of each control period held (zero-order hold);
 // the controller's step() integrates its states over the same period.
 #include "amb_switching_axis/adaptive.hpp"
+#include "spec/parse.hpp"
 #include "support.hpp"
 
 #include <gtest/gtest.h>
@@ -287,4 +288,108 @@ TEST(AdaptiveBackstepping, PaperSwitchingRuleAsksForNegativeCurrentSquared) {
         ASSERT_GE(s.out.u[0], 0.0);
         ASSERT_GE(s.out.u[1], 0.0);
     }
+}
+
+namespace {
+
+// A plant not from the paper: dy/dt = v, dv/dt = b (2 + sin y) u, one input,
+// b unknown to the law.
+const char* kOtherPlant = R"(name = "other"
+[parameters]
+b = { value = 3.0 }
+[[state]]
+name = "x1"
+rate = "x2"
+[[state]]
+name = "x2"
+rate = "b*(2 + sin(x1))*u"
+[[input]]
+name = "u"
+[[output]]
+name = "y"
+expr = "x1"
+[[controller]]
+name = "adaptive"
+method = "adaptive_output_backstepping"
+k = 5
+c = [2, 3]
+d = [0.5, 0.1]
+adaptation = [0.7, 0.4]
+)";
+
+std::string rejection_of(const std::string& spec) {
+    try {
+        compile_model(parse_spec(spec, "other.toml"));
+    } catch (const SpecError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+TEST(AdaptiveBackstepping, LyapunovRateOnAPlantNotFromThePaper) {
+    // Through GiNaC's evaluation of the Law (no generated code): the same
+    // chain-rule dV2/dt against the closed form, and <= 0, at random states.
+    const Compiled c = compile_model(parse_spec(kOtherPlant, "other.toml"));
+    const Law& l = c.laws.at(0);
+    ASSERT_EQ(l.modes.size(), 1u) << "one input: no switching";
+    const Model& m = c.model;
+    const double b = 3.0, theta = b, rho = 1 / b;
+    double k = 0, c1 = 0, d1 = 0, c2 = 0, d2 = 0, g_rho = 0, g_theta = 0;
+    for (const LawParameter& q : l.parameters) {
+        if (q.name == "k") k = q.value;
+        if (q.name == "c1") c1 = q.value;
+        if (q.name == "d1") d1 = q.value;
+        if (q.name == "c2") c2 = q.value;
+        if (q.name == "d2") d2 = q.value;
+        if (q.name == "gamma_rho") g_rho = q.value;
+        if (q.name == "gamma_theta") g_theta = q.value;
+    }
+    ASSERT_EQ(l.states.size(), 4u);
+    std::mt19937 rng(31);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    for (int trial = 0; trial < 300; ++trial) {
+        const double x1 = 2 * unit(rng), x2 = 2 * unit(rng), eta = unit(rng), lambda = unit(rng);
+        const double rho_hat = rho * (1 + 0.6 * unit(rng)), theta_hat = theta * (1 + 0.6 * unit(rng));
+        lst at = m.parameter_values();
+        at.append(l.measurements[0].symbol == x1);
+        const double z[] = {eta, lambda, rho_hat, theta_hat};
+        for (size_t i = 0; i < 4; ++i) at.append(l.states[i].symbol == z[i]);
+        for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
+        const LawValue v = evaluate(l, at);
+        const double u = v.outputs[0];
+        // Signals: z1, alpha1, z2, dalpha1_dy, dalpha1_deta, dalpha1_drho_hat, x2_hat, beta_u.
+        const double z1 = v.signals[0], alpha1 = v.signals[1], z2 = v.signals[2], da = v.signals[3];
+        const double x2_rate = b * (2 + std::sin(x1)) * u;
+        const double eps = x2 - (eta + theta * lambda + k * x1);
+        const double eps_rate = x2_rate - v.state_rates[0] - theta * v.state_rates[1] - k * x2;
+        const double alpha1_rate = da * x2 + v.signals[4] * v.state_rates[0] + v.signals[5] * v.state_rates[2];
+        const double rho_tilde = rho - rho_hat, theta_tilde = theta - theta_hat;
+        const double V_rate = z1 * x2 - theta * rho_tilde * v.state_rates[2] / g_rho + eps * eps_rate / (k * d1) +
+                              z2 * (v.state_rates[1] - alpha1_rate) - theta_tilde * v.state_rates[3] / g_theta + eps * eps_rate / (k * d2);
+        const double closed = -(c1 + d1) * z1 * z1 + z1 * eps - c2 * z2 * z2 - d2 * da * da * z2 * z2 - da * eps * z2 - eps * eps / d1 -
+                              eps * eps / d2;
+        ASSERT_TRUE(ctrlgen::test::close(V_rate, closed, 1e-9, 1e-9)) << "trial " << trial;
+        ASSERT_LE(closed, 0.0);
+        ASSERT_TRUE(ctrlgen::test::close(alpha1, -rho_hat * ((c1 + d1) * z1 + eta + k * x1), 1e-12));
+    }
+}
+
+TEST(AdaptiveBackstepping, RejectsPlantsOutsideItsForm) {
+    const std::string base = kOtherPlant;
+    auto with = [&](const std::string& from, const std::string& to) {
+        std::string s = base;
+        s.replace(s.find(from), from.size(), to);
+        return s;
+    };
+    EXPECT_NE(rejection_of(with("rate = \"x2\"", "rate = \"x2 + u\"")).find("must be another state"), std::string::npos);
+    EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + sin(x1))*u + x2")).find("its drift is"), std::string::npos);
+    EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + x2)*u")).find("depends on x2"), std::string::npos);
+    EXPECT_NE(rejection_of(with("k = 5", "k = -5")).find("key `k`: must be positive"), std::string::npos);
+    EXPECT_NE(rejection_of(with("c = [2, 3]", "c = [2]")).find("key `c`: two positive numbers"), std::string::npos);
+    EXPECT_NE(rejection_of(with("expr = \"x1\"", "expr = \"x1 + x2\"")).find("must be a state"), std::string::npos);
+    const std::string message = rejection_of(with("k = 5", "k = 5\nkk = 1"));
+    EXPECT_NE(message.find("other.toml:"), std::string::npos) << message;
+    EXPECT_NE(message.find("unknown key `kk`"), std::string::npos) << message;
 }

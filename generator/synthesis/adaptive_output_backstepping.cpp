@@ -42,7 +42,9 @@ std::pair<ex, ex> split_gain(const ex& g, const lst& states) {
     const ex fraction = normal(g);
     ex theta = 1, beta = 1;
     for (const auto& [part, power] : {std::pair{numer(fraction), 1}, std::pair{denom(fraction), -1}}) {
-        const ex factored = factor(part);
+        // factor() handles polynomials; collect_common_factors also pulls
+        // parameters out of sums with functions (2 b + b sin(x1) = b (2 + sin(x1))).
+        const ex factored = factor(collect_common_factors(part));
         const ex factors = is_a<mul>(factored) ? factored : lst{factored};
         for (size_t i = 0; i < factors.nops(); ++i) {
             const ex& f = factors.op(i);

@@ -11,6 +11,7 @@ const std::map<std::string, Method>& registry() {
         {"io_linearization", &io_linearization},
         {"flat_linearization", &flat_linearization},
         {"adaptive_output_backstepping", &adaptive_output_backstepping},
+        {"pid", &pid},
     };
     return methods;
 }

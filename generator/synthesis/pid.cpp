@@ -1,0 +1,156 @@
+// A biased PID on one axis of a coil-pair bearing, the baseline of Sivrioglu
+// (2007, section 4): coil currents i0 + i and i0 - i (bias i0, differential
+// drive), i = -(kp y + ki integral(y) + kd dy/dt filtered), each coil's current
+// clipped to [0, limit]. The inputs are the coils' squared currents (u = i^2),
+// as in the zero-bias switching models. Tuning: the gains place the closed
+// loop of the model linearised at y = 0 (with the bias), derivative filter
+// included, at (s + bandwidth)^3 (s + (filter - 3) bandwidth), the filter's
+// pole at filter * bandwidth; or `gains` as given.
+#include "spec/parse.hpp"
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+#include "synthesis/keys.hpp"
+#include "synthesis/methods.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+Law pid(const Model& model, const ControllerRequest& request) {
+    const ControllerKeys keys(model, request, {"output", "bias", "bandwidth", "filter", "gains", "current_limit"});
+
+    // The output y = x1 with dx1/dt = x2, and the coil pair acting on dx2/dt.
+    size_t output = 0;
+    if (const Value* v = keys.get("output")) {
+        const std::string name = keys.string(*v, "output");
+        while (output < model.outputs.size() && model.outputs[output].name != name) ++output;
+        if (output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
+    } else if (model.outputs.size() != 1) {
+        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
+    }
+    const Output& measured = model.outputs[output];
+    auto state_index = [&](const ex& e) -> long {
+        for (size_t i = 0; i < model.states.size(); ++i)
+            if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
+        return -1;
+    };
+    const long ip = state_index(measured.expr);
+    if (ip < 0) keys.fail("output `" + measured.name + "` must be a state, not " + to_text(measured.expr));
+    const long iv = state_index(model.f(static_cast<unsigned>(ip), 0));
+    if (iv < 0) keys.fail("d" + model.states[static_cast<size_t>(ip)].name + "/dt must be another state (a position and its velocity)");
+    if (model.inputs.size() != 2) keys.fail("a coil pair: the model must have two inputs (the squared coil currents)");
+
+    const double i0 = [&] {
+        const Value* v = keys.get("bias");
+        if (!v) keys.fail("missing key `bias` (the bias current i0, A)");
+        const double x = keys.number(*v, "bias");
+        if (!(x > 0)) keys.fail(*v, "bias", "must be positive");
+        return x;
+    }();
+    const Value* limit_value = keys.get("current_limit");
+    if (!limit_value) keys.fail("missing key `current_limit` (the largest coil current, A)");
+    const double limit = keys.number(*limit_value, "current_limit");
+    if (!(limit >= 2 * i0)) keys.fail(*limit_value, "current_limit", fmt::format("must be at least twice the bias ({})", 2 * i0));
+
+    // The acceleration with the drive, and its linearisation at y = 0, i = 0
+    // (other states and disturbances at zero).
+    const realsymbol y(measured.name), i("i");
+    const ex position = model.states[static_cast<size_t>(ip)].symbol;
+    ex acceleration = model.f(static_cast<unsigned>(iv), 0);
+    const ex u_plus = pow(i0 + i, 2), u_minus = pow(i0 - i, 2);
+    acceleration += model.g(static_cast<unsigned>(iv), 0) * u_plus + model.g(static_cast<unsigned>(iv), 1) * u_minus;
+    lst origin = model.parameter_values();
+    for (const State& s : model.states)
+        if (!position.is_equal(s.symbol)) origin.append(s.symbol == 0);
+    const ex a = acceleration.subs(origin);
+    lst zero;
+    zero.append(position == 0);
+    zero.append(i == 0);
+    const double k_i = to_double(diff(a, i), zero), k_x = to_double(diff(a, ex_to<symbol>(position)), zero);
+    if (std::abs(to_double(a, zero)) > 1e-9 * std::abs(k_i))
+        keys.fail("the bias alone must not accelerate the rotor at y = 0 (an unbalanced pair)");
+    if (k_i == 0) keys.fail("the differential current does not act at y = 0");
+    // i > 0 energises the first input's coil more: the gains below carry
+    // k_i's sign, so the law pushes the right way whichever coil that is.
+
+    double kp, ki, kd, omega = 0;
+    const double filter = [&] {
+        const Value* v = keys.get("filter");
+        const double x = v ? keys.number(*v, "filter") : 10.0;
+        if (v && !(x > 0)) keys.fail(*v, "filter", "must be positive");
+        return x;
+    }();
+    if (const Value* g = keys.get("gains")) {
+        if (keys.get("bandwidth")) keys.fail(*g, "gains", "give `gains` or `bandwidth`, not both");
+        if (g->kind != Value::Kind::array || g->items.size() != 3) keys.fail(*g, "gains", "[kp, ki, kd]");
+        kp = keys.number(g->items[0], "gains");
+        ki = keys.number(g->items[1], "gains");
+        kd = keys.number(g->items[2], "gains");
+    } else {
+        const Value* b = keys.get("bandwidth");
+        if (!b) keys.fail("missing key `bandwidth` (rad/s) or `gains`");
+        omega = keys.number(*b, "bandwidth");
+        if (!(omega > 0)) keys.fail(*b, "bandwidth", "must be positive");
+        // With the derivative filter F = filter * bandwidth the loop is of
+        // fourth order, s (s + F)(s^2 - k_x) + k_i ((kp s + ki)(s + F) + kd F s^2);
+        // the gains make it (s + omega)^3 (s + F - 3 omega).
+        const double F = filter * omega, p4 = F - 3 * omega, w3 = omega * omega * omega;
+        if (!(p4 > 0)) keys.fail("`filter` must exceed 3: the derivative filter must be faster than the loop");
+        ki = w3 * p4 / (k_i * F);
+        kp = (w3 + 3 * omega * omega * p4 + k_x * F - k_i * ki) / (k_i * F);
+        kd = (3 * omega * omega + 3 * omega * p4 + k_x - k_i * kp) / (k_i * F);
+    }
+    const double filter_rate = omega > 0 ? filter * omega : filter;
+
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    law.doc = fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0);
+    law.reads_outputs = true;
+    law.measurements.push_back(Variable{measured.name, y, "", "measured output", measured.where});
+    for (const Variable& u : model.inputs) {
+        law.outputs.push_back(u.name);
+        law.output_symbols.push_back(u.symbol);
+    }
+    auto parameter = [&](const std::string& name, double value, const std::string& doc) {
+        law.parameters.push_back({name, realsymbol(name), value, doc});
+        return ex(law.parameters.back().symbol);
+    };
+    const ex kp_s = parameter("kp", kp, "proportional gain [A/m]");
+    const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
+    const ex kd_s = parameter("kd", kd, "derivative gain [A s/m]");
+    const ex rate = parameter("filter_rate", filter_rate, "pole of the derivative filter [1/s]");
+    const ex bias = parameter("bias", i0, "bias current i0 [A]");
+    const ex i_max = parameter("current_limit", limit, "largest coil current [A]");
+    law.states.push_back({"integral", realsymbol("integral"), 0, 0, "integral of y [m s]"});
+    law.states.push_back({"filtered", realsymbol("filtered"), 0, 0, "y low-passed at filter_rate: the derivative is filter_rate (y - filtered)"});
+    const ex integral = law.states[0].symbol, filtered = law.states[1].symbol;
+    law.states[0].derivative = y;
+    law.states[1].derivative = rate * (y - filtered);
+
+    const ex derivative = rate * (y - filtered);
+    law.signals.push_back({"y_rate", realsymbol("y_rate"), derivative, "filtered dy/dt"});
+    law.signals.push_back({"i", realsymbol("i"), -(kp_s * y + ki_s * integral + kd_s * law.signals[0].symbol), "differential current [A]"});
+    const ex di = law.signals[1].symbol;
+    const ex push = di;
+    auto currents = [&](const ex& first, const ex& second) { return std::vector<ex>{pow(first, 2), pow(second, 2)}; };
+    law.modes = {
+        {"first_limited", {push >= i_max - bias}, currents(i_max, 0), "first coil at the current limit, second off"},
+        {"first_only", {push >= bias}, currents(bias + push, 0), "second coil's current i0 - i would be negative: off"},
+        {"both", {push > -bias}, currents(bias + push, bias - push), "currents i0 + i and i0 - i"},
+        {"second_only", {push > bias - i_max}, currents(0, bias - push), "first coil off"},
+        {"second_limited", {}, currents(0, i_max), "second coil at the current limit, first off"},
+    };
+    law.report.push_back({fmt::format("Linearised at y = 0 with the bias: d2y/dt2 = {} y + {} i. ", k_x, k_i) +
+                              (omega > 0 ? fmt::format("Gains for the closed loop (s + {})^3 (s + {}) with the derivative filter at {} 1/s: "
+                                                       "kp = {}, ki = {}, kd = {}.", omega, filter_rate - 3 * omega, filter_rate, kp, ki, kd)
+                                         : fmt::format("Gains as given: kp = {}, ki = {}, kd = {}.", kp, ki, kd)),
+                          {}});
+    return law;
+}
+
+}  // namespace ctrlgen
