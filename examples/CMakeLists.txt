@@ -19,3 +19,10 @@ add_executable(section4 section4.cpp)
 target_link_libraries(section4 PRIVATE example_flux3 example_selfsensing4)
 target_include_directories(section4 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(section4 PRIVATE cxx_std_17)
+
+# The vibrating-base comparison of Sivrioglu (2007) on the flywheel rotor.
+ctrlgen_add_controller(example_flywheel ${PROJECT_SOURCE_DIR}/specs/amb_flywheel.toml)
+add_executable(demo_flywheel demo_flywheel.cpp)
+target_link_libraries(demo_flywheel PRIVATE example_flywheel)
+target_include_directories(demo_flywheel PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(demo_flywheel PRIVATE cxx_std_17)

@@ -20,6 +20,7 @@ add_library(ctrlgen_core STATIC
   synthesis/keys.cpp
   synthesis/methods.cpp
   synthesis/linearizing.cpp
+  synthesis/axis.cpp
   synthesis/io_linearization.cpp
   synthesis/flat_linearization.cpp
   synthesis/adaptive_output_backstepping.cpp

@@ -384,7 +384,8 @@ TEST(AdaptiveBackstepping, RejectsPlantsOutsideItsForm) {
         return s;
     };
     EXPECT_NE(rejection_of(with("rate = \"x2\"", "rate = \"x2 + u\"")).find("must be another state"), std::string::npos);
-    EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + sin(x1))*u + x2")).find("its drift is"), std::string::npos);
+    EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + sin(x1))*u + x2")).find("dx2/dt depends on x2"), std::string::npos);
+    EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + sin(x1))*u + x1")).find("its drift is y"), std::string::npos);
     EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + x2)*u")).find("depends on x2"), std::string::npos);
     EXPECT_NE(rejection_of(with("k = 5", "k = -5")).find("key `k`: must be positive"), std::string::npos);
     EXPECT_NE(rejection_of(with("c = [2, 3]", "c = [2]")).find("key `c`: two positive numbers"), std::string::npos);

@@ -16,6 +16,7 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "synthesis/axis.hpp"
 #include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
 
@@ -26,13 +27,6 @@ namespace ctrlgen {
 using namespace GiNaC;
 
 namespace {
-
-// The state symbol e is, or nullopt.
-const State* state_of(const Model& model, const ex& e) {
-    for (const State& s : model.states)
-        if (e.is_equal(s.symbol)) return &s;
-    return nullptr;
-}
 
 // g = theta * beta(x): theta the product of the factors of g's numerator and
 // denominator that no state enters (the numeric coefficient's magnitude
@@ -79,50 +73,27 @@ ex coefficient(const ex& e, const symbol& x) {
 }  // namespace
 
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"output", "k", "c", "d", "adaptation", "input_limit"});
-    const lst states = model.state_symbols();
-
-    // The output and the plant's form.
-    size_t output = 0;
-    if (const Value* v = keys.get("output")) {
-        const std::string name = keys.string(*v, "output");
-        while (output < model.outputs.size() && model.outputs[output].name != name) ++output;
-        if (output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
-    } else if (model.outputs.size() != 1) {
-        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
-    }
-    const Output& measured = model.outputs[output];
-    const State* position = state_of(model, measured.expr);
-    if (!position) keys.fail("output `" + measured.name + "` must be a state (y = x1 of the output-feedback form), not " + to_text(measured.expr));
-    const size_t ip = static_cast<size_t>(position - model.states.data());
-    const State* velocity = state_of(model, model.f(static_cast<unsigned>(ip), 0));
-    bool input_free = true;
-    for (unsigned j = 0; j < model.inputs.size(); ++j) input_free = input_free && model.g(static_cast<unsigned>(ip), j).is_zero();
-    if (!velocity || !input_free)
-        keys.fail("d" + position->name + "/dt must be another state (the output-feedback form dy/dt = x2), not " +
-                  to_text(model.rate(static_cast<unsigned>(ip), 0)));
-    if (model.states.size() != 2)
-        keys.fail(fmt::format("the model has {} states: this method handles relative degree 2 with two states (rho >= 3 is not "
-                              "implemented yet)", model.states.size()));
-    const unsigned iv = static_cast<unsigned>(velocity - model.states.data());
-    if (!model.f(iv, 0).is_zero())
-        keys.fail("d" + velocity->name + "/dt must be theta * beta(y) u only; its drift is " + to_text(model.f(iv, 0)));
+    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit"});
+    const Axis axis = read_axis(keys);
+    const Output& measured = model.outputs[axis.output];
+    const State& velocity = model.states[axis.velocity];
+    const realsymbol y = axis.y;
+    if (!axis.drift.is_zero())
+        keys.fail("d" + velocity.name + "/dt must be theta * beta(y) u only; its drift is " + to_text(axis.drift));
+    // Relative degree 2: the velocity is the last state of the chain.
+    if (model.states.size() != 2 && !keys.get("inputs"))
+        keys.fail(fmt::format("the model has {} states: this method handles relative degree 2 (rho >= 3 is not implemented yet); "
+                              "for one axis of a larger model name its `inputs`", model.states.size()));
 
     // theta and beta_j(y) of every input that acts.
-    const realsymbol y(measured.name);
     ex theta;
     std::vector<ex> beta;
-    for (unsigned j = 0; j < model.inputs.size(); ++j) {
-        const ex g = model.g(iv, j);
-        if (g.is_zero()) keys.fail("input `" + model.inputs[j].name + "` does not act on d" + velocity->name + "/dt");
-        for (const State& s : model.states)
-            if (!s.symbol.is_equal(position->symbol) && depends_on(g, lst{s.symbol}))
-                keys.fail("the gain of `" + model.inputs[j].name + "` depends on " + s.name + ": it may depend on the output only");
-        const auto [theta_j, beta_j] = split_gain(g, states);
-        if (j == 0) theta = theta_j;
+    for (size_t k = 0; k < axis.gains.size(); ++k) {
+        const auto [theta_j, beta_j] = split_gain(axis.gains[k], lst{y});
+        if (k == 0) theta = theta_j;
         else if (!normal(theta_j - theta).is_zero())
             keys.fail("the inputs' gains must share one unknown factor theta: " + to_text(theta) + " and " + to_text(theta_j));
-        beta.push_back(beta_j.subs(position->symbol == y));
+        beta.push_back(beta_j);
     }
     if (beta.size() > 2) keys.fail("one input, or two pulling in opposite directions (a coil pair)");
     const double theta0 = to_double(theta, model.parameter_values());
@@ -133,7 +104,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     std::vector<double> sign_of;
     for (size_t j = 0; j < beta.size(); ++j) {
         const double b0 = to_double(beta[j], at_zero);
-        if (b0 == 0) keys.fail("the gain of `" + model.inputs[j].name + "` vanishes at y = 0");
+        if (b0 == 0) keys.fail("the gain of `" + model.inputs[axis.inputs[j]].name + "` vanishes at y = 0");
         sign_of.push_back(b0 > 0 ? 1 : -1);
     }
     if (beta.size() == 2 && sign_of[0] == sign_of[1])
@@ -145,9 +116,9 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     law.doc = "adaptive output backstepping with K-filters; theta = " + to_text(theta) + " unknown";
     law.reads_outputs = true;
     law.measurements.push_back(Variable{measured.name, y, "", "measured output", measured.where});
-    for (const Variable& u : model.inputs) {
-        law.outputs.push_back(u.name);
-        law.output_symbols.push_back(u.symbol);
+    for (size_t j : axis.inputs) {
+        law.outputs.push_back(model.inputs[j].name);
+        law.output_symbols.push_back(model.inputs[j].symbol);
     }
 
     // Design constants.
@@ -204,7 +175,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const ex eta_rate = -k * eta - k * k * y;
     const ex lambda_rate = -k * lambda + w;
     {
-        const ex x2 = velocity->symbol;
+        const ex x2 = velocity.symbol;
         const ex eps_of_x = x2 - (eta + theta_true * lambda + k * y);
         const ex eps_rate = (theta_true * w) - (eta_rate + theta_true * lambda_rate + k * x2);  // d/dt along the plant
         if (!normal(eps_rate + k * eps_of_x).is_zero()) throw std::logic_error("the K-filters do not give d eps/dt = -k eps");
@@ -274,9 +245,9 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
         if (limit > 0) {
             std::vector<ex> limited = guards;
             limited.push_back(request_w / beta[j] >= u_max);
-            law.modes.push_back({name + "_limited", limited, inputs_with(j, u_max), which + model.inputs[j].name + " at its limit"});
+            law.modes.push_back({name + "_limited", limited, inputs_with(j, u_max), which + model.inputs[axis.inputs[j]].name + " at its limit"});
         }
-        law.modes.push_back({name, guards, inputs_with(j, request_w / beta[j]), which + model.inputs[j].name + " = beta_u / beta"});
+        law.modes.push_back({name, guards, inputs_with(j, request_w / beta[j]), which + model.inputs[axis.inputs[j]].name + " = beta_u / beta"});
     }
     law.modes.back().guards.clear();
 
@@ -288,13 +259,15 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     law.states[2].derivative = rho_hat_law;
     law.states[3].derivative = theta_hat_law;
 
-    law.report.push_back({"The plant's form: d" + position->name + "/dt = " + velocity->name + ", d" + velocity->name +
+    const std::string position_name = model.states[axis.position].name;
+    law.report.push_back({"The plant's form: d" + position_name + "/dt = " + velocity.name + ", d" + velocity.name +
                               "/dt = theta sum_j beta_j(y) u_j with theta = " + to_text(theta) + fmt::format(" = {} (nominal)", theta0) +
                               ". Filters d eta/dt = -k eta - k^2 y, d lambda/dt = -k lambda + sum_j beta_j u_j; then " +
-                              velocity->name + " = eta + theta lambda + k y + eps with d eps/dt = -k eps (checked symbolically).",
+                              velocity.name + " = eta + theta lambda + k y + eps with d eps/dt = -k eps (checked symbolically)." +
+                              (axis.neglected.empty() ? "" : " Designed with " + axis.neglected + "."),
                           {}});
     std::vector<std::pair<std::string, ex>> betas;
-    for (size_t j = 0; j < m; ++j) betas.push_back({"\\beta_{" + model.inputs[j].name + "}", beta[j]});
+    for (size_t j = 0; j < m; ++j) betas.push_back({"\\beta_{" + model.inputs[axis.inputs[j]].name + "}", beta[j]});
     law.report.push_back({"Input gains beta_j(y):", betas});
     law.report.push_back({"Update laws, from the coefficients of the estimation errors in dV1/dt and dV2/dt set to zero "
                           "(V1 = z1^2/2 + theta rho_tilde^2/(2 gamma_rho) + eps^2/(2 k d1), V2 = V1 + z2^2/2 + theta_tilde^2/(2 gamma_theta) + eps^2/(2 k d2)):",

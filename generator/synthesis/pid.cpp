@@ -9,6 +9,7 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "synthesis/axis.hpp"
 #include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
 
@@ -21,28 +22,10 @@ namespace ctrlgen {
 using namespace GiNaC;
 
 Law pid(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"output", "bias", "bandwidth", "filter", "gains", "current_limit"});
-
-    // The output y = x1 with dx1/dt = x2, and the coil pair acting on dx2/dt.
-    size_t output = 0;
-    if (const Value* v = keys.get("output")) {
-        const std::string name = keys.string(*v, "output");
-        while (output < model.outputs.size() && model.outputs[output].name != name) ++output;
-        if (output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
-    } else if (model.outputs.size() != 1) {
-        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
-    }
-    const Output& measured = model.outputs[output];
-    auto state_index = [&](const ex& e) -> long {
-        for (size_t i = 0; i < model.states.size(); ++i)
-            if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
-        return -1;
-    };
-    const long ip = state_index(measured.expr);
-    if (ip < 0) keys.fail("output `" + measured.name + "` must be a state, not " + to_text(measured.expr));
-    const long iv = state_index(model.f(static_cast<unsigned>(ip), 0));
-    if (iv < 0) keys.fail("d" + model.states[static_cast<size_t>(ip)].name + "/dt must be another state (a position and its velocity)");
-    if (model.inputs.size() != 2) keys.fail("a coil pair: the model must have two inputs (the squared coil currents)");
+    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
+    const Axis axis = read_axis(keys);
+    const Output& measured = model.outputs[axis.output];
+    if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
 
     const double i0 = [&] {
         const Value* v = keys.get("bias");
@@ -56,21 +39,13 @@ Law pid(const Model& model, const ControllerRequest& request) {
     const double limit = keys.number(*limit_value, "current_limit");
     if (!(limit >= 2 * i0)) keys.fail(*limit_value, "current_limit", fmt::format("must be at least twice the bias ({})", 2 * i0));
 
-    // The acceleration with the drive, and its linearisation at y = 0, i = 0
-    // (other states and disturbances at zero).
-    const realsymbol y(measured.name), i("i");
-    const ex position = model.states[static_cast<size_t>(ip)].symbol;
-    ex acceleration = model.f(static_cast<unsigned>(iv), 0);
-    const ex u_plus = pow(i0 + i, 2), u_minus = pow(i0 - i, 2);
-    acceleration += model.g(static_cast<unsigned>(iv), 0) * u_plus + model.g(static_cast<unsigned>(iv), 1) * u_minus;
-    lst origin = model.parameter_values();
-    for (const State& s : model.states)
-        if (!position.is_equal(s.symbol)) origin.append(s.symbol == 0);
-    const ex a = acceleration.subs(origin);
+    // The acceleration with the drive, and its linearisation at y = 0, i = 0.
+    const realsymbol y = axis.y, i("i");
+    const ex a = (axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2)).subs(model.parameter_values());
     lst zero;
-    zero.append(position == 0);
+    zero.append(y == 0);
     zero.append(i == 0);
-    const double k_i = to_double(diff(a, i), zero), k_x = to_double(diff(a, ex_to<symbol>(position)), zero);
+    const double k_i = to_double(diff(a, i), zero), k_x = to_double(diff(a, y), zero);
     if (std::abs(to_double(a, zero)) > 1e-9 * std::abs(k_i))
         keys.fail("the bias alone must not accelerate the rotor at y = 0 (an unbalanced pair)");
     if (k_i == 0) keys.fail("the differential current does not act at y = 0");
@@ -112,9 +87,9 @@ Law pid(const Model& model, const ControllerRequest& request) {
     law.doc = fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0);
     law.reads_outputs = true;
     law.measurements.push_back(Variable{measured.name, y, "", "measured output", measured.where});
-    for (const Variable& u : model.inputs) {
-        law.outputs.push_back(u.name);
-        law.output_symbols.push_back(u.symbol);
+    for (size_t j : axis.inputs) {
+        law.outputs.push_back(model.inputs[j].name);
+        law.output_symbols.push_back(model.inputs[j].symbol);
     }
     auto parameter = [&](const std::string& name, double value, const std::string& doc) {
         law.parameters.push_back({name, realsymbol(name), value, doc});
@@ -145,7 +120,8 @@ Law pid(const Model& model, const ControllerRequest& request) {
         {"second_only", {push > bias - i_max}, currents(0, bias - push), "first coil off"},
         {"second_limited", {}, currents(0, i_max), "second coil at the current limit, first off"},
     };
-    law.report.push_back({fmt::format("Linearised at y = 0 with the bias: d2y/dt2 = {} y + {} i. ", k_x, k_i) +
+    law.report.push_back({fmt::format("Linearised at y = 0 with the bias{}: d2y/dt2 = {} y + {} i. ",
+                                      axis.neglected.empty() ? "" : " and " + axis.neglected, k_x, k_i) +
                               (omega > 0 ? fmt::format("Gains for the closed loop (s + {})^3 (s + {}) with the derivative filter at {} 1/s: "
                                                        "kp = {}, ki = {}, kd = {}.", omega, filter_rate - 3 * omega, filter_rate, kp, ki, kd)
                                          : fmt::format("Gains as given: kp = {}, ki = {}, kd = {}.", kp, ki, kd)),

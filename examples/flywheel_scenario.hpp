@@ -1,0 +1,149 @@
+// The vibrating-base experiment of Sivrioglu (2007, section 4) on the
+// generated flywheel rotor (specs/amb_flywheel.toml): the whole rigid rotor,
+// upper and lower bearings coupled, with one generated law per bearing axis,
+// either the four adaptive output backstepping laws or the four biased PIDs.
+// The base is shaken at 45 degrees to the actuators (the paper's set-up:
+// a_x = a_y = A sin(2 pi f t) / sqrt(2)); the rotor touches down when a
+// bearing displacement reaches the touchdown clearance. Each control period
+// the laws read the four displacements and their coil inputs are held over
+// the period (zero-order hold) while the plant is integrated (RK4).
+#pragma once
+
+#include "amb_flywheel/adaptive_xl.hpp"
+#include "amb_flywheel/adaptive_xu.hpp"
+#include "amb_flywheel/adaptive_yl.hpp"
+#include "amb_flywheel/adaptive_yu.hpp"
+#include "amb_flywheel/model.hpp"
+#include "amb_flywheel/pid_xl.hpp"
+#include "amb_flywheel/pid_xu.hpp"
+#include "amb_flywheel/pid_yl.hpp"
+#include "amb_flywheel/pid_yu.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace flywheel_scenario {
+
+namespace fw = amb_flywheel;
+
+enum class Controller { adaptive, pid };
+inline const char* name(Controller c) { return c == Controller::adaptive ? "adaptive" : "pid"; }
+
+struct Shaking {
+    double amplitude = 0;      // A [m/s^2], constant over the run
+    double frequency = 10;     // f [Hz]
+    double spin = 0;           // rotor speed [rad/s] (gyroscopic terms of (26) in the plant only)
+    double duration = 2.0;     // [s]
+    double step = 1e-5;        // control period = integration step [s]
+    double clearance = 0.25e-3;  // touchdown clearance [m]
+    double pid_current_limit = 0;  // > 0: the PIDs' coil-current limit instead of the spec's [A]
+};
+
+struct Outcome {
+    bool touched = false;
+    double time = 0;           // of touchdown, or the duration
+    double largest = 0;        // largest |bearing displacement| [m]
+    double largest_current = 0;  // [A]
+};
+
+// One axis: its law, its memory, where it reads and writes.
+template <typename Law>
+struct Axis {
+    typename Law::template ControllerMemory<double> memory{};
+    int output;      // index of the measured output
+    int inputs[2];   // model inputs the law drives
+    typename Law::template Gains<double> gains{};
+};
+
+// The laws of one kind for the four axes, in the order x_u, x_l, y_u, y_l.
+template <typename Xu, typename Xl, typename Yu, typename Yl>
+struct Laws {
+    Axis<Xu> xu{{}, fw::output::y_xu, {fw::input::u1, fw::input::u3}, {}};
+    Axis<Xl> xl{{}, fw::output::y_xl, {fw::input::u5, fw::input::u7}, {}};
+    Axis<Yu> yu{{}, fw::output::y_yu, {fw::input::u2, fw::input::u4}, {}};
+    Axis<Yl> yl{{}, fw::output::y_yl, {fw::input::u6, fw::input::u8}, {}};
+};
+
+template <typename Law, typename Params>
+void drive(Axis<Law>& axis, const Params& p, const fw::OutputVector<double>& y, double h, fw::InputVector<double>& u) {
+    const typename Law::template Measurements<double> measured{{y[axis.output]}};
+    const auto out = Law::step(p, axis.gains, measured, axis.memory, h);
+    u[axis.inputs[0]] = out.u[0];
+    u[axis.inputs[1]] = out.u[1];
+}
+
+// Namespaces as types, so that Axis<Law> can name Law::step.
+#define FLYWHEEL_LAW(NAME)                                                                 \
+    struct NAME {                                                                          \
+        template <typename S> using Gains = fw::NAME::Gains<S>;                           \
+        template <typename S> using Measurements = fw::NAME::Measurements<S>;             \
+        template <typename S> using ControllerMemory = fw::NAME::ControllerMemory<S>;     \
+        template <typename... A> static auto step(A&&... a) { return fw::NAME::step(a...); } \
+    };
+FLYWHEEL_LAW(adaptive_xu)
+FLYWHEEL_LAW(adaptive_xl)
+FLYWHEEL_LAW(adaptive_yu)
+FLYWHEEL_LAW(adaptive_yl)
+FLYWHEEL_LAW(pid_xu)
+FLYWHEEL_LAW(pid_xl)
+FLYWHEEL_LAW(pid_yu)
+FLYWHEEL_LAW(pid_yl)
+#undef FLYWHEEL_LAW
+
+template <typename L>
+Outcome run_with(L laws, const Shaking& s) {
+    fw::Params<double> p{};
+    p.omega = s.spin;
+    fw::StateVector<double> x{};
+    Outcome o;
+    const long steps = std::lround(s.duration / s.step);
+    const double pi = 3.14159265358979323846;
+    for (long n = 0; n < steps; ++n) {
+        const double t = static_cast<double>(n) * s.step;
+        const auto y = fw::outputs(p, x);
+        fw::InputVector<double> u{};
+        drive(laws.xu, p, y, s.step, u);
+        drive(laws.xl, p, y, s.step, u);
+        drive(laws.yu, p, y, s.step, u);
+        drive(laws.yl, p, y, s.step, u);
+        for (int j = 0; j < fw::kInputs; ++j) o.largest_current = std::max(o.largest_current, std::sqrt(std::max(u[j], 0.0)));
+        const auto rate = [&](double tau, const fw::StateVector<double>& state) {
+            const double a = s.amplitude * std::sin(2 * pi * s.frequency * tau) / std::sqrt(2.0);
+            return fw::rate(p, state, u, fw::DisturbanceVector<double>{{a, a}});
+        };
+        x = ctrlgen::rk4_step(rate, t, x, s.step);
+        for (int i = 0; i < 4; ++i) o.largest = std::max(o.largest, std::abs(x[i]));
+        if (!(o.largest < s.clearance)) {
+            o.touched = true;
+            o.time = t + s.step;
+            return o;
+        }
+    }
+    o.time = s.duration;
+    return o;
+}
+
+inline Outcome run(Controller c, const Shaking& s) {
+    if (c == Controller::adaptive) return run_with(Laws<adaptive_xu, adaptive_xl, adaptive_yu, adaptive_yl>{}, s);
+    Laws<pid_xu, pid_xl, pid_yu, pid_yl> pids;
+    if (s.pid_current_limit > 0)
+        pids.xu.gains.current_limit = pids.xl.gains.current_limit = pids.yu.gains.current_limit = pids.yl.gains.current_limit =
+            s.pid_current_limit;
+    return run_with(pids, s);
+}
+
+// The largest amplitude the controller survives for the whole duration, by
+// bisection over constant amplitudes between 0 and `ceiling` [m/s^2], to
+// the relative resolution `resolution`.
+inline double largest_survived(Controller c, Shaking s, double ceiling, double resolution = 0.005) {
+    double low = 0, high = ceiling;
+    s.amplitude = high;
+    if (!run(c, s).touched) return high;
+    while (high - low > resolution * high) {
+        s.amplitude = 0.5 * (low + high);
+        (run(c, s).touched ? high : low) = s.amplitude;
+    }
+    return low;
+}
+
+}  // namespace flywheel_scenario

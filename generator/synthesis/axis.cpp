@@ -1,0 +1,101 @@
+#include "synthesis/axis.hpp"
+
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+
+#include <algorithm>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+long state_index(const Model& model, const ex& e) {
+    for (size_t i = 0; i < model.states.size(); ++i)
+        if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
+    return -1;
+}
+
+}  // namespace
+
+Axis read_axis(const ControllerKeys& keys) {
+    const Model& model = keys.model();
+    Axis axis;
+    if (const Value* v = keys.get("output")) {
+        const std::string name = keys.string(*v, "output");
+        while (axis.output < model.outputs.size() && model.outputs[axis.output].name != name) ++axis.output;
+        if (axis.output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
+    } else if (model.outputs.size() != 1) {
+        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
+    }
+    const Output& measured = model.outputs[axis.output];
+    axis.y = realsymbol(measured.name);
+
+    // The inputs driven; the others held at zero.
+    lst held;
+    if (const Value* v = keys.get("inputs")) {
+        if (v->kind != Value::Kind::array || v->items.empty()) keys.fail(*v, "inputs", "an array of input names");
+        for (const Value& item : v->items) {
+            const std::string name = keys.string(item, "inputs");
+            size_t j = 0;
+            while (j < model.inputs.size() && model.inputs[j].name != name) ++j;
+            if (j == model.inputs.size()) keys.fail(item, "inputs", "unknown input `" + name + "`");
+            if (std::find(axis.inputs.begin(), axis.inputs.end(), j) != axis.inputs.end())
+                keys.fail(item, "inputs", "input `" + name + "` is named twice");
+            axis.inputs.push_back(j);
+        }
+    } else {
+        for (size_t j = 0; j < model.inputs.size(); ++j) axis.inputs.push_back(j);
+    }
+    for (size_t j = 0; j < model.inputs.size(); ++j)
+        if (std::find(axis.inputs.begin(), axis.inputs.end(), j) == axis.inputs.end()) held.append(model.inputs[j].symbol == 0);
+    // Parameters the design leaves out.
+    lst neglected;
+    if (const Value* v = keys.get("neglect")) {
+        if (v->kind != Value::Kind::array) keys.fail(*v, "neglect", "an array of parameter names");
+        for (const Value& item : v->items) {
+            const std::string name = keys.string(item, "neglect");
+            const auto it = std::find_if(model.parameters.begin(), model.parameters.end(), [&](const Parameter& p) { return p.name == name; });
+            if (it == model.parameters.end()) keys.fail(item, "neglect", "unknown parameter `" + name + "`");
+            neglected.append(it->symbol == 0);
+            axis.neglected += (axis.neglected.empty() ? "" : ", ") + name + " = 0";
+        }
+    }
+    auto design = [&](const ex& e) { return e.subs(held).subs(neglected); };
+
+    const long ip = state_index(model, measured.expr);
+    if (ip < 0) keys.fail("output `" + measured.name + "` must be a state (the axis' position), not " + to_text(measured.expr));
+    axis.position = static_cast<size_t>(ip);
+    const ex position = model.states[axis.position].symbol;
+    lst no_disturbance;
+    for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
+    const ex position_rate = design(model.rate(static_cast<unsigned>(ip), 0)).subs(no_disturbance);
+    const long iv = state_index(model, position_rate);
+    if (iv < 0)
+        keys.fail("d" + model.states[axis.position].name + "/dt must be another state (the axis' velocity), not " + to_text(position_rate));
+    axis.velocity = static_cast<size_t>(iv);
+
+    // dv/dt in the design model, disturbances left out (the law does not know them).
+    const auto i_v = static_cast<unsigned>(iv);
+    axis.drift = design(model.f(i_v, 0));
+    for (size_t j : axis.inputs) axis.gains.push_back(design(model.g(i_v, static_cast<unsigned>(j))));
+    for (const State& s : model.states) {
+        if (position.is_equal(s.symbol)) continue;
+        auto name_of = [&](size_t k) { return model.inputs[axis.inputs[k]].name; };
+        if (depends_on(axis.drift, lst{s.symbol}))
+            keys.fail("d" + model.states[axis.velocity].name + "/dt depends on " + s.name + " (" + to_text(axis.drift) +
+                      "): the axis must be decoupled; hold other inputs with `inputs`, drop parameters with `neglect`");
+        for (size_t k = 0; k < axis.gains.size(); ++k)
+            if (depends_on(axis.gains[k], lst{s.symbol}))
+                keys.fail("the gain of `" + name_of(k) + "` depends on " + s.name + ": it may depend on the output only");
+    }
+    axis.drift = axis.drift.subs(position == axis.y);
+    for (ex& g : axis.gains) {
+        if (g.is_zero()) keys.fail("an input the law drives does not act on d" + model.states[axis.velocity].name + "/dt");
+        g = g.subs(position == axis.y);
+    }
+    return axis;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,80 @@
+// The vibrating-base comparison of Sivrioglu (2007, section 4) on the whole
+// generated flywheel rotor (examples/flywheel_scenario.hpp): the largest base
+// acceleration amplitude A (shaken at 45 degrees, 10 Hz and 50 Hz) that the
+// four adaptive laws and the four biased PIDs each survive for 2 s without
+// touchdown, the same 2 A coil-current limit for both, the PID tuned to the
+// adaptive loop's slowest pole (docs/paper-errata.md, "vibrating base").
+// The search is sound: each controller survives its reported A and touches
+// down at 5 % above it, at two control periods; the ratio is recorded.
+#include "flywheel_scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+using namespace flywheel_scenario;
+
+namespace {
+
+struct Case {
+    double frequency, spin;
+};
+
+void check(const Case& k) {
+    Shaking s;
+    s.frequency = k.frequency;
+    s.spin = k.spin;
+    double largest[2] = {0, 0};
+    for (Controller c : {Controller::adaptive, Controller::pid}) {
+        const double a = largest_survived(c, s, 50.0);
+        largest[c == Controller::adaptive ? 0 : 1] = a;
+        ASSERT_GT(a, 0.0) << name(c);
+        ASSERT_LT(a, 50.0) << name(c) << ": the search found no touchdown";
+        for (double h : {1e-5, 5e-6}) {
+            SCOPED_TRACE(std::string(name(c)) + ", h = " + std::to_string(h));
+            Shaking at = s;
+            at.step = h;
+            at.amplitude = a;
+            const Outcome survives = run(c, at);
+            EXPECT_FALSE(survives.touched) << "touched down at t = " << survives.time << " with A = " << a;
+            EXPECT_LE(survives.largest_current, 2.0 + 1e-9);
+            at.amplitude = 1.05 * a;
+            EXPECT_TRUE(run(c, at).touched) << "survives 1.05 A = " << 1.05 * a;
+        }
+    }
+    const double ratio = largest[0] / largest[1];
+    ::testing::Test::RecordProperty("adaptive_A", std::to_string(largest[0]));
+    ::testing::Test::RecordProperty("pid_A", std::to_string(largest[1]));
+    ::testing::Test::RecordProperty("ratio", std::to_string(ratio));
+    std::printf("f = %g Hz, spin %g rad/s: adaptive survives A = %.4f m/s^2, PID %.4f, ratio %.3f\n", k.frequency, k.spin,
+                largest[0], largest[1], ratio);
+    // Measured on 2026-12-13: 1.115 (10 Hz), 1.156 (50 Hz); the paper reports about 2.
+    EXPECT_GT(ratio, 0.5);
+    EXPECT_LT(ratio, 4.0);
+}
+
+}  // namespace
+
+TEST(VibratingBase, PidConfinedToItsLinearRange) {
+    // With each PID coil kept at or below 2 i0 = 1 A (i within [-i0, i0]: the
+    // linear differential range), the PID survives less: the ratio rises.
+    // Measured on 2026-12-13: 10 Hz 1.43, 50 Hz 1.64.
+    for (double f : {10.0, 50.0}) {
+        Shaking s;
+        s.frequency = f;
+        const double adaptive = largest_survived(Controller::adaptive, s, 50.0);
+        s.pid_current_limit = 1.0;
+        const double linear = largest_survived(Controller::pid, s, 50.0);
+        s.pid_current_limit = 0;
+        const double full = largest_survived(Controller::pid, s, 50.0);
+        std::printf("f = %g Hz: PID within 1 A survives A = %.4f m/s^2 (2 A: %.4f), adaptive/PID = %.3f\n", f, linear, full,
+                    adaptive / linear);
+        EXPECT_LT(linear, full);
+        EXPECT_GT(adaptive / linear, 1.3);
+        EXPECT_LT(adaptive / linear, 2.0);
+    }
+}
+
+TEST(VibratingBase, At10Hz) { check({10, 0}); }
+TEST(VibratingBase, At50Hz) { check({50, 0}); }
+TEST(VibratingBase, At50HzSpinningAt60Hz) { check({50, 2 * 3.14159265358979323846 * 60}); }
