@@ -9,8 +9,9 @@
 int main() {
     using namespace flywheel_scenario;
     std::printf("\nVibrating base (Sivrioglu 2007): flywheel rotor on two zero-bias switching AMBs, the base shaken\n"
-                "at 45 degrees to the actuators for 2 s; 2 A per coil for both controllers; the PID (0.5 A bias)\n"
-                "tuned to the adaptive loop's slowest pole (21 rad/s). Largest amplitude survived, touchdown at 0.25 mm:\n");
+                "at 45 degrees to the actuators (amplitude ramped up over 0.5 s, then held to 2.5 s); 2 A per coil for\n"
+                "both controllers; the PID (0.5 A bias) tuned to the adaptive loop's slowest pole (21 rad/s).\n"
+                "Largest amplitude survived, touchdown at 0.25 mm:\n");
     struct Case {
         double frequency, spin;
         const char* what;

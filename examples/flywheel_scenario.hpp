@@ -3,7 +3,8 @@
 // upper and lower bearings coupled, with one generated law per bearing axis,
 // either the four adaptive output backstepping laws or the four biased PIDs.
 // The base is shaken at 45 degrees to the actuators (the paper's set-up:
-// a_x = a_y = A sin(2 pi f t) / sqrt(2)); the rotor touches down when a
+// a_x = a_y = A sin(2 pi f t) / sqrt(2), A ramped up over a soft start and
+// then held for the rest of the run); the rotor touches down when a
 // bearing displacement reaches the touchdown clearance. Each control period
 // the laws read the four displacements and their coil inputs are held over
 // the period (zero-order hold) while the plant is integrated (RK4).
@@ -20,7 +21,9 @@
 #include "amb_flywheel/pid_yu.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <vector>
 
 namespace flywheel_scenario {
 
@@ -30,10 +33,11 @@ enum class Controller { adaptive, pid };
 inline const char* name(Controller c) { return c == Controller::adaptive ? "adaptive" : "pid"; }
 
 struct Shaking {
-    double amplitude = 0;      // A [m/s^2], constant over the run
+    double amplitude = 0;      // A [m/s^2], reached after the soft start, then constant
+    double soft_start = 0.5;   // the amplitude ramps up from 0 over this time [s]
     double frequency = 10;     // f [Hz]
     double spin = 0;           // rotor speed [rad/s] (gyroscopic terms of (26) in the plant only)
-    double duration = 2.0;     // [s]
+    double duration = 2.5;     // [s]
     double step = 1e-5;        // control period = integration step [s]
     double clearance = 0.25e-3;  // touchdown clearance [m]
     double pid_current_limit = 0;  // > 0: the PIDs' coil-current limit instead of the spec's [A]
@@ -90,14 +94,26 @@ FLYWHEEL_LAW(pid_yu)
 FLYWHEEL_LAW(pid_yl)
 #undef FLYWHEEL_LAW
 
+// The base acceleration along x (and y) at t: A sin(2 pi f t)/sqrt(2), the
+// amplitude ramped up over the soft start (a sudden start would add a
+// transient that decides touchdown in the first period).
+inline double base_acceleration(const Shaking& s, double t) {
+    const double pi = 3.14159265358979323846;
+    const double envelope = s.soft_start > 0 ? std::min(1.0, t / s.soft_start) : 1.0;
+    return envelope * s.amplitude * std::sin(2 * pi * s.frequency * t) / std::sqrt(2.0);
+}
+
+// A sample of a run for figures: t, x_l, y_l [m], the lower x coils' currents
+// i5, i7 [A], the base acceleration along x [m/s^2].
+using TraceRow = std::array<double, 6>;
+
 template <typename L>
-Outcome run_with(L laws, const Shaking& s) {
+Outcome run_with(L laws, const Shaking& s, std::vector<TraceRow>* trace = nullptr, int every = 10) {
     fw::Params<double> p{};
     p.omega = s.spin;
     fw::StateVector<double> x{};
     Outcome o;
     const long steps = std::lround(s.duration / s.step);
-    const double pi = 3.14159265358979323846;
     for (long n = 0; n < steps; ++n) {
         const double t = static_cast<double>(n) * s.step;
         const auto y = fw::outputs(p, x);
@@ -108,9 +124,14 @@ Outcome run_with(L laws, const Shaking& s) {
         drive(laws.yl, p, y, s.step, u);
         for (int j = 0; j < fw::kInputs; ++j) o.largest_current = std::max(o.largest_current, std::sqrt(std::max(u[j], 0.0)));
         const auto rate = [&](double tau, const fw::StateVector<double>& state) {
-            const double a = s.amplitude * std::sin(2 * pi * s.frequency * tau) / std::sqrt(2.0);
+            const double a = base_acceleration(s, tau);
             return fw::rate(p, state, u, fw::DisturbanceVector<double>{{a, a}});
         };
+        if (trace && n % every == 0) {
+            const double a = base_acceleration(s, t);
+            trace->push_back({t, x[fw::state::x_l], x[fw::state::y_l], std::sqrt(std::max(u[fw::input::u5], 0.0)),
+                              std::sqrt(std::max(u[fw::input::u7], 0.0)), a});
+        }
         x = ctrlgen::rk4_step(rate, t, x, s.step);
         for (int i = 0; i < 4; ++i) o.largest = std::max(o.largest, std::abs(x[i]));
         if (!(o.largest < s.clearance)) {
@@ -123,13 +144,13 @@ Outcome run_with(L laws, const Shaking& s) {
     return o;
 }
 
-inline Outcome run(Controller c, const Shaking& s) {
-    if (c == Controller::adaptive) return run_with(Laws<adaptive_xu, adaptive_xl, adaptive_yu, adaptive_yl>{}, s);
+inline Outcome run(Controller c, const Shaking& s, std::vector<TraceRow>* trace = nullptr) {
+    if (c == Controller::adaptive) return run_with(Laws<adaptive_xu, adaptive_xl, adaptive_yu, adaptive_yl>{}, s, trace);
     Laws<pid_xu, pid_xl, pid_yu, pid_yl> pids;
     if (s.pid_current_limit > 0)
         pids.xu.gains.current_limit = pids.xl.gains.current_limit = pids.yu.gains.current_limit = pids.yl.gains.current_limit =
             s.pid_current_limit;
-    return run_with(pids, s);
+    return run_with(pids, s, trace);
 }
 
 // The largest amplitude the controller survives for the whole duration, by

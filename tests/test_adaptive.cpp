@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <type_traits>
 #include <vector>
 
 using namespace GiNaC;
@@ -77,42 +78,61 @@ std::vector<Sample> closed_loop(double y0, double v0, double rho_off, double the
 
 }  // namespace
 
-TEST(AdaptiveBackstepping, GeneratedCodeEqualsTheDerivation) {
+// The generated law in Scalar against GiNaC at the same (rounded) point; in
+// float, rho ~ 1e7 and theta ~ 1e-7 (and d2 = 1e-22, gamma_theta = 1e-28) must
+// still work: relative 1e-4, and a point this close to a guard may round to
+// the other mode (at most 2 % of them).
+template <typename Scalar>
+void check_generated_law(double tolerance) {
     const Law& l = adaptive_law();
     const Model& m = compiled("amb_switching_axis.toml").model;
-    const axis::Params<double> p{};
-    const law::Gains<double> c{};
-    const double theta = true_theta(p);
+    const axis::Params<Scalar> p{};
+    const law::Gains<Scalar> c{};
+    const double theta = true_theta(axis::Params<double>{});
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> unit(-1, 1);
     std::vector<int> visits(l.modes.size(), 0);
+    int other_mode = 0;
     for (int trial = 0; trial < 300; ++trial) {
-        law::Memory<double> memory{};
-        const double y = 0.45e-3 * unit(rng);
-        memory.eta = 0.05 * unit(rng);
-        memory.lambda = 2e4 * unit(rng);
-        memory.rho_hat = (1.0 + 0.5 * unit(rng)) / theta;
-        memory.theta_hat = (1.0 + 0.5 * unit(rng)) * theta;
+        law::Memory<Scalar> memory{};
+        const Scalar y = static_cast<Scalar>(0.45e-3 * unit(rng));
+        memory.eta = static_cast<Scalar>(0.05 * unit(rng));
+        memory.lambda = static_cast<Scalar>(2e4 * unit(rng));
+        memory.rho_hat = static_cast<Scalar>((1.0 + 0.5 * unit(rng)) / theta);
+        memory.theta_hat = static_cast<Scalar>((1.0 + 0.5 * unit(rng)) * theta);
         lst at = m.parameter_values();
-        at.append(l.measurements[0].symbol == y);
-        const double z[] = {memory.eta, memory.lambda, memory.rho_hat, memory.theta_hat};
+        at.append(l.measurements[0].symbol == static_cast<double>(y));
+        const double z[] = {static_cast<double>(memory.eta), static_cast<double>(memory.lambda), static_cast<double>(memory.rho_hat),
+                            static_cast<double>(memory.theta_hat)};
         for (size_t i = 0; i < l.states.size(); ++i) at.append(l.states[i].symbol == z[i]);
         for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
         const LawValue want = evaluate(l, at);
-        const axis::OutputVector<double> yv{{y}};
+        const axis::OutputVector<Scalar> yv{{y}};
         const auto got = law::evaluate(p, c, yv, memory);
-        ASSERT_EQ(static_cast<size_t>(got.mode), want.mode) << "y = " << y;
         ++visits[want.mode];
-        for (int j = 0; j < 2; ++j) EXPECT_TRUE(close(got.u[j], want.outputs[static_cast<size_t>(j)], 1e-10, 1e-12));
-        const double signals[] = {got.z1, got.alpha1, got.z2, got.dalpha1_dy, got.dalpha1_deta, got.dalpha1_drho_hat, got.x2_hat, got.beta_u};
-        for (size_t s = 0; s < l.signals.size(); ++s) EXPECT_TRUE(close(signals[s], want.signals[s], 1e-10, 1e-12)) << l.signals[s].name;
-        const law::ControllerStateVector<double> zv{{z[0], z[1], z[2], z[3]}};
-        const auto rates = law::controller_rates(p, c, yv, got.u, zv);
+        if (static_cast<size_t>(got.mode) != want.mode) {
+            ASSERT_TRUE((std::is_same_v<Scalar, float>)) << "y = " << y;
+            ++other_mode;
+            continue;
+        }
+        for (int j = 0; j < 2; ++j) EXPECT_TRUE(close(static_cast<double>(got.u[j]), want.outputs[static_cast<size_t>(j)], tolerance, 1e-12));
+        const Scalar signals[] = {got.z1, got.alpha1, got.z2, got.dalpha1_dy, got.dalpha1_deta, got.dalpha1_drho_hat, got.x2_hat, got.beta_u};
+        for (size_t s = 0; s < l.signals.size(); ++s)
+            EXPECT_TRUE(close(static_cast<double>(signals[s]), want.signals[s], tolerance, 1e-12)) << l.signals[s].name;
+        const law::ControllerStateVector<Scalar> zv{{memory.eta, memory.lambda, memory.rho_hat, memory.theta_hat}};
+        // The rates with the inputs GiNaC's law applies, so that both see the same u.
+        const ctrlgen::Vector<Scalar, 2> u{{static_cast<Scalar>(want.outputs[0]), static_cast<Scalar>(want.outputs[1])}};
+        const auto rates = law::controller_rates(p, c, yv, u, zv);
         for (int i = 0; i < law::kControllerStates; ++i)
-            EXPECT_TRUE(close(rates[i], want.state_rates[static_cast<size_t>(i)], 1e-10, 1e-30)) << l.states[static_cast<size_t>(i)].name;
+            EXPECT_TRUE(close(static_cast<double>(rates[i]), want.state_rates[static_cast<size_t>(i)], tolerance, 1e-30))
+                << l.states[static_cast<size_t>(i)].name;
     }
+    EXPECT_LE(other_mode, 6);
     for (size_t k = 0; k < visits.size(); ++k) EXPECT_GT(visits[k], 0) << "no point in mode " << l.modes[k].name;
 }
+
+TEST(AdaptiveBackstepping, GeneratedCodeEqualsTheDerivation) { check_generated_law<double>(1e-10); }
+TEST(AdaptiveBackstepping, GeneratedCodeEqualsTheDerivationInFloat) { check_generated_law<float>(1e-4); }
 
 TEST(AdaptiveBackstepping, PartialDerivativesOfAlpha1MatchFiniteDifferences) {
     const axis::Params<double> p{};
@@ -393,4 +413,31 @@ TEST(AdaptiveBackstepping, RejectsPlantsOutsideItsForm) {
     const std::string message = rejection_of(with("k = 5", "k = 5\nkk = 1"));
     EXPECT_NE(message.find("other.toml:"), std::string::npos) << message;
     EXPECT_NE(message.find("unknown key `kk`"), std::string::npos) << message;
+}
+
+TEST(AdaptiveBackstepping, FloatControllerHoldsTheRotor) {
+    // Firmware computes in float: the float law with its float states, the
+    // plant in double; from 100 um with the estimates 30 % off.
+    const axis::Params<double> p{};
+    const axis::Params<float> pf{};
+    const law::Gains<float> c{};
+    const double theta = true_theta(p), h = 1e-5;
+    law::Memory<float> m{};
+    m.rho_hat = static_cast<float>(1.3 / theta);
+    m.theta_hat = static_cast<float>(0.7 * theta);
+    axis::StateVector<double> x{{1e-4, 0}};
+    double settled = -1;
+    for (long n = 0; n < 50000; ++n) {
+        const axis::OutputVector<float> y{{static_cast<float>(x[0])}};
+        const auto out = law::step(pf, c, y, m, static_cast<float>(h));
+        ASSERT_TRUE(std::isfinite(out.u[0]) && std::isfinite(out.u[1]));
+        const axis::InputVector<double> u{{out.u[0], out.u[1]}};
+        const auto rate = [&](double, const axis::StateVector<double>& s) { return axis::rate(p, s, u, axis::DisturbanceVector<double>{}); };
+        x = ctrlgen::rk4_step(rate, 0.0, x, h);
+        ASSERT_LT(std::abs(x[0]), p.X0);
+        if (std::abs(x[0]) > 1e-6) settled = -1;
+        else if (settled < 0) settled = static_cast<double>(n) * h;
+    }
+    EXPECT_GE(settled, 0.0) << "never within 1 um";
+    EXPECT_LT(settled, 0.4);
 }

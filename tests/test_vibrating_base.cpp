@@ -1,8 +1,9 @@
 // The vibrating-base comparison of Sivrioglu (2007, section 4) on the whole
 // generated flywheel rotor (examples/flywheel_scenario.hpp): the largest base
 // acceleration amplitude A (shaken at 45 degrees, 10 Hz and 50 Hz) that the
-// four adaptive laws and the four biased PIDs each survive for 2 s without
-// touchdown, the same 2 A coil-current limit for both, the PID tuned to the
+// four adaptive laws and the four biased PIDs each survive (ramped up over
+// 0.5 s, then held to 2.5 s) without touchdown, the same 2 A coil-current
+// limit for both, the adaptive estimates projected, the PID tuned to the
 // adaptive loop's slowest pole (docs/paper-errata.md, "vibrating base").
 // The search is sound: each controller survives its reported A and touches
 // down at 5 % above it, at two control periods; the ratio is recorded.
@@ -48,7 +49,8 @@ void check(const Case& k) {
     ::testing::Test::RecordProperty("ratio", std::to_string(ratio));
     std::printf("f = %g Hz, spin %g rad/s: adaptive survives A = %.4f m/s^2, PID %.4f, ratio %.3f\n", k.frequency, k.spin,
                 largest[0], largest[1], ratio);
-    // Measured on 2026-12-13: 1.115 (10 Hz), 1.156 (50 Hz); the paper reports about 2.
+    // Measured on 2026-12-13: 1.12 (10 Hz), 1.93 (50 Hz), 1.99 (50 Hz, rotor at
+    // 60 Hz); the paper reports about 2.
     EXPECT_GT(ratio, 0.5);
     EXPECT_LT(ratio, 4.0);
 }
@@ -58,7 +60,7 @@ void check(const Case& k) {
 TEST(VibratingBase, PidConfinedToItsLinearRange) {
     // With each PID coil kept at or below 2 i0 = 1 A (i within [-i0, i0]: the
     // linear differential range), the PID survives less: the ratio rises.
-    // Measured on 2026-12-13: 10 Hz 1.43, 50 Hz 1.64.
+    // Measured on 2026-12-13: 10 Hz 2.38, 50 Hz 3.45 (2 A: 1.12, 1.93).
     for (double f : {10.0, 50.0}) {
         Shaking s;
         s.frequency = f;
@@ -69,9 +71,8 @@ TEST(VibratingBase, PidConfinedToItsLinearRange) {
         const double full = largest_survived(Controller::pid, s, 50.0);
         std::printf("f = %g Hz: PID within 1 A survives A = %.4f m/s^2 (2 A: %.4f), adaptive/PID = %.3f\n", f, linear, full,
                     adaptive / linear);
-        EXPECT_LT(linear, full);
-        EXPECT_GT(adaptive / linear, 1.3);
-        EXPECT_LT(adaptive / linear, 2.0);
+        EXPECT_LT(linear, 0.9 * full);
+        EXPECT_GT(adaptive / linear, 1.5);
     }
 }
 

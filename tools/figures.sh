@@ -11,9 +11,10 @@ out=$build/figures
 if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release > /dev/null
 fi
-cmake --build "$build" --target section4 -j"$(nproc)" > /dev/null
+cmake --build "$build" --target section4 vibrating_base -j"$(nproc)" > /dev/null
 mkdir -p "$out"
 "$build/examples/section4" "$out"
+"$build/examples/vibrating_base" "$out"
 
 # plot SCENARIO GAINS TITLE: a 2x2 panel PNG of $out/SCENARIO_GAINS.csv
 plot() {
@@ -82,3 +83,35 @@ plot '$out/costs_5s.dat' using 3:xtic(1) notitle lc rgb '#cc6677'
 unset multiplot
 GP
 echo "$out/costs.png"
+
+# The vibrating-base comparison of Sivrioglu (2007) on the flywheel rotor:
+# the lower bearing's displacements and coil currents at 10 Hz, both
+# controllers at 95 % of the PID's largest amplitude, then each at 1.05 times
+# its own (touchdown).
+gnuplot <<GP
+set terminal pngcairo size 1400,900 font "sans,12"
+set output '$out/vibrating_base.png'
+set datafile separator ','
+set key autotitle columnhead
+set grid
+set multiplot layout 2,2 title "flywheel rotor, base shaken at 10 Hz (Sivrioglu 2007, section 4)" font "sans,14"
+set xlabel 't [s]'
+set ylabel 'x_l [mm]'
+set title 'both at 0.95 x the PID largest amplitude'
+plot '$out/vibrating_base_adaptive_held.csv' using 1:(\$2*1e3) title 'adaptive' with lines lw 2, \
+     '$out/vibrating_base_pid_held.csv' using 1:(\$2*1e3) title 'PID' with lines lw 2, \
+     0.25 title 'touchdown' with lines lc rgb 'red' dt 4, -0.25 notitle with lines lc rgb 'red' dt 4
+set ylabel 'lower x coils [A]'
+plot '$out/vibrating_base_adaptive_held.csv' using 1:4 title 'adaptive i_5' with lines, '' using 1:5 title 'adaptive i_7' with lines, \
+     '$out/vibrating_base_pid_held.csv' using 1:4 title 'PID i_5' with lines dt 2, '' using 1:5 title 'PID i_7' with lines dt 2
+set title 'each at 1.05 x its own largest amplitude'
+set ylabel 'x_l [mm]'
+plot '$out/vibrating_base_adaptive_lost.csv' using 1:(\$2*1e3) title 'adaptive' with lines lw 2, \
+     '$out/vibrating_base_pid_lost.csv' using 1:(\$2*1e3) title 'PID' with lines lw 2, \
+     0.25 title 'touchdown' with lines lc rgb 'red' dt 4, -0.25 notitle with lines lc rgb 'red' dt 4
+set ylabel 'a_x [m/s^2]'
+plot '$out/vibrating_base_adaptive_lost.csv' using 1:6 title 'base (adaptive run)' with lines, \
+     '$out/vibrating_base_pid_lost.csv' using 1:6 title 'base (PID run)' with lines
+unset multiplot
+GP
+echo "$out/vibrating_base.png"

@@ -22,6 +22,8 @@
 
 #include <fmt/format.h>
 
+#include <optional>
+
 namespace ctrlgen {
 
 using namespace GiNaC;
@@ -70,10 +72,19 @@ ex coefficient(const ex& e, const symbol& x) {
     return diff(e, x).subs(x == 0);
 }
 
+// rate, stopped where it would take the estimate out of [low, high]: the
+// projection of adaptive control, which keeps the estimates bounded under
+// disturbances and unmodelled coupling and does not increase V when the true
+// value is inside (the stopped term has the favourable sign).
+ex projected(const ex& rate, const ex& estimate, const ex& low, const ex& high) {
+    auto holds = [](const ex& e) { return (1 + side(e)) / 2; };  // 1 where e >= 0
+    return rate * (1 - holds(estimate - high) * holds(rate) - holds(low - estimate) * holds(-rate));
+}
+
 }  // namespace
 
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit"});
+    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit", "estimate_range"});
     const Axis axis = read_axis(keys);
     const Output& measured = model.outputs[axis.output];
     const State& velocity = model.states[axis.velocity];
@@ -141,6 +152,13 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const auto [a_rho, a_theta] = pair_of("adaptation");
     double limit = 0;
     if (const Value* v = keys.get("input_limit")) limit = positive("input_limit", *v);
+    // Projection of the estimates onto [low, high] times their nominal values.
+    std::optional<std::pair<double, double>> range;
+    if (keys.get("estimate_range")) {
+        range = pair_of("estimate_range");
+        if (!(range->first < 1 && range->second > 1))
+            keys.fail(*keys.get("estimate_range"), "estimate_range", "[low, high] with low < 1 < high (times the nominal value)");
+    }
 
     const double rho0 = 1 / theta0;
     auto parameter = [&](const std::string& name, double value, const std::string& doc) {
@@ -155,6 +173,13 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const ex gamma_rho = parameter("gamma_rho", a_rho, "adaptation gain of rho_hat, eq. (16)");
     const ex gamma_theta = parameter("gamma_theta", a_theta, "adaptation gain of theta_hat, eq. (25)");
     const ex u_max = limit > 0 ? parameter("input_limit", limit, "largest value of each input") : ex(0);
+    ex rho_low, rho_high, theta_low, theta_high;
+    if (range) {
+        rho_low = parameter("rho_hat_min", range->first * rho0, "projection: the smallest rho_hat");
+        rho_high = parameter("rho_hat_max", range->second * rho0, "projection: the largest rho_hat");
+        theta_low = parameter("theta_hat_min", range->first * theta0, "projection: the smallest theta_hat");
+        theta_high = parameter("theta_hat_max", range->second * theta0, "projection: the largest theta_hat");
+    }
 
     // Controller states.
     auto state = [&](const std::string& name, double initial, const std::string& doc) {
@@ -192,8 +217,9 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     // In dz1/dt, lambda = z2 + alpha1 and rho_hat = rho - rho_tilde (theta rho = 1).
     const realsymbol z2s("z2");
     const ex V1_in_errors = V1_rate.subs(lambda == z2s + alpha1).subs(rho_hat == rho_true - rho_tilde);
-    const ex rho_hat_law = solved(coefficient(V1_in_errors, rho_tilde), 0, rho_hat_rate);
-    const ex V1_closed = expand(V1_in_errors.subs(rho_hat_rate == rho_hat_law));
+    const ex rho_hat_update = solved(coefficient(V1_in_errors, rho_tilde), 0, rho_hat_rate);
+    const ex rho_hat_law = range ? projected(rho_hat_update, rho_hat, rho_low, rho_high) : rho_hat_update;
+    const ex V1_closed = expand(V1_in_errors.subs(rho_hat_rate == rho_hat_update));
     if (depends_on(V1_closed, lst{rho_tilde})) throw std::logic_error("rho_tilde is left in dV1/dt");
     // Step 2: d z2/dt along the loop; the requested w = beta u makes it the
     // target, in which the unknown theta and eps appear only as damped terms.
@@ -211,8 +237,9 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const ex V2_rate = V1_closed + z2s * target.subs(lambda == z2s + alpha1) + theta_tilde * (-theta_hat_rate) / gamma_theta +
                        eps * (-k * eps) / (k * d2);
     const ex V2_in_errors = V2_rate.subs(theta_true == theta_hat + theta_tilde);
-    const ex theta_hat_law = solved(coefficient(V2_in_errors, theta_tilde), 0, theta_hat_rate).subs(lst{z2s == z2, lambda == lambda});
-    const ex V2_closed = expand(V2_in_errors.subs(theta_hat_rate == theta_hat_law.subs(lambda == z2s + alpha1)));
+    const ex theta_hat_update = solved(coefficient(V2_in_errors, theta_tilde), 0, theta_hat_rate).subs(lst{z2s == z2, lambda == lambda});
+    const ex theta_hat_law = range ? projected(theta_hat_update, theta_hat, theta_low, theta_high) : theta_hat_update;
+    const ex V2_closed = expand(V2_in_errors.subs(theta_hat_rate == theta_hat_update.subs(lambda == z2s + alpha1)));
     if (depends_on(V2_closed, lst{theta_tilde})) throw std::logic_error("theta_tilde is left in dV2/dt");
 
     // Signals, in the Output.
@@ -271,7 +298,11 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     law.report.push_back({"Input gains beta_j(y):", betas});
     law.report.push_back({"Update laws, from the coefficients of the estimation errors in dV1/dt and dV2/dt set to zero "
                           "(V1 = z1^2/2 + theta rho_tilde^2/(2 gamma_rho) + eps^2/(2 k d1), V2 = V1 + z2^2/2 + theta_tilde^2/(2 gamma_theta) + eps^2/(2 k d2)):",
-                          {{"\\dot{\\hat\\rho}", rho_hat_law}, {"\\dot{\\hat\\theta}", theta_hat_law}}});
+                          {{"\\dot{\\hat\\rho}", rho_hat_update}, {"\\dot{\\hat\\theta}", theta_hat_update}}});
+    if (range)
+        law.report.push_back({fmt::format("Both updates are projected onto [{}, {}] times the nominal values: an update that would "
+                                          "take an estimate out stops there.", range->first, range->second),
+                              {}});
     law.report.push_back({"With both update laws, dV2/dt (z2 written as a symbol):", {{"\\dot V_2", V2_closed}}});
     return law;
 }
