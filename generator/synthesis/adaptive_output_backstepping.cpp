@@ -86,7 +86,6 @@ ex projected(const ex& rate, const ex& estimate, const ex& low, const ex& high) 
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit", "estimate_range"});
     const Axis axis = read_axis(keys);
-    const Output& measured = model.outputs[axis.output];
     const State& velocity = model.states[axis.velocity];
     const realsymbol y = axis.y;
     if (!axis.drift.is_zero())
@@ -121,16 +120,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     if (beta.size() == 2 && sign_of[0] == sign_of[1])
         keys.fail("the two inputs push the same way at y = 0: a coil pair must pull in opposite directions");
 
-    Law law;
-    law.name = request.name;
-    law.method = request.method;
-    law.doc = "adaptive output backstepping with K-filters; theta = " + to_text(theta) + " unknown";
-    law.reads_outputs = true;
-    law.measurements.push_back(Variable{measured.name, y, "", "measured output", measured.where});
-    for (size_t j : axis.inputs) {
-        law.outputs.push_back(model.inputs[j].name);
-        law.output_symbols.push_back(model.inputs[j].symbol);
-    }
+    Law law = axis_law(keys, axis, "adaptive output backstepping with K-filters; theta = " + to_text(theta) + " unknown");
 
     // Design constants.
     auto positive = [&](const char* key, const Value& v) {
@@ -161,10 +151,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     }
 
     const double rho0 = 1 / theta0;
-    auto parameter = [&](const std::string& name, double value, const std::string& doc) {
-        law.parameters.push_back({name, realsymbol(name), value, doc});
-        return ex(law.parameters.back().symbol);
-    };
+    auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
     const ex k = parameter("k", k_value, "observer gain: the estimation error decays as exp(-k t)");
     const ex c1 = parameter("c1", c1_value, "step 1 gain");
     const ex d1 = parameter("d1", d1_value, "step 1 nonlinear damping against the estimation error");
@@ -182,14 +169,10 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     }
 
     // Controller states.
-    auto state = [&](const std::string& name, double initial, const std::string& doc) {
-        law.states.push_back({name, realsymbol(name), initial, 0, doc});
-        return ex(law.states.back().symbol);
-    };
-    const ex eta = state("eta", 0, "filter of the known part, eq. (6)");
-    const ex lambda = state("lambda", 0, "filter of the input, eq. (6)");
-    const ex rho_hat = state("rho_hat", rho0, "estimate of rho = 1/theta (starts at the spec's value)");
-    const ex theta_hat = state("theta_hat", theta0, "estimate of theta (starts at the spec's value)");
+    const ex eta = add_state(law, "eta", 0, "filter of the known part, eq. (6)");
+    const ex lambda = add_state(law, "lambda", 0, "filter of the input, eq. (6)");
+    const ex rho_hat = add_state(law, "rho_hat", rho0, "estimate of rho = 1/theta (starts at the spec's value)");
+    const ex theta_hat = add_state(law, "theta_hat", theta0, "estimate of theta (starts at the spec's value)");
     // Symbols of the analysis only: the plant's true theta and rho = 1/theta,
     // the estimation errors, the observer error and beta u.
     const realsymbol theta_true("theta"), rho_tilde("rho_tilde"), theta_tilde("theta_tilde"), eps("eps"), w("w"),

@@ -98,4 +98,20 @@ Axis read_axis(const ControllerKeys& keys) {
     return axis;
 }
 
+Law axis_law(const ControllerKeys& keys, const Axis& axis, const std::string& doc) {
+    const Model& model = keys.model();
+    const Output& measured = model.outputs[axis.output];
+    Law law;
+    law.name = keys.request().name;
+    law.method = keys.request().method;
+    law.doc = doc;
+    law.reads_outputs = true;
+    law.measurements.push_back(Variable{measured.name, axis.y, "", "measured output", measured.where});
+    for (size_t j : axis.inputs) {
+        law.outputs.push_back(model.inputs[j].name);
+        law.output_symbols.push_back(model.inputs[j].symbol);
+    }
+    return law;
+}
+
 }  // namespace ctrlgen

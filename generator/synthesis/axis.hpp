@@ -9,6 +9,7 @@
 #pragma once
 
 #include "synthesis/keys.hpp"
+#include "synthesis/law.hpp"
 
 #include <ginac/ginac.h>
 
@@ -29,5 +30,8 @@ struct Axis {
 // Reads `output`, `inputs` and `neglect`; rejects what is not of the form,
 // naming the key and the term at fault.
 Axis read_axis(const ControllerKeys& keys);
+
+// A law for the axis: measures its output, drives its inputs.
+Law axis_law(const ControllerKeys& keys, const Axis& axis, const std::string& doc);
 
 }  // namespace ctrlgen

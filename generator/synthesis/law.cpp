@@ -17,6 +17,16 @@ bool holds(const ex& relation, const lst& point) {
     return static_cast<bool>(ex_to<relational>(r));
 }
 
+ex add_parameter(Law& law, const std::string& name, double value, const std::string& doc) {
+    law.parameters.push_back({name, realsymbol(name), value, doc});
+    return law.parameters.back().symbol;
+}
+
+ex add_state(Law& law, const std::string& name, double initial, const std::string& doc) {
+    law.states.push_back({name, realsymbol(name), initial, 0, doc});
+    return law.states.back().symbol;
+}
+
 LawValue evaluate(const Law& law, const lst& point) {
     LawValue out;
     lst known = point;

@@ -98,6 +98,10 @@ struct Law {
     size_t initial_mode = 0;
 };
 
+// Appends a law parameter (a state) and returns its symbol.
+GiNaC::ex add_parameter(Law& law, const std::string& name, double value, const std::string& doc);
+GiNaC::ex add_state(Law& law, const std::string& name, double initial, const std::string& doc);
+
 // The law evaluated by GiNaC at a point (model parameters, measurements and
 // law parameters substituted), the reference the generated code is tested
 // against.

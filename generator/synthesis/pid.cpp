@@ -24,7 +24,6 @@ using namespace GiNaC;
 Law pid(const Model& model, const ControllerRequest& request) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
     const Axis axis = read_axis(keys);
-    const Output& measured = model.outputs[axis.output];
     if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
 
     const double i0 = [&] {
@@ -81,29 +80,16 @@ Law pid(const Model& model, const ControllerRequest& request) {
     }
     const double filter_rate = omega > 0 ? filter * omega : filter;
 
-    Law law;
-    law.name = request.name;
-    law.method = request.method;
-    law.doc = fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0);
-    law.reads_outputs = true;
-    law.measurements.push_back(Variable{measured.name, y, "", "measured output", measured.where});
-    for (size_t j : axis.inputs) {
-        law.outputs.push_back(model.inputs[j].name);
-        law.output_symbols.push_back(model.inputs[j].symbol);
-    }
-    auto parameter = [&](const std::string& name, double value, const std::string& doc) {
-        law.parameters.push_back({name, realsymbol(name), value, doc});
-        return ex(law.parameters.back().symbol);
-    };
+    Law law = axis_law(keys, axis, fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0));
+    auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
     const ex kp_s = parameter("kp", kp, "proportional gain [A/m]");
     const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
     const ex kd_s = parameter("kd", kd, "derivative gain [A s/m]");
     const ex rate = parameter("filter_rate", filter_rate, "pole of the derivative filter [1/s]");
     const ex bias = parameter("bias", i0, "bias current i0 [A]");
     const ex i_max = parameter("current_limit", limit, "largest coil current [A]");
-    law.states.push_back({"integral", realsymbol("integral"), 0, 0, "integral of y [m s]"});
-    law.states.push_back({"filtered", realsymbol("filtered"), 0, 0, "y low-passed at filter_rate: the derivative is filter_rate (y - filtered)"});
-    const ex integral = law.states[0].symbol, filtered = law.states[1].symbol;
+    const ex integral = add_state(law, "integral", 0, "integral of y [m s]");
+    const ex filtered = add_state(law, "filtered", 0, "y low-passed at filter_rate: the derivative is filter_rate (y - filtered)");
     law.states[0].derivative = y;
     law.states[1].derivative = rate * (y - filtered);
 
