@@ -18,6 +18,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
 #include <cmath>
 #include <random>
 #include <type_traits>
@@ -408,7 +410,7 @@ TEST(AdaptiveBackstepping, RejectsPlantsOutsideItsForm) {
     EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + sin(x1))*u + x1")).find("its drift is y"), std::string::npos);
     EXPECT_NE(rejection_of(with("b*(2 + sin(x1))*u", "b*(2 + x2)*u")).find("depends on x2"), std::string::npos);
     EXPECT_NE(rejection_of(with("k = 5", "k = -5")).find("key `k`: must be positive"), std::string::npos);
-    EXPECT_NE(rejection_of(with("c = [2, 3]", "c = [2]")).find("key `c`: two positive numbers"), std::string::npos);
+    EXPECT_NE(rejection_of(with("c = [2, 3]", "c = [2]")).find("key `c`: 2 positive numbers, one per step (the relative degree is 2)"), std::string::npos);
     EXPECT_NE(rejection_of(with("expr = \"x1\"", "expr = \"x1 + x2\"")).find("must be a state"), std::string::npos);
     const std::string message = rejection_of(with("k = 5", "k = 5\nkk = 1"));
     EXPECT_NE(message.find("other.toml:"), std::string::npos) << message;
@@ -440,4 +442,129 @@ TEST(AdaptiveBackstepping, FloatControllerHoldsTheRotor) {
     }
     EXPECT_GE(settled, 0.0) << "never within 1 um";
     EXPECT_LT(settled, 0.4);
+}
+
+namespace {
+
+// Relative degree 3, not from the paper: y''' = b (2 + sin y) u.
+const char* kChain3 = R"(name = "chain3"
+[parameters]
+b = { value = 3.0 }
+[[state]]
+name = "x1"
+rate = "x2"
+[[state]]
+name = "x2"
+rate = "x3"
+[[state]]
+name = "x3"
+rate = "b*(2 + sin(x1))*u"
+[[input]]
+name = "u"
+[[output]]
+name = "y"
+expr = "x1"
+[[controller]]
+name = "adaptive"
+method = "adaptive_output_backstepping"
+k = 4
+c = [2, 3, 4]
+d = [0.5, 0.1, 0.1]
+adaptation = [0.7, 0.4]
+)";
+
+}  // namespace
+
+TEST(AdaptiveBackstepping, RelativeDegreeThreeLyapunovRate) {
+    // Through GiNaC's evaluation of the Law at random states: the K-filters'
+    // error obeys d eps/dt = A eps (A of (s + k)^2), and dV/dt by the chain
+    // rule (the tuning functions' terms included, through d alpha2/d theta_hat)
+    // equals the closed form -(c1 + d1) z1^2 + z1 eps1 - sum_(i >= 2) (c_i z_i^2 +
+    // d_i (d alpha_(i-1)/dy)^2 z_i^2 + d alpha_(i-1)/dy eps1 z_i) - sum_i |eps|^2/d_i <= 0.
+    const Compiled compiled_spec = compile_model(parse_spec(kChain3, "chain3.toml"));
+    const Law& l = compiled_spec.laws.at(0);
+    ASSERT_EQ(l.states.size(), 6u);  // eta1, eta2, lambda1, lambda2, rho_hat, theta_hat
+    std::map<std::string, double> gain;
+    for (const LawParameter& q : l.parameters) gain[q.name] = q.value;
+    const double b = 3.0, theta = b, rho = 1 / b, k = gain["k"], l1 = 2 * k, l2 = k * k;
+    std::mt19937 rng(41);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    int compared = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+        const double x1 = unit(rng), x2 = unit(rng), x3 = unit(rng);
+        const double z0[6] = {unit(rng), unit(rng), unit(rng), unit(rng), rho * (1 + 0.6 * unit(rng)), theta * (1 + 0.6 * unit(rng))};
+        lst at = compiled_spec.model.parameter_values();
+        at.append(l.measurements[0].symbol == x1);
+        for (size_t i = 0; i < 6; ++i) at.append(l.states[i].symbol == z0[i]);
+        for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
+        const LawValue v = evaluate(l, at);
+        auto sig = [&](const std::string& name) {
+            for (size_t s = 0; s < l.signals.size(); ++s)
+                if (l.signals[s].name == name) return v.signals[s];
+            throw std::runtime_error("no signal " + name);
+        };
+        const double eta1 = z0[0], eta2 = z0[1], lam1 = z0[2], lam2 = z0[3], rho_hat = z0[4], theta_hat = z0[5];
+        const double* r = v.state_rates.data();  // eta1', eta2', lambda1', lambda2', rho_hat', theta_hat'
+        const double u = v.outputs[0], x3_rate = b * (2 + std::sin(x1)) * u;
+        // The estimation error and its rate along the plant and the filters.
+        const double e1 = x2 - l1 * x1 - eta1 - theta * lam1, e2 = x3 - l2 * x1 - eta2 - theta * lam2;
+        const double e1_rate = x3 - l1 * x2 - r[0] - theta * r[2], e2_rate = x3_rate - l2 * x2 - r[1] - theta * r[3];
+        ASSERT_TRUE(close(e1_rate, -l1 * e1 + e2, 1e-9, 1e-9)) << "trial " << trial;
+        ASSERT_TRUE(close(e2_rate, -l2 * e1, 1e-9, 1e-9)) << "trial " << trial;
+        // The errors' rates by the chain rule.
+        const double z1 = sig("z1"), z2 = sig("z2"), z3 = sig("z3");
+        const double alpha1_rate = sig("dalpha1_dy") * x2 + sig("dalpha1_deta1") * r[0] + sig("dalpha1_deta2") * r[1] +
+                                   sig("dalpha1_drho_hat") * r[4];
+        const double alpha2_rate = sig("dalpha2_dy") * x2 + sig("dalpha2_deta1") * r[0] + sig("dalpha2_deta2") * r[1] +
+                                   sig("dalpha2_dlambda1") * r[2] + sig("dalpha2_drho_hat") * r[4] + sig("dalpha2_dtheta_hat") * r[5];
+        const double z2_rate = r[2] - alpha1_rate, z3_rate = r[3] - alpha2_rate;
+        const double eps_sq = e1 * e1 + e2 * e2;
+        const double V_rate = z1 * x2 - theta * (rho - rho_hat) * r[4] / gain["gamma_rho"] + z2 * z2_rate + z3 * z3_rate -
+                              (theta - theta_hat) * r[5] / gain["gamma_theta"] - eps_sq * (1 / gain["d1"] + 1 / gain["d2"] + 1 / gain["d3"]);
+        const double a1y = sig("dalpha1_dy"), a2y = sig("dalpha2_dy");
+        const double closed = -(gain["c1"] + gain["d1"]) * z1 * z1 + z1 * e1 - gain["c2"] * z2 * z2 - gain["d2"] * a1y * a1y * z2 * z2 -
+                              a1y * e1 * z2 - gain["c3"] * z3 * z3 - gain["d3"] * a2y * a2y * z3 * z3 - a2y * e1 * z3 -
+                              eps_sq * (1 / gain["d1"] + 1 / gain["d2"] + 1 / gain["d3"]);
+        double scale = std::abs(z1 * x2) + std::abs(z2 * z2_rate) + std::abs(z3 * z3_rate) + eps_sq * 30;
+        ASSERT_LE(std::abs(V_rate - closed), 1e-8 * scale) << "trial " << trial << ": " << V_rate << " vs " << closed;
+        ASSERT_LE(closed, 1e-12 * scale);
+        ++compared;
+    }
+    EXPECT_EQ(compared, 200);
+}
+
+TEST(AdaptiveBackstepping, RelativeDegreeThreeClosedLoop) {
+    // The same law in closed loop (GiNaC's evaluation, explicit Euler for the
+    // controller, RK4 for the plant, u held over each 1 ms period), b = 3
+    // while the estimates start 30 % off: the output converges from 0.05.
+    const Compiled compiled_spec = compile_model(parse_spec(kChain3, "chain3.toml"));
+    const Law& l = compiled_spec.laws.at(0);
+    const double b = 3.0, h = 1e-3;
+    std::vector<double> z = {0, 0, 0, 0, 1.3 / b, 0.7 * b};
+    std::array<double, 3> x = {0.05, 0, 0};
+    double largest_late = 0;
+    for (int n = 0; n < 3000; ++n) {
+        lst at = compiled_spec.model.parameter_values();
+        at.append(l.measurements[0].symbol == x[0]);
+        for (size_t i = 0; i < 6; ++i) at.append(l.states[i].symbol == z[i]);
+        for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
+        const LawValue v = evaluate(l, at);
+        const double u = v.outputs[0];
+        for (size_t i = 0; i < 6; ++i) z[i] += h * v.state_rates[i];
+        auto f = [&](const std::array<double, 3>& s) { return std::array<double, 3>{s[1], s[2], b * (2 + std::sin(s[0])) * u}; };
+        const auto k1 = f(x);
+        std::array<double, 3> s2, s3, s4;
+        for (int i = 0; i < 3; ++i) s2[i] = x[i] + 0.5 * h * k1[i];
+        const auto k2 = f(s2);
+        for (int i = 0; i < 3; ++i) s3[i] = x[i] + 0.5 * h * k2[i];
+        const auto k3 = f(s3);
+        for (int i = 0; i < 3; ++i) s4[i] = x[i] + h * k3[i];
+        const auto k4 = f(s4);
+        for (int i = 0; i < 3; ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+        ASSERT_TRUE(std::isfinite(x[0]) && std::abs(x[0]) < 10) << "t = " << n * h;
+        if (n * h >= 2.5) largest_late = std::max(largest_late, std::abs(x[0]));
+    }
+    // Measured: |y| <= 5.2e-4 over [2.5, 3] s, about 1 % of y(0).
+    EXPECT_GT(largest_late, 0.0);
+    EXPECT_LT(largest_late, 0.02 * 0.05) << "from y = 0.05, |y| over [2.5, 3] s";
 }

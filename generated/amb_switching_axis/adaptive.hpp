@@ -19,7 +19,7 @@ struct Gains {
     Scalar c1 = Scalar(20);  // step 1 gain
     Scalar d1 = Scalar(1);  // step 1 nonlinear damping against the estimation error
     Scalar c2 = Scalar(40);  // step 2 gain
-    Scalar d2 = Scalar(1e-22);  // step 2 nonlinear damping
+    Scalar d2 = Scalar(1e-22);  // step 2 nonlinear damping against the estimation error
     Scalar gamma_rho = Scalar(1000000000000000);  // adaptation gain of rho_hat, eq. (16)
     Scalar gamma_theta = Scalar(1e-28);  // adaptation gain of theta_hat, eq. (25)
     Scalar input_limit = Scalar(4);  // largest value of each input
@@ -37,7 +37,7 @@ struct Output {
     Mode mode;
     Scalar z1;  // first error: the output
     Scalar alpha1;  // stabilising function rho_hat abar1, eq. (12)
-    Scalar z2;  // second error lambda - alpha1, eq. (11)
+    Scalar z2;  // error lambda - alpha1, eq. (11)
     Scalar dalpha1_dy;  // d alpha1 / d y
     Scalar dalpha1_deta;  // d alpha1 / d eta
     Scalar dalpha1_drho_hat;  // d alpha1 / d rho_hat

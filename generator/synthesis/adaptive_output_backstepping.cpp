@@ -22,6 +22,7 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <optional>
 
 namespace ctrlgen {
@@ -72,6 +73,14 @@ ex coefficient(const ex& e, const symbol& x) {
     return diff(e, x).subs(x == 0);
 }
 
+// A state's name in LaTeX: eta1 -> \eta_{1}.
+std::string latex_name(const std::string& name) {
+    size_t digits = name.size();
+    while (digits > 0 && std::isdigit(static_cast<unsigned char>(name[digits - 1]))) --digits;
+    const std::string base = name.substr(0, digits), index = name.substr(digits);
+    return "\\" + base + (index.empty() ? "" : "_{" + index + "}");
+}
+
 // rate, stopped where it would take the estimate out of [low, high]: the
 // projection of adaptive control, which keeps the estimates bounded under
 // disturbances and unmodelled coupling and does not increase V when the true
@@ -86,14 +95,11 @@ ex projected(const ex& rate, const ex& estimate, const ex& low, const ex& high) 
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit", "estimate_range"});
     const Axis axis = read_axis(keys);
-    const State& velocity = model.states[axis.velocity];
+    const State& last = model.states[axis.chain.back()];
     const realsymbol y = axis.y;
+    const size_t n = axis.chain.size();  // the relative degree
     if (!axis.drift.is_zero())
-        keys.fail("d" + velocity.name + "/dt must be theta * beta(y) u only; its drift is " + to_text(axis.drift));
-    // Relative degree 2: the velocity is the last state of the chain.
-    if (model.states.size() != 2 && !keys.get("inputs"))
-        keys.fail(fmt::format("the model has {} states: this method handles relative degree 2 (rho >= 3 is not implemented yet); "
-                              "for one axis of a larger model name its `inputs`", model.states.size()));
+        keys.fail("d" + last.name + "/dt must be theta * beta(y) u only; its drift is " + to_text(axis.drift));
 
     // theta and beta_j(y) of every input that acts.
     ex theta;
@@ -137,8 +143,16 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const Value* kv = keys.get("k");
     if (!kv) keys.fail("missing key `k` (the observer's decay rate, 1/s)");
     const double k_value = positive("k", *kv);
-    const auto [c1_value, c2_value] = pair_of("c");
-    const auto [d1_value, d2_value] = pair_of("d");
+    auto list_of = [&](const char* key) {
+        const Value* v = keys.get(key);
+        const std::string what = fmt::format("{} positive numbers, one per step (the relative degree is {})", n, n);
+        if (!v) keys.fail(std::string("missing key `") + key + "` (" + what + ")");
+        if (v->kind != Value::Kind::array || v->items.size() != n) keys.fail(*v, key, what);
+        std::vector<double> values;
+        for (const Value& item : v->items) values.push_back(positive(key, item));
+        return values;
+    };
+    const std::vector<double> c_values = list_of("c"), d_values = list_of("d");
     const auto [a_rho, a_theta] = pair_of("adaptation");
     double limit = 0;
     if (const Value* v = keys.get("input_limit")) limit = positive("input_limit", *v);
@@ -153,10 +167,11 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const double rho0 = 1 / theta0;
     auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
     const ex k = parameter("k", k_value, "observer gain: the estimation error decays as exp(-k t)");
-    const ex c1 = parameter("c1", c1_value, "step 1 gain");
-    const ex d1 = parameter("d1", d1_value, "step 1 nonlinear damping against the estimation error");
-    const ex c2 = parameter("c2", c2_value, "step 2 gain");
-    const ex d2 = parameter("d2", d2_value, "step 2 nonlinear damping");
+    std::vector<ex> c, d;  // c[i], d[i]: step i + 1
+    for (size_t i = 0; i < n; ++i) {
+        c.push_back(parameter(fmt::format("c{}", i + 1), c_values[i], fmt::format("step {} gain", i + 1)));
+        d.push_back(parameter(fmt::format("d{}", i + 1), d_values[i], fmt::format("step {} nonlinear damping against the estimation error", i + 1)));
+    }
     const ex gamma_rho = parameter("gamma_rho", a_rho, "adaptation gain of rho_hat, eq. (16)");
     const ex gamma_theta = parameter("gamma_theta", a_theta, "adaptation gain of theta_hat, eq. (25)");
     const ex u_max = limit > 0 ? parameter("input_limit", limit, "largest value of each input") : ex(0);
@@ -168,76 +183,172 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
         theta_high = parameter("theta_hat_max", range->second * theta0, "projection: the largest theta_hat");
     }
 
-    // Controller states.
-    const ex eta = add_state(law, "eta", 0, "filter of the known part, eq. (6)");
-    const ex lambda = add_state(law, "lambda", 0, "filter of the input, eq. (6)");
+    // Controller states: the K-filters eta, lambda (n - 1 each; plain names
+    // for relative degree 2, as in the paper) and the two estimates.
+    std::vector<ex> eta, lambda;
+    for (size_t i = 0; i + 1 < n; ++i) {
+        const std::string index = n == 2 ? "" : std::to_string(i + 1);
+        eta.push_back(add_state(law, "eta" + index, 0, "filter of the known part, eq. (6)"));
+    }
+    for (size_t i = 0; i + 1 < n; ++i) {
+        const std::string index = n == 2 ? "" : std::to_string(i + 1);
+        lambda.push_back(add_state(law, "lambda" + index, 0, "filter of the input, eq. (6)"));
+    }
     const ex rho_hat = add_state(law, "rho_hat", rho0, "estimate of rho = 1/theta (starts at the spec's value)");
     const ex theta_hat = add_state(law, "theta_hat", theta0, "estimate of theta (starts at the spec's value)");
     // Symbols of the analysis only: the plant's true theta and rho = 1/theta,
-    // the estimation errors, the observer error and beta u.
+    // the estimation errors, the observer error, beta u and theta_hat's rate.
     const realsymbol theta_true("theta"), rho_tilde("rho_tilde"), theta_tilde("theta_tilde"), eps("eps"), w("w"),
         rho_hat_rate("rho_hat_rate"), theta_hat_rate("theta_hat_rate");
     const ex rho_true = 1 / theta_true;
 
-    // The filters and the observer: x2 = eta + theta lambda + k y + eps.
-    const ex eta_rate = -k * eta - k * k * y;
-    const ex lambda_rate = -k * lambda + w;
-    {
-        const ex x2 = velocity.symbol;
-        const ex eps_of_x = x2 - (eta + theta_true * lambda + k * y);
-        const ex eps_rate = (theta_true * w) - (eta_rate + theta_true * lambda_rate + k * x2);  // d/dt along the plant
-        if (!normal(eps_rate + k * eps_of_x).is_zero()) throw std::logic_error("the K-filters do not give d eps/dt = -k eps");
+    // The filters, with observer gains l_i from (s + k)^(n-1): for n = 2,
+    // d eta/dt = -k eta - k^2 y, d lambda/dt = -k lambda + beta u (eq. 6).
+    std::vector<ex> l(n, ex(0));  // l[1..n-1]; l[0] unused, l[n] = 0 below
+    for (size_t i = 1; i < n; ++i) l[i] = binomial(numeric(static_cast<long>(n - 1)), numeric(static_cast<long>(i))) * pow(k, static_cast<long>(i));
+    auto l_at = [&](size_t i) { return i < n ? l[i] : ex(0); };
+    std::vector<ex> eta_rate, lambda_rate;
+    for (size_t i = 1; i < n; ++i) {
+        const ex next_eta = i + 1 < n ? eta[i] : ex(0), next_lambda = i + 1 < n ? lambda[i] : ex(w);
+        eta_rate.push_back(-l[i] * eta[0] + next_eta + (l_at(i + 1) - l[i] * l[1]) * y);
+        lambda_rate.push_back(-l[i] * lambda[0] + next_lambda);
     }
-    const ex y_rate = eta + theta_true * lambda + k * y + eps;
+    {
+        // eps_i = x_(i+1) - l_i y - eta_i - theta lambda_i obeys d eps/dt = A eps,
+        // A the companion matrix of (s + k)^(n-1): checked along the chain.
+        std::vector<ex> x;  // the chain's states
+        for (size_t i : axis.chain) x.push_back(model.states[i].symbol);
+        auto x_rate = [&](size_t i) { return i + 1 < n ? x[i + 1] : theta_true * w; };
+        std::vector<ex> e, e_rate;
+        for (size_t i = 1; i < n; ++i) {
+            e.push_back(x[i] - l[i] * x[0] - eta[i - 1] - theta_true * lambda[i - 1]);
+            e_rate.push_back(x_rate(i) - l[i] * x[1] - eta_rate[i - 1] - theta_true * lambda_rate[i - 1]);
+        }
+        for (size_t i = 0; i + 1 < n; ++i) {
+            const ex expected = -l[i + 1] * e[0] + (i + 2 < n ? e[i + 1] : ex(0));
+            if (!normal((e_rate[i] - expected).subs(y == x[0])).is_zero())
+                throw std::logic_error("the K-filters do not give d eps/dt = A eps");
+        }
+    }
+    const ex y_rate = eta[0] + theta_true * lambda[0] + l[1] * y + eps;
 
     // Step 1: z1 = y, alpha1 = rho_hat abar1; rho_hat's update makes the
-    // coefficient of rho_tilde in dV1/dt vanish.
+    // coefficient of rho_tilde in dV1/dt vanish. eps stands for eps_1; the
+    // Lyapunov function's eps terms are (1/d_i) eps' P eps with A' P + P A = -I,
+    // whose rate -(1/d_i)|eps|^2 is at most -(1/d_i) eps_1^2: eps_1^2/(2 k d_i)
+    // for n = 2, as in the paper.
     const ex z1 = y;
-    const ex abar1 = -(c1 + d1) * z1 - eta - k * y;
-    const ex alpha1 = rho_hat * abar1;
-    const ex z2 = lambda - alpha1;
-    const ex V1_rate = z1 * y_rate + theta_true * rho_tilde * (-rho_hat_rate) / gamma_rho + eps * (-k * eps) / (k * d1);
-    // In dz1/dt, lambda = z2 + alpha1 and rho_hat = rho - rho_tilde (theta rho = 1).
+    const ex abar1 = -(c[0] + d[0]) * z1 - eta[0] - l[1] * y;
+    std::vector<ex> alpha = {rho_hat * abar1};
+    std::vector<ex> z = {z1, lambda[0] - alpha[0]};
     const realsymbol z2s("z2");
-    const ex V1_in_errors = V1_rate.subs(lambda == z2s + alpha1).subs(rho_hat == rho_true - rho_tilde);
+    const ex eps_term1 = -eps * eps / d[0];
+    const ex V1_rate = z1 * y_rate + theta_true * rho_tilde * (-rho_hat_rate) / gamma_rho + eps_term1;
+    const ex V1_in_errors = V1_rate.subs(lambda[0] == z2s + alpha[0]).subs(rho_hat == rho_true - rho_tilde);
     const ex rho_hat_update = solved(coefficient(V1_in_errors, rho_tilde), 0, rho_hat_rate);
     const ex rho_hat_law = range ? projected(rho_hat_update, rho_hat, rho_low, rho_high) : rho_hat_update;
     const ex V1_closed = expand(V1_in_errors.subs(rho_hat_rate == rho_hat_update));
     if (depends_on(V1_closed, lst{rho_tilde})) throw std::logic_error("rho_tilde is left in dV1/dt");
-    // Step 2: d z2/dt along the loop; the requested w = beta u makes it the
-    // target, in which the unknown theta and eps appear only as damped terms.
-    const ex da_dy = diff(alpha1, y), da_deta = diff(alpha1, ex_to<symbol>(eta)), da_drho = diff(alpha1, ex_to<symbol>(rho_hat));
-    const ex z2_rate = lambda_rate - (da_dy * y_rate + da_deta * eta_rate + da_drho * rho_hat_law);
-    const ex target = -c2 * z2 - d2 * da_dy * da_dy * z2 - theta_hat * z1 - da_dy * eps - da_dy * theta_tilde * lambda;
-    const ex w_solved = solved(z2_rate.subs(theta_true == theta_hat + theta_tilde), target, w);
-    // theta_tilde and eps cancel (they are why the target has its last two
-    // terms); checked on the expanded form, then dropped from the structured one.
-    for (const symbol& unknown : {theta_tilde, eps})
-        if (depends_on(expand(w_solved), lst{unknown})) throw std::logic_error("the requested beta u depends on " + unknown.get_name());
-    const ex w_law = w_solved.subs(lst{theta_tilde == 0, eps == 0});
-    if (depends_on(w_law, lst{theta_true})) throw std::logic_error("the requested beta u depends on theta");
-    // Step 3: theta_hat's update makes the coefficient of theta_tilde in dV2/dt vanish.
-    const ex V2_rate = V1_closed + z2s * target.subs(lambda == z2s + alpha1) + theta_tilde * (-theta_hat_rate) / gamma_theta +
-                       eps * (-k * eps) / (k * d2);
-    const ex V2_in_errors = V2_rate.subs(theta_true == theta_hat + theta_tilde);
-    const ex theta_hat_update = solved(coefficient(V2_in_errors, theta_tilde), 0, theta_hat_rate).subs(lst{z2s == z2, lambda == lambda});
+
+    // Steps 2..n: z_i = lambda_(i-1) - alpha_(i-1); the virtual control
+    // (alpha_i, or w = beta u at the last step) makes d z_i/dt the target
+    //   coupling - c_i z_i - d_i (d alpha_(i-1)/dy)^2 z_i + z_(i+1) + omega_i theta_tilde
+    //   - d alpha_(i-1)/dy eps - d alpha_(i-1)/d theta_hat (theta_hat_rate - gamma_theta tau_i)
+    //   + sum_(k<i) z_k d alpha_(k-1)/d theta_hat gamma_theta omega_i,
+    // coupling -theta_hat z1 at step 2 and -z_(i-1) after, omega_i =
+    // -d alpha_(i-1)/dy lambda_1, tau_i = z1 z2 + sum omega_k z_k the tuning
+    // functions (Krstic et al. 1995, ch. 4 and 10); theta_hat_rate = gamma_theta tau_n.
+    std::vector<ex> states_known = {y};
+    for (const ex& e : eta) states_known.push_back(e);
+    std::vector<std::vector<ex>> partials;  // partials[i - 1]: of alpha_i by y, eta..., lambda_1..lambda_(i-1), rho_hat
+    std::vector<ex> omega(n + 1, ex(0)), dalpha_dtheta(n + 1, ex(0));
+    ex tau = 0, w_law;
+    std::vector<ex> targets;
+    const realsymbol next_error("z_next"), virtual_control("v");
+    for (size_t i = 2; i <= n; ++i) {
+        const ex& a = alpha[i - 2];  // alpha_(i-1)
+        const ex da_dy = diff(a, y);
+        ex a_rate = da_dy * y_rate + diff(a, ex_to<symbol>(rho_hat)) * rho_hat_law + diff(a, ex_to<symbol>(theta_hat)) * theta_hat_rate;
+        for (size_t j = 0; j + 1 < n; ++j) a_rate += diff(a, ex_to<symbol>(eta[j])) * eta_rate[j];
+        for (size_t j = 0; j + 2 < i; ++j) a_rate += diff(a, ex_to<symbol>(lambda[j])) * lambda_rate[j];
+        std::vector<ex> p = {da_dy};
+        for (size_t j = 0; j + 1 < n; ++j) p.push_back(diff(a, ex_to<symbol>(eta[j])));
+        for (size_t j = 0; j + 2 < i; ++j) p.push_back(diff(a, ex_to<symbol>(lambda[j])));
+        p.push_back(diff(a, ex_to<symbol>(rho_hat)));
+        partials.push_back(p);
+        omega[i] = -da_dy * lambda[0];
+        dalpha_dtheta[i] = diff(a, ex_to<symbol>(theta_hat));
+        const ex zi = z[i - 1];
+        tau += (i == 2 ? z1 * zi : ex(0)) + omega[i] * zi;
+        const bool final_step = i == n;
+        // d z_i/dt with lambda_i = z_(i+1) + v (or w = v at the last step).
+        const ex lambda_prev_rate = lambda_rate[i - 2].subs(final_step ? lst{w == virtual_control} : lst{lambda[i - 1] == next_error + virtual_control});
+        const ex zi_rate = (lambda_prev_rate - a_rate).subs(theta_true == theta_hat + theta_tilde);
+        ex target = (i == 2 ? -theta_hat * z1 : -z[i - 2]) - c[i - 1] * zi - d[i - 1] * da_dy * da_dy * zi + omega[i] * theta_tilde -
+                    da_dy * eps - dalpha_dtheta[i] * (theta_hat_rate - gamma_theta * tau);
+        if (!final_step) target += next_error;
+        for (size_t k2 = 2; k2 < i; ++k2) target += z[k2 - 1] * dalpha_dtheta[k2] * gamma_theta * omega[i];
+        const ex v_solved = solved(zi_rate, target, virtual_control);
+        for (const symbol& unknown : {theta_tilde, eps, theta_hat_rate, next_error})
+            if (depends_on(expand(v_solved), lst{unknown}))
+                throw std::logic_error(fmt::format("the virtual control of step {} depends on {}", i, unknown.get_name()));
+        const ex v = v_solved.subs(lst{theta_tilde == 0, eps == 0, theta_hat_rate == 0, next_error == 0});
+        if (depends_on(v, lst{theta_true})) throw std::logic_error("a virtual control depends on theta");
+        targets.push_back(target.subs(next_error == (final_step ? ex(0) : lambda[i - 1] - v)));
+        if (final_step) {
+            w_law = v;
+        } else {
+            alpha.push_back(v);
+            z.push_back(lambda[i - 1] - v);
+        }
+    }
+    // theta_hat's update: the coefficient of theta_tilde in dV/dt set to zero.
+    ex V_rate = V1_closed.subs(z2s == z[1]) - theta_tilde * theta_hat_rate / gamma_theta;
+    for (size_t i = 2; i <= n; ++i) V_rate += z[i - 1] * targets[i - 2] - eps * eps / d[i - 1];
+    V_rate = V_rate.subs(theta_true == theta_hat + theta_tilde);
+    const ex theta_hat_update = solved(coefficient(V_rate, theta_tilde), 0, theta_hat_rate);
+    if (!normal(expand(theta_hat_update - gamma_theta * tau)).is_zero()) throw std::logic_error("theta_hat's update is not gamma_theta tau_n");
     const ex theta_hat_law = range ? projected(theta_hat_update, theta_hat, theta_low, theta_high) : theta_hat_update;
-    const ex V2_closed = expand(V2_in_errors.subs(theta_hat_rate == theta_hat_update.subs(lambda == z2s + alpha1)));
-    if (depends_on(V2_closed, lst{theta_tilde})) throw std::logic_error("theta_tilde is left in dV2/dt");
+    // dV/dt with both updates, written in the errors z_i (as symbols) for the report.
+    ex V_closed_z = 0;
+    {
+        ex closed = -(c[0] + d[0]) * z1 * z1 + z1 * eps - eps * eps / d[0];
+        for (size_t i = 2; i <= n; ++i) {
+            const ex da_dy = partials[i - 2][0];
+            const realsymbol zi(fmt::format("z{}", i));
+            closed += -c[i - 1] * zi * zi - d[i - 1] * da_dy * da_dy * zi * zi - da_dy * eps * zi - eps * eps / d[i - 1];
+        }
+        V_closed_z = closed;
+    }
 
     // Signals, in the Output.
     auto signal = [&](const std::string& name, const ex& e, const std::string& doc) {
         law.signals.push_back({name, realsymbol(name), e, doc});
         return ex(law.signals.back().symbol);
     };
+    // Errors and stabilising functions in order, then the partial derivatives
+    // of each stabilising function (by y, the filters, rho_hat), then the
+    // estimate of dy/dt and the requested beta u.
     signal("z1", z1, "first error: the output");
-    signal("alpha1", alpha1, "stabilising function rho_hat abar1, eq. (12)");
-    signal("z2", z2, "second error lambda - alpha1, eq. (11)");
-    signal("dalpha1_dy", da_dy, "d alpha1 / d y");
-    signal("dalpha1_deta", da_deta, "d alpha1 / d eta");
-    signal("dalpha1_drho_hat", da_drho, "d alpha1 / d rho_hat");
-    signal("x2_hat", eta + theta_hat * lambda + k * y, "estimate of d y/dt, eq. (5) with theta_hat");
-    const ex request_w = signal("beta_u", w_law, "requested sum_j beta_j(y) u_j, eq. (21)");
+    for (size_t i = 1; i < n; ++i) {
+        signal(fmt::format("alpha{}", i), alpha[i - 1],
+               i == 1 ? "stabilising function rho_hat abar1, eq. (12)" : fmt::format("stabilising function of step {}", i));
+        signal(fmt::format("z{}", i + 1), z[i], fmt::format("error {} - alpha{}", law.states[n - 1 + i - 1].name, i) +
+                                                 (i == 1 ? ", eq. (11)" : ""));
+    }
+    for (size_t i = 1; i < n; ++i) {
+        const std::vector<ex>& p = partials[i - 1];
+        std::vector<std::string> by = {"y"};
+        for (size_t j = 0; j + 1 < n; ++j) by.push_back(law.states[j].name);
+        for (size_t j = 0; j + 1 < i; ++j) by.push_back(law.states[n - 1 + j].name);
+        by.push_back("rho_hat");
+        for (size_t q = 0; q < p.size(); ++q)
+            signal(fmt::format("dalpha{}_d{}", i, by[q]), p[q], fmt::format("d alpha{} / d {}", i, by[q]));
+        // alpha1 has no theta_hat in it; the later ones do (through the tuning functions).
+        if (i > 1) signal(fmt::format("dalpha{}_dtheta_hat", i), diff(alpha[i - 1], ex_to<symbol>(theta_hat)), fmt::format("d alpha{} / d theta_hat", i));
+    }
+    signal("x2_hat", eta[0] + theta_hat * lambda[0] + l[1] * y, "estimate of d y/dt, eq. (5) with theta_hat");
+    const ex request_w = signal("beta_u", w_law, n == 2 ? "requested sum_j beta_j(y) u_j, eq. (21)" : "requested sum_j beta_j(y) u_j");
 
     // Modes: the input whose beta has the requested sign, u_j = w / beta_j >= 0, up to the limit.
     const size_t m = beta.size();
@@ -264,29 +375,39 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     // The controller's ODEs: the filter sees the inputs applied.
     ex applied = 0;
     for (size_t j = 0; j < m; ++j) applied += beta[j] * law.output_symbols[j];
-    law.states[0].derivative = eta_rate;
-    law.states[1].derivative = lambda_rate.subs(w == applied);
-    law.states[2].derivative = rho_hat_law;
-    law.states[3].derivative = theta_hat_law;
+    for (size_t i = 0; i + 1 < n; ++i) {
+        law.states[i].derivative = eta_rate[i];
+        law.states[n - 1 + i].derivative = lambda_rate[i].subs(w == applied);
+    }
+    law.states[2 * (n - 1)].derivative = rho_hat_law;
+    law.states[2 * (n - 1) + 1].derivative = theta_hat_law;
 
-    const std::string position_name = model.states[axis.position].name;
-    law.report.push_back({"The plant's form: d" + position_name + "/dt = " + velocity.name + ", d" + velocity.name +
+    std::string chain;
+    for (size_t i = 0; i + 1 < n; ++i)
+        chain += "d" + model.states[axis.chain[i]].name + "/dt = " + model.states[axis.chain[i + 1]].name + ", ";
+    law.report.push_back({"The plant's form (relative degree " + std::to_string(n) + "): " + chain + "d" + last.name +
                               "/dt = theta sum_j beta_j(y) u_j with theta = " + to_text(theta) + fmt::format(" = {} (nominal)", theta0) +
-                              ". Filters d eta/dt = -k eta - k^2 y, d lambda/dt = -k lambda + sum_j beta_j u_j; then " +
-                              velocity.name + " = eta + theta lambda + k y + eps with d eps/dt = -k eps (checked symbolically)." +
+                              ". K-filters with the observer gains of (s + k)^" + std::to_string(n - 1) +
+                              "; the estimation error obeys d eps/dt = A eps, A Hurwitz (checked symbolically)." +
                               (axis.neglected.empty() ? "" : " Designed with " + axis.neglected + "."),
                           {}});
+    std::vector<std::pair<std::string, ex>> filters;
+    for (size_t i = 0; i + 1 < n; ++i) {
+        filters.push_back({"\\dot{" + latex_name(law.states[i].name) + "}", eta_rate[i]});
+        filters.push_back({"\\dot{" + latex_name(law.states[n - 1 + i].name) + "}", lambda_rate[i].subs(w == applied)});
+    }
+    law.report.push_back({"Filters:", filters});
     std::vector<std::pair<std::string, ex>> betas;
     for (size_t j = 0; j < m; ++j) betas.push_back({"\\beta_{" + model.inputs[axis.inputs[j]].name + "}", beta[j]});
     law.report.push_back({"Input gains beta_j(y):", betas});
-    law.report.push_back({"Update laws, from the coefficients of the estimation errors in dV1/dt and dV2/dt set to zero "
-                          "(V1 = z1^2/2 + theta rho_tilde^2/(2 gamma_rho) + eps^2/(2 k d1), V2 = V1 + z2^2/2 + theta_tilde^2/(2 gamma_theta) + eps^2/(2 k d2)):",
+    law.report.push_back({"Update laws, from the coefficients of the estimation errors in dV/dt set to zero "
+                          "(V = z1^2/2 + theta rho_tilde^2/(2 gamma_rho) + sum z_i^2/2 + theta_tilde^2/(2 gamma_theta) + sum_i (1/d_i) eps' P eps):",
                           {{"\\dot{\\hat\\rho}", rho_hat_update}, {"\\dot{\\hat\\theta}", theta_hat_update}}});
     if (range)
         law.report.push_back({fmt::format("Both updates are projected onto [{}, {}] times the nominal values: an update that would "
                                           "take an estimate out stops there.", range->first, range->second),
                               {}});
-    law.report.push_back({"With both update laws, dV2/dt (z2 written as a symbol):", {{"\\dot V_2", V2_closed}}});
+    law.report.push_back({"With both update laws (eps for eps_1; |eps|^2 >= eps_1^2 bounds the rest):", {{"\\dot V \\le", V_closed_z}}});
     return law;
 }
 

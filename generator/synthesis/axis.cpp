@@ -70,21 +70,29 @@ Axis read_axis(const ControllerKeys& keys) {
     const ex position = model.states[axis.position].symbol;
     lst no_disturbance;
     for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
-    const ex position_rate = design(model.rate(static_cast<unsigned>(ip), 0)).subs(no_disturbance);
-    const long iv = state_index(model, position_rate);
-    if (iv < 0)
-        keys.fail("d" + model.states[axis.position].name + "/dt must be another state (the axis' velocity), not " + to_text(position_rate));
-    axis.velocity = static_cast<size_t>(iv);
+    // Follow the chain y -> dy/dt -> ... while a rate is another state.
+    axis.chain.push_back(axis.position);
+    while (axis.chain.size() <= model.states.size()) {
+        const ex rate = design(model.rate(static_cast<unsigned>(axis.chain.back()), 0)).subs(no_disturbance);
+        const long next = state_index(model, rate);
+        if (next < 0) break;
+        axis.chain.push_back(static_cast<size_t>(next));
+    }
+    if (axis.chain.size() < 2)
+        keys.fail("d" + model.states[axis.position].name + "/dt must be another state (the axis' velocity), not " +
+                  to_text(design(model.rate(static_cast<unsigned>(ip), 0)).subs(no_disturbance)));
+    axis.velocity = axis.chain[1];
+    const size_t last = axis.chain.back();
 
-    // dv/dt in the design model, disturbances left out (the law does not know them).
-    const auto i_v = static_cast<unsigned>(iv);
+    // The last state's rate in the design model, disturbances left out (the law does not know them).
+    const auto i_v = static_cast<unsigned>(last);
     axis.drift = design(model.f(i_v, 0));
     for (size_t j : axis.inputs) axis.gains.push_back(design(model.g(i_v, static_cast<unsigned>(j))));
     for (const State& s : model.states) {
         if (position.is_equal(s.symbol)) continue;
         auto name_of = [&](size_t k) { return model.inputs[axis.inputs[k]].name; };
         if (depends_on(axis.drift, lst{s.symbol}))
-            keys.fail("d" + model.states[axis.velocity].name + "/dt depends on " + s.name + " (" + to_text(axis.drift) +
+            keys.fail("d" + model.states[last].name + "/dt depends on " + s.name + " (" + to_text(axis.drift) +
                       "): the axis must be decoupled; hold other inputs with `inputs`, drop parameters with `neglect`");
         for (size_t k = 0; k < axis.gains.size(); ++k)
             if (depends_on(axis.gains[k], lst{s.symbol}))
@@ -92,7 +100,7 @@ Axis read_axis(const ControllerKeys& keys) {
     }
     axis.drift = axis.drift.subs(position == axis.y);
     for (ex& g : axis.gains) {
-        if (g.is_zero()) keys.fail("an input the law drives does not act on d" + model.states[axis.velocity].name + "/dt");
+        if (g.is_zero()) keys.fail("an input the law drives does not act on d" + model.states[last].name + "/dt");
         g = g.subs(position == axis.y);
     }
     return axis;

@@ -24,6 +24,8 @@ using namespace GiNaC;
 Law pid(const Model& model, const ControllerRequest& request) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
     const Axis axis = read_axis(keys);
+    if (axis.chain.size() != 2)
+        keys.fail("a position and its velocity: the inputs must drive d" + model.states[axis.velocity].name + "/dt (relative degree 2)");
     if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
 
     const double i0 = [&] {
