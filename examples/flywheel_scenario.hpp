@@ -48,6 +48,7 @@ struct Outcome {
     double time = 0;           // of touchdown, or the duration
     double largest = 0;        // largest |bearing displacement| [m]
     double largest_current = 0;  // [A]
+    int touched_at = -1;       // the state (x_u, x_l, y_u or y_l) that reached the clearance
 };
 
 // One axis: its law, its memory, where it reads and writes.
@@ -133,7 +134,10 @@ Outcome run_with(L laws, const Shaking& s, std::vector<TraceRow>* trace = nullpt
                               std::sqrt(std::max(u[fw::input::u7], 0.0)), a});
         }
         x = ctrlgen::rk4_step(rate, t, x, s.step);
-        for (int i = 0; i < 4; ++i) o.largest = std::max(o.largest, std::abs(x[i]));
+        for (int i = 0; i < 4; ++i) {
+            o.largest = std::max(o.largest, std::abs(x[i]));
+            if (!(std::abs(x[i]) < s.clearance) && o.touched_at < 0) o.touched_at = i;
+        }
         if (!(o.largest < s.clearance)) {
             o.touched = true;
             o.time = t + s.step;

@@ -40,7 +40,14 @@ void check(const Case& k) {
             EXPECT_FALSE(survives.touched) << "touched down at t = " << survives.time << " with A = " << a;
             EXPECT_LE(survives.largest_current, 2.0 + 1e-9);
             at.amplitude = 1.05 * a;
-            EXPECT_TRUE(run(c, at).touched) << "survives 1.05 A = " << 1.05 * a;
+            const Outcome lost = run(c, at);
+            EXPECT_TRUE(lost.touched) << "survives 1.05 A = " << 1.05 * a;
+            // Not spinning, at the lower bearing, the paper's worst case (its
+            // smaller a_l: less authority). Spinning at 60 Hz the PIDs lose the
+            // upper one (measured), the gyroscopic coupling moving the tilt.
+            if (k.spin == 0)
+                EXPECT_TRUE(lost.touched_at == fw::state::x_l || lost.touched_at == fw::state::y_l) << "touched at state " << lost.touched_at;
+            EXPECT_GE(lost.touched_at, 0);
         }
     }
     const double ratio = largest[0] / largest[1];
