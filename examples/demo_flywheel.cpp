@@ -26,5 +26,15 @@ int main() {
         std::printf("  %-26s adaptive %6.3f m/s^2, PID %6.3f m/s^2, adaptive/PID = %.2f (the paper: about 2)\n", k.what,
                     adaptive, pid, adaptive / pid);
     }
+    std::printf("The paper's protocol, the amplitude growing slowly until touchdown:\n");
+    for (const double f : {10.0, 50.0}) {
+        Shaking s;
+        s.frequency = f;
+        const double ramp = f == 10 ? 0.1 : 1.0;
+        const double adaptive = ramped_until_touchdown(Controller::adaptive, s, ramp, 40.0).amplitude;
+        const double pid = ramped_until_touchdown(Controller::pid, s, ramp, 40.0).amplitude;
+        std::printf("  %2.0f Hz, +%.1f m/s^2 per s       adaptive %6.3f m/s^2, PID %6.3f m/s^2, adaptive/PID = %.2f\n", f, ramp,
+                    adaptive, pid, adaptive / pid);
+    }
     return 0;
 }

@@ -39,13 +39,15 @@ struct Shaking {
     double spin = 0;           // rotor speed [rad/s] (gyroscopic terms of (26) in the plant only)
     double duration = 2.5;     // [s]
     double step = 1e-5;        // control period = integration step [s]
-    double clearance = 0.25e-3;  // touchdown clearance [m]
+    double clearance = fw::Params<double>{}.clearance;  // touchdown clearance [m], the spec's
     double pid_current_limit = 0;  // > 0: the PIDs' coil-current limit instead of the spec's [A]
+    double ramp = 0;           // > 0: the amplitude grows as ramp * t [m/s^2 per s] instead (no hold)
 };
 
 struct Outcome {
     bool touched = false;
     double time = 0;           // of touchdown, or the duration
+    double amplitude = 0;      // the amplitude then
     double largest = 0;        // largest |bearing displacement| [m]
     double largest_current = 0;  // [A]
     int touched_at = -1;       // the state (x_u, x_l, y_u or y_l) that reached the clearance
@@ -98,10 +100,13 @@ FLYWHEEL_LAW(pid_yl)
 // The base acceleration along x (and y) at t: A sin(2 pi f t)/sqrt(2), the
 // amplitude ramped up over the soft start (a sudden start would add a
 // transient that decides touchdown in the first period).
+inline double amplitude_at(const Shaking& s, double t) {
+    if (s.ramp > 0) return s.ramp * t;
+    return (s.soft_start > 0 ? std::min(1.0, t / s.soft_start) : 1.0) * s.amplitude;
+}
 inline double base_acceleration(const Shaking& s, double t) {
     const double pi = 3.14159265358979323846;
-    const double envelope = s.soft_start > 0 ? std::min(1.0, t / s.soft_start) : 1.0;
-    return envelope * s.amplitude * std::sin(2 * pi * s.frequency * t) / std::sqrt(2.0);
+    return amplitude_at(s, t) * std::sin(2 * pi * s.frequency * t) / std::sqrt(2.0);
 }
 
 // A sample of a run for figures: t, x_l, y_l [m], the lower x coils' currents
@@ -141,10 +146,12 @@ Outcome run_with(L laws, const Shaking& s, std::vector<TraceRow>* trace = nullpt
         if (!(o.largest < s.clearance)) {
             o.touched = true;
             o.time = t + s.step;
+            o.amplitude = amplitude_at(s, o.time);
             return o;
         }
     }
     o.time = s.duration;
+    o.amplitude = amplitude_at(s, o.time);
     return o;
 }
 
@@ -169,6 +176,14 @@ inline double largest_survived(Controller c, Shaking s, double ceiling, double r
         (run(c, s).touched ? high : low) = s.amplitude;
     }
     return low;
+}
+
+// The amplitude at touchdown when it grows slowly, as in the paper's
+// experiment: ramp [m/s^2 per s] from 0, for at most `duration`.
+inline Outcome ramped_until_touchdown(Controller c, Shaking s, double ramp, double duration) {
+    s.ramp = ramp;
+    s.duration = duration;
+    return run(c, s);
 }
 
 }  // namespace flywheel_scenario

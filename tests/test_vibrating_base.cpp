@@ -86,3 +86,27 @@ TEST(VibratingBase, PidConfinedToItsLinearRange) {
 TEST(VibratingBase, At10Hz) { check({10, 0}); }
 TEST(VibratingBase, At50Hz) { check({50, 0}); }
 TEST(VibratingBase, At50HzSpinningAt60Hz) { check({50, 2 * 3.14159265358979323846 * 60}); }
+
+TEST(VibratingBase, SlowRampAsInThePaper) {
+    // The paper's protocol: the amplitude grows slowly (0.1 m/s^2 per s at
+    // 10 Hz, 1 at 50 Hz) until touchdown. The amplitude then is near the
+    // largest held amplitude each controller survives (within 30 %); the
+    // ratio is recorded. Measured on 2026-12-13: 10 Hz adaptive 1.107, PID
+    // 1.157 m/s^2 (0.96); 50 Hz 19.30 and 11.20 (1.72).
+    for (double f : {10.0, 50.0}) {
+        Shaking s;
+        s.frequency = f;
+        const double ramp = f == 10 ? 0.1 : 1.0;
+        double at_touchdown[2];
+        for (Controller c : {Controller::adaptive, Controller::pid}) {
+            const Outcome o = ramped_until_touchdown(c, s, ramp, 40.0);
+            ASSERT_TRUE(o.touched) << name(c) << " at " << f << " Hz never touched down";
+            const double held = largest_survived(c, s, 50.0);
+            EXPECT_NEAR(o.amplitude, held, 0.3 * held) << name(c) << " at " << f << " Hz";
+            at_touchdown[c == Controller::adaptive ? 0 : 1] = o.amplitude;
+        }
+        std::printf("f = %g Hz, slow ramp: adaptive touches down at A = %.3f m/s^2, PID at %.3f, ratio %.3f\n", f, at_touchdown[0],
+                    at_touchdown[1], at_touchdown[0] / at_touchdown[1]);
+        ::testing::Test::RecordProperty("ramp_ratio_" + std::to_string(static_cast<int>(f)), std::to_string(at_touchdown[0] / at_touchdown[1]));
+    }
+}
