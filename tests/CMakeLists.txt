@@ -8,6 +8,7 @@ ctrlgen_add_controller(flux3_controllers ${PROJECT_SOURCE_DIR}/specs/amb_flux3.t
 ctrlgen_add_controller(selfsensing4_controllers ${PROJECT_SOURCE_DIR}/specs/amb_selfsensing4.toml)
 ctrlgen_add_controller(switching_axis_controllers ${PROJECT_SOURCE_DIR}/specs/amb_switching_axis.toml)
 ctrlgen_add_controller(flywheel_model ${PROJECT_SOURCE_DIR}/specs/amb_flywheel.toml)
+ctrlgen_add_controller(voltage1_model ${PROJECT_SOURCE_DIR}/specs/amb_voltage1.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...])
 function(ctrlgen_test name)
@@ -25,7 +26,7 @@ function(ctrlgen_test name)
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
-foreach(area IN ITEMS calculus analysis flatness models flywheel cli spec_errors determinism synthesis fold emit)
+foreach(area IN ITEMS calculus analysis flatness models flywheel cli spec_errors determinism synthesis fold emit voltage_bearing)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp)
   endif()
@@ -40,7 +41,7 @@ endif()
 
 foreach(area IN ITEMS generated_numeric closed_loop section4 adaptive pid vibrating_base)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
-    ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers switching_axis_controllers flywheel_model)
+    ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers switching_axis_controllers flywheel_model voltage1_model)
     target_include_directories(test_${area} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
   endif()
 endforeach()

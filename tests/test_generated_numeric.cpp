@@ -13,6 +13,7 @@
 #include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_flywheel/model.hpp"
 #include "amb_switching_axis/model.hpp"
+#include "amb_voltage1/model.hpp"
 #include "amb_selfsensing4/model.hpp"
 #include "support.hpp"
 
@@ -304,6 +305,7 @@ void check_selfsensing4(double tolerance, double guard_margin) {
     };
 PLANT_TRAITS(Flywheel, amb_flywheel)
 PLANT_TRAITS(SwitchingAxis, amb_switching_axis)
+PLANT_TRAITS(Voltage1, amb_voltage1)
 #undef PLANT_TRAITS
 
 template <typename Scalar>
@@ -315,6 +317,8 @@ void check_bearing_plants(double tolerance) {
     check_plant<Scalar, Flywheel>(flywheel, random_points(flywheel, ranges, 4.0, 20.0, 3), tolerance);
     const Model& axis = compiled("amb_switching_axis.toml").model;
     check_plant<Scalar, SwitchingAxis>(axis, random_points(axis, {{gap}, {0.05}}, 4.0, 20.0, 4), tolerance);
+    const Model& voltage = compiled("amb_voltage1.toml").model;
+    check_plant<Scalar, Voltage1>(voltage, random_points(voltage, {{gap}, {0.05}, {1.0}, {1.0}}, 20.0, 1.0, 5), tolerance);
 }
 
 }  // namespace

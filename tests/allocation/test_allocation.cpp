@@ -119,6 +119,13 @@ amb_flywheel::StateVector<Scalar> amb_flywheel_region(Sequence& s) noexcept {
     return x;
 }
 
+template <typename Scalar>
+amb_voltage1::StateVector<Scalar> amb_voltage1_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_voltage1::Params<double>{}.X0;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity),
+             s.uniform<Scalar>(-1, 1), s.uniform<Scalar>(-1, 1)}};  // currents around the bias [A]
+}
+
 // What a controller measures of a plant state: the state itself, or the
 // outputs y = h(x) for an output-feedback law.
 template <typename Measured, typename Params, typename State>
