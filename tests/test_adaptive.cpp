@@ -18,7 +18,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <array>
 #include <map>
 #include <cmath>
 #include <random>
@@ -541,7 +540,7 @@ TEST(AdaptiveBackstepping, RelativeDegreeThreeClosedLoop) {
     const Law& l = compiled_spec.laws.at(0);
     const double b = 3.0, h = 1e-3;
     std::vector<double> z = {0, 0, 0, 0, 1.3 / b, 0.7 * b};
-    std::array<double, 3> x = {0.05, 0, 0};
+    ctrlgen::Vector<double, 3> x{{0.05, 0, 0}};
     double largest_late = 0;
     for (int n = 0; n < 3000; ++n) {
         lst at = compiled_spec.model.parameter_values();
@@ -551,16 +550,10 @@ TEST(AdaptiveBackstepping, RelativeDegreeThreeClosedLoop) {
         const LawValue v = evaluate(l, at);
         const double u = v.outputs[0];
         for (size_t i = 0; i < 6; ++i) z[i] += h * v.state_rates[i];
-        auto f = [&](const std::array<double, 3>& s) { return std::array<double, 3>{s[1], s[2], b * (2 + std::sin(s[0])) * u}; };
-        const auto k1 = f(x);
-        std::array<double, 3> s2, s3, s4;
-        for (int i = 0; i < 3; ++i) s2[i] = x[i] + 0.5 * h * k1[i];
-        const auto k2 = f(s2);
-        for (int i = 0; i < 3; ++i) s3[i] = x[i] + 0.5 * h * k2[i];
-        const auto k3 = f(s3);
-        for (int i = 0; i < 3; ++i) s4[i] = x[i] + h * k3[i];
-        const auto k4 = f(s4);
-        for (int i = 0; i < 3; ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+        const auto rate = [&](double, const ctrlgen::Vector<double, 3>& s) {
+            return ctrlgen::Vector<double, 3>{{s[1], s[2], b * (2 + std::sin(s[0])) * u}};
+        };
+        x = ctrlgen::rk4_step(rate, 0.0, x, h);
         ASSERT_TRUE(std::isfinite(x[0]) && std::abs(x[0]) < 10) << "t = " << n * h;
         if (n * h >= 2.5) largest_late = std::max(largest_late, std::abs(x[0]));
     }

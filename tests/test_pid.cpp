@@ -15,7 +15,6 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <vector>
@@ -43,12 +42,6 @@ Eigen::Matrix<double, kLoop, 1> loop_rate(const Eigen::Matrix<double, kLoop, 1>&
     Eigen::Matrix<double, kLoop, 1> r;
     r << xdot[0], xdot[1], zdot[0], zdot[1];
     return r;
-}
-
-std::vector<std::complex<double>> sorted(Eigen::VectorXcd v) {
-    std::vector<std::complex<double>> out(v.data(), v.data() + v.size());
-    std::sort(out.begin(), out.end(), [](auto a, auto b) { return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag(); });
-    return out;
 }
 
 }  // namespace
@@ -81,9 +74,9 @@ TEST(Pid, LinearisedLoopHasTheDesignedPoles) {
     // Its characteristic polynomial (from its eigenvalues: the coefficients are
     // well conditioned where a triple root is not) against the formula's, and
     // the formula's against the design (s + 60)^3 (s + 420).
-    const auto roots = sorted(J.eigenvalues());
+    const Eigen::VectorXcd roots = J.eigenvalues();
     std::vector<std::complex<double>> poly = {1};
-    for (const auto& r : roots) {
+    for (const std::complex<double>& r : roots) {
         std::vector<std::complex<double>> next(poly.size() + 1, 0);
         for (size_t k = 0; k < poly.size(); ++k) {
             next[k] += poly[k];

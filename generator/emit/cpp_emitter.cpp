@@ -237,7 +237,8 @@ private:
     // evaluated only when those before it hold; the temporaries a relation
     // needs are computed inside the branch where it is evaluated.
     std::string decision(const Decision& d) {
-        std::string out = indent_ + "// " + d.name + ": " + d.doc + "\n";
+        std::string out;
+        bool declared = false;  // by the first clause, when it needs no branch
         for (size_t c = 0; c < d.clauses.size(); ++c) {
             std::string indent = indent_;
             std::vector<std::string> pending;
@@ -268,16 +269,16 @@ private:
             }
             if (c == 0 && open == 0) {
                 out += indent + "bool " + d.name + " = " + conjunction(pending) + ";\n";
+                declared = true;
                 continue;
             }
-            if (c == 0) out = out.insert(out.find('\n') + 1, indent_ + "bool " + d.name + " = false;\n");
             out += indent + "if (" + conjunction(pending) + ") " + d.name + " = true;\n";
             for (; open > 0; --open) {
                 indent.resize(indent.size() - 4);
                 out += indent + "}\n";
             }
         }
-        return out;
+        return indent_ + "// " + d.name + ": " + d.doc + "\n" + (declared ? "" : indent_ + "bool " + d.name + " = false;\n") + out;
     }
 
     std::string mode(size_t i) {

@@ -22,7 +22,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <map>
+#include <set>
 #include <optional>
 
 namespace ctrlgen {
@@ -71,6 +75,27 @@ ex solved(const ex& lhs, const ex& rhs, const symbol& x) {
 ex coefficient(const ex& e, const symbol& x) {
     if (!expand(diff(e, x, 2)).is_zero()) throw std::logic_error("not affine in " + x.get_name());
     return diff(e, x).subs(x == 0);
+}
+
+// True when a and b agree at a few points, every symbol set to a value in
+// [0.5, 1.5) from a fixed sequence (deterministic): an identity check of
+// expressions too large to expand quickly.
+bool agree_at_points(const ex& a, const ex& b) {
+    std::set<std::string> names;
+    std::map<std::string, ex> symbols;
+    for (const ex& e : {a, b})
+        for (const_preorder_iterator it = e.preorder_begin(); it != e.preorder_end(); ++it)
+            if (is_a<symbol>(*it)) symbols.emplace(ex_to<symbol>(*it).get_name(), *it);
+    for (int point = 0; point < 3; ++point) {
+        lst at;
+        int j = 0;
+        for (const auto& [name, sym] : symbols) at.append(sym == numeric(50 + (37 * j++ + 23 * point) % 100, 100));
+        const ex va = a.subs(at).evalf(), vb = b.subs(at).evalf();
+        if (!is_a<numeric>(va) || !is_a<numeric>(vb)) return false;
+        const double x = ex_to<numeric>(va).to_double(), y = ex_to<numeric>(vb).to_double();
+        if (!(std::abs(x - y) <= 1e-9 * std::max({std::abs(x), std::abs(y), 1.0}))) return false;
+    }
+    return true;
 }
 
 // A state's name in LaTeX: eta1 -> \eta_{1}.
@@ -258,8 +283,6 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     // coupling -theta_hat z1 at step 2 and -z_(i-1) after, omega_i =
     // -d alpha_(i-1)/dy lambda_1, tau_i = z1 z2 + sum omega_k z_k the tuning
     // functions (Krstic et al. 1995, ch. 4 and 10); theta_hat_rate = gamma_theta tau_n.
-    std::vector<ex> states_known = {y};
-    for (const ex& e : eta) states_known.push_back(e);
     std::vector<std::vector<ex>> partials;  // partials[i - 1]: of alpha_i by y, eta..., lambda_1..lambda_(i-1), rho_hat
     std::vector<ex> omega(n + 1, ex(0)), dalpha_dtheta(n + 1, ex(0));
     ex tau = 0, w_law;
@@ -267,17 +290,17 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const realsymbol next_error("z_next"), virtual_control("v");
     for (size_t i = 2; i <= n; ++i) {
         const ex& a = alpha[i - 2];  // alpha_(i-1)
-        const ex da_dy = diff(a, y);
-        ex a_rate = da_dy * y_rate + diff(a, ex_to<symbol>(rho_hat)) * rho_hat_law + diff(a, ex_to<symbol>(theta_hat)) * theta_hat_rate;
-        for (size_t j = 0; j + 1 < n; ++j) a_rate += diff(a, ex_to<symbol>(eta[j])) * eta_rate[j];
-        for (size_t j = 0; j + 2 < i; ++j) a_rate += diff(a, ex_to<symbol>(lambda[j])) * lambda_rate[j];
-        std::vector<ex> p = {da_dy};
-        for (size_t j = 0; j + 1 < n; ++j) p.push_back(diff(a, ex_to<symbol>(eta[j])));
-        for (size_t j = 0; j + 2 < i; ++j) p.push_back(diff(a, ex_to<symbol>(lambda[j])));
-        p.push_back(diff(a, ex_to<symbol>(rho_hat)));
-        partials.push_back(p);
-        omega[i] = -da_dy * lambda[0];
+        // Its partials and the rates of what it depends on; d alpha/dt by the chain rule.
+        std::vector<ex> p = {diff(a, y)}, rates = {y_rate};
+        for (size_t j = 0; j + 1 < n; ++j) p.push_back(diff(a, ex_to<symbol>(eta[j]))), rates.push_back(eta_rate[j]);
+        for (size_t j = 0; j + 2 < i; ++j) p.push_back(diff(a, ex_to<symbol>(lambda[j]))), rates.push_back(lambda_rate[j]);
+        p.push_back(diff(a, ex_to<symbol>(rho_hat))), rates.push_back(rho_hat_law);
         dalpha_dtheta[i] = diff(a, ex_to<symbol>(theta_hat));
+        ex a_rate = dalpha_dtheta[i] * theta_hat_rate;
+        for (size_t q = 0; q < p.size(); ++q) a_rate += p[q] * rates[q];
+        partials.push_back(p);
+        const ex da_dy = p[0];
+        omega[i] = -da_dy * lambda[0];
         const ex zi = z[i - 1];
         tau += (i == 2 ? z1 * zi : ex(0)) + omega[i] * zi;
         const bool final_step = i == n;
@@ -309,17 +332,18 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     const ex theta_hat_update = solved(coefficient(V_rate, theta_tilde), 0, theta_hat_rate);
     if (!normal(expand(theta_hat_update - gamma_theta * tau)).is_zero()) throw std::logic_error("theta_hat's update is not gamma_theta tau_n");
     const ex theta_hat_law = range ? projected(theta_hat_update, theta_hat, theta_low, theta_high) : theta_hat_update;
-    // dV/dt with both updates, written in the errors z_i (as symbols) for the report.
-    ex V_closed_z = 0;
-    {
-        ex closed = -(c[0] + d[0]) * z1 * z1 + z1 * eps - eps * eps / d[0];
-        for (size_t i = 2; i <= n; ++i) {
-            const ex da_dy = partials[i - 2][0];
-            const realsymbol zi(fmt::format("z{}", i));
-            closed += -c[i - 1] * zi * zi - d[i - 1] * da_dy * da_dy * zi * zi - da_dy * eps * zi - eps * eps / d[i - 1];
-        }
-        V_closed_z = closed;
+    // dV/dt with both updates: the closed form the design leaves, for the
+    // report in the errors z_i (as symbols), checked against the derived rate.
+    ex V_closed_z = -(c[0] + d[0]) * z1 * z1 + z1 * eps - eps * eps / d[0];
+    lst z_of;
+    for (size_t i = 2; i <= n; ++i) {
+        const ex da_dy = partials[i - 2][0];
+        const realsymbol zi(fmt::format("z{}", i));
+        V_closed_z += -c[i - 1] * zi * zi - d[i - 1] * da_dy * da_dy * zi * zi - da_dy * eps * zi - eps * eps / d[i - 1];
+        z_of.append(zi == z[i - 1]);
     }
+    if (!agree_at_points(V_rate.subs(theta_hat_rate == theta_hat_update), V_closed_z.subs(z_of)))
+        throw std::logic_error("dV/dt is not the closed form of the design");
 
     // Signals, in the Output.
     auto signal = [&](const std::string& name, const ex& e, const std::string& doc) {

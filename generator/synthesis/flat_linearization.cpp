@@ -154,15 +154,17 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
                                    " is from its singular set"});
     }
 
-    auto modes_of = [&](size_t i, std::vector<ex> select) {
+    // Each alternative's modes (its band, then its regular law), derived once;
+    // the switching below only adds guards.
+    std::vector<std::vector<Mode>> modes_of;
+    for (size_t i = 0; i < alternatives.size(); ++i) {
         const Alternative& a = alternatives[i];
         const matrix v = new_inputs(a.derivation, alpha);
         const std::string outputs = joined(a.texts);
         std::vector<Mode> modes;
         if (epsilon && !a.factor.is_zero()) {
-            std::vector<ex> band_guards = select;
-            band_guards.push_back(law.signals[i].symbol <= epsilon->symbol);
-            Mode band{fmt::format("a{}_band", i + 1), band_guards, {}, "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
+            Mode band{fmt::format("a{}_band", i + 1), {law.signals[i].symbol <= epsilon->symbol}, {},
+                      "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
             for (const ex& u : linearizing_inputs(a.derivation, v)) {
                 const auto held = regularized(u, a.factor, epsilon->symbol);
                 if (!held) keys.fail(*rows, "alternatives", "the law of (" + outputs + ") divides by " + to_text(a.factor) + " in a form the band cannot hold");
@@ -170,13 +172,12 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
             }
             modes.push_back(band);
         }
-        modes.push_back({fmt::format("a{}", i + 1), select, linearizing_inputs(a.derivation, v), "flat outputs (" + outputs + ")"});
-        return modes;
-    };
+        modes.push_back({fmt::format("a{}", i + 1), {}, linearizing_inputs(a.derivation, v), "flat outputs (" + outputs + ")"});
+        modes_of.push_back(modes);
+    }
 
     if (alternatives.size() == 1) {
-        for (Mode& m : modes_of(0, {})) law.modes.push_back(m);
-        law.modes.back().guards.clear();
+        law.modes = modes_of[0];
         return law;
     }
 
@@ -190,8 +191,8 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
     law.remembers_mode = true;
     const ex distance1 = law.signals[0].symbol, distance2 = law.signals[1].symbol, ratio_symbol = hysteresis.symbol;
     // Modes of alternative 1 come first: the previous mode was one of them when its index is below theirs.
-    const ex was_first = law.previous_mode < static_cast<long>(modes_of(0, {}).size());
-    const ex was_second = law.previous_mode >= static_cast<long>(modes_of(0, {}).size());
+    const ex was_first = law.previous_mode < static_cast<long>(modes_of[0].size());
+    const ex was_second = law.previous_mode >= static_cast<long>(modes_of[0].size());
     Decision select{"select_a1", realsymbol("select_a1"), {}, "alternative 1, by distance with hysteresis, or by handover inside a band"};
     if (!epsilon) {
         select.clauses = {{was_first, ratio_symbol * distance1 >= distance2}, {was_second, distance1 >= ratio_symbol * distance2}};
@@ -205,7 +206,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
         std::vector<ex> heading;
         for (size_t i = 0; i < 2; ++i) {
             const Alternative& a = alternatives[i];
-            const Mode band = modes_of(i, {}).front();
+            const Mode& band = modes_of[i].front();
             ex rate_of_factor = 0;
             for (size_t k = 0; k < model.states.size(); ++k) {
                 ex rate = model.f(static_cast<unsigned>(k), 0);
@@ -234,9 +235,12 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
     }
     law.decisions.push_back(select);
     const ex select_first = is_true(select);
-    for (Mode& m : modes_of(0, {select_first})) law.modes.push_back(m);
+    for (Mode m : modes_of[0]) {
+        m.guards.insert(m.guards.begin(), select_first);
+        law.modes.push_back(m);
+    }
     law.initial_mode = law.modes.size() - 1;
-    for (Mode& m : modes_of(1, {})) law.modes.push_back(m);
+    for (const Mode& m : modes_of[1]) law.modes.push_back(m);
     law.modes.back().guards.clear();
     law.report.push_back({fmt::format("The law switches between the alternatives ({}) and ({}) by their distance from their singular "
                                       "sets, with hysteresis {}: while alternative 1 is active, alternative 2 takes over when "

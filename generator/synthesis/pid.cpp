@@ -99,13 +99,12 @@ Law pid(const Model& model, const ControllerRequest& request) {
     law.signals.push_back({"y_rate", realsymbol("y_rate"), derivative, "filtered dy/dt"});
     law.signals.push_back({"i", realsymbol("i"), -(kp_s * y + ki_s * integral + kd_s * law.signals[0].symbol), "differential current [A]"});
     const ex di = law.signals[1].symbol;
-    const ex push = di;
     auto currents = [&](const ex& first, const ex& second) { return std::vector<ex>{pow(first, 2), pow(second, 2)}; };
     law.modes = {
-        {"first_limited", {push >= i_max - bias}, currents(i_max, 0), "first coil at the current limit, second off"},
-        {"first_only", {push >= bias}, currents(bias + push, 0), "second coil's current i0 - i would be negative: off"},
-        {"both", {push > -bias}, currents(bias + push, bias - push), "currents i0 + i and i0 - i"},
-        {"second_only", {push > bias - i_max}, currents(0, bias - push), "first coil off"},
+        {"first_limited", {di >= i_max - bias}, currents(i_max, 0), "first coil at the current limit, second off"},
+        {"first_only", {di >= bias}, currents(bias + di, 0), "second coil's current i0 - i would be negative: off"},
+        {"both", {di > -bias}, currents(bias + di, bias - di), "currents i0 + i and i0 - i"},
+        {"second_only", {di > bias - i_max}, currents(0, bias - di), "first coil off"},
         {"second_limited", {}, currents(0, i_max), "second coil at the current limit, first off"},
     };
     law.report.push_back({fmt::format("Linearised at y = 0 with the bias{}: d2y/dt2 = {} y + {} i. ",
