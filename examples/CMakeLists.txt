@@ -30,3 +30,10 @@ add_executable(vibrating_base vibrating_base.cpp)
 target_link_libraries(vibrating_base PRIVATE example_flywheel)
 target_include_directories(vibrating_base PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(vibrating_base PRIVATE cxx_std_17)
+
+# Liu and He's voltage-driven bearing: copper loss against a large-bias linear controller.
+ctrlgen_add_controller(example_voltage1 ${PROJECT_SOURCE_DIR}/specs/amb_voltage1.toml)
+add_executable(demo_voltage demo_voltage.cpp)
+target_link_libraries(demo_voltage PRIVATE example_voltage1)
+target_include_directories(demo_voltage PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(demo_voltage PRIVATE cxx_std_17)

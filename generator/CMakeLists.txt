@@ -25,6 +25,7 @@ add_library(ctrlgen_core STATIC
   synthesis/flat_linearization.cpp
   synthesis/adaptive_output_backstepping.cpp
   synthesis/pid.cpp
+  synthesis/output_feedback_backstepping.cpp
   synthesis/linear_controller.cpp
   emit/expression_graph.cpp
   emit/printed_form.cpp

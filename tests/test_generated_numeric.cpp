@@ -75,28 +75,40 @@ std::vector<double> doubles(const Container& c, int n) {
     return out;
 }
 
-// What a generated function returned at a point, and what GiNaC says.
+// What a generated function returned at a point, and what GiNaC says; judged
+// when the comparison ends, each entry relative to its value with a floor of
+// the tolerance times 1 % of the entry's largest magnitude over the points
+// (where a float result cancels terms of that size, its error is theirs).
 class Comparison {
 public:
     Comparison(std::string what, double tolerance) : what_(std::move(what)), tolerance_(tolerance) {}
     void compare(const std::vector<double>& got, const std::vector<double>& want) {
         ASSERT_EQ(got.size(), want.size()) << what_;
+        if (scale_.size() < want.size()) scale_.resize(want.size(), 0.0);
         for (size_t i = 0; i < got.size(); ++i) {
-            ++compared_;
-            const auto verdict = close(got[i], want[i], tolerance_, 1e-300);
-            if (!verdict && failures_++ < 3) ADD_FAILURE() << what_ << "[" << i << "]: " << verdict.message();
+            seen_.push_back({i, got[i], want[i]});
+            scale_[i] = std::max(scale_[i], std::abs(want[i]));
         }
     }
     ~Comparison() {
-        EXPECT_EQ(failures_, 0) << what_;
-        EXPECT_GE(compared_, kPoints) << what_;
+        int failures = 0;
+        for (const auto& [i, got, want] : seen_) {
+            const auto verdict = close(got, want, tolerance_, std::max(1e-300, 0.01 * scale_[i]));
+            if (!verdict && failures++ < 3) ADD_FAILURE() << what_ << "[" << i << "]: " << verdict.message();
+        }
+        EXPECT_EQ(failures, 0) << what_;
+        EXPECT_GE(static_cast<int>(seen_.size()), kPoints) << what_;
     }
 
 private:
+    struct Seen {
+        size_t index;
+        double got, want;
+    };
     std::string what_;
     double tolerance_;
-    int failures_ = 0;
-    int compared_ = 0;
+    std::vector<Seen> seen_;
+    std::vector<double> scale_;
 };
 
 std::vector<double> evaluated(const std::vector<ex>& exprs, const lst& at) {

@@ -46,8 +46,8 @@ TEST(VoltageBearing, ModelIsThePapers) {
     // (7) and (14): f = k (i1^2/(X0 - x1)^2 - i2^2/(X0 + x1)^2) = (L1^2 i1^2 - L2^2 i2^2)/(4k).
     const ex f = v.force().h;
     EXPECT_TRUE(same_expression(f, (v.L1 * v.L1 * v.i1 * v.i1 - v.L2 * v.L2 * v.i2 * v.i2) / (4 * v.k)));
-    // (10): dx2/dt = f/M.
-    EXPECT_TRUE(same_expression(v.m.rate(1, 0), f / v.M));
+    // (10): dx2/dt = f/M, and an external force f_d the law does not know.
+    EXPECT_TRUE(same_expression(v.m.rate(1, 0), (f + v.m.disturbances.at(0).symbol) / v.M));
     // (12)-(13): L_i dxi_i/dt = -R xi_i - dL_i/dx1 ibar_i x2 + u_i (for coil 2 with
     // ibar_2, where the printed (6) has ibar_1: docs/paper-errata.md).
     const ex u1 = v.m.inputs[0].symbol, u2 = v.m.inputs[1].symbol;

@@ -70,6 +70,12 @@ inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, cons
 // What evaluate() measures and what it keeps, spelled the same for every controller.
 template <typename Scalar>
 using Measurements = StateVector<Scalar>;
+// What evaluate() reads of the plant in state x.
+template <typename Scalar>
+inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(p);
+    return x;
+}
 template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kHasStates = false;  // step() is evaluate()

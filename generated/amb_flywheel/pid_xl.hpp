@@ -23,6 +23,14 @@ struct Gains {
     Scalar current_limit = Scalar(2);  // largest coil current [A]
 };
 
+// What the law measures: these of the model's outputs, in this order.
+constexpr int kMeasurements = 1;
+namespace measurement {
+enum : int { y_xl = 0 };
+}  // namespace measurement
+template <typename Scalar>
+using MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;
+
 enum class Mode : std::uint8_t { first_limited = 0, first_only = 1, both = 2, second_only = 3, second_limited = 4 };
 
 template <typename Scalar>
@@ -50,7 +58,7 @@ struct Memory {
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
-                                const OutputVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
+                                const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
     static_cast<void>(p);
     Output<Scalar> out{};
     const Scalar y_rate = -(memory.filtered - y[0])*c.filter_rate;
@@ -96,7 +104,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, const Gains<Scalar>& c,
-        const OutputVector<Scalar>& y, const ctrlgen::Vector<Scalar, 2>& u, const ControllerStateVector<Scalar>& z) noexcept {
+        const MeasurementVector<Scalar>& y, const ctrlgen::Vector<Scalar, 2>& u, const ControllerStateVector<Scalar>& z) noexcept {
     static_cast<void>(p);
     static_cast<void>(u);
     ControllerStateVector<Scalar> out{};
@@ -108,7 +116,7 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 // One control period: u = evaluate(...) at y, applied and held for dt; the controller's
 // states advance by dt (classical Runge-Kutta, y and u held).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const OutputVector<Scalar>& y,
+inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Output<Scalar> out = evaluate(p, c, y, memory);
     ControllerStateVector<Scalar> z{};
@@ -125,7 +133,13 @@ inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, cons
 
 // What evaluate() measures and what it keeps, spelled the same for every controller.
 template <typename Scalar>
-using Measurements = OutputVector<Scalar>;
+using Measurements = MeasurementVector<Scalar>;
+// What evaluate() reads of the plant in state x.
+template <typename Scalar>
+inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
+    const OutputVector<Scalar> y = outputs(p, x);
+    return {{y[output::y_xl]}};
+}
 template <typename Scalar>
 using ControllerMemory = Memory<Scalar>;
 constexpr bool kHasStates = true;  // step(p, c, y, memory, dt) advances them

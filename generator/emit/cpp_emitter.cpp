@@ -347,7 +347,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
     std::set<std::string> parameters = model_parameters(model);
     for (const LawParameter& p : law.parameters) parameters.insert(p.name);
     const std::string body = assignments(access, folded_constants(model), parameters, targets, "    ");
-    const std::string measured_type = std::string(law.reads_outputs ? "OutputVector" : "StateVector") + "<Scalar>";
+    const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
     const std::string input = fmt::format("ctrlgen::Vector<Scalar, {}>", law.outputs.size());
     std::string s = "// d/dt of the controller's states z at the measurements " + measured +
                     " with the inputs u applied.\ntemplate <typename Scalar>\n"
@@ -384,7 +384,7 @@ std::string controller_header(const Model& model, const Law& law) {
     law_access(law, access, "memory");
     const bool dynamic = !law.states.empty();
     const std::string measured = law.reads_outputs ? "y" : "x";
-    const std::string measured_type = std::string(law.reads_outputs ? "OutputVector" : "StateVector") + "<Scalar>";
+    const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
     s += "// Controller `" + law.name + "` (method " + law.method + "): " + law.doc + ".\n";
@@ -394,6 +394,15 @@ std::string controller_header(const Model& model, const Law& law) {
     for (const LawParameter& p : law.parameters)
         s += "    Scalar " + p.name + " = Scalar(" + shortest(p.value) + ");" + doc_comment("", p.doc) + "\n";
     s += "};\n\n";
+    if (law.reads_outputs) {
+        // The outputs the law reads, in its own order: a vector of its own, so
+        // that passing the model's whole output vector does not compile.
+        s += "// What the law measures: these of the model's outputs, in this order.\n";
+        s += fmt::format("constexpr int kMeasurements = {};\nnamespace measurement {{\nenum : int {{", law.measurements.size());
+        for (size_t i = 0; i < law.measurements.size(); ++i) s += fmt::format("{} {} = {}", i ? "," : "", law.measurements[i].name, i);
+        s += " };\n}  // namespace measurement\n";
+        s += "template <typename Scalar>\nusing MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;\n\n";
+    }
     s += "enum class Mode : std::uint8_t {";
     for (size_t i = 0; i < law.modes.size(); ++i) s += fmt::format("{} {} = {}", i ? "," : "", law.modes[i].name, i);
     s += " };\n\n";
@@ -462,6 +471,15 @@ std::string controller_header(const Model& model, const Law& law) {
     // The same spelling for every controller, for code that drives any of them.
     s += "// What evaluate() measures and what it keeps, spelled the same for every controller.\n";
     s += "template <typename Scalar>\nusing Measurements = " + measured_type + ";\n";
+    s += "// What evaluate() reads of the plant in state x.\ntemplate <typename Scalar>\n"
+         "inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {\n";
+    if (law.reads_outputs) {
+        s += "    const OutputVector<Scalar> y = outputs(p, x);\n    return {{";
+        for (size_t i = 0; i < law.measurements.size(); ++i) s += (i ? ", " : "") + std::string("y[output::") + law.measurements[i].name + "]";
+        s += "}};\n}\n";
+    } else {
+        s += "    static_cast<void>(p);\n    return x;\n}\n";
+    }
     s += "template <typename Scalar>\nusing ControllerMemory = " + std::string(dynamic ? "Memory<Scalar>" : "Memory") + ";\n";
     s += std::string("constexpr bool kHasStates = ") +
          (dynamic ? "true;  // step(p, c, " + measured + ", memory, dt) advances them" : "false;  // step() is evaluate()") +

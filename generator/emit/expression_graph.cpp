@@ -17,30 +17,6 @@ std::string scalar_literal(const numeric& n) {
     return fmt::format("Scalar({})", n.to_double());
 }
 
-numeric exact_decimal(double value) {
-    const std::string text = fmt::format("{}", value);  // shortest round-trip form
-    std::string digits;
-    long exponent = 0;
-    bool negative = false, after_point = false;
-    for (size_t i = 0; i < text.size(); ++i) {
-        const char c = text[i];
-        if (c == '-') negative = true;
-        else if (c == '.') after_point = true;
-        else if (c == 'e' || c == 'E') {
-            exponent += std::stol(text.substr(i + 1));
-            break;
-        } else if (std::isdigit(static_cast<unsigned char>(c))) {
-            digits += c;
-            if (after_point) --exponent;
-        } else {
-            throw std::runtime_error("cannot fold the constant " + text);
-        }
-    }
-    numeric n(digits.c_str());
-    n = n * numeric(10).power(numeric(exponent));
-    return negative ? -n : n;
-}
-
 int ExpressionGraph::add(const ex& e) {
     return add(to_term(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_)));
 }

@@ -6,6 +6,8 @@
 
 #include "symbolic/canonical.hpp"
 
+#include "symbolic/calculus.hpp"
+
 #include <ginac/ginac.h>
 
 #include <map>
@@ -90,8 +92,5 @@ private:
 // Literal of the scalar type for a number: Scalar(2), Scalar(0.5).
 std::string scalar_literal(const GiNaC::numeric& n);
 
-// The rational a double's shortest decimal form denotes: 0.0014 -> 7/5000,
-// so that folded constants combine exactly (and deterministically).
-GiNaC::numeric exact_decimal(double value);
 
 }  // namespace ctrlgen

@@ -1,5 +1,10 @@
 #include "symbolic/calculus.hpp"
 
+#include <fmt/format.h>
+
+#include <cctype>
+#include <string>
+
 #include <set>
 #include <stdexcept>
 #include <vector>
@@ -277,6 +282,30 @@ double to_double(const ex& e, const lst& substitution) {
     const numeric n = ex_to<numeric>(v);
     if (!n.is_real()) throw std::runtime_error("expression has a non-real value");
     return n.to_double();
+}
+
+numeric exact_decimal(double value) {
+    const std::string text = fmt::format("{}", value);  // shortest round-trip form
+    std::string digits;
+    long exponent = 0;
+    bool negative = false, after_point = false;
+    for (size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (c == '-') negative = true;
+        else if (c == '.') after_point = true;
+        else if (c == 'e' || c == 'E') {
+            exponent += std::stol(text.substr(i + 1));
+            break;
+        } else if (std::isdigit(static_cast<unsigned char>(c))) {
+            digits += c;
+            if (after_point) --exponent;
+        } else {
+            throw std::runtime_error("cannot fold the constant " + text);
+        }
+    }
+    numeric n(digits.c_str());
+    n = n * numeric(10).power(numeric(exponent));
+    return negative ? -n : n;
 }
 
 }  // namespace ctrlgen

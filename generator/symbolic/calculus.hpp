@@ -42,4 +42,8 @@ bool depends_on(const GiNaC::ex& e, const GiNaC::lst& symbols);
 // something symbolic remains or the value is not real.
 double to_double(const GiNaC::ex& e, const GiNaC::lst& substitution);
 
+// The rational a double's shortest decimal form denotes: 0.0014 -> 7/5000,
+// so that folded constants combine exactly (and deterministically).
+GiNaC::numeric exact_decimal(double value);
+
 }  // namespace ctrlgen

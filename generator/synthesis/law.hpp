@@ -89,6 +89,10 @@ struct Law {
     // than its states; `measurements` are then the outputs, in model order.
     bool reads_outputs = false;
     std::vector<ReportItem> report;       // for derivation.md
+    // A Lyapunov function the design guarantees, when the method has one (for
+    // tests): per mode, V and its rate along the closed loop in closed form,
+    // in the plant's states, the law's states and parameters.
+    std::vector<GiNaC::ex> lyapunov, lyapunov_rate;
 
     // Guards and decisions may compare `previous_mode`, the index of the mode
     // of the previous call, with a mode's index, when the law remembers it

@@ -80,8 +80,11 @@ int relative_degree(const LinearController& K) {
     return -1;
 }
 
-Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
-    // vec(A' P + P A) = (I kron A' + A' kron I) vec(P).
+namespace {
+
+// The solution of A' X + X A + Q = 0 by the Kronecker form.
+Eigen::MatrixXd lyapunov_kronecker(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
+    // vec(A' X + X A) = (I kron A' + A' kron I) vec(X).
     const Eigen::Index n = A.rows();
     Eigen::MatrixXd big = Eigen::MatrixXd::Zero(n * n, n * n);
     const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
@@ -92,32 +95,128 @@ Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
         }
     const Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(Q.data(), n * n);
     const Eigen::VectorXd p = big.fullPivLu().solve(-q);
-    Eigen::MatrixXd P = Eigen::Map<const Eigen::MatrixXd>(p.data(), n, n);
+    const Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(p.data(), n, n);
+    return 0.5 * (X + X.transpose());
+}
+
+}  // namespace
+
+Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
+    // A loop in SI units mixes metres with filter states and gains of 1e9:
+    // solved as is, the Kronecker system loses every digit. Balance A first
+    // (a diagonal T, powers of 2, with row and column norms of T^-1 A T
+    // alike; Osborne's iteration), solve A_b' X + X A_b + T Q T = 0, map back
+    // P = T^-1 X T^-1, then refine on the residual.
+    const Eigen::Index n = A.rows();
+    Eigen::VectorXd t = Eigen::VectorXd::Ones(n);
+    for (int sweep = 0; sweep < 100; ++sweep) {
+        bool changed = false;
+        for (Eigen::Index i = 0; i < n; ++i) {
+            double row = 0, column = 0;
+            for (Eigen::Index j = 0; j < n; ++j)
+                if (j != i) row += std::abs(A(i, j) * t(j) / t(i)), column += std::abs(A(j, i) * t(i) / t(j));
+            if (row == 0 || column == 0) continue;
+            const double f = std::exp2(std::round(0.5 * std::log2(row / column)));
+            if (f != 1) t(i) *= f, changed = true;
+        }
+        if (!changed) break;
+    }
+    const Eigen::MatrixXd T = t.asDiagonal(), T_inverse = t.cwiseInverse().asDiagonal();
+    const Eigen::MatrixXd balanced = T_inverse * A * T;
+    auto solve = [&](const Eigen::MatrixXd& R) { return Eigen::MatrixXd(T_inverse * lyapunov_kronecker(balanced, T * R * T) * T_inverse); };
+    Eigen::MatrixXd P = solve(Q);
+    for (int refinement = 0; refinement < 3; ++refinement) P += solve(A.transpose() * P + P * A + Q);
     return 0.5 * (P + P.transpose());
 }
 
-RotorLoop rotor_loop(const ControllerKeys& keys, const Value& where, const LinearController& K, double M) {
-    // Lemma 1: the actuator (the force) has relative degree 1, so K(s) must have at least 1.
-    const int r = relative_degree(K);
-    if (r == 0) keys.fail(where, "linear_controller", "K(s) is not strictly proper (d != 0): Lemma 1 needs relative degree >= 1, "
-                                                      "the actuator's, so that f* needs no derivative of y");
-    if (r < 0) keys.fail(where, "linear_controller", "K(s) is zero");
-    const Eigen::Index nk = K.A.rows(), n = 2 + nk;
+namespace {
+
+// Ac of (19) for the loops as realised.
+Eigen::MatrixXd loop_matrix(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const std::vector<Loop>& loops, Eigen::Index n) {
+    const Eigen::Index nr = A.rows();
+    Eigen::MatrixXd Ac = Eigen::MatrixXd::Zero(n, n);
+    Ac.topLeftCorner(nr, nr) = A;
+    Eigen::Index at = nr;
+    for (const Loop& l : loops) {
+        const Eigen::Index nk = l.K.A.rows();
+        Ac.block(0, at, nr, nk) = B.col(l.force) * l.K.c;  // B c_k
+        Ac.block(at, l.position, nk, 1) = l.K.b;              // b_k c
+        Ac.block(at, at, nk, nk) = l.K.A;
+        at += nk;
+    }
+    return Ac;
+}
+
+// Powers of two t_i for the controllers' states (the rotor's stay as they
+// are) that make row i and column i of T^-1 Ac T alike (Osborne's iteration).
+Eigen::VectorXd balancing(const Eigen::MatrixXd& Ac, Eigen::Index fixed) {
+    const Eigen::Index n = Ac.rows();
+    Eigen::VectorXd t = Eigen::VectorXd::Ones(n);
+    for (int sweep = 0; sweep < 100; ++sweep) {
+        bool changed = false;
+        for (Eigen::Index i = fixed; i < n; ++i) {
+            double row = 0, column = 0;
+            for (Eigen::Index j = 0; j < n; ++j)
+                if (j != i) row += std::abs(Ac(i, j) * t(j) / t(i)), column += std::abs(Ac(j, i) * t(i) / t(j));
+            if (row == 0 || column == 0) continue;
+            const double f = std::exp2(std::round(0.5 * std::log2(row / column)));
+            if (f != 1) t(i) *= f, changed = true;
+        }
+        if (!changed) break;
+    }
+    return t;
+}
+
+}  // namespace
+
+RotorLoop closed_loop(const ControllerKeys& keys, const std::string& key, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                      const std::vector<Loop>& loops) {
+    const Eigen::Index nr = A.rows();
+    Eigen::Index n = nr;
+    for (const Loop& l : loops) {
+        // Lemma 1: the actuator (the force) has relative degree 1, so K(s) must have at least 1.
+        const int r = relative_degree(l.K);
+        if (r == 0) keys.fail(*l.where, key, "K(s) is not strictly proper (d != 0): Lemma 1 needs relative degree >= 1, "
+                                             "the actuator's, so that f* needs no derivative of y");
+        if (r < 0) keys.fail(*l.where, key, "K(s) is zero");
+        n += l.K.A.rows();
+    }
+    // The controllers' states scaled to the rotor's: with SI units a filter
+    // state of the canonical form is 1e-9 of the position, and the Lyapunov
+    // matrix of (20), which weighs every state alike, would be 1e12 in its
+    // directions (and the law's gains with it). K(s) is the same.
+    const Eigen::VectorXd t = balancing(loop_matrix(A, B, loops, n), nr);
     RotorLoop loop;
-    loop.Ac = Eigen::MatrixXd::Zero(n, n);
-    loop.Ac(0, 1) = 1;                                  // A of the rotor
-    loop.Ac.block(1, 2, 1, nk) = K.c / M;               // b c_k
-    loop.Ac.block(2, 0, nk, 1) = K.b;                   // b_k c
-    loop.Ac.block(2, 2, nk, nk) = K.A;
-    loop.bc = Eigen::VectorXd::Zero(n);
-    loop.bc(1) = 1 / M;
+    Eigen::Index at = nr;
+    for (const Loop& l : loops) {
+        const Eigen::Index nk = l.K.A.rows();
+        const Eigen::VectorXd scale = t.segment(at, nk);
+        Loop scaled = l;
+        scaled.K.A = scale.cwiseInverse().asDiagonal() * l.K.A * scale.asDiagonal();
+        scaled.K.b = scale.cwiseInverse().asDiagonal() * l.K.b;
+        scaled.K.c = l.K.c * scale.asDiagonal();
+        loop.loops.push_back(scaled);
+        at += nk;
+    }
+    loop.Ac = loop_matrix(A, B, loop.loops, n);
+    loop.Bc = Eigen::MatrixXd::Zero(n, B.cols());
+    loop.Bc.topRows(nr) = B;
     const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
     for (Eigen::Index i = 0; i < poles.size(); ++i)
         if (!(poles(i).real() < 0))
-            keys.fail(where, "linear_controller", fmt::format("K(s) does not stabilise the rotor: the loop has a pole at {}{:+}i",
-                                                              poles(i).real(), poles(i).imag()));
+            keys.fail(*loops.front().where, key, fmt::format("K(s) does not stabilise the rotor: the loop has a pole at {}{:+}i",
+                                                             poles(i).real(), poles(i).imag()));
     loop.P = lyapunov(loop.Ac, Eigen::MatrixXd::Identity(n, n));
-    loop.P_bar = loop.P - 0.5 * M * Eigen::MatrixXd::Identity(n, n);
+    if (B.cols() == 1) loop.bc = loop.Bc.col(0);
+    return loop;
+}
+
+RotorLoop rotor_loop(const ControllerKeys& keys, const Value& where, const LinearController& K, double M) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2, 2), B = Eigen::MatrixXd::Zero(2, 1);
+    A(0, 1) = 1;
+    B(1, 0) = 1 / M;
+    RotorLoop loop = closed_loop(keys, "linear_controller", A, B, {Loop{K, 0, 0, &where}});
+    loop.P_bar = loop.P - 0.5 * M * Eigen::MatrixXd::Identity(loop.P.rows(), loop.P.cols());
     loop.lambda = (loop.P_bar * loop.bc).squaredNorm();
     loop.kappa = loop.bc.dot(loop.P_bar * loop.bc);
     return loop;

@@ -4,7 +4,9 @@
 // degree; the closed loop of the rotor d2x/dt2 = f/M with f = f* + f_e,
 // zeta' = A_c zeta + b_c f_e (19); the Lyapunov matrix P of (20) and Theorem
 // 1's P_bar = P - (M/2) I, lambda = |P_bar b_c|^2, kappa = b_c' P_bar b_c.
-// Used by the method output_feedback_backstepping (issue 5; not yet written).
+// closed_loop() is the same for a rotor of several degrees of freedom under
+// decentralised loops (section 4); the method output_feedback_backstepping
+// builds on it.
 #pragma once
 
 #include "synthesis/keys.hpp"
@@ -33,13 +35,32 @@ int relative_degree(const LinearController& K);
 // The solution P of A' P + P A + Q = 0 (A Hurwitz).
 Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q);
 
+// One loop of a decentralised design: force `force` = K(s) (rotor state `position`).
+struct Loop {
+    LinearController K;
+    Eigen::Index force = 0, position = 0;
+    const Value* where = nullptr;  // the loop's table, for errors
+};
+
 struct RotorLoop {
-    Eigen::MatrixXd Ac;   // (19)
-    Eigen::VectorXd bc;
+    std::vector<Loop> loops;  // as realised: the controllers' states scaled to the rotor's
+    Eigen::MatrixXd Ac;   // (19): zeta = [rotor states; the loops' states in order]
+    Eigen::MatrixXd Bc;   // zeta' = Ac zeta + Bc f_e
     Eigen::MatrixXd P;    // (20)
-    Eigen::MatrixXd P_bar;
+    Eigen::VectorXd bc;   // single loop: Bc's column
+    Eigen::MatrixXd P_bar;  // single loop of d2y/dt2 = f/M: Theorem 1's constants
     double lambda = 0, kappa = 0;
 };
+
+// The rotor dx/dt = A x + B f under f = f* + f_e, f*_k = K_k(s) x_position
+// of its loop; every K strictly proper (Lemma 1 with the actuator's relative
+// degree 1) and the loop Hurwitz, else a SpecError at the loop's table. The
+// controllers' states are rescaled (powers of two, K(s) unchanged) so that
+// Ac is balanced with the rotor's states as they are: (20) weighs all states
+// alike, and a realisation whose states are 1e-9 of the position would give
+// a Lyapunov matrix, and a law, with gains of 1e12.
+RotorLoop closed_loop(const ControllerKeys& keys, const std::string& key, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                      const std::vector<Loop>& loops);
 
 // The rotor d2y/dt2 = f/M under f = K y + f_e; K must be strictly proper
 // (Lemma 1 with the actuator's relative degree 1) and the loop Hurwitz, else

@@ -12,6 +12,7 @@ const std::map<std::string, Method>& registry() {
         {"flat_linearization", &flat_linearization},
         {"adaptive_output_backstepping", &adaptive_output_backstepping},
         {"pid", &pid},
+        {"output_feedback_backstepping", &output_feedback_backstepping},
     };
     return methods;
 }

@@ -126,18 +126,6 @@ amb_voltage1::StateVector<Scalar> amb_voltage1_region(Sequence& s) noexcept {
              s.uniform<Scalar>(-1, 1), s.uniform<Scalar>(-1, 1)}};  // currents around the bias [A]
 }
 
-// What a controller measures of a plant state: the state itself, or the
-// outputs y = h(x) for an output-feedback law.
-template <typename Measured, typename Params, typename State>
-Measured measurements(const Params& p, const State& x) noexcept {
-    if constexpr (std::is_same_v<Measured, State>) {
-        static_cast<void>(p);
-        return x;
-    } else {
-        return outputs(p, x);  // found by argument-dependent lookup in the spec's namespace
-    }
-}
-
 // The sum of a ctrlgen::Vector's or ctrlgen::Matrix's entries.
 template <typename VectorOrMatrix>
 double checksum(const VectorOrMatrix& v) noexcept {
@@ -228,12 +216,12 @@ TYPED_TEST_SUITE(HeapFree, Scalars);
         const spec::controller::Gains<Scalar> c{};                                                 \
         spec::controller::ControllerMemory<Scalar> memory{};                                       \
         expect_controller_heap_free(#spec "::" #controller "::evaluate", [&](Sequence& s) {        \
-            const auto y = measurements<spec::controller::Measurements<Scalar>>(p, spec##_region<Scalar>(s)); \
+            const auto y = spec::controller::measure(p, spec##_region<Scalar>(s));           \
             return spec::controller::evaluate(p, c, y, memory);                                    \
         });                                                                                        \
         /* From the initial memory each time: random measurements are no trajectory to adapt on. */ \
         expect_heap_free(#spec "::" #controller "::step", [&](Sequence& s) {                       \
-            const auto y = measurements<spec::controller::Measurements<Scalar>>(p, spec##_region<Scalar>(s)); \
+            const auto y = spec::controller::measure(p, spec##_region<Scalar>(s));           \
             spec::controller::ControllerMemory<Scalar> fresh{};                                    \
             return checksum(spec::controller::step(p, c, y, fresh, Scalar(1e-5)).u);               \
         });                                                                                        \

@@ -1,0 +1,634 @@
+// Nonlinear output feedback of a rotor in voltage-driven electromagnets with
+// a slight bias (Liu and He, sections 3-4). The rotor is linear in the
+// magnetic forces, dx/dt = A x + B F; a linear controller per force,
+// F*_k = K_k(s) y_k, stabilises it with only the positions measured. Every
+// opposing pair of coils delivers its share of F* with the least copper
+// loss: one coil at the bias, the other above it. The coil voltages then
+// come from backstepping on V = zeta' P zeta + sum_m L_m e_m^2 / 2 (eq. 29,
+// 43), e_m = xi_m - xi*_m, with every term of dV/dt that multiplies an
+// unmeasured velocity absorbed by completing the square with -|zeta|^2:
+//
+//   dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2,
+//
+// the closed form after (31), so that the law reads the positions, the coil
+// currents and its own states only. The generator derives every piece from
+// the model: which state each input drives and its inductance L_m = 1/g_m;
+// each coil's force alpha_m (xi_m + bias_m)^2 along a constant direction of
+// the forces; the pairs; A and B; the allocation and its switching surface
+// (checked to deliver F*, to be continuous where the surface is crossed and
+// to keep both currents at or above the bias); the total derivative of xi*
+// along the closed loop split into L xi*' = w' z + v (z the unmeasured
+// velocities); the law, and dV/dt against its closed form.
+#include "symbolic/calculus.hpp"
+#include "symbolic/canonical.hpp"
+#include "synthesis/keys.hpp"
+#include "synthesis/linear_controller.hpp"
+#include "synthesis/methods.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+// A coil: the input that drives it, its current (a state) and the output
+// that measures it; L = 1/g; its force alpha (xi + bias)^2 along `direction`
+// (one entry per force, the first nonzero one 1).
+struct Coil {
+    size_t input = 0, state = 0, output = 0;
+    ex inductance, alpha, bias;
+    std::vector<ex> direction;
+};
+
+// Two coils pulling along the same direction in opposite senses: `plus`
+// (alpha > 0) and `minus`. Their pair force p = alpha+ (xi+ + b+)^2 +
+// alpha- (xi- + b-)^2; the forces are F = sum over pairs direction p.
+struct Pair {
+    size_t plus = 0, minus = 0;
+};
+
+long state_of(const Model& model, const ex& e) {
+    for (size_t i = 0; i < model.states.size(); ++i)
+        if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
+    return -1;
+}
+
+double value(const ex& e, const lst& point) { return to_double(e, point); }
+
+// The states an expression depends on, by index.
+std::vector<size_t> states_in(const Model& model, const ex& e) {
+    std::vector<size_t> out;
+    for (size_t i = 0; i < model.states.size(); ++i)
+        if (depends_on(e, lst{model.states[i].symbol})) out.push_back(i);
+    return out;
+}
+
+ex dot(const std::vector<ex>& a, const std::vector<ex>& b) {
+    ex s = 0;
+    for (size_t i = 0; i < a.size(); ++i)
+        if (!a[i].is_zero() && !b[i].is_zero()) s += a[i] * b[i];
+    return s;
+}
+
+}  // namespace
+
+Law output_feedback_backstepping(const Model& model, const ControllerRequest& request) {
+    const ControllerKeys keys(model, request, {"loops", "c", "switching"});
+    const lst parameters = model.parameter_values();
+    lst no_disturbance;
+    for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
+    auto output_named = [&](const Value& v, const std::string& key) {
+        const std::string name = keys.string(v, key);
+        for (size_t k = 0; k < model.outputs.size(); ++k)
+            if (model.outputs[k].name == name) return k;
+        keys.fail(v, key, "unknown output `" + name + "`");
+    };
+
+    // The coils: each input drives one state's rate, (drift + u) / L.
+    std::vector<Coil> coils;
+    std::vector<bool> is_coil(model.states.size(), false);
+    for (size_t j = 0; j < model.inputs.size(); ++j) {
+        Coil coil;
+        coil.input = j;
+        std::vector<size_t> driven;
+        for (size_t i = 0; i < model.states.size(); ++i)
+            if (!model.g(static_cast<unsigned>(i), static_cast<unsigned>(j)).is_zero()) driven.push_back(i);
+        const std::string u = model.inputs[j].name;
+        if (driven.size() != 1)
+            keys.fail(fmt::format("input `{}` must drive one state (its coil's current); it enters {} rates", u, driven.size()));
+        coil.state = driven[0];
+        const State& current = model.states[coil.state];
+        for (size_t j2 = 0; j2 < model.inputs.size(); ++j2)
+            if (j2 != j && !model.g(static_cast<unsigned>(coil.state), static_cast<unsigned>(j2)).is_zero())
+                keys.fail("d" + current.name + "/dt is driven by `" + u + "` and `" + model.inputs[j2].name + "`: one voltage per coil");
+        const ex g = model.g(static_cast<unsigned>(coil.state), static_cast<unsigned>(j));
+        coil.inductance = pow(g, -1);
+        is_coil[coil.state] = true;
+        // The output that measures the current: affine in it, in no other state.
+        bool found = false;
+        for (size_t k = 0; k < model.outputs.size() && !found; ++k) {
+            const ex& h = model.outputs[k].expr;
+            const std::vector<size_t> in = states_in(model, h);
+            if (in.size() == 1 && in[0] == coil.state && vanishes(diff(h, current.symbol, 2))) coil.output = k, found = true;
+        }
+        if (!found)
+            keys.fail("the current `" + current.name + "` of the coil `" + u +
+                      "` drives is not measured: add an [[output]] that is it (plus a constant)");
+        coils.push_back(coil);
+    }
+    if (coils.empty()) keys.fail("the model has no inputs");
+    for (const Coil& coil : coils)
+        for (size_t i = 0; i < model.states.size(); ++i)
+            if (i != coil.state && depends_on(coil.inductance, lst{model.states[i].symbol}) && is_coil[i])
+                keys.fail("the inductance of `" + model.inputs[coil.input].name + "` depends on another coil's current");
+    std::vector<size_t> rotor;  // the other states: the rotor
+    for (size_t i = 0; i < model.states.size(); ++i)
+        if (!is_coil[i]) rotor.push_back(i);
+    lst coils_at_zero;
+    for (const Coil& c : coils) coils_at_zero.append(model.states[c.state].symbol == 0);
+
+    // The loops: a force (an output of the model) and the position K reads.
+    const Value* loops_value = keys.get("loops");
+    if (!loops_value || loops_value->kind != Value::Kind::array || loops_value->items.empty())
+        keys.fail("missing key `loops`: an array of {force, output, K, range}, one per force on the rotor");
+    struct LoopSpec {
+        size_t force_output = 0, position_output = 0, position_state = 0;
+        double low = 0, high = 0;
+        const Value* where = nullptr;
+        LinearController K;
+    };
+    std::vector<LoopSpec> loops;
+    for (const Value& item : loops_value->items) {
+        keys.check_table(item, "loops", {"force", "output", "K", "range"});
+        LoopSpec l;
+        l.where = &item;
+        const Value* force = item.find("force");
+        const Value* output = item.find("output");
+        const Value* K = item.find("K");
+        const Value* range = item.find("range");
+        if (!force || !output || !K || !range) keys.fail(item, "loops", "each loop needs `force`, `output`, `K` and `range`");
+        l.force_output = output_named(*force, "loops.force");
+        l.position_output = output_named(*output, "loops.output");
+        const long s = state_of(model, model.outputs[l.position_output].expr);
+        if (s < 0 || is_coil[static_cast<size_t>(s)])
+            keys.fail(*output, "loops.output", "`" + model.outputs[l.position_output].name + "` must be a state of the rotor (a position)");
+        l.position_state = static_cast<size_t>(s);
+        l.K = read_linear_controller(keys, *K, "loops.K");
+        if (range->kind != Value::Kind::array || range->items.size() != 2)
+            keys.fail(*range, "loops.range", "[low, high]: the positions the allocation is checked over");
+        l.low = keys.number(range->items[0], "loops.range"), l.high = keys.number(range->items[1], "loops.range");
+        if (!(l.low < l.high)) keys.fail(*range, "loops.range", "low < high");
+        for (const LoopSpec& other : loops)
+            if (other.force_output == l.force_output) keys.fail(*force, "loops.force", "force `" + model.outputs[l.force_output].name + "` has two loops");
+        loops.push_back(l);
+    }
+    const size_t nf = loops.size(), nc = coils.size(), nr = rotor.size();
+    std::vector<ex> F;
+    for (const LoopSpec& l : loops) F.push_back(model.outputs[l.force_output].expr);
+
+    // Each coil's force: alpha (xi + bias)^2 along a constant direction; no
+    // products of currents; nothing else in F.
+    for (Coil& coil : coils) {
+        const realsymbol& xi = model.states[coil.state].symbol;
+        std::vector<ex> curvature;
+        for (size_t k = 0; k < nf; ++k) {
+            for (const Coil& other : coils)
+                if (&other != &coil && !vanishes(diff(diff(F[k], xi), model.states[other.state].symbol)))
+                    keys.fail("force `" + model.outputs[loops[k].force_output].name + "` has a product of the currents of `" +
+                              model.inputs[coil.input].name + "` and `" + model.inputs[other.input].name + "`");
+            curvature.push_back(normal(diff(F[k], xi, 2) / 2));
+        }
+        size_t lead = nf;
+        for (size_t k = 0; k < nf && lead == nf; ++k)
+            if (!curvature[k].is_zero()) lead = k;
+        if (lead == nf) keys.fail("the current of `" + model.inputs[coil.input].name + "` exerts no force");
+        coil.alpha = curvature[lead];
+        coil.bias = normal(diff(F[lead], xi).subs(coils_at_zero) / (2 * coil.alpha));
+        for (size_t k = 0; k < nf; ++k) {
+            const ex d = normal(curvature[k] / coil.alpha);
+            if (depends_on(d, model.state_symbols()))
+                keys.fail("the force of `" + model.inputs[coil.input].name + "` turns with the rotor (" + to_text(d) +
+                          "): its direction in the forces must be constant");
+            coil.direction.push_back(d);
+        }
+    }
+    for (size_t k = 0; k < nf; ++k) {
+        ex rest = F[k];
+        for (const Coil& c : coils) rest -= c.direction[k] * c.alpha * pow(model.states[c.state].symbol + c.bias, 2);
+        if (!vanishes(rest))
+            keys.fail("force `" + model.outputs[loops[k].force_output].name + "` is not a sum of alpha (current + bias)^2 over the coils: " +
+                      to_text(normal(rest)) + " is left");
+    }
+    // Pairs: same direction, opposite sign of alpha (at the centre).
+    lst centre = parameters;
+    for (size_t i : rotor) centre.append(model.states[i].symbol == 0);
+    std::vector<Pair> pairs;
+    std::vector<bool> paired(nc, false);
+    for (size_t a = 0; a < nc; ++a) {
+        if (paired[a]) continue;
+        for (size_t b = a + 1; b < nc && !paired[a]; ++b) {
+            if (paired[b]) continue;
+            bool same = true;
+            for (size_t k = 0; k < nf; ++k) same = same && vanishes(coils[a].direction[k] - coils[b].direction[k]);
+            const double sa = value(coils[a].alpha, centre), sb = value(coils[b].alpha, centre);
+            if (same && sa * sb < 0) {
+                pairs.push_back(sa > 0 ? Pair{a, b} : Pair{b, a});
+                paired[a] = paired[b] = true;
+            }
+        }
+        if (!paired[a]) keys.fail("the coil of `" + model.inputs[coils[a].input].name + "` has no opposing coil (same direction, opposite pull)");
+    }
+    if (pairs.size() != nf)
+        keys.fail(fmt::format("{} coil pairs for {} forces: each force needs its own pair (the allocation inverts the pairs' directions)", pairs.size(), nf));
+    matrix D(static_cast<unsigned>(nf), static_cast<unsigned>(nf));
+    for (size_t k = 0; k < nf; ++k)
+        for (size_t p = 0; p < nf; ++p) D(static_cast<unsigned>(k), static_cast<unsigned>(p)) = coils[pairs[p].plus].direction[k];
+    if (D.determinant().is_zero()) keys.fail("the coil pairs' directions do not span the forces");
+    const matrix D_inverse = D.inverse();
+
+    // The rotor: dx/dt = A x + B F, found at the spec's values and checked at random points.
+    std::mt19937 random(20261214);
+    auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
+    double force_scale = 0;  // the bias force of one coil: what F* is sampled against
+    for (const Coil& c : coils) force_scale = std::max(force_scale, std::abs(value(c.alpha * c.bias * c.bias, centre)));
+    if (!(force_scale > 0)) keys.fail("the coils have no bias (their force at zero current deviation is zero): section 2.1, the relative degree is not defined");
+    auto random_point = [&]() {
+        lst point = parameters;
+        for (size_t i = 0; i < model.states.size(); ++i) {
+            double x = uniform(-1, 1);
+            if (is_coil[i]) {
+                for (const Coil& c : coils)
+                    if (c.state == i) x = uniform(-0.9, 5) * std::abs(value(c.bias, parameters));
+            } else {
+                for (const LoopSpec& l : loops)
+                    if (l.position_state == i) x = uniform(l.low, l.high);
+            }
+            point.append(model.states[i].symbol == x);
+        }
+        return point;
+    };
+    std::vector<ex> rotor_rate;
+    for (size_t i : rotor) {
+        for (size_t j = 0; j < model.inputs.size(); ++j)
+            if (!model.g(static_cast<unsigned>(i), static_cast<unsigned>(j)).is_zero())
+                keys.fail("d" + model.states[i].name + "/dt depends on the input `" + model.inputs[j].name + "`: the voltages drive the coils only");
+        rotor_rate.push_back(model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance));
+    }
+    Eigen::MatrixXd A(nr, nr), B(nr, nf);
+    {
+        const lst point = random_point();
+        Eigen::MatrixXd G(nf, nc), dr(nr, nc);
+        for (size_t m = 0; m < nc; ++m) {
+            const realsymbol& xi = model.states[coils[m].state].symbol;
+            for (size_t k = 0; k < nf; ++k) G(k, m) = value(diff(F[k], xi), point);
+            for (size_t r = 0; r < nr; ++r) dr(r, m) = value(diff(rotor_rate[r], xi), point);
+        }
+        B = G.transpose().colPivHouseholderQr().solve(dr.transpose()).transpose();
+        for (size_t r = 0; r < nr; ++r) {
+            ex linear = rotor_rate[r];
+            for (size_t k = 0; k < nf; ++k) linear -= B(r, k) * F[k];
+            for (size_t i = 0; i < nr; ++i) A(r, i) = value(diff(linear, model.states[rotor[i]].symbol), point);
+            for (int trial = 0; trial < 5; ++trial) {
+                const lst at = random_point();
+                double expected = 0, scale = std::abs(value(rotor_rate[r], at));
+                for (size_t i = 0; i < nr; ++i) {
+                    const double term = A(r, i) * value(model.states[rotor[i]].symbol, at);
+                    expected += term, scale += std::abs(term);
+                }
+                for (size_t k = 0; k < nf; ++k) scale += std::abs(B(r, k) * value(F[k], at));
+                if (!(std::abs(value(linear, at) - expected) <= 1e-9 * scale + 1e-300))
+                    keys.fail("d" + model.states[rotor[r]].name + "/dt = " + to_text(rotor_rate[r]) +
+                              " is not linear in the rotor's states and the forces (the virtual inputs)");
+            }
+        }
+    }
+    std::vector<Loop> design_loops;
+    for (const LoopSpec& l : loops) {
+        const auto force = static_cast<Eigen::Index>(&l - loops.data());
+        const auto position = static_cast<Eigen::Index>(std::find(rotor.begin(), rotor.end(), l.position_state) - rotor.begin());
+        design_loops.push_back(Loop{l.K, force, position, l.where});
+    }
+    const RotorLoop loop = closed_loop(keys, "loops", A, B, design_loops);
+    for (size_t l = 0; l < nf; ++l) loops[l].K = loop.loops[l].K;  // the realisation the law runs
+
+    // The law: measurements (model order), gains, the loops' states.
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    law.doc = "output feedback by backstepping with a linear loop per force and minimum-power switching currents";
+    law.reads_outputs = true;
+    std::vector<size_t> measured_outputs;
+    for (const LoopSpec& l : loops) measured_outputs.push_back(l.position_output);
+    for (const Coil& c : coils) measured_outputs.push_back(c.output);
+    std::sort(measured_outputs.begin(), measured_outputs.end());
+    lst measured;  // measured state == expression in the measurement symbols
+    std::vector<bool> is_measured(model.states.size(), false);
+    for (size_t k : measured_outputs) {
+        const Output& o = model.outputs[k];
+        law.measurements.push_back(Variable{o.name, realsymbol(o.name), "", "measured output", o.where});
+        const ex y = law.measurements.back().symbol;
+        const size_t s = states_in(model, o.expr)[0];
+        const realsymbol& x = model.states[s].symbol;
+        const ex a = diff(o.expr, x);
+        measured.append(x == (y - o.expr.subs(x == 0)) / a);
+        is_measured[s] = true;
+    }
+    std::vector<size_t> unmeasured;  // the rotor's velocities
+    for (size_t i : rotor)
+        if (!is_measured[i]) unmeasured.push_back(i);
+    for (const Coil& c : coils) {
+        law.outputs.push_back(model.inputs[c.input].name);
+        law.output_symbols.push_back(model.inputs[c.input].symbol);
+    }
+    std::vector<double> gain_values(nc, 0);
+    {
+        const Value* v = keys.get("c");
+        if (!v) keys.fail("missing key `c`: the coils' gains c_m > 0 (one number for all, or one per input)");
+        if (v->kind == Value::Kind::array) {
+            if (v->items.size() != nc) keys.fail(*v, "c", fmt::format("{} numbers, one per input", nc));
+            for (size_t m = 0; m < nc; ++m) gain_values[m] = keys.number(v->items[m], "c");
+        } else {
+            std::fill(gain_values.begin(), gain_values.end(), keys.number(*v, "c"));
+        }
+        for (double g : gain_values)
+            if (!(g > 0)) keys.fail(*v, "c", "the gains must be positive");
+    }
+    std::vector<ex> gain;
+    for (size_t m = 0; m < nc; ++m)
+        gain.push_back(add_parameter(law, "c_" + model.inputs[coils[m].input].name, gain_values[m],
+                                     "gain of the current error of `" + model.inputs[coils[m].input].name + "`, c in (30)"));
+    std::vector<ex> zeta;  // rotor states, then the loops' states
+    for (size_t i : rotor) zeta.push_back(model.states[i].symbol);
+    std::vector<ex> force_star(nf), zeta_rate_k;
+    lst k_rates;
+    for (size_t l = 0; l < nf; ++l) {
+        const LinearController& K = loops[l].K;
+        const ex y = model.states[loops[l].position_state].symbol;
+        std::vector<ex> xk;
+        for (Eigen::Index i = 0; i < K.A.rows(); ++i) {
+            const std::string name = nf == 1 ? fmt::format("xk{}", i + 1) : fmt::format("xk_{}_{}", model.outputs[loops[l].force_output].name, i + 1);
+            xk.push_back(add_state(law, name, 0, "state of K(s) of `" + model.outputs[loops[l].force_output].name + "`, eq. (17)"));
+        }
+        force_star[l] = 0;
+        for (Eigen::Index i = 0; i < K.A.rows(); ++i) {
+            ex rate = exact_decimal(K.b(i)) * y;
+            for (Eigen::Index j = 0; j < K.A.rows(); ++j)
+                if (K.A(i, j) != 0) rate += exact_decimal(K.A(i, j)) * xk[static_cast<size_t>(j)];
+            zeta.push_back(xk[static_cast<size_t>(i)]);
+            zeta_rate_k.push_back(rate);
+            if (K.c(i) != 0) force_star[l] += exact_decimal(K.c(i)) * xk[static_cast<size_t>(i)];
+        }
+    }
+    const size_t nz = zeta.size();
+
+    // Pair forces requested: p* = D^-1 F*; the switching functions.
+    std::string switching = "bias";
+    if (const Value* v = keys.get("switching")) {
+        switching = keys.string(*v, "switching");
+        if (switching != "bias" && switching != "zero_force")
+            keys.fail(*v, "switching", "`bias` (the surface where both coils are at the bias, the default) or `zero_force` (the paper's f* = 0)");
+    }
+    std::vector<ex> pair_star(nf), pair_bias(nf), switch_value(nf);
+    for (size_t p = 0; p < nf; ++p) {
+        pair_star[p] = 0;
+        for (size_t k = 0; k < nf; ++k) pair_star[p] += D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * force_star[k];
+        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
+        pair_bias[p] = plus.alpha * pow(plus.bias, 2) + minus.alpha * pow(minus.bias, 2);
+    }
+    // The two branches of a pair at a requested pair force: the active coil
+    // above the bias, the other at it.
+    auto branch = [&](const Pair& pair, bool plus_active, const ex& p_star) {
+        const Coil &on = coils[plus_active ? pair.plus : pair.minus], &off = coils[plus_active ? pair.minus : pair.plus];
+        return -on.bias + sqrt((p_star - off.alpha * pow(off.bias, 2)) / on.alpha);
+    };
+
+    // The allocation's checks, at random positions in the ranges and pair
+    // forces around the bias force: it delivers p*, it is continuous across
+    // the switching surface, and the active current is at or above the bias
+    // (then the least sum of xi^2 with xi >= 0 that delivers p*: raising the
+    // idle coil would need the active one higher still).
+    const realsymbol p_sym("p_star");
+    for (size_t p = 0; p < nf; ++p) {
+        const Pair& pair = pairs[p];
+        const Coil &plus = coils[pair.plus], &minus = coils[pair.minus];
+        const std::string names = model.inputs[plus.input].name + "`, `" + model.inputs[minus.input].name;
+        const ex surface = switching == "bias" ? pair_bias[p] : ex(0);  // p* on the surface
+        for (int trial = 0; trial < 200; ++trial) {
+            const lst point = random_point();
+            const double bias = value(pair_bias[p], point);
+            const double requested = trial == 0 ? value(surface, point) : bias + uniform(-30, 30) * force_scale;
+            const bool plus_active = requested - value(surface, point) > 0 || (trial == 0);
+            lst at = point;
+            at.append(p_sym == requested);
+            // On the surface: both branches, which must agree.
+            if (trial == 0) {
+                const double plus_on = value(branch(pair, true, p_sym), at), minus_on = value(branch(pair, false, p_sym), at);
+                const double tolerance = 1e-9 * std::abs(value(plus.bias, point));
+                if (!(std::abs(plus_on) <= tolerance && std::abs(minus_on) <= tolerance)) {
+                    std::string where;
+                    for (size_t i : rotor) where += fmt::format("{}{} = {:.3g}", where.empty() ? "" : ", ", model.states[i].name, value(model.states[i].symbol, point));
+                    keys.fail(switching == "bias" ? *loops_value : *keys.get("switching"), switching == "bias" ? "loops" : "switching",
+                              fmt::format("the desired currents of `{}` jump where the switching surface is crossed (at {}: "
+                                          "from ({:.4g}, 0) to (0, {:.4g}) A), so V = zeta' P zeta + sum L e^2/2 would jump; "
+                                          "the continuous surface is where both coils are at the bias (switching = \"bias\")",
+                                          names, where, plus_on, minus_on));
+                }
+                continue;
+            }
+            const double active = value(branch(pair, plus_active, p_sym), at);
+            const Coil &on = plus_active ? plus : minus, &off = plus_active ? minus : plus;
+            const double delivered = value(on.alpha * pow(on.bias + active, 2) + off.alpha * pow(off.bias, 2), point);
+            if (!(std::abs(delivered - requested) <= 1e-9 * (std::abs(requested) + force_scale)))
+                throw std::logic_error("the allocation does not deliver the requested force");
+            if (!(active >= -1e-12 * std::abs(value(on.bias, point))))
+                keys.fail(*keys.get("switching"), "switching",
+                          fmt::format("the desired current of `{}` falls below the bias ({:.4g} A at a requested pair force {:.4g} N): "
+                                      "not the least copper loss with both currents at or above the bias; use switching = \"bias\"",
+                                      model.inputs[on.input].name, active, requested));
+        }
+        switch_value[p] = pair_star[p] - surface;
+    }
+
+    // Signals: the requested forces, the switching functions.
+    auto signal = [&](const std::string& name, const ex& e, const std::string& doc) {
+        law.signals.push_back({name, realsymbol(name), e, doc});
+        return ex(law.signals.back().symbol);
+    };
+    std::vector<ex> f_star_signal, s_signal;
+    lst to_signals;  // for guards: the signals' symbols stand for their expressions
+    for (size_t k = 0; k < nf; ++k) {
+        const std::string name = nf == 1 ? "f_star" : "f_star_" + model.outputs[loops[k].force_output].name;
+        f_star_signal.push_back(signal(name, force_star[k], "requested `" + model.outputs[loops[k].force_output].name + "` = K(s) " +
+                                                               model.outputs[loops[k].position_output].name + ", eq. (17)"));
+    }
+    lst f_star_of;
+    for (size_t k = 0; k < nf; ++k) f_star_of.append(f_star_signal[k] == force_star[k]);
+    for (size_t p = 0; p < nf; ++p) {
+        ex in_signals = 0;
+        for (size_t k = 0; k < nf; ++k) in_signals += D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * f_star_signal[k];
+        in_signals -= switching == "bias" ? pair_bias[p] : ex(0);
+        const std::string name = nf == 1 ? "s" : fmt::format("s{}", p + 1);
+        s_signal.push_back(signal(name, in_signals.subs(measured),
+                                  "switching function of `" + model.inputs[coils[pairs[p].plus].input].name + "`/`" +
+                                      model.inputs[coils[pairs[p].minus].input].name + "`: > 0 drives the first above the bias"));
+    }
+
+    // The desired currents in one continuous formula (both branches: the
+    // square of the active current is bias^2 + s/alpha, the idle one's the
+    // bias^2), for the Output: what the currents are steered to.
+    if (switching == "bias")
+        for (size_t p = 0; p < nf; ++p)
+            for (bool plus_side : {true, false}) {
+                const Coil& c = coils[plus_side ? pairs[p].plus : pairs[p].minus];
+                const ex push = plus_side ? s_signal[p] : -s_signal[p];
+                signal("xi_star_" + model.inputs[c.input].name,
+                       (-c.bias + sqrt(pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha)))).subs(measured),
+                       "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
+            }
+
+    // Along the closed loop: d/dt of a function of the plant's and the law's states.
+    auto time_derivative = [&](const ex& e) {
+        ex rate = 0;
+        for (size_t i = 0; i < model.states.size(); ++i) {
+            const ex d = diff(e, model.states[i].symbol);
+            if (!d.is_zero()) rate += d * model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance);
+        }
+        for (size_t i = 0; i < law.states.size(); ++i) {
+            const ex d = diff(e, law.states[i].symbol);
+            if (!d.is_zero()) rate += d * zeta_rate_k[i];
+        }
+        if (depends_on(rate, model.input_symbols())) throw std::logic_error("a desired current's rate depends on the inputs");
+        return rate;
+    };
+    lst velocities_zero;
+    for (size_t i : unmeasured) velocities_zero.append(model.states[i].symbol == 0);
+    auto velocity_part = [&](const ex& e) {  // coefficients of the unmeasured states, one per zeta entry
+        std::vector<ex> part(nz, ex(0));
+        for (size_t i : unmeasured) {
+            const size_t at = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), i) - rotor.begin());
+            part[at] = diff(e, model.states[i].symbol).subs(velocities_zero);
+        }
+        return part;
+    };
+    std::vector<std::vector<double>> PBc(nz, std::vector<double>(nf));
+    const Eigen::MatrixXd PB = loop.P * loop.Bc;
+    for (size_t i = 0; i < nz; ++i)
+        for (size_t k = 0; k < nf; ++k) PBc[i][k] = PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+
+    // Every mode: a side per pair. The last mode has every pair's minus coil active.
+    const size_t modes = size_t{1} << nf;
+    for (size_t mode = 0; mode < modes; ++mode) {
+        std::vector<ex> xi_star(nc, ex(0));
+        std::vector<ex> guards;
+        std::string name;
+        for (size_t p = 0; p < nf; ++p) {
+            const bool plus_active = ((mode >> (nf - 1 - p)) & 1) == 0;
+            const size_t active = plus_active ? pairs[p].plus : pairs[p].minus;
+            xi_star[active] = branch(pairs[p], plus_active, pair_star[p]);
+            guards.push_back(plus_active ? (s_signal[p] > 0) : (s_signal[p] <= 0));
+            name += (name.empty() ? "" : "_") + model.inputs[coils[active].input].name;
+        }
+        // The pieces of dV/dt, in the states (velocities included).
+        std::vector<ex> e(nc), A_part(nz, ex(0)), B_part(nz, ex(0));
+        std::vector<std::vector<ex>> qa(nc), qb(nc);
+        std::vector<ex> h(nc), dissipation(nc);
+        for (size_t m = 0; m < nc; ++m) {
+            const Coil& c = coils[m];
+            const ex& xi = model.states[c.state].symbol;
+            e[m] = xi - xi_star[m];
+            const ex L = c.inductance;
+            const ex drive = (L * model.f(static_cast<unsigned>(c.state), 0)).subs(no_disturbance);  // L dxi/dt - u
+            const ex L_xi_star_rate = L * time_derivative(xi_star[m]);
+            const ex L_rate = time_derivative(L);
+            // f_e = sum_m phi_m e_m exactly: alpha ((xi + b)^2 - (xi* + b)^2) = alpha (xi + xi* + 2 b) e.
+            std::vector<ex> phi(nf);
+            for (size_t k = 0; k < nf; ++k) phi[k] = c.direction[k] * c.alpha * (xi + xi_star[m] + 2 * c.bias);
+            qa[m] = velocity_part(drive + L_rate * e[m] / 2);
+            qb[m] = velocity_part(-L_xi_star_rate);
+            for (size_t i = 0; i < nz; ++i) {
+                ex pb = 0;
+                for (size_t k = 0; k < nf; ++k)
+                    if (PBc[i][k] != 0) pb += 2 * exact_decimal(PBc[i][k]) * phi[k];
+                qa[m][i] += pb;
+                A_part[i] += e[m] * qa[m][i];
+                B_part[i] += e[m] * qb[m][i];
+            }
+            const ex drive_measured = drive.subs(velocities_zero);
+            h[m] = drive_measured - L_xi_star_rate.subs(velocities_zero);
+            // The coil's own damping (-R e^2): kept, not cancelled.
+            const ex own = normal(diff(drive_measured, ex_to<symbol>(xi)));
+            dissipation[m] = depends_on(own, model.state_symbols()) || value(own, parameters) > 0 ? ex(0) : own;
+        }
+        std::vector<ex> u(nc);
+        for (size_t m = 0; m < nc; ++m)
+            u[m] = -h[m] + dissipation[m] * e[m] - dot(qa[m], A_part) / 4 - dot(qb[m], A_part) / 2 - dot(qb[m], B_part) / 4 - gain[m] * e[m];
+        // dV/dt along the closed loop, by the chain rule, against the closed form.
+        ex V = 0;
+        for (size_t i = 0; i < nz; ++i)
+            for (size_t j = 0; j < nz; ++j) {
+                const double Pij = loop.P(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+                if (Pij != 0) V += Pij * zeta[i] * zeta[j];
+            }
+        for (size_t m = 0; m < nc; ++m) V += coils[m].inductance * pow(e[m], 2) / 2;
+        ex closed_form = 0;
+        for (size_t i = 0; i < nz; ++i) closed_form -= pow(zeta[i] - (A_part[i] + B_part[i]) / 2, 2);
+        for (size_t m = 0; m < nc; ++m) closed_form -= (gain[m] - dissipation[m]) * pow(e[m], 2);
+        lst with_law;
+        for (size_t m = 0; m < nc; ++m) with_law.append(model.inputs[coils[m].input].symbol == u[m]);
+        law.lyapunov.push_back(V);
+        law.lyapunov_rate.push_back(closed_form);
+        {
+            lst gains_at;
+            for (const LawParameter& p : law.parameters) gains_at.append(p.symbol == p.value);
+            int checked = 0;
+            for (int trial = 0; trial < 4000 && checked < 3; ++trial) {
+                lst point = random_point();
+                for (size_t i = 0; i < law.states.size(); ++i)
+                    point.append(law.states[i].symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
+                bool inside = true;
+                lst with_signals = point;
+                for (size_t p = 0; p < nf; ++p) with_signals.append(s_signal[p] == value(switch_value[p], point));
+                for (const ex& g : guards) inside = inside && holds(g, with_signals);
+                if (!inside) continue;
+                ++checked;
+                for (const ex& x : gains_at) point.append(x);
+                double rate = 0, scale = 0;
+                for (size_t i = 0; i < model.states.size(); ++i) {
+                    const double term = value(diff(V, model.states[i].symbol), point) *
+                                        value(model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance).subs(with_law), point);
+                    rate += term, scale += std::abs(term);
+                }
+                for (size_t i = 0; i < law.states.size(); ++i) {
+                    const double term = value(diff(V, law.states[i].symbol), point) * value(zeta_rate_k[i], point);
+                    rate += term, scale += std::abs(term);
+                }
+                const double closed = value(closed_form, point);
+                if (!(std::abs(rate - closed) <= 1e-8 * scale) || closed > 0)
+                    throw std::logic_error(fmt::format("mode {}: dV/dt = {} by the chain rule, {} in closed form", name, rate, closed));
+            }
+            if (checked == 0) throw std::logic_error("mode " + name + " was never reached in the checks");
+        }
+        for (ex& x : u) {
+            x = x.subs(measured);
+            for (size_t i : unmeasured)
+                if (depends_on(x, lst{model.states[i].symbol})) throw std::logic_error("the law reads the unmeasured " + model.states[i].name);
+        }
+        if (mode + 1 == modes) guards.clear();
+        law.modes.push_back({name, guards, u, "above the bias: " + name});
+    }
+    for (size_t i = 0; i < law.states.size(); ++i) law.states[i].derivative = zeta_rate_k[i].subs(measured);
+
+    // Report.
+    std::string coil_text;
+    for (const Coil& c : coils)
+        coil_text += (coil_text.empty() ? "" : "; ") + model.inputs[c.input].name + " drives " + model.states[c.state].name +
+                     " with L = " + to_text(c.inductance) + ", force " + to_text(c.alpha) + " (" + model.states[c.state].name + " + " +
+                     to_text(c.bias) + ")^2";
+    law.report.push_back({"Coils, from the model: " + coil_text + ".", {}});
+    std::string lyapunov_text = "P of A_c' P + P A_c + I = 0 (20) at the spec's values; eigenvalues of A_c:";
+    const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
+    for (Eigen::Index i = 0; i < poles.size(); ++i) lyapunov_text += fmt::format(" {:.4g}{:+.4g}i", poles(i).real(), poles(i).imag());
+    law.report.push_back({lyapunov_text + ".", {}});
+    std::vector<std::pair<std::string, ex>> allocation;
+    for (size_t p = 0; p < nf; ++p) {
+        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
+        allocation.push_back({"s_{" + std::to_string(p + 1) + "}", switch_value[p]});
+        allocation.push_back({"\\xi^*_{" + model.inputs[plus.input].name + "}\\ (s > 0)", branch(pairs[p], true, pair_star[p])});
+        allocation.push_back({"\\xi^*_{" + model.inputs[minus.input].name + "}\\ (s \\le 0)", branch(pairs[p], false, pair_star[p])});
+    }
+    law.report.push_back({"Desired currents (the other coil of each pair at the bias), checked to deliver F*, to be continuous "
+                          "on the switching surface and to stay at or above the bias:",
+                          allocation});
+    law.report.push_back({"Along the closed loop, for every mode: dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2 <= 0 "
+                          "(checked by the chain rule at random states of each mode).",
+                          {}});
+    return law;
+}
+
+}  // namespace ctrlgen
