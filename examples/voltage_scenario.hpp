@@ -29,7 +29,7 @@ struct Sample {
     double t;
     plant::StateVector<double> x;
     law::Memory<double> memory;
-    law::Mode mode;
+    bool coil1_active;  // the switching function s > 0: coil 1 above the bias
 };
 
 // The closed loop of Theorem 1, plant and law's states together, from
@@ -74,7 +74,7 @@ inline ContinuousRun continuous_closed_loop(double x0, double v0, double t_end, 
     Joint j{{x0, v0, 0, 0, 0, 0}};
     auto record = [&](double t) {
         const auto [x, m] = split(j);
-        run.samples.push_back({t, x, m, control(j).mode});
+        run.samples.push_back({t, x, m, control(j).s > 0});
     };
     record(0);
     double t = 0, dt = 1e-7;
@@ -88,7 +88,7 @@ inline ContinuousRun continuous_closed_loop(double x0, double v0, double t_end, 
             dt = h / 2;
             continue;
         }
-        const law::Mode before = run.samples.back().mode;
+        const bool before = run.samples.back().coil1_active;
         j = half;
         t += h;
         ++run.steps;
@@ -98,7 +98,7 @@ inline ContinuousRun continuous_closed_loop(double x0, double v0, double t_end, 
             run.peak_voltage[i] = std::max(run.peak_voltage[i], std::abs(out.u[i] + p.R * p.eps));
             run.peak_current[i] = std::max(run.peak_current[i], j[2 + i] + p.eps);
         }
-        if (out.mode != before || t - run.samples.back().t >= spacing) record(t);
+        if ((out.s > 0) != before || t - run.samples.back().t >= spacing) record(t);
         if (error < tolerance / 64) dt = 2 * h;
     }
     return run;

@@ -185,7 +185,7 @@ TEST(VoltageBackstepping, AllocationDeliversTheForceWithTheLeastLossContinuously
             law::Memory<double> m{};
             m.xk1 = (surface + side * 1e-9 * bias_force) / K().c(0);
             const auto out = law::evaluate(p, c, law::measure(p, plant::StateVector<double>{{y0, 0, 0, 0}}), m);
-            EXPECT_EQ(out.mode, side > 0 ? law::Mode::u1 : law::Mode::u2);
+            EXPECT_EQ(out.s > 0, side > 0);
             EXPECT_LT(std::abs(out.xi_star_u1) + std::abs(out.xi_star_u2), 1e-6 * p.eps) << "y = " << y0;
         }
         // The paper's surface f* = 0 instead: (23) just above it asks coil 1
@@ -194,6 +194,33 @@ TEST(VoltageBackstepping, AllocationDeliversTheForceWithTheLeastLossContinuously
         const double paper_plus = L2 * p.eps / L1 - p.eps, paper_minus = L1 * p.eps / L2 - p.eps;
         if (y0 != 0) EXPECT_GT(std::abs(paper_plus) + std::abs(paper_minus), 0.1 * p.eps * std::abs(y0) / p.X0);
     }
+}
+
+// A key the spec gets wrong is named with its line: an unknown parameter in
+// `design`, a K(s) that is not strictly proper (Lemma 1).
+TEST(VoltageBackstepping, BadKeysAreNamed) {
+    std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string original = text.str();
+    auto rejected = [&](const std::string& from, const std::string& to) {
+        std::string s = original;
+        s.replace(s.find(from), from.size(), to);
+        const Model model = parse_spec(s, "bad.toml");
+        try {
+            synthesise(model, model.controllers.at(0));
+        } catch (const SpecError& e) {
+            return std::string(e.what());
+        }
+        return std::string("accepted");
+    };
+    const std::string anchor = "method = \"output_feedback_backstepping\"\n";
+    const std::string design = rejected(anchor, anchor + "design = { omega = 600 }\n");
+    EXPECT_NE(design.find("bad.toml:"), std::string::npos) << design;
+    EXPECT_NE(design.find("unknown parameter `omega`"), std::string::npos) << design;
+    const std::string proper = rejected("numerator = [-4.312e7, -1.078e9]", "numerator = [1, -4.312e7, -1.078e9]");
+    EXPECT_NE(proper.find("not strictly proper"), std::string::npos) << proper;
+    EXPECT_NE(proper.find("Lemma 1"), std::string::npos) << proper;
 }
 
 TEST(VoltageBackstepping, ThePapersSwitchingSurfaceIsRejected) {
@@ -275,12 +302,13 @@ TEST(VoltageBackstepping, LyapunovRateIsTheClosedFormAfter31) {
     const plant::Params<double> p{};
     const law::Gains<double> c{};
     const RotorLoop loop = paper_loop();
-    // dV/dt's factors: the gradient of each mode's V in the plant's and the law's states.
+    // dV/dt's factors: the gradient of V in the plant's and the law's states
+    // (V has |s| in it: d|s| = sign(s) ds).
     std::vector<realsymbol> by = {state_symbol("x1"), state_symbol("x2"), state_symbol("xi1"), state_symbol("xi2"), l.states[0].symbol,
                                   l.states[1].symbol};
     std::vector<std::vector<ex>> gradient(l.modes.size());
     for (size_t mode = 0; mode < l.modes.size(); ++mode)
-        for (const realsymbol& s : by) gradient[mode].push_back(diff(l.lyapunov[mode], s));
+        for (const realsymbol& s : by) gradient[mode].push_back(derivative(l.lyapunov[mode], s));
     RandomState draw;
     int in_mode[2] = {0, 0};
     for (int k = 0; k < 10000; ++k) {
@@ -290,7 +318,7 @@ TEST(VoltageBackstepping, LyapunovRateIsTheClosedFormAfter31) {
         const auto x_rate = plant::rate(p, x, out.u, plant::DisturbanceVector<double>{});
         const auto z_rate = law::controller_rates(p, c, y, out.u, law::ControllerStateVector<double>{{m.xk1, m.xk2}});
         const size_t mode = static_cast<size_t>(out.mode);
-        ++in_mode[mode];
+        ++in_mode[out.s > 0 ? 0 : 1];
         const lst at = certificate_point(x, m);
         double rate = 0, scale = 0;
         for (size_t i = 0; i < by.size(); ++i) {
@@ -316,10 +344,10 @@ TEST(VoltageBackstepping, VNeverIncreasesAlongTheClosedLoop) {
         int switches = 0;
         for (size_t i = 0; i < run.samples.size(); ++i) {
             const auto& s = run.samples[i];
-            const double V = to_double(l.lyapunov[static_cast<size_t>(s.mode)], certificate_point(s.x, s.memory));
+            const double V = to_double(l.lyapunov[0], certificate_point(s.x, s.memory));
             if (i > 0) {
                 EXPECT_LE(V, previous * (1 + 1e-9)) << "x0 = " << x0 << " X0, t = " << s.t;
-                if (s.mode != run.samples[i - 1].mode) ++switches;
+                if (s.coil1_active != run.samples[i - 1].coil1_active) ++switches;
             }
             previous = V;
         }

@@ -27,7 +27,7 @@ enum : int { y = 0, current1 = 1, current2 = 2 };
 template <typename Scalar>
 using MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;
 
-enum class Mode : std::uint8_t { u1 = 0, u2 = 1 };
+enum class Mode : std::uint8_t { regular = 0 };
 
 template <typename Scalar>
 struct Output {
@@ -37,6 +37,21 @@ struct Output {
     Scalar s;  // switching function of `u1`/`u2`: > 0 drives the first above the bias
     Scalar xi_star_u1;  // desired current of `u1` minus the bias, eq. (23)-(24)
     Scalar xi_star_u2;  // desired current of `u2` minus the bias, eq. (23)-(24)
+    Scalar e_u1;  // current error of `u1`: xi - xi*
+    Scalar phi_u1;  // f_e = sum over coils of direction * phi * e, eq. (28)
+    Scalar h_u1;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar g_u1_x2;  // coefficient of x2 in the coil's own terms of dV/dt, over e
+    Scalar w_u1_x2;  // coefficient of x2 in L dxi*/dt (w of Theorem 1)
+    Scalar e_u2;  // current error of `u2`: xi - xi*
+    Scalar phi_u2;  // f_e = sum over coils of direction * phi * e, eq. (28)
+    Scalar h_u2;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar g_u2_x2;  // coefficient of x2 in the coil's own terms of dV/dt, over e
+    Scalar w_u2_x2;  // coefficient of x2 in L dxi*/dt (w of Theorem 1)
+    Scalar qa_x1;  // component x1 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qa_x2;  // component x2 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qb_x2;  // component x2 of q_b = -sum e w
+    Scalar qa_xk1;  // component xk1 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qa_xk2;  // component xk2 of q_a = sum e (2 P B_c phi + coil terms)
 };
 
 constexpr int kControllerStates = 2;
@@ -58,79 +73,83 @@ template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
-    const Scalar f_star = Scalar(-2056.121826171875)*memory.xk1 - Scalar(21054.6875)*memory.xk2;
+    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
+    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
+    const Scalar f_star = t0 + t1;
     out.f_star = f_star;
-    const Scalar t0 = p.eps*p.eps;
-    const Scalar t1 = t0*p.k;
-    const Scalar t2 = p.X0 - y[0];
-    const Scalar t3 = p.X0 + y[0];
-    const Scalar s = -t1/(t2*t2) + t1/(t3*t3) + f_star;
+    const Scalar t2 = p.eps*p.eps;
+    const Scalar t3 = t2*p.k;
+    const Scalar t4 = p.X0 - y[0];
+    const Scalar t5 = -t3/(t4*t4);
+    const Scalar t6 = p.X0 + y[0];
+    const Scalar t7 = t3/(t6*t6);
+    const Scalar s = t5 + t7 + f_star;
     out.s = s;
-    const Scalar t4 = Scalar(0.5)/p.k;
-    const Scalar t5 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t4*(std::abs(s) + s)*t2*t2 + t0) + t5;
+    const Scalar t8 = Scalar(0.5)/p.k;
+    const Scalar t9 = t4*t4;
+    const Scalar t10 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t8*(std::abs(s) + s)*t9 + t2) + t10;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t6 = -s;
-    const Scalar xi_star_u2 = std::sqrt(t4*(std::abs(t6) + t6)*t3*t3 + t0) + t5;
+    const Scalar t11 = -s;
+    const Scalar t12 = t6*t6;
+    const Scalar xi_star_u2 = std::sqrt(t8*(std::abs(t11) + t11)*t12 + t2) + t10;
     out.xi_star_u2 = xi_star_u2;
-    if (s > Scalar(0)) {  // above the bias: u1
-        out.mode = Mode::u1;
-        const Scalar t7 = p.k*p.k;
-        const Scalar t8 = p.X0*p.X0;
-        const Scalar t9 = Scalar(0.00391948414870456)*t7;
-        const Scalar t10 = y[1]*y[1];
-        const Scalar t11 = y[2]*y[2];
-        const Scalar t12 = Scalar(4096)*t0;
-        const Scalar t13 = t12/(t3*t3);
-        const Scalar t14 = -(Scalar(8421875)/p.k)*memory.xk1;
-        const Scalar t15 = -(Scalar(86240000)/p.k)*memory.xk2;
-        const Scalar t16 = t2*t2;
-        const Scalar t17 = (t13 + t14 + t15)*t16;
-        const Scalar t18 = std::sqrt(t17);
-        const Scalar t19 = Scalar(0.015582934586098099)*t0*p.k;
-        const Scalar t20 = Scalar(0.015582934586098099)*p.k;
-        const Scalar t21 = t12*t2/(t3*t3*t3) + t13 + t14 + t15;
-        const Scalar t22 = p.X0/p.k;
-        const Scalar t23 = t22 - y[0]/p.k;
-        const Scalar t24 = t18 - Scalar(64)*y[1];
-        const Scalar t25 = (Scalar(4096)*t0*p.k)/(t3*t3) - Scalar(8421875)*memory.xk1 - Scalar(86240000)*memory.xk2;
-        const Scalar t26 = p.R/p.k;
-        out.u[0] = (((((Scalar(0.00391948414870456)*t0*t7)/(t3*t3) - (Scalar(8.058936905486137)*p.k)*memory.xk1 - (Scalar(82.52351391217805)*p.k)*memory.xk2)*y[0] - (Scalar(0.00783896829740912)*t0*t7*p.X0)/(t3*t3) + (Scalar(16.117873810972274)*p.X0*p.k)*memory.xk1 + (Scalar(165.0470278243561)*p.X0*p.k)*memory.xk2)*y[0] + (Scalar(0.00391948414870456)*t8*t0*t7)/(t3*t3) - (Scalar(8.058936905486137)*t8*p.k)*memory.xk1 - (Scalar(82.52351391217805)*t8*p.k)*memory.xk2 - t9*t10)/(t2*t2) + (t9*t11 - Scalar(0.00391948414870456)*t0*t7)/(t3*t3))*(t18 + Scalar(64)*y[1])/(t2*t2) + ((((-t19/(t3*t3) + Scalar(32.040411918284896)*memory.xk1 + Scalar(328.0938180432373)*memory.xk2)*y[0] + (Scalar(0.031165869172196197)*t0*p.X0*p.k)/(t3*t3) - (Scalar(64.08082383656979)*p.X0)*memory.xk1 - (Scalar(656.1876360864746)*p.X0)*memory.xk2)*y[0] - (Scalar(0.015582934586098099)*t8*t0*p.k)/(t3*t3) + (Scalar(32.040411918284896)*t8)*memory.xk1 + (Scalar(328.0938180432373)*t8)*memory.xk2 + t20*t10)/(t2*t2) + (-t20*t11 + t19)/(t3*t3))*t21*t2/(std::sqrt(t17)*t23) + ((Scalar(315820312.5)/p.k)*memory.xk1 + (Scalar(505312500)/p.k)*memory.xk2 - (Scalar(2759680000)/p.k)*y[0])*t16/(std::sqrt(t17)*t23) + (Scalar(3.814697265625e-06)*p.k)*t24*t21*t21/(t23*t23*t25) + (Scalar(0.015625)*p.R)*t24 + (Scalar(0.015625)*c.c_u1)*t24 + t26*t2*(y[1] + t5)/t23;
-        const Scalar t27 = Scalar(0.25084698551709184)*t0*t7;
-        const Scalar t28 = Scalar(0.25084698551709184)*t7;
-        const Scalar t29 = y[2] + t5;
-        const Scalar t30 = t22 + y[0]/p.k;
-        out.u[1] = ((((-t27/(t3*t3) + (Scalar(515.7719619511128)*p.k)*memory.xk1 + (Scalar(5281.504890379395)*p.k)*memory.xk2)*y[0] + (Scalar(0.5016939710341837)*t0*t7*p.X0)/(t3*t3) - (Scalar(1031.5439239022255)*p.X0*p.k)*memory.xk1 - (Scalar(10563.00978075879)*p.X0*p.k)*memory.xk2)*y[0] - (Scalar(0.25084698551709184)*t8*t0*t7)/(t3*t3) + (Scalar(515.7719619511128)*t8*p.k)*memory.xk1 + (Scalar(5281.504890379395)*t8*p.k)*memory.xk2 + t28*t10)/(t2*t2) + (-t28*t11 + t27)/(t3*t3))*(y[2] + p.eps)/(t3*t3) + t26*t3*t29/t30 - t29*p.R - t29*c.c_u2;
-        return out;
-    }
-    // u2: above the bias: u2
-    out.mode = Mode::u2;
-    const Scalar t31 = p.k*p.k;
-    const Scalar t32 = Scalar(0.25084698551709184)*t0*t31;
-    const Scalar t33 = p.X0*p.X0;
-    const Scalar t34 = Scalar(0.25084698551709184)*t31;
-    const Scalar t35 = y[2]*y[2];
-    const Scalar t36 = y[1]*y[1];
-    const Scalar t37 = p.R/p.k;
-    const Scalar t38 = y[1] + t5;
-    const Scalar t39 = p.X0/p.k;
-    const Scalar t40 = t39 - y[0]/p.k;
-    out.u[0] = ((((-t32/(t2*t2) - (Scalar(515.7719619511128)*p.k)*memory.xk1 - (Scalar(5281.504890379395)*p.k)*memory.xk2)*y[0] - (Scalar(0.5016939710341837)*t0*t31*p.X0)/(t2*t2) - (Scalar(1031.5439239022255)*p.X0*p.k)*memory.xk1 - (Scalar(10563.00978075879)*p.X0*p.k)*memory.xk2)*y[0] - (Scalar(0.25084698551709184)*t33*t0*t31)/(t2*t2) - (Scalar(515.7719619511128)*t33*p.k)*memory.xk1 - (Scalar(5281.504890379395)*t33*p.k)*memory.xk2 + t34*t35)/(t3*t3) + (-t34*t36 + t32)/(t2*t2))*(y[1] + p.eps)/(t2*t2) + t37*t2*t38/t40 - t38*p.R - t38*c.c_u1;
-    const Scalar t41 = Scalar(0.00391948414870456)*t31;
-    const Scalar t42 = Scalar(4096)*t0;
-    const Scalar t43 = t42/(t2*t2);
-    const Scalar t44 = (Scalar(8421875)/p.k)*memory.xk1;
-    const Scalar t45 = (Scalar(86240000)/p.k)*memory.xk2;
-    const Scalar t46 = t3*t3;
-    const Scalar t47 = (t43 + t44 + t45)*t46;
-    const Scalar t48 = std::sqrt(t47);
-    const Scalar t49 = Scalar(0.015582934586098099)*t0*p.k;
-    const Scalar t50 = Scalar(0.015582934586098099)*p.k;
-    const Scalar t51 = t42*t3/(t2*t2*t2) + t43 + t44 + t45;
-    const Scalar t52 = t39 + y[0]/p.k;
-    const Scalar t53 = t48 - Scalar(64)*y[2];
-    const Scalar t54 = (Scalar(4096)*t0*p.k)/(t2*t2) + Scalar(8421875)*memory.xk1 + Scalar(86240000)*memory.xk2;
-    out.u[1] = (((((Scalar(0.00391948414870456)*t0*t31)/(t2*t2) + (Scalar(8.058936905486137)*p.k)*memory.xk1 + (Scalar(82.52351391217805)*p.k)*memory.xk2)*y[0] + (Scalar(0.00783896829740912)*t0*t31*p.X0)/(t2*t2) + (Scalar(16.117873810972274)*p.X0*p.k)*memory.xk1 + (Scalar(165.0470278243561)*p.X0*p.k)*memory.xk2)*y[0] + (Scalar(0.00391948414870456)*t33*t0*t31)/(t2*t2) + (Scalar(8.058936905486137)*t33*p.k)*memory.xk1 + (Scalar(82.52351391217805)*t33*p.k)*memory.xk2 - t41*t35)/(t3*t3) + (t41*t36 - Scalar(0.00391948414870456)*t0*t31)/(t2*t2))*(t48 + Scalar(64)*y[2])/(t3*t3) + ((((-t49/(t2*t2) - Scalar(32.040411918284896)*memory.xk1 - Scalar(328.0938180432373)*memory.xk2)*y[0] - (Scalar(0.031165869172196197)*t0*p.X0*p.k)/(t2*t2) - (Scalar(64.08082383656979)*p.X0)*memory.xk1 - (Scalar(656.1876360864746)*p.X0)*memory.xk2)*y[0] - (Scalar(0.015582934586098099)*t33*t0*p.k)/(t2*t2) - (Scalar(32.040411918284896)*t33)*memory.xk1 - (Scalar(328.0938180432373)*t33)*memory.xk2 + t50*t35)/(t3*t3) + (-t50*t36 + t49)/(t2*t2))*t51*t3/(std::sqrt(t47)*t52) + (-(Scalar(315820312.5)/p.k)*memory.xk1 - (Scalar(505312500)/p.k)*memory.xk2 + (Scalar(2759680000)/p.k)*y[0])*t46/(std::sqrt(t47)*t52) + (Scalar(3.814697265625e-06)*p.k)*t53*t51*t51/(t52*t52*t54) + (Scalar(0.015625)*p.R)*t53 + (Scalar(0.015625)*c.c_u2)*t53 + t37*t3*(y[2] + t5)/t52;
+    const Scalar e_u1 = y[1] + t10 - xi_star_u1;
+    out.e_u1 = e_u1;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*p.k/(t4*t4);
+    out.phi_u1 = phi_u1;
+    const Scalar t13 = t5 + t7 + t0 + t1;
+    const Scalar t14 = ctrlgen::sign(t13);
+    const Scalar t15 = Scalar(0.5)*t2;
+    const Scalar t16 = std::abs(t13);
+    const Scalar t17 = Scalar(1028.0609130859375)/p.k;
+    const Scalar t18 = Scalar(10527.34375)/p.k;
+    const Scalar t19 = (-t15/(t4*t4) + t15/(t6*t6) + t8*t16 - t17*memory.xk1 - t18*memory.xk2)*t9 + t2;
+    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*y[0])*(Scalar(1) + t14)*t4/std::sqrt(t19) - (y[1] + t10)*p.R;
+    out.h_u1 = h_u1;
+    const Scalar g_u1_x2 = -(std::sqrt(t19) + y[1])*p.k/(t4*t4);
+    out.g_u1_x2 = g_u1_x2;
+    const Scalar t20 = Scalar(1)/(t4*t4*t4);
+    const Scalar t21 = Scalar(1)/(t6*t6*t6);
+    const Scalar t22 = t20 + t21;
+    const Scalar t23 = t2/(t4*t4);
+    const Scalar t24 = -t2/(t6*t6);
+    const Scalar t25 = (Scalar(2056.121826171875)/p.k)*memory.xk1;
+    const Scalar t26 = (Scalar(21054.6875)/p.k)*memory.xk2;
+    const Scalar t27 = p.X0/p.k;
+    const Scalar t28 = t27 - y[0]/p.k;
+    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t4*t2 + t23 + t24 - t16/p.k + t25 + t26)*t4/(t28*std::sqrt(t19));
+    out.w_u1_x2 = w_u1_x2;
+    const Scalar e_u2 = y[2] + t10 - xi_star_u2;
+    out.e_u2 = e_u2;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*p.k/(t6*t6);
+    out.phi_u2 = phi_u2;
+    const Scalar t29 = t3/(t4*t4) - t3/(t6*t6) + Scalar(2056.121826171875)*memory.xk1 + Scalar(21054.6875)*memory.xk2;
+    const Scalar t30 = ctrlgen::sign(t29);
+    const Scalar t31 = std::abs(t29);
+    const Scalar t32 = (t15/(t4*t4) - t15/(t6*t6) + t8*t31 + t17*memory.xk1 + t18*memory.xk2)*t12 + t2;
+    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*y[0])*(Scalar(1) + t30)*t6/std::sqrt(t32) - (y[2] + t10)*p.R;
+    out.h_u2 = h_u2;
+    const Scalar g_u2_x2 = (std::sqrt(t32) + y[2])*p.k/(t6*t6);
+    out.g_u2_x2 = g_u2_x2;
+    const Scalar t33 = t27 + y[0]/p.k;
+    const Scalar w_u2_x2 = ((t22*t30 + t20 + t21)*t6*t2 + t23 + t24 + t31/p.k + t25 + t26)*t6/(t33*std::sqrt(t32));
+    out.w_u2_x2 = w_u2_x2;
+    const Scalar qa_x1 = Scalar(-0.09276437847866423)*e_u1*phi_u1 - Scalar(0.09276437847866423)*e_u2*phi_u2;
+    out.qa_x1 = qa_x1;
+    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.0026921864897217077)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.0026921864897217077)*phi_u2)*e_u2;
+    out.qa_x2 = qa_x2;
+    const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
+    out.qb_x2 = qb_x2;
+    const Scalar qa_xk1 = Scalar(0.01110876275691385)*e_u1*phi_u1 + Scalar(0.01110876275691385)*e_u2*phi_u2;
+    out.qa_xk1 = qa_xk1;
+    const Scalar qa_xk2 = Scalar(-0.006035946917686114)*e_u1*phi_u1 - Scalar(0.006035946917686114)*e_u2*phi_u2;
+    out.qa_xk2 = qa_xk2;
+    // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
+    out.mode = Mode::regular;
+    const Scalar t34 = Scalar(0.023191094619666057)*qa_x1 - Scalar(0.0006730466224304269)*qa_x2 - Scalar(0.0027771906892284626)*qa_xk1 + Scalar(0.0015089867294215285)*qa_xk2;
+    out.u[0] = t34*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = t34*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     return out;
 }
 

@@ -1,5 +1,7 @@
 #include "analysis/flatness.hpp"
 
+#include <fmt/format.h>
+
 #include "analysis/lie.hpp"
 #include "analysis/relative_degree.hpp"
 #include "symbolic/calculus.hpp"
@@ -622,9 +624,24 @@ void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const ls
     const int longest = static_cast<int>(a.dimensions.size()) - 1;  // the last H_k is 0
     std::vector<std::vector<std::vector<Start>>> levels;
     std::vector<int> lengths;
+    // Each level tries every choice of `count` forms of its pool, a rank test
+    // of n x n symbolic rows each; beyond this much work (n^2 per test) the
+    // search is left out and said so: a 4-DOF rotor with 8 coils (n = 16)
+    // would take hours.
+    const double n = static_cast<double>(x.nops());
+    const double most_choices = 50000 / (n * n);
     for (int k = longest; k >= 1; --k) {
         const int count = exactly(a.dimensions, k);
         if (count <= 0) continue;
+        const double pool = a.dimensions[static_cast<size_t>(k - 1)];
+        double choices = 1;
+        for (int i = 0; i < count; ++i) choices = choices * (pool - i) / (i + 1);
+        if (choices > most_choices) {
+            a.diagnostic = "static feedback linearizable (" + dimensions_text(a.dimensions) + "); the chains are not searched: " +
+                           fmt::format("choosing {} of the {} forms of H_{} is {:.0f} rank tests of {} states (more than {:.0f})", count,
+                                       pool, k, choices, n, most_choices);
+            return;
+        }
         levels.push_back(starts_of_length(a.H, k, count, f, x));
         for (int i = 0; i < count; ++i) lengths.push_back(k);
         if (levels.back().empty()) {

@@ -16,6 +16,10 @@
 #include <string>
 #include <vector>
 
+#include <sys/personality.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 using namespace ctrlgen;
 using GiNaC::ex;
 using GiNaC::lst;
@@ -439,6 +443,61 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     return 0;
 }
 
+// The files of one spec, compiled in a child process: every spec starts
+// from the same GiNaC state. GiNaC numbers its symbols in the order they are
+// made and orders terms by those numbers, so a spec compiled after another
+// in the same process could print differently than alone. The child reports
+// a bad spec on stderr itself; then this returns nothing.
+std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec) {
+    std::cout.flush();
+    int channel[2];
+    if (pipe(channel) != 0) return generated_files(compile_spec(spec));
+    const pid_t child = fork();
+    if (child < 0) {
+        close(channel[0]), close(channel[1]);
+        return generated_files(compile_spec(spec));
+    }
+    if (child == 0) {
+        close(channel[0]);
+        int code = 0;
+        std::string bytes;
+        try {
+            for (const auto& [path, text] : generated_files(compile_spec(spec)))
+                bytes += std::to_string(path.size()) + " " + std::to_string(text.size()) + "\n" + path + text;
+        } catch (const SpecError& e) {
+            std::cerr << e.what() << "\n";
+            code = 1;
+        } catch (const std::exception& e) {
+            std::cerr << "ctrlgen: internal error: " << e.what() << "\n";
+            code = 1;
+        }
+        for (size_t at = 0; at < bytes.size();) {
+            const ssize_t n = write(channel[1], bytes.data() + at, bytes.size() - at);
+            if (n <= 0) _exit(1);
+            at += static_cast<size_t>(n);
+        }
+        close(channel[1]);
+        _exit(code);
+    }
+    close(channel[1]);
+    std::string bytes;
+    char buffer[65536];
+    for (ssize_t n; (n = read(channel[0], buffer, sizeof buffer)) > 0;) bytes.append(buffer, static_cast<size_t>(n));
+    close(channel[0]);
+    int status = 0;
+    waitpid(child, &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return std::nullopt;
+    std::vector<std::pair<std::string, std::string>> files;
+    for (size_t at = 0; at < bytes.size();) {
+        const size_t line = bytes.find('\n', at);
+        const size_t space = bytes.find(' ', at);
+        const size_t path_size = std::stoul(bytes.substr(at, space - at)), text_size = std::stoul(bytes.substr(space + 1, line - space - 1));
+        files.push_back({bytes.substr(line + 1, path_size), bytes.substr(line + 1 + path_size, text_size)});
+        at = line + 1 + path_size + text_size;
+    }
+    return files;
+}
+
 int run(int argc, char** argv) {
     std::vector<std::string> args(argv + 1, argv + argc);
     if (args.empty()) throw UsageError("no verb given");
@@ -468,10 +527,14 @@ int run(int argc, char** argv) {
             }
         }
         if (specs.empty()) throw UsageError("generate: no SPEC given");
-        std::vector<Compiled> compiled;
-        for (const auto& s : specs) compiled.push_back(compile_spec(s));  // all or nothing
-        for (const Compiled& c : compiled)
-            for (const std::string& path : write_files(generated_files(c), out)) std::cout << path << "\n";
+        std::vector<std::vector<std::pair<std::string, std::string>>> files;
+        for (const auto& s : specs) {  // all or nothing
+            const std::optional<std::vector<std::pair<std::string, std::string>>> one = files_in_own_process(s);
+            if (!one) return 1;  // the child said why
+            files.push_back(*one);
+        }
+        for (const auto& f : files)
+            for (const std::string& path : write_files(f, out)) std::cout << path << "\n";
         return 0;
     }
     if (verb == "analyze") {
@@ -513,7 +576,22 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
+// GiNaC orders the terms of its sums and products by hash values seeded
+// with the addresses of type_info objects, which address-space
+// randomisation moves from run to run; a few printed forms (which common
+// factor collect_common_factors pulls out, say) follow that order. The
+// generator runs without the randomisation, so that a spec gives the same
+// bytes in every run (tests/test_determinism.cpp); where that cannot be
+// switched off it carries on as it is.
+void without_address_randomisation(char** argv) {
+    const int current = personality(0xffffffff);
+    if (current == -1 || (current & ADDR_NO_RANDOMIZE) != 0) return;
+    if (personality(static_cast<unsigned long>(current) | ADDR_NO_RANDOMIZE) == -1) return;
+    execv("/proc/self/exe", argv);  // returns only when it failed
+}
+
 int main(int argc, char** argv) {
+    without_address_randomisation(argv);
     try {
         return run(argc, argv);
     } catch (const UsageError& e) {

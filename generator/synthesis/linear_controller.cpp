@@ -99,19 +99,15 @@ Eigen::MatrixXd lyapunov_kronecker(const Eigen::MatrixXd& A, const Eigen::Matrix
     return 0.5 * (X + X.transpose());
 }
 
-}  // namespace
-
-Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
-    // A loop in SI units mixes metres with filter states and gains of 1e9:
-    // solved as is, the Kronecker system loses every digit. Balance A first
-    // (a diagonal T, powers of 2, with row and column norms of T^-1 A T
-    // alike; Osborne's iteration), solve A_b' X + X A_b + T Q T = 0, map back
-    // P = T^-1 X T^-1, then refine on the residual.
+// Powers of two t_i, t_i = 1 for i < fixed, that make row i and column i of
+// T^-1 A T alike (Osborne's iteration): a diagonal similarity, exact in
+// floating point, that balances a matrix whose states have unlike scales.
+Eigen::VectorXd balancing(const Eigen::MatrixXd& A, Eigen::Index fixed) {
     const Eigen::Index n = A.rows();
     Eigen::VectorXd t = Eigen::VectorXd::Ones(n);
     for (int sweep = 0; sweep < 100; ++sweep) {
         bool changed = false;
-        for (Eigen::Index i = 0; i < n; ++i) {
+        for (Eigen::Index i = fixed; i < n; ++i) {
             double row = 0, column = 0;
             for (Eigen::Index j = 0; j < n; ++j)
                 if (j != i) row += std::abs(A(i, j) * t(j) / t(i)), column += std::abs(A(j, i) * t(i) / t(j));
@@ -121,6 +117,17 @@ Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
         }
         if (!changed) break;
     }
+    return t;
+}
+
+}  // namespace
+
+Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
+    // A loop in SI units mixes metres with filter states and gains of 1e9:
+    // solved as is, the Kronecker system loses every digit. Balance A first,
+    // solve A_b' X + X A_b + T Q T = 0 for A_b = T^-1 A T, map back
+    // P = T^-1 X T^-1, then refine on the residual.
+    const Eigen::VectorXd t = balancing(A, 0);
     const Eigen::MatrixXd T = t.asDiagonal(), T_inverse = t.cwiseInverse().asDiagonal();
     const Eigen::MatrixXd balanced = T_inverse * A * T;
     auto solve = [&](const Eigen::MatrixXd& R) { return Eigen::MatrixXd(T_inverse * lyapunov_kronecker(balanced, T * R * T) * T_inverse); };
@@ -145,26 +152,6 @@ Eigen::MatrixXd loop_matrix(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, 
         at += nk;
     }
     return Ac;
-}
-
-// Powers of two t_i for the controllers' states (the rotor's stay as they
-// are) that make row i and column i of T^-1 Ac T alike (Osborne's iteration).
-Eigen::VectorXd balancing(const Eigen::MatrixXd& Ac, Eigen::Index fixed) {
-    const Eigen::Index n = Ac.rows();
-    Eigen::VectorXd t = Eigen::VectorXd::Ones(n);
-    for (int sweep = 0; sweep < 100; ++sweep) {
-        bool changed = false;
-        for (Eigen::Index i = fixed; i < n; ++i) {
-            double row = 0, column = 0;
-            for (Eigen::Index j = 0; j < n; ++j)
-                if (j != i) row += std::abs(Ac(i, j) * t(j) / t(i)), column += std::abs(Ac(j, i) * t(i) / t(j));
-            if (row == 0 || column == 0) continue;
-            const double f = std::exp2(std::round(0.5 * std::log2(row / column)));
-            if (f != 1) t(i) *= f, changed = true;
-        }
-        if (!changed) break;
-    }
-    return t;
 }
 
 }  // namespace

@@ -79,8 +79,28 @@ ex dot(const std::vector<ex>& a, const std::vector<ex>& b) {
 }  // namespace
 
 Law output_feedback_backstepping(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"loops", "c", "switching"});
-    const lst parameters = model.parameter_values();
+    const ControllerKeys keys(model, request, {"loops", "c", "switching", "design"});
+    // The parameter values the numbers of the design (A, B, P) are taken at:
+    // the spec's, or those of `design = { name = value }` (a spin speed, say).
+    lst parameters;
+    std::string design_text;
+    {
+        const Value* design = keys.get("design");
+        if (design && design->kind != Value::Kind::table) keys.fail(*design, "design", "a table of parameter values, {omega = 1000}");
+        for (const Parameter& q : model.parameters) {
+            double v = q.value;
+            if (design)
+                if (const Value* given = design->find(q.name)) {
+                    v = keys.number(*given, "design." + q.name);
+                    design_text += fmt::format("{}{} = {}", design_text.empty() ? "" : ", ", q.name, v);
+                }
+            parameters.append(q.symbol == v);
+        }
+        if (design)
+            for (const auto& [name, v] : design->entries)
+                if (!model.find(name) || std::none_of(model.parameters.begin(), model.parameters.end(), [&](const Parameter& q) { return q.name == name; }))
+                    keys.fail(v, "design", "unknown parameter `" + name + "`");
+    }
     lst no_disturbance;
     for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
     auto output_named = [&](const Value& v, const std::string& key) {
@@ -301,7 +321,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     Law law;
     law.name = request.name;
     law.method = request.method;
-    law.doc = "output feedback by backstepping with a linear loop per force and minimum-power switching currents";
+    law.doc = "output feedback by backstepping with a linear loop per force and minimum-power switching currents" +
+              (design_text.empty() ? std::string() : " (designed at " + design_text + ")");
     law.reads_outputs = true;
     std::vector<size_t> measured_outputs;
     for (const LoopSpec& l : loops) measured_outputs.push_back(l.position_output);
@@ -462,12 +483,14 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     // The desired currents in one continuous formula (both branches: the
     // square of the active current is bias^2 + s/alpha, the idle one's the
     // bias^2), for the Output: what the currents are steered to.
+    std::vector<ex> xi_star_signal(nc);
     if (switching == "bias")
         for (size_t p = 0; p < nf; ++p)
             for (bool plus_side : {true, false}) {
-                const Coil& c = coils[plus_side ? pairs[p].plus : pairs[p].minus];
+                const size_t m = plus_side ? pairs[p].plus : pairs[p].minus;
+                const Coil& c = coils[m];
                 const ex push = plus_side ? s_signal[p] : -s_signal[p];
-                signal("xi_star_" + model.inputs[c.input].name,
+                xi_star_signal[m] = signal("xi_star_" + model.inputs[c.input].name,
                        (-c.bias + sqrt(pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha)))).subs(measured),
                        "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
             }
@@ -476,11 +499,11 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     auto time_derivative = [&](const ex& e) {
         ex rate = 0;
         for (size_t i = 0; i < model.states.size(); ++i) {
-            const ex d = diff(e, model.states[i].symbol);
+            const ex d = derivative(e, model.states[i].symbol);
             if (!d.is_zero()) rate += d * model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance);
         }
         for (size_t i = 0; i < law.states.size(); ++i) {
-            const ex d = diff(e, law.states[i].symbol);
+            const ex d = derivative(e, law.states[i].symbol);
             if (!d.is_zero()) rate += d * zeta_rate_k[i];
         }
         if (depends_on(rate, model.input_symbols())) throw std::logic_error("a desired current's rate depends on the inputs");
@@ -492,7 +515,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         std::vector<ex> part(nz, ex(0));
         for (size_t i : unmeasured) {
             const size_t at = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), i) - rotor.begin());
-            part[at] = diff(e, model.states[i].symbol).subs(velocities_zero);
+            part[at] = derivative(e, model.states[i].symbol).subs(velocities_zero);
         }
         return part;
     };
@@ -501,23 +524,26 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     for (size_t i = 0; i < nz; ++i)
         for (size_t k = 0; k < nf; ++k) PBc[i][k] = PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
 
-    // Every mode: a side per pair. The last mode has every pair's minus coil active.
-    const size_t modes = size_t{1} << nf;
-    for (size_t mode = 0; mode < modes; ++mode) {
+    // The law in one piece, valid on both sides of every switching surface:
+    // the active current's square is bias^2 + s/alpha, the idle one's bias^2,
+    // so xi* = -bias + sqrt(bias^2 + max(+-s, 0)/|alpha|) for both coils of
+    // a pair (max(s, 0) = (s + |s|)/2). Its derivatives, where s != 0, are
+    // those of the active branch and zero; V is continuous where s = 0.
+    {
         std::vector<ex> xi_star(nc, ex(0));
-        std::vector<ex> guards;
-        std::string name;
-        for (size_t p = 0; p < nf; ++p) {
-            const bool plus_active = ((mode >> (nf - 1 - p)) & 1) == 0;
-            const size_t active = plus_active ? pairs[p].plus : pairs[p].minus;
-            xi_star[active] = branch(pairs[p], plus_active, pair_star[p]);
-            guards.push_back(plus_active ? (s_signal[p] > 0) : (s_signal[p] <= 0));
-            name += (name.empty() ? "" : "_") + model.inputs[coils[active].input].name;
-        }
+        for (size_t p = 0; p < nf; ++p)
+            for (bool plus_side : {true, false}) {
+                const size_t m = plus_side ? pairs[p].plus : pairs[p].minus;
+                const Coil& c = coils[m];
+                const ex push = plus_side ? switch_value[p] : -switch_value[p];
+                xi_star[m] = -c.bias + sqrt(pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha)));
+            }
+        const std::string name = "regular";
         // The pieces of dV/dt, in the states (velocities included).
         std::vector<ex> e(nc), A_part(nz, ex(0)), B_part(nz, ex(0));
         std::vector<std::vector<ex>> qa(nc), qb(nc);
         std::vector<ex> h(nc), dissipation(nc);
+        std::vector<std::vector<ex>> coil_velocity_part(nc), star_velocity_part(nc);  // per zeta entry, nonzero at velocities
         for (size_t m = 0; m < nc; ++m) {
             const Coil& c = coils[m];
             const ex& xi = model.states[c.state].symbol;
@@ -529,7 +555,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             // f_e = sum_m phi_m e_m exactly: alpha ((xi + b)^2 - (xi* + b)^2) = alpha (xi + xi* + 2 b) e.
             std::vector<ex> phi(nf);
             for (size_t k = 0; k < nf; ++k) phi[k] = c.direction[k] * c.alpha * (xi + xi_star[m] + 2 * c.bias);
-            qa[m] = velocity_part(drive + L_rate * e[m] / 2);
+            qa[m] = coil_velocity_part[m] = velocity_part(drive + L_rate * e[m] / 2);
+            star_velocity_part[m] = velocity_part(L_xi_star_rate);
             qb[m] = velocity_part(-L_xi_star_rate);
             for (size_t i = 0; i < nz; ++i) {
                 ex pb = 0;
@@ -542,12 +569,62 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             const ex drive_measured = drive.subs(velocities_zero);
             h[m] = drive_measured - L_xi_star_rate.subs(velocities_zero);
             // The coil's own damping (-R e^2): kept, not cancelled.
-            const ex own = normal(diff(drive_measured, ex_to<symbol>(xi)));
+            const ex own = normal(derivative(drive_measured, ex_to<symbol>(xi)));
             dissipation[m] = depends_on(own, model.state_symbols()) || value(own, parameters) > 0 ? ex(0) : own;
         }
         std::vector<ex> u(nc);
         for (size_t m = 0; m < nc; ++m)
             u[m] = -h[m] + dissipation[m] * e[m] - dot(qa[m], A_part) / 4 - dot(qb[m], A_part) / 2 - dot(qb[m], B_part) / 4 - gain[m] * e[m];
+        // The law as firmware computes it: per coil e, alpha (xi + xi* + 2 b)
+        // (f_e = sum direction alpha (xi + xi* + 2 b) e), the measured drive
+        // h, and per velocity z the coefficients of z in the coil's own terms
+        // and in L xi*' (w of Theorem 1); then the two halves of q, A = sum e
+        // q_a and B = sum e q_b, each once; then the voltages.
+        std::vector<ex> u_law(nc);
+        {
+            auto named = [&](const std::string& n, const ex& e) { return signal(n, e.subs(measured), ""); };
+            std::vector<ex> E(nc), Phi(nc), H(nc);
+            std::vector<std::vector<ex>> QA(nc, std::vector<ex>(nz, ex(0))), QB(nc, std::vector<ex>(nz, ex(0)));
+            for (size_t m = 0; m < nc; ++m) {
+                const std::string u = model.inputs[coils[m].input].name;
+                const ex xi = model.states[coils[m].state].symbol;
+                E[m] = named("e_" + u, xi - xi_star_signal[m]);
+                law.signals.back().doc = "current error of `" + u + "`: xi - xi*";
+                Phi[m] = named("phi_" + u, coils[m].alpha * (xi + xi_star_signal[m] + 2 * coils[m].bias));
+                law.signals.back().doc = "f_e = sum over coils of direction * phi * e, eq. (28)";
+                H[m] = named("h_" + u, h[m]);
+                law.signals.back().doc = "the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)";
+                for (size_t i = 0; i < nz; ++i) {
+                    ex pb = 0;
+                    for (size_t k = 0; k < nf; ++k)
+                        if (PBc[i][k] != 0 && !coils[m].direction[k].is_zero()) pb += 2 * exact_decimal(PBc[i][k]) * coils[m].direction[k];
+                    QA[m][i] = pb * Phi[m];
+                }
+                for (size_t z : unmeasured) {
+                    const size_t i = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), z) - rotor.begin());
+                    const std::string v = model.states[z].name;
+                    if (!coil_velocity_part[m][i].is_zero()) {
+                        QA[m][i] += named("g_" + u + "_" + v, coil_velocity_part[m][i]);
+                        law.signals.back().doc = "coefficient of " + v + " in the coil's own terms of dV/dt, over e";
+                    }
+                    if (!star_velocity_part[m][i].is_zero()) {
+                        QB[m][i] = -named("w_" + u + "_" + v, star_velocity_part[m][i]);
+                        law.signals.back().doc = "coefficient of " + v + " in L dxi*/dt (w of Theorem 1)";
+                    }
+                }
+            }
+            std::vector<ex> A_sum(nz, ex(0)), B_sum(nz, ex(0));
+            for (size_t i = 0; i < nz; ++i) {
+                ex a = 0, b = 0;
+                for (size_t m = 0; m < nc; ++m) a += E[m] * QA[m][i], b += E[m] * QB[m][i];
+                const std::string at = i < nr ? model.states[rotor[i]].name : law.states[i - nr].name;
+                if (!a.is_zero()) A_sum[i] = signal("qa_" + at, a, "component " + at + " of q_a = sum e (2 P B_c phi + coil terms)");
+                if (!b.is_zero()) B_sum[i] = signal("qb_" + at, b, "component " + at + " of q_b = -sum e w");
+            }
+            for (size_t m = 0; m < nc; ++m)
+                u_law[m] = -H[m] + dissipation[m] * E[m] - dot(QA[m], A_sum) / 4 - dot(QB[m], A_sum) / 2 - dot(QB[m], B_sum) / 4 - gain[m] * E[m];
+        }
+
         // dV/dt along the closed loop, by the chain rule, against the closed form.
         ex V = 0;
         for (size_t i = 0; i < nz; ++i)
@@ -567,40 +644,52 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             lst gains_at;
             for (const LawParameter& p : law.parameters) gains_at.append(p.symbol == p.value);
             int checked = 0;
-            for (int trial = 0; trial < 4000 && checked < 3; ++trial) {
+            for (int trial = 0; trial < 8; ++trial) {
                 lst point = random_point();
                 for (size_t i = 0; i < law.states.size(); ++i)
                     point.append(law.states[i].symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
-                bool inside = true;
-                lst with_signals = point;
-                for (size_t p = 0; p < nf; ++p) with_signals.append(s_signal[p] == value(switch_value[p], point));
-                for (const ex& g : guards) inside = inside && holds(g, with_signals);
-                if (!inside) continue;
                 ++checked;
                 for (const ex& x : gains_at) point.append(x);
                 double rate = 0, scale = 0;
                 for (size_t i = 0; i < model.states.size(); ++i) {
-                    const double term = value(diff(V, model.states[i].symbol), point) *
+                    const double term = value(derivative(V, model.states[i].symbol), point) *
                                         value(model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance).subs(with_law), point);
                     rate += term, scale += std::abs(term);
                 }
                 for (size_t i = 0; i < law.states.size(); ++i) {
-                    const double term = value(diff(V, law.states[i].symbol), point) * value(zeta_rate_k[i], point);
+                    const double term = value(derivative(V, law.states[i].symbol), point) * value(zeta_rate_k[i], point);
                     rate += term, scale += std::abs(term);
                 }
                 const double closed = value(closed_form, point);
                 if (!(std::abs(rate - closed) <= 1e-8 * scale) || closed > 0)
-                    throw std::logic_error(fmt::format("mode {}: dV/dt = {} by the chain rule, {} in closed form", name, rate, closed));
+                    throw std::logic_error(fmt::format("dV/dt = {} by the chain rule, {} in closed form", rate, closed));
             }
-            if (checked == 0) throw std::logic_error("mode " + name + " was never reached in the checks");
         }
         for (ex& x : u) {
             x = x.subs(measured);
             for (size_t i : unmeasured)
                 if (depends_on(x, lst{model.states[i].symbol})) throw std::logic_error("the law reads the unmeasured " + model.states[i].name);
         }
-        if (mode + 1 == modes) guards.clear();
-        law.modes.push_back({name, guards, u, "above the bias: " + name});
+        law.modes.push_back({name, {}, u_law, "one coil of each pair above the bias, the other at it (the signs of the switching functions)"});
+        // The law's signals compute the voltages checked above.
+        for (int trial = 0; trial < 4; ++trial) {
+            lst point = random_point();
+            for (size_t i = 0; i < law.states.size(); ++i)
+                point.append(law.states[i].symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
+            lst at = parameters;
+            for (const Variable& y : law.measurements) {
+                const auto it = std::find_if(model.outputs.begin(), model.outputs.end(), [&](const Output& o) { return o.name == y.name; });
+                at.append(y.symbol == value(it->expr, point));
+            }
+            for (size_t i = 0; i < law.states.size(); ++i) at.append(law.states[i].symbol == value(law.states[i].symbol, point));
+            for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value), point.append(q.symbol == q.value);
+            const LawValue got = evaluate(law, at);
+            for (size_t m = 0; m < nc; ++m) {
+                const double want = value(u[m], at);  // u is in the measurements by now
+                if (!(std::abs(got.outputs[m] - want) <= 1e-8 * (std::abs(want) + 1)))
+                    throw std::logic_error(fmt::format("the law's signals give {} V, the derivation {} V", got.outputs[m], want));
+            }
+        }
     }
     for (size_t i = 0; i < law.states.size(); ++i) law.states[i].derivative = zeta_rate_k[i].subs(measured);
 
@@ -614,6 +703,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     std::string lyapunov_text = "P of A_c' P + P A_c + I = 0 (20) at the spec's values; eigenvalues of A_c:";
     const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
     for (Eigen::Index i = 0; i < poles.size(); ++i) lyapunov_text += fmt::format(" {:.4g}{:+.4g}i", poles(i).real(), poles(i).imag());
+    if (!design_text.empty()) lyapunov_text = "Designed at " + design_text + ". " + lyapunov_text;
     law.report.push_back({lyapunov_text + ".", {}});
     std::vector<std::pair<std::string, ex>> allocation;
     for (size_t p = 0; p < nf; ++p) {

@@ -126,6 +126,19 @@ amb_voltage1::StateVector<Scalar> amb_voltage1_region(Sequence& s) noexcept {
              s.uniform<Scalar>(-1, 1), s.uniform<Scalar>(-1, 1)}};  // currents around the bias [A]
 }
 
+template <typename Scalar>
+amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
+    // Translations and tilts whose bearing displacements stay inside the gap,
+    // currents around the bias.
+    const amb_voltage4::Params<double> p{};
+    const double translation = 0.4 * kMaxGapFraction * p.X0, tilt = 0.4 * kMaxGapFraction * p.X0 / p.l;
+    amb_voltage4::StateVector<Scalar> x{};
+    const double scale[8] = {translation, kMaxVelocity, translation, kMaxVelocity, tilt, kMaxVelocity / p.l, tilt, kMaxVelocity / p.l};
+    for (int i = 0; i < 8; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    for (int i = 8; i < amb_voltage4::kStates; ++i) x[i] = s.uniform<Scalar>(-1, 1);
+    return x;
+}
+
 // The sum of a ctrlgen::Vector's or ctrlgen::Matrix's entries.
 template <typename VectorOrMatrix>
 double checksum(const VectorOrMatrix& v) noexcept {
