@@ -162,6 +162,38 @@ TEST(VoltageRotor, DesiredCurrentsAreThePapersWithTheBiasSurface) {
     EXPECT_LT(above, 1500);
 }
 
+// The generated evaluate() and controller_rates() against GiNaC's
+// evaluation of the Law at random states (double).
+template <typename Traits>
+void check_generated_law() {
+    const Law& l = law_named(Traits::name);
+    const plant::Params<double> p{};
+    const typename Traits::Gains c{};
+    std::mt19937 random(17);
+    for (int n = 0; n < 200; ++n) {
+        const auto [x, m] = random_state<typename Traits::Memory>(random);
+        const auto y = Traits::measure(p, x);
+        const auto out = Traits::evaluate(p, c, y, m);
+        constexpr int nz = static_cast<int>(sizeof(typename Traits::Memory) / sizeof(double));
+        ctrlgen::Vector<double, nz> z{};
+        const double* memory = reinterpret_cast<const double*>(&m);
+        for (int i = 0; i < nz; ++i) z[i] = memory[i];
+        lst at = model().parameter_values();
+        for (size_t i = 0; i < l.measurements.size(); ++i) at.append(l.measurements[i].symbol == y[static_cast<int>(i)]);
+        for (size_t i = 0; i < l.states.size(); ++i) at.append(l.states[i].symbol == z[static_cast<int>(i)]);
+        for (const LawParameter& q : l.parameters) at.append(q.symbol == q.value);
+        const LawValue want = evaluate(l, at);
+        const auto rates = Traits::rates(p, c, y, out.u, z);
+        for (int j = 0; j < 8; ++j) EXPECT_TRUE(close(out.u[j], want.outputs[static_cast<size_t>(j)], 1e-8, 10.0)) << Traits::name << " u" << j + 1 << " at " << n;
+        for (int i = 0; i < nz; ++i) EXPECT_TRUE(close(rates[i], want.state_rates[static_cast<size_t>(i)], 1e-12, 1e-9));
+    }
+}
+
+TEST(VoltageRotor, GeneratedLawsAreTheDerivation) {
+    check_generated_law<backstepping_law>();
+    check_generated_law<backstepping_spinning_law>();
+}
+
 template <typename Traits>
 void check_lyapunov_rate(double omega) {
     const Law& l = law_named(Traits::name);

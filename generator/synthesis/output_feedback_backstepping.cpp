@@ -462,14 +462,11 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         return ex(law.signals.back().symbol);
     };
     std::vector<ex> f_star_signal, s_signal;
-    lst to_signals;  // for guards: the signals' symbols stand for their expressions
     for (size_t k = 0; k < nf; ++k) {
         const std::string name = nf == 1 ? "f_star" : "f_star_" + model.outputs[loops[k].force_output].name;
         f_star_signal.push_back(signal(name, force_star[k], "requested `" + model.outputs[loops[k].force_output].name + "` = K(s) " +
                                                                model.outputs[loops[k].position_output].name + ", eq. (17)"));
     }
-    lst f_star_of;
-    for (size_t k = 0; k < nf; ++k) f_star_of.append(f_star_signal[k] == force_star[k]);
     for (size_t p = 0; p < nf; ++p) {
         ex in_signals = 0;
         for (size_t k = 0; k < nf; ++k) in_signals += D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * f_star_signal[k];
