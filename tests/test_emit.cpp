@@ -2,6 +2,7 @@
 // squaring beyond x^4), shared subexpressions as temporaries, folded
 // constants as exact rationals.
 #include "emit/expression_graph.hpp"
+#include "emit/latex.hpp"
 #include "emit/printed_form.hpp"
 #include "support.hpp"
 
@@ -101,4 +102,14 @@ TEST(Emit, ExactDecimals) {
     EXPECT_TRUE(exact_decimal(1.25e-6).is_equal(numeric(1, 800000)));
     EXPECT_TRUE(exact_decimal(-108).is_equal(numeric(-108)));
     EXPECT_EQ(scalar_literal(exact_decimal(0.0014) * exact_decimal(2.5)), "Scalar(0.0035)");
+}
+
+// The derivation report's LaTeX: a sum in a denominator next to another
+// factor keeps its parentheses (it printed a/(b - c d - e) for a/((b - c)(d - e))).
+TEST(Emit, LatexDenominatorSumsKeepTheirParentheses) {
+    const realsymbol a("a"), b("b"), c("c"), d("d");
+    const std::string text = latex(a / ((b - c) * (d + c)));
+    EXPECT_NE(text.find("\\left(b - c\\right)"), std::string::npos) << text;
+    EXPECT_NE(text.find("\\left(c + d\\right)"), std::string::npos) << text;
+    EXPECT_EQ(latex(a / (b - c)), "\\frac{a}{b - c}");
 }

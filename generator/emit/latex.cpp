@@ -60,6 +60,7 @@ bool is_negative(const Term& t) {
 std::string product(const Term& t, bool flip) {
     numeric coefficient = flip ? -1 : 1;
     std::vector<std::string> top, bottom;
+    std::vector<bool> bottom_sum;  // a bare sum: needs parentheses next to another factor
     for (const Term& a : t.args) {
         if (a.op == Term::Op::number) {
             coefficient *= a.value;
@@ -68,7 +69,9 @@ std::string product(const Term& t, bool flip) {
         if (a.op == Term::Op::power && a.value.is_negative()) {
             Term inverse = a;
             inverse.value = -a.value;
-            bottom.push_back(inverse.value.is_equal(numeric(1)) ? print(a.args[0]) : print(inverse));
+            const bool bare = inverse.value.is_equal(numeric(1));
+            bottom.push_back(bare ? print(a.args[0]) : print(inverse));
+            bottom_sum.push_back(bare && a.args[0].op == Term::Op::add);
             continue;
         }
         const std::string s = print(a);
@@ -78,7 +81,7 @@ std::string product(const Term& t, bool flip) {
     const numeric c = abs(coefficient);
     const numeric cn = c.is_rational() ? c.numer() : c, cd = c.is_rational() ? c.denom() : numeric(1);
     if (!cn.is_equal(numeric(1))) top.insert(top.begin(), number_latex(cn));
-    if (!cd.is_equal(numeric(1))) bottom.insert(bottom.begin(), number_latex(cd));
+    if (!cd.is_equal(numeric(1))) bottom.insert(bottom.begin(), number_latex(cd)), bottom_sum.insert(bottom_sum.begin(), false);
     auto join = [](const std::vector<std::string>& parts) {
         std::string s;
         for (const auto& p : parts) s += (s.empty() ? "" : " ") + p;
@@ -86,7 +89,8 @@ std::string product(const Term& t, bool flip) {
     };
     if (bottom.empty()) return sign + join(top);
     std::vector<std::string> clean_bottom;
-    for (const auto& b : bottom) clean_bottom.push_back(b);
+    for (size_t i = 0; i < bottom.size(); ++i)
+        clean_bottom.push_back(bottom_sum[i] && bottom.size() > 1 ? "\\left(" + bottom[i] + "\\right)" : bottom[i]);
     return sign + "\\frac{" + join(top) + "}{" + join(clean_bottom) + "}";
 }
 
