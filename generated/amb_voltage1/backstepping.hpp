@@ -135,19 +135,19 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t33 = t27 + y[0]/p.k;
     const Scalar w_u2_x2 = ((t22*t30 + t20 + t21)*t6*t2 + t23 + t24 + t31/p.k + t25 + t26)*t6/(t33*std::sqrt(t32));
     out.w_u2_x2 = w_u2_x2;
-    const Scalar qa_x1 = Scalar(-0.09276437847866423)*e_u1*phi_u1 - Scalar(0.09276437847866423)*e_u2*phi_u2;
+    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;
-    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.0026921864897217077)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.0026921864897217077)*phi_u2)*e_u2;
+    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*e_u2;
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
-    const Scalar qa_xk1 = Scalar(0.01110876275691385)*e_u1*phi_u1 + Scalar(0.01110876275691385)*e_u2*phi_u2;
+    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
     out.qa_xk1 = qa_xk1;
-    const Scalar qa_xk2 = Scalar(-0.006035946917686114)*e_u1*phi_u1 - Scalar(0.006035946917686114)*e_u2*phi_u2;
+    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
     out.qa_xk2 = qa_xk2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t34 = Scalar(0.023191094619666057)*qa_x1 - Scalar(0.0006730466224304269)*qa_x2 - Scalar(0.0027771906892284626)*qa_xk1 + Scalar(0.0015089867294215285)*qa_xk2;
+    const Scalar t34 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
     out.u[0] = t34*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
     out.u[1] = t34*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     return out;

@@ -582,7 +582,10 @@ int run(int argc, char** argv) {
 // factor collect_common_factors pulls out, say) follow that order. The
 // generator runs without the randomisation, so that a spec gives the same
 // bytes in every run (tests/test_determinism.cpp); where that cannot be
-// switched off it carries on as it is.
+// switched off it carries on as it is. The addresses are those of the
+// binary, so a build with other flags may print a few forms differently
+// (equal values): generated/ is what the Release build of the README's
+// commands writes.
 void without_address_randomisation(char** argv) {
     const int current = personality(0xffffffff);
     if (current == -1 || (current & ADDR_NO_RANDOMIZE) != 0) return;

@@ -61,6 +61,11 @@ long state_of(const Model& model, const ex& e) {
 
 double value(const ex& e, const lst& point) { return to_double(e, point); }
 
+// A number of the design (A, B, P B_c) to 12 significant digits: the
+// least-squares fit, the Lyapunov solve and GiNaC's evaluation order may
+// differ in the last bits between builds, and the generated code must not.
+double rounded(double v) { return std::stod(fmt::format("{:.12g}", v)); }
+
 // The states an expression depends on, by index.
 std::vector<size_t> states_in(const Model& model, const ex& e) {
     std::vector<size_t> out;
@@ -289,11 +294,11 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             for (size_t k = 0; k < nf; ++k) G(k, m) = value(diff(F[k], xi), point);
             for (size_t r = 0; r < nr; ++r) dr(r, m) = value(diff(rotor_rate[r], xi), point);
         }
-        B = G.transpose().colPivHouseholderQr().solve(dr.transpose()).transpose();
+        B = G.transpose().colPivHouseholderQr().solve(dr.transpose()).transpose().unaryExpr(&rounded);
         for (size_t r = 0; r < nr; ++r) {
             ex linear = rotor_rate[r];
             for (size_t k = 0; k < nf; ++k) linear -= B(r, k) * F[k];
-            for (size_t i = 0; i < nr; ++i) A(r, i) = value(diff(linear, model.states[rotor[i]].symbol), point);
+            for (size_t i = 0; i < nr; ++i) A(r, i) = rounded(value(diff(linear, model.states[rotor[i]].symbol), point));
             for (int trial = 0; trial < 5; ++trial) {
                 const lst at = random_point();
                 double expected = 0, scale = std::abs(value(rotor_rate[r], at));
@@ -519,7 +524,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     std::vector<std::vector<double>> PBc(nz, std::vector<double>(nf));
     const Eigen::MatrixXd PB = loop.P * loop.Bc;
     for (size_t i = 0; i < nz; ++i)
-        for (size_t k = 0; k < nf; ++k) PBc[i][k] = PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+        for (size_t k = 0; k < nf; ++k) PBc[i][k] = rounded(PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)));
 
     // The law in one piece, valid on both sides of every switching surface:
     // the active current's square is bias^2 + s/alpha, the idle one's bias^2,
