@@ -706,6 +706,16 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
     for (Eigen::Index i = 0; i < poles.size(); ++i) lyapunov_text += fmt::format(" {:.4g}{:+.4g}i", poles(i).real(), poles(i).imag());
     if (!design_text.empty()) lyapunov_text = "Designed at " + design_text + ". " + lyapunov_text;
+    // Theorem 1's constants, for a single loop of d2y/dt2 = f/M (the coil
+    // terms of dV/dt are then -M b_c f_e x2-wise and P_bar = P - (M/2) I).
+    if (nf == 1 && nr == 2 && A(0, 1) == 1 && B(0, 0) == 0 && B(1, 0) > 0) {
+        const double mass = 1 / B(1, 0);
+        const Eigen::MatrixXd P_bar = loop.P - 0.5 * mass * Eigen::MatrixXd::Identity(loop.P.rows(), loop.P.cols());
+        const Eigen::VectorXd bc = loop.Bc.col(0);
+        lyapunov_text += fmt::format(". Theorem 1: P_bar = P - (M/2) I with M = {:.6g}, lambda = |P_bar b_c|^2 = {:.6g}, "
+                                     "kappa = b_c' P_bar b_c = {:.6g}",
+                                     mass, (P_bar * bc).squaredNorm(), bc.dot(P_bar * bc));
+    }
     law.report.push_back({lyapunov_text + ".", {}});
     std::vector<std::pair<std::string, ex>> allocation;
     for (size_t p = 0; p < nf; ++p) {
