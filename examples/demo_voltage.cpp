@@ -36,7 +36,7 @@ int main() {
     const voltage::Run high = voltage::sampled_closed_loop(voltage::Conventional{}, 0.0, 1.0, 5e-5, load);
     std::printf("  the low-bias law takes %.1f %% of the linear controller's copper loss\n", 100 * low.copper_loss / high.copper_loss);
     const voltage::plant::Params<double> p{};
-    std::printf("Theorem 1 in continuous time, from 0.9 X0 (the law's voltages grow as L^3 of the near coil):\n");
+    std::printf("Theorem 1 in continuous time, from 0.9 X0 (the law's gains grow with the near coil's inductance: w has L^3 of it, (30) squares w):\n");
     for (double x0 : {0.5, 0.9}) {
         const voltage::ContinuousRun run = voltage::continuous_closed_loop(x0 * p.X0, 0, 0.3, 1e-3);
         std::printf("  from %.1f X0: x = %.1e m after 0.3 s, peak voltages %.4g V / %.4g V, peak currents %.2f A / %.2f A\n", x0,

@@ -34,8 +34,8 @@ struct Sample {
 
 // The closed loop of Theorem 1, plant and law's states together, from
 // x1 = x0, x2 = v0, both coils at the bias and K(s) at rest. The law's gains
-// grow with the inductance of the near coil (the w^2 e/(4M^2) term of (30)
-// goes as L^3 of it), so near a magnet the loop is stiff: RK4 with its step
+// grow with the inductance of the near coil (w of Theorem 1 has L^3 of it,
+// and the w^2 e/(4M^2) term of (30) squares w), so near a magnet the loop is stiff: RK4 with its step
 // halved until two half steps agree with one full step (every state within
 // `tolerance` of its scale) and grown again after. Records every accepted
 // step at least `spacing` apart, and both sides of every switch of the allocation.

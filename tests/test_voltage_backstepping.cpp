@@ -357,7 +357,7 @@ TEST(VoltageBackstepping, VNeverIncreasesAlongTheClosedLoop) {
 
 // Theorem 1's global asymptotic stability: the continuous closed loop from
 // up to 0.9 X0 either way. The voltages it takes are reported: near a magnet
-// the w^2 e/(4 M^2) term of (30) grows as L^3 of the near coil.
+// w of Theorem 1 has L^3 of the near coil, and the w^2 e/(4 M^2) term of (30) squares it.
 TEST(VoltageBackstepping, ConvergesFromNinetyPercentOfTheGapEitherWay) {
     const plant::Params<double> p{};
     for (double x0 : {-0.9, -0.5, 0.5, 0.9}) {
