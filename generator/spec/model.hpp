@@ -112,6 +112,8 @@ struct Model {
     GiNaC::lst disturbance_symbols() const;
     // Parameters as substitution x == value.
     GiNaC::lst parameter_values() const;
+    // The index of the state e is (e a state's symbol), or -1.
+    long state_index(const GiNaC::ex& e) const;
     // Any variable by name, or nullptr.
     const Variable* find(const std::string& name) const;
     Location location_of(const std::string& name) const;

@@ -570,6 +570,11 @@ GiNaC::lst Model::parameter_values() const {
     for (const Parameter& p : parameters) l.append(p.symbol == p.value);
     return l;
 }
+long Model::state_index(const GiNaC::ex& e) const {
+    for (size_t i = 0; i < states.size(); ++i)
+        if (e.is_equal(states[i].symbol)) return static_cast<long>(i);
+    return -1;
+}
 const Variable* Model::find(const std::string& n) const {
     for (const Parameter& p : parameters) if (p.name == n) return &p;
     for (const State& s : states) if (s.name == n) return &s;

@@ -9,16 +9,6 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-namespace {
-
-long state_index(const Model& model, const ex& e) {
-    for (size_t i = 0; i < model.states.size(); ++i)
-        if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
-    return -1;
-}
-
-}  // namespace
-
 Axis read_axis(const ControllerKeys& keys) {
     const Model& model = keys.model();
     Axis axis;
@@ -64,7 +54,7 @@ Axis read_axis(const ControllerKeys& keys) {
     }
     auto design = [&](const ex& e) { return e.subs(held).subs(neglected); };
 
-    const long ip = state_index(model, measured.expr);
+    const long ip = model.state_index(measured.expr);
     if (ip < 0) keys.fail("output `" + measured.name + "` must be a state (the axis' position), not " + to_text(measured.expr));
     axis.position = static_cast<size_t>(ip);
     const ex position = model.states[axis.position].symbol;
@@ -74,7 +64,7 @@ Axis read_axis(const ControllerKeys& keys) {
     axis.chain.push_back(axis.position);
     while (axis.chain.size() <= model.states.size()) {
         const ex rate = design(model.rate(static_cast<unsigned>(axis.chain.back()), 0)).subs(no_disturbance);
-        const long next = state_index(model, rate);
+        const long next = model.state_index(rate);
         if (next < 0) break;
         axis.chain.push_back(static_cast<size_t>(next));
     }

@@ -53,12 +53,6 @@ struct Pair {
     size_t plus = 0, minus = 0;
 };
 
-long state_of(const Model& model, const ex& e) {
-    for (size_t i = 0; i < model.states.size(); ++i)
-        if (e.is_equal(model.states[i].symbol)) return static_cast<long>(i);
-    return -1;
-}
-
 double value(const ex& e, const lst& point) { return to_double(e, point); }
 
 // A number of the design (A, B, P B_c) to 12 significant digits: the
@@ -180,7 +174,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         if (!force || !output || !K || !range) keys.fail(item, "loops", "each loop needs `force`, `output`, `K` and `range`");
         l.force_output = output_named(*force, "loops.force");
         l.position_output = output_named(*output, "loops.output");
-        const long s = state_of(model, model.outputs[l.position_output].expr);
+        const long s = model.state_index(model.outputs[l.position_output].expr);
         if (s < 0 || is_coil[static_cast<size_t>(s)])
             keys.fail(*output, "loops.output", "`" + model.outputs[l.position_output].name + "` must be a state of the rotor (a position)");
         l.position_state = static_cast<size_t>(s);
@@ -392,6 +386,15 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         }
     }
     const size_t nz = zeta.size();
+
+    // A random point of the closed loop: the plant's states and the law's,
+    // the filters' at requested forces of a few times the bias force.
+    auto closed_loop_point = [&]() {
+        lst point = random_point();
+        for (const ControllerState& z : law.states)
+            point.append(z.symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
+        return point;
+    };
 
     // Pair forces requested: p* = D^-1 F*; the switching functions.
     std::string switching = "bias";
@@ -643,23 +646,18 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         law.lyapunov.push_back(V);
         law.lyapunov_rate.push_back(closed_form);
         {
-            lst gains_at;
-            for (const LawParameter& p : law.parameters) gains_at.append(p.symbol == p.value);
-            int checked = 0;
+            // dV/dt = sum over the plant's and the law's states of dV/ds ds/dt.
+            std::vector<std::pair<ex, ex>> factors;
+            for (size_t i = 0; i < model.states.size(); ++i)
+                factors.push_back({derivative(V, model.states[i].symbol),
+                                   model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance).subs(with_law)});
+            for (size_t i = 0; i < law.states.size(); ++i) factors.push_back({derivative(V, law.states[i].symbol), zeta_rate_k[i]});
             for (int trial = 0; trial < 8; ++trial) {
-                lst point = random_point();
-                for (size_t i = 0; i < law.states.size(); ++i)
-                    point.append(law.states[i].symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
-                ++checked;
-                for (const ex& x : gains_at) point.append(x);
+                lst point = closed_loop_point();
+                for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
                 double rate = 0, scale = 0;
-                for (size_t i = 0; i < model.states.size(); ++i) {
-                    const double term = value(derivative(V, model.states[i].symbol), point) *
-                                        value(model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance).subs(with_law), point);
-                    rate += term, scale += std::abs(term);
-                }
-                for (size_t i = 0; i < law.states.size(); ++i) {
-                    const double term = value(derivative(V, law.states[i].symbol), point) * value(zeta_rate_k[i], point);
+                for (const auto& [gradient, state_rate] : factors) {
+                    const double term = value(gradient, point) * value(state_rate, point);
                     rate += term, scale += std::abs(term);
                 }
                 const double closed = value(closed_form, point);
@@ -675,9 +673,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         law.modes.push_back({name, {}, u_law, "one coil of each pair above the bias, the other at it (the signs of the switching functions)"});
         // The law's signals compute the voltages checked above.
         for (int trial = 0; trial < 4; ++trial) {
-            lst point = random_point();
-            for (size_t i = 0; i < law.states.size(); ++i)
-                point.append(law.states[i].symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
+            lst point = closed_loop_point();
             lst at = parameters;
             for (const Variable& y : law.measurements) {
                 const auto it = std::find_if(model.outputs.begin(), model.outputs.end(), [&](const Output& o) { return o.name == y.name; });
@@ -727,8 +723,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     law.report.push_back({"Desired currents (the other coil of each pair at the bias), checked to deliver F*, to be continuous "
                           "on the switching surface and to stay at or above the bias:",
                           allocation});
-    law.report.push_back({"Along the closed loop, for every mode: dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2 <= 0 "
-                          "(checked by the chain rule at random states of each mode).",
+    law.report.push_back({"Along the closed loop: dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2 <= 0 "
+                          "(checked by the chain rule at random states).",
                           {}});
     return law;
 }
