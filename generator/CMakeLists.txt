@@ -9,6 +9,9 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
   symbolic/canonical.cpp
+  symbolic/numeric_form.cpp
+  symbolic/zero_test.cpp
+  symbolic/function_algebra.cpp
   spec/parse.cpp
   analysis/lie.cpp
   analysis/relative_degree.cpp

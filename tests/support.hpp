@@ -6,6 +6,7 @@
 #include "spec/model.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <gtest/gtest.h>
 

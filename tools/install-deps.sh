@@ -7,7 +7,8 @@ packages=(
   g++ cmake make pkg-config
   libginac-dev libeigen3-dev libfmt-dev libtomlplusplus-dev nlohmann-json3-dev
   googletest libgtest-dev libbenchmark-dev
-  gcc-arm-none-eabi libnewlib-arm-none-eabi
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
+  qemu-system-arm
   valgrind
   gnuplot-nox
 )

@@ -1,6 +1,7 @@
 #include "analysis/decoupling.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 
 #include <algorithm>
@@ -93,17 +94,24 @@ matrix adjugate(const matrix& A) {
 }  // namespace
 
 std::vector<SingularFactor> zero_set(const ex& e, const lst& x) {
-    const ex fraction = simplify_nonsmooth(e).normal();
-    const ex nd = fraction.numer_denom();
+    // Factor by factor: a determinant is often a product of many factors
+    // (one per output of a chain), and normal() of the whole product
+    // multiplies them out, which grows exponentially with their number.
+    exvector top;
+    collect_factors(simplify_nonsmooth(e), top);
     exvector factors;
-    for (int part = 0; part < 2; ++part) {
-        const ex polynomial = nd.op(part);
-        ex factored = polynomial;
-        try {
-            factored = factor(polynomial);
-        } catch (const std::exception&) {
+    for (const ex& t : top) {
+        if (!depends_on(t, x)) continue;
+        const ex nd = simplify_nonsmooth(t).normal().numer_denom();
+        for (int part = 0; part < 2; ++part) {
+            const ex polynomial = nd.op(part);
+            ex factored = polynomial;
+            try {
+                factored = factor(polynomial);
+            } catch (const std::exception&) {
+            }
+            collect_factors(factored, factors);
         }
-        collect_factors(factored, factors);
     }
     std::vector<SingularFactor> out;
     std::vector<std::string> seen;
@@ -147,7 +155,7 @@ Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, c
         d.singular_everywhere = true;
         d.determinant = 0;
         d.diagnostic = "the decoupling matrix is singular everywhere (det A = 0 identically, rank " +
-                       std::to_string(d.A.rank()) + " < " + std::to_string(m) +
+                       std::to_string(generic_rank(d.A)) + " < " + std::to_string(m) +
                        "): no vector relative degree exists for these outputs, so no static i/o-linearizing law";
         return d;
     }

@@ -6,6 +6,8 @@
 #include "analysis/relative_degree.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/function_algebra.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <algorithm>
 #include <cstdint>
@@ -16,184 +18,6 @@ namespace ctrlgen {
 using namespace GiNaC;
 
 namespace {
-
-using Row = std::vector<ex>;
-
-// ---------------------------------------------------------------------------
-// Zero test over the field of functions of x.
-//
-// vanishes() decides what normal() can, but normal() treats sin and cos as
-// unrelated atoms, so sin(t)^2 + cos(t)^2 - 1 would pass for non-zero and
-// become a pivot. An expression that is also numerically zero, relative to
-// the size of its terms, at three fixed pseudo-random points is taken as zero.
-
-// A value in [0.6, 1.6) for a symbol name and a point index: fixed, so that
-// runs agree, and away from 0 where sqrt, log and 1/x misbehave.
-double sample(const std::string& name, int point) {
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a
-    for (char c : name + "#" + std::to_string(point)) {
-        h ^= static_cast<unsigned char>(c);
-        h *= 1099511628211ull;
-    }
-    return 0.6 + static_cast<double>(h % 1000003ull) / 1000003.0;
-}
-
-void collect_symbols(const ex& e, exset& out) {
-    if (is_a<symbol>(e)) {
-        out.insert(e);
-        return;
-    }
-    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out);
-}
-
-std::optional<double> magnitude(const ex& e, const lst& at) {
-    const ex v = e.subs(at).evalf();
-    if (!is_a<numeric>(v)) return std::nullopt;
-    return abs(ex_to<numeric>(v)).to_double();
-}
-
-// |e| / (sum of |terms of e|) at the point; empty where e cannot be evaluated.
-std::optional<double> relative_size(const ex& e, int point) {
-    exset symbols;
-    collect_symbols(e, symbols);
-    lst at;
-    for (const ex& s : symbols) at.append(s == numeric(sample(ex_to<symbol>(s).get_name(), point)));
-    try {
-        const std::optional<double> value = magnitude(e, at);
-        if (!value) return std::nullopt;
-        const ex terms = e.expand();
-        double scale = *value;
-        if (is_a<add>(terms)) {
-            scale = 0;
-            for (const ex& t : terms) {
-                const std::optional<double> part = magnitude(t, at);
-                if (!part) return std::nullopt;
-                scale += *part;
-            }
-        }
-        if (scale == 0) return 0.0;
-        return *value / scale;
-    } catch (const std::exception&) {  // a pole at this point
-        return std::nullopt;
-    }
-}
-
-bool zero_function(const ex& e) {
-    constexpr double tolerance = 1e-9;
-    if (e.is_zero()) return true;
-    const std::optional<double> first = relative_size(e, 0);
-    if (first && *first > tolerance) return false;
-    if (vanishes(e)) return true;
-    for (int point = 0; point < 3; ++point) {
-        const std::optional<double> size = relative_size(e, point);
-        if (!size || *size > tolerance) return false;
-    }
-    return true;
-}
-
-// ---------------------------------------------------------------------------
-// Entries of the elimination kept small and deterministic.
-
-// cos(a)^2 -> 1 - sin(a)^2 in a polynomial: a normal form modulo
-// sin^2 + cos^2 = 1, so that identities cancel instead of piling up.
-ex reduce_trig(const ex& e) {
-    if (!e.has(cos(wild(0)))) return e;
-    return e.subs(pow(cos(wild(0)), 2) == 1 - pow(sin(wild(0)), 2), subs_options::algebraic).expand();
-}
-
-// e as numerator / denominator, both expanded, the common factors cancelled
-// (normal()), and the sign of the denominator chosen by canonical text:
-// normal() picks it by hash order, which changes from run to run.
-ex tidy(const ex& e) {
-    ex nd = simplify_nonsmooth(e).normal().numer_denom();
-    ex num = simplify(nd.op(0)), den = simplify(nd.op(1));
-    const ex num_reduced = reduce_trig(num), den_reduced = reduce_trig(den);
-    if (!num_reduced.is_equal(num) || !den_reduced.is_equal(den)) {  // an identity may now cancel
-        nd = (num_reduced / den_reduced).normal().numer_denom();
-        num = simplify(nd.op(0));
-        den = simplify(nd.op(1));
-    }
-    if (num.is_zero()) return 0;
-    const ex minus = (-den).expand();
-    const std::string a = to_text(den), b = to_text(minus);
-    if (b.size() < a.size() || (b.size() == a.size() && b < a)) {
-        num = (-num).expand();
-        den = minus;
-    }
-    return simplify_nonsmooth(num / den);
-}
-
-size_t complexity(const ex& e) { return to_text(e).size(); }
-
-// ---------------------------------------------------------------------------
-// Linear algebra over the functions of x.
-
-struct Echelon {
-    std::vector<Row> rows;        // reduced: rows[r][pivots[r]] = 1, 0 in the other pivot columns
-    std::vector<size_t> pivots;
-};
-
-void eliminate(std::vector<Row>& rows, size_t pivot_row, size_t column) {
-    Row& p = rows[pivot_row];
-    const ex pivot = p[column];
-    for (ex& entry : p) entry = tidy(entry / pivot);
-    p[column] = 1;
-    for (size_t i = 0; i < rows.size(); ++i) {
-        if (i == pivot_row || rows[i][column].is_zero()) continue;
-        const ex factor = rows[i][column];
-        for (size_t j = 0; j < p.size(); ++j)
-            if (!p[j].is_zero()) rows[i][j] = tidy(rows[i][j] - factor * p[j]);
-        rows[i][column] = 0;
-    }
-}
-
-// Gauss-Jordan elimination; the pivot of each column is its simplest
-// non-zero entry, which keeps the entries short.
-Echelon echelon(std::vector<Row> rows, size_t columns) {
-    Echelon out;
-    size_t r = 0;
-    for (size_t c = 0; c < columns && r < rows.size(); ++c) {
-        std::optional<size_t> best;
-        for (size_t i = r; i < rows.size(); ++i) {
-            if (zero_function(rows[i][c])) {
-                rows[i][c] = 0;
-                continue;
-            }
-            if (!best || complexity(rows[i][c]) < complexity(rows[*best][c])) best = i;
-        }
-        if (!best) continue;
-        std::swap(rows[r], rows[*best]);
-        eliminate(rows, r, c);
-        out.pivots.push_back(c);
-        ++r;
-    }
-    rows.resize(r);  // the rest are zero: every column was found zero in them
-    out.rows = std::move(rows);
-    return out;
-}
-
-size_t rank(const std::vector<Row>& rows, size_t columns) { return echelon(rows, columns).rows.size(); }
-
-// A basis of {c : M c = 0}, M given by its rows: one vector per free column.
-std::vector<Row> kernel(const std::vector<Row>& M, size_t columns) {
-    const Echelon E = echelon(M, columns);
-    std::vector<Row> out;
-    for (size_t q = 0; q < columns; ++q) {
-        if (std::find(E.pivots.begin(), E.pivots.end(), q) != E.pivots.end()) continue;
-        Row c(columns, 0);
-        c[q] = 1;
-        for (size_t r = 0; r < E.rows.size(); ++r) c[E.pivots[r]] = tidy(-E.rows[r][q]);
-        out.push_back(c);
-    }
-    return out;
-}
-
-ex dot(const Row& w, const Row& v) {
-    ex sum = 0;
-    for (size_t i = 0; i < w.size(); ++i)
-        if (!w[i].is_zero() && !v[i].is_zero()) sum += w[i] * v[i];
-    return tidy(sum);
-}
 
 Row column_row(const matrix& M, unsigned j) {
     Row out;
@@ -279,7 +103,7 @@ bool is_integrable(const Codistribution& H, const lst& x) {
         for (size_t b = a + 1; b < Z.size(); ++b) {
             const Row bracket = column_row(lie_bracket(as_column(Z[a]), as_column(Z[b]), x), 0);
             for (const Row& beta : basis)
-                if (!zero_function(dot(beta, bracket))) return false;
+                if (!vanishes(dot(beta, bracket))) return false;
         }
     return true;
 }
@@ -440,9 +264,9 @@ bool are_first_integrals(const std::vector<ex>& ys, const Echelon& H, const lst&
     for (const ex& y : ys) {
         differentials.push_back(gradient_row(y, x));
         for (const Row& z : Z)
-            if (!zero_function(dot(differentials.back(), z))) return false;
+            if (!vanishes(dot(differentials.back(), z))) return false;
     }
-    return rank(differentials, x.nops()) == ys.size();
+    return generic_rank(differentials, x.nops()) == ys.size();
 }
 
 std::optional<std::vector<ex>> first_integrals(const Codistribution& H, const lst& x) {
@@ -535,7 +359,7 @@ std::vector<std::vector<Start>> starts_of_length(const std::vector<Codistributio
             S.push_back(beta);
             S.push_back(lie_row(beta, f, x));
         }
-    const size_t base = rank(S, n);
+    const size_t base = generic_rank(S, n);
     std::vector<std::vector<Start>> out;
     for (const std::vector<size_t>& s : subsets(pool.size(), static_cast<size_t>(count))) {
         std::vector<Row> trial = S;
@@ -544,7 +368,7 @@ std::vector<std::vector<Start>> starts_of_length(const std::vector<Codistributio
             trial.push_back(pool[i].form);
             chosen.push_back(pool[i]);
         }
-        if (rank(trial, n) == base + static_cast<size_t>(count)) out.push_back(chosen);
+        if (generic_rank(trial, n) == base + static_cast<size_t>(count)) out.push_back(chosen);
     }
     return out;
 }
@@ -689,7 +513,7 @@ bool closed(const OneForm& omega, const lst& x) {
     const Row& w = omega.coefficients;
     for (size_t i = 0; i < w.size(); ++i)
         for (size_t j = i + 1; j < w.size(); ++j)
-            if (!zero_function(derivative(w[i], ex_to<symbol>(x.op(j))) - derivative(w[j], ex_to<symbol>(x.op(i)))))
+            if (!vanishes(derivative(w[i], ex_to<symbol>(x.op(j))) - derivative(w[j], ex_to<symbol>(x.op(i)))))
                 return false;
     return true;
 }
@@ -709,7 +533,7 @@ std::optional<ex> potential(const OneForm& omega, const lst& x) {
     }
     y = simplify_nonsmooth(y);
     for (size_t i = 0; i < x.nops(); ++i)
-        if (!zero_function(derivative(y, ex_to<symbol>(x.op(i))) - omega.coefficients[i])) return std::nullopt;
+        if (!vanishes(derivative(y, ex_to<symbol>(x.op(i))) - omega.coefficients[i])) return std::nullopt;
     return y;
 }
 

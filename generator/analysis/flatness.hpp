@@ -20,9 +20,9 @@
 // coefficients; a start that neither makes exact is returned as a one-form.
 //
 // Ranks are generic: everything holds on an open dense set of x, away from
-// where a pivot of the elimination vanishes. Zero tests are symbolic
-// (normal()) with a numeric check at fixed points for identities normal()
-// cannot see (sin^2 + cos^2 = 1).
+// where a pivot of the elimination vanishes. Zero tests and ranks are the
+// analysis' one zero test (symbolic/zero_test.hpp): evaluation at random real
+// points, which sees identities normal() cannot (sin^2 + cos^2 = 1).
 #pragma once
 
 #include "analysis/decoupling.hpp"

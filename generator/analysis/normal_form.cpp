@@ -2,6 +2,7 @@
 
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 
 #include <Eigen/Dense>
@@ -19,7 +20,7 @@ namespace {
 unsigned rank_of(const std::vector<ex>& functions, const lst& x) {
     matrix F(static_cast<unsigned>(functions.size()), 1);
     for (unsigned i = 0; i < functions.size(); ++i) F(i, 0) = functions[i];
-    return jacobian(F, x).rank();
+    return static_cast<unsigned>(generic_rank(jacobian(F, x)));
 }
 
 // Eigenvalues of J with algebraic and geometric multiplicities.

@@ -2,6 +2,7 @@
 
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <cmath>
 

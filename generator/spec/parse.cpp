@@ -1,6 +1,7 @@
 #include "spec/parse.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 
 #include <toml++/toml.h>

@@ -264,12 +264,6 @@ ex simplify_nonsmooth(const ex& e) {
 
 ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expand()); }
 
-bool vanishes(const ex& e) {
-    const ex s = simplify(e);
-    if (s.is_zero()) return true;
-    return simplify_nonsmooth(s.normal()).is_zero();
-}
-
 bool depends_on(const ex& e, const lst& symbols) {
     for (const ex& s : symbols)
         if (e.has(s)) return true;
@@ -277,7 +271,7 @@ bool depends_on(const ex& e, const lst& symbols) {
 }
 
 double to_double(const ex& e, const lst& substitution) {
-    const ex v = e.subs(substitution).evalf();
+    const ex v = e.subs(substitution, subs_options::no_pattern).evalf();
     if (!is_a<numeric>(v)) throw std::runtime_error("expression is not numeric after substitution");
     const numeric n = ex_to<numeric>(v);
     if (!n.is_real()) throw std::runtime_error("expression has a non-real value");

@@ -32,9 +32,6 @@ GiNaC::ex simplify_nonsmooth(const GiNaC::ex& e);
 // make the output change from run to run).
 GiNaC::ex simplify(const GiNaC::ex& e);
 
-// True when e is zero almost everywhere (tested symbolically, with normal()).
-bool vanishes(const GiNaC::ex& e);
-
 // True when e depends on any of the symbols.
 bool depends_on(const GiNaC::ex& e, const GiNaC::lst& symbols);
 

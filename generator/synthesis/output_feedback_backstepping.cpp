@@ -20,6 +20,7 @@
 // along the closed loop split into L xi*' = w' z + v (z the unmeasured
 // velocities); the law, and dV/dt against its closed form.
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 #include "synthesis/keys.hpp"
 #include "synthesis/linear_controller.hpp"

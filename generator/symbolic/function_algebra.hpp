@@ -1,0 +1,36 @@
+// Linear algebra over the field of functions of x: rows of GiNaC expressions
+// reduced by Gauss-Jordan elimination, with the zero test of zero_test.hpp
+// deciding which entries vanish and every entry kept as a tidy, canonical
+// quotient. What the flatness analysis builds its codistributions with.
+#pragma once
+
+#include <ginac/ginac.h>
+
+#include <vector>
+
+namespace ctrlgen {
+
+using Row = std::vector<GiNaC::ex>;
+
+// e as numerator / denominator, both expanded, common factors cancelled,
+// identities of sin and cos reduced, and the sign of the denominator chosen
+// by canonical text (normal() picks it by hash order).
+GiNaC::ex tidy(const GiNaC::ex& e);
+
+struct Echelon {
+    std::vector<Row> rows;        // reduced: rows[r][pivots[r]] = 1, 0 in the other pivot columns
+    std::vector<size_t> pivots;
+};
+
+// Gauss-Jordan elimination; the pivot of each column is its simplest
+// non-zero entry, which keeps the entries short. Ranks are generic: valid
+// where no pivot vanishes.
+Echelon echelon(std::vector<Row> rows, size_t columns);
+
+// A basis of {c : M c = 0}, M given by its rows: one vector per free column.
+std::vector<Row> kernel(const std::vector<Row>& M, size_t columns);
+
+// sum_i w_i v_i, tidied.
+GiNaC::ex dot(const Row& w, const Row& v);
+
+}  // namespace ctrlgen

@@ -1,0 +1,432 @@
+#include "symbolic/numeric_form.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+constexpr double unit_roundoff = 0x1p-53;
+constexpr double infinity = std::numeric_limits<double>::infinity();
+
+// Sets GiNaC's working precision for a scope.
+class DigitsGuard {
+public:
+    explicit DigitsGuard(int digits) : saved_(static_cast<long>(Digits)) { Digits = digits; }
+    ~DigitsGuard() { Digits = saved_; }
+    DigitsGuard(const DigitsGuard&) = delete;
+    DigitsGuard& operator=(const DigitsGuard&) = delete;
+
+private:
+    long saved_;
+};
+
+double integer_power(double base, long exponent) {
+    const bool invert = exponent < 0;
+    unsigned long k = invert ? static_cast<unsigned long>(-exponent) : static_cast<unsigned long>(exponent);
+    double result = 1, square = base;
+    while (k) {
+        if (k & 1) result *= square;
+        square *= square;
+        k >>= 1;
+    }
+    return invert ? 1 / result : result;
+}
+
+void collect_symbols(const ex& e, exset& out) {
+    if (is_a<symbol>(e)) {
+        out.insert(e);
+        return;
+    }
+    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out);
+}
+
+bool symbol_before(const ex& a, const ex& b) {
+    const symbol& x = ex_to<symbol>(a);
+    const symbol& y = ex_to<symbol>(b);
+    if (x.get_name() != y.get_name()) return x.get_name() < y.get_name();
+    return ex_is_less()(a, b);
+}
+
+}  // namespace
+
+std::vector<ex> symbols_of(const std::vector<ex>& expressions) {
+    exset found;
+    for (const ex& e : expressions) collect_symbols(e, found);
+    std::vector<ex> out(found.begin(), found.end());
+    std::sort(out.begin(), out.end(), symbol_before);
+    return out;
+}
+
+std::vector<ex> symbols_of(const ex& e) { return symbols_of(std::vector<ex>{e}); }
+
+NumericForm::NumericForm(const std::vector<ex>& expressions, const std::vector<ex>& variables)
+    : variable_count_(variables.size()), variables_(variables) {
+    for (size_t i = 0; i < variables.size(); ++i) {
+        if (!is_a<symbol>(variables[i])) throw std::invalid_argument("a variable of a numeric form is not a symbol");
+        Node n;
+        n.op = Op::variable;
+        n.first = static_cast<std::uint32_t>(i);
+        seen_.emplace(variables[i], add_node(n, {}));
+    }
+    for (const ex& e : expressions) outputs_.push_back(compile(e));
+    seen_.clear();
+    variables_.clear();
+}
+
+std::uint32_t NumericForm::add_node(Node node, const std::vector<std::uint32_t>& operands) {
+    node.first = node.op == Op::variable ? node.first : static_cast<std::uint32_t>(operands_.size());
+    node.count = static_cast<std::uint32_t>(operands.size());
+    operands_.insert(operands_.end(), operands.begin(), operands.end());
+    nodes_.push_back(node);
+    exact_.emplace_back();
+    return static_cast<std::uint32_t>(nodes_.size() - 1);
+}
+
+std::uint32_t NumericForm::compile(const ex& e) {
+    if (const auto it = seen_.find(e); it != seen_.end()) return it->second;
+    Node n;
+    std::vector<std::uint32_t> operands;
+    ex exact;
+    if (is_exactly_a<numeric>(e)) {
+        const numeric& c = ex_to<numeric>(e);
+        if (!c.is_real()) throw std::invalid_argument("a numeric form has no complex numbers");
+        n.op = Op::constant;
+        n.value = c.to_double();
+        exact = e;
+    } else if (is_a<constant>(e)) {
+        n.op = Op::named_constant;
+        n.value = ex_to<numeric>(e.evalf()).to_double();
+        exact = e;
+    } else if (is_a<symbol>(e)) {
+        throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
+    } else if (is_a<add>(e) || is_a<mul>(e)) {
+        n.op = is_a<add>(e) ? Op::add : Op::mul;
+        for (size_t i = 0; i < e.nops(); ++i) operands.push_back(compile(e.op(i)));
+    } else if (is_a<power>(e)) {
+        const ex exponent = e.op(1);
+        operands.push_back(compile(e.op(0)));
+        if (exponent.info(info_flags::integer) && abs(ex_to<numeric>(exponent)) < numeric(1L << 30)) {
+            n.op = Op::power_integer;
+            n.exponent = ex_to<numeric>(exponent).to_long();
+        } else {
+            n.op = Op::power;
+            operands.push_back(compile(exponent));
+        }
+    } else if (is_a<function>(e)) {
+        struct Entry {
+            bool (*is)(const ex&);
+            Op op;
+        };
+        static const Entry table[] = {
+            {[](const ex& f) { return is_ex_the_function(f, exp); }, Op::exp},
+            {[](const ex& f) { return is_ex_the_function(f, log); }, Op::log},
+            {[](const ex& f) { return is_ex_the_function(f, sin); }, Op::sin},
+            {[](const ex& f) { return is_ex_the_function(f, cos); }, Op::cos},
+            {[](const ex& f) { return is_ex_the_function(f, tan); }, Op::tan},
+            {[](const ex& f) { return is_ex_the_function(f, asin); }, Op::asin},
+            {[](const ex& f) { return is_ex_the_function(f, acos); }, Op::acos},
+            {[](const ex& f) { return is_ex_the_function(f, atan); }, Op::atan},
+            {[](const ex& f) { return is_ex_the_function(f, atan2); }, Op::atan2},
+            {[](const ex& f) { return is_ex_the_function(f, sinh); }, Op::sinh},
+            {[](const ex& f) { return is_ex_the_function(f, cosh); }, Op::cosh},
+            {[](const ex& f) { return is_ex_the_function(f, tanh); }, Op::tanh},
+            {[](const ex& f) { return is_ex_the_function(f, abs); }, Op::abs},
+            {[](const ex& f) { return is_ex_the_function(f, sign); }, Op::sign},
+            {[](const ex& f) { return is_ex_the_function(f, side); }, Op::side},
+        };
+        const Entry* found = nullptr;
+        for (const Entry& entry : table)
+            if (entry.is(e)) found = &entry;
+        if (!found) throw std::invalid_argument("a numeric form cannot evaluate " + ex_to<function>(e).get_name() + "()");
+        n.op = found->op;
+        for (size_t i = 0; i < e.nops(); ++i) operands.push_back(compile(e.op(i)));
+    } else {
+        throw std::invalid_argument("a numeric form cannot evaluate this kind of expression");
+    }
+    const std::uint32_t index = add_node(n, operands);
+    exact_[index] = exact;
+    seen_.emplace(e, index);
+    return index;
+}
+
+std::vector<double> NumericForm::evaluate(const std::vector<double>& point) const {
+    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    std::vector<double> v(nodes_.size());
+    for (size_t i = 0; i < nodes_.size(); ++i) {
+        const Node& n = nodes_[i];
+        const std::uint32_t* arg = operands_.data() + n.first;
+        const auto a = [&](size_t k) { return v[arg[k]]; };
+        switch (n.op) {
+        case Op::constant:
+        case Op::named_constant: v[i] = n.value; break;
+        case Op::variable: v[i] = point[n.first]; break;
+        case Op::add: {
+            double s = 0;
+            for (size_t k = 0; k < n.count; ++k) s += a(k);
+            v[i] = s;
+            break;
+        }
+        case Op::mul: {
+            double p = 1;
+            for (size_t k = 0; k < n.count; ++k) p *= a(k);
+            v[i] = p;
+            break;
+        }
+        case Op::power_integer: v[i] = integer_power(a(0), n.exponent); break;
+        case Op::power: v[i] = std::pow(a(0), a(1)); break;
+        case Op::exp: v[i] = std::exp(a(0)); break;
+        case Op::log: v[i] = a(0) > 0 ? std::log(a(0)) : (a(0) == 0 ? -infinity : NAN); break;
+        case Op::sin: v[i] = std::sin(a(0)); break;
+        case Op::cos: v[i] = std::cos(a(0)); break;
+        case Op::tan: v[i] = std::tan(a(0)); break;
+        case Op::asin: v[i] = std::asin(a(0)); break;
+        case Op::acos: v[i] = std::acos(a(0)); break;
+        case Op::atan: v[i] = std::atan(a(0)); break;
+        case Op::atan2: v[i] = std::atan2(a(0), a(1)); break;
+        case Op::sinh: v[i] = std::sinh(a(0)); break;
+        case Op::cosh: v[i] = std::cosh(a(0)); break;
+        case Op::tanh: v[i] = std::tanh(a(0)); break;
+        case Op::abs: v[i] = std::fabs(a(0)); break;
+        case Op::sign: v[i] = std::isnan(a(0)) ? NAN : (a(0) > 0) - (a(0) < 0); break;
+        case Op::side: v[i] = std::isnan(a(0)) ? NAN : (a(0) < 0 ? -1 : 1); break;
+        }
+    }
+    std::vector<double> out;
+    out.reserve(outputs_.size());
+    for (std::uint32_t o : outputs_) out.push_back(v[o]);
+    return out;
+}
+
+std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vector<double>& point) const {
+    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    constexpr double u = unit_roundoff;
+    std::vector<Bounded> v(nodes_.size());
+    for (size_t i = 0; i < nodes_.size(); ++i) {
+        const Node& n = nodes_[i];
+        const std::uint32_t* arg = operands_.data() + n.first;
+        const auto a = [&](size_t k) { return v[arg[k]].value; };
+        const auto e = [&](size_t k) { return v[arg[k]].error; };
+        double value = 0, error = 0;
+        // First order: |f'| times the argument's error, plus the rounding of f.
+        const auto smooth = [&](double f, double slope) {
+            value = f;
+            error = (e(0) < 0.1 * (1 + std::fabs(a(0))) ? std::fabs(slope) * e(0) : infinity) + 2 * u * std::fabs(f);
+        };
+        switch (n.op) {
+        case Op::constant:
+        case Op::named_constant:
+            value = n.value;
+            error = u * std::fabs(value);
+            break;
+        case Op::variable:
+            value = point[n.first];
+            break;
+        case Op::add: {
+            double magnitude = 0;
+            for (size_t k = 0; k < n.count; ++k) {
+                value += a(k);
+                error += e(k);
+                magnitude += std::fabs(a(k));
+            }
+            error += static_cast<double>(n.count) * u * magnitude;
+            break;
+        }
+        case Op::mul: {
+            double exact = 1, widened = 1;
+            value = 1;
+            for (size_t k = 0; k < n.count; ++k) {
+                value *= a(k);
+                exact *= std::fabs(a(k));
+                widened *= std::fabs(a(k)) + e(k);
+            }
+            error = (widened - exact) * (1 + 4 * u) + static_cast<double>(n.count) * u * exact;
+            break;
+        }
+        case Op::power_integer: {
+            const double base = std::fabs(a(0)), eb = e(0);
+            value = integer_power(a(0), n.exponent);
+            const double k = static_cast<double>(std::labs(n.exponent));
+            if (n.exponent > 0)
+                error = (integer_power(base + eb, n.exponent) - std::fabs(value)) * (1 + 4 * u);
+            else
+                error = eb >= base ? infinity : (integer_power(base - eb, n.exponent) - std::fabs(value)) * (1 + 4 * u);
+            error += 2 * k * u * std::fabs(value);
+            break;
+        }
+        case Op::power: {
+            const double b = a(0), p = a(1);
+            value = std::pow(b, p);
+            if (!(e(0) < 0.5 * std::fabs(b))) {
+                error = infinity;
+                break;
+            }
+            error = std::fabs(p * value / b) * e(0) * 2 + std::fabs(std::log(std::fabs(b)) * value) * e(1) * 2 +
+                    4 * u * std::fabs(value);
+            break;
+        }
+        case Op::exp:
+            value = std::exp(a(0));
+            error = value * std::expm1(e(0)) + 2 * u * value;
+            break;
+        case Op::log:
+            value = a(0) > 0 ? std::log(a(0)) : NAN;
+            error = e(0) < 0.5 * a(0) ? 2 * e(0) / a(0) + 2 * u * std::fabs(value) : infinity;
+            break;
+        case Op::sin:
+            value = std::sin(a(0));
+            error = std::min(e(0), 2.0) + 2 * u;
+            break;
+        case Op::cos:
+            value = std::cos(a(0));
+            error = std::min(e(0), 2.0) + 2 * u;
+            break;
+        case Op::tan: {
+            const double t = std::tan(a(0));
+            smooth(t, 2 * (1 + t * t));
+            break;
+        }
+        case Op::asin:
+        case Op::acos: {
+            const double reach = std::fabs(a(0)) + e(0);
+            value = n.op == Op::asin ? std::asin(a(0)) : std::acos(a(0));
+            error = reach < 1 ? e(0) / std::sqrt(1 - reach * reach) + 2 * u * std::fabs(value) : infinity;
+            break;
+        }
+        case Op::atan:
+            value = std::atan(a(0));
+            error = e(0) + 2 * u * std::fabs(value);
+            break;
+        case Op::atan2: {
+            const double r = std::hypot(a(0), a(1)), spread = e(0) + e(1);
+            value = std::atan2(a(0), a(1));
+            error = spread < 0.5 * r ? 2 * spread / r + 2 * u * std::fabs(value) : infinity;
+            break;
+        }
+        case Op::sinh:
+            smooth(std::sinh(a(0)), 2 * std::cosh(std::fabs(a(0)) + e(0)));
+            break;
+        case Op::cosh:
+            smooth(std::cosh(a(0)), 2 * std::cosh(std::fabs(a(0)) + e(0)));
+            break;
+        case Op::tanh:
+            value = std::tanh(a(0));
+            error = e(0) + 2 * u * std::fabs(value);
+            break;
+        case Op::abs:
+            value = std::fabs(a(0));
+            error = e(0);
+            break;
+        case Op::sign:
+        case Op::side:
+            value = n.op == Op::sign ? (a(0) > 0) - (a(0) < 0) : (a(0) < 0 ? -1 : 1);
+            error = std::fabs(a(0)) > e(0) ? 0 : infinity;
+            if (std::isnan(a(0))) value = NAN;
+            break;
+        }
+        if (std::isnan(value)) error = infinity;
+        v[i] = {value, error};
+    }
+    std::vector<Bounded> out;
+    out.reserve(outputs_.size());
+    for (std::uint32_t o : outputs_) out.push_back(v[o]);
+    return out;
+}
+
+std::optional<std::vector<numeric>> NumericForm::evaluate_precise(const std::vector<numeric>& point, int digits) const {
+    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    const DigitsGuard precision(digits);
+    const numeric one(1);
+    std::vector<numeric> v(nodes_.size());
+    try {
+        for (size_t i = 0; i < nodes_.size(); ++i) {
+            const Node& n = nodes_[i];
+            const std::uint32_t* arg = operands_.data() + n.first;
+            const auto a = [&](size_t k) -> const numeric& { return v[arg[k]]; };
+            numeric r;
+            switch (n.op) {
+            case Op::constant: r = ex_to<numeric>(exact_[i].evalf()); break;
+            case Op::named_constant: r = ex_to<numeric>(exact_[i].evalf()); break;
+            case Op::variable: r = ex_to<numeric>(ex(point[n.first]).evalf()); break;
+            case Op::add:
+                r = 0;
+                for (size_t k = 0; k < n.count; ++k) r = r.add(a(k));
+                break;
+            case Op::mul:
+                r = one;
+                for (size_t k = 0; k < n.count; ++k) r = r.mul(a(k));
+                break;
+            case Op::power_integer:
+                if (a(0).is_zero() && n.exponent < 0) return std::nullopt;
+                r = a(0).power(numeric(n.exponent));
+                break;
+            case Op::power:
+                if (a(0).is_zero()) return std::nullopt;
+                r = a(0).power(a(1));
+                break;
+            case Op::exp: r = exp(a(0)); break;
+            case Op::log:
+                if (!a(0).is_positive()) return std::nullopt;
+                r = log(a(0));
+                break;
+            case Op::sin: r = sin(a(0)); break;
+            case Op::cos: r = cos(a(0)); break;
+            case Op::tan: r = tan(a(0)); break;
+            case Op::asin: r = asin(a(0)); break;
+            case Op::acos: r = acos(a(0)); break;
+            case Op::atan: r = atan(a(0)); break;
+            case Op::atan2:
+                if (a(0).is_zero() && a(1).is_zero()) return std::nullopt;
+                r = atan(a(0), a(1));
+                break;
+            case Op::sinh: r = sinh(a(0)); break;
+            case Op::cosh: r = cosh(a(0)); break;
+            case Op::tanh: r = tanh(a(0)); break;
+            case Op::abs: r = abs(a(0)); break;
+            case Op::sign: r = a(0).is_zero() ? 0 : (a(0).is_positive() ? 1 : -1); break;
+            case Op::side: r = a(0).is_negative() ? -1 : 1; break;
+            }
+            if (!r.is_real()) return std::nullopt;
+            v[i] = r;
+        }
+    } catch (const std::exception&) {  // CLN's poles and overflows
+        return std::nullopt;
+    }
+    std::vector<numeric> out;
+    out.reserve(outputs_.size());
+    for (std::uint32_t o : outputs_) out.push_back(v[o]);
+    return out;
+}
+
+double value_at(const ex& e, const lst& point) {
+    std::vector<ex> variables;
+    std::vector<double> values;
+    for (const ex& relation : point) {
+        const ex lhs = relation.lhs(), rhs = relation.rhs().evalf();
+        if (!is_a<symbol>(lhs) || !is_a<numeric>(rhs) || !ex_to<numeric>(rhs).is_real())
+            throw std::runtime_error("a point is given as symbol == real number");
+        if (std::find_if(variables.begin(), variables.end(), [&](const ex& v) { return v.is_equal(lhs); }) != variables.end())
+            continue;  // subs() takes the first too
+        variables.push_back(lhs);
+        values.push_back(ex_to<numeric>(rhs).to_double());
+    }
+    std::optional<NumericForm> form;
+    try {
+        form.emplace(std::vector<ex>{e}, variables);
+    } catch (const std::invalid_argument& error) {
+        throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
+    }
+    const double value = form->evaluate(values)[0];
+    if (std::isnan(value)) throw std::runtime_error("expression has no real value at this point");
+    if (std::isinf(value)) throw std::runtime_error("division by zero at this point");
+    return value;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,83 @@
+// Expressions compiled for repeated numeric evaluation: the expression DAG
+// flattened into a list of operations, each distinct subexpression once, and
+// evaluated in one walk per point. The self-checks of the methods and the
+// zero test evaluate through this instead of subs() and evalf(), which walk,
+// match and rebuild the whole tree at every point.
+#pragma once
+
+#include <ginac/ginac.h>
+
+#include <cstdint>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+namespace ctrlgen {
+
+class NumericForm {
+public:
+    // Every symbol of `expressions` must be one of `variables` (symbols), else
+    // std::invalid_argument; so is a construct with no numeric meaning here.
+    NumericForm(const std::vector<GiNaC::ex>& expressions, const std::vector<GiNaC::ex>& variables);
+
+    size_t variable_count() const { return variable_count_; }
+    size_t output_count() const { return outputs_.size(); }
+    size_t operation_count() const { return nodes_.size(); }
+
+    // IEEE double semantics: NaN where a value is not real, inf at a pole.
+    std::vector<double> evaluate(const std::vector<double>& point) const;
+
+    // A value and a bound on its rounding error (running error analysis,
+    // first order for the elementary functions); the bound is infinite where
+    // the value is not trustworthy at all (a sign() whose argument is within
+    // its error of 0, a division by something within its error of 0).
+    struct Bounded {
+        double value;
+        double error;
+    };
+    std::vector<Bounded> evaluate_bounded(const std::vector<double>& point) const;
+
+    // In `digits` significant decimal digits (CLN floats); nullopt where an
+    // operation is undefined (a pole) or its value is not real.
+    std::optional<std::vector<GiNaC::numeric>> evaluate_precise(const std::vector<GiNaC::numeric>& point,
+                                                                 int digits) const;
+
+private:
+    enum class Op : std::uint8_t {
+        constant, named_constant, variable, add, mul, power_integer, power,
+        exp, log, sin, cos, tan, asin, acos, atan, atan2, sinh, cosh, tanh, abs, sign, side
+    };
+    struct Node {
+        Op op = Op::constant;
+        std::uint32_t first = 0;   // operands: operands_[first .. first + count); variable: its index
+        std::uint32_t count = 0;
+        long exponent = 0;         // power_integer
+        double value = 0;          // constant
+    };
+
+    std::uint32_t compile(const GiNaC::ex& e);
+    std::uint32_t add_node(Node node, const std::vector<std::uint32_t>& operands);
+    template <class Visit> void each_operand(const Node& n, Visit visit) const;
+
+    std::vector<Node> nodes_;
+    std::vector<std::uint32_t> operands_;
+    std::vector<GiNaC::ex> exact_;          // per node: the numeric or named constant (else empty)
+    std::vector<std::uint32_t> outputs_;
+    size_t variable_count_ = 0;
+
+    // Build-time only.
+    std::vector<GiNaC::ex> variables_;
+    std::unordered_map<GiNaC::ex, std::uint32_t, std::hash<GiNaC::ex>, GiNaC::ex_is_equal> seen_;
+};
+
+// The symbols of e in a fixed order: by name (symbols that share a name, such
+// as a state z1 and the normal form's coordinate z1, by GiNaC's own order).
+std::vector<GiNaC::ex> symbols_of(const GiNaC::ex& e);
+std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
+
+// e at the point given as `symbol == number` relations (what subs() takes), in
+// double; throws std::runtime_error when e has a symbol the point leaves free
+// or its value is not real or not finite (a pole).
+double value_at(const GiNaC::ex& e, const GiNaC::lst& point);
+
+}  // namespace ctrlgen

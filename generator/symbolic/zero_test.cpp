@@ -1,0 +1,212 @@
+#include "symbolic/zero_test.hpp"
+
+#include "symbolic/calculus.hpp"
+#include "symbolic/numeric_form.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace {
+
+ZeroTestCounters counters;
+
+// Points per test: a non-zero analytic function vanishes only on a set of
+// measure zero, so one point decides it; four guard against rounding. With
+// abs, sign or side an expression can vanish on a whole region (|x| - x for
+// x > 0): twelve points with independent signs miss the other side with
+// probability 2^-12.
+constexpr int smooth_points = 4;
+constexpr int nonsmooth_points = 12;
+// Attempts per point before giving up on it (the point is outside the
+// expression's real domain, or on a pole); after half of them every value is
+// taken positive, the domain of sqrt and log of physical parameters.
+constexpr int attempts = 16;
+// Points confirmed in high precision when double cannot tell.
+constexpr int precise_points = 3;
+constexpr int low_digits = 40, high_digits = 80;
+
+std::uint64_t fnv1a(const std::string& text) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (char c : text) {
+        h ^= static_cast<unsigned char>(c);
+        h *= 1099511628211ull;
+    }
+    // Final mix (splitmix64), so that neighbouring texts give unrelated bits.
+    h ^= h >> 30;
+    h *= 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 27;
+    h *= 0x94d049bb133111ebull;
+    return h ^ (h >> 31);
+}
+
+// The sample points. A symbol's value depends on its name (and, among
+// symbols of one name, their creation order), the point and the attempt:
+// never on GiNaC's hash order, so verdicts are the same in every run. Values
+// are k / 2^21 with |value| in [0.5, 2): exact in double and in CLN.
+class Sampler {
+public:
+    explicit Sampler(const std::vector<ex>& symbols) {
+        // symbols come sorted by name, then serial: equal names are neighbours.
+        size_t duplicate = 0;
+        for (size_t i = 0; i < symbols.size(); ++i) {
+            const std::string name = ex_to<symbol>(symbols[i]).get_name();
+            duplicate = i > 0 && ex_to<symbol>(symbols[i - 1]).get_name() == name ? duplicate + 1 : 0;
+            keys_.push_back(name + "#" + std::to_string(duplicate));
+        }
+    }
+    std::vector<numeric> point(int index, int attempt) const {
+        std::vector<numeric> out;
+        for (const std::string& key : keys_) {
+            const std::uint64_t h = fnv1a(key + "@" + std::to_string(index) + "/" + std::to_string(attempt));
+            const long k = (1L << 20) + 3 * static_cast<long>(h & ((1u << 20) - 1));
+            const bool negative = attempt < attempts / 2 && ((h >> 40) & 1);
+            out.push_back(numeric(negative ? -k : k, 1L << 21));
+        }
+        return out;
+    }
+
+private:
+    std::vector<std::string> keys_;
+};
+
+std::vector<double> to_doubles(const std::vector<numeric>& point) {
+    std::vector<double> out;
+    for (const numeric& v : point) out.push_back(v.to_double());
+    return out;
+}
+
+bool nonsmooth(const ex& e) { return e.has(abs(wild())) || e.has(sign(wild())) || e.has(side(wild())); }
+
+bool symbolic_zero(const ex& e) {
+    ++counters.symbolic;
+    const ex s = simplify(e);
+    return s.is_zero() || simplify_nonsmooth(s.normal()).is_zero();
+}
+
+// Not zero at this point: the two precisions agree on a non-zero value.
+// Rounding noise of a zero is about 10^-digits of the terms' size and
+// differs between the two; a true value is the same in both.
+std::optional<bool> precise_nonzero(const NumericForm& form, const std::vector<numeric>& point) {
+    const auto low = form.evaluate_precise(point, low_digits);
+    const auto high = form.evaluate_precise(point, high_digits);
+    if (!low || !high) return std::nullopt;
+    const numeric& a = (*low)[0];
+    const numeric& b = (*high)[0];
+    if (b.is_zero()) return false;
+    return abs(a - b) <= abs(b) * numeric(1, 10000000000L);
+}
+
+}  // namespace
+
+const ZeroTestCounters& zero_test_counters() { return counters; }
+
+bool vanishes(const ex& e) {
+    if (e.is_zero()) {
+        ++counters.structural;
+        return true;
+    }
+    if (is_exactly_a<numeric>(e)) {
+        ++counters.structural;
+        return false;
+    }
+    const std::vector<ex> symbols = symbols_of(e);
+    std::optional<NumericForm> form;
+    try {
+        form.emplace(std::vector<ex>{e}, symbols);
+    } catch (const std::invalid_argument&) {  // a function the numeric form does not know
+        return symbolic_zero(e);
+    }
+    const Sampler sampler(symbols);
+    const int points = nonsmooth(e) ? nonsmooth_points : smooth_points;
+    std::vector<std::vector<numeric>> undecided;
+    bool any_point = false;
+    for (int p = 0; p < points; ++p) {
+        for (int attempt = 0; attempt < attempts; ++attempt) {
+            const std::vector<numeric> point = sampler.point(p, attempt);
+            const NumericForm::Bounded v = form->evaluate_bounded(to_doubles(point))[0];
+            if (!std::isfinite(v.value)) continue;  // outside the domain or on a pole: another point
+            any_point = true;
+            if (std::fabs(v.value) > 1e4 * v.error) {  // far above any rounding: not zero
+                ++counters.by_double;
+                return false;
+            }
+            if (undecided.size() < precise_points) undecided.push_back(point);
+            break;
+        }
+    }
+    if (!any_point) return symbolic_zero(e);
+    ++counters.by_precise;
+    for (const std::vector<numeric>& point : undecided)
+        if (precise_nonzero(*form, point).value_or(false)) return false;
+    return true;
+}
+
+size_t generic_rank(const std::vector<std::vector<ex>>& rows, size_t columns) {
+    if (rows.empty() || columns == 0) return 0;
+    std::vector<ex> entries;
+    for (const std::vector<ex>& row : rows) entries.insert(entries.end(), row.begin(), row.end());
+    const std::vector<ex> symbols = symbols_of(entries);
+    const auto symbolic_rank = [&] {
+        matrix M(static_cast<unsigned>(rows.size()), static_cast<unsigned>(columns));
+        for (unsigned i = 0; i < rows.size(); ++i)
+            for (unsigned j = 0; j < columns; ++j) M(i, j) = rows[i][j];
+        return static_cast<size_t>(M.rank());
+    };
+    std::optional<NumericForm> form;
+    try {
+        form.emplace(entries, symbols);
+    } catch (const std::invalid_argument&) {
+        return symbolic_rank();
+    }
+    const Sampler sampler(symbols);
+    size_t best = 0;
+    bool any_point = false;
+    constexpr int digits = 60;
+    const numeric threshold = numeric(1, 10).power(30);  // relative to the largest entry
+    for (int p = 0; p < 2; ++p) {
+        for (int attempt = 0; attempt < attempts; ++attempt) {
+            const std::optional<std::vector<numeric>> values = form->evaluate_precise(sampler.point(p, attempt), digits);
+            if (!values) continue;
+            any_point = true;
+            std::vector<std::vector<numeric>> M(rows.size(), std::vector<numeric>(columns));
+            numeric largest = 0;
+            for (size_t i = 0; i < rows.size(); ++i)
+                for (size_t j = 0; j < columns; ++j) {
+                    M[i][j] = (*values)[i * columns + j];
+                    if (abs(M[i][j]) > largest) largest = abs(M[i][j]);
+                }
+            const numeric tiny = largest * threshold;
+            size_t rank = 0;
+            for (size_t c = 0; c < columns && rank < M.size(); ++c) {
+                size_t pivot = rank;
+                for (size_t i = rank + 1; i < M.size(); ++i)
+                    if (abs(M[i][c]) > abs(M[pivot][c])) pivot = i;
+                if (abs(M[pivot][c]) <= tiny) continue;
+                std::swap(M[rank], M[pivot]);
+                for (size_t i = rank + 1; i < M.size(); ++i) {
+                    const numeric factor = M[i][c] / M[rank][c];
+                    for (size_t j = c; j < columns; ++j) M[i][j] -= factor * M[rank][j];
+                }
+                ++rank;
+            }
+            best = std::max(best, rank);
+            break;
+        }
+    }
+    return any_point ? best : symbolic_rank();
+}
+
+size_t generic_rank(const matrix& M) {
+    std::vector<std::vector<ex>> rows(M.rows(), std::vector<ex>(M.cols()));
+    for (unsigned i = 0; i < M.rows(); ++i)
+        for (unsigned j = 0; j < M.cols(); ++j) rows[i][j] = M(i, j);
+    return generic_rank(rows, M.cols());
+}
+
+}  // namespace ctrlgen

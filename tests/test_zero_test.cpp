@@ -1,0 +1,134 @@
+// symbolic/zero_test and symbolic/numeric_form: the one zero test of the
+// analysis decides identities of real functions by evaluation, without
+// expanding, and the compiled numeric form agrees with GiNaC's evaluation.
+#include "support.hpp"
+
+#include "analysis/relative_degree.hpp"
+#include "spec/parse.hpp"
+#include "symbolic/numeric_form.hpp"
+
+#include <random>
+
+using namespace GiNaC;
+using namespace ctrlgen;
+
+namespace {
+const realsymbol x("x"), y("y"), z("z"), a("a");
+}
+
+TEST(ZeroTest, IdentitiesOfRealFunctions) {
+    EXPECT_TRUE(vanishes(pow(sin(x), 2) + pow(cos(x), 2) - 1));
+    EXPECT_TRUE(vanishes(sqrt(pow(x, 2)) - abs(x)));
+    EXPECT_TRUE(vanishes(abs(x * y) - abs(x) * abs(y)));
+    EXPECT_TRUE(vanishes((x * x - 1) / (x - 1) - x - 1));
+    EXPECT_TRUE(vanishes(abs(x) * abs(x) - x * x));
+    EXPECT_TRUE(vanishes(sign(x) * x - abs(x)));
+    EXPECT_TRUE(vanishes(exp(log(a)) - a));  // defined for a > 0 only
+    EXPECT_TRUE(vanishes(sin(2 * x) - 2 * sin(x) * cos(x)));
+    EXPECT_TRUE(vanishes(tan(x) * cos(x) - sin(x)));
+    EXPECT_TRUE(vanishes(cosh(x) * cosh(x) - sinh(x) * sinh(x) - 1));
+    EXPECT_TRUE(vanishes(atan2(y, x) - atan2(2 * y, 2 * x)));
+}
+
+TEST(ZeroTest, NonZeroFunctionsAreSeen) {
+    EXPECT_FALSE(vanishes(abs(x) - x));           // zero for x > 0 only
+    EXPECT_FALSE(vanishes(abs(x) + x));           // zero for x < 0 only
+    EXPECT_FALSE(vanishes(sign(x * y) - 1));      // zero in two quadrants
+    EXPECT_FALSE(vanishes(numeric(1, 1000000) * pow(numeric(10), -20) * x));  // small, not zero
+    EXPECT_FALSE(vanishes(pow(sin(x), 2) + pow(cos(x), 2) - 1 + pow(numeric(10), -25) * y));
+    EXPECT_FALSE(vanishes(sqrt(pow(x, 2)) - x));
+    EXPECT_FALSE(vanishes(ex(3)));
+}
+
+TEST(ZeroTest, DoesNotExpand) {
+    // The product of 40 binomials has 2^40 terms expanded: deciding this by
+    // expand() or normal() would not finish.
+    ex product = 1;
+    std::vector<realsymbol> s;
+    for (int i = 0; i < 40; ++i) s.emplace_back("s" + std::to_string(i));
+    for (int i = 0; i < 40; ++i) product *= s[i] + s[(i + 1) % 40] + 1;
+    EXPECT_TRUE(vanishes(product * (pow(sin(x), 2) + pow(cos(x), 2)) - product));
+    EXPECT_FALSE(vanishes(product * (pow(sin(x), 2) + pow(cos(x), 2)) - product + s[3] * pow(numeric(10), -12)));
+}
+
+TEST(ZeroTest, VerdictsDoNotDependOnCreationOrder) {
+    // Two symbols with one name are two variables, not one.
+    const realsymbol z_state("z1"), z_coordinate("z1");
+    EXPECT_FALSE(vanishes(z_state - z_coordinate));
+    EXPECT_TRUE(vanishes(z_state - z_state));
+}
+
+TEST(ZeroTest, GenericRank) {
+    EXPECT_EQ(generic_rank({{pow(sin(x), 2) + pow(cos(x), 2), x}, {1, x}}, 2), 1u);
+    EXPECT_EQ(generic_rank({{x, y}, {y, x}}, 2), 2u);
+    EXPECT_EQ(generic_rank({{x * y, y * y}, {x * x, x * y}}, 2), 1u);
+    EXPECT_EQ(generic_rank({{0, 0}, {0, 0}}, 2), 0u);
+    EXPECT_EQ(generic_rank({{abs(x * y) - abs(x) * abs(y), 0}, {0, sqrt(x * x) - abs(x)}}, 2), 0u);
+    // 16 x 16 of full rank with entries of very different size.
+    matrix M(16, 16);
+    for (unsigned i = 0; i < 16; ++i)
+        for (unsigned j = 0; j < 16; ++j) M(i, j) = (i == j ? pow(numeric(10), -8) * x : ex(0)) + (j > i ? sin(x * (i + 1)) : ex(0));
+    EXPECT_EQ(generic_rank(M), 16u);
+}
+
+TEST(ZeroTest, RelativeDegreeSeesTrigonometricIdentities) {
+    // x1' = x2 + (sin^2 x2 + cos^2 x2 - 1) u, x2' = u, y = x1: L_g h is 0
+    // identically, the relative degree is 2 (it was reported as 1 with
+    // L_g h = 5.4e-20, and a law dividing by it).
+    const Model m = parse_spec(R"(
+name = "trig"
+[[state]]
+name = "x1"
+rate = "x2 + (sin(x2)^2 + cos(x2)^2 - 1)*u"
+[[state]]
+name = "x2"
+rate = "u"
+[[input]]
+name = "u"
+[[output]]
+name = "y"
+expr = "x1"
+)", "trig.toml");
+    const OutputDegree d = relative_degree(m.outputs[0].expr, m.f, m.g, m.state_symbols());
+    ASSERT_TRUE(d.relative_degree);
+    EXPECT_EQ(*d.relative_degree, 2);
+}
+
+TEST(NumericForm, AgreesWithGinacAtRandomPoints) {
+    const std::vector<ex> expressions = {
+        sin(x) * exp(-y * y) / (1 + z * z) + pow(x, 7) - 3 * abs(y - x) * sign(z),
+        sqrt(x * x + y * y + 1) * atan2(y, x) + cosh(z) - tanh(x * y) + log(1 + x * x),
+        pow(x + 2 * y, -3) + pow(abs(z) + 1, numeric(3, 2)) + pow(2 + sin(y), x) + Pi * asin(z / 3),
+    };
+    const std::vector<ex> variables = {x, y, z};
+    const NumericForm form(expressions, variables);
+    std::mt19937 random(5);
+    std::uniform_real_distribution<double> value(-2, 2);
+    for (int trial = 0; trial < 200; ++trial) {
+        const std::vector<double> point = {value(random), value(random), value(random)};
+        const lst at{x == point[0], y == point[1], z == point[2]};
+        const std::vector<double> fast = form.evaluate(point);
+        const std::vector<NumericForm::Bounded> bounded = form.evaluate_bounded(point);
+        for (size_t k = 0; k < expressions.size(); ++k) {
+            const double expected = ex_to<numeric>(expressions[k].subs(at).evalf()).to_double();
+            EXPECT_NEAR(fast[k], expected, 1e-12 * (1 + std::fabs(expected))) << k;
+            EXPECT_EQ(bounded[k].value, fast[k]);
+            // The bound covers the true rounding error.
+            EXPECT_LE(std::fabs(bounded[k].value - expected), bounded[k].error + 1e-300) << k;
+        }
+    }
+}
+
+TEST(NumericForm, PreciseValuesAndDomain) {
+    const NumericForm form({sqrt(x), 1 / x, pow(sin(x), 2) + pow(cos(x), 2) - 1}, {x});
+    const auto negative = form.evaluate_precise({numeric(-1, 2)}, 40);
+    EXPECT_FALSE(negative);  // sqrt(-1/2) is not real
+    const auto zero = form.evaluate_precise({numeric(0)}, 40);
+    EXPECT_FALSE(zero);      // a pole
+    const auto good = form.evaluate_precise({numeric(1, 3)}, 60);
+    ASSERT_TRUE(good);
+    EXPECT_LT(abs((*good)[2]), numeric(1, 10).power(50));
+    EXPECT_THROW(NumericForm({x + y}, {x}), std::invalid_argument);  // y is not a variable
+    EXPECT_DOUBLE_EQ(value_at(x * y + 1, lst{x == 2, y == 3}), 7.0);
+    EXPECT_THROW(value_at(1 / x, lst{x == 0}), std::runtime_error);
+}
