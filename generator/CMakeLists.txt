@@ -18,6 +18,7 @@ add_library(ctrlgen_core STATIC
   analysis/decoupling.cpp
   analysis/normal_form.cpp
   analysis/derivation.cpp
+  analysis/analyses.cpp
   analysis/flatness.cpp
   synthesis/law.cpp
   synthesis/keys.cpp

@@ -11,28 +11,35 @@
 
 namespace ctrlgen {
 
-Compiled compile_model(Model model) {
+Compiled compile_model(Model model, const CompileOptions& options) {
     Compiled c;
-    c.derivation = derive(model);
-    c.flatness = flatness(model.f, model.g, model.state_symbols());
+    Analyses analyses(model);
+    c.derivation = analyses.derivation();
+    bool flat = options.flatness;
+    for (const ControllerRequest& request : model.controllers) flat = flat || request.method == "flat_linearization";
+    // Run before the controllers, so that what the report shows is what they used.
+    if (flat) analyses.flatness();
     for (const ControllerRequest& request : model.controllers) {
         if (request.name == "model" || request.name == "derivation")
             throw SpecError(request.where, "[[controller]] name `" + request.name +
                                                "` is reserved (generated/" + model.name + "/" + request.name + ".* is taken)");
-        c.laws.push_back(synthesise(model, request));
+        c.laws.push_back(synthesise(model, request, analyses));
     }
+    if (analyses.has_flatness()) c.flatness = analyses.flatness();
     c.model = std::move(model);
     return c;
 }
 
-Compiled compile_spec(const std::string& path) { return compile_model(parse_spec_file(path)); }
+Compiled compile_spec(const std::string& path, const CompileOptions& options) {
+    return compile_model(parse_spec_file(path), options);
+}
 
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& c) {
     std::vector<std::pair<std::string, std::string>> files;
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));
     for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
-    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness, c.laws));
+    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws));
     return files;
 }
 

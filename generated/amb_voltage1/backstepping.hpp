@@ -109,8 +109,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u1 = h_u1;
     const Scalar g_u1_x2 = -(std::sqrt(t19) + y[1])*p.k/(t4*t4);
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t20 = t2/(t4*t4*t4);
-    const Scalar t21 = t2/(t6*t6*t6);
+    const Scalar t20 = Scalar(1)/(t4*t4*t4);
+    const Scalar t21 = Scalar(1)/(t6*t6*t6);
     const Scalar t22 = t20 + t21;
     const Scalar t23 = t2/(t4*t4);
     const Scalar t24 = -t2/(t6*t6);
@@ -118,7 +118,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t26 = (Scalar(21054.6875)/p.k)*memory.xk2;
     const Scalar t27 = p.X0/p.k;
     const Scalar t28 = t27 - y[0]/p.k;
-    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t9 + (t23 + t24 - t16/p.k + t25 + t26)*t4)/(t28*std::sqrt(t19));
+    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t4*t2 + t23 + t24 - t16/p.k + t25 + t26)*t4/(t28*std::sqrt(t19));
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + t10 - xi_star_u2;
     out.e_u2 = e_u2;
@@ -133,7 +133,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar g_u2_x2 = (std::sqrt(t32) + y[2])*p.k/(t6*t6);
     out.g_u2_x2 = g_u2_x2;
     const Scalar t33 = t27 + y[0]/p.k;
-    const Scalar w_u2_x2 = ((t22*t30 + t20 + t21)*t12 + (t23 + t24 + t31/p.k + t25 + t26)*t6)/(t33*std::sqrt(t32));
+    const Scalar w_u2_x2 = ((t22*t30 + t20 + t21)*t6*t2 + t23 + t24 + t31/p.k + t25 + t26)*t6/(t33*std::sqrt(t32));
     out.w_u2_x2 = w_u2_x2;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;

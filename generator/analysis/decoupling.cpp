@@ -41,11 +41,14 @@ std::string describe(const ex& factor, const lst& x) {
     // A factor linear in exactly one state reads better solved for it.
     for (const ex& s : x) {
         if (!factor.has(s)) continue;
-        const ex rest = factor.subs(s == 0);
-        const ex slope = simplify(derivative(factor, ex_to<symbol>(s)));
-        if (!depends_on(slope, x) && !depends_on(rest, x) && !slope.is_zero()) {
-            const ex value = simplify(-rest / slope);
-            return to_text(s) + " = " + to_text(value);
+        try {
+            const ex rest = factor.subs(s == 0);  // throws where the factor has a pole at s = 0
+            const ex slope = simplify(derivative(factor, ex_to<symbol>(s)));
+            if (!depends_on(slope, x) && !depends_on(rest, x) && !slope.is_zero()) {
+                const ex value = simplify(-rest / slope);
+                return to_text(s) + " = " + to_text(value);
+            }
+        } catch (const std::exception&) {  // not linear in s: the next state, or the plain form
         }
     }
     return to_text(factor) + " = 0";

@@ -16,10 +16,17 @@ Derivation derive(const Model& model, const std::vector<size_t>& chosen) {
 }
 
 Derivation derive(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs) {
+    std::vector<OutputDegree> degrees;
+    const GiNaC::lst x = model.state_symbols();
+    for (const GiNaC::ex& h : outputs) degrees.push_back(relative_degree(h, model.f, model.g, x));
+    return derive(model, names, std::move(degrees));
+}
+
+Derivation derive(const Model& model, const std::vector<std::string>& names, std::vector<OutputDegree> degrees) {
     Derivation d;
     const GiNaC::lst x = model.state_symbols();
     d.output_names = names;
-    for (const GiNaC::ex& h : outputs) d.outputs.push_back(relative_degree(h, model.f, model.g, x));
+    d.outputs = std::move(degrees);
     GiNaC::lst origin = model.parameter_values();
     for (const State& s : model.states) origin.append(s.symbol == 0);
     for (const OutputDegree& o : d.outputs) {

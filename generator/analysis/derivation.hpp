@@ -27,5 +27,7 @@ struct Derivation {
 Derivation derive(const Model& model, const std::vector<size_t>& outputs = {});
 // Any outputs y_i = h_i(x), named: candidate flat outputs, for instance.
 Derivation derive(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
+// The same from the outputs' relative degrees, already derived.
+Derivation derive(const Model& model, const std::vector<std::string>& names, std::vector<OutputDegree> degrees);
 
 }  // namespace ctrlgen

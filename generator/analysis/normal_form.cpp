@@ -159,7 +159,17 @@ NormalForm normal_form(const NormalFormInput& in) {
         // No normal(): substituting x(z) into the rate already cancels what
         // cancels, and keeps the form (23) of the paper.
         nf.internal.push_back(simplify_nonsmooth(in_z));
-        nf.zero_dynamics.push_back(simplify_nonsmooth(nf.internal.back().subs(xi_zero)));
+        try {
+            nf.zero_dynamics.push_back(simplify_nonsmooth(nf.internal.back().subs(xi_zero)));
+        } catch (const std::exception&) {  // the law divides by a factor that vanishes with the outputs
+            nf.zero_dynamics.clear();
+            nf.available = true;
+            nf.stable = false;
+            nf.stability = "no zero dynamics: the internal dynamics divide by zero where the outputs and their derivatives "
+                           "vanish (the linearizing law is singular on the whole output-zeroing manifold), so holding these "
+                           "outputs at zero is not possible with this law";
+            return nf;
+        }
     }
 
     // Stability of the zero dynamics from their linearisation at eta = 0, d = 0.
@@ -174,10 +184,21 @@ NormalForm normal_form(const NormalFormInput& in) {
     for (size_t j = 0; j < q; ++j) at_origin.append(nf.z.op(nf.linear_part + j) == 0);
     for (const ex& dist : in.disturbances) at_origin.append(dist == 0);
     Eigen::MatrixXd J(q, q);
-    for (size_t r = 0; r < q; ++r)
-        for (size_t c = 0; c < q; ++c)
-            J(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
-                to_double(derivative(nf.zero_dynamics[r], ex_to<symbol>(nf.z.op(nf.linear_part + c))), at_origin);
+    try {
+        for (size_t r = 0; r < q; ++r)
+            for (size_t c = 0; c < q; ++c)
+                J(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
+                    to_double(derivative(nf.zero_dynamics[r], ex_to<symbol>(nf.z.op(nf.linear_part + c))), at_origin);
+    } catch (const std::exception&) {
+        // The linearising law divides by zero at the origin (det A(0) = 0):
+        // the zero dynamics exist off the singular set, but their
+        // linearisation at eta = 0 does not.
+        nf.available = true;
+        nf.stable = false;
+        nf.stability = "zero dynamics not linearised: they cannot be evaluated at eta = 0 (the linearizing law divides by zero "
+                       "there: the origin is on the singular set of the decoupling matrix), so their stability is not decided";
+        return nf;
+    }
     bool unstable = false, marginal = false;
     std::string structure;
     for (const Eigen_& e : eigen_structure(J)) {

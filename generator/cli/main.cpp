@@ -33,8 +33,8 @@ struct UsageError : std::runtime_error {
 
 const char* const kUsage =
     "usage: ctrlgen generate SPEC... [-o DIR]\n"
-    "       ctrlgen analyze  SPEC [--json]\n"
-    "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json]\n"
+    "       ctrlgen analyze  SPEC [--json] [--flatness]\n"
+    "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n"
     "       ctrlgen VERB --help\n";
 
 const char* const kGenerateHelp =
@@ -44,22 +44,24 @@ const char* const kGenerateHelp =
     "generated/. The same spec always gives the same bytes.\n";
 
 const char* const kAnalyzeHelp =
-    "usage: ctrlgen analyze SPEC [--json]\n\n"
+    "usage: ctrlgen analyze SPEC [--json] [--flatness]\n\n"
     "Prints the derivation for all outputs of SPEC: f and g, Lie derivatives, relative\n"
     "degrees, decoupling matrix and its determinant, singular set, the i/o-linearizing\n"
     "law, the normal form and the zero dynamics with a stability verdict, and the\n"
     "flatness analysis: the sequence H_k, the Brunovsky chains, the flat outputs and\n"
-    "their singular sets.\n";
+    "their singular sets. The flatness analysis runs when a flat_linearization\n"
+    "controller uses it or --flatness asks for it (it can cost more than the rest).\n";
 
 const char* const kEvalHelp =
-    "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json]\n\n"
+    "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n\n"
     "Evaluates the derivation and every controller at a point. --at gives states, inputs\n"
     "and disturbances (those not given are 0); --set overrides parameters (those not\n"
     "given keep their spec values). Unknown names are errors. With --json, prints one\n"
     "object: model, f, g, outputs (name, relative_degree or null with a diagnostic,\n"
     "lie_f, lg_lf), decoupling_matrix, flat_outputs (functions, relative_degrees,\n"
-    "decoupling_matrix), controllers (u, mode and the law's signals; a law that switches\n"
-    "with hysteresis is evaluated as on its first call).\n";
+    "decoupling_matrix; when the flatness analysis ran, see analyze --help), controllers\n"
+    "(u, mode and the law's signals; a law that switches with hysteresis is evaluated as\n"
+    "on its first call).\n";
 
 std::string matrix_text(const GiNaC::matrix& M) {
     std::string s = "[";
@@ -75,9 +77,15 @@ std::string lie_label(size_t k) { return k == 0 ? "h" : k == 1 ? "L_f h" : fmt::
 
 // The flatness analysis as JSON: H_k, chains, flat-output candidates.
 json flatness_json(const Compiled& c) {
-    const FlatnessAnalysis& fa = c.flatness;
-    const lst x = c.model.state_symbols();
     json j;
+    if (!c.flatness) {
+        j["computed"] = false;
+        j["diagnostic"] = "not run: no controller uses it (--flatness runs it)";
+        return j;
+    }
+    const FlatnessAnalysis& fa = *c.flatness;
+    const lst x = c.model.state_symbols();
+    j["computed"] = true;
     j["dimensions"] = fa.dimensions;
     j["H"] = json::array();
     for (const Codistribution& h : fa.H) {
@@ -105,9 +113,13 @@ json flatness_json(const Compiled& c) {
 }
 
 void print_flatness(const Compiled& c) {
-    const FlatnessAnalysis& fa = c.flatness;
-    const lst x = c.model.state_symbols();
     std::cout << "\nflatness (H_1 = span{dx}, H_k+1 = {w in H_k : dw/dt in H_k}):\n";
+    if (!c.flatness) {
+        std::cout << "  not run: no controller uses it (--flatness runs it)\n";
+        return;
+    }
+    const FlatnessAnalysis& fa = *c.flatness;
+    const lst x = c.model.state_symbols();
     for (size_t k = 0; k < fa.H.size(); ++k) {
         std::cout << "  H_" << k + 1 << " (dim " << fa.dimensions[k] << ") = span{";
         for (size_t i = 0; i < fa.H[k].basis.size(); ++i) std::cout << (i ? ", " : "") << to_text(fa.H[k].basis[i], x);
@@ -386,7 +398,8 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
         j["decoupling_matrix"] = nullptr;
     }
     j["flat_outputs"] = json::array();
-    for (const FlatOutputCandidate& cand : c.flatness.candidates) {
+    const std::vector<FlatOutputCandidate> none;
+    for (const FlatOutputCandidate& cand : c.flatness ? c.flatness->candidates : none) {
         if (!cand.valid) continue;
         json o;
         o["functions"] = json::array();
@@ -540,14 +553,16 @@ int run(int argc, char** argv) {
     if (verb == "analyze") {
         if (wants_help()) return std::cout << kAnalyzeHelp, 0;
         bool as_json = false;
+        CompileOptions options;
         std::vector<std::string> specs;
         for (const auto& a : args) {
             if (a == "--json") as_json = true;
+            else if (a == "--flatness") options.flatness = true;
             else if (!a.empty() && a[0] == '-') throw UsageError("analyze: unknown option `" + a + "`");
             else specs.push_back(a);
         }
         if (specs.size() != 1) throw UsageError("analyze: give exactly one SPEC");
-        const Compiled c = compile_spec(specs[0]);
+        const Compiled c = compile_spec(specs[0], options);
         if (as_json) std::cout << analysis_json(c).dump(2) << "\n";
         else print_analysis(c);
         return 0;
@@ -555,10 +570,12 @@ int run(int argc, char** argv) {
     if (verb == "eval") {
         if (wants_help()) return std::cout << kEvalHelp, 0;
         bool as_json = false;
+        CompileOptions options;
         std::string at, set;
         std::vector<std::string> specs;
         for (size_t i = 0; i < args.size(); ++i) {
             if (args[i] == "--json") as_json = true;
+            else if (args[i] == "--flatness") options.flatness = true;
             else if (args[i] == "--at" || args[i] == "--set") {
                 if (i + 1 >= args.size()) throw UsageError("eval: " + args[i] + " needs name=value,...");
                 (args[i] == "--at" ? at : set) = args[i + 1];
@@ -568,7 +585,7 @@ int run(int argc, char** argv) {
         }
         if (specs.size() != 1) throw UsageError("eval: give exactly one SPEC");
         if (at.empty()) throw UsageError("eval: --at is required (states not given are 0: write --at x1=0 for the origin)");
-        const Compiled c = compile_spec(specs[0]);
+        const Compiled c = compile_spec(specs[0], options);
         return run_eval(c, at, set, as_json);
     }
     throw UsageError("unknown verb `" + verb + "`");

@@ -12,7 +12,7 @@
 
 namespace ctrlgen {
 
-std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis& flatness,
+std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
                               const std::vector<Law>& laws);
 
 }  // namespace ctrlgen

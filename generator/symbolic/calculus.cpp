@@ -6,6 +6,7 @@
 #include <string>
 
 #include <set>
+#include <unordered_set>
 #include <stdexcept>
 #include <vector>
 
@@ -265,8 +266,26 @@ ex simplify_nonsmooth(const ex& e) {
 ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expand()); }
 
 bool depends_on(const ex& e, const lst& symbols) {
-    for (const ex& s : symbols)
-        if (e.has(s)) return true;
+    if (symbols.nops() == 0) return false;
+    if (symbols.nops() == 1) return e.has(symbols.op(0));
+    // One walk for all the symbols, each shared subexpression once: has()
+    // walks the whole tree per symbol, and a shared subtree every time it is
+    // reached, which on the DAG a long derivation builds is exponential.
+    std::unordered_set<const basic*> seen;
+    std::vector<ex> alive;  // keeps the visited temporaries (add::op builds some), so no address is reused
+    std::vector<ex> open{e};
+    while (!open.empty()) {
+        const ex t = open.back();
+        open.pop_back();
+        if (is_a<symbol>(t)) {
+            for (const ex& s : symbols)
+                if (t.is_equal(s)) return true;
+            continue;
+        }
+        if (t.nops() == 0 || !seen.insert(&ex_to<basic>(t)).second) continue;
+        alive.push_back(t);
+        for (size_t i = 0; i < t.nops(); ++i) open.push_back(t.op(i));
+    }
     return false;
 }
 

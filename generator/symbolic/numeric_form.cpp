@@ -405,25 +405,51 @@ std::optional<std::vector<numeric>> NumericForm::evaluate_precise(const std::vec
     return out;
 }
 
-double value_at(const ex& e, const lst& point) {
-    std::vector<ex> variables;
+std::vector<double> point_values(const std::vector<ex>& variables, const lst& point) {
     std::vector<double> values;
-    for (const ex& relation : point) {
-        const ex lhs = relation.lhs(), rhs = relation.rhs().evalf();
-        if (!is_a<symbol>(lhs) || !is_a<numeric>(rhs) || !ex_to<numeric>(rhs).is_real())
-            throw std::runtime_error("a point is given as symbol == real number");
-        if (std::find_if(variables.begin(), variables.end(), [&](const ex& v) { return v.is_equal(lhs); }) != variables.end())
-            continue;  // subs() takes the first too
-        variables.push_back(lhs);
-        values.push_back(ex_to<numeric>(rhs).to_double());
+    values.reserve(variables.size());
+    for (const ex& v : variables) {
+        bool found = false;
+        for (const ex& relation : point)
+            if (relation.lhs().is_equal(v)) {
+                const ex number = relation.rhs().evalf();
+                if (!is_a<numeric>(number) || !ex_to<numeric>(number).is_real())
+                    throw std::runtime_error("a point is given as symbol == real number");
+                values.push_back(ex_to<numeric>(number).to_double());
+                found = true;
+                break;
+            }
+        if (!found) throw std::runtime_error("expression is not numeric after substitution: " + ex_to<symbol>(v).get_name() + " has no value");
     }
-    std::optional<NumericForm> form;
-    try {
-        form.emplace(std::vector<ex>{e}, variables);
-    } catch (const std::invalid_argument& error) {
-        throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
+    return values;
+}
+
+double value_at(const ex& e, const lst& point) {
+    // Each expression is compiled once over its own symbols: the checks
+    // evaluate a few expressions at many points. Bounded, so that a long run
+    // does not keep every expression it ever evaluated.
+    // Keyed by the expression object (which the entry keeps alive, so its
+    // address is not reused): the checks pass the same objects again, and
+    // comparing equal trees node by node would cost what compiling does.
+    struct Compiled {
+        ex expression;
+        NumericForm form;
+        std::vector<ex> variables;
+    };
+    static std::unordered_map<const basic*, Compiled> cache;
+    auto it = cache.find(&ex_to<basic>(e));
+    if (it == cache.end()) {
+        if (cache.size() >= 4096) cache.clear();
+        std::vector<ex> variables = symbols_of(e);
+        try {
+            it = cache.emplace(&ex_to<basic>(e), Compiled{e, NumericForm({e}, variables), variables}).first;
+        } catch (const std::invalid_argument& error) {
+            throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
+        }
     }
-    const double value = form->evaluate(values)[0];
+    const Compiled& compiled = it->second;
+    const std::vector<double> values = point_values(compiled.variables, point);
+    const double value = compiled.form.evaluate(values)[0];
     if (std::isnan(value)) throw std::runtime_error("expression has no real value at this point");
     if (std::isinf(value)) throw std::runtime_error("division by zero at this point");
     return value;

@@ -75,6 +75,11 @@ private:
 std::vector<GiNaC::ex> symbols_of(const GiNaC::ex& e);
 std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
 
+// The values of `variables` at a point given as `symbol == number` relations
+// (the first relation of a symbol, as subs() takes); throws std::runtime_error
+// when a variable has none.
+std::vector<double> point_values(const std::vector<GiNaC::ex>& variables, const GiNaC::lst& point);
+
 // e at the point given as `symbol == number` relations (what subs() takes), in
 // double; throws std::runtime_error when e has a symbol the point leaves free
 // or its value is not real or not finite (a pole).

@@ -117,7 +117,7 @@ ex projected(const ex& rate, const ex& estimate, const ex& low, const ex& high) 
 
 }  // namespace
 
-Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request) {
+Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request, Analyses&) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "k", "c", "d", "adaptation", "input_limit", "estimate_range"});
     const Axis axis = read_axis(keys);
     const State& last = model.states[axis.chain.back()];

@@ -78,9 +78,8 @@ Alternative read_alternative(const ControllerKeys& keys, const Value& row, size_
 
 // Without `alternatives`: the valid flat outputs the flatness analysis
 // finds, at most two, in the order it finds them.
-std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, std::vector<ReportItem>& report) {
-    const Model& model = keys.model();
-    const FlatnessAnalysis analysis = flatness(model.f, model.g, model.state_symbols());
+std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, const FlatnessAnalysis& analysis,
+                                              std::vector<ReportItem>& report) {
     if (!analysis.static_feedback_linearizable)
         keys.fail("no `alternatives` given, and the flatness analysis finds no flat outputs: " + analysis.diagnostic);
     std::vector<Alternative> found;
@@ -99,7 +98,7 @@ std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, std::
 
 }  // namespace
 
-Law flat_linearization(const Model& model, const ControllerRequest& request) {
+Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band"});
     std::vector<ReportItem> proposals;
     const Value* rows = keys.get("alternatives");
@@ -109,7 +108,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request) {
             keys.fail(*rows, "alternatives", "one or two choices of flat outputs (arrays of expressions)");
         for (size_t i = 0; i < rows->items.size(); ++i) alternatives.push_back(read_alternative(keys, rows->items[i], i));
     } else {
-        alternatives = proposed_alternatives(keys, proposals);
+        alternatives = proposed_alternatives(keys, analyses.flatness(), proposals);
         rows = &keys.request().keys;
     }
     for (const Alternative& a : alternatives)

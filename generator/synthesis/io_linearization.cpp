@@ -11,9 +11,9 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-Law io_linearization(const Model& model, const ControllerRequest& request) {
+Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const ControllerKeys keys(model, request, {"outputs", "gains", "poles", "singular_band"});
-    const Derivation d = derive(model, keys.outputs());
+    const Derivation& d = analyses.derivation(keys.outputs());
     for (size_t i = 0; i < d.outputs.size(); ++i)
         if (!d.outputs[i].relative_degree) keys.fail("output `" + d.output_names[i] + "`: " + d.outputs[i].diagnostic);
     if (d.decoupling.A.rows() != d.decoupling.A.cols() || d.decoupling.singular_everywhere) keys.fail(d.decoupling.diagnostic);

@@ -1,6 +1,7 @@
 #include "synthesis/law.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/numeric_form.hpp"
 
 #include <stdexcept>
 
@@ -27,11 +28,14 @@ ex add_state(Law& law, const std::string& name, double initial, const std::strin
     return law.states.back().symbol;
 }
 
+// Values in double through each expression's compiled numeric form: the
+// point grows by one entry per signal, and subs() of the whole point into
+// every signal made evaluation quadratic in the law's size.
 LawValue evaluate(const Law& law, const lst& point) {
     LawValue out;
     lst known = point;
     for (const Signal& s : law.signals) {
-        const double value = to_double(s.expr, known);
+        const double value = value_at(s.expr, known);
         out.signals.push_back(value);
         known.append(s.symbol == value);
     }
@@ -52,13 +56,13 @@ LawValue evaluate(const Law& law, const lst& point) {
         for (const ex& g : law.modes[m].guards) all = all && holds(g, known);
         if (!last && !all) continue;
         out.mode = m;
-        for (const ex& e : law.modes[m].outputs) out.outputs.push_back(to_double(e, known));
+        for (const ex& e : law.modes[m].outputs) out.outputs.push_back(value_at(e, known));
         break;
     }
     if (!law.states.empty()) {
         if (law.output_symbols.size() != out.outputs.size()) throw std::logic_error("a dynamic law needs its output symbols");
         for (size_t j = 0; j < out.outputs.size(); ++j) known.append(law.output_symbols[j] == out.outputs[j]);
-        for (const ControllerState& z : law.states) out.state_rates.push_back(to_double(z.derivative, known));
+        for (const ControllerState& z : law.states) out.state_rates.push_back(value_at(z.derivative, known));
     }
     return out;
 }

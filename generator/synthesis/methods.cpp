@@ -5,7 +5,7 @@
 namespace ctrlgen {
 
 namespace {
-using Method = Law (*)(const Model&, const ControllerRequest&);
+using Method = Law (*)(const Model&, const ControllerRequest&, Analyses&);
 const std::map<std::string, Method>& registry() {
     static const std::map<std::string, Method> methods = {
         {"io_linearization", &io_linearization},
@@ -24,7 +24,7 @@ std::vector<std::string> method_names() {
     return names;
 }
 
-Law synthesise(const Model& model, const ControllerRequest& request) {
+Law synthesise(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const auto it = registry().find(request.method);
     if (it == registry().end()) {
         std::string known;
@@ -32,7 +32,12 @@ Law synthesise(const Model& model, const ControllerRequest& request) {
         throw SpecError(request.method_where, "[[controller]] `" + request.name + "`: key `method`: unknown method `" +
                                                   request.method + "` (known: " + known + ")");
     }
-    return it->second(model, request);
+    return it->second(model, request, analyses);
+}
+
+Law synthesise(const Model& model, const ControllerRequest& request) {
+    Analyses analyses(model);
+    return synthesise(model, request, analyses);
 }
 
 }  // namespace ctrlgen

@@ -1,6 +1,7 @@
 // The synthesis methods by name: each is one file in this folder and returns a Law.
 #pragma once
 
+#include "analysis/analyses.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
 
@@ -9,14 +10,16 @@
 
 namespace ctrlgen {
 
-Law io_linearization(const Model& model, const ControllerRequest& request);
-Law flat_linearization(const Model& model, const ControllerRequest& request);
-Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request);
-Law pid(const Model& model, const ControllerRequest& request);
-Law output_feedback_backstepping(const Model& model, const ControllerRequest& request);
+Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
 
 std::vector<std::string> method_names();
 // The Law for one [[controller]]; an unknown method is a SpecError at `method`.
+Law synthesise(const Model& model, const ControllerRequest& request, Analyses& analyses);
+// The same with analyses of its own (one controller on its own).
 Law synthesise(const Model& model, const ControllerRequest& request);
 
 }  // namespace ctrlgen

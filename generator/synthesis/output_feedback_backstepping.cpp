@@ -20,6 +20,7 @@
 // along the closed loop split into L xi*' = w' z + v (z the unmeasured
 // velocities); the law, and dV/dt against its closed form.
 #include "symbolic/calculus.hpp"
+#include "symbolic/numeric_form.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 #include "synthesis/keys.hpp"
@@ -54,7 +55,7 @@ struct Pair {
     size_t plus = 0, minus = 0;
 };
 
-double value(const ex& e, const lst& point) { return to_double(e, point); }
+double value(const ex& e, const lst& point) { return value_at(e, point); }
 
 // A number of the design (A, B, P B_c) to 12 significant digits: the
 // least-squares fit, the Lyapunov solve and GiNaC's evaluation order may
@@ -78,7 +79,7 @@ ex dot(const std::vector<ex>& a, const std::vector<ex>& b) {
 
 }  // namespace
 
-Law output_feedback_backstepping(const Model& model, const ControllerRequest& request) {
+Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses&) {
     const ControllerKeys keys(model, request, {"loops", "c", "switching", "design"});
     // The parameter values the numbers of the design (A, B, P) are taken at:
     // the spec's, or those of `design = { name = value }` (a spin speed, say).
@@ -429,6 +430,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         const Coil &plus = coils[pair.plus], &minus = coils[pair.minus];
         const std::string names = model.inputs[plus.input].name + "`, `" + model.inputs[minus.input].name;
         const ex surface = switching == "bias" ? pair_bias[p] : ex(0);  // p* on the surface
+        // Built once: the trials evaluate them at 200 points.
+        const ex plus_branch = branch(pair, true, p_sym), minus_branch = branch(pair, false, p_sym);
+        const ex plus_delivers = plus.alpha * pow(plus.bias + plus_branch, 2) + minus.alpha * pow(minus.bias, 2);
+        const ex minus_delivers = minus.alpha * pow(minus.bias + minus_branch, 2) + plus.alpha * pow(plus.bias, 2);
         for (int trial = 0; trial < 200; ++trial) {
             const lst point = random_point();
             const double bias = value(pair_bias[p], point);
@@ -438,7 +443,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             at.append(p_sym == requested);
             // On the surface: both branches, which must agree.
             if (trial == 0) {
-                const double plus_on = value(branch(pair, true, p_sym), at), minus_on = value(branch(pair, false, p_sym), at);
+                const double plus_on = value(plus_branch, at), minus_on = value(minus_branch, at);
                 const double tolerance = 1e-9 * std::abs(value(plus.bias, point));
                 if (!(std::abs(plus_on) <= tolerance && std::abs(minus_on) <= tolerance)) {
                     std::string where;
@@ -451,9 +456,9 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 }
                 continue;
             }
-            const double active = value(branch(pair, plus_active, p_sym), at);
-            const Coil &on = plus_active ? plus : minus, &off = plus_active ? minus : plus;
-            const double delivered = value(on.alpha * pow(on.bias + active, 2) + off.alpha * pow(off.bias, 2), point);
+            const double active = value(plus_active ? plus_branch : minus_branch, at);
+            const Coil& on = plus_active ? plus : minus;
+            const double delivered = value(plus_active ? plus_delivers : minus_delivers, at);
             if (!(std::abs(delivered - requested) <= 1e-9 * (std::abs(requested) + force_scale)))
                 throw std::logic_error("the allocation does not deliver the requested force");
             if (!(active >= -1e-12 * std::abs(value(on.bias, point))))
@@ -653,23 +658,30 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 factors.push_back({derivative(V, model.states[i].symbol),
                                    model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance).subs(with_law)});
             for (size_t i = 0; i < law.states.size(); ++i) factors.push_back({derivative(V, law.states[i].symbol), zeta_rate_k[i]});
+            // One numeric form for all of them: they share most of their subexpressions.
+            std::vector<ex> terms{closed_form};
+            for (const auto& [gradient, state_rate] : factors) terms.push_back(gradient), terms.push_back(state_rate);
+            const std::vector<ex> variables = symbols_of(terms);
+            const NumericForm form(terms, variables);
             for (int trial = 0; trial < 8; ++trial) {
                 lst point = closed_loop_point();
                 for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
+                const std::vector<double> v = form.evaluate(point_values(variables, point));
                 double rate = 0, scale = 0;
-                for (const auto& [gradient, state_rate] : factors) {
-                    const double term = value(gradient, point) * value(state_rate, point);
+                for (size_t k = 1; k < v.size(); k += 2) {
+                    const double term = v[k] * v[k + 1];
                     rate += term, scale += std::abs(term);
                 }
-                const double closed = value(closed_form, point);
+                const double closed = v[0];
                 if (!(std::abs(rate - closed) <= 1e-8 * scale) || closed > 0)
                     throw std::logic_error(fmt::format("dV/dt = {} by the chain rule, {} in closed form", rate, closed));
             }
         }
+        lst unmeasured_symbols;
+        for (size_t i : unmeasured) unmeasured_symbols.append(model.states[i].symbol);
         for (ex& x : u) {
             x = x.subs(measured);
-            for (size_t i : unmeasured)
-                if (depends_on(x, lst{model.states[i].symbol})) throw std::logic_error("the law reads the unmeasured " + model.states[i].name);
+            if (depends_on(x, unmeasured_symbols)) throw std::logic_error("the law reads an unmeasured state");
         }
         law.modes.push_back({name, {}, u_law, "one coil of each pair above the bias, the other at it (the signs of the switching functions)"});
         // The law's signals compute the voltages checked above.

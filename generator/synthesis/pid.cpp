@@ -21,7 +21,7 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-Law pid(const Model& model, const ControllerRequest& request) {
+Law pid(const Model& model, const ControllerRequest& request, Analyses&) {
     const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
     const Axis axis = read_axis(keys);
     if (axis.chain.size() != 2)

@@ -1,0 +1,28 @@
+#include "analysis/analyses.hpp"
+
+namespace ctrlgen {
+
+const Derivation& Analyses::derivation(std::vector<size_t> outputs) {
+    if (outputs.empty())
+        for (size_t i = 0; i < model_.outputs.size(); ++i) outputs.push_back(i);
+    auto it = derivations_.find(outputs);
+    if (it != derivations_.end()) return it->second;
+    std::vector<std::string> names;
+    std::vector<OutputDegree> degrees;
+    const GiNaC::lst x = model_.state_symbols();
+    for (size_t i : outputs) {
+        auto degree = degrees_.find(i);
+        if (degree == degrees_.end())
+            degree = degrees_.emplace(i, relative_degree(model_.outputs[i].expr, model_.f, model_.g, x)).first;
+        names.push_back(model_.outputs[i].name);
+        degrees.push_back(degree->second);
+    }
+    return derivations_.emplace(outputs, derive(model_, names, std::move(degrees))).first->second;
+}
+
+const FlatnessAnalysis& Analyses::flatness() {
+    if (!flatness_) flatness_ = ctrlgen::flatness(model_.f, model_.g, model_.state_symbols());
+    return *flatness_;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,36 @@
+// The analyses of one model, each run once and only when something asks for
+// it: the derivation of a choice of outputs (the pipeline's report and an
+// io_linearization controller of the same outputs share one), and the
+// flatness analysis (run for flat_linearization, or when `analyze --flatness`
+// asks; it can cost more than everything else together).
+#pragma once
+
+#include "analysis/derivation.hpp"
+#include "analysis/flatness.hpp"
+#include "spec/model.hpp"
+
+#include <map>
+#include <optional>
+#include <vector>
+
+namespace ctrlgen {
+
+class Analyses {
+public:
+    explicit Analyses(const Model& model) : model_(model) {}
+    Analyses(const Analyses&) = delete;
+    Analyses& operator=(const Analyses&) = delete;
+
+    // Outputs by index into model.outputs; empty means all of them.
+    const Derivation& derivation(std::vector<size_t> outputs = {});
+    const FlatnessAnalysis& flatness();
+    bool has_flatness() const { return flatness_.has_value(); }
+
+private:
+    const Model& model_;
+    std::map<std::vector<size_t>, Derivation> derivations_;
+    std::map<size_t, OutputDegree> degrees_;  // per output: shared by every choice of outputs
+    std::optional<FlatnessAnalysis> flatness_;
+};
+
+}  // namespace ctrlgen
