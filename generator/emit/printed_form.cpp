@@ -5,13 +5,33 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <unordered_map>
 #include <vector>
 
 namespace ctrlgen {
 
 using namespace GiNaC;
 
-bool parameters_only(const ex& e, const std::set<std::string>& parameters) {
+namespace {
+
+// Within one printed_form() call, parameters_only() and evaluation_cost() of
+// a subexpression are computed once: the rewriting asks them of every node
+// and of every candidate, each a walk of the whole subtree, which made the
+// emission quadratic in the depth of the expressions. Keyed by the node,
+// which the memo keeps alive so that no address is reused for another.
+struct Memo {
+    const std::set<std::string>* parameters = nullptr;
+    std::unordered_map<const basic*, bool> only;
+    std::unordered_map<const basic*, int> cost;
+    std::vector<ex> alive;
+};
+Memo* active_memo = nullptr;
+
+Memo* memo_for(const std::set<std::string>& parameters) {
+    return active_memo && active_memo->parameters == &parameters ? active_memo : nullptr;
+}
+
+bool uncached_parameters_only(const ex& e, const std::set<std::string>& parameters) {
     if (is_a<numeric>(e)) return true;
     if (is_a<symbol>(e)) return parameters.count(ex_to<symbol>(e).get_name()) > 0;
     if (is_a<relational>(e) || e.nops() == 0) return false;
@@ -20,7 +40,35 @@ bool parameters_only(const ex& e, const std::set<std::string>& parameters) {
     return true;
 }
 
+int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameters);
+
+}  // namespace
+
+bool parameters_only(const ex& e, const std::set<std::string>& parameters) {
+    Memo* memo = e.nops() > 0 ? memo_for(parameters) : nullptr;
+    if (!memo) return uncached_parameters_only(e, parameters);
+    const basic* key = &ex_to<basic>(e);
+    if (const auto it = memo->only.find(key); it != memo->only.end()) return it->second;
+    const bool result = uncached_parameters_only(e, parameters);
+    memo->alive.push_back(e);
+    memo->only.emplace(key, result);
+    return result;
+}
+
 int evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
+    Memo* memo = e.nops() > 0 ? memo_for(parameters) : nullptr;
+    if (!memo) return uncached_evaluation_cost(e, parameters);
+    const basic* key = &ex_to<basic>(e);
+    if (const auto it = memo->cost.find(key); it != memo->cost.end()) return it->second;
+    const int result = uncached_evaluation_cost(e, parameters);
+    memo->alive.push_back(e);
+    memo->cost.emplace(key, result);
+    return result;
+}
+
+namespace {
+
+int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
     if (parameters_only(e, parameters) || is_a<symbol>(e)) return 0;
     int cost = 0;
     if (is_a<add>(e)) {
@@ -59,8 +107,6 @@ int evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
     for (size_t i = 0; i < e.nops(); ++i) cost += evaluation_cost(e.op(i), parameters);
     return cost + 1;
 }
-
-namespace {
 
 // An upper bound of the number of terms expand(e) has, to skip expansions
 // that would blow up.
@@ -247,9 +293,21 @@ struct PrintedForm : map_function {
 }  // namespace
 
 ex printed_form(const ex& e, const std::set<std::string>& parameters) {
+    Memo memo;
+    memo.parameters = &parameters;
+    Memo* const outer = active_memo;
+    active_memo = &memo;
     PrintedForm form(parameters);
     LowestTerms lowest(parameters);
-    return lowest(form(e));
+    ex result;
+    try {
+        result = lowest(form(e));
+    } catch (...) {
+        active_memo = outer;
+        throw;
+    }
+    active_memo = outer;
+    return result;
 }
 
 }  // namespace ctrlgen

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <unordered_set>
 
 namespace ctrlgen {
 
@@ -40,12 +41,16 @@ double integer_power(double base, long exponent) {
     return invert ? 1 / result : result;
 }
 
-void collect_symbols(const ex& e, exset& out) {
+// Each shared subexpression once (a derivation's DAG walked as a tree is
+// exponential); `alive` keeps visited temporaries so no address is reused.
+void collect_symbols(const ex& e, exset& out, std::unordered_set<const basic*>& seen, std::vector<ex>& alive) {
     if (is_a<symbol>(e)) {
         out.insert(e);
         return;
     }
-    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out);
+    if (e.nops() == 0 || !seen.insert(&ex_to<basic>(e)).second) return;
+    alive.push_back(e);
+    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out, seen, alive);
 }
 
 bool symbol_before(const ex& a, const ex& b) {
@@ -59,7 +64,9 @@ bool symbol_before(const ex& a, const ex& b) {
 
 std::vector<ex> symbols_of(const std::vector<ex>& expressions) {
     exset found;
-    for (const ex& e : expressions) collect_symbols(e, found);
+    std::unordered_set<const basic*> seen;
+    std::vector<ex> alive;
+    for (const ex& e : expressions) collect_symbols(e, found, seen, alive);
     std::vector<ex> out(found.begin(), found.end());
     std::sort(out.begin(), out.end(), symbol_before);
     return out;
@@ -78,7 +85,25 @@ NumericForm::NumericForm(const std::vector<ex>& expressions, const std::vector<e
     }
     for (const ex& e : expressions) outputs_.push_back(compile(e));
     seen_.clear();
-    variables_.clear();
+}
+
+NumericForm::NumericForm(const std::vector<ex>& expressions) : open_(true) {
+    for (const ex& e : expressions) outputs_.push_back(compile(e));
+    seen_.clear();
+    // Variables in a fixed order (by name), whatever order the walk met them in.
+    std::vector<size_t> order(variables_.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return symbol_before(variables_[a], variables_[b]); });
+    std::vector<std::uint32_t> position(order.size());
+    std::vector<ex> sorted;
+    for (size_t k = 0; k < order.size(); ++k) {
+        position[order[k]] = static_cast<std::uint32_t>(k);
+        sorted.push_back(variables_[order[k]]);
+    }
+    for (Node& n : nodes_)
+        if (n.op == Op::variable) n.first = position[n.first];
+    variables_ = std::move(sorted);
+    variable_count_ = variables_.size();
 }
 
 std::uint32_t NumericForm::add_node(Node node, const std::vector<std::uint32_t>& operands) {
@@ -106,7 +131,14 @@ std::uint32_t NumericForm::compile(const ex& e) {
         n.value = ex_to<numeric>(e.evalf()).to_double();
         exact = e;
     } else if (is_a<symbol>(e)) {
-        throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
+        if (!open_)
+            throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
+        n.op = Op::variable;
+        n.first = static_cast<std::uint32_t>(variables_.size());
+        variables_.push_back(e);
+        const std::uint32_t index = add_node(n, {});
+        seen_.emplace(e, index);
+        return index;
     } else if (is_a<add>(e) || is_a<mul>(e)) {
         n.op = is_a<add>(e) ? Op::add : Op::mul;
         for (size_t i = 0; i < e.nops(); ++i) operands.push_back(compile(e.op(i)));
@@ -440,9 +472,10 @@ double value_at(const ex& e, const lst& point) {
     auto it = cache.find(&ex_to<basic>(e));
     if (it == cache.end()) {
         if (cache.size() >= 4096) cache.clear();
-        std::vector<ex> variables = symbols_of(e);
         try {
-            it = cache.emplace(&ex_to<basic>(e), Compiled{e, NumericForm({e}, variables), variables}).first;
+            NumericForm form({e});
+            std::vector<ex> variables = form.variables();
+            it = cache.emplace(&ex_to<basic>(e), Compiled{e, std::move(form), std::move(variables)}).first;
         } catch (const std::invalid_argument& error) {
             throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
         }

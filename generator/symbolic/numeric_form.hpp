@@ -19,6 +19,11 @@ public:
     // Every symbol of `expressions` must be one of `variables` (symbols), else
     // std::invalid_argument; so is a construct with no numeric meaning here.
     NumericForm(const std::vector<GiNaC::ex>& expressions, const std::vector<GiNaC::ex>& variables);
+    // Over every symbol of the expressions, in the order of symbols_of()
+    // (found while compiling: one walk of the DAG, each node once).
+    explicit NumericForm(const std::vector<GiNaC::ex>& expressions);
+
+    const std::vector<GiNaC::ex>& variables() const { return variables_; }
 
     size_t variable_count() const { return variable_count_; }
     size_t output_count() const { return outputs_.size(); }
@@ -65,8 +70,10 @@ private:
     std::vector<std::uint32_t> outputs_;
     size_t variable_count_ = 0;
 
-    // Build-time only.
     std::vector<GiNaC::ex> variables_;
+    bool open_ = false;  // unknown symbols become variables
+
+    // Build-time only.
     std::unordered_map<GiNaC::ex, std::uint32_t, std::hash<GiNaC::ex>, GiNaC::ex_is_equal> seen_;
 };
 

@@ -115,14 +115,13 @@ bool vanishes(const ex& e) {
         ++counters.structural;
         return false;
     }
-    const std::vector<ex> symbols = symbols_of(e);
     std::optional<NumericForm> form;
     try {
-        form.emplace(std::vector<ex>{e}, symbols);
+        form.emplace(std::vector<ex>{e});
     } catch (const std::invalid_argument&) {  // a function the numeric form does not know
         return symbolic_zero(e);
     }
-    const Sampler sampler(symbols);
+    const Sampler sampler(form->variables());
     const int points = nonsmooth(e) ? nonsmooth_points : smooth_points;
     std::vector<std::vector<numeric>> undecided;
     bool any_point = false;
@@ -151,7 +150,6 @@ size_t generic_rank(const std::vector<std::vector<ex>>& rows, size_t columns) {
     if (rows.empty() || columns == 0) return 0;
     std::vector<ex> entries;
     for (const std::vector<ex>& row : rows) entries.insert(entries.end(), row.begin(), row.end());
-    const std::vector<ex> symbols = symbols_of(entries);
     const auto symbolic_rank = [&] {
         matrix M(static_cast<unsigned>(rows.size()), static_cast<unsigned>(columns));
         for (unsigned i = 0; i < rows.size(); ++i)
@@ -160,11 +158,11 @@ size_t generic_rank(const std::vector<std::vector<ex>>& rows, size_t columns) {
     };
     std::optional<NumericForm> form;
     try {
-        form.emplace(entries, symbols);
+        form.emplace(entries);
     } catch (const std::invalid_argument&) {
         return symbolic_rank();
     }
-    const Sampler sampler(symbols);
+    const Sampler sampler(form->variables());
     size_t best = 0;
     bool any_point = false;
     constexpr int digits = 60;

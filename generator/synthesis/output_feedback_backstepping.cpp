@@ -661,8 +661,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             // One numeric form for all of them: they share most of their subexpressions.
             std::vector<ex> terms{closed_form};
             for (const auto& [gradient, state_rate] : factors) terms.push_back(gradient), terms.push_back(state_rate);
-            const std::vector<ex> variables = symbols_of(terms);
-            const NumericForm form(terms, variables);
+            const NumericForm form(terms);
+            const std::vector<ex>& variables = form.variables();
             for (int trial = 0; trial < 8; ++trial) {
                 lst point = closed_loop_point();
                 for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
@@ -677,14 +677,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     throw std::logic_error(fmt::format("dV/dt = {} by the chain rule, {} in closed form", rate, closed));
             }
         }
-        lst unmeasured_symbols;
-        for (size_t i : unmeasured) unmeasured_symbols.append(model.states[i].symbol);
-        for (ex& x : u) {
-            x = x.subs(measured);
-            if (depends_on(x, unmeasured_symbols)) throw std::logic_error("the law reads an unmeasured state");
-        }
         law.modes.push_back({name, {}, u_law, "one coil of each pair above the bias, the other at it (the signs of the switching functions)"});
-        // The law's signals compute the voltages checked above.
+        // The law's signals, which see only the measurements, compute the
+        // voltages checked above at states whose velocities are random: so
+        // the law does not need the unmeasured velocities.
         for (int trial = 0; trial < 4; ++trial) {
             lst point = closed_loop_point();
             lst at = parameters;
@@ -696,7 +692,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value), point.append(q.symbol == q.value);
             const LawValue got = evaluate(law, at);
             for (size_t m = 0; m < nc; ++m) {
-                const double want = value(u[m], at);  // u is in the measurements by now
+                const double want = value(u[m], point);  // at the states
                 if (!(std::abs(got.outputs[m] - want) <= 1e-8 * (std::abs(want) + 1)))
                     throw std::logic_error(fmt::format("the law's signals give {} V, the derivation {} V", got.outputs[m], want));
             }
