@@ -77,15 +77,84 @@ ex dot(const std::vector<ex>& a, const std::vector<ex>& b) {
     return s;
 }
 
-}  // namespace
 
-Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses&) {
-    const ControllerKeys keys(model, request, {"loops", "c", "switching", "design"});
-    // The parameter values the numbers of the design (A, B, P) are taken at:
-    // the spec's, or those of `design = { name = value }` (a spin speed, say).
-    lst parameters;
-    std::string design_text;
-    {
+// The paper's letters, as the code below uses them:
+//   xi_m      coil m's current minus its bias (a state); xi*_m its desired value; e_m = xi_m - xi*_m
+//   L_m       coil m's inductance, 1/g_m; alpha_m, b_m its force alpha (xi + b)^2 (b: the bias)
+//   F, F*     the forces on the rotor (outputs of the model); F* = K(s) y the requested ones
+//   D, p, p*  the pairs' directions in the forces, the pair forces p, p* = D^-1 F*
+//   s         a pair's switching function: which coil is above the bias
+//   zeta      the rotor's states and the K(s) filters' states; A_c, B_c, P: the closed linear
+//             loop (19) and its Lyapunov matrix (20)
+//   q = q_a + q_b  what multiplies the unmeasured velocities in dV/dt, absorbed by completing
+//             the square; w (Theorem 1): the velocity part of L xi*'
+//   c_m       the current-error gains of (30)
+
+// A force loop of the spec: the force (an output), the position K reads, the
+// range of that position the allocation is checked over.
+struct LoopSpec {
+    size_t force_output = 0, position_output = 0, position_state = 0;
+    double low = 0, high = 0;
+    const Value* where = nullptr;
+    LinearController K;
+};
+
+// What the phases below find about the plant, in the order they find it.
+struct Design {
+    const Model& model;
+    const ControllerKeys& keys;
+    lst parameters;                 // the values the design numbers are taken at
+    std::string design_text;        // `design = {...}`, for the report
+    lst no_disturbance;
+    std::vector<Coil> coils;
+    std::vector<bool> is_coil;      // per state
+    std::vector<size_t> rotor;      // the states that are not coil currents
+    lst coils_at_zero;
+    std::vector<LoopSpec> loops;
+    std::vector<ex> F;              // the forces, one per loop
+    size_t nf = 0, nc = 0, nr = 0;  // forces, coils, rotor states
+    lst centre;                     // the parameters, the rotor at 0
+    std::vector<Pair> pairs;
+    matrix D_inverse;
+    std::mt19937 random{20261214};
+    double force_scale = 0;         // the bias force of one coil: what F* is sampled against
+    Eigen::MatrixXd A, B;           // dx/dt = A x + B F for the rotor
+    RotorLoop loop;                 // the linear loops closed, P
+
+    Design(const Model& m, const ControllerKeys& k) : model(m), keys(k), is_coil(m.states.size(), false) {}
+    double uniform(double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); }
+    // A random state: positions in the loops' ranges, currents around the bias.
+    lst random_point() {
+        lst point = parameters;
+        for (size_t i = 0; i < model.states.size(); ++i) {
+            double x = uniform(-1, 1);
+            if (is_coil[i]) {
+                for (const Coil& c : coils)
+                    if (c.state == i) x = uniform(-0.9, 5) * std::abs(value(c.bias, parameters));
+            } else {
+                for (const LoopSpec& l : loops)
+                    if (l.position_state == i) x = uniform(l.low, l.high);
+            }
+            point.append(model.states[i].symbol == x);
+        }
+        return point;
+    }
+};
+
+size_t output_named(const Design& d, const Value& v, const std::string& key) {
+    const std::string name = d.keys.string(v, key);
+    for (size_t k = 0; k < d.model.outputs.size(); ++k)
+        if (d.model.outputs[k].name == name) return k;
+    d.keys.fail(v, key, "unknown output `" + name + "`");
+}
+
+// The parameter values the numbers of the design (A, B, P) are taken at:
+// the spec's, or those of `design = { name = value }` (a spin speed, say).
+void read_design_point(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    lst& parameters = d.parameters;
+    std::string& design_text = d.design_text;
         const Value* design = keys.get("design");
         if (design && design->kind != Value::Kind::table) keys.fail(*design, "design", "a table of parameter values, {omega = 1000}");
         for (const Parameter& q : model.parameters) {
@@ -101,19 +170,15 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             for (const auto& [name, v] : design->entries)
                 if (!model.find(name) || std::none_of(model.parameters.begin(), model.parameters.end(), [&](const Parameter& q) { return q.name == name; }))
                     keys.fail(v, "design", "unknown parameter `" + name + "`");
-    }
-    lst no_disturbance;
-    for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
-    auto output_named = [&](const Value& v, const std::string& key) {
-        const std::string name = keys.string(v, key);
-        for (size_t k = 0; k < model.outputs.size(); ++k)
-            if (model.outputs[k].name == name) return k;
-        keys.fail(v, key, "unknown output `" + name + "`");
-    };
+    for (const Variable& v : model.disturbances) d.no_disturbance.append(v.symbol == 0);
+}
 
-    // The coils: each input drives one state's rate, (drift + u) / L.
-    std::vector<Coil> coils;
-    std::vector<bool> is_coil(model.states.size(), false);
+// The coils: each input drives one state's rate, (drift + u) / L.
+void find_coils(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    std::vector<Coil>& coils = d.coils;
+    std::vector<bool>& is_coil = d.is_coil;
     for (size_t j = 0; j < model.inputs.size(); ++j) {
         Coil coil;
         coil.input = j;
@@ -148,23 +213,20 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         for (size_t i = 0; i < model.states.size(); ++i)
             if (i != coil.state && depends_on(coil.inductance, lst{model.states[i].symbol}) && is_coil[i])
                 keys.fail("the inductance of `" + model.inputs[coil.input].name + "` depends on another coil's current");
-    std::vector<size_t> rotor;  // the other states: the rotor
     for (size_t i = 0; i < model.states.size(); ++i)
-        if (!is_coil[i]) rotor.push_back(i);
-    lst coils_at_zero;
-    for (const Coil& c : coils) coils_at_zero.append(model.states[c.state].symbol == 0);
+        if (!is_coil[i]) d.rotor.push_back(i);
+    for (const Coil& c : coils) d.coils_at_zero.append(model.states[c.state].symbol == 0);
+}
 
-    // The loops: a force (an output of the model) and the position K reads.
+// The loops: a force (an output of the model) and the position K reads.
+void read_loops(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    std::vector<LoopSpec>& loops = d.loops;
+    const std::vector<bool>& is_coil = d.is_coil;
     const Value* loops_value = keys.get("loops");
     if (!loops_value || loops_value->kind != Value::Kind::array || loops_value->items.empty())
         keys.fail("missing key `loops`: an array of {force, output, K, range}, one per force on the rotor");
-    struct LoopSpec {
-        size_t force_output = 0, position_output = 0, position_state = 0;
-        double low = 0, high = 0;
-        const Value* where = nullptr;
-        LinearController K;
-    };
-    std::vector<LoopSpec> loops;
     for (const Value& item : loops_value->items) {
         keys.check_table(item, "loops", {"force", "output", "K", "range"});
         LoopSpec l;
@@ -174,8 +236,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         const Value* K = item.find("K");
         const Value* range = item.find("range");
         if (!force || !output || !K || !range) keys.fail(item, "loops", "each loop needs `force`, `output`, `K` and `range`");
-        l.force_output = output_named(*force, "loops.force");
-        l.position_output = output_named(*output, "loops.output");
+        l.force_output = output_named(d, *force, "loops.force");
+        l.position_output = output_named(d, *output, "loops.output");
         const long s = model.state_index(model.outputs[l.position_output].expr);
         if (s < 0 || is_coil[static_cast<size_t>(s)])
             keys.fail(*output, "loops.output", "`" + model.outputs[l.position_output].name + "` must be a state of the rotor (a position)");
@@ -189,12 +251,20 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             if (other.force_output == l.force_output) keys.fail(*force, "loops.force", "force `" + model.outputs[l.force_output].name + "` has two loops");
         loops.push_back(l);
     }
-    const size_t nf = loops.size(), nc = coils.size(), nr = rotor.size();
-    std::vector<ex> F;
-    for (const LoopSpec& l : loops) F.push_back(model.outputs[l.force_output].expr);
+    d.nf = loops.size(), d.nc = d.coils.size(), d.nr = d.rotor.size();
+    for (const LoopSpec& l : loops) d.F.push_back(model.outputs[l.force_output].expr);
+}
 
-    // Each coil's force: alpha (xi + bias)^2 along a constant direction; no
-    // products of currents; nothing else in F.
+// Each coil's force: alpha (xi + bias)^2 along a constant direction; no
+// products of currents; nothing else in F.
+void coil_forces(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    const std::vector<ex>& F = d.F;
+    const std::vector<LoopSpec>& loops = d.loops;
+    std::vector<Coil>& coils = d.coils;
+    const lst& coils_at_zero = d.coils_at_zero;
+    const size_t nf = d.nf;
     for (Coil& coil : coils) {
         const realsymbol& xi = model.states[coil.state].symbol;
         std::vector<ex> curvature;
@@ -226,10 +296,18 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             keys.fail("force `" + model.outputs[loops[k].force_output].name + "` is not a sum of alpha (current + bias)^2 over the coils: " +
                       to_text(normal(rest)) + " is left");
     }
-    // Pairs: same direction, opposite sign of alpha (at the centre).
-    lst centre = parameters;
-    for (size_t i : rotor) centre.append(model.states[i].symbol == 0);
-    std::vector<Pair> pairs;
+}
+
+// Pairs: same direction, opposite sign of alpha (at the centre).
+void find_pairs(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    const std::vector<Coil>& coils = d.coils;
+    std::vector<Pair>& pairs = d.pairs;
+    const size_t nf = d.nf, nc = d.nc;
+    d.centre = d.parameters;
+    for (size_t i : d.rotor) d.centre.append(model.states[i].symbol == 0);
+    const lst& centre = d.centre;
     std::vector<bool> paired(nc, false);
     for (size_t a = 0; a < nc; ++a) {
         if (paired[a]) continue;
@@ -251,39 +329,33 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     for (size_t k = 0; k < nf; ++k)
         for (size_t p = 0; p < nf; ++p) D(static_cast<unsigned>(k), static_cast<unsigned>(p)) = coils[pairs[p].plus].direction[k];
     if (D.determinant().is_zero()) keys.fail("the coil pairs' directions do not span the forces");
-    const matrix D_inverse = D.inverse();
+    d.D_inverse = D.inverse();
+}
 
-    // The rotor: dx/dt = A x + B F, found at the spec's values and checked at random points.
-    std::mt19937 random(20261214);
-    auto uniform = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(random); };
-    double force_scale = 0;  // the bias force of one coil: what F* is sampled against
-    for (const Coil& c : coils) force_scale = std::max(force_scale, std::abs(value(c.alpha * c.bias * c.bias, centre)));
-    if (!(force_scale > 0)) keys.fail("the coils have no bias (their force at zero current deviation is zero): section 2.1, the relative degree is not defined");
-    auto random_point = [&]() {
-        lst point = parameters;
-        for (size_t i = 0; i < model.states.size(); ++i) {
-            double x = uniform(-1, 1);
-            if (is_coil[i]) {
-                for (const Coil& c : coils)
-                    if (c.state == i) x = uniform(-0.9, 5) * std::abs(value(c.bias, parameters));
-            } else {
-                for (const LoopSpec& l : loops)
-                    if (l.position_state == i) x = uniform(l.low, l.high);
-            }
-            point.append(model.states[i].symbol == x);
-        }
-        return point;
-    };
+// The rotor: dx/dt = A x + B F, found at the spec's values and checked at
+// random points; then the linear loops closed around it, and P.
+void rotor_linear_part(Design& d) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    const std::vector<Coil>& coils = d.coils;
+    const std::vector<size_t>& rotor = d.rotor;
+    const std::vector<ex>& F = d.F;
+    const size_t nf = d.nf, nc = d.nc, nr = d.nr;
+    for (const Coil& c : coils) d.force_scale = std::max(d.force_scale, std::abs(value(c.alpha * c.bias * c.bias, d.centre)));
+    if (!(d.force_scale > 0)) keys.fail("the coils have no bias (their force at zero current deviation is zero): section 2.1, the relative degree is not defined");
     std::vector<ex> rotor_rate;
     for (size_t i : rotor) {
         for (size_t j = 0; j < model.inputs.size(); ++j)
             if (!model.g(static_cast<unsigned>(i), static_cast<unsigned>(j)).is_zero())
                 keys.fail("d" + model.states[i].name + "/dt depends on the input `" + model.inputs[j].name + "`: the voltages drive the coils only");
-        rotor_rate.push_back(model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance));
+        rotor_rate.push_back(model.rate(static_cast<unsigned>(i), 0).subs(d.no_disturbance));
     }
-    Eigen::MatrixXd A(nr, nr), B(nr, nf);
+    Eigen::MatrixXd& A = d.A;
+    Eigen::MatrixXd& B = d.B;
+    A.resize(static_cast<Eigen::Index>(nr), static_cast<Eigen::Index>(nr));
+    B.resize(static_cast<Eigen::Index>(nr), static_cast<Eigen::Index>(nf));
     {
-        const lst point = random_point();
+        const lst point = d.random_point();
         Eigen::MatrixXd G(nf, nc), dr(nr, nc);
         for (size_t m = 0; m < nc; ++m) {
             const realsymbol& xi = model.states[coils[m].state].symbol;
@@ -296,7 +368,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             for (size_t k = 0; k < nf; ++k) linear -= B(r, k) * F[k];
             for (size_t i = 0; i < nr; ++i) A(r, i) = rounded(value(diff(linear, model.states[rotor[i]].symbol), point));
             for (int trial = 0; trial < 5; ++trial) {
-                const lst at = random_point();
+                const lst at = d.random_point();
                 double expected = 0, scale = std::abs(value(rotor_rate[r], at));
                 for (size_t i = 0; i < nr; ++i) {
                     const double term = A(r, i) * value(model.states[rotor[i]].symbol, at);
@@ -310,13 +382,182 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         }
     }
     std::vector<Loop> design_loops;
-    for (const LoopSpec& l : loops) {
-        const auto force = static_cast<Eigen::Index>(&l - loops.data());
+    for (const LoopSpec& l : d.loops) {
+        const auto force = static_cast<Eigen::Index>(&l - d.loops.data());
         const auto position = static_cast<Eigen::Index>(std::find(rotor.begin(), rotor.end(), l.position_state) - rotor.begin());
         design_loops.push_back(Loop{l.K, force, position, l.where});
     }
-    const RotorLoop loop = closed_loop(keys, "loops", A, B, design_loops);
-    for (size_t l = 0; l < nf; ++l) loops[l].K = loop.loops[l].K;  // the realisation the law runs
+    d.loop = closed_loop(keys, "loops", A, B, design_loops);
+    for (size_t l = 0; l < nf; ++l) d.loops[l].K = d.loop.loops[l].K;  // the realisation the law runs
+}
+
+// The two branches of a pair at a requested pair force: the active coil
+// above the bias, the other at it.
+ex branch(const std::vector<Coil>& coils, const Pair& pair, bool plus_active, const ex& p_star) {
+    const Coil &on = coils[plus_active ? pair.plus : pair.minus], &off = coils[plus_active ? pair.minus : pair.plus];
+    return -on.bias + sqrt((p_star - off.alpha * pow(off.bias, 2)) / on.alpha);
+}
+
+// The current allocation: pair forces requested, p* = D^-1 F*, and each
+// pair's switching function s = p* - (p* on the switching surface).
+struct Allocation {
+    std::string switching = "bias";                  // the surface: both coils at the bias, or the paper's f* = 0
+    std::vector<ex> pair_star, pair_bias, switch_value;
+};
+
+// The allocation and its checks, at random positions in the ranges and pair
+// forces around the bias force: it delivers p*, it is continuous across the
+// switching surface, and the active current is at or above the bias (then
+// the least sum of xi^2 with xi >= 0 that delivers p*: raising the idle coil
+// would need the active one higher still).
+Allocation allocate(Design& d, const std::vector<ex>& force_star) {
+    const Model& model = d.model;
+    const ControllerKeys& keys = d.keys;
+    const std::vector<Coil>& coils = d.coils;
+    const std::vector<Pair>& pairs = d.pairs;
+    const std::vector<size_t>& rotor = d.rotor;
+    const size_t nf = d.nf;
+    const double force_scale = d.force_scale;
+    const Value* loops_value = keys.get("loops");
+    Allocation allocation;
+    std::string& switching = allocation.switching;
+    if (const Value* v = keys.get("switching")) {
+        switching = keys.string(*v, "switching");
+        if (switching != "bias" && switching != "zero_force")
+            keys.fail(*v, "switching", "`bias` (the surface where both coils are at the bias, the default) or `zero_force` (the paper's f* = 0)");
+    }
+    std::vector<ex>& pair_star = allocation.pair_star;
+    std::vector<ex>& pair_bias = allocation.pair_bias;
+    std::vector<ex>& switch_value = allocation.switch_value;
+    pair_star.resize(nf), pair_bias.resize(nf), switch_value.resize(nf);
+    for (size_t p = 0; p < nf; ++p) {
+        pair_star[p] = 0;
+        for (size_t k = 0; k < nf; ++k) pair_star[p] += d.D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * force_star[k];
+        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
+        pair_bias[p] = plus.alpha * pow(plus.bias, 2) + minus.alpha * pow(minus.bias, 2);
+    }
+    const realsymbol p_sym("p_star");
+    for (size_t p = 0; p < nf; ++p) {
+        const Pair& pair = pairs[p];
+        const Coil &plus = coils[pair.plus], &minus = coils[pair.minus];
+        const std::string names = model.inputs[plus.input].name + "`, `" + model.inputs[minus.input].name;
+        const ex surface = switching == "bias" ? pair_bias[p] : ex(0);  // p* on the surface
+        // Built once: the trials evaluate them at 200 points.
+        const ex plus_branch = branch(coils, pair, true, p_sym), minus_branch = branch(coils, pair, false, p_sym);
+        const ex plus_delivers = plus.alpha * pow(plus.bias + plus_branch, 2) + minus.alpha * pow(minus.bias, 2);
+        const ex minus_delivers = minus.alpha * pow(minus.bias + minus_branch, 2) + plus.alpha * pow(plus.bias, 2);
+        for (int trial = 0; trial < 200; ++trial) {
+            const lst point = d.random_point();
+            const double bias = value(pair_bias[p], point);
+            const double requested = trial == 0 ? value(surface, point) : bias + d.uniform(-30, 30) * force_scale;
+            const bool plus_active = requested - value(surface, point) > 0 || (trial == 0);
+            lst at = point;
+            at.append(p_sym == requested);
+            // On the surface: both branches, which must agree.
+            if (trial == 0) {
+                const double plus_on = value(plus_branch, at), minus_on = value(minus_branch, at);
+                const double tolerance = 1e-9 * std::abs(value(plus.bias, point));
+                if (!(std::abs(plus_on) <= tolerance && std::abs(minus_on) <= tolerance)) {
+                    std::string where;
+                    for (size_t i : rotor) where += fmt::format("{}{} = {:.3g}", where.empty() ? "" : ", ", model.states[i].name, value(model.states[i].symbol, point));
+                    keys.fail(switching == "bias" ? *loops_value : *keys.get("switching"), switching == "bias" ? "loops" : "switching",
+                              fmt::format("the desired currents of `{}` jump where the switching surface is crossed (at {}: "
+                                          "from ({:.4g}, 0) to (0, {:.4g}) A), so V = zeta' P zeta + sum L e^2/2 would jump; "
+                                          "the continuous surface is where both coils are at the bias (switching = \"bias\")",
+                                          names, where, plus_on, minus_on));
+                }
+                continue;
+            }
+            const double active = value(plus_active ? plus_branch : minus_branch, at);
+            const Coil& on = plus_active ? plus : minus;
+            const double delivered = value(plus_active ? plus_delivers : minus_delivers, at);
+            if (!(std::abs(delivered - requested) <= 1e-9 * (std::abs(requested) + force_scale)))
+                throw std::logic_error("the allocation does not deliver the requested force");
+            if (!(active >= -1e-12 * std::abs(value(on.bias, point))))
+                keys.fail(*keys.get("switching"), "switching",
+                          fmt::format("the desired current of `{}` falls below the bias ({:.4g} A at a requested pair force {:.4g} N): "
+                                      "not the least copper loss with both currents at or above the bias; use switching = \"bias\"",
+                                      model.inputs[on.input].name, active, requested));
+        }
+        switch_value[p] = pair_star[p] - surface;
+    }
+
+    return allocation;
+}
+
+// The report: the coils found, the loops' design, the allocation, dV/dt.
+void report(Law& law, const Design& d, const Allocation& allocated) {
+    const Model& model = d.model;
+    const std::vector<Coil>& coils = d.coils;
+    const std::vector<Pair>& pairs = d.pairs;
+    const RotorLoop& loop = d.loop;
+    const Eigen::MatrixXd& A = d.A;
+    const Eigen::MatrixXd& B = d.B;
+    const std::string& design_text = d.design_text;
+    const std::vector<ex>& pair_star = allocated.pair_star;
+    const std::vector<ex>& switch_value = allocated.switch_value;
+    const size_t nf = d.nf, nr = d.nr;
+    std::string coil_text;
+    for (const Coil& c : coils)
+        coil_text += (coil_text.empty() ? "" : "; ") + model.inputs[c.input].name + " drives " + model.states[c.state].name +
+                     " with L = " + to_text(c.inductance) + ", force " + to_text(c.alpha) + " (" + model.states[c.state].name + " + " +
+                     to_text(c.bias) + ")^2";
+    law.report.push_back({"Coils, from the model: " + coil_text + ".", {}});
+    std::string lyapunov_text = "P of A_c' P + P A_c + I = 0 (20) at the spec's values; eigenvalues of A_c:";
+    const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
+    for (Eigen::Index i = 0; i < poles.size(); ++i) lyapunov_text += fmt::format(" {:.4g}{:+.4g}i", poles(i).real(), poles(i).imag());
+    if (!design_text.empty()) lyapunov_text = "Designed at " + design_text + ". " + lyapunov_text;
+    // Theorem 1's constants, for a single loop of d2y/dt2 = f/M (the coil
+    // terms of dV/dt are then -M b_c f_e x2-wise and P_bar = P - (M/2) I).
+    if (nf == 1 && nr == 2 && A(0, 1) == 1 && B(0, 0) == 0 && B(1, 0) > 0) {
+        const double mass = 1 / B(1, 0);
+        const Eigen::MatrixXd P_bar = loop.P - 0.5 * mass * Eigen::MatrixXd::Identity(loop.P.rows(), loop.P.cols());
+        const Eigen::VectorXd bc = loop.Bc.col(0);
+        lyapunov_text += fmt::format(". Theorem 1: P_bar = P - (M/2) I with M = {:.6g}, lambda = |P_bar b_c|^2 = {:.6g}, "
+                                     "kappa = b_c' P_bar b_c = {:.6g}",
+                                     mass, (P_bar * bc).squaredNorm(), bc.dot(P_bar * bc));
+    }
+    law.report.push_back({lyapunov_text + ".", {}});
+    std::vector<std::pair<std::string, ex>> allocation;
+    for (size_t p = 0; p < nf; ++p) {
+        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
+        allocation.push_back({"s_{" + std::to_string(p + 1) + "}", switch_value[p]});
+        allocation.push_back({"\\xi^*_{" + model.inputs[plus.input].name + "}\\ (s > 0)", branch(coils, pairs[p], true, pair_star[p])});
+        allocation.push_back({"\\xi^*_{" + model.inputs[minus.input].name + "}\\ (s \\le 0)", branch(coils, pairs[p], false, pair_star[p])});
+    }
+    law.report.push_back({"Desired currents (the other coil of each pair at the bias), checked to deliver F*, to be continuous "
+                          "on the switching surface and to stay at or above the bias:",
+                          allocation});
+    law.report.push_back({"Along the closed loop: dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2 <= 0 "
+                          "(checked by the chain rule at random states).",
+                          {}});
+}
+
+}  // namespace
+
+Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses&) {
+    const ControllerKeys keys(model, request, {"loops", "c", "switching", "design"});
+    Design d(model, keys);
+    read_design_point(d);
+    find_coils(d);
+    read_loops(d);
+    coil_forces(d);
+    find_pairs(d);
+    rotor_linear_part(d);
+
+    const lst& parameters = d.parameters;
+    const lst& no_disturbance = d.no_disturbance;
+    const std::string& design_text = d.design_text;
+    const std::vector<Coil>& coils = d.coils;
+    const std::vector<size_t>& rotor = d.rotor;
+    std::vector<LoopSpec>& loops = d.loops;
+    const std::vector<Pair>& pairs = d.pairs;
+    const matrix& D_inverse = d.D_inverse;
+    const RotorLoop& loop = d.loop;
+    const double force_scale = d.force_scale;
+    const size_t nf = d.nf, nc = d.nc, nr = d.nr;
+    auto uniform = [&](double a, double b) { return d.uniform(a, b); };
+    auto random_point = [&]() { return d.random_point(); };
 
     // The law: measurements (model order), gains, the loops' states.
     Law law;
@@ -398,77 +639,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         return point;
     };
 
-    // Pair forces requested: p* = D^-1 F*; the switching functions.
-    std::string switching = "bias";
-    if (const Value* v = keys.get("switching")) {
-        switching = keys.string(*v, "switching");
-        if (switching != "bias" && switching != "zero_force")
-            keys.fail(*v, "switching", "`bias` (the surface where both coils are at the bias, the default) or `zero_force` (the paper's f* = 0)");
-    }
-    std::vector<ex> pair_star(nf), pair_bias(nf), switch_value(nf);
-    for (size_t p = 0; p < nf; ++p) {
-        pair_star[p] = 0;
-        for (size_t k = 0; k < nf; ++k) pair_star[p] += D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * force_star[k];
-        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
-        pair_bias[p] = plus.alpha * pow(plus.bias, 2) + minus.alpha * pow(minus.bias, 2);
-    }
-    // The two branches of a pair at a requested pair force: the active coil
-    // above the bias, the other at it.
-    auto branch = [&](const Pair& pair, bool plus_active, const ex& p_star) {
-        const Coil &on = coils[plus_active ? pair.plus : pair.minus], &off = coils[plus_active ? pair.minus : pair.plus];
-        return -on.bias + sqrt((p_star - off.alpha * pow(off.bias, 2)) / on.alpha);
-    };
-
-    // The allocation's checks, at random positions in the ranges and pair
-    // forces around the bias force: it delivers p*, it is continuous across
-    // the switching surface, and the active current is at or above the bias
-    // (then the least sum of xi^2 with xi >= 0 that delivers p*: raising the
-    // idle coil would need the active one higher still).
-    const realsymbol p_sym("p_star");
-    for (size_t p = 0; p < nf; ++p) {
-        const Pair& pair = pairs[p];
-        const Coil &plus = coils[pair.plus], &minus = coils[pair.minus];
-        const std::string names = model.inputs[plus.input].name + "`, `" + model.inputs[minus.input].name;
-        const ex surface = switching == "bias" ? pair_bias[p] : ex(0);  // p* on the surface
-        // Built once: the trials evaluate them at 200 points.
-        const ex plus_branch = branch(pair, true, p_sym), minus_branch = branch(pair, false, p_sym);
-        const ex plus_delivers = plus.alpha * pow(plus.bias + plus_branch, 2) + minus.alpha * pow(minus.bias, 2);
-        const ex minus_delivers = minus.alpha * pow(minus.bias + minus_branch, 2) + plus.alpha * pow(plus.bias, 2);
-        for (int trial = 0; trial < 200; ++trial) {
-            const lst point = random_point();
-            const double bias = value(pair_bias[p], point);
-            const double requested = trial == 0 ? value(surface, point) : bias + uniform(-30, 30) * force_scale;
-            const bool plus_active = requested - value(surface, point) > 0 || (trial == 0);
-            lst at = point;
-            at.append(p_sym == requested);
-            // On the surface: both branches, which must agree.
-            if (trial == 0) {
-                const double plus_on = value(plus_branch, at), minus_on = value(minus_branch, at);
-                const double tolerance = 1e-9 * std::abs(value(plus.bias, point));
-                if (!(std::abs(plus_on) <= tolerance && std::abs(minus_on) <= tolerance)) {
-                    std::string where;
-                    for (size_t i : rotor) where += fmt::format("{}{} = {:.3g}", where.empty() ? "" : ", ", model.states[i].name, value(model.states[i].symbol, point));
-                    keys.fail(switching == "bias" ? *loops_value : *keys.get("switching"), switching == "bias" ? "loops" : "switching",
-                              fmt::format("the desired currents of `{}` jump where the switching surface is crossed (at {}: "
-                                          "from ({:.4g}, 0) to (0, {:.4g}) A), so V = zeta' P zeta + sum L e^2/2 would jump; "
-                                          "the continuous surface is where both coils are at the bias (switching = \"bias\")",
-                                          names, where, plus_on, minus_on));
-                }
-                continue;
-            }
-            const double active = value(plus_active ? plus_branch : minus_branch, at);
-            const Coil& on = plus_active ? plus : minus;
-            const double delivered = value(plus_active ? plus_delivers : minus_delivers, at);
-            if (!(std::abs(delivered - requested) <= 1e-9 * (std::abs(requested) + force_scale)))
-                throw std::logic_error("the allocation does not deliver the requested force");
-            if (!(active >= -1e-12 * std::abs(value(on.bias, point))))
-                keys.fail(*keys.get("switching"), "switching",
-                          fmt::format("the desired current of `{}` falls below the bias ({:.4g} A at a requested pair force {:.4g} N): "
-                                      "not the least copper loss with both currents at or above the bias; use switching = \"bias\"",
-                                      model.inputs[on.input].name, active, requested));
-        }
-        switch_value[p] = pair_star[p] - surface;
-    }
+    const Allocation allocated = allocate(d, force_star);
+    const std::string& switching = allocated.switching;
+    const std::vector<ex>& pair_bias = allocated.pair_bias;
+    const std::vector<ex>& switch_value = allocated.switch_value;
 
     // Signals: the requested forces, the switching functions.
     auto signal = [&](const std::string& name, const ex& e, const std::string& doc) {
@@ -700,41 +874,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     }
     for (size_t i = 0; i < law.states.size(); ++i) law.states[i].derivative = zeta_rate_k[i].subs(measured);
 
-    // Report.
-    std::string coil_text;
-    for (const Coil& c : coils)
-        coil_text += (coil_text.empty() ? "" : "; ") + model.inputs[c.input].name + " drives " + model.states[c.state].name +
-                     " with L = " + to_text(c.inductance) + ", force " + to_text(c.alpha) + " (" + model.states[c.state].name + " + " +
-                     to_text(c.bias) + ")^2";
-    law.report.push_back({"Coils, from the model: " + coil_text + ".", {}});
-    std::string lyapunov_text = "P of A_c' P + P A_c + I = 0 (20) at the spec's values; eigenvalues of A_c:";
-    const Eigen::VectorXcd poles = loop.Ac.eigenvalues();
-    for (Eigen::Index i = 0; i < poles.size(); ++i) lyapunov_text += fmt::format(" {:.4g}{:+.4g}i", poles(i).real(), poles(i).imag());
-    if (!design_text.empty()) lyapunov_text = "Designed at " + design_text + ". " + lyapunov_text;
-    // Theorem 1's constants, for a single loop of d2y/dt2 = f/M (the coil
-    // terms of dV/dt are then -M b_c f_e x2-wise and P_bar = P - (M/2) I).
-    if (nf == 1 && nr == 2 && A(0, 1) == 1 && B(0, 0) == 0 && B(1, 0) > 0) {
-        const double mass = 1 / B(1, 0);
-        const Eigen::MatrixXd P_bar = loop.P - 0.5 * mass * Eigen::MatrixXd::Identity(loop.P.rows(), loop.P.cols());
-        const Eigen::VectorXd bc = loop.Bc.col(0);
-        lyapunov_text += fmt::format(". Theorem 1: P_bar = P - (M/2) I with M = {:.6g}, lambda = |P_bar b_c|^2 = {:.6g}, "
-                                     "kappa = b_c' P_bar b_c = {:.6g}",
-                                     mass, (P_bar * bc).squaredNorm(), bc.dot(P_bar * bc));
-    }
-    law.report.push_back({lyapunov_text + ".", {}});
-    std::vector<std::pair<std::string, ex>> allocation;
-    for (size_t p = 0; p < nf; ++p) {
-        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
-        allocation.push_back({"s_{" + std::to_string(p + 1) + "}", switch_value[p]});
-        allocation.push_back({"\\xi^*_{" + model.inputs[plus.input].name + "}\\ (s > 0)", branch(pairs[p], true, pair_star[p])});
-        allocation.push_back({"\\xi^*_{" + model.inputs[minus.input].name + "}\\ (s \\le 0)", branch(pairs[p], false, pair_star[p])});
-    }
-    law.report.push_back({"Desired currents (the other coil of each pair at the bias), checked to deliver F*, to be continuous "
-                          "on the switching surface and to stay at or above the bias:",
-                          allocation});
-    law.report.push_back({"Along the closed loop: dV/dt = -|zeta - q/2|^2 - sum_m (c_m + R_m) e_m^2 <= 0 "
-                          "(checked by the chain rule at random states).",
-                          {}});
+    report(law, d, allocated);
     return law;
 }
 
