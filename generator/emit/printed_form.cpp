@@ -44,26 +44,31 @@ int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameter
 
 }  // namespace
 
-bool parameters_only(const ex& e, const std::set<std::string>& parameters) {
+namespace {
+
+// f(e, parameters), from the active memo's `table` when there is one.
+template <class Value, class Compute>
+Value memoized(std::unordered_map<const basic*, Value> Memo::*table, const ex& e, const std::set<std::string>& parameters,
+               Compute compute) {
     Memo* memo = e.nops() > 0 ? memo_for(parameters) : nullptr;
-    if (!memo) return uncached_parameters_only(e, parameters);
+    if (!memo) return compute(e, parameters);
+    auto& known = memo->*table;
     const basic* key = &ex_to<basic>(e);
-    if (const auto it = memo->only.find(key); it != memo->only.end()) return it->second;
-    const bool result = uncached_parameters_only(e, parameters);
+    if (const auto it = known.find(key); it != known.end()) return it->second;
+    const Value result = compute(e, parameters);
     memo->alive.push_back(e);
-    memo->only.emplace(key, result);
+    known.emplace(key, result);
     return result;
 }
 
+}  // namespace
+
+bool parameters_only(const ex& e, const std::set<std::string>& parameters) {
+    return memoized(&Memo::only, e, parameters, uncached_parameters_only);
+}
+
 int evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
-    Memo* memo = e.nops() > 0 ? memo_for(parameters) : nullptr;
-    if (!memo) return uncached_evaluation_cost(e, parameters);
-    const basic* key = &ex_to<basic>(e);
-    if (const auto it = memo->cost.find(key); it != memo->cost.end()) return it->second;
-    const int result = uncached_evaluation_cost(e, parameters);
-    memo->alive.push_back(e);
-    memo->cost.emplace(key, result);
-    return result;
+    return memoized(&Memo::cost, e, parameters, uncached_evaluation_cost);
 }
 
 namespace {
