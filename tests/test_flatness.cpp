@@ -337,3 +337,18 @@ TEST(Flatness, PotentialsOfExactForms) {
     EXPECT_FALSE(closed(OneForm{{x2, 0}}, x));
     EXPECT_EQ(to_text(OneForm{{1, 2 * x2}}, x), "dx1 + (2*x2)*dx2");
 }
+
+// The 3-state model of issue 10 made the elimination's entries swell until
+// one normal() ran for minutes: the analysis is bounded and says so.
+TEST(Flatness, StopsWithADiagnosticWhereTheEliminationSwells) {
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({numeric(-3, 10) * exp(-pow(x1, 2)) + numeric(2, 5) * pow(x3, 2) * x1,
+                                numeric(-7, 10) * x1 / (2 + cos(x1)),
+                                numeric(-11, 10) * pow(x1, 3) - sin(x1 / 2 + x3) / 2});
+    const matrix g = column_of({1, 0, sin(2 * x2)});
+    const FlatnessAnalysis a = flatness(f, g, x);
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    EXPECT_NE(a.diagnostic.find("not completed"), std::string::npos) << a.diagnostic;
+    EXPECT_TRUE(a.candidates.empty());
+}

@@ -490,6 +490,9 @@ void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const ls
                         " inputs: the columns of g are dependent, so some inputs are redundant";
 }
 
+// H_k to the first zero or repeated one, then the chains and flat outputs.
+FlatnessAnalysis sequence_and_chains(const matrix& f, const matrix& g, const lst& x);
+
 }  // namespace
 
 OneForm lie_derivative(const OneForm& omega, const matrix& F, const lst& x) {
@@ -597,6 +600,25 @@ FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& 
 }
 
 FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
+    // The elimination normalises its entries symbolically; on models with
+    // many transcendental atoms they swell, and normal() of one can take
+    // minutes. Bounded: the analysis stops with a diagnostic instead.
+    constexpr size_t largest_entry = 8000;
+    const SizeBound bound(largest_entry);
+    try {
+        return sequence_and_chains(f, g, x);
+    } catch (const SizeBoundExceeded&) {
+        FlatnessAnalysis a;
+        a.diagnostic = fmt::format("not completed: an entry of the codistributions H_k grew past {} nodes (the symbolic "
+                                   "elimination swells on this model), so the analysis stops there; flat outputs can still "
+                                   "be given as `alternatives` and are then checked", largest_entry);
+        return a;
+    }
+}
+
+namespace {
+
+FlatnessAnalysis sequence_and_chains(const matrix& f, const matrix& g, const lst& x) {
     FlatnessAnalysis a;
     const size_t n = x.nops();
     std::vector<Row> identity(n, Row(n, 0));
@@ -617,5 +639,7 @@ FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
     find_chains(a, f, g, x);
     return a;
 }
+
+}  // namespace
 
 }  // namespace ctrlgen

@@ -22,7 +22,9 @@
 // Ranks are generic: everything holds on an open dense set of x, away from
 // where a pivot of the elimination vanishes. Zero tests and ranks are the
 // analysis' one zero test (symbolic/zero_test.hpp): evaluation at random real
-// points, which sees identities normal() cannot (sin^2 + cos^2 = 1).
+// points, which sees identities normal() cannot (sin^2 + cos^2 = 1). The
+// entries themselves are normalised symbolically (tidy()); where one grows
+// past 8000 nodes the analysis stops with a "not completed" diagnostic.
 #pragma once
 
 #include "analysis/decoupling.hpp"

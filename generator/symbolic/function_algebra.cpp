@@ -24,9 +24,25 @@ ex reduce_trig(const ex& e) {
     return e.subs(pow(cos(wild(0)), 2) == 1 - pow(sin(wild(0)), 2), subs_options::algebraic).expand();
 }
 
+size_t size_bound = 0;  // 0: none
+
+// The number of nodes of e as a tree, counted up to `cap`.
+size_t nodes(const ex& e, size_t cap) {
+    size_t count = 1;
+    for (size_t i = 0; i < e.nops() && count <= cap; ++i) count += nodes(e.op(i), cap - count);
+    return count;
+}
+
 }  // namespace
 
+SizeBound::SizeBound(size_t limit) : saved_(size_bound) { size_bound = limit; }
+SizeBound::~SizeBound() { size_bound = saved_; }
+
+SizeBoundExceeded::SizeBoundExceeded(size_t nodes)
+    : std::runtime_error("an expression of more than " + std::to_string(nodes) + " nodes"), limit(nodes) {}
+
 ex tidy(const ex& e) {
+    if (size_bound && nodes(e, size_bound) > size_bound) throw SizeBoundExceeded(size_bound);
     ex nd = simplify_nonsmooth(e).normal().numer_denom();
     ex num = simplify(nd.op(0)), den = simplify(nd.op(1));
     const ex num_reduced = reduce_trig(num), den_reduced = reduce_trig(den);

@@ -6,11 +6,33 @@
 
 #include <ginac/ginac.h>
 
+#include <stdexcept>
 #include <vector>
 
 namespace ctrlgen {
 
 using Row = std::vector<GiNaC::ex>;
+
+// While one is alive, tidy() refuses (throws SizeBoundExceeded) an
+// expression of more than `nodes` nodes: normal() of a large quotient of
+// transcendental atoms can run for minutes, and the caller would rather stop
+// with a diagnostic. Node counts do not depend on GiNaC's term order, so the
+// same model stops at the same step in every run.
+class SizeBound {
+public:
+    explicit SizeBound(size_t nodes);
+    ~SizeBound();
+    SizeBound(const SizeBound&) = delete;
+    SizeBound& operator=(const SizeBound&) = delete;
+
+private:
+    size_t saved_;
+};
+
+struct SizeBoundExceeded : std::runtime_error {
+    explicit SizeBoundExceeded(size_t limit);
+    size_t limit;
+};
 
 // e as numerator / denominator, both expanded, common factors cancelled,
 // identities of sin and cos reduced, and the sign of the denominator chosen
