@@ -34,7 +34,9 @@ for n in "${sizes[@]}"; do
 done
 awk '{ n[NR] = $1; t[NR] = ($2 > 0.005 ? $2 : 0.005) }
      END {
-       first = int(NR / 2) + 1; k = 0; sx = sy = sxx = sxy = 0
+       if (NR < 2) exit
+       first = int(NR / 2) + 1; if (first > NR - 1) first = NR - 1   # at least two points
+       k = 0; sx = sy = sxx = sxy = 0
        for (i = first; i <= NR; ++i) { x = log(n[i]); y = log(t[i]); sx += x; sy += y; sxx += x * x; sxy += x * y; ++k }
        p = (k * sxy - sx * sy) / (k * sxx - sx * sx)
        printf "\ngrowth exponent (time ~ N^p, N = %d..%d): p = %.2f\n", n[first], n[NR], p

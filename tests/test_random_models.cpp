@@ -116,17 +116,15 @@ double along(const NumericForm& e, const std::vector<double>& field, std::vector
 TEST(RandomModels, DerivationAgreesWithTheSpecsOwnEquations) {
     RandomModel generator(20261218);
     std::mt19937 points(7);
-    int models = 0, refused = 0, checked_lie = 0, checked_zero = 0, checked_law = 0, with_degree = 0;
+    int models = 0, checked_lie = 0, checked_zero = 0, checked_law = 0, with_degree = 0;
     for (int index = 0; index < 300; ++index) {
         const std::string text = generator.spec(index);
         SCOPED_TRACE(text);
         Compiled c;
         try {
             c = compile_model(parse_spec(text, "random.toml"));
-        } catch (const std::exception& e) {
-            if (!dynamic_cast<const SpecError*>(&e)) ADD_FAILURE() << e.what() << " in\n" << text;
-  // a model the reader refuses (say, not affine) is not a failure here
-            ++refused;
+        } catch (const std::exception& e) {  // every generated model is control affine: nothing may be refused
+            ADD_FAILURE() << e.what() << " in\n" << text;
             continue;
         }
         ++models;

@@ -31,6 +31,22 @@ Memo* memo_for(const std::set<std::string>& parameters) {
     return active_memo && active_memo->parameters == &parameters ? active_memo : nullptr;
 }
 
+// Makes a memo the active one for a scope.
+class ActiveMemo {
+public:
+    explicit ActiveMemo(const std::set<std::string>& parameters) : outer_(active_memo) {
+        memo_.parameters = &parameters;
+        active_memo = &memo_;
+    }
+    ~ActiveMemo() { active_memo = outer_; }
+    ActiveMemo(const ActiveMemo&) = delete;
+    ActiveMemo& operator=(const ActiveMemo&) = delete;
+
+private:
+    Memo memo_;
+    Memo* outer_;
+};
+
 bool uncached_parameters_only(const ex& e, const std::set<std::string>& parameters) {
     if (is_a<numeric>(e)) return true;
     if (is_a<symbol>(e)) return parameters.count(ex_to<symbol>(e).get_name()) > 0;
@@ -41,10 +57,6 @@ bool uncached_parameters_only(const ex& e, const std::set<std::string>& paramete
 }
 
 int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameters);
-
-}  // namespace
-
-namespace {
 
 // f(e, parameters), from the active memo's `table` when there is one.
 template <class Value, class Compute>
@@ -298,21 +310,10 @@ struct PrintedForm : map_function {
 }  // namespace
 
 ex printed_form(const ex& e, const std::set<std::string>& parameters) {
-    Memo memo;
-    memo.parameters = &parameters;
-    Memo* const outer = active_memo;
-    active_memo = &memo;
+    const ActiveMemo memo(parameters);
     PrintedForm form(parameters);
     LowestTerms lowest(parameters);
-    ex result;
-    try {
-        result = lowest(form(e));
-    } catch (...) {
-        active_memo = outer;
-        throw;
-    }
-    active_memo = outer;
-    return result;
+    return lowest(form(e));
 }
 
 }  // namespace ctrlgen

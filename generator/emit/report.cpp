@@ -65,7 +65,6 @@ std::string flatness_section(const Model& model, const FlatnessAnalysis& fa) {
         }
         s += "\n";
     }
-
     return s;
 }
 

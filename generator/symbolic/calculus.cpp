@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <string>
 
@@ -265,21 +266,23 @@ ex simplify_nonsmooth(const ex& e) {
 
 ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expand()); }
 
-bool depends_on(const ex& e, const lst& symbols) {
-    if (symbols.nops() == 0) return false;
-    if (symbols.nops() == 1) return e.has(symbols.op(0));
-    // One walk for all the symbols, each shared subexpression once: has()
-    // walks the whole tree per symbol, and a shared subtree every time it is
-    // reached, which on the DAG a long derivation builds is exponential.
+namespace {
+
+// Calls found(symbol) for the symbols of e until it returns true; each
+// shared subexpression is visited once (has() and op() recursion walk a
+// shared subtree every time it is reached, which on the DAG a long
+// derivation builds is exponential). `alive` keeps the visited temporaries
+// (add::op builds some), so that no address is reused for another node.
+template <class Found>
+bool any_symbol(const ex& e, Found found) {
     std::unordered_set<const basic*> seen;
-    std::vector<ex> alive;  // keeps the visited temporaries (add::op builds some), so no address is reused
+    std::vector<ex> alive;
     std::vector<ex> open{e};
     while (!open.empty()) {
         const ex t = open.back();
         open.pop_back();
         if (is_a<symbol>(t)) {
-            for (const ex& s : symbols)
-                if (t.is_equal(s)) return true;
+            if (found(t)) return true;
             continue;
         }
         if (t.nops() == 0 || !seen.insert(&ex_to<basic>(t)).second) continue;
@@ -288,6 +291,38 @@ bool depends_on(const ex& e, const lst& symbols) {
     }
     return false;
 }
+
+bool symbol_before(const ex& a, const ex& b) {
+    const std::string& x = ex_to<symbol>(a).get_name();
+    const std::string& y = ex_to<symbol>(b).get_name();
+    return x != y ? x < y : ex_is_less()(a, b);
+}
+
+}  // namespace
+
+bool depends_on(const ex& e, const lst& symbols) {
+    if (symbols.nops() == 0) return false;
+    if (symbols.nops() == 1) return e.has(symbols.op(0));
+    return any_symbol(e, [&](const ex& t) {
+        for (const ex& s : symbols)
+            if (t.is_equal(s)) return true;
+        return false;
+    });
+}
+
+std::vector<ex> symbols_of(const std::vector<ex>& expressions) {
+    exset found;
+    for (const ex& e : expressions)
+        any_symbol(e, [&](const ex& t) {
+            found.insert(t);
+            return false;
+        });
+    std::vector<ex> out(found.begin(), found.end());
+    std::sort(out.begin(), out.end(), symbol_before);
+    return out;
+}
+
+std::vector<ex> symbols_of(const ex& e) { return symbols_of(std::vector<ex>{e}); }
 
 double to_double(const ex& e, const lst& substitution) {
     const ex v = e.subs(substitution, subs_options::no_pattern).evalf();

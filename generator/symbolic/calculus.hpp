@@ -5,6 +5,8 @@
 
 #include <ginac/ginac.h>
 
+#include <vector>
+
 namespace ctrlgen {
 
 // sign(x): -1, 0 or 1. GiNaC has none (csgn is for complex numbers).
@@ -34,6 +36,11 @@ GiNaC::ex simplify(const GiNaC::ex& e);
 
 // True when e depends on any of the symbols.
 bool depends_on(const GiNaC::ex& e, const GiNaC::lst& symbols);
+
+// The symbols of e in a fixed order: by name (symbols that share a name, such
+// as a state z1 and the normal form's coordinate z1, by GiNaC's own order).
+std::vector<GiNaC::ex> symbols_of(const GiNaC::ex& e);
+std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
 
 // Numeric value of e after substitution, or throws std::runtime_error when
 // something symbolic remains or the value is not real.

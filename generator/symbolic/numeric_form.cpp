@@ -6,7 +6,6 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <unordered_set>
 
 namespace ctrlgen {
 
@@ -41,41 +40,10 @@ double integer_power(double base, long exponent) {
     return invert ? 1 / result : result;
 }
 
-// Each shared subexpression once (a derivation's DAG walked as a tree is
-// exponential); `alive` keeps visited temporaries so no address is reused.
-void collect_symbols(const ex& e, exset& out, std::unordered_set<const basic*>& seen, std::vector<ex>& alive) {
-    if (is_a<symbol>(e)) {
-        out.insert(e);
-        return;
-    }
-    if (e.nops() == 0 || !seen.insert(&ex_to<basic>(e)).second) return;
-    alive.push_back(e);
-    for (size_t i = 0; i < e.nops(); ++i) collect_symbols(e.op(i), out, seen, alive);
-}
-
-bool symbol_before(const ex& a, const ex& b) {
-    const symbol& x = ex_to<symbol>(a);
-    const symbol& y = ex_to<symbol>(b);
-    if (x.get_name() != y.get_name()) return x.get_name() < y.get_name();
-    return ex_is_less()(a, b);
-}
-
 }  // namespace
 
-std::vector<ex> symbols_of(const std::vector<ex>& expressions) {
-    exset found;
-    std::unordered_set<const basic*> seen;
-    std::vector<ex> alive;
-    for (const ex& e : expressions) collect_symbols(e, found, seen, alive);
-    std::vector<ex> out(found.begin(), found.end());
-    std::sort(out.begin(), out.end(), symbol_before);
-    return out;
-}
-
-std::vector<ex> symbols_of(const ex& e) { return symbols_of(std::vector<ex>{e}); }
-
 NumericForm::NumericForm(const std::vector<ex>& expressions, const std::vector<ex>& variables)
-    : variable_count_(variables.size()), variables_(variables) {
+    : variables_(variables) {
     for (size_t i = 0; i < variables.size(); ++i) {
         if (!is_a<symbol>(variables[i])) throw std::invalid_argument("a variable of a numeric form is not a symbol");
         Node n;
@@ -87,24 +55,7 @@ NumericForm::NumericForm(const std::vector<ex>& expressions, const std::vector<e
     seen_.clear();
 }
 
-NumericForm::NumericForm(const std::vector<ex>& expressions) : open_(true) {
-    for (const ex& e : expressions) outputs_.push_back(compile(e));
-    seen_.clear();
-    // Variables in a fixed order (by name), whatever order the walk met them in.
-    std::vector<size_t> order(variables_.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return symbol_before(variables_[a], variables_[b]); });
-    std::vector<std::uint32_t> position(order.size());
-    std::vector<ex> sorted;
-    for (size_t k = 0; k < order.size(); ++k) {
-        position[order[k]] = static_cast<std::uint32_t>(k);
-        sorted.push_back(variables_[order[k]]);
-    }
-    for (Node& n : nodes_)
-        if (n.op == Op::variable) n.first = position[n.first];
-    variables_ = std::move(sorted);
-    variable_count_ = variables_.size();
-}
+NumericForm::NumericForm(const std::vector<ex>& expressions) : NumericForm(expressions, symbols_of(expressions)) {}
 
 std::uint32_t NumericForm::add_node(Node node, const std::vector<std::uint32_t>& operands) {
     node.first = node.op == Op::variable ? node.first : static_cast<std::uint32_t>(operands_.size());
@@ -131,14 +82,7 @@ std::uint32_t NumericForm::compile(const ex& e) {
         n.value = ex_to<numeric>(e.evalf()).to_double();
         exact = e;
     } else if (is_a<symbol>(e)) {
-        if (!open_)
-            throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
-        n.op = Op::variable;
-        n.first = static_cast<std::uint32_t>(variables_.size());
-        variables_.push_back(e);
-        const std::uint32_t index = add_node(n, {});
-        seen_.emplace(e, index);
-        return index;
+        throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
     } else if (is_a<add>(e) || is_a<mul>(e)) {
         n.op = is_a<add>(e) ? Op::add : Op::mul;
         for (size_t i = 0; i < e.nops(); ++i) operands.push_back(compile(e.op(i)));
@@ -190,7 +134,7 @@ std::uint32_t NumericForm::compile(const ex& e) {
 }
 
 std::vector<double> NumericForm::evaluate(const std::vector<double>& point) const {
-    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
     std::vector<double> v(nodes_.size());
     for (size_t i = 0; i < nodes_.size(); ++i) {
         const Node& n = nodes_[i];
@@ -238,7 +182,7 @@ std::vector<double> NumericForm::evaluate(const std::vector<double>& point) cons
 }
 
 std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vector<double>& point) const {
-    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
     constexpr double u = unit_roundoff;
     std::vector<Bounded> v(nodes_.size());
     for (size_t i = 0; i < nodes_.size(); ++i) {
@@ -373,7 +317,7 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
 }
 
 std::optional<std::vector<numeric>> NumericForm::evaluate_precise(const std::vector<numeric>& point, int digits) const {
-    if (point.size() != variable_count_) throw std::invalid_argument("a point of the wrong dimension");
+    if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
     const DigitsGuard precision(digits);
     const numeric one(1);
     std::vector<numeric> v(nodes_.size());
@@ -466,22 +410,19 @@ double value_at(const ex& e, const lst& point) {
     struct Compiled {
         ex expression;
         NumericForm form;
-        std::vector<ex> variables;
     };
     static std::unordered_map<const basic*, Compiled> cache;
     auto it = cache.find(&ex_to<basic>(e));
     if (it == cache.end()) {
         if (cache.size() >= 4096) cache.clear();
         try {
-            NumericForm form({e});
-            std::vector<ex> variables = form.variables();
-            it = cache.emplace(&ex_to<basic>(e), Compiled{e, std::move(form), std::move(variables)}).first;
+            it = cache.emplace(&ex_to<basic>(e), Compiled{e, NumericForm({e})}).first;
         } catch (const std::invalid_argument& error) {
             throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
         }
     }
     const Compiled& compiled = it->second;
-    const std::vector<double> values = point_values(compiled.variables, point);
+    const std::vector<double> values = point_values(compiled.form.variables(), point);
     const double value = compiled.form.evaluate(values)[0];
     if (std::isnan(value)) throw std::runtime_error("expression has no real value at this point");
     if (std::isinf(value)) throw std::runtime_error("division by zero at this point");

@@ -19,15 +19,10 @@ public:
     // Every symbol of `expressions` must be one of `variables` (symbols), else
     // std::invalid_argument; so is a construct with no numeric meaning here.
     NumericForm(const std::vector<GiNaC::ex>& expressions, const std::vector<GiNaC::ex>& variables);
-    // Over every symbol of the expressions, in the order of symbols_of()
-    // (found while compiling: one walk of the DAG, each node once).
+    // Over every symbol of the expressions, in the order of symbols_of().
     explicit NumericForm(const std::vector<GiNaC::ex>& expressions);
 
     const std::vector<GiNaC::ex>& variables() const { return variables_; }
-
-    size_t variable_count() const { return variable_count_; }
-    size_t output_count() const { return outputs_.size(); }
-    size_t operation_count() const { return nodes_.size(); }
 
     // IEEE double semantics: NaN where a value is not real, inf at a pole.
     std::vector<double> evaluate(const std::vector<double>& point) const;
@@ -62,25 +57,16 @@ private:
 
     std::uint32_t compile(const GiNaC::ex& e);
     std::uint32_t add_node(Node node, const std::vector<std::uint32_t>& operands);
-    template <class Visit> void each_operand(const Node& n, Visit visit) const;
 
     std::vector<Node> nodes_;
     std::vector<std::uint32_t> operands_;
     std::vector<GiNaC::ex> exact_;          // per node: the numeric or named constant (else empty)
     std::vector<std::uint32_t> outputs_;
-    size_t variable_count_ = 0;
-
     std::vector<GiNaC::ex> variables_;
-    bool open_ = false;  // unknown symbols become variables
 
     // Build-time only.
     std::unordered_map<GiNaC::ex, std::uint32_t, std::hash<GiNaC::ex>, GiNaC::ex_is_equal> seen_;
 };
-
-// The symbols of e in a fixed order: by name (symbols that share a name, such
-// as a state z1 and the normal form's coordinate z1, by GiNaC's own order).
-std::vector<GiNaC::ex> symbols_of(const GiNaC::ex& e);
-std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
 
 // The values of `variables` at a point given as `symbol == number` relations
 // (the first relation of a symbol, as subs() takes); throws std::runtime_error

@@ -14,8 +14,6 @@ using namespace GiNaC;
 
 namespace {
 
-ZeroTestCounters counters;
-
 // Points per test: a non-zero analytic function vanishes only on a set of
 // measure zero, so one point decides it; four guard against rounding. With
 // abs, sign or side an expression can vanish on a whole region (|x| - x for
@@ -84,18 +82,18 @@ std::vector<double> to_doubles(const std::vector<numeric>& point) {
 bool nonsmooth(const ex& e) { return e.has(abs(wild())) || e.has(sign(wild())) || e.has(side(wild())); }
 
 bool symbolic_zero(const ex& e) {
-    ++counters.symbolic;
     const ex s = simplify(e);
     return s.is_zero() || simplify_nonsmooth(s.normal()).is_zero();
 }
 
 // Not zero at this point: the two precisions agree on a non-zero value.
 // Rounding noise of a zero is about 10^-digits of the terms' size and
-// differs between the two; a true value is the same in both.
-std::optional<bool> precise_nonzero(const NumericForm& form, const std::vector<numeric>& point) {
+// differs between the two; a true value is the same in both. False where
+// the point is outside the domain in high precision.
+bool precise_nonzero(const NumericForm& form, const std::vector<numeric>& point) {
     const auto low = form.evaluate_precise(point, low_digits);
     const auto high = form.evaluate_precise(point, high_digits);
-    if (!low || !high) return std::nullopt;
+    if (!low || !high) return false;
     const numeric& a = (*low)[0];
     const numeric& b = (*high)[0];
     if (b.is_zero()) return false;
@@ -104,17 +102,9 @@ std::optional<bool> precise_nonzero(const NumericForm& form, const std::vector<n
 
 }  // namespace
 
-const ZeroTestCounters& zero_test_counters() { return counters; }
-
 bool vanishes(const ex& e) {
-    if (e.is_zero()) {
-        ++counters.structural;
-        return true;
-    }
-    if (is_exactly_a<numeric>(e)) {
-        ++counters.structural;
-        return false;
-    }
+    if (e.is_zero()) return true;
+    if (is_exactly_a<numeric>(e)) return false;
     std::optional<NumericForm> form;
     try {
         form.emplace(std::vector<ex>{e});
@@ -131,18 +121,14 @@ bool vanishes(const ex& e) {
             const NumericForm::Bounded v = form->evaluate_bounded(to_doubles(point))[0];
             if (!std::isfinite(v.value)) continue;  // outside the domain or on a pole: another point
             any_point = true;
-            if (std::fabs(v.value) > 1e4 * v.error) {  // far above any rounding: not zero
-                ++counters.by_double;
-                return false;
-            }
+            if (std::fabs(v.value) > 1e4 * v.error) return false;  // far above any rounding: not zero
             if (undecided.size() < precise_points) undecided.push_back(point);
             break;
         }
     }
     if (!any_point) return symbolic_zero(e);
-    ++counters.by_precise;
     for (const std::vector<numeric>& point : undecided)
-        if (precise_nonzero(*form, point).value_or(false)) return false;
+        if (precise_nonzero(*form, point)) return false;
     return true;
 }
 

@@ -26,13 +26,4 @@ bool vanishes(const GiNaC::ex& e);
 size_t generic_rank(const std::vector<std::vector<GiNaC::ex>>& rows, size_t columns);
 size_t generic_rank(const GiNaC::matrix& M);
 
-// How the test decided, for the tests and the docs.
-struct ZeroTestCounters {
-    long structural = 0;   // e.is_zero() or a non-zero number
-    long by_double = 0;    // a point showed |e| above its rounding bound: not zero
-    long by_precise = 0;   // decided at 40 and 80 digits
-    long symbolic = 0;     // no real point found: normal() decided
-};
-const ZeroTestCounters& zero_test_counters();
-
 }  // namespace ctrlgen

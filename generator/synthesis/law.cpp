@@ -28,9 +28,9 @@ ex add_state(Law& law, const std::string& name, double initial, const std::strin
     return law.states.back().symbol;
 }
 
-// Values in double through each expression's compiled numeric form: the
-// point grows by one entry per signal, and subs() of the whole point into
-// every signal made evaluation quadratic in the law's size.
+// Values in double through each expression's compiled numeric form
+// (value_at): subs() and evalf() of the whole growing point into every
+// signal rebuilt each signal's tree at every evaluation.
 LawValue evaluate(const Law& law, const lst& point) {
     LawValue out;
     lst known = point;

@@ -556,8 +556,6 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     const RotorLoop& loop = d.loop;
     const double force_scale = d.force_scale;
     const size_t nf = d.nf, nc = d.nc, nr = d.nr;
-    auto uniform = [&](double a, double b) { return d.uniform(a, b); };
-    auto random_point = [&]() { return d.random_point(); };
 
     // The law: measurements (model order), gains, the loops' states.
     Law law;
@@ -633,9 +631,9 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     // A random point of the closed loop: the plant's states and the law's,
     // the filters' at requested forces of a few times the bias force.
     auto closed_loop_point = [&]() {
-        lst point = random_point();
+        lst point = d.random_point();
         for (const ControllerState& z : law.states)
-            point.append(z.symbol == uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
+            point.append(z.symbol == d.uniform(-3, 3) * force_scale / std::max(1e-300, loops[0].K.c.cwiseAbs().maxCoeff()));
         return point;
     };
 
