@@ -8,6 +8,8 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # One folder per pipeline stage; the library is everything but the command line.
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
+  symbolic/definition.cpp
+  symbolic/symmetric_solve.cpp
   symbolic/canonical.cpp
   symbolic/numeric_form.cpp
   symbolic/zero_test.cpp

@@ -134,13 +134,17 @@ TEST(Cli, AnalyzeJson) {
     const json& y = j.at("outputs").at(0);
     EXPECT_EQ(y.at("name"), "y");
     EXPECT_EQ(y.at("relative_degree"), 3);
-    EXPECT_EQ(y.at("lie_f"), json({"x1", "x2", "abs(x3)*x3/(Ag*m*mu0)", "0"}));
-    EXPECT_EQ(j.at("decoupling_matrix"), json({{"2*abs(x3)/(Ag*N*m*mu0)"}}));
+    // Derived expressions keep the spec's definition kappa = m*mu0*Ag by name.
+    EXPECT_EQ(y.at("lie_f"), json({"x1", "x2", "abs(x3)*x3/kappa", "0"}));
+    EXPECT_EQ(j.at("decoupling_matrix"), json({{"2*abs(x3)/(N*kappa)"}}));
+    EXPECT_EQ(j.at("definitions"), json::parse(R"([{"name": "kappa", "expression": "Ag*m*mu0"}])"));
 }
 
 TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "f", "g", "outputs", "decoupling_matrix", "flat_outputs", "controllers"}));
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "flat_outputs", "controllers"}));
+    // kappa = m mu0 Ag at the spec's parameters.
+    EXPECT_DOUBLE_EQ(j.at("definitions").at("kappa").get<double>(), 2.5 * 1.25e-6 * 0.0014);
     ASSERT_EQ(j.at("outputs").size(), 1u);
     EXPECT_EQ(keys_of(j.at("outputs").at(0)), (std::set<std::string>{"name", "relative_degree", "lie_f", "lg_lf"}));
     EXPECT_EQ(keys_of(j.at("controllers")), (std::set<std::string>{"fl", "fl_paper", "fl_sign_band"}));

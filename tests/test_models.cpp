@@ -5,6 +5,7 @@
 // docs/paper-errata.md says so).
 #include "analysis/derivation.hpp"
 #include "spec/parse.hpp"
+#include "symbolic/definition.hpp"
 #include "support.hpp"
 
 #include <fstream>
@@ -28,6 +29,8 @@ struct Flux3 {
     const Model& m = c.model;
     ex x1 = symbol_of(m, "x1"), x2 = symbol_of(m, "x2"), x3 = symbol_of(m, "x3");
     ex N = symbol_of(m, "N"), kappa = symbol_of(m, "m") * symbol_of(m, "mu0") * symbol_of(m, "Ag");
+    // The spec's definition kappa = m mu0 Ag, which derived expressions keep by name.
+    ex kappa_named = m.definitions.at(0).expr;
     const OutputDegree& y = c.derivation.outputs.at(0);
 };
 
@@ -69,7 +72,8 @@ TEST(Flux3, RelativeDegreeAndDecouplingEq11And12) {
     // The paper's (|x3| + sgn(x3) x3)/(N kappa) is 2|x3|/(N kappa).
     const ex paper = (abs(s.x3) + sign(s.x3) * s.x3) / (s.N * s.kappa);
     EXPECT_TRUE(same_expression(s.y.lg_lf[0], paper));
-    EXPECT_TRUE(s.y.lg_lf[0].is_equal(simplify(2 * abs(s.x3) / (s.N * s.kappa)))) << to_text(s.y.lg_lf[0]);
+    EXPECT_TRUE(s.y.lg_lf[0].is_equal(simplify(2 * abs(s.x3) / (s.N * s.kappa_named)))) << to_text(s.y.lg_lf[0]);
+    EXPECT_TRUE(without_definitions(s.y.lg_lf[0]).is_equal(simplify(2 * abs(s.x3) / (s.N * s.kappa))));
     // No division by |x3| anywhere in the derivatives.
     for (const ex& e : s.y.lie_f) EXPECT_FALSE(e.has(pow(abs(s.x3), -1))) << to_text(e);
     ASSERT_EQ(s.c.derivation.decoupling.singular_set.size(), 1u);

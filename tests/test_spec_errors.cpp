@@ -155,7 +155,7 @@ TEST(SpecErrors, ParameterAndStateWithTheSameName) {
 TEST(SpecErrors, StateWithoutRate) {
     const std::string spec = valid_with("rate = \"x2\"\n", "");
     EXPECT_EQ(parse_error(spec), where(spec, "[[state]]\nname = \"x1\"") +
-                                     "[[state]] `x1`: missing key `rate` (its time derivative)");
+                                     "[[state]] `x1`: missing key `rate` (its time derivative), or list the state in a [[mass_matrix]]'s `states`");
 }
 
 TEST(SpecErrors, RateQuadraticInTheInput) { EXPECT_TRUE(rejected_as_not_affine("-d + u^2", {"d(rate)/du"})); }

@@ -109,31 +109,28 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u1 = h_u1;
     const Scalar g_u1_x2 = -(std::sqrt(t19) + y[1])*p.k/(t4*t4);
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t20 = Scalar(1)/(t4*t4*t4);
-    const Scalar t21 = Scalar(1)/(t6*t6*t6);
+    const Scalar t20 = t3/(t4*t4*t4);
+    const Scalar t21 = t3/(t6*t6*t6);
     const Scalar t22 = t20 + t21;
-    const Scalar t23 = t2/(t4*t4);
-    const Scalar t24 = -t2/(t6*t6);
-    const Scalar t25 = (Scalar(2056.121826171875)/p.k)*memory.xk1;
-    const Scalar t26 = (Scalar(21054.6875)/p.k)*memory.xk2;
-    const Scalar t27 = p.X0/p.k;
-    const Scalar t28 = t27 - y[0]/p.k;
-    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t4*t2 + t23 + t24 - t16/p.k + t25 + t26)*t4/(t28*std::sqrt(t19));
+    const Scalar t23 = t3/(t4*t4);
+    const Scalar t24 = -t3/(t6*t6);
+    const Scalar t25 = Scalar(2056.121826171875)*memory.xk1;
+    const Scalar t26 = Scalar(21054.6875)*memory.xk2;
+    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t9 + (t23 + t24 - t16 + t25 + t26)*t4)/(std::sqrt(t19)*t4);
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + t10 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*p.k/(t6*t6);
     out.phi_u2 = phi_u2;
-    const Scalar t29 = t3/(t4*t4) - t3/(t6*t6) + Scalar(2056.121826171875)*memory.xk1 + Scalar(21054.6875)*memory.xk2;
-    const Scalar t30 = ctrlgen::sign(t29);
-    const Scalar t31 = std::abs(t29);
-    const Scalar t32 = (t15/(t4*t4) - t15/(t6*t6) + t8*t31 + t17*memory.xk1 + t18*memory.xk2)*t12 + t2;
-    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*y[0])*(Scalar(1) + t30)*t6/std::sqrt(t32) - (y[2] + t10)*p.R;
+    const Scalar t27 = t23 + t24 + t25 + t26;
+    const Scalar t28 = ctrlgen::sign(t27);
+    const Scalar t29 = std::abs(t27);
+    const Scalar t30 = (t15/(t4*t4) - t15/(t6*t6) + t8*t29 + t17*memory.xk1 + t18*memory.xk2)*t12 + t2;
+    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*y[0])*(Scalar(1) + t28)*t6/std::sqrt(t30) - (y[2] + t10)*p.R;
     out.h_u2 = h_u2;
-    const Scalar g_u2_x2 = (std::sqrt(t32) + y[2])*p.k/(t6*t6);
+    const Scalar g_u2_x2 = (std::sqrt(t30) + y[2])*p.k/(t6*t6);
     out.g_u2_x2 = g_u2_x2;
-    const Scalar t33 = t27 + y[0]/p.k;
-    const Scalar w_u2_x2 = ((t22*t30 + t20 + t21)*t6*t2 + t23 + t24 + t31/p.k + t25 + t26)*t6/(t33*std::sqrt(t32));
+    const Scalar w_u2_x2 = ((t22*t28 + t20 + t21)*t12 + (t23 + t24 + t29 + t25 + t26)*t6)/(std::sqrt(t30)*t6);
     out.w_u2_x2 = w_u2_x2;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;
@@ -147,9 +144,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qa_xk2 = qa_xk2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t34 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
-    out.u[0] = t34*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = t34*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    const Scalar t31 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
+    out.u[0] = t31*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = t31*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     return out;
 }
 

@@ -60,9 +60,10 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t2 = p.X0 + x[0];
     const Scalar t3 = p.eps + x[3];
     out[1] = (p.k/p.M)*(t1*t1/(t0*t0) - t3*t3/(t2*t2));
-    const Scalar t4 = Scalar(0.5)*p.R/p.k;
-    out[2] = (-t1*x[1]/(t0*t0) - t4*x[2])*t0;
-    out[3] = (t3*x[1]/(t2*t2) - t4*x[3])*t2;
+    const Scalar t4 = Scalar(0.5)/p.k;
+    const Scalar t5 = Scalar(2)*p.k;
+    out[2] = -t4*(t5*t1*x[1]/(t0*t0) + p.R*x[2])*t0;
+    out[3] = t4*(t5*t3*x[1]/(t2*t2) - p.R*x[3])*t2;
     return out;
 }
 
@@ -74,12 +75,11 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(0, 1) = Scalar(0);
     out(1, 0) = Scalar(0);
     out(1, 1) = Scalar(0);
-    const Scalar t0 = Scalar(0.5)*p.X0/p.k;
-    const Scalar t1 = Scalar(0.5)/p.k;
-    out(2, 0) = t0 - t1*x[0];
+    const Scalar t0 = Scalar(0.5)/p.k;
+    out(2, 0) = t0*(p.X0 - x[0]);
     out(2, 1) = Scalar(0);
     out(3, 0) = Scalar(0);
-    out(3, 1) = t0 + t1*x[0];
+    out(3, 1) = t0*(p.X0 + x[0]);
     return out;
 }
 
@@ -93,10 +93,10 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t2 = p.X0 + x[0];
     const Scalar t3 = p.eps + x[3];
     out[1] = ((t1*t1/(t0*t0) - t3*t3/(t2*t2))*p.k + d[0])/p.M;
-    const Scalar t4 = Scalar(0.5)*p.R/p.k;
-    const Scalar t5 = Scalar(0.5)/p.k;
-    out[2] = (-t1*x[1]/(t0*t0) - t4*x[2] + t5*u[0])*t0;
-    out[3] = (t3*x[1]/(t2*t2) - t4*x[3] + t5*u[1])*t2;
+    const Scalar t4 = Scalar(0.5)/p.k;
+    const Scalar t5 = Scalar(2)*p.k;
+    out[2] = -t4*(t5*t1*x[1]/(t0*t0) + p.R*x[2] - u[0])*t0;
+    out[3] = t4*(t5*t3*x[1]/(t2*t2) - p.R*x[3] + u[1])*t2;
     return out;
 }
 

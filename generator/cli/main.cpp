@@ -152,6 +152,11 @@ json analysis_json(const Compiled& c) {
     const Derivation& d = c.derivation;
     json j;
     j["model"] = m.name;
+    // The derived expressions below use the definitions by name.
+    j["definitions"] = json::array();
+    for (const auto* list : {&m.definitions, &m.intermediates})
+        for (const Definition& def : *list)
+            j["definitions"].push_back({{"name", def.name}, {"expression", to_text(definition_expression(def))}});
     j["f"] = json::array();
     for (unsigned i = 0; i < m.f.rows(); ++i) j["f"].push_back(to_text(m.f(i, 0)));
     j["g"] = json::array();
@@ -233,6 +238,11 @@ void print_analysis(const Compiled& c) {
     std::cout << "model " << m.name << (m.title.empty() ? "" : ": " + m.title) << "\n";
     std::cout << "states: " << names(m.states) << "; inputs: " << names(m.inputs)
               << "; disturbances: " << names(m.disturbances) << "\n\n";
+    for (const Definition& def : m.definitions)
+        std::cout << "definition " << def.name << " = " << to_text(definition_expression(def)) << "\n";
+    for (const Definition& def : m.intermediates)
+        std::cout << "intermediate " << def.name << " = " << to_text(definition_expression(def)) << "\n";
+    if (!m.definitions.empty() || !m.intermediates.empty()) std::cout << "\n";
     std::cout << "f(x) = " << matrix_text(m.f) << "\n";
     std::cout << "g(x) = " << matrix_text(m.g) << "\n\n";
     for (size_t i = 0; i < d.outputs.size(); ++i) {
@@ -364,6 +374,10 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
 
     json j;
     j["model"] = m.name;
+    // The values of the definitions the derived expressions are written with.
+    j["definitions"] = json::object();
+    for (const auto* list : {&m.definitions, &m.intermediates})
+        for (const Definition& def : *list) j["definitions"][def.name] = number(value(def.expr));
     j["f"] = json::array();
     for (unsigned i = 0; i < m.f.rows(); ++i) j["f"].push_back(number(value(m.f(i, 0))));
     j["g"] = json::array();

@@ -1,6 +1,7 @@
 #include "emit/expression_graph.hpp"
 
 #include "emit/printed_form.hpp"
+#include "symbolic/definition.hpp"
 
 #include <fmt/format.h>
 
@@ -17,8 +18,36 @@ std::string scalar_literal(const numeric& n) {
     return fmt::format("Scalar({})", n.to_double());
 }
 
+namespace {
+
+// The printed form of e with each definition in it replaced by the printed
+// form of its own expression: one subterm, which CSE computes once however
+// many expressions use it.
+struct DefinitionsPrinted : map_function {
+    const std::set<std::string>& parameters;
+    // Definitions by identity, other nodes by address; `alive` holds the
+    // nodes so that no address is reused (GiNaC builds a sum's terms anew on
+    // every op(), and frees them).
+    std::map<const void*, ex> done;
+    std::vector<ex> alive;
+    explicit DefinitionsPrinted(const std::set<std::string>& p) : parameters(p) {}
+    ex operator()(const ex& e) override {
+        if (e.nops() == 0) return e;
+        const bool is_definition = is_exactly_a<definition>(e);
+        const void* key = is_definition ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
+        if (const auto found = done.find(key); found != done.end()) return found->second;
+        const ex value = is_definition ? (*this)(printed_form(ex_to<definition>(e).expression(), parameters)) : e.map(*this);
+        done.emplace(key, value);
+        alive.push_back(e);
+        return value;
+    }
+};
+
+}  // namespace
+
 int ExpressionGraph::add(const ex& e) {
-    return add(to_term(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_)));
+    DefinitionsPrinted inline_definitions(parameters_);
+    return add(to_term(inline_definitions(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_))));
 }
 
 int ExpressionGraph::add(const Term& t) {

@@ -1,5 +1,7 @@
 #include "emit/printed_form.hpp"
 
+#include "symbolic/definition.hpp"
+
 #include "symbolic/canonical.hpp"
 
 #include <algorithm>
@@ -86,7 +88,8 @@ int evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
 namespace {
 
 int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameters) {
-    if (parameters_only(e, parameters) || is_a<symbol>(e)) return 0;
+    // A definition is computed once, where it is defined: an atom here.
+    if (parameters_only(e, parameters) || is_a<symbol>(e) || is_exactly_a<definition>(e)) return 0;
     int cost = 0;
     if (is_a<add>(e)) {
         for (size_t i = 0; i < e.nops(); ++i) cost += evaluation_cost(e.op(i), parameters) + (i ? 1 : 0);

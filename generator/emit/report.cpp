@@ -78,6 +78,18 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
     s += "\n\nEverything below is derived by ctrlgen from the spec; compare it with the paper, not the other way round.\n\n";
 
     s += "## 1. Model\n\n";
+    if (!model.definitions.empty()) {
+        s += "Definitions (every expression below is written with them):\n\n";
+        for (const Definition& def : model.definitions) s += display(latex_symbol(def.name), definition_expression(def));
+    }
+    for (const MassMatrixBlock& block : model.mass_matrix_blocks) {
+        std::string states;
+        for (size_t i : block.states) states += (states.empty() ? "" : ", ") + latex_symbol(model.states[i].name);
+        s += "Mass-matrix block $M(x) \\frac{d}{dt}(" + states + ") = F$ with $M = " + bmatrix(block.M) + "$, $F = " +
+             bmatrix(block.forces) + "$, solved with $M = L D L^T$ (no inverse of $M$); the factors and solutions:\n\n";
+        for (const Definition& def : model.intermediates)
+            if (def.where.line == block.where.line) s += display(latex_symbol(def.name), definition_expression(def));
+    }
     for (const State& x : model.states) s += display("\\dot{" + latex_symbol(x.name) + "}", x.rate);
     for (const Output& o : model.outputs) s += display(latex_symbol(o.name), o.expr);
     s += "$$f(x) = " + bmatrix(model.f) + ", \\quad g(x) = " + bmatrix(model.g) + "$$\n\n";

@@ -69,7 +69,36 @@ struct State : Variable {
 
 struct Definition {
     std::string name;
-    GiNaC::ex expr;       // resolved: refers only to model variables
+    // What the name stands for in every expression: a ctrlgen::definition
+    // (symbolic/definition.hpp), a named atom whose expression refers to
+    // model variables and other definitions; or, for a definition that is a
+    // number or another name, that number or name itself.
+    GiNaC::ex expr;
+    Location where;
+};
+
+// The expression a definition is written as (in the model's variables and
+// other definitions).
+GiNaC::ex definition_expression(const Definition& d);
+
+// A matrix definition: `NAME = [["a", "b"], ["c", "d"]]` (rows), or
+// `NAME = ["a", "b"]` (a column). Usable where a key takes a matrix (the `M`
+// of [[mass_matrix]]), not inside scalar expressions.
+struct MatrixDefinition {
+    std::string name;
+    GiNaC::matrix value;
+    Location where;
+};
+
+// A block of states written as M(x) d/dt(states) = forces (spec:
+// [[mass_matrix]]): M symmetric positive definite, forces affine in the
+// inputs (input terms - n(x)). The states' rates are M^-1 forces, computed
+// by a solve (symbolic/symmetric_solve.hpp), never by an inverse.
+struct MassMatrixBlock {
+    std::vector<size_t> states;  // indices into Model::states, in the block's order
+    std::string matrix_name;     // the matrix definition used, or empty for an inline M
+    GiNaC::matrix M;             // k x k
+    GiNaC::matrix forces;        // k x 1
     Location where;
 };
 
@@ -96,6 +125,11 @@ struct Model {
 
     std::vector<Parameter> parameters;
     std::vector<Definition> definitions;
+    std::vector<MatrixDefinition> matrices;
+    std::vector<MassMatrixBlock> mass_matrix_blocks;
+    // Named intermediates the reader made (the factors and solutions of the
+    // mass-matrix blocks), shown with the definitions in reports.
+    std::vector<Definition> intermediates;
     std::vector<State> states;
     std::vector<Variable> inputs;
     std::vector<Variable> disturbances;

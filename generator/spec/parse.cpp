@@ -1,11 +1,18 @@
 #include "spec/parse.hpp"
 
+#include "symbolic/definition.hpp"
+#include "symbolic/numeric_form.hpp"
+#include "symbolic/symmetric_solve.hpp"
+
 #include "symbolic/calculus.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 
 #include <toml++/toml.h>
+#include <Eigen/Dense>
+#include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -143,13 +150,14 @@ public:
         }
         check_keys(root, "the top level",
                    {"name", "title", "source", "parameters", "definitions", "state", "input", "disturbance",
-                    "output", "controller"});
+                    "mass_matrix", "output", "controller"});
         read_header(root);
         read_parameters(root);
         read_variables(root, "input", model_.inputs);
         read_variables(root, "disturbance", model_.disturbances);
         read_state_names(root);
         read_definitions(root);
+        read_mass_matrices(root);
         read_rates();
         read_outputs(root);
         read_controllers(root);
@@ -303,8 +311,6 @@ private:
         for (const toml::node& n : *array) {
             const toml::table& t = *n.as_table();
             State s = read_variable<State>(t, "state", {"name", "rate", "unit", "doc"});
-            if (!t.get("rate"))
-                throw SpecError(at(line_of(t)), "[[state]] `" + s.name + "`: missing key `rate` (its time derivative)");
             model_.states.push_back(s);
             state_tables_.push_back(&t);
         }
@@ -323,12 +329,22 @@ private:
             ex expr;
         };
         std::vector<Raw> raw;
+        struct MatrixNode {
+            std::string name;
+            const toml::node* node;
+            Location where;
+        };
+        std::vector<MatrixNode> matrix_nodes;
         for (auto&& [key, value] : *node->as_table()) {
             const std::string name(key.str());
             const Location where = at(line_of(key));
             declare(name, "definition", where);
+            if (value.is_array()) {
+                matrix_nodes.push_back({name, &value, where});
+                continue;
+            }
             if (!value.is_string())
-                throw SpecError(where, "definition `" + name + "` must be a string holding an expression");
+                throw SpecError(where, "definition `" + name + "` must be a string holding an expression, or an array of rows of them (a matrix)");
             raw.push_back({name, std::string(**value.as_string()), where, realsymbol(name), 0});
         }
         symtab with_placeholders = symbols_;
@@ -356,7 +372,7 @@ private:
             lst substitution;
             for (Raw& other : raw)
                 if (r.expr.has(other.placeholder)) substitution.append(other.placeholder == resolve(other));
-            resolved[r.name] = r.expr.subs(substitution);
+            resolved[r.name] = named(r.name, r.expr.subs(substitution));
             path.pop_back();
             state[r.name] = 2;
             return resolved[r.name];
@@ -365,7 +381,22 @@ private:
             resolve(r);
             model_.definitions.push_back({r.name, resolved[r.name], r.where});
         }
+        // In the spec's order (toml++ sorts a table's keys).
+        std::stable_sort(model_.definitions.begin(), model_.definitions.end(),
+                         [](const Definition& a, const Definition& b) { return a.where.line < b.where.line; });
         for (const Definition& d : model_.definitions) symbols_[d.name] = d.expr;
+        // Matrices last: their entries may use the scalar definitions, and no
+        // expression uses a matrix.
+        for (const MatrixNode& m : matrix_nodes)
+            model_.matrices.push_back({m.name, matrix_value(*m.node, "definition `" + m.name + "`"), m.where});
+    }
+
+    // A definition stays one named atom in every expression (symbolic/definition.hpp),
+    // unless it is a number or another name: those are what they stand for.
+    static ex named(const std::string& name, const ex& expression) {
+        if (is_a<numeric>(expression.evalf()) || is_a<symbol>(expression) || is_exactly_a<definition>(expression))
+            return expression;
+        return definition(name, expression);
     }
 
     ex parse_with(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
@@ -385,8 +416,161 @@ private:
         for (size_t i = 0; i < model_.states.size(); ++i) {
             State& s = model_.states[i];
             const toml::table& t = *state_tables_[i];
+            const bool in_block = block_of_state(i) != nullptr;
+            if (in_block && t.get("rate"))
+                throw SpecError(at(line_of(*t.get("rate"))), "[[state]] `" + s.name +
+                                                                 "`: key `rate`: its rate is given by the [[mass_matrix]] at " +
+                                                                 block_of_state(i)->where.str() + " (give one or the other)");
+            if (in_block) continue;
+            if (!t.get("rate"))
+                throw SpecError(at(line_of(t)), "[[state]] `" + s.name +
+                                                    "`: missing key `rate` (its time derivative), or list the state in a [[mass_matrix]]'s `states`");
             s.rate_where = at(line_of(*t.get("rate")));
             s.rate = expression_key(t, "rate", "[[state]] `" + s.name + "`");
+        }
+    }
+
+    const MassMatrixBlock* block_of_state(size_t i) const {
+        for (const MassMatrixBlock& b : model_.mass_matrix_blocks)
+            if (std::find(b.states.begin(), b.states.end(), i) != b.states.end()) return &b;
+        return nullptr;
+    }
+
+    // [[mass_matrix]]: states = [...], M = "NAME" or [[...]], forces = [...].
+    void read_mass_matrices(const toml::table& root) {
+        const toml::array* array = array_of_tables(root, "mass_matrix");
+        if (!array) return;
+        for (const toml::node& n : *array) {
+            const toml::table& t = *n.as_table();
+            const std::string owner = "[[mass_matrix]] at line " + std::to_string(line_of(t));
+            check_keys(t, owner, {"states", "M", "forces"});
+            MassMatrixBlock block;
+            block.where = at(line_of(t));
+            for (const char* key : {"states", "M", "forces"})
+                if (!t.get(key)) throw SpecError(block.where, owner + ": missing key `" + key + "`");
+
+            const toml::node& states = *t.get("states");
+            const Location states_where = at(line_of(states));
+            if (!states.is_array() || states.as_array()->empty())
+                throw SpecError(states_where, owner + ": key `states` must be an array of state names");
+            for (const toml::node& item : *states.as_array()) {
+                if (!item.is_string()) throw SpecError(states_where, owner + ": key `states` must be an array of state names");
+                const std::string name(**item.as_string());
+                long index = -1;
+                for (size_t i = 0; i < model_.states.size(); ++i)
+                    if (model_.states[i].name == name) index = static_cast<long>(i);
+                if (index < 0) throw SpecError(states_where, owner + ": key `states`: `" + name + "` is not a [[state]]");
+                const size_t i = static_cast<size_t>(index);
+                if (std::find(block.states.begin(), block.states.end(), i) != block.states.end() || block_of_state(i))
+                    throw SpecError(states_where, owner + ": key `states`: `" + name + "` is listed twice");
+                block.states.push_back(i);
+            }
+            const size_t k = block.states.size();
+
+            const toml::node& M = *t.get("M");
+            const Location M_where = at(line_of(M));
+            if (M.is_string()) {
+                block.matrix_name = std::string(**M.as_string());
+                const MatrixDefinition* found = nullptr;
+                for (const MatrixDefinition& d : model_.matrices)
+                    if (d.name == block.matrix_name) found = &d;
+                if (!found)
+                    throw SpecError(M_where, owner + ": key `M`: `" + block.matrix_name +
+                                                 "` is not a matrix definition (write it in [definitions] as [[\"...\", ...], ...])");
+                block.M = found->value;
+            } else {
+                block.M = matrix_value(M, owner + ": key `M`");
+            }
+            if (block.M.rows() != k || block.M.cols() != k)
+                throw SpecError(M_where, owner + ": key `M`: " + std::to_string(k) + " states need a " + std::to_string(k) +
+                                             " x " + std::to_string(k) + " matrix, not " + std::to_string(block.M.rows()) +
+                                             " x " + std::to_string(block.M.cols()));
+            check_mass_matrix(block.M, M_where, owner);
+
+            const toml::node& forces = *t.get("forces");
+            const Location forces_where = at(line_of(forces));
+            const matrix F = matrix_value(forces, owner + ": key `forces`");
+            if (F.cols() != 1 || F.rows() != k)
+                throw SpecError(forces_where, owner + ": key `forces`: " + std::to_string(k) +
+                                                  " states need " + std::to_string(k) + " forces (an array of expressions)");
+            block.forces = F;
+            for (size_t i = 0; i < k; ++i) model_.states[block.states[i]].rate_where = forces_where;
+            model_.mass_matrix_blocks.push_back(block);
+        }
+    }
+
+    // A matrix from an array of rows of expressions, or a column from an
+    // array of expressions.
+    matrix matrix_value(const toml::node& node, const std::string& context) {
+        const Location where = at(line_of(node));
+        const std::string shape = context + " must be an array of rows, each an array of expressions (a matrix), or an array of expressions (a column)";
+        if (!node.is_array() || node.as_array()->empty()) throw SpecError(where, shape);
+        const toml::array& rows = *node.as_array();
+        if (rows[0].is_string()) {
+            matrix column(static_cast<unsigned>(rows.size()), 1);
+            for (size_t i = 0; i < rows.size(); ++i) {
+                if (!rows[i].is_string()) throw SpecError(where, shape);
+                column(static_cast<unsigned>(i), 0) = parse_with(symbols_, std::string(**rows[i].as_string()), at(line_of(rows[i])), context);
+            }
+            return column;
+        }
+        size_t columns = 0;
+        for (const toml::node& row : rows) {
+            if (!row.is_array() || row.as_array()->empty()) throw SpecError(where, shape);
+            if (columns && row.as_array()->size() != columns)
+                throw SpecError(at(line_of(row)), context + ": rows of different lengths");
+            columns = row.as_array()->size();
+        }
+        matrix M(static_cast<unsigned>(rows.size()), static_cast<unsigned>(columns));
+        for (size_t i = 0; i < rows.size(); ++i)
+            for (size_t j = 0; j < columns; ++j) {
+                const toml::node& entry = (*rows[i].as_array())[j];
+                if (!entry.is_string()) throw SpecError(at(line_of(entry)), shape);
+                M(static_cast<unsigned>(i), static_cast<unsigned>(j)) =
+                    parse_with(symbols_, std::string(**entry.as_string()), at(line_of(entry)), context);
+            }
+        return M;
+    }
+
+    // Symmetric (identically, by the zero test), free of inputs and
+    // disturbances, and positive definite at sample points (the solve
+    // divides by its pivots, which a positive definite M keeps positive).
+    void check_mass_matrix(const matrix& M, const Location& where, const std::string& owner) {
+        const unsigned k = M.rows();
+        for (unsigned i = 0; i < k; ++i)
+            for (unsigned j = 0; j < k; ++j) {
+                const std::string entry = "M(" + std::to_string(i + 1) + "," + std::to_string(j + 1) + ")";
+                for (const Variable& v : model_.inputs)
+                    if (M(i, j).has(v.symbol)) throw SpecError(where, owner + ": key `M`: " + entry + " depends on the input `" + v.name + "`");
+                for (const Variable& v : model_.disturbances)
+                    if (M(i, j).has(v.symbol)) throw SpecError(where, owner + ": key `M`: " + entry + " depends on the disturbance `" + v.name + "`");
+                if (j > i && !vanishes(M(i, j) - M(j, i)))
+                    throw SpecError(where, owner + ": key `M`: not symmetric: " + entry + " = " + to_text(without_definitions(M(i, j))) +
+                                               " but M(" + std::to_string(j + 1) + "," + std::to_string(i + 1) + ") = " +
+                                               to_text(without_definitions(M(j, i))));
+            }
+        // Positive definite at the spec's parameters and states spread over
+        // [-3, 3] (the pivots of M = L D L' all positive).
+        const lst parameters = model_.parameter_values();
+        for (int sample = 0; sample < 8; ++sample) {
+            lst point = parameters;
+            std::string at_text;
+            for (size_t i = 0; i < model_.states.size(); ++i) {
+                const double value = 3.0 * std::sin(1.7 * static_cast<double>(sample + 1) + 2.3 * static_cast<double>(i));
+                point.append(model_.states[i].symbol == value);
+                at_text += (at_text.empty() ? "" : ", ") + model_.states[i].name + " = " + fmt::format("{:.3g}", value);
+            }
+            Eigen::MatrixXd numeric_M(k, k);
+            try {
+                for (unsigned i = 0; i < k; ++i)
+                    for (unsigned j = 0; j < k; ++j) numeric_M(i, j) = value_at(M(i, j), point);
+            } catch (const std::runtime_error& e) {
+                throw SpecError(where, owner + ": key `M`: cannot be evaluated at " + at_text + " (" + e.what() + ")");
+            }
+            Eigen::LDLT<Eigen::MatrixXd> ldlt(numeric_M);
+            if (ldlt.info() != Eigen::Success || !ldlt.isPositive() || (ldlt.vectorD().array() <= 0).any())
+                throw SpecError(where, owner + ": key `M`: not positive definite at " + at_text +
+                                           " with the spec's parameters (a mass matrix is)");
         }
     }
 
@@ -482,6 +666,7 @@ private:
         for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
         const lst inputs = model_.input_symbols();
         for (size_t i = 0; i < n; ++i) {
+            if (block_of_state(i)) continue;
             const State& s = model_.states[i];
             model_.rate(static_cast<unsigned>(i), 0) = s.rate;
             model_.f(static_cast<unsigned>(i), 0) = s.rate.subs(zero);
@@ -504,6 +689,80 @@ private:
                                                   to_text(simplify(residual)) +
                                                   " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
         }
+        for (const MassMatrixBlock& block : model_.mass_matrix_blocks) split_block(block, zero);
+    }
+
+    // M d/dt(w) = F(x, u, d) = F0(x) + B(x) u + (disturbance terms): the rates
+    // of w are M^-1 F, f's entries M^-1 F0, g's columns M^-1 B_j, each a solve
+    // with the one factorisation of M, its results named.
+    void split_block(const MassMatrixBlock& block, const lst& zero) {
+        std::vector<std::string> created;
+        auto unique = [&](const std::string& wanted) {
+            std::string name = wanted;
+            while (declared_.count(name) || std::find(created.begin(), created.end(), name) != created.end()) name += "_";
+            created.push_back(name);
+            return name;
+        };
+        const size_t k = block.states.size(), m = model_.inputs.size();
+        const SymmetricFactors factors(block.M, block.matrix_name.empty() ? "M" : block.matrix_name, unique);
+        std::vector<ex> F, F0;
+        std::vector<std::vector<ex>> B(m, std::vector<ex>(k));
+        lst no_input;
+        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
+        const lst inputs = model_.input_symbols();
+        for (size_t i = 0; i < k; ++i) {
+            const State& s = model_.states[block.states[i]];
+            const ex force = block.forces(static_cast<unsigned>(i), 0);
+            const std::string owner = "key `forces` of the [[mass_matrix]] at " + block.where.str() + ", the force on `" + s.name + "`";
+            ex residual = force - force.subs(no_input);
+            for (size_t j = 0; j < m; ++j) {
+                const ex bij = simplify(derivative(force, ex_to<symbol>(model_.inputs[j].symbol)));
+                if (depends_on(bij, inputs))
+                    throw SpecError(s.rate_where, owner + ": not affine in the inputs: d/d" + model_.inputs[j].name +
+                                                      " still depends on the inputs");
+                residual -= bij * model_.inputs[j].symbol;
+                B[j][i] = bij.subs(zero);
+            }
+            if (!vanishes(residual))
+                throw SpecError(s.rate_where, owner + ": not affine in the inputs: " + to_text(simplify(residual)) +
+                                                  " is left after the terms linear in them");
+            F.push_back(force);
+            F0.push_back(force.subs(zero));
+        }
+        auto names = [&](const std::string& prefix, const std::string& suffix) {
+            std::vector<std::string> out;
+            for (size_t i : block.states) out.push_back(unique(prefix + model_.states[i].name + suffix));
+            return out;
+        };
+        const std::vector<ex> rate = factors.solve(F, names("rate_", ""));
+        const std::vector<ex> drift = factors.solve(F0, names("drift_", ""));
+        std::vector<ex> all(rate.begin(), rate.end());
+        all.insert(all.end(), drift.begin(), drift.end());
+        for (size_t i = 0; i < k; ++i) {
+            const unsigned row = static_cast<unsigned>(block.states[i]);
+            model_.states[row].rate = rate[i];
+            model_.rate(row, 0) = rate[i];
+            model_.f(row, 0) = drift[i];
+        }
+        for (size_t j = 0; j < m; ++j) {
+            if (std::all_of(B[j].begin(), B[j].end(), [](const ex& e) { return e.is_zero(); })) continue;
+            std::vector<std::string> column_names;
+            for (size_t i : block.states) column_names.push_back(unique("g_" + model_.states[i].name + "_" + model_.inputs[j].name));
+            const std::vector<ex> column = factors.solve(B[j], column_names);
+            for (size_t i = 0; i < k; ++i) model_.g(static_cast<unsigned>(block.states[i]), static_cast<unsigned>(j)) = column[i];
+            all.insert(all.end(), column.begin(), column.end());
+        }
+        // The intermediates, in the order they were made (names are unique).
+        std::vector<ex> made = definitions_in(all);
+        std::map<std::string, size_t> order;
+        for (size_t i = 0; i < created.size(); ++i) order[created[i]] = i;
+        std::vector<std::pair<size_t, ex>> ordered;
+        for (const ex& d : made) {
+            const auto it = order.find(ex_to<definition>(d).name());
+            if (it != order.end()) ordered.push_back({it->second, d});
+        }
+        std::sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (const auto& [index, d] : ordered) model_.intermediates.push_back({ex_to<definition>(d).name(), d, block.where});
     }
 };
 
@@ -549,6 +808,10 @@ ex parse_expression(const Model& model, const std::string& text, const Location&
     for (const Definition& d : model.definitions) table[d.name] = d.expr;
     for (const Output& o : model.outputs) table[o.name] = o.expr;
     return parse_over(table, text, where, context);
+}
+
+GiNaC::ex definition_expression(const Definition& d) {
+    return is_exactly_a<definition>(d.expr) ? ex_to<definition>(d.expr).expression() : d.expr;
 }
 
 GiNaC::lst Model::state_symbols() const {

@@ -1,5 +1,7 @@
 #include "symbolic/calculus.hpp"
 
+#include "symbolic/definition.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -103,6 +105,7 @@ const prototype_table& spec_functions() {
 ex derivative(const ex& e, const symbol& x) {
     if (!e.has(x)) return 0;
     if (is_a<symbol>(e)) return e.is_equal(x) ? 1 : 0;
+    if (is_exactly_a<definition>(e)) return derivative_of_definition(ex_to<definition>(e), x);
     if (is_a<add>(e)) {
         ex sum = 0;
         for (size_t i = 0; i < e.nops(); ++i) sum += derivative(e.op(i), x);

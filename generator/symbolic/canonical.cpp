@@ -1,5 +1,7 @@
 #include "symbolic/canonical.hpp"
 
+#include "symbolic/definition.hpp"
+
 #include <algorithm>
 #include <sstream>
 #include <stdexcept>
@@ -126,6 +128,11 @@ Term to_term(const ex& e) {
     } else if (is_a<symbol>(e)) {
         t.op = Term::Op::symbol;
         t.name = ex_to<symbol>(e).get_name();
+        t.key = t.name;
+    } else if (is_exactly_a<definition>(e)) {
+        // Printed by its name (reports); code inlines definitions first.
+        t.op = Term::Op::symbol;
+        t.name = ex_to<definition>(e).name();
         t.key = t.name;
     } else if (is_a<add>(e)) {
         t.op = Term::Op::add;

@@ -1,5 +1,7 @@
 #include "symbolic/numeric_form.hpp"
 
+#include "symbolic/definition.hpp"
+
 #include "symbolic/calculus.hpp"
 
 #include <algorithm>
@@ -81,6 +83,11 @@ std::uint32_t NumericForm::compile(const ex& e) {
         n.op = Op::named_constant;
         n.value = ex_to<numeric>(e.evalf()).to_double();
         exact = e;
+    } else if (is_exactly_a<definition>(e)) {
+        // A definition is its expression, compiled once for all its uses.
+        const std::uint32_t index = compile(ex_to<definition>(e).expression());
+        seen_.emplace(e, index);
+        return index;
     } else if (is_a<symbol>(e)) {
         throw std::invalid_argument("the symbol " + ex_to<symbol>(e).get_name() + " is not a variable of the numeric form");
     } else if (is_a<add>(e) || is_a<mul>(e)) {

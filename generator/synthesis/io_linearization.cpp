@@ -4,12 +4,58 @@
 // band around the singular set of A, where the law itself is undefined.
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/zero_test.hpp"
 #include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
 namespace ctrlgen {
 
 using namespace GiNaC;
+
+namespace {
+
+// Computed torque: when the outputs are the positions q of a mass-matrix
+// block M(x) w' = F0(x) + B(x) u (q' = w, one output per block state) and B
+// is square and invertible, the linearising law u = A^-1 (v - b) with
+// A = M^-1 B, b = M^-1 F0 is u = B^-1 (M v - F0): no inverse of M, and for
+// forces tau - n, u = M v + n. Returns that law's inputs, or nothing.
+std::optional<std::vector<ex>> computed_torque(const Model& model, const Derivation& d, const matrix& v) {
+    if (model.mass_matrix_blocks.size() != 1) return std::nullopt;
+    const MassMatrixBlock& block = model.mass_matrix_blocks[0];
+    const size_t k = block.states.size();
+    if (d.outputs.size() != k || model.inputs.size() != k) return std::nullopt;
+    std::vector<long> row_of_output(k, -1);
+    for (size_t i = 0; i < k; ++i) {
+        const long q = model.state_index(d.outputs[i].lie_f.at(0));
+        if (q < 0) return std::nullopt;
+        const ex rate = model.rate(static_cast<unsigned>(q), 0);
+        for (size_t r = 0; r < k; ++r)
+            if (rate.is_equal(model.states[block.states[r]].symbol)) row_of_output[i] = static_cast<long>(r);
+        if (row_of_output[i] < 0) return std::nullopt;
+        for (size_t j = 0; j < i; ++j)
+            if (row_of_output[j] == row_of_output[i]) return std::nullopt;
+    }
+    lst zero;
+    for (const Variable& u : model.inputs) zero.append(u.symbol == 0);
+    for (const Variable& e : model.disturbances) zero.append(e.symbol == 0);
+    matrix B(static_cast<unsigned>(k), static_cast<unsigned>(k)), M_v_minus_F0(static_cast<unsigned>(k), 1);
+    std::vector<ex> v_block(k);
+    for (size_t i = 0; i < k; ++i) v_block[static_cast<size_t>(row_of_output[i])] = v(static_cast<unsigned>(i), 0);
+    for (unsigned r = 0; r < k; ++r) {
+        const ex force = block.forces(r, 0);
+        for (unsigned j = 0; j < k; ++j) B(r, j) = simplify(derivative(force, ex_to<symbol>(model.inputs[j].symbol))).subs(zero);
+        ex Mv = 0;
+        for (unsigned l = 0; l < k; ++l) Mv += block.M(r, l) * v_block[l];
+        M_v_minus_F0(r, 0) = Mv - force.subs(zero);
+    }
+    if (generic_rank(B) < k) return std::nullopt;
+    const matrix u = B.inverse().mul(M_v_minus_F0);
+    std::vector<ex> out;
+    for (unsigned j = 0; j < k; ++j) out.push_back(simplify_nonsmooth(u(j, 0)));
+    return out;
+}
+
+}  // namespace
 
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const ControllerKeys keys(model, request, {"outputs", "gains", "poles", "singular_band"});
@@ -33,6 +79,20 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
         const std::string name = "v_" + d.output_names[i];
         law.signals.push_back({name, realsymbol(name), v_expr(i, 0), "new input: y_" + d.output_names[i] + "^(r) = v in the linearised loop"});
         v(i, 0) = law.signals.back().symbol;
+    }
+    if (const auto torque = computed_torque(model, d, v)) {
+        if (keys.get("singular_band"))
+            keys.fail(*keys.get("singular_band"), "singular_band",
+                      "the outputs are the positions of the [[mass_matrix]] block: the law is computed torque "
+                      "u = B^-1 (M v - F0), which is defined wherever M is (positive definite), so there is no singular set to surround");
+        law.doc = "computed torque u = B^-1 (M(x) v - F0(x)), the input-output linearization of the mass-matrix block";
+        law.report.push_back({"The outputs are the positions of the mass-matrix block M(x) w' = F0(x) + B u, so "
+                              "u = A^-1 (v - b) with A = M^-1 B, b = M^-1 F0 is computed torque, u = B^-1 (M v - F0) "
+                              "(M v + n for forces tau - n): the law multiplies by M and never inverts it, "
+                              "and has no singular set.",
+                              {}});
+        law.modes.push_back({"regular", {}, *torque, "u = B^-1 (M v - F0)"});
+        return law;
     }
     Mode regular{"regular", {}, linearizing_inputs(d, v), "u = A^-1 (v - b)"};
 

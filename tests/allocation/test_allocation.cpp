@@ -127,6 +127,15 @@ amb_voltage1::StateVector<Scalar> amb_voltage1_region(Sequence& s) noexcept {
 }
 
 template <typename Scalar>
+planar_arm3::StateVector<Scalar> planar_arm3_region(Sequence& s) noexcept {
+    // Any joint angles, joint rates up to 3 rad/s.
+    planar_arm3::StateVector<Scalar> x{};
+    for (int i = 0; i < 3; ++i) x[i] = s.uniform<Scalar>(-3.14159, 3.14159);
+    for (int i = 3; i < 6; ++i) x[i] = s.uniform<Scalar>(-3, 3);
+    return x;
+}
+
+template <typename Scalar>
 amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
     // Translations and tilts whose bearing displacements stay inside the gap,
     // currents around the bias.
