@@ -10,6 +10,7 @@ ctrlgen_add_controller(switching_axis_controllers ${PROJECT_SOURCE_DIR}/specs/am
 ctrlgen_add_controller(flywheel_model ${PROJECT_SOURCE_DIR}/specs/amb_flywheel.toml)
 ctrlgen_add_controller(voltage1_model ${PROJECT_SOURCE_DIR}/specs/amb_voltage1.toml)
 ctrlgen_add_controller(voltage4_model ${PROJECT_SOURCE_DIR}/specs/amb_voltage4.toml)
+ctrlgen_add_controller(arm_controllers ${PROJECT_SOURCE_DIR}/specs/planar_arm3.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...])
 function(ctrlgen_test name)
@@ -27,7 +28,7 @@ function(ctrlgen_test name)
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
-foreach(area IN ITEMS calculus zero_test random_models analysis flatness models flywheel cli spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
+foreach(area IN ITEMS calculus definitions zero_test random_models analysis flatness models flywheel cli spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp)
   endif()
@@ -40,9 +41,9 @@ if(TARGET test_cli)
   target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
 endif()
 
-foreach(area IN ITEMS generated_numeric closed_loop section4 adaptive pid vibrating_base voltage_backstepping voltage_rotor)
+foreach(area IN ITEMS generated_numeric closed_loop section4 adaptive pid vibrating_base voltage_backstepping voltage_rotor mass_matrix)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
-    ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers switching_axis_controllers flywheel_model voltage1_model voltage4_model)
+    ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers switching_axis_controllers flywheel_model voltage1_model voltage4_model arm_controllers)
     target_include_directories(test_${area} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
   endif()
 endforeach()

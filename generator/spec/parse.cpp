@@ -468,7 +468,7 @@ private:
             const size_t k = block.states.size();
 
             const toml::node& M = *t.get("M");
-            const Location M_where = at(line_of(M));
+            Location M_where = at(line_of(M));
             if (M.is_string()) {
                 block.matrix_name = std::string(**M.as_string());
                 const MatrixDefinition* found = nullptr;
@@ -478,6 +478,7 @@ private:
                     throw SpecError(M_where, owner + ": key `M`: `" + block.matrix_name +
                                                  "` is not a matrix definition (write it in [definitions] as [[\"...\", ...], ...])");
                 block.M = found->value;
+                M_where = found->where;  // what is wrong with M is wrong where it is written
             } else {
                 block.M = matrix_value(M, owner + ": key `M`");
             }

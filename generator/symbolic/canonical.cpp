@@ -280,7 +280,7 @@ std::string product_text(const Term& t) {
             const std::string s = inverse.value.is_equal(numeric(1)) ? wrap(a.args[0], 3) : wrap(inverse, 3);
             denominator += (denominator.empty() ? "" : "*") + s;
             ++denominator_factors;
-        } else if (a.op == Term::Op::number && !a.value.is_integer()) {
+        } else if (a.op == Term::Op::number && a.value.is_rational() && !a.value.is_integer()) {
             const numeric num = a.value.numer(), den = a.value.denom();
             if (!num.is_equal(numeric(1))) numerator += (numerator.empty() ? "" : "*") + numeric_text(num);
             denominator += (denominator.empty() ? "" : "*") + numeric_text(den);
