@@ -13,6 +13,7 @@
 #include "synthesis/linearizing.hpp"
 
 #include <Eigen/Dense>
+#include <fmt/format.h>
 
 #include <random>
 
@@ -268,4 +269,95 @@ TEST(MassMatrix, TheReaderRejectsABadBlockWithItsLine) {
               std::string::npos);
     EXPECT_NE(error_of(replaced(kBlock, "0.1*cos(q2)\"], [\"0.1*cos(q2)", "0.1*u1\"], [\"0.1*u1")).find("depends on the input `u1`"),
               std::string::npos);
+}
+
+namespace {
+
+// A random mechanism of k = 2 or 3 degrees of freedom: M diagonally dominant
+// (so positive definite) with angle-dependent entries, some written as
+// definitions; forces with velocity products, gravity-like terms and an input
+// matrix B(q) that is invertible; outputs the positions.
+std::string random_block_spec(int index, std::mt19937& random) {
+    auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(random); };
+    auto pick = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(random); };
+    const int k = pick(2, 3);
+    auto angle = [&] { return fmt::format("{}(q{})", pick(0, 1) ? "cos" : "sin", pick(1, k)); };
+    std::string s = fmt::format("name = \"block_{}\"\n[parameters]\np = {:.3f}\n[definitions]\n", index, uniform(0.5, 2));
+    std::string rows;
+    for (int i = 1; i <= k; ++i) {
+        std::string row;
+        for (int j = 1; j <= k; ++j) {
+            const int a = std::min(i, j), b = std::max(i, j);
+            const std::string name = fmt::format("m{}{}", a, b);
+            if (i <= j) {
+                const std::string entry = i == j ? fmt::format("{:.3f} + {:.3f}*{}", uniform(2, 4), uniform(-0.3, 0.3), angle())
+                                                 : fmt::format("{:.3f}*{} + {:.3f}*p", uniform(-0.3, 0.3), angle(), uniform(-0.1, 0.1));
+                s += fmt::format("{} = \"{}\"\n", name, entry);
+            }
+            row += fmt::format("{}\"{}\"", j > 1 ? ", " : "", name);
+        }
+        rows += fmt::format("{}[{}]", i > 1 ? ", " : "", row);
+    }
+    s += "M = [" + rows + "]\n";
+    for (int i = 1; i <= k; ++i) s += fmt::format("[[state]]\nname = \"q{}\"\nrate = \"w{}\"\n", i, i);
+    for (int i = 1; i <= k; ++i) s += fmt::format("[[state]]\nname = \"w{}\"\n", i);
+    s += "[[mass_matrix]]\nstates = [";
+    for (int i = 1; i <= k; ++i) s += fmt::format("{}\"w{}\"", i > 1 ? ", " : "", i);
+    s += "]\nM = \"M\"\nforces = [";
+    for (int i = 1; i <= k; ++i) {
+        std::string force = fmt::format("({:.3f} + {:.3f}*{})*u{}", uniform(1, 2), uniform(-0.4, 0.4), angle(), i);
+        if (i > 1) force += fmt::format(" + {:.3f}*u{}", uniform(-0.2, 0.2), i - 1);
+        force += fmt::format(" - {:.3f}*w{}*w{}*{} - {:.3f}*p*{} - {:.3f}*w{}", uniform(0, 1), pick(1, k), pick(1, k), angle(),
+                             uniform(0, 2), angle(), uniform(0, 0.5), i);
+        s += fmt::format("{}\"{}\"", i > 1 ? ", " : "", force);
+    }
+    s += "]\n";
+    for (int i = 1; i <= k; ++i) s += fmt::format("[[input]]\nname = \"u{}\"\n", i);
+    for (int i = 1; i <= k; ++i) s += fmt::format("[[output]]\nname = \"y{}\"\nexpr = \"q{}\"\n", i, i);
+    s += "[[controller]]\nname = \"ct\"\nmethod = \"io_linearization\"\npoles = [";
+    for (int i = 1; i <= k; ++i) s += fmt::format("{}[-3, -4]", i > 1 ? ", " : "");
+    return s + "]\n";
+}
+
+}  // namespace
+
+// Random mechanisms through reader, derivation and computed torque: the rates
+// are the solve with M, and under the law each joint's acceleration is its v.
+TEST(MassMatrix, RandomMechanismsSolveAndLinearize) {
+    std::mt19937 random(2026);
+    std::uniform_real_distribution<double> angle(-3, 3), rate(-2, 2), torque(-3, 3);
+    for (int index = 0; index < 40; ++index) {
+        const std::string spec = random_block_spec(index, random);
+        SCOPED_TRACE(spec);
+        const Compiled c = compile_model(parse_spec(spec, "block.toml"));
+        const Model& m = c.model;
+        const Law& law = c.laws.at(0);
+        ASSERT_NE(law.doc.find("computed torque"), std::string::npos);
+        const size_t k = m.inputs.size();
+        for (int t = 0; t < 5; ++t) {
+            lst point = m.parameter_values();
+            for (size_t i = 0; i < 2 * k; ++i) point.append(m.states[i].symbol == (i < k ? angle(random) : rate(random)));
+            lst with_input = point;
+            for (size_t j = 0; j < k; ++j) with_input.append(m.inputs[j].symbol == torque(random));
+            Eigen::MatrixXd M(k, k);
+            Eigen::VectorXd F(k);
+            for (unsigned i = 0; i < k; ++i) {
+                F(i) = value_at(m.mass_matrix_blocks[0].forces(i, 0), with_input);
+                for (unsigned j = 0; j < k; ++j) M(i, j) = value_at(m.mass_matrix_blocks[0].M(i, j), with_input);
+            }
+            const Eigen::VectorXd expected = M.ldlt().solve(F);
+            for (unsigned i = 0; i < k; ++i) EXPECT_TRUE(close(value_at(m.rate(k + i, 0), with_input), expected(i), 1e-11, 1));
+            // The law at this state: gains at their values, the signals v by their expressions.
+            lst at_law = point;
+            for (const LawParameter& g : law.parameters) at_law.append(g.symbol == g.value);
+            std::vector<double> v;
+            for (const Signal& s : law.signals) {
+                v.push_back(value_at(s.expr, at_law));
+                at_law.append(s.symbol == v.back());
+            }
+            lst closed = point;
+            for (size_t j = 0; j < k; ++j) closed.append(m.inputs[j].symbol == value_at(law.modes[0].outputs[j], at_law));
+            for (unsigned i = 0; i < k; ++i) EXPECT_TRUE(close(value_at(m.rate(k + i, 0), closed), v[i], 1e-10, 1));
+        }
+    }
 }

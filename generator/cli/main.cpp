@@ -45,7 +45,9 @@ const char* const kGenerateHelp =
 
 const char* const kAnalyzeHelp =
     "usage: ctrlgen analyze SPEC [--json] [--flatness]\n\n"
-    "Prints the derivation for all outputs of SPEC: f and g, Lie derivatives, relative\n"
+    "Prints the derivation for all outputs of SPEC: the definitions (and the intermediates\n"
+    "of mass-matrix blocks) every expression below is written with, f and g, Lie\n"
+    "derivatives, relative\n"
     "degrees, decoupling matrix and its determinant, singular set, the i/o-linearizing\n"
     "law, the normal form and the zero dynamics with a stability verdict, and the\n"
     "flatness analysis: the sequence H_k, the Brunovsky chains, the flat outputs and\n"
@@ -57,7 +59,8 @@ const char* const kEvalHelp =
     "Evaluates the derivation and every controller at a point. --at gives states, inputs\n"
     "and disturbances (those not given are 0); --set overrides parameters (those not\n"
     "given keep their spec values). Unknown names are errors. With --json, prints one\n"
-    "object: model, f, g, outputs (name, relative_degree or null with a diagnostic,\n"
+    "object: model, definitions (name: value), f, g, outputs (name, relative_degree or\n"
+    "null with a diagnostic,\n"
     "lie_f, lg_lf), decoupling_matrix, flat_outputs (functions, relative_degrees,\n"
     "decoupling_matrix; when the flatness analysis ran, see analyze --help), controllers\n"
     "(u, mode and the law's signals; a law that switches with hysteresis is evaluated as\n"
