@@ -109,14 +109,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u1 = h_u1;
     const Scalar g_u1_x2 = -(std::sqrt(t19) + y[1])*p.k/(t4*t4);
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t20 = Scalar(1)/(t4*t4*t4);
-    const Scalar t21 = Scalar(1)/(t6*t6*t6);
+    const Scalar t20 = t3/(t4*t4*t4);
+    const Scalar t21 = t3/(t6*t6*t6);
     const Scalar t22 = t20 + t21;
     const Scalar t23 = t3/(t4*t4);
     const Scalar t24 = -t3/(t6*t6);
     const Scalar t25 = Scalar(2056.121826171875)*memory.xk1;
     const Scalar t26 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-t3*(t22*t14 + t20 + t21)*t4 + t23 + t24 - t16 + t25 + t26)/std::sqrt(t19);
+    const Scalar w_u1_x2 = (-(t22*t14 + t20 + t21)*t9 + (t23 + t24 - t16 + t25 + t26)*t4)/(std::sqrt(t19)*t4);
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + t10 - xi_star_u2;
     out.e_u2 = e_u2;
@@ -130,7 +130,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u2 = h_u2;
     const Scalar g_u2_x2 = (std::sqrt(t30) + y[2])*p.k/(t6*t6);
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t3*(t22*t28 + t20 + t21)*t6 + t23 + t24 + t29 + t25 + t26)/std::sqrt(t30);
+    const Scalar w_u2_x2 = ((t22*t28 + t20 + t21)*t12 + (t23 + t24 + t29 + t25 + t26)*t6)/(std::sqrt(t30)*t6);
     out.w_u2_x2 = w_u2_x2;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;

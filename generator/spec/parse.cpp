@@ -655,48 +655,57 @@ private:
     }
 
     // rate = f(x) + g(x) u + (disturbance terms); rejects what is not affine in u.
+    // An expression affine in the inputs: e = e(u=0, d=0) + sum_j gain_j u_j +
+    // (disturbance terms), or a SpecError at `where` naming `owner`.
+    struct AffineParts {
+        ex drift;               // at u = 0 and d = 0
+        std::vector<ex> gains;  // d e / d u_j, at d = 0
+    };
+    AffineParts affine_parts(const ex& e, const std::string& quantity, const Location& where, const std::string& owner) const {
+        lst no_input, zero;
+        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0), zero.append(u.symbol == 0);
+        for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
+        const lst inputs = model_.input_symbols();
+        AffineParts parts{e.subs(zero), {}};
+        // What e = e|u=0 + sum g_j u_j leaves over; derivative() says
+        // d sign(u)/du = 0, so a sign(u) term passes the test on g and only
+        // shows up here.
+        ex residual = e - e.subs(no_input);
+        for (const Variable& u : model_.inputs) {
+            const ex gain = simplify(derivative(e, ex_to<symbol>(u.symbol)));
+            if (depends_on(gain, inputs))
+                throw SpecError(where, owner + ": not affine in the inputs: d(" + quantity + ")/d" + u.name +
+                                           " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
+            residual -= gain * u.symbol;
+            parts.gains.push_back(gain.subs(zero));
+        }
+        if (!vanishes(residual))
+            throw SpecError(where, owner + ": not affine in the inputs: " + quantity + " - " + quantity + "(u=0) - g u = " +
+                                       to_text(simplify(residual)) + " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
+        return parts;
+    }
+
     void split_affine() {
         const size_t n = model_.states.size(), m = model_.inputs.size();
         model_.f = matrix(static_cast<unsigned>(n), 1);
         model_.g = matrix(static_cast<unsigned>(n), static_cast<unsigned>(m == 0 ? 1 : m));
         if (m == 0) model_.g = matrix(static_cast<unsigned>(n), 0);
         model_.rate = matrix(static_cast<unsigned>(n), 1);
-        lst no_input;
-        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
-        lst zero = no_input;
-        for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
-        const lst inputs = model_.input_symbols();
         for (size_t i = 0; i < n; ++i) {
             if (block_of_state(i)) continue;
             const State& s = model_.states[i];
+            const AffineParts parts = affine_parts(s.rate, "rate", s.rate_where, "key `rate` of [[state]] `" + s.name + "`");
             model_.rate(static_cast<unsigned>(i), 0) = s.rate;
-            model_.f(static_cast<unsigned>(i), 0) = s.rate.subs(zero);
-            // What rate = rate|u=0 + sum g_j u_j leaves over; derivative() says
-            // d sign(u)/du = 0, so a sign(u) term passes the test on g and only
-            // shows up here.
-            ex residual = s.rate - s.rate.subs(no_input);
-            for (size_t j = 0; j < m; ++j) {
-                const ex gij = simplify(derivative(s.rate, ex_to<symbol>(model_.inputs[j].symbol)));
-                if (depends_on(gij, inputs))
-                    throw SpecError(s.rate_where, "key `rate` of [[state]] `" + s.name +
-                                                      "`: not affine in the inputs: d(rate)/d" + model_.inputs[j].name +
-                                                      " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
-                residual -= gij * model_.inputs[j].symbol;
-                model_.g(static_cast<unsigned>(i), static_cast<unsigned>(j)) = gij.subs(zero);
-            }
-            if (!vanishes(residual))
-                throw SpecError(s.rate_where, "key `rate` of [[state]] `" + s.name +
-                                                  "`: not affine in the inputs: rate - rate(u=0) - g u = " +
-                                                  to_text(simplify(residual)) +
-                                                  " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
+            model_.f(static_cast<unsigned>(i), 0) = parts.drift;
+            for (size_t j = 0; j < m; ++j) model_.g(static_cast<unsigned>(i), static_cast<unsigned>(j)) = parts.gains[j];
         }
-        for (const MassMatrixBlock& block : model_.mass_matrix_blocks) split_block(block, zero);
+        for (const MassMatrixBlock& block : model_.mass_matrix_blocks) split_block(block);
     }
 
     // M d/dt(w) = F(x, u, d) = F0(x) + B(x) u + (disturbance terms): the rates
     // of w are M^-1 F, f's entries M^-1 F0, g's columns M^-1 B_j, each a solve
     // with the one factorisation of M, its results named.
-    void split_block(const MassMatrixBlock& block, const lst& zero) {
+    void split_block(const MassMatrixBlock& block) {
         std::vector<std::string> created;
         auto unique = [&](const std::string& wanted) {
             std::string name = wanted;
@@ -708,27 +717,14 @@ private:
         const SymmetricFactors factors(block.M, block.matrix_name.empty() ? "M" : block.matrix_name, unique);
         std::vector<ex> F, F0;
         std::vector<std::vector<ex>> B(m, std::vector<ex>(k));
-        lst no_input;
-        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
-        const lst inputs = model_.input_symbols();
         for (size_t i = 0; i < k; ++i) {
             const State& s = model_.states[block.states[i]];
             const ex force = block.forces(static_cast<unsigned>(i), 0);
-            const std::string owner = "key `forces` of the [[mass_matrix]] at " + block.where.str() + ", the force on `" + s.name + "`";
-            ex residual = force - force.subs(no_input);
-            for (size_t j = 0; j < m; ++j) {
-                const ex bij = simplify(derivative(force, ex_to<symbol>(model_.inputs[j].symbol)));
-                if (depends_on(bij, inputs))
-                    throw SpecError(s.rate_where, owner + ": not affine in the inputs: d/d" + model_.inputs[j].name +
-                                                      " still depends on the inputs");
-                residual -= bij * model_.inputs[j].symbol;
-                B[j][i] = bij.subs(zero);
-            }
-            if (!vanishes(residual))
-                throw SpecError(s.rate_where, owner + ": not affine in the inputs: " + to_text(simplify(residual)) +
-                                                  " is left after the terms linear in them");
+            const AffineParts parts = affine_parts(force, "force", s.rate_where, "key `forces` of the [[mass_matrix]] at " + block.where.str() +
+                                                                            ", the force on `" + s.name + "`");
+            for (size_t j = 0; j < m; ++j) B[j][i] = parts.gains[j];
             F.push_back(force);
-            F0.push_back(force.subs(zero));
+            F0.push_back(parts.drift);
         }
         auto names = [&](const std::string& prefix, const std::string& suffix) {
             std::vector<std::string> out;
