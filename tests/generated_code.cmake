@@ -68,3 +68,10 @@ add_test(NAME firmware
           -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti -O2
           ${gen_strict_flags} -DCTRLGEN_FLOAT_ONLY ${gen_include_flags} -c ${gen_calls})
 set_tests_properties(firmware PROPERTIES SKIP_RETURN_CODE 77)
+
+# target_cost: every law built for a Cortex-M4F and run under QEMU; its
+# estimated cycles per call must stay within tools/target/budgets.txt.
+# Skipped (77) where qemu-system-arm or the ARM toolchain is missing.
+add_test(NAME target_cost
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets.txt)
+set_tests_properties(target_cost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)

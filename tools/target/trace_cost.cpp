@@ -1,0 +1,202 @@
+// Instructions and estimated cycles per call of a function on a Cortex-M4F,
+// from QEMU's execution trace, for tools/target_cost.sh.
+//
+//   trace_cost DISASSEMBLY TRACE ENTRY RETURN...
+//
+// DISASSEMBLY is `arm-none-eabi-objdump -d` of the program, TRACE QEMU's
+// `-singlestep -d exec,nochain` log (one line per executed instruction), ENTRY
+// the function's address, RETURN the addresses calls to it return to (hex).
+// A call is every instruction from ENTRY up to, not including, the next
+// RETURN. Prints one line: calls, then per call: instructions, estimated
+// cycles, VDIV, VSQRT, multiply-accumulates, loads and stores (words and
+// floats, by instruction), taken branches; then the bytes of the functions
+// the calls ran (their whole code, from the disassembly's labels).
+//
+// The cycle model (Cortex-M4 Technical Reference Manual, r0p1, ch. 3 and the
+// FPU's ch. 7; no wait states, no interrupts): 1 per instruction, except
+//   LDR/STR/VLDR/VSTR (any width)       2, or 1 right after another load or store (pipelined)
+//   LDRD/STRD                           3
+//   LDM/STM/PUSH/POP, VLDM/VSTM/VPUSH/VPOP  1 + registers (a D register counts 2)
+//   VMLA/VMLS/VNMLA/VNMLS/VFMA/VFMS/VFNMA/VFNMS  3
+//   VDIV, VSQRT                         14
+//   MLA/MLS, SMLAL, UMLAL               2
+//   SDIV/UDIV                           7 (2 to 12, by the operands)
+//   a taken branch (B, BL, BX, BLX, CBZ/CBNZ, a POP or LDR into pc)  + 2 (pipeline refill)
+// It is an estimate: it ignores register dependencies between FPU
+// instructions (a result used by the next one can stall a cycle) and bus
+// contention; the instruction counts are exact.
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Instruction {
+    std::string mnemonic, operands;
+    unsigned size = 2;
+};
+
+std::string base_of(const std::string& mnemonic) {
+    // vmul.f32 -> vmul, ldr.w -> ldr
+    const auto dot = mnemonic.find('.');
+    return dot == std::string::npos ? mnemonic : mnemonic.substr(0, dot);
+}
+
+bool starts(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// Registers in a list {r4, r5, lr} or {s16-s23} / {d8-d9}.
+unsigned register_count(const std::string& operands) {
+    const auto open = operands.find('{'), close = operands.find('}');
+    if (open == std::string::npos || close == std::string::npos) return 1;
+    const std::string list = operands.substr(open + 1, close - open - 1);
+    unsigned count = 0;
+    std::stringstream items(list);
+    std::string item;
+    while (std::getline(items, item, ',')) {
+        while (!item.empty() && item.front() == ' ') item.erase(item.begin());
+        const auto dash = item.find('-');
+        unsigned n = 1;
+        if (dash != std::string::npos) n = static_cast<unsigned>(std::stoi(item.substr(dash + 2)) - std::stoi(item.substr(1, dash - 1)) + 1);
+        count += item[0] == 'd' ? 2 * n : n;
+    }
+    return count;
+}
+
+struct Totals {
+    double instructions = 0, cycles = 0, vdiv = 0, vsqrt = 0, mac = 0, memory = 0, taken = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 5) {
+        std::cerr << "usage: trace_cost DISASSEMBLY TRACE ENTRY RETURN...\n";
+        return 2;
+    }
+    std::map<std::uint32_t, Instruction> program;
+    std::map<std::uint32_t, std::string> functions;  // start address -> name
+    {
+        std::ifstream in(argv[1]);
+        std::string line;
+        while (std::getline(in, line)) {
+            // "00000478 <name>:" starts a function.
+            if (line.size() > 10 && line[8] == ' ' && line[9] == '<' && line.back() == ':') {
+                functions[static_cast<std::uint32_t>(std::stoul(line.substr(0, 8), nullptr, 16))] = line.substr(10, line.size() - 12);
+                continue;
+            }
+            // "     478:\tb580      \tpush\t{r7, lr}"
+            const auto colon = line.find(":\t");
+            if (colon == std::string::npos) continue;
+            std::uint32_t address = 0;
+            try {
+                address = static_cast<std::uint32_t>(std::stoul(line.substr(0, colon), nullptr, 16));
+            } catch (...) {
+                continue;
+            }
+            std::stringstream fields(line.substr(colon + 2));
+            std::string bytes, mnemonic, operands;
+            if (!std::getline(fields, bytes, '\t') || !std::getline(fields, mnemonic, '\t')) continue;
+            std::getline(fields, operands);
+            Instruction ins;
+            ins.mnemonic = mnemonic;
+            ins.operands = operands;
+            std::stringstream words(bytes);
+            std::string word;
+            unsigned size = 0;
+            while (words >> word) size += static_cast<unsigned>(word.size() / 2);
+            ins.size = size ? size : 2;
+            program[address] = ins;
+        }
+    }
+    const std::uint32_t entry = static_cast<std::uint32_t>(std::stoul(argv[3], nullptr, 16));
+    std::set<std::uint32_t> returns;
+    for (int i = 4; i < argc; ++i) returns.insert(static_cast<std::uint32_t>(std::stoul(argv[i], nullptr, 16)));
+
+    std::vector<std::uint32_t> pcs;
+    {
+        std::ifstream in(argv[2]);
+        std::string line;
+        while (std::getline(in, line)) {
+            // "Trace 0: 0x7f... [00800408/0000007c/00000110/ff000201] name"
+            const auto open = line.find('['), slash = line.find('/', line.find('[') + 1);
+            if (open == std::string::npos || slash == std::string::npos) continue;
+            const auto end = line.find('/', slash + 1);
+            pcs.push_back(static_cast<std::uint32_t>(std::stoul(line.substr(slash + 1, end - slash - 1), nullptr, 16)));
+        }
+    }
+
+    Totals total;
+    long calls = 0;
+    std::set<std::uint32_t> ran;  // functions, by start address
+    bool inside = false, previous_memory = false;
+    for (size_t k = 0; k < pcs.size(); ++k) {
+        const std::uint32_t pc = pcs[k];
+        if (!inside) {
+            if (pc != entry) continue;
+            inside = true;
+            previous_memory = false;
+            ++calls;
+        } else if (returns.count(pc)) {
+            inside = false;
+            continue;
+        }
+        const auto found = program.find(pc);
+        if (found == program.end()) {
+            std::cerr << "trace_cost: no instruction at " << std::hex << pc << " in the disassembly\n";
+            return 1;
+        }
+        const Instruction& ins = found->second;
+        if (auto f = functions.upper_bound(pc); f != functions.begin()) ran.insert(std::prev(f)->first);
+        const std::string m = base_of(ins.mnemonic);
+        const bool next_is_sequential = k + 1 < pcs.size() && pcs[k + 1] == pc + ins.size;
+        double cycles = 1;
+        bool memory = false;
+        if (m == "ldrd" || m == "strd") {
+            cycles = 3, memory = true;
+        } else if (starts(m, "ldm") || starts(m, "stm") || m == "push" || m == "pop" || starts(m, "vldm") || starts(m, "vstm") ||
+                   m == "vpush" || m == "vpop") {
+            cycles = 1 + register_count(ins.operands), memory = true;
+        } else if (starts(m, "ldr") || starts(m, "str") || m == "vldr" || m == "vstr") {
+            cycles = previous_memory ? 1 : 2, memory = true;
+        } else if (m == "vmla" || m == "vmls" || m == "vnmla" || m == "vnmls" || m == "vfma" || m == "vfms" || m == "vfnma" || m == "vfnms") {
+            cycles = 3, total.mac += 1;
+        } else if (m == "vdiv") {
+            cycles = 14, total.vdiv += 1;
+        } else if (m == "vsqrt") {
+            cycles = 14, total.vsqrt += 1;
+        } else if (m == "mla" || m == "mls" || m == "smlal" || m == "umlal") {
+            cycles = 2;
+        } else if (m == "sdiv" || m == "udiv") {
+            cycles = 7;
+        }
+        const bool branch = starts(m, "b") && m != "bic" && m != "bfi" && m != "bfc" && m != "bkpt";
+        const bool writes_pc = ((m == "pop" || starts(m, "ldm")) && ins.operands.find("pc") != std::string::npos) ||
+                               (starts(m, "ldr") && starts(ins.operands, "pc"));
+        if ((branch || m == "cbz" || m == "cbnz" || writes_pc) && !next_is_sequential) cycles += 2, total.taken += 1;
+        total.memory += memory ? 1 : 0;
+        previous_memory = memory;
+        total.instructions += 1;
+        total.cycles += cycles;
+    }
+    if (calls == 0) {
+        std::cerr << "trace_cost: the function at " << argv[3] << " never ran\n";
+        return 1;
+    }
+    // A function's size: up to the next function, or past its last instruction.
+    std::uint32_t bytes = 0;
+    for (std::uint32_t start : ran) {
+        auto next = functions.upper_bound(start);
+        const std::uint32_t end = next != functions.end() ? next->first : std::prev(program.end())->first + std::prev(program.end())->second.size;
+        bytes += end - start;
+    }
+    std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u\n", calls, total.instructions / calls, total.cycles / calls, total.vdiv / calls,
+                total.vsqrt / calls, total.mac / calls, total.memory / calls, total.taken / calls, bytes);
+    return 0;
+}

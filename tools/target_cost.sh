@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Cost of every generated law on the firmware's processor, a Cortex-M4F,
+# measured under QEMU (mps2-an386): instructions per call counted from an
+# execution trace (exact), cycles estimated with the model of
+# tools/target/trace_cost.cpp, code size, and the share of a 20 kHz period
+# at 168 MHz (8,400 cycles).
+#
+#   tools/target_cost.sh [--check BUDGETS] [--keep DIR] [LAW...]
+#
+# A LAW is SPEC/CONTROLLER (float) or SPEC/CONTROLLER:double; default: every
+# controller in generated/ in float, and amb_flux3/fl in double. Prints a
+# Markdown table. Each law is built by arm-none-eabi-g++ 12 (-O2 -mcpu=cortex-m4
+# -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb, newlib's libm) into its own
+# program (tools/target/harness.cpp: 64 calls of step() from states of the
+# spec's operating region, memory carried over, parameters and gains in RAM),
+# run under qemu-system-arm -singlestep -d exec,nochain; a call is every
+# instruction from the entry of the function that calls step() to its return.
+# The counting is first checked on a routine of known count (24 instructions).
+#
+# --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
+# budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
+# Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+budgets= keep= laws=()
+while [[ $# -gt 0 ]]; do
+    case $1 in
+        --check) budgets=$2; shift 2 ;;
+        --keep) keep=$2; shift 2 ;;
+        -h|--help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) laws+=("$1"); shift ;;
+    esac
+done
+for tool in arm-none-eabi-g++ arm-none-eabi-objdump arm-none-eabi-nm arm-none-eabi-size qemu-system-arm; do
+    if ! command -v "$tool" > /dev/null; then
+        echo "target_cost: $tool not found (install gcc-arm-none-eabi, libnewlib-arm-none-eabi, libstdc++-arm-none-eabi-newlib, qemu-system-arm); skipping"
+        exit 77
+    fi
+done
+if [[ ${#laws[@]} -eq 0 ]]; then
+    for header in "$root"/generated/*/*.hpp; do
+        name=$(basename "$header" .hpp)
+        [[ $name == model ]] && continue
+        laws+=("$(basename "$(dirname "$header")")/$name")
+    done
+    laws+=("amb_flux3/fl:double")
+fi
+work=${keep:-$(mktemp -d)}
+mkdir -p "$work"
+[[ -n $keep ]] || trap 'rm -rf "$work"' EXIT
+
+c++ -std=c++17 -O2 "$root/tools/target/trace_cost.cpp" -o "$work/trace_cost"
+flags=(-std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
+       -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
+       -I"$root/runtime" -I"$root/generated")
+
+# Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes".
+measure() {
+    local out=$1; shift
+    arm-none-eabi-g++ "${flags[@]}" "$@" "$root/tools/target/harness.cpp" -o "$out.elf" -lm
+    timeout 600 qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none \
+        -semihosting-config enable=on,target=native -kernel "$out.elf" \
+        -singlestep -d exec,nochain -D "$out.trace"
+    arm-none-eabi-objdump -d "$out.elf" > "$out.dis"
+    local entry returns text
+    entry=$(arm-none-eabi-nm -C "$out.elf" | awk '/measured\(\)$/ { print $1; exit }')
+    [[ -n $entry ]] || { echo "target_cost: no measured() in $out.elf" >&2; return 1; }
+    entry=$(printf '%x' $((16#$entry & ~1)))
+    # The instruction after each call of measured().
+    returns=
+    for call in $(awk -v e="$entry" '$0 ~ ("bl\t" e " <") { split($1, a, ":"); print a[1] }' "$out.dis"); do
+        returns+="$(printf '%x' $((16#$call + 4))) "
+    done
+    [[ -n $returns ]] || { echo "target_cost: no call of measured() in $out.elf" >&2; return 1; }
+    # shellcheck disable=SC2086
+    "$work/trace_cost" "$out.dis" "$out.trace" "$entry" $returns
+    rm -f "$out.trace"
+}
+
+# The counting, validated: 24 instructions per call by construction.
+read -r calls known _ <<< "$(measure "$work/known" -DCTRLGEN_KNOWN_COUNT)"
+if [[ $calls != 64 || $known != 24.00 ]]; then
+    echo "target_cost: the counting is off: $calls calls of $known instructions, expected 64 of 24.00" >&2
+    exit 1
+fi
+
+echo "| law | scalar | instructions per call | estimated cycles | of 8,400 | VDIV + VSQRT | multiply-adds | loads + stores | code run [bytes] |"
+echo "|---|---|---:|---:|---:|---:|---:|---:|---:|"
+status=0
+for entry in "${laws[@]}"; do
+    law=${entry%%:*} scalar=float
+    [[ $entry == *:double ]] && scalar=double
+    spec=${law%%/*} controller=${law##*/}
+    read -r calls instructions cycles vdiv vsqrt mac memory taken bytes <<< "$(measure "$work/$spec-$controller-$scalar" \
+        -DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\"" \
+        -DCTRLGEN_SCALAR="$scalar")"
+    share=$(awk -v c="$cycles" 'BEGIN { printf "%.1f %%", 100 * c / 8400 }')
+    divisions=$(awk -v a="$vdiv" -v b="$vsqrt" 'BEGIN { printf "%.0f", a + b }')
+    printf '| %s::%s | %s | %.0f | %.0f | %s | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
+        "$share" "$divisions" "$mac" "$memory" "$bytes"
+    if [[ -n $budgets ]]; then
+        budget=$(awk -v l="$entry" '$1 == l && $1 !~ /^#/ { print $2 }' "$budgets")
+        if [[ -z $budget ]]; then
+            echo "target_cost: $entry has no budget in $budgets" >&2
+            status=1
+        elif awk -v c="$cycles" -v b="$budget" 'BEGIN { exit !(c > b) }'; then
+            echo "target_cost: $entry needs $cycles estimated cycles per call, over its budget of $budget" >&2
+            status=1
+        fi
+    fi
+done
+exit $status
