@@ -120,8 +120,9 @@ std::pair<plant::StateVector<double>, Memory> random_state(std::mt19937& random)
     for (int i = 8; i < 16; ++i) x[i] = uniform(-0.9, 10) * p.eps;
     Memory m{};
     // The filters' states are scaled to the rotor's: about a position each.
+    // The filters' states lead Memory, in order (the discretisation step() keeps follows them).
     double* z = reinterpret_cast<double*>(&m);
-    for (size_t i = 0; i < sizeof(Memory) / sizeof(double); ++i) z[i] = uniform(-1, 1) * (i < 4 ? translation : tilt);
+    for (int i = 0; i < plant::backstepping::kControllerStates; ++i) z[i] = uniform(-1, 1) * (i < 4 ? translation : tilt);
     return {x, m};
 }
 
@@ -174,7 +175,7 @@ void check_generated_law() {
         const auto [x, m] = random_state<typename Traits::Memory>(random);
         const auto y = Traits::measure(p, x);
         const auto out = Traits::evaluate(p, c, y, m);
-        constexpr int nz = static_cast<int>(sizeof(typename Traits::Memory) / sizeof(double));
+        constexpr int nz = plant::backstepping::kControllerStates;  // the filters' states, which lead Memory
         ctrlgen::Vector<double, nz> z{};
         const double* memory = reinterpret_cast<const double*>(&m);
         for (int i = 0; i < nz; ++i) z[i] = memory[i];
@@ -211,7 +212,7 @@ void check_lyapunov_rate(double omega) {
         const auto y = Traits::measure(p, x);
         const auto out = Traits::evaluate(p, c, y, m);
         const auto x_rate = plant::rate(p, x, out.u, plant::DisturbanceVector<double>{});
-        constexpr int nz = static_cast<int>(sizeof(typename Traits::Memory) / sizeof(double));
+        constexpr int nz = plant::backstepping::kControllerStates;  // the filters' states, which lead Memory
         ctrlgen::Vector<double, nz> z{};
         const double* memory = reinterpret_cast<const double*>(&m);
         for (int i = 0; i < nz; ++i) z[i] = memory[i];

@@ -94,6 +94,10 @@ for entry in "${laws[@]}"; do
     read -r calls instructions cycles vdiv vsqrt mac memory taken bytes <<< "$(measure "$work/$spec-$controller-$scalar" \
         -DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\"" \
         -DCTRLGEN_SCALAR="$scalar")"
+    if [[ ${calls:-0} != 64 ]]; then
+        echo "target_cost: $entry did not build or run (see above)" >&2
+        exit 1
+    fi
     share=$(awk -v c="$cycles" 'BEGIN { printf "%.1f %%", 100 * c / 8400 }')
     divisions=$(awk -v a="$vdiv" -v b="$vsqrt" 'BEGIN { printf "%.0f", a + b }')
     printf '| %s::%s | %s | %.0f | %.0f | %s | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \

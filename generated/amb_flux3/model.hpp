@@ -9,7 +9,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 1, "generated for ctrlgen runtime version 1");
+static_assert(CTRLGEN_RUNTIME_VERSION == 2, "generated for ctrlgen runtime version 2");
 
 namespace amb_flux3 {
 

@@ -98,6 +98,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
+template <typename Scalar>
+inline void prepare(Memory&, Scalar) noexcept {}
+
 // One control period; this law has no states to advance: evaluate(p, c, x, memory).
 template <typename Scalar>
 inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,

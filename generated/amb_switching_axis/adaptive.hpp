@@ -141,6 +141,10 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
+// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).
+template <typename Scalar>
+inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
+
 // One control period: u = evaluate(...) at y, applied and held for dt; the controller's
 // states advance by dt (classical Runge-Kutta, y and u held).
 template <typename Scalar>

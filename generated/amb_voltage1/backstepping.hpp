@@ -66,6 +66,11 @@ template <typename Scalar>
 struct Memory {
     Scalar xk1 = Scalar(0);  // state of K(s) of `f`, eq. (17)
     Scalar xk2 = Scalar(0);  // state of K(s) of `f`, eq. (17)
+    // The exact discretisation step() advances the states with, for the step hold_step
+    // (0: not yet computed; step() computes it when dt differs).
+    Scalar hold_step = Scalar(0);
+    ctrlgen::Matrix<Scalar, 2, 2> hold_Ad{};
+    ctrlgen::Matrix<Scalar, 2, 1> hold_Bd{};
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
@@ -150,6 +155,17 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The discretisation for the step dt, into memory: what step() computes when dt differs from
+// the last call's. Call it before the control loop starts, so that the first period costs
+// what the others do.
+template <typename Scalar>
+inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    const ctrlgen::Matrix<Scalar, 2, 2> A{{Scalar(0), Scalar(256), Scalar(-234.375), Scalar(-400)}};
+    const ctrlgen::Matrix<Scalar, 2, 1> B{{Scalar(0), Scalar(2048)}};
+    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
+    memory.hold_step = dt;
+}
+
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -163,19 +179,19 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// One control period: u = evaluate(...) at y, applied and held for dt; the controller's
-// states advance by dt (classical Runge-Kutta, y and u held).
+// One control period: u = evaluate(...) at y, applied and held for dt. The controller's
+// states are linear, z' = A z + B w with w = (y[0]) held over the
+// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
 template <typename Scalar>
 inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Output<Scalar> out = evaluate(p, c, y, memory);
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.xk1;
     z[1] = memory.xk2;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, out.u, at);
-    };
-    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);
+    const ctrlgen::Vector<Scalar, 1> w{{y[0]}};
+    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
     memory.xk1 = z[0];
     memory.xk2 = z[1];
     return out;

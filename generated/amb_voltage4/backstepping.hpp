@@ -151,6 +151,11 @@ struct Memory {
     Scalar xk_tau_y_2 = Scalar(0);  // state of K(s) of `tau_y`, eq. (17)
     Scalar xk_tau_x_1 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
     Scalar xk_tau_x_2 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
+    // The exact discretisation step() advances the states with, for the step hold_step
+    // (0: not yet computed; step() computes it when dt differs).
+    Scalar hold_step = Scalar(0);
+    ctrlgen::Matrix<Scalar, 8, 8> hold_Ad{};
+    ctrlgen::Matrix<Scalar, 8, 4> hold_Bd{};
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
@@ -488,125 +493,134 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.w_u8_w_x = w_u8_w_x;
     const Scalar t184 = Scalar(2e-28)*(Scalar(212431425367) - Scalar(61887607050300)*p.l);
     const Scalar t185 = Scalar(2e-28)*(Scalar(212431425367) + Scalar(61887607050300)*p.l);
-    const Scalar t186 = Scalar(4e-23)*(Scalar(2.31910946197e+21) - Scalar(51058526431)*p.l);
-    const Scalar t187 = Scalar(4e-23)*(Scalar(2.31910946197e+21) + Scalar(51058526431)*p.l);
+    const Scalar t186 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(14582315123)*p.l);
+    const Scalar t187 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(14582315123)*p.l);
     const Scalar qa_x_G = t184*e_u2*phi_u2 + t184*e_u4*phi_u4 + t185*e_u6*phi_u6 + t185*e_u8*phi_u8 - t186*e_u1*phi_u1 - t186*e_u3*phi_u3 - t187*e_u5*phi_u5 - t187*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t188 = Scalar(2e-27)*(Scalar(1.34609324486e+24) - Scalar(811991412171)*p.l);
-    const Scalar t189 = Scalar(2e-27)*(Scalar(1.34609324486e+24) + Scalar(811991412171)*p.l);
+    const Scalar t188 = Scalar(2e-27)*(Scalar(1.34609324486e+24) - Scalar(811650219617)*p.l);
+    const Scalar t189 = Scalar(2e-27)*(Scalar(1.34609324486e+24) + Scalar(811650219617)*p.l);
     const Scalar t190 = Scalar(8e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l);
     const Scalar t191 = Scalar(8e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l);
     const Scalar qa_v_xG = (t188*phi_u1 + g_u1_v_xG)*e_u1 + (t188*phi_u3 + g_u3_v_xG)*e_u3 + (t189*phi_u5 + g_u5_v_xG)*e_u5 + (t189*phi_u7 + g_u7_v_xG)*e_u7 + t190*e_u2*phi_u2 + t190*e_u4*phi_u4 + t191*e_u6*phi_u6 + t191*e_u8*phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t192 = Scalar(1e-27)*(Scalar(26502953429) - Scalar(3707498208260)*p.l);
-    const Scalar t193 = Scalar(1e-27)*(Scalar(26502953429) + Scalar(3707498208260)*p.l);
-    const Scalar t194 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(797796255259)*p.l);
-    const Scalar t195 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(797796255259)*p.l);
-    const Scalar qa_y_G = -t192*e_u5*phi_u5 - t192*e_u7*phi_u7 - t193*e_u1*phi_u1 - t193*e_u3*phi_u3 - t194*e_u2*phi_u2 - t194*e_u4*phi_u4 - t195*e_u6*phi_u6 - t195*e_u8*phi_u8;
+    const Scalar t192 = Scalar(8e-23)*(Scalar(1.159554730985e+21) - Scalar(199336186797)*p.l);
+    const Scalar t193 = Scalar(8e-23)*(Scalar(1.159554730985e+21) + Scalar(199336186797)*p.l);
+    const Scalar t194 = Scalar(1e-27)*(Scalar(26502953429) - Scalar(3707498208260)*p.l);
+    const Scalar t195 = Scalar(1e-27)*(Scalar(26502953429) + Scalar(3707498208260)*p.l);
+    const Scalar qa_y_G = -t192*e_u2*phi_u2 - t192*e_u4*phi_u4 - t193*e_u6*phi_u6 - t193*e_u8*phi_u8 - t194*e_u5*phi_u5 - t194*e_u7*phi_u7 - t195*e_u1*phi_u1 - t195*e_u3*phi_u3;
     out.qa_y_G = qa_y_G;
-    const Scalar t196 = Scalar(1.6e-22)*(Scalar(1.682616556075e+19) - Scalar(78988139)*p.l);
-    const Scalar t197 = Scalar(1.6e-22)*(Scalar(1.682616556075e+19) + Scalar(78988139)*p.l);
+    const Scalar t196 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(315763227753)*p.l);
+    const Scalar t197 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(315763227753)*p.l);
     const Scalar t198 = Scalar(4e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l);
     const Scalar t199 = Scalar(4e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l);
     const Scalar qa_v_yG = (t196*phi_u2 + g_u2_v_yG)*e_u2 + (t196*phi_u4 + g_u4_v_yG)*e_u4 + (t197*phi_u6 + g_u6_v_yG)*e_u6 + (t197*phi_u8 + g_u8_v_yG)*e_u8 - t198*e_u5*phi_u5 - t198*e_u7*phi_u7 - t199*e_u1*phi_u1 - t199*e_u3*phi_u3;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t200 = Scalar(4.8e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l);
-    const Scalar t201 = Scalar(4.8e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l);
-    const Scalar t202 = Scalar(4e-25)*(Scalar(71418025939) - Scalar(1.660324228115e+25)*p.l);
-    const Scalar t203 = Scalar(4e-25)*(Scalar(71418025939) + Scalar(1.660324228115e+25)*p.l);
-    const Scalar qa_theta_y = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u5*phi_u5 - t202*e_u7*phi_u7 - t203*e_u1*phi_u1 - t203*e_u3*phi_u3;
+    const Scalar t200 = Scalar(2e-25)*(Scalar(142778997561) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t201 = Scalar(2e-25)*(Scalar(142778997561) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar t202 = Scalar(4.8e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l);
+    const Scalar t203 = Scalar(4.8e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l);
+    const Scalar qa_theta_y = -t200*e_u5*phi_u5 - t200*e_u7*phi_u7 - t201*e_u1*phi_u1 - t201*e_u3*phi_u3 + t202*e_u2*phi_u2 + t202*e_u4*phi_u4 + t203*e_u6*phi_u6 + t203*e_u8*phi_u8;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t204 = Scalar(-9.63710969403e+26)*p.l;
-    const Scalar t205 = Scalar(2e-28)*(Scalar(107478796049) + t204);
-    const Scalar t206 = Scalar(9.63710969403e+26)*p.l;
-    const Scalar t207 = Scalar(2e-28)*(Scalar(107478796049) + t206);
-    const Scalar t208 = Scalar(2e-30)*(Scalar(268145044319) - Scalar(4399950435160)*p.l);
-    const Scalar t209 = Scalar(2e-30)*(Scalar(268145044319) + Scalar(4399950435160)*p.l);
-    const Scalar qa_w_y = (-t205*phi_u1 + g_u1_w_y)*e_u1 + (-t205*phi_u3 + g_u3_w_y)*e_u3 + (-t207*phi_u5 + g_u5_w_y)*e_u5 + (-t207*phi_u7 + g_u7_w_y)*e_u7 + t208*e_u2*phi_u2 + t208*e_u4*phi_u4 + t209*e_u6*phi_u6 + t209*e_u8*phi_u8;
+    const Scalar t204 = Scalar(2.6e-27)*(Scalar(8263933763) - Scalar(7.4131613031e+25)*p.l);
+    const Scalar t205 = Scalar(2.6e-27)*(Scalar(8263933763) + Scalar(7.4131613031e+25)*p.l);
+    const Scalar t206 = Scalar(2e-30)*(Scalar(268145044319) - Scalar(4399950435160)*p.l);
+    const Scalar t207 = Scalar(2e-30)*(Scalar(268145044319) + Scalar(4399950435160)*p.l);
+    const Scalar qa_w_y = (-t204*phi_u1 + g_u1_w_y)*e_u1 + (-t204*phi_u3 + g_u3_w_y)*e_u3 + (-t205*phi_u5 + g_u5_w_y)*e_u5 + (-t205*phi_u7 + g_u7_w_y)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*phi_u8;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t210 = Scalar(2e-24)*(Scalar(111561626643) - Scalar(3.32064845623e+24)*p.l);
-    const Scalar t211 = Scalar(2e-24)*(Scalar(111561626643) + Scalar(3.32064845623e+24)*p.l);
-    const Scalar t212 = Scalar(2e-28)*(Scalar(550715551897) - Scalar(12733164939700)*p.l);
-    const Scalar t213 = Scalar(2e-28)*(Scalar(550715551897) + Scalar(12733164939700)*p.l);
-    const Scalar qa_theta_x = t210*e_u6*phi_u6 + t210*e_u8*phi_u8 + t211*e_u2*phi_u2 + t211*e_u4*phi_u4 - t212*e_u5*phi_u5 - t212*e_u7*phi_u7 - t213*e_u1*phi_u1 - t213*e_u3*phi_u3;
+    const Scalar t208 = Scalar(1e-22)*(Scalar(2229971217) - Scalar(6.64129691246e+22)*p.l);
+    const Scalar t209 = Scalar(1e-22)*(Scalar(2229971217) + Scalar(6.64129691246e+22)*p.l);
+    const Scalar t210 = Scalar(2e-28)*(Scalar(550715551897) - Scalar(12733164939700)*p.l);
+    const Scalar t211 = Scalar(2e-28)*(Scalar(550715551897) + Scalar(12733164939700)*p.l);
+    const Scalar qa_theta_x = t208*e_u6*phi_u6 + t208*e_u8*phi_u8 + t209*e_u2*phi_u2 + t209*e_u4*phi_u4 - t210*e_u5*phi_u5 - t210*e_u7*phi_u7 - t211*e_u1*phi_u1 - t211*e_u3*phi_u3;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t214 = Scalar(2e-28)*(Scalar(845807785097) + t204);
-    const Scalar t215 = Scalar(2e-28)*(Scalar(845807785097) + t206);
-    const Scalar t216 = Scalar(2e-30)*(Scalar(672091530021) - Scalar(8828706015280)*p.l);
-    const Scalar t217 = Scalar(2e-30)*(Scalar(672091530021) + Scalar(8828706015280)*p.l);
-    const Scalar qa_w_x = (t214*phi_u2 + g_u2_w_x)*e_u2 + (t214*phi_u4 + g_u4_w_x)*e_u4 + (t215*phi_u6 + g_u6_w_x)*e_u6 + (t215*phi_u8 + g_u8_w_x)*e_u8 - t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3;
+    const Scalar t212 = Scalar(1.6e-27)*(Scalar(105659860609) - Scalar(1.20463871175375e+26)*p.l);
+    const Scalar t213 = Scalar(1.6e-27)*(Scalar(105659860609) + Scalar(1.20463871175375e+26)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(672091530021) - Scalar(8828706015280)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(672091530021) + Scalar(8828706015280)*p.l);
+    const Scalar qa_w_x = (t212*phi_u2 + g_u2_w_x)*e_u2 + (t212*phi_u4 + g_u4_w_x)*e_u4 + (t213*phi_u6 + g_u6_w_x)*e_u6 + (t213*phi_u8 + g_u8_w_x)*e_u8 - t214*e_u5*phi_u5 - t214*e_u7*phi_u7 - t215*e_u1*phi_u1 - t215*e_u3*phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t218 = Scalar(8e-25)*(Scalar(1.388595344615e+22) - Scalar(95979846021)*p.l);
-    const Scalar t219 = Scalar(8e-25)*(Scalar(1.388595344615e+22) + Scalar(95979846021)*p.l);
-    const Scalar t220 = Scalar(4e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l);
-    const Scalar t221 = Scalar(4e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l);
-    const Scalar qa_xk_f_x_1 = t218*e_u1*phi_u1 + t218*e_u3*phi_u3 + t219*e_u5*phi_u5 + t219*e_u7*phi_u7 - t220*e_u2*phi_u2 - t220*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
+    const Scalar t216 = Scalar(4e-25)*(Scalar(2.77719068923e+22) - Scalar(191883413593)*p.l);
+    const Scalar t217 = Scalar(4e-25)*(Scalar(2.77719068923e+22) + Scalar(191883413593)*p.l);
+    const Scalar t218 = Scalar(4e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l);
+    const Scalar t219 = Scalar(4e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l);
+    const Scalar qa_xk_f_x_1 = t216*e_u1*phi_u1 + t216*e_u3*phi_u3 + t217*e_u5*phi_u5 + t217*e_u7*phi_u7 - t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t222 = Scalar(4e-25)*(Scalar(1.508986729425e+22) - Scalar(72859117001)*p.l);
-    const Scalar t223 = Scalar(4e-25)*(Scalar(1.508986729425e+22) + Scalar(72859117001)*p.l);
-    const Scalar t224 = Scalar(8e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l);
-    const Scalar t225 = Scalar(8e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l);
-    const Scalar qa_xk_f_x_2 = -t222*e_u5*phi_u5 - t222*e_u7*phi_u7 - t223*e_u1*phi_u1 - t223*e_u3*phi_u3 + t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*phi_u8;
+    const Scalar t220 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(145662737711)*p.l);
+    const Scalar t221 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(145662737711)*p.l);
+    const Scalar t222 = Scalar(8e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l);
+    const Scalar t223 = Scalar(8e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l);
+    const Scalar qa_xk_f_x_2 = -t220*e_u5*phi_u5 - t220*e_u7*phi_u7 - t221*e_u1*phi_u1 - t221*e_u3*phi_u3 + t222*e_u2*phi_u2 + t222*e_u4*phi_u4 + t223*e_u6*phi_u6 + t223*e_u8*phi_u8;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t226 = Scalar(3.2e-22)*(Scalar(3.4714883615375e+19) - Scalar(1875500981)*p.l);
-    const Scalar t227 = Scalar(3.2e-22)*(Scalar(3.4714883615375e+19) + Scalar(1875500981)*p.l);
-    const Scalar t228 = Scalar(2e-30)*(Scalar(472858997759) - Scalar(126972938403000)*p.l);
-    const Scalar t229 = Scalar(2e-30)*(Scalar(472858997759) + Scalar(126972938403000)*p.l);
-    const Scalar qa_xk_f_y_1 = t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*phi_u8 + t228*e_u5*phi_u5 + t228*e_u7*phi_u7 + t229*e_u1*phi_u1 + t229*e_u3*phi_u3;
+    const Scalar t224 = Scalar(2e-30)*(Scalar(472858997759) - Scalar(126972938403000)*p.l);
+    const Scalar t225 = Scalar(2e-30)*(Scalar(472858997759) + Scalar(126972938403000)*p.l);
+    const Scalar t226 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(299911619603)*p.l);
+    const Scalar t227 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(299911619603)*p.l);
+    const Scalar qa_xk_f_y_1 = t224*e_u5*phi_u5 + t224*e_u7*phi_u7 + t225*e_u1*phi_u1 + t225*e_u3*phi_u3 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t230 = Scalar(1.6e-22)*(Scalar(3.7724668235625e+19) - Scalar(1421708359)*p.l);
-    const Scalar t231 = Scalar(1.6e-22)*(Scalar(3.7724668235625e+19) + Scalar(1421708359)*p.l);
-    const Scalar t232 = Scalar(4e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l);
-    const Scalar t233 = Scalar(4e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l);
-    const Scalar qa_xk_f_y_2 = -t230*e_u6*phi_u6 - t230*e_u8*phi_u8 - t231*e_u2*phi_u2 - t231*e_u4*phi_u4 + t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7;
+    const Scalar t228 = Scalar(5e-23)*(Scalar(1.20718938354e+20) - Scalar(4547019791)*p.l);
+    const Scalar t229 = Scalar(5e-23)*(Scalar(1.20718938354e+20) + Scalar(4547019791)*p.l);
+    const Scalar t230 = Scalar(4e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l);
+    const Scalar t231 = Scalar(4e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l);
+    const Scalar qa_xk_f_y_2 = -t228*e_u6*phi_u6 - t228*e_u8*phi_u8 - t229*e_u2*phi_u2 - t229*e_u4*phi_u4 + t230*e_u1*phi_u1 + t230*e_u3*phi_u3 + t231*e_u5*phi_u5 + t231*e_u7*phi_u7;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
+    const Scalar t232 = Scalar(1.2e-26)*(Scalar(112700437813) - Scalar(6.62759716325e+25)*p.l);
+    const Scalar t233 = Scalar(1.2e-26)*(Scalar(112700437813) + Scalar(6.62759716325e+25)*p.l);
     const Scalar t234 = Scalar(6e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l);
     const Scalar t235 = Scalar(6e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l);
-    const Scalar t236 = Scalar(6e-27)*(Scalar(225491531501) - Scalar(1.32551943265e+26)*p.l);
-    const Scalar t237 = Scalar(6e-27)*(Scalar(225491531501) + Scalar(1.32551943265e+26)*p.l);
-    const Scalar qa_xk_tau_y_1 = -t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8 + t236*e_u5*phi_u5 + t236*e_u7*phi_u7 + t237*e_u1*phi_u1 + t237*e_u3*phi_u3;
+    const Scalar qa_xk_tau_y_1 = t232*e_u5*phi_u5 + t232*e_u7*phi_u7 + t233*e_u1*phi_u1 + t233*e_u3*phi_u3 - t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t238 = Scalar(5e-26)*(Scalar(18044876177) - Scalar(8.64265276944e+24)*p.l);
-    const Scalar t239 = Scalar(5e-26)*(Scalar(18044876177) + Scalar(8.64265276944e+24)*p.l);
-    const Scalar t240 = Scalar(4e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l);
-    const Scalar t241 = Scalar(4e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l);
-    const Scalar qa_xk_tau_y_2 = t238*e_u1*phi_u1 + t238*e_u3*phi_u3 + t239*e_u5*phi_u5 + t239*e_u7*phi_u7 - t240*e_u2*phi_u2 - t240*e_u4*phi_u4 - t241*e_u6*phi_u6 - t241*e_u8*phi_u8;
+    const Scalar t236 = Scalar(2e-27)*(Scalar(450937612799) - Scalar(2.16066319236e+26)*p.l);
+    const Scalar t237 = Scalar(2e-27)*(Scalar(450937612799) + Scalar(2.16066319236e+26)*p.l);
+    const Scalar t238 = Scalar(4e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l);
+    const Scalar t239 = Scalar(4e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l);
+    const Scalar qa_xk_tau_y_2 = t236*e_u1*phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7 - t238*e_u2*phi_u2 - t238*e_u4*phi_u4 - t239*e_u6*phi_u6 - t239*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t242 = Scalar(6e-26)*(Scalar(176099807287) - Scalar(1.32551943265e+25)*p.l);
-    const Scalar t243 = Scalar(6e-26)*(Scalar(176099807287) + Scalar(1.32551943265e+25)*p.l);
-    const Scalar t244 = Scalar(1.4e-28)*(Scalar(28406044341) - Scalar(796312522840)*p.l);
-    const Scalar t245 = Scalar(1.4e-28)*(Scalar(28406044341) + Scalar(796312522840)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t242*e_u6*phi_u6 - t242*e_u8*phi_u8 - t243*e_u2*phi_u2 - t243*e_u4*phi_u4 + t244*e_u5*phi_u5 + t244*e_u7*phi_u7 + t245*e_u1*phi_u1 + t245*e_u3*phi_u3;
+    const Scalar t240 = Scalar(1.4e-28)*(Scalar(28406044341) - Scalar(796312522840)*p.l);
+    const Scalar t241 = Scalar(1.4e-28)*(Scalar(28406044341) + Scalar(796312522840)*p.l);
+    const Scalar t242 = Scalar(2e-26)*(Scalar(527998667941) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t243 = Scalar(2e-26)*(Scalar(527998667941) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar qa_xk_tau_x_1 = t240*e_u5*phi_u5 + t240*e_u7*phi_u7 + t241*e_u1*phi_u1 + t241*e_u3*phi_u3 - t242*e_u6*phi_u6 - t242*e_u8*phi_u8 - t243*e_u2*phi_u2 - t243*e_u4*phi_u4;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t246 = Scalar(2e-29)*(Scalar(419372773813) - Scalar(5993046630400)*p.l);
-    const Scalar t247 = Scalar(2e-29)*(Scalar(419372773813) + Scalar(5993046630400)*p.l);
-    const Scalar t248 = Scalar(1e-25)*(Scalar(70514721301) - Scalar(4.32132638472e+24)*p.l);
-    const Scalar t249 = Scalar(1e-25)*(Scalar(70514721301) + Scalar(4.32132638472e+24)*p.l);
-    const Scalar qa_xk_tau_x_2 = t246*e_u5*phi_u5 + t246*e_u7*phi_u7 + t247*e_u1*phi_u1 + t247*e_u3*phi_u3 - t248*e_u2*phi_u2 - t248*e_u4*phi_u4 - t249*e_u6*phi_u6 - t249*e_u8*phi_u8;
+    const Scalar t244 = Scalar(2e-29)*(Scalar(419372773813) - Scalar(5993046630400)*p.l);
+    const Scalar t245 = Scalar(2e-29)*(Scalar(419372773813) + Scalar(5993046630400)*p.l);
+    const Scalar t246 = Scalar(1.2e-25)*(Scalar(58728276697) - Scalar(3.6011053206e+24)*p.l);
+    const Scalar t247 = Scalar(1.2e-25)*(Scalar(58728276697) + Scalar(3.6011053206e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = t244*e_u5*phi_u5 + t244*e_u7*phi_u7 + t245*e_u1*phi_u1 + t245*e_u3*phi_u3 - t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t250 = (Scalar(5e-29)*(Scalar(107478796049) + t204))*qa_w_y - (Scalar(5e-28)*(Scalar(1.34609324486e+24) - Scalar(811991412171)*p.l))*qa_v_xG - (Scalar(2e-25)*(Scalar(1.388595344615e+22) - Scalar(95979846021)*p.l))*qa_xk_f_x_1 + (Scalar(1e-25)*(Scalar(1.508986729425e+22) + Scalar(72859117001)*p.l))*qa_xk_f_x_2 - (Scalar(1.25e-26)*(Scalar(18044876177) - Scalar(8.64265276944e+24)*p.l))*qa_xk_tau_y_2 - (Scalar(1.5e-27)*(Scalar(225491531501) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-23)*(Scalar(2.31910946197e+21) - Scalar(51058526431)*p.l))*qa_x_G + (Scalar(2.5e-28)*(Scalar(26502953429) + Scalar(3707498208260)*p.l))*qa_y_G - (Scalar(3.5e-29)*(Scalar(28406044341) + Scalar(796312522840)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-30)*(Scalar(419372773813) + Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-31)*(Scalar(472858997759) + Scalar(126972938403000)*p.l))*qa_xk_f_y_1 - (Scalar(1e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l))*qa_xk_f_y_2 + (Scalar(5e-29)*(Scalar(550715551897) + Scalar(12733164939700)*p.l))*qa_theta_x + (Scalar(5e-31)*(Scalar(672091530021) + Scalar(8828706015280)*p.l))*qa_w_x + (Scalar(1e-25)*(Scalar(71418025939) + Scalar(1.660324228115e+25)*p.l))*qa_theta_y + (Scalar(1e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l))*qa_v_yG;
-    out.u[0] = t250*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t251 = -(Scalar(5e-25)*(Scalar(111561626643) + Scalar(3.32064845623e+24)*p.l))*qa_theta_x + (Scalar(1.5e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 - (Scalar(2e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l))*qa_v_xG - (Scalar(4e-23)*(Scalar(1.682616556075e+19) - Scalar(78988139)*p.l))*qa_v_yG + (Scalar(1.5e-26)*(Scalar(176099807287) + Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-29)*(Scalar(212431425367) - Scalar(61887607050300)*p.l))*qa_x_G - (Scalar(5e-31)*(Scalar(268145044319) - Scalar(4399950435160)*p.l))*qa_w_y - (Scalar(2e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l))*qa_xk_f_x_2 - (Scalar(8e-23)*(Scalar(3.4714883615375e+19) - Scalar(1875500981)*p.l))*qa_xk_f_y_1 + (Scalar(4e-23)*(Scalar(3.7724668235625e+19) + Scalar(1421708359)*p.l))*qa_xk_f_y_2 + (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(797796255259)*p.l))*qa_y_G - (Scalar(1.2e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l))*qa_theta_y + (Scalar(1e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l))*qa_xk_f_x_1 + (Scalar(1e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l))*qa_xk_tau_y_2 + (Scalar(2.5e-26)*(Scalar(70514721301) - Scalar(4.32132638472e+24)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-29)*(Scalar(845807785097) + t204))*qa_w_x;
-    out.u[1] = t251*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t250*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t251*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t252 = (Scalar(5e-29)*(Scalar(107478796049) + t206))*qa_w_y - (Scalar(5e-28)*(Scalar(1.34609324486e+24) + Scalar(811991412171)*p.l))*qa_v_xG - (Scalar(2e-25)*(Scalar(1.388595344615e+22) + Scalar(95979846021)*p.l))*qa_xk_f_x_1 + (Scalar(1e-25)*(Scalar(1.508986729425e+22) - Scalar(72859117001)*p.l))*qa_xk_f_x_2 - (Scalar(1.25e-26)*(Scalar(18044876177) + Scalar(8.64265276944e+24)*p.l))*qa_xk_tau_y_2 - (Scalar(1.5e-27)*(Scalar(225491531501) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-23)*(Scalar(2.31910946197e+21) + Scalar(51058526431)*p.l))*qa_x_G + (Scalar(2.5e-28)*(Scalar(26502953429) - Scalar(3707498208260)*p.l))*qa_y_G - (Scalar(3.5e-29)*(Scalar(28406044341) - Scalar(796312522840)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-30)*(Scalar(419372773813) - Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-31)*(Scalar(472858997759) - Scalar(126972938403000)*p.l))*qa_xk_f_y_1 - (Scalar(1e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l))*qa_xk_f_y_2 + (Scalar(5e-29)*(Scalar(550715551897) - Scalar(12733164939700)*p.l))*qa_theta_x + (Scalar(5e-31)*(Scalar(672091530021) - Scalar(8828706015280)*p.l))*qa_w_x + (Scalar(1e-25)*(Scalar(71418025939) - Scalar(1.660324228115e+25)*p.l))*qa_theta_y + (Scalar(1e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l))*qa_v_yG;
-    out.u[4] = t252*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t253 = -(Scalar(5e-25)*(Scalar(111561626643) - Scalar(3.32064845623e+24)*p.l))*qa_theta_x + (Scalar(1.5e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 - (Scalar(2e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l))*qa_v_xG - (Scalar(4e-23)*(Scalar(1.682616556075e+19) + Scalar(78988139)*p.l))*qa_v_yG + (Scalar(1.5e-26)*(Scalar(176099807287) - Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-29)*(Scalar(212431425367) + Scalar(61887607050300)*p.l))*qa_x_G - (Scalar(5e-31)*(Scalar(268145044319) + Scalar(4399950435160)*p.l))*qa_w_y - (Scalar(2e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l))*qa_xk_f_x_2 - (Scalar(8e-23)*(Scalar(3.4714883615375e+19) + Scalar(1875500981)*p.l))*qa_xk_f_y_1 + (Scalar(4e-23)*(Scalar(3.7724668235625e+19) - Scalar(1421708359)*p.l))*qa_xk_f_y_2 + (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(797796255259)*p.l))*qa_y_G - (Scalar(1.2e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l))*qa_theta_y + (Scalar(1e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l))*qa_xk_f_x_1 + (Scalar(1e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l))*qa_xk_tau_y_2 + (Scalar(2.5e-26)*(Scalar(70514721301) + Scalar(4.32132638472e+24)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-29)*(Scalar(845807785097) + t206))*qa_w_x;
-    out.u[5] = t253*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t252*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t253*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*qb_w_x*w_u8_w_x - h_u8;
+    const Scalar t248 = -(Scalar(3e-27)*(Scalar(112700437813) + Scalar(6.62759716325e+25)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-28)*(Scalar(1.34609324486e+24) - Scalar(811650219617)*p.l))*qa_v_xG + (Scalar(5e-26)*(Scalar(142778997561) + Scalar(3.32064845623e+25)*p.l))*qa_theta_y + (Scalar(2.5e-28)*(Scalar(26502953429) + Scalar(3707498208260)*p.l))*qa_y_G - (Scalar(1e-25)*(Scalar(2.77719068923e+22) - Scalar(191883413593)*p.l))*qa_xk_f_x_1 - (Scalar(3.5e-29)*(Scalar(28406044341) + Scalar(796312522840)*p.l))*qa_xk_tau_x_1 + (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(145662737711)*p.l))*qa_xk_f_x_2 - (Scalar(5e-30)*(Scalar(419372773813) + Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-28)*(Scalar(450937612799) - Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(5e-31)*(Scalar(472858997759) + Scalar(126972938403000)*p.l))*qa_xk_f_y_1 - (Scalar(1e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l))*qa_xk_f_y_2 + (Scalar(5e-29)*(Scalar(550715551897) + Scalar(12733164939700)*p.l))*qa_theta_x + (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(14582315123)*p.l))*qa_x_G + (Scalar(5e-31)*(Scalar(672091530021) + Scalar(8828706015280)*p.l))*qa_w_x + (Scalar(6.5e-28)*(Scalar(8263933763) - Scalar(7.4131613031e+25)*p.l))*qa_w_y + (Scalar(1e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l))*qa_v_yG;
+    out.u[0] = t248*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*qb_w_y*w_u1_w_y - h_u1;
+    const Scalar t249 = -(Scalar(4e-28)*(Scalar(105659860609) - Scalar(1.20463871175375e+26)*p.l))*qa_w_x + (Scalar(2e-23)*(Scalar(1.159554730985e+21) - Scalar(199336186797)*p.l))*qa_y_G + (Scalar(1.25e-23)*(Scalar(1.20718938354e+20) + Scalar(4547019791)*p.l))*qa_xk_f_y_2 + (Scalar(1.5e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 - (Scalar(2e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l))*qa_v_xG - (Scalar(5e-29)*(Scalar(212431425367) - Scalar(61887607050300)*p.l))*qa_x_G - (Scalar(2.5e-23)*(Scalar(2229971217) + Scalar(6.64129691246e+22)*p.l))*qa_theta_x - (Scalar(5e-31)*(Scalar(268145044319) - Scalar(4399950435160)*p.l))*qa_w_y - (Scalar(2e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l))*qa_xk_f_x_2 + (Scalar(5e-27)*(Scalar(527998667941) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(299911619603)*p.l))*qa_xk_f_y_1 - (Scalar(1.2e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l))*qa_theta_y + (Scalar(3e-26)*(Scalar(58728276697) - Scalar(3.6011053206e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(1e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l))*qa_xk_f_x_1 - (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(315763227753)*p.l))*qa_v_yG + (Scalar(1e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l))*qa_xk_tau_y_2;
+    out.u[1] = t249*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*qb_w_x*w_u2_w_x - h_u2;
+    out.u[2] = t248*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*qb_w_y*w_u3_w_y - h_u3;
+    out.u[3] = t249*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*qb_w_x*w_u4_w_x - h_u4;
+    const Scalar t250 = -(Scalar(3e-27)*(Scalar(112700437813) - Scalar(6.62759716325e+25)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-28)*(Scalar(1.34609324486e+24) + Scalar(811650219617)*p.l))*qa_v_xG + (Scalar(5e-26)*(Scalar(142778997561) - Scalar(3.32064845623e+25)*p.l))*qa_theta_y + (Scalar(2.5e-28)*(Scalar(26502953429) - Scalar(3707498208260)*p.l))*qa_y_G - (Scalar(1e-25)*(Scalar(2.77719068923e+22) + Scalar(191883413593)*p.l))*qa_xk_f_x_1 - (Scalar(3.5e-29)*(Scalar(28406044341) - Scalar(796312522840)*p.l))*qa_xk_tau_x_1 + (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(145662737711)*p.l))*qa_xk_f_x_2 - (Scalar(5e-30)*(Scalar(419372773813) - Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 - (Scalar(5e-28)*(Scalar(450937612799) + Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(5e-31)*(Scalar(472858997759) - Scalar(126972938403000)*p.l))*qa_xk_f_y_1 - (Scalar(1e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l))*qa_xk_f_y_2 + (Scalar(5e-29)*(Scalar(550715551897) - Scalar(12733164939700)*p.l))*qa_theta_x + (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(14582315123)*p.l))*qa_x_G + (Scalar(5e-31)*(Scalar(672091530021) - Scalar(8828706015280)*p.l))*qa_w_x + (Scalar(6.5e-28)*(Scalar(8263933763) + Scalar(7.4131613031e+25)*p.l))*qa_w_y + (Scalar(1e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l))*qa_v_yG;
+    out.u[4] = t250*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*qb_w_y*w_u5_w_y - h_u5;
+    const Scalar t251 = -(Scalar(4e-28)*(Scalar(105659860609) + Scalar(1.20463871175375e+26)*p.l))*qa_w_x + (Scalar(2e-23)*(Scalar(1.159554730985e+21) + Scalar(199336186797)*p.l))*qa_y_G + (Scalar(1.25e-23)*(Scalar(1.20718938354e+20) - Scalar(4547019791)*p.l))*qa_xk_f_y_2 + (Scalar(1.5e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 - (Scalar(2e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l))*qa_v_xG - (Scalar(5e-29)*(Scalar(212431425367) + Scalar(61887607050300)*p.l))*qa_x_G - (Scalar(2.5e-23)*(Scalar(2229971217) - Scalar(6.64129691246e+22)*p.l))*qa_theta_x - (Scalar(5e-31)*(Scalar(268145044319) + Scalar(4399950435160)*p.l))*qa_w_y - (Scalar(2e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l))*qa_xk_f_x_2 + (Scalar(5e-27)*(Scalar(527998667941) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(299911619603)*p.l))*qa_xk_f_y_1 - (Scalar(1.2e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l))*qa_theta_y + (Scalar(3e-26)*(Scalar(58728276697) + Scalar(3.6011053206e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(1e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l))*qa_xk_f_x_1 - (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(315763227753)*p.l))*qa_v_yG + (Scalar(1e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l))*qa_xk_tau_y_2;
+    out.u[5] = t251*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*qb_w_x*w_u6_w_x - h_u6;
+    out.u[6] = t250*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*qb_w_y*w_u7_w_y - h_u7;
+    out.u[7] = t251*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*qb_w_x*w_u8_w_x - h_u8;
     return out;
+}
+
+// The discretisation for the step dt, into memory: what step() computes when dt differs from
+// the last call's. Call it before the control loop starts, so that the first period costs
+// what the others do.
+template <typename Scalar>
+inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    const ctrlgen::Matrix<Scalar, 8, 8> A{{Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400)}};
+    const ctrlgen::Matrix<Scalar, 8, 4> B{{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048)}};
+    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
+    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -628,12 +642,14 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// One control period: u = evaluate(...) at y, applied and held for dt; the controller's
-// states advance by dt (classical Runge-Kutta, y and u held).
+// One control period: u = evaluate(...) at y, applied and held for dt. The controller's
+// states are linear, z' = A z + B w with w = (y[0], y[1], y[2], y[3]) held over the
+// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
 template <typename Scalar>
 inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Output<Scalar> out = evaluate(p, c, y, memory);
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.xk_f_x_1;
     z[1] = memory.xk_f_x_2;
@@ -643,10 +659,8 @@ inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, cons
     z[5] = memory.xk_tau_y_2;
     z[6] = memory.xk_tau_x_1;
     z[7] = memory.xk_tau_x_2;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, out.u, at);
-    };
-    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);
+    const ctrlgen::Vector<Scalar, 4> w{{y[0], y[1], y[2], y[3]}};
+    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
     memory.xk_f_x_1 = z[0];
     memory.xk_f_x_2 = z[1];
     memory.xk_f_y_1 = z[2];

@@ -151,6 +151,11 @@ struct Memory {
     Scalar xk_tau_y_2 = Scalar(0);  // state of K(s) of `tau_y`, eq. (17)
     Scalar xk_tau_x_1 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
     Scalar xk_tau_x_2 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
+    // The exact discretisation step() advances the states with, for the step hold_step
+    // (0: not yet computed; step() computes it when dt differs).
+    Scalar hold_step = Scalar(0);
+    ctrlgen::Matrix<Scalar, 8, 8> hold_Ad{};
+    ctrlgen::Matrix<Scalar, 8, 4> hold_Bd{};
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
@@ -486,125 +491,136 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.g_u8_w_x = g_u8_w_x;
     const Scalar w_u8_w_x = (-t78*t183*t24 + t168 + t169 + t180*p.l + t170 + t171 + t118 + t119)/std::sqrt(t181);
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t184 = Scalar(1.444e-25)*(Scalar(294226351) - Scalar(18960025650000)*p.l);
-    const Scalar t185 = Scalar(1.444e-25)*(Scalar(294226351) + Scalar(18960025650000)*p.l);
-    const Scalar t186 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(94807521239)*p.l);
-    const Scalar t187 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(94807521239)*p.l);
+    const Scalar t184 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6841785289200000)*p.l);
+    const Scalar t185 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6841785289200000)*p.l);
+    const Scalar t186 = Scalar(2e-24)*(Scalar(4.63821892394e+22) - Scalar(473843049459)*p.l);
+    const Scalar t187 = Scalar(2e-24)*(Scalar(4.63821892394e+22) + Scalar(473843049459)*p.l);
     const Scalar qa_x_G = t184*e_u2*phi_u2 + t184*e_u4*phi_u4 + t185*e_u6*phi_u6 + t185*e_u8*phi_u8 - t186*e_u1*phi_u1 - t186*e_u3*phi_u3 - t187*e_u5*phi_u5 - t187*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t188 = Scalar(1.6e-25)*(Scalar(1.682616556075e+22) - Scalar(62473702687)*p.l);
-    const Scalar t189 = Scalar(1.6e-25)*(Scalar(1.682616556075e+22) + Scalar(62473702687)*p.l);
-    const Scalar t190 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87388565502900)*p.l);
-    const Scalar t191 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87388565502900)*p.l);
+    const Scalar t188 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(499584812169)*p.l);
+    const Scalar t189 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(499584812169)*p.l);
+    const Scalar t190 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87328612140000)*p.l);
+    const Scalar t191 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87328612140000)*p.l);
     const Scalar qa_v_xG = (t188*phi_u1 + g_u1_v_xG)*e_u1 + (t188*phi_u3 + g_u3_v_xG)*e_u3 + (t189*phi_u5 + g_u5_v_xG)*e_u5 + (t189*phi_u7 + g_u7_v_xG)*e_u7 + t190*e_u2*phi_u2 + t190*e_u4*phi_u4 + t191*e_u6*phi_u6 + t191*e_u8*phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t192 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5504276774e+16)*p.l);
-    const Scalar t193 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5504276774e+16)*p.l);
-    const Scalar t194 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(379259676197)*p.l);
-    const Scalar t195 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(379259676197)*p.l);
+    const Scalar t192 = Scalar(2e-28)*(Scalar(132514767201) - Scalar(1.06451210215e+17)*p.l);
+    const Scalar t193 = Scalar(2e-28)*(Scalar(132514767201) + Scalar(1.06451210215e+17)*p.l);
+    const Scalar t194 = Scalar(2e-22)*(Scalar(4.63821892394e+20) - Scalar(37904462017)*p.l);
+    const Scalar t195 = Scalar(2e-22)*(Scalar(4.63821892394e+20) + Scalar(37904462017)*p.l);
     const Scalar qa_y_G = -t192*e_u1*phi_u1 - t192*e_u3*phi_u3 - t193*e_u5*phi_u5 - t193*e_u7*phi_u7 - t194*e_u2*phi_u2 - t194*e_u4*phi_u4 - t195*e_u6*phi_u6 - t195*e_u8*phi_u8;
     out.qa_y_G = qa_y_G;
-    const Scalar t196 = Scalar(4e-25)*(Scalar(6.7304662243e+21) - Scalar(194230296009)*p.l);
-    const Scalar t197 = Scalar(4e-25)*(Scalar(6.7304662243e+21) + Scalar(194230296009)*p.l);
-    const Scalar t198 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083711130050000)*p.l);
-    const Scalar t199 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083711130050000)*p.l);
+    const Scalar t196 = Scalar(2.975e-21)*(Scalar(9.049366352e+17) - Scalar(26099753)*p.l);
+    const Scalar t197 = Scalar(2.975e-21)*(Scalar(9.049366352e+17) + Scalar(26099753)*p.l);
+    const Scalar t198 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083048427120000)*p.l);
+    const Scalar t199 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083048427120000)*p.l);
     const Scalar qa_v_yG = (t196*phi_u2 + g_u2_v_yG)*e_u2 + (t196*phi_u4 + g_u4_v_yG)*e_u4 + (t197*phi_u6 + g_u6_v_yG)*e_u6 + (t197*phi_u8 + g_u8_v_yG)*e_u8 - t198*e_u1*phi_u1 - t198*e_u3*phi_u3 - t199*e_u5*phi_u5 - t199*e_u7*phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t200 = Scalar(4e-26)*(Scalar(321990566287) - Scalar(1.660324228115e+26)*p.l);
-    const Scalar t201 = Scalar(4e-26)*(Scalar(321990566287) + Scalar(1.660324228115e+26)*p.l);
-    const Scalar t202 = Scalar(4e-25)*(Scalar(444295820329) - Scalar(3.564840698105e+25)*p.l);
-    const Scalar t203 = Scalar(4e-25)*(Scalar(444295820329) + Scalar(3.564840698105e+25)*p.l);
+    const Scalar t200 = Scalar(2.5e-24)*(Scalar(5149748691) - Scalar(2.656518764984e+24)*p.l);
+    const Scalar t201 = Scalar(2.5e-24)*(Scalar(5149748691) + Scalar(2.656518764984e+24)*p.l);
+    const Scalar t202 = Scalar(2e-25)*(Scalar(888079184783) - Scalar(7.12968139621e+25)*p.l);
+    const Scalar t203 = Scalar(2e-25)*(Scalar(888079184783) + Scalar(7.12968139621e+25)*p.l);
     const Scalar qa_theta_y = -t200*e_u5*phi_u5 - t200*e_u7*phi_u7 - t201*e_u1*phi_u1 - t201*e_u3*phi_u3 - t202*e_u2*phi_u2 - t202*e_u4*phi_u4 - t203*e_u6*phi_u6 - t203*e_u8*phi_u8;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t204 = Scalar(4e-28)*(Scalar(343266012323) - Scalar(9.4255943437e+26)*p.l);
-    const Scalar t205 = Scalar(4e-28)*(Scalar(343266012323) + Scalar(9.4255943437e+26)*p.l);
-    const Scalar t206 = Scalar(1.2e-29)*(Scalar(2646633568100) - Scalar(72397232539)*p.l);
-    const Scalar t207 = Scalar(1.2e-29)*(Scalar(2646633568100) + Scalar(72397232539)*p.l);
+    const Scalar t204 = Scalar(1e-27)*(Scalar(137249190171) - Scalar(3.77023773748e+26)*p.l);
+    const Scalar t205 = Scalar(1e-27)*(Scalar(137249190171) + Scalar(3.77023773748e+26)*p.l);
+    const Scalar t206 = Scalar(2e-29)*(Scalar(1587054489940) - Scalar(714561886451)*p.l);
+    const Scalar t207 = Scalar(2e-29)*(Scalar(1587054489940) + Scalar(714561886451)*p.l);
     const Scalar qa_w_y = (-t204*phi_u1 + g_u1_w_y)*e_u1 + (-t204*phi_u3 + g_u3_w_y)*e_u3 + (-t205*phi_u5 + g_u5_w_y)*e_u5 + (-t205*phi_u7 + g_u7_w_y)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*phi_u8;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t208 = Scalar(5.6e-24)*(Scalar(18379403701) - Scalar(1.185945877225e+24)*p.l);
-    const Scalar t209 = Scalar(5.6e-24)*(Scalar(18379403701) + Scalar(1.185945877225e+24)*p.l);
-    const Scalar t210 = Scalar(3.2e-22)*(Scalar(71070067) - Scalar(4.45605087263125e+22)*p.l);
-    const Scalar t211 = Scalar(3.2e-22)*(Scalar(71070067) + Scalar(4.45605087263125e+22)*p.l);
-    const Scalar qa_theta_x = t208*e_u6*phi_u6 + t208*e_u8*phi_u8 + t209*e_u2*phi_u2 + t209*e_u4*phi_u4 - t210*e_u1*phi_u1 - t210*e_u3*phi_u3 - t211*e_u5*phi_u5 - t211*e_u7*phi_u7;
+    const Scalar t208 = Scalar(1e-24)*(Scalar(22733157517) - Scalar(1.425936279242e+25)*p.l);
+    const Scalar t209 = Scalar(1e-24)*(Scalar(22733157517) + Scalar(1.425936279242e+25)*p.l);
+    const Scalar t210 = Scalar(2e-24)*(Scalar(51433309449) - Scalar(3.32064845623e+24)*p.l);
+    const Scalar t211 = Scalar(2e-24)*(Scalar(51433309449) + Scalar(3.32064845623e+24)*p.l);
+    const Scalar qa_theta_x = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 + t210*e_u6*phi_u6 + t210*e_u8*phi_u8 + t211*e_u2*phi_u2 + t211*e_u4*phi_u4;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t212 = Scalar(8e-27)*(Scalar(133847515299) - Scalar(4.71279717185e+25)*p.l);
-    const Scalar t213 = Scalar(8e-27)*(Scalar(133847515299) + Scalar(4.71279717185e+25)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(561546120919) - Scalar(25442244218800)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(561546120919) + Scalar(25442244218800)*p.l);
+    const Scalar t212 = Scalar(4e-27)*(Scalar(267536659269) - Scalar(9.4255943437e+25)*p.l);
+    const Scalar t213 = Scalar(4e-27)*(Scalar(267536659269) + Scalar(9.4255943437e+25)*p.l);
+    const Scalar t214 = Scalar(1e-29)*(Scalar(112476707629) - Scalar(3746201749900)*p.l);
+    const Scalar t215 = Scalar(1e-29)*(Scalar(112476707629) + Scalar(3746201749900)*p.l);
     const Scalar qa_w_x = (t212*phi_u2 + g_u2_w_x)*e_u2 + (t212*phi_u4 + g_u4_w_x)*e_u4 + (t213*phi_u6 + g_u6_w_x)*e_u6 + (t213*phi_u8 + g_u8_w_x)*e_u8 - t214*e_u5*phi_u5 - t214*e_u7*phi_u7 - t215*e_u1*phi_u1 - t215*e_u3*phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t216 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133239218749)*p.l);
-    const Scalar t217 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133239218749)*p.l);
-    const Scalar t218 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2345474610990000)*p.l);
-    const Scalar t219 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2345474610990000)*p.l);
+    const Scalar t216 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133183312907)*p.l);
+    const Scalar t217 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133183312907)*p.l);
+    const Scalar t218 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2344528300745000)*p.l);
+    const Scalar t219 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2344528300745000)*p.l);
     const Scalar qa_xk_f_x_1 = t216*e_u1*phi_u1 + t216*e_u3*phi_u3 + t217*e_u5*phi_u5 + t217*e_u7*phi_u7 - t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t220 = Scalar(2.4e-24)*(Scalar(2.514977882375e+21) - Scalar(19000463443)*p.l);
-    const Scalar t221 = Scalar(2.4e-24)*(Scalar(2.514977882375e+21) + Scalar(19000463443)*p.l);
-    const Scalar t222 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8775763374850000)*p.l);
-    const Scalar t223 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8775763374850000)*p.l);
+    const Scalar t220 = Scalar(4e-25)*(Scalar(1.508986729425e+22) - Scalar(113955094703)*p.l);
+    const Scalar t221 = Scalar(4e-25)*(Scalar(1.508986729425e+22) + Scalar(113955094703)*p.l);
+    const Scalar t222 = Scalar(3.56e-28)*(Scalar(680165447) - Scalar(98562848250000)*p.l);
+    const Scalar t223 = Scalar(3.56e-28)*(Scalar(680165447) + Scalar(98562848250000)*p.l);
     const Scalar qa_xk_f_x_2 = -t220*e_u1*phi_u1 - t220*e_u3*phi_u3 - t221*e_u5*phi_u5 - t221*e_u7*phi_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*phi_u4;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t224 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27649258039)*p.l);
-    const Scalar t225 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27649258039)*p.l);
-    const Scalar t226 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3631061543760000)*p.l);
-    const Scalar t227 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3631061543760000)*p.l);
-    const Scalar qa_xk_f_y_1 = t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*phi_u8 + t226*e_u1*phi_u1 + t226*e_u3*phi_u3 + t227*e_u5*phi_u5 + t227*e_u7*phi_u7;
+    const Scalar t224 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3628967942020000)*p.l);
+    const Scalar t225 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3628967942020000)*p.l);
+    const Scalar t226 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110535329403)*p.l);
+    const Scalar t227 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110535329403)*p.l);
+    const Scalar qa_xk_f_y_1 = t224*e_u1*phi_u1 + t224*e_u3*phi_u3 + t225*e_u5*phi_u5 + t225*e_u7*phi_u7 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t228 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42757566504e+16)*p.l);
-    const Scalar t229 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42757566504e+16)*p.l);
-    const Scalar t230 = Scalar(2.4e-23)*(Scalar(2.514977882375e+20) - Scalar(14668397649)*p.l);
-    const Scalar t231 = Scalar(2.4e-23)*(Scalar(2.514977882375e+20) + Scalar(14668397649)*p.l);
+    const Scalar t228 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.4267643542e+16)*p.l);
+    const Scalar t229 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.4267643542e+16)*p.l);
+    const Scalar t230 = Scalar(2e-24)*(Scalar(3.01797345885e+21) - Scalar(175915071179)*p.l);
+    const Scalar t231 = Scalar(2e-24)*(Scalar(3.01797345885e+21) + Scalar(175915071179)*p.l);
     const Scalar qa_xk_f_y_2 = t228*e_u1*phi_u1 + t228*e_u3*phi_u3 + t229*e_u5*phi_u5 + t229*e_u7*phi_u7 - t230*e_u2*phi_u2 - t230*e_u4*phi_u4 - t231*e_u6*phi_u6 - t231*e_u8*phi_u8;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t232 = Scalar(6e-27)*(Scalar(100444372761) - Scalar(1.32551943265e+26)*p.l);
-    const Scalar t233 = Scalar(6e-27)*(Scalar(100444372761) + Scalar(1.32551943265e+26)*p.l);
-    const Scalar t234 = Scalar(2e-26)*(Scalar(386988267463) - Scalar(7.26435881716e+25)*p.l);
-    const Scalar t235 = Scalar(2e-26)*(Scalar(386988267463) + Scalar(7.26435881716e+25)*p.l);
+    const Scalar t232 = Scalar(6e-27)*(Scalar(100402229187) - Scalar(1.32551943265e+26)*p.l);
+    const Scalar t233 = Scalar(6e-27)*(Scalar(100402229187) + Scalar(1.32551943265e+26)*p.l);
+    const Scalar t234 = Scalar(4e-26)*(Scalar(193381742687) - Scalar(3.63217940858e+25)*p.l);
+    const Scalar t235 = Scalar(4e-26)*(Scalar(193381742687) + Scalar(3.63217940858e+25)*p.l);
     const Scalar qa_xk_tau_y_1 = t232*e_u5*phi_u5 + t232*e_u7*phi_u7 + t233*e_u1*phi_u1 + t233*e_u3*phi_u3 + t234*e_u2*phi_u2 + t234*e_u4*phi_u4 + t235*e_u6*phi_u6 + t235*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t236 = Scalar(1.2e-25)*(Scalar(13997333293) - Scalar(2.9710942898e+24)*p.l);
-    const Scalar t237 = Scalar(1.2e-25)*(Scalar(13997333293) + Scalar(2.9710942898e+24)*p.l);
-    const Scalar t238 = Scalar(4e-27)*(Scalar(274351426363) - Scalar(3.57485490014e+26)*p.l);
-    const Scalar t239 = Scalar(4e-27)*(Scalar(274351426363) + Scalar(3.57485490014e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t236*e_u2*phi_u2 + t236*e_u4*phi_u4 + t237*e_u6*phi_u6 + t237*e_u8*phi_u8 + t238*e_u1*phi_u1 + t238*e_u3*phi_u3 + t239*e_u5*phi_u5 + t239*e_u7*phi_u7;
+    const Scalar t236 = Scalar(4e-27)*(Scalar(274237513299) - Scalar(3.57485490014e+26)*p.l);
+    const Scalar t237 = Scalar(4e-27)*(Scalar(274237513299) + Scalar(3.57485490014e+26)*p.l);
+    const Scalar t238 = Scalar(4.2e-26)*(Scalar(39969553729) - Scalar(8.488840828e+24)*p.l);
+    const Scalar t239 = Scalar(4.2e-26)*(Scalar(39969553729) + Scalar(8.488840828e+24)*p.l);
+    const Scalar qa_xk_tau_y_2 = t236*e_u1*phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7 + t238*e_u2*phi_u2 + t238*e_u4*phi_u4 + t239*e_u6*phi_u6 + t239*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t240 = Scalar(5.12e-25)*(Scalar(1925441263) - Scalar(2.837640162953125e+24)*p.l);
-    const Scalar t241 = Scalar(5.12e-25)*(Scalar(1925441263) + Scalar(2.837640162953125e+24)*p.l);
-    const Scalar t242 = Scalar(1.6e-25)*(Scalar(30612227981) - Scalar(4.9706978724375e+24)*p.l);
-    const Scalar t243 = Scalar(1.6e-25)*(Scalar(30612227981) + Scalar(4.9706978724375e+24)*p.l);
-    const Scalar qa_xk_tau_x_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 - t242*e_u6*phi_u6 - t242*e_u8*phi_u8 - t243*e_u2*phi_u2 - t243*e_u4*phi_u4;
+    const Scalar t240 = Scalar(2e-26)*(Scalar(244757941193) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t241 = Scalar(2e-26)*(Scalar(244757941193) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar t242 = Scalar(4e-27)*(Scalar(246354902821) - Scalar(3.63217940858e+26)*p.l);
+    const Scalar t243 = Scalar(4e-27)*(Scalar(246354902821) + Scalar(3.63217940858e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t240*e_u6*phi_u6 - t240*e_u8*phi_u8 - t241*e_u2*phi_u2 - t241*e_u4*phi_u4 + t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t244 = Scalar(7.8e-26)*(Scalar(3058241049) - Scalar(4.570914292e+24)*p.l);
-    const Scalar t245 = Scalar(7.8e-26)*(Scalar(3058241049) + Scalar(4.570914292e+24)*p.l);
-    const Scalar t246 = Scalar(1e-25)*(Scalar(86121407571) - Scalar(1.429941960056e+25)*p.l);
-    const Scalar t247 = Scalar(1e-25)*(Scalar(86121407571) + Scalar(1.429941960056e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
+    const Scalar t244 = Scalar(4e-26)*(Scalar(215177408021) - Scalar(3.57485490014e+25)*p.l);
+    const Scalar t245 = Scalar(4e-26)*(Scalar(215177408021) + Scalar(3.57485490014e+25)*p.l);
+    const Scalar t246 = Scalar(7e-26)*(Scalar(3406515239) - Scalar(5.0933044968e+24)*p.l);
+    const Scalar t247 = Scalar(7e-26)*(Scalar(3406515239) + Scalar(5.0933044968e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = -t244*e_u2*phi_u2 - t244*e_u4*phi_u4 - t245*e_u6*phi_u6 - t245*e_u8*phi_u8 + t246*e_u1*phi_u1 + t246*e_u3*phi_u3 + t247*e_u5*phi_u5 + t247*e_u7*phi_u7;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t248 = -(Scalar(1.5e-27)*(Scalar(100444372761) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42757566504e+16)*p.l))*qa_xk_f_y_2 - (Scalar(4e-26)*(Scalar(1.682616556075e+22) - Scalar(62473702687)*p.l))*qa_v_xG + (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083711130050000)*p.l))*qa_v_yG - (Scalar(1.28e-25)*(Scalar(1925441263) - Scalar(2.837640162953125e+24)*p.l))*qa_xk_tau_x_1 + (Scalar(6e-25)*(Scalar(2.514977882375e+21) - Scalar(19000463443)*p.l))*qa_xk_f_x_2 - (Scalar(1e-27)*(Scalar(274351426363) - Scalar(3.57485490014e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(1.95e-26)*(Scalar(3058241049) - Scalar(4.570914292e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(1e-26)*(Scalar(321990566287) + Scalar(1.660324228115e+26)*p.l))*qa_theta_y + (Scalar(1e-28)*(Scalar(343266012323) - Scalar(9.4255943437e+26)*p.l))*qa_w_y + (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5504276774e+16)*p.l))*qa_y_G - (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3631061543760000)*p.l))*qa_xk_f_y_1 - (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133239218749)*p.l))*qa_xk_f_x_1 + (Scalar(5e-31)*(Scalar(561546120919) + Scalar(25442244218800)*p.l))*qa_w_x + (Scalar(8e-23)*(Scalar(71070067) - Scalar(4.45605087263125e+22)*p.l))*qa_theta_x + (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(94807521239)*p.l))*qa_x_G;
+    const Scalar t248 = -(Scalar(1.5e-27)*(Scalar(100402229187) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.4267643542e+16)*p.l))*qa_xk_f_y_2 + (Scalar(2.5e-30)*(Scalar(112476707629) + Scalar(3746201749900)*p.l))*qa_w_x + (Scalar(5e-29)*(Scalar(132514767201) - Scalar(1.06451210215e+17)*p.l))*qa_y_G - (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(499584812169)*p.l))*qa_v_xG + (Scalar(2.5e-28)*(Scalar(137249190171) - Scalar(3.77023773748e+26)*p.l))*qa_w_y + (Scalar(1e-25)*(Scalar(1.508986729425e+22) - Scalar(113955094703)*p.l))*qa_xk_f_x_2 + (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083048427120000)*p.l))*qa_v_yG + (Scalar(2.5e-25)*(Scalar(22733157517) - Scalar(1.425936279242e+25)*p.l))*qa_theta_x - (Scalar(1e-27)*(Scalar(246354902821) - Scalar(3.63217940858e+26)*p.l))*qa_xk_tau_x_1 - (Scalar(1e-27)*(Scalar(274237513299) - Scalar(3.57485490014e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(1.75e-26)*(Scalar(3406515239) - Scalar(5.0933044968e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(5e-25)*(Scalar(4.63821892394e+22) - Scalar(473843049459)*p.l))*qa_x_G - (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3628967942020000)*p.l))*qa_xk_f_y_1 + (Scalar(6.25e-25)*(Scalar(5149748691) + Scalar(2.656518764984e+24)*p.l))*qa_theta_y - (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133183312907)*p.l))*qa_xk_f_x_1;
     out.u[0] = t248*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t249 = -(Scalar(2e-27)*(Scalar(133847515299) - Scalar(4.71279717185e+25)*p.l))*qa_w_x - (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27649258039)*p.l))*qa_xk_f_y_1 - (Scalar(3e-26)*(Scalar(13997333293) - Scalar(2.9710942898e+24)*p.l))*qa_xk_tau_y_2 - (Scalar(1.4e-24)*(Scalar(18379403701) + Scalar(1.185945877225e+24)*p.l))*qa_theta_x + (Scalar(6e-24)*(Scalar(2.514977882375e+20) - Scalar(14668397649)*p.l))*qa_xk_f_y_2 - (Scalar(3e-30)*(Scalar(2646633568100) - Scalar(72397232539)*p.l))*qa_w_y - (Scalar(3.61e-26)*(Scalar(294226351) - Scalar(18960025650000)*p.l))*qa_x_G + (Scalar(4e-26)*(Scalar(30612227981) + Scalar(4.9706978724375e+24)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-27)*(Scalar(386988267463) - Scalar(7.26435881716e+25)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-25)*(Scalar(444295820329) - Scalar(3.564840698105e+25)*p.l))*qa_theta_y + (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(379259676197)*p.l))*qa_y_G - (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8775763374850000)*p.l))*qa_xk_f_x_2 + (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2345474610990000)*p.l))*qa_xk_f_x_1 - (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87388565502900)*p.l))*qa_v_xG - (Scalar(1e-25)*(Scalar(6.7304662243e+21) - Scalar(194230296009)*p.l))*qa_v_yG + (Scalar(2.5e-26)*(Scalar(86121407571) - Scalar(1.429941960056e+25)*p.l))*qa_xk_tau_x_2;
+    const Scalar t249 = -(Scalar(1e-28)*(Scalar(106215712711) - Scalar(6841785289200000)*p.l))*qa_x_G - (Scalar(5e-30)*(Scalar(1587054489940) - Scalar(714561886451)*p.l))*qa_w_y - (Scalar(1e-26)*(Scalar(193381742687) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-26)*(Scalar(215177408021) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 + (Scalar(5e-27)*(Scalar(244757941193) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(1e-27)*(Scalar(267536659269) - Scalar(9.4255943437e+25)*p.l))*qa_w_x + (Scalar(5e-25)*(Scalar(3.01797345885e+21) - Scalar(175915071179)*p.l))*qa_xk_f_y_2 - (Scalar(1.05e-26)*(Scalar(39969553729) - Scalar(8.488840828e+24)*p.l))*qa_xk_tau_y_2 + (Scalar(5e-23)*(Scalar(4.63821892394e+20) - Scalar(37904462017)*p.l))*qa_y_G - (Scalar(5e-25)*(Scalar(51433309449) + Scalar(3.32064845623e+24)*p.l))*qa_theta_x - (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110535329403)*p.l))*qa_xk_f_y_1 + (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2344528300745000)*p.l))*qa_xk_f_x_1 - (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87328612140000)*p.l))*qa_v_xG - (Scalar(8.9e-29)*(Scalar(680165447) + Scalar(98562848250000)*p.l))*qa_xk_f_x_2 + (Scalar(5e-26)*(Scalar(888079184783) - Scalar(7.12968139621e+25)*p.l))*qa_theta_y - (Scalar(7.4375e-22)*(Scalar(9.049366352e+17) - Scalar(26099753)*p.l))*qa_v_yG;
     out.u[1] = t249*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*qb_w_x*w_u2_w_x - h_u2;
     out.u[2] = t248*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*qb_w_y*w_u3_w_y - h_u3;
     out.u[3] = t249*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t250 = -(Scalar(1.5e-27)*(Scalar(100444372761) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42757566504e+16)*p.l))*qa_xk_f_y_2 - (Scalar(4e-26)*(Scalar(1.682616556075e+22) + Scalar(62473702687)*p.l))*qa_v_xG + (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083711130050000)*p.l))*qa_v_yG - (Scalar(1.28e-25)*(Scalar(1925441263) + Scalar(2.837640162953125e+24)*p.l))*qa_xk_tau_x_1 + (Scalar(6e-25)*(Scalar(2.514977882375e+21) + Scalar(19000463443)*p.l))*qa_xk_f_x_2 - (Scalar(1e-27)*(Scalar(274351426363) + Scalar(3.57485490014e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(1.95e-26)*(Scalar(3058241049) + Scalar(4.570914292e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(1e-26)*(Scalar(321990566287) - Scalar(1.660324228115e+26)*p.l))*qa_theta_y + (Scalar(1e-28)*(Scalar(343266012323) + Scalar(9.4255943437e+26)*p.l))*qa_w_y + (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5504276774e+16)*p.l))*qa_y_G - (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3631061543760000)*p.l))*qa_xk_f_y_1 - (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133239218749)*p.l))*qa_xk_f_x_1 + (Scalar(5e-31)*(Scalar(561546120919) - Scalar(25442244218800)*p.l))*qa_w_x + (Scalar(8e-23)*(Scalar(71070067) + Scalar(4.45605087263125e+22)*p.l))*qa_theta_x + (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(94807521239)*p.l))*qa_x_G;
+    const Scalar t250 = -(Scalar(1.5e-27)*(Scalar(100402229187) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 - (Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.4267643542e+16)*p.l))*qa_xk_f_y_2 + (Scalar(2.5e-30)*(Scalar(112476707629) - Scalar(3746201749900)*p.l))*qa_w_x + (Scalar(5e-29)*(Scalar(132514767201) + Scalar(1.06451210215e+17)*p.l))*qa_y_G - (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(499584812169)*p.l))*qa_v_xG + (Scalar(2.5e-28)*(Scalar(137249190171) + Scalar(3.77023773748e+26)*p.l))*qa_w_y + (Scalar(1e-25)*(Scalar(1.508986729425e+22) + Scalar(113955094703)*p.l))*qa_xk_f_x_2 + (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083048427120000)*p.l))*qa_v_yG + (Scalar(2.5e-25)*(Scalar(22733157517) + Scalar(1.425936279242e+25)*p.l))*qa_theta_x - (Scalar(1e-27)*(Scalar(246354902821) + Scalar(3.63217940858e+26)*p.l))*qa_xk_tau_x_1 - (Scalar(1e-27)*(Scalar(274237513299) + Scalar(3.57485490014e+26)*p.l))*qa_xk_tau_y_2 - (Scalar(1.75e-26)*(Scalar(3406515239) + Scalar(5.0933044968e+24)*p.l))*qa_xk_tau_x_2 + (Scalar(5e-25)*(Scalar(4.63821892394e+22) + Scalar(473843049459)*p.l))*qa_x_G - (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3628967942020000)*p.l))*qa_xk_f_y_1 + (Scalar(6.25e-25)*(Scalar(5149748691) - Scalar(2.656518764984e+24)*p.l))*qa_theta_y - (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133183312907)*p.l))*qa_xk_f_x_1;
     out.u[4] = t250*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t251 = -(Scalar(2e-27)*(Scalar(133847515299) + Scalar(4.71279717185e+25)*p.l))*qa_w_x - (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27649258039)*p.l))*qa_xk_f_y_1 - (Scalar(3e-26)*(Scalar(13997333293) + Scalar(2.9710942898e+24)*p.l))*qa_xk_tau_y_2 - (Scalar(1.4e-24)*(Scalar(18379403701) - Scalar(1.185945877225e+24)*p.l))*qa_theta_x + (Scalar(6e-24)*(Scalar(2.514977882375e+20) + Scalar(14668397649)*p.l))*qa_xk_f_y_2 - (Scalar(3e-30)*(Scalar(2646633568100) + Scalar(72397232539)*p.l))*qa_w_y - (Scalar(3.61e-26)*(Scalar(294226351) + Scalar(18960025650000)*p.l))*qa_x_G + (Scalar(4e-26)*(Scalar(30612227981) - Scalar(4.9706978724375e+24)*p.l))*qa_xk_tau_x_1 - (Scalar(5e-27)*(Scalar(386988267463) + Scalar(7.26435881716e+25)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-25)*(Scalar(444295820329) + Scalar(3.564840698105e+25)*p.l))*qa_theta_y + (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(379259676197)*p.l))*qa_y_G - (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8775763374850000)*p.l))*qa_xk_f_x_2 + (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2345474610990000)*p.l))*qa_xk_f_x_1 - (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87388565502900)*p.l))*qa_v_xG - (Scalar(1e-25)*(Scalar(6.7304662243e+21) + Scalar(194230296009)*p.l))*qa_v_yG + (Scalar(2.5e-26)*(Scalar(86121407571) + Scalar(1.429941960056e+25)*p.l))*qa_xk_tau_x_2;
+    const Scalar t251 = -(Scalar(1e-28)*(Scalar(106215712711) + Scalar(6841785289200000)*p.l))*qa_x_G - (Scalar(5e-30)*(Scalar(1587054489940) + Scalar(714561886451)*p.l))*qa_w_y - (Scalar(1e-26)*(Scalar(193381742687) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 + (Scalar(1e-26)*(Scalar(215177408021) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 + (Scalar(5e-27)*(Scalar(244757941193) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 - (Scalar(1e-27)*(Scalar(267536659269) + Scalar(9.4255943437e+25)*p.l))*qa_w_x + (Scalar(5e-25)*(Scalar(3.01797345885e+21) + Scalar(175915071179)*p.l))*qa_xk_f_y_2 - (Scalar(1.05e-26)*(Scalar(39969553729) + Scalar(8.488840828e+24)*p.l))*qa_xk_tau_y_2 + (Scalar(5e-23)*(Scalar(4.63821892394e+20) + Scalar(37904462017)*p.l))*qa_y_G - (Scalar(5e-25)*(Scalar(51433309449) - Scalar(3.32064845623e+24)*p.l))*qa_theta_x - (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110535329403)*p.l))*qa_xk_f_y_1 + (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2344528300745000)*p.l))*qa_xk_f_x_1 - (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87328612140000)*p.l))*qa_v_xG - (Scalar(8.9e-29)*(Scalar(680165447) - Scalar(98562848250000)*p.l))*qa_xk_f_x_2 + (Scalar(5e-26)*(Scalar(888079184783) + Scalar(7.12968139621e+25)*p.l))*qa_theta_y - (Scalar(7.4375e-22)*(Scalar(9.049366352e+17) + Scalar(26099753)*p.l))*qa_v_yG;
     out.u[5] = t251*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*qb_w_x*w_u6_w_x - h_u6;
     out.u[6] = t250*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG + (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*qb_w_y*w_u7_w_y - h_u7;
     out.u[7] = t251*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG + (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*qb_w_x*w_u8_w_x - h_u8;
     return out;
+}
+
+// The discretisation for the step dt, into memory: what step() computes when dt differs from
+// the last call's. Call it before the control loop starts, so that the first period costs
+// what the others do.
+template <typename Scalar>
+inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    const ctrlgen::Matrix<Scalar, 8, 8> A{{Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400)}};
+    const ctrlgen::Matrix<Scalar, 8, 4> B{{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048)}};
+    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
+    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -626,12 +642,14 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// One control period: u = evaluate(...) at y, applied and held for dt; the controller's
-// states advance by dt (classical Runge-Kutta, y and u held).
+// One control period: u = evaluate(...) at y, applied and held for dt. The controller's
+// states are linear, z' = A z + B w with w = (y[0], y[1], y[2], y[3]) held over the
+// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
 template <typename Scalar>
 inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Output<Scalar> out = evaluate(p, c, y, memory);
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.xk_f_x_1;
     z[1] = memory.xk_f_x_2;
@@ -641,10 +659,8 @@ inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, cons
     z[5] = memory.xk_tau_y_2;
     z[6] = memory.xk_tau_x_1;
     z[7] = memory.xk_tau_x_2;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, out.u, at);
-    };
-    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);
+    const ctrlgen::Vector<Scalar, 4> w{{y[0], y[1], y[2], y[3]}};
+    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
     memory.xk_f_x_1 = z[0];
     memory.xk_f_x_2 = z[1];
     memory.xk_f_y_1 = z[2];

@@ -102,7 +102,7 @@ std::string model_header(const Model& model) {
     s += "// " + (model.title.empty() ? model.name : model.title) + (model.source.empty() ? "" : " (" + model.source + ")") + "\n";
     s += "// The plant: dx/dt = f(x) + g(x) u + disturbance terms, y = h(x).\n";
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n\n";
-    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 1, \"generated for ctrlgen runtime version 1\");\n\n";
+    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 2, \"generated for ctrlgen runtime version 2\");\n\n";
     s += "namespace " + model.name + " {\n\n";
     s += fmt::format("constexpr int kStates = {};\nconstexpr int kInputs = {};\nconstexpr int kDisturbances = {};\nconstexpr int kOutputs = {};\n\n", n, m, q, o);
     auto indices = [&](const std::string& space, const std::vector<std::string>& names) {
@@ -334,6 +334,66 @@ void law_access(const Law& law, std::map<std::string, std::string>& access, cons
         access[law.states[i].name] = states.empty() ? fmt::format("z[{}]", i) : states + "." + law.states[i].name;
 }
 
+// A law whose states obey z' = A z + B w with numbers A, B and w the
+// measurements and inputs they read: their step is exact (a zero-order hold),
+// not a Runge-Kutta approximation. The inputs w, by name, in the order the
+// measurements and then the law's outputs come.
+struct LinearStates {
+    std::vector<std::string> inputs;  // C++ text of each w_j
+    std::vector<std::vector<numeric>> A, B;
+};
+
+std::optional<LinearStates> linear_states(const Law& law, const lst& signals, const std::string& measured) {
+    std::map<std::string, std::string> input_text;  // name -> C++ text, for measurements and outputs
+    std::vector<std::string> order;
+    for (size_t i = 0; i < law.measurements.size(); ++i) {
+        input_text[law.measurements[i].name] = fmt::format("{}[{}]", measured, i);
+        order.push_back(law.measurements[i].name);
+    }
+    for (size_t j = 0; j < law.output_symbols.size(); ++j) {
+        input_text[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+        order.push_back(law.output_symbols[j].get_name());
+    }
+    std::map<std::string, size_t> state_index;
+    for (size_t i = 0; i < law.states.size(); ++i) state_index[law.states[i].name] = i;
+    const size_t n = law.states.size();
+    LinearStates linear;
+    linear.A.assign(n, std::vector<numeric>(n, 0));
+    std::map<std::string, std::vector<numeric>> columns;  // by input name
+    for (size_t i = 0; i < n; ++i) {
+        const ex rate = law.states[i].derivative.subs(signals);
+        lst zero;
+        for (const ex& x : symbols_of(rate)) {
+            const std::string name = ex_to<symbol>(x).get_name();
+            const bool state = state_index.count(name) > 0;
+            if (!state && !input_text.count(name)) return std::nullopt;  // a parameter or gain: not a number
+            const ex coefficient = derivative(rate, ex_to<symbol>(x)).evalf();
+            if (!is_a<numeric>(coefficient) || !ex_to<numeric>(coefficient).is_real()) return std::nullopt;
+            if (state) linear.A[i][state_index[name]] = ex_to<numeric>(coefficient);
+            else columns.try_emplace(name, std::vector<numeric>(n, 0)).first->second[i] = ex_to<numeric>(coefficient);
+            zero.append(x == 0);
+        }
+        const ex offset = rate.subs(zero).evalf();
+        if (!is_a<numeric>(offset) || !ex_to<numeric>(offset).is_zero()) return std::nullopt;
+    }
+    linear.B.assign(n, {});
+    for (const std::string& name : order) {
+        const auto it = columns.find(name);
+        if (it == columns.end()) continue;
+        linear.inputs.push_back(input_text[name]);
+        for (size_t i = 0; i < n; ++i) linear.B[i].push_back(it->second[i]);
+    }
+    if (linear.inputs.empty()) return std::nullopt;
+    return linear;
+}
+
+std::string matrix_literal(const std::vector<std::vector<numeric>>& rows) {
+    std::string s;
+    for (const auto& row : rows)
+        for (const numeric& v : row) s += (s.empty() ? "" : ", ") + scalar_literal(v);
+    return "{{" + s + "}}";
+}
+
 // controller_rates() and step() of a dynamic law.
 std::string dynamics(const Model& model, const Law& law, std::map<std::string, std::string> access, const std::string& measured) {
     law_access(law, access, "");
@@ -356,17 +416,45 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
                     "& u, const ControllerStateVector<Scalar>& z) noexcept {\n";
     s += unused(body, {{"p", "p."}, {"c", "c."}, {measured, measured + "["}, {"u", "u["}, {"z", "z["}}, "    ");
     s += "    ControllerStateVector<Scalar> out{};\n" + body + "    return out;\n}\n\n";
-    s += "// One control period: u = evaluate(...) at " + measured +
-         ", applied and held for dt; the controller's\n// states advance by dt (classical Runge-Kutta, " + measured +
-         " and u held).\ntemplate <typename Scalar>\n"
+    const std::optional<LinearStates> linear = linear_states(law, signals, measured);
+    const std::string signature = "template <typename Scalar>\n"
          "inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " + measured_type + "& " +
          measured + ",\n                           Memory<Scalar>& memory, Scalar dt) noexcept {\n";
-    s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
-    s += "    ControllerStateVector<Scalar> z{};\n";
-    for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
-    s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
-         "        return controller_rates(p, c, " + measured + ", out.u, at);\n    };\n";
-    s += "    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);\n";
+    if (linear) {
+        const size_t n = law.states.size(), m = linear->inputs.size();
+        s += "// One control period: u = evaluate(...) at " + measured + ", applied and held for dt. The controller's\n"
+             "// states are linear, z' = A z + B w with w = (";
+        for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
+        s += ") held over the\n// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.\n";
+        std::string prepare = "// The discretisation for the step dt, into memory: what step() computes when dt differs from\n"
+                              "// the last call's. Call it before the control loop starts, so that the first period costs\n"
+                              "// what the others do.\ntemplate <typename Scalar>\n"
+                              "inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {\n";
+        prepare += fmt::format("    const ctrlgen::Matrix<Scalar, {}, {}> A{};\n", n, n, matrix_literal(linear->A));
+        prepare += fmt::format("    const ctrlgen::Matrix<Scalar, {}, {}> B{};\n", n, m, matrix_literal(linear->B));
+        prepare += "    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);\n";
+        prepare += "    memory.hold_step = dt;\n}\n\n";
+        s = prepare + s + signature;
+        s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
+        s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
+        s += "    ControllerStateVector<Scalar> z{};\n";
+        for (size_t i = 0; i < n; ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
+        s += fmt::format("    const ctrlgen::Vector<Scalar, {}> w{{{{", m);
+        for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
+        s += "}};\n    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);\n";
+    } else {
+        s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
+             "template <typename Scalar>\ninline void prepare(Memory<Scalar>&, Scalar) noexcept {}\n\n";
+        s += "// One control period: u = evaluate(...) at " + measured +
+             ", applied and held for dt; the controller's\n// states advance by dt (classical Runge-Kutta, " + measured +
+             " and u held).\n" + signature;
+        s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
+        s += "    ControllerStateVector<Scalar> z{};\n";
+        for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
+        s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
+             "        return controller_rates(p, c, " + measured + ", out.u, at);\n    };\n";
+        s += "    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);\n";
+    }
     for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    memory.{} = z[{}];\n", law.states[i].name, i);
     s += "    return out;\n}\n\n";
     return s;
@@ -430,6 +518,15 @@ std::string controller_header(const Model& model, const Law& law) {
         for (const ControllerState& z : law.states)
             s += "    Scalar " + z.name + " = Scalar(" + shortest(z.initial) + ");" + doc_comment("", z.doc) + "\n";
         if (law.remembers_mode) s += "    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n";
+        lst signals;
+        for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+        if (const auto linear = linear_states(law, signals, measured)) {
+            s += "    // The exact discretisation step() advances the states with, for the step hold_step\n"
+                 "    // (0: not yet computed; step() computes it when dt differs).\n";
+            s += "    Scalar hold_step = Scalar(0);\n";
+            s += fmt::format("    ctrlgen::Matrix<Scalar, {0}, {0}> hold_Ad{{}};\n", law.states.size());
+            s += fmt::format("    ctrlgen::Matrix<Scalar, {}, {}> hold_Bd{{}};\n", law.states.size(), linear->inputs.size());
+        }
         s += "};\n\n";
         s += "// The control law at the measurements " + measured + " and the controller's states in memory";
         s += law.remembers_mode ? " (updates the mode).\n" : " (does not change them: step() does).\n";
@@ -463,6 +560,8 @@ std::string controller_header(const Model& model, const Law& law) {
              "    return evaluate(p, c, " + measured + ");\n}\n\n";
     }
     if (!dynamic) {
+        s += "// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).\n"
+             "template <typename Scalar>\ninline void prepare(Memory&, Scalar) noexcept {}\n\n";
         s += "// One control period; this law has no states to advance: evaluate(p, c, " + measured + ", memory).\n";
         s += "template <typename Scalar>\ninline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " +
              measured_type + "& " + measured + ",\n                           Memory& memory, Scalar) noexcept {\n"

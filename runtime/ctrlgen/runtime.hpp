@@ -1,12 +1,12 @@
 // ctrlgen runtime: what generated code and simulations share. Header-only,
 // C++17, no heap, no exceptions: fixed-size vectors, sign and saturation,
-// a fixed-step RK4 integrator.
+// a fixed-step RK4 integrator and the exact discretisation of linear states.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 
-#define CTRLGEN_RUNTIME_VERSION 1
+#define CTRLGEN_RUNTIME_VERSION 2
 
 namespace ctrlgen {
 
@@ -68,6 +68,81 @@ Vector<Scalar, N> rk4_step(const Rate& rate, Scalar t, const Vector<Scalar, N>& 
     const Vector<Scalar, N> k3 = rate(t + half, x + half * k2);
     const Vector<Scalar, N> k4 = rate(t + h, x + h * k3);
     return x + (h / Scalar(6)) * (k1 + Scalar(2) * k2 + Scalar(2) * k3 + k4);
+}
+
+// Exact discretisation of the linear system z' = A z + B w with w held over
+// a step of length h (zero-order hold): z(t + h) = Ad z(t) + Bd w with
+// Ad = e^(A h) and Bd = (integral from 0 to h of e^(A s) ds) B, the blocks of
+// the exponential of the augmented matrix [[A, B], [0, 0]] h. Computed by
+// scaling and squaring: h [A B] is halved until its infinity norm is at most
+// 1/2, where 12 Taylor terms leave an error below 1e-14 of the result, and the
+// result squared back ([[P, Q], [0, I]]^2 = [[P P, P Q + Q], [0, I]]).
+template <typename Scalar, int N, int M>
+void zero_order_hold(const Matrix<Scalar, N, N>& A, const Matrix<Scalar, N, M>& B, Scalar h, Matrix<Scalar, N, N>& Ad,
+                     Matrix<Scalar, N, M>& Bd) noexcept {
+    Scalar norm = Scalar(0);
+    for (int i = 0; i < N; ++i) {
+        Scalar row = Scalar(0);
+        for (int j = 0; j < N; ++j) row += std::abs(A(i, j) * h);
+        for (int j = 0; j < M; ++j) row += std::abs(B(i, j) * h);
+        norm = row > norm ? row : norm;
+    }
+    int squarings = 0;
+    Scalar scale = h;
+    while (norm > Scalar(0.5) && squarings < 60) norm /= Scalar(2), scale /= Scalar(2), ++squarings;
+    // P = sum_k F^k / k!, Q = sum_(k>=1) F^(k-1) G / k!, F = A scale, G = B scale.
+    Matrix<Scalar, N, N> term{}, next{};
+    for (int i = 0; i < N; ++i) term(i, i) = Scalar(1);
+    Ad = term;
+    Bd = Matrix<Scalar, N, M>{};
+    for (int k = 1; k <= 12; ++k) {
+        const Scalar inverse_k = Scalar(1) / static_cast<Scalar>(k);
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < M; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += term(i, l) * B(l, j);
+                Bd(i, j) += sum * scale * inverse_k;
+            }
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < N; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += term(i, l) * A(l, j);
+                next(i, j) = sum * scale * inverse_k;
+            }
+        term = next;
+        for (int i = 0; i < N * N; ++i) Ad.data[i] += term.data[i];
+    }
+    for (int s = 0; s < squarings; ++s) {
+        Matrix<Scalar, N, M> Q{};
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < M; ++j) {
+                Scalar sum = Bd(i, j);
+                for (int l = 0; l < N; ++l) sum += Ad(i, l) * Bd(l, j);
+                Q(i, j) = sum;
+            }
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < N; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += Ad(i, l) * Ad(l, j);
+                next(i, j) = sum;
+            }
+        Ad = next;
+        Bd = Q;
+    }
+}
+
+// z advanced by one step of a zero-order-hold discretisation: Ad z + Bd w.
+template <typename Scalar, int N, int M>
+Vector<Scalar, N> hold_step(const Matrix<Scalar, N, N>& Ad, const Matrix<Scalar, N, M>& Bd, const Vector<Scalar, N>& z,
+                            const Vector<Scalar, M>& w) noexcept {
+    Vector<Scalar, N> out{};
+    for (int i = 0; i < N; ++i) {
+        Scalar sum = Scalar(0);
+        for (int j = 0; j < N; ++j) sum += Ad(i, j) * z[j];
+        for (int j = 0; j < M; ++j) sum += Bd(i, j) * w[j];
+        out[i] = sum;
+    }
+    return out;
 }
 
 }  // namespace ctrlgen

@@ -1,8 +1,9 @@
 // One generated law on a bare Cortex-M4F (QEMU's mps2-an386), for
 // tools/target_cost.sh: startup, semihosting exit, and a driver that calls
 // the law's step() kCalls times from states of the spec's operating region,
-// its memory carried over from call to call, parameters and gains in RAM (so
-// that they are loaded, as in firmware that can change them). Every call goes
+// its memory carried over from call to call (prepared for the period where
+// the law has prepare()), parameters and gains in RAM (so that they are
+// loaded, as in firmware that can change them). Every call goes
 // through measured(), which target_cost.sh finds in the trace; the states are
 // prepared outside it.
 //
@@ -155,6 +156,9 @@ __attribute__((noinline)) void measured() {
 int main() {
     Sequence s;
     float sum = 0;
+    // What firmware does before its control loop: a law with linear states
+    // computes their discretisation for the period here, not in a call.
+    law::prepare(memory, Scalar(5e-5));
     for (int i = 0; i < kCalls; ++i) {
         measurement = law::measure(params, region<spec::Params<double>>(s));
         measured();
