@@ -11,8 +11,8 @@
 //   - dV/dt of (43), by the chain rule through the generated law and plant,
 //     equals the Law's closed form and is <= 0, designed at omega = 0 and at
 //     omega = 600 rad/s;
-//   - the rotor converges under the generated step(), still at 20 kHz and
-//     spinning at 40 kHz (at 20 kHz the spinning design diverges).
+//   - the rotor converges under the generated step(), still and spinning, at
+//     20 kHz and (spinning) at 40 kHz.
 #include "amb_voltage4/backstepping.hpp"
 #include "amb_voltage4/backstepping_spinning.hpp"
 #include "amb_voltage4/model.hpp"
@@ -263,14 +263,16 @@ std::pair<double, plant::StateVector<double>> sampled_run(double omega, double t
 
 // Still, the loops are placed at (s + 100)^4, and 20 kHz does; spinning at
 // 600 rad/s the gyroscopic coupling splits the tilt into nutation and a slow
-// precession (its pole near -5.3 1/s), so that run is longer, and the
-// spinning design needs 40 kHz: at 20 kHz its voltages, held over a period,
-// diverge within 10 ms (reported below).
+// precession (its pole near -5.3 1/s), so those runs are longer. The spinning
+// design converges at 40 kHz and at 20 kHz: with K's states advanced by one
+// Runge-Kutta step per period it diverged within 10 ms at 20 kHz; their exact
+// discretisation (step() since prepare()) removed that.
 TEST(VoltageRotor, ConvergesStillAndSpinning) {
     const plant::Params<double> p{};
     const auto still = sampled_run<backstepping_law>(0, 0.5, 5e-5);
     const auto spinning = sampled_run<backstepping_spinning_law>(600, 3.0, 2.5e-5);
-    for (const auto& [largest, x] : {still, spinning}) {
+    const auto spinning_20khz = sampled_run<backstepping_spinning_law>(600, 3.0, 5e-5);
+    for (const auto& [largest, x] : {still, spinning, spinning_20khz}) {
         EXPECT_LT(largest, 0.5);
         for (int i : {0, 2}) EXPECT_LT(std::abs(x[i]), 1e-3 * 0.1e-3);
         for (int i : {4, 6}) EXPECT_LT(std::abs(x[i]), 1e-3 * 0.4e-3);
@@ -279,8 +281,6 @@ TEST(VoltageRotor, ConvergesStillAndSpinning) {
     std::printf("still: largest bearing displacement %.3f X0; spinning at 600 rad/s: %.3f X0\n", still.first, spinning.first);
     // The law designed still, on the rotor spinning at 600 rad/s: reported, not required.
     const auto mismatched = sampled_run<backstepping_law>(600, 3.0, 5e-5);
-    const auto slow = sampled_run<backstepping_spinning_law>(600, 0.1, 5e-5);
-    std::printf("the spinning design at 20 kHz: largest bearing displacement %.3g X0 within 0.1 s\n", slow.first);
     std::printf("designed at omega = 0, run at 600 rad/s for 3 s: largest bearing displacement %.3f X0, final |theta_y| %.2e rad\n",
                 mismatched.first, std::abs(mismatched.second[4]));
 }
