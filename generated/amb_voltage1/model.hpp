@@ -56,14 +56,16 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = p.X0 - x[0];
-    const Scalar t1 = p.eps + x[2];
-    const Scalar t2 = p.X0 + x[0];
-    const Scalar t3 = p.eps + x[3];
-    out[1] = (p.k/p.M)*(t1*t1/(t0*t0) - t3*t3/(t2*t2));
-    const Scalar t4 = Scalar(0.5)/p.k;
-    const Scalar t5 = Scalar(2)*p.k;
-    out[2] = -t4*(t5*t1*x[1]/(t0*t0) + p.R*x[2])*t0;
-    out[3] = t4*(t5*t3*x[1]/(t2*t2) - p.R*x[3])*t2;
+    const Scalar t1 = Scalar(1)/(t0*t0);
+    const Scalar t2 = p.eps + x[2];
+    const Scalar t3 = p.X0 + x[0];
+    const Scalar t4 = Scalar(1)/(t3*t3);
+    const Scalar t5 = p.eps + x[3];
+    out[1] = (p.k/p.M)*(t1*t2*t2 - t4*t5*t5);
+    const Scalar t6 = Scalar(0.5)/p.k;
+    const Scalar t7 = Scalar(2)*p.k;
+    out[2] = -t6*(t7*t2*t1*x[1] + p.R*x[2])*t0;
+    out[3] = t6*(t7*t5*t4*x[1] - p.R*x[3])*t3;
     return out;
 }
 
@@ -89,14 +91,16 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = p.X0 - x[0];
-    const Scalar t1 = p.eps + x[2];
-    const Scalar t2 = p.X0 + x[0];
-    const Scalar t3 = p.eps + x[3];
-    out[1] = ((t1*t1/(t0*t0) - t3*t3/(t2*t2))*p.k + d[0])/p.M;
-    const Scalar t4 = Scalar(0.5)/p.k;
-    const Scalar t5 = Scalar(2)*p.k;
-    out[2] = -t4*(t5*t1*x[1]/(t0*t0) + p.R*x[2] - u[0])*t0;
-    out[3] = t4*(t5*t3*x[1]/(t2*t2) - p.R*x[3] + u[1])*t2;
+    const Scalar t1 = Scalar(1)/(t0*t0);
+    const Scalar t2 = p.eps + x[2];
+    const Scalar t3 = p.X0 + x[0];
+    const Scalar t4 = Scalar(1)/(t3*t3);
+    const Scalar t5 = p.eps + x[3];
+    out[1] = ((t1*t2*t2 - t4*t5*t5)*p.k + d[0])/p.M;
+    const Scalar t6 = Scalar(0.5)/p.k;
+    const Scalar t7 = Scalar(2)*p.k;
+    out[2] = -t6*(t7*t2*t1*x[1] + p.R*x[2] - u[0])*t0;
+    out[3] = t6*(t7*t5*t4*x[1] - p.R*x[3] + u[1])*t3;
     return out;
 }
 

@@ -59,7 +59,7 @@ int ExpressionGraph::add(const Term& t) {
             by_key_[t.key] = id;
             return id;
         }
-    Node n{t.op, t.value, t.name, {}};
+    Node n{t.op, t.value, t.name, {}, fixed(t)};
     if (t.op == Term::Op::mul) n.args = product_factors(t);
     else if (t.op == Term::Op::add) n.args = sum_terms(t);
     else
@@ -252,7 +252,11 @@ std::string CppBlock::text_of(int id) {
     auto product_part = [&](int child, bool& denominator) -> std::string {
         const auto& c = graph_.node(child);
         denominator = false;
-        if (c.op == Term::Op::power && c.value.is_negative() && !defined(child)) {
+        // A reciprocal used more than once is computed once (a division),
+        // and the products multiply by it: one division per denominator.
+        // (Not for parameters: their products stay one factor, one division,
+        // which a compiler folds when they are constants.)
+        if (c.op == Term::Op::power && c.value.is_negative() && !defined(child) && !(hoist_.count(child) && !c.fixed)) {
             denominator = true;
             const numeric e = -c.value;
             if (e.is_integer()) return e.is_equal(numeric(1)) ? factor(c.args[0]) : repeated(c.args[0], e.to_long());

@@ -41,6 +41,7 @@ public:
         GiNaC::numeric value;
         std::string name;
         std::vector<int> args;
+        bool fixed = false;  // made of numbers and parameters only: the same in every call
     };
     const Node& node(int id) const { return nodes_[static_cast<size_t>(id)]; }
     const std::string& access(const std::string& symbol) const;
