@@ -30,6 +30,14 @@ struct Output {
     Scalar v_y;  // new input: y_y^(r) = v in the linearised loop
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 1> u;
+    Mode mode;
+};
+
 // The control law at the measured state x.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -38,6 +46,24 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = std::abs(x[2]);
     const Scalar v_y = -(c.alpha_y_2/(p.Ag*p.m*p.mu0))*t0*x[2] - c.alpha_y_0*x[0] - c.alpha_y_1*x[1];
     out.v_y = v_y;
+    if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
+        out.mode = Mode::band;
+        out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
+        return out;
+    }
+    // regular: u = A^-1 (v - b)
+    out.mode = Mode::regular;
+    out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
+    return out;
+}
+
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x) noexcept {
+    Control<Scalar> out{};
+    const Scalar t0 = std::abs(x[2]);
+    const Scalar v_y = -(c.alpha_y_2/(p.Ag*p.m*p.mu0))*t0*x[2] - c.alpha_y_0*x[0] - c.alpha_y_1*x[1];
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
@@ -59,15 +85,21 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return evaluate(p, c, x);
 }
 
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory&) noexcept {
+    return control(p, c, x);
+}
+
 // Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory&, Scalar) noexcept {}
 
-// One control period; this law has no states to advance: evaluate(p, c, x, memory).
+// One control period; this law has no states to advance: control(p, c, x, memory).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                            Memory& memory, Scalar) noexcept {
-    return evaluate(p, c, x, memory);
+    return control(p, c, x, memory);
 }
 
 // What evaluate() measures and what it keeps, spelled the same for every controller.
@@ -81,7 +113,7 @@ inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<S
 }
 template <typename Scalar>
 using ControllerMemory = Memory;
-constexpr bool kHasStates = false;  // step() is evaluate()
+constexpr bool kHasStates = false;  // step() is control()
 
 }  // namespace fl
 }  // namespace amb_flux3

@@ -53,6 +53,14 @@ struct Output {
     Scalar beta_u;  // requested sum_j beta_j(y) u_j, eq. (21)
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 2> u;
+    Mode mode;
+};
+
 constexpr int kControllerStates = 4;
 namespace controller_state {
 enum : int { eta = 0, lambda = 1, rho_hat = 2, theta_hat = 3 };
@@ -123,6 +131,43 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
+    Control<Scalar> out{};
+    const Scalar t0 = c.c1 + c.d1 + c.k;
+    const Scalar t1 = t0*y[0] + memory.eta;
+    const Scalar t2 = t1*memory.rho_hat + memory.lambda;
+    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 + (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*t0*memory.rho_hat - (Scalar(0.25)*c.gamma_rho)*(Scalar(4) - (Scalar(1) + ctrlgen::side(t1*c.gamma_rho*y[0]))*(Scalar(1) + ctrlgen::side(memory.rho_hat - c.rho_hat_max)) - (Scalar(1) + ctrlgen::side(-t1*c.gamma_rho*y[0]))*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min)))*t1*t1*y[0] + c.k*memory.lambda - memory.theta_hat*y[0];
+    const bool t3 = beta_u >= Scalar(0);
+    const Scalar t4 = p.X0 - y[0];
+    if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
+        out.mode = Mode::plus_limited;
+        out.u[0] = c.input_limit;
+        out.u[1] = Scalar(0);
+        return out;
+    }
+    if (t3) {  // requested beta u >= 0: u1 = beta_u / beta
+        out.mode = Mode::plus;
+        out.u[0] = t4*t4*beta_u;
+        out.u[1] = Scalar(0);
+        return out;
+    }
+    const Scalar t5 = p.X0 + y[0];
+    if (-t5*t5*beta_u >= c.input_limit) {  // requested beta u < 0: u3 at its limit
+        out.mode = Mode::minus_limited;
+        out.u[0] = Scalar(0);
+        out.u[1] = c.input_limit;
+        return out;
+    }
+    // minus: requested beta u < 0: u3 = beta_u / beta
+    out.mode = Mode::minus;
+    out.u[0] = Scalar(0);
+    out.u[1] = -t5*t5*beta_u;
+    return out;
+}
+
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -145,12 +190,12 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
-// One control period: u = evaluate(...) at y, applied and held for dt; the controller's
+// One control period: u = control(...) at y, applied and held for dt; the controller's
 // states advance by dt (classical Runge-Kutta, y and u held).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
-    const Output<Scalar> out = evaluate(p, c, y, memory);
+    const Control<Scalar> out = control(p, c, y, memory);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.eta;
     z[1] = memory.lambda;

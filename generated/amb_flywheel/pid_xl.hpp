@@ -41,6 +41,14 @@ struct Output {
     Scalar i;  // differential current [A]
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 2> u;
+    Mode mode;
+};
+
 constexpr int kControllerStates = 2;
 namespace controller_state {
 enum : int { integral = 0, filtered = 1 };
@@ -101,6 +109,50 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
+    static_cast<void>(p);
+    Control<Scalar> out{};
+    const Scalar y_rate = -(memory.filtered - y[0])*c.filter_rate;
+    const Scalar i = -memory.integral*c.ki - c.kd*y_rate - c.kp*y[0];
+    const Scalar t0 = -c.bias;
+    if (i >= t0 + c.current_limit) {  // first coil at the current limit, second off
+        out.mode = Mode::first_limited;
+        out.u[0] = c.current_limit*c.current_limit;
+        out.u[1] = Scalar(0);
+        return out;
+    }
+    if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
+        out.mode = Mode::first_only;
+        const Scalar t1 = c.bias + i;
+        out.u[0] = t1*t1;
+        out.u[1] = Scalar(0);
+        return out;
+    }
+    if (i > t0) {  // currents i0 + i and i0 - i
+        out.mode = Mode::both;
+        const Scalar t2 = c.bias + i;
+        out.u[0] = t2*t2;
+        const Scalar t3 = c.bias - i;
+        out.u[1] = t3*t3;
+        return out;
+    }
+    if (i > c.bias - c.current_limit) {  // first coil off
+        out.mode = Mode::second_only;
+        out.u[0] = Scalar(0);
+        const Scalar t4 = c.bias - i;
+        out.u[1] = t4*t4;
+        return out;
+    }
+    // second_limited: second coil at the current limit, first off
+    out.mode = Mode::second_limited;
+    out.u[0] = Scalar(0);
+    out.u[1] = c.current_limit*c.current_limit;
+    return out;
+}
+
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -117,12 +169,12 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
-// One control period: u = evaluate(...) at y, applied and held for dt; the controller's
+// One control period: u = control(...) at y, applied and held for dt; the controller's
 // states advance by dt (classical Runge-Kutta, y and u held).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
-    const Output<Scalar> out = evaluate(p, c, y, memory);
+    const Control<Scalar> out = control(p, c, y, memory);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.integral;
     z[1] = memory.filtered;

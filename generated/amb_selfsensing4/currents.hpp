@@ -29,6 +29,14 @@ struct Output {
     Scalar v_y2;  // new input: y_y2^(r) = v in the linearised loop
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 2> u;
+    Mode mode;
+};
+
 // The control law at the measured state x.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -38,6 +46,25 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.v_y1 = v_y1;
     const Scalar v_y2 = -(Scalar(2)*c.alpha_y2_0/(p.Ag*p.N*p.mu0))*(p.s0 + x[0])*x[3];
     out.v_y2 = v_y2;
+    // regular: u = A^-1 (v - b)
+    out.mode = Mode::regular;
+    const Scalar t0 = Scalar(0.5)*p.N*p.N*p.Ag*p.mu0;
+    const Scalar t1 = Scalar(4)*p.R/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0);
+    const Scalar t2 = p.s0 - x[0];
+    const Scalar t3 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
+    const Scalar t4 = p.s0 + x[0];
+    out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
+    return out;
+}
+
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x) noexcept {
+    Control<Scalar> out{};
+    const Scalar v_y1 = -(Scalar(2)*c.alpha_y1_0/(p.Ag*p.N*p.mu0))*(p.s0 - x[0])*x[2];
+    const Scalar v_y2 = -(Scalar(2)*c.alpha_y2_0/(p.Ag*p.N*p.mu0))*(p.s0 + x[0])*x[3];
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     const Scalar t0 = Scalar(0.5)*p.N*p.N*p.Ag*p.mu0;
@@ -60,15 +87,21 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return evaluate(p, c, x);
 }
 
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory&) noexcept {
+    return control(p, c, x);
+}
+
 // Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory&, Scalar) noexcept {}
 
-// One control period; this law has no states to advance: evaluate(p, c, x, memory).
+// One control period; this law has no states to advance: control(p, c, x, memory).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                            Memory& memory, Scalar) noexcept {
-    return evaluate(p, c, x, memory);
+    return control(p, c, x, memory);
 }
 
 // What evaluate() measures and what it keeps, spelled the same for every controller.
@@ -82,7 +115,7 @@ inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<S
 }
 template <typename Scalar>
 using ControllerMemory = Memory;
-constexpr bool kHasStates = false;  // step() is evaluate()
+constexpr bool kHasStates = false;  // step() is control()
 
 }  // namespace currents
 }  // namespace amb_selfsensing4

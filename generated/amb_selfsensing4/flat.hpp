@@ -33,6 +33,14 @@ struct Output {
     Scalar distance_a2;  // |x3|: how far alternative 2 is from its singular set
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 2> u;
+    Mode mode;
+};
+
 // What the law remembers between calls (it switches with hysteresis); the caller owns it.
 struct Memory {
     Mode mode = Mode::a1;
@@ -98,15 +106,73 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory& memory) noexcept {
+    Control<Scalar> out{};
+    const Scalar distance_a1 = std::abs(x[3]);
+    const Scalar distance_a2 = std::abs(x[2]);
+    // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
+    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) && (distance_a1*c.hysteresis >= distance_a2);
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
+        const Scalar t0 = ctrlgen::side(x[3]);
+        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) + (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] + (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] + (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
+        const Scalar t1 = ctrlgen::side(x[2]);
+        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] - (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] - (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
+    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) && (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
+        const Scalar t2 = ctrlgen::side(x[2]);
+        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] - (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] - (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+            const Scalar t3 = ctrlgen::side(x[3]);
+            if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) + (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] + (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] + (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t3 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+        }
+    }
+    if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
+        out.mode = Mode::a1_band;
+        memory.mode = Mode::a1_band;
+        out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        const Scalar t4 = ctrlgen::side(x[3]);
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) + (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
+        return out;
+    }
+    if (select_a1) {  // flat outputs (x1, x3)
+        out.mode = Mode::a1;
+        memory.mode = Mode::a1;
+        const Scalar t5 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+        out.u[0] = (t5*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t5*x[0])*x[3]*x[3] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
+        return out;
+    }
+    if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
+        out.mode = Mode::a2_band;
+        memory.mode = Mode::a2_band;
+        const Scalar t6 = ctrlgen::side(x[2]);
+        out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) - (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3]*x[3] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
+        out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+        return out;
+    }
+    // a2: flat outputs (x1, x4)
+    out.mode = Mode::a2;
+    memory.mode = Mode::a2;
+    const Scalar t7 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t7*x[0])*x[2]*x[2] + (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[2];
+    out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    return out;
+}
+
 // Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory&, Scalar) noexcept {}
 
-// One control period; this law has no states to advance: evaluate(p, c, x, memory).
+// One control period; this law has no states to advance: control(p, c, x, memory).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                            Memory& memory, Scalar) noexcept {
-    return evaluate(p, c, x, memory);
+    return control(p, c, x, memory);
 }
 
 // What evaluate() measures and what it keeps, spelled the same for every controller.
@@ -120,7 +186,7 @@ inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<S
 }
 template <typename Scalar>
 using ControllerMemory = Memory;
-constexpr bool kHasStates = false;  // step() is evaluate()
+constexpr bool kHasStates = false;  // step() is control()
 
 }  // namespace flat
 }  // namespace amb_selfsensing4

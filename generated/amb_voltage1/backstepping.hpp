@@ -54,6 +54,14 @@ struct Output {
     Scalar qa_xk2;  // component xk2 of q_a = sum e (2 P B_c phi + coil terms)
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 2> u;
+    Mode mode;
+};
+
 constexpr int kControllerStates = 2;
 namespace controller_state {
 enum : int { xk1 = 0, xk2 = 1 };
@@ -117,14 +125,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u1 = h_u1;
     const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t23 = t3/(t4*t4*t4);
-    const Scalar t24 = t3/(t7*t7*t7);
+    const Scalar t23 = Scalar(1)/(t4*t4*t4);
+    const Scalar t24 = Scalar(1)/(t7*t7*t7);
     const Scalar t25 = t23 + t24;
     const Scalar t26 = t3*t5;
     const Scalar t27 = -t3*t8;
     const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
     const Scalar t29 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-(t25*t16 + t23 + t24)*t11 + (t26 + t27 - t18 + t28 + t29)*t4)*t22/t4;
+    const Scalar w_u1_x2 = (-t3*(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + t12 - xi_star_u2;
     out.e_u2 = e_u2;
@@ -139,7 +147,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u2 = h_u2;
     const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = ((t25*t31 + t23 + t24)*t14 + (t26 + t27 + t32 + t28 + t29)*t7)*t34/t7;
+    const Scalar w_u2_x2 = (t3*(t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
     out.w_u2_x2 = w_u2_x2;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;
@@ -151,6 +159,73 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qa_xk1 = qa_xk1;
     const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
     out.qa_xk2 = qa_xk2;
+    // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
+    out.mode = Mode::regular;
+    const Scalar t35 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
+    out.u[0] = t35*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = t35*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    return out;
+}
+
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
+    Control<Scalar> out{};
+    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
+    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
+    const Scalar f_star = t0 + t1;
+    const Scalar t2 = p.eps*p.eps;
+    const Scalar t3 = t2*p.k;
+    const Scalar t4 = p.X0 - y[0];
+    const Scalar t5 = Scalar(1)/(t4*t4);
+    const Scalar t6 = -t3*t5;
+    const Scalar t7 = p.X0 + y[0];
+    const Scalar t8 = Scalar(1)/(t7*t7);
+    const Scalar t9 = t3*t8;
+    const Scalar s = t6 + t9 + f_star;
+    const Scalar t10 = Scalar(0.5)/p.k;
+    const Scalar t11 = t4*t4;
+    const Scalar t12 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t10*(std::abs(s) + s)*t11 + t2) + t12;
+    const Scalar t13 = -s;
+    const Scalar t14 = t7*t7;
+    const Scalar xi_star_u2 = std::sqrt(t10*(std::abs(t13) + t13)*t14 + t2) + t12;
+    const Scalar e_u1 = y[1] + t12 - xi_star_u1;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
+    const Scalar t15 = t6 + t9 + t0 + t1;
+    const Scalar t16 = ctrlgen::sign(t15);
+    const Scalar t17 = Scalar(0.5)*t2;
+    const Scalar t18 = std::abs(t15);
+    const Scalar t19 = Scalar(1028.0609130859375)/p.k;
+    const Scalar t20 = Scalar(10527.34375)/p.k;
+    const Scalar t21 = (-t17*t5 + t17*t8 + t10*t18 - t19*memory.xk1 - t20*memory.xk2)*t11 + t2;
+    const Scalar t22 = Scalar(1)/std::sqrt(t21);
+    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*y[0])*(Scalar(1) + t16)*t4*t22 - (y[1] + t12)*p.R;
+    const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
+    const Scalar t23 = Scalar(1)/(t4*t4*t4);
+    const Scalar t24 = Scalar(1)/(t7*t7*t7);
+    const Scalar t25 = t23 + t24;
+    const Scalar t26 = t3*t5;
+    const Scalar t27 = -t3*t8;
+    const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
+    const Scalar t29 = Scalar(21054.6875)*memory.xk2;
+    const Scalar w_u1_x2 = (-t3*(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
+    const Scalar e_u2 = y[2] + t12 - xi_star_u2;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
+    const Scalar t30 = t26 + t27 + t28 + t29;
+    const Scalar t31 = ctrlgen::sign(t30);
+    const Scalar t32 = std::abs(t30);
+    const Scalar t33 = (t17*t5 - t17*t8 + t10*t32 + t19*memory.xk1 + t20*memory.xk2)*t14 + t2;
+    const Scalar t34 = Scalar(1)/std::sqrt(t33);
+    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*y[0])*(Scalar(1) + t31)*t7*t34 - (y[2] + t12)*p.R;
+    const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
+    const Scalar w_u2_x2 = (t3*(t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
+    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
+    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*e_u2;
+    const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
+    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
+    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t35 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
@@ -183,13 +258,13 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// One control period: u = evaluate(...) at y, applied and held for dt. The controller's
+// One control period: u = control(...) at y, applied and held for dt. The controller's
 // states are linear, z' = A z + B w with w = (y[0]) held over the
 // step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
-    const Output<Scalar> out = evaluate(p, c, y, memory);
+    const Control<Scalar> out = control(p, c, y, memory);
     if (!(memory.hold_step == dt)) prepare(memory, dt);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.xk1;

@@ -34,6 +34,14 @@ struct Output {
     Scalar v_y3;  // new input: y_y3^(r) = v in the linearised loop
 };
 
+// What a control period needs of the law: the inputs and the mode (control() and step()
+// return it; evaluate() returns the Output, with the signals, for diagnostics).
+template <typename Scalar>
+struct Control {
+    ctrlgen::Vector<Scalar, 3> u;
+    Mode mode;
+};
+
 // The control law at the measured state x.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -82,6 +90,51 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The same law, u and the mode only: no diagnostic signal is stored.
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x) noexcept {
+    Control<Scalar> out{};
+    const Scalar v_y1 = -c.alpha_y1_0*x[0] - c.alpha_y1_1*x[3];
+    const Scalar v_y2 = -c.alpha_y2_0*x[1] - c.alpha_y2_1*x[4];
+    const Scalar v_y3 = -c.alpha_y3_0*x[2] - c.alpha_y3_1*x[5];
+    // regular: u = B^-1 (M v - F0)
+    out.mode = Mode::regular;
+    const Scalar t0 = p.l2*p.l2*p.m3;
+    const Scalar t1 = p.lc2*p.lc2*p.m2;
+    const Scalar t2 = p.lc3*p.lc3*p.m3;
+    const Scalar t3 = t0 + t1 + t2 + p.I2 + p.I3;
+    const Scalar t4 = p.l2*p.m3 + p.lc2*p.m2;
+    const Scalar t5 = t4*p.l1;
+    const Scalar t6 = std::cos(x[1]);
+    const Scalar t7 = p.l1*p.lc3*p.m3;
+    const Scalar t8 = x[1] + x[2];
+    const Scalar t9 = std::cos(t8);
+    const Scalar t10 = t7*t9;
+    const Scalar t11 = std::cos(x[2]);
+    const Scalar t12 = (Scalar(2)*p.l2*p.lc3*p.m3)*t11;
+    const Scalar t13 = (t3) + t5*t6 + t10 + t12;
+    const Scalar t14 = p.m2 + p.m3;
+    const Scalar t15 = t2 + p.I3;
+    const Scalar t16 = p.l2*p.lc3*p.m3;
+    const Scalar t17 = t16*t11;
+    const Scalar t18 = (t15) + t10 + t17;
+    const Scalar t19 = Scalar(2)*x[3];
+    const Scalar t20 = std::sin(x[2]);
+    const Scalar t21 = -t16*(t19 + Scalar(2)*x[4] + x[5])*t20*x[5];
+    const Scalar t22 = std::sin(t8);
+    const Scalar t23 = std::sin(x[1]);
+    const Scalar t24 = (t4*p.g0)*std::cos(x[0] + x[1]);
+    const Scalar t25 = (p.g0*p.lc3*p.m3)*std::cos(x[0] + x[1] + x[2]);
+    out.u[0] = t13*v_y2 + ((t14*p.l1 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) + t18*v_y3 + ((t14*p.l1*p.l1 + t0 + p.lc1*p.lc1*p.m1 + t1 + t2 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t4*p.l1)*t6 + (Scalar(2)*p.l1*p.lc3*p.m3)*t9 + t12)*v_y1 + t21 - t7*(t19 + x[4] + x[5])*(x[4] + x[5])*t22 - t5*(t19 + x[4])*t23*x[4] + t24 + t25 + p.fv*x[3];
+    const Scalar t26 = x[3]*x[3];
+    const Scalar t27 = t15 + t17;
+    out.u[1] = t13*v_y1 + (t5*t23 + t7*t22)*t26 + (t3 + t12)*v_y2 + t27*v_y3 + t21 + t24 + t25 + p.fv*x[4];
+    const Scalar t28 = x[3] + x[4];
+    out.u[2] = t18*v_y1 + t27*v_y2 + t15*v_y3 + t16*t28*t28*t20 + t7*t26*t22 + t25 + p.fv*x[5];
+    return out;
+}
+
 // This law remembers nothing; Memory and the overload below give every controller
 // the same evaluate(p, c, x, memory).
 struct Memory {};
@@ -92,15 +145,21 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return evaluate(p, c, x);
 }
 
+template <typename Scalar>
+inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const StateVector<Scalar>& x, Memory&) noexcept {
+    return control(p, c, x);
+}
+
 // Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory&, Scalar) noexcept {}
 
-// One control period; this law has no states to advance: evaluate(p, c, x, memory).
+// One control period; this law has no states to advance: control(p, c, x, memory).
 template <typename Scalar>
-inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
+inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                            Memory& memory, Scalar) noexcept {
-    return evaluate(p, c, x, memory);
+    return control(p, c, x, memory);
 }
 
 // What evaluate() measures and what it keeps, spelled the same for every controller.
@@ -114,7 +173,7 @@ inline Measurements<Scalar> measure(const Params<Scalar>& p, const StateVector<S
 }
 template <typename Scalar>
 using ControllerMemory = Memory;
-constexpr bool kHasStates = false;  // step() is evaluate()
+constexpr bool kHasStates = false;  // step() is control()
 
 }  // namespace computed_torque
 }  // namespace planar_arm3

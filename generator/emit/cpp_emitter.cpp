@@ -180,8 +180,11 @@ std::string conjunction(const std::vector<std::string>& relations) {
 // its guard allows them.
 class ControllerBody {
 public:
-    ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access)
-        : law_(law), graph_(std::move(access), folded_constants(model), parameters(model, law)), top_(graph_, indent_, nullptr, &counter_) {
+    // With `signals` false, the signals are computed where the modes need
+    // them but not stored: the body of control(), which returns u and the mode.
+    ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access, bool signals = true)
+        : law_(law), signals_(signals), graph_(std::move(access), folded_constants(model), parameters(model, law)),
+          top_(graph_, indent_, nullptr, &counter_) {
         // Signals outside the Output are names for their expressions only.
         for (const Signal& sig : law.signals)
             if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
@@ -190,8 +193,9 @@ public:
     std::string statements() {
         std::vector<int> common;
         std::vector<const Signal*> reported;
+        const std::set<std::string> needed = signals_needed();
         for (const Signal& sig : law_.signals)
-            if (sig.in_output) {
+            if (sig.in_output && (signals_ || needed.count(sig.name))) {
                 reported.push_back(&sig);
                 common.push_back(graph_.add(sig.expr.subs(inline_)));
             }
@@ -204,7 +208,7 @@ public:
             const std::string text = top_.expression(common[i]);
             body += top_.take_lines();
             body += indent_ + "const Scalar " + reported[i]->name + " = " + text + ";\n";
-            body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
+            if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
         }
         for (const Decision& d : law_.decisions) body += decision(d);
         for (size_t i = 0; i < law_.modes.size(); ++i) body += mode(i);
@@ -212,6 +216,31 @@ public:
     }
 
 private:
+    // The signals the modes, their guards and the decisions use, directly or
+    // through other signals: what control() computes of them.
+    std::set<std::string> signals_needed() const {
+        std::vector<ex> uses;
+        for (const Mode& m : law_.modes) {
+            uses.insert(uses.end(), m.outputs.begin(), m.outputs.end());
+            uses.insert(uses.end(), m.guards.begin(), m.guards.end());
+        }
+        for (const Decision& d : law_.decisions)
+            for (const auto& clause : d.clauses) uses.insert(uses.end(), clause.begin(), clause.end());
+        std::map<std::string, const Signal*> by_name;
+        for (const Signal& sig : law_.signals) by_name[sig.name] = &sig;
+        std::set<std::string> needed;
+        std::vector<ex> pending = uses;
+        while (!pending.empty()) {
+            const ex e = pending.back();
+            pending.pop_back();
+            for (const ex& x : symbols_of(e)) {
+                const auto it = by_name.find(ex_to<symbol>(x).get_name());
+                if (it != by_name.end() && needed.insert(it->first).second) pending.push_back(it->second->expr);
+            }
+        }
+        return needed;
+    }
+
     static std::set<std::string> parameters(const Model& model, const Law& law) {
         std::set<std::string> names = model_parameters(model);
         for (const LawParameter& p : law.parameters) names.insert(p.name);
@@ -314,6 +343,7 @@ private:
     }
 
     const Law& law_;
+    const bool signals_;
     const std::string indent_ = "    ";
     int counter_ = 0;
     ExpressionGraph graph_;
@@ -418,11 +448,11 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
     s += "    ControllerStateVector<Scalar> out{};\n" + body + "    return out;\n}\n\n";
     const std::optional<LinearStates> linear = linear_states(law, signals, measured);
     const std::string signature = "template <typename Scalar>\n"
-         "inline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " + measured_type + "& " +
+         "inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " + measured_type + "& " +
          measured + ",\n                           Memory<Scalar>& memory, Scalar dt) noexcept {\n";
     if (linear) {
         const size_t n = law.states.size(), m = linear->inputs.size();
-        s += "// One control period: u = evaluate(...) at " + measured + ", applied and held for dt. The controller's\n"
+        s += "// One control period: u = control(...) at " + measured + ", applied and held for dt. The controller's\n"
              "// states are linear, z' = A z + B w with w = (";
         for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
         s += ") held over the\n// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.\n";
@@ -435,7 +465,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         prepare += "    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);\n";
         prepare += "    memory.hold_step = dt;\n}\n\n";
         s = prepare + s + signature;
-        s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
+        s += "    const Control<Scalar> out = control(p, c, " + measured + ", memory);\n";
         s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
         s += "    ControllerStateVector<Scalar> z{};\n";
         for (size_t i = 0; i < n; ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
@@ -445,10 +475,10 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
     } else {
         s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
              "template <typename Scalar>\ninline void prepare(Memory<Scalar>&, Scalar) noexcept {}\n\n";
-        s += "// One control period: u = evaluate(...) at " + measured +
+        s += "// One control period: u = control(...) at " + measured +
              ", applied and held for dt; the controller's\n// states advance by dt (classical Runge-Kutta, " + measured +
              " and u held).\n" + signature;
-        s += "    const Output<Scalar> out = evaluate(p, c, " + measured + ", memory);\n";
+        s += "    const Control<Scalar> out = control(p, c, " + measured + ", memory);\n";
         s += "    ControllerStateVector<Scalar> z{};\n";
         for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
         s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
@@ -501,9 +531,22 @@ std::string controller_header(const Model& model, const Law& law) {
     for (const Signal& sig : law.signals)
         if (sig.in_output) s += "    Scalar " + sig.name + ";" + doc_comment("", sig.doc) + "\n";
     s += "};\n\n";
+    s += "// What a control period needs of the law: the inputs and the mode (control() and step()\n"
+         "// return it; evaluate() returns the Output, with the signals, for diagnostics).\n";
+    s += "template <typename Scalar>\nstruct Control {\n";
+    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n}};\n\n", law.outputs.size());
 
     ControllerBody statements(model, law, access);
     const std::string body = statements.statements();
+    ControllerBody lean_statements(model, law, access, false);
+    const std::string lean_body = lean_statements.statements();
+    std::string memory_parameter;
+    if (dynamic) memory_parameter = std::string(", ") + (law.remembers_mode ? "" : "const ") + "Memory<Scalar>& memory";
+    else if (law.remembers_mode) memory_parameter = ", Memory& memory";
+    auto function_header = [&](const std::string& result, const std::string& name) {
+        return "template <typename Scalar>\ninline " + result + "<Scalar> " + name + "(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+               "                                const " + measured_type + "& " + measured + memory_parameter + ") noexcept {\n";
+    };
     const std::string indent = "    ";
     if (dynamic) {
         s += fmt::format("constexpr int kControllerStates = {};\n", law.states.size());
@@ -530,24 +573,22 @@ std::string controller_header(const Model& model, const Law& law) {
         s += "};\n\n";
         s += "// The control law at the measurements " + measured + " and the controller's states in memory";
         s += law.remembers_mode ? " (updates the mode).\n" : " (does not change them: step() does).\n";
-        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const " + measured_type + "& " + measured + ", " +
-             (law.remembers_mode ? "" : "const ") + "Memory<Scalar>& memory) noexcept {\n";
     } else if (law.remembers_mode) {
         s += "// What the law remembers between calls (it switches with hysteresis); the caller owns it.\n";
         s += "struct Memory {\n    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n};\n\n";
         s += "// The control law at the measured state x; reads and updates memory.\n";
-        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const " + measured_type + "& " + measured + ", Memory& memory) noexcept {\n";
     } else {
         s += "// The control law at the measured state x.\n";
-        s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
-             "                                const " + measured_type + "& " + measured + ") noexcept {\n";
     }
     std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"c", "c."}, {measured, measured + "["}};
     if (dynamic) args.push_back({"memory", "memory."});
+    s += function_header("Output", "evaluate");
     s += unused(body, args, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
+    s += "// The same law, u and the mode only: no diagnostic signal is stored.\n";
+    s += function_header("Control", "control");
+    s += unused(lean_body, args, indent);
+    s += indent + "Control<Scalar> out{};\n" + lean_body + "}\n\n";
     if (dynamic) {
         s += dynamics(model, law, plain_access, measured);
     } else if (!law.remembers_mode) {
@@ -558,14 +599,17 @@ std::string controller_header(const Model& model, const Law& law) {
         s += "template <typename Scalar>\ninline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
              "                                const " + measured_type + "& " + measured + ", Memory&) noexcept {\n"
              "    return evaluate(p, c, " + measured + ");\n}\n\n";
+        s += "template <typename Scalar>\ninline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,\n"
+             "                                const " + measured_type + "& " + measured + ", Memory&) noexcept {\n"
+             "    return control(p, c, " + measured + ");\n}\n\n";
     }
     if (!dynamic) {
         s += "// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).\n"
              "template <typename Scalar>\ninline void prepare(Memory&, Scalar) noexcept {}\n\n";
-        s += "// One control period; this law has no states to advance: evaluate(p, c, " + measured + ", memory).\n";
-        s += "template <typename Scalar>\ninline Output<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " +
+        s += "// One control period; this law has no states to advance: control(p, c, " + measured + ", memory).\n";
+        s += "template <typename Scalar>\ninline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " +
              measured_type + "& " + measured + ",\n                           Memory& memory, Scalar) noexcept {\n"
-             "    return evaluate(p, c, " + measured + ", memory);\n}\n\n";
+             "    return control(p, c, " + measured + ", memory);\n}\n\n";
     }
     // The same spelling for every controller, for code that drives any of them.
     s += "// What evaluate() measures and what it keeps, spelled the same for every controller.\n";
@@ -581,7 +625,7 @@ std::string controller_header(const Model& model, const Law& law) {
     }
     s += "template <typename Scalar>\nusing ControllerMemory = " + std::string(dynamic ? "Memory<Scalar>" : "Memory") + ";\n";
     s += std::string("constexpr bool kHasStates = ") +
-         (dynamic ? "true;  // step(p, c, " + measured + ", memory, dt) advances them" : "false;  // step() is evaluate()") +
+         (dynamic ? "true;  // step(p, c, " + measured + ", memory, dt) advances them" : "false;  // step() is control()") +
          "\n\n";
     s += "}  // namespace " + law.name + "\n}  // namespace " + model.name + "\n";
     return s;
