@@ -46,6 +46,19 @@ target_compile_features(test_allocation PRIVATE cxx_std_17)
 add_test(NAME allocation COMMAND test_allocation)
 set_tests_properties(allocation PROPERTIES TIMEOUT 600)
 
+# float: every law in float against its double instantiation, and the
+# 16-state rotor's exact linearisation (bench/models/rotor16.sh), generated here.
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/rotor16.toml
+  COMMAND bash ${PROJECT_SOURCE_DIR}/bench/models/rotor16.sh > ${CMAKE_CURRENT_BINARY_DIR}/rotor16.toml
+  DEPENDS ${PROJECT_SOURCE_DIR}/bench/models/rotor16.sh ${PROJECT_SOURCE_DIR}/specs/amb_voltage4.toml
+  VERBATIM)
+ctrlgen_add_controller(rotor16_law ${CMAKE_CURRENT_BINARY_DIR}/rotor16.toml)
+add_executable(test_float allocation/test_float.cpp)
+target_link_libraries(test_float PRIVATE ctrlgen_generated rotor16_law GTest::gtest_main)
+target_include_directories(test_float PRIVATE ${gen_manifest_dir})
+target_compile_features(test_float PRIVATE cxx_std_17)
+gtest_discover_tests(test_float DISCOVERY_TIMEOUT 120)
+
 # The flags generated code promises to compile cleanly under (DESIGN.md), as a
 # test, not as build flags: a warning fails `warnings`, not the whole build.
 set(gen_strict_flags -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)

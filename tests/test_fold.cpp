@@ -80,3 +80,38 @@ TEST(Fold, FoldedParametersAreConstantsWithTheSameValues) {
     EXPECT_EQ(std::system(("'" + (dir / "driver").string() + "' > '" + (dir / "driver.out").string() + "'").c_str()), 0)
         << "the folded law differs from the run-time-parameter law by " << read(dir / "driver.out");
 }
+
+// A coefficient a float cannot hold: the generated functions refuse float at
+// compile time, naming it, and work in double. The spec's k^2/m = 1e-50 would
+// underflow to 0 in float (the law then divides by it).
+TEST(FloatRange, CoefficientsOutsideFloatAreACompileTimeErrorInFloat) {
+    const fs::path dir = fs::path(CTRLGEN_TEST_OUTPUT_DIR) / "float_range";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    {
+        std::ofstream(dir / "tiny.toml") << "name = \"tiny\"\n[parameters]\nk = 1e-25\nm = 1\n"
+                                            "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"k^2*u/m\"\n"
+                                            "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n"
+                                            "[[controller]]\nname = \"fl\"\nmethod = \"io_linearization\"\npoles = [[-1, -2]]\n";
+    }
+    const auto generated = ctrlgen::test::run_ctrlgen({"generate", (dir / "tiny.toml").string(), "-o", dir.string()});
+    ASSERT_EQ(generated.exit_code, 0) << generated.err;
+    const std::string law = read(dir / "tiny" / "fl.hpp"), model = read(dir / "tiny" / "model.hpp");
+    EXPECT_NE(law.find("static_assert(sizeof(Scalar) > sizeof(float), \"tiny::fl: at the spec's parameters"), std::string::npos) << law;
+    EXPECT_NE(model.find("static_assert(sizeof(Scalar) > sizeof(float), \"tiny::rate: at the spec's parameters"), std::string::npos);
+    for (const char* scalar : {"double", "float"}) {
+        { std::ofstream(dir / "use.cpp") << "#include \"tiny/fl.hpp\"\nint main() {\n    tiny::Params<" << scalar << "> p;\n"
+                                            "    tiny::fl::Gains<" << scalar << "> c;\n    tiny::StateVector<" << scalar << "> x{};\n"
+                                            "    return tiny::fl::evaluate(p, c, x).u[0] == 0 ? 0 : 1;\n}\n"; }
+        const std::string compile = std::string("'") + CTRLGEN_CXX + "' -std=c++17 -fsyntax-only -I'" + dir.string() + "' -I'" +
+                                    CTRLGEN_SOURCE_DIR + "/runtime' '" + (dir / "use.cpp").string() + "' 2> '" +
+                                    (dir / "errors.txt").string() + "'";
+        const int status = std::system(compile.c_str());
+        if (std::string(scalar) == "double") {
+            EXPECT_EQ(status, 0) << read(dir / "errors.txt");
+        } else {
+            EXPECT_NE(status, 0);
+            EXPECT_NE(read(dir / "errors.txt").find("outside float's range"), std::string::npos) << read(dir / "errors.txt");
+        }
+    }
+}

@@ -57,10 +57,36 @@ struct Assignment {
     ex value;
 };
 
-// Statements computing every target, temporaries shared.
+// The spec's value of every parameter (and, for a law, gain), by name: what
+// the float-range check evaluates the parameter-only subexpressions at.
+std::map<std::string, double> spec_values(const Model& model, const Law* law = nullptr) {
+    std::map<std::string, double> values;
+    for (const Parameter& p : model.parameters) values[p.name] = p.value;
+    if (law)
+        for (const LawParameter& p : law->parameters) values[p.name] = p.value;
+    return values;
+}
+
+// A function body's refusal to be instantiated in float, when a coefficient
+// it computes from the parameters would overflow or underflow there: a
+// compile-time error that says which one, instead of an inf or a 0 at run time.
+std::string float_guard(const std::vector<std::string>& outside, const std::string& what) {
+    if (outside.empty()) return "";
+    std::string list;
+    for (size_t i = 0; i < outside.size() && i < 3; ++i) list += (i ? "; " : "") + outside[i];
+    if (outside.size() > 3) list += fmt::format("; and {} more", outside.size() - 3);
+    for (char& ch : list)
+        if (ch == '"' || ch == '\\') ch = '\'';
+    return "    static_assert(sizeof(Scalar) > sizeof(float), \"" + what + ": at the spec's parameters " + list +
+           ", outside float's range (1.2e-38 to 3.4e38): instantiate with double, or rescale the spec's units\");\n";
+}
+
+// Statements computing every target, temporaries shared; `outside` receives
+// what a float cannot hold of their parameter-only parts at `values`.
 std::string assignments(const std::map<std::string, std::string>& access, const lst& constants,
                         const std::set<std::string>& parameters, const std::vector<Assignment>& targets,
-                        const std::string& indent) {
+                        const std::string& indent, const std::map<std::string, double>& values = {},
+                        std::vector<std::string>* outside = nullptr) {
     ExpressionGraph graph(access, constants, parameters);
     std::vector<int> roots;
     for (const Assignment& a : targets) roots.push_back(graph.add(a.value));
@@ -72,6 +98,7 @@ std::string assignments(const std::map<std::string, std::string>& access, const 
         body += block.take_lines();
         body += indent + targets[i].target + " = " + text + ";\n";
     }
+    if (outside) *outside = graph.outside_float_range(values);
     return body;
 }
 
@@ -141,9 +168,12 @@ std::string model_header(const Model& model) {
     const std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"x", "x["}, {"u", "u["}, {"d", "d["}};
     auto function = [&](const std::string& comment, const std::string& result, const std::string& name,
                         const std::string& parameters, const std::vector<Assignment>& targets, size_t arg_count) {
-        const std::string body = assignments(access, folded_constants(model), model_parameters(model), targets, "    ");
+        std::vector<std::string> outside;
+        const std::string body =
+            assignments(access, folded_constants(model), model_parameters(model), targets, "    ", spec_values(model), &outside);
         std::vector<std::pair<std::string, std::string>> used(args.begin(), args.begin() + static_cast<long>(arg_count));
         std::string t = "// " + comment + "\ntemplate <typename Scalar>\ninline " + result + " " + name + "(" + parameters + ") noexcept {\n";
+        t += float_guard(outside, model.name + "::" + name);
         t += unused(body, used, "    ");
         t += "    " + result + " out{};\n" + body + "    return out;\n}\n\n";
         return t;
@@ -213,6 +243,10 @@ public:
         for (const Decision& d : law_.decisions) body += decision(d);
         for (size_t i = 0; i < law_.modes.size(); ++i) body += mode(i);
         return body;
+    }
+
+    std::vector<std::string> outside_float_range(const std::map<std::string, double>& values) const {
+        return graph_.outside_float_range(values);
     }
 
 private:
@@ -582,12 +616,14 @@ std::string controller_header(const Model& model, const Law& law) {
     }
     std::vector<std::pair<std::string, std::string>> args = {{"p", "p."}, {"c", "c."}, {measured, measured + "["}};
     if (dynamic) args.push_back({"memory", "memory."});
+    const std::string guard =
+        float_guard(statements.outside_float_range(spec_values(model, &law)), model.name + "::" + law.name);
     s += function_header("Output", "evaluate");
-    s += unused(body, args, indent);
+    s += guard + unused(body, args, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
     s += "// The same law, u and the mode only: no diagnostic signal is stored.\n";
     s += function_header("Control", "control");
-    s += unused(lean_body, args, indent);
+    s += guard + unused(lean_body, args, indent);
     s += indent + "Control<Scalar> out{};\n" + lean_body + "}\n\n";
     if (dynamic) {
         s += dynamics(model, law, plain_access, measured);

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <optional>
 #include <stdexcept>
 
@@ -150,6 +151,83 @@ std::vector<int> ExpressionGraph::sum_terms(const Term& sum) {
     args.push_back(add(sum_term(std::move(fixed_terms))));
     for (const Term* a : varying) args.push_back(add(*a));
     return args;
+}
+
+namespace {
+
+// A canonical key, "(* (^ k -2) m)", as a formula, "k^-2*m", for messages.
+std::string infix(const std::string& key, size_t& at) {
+    if (key[at] != '(') {
+        const size_t end = key.find_first_of(" )", at);
+        std::string atom = key.substr(at, end - at);
+        at = end;
+        return atom;
+    }
+    ++at;
+    const size_t end = key.find(' ', at);
+    const std::string op = key.substr(at, end - at);
+    at = end;
+    std::vector<std::string> args;
+    while (at < key.size() && key[at] == ' ') args.push_back(infix(key, ++at));
+    ++at;  // ')'
+    std::string out;
+    const std::string join = op == "+" ? " + " : op == "*" ? "*" : op == "^" ? "^" : ", ";
+    for (size_t i = 0; i < args.size(); ++i) out += (i ? join : "") + args[i];
+    if (op == "+") return "(" + out + ")";
+    if (op == "*" || op == "^") return out;
+    return op + "(" + out + ")";
+}
+
+std::string infix(const std::string& key) {
+    size_t at = 0;
+    return infix(key, at);
+}
+
+}  // namespace
+
+std::vector<std::string> ExpressionGraph::outside_float_range(const std::map<std::string, double>& values) const {
+    std::vector<double> value(nodes_.size(), std::nan(""));
+    std::vector<bool> known(nodes_.size(), false);
+    // Nodes are added after their operands, so one pass in order evaluates them.
+    for (size_t id = 0; id < nodes_.size(); ++id) {
+        const Node& n = nodes_[id];
+        if (!n.fixed) continue;
+        double v = std::nan("");
+        auto arg = [&](size_t k) { return value[static_cast<size_t>(n.args[k])]; };
+        switch (n.op) {
+            case Term::Op::number: v = n.value.to_double(); break;
+            case Term::Op::symbol: {
+                const auto it = values.find(n.name);
+                if (it != values.end()) v = it->second;
+                break;
+            }
+            case Term::Op::add: v = 0; for (size_t k = 0; k < n.args.size(); ++k) v += arg(k); break;
+            case Term::Op::mul: v = 1; for (size_t k = 0; k < n.args.size(); ++k) v *= arg(k); break;
+            case Term::Op::power: v = std::pow(arg(0), n.value.to_double()); break;
+            case Term::Op::call:
+                if (n.name == "sqrt") v = std::sqrt(arg(0));
+                else if (n.name == "abs") v = std::abs(arg(0));
+                else if (n.name == "exp") v = std::exp(arg(0));
+                else if (n.name == "log") v = std::log(arg(0));
+                break;
+            case Term::Op::relation: break;
+        }
+        value[id] = v;
+        known[id] = std::isfinite(v) || std::isinf(v);
+    }
+    std::map<int, std::string> key_of;
+    for (const auto& [key, id] : by_key_) key_of.emplace(id, key);
+    std::vector<std::string> found;
+    constexpr double largest = 3.4028234663852886e38, smallest_normal = 1.1754943508222875e-38;
+    for (size_t id = 0; id < nodes_.size(); ++id) {
+        if (!known[id]) continue;
+        const double magnitude = std::abs(value[id]);
+        if (magnitude > largest || (magnitude > 0 && magnitude < smallest_normal)) {
+            const auto key = key_of.find(static_cast<int>(id));
+            found.push_back(fmt::format("{} = {:.4g}", key == key_of.end() ? "a constant" : infix(key->second), value[id]));
+        }
+    }
+    return found;
 }
 
 const std::string& ExpressionGraph::access(const std::string& symbol) const {

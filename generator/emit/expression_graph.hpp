@@ -44,6 +44,12 @@ public:
         bool fixed = false;  // made of numbers and parameters only: the same in every call
     };
     const Node& node(int id) const { return nodes_[static_cast<size_t>(id)]; }
+
+    // The parameter-only subexpressions (and numbers) whose value at `values`
+    // (the spec's parameters and gains, by name) a float cannot hold: beyond
+    // its largest finite value, or nonzero below its smallest normal one.
+    // Each as "canonical form = value".
+    std::vector<std::string> outside_float_range(const std::map<std::string, double>& values) const;
     const std::string& access(const std::string& symbol) const;
 
 private:

@@ -1,0 +1,113 @@
+// Operating regions of the specs in generated/, for the tests that call every
+// generated function (test_allocation, test_float): one SPEC_region per spec
+// (the tests call it by that name, so a new spec fails to compile there until
+// it has one), and a deterministic sequence of uniform numbers.
+#pragma once
+
+#include "generated_headers.hpp"
+
+#include <cstdint>
+#include <type_traits>
+
+namespace ctrlgen::test {
+
+// A 64-bit linear congruential generator (Knuth's MMIX constants): the same
+// sequence on every platform, unlike <random>'s distributions.
+class Sequence {
+public:
+    // The next value, uniform in [lo, hi), as a Scalar.
+    template <typename Scalar>
+    Scalar uniform(double lo, double hi) noexcept {
+        state_ = state_ * 6364136223846793005u + 1442695040888963407u;
+        return static_cast<Scalar>(lo + (hi - lo) * static_cast<double>(state_ >> 11) * 0x1p-53);
+    }
+
+private:
+    std::uint64_t state_ = 0x853c49e6748fea9bu;
+};
+
+// A ctrlgen::Vector with every entry uniform in [-half_width, half_width).
+template <typename Vec>
+Vec uniform_vector(Sequence& s, double half_width) noexcept {
+    using Scalar = std::remove_all_extents_t<decltype(Vec::data)>;
+    Vec v{};
+    for (auto& e : v.data) e = s.uniform<Scalar>(-half_width, half_width);
+    return v;
+}
+
+// Operating regions: the rotor within 90% of the air gap s0, a few cm/s, fluxes
+// of either sign up to about 1 T over the pole area (1.4e-3 m^2), voltages and
+// load forces of either sign.
+constexpr double kMaxGapFraction = 0.9;
+constexpr double kMaxVelocity = 0.05;  // m/s
+constexpr double kMaxFlux = 1.5e-3;    // Wb
+constexpr double kMaxVoltage = 50;     // V
+constexpr double kMaxForce = 20;       // N
+
+// One SPEC_region per spec in generated/ (the tests below call it by that
+// name, so a new spec fails to compile here until it has one).
+
+template <typename Scalar>
+amb_flux3::StateVector<Scalar> amb_flux3_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_flux3::Params<double>{}.s0;
+    // A quarter of the points in the controllers' singular band |x3| <= 1e-6,
+    // so the band branch of each law runs as often as it would near zero flux.
+    const double max_flux = s.uniform<double>(0, 1) < 0.25 ? 1e-6 : kMaxFlux;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity),
+             s.uniform<Scalar>(-max_flux, max_flux)}};
+}
+
+template <typename Scalar>
+amb_selfsensing4::StateVector<Scalar> amb_selfsensing4_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_selfsensing4::Params<double>{}.s0;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity),
+             s.uniform<Scalar>(-kMaxFlux, kMaxFlux), s.uniform<Scalar>(-kMaxFlux, kMaxFlux)}};
+}
+
+template <typename Scalar>
+amb_switching_axis::StateVector<Scalar> amb_switching_axis_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_switching_axis::Params<double>{}.X0;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity)}};
+}
+
+template <typename Scalar>
+amb_flywheel::StateVector<Scalar> amb_flywheel_region(Sequence& s) noexcept {
+    // Bearing displacements within the gap, velocities as for the other rotors.
+    const double max_position = kMaxGapFraction * 0.0005;
+    amb_flywheel::StateVector<Scalar> x{};
+    for (int i = 0; i < amb_flywheel::kStates; ++i)
+        x[i] = i < amb_flywheel::kStates / 2 ? s.uniform<Scalar>(-max_position, max_position)
+                                             : s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity);
+    return x;
+}
+
+template <typename Scalar>
+amb_voltage1::StateVector<Scalar> amb_voltage1_region(Sequence& s) noexcept {
+    const double max_position = kMaxGapFraction * amb_voltage1::Params<double>{}.X0;
+    return {{s.uniform<Scalar>(-max_position, max_position), s.uniform<Scalar>(-kMaxVelocity, kMaxVelocity),
+             s.uniform<Scalar>(-1, 1), s.uniform<Scalar>(-1, 1)}};  // currents around the bias [A]
+}
+
+template <typename Scalar>
+planar_arm3::StateVector<Scalar> planar_arm3_region(Sequence& s) noexcept {
+    // Any joint angles, joint rates up to 3 rad/s.
+    planar_arm3::StateVector<Scalar> x{};
+    for (int i = 0; i < 3; ++i) x[i] = s.uniform<Scalar>(-3.14159, 3.14159);
+    for (int i = 3; i < 6; ++i) x[i] = s.uniform<Scalar>(-3, 3);
+    return x;
+}
+
+template <typename Scalar>
+amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
+    // Translations and tilts whose bearing displacements stay inside the gap,
+    // currents around the bias.
+    const amb_voltage4::Params<double> p{};
+    const double translation = 0.4 * kMaxGapFraction * p.X0, tilt = 0.4 * kMaxGapFraction * p.X0 / p.l;
+    amb_voltage4::StateVector<Scalar> x{};
+    const double scale[8] = {translation, kMaxVelocity, translation, kMaxVelocity, tilt, kMaxVelocity / p.l, tilt, kMaxVelocity / p.l};
+    for (int i = 0; i < 8; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    for (int i = 8; i < amb_voltage4::kStates; ++i) x[i] = s.uniform<Scalar>(-1, 1);
+    return x;
+}
+
+}  // namespace ctrlgen::test
