@@ -561,3 +561,43 @@ TEST(AdaptiveBackstepping, RelativeDegreeThreeClosedLoop) {
     EXPECT_GT(largest_late, 0.0);
     EXPECT_LT(largest_late, 0.02 * 0.05) << "from y = 0.05, |y| over [2.5, 3] s";
 }
+
+// step() advances the law's nonlinear states (filters, estimates) with Heun's
+// method, two rate evaluations per period instead of RK4's four: at 20 kHz the
+// closed loop is the one RK4 gives, to 1e-5 of the output's amplitude and 1e-4
+// of the estimates (1.3e-6 and 1.3e-5 when written), from 70 % of the gap with
+// the estimates 30 % off.
+TEST(AdaptiveBackstepping, HeunStepGivesRungeKuttasClosedLoopAt20kHz) {
+    const axis::Params<double> p{};
+    const law::Gains<double> c{};
+    const double theta = true_theta(p), h = 5e-5;
+    law::Memory<double> heun{}, rk4{};
+    heun.rho_hat = rk4.rho_hat = 1.3 / theta;
+    heun.theta_hat = rk4.theta_hat = 0.7 * theta;
+    axis::StateVector<double> x_heun{{0.7 * p.X0, 0}}, x_rk4 = x_heun;
+    double amplitude = 0, worst_y = 0, worst_rho = 0, worst_theta = 0;
+    const axis::DisturbanceVector<double> d{};
+    for (long i = 0; i < 20000; ++i) {  // 1 s
+        const auto y_heun = axis::outputs(p, x_heun), y_rk4 = axis::outputs(p, x_rk4);
+        const auto u_heun = law::step(p, c, y_heun, heun, h).u;
+        // The same period with the states advanced by RK4 of controller_rates.
+        const auto u_rk4 = law::control(p, c, y_rk4, rk4).u;
+        law::ControllerStateVector<double> z{{rk4.eta, rk4.lambda, rk4.rho_hat, rk4.theta_hat}};
+        z = ctrlgen::rk4_step([&](double, const law::ControllerStateVector<double>& at) {
+            return law::controller_rates(p, c, y_rk4, u_rk4, at);
+        }, 0.0, z, h);
+        rk4.eta = z[0], rk4.lambda = z[1], rk4.rho_hat = z[2], rk4.theta_hat = z[3];
+        x_heun = ctrlgen::rk4_step([&](double, const axis::StateVector<double>& s) { return axis::rate(p, s, u_heun, d); }, 0.0, x_heun, h);
+        x_rk4 = ctrlgen::rk4_step([&](double, const axis::StateVector<double>& s) { return axis::rate(p, s, u_rk4, d); }, 0.0, x_rk4, h);
+        amplitude = std::max(amplitude, std::abs(x_rk4[0]));
+        worst_y = std::max(worst_y, std::abs(x_heun[0] - x_rk4[0]));
+        worst_rho = std::max(worst_rho, std::abs(heun.rho_hat - rk4.rho_hat) * theta);
+        worst_theta = std::max(worst_theta, std::abs(heun.theta_hat - rk4.theta_hat) / theta);
+    }
+    EXPECT_LT(worst_y, 1e-5 * amplitude);
+    EXPECT_LT(worst_rho, 1e-4);
+    EXPECT_LT(worst_theta, 1e-4);
+    EXPECT_LT(std::abs(x_rk4[0]), 0.01 * amplitude);  // and it did converge
+    std::printf("Heun against RK4 over 1 s at 20 kHz: |dy| <= %.2e of the amplitude, |d rho_hat| <= %.2e, |d theta_hat| <= %.2e of nominal\n",
+                worst_y / amplitude, worst_rho, worst_theta);
+}

@@ -191,7 +191,8 @@ template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
 // One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (classical Runge-Kutta, y and u held).
+// states advance by dt (Heun's method, second order, y and u held: they are slow
+// against a control period, and it needs half the rate evaluations of RK4).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
@@ -204,7 +205,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
         return controller_rates(p, c, y, out.u, at);
     };
-    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);
+    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
     memory.eta = z[0];
     memory.lambda = z[1];
     memory.rho_hat = z[2];

@@ -170,7 +170,8 @@ template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
 // One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (classical Runge-Kutta, y and u held).
+// states advance by dt (Heun's method, second order, y and u held: they are slow
+// against a control period, and it needs half the rate evaluations of RK4).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
@@ -181,7 +182,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
         return controller_rates(p, c, y, out.u, at);
     };
-    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);
+    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
     memory.integral = z[0];
     memory.filtered = z[1];
     return out;

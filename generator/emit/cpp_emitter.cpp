@@ -510,14 +510,14 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
              "template <typename Scalar>\ninline void prepare(Memory<Scalar>&, Scalar) noexcept {}\n\n";
         s += "// One control period: u = control(...) at " + measured +
-             ", applied and held for dt; the controller's\n// states advance by dt (classical Runge-Kutta, " + measured +
-             " and u held).\n" + signature;
+             ", applied and held for dt; the controller's\n// states advance by dt (Heun's method, second order, " + measured +
+             " and u held: they are slow\n// against a control period, and it needs half the rate evaluations of RK4).\n" + signature;
         s += "    const Control<Scalar> out = control(p, c, " + measured + ", memory);\n";
         s += "    ControllerStateVector<Scalar> z{};\n";
         for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
         s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
              "        return controller_rates(p, c, " + measured + ", out.u, at);\n    };\n";
-        s += "    z = ctrlgen::rk4_step(rates, Scalar(0), z, dt);\n";
+        s += "    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);\n";
     }
     for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    memory.{} = z[{}];\n", law.states[i].name, i);
     s += "    return out;\n}\n\n";

@@ -1,6 +1,7 @@
 // ctrlgen runtime: what generated code and simulations share. Header-only,
 // C++17, no heap, no exceptions: fixed-size vectors, sign and saturation,
-// a fixed-step RK4 integrator and the exact discretisation of linear states.
+// fixed-step RK4 and Heun integrators and the exact discretisation of linear
+// states.
 #pragma once
 
 #include <cmath>
@@ -68,6 +69,17 @@ Vector<Scalar, N> rk4_step(const Rate& rate, Scalar t, const Vector<Scalar, N>& 
     const Vector<Scalar, N> k3 = rate(t + half, x + half * k2);
     const Vector<Scalar, N> k4 = rate(t + h, x + h * k3);
     return x + (h / Scalar(6)) * (k1 + Scalar(2) * k2 + Scalar(2) * k3 + k4);
+}
+
+// One step of Heun's method (the explicit trapezoidal rule, second order) of
+// dx/dt = rate(t, x): two evaluations of the rate where RK4 needs four, for
+// controller states whose dynamics are slow against the control period
+// (the generated step() of a law with nonlinear states uses it).
+template <typename Scalar, int N, typename Rate>
+Vector<Scalar, N> heun_step(const Rate& rate, Scalar t, const Vector<Scalar, N>& x, Scalar h) noexcept {
+    const Vector<Scalar, N> k1 = rate(t, x);
+    const Vector<Scalar, N> k2 = rate(t + h, x + h * k1);
+    return x + (h / Scalar(2)) * (k1 + k2);
 }
 
 // Exact discretisation of the linear system z' = A z + B w with w held over
