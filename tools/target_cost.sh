@@ -54,7 +54,7 @@ flags=(-std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
        -I"$root/runtime" -I"$root/generated")
 
-# Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes".
+# Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic".
 measure() {
     local out=$1; shift
     arm-none-eabi-g++ "${flags[@]}" "$@" "$root/tools/target/harness.cpp" -o "$out.elf" -lm
@@ -84,14 +84,14 @@ if [[ $calls != 64 || $known != 24.00 ]]; then
     exit 1
 fi
 
-echo "| law | scalar | instructions per call | estimated cycles | of 8,400 | VDIV + VSQRT | multiply-adds | loads + stores | code run [bytes] |"
-echo "|---|---|---:|---:|---:|---:|---:|---:|---:|"
+echo "| law | scalar | instructions per call | estimated cycles | of 8,400 | FP arithmetic cycles | VDIV + VSQRT | multiply-adds | loads + stores | code run [bytes] |"
+echo "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
 status=0
 for entry in "${laws[@]}"; do
     law=${entry%%:*} scalar=float
     [[ $entry == *:double ]] && scalar=double
     spec=${law%%/*} controller=${law##*/}
-    read -r calls instructions cycles vdiv vsqrt mac memory taken bytes <<< "$(measure "$work/$spec-$controller-$scalar" \
+    read -r calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic <<< "$(measure "$work/$spec-$controller-$scalar" \
         -DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\"" \
         -DCTRLGEN_SCALAR="$scalar")"
     if [[ ${calls:-0} != 64 ]]; then
@@ -100,8 +100,8 @@ for entry in "${laws[@]}"; do
     fi
     share=$(awk -v c="$cycles" 'BEGIN { printf "%.1f %%", 100 * c / 8400 }')
     divisions=$(awk -v a="$vdiv" -v b="$vsqrt" 'BEGIN { printf "%.0f", a + b }')
-    printf '| %s::%s | %s | %.0f | %.0f | %s | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
-        "$share" "$divisions" "$mac" "$memory" "$bytes"
+    printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
+        "$share" "$arithmetic" "$divisions" "$mac" "$memory" "$bytes"
     if [[ -n $budgets ]]; then
         budget=$(awk -v l="$entry" '$1 == l && $1 !~ /^#/ { print $2 }' "$budgets")
         if [[ -z $budget ]]; then

@@ -10,7 +10,9 @@
 // RETURN. Prints one line: calls, then per call: instructions, estimated
 // cycles, VDIV, VSQRT, multiply-accumulates, loads and stores (words and
 // floats, by instruction), taken branches; then the bytes of the functions
-// the calls ran (their whole code, from the disassembly's labels).
+// the calls ran (their whole code, from the disassembly's labels), and the
+// cycles of the floating-point arithmetic alone (VADD ... VDIV, VSQRT, VCVT,
+// VCMP: what the call costs if every load, store, move and branch were free).
 //
 // The cycle model (Cortex-M4 Technical Reference Manual, r0p1, ch. 3 and the
 // FPU's ch. 7; no wait states, no interrupts): 1 per instruction, except
@@ -71,6 +73,7 @@ unsigned register_count(const std::string& operands) {
 
 struct Totals {
     double instructions = 0, cycles = 0, vdiv = 0, vsqrt = 0, mac = 0, memory = 0, taken = 0;
+    double arithmetic = 0;  // cycles of floating-point arithmetic (VADD ... VSQRT, VCVT): the floor without moves
 };
 
 }  // namespace
@@ -176,6 +179,10 @@ int main(int argc, char** argv) {
         } else if (m == "sdiv" || m == "udiv") {
             cycles = 7;
         }
+        static const std::set<std::string> fp_arithmetic = {"vadd", "vsub", "vmul", "vnmul", "vneg", "vabs", "vdiv", "vsqrt",
+                                                            "vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms",
+                                                            "vcvt", "vcmp", "vcmpe"};
+        if (fp_arithmetic.count(m)) total.arithmetic += cycles;
         const bool branch = starts(m, "b") && m != "bic" && m != "bfi" && m != "bfc" && m != "bkpt";
         const bool writes_pc = ((m == "pop" || starts(m, "ldm")) && ins.operands.find("pc") != std::string::npos) ||
                                (starts(m, "ldr") && starts(ins.operands, "pc"));
@@ -196,7 +203,8 @@ int main(int argc, char** argv) {
         const std::uint32_t end = next != functions.end() ? next->first : std::prev(program.end())->first + std::prev(program.end())->second.size;
         bytes += end - start;
     }
-    std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u\n", calls, total.instructions / calls, total.cycles / calls, total.vdiv / calls,
-                total.vsqrt / calls, total.mac / calls, total.memory / calls, total.taken / calls, bytes);
+    std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u %.2f\n", calls, total.instructions / calls, total.cycles / calls,
+                total.vdiv / calls, total.vsqrt / calls, total.mac / calls, total.memory / calls, total.taken / calls, bytes,
+                total.arithmetic / calls);
     return 0;
 }
