@@ -34,6 +34,7 @@ add_library(ctrlgen_core STATIC
   synthesis/output_feedback_backstepping.cpp
   synthesis/linear_controller.cpp
   emit/expression_graph.cpp
+  emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp
   emit/sha256.cpp

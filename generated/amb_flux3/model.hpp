@@ -50,7 +50,7 @@ struct Params {
     Scalar s0 = Scalar(0.00058);  // nominal air gap (the rotor must stay within |x1| < s0) [m]
 };
 
-// f(x): the drift, dx/dt at u = 0 and no disturbance.
+// f(x): the drift, dx/dt at u = 0 and no disturbance. 6 operations.
 template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
@@ -60,9 +60,10 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     return out;
 }
 
-// g(x): column j is d(dx/dt)/du_j.
+// g(x): column j is d(dx/dt)/du_j. 0 operations.
 template <typename Scalar>
-inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
+inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
     static_cast<void>(x);
     ctrlgen::Matrix<Scalar, kStates, kInputs> out{};
     out(0, 0) = Scalar(0);
@@ -71,9 +72,10 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 10 operations.
 template <typename Scalar>
-inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
+        const DisturbanceVector<Scalar>& d) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
     out[1] = (Scalar(1)/(p.Ag*p.m*p.mu0))*std::abs(x[2])*x[2] + d[0]/p.m;
@@ -81,7 +83,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     return out;
 }
 
-// y = h(x).
+// y = h(x). 0 operations.
 template <typename Scalar>
 inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     static_cast<void>(p);

@@ -1,5 +1,6 @@
 #include "emit/expression_graph.hpp"
 
+#include "emit/layout.hpp"
 #include "emit/printed_form.hpp"
 #include "symbolic/definition.hpp"
 
@@ -286,7 +287,7 @@ std::string CppBlock::print(int id, bool) {
         const std::string text = text_of(id);
         const std::string name = "t" + std::to_string((*counter_)++);
         const char* type = graph_.node(id).op == Term::Op::relation ? "bool" : "Scalar";
-        lines_ += indent_ + "const " + type + " " + name + " = " + text + ";\n";
+        lines_ += statement(indent_, std::string("const ") + type + " " + name + " = ", text, ";");
         names_[id] = name;
         return name;
     }
@@ -366,10 +367,11 @@ std::string CppBlock::text_of(int id) {
         std::string top;
         for (const auto& s : numerator) top += (top.empty() ? "" : "*") + s;
         if (top.empty()) top = "Scalar(1)";
+        // n factors over m: n - 1 products, m - 1 more below and one division.
+        operations_ += static_cast<int>(std::max<size_t>(numerator.size(), 1) - 1 + denominator.size());
         if (denominator.empty()) return sign + top;
         std::string bottom;
         for (const auto& s : denominator) bottom += (bottom.empty() ? "" : "*") + s;
-        operations_ += static_cast<int>(numerator.size() + denominator.size());
         // One factor x*x (a square) needs the parenthesis as much as two factors.
         const bool compound = denominator.size() > 1 || bottom.find('*') != std::string::npos;
         return sign + top + "/" + (compound ? "(" + bottom + ")" : bottom);
