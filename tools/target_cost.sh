@@ -17,6 +17,8 @@
 # instruction from the entry of the function that calls step() to its return.
 # The counting is first checked on a routine of known count (24 instructions).
 #
+# CTRLGEN_TARGET_FLAGS adds compiler flags (-fno-math-errno, say).
+#
 # --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
 # budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
 # Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
@@ -50,7 +52,7 @@ mkdir -p "$work"
 [[ -n $keep ]] || trap 'rm -rf "$work"' EXIT
 
 c++ -std=c++17 -O2 "$root/tools/target/trace_cost.cpp" -o "$work/trace_cost"
-flags=(-std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
+flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
        -I"$root/runtime" -I"$root/generated")
 
