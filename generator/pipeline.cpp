@@ -7,9 +7,42 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <stdexcept>
 
 namespace ctrlgen {
+
+namespace {
+
+// The names a law adds (its gains, signals and states) must differ from the
+// spec's: generated code and the canonical forms the printer shares terms by
+// know a quantity by its name, so a gain or signal `v_y` beside a parameter
+// `v_y` would be one quantity, and the law wrong. (The law's inputs are the
+// model's, by design.)
+void check_law_names(const Model& model, const ControllerRequest& request, const Law& law) {
+    std::map<std::string, std::string> spec_names;
+    for (const Parameter& p : model.parameters) spec_names[p.name] = "parameter";
+    for (const State& x : model.states) spec_names[x.name] = "state";
+    for (const Variable& v : model.inputs) spec_names[v.name] = "input";
+    for (const Variable& v : model.disturbances) spec_names[v.name] = "disturbance";
+    for (const Definition& d : model.definitions) spec_names[d.name] = "definition";
+    for (const Definition& d : model.intermediates) spec_names[d.name] = "intermediate";
+    for (const MatrixDefinition& d : model.matrices) spec_names[d.name] = "matrix definition";
+    for (const Output& o : model.outputs) spec_names[o.name] = "output";
+    auto check = [&](const std::string& name, const char* what) {
+        const auto it = spec_names.find(name);
+        if (it == spec_names.end()) return;
+        throw SpecError(model.location_of(name).line > 0 ? model.location_of(name) : request.where,
+                        "the " + it->second + " `" + name + "` has the name of a " + what + " of [[controller]] `" + request.name +
+                            "` (method " + request.method + ", at " + request.where.str() +
+                            "): rename the " + it->second + " (the generated law would take one for the other)");
+    };
+    for (const LawParameter& p : law.parameters) check(p.name, "gain");
+    for (const Signal& sig : law.signals) check(sig.name, "signal");
+    for (const ControllerState& z : law.states) check(z.name, "state");
+}
+
+}  // namespace
 
 Compiled compile_model(Model model, const CompileOptions& options) {
     Compiled c;
@@ -24,6 +57,7 @@ Compiled compile_model(Model model, const CompileOptions& options) {
             throw SpecError(request.where, "[[controller]] name `" + request.name +
                                                "` is reserved (generated/" + model.name + "/" + request.name + ".* is taken)");
         c.laws.push_back(synthesise(model, request, analyses));
+        check_law_names(model, request, c.laws.back());
     }
     if (analyses.has_flatness()) c.flatness = analyses.flatness();
     c.model = std::move(model);

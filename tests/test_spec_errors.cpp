@@ -310,5 +310,24 @@ TEST(SpecErrorsExecutable, NulByte) {
     EXPECT_TRUE(generate_rejects(spec, "name = \"u", {"binary data (a NUL byte at offset"}));
 }
 
+// A spec name equal to a name the law adds (its gains alpha_<output>_<k>, its
+// signals v_<output>) would be one quantity in the generated code: the law
+// would be wrong and still compile. The reader cannot know the law's names;
+// the pipeline rejects the clash at the spec's name.
+TEST(SpecErrors, SpecNameEqualToALawsSignalOrGain) {
+    // kValid with its parameter k renamed.
+    auto renamed = [](const std::string& name) {
+        std::string spec = valid_with("k = 2", name + " = 2");
+        const std::string use = "d = \"k*x3\"";
+        return spec.replace(spec.find(use), use.size(), "d = \"" + name + "*x3\"");
+    };
+    const std::string signal = renamed("v_y");
+    EXPECT_TRUE(reported(compile_error(signal), where(signal, "v_y = 2"),
+                         {"the parameter `v_y` has the name of a signal of [[controller]] `c`", "rename the parameter"}));
+    const std::string gain = renamed("alpha_y_1");
+    EXPECT_TRUE(reported(compile_error(gain), where(gain, "alpha_y_1 = 2"),
+                         {"the parameter `alpha_y_1` has the name of a gain of [[controller]] `c`"}));
+}
+
 }  // namespace
 }  // namespace ctrlgen::test

@@ -171,7 +171,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2155 operations (arithmetic and calls, every mode's branch counted).
+// 2167 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -524,228 +524,224 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.g_u8_w_x = g_u8_w_x;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755495806440000)*p.l);
-    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755495806440000)*p.l);
-    const Scalar t202 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(94050359601)*p.l);
-    const Scalar t203 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(94050359601)*p.l);
+    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l);
+    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l);
+    const Scalar t202 = Scalar(8e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l);
+    const Scalar t203 = Scalar(8e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t204 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(251911203589)*p.l);
-    const Scalar t205 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(251911203589)*p.l);
-    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720270498420000)*p.l);
-    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720270498420000)*p.l);
+    const Scalar t204 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l);
+    const Scalar t205 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l);
+    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87332889998000)*p.l);
+    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87332889998000)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t208 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06727772436e+17)*p.l);
-    const Scalar t209 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06727772436e+17)*p.l);
-    const Scalar t210 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380423433827)*p.l);
-    const Scalar t211 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380423433827)*p.l);
+    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
+    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
+    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
+    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
     const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
             phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
     out.qa_y_G = qa_y_G;
-    const Scalar t212 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389387698619)*p.l);
-    const Scalar t213 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389387698619)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137459018870000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137459018870000)*p.l);
+    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
+    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t216 = Scalar(2e-26)*(Scalar(634837875163) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t217 = Scalar(2e-26)*(Scalar(634837875163) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
-    const Scalar t219 = Scalar(2e-25)*(Scalar(891535473329) + t218);
-    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
-    const Scalar t221 = Scalar(2e-25)*(Scalar(891535473329) + t220);
-    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
-            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
+    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t218 = Scalar(2e-26)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t219 = Scalar(2e-26)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
+            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t222 = Scalar(-9.4255943437e+25)*p.l;
-    const Scalar t223 = Scalar(4e-27)*(Scalar(35090188419) + t222);
-    const Scalar t224 = Scalar(9.4255943437e+25)*p.l;
-    const Scalar t225 = Scalar(4e-27)*(Scalar(35090188419) + t224);
-    const Scalar t226 = Scalar(2e-29)*(Scalar(1669050667020) - Scalar(411956321707)*p.l);
-    const Scalar t227 = Scalar(2e-29)*(Scalar(1669050667020) + Scalar(411956321707)*p.l);
-    const Scalar qa_w_y = (-t223*phi_u1 + g_u1_w_y)*e_u1 + (-t223*phi_u3 + g_u3_w_y)*e_u3 + (-t225*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t225*phi_u7 + g_u7_w_y)*e_u7 + t226*e_u6*phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*
+    const Scalar t220 = Scalar(4e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l);
+    const Scalar t221 = Scalar(4e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l);
+    const Scalar t222 = Scalar(2e-28)*(Scalar(158755099246) - Scalar(130958774083)*p.l);
+    const Scalar t223 = Scalar(2e-28)*(Scalar(158755099246) + Scalar(130958774083)*p.l);
+    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
             phi_u4;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t228 = Scalar(2e-25)*(Scalar(114472678243) + t218);
-    const Scalar t229 = Scalar(2e-25)*(Scalar(114472678243) + t220);
-    const Scalar t230 = Scalar(2e-25)*(Scalar(514817827421) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t231 = Scalar(2e-25)*(Scalar(514817827421) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 + t230*e_u6*
-            phi_u6 + t230*e_u8*phi_u8 + t231*e_u2*phi_u2 + t231*e_u4*phi_u4;
+    const Scalar t224 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t225 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar t226 = Scalar(4e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l);
+    const Scalar t227 = Scalar(4e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l);
+    const Scalar qa_theta_x = t224*e_u6*phi_u6 + t224*e_u8*phi_u8 + t225*e_u2*phi_u2 + t225*e_u4*phi_u4 - t226*e_u1*
+            phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t232 = Scalar(4e-27)*(Scalar(270147954677) + t222);
-    const Scalar t233 = Scalar(4e-27)*(Scalar(270147954677) + t224);
-    const Scalar t234 = Scalar(1e-28)*(Scalar(39617021951) - Scalar(637540521502)*p.l);
-    const Scalar t235 = Scalar(1e-28)*(Scalar(39617021951) + Scalar(637540521502)*p.l);
-    const Scalar qa_w_x = (t232*phi_u2 + g_u2_w_x)*e_u2 + (t232*phi_u4 + g_u4_w_x)*e_u4 + (t233*phi_u6 + g_u6_w_x)*
-            e_u6 + (t233*phi_u8 + g_u8_w_x)*e_u8 - t234*e_u5*phi_u5 - t234*e_u7*phi_u7 - t235*e_u1*phi_u1 - t235*e_u3*
+    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t230 = Scalar(1e-29)*(Scalar(112464757167) - Scalar(7794501004480)*p.l);
+    const Scalar t231 = Scalar(1e-29)*(Scalar(112464757167) + Scalar(7794501004480)*p.l);
+    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
+            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t236 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26169185117)*p.l);
-    const Scalar t237 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26169185117)*p.l);
-    const Scalar t238 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4760824039100000)*p.l);
-    const Scalar t239 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4760824039100000)*p.l);
-    const Scalar qa_xk_f_x_1 = t236*e_u1*phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7 - t238*e_u2*
-            phi_u2 - t238*e_u4*phi_u4 - t239*e_u6*phi_u6 - t239*e_u8*phi_u8;
+    const Scalar t232 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l);
+    const Scalar t233 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t240 = Scalar(1e-30)*(Scalar(126045699333) - Scalar(3.45601797776e+16)*p.l);
-    const Scalar t241 = Scalar(1e-30)*(Scalar(126045699333) + Scalar(3.45601797776e+16)*p.l);
-    const Scalar t242 = Scalar(1.4e-24)*(Scalar(4.3113906555e+21) - Scalar(33366596543)*p.l);
-    const Scalar t243 = Scalar(1.4e-24)*(Scalar(4.3113906555e+21) + Scalar(33366596543)*p.l);
-    const Scalar qa_xk_f_x_2 = t240*e_u6*phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4 - t242*e_u1*
-            phi_u1 - t242*e_u3*phi_u3 - t243*e_u5*phi_u5 - t243*e_u7*phi_u7;
+    const Scalar t236 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l);
+    const Scalar t237 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l);
+    const Scalar t238 = Scalar(8e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l);
+    const Scalar t239 = Scalar(8e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l);
+    const Scalar qa_xk_f_x_2 = t236*e_u6*phi_u6 + t236*e_u8*phi_u8 + t237*e_u2*phi_u2 + t237*e_u4*phi_u4 - t238*e_u1*
+            phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t244 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27892444881)*p.l);
-    const Scalar t245 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27892444881)*p.l);
-    const Scalar t246 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64610702416e+17)*p.l);
-    const Scalar t247 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64610702416e+17)*p.l);
-    const Scalar qa_xk_f_y_1 = t244*e_u2*phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8 + t246*e_u1*
-            phi_u1 + t246*e_u3*phi_u3 + t247*e_u5*phi_u5 + t247*e_u7*phi_u7;
+    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17149141285e+16)*p.l);
-    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17149141285e+16)*p.l);
-    const Scalar t250 = Scalar(1.05e-21)*(Scalar(5.748520874e+18) - Scalar(337809137)*p.l);
-    const Scalar t251 = Scalar(1.05e-21)*(Scalar(5.748520874e+18) + Scalar(337809137)*p.l);
-    const Scalar qa_xk_f_y_2 = t248*e_u1*phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7 - t250*e_u2*
-            phi_u2 - t250*e_u4*phi_u4 - t251*e_u6*phi_u6 - t251*e_u8*phi_u8;
+    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
+    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
+    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
+    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
+    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
+            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t252 = Scalar(4e-26)*(Scalar(194707486513) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t253 = Scalar(4e-26)*(Scalar(194707486513) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t254 = Scalar(2.8e-26)*(Scalar(20908993187) - Scalar(2.84039878425e+25)*p.l);
-    const Scalar t255 = Scalar(2.8e-26)*(Scalar(20908993187) + Scalar(2.84039878425e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u5*
-            phi_u5 + t254*e_u7*phi_u7 + t255*e_u1*phi_u1 + t255*e_u3*phi_u3;
+    const Scalar t248 = Scalar(4.2e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l);
+    const Scalar t249 = Scalar(4.2e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l);
+    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
+            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t256 = Scalar(2e-27)*(Scalar(553690137633) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t257 = Scalar(2e-27)*(Scalar(553690137633) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(842345590459) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(842345590459) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t256*e_u1*phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7 + t258*e_u2*
-            phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8;
+    const Scalar t252 = Scalar(1e-26)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l);
+    const Scalar t253 = Scalar(1e-26)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l);
+    const Scalar t254 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
+    const Scalar t255 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 + t254*e_u2*
+            phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t260 = Scalar(1e-25)*(Scalar(48939273223) - Scalar(7.9531165959e+24)*p.l);
-    const Scalar t261 = Scalar(1e-25)*(Scalar(48939273223) + Scalar(7.9531165959e+24)*p.l);
-    const Scalar t262 = Scalar(2e-27)*(Scalar(498220844359) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t263 = Scalar(2e-27)*(Scalar(498220844359) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t260*e_u6*phi_u6 - t260*e_u8*phi_u8 - t261*e_u2*phi_u2 - t261*e_u4*phi_u4 + t262*e_u1*
-            phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7;
+    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t258 = Scalar(2e-27)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t259 = Scalar(2e-27)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
+            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t264 = Scalar(8e-27)*(Scalar(31855874807) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t265 = Scalar(8e-27)*(Scalar(31855874807) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar t266 = Scalar(2e-26)*(Scalar(432905830719) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t267 = Scalar(2e-26)*(Scalar(432905830719) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t264*e_u1*phi_u1 + t264*e_u3*phi_u3 + t265*e_u5*phi_u5 + t265*e_u7*phi_u7 - t266*e_u2*
-            phi_u2 - t266*e_u4*phi_u4 - t267*e_u6*phi_u6 - t267*e_u8*phi_u8;
+    const Scalar t260 = Scalar(1.2e-26)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l);
+    const Scalar t261 = Scalar(1.2e-26)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l);
+    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
+    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
+            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t268 = -(Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26169185117)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-26)*(Scalar(114472678243) + t218))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06727772436e+17)*p.l))*qa_y_G +
-            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137459018870000)*p.l))*qa_v_yG -
-            (Scalar(7e-27)*(Scalar(20908993187) + Scalar(2.84039878425e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(2e-27)*(Scalar(31855874807) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-27)*(Scalar(35090188419) + t222))*qa_w_y +
-            (Scalar(2.5e-29)*(Scalar(39617021951) + Scalar(637540521502)*p.l))*qa_w_x +
-            (Scalar(3.5e-25)*(Scalar(4.3113906555e+21) - Scalar(33366596543)*p.l))*qa_xk_f_x_2 -
-            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17149141285e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64610702416e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498220844359) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553690137633) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(634837875163) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(251911203589)*p.l))*qa_v_xG +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(94050359601)*p.l))*qa_x_G;
-    out.u[0] = t268*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.5e-27)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
+            (Scalar(2.5e-30)*(Scalar(112464757167) + Scalar(7794501004480)*p.l))*qa_w_x -
+            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l))*qa_v_xG +
+            (Scalar(2e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l))*qa_x_G -
+            (Scalar(1.05e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG -
+            (Scalar(3e-27)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l))*qa_w_y +
+            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-27)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(2e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l))*qa_xk_f_x_2;
+    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t269 = (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4760824039100000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-31)*(Scalar(126045699333) + Scalar(3.45601797776e+16)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389387698619)*p.l))*qa_v_yG -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27892444881)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-30)*(Scalar(1669050667020) + Scalar(411956321707)*p.l))*qa_w_y -
-            (Scalar(1e-26)*(Scalar(194707486513) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1e-27)*(Scalar(270147954677) + t222))*qa_w_x -
-            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755495806440000)*p.l))*qa_x_G +
-            (Scalar(5e-27)*(Scalar(432905830719) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380423433827)*p.l))*qa_y_G +
-            (Scalar(2.5e-26)*(Scalar(48939273223) + Scalar(7.9531165959e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514817827421) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x +
-            (Scalar(2.625e-22)*(Scalar(5.748520874e+18) - Scalar(337809137)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720270498420000)*p.l))*qa_v_xG -
-            (Scalar(5e-28)*(Scalar(842345590459) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(891535473329) + t218))*qa_theta_y;
-    out.u[1] = t269*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
+            (Scalar(5e-29)*(Scalar(158755099246) + Scalar(130958774083)*p.l))*qa_w_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87332889998000)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t268*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t269*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t270 = -(Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26169185117)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-26)*(Scalar(114472678243) + t220))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06727772436e+17)*p.l))*qa_y_G +
-            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137459018870000)*p.l))*qa_v_yG -
-            (Scalar(7e-27)*(Scalar(20908993187) - Scalar(2.84039878425e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(2e-27)*(Scalar(31855874807) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-27)*(Scalar(35090188419) + t224))*qa_w_y +
-            (Scalar(2.5e-29)*(Scalar(39617021951) - Scalar(637540521502)*p.l))*qa_w_x +
-            (Scalar(3.5e-25)*(Scalar(4.3113906555e+21) + Scalar(33366596543)*p.l))*qa_xk_f_x_2 -
-            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17149141285e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64610702416e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498220844359) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553690137633) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(634837875163) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(251911203589)*p.l))*qa_v_xG +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(94050359601)*p.l))*qa_x_G;
-    out.u[4] = t270*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.5e-27)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
+            (Scalar(2.5e-30)*(Scalar(112464757167) - Scalar(7794501004480)*p.l))*qa_w_x -
+            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l))*qa_v_xG +
+            (Scalar(2e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l))*qa_x_G -
+            (Scalar(1.05e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG -
+            (Scalar(3e-27)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l))*qa_w_y +
+            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-27)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(2e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l))*qa_xk_f_x_2;
+    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t271 = (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4760824039100000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-31)*(Scalar(126045699333) - Scalar(3.45601797776e+16)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389387698619)*p.l))*qa_v_yG -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27892444881)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-30)*(Scalar(1669050667020) - Scalar(411956321707)*p.l))*qa_w_y -
-            (Scalar(1e-26)*(Scalar(194707486513) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1e-27)*(Scalar(270147954677) + t224))*qa_w_x -
-            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755495806440000)*p.l))*qa_x_G +
-            (Scalar(5e-27)*(Scalar(432905830719) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380423433827)*p.l))*qa_y_G +
-            (Scalar(2.5e-26)*(Scalar(48939273223) - Scalar(7.9531165959e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514817827421) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x +
-            (Scalar(2.625e-22)*(Scalar(5.748520874e+18) + Scalar(337809137)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720270498420000)*p.l))*qa_v_xG -
-            (Scalar(5e-28)*(Scalar(842345590459) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(891535473329) + t220))*qa_theta_y;
-    out.u[5] = t271*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
+            (Scalar(5e-29)*(Scalar(158755099246) - Scalar(130958774083)*p.l))*qa_w_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87332889998000)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t270*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t271*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2155 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 2167 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -1026,202 +1022,198 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
     const Scalar g_u8_w_x = t86*t198*t32;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
-    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755495806440000)*p.l);
-    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755495806440000)*p.l);
-    const Scalar t202 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(94050359601)*p.l);
-    const Scalar t203 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(94050359601)*p.l);
+    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l);
+    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l);
+    const Scalar t202 = Scalar(8e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l);
+    const Scalar t203 = Scalar(8e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
-    const Scalar t204 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(251911203589)*p.l);
-    const Scalar t205 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(251911203589)*p.l);
-    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720270498420000)*p.l);
-    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720270498420000)*p.l);
+    const Scalar t204 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l);
+    const Scalar t205 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l);
+    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87332889998000)*p.l);
+    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87332889998000)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t208 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06727772436e+17)*p.l);
-    const Scalar t209 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06727772436e+17)*p.l);
-    const Scalar t210 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380423433827)*p.l);
-    const Scalar t211 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380423433827)*p.l);
+    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
+    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
+    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
+    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
     const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
             phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
-    const Scalar t212 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389387698619)*p.l);
-    const Scalar t213 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389387698619)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137459018870000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137459018870000)*p.l);
+    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
+    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t216 = Scalar(2e-26)*(Scalar(634837875163) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t217 = Scalar(2e-26)*(Scalar(634837875163) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
-    const Scalar t219 = Scalar(2e-25)*(Scalar(891535473329) + t218);
-    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
-    const Scalar t221 = Scalar(2e-25)*(Scalar(891535473329) + t220);
-    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
-            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
-    const Scalar t222 = Scalar(-9.4255943437e+25)*p.l;
-    const Scalar t223 = Scalar(4e-27)*(Scalar(35090188419) + t222);
-    const Scalar t224 = Scalar(9.4255943437e+25)*p.l;
-    const Scalar t225 = Scalar(4e-27)*(Scalar(35090188419) + t224);
-    const Scalar t226 = Scalar(2e-29)*(Scalar(1669050667020) - Scalar(411956321707)*p.l);
-    const Scalar t227 = Scalar(2e-29)*(Scalar(1669050667020) + Scalar(411956321707)*p.l);
-    const Scalar qa_w_y = (-t223*phi_u1 + g_u1_w_y)*e_u1 + (-t223*phi_u3 + g_u3_w_y)*e_u3 + (-t225*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t225*phi_u7 + g_u7_w_y)*e_u7 + t226*e_u6*phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*
+    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t218 = Scalar(2e-26)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t219 = Scalar(2e-26)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
+            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
+    const Scalar t220 = Scalar(4e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l);
+    const Scalar t221 = Scalar(4e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l);
+    const Scalar t222 = Scalar(2e-28)*(Scalar(158755099246) - Scalar(130958774083)*p.l);
+    const Scalar t223 = Scalar(2e-28)*(Scalar(158755099246) + Scalar(130958774083)*p.l);
+    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
             phi_u4;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t228 = Scalar(2e-25)*(Scalar(114472678243) + t218);
-    const Scalar t229 = Scalar(2e-25)*(Scalar(114472678243) + t220);
-    const Scalar t230 = Scalar(2e-25)*(Scalar(514817827421) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t231 = Scalar(2e-25)*(Scalar(514817827421) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 + t230*e_u6*
-            phi_u6 + t230*e_u8*phi_u8 + t231*e_u2*phi_u2 + t231*e_u4*phi_u4;
-    const Scalar t232 = Scalar(4e-27)*(Scalar(270147954677) + t222);
-    const Scalar t233 = Scalar(4e-27)*(Scalar(270147954677) + t224);
-    const Scalar t234 = Scalar(1e-28)*(Scalar(39617021951) - Scalar(637540521502)*p.l);
-    const Scalar t235 = Scalar(1e-28)*(Scalar(39617021951) + Scalar(637540521502)*p.l);
-    const Scalar qa_w_x = (t232*phi_u2 + g_u2_w_x)*e_u2 + (t232*phi_u4 + g_u4_w_x)*e_u4 + (t233*phi_u6 + g_u6_w_x)*
-            e_u6 + (t233*phi_u8 + g_u8_w_x)*e_u8 - t234*e_u5*phi_u5 - t234*e_u7*phi_u7 - t235*e_u1*phi_u1 - t235*e_u3*
+    const Scalar t224 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t225 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar t226 = Scalar(4e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l);
+    const Scalar t227 = Scalar(4e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l);
+    const Scalar qa_theta_x = t224*e_u6*phi_u6 + t224*e_u8*phi_u8 + t225*e_u2*phi_u2 + t225*e_u4*phi_u4 - t226*e_u1*
+            phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7;
+    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t230 = Scalar(1e-29)*(Scalar(112464757167) - Scalar(7794501004480)*p.l);
+    const Scalar t231 = Scalar(1e-29)*(Scalar(112464757167) + Scalar(7794501004480)*p.l);
+    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
+            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t236 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26169185117)*p.l);
-    const Scalar t237 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26169185117)*p.l);
-    const Scalar t238 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4760824039100000)*p.l);
-    const Scalar t239 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4760824039100000)*p.l);
-    const Scalar qa_xk_f_x_1 = t236*e_u1*phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7 - t238*e_u2*
-            phi_u2 - t238*e_u4*phi_u4 - t239*e_u6*phi_u6 - t239*e_u8*phi_u8;
-    const Scalar t240 = Scalar(1e-30)*(Scalar(126045699333) - Scalar(3.45601797776e+16)*p.l);
-    const Scalar t241 = Scalar(1e-30)*(Scalar(126045699333) + Scalar(3.45601797776e+16)*p.l);
-    const Scalar t242 = Scalar(1.4e-24)*(Scalar(4.3113906555e+21) - Scalar(33366596543)*p.l);
-    const Scalar t243 = Scalar(1.4e-24)*(Scalar(4.3113906555e+21) + Scalar(33366596543)*p.l);
-    const Scalar qa_xk_f_x_2 = t240*e_u6*phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4 - t242*e_u1*
-            phi_u1 - t242*e_u3*phi_u3 - t243*e_u5*phi_u5 - t243*e_u7*phi_u7;
-    const Scalar t244 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27892444881)*p.l);
-    const Scalar t245 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27892444881)*p.l);
-    const Scalar t246 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64610702416e+17)*p.l);
-    const Scalar t247 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64610702416e+17)*p.l);
-    const Scalar qa_xk_f_y_1 = t244*e_u2*phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8 + t246*e_u1*
-            phi_u1 + t246*e_u3*phi_u3 + t247*e_u5*phi_u5 + t247*e_u7*phi_u7;
-    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17149141285e+16)*p.l);
-    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17149141285e+16)*p.l);
-    const Scalar t250 = Scalar(1.05e-21)*(Scalar(5.748520874e+18) - Scalar(337809137)*p.l);
-    const Scalar t251 = Scalar(1.05e-21)*(Scalar(5.748520874e+18) + Scalar(337809137)*p.l);
-    const Scalar qa_xk_f_y_2 = t248*e_u1*phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7 - t250*e_u2*
-            phi_u2 - t250*e_u4*phi_u4 - t251*e_u6*phi_u6 - t251*e_u8*phi_u8;
-    const Scalar t252 = Scalar(4e-26)*(Scalar(194707486513) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t253 = Scalar(4e-26)*(Scalar(194707486513) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t254 = Scalar(2.8e-26)*(Scalar(20908993187) - Scalar(2.84039878425e+25)*p.l);
-    const Scalar t255 = Scalar(2.8e-26)*(Scalar(20908993187) + Scalar(2.84039878425e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u5*
-            phi_u5 + t254*e_u7*phi_u7 + t255*e_u1*phi_u1 + t255*e_u3*phi_u3;
-    const Scalar t256 = Scalar(2e-27)*(Scalar(553690137633) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t257 = Scalar(2e-27)*(Scalar(553690137633) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(842345590459) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(842345590459) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t256*e_u1*phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7 + t258*e_u2*
-            phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8;
-    const Scalar t260 = Scalar(1e-25)*(Scalar(48939273223) - Scalar(7.9531165959e+24)*p.l);
-    const Scalar t261 = Scalar(1e-25)*(Scalar(48939273223) + Scalar(7.9531165959e+24)*p.l);
-    const Scalar t262 = Scalar(2e-27)*(Scalar(498220844359) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t263 = Scalar(2e-27)*(Scalar(498220844359) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t260*e_u6*phi_u6 - t260*e_u8*phi_u8 - t261*e_u2*phi_u2 - t261*e_u4*phi_u4 + t262*e_u1*
-            phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7;
-    const Scalar t264 = Scalar(8e-27)*(Scalar(31855874807) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t265 = Scalar(8e-27)*(Scalar(31855874807) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar t266 = Scalar(2e-26)*(Scalar(432905830719) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t267 = Scalar(2e-26)*(Scalar(432905830719) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t264*e_u1*phi_u1 + t264*e_u3*phi_u3 + t265*e_u5*phi_u5 + t265*e_u7*phi_u7 - t266*e_u2*
-            phi_u2 - t266*e_u4*phi_u4 - t267*e_u6*phi_u6 - t267*e_u8*phi_u8;
+    const Scalar t232 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l);
+    const Scalar t233 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
+    const Scalar t236 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l);
+    const Scalar t237 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l);
+    const Scalar t238 = Scalar(8e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l);
+    const Scalar t239 = Scalar(8e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l);
+    const Scalar qa_xk_f_x_2 = t236*e_u6*phi_u6 + t236*e_u8*phi_u8 + t237*e_u2*phi_u2 + t237*e_u4*phi_u4 - t238*e_u1*
+            phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7;
+    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
+    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
+    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
+    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
+    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
+    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
+            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
+    const Scalar t248 = Scalar(4.2e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l);
+    const Scalar t249 = Scalar(4.2e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l);
+    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
+            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
+    const Scalar t252 = Scalar(1e-26)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l);
+    const Scalar t253 = Scalar(1e-26)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l);
+    const Scalar t254 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
+    const Scalar t255 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 + t254*e_u2*
+            phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8;
+    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t258 = Scalar(2e-27)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t259 = Scalar(2e-27)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
+            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
+    const Scalar t260 = Scalar(1.2e-26)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l);
+    const Scalar t261 = Scalar(1.2e-26)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l);
+    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
+    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
+            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t268 = -(Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26169185117)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-26)*(Scalar(114472678243) + t218))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06727772436e+17)*p.l))*qa_y_G +
-            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137459018870000)*p.l))*qa_v_yG -
-            (Scalar(7e-27)*(Scalar(20908993187) + Scalar(2.84039878425e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(2e-27)*(Scalar(31855874807) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-27)*(Scalar(35090188419) + t222))*qa_w_y +
-            (Scalar(2.5e-29)*(Scalar(39617021951) + Scalar(637540521502)*p.l))*qa_w_x +
-            (Scalar(3.5e-25)*(Scalar(4.3113906555e+21) - Scalar(33366596543)*p.l))*qa_xk_f_x_2 -
-            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17149141285e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64610702416e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498220844359) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553690137633) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(634837875163) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(251911203589)*p.l))*qa_v_xG +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(94050359601)*p.l))*qa_x_G;
-    out.u[0] = t268*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.5e-27)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
+            (Scalar(2.5e-30)*(Scalar(112464757167) + Scalar(7794501004480)*p.l))*qa_w_x -
+            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l))*qa_v_xG +
+            (Scalar(2e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l))*qa_x_G -
+            (Scalar(1.05e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG -
+            (Scalar(3e-27)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l))*qa_w_y +
+            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-27)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(2e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l))*qa_xk_f_x_2;
+    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t269 = (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4760824039100000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-31)*(Scalar(126045699333) + Scalar(3.45601797776e+16)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389387698619)*p.l))*qa_v_yG -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27892444881)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-30)*(Scalar(1669050667020) + Scalar(411956321707)*p.l))*qa_w_y -
-            (Scalar(1e-26)*(Scalar(194707486513) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1e-27)*(Scalar(270147954677) + t222))*qa_w_x -
-            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755495806440000)*p.l))*qa_x_G +
-            (Scalar(5e-27)*(Scalar(432905830719) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380423433827)*p.l))*qa_y_G +
-            (Scalar(2.5e-26)*(Scalar(48939273223) + Scalar(7.9531165959e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514817827421) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x +
-            (Scalar(2.625e-22)*(Scalar(5.748520874e+18) - Scalar(337809137)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720270498420000)*p.l))*qa_v_xG -
-            (Scalar(5e-28)*(Scalar(842345590459) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(891535473329) + t218))*qa_theta_y;
-    out.u[1] = t269*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
+            (Scalar(5e-29)*(Scalar(158755099246) + Scalar(130958774083)*p.l))*qa_w_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87332889998000)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t268*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t269*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t270 = -(Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26169185117)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-26)*(Scalar(114472678243) + t220))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06727772436e+17)*p.l))*qa_y_G +
-            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137459018870000)*p.l))*qa_v_yG -
-            (Scalar(7e-27)*(Scalar(20908993187) - Scalar(2.84039878425e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(2e-27)*(Scalar(31855874807) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-27)*(Scalar(35090188419) + t224))*qa_w_y +
-            (Scalar(2.5e-29)*(Scalar(39617021951) - Scalar(637540521502)*p.l))*qa_w_x +
-            (Scalar(3.5e-25)*(Scalar(4.3113906555e+21) + Scalar(33366596543)*p.l))*qa_xk_f_x_2 -
-            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17149141285e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64610702416e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498220844359) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553690137633) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(634837875163) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(251911203589)*p.l))*qa_v_xG +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(94050359601)*p.l))*qa_x_G;
-    out.u[4] = t270*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.5e-27)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
+            (Scalar(2.5e-30)*(Scalar(112464757167) - Scalar(7794501004480)*p.l))*qa_w_x -
+            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l))*qa_v_xG +
+            (Scalar(2e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l))*qa_x_G -
+            (Scalar(1.05e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG -
+            (Scalar(3e-27)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l))*qa_w_y +
+            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-27)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(2e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l))*qa_xk_f_x_2;
+    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t271 = (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4760824039100000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-31)*(Scalar(126045699333) - Scalar(3.45601797776e+16)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389387698619)*p.l))*qa_v_yG -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27892444881)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-30)*(Scalar(1669050667020) - Scalar(411956321707)*p.l))*qa_w_y -
-            (Scalar(1e-26)*(Scalar(194707486513) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1e-27)*(Scalar(270147954677) + t224))*qa_w_x -
-            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755495806440000)*p.l))*qa_x_G +
-            (Scalar(5e-27)*(Scalar(432905830719) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380423433827)*p.l))*qa_y_G +
-            (Scalar(2.5e-26)*(Scalar(48939273223) - Scalar(7.9531165959e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514817827421) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x +
-            (Scalar(2.625e-22)*(Scalar(5.748520874e+18) + Scalar(337809137)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720270498420000)*p.l))*qa_v_xG -
-            (Scalar(5e-28)*(Scalar(842345590459) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(891535473329) + t220))*qa_theta_y;
-    out.u[5] = t271*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
+            (Scalar(5e-29)*(Scalar(158755099246) - Scalar(130958774083)*p.l))*qa_w_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87332889998000)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t270*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t271*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;
