@@ -9,6 +9,7 @@
 
 #include <deque>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <set>
 
@@ -220,37 +221,42 @@ class ControllerBody {
 public:
     // With `signals` false, the signals are computed where the modes need
     // them but not stored: the body of control(), which returns u and the mode.
-    ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access, bool signals = true)
-        : law_(law), signals_(signals), graph_(std::move(access), folded_constants(model), parameters(model, law)),
-          top_(graph_, indent_, nullptr, &counter_) {
+    ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access)
+        : law_(law), graph_(std::move(access), folded_constants(model), parameters(model, law)) {
         // Signals outside the Output are names for their expressions only.
         for (const Signal& sig : law.signals)
             if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
     }
 
-    std::string statements() {
+    // The body of evaluate() (signals stored) or of control() (`signals`
+    // false); both from the one graph, which keeps every expression it printed.
+    std::string statements(bool signals) {
+        signals_ = signals;
+        counter_ = 0;
+        operations_ = 0;
+        top_ = std::make_unique<CppBlock>(graph_, indent_, nullptr, &counter_);
         std::vector<int> common;
         std::vector<const Signal*> reported;
         const std::set<std::string> needed = signals_needed();
         for (const Signal& sig : law_.signals)
             if (sig.in_output && (signals_ || needed.count(sig.name))) {
                 reported.push_back(&sig);
-                common.push_back(graph_.add(sig.expr.subs(inline_)));
+                common.push_back(node(sig.expr));
             }
         for (size_t i = 0; i + 1 < law_.modes.size(); ++i)
             for (const ex& g : law_.modes[i].guards)
-                if (!special(g)) common.push_back(graph_.add(g.subs(inline_)));
-        top_.plan(common);
+                if (!special(g)) common.push_back(node(g));
+        top_->plan(common);
         std::string body;
         for (size_t i = 0; i < reported.size(); ++i) {
-            const std::string text = top_.expression(common[i]);
-            body += top_.take_lines();
+            const std::string text = top_->expression(common[i]);
+            body += top_->take_lines();
             body += statement(indent_, "const Scalar " + reported[i]->name + " = ", text, ";");
             if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
         }
         for (const Decision& d : law_.decisions) body += decision(d);
         for (size_t i = 0; i < law_.modes.size(); ++i) body += mode(i);
-        operations_ += top_.operations();
+        operations_ += top_->operations();
         return body;
     }
 
@@ -262,6 +268,16 @@ public:
     }
 
 private:
+    // The graph's node of a law expression (signals outside the Output
+    // replaced by their expressions), each expression added once for both bodies.
+    int node(const ex& e) {
+        const auto known = nodes_.find(&ex_to<basic>(e));
+        if (known != nodes_.end()) return known->second;
+        const int id = graph_.add(e.subs(inline_));
+        nodes_.emplace(&ex_to<basic>(e), id);
+        return id;
+    }
+
     // The signals the modes, their guards and the decisions use, directly or
     // through other signals: what control() computes of them.
     std::set<std::string> signals_needed() const {
@@ -319,14 +335,14 @@ private:
             std::vector<std::string> pending;
             if (c > 0) pending.push_back("!" + d.name);
             std::deque<CppBlock> blocks;
-            const CppBlock* parent = &top_;
+            const CppBlock* parent = top_.get();
             int open = 0;
             for (const ex& r : d.clauses[c]) {
                 if (const auto text = special(r)) {
                     pending.push_back(*text);
                     continue;
                 }
-                const int id = graph_.add(r.subs(inline_));
+                const int id = node(r);
                 const std::string inner = pending.empty() ? indent : indent + "    ";
                 CppBlock& block = blocks.emplace_back(graph_, inner, parent, &counter_);
                 block.plan({id});
@@ -366,16 +382,16 @@ private:
             std::vector<std::string> guard;
             for (const ex& g : mode.guards) {
                 const auto text = special(g);
-                guard.push_back(text ? *text : top_.expression(graph_.add(g.subs(inline_))));
+                guard.push_back(text ? *text : top_->expression(node(g)));
             }
-            body += top_.take_lines();
+            body += top_->take_lines();
             body += statement(indent_, "if (", conjunction(guard), ") {" + (mode.doc.empty() ? "" : "  // " + mode.doc));
         } else if (!mode.doc.empty()) {
             body += indent_ + "// " + mode.name + ": " + mode.doc + "\n";
         }
-        CppBlock branch(graph_, branch_indent, &top_, &counter_);
+        CppBlock branch(graph_, branch_indent, top_.get(), &counter_);
         std::vector<int> roots;
-        for (const ex& e : mode.outputs) roots.push_back(graph_.add(e.subs(inline_)));
+        for (const ex& e : mode.outputs) roots.push_back(node(e));
         branch.plan(roots);
         body += branch_indent + "out.mode = Mode::" + mode.name + ";\n";
         if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
@@ -391,12 +407,13 @@ private:
     }
 
     const Law& law_;
-    const bool signals_;
+    bool signals_ = true;
     int operations_ = 0;
     const std::string indent_ = "    ";
     int counter_ = 0;
     ExpressionGraph graph_;
-    CppBlock top_;
+    std::unique_ptr<CppBlock> top_;
+    std::map<const basic*, int> nodes_;  // keys: the law's own expressions, which outlive this
     lst inline_;
 };
 
@@ -588,9 +605,10 @@ std::string controller_header(const Model& model, const Law& law) {
     s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n}};\n\n", law.outputs.size());
 
     ControllerBody statements(model, law, access);
-    const std::string body = statements.statements();
-    ControllerBody lean_statements(model, law, access, false);
-    const std::string lean_body = lean_statements.statements();
+    const std::string body = statements.statements(true);
+    const int operations = statements.operations();
+    const std::string lean_body = statements.statements(false);
+    const int lean_operations = statements.operations();
     std::string memory_parameter;
     if (dynamic) memory_parameter = std::string(", ") + (law.remembers_mode ? "" : "const ") + "Memory<Scalar>& memory";
     else if (law.remembers_mode) memory_parameter = ", Memory& memory";
@@ -635,12 +653,12 @@ std::string controller_header(const Model& model, const Law& law) {
     if (dynamic) args.push_back({"memory", "memory."});
     const std::string guard =
         float_guard(statements.outside_float_range(spec_values(model, &law)), model.name + "::" + law.name);
-    s += fmt::format("// {} operations (arithmetic and calls, every mode's branch counted).\n", statements.operations());
+    s += fmt::format("// {} operations (arithmetic and calls, every mode's branch counted).\n", operations);
     s += function_header("Output", "evaluate");
     s += guard + unused(body, args, indent);
     s += indent + "Output<Scalar> out{};\n" + body + "}\n\n";
     s += fmt::format("// The same law, u and the mode only: no diagnostic signal is stored. {} operations.\n",
-                     lean_statements.operations());
+                     lean_operations);
     s += function_header("Control", "control");
     s += guard + unused(lean_body, args, indent);
     s += indent + "Control<Scalar> out{};\n" + lean_body + "}\n\n";

@@ -35,10 +35,10 @@ struct DefinitionsPrinted : map_function {
     explicit DefinitionsPrinted(const std::set<std::string>& p) : parameters(p) {}
     ex operator()(const ex& e) override {
         if (e.nops() == 0) return e;
-        const bool is_definition = is_exactly_a<definition>(e);
-        const void* key = is_definition ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
+        const bool named = is_exactly_a<definition>(e);
+        const void* key = named ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
         if (const auto found = done.find(key); found != done.end()) return found->second;
-        const ex value = is_definition ? (*this)(printed_form(ex_to<definition>(e).expression(), parameters)) : e.map(*this);
+        const ex value = named ? (*this)(printed_form(ex_to<definition>(e).expression(), parameters)) : e.map(*this);
         done.emplace(key, value);
         alive.push_back(e);
         return value;
@@ -48,8 +48,12 @@ struct DefinitionsPrinted : map_function {
 }  // namespace
 
 int ExpressionGraph::add(const ex& e) {
+    if (const auto known = by_expression_.find(&ex_to<basic>(e)); known != by_expression_.end()) return known->second;
     DefinitionsPrinted inline_definitions(parameters_);
-    return add(to_term(inline_definitions(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_))));
+    const int id = add(to_term(inline_definitions(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_))));
+    by_expression_.emplace(&ex_to<basic>(e), id);
+    added_.push_back(e);
+    return id;
 }
 
 int ExpressionGraph::add(const Term& t) {

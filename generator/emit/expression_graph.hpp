@@ -60,6 +60,10 @@ private:
     bool fixed(const Term& t) const;
     std::vector<Node> nodes_;
     std::map<std::string, int> by_key_;
+    // Expressions added before, by object (kept alive so that no address is
+    // reused): the same expression again costs no printed form.
+    std::map<const GiNaC::basic*, int> by_expression_;
+    std::vector<GiNaC::ex> added_;
     std::map<std::string, std::string> access_;
     GiNaC::lst constants_;
     std::set<std::string> parameters_;
