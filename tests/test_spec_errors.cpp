@@ -310,6 +310,21 @@ TEST(SpecErrorsExecutable, NulByte) {
     EXPECT_TRUE(generate_rejects(spec, "name = \"u", {"binary data (a NUL byte at offset"}));
 }
 
+// Numbers as TOML means them: an integer beyond 2^53 is the nearest double
+// (toml++ has no double for it; it used to become 0 or garbage), and a
+// controller's number must be finite.
+TEST(SpecErrors, NumbersAsTomlMeansThem) {
+    const Model big = parse_spec(valid_with("k = 2", "k = 123456789012345678"), "big.toml");
+    EXPECT_EQ(big.parameters.at(0).value, 123456789012345678.0);
+    const Model exact = parse_spec(valid_with("k = 2", "k = 9007199254740993"), "big.toml");
+    EXPECT_EQ(exact.parameters.at(0).value, 9007199254740992.0);  // 2^53 + 1 rounds to 2^53, as a double must
+    for (const char* bad : {"nan", "inf", "-inf"}) {
+        const std::string spec = valid_with("poles = [[-1, -2, -3]]", std::string("poles = [[-1, -2, ") + bad + "]]");
+        EXPECT_TRUE(reported(parse_error(spec), where(spec, "poles = [[-1, -2, "), {"a number of a [[controller]] must be finite"}))
+            << bad;
+    }
+}
+
 // A spec name equal to a name the law adds (its gains alpha_<output>_<k>, its
 // signals v_<output>) would be one quantity in the generated code: the law
 // would be wrong and still compile. The reader cannot know the law's names;

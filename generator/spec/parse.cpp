@@ -250,14 +250,14 @@ private:
             p.symbol = realsymbol(name);
             p.where = where;
             if (value.is_number()) {
-                p.value = *value.value<double>();
+                p.value = number_of(value);
             } else if (value.is_table()) {
                 const toml::table& t = *value.as_table();
                 check_keys(t, "parameter `" + name + "`", {"value", "unit", "doc", "fold"});
                 const toml::node* v = t.get("value");
                 if (!v || !v->is_number())
                     throw SpecError(where, "parameter `" + name + "`: key `value` must be a number");
-                p.value = *v->value<double>();
+                p.value = number_of(*v);
                 p.unit = string_key(t, "unit", "parameter `" + name + "`", where.line, false);
                 p.doc = string_key(t, "doc", "parameter `" + name + "`", where.line, false);
                 if (const toml::node* fold = t.get("fold")) {
@@ -598,12 +598,23 @@ private:
         }
     }
 
+    // A TOML number as TOML means it: a float as written, an integer as the
+    // nearest double (exact up to 2^53 in magnitude, rounded to a neighbour
+    // beyond, as every double is). (toml++'s value<double>() has no value
+    // for an integer a double cannot hold exactly.)
+    static double number_of(const toml::node& node) {
+        if (const auto* integer = node.as_integer()) return static_cast<double>(integer->get());
+        return node.as_floating_point()->get();
+    }
+
     static Value to_value(const toml::node& node, const std::string& file) {
         Value v;
         v.where = {file, line_of(node)};
         if (node.is_number()) {
             v.kind = Value::Kind::number;
-            v.number = *node.value<double>();
+            v.number = number_of(node);
+            if (!std::isfinite(v.number))
+                throw SpecError(v.where, "a number of a [[controller]] must be finite (nan and inf are not gains, poles or limits)");
         } else if (node.is_string()) {
             v.kind = Value::Kind::string;
             v.string = std::string(**node.as_string());
