@@ -115,3 +115,34 @@ TEST(FloatRange, CoefficientsOutsideFloatAreACompileTimeErrorInFloat) {
         }
     }
 }
+
+// Spec text inside generated comments cannot carry code: a newline in a title
+// or unit would end the comment (the rest compiled), a trailing backslash would
+// continue it over the next line of code. The headers compile cleanly (-Wall
+// -Wextra -Werror: -Wcomment flags a comment that continues) and use every field.
+TEST(CommentSafety, SpecTextCannotInjectCodeIntoComments) {
+    const fs::path dir = fs::path(CTRLGEN_TEST_OUTPUT_DIR) / "comment_safety";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    {
+        std::ofstream(dir / "inject.toml")
+            << "name = \"inject\"\ntitle = \"a title\\nstatic_assert(false, \\\"injected\\\");\"\n"
+               "[parameters]\nk = { value = 2, unit = \"N\\n#error injected\" }\n"
+               "m = { value = 1, doc = \"mass \\\\\" }\nr = 3\n"
+               "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"(u - k*x1 - r*x2)/m\"\n"
+               "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n"
+               "[[controller]]\nname = \"fl\"\nmethod = \"io_linearization\"\npoles = [[-1, -2]]\n";
+    }
+    const auto generated = ctrlgen::test::run_ctrlgen({"generate", (dir / "inject.toml").string(), "-o", dir.string()});
+    ASSERT_EQ(generated.exit_code, 0) << generated.err;
+    const std::string model = read(dir / "inject" / "model.hpp");
+    EXPECT_NE(model.find("// a title static_assert(false"), std::string::npos) << model;
+    EXPECT_EQ(model.find("\n#error"), std::string::npos);
+    EXPECT_NE(model.find("mass \\."), std::string::npos);
+    { std::ofstream(dir / "use.cpp") << "#include \"inject/fl.hpp\"\nint main() {\n    const inject::Params<double> p;\n"
+                                        "    return p.k + p.m + p.r == 6 ? 0 : 1;\n}\n"; }
+    const std::string compile = std::string("'") + CTRLGEN_CXX + "' -std=c++17 -Wall -Wextra -Werror -I'" + dir.string() + "' -I'" +
+                                CTRLGEN_SOURCE_DIR + "/runtime' '" + (dir / "use.cpp").string() + "' -o '" + (dir / "use").string() + "'";
+    ASSERT_EQ(std::system(compile.c_str()), 0) << compile;
+    EXPECT_EQ(std::system(("'" + (dir / "use").string() + "'").c_str()), 0);
+}

@@ -25,7 +25,7 @@ std::string doc_comment(const std::string& unit, const std::string& doc) {
     std::string s;
     if (!doc.empty()) s += doc;
     if (!unit.empty()) s += (s.empty() ? "[" : " [") + unit + "]";
-    return s.empty() ? "" : "  // " + s;
+    return s.empty() ? "" : "  // " + comment_safe(s);
 }
 
 // A field's line with its doc comment (from doc_comment) after it, or, when

@@ -57,7 +57,17 @@ std::string statement(const std::string& indent, const std::string& head, const 
     return out + prefix + expression.substr(start) + tail + "\n";
 }
 
-std::string comment(const std::string& indent, const std::string& text) {
+std::string comment_safe(const std::string& text) {
+    std::string out = text;
+    for (char& c : out)
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = ' ';
+    size_t end = out.find_last_not_of(' ');
+    if (end != std::string::npos && out[end] == '\\') out.insert(end + 1, ".");
+    return out;
+}
+
+std::string comment(const std::string& indent, const std::string& unsafe) {
+    const std::string text = comment_safe(unsafe);
     std::string out, line = indent + "//";
     size_t start = 0;
     while (start <= text.size()) {

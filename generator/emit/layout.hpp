@@ -17,7 +17,14 @@ constexpr size_t kLineWidth = 120;
 std::string statement(const std::string& indent, const std::string& head, const std::string& expression,
                       const std::string& tail);
 
-// `// text` as lines of at most kLineWidth columns, broken between words.
+// Text from a spec made safe inside a `//` comment: control characters (a
+// newline would end the comment and let the rest be code) become spaces,
+// and a backslash that would end the line (and continue the comment onto
+// the next, swallowing it) is followed by a period.
+std::string comment_safe(const std::string& text);
+
+// `// text` as lines of at most kLineWidth columns, broken between words
+// (text made comment_safe first).
 std::string comment(const std::string& indent, const std::string& text);
 
 // The names of an enumeration, `name = 0, ...`, as `head ... tail` lines.
