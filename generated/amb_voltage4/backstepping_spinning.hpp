@@ -171,7 +171,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2167 operations (arithmetic and calls, every mode's branch counted).
+// 2251 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -294,454 +294,487 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar g_u1_v_xG = -t75*t5*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
     const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
-    const Scalar t78 = t76 + t77;
-    const Scalar t79 = t78*t62 + t76 + t77;
-    const Scalar t80 = t1*t5;
-    const Scalar t81 = -t1*t8;
-    const Scalar t82 = t55*memory.xk_tau_y_1;
-    const Scalar t83 = t57*memory.xk_tau_y_2;
-    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
+    const Scalar t77 = t1*t76;
+    const Scalar t78 = Scalar(1)/(t7*t7*t7);
+    const Scalar t79 = -t1*t78;
+    const Scalar t80 = t77 + t79;
+    const Scalar t81 = t1*t5;
+    const Scalar t82 = -t1*t8;
+    const Scalar t83 = t55*memory.xk_tau_y_1;
+    const Scalar t84 = t57*memory.xk_tau_y_2;
+    const Scalar t85 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t86 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar t87 = Scalar(1)/t4;
+    const Scalar w_u1_v_xG = (-(t80*t62 + t77 + t79)*t35 + (t81 + t82 + t83 + t84 - t68 + t85 + t86)*t4)*t74*t87;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar t86 = p.k*p.l;
-    const Scalar g_u1_w_y = -t86*t75*t5;
+    const Scalar t88 = p.k*p.l;
+    const Scalar g_u1_w_y = -t88*t75*t5;
     out.g_u1_w_y = g_u1_w_y;
-    const Scalar t87 = t0*p.k*p.l;
-    const Scalar t88 = t87*t5;
-    const Scalar t89 = -t87*t8;
-    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t91 = t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(10527.34375)*p.l;
-    const Scalar t93 = t92*memory.xk_f_x_2;
-    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
+    const Scalar t89 = t0*p.k*p.l;
+    const Scalar t90 = t89*t76;
+    const Scalar t91 = -t89*t78;
+    const Scalar t92 = t90 + t91;
+    const Scalar t93 = t89*t5;
+    const Scalar t94 = -t89*t8;
+    const Scalar t95 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t96 = t95*memory.xk_f_x_1;
+    const Scalar t97 = Scalar(10527.34375)*p.l;
+    const Scalar t98 = t97*memory.xk_f_x_2;
+    const Scalar t99 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t100 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-(t92*t62 + t90 + t91)*t35 + (t93 + t94 - t68*p.l + t96 + t98 + t99 + t100)*t4)*t74*t87;
     out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t96 = -t48*y[3];
-    const Scalar t97 = t50*memory.xk_tau_x_1;
-    const Scalar t98 = t52*memory.xk_tau_x_2;
-    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
+    const Scalar t101 = -t48*y[3];
+    const Scalar t102 = t50*memory.xk_tau_x_1;
+    const Scalar t103 = t52*memory.xk_tau_x_2;
+    const Scalar t104 = t101 + t102 + t103 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
             memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t100 = t55*memory.xk_tau_x_1;
-    const Scalar t101 = t57*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
-    const Scalar t105 = ctrlgen::sign(t104);
-    const Scalar t106 = t64*memory.xk_tau_x_1;
-    const Scalar t107 = t66*memory.xk_tau_x_2;
-    const Scalar t108 = std::abs(t104);
-    const Scalar t109 = -t69*memory.xk_f_y_1;
-    const Scalar t110 = -t71*memory.xk_f_y_2;
-    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
-    const Scalar t112 = Scalar(1)/std::sqrt(t111);
-    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
+    const Scalar t105 = t55*memory.xk_tau_x_1;
+    const Scalar t106 = t57*memory.xk_tau_x_2;
+    const Scalar t107 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t108 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t109 = t16 + t19 + t105 + t106 + t107 + t108;
+    const Scalar t110 = ctrlgen::sign(t109);
+    const Scalar t111 = t64*memory.xk_tau_x_1;
+    const Scalar t112 = t66*memory.xk_tau_x_2;
+    const Scalar t113 = std::abs(t109);
+    const Scalar t114 = -t69*memory.xk_f_y_1;
+    const Scalar t115 = -t71*memory.xk_f_y_2;
+    const Scalar t116 = (t63*t15 - t63*t18 + t111 + t112 + t34*t113 + t114 + t115)*t39 + t0;
+    const Scalar t117 = Scalar(1)/std::sqrt(t116);
+    const Scalar h_u2 = t104*t17*(Scalar(1) + t110)*t117 - (y[5] + t36)*p.R;
     out.h_u2 = h_u2;
-    const Scalar t113 = std::sqrt(t111) + y[5];
-    const Scalar g_u2_v_yG = -t113*t18*p.k;
+    const Scalar t118 = std::sqrt(t116) + y[5];
+    const Scalar g_u2_v_yG = -t118*t18*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar t114 = Scalar(1)/(t14*t14*t14);
-    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t116 = t114 + t115;
-    const Scalar t117 = t116*t105 + t114 + t115;
-    const Scalar t118 = -t1*t15;
-    const Scalar t119 = t1*t18;
-    const Scalar t120 = -t55*memory.xk_tau_x_1;
-    const Scalar t121 = -t57*memory.xk_tau_x_2;
-    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
+    const Scalar t119 = Scalar(1)/(t14*t14*t14);
+    const Scalar t120 = t1*t119;
+    const Scalar t121 = Scalar(1)/(t17*t17*t17);
+    const Scalar t122 = -t1*t121;
+    const Scalar t123 = t120 + t122;
+    const Scalar t124 = -t1*t15;
+    const Scalar t125 = t1*t18;
+    const Scalar t126 = -t55*memory.xk_tau_x_1;
+    const Scalar t127 = -t57*memory.xk_tau_x_2;
+    const Scalar t128 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t129 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar t130 = Scalar(1)/t17;
+    const Scalar w_u2_v_yG = ((t123*t110 + t120 + t122)*t39 + (t124 + t125 + t126 + t127 - t113 + t128 + t129)*t17)*
+            t117*t130;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = t86*t113*t18;
+    const Scalar g_u2_w_x = t88*t118*t18;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t124 = t87*t15;
-    const Scalar t125 = -t87*t18;
-    const Scalar t126 = -t90*memory.xk_f_y_1;
-    const Scalar t127 = -t92*memory.xk_f_y_2;
-    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
+    const Scalar t131 = t89*t119;
+    const Scalar t132 = -t89*t121;
+    const Scalar t133 = t131 + t132;
+    const Scalar t134 = t89*t15;
+    const Scalar t135 = -t89*t18;
+    const Scalar t136 = -t95*memory.xk_f_y_1;
+    const Scalar t137 = -t97*memory.xk_f_y_2;
+    const Scalar t138 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t139 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-(t133*t110 + t131 + t132)*t39 + (t134 + t135 + t113*p.l + t136 + t137 + t138 + t139)*t17)*
+            t117*t130;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
-    const Scalar t131 = ctrlgen::sign(t130);
-    const Scalar t132 = t64*memory.xk_tau_y_1;
-    const Scalar t133 = t66*memory.xk_tau_y_2;
-    const Scalar t134 = std::abs(t130);
-    const Scalar t135 = t69*memory.xk_f_x_1;
-    const Scalar t136 = t71*memory.xk_f_x_2;
-    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
-    const Scalar t138 = Scalar(1)/std::sqrt(t137);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
+    const Scalar t140 = t81 + t82 + t83 + t84 + t85 + t86;
+    const Scalar t141 = ctrlgen::sign(t140);
+    const Scalar t142 = t64*memory.xk_tau_y_1;
+    const Scalar t143 = t66*memory.xk_tau_y_2;
+    const Scalar t144 = std::abs(t140);
+    const Scalar t145 = t69*memory.xk_f_x_1;
+    const Scalar t146 = t71*memory.xk_f_x_2;
+    const Scalar t147 = (t63*t5 - t63*t8 + t142 + t143 + t34*t144 + t145 + t146)*t38 + t0;
+    const Scalar t148 = Scalar(1)/std::sqrt(t147);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t141)*t148 - (y[6] + t36)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t139 = std::sqrt(t137) + y[6];
-    const Scalar g_u3_v_xG = t139*t8*p.k;
+    const Scalar t149 = std::sqrt(t147) + y[6];
+    const Scalar g_u3_v_xG = t149*t8*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar t140 = t78*t131 + t76 + t77;
-    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
+    const Scalar t150 = Scalar(1)/t7;
+    const Scalar w_u3_v_xG = (-(t80*t141 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t144 + t85 + t86)*t7)*t148*t150;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t86*t139*t8;
+    const Scalar g_u3_w_y = t88*t149*t8;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
+    const Scalar w_u3_w_y = (-(t92*t141 + t90 + t91)*t38 + (t93 + t94 + t144*p.l + t96 + t98 + t99 + t100)*t7)*t148*
+            t150;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
-    const Scalar t142 = ctrlgen::sign(t141);
-    const Scalar t143 = -t64*memory.xk_tau_x_1;
-    const Scalar t144 = -t66*memory.xk_tau_x_2;
-    const Scalar t145 = std::abs(t141);
-    const Scalar t146 = t69*memory.xk_f_y_1;
-    const Scalar t147 = t71*memory.xk_f_y_2;
-    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
-    const Scalar t149 = Scalar(1)/std::sqrt(t148);
-    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
+    const Scalar t151 = t124 + t125 + t126 + t127 + t128 + t129;
+    const Scalar t152 = ctrlgen::sign(t151);
+    const Scalar t153 = -t64*memory.xk_tau_x_1;
+    const Scalar t154 = -t66*memory.xk_tau_x_2;
+    const Scalar t155 = std::abs(t151);
+    const Scalar t156 = t69*memory.xk_f_y_1;
+    const Scalar t157 = t71*memory.xk_f_y_2;
+    const Scalar t158 = (-t63*t15 + t63*t18 + t153 + t154 + t34*t155 + t156 + t157)*t41 + t0;
+    const Scalar t159 = Scalar(1)/std::sqrt(t158);
+    const Scalar h_u4 = t104*t14*(Scalar(1) + t152)*t159 - (y[7] + t36)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t150 = std::sqrt(t148) + y[7];
-    const Scalar g_u4_v_yG = t150*t15*p.k;
+    const Scalar t160 = std::sqrt(t158) + y[7];
+    const Scalar g_u4_v_yG = t160*t15*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar t151 = t116*t142 + t114 + t115;
-    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
+    const Scalar t161 = Scalar(1)/t14;
+    const Scalar w_u4_v_yG = ((t123*t152 + t120 + t122)*t41 + (t124 + t125 + t126 + t127 + t155 + t128 + t129)*t14)*
+            t159*t161;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t86*t150*t15;
+    const Scalar g_u4_w_x = -t88*t160*t15;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
+    const Scalar w_u4_w_x = (-(t133*t152 + t131 + t132)*t41 + (t134 + t135 - t155*p.l + t136 + t137 + t138 + t139)*t14)*
+            t159*t161;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t162 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
-    const Scalar t154 = ctrlgen::sign(t153);
-    const Scalar t155 = std::abs(t153);
-    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
-    const Scalar t157 = Scalar(1)/std::sqrt(t156);
-    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
+    const Scalar t163 = t24 + t27 + t83 + t84 + t59 + t60;
+    const Scalar t164 = ctrlgen::sign(t163);
+    const Scalar t165 = std::abs(t163);
+    const Scalar t166 = (t63*t23 - t63*t26 + t142 + t143 + t34*t165 + t70 + t72)*t42 + t0;
+    const Scalar t167 = Scalar(1)/std::sqrt(t166);
+    const Scalar h_u5 = t162*t25*(Scalar(1) + t164)*t167 - (y[8] + t36)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t158 = std::sqrt(t156) + y[8];
-    const Scalar g_u5_v_xG = -t158*t26*p.k;
+    const Scalar t168 = std::sqrt(t166) + y[8];
+    const Scalar g_u5_v_xG = -t168*t26*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t159 = Scalar(1)/(t22*t22*t22);
-    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
-    const Scalar t161 = t159 + t160;
-    const Scalar t162 = t161*t154 + t159 + t160;
-    const Scalar t163 = -t1*t23;
-    const Scalar t164 = t1*t26;
-    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
+    const Scalar t169 = Scalar(1)/(t22*t22*t22);
+    const Scalar t170 = t1*t169;
+    const Scalar t171 = Scalar(1)/(t25*t25*t25);
+    const Scalar t172 = -t1*t171;
+    const Scalar t173 = t170 + t172;
+    const Scalar t174 = -t1*t23;
+    const Scalar t175 = t1*t26;
+    const Scalar t176 = Scalar(1)/t25;
+    const Scalar w_u5_v_xG = ((t173*t164 + t170 + t172)*t42 + (t174 + t175 + t56 + t58 - t165 + t85 + t86)*t25)*t167*
+            t176;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t86*t158*t26;
+    const Scalar g_u5_w_y = t88*t168*t26;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t165 = t87*t23;
-    const Scalar t166 = -t87*t26;
-    const Scalar t167 = -t90*memory.xk_f_x_1;
-    const Scalar t168 = -t92*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
+    const Scalar t177 = t89*t169;
+    const Scalar t178 = -t89*t171;
+    const Scalar t179 = t177 + t178;
+    const Scalar t180 = t89*t23;
+    const Scalar t181 = -t89*t26;
+    const Scalar t182 = -t95*memory.xk_f_x_1;
+    const Scalar t183 = -t97*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t179*t164 + t177 + t178)*t42 + (t180 + t181 + t165*p.l + t182 + t183 + t99 + t100)*t25)*
+            t167*t176;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t184 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
-    const Scalar t171 = ctrlgen::sign(t170);
-    const Scalar t172 = std::abs(t170);
-    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
+    const Scalar t185 = t30 + t33 + t126 + t127 + t107 + t108;
+    const Scalar t186 = ctrlgen::sign(t185);
+    const Scalar t187 = std::abs(t185);
+    const Scalar t188 = (-t63*t29 + t63*t32 + t153 + t154 + t34*t187 + t114 + t115)*t45 + t0;
+    const Scalar t189 = Scalar(1)/std::sqrt(t188);
+    const Scalar h_u6 = t184*t28*(Scalar(1) + t186)*t189 - (y[9] + t36)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t175 = std::sqrt(t173) + y[9];
-    const Scalar g_u6_v_yG = -t175*t29*p.k;
+    const Scalar t190 = std::sqrt(t188) + y[9];
+    const Scalar g_u6_v_yG = -t190*t29*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t176 = Scalar(1)/(t28*t28*t28);
-    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t178 = t176 + t177;
-    const Scalar t179 = t178*t171 + t176 + t177;
-    const Scalar t180 = t1*t29;
-    const Scalar t181 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
+    const Scalar t191 = Scalar(1)/(t28*t28*t28);
+    const Scalar t192 = t1*t191;
+    const Scalar t193 = Scalar(1)/(t31*t31*t31);
+    const Scalar t194 = -t1*t193;
+    const Scalar t195 = t192 + t194;
+    const Scalar t196 = t1*t29;
+    const Scalar t197 = -t1*t32;
+    const Scalar t198 = Scalar(1)/t28;
+    const Scalar w_u6_v_yG = (-(t195*t186 + t192 + t194)*t45 + (t196 + t197 + t105 + t106 - t187 + t128 + t129)*t28)*
+            t189*t198;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t86*t175*t29;
+    const Scalar g_u6_w_x = -t88*t190*t29;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t182 = t87*t29;
-    const Scalar t183 = -t87*t32;
-    const Scalar t184 = t90*memory.xk_f_y_1;
-    const Scalar t185 = t92*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
+    const Scalar t199 = t89*t191;
+    const Scalar t200 = -t89*t193;
+    const Scalar t201 = t199 + t200;
+    const Scalar t202 = t89*t29;
+    const Scalar t203 = -t89*t32;
+    const Scalar t204 = t95*memory.xk_f_y_1;
+    const Scalar t205 = t97*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-(t201*t186 + t199 + t200)*t45 + (t202 + t203 - t187*p.l + t204 + t205 + t138 + t139)*t28)*
+            t189*t198;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
-    const Scalar t187 = ctrlgen::sign(t186);
-    const Scalar t188 = std::abs(t186);
-    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
-    const Scalar t190 = Scalar(1)/std::sqrt(t189);
-    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
+    const Scalar t206 = t174 + t175 + t56 + t58 + t85 + t86;
+    const Scalar t207 = ctrlgen::sign(t206);
+    const Scalar t208 = std::abs(t206);
+    const Scalar t209 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t208 + t145 + t146)*t44 + t0;
+    const Scalar t210 = Scalar(1)/std::sqrt(t209);
+    const Scalar h_u7 = t162*t22*(Scalar(1) + t207)*t210 - (y[10] + t36)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t191 = std::sqrt(t189) + y[10];
-    const Scalar g_u7_v_xG = t191*t23*p.k;
+    const Scalar t211 = std::sqrt(t209) + y[10];
+    const Scalar g_u7_v_xG = t211*t23*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar t192 = t161*t187 + t159 + t160;
-    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
+    const Scalar t212 = Scalar(1)/t22;
+    const Scalar w_u7_v_xG = ((t173*t207 + t170 + t172)*t44 + (t174 + t175 + t56 + t58 + t208 + t85 + t86)*t22)*t210*
+            t212;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t86*t191*t23;
+    const Scalar g_u7_w_y = -t88*t211*t23;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
+    const Scalar w_u7_w_y = (-(t179*t207 + t177 + t178)*t44 + (t180 + t181 - t208*p.l + t182 + t183 + t99 + t100)*t22)*
+            t210*t212;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
-    const Scalar t194 = ctrlgen::sign(t193);
-    const Scalar t195 = std::abs(t193);
-    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
-    const Scalar t197 = Scalar(1)/std::sqrt(t196);
-    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
+    const Scalar t213 = t196 + t197 + t105 + t106 + t128 + t129;
+    const Scalar t214 = ctrlgen::sign(t213);
+    const Scalar t215 = std::abs(t213);
+    const Scalar t216 = (t63*t29 - t63*t32 + t111 + t112 + t34*t215 + t156 + t157)*t47 + t0;
+    const Scalar t217 = Scalar(1)/std::sqrt(t216);
+    const Scalar h_u8 = t184*t31*(Scalar(1) + t214)*t217 - (y[11] + t36)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t198 = std::sqrt(t196) + y[11];
-    const Scalar g_u8_v_yG = t198*t32*p.k;
+    const Scalar t218 = std::sqrt(t216) + y[11];
+    const Scalar g_u8_v_yG = t218*t32*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar t199 = t178*t194 + t176 + t177;
-    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
+    const Scalar t219 = Scalar(1)/t31;
+    const Scalar w_u8_v_yG = (-(t195*t214 + t192 + t194)*t47 + (t196 + t197 + t105 + t106 + t215 + t128 + t129)*t31)*
+            t217*t219;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t86*t198*t32;
+    const Scalar g_u8_w_x = t88*t218*t32;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
+    const Scalar w_u8_w_x = (-(t201*t214 + t199 + t200)*t47 + (t202 + t203 + t215*p.l + t204 + t205 + t138 + t139)*t31)*
+            t217*t219;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l);
-    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l);
-    const Scalar t202 = Scalar(8e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l);
-    const Scalar t203 = Scalar(8e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l);
-    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
-            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
+    const Scalar t220 = Scalar(1.89e-25)*(Scalar(215555719) - Scalar(14563979200000)*p.l);
+    const Scalar t221 = Scalar(1.89e-25)*(Scalar(215555719) + Scalar(14563979200000)*p.l);
+    const Scalar t222 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l);
+    const Scalar t223 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l);
+    const Scalar qa_x_G = t220*e_u2*phi_u2 + t220*e_u4*phi_u4 + t221*e_u6*phi_u6 + t221*e_u8*phi_u8 - t222*e_u1*
+            phi_u1 - t222*e_u3*phi_u3 - t223*e_u5*phi_u5 - t223*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t204 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l);
-    const Scalar t205 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l);
-    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87332889998000)*p.l);
-    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87332889998000)*p.l);
-    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
+    const Scalar t224 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l);
+    const Scalar t225 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l);
+    const Scalar t226 = Scalar(2e-31)*(Scalar(457337055707) - Scalar(36846053450400)*p.l);
+    const Scalar t227 = Scalar(2e-31)*(Scalar(457337055707) + Scalar(36846053450400)*p.l);
+    const Scalar qa_v_xG = (t224*phi_u1 + g_u1_v_xG)*e_u1 + (t224*phi_u3 + g_u3_v_xG)*e_u3 + (t225*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t225*phi_u7 + g_u7_v_xG)*e_u7 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
-    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
-    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
-    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
+    const Scalar t228 = Scalar(6e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l);
+    const Scalar t229 = Scalar(6e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l);
+    const Scalar t230 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l);
+    const Scalar t231 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l);
+    const Scalar qa_y_G = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 - t230*e_u2*
+            phi_u2 - t230*e_u4*phi_u4 - t231*e_u6*phi_u6 - t231*e_u8*phi_u8;
     out.qa_y_G = qa_y_G;
-    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
-    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
-    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
+    const Scalar t232 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l);
+    const Scalar t233 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l);
+    const Scalar t234 = Scalar(2e-30)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l);
+    const Scalar t235 = Scalar(2e-30)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l);
+    const Scalar qa_v_yG = (t232*phi_u2 + g_u2_v_yG)*e_u2 + (t232*phi_u4 + g_u4_v_yG)*e_u4 + (t233*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t233*phi_u8 + g_u8_v_yG)*e_u8 - t234*e_u1*phi_u1 - t234*e_u3*phi_u3 - t235*e_u5*phi_u5 - t235*e_u7*
             phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t218 = Scalar(2e-26)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t219 = Scalar(2e-26)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
-            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
+    const Scalar t236 = Scalar(4e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l);
+    const Scalar t237 = Scalar(4e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l);
+    const Scalar t238 = Scalar(2e-26)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t239 = Scalar(2e-26)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t236*e_u2*phi_u2 - t236*e_u4*phi_u4 - t237*e_u6*phi_u6 - t237*e_u8*phi_u8 - t238*e_u5*
+            phi_u5 - t238*e_u7*phi_u7 - t239*e_u1*phi_u1 - t239*e_u3*phi_u3;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t220 = Scalar(4e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l);
-    const Scalar t221 = Scalar(4e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l);
-    const Scalar t222 = Scalar(2e-28)*(Scalar(158755099246) - Scalar(130958774083)*p.l);
-    const Scalar t223 = Scalar(2e-28)*(Scalar(158755099246) + Scalar(130958774083)*p.l);
-    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
+    const Scalar t240 = Scalar(2e-28)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t242 = Scalar(1.6e-30)*(Scalar(20680511620750) - Scalar(73570146009)*p.l);
+    const Scalar t243 = Scalar(1.6e-30)*(Scalar(20680511620750) + Scalar(73570146009)*p.l);
+    const Scalar qa_w_y = (-t240*phi_u1 + g_u1_w_y)*e_u1 + (-t240*phi_u3 + g_u3_w_y)*e_u3 + (-t241*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t241*phi_u7 + g_u7_w_y)*e_u7 + t242*e_u6*phi_u6 + t242*e_u8*phi_u8 + t243*e_u2*phi_u2 + t243*e_u4*
             phi_u4;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t224 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t225 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar t226 = Scalar(4e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l);
-    const Scalar t227 = Scalar(4e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l);
-    const Scalar qa_theta_x = t224*e_u6*phi_u6 + t224*e_u8*phi_u8 + t225*e_u2*phi_u2 + t225*e_u4*phi_u4 - t226*e_u1*
-            phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7;
+    const Scalar t244 = Scalar(1e-24)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l);
+    const Scalar t245 = Scalar(1e-24)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l);
+    const Scalar t246 = Scalar(1.6e-24)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t247 = Scalar(1.6e-24)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l);
+    const Scalar qa_theta_x = t244*e_u6*phi_u6 + t244*e_u8*phi_u8 + t245*e_u2*phi_u2 + t245*e_u4*phi_u4 - t246*e_u1*
+            phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t230 = Scalar(1e-29)*(Scalar(112464757167) - Scalar(7794501004480)*p.l);
-    const Scalar t231 = Scalar(1e-29)*(Scalar(112464757167) + Scalar(7794501004480)*p.l);
-    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
-            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
+    const Scalar t248 = Scalar(2e-27)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t249 = Scalar(2e-27)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t250 = Scalar(4e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l);
+    const Scalar t251 = Scalar(4e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l);
+    const Scalar qa_w_x = (t248*phi_u2 + g_u2_w_x)*e_u2 + (t248*phi_u4 + g_u4_w_x)*e_u4 + (t249*phi_u6 + g_u6_w_x)*
+            e_u6 + (t249*phi_u8 + g_u8_w_x)*e_u8 - t250*e_u5*phi_u5 - t250*e_u7*phi_u7 - t251*e_u1*phi_u1 - t251*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t232 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l);
-    const Scalar t233 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l);
-    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l);
-    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l);
-    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
-            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
+    const Scalar t252 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l);
+    const Scalar t253 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l);
+    const Scalar t254 = Scalar(3.2e-28)*(Scalar(8006255586) - Scalar(297055282324375)*p.l);
+    const Scalar t255 = Scalar(3.2e-28)*(Scalar(8006255586) + Scalar(297055282324375)*p.l);
+    const Scalar qa_xk_f_x_1 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
+            phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t236 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l);
-    const Scalar t237 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l);
-    const Scalar t238 = Scalar(8e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l);
-    const Scalar t239 = Scalar(8e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l);
-    const Scalar qa_xk_f_x_2 = t236*e_u6*phi_u6 + t236*e_u8*phi_u8 + t237*e_u2*phi_u2 + t237*e_u4*phi_u4 - t238*e_u1*
-            phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7;
+    const Scalar t256 = Scalar(2e-30)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l);
+    const Scalar t257 = Scalar(2e-30)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l);
+    const Scalar t258 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l);
+    const Scalar t259 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l);
+    const Scalar qa_xk_f_x_2 = t256*e_u6*phi_u6 + t256*e_u8*phi_u8 + t257*e_u2*phi_u2 + t257*e_u4*phi_u4 - t258*e_u1*
+            phi_u1 - t258*e_u3*phi_u3 - t259*e_u5*phi_u5 - t259*e_u7*phi_u7;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
-    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
-    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
-            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
+    const Scalar t260 = Scalar(4e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l);
+    const Scalar t261 = Scalar(4e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l);
+    const Scalar t262 = Scalar(4e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l);
+    const Scalar t263 = Scalar(4e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l);
+    const Scalar qa_xk_f_y_1 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 + t262*e_u2*
+            phi_u2 + t262*e_u4*phi_u4 + t263*e_u6*phi_u6 + t263*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
-    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
-    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
-    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
-            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
+    const Scalar t264 = Scalar(2e-24)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l);
+    const Scalar t265 = Scalar(2e-24)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l);
+    const Scalar t266 = Scalar(4e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l);
+    const Scalar t267 = Scalar(4e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l);
+    const Scalar qa_xk_f_y_2 = -t264*e_u2*phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8 + t266*e_u1*
+            phi_u1 + t266*e_u3*phi_u3 + t267*e_u5*phi_u5 + t267*e_u7*phi_u7;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t248 = Scalar(4.2e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l);
-    const Scalar t249 = Scalar(4.2e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l);
-    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
-            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
+    const Scalar t268 = Scalar(2e-27)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l);
+    const Scalar t269 = Scalar(2e-27)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l);
+    const Scalar t270 = Scalar(8e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t271 = Scalar(8e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t268*e_u5*phi_u5 + t268*e_u7*phi_u7 + t269*e_u1*phi_u1 + t269*e_u3*phi_u3 + t270*e_u2*
+            phi_u2 + t270*e_u4*phi_u4 + t271*e_u6*phi_u6 + t271*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t252 = Scalar(1e-26)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l);
-    const Scalar t253 = Scalar(1e-26)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l);
-    const Scalar t254 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t255 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 + t254*e_u2*
-            phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8;
+    const Scalar t272 = Scalar(2e-27)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l);
+    const Scalar t273 = Scalar(2e-27)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l);
+    const Scalar t274 = Scalar(2e-27)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l);
+    const Scalar t275 = Scalar(2e-27)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l);
+    const Scalar qa_xk_tau_y_2 = t272*e_u1*phi_u1 + t272*e_u3*phi_u3 + t273*e_u5*phi_u5 + t273*e_u7*phi_u7 + t274*e_u2*
+            phi_u2 + t274*e_u4*phi_u4 + t275*e_u6*phi_u6 + t275*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
-            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
+    const Scalar t276 = Scalar(2e-26)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t277 = Scalar(2e-26)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar t278 = Scalar(2e-27)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t279 = Scalar(2e-27)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t276*e_u6*phi_u6 - t276*e_u8*phi_u8 - t277*e_u2*phi_u2 - t277*e_u4*phi_u4 + t278*e_u1*
+            phi_u1 + t278*e_u3*phi_u3 + t279*e_u5*phi_u5 + t279*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t260 = Scalar(1.2e-26)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l);
-    const Scalar t261 = Scalar(1.2e-26)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l);
-    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
-    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
-            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
+    const Scalar t280 = Scalar(3.2e-24)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l);
+    const Scalar t281 = Scalar(3.2e-24)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l);
+    const Scalar t282 = Scalar(1e-25)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l);
+    const Scalar t283 = Scalar(1e-25)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = -t280*e_u2*phi_u2 - t280*e_u4*phi_u4 - t281*e_u6*phi_u6 - t281*e_u8*phi_u8 + t282*e_u1*
+            phi_u1 + t282*e_u3*phi_u3 + t283*e_u5*phi_u5 + t283*e_u7*phi_u7;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.5e-27)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
-            (Scalar(2.5e-30)*(Scalar(112464757167) + Scalar(7794501004480)*p.l))*qa_w_x -
-            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l))*qa_v_xG +
-            (Scalar(2e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l))*qa_x_G -
-            (Scalar(1.05e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG -
-            (Scalar(3e-27)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l))*qa_w_y +
-            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-27)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(2e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l))*qa_xk_f_x_2;
-    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t284 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l))*qa_v_xG +
+            (Scalar(4e-25)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l))*qa_v_yG -
+            (Scalar(1e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l))*qa_w_x -
+            (Scalar(2.5e-26)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1.5e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-28)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-27)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(5e-29)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l))*qa_x_G;
+    out.u[0] = t284*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
-            (Scalar(5e-29)*(Scalar(158755099246) + Scalar(130958774083)*p.l))*qa_w_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87332889998000)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t285 = -(Scalar(2.5e-25)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
+            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l))*qa_v_yG -
+            (Scalar(4e-31)*(Scalar(20680511620750) + Scalar(73570146009)*p.l))*qa_w_y -
+            (Scalar(4.725e-26)*(Scalar(215555719) - Scalar(14563979200000)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(8e-25)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
+            (Scalar(5e-25)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
+            (Scalar(1e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
+            (Scalar(5e-32)*(Scalar(457337055707) - Scalar(36846053450400)*p.l))*qa_v_xG +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l))*qa_w_x +
+            (Scalar(8e-29)*(Scalar(8006255586) - Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-28)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t285*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t284*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t285*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.5e-27)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
-            (Scalar(2.5e-30)*(Scalar(112464757167) - Scalar(7794501004480)*p.l))*qa_w_x -
-            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l))*qa_v_xG +
-            (Scalar(2e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l))*qa_x_G -
-            (Scalar(1.05e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG -
-            (Scalar(3e-27)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l))*qa_w_y +
-            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-27)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(2e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l))*qa_xk_f_x_2;
-    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t286 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l))*qa_v_xG +
+            (Scalar(4e-25)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l))*qa_v_yG -
+            (Scalar(1e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l))*qa_w_x -
+            (Scalar(2.5e-26)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1.5e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-28)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-27)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(5e-29)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l))*qa_x_G;
+    out.u[4] = t286*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
-            (Scalar(5e-29)*(Scalar(158755099246) - Scalar(130958774083)*p.l))*qa_w_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87332889998000)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t287 = -(Scalar(2.5e-25)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
+            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l))*qa_v_yG -
+            (Scalar(4e-31)*(Scalar(20680511620750) - Scalar(73570146009)*p.l))*qa_w_y -
+            (Scalar(4.725e-26)*(Scalar(215555719) + Scalar(14563979200000)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(8e-25)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
+            (Scalar(5e-25)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
+            (Scalar(1e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
+            (Scalar(5e-32)*(Scalar(457337055707) + Scalar(36846053450400)*p.l))*qa_v_xG +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l))*qa_w_x +
+            (Scalar(8e-29)*(Scalar(8006255586) + Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-28)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t287*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t286*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t287*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2167 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 2251 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -844,376 +877,409 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t75 = std::sqrt(t73) + y[4];
     const Scalar g_u1_v_xG = -t75*t5*p.k;
     const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
-    const Scalar t78 = t76 + t77;
-    const Scalar t79 = t78*t62 + t76 + t77;
-    const Scalar t80 = t1*t5;
-    const Scalar t81 = -t1*t8;
-    const Scalar t82 = t55*memory.xk_tau_y_1;
-    const Scalar t83 = t57*memory.xk_tau_y_2;
-    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
-    const Scalar t86 = p.k*p.l;
-    const Scalar g_u1_w_y = -t86*t75*t5;
-    const Scalar t87 = t0*p.k*p.l;
-    const Scalar t88 = t87*t5;
-    const Scalar t89 = -t87*t8;
-    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t91 = t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(10527.34375)*p.l;
-    const Scalar t93 = t92*memory.xk_f_x_2;
-    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
+    const Scalar t77 = t1*t76;
+    const Scalar t78 = Scalar(1)/(t7*t7*t7);
+    const Scalar t79 = -t1*t78;
+    const Scalar t80 = t77 + t79;
+    const Scalar t81 = t1*t5;
+    const Scalar t82 = -t1*t8;
+    const Scalar t83 = t55*memory.xk_tau_y_1;
+    const Scalar t84 = t57*memory.xk_tau_y_2;
+    const Scalar t85 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t86 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar t87 = Scalar(1)/t4;
+    const Scalar w_u1_v_xG = (-(t80*t62 + t77 + t79)*t35 + (t81 + t82 + t83 + t84 - t68 + t85 + t86)*t4)*t74*t87;
+    const Scalar t88 = p.k*p.l;
+    const Scalar g_u1_w_y = -t88*t75*t5;
+    const Scalar t89 = t0*p.k*p.l;
+    const Scalar t90 = t89*t76;
+    const Scalar t91 = -t89*t78;
+    const Scalar t92 = t90 + t91;
+    const Scalar t93 = t89*t5;
+    const Scalar t94 = -t89*t8;
+    const Scalar t95 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t96 = t95*memory.xk_f_x_1;
+    const Scalar t97 = Scalar(10527.34375)*p.l;
+    const Scalar t98 = t97*memory.xk_f_x_2;
+    const Scalar t99 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t100 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-(t92*t62 + t90 + t91)*t35 + (t93 + t94 - t68*p.l + t96 + t98 + t99 + t100)*t4)*t74*t87;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
-    const Scalar t96 = -t48*y[3];
-    const Scalar t97 = t50*memory.xk_tau_x_1;
-    const Scalar t98 = t52*memory.xk_tau_x_2;
-    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
+    const Scalar t101 = -t48*y[3];
+    const Scalar t102 = t50*memory.xk_tau_x_1;
+    const Scalar t103 = t52*memory.xk_tau_x_2;
+    const Scalar t104 = t101 + t102 + t103 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
             memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t100 = t55*memory.xk_tau_x_1;
-    const Scalar t101 = t57*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
-    const Scalar t105 = ctrlgen::sign(t104);
-    const Scalar t106 = t64*memory.xk_tau_x_1;
-    const Scalar t107 = t66*memory.xk_tau_x_2;
-    const Scalar t108 = std::abs(t104);
-    const Scalar t109 = -t69*memory.xk_f_y_1;
-    const Scalar t110 = -t71*memory.xk_f_y_2;
-    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
-    const Scalar t112 = Scalar(1)/std::sqrt(t111);
-    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
-    const Scalar t113 = std::sqrt(t111) + y[5];
-    const Scalar g_u2_v_yG = -t113*t18*p.k;
-    const Scalar t114 = Scalar(1)/(t14*t14*t14);
-    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t116 = t114 + t115;
-    const Scalar t117 = t116*t105 + t114 + t115;
-    const Scalar t118 = -t1*t15;
-    const Scalar t119 = t1*t18;
-    const Scalar t120 = -t55*memory.xk_tau_x_1;
-    const Scalar t121 = -t57*memory.xk_tau_x_2;
-    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
-    const Scalar g_u2_w_x = t86*t113*t18;
-    const Scalar t124 = t87*t15;
-    const Scalar t125 = -t87*t18;
-    const Scalar t126 = -t90*memory.xk_f_y_1;
-    const Scalar t127 = -t92*memory.xk_f_y_2;
-    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
+    const Scalar t105 = t55*memory.xk_tau_x_1;
+    const Scalar t106 = t57*memory.xk_tau_x_2;
+    const Scalar t107 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t108 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t109 = t16 + t19 + t105 + t106 + t107 + t108;
+    const Scalar t110 = ctrlgen::sign(t109);
+    const Scalar t111 = t64*memory.xk_tau_x_1;
+    const Scalar t112 = t66*memory.xk_tau_x_2;
+    const Scalar t113 = std::abs(t109);
+    const Scalar t114 = -t69*memory.xk_f_y_1;
+    const Scalar t115 = -t71*memory.xk_f_y_2;
+    const Scalar t116 = (t63*t15 - t63*t18 + t111 + t112 + t34*t113 + t114 + t115)*t39 + t0;
+    const Scalar t117 = Scalar(1)/std::sqrt(t116);
+    const Scalar h_u2 = t104*t17*(Scalar(1) + t110)*t117 - (y[5] + t36)*p.R;
+    const Scalar t118 = std::sqrt(t116) + y[5];
+    const Scalar g_u2_v_yG = -t118*t18*p.k;
+    const Scalar t119 = Scalar(1)/(t14*t14*t14);
+    const Scalar t120 = t1*t119;
+    const Scalar t121 = Scalar(1)/(t17*t17*t17);
+    const Scalar t122 = -t1*t121;
+    const Scalar t123 = t120 + t122;
+    const Scalar t124 = -t1*t15;
+    const Scalar t125 = t1*t18;
+    const Scalar t126 = -t55*memory.xk_tau_x_1;
+    const Scalar t127 = -t57*memory.xk_tau_x_2;
+    const Scalar t128 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t129 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar t130 = Scalar(1)/t17;
+    const Scalar w_u2_v_yG = ((t123*t110 + t120 + t122)*t39 + (t124 + t125 + t126 + t127 - t113 + t128 + t129)*t17)*
+            t117*t130;
+    const Scalar g_u2_w_x = t88*t118*t18;
+    const Scalar t131 = t89*t119;
+    const Scalar t132 = -t89*t121;
+    const Scalar t133 = t131 + t132;
+    const Scalar t134 = t89*t15;
+    const Scalar t135 = -t89*t18;
+    const Scalar t136 = -t95*memory.xk_f_y_1;
+    const Scalar t137 = -t97*memory.xk_f_y_2;
+    const Scalar t138 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t139 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-(t133*t110 + t131 + t132)*t39 + (t134 + t135 + t113*p.l + t136 + t137 + t138 + t139)*t17)*
+            t117*t130;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
-    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
-    const Scalar t131 = ctrlgen::sign(t130);
-    const Scalar t132 = t64*memory.xk_tau_y_1;
-    const Scalar t133 = t66*memory.xk_tau_y_2;
-    const Scalar t134 = std::abs(t130);
-    const Scalar t135 = t69*memory.xk_f_x_1;
-    const Scalar t136 = t71*memory.xk_f_x_2;
-    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
-    const Scalar t138 = Scalar(1)/std::sqrt(t137);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
-    const Scalar t139 = std::sqrt(t137) + y[6];
-    const Scalar g_u3_v_xG = t139*t8*p.k;
-    const Scalar t140 = t78*t131 + t76 + t77;
-    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
-    const Scalar g_u3_w_y = t86*t139*t8;
-    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
+    const Scalar t140 = t81 + t82 + t83 + t84 + t85 + t86;
+    const Scalar t141 = ctrlgen::sign(t140);
+    const Scalar t142 = t64*memory.xk_tau_y_1;
+    const Scalar t143 = t66*memory.xk_tau_y_2;
+    const Scalar t144 = std::abs(t140);
+    const Scalar t145 = t69*memory.xk_f_x_1;
+    const Scalar t146 = t71*memory.xk_f_x_2;
+    const Scalar t147 = (t63*t5 - t63*t8 + t142 + t143 + t34*t144 + t145 + t146)*t38 + t0;
+    const Scalar t148 = Scalar(1)/std::sqrt(t147);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t141)*t148 - (y[6] + t36)*p.R;
+    const Scalar t149 = std::sqrt(t147) + y[6];
+    const Scalar g_u3_v_xG = t149*t8*p.k;
+    const Scalar t150 = Scalar(1)/t7;
+    const Scalar w_u3_v_xG = (-(t80*t141 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t144 + t85 + t86)*t7)*t148*t150;
+    const Scalar g_u3_w_y = t88*t149*t8;
+    const Scalar w_u3_w_y = (-(t92*t141 + t90 + t91)*t38 + (t93 + t94 + t144*p.l + t96 + t98 + t99 + t100)*t7)*t148*
+            t150;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
-    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
-    const Scalar t142 = ctrlgen::sign(t141);
-    const Scalar t143 = -t64*memory.xk_tau_x_1;
-    const Scalar t144 = -t66*memory.xk_tau_x_2;
-    const Scalar t145 = std::abs(t141);
-    const Scalar t146 = t69*memory.xk_f_y_1;
-    const Scalar t147 = t71*memory.xk_f_y_2;
-    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
-    const Scalar t149 = Scalar(1)/std::sqrt(t148);
-    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
-    const Scalar t150 = std::sqrt(t148) + y[7];
-    const Scalar g_u4_v_yG = t150*t15*p.k;
-    const Scalar t151 = t116*t142 + t114 + t115;
-    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
-    const Scalar g_u4_w_x = -t86*t150*t15;
-    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
+    const Scalar t151 = t124 + t125 + t126 + t127 + t128 + t129;
+    const Scalar t152 = ctrlgen::sign(t151);
+    const Scalar t153 = -t64*memory.xk_tau_x_1;
+    const Scalar t154 = -t66*memory.xk_tau_x_2;
+    const Scalar t155 = std::abs(t151);
+    const Scalar t156 = t69*memory.xk_f_y_1;
+    const Scalar t157 = t71*memory.xk_f_y_2;
+    const Scalar t158 = (-t63*t15 + t63*t18 + t153 + t154 + t34*t155 + t156 + t157)*t41 + t0;
+    const Scalar t159 = Scalar(1)/std::sqrt(t158);
+    const Scalar h_u4 = t104*t14*(Scalar(1) + t152)*t159 - (y[7] + t36)*p.R;
+    const Scalar t160 = std::sqrt(t158) + y[7];
+    const Scalar g_u4_v_yG = t160*t15*p.k;
+    const Scalar t161 = Scalar(1)/t14;
+    const Scalar w_u4_v_yG = ((t123*t152 + t120 + t122)*t41 + (t124 + t125 + t126 + t127 + t155 + t128 + t129)*t14)*
+            t159*t161;
+    const Scalar g_u4_w_x = -t88*t160*t15;
+    const Scalar w_u4_w_x = (-(t133*t152 + t131 + t132)*t41 + (t134 + t135 - t155*p.l + t136 + t137 + t138 + t139)*t14)*
+            t159*t161;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
-    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t162 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
-    const Scalar t154 = ctrlgen::sign(t153);
-    const Scalar t155 = std::abs(t153);
-    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
-    const Scalar t157 = Scalar(1)/std::sqrt(t156);
-    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
-    const Scalar t158 = std::sqrt(t156) + y[8];
-    const Scalar g_u5_v_xG = -t158*t26*p.k;
-    const Scalar t159 = Scalar(1)/(t22*t22*t22);
-    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
-    const Scalar t161 = t159 + t160;
-    const Scalar t162 = t161*t154 + t159 + t160;
-    const Scalar t163 = -t1*t23;
-    const Scalar t164 = t1*t26;
-    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
-    const Scalar g_u5_w_y = t86*t158*t26;
-    const Scalar t165 = t87*t23;
-    const Scalar t166 = -t87*t26;
-    const Scalar t167 = -t90*memory.xk_f_x_1;
-    const Scalar t168 = -t92*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
+    const Scalar t163 = t24 + t27 + t83 + t84 + t59 + t60;
+    const Scalar t164 = ctrlgen::sign(t163);
+    const Scalar t165 = std::abs(t163);
+    const Scalar t166 = (t63*t23 - t63*t26 + t142 + t143 + t34*t165 + t70 + t72)*t42 + t0;
+    const Scalar t167 = Scalar(1)/std::sqrt(t166);
+    const Scalar h_u5 = t162*t25*(Scalar(1) + t164)*t167 - (y[8] + t36)*p.R;
+    const Scalar t168 = std::sqrt(t166) + y[8];
+    const Scalar g_u5_v_xG = -t168*t26*p.k;
+    const Scalar t169 = Scalar(1)/(t22*t22*t22);
+    const Scalar t170 = t1*t169;
+    const Scalar t171 = Scalar(1)/(t25*t25*t25);
+    const Scalar t172 = -t1*t171;
+    const Scalar t173 = t170 + t172;
+    const Scalar t174 = -t1*t23;
+    const Scalar t175 = t1*t26;
+    const Scalar t176 = Scalar(1)/t25;
+    const Scalar w_u5_v_xG = ((t173*t164 + t170 + t172)*t42 + (t174 + t175 + t56 + t58 - t165 + t85 + t86)*t25)*t167*
+            t176;
+    const Scalar g_u5_w_y = t88*t168*t26;
+    const Scalar t177 = t89*t169;
+    const Scalar t178 = -t89*t171;
+    const Scalar t179 = t177 + t178;
+    const Scalar t180 = t89*t23;
+    const Scalar t181 = -t89*t26;
+    const Scalar t182 = -t95*memory.xk_f_x_1;
+    const Scalar t183 = -t97*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t179*t164 + t177 + t178)*t42 + (t180 + t181 + t165*p.l + t182 + t183 + t99 + t100)*t25)*
+            t167*t176;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
-    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t184 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
-    const Scalar t171 = ctrlgen::sign(t170);
-    const Scalar t172 = std::abs(t170);
-    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
-    const Scalar t175 = std::sqrt(t173) + y[9];
-    const Scalar g_u6_v_yG = -t175*t29*p.k;
-    const Scalar t176 = Scalar(1)/(t28*t28*t28);
-    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t178 = t176 + t177;
-    const Scalar t179 = t178*t171 + t176 + t177;
-    const Scalar t180 = t1*t29;
-    const Scalar t181 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
-    const Scalar g_u6_w_x = -t86*t175*t29;
-    const Scalar t182 = t87*t29;
-    const Scalar t183 = -t87*t32;
-    const Scalar t184 = t90*memory.xk_f_y_1;
-    const Scalar t185 = t92*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
+    const Scalar t185 = t30 + t33 + t126 + t127 + t107 + t108;
+    const Scalar t186 = ctrlgen::sign(t185);
+    const Scalar t187 = std::abs(t185);
+    const Scalar t188 = (-t63*t29 + t63*t32 + t153 + t154 + t34*t187 + t114 + t115)*t45 + t0;
+    const Scalar t189 = Scalar(1)/std::sqrt(t188);
+    const Scalar h_u6 = t184*t28*(Scalar(1) + t186)*t189 - (y[9] + t36)*p.R;
+    const Scalar t190 = std::sqrt(t188) + y[9];
+    const Scalar g_u6_v_yG = -t190*t29*p.k;
+    const Scalar t191 = Scalar(1)/(t28*t28*t28);
+    const Scalar t192 = t1*t191;
+    const Scalar t193 = Scalar(1)/(t31*t31*t31);
+    const Scalar t194 = -t1*t193;
+    const Scalar t195 = t192 + t194;
+    const Scalar t196 = t1*t29;
+    const Scalar t197 = -t1*t32;
+    const Scalar t198 = Scalar(1)/t28;
+    const Scalar w_u6_v_yG = (-(t195*t186 + t192 + t194)*t45 + (t196 + t197 + t105 + t106 - t187 + t128 + t129)*t28)*
+            t189*t198;
+    const Scalar g_u6_w_x = -t88*t190*t29;
+    const Scalar t199 = t89*t191;
+    const Scalar t200 = -t89*t193;
+    const Scalar t201 = t199 + t200;
+    const Scalar t202 = t89*t29;
+    const Scalar t203 = -t89*t32;
+    const Scalar t204 = t95*memory.xk_f_y_1;
+    const Scalar t205 = t97*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-(t201*t186 + t199 + t200)*t45 + (t202 + t203 - t187*p.l + t204 + t205 + t138 + t139)*t28)*
+            t189*t198;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
-    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
-    const Scalar t187 = ctrlgen::sign(t186);
-    const Scalar t188 = std::abs(t186);
-    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
-    const Scalar t190 = Scalar(1)/std::sqrt(t189);
-    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
-    const Scalar t191 = std::sqrt(t189) + y[10];
-    const Scalar g_u7_v_xG = t191*t23*p.k;
-    const Scalar t192 = t161*t187 + t159 + t160;
-    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
-    const Scalar g_u7_w_y = -t86*t191*t23;
-    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
+    const Scalar t206 = t174 + t175 + t56 + t58 + t85 + t86;
+    const Scalar t207 = ctrlgen::sign(t206);
+    const Scalar t208 = std::abs(t206);
+    const Scalar t209 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t208 + t145 + t146)*t44 + t0;
+    const Scalar t210 = Scalar(1)/std::sqrt(t209);
+    const Scalar h_u7 = t162*t22*(Scalar(1) + t207)*t210 - (y[10] + t36)*p.R;
+    const Scalar t211 = std::sqrt(t209) + y[10];
+    const Scalar g_u7_v_xG = t211*t23*p.k;
+    const Scalar t212 = Scalar(1)/t22;
+    const Scalar w_u7_v_xG = ((t173*t207 + t170 + t172)*t44 + (t174 + t175 + t56 + t58 + t208 + t85 + t86)*t22)*t210*
+            t212;
+    const Scalar g_u7_w_y = -t88*t211*t23;
+    const Scalar w_u7_w_y = (-(t179*t207 + t177 + t178)*t44 + (t180 + t181 - t208*p.l + t182 + t183 + t99 + t100)*t22)*
+            t210*t212;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
-    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
-    const Scalar t194 = ctrlgen::sign(t193);
-    const Scalar t195 = std::abs(t193);
-    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
-    const Scalar t197 = Scalar(1)/std::sqrt(t196);
-    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
-    const Scalar t198 = std::sqrt(t196) + y[11];
-    const Scalar g_u8_v_yG = t198*t32*p.k;
-    const Scalar t199 = t178*t194 + t176 + t177;
-    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
-    const Scalar g_u8_w_x = t86*t198*t32;
-    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
-    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l);
-    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l);
-    const Scalar t202 = Scalar(8e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l);
-    const Scalar t203 = Scalar(8e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l);
-    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
-            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
-    const Scalar t204 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l);
-    const Scalar t205 = Scalar(2.38e-24)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l);
-    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87332889998000)*p.l);
-    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87332889998000)*p.l);
-    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
+    const Scalar t213 = t196 + t197 + t105 + t106 + t128 + t129;
+    const Scalar t214 = ctrlgen::sign(t213);
+    const Scalar t215 = std::abs(t213);
+    const Scalar t216 = (t63*t29 - t63*t32 + t111 + t112 + t34*t215 + t156 + t157)*t47 + t0;
+    const Scalar t217 = Scalar(1)/std::sqrt(t216);
+    const Scalar h_u8 = t184*t31*(Scalar(1) + t214)*t217 - (y[11] + t36)*p.R;
+    const Scalar t218 = std::sqrt(t216) + y[11];
+    const Scalar g_u8_v_yG = t218*t32*p.k;
+    const Scalar t219 = Scalar(1)/t31;
+    const Scalar w_u8_v_yG = (-(t195*t214 + t192 + t194)*t47 + (t196 + t197 + t105 + t106 + t215 + t128 + t129)*t31)*
+            t217*t219;
+    const Scalar g_u8_w_x = t88*t218*t32;
+    const Scalar w_u8_w_x = (-(t201*t214 + t199 + t200)*t47 + (t202 + t203 + t215*p.l + t204 + t205 + t138 + t139)*t31)*
+            t217*t219;
+    const Scalar t220 = Scalar(1.89e-25)*(Scalar(215555719) - Scalar(14563979200000)*p.l);
+    const Scalar t221 = Scalar(1.89e-25)*(Scalar(215555719) + Scalar(14563979200000)*p.l);
+    const Scalar t222 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l);
+    const Scalar t223 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l);
+    const Scalar qa_x_G = t220*e_u2*phi_u2 + t220*e_u4*phi_u4 + t221*e_u6*phi_u6 + t221*e_u8*phi_u8 - t222*e_u1*
+            phi_u1 - t222*e_u3*phi_u3 - t223*e_u5*phi_u5 - t223*e_u7*phi_u7;
+    const Scalar t224 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l);
+    const Scalar t225 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l);
+    const Scalar t226 = Scalar(2e-31)*(Scalar(457337055707) - Scalar(36846053450400)*p.l);
+    const Scalar t227 = Scalar(2e-31)*(Scalar(457337055707) + Scalar(36846053450400)*p.l);
+    const Scalar qa_v_xG = (t224*phi_u1 + g_u1_v_xG)*e_u1 + (t224*phi_u3 + g_u3_v_xG)*e_u3 + (t225*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t225*phi_u7 + g_u7_v_xG)*e_u7 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
-    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
-    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
-    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
-    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
-    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
-    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
+    const Scalar t228 = Scalar(6e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l);
+    const Scalar t229 = Scalar(6e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l);
+    const Scalar t230 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l);
+    const Scalar t231 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l);
+    const Scalar qa_y_G = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 - t230*e_u2*
+            phi_u2 - t230*e_u4*phi_u4 - t231*e_u6*phi_u6 - t231*e_u8*phi_u8;
+    const Scalar t232 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l);
+    const Scalar t233 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l);
+    const Scalar t234 = Scalar(2e-30)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l);
+    const Scalar t235 = Scalar(2e-30)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l);
+    const Scalar qa_v_yG = (t232*phi_u2 + g_u2_v_yG)*e_u2 + (t232*phi_u4 + g_u4_v_yG)*e_u4 + (t233*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t233*phi_u8 + g_u8_v_yG)*e_u8 - t234*e_u1*phi_u1 - t234*e_u3*phi_u3 - t235*e_u5*phi_u5 - t235*e_u7*
             phi_u7;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t218 = Scalar(2e-26)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t219 = Scalar(2e-26)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
-            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
-    const Scalar t220 = Scalar(4e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l);
-    const Scalar t221 = Scalar(4e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l);
-    const Scalar t222 = Scalar(2e-28)*(Scalar(158755099246) - Scalar(130958774083)*p.l);
-    const Scalar t223 = Scalar(2e-28)*(Scalar(158755099246) + Scalar(130958774083)*p.l);
-    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
+    const Scalar t236 = Scalar(4e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l);
+    const Scalar t237 = Scalar(4e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l);
+    const Scalar t238 = Scalar(2e-26)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t239 = Scalar(2e-26)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t236*e_u2*phi_u2 - t236*e_u4*phi_u4 - t237*e_u6*phi_u6 - t237*e_u8*phi_u8 - t238*e_u5*
+            phi_u5 - t238*e_u7*phi_u7 - t239*e_u1*phi_u1 - t239*e_u3*phi_u3;
+    const Scalar t240 = Scalar(2e-28)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t242 = Scalar(1.6e-30)*(Scalar(20680511620750) - Scalar(73570146009)*p.l);
+    const Scalar t243 = Scalar(1.6e-30)*(Scalar(20680511620750) + Scalar(73570146009)*p.l);
+    const Scalar qa_w_y = (-t240*phi_u1 + g_u1_w_y)*e_u1 + (-t240*phi_u3 + g_u3_w_y)*e_u3 + (-t241*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t241*phi_u7 + g_u7_w_y)*e_u7 + t242*e_u6*phi_u6 + t242*e_u8*phi_u8 + t243*e_u2*phi_u2 + t243*e_u4*
             phi_u4;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t224 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t225 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar t226 = Scalar(4e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l);
-    const Scalar t227 = Scalar(4e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l);
-    const Scalar qa_theta_x = t224*e_u6*phi_u6 + t224*e_u8*phi_u8 + t225*e_u2*phi_u2 + t225*e_u4*phi_u4 - t226*e_u1*
-            phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7;
-    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t230 = Scalar(1e-29)*(Scalar(112464757167) - Scalar(7794501004480)*p.l);
-    const Scalar t231 = Scalar(1e-29)*(Scalar(112464757167) + Scalar(7794501004480)*p.l);
-    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
-            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
+    const Scalar t244 = Scalar(1e-24)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l);
+    const Scalar t245 = Scalar(1e-24)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l);
+    const Scalar t246 = Scalar(1.6e-24)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t247 = Scalar(1.6e-24)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l);
+    const Scalar qa_theta_x = t244*e_u6*phi_u6 + t244*e_u8*phi_u8 + t245*e_u2*phi_u2 + t245*e_u4*phi_u4 - t246*e_u1*
+            phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7;
+    const Scalar t248 = Scalar(2e-27)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t249 = Scalar(2e-27)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t250 = Scalar(4e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l);
+    const Scalar t251 = Scalar(4e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l);
+    const Scalar qa_w_x = (t248*phi_u2 + g_u2_w_x)*e_u2 + (t248*phi_u4 + g_u4_w_x)*e_u4 + (t249*phi_u6 + g_u6_w_x)*
+            e_u6 + (t249*phi_u8 + g_u8_w_x)*e_u8 - t250*e_u5*phi_u5 - t250*e_u7*phi_u7 - t251*e_u1*phi_u1 - t251*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t232 = Scalar(1e-24)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l);
-    const Scalar t233 = Scalar(1e-24)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l);
-    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l);
-    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l);
-    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
-            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
-    const Scalar t236 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l);
-    const Scalar t237 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l);
-    const Scalar t238 = Scalar(8e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l);
-    const Scalar t239 = Scalar(8e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l);
-    const Scalar qa_xk_f_x_2 = t236*e_u6*phi_u6 + t236*e_u8*phi_u8 + t237*e_u2*phi_u2 + t237*e_u4*phi_u4 - t238*e_u1*
-            phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
-    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
-    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
-            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
-    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
-    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
-    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
-    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
-            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
-    const Scalar t248 = Scalar(4.2e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l);
-    const Scalar t249 = Scalar(4.2e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l);
-    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
-            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
-    const Scalar t252 = Scalar(1e-26)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l);
-    const Scalar t253 = Scalar(1e-26)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l);
-    const Scalar t254 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t255 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 + t254*e_u2*
-            phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8;
-    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
-            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
-    const Scalar t260 = Scalar(1.2e-26)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l);
-    const Scalar t261 = Scalar(1.2e-26)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l);
-    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
-    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
-            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
+    const Scalar t252 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l);
+    const Scalar t253 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l);
+    const Scalar t254 = Scalar(3.2e-28)*(Scalar(8006255586) - Scalar(297055282324375)*p.l);
+    const Scalar t255 = Scalar(3.2e-28)*(Scalar(8006255586) + Scalar(297055282324375)*p.l);
+    const Scalar qa_xk_f_x_1 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
+            phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
+    const Scalar t256 = Scalar(2e-30)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l);
+    const Scalar t257 = Scalar(2e-30)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l);
+    const Scalar t258 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l);
+    const Scalar t259 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l);
+    const Scalar qa_xk_f_x_2 = t256*e_u6*phi_u6 + t256*e_u8*phi_u8 + t257*e_u2*phi_u2 + t257*e_u4*phi_u4 - t258*e_u1*
+            phi_u1 - t258*e_u3*phi_u3 - t259*e_u5*phi_u5 - t259*e_u7*phi_u7;
+    const Scalar t260 = Scalar(4e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l);
+    const Scalar t261 = Scalar(4e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l);
+    const Scalar t262 = Scalar(4e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l);
+    const Scalar t263 = Scalar(4e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l);
+    const Scalar qa_xk_f_y_1 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 + t262*e_u2*
+            phi_u2 + t262*e_u4*phi_u4 + t263*e_u6*phi_u6 + t263*e_u8*phi_u8;
+    const Scalar t264 = Scalar(2e-24)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l);
+    const Scalar t265 = Scalar(2e-24)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l);
+    const Scalar t266 = Scalar(4e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l);
+    const Scalar t267 = Scalar(4e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l);
+    const Scalar qa_xk_f_y_2 = -t264*e_u2*phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8 + t266*e_u1*
+            phi_u1 + t266*e_u3*phi_u3 + t267*e_u5*phi_u5 + t267*e_u7*phi_u7;
+    const Scalar t268 = Scalar(2e-27)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l);
+    const Scalar t269 = Scalar(2e-27)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l);
+    const Scalar t270 = Scalar(8e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t271 = Scalar(8e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t268*e_u5*phi_u5 + t268*e_u7*phi_u7 + t269*e_u1*phi_u1 + t269*e_u3*phi_u3 + t270*e_u2*
+            phi_u2 + t270*e_u4*phi_u4 + t271*e_u6*phi_u6 + t271*e_u8*phi_u8;
+    const Scalar t272 = Scalar(2e-27)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l);
+    const Scalar t273 = Scalar(2e-27)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l);
+    const Scalar t274 = Scalar(2e-27)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l);
+    const Scalar t275 = Scalar(2e-27)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l);
+    const Scalar qa_xk_tau_y_2 = t272*e_u1*phi_u1 + t272*e_u3*phi_u3 + t273*e_u5*phi_u5 + t273*e_u7*phi_u7 + t274*e_u2*
+            phi_u2 + t274*e_u4*phi_u4 + t275*e_u6*phi_u6 + t275*e_u8*phi_u8;
+    const Scalar t276 = Scalar(2e-26)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t277 = Scalar(2e-26)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar t278 = Scalar(2e-27)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t279 = Scalar(2e-27)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t276*e_u6*phi_u6 - t276*e_u8*phi_u8 - t277*e_u2*phi_u2 - t277*e_u4*phi_u4 + t278*e_u1*
+            phi_u1 + t278*e_u3*phi_u3 + t279*e_u5*phi_u5 + t279*e_u7*phi_u7;
+    const Scalar t280 = Scalar(3.2e-24)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l);
+    const Scalar t281 = Scalar(3.2e-24)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l);
+    const Scalar t282 = Scalar(1e-25)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l);
+    const Scalar t283 = Scalar(1e-25)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = -t280*e_u2*phi_u2 - t280*e_u4*phi_u4 - t281*e_u6*phi_u6 - t281*e_u8*phi_u8 + t282*e_u1*
+            phi_u1 + t282*e_u3*phi_u3 + t283*e_u5*phi_u5 + t283*e_u7*phi_u7;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.5e-27)*(Scalar(109695742489) - Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) - Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
-            (Scalar(2.5e-30)*(Scalar(112464757167) + Scalar(7794501004480)*p.l))*qa_w_x -
-            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) - Scalar(4198212579)*p.l))*qa_v_xG +
-            (Scalar(2e-24)*(Scalar(1.159554730985e+22) - Scalar(118464232921)*p.l))*qa_x_G -
-            (Scalar(1.05e-26)*(Scalar(14343405123) + Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG -
-            (Scalar(3e-27)*(Scalar(19871854629) - Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-28)*(Scalar(343124710741) - Scalar(9.4255943437e+26)*p.l))*qa_w_y +
-            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(492717264671) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-25)*(Scalar(56833814127) - Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-27)*(Scalar(643737319859) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(2e-25)*(Scalar(7.544933647125e+21) - Scalar(56976998761)*p.l))*qa_xk_f_x_2;
-    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t284 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l))*qa_v_xG +
+            (Scalar(4e-25)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l))*qa_v_yG -
+            (Scalar(1e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l))*qa_w_x -
+            (Scalar(2.5e-26)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1.5e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-28)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-27)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(5e-29)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l))*qa_x_G;
+    out.u[0] = t284*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6841864838050000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
-            (Scalar(5e-29)*(Scalar(158755099246) + Scalar(130958774083)*p.l))*qa_w_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87332889998000)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t285 = -(Scalar(2.5e-25)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
+            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l))*qa_v_yG -
+            (Scalar(4e-31)*(Scalar(20680511620750) + Scalar(73570146009)*p.l))*qa_w_y -
+            (Scalar(4.725e-26)*(Scalar(215555719) - Scalar(14563979200000)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(8e-25)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
+            (Scalar(5e-25)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
+            (Scalar(1e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
+            (Scalar(5e-32)*(Scalar(457337055707) - Scalar(36846053450400)*p.l))*qa_v_xG +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l))*qa_w_x +
+            (Scalar(8e-29)*(Scalar(8006255586) - Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-28)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t285*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t284*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t285*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.5e-27)*(Scalar(109695742489) + Scalar(1.429941960056e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2.5e-25)*(Scalar(1.110876275692e+22) + Scalar(26638061947)*p.l))*qa_xk_f_x_1 +
-            (Scalar(2.5e-30)*(Scalar(112464757167) - Scalar(7794501004480)*p.l))*qa_w_x -
-            (Scalar(5.95e-25)*(Scalar(1.131170794e+21) + Scalar(4198212579)*p.l))*qa_v_xG +
-            (Scalar(2e-24)*(Scalar(1.159554730985e+22) + Scalar(118464232921)*p.l))*qa_x_G -
-            (Scalar(1.05e-26)*(Scalar(14343405123) - Scalar(1.8935991895e+25)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG -
-            (Scalar(3e-27)*(Scalar(19871854629) + Scalar(2.9710942898e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(1e-28)*(Scalar(343124710741) + Scalar(9.4255943437e+26)*p.l))*qa_w_y +
-            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(492717264671) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-25)*(Scalar(56833814127) + Scalar(3.564840698105e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-27)*(Scalar(643737319859) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(2e-25)*(Scalar(7.544933647125e+21) + Scalar(56976998761)*p.l))*qa_xk_f_x_2;
-    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t286 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l))*qa_v_xG +
+            (Scalar(4e-25)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l))*qa_v_yG -
+            (Scalar(1e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l))*qa_w_x -
+            (Scalar(2.5e-26)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1.5e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-28)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-27)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(5e-29)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l))*qa_x_G;
+    out.u[4] = t286*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6841864838050000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y -
-            (Scalar(5e-29)*(Scalar(158755099246) - Scalar(130958774083)*p.l))*qa_w_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8772355351550000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2344570633205000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87332889998000)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t287 = -(Scalar(2.5e-25)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
+            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l))*qa_v_yG -
+            (Scalar(4e-31)*(Scalar(20680511620750) - Scalar(73570146009)*p.l))*qa_w_y -
+            (Scalar(4.725e-26)*(Scalar(215555719) + Scalar(14563979200000)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(8e-25)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
+            (Scalar(5e-25)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
+            (Scalar(1e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
+            (Scalar(5e-32)*(Scalar(457337055707) + Scalar(36846053450400)*p.l))*qa_v_xG +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l))*qa_w_x +
+            (Scalar(8e-29)*(Scalar(8006255586) + Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-28)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(2e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t287*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t286*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t287*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;

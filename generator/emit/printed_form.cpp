@@ -25,6 +25,9 @@ struct Memo {
     const std::set<std::string>* parameters = nullptr;
     std::unordered_map<const basic*, bool> only;
     std::unordered_map<const basic*, int> cost;
+    // Canonical keys of the polynomial forms' atoms, by value: expand()
+    // makes new nodes for the same atoms at every node it is asked about.
+    std::unordered_map<ex, std::string, std::hash<ex>, ex_is_equal> key;
     std::vector<ex> alive;
 };
 Memo* active_memo = nullptr;
@@ -146,6 +149,17 @@ double expanded_terms(const ex& e) {
     return 1;
 }
 
+// to_term(e).key, once per distinct atom in a printed_form() call: the
+// polynomial forms of many nodes share their atoms.
+std::string canonical_key(const ex& e) {
+    Memo* memo = active_memo;
+    if (!memo || e.nops() == 0) return to_term(e).key;
+    if (const auto it = memo->key.find(e); it != memo->key.end()) return it->second;
+    std::string key = to_term(e).key;
+    memo->key.emplace(e, key);
+    return key;
+}
+
 // A term of an expanded sum: its parameter factor times powers of atoms.
 struct Monomial {
     ex coefficient = 1;
@@ -167,7 +181,7 @@ Monomial monomial(const ex& term, const std::set<std::string>& parameters) {
             atom = f.op(0);
             k = ex_to<numeric>(f.op(1)).to_long();
         }
-        auto& entry = m.powers[to_term(atom).key];
+        auto& entry = m.powers[canonical_key(atom)];
         entry.first = atom;
         entry.second += k;
     }
@@ -293,8 +307,22 @@ struct LowestTerms : map_function {
 
 struct PrintedForm : map_function {
     const std::set<std::string>& parameters;
+    // Each node rewritten once, however often it occurs (an expression is a
+    // graph: a derivative shares its factors many times); by address, with
+    // the nodes kept alive so that no address is reused.
+    std::unordered_map<const basic*, ex> done;
+    std::vector<ex> alive;
     explicit PrintedForm(const std::set<std::string>& p) : parameters(p) {}
     ex operator()(const ex& e) override {
+        if (e.nops() == 0) return rewritten(e);
+        const basic* key = &ex_to<basic>(e);
+        if (const auto found = done.find(key); found != done.end()) return found->second;
+        const ex result = rewritten(e);
+        alive.push_back(e);
+        done.emplace(key, result);
+        return result;
+    }
+    ex rewritten(const ex& e) {
         if (parameters_only(e, parameters)) return e;
         const ex mapped = e.map(*this);
         if (!is_a<add>(mapped) && !is_a<mul>(mapped)) return mapped;
