@@ -69,7 +69,7 @@ TEST(Definitions, ExpansionAndNormalFormKeepThemAtoms) {
     Symbols s;
     const ex expanded = expand(pow(s.E + 1, 2));
     EXPECT_EQ(expanded.nops(), 3u) << to_text(expanded);  // E^2 + 2 E + 1, nothing of E's expression
-    EXPECT_FALSE(expanded.has(sin(s.x * s.y)) && tree_size(expanded) > 12);
+    EXPECT_LE(tree_size(expanded), 8u) << to_text(expanded);  // pasted, (D^2 + y + 1)^2 expands to far more
     EXPECT_TRUE(normal((pow(s.D, 2) - 1) / (s.D - 1)).is_equal(s.D + 1));
     EXPECT_EQ(to_text(s.D / s.E), "D/E");
 }

@@ -171,7 +171,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2251 operations (arithmetic and calls, every mode's branch counted).
+// 2209 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -352,429 +352,411 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar g_u2_v_yG = -t118*t18*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
     const Scalar t119 = Scalar(1)/(t14*t14*t14);
-    const Scalar t120 = t1*t119;
-    const Scalar t121 = Scalar(1)/(t17*t17*t17);
-    const Scalar t122 = -t1*t121;
-    const Scalar t123 = t120 + t122;
-    const Scalar t124 = -t1*t15;
-    const Scalar t125 = t1*t18;
-    const Scalar t126 = -t55*memory.xk_tau_x_1;
-    const Scalar t127 = -t57*memory.xk_tau_x_2;
-    const Scalar t128 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t129 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar t130 = Scalar(1)/t17;
-    const Scalar w_u2_v_yG = ((t123*t110 + t120 + t122)*t39 + (t124 + t125 + t126 + t127 - t113 + t128 + t129)*t17)*
-            t117*t130;
+    const Scalar t120 = -Scalar(1)/(t17*t17*t17);
+    const Scalar t121 = t119 + t120;
+    const Scalar t122 = t121*t110 + t119 + t120;
+    const Scalar t123 = -t1*t15;
+    const Scalar t124 = t1*t18;
+    const Scalar t125 = -t55*memory.xk_tau_x_1;
+    const Scalar t126 = -t57*memory.xk_tau_x_2;
+    const Scalar t127 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t128 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = (t1*t122*t17 + t123 + t124 + t125 + t126 - t113 + t127 + t128)*t117;
     out.w_u2_v_yG = w_u2_v_yG;
     const Scalar g_u2_w_x = t88*t118*t18;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t131 = t89*t119;
-    const Scalar t132 = -t89*t121;
-    const Scalar t133 = t131 + t132;
-    const Scalar t134 = t89*t15;
-    const Scalar t135 = -t89*t18;
-    const Scalar t136 = -t95*memory.xk_f_y_1;
-    const Scalar t137 = -t97*memory.xk_f_y_2;
-    const Scalar t138 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t139 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t133*t110 + t131 + t132)*t39 + (t134 + t135 + t113*p.l + t136 + t137 + t138 + t139)*t17)*
-            t117*t130;
+    const Scalar t129 = t89*t15;
+    const Scalar t130 = -t89*t18;
+    const Scalar t131 = -t95*memory.xk_f_y_1;
+    const Scalar t132 = -t97*memory.xk_f_y_2;
+    const Scalar t133 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t134 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-t89*t122*t17 + t129 + t130 + t113*p.l + t131 + t132 + t133 + t134)*t117;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t140 = t81 + t82 + t83 + t84 + t85 + t86;
-    const Scalar t141 = ctrlgen::sign(t140);
-    const Scalar t142 = t64*memory.xk_tau_y_1;
-    const Scalar t143 = t66*memory.xk_tau_y_2;
-    const Scalar t144 = std::abs(t140);
-    const Scalar t145 = t69*memory.xk_f_x_1;
-    const Scalar t146 = t71*memory.xk_f_x_2;
-    const Scalar t147 = (t63*t5 - t63*t8 + t142 + t143 + t34*t144 + t145 + t146)*t38 + t0;
-    const Scalar t148 = Scalar(1)/std::sqrt(t147);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t141)*t148 - (y[6] + t36)*p.R;
+    const Scalar t135 = t81 + t82 + t83 + t84 + t85 + t86;
+    const Scalar t136 = ctrlgen::sign(t135);
+    const Scalar t137 = t64*memory.xk_tau_y_1;
+    const Scalar t138 = t66*memory.xk_tau_y_2;
+    const Scalar t139 = std::abs(t135);
+    const Scalar t140 = t69*memory.xk_f_x_1;
+    const Scalar t141 = t71*memory.xk_f_x_2;
+    const Scalar t142 = (t63*t5 - t63*t8 + t137 + t138 + t34*t139 + t140 + t141)*t38 + t0;
+    const Scalar t143 = Scalar(1)/std::sqrt(t142);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t136)*t143 - (y[6] + t36)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t149 = std::sqrt(t147) + y[6];
-    const Scalar g_u3_v_xG = t149*t8*p.k;
+    const Scalar t144 = std::sqrt(t142) + y[6];
+    const Scalar g_u3_v_xG = t144*t8*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar t150 = Scalar(1)/t7;
-    const Scalar w_u3_v_xG = (-(t80*t141 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t144 + t85 + t86)*t7)*t148*t150;
+    const Scalar t145 = Scalar(1)/t7;
+    const Scalar w_u3_v_xG = (-(t80*t136 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t139 + t85 + t86)*t7)*t143*t145;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t88*t149*t8;
+    const Scalar g_u3_w_y = t88*t144*t8;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-(t92*t141 + t90 + t91)*t38 + (t93 + t94 + t144*p.l + t96 + t98 + t99 + t100)*t7)*t148*
-            t150;
+    const Scalar w_u3_w_y = (-(t92*t136 + t90 + t91)*t38 + (t93 + t94 + t139*p.l + t96 + t98 + t99 + t100)*t7)*t143*
+            t145;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t151 = t124 + t125 + t126 + t127 + t128 + t129;
-    const Scalar t152 = ctrlgen::sign(t151);
-    const Scalar t153 = -t64*memory.xk_tau_x_1;
-    const Scalar t154 = -t66*memory.xk_tau_x_2;
-    const Scalar t155 = std::abs(t151);
-    const Scalar t156 = t69*memory.xk_f_y_1;
-    const Scalar t157 = t71*memory.xk_f_y_2;
-    const Scalar t158 = (-t63*t15 + t63*t18 + t153 + t154 + t34*t155 + t156 + t157)*t41 + t0;
-    const Scalar t159 = Scalar(1)/std::sqrt(t158);
-    const Scalar h_u4 = t104*t14*(Scalar(1) + t152)*t159 - (y[7] + t36)*p.R;
+    const Scalar t146 = t123 + t124 + t125 + t126 + t127 + t128;
+    const Scalar t147 = ctrlgen::sign(t146);
+    const Scalar t148 = -t64*memory.xk_tau_x_1;
+    const Scalar t149 = -t66*memory.xk_tau_x_2;
+    const Scalar t150 = std::abs(t146);
+    const Scalar t151 = t69*memory.xk_f_y_1;
+    const Scalar t152 = t71*memory.xk_f_y_2;
+    const Scalar t153 = (-t63*t15 + t63*t18 + t148 + t149 + t34*t150 + t151 + t152)*t41 + t0;
+    const Scalar t154 = Scalar(1)/std::sqrt(t153);
+    const Scalar h_u4 = t104*t14*(Scalar(1) + t147)*t154 - (y[7] + t36)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t160 = std::sqrt(t158) + y[7];
-    const Scalar g_u4_v_yG = t160*t15*p.k;
+    const Scalar t155 = std::sqrt(t153) + y[7];
+    const Scalar g_u4_v_yG = t155*t15*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar t161 = Scalar(1)/t14;
-    const Scalar w_u4_v_yG = ((t123*t152 + t120 + t122)*t41 + (t124 + t125 + t126 + t127 + t155 + t128 + t129)*t14)*
-            t159*t161;
+    const Scalar t156 = t121*t147 + t119 + t120;
+    const Scalar w_u4_v_yG = (t1*t156*t14 + t123 + t124 + t125 + t126 + t150 + t127 + t128)*t154;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t88*t160*t15;
+    const Scalar g_u4_w_x = -t88*t155*t15;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-(t133*t152 + t131 + t132)*t41 + (t134 + t135 - t155*p.l + t136 + t137 + t138 + t139)*t14)*
-            t159*t161;
+    const Scalar w_u4_w_x = (-t89*t156*t14 + t129 + t130 - t150*p.l + t131 + t132 + t133 + t134)*t154;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t162 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t157 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t163 = t24 + t27 + t83 + t84 + t59 + t60;
-    const Scalar t164 = ctrlgen::sign(t163);
-    const Scalar t165 = std::abs(t163);
-    const Scalar t166 = (t63*t23 - t63*t26 + t142 + t143 + t34*t165 + t70 + t72)*t42 + t0;
-    const Scalar t167 = Scalar(1)/std::sqrt(t166);
-    const Scalar h_u5 = t162*t25*(Scalar(1) + t164)*t167 - (y[8] + t36)*p.R;
+    const Scalar t158 = t24 + t27 + t83 + t84 + t59 + t60;
+    const Scalar t159 = ctrlgen::sign(t158);
+    const Scalar t160 = std::abs(t158);
+    const Scalar t161 = (t63*t23 - t63*t26 + t137 + t138 + t34*t160 + t70 + t72)*t42 + t0;
+    const Scalar t162 = Scalar(1)/std::sqrt(t161);
+    const Scalar h_u5 = t157*t25*(Scalar(1) + t159)*t162 - (y[8] + t36)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t168 = std::sqrt(t166) + y[8];
-    const Scalar g_u5_v_xG = -t168*t26*p.k;
+    const Scalar t163 = std::sqrt(t161) + y[8];
+    const Scalar g_u5_v_xG = -t163*t26*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t169 = Scalar(1)/(t22*t22*t22);
-    const Scalar t170 = t1*t169;
-    const Scalar t171 = Scalar(1)/(t25*t25*t25);
-    const Scalar t172 = -t1*t171;
-    const Scalar t173 = t170 + t172;
-    const Scalar t174 = -t1*t23;
-    const Scalar t175 = t1*t26;
-    const Scalar t176 = Scalar(1)/t25;
-    const Scalar w_u5_v_xG = ((t173*t164 + t170 + t172)*t42 + (t174 + t175 + t56 + t58 - t165 + t85 + t86)*t25)*t167*
-            t176;
+    const Scalar t164 = Scalar(1)/(t22*t22*t22);
+    const Scalar t165 = t1*t164;
+    const Scalar t166 = Scalar(1)/(t25*t25*t25);
+    const Scalar t167 = -t1*t166;
+    const Scalar t168 = t165 + t167;
+    const Scalar t169 = -t1*t23;
+    const Scalar t170 = t1*t26;
+    const Scalar t171 = Scalar(1)/t25;
+    const Scalar w_u5_v_xG = ((t168*t159 + t165 + t167)*t42 + (t169 + t170 + t56 + t58 - t160 + t85 + t86)*t25)*t162*
+            t171;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t88*t168*t26;
+    const Scalar g_u5_w_y = t88*t163*t26;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t177 = t89*t169;
-    const Scalar t178 = -t89*t171;
-    const Scalar t179 = t177 + t178;
-    const Scalar t180 = t89*t23;
-    const Scalar t181 = -t89*t26;
-    const Scalar t182 = -t95*memory.xk_f_x_1;
-    const Scalar t183 = -t97*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t179*t164 + t177 + t178)*t42 + (t180 + t181 + t165*p.l + t182 + t183 + t99 + t100)*t25)*
-            t167*t176;
+    const Scalar t172 = t89*t164;
+    const Scalar t173 = -t89*t166;
+    const Scalar t174 = t172 + t173;
+    const Scalar t175 = t89*t23;
+    const Scalar t176 = -t89*t26;
+    const Scalar t177 = -t95*memory.xk_f_x_1;
+    const Scalar t178 = -t97*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t174*t159 + t172 + t173)*t42 + (t175 + t176 + t160*p.l + t177 + t178 + t99 + t100)*t25)*
+            t162*t171;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t184 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t179 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t185 = t30 + t33 + t126 + t127 + t107 + t108;
-    const Scalar t186 = ctrlgen::sign(t185);
-    const Scalar t187 = std::abs(t185);
-    const Scalar t188 = (-t63*t29 + t63*t32 + t153 + t154 + t34*t187 + t114 + t115)*t45 + t0;
-    const Scalar t189 = Scalar(1)/std::sqrt(t188);
-    const Scalar h_u6 = t184*t28*(Scalar(1) + t186)*t189 - (y[9] + t36)*p.R;
+    const Scalar t180 = t30 + t33 + t125 + t126 + t107 + t108;
+    const Scalar t181 = ctrlgen::sign(t180);
+    const Scalar t182 = std::abs(t180);
+    const Scalar t183 = (-t63*t29 + t63*t32 + t148 + t149 + t34*t182 + t114 + t115)*t45 + t0;
+    const Scalar t184 = Scalar(1)/std::sqrt(t183);
+    const Scalar h_u6 = t179*t28*(Scalar(1) + t181)*t184 - (y[9] + t36)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t190 = std::sqrt(t188) + y[9];
-    const Scalar g_u6_v_yG = -t190*t29*p.k;
+    const Scalar t185 = std::sqrt(t183) + y[9];
+    const Scalar g_u6_v_yG = -t185*t29*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t191 = Scalar(1)/(t28*t28*t28);
-    const Scalar t192 = t1*t191;
-    const Scalar t193 = Scalar(1)/(t31*t31*t31);
-    const Scalar t194 = -t1*t193;
-    const Scalar t195 = t192 + t194;
-    const Scalar t196 = t1*t29;
-    const Scalar t197 = -t1*t32;
-    const Scalar t198 = Scalar(1)/t28;
-    const Scalar w_u6_v_yG = (-(t195*t186 + t192 + t194)*t45 + (t196 + t197 + t105 + t106 - t187 + t128 + t129)*t28)*
-            t189*t198;
+    const Scalar t186 = Scalar(1)/(t28*t28*t28);
+    const Scalar t187 = -Scalar(1)/(t31*t31*t31);
+    const Scalar t188 = t186 + t187;
+    const Scalar t189 = t188*t181 + t186 + t187;
+    const Scalar t190 = t1*t29;
+    const Scalar t191 = -t1*t32;
+    const Scalar w_u6_v_yG = (-t1*t189*t28 + t190 + t191 + t105 + t106 - t182 + t127 + t128)*t184;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t88*t190*t29;
+    const Scalar g_u6_w_x = -t88*t185*t29;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t199 = t89*t191;
-    const Scalar t200 = -t89*t193;
-    const Scalar t201 = t199 + t200;
-    const Scalar t202 = t89*t29;
-    const Scalar t203 = -t89*t32;
-    const Scalar t204 = t95*memory.xk_f_y_1;
-    const Scalar t205 = t97*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t201*t186 + t199 + t200)*t45 + (t202 + t203 - t187*p.l + t204 + t205 + t138 + t139)*t28)*
-            t189*t198;
+    const Scalar t192 = t89*t29;
+    const Scalar t193 = -t89*t32;
+    const Scalar t194 = t95*memory.xk_f_y_1;
+    const Scalar t195 = t97*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-t89*t189*t28 + t192 + t193 - t182*p.l + t194 + t195 + t133 + t134)*t184;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t206 = t174 + t175 + t56 + t58 + t85 + t86;
-    const Scalar t207 = ctrlgen::sign(t206);
-    const Scalar t208 = std::abs(t206);
-    const Scalar t209 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t208 + t145 + t146)*t44 + t0;
-    const Scalar t210 = Scalar(1)/std::sqrt(t209);
-    const Scalar h_u7 = t162*t22*(Scalar(1) + t207)*t210 - (y[10] + t36)*p.R;
+    const Scalar t196 = t169 + t170 + t56 + t58 + t85 + t86;
+    const Scalar t197 = ctrlgen::sign(t196);
+    const Scalar t198 = std::abs(t196);
+    const Scalar t199 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t198 + t140 + t141)*t44 + t0;
+    const Scalar t200 = Scalar(1)/std::sqrt(t199);
+    const Scalar h_u7 = t157*t22*(Scalar(1) + t197)*t200 - (y[10] + t36)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t211 = std::sqrt(t209) + y[10];
-    const Scalar g_u7_v_xG = t211*t23*p.k;
+    const Scalar t201 = std::sqrt(t199) + y[10];
+    const Scalar g_u7_v_xG = t201*t23*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar t212 = Scalar(1)/t22;
-    const Scalar w_u7_v_xG = ((t173*t207 + t170 + t172)*t44 + (t174 + t175 + t56 + t58 + t208 + t85 + t86)*t22)*t210*
-            t212;
+    const Scalar t202 = Scalar(1)/t22;
+    const Scalar w_u7_v_xG = ((t168*t197 + t165 + t167)*t44 + (t169 + t170 + t56 + t58 + t198 + t85 + t86)*t22)*t200*
+            t202;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t88*t211*t23;
+    const Scalar g_u7_w_y = -t88*t201*t23;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-(t179*t207 + t177 + t178)*t44 + (t180 + t181 - t208*p.l + t182 + t183 + t99 + t100)*t22)*
-            t210*t212;
+    const Scalar w_u7_w_y = (-(t174*t197 + t172 + t173)*t44 + (t175 + t176 - t198*p.l + t177 + t178 + t99 + t100)*t22)*
+            t200*t202;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t213 = t196 + t197 + t105 + t106 + t128 + t129;
-    const Scalar t214 = ctrlgen::sign(t213);
-    const Scalar t215 = std::abs(t213);
-    const Scalar t216 = (t63*t29 - t63*t32 + t111 + t112 + t34*t215 + t156 + t157)*t47 + t0;
-    const Scalar t217 = Scalar(1)/std::sqrt(t216);
-    const Scalar h_u8 = t184*t31*(Scalar(1) + t214)*t217 - (y[11] + t36)*p.R;
+    const Scalar t203 = t190 + t191 + t105 + t106 + t127 + t128;
+    const Scalar t204 = ctrlgen::sign(t203);
+    const Scalar t205 = std::abs(t203);
+    const Scalar t206 = (t63*t29 - t63*t32 + t111 + t112 + t34*t205 + t151 + t152)*t47 + t0;
+    const Scalar t207 = Scalar(1)/std::sqrt(t206);
+    const Scalar h_u8 = t179*t31*(Scalar(1) + t204)*t207 - (y[11] + t36)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t218 = std::sqrt(t216) + y[11];
-    const Scalar g_u8_v_yG = t218*t32*p.k;
+    const Scalar t208 = std::sqrt(t206) + y[11];
+    const Scalar g_u8_v_yG = t208*t32*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar t219 = Scalar(1)/t31;
-    const Scalar w_u8_v_yG = (-(t195*t214 + t192 + t194)*t47 + (t196 + t197 + t105 + t106 + t215 + t128 + t129)*t31)*
-            t217*t219;
+    const Scalar t209 = t188*t204 + t186 + t187;
+    const Scalar w_u8_v_yG = (-t1*t209*t31 + t190 + t191 + t105 + t106 + t205 + t127 + t128)*t207;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t88*t218*t32;
+    const Scalar g_u8_w_x = t88*t208*t32;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-(t201*t214 + t199 + t200)*t47 + (t202 + t203 + t215*p.l + t204 + t205 + t138 + t139)*t31)*
-            t217*t219;
+    const Scalar w_u8_w_x = (-t89*t209*t31 + t192 + t193 + t205*p.l + t194 + t195 + t133 + t134)*t207;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t220 = Scalar(1.89e-25)*(Scalar(215555719) - Scalar(14563979200000)*p.l);
-    const Scalar t221 = Scalar(1.89e-25)*(Scalar(215555719) + Scalar(14563979200000)*p.l);
-    const Scalar t222 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l);
-    const Scalar t223 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l);
-    const Scalar qa_x_G = t220*e_u2*phi_u2 + t220*e_u4*phi_u4 + t221*e_u6*phi_u6 + t221*e_u8*phi_u8 - t222*e_u1*
-            phi_u1 - t222*e_u3*phi_u3 - t223*e_u5*phi_u5 - t223*e_u7*phi_u7;
+    const Scalar t210 = Scalar(2e-28)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l);
+    const Scalar t211 = Scalar(2e-28)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l);
+    const Scalar t212 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l);
+    const Scalar t213 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l);
+    const Scalar qa_x_G = t210*e_u2*phi_u2 + t210*e_u4*phi_u4 + t211*e_u6*phi_u6 + t211*e_u8*phi_u8 - t212*e_u1*
+            phi_u1 - t212*e_u3*phi_u3 - t213*e_u5*phi_u5 - t213*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t224 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l);
-    const Scalar t225 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l);
-    const Scalar t226 = Scalar(2e-31)*(Scalar(457337055707) - Scalar(36846053450400)*p.l);
-    const Scalar t227 = Scalar(2e-31)*(Scalar(457337055707) + Scalar(36846053450400)*p.l);
-    const Scalar qa_v_xG = (t224*phi_u1 + g_u1_v_xG)*e_u1 + (t224*phi_u3 + g_u3_v_xG)*e_u3 + (t225*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t225*phi_u7 + g_u7_v_xG)*e_u7 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*
+    const Scalar t214 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l);
+    const Scalar t215 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l);
+    const Scalar t216 = Scalar(4e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l);
+    const Scalar t217 = Scalar(4e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l);
+    const Scalar qa_v_xG = (t214*phi_u1 + g_u1_v_xG)*e_u1 + (t214*phi_u3 + g_u3_v_xG)*e_u3 + (t215*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t215*phi_u7 + g_u7_v_xG)*e_u7 + t216*e_u2*phi_u2 + t216*e_u4*phi_u4 + t217*e_u6*phi_u6 + t217*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t228 = Scalar(6e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l);
-    const Scalar t229 = Scalar(6e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l);
-    const Scalar t230 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l);
-    const Scalar t231 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l);
-    const Scalar qa_y_G = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 - t230*e_u2*
-            phi_u2 - t230*e_u4*phi_u4 - t231*e_u6*phi_u6 - t231*e_u8*phi_u8;
+    const Scalar t218 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l);
+    const Scalar t219 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l);
+    const Scalar t220 = Scalar(6e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l);
+    const Scalar t221 = Scalar(6e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l);
+    const Scalar qa_y_G = -t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8 - t220*e_u1*
+            phi_u1 - t220*e_u3*phi_u3 - t221*e_u5*phi_u5 - t221*e_u7*phi_u7;
     out.qa_y_G = qa_y_G;
-    const Scalar t232 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l);
-    const Scalar t233 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l);
-    const Scalar t234 = Scalar(2e-30)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l);
-    const Scalar t235 = Scalar(2e-30)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l);
-    const Scalar qa_v_yG = (t232*phi_u2 + g_u2_v_yG)*e_u2 + (t232*phi_u4 + g_u4_v_yG)*e_u4 + (t233*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t233*phi_u8 + g_u8_v_yG)*e_u8 - t234*e_u1*phi_u1 - t234*e_u3*phi_u3 - t235*e_u5*phi_u5 - t235*e_u7*
+    const Scalar t222 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l);
+    const Scalar t223 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l);
+    const Scalar t224 = Scalar(1.2e-29)*(Scalar(31025717851) - Scalar(185301802495000)*p.l);
+    const Scalar t225 = Scalar(1.2e-29)*(Scalar(31025717851) + Scalar(185301802495000)*p.l);
+    const Scalar qa_v_yG = (t222*phi_u2 + g_u2_v_yG)*e_u2 + (t222*phi_u4 + g_u4_v_yG)*e_u4 + (t223*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t223*phi_u8 + g_u8_v_yG)*e_u8 - t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*
             phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t236 = Scalar(4e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l);
-    const Scalar t237 = Scalar(4e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l);
-    const Scalar t238 = Scalar(2e-26)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t239 = Scalar(2e-26)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t236*e_u2*phi_u2 - t236*e_u4*phi_u4 - t237*e_u6*phi_u6 - t237*e_u8*phi_u8 - t238*e_u5*
-            phi_u5 - t238*e_u7*phi_u7 - t239*e_u1*phi_u1 - t239*e_u3*phi_u3;
+    const Scalar t226 = Scalar(1.6e-24)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t227 = Scalar(1.6e-24)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t228 = Scalar(2e-26)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t229 = Scalar(2e-26)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t226*e_u2*phi_u2 - t226*e_u4*phi_u4 - t227*e_u6*phi_u6 - t227*e_u8*phi_u8 - t228*e_u5*
+            phi_u5 - t228*e_u7*phi_u7 - t229*e_u1*phi_u1 - t229*e_u3*phi_u3;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t242 = Scalar(1.6e-30)*(Scalar(20680511620750) - Scalar(73570146009)*p.l);
-    const Scalar t243 = Scalar(1.6e-30)*(Scalar(20680511620750) + Scalar(73570146009)*p.l);
-    const Scalar qa_w_y = (-t240*phi_u1 + g_u1_w_y)*e_u1 + (-t240*phi_u3 + g_u3_w_y)*e_u3 + (-t241*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t241*phi_u7 + g_u7_w_y)*e_u7 + t242*e_u6*phi_u6 + t242*e_u8*phi_u8 + t243*e_u2*phi_u2 + t243*e_u4*
+    const Scalar t230 = Scalar(8e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l);
+    const Scalar t231 = Scalar(8e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l);
+    const Scalar t232 = Scalar(2e-28)*(Scalar(150992984589) - Scalar(38839558280)*p.l);
+    const Scalar t233 = Scalar(2e-28)*(Scalar(150992984589) + Scalar(38839558280)*p.l);
+    const Scalar qa_w_y = (-t230*phi_u1 + g_u1_w_y)*e_u1 + (-t230*phi_u3 + g_u3_w_y)*e_u3 + (-t231*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t231*phi_u7 + g_u7_w_y)*e_u7 + t232*e_u6*phi_u6 + t232*e_u8*phi_u8 + t233*e_u2*phi_u2 + t233*e_u4*
             phi_u4;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t244 = Scalar(1e-24)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l);
-    const Scalar t245 = Scalar(1e-24)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l);
-    const Scalar t246 = Scalar(1.6e-24)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t247 = Scalar(1.6e-24)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l);
-    const Scalar qa_theta_x = t244*e_u6*phi_u6 + t244*e_u8*phi_u8 + t245*e_u2*phi_u2 + t245*e_u4*phi_u4 - t246*e_u1*
-            phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7;
+    const Scalar t234 = Scalar(4e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l);
+    const Scalar t235 = Scalar(4e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l);
+    const Scalar t236 = Scalar(3.2e-24)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l);
+    const Scalar t237 = Scalar(3.2e-24)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l);
+    const Scalar qa_theta_x = t234*e_u6*phi_u6 + t234*e_u8*phi_u8 + t235*e_u2*phi_u2 + t235*e_u4*phi_u4 - t236*e_u1*
+            phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t248 = Scalar(2e-27)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t249 = Scalar(2e-27)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t250 = Scalar(4e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l);
-    const Scalar t251 = Scalar(4e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l);
-    const Scalar qa_w_x = (t248*phi_u2 + g_u2_w_x)*e_u2 + (t248*phi_u4 + g_u4_w_x)*e_u4 + (t249*phi_u6 + g_u6_w_x)*
-            e_u6 + (t249*phi_u8 + g_u8_w_x)*e_u8 - t250*e_u5*phi_u5 - t250*e_u7*phi_u7 - t251*e_u1*phi_u1 - t251*e_u3*
+    const Scalar t238 = Scalar(2e-27)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t239 = Scalar(2e-27)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t240 = Scalar(4e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l);
+    const Scalar t241 = Scalar(4e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l);
+    const Scalar qa_w_x = (t238*phi_u2 + g_u2_w_x)*e_u2 + (t238*phi_u4 + g_u4_w_x)*e_u4 + (t239*phi_u6 + g_u6_w_x)*
+            e_u6 + (t239*phi_u8 + g_u8_w_x)*e_u8 - t240*e_u5*phi_u5 - t240*e_u7*phi_u7 - t241*e_u1*phi_u1 - t241*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t252 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l);
-    const Scalar t253 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l);
-    const Scalar t254 = Scalar(3.2e-28)*(Scalar(8006255586) - Scalar(297055282324375)*p.l);
-    const Scalar t255 = Scalar(3.2e-28)*(Scalar(8006255586) + Scalar(297055282324375)*p.l);
-    const Scalar qa_xk_f_x_1 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
-            phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
+    const Scalar t242 = Scalar(5e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l);
+    const Scalar t243 = Scalar(5e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l);
+    const Scalar t244 = Scalar(8e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l);
+    const Scalar t245 = Scalar(8e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l);
+    const Scalar qa_xk_f_x_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 - t244*e_u2*
+            phi_u2 - t244*e_u4*phi_u4 - t245*e_u6*phi_u6 - t245*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t256 = Scalar(2e-30)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l);
-    const Scalar t257 = Scalar(2e-30)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l);
-    const Scalar t258 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l);
-    const Scalar t259 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l);
-    const Scalar qa_xk_f_x_2 = t256*e_u6*phi_u6 + t256*e_u8*phi_u8 + t257*e_u2*phi_u2 + t257*e_u4*phi_u4 - t258*e_u1*
-            phi_u1 - t258*e_u3*phi_u3 - t259*e_u5*phi_u5 - t259*e_u7*phi_u7;
+    const Scalar t246 = Scalar(6e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l);
+    const Scalar t247 = Scalar(6e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l);
+    const Scalar t248 = Scalar(3.2e-30)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l);
+    const Scalar t249 = Scalar(3.2e-30)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l);
+    const Scalar qa_xk_f_x_2 = -t246*e_u1*phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7 + t248*e_u6*
+            phi_u6 + t248*e_u8*phi_u8 + t249*e_u2*phi_u2 + t249*e_u4*phi_u4;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t260 = Scalar(4e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l);
-    const Scalar t261 = Scalar(4e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l);
-    const Scalar t262 = Scalar(4e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l);
-    const Scalar t263 = Scalar(4e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l);
-    const Scalar qa_xk_f_y_1 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 + t262*e_u2*
-            phi_u2 + t262*e_u4*phi_u4 + t263*e_u6*phi_u6 + t263*e_u8*phi_u8;
+    const Scalar t250 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l);
+    const Scalar t251 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l);
+    const Scalar t252 = Scalar(4e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l);
+    const Scalar t253 = Scalar(4e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l);
+    const Scalar qa_xk_f_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u1*
+            phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t264 = Scalar(2e-24)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l);
-    const Scalar t265 = Scalar(2e-24)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l);
-    const Scalar t266 = Scalar(4e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l);
-    const Scalar t267 = Scalar(4e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l);
-    const Scalar qa_xk_f_y_2 = -t264*e_u2*phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8 + t266*e_u1*
-            phi_u1 + t266*e_u3*phi_u3 + t267*e_u5*phi_u5 + t267*e_u7*phi_u7;
+    const Scalar t254 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l);
+    const Scalar t255 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l);
+    const Scalar t256 = Scalar(4e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l);
+    const Scalar t257 = Scalar(4e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l);
+    const Scalar qa_xk_f_y_2 = -t254*e_u2*phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8 + t256*e_u1*
+            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t268 = Scalar(2e-27)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l);
-    const Scalar t269 = Scalar(2e-27)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l);
-    const Scalar t270 = Scalar(8e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t271 = Scalar(8e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t268*e_u5*phi_u5 + t268*e_u7*phi_u7 + t269*e_u1*phi_u1 + t269*e_u3*phi_u3 + t270*e_u2*
-            phi_u2 + t270*e_u4*phi_u4 + t271*e_u6*phi_u6 + t271*e_u8*phi_u8;
+    const Scalar t258 = Scalar(4e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l);
+    const Scalar t259 = Scalar(4e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l);
+    const Scalar t260 = Scalar(9.6e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l);
+    const Scalar t261 = Scalar(9.6e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l);
+    const Scalar qa_xk_tau_y_1 = t258*e_u2*phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8 + t260*e_u5*
+            phi_u5 + t260*e_u7*phi_u7 + t261*e_u1*phi_u1 + t261*e_u3*phi_u3;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t272 = Scalar(2e-27)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t273 = Scalar(2e-27)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar t274 = Scalar(2e-27)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t275 = Scalar(2e-27)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t272*e_u1*phi_u1 + t272*e_u3*phi_u3 + t273*e_u5*phi_u5 + t273*e_u7*phi_u7 + t274*e_u2*
-            phi_u2 + t274*e_u4*phi_u4 + t275*e_u6*phi_u6 + t275*e_u8*phi_u8;
+    const Scalar t262 = Scalar(8e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l);
+    const Scalar t263 = Scalar(8e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l);
+    const Scalar t264 = Scalar(4e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l);
+    const Scalar t265 = Scalar(4e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 + t264*e_u2*
+            phi_u2 + t264*e_u4*phi_u4 + t265*e_u6*phi_u6 + t265*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t276 = Scalar(2e-26)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l);
-    const Scalar t277 = Scalar(2e-26)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l);
-    const Scalar t278 = Scalar(2e-27)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t279 = Scalar(2e-27)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t276*e_u6*phi_u6 - t276*e_u8*phi_u8 - t277*e_u2*phi_u2 - t277*e_u4*phi_u4 + t278*e_u1*
-            phi_u1 + t278*e_u3*phi_u3 + t279*e_u5*phi_u5 + t279*e_u7*phi_u7;
+    const Scalar t266 = Scalar(1.4e-25)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l);
+    const Scalar t267 = Scalar(1.4e-25)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l);
+    const Scalar t268 = Scalar(2e-27)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t269 = Scalar(2e-27)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t266*e_u6*phi_u6 - t266*e_u8*phi_u8 - t267*e_u2*phi_u2 - t267*e_u4*phi_u4 + t268*e_u1*
+            phi_u1 + t268*e_u3*phi_u3 + t269*e_u5*phi_u5 + t269*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t280 = Scalar(3.2e-24)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l);
-    const Scalar t281 = Scalar(3.2e-24)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l);
-    const Scalar t282 = Scalar(1e-25)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l);
-    const Scalar t283 = Scalar(1e-25)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l);
-    const Scalar qa_xk_tau_x_2 = -t280*e_u2*phi_u2 - t280*e_u4*phi_u4 - t281*e_u6*phi_u6 - t281*e_u8*phi_u8 + t282*e_u1*
-            phi_u1 + t282*e_u3*phi_u3 + t283*e_u5*phi_u5 + t283*e_u7*phi_u7;
+    const Scalar t270 = Scalar(1.4e-26)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l);
+    const Scalar t271 = Scalar(1.4e-26)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l);
+    const Scalar t272 = Scalar(2e-25)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l);
+    const Scalar t273 = Scalar(2e-25)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = t270*e_u1*phi_u1 + t270*e_u3*phi_u3 + t271*e_u5*phi_u5 + t271*e_u7*phi_u7 - t272*e_u2*
+            phi_u2 - t272*e_u4*phi_u4 - t273*e_u6*phi_u6 - t273*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t284 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l))*qa_v_xG +
-            (Scalar(4e-25)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
-            (Scalar(5e-31)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l))*qa_v_yG -
-            (Scalar(1e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
-            (Scalar(1e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l))*qa_w_x -
-            (Scalar(2.5e-26)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1.5e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-28)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(5e-29)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l))*qa_x_G;
-    out.u[0] = t284*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t274 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
+            (Scalar(2e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(2e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l))*qa_w_y -
+            (Scalar(3.5e-27)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l))*qa_v_xG -
+            (Scalar(1e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
+            (Scalar(3e-30)*(Scalar(31025717851) - Scalar(185301802495000)*p.l))*qa_v_yG -
+            (Scalar(5e-28)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l))*qa_y_G -
+            (Scalar(1e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.4e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-27)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l))*qa_x_G +
+            (Scalar(8e-25)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
+            (Scalar(1e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l))*qa_w_x;
+    out.u[0] = t274*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t285 = -(Scalar(2.5e-25)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l))*qa_v_yG -
-            (Scalar(4e-31)*(Scalar(20680511620750) + Scalar(73570146009)*p.l))*qa_w_y -
-            (Scalar(4.725e-26)*(Scalar(215555719) - Scalar(14563979200000)*p.l))*qa_x_G -
-            (Scalar(5e-31)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(8e-25)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
-            (Scalar(5e-25)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
-            (Scalar(1e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
-            (Scalar(5e-32)*(Scalar(457337055707) - Scalar(36846053450400)*p.l))*qa_v_xG +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l))*qa_w_x +
-            (Scalar(8e-29)*(Scalar(8006255586) - Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-28)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t285*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t275 = (Scalar(4e-25)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
+            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-29)*(Scalar(150992984589) + Scalar(38839558280)*p.l))*qa_w_y -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-29)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l))*qa_x_G -
+            (Scalar(1e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(2e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
+            (Scalar(3.5e-26)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l))*qa_v_xG -
+            (Scalar(1e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-26)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(8e-31)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
+    out.u[1] = t275*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t284*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t274*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t285*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t275*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t286 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l))*qa_v_xG +
-            (Scalar(4e-25)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
-            (Scalar(5e-31)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l))*qa_v_yG -
-            (Scalar(1e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
-            (Scalar(1e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l))*qa_w_x -
-            (Scalar(2.5e-26)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1.5e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-28)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(5e-29)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l))*qa_x_G;
-    out.u[4] = t286*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t276 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
+            (Scalar(2e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(2e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l))*qa_w_y -
+            (Scalar(3.5e-27)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l))*qa_v_xG -
+            (Scalar(1e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
+            (Scalar(3e-30)*(Scalar(31025717851) + Scalar(185301802495000)*p.l))*qa_v_yG -
+            (Scalar(5e-28)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l))*qa_y_G -
+            (Scalar(1e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.4e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-27)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l))*qa_x_G +
+            (Scalar(8e-25)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
+            (Scalar(1e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l))*qa_w_x;
+    out.u[4] = t276*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t287 = -(Scalar(2.5e-25)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l))*qa_v_yG -
-            (Scalar(4e-31)*(Scalar(20680511620750) - Scalar(73570146009)*p.l))*qa_w_y -
-            (Scalar(4.725e-26)*(Scalar(215555719) + Scalar(14563979200000)*p.l))*qa_x_G -
-            (Scalar(5e-31)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(8e-25)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
-            (Scalar(5e-25)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
-            (Scalar(1e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
-            (Scalar(5e-32)*(Scalar(457337055707) + Scalar(36846053450400)*p.l))*qa_v_xG +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l))*qa_w_x +
-            (Scalar(8e-29)*(Scalar(8006255586) + Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-28)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t287*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t277 = (Scalar(4e-25)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
+            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-29)*(Scalar(150992984589) - Scalar(38839558280)*p.l))*qa_w_y -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-29)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l))*qa_x_G -
+            (Scalar(1e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(2e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
+            (Scalar(3.5e-26)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l))*qa_v_xG -
+            (Scalar(1e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-26)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(8e-31)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
+    out.u[5] = t277*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t286*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t276*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t287*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t277*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2251 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 2209 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -928,358 +910,340 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t118 = std::sqrt(t116) + y[5];
     const Scalar g_u2_v_yG = -t118*t18*p.k;
     const Scalar t119 = Scalar(1)/(t14*t14*t14);
-    const Scalar t120 = t1*t119;
-    const Scalar t121 = Scalar(1)/(t17*t17*t17);
-    const Scalar t122 = -t1*t121;
-    const Scalar t123 = t120 + t122;
-    const Scalar t124 = -t1*t15;
-    const Scalar t125 = t1*t18;
-    const Scalar t126 = -t55*memory.xk_tau_x_1;
-    const Scalar t127 = -t57*memory.xk_tau_x_2;
-    const Scalar t128 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t129 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar t130 = Scalar(1)/t17;
-    const Scalar w_u2_v_yG = ((t123*t110 + t120 + t122)*t39 + (t124 + t125 + t126 + t127 - t113 + t128 + t129)*t17)*
-            t117*t130;
+    const Scalar t120 = -Scalar(1)/(t17*t17*t17);
+    const Scalar t121 = t119 + t120;
+    const Scalar t122 = t121*t110 + t119 + t120;
+    const Scalar t123 = -t1*t15;
+    const Scalar t124 = t1*t18;
+    const Scalar t125 = -t55*memory.xk_tau_x_1;
+    const Scalar t126 = -t57*memory.xk_tau_x_2;
+    const Scalar t127 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t128 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = (t1*t122*t17 + t123 + t124 + t125 + t126 - t113 + t127 + t128)*t117;
     const Scalar g_u2_w_x = t88*t118*t18;
-    const Scalar t131 = t89*t119;
-    const Scalar t132 = -t89*t121;
-    const Scalar t133 = t131 + t132;
-    const Scalar t134 = t89*t15;
-    const Scalar t135 = -t89*t18;
-    const Scalar t136 = -t95*memory.xk_f_y_1;
-    const Scalar t137 = -t97*memory.xk_f_y_2;
-    const Scalar t138 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t139 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t133*t110 + t131 + t132)*t39 + (t134 + t135 + t113*p.l + t136 + t137 + t138 + t139)*t17)*
-            t117*t130;
+    const Scalar t129 = t89*t15;
+    const Scalar t130 = -t89*t18;
+    const Scalar t131 = -t95*memory.xk_f_y_1;
+    const Scalar t132 = -t97*memory.xk_f_y_2;
+    const Scalar t133 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t134 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-t89*t122*t17 + t129 + t130 + t113*p.l + t131 + t132 + t133 + t134)*t117;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
-    const Scalar t140 = t81 + t82 + t83 + t84 + t85 + t86;
-    const Scalar t141 = ctrlgen::sign(t140);
-    const Scalar t142 = t64*memory.xk_tau_y_1;
-    const Scalar t143 = t66*memory.xk_tau_y_2;
-    const Scalar t144 = std::abs(t140);
-    const Scalar t145 = t69*memory.xk_f_x_1;
-    const Scalar t146 = t71*memory.xk_f_x_2;
-    const Scalar t147 = (t63*t5 - t63*t8 + t142 + t143 + t34*t144 + t145 + t146)*t38 + t0;
-    const Scalar t148 = Scalar(1)/std::sqrt(t147);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t141)*t148 - (y[6] + t36)*p.R;
-    const Scalar t149 = std::sqrt(t147) + y[6];
-    const Scalar g_u3_v_xG = t149*t8*p.k;
-    const Scalar t150 = Scalar(1)/t7;
-    const Scalar w_u3_v_xG = (-(t80*t141 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t144 + t85 + t86)*t7)*t148*t150;
-    const Scalar g_u3_w_y = t88*t149*t8;
-    const Scalar w_u3_w_y = (-(t92*t141 + t90 + t91)*t38 + (t93 + t94 + t144*p.l + t96 + t98 + t99 + t100)*t7)*t148*
-            t150;
+    const Scalar t135 = t81 + t82 + t83 + t84 + t85 + t86;
+    const Scalar t136 = ctrlgen::sign(t135);
+    const Scalar t137 = t64*memory.xk_tau_y_1;
+    const Scalar t138 = t66*memory.xk_tau_y_2;
+    const Scalar t139 = std::abs(t135);
+    const Scalar t140 = t69*memory.xk_f_x_1;
+    const Scalar t141 = t71*memory.xk_f_x_2;
+    const Scalar t142 = (t63*t5 - t63*t8 + t137 + t138 + t34*t139 + t140 + t141)*t38 + t0;
+    const Scalar t143 = Scalar(1)/std::sqrt(t142);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t136)*t143 - (y[6] + t36)*p.R;
+    const Scalar t144 = std::sqrt(t142) + y[6];
+    const Scalar g_u3_v_xG = t144*t8*p.k;
+    const Scalar t145 = Scalar(1)/t7;
+    const Scalar w_u3_v_xG = (-(t80*t136 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t139 + t85 + t86)*t7)*t143*t145;
+    const Scalar g_u3_w_y = t88*t144*t8;
+    const Scalar w_u3_w_y = (-(t92*t136 + t90 + t91)*t38 + (t93 + t94 + t139*p.l + t96 + t98 + t99 + t100)*t7)*t143*
+            t145;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
-    const Scalar t151 = t124 + t125 + t126 + t127 + t128 + t129;
-    const Scalar t152 = ctrlgen::sign(t151);
-    const Scalar t153 = -t64*memory.xk_tau_x_1;
-    const Scalar t154 = -t66*memory.xk_tau_x_2;
-    const Scalar t155 = std::abs(t151);
-    const Scalar t156 = t69*memory.xk_f_y_1;
-    const Scalar t157 = t71*memory.xk_f_y_2;
-    const Scalar t158 = (-t63*t15 + t63*t18 + t153 + t154 + t34*t155 + t156 + t157)*t41 + t0;
-    const Scalar t159 = Scalar(1)/std::sqrt(t158);
-    const Scalar h_u4 = t104*t14*(Scalar(1) + t152)*t159 - (y[7] + t36)*p.R;
-    const Scalar t160 = std::sqrt(t158) + y[7];
-    const Scalar g_u4_v_yG = t160*t15*p.k;
-    const Scalar t161 = Scalar(1)/t14;
-    const Scalar w_u4_v_yG = ((t123*t152 + t120 + t122)*t41 + (t124 + t125 + t126 + t127 + t155 + t128 + t129)*t14)*
-            t159*t161;
-    const Scalar g_u4_w_x = -t88*t160*t15;
-    const Scalar w_u4_w_x = (-(t133*t152 + t131 + t132)*t41 + (t134 + t135 - t155*p.l + t136 + t137 + t138 + t139)*t14)*
-            t159*t161;
+    const Scalar t146 = t123 + t124 + t125 + t126 + t127 + t128;
+    const Scalar t147 = ctrlgen::sign(t146);
+    const Scalar t148 = -t64*memory.xk_tau_x_1;
+    const Scalar t149 = -t66*memory.xk_tau_x_2;
+    const Scalar t150 = std::abs(t146);
+    const Scalar t151 = t69*memory.xk_f_y_1;
+    const Scalar t152 = t71*memory.xk_f_y_2;
+    const Scalar t153 = (-t63*t15 + t63*t18 + t148 + t149 + t34*t150 + t151 + t152)*t41 + t0;
+    const Scalar t154 = Scalar(1)/std::sqrt(t153);
+    const Scalar h_u4 = t104*t14*(Scalar(1) + t147)*t154 - (y[7] + t36)*p.R;
+    const Scalar t155 = std::sqrt(t153) + y[7];
+    const Scalar g_u4_v_yG = t155*t15*p.k;
+    const Scalar t156 = t121*t147 + t119 + t120;
+    const Scalar w_u4_v_yG = (t1*t156*t14 + t123 + t124 + t125 + t126 + t150 + t127 + t128)*t154;
+    const Scalar g_u4_w_x = -t88*t155*t15;
+    const Scalar w_u4_w_x = (-t89*t156*t14 + t129 + t130 - t150*p.l + t131 + t132 + t133 + t134)*t154;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
-    const Scalar t162 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t157 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t163 = t24 + t27 + t83 + t84 + t59 + t60;
-    const Scalar t164 = ctrlgen::sign(t163);
-    const Scalar t165 = std::abs(t163);
-    const Scalar t166 = (t63*t23 - t63*t26 + t142 + t143 + t34*t165 + t70 + t72)*t42 + t0;
-    const Scalar t167 = Scalar(1)/std::sqrt(t166);
-    const Scalar h_u5 = t162*t25*(Scalar(1) + t164)*t167 - (y[8] + t36)*p.R;
-    const Scalar t168 = std::sqrt(t166) + y[8];
-    const Scalar g_u5_v_xG = -t168*t26*p.k;
-    const Scalar t169 = Scalar(1)/(t22*t22*t22);
-    const Scalar t170 = t1*t169;
-    const Scalar t171 = Scalar(1)/(t25*t25*t25);
-    const Scalar t172 = -t1*t171;
-    const Scalar t173 = t170 + t172;
-    const Scalar t174 = -t1*t23;
-    const Scalar t175 = t1*t26;
-    const Scalar t176 = Scalar(1)/t25;
-    const Scalar w_u5_v_xG = ((t173*t164 + t170 + t172)*t42 + (t174 + t175 + t56 + t58 - t165 + t85 + t86)*t25)*t167*
-            t176;
-    const Scalar g_u5_w_y = t88*t168*t26;
-    const Scalar t177 = t89*t169;
-    const Scalar t178 = -t89*t171;
-    const Scalar t179 = t177 + t178;
-    const Scalar t180 = t89*t23;
-    const Scalar t181 = -t89*t26;
-    const Scalar t182 = -t95*memory.xk_f_x_1;
-    const Scalar t183 = -t97*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t179*t164 + t177 + t178)*t42 + (t180 + t181 + t165*p.l + t182 + t183 + t99 + t100)*t25)*
-            t167*t176;
+    const Scalar t158 = t24 + t27 + t83 + t84 + t59 + t60;
+    const Scalar t159 = ctrlgen::sign(t158);
+    const Scalar t160 = std::abs(t158);
+    const Scalar t161 = (t63*t23 - t63*t26 + t137 + t138 + t34*t160 + t70 + t72)*t42 + t0;
+    const Scalar t162 = Scalar(1)/std::sqrt(t161);
+    const Scalar h_u5 = t157*t25*(Scalar(1) + t159)*t162 - (y[8] + t36)*p.R;
+    const Scalar t163 = std::sqrt(t161) + y[8];
+    const Scalar g_u5_v_xG = -t163*t26*p.k;
+    const Scalar t164 = Scalar(1)/(t22*t22*t22);
+    const Scalar t165 = t1*t164;
+    const Scalar t166 = Scalar(1)/(t25*t25*t25);
+    const Scalar t167 = -t1*t166;
+    const Scalar t168 = t165 + t167;
+    const Scalar t169 = -t1*t23;
+    const Scalar t170 = t1*t26;
+    const Scalar t171 = Scalar(1)/t25;
+    const Scalar w_u5_v_xG = ((t168*t159 + t165 + t167)*t42 + (t169 + t170 + t56 + t58 - t160 + t85 + t86)*t25)*t162*
+            t171;
+    const Scalar g_u5_w_y = t88*t163*t26;
+    const Scalar t172 = t89*t164;
+    const Scalar t173 = -t89*t166;
+    const Scalar t174 = t172 + t173;
+    const Scalar t175 = t89*t23;
+    const Scalar t176 = -t89*t26;
+    const Scalar t177 = -t95*memory.xk_f_x_1;
+    const Scalar t178 = -t97*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t174*t159 + t172 + t173)*t42 + (t175 + t176 + t160*p.l + t177 + t178 + t99 + t100)*t25)*
+            t162*t171;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
-    const Scalar t184 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t179 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t185 = t30 + t33 + t126 + t127 + t107 + t108;
-    const Scalar t186 = ctrlgen::sign(t185);
-    const Scalar t187 = std::abs(t185);
-    const Scalar t188 = (-t63*t29 + t63*t32 + t153 + t154 + t34*t187 + t114 + t115)*t45 + t0;
-    const Scalar t189 = Scalar(1)/std::sqrt(t188);
-    const Scalar h_u6 = t184*t28*(Scalar(1) + t186)*t189 - (y[9] + t36)*p.R;
-    const Scalar t190 = std::sqrt(t188) + y[9];
-    const Scalar g_u6_v_yG = -t190*t29*p.k;
-    const Scalar t191 = Scalar(1)/(t28*t28*t28);
-    const Scalar t192 = t1*t191;
-    const Scalar t193 = Scalar(1)/(t31*t31*t31);
-    const Scalar t194 = -t1*t193;
-    const Scalar t195 = t192 + t194;
-    const Scalar t196 = t1*t29;
-    const Scalar t197 = -t1*t32;
-    const Scalar t198 = Scalar(1)/t28;
-    const Scalar w_u6_v_yG = (-(t195*t186 + t192 + t194)*t45 + (t196 + t197 + t105 + t106 - t187 + t128 + t129)*t28)*
-            t189*t198;
-    const Scalar g_u6_w_x = -t88*t190*t29;
-    const Scalar t199 = t89*t191;
-    const Scalar t200 = -t89*t193;
-    const Scalar t201 = t199 + t200;
-    const Scalar t202 = t89*t29;
-    const Scalar t203 = -t89*t32;
-    const Scalar t204 = t95*memory.xk_f_y_1;
-    const Scalar t205 = t97*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t201*t186 + t199 + t200)*t45 + (t202 + t203 - t187*p.l + t204 + t205 + t138 + t139)*t28)*
-            t189*t198;
+    const Scalar t180 = t30 + t33 + t125 + t126 + t107 + t108;
+    const Scalar t181 = ctrlgen::sign(t180);
+    const Scalar t182 = std::abs(t180);
+    const Scalar t183 = (-t63*t29 + t63*t32 + t148 + t149 + t34*t182 + t114 + t115)*t45 + t0;
+    const Scalar t184 = Scalar(1)/std::sqrt(t183);
+    const Scalar h_u6 = t179*t28*(Scalar(1) + t181)*t184 - (y[9] + t36)*p.R;
+    const Scalar t185 = std::sqrt(t183) + y[9];
+    const Scalar g_u6_v_yG = -t185*t29*p.k;
+    const Scalar t186 = Scalar(1)/(t28*t28*t28);
+    const Scalar t187 = -Scalar(1)/(t31*t31*t31);
+    const Scalar t188 = t186 + t187;
+    const Scalar t189 = t188*t181 + t186 + t187;
+    const Scalar t190 = t1*t29;
+    const Scalar t191 = -t1*t32;
+    const Scalar w_u6_v_yG = (-t1*t189*t28 + t190 + t191 + t105 + t106 - t182 + t127 + t128)*t184;
+    const Scalar g_u6_w_x = -t88*t185*t29;
+    const Scalar t192 = t89*t29;
+    const Scalar t193 = -t89*t32;
+    const Scalar t194 = t95*memory.xk_f_y_1;
+    const Scalar t195 = t97*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-t89*t189*t28 + t192 + t193 - t182*p.l + t194 + t195 + t133 + t134)*t184;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
-    const Scalar t206 = t174 + t175 + t56 + t58 + t85 + t86;
-    const Scalar t207 = ctrlgen::sign(t206);
-    const Scalar t208 = std::abs(t206);
-    const Scalar t209 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t208 + t145 + t146)*t44 + t0;
-    const Scalar t210 = Scalar(1)/std::sqrt(t209);
-    const Scalar h_u7 = t162*t22*(Scalar(1) + t207)*t210 - (y[10] + t36)*p.R;
-    const Scalar t211 = std::sqrt(t209) + y[10];
-    const Scalar g_u7_v_xG = t211*t23*p.k;
-    const Scalar t212 = Scalar(1)/t22;
-    const Scalar w_u7_v_xG = ((t173*t207 + t170 + t172)*t44 + (t174 + t175 + t56 + t58 + t208 + t85 + t86)*t22)*t210*
-            t212;
-    const Scalar g_u7_w_y = -t88*t211*t23;
-    const Scalar w_u7_w_y = (-(t179*t207 + t177 + t178)*t44 + (t180 + t181 - t208*p.l + t182 + t183 + t99 + t100)*t22)*
-            t210*t212;
+    const Scalar t196 = t169 + t170 + t56 + t58 + t85 + t86;
+    const Scalar t197 = ctrlgen::sign(t196);
+    const Scalar t198 = std::abs(t196);
+    const Scalar t199 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t198 + t140 + t141)*t44 + t0;
+    const Scalar t200 = Scalar(1)/std::sqrt(t199);
+    const Scalar h_u7 = t157*t22*(Scalar(1) + t197)*t200 - (y[10] + t36)*p.R;
+    const Scalar t201 = std::sqrt(t199) + y[10];
+    const Scalar g_u7_v_xG = t201*t23*p.k;
+    const Scalar t202 = Scalar(1)/t22;
+    const Scalar w_u7_v_xG = ((t168*t197 + t165 + t167)*t44 + (t169 + t170 + t56 + t58 + t198 + t85 + t86)*t22)*t200*
+            t202;
+    const Scalar g_u7_w_y = -t88*t201*t23;
+    const Scalar w_u7_w_y = (-(t174*t197 + t172 + t173)*t44 + (t175 + t176 - t198*p.l + t177 + t178 + t99 + t100)*t22)*
+            t200*t202;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
-    const Scalar t213 = t196 + t197 + t105 + t106 + t128 + t129;
-    const Scalar t214 = ctrlgen::sign(t213);
-    const Scalar t215 = std::abs(t213);
-    const Scalar t216 = (t63*t29 - t63*t32 + t111 + t112 + t34*t215 + t156 + t157)*t47 + t0;
-    const Scalar t217 = Scalar(1)/std::sqrt(t216);
-    const Scalar h_u8 = t184*t31*(Scalar(1) + t214)*t217 - (y[11] + t36)*p.R;
-    const Scalar t218 = std::sqrt(t216) + y[11];
-    const Scalar g_u8_v_yG = t218*t32*p.k;
-    const Scalar t219 = Scalar(1)/t31;
-    const Scalar w_u8_v_yG = (-(t195*t214 + t192 + t194)*t47 + (t196 + t197 + t105 + t106 + t215 + t128 + t129)*t31)*
-            t217*t219;
-    const Scalar g_u8_w_x = t88*t218*t32;
-    const Scalar w_u8_w_x = (-(t201*t214 + t199 + t200)*t47 + (t202 + t203 + t215*p.l + t204 + t205 + t138 + t139)*t31)*
-            t217*t219;
-    const Scalar t220 = Scalar(1.89e-25)*(Scalar(215555719) - Scalar(14563979200000)*p.l);
-    const Scalar t221 = Scalar(1.89e-25)*(Scalar(215555719) + Scalar(14563979200000)*p.l);
-    const Scalar t222 = Scalar(1e-23)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l);
-    const Scalar t223 = Scalar(1e-23)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l);
-    const Scalar qa_x_G = t220*e_u2*phi_u2 + t220*e_u4*phi_u4 + t221*e_u6*phi_u6 + t221*e_u8*phi_u8 - t222*e_u1*
-            phi_u1 - t222*e_u3*phi_u3 - t223*e_u5*phi_u5 - t223*e_u7*phi_u7;
-    const Scalar t224 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l);
-    const Scalar t225 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l);
-    const Scalar t226 = Scalar(2e-31)*(Scalar(457337055707) - Scalar(36846053450400)*p.l);
-    const Scalar t227 = Scalar(2e-31)*(Scalar(457337055707) + Scalar(36846053450400)*p.l);
-    const Scalar qa_v_xG = (t224*phi_u1 + g_u1_v_xG)*e_u1 + (t224*phi_u3 + g_u3_v_xG)*e_u3 + (t225*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t225*phi_u7 + g_u7_v_xG)*e_u7 + t226*e_u2*phi_u2 + t226*e_u4*phi_u4 + t227*e_u6*phi_u6 + t227*e_u8*
+    const Scalar t203 = t190 + t191 + t105 + t106 + t127 + t128;
+    const Scalar t204 = ctrlgen::sign(t203);
+    const Scalar t205 = std::abs(t203);
+    const Scalar t206 = (t63*t29 - t63*t32 + t111 + t112 + t34*t205 + t151 + t152)*t47 + t0;
+    const Scalar t207 = Scalar(1)/std::sqrt(t206);
+    const Scalar h_u8 = t179*t31*(Scalar(1) + t204)*t207 - (y[11] + t36)*p.R;
+    const Scalar t208 = std::sqrt(t206) + y[11];
+    const Scalar g_u8_v_yG = t208*t32*p.k;
+    const Scalar t209 = t188*t204 + t186 + t187;
+    const Scalar w_u8_v_yG = (-t1*t209*t31 + t190 + t191 + t105 + t106 + t205 + t127 + t128)*t207;
+    const Scalar g_u8_w_x = t88*t208*t32;
+    const Scalar w_u8_w_x = (-t89*t209*t31 + t192 + t193 + t205*p.l + t194 + t195 + t133 + t134)*t207;
+    const Scalar t210 = Scalar(2e-28)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l);
+    const Scalar t211 = Scalar(2e-28)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l);
+    const Scalar t212 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l);
+    const Scalar t213 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l);
+    const Scalar qa_x_G = t210*e_u2*phi_u2 + t210*e_u4*phi_u4 + t211*e_u6*phi_u6 + t211*e_u8*phi_u8 - t212*e_u1*
+            phi_u1 - t212*e_u3*phi_u3 - t213*e_u5*phi_u5 - t213*e_u7*phi_u7;
+    const Scalar t214 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l);
+    const Scalar t215 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l);
+    const Scalar t216 = Scalar(4e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l);
+    const Scalar t217 = Scalar(4e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l);
+    const Scalar qa_v_xG = (t214*phi_u1 + g_u1_v_xG)*e_u1 + (t214*phi_u3 + g_u3_v_xG)*e_u3 + (t215*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t215*phi_u7 + g_u7_v_xG)*e_u7 + t216*e_u2*phi_u2 + t216*e_u4*phi_u4 + t217*e_u6*phi_u6 + t217*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t228 = Scalar(6e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l);
-    const Scalar t229 = Scalar(6e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l);
-    const Scalar t230 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l);
-    const Scalar t231 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l);
-    const Scalar qa_y_G = -t228*e_u1*phi_u1 - t228*e_u3*phi_u3 - t229*e_u5*phi_u5 - t229*e_u7*phi_u7 - t230*e_u2*
-            phi_u2 - t230*e_u4*phi_u4 - t231*e_u6*phi_u6 - t231*e_u8*phi_u8;
-    const Scalar t232 = Scalar(2e-25)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l);
-    const Scalar t233 = Scalar(2e-25)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l);
-    const Scalar t234 = Scalar(2e-30)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l);
-    const Scalar t235 = Scalar(2e-30)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l);
-    const Scalar qa_v_yG = (t232*phi_u2 + g_u2_v_yG)*e_u2 + (t232*phi_u4 + g_u4_v_yG)*e_u4 + (t233*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t233*phi_u8 + g_u8_v_yG)*e_u8 - t234*e_u1*phi_u1 - t234*e_u3*phi_u3 - t235*e_u5*phi_u5 - t235*e_u7*
+    const Scalar t218 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l);
+    const Scalar t219 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l);
+    const Scalar t220 = Scalar(6e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l);
+    const Scalar t221 = Scalar(6e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l);
+    const Scalar qa_y_G = -t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8 - t220*e_u1*
+            phi_u1 - t220*e_u3*phi_u3 - t221*e_u5*phi_u5 - t221*e_u7*phi_u7;
+    const Scalar t222 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l);
+    const Scalar t223 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l);
+    const Scalar t224 = Scalar(1.2e-29)*(Scalar(31025717851) - Scalar(185301802495000)*p.l);
+    const Scalar t225 = Scalar(1.2e-29)*(Scalar(31025717851) + Scalar(185301802495000)*p.l);
+    const Scalar qa_v_yG = (t222*phi_u2 + g_u2_v_yG)*e_u2 + (t222*phi_u4 + g_u4_v_yG)*e_u4 + (t223*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t223*phi_u8 + g_u8_v_yG)*e_u8 - t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*
             phi_u7;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t236 = Scalar(4e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l);
-    const Scalar t237 = Scalar(4e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l);
-    const Scalar t238 = Scalar(2e-26)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t239 = Scalar(2e-26)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t236*e_u2*phi_u2 - t236*e_u4*phi_u4 - t237*e_u6*phi_u6 - t237*e_u8*phi_u8 - t238*e_u5*
-            phi_u5 - t238*e_u7*phi_u7 - t239*e_u1*phi_u1 - t239*e_u3*phi_u3;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t242 = Scalar(1.6e-30)*(Scalar(20680511620750) - Scalar(73570146009)*p.l);
-    const Scalar t243 = Scalar(1.6e-30)*(Scalar(20680511620750) + Scalar(73570146009)*p.l);
-    const Scalar qa_w_y = (-t240*phi_u1 + g_u1_w_y)*e_u1 + (-t240*phi_u3 + g_u3_w_y)*e_u3 + (-t241*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t241*phi_u7 + g_u7_w_y)*e_u7 + t242*e_u6*phi_u6 + t242*e_u8*phi_u8 + t243*e_u2*phi_u2 + t243*e_u4*
+    const Scalar t226 = Scalar(1.6e-24)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t227 = Scalar(1.6e-24)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l);
+    const Scalar t228 = Scalar(2e-26)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l);
+    const Scalar t229 = Scalar(2e-26)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l);
+    const Scalar qa_theta_y = -t226*e_u2*phi_u2 - t226*e_u4*phi_u4 - t227*e_u6*phi_u6 - t227*e_u8*phi_u8 - t228*e_u5*
+            phi_u5 - t228*e_u7*phi_u7 - t229*e_u1*phi_u1 - t229*e_u3*phi_u3;
+    const Scalar t230 = Scalar(8e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l);
+    const Scalar t231 = Scalar(8e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l);
+    const Scalar t232 = Scalar(2e-28)*(Scalar(150992984589) - Scalar(38839558280)*p.l);
+    const Scalar t233 = Scalar(2e-28)*(Scalar(150992984589) + Scalar(38839558280)*p.l);
+    const Scalar qa_w_y = (-t230*phi_u1 + g_u1_w_y)*e_u1 + (-t230*phi_u3 + g_u3_w_y)*e_u3 + (-t231*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t231*phi_u7 + g_u7_w_y)*e_u7 + t232*e_u6*phi_u6 + t232*e_u8*phi_u8 + t233*e_u2*phi_u2 + t233*e_u4*
             phi_u4;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t244 = Scalar(1e-24)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l);
-    const Scalar t245 = Scalar(1e-24)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l);
-    const Scalar t246 = Scalar(1.6e-24)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t247 = Scalar(1.6e-24)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l);
-    const Scalar qa_theta_x = t244*e_u6*phi_u6 + t244*e_u8*phi_u8 + t245*e_u2*phi_u2 + t245*e_u4*phi_u4 - t246*e_u1*
-            phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7;
-    const Scalar t248 = Scalar(2e-27)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t249 = Scalar(2e-27)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t250 = Scalar(4e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l);
-    const Scalar t251 = Scalar(4e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l);
-    const Scalar qa_w_x = (t248*phi_u2 + g_u2_w_x)*e_u2 + (t248*phi_u4 + g_u4_w_x)*e_u4 + (t249*phi_u6 + g_u6_w_x)*
-            e_u6 + (t249*phi_u8 + g_u8_w_x)*e_u8 - t250*e_u5*phi_u5 - t250*e_u7*phi_u7 - t251*e_u1*phi_u1 - t251*e_u3*
+    const Scalar t234 = Scalar(4e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l);
+    const Scalar t235 = Scalar(4e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l);
+    const Scalar t236 = Scalar(3.2e-24)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l);
+    const Scalar t237 = Scalar(3.2e-24)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l);
+    const Scalar qa_theta_x = t234*e_u6*phi_u6 + t234*e_u8*phi_u8 + t235*e_u2*phi_u2 + t235*e_u4*phi_u4 - t236*e_u1*
+            phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7;
+    const Scalar t238 = Scalar(2e-27)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t239 = Scalar(2e-27)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t240 = Scalar(4e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l);
+    const Scalar t241 = Scalar(4e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l);
+    const Scalar qa_w_x = (t238*phi_u2 + g_u2_w_x)*e_u2 + (t238*phi_u4 + g_u4_w_x)*e_u4 + (t239*phi_u6 + g_u6_w_x)*
+            e_u6 + (t239*phi_u8 + g_u8_w_x)*e_u8 - t240*e_u5*phi_u5 - t240*e_u7*phi_u7 - t241*e_u1*phi_u1 - t241*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t252 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l);
-    const Scalar t253 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l);
-    const Scalar t254 = Scalar(3.2e-28)*(Scalar(8006255586) - Scalar(297055282324375)*p.l);
-    const Scalar t255 = Scalar(3.2e-28)*(Scalar(8006255586) + Scalar(297055282324375)*p.l);
-    const Scalar qa_xk_f_x_1 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
-            phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
-    const Scalar t256 = Scalar(2e-30)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l);
-    const Scalar t257 = Scalar(2e-30)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l);
-    const Scalar t258 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l);
-    const Scalar t259 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l);
-    const Scalar qa_xk_f_x_2 = t256*e_u6*phi_u6 + t256*e_u8*phi_u8 + t257*e_u2*phi_u2 + t257*e_u4*phi_u4 - t258*e_u1*
-            phi_u1 - t258*e_u3*phi_u3 - t259*e_u5*phi_u5 - t259*e_u7*phi_u7;
-    const Scalar t260 = Scalar(4e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l);
-    const Scalar t261 = Scalar(4e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l);
-    const Scalar t262 = Scalar(4e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l);
-    const Scalar t263 = Scalar(4e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l);
-    const Scalar qa_xk_f_y_1 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 + t262*e_u2*
-            phi_u2 + t262*e_u4*phi_u4 + t263*e_u6*phi_u6 + t263*e_u8*phi_u8;
-    const Scalar t264 = Scalar(2e-24)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l);
-    const Scalar t265 = Scalar(2e-24)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l);
-    const Scalar t266 = Scalar(4e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l);
-    const Scalar t267 = Scalar(4e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l);
-    const Scalar qa_xk_f_y_2 = -t264*e_u2*phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8 + t266*e_u1*
-            phi_u1 + t266*e_u3*phi_u3 + t267*e_u5*phi_u5 + t267*e_u7*phi_u7;
-    const Scalar t268 = Scalar(2e-27)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l);
-    const Scalar t269 = Scalar(2e-27)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l);
-    const Scalar t270 = Scalar(8e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t271 = Scalar(8e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t268*e_u5*phi_u5 + t268*e_u7*phi_u7 + t269*e_u1*phi_u1 + t269*e_u3*phi_u3 + t270*e_u2*
-            phi_u2 + t270*e_u4*phi_u4 + t271*e_u6*phi_u6 + t271*e_u8*phi_u8;
-    const Scalar t272 = Scalar(2e-27)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t273 = Scalar(2e-27)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar t274 = Scalar(2e-27)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t275 = Scalar(2e-27)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t272*e_u1*phi_u1 + t272*e_u3*phi_u3 + t273*e_u5*phi_u5 + t273*e_u7*phi_u7 + t274*e_u2*
-            phi_u2 + t274*e_u4*phi_u4 + t275*e_u6*phi_u6 + t275*e_u8*phi_u8;
-    const Scalar t276 = Scalar(2e-26)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l);
-    const Scalar t277 = Scalar(2e-26)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l);
-    const Scalar t278 = Scalar(2e-27)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t279 = Scalar(2e-27)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t276*e_u6*phi_u6 - t276*e_u8*phi_u8 - t277*e_u2*phi_u2 - t277*e_u4*phi_u4 + t278*e_u1*
-            phi_u1 + t278*e_u3*phi_u3 + t279*e_u5*phi_u5 + t279*e_u7*phi_u7;
-    const Scalar t280 = Scalar(3.2e-24)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l);
-    const Scalar t281 = Scalar(3.2e-24)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l);
-    const Scalar t282 = Scalar(1e-25)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l);
-    const Scalar t283 = Scalar(1e-25)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l);
-    const Scalar qa_xk_tau_x_2 = -t280*e_u2*phi_u2 - t280*e_u4*phi_u4 - t281*e_u6*phi_u6 - t281*e_u8*phi_u8 + t282*e_u1*
-            phi_u1 + t282*e_u3*phi_u3 + t283*e_u5*phi_u5 + t283*e_u7*phi_u7;
+    const Scalar t242 = Scalar(5e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l);
+    const Scalar t243 = Scalar(5e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l);
+    const Scalar t244 = Scalar(8e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l);
+    const Scalar t245 = Scalar(8e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l);
+    const Scalar qa_xk_f_x_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 - t244*e_u2*
+            phi_u2 - t244*e_u4*phi_u4 - t245*e_u6*phi_u6 - t245*e_u8*phi_u8;
+    const Scalar t246 = Scalar(6e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l);
+    const Scalar t247 = Scalar(6e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l);
+    const Scalar t248 = Scalar(3.2e-30)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l);
+    const Scalar t249 = Scalar(3.2e-30)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l);
+    const Scalar qa_xk_f_x_2 = -t246*e_u1*phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7 + t248*e_u6*
+            phi_u6 + t248*e_u8*phi_u8 + t249*e_u2*phi_u2 + t249*e_u4*phi_u4;
+    const Scalar t250 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l);
+    const Scalar t251 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l);
+    const Scalar t252 = Scalar(4e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l);
+    const Scalar t253 = Scalar(4e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l);
+    const Scalar qa_xk_f_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u1*
+            phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7;
+    const Scalar t254 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l);
+    const Scalar t255 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l);
+    const Scalar t256 = Scalar(4e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l);
+    const Scalar t257 = Scalar(4e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l);
+    const Scalar qa_xk_f_y_2 = -t254*e_u2*phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8 + t256*e_u1*
+            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
+    const Scalar t258 = Scalar(4e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l);
+    const Scalar t259 = Scalar(4e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l);
+    const Scalar t260 = Scalar(9.6e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l);
+    const Scalar t261 = Scalar(9.6e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l);
+    const Scalar qa_xk_tau_y_1 = t258*e_u2*phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8 + t260*e_u5*
+            phi_u5 + t260*e_u7*phi_u7 + t261*e_u1*phi_u1 + t261*e_u3*phi_u3;
+    const Scalar t262 = Scalar(8e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l);
+    const Scalar t263 = Scalar(8e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l);
+    const Scalar t264 = Scalar(4e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l);
+    const Scalar t265 = Scalar(4e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 + t264*e_u2*
+            phi_u2 + t264*e_u4*phi_u4 + t265*e_u6*phi_u6 + t265*e_u8*phi_u8;
+    const Scalar t266 = Scalar(1.4e-25)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l);
+    const Scalar t267 = Scalar(1.4e-25)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l);
+    const Scalar t268 = Scalar(2e-27)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t269 = Scalar(2e-27)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t266*e_u6*phi_u6 - t266*e_u8*phi_u8 - t267*e_u2*phi_u2 - t267*e_u4*phi_u4 + t268*e_u1*
+            phi_u1 + t268*e_u3*phi_u3 + t269*e_u5*phi_u5 + t269*e_u7*phi_u7;
+    const Scalar t270 = Scalar(1.4e-26)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l);
+    const Scalar t271 = Scalar(1.4e-26)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l);
+    const Scalar t272 = Scalar(2e-25)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l);
+    const Scalar t273 = Scalar(2e-25)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l);
+    const Scalar qa_xk_tau_x_2 = t270*e_u1*phi_u1 + t270*e_u3*phi_u3 + t271*e_u5*phi_u5 + t271*e_u7*phi_u7 - t272*e_u2*
+            phi_u2 - t272*e_u4*phi_u4 - t273*e_u6*phi_u6 - t273*e_u8*phi_u8;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t284 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503481293071)*p.l))*qa_v_xG +
-            (Scalar(4e-25)*(Scalar(14176927253) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
-            (Scalar(5e-31)*(Scalar(166228505977) - Scalar(1134913620580000)*p.l))*qa_v_yG -
-            (Scalar(1e-30)*(Scalar(170790552629) - Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
-            (Scalar(1e-29)*(Scalar(243220046887) + Scalar(1226623896370)*p.l))*qa_w_x -
-            (Scalar(2.5e-26)*(Scalar(2764079827) - Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(281650787617) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1.5e-28)*(Scalar(37975720153) - Scalar(3.5571101273e+16)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(487100365461) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-29)*(Scalar(53391030103) - Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-28)*(Scalar(543367421419) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(620385700391) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(5e-29)*(Scalar(685840705989) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) - Scalar(91150561757)*p.l))*qa_x_G;
-    out.u[0] = t284*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t274 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
+            (Scalar(2e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(2e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l))*qa_w_y -
+            (Scalar(3.5e-27)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l))*qa_v_xG -
+            (Scalar(1e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
+            (Scalar(3e-30)*(Scalar(31025717851) - Scalar(185301802495000)*p.l))*qa_v_yG -
+            (Scalar(5e-28)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l))*qa_y_G -
+            (Scalar(1e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.4e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-27)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l))*qa_x_G +
+            (Scalar(8e-25)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
+            (Scalar(1e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l))*qa_w_x;
+    out.u[0] = t274*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t285 = -(Scalar(2.5e-25)*(Scalar(102930407269) + Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) - Scalar(389346998869)*p.l))*qa_v_yG -
-            (Scalar(4e-31)*(Scalar(20680511620750) + Scalar(73570146009)*p.l))*qa_w_y -
-            (Scalar(4.725e-26)*(Scalar(215555719) - Scalar(14563979200000)*p.l))*qa_x_G -
-            (Scalar(5e-31)*(Scalar(225157242703) + Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(244584467303) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(8e-25)*(Scalar(2705190967) - Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1e-24)*(Scalar(2.77719068923e+21) - Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
-            (Scalar(5e-25)*(Scalar(3.01797345885e+21) - Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
-            (Scalar(1e-25)*(Scalar(445692108977) - Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
-            (Scalar(5e-32)*(Scalar(457337055707) - Scalar(36846053450400)*p.l))*qa_v_xG +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(380311224553)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540230833847) - Scalar(1.88511886874e+26)*p.l))*qa_w_x +
-            (Scalar(8e-29)*(Scalar(8006255586) - Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-28)*(Scalar(842850748829) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2e-26)*(Scalar(97334722701) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t285*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t275 = (Scalar(4e-25)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
+            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-29)*(Scalar(150992984589) + Scalar(38839558280)*p.l))*qa_w_y -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-29)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l))*qa_x_G -
+            (Scalar(1e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(2e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
+            (Scalar(3.5e-26)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l))*qa_v_xG -
+            (Scalar(1e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-26)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(8e-31)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
+    out.u[1] = t275*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t284*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t274*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t285*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t275*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t286 = -(Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503481293071)*p.l))*qa_v_xG +
-            (Scalar(4e-25)*(Scalar(14176927253) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_x +
-            (Scalar(5e-31)*(Scalar(166228505977) + Scalar(1134913620580000)*p.l))*qa_v_yG -
-            (Scalar(1e-30)*(Scalar(170790552629) + Scalar(1.82288815074e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(3728095119)*p.l))*qa_xk_f_x_1 +
-            (Scalar(1e-29)*(Scalar(243220046887) - Scalar(1226623896370)*p.l))*qa_w_x -
-            (Scalar(2.5e-26)*(Scalar(2764079827) + Scalar(3.56531314776e+24)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(281650787617) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(231564783679)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1.5e-28)*(Scalar(37975720153) + Scalar(3.5571101273e+16)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(487100365461) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-29)*(Scalar(53391030103) + Scalar(7168296634750000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-28)*(Scalar(543367421419) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-27)*(Scalar(620385700391) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(5e-29)*(Scalar(685840705989) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(2.5e-24)*(Scalar(9.27643784788e+21) + Scalar(91150561757)*p.l))*qa_x_G;
-    out.u[4] = t286*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t276 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
+            (Scalar(2e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(2e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l))*qa_w_y -
+            (Scalar(3.5e-27)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l))*qa_v_xG -
+            (Scalar(1e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
+            (Scalar(3e-30)*(Scalar(31025717851) + Scalar(185301802495000)*p.l))*qa_v_yG -
+            (Scalar(5e-28)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l))*qa_y_G -
+            (Scalar(1e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2.4e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5e-27)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
+            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l))*qa_x_G +
+            (Scalar(8e-25)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
+            (Scalar(1e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l))*qa_w_x;
+    out.u[4] = t276*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t287 = -(Scalar(2.5e-25)*(Scalar(102930407269) - Scalar(6.64129691246e+24)*p.l))*qa_theta_x -
-            (Scalar(5e-26)*(Scalar(1.34609324486e+22) + Scalar(389346998869)*p.l))*qa_v_yG -
-            (Scalar(4e-31)*(Scalar(20680511620750) - Scalar(73570146009)*p.l))*qa_w_y -
-            (Scalar(4.725e-26)*(Scalar(215555719) + Scalar(14563979200000)*p.l))*qa_x_G -
-            (Scalar(5e-31)*(Scalar(225157242703) - Scalar(1.63303066169e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(244584467303) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(8e-25)*(Scalar(2705190967) + Scalar(4.468568625175e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1e-24)*(Scalar(2.77719068923e+21) + Scalar(55755362359)*p.l))*qa_xk_f_y_1 +
-            (Scalar(5e-25)*(Scalar(3.01797345885e+21) + Scalar(177341330203)*p.l))*qa_xk_f_y_2 +
-            (Scalar(1e-25)*(Scalar(445692108977) + Scalar(3.564840698105e+25)*p.l))*qa_theta_y -
-            (Scalar(5e-32)*(Scalar(457337055707) + Scalar(36846053450400)*p.l))*qa_v_xG +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(380311224553)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540230833847) + Scalar(1.88511886874e+26)*p.l))*qa_w_x +
-            (Scalar(8e-29)*(Scalar(8006255586) + Scalar(297055282324375)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-28)*(Scalar(842850748829) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(2e-26)*(Scalar(97334722701) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t287*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t277 = (Scalar(4e-25)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
+            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-29)*(Scalar(150992984589) - Scalar(38839558280)*p.l))*qa_w_y -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-29)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l))*qa_x_G -
+            (Scalar(1e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(2e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
+            (Scalar(3.5e-26)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(1e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l))*qa_v_xG -
+            (Scalar(1e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(5e-26)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l))*qa_y_G -
+            (Scalar(5e-28)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(8e-31)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
+    out.u[5] = t277*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t286*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t276*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t287*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t277*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     return out;

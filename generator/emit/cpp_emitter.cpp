@@ -439,6 +439,14 @@ struct LinearStates {
     std::vector<std::vector<numeric>> A, B;
 };
 
+// Every signal as its expression in the law's inputs (signals use earlier
+// ones): the controller's rates and their linearity are read through them.
+lst signal_expressions(const Law& law) {
+    lst signals;
+    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+    return signals;
+}
+
 std::optional<LinearStates> linear_states(const Law& law, const lst& signals, const std::string& measured) {
     std::map<std::string, std::string> input_text;  // name -> C++ text, for measurements and outputs
     std::vector<std::string> order;
@@ -491,12 +499,12 @@ std::string matrix_literal(const std::vector<std::vector<numeric>>& rows) {
 }
 
 // controller_rates() and step() of a dynamic law.
-std::string dynamics(const Model& model, const Law& law, std::map<std::string, std::string> access, const std::string& measured) {
+// `signals` as signal_expressions() gives them (evaluate() computes the
+// signals; here they are their expressions), `linear` as linear_states().
+std::string dynamics(const Model& model, const Law& law, std::map<std::string, std::string> access, const std::string& measured,
+                     const lst& signals, const std::optional<LinearStates>& linear) {
     law_access(law, access, "");
     for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("u[{}]", j);
-    // Signals are computed by evaluate(); here they are their expressions.
-    lst signals;
-    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
     std::vector<Assignment> targets;
     for (size_t i = 0; i < law.states.size(); ++i)
         targets.push_back({fmt::format("out[{}]", i), law.states[i].derivative.subs(signals)});
@@ -513,7 +521,6 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
                               ") noexcept {");
     s += unused(body, {{"p", "p."}, {"c", "c."}, {measured, measured + "["}, {"u", "u["}, {"z", "z["}}, "    ");
     s += "    ControllerStateVector<Scalar> out{};\n" + body + "    return out;\n}\n\n";
-    const std::optional<LinearStates> linear = linear_states(law, signals, measured);
     const std::string signature = "template <typename Scalar>\n"
          "inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const " + measured_type + "& " +
          measured + ",\n                           Memory<Scalar>& memory, Scalar dt) noexcept {\n";
@@ -569,6 +576,8 @@ std::string controller_header(const Model& model, const Law& law) {
     law_access(law, access, "memory");
     const bool dynamic = !law.states.empty();
     const std::string measured = law.reads_outputs ? "y" : "x";
+    const lst signals = signal_expressions(law);
+    const std::optional<LinearStates> linear = dynamic ? linear_states(law, signals, measured) : std::nullopt;
     const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
@@ -630,9 +639,7 @@ std::string controller_header(const Model& model, const Law& law) {
         for (const ControllerState& z : law.states)
             s += field("    ", "Scalar " + z.name + " = Scalar(" + shortest(z.initial) + ");", doc_comment("", z.doc));
         if (law.remembers_mode) s += "    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n";
-        lst signals;
-        for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
-        if (const auto linear = linear_states(law, signals, measured)) {
+        if (linear) {
             s += "    // The exact discretisation step() advances the states with, for the step hold_step\n"
                  "    // (0: not yet computed; step() computes it when dt differs).\n";
             s += "    Scalar hold_step = Scalar(0);\n";
@@ -663,7 +670,7 @@ std::string controller_header(const Model& model, const Law& law) {
     s += guard + unused(lean_body, args, indent);
     s += indent + "Control<Scalar> out{};\n" + lean_body + "}\n\n";
     if (dynamic) {
-        s += dynamics(model, law, plain_access, measured);
+        s += dynamics(model, law, plain_access, measured, signals, linear);
     } else if (!law.remembers_mode) {
         // Every controller can be called as evaluate(p, c, x, memory), so
         // code that drives any generated law needs one calling convention.

@@ -20,37 +20,12 @@ std::string scalar_literal(const numeric& n) {
     return fmt::format("Scalar({})", n.to_double());
 }
 
-namespace {
-
-// The printed form of e with each definition in it replaced by the printed
-// form of its own expression: one subterm, which CSE computes once however
-// many expressions use it.
-struct DefinitionsPrinted : map_function {
-    const std::set<std::string>& parameters;
-    // Definitions by identity, other nodes by address; `alive` holds the
-    // nodes so that no address is reused (GiNaC builds a sum's terms anew on
-    // every op(), and frees them).
-    std::map<const void*, ex> done;
-    std::vector<ex> alive;
-    explicit DefinitionsPrinted(const std::set<std::string>& p) : parameters(p) {}
-    ex operator()(const ex& e) override {
-        if (e.nops() == 0) return e;
-        const bool named = is_exactly_a<definition>(e);
-        const void* key = named ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
-        if (const auto found = done.find(key); found != done.end()) return found->second;
-        const ex value = named ? (*this)(printed_form(ex_to<definition>(e).expression(), parameters)) : e.map(*this);
-        done.emplace(key, value);
-        alive.push_back(e);
-        return value;
-    }
-};
-
-}  // namespace
-
 int ExpressionGraph::add(const ex& e) {
     if (const auto known = by_expression_.find(&ex_to<basic>(e)); known != by_expression_.end()) return known->second;
-    DefinitionsPrinted inline_definitions(parameters_);
-    const int id = add(to_term(inline_definitions(printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_))));
+    // Each definition replaced by the printed form of its own expression: one
+    // subterm, which CSE computes once however many expressions use it.
+    const ex printed = printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_);
+    const int id = add(to_term(replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); })));
     by_expression_.emplace(&ex_to<basic>(e), id);
     added_.push_back(e);
     return id;

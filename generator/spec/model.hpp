@@ -99,6 +99,9 @@ struct MassMatrixBlock {
     std::string matrix_name;     // the matrix definition used, or empty for an inline M
     GiNaC::matrix M;             // k x k
     GiNaC::matrix forces;        // k x 1
+    // The reader's split of the forces, F = F0(x) + B(x) u + (disturbance terms):
+    GiNaC::matrix drift_forces;  // k x 1, F0: the forces at u = 0 and no disturbance
+    GiNaC::matrix input_matrix;  // k x m, B: d forces / du
     Location where;
 };
 

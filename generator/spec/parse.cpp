@@ -391,14 +391,6 @@ private:
             model_.matrices.push_back({m.name, matrix_value(*m.node, "definition `" + m.name + "`"), m.where});
     }
 
-    // A definition stays one named atom in every expression (symbolic/definition.hpp),
-    // unless it is a number or another name: those are what they stand for.
-    static ex named(const std::string& name, const ex& expression) {
-        if (is_a<numeric>(expression.evalf()) || is_a<symbol>(expression) || is_exactly_a<definition>(expression))
-            return expression;
-        return definition(name, expression);
-    }
-
     ex parse_with(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
         return parse_over(table, text, where, context);
     }
@@ -710,13 +702,13 @@ private:
             model_.f(static_cast<unsigned>(i), 0) = parts.drift;
             for (size_t j = 0; j < m; ++j) model_.g(static_cast<unsigned>(i), static_cast<unsigned>(j)) = parts.gains[j];
         }
-        for (const MassMatrixBlock& block : model_.mass_matrix_blocks) split_block(block);
+        for (MassMatrixBlock& block : model_.mass_matrix_blocks) split_block(block);
     }
 
     // M d/dt(w) = F(x, u, d) = F0(x) + B(x) u + (disturbance terms): the rates
     // of w are M^-1 F, f's entries M^-1 F0, g's columns M^-1 B_j, each a solve
     // with the one factorisation of M, its results named.
-    void split_block(const MassMatrixBlock& block) {
+    void split_block(MassMatrixBlock& block) {
         std::vector<std::string> created;
         auto unique = [&](const std::string& wanted) {
             std::string name = wanted;
@@ -736,6 +728,12 @@ private:
             for (size_t j = 0; j < m; ++j) B[j][i] = parts.gains[j];
             F.push_back(force);
             F0.push_back(parts.drift);
+        }
+        block.drift_forces = matrix(static_cast<unsigned>(k), 1);
+        block.input_matrix = matrix(static_cast<unsigned>(k), static_cast<unsigned>(m));
+        for (size_t i = 0; i < k; ++i) {
+            block.drift_forces(static_cast<unsigned>(i), 0) = F0[i];
+            for (size_t j = 0; j < m; ++j) block.input_matrix(static_cast<unsigned>(i), static_cast<unsigned>(j)) = B[j][i];
         }
         auto names = [&](const std::string& prefix, const std::string& suffix) {
             std::vector<std::string> out;

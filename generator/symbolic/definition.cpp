@@ -128,18 +128,20 @@ namespace {
 // Both walks remember the nodes they have seen (by address: GiNaC shares
 // subexpressions, and a derivative shares many), so each is linear in the
 // size of the expression's graph, not of its tree.
-struct Inline : map_function {
+struct Replace : map_function {
+    const std::function<ex(const ex&)>& of_expression;
     // Definitions by identity, other nodes by address; `alive` holds the
     // nodes so that no address is reused (GiNaC builds a sum's terms anew on
     // every op(), and frees them).
     std::map<const void*, ex> done;
     std::vector<ex> alive;
+    explicit Replace(const std::function<ex(const ex&)>& f) : of_expression(f) {}
     ex operator()(const ex& e) override {
         if (e.nops() == 0) return e;
-        const void* key = is_exactly_a<definition>(e) ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
-        const auto found = done.find(key);
-        if (found != done.end()) return found->second;
-        const ex value = is_exactly_a<definition>(e) ? (*this)(ex_to<definition>(e).expression()) : e.map(*this);
+        const bool is_definition = is_exactly_a<definition>(e);
+        const void* key = is_definition ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
+        if (const auto found = done.find(key); found != done.end()) return found->second;
+        const ex value = is_definition ? (*this)(of_expression(ex_to<definition>(e).expression())) : e.map(*this);
         done.emplace(key, value);
         alive.push_back(e);
         return value;
@@ -157,9 +159,19 @@ void collect_definitions(const ex& e, std::set<const void*>& seen, std::vector<e
 
 }  // namespace
 
+ex named(const std::string& name, const ex& expression) {
+    if (is_a<numeric>(expression.evalf()) || is_a<symbol>(expression) || is_exactly_a<definition>(expression))
+        return expression;
+    return definition(name, expression);
+}
+
+ex replace_definitions(const ex& e, const std::function<ex(const ex&)>& of_expression) {
+    Replace replace(of_expression);
+    return replace(e);
+}
+
 ex without_definitions(const ex& e) {
-    Inline in;
-    return in(e);
+    return replace_definitions(e, [](const ex& expression) { return expression; });
 }
 
 std::vector<ex> definitions_in(const std::vector<ex>& expressions) {

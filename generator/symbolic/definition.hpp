@@ -17,6 +17,7 @@
 
 #include <ginac/ginac.h>
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -73,6 +74,16 @@ private:
 // d D/dx through D's expression (ctrlgen's derivative: abs and sign as
 // first-class functions), memoized per definition and symbol.
 GiNaC::ex derivative_of_definition(const definition& d, const GiNaC::symbol& x);
+
+// The definition `name` of `expression`, or, for a number (also one with
+// constants, 2*pi) or another name, that expression itself: what a name
+// stands for in every expression that uses it.
+GiNaC::ex named(const std::string& name, const GiNaC::ex& expression);
+
+// e with every definition D in it replaced by of_expression(E'), E' being D's
+// expression with its own definitions replaced the same way: each definition
+// and each node transformed once, however often it occurs.
+GiNaC::ex replace_definitions(const GiNaC::ex& e, const std::function<GiNaC::ex(const GiNaC::ex&)>& of_expression);
 
 // e with every definition replaced by its expression, recursively: the value
 // as a formula in the model's variables only.

@@ -8,14 +8,6 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-namespace {
-// A definition, unless the value is a number (a zero of a sparse M stays 0).
-ex named(const std::string& name, const ex& value) {
-    if (is_a<numeric>(value) || is_a<symbol>(value) || is_exactly_a<definition>(value)) return value;
-    return definition(name, value);
-}
-}  // namespace
-
 SymmetricFactors::SymmetricFactors(const matrix& M, const std::string& name,
                                    std::function<std::string(const std::string&)> unique) {
     const size_t n = M.rows();

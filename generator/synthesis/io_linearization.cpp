@@ -35,18 +35,15 @@ std::optional<std::vector<ex>> computed_torque(const Model& model, const Derivat
         for (size_t j = 0; j < i; ++j)
             if (row_of_output[j] == row_of_output[i]) return std::nullopt;
     }
-    lst zero;
-    for (const Variable& u : model.inputs) zero.append(u.symbol == 0);
-    for (const Variable& e : model.disturbances) zero.append(e.symbol == 0);
-    matrix B(static_cast<unsigned>(k), static_cast<unsigned>(k)), M_v_minus_F0(static_cast<unsigned>(k), 1);
+    // B and F0 as the reader split the forces (k inputs: B is square).
+    const matrix& B = block.input_matrix;
+    matrix M_v_minus_F0(static_cast<unsigned>(k), 1);
     std::vector<ex> v_block(k);
     for (size_t i = 0; i < k; ++i) v_block[static_cast<size_t>(row_of_output[i])] = v(static_cast<unsigned>(i), 0);
     for (unsigned r = 0; r < k; ++r) {
-        const ex force = block.forces(r, 0);
-        for (unsigned j = 0; j < k; ++j) B(r, j) = simplify(derivative(force, ex_to<symbol>(model.inputs[j].symbol))).subs(zero);
         ex Mv = 0;
         for (unsigned l = 0; l < k; ++l) Mv += block.M(r, l) * v_block[l];
-        M_v_minus_F0(r, 0) = Mv - force.subs(zero);
+        M_v_minus_F0(r, 0) = Mv - block.drift_forces(r, 0);
     }
     if (generic_rank(B) < k) return std::nullopt;
     const matrix u = B.inverse().mul(M_v_minus_F0);
