@@ -15,6 +15,7 @@ add_library(ctrlgen_core STATIC
   symbolic/zero_test.cpp
   symbolic/function_algebra.cpp
   spec/parse.cpp
+  spec/names.cpp
   analysis/lie.cpp
   analysis/relative_degree.cpp
   analysis/decoupling.cpp

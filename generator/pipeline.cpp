@@ -53,9 +53,6 @@ Compiled compile_model(Model model, const CompileOptions& options) {
     // Run before the controllers, so that what the report shows is what they used.
     if (flat) analyses.flatness();
     for (const ControllerRequest& request : model.controllers) {
-        if (request.name == "model" || request.name == "derivation")
-            throw SpecError(request.where, "[[controller]] name `" + request.name +
-                                               "` is reserved (generated/" + model.name + "/" + request.name + ".* is taken)");
         c.laws.push_back(synthesise(model, request, analyses));
         check_law_names(model, request, c.laws.back());
     }

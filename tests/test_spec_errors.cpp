@@ -344,5 +344,43 @@ TEST(SpecErrors, SpecNameEqualToALawsSignalOrGain) {
                          {"the parameter `alpha_y_1` has the name of a gain of [[controller]] `c`"}));
 }
 
+
+// The names generated code cannot hold (tests/test_names.cpp runs every role
+// against every keyword, macro and generated identifier; these are the
+// classes, each at its line).
+TEST(SpecErrors, NamesTheGeneratedCodeCannotHold) {
+    const std::string macro = valid_with("name = \"x2\"\nrate = \"x3\"", "name = \"NULL\"\nrate = \"x3\"");
+    const std::string macro_spec = [&] {
+        std::string s = macro;
+        return s.replace(s.find("rate = \"x2\""), 12, "rate = \"NULL\"");
+    }();
+    EXPECT_TRUE(reported(parse_error(macro_spec), where(macro_spec, "name = \"NULL\""),
+                         {"state name `NULL` is a macro of the standard C and C++ headers"}));
+    const std::string scalar = [] {
+        std::string s = valid_with("k = 2", "Scalar = 2");
+        return s.replace(s.find("k*x3"), 4, "Scalar*x3");
+    }();
+    EXPECT_TRUE(reported(parse_error(scalar), where(scalar, "Scalar = 2"),
+                         {"parameter name `Scalar` is a name every generated header uses"}));
+    const std::string controller = valid_with("name = \"c\"", "name = \"StateVector\"");
+    EXPECT_TRUE(reported(parse_error(controller), where(controller, "name = \"StateVector\""),
+                         {"[[controller]] name `StateVector` is a name the generated model.hpp uses"}));
+    for (const char* model : {"main", "abs", "y0", "uint8_t"}) {
+        const std::string spec = valid_with("name = \"plant\"", "name = \"" + std::string(model) + "\"");
+        EXPECT_TRUE(reported(parse_error(spec), where(spec, "name = \"" + std::string(model) + "\""),
+                             {"model name `" + std::string(model) + "`", "global scope"}));
+    }
+}
+
+TEST(SpecErrors, SingularBandAroundAnInput) {
+    const std::string spec =
+        valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\n[controller.singular_band]\naround = \"u\"\nepsilon = 1e-6");
+    EXPECT_TRUE(reported(compile_error(spec), where(spec, "around = \"u\""),
+                         {"key `singular_band.around`: must be a function of the states, not of the input `u`"}));
+    const std::string constant =
+        valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\n[controller.singular_band]\naround = \"k\"\nepsilon = 1e-6");
+    EXPECT_TRUE(reported(compile_error(constant), where(constant, "around = \"k\""), {"must depend on a state"}));
+}
+
 }  // namespace
 }  // namespace ctrlgen::test

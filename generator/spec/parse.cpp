@@ -1,5 +1,7 @@
 #include "spec/parse.hpp"
 
+#include "spec/names.hpp"
+
 #include "symbolic/definition.hpp"
 #include "symbolic/numeric_form.hpp"
 #include "symbolic/symmetric_solve.hpp"
@@ -51,26 +53,6 @@ int line_at(const std::string& text, size_t offset) {
     for (size_t i = 0; i < offset && i < text.size(); ++i)
         if (text[i] == '\n') ++line;
     return line;
-}
-
-const std::set<std::string>& cpp_keywords() {
-    static const std::set<std::string> keywords = {
-        "alignas", "alignof", "and", "and_eq", "asm", "auto", "bitand", "bitor", "bool", "break", "case", "catch",
-        "char", "char8_t", "char16_t", "char32_t", "class", "compl", "concept", "const", "consteval", "constexpr",
-        "constinit", "const_cast", "continue", "co_await", "co_return", "co_yield", "decltype", "default", "delete",
-        "do", "double", "dynamic_cast", "else", "enum", "explicit", "export", "extern", "false", "float", "for",
-        "friend", "goto", "if", "inline", "int", "long", "mutable", "namespace", "new", "noexcept", "not", "not_eq",
-        "nullptr", "operator", "or", "or_eq", "private", "protected", "public", "register", "reinterpret_cast",
-        "requires", "return", "short", "signed", "sizeof", "static", "static_assert", "static_cast", "struct",
-        "switch", "template", "this", "thread_local", "throw", "true", "try", "typedef", "typeid", "typename",
-        "union", "unsigned", "using", "virtual", "void", "volatile", "wchar_t", "while", "xor", "xor_eq"};
-    return keywords;
-}
-
-// Why `name` cannot name something in generated code: a keyword is spelled
-// like an identifier, so "not a C++ identifier" alone would puzzle the user.
-std::string not_identifier(const std::string& name) {
-    return cpp_keywords().count(name) ? "is a C++ keyword" : "is not a C++ identifier";
 }
 
 // "[[state]] `x1`", or "[[state]]" when the table has no string name yet:
@@ -213,8 +195,8 @@ private:
     }
 
     void declare(const std::string& name, const std::string& kind, const Location& where) {
-        if (!is_cpp_identifier(name))
-            throw SpecError(where, kind + " name `" + name + "` " + not_identifier(name));
+        const std::string unusable = why_unusable(name, kind == "parameter" ? NameRole::parameter : NameRole::quantity);
+        if (!unusable.empty()) throw SpecError(where, kind + " name `" + name + "` " + unusable);
         if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "I" ||
             name == "Pi" || name == "Euler" || name == "Catalan")
             throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
@@ -230,9 +212,10 @@ private:
         const int top = 1;
         model_.name = string_key(root, "name", "the spec", top, true);
         const toml::node* name_node = root.get("name");
-        if (!is_cpp_identifier(model_.name))
+        const std::string unusable = why_unusable(model_.name, NameRole::model);
+        if (!unusable.empty())
             throw SpecError(at(line_of(*name_node)),
-                            "key `name`: model name `" + model_.name + "` " + not_identifier(model_.name) + " (it becomes the namespace of the generated code)");
+                            "key `name`: model name `" + model_.name + "` " + unusable + " (it becomes the namespace of the generated code)");
         model_.title = string_key(root, "title", "the spec", top, false);
         model_.source = string_key(root, "source", "the spec", top, false);
     }
@@ -639,8 +622,9 @@ private:
             c.where = at(line_of(t));
             c.name = string_key(t, "name", "[[controller]]", line_of(t), true);
             const Location name_where = at(line_of(*t.get("name")));
-            if (!is_cpp_identifier(c.name))
-                throw SpecError(name_where, "[[controller]] name `" + c.name + "` " + not_identifier(c.name) + " (it names the generated header and namespace)");
+            const std::string unusable = why_unusable(c.name, NameRole::controller);
+            if (!unusable.empty())
+                throw SpecError(name_where, "[[controller]] name `" + c.name + "` " + unusable + " (it names the generated header and namespace)");
             if (!names.insert(c.name).second)
                 throw SpecError(name_where, "duplicate [[controller]] name `" + c.name + "`");
             c.method = string_key(t, "method", "[[controller]] `" + c.name + "`", line_of(t), true);
@@ -773,18 +757,6 @@ private:
 };
 
 }  // namespace
-
-bool is_cpp_identifier(const std::string& name) {
-    const auto& keywords = cpp_keywords();
-    if (name.empty() || keywords.count(name)) return false;
-    if (!(std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_')) return false;
-    for (char c : name)
-        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-    // Names with a double underscore or _Capital are reserved to the implementation.
-    if (name.find("__") != std::string::npos) return false;
-    if (name.size() > 1 && name[0] == '_' && std::isupper(static_cast<unsigned char>(name[1]))) return false;
-    return true;
-}
 
 std::string one_of(const std::vector<std::string>& names) {
     std::string out;

@@ -16,8 +16,6 @@ Model parse_spec(const std::string& text, const std::string& file);
 std::string one_of(const std::vector<std::string>& names);
 
 // True for a valid C++ identifier that is not a keyword.
-bool is_cpp_identifier(const std::string& name);
-
 // A GiNaC expression from spec text over the model's symbols; `context`
 // names the key and its owner for the error message.
 GiNaC::ex parse_expression(const Model& model, const std::string& text, const Location& where,

@@ -99,6 +99,22 @@ std::vector<ex> linearizing_inputs(const Derivation& d, const matrix& v) {
     return u;
 }
 
+// The band is a region of the state space (around part of the singular set
+// of the decoupling matrix, a function of x): an `around` that reads an input
+// or a disturbance would make the law's mode depend on what it computes.
+void check_band_is_around_states(const ControllerKeys& keys, const Value& around, const GiNaC::ex& factor) {
+    const Model& model = keys.model();
+    for (const auto* group : {&model.inputs, &model.disturbances})
+        for (const Variable& v : *group)
+            if (factor.has(v.symbol))
+                keys.fail(around, "singular_band.around",
+                          "must be a function of the states, not of the " +
+                              std::string(group == &model.inputs ? "input" : "disturbance") + " `" + v.name + "`");
+    bool has_state = false;
+    for (const State& x : model.states) has_state = has_state || factor.has(x.symbol);
+    if (!has_state) keys.fail(around, "singular_band.around", "must depend on a state (the band is a region of the state space)");
+}
+
 std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, const std::vector<std::string>& allowed_laws) {
     const Value* table = keys.get("singular_band");
     if (!table) return std::nullopt;
@@ -109,6 +125,7 @@ std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, c
     if (const Value* around = table->find("around")) {
         band.factor = parse_expression(keys.model(), keys.string(*around, "singular_band.around"), around->where,
                                        keys.owner() + ": key `singular_band.around`");
+        check_band_is_around_states(keys, *around, band.factor);
     } else {
         if (set.size() != 1) {
             std::string parts;
