@@ -21,7 +21,8 @@ struct Gains {
     Scalar epsilon = Scalar(1e-06);  // half-width of the singular band |x3| <= epsilon
 };
 
-enum class Mode : std::uint8_t { band = 0, regular = 1 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { band = 0, regular = 1, fault = 2 };
 
 template <typename Scalar>
 struct Output {
@@ -38,6 +39,14 @@ struct Control {
     Mode mode;
 };
 
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
+
 // The control law at the measured state x.
 // 23 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
@@ -50,11 +59,19 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -68,11 +85,19 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 

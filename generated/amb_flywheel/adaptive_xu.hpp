@@ -39,7 +39,8 @@ enum : int { y_xu = 0 };
 template <typename Scalar>
 using MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;
 
-enum class Mode : std::uint8_t { plus_limited = 0, plus = 1, minus_limited = 2, minus = 3 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { plus_limited = 0, plus = 1, minus_limited = 2, minus = 3, fault = 4 };
 
 template <typename Scalar>
 struct Output {
@@ -62,6 +63,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 2> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 constexpr int kControllerStates = 4;
 namespace controller_state {
@@ -117,12 +126,20 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (t5) {  // requested beta u >= 0: u1 = beta_u / beta
         out.mode = Mode::plus;
         out.u[0] = t6*t6*beta_u;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     const Scalar t7 = p.X0 + y[0];
@@ -130,12 +147,20 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // minus: requested beta u < 0: u3 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t7*t7*beta_u;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -161,12 +186,20 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (t3) {  // requested beta u >= 0: u1 = beta_u / beta
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     const Scalar t5 = p.X0 + y[0];
@@ -174,12 +207,20 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // minus: requested beta u < 0: u3 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -219,6 +260,7 @@ template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
+    if (out.mode == Mode::fault) return out;  // the states stay as they were
     ControllerStateVector<Scalar> z{};
     z[0] = memory.eta;
     z[1] = memory.lambda;

@@ -32,7 +32,8 @@ enum : int { y_yl = 0 };
 template <typename Scalar>
 using MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;
 
-enum class Mode : std::uint8_t { first_limited = 0, first_only = 1, both = 2, second_only = 3, second_limited = 4 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { first_limited = 0, first_only = 1, both = 2, second_only = 3, second_limited = 4, fault = 5 };
 
 template <typename Scalar>
 struct Output {
@@ -49,6 +50,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 2> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 constexpr int kControllerStates = 2;
 namespace controller_state {
@@ -80,6 +89,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::first_limited;
         out.u[0] = c.current_limit*c.current_limit;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
@@ -87,6 +100,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i > t0) {  // currents i0 + i and i0 - i
@@ -95,6 +112,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i > c.bias - c.current_limit) {  // first coil off
@@ -102,12 +123,20 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // second_limited: second coil at the current limit, first off
     out.mode = Mode::second_limited;
     out.u[0] = Scalar(0);
     out.u[1] = c.current_limit*c.current_limit;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -124,6 +153,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::first_limited;
         out.u[0] = c.current_limit*c.current_limit;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
@@ -131,6 +164,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i > t0) {  // currents i0 + i and i0 - i
@@ -139,6 +176,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     if (i > c.bias - c.current_limit) {  // first coil off
@@ -146,12 +187,20 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
+        if (!ctrlgen::all_finite(y, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // second_limited: second coil at the current limit, first off
     out.mode = Mode::second_limited;
     out.u[0] = Scalar(0);
     out.u[1] = c.current_limit*c.current_limit;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -179,6 +228,7 @@ template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
+    if (out.mode == Mode::fault) return out;  // the states stay as they were
     ControllerStateVector<Scalar> z{};
     z[0] = memory.integral;
     z[1] = memory.filtered;

@@ -20,7 +20,8 @@ struct Gains {
     Scalar alpha_y2_0 = Scalar(1000);  // alpha^0 of output y2
 };
 
-enum class Mode : std::uint8_t { regular = 0 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { regular = 0, fault = 1 };
 
 template <typename Scalar>
 struct Output {
@@ -37,6 +38,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 2> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 // The control law at the measured state x.
 // 54 operations (arithmetic and calls, every mode's branch counted).
@@ -57,6 +66,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
     const Scalar t4 = p.s0 + x[0];
     out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -76,6 +89,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
     const Scalar t4 = p.s0 + x[0];
     out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 

@@ -26,7 +26,8 @@ struct Gains {
     Scalar hysteresis = Scalar(2);
 };
 
-enum class Mode : std::uint8_t { a1_band = 0, a1 = 1, a2_band = 2, a2 = 3 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { a1_band = 0, a1 = 1, a2_band = 2, a2 = 3, fault = 4 };
 
 template <typename Scalar>
 struct Output {
@@ -43,6 +44,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 2> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 // What the law remembers between calls (it switches with hysteresis); the caller owns it.
 struct Memory {
@@ -101,7 +110,6 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
-        memory.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
         const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
@@ -109,22 +117,30 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a1_band;
         return out;
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        memory.mode = Mode::a1;
         const Scalar t5 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
         out.u[0] = (t5*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t5*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a1;
         return out;
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        memory.mode = Mode::a2_band;
         const Scalar t6 = ctrlgen::side(x[2]);
         out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
@@ -132,17 +148,26 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a2_band;
         return out;
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    memory.mode = Mode::a2;
     const Scalar t7 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
     out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t7*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
     out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
+    memory.mode = Mode::a2;
     return out;
 }
 
@@ -195,7 +220,6 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
-        memory.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
         const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
@@ -203,22 +227,30 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a1_band;
         return out;
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        memory.mode = Mode::a1;
         const Scalar t5 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
         out.u[0] = (t5*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t5*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a1;
         return out;
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        memory.mode = Mode::a2_band;
         const Scalar t6 = ctrlgen::side(x[2]);
         out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
@@ -226,17 +258,26 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
+        memory.mode = Mode::a2_band;
         return out;
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    memory.mode = Mode::a2;
     const Scalar t7 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
     out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t7*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
     out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
+    memory.mode = Mode::a2;
     return out;
 }
 

@@ -24,7 +24,8 @@ struct Gains {
     Scalar epsilon = Scalar(1e-07);  // half-width of the band around each alternative's singular set
 };
 
-enum class Mode : std::uint8_t { a1_band = 0, a1 = 1 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { a1_band = 0, a1 = 1, fault = 2 };
 
 template <typename Scalar>
 struct Output {
@@ -40,6 +41,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 2> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 // The control law at the measured state x.
 // 110 operations (arithmetic and calls, every mode's branch counted).
@@ -58,6 +67,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // a1: flat outputs (x1, x3)
@@ -68,6 +81,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -86,6 +103,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0;
+        if (!ctrlgen::all_finite(x, out.u)) {
+            fault(out);
+            return out;
+        }
         return out;
     }
     // a1: flat outputs (x1, x3)
@@ -96,6 +117,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 

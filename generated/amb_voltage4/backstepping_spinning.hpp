@@ -36,7 +36,8 @@ enum : int { x_G_m = 0, y_G_m = 1, theta_y_m = 2, theta_x_m = 3, current1 = 4, c
 template <typename Scalar>
 using MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;
 
-enum class Mode : std::uint8_t { regular = 0 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { regular = 0, fault = 1 };
 
 template <typename Scalar>
 struct Output {
@@ -144,6 +145,14 @@ struct Control {
     Mode mode;
 };
 
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
+
 constexpr int kControllerStates = 8;
 namespace controller_state {
 enum : int { xk_f_x_1 = 0, xk_f_x_2 = 1, xk_f_y_1 = 2, xk_f_y_2 = 3, xk_tau_y_1 = 4, xk_tau_y_2 = 5, xk_tau_x_1 = 6,
@@ -171,7 +180,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2209 operations (arithmetic and calls, every mode's branch counted).
+// 2161 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -294,469 +303,460 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar g_u1_v_xG = -t75*t5*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
     const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = t1*t76;
-    const Scalar t78 = Scalar(1)/(t7*t7*t7);
-    const Scalar t79 = -t1*t78;
-    const Scalar t80 = t77 + t79;
-    const Scalar t81 = t1*t5;
-    const Scalar t82 = -t1*t8;
-    const Scalar t83 = t55*memory.xk_tau_y_1;
-    const Scalar t84 = t57*memory.xk_tau_y_2;
-    const Scalar t85 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t86 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar t87 = Scalar(1)/t4;
-    const Scalar w_u1_v_xG = (-(t80*t62 + t77 + t79)*t35 + (t81 + t82 + t83 + t84 - t68 + t85 + t86)*t4)*t74*t87;
+    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
+    const Scalar t78 = t76 + t77;
+    const Scalar t79 = t78*t62 + t76 + t77;
+    const Scalar t80 = t1*t5;
+    const Scalar t81 = -t1*t8;
+    const Scalar t82 = t55*memory.xk_tau_y_1;
+    const Scalar t83 = t57*memory.xk_tau_y_2;
+    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar t88 = p.k*p.l;
-    const Scalar g_u1_w_y = -t88*t75*t5;
+    const Scalar t86 = p.k*p.l;
+    const Scalar g_u1_w_y = -t86*t75*t5;
     out.g_u1_w_y = g_u1_w_y;
-    const Scalar t89 = t0*p.k*p.l;
-    const Scalar t90 = t89*t76;
-    const Scalar t91 = -t89*t78;
-    const Scalar t92 = t90 + t91;
-    const Scalar t93 = t89*t5;
-    const Scalar t94 = -t89*t8;
-    const Scalar t95 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t96 = t95*memory.xk_f_x_1;
-    const Scalar t97 = Scalar(10527.34375)*p.l;
-    const Scalar t98 = t97*memory.xk_f_x_2;
-    const Scalar t99 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t100 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t92*t62 + t90 + t91)*t35 + (t93 + t94 - t68*p.l + t96 + t98 + t99 + t100)*t4)*t74*t87;
+    const Scalar t87 = t0*p.k*p.l;
+    const Scalar t88 = t87*t5;
+    const Scalar t89 = -t87*t8;
+    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t91 = t90*memory.xk_f_x_1;
+    const Scalar t92 = Scalar(10527.34375)*p.l;
+    const Scalar t93 = t92*memory.xk_f_x_2;
+    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
     out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t101 = -t48*y[3];
-    const Scalar t102 = t50*memory.xk_tau_x_1;
-    const Scalar t103 = t52*memory.xk_tau_x_2;
-    const Scalar t104 = t101 + t102 + t103 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
+    const Scalar t96 = -t48*y[3];
+    const Scalar t97 = t50*memory.xk_tau_x_1;
+    const Scalar t98 = t52*memory.xk_tau_x_2;
+    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
             memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t105 = t55*memory.xk_tau_x_1;
-    const Scalar t106 = t57*memory.xk_tau_x_2;
-    const Scalar t107 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t108 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t109 = t16 + t19 + t105 + t106 + t107 + t108;
-    const Scalar t110 = ctrlgen::sign(t109);
-    const Scalar t111 = t64*memory.xk_tau_x_1;
-    const Scalar t112 = t66*memory.xk_tau_x_2;
-    const Scalar t113 = std::abs(t109);
-    const Scalar t114 = -t69*memory.xk_f_y_1;
-    const Scalar t115 = -t71*memory.xk_f_y_2;
-    const Scalar t116 = (t63*t15 - t63*t18 + t111 + t112 + t34*t113 + t114 + t115)*t39 + t0;
-    const Scalar t117 = Scalar(1)/std::sqrt(t116);
-    const Scalar h_u2 = t104*t17*(Scalar(1) + t110)*t117 - (y[5] + t36)*p.R;
+    const Scalar t100 = t55*memory.xk_tau_x_1;
+    const Scalar t101 = t57*memory.xk_tau_x_2;
+    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
+    const Scalar t105 = ctrlgen::sign(t104);
+    const Scalar t106 = t64*memory.xk_tau_x_1;
+    const Scalar t107 = t66*memory.xk_tau_x_2;
+    const Scalar t108 = std::abs(t104);
+    const Scalar t109 = -t69*memory.xk_f_y_1;
+    const Scalar t110 = -t71*memory.xk_f_y_2;
+    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
+    const Scalar t112 = Scalar(1)/std::sqrt(t111);
+    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
     out.h_u2 = h_u2;
-    const Scalar t118 = std::sqrt(t116) + y[5];
-    const Scalar g_u2_v_yG = -t118*t18*p.k;
+    const Scalar t113 = std::sqrt(t111) + y[5];
+    const Scalar g_u2_v_yG = -t113*t18*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar t119 = Scalar(1)/(t14*t14*t14);
-    const Scalar t120 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t121 = t119 + t120;
-    const Scalar t122 = t121*t110 + t119 + t120;
-    const Scalar t123 = -t1*t15;
-    const Scalar t124 = t1*t18;
-    const Scalar t125 = -t55*memory.xk_tau_x_1;
-    const Scalar t126 = -t57*memory.xk_tau_x_2;
-    const Scalar t127 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t128 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t122*t17 + t123 + t124 + t125 + t126 - t113 + t127 + t128)*t117;
+    const Scalar t114 = Scalar(1)/(t14*t14*t14);
+    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
+    const Scalar t116 = t114 + t115;
+    const Scalar t117 = t116*t105 + t114 + t115;
+    const Scalar t118 = -t1*t15;
+    const Scalar t119 = t1*t18;
+    const Scalar t120 = -t55*memory.xk_tau_x_1;
+    const Scalar t121 = -t57*memory.xk_tau_x_2;
+    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = t88*t118*t18;
+    const Scalar g_u2_w_x = t86*t113*t18;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t129 = t89*t15;
-    const Scalar t130 = -t89*t18;
-    const Scalar t131 = -t95*memory.xk_f_y_1;
-    const Scalar t132 = -t97*memory.xk_f_y_2;
-    const Scalar t133 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t134 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t89*t122*t17 + t129 + t130 + t113*p.l + t131 + t132 + t133 + t134)*t117;
+    const Scalar t124 = t87*t15;
+    const Scalar t125 = -t87*t18;
+    const Scalar t126 = -t90*memory.xk_f_y_1;
+    const Scalar t127 = -t92*memory.xk_f_y_2;
+    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t135 = t81 + t82 + t83 + t84 + t85 + t86;
-    const Scalar t136 = ctrlgen::sign(t135);
-    const Scalar t137 = t64*memory.xk_tau_y_1;
-    const Scalar t138 = t66*memory.xk_tau_y_2;
-    const Scalar t139 = std::abs(t135);
-    const Scalar t140 = t69*memory.xk_f_x_1;
-    const Scalar t141 = t71*memory.xk_f_x_2;
-    const Scalar t142 = (t63*t5 - t63*t8 + t137 + t138 + t34*t139 + t140 + t141)*t38 + t0;
-    const Scalar t143 = Scalar(1)/std::sqrt(t142);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t136)*t143 - (y[6] + t36)*p.R;
+    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
+    const Scalar t131 = ctrlgen::sign(t130);
+    const Scalar t132 = t64*memory.xk_tau_y_1;
+    const Scalar t133 = t66*memory.xk_tau_y_2;
+    const Scalar t134 = std::abs(t130);
+    const Scalar t135 = t69*memory.xk_f_x_1;
+    const Scalar t136 = t71*memory.xk_f_x_2;
+    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
+    const Scalar t138 = Scalar(1)/std::sqrt(t137);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t144 = std::sqrt(t142) + y[6];
-    const Scalar g_u3_v_xG = t144*t8*p.k;
+    const Scalar t139 = std::sqrt(t137) + y[6];
+    const Scalar g_u3_v_xG = t139*t8*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar t145 = Scalar(1)/t7;
-    const Scalar w_u3_v_xG = (-(t80*t136 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t139 + t85 + t86)*t7)*t143*t145;
+    const Scalar t140 = t78*t131 + t76 + t77;
+    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t88*t144*t8;
+    const Scalar g_u3_w_y = t86*t139*t8;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-(t92*t136 + t90 + t91)*t38 + (t93 + t94 + t139*p.l + t96 + t98 + t99 + t100)*t7)*t143*
-            t145;
+    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t146 = t123 + t124 + t125 + t126 + t127 + t128;
-    const Scalar t147 = ctrlgen::sign(t146);
-    const Scalar t148 = -t64*memory.xk_tau_x_1;
-    const Scalar t149 = -t66*memory.xk_tau_x_2;
-    const Scalar t150 = std::abs(t146);
-    const Scalar t151 = t69*memory.xk_f_y_1;
-    const Scalar t152 = t71*memory.xk_f_y_2;
-    const Scalar t153 = (-t63*t15 + t63*t18 + t148 + t149 + t34*t150 + t151 + t152)*t41 + t0;
-    const Scalar t154 = Scalar(1)/std::sqrt(t153);
-    const Scalar h_u4 = t104*t14*(Scalar(1) + t147)*t154 - (y[7] + t36)*p.R;
+    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
+    const Scalar t142 = ctrlgen::sign(t141);
+    const Scalar t143 = -t64*memory.xk_tau_x_1;
+    const Scalar t144 = -t66*memory.xk_tau_x_2;
+    const Scalar t145 = std::abs(t141);
+    const Scalar t146 = t69*memory.xk_f_y_1;
+    const Scalar t147 = t71*memory.xk_f_y_2;
+    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
+    const Scalar t149 = Scalar(1)/std::sqrt(t148);
+    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t155 = std::sqrt(t153) + y[7];
-    const Scalar g_u4_v_yG = t155*t15*p.k;
+    const Scalar t150 = std::sqrt(t148) + y[7];
+    const Scalar g_u4_v_yG = t150*t15*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar t156 = t121*t147 + t119 + t120;
-    const Scalar w_u4_v_yG = (t1*t156*t14 + t123 + t124 + t125 + t126 + t150 + t127 + t128)*t154;
+    const Scalar t151 = t116*t142 + t114 + t115;
+    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t88*t155*t15;
+    const Scalar g_u4_w_x = -t86*t150*t15;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-t89*t156*t14 + t129 + t130 - t150*p.l + t131 + t132 + t133 + t134)*t154;
+    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t157 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t158 = t24 + t27 + t83 + t84 + t59 + t60;
-    const Scalar t159 = ctrlgen::sign(t158);
-    const Scalar t160 = std::abs(t158);
-    const Scalar t161 = (t63*t23 - t63*t26 + t137 + t138 + t34*t160 + t70 + t72)*t42 + t0;
-    const Scalar t162 = Scalar(1)/std::sqrt(t161);
-    const Scalar h_u5 = t157*t25*(Scalar(1) + t159)*t162 - (y[8] + t36)*p.R;
+    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
+    const Scalar t154 = ctrlgen::sign(t153);
+    const Scalar t155 = std::abs(t153);
+    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
+    const Scalar t157 = Scalar(1)/std::sqrt(t156);
+    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t163 = std::sqrt(t161) + y[8];
-    const Scalar g_u5_v_xG = -t163*t26*p.k;
+    const Scalar t158 = std::sqrt(t156) + y[8];
+    const Scalar g_u5_v_xG = -t158*t26*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t164 = Scalar(1)/(t22*t22*t22);
-    const Scalar t165 = t1*t164;
-    const Scalar t166 = Scalar(1)/(t25*t25*t25);
-    const Scalar t167 = -t1*t166;
-    const Scalar t168 = t165 + t167;
-    const Scalar t169 = -t1*t23;
-    const Scalar t170 = t1*t26;
-    const Scalar t171 = Scalar(1)/t25;
-    const Scalar w_u5_v_xG = ((t168*t159 + t165 + t167)*t42 + (t169 + t170 + t56 + t58 - t160 + t85 + t86)*t25)*t162*
-            t171;
+    const Scalar t159 = Scalar(1)/(t22*t22*t22);
+    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
+    const Scalar t161 = t159 + t160;
+    const Scalar t162 = t161*t154 + t159 + t160;
+    const Scalar t163 = -t1*t23;
+    const Scalar t164 = t1*t26;
+    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t88*t163*t26;
+    const Scalar g_u5_w_y = t86*t158*t26;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t172 = t89*t164;
-    const Scalar t173 = -t89*t166;
-    const Scalar t174 = t172 + t173;
-    const Scalar t175 = t89*t23;
-    const Scalar t176 = -t89*t26;
-    const Scalar t177 = -t95*memory.xk_f_x_1;
-    const Scalar t178 = -t97*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t174*t159 + t172 + t173)*t42 + (t175 + t176 + t160*p.l + t177 + t178 + t99 + t100)*t25)*
-            t162*t171;
+    const Scalar t165 = t87*t23;
+    const Scalar t166 = -t87*t26;
+    const Scalar t167 = -t90*memory.xk_f_x_1;
+    const Scalar t168 = -t92*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t179 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t180 = t30 + t33 + t125 + t126 + t107 + t108;
-    const Scalar t181 = ctrlgen::sign(t180);
-    const Scalar t182 = std::abs(t180);
-    const Scalar t183 = (-t63*t29 + t63*t32 + t148 + t149 + t34*t182 + t114 + t115)*t45 + t0;
-    const Scalar t184 = Scalar(1)/std::sqrt(t183);
-    const Scalar h_u6 = t179*t28*(Scalar(1) + t181)*t184 - (y[9] + t36)*p.R;
+    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
+    const Scalar t171 = ctrlgen::sign(t170);
+    const Scalar t172 = std::abs(t170);
+    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
+    const Scalar t174 = Scalar(1)/std::sqrt(t173);
+    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t185 = std::sqrt(t183) + y[9];
-    const Scalar g_u6_v_yG = -t185*t29*p.k;
+    const Scalar t175 = std::sqrt(t173) + y[9];
+    const Scalar g_u6_v_yG = -t175*t29*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t186 = Scalar(1)/(t28*t28*t28);
-    const Scalar t187 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t188 = t186 + t187;
-    const Scalar t189 = t188*t181 + t186 + t187;
-    const Scalar t190 = t1*t29;
-    const Scalar t191 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t189*t28 + t190 + t191 + t105 + t106 - t182 + t127 + t128)*t184;
+    const Scalar t176 = Scalar(1)/(t28*t28*t28);
+    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
+    const Scalar t178 = t176 + t177;
+    const Scalar t179 = t178*t171 + t176 + t177;
+    const Scalar t180 = t1*t29;
+    const Scalar t181 = -t1*t32;
+    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t88*t185*t29;
+    const Scalar g_u6_w_x = -t86*t175*t29;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t192 = t89*t29;
-    const Scalar t193 = -t89*t32;
-    const Scalar t194 = t95*memory.xk_f_y_1;
-    const Scalar t195 = t97*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t89*t189*t28 + t192 + t193 - t182*p.l + t194 + t195 + t133 + t134)*t184;
+    const Scalar t182 = t87*t29;
+    const Scalar t183 = -t87*t32;
+    const Scalar t184 = t90*memory.xk_f_y_1;
+    const Scalar t185 = t92*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t196 = t169 + t170 + t56 + t58 + t85 + t86;
-    const Scalar t197 = ctrlgen::sign(t196);
-    const Scalar t198 = std::abs(t196);
-    const Scalar t199 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t198 + t140 + t141)*t44 + t0;
-    const Scalar t200 = Scalar(1)/std::sqrt(t199);
-    const Scalar h_u7 = t157*t22*(Scalar(1) + t197)*t200 - (y[10] + t36)*p.R;
+    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
+    const Scalar t187 = ctrlgen::sign(t186);
+    const Scalar t188 = std::abs(t186);
+    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
+    const Scalar t190 = Scalar(1)/std::sqrt(t189);
+    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t201 = std::sqrt(t199) + y[10];
-    const Scalar g_u7_v_xG = t201*t23*p.k;
+    const Scalar t191 = std::sqrt(t189) + y[10];
+    const Scalar g_u7_v_xG = t191*t23*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar t202 = Scalar(1)/t22;
-    const Scalar w_u7_v_xG = ((t168*t197 + t165 + t167)*t44 + (t169 + t170 + t56 + t58 + t198 + t85 + t86)*t22)*t200*
-            t202;
+    const Scalar t192 = t161*t187 + t159 + t160;
+    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t88*t201*t23;
+    const Scalar g_u7_w_y = -t86*t191*t23;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-(t174*t197 + t172 + t173)*t44 + (t175 + t176 - t198*p.l + t177 + t178 + t99 + t100)*t22)*
-            t200*t202;
+    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t203 = t190 + t191 + t105 + t106 + t127 + t128;
-    const Scalar t204 = ctrlgen::sign(t203);
-    const Scalar t205 = std::abs(t203);
-    const Scalar t206 = (t63*t29 - t63*t32 + t111 + t112 + t34*t205 + t151 + t152)*t47 + t0;
-    const Scalar t207 = Scalar(1)/std::sqrt(t206);
-    const Scalar h_u8 = t179*t31*(Scalar(1) + t204)*t207 - (y[11] + t36)*p.R;
+    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
+    const Scalar t194 = ctrlgen::sign(t193);
+    const Scalar t195 = std::abs(t193);
+    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
+    const Scalar t197 = Scalar(1)/std::sqrt(t196);
+    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t208 = std::sqrt(t206) + y[11];
-    const Scalar g_u8_v_yG = t208*t32*p.k;
+    const Scalar t198 = std::sqrt(t196) + y[11];
+    const Scalar g_u8_v_yG = t198*t32*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar t209 = t188*t204 + t186 + t187;
-    const Scalar w_u8_v_yG = (-t1*t209*t31 + t190 + t191 + t105 + t106 + t205 + t127 + t128)*t207;
+    const Scalar t199 = t178*t194 + t176 + t177;
+    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t88*t208*t32;
+    const Scalar g_u8_w_x = t86*t198*t32;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-t89*t209*t31 + t192 + t193 + t205*p.l + t194 + t195 + t133 + t134)*t207;
+    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t210 = Scalar(2e-28)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l);
-    const Scalar t211 = Scalar(2e-28)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l);
-    const Scalar t212 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l);
-    const Scalar t213 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l);
-    const Scalar qa_x_G = t210*e_u2*phi_u2 + t210*e_u4*phi_u4 + t211*e_u6*phi_u6 + t211*e_u8*phi_u8 - t212*e_u1*
-            phi_u1 - t212*e_u3*phi_u3 - t213*e_u5*phi_u5 - t213*e_u7*phi_u7;
+    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l);
+    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l);
+    const Scalar t202 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l);
+    const Scalar t203 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l);
+    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
+            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t214 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l);
-    const Scalar t215 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l);
-    const Scalar t216 = Scalar(4e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l);
-    const Scalar t217 = Scalar(4e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l);
-    const Scalar qa_v_xG = (t214*phi_u1 + g_u1_v_xG)*e_u1 + (t214*phi_u3 + g_u3_v_xG)*e_u3 + (t215*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t215*phi_u7 + g_u7_v_xG)*e_u7 + t216*e_u2*phi_u2 + t216*e_u4*phi_u4 + t217*e_u6*phi_u6 + t217*e_u8*
+    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l);
+    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l);
+    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720450762653000)*p.l);
+    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720450762653000)*p.l);
+    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t218 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l);
-    const Scalar t219 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l);
-    const Scalar t220 = Scalar(6e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l);
-    const Scalar t221 = Scalar(6e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l);
-    const Scalar qa_y_G = -t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8 - t220*e_u1*
-            phi_u1 - t220*e_u3*phi_u3 - t221*e_u5*phi_u5 - t221*e_u7*phi_u7;
+    const Scalar t208 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l);
+    const Scalar t209 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l);
+    const Scalar t210 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l);
+    const Scalar t211 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l);
+    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u1*
+            phi_u1 - t210*e_u3*phi_u3 - t211*e_u5*phi_u5 - t211*e_u7*phi_u7;
     out.qa_y_G = qa_y_G;
-    const Scalar t222 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l);
-    const Scalar t223 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l);
-    const Scalar t224 = Scalar(1.2e-29)*(Scalar(31025717851) - Scalar(185301802495000)*p.l);
-    const Scalar t225 = Scalar(1.2e-29)*(Scalar(31025717851) + Scalar(185301802495000)*p.l);
-    const Scalar qa_v_yG = (t222*phi_u2 + g_u2_v_yG)*e_u2 + (t222*phi_u4 + g_u4_v_yG)*e_u4 + (t223*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t223*phi_u8 + g_u8_v_yG)*e_u8 - t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*
+    const Scalar t212 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l);
+    const Scalar t213 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l);
+    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t226 = Scalar(1.6e-24)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t227 = Scalar(1.6e-24)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t228 = Scalar(2e-26)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t229 = Scalar(2e-26)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t226*e_u2*phi_u2 - t226*e_u4*phi_u4 - t227*e_u6*phi_u6 - t227*e_u8*phi_u8 - t228*e_u5*
-            phi_u5 - t228*e_u7*phi_u7 - t229*e_u1*phi_u1 - t229*e_u3*phi_u3;
+    const Scalar t216 = Scalar(8e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l);
+    const Scalar t217 = Scalar(8e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l);
+    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
+    const Scalar t219 = Scalar(2e-25)*(Scalar(891516331701) + t218);
+    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
+    const Scalar t221 = Scalar(2e-25)*(Scalar(891516331701) + t220);
+    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
+            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t230 = Scalar(8e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l);
-    const Scalar t231 = Scalar(8e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l);
-    const Scalar t232 = Scalar(2e-28)*(Scalar(150992984589) - Scalar(38839558280)*p.l);
-    const Scalar t233 = Scalar(2e-28)*(Scalar(150992984589) + Scalar(38839558280)*p.l);
-    const Scalar qa_w_y = (-t230*phi_u1 + g_u1_w_y)*e_u1 + (-t230*phi_u3 + g_u3_w_y)*e_u3 + (-t231*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t231*phi_u7 + g_u7_w_y)*e_u7 + t232*e_u6*phi_u6 + t232*e_u8*phi_u8 + t233*e_u2*phi_u2 + t233*e_u4*
-            phi_u4;
+    const Scalar t222 = Scalar(2e-28)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t223 = Scalar(2e-28)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t224 = Scalar(6e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l);
+    const Scalar t225 = Scalar(6e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l);
+    const Scalar qa_w_y = (-t222*phi_u1 + g_u1_w_y)*e_u1 + (-t222*phi_u3 + g_u3_w_y)*e_u3 + (-t223*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t223*phi_u7 + g_u7_w_y)*e_u7 + t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*
+            phi_u8;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t234 = Scalar(4e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l);
-    const Scalar t235 = Scalar(4e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l);
-    const Scalar t236 = Scalar(3.2e-24)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l);
-    const Scalar t237 = Scalar(3.2e-24)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l);
-    const Scalar qa_theta_x = t234*e_u6*phi_u6 + t234*e_u8*phi_u8 + t235*e_u2*phi_u2 + t235*e_u4*phi_u4 - t236*e_u1*
-            phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7;
+    const Scalar t226 = Scalar(2e-25)*(Scalar(114486605351) + t218);
+    const Scalar t227 = Scalar(2e-25)*(Scalar(114486605351) + t220);
+    const Scalar t228 = Scalar(2e-25)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t229 = Scalar(2e-25)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar qa_theta_x = -t226*e_u1*phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7 + t228*e_u6*
+            phi_u6 + t228*e_u8*phi_u8 + t229*e_u2*phi_u2 + t229*e_u4*phi_u4;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t238 = Scalar(2e-27)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t239 = Scalar(2e-27)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t240 = Scalar(4e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l);
-    const Scalar t241 = Scalar(4e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l);
-    const Scalar qa_w_x = (t238*phi_u2 + g_u2_w_x)*e_u2 + (t238*phi_u4 + g_u4_w_x)*e_u4 + (t239*phi_u6 + g_u6_w_x)*
-            e_u6 + (t239*phi_u8 + g_u8_w_x)*e_u8 - t240*e_u5*phi_u5 - t240*e_u7*phi_u7 - t241*e_u1*phi_u1 - t241*e_u3*
+    const Scalar t230 = Scalar(5e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l);
+    const Scalar t231 = Scalar(5e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l);
+    const Scalar t232 = Scalar(2e-29)*(Scalar(198059930788) - Scalar(602331203141)*p.l);
+    const Scalar t233 = Scalar(2e-29)*(Scalar(198059930788) + Scalar(602331203141)*p.l);
+    const Scalar qa_w_x = (t230*phi_u2 + g_u2_w_x)*e_u2 + (t230*phi_u4 + g_u4_w_x)*e_u4 + (t231*phi_u6 + g_u6_w_x)*
+            e_u6 + (t231*phi_u8 + g_u8_w_x)*e_u8 - t232*e_u5*phi_u5 - t232*e_u7*phi_u7 - t233*e_u1*phi_u1 - t233*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t242 = Scalar(5e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l);
-    const Scalar t243 = Scalar(5e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l);
-    const Scalar t244 = Scalar(8e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l);
-    const Scalar t245 = Scalar(8e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l);
-    const Scalar qa_xk_f_x_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 - t244*e_u2*
-            phi_u2 - t244*e_u4*phi_u4 - t245*e_u6*phi_u6 - t245*e_u8*phi_u8;
+    const Scalar t234 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l);
+    const Scalar t235 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l);
+    const Scalar t236 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l);
+    const Scalar t237 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l);
+    const Scalar qa_xk_f_x_1 = -t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8 + t236*e_u1*
+            phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t246 = Scalar(6e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l);
-    const Scalar t247 = Scalar(6e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l);
-    const Scalar t248 = Scalar(3.2e-30)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l);
-    const Scalar t249 = Scalar(3.2e-30)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l);
-    const Scalar qa_xk_f_x_2 = -t246*e_u1*phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7 + t248*e_u6*
-            phi_u6 + t248*e_u8*phi_u8 + t249*e_u2*phi_u2 + t249*e_u4*phi_u4;
+    const Scalar t238 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l);
+    const Scalar t239 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l);
+    const Scalar t240 = Scalar(3e-30)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l);
+    const Scalar t241 = Scalar(3e-30)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l);
+    const Scalar qa_xk_f_x_2 = -t238*e_u1*phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7 + t240*e_u6*
+            phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t250 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l);
-    const Scalar t251 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l);
-    const Scalar t252 = Scalar(4e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l);
-    const Scalar t253 = Scalar(4e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l);
-    const Scalar qa_xk_f_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u1*
-            phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7;
+    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l);
+    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l);
+    const Scalar t244 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l);
+    const Scalar t245 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l);
+    const Scalar qa_xk_f_y_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 + t244*e_u2*
+            phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t254 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l);
-    const Scalar t255 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l);
-    const Scalar t256 = Scalar(4e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l);
-    const Scalar t257 = Scalar(4e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l);
-    const Scalar qa_xk_f_y_2 = -t254*e_u2*phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8 + t256*e_u1*
-            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
+    const Scalar t246 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l);
+    const Scalar t247 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l);
+    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l);
+    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l);
+    const Scalar qa_xk_f_y_2 = -t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8 + t248*e_u1*
+            phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t258 = Scalar(4e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t259 = Scalar(4e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t260 = Scalar(9.6e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l);
-    const Scalar t261 = Scalar(9.6e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l);
-    const Scalar qa_xk_tau_y_1 = t258*e_u2*phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8 + t260*e_u5*
-            phi_u5 + t260*e_u7*phi_u7 + t261*e_u1*phi_u1 + t261*e_u3*phi_u3;
+    const Scalar t250 = Scalar(4e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l);
+    const Scalar t251 = Scalar(4e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l);
+    const Scalar t252 = Scalar(2e-27)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l);
+    const Scalar t253 = Scalar(2e-27)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l);
+    const Scalar qa_xk_tau_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u5*
+            phi_u5 + t252*e_u7*phi_u7 + t253*e_u1*phi_u1 + t253*e_u3*phi_u3;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t262 = Scalar(8e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l);
-    const Scalar t263 = Scalar(8e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l);
-    const Scalar t264 = Scalar(4e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l);
-    const Scalar t265 = Scalar(4e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 + t264*e_u2*
-            phi_u2 + t264*e_u4*phi_u4 + t265*e_u6*phi_u6 + t265*e_u8*phi_u8;
+    const Scalar t254 = Scalar(1.4e-26)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l);
+    const Scalar t255 = Scalar(1.4e-26)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l);
+    const Scalar t256 = Scalar(2e-27)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l);
+    const Scalar t257 = Scalar(2e-27)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l);
+    const Scalar qa_xk_tau_y_2 = t254*e_u2*phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8 + t256*e_u1*
+            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t266 = Scalar(1.4e-25)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l);
-    const Scalar t267 = Scalar(1.4e-25)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l);
-    const Scalar t268 = Scalar(2e-27)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t269 = Scalar(2e-27)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t266*e_u6*phi_u6 - t266*e_u8*phi_u8 - t267*e_u2*phi_u2 - t267*e_u4*phi_u4 + t268*e_u1*
-            phi_u1 + t268*e_u3*phi_u3 + t269*e_u5*phi_u5 + t269*e_u7*phi_u7;
+    const Scalar t258 = Scalar(2e-26)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t259 = Scalar(2e-26)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar t260 = Scalar(2e-27)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t261 = Scalar(2e-27)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t258*e_u6*phi_u6 - t258*e_u8*phi_u8 - t259*e_u2*phi_u2 - t259*e_u4*phi_u4 + t260*e_u1*
+            phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t270 = Scalar(1.4e-26)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l);
-    const Scalar t271 = Scalar(1.4e-26)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l);
-    const Scalar t272 = Scalar(2e-25)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l);
-    const Scalar t273 = Scalar(2e-25)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l);
-    const Scalar qa_xk_tau_x_2 = t270*e_u1*phi_u1 + t270*e_u3*phi_u3 + t271*e_u5*phi_u5 + t271*e_u7*phi_u7 - t272*e_u2*
-            phi_u2 - t272*e_u4*phi_u4 - t273*e_u6*phi_u6 - t273*e_u8*phi_u8;
+    const Scalar t262 = Scalar(1.15e-24)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l);
+    const Scalar t263 = Scalar(1.15e-24)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l);
+    const Scalar t264 = Scalar(2e-26)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l);
+    const Scalar t265 = Scalar(2e-26)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 - t264*e_u2*
+            phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t274 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
-            (Scalar(2e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l))*qa_w_y -
-            (Scalar(3.5e-27)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l))*qa_v_xG -
-            (Scalar(1e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
-            (Scalar(3e-30)*(Scalar(31025717851) - Scalar(185301802495000)*p.l))*qa_v_yG -
-            (Scalar(5e-28)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1.5e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l))*qa_y_G -
-            (Scalar(1e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.4e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-27)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l))*qa_x_G +
-            (Scalar(8e-25)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
-            (Scalar(1e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l))*qa_w_x;
-    out.u[0] = t274*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t266 = (Scalar(5e-26)*(Scalar(114486605351) + t218))*qa_theta_x +
+            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l))*qa_y_G -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l))*qa_v_yG +
+            (Scalar(2e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
+            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-30)*(Scalar(198059930788) + Scalar(602331203141)*p.l))*qa_w_x -
+            (Scalar(2.875e-25)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l))*qa_x_G -
+            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-28)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l))*qa_w_y;
+    out.u[0] = t266*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t275 = (Scalar(4e-25)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
-            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-29)*(Scalar(150992984589) + Scalar(38839558280)*p.l))*qa_w_y -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-29)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l))*qa_x_G -
-            (Scalar(1e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(2e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
-            (Scalar(3.5e-26)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l))*qa_v_xG -
-            (Scalar(1e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(8e-31)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
-    out.u[1] = t275*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t267 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l))*qa_y_G +
+            (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(3.5e-27)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(1.25e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l))*qa_w_x +
+            (Scalar(5e-27)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l))*qa_x_G -
+            (Scalar(7.5e-31)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-26)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.5e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l))*qa_w_y -
+            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720450762653000)*p.l))*qa_v_xG +
+            (Scalar(5e-26)*(Scalar(891516331701) + t218))*qa_theta_y;
+    out.u[1] = t267*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t274*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t266*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t275*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t267*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t276 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
-            (Scalar(2e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l))*qa_w_y -
-            (Scalar(3.5e-27)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l))*qa_v_xG -
-            (Scalar(1e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
-            (Scalar(3e-30)*(Scalar(31025717851) + Scalar(185301802495000)*p.l))*qa_v_yG -
-            (Scalar(5e-28)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1.5e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l))*qa_y_G -
-            (Scalar(1e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.4e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-27)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l))*qa_x_G +
-            (Scalar(8e-25)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
-            (Scalar(1e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l))*qa_w_x;
-    out.u[4] = t276*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t268 = (Scalar(5e-26)*(Scalar(114486605351) + t220))*qa_theta_x +
+            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l))*qa_y_G -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l))*qa_v_yG +
+            (Scalar(2e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
+            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-30)*(Scalar(198059930788) - Scalar(602331203141)*p.l))*qa_w_x -
+            (Scalar(2.875e-25)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l))*qa_x_G -
+            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-28)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l))*qa_w_y;
+    out.u[4] = t268*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t277 = (Scalar(4e-25)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
-            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-29)*(Scalar(150992984589) - Scalar(38839558280)*p.l))*qa_w_y -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-29)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l))*qa_x_G -
-            (Scalar(1e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(2e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
-            (Scalar(3.5e-26)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l))*qa_v_xG -
-            (Scalar(1e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(8e-31)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
-    out.u[5] = t277*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t269 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l))*qa_y_G +
+            (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(3.5e-27)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(1.25e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l))*qa_w_x +
+            (Scalar(5e-27)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l))*qa_x_G -
+            (Scalar(7.5e-31)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-26)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.5e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l))*qa_w_y -
+            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720450762653000)*p.l))*qa_v_xG +
+            (Scalar(5e-26)*(Scalar(891516331701) + t220))*qa_theta_y;
+    out.u[5] = t269*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t276*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t268*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t277*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t269*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2209 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 2161 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -859,393 +859,384 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t75 = std::sqrt(t73) + y[4];
     const Scalar g_u1_v_xG = -t75*t5*p.k;
     const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = t1*t76;
-    const Scalar t78 = Scalar(1)/(t7*t7*t7);
-    const Scalar t79 = -t1*t78;
-    const Scalar t80 = t77 + t79;
-    const Scalar t81 = t1*t5;
-    const Scalar t82 = -t1*t8;
-    const Scalar t83 = t55*memory.xk_tau_y_1;
-    const Scalar t84 = t57*memory.xk_tau_y_2;
-    const Scalar t85 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t86 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar t87 = Scalar(1)/t4;
-    const Scalar w_u1_v_xG = (-(t80*t62 + t77 + t79)*t35 + (t81 + t82 + t83 + t84 - t68 + t85 + t86)*t4)*t74*t87;
-    const Scalar t88 = p.k*p.l;
-    const Scalar g_u1_w_y = -t88*t75*t5;
-    const Scalar t89 = t0*p.k*p.l;
-    const Scalar t90 = t89*t76;
-    const Scalar t91 = -t89*t78;
-    const Scalar t92 = t90 + t91;
-    const Scalar t93 = t89*t5;
-    const Scalar t94 = -t89*t8;
-    const Scalar t95 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t96 = t95*memory.xk_f_x_1;
-    const Scalar t97 = Scalar(10527.34375)*p.l;
-    const Scalar t98 = t97*memory.xk_f_x_2;
-    const Scalar t99 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t100 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t92*t62 + t90 + t91)*t35 + (t93 + t94 - t68*p.l + t96 + t98 + t99 + t100)*t4)*t74*t87;
+    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
+    const Scalar t78 = t76 + t77;
+    const Scalar t79 = t78*t62 + t76 + t77;
+    const Scalar t80 = t1*t5;
+    const Scalar t81 = -t1*t8;
+    const Scalar t82 = t55*memory.xk_tau_y_1;
+    const Scalar t83 = t57*memory.xk_tau_y_2;
+    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
+    const Scalar t86 = p.k*p.l;
+    const Scalar g_u1_w_y = -t86*t75*t5;
+    const Scalar t87 = t0*p.k*p.l;
+    const Scalar t88 = t87*t5;
+    const Scalar t89 = -t87*t8;
+    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t91 = t90*memory.xk_f_x_1;
+    const Scalar t92 = Scalar(10527.34375)*p.l;
+    const Scalar t93 = t92*memory.xk_f_x_2;
+    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
-    const Scalar t101 = -t48*y[3];
-    const Scalar t102 = t50*memory.xk_tau_x_1;
-    const Scalar t103 = t52*memory.xk_tau_x_2;
-    const Scalar t104 = t101 + t102 + t103 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
+    const Scalar t96 = -t48*y[3];
+    const Scalar t97 = t50*memory.xk_tau_x_1;
+    const Scalar t98 = t52*memory.xk_tau_x_2;
+    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
             memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t105 = t55*memory.xk_tau_x_1;
-    const Scalar t106 = t57*memory.xk_tau_x_2;
-    const Scalar t107 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t108 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t109 = t16 + t19 + t105 + t106 + t107 + t108;
-    const Scalar t110 = ctrlgen::sign(t109);
-    const Scalar t111 = t64*memory.xk_tau_x_1;
-    const Scalar t112 = t66*memory.xk_tau_x_2;
-    const Scalar t113 = std::abs(t109);
-    const Scalar t114 = -t69*memory.xk_f_y_1;
-    const Scalar t115 = -t71*memory.xk_f_y_2;
-    const Scalar t116 = (t63*t15 - t63*t18 + t111 + t112 + t34*t113 + t114 + t115)*t39 + t0;
-    const Scalar t117 = Scalar(1)/std::sqrt(t116);
-    const Scalar h_u2 = t104*t17*(Scalar(1) + t110)*t117 - (y[5] + t36)*p.R;
-    const Scalar t118 = std::sqrt(t116) + y[5];
-    const Scalar g_u2_v_yG = -t118*t18*p.k;
-    const Scalar t119 = Scalar(1)/(t14*t14*t14);
-    const Scalar t120 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t121 = t119 + t120;
-    const Scalar t122 = t121*t110 + t119 + t120;
-    const Scalar t123 = -t1*t15;
-    const Scalar t124 = t1*t18;
-    const Scalar t125 = -t55*memory.xk_tau_x_1;
-    const Scalar t126 = -t57*memory.xk_tau_x_2;
-    const Scalar t127 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t128 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t122*t17 + t123 + t124 + t125 + t126 - t113 + t127 + t128)*t117;
-    const Scalar g_u2_w_x = t88*t118*t18;
-    const Scalar t129 = t89*t15;
-    const Scalar t130 = -t89*t18;
-    const Scalar t131 = -t95*memory.xk_f_y_1;
-    const Scalar t132 = -t97*memory.xk_f_y_2;
-    const Scalar t133 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t134 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t89*t122*t17 + t129 + t130 + t113*p.l + t131 + t132 + t133 + t134)*t117;
+    const Scalar t100 = t55*memory.xk_tau_x_1;
+    const Scalar t101 = t57*memory.xk_tau_x_2;
+    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
+    const Scalar t105 = ctrlgen::sign(t104);
+    const Scalar t106 = t64*memory.xk_tau_x_1;
+    const Scalar t107 = t66*memory.xk_tau_x_2;
+    const Scalar t108 = std::abs(t104);
+    const Scalar t109 = -t69*memory.xk_f_y_1;
+    const Scalar t110 = -t71*memory.xk_f_y_2;
+    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
+    const Scalar t112 = Scalar(1)/std::sqrt(t111);
+    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
+    const Scalar t113 = std::sqrt(t111) + y[5];
+    const Scalar g_u2_v_yG = -t113*t18*p.k;
+    const Scalar t114 = Scalar(1)/(t14*t14*t14);
+    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
+    const Scalar t116 = t114 + t115;
+    const Scalar t117 = t116*t105 + t114 + t115;
+    const Scalar t118 = -t1*t15;
+    const Scalar t119 = t1*t18;
+    const Scalar t120 = -t55*memory.xk_tau_x_1;
+    const Scalar t121 = -t57*memory.xk_tau_x_2;
+    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
+    const Scalar g_u2_w_x = t86*t113*t18;
+    const Scalar t124 = t87*t15;
+    const Scalar t125 = -t87*t18;
+    const Scalar t126 = -t90*memory.xk_f_y_1;
+    const Scalar t127 = -t92*memory.xk_f_y_2;
+    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
-    const Scalar t135 = t81 + t82 + t83 + t84 + t85 + t86;
-    const Scalar t136 = ctrlgen::sign(t135);
-    const Scalar t137 = t64*memory.xk_tau_y_1;
-    const Scalar t138 = t66*memory.xk_tau_y_2;
-    const Scalar t139 = std::abs(t135);
-    const Scalar t140 = t69*memory.xk_f_x_1;
-    const Scalar t141 = t71*memory.xk_f_x_2;
-    const Scalar t142 = (t63*t5 - t63*t8 + t137 + t138 + t34*t139 + t140 + t141)*t38 + t0;
-    const Scalar t143 = Scalar(1)/std::sqrt(t142);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t136)*t143 - (y[6] + t36)*p.R;
-    const Scalar t144 = std::sqrt(t142) + y[6];
-    const Scalar g_u3_v_xG = t144*t8*p.k;
-    const Scalar t145 = Scalar(1)/t7;
-    const Scalar w_u3_v_xG = (-(t80*t136 + t77 + t79)*t38 + (t81 + t82 + t83 + t84 + t139 + t85 + t86)*t7)*t143*t145;
-    const Scalar g_u3_w_y = t88*t144*t8;
-    const Scalar w_u3_w_y = (-(t92*t136 + t90 + t91)*t38 + (t93 + t94 + t139*p.l + t96 + t98 + t99 + t100)*t7)*t143*
-            t145;
+    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
+    const Scalar t131 = ctrlgen::sign(t130);
+    const Scalar t132 = t64*memory.xk_tau_y_1;
+    const Scalar t133 = t66*memory.xk_tau_y_2;
+    const Scalar t134 = std::abs(t130);
+    const Scalar t135 = t69*memory.xk_f_x_1;
+    const Scalar t136 = t71*memory.xk_f_x_2;
+    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
+    const Scalar t138 = Scalar(1)/std::sqrt(t137);
+    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
+    const Scalar t139 = std::sqrt(t137) + y[6];
+    const Scalar g_u3_v_xG = t139*t8*p.k;
+    const Scalar t140 = t78*t131 + t76 + t77;
+    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
+    const Scalar g_u3_w_y = t86*t139*t8;
+    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
-    const Scalar t146 = t123 + t124 + t125 + t126 + t127 + t128;
-    const Scalar t147 = ctrlgen::sign(t146);
-    const Scalar t148 = -t64*memory.xk_tau_x_1;
-    const Scalar t149 = -t66*memory.xk_tau_x_2;
-    const Scalar t150 = std::abs(t146);
-    const Scalar t151 = t69*memory.xk_f_y_1;
-    const Scalar t152 = t71*memory.xk_f_y_2;
-    const Scalar t153 = (-t63*t15 + t63*t18 + t148 + t149 + t34*t150 + t151 + t152)*t41 + t0;
-    const Scalar t154 = Scalar(1)/std::sqrt(t153);
-    const Scalar h_u4 = t104*t14*(Scalar(1) + t147)*t154 - (y[7] + t36)*p.R;
-    const Scalar t155 = std::sqrt(t153) + y[7];
-    const Scalar g_u4_v_yG = t155*t15*p.k;
-    const Scalar t156 = t121*t147 + t119 + t120;
-    const Scalar w_u4_v_yG = (t1*t156*t14 + t123 + t124 + t125 + t126 + t150 + t127 + t128)*t154;
-    const Scalar g_u4_w_x = -t88*t155*t15;
-    const Scalar w_u4_w_x = (-t89*t156*t14 + t129 + t130 - t150*p.l + t131 + t132 + t133 + t134)*t154;
+    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
+    const Scalar t142 = ctrlgen::sign(t141);
+    const Scalar t143 = -t64*memory.xk_tau_x_1;
+    const Scalar t144 = -t66*memory.xk_tau_x_2;
+    const Scalar t145 = std::abs(t141);
+    const Scalar t146 = t69*memory.xk_f_y_1;
+    const Scalar t147 = t71*memory.xk_f_y_2;
+    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
+    const Scalar t149 = Scalar(1)/std::sqrt(t148);
+    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
+    const Scalar t150 = std::sqrt(t148) + y[7];
+    const Scalar g_u4_v_yG = t150*t15*p.k;
+    const Scalar t151 = t116*t142 + t114 + t115;
+    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
+    const Scalar g_u4_w_x = -t86*t150*t15;
+    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
-    const Scalar t157 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
+    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
             Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t158 = t24 + t27 + t83 + t84 + t59 + t60;
-    const Scalar t159 = ctrlgen::sign(t158);
-    const Scalar t160 = std::abs(t158);
-    const Scalar t161 = (t63*t23 - t63*t26 + t137 + t138 + t34*t160 + t70 + t72)*t42 + t0;
-    const Scalar t162 = Scalar(1)/std::sqrt(t161);
-    const Scalar h_u5 = t157*t25*(Scalar(1) + t159)*t162 - (y[8] + t36)*p.R;
-    const Scalar t163 = std::sqrt(t161) + y[8];
-    const Scalar g_u5_v_xG = -t163*t26*p.k;
-    const Scalar t164 = Scalar(1)/(t22*t22*t22);
-    const Scalar t165 = t1*t164;
-    const Scalar t166 = Scalar(1)/(t25*t25*t25);
-    const Scalar t167 = -t1*t166;
-    const Scalar t168 = t165 + t167;
-    const Scalar t169 = -t1*t23;
-    const Scalar t170 = t1*t26;
-    const Scalar t171 = Scalar(1)/t25;
-    const Scalar w_u5_v_xG = ((t168*t159 + t165 + t167)*t42 + (t169 + t170 + t56 + t58 - t160 + t85 + t86)*t25)*t162*
-            t171;
-    const Scalar g_u5_w_y = t88*t163*t26;
-    const Scalar t172 = t89*t164;
-    const Scalar t173 = -t89*t166;
-    const Scalar t174 = t172 + t173;
-    const Scalar t175 = t89*t23;
-    const Scalar t176 = -t89*t26;
-    const Scalar t177 = -t95*memory.xk_f_x_1;
-    const Scalar t178 = -t97*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t174*t159 + t172 + t173)*t42 + (t175 + t176 + t160*p.l + t177 + t178 + t99 + t100)*t25)*
-            t162*t171;
+    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
+    const Scalar t154 = ctrlgen::sign(t153);
+    const Scalar t155 = std::abs(t153);
+    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
+    const Scalar t157 = Scalar(1)/std::sqrt(t156);
+    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
+    const Scalar t158 = std::sqrt(t156) + y[8];
+    const Scalar g_u5_v_xG = -t158*t26*p.k;
+    const Scalar t159 = Scalar(1)/(t22*t22*t22);
+    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
+    const Scalar t161 = t159 + t160;
+    const Scalar t162 = t161*t154 + t159 + t160;
+    const Scalar t163 = -t1*t23;
+    const Scalar t164 = t1*t26;
+    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
+    const Scalar g_u5_w_y = t86*t158*t26;
+    const Scalar t165 = t87*t23;
+    const Scalar t166 = -t87*t26;
+    const Scalar t167 = -t90*memory.xk_f_x_1;
+    const Scalar t168 = -t92*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
-    const Scalar t179 = t101 + t102 + t103 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
+    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
             memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t180 = t30 + t33 + t125 + t126 + t107 + t108;
-    const Scalar t181 = ctrlgen::sign(t180);
-    const Scalar t182 = std::abs(t180);
-    const Scalar t183 = (-t63*t29 + t63*t32 + t148 + t149 + t34*t182 + t114 + t115)*t45 + t0;
-    const Scalar t184 = Scalar(1)/std::sqrt(t183);
-    const Scalar h_u6 = t179*t28*(Scalar(1) + t181)*t184 - (y[9] + t36)*p.R;
-    const Scalar t185 = std::sqrt(t183) + y[9];
-    const Scalar g_u6_v_yG = -t185*t29*p.k;
-    const Scalar t186 = Scalar(1)/(t28*t28*t28);
-    const Scalar t187 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t188 = t186 + t187;
-    const Scalar t189 = t188*t181 + t186 + t187;
-    const Scalar t190 = t1*t29;
-    const Scalar t191 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t189*t28 + t190 + t191 + t105 + t106 - t182 + t127 + t128)*t184;
-    const Scalar g_u6_w_x = -t88*t185*t29;
-    const Scalar t192 = t89*t29;
-    const Scalar t193 = -t89*t32;
-    const Scalar t194 = t95*memory.xk_f_y_1;
-    const Scalar t195 = t97*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t89*t189*t28 + t192 + t193 - t182*p.l + t194 + t195 + t133 + t134)*t184;
+    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
+    const Scalar t171 = ctrlgen::sign(t170);
+    const Scalar t172 = std::abs(t170);
+    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
+    const Scalar t174 = Scalar(1)/std::sqrt(t173);
+    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
+    const Scalar t175 = std::sqrt(t173) + y[9];
+    const Scalar g_u6_v_yG = -t175*t29*p.k;
+    const Scalar t176 = Scalar(1)/(t28*t28*t28);
+    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
+    const Scalar t178 = t176 + t177;
+    const Scalar t179 = t178*t171 + t176 + t177;
+    const Scalar t180 = t1*t29;
+    const Scalar t181 = -t1*t32;
+    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
+    const Scalar g_u6_w_x = -t86*t175*t29;
+    const Scalar t182 = t87*t29;
+    const Scalar t183 = -t87*t32;
+    const Scalar t184 = t90*memory.xk_f_y_1;
+    const Scalar t185 = t92*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
-    const Scalar t196 = t169 + t170 + t56 + t58 + t85 + t86;
-    const Scalar t197 = ctrlgen::sign(t196);
-    const Scalar t198 = std::abs(t196);
-    const Scalar t199 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t198 + t140 + t141)*t44 + t0;
-    const Scalar t200 = Scalar(1)/std::sqrt(t199);
-    const Scalar h_u7 = t157*t22*(Scalar(1) + t197)*t200 - (y[10] + t36)*p.R;
-    const Scalar t201 = std::sqrt(t199) + y[10];
-    const Scalar g_u7_v_xG = t201*t23*p.k;
-    const Scalar t202 = Scalar(1)/t22;
-    const Scalar w_u7_v_xG = ((t168*t197 + t165 + t167)*t44 + (t169 + t170 + t56 + t58 + t198 + t85 + t86)*t22)*t200*
-            t202;
-    const Scalar g_u7_w_y = -t88*t201*t23;
-    const Scalar w_u7_w_y = (-(t174*t197 + t172 + t173)*t44 + (t175 + t176 - t198*p.l + t177 + t178 + t99 + t100)*t22)*
-            t200*t202;
+    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
+    const Scalar t187 = ctrlgen::sign(t186);
+    const Scalar t188 = std::abs(t186);
+    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
+    const Scalar t190 = Scalar(1)/std::sqrt(t189);
+    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
+    const Scalar t191 = std::sqrt(t189) + y[10];
+    const Scalar g_u7_v_xG = t191*t23*p.k;
+    const Scalar t192 = t161*t187 + t159 + t160;
+    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
+    const Scalar g_u7_w_y = -t86*t191*t23;
+    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
-    const Scalar t203 = t190 + t191 + t105 + t106 + t127 + t128;
-    const Scalar t204 = ctrlgen::sign(t203);
-    const Scalar t205 = std::abs(t203);
-    const Scalar t206 = (t63*t29 - t63*t32 + t111 + t112 + t34*t205 + t151 + t152)*t47 + t0;
-    const Scalar t207 = Scalar(1)/std::sqrt(t206);
-    const Scalar h_u8 = t179*t31*(Scalar(1) + t204)*t207 - (y[11] + t36)*p.R;
-    const Scalar t208 = std::sqrt(t206) + y[11];
-    const Scalar g_u8_v_yG = t208*t32*p.k;
-    const Scalar t209 = t188*t204 + t186 + t187;
-    const Scalar w_u8_v_yG = (-t1*t209*t31 + t190 + t191 + t105 + t106 + t205 + t127 + t128)*t207;
-    const Scalar g_u8_w_x = t88*t208*t32;
-    const Scalar w_u8_w_x = (-t89*t209*t31 + t192 + t193 + t205*p.l + t194 + t195 + t133 + t134)*t207;
-    const Scalar t210 = Scalar(2e-28)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l);
-    const Scalar t211 = Scalar(2e-28)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l);
-    const Scalar t212 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l);
-    const Scalar t213 = Scalar(1.4e-23)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l);
-    const Scalar qa_x_G = t210*e_u2*phi_u2 + t210*e_u4*phi_u4 + t211*e_u6*phi_u6 + t211*e_u8*phi_u8 - t212*e_u1*
-            phi_u1 - t212*e_u3*phi_u3 - t213*e_u5*phi_u5 - t213*e_u7*phi_u7;
-    const Scalar t214 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l);
-    const Scalar t215 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l);
-    const Scalar t216 = Scalar(4e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l);
-    const Scalar t217 = Scalar(4e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l);
-    const Scalar qa_v_xG = (t214*phi_u1 + g_u1_v_xG)*e_u1 + (t214*phi_u3 + g_u3_v_xG)*e_u3 + (t215*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t215*phi_u7 + g_u7_v_xG)*e_u7 + t216*e_u2*phi_u2 + t216*e_u4*phi_u4 + t217*e_u6*phi_u6 + t217*e_u8*
+    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
+    const Scalar t194 = ctrlgen::sign(t193);
+    const Scalar t195 = std::abs(t193);
+    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
+    const Scalar t197 = Scalar(1)/std::sqrt(t196);
+    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
+    const Scalar t198 = std::sqrt(t196) + y[11];
+    const Scalar g_u8_v_yG = t198*t32*p.k;
+    const Scalar t199 = t178*t194 + t176 + t177;
+    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
+    const Scalar g_u8_w_x = t86*t198*t32;
+    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
+    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l);
+    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l);
+    const Scalar t202 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l);
+    const Scalar t203 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l);
+    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
+            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
+    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l);
+    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l);
+    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720450762653000)*p.l);
+    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720450762653000)*p.l);
+    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
+            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t218 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l);
-    const Scalar t219 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l);
-    const Scalar t220 = Scalar(6e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l);
-    const Scalar t221 = Scalar(6e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l);
-    const Scalar qa_y_G = -t218*e_u2*phi_u2 - t218*e_u4*phi_u4 - t219*e_u6*phi_u6 - t219*e_u8*phi_u8 - t220*e_u1*
-            phi_u1 - t220*e_u3*phi_u3 - t221*e_u5*phi_u5 - t221*e_u7*phi_u7;
-    const Scalar t222 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l);
-    const Scalar t223 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l);
-    const Scalar t224 = Scalar(1.2e-29)*(Scalar(31025717851) - Scalar(185301802495000)*p.l);
-    const Scalar t225 = Scalar(1.2e-29)*(Scalar(31025717851) + Scalar(185301802495000)*p.l);
-    const Scalar qa_v_yG = (t222*phi_u2 + g_u2_v_yG)*e_u2 + (t222*phi_u4 + g_u4_v_yG)*e_u4 + (t223*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t223*phi_u8 + g_u8_v_yG)*e_u8 - t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*
+    const Scalar t208 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l);
+    const Scalar t209 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l);
+    const Scalar t210 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l);
+    const Scalar t211 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l);
+    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u1*
+            phi_u1 - t210*e_u3*phi_u3 - t211*e_u5*phi_u5 - t211*e_u7*phi_u7;
+    const Scalar t212 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l);
+    const Scalar t213 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l);
+    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
+            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t226 = Scalar(1.6e-24)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t227 = Scalar(1.6e-24)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l);
-    const Scalar t228 = Scalar(2e-26)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l);
-    const Scalar t229 = Scalar(2e-26)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l);
-    const Scalar qa_theta_y = -t226*e_u2*phi_u2 - t226*e_u4*phi_u4 - t227*e_u6*phi_u6 - t227*e_u8*phi_u8 - t228*e_u5*
-            phi_u5 - t228*e_u7*phi_u7 - t229*e_u1*phi_u1 - t229*e_u3*phi_u3;
-    const Scalar t230 = Scalar(8e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l);
-    const Scalar t231 = Scalar(8e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l);
-    const Scalar t232 = Scalar(2e-28)*(Scalar(150992984589) - Scalar(38839558280)*p.l);
-    const Scalar t233 = Scalar(2e-28)*(Scalar(150992984589) + Scalar(38839558280)*p.l);
-    const Scalar qa_w_y = (-t230*phi_u1 + g_u1_w_y)*e_u1 + (-t230*phi_u3 + g_u3_w_y)*e_u3 + (-t231*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t231*phi_u7 + g_u7_w_y)*e_u7 + t232*e_u6*phi_u6 + t232*e_u8*phi_u8 + t233*e_u2*phi_u2 + t233*e_u4*
-            phi_u4;
+    const Scalar t216 = Scalar(8e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l);
+    const Scalar t217 = Scalar(8e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l);
+    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
+    const Scalar t219 = Scalar(2e-25)*(Scalar(891516331701) + t218);
+    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
+    const Scalar t221 = Scalar(2e-25)*(Scalar(891516331701) + t220);
+    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
+            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
+    const Scalar t222 = Scalar(2e-28)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t223 = Scalar(2e-28)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t224 = Scalar(6e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l);
+    const Scalar t225 = Scalar(6e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l);
+    const Scalar qa_w_y = (-t222*phi_u1 + g_u1_w_y)*e_u1 + (-t222*phi_u3 + g_u3_w_y)*e_u3 + (-t223*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t223*phi_u7 + g_u7_w_y)*e_u7 + t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*
+            phi_u8;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t234 = Scalar(4e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l);
-    const Scalar t235 = Scalar(4e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l);
-    const Scalar t236 = Scalar(3.2e-24)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l);
-    const Scalar t237 = Scalar(3.2e-24)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l);
-    const Scalar qa_theta_x = t234*e_u6*phi_u6 + t234*e_u8*phi_u8 + t235*e_u2*phi_u2 + t235*e_u4*phi_u4 - t236*e_u1*
-            phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7;
-    const Scalar t238 = Scalar(2e-27)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t239 = Scalar(2e-27)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t240 = Scalar(4e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l);
-    const Scalar t241 = Scalar(4e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l);
-    const Scalar qa_w_x = (t238*phi_u2 + g_u2_w_x)*e_u2 + (t238*phi_u4 + g_u4_w_x)*e_u4 + (t239*phi_u6 + g_u6_w_x)*
-            e_u6 + (t239*phi_u8 + g_u8_w_x)*e_u8 - t240*e_u5*phi_u5 - t240*e_u7*phi_u7 - t241*e_u1*phi_u1 - t241*e_u3*
+    const Scalar t226 = Scalar(2e-25)*(Scalar(114486605351) + t218);
+    const Scalar t227 = Scalar(2e-25)*(Scalar(114486605351) + t220);
+    const Scalar t228 = Scalar(2e-25)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t229 = Scalar(2e-25)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar qa_theta_x = -t226*e_u1*phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7 + t228*e_u6*
+            phi_u6 + t228*e_u8*phi_u8 + t229*e_u2*phi_u2 + t229*e_u4*phi_u4;
+    const Scalar t230 = Scalar(5e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l);
+    const Scalar t231 = Scalar(5e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l);
+    const Scalar t232 = Scalar(2e-29)*(Scalar(198059930788) - Scalar(602331203141)*p.l);
+    const Scalar t233 = Scalar(2e-29)*(Scalar(198059930788) + Scalar(602331203141)*p.l);
+    const Scalar qa_w_x = (t230*phi_u2 + g_u2_w_x)*e_u2 + (t230*phi_u4 + g_u4_w_x)*e_u4 + (t231*phi_u6 + g_u6_w_x)*
+            e_u6 + (t231*phi_u8 + g_u8_w_x)*e_u8 - t232*e_u5*phi_u5 - t232*e_u7*phi_u7 - t233*e_u1*phi_u1 - t233*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t242 = Scalar(5e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l);
-    const Scalar t243 = Scalar(5e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l);
-    const Scalar t244 = Scalar(8e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l);
-    const Scalar t245 = Scalar(8e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l);
-    const Scalar qa_xk_f_x_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 - t244*e_u2*
-            phi_u2 - t244*e_u4*phi_u4 - t245*e_u6*phi_u6 - t245*e_u8*phi_u8;
-    const Scalar t246 = Scalar(6e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l);
-    const Scalar t247 = Scalar(6e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l);
-    const Scalar t248 = Scalar(3.2e-30)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l);
-    const Scalar t249 = Scalar(3.2e-30)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l);
-    const Scalar qa_xk_f_x_2 = -t246*e_u1*phi_u1 - t246*e_u3*phi_u3 - t247*e_u5*phi_u5 - t247*e_u7*phi_u7 + t248*e_u6*
-            phi_u6 + t248*e_u8*phi_u8 + t249*e_u2*phi_u2 + t249*e_u4*phi_u4;
-    const Scalar t250 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l);
-    const Scalar t251 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l);
-    const Scalar t252 = Scalar(4e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l);
-    const Scalar t253 = Scalar(4e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l);
-    const Scalar qa_xk_f_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u1*
-            phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7;
-    const Scalar t254 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l);
-    const Scalar t255 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l);
-    const Scalar t256 = Scalar(4e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l);
-    const Scalar t257 = Scalar(4e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l);
-    const Scalar qa_xk_f_y_2 = -t254*e_u2*phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8 + t256*e_u1*
+    const Scalar t234 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l);
+    const Scalar t235 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l);
+    const Scalar t236 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l);
+    const Scalar t237 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l);
+    const Scalar qa_xk_f_x_1 = -t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8 + t236*e_u1*
+            phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7;
+    const Scalar t238 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l);
+    const Scalar t239 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l);
+    const Scalar t240 = Scalar(3e-30)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l);
+    const Scalar t241 = Scalar(3e-30)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l);
+    const Scalar qa_xk_f_x_2 = -t238*e_u1*phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7 + t240*e_u6*
+            phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4;
+    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l);
+    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l);
+    const Scalar t244 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l);
+    const Scalar t245 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l);
+    const Scalar qa_xk_f_y_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 + t244*e_u2*
+            phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8;
+    const Scalar t246 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l);
+    const Scalar t247 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l);
+    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l);
+    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l);
+    const Scalar qa_xk_f_y_2 = -t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8 + t248*e_u1*
+            phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7;
+    const Scalar t250 = Scalar(4e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l);
+    const Scalar t251 = Scalar(4e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l);
+    const Scalar t252 = Scalar(2e-27)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l);
+    const Scalar t253 = Scalar(2e-27)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l);
+    const Scalar qa_xk_tau_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u5*
+            phi_u5 + t252*e_u7*phi_u7 + t253*e_u1*phi_u1 + t253*e_u3*phi_u3;
+    const Scalar t254 = Scalar(1.4e-26)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l);
+    const Scalar t255 = Scalar(1.4e-26)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l);
+    const Scalar t256 = Scalar(2e-27)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l);
+    const Scalar t257 = Scalar(2e-27)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l);
+    const Scalar qa_xk_tau_y_2 = t254*e_u2*phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8 + t256*e_u1*
             phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
-    const Scalar t258 = Scalar(4e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t259 = Scalar(4e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t260 = Scalar(9.6e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l);
-    const Scalar t261 = Scalar(9.6e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l);
-    const Scalar qa_xk_tau_y_1 = t258*e_u2*phi_u2 + t258*e_u4*phi_u4 + t259*e_u6*phi_u6 + t259*e_u8*phi_u8 + t260*e_u5*
-            phi_u5 + t260*e_u7*phi_u7 + t261*e_u1*phi_u1 + t261*e_u3*phi_u3;
-    const Scalar t262 = Scalar(8e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l);
-    const Scalar t263 = Scalar(8e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l);
-    const Scalar t264 = Scalar(4e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l);
-    const Scalar t265 = Scalar(4e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 + t264*e_u2*
-            phi_u2 + t264*e_u4*phi_u4 + t265*e_u6*phi_u6 + t265*e_u8*phi_u8;
-    const Scalar t266 = Scalar(1.4e-25)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l);
-    const Scalar t267 = Scalar(1.4e-25)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l);
-    const Scalar t268 = Scalar(2e-27)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t269 = Scalar(2e-27)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t266*e_u6*phi_u6 - t266*e_u8*phi_u8 - t267*e_u2*phi_u2 - t267*e_u4*phi_u4 + t268*e_u1*
-            phi_u1 + t268*e_u3*phi_u3 + t269*e_u5*phi_u5 + t269*e_u7*phi_u7;
-    const Scalar t270 = Scalar(1.4e-26)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l);
-    const Scalar t271 = Scalar(1.4e-26)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l);
-    const Scalar t272 = Scalar(2e-25)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l);
-    const Scalar t273 = Scalar(2e-25)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l);
-    const Scalar qa_xk_tau_x_2 = t270*e_u1*phi_u1 + t270*e_u3*phi_u3 + t271*e_u5*phi_u5 + t271*e_u7*phi_u7 - t272*e_u2*
-            phi_u2 - t272*e_u4*phi_u4 - t273*e_u6*phi_u6 - t273*e_u8*phi_u8;
+    const Scalar t258 = Scalar(2e-26)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l);
+    const Scalar t259 = Scalar(2e-26)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l);
+    const Scalar t260 = Scalar(2e-27)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t261 = Scalar(2e-27)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t258*e_u6*phi_u6 - t258*e_u8*phi_u8 - t259*e_u2*phi_u2 - t259*e_u4*phi_u4 + t260*e_u1*
+            phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7;
+    const Scalar t262 = Scalar(1.15e-24)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l);
+    const Scalar t263 = Scalar(1.15e-24)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l);
+    const Scalar t264 = Scalar(2e-26)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l);
+    const Scalar t265 = Scalar(2e-26)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 - t264*e_u2*
+            phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t274 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) - Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
-            (Scalar(2e-27)*(Scalar(134467844733) - Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-28)*(Scalar(166221058429) - Scalar(4.71279717185e+26)*p.l))*qa_w_y -
-            (Scalar(3.5e-27)*(Scalar(17350763321) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) - Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(99323399451)*p.l))*qa_v_xG -
-            (Scalar(1e-30)*(Scalar(273413441549) - Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
-            (Scalar(3e-30)*(Scalar(31025717851) - Scalar(185301802495000)*p.l))*qa_v_yG -
-            (Scalar(5e-28)*(Scalar(481317587961) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1.5e-28)*(Scalar(48730900877) - Scalar(3.5580644469e+16)*p.l))*qa_y_G -
-            (Scalar(1e-29)*(Scalar(54131176291) - Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.4e-26)*(Scalar(6233164627) + Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-27)*(Scalar(639830894239) + Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) - Scalar(66614168771)*p.l))*qa_x_G +
-            (Scalar(8e-25)*(Scalar(7026225241) - Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
-            (Scalar(1e-29)*(Scalar(83542779002) + Scalar(696639943485)*p.l))*qa_w_x;
-    out.u[0] = t274*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t266 = (Scalar(5e-26)*(Scalar(114486605351) + t218))*qa_theta_x +
+            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l))*qa_y_G -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l))*qa_v_yG +
+            (Scalar(2e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
+            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-30)*(Scalar(198059930788) + Scalar(602331203141)*p.l))*qa_w_x -
+            (Scalar(2.875e-25)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l))*qa_x_G -
+            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-28)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l))*qa_w_y;
+    out.u[0] = t266*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t275 = (Scalar(4e-25)*(Scalar(111417539033) - Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
-            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-29)*(Scalar(150992984589) + Scalar(38839558280)*p.l))*qa_w_y -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55644431197)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194610449451) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-29)*(Scalar(226197762867) - Scalar(1.36161703235e+16)*p.l))*qa_x_G -
-            (Scalar(1e-25)*(Scalar(256934359099) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(2e-28)*(Scalar(3436645727) - Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
-            (Scalar(3.5e-26)*(Scalar(34841236669) + Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-31)*(Scalar(386264456289) - Scalar(248467605734500)*p.l))*qa_v_xG -
-            (Scalar(1e-27)*(Scalar(424650062597) - Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(43275441391) - Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(379802705549)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540454228677) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(8e-31)*(Scalar(54166689539) + Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
-    out.u[1] = t275*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t267 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l))*qa_y_G +
+            (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(3.5e-27)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(1.25e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l))*qa_w_x +
+            (Scalar(5e-27)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l))*qa_x_G -
+            (Scalar(7.5e-31)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-26)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.5e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l))*qa_w_y -
+            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720450762653000)*p.l))*qa_v_xG +
+            (Scalar(5e-26)*(Scalar(891516331701) + t218))*qa_theta_y;
+    out.u[1] = t267*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t274*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t266*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t275*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t267*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t276 = (Scalar(1.5e-25)*(Scalar(1.00599115295e+22) + Scalar(74256610419)*p.l))*qa_xk_f_x_2 -
-            (Scalar(2e-27)*(Scalar(134467844733) + Scalar(1.78742745007e+26)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-28)*(Scalar(166221058429) + Scalar(4.71279717185e+26)*p.l))*qa_w_y -
-            (Scalar(3.5e-27)*(Scalar(17350763321) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.25e-24)*(Scalar(2.221752551384e+21) + Scalar(5064463449)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(99323399451)*p.l))*qa_v_xG -
-            (Scalar(1e-30)*(Scalar(273413441549) + Scalar(1.82426108106e+17)*p.l))*qa_xk_f_y_1 +
-            (Scalar(3e-30)*(Scalar(31025717851) + Scalar(185301802495000)*p.l))*qa_v_yG -
-            (Scalar(5e-28)*(Scalar(481317587961) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1.5e-28)*(Scalar(48730900877) + Scalar(3.5580644469e+16)*p.l))*qa_y_G -
-            (Scalar(1e-29)*(Scalar(54131176291) + Scalar(7148711163900000)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2.4e-26)*(Scalar(6233164627) - Scalar(8.2844964540625e+24)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-27)*(Scalar(639830894239) - Scalar(3.32064845623e+26)*p.l))*qa_theta_y +
-            (Scalar(3.5e-24)*(Scalar(6.6260270342e+21) + Scalar(66614168771)*p.l))*qa_x_G +
-            (Scalar(8e-25)*(Scalar(7026225241) + Scalar(4.45605087263125e+24)*p.l))*qa_theta_x +
-            (Scalar(1e-29)*(Scalar(83542779002) - Scalar(696639943485)*p.l))*qa_w_x;
-    out.u[4] = t276*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t268 = (Scalar(5e-26)*(Scalar(114486605351) + t220))*qa_theta_x +
+            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l))*qa_y_G -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l))*qa_v_yG +
+            (Scalar(2e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
+            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-30)*(Scalar(198059930788) - Scalar(602331203141)*p.l))*qa_w_x -
+            (Scalar(2.875e-25)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-28)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l))*qa_x_G -
+            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
+            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-28)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l))*qa_w_y;
+    out.u[4] = t268*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t277 = (Scalar(4e-25)*(Scalar(111417539033) + Scalar(8.9121017452625e+24)*p.l))*qa_theta_y -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(27773507621)*p.l))*qa_xk_f_y_1 +
-            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(88761354863)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-29)*(Scalar(150992984589) - Scalar(38839558280)*p.l))*qa_w_y -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55644431197)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194610449451) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-29)*(Scalar(226197762867) + Scalar(1.36161703235e+16)*p.l))*qa_x_G -
-            (Scalar(1e-25)*(Scalar(256934359099) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(2e-28)*(Scalar(3436645727) + Scalar(115949687640250)*p.l))*qa_xk_f_x_1 +
-            (Scalar(3.5e-26)*(Scalar(34841236669) - Scalar(5.6807975685e+24)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(1e-31)*(Scalar(386264456289) + Scalar(248467605734500)*p.l))*qa_v_xG -
-            (Scalar(1e-27)*(Scalar(424650062597) + Scalar(8.9132828694e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(5e-26)*(Scalar(43275441391) + Scalar(7.14970980028e+24)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(379802705549)*p.l))*qa_y_G -
-            (Scalar(5e-28)*(Scalar(540454228677) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(8e-31)*(Scalar(54166689539) - Scalar(1.06598593671875e+16)*p.l))*qa_xk_f_x_2;
-    out.u[5] = t277*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t269 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l))*qa_y_G +
+            (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(3.5e-27)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
+            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l))*qa_v_yG -
+            (Scalar(1e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(1.25e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l))*qa_w_x +
+            (Scalar(5e-27)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l))*qa_x_G -
+            (Scalar(7.5e-31)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(5e-26)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.5e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l))*qa_w_y -
+            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720450762653000)*p.l))*qa_v_xG +
+            (Scalar(5e-26)*(Scalar(891516331701) + t220))*qa_theta_y;
+    out.u[5] = t269*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t276*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t268*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t277*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t269*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
+    if (!ctrlgen::all_finite(y, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -1297,6 +1288,7 @@ template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
+    if (out.mode == Mode::fault) return out;  // the states stay as they were
     if (!(memory.hold_step == dt)) prepare(memory, dt);
     ControllerStateVector<Scalar> z{};
     z[0] = memory.xk_f_x_1;

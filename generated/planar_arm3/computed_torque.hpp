@@ -24,7 +24,8 @@ struct Gains {
     Scalar alpha_y3_1 = Scalar(40);  // alpha^1 of output y3
 };
 
-enum class Mode : std::uint8_t { regular = 0 };
+// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
+enum class Mode : std::uint8_t { regular = 0, fault = 1 };
 
 template <typename Scalar>
 struct Output {
@@ -42,6 +43,14 @@ struct Control {
     ctrlgen::Vector<Scalar, 3> u;
     Mode mode;
 };
+
+// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals
+// of an Output are kept, for the diagnosis).
+template <typename Result>
+constexpr void fault(Result& out) noexcept {
+    out.u = {};
+    out.mode = Mode::fault;
+}
 
 // The control law at the measured state x.
 // 175 operations (arithmetic and calls, every mode's branch counted).
@@ -92,6 +101,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = t13*v_y1 + (t5*t23 + t7*t22)*t26 + (t3 + t12)*v_y2 + t27*v_y3 + t21 + t24 + t25 + p.fv*x[4];
     const Scalar t28 = x[3] + x[4];
     out.u[2] = t18*v_y1 + t27*v_y2 + t15*v_y3 + t16*t28*t28*t20 + t7*t26*t22 + t25 + p.fv*x[5];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 
@@ -140,6 +153,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = t13*v_y1 + (t5*t23 + t7*t22)*t26 + (t3 + t12)*v_y2 + t27*v_y3 + t21 + t24 + t25 + p.fv*x[4];
     const Scalar t28 = x[3] + x[4];
     out.u[2] = t18*v_y1 + t27*v_y2 + t15*v_y3 + t16*t28*t28*t20 + t7*t26*t22 + t25 + p.fv*x[5];
+    if (!ctrlgen::all_finite(x, out.u)) {
+        fault(out);
+        return out;
+    }
     return out;
 }
 

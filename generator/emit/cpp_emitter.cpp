@@ -139,7 +139,7 @@ std::string model_header(const Model& model) {
     s += comment("", (model.title.empty() ? model.name : model.title) + (model.source.empty() ? "" : " (" + model.source + ")"));
     s += "// The plant: dx/dt = f(x) + g(x) u + disturbance terms, y = h(x).\n";
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n\n";
-    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 2, \"generated for ctrlgen runtime version 2\");\n\n";
+    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 3, \"generated for ctrlgen runtime version 3\");\n\n";
     s += "namespace " + model.name + " {\n\n";
     s += fmt::format("constexpr int kStates = {};\nconstexpr int kInputs = {};\nconstexpr int kDisturbances = {};\nconstexpr int kOutputs = {};\n\n", n, m, q, o);
     auto indices = [&](const std::string& space, const std::vector<std::string>& names) {
@@ -394,13 +394,19 @@ private:
         for (const ex& e : mode.outputs) roots.push_back(node(e));
         branch.plan(roots);
         body += branch_indent + "out.mode = Mode::" + mode.name + ";\n";
-        if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
         for (size_t j = 0; j < roots.size(); ++j) {
             const std::string text = branch.expression(roots[j]);
             body += branch.take_lines();
             body += statement(branch_indent, fmt::format("out.u[{}] = ", j), text, ";");
         }
         operations_ += branch.operations();
+        // A measurement that is not finite (a sensor fault) or an input that
+        // is not (a division at a singular point, a NaN parameter) is a fault,
+        // and a fault leaves the memory as it was: tested once, at the end,
+        // before the mode is remembered (nothing before has an effect).
+        body += branch_indent + "if (!ctrlgen::all_finite(" + (law_.reads_outputs ? "y" : "x") + ", out.u)) {\n" +
+                branch_indent + "    fault(out);\n" + branch_indent + "    return out;\n" + branch_indent + "}\n";
+        if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
         body += branch_indent + "return out;\n";
         if (!last) body += indent_ + "}\n";
         return body;
@@ -540,6 +546,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         prepare += "    memory.hold_step = dt;\n}\n\n";
         s = prepare + s + signature;
         s += "    const Control<Scalar> out = control(p, c, " + measured + ", memory);\n";
+        s += "    if (out.mode == Mode::fault) return out;  // the states stay as they were\n";
         s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
         s += "    ControllerStateVector<Scalar> z{};\n";
         for (size_t i = 0; i < n; ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
@@ -553,6 +560,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
              ", applied and held for dt; the controller's\n// states advance by dt (Heun's method, second order, " + measured +
              " and u held: they are slow\n// against a control period, and it needs half the rate evaluations of RK4).\n" + signature;
         s += "    const Control<Scalar> out = control(p, c, " + measured + ", memory);\n";
+        s += "    if (out.mode == Mode::fault) return out;  // the states stay as they were\n";
         s += "    ControllerStateVector<Scalar> z{};\n";
         for (size_t i = 0; i < law.states.size(); ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
         s += "    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n"
@@ -598,9 +606,10 @@ std::string controller_header(const Model& model, const Law& law) {
         s += enumeration("enum : int { ", measured_names, " };") + "}  // namespace measurement\n";
         s += "template <typename Scalar>\nusing MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;\n\n";
     }
+    s += "// `fault`: a measurement or an input was not finite; u is zero and the memory as it was.\n";
     s += "enum class Mode : std::uint8_t {";
     for (size_t i = 0; i < law.modes.size(); ++i) s += fmt::format("{} {} = {}", i ? "," : "", law.modes[i].name, i);
-    s += " };\n\n";
+    s += fmt::format(", fault = {} }};\n\n", law.modes.size());
     s += "template <typename Scalar>\nstruct Output {\n";
     s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;  // ", law.outputs.size());
     for (size_t i = 0; i < law.outputs.size(); ++i) s += (i ? ", " : "") + law.outputs[i];
@@ -612,6 +621,12 @@ std::string controller_header(const Model& model, const Law& law) {
          "// return it; evaluate() returns the Output, with the signals, for diagnostics).\n";
     s += "template <typename Scalar>\nstruct Control {\n";
     s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n}};\n\n", law.outputs.size());
+    // In place, so that every return of evaluate() and control() returns
+    // the one named result (a copy per return costs more than the law on the target).
+    s += "// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals\n"
+         "// of an Output are kept, for the diagnosis).\n"
+         "template <typename Result>\nconstexpr void fault(Result& out) noexcept {\n"
+         "    out.u = {};\n    out.mode = Mode::fault;\n}\n\n";
 
     ControllerBody statements(model, law, access);
     const std::string body = statements.statements(true);

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdint>
 
-#define CTRLGEN_RUNTIME_VERSION 2
+#define CTRLGEN_RUNTIME_VERSION 3
 
 namespace ctrlgen {
 
@@ -41,6 +41,21 @@ struct Matrix {
     constexpr Scalar& operator()(int r, int c) noexcept { return data[r * C + c]; }
     constexpr const Scalar& operator()(int r, int c) const noexcept { return data[r * C + c]; }
 };
+
+// True when every entry of a and b is finite (no NaN, no infinity). x - x
+// is 0 for a finite x and NaN otherwise, so one sum tells for all: two
+// additions an entry and one comparison, no branch per entry (each mode of a
+// generated law tests its measurements and its inputs with it, once per
+// call). The sum starts at -0, which adding x leaves x (a compiler may drop
+// the first addition; from +0 it may not). It needs IEEE arithmetic:
+// -ffast-math or -ffinite-math-only let the compiler assume the answer.
+template <typename Scalar, int N, int M>
+constexpr bool all_finite(const Vector<Scalar, N>& a, const Vector<Scalar, M>& b) noexcept {
+    Scalar sum = Scalar(-0.0);
+    for (int i = 0; i < N; ++i) sum += a.data[i] - a.data[i];
+    for (int i = 0; i < M; ++i) sum += b.data[i] - b.data[i];
+    return sum == Scalar(0);
+}
 
 // sign(x) in {-1, 0, 1}; sign(NaN) = 0.
 template <typename Scalar>
