@@ -1,5 +1,6 @@
 #include "pipeline.hpp"
 
+#include "analysis/lie.hpp"
 #include "emit/cpp_emitter.hpp"
 #include "emit/report.hpp"
 #include "spec/parse.hpp"
@@ -45,20 +46,26 @@ void check_law_names(const Model& model, const ControllerRequest& request, const
 }  // namespace
 
 Compiled compile_model(Model model, const CompileOptions& options) {
-    Compiled c;
-    Analyses analyses(model);
-    c.derivation = analyses.derivation();
-    bool flat = options.flatness;
-    for (const ControllerRequest& request : model.controllers) flat = flat || request.method == "flat_linearization";
-    // Run before the controllers, so that what the report shows is what they used.
-    if (flat) analyses.flatness();
-    for (const ControllerRequest& request : model.controllers) {
-        c.laws.push_back(synthesise(model, request, analyses));
-        check_law_names(model, request, c.laws.back());
+    const Location spec{model.file, 0};
+    try {
+        Compiled c;
+        Analyses analyses(model);
+        c.derivation = analyses.derivation();
+        bool flat = options.flatness;
+        for (const ControllerRequest& request : model.controllers) flat = flat || request.method == "flat_linearization";
+        // Run before the controllers, so that what the report shows is what they used.
+        if (flat) analyses.flatness();
+        for (const ControllerRequest& request : model.controllers) {
+            c.laws.push_back(synthesise(model, request, analyses));
+            check_law_names(model, request, c.laws.back());
+        }
+        if (analyses.has_flatness()) c.flatness = analyses.flatness();
+        c.model = std::move(model);
+        return c;
+    } catch (const ExpressionTooLarge& e) {
+        // Where no output could be named (the flatness search, a method's own derivatives).
+        throw SpecError(spec, e.what());
     }
-    if (analyses.has_flatness()) c.flatness = analyses.flatness();
-    c.model = std::move(model);
-    return c;
 }
 
 Compiled compile_spec(const std::string& path, const CompileOptions& options) {

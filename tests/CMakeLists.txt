@@ -70,3 +70,28 @@ add_test(NAME firmware_only_build
 add_test(NAME readme_example
   COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
           -DEXAMPLE=${PROJECT_SOURCE_DIR}/examples/use_controller.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/readme_example.cmake)
+
+# The fuzzer over the spec reader and the pipeline (tests/fuzz/fuzz_specs.cpp):
+# every case it ever failed on replays in fuzz_regressions; fuzz_minute mutates
+# the seeds for a bounded minute (longer on demand: ctrlgen_fuzz --seconds N).
+add_executable(ctrlgen_fuzz fuzz/fuzz_specs.cpp)
+target_link_libraries(ctrlgen_fuzz PRIVATE ctrlgen_core)
+target_compile_definitions(ctrlgen_fuzz PRIVATE
+  CTRLGEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CTRLGEN_EXE="$<TARGET_FILE:ctrlgen>"
+  CTRLGEN_CXX="${CMAKE_CXX_COMPILER}")
+add_dependencies(ctrlgen_fuzz ctrlgen)
+file(GLOB fuzz_regressions CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/*.toml)
+if(fuzz_regressions)
+  add_test(NAME fuzz_regressions COMMAND ctrlgen_fuzz --replay ${fuzz_regressions})
+endif()
+set(fuzz_seeds
+  ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/pendulum.toml
+  ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/ball.toml
+  ${PROJECT_SOURCE_DIR}/specs/amb_flux3.toml
+  ${PROJECT_SOURCE_DIR}/specs/amb_selfsensing4.toml
+  ${PROJECT_SOURCE_DIR}/specs/amb_switching_axis.toml
+  ${PROJECT_SOURCE_DIR}/specs/amb_voltage1.toml
+  ${PROJECT_SOURCE_DIR}/specs/planar_arm3.toml)
+add_test(NAME fuzz_minute COMMAND ctrlgen_fuzz --seconds 60 --seed 1 --save ${CMAKE_CURRENT_BINARY_DIR}/fuzz-found ${fuzz_seeds})
+set_tests_properties(fuzz_minute PROPERTIES TIMEOUT 300)

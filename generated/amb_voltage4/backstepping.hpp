@@ -533,167 +533,167 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.g_u8_w_x = g_u8_w_x;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t200 = Scalar(6e-28)*(Scalar(62965998313) - Scalar(33189010737800)*p.l);
-    const Scalar t201 = Scalar(6e-28)*(Scalar(62965998313) + Scalar(33189010737800)*p.l);
-    const Scalar t202 = Scalar(1.12e-21)*(Scalar(8.28253379275e+19) - Scalar(1829087581)*p.l);
-    const Scalar t203 = Scalar(1.12e-21)*(Scalar(8.28253379275e+19) + Scalar(1829087581)*p.l);
+    const Scalar t200 = Scalar(2e-28)*(Scalar(212431425367) - Scalar(61887607050300)*p.l);
+    const Scalar t201 = Scalar(2e-28)*(Scalar(212431425367) + Scalar(61887607050300)*p.l);
+    const Scalar t202 = Scalar(1.316e-20)*(Scalar(7.04896493e+18) - Scalar(155243443)*p.l);
+    const Scalar t203 = Scalar(1.316e-20)*(Scalar(7.04896493e+18) + Scalar(155243443)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t204 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(40115849699)*p.l);
-    const Scalar t205 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(40115849699)*p.l);
-    const Scalar t206 = Scalar(8e-31)*(Scalar(165073331053) - Scalar(72707937338250)*p.l);
-    const Scalar t207 = Scalar(8e-31)*(Scalar(165073331053) + Scalar(72707937338250)*p.l);
+    const Scalar t204 = Scalar(4e-27)*(Scalar(6.7304662243e+23) - Scalar(406131662667)*p.l);
+    const Scalar t205 = Scalar(4e-27)*(Scalar(6.7304662243e+23) + Scalar(406131662667)*p.l);
+    const Scalar t206 = Scalar(8e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l);
+    const Scalar t207 = Scalar(8e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(41070857417) - Scalar(6617398693600)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(41070857417) + Scalar(6617398693600)*p.l);
-    const Scalar t210 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(799045997213)*p.l);
-    const Scalar t211 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(799045997213)*p.l);
-    const Scalar qa_y_G = -t208*e_u5*phi_u5 - t208*e_u7*phi_u7 - t209*e_u1*phi_u1 - t209*e_u3*phi_u3 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
+    const Scalar t208 = Scalar(8e-23)*(Scalar(1.159554730985e+21) - Scalar(199396732001)*p.l);
+    const Scalar t209 = Scalar(8e-23)*(Scalar(1.159554730985e+21) + Scalar(199396732001)*p.l);
+    const Scalar t210 = Scalar(1e-27)*(Scalar(26502953429) - Scalar(3707498208260)*p.l);
+    const Scalar t211 = Scalar(1e-27)*(Scalar(26502953429) + Scalar(3707498208260)*p.l);
+    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u5*
+            phi_u5 - t210*e_u7*phi_u7 - t211*e_u1*phi_u1 - t211*e_u3*phi_u3;
     out.qa_y_G = qa_y_G;
-    const Scalar t212 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(314192088907)*p.l);
-    const Scalar t213 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(314192088907)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361309) - Scalar(9161575482800)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361309) + Scalar(9161575482800)*p.l);
+    const Scalar t212 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(126346052439)*p.l);
+    const Scalar t213 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(126346052439)*p.l);
+    const Scalar t214 = Scalar(4e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l);
+    const Scalar t215 = Scalar(4e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u5*phi_u5 - t214*e_u7*phi_u7 - t215*e_u1*phi_u1 - t215*e_u3*
             phi_u3;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t216 = Scalar(2e-25)*(Scalar(143104291713) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t217 = Scalar(2e-25)*(Scalar(143104291713) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar t218 = Scalar(2e-27)*(Scalar(14434200533) - Scalar(1703727439940)*p.l);
-    const Scalar t219 = Scalar(2e-27)*(Scalar(14434200533) + Scalar(1703727439940)*p.l);
+    const Scalar t216 = Scalar(6.4e-24)*(Scalar(4465072841) - Scalar(1.037702642571875e+24)*p.l);
+    const Scalar t217 = Scalar(6.4e-24)*(Scalar(4465072841) + Scalar(1.037702642571875e+24)*p.l);
+    const Scalar t218 = Scalar(4.8e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l);
+    const Scalar t219 = Scalar(4.8e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l);
     const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 + t218*e_u2*
             phi_u2 + t218*e_u4*phi_u4 + t219*e_u6*phi_u6 + t219*e_u8*phi_u8;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t220 = Scalar(2e-28)*(Scalar(111077955901) - Scalar(9.63710969403e+26)*p.l);
-    const Scalar t221 = Scalar(2e-28)*(Scalar(111077955901) + Scalar(9.63710969403e+26)*p.l);
-    const Scalar t222 = Scalar(1e-29)*(Scalar(58062766417) - Scalar(941490981962)*p.l);
-    const Scalar t223 = Scalar(1e-29)*(Scalar(58062766417) + Scalar(941490981962)*p.l);
+    const Scalar t220 = Scalar(3e-27)*(Scalar(7167785091) - Scalar(6.42473979602e+25)*p.l);
+    const Scalar t221 = Scalar(3e-27)*(Scalar(7167785091) + Scalar(6.42473979602e+25)*p.l);
+    const Scalar t222 = Scalar(2e-30)*(Scalar(268145044319) - Scalar(4399950435160)*p.l);
+    const Scalar t223 = Scalar(2e-30)*(Scalar(268145044319) + Scalar(4399950435160)*p.l);
     const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
             e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u2*phi_u2 + t222*e_u4*phi_u4 + t223*e_u6*phi_u6 + t223*e_u8*
             phi_u8;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t224 = Scalar(1.6e-27)*(Scalar(108168394976) - Scalar(1752351217275)*p.l);
-    const Scalar t225 = Scalar(1.6e-27)*(Scalar(108168394976) + Scalar(1752351217275)*p.l);
-    const Scalar t226 = Scalar(2.8e-23)*(Scalar(7976643621) - Scalar(2.37189175445e+23)*p.l);
-    const Scalar t227 = Scalar(2.8e-23)*(Scalar(7976643621) + Scalar(2.37189175445e+23)*p.l);
+    const Scalar t224 = Scalar(2e-28)*(Scalar(550715551897) - Scalar(12733164939700)*p.l);
+    const Scalar t225 = Scalar(2e-28)*(Scalar(550715551897) + Scalar(12733164939700)*p.l);
+    const Scalar t226 = Scalar(3.2e-23)*(Scalar(6970774263) - Scalar(2.07540528514375e+23)*p.l);
+    const Scalar t227 = Scalar(3.2e-23)*(Scalar(6970774263) + Scalar(2.07540528514375e+23)*p.l);
     const Scalar qa_theta_x = -t224*e_u5*phi_u5 - t224*e_u7*phi_u7 - t225*e_u1*phi_u1 - t225*e_u3*phi_u3 + t226*e_u6*
             phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t228 = Scalar(1.2e-27)*(Scalar(143231598137) - Scalar(1.606184949005e+26)*p.l);
-    const Scalar t229 = Scalar(1.2e-27)*(Scalar(143231598137) + Scalar(1.606184949005e+26)*p.l);
-    const Scalar t230 = Scalar(4e-29)*(Scalar(56072732268) - Scalar(474136131713)*p.l);
-    const Scalar t231 = Scalar(4e-29)*(Scalar(56072732268) + Scalar(474136131713)*p.l);
+    const Scalar t228 = Scalar(4e-28)*(Scalar(422781779099) - Scalar(4.818554847015e+26)*p.l);
+    const Scalar t229 = Scalar(4e-28)*(Scalar(422781779099) + Scalar(4.818554847015e+26)*p.l);
+    const Scalar t230 = Scalar(2e-30)*(Scalar(672091530021) - Scalar(8828706015280)*p.l);
+    const Scalar t231 = Scalar(2e-30)*(Scalar(672091530021) + Scalar(8828706015280)*p.l);
     const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
             e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t232 = Scalar(2.2e-28)*(Scalar(10411278889) - Scalar(5528722166400)*p.l);
-    const Scalar t233 = Scalar(2.2e-28)*(Scalar(10411278889) + Scalar(5528722166400)*p.l);
-    const Scalar t234 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(12057643967)*p.l);
-    const Scalar t235 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(12057643967)*p.l);
-    const Scalar qa_xk_f_x_1 = -t232*e_u2*phi_u2 - t232*e_u4*phi_u4 - t233*e_u6*phi_u6 - t233*e_u8*phi_u8 + t234*e_u1*
-            phi_u1 + t234*e_u3*phi_u3 + t235*e_u5*phi_u5 + t235*e_u7*phi_u7;
+    const Scalar t232 = Scalar(6.4e-23)*(Scalar(1.73574418076875e+20) - Scalar(1200135713)*p.l);
+    const Scalar t233 = Scalar(6.4e-23)*(Scalar(1.73574418076875e+20) + Scalar(1200135713)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t236 = Scalar(4.2e-24)*(Scalar(1.4371302185e+21) - Scalar(6929907417)*p.l);
-    const Scalar t237 = Scalar(4.2e-24)*(Scalar(1.4371302185e+21) + Scalar(6929907417)*p.l);
-    const Scalar t238 = Scalar(3.2e-30)*(Scalar(39389281046) - Scalar(37637063048125)*p.l);
-    const Scalar t239 = Scalar(3.2e-30)*(Scalar(39389281046) + Scalar(37637063048125)*p.l);
+    const Scalar t236 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(145763791651)*p.l);
+    const Scalar t237 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(145763791651)*p.l);
+    const Scalar t238 = Scalar(8e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l);
+    const Scalar t239 = Scalar(8e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l);
     const Scalar qa_xk_f_x_2 = -t236*e_u5*phi_u5 - t236*e_u7*phi_u7 - t237*e_u1*phi_u1 - t237*e_u3*phi_u3 + t238*e_u2*
             phi_u2 + t238*e_u4*phi_u4 + t239*e_u6*phi_u6 + t239*e_u8*phi_u8;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t240 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(75208239937)*p.l);
-    const Scalar t241 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(75208239937)*p.l);
-    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607657) - Scalar(136762405771000)*p.l);
-    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607657) + Scalar(136762405771000)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u2*phi_u2 + t240*e_u4*phi_u4 + t241*e_u6*phi_u6 + t241*e_u8*phi_u8 + t242*e_u5*
-            phi_u5 + t242*e_u7*phi_u7 + t243*e_u1*phi_u1 + t243*e_u3*phi_u3;
+    const Scalar t240 = Scalar(2e-30)*(Scalar(472858997759) - Scalar(126972938403000)*p.l);
+    const Scalar t241 = Scalar(2e-30)*(Scalar(472858997759) + Scalar(126972938403000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(300001976639)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(300001976639)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u5*phi_u5 + t240*e_u7*phi_u7 + t241*e_u1*phi_u1 + t241*e_u3*phi_u3 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t244 = Scalar(4e-30)*(Scalar(449097760269) - Scalar(9706365037900)*p.l);
-    const Scalar t245 = Scalar(4e-30)*(Scalar(449097760269) + Scalar(9706365037900)*p.l);
-    const Scalar t246 = Scalar(8e-24)*(Scalar(7.544933647125e+20) - Scalar(28418500487)*p.l);
-    const Scalar t247 = Scalar(8e-24)*(Scalar(7.544933647125e+20) + Scalar(28418500487)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u6*
-            phi_u6 - t246*e_u8*phi_u8 - t247*e_u2*phi_u2 - t247*e_u4*phi_u4;
+    const Scalar t244 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(56854114361)*p.l);
+    const Scalar t245 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(56854114361)*p.l);
+    const Scalar t246 = Scalar(4e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l);
+    const Scalar t247 = Scalar(4e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l);
+    const Scalar qa_xk_f_y_2 = -t244*e_u6*phi_u6 - t244*e_u8*phi_u8 - t245*e_u2*phi_u2 - t245*e_u4*phi_u4 + t246*e_u1*
+            phi_u1 + t246*e_u3*phi_u3 + t247*e_u5*phi_u5 + t247*e_u7*phi_u7;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t248 = Scalar(6e-27)*(Scalar(225804513689) - Scalar(1.32551943265e+26)*p.l);
-    const Scalar t249 = Scalar(6e-27)*(Scalar(225804513689) + Scalar(1.32551943265e+26)*p.l);
-    const Scalar t250 = Scalar(2e-30)*(Scalar(419574153851) - Scalar(88682785998700)*p.l);
-    const Scalar t251 = Scalar(2e-30)*(Scalar(419574153851) + Scalar(88682785998700)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 - t250*e_u2*
-            phi_u2 - t250*e_u4*phi_u4 - t251*e_u6*phi_u6 - t251*e_u8*phi_u8;
+    const Scalar t248 = Scalar(6e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l);
+    const Scalar t249 = Scalar(6e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l);
+    const Scalar t250 = Scalar(6e-27)*(Scalar(225564926843) - Scalar(1.32551943265e+26)*p.l);
+    const Scalar t251 = Scalar(6e-27)*(Scalar(225564926843) + Scalar(1.32551943265e+26)*p.l);
+    const Scalar qa_xk_tau_y_1 = -t248*e_u2*phi_u2 - t248*e_u4*phi_u4 - t249*e_u6*phi_u6 - t249*e_u8*phi_u8 + t250*e_u5*
+            phi_u5 + t250*e_u7*phi_u7 + t251*e_u1*phi_u1 + t251*e_u3*phi_u3;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t252 = Scalar(2.4e-26)*(Scalar(37772368579) - Scalar(1.8005526603e+25)*p.l);
-    const Scalar t253 = Scalar(2.4e-26)*(Scalar(37772368579) + Scalar(1.8005526603e+25)*p.l);
-    const Scalar t254 = Scalar(4e-29)*(Scalar(73166060539) - Scalar(682427086080)*p.l);
-    const Scalar t255 = Scalar(4e-29)*(Scalar(73166060539) + Scalar(682427086080)*p.l);
+    const Scalar t252 = Scalar(2e-27)*(Scalar(451270633111) - Scalar(2.16066319236e+26)*p.l);
+    const Scalar t253 = Scalar(2e-27)*(Scalar(451270633111) + Scalar(2.16066319236e+26)*p.l);
+    const Scalar t254 = Scalar(4e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l);
+    const Scalar t255 = Scalar(4e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l);
     const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
             phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t256 = Scalar(6e-26)*(Scalar(176233725511) - Scalar(1.32551943265e+25)*p.l);
-    const Scalar t257 = Scalar(6e-26)*(Scalar(176233725511) + Scalar(1.32551943265e+25)*p.l);
-    const Scalar t258 = Scalar(1.2e-28)*(Scalar(50980902253) - Scalar(1026129563945)*p.l);
-    const Scalar t259 = Scalar(1.2e-28)*(Scalar(50980902253) + Scalar(1026129563945)*p.l);
+    const Scalar t256 = Scalar(8e-26)*(Scalar(132040011881) - Scalar(9.941395744875e+24)*p.l);
+    const Scalar t257 = Scalar(8e-26)*(Scalar(132040011881) + Scalar(9.941395744875e+24)*p.l);
+    const Scalar t258 = Scalar(1.4e-28)*(Scalar(28406044341) - Scalar(796312522840)*p.l);
+    const Scalar t259 = Scalar(1.4e-28)*(Scalar(28406044341) + Scalar(796312522840)*p.l);
     const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u5*
             phi_u5 + t258*e_u7*phi_u7 + t259*e_u1*phi_u1 + t259*e_u3*phi_u3;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t260 = Scalar(1.416e-23)*(Scalar(499176019) - Scalar(3.05178417e+22)*p.l);
-    const Scalar t261 = Scalar(1.416e-23)*(Scalar(499176019) + Scalar(3.05178417e+22)*p.l);
-    const Scalar t262 = Scalar(2e-29)*(Scalar(683839425053) - Scalar(6523145790910)*p.l);
-    const Scalar t263 = Scalar(2e-29)*(Scalar(683839425053) + Scalar(6523145790910)*p.l);
+    const Scalar t260 = Scalar(2e-26)*(Scalar(352479163193) - Scalar(2.16066319236e+25)*p.l);
+    const Scalar t261 = Scalar(2e-26)*(Scalar(352479163193) + Scalar(2.16066319236e+25)*p.l);
+    const Scalar t262 = Scalar(2e-29)*(Scalar(419372773813) - Scalar(5993046630400)*p.l);
+    const Scalar t263 = Scalar(2e-29)*(Scalar(419372773813) + Scalar(5993046630400)*p.l);
     const Scalar qa_xk_tau_x_2 = -t260*e_u2*phi_u2 - t260*e_u4*phi_u4 - t261*e_u6*phi_u6 - t261*e_u8*phi_u8 + t262*e_u5*
             phi_u5 + t262*e_u7*phi_u7 + t263*e_u1*phi_u1 + t263*e_u3*phi_u3;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = (Scalar(4e-28)*(Scalar(108168394976) + Scalar(1752351217275)*p.l))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(111077955901) - Scalar(9.63710969403e+26)*p.l))*qa_w_y +
-            (Scalar(5e-26)*(Scalar(143104291713) + Scalar(3.32064845623e+25)*p.l))*qa_theta_y +
-            (Scalar(1.05e-24)*(Scalar(1.4371302185e+21) + Scalar(6929907417)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(155547361309) + Scalar(9161575482800)*p.l))*qa_v_yG -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(12057643967)*p.l))*qa_xk_f_x_1 -
-            (Scalar(1.5e-27)*(Scalar(225804513689) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(6e-27)*(Scalar(37772368579) - Scalar(1.8005526603e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.5e-28)*(Scalar(41070857417) + Scalar(6617398693600)*p.l))*qa_y_G -
-            (Scalar(1e-30)*(Scalar(449097760269) - Scalar(9706365037900)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607657) + Scalar(136762405771000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-29)*(Scalar(50980902253) + Scalar(1026129563945)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-29)*(Scalar(56072732268) + Scalar(474136131713)*p.l))*qa_w_x -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(40115849699)*p.l))*qa_v_xG -
-            (Scalar(5e-30)*(Scalar(683839425053) + Scalar(6523145790910)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(2.8e-22)*(Scalar(8.28253379275e+19) - Scalar(1829087581)*p.l))*qa_x_G;
+    const Scalar t264 = -(Scalar(1.6e-23)*(Scalar(1.73574418076875e+20) - Scalar(1200135713)*p.l))*qa_xk_f_x_1 -
+            (Scalar(1.5e-27)*(Scalar(225564926843) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(2.5e-28)*(Scalar(26502953429) + Scalar(3707498208260)*p.l))*qa_y_G -
+            (Scalar(3.5e-29)*(Scalar(28406044341) + Scalar(796312522840)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(145763791651)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-30)*(Scalar(419372773813) + Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1.6e-24)*(Scalar(4465072841) + Scalar(1.037702642571875e+24)*p.l))*qa_theta_y -
+            (Scalar(5e-28)*(Scalar(451270633111) - Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-31)*(Scalar(472858997759) + Scalar(126972938403000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-29)*(Scalar(550715551897) + Scalar(12733164939700)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(672091530021) + Scalar(8828706015280)*p.l))*qa_w_x -
+            (Scalar(1e-27)*(Scalar(6.7304662243e+23) - Scalar(406131662667)*p.l))*qa_v_xG +
+            (Scalar(3.29e-21)*(Scalar(7.04896493e+18) - Scalar(155243443)*p.l))*qa_x_G +
+            (Scalar(7.5e-28)*(Scalar(7167785091) - Scalar(6.42473979602e+25)*p.l))*qa_w_y +
+            (Scalar(1e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l))*qa_v_yG;
     out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = (Scalar(5.5e-29)*(Scalar(10411278889) - Scalar(5528722166400)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(75208239937)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-28)*(Scalar(143231598137) - Scalar(1.606184949005e+26)*p.l))*qa_w_x -
-            (Scalar(5e-28)*(Scalar(14434200533) - Scalar(1703727439940)*p.l))*qa_theta_y -
-            (Scalar(2e-31)*(Scalar(165073331053) - Scalar(72707937338250)*p.l))*qa_v_xG +
-            (Scalar(1.5e-26)*(Scalar(176233725511) + Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(8e-31)*(Scalar(39389281046) - Scalar(37637063048125)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(419574153851) - Scalar(88682785998700)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(799045997213)*p.l))*qa_y_G +
-            (Scalar(3.54e-24)*(Scalar(499176019) - Scalar(3.05178417e+22)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(2.5e-30)*(Scalar(58062766417) - Scalar(941490981962)*p.l))*qa_w_y -
-            (Scalar(1.5e-28)*(Scalar(62965998313) - Scalar(33189010737800)*p.l))*qa_x_G -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(314192088907)*p.l))*qa_v_yG +
-            (Scalar(1e-29)*(Scalar(73166060539) - Scalar(682427086080)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-24)*(Scalar(7.544933647125e+20) + Scalar(28418500487)*p.l))*qa_xk_f_y_2 -
-            (Scalar(7e-24)*(Scalar(7976643621) + Scalar(2.37189175445e+23)*p.l))*qa_theta_x;
+    const Scalar t265 = (Scalar(2e-23)*(Scalar(1.159554730985e+21) - Scalar(199396732001)*p.l))*qa_y_G +
+            (Scalar(2e-26)*(Scalar(132040011881) + Scalar(9.941395744875e+24)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(56854114361)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l))*qa_v_xG -
+            (Scalar(5e-29)*(Scalar(212431425367) - Scalar(61887607050300)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(268145044319) - Scalar(4399950435160)*p.l))*qa_w_y -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(126346052439)*p.l))*qa_v_yG -
+            (Scalar(2e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(352479163193) - Scalar(2.16066319236e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-28)*(Scalar(422781779099) - Scalar(4.818554847015e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(300001976639)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.2e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l))*qa_theta_y +
+            (Scalar(1e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(8e-24)*(Scalar(6970774263) + Scalar(2.07540528514375e+23)*p.l))*qa_theta_x;
     out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
@@ -703,41 +703,41 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = (Scalar(4e-28)*(Scalar(108168394976) - Scalar(1752351217275)*p.l))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(111077955901) + Scalar(9.63710969403e+26)*p.l))*qa_w_y +
-            (Scalar(5e-26)*(Scalar(143104291713) - Scalar(3.32064845623e+25)*p.l))*qa_theta_y +
-            (Scalar(1.05e-24)*(Scalar(1.4371302185e+21) - Scalar(6929907417)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(155547361309) - Scalar(9161575482800)*p.l))*qa_v_yG -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(12057643967)*p.l))*qa_xk_f_x_1 -
-            (Scalar(1.5e-27)*(Scalar(225804513689) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(6e-27)*(Scalar(37772368579) + Scalar(1.8005526603e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.5e-28)*(Scalar(41070857417) - Scalar(6617398693600)*p.l))*qa_y_G -
-            (Scalar(1e-30)*(Scalar(449097760269) + Scalar(9706365037900)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607657) - Scalar(136762405771000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-29)*(Scalar(50980902253) - Scalar(1026129563945)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-29)*(Scalar(56072732268) - Scalar(474136131713)*p.l))*qa_w_x -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(40115849699)*p.l))*qa_v_xG -
-            (Scalar(5e-30)*(Scalar(683839425053) - Scalar(6523145790910)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(2.8e-22)*(Scalar(8.28253379275e+19) + Scalar(1829087581)*p.l))*qa_x_G;
+    const Scalar t266 = -(Scalar(1.6e-23)*(Scalar(1.73574418076875e+20) + Scalar(1200135713)*p.l))*qa_xk_f_x_1 -
+            (Scalar(1.5e-27)*(Scalar(225564926843) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(2.5e-28)*(Scalar(26502953429) - Scalar(3707498208260)*p.l))*qa_y_G -
+            (Scalar(3.5e-29)*(Scalar(28406044341) - Scalar(796312522840)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(145763791651)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-30)*(Scalar(419372773813) - Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1.6e-24)*(Scalar(4465072841) - Scalar(1.037702642571875e+24)*p.l))*qa_theta_y -
+            (Scalar(5e-28)*(Scalar(451270633111) + Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-31)*(Scalar(472858997759) - Scalar(126972938403000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-29)*(Scalar(550715551897) - Scalar(12733164939700)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(672091530021) - Scalar(8828706015280)*p.l))*qa_w_x -
+            (Scalar(1e-27)*(Scalar(6.7304662243e+23) + Scalar(406131662667)*p.l))*qa_v_xG +
+            (Scalar(3.29e-21)*(Scalar(7.04896493e+18) + Scalar(155243443)*p.l))*qa_x_G +
+            (Scalar(7.5e-28)*(Scalar(7167785091) + Scalar(6.42473979602e+25)*p.l))*qa_w_y +
+            (Scalar(1e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l))*qa_v_yG;
     out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = (Scalar(5.5e-29)*(Scalar(10411278889) + Scalar(5528722166400)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(75208239937)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-28)*(Scalar(143231598137) + Scalar(1.606184949005e+26)*p.l))*qa_w_x -
-            (Scalar(5e-28)*(Scalar(14434200533) + Scalar(1703727439940)*p.l))*qa_theta_y -
-            (Scalar(2e-31)*(Scalar(165073331053) + Scalar(72707937338250)*p.l))*qa_v_xG +
-            (Scalar(1.5e-26)*(Scalar(176233725511) - Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(8e-31)*(Scalar(39389281046) + Scalar(37637063048125)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(419574153851) + Scalar(88682785998700)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(799045997213)*p.l))*qa_y_G +
-            (Scalar(3.54e-24)*(Scalar(499176019) + Scalar(3.05178417e+22)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(2.5e-30)*(Scalar(58062766417) + Scalar(941490981962)*p.l))*qa_w_y -
-            (Scalar(1.5e-28)*(Scalar(62965998313) + Scalar(33189010737800)*p.l))*qa_x_G -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(314192088907)*p.l))*qa_v_yG +
-            (Scalar(1e-29)*(Scalar(73166060539) + Scalar(682427086080)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-24)*(Scalar(7.544933647125e+20) - Scalar(28418500487)*p.l))*qa_xk_f_y_2 -
-            (Scalar(7e-24)*(Scalar(7976643621) - Scalar(2.37189175445e+23)*p.l))*qa_theta_x;
+    const Scalar t267 = (Scalar(2e-23)*(Scalar(1.159554730985e+21) + Scalar(199396732001)*p.l))*qa_y_G +
+            (Scalar(2e-26)*(Scalar(132040011881) - Scalar(9.941395744875e+24)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(56854114361)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l))*qa_v_xG -
+            (Scalar(5e-29)*(Scalar(212431425367) + Scalar(61887607050300)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(268145044319) + Scalar(4399950435160)*p.l))*qa_w_y -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(126346052439)*p.l))*qa_v_yG -
+            (Scalar(2e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(352479163193) + Scalar(2.16066319236e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-28)*(Scalar(422781779099) + Scalar(4.818554847015e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(300001976639)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.2e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l))*qa_theta_y +
+            (Scalar(1e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(8e-24)*(Scalar(6970774263) - Scalar(2.07540528514375e+23)*p.l))*qa_theta_x;
     out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
@@ -1035,147 +1035,147 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
     const Scalar g_u8_w_x = t86*t198*t32;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
-    const Scalar t200 = Scalar(6e-28)*(Scalar(62965998313) - Scalar(33189010737800)*p.l);
-    const Scalar t201 = Scalar(6e-28)*(Scalar(62965998313) + Scalar(33189010737800)*p.l);
-    const Scalar t202 = Scalar(1.12e-21)*(Scalar(8.28253379275e+19) - Scalar(1829087581)*p.l);
-    const Scalar t203 = Scalar(1.12e-21)*(Scalar(8.28253379275e+19) + Scalar(1829087581)*p.l);
+    const Scalar t200 = Scalar(2e-28)*(Scalar(212431425367) - Scalar(61887607050300)*p.l);
+    const Scalar t201 = Scalar(2e-28)*(Scalar(212431425367) + Scalar(61887607050300)*p.l);
+    const Scalar t202 = Scalar(1.316e-20)*(Scalar(7.04896493e+18) - Scalar(155243443)*p.l);
+    const Scalar t203 = Scalar(1.316e-20)*(Scalar(7.04896493e+18) + Scalar(155243443)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
-    const Scalar t204 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(40115849699)*p.l);
-    const Scalar t205 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(40115849699)*p.l);
-    const Scalar t206 = Scalar(8e-31)*(Scalar(165073331053) - Scalar(72707937338250)*p.l);
-    const Scalar t207 = Scalar(8e-31)*(Scalar(165073331053) + Scalar(72707937338250)*p.l);
+    const Scalar t204 = Scalar(4e-27)*(Scalar(6.7304662243e+23) - Scalar(406131662667)*p.l);
+    const Scalar t205 = Scalar(4e-27)*(Scalar(6.7304662243e+23) + Scalar(406131662667)*p.l);
+    const Scalar t206 = Scalar(8e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l);
+    const Scalar t207 = Scalar(8e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(41070857417) - Scalar(6617398693600)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(41070857417) + Scalar(6617398693600)*p.l);
-    const Scalar t210 = Scalar(2e-23)*(Scalar(4.63821892394e+21) - Scalar(799045997213)*p.l);
-    const Scalar t211 = Scalar(2e-23)*(Scalar(4.63821892394e+21) + Scalar(799045997213)*p.l);
-    const Scalar qa_y_G = -t208*e_u5*phi_u5 - t208*e_u7*phi_u7 - t209*e_u1*phi_u1 - t209*e_u3*phi_u3 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
-    const Scalar t212 = Scalar(4e-26)*(Scalar(6.7304662243e+22) - Scalar(314192088907)*p.l);
-    const Scalar t213 = Scalar(4e-26)*(Scalar(6.7304662243e+22) + Scalar(314192088907)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361309) - Scalar(9161575482800)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361309) + Scalar(9161575482800)*p.l);
+    const Scalar t208 = Scalar(8e-23)*(Scalar(1.159554730985e+21) - Scalar(199396732001)*p.l);
+    const Scalar t209 = Scalar(8e-23)*(Scalar(1.159554730985e+21) + Scalar(199396732001)*p.l);
+    const Scalar t210 = Scalar(1e-27)*(Scalar(26502953429) - Scalar(3707498208260)*p.l);
+    const Scalar t211 = Scalar(1e-27)*(Scalar(26502953429) + Scalar(3707498208260)*p.l);
+    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u5*
+            phi_u5 - t210*e_u7*phi_u7 - t211*e_u1*phi_u1 - t211*e_u3*phi_u3;
+    const Scalar t212 = Scalar(1e-25)*(Scalar(2.69218648972e+22) - Scalar(126346052439)*p.l);
+    const Scalar t213 = Scalar(1e-25)*(Scalar(2.69218648972e+22) + Scalar(126346052439)*p.l);
+    const Scalar t214 = Scalar(4e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l);
+    const Scalar t215 = Scalar(4e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u5*phi_u5 - t214*e_u7*phi_u7 - t215*e_u1*phi_u1 - t215*e_u3*
             phi_u3;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t216 = Scalar(2e-25)*(Scalar(143104291713) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t217 = Scalar(2e-25)*(Scalar(143104291713) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar t218 = Scalar(2e-27)*(Scalar(14434200533) - Scalar(1703727439940)*p.l);
-    const Scalar t219 = Scalar(2e-27)*(Scalar(14434200533) + Scalar(1703727439940)*p.l);
+    const Scalar t216 = Scalar(6.4e-24)*(Scalar(4465072841) - Scalar(1.037702642571875e+24)*p.l);
+    const Scalar t217 = Scalar(6.4e-24)*(Scalar(4465072841) + Scalar(1.037702642571875e+24)*p.l);
+    const Scalar t218 = Scalar(4.8e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l);
+    const Scalar t219 = Scalar(4.8e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l);
     const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 + t218*e_u2*
             phi_u2 + t218*e_u4*phi_u4 + t219*e_u6*phi_u6 + t219*e_u8*phi_u8;
-    const Scalar t220 = Scalar(2e-28)*(Scalar(111077955901) - Scalar(9.63710969403e+26)*p.l);
-    const Scalar t221 = Scalar(2e-28)*(Scalar(111077955901) + Scalar(9.63710969403e+26)*p.l);
-    const Scalar t222 = Scalar(1e-29)*(Scalar(58062766417) - Scalar(941490981962)*p.l);
-    const Scalar t223 = Scalar(1e-29)*(Scalar(58062766417) + Scalar(941490981962)*p.l);
+    const Scalar t220 = Scalar(3e-27)*(Scalar(7167785091) - Scalar(6.42473979602e+25)*p.l);
+    const Scalar t221 = Scalar(3e-27)*(Scalar(7167785091) + Scalar(6.42473979602e+25)*p.l);
+    const Scalar t222 = Scalar(2e-30)*(Scalar(268145044319) - Scalar(4399950435160)*p.l);
+    const Scalar t223 = Scalar(2e-30)*(Scalar(268145044319) + Scalar(4399950435160)*p.l);
     const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
             e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u2*phi_u2 + t222*e_u4*phi_u4 + t223*e_u6*phi_u6 + t223*e_u8*
             phi_u8;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t224 = Scalar(1.6e-27)*(Scalar(108168394976) - Scalar(1752351217275)*p.l);
-    const Scalar t225 = Scalar(1.6e-27)*(Scalar(108168394976) + Scalar(1752351217275)*p.l);
-    const Scalar t226 = Scalar(2.8e-23)*(Scalar(7976643621) - Scalar(2.37189175445e+23)*p.l);
-    const Scalar t227 = Scalar(2.8e-23)*(Scalar(7976643621) + Scalar(2.37189175445e+23)*p.l);
+    const Scalar t224 = Scalar(2e-28)*(Scalar(550715551897) - Scalar(12733164939700)*p.l);
+    const Scalar t225 = Scalar(2e-28)*(Scalar(550715551897) + Scalar(12733164939700)*p.l);
+    const Scalar t226 = Scalar(3.2e-23)*(Scalar(6970774263) - Scalar(2.07540528514375e+23)*p.l);
+    const Scalar t227 = Scalar(3.2e-23)*(Scalar(6970774263) + Scalar(2.07540528514375e+23)*p.l);
     const Scalar qa_theta_x = -t224*e_u5*phi_u5 - t224*e_u7*phi_u7 - t225*e_u1*phi_u1 - t225*e_u3*phi_u3 + t226*e_u6*
             phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
-    const Scalar t228 = Scalar(1.2e-27)*(Scalar(143231598137) - Scalar(1.606184949005e+26)*p.l);
-    const Scalar t229 = Scalar(1.2e-27)*(Scalar(143231598137) + Scalar(1.606184949005e+26)*p.l);
-    const Scalar t230 = Scalar(4e-29)*(Scalar(56072732268) - Scalar(474136131713)*p.l);
-    const Scalar t231 = Scalar(4e-29)*(Scalar(56072732268) + Scalar(474136131713)*p.l);
+    const Scalar t228 = Scalar(4e-28)*(Scalar(422781779099) - Scalar(4.818554847015e+26)*p.l);
+    const Scalar t229 = Scalar(4e-28)*(Scalar(422781779099) + Scalar(4.818554847015e+26)*p.l);
+    const Scalar t230 = Scalar(2e-30)*(Scalar(672091530021) - Scalar(8828706015280)*p.l);
+    const Scalar t231 = Scalar(2e-30)*(Scalar(672091530021) + Scalar(8828706015280)*p.l);
     const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
             e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t232 = Scalar(2.2e-28)*(Scalar(10411278889) - Scalar(5528722166400)*p.l);
-    const Scalar t233 = Scalar(2.2e-28)*(Scalar(10411278889) + Scalar(5528722166400)*p.l);
-    const Scalar t234 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) - Scalar(12057643967)*p.l);
-    const Scalar t235 = Scalar(6.4e-24)*(Scalar(1.73574418076875e+21) + Scalar(12057643967)*p.l);
-    const Scalar qa_xk_f_x_1 = -t232*e_u2*phi_u2 - t232*e_u4*phi_u4 - t233*e_u6*phi_u6 - t233*e_u8*phi_u8 + t234*e_u1*
-            phi_u1 + t234*e_u3*phi_u3 + t235*e_u5*phi_u5 + t235*e_u7*phi_u7;
-    const Scalar t236 = Scalar(4.2e-24)*(Scalar(1.4371302185e+21) - Scalar(6929907417)*p.l);
-    const Scalar t237 = Scalar(4.2e-24)*(Scalar(1.4371302185e+21) + Scalar(6929907417)*p.l);
-    const Scalar t238 = Scalar(3.2e-30)*(Scalar(39389281046) - Scalar(37637063048125)*p.l);
-    const Scalar t239 = Scalar(3.2e-30)*(Scalar(39389281046) + Scalar(37637063048125)*p.l);
+    const Scalar t232 = Scalar(6.4e-23)*(Scalar(1.73574418076875e+20) - Scalar(1200135713)*p.l);
+    const Scalar t233 = Scalar(6.4e-23)*(Scalar(1.73574418076875e+20) + Scalar(1200135713)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
+    const Scalar t236 = Scalar(2e-25)*(Scalar(3.01797345885e+22) - Scalar(145763791651)*p.l);
+    const Scalar t237 = Scalar(2e-25)*(Scalar(3.01797345885e+22) + Scalar(145763791651)*p.l);
+    const Scalar t238 = Scalar(8e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l);
+    const Scalar t239 = Scalar(8e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l);
     const Scalar qa_xk_f_x_2 = -t236*e_u5*phi_u5 - t236*e_u7*phi_u7 - t237*e_u1*phi_u1 - t237*e_u3*phi_u3 + t238*e_u2*
             phi_u2 + t238*e_u4*phi_u4 + t239*e_u6*phi_u6 + t239*e_u8*phi_u8;
-    const Scalar t240 = Scalar(8e-24)*(Scalar(1.388595344615e+21) - Scalar(75208239937)*p.l);
-    const Scalar t241 = Scalar(8e-24)*(Scalar(1.388595344615e+21) + Scalar(75208239937)*p.l);
-    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607657) - Scalar(136762405771000)*p.l);
-    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607657) + Scalar(136762405771000)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u2*phi_u2 + t240*e_u4*phi_u4 + t241*e_u6*phi_u6 + t241*e_u8*phi_u8 + t242*e_u5*
-            phi_u5 + t242*e_u7*phi_u7 + t243*e_u1*phi_u1 + t243*e_u3*phi_u3;
-    const Scalar t244 = Scalar(4e-30)*(Scalar(449097760269) - Scalar(9706365037900)*p.l);
-    const Scalar t245 = Scalar(4e-30)*(Scalar(449097760269) + Scalar(9706365037900)*p.l);
-    const Scalar t246 = Scalar(8e-24)*(Scalar(7.544933647125e+20) - Scalar(28418500487)*p.l);
-    const Scalar t247 = Scalar(8e-24)*(Scalar(7.544933647125e+20) + Scalar(28418500487)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u6*
-            phi_u6 - t246*e_u8*phi_u8 - t247*e_u2*phi_u2 - t247*e_u4*phi_u4;
-    const Scalar t248 = Scalar(6e-27)*(Scalar(225804513689) - Scalar(1.32551943265e+26)*p.l);
-    const Scalar t249 = Scalar(6e-27)*(Scalar(225804513689) + Scalar(1.32551943265e+26)*p.l);
-    const Scalar t250 = Scalar(2e-30)*(Scalar(419574153851) - Scalar(88682785998700)*p.l);
-    const Scalar t251 = Scalar(2e-30)*(Scalar(419574153851) + Scalar(88682785998700)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 - t250*e_u2*
-            phi_u2 - t250*e_u4*phi_u4 - t251*e_u6*phi_u6 - t251*e_u8*phi_u8;
-    const Scalar t252 = Scalar(2.4e-26)*(Scalar(37772368579) - Scalar(1.8005526603e+25)*p.l);
-    const Scalar t253 = Scalar(2.4e-26)*(Scalar(37772368579) + Scalar(1.8005526603e+25)*p.l);
-    const Scalar t254 = Scalar(4e-29)*(Scalar(73166060539) - Scalar(682427086080)*p.l);
-    const Scalar t255 = Scalar(4e-29)*(Scalar(73166060539) + Scalar(682427086080)*p.l);
+    const Scalar t240 = Scalar(2e-30)*(Scalar(472858997759) - Scalar(126972938403000)*p.l);
+    const Scalar t241 = Scalar(2e-30)*(Scalar(472858997759) + Scalar(126972938403000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(300001976639)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(300001976639)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u5*phi_u5 + t240*e_u7*phi_u7 + t241*e_u1*phi_u1 + t241*e_u3*phi_u3 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
+    const Scalar t244 = Scalar(4e-24)*(Scalar(1.508986729425e+21) - Scalar(56854114361)*p.l);
+    const Scalar t245 = Scalar(4e-24)*(Scalar(1.508986729425e+21) + Scalar(56854114361)*p.l);
+    const Scalar t246 = Scalar(4e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l);
+    const Scalar t247 = Scalar(4e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l);
+    const Scalar qa_xk_f_y_2 = -t244*e_u6*phi_u6 - t244*e_u8*phi_u8 - t245*e_u2*phi_u2 - t245*e_u4*phi_u4 + t246*e_u1*
+            phi_u1 + t246*e_u3*phi_u3 + t247*e_u5*phi_u5 + t247*e_u7*phi_u7;
+    const Scalar t248 = Scalar(6e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l);
+    const Scalar t249 = Scalar(6e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l);
+    const Scalar t250 = Scalar(6e-27)*(Scalar(225564926843) - Scalar(1.32551943265e+26)*p.l);
+    const Scalar t251 = Scalar(6e-27)*(Scalar(225564926843) + Scalar(1.32551943265e+26)*p.l);
+    const Scalar qa_xk_tau_y_1 = -t248*e_u2*phi_u2 - t248*e_u4*phi_u4 - t249*e_u6*phi_u6 - t249*e_u8*phi_u8 + t250*e_u5*
+            phi_u5 + t250*e_u7*phi_u7 + t251*e_u1*phi_u1 + t251*e_u3*phi_u3;
+    const Scalar t252 = Scalar(2e-27)*(Scalar(451270633111) - Scalar(2.16066319236e+26)*p.l);
+    const Scalar t253 = Scalar(2e-27)*(Scalar(451270633111) + Scalar(2.16066319236e+26)*p.l);
+    const Scalar t254 = Scalar(4e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l);
+    const Scalar t255 = Scalar(4e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l);
     const Scalar qa_xk_tau_y_2 = t252*e_u1*phi_u1 + t252*e_u3*phi_u3 + t253*e_u5*phi_u5 + t253*e_u7*phi_u7 - t254*e_u2*
             phi_u2 - t254*e_u4*phi_u4 - t255*e_u6*phi_u6 - t255*e_u8*phi_u8;
-    const Scalar t256 = Scalar(6e-26)*(Scalar(176233725511) - Scalar(1.32551943265e+25)*p.l);
-    const Scalar t257 = Scalar(6e-26)*(Scalar(176233725511) + Scalar(1.32551943265e+25)*p.l);
-    const Scalar t258 = Scalar(1.2e-28)*(Scalar(50980902253) - Scalar(1026129563945)*p.l);
-    const Scalar t259 = Scalar(1.2e-28)*(Scalar(50980902253) + Scalar(1026129563945)*p.l);
+    const Scalar t256 = Scalar(8e-26)*(Scalar(132040011881) - Scalar(9.941395744875e+24)*p.l);
+    const Scalar t257 = Scalar(8e-26)*(Scalar(132040011881) + Scalar(9.941395744875e+24)*p.l);
+    const Scalar t258 = Scalar(1.4e-28)*(Scalar(28406044341) - Scalar(796312522840)*p.l);
+    const Scalar t259 = Scalar(1.4e-28)*(Scalar(28406044341) + Scalar(796312522840)*p.l);
     const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u5*
             phi_u5 + t258*e_u7*phi_u7 + t259*e_u1*phi_u1 + t259*e_u3*phi_u3;
-    const Scalar t260 = Scalar(1.416e-23)*(Scalar(499176019) - Scalar(3.05178417e+22)*p.l);
-    const Scalar t261 = Scalar(1.416e-23)*(Scalar(499176019) + Scalar(3.05178417e+22)*p.l);
-    const Scalar t262 = Scalar(2e-29)*(Scalar(683839425053) - Scalar(6523145790910)*p.l);
-    const Scalar t263 = Scalar(2e-29)*(Scalar(683839425053) + Scalar(6523145790910)*p.l);
+    const Scalar t260 = Scalar(2e-26)*(Scalar(352479163193) - Scalar(2.16066319236e+25)*p.l);
+    const Scalar t261 = Scalar(2e-26)*(Scalar(352479163193) + Scalar(2.16066319236e+25)*p.l);
+    const Scalar t262 = Scalar(2e-29)*(Scalar(419372773813) - Scalar(5993046630400)*p.l);
+    const Scalar t263 = Scalar(2e-29)*(Scalar(419372773813) + Scalar(5993046630400)*p.l);
     const Scalar qa_xk_tau_x_2 = -t260*e_u2*phi_u2 - t260*e_u4*phi_u4 - t261*e_u6*phi_u6 - t261*e_u8*phi_u8 + t262*e_u5*
             phi_u5 + t262*e_u7*phi_u7 + t263*e_u1*phi_u1 + t263*e_u3*phi_u3;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = (Scalar(4e-28)*(Scalar(108168394976) + Scalar(1752351217275)*p.l))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(111077955901) - Scalar(9.63710969403e+26)*p.l))*qa_w_y +
-            (Scalar(5e-26)*(Scalar(143104291713) + Scalar(3.32064845623e+25)*p.l))*qa_theta_y +
-            (Scalar(1.05e-24)*(Scalar(1.4371302185e+21) + Scalar(6929907417)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(155547361309) + Scalar(9161575482800)*p.l))*qa_v_yG -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) - Scalar(12057643967)*p.l))*qa_xk_f_x_1 -
-            (Scalar(1.5e-27)*(Scalar(225804513689) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(6e-27)*(Scalar(37772368579) - Scalar(1.8005526603e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.5e-28)*(Scalar(41070857417) + Scalar(6617398693600)*p.l))*qa_y_G -
-            (Scalar(1e-30)*(Scalar(449097760269) - Scalar(9706365037900)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607657) + Scalar(136762405771000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-29)*(Scalar(50980902253) + Scalar(1026129563945)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-29)*(Scalar(56072732268) + Scalar(474136131713)*p.l))*qa_w_x -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(40115849699)*p.l))*qa_v_xG -
-            (Scalar(5e-30)*(Scalar(683839425053) + Scalar(6523145790910)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(2.8e-22)*(Scalar(8.28253379275e+19) - Scalar(1829087581)*p.l))*qa_x_G;
+    const Scalar t264 = -(Scalar(1.6e-23)*(Scalar(1.73574418076875e+20) - Scalar(1200135713)*p.l))*qa_xk_f_x_1 -
+            (Scalar(1.5e-27)*(Scalar(225564926843) + Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(2.5e-28)*(Scalar(26502953429) + Scalar(3707498208260)*p.l))*qa_y_G -
+            (Scalar(3.5e-29)*(Scalar(28406044341) + Scalar(796312522840)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) + Scalar(145763791651)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-30)*(Scalar(419372773813) + Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1.6e-24)*(Scalar(4465072841) + Scalar(1.037702642571875e+24)*p.l))*qa_theta_y -
+            (Scalar(5e-28)*(Scalar(451270633111) - Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-31)*(Scalar(472858997759) + Scalar(126972938403000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-29)*(Scalar(52089232364) - Scalar(817168214255)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-29)*(Scalar(550715551897) + Scalar(12733164939700)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(672091530021) + Scalar(8828706015280)*p.l))*qa_w_x -
+            (Scalar(1e-27)*(Scalar(6.7304662243e+23) - Scalar(406131662667)*p.l))*qa_v_xG +
+            (Scalar(3.29e-21)*(Scalar(7.04896493e+18) - Scalar(155243443)*p.l))*qa_x_G +
+            (Scalar(7.5e-28)*(Scalar(7167785091) - Scalar(6.42473979602e+25)*p.l))*qa_w_y +
+            (Scalar(1e-30)*(Scalar(87222233061) + Scalar(4318506426830)*p.l))*qa_v_yG;
     out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = (Scalar(5.5e-29)*(Scalar(10411278889) - Scalar(5528722166400)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) - Scalar(75208239937)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-28)*(Scalar(143231598137) - Scalar(1.606184949005e+26)*p.l))*qa_w_x -
-            (Scalar(5e-28)*(Scalar(14434200533) - Scalar(1703727439940)*p.l))*qa_theta_y -
-            (Scalar(2e-31)*(Scalar(165073331053) - Scalar(72707937338250)*p.l))*qa_v_xG +
-            (Scalar(1.5e-26)*(Scalar(176233725511) + Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(8e-31)*(Scalar(39389281046) - Scalar(37637063048125)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(419574153851) - Scalar(88682785998700)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) - Scalar(799045997213)*p.l))*qa_y_G +
-            (Scalar(3.54e-24)*(Scalar(499176019) - Scalar(3.05178417e+22)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(2.5e-30)*(Scalar(58062766417) - Scalar(941490981962)*p.l))*qa_w_y -
-            (Scalar(1.5e-28)*(Scalar(62965998313) - Scalar(33189010737800)*p.l))*qa_x_G -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) - Scalar(314192088907)*p.l))*qa_v_yG +
-            (Scalar(1e-29)*(Scalar(73166060539) - Scalar(682427086080)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-24)*(Scalar(7.544933647125e+20) + Scalar(28418500487)*p.l))*qa_xk_f_y_2 -
-            (Scalar(7e-24)*(Scalar(7976643621) + Scalar(2.37189175445e+23)*p.l))*qa_theta_x;
+    const Scalar t265 = (Scalar(2e-23)*(Scalar(1.159554730985e+21) - Scalar(199396732001)*p.l))*qa_y_G +
+            (Scalar(2e-26)*(Scalar(132040011881) + Scalar(9.941395744875e+24)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-30)*(Scalar(137478786577) - Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) + Scalar(56854114361)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-31)*(Scalar(165306441913) - Scalar(42811021734500)*p.l))*qa_v_xG -
+            (Scalar(5e-29)*(Scalar(212431425367) - Scalar(61887607050300)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(268145044319) - Scalar(4399950435160)*p.l))*qa_w_y -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) - Scalar(126346052439)*p.l))*qa_v_yG -
+            (Scalar(2e-30)*(Scalar(30267362393) - Scalar(8181773125800)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(352479163193) - Scalar(2.16066319236e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-28)*(Scalar(422781779099) - Scalar(4.818554847015e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(300001976639)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.2e-27)*(Scalar(5740691036) - Scalar(648692489125)*p.l))*qa_theta_y +
+            (Scalar(1e-29)*(Scalar(65130615143) - Scalar(18608029171200)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(67370079797) - Scalar(605671216925)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(8e-24)*(Scalar(6970774263) + Scalar(2.07540528514375e+23)*p.l))*qa_theta_x;
     out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
@@ -1185,41 +1185,41 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = (Scalar(4e-28)*(Scalar(108168394976) - Scalar(1752351217275)*p.l))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(111077955901) + Scalar(9.63710969403e+26)*p.l))*qa_w_y +
-            (Scalar(5e-26)*(Scalar(143104291713) - Scalar(3.32064845623e+25)*p.l))*qa_theta_y +
-            (Scalar(1.05e-24)*(Scalar(1.4371302185e+21) - Scalar(6929907417)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(155547361309) - Scalar(9161575482800)*p.l))*qa_v_yG -
-            (Scalar(1.6e-24)*(Scalar(1.73574418076875e+21) + Scalar(12057643967)*p.l))*qa_xk_f_x_1 -
-            (Scalar(1.5e-27)*(Scalar(225804513689) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(6e-27)*(Scalar(37772368579) + Scalar(1.8005526603e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.5e-28)*(Scalar(41070857417) - Scalar(6617398693600)*p.l))*qa_y_G -
-            (Scalar(1e-30)*(Scalar(449097760269) + Scalar(9706365037900)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607657) - Scalar(136762405771000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-29)*(Scalar(50980902253) - Scalar(1026129563945)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(1e-29)*(Scalar(56072732268) - Scalar(474136131713)*p.l))*qa_w_x -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(40115849699)*p.l))*qa_v_xG -
-            (Scalar(5e-30)*(Scalar(683839425053) - Scalar(6523145790910)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(2.8e-22)*(Scalar(8.28253379275e+19) + Scalar(1829087581)*p.l))*qa_x_G;
+    const Scalar t266 = -(Scalar(1.6e-23)*(Scalar(1.73574418076875e+20) + Scalar(1200135713)*p.l))*qa_xk_f_x_1 -
+            (Scalar(1.5e-27)*(Scalar(225564926843) - Scalar(1.32551943265e+26)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(2.5e-28)*(Scalar(26502953429) - Scalar(3707498208260)*p.l))*qa_y_G -
+            (Scalar(3.5e-29)*(Scalar(28406044341) - Scalar(796312522840)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(5e-26)*(Scalar(3.01797345885e+22) - Scalar(145763791651)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-30)*(Scalar(419372773813) - Scalar(5993046630400)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(1.6e-24)*(Scalar(4465072841) - Scalar(1.037702642571875e+24)*p.l))*qa_theta_y -
+            (Scalar(5e-28)*(Scalar(451270633111) + Scalar(2.16066319236e+26)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-31)*(Scalar(472858997759) - Scalar(126972938403000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-29)*(Scalar(52089232364) + Scalar(817168214255)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-29)*(Scalar(550715551897) - Scalar(12733164939700)*p.l))*qa_theta_x +
+            (Scalar(5e-31)*(Scalar(672091530021) - Scalar(8828706015280)*p.l))*qa_w_x -
+            (Scalar(1e-27)*(Scalar(6.7304662243e+23) + Scalar(406131662667)*p.l))*qa_v_xG +
+            (Scalar(3.29e-21)*(Scalar(7.04896493e+18) + Scalar(155243443)*p.l))*qa_x_G +
+            (Scalar(7.5e-28)*(Scalar(7167785091) + Scalar(6.42473979602e+25)*p.l))*qa_w_y +
+            (Scalar(1e-30)*(Scalar(87222233061) - Scalar(4318506426830)*p.l))*qa_v_yG;
     out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = (Scalar(5.5e-29)*(Scalar(10411278889) + Scalar(5528722166400)*p.l))*qa_xk_f_x_1 -
-            (Scalar(2e-24)*(Scalar(1.388595344615e+21) + Scalar(75208239937)*p.l))*qa_xk_f_y_1 -
-            (Scalar(3e-28)*(Scalar(143231598137) + Scalar(1.606184949005e+26)*p.l))*qa_w_x -
-            (Scalar(5e-28)*(Scalar(14434200533) + Scalar(1703727439940)*p.l))*qa_theta_y -
-            (Scalar(2e-31)*(Scalar(165073331053) + Scalar(72707937338250)*p.l))*qa_v_xG +
-            (Scalar(1.5e-26)*(Scalar(176233725511) - Scalar(1.32551943265e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(8e-31)*(Scalar(39389281046) + Scalar(37637063048125)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-31)*(Scalar(419574153851) + Scalar(88682785998700)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5e-24)*(Scalar(4.63821892394e+21) + Scalar(799045997213)*p.l))*qa_y_G +
-            (Scalar(3.54e-24)*(Scalar(499176019) + Scalar(3.05178417e+22)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(2.5e-30)*(Scalar(58062766417) + Scalar(941490981962)*p.l))*qa_w_y -
-            (Scalar(1.5e-28)*(Scalar(62965998313) + Scalar(33189010737800)*p.l))*qa_x_G -
-            (Scalar(1e-26)*(Scalar(6.7304662243e+22) + Scalar(314192088907)*p.l))*qa_v_yG +
-            (Scalar(1e-29)*(Scalar(73166060539) + Scalar(682427086080)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(2e-24)*(Scalar(7.544933647125e+20) - Scalar(28418500487)*p.l))*qa_xk_f_y_2 -
-            (Scalar(7e-24)*(Scalar(7976643621) - Scalar(2.37189175445e+23)*p.l))*qa_theta_x;
+    const Scalar t267 = (Scalar(2e-23)*(Scalar(1.159554730985e+21) + Scalar(199396732001)*p.l))*qa_y_G +
+            (Scalar(2e-26)*(Scalar(132040011881) - Scalar(9.941395744875e+24)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(1.5e-30)*(Scalar(137478786577) + Scalar(27188310749200)*p.l))*qa_xk_tau_y_1 +
+            (Scalar(1e-24)*(Scalar(1.508986729425e+21) - Scalar(56854114361)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-31)*(Scalar(165306441913) + Scalar(42811021734500)*p.l))*qa_v_xG -
+            (Scalar(5e-29)*(Scalar(212431425367) + Scalar(61887607050300)*p.l))*qa_x_G -
+            (Scalar(5e-31)*(Scalar(268145044319) + Scalar(4399950435160)*p.l))*qa_w_y -
+            (Scalar(2.5e-26)*(Scalar(2.69218648972e+22) + Scalar(126346052439)*p.l))*qa_v_yG -
+            (Scalar(2e-30)*(Scalar(30267362393) + Scalar(8181773125800)*p.l))*qa_xk_f_x_2 +
+            (Scalar(5e-27)*(Scalar(352479163193) + Scalar(2.16066319236e+25)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1e-28)*(Scalar(422781779099) + Scalar(4.818554847015e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(300001976639)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1.2e-27)*(Scalar(5740691036) + Scalar(648692489125)*p.l))*qa_theta_y +
+            (Scalar(1e-29)*(Scalar(65130615143) + Scalar(18608029171200)*p.l))*qa_xk_f_x_1 +
+            (Scalar(1e-29)*(Scalar(67370079797) + Scalar(605671216925)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(8e-24)*(Scalar(6970774263) - Scalar(2.07540528514375e+23)*p.l))*qa_theta_x;
     out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;

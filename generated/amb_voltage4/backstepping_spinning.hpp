@@ -180,7 +180,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2161 operations (arithmetic and calls, every mode's branch counted).
+// 2167 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -533,220 +533,218 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.g_u8_w_x = g_u8_w_x;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l);
-    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l);
-    const Scalar t202 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l);
-    const Scalar t203 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l);
+    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l);
+    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l);
+    const Scalar t202 = Scalar(4e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l);
+    const Scalar t203 = Scalar(4e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l);
-    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l);
-    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720450762653000)*p.l);
-    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720450762653000)*p.l);
+    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l);
+    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l);
+    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87437196067300)*p.l);
+    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87437196067300)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t208 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l);
-    const Scalar t209 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l);
-    const Scalar t210 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l);
-    const Scalar t211 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l);
-    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u1*
-            phi_u1 - t210*e_u3*phi_u3 - t211*e_u5*phi_u5 - t211*e_u7*phi_u7;
+    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
+    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
+    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
+    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
+    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
+            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
     out.qa_y_G = qa_y_G;
-    const Scalar t212 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l);
-    const Scalar t213 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l);
+    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
+    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t216 = Scalar(8e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l);
-    const Scalar t217 = Scalar(8e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l);
-    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
-    const Scalar t219 = Scalar(2e-25)*(Scalar(891516331701) + t218);
-    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
-    const Scalar t221 = Scalar(2e-25)*(Scalar(891516331701) + t220);
-    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
-            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
+    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t218 = Scalar(1.4e-25)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l);
+    const Scalar t219 = Scalar(1.4e-25)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l);
+    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
+            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t222 = Scalar(2e-28)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t223 = Scalar(2e-28)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t224 = Scalar(6e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l);
-    const Scalar t225 = Scalar(6e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l);
-    const Scalar qa_w_y = (-t222*phi_u1 + g_u1_w_y)*e_u1 + (-t222*phi_u3 + g_u3_w_y)*e_u3 + (-t223*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t223*phi_u7 + g_u7_w_y)*e_u7 + t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*
-            phi_u8;
+    const Scalar t220 = Scalar(2e-28)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t221 = Scalar(2e-28)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t222 = Scalar(4e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l);
+    const Scalar t223 = Scalar(4e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l);
+    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
+            phi_u4;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t226 = Scalar(2e-25)*(Scalar(114486605351) + t218);
-    const Scalar t227 = Scalar(2e-25)*(Scalar(114486605351) + t220);
-    const Scalar t228 = Scalar(2e-25)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t229 = Scalar(2e-25)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t226*e_u1*phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7 + t228*e_u6*
-            phi_u6 + t228*e_u8*phi_u8 + t229*e_u2*phi_u2 + t229*e_u4*phi_u4;
+    const Scalar t224 = Scalar(2e-25)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l);
+    const Scalar t225 = Scalar(2e-25)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l);
+    const Scalar t226 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t227 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar qa_theta_x = -t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*phi_u7 + t226*e_u6*
+            phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t230 = Scalar(5e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l);
-    const Scalar t231 = Scalar(5e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l);
-    const Scalar t232 = Scalar(2e-29)*(Scalar(198059930788) - Scalar(602331203141)*p.l);
-    const Scalar t233 = Scalar(2e-29)*(Scalar(198059930788) + Scalar(602331203141)*p.l);
-    const Scalar qa_w_x = (t230*phi_u2 + g_u2_w_x)*e_u2 + (t230*phi_u4 + g_u4_w_x)*e_u4 + (t231*phi_u6 + g_u6_w_x)*
-            e_u6 + (t231*phi_u8 + g_u8_w_x)*e_u8 - t232*e_u5*phi_u5 - t232*e_u7*phi_u7 - t233*e_u1*phi_u1 - t233*e_u3*
+    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t230 = Scalar(1.2e-29)*(Scalar(93477809733) - Scalar(7428888096400)*p.l);
+    const Scalar t231 = Scalar(1.2e-29)*(Scalar(93477809733) + Scalar(7428888096400)*p.l);
+    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
+            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t234 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l);
-    const Scalar t235 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l);
-    const Scalar t236 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l);
-    const Scalar t237 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l);
-    const Scalar qa_xk_f_x_1 = -t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8 + t236*e_u1*
-            phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7;
+    const Scalar t232 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l);
+    const Scalar t233 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t238 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l);
-    const Scalar t239 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l);
-    const Scalar t240 = Scalar(3e-30)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l);
-    const Scalar t241 = Scalar(3e-30)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l);
-    const Scalar qa_xk_f_x_2 = -t238*e_u1*phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7 + t240*e_u6*
-            phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4;
+    const Scalar t236 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l);
+    const Scalar t237 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l);
+    const Scalar t238 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l);
+    const Scalar t239 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l);
+    const Scalar qa_xk_f_x_2 = -t236*e_u1*phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7 + t238*e_u6*
+            phi_u6 + t238*e_u8*phi_u8 + t239*e_u2*phi_u2 + t239*e_u4*phi_u4;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l);
-    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l);
-    const Scalar t244 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l);
-    const Scalar t245 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l);
-    const Scalar qa_xk_f_y_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 + t244*e_u2*
-            phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8;
+    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t246 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l);
-    const Scalar t247 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l);
-    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l);
-    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l);
-    const Scalar qa_xk_f_y_2 = -t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8 + t248*e_u1*
-            phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7;
+    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
+    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
+    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
+    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
+    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
+            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t250 = Scalar(4e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t251 = Scalar(4e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t252 = Scalar(2e-27)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l);
-    const Scalar t253 = Scalar(2e-27)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l);
-    const Scalar qa_xk_tau_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u5*
-            phi_u5 + t252*e_u7*phi_u7 + t253*e_u1*phi_u1 + t253*e_u3*phi_u3;
+    const Scalar t248 = Scalar(4.8e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l);
+    const Scalar t249 = Scalar(4.8e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l);
+    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
+            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t254 = Scalar(1.4e-26)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l);
-    const Scalar t255 = Scalar(1.4e-26)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l);
-    const Scalar t256 = Scalar(2e-27)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t257 = Scalar(2e-27)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t254*e_u2*phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8 + t256*e_u1*
-            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
+    const Scalar t252 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
+    const Scalar t253 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
+    const Scalar t254 = Scalar(2e-26)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l);
+    const Scalar t255 = Scalar(2e-26)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u1*
+            phi_u1 + t254*e_u3*phi_u3 + t255*e_u5*phi_u5 + t255*e_u7*phi_u7;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t258 = Scalar(2e-26)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l);
-    const Scalar t259 = Scalar(2e-26)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l);
-    const Scalar t260 = Scalar(2e-27)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t261 = Scalar(2e-27)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t258*e_u6*phi_u6 - t258*e_u8*phi_u8 - t259*e_u2*phi_u2 - t259*e_u4*phi_u4 + t260*e_u1*
-            phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7;
+    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t258 = Scalar(2e-27)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t259 = Scalar(2e-27)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
+            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t262 = Scalar(1.15e-24)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l);
-    const Scalar t263 = Scalar(1.15e-24)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l);
-    const Scalar t264 = Scalar(2e-26)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t265 = Scalar(2e-26)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 - t264*e_u2*
-            phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8;
+    const Scalar t260 = Scalar(2e-27)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l);
+    const Scalar t261 = Scalar(2e-27)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l);
+    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
+    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
+            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t266 = (Scalar(5e-26)*(Scalar(114486605351) + t218))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l))*qa_y_G -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l))*qa_v_yG +
-            (Scalar(2e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
-            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-30)*(Scalar(198059930788) + Scalar(602331203141)*p.l))*qa_w_x -
-            (Scalar(2.875e-25)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l))*qa_x_G -
-            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l))*qa_w_y;
-    out.u[0] = t266*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-26)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.2e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG +
+            (Scalar(1e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l))*qa_x_G +
+            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(3e-25)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-27)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(3.5e-26)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
+            (Scalar(3e-30)*(Scalar(93477809733) + Scalar(7428888096400)*p.l))*qa_w_x;
+    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t267 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l))*qa_y_G +
-            (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(3.5e-27)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1.25e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l))*qa_w_x +
-            (Scalar(5e-27)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l))*qa_x_G -
-            (Scalar(7.5e-31)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-26)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.5e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l))*qa_w_y -
-            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720450762653000)*p.l))*qa_v_xG +
-            (Scalar(5e-26)*(Scalar(891516331701) + t218))*qa_theta_y;
-    out.u[1] = t267*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87437196067300)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(1e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l))*qa_w_y -
+            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t266*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t267*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t268 = (Scalar(5e-26)*(Scalar(114486605351) + t220))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l))*qa_y_G -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l))*qa_v_yG +
-            (Scalar(2e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
-            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-30)*(Scalar(198059930788) - Scalar(602331203141)*p.l))*qa_w_x -
-            (Scalar(2.875e-25)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l))*qa_x_G -
-            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l))*qa_w_y;
-    out.u[4] = t268*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-26)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.2e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG +
+            (Scalar(1e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l))*qa_x_G +
+            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(3e-25)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-27)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(3.5e-26)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
+            (Scalar(3e-30)*(Scalar(93477809733) - Scalar(7428888096400)*p.l))*qa_w_x;
+    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t269 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l))*qa_y_G +
-            (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(3.5e-27)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1.25e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l))*qa_w_x +
-            (Scalar(5e-27)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l))*qa_x_G -
-            (Scalar(7.5e-31)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-26)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.5e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l))*qa_w_y -
-            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720450762653000)*p.l))*qa_v_xG +
-            (Scalar(5e-26)*(Scalar(891516331701) + t220))*qa_theta_y;
-    out.u[5] = t269*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87437196067300)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(1e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l))*qa_w_y -
+            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t268*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t269*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(y, out.u)) {
@@ -756,7 +754,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2161 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 2167 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -1037,200 +1035,198 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
     const Scalar g_u8_w_x = t86*t198*t32;
     const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
-    const Scalar t200 = Scalar(1e-27)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l);
-    const Scalar t201 = Scalar(1e-27)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l);
-    const Scalar t202 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l);
-    const Scalar t203 = Scalar(2.24e-22)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l);
+    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l);
+    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l);
+    const Scalar t202 = Scalar(4e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l);
+    const Scalar t203 = Scalar(4e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l);
     const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
             phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
-    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l);
-    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l);
-    const Scalar t206 = Scalar(2e-31)*(Scalar(660293324239) - Scalar(720450762653000)*p.l);
-    const Scalar t207 = Scalar(2e-31)*(Scalar(660293324239) + Scalar(720450762653000)*p.l);
+    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l);
+    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l);
+    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87437196067300)*p.l);
+    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87437196067300)*p.l);
     const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
             e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
             phi_u8;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t208 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l);
-    const Scalar t209 = Scalar(8.75e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l);
-    const Scalar t210 = Scalar(2e-28)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l);
-    const Scalar t211 = Scalar(2e-28)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l);
-    const Scalar qa_y_G = -t208*e_u2*phi_u2 - t208*e_u4*phi_u4 - t209*e_u6*phi_u6 - t209*e_u8*phi_u8 - t210*e_u1*
-            phi_u1 - t210*e_u3*phi_u3 - t211*e_u5*phi_u5 - t211*e_u7*phi_u7;
-    const Scalar t212 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l);
-    const Scalar t213 = Scalar(1.4e-24)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l);
+    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
+    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
+    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
+    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
+    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
+            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
+    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
+    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
+    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
+    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
     const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
             e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
             phi_u7;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t216 = Scalar(8e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l);
-    const Scalar t217 = Scalar(8e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l);
-    const Scalar t218 = Scalar(-7.12968139621e+25)*p.l;
-    const Scalar t219 = Scalar(2e-25)*(Scalar(891516331701) + t218);
-    const Scalar t220 = Scalar(7.12968139621e+25)*p.l;
-    const Scalar t221 = Scalar(2e-25)*(Scalar(891516331701) + t220);
-    const Scalar qa_theta_y = -t216*e_u5*phi_u5 - t216*e_u7*phi_u7 - t217*e_u1*phi_u1 - t217*e_u3*phi_u3 - t219*e_u2*
-            phi_u2 - t219*e_u4*phi_u4 - t221*e_u6*phi_u6 - t221*e_u8*phi_u8;
-    const Scalar t222 = Scalar(2e-28)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t223 = Scalar(2e-28)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t224 = Scalar(6e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l);
-    const Scalar t225 = Scalar(6e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l);
-    const Scalar qa_w_y = (-t222*phi_u1 + g_u1_w_y)*e_u1 + (-t222*phi_u3 + g_u3_w_y)*e_u3 + (-t223*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t223*phi_u7 + g_u7_w_y)*e_u7 + t224*e_u2*phi_u2 + t224*e_u4*phi_u4 + t225*e_u6*phi_u6 + t225*e_u8*
-            phi_u8;
+    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
+    const Scalar t218 = Scalar(1.4e-25)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l);
+    const Scalar t219 = Scalar(1.4e-25)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l);
+    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
+            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
+    const Scalar t220 = Scalar(2e-28)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l);
+    const Scalar t221 = Scalar(2e-28)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l);
+    const Scalar t222 = Scalar(4e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l);
+    const Scalar t223 = Scalar(4e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l);
+    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
+            phi_u4;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t226 = Scalar(2e-25)*(Scalar(114486605351) + t218);
-    const Scalar t227 = Scalar(2e-25)*(Scalar(114486605351) + t220);
-    const Scalar t228 = Scalar(2e-25)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t229 = Scalar(2e-25)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t226*e_u1*phi_u1 - t226*e_u3*phi_u3 - t227*e_u5*phi_u5 - t227*e_u7*phi_u7 + t228*e_u6*
-            phi_u6 + t228*e_u8*phi_u8 + t229*e_u2*phi_u2 + t229*e_u4*phi_u4;
-    const Scalar t230 = Scalar(5e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l);
-    const Scalar t231 = Scalar(5e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l);
-    const Scalar t232 = Scalar(2e-29)*(Scalar(198059930788) - Scalar(602331203141)*p.l);
-    const Scalar t233 = Scalar(2e-29)*(Scalar(198059930788) + Scalar(602331203141)*p.l);
-    const Scalar qa_w_x = (t230*phi_u2 + g_u2_w_x)*e_u2 + (t230*phi_u4 + g_u4_w_x)*e_u4 + (t231*phi_u6 + g_u6_w_x)*
-            e_u6 + (t231*phi_u8 + g_u8_w_x)*e_u8 - t232*e_u5*phi_u5 - t232*e_u7*phi_u7 - t233*e_u1*phi_u1 - t233*e_u3*
+    const Scalar t224 = Scalar(2e-25)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l);
+    const Scalar t225 = Scalar(2e-25)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l);
+    const Scalar t226 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
+    const Scalar t227 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
+    const Scalar qa_theta_x = -t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*phi_u7 + t226*e_u6*
+            phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
+    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
+    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
+    const Scalar t230 = Scalar(1.2e-29)*(Scalar(93477809733) - Scalar(7428888096400)*p.l);
+    const Scalar t231 = Scalar(1.2e-29)*(Scalar(93477809733) + Scalar(7428888096400)*p.l);
+    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
+            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
             phi_u3;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t234 = Scalar(2e-29)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l);
-    const Scalar t235 = Scalar(2e-29)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l);
-    const Scalar t236 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l);
-    const Scalar t237 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l);
-    const Scalar qa_xk_f_x_1 = -t234*e_u2*phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8 + t236*e_u1*
-            phi_u1 + t236*e_u3*phi_u3 + t237*e_u5*phi_u5 + t237*e_u7*phi_u7;
-    const Scalar t238 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l);
-    const Scalar t239 = Scalar(3.2e-24)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l);
-    const Scalar t240 = Scalar(3e-30)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l);
-    const Scalar t241 = Scalar(3e-30)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l);
-    const Scalar qa_xk_f_x_2 = -t238*e_u1*phi_u1 - t238*e_u3*phi_u3 - t239*e_u5*phi_u5 - t239*e_u7*phi_u7 + t240*e_u6*
-            phi_u6 + t240*e_u8*phi_u8 + t241*e_u2*phi_u2 + t241*e_u4*phi_u4;
-    const Scalar t242 = Scalar(2e-30)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l);
-    const Scalar t243 = Scalar(2e-30)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l);
-    const Scalar t244 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l);
-    const Scalar t245 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l);
-    const Scalar qa_xk_f_y_1 = t242*e_u1*phi_u1 + t242*e_u3*phi_u3 + t243*e_u5*phi_u5 + t243*e_u7*phi_u7 + t244*e_u2*
-            phi_u2 + t244*e_u4*phi_u4 + t245*e_u6*phi_u6 + t245*e_u8*phi_u8;
-    const Scalar t246 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l);
-    const Scalar t247 = Scalar(4.8e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l);
-    const Scalar t248 = Scalar(4e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l);
-    const Scalar t249 = Scalar(4e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l);
-    const Scalar qa_xk_f_y_2 = -t246*e_u2*phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8 + t248*e_u1*
-            phi_u1 + t248*e_u3*phi_u3 + t249*e_u5*phi_u5 + t249*e_u7*phi_u7;
-    const Scalar t250 = Scalar(4e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l);
-    const Scalar t251 = Scalar(4e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l);
-    const Scalar t252 = Scalar(2e-27)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l);
-    const Scalar t253 = Scalar(2e-27)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l);
-    const Scalar qa_xk_tau_y_1 = t250*e_u2*phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8 + t252*e_u5*
-            phi_u5 + t252*e_u7*phi_u7 + t253*e_u1*phi_u1 + t253*e_u3*phi_u3;
-    const Scalar t254 = Scalar(1.4e-26)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l);
-    const Scalar t255 = Scalar(1.4e-26)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l);
-    const Scalar t256 = Scalar(2e-27)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l);
-    const Scalar t257 = Scalar(2e-27)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l);
-    const Scalar qa_xk_tau_y_2 = t254*e_u2*phi_u2 + t254*e_u4*phi_u4 + t255*e_u6*phi_u6 + t255*e_u8*phi_u8 + t256*e_u1*
-            phi_u1 + t256*e_u3*phi_u3 + t257*e_u5*phi_u5 + t257*e_u7*phi_u7;
-    const Scalar t258 = Scalar(2e-26)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l);
-    const Scalar t259 = Scalar(2e-26)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l);
-    const Scalar t260 = Scalar(2e-27)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t261 = Scalar(2e-27)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t258*e_u6*phi_u6 - t258*e_u8*phi_u8 - t259*e_u2*phi_u2 - t259*e_u4*phi_u4 + t260*e_u1*
-            phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7;
-    const Scalar t262 = Scalar(1.15e-24)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l);
-    const Scalar t263 = Scalar(1.15e-24)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l);
-    const Scalar t264 = Scalar(2e-26)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t265 = Scalar(2e-26)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t262*e_u1*phi_u1 + t262*e_u3*phi_u3 + t263*e_u5*phi_u5 + t263*e_u7*phi_u7 - t264*e_u2*
-            phi_u2 - t264*e_u4*phi_u4 - t265*e_u6*phi_u6 - t265*e_u8*phi_u8;
+    const Scalar t232 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l);
+    const Scalar t233 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l);
+    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l);
+    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l);
+    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
+            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
+    const Scalar t236 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l);
+    const Scalar t237 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l);
+    const Scalar t238 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l);
+    const Scalar t239 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l);
+    const Scalar qa_xk_f_x_2 = -t236*e_u1*phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7 + t238*e_u6*
+            phi_u6 + t238*e_u8*phi_u8 + t239*e_u2*phi_u2 + t239*e_u4*phi_u4;
+    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
+    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
+    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
+    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
+    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
+            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
+    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
+    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
+    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
+    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
+    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
+            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
+    const Scalar t248 = Scalar(4.8e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l);
+    const Scalar t249 = Scalar(4.8e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l);
+    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
+    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
+    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
+            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
+    const Scalar t252 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
+    const Scalar t253 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
+    const Scalar t254 = Scalar(2e-26)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l);
+    const Scalar t255 = Scalar(2e-26)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l);
+    const Scalar qa_xk_tau_y_2 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u1*
+            phi_u1 + t254*e_u3*phi_u3 + t255*e_u5*phi_u5 + t255*e_u7*phi_u7;
+    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
+    const Scalar t258 = Scalar(2e-27)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l);
+    const Scalar t259 = Scalar(2e-27)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l);
+    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
+            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
+    const Scalar t260 = Scalar(2e-27)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l);
+    const Scalar t261 = Scalar(2e-27)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l);
+    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
+    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
+    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
+            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t266 = (Scalar(5e-26)*(Scalar(114486605351) + t218))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) - Scalar(1.06725471478e+17)*p.l))*qa_y_G -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(503883988037)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(155547361307) - Scalar(1137434243080000)*p.l))*qa_v_yG +
-            (Scalar(2e-26)*(Scalar(158729204001) + Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
-            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) - Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-30)*(Scalar(198059930788) + Scalar(602331203141)*p.l))*qa_w_x -
-            (Scalar(2.875e-25)*(Scalar(221628763) - Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(292763919061) + Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) - Scalar(4199199073)*p.l))*qa_x_G -
-            (Scalar(1e-30)*(Scalar(449097760273) - Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) - Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498281928613) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553758639049) - Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(701889783359) - Scalar(1.88511886874e+27)*p.l))*qa_w_y;
-    out.u[0] = t266*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-26)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.2e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG +
+            (Scalar(1e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l))*qa_x_G +
+            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(3e-25)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-27)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(3.5e-26)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
+            (Scalar(3e-30)*(Scalar(93477809733) + Scalar(7428888096400)*p.l))*qa_w_x;
+    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t267 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) - Scalar(8695209)*p.l))*qa_y_G +
-            (Scalar(5e-30)*(Scalar(114524067791) - Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(3.5e-27)*(Scalar(120332524111) - Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) - Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) - Scalar(55625604979)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194703288757) - Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1.25e-26)*(Scalar(21611363493) - Scalar(7.54047547496e+24)*p.l))*qa_w_x +
-            (Scalar(5e-27)*(Scalar(244691141353) + Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(2.5e-28)*(Scalar(37779598999) - Scalar(2755830633560000)*p.l))*qa_x_G -
-            (Scalar(7.5e-31)*(Scalar(42015233111) + Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(432896415781) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-26)*(Scalar(514806977673) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.5e-28)*(Scalar(55633868689) - Scalar(72447169422)*p.l))*qa_w_y -
-            (Scalar(5e-32)*(Scalar(660293324239) - Scalar(720450762653000)*p.l))*qa_v_xG +
-            (Scalar(5e-26)*(Scalar(891516331701) + t218))*qa_theta_y;
-    out.u[1] = t267*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87437196067300)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(1e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l))*qa_w_y -
+            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t266*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t267*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t268 = (Scalar(5e-26)*(Scalar(114486605351) + t220))*qa_theta_x +
-            (Scalar(5e-29)*(Scalar(123212572307) + Scalar(1.06725471478e+17)*p.l))*qa_y_G -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(503883988037)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(155547361307) + Scalar(1137434243080000)*p.l))*qa_v_yG +
-            (Scalar(2e-26)*(Scalar(158729204001) - Scalar(8.301621140575e+25)*p.l))*qa_theta_y +
-            (Scalar(8e-25)*(Scalar(1.88623341178125e+21) + Scalar(14599678229)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-30)*(Scalar(198059930788) - Scalar(602331203141)*p.l))*qa_w_x -
-            (Scalar(2.875e-25)*(Scalar(221628763) + Scalar(3.1002723024e+23)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-28)*(Scalar(292763919061) - Scalar(3.97655829795e+26)*p.l))*qa_xk_tau_y_1 +
-            (Scalar(5.6e-23)*(Scalar(4.141266896375e+20) + Scalar(4199199073)*p.l))*qa_x_G -
-            (Scalar(1e-30)*(Scalar(449097760273) + Scalar(7.17133975465e+16)*p.l))*qa_xk_f_y_2 -
-            (Scalar(5e-31)*(Scalar(466246607807) + Scalar(3.64602881143e+17)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(498281928613) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-28)*(Scalar(553758639049) + Scalar(7.14970980028e+26)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(130862735023)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(701889783359) + Scalar(1.88511886874e+27)*p.l))*qa_w_y;
-    out.u[4] = t268*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
+            (Scalar(5e-26)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
+            (Scalar(1.2e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
+            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l))*qa_v_xG +
+            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG +
+            (Scalar(1e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l))*qa_x_G +
+            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
+            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
+            (Scalar(5e-28)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
+            (Scalar(3e-25)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
+            (Scalar(5e-27)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
+            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
+            (Scalar(5e-29)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
+            (Scalar(3.5e-26)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
+            (Scalar(3e-30)*(Scalar(93477809733) - Scalar(7428888096400)*p.l))*qa_w_x;
+    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t269 = (Scalar(2.1875e-19)*(Scalar(1.060164325472e+17) + Scalar(8695209)*p.l))*qa_y_G +
-            (Scalar(5e-30)*(Scalar(114524067791) + Scalar(4761393101050000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(3.5e-27)*(Scalar(120332524111) + Scalar(2.5466522484e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1.2e-23)*(Scalar(1.2574889411875e+20) + Scalar(7389410653)*p.l))*qa_xk_f_y_2 -
-            (Scalar(3.5e-25)*(Scalar(1.9229903498e+21) + Scalar(55625604979)*p.l))*qa_v_yG -
-            (Scalar(1e-26)*(Scalar(194703288757) + Scalar(3.63217940858e+25)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(1.25e-26)*(Scalar(21611363493) + Scalar(7.54047547496e+24)*p.l))*qa_w_x +
-            (Scalar(5e-27)*(Scalar(244691141353) - Scalar(3.97655829795e+25)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(2.5e-28)*(Scalar(37779598999) + Scalar(2755830633560000)*p.l))*qa_x_G -
-            (Scalar(7.5e-31)*(Scalar(42015233111) - Scalar(1.15215311766e+16)*p.l))*qa_xk_f_x_2 +
-            (Scalar(5e-27)*(Scalar(432896415781) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(5e-26)*(Scalar(514806977673) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(111567469209)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1.5e-28)*(Scalar(55633868689) + Scalar(72447169422)*p.l))*qa_w_y -
-            (Scalar(5e-32)*(Scalar(660293324239) + Scalar(720450762653000)*p.l))*qa_v_xG +
-            (Scalar(5e-26)*(Scalar(891516331701) + t220))*qa_theta_y;
-    out.u[5] = t269*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
+            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l))*qa_x_G +
+            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
+            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
+            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
+            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
+            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
+            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
+            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
+            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
+            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
+            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
+            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87437196067300)*p.l))*qa_v_xG +
+            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
+            (Scalar(1e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l))*qa_w_y -
+            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
+    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t268*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t269*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(y, out.u)) {

@@ -1,5 +1,7 @@
 #include "analysis/analyses.hpp"
 
+#include "analysis/lie.hpp"
+
 namespace ctrlgen {
 
 const Derivation& Analyses::derivation(std::vector<size_t> outputs) {
@@ -12,8 +14,13 @@ const Derivation& Analyses::derivation(std::vector<size_t> outputs) {
     const GiNaC::lst x = model_.state_symbols();
     for (size_t i : outputs) {
         auto degree = degrees_.find(i);
-        if (degree == degrees_.end())
-            degree = degrees_.emplace(i, relative_degree(model_.outputs[i].expr, model_.f, model_.g, x)).first;
+        if (degree == degrees_.end()) {
+            try {
+                degree = degrees_.emplace(i, relative_degree(model_.outputs[i].expr, model_.f, model_.g, x)).first;
+            } catch (const ExpressionTooLarge& e) {
+                throw SpecError(model_.outputs[i].where, "output `" + model_.outputs[i].name + "`: " + e.what());
+            }
+        }
         names.push_back(model_.outputs[i].name);
         degrees.push_back(degree->second);
     }

@@ -2,9 +2,37 @@
 
 #include "symbolic/calculus.hpp"
 
+#include <unordered_set>
+#include <vector>
+
 namespace ctrlgen {
 
 using namespace GiNaC;
+
+namespace {
+
+// The number of distinct nodes of e, counted up to `limit`.
+size_t distinct_nodes(const ex& e, size_t limit) {
+    std::unordered_set<const basic*> seen;
+    std::vector<ex> pending{e};
+    while (!pending.empty() && seen.size() <= limit) {
+        const ex next = pending.back();
+        pending.pop_back();
+        if (!seen.insert(&ex_to<basic>(next)).second) continue;
+        for (size_t i = 0; i < next.nops(); ++i) pending.push_back(next.op(i));
+    }
+    return seen.size();
+}
+
+ex within_bound(ex e, const char* what) {
+    if (distinct_nodes(e, kMaxDerivedNodes) > kMaxDerivedNodes)
+        throw ExpressionTooLarge(std::string(what) + " has more than " + std::to_string(kMaxDerivedNodes) +
+                                 " distinct terms: the spec's expressions are too deeply nested or their derivatives "
+                                 "grow too fast to derive a law from (write nested parts as [definitions])");
+    return e;
+}
+
+}  // namespace
 
 matrix jacobian(const matrix& F, const lst& x) {
     matrix J(F.rows(), static_cast<unsigned>(x.nops()));
@@ -25,7 +53,7 @@ ex lie_derivative(const ex& h, const matrix& f, const lst& x) {
         if (f(i, 0).is_zero()) continue;
         sum += derivative(h, ex_to<symbol>(x.op(i))) * f(i, 0);
     }
-    return simplify_nonsmooth(sum);
+    return within_bound(simplify_nonsmooth(sum), "a Lie derivative");
 }
 
 ex lie_derivative(const ex& h, const matrix& f, const lst& x, int k) {
@@ -43,7 +71,7 @@ matrix column(const matrix& G, unsigned j) {
 matrix lie_bracket(const matrix& f, const matrix& g, const lst& x) {
     const matrix bracket = jacobian(g, x).mul(f).sub(jacobian(f, x).mul(g));
     matrix out(bracket.rows(), 1);
-    for (unsigned i = 0; i < bracket.rows(); ++i) out(i, 0) = simplify(bracket(i, 0));
+    for (unsigned i = 0; i < bracket.rows(); ++i) out(i, 0) = within_bound(simplify(bracket(i, 0)), "a Lie bracket");
     return out;
 }
 

@@ -6,7 +6,22 @@
 
 #include <ginac/ginac.h>
 
+#include <stdexcept>
+#include <string>
+
 namespace ctrlgen {
+
+// A derived expression grew beyond what the generator computes with (a spec
+// whose derivatives explode, such as a function nested hundreds of levels
+// deep): thrown by lie_derivative and lie_bracket, and reported by the
+// pipeline as an error of the spec at the output (or model) it came from.
+// The bound is on the expression's distinct nodes, so that the same spec is
+// refused on every machine, however fast.
+class ExpressionTooLarge : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+constexpr size_t kMaxDerivedNodes = 200000;
 
 // d F / d x: rows of F, columns of x.
 GiNaC::matrix jacobian(const GiNaC::matrix& F, const GiNaC::lst& x);
