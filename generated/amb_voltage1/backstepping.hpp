@@ -138,14 +138,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u1 = h_u1;
     const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t23 = Scalar(1)/(t4*t4*t4);
-    const Scalar t24 = Scalar(1)/(t7*t7*t7);
+    const Scalar t23 = t3/(t4*t4*t4);
+    const Scalar t24 = t3/(t7*t7*t7);
     const Scalar t25 = t23 + t24;
     const Scalar t26 = t3*t5;
     const Scalar t27 = -t3*t8;
     const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
     const Scalar t29 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-t3*(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
+    const Scalar w_u1_x2 = (-(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + t12 - xi_star_u2;
     out.e_u2 = e_u2;
@@ -161,7 +161,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.h_u2 = h_u2;
     const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t3*(t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
+    const Scalar w_u2_x2 = ((t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
     out.w_u2_x2 = w_u2_x2;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     out.qa_x1 = qa_x1;
@@ -226,14 +226,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*
             y[0])*(Scalar(1) + t16)*t4*t22 - (y[1] + t12)*p.R;
     const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
-    const Scalar t23 = Scalar(1)/(t4*t4*t4);
-    const Scalar t24 = Scalar(1)/(t7*t7*t7);
+    const Scalar t23 = t3/(t4*t4*t4);
+    const Scalar t24 = t3/(t7*t7*t7);
     const Scalar t25 = t23 + t24;
     const Scalar t26 = t3*t5;
     const Scalar t27 = -t3*t8;
     const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
     const Scalar t29 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-t3*(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
+    const Scalar w_u1_x2 = (-(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
     const Scalar e_u2 = y[2] + t12 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
     const Scalar t30 = t26 + t27 + t28 + t29;
@@ -244,7 +244,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*
             y[0])*(Scalar(1) + t31)*t7*t34 - (y[2] + t12)*p.R;
     const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
-    const Scalar w_u2_x2 = (t3*(t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
+    const Scalar w_u2_x2 = ((t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
     const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
     const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*
             e_u2;

@@ -180,7 +180,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 2167 operations (arithmetic and calls, every mode's branch counted).
+// 1821 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -269,482 +269,480 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t5*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t48 = Scalar(150573)/p.l;
-    const Scalar t49 = -t48*y[2];
-    const Scalar t50 = Scalar(17231.712341308594)/p.l;
-    const Scalar t51 = t50*memory.xk_tau_y_1;
-    const Scalar t52 = Scalar(27570.73974609375)/p.l;
-    const Scalar t53 = t52*memory.xk_tau_y_2;
-    const Scalar t54 = t49 + t51 + t53 - Scalar(10780000)*y[0] + Scalar(1233673.095703125)*memory.xk_f_x_1 +
-            Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t55 = Scalar(14.359760284423828)/p.l;
-    const Scalar t56 = -t55*memory.xk_tau_y_1;
-    const Scalar t57 = Scalar(147.0439453125)/p.l;
-    const Scalar t58 = -t57*memory.xk_tau_y_2;
-    const Scalar t59 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t60 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t61 = t6 + t9 + t56 + t58 + t59 + t60;
-    const Scalar t62 = ctrlgen::sign(t61);
-    const Scalar t63 = Scalar(0.5)*t0;
-    const Scalar t64 = Scalar(7.179880142211914)/(p.k*p.l);
-    const Scalar t65 = -t64*memory.xk_tau_y_1;
-    const Scalar t66 = Scalar(73.52197265625)/(p.k*p.l);
-    const Scalar t67 = -t66*memory.xk_tau_y_2;
-    const Scalar t68 = std::abs(t61);
-    const Scalar t69 = Scalar(514.0304565429688)/p.k;
-    const Scalar t70 = -t69*memory.xk_f_x_1;
-    const Scalar t71 = Scalar(5263.671875)/p.k;
-    const Scalar t72 = -t71*memory.xk_f_x_2;
-    const Scalar t73 = (-t63*t5 + t63*t8 + t65 + t67 + t34*t68 + t70 + t72)*t35 + t0;
-    const Scalar t74 = Scalar(1)/std::sqrt(t73);
-    const Scalar h_u1 = t54*t4*(Scalar(1) + t62)*t74 - (y[4] + t36)*p.R;
+    const Scalar t48 = Scalar(500000000000000)*(Scalar(150573)/p.l + Scalar(10780000)*p.l);
+    const Scalar t49 = t48*y[0];
+    const Scalar t50 = Scalar(-7.52865e+19)*p.X0/p.l;
+    const Scalar t51 = Scalar(6.168365478515625e+20)*p.l;
+    const Scalar t52 = -t51*memory.xk_f_x_1;
+    const Scalar t53 = Scalar(9.869384765625e+20)*p.l;
+    const Scalar t54 = -t53*memory.xk_f_x_2;
+    const Scalar t55 = Scalar(7.52865e+19)*y[2];
+    const Scalar t56 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
+    const Scalar t57 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
+    const Scalar t58 = (t49 + t50 + t52 + t54 + t55 + t56 + t57)*y[2];
+    const Scalar t59 = Scalar(8.615856170654297e+18)/p.l;
+    const Scalar t60 = t59*memory.xk_tau_y_1;
+    const Scalar t61 = Scalar(1.3785369873046874e+19)/p.l;
+    const Scalar t62 = t61*memory.xk_tau_y_2;
+    const Scalar t63 = Scalar(5.39e+21)*p.X0;
+    const Scalar t64 = Scalar(-5.39e+21)*y[0];
+    const Scalar t65 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
+    const Scalar t66 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
+    const Scalar t67 = -(t60 + t62 + t63 + t64 + t65 + t66)*y[0];
+    const Scalar t68 = Scalar(8.615856170654297e+18)*p.X0/p.l;
+    const Scalar t69 = t68*memory.xk_tau_y_1;
+    const Scalar t70 = Scalar(1.3785369873046874e+19)*p.X0/p.l;
+    const Scalar t71 = t70*memory.xk_tau_y_2;
+    const Scalar t72 = Scalar(6.168365478515625e+20)*p.X0;
+    const Scalar t73 = t72*memory.xk_f_x_1;
+    const Scalar t74 = Scalar(9.869384765625e+20)*p.X0;
+    const Scalar t75 = t74*memory.xk_f_x_2;
+    const Scalar t76 = Scalar(14.359760284423828)/p.l;
+    const Scalar t77 = -t76*memory.xk_tau_y_1;
+    const Scalar t78 = Scalar(147.0439453125)/p.l;
+    const Scalar t79 = -t78*memory.xk_tau_y_2;
+    const Scalar t80 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t81 = Scalar(-10527.34375)*memory.xk_f_x_2;
+    const Scalar t82 = t6 + t9 + t77 + t79 + t80 + t81;
+    const Scalar t83 = ctrlgen::sign(t82);
+    const Scalar t84 = Scalar(0.5)*t0;
+    const Scalar t85 = Scalar(7.179880142211914)/(p.k*p.l);
+    const Scalar t86 = -t85*memory.xk_tau_y_1;
+    const Scalar t87 = Scalar(73.52197265625)/(p.k*p.l);
+    const Scalar t88 = -t87*memory.xk_tau_y_2;
+    const Scalar t89 = std::abs(t82);
+    const Scalar t90 = Scalar(514.0304565429688)/p.k;
+    const Scalar t91 = -t90*memory.xk_f_x_1;
+    const Scalar t92 = Scalar(5263.671875)/p.k;
+    const Scalar t93 = -t92*memory.xk_f_x_2;
+    const Scalar t94 = (-t84*t5 + t84*t8 + t86 + t88 + t34*t89 + t91 + t93)*t35 + t0;
+    const Scalar t95 = Scalar(1)/std::sqrt(t94);
+    const Scalar h_u1 = Scalar(-2e-15)*((t58 + t67 + t69 + t71 + t73 + t75)*t83 + t58 + t67 + t69 + t71 + t73 + t75)*
+            t95 - (y[4] + t36)*p.R;
     out.h_u1 = h_u1;
-    const Scalar t75 = std::sqrt(t73) + y[4];
-    const Scalar g_u1_v_xG = -t75*t5*p.k;
+    const Scalar t96 = std::sqrt(t94) + y[4];
+    const Scalar g_u1_v_xG = -t96*t5*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
-    const Scalar t78 = t76 + t77;
-    const Scalar t79 = t78*t62 + t76 + t77;
-    const Scalar t80 = t1*t5;
-    const Scalar t81 = -t1*t8;
-    const Scalar t82 = t55*memory.xk_tau_y_1;
-    const Scalar t83 = t57*memory.xk_tau_y_2;
-    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
+    const Scalar t97 = Scalar(1)/(t4*t4*t4);
+    const Scalar t98 = t1*t97;
+    const Scalar t99 = Scalar(1)/(t7*t7*t7);
+    const Scalar t100 = -t1*t99;
+    const Scalar t101 = t98 + t100;
+    const Scalar t102 = t1*t5;
+    const Scalar t103 = -t1*t8;
+    const Scalar t104 = t76*memory.xk_tau_y_1;
+    const Scalar t105 = t78*memory.xk_tau_y_2;
+    const Scalar t106 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t107 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar w_u1_v_xG = (-(t101*t83 + t98 + t100)*t4 + t102 + t103 + t104 + t105 - t89 + t106 + t107)*t95;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar t86 = p.k*p.l;
-    const Scalar g_u1_w_y = -t86*t75*t5;
+    const Scalar t108 = p.k*p.l;
+    const Scalar g_u1_w_y = -t108*t96*t5;
     out.g_u1_w_y = g_u1_w_y;
-    const Scalar t87 = t0*p.k*p.l;
-    const Scalar t88 = t87*t5;
-    const Scalar t89 = -t87*t8;
-    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t91 = t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(10527.34375)*p.l;
-    const Scalar t93 = t92*memory.xk_f_x_2;
-    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
+    const Scalar t109 = t0*p.k*p.l;
+    const Scalar t110 = t109*t97;
+    const Scalar t111 = -t109*t99;
+    const Scalar t112 = t110 + t111;
+    const Scalar t113 = t109*t5;
+    const Scalar t114 = -t109*t8;
+    const Scalar t115 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t116 = t115*memory.xk_f_x_1;
+    const Scalar t117 = Scalar(10527.34375)*p.l;
+    const Scalar t118 = t117*memory.xk_f_x_2;
+    const Scalar t119 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t120 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-(t112*t83 + t110 + t111)*t4 + t113 + t114 - t89*p.l + t116 + t118 + t119 + t120)*t95;
     out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t96 = -t48*y[3];
-    const Scalar t97 = t50*memory.xk_tau_x_1;
-    const Scalar t98 = t52*memory.xk_tau_x_2;
-    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
-            memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t100 = t55*memory.xk_tau_x_1;
-    const Scalar t101 = t57*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
-    const Scalar t105 = ctrlgen::sign(t104);
-    const Scalar t106 = t64*memory.xk_tau_x_1;
-    const Scalar t107 = t66*memory.xk_tau_x_2;
-    const Scalar t108 = std::abs(t104);
-    const Scalar t109 = -t69*memory.xk_f_y_1;
-    const Scalar t110 = -t71*memory.xk_f_y_2;
-    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
-    const Scalar t112 = Scalar(1)/std::sqrt(t111);
-    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
+    const Scalar t121 = t48*y[1];
+    const Scalar t122 = -t51*memory.xk_f_y_1;
+    const Scalar t123 = -t53*memory.xk_f_y_2;
+    const Scalar t124 = Scalar(-7.52865e+19)*y[3];
+    const Scalar t125 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
+    const Scalar t126 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
+    const Scalar t127 = (t121 + t50 + t122 + t123 + t124 + t125 + t126)*y[3];
+    const Scalar t128 = t59*memory.xk_tau_x_1;
+    const Scalar t129 = t61*memory.xk_tau_x_2;
+    const Scalar t130 = Scalar(-5.39e+21)*p.X0;
+    const Scalar t131 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
+    const Scalar t132 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
+    const Scalar t133 = Scalar(5.39e+21)*y[1];
+    const Scalar t134 = -(t128 + t129 + t130 + t131 + t132 + t133)*y[1];
+    const Scalar t135 = t68*memory.xk_tau_x_1;
+    const Scalar t136 = t70*memory.xk_tau_x_2;
+    const Scalar t137 = -t72*memory.xk_f_y_1;
+    const Scalar t138 = -t74*memory.xk_f_y_2;
+    const Scalar t139 = t76*memory.xk_tau_x_1;
+    const Scalar t140 = t78*memory.xk_tau_x_2;
+    const Scalar t141 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t142 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t143 = t16 + t19 + t139 + t140 + t141 + t142;
+    const Scalar t144 = ctrlgen::sign(t143);
+    const Scalar t145 = t85*memory.xk_tau_x_1;
+    const Scalar t146 = t87*memory.xk_tau_x_2;
+    const Scalar t147 = std::abs(t143);
+    const Scalar t148 = -t90*memory.xk_f_y_1;
+    const Scalar t149 = -t92*memory.xk_f_y_2;
+    const Scalar t150 = (t84*t15 - t84*t18 + t145 + t146 + t34*t147 + t148 + t149)*t39 + t0;
+    const Scalar t151 = Scalar(1)/std::sqrt(t150);
+    const Scalar h_u2 = Scalar(2e-15)*
+            ((t127 + t134 + t135 + t136 + t137 + t138)*t144 + t127 + t134 + t135 + t136 + t137 + t138)*t151 -
+            (y[5] + t36)*p.R;
     out.h_u2 = h_u2;
-    const Scalar t113 = std::sqrt(t111) + y[5];
-    const Scalar g_u2_v_yG = -t113*t18*p.k;
+    const Scalar t152 = std::sqrt(t150) + y[5];
+    const Scalar g_u2_v_yG = -t152*t18*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar t114 = Scalar(1)/(t14*t14*t14);
-    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t116 = t114 + t115;
-    const Scalar t117 = t116*t105 + t114 + t115;
-    const Scalar t118 = -t1*t15;
-    const Scalar t119 = t1*t18;
-    const Scalar t120 = -t55*memory.xk_tau_x_1;
-    const Scalar t121 = -t57*memory.xk_tau_x_2;
-    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
+    const Scalar t153 = Scalar(1)/(t14*t14*t14);
+    const Scalar t154 = t1*t153;
+    const Scalar t155 = Scalar(1)/(t17*t17*t17);
+    const Scalar t156 = -t1*t155;
+    const Scalar t157 = t154 + t156;
+    const Scalar t158 = -t1*t15;
+    const Scalar t159 = t1*t18;
+    const Scalar t160 = -t76*memory.xk_tau_x_1;
+    const Scalar t161 = -t78*memory.xk_tau_x_2;
+    const Scalar t162 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t163 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = ((t157*t144 + t154 + t156)*t17 + t158 + t159 + t160 + t161 - t147 + t162 + t163)*t151;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = t86*t113*t18;
+    const Scalar g_u2_w_x = t108*t152*t18;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t124 = t87*t15;
-    const Scalar t125 = -t87*t18;
-    const Scalar t126 = -t90*memory.xk_f_y_1;
-    const Scalar t127 = -t92*memory.xk_f_y_2;
-    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
+    const Scalar t164 = t109*t153;
+    const Scalar t165 = -t109*t155;
+    const Scalar t166 = t164 + t165;
+    const Scalar t167 = t109*t15;
+    const Scalar t168 = -t109*t18;
+    const Scalar t169 = -t115*memory.xk_f_y_1;
+    const Scalar t170 = -t117*memory.xk_f_y_2;
+    const Scalar t171 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t172 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-(t166*t144 + t164 + t165)*t17 + t167 + t168 + t147*p.l + t169 + t170 + t171 + t172)*t151;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
-    const Scalar t131 = ctrlgen::sign(t130);
-    const Scalar t132 = t64*memory.xk_tau_y_1;
-    const Scalar t133 = t66*memory.xk_tau_y_2;
-    const Scalar t134 = std::abs(t130);
-    const Scalar t135 = t69*memory.xk_f_x_1;
-    const Scalar t136 = t71*memory.xk_f_x_2;
-    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
-    const Scalar t138 = Scalar(1)/std::sqrt(t137);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
+    const Scalar t173 = Scalar(7.52865e+19)*p.X0/p.l;
+    const Scalar t174 = (t49 + t173 + t52 + t54 + t55 + t56 + t57)*y[2];
+    const Scalar t175 = -(t60 + t62 + t130 + t64 + t65 + t66)*y[0];
+    const Scalar t176 = -t68*memory.xk_tau_y_1;
+    const Scalar t177 = -t70*memory.xk_tau_y_2;
+    const Scalar t178 = -t72*memory.xk_f_x_1;
+    const Scalar t179 = -t74*memory.xk_f_x_2;
+    const Scalar t180 = t102 + t103 + t104 + t105 + t106 + t107;
+    const Scalar t181 = ctrlgen::sign(t180);
+    const Scalar t182 = t85*memory.xk_tau_y_1;
+    const Scalar t183 = t87*memory.xk_tau_y_2;
+    const Scalar t184 = std::abs(t180);
+    const Scalar t185 = t90*memory.xk_f_x_1;
+    const Scalar t186 = t92*memory.xk_f_x_2;
+    const Scalar t187 = (t84*t5 - t84*t8 + t182 + t183 + t34*t184 + t185 + t186)*t38 + t0;
+    const Scalar t188 = Scalar(1)/std::sqrt(t187);
+    const Scalar h_u3 = Scalar(-2e-15)*
+            ((t174 + t175 + t176 + t177 + t178 + t179)*t181 + t174 + t175 + t176 + t177 + t178 + t179)*t188 -
+            (y[6] + t36)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t139 = std::sqrt(t137) + y[6];
-    const Scalar g_u3_v_xG = t139*t8*p.k;
+    const Scalar t189 = std::sqrt(t187) + y[6];
+    const Scalar g_u3_v_xG = t189*t8*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar t140 = t78*t131 + t76 + t77;
-    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
+    const Scalar w_u3_v_xG = (-(t101*t181 + t98 + t100)*t7 + t102 + t103 + t104 + t105 + t184 + t106 + t107)*t188;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t86*t139*t8;
+    const Scalar g_u3_w_y = t108*t189*t8;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
+    const Scalar w_u3_w_y = (-(t112*t181 + t110 + t111)*t7 + t113 + t114 + t184*p.l + t116 + t118 + t119 + t120)*t188;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
-    const Scalar t142 = ctrlgen::sign(t141);
-    const Scalar t143 = -t64*memory.xk_tau_x_1;
-    const Scalar t144 = -t66*memory.xk_tau_x_2;
-    const Scalar t145 = std::abs(t141);
-    const Scalar t146 = t69*memory.xk_f_y_1;
-    const Scalar t147 = t71*memory.xk_f_y_2;
-    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
-    const Scalar t149 = Scalar(1)/std::sqrt(t148);
-    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
+    const Scalar t190 = (t121 + t173 + t122 + t123 + t124 + t125 + t126)*y[3];
+    const Scalar t191 = -(t128 + t129 + t63 + t131 + t132 + t133)*y[1];
+    const Scalar t192 = -t68*memory.xk_tau_x_1;
+    const Scalar t193 = -t70*memory.xk_tau_x_2;
+    const Scalar t194 = t72*memory.xk_f_y_1;
+    const Scalar t195 = t74*memory.xk_f_y_2;
+    const Scalar t196 = t158 + t159 + t160 + t161 + t162 + t163;
+    const Scalar t197 = ctrlgen::sign(t196);
+    const Scalar t198 = -t85*memory.xk_tau_x_1;
+    const Scalar t199 = -t87*memory.xk_tau_x_2;
+    const Scalar t200 = std::abs(t196);
+    const Scalar t201 = t90*memory.xk_f_y_1;
+    const Scalar t202 = t92*memory.xk_f_y_2;
+    const Scalar t203 = (-t84*t15 + t84*t18 + t198 + t199 + t34*t200 + t201 + t202)*t41 + t0;
+    const Scalar t204 = Scalar(1)/std::sqrt(t203);
+    const Scalar h_u4 = Scalar(2e-15)*
+            ((t190 + t191 + t192 + t193 + t194 + t195)*t197 + t190 + t191 + t192 + t193 + t194 + t195)*t204 -
+            (y[7] + t36)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t150 = std::sqrt(t148) + y[7];
-    const Scalar g_u4_v_yG = t150*t15*p.k;
+    const Scalar t205 = std::sqrt(t203) + y[7];
+    const Scalar g_u4_v_yG = t205*t15*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar t151 = t116*t142 + t114 + t115;
-    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
+    const Scalar w_u4_v_yG = ((t157*t197 + t154 + t156)*t14 + t158 + t159 + t160 + t161 + t200 + t162 + t163)*t204;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t86*t150*t15;
+    const Scalar g_u4_w_x = -t108*t205*t15;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
+    const Scalar w_u4_w_x = (-(t166*t197 + t164 + t165)*t14 + t167 + t168 - t200*p.l + t169 + t170 + t171 + t172)*t204;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
-            Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
-    const Scalar t154 = ctrlgen::sign(t153);
-    const Scalar t155 = std::abs(t153);
-    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
-    const Scalar t157 = Scalar(1)/std::sqrt(t156);
-    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
+    const Scalar t206 = Scalar(-7.52865e+19)*y[2];
+    const Scalar t207 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
+    const Scalar t208 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
+    const Scalar t209 = (t49 + t50 + t52 + t54 + t206 + t207 + t208)*y[2];
+    const Scalar t210 = Scalar(5.39e+21)*y[0];
+    const Scalar t211 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
+    const Scalar t212 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
+    const Scalar t213 = -(t60 + t62 + t130 + t210 + t211 + t212)*y[0];
+    const Scalar t214 = t24 + t27 + t104 + t105 + t80 + t81;
+    const Scalar t215 = ctrlgen::sign(t214);
+    const Scalar t216 = std::abs(t214);
+    const Scalar t217 = (t84*t23 - t84*t26 + t182 + t183 + t34*t216 + t91 + t93)*t42 + t0;
+    const Scalar t218 = Scalar(1)/std::sqrt(t217);
+    const Scalar h_u5 = Scalar(2e-15)*
+            ((t209 + t213 + t69 + t71 + t178 + t179)*t215 + t209 + t213 + t69 + t71 + t178 + t179)*t218 - (y[8] + t36)*
+            p.R;
     out.h_u5 = h_u5;
-    const Scalar t158 = std::sqrt(t156) + y[8];
-    const Scalar g_u5_v_xG = -t158*t26*p.k;
+    const Scalar t219 = std::sqrt(t217) + y[8];
+    const Scalar g_u5_v_xG = -t219*t26*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t159 = Scalar(1)/(t22*t22*t22);
-    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
-    const Scalar t161 = t159 + t160;
-    const Scalar t162 = t161*t154 + t159 + t160;
-    const Scalar t163 = -t1*t23;
-    const Scalar t164 = t1*t26;
-    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
+    const Scalar t220 = Scalar(1)/(t22*t22*t22);
+    const Scalar t221 = t1*t220;
+    const Scalar t222 = Scalar(1)/(t25*t25*t25);
+    const Scalar t223 = -t1*t222;
+    const Scalar t224 = t221 + t223;
+    const Scalar t225 = -t1*t23;
+    const Scalar t226 = t1*t26;
+    const Scalar w_u5_v_xG = ((t224*t215 + t221 + t223)*t25 + t225 + t226 + t77 + t79 - t216 + t106 + t107)*t218;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t86*t158*t26;
+    const Scalar g_u5_w_y = t108*t219*t26;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t165 = t87*t23;
-    const Scalar t166 = -t87*t26;
-    const Scalar t167 = -t90*memory.xk_f_x_1;
-    const Scalar t168 = -t92*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
+    const Scalar t227 = t109*t220;
+    const Scalar t228 = -t109*t222;
+    const Scalar t229 = t227 + t228;
+    const Scalar t230 = t109*t23;
+    const Scalar t231 = -t109*t26;
+    const Scalar t232 = -t115*memory.xk_f_x_1;
+    const Scalar t233 = -t117*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t229*t215 + t227 + t228)*t25 + t230 + t231 + t216*p.l + t232 + t233 + t119 + t120)*t218;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
-            memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
-    const Scalar t171 = ctrlgen::sign(t170);
-    const Scalar t172 = std::abs(t170);
-    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
+    const Scalar t234 = Scalar(7.52865e+19)*y[3];
+    const Scalar t235 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
+    const Scalar t236 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
+    const Scalar t237 = (t121 + t50 + t122 + t123 + t234 + t235 + t236)*y[3];
+    const Scalar t238 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
+    const Scalar t239 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
+    const Scalar t240 = Scalar(-5.39e+21)*y[1];
+    const Scalar t241 = -(t128 + t129 + t63 + t238 + t239 + t240)*y[1];
+    const Scalar t242 = t30 + t33 + t160 + t161 + t141 + t142;
+    const Scalar t243 = ctrlgen::sign(t242);
+    const Scalar t244 = std::abs(t242);
+    const Scalar t245 = (-t84*t29 + t84*t32 + t198 + t199 + t34*t244 + t148 + t149)*t45 + t0;
+    const Scalar t246 = Scalar(1)/std::sqrt(t245);
+    const Scalar h_u6 = Scalar(-2e-15)*
+            ((t237 + t241 + t135 + t136 + t194 + t195)*t243 + t237 + t241 + t135 + t136 + t194 + t195)*t246 -
+            (y[9] + t36)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t175 = std::sqrt(t173) + y[9];
-    const Scalar g_u6_v_yG = -t175*t29*p.k;
+    const Scalar t247 = std::sqrt(t245) + y[9];
+    const Scalar g_u6_v_yG = -t247*t29*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t176 = Scalar(1)/(t28*t28*t28);
-    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t178 = t176 + t177;
-    const Scalar t179 = t178*t171 + t176 + t177;
-    const Scalar t180 = t1*t29;
-    const Scalar t181 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
+    const Scalar t248 = Scalar(1)/(t28*t28*t28);
+    const Scalar t249 = t1*t248;
+    const Scalar t250 = Scalar(1)/(t31*t31*t31);
+    const Scalar t251 = -t1*t250;
+    const Scalar t252 = t249 + t251;
+    const Scalar t253 = t1*t29;
+    const Scalar t254 = -t1*t32;
+    const Scalar w_u6_v_yG = (-(t252*t243 + t249 + t251)*t28 + t253 + t254 + t139 + t140 - t244 + t162 + t163)*t246;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t86*t175*t29;
+    const Scalar g_u6_w_x = -t108*t247*t29;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t182 = t87*t29;
-    const Scalar t183 = -t87*t32;
-    const Scalar t184 = t90*memory.xk_f_y_1;
-    const Scalar t185 = t92*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
+    const Scalar t255 = t109*t248;
+    const Scalar t256 = -t109*t250;
+    const Scalar t257 = t255 + t256;
+    const Scalar t258 = t109*t29;
+    const Scalar t259 = -t109*t32;
+    const Scalar t260 = t115*memory.xk_f_y_1;
+    const Scalar t261 = t117*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-(t257*t243 + t255 + t256)*t28 + t258 + t259 - t244*p.l + t260 + t261 + t171 + t172)*t246;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
-    const Scalar t187 = ctrlgen::sign(t186);
-    const Scalar t188 = std::abs(t186);
-    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
-    const Scalar t190 = Scalar(1)/std::sqrt(t189);
-    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
+    const Scalar t262 = (t49 + t173 + t52 + t54 + t206 + t207 + t208)*y[2];
+    const Scalar t263 = -(t60 + t62 + t63 + t210 + t211 + t212)*y[0];
+    const Scalar t264 = t225 + t226 + t77 + t79 + t106 + t107;
+    const Scalar t265 = ctrlgen::sign(t264);
+    const Scalar t266 = std::abs(t264);
+    const Scalar t267 = (-t84*t23 + t84*t26 + t86 + t88 + t34*t266 + t185 + t186)*t44 + t0;
+    const Scalar t268 = Scalar(1)/std::sqrt(t267);
+    const Scalar h_u7 = Scalar(2e-15)*
+            ((t262 + t263 + t176 + t177 + t73 + t75)*t265 + t262 + t263 + t176 + t177 + t73 + t75)*t268 - (y[10] + t36)*
+            p.R;
     out.h_u7 = h_u7;
-    const Scalar t191 = std::sqrt(t189) + y[10];
-    const Scalar g_u7_v_xG = t191*t23*p.k;
+    const Scalar t269 = std::sqrt(t267) + y[10];
+    const Scalar g_u7_v_xG = t269*t23*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar t192 = t161*t187 + t159 + t160;
-    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
+    const Scalar w_u7_v_xG = ((t224*t265 + t221 + t223)*t22 + t225 + t226 + t77 + t79 + t266 + t106 + t107)*t268;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t86*t191*t23;
+    const Scalar g_u7_w_y = -t108*t269*t23;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
+    const Scalar w_u7_w_y = (-(t229*t265 + t227 + t228)*t22 + t230 + t231 - t266*p.l + t232 + t233 + t119 + t120)*t268;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
-    const Scalar t194 = ctrlgen::sign(t193);
-    const Scalar t195 = std::abs(t193);
-    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
-    const Scalar t197 = Scalar(1)/std::sqrt(t196);
-    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
+    const Scalar t270 = (t121 + t173 + t122 + t123 + t234 + t235 + t236)*y[3];
+    const Scalar t271 = -(t128 + t129 + t130 + t238 + t239 + t240)*y[1];
+    const Scalar t272 = t253 + t254 + t139 + t140 + t162 + t163;
+    const Scalar t273 = ctrlgen::sign(t272);
+    const Scalar t274 = std::abs(t272);
+    const Scalar t275 = (t84*t29 - t84*t32 + t145 + t146 + t34*t274 + t201 + t202)*t47 + t0;
+    const Scalar t276 = Scalar(1)/std::sqrt(t275);
+    const Scalar h_u8 = Scalar(-2e-15)*
+            ((t270 + t271 + t192 + t193 + t137 + t138)*t273 + t270 + t271 + t192 + t193 + t137 + t138)*t276 -
+            (y[11] + t36)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t198 = std::sqrt(t196) + y[11];
-    const Scalar g_u8_v_yG = t198*t32*p.k;
+    const Scalar t277 = std::sqrt(t275) + y[11];
+    const Scalar g_u8_v_yG = t277*t32*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar t199 = t178*t194 + t176 + t177;
-    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
+    const Scalar w_u8_v_yG = (-(t252*t273 + t249 + t251)*t31 + t253 + t254 + t139 + t140 + t274 + t162 + t163)*t276;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t86*t198*t32;
+    const Scalar g_u8_w_x = t108*t277*t32;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
+    const Scalar w_u8_w_x = (-(t257*t273 + t255 + t256)*t31 + t258 + t259 + t274*p.l + t260 + t261 + t171 + t172)*t276;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l);
-    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l);
-    const Scalar t202 = Scalar(4e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l);
-    const Scalar t203 = Scalar(4e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l);
-    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
-            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
+    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
+            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
     out.qa_x_G = qa_x_G;
-    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l);
-    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l);
-    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87437196067300)*p.l);
-    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87437196067300)*p.l);
-    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
-            phi_u8;
+    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
+            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
+            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
-    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
-    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
-    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
+    const Scalar t278 = Scalar(2.13994363126e-11)*p.l;
+    const Scalar qa_y_G = t278*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + t278*e_u3*phi_u3 -
+            Scalar(0.0927643784788)*e_u4*phi_u4 - t278*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - t278*e_u7*
+            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
     out.qa_y_G = qa_y_G;
-    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
-    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
-    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
-            phi_u7;
+    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
+            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
+            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t218 = Scalar(1.4e-25)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l);
-    const Scalar t219 = Scalar(1.4e-25)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l);
-    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
-            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
+    const Scalar t279 = Scalar(2e-25)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l);
+    const Scalar t280 = Scalar(2e-25)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l);
+    const Scalar t281 = Scalar(6.64129691246)*p.l;
+    const Scalar qa_theta_y = -t279*e_u2*phi_u2 - t279*e_u4*phi_u4 - t280*e_u6*phi_u6 - t280*e_u8*phi_u8 - t281*e_u1*
+            phi_u1 - t281*e_u3*phi_u3 + t281*e_u5*phi_u5 + t281*e_u7*phi_u7;
     out.qa_theta_y = qa_theta_y;
-    const Scalar t220 = Scalar(2e-28)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t221 = Scalar(2e-28)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t222 = Scalar(4e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l);
-    const Scalar t223 = Scalar(4e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l);
-    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
-            phi_u4;
+    const Scalar t282 = Scalar(0.377023773748)*p.l;
+    const Scalar qa_w_y = (t282*phi_u1 + g_u1_w_y)*e_u1 + (t282*phi_u3 + g_u3_w_y)*e_u3 + (-t282*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t282*phi_u7 + g_u7_w_y)*e_u7;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t224 = Scalar(2e-25)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l);
-    const Scalar t225 = Scalar(2e-25)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l);
-    const Scalar t226 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t227 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*phi_u7 + t226*e_u6*
-            phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
+    const Scalar t283 = Scalar(4e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l);
+    const Scalar t284 = Scalar(4e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l);
+    const Scalar t285 = Scalar(14.25936279242)*p.l;
+    const Scalar qa_theta_x = t283*e_u6*phi_u6 + t283*e_u8*phi_u8 + t284*e_u2*phi_u2 + t284*e_u4*phi_u4 + t285*e_u1*
+            phi_u1 + t285*e_u3*phi_u3 - t285*e_u5*phi_u5 - t285*e_u7*phi_u7;
     out.qa_theta_x = qa_theta_x;
-    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t230 = Scalar(1.2e-29)*(Scalar(93477809733) - Scalar(7428888096400)*p.l);
-    const Scalar t231 = Scalar(1.2e-29)*(Scalar(93477809733) + Scalar(7428888096400)*p.l);
-    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
-            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
-            phi_u3;
+    const Scalar qa_w_x = (-t282*phi_u2 + g_u2_w_x)*e_u2 + (-t282*phi_u4 + g_u4_w_x)*e_u4 + (t282*phi_u6 + g_u6_w_x)*
+            e_u6 + (t282*phi_u8 + g_u8_w_x)*e_u8;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar t232 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l);
-    const Scalar t233 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l);
-    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l);
-    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l);
-    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
-            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
+    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
+            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
     out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar t236 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l);
-    const Scalar t237 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l);
-    const Scalar t238 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l);
-    const Scalar t239 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l);
-    const Scalar qa_xk_f_x_2 = -t236*e_u1*phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7 + t238*e_u6*
-            phi_u6 + t238*e_u8*phi_u8 + t239*e_u2*phi_u2 + t239*e_u4*phi_u4;
+    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
+            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
     out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
-    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
-    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
-            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
+    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
+            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
     out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
-    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
-    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
-    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
-            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
+    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
+            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
     out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t248 = Scalar(4.8e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l);
-    const Scalar t249 = Scalar(4.8e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l);
-    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
-            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
+    const Scalar t286 = Scalar(0.79531165959)*p.l;
+    const Scalar t287 = Scalar(1.452871763432)*p.l;
+    const Scalar qa_xk_tau_y_1 = t286*e_u1*phi_u1 - t287*e_u2*phi_u2 + t286*e_u3*phi_u3 - t287*e_u4*phi_u4 - t286*e_u5*
+            phi_u5 + t287*e_u6*phi_u6 - t286*e_u7*phi_u7 + t287*e_u8*phi_u8;
     out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t252 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t253 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar t254 = Scalar(2e-26)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t255 = Scalar(2e-26)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u1*
-            phi_u1 + t254*e_u3*phi_u3 + t255*e_u5*phi_u5 + t255*e_u7*phi_u7;
+    const Scalar t288 = Scalar(1.429941960056)*p.l;
+    const Scalar t289 = Scalar(0.356531314776)*p.l;
+    const Scalar qa_xk_tau_y_2 = -t288*e_u1*phi_u1 - t289*e_u2*phi_u2 - t288*e_u3*phi_u3 - t289*e_u4*phi_u4 + t288*e_u5*
+            phi_u5 + t289*e_u6*phi_u6 + t288*e_u7*phi_u7 + t289*e_u8*phi_u8;
     out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
-            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
+    const Scalar qa_xk_tau_x_1 = -t287*e_u1*phi_u1 - t286*e_u2*phi_u2 - t287*e_u3*phi_u3 - t286*e_u4*phi_u4 + t287*e_u5*
+            phi_u5 + t286*e_u6*phi_u6 + t287*e_u7*phi_u7 + t286*e_u8*phi_u8;
     out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar t260 = Scalar(2e-27)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t261 = Scalar(2e-27)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
-    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
-            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
+    const Scalar qa_xk_tau_x_2 = -t289*e_u1*phi_u1 + t288*e_u2*phi_u2 - t289*e_u3*phi_u3 + t288*e_u4*phi_u4 + t289*e_u5*
+            phi_u5 - t288*e_u6*phi_u6 + t289*e_u7*phi_u7 - t288*e_u8*phi_u8;
     out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
-            (Scalar(5e-26)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.2e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG +
-            (Scalar(1e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l))*qa_x_G +
-            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(3e-25)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-27)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(3.5e-26)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
-            (Scalar(3e-30)*(Scalar(93477809733) + Scalar(7428888096400)*p.l))*qa_w_x;
-    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t290 = Scalar(3.564840698105)*p.l;
+    const Scalar t291 = Scalar(1.660324228115)*p.l;
+    const Scalar t292 = Scalar(0.094255943437)*p.l;
+    const Scalar t293 = Scalar(0.363217940858)*p.l;
+    const Scalar t294 = Scalar(0.089132828694)*p.l;
+    const Scalar t295 = Scalar(0.1988279148975)*p.l;
+    const Scalar t296 = Scalar(0.357485490014)*p.l;
+    const Scalar t297 = Scalar(5.34985907815e-12)*p.l;
+    const Scalar t298 = Scalar(-0.00067304662243)*qa_v_xG;
+    const Scalar t299 = Scalar(0.0231910946197)*qa_x_G;
+    const Scalar t300 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
+    const Scalar t301 = Scalar(0.001508986729425)*qa_xk_f_x_2;
+    const Scalar t302 = -t290*qa_theta_x + t291*qa_theta_y - t292*qa_w_y + t293*qa_xk_tau_x_1 + t294*qa_xk_tau_x_2 -
+            t295*qa_xk_tau_y_1 + t296*qa_xk_tau_y_2 - t297*qa_y_G + t298 + t299 + t300 + t301;
+    out.u[0] = t302*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87437196067300)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(1e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l))*qa_w_y -
-            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t303 = Scalar(-0.00067304662243)*qa_v_yG;
+    const Scalar t304 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
+    const Scalar t305 = Scalar(0.001508986729425)*qa_xk_f_y_2;
+    const Scalar t306 = Scalar(0.0231910946197)*qa_y_G;
+    const Scalar t307 = -(Scalar(1e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-26)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l))*qa_theta_y + t292*qa_w_x + t295*
+            qa_xk_tau_x_1 - t296*qa_xk_tau_x_2 + t293*qa_xk_tau_y_1 + t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
+    out.u[1] = t307*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t302*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t307*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
-            (Scalar(5e-26)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.2e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG +
-            (Scalar(1e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l))*qa_x_G +
-            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(3e-25)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-27)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(3.5e-26)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
-            (Scalar(3e-30)*(Scalar(93477809733) - Scalar(7428888096400)*p.l))*qa_w_x;
-    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t308 = t290*qa_theta_x - t291*qa_theta_y + t292*qa_w_y - t293*qa_xk_tau_x_1 - t294*qa_xk_tau_x_2 +
+            t295*qa_xk_tau_y_1 - t296*qa_xk_tau_y_2 + t297*qa_y_G + t298 + t299 + t300 + t301;
+    out.u[4] = t308*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87437196067300)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(1e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l))*qa_w_y -
-            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t309 = -(Scalar(1e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-26)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l))*qa_theta_y - t292*qa_w_x - t295*
+            qa_xk_tau_x_1 + t296*qa_xk_tau_x_2 - t293*qa_xk_tau_y_1 - t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
+    out.u[5] = t309*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t308*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(y, out.u)) {
@@ -754,7 +752,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 2167 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 1821 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -825,408 +823,406 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar xi_star_u8 = std::sqrt(t34*(std::abs(t46) + t46)*t47 + t0) + t36;
     const Scalar e_u1 = y[4] + t36 - xi_star_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t5*p.k;
-    const Scalar t48 = Scalar(150573)/p.l;
-    const Scalar t49 = -t48*y[2];
-    const Scalar t50 = Scalar(17231.712341308594)/p.l;
-    const Scalar t51 = t50*memory.xk_tau_y_1;
-    const Scalar t52 = Scalar(27570.73974609375)/p.l;
-    const Scalar t53 = t52*memory.xk_tau_y_2;
-    const Scalar t54 = t49 + t51 + t53 - Scalar(10780000)*y[0] + Scalar(1233673.095703125)*memory.xk_f_x_1 +
-            Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t55 = Scalar(14.359760284423828)/p.l;
-    const Scalar t56 = -t55*memory.xk_tau_y_1;
-    const Scalar t57 = Scalar(147.0439453125)/p.l;
-    const Scalar t58 = -t57*memory.xk_tau_y_2;
-    const Scalar t59 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t60 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t61 = t6 + t9 + t56 + t58 + t59 + t60;
-    const Scalar t62 = ctrlgen::sign(t61);
-    const Scalar t63 = Scalar(0.5)*t0;
-    const Scalar t64 = Scalar(7.179880142211914)/(p.k*p.l);
-    const Scalar t65 = -t64*memory.xk_tau_y_1;
-    const Scalar t66 = Scalar(73.52197265625)/(p.k*p.l);
-    const Scalar t67 = -t66*memory.xk_tau_y_2;
-    const Scalar t68 = std::abs(t61);
-    const Scalar t69 = Scalar(514.0304565429688)/p.k;
-    const Scalar t70 = -t69*memory.xk_f_x_1;
-    const Scalar t71 = Scalar(5263.671875)/p.k;
-    const Scalar t72 = -t71*memory.xk_f_x_2;
-    const Scalar t73 = (-t63*t5 + t63*t8 + t65 + t67 + t34*t68 + t70 + t72)*t35 + t0;
-    const Scalar t74 = Scalar(1)/std::sqrt(t73);
-    const Scalar h_u1 = t54*t4*(Scalar(1) + t62)*t74 - (y[4] + t36)*p.R;
-    const Scalar t75 = std::sqrt(t73) + y[4];
-    const Scalar g_u1_v_xG = -t75*t5*p.k;
-    const Scalar t76 = Scalar(1)/(t4*t4*t4);
-    const Scalar t77 = -Scalar(1)/(t7*t7*t7);
-    const Scalar t78 = t76 + t77;
-    const Scalar t79 = t78*t62 + t76 + t77;
-    const Scalar t80 = t1*t5;
-    const Scalar t81 = -t1*t8;
-    const Scalar t82 = t55*memory.xk_tau_y_1;
-    const Scalar t83 = t57*memory.xk_tau_y_2;
-    const Scalar t84 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t85 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-t1*t79*t4 + t80 + t81 + t82 + t83 - t68 + t84 + t85)*t74;
-    const Scalar t86 = p.k*p.l;
-    const Scalar g_u1_w_y = -t86*t75*t5;
-    const Scalar t87 = t0*p.k*p.l;
-    const Scalar t88 = t87*t5;
-    const Scalar t89 = -t87*t8;
-    const Scalar t90 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t91 = t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(10527.34375)*p.l;
-    const Scalar t93 = t92*memory.xk_f_x_2;
-    const Scalar t94 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t95 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-t87*t79*t4 + t88 + t89 - t68*p.l + t91 + t93 + t94 + t95)*t74;
+    const Scalar t48 = Scalar(500000000000000)*(Scalar(150573)/p.l + Scalar(10780000)*p.l);
+    const Scalar t49 = t48*y[0];
+    const Scalar t50 = Scalar(-7.52865e+19)*p.X0/p.l;
+    const Scalar t51 = Scalar(6.168365478515625e+20)*p.l;
+    const Scalar t52 = -t51*memory.xk_f_x_1;
+    const Scalar t53 = Scalar(9.869384765625e+20)*p.l;
+    const Scalar t54 = -t53*memory.xk_f_x_2;
+    const Scalar t55 = Scalar(7.52865e+19)*y[2];
+    const Scalar t56 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
+    const Scalar t57 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
+    const Scalar t58 = (t49 + t50 + t52 + t54 + t55 + t56 + t57)*y[2];
+    const Scalar t59 = Scalar(8.615856170654297e+18)/p.l;
+    const Scalar t60 = t59*memory.xk_tau_y_1;
+    const Scalar t61 = Scalar(1.3785369873046874e+19)/p.l;
+    const Scalar t62 = t61*memory.xk_tau_y_2;
+    const Scalar t63 = Scalar(5.39e+21)*p.X0;
+    const Scalar t64 = Scalar(-5.39e+21)*y[0];
+    const Scalar t65 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
+    const Scalar t66 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
+    const Scalar t67 = -(t60 + t62 + t63 + t64 + t65 + t66)*y[0];
+    const Scalar t68 = Scalar(8.615856170654297e+18)*p.X0/p.l;
+    const Scalar t69 = t68*memory.xk_tau_y_1;
+    const Scalar t70 = Scalar(1.3785369873046874e+19)*p.X0/p.l;
+    const Scalar t71 = t70*memory.xk_tau_y_2;
+    const Scalar t72 = Scalar(6.168365478515625e+20)*p.X0;
+    const Scalar t73 = t72*memory.xk_f_x_1;
+    const Scalar t74 = Scalar(9.869384765625e+20)*p.X0;
+    const Scalar t75 = t74*memory.xk_f_x_2;
+    const Scalar t76 = Scalar(14.359760284423828)/p.l;
+    const Scalar t77 = -t76*memory.xk_tau_y_1;
+    const Scalar t78 = Scalar(147.0439453125)/p.l;
+    const Scalar t79 = -t78*memory.xk_tau_y_2;
+    const Scalar t80 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t81 = Scalar(-10527.34375)*memory.xk_f_x_2;
+    const Scalar t82 = t6 + t9 + t77 + t79 + t80 + t81;
+    const Scalar t83 = ctrlgen::sign(t82);
+    const Scalar t84 = Scalar(0.5)*t0;
+    const Scalar t85 = Scalar(7.179880142211914)/(p.k*p.l);
+    const Scalar t86 = -t85*memory.xk_tau_y_1;
+    const Scalar t87 = Scalar(73.52197265625)/(p.k*p.l);
+    const Scalar t88 = -t87*memory.xk_tau_y_2;
+    const Scalar t89 = std::abs(t82);
+    const Scalar t90 = Scalar(514.0304565429688)/p.k;
+    const Scalar t91 = -t90*memory.xk_f_x_1;
+    const Scalar t92 = Scalar(5263.671875)/p.k;
+    const Scalar t93 = -t92*memory.xk_f_x_2;
+    const Scalar t94 = (-t84*t5 + t84*t8 + t86 + t88 + t34*t89 + t91 + t93)*t35 + t0;
+    const Scalar t95 = Scalar(1)/std::sqrt(t94);
+    const Scalar h_u1 = Scalar(-2e-15)*((t58 + t67 + t69 + t71 + t73 + t75)*t83 + t58 + t67 + t69 + t71 + t73 + t75)*
+            t95 - (y[4] + t36)*p.R;
+    const Scalar t96 = std::sqrt(t94) + y[4];
+    const Scalar g_u1_v_xG = -t96*t5*p.k;
+    const Scalar t97 = Scalar(1)/(t4*t4*t4);
+    const Scalar t98 = t1*t97;
+    const Scalar t99 = Scalar(1)/(t7*t7*t7);
+    const Scalar t100 = -t1*t99;
+    const Scalar t101 = t98 + t100;
+    const Scalar t102 = t1*t5;
+    const Scalar t103 = -t1*t8;
+    const Scalar t104 = t76*memory.xk_tau_y_1;
+    const Scalar t105 = t78*memory.xk_tau_y_2;
+    const Scalar t106 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
+    const Scalar t107 = Scalar(10527.34375)*memory.xk_f_x_2;
+    const Scalar w_u1_v_xG = (-(t101*t83 + t98 + t100)*t4 + t102 + t103 + t104 + t105 - t89 + t106 + t107)*t95;
+    const Scalar t108 = p.k*p.l;
+    const Scalar g_u1_w_y = -t108*t96*t5;
+    const Scalar t109 = t0*p.k*p.l;
+    const Scalar t110 = t109*t97;
+    const Scalar t111 = -t109*t99;
+    const Scalar t112 = t110 + t111;
+    const Scalar t113 = t109*t5;
+    const Scalar t114 = -t109*t8;
+    const Scalar t115 = Scalar(1028.0609130859375)*p.l;
+    const Scalar t116 = t115*memory.xk_f_x_1;
+    const Scalar t117 = Scalar(10527.34375)*p.l;
+    const Scalar t118 = t117*memory.xk_f_x_2;
+    const Scalar t119 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
+    const Scalar t120 = Scalar(147.0439453125)*memory.xk_tau_y_2;
+    const Scalar w_u1_w_y = (-(t112*t83 + t110 + t111)*t4 + t113 + t114 - t89*p.l + t116 + t118 + t119 + t120)*t95;
     const Scalar e_u2 = y[5] + t36 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
-    const Scalar t96 = -t48*y[3];
-    const Scalar t97 = t50*memory.xk_tau_x_1;
-    const Scalar t98 = t52*memory.xk_tau_x_2;
-    const Scalar t99 = t96 + t97 + t98 - Scalar(1233673.095703125)*memory.xk_f_y_1 - Scalar(1973876.953125)*
-            memory.xk_f_y_2 + Scalar(10780000)*y[1];
-    const Scalar t100 = t55*memory.xk_tau_x_1;
-    const Scalar t101 = t57*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t104 = t16 + t19 + t100 + t101 + t102 + t103;
-    const Scalar t105 = ctrlgen::sign(t104);
-    const Scalar t106 = t64*memory.xk_tau_x_1;
-    const Scalar t107 = t66*memory.xk_tau_x_2;
-    const Scalar t108 = std::abs(t104);
-    const Scalar t109 = -t69*memory.xk_f_y_1;
-    const Scalar t110 = -t71*memory.xk_f_y_2;
-    const Scalar t111 = (t63*t15 - t63*t18 + t106 + t107 + t34*t108 + t109 + t110)*t39 + t0;
-    const Scalar t112 = Scalar(1)/std::sqrt(t111);
-    const Scalar h_u2 = t99*t17*(Scalar(1) + t105)*t112 - (y[5] + t36)*p.R;
-    const Scalar t113 = std::sqrt(t111) + y[5];
-    const Scalar g_u2_v_yG = -t113*t18*p.k;
-    const Scalar t114 = Scalar(1)/(t14*t14*t14);
-    const Scalar t115 = -Scalar(1)/(t17*t17*t17);
-    const Scalar t116 = t114 + t115;
-    const Scalar t117 = t116*t105 + t114 + t115;
-    const Scalar t118 = -t1*t15;
-    const Scalar t119 = t1*t18;
-    const Scalar t120 = -t55*memory.xk_tau_x_1;
-    const Scalar t121 = -t57*memory.xk_tau_x_2;
-    const Scalar t122 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t123 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = (t1*t117*t17 + t118 + t119 + t120 + t121 - t108 + t122 + t123)*t112;
-    const Scalar g_u2_w_x = t86*t113*t18;
-    const Scalar t124 = t87*t15;
-    const Scalar t125 = -t87*t18;
-    const Scalar t126 = -t90*memory.xk_f_y_1;
-    const Scalar t127 = -t92*memory.xk_f_y_2;
-    const Scalar t128 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t129 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-t87*t117*t17 + t124 + t125 + t108*p.l + t126 + t127 + t128 + t129)*t112;
+    const Scalar t121 = t48*y[1];
+    const Scalar t122 = -t51*memory.xk_f_y_1;
+    const Scalar t123 = -t53*memory.xk_f_y_2;
+    const Scalar t124 = Scalar(-7.52865e+19)*y[3];
+    const Scalar t125 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
+    const Scalar t126 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
+    const Scalar t127 = (t121 + t50 + t122 + t123 + t124 + t125 + t126)*y[3];
+    const Scalar t128 = t59*memory.xk_tau_x_1;
+    const Scalar t129 = t61*memory.xk_tau_x_2;
+    const Scalar t130 = Scalar(-5.39e+21)*p.X0;
+    const Scalar t131 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
+    const Scalar t132 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
+    const Scalar t133 = Scalar(5.39e+21)*y[1];
+    const Scalar t134 = -(t128 + t129 + t130 + t131 + t132 + t133)*y[1];
+    const Scalar t135 = t68*memory.xk_tau_x_1;
+    const Scalar t136 = t70*memory.xk_tau_x_2;
+    const Scalar t137 = -t72*memory.xk_f_y_1;
+    const Scalar t138 = -t74*memory.xk_f_y_2;
+    const Scalar t139 = t76*memory.xk_tau_x_1;
+    const Scalar t140 = t78*memory.xk_tau_x_2;
+    const Scalar t141 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t142 = Scalar(-10527.34375)*memory.xk_f_y_2;
+    const Scalar t143 = t16 + t19 + t139 + t140 + t141 + t142;
+    const Scalar t144 = ctrlgen::sign(t143);
+    const Scalar t145 = t85*memory.xk_tau_x_1;
+    const Scalar t146 = t87*memory.xk_tau_x_2;
+    const Scalar t147 = std::abs(t143);
+    const Scalar t148 = -t90*memory.xk_f_y_1;
+    const Scalar t149 = -t92*memory.xk_f_y_2;
+    const Scalar t150 = (t84*t15 - t84*t18 + t145 + t146 + t34*t147 + t148 + t149)*t39 + t0;
+    const Scalar t151 = Scalar(1)/std::sqrt(t150);
+    const Scalar h_u2 = Scalar(2e-15)*
+            ((t127 + t134 + t135 + t136 + t137 + t138)*t144 + t127 + t134 + t135 + t136 + t137 + t138)*t151 -
+            (y[5] + t36)*p.R;
+    const Scalar t152 = std::sqrt(t150) + y[5];
+    const Scalar g_u2_v_yG = -t152*t18*p.k;
+    const Scalar t153 = Scalar(1)/(t14*t14*t14);
+    const Scalar t154 = t1*t153;
+    const Scalar t155 = Scalar(1)/(t17*t17*t17);
+    const Scalar t156 = -t1*t155;
+    const Scalar t157 = t154 + t156;
+    const Scalar t158 = -t1*t15;
+    const Scalar t159 = t1*t18;
+    const Scalar t160 = -t76*memory.xk_tau_x_1;
+    const Scalar t161 = -t78*memory.xk_tau_x_2;
+    const Scalar t162 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
+    const Scalar t163 = Scalar(10527.34375)*memory.xk_f_y_2;
+    const Scalar w_u2_v_yG = ((t157*t144 + t154 + t156)*t17 + t158 + t159 + t160 + t161 - t147 + t162 + t163)*t151;
+    const Scalar g_u2_w_x = t108*t152*t18;
+    const Scalar t164 = t109*t153;
+    const Scalar t165 = -t109*t155;
+    const Scalar t166 = t164 + t165;
+    const Scalar t167 = t109*t15;
+    const Scalar t168 = -t109*t18;
+    const Scalar t169 = -t115*memory.xk_f_y_1;
+    const Scalar t170 = -t117*memory.xk_f_y_2;
+    const Scalar t171 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
+    const Scalar t172 = Scalar(147.0439453125)*memory.xk_tau_x_2;
+    const Scalar w_u2_w_x = (-(t166*t144 + t164 + t165)*t17 + t167 + t168 + t147*p.l + t169 + t170 + t171 + t172)*t151;
     const Scalar e_u3 = y[6] + t36 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
-    const Scalar t130 = t80 + t81 + t82 + t83 + t84 + t85;
-    const Scalar t131 = ctrlgen::sign(t130);
-    const Scalar t132 = t64*memory.xk_tau_y_1;
-    const Scalar t133 = t66*memory.xk_tau_y_2;
-    const Scalar t134 = std::abs(t130);
-    const Scalar t135 = t69*memory.xk_f_x_1;
-    const Scalar t136 = t71*memory.xk_f_x_2;
-    const Scalar t137 = (t63*t5 - t63*t8 + t132 + t133 + t34*t134 + t135 + t136)*t38 + t0;
-    const Scalar t138 = Scalar(1)/std::sqrt(t137);
-    const Scalar h_u3 = t54*t7*(Scalar(1) + t131)*t138 - (y[6] + t36)*p.R;
-    const Scalar t139 = std::sqrt(t137) + y[6];
-    const Scalar g_u3_v_xG = t139*t8*p.k;
-    const Scalar t140 = t78*t131 + t76 + t77;
-    const Scalar w_u3_v_xG = (-t1*t140*t7 + t80 + t81 + t82 + t83 + t134 + t84 + t85)*t138;
-    const Scalar g_u3_w_y = t86*t139*t8;
-    const Scalar w_u3_w_y = (-t87*t140*t7 + t88 + t89 + t134*p.l + t91 + t93 + t94 + t95)*t138;
+    const Scalar t173 = Scalar(7.52865e+19)*p.X0/p.l;
+    const Scalar t174 = (t49 + t173 + t52 + t54 + t55 + t56 + t57)*y[2];
+    const Scalar t175 = -(t60 + t62 + t130 + t64 + t65 + t66)*y[0];
+    const Scalar t176 = -t68*memory.xk_tau_y_1;
+    const Scalar t177 = -t70*memory.xk_tau_y_2;
+    const Scalar t178 = -t72*memory.xk_f_x_1;
+    const Scalar t179 = -t74*memory.xk_f_x_2;
+    const Scalar t180 = t102 + t103 + t104 + t105 + t106 + t107;
+    const Scalar t181 = ctrlgen::sign(t180);
+    const Scalar t182 = t85*memory.xk_tau_y_1;
+    const Scalar t183 = t87*memory.xk_tau_y_2;
+    const Scalar t184 = std::abs(t180);
+    const Scalar t185 = t90*memory.xk_f_x_1;
+    const Scalar t186 = t92*memory.xk_f_x_2;
+    const Scalar t187 = (t84*t5 - t84*t8 + t182 + t183 + t34*t184 + t185 + t186)*t38 + t0;
+    const Scalar t188 = Scalar(1)/std::sqrt(t187);
+    const Scalar h_u3 = Scalar(-2e-15)*
+            ((t174 + t175 + t176 + t177 + t178 + t179)*t181 + t174 + t175 + t176 + t177 + t178 + t179)*t188 -
+            (y[6] + t36)*p.R;
+    const Scalar t189 = std::sqrt(t187) + y[6];
+    const Scalar g_u3_v_xG = t189*t8*p.k;
+    const Scalar w_u3_v_xG = (-(t101*t181 + t98 + t100)*t7 + t102 + t103 + t104 + t105 + t184 + t106 + t107)*t188;
+    const Scalar g_u3_w_y = t108*t189*t8;
+    const Scalar w_u3_w_y = (-(t112*t181 + t110 + t111)*t7 + t113 + t114 + t184*p.l + t116 + t118 + t119 + t120)*t188;
     const Scalar e_u4 = y[7] + t36 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
-    const Scalar t141 = t118 + t119 + t120 + t121 + t122 + t123;
-    const Scalar t142 = ctrlgen::sign(t141);
-    const Scalar t143 = -t64*memory.xk_tau_x_1;
-    const Scalar t144 = -t66*memory.xk_tau_x_2;
-    const Scalar t145 = std::abs(t141);
-    const Scalar t146 = t69*memory.xk_f_y_1;
-    const Scalar t147 = t71*memory.xk_f_y_2;
-    const Scalar t148 = (-t63*t15 + t63*t18 + t143 + t144 + t34*t145 + t146 + t147)*t41 + t0;
-    const Scalar t149 = Scalar(1)/std::sqrt(t148);
-    const Scalar h_u4 = t99*t14*(Scalar(1) + t142)*t149 - (y[7] + t36)*p.R;
-    const Scalar t150 = std::sqrt(t148) + y[7];
-    const Scalar g_u4_v_yG = t150*t15*p.k;
-    const Scalar t151 = t116*t142 + t114 + t115;
-    const Scalar w_u4_v_yG = (t1*t151*t14 + t118 + t119 + t120 + t121 + t145 + t122 + t123)*t149;
-    const Scalar g_u4_w_x = -t86*t150*t15;
-    const Scalar w_u4_w_x = (-t87*t151*t14 + t124 + t125 - t145*p.l + t126 + t127 + t128 + t129)*t149;
+    const Scalar t190 = (t121 + t173 + t122 + t123 + t124 + t125 + t126)*y[3];
+    const Scalar t191 = -(t128 + t129 + t63 + t131 + t132 + t133)*y[1];
+    const Scalar t192 = -t68*memory.xk_tau_x_1;
+    const Scalar t193 = -t70*memory.xk_tau_x_2;
+    const Scalar t194 = t72*memory.xk_f_y_1;
+    const Scalar t195 = t74*memory.xk_f_y_2;
+    const Scalar t196 = t158 + t159 + t160 + t161 + t162 + t163;
+    const Scalar t197 = ctrlgen::sign(t196);
+    const Scalar t198 = -t85*memory.xk_tau_x_1;
+    const Scalar t199 = -t87*memory.xk_tau_x_2;
+    const Scalar t200 = std::abs(t196);
+    const Scalar t201 = t90*memory.xk_f_y_1;
+    const Scalar t202 = t92*memory.xk_f_y_2;
+    const Scalar t203 = (-t84*t15 + t84*t18 + t198 + t199 + t34*t200 + t201 + t202)*t41 + t0;
+    const Scalar t204 = Scalar(1)/std::sqrt(t203);
+    const Scalar h_u4 = Scalar(2e-15)*
+            ((t190 + t191 + t192 + t193 + t194 + t195)*t197 + t190 + t191 + t192 + t193 + t194 + t195)*t204 -
+            (y[7] + t36)*p.R;
+    const Scalar t205 = std::sqrt(t203) + y[7];
+    const Scalar g_u4_v_yG = t205*t15*p.k;
+    const Scalar w_u4_v_yG = ((t157*t197 + t154 + t156)*t14 + t158 + t159 + t160 + t161 + t200 + t162 + t163)*t204;
+    const Scalar g_u4_w_x = -t108*t205*t15;
+    const Scalar w_u4_w_x = (-(t166*t197 + t164 + t165)*t14 + t167 + t168 - t200*p.l + t169 + t170 + t171 + t172)*t204;
     const Scalar e_u5 = y[8] + t36 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
-    const Scalar t152 = t49 + t51 + t53 + Scalar(10780000)*y[0] - Scalar(1233673.095703125)*memory.xk_f_x_1 -
-            Scalar(1973876.953125)*memory.xk_f_x_2;
-    const Scalar t153 = t24 + t27 + t82 + t83 + t59 + t60;
-    const Scalar t154 = ctrlgen::sign(t153);
-    const Scalar t155 = std::abs(t153);
-    const Scalar t156 = (t63*t23 - t63*t26 + t132 + t133 + t34*t155 + t70 + t72)*t42 + t0;
-    const Scalar t157 = Scalar(1)/std::sqrt(t156);
-    const Scalar h_u5 = t152*t25*(Scalar(1) + t154)*t157 - (y[8] + t36)*p.R;
-    const Scalar t158 = std::sqrt(t156) + y[8];
-    const Scalar g_u5_v_xG = -t158*t26*p.k;
-    const Scalar t159 = Scalar(1)/(t22*t22*t22);
-    const Scalar t160 = -Scalar(1)/(t25*t25*t25);
-    const Scalar t161 = t159 + t160;
-    const Scalar t162 = t161*t154 + t159 + t160;
-    const Scalar t163 = -t1*t23;
-    const Scalar t164 = t1*t26;
-    const Scalar w_u5_v_xG = (t1*t162*t25 + t163 + t164 + t56 + t58 - t155 + t84 + t85)*t157;
-    const Scalar g_u5_w_y = t86*t158*t26;
-    const Scalar t165 = t87*t23;
-    const Scalar t166 = -t87*t26;
-    const Scalar t167 = -t90*memory.xk_f_x_1;
-    const Scalar t168 = -t92*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-t87*t162*t25 + t165 + t166 + t155*p.l + t167 + t168 + t94 + t95)*t157;
+    const Scalar t206 = Scalar(-7.52865e+19)*y[2];
+    const Scalar t207 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
+    const Scalar t208 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
+    const Scalar t209 = (t49 + t50 + t52 + t54 + t206 + t207 + t208)*y[2];
+    const Scalar t210 = Scalar(5.39e+21)*y[0];
+    const Scalar t211 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
+    const Scalar t212 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
+    const Scalar t213 = -(t60 + t62 + t130 + t210 + t211 + t212)*y[0];
+    const Scalar t214 = t24 + t27 + t104 + t105 + t80 + t81;
+    const Scalar t215 = ctrlgen::sign(t214);
+    const Scalar t216 = std::abs(t214);
+    const Scalar t217 = (t84*t23 - t84*t26 + t182 + t183 + t34*t216 + t91 + t93)*t42 + t0;
+    const Scalar t218 = Scalar(1)/std::sqrt(t217);
+    const Scalar h_u5 = Scalar(2e-15)*
+            ((t209 + t213 + t69 + t71 + t178 + t179)*t215 + t209 + t213 + t69 + t71 + t178 + t179)*t218 - (y[8] + t36)*
+            p.R;
+    const Scalar t219 = std::sqrt(t217) + y[8];
+    const Scalar g_u5_v_xG = -t219*t26*p.k;
+    const Scalar t220 = Scalar(1)/(t22*t22*t22);
+    const Scalar t221 = t1*t220;
+    const Scalar t222 = Scalar(1)/(t25*t25*t25);
+    const Scalar t223 = -t1*t222;
+    const Scalar t224 = t221 + t223;
+    const Scalar t225 = -t1*t23;
+    const Scalar t226 = t1*t26;
+    const Scalar w_u5_v_xG = ((t224*t215 + t221 + t223)*t25 + t225 + t226 + t77 + t79 - t216 + t106 + t107)*t218;
+    const Scalar g_u5_w_y = t108*t219*t26;
+    const Scalar t227 = t109*t220;
+    const Scalar t228 = -t109*t222;
+    const Scalar t229 = t227 + t228;
+    const Scalar t230 = t109*t23;
+    const Scalar t231 = -t109*t26;
+    const Scalar t232 = -t115*memory.xk_f_x_1;
+    const Scalar t233 = -t117*memory.xk_f_x_2;
+    const Scalar w_u5_w_y = (-(t229*t215 + t227 + t228)*t25 + t230 + t231 + t216*p.l + t232 + t233 + t119 + t120)*t218;
     const Scalar e_u6 = y[9] + t36 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
-    const Scalar t169 = t96 + t97 + t98 + Scalar(1233673.095703125)*memory.xk_f_y_1 + Scalar(1973876.953125)*
-            memory.xk_f_y_2 - Scalar(10780000)*y[1];
-    const Scalar t170 = t30 + t33 + t120 + t121 + t102 + t103;
-    const Scalar t171 = ctrlgen::sign(t170);
-    const Scalar t172 = std::abs(t170);
-    const Scalar t173 = (-t63*t29 + t63*t32 + t143 + t144 + t34*t172 + t109 + t110)*t45 + t0;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u6 = t169*t28*(Scalar(1) + t171)*t174 - (y[9] + t36)*p.R;
-    const Scalar t175 = std::sqrt(t173) + y[9];
-    const Scalar g_u6_v_yG = -t175*t29*p.k;
-    const Scalar t176 = Scalar(1)/(t28*t28*t28);
-    const Scalar t177 = -Scalar(1)/(t31*t31*t31);
-    const Scalar t178 = t176 + t177;
-    const Scalar t179 = t178*t171 + t176 + t177;
-    const Scalar t180 = t1*t29;
-    const Scalar t181 = -t1*t32;
-    const Scalar w_u6_v_yG = (-t1*t179*t28 + t180 + t181 + t100 + t101 - t172 + t122 + t123)*t174;
-    const Scalar g_u6_w_x = -t86*t175*t29;
-    const Scalar t182 = t87*t29;
-    const Scalar t183 = -t87*t32;
-    const Scalar t184 = t90*memory.xk_f_y_1;
-    const Scalar t185 = t92*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-t87*t179*t28 + t182 + t183 - t172*p.l + t184 + t185 + t128 + t129)*t174;
+    const Scalar t234 = Scalar(7.52865e+19)*y[3];
+    const Scalar t235 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
+    const Scalar t236 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
+    const Scalar t237 = (t121 + t50 + t122 + t123 + t234 + t235 + t236)*y[3];
+    const Scalar t238 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
+    const Scalar t239 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
+    const Scalar t240 = Scalar(-5.39e+21)*y[1];
+    const Scalar t241 = -(t128 + t129 + t63 + t238 + t239 + t240)*y[1];
+    const Scalar t242 = t30 + t33 + t160 + t161 + t141 + t142;
+    const Scalar t243 = ctrlgen::sign(t242);
+    const Scalar t244 = std::abs(t242);
+    const Scalar t245 = (-t84*t29 + t84*t32 + t198 + t199 + t34*t244 + t148 + t149)*t45 + t0;
+    const Scalar t246 = Scalar(1)/std::sqrt(t245);
+    const Scalar h_u6 = Scalar(-2e-15)*
+            ((t237 + t241 + t135 + t136 + t194 + t195)*t243 + t237 + t241 + t135 + t136 + t194 + t195)*t246 -
+            (y[9] + t36)*p.R;
+    const Scalar t247 = std::sqrt(t245) + y[9];
+    const Scalar g_u6_v_yG = -t247*t29*p.k;
+    const Scalar t248 = Scalar(1)/(t28*t28*t28);
+    const Scalar t249 = t1*t248;
+    const Scalar t250 = Scalar(1)/(t31*t31*t31);
+    const Scalar t251 = -t1*t250;
+    const Scalar t252 = t249 + t251;
+    const Scalar t253 = t1*t29;
+    const Scalar t254 = -t1*t32;
+    const Scalar w_u6_v_yG = (-(t252*t243 + t249 + t251)*t28 + t253 + t254 + t139 + t140 - t244 + t162 + t163)*t246;
+    const Scalar g_u6_w_x = -t108*t247*t29;
+    const Scalar t255 = t109*t248;
+    const Scalar t256 = -t109*t250;
+    const Scalar t257 = t255 + t256;
+    const Scalar t258 = t109*t29;
+    const Scalar t259 = -t109*t32;
+    const Scalar t260 = t115*memory.xk_f_y_1;
+    const Scalar t261 = t117*memory.xk_f_y_2;
+    const Scalar w_u6_w_x = (-(t257*t243 + t255 + t256)*t28 + t258 + t259 - t244*p.l + t260 + t261 + t171 + t172)*t246;
     const Scalar e_u7 = y[10] + t36 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
-    const Scalar t186 = t163 + t164 + t56 + t58 + t84 + t85;
-    const Scalar t187 = ctrlgen::sign(t186);
-    const Scalar t188 = std::abs(t186);
-    const Scalar t189 = (-t63*t23 + t63*t26 + t65 + t67 + t34*t188 + t135 + t136)*t44 + t0;
-    const Scalar t190 = Scalar(1)/std::sqrt(t189);
-    const Scalar h_u7 = t152*t22*(Scalar(1) + t187)*t190 - (y[10] + t36)*p.R;
-    const Scalar t191 = std::sqrt(t189) + y[10];
-    const Scalar g_u7_v_xG = t191*t23*p.k;
-    const Scalar t192 = t161*t187 + t159 + t160;
-    const Scalar w_u7_v_xG = (t1*t192*t22 + t163 + t164 + t56 + t58 + t188 + t84 + t85)*t190;
-    const Scalar g_u7_w_y = -t86*t191*t23;
-    const Scalar w_u7_w_y = (-t87*t192*t22 + t165 + t166 - t188*p.l + t167 + t168 + t94 + t95)*t190;
+    const Scalar t262 = (t49 + t173 + t52 + t54 + t206 + t207 + t208)*y[2];
+    const Scalar t263 = -(t60 + t62 + t63 + t210 + t211 + t212)*y[0];
+    const Scalar t264 = t225 + t226 + t77 + t79 + t106 + t107;
+    const Scalar t265 = ctrlgen::sign(t264);
+    const Scalar t266 = std::abs(t264);
+    const Scalar t267 = (-t84*t23 + t84*t26 + t86 + t88 + t34*t266 + t185 + t186)*t44 + t0;
+    const Scalar t268 = Scalar(1)/std::sqrt(t267);
+    const Scalar h_u7 = Scalar(2e-15)*
+            ((t262 + t263 + t176 + t177 + t73 + t75)*t265 + t262 + t263 + t176 + t177 + t73 + t75)*t268 - (y[10] + t36)*
+            p.R;
+    const Scalar t269 = std::sqrt(t267) + y[10];
+    const Scalar g_u7_v_xG = t269*t23*p.k;
+    const Scalar w_u7_v_xG = ((t224*t265 + t221 + t223)*t22 + t225 + t226 + t77 + t79 + t266 + t106 + t107)*t268;
+    const Scalar g_u7_w_y = -t108*t269*t23;
+    const Scalar w_u7_w_y = (-(t229*t265 + t227 + t228)*t22 + t230 + t231 - t266*p.l + t232 + t233 + t119 + t120)*t268;
     const Scalar e_u8 = y[11] + t36 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
-    const Scalar t193 = t180 + t181 + t100 + t101 + t122 + t123;
-    const Scalar t194 = ctrlgen::sign(t193);
-    const Scalar t195 = std::abs(t193);
-    const Scalar t196 = (t63*t29 - t63*t32 + t106 + t107 + t34*t195 + t146 + t147)*t47 + t0;
-    const Scalar t197 = Scalar(1)/std::sqrt(t196);
-    const Scalar h_u8 = t169*t31*(Scalar(1) + t194)*t197 - (y[11] + t36)*p.R;
-    const Scalar t198 = std::sqrt(t196) + y[11];
-    const Scalar g_u8_v_yG = t198*t32*p.k;
-    const Scalar t199 = t178*t194 + t176 + t177;
-    const Scalar w_u8_v_yG = (-t1*t199*t31 + t180 + t181 + t100 + t101 + t195 + t122 + t123)*t197;
-    const Scalar g_u8_w_x = t86*t198*t32;
-    const Scalar w_u8_w_x = (-t87*t199*t31 + t182 + t183 + t195*p.l + t184 + t185 + t128 + t129)*t197;
-    const Scalar t200 = Scalar(4e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l);
-    const Scalar t201 = Scalar(4e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l);
-    const Scalar t202 = Scalar(4e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l);
-    const Scalar t203 = Scalar(4e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l);
-    const Scalar qa_x_G = t200*e_u2*phi_u2 + t200*e_u4*phi_u4 + t201*e_u6*phi_u6 + t201*e_u8*phi_u8 - t202*e_u1*
-            phi_u1 - t202*e_u3*phi_u3 - t203*e_u5*phi_u5 - t203*e_u7*phi_u7;
-    const Scalar t204 = Scalar(2e-26)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l);
-    const Scalar t205 = Scalar(2e-26)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l);
-    const Scalar t206 = Scalar(2e-30)*(Scalar(66122576767) - Scalar(87437196067300)*p.l);
-    const Scalar t207 = Scalar(2e-30)*(Scalar(66122576767) + Scalar(87437196067300)*p.l);
-    const Scalar qa_v_xG = (t204*phi_u1 + g_u1_v_xG)*e_u1 + (t204*phi_u3 + g_u3_v_xG)*e_u3 + (t205*phi_u5 + g_u5_v_xG)*
-            e_u5 + (t205*phi_u7 + g_u7_v_xG)*e_u7 + t206*e_u2*phi_u2 + t206*e_u4*phi_u4 + t207*e_u6*phi_u6 + t207*e_u8*
-            phi_u8;
+    const Scalar t270 = (t121 + t173 + t122 + t123 + t234 + t235 + t236)*y[3];
+    const Scalar t271 = -(t128 + t129 + t130 + t238 + t239 + t240)*y[1];
+    const Scalar t272 = t253 + t254 + t139 + t140 + t162 + t163;
+    const Scalar t273 = ctrlgen::sign(t272);
+    const Scalar t274 = std::abs(t272);
+    const Scalar t275 = (t84*t29 - t84*t32 + t145 + t146 + t34*t274 + t201 + t202)*t47 + t0;
+    const Scalar t276 = Scalar(1)/std::sqrt(t275);
+    const Scalar h_u8 = Scalar(-2e-15)*
+            ((t270 + t271 + t192 + t193 + t137 + t138)*t273 + t270 + t271 + t192 + t193 + t137 + t138)*t276 -
+            (y[11] + t36)*p.R;
+    const Scalar t277 = std::sqrt(t275) + y[11];
+    const Scalar g_u8_v_yG = t277*t32*p.k;
+    const Scalar w_u8_v_yG = (-(t252*t273 + t249 + t251)*t31 + t253 + t254 + t139 + t140 + t274 + t162 + t163)*t276;
+    const Scalar g_u8_w_x = t108*t277*t32;
+    const Scalar w_u8_w_x = (-(t257*t273 + t255 + t256)*t31 + t258 + t259 + t274*p.l + t260 + t261 + t171 + t172)*t276;
+    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
+            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
+    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
+            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
+            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t208 = Scalar(6e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l);
-    const Scalar t209 = Scalar(6e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l);
-    const Scalar t210 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l);
-    const Scalar t211 = Scalar(1.4e-22)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l);
-    const Scalar qa_y_G = -t208*e_u1*phi_u1 - t208*e_u3*phi_u3 - t209*e_u5*phi_u5 - t209*e_u7*phi_u7 - t210*e_u2*
-            phi_u2 - t210*e_u4*phi_u4 - t211*e_u6*phi_u6 - t211*e_u8*phi_u8;
-    const Scalar t212 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l);
-    const Scalar t213 = Scalar(2.6e-24)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l);
-    const Scalar t214 = Scalar(2e-30)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l);
-    const Scalar t215 = Scalar(2e-30)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l);
-    const Scalar qa_v_yG = (t212*phi_u2 + g_u2_v_yG)*e_u2 + (t212*phi_u4 + g_u4_v_yG)*e_u4 + (t213*phi_u6 + g_u6_v_yG)*
-            e_u6 + (t213*phi_u8 + g_u8_v_yG)*e_u8 - t214*e_u1*phi_u1 - t214*e_u3*phi_u3 - t215*e_u5*phi_u5 - t215*e_u7*
-            phi_u7;
+    const Scalar t278 = Scalar(2.13994363126e-11)*p.l;
+    const Scalar qa_y_G = t278*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + t278*e_u3*phi_u3 -
+            Scalar(0.0927643784788)*e_u4*phi_u4 - t278*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - t278*e_u7*
+            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
+    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
+            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
+            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t216 = Scalar(1.6e-23)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t217 = Scalar(1.6e-23)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l);
-    const Scalar t218 = Scalar(1.4e-25)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l);
-    const Scalar t219 = Scalar(1.4e-25)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l);
-    const Scalar qa_theta_y = -t216*e_u2*phi_u2 - t216*e_u4*phi_u4 - t217*e_u6*phi_u6 - t217*e_u8*phi_u8 - t218*e_u5*
-            phi_u5 - t218*e_u7*phi_u7 - t219*e_u1*phi_u1 - t219*e_u3*phi_u3;
-    const Scalar t220 = Scalar(2e-28)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l);
-    const Scalar t221 = Scalar(2e-28)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l);
-    const Scalar t222 = Scalar(4e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l);
-    const Scalar t223 = Scalar(4e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l);
-    const Scalar qa_w_y = (-t220*phi_u1 + g_u1_w_y)*e_u1 + (-t220*phi_u3 + g_u3_w_y)*e_u3 + (-t221*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t221*phi_u7 + g_u7_w_y)*e_u7 + t222*e_u6*phi_u6 + t222*e_u8*phi_u8 + t223*e_u2*phi_u2 + t223*e_u4*
-            phi_u4;
+    const Scalar t279 = Scalar(2e-25)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l);
+    const Scalar t280 = Scalar(2e-25)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l);
+    const Scalar t281 = Scalar(6.64129691246)*p.l;
+    const Scalar qa_theta_y = -t279*e_u2*phi_u2 - t279*e_u4*phi_u4 - t280*e_u6*phi_u6 - t280*e_u8*phi_u8 - t281*e_u1*
+            phi_u1 - t281*e_u3*phi_u3 + t281*e_u5*phi_u5 + t281*e_u7*phi_u7;
+    const Scalar t282 = Scalar(0.377023773748)*p.l;
+    const Scalar qa_w_y = (t282*phi_u1 + g_u1_w_y)*e_u1 + (t282*phi_u3 + g_u3_w_y)*e_u3 + (-t282*phi_u5 + g_u5_w_y)*
+            e_u5 + (-t282*phi_u7 + g_u7_w_y)*e_u7;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t224 = Scalar(2e-25)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l);
-    const Scalar t225 = Scalar(2e-25)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l);
-    const Scalar t226 = Scalar(2e-25)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l);
-    const Scalar t227 = Scalar(2e-25)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l);
-    const Scalar qa_theta_x = -t224*e_u1*phi_u1 - t224*e_u3*phi_u3 - t225*e_u5*phi_u5 - t225*e_u7*phi_u7 + t226*e_u6*
-            phi_u6 + t226*e_u8*phi_u8 + t227*e_u2*phi_u2 + t227*e_u4*phi_u4;
-    const Scalar t228 = Scalar(2e-27)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l);
-    const Scalar t229 = Scalar(2e-27)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l);
-    const Scalar t230 = Scalar(1.2e-29)*(Scalar(93477809733) - Scalar(7428888096400)*p.l);
-    const Scalar t231 = Scalar(1.2e-29)*(Scalar(93477809733) + Scalar(7428888096400)*p.l);
-    const Scalar qa_w_x = (t228*phi_u2 + g_u2_w_x)*e_u2 + (t228*phi_u4 + g_u4_w_x)*e_u4 + (t229*phi_u6 + g_u6_w_x)*
-            e_u6 + (t229*phi_u8 + g_u8_w_x)*e_u8 - t230*e_u5*phi_u5 - t230*e_u7*phi_u7 - t231*e_u1*phi_u1 - t231*e_u3*
-            phi_u3;
+    const Scalar t283 = Scalar(4e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l);
+    const Scalar t284 = Scalar(4e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l);
+    const Scalar t285 = Scalar(14.25936279242)*p.l;
+    const Scalar qa_theta_x = t283*e_u6*phi_u6 + t283*e_u8*phi_u8 + t284*e_u2*phi_u2 + t284*e_u4*phi_u4 + t285*e_u1*
+            phi_u1 + t285*e_u3*phi_u3 - t285*e_u5*phi_u5 - t285*e_u7*phi_u7;
+    const Scalar qa_w_x = (-t282*phi_u2 + g_u2_w_x)*e_u2 + (-t282*phi_u4 + g_u4_w_x)*e_u4 + (t282*phi_u6 + g_u6_w_x)*
+            e_u6 + (t282*phi_u8 + g_u8_w_x)*e_u8;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar t232 = Scalar(2e-25)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l);
-    const Scalar t233 = Scalar(2e-25)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l);
-    const Scalar t234 = Scalar(4e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l);
-    const Scalar t235 = Scalar(4e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l);
-    const Scalar qa_xk_f_x_1 = t232*e_u1*phi_u1 + t232*e_u3*phi_u3 + t233*e_u5*phi_u5 + t233*e_u7*phi_u7 - t234*e_u2*
-            phi_u2 - t234*e_u4*phi_u4 - t235*e_u6*phi_u6 - t235*e_u8*phi_u8;
-    const Scalar t236 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l);
-    const Scalar t237 = Scalar(1.2e-24)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l);
-    const Scalar t238 = Scalar(4e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l);
-    const Scalar t239 = Scalar(4e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l);
-    const Scalar qa_xk_f_x_2 = -t236*e_u1*phi_u1 - t236*e_u3*phi_u3 - t237*e_u5*phi_u5 - t237*e_u7*phi_u7 + t238*e_u6*
-            phi_u6 + t238*e_u8*phi_u8 + t239*e_u2*phi_u2 + t239*e_u4*phi_u4;
-    const Scalar t240 = Scalar(2e-28)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l);
-    const Scalar t241 = Scalar(2e-28)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l);
-    const Scalar t242 = Scalar(2e-24)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l);
-    const Scalar t243 = Scalar(2e-24)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l);
-    const Scalar qa_xk_f_y_1 = t240*e_u1*phi_u1 + t240*e_u3*phi_u3 + t241*e_u5*phi_u5 + t241*e_u7*phi_u7 + t242*e_u2*
-            phi_u2 + t242*e_u4*phi_u4 + t243*e_u6*phi_u6 + t243*e_u8*phi_u8;
-    const Scalar t244 = Scalar(2e-29)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l);
-    const Scalar t245 = Scalar(2e-29)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l);
-    const Scalar t246 = Scalar(3e-23)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l);
-    const Scalar t247 = Scalar(3e-23)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l);
-    const Scalar qa_xk_f_y_2 = t244*e_u1*phi_u1 + t244*e_u3*phi_u3 + t245*e_u5*phi_u5 + t245*e_u7*phi_u7 - t246*e_u2*
-            phi_u2 - t246*e_u4*phi_u4 - t247*e_u6*phi_u6 - t247*e_u8*phi_u8;
-    const Scalar t248 = Scalar(4.8e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l);
-    const Scalar t249 = Scalar(4.8e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l);
-    const Scalar t250 = Scalar(8e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l);
-    const Scalar t251 = Scalar(8e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l);
-    const Scalar qa_xk_tau_y_1 = t248*e_u5*phi_u5 + t248*e_u7*phi_u7 + t249*e_u1*phi_u1 + t249*e_u3*phi_u3 + t250*e_u2*
-            phi_u2 + t250*e_u4*phi_u4 + t251*e_u6*phi_u6 + t251*e_u8*phi_u8;
-    const Scalar t252 = Scalar(8e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l);
-    const Scalar t253 = Scalar(8e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l);
-    const Scalar t254 = Scalar(2e-26)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l);
-    const Scalar t255 = Scalar(2e-26)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l);
-    const Scalar qa_xk_tau_y_2 = t252*e_u2*phi_u2 + t252*e_u4*phi_u4 + t253*e_u6*phi_u6 + t253*e_u8*phi_u8 + t254*e_u1*
-            phi_u1 + t254*e_u3*phi_u3 + t255*e_u5*phi_u5 + t255*e_u7*phi_u7;
-    const Scalar t256 = Scalar(1.28e-23)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t257 = Scalar(1.28e-23)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l);
-    const Scalar t258 = Scalar(2e-27)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l);
-    const Scalar t259 = Scalar(2e-27)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l);
-    const Scalar qa_xk_tau_x_1 = -t256*e_u6*phi_u6 - t256*e_u8*phi_u8 - t257*e_u2*phi_u2 - t257*e_u4*phi_u4 + t258*e_u1*
-            phi_u1 + t258*e_u3*phi_u3 + t259*e_u5*phi_u5 + t259*e_u7*phi_u7;
-    const Scalar t260 = Scalar(2e-27)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l);
-    const Scalar t261 = Scalar(2e-27)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l);
-    const Scalar t262 = Scalar(4e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l);
-    const Scalar t263 = Scalar(4e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l);
-    const Scalar qa_xk_tau_x_2 = t260*e_u1*phi_u1 + t260*e_u3*phi_u3 + t261*e_u5*phi_u5 + t261*e_u7*phi_u7 - t262*e_u2*
-            phi_u2 - t262*e_u4*phi_u4 - t263*e_u6*phi_u6 - t263*e_u8*phi_u8;
+    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
+            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
+    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
+            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
+    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
+            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
+    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
+            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
+    const Scalar t286 = Scalar(0.79531165959)*p.l;
+    const Scalar t287 = Scalar(1.452871763432)*p.l;
+    const Scalar qa_xk_tau_y_1 = t286*e_u1*phi_u1 - t287*e_u2*phi_u2 + t286*e_u3*phi_u3 - t287*e_u4*phi_u4 - t286*e_u5*
+            phi_u5 + t287*e_u6*phi_u6 - t286*e_u7*phi_u7 + t287*e_u8*phi_u8;
+    const Scalar t288 = Scalar(1.429941960056)*p.l;
+    const Scalar t289 = Scalar(0.356531314776)*p.l;
+    const Scalar qa_xk_tau_y_2 = -t288*e_u1*phi_u1 - t289*e_u2*phi_u2 - t288*e_u3*phi_u3 - t289*e_u4*phi_u4 + t288*e_u5*
+            phi_u5 + t289*e_u6*phi_u6 + t288*e_u7*phi_u7 + t289*e_u8*phi_u8;
+    const Scalar qa_xk_tau_x_1 = -t287*e_u1*phi_u1 - t286*e_u2*phi_u2 - t287*e_u3*phi_u3 - t286*e_u4*phi_u4 + t287*e_u5*
+            phi_u5 + t286*e_u6*phi_u6 + t287*e_u7*phi_u7 + t286*e_u8*phi_u8;
+    const Scalar qa_xk_tau_x_2 = -t289*e_u1*phi_u1 + t288*e_u2*phi_u2 - t289*e_u3*phi_u3 + t288*e_u4*phi_u4 + t289*e_u5*
+            phi_u5 - t288*e_u6*phi_u6 + t289*e_u7*phi_u7 - t288*e_u8*phi_u8;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t264 = -(Scalar(5e-30)*(Scalar(104178464729) - Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
-            (Scalar(5e-26)*(Scalar(113749533271) - Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(119306578057) - Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.2e-25)*(Scalar(1255980223) + Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) - Scalar(499954544407)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(174444466121) - Scalar(1083403889060000)*p.l))*qa_v_yG +
-            (Scalar(1e-24)*(Scalar(2.31910946197e+22) - Scalar(237097709463)*p.l))*qa_x_G +
-            (Scalar(1.5e-28)*(Scalar(44171589067) - Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) - Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(493077052887) - Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(3e-25)*(Scalar(5.02995576475e+21) - Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-27)*(Scalar(54888640161) - Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) - Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(686762385847) - Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(3.5e-26)*(Scalar(92027727753) + Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
-            (Scalar(3e-30)*(Scalar(93477809733) + Scalar(7428888096400)*p.l))*qa_w_x;
-    out.u[0] = t264*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t290 = Scalar(3.564840698105)*p.l;
+    const Scalar t291 = Scalar(1.660324228115)*p.l;
+    const Scalar t292 = Scalar(0.094255943437)*p.l;
+    const Scalar t293 = Scalar(0.363217940858)*p.l;
+    const Scalar t294 = Scalar(0.089132828694)*p.l;
+    const Scalar t295 = Scalar(0.1988279148975)*p.l;
+    const Scalar t296 = Scalar(0.357485490014)*p.l;
+    const Scalar t297 = Scalar(5.34985907815e-12)*p.l;
+    const Scalar t298 = Scalar(-0.00067304662243)*qa_v_xG;
+    const Scalar t299 = Scalar(0.0231910946197)*qa_x_G;
+    const Scalar t300 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
+    const Scalar t301 = Scalar(0.001508986729425)*qa_xk_f_x_2;
+    const Scalar t302 = -t290*qa_theta_x + t291*qa_theta_y - t292*qa_w_y + t293*qa_xk_tau_x_1 + t294*qa_xk_tau_x_2 -
+            t295*qa_xk_tau_y_1 + t296*qa_xk_tau_y_2 - t297*qa_y_G + t298 + t299 + t300 + t301;
+    out.u[0] = t302*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t265 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) - Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) - Scalar(6846815606250000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) - Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) - Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) - Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) - Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) + Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) + Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) - Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) - Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) + Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) - Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) - Scalar(87437196067300)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) - Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(1e-28)*(Scalar(79377549623) + Scalar(93483504822)*p.l))*qa_w_y -
-            (Scalar(2e-26)*(Scalar(96721038981) - Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[1] = t265*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t303 = Scalar(-0.00067304662243)*qa_v_yG;
+    const Scalar t304 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
+    const Scalar t305 = Scalar(0.001508986729425)*qa_xk_f_y_2;
+    const Scalar t306 = Scalar(0.0231910946197)*qa_y_G;
+    const Scalar t307 = -(Scalar(1e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-26)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l))*qa_theta_y + t292*qa_w_x + t295*
+            qa_xk_tau_x_1 - t296*qa_xk_tau_x_2 + t293*qa_xk_tau_y_1 + t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
+    out.u[1] = t307*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t264*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t302*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t265*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t307*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t266 = -(Scalar(5e-30)*(Scalar(104178464729) + Scalar(1.42719952676e+16)*p.l))*qa_xk_f_y_2 +
-            (Scalar(5e-26)*(Scalar(113749533271) + Scalar(7.12968139621e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(119306578057) + Scalar(1.78265657388e+26)*p.l))*qa_xk_tau_x_2 -
-            (Scalar(1.2e-25)*(Scalar(1255980223) - Scalar(1.6568992908125e+24)*p.l))*qa_xk_tau_y_1 -
-            (Scalar(5e-27)*(Scalar(1.34609324486e+23) + Scalar(499954544407)*p.l))*qa_v_xG +
-            (Scalar(5e-31)*(Scalar(174444466121) + Scalar(1083403889060000)*p.l))*qa_v_yG +
-            (Scalar(1e-24)*(Scalar(2.31910946197e+22) + Scalar(237097709463)*p.l))*qa_x_G +
-            (Scalar(1.5e-28)*(Scalar(44171589067) + Scalar(3.5494765494e+16)*p.l))*qa_y_G -
-            (Scalar(5e-29)*(Scalar(4728589979) + Scalar(3630091638880000)*p.l))*qa_xk_f_y_1 -
-            (Scalar(5e-28)*(Scalar(493077052887) + Scalar(7.26435881716e+26)*p.l))*qa_xk_tau_x_1 +
-            (Scalar(3e-25)*(Scalar(5.02995576475e+21) + Scalar(38013671063)*p.l))*qa_xk_f_x_2 -
-            (Scalar(5e-27)*(Scalar(54888640161) + Scalar(7.14970980028e+25)*p.l))*qa_xk_tau_y_2 -
-            (Scalar(5e-26)*(Scalar(5.55438137846e+22) + Scalar(133284865299)*p.l))*qa_xk_f_x_1 +
-            (Scalar(5e-29)*(Scalar(686762385847) + Scalar(1.88511886874e+27)*p.l))*qa_w_y +
-            (Scalar(3.5e-26)*(Scalar(92027727753) - Scalar(4.7437835089e+25)*p.l))*qa_theta_y +
-            (Scalar(3e-30)*(Scalar(93477809733) - Scalar(7428888096400)*p.l))*qa_w_x;
-    out.u[4] = t266*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t308 = t290*qa_theta_x - t291*qa_theta_y + t292*qa_w_y - t293*qa_xk_tau_x_1 - t294*qa_xk_tau_x_2 +
+            t295*qa_xk_tau_y_1 - t296*qa_xk_tau_y_2 + t297*qa_y_G + t298 + t299 + t300 + t301;
+    out.u[4] = t308*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t267 = -(Scalar(6.5e-25)*(Scalar(1.0354563422e+21) + Scalar(29873510313)*p.l))*qa_v_yG -
-            (Scalar(1e-28)*(Scalar(106215712711) + Scalar(6846815606250000)*p.l))*qa_x_G +
-            (Scalar(4e-24)*(Scalar(11104428351) + Scalar(8.9121017452625e+23)*p.l))*qa_theta_y +
-            (Scalar(7.5e-24)*(Scalar(2.0119823059e+20) + Scalar(11731459791)*p.l))*qa_xk_f_y_2 -
-            (Scalar(2e-27)*(Scalar(209904438343) + Scalar(4.4566414347e+25)*p.l))*qa_xk_tau_y_2 +
-            (Scalar(1e-26)*(Scalar(215245142281) + Scalar(3.57485490014e+25)*p.l))*qa_xk_tau_x_2 +
-            (Scalar(3.2e-24)*(Scalar(382551613) - Scalar(6.213372340546875e+22)*p.l))*qa_xk_tau_x_1 -
-            (Scalar(5e-26)*(Scalar(514488757457) - Scalar(3.32064845623e+25)*p.l))*qa_theta_x -
-            (Scalar(5e-28)*(Scalar(535243457919) + Scalar(1.88511886874e+26)*p.l))*qa_w_x -
-            (Scalar(5e-25)*(Scalar(5.55438137846e+21) + Scalar(110568382277)*p.l))*qa_xk_f_y_1 -
-            (Scalar(1e-30)*(Scalar(60534724783) - Scalar(8778740161450000)*p.l))*qa_xk_f_x_2 +
-            (Scalar(1e-29)*(Scalar(65130615149) + Scalar(2346239696130000)*p.l))*qa_xk_f_x_1 -
-            (Scalar(5e-31)*(Scalar(66122576767) + Scalar(87437196067300)*p.l))*qa_v_xG +
-            (Scalar(3.5e-23)*(Scalar(6.6260270342e+20) + Scalar(54165710337)*p.l))*qa_y_G -
-            (Scalar(1e-28)*(Scalar(79377549623) - Scalar(93483504822)*p.l))*qa_w_y -
-            (Scalar(2e-26)*(Scalar(96721038981) + Scalar(1.81608970429e+25)*p.l))*qa_xk_tau_y_1;
-    out.u[5] = t267*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t309 = -(Scalar(1e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
+            (Scalar(5e-26)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l))*qa_theta_y - t292*qa_w_x - t295*
+            qa_xk_tau_x_1 + t296*qa_xk_tau_x_2 - t293*qa_xk_tau_y_1 - t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
+    out.u[5] = t309*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t266*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t308*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t267*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(y, out.u)) {

@@ -58,9 +58,38 @@ struct Pair {
 double value(const ex& e, const lst& point) { return value_at(e, point); }
 
 // A number of the design (A, B, P B_c) to 12 significant digits: the
-// least-squares fit, the Lyapunov solve and GiNaC's evaluation order may
-// differ in the last bits between builds, and the generated code must not.
+// Lyapunov solve may differ in the last bits between builds, and the
+// generated code must not.
 double rounded(double v) { return std::stod(fmt::format("{:.12g}", v)); }
+
+// v exactly, as a rational: a double is m 2^e with an integer m of 53 bits.
+numeric exact(double v) {
+    int e = 0;
+    const double m = std::frexp(v, &e);
+    return numeric(static_cast<long>(std::ldexp(m, 53))) * numeric(2).power(numeric(e - 53));
+}
+
+// The point with its numbers exact, so that an expression evaluated there
+// with exact arithmetic has one value, whatever the order of its terms (in
+// double, that order is GiNaC's, which follows addresses).
+lst exact_point(const lst& point) {
+    lst out;
+    for (const ex& relation : point) {
+        const ex value = relation.rhs();
+        out.append(relation.lhs() == (is_a<numeric>(value) && ex_to<numeric>(value).is_real()
+                                          ? ex(exact(ex_to<numeric>(value).to_double()))
+                                          : value));
+    }
+    return out;
+}
+
+// e at an exact point: exact where e is rational there, else evalf of it.
+numeric exact_value(const ex& e, const lst& exact) {
+    ex v = e.subs(exact);
+    if (!is_a<numeric>(v)) v = v.evalf();
+    if (!is_a<numeric>(v)) throw std::runtime_error("not numeric at the design point: " + to_text(e));
+    return ex_to<numeric>(v);
+}
 
 // The states an expression depends on, by index.
 std::vector<size_t> states_in(const Model& model, const ex& e) {
@@ -355,18 +384,27 @@ void rotor_linear_part(Design& d) {
     A.resize(static_cast<Eigen::Index>(nr), static_cast<Eigen::Index>(nr));
     B.resize(static_cast<Eigen::Index>(nr), static_cast<Eigen::Index>(nf));
     {
+        // B from d(rotor rate)/d(current) = B dF/d(current) at a point, in
+        // exact arithmetic: the rates are linear in the forces, so B is the
+        // same at every point, and exact it is the same in every build and run
+        // (least squares in double gave 1e-17 noise where B is zero, and other
+        // noise in every run). G' B' = dr' solved by its normal equations.
         const lst point = d.random_point();
-        Eigen::MatrixXd G(nf, nc), dr(nr, nc);
-        for (size_t m = 0; m < nc; ++m) {
+        const lst at_exact = exact_point(point);
+        matrix G(static_cast<unsigned>(nf), static_cast<unsigned>(nc)), dr(static_cast<unsigned>(nr), static_cast<unsigned>(nc));
+        for (unsigned m = 0; m < nc; ++m) {
             const realsymbol& xi = model.states[coils[m].state].symbol;
-            for (size_t k = 0; k < nf; ++k) G(k, m) = value(diff(F[k], xi), point);
-            for (size_t r = 0; r < nr; ++r) dr(r, m) = value(diff(rotor_rate[r], xi), point);
+            for (unsigned k = 0; k < nf; ++k) G(k, m) = exact_value(diff(F[k], xi), at_exact);
+            for (unsigned r = 0; r < nr; ++r) dr(r, m) = exact_value(diff(rotor_rate[r], xi), at_exact);
         }
-        B = G.transpose().colPivHouseholderQr().solve(dr.transpose()).transpose().unaryExpr(&rounded);
+        const matrix Bt = G.mul(G.transpose()).inverse().mul(G).mul(dr.transpose());
+        for (unsigned r = 0; r < nr; ++r)
+            for (unsigned k = 0; k < nf; ++k) B(r, k) = rounded(ex_to<numeric>(Bt(k, r)).to_double());
         for (size_t r = 0; r < nr; ++r) {
             ex linear = rotor_rate[r];
-            for (size_t k = 0; k < nf; ++k) linear -= B(r, k) * F[k];
-            for (size_t i = 0; i < nr; ++i) A(r, i) = rounded(value(diff(linear, model.states[rotor[i]].symbol), point));
+            for (size_t k = 0; k < nf; ++k) linear -= exact(B(r, k)) * F[k];
+            for (size_t i = 0; i < nr; ++i)
+                A(r, i) = rounded(exact_value(diff(linear, model.states[rotor[i]].symbol), at_exact).to_double());
             for (int trial = 0; trial < 5; ++trial) {
                 const lst at = d.random_point();
                 double expected = 0, scale = std::abs(value(rotor_rate[r], at));
@@ -704,8 +742,16 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     };
     std::vector<std::vector<double>> PBc(nz, std::vector<double>(nf));
     const Eigen::MatrixXd PB = loop.P * loop.Bc;
-    for (size_t i = 0; i < nz; ++i)
-        for (size_t k = 0; k < nf; ++k) PBc[i][k] = rounded(PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)));
+    // Each entry to 12 digits of its column's largest: what the solve leaves
+    // below that is rounding noise (1e-40 where the entry is zero), which
+    // would print as constants outside float's range and change with the build.
+    for (size_t k = 0; k < nf; ++k) {
+        const double scale = PB.col(static_cast<Eigen::Index>(k)).cwiseAbs().maxCoeff();
+        for (size_t i = 0; i < nz; ++i) {
+            const double v = PB(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k));
+            PBc[i][k] = std::abs(v) < 1e-12 * scale ? 0.0 : rounded(v);
+        }
+    }
 
     // The law in one piece, valid on both sides of every switching surface:
     // the active current's square is bias^2 + s/alpha, the idle one's bias^2,
