@@ -13,10 +13,16 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
-# runtime/: header-only, C++17.
+include(GNUInstallDirs)
+
+# runtime/: header-only, C++17. Installed with its headers; ctrlgen::runtime
+# in the build tree and in the installed package alike.
 add_library(ctrlgen_runtime INTERFACE)
-target_include_directories(ctrlgen_runtime INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/runtime)
+target_include_directories(ctrlgen_runtime INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/runtime>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ctrlgen_runtime INTERFACE cxx_std_17)
+set_target_properties(ctrlgen_runtime PROPERTIES EXPORT_NAME runtime)
 add_library(ctrlgen::runtime ALIAS ctrlgen_runtime)
 
 # generated/: the checked-in controllers, header-only.
@@ -31,6 +37,26 @@ endif()
 
 add_subdirectory(generator)
 include(CtrlgenAddController)
+
+# `cmake --install`: the generator, the runtime's headers and a CMake package,
+# so that another project's find_package(ctrlgen CONFIG REQUIRED) gives
+# ctrlgen::ctrlgen (the executable), ctrlgen::runtime and
+# ctrlgen_add_controller(TARGET SPEC) running the installed generator
+# (tests/package/ builds and runs such a project against an install tree).
+include(CMakePackageConfigHelpers)
+install(TARGETS ctrlgen ctrlgen_runtime EXPORT ctrlgenTargets
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY runtime/ctrlgen DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/ctrlgen)
+install(FILES runtime/LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/ctrlgen RENAME LICENSE.runtime)
+set(CTRLGEN_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ctrlgen)
+install(EXPORT ctrlgenTargets NAMESPACE ctrlgen:: DESTINATION ${CTRLGEN_PACKAGE_DIR})
+configure_package_config_file(cmake/ctrlgenConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/ctrlgenConfig.cmake
+  INSTALL_DESTINATION ${CTRLGEN_PACKAGE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ctrlgenConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ctrlgenConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ctrlgenConfigVersion.cmake
+  cmake/CtrlgenAddController.cmake DESTINATION ${CTRLGEN_PACKAGE_DIR})
 
 file(GLOB CTRLGEN_SPECS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/specs/*.toml)
 

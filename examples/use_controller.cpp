@@ -5,7 +5,7 @@
 #include <cstdio>
 
 int main() {
-    const amb_flux3::Params<float> params;        // the spec's values; change any field at run time
+    amb_flux3::Params<float> params;              // the spec's values; change any field at run time
     amb_flux3::fl::Gains<float> gains;            // the spec's gains
     gains.epsilon = 2e-6f;                        // e.g. widen the singular band
 

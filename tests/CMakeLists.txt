@@ -95,3 +95,9 @@ set(fuzz_seeds
   ${PROJECT_SOURCE_DIR}/specs/planar_arm3.toml)
 add_test(NAME fuzz_minute COMMAND ctrlgen_fuzz --seconds 60 --seed 1 --save ${CMAKE_CURRENT_BINARY_DIR}/fuzz-found ${fuzz_seeds})
 set_tests_properties(fuzz_minute PROPERTIES TIMEOUT 300)
+
+# The installed package: cmake --install, then a project that uses only the
+# install tree (find_package(ctrlgen), ctrlgen_add_controller, the runtime).
+add_test(NAME installed_package
+  COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_package.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
