@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <cmath>
 
 namespace ctrlgen {
 
@@ -109,16 +110,62 @@ std::vector<double> characteristic_coefficients(const std::vector<std::complex<d
 std::vector<std::complex<double>> characteristic_roots(const std::vector<double>& alpha) {
     const Eigen::Index r = static_cast<Eigen::Index>(alpha.size());
     if (r == 0) return {};
+    // |alpha^0| is the product of the root magnitudes.
+    const double sigma = alpha[0] != 0 ? std::pow(std::fabs(alpha[0]), 1.0 / static_cast<double>(r)) : 1.0;
     Eigen::MatrixXd companion = Eigen::MatrixXd::Zero(r, r);
     for (Eigen::Index i = 0; i + 1 < r; ++i) companion(i, i + 1) = 1;
-    for (Eigen::Index k = 0; k < r; ++k) companion(r - 1, k) = -alpha[static_cast<size_t>(k)];
+    for (Eigen::Index k = 0; k < r; ++k)
+        companion(r - 1, k) = -alpha[static_cast<size_t>(k)] / std::pow(sigma, static_cast<double>(r - k));
     Eigen::EigenSolver<Eigen::MatrixXd> solver(companion, false);
     std::vector<std::complex<double>> roots;
-    for (Eigen::Index i = 0; i < r; ++i) roots.push_back(solver.eigenvalues()(i));
+    for (Eigen::Index i = 0; i < r; ++i) roots.push_back(sigma * solver.eigenvalues()(i));
     std::sort(roots.begin(), roots.end(), [](auto a, auto b) {
         return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
     });
     return roots;
+}
+
+namespace {
+
+// A finite double as the rational it is: mantissa 2^exponent, exactly.
+GiNaC::numeric exact_rational(double value) {
+    int exponent = 0;
+    const double fraction = std::frexp(value, &exponent);
+    const GiNaC::numeric mantissa(static_cast<long>(std::ldexp(fraction, 53)));
+    return mantissa * GiNaC::numeric(2).power(exponent - 53);
+}
+
+}  // namespace
+
+RouthHurwitz routh_hurwitz(const std::vector<double>& alpha) {
+    // Coefficients from the highest power: 1, alpha^(r-1), ..., alpha^0.
+    std::vector<GiNaC::numeric> c{1};
+    for (auto a = alpha.rbegin(); a != alpha.rend(); ++a) c.push_back(exact_rational(*a));
+    std::vector<GiNaC::numeric> above, row;
+    for (size_t k = 0; k < c.size(); k += 2) above.push_back(c[k]);
+    for (size_t k = 1; k < c.size(); k += 2) row.push_back(c[k]);
+    RouthHurwitz result;
+    std::vector<GiNaC::numeric> first_column{above[0]};
+    // One row per power of s below the highest: r rows after the first.
+    for (size_t n = 0; n < alpha.size(); ++n) {
+        row.resize(std::max(row.size(), size_t{1}), 0);
+        if (row[0].is_zero()) {
+            result.degenerate = true;
+            return result;
+        }
+        first_column.push_back(row[0]);
+        std::vector<GiNaC::numeric> next;
+        for (size_t j = 0; j + 1 < above.size(); ++j) {
+            const GiNaC::numeric right = j + 1 < row.size() ? row[j + 1] : GiNaC::numeric(0);
+            next.push_back((row[0] * above[j + 1] - above[0] * right) / row[0]);
+        }
+        above = row;
+        row = next;
+    }
+    for (size_t k = 1; k < first_column.size(); ++k)
+        if (first_column[k].is_positive() != first_column[k - 1].is_positive()) ++result.sign_changes;
+    result.hurwitz = result.sign_changes == 0;
+    return result;
 }
 
 }  // namespace ctrlgen

@@ -42,7 +42,23 @@ private:
 
 // Coefficients alpha^0..alpha^(r-1) of prod (s - p) = s^r + alpha^(r-1) s^(r-1) + ... + alpha^0.
 std::vector<double> characteristic_coefficients(const std::vector<std::complex<double>>& poles);
-// Roots of s^r + alpha^(r-1) s^(r-1) + ... + alpha^0.
+// Roots of s^r + alpha^(r-1) s^(r-1) + ... + alpha^0, computed on the
+// polynomial scaled to roots of magnitude about 1 (s = sigma s', sigma the
+// geometric mean root magnitude), so that wide magnitudes (poles -1000 to
+// -5000) keep the eigenvalue problem well conditioned. Sorted by real part,
+// largest first. Still approximate for high orders (roots -1..-16).
 std::vector<std::complex<double>> characteristic_roots(const std::vector<double>& alpha);
+
+// The Routh-Hurwitz test of s^r + alpha^(r-1) s^(r-1) + ... + alpha^0 in
+// exact rational arithmetic (the doubles converted exactly): it holds for
+// any order and magnitudes, where roots computed in double do not.
+struct RouthHurwitz {
+    bool hurwitz = false;
+    // A zero in the first column: roots on the imaginary axis, or symmetric
+    // about it; then sign_changes does not count the roots.
+    bool degenerate = false;
+    int sign_changes = 0;  // otherwise: the number of roots in the right half-plane
+};
+RouthHurwitz routh_hurwitz(const std::vector<double>& alpha);
 
 }  // namespace ctrlgen

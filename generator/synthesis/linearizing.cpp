@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace ctrlgen {
@@ -17,6 +18,54 @@ namespace {
 std::string pole_text(std::complex<double> p) {
     if (std::abs(p.imag()) < 1e-12 * (1 + std::abs(p.real()))) return fmt::format("{:.6g}", p.real());
     return fmt::format("{:.6g} {} {:.6g}i", p.real(), p.imag() < 0 ? "-" : "+", std::abs(p.imag()));
+}
+
+std::string pole_list(const std::vector<std::complex<double>>& poles) {
+    std::string list;
+    for (const auto& p : poles) list += (list.empty() ? "" : ", ") + pole_text(p);
+    return list;
+}
+
+// In the order characteristic_roots() gives: by real part, largest first.
+std::vector<std::complex<double>> sorted_poles(std::vector<std::complex<double>> poles) {
+    std::sort(poles.begin(), poles.end(), [](auto a, auto b) {
+        return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
+    });
+    return poles;
+}
+
+size_t right_half_plane(const std::vector<std::complex<double>>& roots) {
+    return static_cast<size_t>(std::count_if(roots.begin(), roots.end(), [](auto p) { return p.real() >= 0; }));
+}
+
+// Why gains fail: the roots where the computed ones agree with the exact
+// test (as many in the right half-plane as it counts), else the count.
+std::string not_hurwitz_detail(const RouthHurwitz& test, const std::vector<std::complex<double>>& roots) {
+    const size_t unstable = right_half_plane(roots);
+    if (test.degenerate)
+        return unstable > 0 ? "roots " + pole_list(roots)
+                            : "a zero in the first column of the Routh array: roots on the imaginary axis or in the right half-plane";
+    if (unstable == static_cast<size_t>(test.sign_changes)) return "roots " + pole_list(roots);
+    return fmt::format("the Routh array, in exact arithmetic, has {} sign change{} in its first column: {} root{} in the "
+                       "right half-plane",
+                       test.sign_changes, test.sign_changes == 1 ? "" : "s", test.sign_changes,
+                       test.sign_changes == 1 ? "" : "s");
+}
+
+// The report on an output's error dynamics: its poles and the settling
+// time they set, or, for gains whose roots double cannot resolve (all in the
+// left half-plane by the exact test, not all as computed), that.
+std::string poles_report(const std::string& output, int r, const std::vector<std::complex<double>>& poles) {
+    if (right_half_plane(poles) > 0)
+        return fmt::format("Output `{}`: the error dynamics y^({}) + ... are stable (Routh-Hurwitz, exact); their poles "
+                           "cannot be computed reliably in double precision.",
+                           output, r);
+    double slowest = -1e300;
+    for (const auto& p : poles) slowest = std::max(slowest, p.real());
+    return fmt::format("Output `{}`: the error dynamics y^({}) + ... have the poles {}; the slowest, "
+                       "{:.6g} 1/s, sets a 2 % settling time of about {:.3g} s (4/|Re p|, more with "
+                       "repeated or complex poles).",
+                       output, r, pole_list(poles), slowest, 4.0 / std::abs(slowest));
 }
 
 }  // namespace
@@ -48,25 +97,23 @@ std::vector<std::vector<double>> read_gains(const ControllerKeys& keys, const De
                       fmt::format("output `{}` has relative degree {}, so it needs {} {} ({}), got {}", d.output_names[i],
                                   r, r, gains ? "gains" : "poles",
                                   gains ? fmt::format("alpha^0..alpha^{}", r - 1) : std::string("one per derivative"), count));
-        if (!gains)
+        // Poles are checked as given (pole_rows makes the complex ones
+        // conjugate pairs); gains by the Routh-Hurwitz test, which holds where
+        // roots computed in double do not (poles -1000..-5000, -1..-16).
+        std::vector<std::complex<double>> poles_of_row;
+        if (!gains) {
             for (const auto& p : pole_rows[i])
                 if (p.real() >= 0) keys.fail(value.items[i], key, "pole " + pole_text(p) + " is not in the open left half-plane");
-        const auto roots = characteristic_roots(rows[i]);
-        std::string list;
-        double slowest = -1e300;
-        for (const auto& p : roots) {
-            list += (list.empty() ? "" : ", ") + pole_text(p);
-            slowest = std::max(slowest, p.real());
+            poles_of_row = sorted_poles(pole_rows[i]);
+        } else {
+            poles_of_row = characteristic_roots(rows[i]);
+            const RouthHurwitz test = routh_hurwitz(rows[i]);
+            if (!test.hurwitz)
+                keys.fail(value.items[i], key, "the gains of output `" + d.output_names[i] +
+                                                   "` do not make s^r + alpha^(r-1) s^(r-1) + ... + alpha^0 Hurwitz (" +
+                                                   not_hurwitz_detail(test, poles_of_row) + ")");
         }
-        if (slowest >= 0)
-            keys.fail(value.items[i], key, "the gains of output `" + d.output_names[i] +
-                                               "` do not make s^r + alpha^(r-1) s^(r-1) + ... + alpha^0 Hurwitz (roots " +
-                                               list + ")");
-        report.push_back({fmt::format("Output `{}`: the error dynamics y^({}) + ... have the poles {}; the slowest, "
-                                      "{:.6g} 1/s, sets a 2 % settling time of about {:.3g} s (4/|Re p|, more with "
-                                      "repeated or complex poles).",
-                                      d.output_names[i], r, list, slowest, 4.0 / std::abs(slowest)),
-                          {}});
+        report.push_back({poles_report(d.output_names[i], r, poles_of_row), {}});
     }
     return rows;
 }
