@@ -6,6 +6,7 @@
 #include "pipeline.hpp"
 #include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
+#include "symbolic/calculus.hpp"
 
 #include <gtest/gtest.h>
 
@@ -160,10 +161,19 @@ TEST(SpecErrors, StateWithoutRate) {
 
 TEST(SpecErrors, RateQuadraticInTheInput) { EXPECT_TRUE(rejected_as_not_affine("-d + u^2", {"d(rate)/du"})); }
 
-TEST(SpecErrors, RateWithAbsOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("abs(u)", {"d(rate)/du"})); }
+TEST(SpecErrors, RateWithAbsOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("abs(u)", {"through `abs(u)`"})); }
 
 // d sign(u)/du = 0 almost everywhere, so the derivative test alone passes it.
-TEST(SpecErrors, RateWithSignOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("sign(u)*x1", {"sign(u)*x1"})); }
+TEST(SpecErrors, RateWithSignOfTheInput) { EXPECT_TRUE(rejected_as_not_affine("sign(u)*x1", {"through `sign(u)`"})); }
+
+// Rates that are not polynomials in the input: rejected before u = 0 is
+// substituted (which divided by zero: "internal error: power::eval()").
+TEST(SpecErrors, RateDividingByTheInput) {
+    EXPECT_TRUE(rejected_as_not_affine("1/u", {"depends on the input `u` through `1/u`, not as a polynomial"}));
+    EXPECT_TRUE(rejected_as_not_affine("u^(-1)", {"through `1/u`"}));
+    EXPECT_TRUE(rejected_as_not_affine("log(u)", {"through `log(u)`"}));
+    EXPECT_TRUE(rejected_as_not_affine("x1/(1+u)", {"through `1/(1 + u)`"}));
+}
 
 TEST(SpecErrors, CycleInDefinitions) {
     const std::string spec = valid_with("d = \"k*x3\"", "d = \"k*x3\"\na = \"b\"\nb = \"a\"");
@@ -273,6 +283,89 @@ TEST(SpecErrors, NonHurwitzGains) {
                           "roots 0.434841, "}));
 }
 
+// f and g are the rate without disturbances: x1/fe has none at fe = 0.
+TEST(SpecErrors, RateUndefinedWithoutTheDisturbance) {
+    std::string spec = valid_with("[[output]]", "[[disturbance]]\nname = \"fe\"\n\n[[output]]");
+    const std::string rate = "rate = \"x3\"";
+    spec.replace(spec.find(rate), rate.size(), "rate = \"x3 + x1/fe\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "rate = \"x3 + x1/fe\"") +
+                                     "key `rate` of [[state]] `x2`: rate is undefined with the disturbance `fe` at 0 "
+                                     "(division by zero): the drift f and the input matrix g are the rate without disturbances");
+}
+
+TEST(SpecErrors, ListInAnExpression) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"{u, x1}\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "rate = \"{u, x1}\"") +
+                                     "key `rate` of [[state]] `x1`: a list or matrix `{u, x1}` is not a scalar "
+                                     "expression (an expression here is one number)");
+}
+
+// x^(10^12) failed in generate only ("Not a 32-bit integer", GiNaC's gcd);
+// (x1 + u)^1000000 ran out of memory expanding.
+TEST(SpecErrors, ExponentTooLarge) {
+    const std::string big = valid_with("rate = \"x2\"", "rate = \"x2^(10^12)\"");
+    EXPECT_EQ(parse_error(big), where(big, "rate = \"x2^(10^12)\"") +
+                                    "key `rate` of [[state]] `x1`: the exponent 1000000000000 in `x2^(10^12)` is too "
+                                    "large: at most 1000 in magnitude");
+    const std::string sum = valid_with("rate = \"-d + u\"", "rate = \"(x1 + u)^1000000\"");
+    EXPECT_EQ(parse_error(sum), where(sum, "rate = \"(x1 + u)^1000000\"") +
+                                    "key `rate` of [[state]] `x3`: the exponent 1000000 in `(x1 + u)^1000000` is too "
+                                    "large: at most 32 for a power of a sum (the derivation expands it)");
+    // The bounds themselves are accepted.
+    EXPECT_NO_THROW(parse_spec(valid_with("rate = \"x2\"", "rate = \"x2 + x1^1000\""), "ok.toml"));
+    EXPECT_NO_THROW(parse_spec(valid_with("rate = \"x2\"", "rate = \"x2 + (x1 + 1)^32\""), "ok.toml"));
+}
+
+// GiNaC reads Pi, Euler and Catalan as its constants whatever the symbol
+// table says, and the emitter had no C++ for them; pi is the constant.
+TEST(SpecErrors, GinacConstantsAreNotNames) {
+    const std::string pi = valid_with("rate = \"x2\"", "rate = \"Pi*x2\"");
+    EXPECT_EQ(parse_error(pi), where(pi, "rate = \"Pi*x2\"") +
+                                   "key `rate` of [[state]] `x1`: unknown name `Pi` in `Pi*x2`: the constant is written `pi`");
+    for (const std::string name : {"Euler", "Catalan"}) {
+        const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 + " + name + "\"");
+        EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"x2 + "),
+                             {"unknown name `" + name + "`", "the expression language has one constant, `pi`"}));
+    }
+    // Not names inside longer ones, nor the exponent of a number.
+    EXPECT_NO_THROW(parse_spec(valid_with("k = 2", "Pix = 2\nk = 2e5"), "ok.toml"));
+}
+
+TEST(SpecErrors, PiIsAConstant) {
+    const Model model = parse_spec(valid_with("rate = \"-d + u\"", "rate = \"-d + pi*u\""), "pi.toml");
+    const double g = to_double(model.g(2, 0), model.parameter_values());
+    EXPECT_EQ(g, 3.141592653589793);
+}
+
+// A parameter of value 0 that an expression divides by: the plant and the
+// law would divide by zero everywhere (eval said "internal error").
+TEST(SpecErrors, ZeroParameterAsADivisor) {
+    const std::string in_definition = valid_with("d = \"k*x3\"", "d = \"x3/k\"");
+    const std::string zero = in_definition.substr(0, in_definition.find("k = 2")) + "k = 0" +
+                             in_definition.substr(in_definition.find("k = 2") + 5);
+    EXPECT_EQ(parse_error(zero), where(zero, "d = \"x3/k\"") +
+                                     "definition `d`: `1/k` is undefined (division by zero) with the parameter `k` = 0");
+    const std::string in_rate = valid_with("rate = \"-d + u\"", "rate = \"-d + u/k^2\"");
+    const std::string zero_rate = in_rate.substr(0, in_rate.find("k = 2")) + "k = 0" + in_rate.substr(in_rate.find("k = 2") + 5);
+    EXPECT_EQ(parse_error(zero_rate), where(zero_rate, "rate = \"-d + u/k^2\"") +
+                                          "key `rate` of [[state]] `x3`: `1/k^2` is undefined (division by zero) with "
+                                          "the parameter `k` = 0");
+    // k = 0 where it only multiplies is a model (with A = 0 everywhere, which analysis reports).
+    EXPECT_NO_THROW(parse_spec(valid_with("k = 2", "k = 0"), "ok.toml"));
+}
+
+// A subnormal parameter is the double TOML means (CLN's floats have no
+// subnormals: "internal error: floating point underflow").
+TEST(SpecErrors, SubnormalParameter) {
+    const Model model = parse_spec(valid_with("k = 2", "k = 1e-320"), "tiny.toml");
+    EXPECT_EQ(model.parameters.at(0).value, 1e-320);
+    // d = k x3 at x3 = 2: 2e-320, exactly the double 2 * 1e-320.
+    GiNaC::lst at = model.parameter_values();
+    at.append(model.states[2].symbol == 2);
+    EXPECT_EQ(to_double(model.f(2, 0), at), -2 * 1e-320);
+    EXPECT_NO_THROW(compile_model(model));
+}
+
 TEST(SpecErrors, OutputDependingOnAnInput) {
     const std::string spec = valid_with("expr = \"x1\"", "expr = \"x1 + u\"");
     EXPECT_EQ(parse_error(spec), where(spec, "expr") +
@@ -303,6 +396,16 @@ TEST(SpecErrorsExecutable, ExpressionThatDoesNotParse) {
 TEST(SpecErrorsExecutable, UnknownControllerMethod) {
     const std::string spec = valid_with("io_linearization", "magic");
     EXPECT_TRUE(generate_rejects(spec, "method = \"magic\"", {"[[controller]] `c`: key `method`: unknown method `magic`"}));
+}
+
+TEST(SpecErrorsExecutable, RateDividingByTheInput) {
+    const std::string spec = valid_with("rate = \"-d + u\"", "rate = \"-d + 1/u\"");
+    EXPECT_TRUE(generate_rejects(spec, "rate = \"-d + 1/u\"", {"not affine in the inputs", "through `1/u`"}));
+}
+
+TEST(SpecErrorsExecutable, ExponentTooLargeForGenerate) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 + x1^(10^12)\"");
+    EXPECT_TRUE(generate_rejects(spec, "rate = \"x2 + x1^(10^12)\"", {"the exponent 1000000000000", "too large"}));
 }
 
 TEST(SpecErrorsExecutable, NulByte) {

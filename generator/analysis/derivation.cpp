@@ -30,11 +30,7 @@ Derivation derive(const Model& model, const std::vector<std::string>& names, std
     GiNaC::lst origin = model.parameter_values();
     for (const State& s : model.states) origin.append(s.symbol == 0);
     for (const OutputDegree& o : d.outputs) {
-        try {
-            d.at_origin.push_back(relative_degree_at(o, origin));
-        } catch (const std::exception& e) {  // e.g. a division by zero at x = 0
-            d.at_origin.push_back({std::nullopt, std::string("cannot be evaluated at the origin: ") + e.what()});
-        }
+        d.at_origin.push_back(relative_degree_at(o, origin));
     }
     if (d.outputs.empty()) return d;
     d.decoupling = decoupling(d.outputs, model.inputs.size(), x);

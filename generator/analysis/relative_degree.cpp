@@ -44,7 +44,13 @@ PointDegree relative_degree_at(const OutputDegree& generic, const lst& point) {
     }
     bool nonzero = false;
     for (const ex& e : generic.lg_lf) {
-        const double value = to_double(e, point);
+        double value = 0;
+        try {
+            value = to_double(e, point);
+        } catch (const std::exception& error) {  // x1^x2 at x1 = 0: pow(0, 0), log(0)
+            out.diagnostic = std::string("cannot be evaluated at this point: ") + error.what();
+            return out;
+        }
         nonzero = nonzero || (std::isfinite(value) && value != 0.0);
     }
     if (nonzero) {

@@ -322,14 +322,14 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
         const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
         const size_t eq = item.find('=');
         if (eq == std::string::npos || eq == 0) throw UsageError(flag + ": expected name=value, got `" + item + "`");
-        try {
-            size_t used = 0;
-            const double v = std::stod(item.substr(eq + 1), &used);
-            if (used != item.size() - eq - 1 || !std::isfinite(v)) throw std::invalid_argument("");
-            out.emplace_back(item.substr(0, eq), v);
-        } catch (const std::exception&) {
-            throw UsageError(flag + ": `" + item.substr(eq + 1) + "` is not a finite number (in `" + item + "`)");
-        }
+        // strtod, not stod: stod refuses a subnormal (1e-310) as out of
+        // range, although it is a double, as the spec reader reads it.
+        const std::string number = item.substr(eq + 1);
+        char* end = nullptr;
+        const double v = std::strtod(number.c_str(), &end);
+        if (number.empty() || end != number.c_str() + number.size() || !std::isfinite(v))
+            throw UsageError(flag + ": `" + number + "` is not a finite number (in `" + item + "`)");
+        out.emplace_back(item.substr(0, eq), v);
         if (comma == std::string::npos) break;
         start = comma + 1;
     }
@@ -362,11 +362,15 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
             }
             params[k] = v;
         }
-    lst point;
-    for (const Parameter& p : m.parameters) point.append(p.symbol == params[p.name]);
-    for (const State& x : m.states) point.append(x.symbol == values[x.name]);
-    for (const Variable& v : m.inputs) point.append(v.symbol == values[v.name]);
-    for (const Variable& v : m.disturbances) point.append(v.symbol == values[v.name]);
+    // numeric_of: a subnormal value is a GiNaC number only as a rational.
+    lst parameters;
+    for (const Parameter& p : m.parameters) parameters.append(p.symbol == numeric_of(params[p.name]));
+    if (const auto undefined = undefined_with(m, parameters))
+        throw SpecError(undefined->where, undefined->owner + ": " + describe(*undefined) + " (given with --set)");
+    lst point = parameters;
+    for (const State& x : m.states) point.append(x.symbol == numeric_of(values[x.name]));
+    for (const Variable& v : m.inputs) point.append(v.symbol == numeric_of(values[v.name]));
+    for (const Variable& v : m.disturbances) point.append(v.symbol == numeric_of(values[v.name]));
     auto value = [&](const ex& e) {
         try {
             return to_double(e, point);
@@ -433,7 +437,7 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     j["controllers"] = json::object();
     for (const Law& law : c.laws) {
         lst full = point;
-        for (const LawParameter& p : law.parameters) full.append(p.symbol == p.value);
+        for (const LawParameter& p : law.parameters) full.append(p.symbol == numeric_of(p.value));
         // A law that remembers its mode is evaluated as on its first call.
         if (law.remembers_mode) full.append(law.previous_mode == static_cast<int>(law.initial_mode));
         json cj;

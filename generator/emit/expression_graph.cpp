@@ -2,6 +2,7 @@
 
 #include "emit/layout.hpp"
 #include "emit/printed_form.hpp"
+#include "symbolic/calculus.hpp"
 #include "symbolic/definition.hpp"
 
 #include <fmt/format.h>
@@ -17,7 +18,26 @@ using namespace GiNaC;
 
 std::string scalar_literal(const numeric& n) {
     if (n.is_integer() && abs(n) < numeric(1000000000000000LL)) return "Scalar(" + std::to_string(n.to_long()) + ")";
-    return fmt::format("Scalar({})", n.to_double());
+    return fmt::format("Scalar({})", double_of(n));
+}
+
+namespace {
+
+// The constant pi in the code: a symbol no spec can name (a double
+// underscore is not a spec identifier), so a spec's own `pi` stays its own,
+// printed as a literal with more digits than any Scalar holds.
+const realsymbol& pi_symbol() {
+    static const realsymbol pi("__pi");
+    return pi;
+}
+
+}  // namespace
+
+ExpressionGraph::ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants,
+                                 std::set<std::string> parameters)
+    : access_(std::move(access)), constants_(std::move(constants)), parameters_(std::move(parameters)) {
+    access_.emplace(pi_symbol().get_name(), "Scalar(3.14159265358979323846)");
+    parameters_.insert(pi_symbol().get_name());
 }
 
 int ExpressionGraph::add(const ex& e) {
@@ -25,7 +45,9 @@ int ExpressionGraph::add(const ex& e) {
     // Each definition replaced by the printed form of its own expression: one
     // subterm, which CSE computes once however many expressions use it.
     const ex printed = printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_);
-    const int id = add(to_term(replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); })));
+    ex inlined = replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); });
+    if (inlined.has(Pi)) inlined = inlined.subs(Pi == pi_symbol());
+    const int id = add(to_term(inlined));
     by_expression_.emplace(&ex_to<basic>(e), id);
     added_.push_back(e);
     return id;

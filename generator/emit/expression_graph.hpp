@@ -30,9 +30,9 @@ public:
     // so that a compiler folds it into one number when the parameters are
     // compile-time constants, and one temporary serves every use of it when
     // they are not.
+    // The constant pi needs no entry: it prints as a literal.
     explicit ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants = {},
-                             std::set<std::string> parameters = {})
-        : access_(std::move(access)), constants_(std::move(constants)), parameters_(std::move(parameters)) {}
+                             std::set<std::string> parameters = {});
 
     int add(const GiNaC::ex& e);
 

@@ -109,6 +109,7 @@ struct Output {
     std::string name;
     GiNaC::ex expr;
     Location where;
+    Location expr_where;  // its key `expr`
 };
 
 struct ControllerRequest {

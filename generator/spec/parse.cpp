@@ -20,6 +20,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 namespace ctrlgen {
 
@@ -88,7 +89,7 @@ std::optional<numeric> out_of_range(const ex& e) {
     if (is_a<numeric>(e)) {
         const numeric n = ex_to<numeric>(e);
         if (!n.is_real()) return n;
-        const double d = n.to_double();
+        const double d = double_of(n);
         if (!std::isfinite(d) || (d == 0.0 && !n.is_zero())) return n;
         return std::nullopt;
     }
@@ -97,17 +98,78 @@ std::optional<numeric> out_of_range(const ex& e) {
     return std::nullopt;
 }
 
+// GiNaC's parser reads the names `Pi`, `Euler` and `Catalan` as its
+// constants whatever the symbol table holds, and the emitter has no C++ for
+// them; the expression language has one constant, `pi`. So the text is
+// scanned for those names before it is parsed (numbers are skipped whole, so
+// the `e` of 1e5 is not read as a name).
+void refuse_ginac_constants(const std::string& text, const Location& where, const std::string& context) {
+    const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+    for (size_t i = 0; i < text.size();) {
+        const size_t start = i;
+        if (!word(text[i])) {
+            ++i;
+            continue;
+        }
+        const bool number = std::isdigit(static_cast<unsigned char>(text[i]));
+        while (i < text.size() && (word(text[i]) || (number && (text[i] == '.' || ((text[i] == '+' || text[i] == '-') &&
+                                                                                     (text[i - 1] == 'e' || text[i - 1] == 'E'))))))
+            ++i;
+        const std::string name = text.substr(start, i - start);
+        if (name == "Pi")
+            throw SpecError(where, context + ": unknown name `Pi` in `" + text + "`: the constant is written `pi`");
+        if (name == "Euler" || name == "Catalan")
+            throw SpecError(where, context + ": unknown name `" + name + "` in `" + text +
+                                       "`: the expression language has one constant, `pi` (write the number itself)");
+    }
+}
+
+// Integer exponents GiNaC can take: its polynomial algorithms hold degrees
+// in an int (x^(10^12) fails in gcd), and a power of a sum is expanded by
+// the zero test and normal(), whose size grows with the exponent
+// combinatorially ((x1 + x2 + fe + 1)^64 takes 40 s, (x1 + u)^1000000 runs
+// out of memory).
+constexpr long kLargestExponent = 1000;
+constexpr long kLargestExponentOfASum = 32;
+
+// A list `{a, b}` (GiNaC's parser reads one) is not a number of the model,
+// and an exponent beyond the bounds above cannot be derived with: a
+// SpecError naming the part, else nothing.
+void check_expression_shape(const ex& e, const std::string& text, const Location& where, const std::string& context) {
+    for (const_preorder_iterator it = e.preorder_begin(); it != e.preorder_end(); ++it) {
+        if (is_a<lst>(*it) || is_a<matrix>(*it))
+            throw SpecError(where, context + ": a list or matrix `" + text +
+                                       "` is not a scalar expression (an expression here is one number)");
+        if (!is_a<power>(*it) || !is_a<numeric>(it->op(1))) continue;
+        const numeric exponent = ex_to<numeric>(it->op(1));
+        const bool sum = is_a<add>(without_definitions(it->op(0)));
+        const long bound = sum ? kLargestExponentOfASum : kLargestExponent;
+        if (abs(exponent) > numeric(bound)) {
+            std::ostringstream s;
+            s << exponent;
+            throw SpecError(where, context + ": the exponent " + s.str() + " in `" + text + "` is too large: at most " +
+                                       std::to_string(bound) +
+                                       (sum ? " for a power of a sum (the derivation expands it)" : " in magnitude"));
+        }
+    }
+}
+
 // A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors
-// that name the key, the unknown name or function, and the text.
+// that name the key, the unknown name or function, and the text. `pi` is
+// the constant unless the spec declares that name.
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
+    refuse_ginac_constants(text, where, context);
     try {
-        parser p(table, true, spec_functions());
+        symtab with_pi = table;
+        with_pi.emplace("pi", Pi);
+        parser p(with_pi, true, spec_functions());
         const ex e = p(text);
         if (const auto bad = out_of_range(e)) {
             std::ostringstream s;
             s << *bad;
             throw SpecError(where, context + ": the number " + s.str() + " does not fit a double in `" + text + "`");
         }
+        check_expression_shape(e, text, where, context);
         return e;
     } catch (const SpecError&) {
         throw;
@@ -162,6 +224,7 @@ public:
         read_outputs(root);
         read_controllers(root);
         split_affine();
+        check_defined_at_parameters();
         return std::move(model_);
     }
 
@@ -580,6 +643,7 @@ private:
             const std::string owner = "[[output]] `" + o.name + "`";
             o.expr = expression_key(t, "expr", owner);
             const Location expr_where = at(line_of(*t.get("expr")));
+            o.expr_where = expr_where;
             for (const Variable& v : model_.inputs)
                 if (o.expr.has(v.symbol))
                     throw SpecError(expr_where, "key `expr` of " + owner + ": an output may depend on states and parameters only, not on the input `" + v.name + "`");
@@ -657,6 +721,13 @@ private:
         }
     }
 
+    // A parameter of value 0 that a rate divides by (u/m, m = 0) would give
+    // a law and a plant that divide by zero everywhere.
+    void check_defined_at_parameters() const {
+        if (const auto part = undefined_with(model_, model_.parameter_values()))
+            throw SpecError(part->where, part->owner + ": " + describe(*part));
+    }
+
     // rate = f(x) + g(x) u + (disturbance terms); rejects what is not affine in u.
     // An expression affine in the inputs: e = e(u=0, d=0) + sum_j gain_j u_j +
     // (disturbance terms), or a SpecError at `where` naming `owner`.
@@ -665,11 +736,18 @@ private:
         std::vector<ex> gains;  // d e / d u_j, at d = 0
     };
     AffineParts affine_parts(const ex& e, const std::string& quantity, const Location& where, const std::string& owner) const {
-        lst no_input, zero;
-        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0), zero.append(u.symbol == 0);
-        for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
+        // An affine e is a polynomial in each input; one that is not (1/u,
+        // log(u), sign(u)) is rejected before u = 0 is substituted, which
+        // could divide by zero.
+        for (const Variable& u : model_.inputs)
+            if (!e.is_polynomial(u.symbol))
+                throw SpecError(where, owner + ": not affine in the inputs: " + quantity + " depends on the input `" + u.name +
+                                           "` through `" + to_text(non_polynomial_part(e, u.symbol)) +
+                                           "`, not as a polynomial (ctrlgen needs rate = f(x) + g(x) u)");
+        lst no_input;
+        for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
         const lst inputs = model_.input_symbols();
-        AffineParts parts{e.subs(zero), {}};
+        AffineParts parts{at_no_disturbance(e.subs(no_input), quantity, where, owner), {}};
         // What e = e|u=0 + sum g_j u_j leaves over; derivative() says
         // d sign(u)/du = 0, so a sign(u) term passes the test on g and only
         // shows up here.
@@ -680,12 +758,34 @@ private:
                 throw SpecError(where, owner + ": not affine in the inputs: d(" + quantity + ")/d" + u.name +
                                            " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
             residual -= gain * u.symbol;
-            parts.gains.push_back(gain.subs(zero));
+            parts.gains.push_back(at_no_disturbance(gain, "d(" + quantity + ")/d" + u.name, where, owner));
         }
         if (!vanishes(residual))
             throw SpecError(where, owner + ": not affine in the inputs: " + quantity + " - " + quantity + "(u=0) - g u = " +
                                        to_text(simplify(residual)) + " still depends on the inputs (ctrlgen needs rate = f(x) + g(x) u)");
         return parts;
+    }
+
+    // The smallest part of e, not polynomial in u, whose operands are.
+    static ex non_polynomial_part(const ex& e, const ex& u) {
+        for (size_t i = 0; i < e.nops(); ++i)
+            if (!e.op(i).is_polynomial(u)) return non_polynomial_part(e.op(i), u);
+        return e;
+    }
+
+    // e with the disturbances at zero (f and g are the rate without them),
+    // or a SpecError when e is undefined there (x1/fe, log(fe)).
+    ex at_no_disturbance(const ex& e, const std::string& quantity, const Location& where, const std::string& owner) const {
+        ex result = e;
+        for (const Variable& d : model_.disturbances) {
+            try {
+                result = result.subs(d.symbol == 0);
+            } catch (const std::exception& error) {
+                throw SpecError(where, owner + ": " + quantity + " is undefined with the disturbance `" + d.name +
+                                           "` at 0 (" + ginac_reason(error) + "): the drift f and the input matrix g are the rate without disturbances");
+            }
+        }
+        return result;
     }
 
     void split_affine() {
@@ -816,6 +916,62 @@ ex parse_expression(const Model& model, const std::string& text, const Location&
     return parse_over(table, text, where, context);
 }
 
+namespace {
+
+// The smallest power or function of e (not looking into definitions, which
+// are checked where they are written) that cannot be evaluated with
+// `values` substituted, and GiNaC's reason.
+std::optional<std::pair<ex, std::string>> smallest_undefined(const ex& e, const lst& values) {
+    if (is_exactly_a<definition>(e) || is_a<symbol>(e) || is_a<numeric>(e)) return std::nullopt;
+    for (size_t i = 0; i < e.nops(); ++i)
+        if (auto found = smallest_undefined(e.op(i), values)) return found;
+    if (!is_a<power>(e) && !is_a<function>(e)) return std::nullopt;
+    try {
+        (void)e.subs(values, subs_options::no_pattern);
+    } catch (const std::exception& error) {
+        return std::make_pair(e, ginac_reason(error));
+    }
+    return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<UndefinedPart> undefined_with(const Model& model, const lst& values) {
+    std::vector<std::tuple<ex, Location, std::string>> sites;
+    for (const Definition& d : model.definitions) sites.emplace_back(definition_expression(d), d.where, "definition `" + d.name + "`");
+    for (const MatrixDefinition& m : model.matrices)
+        for (unsigned i = 0; i < m.value.rows(); ++i)
+            for (unsigned j = 0; j < m.value.cols(); ++j) sites.emplace_back(m.value(i, j), m.where, "definition `" + m.name + "`");
+    std::vector<bool> in_block(model.states.size(), false);
+    for (const MassMatrixBlock& b : model.mass_matrix_blocks) {
+        for (size_t i : b.states) in_block[i] = true;
+        for (unsigned i = 0; i < b.forces.rows(); ++i)
+            sites.emplace_back(b.forces(i, 0), model.states[b.states[i]].rate_where, "key `forces` of the [[mass_matrix]] at " + b.where.str());
+        if (b.matrix_name.empty())
+            for (unsigned i = 0; i < b.M.rows(); ++i)
+                for (unsigned j = 0; j < b.M.cols(); ++j) sites.emplace_back(b.M(i, j), b.where, "key `M` of the [[mass_matrix]]");
+    }
+    for (size_t i = 0; i < model.states.size(); ++i)
+        if (!in_block[i]) sites.emplace_back(model.states[i].rate, model.states[i].rate_where, "key `rate` of [[state]] `" + model.states[i].name + "`");
+    for (const Output& o : model.outputs) sites.emplace_back(o.expr, o.expr_where, "key `expr` of [[output]] `" + o.name + "`");
+    for (const auto& [e, where, owner] : sites) {
+        const auto found = smallest_undefined(e, values);
+        if (!found) continue;
+        UndefinedPart part{where, owner, found->first, found->second, {}};
+        for (const ex& relation : values)
+            if (relation.rhs().is_zero() && found->first.has(relation.lhs())) part.zero_parameters.push_back(to_text(relation.lhs()));
+        return part;
+    }
+    return std::nullopt;
+}
+
+std::string describe(const UndefinedPart& part) {
+    std::string zero;
+    for (const std::string& p : part.zero_parameters) zero += (zero.empty() ? "" : ", ") + ("`" + p + "` = 0");
+    return "`" + to_text(part.part) + "` is undefined (" + part.reason + ") with " +
+           (zero.empty() ? std::string("the parameters' values") : (part.zero_parameters.size() == 1 ? "the parameter " : "the parameters ") + zero);
+}
+
 GiNaC::ex definition_expression(const Definition& d) {
     return is_exactly_a<definition>(d.expr) ? ex_to<definition>(d.expr).expression() : d.expr;
 }
@@ -837,7 +993,7 @@ GiNaC::lst Model::disturbance_symbols() const {
 }
 GiNaC::lst Model::parameter_values() const {
     lst l;
-    for (const Parameter& p : parameters) l.append(p.symbol == p.value);
+    for (const Parameter& p : parameters) l.append(p.symbol == numeric_of(p.value));
     return l;
 }
 long Model::state_index(const GiNaC::ex& e) const {

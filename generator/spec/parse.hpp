@@ -4,6 +4,7 @@
 
 #include "spec/model.hpp"
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,22 @@ std::string one_of(const std::vector<std::string>& names);
 
 // True for a valid C++ identifier that is not a keyword.
 bool is_cpp_identifier(const std::string& name);
+
+// A part of the model that is undefined once some parameters are numbers:
+// a division by something that is then 0 whatever the state (u/m with m = 0),
+// or a function at its pole (log(m) with m = 0).
+struct UndefinedPart {
+    Location where;        // the expression's key
+    std::string owner;     // "key `rate` of [[state]] `x2`"
+    GiNaC::ex part;        // the smallest undefined subexpression
+    std::string reason;    // "division by zero", "log(0)"
+    std::vector<std::string> zero_parameters;  // the parameters of `part` that `values` set to 0
+};
+// The first such part of the definitions, rates, mass matrices and outputs
+// with `values` (parameter == number) substituted, or nothing.
+std::optional<UndefinedPart> undefined_with(const Model& model, const GiNaC::lst& values);
+// "`1/m` is undefined (division by zero) with the parameter `m` = 0".
+std::string describe(const UndefinedPart& part);
 
 // A GiNaC expression from spec text over the model's symbols; `context`
 // names the key and its owner for the error message.

@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <cctype>
 #include <string>
 
@@ -332,7 +334,30 @@ double to_double(const ex& e, const lst& substitution) {
     if (!is_a<numeric>(v)) throw std::runtime_error("expression is not numeric after substitution");
     const numeric n = ex_to<numeric>(v);
     if (!n.is_real()) throw std::runtime_error("expression has a non-real value");
-    return n.to_double();
+    return double_of(n);
+}
+
+std::string ginac_reason(const std::exception& error) {
+    const std::string reason = error.what();
+    const auto colon = reason.find("(): ");
+    return colon == std::string::npos ? reason : reason.substr(colon + 4);
+}
+
+numeric numeric_of(double value) {
+    if (std::fpclassify(value) != FP_SUBNORMAL) return numeric(value);
+    // value = mantissa 2^(exponent - 53), both integers, exactly.
+    int exponent = 0;
+    const double fraction = std::frexp(value, &exponent);
+    const numeric mantissa(static_cast<long>(std::ldexp(fraction, 53)));
+    return mantissa * numeric(2).power(exponent - 53);
+}
+
+double double_of(const numeric& n) {
+    const double d = n.to_double();
+    if (n.is_zero() || std::fabs(d) >= std::numeric_limits<double>::min()) return d;
+    // Scaled by 2^1074 (exact), converted, scaled back: the subnormal or 0.
+    constexpr int subnormal_scale = 1074;
+    return std::ldexp((n * numeric(2).power(subnormal_scale)).to_double(), -subnormal_scale);
 }
 
 numeric exact_decimal(double value) {

@@ -5,6 +5,8 @@
 
 #include <ginac/ginac.h>
 
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace ctrlgen {
@@ -41,6 +43,18 @@ bool depends_on(const GiNaC::ex& e, const GiNaC::lst& symbols);
 // as a state z1 and the normal form's coordinate z1, by GiNaC's own order).
 std::vector<GiNaC::ex> symbols_of(const GiNaC::ex& e);
 std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
+
+// A double as a GiNaC number: a CLN double-float for a normal double, the
+// exact rational for a subnormal one (CLN's double-floats have none:
+// numeric(1e-320) throws "floating point underflow").
+GiNaC::numeric numeric_of(double value);
+// A real GiNaC number as the nearest double, subnormals included (CLN's own
+// conversion flushes a value below the smallest normal double to 0).
+double double_of(const GiNaC::numeric& n);
+
+// GiNaC's message without the function that threw it ("power::eval():
+// division by zero" -> "division by zero"), for a user's error message.
+std::string ginac_reason(const std::exception& error);
 
 // Numeric value of e after substitution, or throws std::runtime_error when
 // something symbolic remains or the value is not real.

@@ -210,10 +210,12 @@ Term to_term(const ex& e) {
         t.args = {to_term(e.op(0)), to_term(e.op(1))};
         t.key = "(" + t.name + " " + t.args[0].key + " " + t.args[1].key + ")";
     } else if (is_a<constant>(e)) {
+        // Spelled as the expression language spells it (`pi`, not GiNaC's
+        // `Pi`), so that printed text parses back.
         t.op = Term::Op::symbol;
         std::ostringstream s;
         s << e;
-        t.name = s.str();
+        t.name = e.is_equal(Pi) ? "pi" : s.str();
         t.key = t.name;
     } else {
         std::ostringstream s;

@@ -77,7 +77,7 @@ std::uint32_t NumericForm::compile(const ex& e) {
         const numeric& c = ex_to<numeric>(e);
         if (!c.is_real()) throw std::invalid_argument("a numeric form has no complex numbers");
         n.op = Op::constant;
-        n.value = c.to_double();
+        n.value = double_of(c);
         exact = e;
     } else if (is_a<constant>(e)) {
         n.op = Op::named_constant;
@@ -398,7 +398,7 @@ std::vector<double> point_values(const std::vector<ex>& variables, const lst& po
                 const ex number = relation.rhs().evalf();
                 if (!is_a<numeric>(number) || !ex_to<numeric>(number).is_real())
                     throw std::runtime_error("a point is given as symbol == real number");
-                values.push_back(ex_to<numeric>(number).to_double());
+                values.push_back(double_of(ex_to<numeric>(number)));
                 found = true;
                 break;
             }

@@ -75,7 +75,7 @@ private:
 
 std::vector<double> to_doubles(const std::vector<numeric>& point) {
     std::vector<double> out;
-    for (const numeric& v : point) out.push_back(v.to_double());
+    for (const numeric& v : point) out.push_back(double_of(v));
     return out;
 }
 

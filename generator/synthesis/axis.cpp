@@ -1,5 +1,6 @@
 #include "synthesis/axis.hpp"
 
+#include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 
@@ -8,6 +9,32 @@
 namespace ctrlgen {
 
 using namespace GiNaC;
+
+namespace {
+
+// The methods design at y = 0 (the signs of the gains there, the PID's
+// linearisation), so the design model must be defined there; a neglected
+// parameter that keeps a gain finite (X0 in K/(X0 - y)^2) is the usual
+// reason it is not.
+void check_defined_at_zero(const ControllerKeys& keys, const Axis& axis, const std::string& last) {
+    lst at_zero = keys.model().parameter_values();
+    at_zero.append(axis.y == 0);
+    std::vector<std::pair<ex, std::string>> parts{{axis.drift, "its drift"}};
+    for (size_t k = 0; k < axis.gains.size(); ++k)
+        parts.emplace_back(axis.gains[k], "the gain of `" + keys.model().inputs[axis.inputs[k]].name + "`");
+    for (const auto& [e, what] : parts) {
+        try {
+            (void)to_double(e, at_zero);
+        } catch (const std::exception& error) {
+            const std::string message = "the design model is undefined at y = 0, where the law is designed: in d" + last +
+                                        "/dt " + what + " is " + to_text(e) + " (" + ginac_reason(error) + ")";
+            if (const Value* neglect = keys.get("neglect")) keys.fail(*neglect, "neglect", "with " + axis.neglected + " " + message);
+            keys.fail(message);
+        }
+    }
+}
+
+}  // namespace
 
 Axis read_axis(const ControllerKeys& keys) {
     const Model& model = keys.model();
@@ -48,6 +75,9 @@ Axis read_axis(const ControllerKeys& keys) {
             const std::string name = keys.string(item, "neglect");
             const auto it = std::find_if(model.parameters.begin(), model.parameters.end(), [&](const Parameter& p) { return p.name == name; });
             if (it == model.parameters.end()) keys.fail(item, "neglect", "unknown parameter `" + name + "`");
+            if (const auto undefined = undefined_with(model, lst{it->symbol == 0}))
+                keys.fail(item, "neglect", "`" + name + "` cannot be neglected: " + undefined->owner + " (" +
+                                               undefined->where.str() + "): " + describe(*undefined));
             neglected.append(it->symbol == 0);
             axis.neglected += (axis.neglected.empty() ? "" : ", ") + name + " = 0";
         }
@@ -93,6 +123,7 @@ Axis read_axis(const ControllerKeys& keys) {
         if (g.is_zero()) keys.fail("an input the law drives does not act on d" + model.states[last].name + "/dt");
         g = g.subs(position == axis.y);
     }
+    check_defined_at_zero(keys, axis, model.states[last].name);
     return axis;
 }
 
