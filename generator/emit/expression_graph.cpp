@@ -23,11 +23,13 @@ std::string scalar_literal(const numeric& n) {
 
 namespace {
 
-// The constant pi in the code: a symbol no spec can name (a double
+// The constant pi in the code: named as no spec can name anything (a double
 // underscore is not a spec identifier), so a spec's own `pi` stays its own,
-// printed as a literal with more digits than any Scalar holds.
-const realsymbol& pi_symbol() {
-    static const realsymbol pi("__pi");
+// and printed as a literal with more digits than any Scalar holds. A GiNaC
+// constant, not a symbol: a new symbol would shift the serial numbers, and
+// with them the hashes and the term order, of every symbol made after it.
+const constant& pi_in_code() {
+    static const constant pi("__pi", PiEvalf);
     return pi;
 }
 
@@ -36,8 +38,8 @@ const realsymbol& pi_symbol() {
 ExpressionGraph::ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants,
                                  std::set<std::string> parameters)
     : access_(std::move(access)), constants_(std::move(constants)), parameters_(std::move(parameters)) {
-    access_.emplace(pi_symbol().get_name(), "Scalar(3.14159265358979323846)");
-    parameters_.insert(pi_symbol().get_name());
+    access_.emplace("__pi", "Scalar(3.14159265358979323846)");
+    parameters_.insert("__pi");
 }
 
 int ExpressionGraph::add(const ex& e) {
@@ -46,7 +48,7 @@ int ExpressionGraph::add(const ex& e) {
     // subterm, which CSE computes once however many expressions use it.
     const ex printed = printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_);
     ex inlined = replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); });
-    if (inlined.has(Pi)) inlined = inlined.subs(Pi == pi_symbol());
+    if (inlined.has(Pi)) inlined = inlined.subs(Pi == pi_in_code());
     const int id = add(to_term(inlined));
     by_expression_.emplace(&ex_to<basic>(e), id);
     added_.push_back(e);

@@ -724,6 +724,9 @@ private:
     // A parameter of value 0 that a rate divides by (u/m, m = 0) would give
     // a law and a plant that divide by zero everywhere.
     void check_defined_at_parameters() const {
+        // Without a parameter at 0 there is nothing to check (see undefined_with).
+        if (std::none_of(model_.parameters.begin(), model_.parameters.end(), [](const Parameter& p) { return p.value == 0; }))
+            return;
         if (const auto part = undefined_with(model_, model_.parameter_values()))
             throw SpecError(part->where, part->owner + ": " + describe(*part));
     }
@@ -747,7 +750,7 @@ private:
         lst no_input;
         for (const Variable& u : model_.inputs) no_input.append(u.symbol == 0);
         const lst inputs = model_.input_symbols();
-        AffineParts parts{at_no_disturbance(e.subs(no_input), quantity, where, owner), {}};
+        AffineParts parts{at_no_disturbance(e, quantity, where, owner), {}};
         // What e = e|u=0 + sum g_j u_j leaves over; derivative() says
         // d sign(u)/du = 0, so a sign(u) term passes the test on g and only
         // shows up here.
@@ -773,19 +776,29 @@ private:
         return e;
     }
 
-    // e with the disturbances at zero (f and g are the rate without them),
-    // or a SpecError when e is undefined there (x1/fe, log(fe)).
+    // e with the inputs and disturbances at zero (f and g are the rate
+    // without them), in one substitution; or a SpecError naming the first
+    // disturbance e is undefined without (x1/fe, log(fe)). e is affine in
+    // the inputs, so they are not the reason.
     ex at_no_disturbance(const ex& e, const std::string& quantity, const Location& where, const std::string& owner) const {
-        ex result = e;
-        for (const Variable& d : model_.disturbances) {
-            try {
-                result = result.subs(d.symbol == 0);
-            } catch (const std::exception& error) {
-                throw SpecError(where, owner + ": " + quantity + " is undefined with the disturbance `" + d.name +
-                                           "` at 0 (" + ginac_reason(error) + "): the drift f and the input matrix g are the rate without disturbances");
+        lst zero;
+        for (const Variable& u : model_.inputs) zero.append(u.symbol == 0);
+        for (const Variable& d : model_.disturbances) zero.append(d.symbol == 0);
+        try {
+            return e.subs(zero);
+        } catch (const std::exception& error) {
+            for (const Variable& d : model_.disturbances) {
+                try {
+                    (void)e.subs(d.symbol == 0);
+                } catch (const std::exception&) {
+                    throw SpecError(where, owner + ": " + quantity + " is undefined with the disturbance `" + d.name +
+                                               "` at 0 (" + ginac_reason(error) +
+                                               "): the drift f and the input matrix g are the rate without disturbances");
+                }
             }
+            throw SpecError(where, owner + ": " + quantity + " is undefined without inputs and disturbances (" +
+                                       ginac_reason(error) + ")");
         }
-        return result;
     }
 
     void split_affine() {
@@ -937,6 +950,13 @@ std::optional<std::pair<ex, std::string>> smallest_undefined(const ex& e, const 
 }  // namespace
 
 std::optional<UndefinedPart> undefined_with(const Model& model, const lst& values) {
+    // Only a parameter at 0 makes a divisor vanish whatever the state in
+    // practice (m, k m); the others stay symbols, and without one there is
+    // nothing to substitute.
+    lst zeros;
+    for (const ex& relation : values)
+        if (relation.rhs().is_zero()) zeros.append(relation);
+    if (zeros.nops() == 0) return std::nullopt;
     std::vector<std::tuple<ex, Location, std::string>> sites;
     for (const Definition& d : model.definitions) sites.emplace_back(definition_expression(d), d.where, "definition `" + d.name + "`");
     for (const MatrixDefinition& m : model.matrices)
@@ -955,11 +975,11 @@ std::optional<UndefinedPart> undefined_with(const Model& model, const lst& value
         if (!in_block[i]) sites.emplace_back(model.states[i].rate, model.states[i].rate_where, "key `rate` of [[state]] `" + model.states[i].name + "`");
     for (const Output& o : model.outputs) sites.emplace_back(o.expr, o.expr_where, "key `expr` of [[output]] `" + o.name + "`");
     for (const auto& [e, where, owner] : sites) {
-        const auto found = smallest_undefined(e, values);
+        const auto found = smallest_undefined(e, zeros);
         if (!found) continue;
         UndefinedPart part{where, owner, found->first, found->second, {}};
-        for (const ex& relation : values)
-            if (relation.rhs().is_zero() && found->first.has(relation.lhs())) part.zero_parameters.push_back(to_text(relation.lhs()));
+        for (const ex& relation : zeros)
+            if (found->first.has(relation.lhs())) part.zero_parameters.push_back(to_text(relation.lhs()));
         return part;
     }
     return std::nullopt;

@@ -30,7 +30,8 @@ struct UndefinedPart {
     std::vector<std::string> zero_parameters;  // the parameters of `part` that `values` set to 0
 };
 // The first such part of the definitions, rates, mass matrices and outputs
-// with `values` (parameter == number) substituted, or nothing.
+// with the parameters that `values` (parameter == number) sets to 0
+// substituted, or nothing.
 std::optional<UndefinedPart> undefined_with(const Model& model, const GiNaC::lst& values);
 // "`1/m` is undefined (division by zero) with the parameter `m` = 0".
 std::string describe(const UndefinedPart& part);
