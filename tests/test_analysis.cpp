@@ -134,3 +134,33 @@ TEST(NormalForm, CoordinatesAreADiffeomorphism) {
     EXPECT_FALSE(nf.stable);
     EXPECT_NE(nf.stability.find("marginal"), std::string::npos) << nf.stability;
 }
+
+// x1' = 1 + x2 u, x2' = u, y = x1: A = x2 vanishes at the origin, so the
+// zero dynamics' linearisation there does not exist. That is a property of
+// the model, reported; it made analyze, eval and generate fail with
+// "division by zero".
+TEST(NormalForm, SingularAtTheOriginIsReportedNotAFailure) {
+    const Model m = model_of("[[state]]\nname = \"x1\"\nrate = \"1 + x2*u\"\n[[state]]\nname = \"x2\"\nrate = \"u\"\n"
+                             "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n");
+    const Derivation d = derive(m);
+    ASSERT_TRUE(d.normal_form.available) << d.normal_form.diagnostic;
+    EXPECT_FALSE(d.normal_form.stable);
+    EXPECT_NE(d.normal_form.stability.find("zero dynamics not linearised"), std::string::npos) << d.normal_form.stability;
+    ASSERT_EQ(d.at_origin.size(), 1u);
+    EXPECT_FALSE(d.at_origin[0].relative_degree);
+    EXPECT_NE(d.at_origin[0].diagnostic.find("singular set"), std::string::npos) << d.at_origin[0].diagnostic;
+}
+
+// y = x1^x2 at the origin: pow(0, 0). The relative degree there is
+// undefined, with the reason, instead of an exception.
+TEST(RelativeDegree, AtAPointWhereTheOutputCannotBeEvaluated) {
+    const Model m = model_of("[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"u\"\n"
+                             "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1^x2\"\n");
+    const Derivation d = derive(m);
+    ASSERT_EQ(d.at_origin.size(), 1u);
+    EXPECT_FALSE(d.at_origin[0].relative_degree);
+    // L_g h = log(x1) x1^x2: GiNaC meets log(0) or pow(0, 0) first, as its term order has it.
+    const std::string& why = d.at_origin[0].diagnostic;
+    EXPECT_EQ(why.rfind("cannot be evaluated at this point: ", 0), 0u) << why;
+    EXPECT_TRUE(why.find("log(0)") != std::string::npos || why.find("pow(0,0) is undefined") != std::string::npos) << why;
+}

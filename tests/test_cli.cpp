@@ -286,5 +286,66 @@ TEST(Cli, EvalGivesFlatOutputsAndTheSwitchedLawsMode) {
     EXPECT_EQ(eval_json(kSelfSensing4, "x1=1e-4,x3=2e-8,x4=1e-8").at("controllers").at("flat").at("mode"), "a1_band");
 }
 
+
+// A subnormal value is a double: eval reads it (stod refused it as out of
+// range) and keeps it (CLN's floats have none).
+TEST(Cli, EvalAcceptsSubnormalValues) {
+    const json j = eval_json(kFlux3, "x1=1e-310,x2=3e-320");
+    EXPECT_EQ(j.at("outputs").at(0).at("lie_f").at(0).get<double>(), 1e-310);
+    EXPECT_EQ(j.at("f").at(0).get<double>(), 3e-320);
+}
+
+// The line of `needle` in the file at `path`, as "PATH:LINE: ".
+std::string line_of(const std::string& path, const std::string& needle) {
+    const std::string text = file_bytes(path);
+    const size_t at = text.find(needle);
+    if (at == std::string::npos) throw std::logic_error("test setup: `" + needle + "` is not in " + path);
+    int line = 1;
+    for (size_t i = 0; i < at; ++i) line += text[i] == '\n';
+    return path + ":" + std::to_string(line) + ": ";
+}
+
+// --set m=0: x2's rate divides by m (fe/m, and by kappa = m mu0 Ag): a
+// spec error there, naming the parameter (it was an internal error).
+TEST(Cli, EvalSetZeroDivisor) {
+    const RunResult run = run_ctrlgen({"eval", kFlux3, "--at", "x1=1", "--set", "m=0"});
+    EXPECT_EQ(run.exit_code, 1);
+    EXPECT_EQ(run.out, "");
+    // Either division is reported (the first in GiNaC's term order).
+    const std::string prefix = line_of(kFlux3, "rate = \"x3*abs(x3)/kappa") + "key `rate` of [[state]] `x2`: `1/";
+    const std::string suffix = "` is undefined (division by zero) with the parameter `m` = 0 (given with --set)\n";
+    EXPECT_TRUE(run.err == prefix + "m" + suffix || run.err == prefix + "kappa" + suffix) << run.err;
+}
+
+// A small model: x1' = x2, x2' = RATE, y = OUTPUT, one pole.
+std::string small_spec(const std::string& rate, const std::string& output, const std::string& poles) {
+    return "name = \"small\"\n[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"" + rate +
+           "\"\n[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"" + output +
+           "\"\n[[controller]]\nname = \"fl\"\nmethod = \"io_linearization\"\npoles = [[" + poles + "]]\n";
+}
+
+// pi is a constant: analysed, evaluated and printed as a literal (generate
+// said "the emitter has no C++ name for the symbol `Pi`").
+TEST(Cli, PiIsAConstant) {
+    const ScratchDir input, output;
+    const std::string spec = input.write("pi.toml", small_spec("pi*x1 + u", "x1", "-1, -2"));
+    // u = v - pi x1, v = -(2 x1 + 3 x2) at x1 = 1, x2 = 0.
+    const json fl = eval_json(spec, "x1=1").at("controllers").at("fl");
+    EXPECT_TRUE(near(fl.at("u").at(0), -2 - M_PI));
+    const RunResult run = run_ctrlgen({"generate", spec, "-o", output.path()});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_NE(file_bytes(output.file("small/fl.hpp")).find("-Scalar(3.14159265358979323846)*x[0]"), std::string::npos);
+}
+
+// y = x1^x2: its Lie derivatives have log(x1) and x1^(x2 - 1); at x1 = 0
+// they cannot be evaluated, which eval reports instead of failing.
+TEST(Cli, EvalWhereTheOutputCannotBeEvaluated) {
+    const ScratchDir input;
+    const std::string spec = input.write("pow.toml", small_spec("u", "x1^x2", "-1"));
+    const json y = eval_json(spec, "x1=0,x2=0").at("outputs").at(0);
+    EXPECT_TRUE(y.at("relative_degree").is_null());
+    EXPECT_NE(y.at("diagnostic").get<std::string>().find("cannot be evaluated at this point"), std::string::npos) << y;
+}
+
 }  // namespace
 }  // namespace ctrlgen::test

@@ -3,7 +3,14 @@
 // switches with hysteresis, and it rejects choices that are not flat outputs.
 #include "spec/parse.hpp"
 #include "support.hpp"
+#include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
+
+#include <fmt/format.h>
+
+#include <complex>
+#include <tuple>
+#include <vector>
 
 #include <fstream>
 #include <sstream>
@@ -206,4 +213,127 @@ gains = [[1, 2], [1, 2]]
             << what;
         EXPECT_NE(what.find("dynamic extension"), std::string::npos) << what;
     }
+}
+
+// The Hurwitz check of io_linearization on an integrator chain of n states:
+// the gains are the characteristic coefficients of the poles asked for.
+namespace {
+
+std::string chain_spec(int n, const std::string& key, const std::vector<double>& numbers) {
+    std::string spec = "name = \"chain\"\n";
+    for (int i = 1; i <= n; ++i)
+        spec += fmt::format("[[state]]\nname = \"x{}\"\nrate = \"{}\"\n", i, i < n ? fmt::format("x{}", i + 1) : "u");
+    spec += "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n";
+    spec += "[[controller]]\nname = \"fl\"\nmethod = \"io_linearization\"\n" + key + " = [[";
+    for (size_t k = 0; k < numbers.size(); ++k) spec += (k ? ", " : "") + fmt::format("{}", numbers[k]);
+    return spec + "]]\n";
+}
+
+std::vector<double> poles_from(double first, double step, int count) {
+    std::vector<double> poles;
+    for (int k = 0; k < count; ++k) poles.push_back(first + step * k);
+    return poles;
+}
+
+const Law& chain_law(const Compiled& c) { return c.laws.at(0); }
+
+std::string chain_error(int n, const std::string& key, const std::vector<double>& numbers) {
+    try {
+        compile_model(parse_spec(chain_spec(n, key, numbers), "chain.toml"));
+    } catch (const SpecError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+// Good designs the root-based check refused: wide magnitudes and high orders.
+TEST(HurwitzCheck, AcceptsWidePolesAndHighOrders) {
+    for (const auto& [first, step, count] : std::vector<std::tuple<double, double, int>>{
+             {-1000, -1000, 5}, {-100, -100, 6}, {-1000, -1000, 8}, {-1, -1, 16}, {-1, -1, 30}}) {
+        const std::vector<double> poles = poles_from(first, step, count);
+        const Compiled c = compile_model(parse_spec(chain_spec(count, "poles", poles), "chain.toml"));
+        const Law& law = chain_law(c);
+        const std::vector<std::complex<double>> as_complex(poles.begin(), poles.end());
+        const std::vector<double> alpha = characteristic_coefficients(as_complex);
+        ASSERT_EQ(law.parameters.size(), static_cast<size_t>(count));
+        for (int k = 0; k < count; ++k) EXPECT_EQ(law.parameters[static_cast<size_t>(k)].value, alpha[static_cast<size_t>(k)]);
+        // The report lists the poles asked for (the slowest first), not roots recomputed in double.
+        bool listed = false;
+        for (const ReportItem& item : law.report)
+            listed = listed || item.text.find(fmt::format("have the poles {}, {}, ", first, first + step)) != std::string::npos;
+        EXPECT_TRUE(listed) << count << " poles from " << first;
+        // The same numbers as gains pass the exact Routh-Hurwitz test.
+        EXPECT_EQ(chain_error(count, "gains", alpha), "") << count << " poles from " << first;
+    }
+    // (s + 1000) ... (s + 5000) as written: s^5 + 15000 s^4 + 8.5e7 s^3 + 2.25e11 s^2 + 2.74e14 s + 1.2e17.
+    const Compiled c = compile_model(parse_spec(chain_spec(5, "gains", {1.2e17, 2.74e14, 2.25e11, 8.5e7, 15000}), "chain.toml"));
+    bool listed = false;
+    for (const ReportItem& item : chain_law(c).report)
+        listed = listed || item.text.find("have the poles -1000, -2000, -3000, -4000, -5000;") != std::string::npos;
+    EXPECT_TRUE(listed);
+}
+
+TEST(HurwitzCheck, RejectsWhatIsNotHurwitz) {
+    // s^4 + 2 s^2 + 1 = (s^2 + 1)^2: roots on the imaginary axis.
+    EXPECT_NE(chain_error(4, "gains", {1, 0, 2, 0}).find("do not make s^r + alpha^(r-1) s^(r-1) + ... + alpha^0 Hurwitz"),
+              std::string::npos);
+    // (s - 1)(s + 2)(s + 3): the computed roots agree with the exact test, so they are printed.
+    EXPECT_NE(chain_error(3, "gains", {-6, 1, 4}).find("(roots 1, -2, -3)"), std::string::npos) << chain_error(3, "gains", {-6, 1, 4});
+    // The 30 poles -1..-30 with the sign of alpha^29 flipped: one sign change... counted exactly.
+    std::vector<std::complex<double>> poles;
+    for (int k = 1; k <= 30; ++k) poles.emplace_back(-k, 0);
+    std::vector<double> alpha = characteristic_coefficients(poles);
+    alpha[29] = -alpha[29];
+    const std::string message = chain_error(30, "gains", alpha);
+    EXPECT_NE(message.find("Hurwitz ("), std::string::npos) << message;
+    EXPECT_EQ(message.find("0, 0, 0"), std::string::npos) << message;
+    EXPECT_EQ(routh_hurwitz(alpha).hurwitz, false);
+    EXPECT_EQ(routh_hurwitz(characteristic_coefficients(poles)).hurwitz, true);
+    EXPECT_EQ(routh_hurwitz({-6, 1, 4}).sign_changes, 1);
+    EXPECT_TRUE(routh_hurwitz({1, 0, 2, 0}).degenerate);
+    EXPECT_NE(chain_error(2, "poles", {-1, 0.5}).find("pole 0.5 is not in the open left half-plane"), std::string::npos);
+}
+
+// `neglect` of a parameter that keeps the design model finite: X0 in
+// K/(X0 - y)^2 leaves K/y^2, undefined at y = 0 where the axis is designed;
+// X0 dividing by itself cannot be set to 0 at all. Both were internal errors.
+TEST(Axis, NeglectingAParameterThatDivides) {
+    std::ifstream in(ctrlgen::test::spec_path("amb_switching_axis.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string original = text.str();
+    const std::string k_line = "k           = 50";
+    auto with = [&](const std::string& from, const std::string& to, const std::string& spec) {
+        std::string s = spec;
+        const size_t at = s.find(from);
+        if (at == std::string::npos) throw std::logic_error("test setup: `" + from + "` not in the spec");
+        return s.replace(at, from.size(), to);
+    };
+    auto error_at = [](const std::string& spec) -> std::string {
+        try {
+            compile_model(parse_spec(spec, "axis.toml"));
+        } catch (const SpecError& e) {
+            return e.what();
+        }
+        return "accepted";
+    };
+    auto line_of = [](const std::string& spec, const std::string& needle) {
+        int line = 1;
+        for (size_t i = 0; i < spec.find(needle); ++i) line += spec[i] == '\n';
+        return "axis.toml:" + std::to_string(line) + ": ";
+    };
+    const std::string neglected = with(k_line, "neglect = [\"X0\"]\n" + k_line, original);
+    EXPECT_EQ(error_at(neglected), line_of(neglected, "neglect = ") +
+                                       "[[controller]] `adaptive`: key `neglect`: with X0 = 0 the design model is "
+                                       "undefined at y = 0, where the law is designed: in dx2/dt the gain of `u1` is "
+                                       "K*a_u/y^2 (division by zero)");
+    const std::string rate = "a_u*K*(u1/(X0 - x1)^2 - u3/(X0 + x1)^2) - a_base";
+    const std::string divides = with(rate, "a_u*K/X0^2*(u1 - u3) - a_base", neglected);
+    const std::string rate_at = line_of(divides, "rate = \"a_u*K/X0^2");  // "axis.toml:LINE: "
+    EXPECT_EQ(error_at(divides), line_of(divides, "neglect = ") +
+                                     "[[controller]] `adaptive`: key `neglect`: `X0` cannot be neglected: key `rate` of "
+                                     "[[state]] `x2` (" + rate_at.substr(0, rate_at.size() - 2) +
+                                     "): `1/X0^2` is undefined (division by zero) with the parameter `X0` = 0");
 }
