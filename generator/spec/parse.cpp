@@ -80,13 +80,22 @@ std::optional<numeric> out_of_range(const ex& e) {
     return std::nullopt;
 }
 
-// GiNaC's parser reads the names `Pi`, `Euler` and `Catalan` as its
+// The name GiNaC's parser is given for a spec quantity called `I`.
+const char* const kSpecI = "ctrlgen_spec_I";
+
+// GiNaC's parser reads the names `Pi`, `Euler`, `Catalan` and `I` as its
 // constants whatever the symbol table holds, and the emitter has no C++ for
-// them; the expression language has one constant, `pi`. So the text is
-// scanned for those names before it is parsed (numbers are skipped whole, so
-// the `e` of 1e5 is not read as a name).
-void refuse_ginac_constants(const std::string& text, const Location& where, const std::string& context) {
+// them; the expression language has one constant, `pi`, and no imaginary
+// unit (a model is real). So the text is scanned for those names before it
+// is parsed (numbers are skipped whole, so the `e` of 1e5 is not read as a
+// name): the first three are refused, and `I`, a common name for an inertia,
+// is the spec's own quantity, renamed for the parser; the text for GiNaC's
+// parser is returned.
+std::string spelled_for_ginac(const std::string& text, const symtab& table, const Location& where,
+                              const std::string& context) {
     const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+    std::string out;
+    size_t copied = 0;
     for (size_t i = 0; i < text.size();) {
         const size_t start = i;
         if (!word(text[i])) {
@@ -103,7 +112,15 @@ void refuse_ginac_constants(const std::string& text, const Location& where, cons
         if (name == "Euler" || name == "Catalan")
             throw SpecError(where, context + ": unknown name `" + name + "` in `" + text +
                                        "`: the expression language has one constant, `pi` (write the number itself)");
+        if (name == "I") {
+            if (!table.count("I"))
+                throw SpecError(where, context + ": unknown name `I` in `" + text +
+                                           "` (the expression language has no imaginary unit)");
+            out += text.substr(copied, start - copied) + kSpecI;
+            copied = i;
+        }
     }
+    return out + text.substr(copied);
 }
 
 // Integer exponents GiNaC can take: its polynomial algorithms hold degrees
@@ -140,12 +157,13 @@ void check_expression_shape(const ex& e, const std::string& text, const Location
 // that name the key, the unknown name or function, and the text. `pi` is
 // the constant unless the spec declares that name.
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
-    refuse_ginac_constants(text, where, context);
+    const std::string spelled = spelled_for_ginac(text, table, where, context);
     try {
         symtab with_pi = table;
         with_pi.emplace("pi", Pi);
+        if (const auto i = table.find("I"); i != table.end()) with_pi.emplace(kSpecI, i->second);
         parser p(with_pi, true, spec_functions());
-        const ex e = p(text);
+        const ex e = p(spelled);
         if (const auto bad = out_of_range(e)) {
             std::ostringstream s;
             s << *bad;
@@ -260,8 +278,8 @@ private:
     void declare(const std::string& name, const std::string& kind, const Location& where) {
         const std::string unusable = why_unusable(name, kind == "parameter" ? NameRole::parameter : NameRole::quantity);
         if (!unusable.empty()) throw SpecError(where, kind + " name `" + name + "` " + unusable);
-        if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "I" ||
-            name == "Pi" || name == "Euler" || name == "Catalan")
+        if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "Pi" ||
+            name == "pi" || name == "Euler" || name == "Catalan")
             throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
         auto it = declared_.find(name);
         if (it != declared_.end())
