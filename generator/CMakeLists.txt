@@ -15,6 +15,8 @@ add_library(ctrlgen_core STATIC
   symbolic/zero_test.cpp
   symbolic/function_algebra.cpp
   spec/parse.cpp
+  spec/expression_checks.cpp
+  spec/spec_file.cpp
   analysis/lie.cpp
   analysis/relative_degree.cpp
   analysis/decoupling.cpp

@@ -5,9 +5,13 @@
 // on bad files: exit code 1, the message on stderr, no crash, nothing written.
 #include "pipeline.hpp"
 #include "run_ctrlgen.hpp"
+#include "spec/expression_checks.hpp"
 #include "spec/parse.hpp"
+#include "spec/spec_file.hpp"
 
 #include <gtest/gtest.h>
+
+#include <sys/stat.h>
 
 #include <functional>
 #include <stdexcept>
@@ -342,6 +346,209 @@ TEST(SpecErrors, SpecNameEqualToALawsSignalOrGain) {
     const std::string gain = renamed("alpha_y_1");
     EXPECT_TRUE(reported(compile_error(gain), where(gain, "alpha_y_1 = 2"),
                          {"the parameter `alpha_y_1` has the name of a gain of [[controller]] `c`"}));
+}
+
+// ---------------------------------------------------------------------------
+// Nesting (issue 12, item 5): a rate nested 8,000 levels deep used to
+// overflow the stack (a segfault in analyze and eval, a silent exit 1 in
+// generate). The text nests at most kMaxExpressionNesting levels; an
+// expression, with its definitions written out, at most kMaxExpressionDepth
+// operations.
+
+// x3's rate `u - d + NEST`, NEST `levels` deep of one kind (there the law
+// uses NEST without differentiating it: the tests stay fast). A sign and the
+// parenthesis after it are two levels: `-(` nests levels / 2 times.
+std::string nested(const std::string& kind, int levels) {
+    std::string open, close;
+    int times = levels;
+    if (kind == "parentheses") open = "(", close = ")";
+    if (kind == "sin") open = "sin(", close = ")";
+    if (kind == "signs") open = "- ";
+    if (kind == "minus") open = "-(", close = ")", times = levels / 2;
+    std::string text;
+    for (int i = 0; i < times; ++i) text += open;
+    text += "x1";
+    for (int i = 0; i < times; ++i) text += close;
+    return text;
+}
+
+std::string with_nested_rate(const std::string& kind, int levels) {
+    return valid_with("rate = \"-d + u\"", "rate = \"u - d + " + nested(kind, levels) + "\"");
+}
+
+const std::vector<std::string> kNestings = {"parentheses", "sin", "signs", "minus"};
+
+TEST(SpecErrors, NestingUpToTheLimitIsRead) {
+    for (const std::string& kind : kNestings) {
+        SCOPED_TRACE(kind);
+        const Compiled c = compile_model(parse_spec(with_nested_rate(kind, kMaxExpressionNesting), "deep.toml"));
+        EXPECT_EQ(c.laws.size(), 1u);
+    }
+}
+
+TEST(SpecErrors, NestingBeyondTheLimitIsRefused) {
+    for (const std::string& kind : kNestings) {
+        SCOPED_TRACE(kind);
+        for (const int levels : {kMaxExpressionNesting + 2, 8000}) {  // + 2: `-(` comes in pairs
+            const std::string spec = with_nested_rate(kind, levels);
+            EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"u - d + "),
+                                 {"key `rate` of [[state]] `x3`: the expression is nested more than 200 levels deep",
+                                  "each parenthesis, function call and leading sign opens a level"}))
+                << levels;
+        }
+    }
+    // One level over, for the kinds that nest one level at a time.
+    for (const std::string kind : {"parentheses", "sin", "signs"}) {
+        const std::string spec = with_nested_rate(kind, kMaxExpressionNesting + 1);
+        EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"u - d + "), {"nested more than 200 levels deep"})) << kind;
+    }
+}
+
+// A sign takes the rest of its parenthesis in GiNaC's parser (`x*-y*-z`
+// nests twice), and a comma ends a function's argument: the count follows.
+TEST(SpecErrors, SignsNestUntilTheirParenthesisCloses) {
+    std::string chain = "x1";
+    for (int i = 0; i <= kMaxExpressionNesting; ++i) chain += "*-x1";
+    const std::string deep = valid_with("rate = \"x2\"", "rate = \"" + chain + "\"");
+    EXPECT_TRUE(reported(parse_error(deep), where(deep, "rate = \"x1*-x1"), {"nested more than 200 levels deep"}));
+    std::string flat = "x1";
+    for (int i = 0; i < 2 * kMaxExpressionNesting; ++i) flat += " - x1 + atan2(-x1, -x1)";
+    EXPECT_NO_THROW(parse_spec(valid_with("rate = \"x2\"", "rate = \"" + flat + "\""), "flat.toml"));
+}
+
+// [definitions] e0 = "sin(x1)", e1 = "sin(e0)", ..., up to e<last>, and x1's
+// rate `x1_rate`.
+std::string with_definition_chain(int last, const std::string& x1_rate = "x2") {
+    std::string chain = "d = \"k*x3\"\ne0 = \"sin(x1)\"\n";
+    for (int i = 1; i <= last; ++i) chain += "e" + std::to_string(i) + " = \"sin(e" + std::to_string(i - 1) + ")\"\n";
+    std::string spec = valid_with("d = \"k*x3\"\n", chain);
+    const std::string rate = "rate = \"x2\"";
+    return spec.replace(unique_offset(spec, rate), rate.size(), "rate = \"" + x1_rate + "\"");
+}
+
+TEST(SpecErrors, DefinitionsNestedBeyondTheDepthAreRefused) {
+    // e<k> is k + 1 sines deep.
+    EXPECT_NO_THROW(parse_spec(with_definition_chain(kMaxExpressionDepth - 1), "chain.toml"));
+    const std::string deep = with_definition_chain(kMaxExpressionDepth);
+    const std::string last = "e" + std::to_string(kMaxExpressionDepth) + " = ";
+    EXPECT_TRUE(reported(parse_error(deep), where(deep, last),
+                         {"definition `e1000`: the expression is more than 1000 operations deep with the definitions it uses written out"}));
+    // x2 + e998 is 1000 deep, x2 + e999 one more.
+    const int below = kMaxExpressionDepth - 2;
+    EXPECT_NO_THROW(parse_spec(with_definition_chain(below + 1, "x2 + e" + std::to_string(below)), "chain.toml"));
+    const std::string rate = "rate = \"x2 + e" + std::to_string(below + 1) + "\"";
+    const std::string over = with_definition_chain(below + 1, "x2 + e" + std::to_string(below + 1));
+    EXPECT_TRUE(reported(parse_error(over), where(over, rate), {"key `rate` of [[state]] `x1`: the expression is more than 1000 operations deep"}));
+}
+
+// The executable at the limit (the stack of analyze, eval and the process
+// generate forks must hold what the reader accepts) and far beyond it (a
+// message, not a crash).
+TEST(SpecErrorsExecutable, NestingAtTheLimitRunsAndBeyondItIsRefused) {
+    for (const std::string& kind : kNestings) {
+        SCOPED_TRACE(kind);
+        const ScratchDir input, output;
+        const std::string at_limit = input.write("deep.toml", with_nested_rate(kind, kMaxExpressionNesting));
+        for (const std::vector<std::string>& args :
+             {std::vector<std::string>{"analyze", at_limit}, {"eval", at_limit, "--at", "x1=0.5"},
+              {"generate", at_limit, "-o", output.path()}}) {
+            const RunResult run = run_ctrlgen(args);
+            EXPECT_EQ(run.exit_code, 0) << args[0] << ": " << run.err;
+        }
+        const std::string spec = with_nested_rate(kind, 8000);
+        const std::string beyond = input.write("bad.toml", spec);
+        for (const std::vector<std::string>& args :
+             {std::vector<std::string>{"analyze", beyond}, {"eval", beyond, "--at", "x1=0.5"}}) {
+            const RunResult run = run_ctrlgen(args);
+            EXPECT_EQ(run.exit_code, 1) << args[0] << ": " << run.err;
+            EXPECT_TRUE(reported(run.err, where(spec, "rate = \"u - d + ", beyond), {"nested more than 200 levels deep"})) << args[0];
+        }
+        EXPECT_TRUE(generate_rejects(spec, "rate = \"u - d + ", {"nested more than 200 levels deep"}));
+    }
+}
+
+// A definition chain at the depth limit, through the executable: x1' = e998
+// + u is 1000 operations deep.
+TEST(SpecErrorsExecutable, DefinitionChainAtTheDepthRuns) {
+    std::string spec = "name = \"chain\"\n\n[definitions]\ne0 = \"sin(x1)\"\n";
+    for (int i = 1; i <= kMaxExpressionDepth - 2; ++i)
+        spec += "e" + std::to_string(i) + " = \"sin(e" + std::to_string(i - 1) + ")\"\n";
+    spec += "\n[[state]]\nname = \"x1\"\nrate = \"e" + std::to_string(kMaxExpressionDepth - 2) +
+            " + u\"\n\n[[input]]\nname = \"u\"\n\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n\n"
+            "[[controller]]\nname = \"c\"\nmethod = \"io_linearization\"\npoles = [[-1]]\n";
+    const ScratchDir input, output;
+    const std::string path = input.write("chain.toml", spec);
+    for (const std::vector<std::string>& args : {std::vector<std::string>{"analyze", path}, {"eval", path, "--at", "x1=0.5"},
+                                                 {"generate", path, "-o", output.path()}}) {
+        const RunResult run = run_ctrlgen(args);
+        EXPECT_EQ(run.exit_code, 0) << args[0] << ": " << run.err;
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Characters outside the expression language (issue 12, item 9): GiNaC
+// stopped at the `₁` of `x₁` and reported an unknown name `x`.
+TEST(SpecErrors, NonAsciiCharacterInAnExpression) {
+    const std::string spec = valid_with("rate = \"-d + u\"", "rate = \"u + x₁\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "rate = \"u + x") +
+                                     "key `rate` of [[state]] `x3`: the character `₁` (U+2081) at column 6 is not part "
+                                     "of the expression language (names, numbers and operators are ASCII) in `u + x₁`");
+}
+
+// A control character is named by its code, and the text is not printed
+// (it could rewrite the terminal).
+TEST(SpecErrors, ControlCharacterInAnExpression) {
+    const std::string spec = valid_with("rate = \"-d + u\"", "rate = \"u\\u001b[2J + x3\"");
+    EXPECT_EQ(parse_error(spec), where(spec, "rate = \"u\\u001b") +
+                                     "key `rate` of [[state]] `x3`: the character (U+001B) at column 2 is not part "
+                                     "of the expression language (names, numbers and operators are ASCII)");
+}
+
+// ---------------------------------------------------------------------------
+// Reading the spec file (issue 12, item 6): the reason a file cannot be
+// read; no FIFO (it blocked forever) or device (/dev/zero was read without
+// end); at most kMaxSpecBytes.
+
+// Exit code 1 and exactly "PATH: MESSAGE" on stderr, for analyze and generate.
+::testing::AssertionResult file_refused(const std::string& path, const std::string& message) {
+    const ScratchDir output;
+    for (const std::vector<std::string>& args : {std::vector<std::string>{"analyze", path}, {"generate", path, "-o", output.path()}}) {
+        const RunResult run = run_ctrlgen(args);
+        if (run.exit_code != 1)
+            return ::testing::AssertionFailure() << args[0] << ": exit code " << run.exit_code << "; stderr:\n" << run.err;
+        if (run.err != path + ": " + message + "\n")
+            return ::testing::AssertionFailure() << args[0] << ": stderr is\n" << run.err << "expected\n" << path << ": " << message;
+    }
+    if (!output.is_empty()) return ::testing::AssertionFailure() << "files were written";
+    return ::testing::AssertionSuccess();
+}
+
+TEST(SpecErrorsExecutable, MissingFileSaysWhy) {
+    const ScratchDir dir;
+    EXPECT_TRUE(file_refused(dir.file("missing.toml"), "cannot open the spec file: No such file or directory"));
+    EXPECT_TRUE(file_refused(dir.file("missing/plant.toml"), "cannot open the spec file: No such file or directory"));
+}
+
+TEST(SpecErrorsExecutable, NonRegularFilesAreRefused) {
+    const ScratchDir dir;
+    EXPECT_TRUE(file_refused(dir.path(), "cannot read the spec file: it is a directory, not a regular file"));
+    EXPECT_TRUE(file_refused("/dev/zero", "cannot read the spec file: it is a character device, not a regular file"));
+    const std::string fifo = dir.file("spec.fifo");
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    EXPECT_TRUE(file_refused(fifo, "cannot read the spec file: it is a FIFO (named pipe), not a regular file"));
+}
+
+TEST(SpecErrorsExecutable, SpecsLargerThanTheBoundAreRefused) {
+    // kValid padded with a comment to exactly the bound is read; one byte more is not.
+    std::string spec = kValid + "#" + std::string(kMaxSpecBytes - kValid.size() - 2, ' ') + "\n";
+    ASSERT_EQ(spec.size(), kMaxSpecBytes);
+    const ScratchDir dir, output;
+    const std::string fits = dir.write("fits.toml", spec);
+    const RunResult run = run_ctrlgen({"generate", fits, "-o", output.path()});
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    const std::string big = dir.write("big.toml", spec + " ");
+    EXPECT_TRUE(file_refused(big, "the spec file is 4194305 bytes, more than the 4 MiB a spec may have (a spec is a "
+                                  "hand-written TOML text)"));
 }
 
 }  // namespace

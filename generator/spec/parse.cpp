@@ -1,5 +1,8 @@
 #include "spec/parse.hpp"
 
+#include "spec/expression_checks.hpp"
+#include "spec/spec_file.hpp"
+
 #include "symbolic/definition.hpp"
 #include "symbolic/numeric_form.hpp"
 #include "symbolic/symmetric_solve.hpp"
@@ -14,7 +17,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <functional>
 #include <optional>
 #include <map>
@@ -100,9 +102,12 @@ std::optional<numeric> out_of_range(const ex& e) {
 // A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors
 // that name the key, the unknown name or function, and the text.
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
+    check_expression_characters(text, where, context);
+    check_expression_nesting(text, where, context);
     try {
         parser p(table, true, spec_functions());
         const ex e = p(text);
+        check_expression_depth(e, text, where, context);
         if (const auto bad = out_of_range(e)) {
             std::ostringstream s;
             s << *bad;
@@ -367,12 +372,19 @@ private:
                 }
                 throw SpecError(r.where, "cycle in [definitions]: " + cycle + r.name);
             }
+            // Each definition resolved is a level of this recursion: bound it
+            // before it can overflow the stack.
+            if (path.size() >= static_cast<size_t>(kMaxExpressionDepth))
+                throw SpecError(r.where, "definition `" + r.name + "`: written with definitions nested more than " +
+                                             std::to_string(kMaxExpressionDepth) + " deep (`" + path.back() +
+                                             "` uses `" + r.name + "`, which uses another, and so on)");
             state[r.name] = 1;
             path.push_back(r.name);
             lst substitution;
             for (Raw& other : raw)
                 if (r.expr.has(other.placeholder)) substitution.append(other.placeholder == resolve(other));
             resolved[r.name] = named(r.name, r.expr.subs(substitution));
+            check_expression_depth(resolved[r.name], r.text, r.where, "definition `" + r.name + "`");
             path.pop_back();
             state[r.name] = 2;
             return resolved[r.name];
@@ -797,13 +809,7 @@ std::string one_of(const std::vector<std::string>& names) {
 
 Model parse_spec(const std::string& text, const std::string& file) { return SpecReader(text, file).read(); }
 
-Model parse_spec_file(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw SpecError({path, 0}, "cannot open the spec file");
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    return parse_spec(buffer.str(), path);
-}
+Model parse_spec_file(const std::string& path) { return parse_spec(read_spec_text(path), path); }
 
 ex parse_expression(const Model& model, const std::string& text, const Location& where, const std::string& context) {
     symtab table;

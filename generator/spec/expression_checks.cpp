@@ -1,0 +1,158 @@
+#include "spec/expression_checks.hpp"
+
+#include "symbolic/definition.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace ctrlgen {
+
+namespace {
+
+// The length of the UTF-8 sequence that starts with byte c (1 for a stray
+// continuation byte: the reader has checked the file is UTF-8, this only
+// keeps the column count going).
+size_t sequence_length(unsigned char c) {
+    if (c >= 0xF0) return 4;
+    if (c >= 0xE0) return 3;
+    if (c >= 0xC0) return 2;
+    return 1;
+}
+
+unsigned code_point(const std::string& text, size_t at, size_t length) {
+    const auto byte = [&](size_t i) { return static_cast<unsigned char>(text[at + i]); };
+    if (length == 1) return byte(0);
+    unsigned value = byte(0) & (0x7Fu >> length);
+    for (size_t i = 1; i < length && at + i < text.size(); ++i) value = (value << 6) | (byte(i) & 0x3Fu);
+    return value;
+}
+
+// The text of an expression for a message about its nesting: the whole of
+// it when short, its start otherwise (an 8,000-deep rate is 40 kB).
+std::string excerpt(const std::string& text) {
+    constexpr size_t kShown = 60;
+    if (text.size() <= kShown + 20) return "`" + text + "`";
+    size_t end = kShown;
+    while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;  // not inside a character
+    return "`" + text.substr(0, end) + "...` (" + std::to_string(text.size()) + " bytes)";
+}
+
+bool has_control_character(const std::string& text) {
+    for (char c : text)
+        if (c == 0x7F || (static_cast<unsigned char>(c) < 0x20 && c != ' ' && c != '\t' && c != '\n' && c != '\r'))
+            return true;
+    return false;
+}
+
+struct TooDeep {};
+
+// The height of e's tree below a node `level` operations from the root;
+// throws TooDeep as soon as a path is longer than kMaxExpressionDepth, so
+// that this recursion never goes deeper than the limit itself. A definition
+// counts as its expression written out; heights are memoized by node (the
+// ex kept alive with it, so that an address is never reused for another
+// node), so that definitions shared by many expressions are walked once.
+class DepthWalk {
+public:
+    int height(const GiNaC::ex& e, int level) {
+        if (level > kMaxExpressionDepth) throw TooDeep{};
+        if (GiNaC::is_exactly_a<definition>(e))
+            return memoized(e, level, [&] { return height(GiNaC::ex_to<definition>(e).expression(), level); });
+        if (e.nops() == 0) return 0;
+        return memoized(e, level, [&] {
+            int tallest = 0;
+            for (size_t i = 0; i < e.nops(); ++i) tallest = std::max(tallest, height(e.op(i), level + 1));
+            return tallest + 1;
+        });
+    }
+
+private:
+    std::unordered_map<const GiNaC::basic*, std::pair<GiNaC::ex, int>> known_;
+
+    template <typename Compute>
+    int memoized(const GiNaC::ex& e, int level, Compute compute) {
+        const GiNaC::basic* node = &GiNaC::ex_to<GiNaC::basic>(e);
+        const auto it = known_.find(node);
+        const int h = it != known_.end() ? it->second.second : compute();
+        if (level + h > kMaxExpressionDepth) throw TooDeep{};
+        if (it == known_.end()) known_.emplace(node, std::make_pair(e, h));
+        return h;
+    }
+};
+
+}  // namespace
+
+void check_expression_characters(const std::string& text, const Location& where, const std::string& context) {
+    size_t column = 1;
+    for (size_t at = 0; at < text.size(); ++column) {
+        const auto c = static_cast<unsigned char>(text[at]);
+        const size_t length = sequence_length(c);
+        const bool whitespace = c == ' ' || c == '\t' || c == '\n' || c == '\r';
+        if (c >= 0x80 || c == 0x7F || (c < 0x20 && !whitespace)) {
+            // A control character is named by its code only: printed, it
+            // could move the terminal's cursor or end the message's line.
+            const bool printable = c >= 0x80 && !has_control_character(text);
+            const std::string character = printable ? "`" + text.substr(at, length) + "` " : "";
+            throw SpecError(where, context + ": the character " + character +
+                                       fmt::format("(U+{:04X})", code_point(text, at, length)) + " at column " +
+                                       std::to_string(column) +
+                                       " is not part of the expression language (names, numbers and operators "
+                                       "are ASCII)" + (printable ? " in `" + text + "`" : ""));
+        }
+        at += length;
+    }
+}
+
+// GiNaC's parser recurses once per open bracket, and a sign in front of an
+// operand takes the rest of its bracket with it (`x*-y*-z` nests twice), so
+// a sign stays open until its bracket closes or a comma ends the argument.
+void check_expression_nesting(const std::string& text, const Location& where, const std::string& context) {
+    std::vector<int> signs{0};  // open signs, per open bracket
+    int depth = 0;              // open brackets and open signs
+    bool after_operand = false;
+    size_t column = 0;
+    for (size_t at = 0; at < text.size(); ++at) {
+        const char c = text[at];
+        if ((static_cast<unsigned char>(c) & 0xC0) != 0x80) ++column;
+        if (c == ' ' || c == '\t' || c == '\n' || c == '\r') continue;
+        if (c == '(' || c == '[' || c == '{') {
+            signs.push_back(0);
+            ++depth;
+            after_operand = false;
+        } else if (c == ')' || c == ']' || c == '}' || c == ',') {
+            depth -= signs.back();
+            signs.back() = 0;
+            if (c != ',' && signs.size() > 1) signs.pop_back(), --depth;  // unmatched: GiNaC reports it
+            after_operand = c != ',';
+        } else if ((c == '-' || c == '+') && !after_operand) {
+            ++signs.back();
+            ++depth;
+        } else {
+            after_operand = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.';
+        }
+        if (depth > kMaxExpressionNesting)
+            throw SpecError(where, context + ": the expression is nested more than " +
+                                       std::to_string(kMaxExpressionNesting) + " levels deep (at column " +
+                                       std::to_string(column) +
+                                       "; each parenthesis, function call and leading sign opens a level): " +
+                                       excerpt(text));
+    }
+}
+
+void check_expression_depth(const GiNaC::ex& e, const std::string& text, const Location& where,
+                            const std::string& context) {
+    try {
+        DepthWalk().height(e, 0);
+    } catch (const TooDeep&) {
+        throw SpecError(where, context + ": the expression is more than " + std::to_string(kMaxExpressionDepth) +
+                                   " operations deep with the definitions it uses written out (a definition of a "
+                                   "definition of ... nests as deep as all of them): " + excerpt(text));
+    }
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,42 @@
+// What the spec reader checks of an expression's text before GiNaC parses it,
+// and of the expression after: characters outside the expression language,
+// and nesting deep enough to overflow the stack of a recursive algorithm
+// (GiNaC's parser, and GiNaC's and ctrlgen's walks over expression trees).
+// Each failure is a SpecError at `where` that starts with `context` (the key
+// and its owner).
+#pragma once
+
+#include "spec/model.hpp"
+
+#include <ginac/ginac.h>
+
+#include <string>
+
+namespace ctrlgen {
+
+// At most this many levels of nesting in an expression's text: each open
+// parenthesis (a function call's too) and each sign in front of an operand
+// opens one. GiNaC's recursive-descent parser overflows an 8 MiB stack near
+// 8,000; no real model comes near 200.
+inline constexpr int kMaxExpressionNesting = 200;
+
+// At most this many operations deep, with the definitions an expression uses
+// written out (a definition of a definition of ... counts each level): the
+// generator's tree walks overflow the stack beyond about 5,000. A single
+// expression within kMaxExpressionNesting stays far below it.
+inline constexpr int kMaxExpressionDepth = 1000;
+
+// Refuses a character that no name, number or operator of the expression
+// language uses (anything not ASCII, a control character other than
+// whitespace), naming it and its column: GiNaC would stop at it and report
+// the name before it as unknown (`x` for `x₁`).
+void check_expression_characters(const std::string& text, const Location& where, const std::string& context);
+
+// Refuses text nested deeper than kMaxExpressionNesting.
+void check_expression_nesting(const std::string& text, const Location& where, const std::string& context);
+
+// Refuses an expression more than kMaxExpressionDepth operations deep.
+void check_expression_depth(const GiNaC::ex& e, const std::string& text, const Location& where,
+                            const std::string& context);
+
+}  // namespace ctrlgen
