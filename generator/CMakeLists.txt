@@ -42,7 +42,8 @@ add_library(ctrlgen_core STATIC
   emit/sha256.cpp
   emit/cpp_emitter.cpp
   emit/report.cpp
-  pipeline.cpp)
+  pipeline.cpp
+  output_folder.cpp)
 target_include_directories(ctrlgen_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
 # -Wno-restrict: GCC 12 at -O2/-O3 reports impossible overlaps in

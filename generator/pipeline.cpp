@@ -5,8 +5,6 @@
 #include "spec/parse.hpp"
 #include "synthesis/methods.hpp"
 
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <stdexcept>
 
@@ -75,20 +73,6 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
     files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws));
     return files;
-}
-
-std::vector<std::string> write_files(const std::vector<std::pair<std::string, std::string>>& files,
-                                     const std::string& directory) {
-    std::vector<std::string> written;
-    for (const auto& [relative, content] : files) {
-        const std::filesystem::path path = std::filesystem::path(directory) / relative;
-        std::filesystem::create_directories(path.parent_path());
-        std::ofstream out(path, std::ios::binary);
-        out << content;
-        if (!out) throw std::runtime_error("cannot write " + path.string());
-        written.push_back(path.string());
-    }
-    return written;
 }
 
 }  // namespace ctrlgen

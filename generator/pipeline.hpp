@@ -32,8 +32,4 @@ Compiled compile_model(Model model, const CompileOptions& options = {});
 // Relative path (NAME/file) and contents of every generated file.
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& compiled);
 
-// Writes the files under `directory`, creating folders; returns the paths.
-std::vector<std::string> write_files(const std::vector<std::pair<std::string, std::string>>& files,
-                                     const std::string& directory);
-
 }  // namespace ctrlgen

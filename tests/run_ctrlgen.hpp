@@ -3,12 +3,14 @@
 // scratch folders that clean up after themselves.
 #pragma once
 
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -79,6 +81,41 @@ inline RunResult run_ctrlgen(const std::vector<std::string>& args) {
     run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     run.out = file_bytes(capture.file("stdout"));
     run.err = file_bytes(capture.file("stderr"));
+    return run;
+}
+
+// run_ctrlgen in a process of this test's own making: `prepare` runs in it
+// just before it becomes ctrlgen (to set a resource limit, say), `watch`
+// here about every millisecond while ctrlgen runs, with its process id (to
+// signal what it forks, say).
+inline RunResult run_ctrlgen_watched(const std::vector<std::string>& args, const std::function<void()>& prepare,
+                                     const std::function<void(pid_t)>& watch) {
+    const ScratchDir capture;
+    std::vector<std::string> words = {CTRLGEN_EXE};
+    words.insert(words.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    const std::string out = capture.file("stdout"), err = capture.file("stderr");
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+        const int out_fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        const int err_fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+        if (out_fd < 0 || err_fd < 0 || ::dup2(out_fd, 1) < 0 || ::dup2(err_fd, 2) < 0) ::_exit(127);
+        prepare();
+        ::execv(argv[0], argv.data());
+        ::_exit(127);
+    }
+    RunResult run;
+    if (pid < 0) return run;
+    int status = 0;
+    while (::waitpid(pid, &status, WNOHANG) == 0) {
+        watch(pid);
+        ::usleep(1000);
+    }
+    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    run.out = file_bytes(out);
+    run.err = file_bytes(err);
     return run;
 }
 

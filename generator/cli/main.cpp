@@ -1,15 +1,20 @@
 // ctrlgen: generate, analyze, eval. Exit 0 on success, 1 on bad input (the
 // spec), 2 on bad usage (the command line).
 #include "analysis/derivation.hpp"
+#include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "spec/parse.hpp"
+#include "spec/spec_file.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -473,11 +478,25 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     return 0;
 }
 
+// How a child that compiled a spec ended, when it neither succeeded nor said
+// why it failed: killed by a signal (a stack overflow is SIGSEGV, the kernel's
+// out-of-memory killer sends SIGKILL), or an exit code the child does not use.
+std::string how_the_child_ended(int status) {
+    if (WIFSIGNALED(status)) {
+        const int signal = WTERMSIG(status);
+        const char* abbreviation = sigabbrev_np(signal);
+        return fmt::format("was killed by signal {} ({})", signal,
+                           abbreviation ? std::string("SIG") + abbreviation : std::string(strsignal(signal)));
+    }
+    return fmt::format("exited with code {}", WEXITSTATUS(status));
+}
+
 // The files of one spec, compiled in a child process: every spec starts
 // from the same GiNaC state. GiNaC numbers its symbols in the order they are
 // made and orders terms by those numbers, so a spec compiled after another
 // in the same process could print differently than alone. The child reports
-// a bad spec on stderr itself; then this returns nothing.
+// a bad spec on stderr itself (exit code 1); a child that dies without a word
+// is reported here. Either way this returns nothing.
 std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec) {
     std::cout.flush();
     int channel[2];
@@ -503,7 +522,12 @@ std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_pro
         }
         for (size_t at = 0; at < bytes.size();) {
             const ssize_t n = write(channel[1], bytes.data() + at, bytes.size() - at);
-            if (n <= 0) _exit(1);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) {
+                std::cerr << "ctrlgen: internal error: " << spec << ": cannot pass the generated files to the parent process: "
+                          << std::strerror(errno) << "\n";
+                _exit(1);
+            }
             at += static_cast<size_t>(n);
         }
         close(channel[1]);
@@ -515,8 +539,14 @@ std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_pro
     for (ssize_t n; (n = read(channel[0], buffer, sizeof buffer)) > 0;) bytes.append(buffer, static_cast<size_t>(n));
     close(channel[0]);
     int status = 0;
-    waitpid(child, &status, 0);
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return std::nullopt;
+    while (waitpid(child, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 1) return std::nullopt;  // the child said why
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        std::cerr << "ctrlgen: internal error: " << spec << ": the process that compiled it " << how_the_child_ended(status)
+                  << "\n";
+        return std::nullopt;
+    }
     std::vector<std::pair<std::string, std::string>> files;
     for (size_t at = 0; at < bytes.size();) {
         const size_t line = bytes.find('\n', at);
@@ -526,6 +556,83 @@ std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_pro
         at = line + 1 + path_size + text_size;
     }
     return files;
+}
+
+struct GenerateArguments {
+    std::string out = "generated";
+    std::vector<std::string> specs;
+};
+
+GenerateArguments generate_arguments(const std::vector<std::string>& args) {
+    GenerateArguments parsed;
+    bool out_given = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        if (args[i] == "-o") {
+            if (i + 1 >= args.size()) throw UsageError("generate: -o needs a directory");
+            // Taking the last of two would write somewhere the reader of the command line does not expect.
+            if (out_given)
+                throw UsageError("generate: -o is given twice (`" + parsed.out + "` and `" + args[i + 1] +
+                                 "`): one invocation writes into one directory");
+            parsed.out = args[++i];
+            out_given = true;
+        } else if (!args[i].empty() && args[i][0] == '-') {
+            throw UsageError("generate: unknown option `" + args[i] + "`");
+        } else {
+            parsed.specs.push_back(args[i]);
+        }
+    }
+    if (parsed.specs.empty()) throw UsageError("generate: no SPEC given");
+    std::error_code ec;
+    if (std::filesystem::exists(parsed.out, ec) && !std::filesystem::is_directory(parsed.out, ec))
+        throw UsageError("generate: -o `" + parsed.out + "` is a file, not a directory");
+    return parsed;
+}
+
+// The specs without the repetitions of one file (`generate a.toml a.toml`, or
+// the same file by two paths): compiled once, written once.
+std::vector<std::string> distinct_files(const std::vector<std::string>& specs) {
+    std::vector<std::string> distinct;
+    for (const std::string& spec : specs) {
+        bool repeated = false;
+        for (const std::string& earlier : distinct) {
+            std::error_code ec;
+            repeated = repeated || earlier == spec || std::filesystem::equivalent(earlier, spec, ec);
+        }
+        if (!repeated) distinct.push_back(spec);
+    }
+    return distinct;
+}
+
+// Two specs of one model name would write one folder DIR/NAME/, the second
+// overwriting part of the first: a SpecError at the second spec's `name`.
+void check_distinct_models(const std::vector<std::string>& specs, const std::vector<ModelFiles>& models,
+                           const std::string& out) {
+    for (size_t i = 0; i < models.size(); ++i)
+        for (size_t k = 0; k < i; ++k)
+            if (models[i].name == models[k].name)
+                throw SpecError(model_name_location(specs[i]),
+                                "key `name`: the model `" + models[i].name + "` is also the model of " +
+                                    model_name_location(specs[k]).str() + ": both would be written to " +
+                                    (std::filesystem::path(out) / models[i].name).string() +
+                                    "/ (rename one, or generate them into different -o directories)");
+}
+
+// Compiles every spec (each in its own process), then writes all their files
+// or, when one spec fails, none.
+int run_generate(const GenerateArguments& arguments) {
+    const std::vector<std::string> specs = distinct_files(arguments.specs);
+    std::vector<ModelFiles> models;
+    for (const auto& s : specs) {
+        const std::optional<std::vector<std::pair<std::string, std::string>>> one = files_in_own_process(s);
+        if (!one) return 1;  // said why
+        models.push_back({one->front().first.substr(0, one->front().first.find('/')), *one});
+    }
+    check_distinct_models(specs, models, arguments.out);
+    const WriteResult result = write_model_files(models, arguments.out);
+    for (const std::string& path : result.written) std::cout << path << "\n";
+    for (const std::string& path : result.removed)
+        std::cerr << "ctrlgen: removed " << path << ": written by an earlier run, no longer generated from the spec\n";
+    return 0;
 }
 
 int run(int argc, char** argv) {
@@ -544,28 +651,7 @@ int run(int argc, char** argv) {
     };
     if (verb == "generate") {
         if (wants_help()) return std::cout << kGenerateHelp, 0;
-        std::string out = "generated";
-        std::vector<std::string> specs;
-        for (size_t i = 0; i < args.size(); ++i) {
-            if (args[i] == "-o") {
-                if (i + 1 >= args.size()) throw UsageError("generate: -o needs a directory");
-                out = args[++i];
-            } else if (!args[i].empty() && args[i][0] == '-') {
-                throw UsageError("generate: unknown option `" + args[i] + "`");
-            } else {
-                specs.push_back(args[i]);
-            }
-        }
-        if (specs.empty()) throw UsageError("generate: no SPEC given");
-        std::vector<std::vector<std::pair<std::string, std::string>>> files;
-        for (const auto& s : specs) {  // all or nothing
-            const std::optional<std::vector<std::pair<std::string, std::string>>> one = files_in_own_process(s);
-            if (!one) return 1;  // the child said why
-            files.push_back(*one);
-        }
-        for (const auto& f : files)
-            for (const std::string& path : write_files(f, out)) std::cout << path << "\n";
-        return 0;
+        return run_generate(generate_arguments(args));
     }
     if (verb == "analyze") {
         if (wants_help()) return std::cout << kAnalyzeHelp, 0;
@@ -636,6 +722,9 @@ int main(int argc, char** argv) {
         return 2;
     } catch (const SpecError& e) {
         std::cerr << e.what() << "\n";
+        return 1;
+    } catch (const OutputError& e) {
+        std::cerr << "ctrlgen: " << e.what() << "\n";
         return 1;
     } catch (const std::exception& e) {
         std::cerr << "ctrlgen: internal error: " << e.what() << "\n";
