@@ -294,6 +294,32 @@ TEST(Cli, EvalGivesFlatOutputsAndTheSwitchedLawsMode) {
 }
 
 // ---------------------------------------------------------------------------
+// Repeated values (issue 12, item 9): the last one used to win silently.
+
+TEST(Cli, AtValueGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1,x3=0,x1=2"}, "--at: `x1` is given twice (`x1=1` and `x1=2`)"));
+}
+
+TEST(Cli, SetValueGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=0", "--set", "m=1,m=2"}, "--set: `m` is given twice (`m=1` and `m=2`)"));
+}
+
+TEST(Cli, AtOrSetGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1", "--at", "x3=2"},
+                            "eval: --at is given twice: give all its values in one --at name=value,..."));
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1", "--set", "m=1", "--set", "N=2"}, "eval: --set is given twice"));
+}
+
+// The documented default (DESIGN.md, eval --help, the README's example): a
+// state, input or disturbance not in --at is 0.
+TEST(Cli, EvalStatesNotGivenAreZero) {
+    json omitted = eval_json(kFlux3, "x1=0.00025,x3=2e-5");
+    json explicit_zero = eval_json(kFlux3, "x1=0.00025,x2=0,x3=2e-5,u=0,fe=0");
+    EXPECT_EQ(omitted, explicit_zero);
+    EXPECT_NE(omitted, eval_json(kFlux3, "x1=0.00025,x2=0.01,x3=2e-5"));  // x2 is used
+}
+
+// ---------------------------------------------------------------------------
 // generate's output folder (issue 12, item 6).
 
 // A one-state plant NAME with controller `c` and, if asked, `d`.

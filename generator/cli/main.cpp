@@ -46,7 +46,10 @@ const char* const kGenerateHelp =
     "usage: ctrlgen generate SPEC... [-o DIR]\n\n"
     "Emits, for every SPEC, DIR/NAME/model.hpp (the plant), DIR/NAME/CONTROLLER.hpp (one per\n"
     "[[controller]]) and DIR/NAME/derivation.md (the derivation, in LaTeX). DIR defaults to\n"
-    "generated/. The same spec always gives the same bytes.\n";
+    "generated/. The same spec always gives the same bytes. All files or none: when a spec\n"
+    "or a write fails, DIR stays as it was. Files an earlier run wrote in DIR/NAME/ that\n"
+    "this one does not (a removed controller's header) are removed; other files stay. Two\n"
+    "specs with one model name are an error. See docs/cli.md.\n";
 
 const char* const kAnalyzeHelp =
     "usage: ctrlgen analyze SPEC [--json] [--flatness]\n\n"
@@ -63,7 +66,8 @@ const char* const kEvalHelp =
     "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n\n"
     "Evaluates the derivation and every controller at a point. --at gives states, inputs\n"
     "and disturbances (those not given are 0); --set overrides parameters (those not\n"
-    "given keep their spec values). Unknown names are errors. With --json, prints one\n"
+    "given keep their spec values). Unknown names, a name given twice and --at or --set\n"
+    "given twice are errors. With --json, prints one\n"
     "object: model, definitions (name: value), f, g, outputs (name, relative_degree or\n"
     "null with a diagnostic,\n"
     "lie_f, lg_lf), decoupling_matrix, flat_outputs (functions, relative_degrees,\n"
@@ -321,6 +325,7 @@ void print_analysis(const Compiled& c) {
 // "a=1,b=2" -> pairs; a malformed item is a usage error.
 std::vector<std::pair<std::string, double>> assignments(const std::string& text, const std::string& flag) {
     std::vector<std::pair<std::string, double>> out;
+    std::map<std::string, std::string> seen;  // name -> the item that gave it
     size_t start = 0;
     while (start <= text.size()) {
         const size_t comma = text.find(',', start);
@@ -335,6 +340,10 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
         } catch (const std::exception&) {
             throw UsageError(flag + ": `" + item.substr(eq + 1) + "` is not a finite number (in `" + item + "`)");
         }
+        // Taking the last of two values would hide a typo in a long list.
+        const auto [earlier, first_time] = seen.emplace(item.substr(0, eq), item);
+        if (!first_time)
+            throw UsageError(flag + ": `" + earlier->first + "` is given twice (`" + earlier->second + "` and `" + item + "`)");
         if (comma == std::string::npos) break;
         start = comma + 1;
     }
@@ -674,22 +683,26 @@ int run(int argc, char** argv) {
         if (wants_help()) return std::cout << kEvalHelp, 0;
         bool as_json = false;
         CompileOptions options;
-        std::string at, set;
+        std::optional<std::string> at, set;
         std::vector<std::string> specs;
         for (size_t i = 0; i < args.size(); ++i) {
             if (args[i] == "--json") as_json = true;
             else if (args[i] == "--flatness") options.flatness = true;
             else if (args[i] == "--at" || args[i] == "--set") {
                 if (i + 1 >= args.size()) throw UsageError("eval: " + args[i] + " needs name=value,...");
-                (args[i] == "--at" ? at : set) = args[i + 1];
+                std::optional<std::string>& value = args[i] == "--at" ? at : set;
+                if (value)
+                    throw UsageError("eval: " + args[i] + " is given twice: give all its values in one " + args[i] +
+                                     " name=value,...");
+                value = args[i + 1];
                 ++i;
             } else if (!args[i].empty() && args[i][0] == '-') throw UsageError("eval: unknown option `" + args[i] + "`");
             else specs.push_back(args[i]);
         }
         if (specs.size() != 1) throw UsageError("eval: give exactly one SPEC");
-        if (at.empty()) throw UsageError("eval: --at is required (states not given are 0: write --at x1=0 for the origin)");
+        if (!at || at->empty()) throw UsageError("eval: --at is required (states not given are 0: write --at x1=0 for the origin)");
         const Compiled c = compile_spec(specs[0], options);
-        return run_eval(c, at, set, as_json);
+        return run_eval(c, *at, set.value_or(""), as_json);
     }
     throw UsageError("unknown verb `" + verb + "`");
 }
