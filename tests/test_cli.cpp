@@ -9,11 +9,18 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <map>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <sys/resource.h>
 
 namespace ctrlgen::test {
 namespace {
@@ -345,6 +352,218 @@ TEST(Cli, EvalWhereTheOutputCannotBeEvaluated) {
     const json y = eval_json(spec, "x1=0,x2=0").at("outputs").at(0);
     EXPECT_TRUE(y.at("relative_degree").is_null());
     EXPECT_NE(y.at("diagnostic").get<std::string>().find("cannot be evaluated at this point"), std::string::npos) << y;
+// ---------------------------------------------------------------------------
+// Repeated values (issue 12, item 9): the last one used to win silently.
+
+TEST(Cli, AtValueGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1,x3=0,x1=2"}, "--at: `x1` is given twice (`x1=1` and `x1=2`)"));
+}
+
+TEST(Cli, SetValueGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=0", "--set", "m=1,m=2"}, "--set: `m` is given twice (`m=1` and `m=2`)"));
+}
+
+TEST(Cli, AtOrSetGivenTwice) {
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1", "--at", "x3=2"},
+                            "eval: --at is given twice: give all its values in one --at name=value,..."));
+    EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1", "--set", "m=1", "--set", "N=2"}, "eval: --set is given twice"));
+}
+
+// The documented default (DESIGN.md, eval --help, the README's example): a
+// state, input or disturbance not in --at is 0.
+TEST(Cli, EvalStatesNotGivenAreZero) {
+    json omitted = eval_json(kFlux3, "x1=0.00025,x3=2e-5");
+    json explicit_zero = eval_json(kFlux3, "x1=0.00025,x2=0,x3=2e-5,u=0,fe=0");
+    EXPECT_EQ(omitted, explicit_zero);
+    EXPECT_NE(omitted, eval_json(kFlux3, "x1=0.00025,x2=0.01,x3=2e-5"));  // x2 is used
+}
+
+// ---------------------------------------------------------------------------
+// generate's output folder (issue 12, item 6).
+
+// A one-state plant NAME with controller `c` and, if asked, `d`.
+std::string plant(const std::string& name, bool with_d) {
+    std::string spec = "name = \"" + name +
+                       "\"\n\n[[state]]\nname = \"x1\"\nrate = \"x1 + u\"\n\n[[input]]\nname = \"u\"\n\n"
+                       "[[output]]\nname = \"y\"\nexpr = \"x1\"\n\n"
+                       "[[controller]]\nname = \"c\"\nmethod = \"io_linearization\"\npoles = [[-1]]\n";
+    if (with_d) spec += "\n[[controller]]\nname = \"d\"\nmethod = \"io_linearization\"\npoles = [[-2]]\n";
+    return spec;
+}
+
+// Every regular file under `root`, relative path -> bytes.
+std::map<std::string, std::string> tree(const std::string& root) {
+    std::map<std::string, std::string> files;
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(root))
+        if (entry.is_regular_file()) files[std::filesystem::relative(entry.path(), root).string()] = file_bytes(entry.path().string());
+    return files;
+}
+
+std::string lines(const std::vector<std::string>& paths) {
+    std::string s;
+    for (const std::string& p : paths) s += p + "\n";
+    return s;
+}
+
+TEST(CliGenerate, OutputGivenTwice) {
+    EXPECT_TRUE(usage_error({"generate", kFlux3, "-o", "a", "-o", "b"},
+                            "generate: -o is given twice (`a` and `b`): one invocation writes into one directory"));
+}
+
+TEST(CliGenerate, OutputThatIsAFile) {
+    const ScratchDir dir;
+    const std::string file = dir.write("out", "not a folder");
+    EXPECT_TRUE(usage_error({"generate", kFlux3, "-o", file}, "generate: -o `" + file + "` is a file, not a directory"));
+    EXPECT_EQ(file_bytes(file), "not a folder");
+}
+
+TEST(CliGenerate, TwoSpecsWithOneModelNameAreRefused) {
+    const ScratchDir input, output;
+    const std::string a = input.write("a.toml", plant("plant", false));
+    const std::string b = input.write("b.toml", "# the same model name\n" + plant("plant", true));
+    const RunResult run = run_ctrlgen({"generate", a, b, "-o", output.path()});
+    EXPECT_EQ(run.exit_code, 1);
+    EXPECT_EQ(run.out, "");
+    EXPECT_EQ(run.err, b + ":2: key `name`: the model `plant` is also the model of " + a + ":1: both would be written to " +
+                           output.file("plant") + "/ (rename one, or generate them into different -o directories)\n");
+    EXPECT_TRUE(output.is_empty());
+}
+
+TEST(CliGenerate, OneSpecGivenTwiceIsWrittenOnce) {
+    const ScratchDir input, output;
+    const std::string a = input.write("a.toml", plant("plant", false));
+    const RunResult run = run_ctrlgen({"generate", a, input.path() + "/./a.toml", a, "-o", output.path()});
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.out, lines({output.file("plant/model.hpp"), output.file("plant/c.hpp"), output.file("plant/derivation.md")}));
+}
+
+// Controller `d` removed from the spec: its header goes, the user's files
+// in the folder (and ctrlgen's in other models' folders) stay.
+TEST(CliGenerate, RemovesTheHeadersOfRemovedControllers) {
+    const ScratchDir input, output;
+    const std::string spec = input.path() + "/plant.toml";
+    input.write("plant.toml", plant("plant", true));
+    ASSERT_EQ(run_ctrlgen({"generate", spec, "-o", output.path()}).exit_code, 0);
+    const std::string generated_d = file_bytes(output.file("plant/d.hpp"));
+    ASSERT_EQ(generated_d.rfind("// Generated by ctrlgen from plant.toml", 0), 0u);
+    const std::map<std::string, std::string> users = {
+        {"plant/mine.hpp", "// my own helpers\n"},
+        {"plant/notes.txt", generated_d},                        // ctrlgen's text, but not a header
+        {"plant/quoted.hpp", "// about:\n" + generated_d},        // the marker, not on the first line
+        {"plant/sub/d.hpp", generated_d},                        // not in the model's folder itself
+        {"other/d.hpp", generated_d}};                           // another model's folder
+    for (const auto& [path, bytes] : users) {
+        std::filesystem::create_directories(std::filesystem::path(output.file(path)).parent_path());
+        output.write(path, bytes);
+    }
+    input.write("plant.toml", plant("plant", false));
+    const RunResult run = run_ctrlgen({"generate", spec, "-o", output.path()});
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.out, lines({output.file("plant/model.hpp"), output.file("plant/c.hpp"), output.file("plant/derivation.md")}));
+    EXPECT_EQ(run.err, "ctrlgen: removed " + output.file("plant/d.hpp") +
+                           ": written by an earlier run, no longer generated from the spec\n");
+    std::map<std::string, std::string> expected = users;
+    for (const std::string f : {"plant/model.hpp", "plant/c.hpp", "plant/derivation.md"}) expected[f] = file_bytes(output.file(f));
+    EXPECT_EQ(tree(output.path()), expected);
+}
+
+// ctrlgen with no file larger than `bytes` (RLIMIT_FSIZE; with SIGXFSZ
+// ignored, the write() that goes past it fails with "File too large").
+RunResult generate_with_file_size_limit(const std::vector<std::string>& args, rlim_t bytes) {
+    return run_ctrlgen_watched(
+        args,
+        [bytes] {
+            ::signal(SIGXFSZ, SIG_IGN);
+            const rlimit limit{bytes, bytes};
+            ::setrlimit(RLIMIT_FSIZE, &limit);
+        },
+        [](pid_t) {});
+}
+
+// One invocation writes all its files or none: a write that fails after
+// model.hpp leaves the folder as it was (the earlier run's files, no
+// temporary files), and a folder it made for the run is gone again.
+TEST(CliGenerate, AFailedWriteLeavesTheFolderAsItWas) {
+    const ScratchDir input, output;
+    const std::string spec = input.write("plant.toml", plant("plant", true));
+    ASSERT_EQ(run_ctrlgen({"generate", spec, "-o", output.path()}).exit_code, 0);
+    const std::map<std::string, std::string> before = tree(output.path());
+    // A limit model.hpp fits in and some later file does not.
+    const size_t model_size = before.at("plant/model.hpp").size();
+    size_t largest = 0;
+    for (const auto& [path, bytes] : before) largest = std::max(largest, bytes.size());
+    ASSERT_GT(largest, model_size + 1);
+    input.write("plant.toml", "# changed\n" + plant("plant", true));  // every file's sha256 line changes
+    for (const std::string& out : {output.path(), output.file("new/folder")}) {
+        SCOPED_TRACE(out);
+        const RunResult run = generate_with_file_size_limit({"generate", spec, "-o", out}, model_size + 1);
+        EXPECT_EQ(run.exit_code, 1);
+        EXPECT_EQ(run.out, "");
+        EXPECT_EQ(run.err.rfind("ctrlgen: cannot write " + out + "/plant/", 0), 0u) << run.err;
+        EXPECT_NE(run.err.find(": File too large\n"), std::string::npos) << run.err;
+        EXPECT_EQ(tree(output.path()), before);
+        EXPECT_FALSE(std::filesystem::exists(output.file("new")));
+    }
+    // Without the limit the same run writes.
+    EXPECT_EQ(run_ctrlgen({"generate", spec, "-o", output.path()}).exit_code, 0);
+    EXPECT_NE(tree(output.path()), before);
+}
+
+TEST(CliGenerate, ADirectoryInTheWay) {
+    const ScratchDir input, output;
+    const std::string spec = input.write("plant.toml", plant("plant", true));
+    ASSERT_EQ(run_ctrlgen({"generate", spec, "-o", output.path()}).exit_code, 0);
+    std::filesystem::remove(output.file("plant/d.hpp"));
+    std::filesystem::create_directory(output.file("plant/d.hpp"));
+    const std::map<std::string, std::string> before = tree(output.path());
+    input.write("plant.toml", "# changed\n" + plant("plant", true));
+    const RunResult run = run_ctrlgen({"generate", spec, "-o", output.path()});
+    EXPECT_EQ(run.exit_code, 1);
+    EXPECT_EQ(run.err, "ctrlgen: cannot write " + output.file("plant/d.hpp") + ": a directory of that name is in the way\n");
+    EXPECT_EQ(tree(output.path()), before);
+}
+
+// The processes whose parent is `parent` (from /proc/PID/stat).
+std::vector<pid_t> children_of(pid_t parent) {
+    std::vector<pid_t> children;
+    for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+        const std::string name = entry.path().filename().string();
+        if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+        const std::string stat = file_bytes(entry.path().string() + "/stat");
+        const size_t end_of_name = stat.rfind(')');
+        if (end_of_name == std::string::npos) continue;
+        std::istringstream rest(stat.substr(end_of_name + 1));
+        std::string state;
+        pid_t ppid = 0;
+        if (rest >> state >> ppid && ppid == parent) children.push_back(static_cast<pid_t>(std::stol(name)));
+    }
+    return children;
+}
+
+// A process generate forks that dies by a signal (a stack overflow is
+// SIGSEGV) is reported: it used to give exit 1 with nothing on stderr.
+// amb_voltage4 takes its child most of a second to compile: time to send it
+// SIGSEGV from here.
+TEST(CliGenerate, AChildKilledByASignalIsReported) {
+    const ScratchDir output;
+    const std::string spec = spec_path("amb_voltage4.toml");
+    bool sent = false;
+    const RunResult run = run_ctrlgen_watched(
+        {"generate", spec, "-o", output.path()},
+        [] {
+            const rlimit no_core{0, 0};
+            ::setrlimit(RLIMIT_CORE, &no_core);
+        },
+        [&](pid_t ctrlgen) {
+            if (sent) return;
+            for (pid_t child : children_of(ctrlgen)) sent = sent || ::kill(child, SIGSEGV) == 0;
+        });
+    ASSERT_TRUE(sent) << "the child finished before it could be signalled; exit " << run.exit_code;
+    EXPECT_EQ(run.exit_code, 1);
+    EXPECT_EQ(run.out, "");
+    EXPECT_EQ(run.err, "ctrlgen: internal error: " + spec + ": the process that compiled it was killed by signal " +
+                           std::to_string(SIGSEGV) + " (SIGSEGV)\n");
+    EXPECT_TRUE(output.is_empty());
 }
 
 }  // namespace
