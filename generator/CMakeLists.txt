@@ -55,4 +55,5 @@ target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus
 
 add_executable(ctrlgen cli/main.cpp)
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
+target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)

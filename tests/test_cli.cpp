@@ -352,6 +352,8 @@ TEST(Cli, EvalWhereTheOutputCannotBeEvaluated) {
     const json y = eval_json(spec, "x1=0,x2=0").at("outputs").at(0);
     EXPECT_TRUE(y.at("relative_degree").is_null());
     EXPECT_NE(y.at("diagnostic").get<std::string>().find("cannot be evaluated at this point"), std::string::npos) << y;
+}
+
 // ---------------------------------------------------------------------------
 // Repeated values (issue 12, item 9): the last one used to win silently.
 

@@ -9,6 +9,7 @@
 #include "run_ctrlgen.hpp"
 #include "support.hpp"
 
+#include "output_folder.hpp"
 #include "spec/parse.hpp"
 
 #include <fmt/format.h>
@@ -199,7 +200,7 @@ TEST_P(SpecNames, EveryAcceptedNameGivesTheLawEveryOtherAFileLineError) {
             ADD_FAILURE() << role << " `" << name << "`: not a spec error: " << e.what();
             continue;
         }
-        ctrlgen::write_files(generated_files(c), dir.string());
+        write_model_files({ModelFiles{c.model.name, generated_files(c)}}, dir.string());
         expected[n.model] = reference_u(c);
         includes += "#include \"" + n.model + "/" + n.controller + ".hpp\"\n";
         calls += fmt::format(

@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <sys/stat.h>
 
 #include <functional>
@@ -487,6 +489,8 @@ TEST(SpecErrors, SingularBandAroundAnInput) {
     const std::string constant =
         valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\n[controller.singular_band]\naround = \"k\"\nepsilon = 1e-6");
     EXPECT_TRUE(reported(compile_error(constant), where(constant, "around = \"k\""), {"must depend on a state"}));
+}
+
 // ---------------------------------------------------------------------------
 // Nesting (issue 12, item 5): a rate nested 8,000 levels deep used to
 // overflow the stack (a segfault in analyze and eval, a silent exit 1 in
@@ -688,6 +692,43 @@ TEST(SpecErrorsExecutable, SpecsLargerThanTheBoundAreRefused) {
     const std::string big = dir.write("big.toml", spec + " ");
     EXPECT_TRUE(file_refused(big, "the spec file is 4194305 bytes, more than the 4 MiB a spec may have (a spec is a "
                                   "hand-written TOML text)"));
+}
+
+}  // namespace
+}  // namespace ctrlgen::test
+
+namespace ctrlgen::test {
+namespace {
+
+// GiNaC's parser reads a sign after an operator as applying to all that
+// follows (x1*-x2 + u as x1*(u - x2)): a wrong law from a spec that reads
+// right. The reader binds the sign to its operand first.
+TEST(SpecExpressions, SignsAfterAnOperatorBindTheirOperand) {
+    const double x1 = 2, x2 = 3, u = 0.5;
+    const std::vector<std::pair<std::string, double>> cases = {
+        {"x1*-x2 + u", x1 * -x2 + u},
+        {"x1^-2*x2 + u", std::pow(x1, -2) * x2 + u},
+        {"x1 - -x2 + u", x1 + x2 + u},
+        {"x1*-1 + u", -x1 + u},
+        {"x1/-x2 + u", -x1 / x2 + u},
+        {"2*-sin(x1)^2 + u", -2 * std::pow(std::sin(x1), 2) + u},
+        {"x1*--x2 + u", x1 * x2 + u},
+        {"x1^-x2^-2 + u", std::pow(x1, -std::pow(x2, -2)) + u},
+        {"x1*-(x2 + 1) + u", -x1 * (x2 + 1) + u},
+        {"x1 + -x2*x1 + u", x1 - x2 * x1 + u},
+        {"-x1*x2 + u", -x1 * x2 + u},
+        {"x1*+x2 - u", x1 * x2 - u},
+        {"1e-3*-x1 + u", -1e-3 * x1 + u},
+    };
+    for (const auto& [rate, expected] : cases) {
+        const std::string spec = "name = \"s\"\n[[state]]\nname = \"x1\"\nrate = \"" + rate +
+                                 "\"\n[[state]]\nname = \"x2\"\nrate = \"0\"\n[[input]]\nname = \"u\"\n";
+        const Model m = parse_spec(spec, "s.toml");
+        const GiNaC::ex value = m.states[0].rate.subs(GiNaC::lst{m.states[0].symbol == x1, m.states[1].symbol == x2,
+                                                             m.inputs[0].symbol == u}).evalf();
+        ASSERT_TRUE(GiNaC::is_a<GiNaC::numeric>(value)) << rate;
+        EXPECT_NEAR(GiNaC::ex_to<GiNaC::numeric>(value).to_double(), expected, 1e-12) << rate;
+    }
 }
 
 }  // namespace

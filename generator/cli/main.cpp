@@ -21,7 +21,6 @@
 #include <string>
 #include <vector>
 
-#include <sys/personality.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -40,7 +39,8 @@ const char* const kUsage =
     "usage: ctrlgen generate SPEC... [-o DIR]\n"
     "       ctrlgen analyze  SPEC [--json] [--flatness]\n"
     "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n"
-    "       ctrlgen VERB --help\n";
+    "       ctrlgen VERB --help\n"
+    "       ctrlgen --version\n";
 
 const char* const kGenerateHelp =
     "usage: ctrlgen generate SPEC... [-o DIR]\n\n"
@@ -657,6 +657,10 @@ int run(int argc, char** argv) {
         std::cout << kUsage;
         return 0;
     }
+    if (verb == "--version" || verb == "version") {
+        std::cout << "ctrlgen " << CTRLGEN_VERSION << "\n";
+        return 0;
+    }
     auto wants_help = [&] {
         for (const auto& a : args)
             if (a == "--help" || a == "-h") return true;
@@ -713,25 +717,12 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-// GiNaC orders the terms of its sums and products by hash values seeded
-// with the addresses of type_info objects, which address-space
-// randomisation moves from run to run; a few printed forms (which common
-// factor collect_common_factors pulls out, say) follow that order. The
-// generator runs without the randomisation, so that a spec gives the same
-// bytes in every run (tests/test_determinism.cpp); where that cannot be
-// switched off it carries on as it is. The addresses are those of the
-// binary, so a build with other flags may print a few forms differently
-// (equal values): generated/ is what the Release build of the README's
-// commands writes.
-void without_address_randomisation(char** argv) {
-    const int current = personality(0xffffffff);
-    if (current == -1 || (current & ADDR_NO_RANDOMIZE) != 0) return;
-    if (personality(static_cast<unsigned long>(current) | ADDR_NO_RANDOMIZE) == -1) return;
-    execv("/proc/self/exe", argv);  // returns only when it failed
-}
-
+// The printed form depends on the expressions only, not on GiNaC's term
+// order (which follows addresses, and so the build and the run): the
+// generator runs with address randomisation as it comes, and
+// tests/test_determinism.cpp checks that every run and build writes the
+// same bytes.
 int main(int argc, char** argv) {
-    without_address_randomisation(argv);
     try {
         return run(argc, argv);
     } catch (const UsageError& e) {

@@ -156,3 +156,137 @@ void check_expression_depth(const GiNaC::ex& e, const std::string& text, const L
 }
 
 }  // namespace ctrlgen
+
+namespace ctrlgen {
+
+namespace {
+
+struct Token {
+    enum Kind { number, name, symbol } kind;
+    std::string text;
+};
+
+std::vector<Token> tokens_of(const std::string& text) {
+    std::vector<Token> out;
+    for (size_t i = 0; i < text.size();) {
+        const unsigned char c = static_cast<unsigned char>(text[i]);
+        if (std::isspace(c)) {
+            ++i;
+        } else if (std::isdigit(c) || (c == '.' && i + 1 < text.size() && std::isdigit(static_cast<unsigned char>(text[i + 1])))) {
+            const size_t start = i;
+            while (i < text.size() && (std::isalnum(static_cast<unsigned char>(text[i])) || text[i] == '.' ||
+                                       ((text[i] == '+' || text[i] == '-') && (text[i - 1] == 'e' || text[i - 1] == 'E'))))
+                ++i;
+            out.push_back({Token::number, text.substr(start, i - start)});
+        } else if (std::isalpha(c) || c == '_') {
+            const size_t start = i;
+            while (i < text.size() && (std::isalnum(static_cast<unsigned char>(text[i])) || text[i] == '_')) ++i;
+            out.push_back({Token::name, text.substr(start, i - start)});
+        } else {
+            out.push_back({Token::symbol, std::string(1, text[i])});
+            ++i;
+        }
+    }
+    return out;
+}
+
+bool is(const std::vector<Token>& t, size_t i, const char* s) {
+    return i < t.size() && t[i].kind == Token::symbol && t[i].text == s;
+}
+bool is_sign(const std::vector<Token>& t, size_t i) { return is(t, i, "+") || is(t, i, "-"); }
+bool is_operator(const std::vector<Token>& t, size_t i) {
+    return is_sign(t, i) || is(t, i, "*") || is(t, i, "/") || is(t, i, "^");
+}
+
+class SignBinder {
+public:
+    explicit SignBinder(std::vector<Token> tokens) : t_(std::move(tokens)) {}
+
+    // The tokens from i up to the `)` that closes the level (or the end),
+    // rewritten; i is left at that `)`.
+    std::string sequence(size_t& i) {
+        std::string out;
+        bool after_operator = false;
+        while (i < t_.size() && !is(t_, i, ")")) {
+            if (after_operator && is_sign(t_, i)) {
+                out += "(" + signed_operand(i) + ")";
+                after_operator = false;
+                continue;
+            }
+            after_operator = is_operator(t_, i);
+            if (is(t_, i, "(")) {
+                out += group(i);
+                continue;
+            }
+            if (is(t_, i, ",")) after_operator = false;
+            out += t_[i].text;
+            ++i;
+        }
+        return out;
+    }
+
+private:
+    // `( ... )` from the `(` at i; i is left after the `)`.
+    std::string group(size_t& i) {
+        ++i;
+        std::string inner = sequence(i);
+        const bool closed = is(t_, i, ")");
+        if (closed) ++i;
+        return "(" + inner + (closed ? ")" : "");
+    }
+
+    // A sign at i and what it binds: further signs, a primary, its powers.
+    std::string signed_operand(size_t& i) {
+        std::string out = t_[i].text;
+        ++i;
+        if (is_sign(t_, i)) return out + "(" + signed_operand(i) + ")";
+        return out + power(i);
+    }
+
+    // A primary and the `^ operand` that follow it (right-associative; an
+    // exponent may carry its own sign).
+    std::string power(size_t& i) {
+        std::string out = primary(i);
+        while (is(t_, i, "^")) {
+            out += "^";
+            ++i;
+            if (is_sign(t_, i)) out += "(" + signed_operand(i) + ")";
+            else out += primary(i);
+        }
+        return out;
+    }
+
+    std::string primary(size_t& i) {
+        if (i >= t_.size()) return "";
+        if (is(t_, i, "(")) return group(i);
+        if (t_[i].kind == Token::symbol) return "";  // malformed: GiNaC reports it
+        std::string out = t_[i].text;
+        ++i;
+        if (out.size() && t_[i - 1].kind == Token::name && is(t_, i, "(")) out += group(i);  // a call
+        return out;
+    }
+
+    std::vector<Token> t_;
+};
+
+}  // namespace
+
+std::string with_signs_bound(const std::string& text) {
+    const std::vector<Token> tokens = tokens_of(text);
+    bool any = false;
+    for (size_t i = 1; i < tokens.size() && !any; ++i) any = is_operator(tokens, i - 1) && is_sign(tokens, i);
+    if (!any) return text;  // the common case, and the user's own spelling in messages
+    SignBinder binder(tokens);
+    size_t i = 0;
+    std::string out;
+    while (i < tokens.size()) {
+        out += binder.sequence(i);
+        if (i < tokens.size()) {  // an unbalanced `)`: kept, GiNaC reports it
+            out += ")";
+            ++i;
+        }
+    }
+    return out;
+}
+
+}  // namespace ctrlgen

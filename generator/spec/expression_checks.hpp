@@ -40,3 +40,17 @@ void check_expression_depth(const GiNaC::ex& e, const std::string& text, const L
                             const std::string& context);
 
 }  // namespace ctrlgen
+
+namespace ctrlgen {
+
+// The text with every sign that follows an operator bound to its operand in
+// parentheses: x*-y + z -> x*(-y) + z, x^-2*y -> x^(-2)*y, x - -y + z ->
+// x - (-y) + z. GiNaC's parser reads such a sign as applying to all that
+// follows it (x*-y + z as x*(z - y), x^-2*y as x^(-2*y)): a wrong law from
+// a spec that reads right. The operand is what the sign binds by the usual
+// precedence: a number, a name, a call or a parenthesis, with the powers
+// that follow it (-y^2 is -(y^2)). Signs elsewhere (at the start, after `(`
+// or `,`) GiNaC reads right and are left as they are.
+std::string with_signs_bound(const std::string& text);
+
+}  // namespace ctrlgen

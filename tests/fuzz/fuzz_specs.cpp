@@ -20,6 +20,7 @@
 // class is fixed, where the test `fuzz_regressions` replays it for good.
 //
 // Exit code: 0 when every case passed, 1 when one failed, 2 on bad usage.
+#include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "spec/parse.hpp"
 #include "synthesis/law.hpp"
@@ -233,7 +234,7 @@ int run_pipeline(const std::string& text, const fs::path& dir) {
         const Compiled c = compile_model(parse_spec(text, "fuzz.toml"));
         const auto files = generated_files(c);
         if (dir.empty()) return accepted;
-        write_files(files, dir.string());
+        write_model_files({ModelFiles{c.model.name, files}}, dir.string());
         const std::vector<double> x = probe_state(c.model.states.size());
         std::string driver = "#include <cstdio>\n";
         for (const Law& law : c.laws) driver += "#include \"" + c.model.name + "/" + law.name + ".hpp\"\n";
