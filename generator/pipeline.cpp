@@ -6,6 +6,8 @@
 #include "spec/parse.hpp"
 #include "synthesis/methods.hpp"
 
+#include <cln/float.h>
+
 #include <map>
 #include <stdexcept>
 
@@ -63,6 +65,13 @@ Compiled compile_model(Model model, const CompileOptions& options) {
     } catch (const ExpressionTooLarge& e) {
         // Where no output could be named (the flatness search, a method's own derivatives).
         throw SpecError(spec, e.what());
+    } catch (const cln::floating_point_underflow_exception&) {
+        // CLN's floats stop at about 1e-323 (a subnormal parameter times another small number).
+        throw SpecError(spec, "a number of the derivation falls below double's range (floating-point underflow): "
+                              "a parameter of the spec is too small for its units (rescale them)");
+    } catch (const cln::floating_point_overflow_exception&) {
+        throw SpecError(spec, "a number of the derivation is beyond double's range (floating-point overflow): "
+                              "a parameter of the spec is too large for its units (rescale them)");
     }
 }
 

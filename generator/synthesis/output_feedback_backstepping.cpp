@@ -891,6 +891,12 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     rate += term, scale += std::abs(term);
                 }
                 const double closed = v[0];
+                // Not finite: the spec's numbers are beyond double's range
+                // for this design (a 1e300 somewhere), which is the spec's to fix.
+                if (!std::isfinite(rate) || !std::isfinite(closed))
+                    keys.fail(fmt::format("at the spec's values the design's numbers leave double's range (dV/dt = {} "
+                                          "along the closed loop): check the units and magnitudes of the parameters",
+                                          closed));
                 if (!(std::abs(rate - closed) <= 1e-8 * scale) || closed > 0)
                     throw std::logic_error(fmt::format("dV/dt = {} by the chain rule, {} in closed form", rate, closed));
             }
@@ -911,6 +917,9 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             const LawValue got = evaluate(law, at);
             for (size_t m = 0; m < nc; ++m) {
                 const double want = value(u[m], point);  // at the states
+                if (!std::isfinite(want) || !std::isfinite(got.outputs[m]))
+                    keys.fail(fmt::format("at the spec's values the law's voltages leave double's range ({} V): check "
+                                          "the units and magnitudes of the parameters", want));
                 if (!(std::abs(got.outputs[m] - want) <= 1e-8 * (std::abs(want) + 1)))
                     throw std::logic_error(fmt::format("the law's signals give {} V, the derivation {} V", got.outputs[m], want));
             }
