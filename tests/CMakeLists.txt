@@ -101,3 +101,9 @@ set_tests_properties(fuzz_minute PROPERTIES TIMEOUT 300)
 add_test(NAME installed_package
   COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
           bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_package.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+
+# The same bytes from a Debug build of the generator (issue 13.6).
+add_test(NAME debug_build_same_bytes
+  COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
+          bash ${CMAKE_CURRENT_SOURCE_DIR}/debug_build_same_bytes.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/debug-generator)
+set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500)

@@ -373,10 +373,34 @@ TEST(Cli, AtOrSetGivenTwice) {
 
 // The documented default (DESIGN.md, eval --help, the README's example): a
 // state, input or disturbance not in --at is 0.
+// Equal JSON, numbers to 1e-14 relative: eval evaluates in double in GiNaC's
+// term order, which follows addresses, so two runs may differ in the last bit.
+::testing::AssertionResult same_values(const json& a, const json& b) {
+    if (a.is_number() && b.is_number()) {
+        const double x = a.get<double>(), y = b.get<double>();
+        if (std::abs(x - y) <= 1e-14 * std::max(std::abs(x), std::abs(y))) return ::testing::AssertionSuccess();
+        return ::testing::AssertionFailure() << x << " vs " << y;
+    }
+    if (a.type() != b.type() || a.size() != b.size()) return ::testing::AssertionFailure() << a << " vs " << b;
+    if (a.is_object()) {
+        for (auto it = a.begin(); it != a.end(); ++it) {
+            if (!b.contains(it.key())) return ::testing::AssertionFailure() << "no " << it.key();
+            if (auto r = same_values(it.value(), b.at(it.key())); !r) return r << " at " << it.key();
+        }
+        return ::testing::AssertionSuccess();
+    }
+    if (a.is_array()) {
+        for (size_t i = 0; i < a.size(); ++i)
+            if (auto r = same_values(a[i], b[i]); !r) return r << " at [" << i << "]";
+        return ::testing::AssertionSuccess();
+    }
+    return a == b ? ::testing::AssertionSuccess() : ::testing::AssertionFailure() << a << " vs " << b;
+}
+
 TEST(Cli, EvalStatesNotGivenAreZero) {
     json omitted = eval_json(kFlux3, "x1=0.00025,x3=2e-5");
     json explicit_zero = eval_json(kFlux3, "x1=0.00025,x2=0,x3=2e-5,u=0,fe=0");
-    EXPECT_EQ(omitted, explicit_zero);
+    EXPECT_TRUE(same_values(omitted, explicit_zero));
     EXPECT_NE(omitted, eval_json(kFlux3, "x1=0.00025,x2=0.01,x3=2e-5"));  // x2 is used
 }
 
