@@ -149,7 +149,7 @@ TEST(Cli, AnalyzeJson) {
 
 TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "flat_outputs", "controllers"}));
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "decoupling", "flat_outputs", "controllers"}));
     // kappa = m mu0 Ag at the spec's parameters.
     EXPECT_DOUBLE_EQ(j.at("definitions").at("kappa").get<double>(), 2.5 * 1.25e-6 * 0.0014);
     ASSERT_EQ(j.at("outputs").size(), 1u);
@@ -395,6 +395,23 @@ TEST(Cli, AtOrSetGivenTwice) {
         return ::testing::AssertionSuccess();
     }
     return a == b ? ::testing::AssertionSuccess() : ::testing::AssertionFailure() << a << " vs " << b;
+}
+
+// Two outputs that one combination of the inputs drives: det A = 0
+// identically. eval's JSON said nothing of it (a matrix of ones looks like a
+// point that happens to be singular); analyze did (issue 12, item 9).
+TEST(Cli, EvalSaysWhenTheDecouplingMatrixIsSingularEverywhere) {
+    const ScratchDir input;
+    const std::string spec = input.write(
+        "sing.toml", "name = \"sing\"\n[[state]]\nname = \"x1\"\nrate = \"u1 + u2\"\n[[state]]\nname = \"x2\"\n"
+                     "rate = \"u1 + u2\"\n[[input]]\nname = \"u1\"\n[[input]]\nname = \"u2\"\n[[output]]\nname = \"y1\"\n"
+                     "expr = \"x1\"\n[[output]]\nname = \"y2\"\nexpr = \"x2\"\n");
+    const json d = eval_json(spec, "x1=1").at("decoupling");
+    EXPECT_TRUE(d.at("singular_everywhere").get<bool>());
+    EXPECT_NE(d.at("diagnostic").get<std::string>().find("det A = 0 identically, rank 1 < 2"), std::string::npos) << d;
+    const json regular = eval_json(kFlux3, "x1=0.00025,x3=2e-5").at("decoupling");
+    EXPECT_FALSE(regular.at("singular_everywhere").get<bool>());
+    EXPECT_FALSE(regular.contains("diagnostic"));
 }
 
 TEST(Cli, EvalStatesNotGivenAreZero) {

@@ -59,7 +59,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -68,7 +68,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -85,7 +85,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -94,7 +94,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

@@ -60,7 +60,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = -k sign(x3), eq. (14) of Mystkowski et al.
         out.mode = Mode::band;
         out.u[0] = -ctrlgen::sign(x[2])*c.k;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
         }
@@ -69,7 +69,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);
         return out;
     }
@@ -86,7 +86,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (t0 <= c.epsilon) {  // u = -k sign(x3), eq. (14) of Mystkowski et al.
         out.mode = Mode::band;
         out.u[0] = -ctrlgen::sign(x[2])*c.k;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
         }
@@ -95,7 +95,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);
         return out;
     }

@@ -126,7 +126,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -136,7 +136,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t6*t6*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -147,7 +147,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -157,7 +157,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t7*t7*beta_u;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }
@@ -186,7 +186,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -196,7 +196,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -207,7 +207,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -217,7 +217,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }

@@ -89,7 +89,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::first_limited;
         out.u[0] = c.current_limit*c.current_limit;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -100,7 +100,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -112,7 +112,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -123,7 +123,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -133,7 +133,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::second_limited;
     out.u[0] = Scalar(0);
     out.u[1] = c.current_limit*c.current_limit;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }
@@ -153,7 +153,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::first_limited;
         out.u[0] = c.current_limit*c.current_limit;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -164,7 +164,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -176,7 +176,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -187,7 +187,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
-        if (!ctrlgen::all_finite(y, out.u)) {
+        if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
             return out;
         }
@@ -197,7 +197,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::second_limited;
     out.u[0] = Scalar(0);
     out.u[1] = c.current_limit*c.current_limit;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }

@@ -66,7 +66,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
     const Scalar t4 = p.s0 + x[0];
     out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -89,7 +89,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
     const Scalar t4 = p.s0 + x[0];
     out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

@@ -117,7 +117,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -132,7 +132,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -148,7 +148,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -163,7 +163,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
     out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
     }
@@ -227,7 +227,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -242,7 +242,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -258,7 +258,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(x, out.u)) {
+        if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
         }
@@ -273,7 +273,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
     out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
     }

@@ -182,7 +182,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
             qb_x2*w_u1_x2 - h_u1;
     out.u[1] = t35*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*
             qb_x2*w_u2_x2 - h_u2;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }
@@ -259,7 +259,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             qb_x2*w_u1_x2 - h_u1;
     out.u[1] = t35*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*
             qb_x2*w_u2_x2 - h_u2;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
     }

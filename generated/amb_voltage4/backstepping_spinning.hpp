@@ -745,7 +745,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
     }
@@ -1225,7 +1225,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
-    if (!ctrlgen::all_finite(y, out.u)) {
+    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
     }

@@ -101,7 +101,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = t13*v_y1 + (t5*t23 + t7*t22)*t26 + (t3 + t12)*v_y2 + t27*v_y3 + t21 + t24 + t25 + p.fv*x[4];
     const Scalar t28 = x[3] + x[4];
     out.u[2] = t18*v_y1 + t27*v_y2 + t15*v_y3 + t16*t28*t28*t20 + t7*t26*t22 + t25 + p.fv*x[5];
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -153,7 +153,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = t13*v_y1 + (t5*t23 + t7*t22)*t26 + (t3 + t12)*v_y2 + t27*v_y3 + t21 + t24 + t25 + p.fv*x[4];
     const Scalar t28 = x[3] + x[4];
     out.u[2] = t18*v_y1 + t27*v_y2 + t15*v_y3 + t16*t28*t28*t20 + t7*t26*t22 + t25 + p.fv*x[5];
-    if (!ctrlgen::all_finite(x, out.u)) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

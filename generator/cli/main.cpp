@@ -70,7 +70,8 @@ const char* const kEvalHelp =
     "given twice are errors. With --json, prints one\n"
     "object: model, definitions (name: value), f, g, outputs (name, relative_degree or\n"
     "null with a diagnostic,\n"
-    "lie_f, lg_lf), decoupling_matrix, flat_outputs (functions, relative_degrees,\n"
+    "lie_f, lg_lf), decoupling_matrix, decoupling (defined, singular_everywhere and a\n"
+    "diagnostic when either fails), flat_outputs (functions, relative_degrees,\n"
     "decoupling_matrix; when the flatness analysis ran, see analyze --help), controllers\n"
     "(u, mode and the law's signals; a law that switches with hysteresis is evaluated as\n"
     "on its first call).\n";
@@ -432,6 +433,12 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     } else {
         j["decoupling_matrix"] = nullptr;
     }
+    // What analyze says of the decoupling matrix, so that a matrix of zeros
+    // (or none) at this point is not read as a singular point only.
+    j["decoupling"] = json::object();
+    j["decoupling"]["defined"] = d.decoupling.defined;
+    j["decoupling"]["singular_everywhere"] = d.decoupling.singular_everywhere;
+    if (!d.decoupling.diagnostic.empty()) j["decoupling"]["diagnostic"] = d.decoupling.diagnostic;
     j["flat_outputs"] = json::array();
     const std::vector<FlatOutputCandidate> none;
     for (const FlatOutputCandidate& cand : c.flatness ? c.flatness->candidates : none) {
@@ -487,6 +494,7 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
                   << "\n  lie_f = " << list(o["lie_f"]) << "\n  lg_lf = " << list(o["lg_lf"]) << "\n";
     }
     std::cout << "decoupling matrix = " << j["decoupling_matrix"].dump() << "\n";
+    if (j["decoupling"].contains("diagnostic")) std::cout << "  " << j["decoupling"]["diagnostic"].get<std::string>() << "\n";
     for (const auto& [name, cj] : j["controllers"].items()) std::cout << "controller " << name << ": " << cj.dump() << "\n";
     return 0;
 }

@@ -214,6 +214,43 @@ std::string conjunction(const std::vector<std::string>& relations) {
     return s;
 }
 
+// The measurements a NaN could hide in: a finite u computed from a NaN
+// measurement. Arithmetic carries a NaN into u, which the fault test sees;
+// a comparison does not (it is false), nor do sign() and side() (0 and 1).
+// So: a measurement the mode's choice reads (guards, decisions) that some
+// mode's inputs do not use, and a measurement under a sign() or side().
+// Only those are tested with u, so that a law without branches pays for u.
+std::vector<std::string> maskable_measurements(const Law& law, const std::string& measured) {
+    lst signals;
+    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+    auto expanded = [&](const ex& e) { return e.subs(signals); };
+    std::vector<ex> choice, uses;
+    for (const Decision& d : law.decisions)
+        for (const auto& clause : d.clauses)
+            for (const ex& r : clause) choice.push_back(expanded(r));
+    for (const Mode& m : law.modes) {
+        for (const ex& g : m.guards) choice.push_back(expanded(g));
+        ex all = 0;
+        for (const ex& u : m.outputs) all += expanded(u);
+        uses.push_back(all);
+    }
+    std::vector<ex> masking;  // the arguments of sign() and side()
+    for (const ex& u : uses)
+        for (const_preorder_iterator it = u.preorder_begin(); it != u.preorder_end(); ++it)
+            if (is_a<function>(*it) && (ex_to<function>(*it).get_name() == "sign" || ex_to<function>(*it).get_name() == "side"))
+                masking.push_back(it->op(0));
+    std::vector<std::string> out;
+    for (size_t i = 0; i < law.measurements.size(); ++i) {
+        const ex& y = law.measurements[i].symbol;
+        bool chosen_by = false, unused_somewhere = false, masked = false;
+        for (const ex& c : choice) chosen_by = chosen_by || c.has(y);
+        for (const ex& u : uses) unused_somewhere = unused_somewhere || !u.has(y);
+        for (const ex& a : masking) masked = masked || a.has(y);
+        if ((chosen_by && unused_somewhere) || masked) out.push_back(fmt::format("{}[{}]", measured, i));
+    }
+    return out;
+}
+
 // The statements of a controller's evaluate: signals, decisions, then each
 // mode in its own branch, so that a mode's divisions are evaluated only where
 // its guard allows them.
@@ -222,7 +259,8 @@ public:
     // With `signals` false, the signals are computed where the modes need
     // them but not stored: the body of control(), which returns u and the mode.
     ControllerBody(const Model& model, const Law& law, std::map<std::string, std::string> access)
-        : law_(law), graph_(std::move(access), folded_constants(model), parameters(model, law)) {
+        : law_(law), graph_(std::move(access), folded_constants(model), parameters(model, law)),
+          fault_test_(fault_test(law)) {
         // Signals outside the Output are names for their expressions only.
         for (const Signal& sig : law.signals)
             if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
@@ -404,15 +442,23 @@ private:
         // is not (a division at a singular point, a NaN parameter) is a fault,
         // and a fault leaves the memory as it was: tested once, at the end,
         // before the mode is remembered (nothing before has an effect).
-        body += branch_indent + "if (!ctrlgen::all_finite(" + (law_.reads_outputs ? "y" : "x") + ", out.u)) {\n" +
-                branch_indent + "    fault(out);\n" + branch_indent + "    return out;\n" + branch_indent + "}\n";
+        body += branch_indent + "if (!" + fault_test_ + ") {\n" + branch_indent + "    fault(out);\n" + branch_indent +
+                "    return out;\n" + branch_indent + "}\n";
         if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
         body += branch_indent + "return out;\n";
         if (!last) body += indent_ + "}\n";
         return body;
     }
 
+    // ctrlgen::all_finite(out.u, the measurements a NaN could hide in).
+    static std::string fault_test(const Law& law) {
+        std::string test = "ctrlgen::all_finite(out.u";
+        for (const std::string& y : maskable_measurements(law, law.reads_outputs ? "y" : "x")) test += ", " + y;
+        return test + ")";
+    }
+
     const Law& law_;
+    const std::string fault_test_;
     bool signals_ = true;
     int operations_ = 0;
     const std::string indent_ = "    ";

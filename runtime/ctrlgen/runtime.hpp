@@ -42,18 +42,19 @@ struct Matrix {
     constexpr const Scalar& operator()(int r, int c) const noexcept { return data[r * C + c]; }
 };
 
-// True when every entry of a and b is finite (no NaN, no infinity). x - x
-// is 0 for a finite x and NaN otherwise, so one sum tells for all: two
-// additions an entry and one comparison, no branch per entry (each mode of a
-// generated law tests its measurements and its inputs with it, once per
-// call). The sum starts at -0, which adding x leaves x (a compiler may drop
-// the first addition; from +0 it may not). It needs IEEE arithmetic:
-// -ffast-math or -ffinite-math-only let the compiler assume the answer.
-template <typename Scalar, int N, int M>
-constexpr bool all_finite(const Vector<Scalar, N>& a, const Vector<Scalar, M>& b) noexcept {
+// True when every entry of v and every further scalar is finite (no NaN,
+// no infinity). x - x is 0 for a finite x and NaN otherwise, so one sum
+// tells for all: two additions an entry and one comparison, no branch per
+// entry (each mode of a generated law tests its inputs and the measurements
+// a NaN could hide in with it, once per call). The sum starts at -0, which
+// adding x leaves x (a compiler may drop that addition; from +0 it may not).
+// It needs IEEE arithmetic: -ffast-math or -ffinite-math-only let the
+// compiler assume the answer.
+template <typename Scalar, int N, typename... More>
+constexpr bool all_finite(const Vector<Scalar, N>& v, More... more) noexcept {
     Scalar sum = Scalar(-0.0);
-    for (int i = 0; i < N; ++i) sum += a.data[i] - a.data[i];
-    for (int i = 0; i < M; ++i) sum += b.data[i] - b.data[i];
+    for (int i = 0; i < N; ++i) sum += v.data[i] - v.data[i];
+    ((sum += Scalar(more) - Scalar(more)), ...);
     return sum == Scalar(0);
 }
 
