@@ -733,3 +733,24 @@ TEST(SpecExpressions, SignsAfterAnOperatorBindTheirOperand) {
 
 }  // namespace
 }  // namespace ctrlgen::test
+
+namespace ctrlgen::test {
+namespace {
+
+// A divisor the parameters' values make zero whatever the state: not only
+// a parameter at 0 (u/m, m = 0) but a difference of equal ones (u/(k - m),
+// k = m), for which generate used to write a plant that divides by zero and
+// a law u = (k - m) v = 0.
+TEST(SpecErrors, DivisorThatTheParametersMakeZero) {
+    const std::string spec = "name = \"km\"\n[parameters]\nk = 1.5\nm = 1.5\n[[state]]\nname = \"x1\"\nrate = \"x2\"\n"
+                             "[[state]]\nname = \"x2\"\nrate = \"u/(k - m)\"\n[[input]]\nname = \"u\"\n";
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"u/(k - m)\""),
+                         {"key `rate` of [[state]] `x2`: `1/(k - m)` is undefined (division by zero) with the parameters "
+                          "`k` = 1.5, `m` = 1.5"}));
+    std::string fine = spec;
+    fine.replace(fine.find("m = 1.5"), 7, "m = 1.25");
+    EXPECT_NO_THROW(parse_spec(fine, "km.toml"));
+}
+
+}  // namespace
+}  // namespace ctrlgen::test

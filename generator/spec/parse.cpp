@@ -734,12 +734,10 @@ private:
         }
     }
 
-    // A parameter of value 0 that a rate divides by (u/m, m = 0) would give
-    // a law and a plant that divide by zero everywhere.
+    // A divisor that the parameters' values make 0 whatever the state (u/m
+    // with m = 0, u/(k - m) with k = m) would give a law and a plant that
+    // divide by zero everywhere.
     void check_defined_at_parameters() const {
-        // Without a parameter at 0 there is nothing to check (see undefined_with).
-        if (std::none_of(model_.parameters.begin(), model_.parameters.end(), [](const Parameter& p) { return p.value == 0; }))
-            return;
         if (const auto part = undefined_with(model_, model_.parameter_values()))
             throw SpecError(part->where, part->owner + ": " + describe(*part));
     }
@@ -945,12 +943,9 @@ std::optional<std::pair<ex, std::string>> smallest_undefined(const ex& e, const 
 }  // namespace
 
 std::optional<UndefinedPart> undefined_with(const Model& model, const lst& values) {
-    // Only a parameter at 0 makes a divisor vanish whatever the state in
-    // practice (m, k m); the others stay symbols, and without one there is
-    // nothing to substitute.
-    lst zeros;
-    for (const ex& relation : values)
-        if (relation.rhs().is_zero()) zeros.append(relation);
+    // Every parameter at its value: a divisor that vanishes then vanishes
+    // whatever the state (m = 0, or k - m with k = m).
+    const lst& zeros = values;
     if (zeros.nops() == 0) return std::nullopt;
     std::vector<std::tuple<ex, Location, std::string>> sites;
     for (const Definition& d : model.definitions) sites.emplace_back(definition_expression(d), d.where, "definition `" + d.name + "`");
@@ -974,7 +969,10 @@ std::optional<UndefinedPart> undefined_with(const Model& model, const lst& value
         if (!found) continue;
         UndefinedPart part{where, owner, found->first, found->second, {}};
         for (const ex& relation : zeros)
-            if (found->first.has(relation.lhs())) part.zero_parameters.push_back(to_text(relation.lhs()));
+            if (found->first.has(relation.lhs()))
+                part.zero_parameters.push_back(
+                    "`" + to_text(relation.lhs()) + "` = " +
+                    (is_a<numeric>(relation.rhs()) ? fmt::format("{}", double_of(ex_to<numeric>(relation.rhs()))) : to_text(relation.rhs())));
         return part;
     }
     return std::nullopt;
@@ -982,7 +980,7 @@ std::optional<UndefinedPart> undefined_with(const Model& model, const lst& value
 
 std::string describe(const UndefinedPart& part) {
     std::string zero;
-    for (const std::string& p : part.zero_parameters) zero += (zero.empty() ? "" : ", ") + ("`" + p + "` = 0");
+    for (const std::string& p : part.zero_parameters) zero += (zero.empty() ? "" : ", ") + p;
     return "`" + to_text(part.part) + "` is undefined (" + part.reason + ") with " +
            (zero.empty() ? std::string("the parameters' values") : (part.zero_parameters.size() == 1 ? "the parameter " : "the parameters ") + zero);
 }

@@ -24,7 +24,7 @@ struct UndefinedPart {
     std::string owner;     // "key `rate` of [[state]] `x2`"
     GiNaC::ex part;        // the smallest undefined subexpression
     std::string reason;    // "division by zero", "log(0)"
-    std::vector<std::string> zero_parameters;  // the parameters of `part` that `values` set to 0
+    std::vector<std::string> zero_parameters;  // the parameters of `part` with their values: "`m` = 0"
 };
 // The first such part of the definitions, rates, mass matrices and outputs
 // with the parameters that `values` (parameter == number) sets to 0
