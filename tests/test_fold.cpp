@@ -68,7 +68,7 @@ TEST(Fold, FoldedParametersAreConstantsWithTheSameValues) {
         EXPECT_EQ(law.find(p), std::string::npos) << p << " is folded but still read";
         EXPECT_EQ(model.find(p), std::string::npos) << p;
     }
-    EXPECT_NE(model.find("Folded into the code as constants (fold = true in the spec): Ag = 0.0014, N = 108, m = 2.5, mu0 = 1.25e-06."),
+    EXPECT_NE(model.find("Folded into the code as constants (fold = true in the spec): m = 2.5, N = 108, Ag = 0.0014, mu0 = 1.25e-06."),
               std::string::npos);
     EXPECT_NE(model.find("Scalar s0 = Scalar(0.00058);"), std::string::npos) << "s0 is not folded";
 

@@ -19,16 +19,26 @@ constexpr int kDisturbances = 1;
 constexpr int kOutputs = 1;
 
 namespace state {
-enum : int { x1 = 0, x2 = 1, x3 = 2 };
+enum : int {
+    x1 = 0,  // rotor position q [m]
+    x2 = 1,  // rotor velocity [m/s]
+    x3 = 2,  // generalised flux phi = phi1 - phi2 [Wb]
+};
 }  // namespace state
 namespace input {
-enum : int { u = 0 };
+enum : int {
+    u = 0,  // generalised voltage; coil 1 gets u when phi >= 0, coil 2 gets -u otherwise (eq. 9) [V]
+};
 }  // namespace input
 namespace disturbance {
-enum : int { fe = 0 };
+enum : int {
+    fe = 0,  // load force on the rotor [N]
+};
 }  // namespace disturbance
 namespace output {
-enum : int { y = 0 };
+enum : int {
+    y = 0,  // [m]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -43,9 +53,9 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar Ag = Scalar(0.0014);  // cross-sectional area of the air gap [m^2]
-    Scalar N = Scalar(108);  // turns of each coil
     Scalar m = Scalar(2.5);  // rotor mass [kg]
+    Scalar N = Scalar(108);  // turns of each coil
+    Scalar Ag = Scalar(0.0014);  // cross-sectional area of the air gap [m^2]
     Scalar mu0 = Scalar(1.25e-06);  // permeability of free space [H/m]
     Scalar s0 = Scalar(0.00058);  // nominal air gap (the rotor must stay within |x1| < s0) [m]
 };

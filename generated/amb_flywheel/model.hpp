@@ -21,16 +21,42 @@ constexpr int kDisturbances = 2;
 constexpr int kOutputs = 4;
 
 namespace state {
-enum : int { x_u = 0, x_l = 1, y_u = 2, y_l = 3, v_xu = 4, v_xl = 5, v_yu = 6, v_yl = 7 };
+enum : int {
+    x_u = 0,  // x displacement at the upper AMB, x_g + l_u theta_y (28) [m]
+    x_l = 1,  // x displacement at the lower AMB, x_g - l_l theta_y (31) [m]
+    y_u = 2,  // y displacement at the upper AMB, y_g - l_u theta_x (33) [m]
+    y_l = 3,  // y displacement at the lower AMB, y_g + l_l theta_x (33) [m]
+    v_xu = 4,  // [m/s]
+    v_xl = 5,  // [m/s]
+    v_yu = 6,  // [m/s]
+    v_yl = 7,  // [m/s]
+};
 }  // namespace state
 namespace input {
-enum : int { u1 = 0, u2 = 1, u3 = 2, u4 = 3, u5 = 4, u6 = 5, u7 = 6, u8 = 7 };
+enum : int {
+    u1 = 0,  // i1^2, upper AMB, coil pulling towards +x [A^2]
+    u2 = 1,  // i2^2, upper AMB, coil pulling towards +y [A^2]
+    u3 = 2,  // i3^2, upper AMB, coil pulling towards -x [A^2]
+    u4 = 3,  // i4^2, upper AMB, coil pulling towards -y [A^2]
+    u5 = 4,  // i5^2, lower AMB, coil pulling towards +x [A^2]
+    u6 = 5,  // i6^2, lower AMB, coil pulling towards +y [A^2]
+    u7 = 6,  // i7^2, lower AMB, coil pulling towards -x [A^2]
+    u8 = 7,  // i8^2, lower AMB, coil pulling towards -y [A^2]
+};
 }  // namespace input
 namespace disturbance {
-enum : int { a_x = 0, a_y = 1 };
+enum : int {
+    a_x = 0,  // base acceleration in x [m/s^2]
+    a_y = 1,  // base acceleration in y [m/s^2]
+};
 }  // namespace disturbance
 namespace output {
-enum : int { y_xu = 0, y_xl = 1, y_yu = 2, y_yl = 3 };
+enum : int {
+    y_xu = 0,  // [m]
+    y_xl = 1,  // [m]
+    y_yu = 2,  // [m]
+    y_yl = 3,  // [m]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -45,17 +71,17 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar I_a = Scalar(0.0275912);  // polar moment of inertia [kg m^2]
-    Scalar I_r = Scalar(0.150573);  // transverse moment of inertia about the centre of mass [kg m^2]
-    Scalar K = Scalar(2.463e-07);  // magnetic bearing coefficient, one value for every coil (Table 1) [N m^2/A^2]
     Scalar M = Scalar(10.78);  // rotor mass [kg]
+    Scalar I_r = Scalar(0.150573);  // transverse moment of inertia about the centre of mass [kg m^2]
+    Scalar I_a = Scalar(0.0275912);  // polar moment of inertia [kg m^2]
+    Scalar l_u = Scalar(0.22467);  // distance of the upper AMB from the centre of mass [m]
+    Scalar l_l = Scalar(0.13033);  // distance of the lower AMB from the centre of mass [m]
+    Scalar K = Scalar(2.463e-07);  // magnetic bearing coefficient, one value for every coil (Table 1) [N m^2/A^2]
     Scalar X0 = Scalar(0.0005);  // nominal air gap in x (the rotor must stay within |x_u|, |x_l| < X0) [m]
     Scalar Y0 = Scalar(0.0005);  // nominal air gap in y [m]
     // touchdown clearance: the rotor lands on its touchdown bearings when a bearing displacement reaches it (half the
     // gap; the paper gives none) [m]
     Scalar clearance = Scalar(0.00025);
-    Scalar l_l = Scalar(0.13033);  // distance of the lower AMB from the centre of mass [m]
-    Scalar l_u = Scalar(0.22467);  // distance of the upper AMB from the centre of mass [m]
     // spin speed; with the signs of (26) a positive omega spins about the axis from the upper towards the lower bearing
     // (docs/paper-errata.md) [rad/s]
     Scalar omega = Scalar(0);

@@ -20,16 +20,29 @@ constexpr int kDisturbances = 1;
 constexpr int kOutputs = 2;
 
 namespace state {
-enum : int { x1 = 0, x2 = 1, x3 = 2, x4 = 3 };
+enum : int {
+    x1 = 0,  // rotor position q [m]
+    x2 = 1,  // rotor velocity [m/s]
+    x3 = 2,  // flux phi1 of coil 1 [Wb]
+    x4 = 3,  // flux phi2 of coil 2 [Wb]
+};
 }  // namespace state
 namespace input {
-enum : int { u1 = 0, u2 = 1 };
+enum : int {
+    u1 = 0,  // voltage V1 of coil 1 [V]
+    u2 = 1,  // voltage V2 of coil 2 [V]
+};
 }  // namespace input
 namespace disturbance {
-enum : int { fe = 0 };
+enum : int {
+    fe = 0,  // load force on the rotor [N]
+};
 }  // namespace disturbance
 namespace output {
-enum : int { y1 = 0, y2 = 1 };
+enum : int {
+    y1 = 0,  // coil current i1 (eq. 16b) [A]
+    y2 = 1,  // coil current i2 (eq. 16b) [A]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -44,10 +57,10 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar Ag = Scalar(0.0014);  // cross-sectional area of the air gap [m^2]
+    Scalar m = Scalar(2.5);  // rotor mass [kg]
     Scalar N = Scalar(108);  // turns of each coil
     Scalar R = Scalar(0.5);  // coil resistance [Ohm]
-    Scalar m = Scalar(2.5);  // rotor mass [kg]
+    Scalar Ag = Scalar(0.0014);  // cross-sectional area of the air gap [m^2]
     Scalar mu0 = Scalar(1.25e-06);  // permeability of free space [H/m]
     Scalar s0 = Scalar(0.00058);  // air gap length [m]
 };

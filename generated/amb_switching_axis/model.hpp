@@ -21,16 +21,26 @@ constexpr int kDisturbances = 1;
 constexpr int kOutputs = 1;
 
 namespace state {
-enum : int { x1 = 0, x2 = 1 };
+enum : int {
+    x1 = 0,  // displacement at the upper bearing, x_u [m]
+    x2 = 1,  // its velocity [m/s]
+};
 }  // namespace state
 namespace input {
-enum : int { u1 = 0, u3 = 1 };
+enum : int {
+    u1 = 0,  // i1^2: coil 1 pulls towards +x [A^2]
+    u3 = 1,  // i3^2: coil 3 pulls towards -x [A^2]
+};
 }  // namespace input
 namespace disturbance {
-enum : int { a_base = 0 };
+enum : int {
+    a_base = 0,  // acceleration of the base along the axis (the displacement is relative to it) [m/s^2]
+};
 }  // namespace disturbance
 namespace output {
-enum : int { y = 0 };
+enum : int {
+    y = 0,  // measured displacement [m]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -45,11 +55,11 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar I_r = Scalar(0.150573);  // transverse moment of inertia [kg m^2]
-    Scalar K = Scalar(2.463e-07);  // magnetic bearing coefficient [N m^2/A^2]
     Scalar M = Scalar(10.78);  // rotor mass [kg]
-    Scalar X0 = Scalar(0.0005);  // nominal air gap [m]
+    Scalar I_r = Scalar(0.150573);  // transverse moment of inertia [kg m^2]
     Scalar l_u = Scalar(0.22467);  // distance of the upper bearing from the centre of mass [m]
+    Scalar K = Scalar(2.463e-07);  // magnetic bearing coefficient [N m^2/A^2]
+    Scalar X0 = Scalar(0.0005);  // nominal air gap [m]
 };
 
 // f(x): the drift, dx/dt at u = 0 and no disturbance. 0 operations.

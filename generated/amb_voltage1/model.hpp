@@ -21,16 +21,31 @@ constexpr int kDisturbances = 1;
 constexpr int kOutputs = 4;
 
 namespace state {
-enum : int { x1 = 0, x2 = 1, xi1 = 2, xi2 = 3 };
+enum : int {
+    x1 = 0,  // rotor displacement x [m]
+    x2 = 1,  // rotor velocity [m/s]
+    xi1 = 2,  // current of electromagnet 1 minus the bias [A]
+    xi2 = 3,  // current of electromagnet 2 minus the bias [A]
+};
 }  // namespace state
 namespace input {
-enum : int { u1 = 0, u2 = 1 };
+enum : int {
+    u1 = 0,  // voltage of electromagnet 1 minus R eps [V]
+    u2 = 1,  // voltage of electromagnet 2 minus R eps [V]
+};
 }  // namespace input
 namespace disturbance {
-enum : int { f_d = 0 };
+enum : int {
+    f_d = 0,  // external force on the rotor (the law does not know it) [N]
+};
 }  // namespace disturbance
 namespace output {
-enum : int { y = 0, f = 1, current1 = 2, current2 = 3 };
+enum : int {
+    y = 0,  // measured displacement [m]
+    f = 1,  // the actuator's output, the magnetic force (eq. 7) [N]
+    current1 = 2,  // measured current of electromagnet 1 [A]
+    current2 = 3,  // measured current of electromagnet 2 [A]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -46,10 +61,10 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 template <typename Scalar>
 struct Params {
     Scalar M = Scalar(10.78);  // rotor mass [kg]
-    Scalar R = Scalar(2);  // resistance of each coil circuit [Ohm]
     Scalar X0 = Scalar(0.0005);  // gap at the centre [m]
-    Scalar eps = Scalar(0.1);  // bias current: i_i = xi_i + eps at the equilibrium xi = 0 [A]
     Scalar k = Scalar(7.5e-06);  // electromagnet constant: L_i = 2k/(X0 -+ x1), f_i = k i_i^2/(X0 -+ x1)^2 [H m]
+    Scalar R = Scalar(2);  // resistance of each coil circuit [Ohm]
+    Scalar eps = Scalar(0.1);  // bias current: i_i = xi_i + eps at the equilibrium xi = 0 [A]
 };
 
 // f(x): the drift, dx/dt at u = 0 and no disturbance. 36 operations.

@@ -21,15 +21,56 @@ constexpr int kDisturbances = 0;
 constexpr int kOutputs = 16;
 
 namespace state {
-enum : int { x_G = 0, v_xG = 1, y_G = 2, v_yG = 3, theta_y = 4, w_y = 5, theta_x = 6, w_x = 7, xi1 = 8, xi2 = 9,
-        xi3 = 10, xi4 = 11, xi5 = 12, xi6 = 13, xi7 = 14, xi8 = 15 };
+enum : int {
+    x_G = 0,  // centre of mass displacement in x [m]
+    v_xG = 1,  // its velocity [m/s]
+    y_G = 2,  // centre of mass displacement in y [m]
+    v_yG = 3,  // its velocity [m/s]
+    theta_y = 4,  // tilt about y [rad]
+    w_y = 5,  // its rate, (34) [rad/s]
+    theta_x = 6,  // tilt about x [rad]
+    w_x = 7,  // its rate, (35) [rad/s]
+    xi1 = 8,  // current of electromagnet 1 (+x upper) minus the bias [A]
+    xi2 = 9,  // current of electromagnet 2 (+y upper) minus the bias [A]
+    xi3 = 10,  // current of electromagnet 3 (-x upper) minus the bias [A]
+    xi4 = 11,  // current of electromagnet 4 (-y upper) minus the bias [A]
+    xi5 = 12,  // current of electromagnet 5 (+x lower) minus the bias [A]
+    xi6 = 13,  // current of electromagnet 6 (+y lower) minus the bias [A]
+    xi7 = 14,  // current of electromagnet 7 (-x lower) minus the bias [A]
+    xi8 = 15,  // current of electromagnet 8 (-y lower) minus the bias [A]
+};
 }  // namespace state
 namespace input {
-enum : int { u1 = 0, u2 = 1, u3 = 2, u4 = 3, u5 = 4, u6 = 5, u7 = 6, u8 = 7 };
+enum : int {
+    u1 = 0,  // voltage of electromagnet 1 minus R eps [V]
+    u2 = 1,  // voltage of electromagnet 2 minus R eps [V]
+    u3 = 2,  // voltage of electromagnet 3 minus R eps [V]
+    u4 = 3,  // voltage of electromagnet 4 minus R eps [V]
+    u5 = 4,  // voltage of electromagnet 5 minus R eps [V]
+    u6 = 5,  // voltage of electromagnet 6 minus R eps [V]
+    u7 = 6,  // voltage of electromagnet 7 minus R eps [V]
+    u8 = 7,  // voltage of electromagnet 8 minus R eps [V]
+};
 }  // namespace input
 namespace output {
-enum : int { x_G_m = 0, y_G_m = 1, theta_y_m = 2, theta_x_m = 3, f_x = 4, f_y = 5, tau_y = 6, tau_x = 7, current1 = 8,
-        current2 = 9, current3 = 10, current4 = 11, current5 = 12, current6 = 13, current7 = 14, current8 = 15 };
+enum : int {
+    x_G_m = 0,  // measured (from the gap sensors) [m]
+    y_G_m = 1,  // measured [m]
+    theta_y_m = 2,  // measured [rad]
+    theta_x_m = 3,  // measured [rad]
+    f_x = 4,  // force in x (36) [N]
+    f_y = 5,  // force in y (37) [N]
+    tau_y = 6,  // torque about y (38) [N m]
+    tau_x = 7,  // torque about x (39) [N m]
+    current1 = 8,  // measured current of electromagnet 1 [A]
+    current2 = 9,  // measured current of electromagnet 2 [A]
+    current3 = 10,  // measured current of electromagnet 3 [A]
+    current4 = 11,  // measured current of electromagnet 4 [A]
+    current5 = 12,  // measured current of electromagnet 5 [A]
+    current6 = 13,  // measured current of electromagnet 6 [A]
+    current7 = 14,  // measured current of electromagnet 7 [A]
+    current8 = 15,  // measured current of electromagnet 8 [A]
+};
 }  // namespace output
 
 template <typename Scalar>
@@ -44,14 +85,14 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar J_a = Scalar(0.0275912);  // polar moment of inertia [kg m^2]
-    Scalar J_r = Scalar(0.150573);  // transverse moment of inertia about the centre of mass [kg m^2]
-    Scalar R = Scalar(2);  // resistance of each coil circuit [Ohm]
-    Scalar X0 = Scalar(0.0005);  // gap at the centre [m]
-    Scalar eps = Scalar(0.1);  // bias current [A]
-    Scalar k = Scalar(7.5e-06);  // electromagnet constant: L_i = 2k/(X0 -+ gap) [H m]
-    Scalar l = Scalar(0.1775);  // distance of each bearing from the centre of mass [m]
     Scalar m = Scalar(10.78);  // rotor mass [kg]
+    Scalar J_r = Scalar(0.150573);  // transverse moment of inertia about the centre of mass [kg m^2]
+    Scalar J_a = Scalar(0.0275912);  // polar moment of inertia [kg m^2]
+    Scalar l = Scalar(0.1775);  // distance of each bearing from the centre of mass [m]
+    Scalar X0 = Scalar(0.0005);  // gap at the centre [m]
+    Scalar k = Scalar(7.5e-06);  // electromagnet constant: L_i = 2k/(X0 -+ gap) [H m]
+    Scalar R = Scalar(2);  // resistance of each coil circuit [Ohm]
+    Scalar eps = Scalar(0.1);  // bias current [A]
     Scalar omega = Scalar(0);  // spin speed omega_z, constant [rad/s]
 };
 

@@ -20,10 +20,21 @@ constexpr int kDisturbances = 0;
 constexpr int kOutputs = 3;
 
 namespace state {
-enum : int { q1 = 0, q2 = 1, q3 = 2, w1 = 3, w2 = 4, w3 = 5 };
+enum : int {
+    q1 = 0,  // angle of link 1 from the horizontal [rad]
+    q2 = 1,  // angle of link 2 relative to link 1 [rad]
+    q3 = 2,  // angle of link 3 relative to link 2 [rad]
+    w1 = 3,  // [rad/s]
+    w2 = 4,  // [rad/s]
+    w3 = 5,  // [rad/s]
+};
 }  // namespace state
 namespace input {
-enum : int { tau1 = 0, tau2 = 1, tau3 = 2 };
+enum : int {
+    tau1 = 0,  // [N m]
+    tau2 = 1,  // [N m]
+    tau3 = 2,  // [N m]
+};
 }  // namespace input
 namespace output {
 enum : int { y1 = 0, y2 = 1, y3 = 2 };
@@ -41,19 +52,19 @@ using OutputVector = ctrlgen::Vector<Scalar, kOutputs>;
 // Model parameters; the defaults are the spec's values.
 template <typename Scalar>
 struct Params {
-    Scalar I1 = Scalar(0.0208);  // inertia of link 1 about its centre of mass [kg m^2]
-    Scalar I2 = Scalar(0.0107);  // inertia of link 2 about its centre of mass [kg m^2]
-    Scalar I3 = Scalar(0.0038);  // inertia of link 3 about its centre of mass [kg m^2]
-    Scalar fv = Scalar(0.05);  // viscous friction in every joint [N m s]
-    Scalar g0 = Scalar(9.81);  // gravity, along -y of the arm's plane [m/s^2]
+    Scalar m1 = Scalar(1);  // mass of link 1 [kg]
+    Scalar m2 = Scalar(0.8);  // mass of link 2 [kg]
+    Scalar m3 = Scalar(0.5);  // mass of link 3 [kg]
     Scalar l1 = Scalar(0.5);  // length of link 1 [m]
     Scalar l2 = Scalar(0.4);  // length of link 2 [m]
     Scalar lc1 = Scalar(0.25);  // joint 1 to the centre of mass of link 1 [m]
     Scalar lc2 = Scalar(0.2);  // joint 2 to the centre of mass of link 2 [m]
     Scalar lc3 = Scalar(0.15);  // joint 3 to the centre of mass of link 3 [m]
-    Scalar m1 = Scalar(1);  // mass of link 1 [kg]
-    Scalar m2 = Scalar(0.8);  // mass of link 2 [kg]
-    Scalar m3 = Scalar(0.5);  // mass of link 3 [kg]
+    Scalar I1 = Scalar(0.0208);  // inertia of link 1 about its centre of mass [kg m^2]
+    Scalar I2 = Scalar(0.0107);  // inertia of link 2 about its centre of mass [kg m^2]
+    Scalar I3 = Scalar(0.0038);  // inertia of link 3 about its centre of mass [kg m^2]
+    Scalar fv = Scalar(0.05);  // viscous friction in every joint [N m s]
+    Scalar g0 = Scalar(9.81);  // gravity, along -y of the arm's plane [m/s^2]
 };
 
 // f(x): the drift, dx/dt at u = 0 and no disturbance. 200 operations.

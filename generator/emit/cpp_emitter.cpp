@@ -142,22 +142,40 @@ std::string model_header(const Model& model) {
     s += "static_assert(CTRLGEN_RUNTIME_VERSION == 3, \"generated for ctrlgen runtime version 3\");\n\n";
     s += "namespace " + model.name + " {\n\n";
     s += fmt::format("constexpr int kStates = {};\nconstexpr int kInputs = {};\nconstexpr int kDisturbances = {};\nconstexpr int kOutputs = {};\n\n", n, m, q, o);
-    auto indices = [&](const std::string& space, const std::vector<std::string>& names) {
-        if (names.empty()) return std::string();
-        return "namespace " + space + " {\n" + enumeration("enum : int { ", names, " };") + "}  // namespace " + space + "\n";
+    // The indices of x, u, d and y by name; with the spec's unit and doc of
+    // each, one per line, when the spec gives any (what the vector holds is
+    // then read where its index is).
+    struct Named {
+        std::string name, unit, doc;
     };
-    std::vector<std::string> names;
-    for (const State& x : model.states) names.push_back(x.name);
-    s += indices("state", names);
-    names.clear();
-    for (const Variable& v : model.inputs) names.push_back(v.name);
-    s += indices("input", names);
-    names.clear();
-    for (const Variable& v : model.disturbances) names.push_back(v.name);
-    s += indices("disturbance", names);
-    names.clear();
-    for (const Output& v : model.outputs) names.push_back(v.name);
-    s += indices("output", names);
+    auto indices = [&](const std::string& space, const std::vector<Named>& named) {
+        if (named.empty()) return std::string();
+        std::vector<std::string> names;
+        bool documented = false;
+        for (const Named& v : named) {
+            names.push_back(v.name);
+            documented = documented || !v.unit.empty() || !v.doc.empty();
+        }
+        std::string e;
+        if (!documented) {
+            e = enumeration("enum : int { ", names, " };");
+        } else {
+            e = "enum : int {\n";
+            for (size_t i = 0; i < named.size(); ++i)
+                e += field("    ", fmt::format("{} = {},", named[i].name, i), doc_comment(named[i].unit, named[i].doc));
+            e += "};\n";
+        }
+        return "namespace " + space + " {\n" + e + "}  // namespace " + space + "\n";
+    };
+    auto named = [](const auto& variables) {
+        std::vector<Named> out;
+        for (const auto& v : variables) out.push_back({v.name, v.unit, v.doc});
+        return out;
+    };
+    s += indices("state", named(model.states));
+    s += indices("input", named(model.inputs));
+    s += indices("disturbance", named(model.disturbances));
+    s += indices("output", named(model.outputs));
     s += "\ntemplate <typename Scalar>\nusing StateVector = ctrlgen::Vector<Scalar, kStates>;\n";
     s += "template <typename Scalar>\nusing InputVector = ctrlgen::Vector<Scalar, kInputs>;\n";
     s += "template <typename Scalar>\nusing DisturbanceVector = ctrlgen::Vector<Scalar, kDisturbances>;\n";

@@ -12,6 +12,23 @@ using namespace GiNaC;
 
 namespace {
 
+// Prose of a method or spec (law docs, mode docs, report paragraphs) as
+// Markdown text: a `*` in a plain-text formula (M*v + n) would open italics,
+// and in a table cell a `|` (|x3| <= epsilon) would end the cell. Inline
+// math ($...$) and code (`...`) are left as they are.
+std::string markdown_text(const std::string& text, bool in_table = false) {
+    std::string out;
+    bool math = false, code = false;
+    for (char c : text) {
+        if (c == '$' && !code) math = !math;
+        else if (c == '`' && !math) code = !code;
+        else if (!math && !code && (c == '*' || (in_table && c == '|'))) out += '\\';
+        out += c;
+    }
+    return out;
+}
+
+
 std::string display(const std::string& lhs, const ex& rhs) { return "$$" + lhs + " = " + latex(rhs) + "$$\n\n"; }
 
 std::string bmatrix(const matrix& M) {
@@ -157,11 +174,11 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
     int section = 6;
     for (const Law& law : laws) {
         s += fmt::format("## {}. Controller `{}` ({})\n\n", section++, law.name, law.method);
-        s += law.doc + ".\n\n";
+        s += markdown_text(law.doc) + ".\n\n";
         if (!law.parameters.empty()) {
             s += "| parameter | value | meaning |\n|---|---|---|\n";
             for (const LawParameter& p : law.parameters)
-                s += "| $" + latex_symbol(p.name) + "$ | " + fmt::format("{}", p.value) + " | " + p.doc + " |\n";
+                s += "| $" + latex_symbol(p.name) + "$ | " + fmt::format("{}", p.value) + " | " + markdown_text(p.doc, true) + " |\n";
             s += "\n";
         }
         for (const Signal& sig : law.signals) s += display(latex_symbol(sig.name), sig.expr);
@@ -172,7 +189,7 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
                 for (const ex& r : clause) all += (all.empty() ? "" : " \\wedge ") + latex(r);
                 any += (any.empty() ? "" : " \\;\\vee\\; ") + (clause.size() > 1 ? "(" + all + ")" : all);
             }
-            s += "Decision `" + d.name + "` (" + d.doc + ") holds when $" + any + "$.\n\n";
+            s += "Decision `" + d.name + "` (" + markdown_text(d.doc) + ") holds when $" + any + "$.\n\n";
         }
         for (size_t m = 0; m < law.modes.size(); ++m) {
             const Mode& mode = law.modes[m];
@@ -185,11 +202,11 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
                 when += (when.empty() ? "" : " \\wedge ") + text;
             }
             s += "Mode `" + mode.name + "`" + (last ? (law.modes.size() > 1 ? " (otherwise)" : "") : " when $" + when + "$") +
-                 (mode.doc.empty() ? "" : ": " + mode.doc) + "\n\n";
+                 (mode.doc.empty() ? "" : ": " + markdown_text(mode.doc)) + "\n\n";
             for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.outputs[j]), mode.outputs[j]);
         }
         for (const ReportItem& item : law.report) {
-            s += item.text + "\n\n";
+            s += markdown_text(item.text) + "\n\n";
             for (const auto& [lhs, rhs] : item.equations) s += display(lhs, rhs);
         }
     }

@@ -108,6 +108,8 @@ struct MassMatrixBlock {
 struct Output {
     std::string name;
     GiNaC::ex expr;
+    std::string unit;
+    std::string doc;
     Location where;
     Location expr_where;  // its key `expr`
 };

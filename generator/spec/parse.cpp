@@ -309,7 +309,16 @@ private:
         const toml::node* node = root.get("parameters");
         if (!node) return;
         if (!node->is_table()) throw SpecError(at(line_of(*node)), "`parameters` must be a table");
-        for (auto&& [key, value] : *node->as_table()) {
+        // In the spec's order (toml++ hands a table's keys over sorted): Params
+        // lists them as the spec does, and a message about two of them names
+        // the first one first.
+        std::vector<std::pair<const toml::key*, const toml::node*>> in_order;
+        for (auto&& [key, value] : *node->as_table()) in_order.emplace_back(&key, &value);
+        std::stable_sort(in_order.begin(), in_order.end(),
+                         [](const auto& a, const auto& b) { return line_of(*a.first) < line_of(*b.first); });
+        for (const auto& [key_pointer, value_pointer] : in_order) {
+            const toml::key& key = *key_pointer;
+            const toml::node& value = *value_pointer;
             const std::string name(key.str());
             const Location where = at(line_of(key));
             declare(name, "parameter", where);
@@ -656,6 +665,8 @@ private:
             o.expr = expression_key(t, "expr", owner);
             const Location expr_where = at(line_of(*t.get("expr")));
             o.expr_where = expr_where;
+            o.unit = string_key(t, "unit", owner, o.where.line, false);
+            o.doc = string_key(t, "doc", owner, o.where.line, false);
             for (const Variable& v : model_.inputs)
                 if (o.expr.has(v.symbol))
                     throw SpecError(expr_where, "key `expr` of " + owner + ": an output may depend on states and parameters only, not on the input `" + v.name + "`");

@@ -431,8 +431,8 @@ double value_at(const ex& e, const lst& point) {
     const Compiled& compiled = it->second;
     const std::vector<double> values = point_values(compiled.form.variables(), point);
     const double value = compiled.form.evaluate(values)[0];
-    if (std::isnan(value)) throw std::runtime_error("expression has no real value at this point");
-    if (std::isinf(value)) throw std::runtime_error("division by zero at this point");
+    if (std::isnan(value)) throw UndefinedValue("expression has no real value at this point");
+    if (std::isinf(value)) throw UndefinedValue("division by zero at this point");
     return value;
 }
 

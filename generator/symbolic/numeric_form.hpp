@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <unordered_map>
 #include <vector>
 
@@ -72,6 +73,14 @@ private:
 // (the first relation of a symbol, as subs() takes); throws std::runtime_error
 // when a variable has none.
 std::vector<double> point_values(const std::vector<GiNaC::ex>& variables, const GiNaC::lst& point);
+
+// value_at() where the expression has no finite value (a division by zero,
+// the square root of a negative number): a point the model is not defined
+// at, which a synthesis method turns into an error of the spec.
+class UndefinedValue : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
 
 // e at the point given as `symbol == number` relations (what subs() takes), in
 // double; throws std::runtime_error when e has a symbol the point leaves free

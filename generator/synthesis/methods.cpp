@@ -1,5 +1,7 @@
 #include "synthesis/methods.hpp"
 
+#include "symbolic/numeric_form.hpp"
+
 #include <map>
 
 namespace ctrlgen {
@@ -32,7 +34,17 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
         throw SpecError(request.method_where, "[[controller]] `" + request.name + "`: key `method`: unknown method `" +
                                                   request.method + "` (known: " + known + ")");
     }
-    return it->second(model, request, analyses);
+    try {
+        return it->second(model, request, analyses);
+    } catch (const UndefinedValue& e) {
+        // A method's numeric design or checks (at the spec's values, the
+        // design point, random states of the operating region) met a point
+        // where the model has no value: the spec's numbers put a singularity
+        // there (a gap X0 = 0, say).
+        throw SpecError(request.where, "[[controller]] `" + request.name + "` (method " + request.method +
+                                           "): the model has no value where the method evaluates it (" + e.what() +
+                                           "): check the parameters' values and the operating region");
+    }
 }
 
 Law synthesise(const Model& model, const ControllerRequest& request) {
