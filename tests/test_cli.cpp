@@ -149,7 +149,7 @@ TEST(Cli, AnalyzeJson) {
 
 TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "decoupling", "flat_outputs", "controllers"}));
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "decoupling", "linearization", "flat_outputs", "controllers"}));
     // kappa = m mu0 Ag at the spec's parameters.
     EXPECT_DOUBLE_EQ(j.at("definitions").at("kappa").get<double>(), 2.5 * 1.25e-6 * 0.0014);
     ASSERT_EQ(j.at("outputs").size(), 1u);
@@ -412,6 +412,25 @@ TEST(Cli, EvalSaysWhenTheDecouplingMatrixIsSingularEverywhere) {
     const json regular = eval_json(kFlux3, "x1=0.00025,x3=2e-5").at("decoupling");
     EXPECT_FALSE(regular.at("singular_everywhere").get<bool>());
     EXPECT_FALSE(regular.contains("diagnostic"));
+}
+
+// The linearisation at the point: A = df/dx + d(g u)/dx, B = g, C = dh/dx,
+// for amb_flux3 in closed form: A(1, 2) = 2 |x3| / kappa, B(2, 0) = 1/N.
+TEST(Cli, EvalGivesTheLinearization) {
+    const json l = eval_json(kFlux3, "x1=1e-4,x3=2e-5").at("linearization");
+    const double kappa = 2.5 * 1.25e-6 * 0.0014;
+    EXPECT_TRUE(near(l.at("A").at(1).at(2), 2 * 2e-5 / kappa));
+    EXPECT_TRUE(near(l.at("A").at(0).at(1), 1.0));
+    EXPECT_TRUE(near(l.at("B").at(2).at(0), 1.0 / 108));
+    EXPECT_TRUE(near(l.at("C").at(0).at(0), 1.0));
+    EXPECT_EQ(l.at("eigenvalues").size(), 3u);
+    EXPECT_EQ(l.at("controllability_rank").get<int>(), 3);
+    EXPECT_EQ(l.at("observability_rank").get<int>(), 3);
+    // At x3 = 0 the flux no longer moves the rotor: A(1, 2) = 0 and the
+    // linearisation loses controllability (rank 1: only x3).
+    const json zero = eval_json(kFlux3, "x1=1e-4,x3=0").at("linearization");
+    EXPECT_TRUE(near(zero.at("A").at(1).at(2), 0.0));
+    EXPECT_EQ(zero.at("controllability_rank").get<int>(), 1);
 }
 
 TEST(Cli, EvalStatesNotGivenAreZero) {

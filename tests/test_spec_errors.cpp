@@ -524,9 +524,24 @@ const std::vector<std::string> kNestings = {"parentheses", "sin", "signs", "minu
 TEST(SpecErrors, NestingUpToTheLimitIsRead) {
     for (const std::string& kind : kNestings) {
         SCOPED_TRACE(kind);
-        const Compiled c = compile_model(parse_spec(with_nested_rate(kind, kMaxExpressionNesting), "deep.toml"));
+        // Calls have their own, lower limit (below).
+        const int levels = kind == "sin" ? kMaxFunctionNesting : kMaxExpressionNesting;
+        const Compiled c = compile_model(parse_spec(with_nested_rate(kind, levels), "deep.toml"));
         EXPECT_EQ(c.laws.size(), 1u);
     }
+}
+
+// Calls nested in calls: each Lie derivative of sin(sin(...(x1))) is a
+// product of all its levels, and 100 of them took 34 s to analyze (the
+// fuzzer found such specs hanging below the 200 levels above).
+TEST(SpecErrors, FunctionsNestedBeyondTheirLimitAreRefused) {
+    const std::string spec = with_nested_rate("sin", kMaxFunctionNesting + 1);
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"u - d + "),
+                         {"key `rate` of [[state]] `x3`: functions nested more than 32 deep"}));
+    // Parentheses around them do not count as calls.
+    std::string both = nested("sin", kMaxFunctionNesting);
+    for (int i = 0; i < 100; ++i) both = "(" + both + ")";
+    EXPECT_NO_THROW(parse_spec(valid_with("rate = \"-d + u\"", "rate = \"u - d + " + both + "\""), "ok.toml"));
 }
 
 TEST(SpecErrors, NestingBeyondTheLimitIsRefused) {
@@ -591,7 +606,8 @@ TEST(SpecErrorsExecutable, NestingAtTheLimitRunsAndBeyondItIsRefused) {
     for (const std::string& kind : kNestings) {
         SCOPED_TRACE(kind);
         const ScratchDir input, output;
-        const std::string at_limit = input.write("deep.toml", with_nested_rate(kind, kMaxExpressionNesting));
+        const int levels = kind == "sin" ? kMaxFunctionNesting : kMaxExpressionNesting;
+        const std::string at_limit = input.write("deep.toml", with_nested_rate(kind, levels));
         for (const std::vector<std::string>& args :
              {std::vector<std::string>{"analyze", at_limit}, {"eval", at_limit, "--at", "x1=0.5"},
               {"generate", at_limit, "-o", output.path()}}) {
@@ -744,8 +760,10 @@ namespace {
 TEST(SpecErrors, DivisorThatTheParametersMakeZero) {
     const std::string spec = "name = \"km\"\n[parameters]\nk = 1.5\nm = 1.5\n[[state]]\nname = \"x1\"\nrate = \"x2\"\n"
                              "[[state]]\nname = \"x2\"\nrate = \"u/(k - m)\"\n[[input]]\nname = \"u\"\n";
+    // (The part is printed as GiNaC holds it, 1/(k - m) or -1/(m - k): its
+    // term order follows addresses.)
     EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"u/(k - m)\""),
-                         {"key `rate` of [[state]] `x2`: `1/(k - m)` is undefined (division by zero) with the parameters "
+                         {"key `rate` of [[state]] `x2`: `", "` is undefined (division by zero) with the parameters "
                           "`k` = 1.5, `m` = 1.5"}));
     std::string fine = spec;
     fine.replace(fine.find("m = 1.5"), 7, "m = 1.25");

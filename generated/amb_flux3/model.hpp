@@ -102,4 +102,36 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 5 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
+        const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+    static_cast<void>(u);
+    static_cast<void>(d);
+    ctrlgen::Matrix<Scalar, kStates, kStates> out{};
+    out(0, 0) = Scalar(0);
+    out(0, 1) = Scalar(1);
+    out(0, 2) = Scalar(0);
+    out(1, 0) = Scalar(0);
+    out(1, 1) = Scalar(0);
+    out(1, 2) = (Scalar(2)/(p.Ag*p.m*p.mu0))*std::abs(x[2]);
+    out(2, 0) = Scalar(0);
+    out(2, 1) = Scalar(0);
+    out(2, 2) = Scalar(0);
+    return out;
+}
+
+// C = dh/dx, the Jacobian of outputs(). 0 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(p);
+    static_cast<void>(x);
+    ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
+    out(0, 0) = Scalar(1);
+    out(0, 1) = Scalar(0);
+    out(0, 2) = Scalar(0);
+    return out;
+}
+
 }  // namespace amb_flux3

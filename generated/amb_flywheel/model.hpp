@@ -253,4 +253,140 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 84 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
+        const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+    static_cast<void>(d);
+    ctrlgen::Matrix<Scalar, kStates, kStates> out{};
+    out(0, 0) = Scalar(0);
+    out(0, 1) = Scalar(0);
+    out(0, 2) = Scalar(0);
+    out(0, 3) = Scalar(0);
+    out(0, 4) = Scalar(1);
+    out(0, 5) = Scalar(0);
+    out(0, 6) = Scalar(0);
+    out(0, 7) = Scalar(0);
+    out(1, 0) = Scalar(0);
+    out(1, 1) = Scalar(0);
+    out(1, 2) = Scalar(0);
+    out(1, 3) = Scalar(0);
+    out(1, 4) = Scalar(0);
+    out(1, 5) = Scalar(1);
+    out(1, 6) = Scalar(0);
+    out(1, 7) = Scalar(0);
+    out(2, 0) = Scalar(0);
+    out(2, 1) = Scalar(0);
+    out(2, 2) = Scalar(0);
+    out(2, 3) = Scalar(0);
+    out(2, 4) = Scalar(0);
+    out(2, 5) = Scalar(0);
+    out(2, 6) = Scalar(1);
+    out(2, 7) = Scalar(0);
+    out(3, 0) = Scalar(0);
+    out(3, 1) = Scalar(0);
+    out(3, 2) = Scalar(0);
+    out(3, 3) = Scalar(0);
+    out(3, 4) = Scalar(0);
+    out(3, 5) = Scalar(0);
+    out(3, 6) = Scalar(0);
+    out(3, 7) = Scalar(1);
+    const Scalar t0 = Scalar(1)/p.M;
+    const Scalar t1 = Scalar(2)*(p.l_u*p.l_u/p.I_r + t0)*p.K;
+    const Scalar t2 = p.X0 - x[0];
+    const Scalar t3 = p.X0 + x[0];
+    const Scalar t4 = u[0]/(t2*t2*t2) + u[2]/(t3*t3*t3);
+    out(4, 0) = t1*t4;
+    const Scalar t5 = Scalar(2)*(p.l_l*p.l_u/p.I_r - t0)*p.K;
+    const Scalar t6 = p.X0 - x[1];
+    const Scalar t7 = p.X0 + x[1];
+    const Scalar t8 = u[4]/(t6*t6*t6) + u[6]/(t7*t7*t7);
+    out(4, 1) = -t5*t8;
+    out(4, 2) = Scalar(0);
+    out(4, 3) = Scalar(0);
+    out(4, 4) = Scalar(0);
+    out(4, 5) = Scalar(0);
+    const Scalar t9 = p.l_l + p.l_u;
+    const Scalar t10 = p.I_a*p.l_u*p.omega/(t9*p.I_r);
+    out(4, 6) = t10;
+    const Scalar t11 = -p.I_a*p.l_u*p.omega/(t9*p.I_r);
+    out(4, 7) = t11;
+    out(5, 0) = -t5*t4;
+    const Scalar t12 = Scalar(2)*(p.l_l*p.l_l/p.I_r + t0)*p.K;
+    out(5, 1) = t12*t8;
+    out(5, 2) = Scalar(0);
+    out(5, 3) = Scalar(0);
+    out(5, 4) = Scalar(0);
+    out(5, 5) = Scalar(0);
+    const Scalar t13 = -p.I_a*p.l_l*p.omega/(t9*p.I_r);
+    out(5, 6) = t13;
+    const Scalar t14 = p.I_a*p.l_l*p.omega/(t9*p.I_r);
+    out(5, 7) = t14;
+    out(6, 0) = Scalar(0);
+    out(6, 1) = Scalar(0);
+    const Scalar t15 = p.Y0 - x[2];
+    const Scalar t16 = p.Y0 + x[2];
+    const Scalar t17 = u[1]/(t15*t15*t15) + u[3]/(t16*t16*t16);
+    out(6, 2) = t1*t17;
+    const Scalar t18 = p.Y0 - x[3];
+    const Scalar t19 = p.Y0 + x[3];
+    const Scalar t20 = u[5]/(t18*t18*t18) + u[7]/(t19*t19*t19);
+    out(6, 3) = -t5*t20;
+    out(6, 4) = t11;
+    out(6, 5) = t10;
+    out(6, 6) = Scalar(0);
+    out(6, 7) = Scalar(0);
+    out(7, 0) = Scalar(0);
+    out(7, 1) = Scalar(0);
+    out(7, 2) = -t5*t17;
+    out(7, 3) = t12*t20;
+    out(7, 4) = t14;
+    out(7, 5) = t13;
+    out(7, 6) = Scalar(0);
+    out(7, 7) = Scalar(0);
+    return out;
+}
+
+// C = dh/dx, the Jacobian of outputs(). 0 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(p);
+    static_cast<void>(x);
+    ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
+    out(0, 0) = Scalar(1);
+    out(0, 1) = Scalar(0);
+    out(0, 2) = Scalar(0);
+    out(0, 3) = Scalar(0);
+    out(0, 4) = Scalar(0);
+    out(0, 5) = Scalar(0);
+    out(0, 6) = Scalar(0);
+    out(0, 7) = Scalar(0);
+    out(1, 0) = Scalar(0);
+    out(1, 1) = Scalar(1);
+    out(1, 2) = Scalar(0);
+    out(1, 3) = Scalar(0);
+    out(1, 4) = Scalar(0);
+    out(1, 5) = Scalar(0);
+    out(1, 6) = Scalar(0);
+    out(1, 7) = Scalar(0);
+    out(2, 0) = Scalar(0);
+    out(2, 1) = Scalar(0);
+    out(2, 2) = Scalar(1);
+    out(2, 3) = Scalar(0);
+    out(2, 4) = Scalar(0);
+    out(2, 5) = Scalar(0);
+    out(2, 6) = Scalar(0);
+    out(2, 7) = Scalar(0);
+    out(3, 0) = Scalar(0);
+    out(3, 1) = Scalar(0);
+    out(3, 2) = Scalar(0);
+    out(3, 3) = Scalar(1);
+    out(3, 4) = Scalar(0);
+    out(3, 5) = Scalar(0);
+    out(3, 6) = Scalar(0);
+    out(3, 7) = Scalar(0);
+    return out;
+}
+
 }  // namespace amb_flywheel

@@ -118,4 +118,49 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 18 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
+        const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+    static_cast<void>(u);
+    static_cast<void>(d);
+    ctrlgen::Matrix<Scalar, kStates, kStates> out{};
+    out(0, 0) = Scalar(0);
+    out(0, 1) = Scalar(1);
+    out(0, 2) = Scalar(0);
+    out(0, 3) = Scalar(0);
+    out(1, 0) = Scalar(0);
+    out(1, 1) = Scalar(0);
+    const Scalar t0 = Scalar(2)/(p.Ag*p.m*p.mu0);
+    out(1, 2) = t0*x[2];
+    out(1, 3) = -t0*x[3];
+    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
+    out(2, 0) = t1*x[2];
+    out(2, 1) = Scalar(0);
+    out(2, 2) = -t1*(p.s0 - x[0]);
+    out(2, 3) = Scalar(0);
+    out(3, 0) = -t1*x[3];
+    out(3, 1) = Scalar(0);
+    out(3, 2) = Scalar(0);
+    out(3, 3) = -t1*(p.s0 + x[0]);
+    return out;
+}
+
+// C = dh/dx, the Jacobian of outputs(). 11 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
+    ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
+    const Scalar t0 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    out(0, 0) = -t0*x[2];
+    out(0, 1) = Scalar(0);
+    out(0, 2) = t0*(p.s0 - x[0]);
+    out(0, 3) = Scalar(0);
+    out(1, 0) = t0*x[3];
+    out(1, 1) = Scalar(0);
+    out(1, 2) = Scalar(0);
+    out(1, 3) = t0*(p.s0 + x[0]);
+    return out;
+}
+
 }  // namespace amb_selfsensing4

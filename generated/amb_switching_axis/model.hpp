@@ -108,4 +108,31 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 17 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
+        const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+    static_cast<void>(d);
+    ctrlgen::Matrix<Scalar, kStates, kStates> out{};
+    out(0, 0) = Scalar(0);
+    out(0, 1) = Scalar(1);
+    const Scalar t0 = p.X0 - x[0];
+    const Scalar t1 = p.X0 + x[0];
+    out(1, 0) = (Scalar(2)*(p.l_u*p.l_u/p.I_r + Scalar(1)/p.M)*p.K)*(u[0]/(t0*t0*t0) + u[1]/(t1*t1*t1));
+    out(1, 1) = Scalar(0);
+    return out;
+}
+
+// C = dh/dx, the Jacobian of outputs(). 0 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(p);
+    static_cast<void>(x);
+    ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
+    out(0, 0) = Scalar(1);
+    out(0, 1) = Scalar(0);
+    return out;
+}
+
 }  // namespace amb_switching_axis

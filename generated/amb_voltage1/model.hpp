@@ -138,4 +138,70 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 76 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
+        const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
+    static_cast<void>(d);
+    ctrlgen::Matrix<Scalar, kStates, kStates> out{};
+    out(0, 0) = Scalar(0);
+    out(0, 1) = Scalar(1);
+    out(0, 2) = Scalar(0);
+    out(0, 3) = Scalar(0);
+    const Scalar t0 = Scalar(2)*p.k/p.M;
+    const Scalar t1 = p.X0 - x[0];
+    const Scalar t2 = p.eps + x[2];
+    const Scalar t3 = p.X0 + x[0];
+    const Scalar t4 = p.eps + x[3];
+    out(1, 0) = t0*(t2*t2/(t1*t1*t1) + t4*t4/(t3*t3*t3));
+    out(1, 1) = Scalar(0);
+    const Scalar t5 = Scalar(1)/(t1*t1);
+    out(1, 2) = t0*t2*t5;
+    const Scalar t6 = Scalar(1)/(t3*t3);
+    out(1, 3) = -t0*t4*t6;
+    const Scalar t7 = Scalar(0.5)/p.k;
+    const Scalar t8 = Scalar(2)*p.k;
+    const Scalar t9 = Scalar(-2)*p.eps;
+    const Scalar t10 = Scalar(1)/t1;
+    out(2, 0) = (t7*(t8*t2*t5*x[1] + p.R*x[2] - u[0])*t1 + (t9 - Scalar(2)*x[2])*t10*x[1])*t10;
+    out(2, 1) = -t2*t10;
+    out(2, 2) = -t7*(t8*t5*x[1] + p.R)*t1;
+    out(2, 3) = Scalar(0);
+    const Scalar t11 = Scalar(1)/t3;
+    out(3, 0) = (t7*(t8*t4*t6*x[1] - p.R*x[3] + u[1])*t3 + (t9 - Scalar(2)*x[3])*t11*x[1])*t11;
+    out(3, 1) = t4*t11;
+    out(3, 2) = Scalar(0);
+    out(3, 3) = t7*(t8*t6*x[1] - p.R)*t3;
+    return out;
+}
+
+// C = dh/dx, the Jacobian of outputs(). 24 operations.
+template <typename Scalar>
+inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
+        const StateVector<Scalar>& x) noexcept {
+    ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
+    out(0, 0) = Scalar(1);
+    out(0, 1) = Scalar(0);
+    out(0, 2) = Scalar(0);
+    out(0, 3) = Scalar(0);
+    const Scalar t0 = Scalar(2)*p.k;
+    const Scalar t1 = p.X0 - x[0];
+    const Scalar t2 = p.eps + x[2];
+    const Scalar t3 = p.X0 + x[0];
+    const Scalar t4 = p.eps + x[3];
+    out(1, 0) = t0*(t2*t2/(t1*t1*t1) + t4*t4/(t3*t3*t3));
+    out(1, 1) = Scalar(0);
+    out(1, 2) = t0*t2/(t1*t1);
+    out(1, 3) = -t0*t4/(t3*t3);
+    out(2, 0) = Scalar(0);
+    out(2, 1) = Scalar(0);
+    out(2, 2) = Scalar(1);
+    out(2, 3) = Scalar(0);
+    out(3, 0) = Scalar(0);
+    out(3, 1) = Scalar(0);
+    out(3, 2) = Scalar(0);
+    out(3, 3) = Scalar(1);
+    return out;
+}
+
 }  // namespace amb_voltage1

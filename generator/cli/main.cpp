@@ -1,6 +1,7 @@
 // ctrlgen: generate, analyze, eval. Exit 0 on success, 1 on bad input (the
 // spec), 2 on bad usage (the command line).
 #include "analysis/derivation.hpp"
+#include "analysis/lie.hpp"
 #include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "spec/parse.hpp"
@@ -10,6 +11,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <Eigen/Dense>
 
 #include <cerrno>
 #include <cmath>
@@ -71,7 +73,8 @@ const char* const kEvalHelp =
     "object: model, definitions (name: value), f, g, outputs (name, relative_degree or\n"
     "null with a diagnostic,\n"
     "lie_f, lg_lf), decoupling_matrix, decoupling (defined, singular_everywhere and a\n"
-    "diagnostic when either fails), flat_outputs (functions, relative_degrees,\n"
+    "diagnostic when either fails), linearization (A, B, C at the point, eigenvalues of A,\n"
+    "controllability_rank, observability_rank), flat_outputs (functions, relative_degrees,\n"
     "decoupling_matrix; when the flatness analysis ran, see analyze --help), controllers\n"
     "(u, mode and the law's signals; a law that switches with hysteresis is evaluated as\n"
     "on its first call).\n";
@@ -353,6 +356,71 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
 
 json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
+// The plant linearised at the point: A = d(dx/dt)/dx, B = g(x), C = dh/dx
+// (what an EKF or an MPC needs), the eigenvalues of A, and the numerical
+// ranks of the controllability and observability matrices [B AB ...] and
+// [C; CA; ...] (Eigen's FullPivLU after scaling each matrix to its largest
+// entry; a rank is null where a number has no value at the point).
+template <typename Value>
+json linearization_json(const Model& m, const Value& value) {
+    const unsigned n = static_cast<unsigned>(m.states.size()), k = static_cast<unsigned>(m.inputs.size()),
+                   o = static_cast<unsigned>(m.outputs.size());
+    GiNaC::matrix rates(n, 1), h(o ? o : 1, 1);
+    for (unsigned i = 0; i < n; ++i) rates(i, 0) = m.rate(i, 0);
+    for (unsigned i = 0; i < o; ++i) h(i, 0) = m.outputs[i].expr;
+    const GiNaC::matrix dA = jacobian(rates, m.state_symbols()), dC = jacobian(h, m.state_symbols());
+    Eigen::MatrixXd A(n, n), B(n, k), C(o, n);
+    bool finite = true;
+    auto entry = [&](const GiNaC::ex& e) {
+        const double v = value(e);
+        finite = finite && std::isfinite(v);
+        return v;
+    };
+    for (unsigned i = 0; i < n; ++i)
+        for (unsigned j = 0; j < n; ++j) A(i, j) = entry(dA(i, j));
+    for (unsigned i = 0; i < n; ++i)
+        for (unsigned j = 0; j < k; ++j) B(i, j) = entry(m.g(i, j));
+    for (unsigned i = 0; i < o; ++i)
+        for (unsigned j = 0; j < n; ++j) C(i, j) = entry(dC(i, j));
+    auto rows = [](const Eigen::MatrixXd& M) {
+        json out = json::array();
+        for (Eigen::Index i = 0; i < M.rows(); ++i) {
+            json row = json::array();
+            for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(number(M(i, j)));
+            out.push_back(row);
+        }
+        return out;
+    };
+    json l;
+    l["A"] = rows(A);
+    l["B"] = rows(B);
+    l["C"] = rows(C);
+    l["eigenvalues"] = json::array();
+    l["controllability_rank"] = nullptr;
+    l["observability_rank"] = nullptr;
+    if (!finite || n == 0) return l;
+    const Eigen::VectorXcd eigenvalues = A.eigenvalues();
+    for (Eigen::Index i = 0; i < eigenvalues.size(); ++i)
+        l["eigenvalues"].push_back(json::array({eigenvalues(i).real(), eigenvalues(i).imag()}));
+    auto rank = [](Eigen::MatrixXd M) {
+        const double scale = M.cwiseAbs().maxCoeff();
+        if (!(scale > 0)) return Eigen::Index(0);
+        M /= scale;
+        return Eigen::FullPivLU<Eigen::MatrixXd>(M).rank();
+    };
+    Eigen::MatrixXd controllability(n, n * k), observability(n * o, n);
+    Eigen::MatrixXd AkB = B, CAk = C;
+    for (unsigned i = 0; i < n; ++i) {
+        if (k) controllability.middleCols(i * k, k) = AkB;
+        if (o) observability.middleRows(i * o, o) = CAk;
+        AkB = A * AkB;
+        CAk = CAk * A;
+    }
+    l["controllability_rank"] = k ? rank(controllability) : 0;
+    l["observability_rank"] = o ? rank(observability) : 0;
+    return l;
+}
+
 int run_eval(const Compiled& c, const std::string& at, const std::string& set, bool as_json) {
     const Model& m = c.model;
     std::map<std::string, double> values;
@@ -439,6 +507,7 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     j["decoupling"]["defined"] = d.decoupling.defined;
     j["decoupling"]["singular_everywhere"] = d.decoupling.singular_everywhere;
     if (!d.decoupling.diagnostic.empty()) j["decoupling"]["diagnostic"] = d.decoupling.diagnostic;
+    j["linearization"] = linearization_json(m, value);
     j["flat_outputs"] = json::array();
     const std::vector<FlatOutputCandidate> none;
     for (const FlatOutputCandidate& cand : c.flatness ? c.flatness->candidates : none) {
@@ -495,6 +564,11 @@ int run_eval(const Compiled& c, const std::string& at, const std::string& set, b
     }
     std::cout << "decoupling matrix = " << j["decoupling_matrix"].dump() << "\n";
     if (j["decoupling"].contains("diagnostic")) std::cout << "  " << j["decoupling"]["diagnostic"].get<std::string>() << "\n";
+    const json& l = j["linearization"];
+    std::cout << "linearization: A = " << l["A"].dump() << ", B = " << l["B"].dump() << ", C = " << l["C"].dump()
+              << "\n  eigenvalues of A = " << l["eigenvalues"].dump() << ", controllability rank "
+              << l["controllability_rank"].dump() << ", observability rank " << l["observability_rank"].dump() << " of "
+              << m.states.size() << "\n";
     for (const auto& [name, cj] : j["controllers"].items()) std::cout << "controller " << name << ": " << cj.dump() << "\n";
     return 0;
 }

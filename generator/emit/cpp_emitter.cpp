@@ -1,5 +1,7 @@
 #include "emit/cpp_emitter.hpp"
 
+#include "analysis/lie.hpp"
+
 #include "emit/expression_graph.hpp"
 #include "emit/layout.hpp"
 #include "emit/sha256.hpp"
@@ -219,6 +221,23 @@ std::string model_header(const Model& model) {
                   "StateVector<Scalar>", "rate",
                   px + ", const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d", rate, 4);
     s += function("y = h(x).", "OutputVector<Scalar>", "outputs", px, h, 2);
+    // The linearisation an EKF or an MPC needs: A = d(dx/dt)/dx at (x, u, d)
+    // and C = dh/dx (B = d(dx/dt)/du is input_matrix: the plant is affine in u).
+    const lst x = model.state_symbols();
+    matrix rates(n, 1), h_column(static_cast<unsigned>(o), 1);
+    for (unsigned i = 0; i < n; ++i) rates(i, 0) = model.rate(i, 0);
+    for (unsigned k = 0; k < o; ++k) h_column(k, 0) = model.outputs[k].expr;
+    const matrix A = jacobian(rates, x), C = jacobian(h_column, x);
+    std::vector<Assignment> a, c;
+    for (unsigned i = 0; i < n; ++i)
+        for (unsigned j = 0; j < n; ++j) a.push_back({fmt::format("out({}, {})", i, j), A(i, j)});
+    for (unsigned k = 0; k < o; ++k)
+        for (unsigned j = 0; j < n; ++j) c.push_back({fmt::format("out({}, {})", k, j), C(k, j)});
+    s += function("A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix).",
+                  "ctrlgen::Matrix<Scalar, kStates, kStates>", "state_jacobian",
+                  px + ", const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d", a, 4);
+    s += function("C = dh/dx, the Jacobian of outputs().", "ctrlgen::Matrix<Scalar, kOutputs, kStates>", "output_jacobian",
+                  px, c, 2);
     s += "}  // namespace " + model.name + "\n";
     return s;
 }

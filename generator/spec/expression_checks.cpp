@@ -271,6 +271,26 @@ private:
 
 }  // namespace
 
+void check_function_nesting(const std::string& text, const Location& where, const std::string& context) {
+    const std::vector<Token> tokens = tokens_of(text);
+    std::vector<bool> open;  // per open parenthesis: a call's?
+    int calls = 0;
+    for (size_t i = 0; i < tokens.size(); ++i) {
+        if (is(tokens, i, "(")) {
+            const bool call = i > 0 && tokens[i - 1].kind == Token::name;
+            open.push_back(call);
+            calls += call;
+            if (calls > kMaxFunctionNesting)
+                throw SpecError(where, context + ": functions nested more than " + std::to_string(kMaxFunctionNesting) +
+                                           " deep: the derivatives a law needs of such a nest grow with the fourth "
+                                           "power of its depth");
+        } else if (is(tokens, i, ")") && !open.empty()) {
+            calls -= open.back();
+            open.pop_back();
+        }
+    }
+}
+
 std::string with_signs_bound(const std::string& text) {
     const std::vector<Token> tokens = tokens_of(text);
     bool any = false;

@@ -32,6 +32,16 @@ inline constexpr int kMaxExpressionDepth = 1000;
 // the name before it as unknown (`x` for `x₁`).
 void check_expression_characters(const std::string& text, const Location& where, const std::string& context);
 
+// At most this many function calls inside one another (sin(cos(...))): the
+// chain rule makes each Lie derivative of such a nest a product of all its
+// levels, and a law's derivatives of it cost about the fourth power of the
+// depth (100 sines deep: 34 s to analyze amb_voltage1 with it as an output,
+// 40: 0.8 s). Models nest two or three.
+inline constexpr int kMaxFunctionNesting = 32;
+
+// Refuses text with calls nested deeper than kMaxFunctionNesting.
+void check_function_nesting(const std::string& text, const Location& where, const std::string& context);
+
 // Refuses text nested deeper than kMaxExpressionNesting.
 void check_expression_nesting(const std::string& text, const Location& where, const std::string& context);
 

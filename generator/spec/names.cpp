@@ -59,7 +59,7 @@ const std::set<std::string>& model_namespace_names() {
     static const std::set<std::string> names = {
         "kStates", "kInputs", "kDisturbances", "kOutputs", "state", "input", "disturbance", "output",
         "StateVector", "InputVector", "DisturbanceVector", "OutputVector", "Params", "drift", "input_matrix",
-        "rate", "outputs",
+        "rate", "outputs", "state_jacobian", "output_jacobian",
         // The files of the model's folder beside the controllers' headers.
         "model", "derivation"};
     return names;

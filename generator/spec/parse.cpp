@@ -160,6 +160,7 @@ void check_expression_shape(const ex& e, const std::string& text, const Location
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
     check_expression_characters(text, where, context);
     check_expression_nesting(text, where, context);
+    check_function_nesting(text, where, context);
     const std::string spelled = spelled_for_ginac(with_signs_bound(text), table, where, context);
     try {
         symtab with_pi = table;
