@@ -980,11 +980,18 @@ std::optional<UndefinedPart> undefined_with(const Model& model, const lst& value
         const auto found = smallest_undefined(e, zeros);
         if (!found) continue;
         UndefinedPart part{where, owner, found->first, found->second, {}};
-        for (const ex& relation : zeros)
-            if (found->first.has(relation.lhs()))
-                part.zero_parameters.push_back(
-                    "`" + to_text(relation.lhs()) + "` = " +
-                    (is_a<numeric>(relation.rhs()) ? fmt::format("{}", double_of(ex_to<numeric>(relation.rhs()))) : to_text(relation.rhs())));
+        // The parameters of the part at 0, which say why; without one, all
+        // of the part's (k = m in 1/(k - m)).
+        auto named = [&](bool zero_only) {
+            for (const ex& relation : zeros)
+                if (found->first.has(relation.lhs()) && (!zero_only || relation.rhs().is_zero()))
+                    part.zero_parameters.push_back(
+                        "`" + to_text(relation.lhs()) + "` = " +
+                        (is_a<numeric>(relation.rhs()) ? fmt::format("{}", double_of(ex_to<numeric>(relation.rhs())))
+                                                       : to_text(relation.rhs())));
+        };
+        named(true);
+        if (part.zero_parameters.empty()) named(false);
         return part;
     }
     return std::nullopt;
