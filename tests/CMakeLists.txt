@@ -76,6 +76,7 @@ add_test(NAME readme_example
 # the seeds for a bounded minute (longer on demand: ctrlgen_fuzz --seconds N).
 add_executable(ctrlgen_fuzz fuzz/fuzz_specs.cpp)
 target_link_libraries(ctrlgen_fuzz PRIVATE ctrlgen_core)
+target_include_directories(ctrlgen_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ctrlgen_fuzz PRIVATE
   CTRLGEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CTRLGEN_EXE="$<TARGET_FILE:ctrlgen>"

@@ -27,13 +27,6 @@ using GiNaC::lst;
 
 namespace {
 
-std::string read(const fs::path& path) {
-    std::ifstream in(path);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 std::string command_output(const std::string& command) {
     std::string out;
     FILE* pipe = ::popen(command.c_str(), "r");
@@ -91,14 +84,14 @@ std::set<std::string> generated_identifiers() {
         if (!folder.is_directory()) continue;
         for (const auto& file : fs::directory_iterator(folder.path()))
             if (file.path().extension() == ".hpp")
-                for (const std::string& name : identifiers_of(read(file.path())))
+                for (const std::string& name : identifiers_of(test::file_bytes(file.path().string())))
                     models_using[name].insert(folder.path().filename().string());
     }
     std::set<std::string> names;
     for (const auto& [name, models] : models_using)
         if (models.size() >= 2) names.insert(name);
     for (const auto& file : fs::directory_iterator(fs::path(CTRLGEN_SOURCE_DIR) / "runtime" / "ctrlgen"))
-        for (const std::string& name : identifiers_of(read(file.path()))) names.insert(name);
+        for (const std::string& name : identifiers_of(test::file_bytes(file.path().string()))) names.insert(name);
     return names;
 }
 
@@ -219,7 +212,7 @@ TEST_P(SpecNames, EveryAcceptedNameGivesTheLawEveryOtherAFileLineError) {
                                 "' -std=gnu++17 -O0 -Wall -Wextra -Wpedantic -Wconversion -Werror -I'" + dir.string() +
                                 "' -I'" + CTRLGEN_SOURCE_DIR + "/runtime' '" + (dir / "driver.cpp").string() + "' -o '" +
                                 (dir / "driver").string() + "' 2> '" + (dir / "compile.log").string() + "'";
-    ASSERT_EQ(std::system(compile.c_str()), 0) << compile << "\n" << read(dir / "compile.log").substr(0, 4000);
+    ASSERT_EQ(std::system(compile.c_str()), 0) << compile << "\n" << test::file_bytes((dir / "compile.log").string()).substr(0, 4000);
     std::istringstream lines(command_output("'" + (dir / "driver").string() + "'"));
     size_t compared = 0;
     for (std::string model; lines >> model;) {

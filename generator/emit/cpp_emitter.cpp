@@ -251,6 +251,15 @@ std::string conjunction(const std::vector<std::string>& relations) {
     return s;
 }
 
+// Every signal as its expression in the law's inputs (signals use earlier
+// ones): the controller's rates, their linearity and the fault test are read
+// through them.
+lst signal_expressions(const Law& law) {
+    lst signals;
+    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+    return signals;
+}
+
 // The measurements a NaN could hide in: a finite u computed from a NaN
 // measurement. Arithmetic carries a NaN into u, which the fault test sees;
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
@@ -258,8 +267,7 @@ std::string conjunction(const std::vector<std::string>& relations) {
 // mode's inputs do not use, and a measurement under a sign() or side().
 // Only those are tested with u, so that a law without branches pays for u.
 std::vector<std::string> maskable_measurements(const Law& law, const std::string& measured) {
-    lst signals;
-    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
+    const lst signals = signal_expressions(law);
     auto expanded = [&](const ex& e) { return e.subs(signals); };
     std::vector<ex> choice, uses;
     for (const Decision& d : law.decisions)
@@ -495,12 +503,12 @@ private:
     }
 
     const Law& law_;
-    const std::string fault_test_;
     bool signals_ = true;
     int operations_ = 0;
     const std::string indent_ = "    ";
     int counter_ = 0;
     ExpressionGraph graph_;
+    const std::string fault_test_;
     std::unique_ptr<CppBlock> top_;
     std::map<const basic*, int> nodes_;  // keys: the law's own expressions, which outlive this
     lst inline_;
@@ -527,14 +535,6 @@ struct LinearStates {
     std::vector<std::string> inputs;  // C++ text of each w_j
     std::vector<std::vector<numeric>> A, B;
 };
-
-// Every signal as its expression in the law's inputs (signals use earlier
-// ones): the controller's rates and their linearity are read through them.
-lst signal_expressions(const Law& law) {
-    lst signals;
-    for (const Signal& sig : law.signals) signals.append(sig.symbol == sig.expr.subs(signals));
-    return signals;
-}
 
 std::optional<LinearStates> linear_states(const Law& law, const lst& signals, const std::string& measured) {
     std::map<std::string, std::string> input_text;  // name -> C++ text, for measurements and outputs

@@ -155,10 +155,6 @@ void check_expression_depth(const GiNaC::ex& e, const std::string& text, const L
     }
 }
 
-}  // namespace ctrlgen
-
-namespace ctrlgen {
-
 namespace {
 
 struct Token {

@@ -49,10 +49,6 @@ void check_expression_nesting(const std::string& text, const Location& where, co
 void check_expression_depth(const GiNaC::ex& e, const std::string& text, const Location& where,
                             const std::string& context);
 
-}  // namespace ctrlgen
-
-namespace ctrlgen {
-
 // The text with every sign that follows an operator bound to its operand in
 // parentheses: x*-y + z -> x*(-y) + z, x^-2*y -> x^(-2)*y, x - -y + z ->
 // x - (-y) + z. GiNaC's parser reads such a sign as applying to all that

@@ -343,13 +343,16 @@ std::string ginac_reason(const std::exception& error) {
     return colon == std::string::npos ? reason : reason.substr(colon + 4);
 }
 
-numeric numeric_of(double value) {
-    if (std::fpclassify(value) != FP_SUBNORMAL) return numeric(value);
+numeric exact_rational(double value) {
     // value = mantissa 2^(exponent - 53), both integers, exactly.
     int exponent = 0;
     const double fraction = std::frexp(value, &exponent);
     const numeric mantissa(static_cast<long>(std::ldexp(fraction, 53)));
     return mantissa * numeric(2).power(exponent - 53);
+}
+
+numeric numeric_of(double value) {
+    return std::fpclassify(value) == FP_SUBNORMAL ? exact_rational(value) : numeric(value);
 }
 
 double double_of(const numeric& n) {

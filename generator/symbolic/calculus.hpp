@@ -48,6 +48,10 @@ std::vector<GiNaC::ex> symbols_of(const std::vector<GiNaC::ex>& expressions);
 // exact rational for a subnormal one (CLN's double-floats have none:
 // numeric(1e-320) throws "floating point underflow").
 GiNaC::numeric numeric_of(double value);
+// A double as the exact rational it is (m 2^e with an integer m of 53 bits):
+// arithmetic on it is exact, so its results do not depend on the order of
+// the terms (which in GiNaC follows addresses).
+GiNaC::numeric exact_rational(double value);
 // A real GiNaC number as the nearest double, subnormals included (CLN's own
 // conversion flushes a value below the smallest normal double to 0).
 double double_of(const GiNaC::numeric& n);

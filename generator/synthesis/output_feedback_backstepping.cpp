@@ -62,13 +62,6 @@ double value(const ex& e, const lst& point) { return value_at(e, point); }
 // generated code must not.
 double rounded(double v) { return std::stod(fmt::format("{:.12g}", v)); }
 
-// v exactly, as a rational: a double is m 2^e with an integer m of 53 bits.
-numeric exact(double v) {
-    int e = 0;
-    const double m = std::frexp(v, &e);
-    return numeric(static_cast<long>(std::ldexp(m, 53))) * numeric(2).power(numeric(e - 53));
-}
-
 // The point with its numbers exact, so that an expression evaluated there
 // with exact arithmetic has one value, whatever the order of its terms (in
 // double, that order is GiNaC's, which follows addresses).
@@ -77,7 +70,7 @@ lst exact_point(const lst& point) {
     for (const ex& relation : point) {
         const ex value = relation.rhs();
         out.append(relation.lhs() == (is_a<numeric>(value) && ex_to<numeric>(value).is_real()
-                                          ? ex(exact(ex_to<numeric>(value).to_double()))
+                                          ? ex(exact_rational(double_of(ex_to<numeric>(value))))
                                           : value));
     }
     return out;
@@ -399,12 +392,12 @@ void rotor_linear_part(Design& d) {
         }
         const matrix Bt = G.mul(G.transpose()).inverse().mul(G).mul(dr.transpose());
         for (unsigned r = 0; r < nr; ++r)
-            for (unsigned k = 0; k < nf; ++k) B(r, k) = rounded(ex_to<numeric>(Bt(k, r)).to_double());
+            for (unsigned k = 0; k < nf; ++k) B(r, k) = rounded(double_of(ex_to<numeric>(Bt(k, r))));
         for (size_t r = 0; r < nr; ++r) {
             ex linear = rotor_rate[r];
-            for (size_t k = 0; k < nf; ++k) linear -= exact(B(r, k)) * F[k];
+            for (size_t k = 0; k < nf; ++k) linear -= exact_rational(B(r, k)) * F[k];
             for (size_t i = 0; i < nr; ++i)
-                A(r, i) = rounded(exact_value(diff(linear, model.states[rotor[i]].symbol), at_exact).to_double());
+                A(r, i) = rounded(double_of(exact_value(diff(linear, model.states[rotor[i]].symbol), at_exact)));
             for (int trial = 0; trial < 5; ++trial) {
                 const lst at = d.random_point();
                 double expected = 0, scale = std::abs(value(rotor_rate[r], at));

@@ -21,6 +21,7 @@
 //
 // Exit code: 0 when every case passed, 1 when one failed, 2 on bad usage.
 #include "output_folder.hpp"
+#include "run_ctrlgen.hpp"
 #include "pipeline.hpp"
 #include "spec/parse.hpp"
 #include "synthesis/law.hpp"
@@ -60,12 +61,7 @@ enum Outcome : int {
 constexpr int kCaseSeconds = 20;
 constexpr rlim_t kCaseMemory = rlim_t(4) << 30;
 
-std::string read_file(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
+std::string read_file(const fs::path& path) { return test::file_bytes(path.string()); }
 
 // --- Mutations -------------------------------------------------------------
 
@@ -321,12 +317,6 @@ Result run_in_child(const std::string& text, const fs::path& dir) {
     }
 }
 
-std::string shell_quoted(const std::string& s) {
-    std::string out = "'";
-    for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return out + "'";
-}
-
 int shell(const std::string& command) {
     const int status = std::system(command.c_str());
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
@@ -340,12 +330,12 @@ Result check_deeply(const std::string& text, const fs::path& dir) {
     if (r.failed || !r.accepted) return r;
     const std::string compile = std::string(CTRLGEN_CXX) +
                                 " -std=c++17 -O0 -Wall -Wextra -Wpedantic -Wconversion -Werror -I" +
-                                shell_quoted(dir.string()) + " -I" + shell_quoted(std::string(CTRLGEN_SOURCE_DIR) + "/runtime") +
-                                " " + shell_quoted((dir / "driver.cpp").string()) + " -o " +
-                                shell_quoted((dir / "driver").string()) + " > " + shell_quoted((dir / "compile.log").string()) +
+                                test::shell_quoted(dir.string()) + " -I" + test::shell_quoted(std::string(CTRLGEN_SOURCE_DIR) + "/runtime") +
+                                " " + test::shell_quoted((dir / "driver.cpp").string()) + " -o " +
+                                test::shell_quoted((dir / "driver").string()) + " > " + test::shell_quoted((dir / "compile.log").string()) +
                                 " 2>&1";
     if (shell(compile) != 0) return {true, true, "accepted, but the generated code does not compile: " + read_file(dir / "compile.log").substr(0, 600)};
-    if (shell("timeout 20 " + shell_quoted((dir / "driver").string()) + " > " + shell_quoted((dir / "got.txt").string())) != 0)
+    if (shell("timeout 20 " + test::shell_quoted((dir / "driver").string()) + " > " + test::shell_quoted((dir / "got.txt").string())) != 0)
         return {true, true, "the generated code does not run"};
     std::map<std::string, double> got;
     std::map<std::string, bool> faulted;
@@ -376,10 +366,10 @@ Result check_deeply(const std::string& text, const fs::path& dir) {
     // The command line: analyze and eval exit 0 (JSON) or 1 (a spec error).
     const fs::path spec = dir / "fuzz.toml";
     std::ofstream(spec, std::ios::binary) << text;
-    for (const std::string& verb : {std::string("analyze ") + shell_quoted(spec.string()) + " --json",
-                                    std::string("eval ") + shell_quoted(spec.string()) + " --json --at x1=0.001"}) {
+    for (const std::string& verb : {std::string("analyze ") + test::shell_quoted(spec.string()) + " --json",
+                                    std::string("eval ") + test::shell_quoted(spec.string()) + " --json --at x1=0.001"}) {
         const int code = shell("timeout 60 " + std::string(CTRLGEN_EXE) + " " + verb + " > /dev/null 2> " +
-                               shell_quoted((dir / "cli.err").string()));
+                               test::shell_quoted((dir / "cli.err").string()));
         const std::string err = read_file(dir / "cli.err");
         if (code > 2 || err.find("internal error") != std::string::npos)
             return {true, true, fmt::format("`ctrlgen {}` exit {}: {}", verb.substr(0, verb.find(' ')), code, err.substr(0, 300))};
