@@ -305,6 +305,60 @@ void CppBlock::plan(const std::vector<int>& roots) {
         // The base of x^k is computed once, whatever it is.
         if (integer_power(node) && !leaf(graph_.node(node.args[0]))) hoist_.insert(node.args[0]);
     }
+    // A varying base with two or more negative powers: its reciprocal once,
+    // and its powers by products (amb_voltage4: 16 divisions fewer). In the
+    // signals' block only: in a mode's branch it measured worse on the
+    // Cortex-M4F (levitated_ball 203 -> 289 cycles, GCC then divided again
+    // where it had shared the branch's 1/x^2 with the signals').
+    std::map<int, std::set<long>> negative_powers;
+    for (const auto& [id, n] : uses) {
+        const auto& node = graph_.node(id);
+        if (integer_power(node) && node.value.is_negative() && !node.fixed && !defined(id))
+            negative_powers[node.args[0]].insert(node.value.to_long());
+    }
+    for (const auto& [base, exponents] : negative_powers)
+        if (exponents.size() >= 2 && !parent_) shared_reciprocal_.insert(base);
+}
+
+bool CppBlock::shares_reciprocal(int base) const {
+    for (const CppBlock* b = this; b; b = b->parent_)
+        if (b->shared_reciprocal_.count(base)) return true;
+    return false;
+}
+
+std::string CppBlock::reciprocal(int base) {
+    for (const CppBlock* b = this; b; b = b->parent_) {
+        const auto it = b->reciprocal_names_.find(base);
+        if (it != b->reciprocal_names_.end()) return it->second;
+    }
+    std::string text = print(base, false);
+    if (!defined(base) && graph_.node(base).op == Term::Op::add) text = "(" + text + ")";
+    const std::string name = "t" + std::to_string((*counter_)++);
+    lines_ += statement(indent_, "const Scalar " + name + " = ", "Scalar(1)/" + text, ";");
+    ++operations_;
+    reciprocal_names_[base] = name;
+    return name;
+}
+
+// x^k for integer k > 0 as products: k copies of x up to x^4, beyond that by
+// repeated squaring into temporaries (x^1000 is 15 products).
+std::string CppBlock::power_text(const std::string& b, long k) {
+    ++operations_;
+    if (k <= 4) {
+        std::string s = b;
+        for (long i = 1; i < k; ++i) s += "*" + b;
+        return s;
+    }
+    std::string result, square = b;
+    for (long e = k; e > 0; e >>= 1) {
+        if (e & 1) result += (result.empty() ? "" : "*") + square;
+        if (e > 1) {
+            const std::string name = "t" + std::to_string((*counter_)++);
+            lines_ += indent_ + "const Scalar " + name + " = " + square + "*" + square + ";\n";
+            square = name;
+        }
+    }
+    return result;
 }
 
 std::string CppBlock::take_lines() {
@@ -346,27 +400,7 @@ std::string CppBlock::text_of(int id) {
         const bool named = defined(child);
         return (!named && needs_parentheses(graph_.node(child))) ? "(" + s + ")" : s;
     };
-    // x^k for integer k > 0 as products: k copies of x up to x^4, beyond
-    // that by repeated squaring into temporaries (x^1000 is 15 products).
-    auto repeated = [&](int base, long k) {
-        const std::string b = factor(base);
-        ++operations_;
-        if (k <= 4) {
-            std::string s = b;
-            for (long i = 1; i < k; ++i) s += "*" + b;
-            return s;
-        }
-        std::string result, square = b;
-        for (long e = k; e > 0; e >>= 1) {
-            if (e & 1) result += (result.empty() ? "" : "*") + square;
-            if (e > 1) {
-                const std::string name = "t" + std::to_string((*counter_)++);
-                lines_ += indent_ + "const Scalar " + name + " = " + square + "*" + square + ";\n";
-                square = name;
-            }
-        }
-        return result;
-    };
+    auto repeated = [&](int base, long k) { return power_text(factor(base), k); };
     // A factor of a product: returns text and whether it belongs to the denominator.
     auto product_part = [&](int child, bool& denominator) -> std::string {
         const auto& c = graph_.node(child);
@@ -377,7 +411,8 @@ std::string CppBlock::text_of(int id) {
         // which a compiler folds when they are constants.)
         // (Nor for a parameter-only reciprocal read from k: 1/k.kN or 1/p.m
         // divides, as the plain call and the folded one do, and rounds as they do.)
-        if (c.op == Term::Op::power && c.value.is_negative() && !named(child) && !(hoist_.count(child) && !c.fixed)) {
+        if (c.op == Term::Op::power && c.value.is_negative() && !named(child) && !(hoist_.count(child) && !c.fixed) &&
+            !(c.value.is_integer() && shares_reciprocal(c.args[0]))) {
             denominator = true;
             const numeric e = -c.value;
             if (e.is_integer()) return e.is_equal(numeric(1)) ? factor(c.args[0]) : repeated(c.args[0], e.to_long());
@@ -451,6 +486,7 @@ std::string CppBlock::text_of(int id) {
             if (n.value.is_integer()) {
                 const long k = n.value.to_long();
                 if (k > 0) return repeated(n.args[0], k);
+                if (shares_reciprocal(n.args[0])) return power_text(reciprocal(n.args[0]), -k);
                 return "Scalar(1)/" + (k == -1 ? factor(n.args[0]) : "(" + repeated(n.args[0], -k) + ")");
             }
             if (n.value.is_equal(numeric(1, 2))) return "std::sqrt(" + print(n.args[0], true) + ")";

@@ -122,6 +122,9 @@ private:
     void count(int id, std::map<int, int>& uses, std::set<int>& seen) const;
     bool defined(int id) const;  // a temporary, or read from k
     bool named(int id) const;    // a temporary
+    bool shares_reciprocal(int base) const;
+    std::string reciprocal(int base);
+    std::string power_text(const std::string& base, long k);
 
     const ExpressionGraph& graph_;
     std::string indent_;
@@ -130,6 +133,10 @@ private:
     int* counter_;
     std::set<int> hoist_;
     std::map<int, std::string> names_;
+    // Bases with several negative powers (1/x, 1/x^2, 1/x^3): one division,
+    // 1/x, named in reciprocal_names_ where first printed, and its powers.
+    std::set<int> shared_reciprocal_;
+    std::map<int, std::string> reciprocal_names_;
     std::string lines_;
     int operations_ = 0;
     CoefficientSet* coefficients_ = nullptr;
