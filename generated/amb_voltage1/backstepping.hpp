@@ -40,6 +40,9 @@ struct Output {
     Scalar s;  // switching function of `u1`/`u2`: > 0 drives the first above the bias
     Scalar xi_star_u1;  // desired current of `u1` minus the bias, eq. (23)-(24)
     Scalar xi_star_u2;  // desired current of `u2` minus the bias, eq. (23)-(24)
+    Scalar df_star_dt;  // df_star/dt along the closed loop, the velocities' terms left out
+    Scalar ds_dt;  // ds/dt along the closed loop, the velocities' terms left out
+    Scalar ds_dx2;  // coefficient of x2 in ds/dt
     Scalar e_u1;  // current error of `u1`: xi - xi*
     Scalar phi_u1;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u1;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
@@ -50,11 +53,10 @@ struct Output {
     Scalar h_u2;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar g_u2_x2;  // coefficient of x2 in the coil's own terms of dV/dt, over e
     Scalar w_u2_x2;  // coefficient of x2 in L dxi*/dt (w of Theorem 1)
-    Scalar qa_x1;  // component x1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_x2;  // component x2 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar f_e;  // `f` of f_e = sum direction phi e, eq. (28)
+    Scalar qa_x2;  // component x2 of q_a = 2 P B_c f_e + sum e g
     Scalar qb_x2;  // component x2 of q_b = -sum e w
-    Scalar qa_xk1;  // component xk1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk2;  // component xk2 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar bpq;  // `f` of 2 B_c' P q_a
 };
 
 // What a control period needs of the law: the inputs and the mode (control() and step()
@@ -93,95 +95,83 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 241 operations (arithmetic and calls, every mode's branch counted).
+// 179 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
-    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
-    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
-    const Scalar f_star = t0 + t1;
+    const Scalar f_star = Scalar(-2056.121826171875)*memory.xk1 - Scalar(21054.6875)*memory.xk2;
     out.f_star = f_star;
-    const Scalar t2 = p.eps*p.eps;
-    const Scalar t3 = t2*p.k;
-    const Scalar t4 = p.X0 - y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = -t3*t5;
-    const Scalar t7 = p.X0 + y[0];
-    const Scalar t8 = Scalar(1)/(t7*t7);
-    const Scalar t9 = t3*t8;
-    const Scalar s = t6 + t9 + f_star;
+    const Scalar t0 = p.eps*p.eps;
+    const Scalar t1 = t0*p.k;
+    const Scalar t2 = p.X0 - y[0];
+    const Scalar t3 = Scalar(1)/t2;
+    const Scalar t4 = t3*t3;
+    const Scalar t5 = p.X0 + y[0];
+    const Scalar t6 = Scalar(1)/t5;
+    const Scalar t7 = t6*t6;
+    const Scalar s = -t1*t4 + t1*t7 + f_star;
     out.s = s;
-    const Scalar t10 = Scalar(0.5)/p.k;
-    const Scalar t11 = t4*t4;
-    const Scalar t12 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t10*(std::abs(s) + s)*t11 + t2) + t12;
+    const Scalar t8 = Scalar(0.5)/p.k;
+    const Scalar t9 = std::abs(s) + s;
+    const Scalar t10 = t2*t2;
+    const Scalar t11 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t8*t9*t10 + t0) + t11;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t13 = -s;
-    const Scalar t14 = t7*t7;
-    const Scalar xi_star_u2 = std::sqrt(t10*(std::abs(t13) + t13)*t14 + t2) + t12;
+    const Scalar t12 = -s;
+    const Scalar t13 = std::abs(t12) + t12;
+    const Scalar t14 = t5*t5;
+    const Scalar xi_star_u2 = std::sqrt(t8*t13*t14 + t0) + t11;
     out.xi_star_u2 = xi_star_u2;
-    const Scalar e_u1 = y[1] + t12 - xi_star_u1;
+    const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
+            y[0];
+    out.df_star_dt = df_star_dt;
+    const Scalar ds_dt = df_star_dt;
+    out.ds_dt = ds_dt;
+    const Scalar t15 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t15*t3*t3*t3 - t15*t6*t6*t6;
+    out.ds_dx2 = ds_dx2;
+    const Scalar e_u1 = y[1] + t11 - xi_star_u1;
     out.e_u1 = e_u1;
-    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t4*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t15 = t6 + t9 + t0 + t1;
-    const Scalar t16 = ctrlgen::sign(t15);
-    const Scalar t17 = Scalar(0.5)*t2;
-    const Scalar t18 = std::abs(t15);
-    const Scalar t19 = Scalar(1028.0609130859375)/p.k;
-    const Scalar t20 = Scalar(10527.34375)/p.k;
-    const Scalar t21 = (-t17*t5 + t17*t8 + t10*t18 - t19*memory.xk1 - t20*memory.xk2)*t11 + t2;
-    const Scalar t22 = Scalar(1)/std::sqrt(t21);
-    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*
-            y[0])*(Scalar(1) + t16)*t4*t22 - (y[1] + t12)*p.R;
+    const Scalar t16 = ctrlgen::sign(s);
+    const Scalar t17 = Scalar(-0.5)*t16;
+    const Scalar t18 = p.eps + xi_star_u1;
+    const Scalar t19 = Scalar(1)/t18;
+    const Scalar h_u1 = (Scalar(-0.5) + t17)*t2*t19*ds_dt - (y[1] + t11)*p.R;
     out.h_u1 = h_u1;
-    const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
+    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t4*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t23 = t3/(t4*t4*t4);
-    const Scalar t24 = t3/(t7*t7*t7);
-    const Scalar t25 = t23 + t24;
-    const Scalar t26 = t3*t5;
-    const Scalar t27 = -t3*t8;
-    const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
-    const Scalar t29 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
+    const Scalar t20 = Scalar(0.5)*t16;
+    const Scalar w_u1_x2 = (-t9*t2 + (Scalar(0.5) + t20)*t10*ds_dx2)*t3*t19;
     out.w_u1_x2 = w_u1_x2;
-    const Scalar e_u2 = y[2] + t12 - xi_star_u2;
+    const Scalar e_u2 = y[2] + t11 - xi_star_u2;
     out.e_u2 = e_u2;
-    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t7*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t30 = t26 + t27 + t28 + t29;
-    const Scalar t31 = ctrlgen::sign(t30);
-    const Scalar t32 = std::abs(t30);
-    const Scalar t33 = (t17*t5 - t17*t8 + t10*t32 + t19*memory.xk1 + t20*memory.xk2)*t14 + t2;
-    const Scalar t34 = Scalar(1)/std::sqrt(t33);
-    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*
-            y[0])*(Scalar(1) + t31)*t7*t34 - (y[2] + t12)*p.R;
+    const Scalar t21 = p.eps + xi_star_u2;
+    const Scalar t22 = Scalar(1)/t21;
+    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t22*ds_dt - (y[2] + t11)*p.R;
     out.h_u2 = h_u2;
-    const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
+    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t7*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = ((t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
+    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t22;
     out.w_u2_x2 = w_u2_x2;
-    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
-    out.qa_x1 = qa_x1;
-    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*
-            e_u2;
+    const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
+    out.f_e = f_e;
+    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
-    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
-    out.qa_xk1 = qa_xk1;
-    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
-    out.qa_xk2 = qa_xk2;
+    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    out.bpq = bpq;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t35 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*
-            qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
-    out.u[0] = t35*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*
-            qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = t35*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*
-            qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -(p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
+            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = -(p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
+            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -189,76 +179,62 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 241 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 179 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
     Control<Scalar> out{};
-    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
-    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
-    const Scalar f_star = t0 + t1;
-    const Scalar t2 = p.eps*p.eps;
-    const Scalar t3 = t2*p.k;
-    const Scalar t4 = p.X0 - y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = -t3*t5;
-    const Scalar t7 = p.X0 + y[0];
-    const Scalar t8 = Scalar(1)/(t7*t7);
-    const Scalar t9 = t3*t8;
-    const Scalar s = t6 + t9 + f_star;
-    const Scalar t10 = Scalar(0.5)/p.k;
-    const Scalar t11 = t4*t4;
-    const Scalar t12 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t10*(std::abs(s) + s)*t11 + t2) + t12;
-    const Scalar t13 = -s;
-    const Scalar t14 = t7*t7;
-    const Scalar xi_star_u2 = std::sqrt(t10*(std::abs(t13) + t13)*t14 + t2) + t12;
-    const Scalar e_u1 = y[1] + t12 - xi_star_u1;
-    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
-    const Scalar t15 = t6 + t9 + t0 + t1;
-    const Scalar t16 = ctrlgen::sign(t15);
-    const Scalar t17 = Scalar(0.5)*t2;
-    const Scalar t18 = std::abs(t15);
-    const Scalar t19 = Scalar(1028.0609130859375)/p.k;
-    const Scalar t20 = Scalar(10527.34375)/p.k;
-    const Scalar t21 = (-t17*t5 + t17*t8 + t10*t18 - t19*memory.xk1 - t20*memory.xk2)*t11 + t2;
-    const Scalar t22 = Scalar(1)/std::sqrt(t21);
-    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*
-            y[0])*(Scalar(1) + t16)*t4*t22 - (y[1] + t12)*p.R;
-    const Scalar g_u1_x2 = -(std::sqrt(t21) + y[1])*t5*p.k;
-    const Scalar t23 = t3/(t4*t4*t4);
-    const Scalar t24 = t3/(t7*t7*t7);
-    const Scalar t25 = t23 + t24;
-    const Scalar t26 = t3*t5;
-    const Scalar t27 = -t3*t8;
-    const Scalar t28 = Scalar(2056.121826171875)*memory.xk1;
-    const Scalar t29 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-(t25*t16 + t23 + t24)*t4 + t26 + t27 - t18 + t28 + t29)*t22;
-    const Scalar e_u2 = y[2] + t12 - xi_star_u2;
-    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
-    const Scalar t30 = t26 + t27 + t28 + t29;
-    const Scalar t31 = ctrlgen::sign(t30);
-    const Scalar t32 = std::abs(t30);
-    const Scalar t33 = (t17*t5 - t17*t8 + t10*t32 + t19*memory.xk1 + t20*memory.xk2)*t14 + t2;
-    const Scalar t34 = Scalar(1)/std::sqrt(t33);
-    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*
-            y[0])*(Scalar(1) + t31)*t7*t34 - (y[2] + t12)*p.R;
-    const Scalar g_u2_x2 = (std::sqrt(t33) + y[2])*t8*p.k;
-    const Scalar w_u2_x2 = ((t25*t31 + t23 + t24)*t7 + t26 + t27 + t32 + t28 + t29)*t34;
-    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
-    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*
-            e_u2;
+    const Scalar f_star = Scalar(-2056.121826171875)*memory.xk1 - Scalar(21054.6875)*memory.xk2;
+    const Scalar t0 = p.eps*p.eps;
+    const Scalar t1 = t0*p.k;
+    const Scalar t2 = p.X0 - y[0];
+    const Scalar t3 = Scalar(1)/t2;
+    const Scalar t4 = t3*t3;
+    const Scalar t5 = p.X0 + y[0];
+    const Scalar t6 = Scalar(1)/t5;
+    const Scalar t7 = t6*t6;
+    const Scalar s = -t1*t4 + t1*t7 + f_star;
+    const Scalar t8 = Scalar(0.5)/p.k;
+    const Scalar t9 = std::abs(s) + s;
+    const Scalar t10 = t2*t2;
+    const Scalar t11 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t8*t9*t10 + t0) + t11;
+    const Scalar t12 = -s;
+    const Scalar t13 = std::abs(t12) + t12;
+    const Scalar t14 = t5*t5;
+    const Scalar xi_star_u2 = std::sqrt(t8*t13*t14 + t0) + t11;
+    const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
+            y[0];
+    const Scalar ds_dt = df_star_dt;
+    const Scalar t15 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t15*t3*t3*t3 - t15*t6*t6*t6;
+    const Scalar e_u1 = y[1] + t11 - xi_star_u1;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t4*p.k;
+    const Scalar t16 = ctrlgen::sign(s);
+    const Scalar t17 = Scalar(-0.5)*t16;
+    const Scalar t18 = p.eps + xi_star_u1;
+    const Scalar t19 = Scalar(1)/t18;
+    const Scalar h_u1 = (Scalar(-0.5) + t17)*t2*t19*ds_dt - (y[1] + t11)*p.R;
+    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t4*p.k;
+    const Scalar t20 = Scalar(0.5)*t16;
+    const Scalar w_u1_x2 = (-t9*t2 + (Scalar(0.5) + t20)*t10*ds_dx2)*t3*t19;
+    const Scalar e_u2 = y[2] + t11 - xi_star_u2;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t7*p.k;
+    const Scalar t21 = p.eps + xi_star_u2;
+    const Scalar t22 = Scalar(1)/t21;
+    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t22*ds_dt - (y[2] + t11)*p.R;
+    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t7*p.k;
+    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t22;
+    const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
+    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
-    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
-    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
+    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t35 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*
-            qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
-    out.u[0] = t35*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*
-            qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = t35*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*
-            qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -(p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
+            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = -(p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
+            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -324,11 +300,9 @@ struct Coefficients {
     Scalar k4{};
     Scalar k5{};
     Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
 };
 
-// The 9 parameter-only coefficients at p and c.
+// The 7 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -337,98 +311,86 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k1 = Scalar(0.5)/p.k;
     k.k2 = t0;
     k.k3 = -p.eps;
-    k.k4 = Scalar(0.5)*t0;
-    k.k5 = Scalar(1028.0609130859375)/p.k;
-    k.k6 = Scalar(10527.34375)/p.k;
-    k.k7 = p.R + c.c_u1;
-    k.k8 = p.R + c.c_u2;
+    k.k4 = Scalar(2)*t0*p.k;
+    k.k5 = p.R + c.c_u1;
+    k.k6 = p.R + c.c_u2;
     return k;
 }
 
-// 231 operations (arithmetic and calls, every mode's branch counted).
+// 170 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Memory<Scalar>& memory) noexcept {
     static_cast<void>(c);
     Output<Scalar> out{};
-    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
-    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
-    const Scalar f_star = t0 + t1;
+    const Scalar f_star = Scalar(-2056.121826171875)*memory.xk1 - Scalar(21054.6875)*memory.xk2;
     out.f_star = f_star;
-    const Scalar t2 = p.X0 - y[0];
-    const Scalar t3 = Scalar(1)/(t2*t2);
-    const Scalar t4 = -k.k0*t3;
-    const Scalar t5 = p.X0 + y[0];
-    const Scalar t6 = Scalar(1)/(t5*t5);
-    const Scalar t7 = k.k0*t6;
-    const Scalar s = t4 + t7 + f_star;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = Scalar(1)/t0;
+    const Scalar t2 = t1*t1;
+    const Scalar t3 = p.X0 + y[0];
+    const Scalar t4 = Scalar(1)/t3;
+    const Scalar t5 = t4*t4;
+    const Scalar s = -k.k0*t2 + k.k0*t5 + f_star;
     out.s = s;
-    const Scalar t8 = t2*t2;
-    const Scalar xi_star_u1 = std::sqrt(k.k1*(std::abs(s) + s)*t8 + k.k2) + k.k3;
+    const Scalar t6 = std::abs(s) + s;
+    const Scalar t7 = t0*t0;
+    const Scalar xi_star_u1 = std::sqrt(k.k1*t6*t7 + k.k2) + k.k3;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t9 = -s;
-    const Scalar t10 = t5*t5;
-    const Scalar xi_star_u2 = std::sqrt(k.k1*(std::abs(t9) + t9)*t10 + k.k2) + k.k3;
+    const Scalar t8 = -s;
+    const Scalar t9 = std::abs(t8) + t8;
+    const Scalar t10 = t3*t3;
+    const Scalar xi_star_u2 = std::sqrt(k.k1*t9*t10 + k.k2) + k.k3;
     out.xi_star_u2 = xi_star_u2;
+    const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
+            y[0];
+    out.df_star_dt = df_star_dt;
+    const Scalar ds_dt = df_star_dt;
+    out.ds_dt = ds_dt;
+    const Scalar ds_dx2 = -k.k4*t1*t1*t1 - k.k4*t4*t4*t4;
+    out.ds_dx2 = ds_dx2;
     const Scalar e_u1 = y[1] + k.k3 - xi_star_u1;
     out.e_u1 = e_u1;
-    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t3*p.k;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t2*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t11 = t4 + t7 + t0 + t1;
-    const Scalar t12 = ctrlgen::sign(t11);
-    const Scalar t13 = std::abs(t11);
-    const Scalar t14 = (-k.k4*t3 + k.k4*t6 + k.k1*t13 - k.k5*memory.xk1 - k.k6*memory.xk2)*t8 + k.k2;
-    const Scalar t15 = Scalar(1)/std::sqrt(t14);
-    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*
-            y[0])*(Scalar(1) + t12)*t2*t15 - (y[1] + k.k3)*p.R;
+    const Scalar t11 = ctrlgen::sign(s);
+    const Scalar t12 = Scalar(-0.5)*t11;
+    const Scalar t13 = p.eps + xi_star_u1;
+    const Scalar t14 = Scalar(1)/t13;
+    const Scalar h_u1 = (Scalar(-0.5) + t12)*t0*t14*ds_dt - (y[1] + k.k3)*p.R;
     out.h_u1 = h_u1;
-    const Scalar g_u1_x2 = -(std::sqrt(t14) + y[1])*t3*p.k;
+    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t2*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t16 = k.k0/(t2*t2*t2);
-    const Scalar t17 = k.k0/(t5*t5*t5);
-    const Scalar t18 = t16 + t17;
-    const Scalar t19 = k.k0*t3;
-    const Scalar t20 = -k.k0*t6;
-    const Scalar t21 = Scalar(2056.121826171875)*memory.xk1;
-    const Scalar t22 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-(t18*t12 + t16 + t17)*t2 + t19 + t20 - t13 + t21 + t22)*t15;
+    const Scalar t15 = Scalar(0.5)*t11;
+    const Scalar w_u1_x2 = (-t6*t0 + (Scalar(0.5) + t15)*t7*ds_dx2)*t1*t14;
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
     out.e_u2 = e_u2;
-    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t5*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t23 = t19 + t20 + t21 + t22;
-    const Scalar t24 = ctrlgen::sign(t23);
-    const Scalar t25 = std::abs(t23);
-    const Scalar t26 = (k.k4*t3 - k.k4*t6 + k.k1*t25 + k.k5*memory.xk1 + k.k6*memory.xk2)*t10 + k.k2;
-    const Scalar t27 = Scalar(1)/std::sqrt(t26);
-    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*
-            y[0])*(Scalar(1) + t24)*t5*t27 - (y[2] + k.k3)*p.R;
+    const Scalar t16 = p.eps + xi_star_u2;
+    const Scalar t17 = Scalar(1)/t16;
+    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t17*ds_dt - (y[2] + k.k3)*p.R;
     out.h_u2 = h_u2;
-    const Scalar g_u2_x2 = (std::sqrt(t26) + y[2])*t6*p.k;
+    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t5*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = ((t18*t24 + t16 + t17)*t5 + t19 + t20 + t25 + t21 + t22)*t27;
+    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t17;
     out.w_u2_x2 = w_u2_x2;
-    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
-    out.qa_x1 = qa_x1;
-    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*
-            e_u2;
+    const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
+    out.f_e = f_e;
+    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
-    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
-    out.qa_xk1 = qa_xk1;
-    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
-    out.qa_xk2 = qa_xk2;
+    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    out.bpq = bpq;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t28 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*
-            qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
-    out.u[0] = t28*phi_u1 - k.k7*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*
-            w_u1_x2 - h_u1;
-    out.u[1] = t28*phi_u2 - k.k8*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*
-            w_u2_x2 - h_u2;
+    out.u[0] = -k.k5*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
+            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = -k.k6*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
+            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -436,71 +398,59 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 231 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 170 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Memory<Scalar>& memory) noexcept {
     static_cast<void>(c);
     Control<Scalar> out{};
-    const Scalar t0 = Scalar(-2056.121826171875)*memory.xk1;
-    const Scalar t1 = Scalar(-21054.6875)*memory.xk2;
-    const Scalar f_star = t0 + t1;
-    const Scalar t2 = p.X0 - y[0];
-    const Scalar t3 = Scalar(1)/(t2*t2);
-    const Scalar t4 = -k.k0*t3;
-    const Scalar t5 = p.X0 + y[0];
-    const Scalar t6 = Scalar(1)/(t5*t5);
-    const Scalar t7 = k.k0*t6;
-    const Scalar s = t4 + t7 + f_star;
-    const Scalar t8 = t2*t2;
-    const Scalar xi_star_u1 = std::sqrt(k.k1*(std::abs(s) + s)*t8 + k.k2) + k.k3;
-    const Scalar t9 = -s;
-    const Scalar t10 = t5*t5;
-    const Scalar xi_star_u2 = std::sqrt(k.k1*(std::abs(t9) + t9)*t10 + k.k2) + k.k3;
+    const Scalar f_star = Scalar(-2056.121826171875)*memory.xk1 - Scalar(21054.6875)*memory.xk2;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = Scalar(1)/t0;
+    const Scalar t2 = t1*t1;
+    const Scalar t3 = p.X0 + y[0];
+    const Scalar t4 = Scalar(1)/t3;
+    const Scalar t5 = t4*t4;
+    const Scalar s = -k.k0*t2 + k.k0*t5 + f_star;
+    const Scalar t6 = std::abs(s) + s;
+    const Scalar t7 = t0*t0;
+    const Scalar xi_star_u1 = std::sqrt(k.k1*t6*t7 + k.k2) + k.k3;
+    const Scalar t8 = -s;
+    const Scalar t9 = std::abs(t8) + t8;
+    const Scalar t10 = t3*t3;
+    const Scalar xi_star_u2 = std::sqrt(k.k1*t9*t10 + k.k2) + k.k3;
+    const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
+            y[0];
+    const Scalar ds_dt = df_star_dt;
+    const Scalar ds_dx2 = -k.k4*t1*t1*t1 - k.k4*t4*t4*t4;
     const Scalar e_u1 = y[1] + k.k3 - xi_star_u1;
-    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t3*p.k;
-    const Scalar t11 = t4 + t7 + t0 + t1;
-    const Scalar t12 = ctrlgen::sign(t11);
-    const Scalar t13 = std::abs(t11);
-    const Scalar t14 = (-k.k4*t3 + k.k4*t6 + k.k1*t13 - k.k5*memory.xk1 - k.k6*memory.xk2)*t8 + k.k2;
-    const Scalar t15 = Scalar(1)/std::sqrt(t14);
-    const Scalar h_u1 = (Scalar(-2467346.19140625)*memory.xk1 - Scalar(3947753.90625)*memory.xk2 + Scalar(21560000)*
-            y[0])*(Scalar(1) + t12)*t2*t15 - (y[1] + k.k3)*p.R;
-    const Scalar g_u1_x2 = -(std::sqrt(t14) + y[1])*t3*p.k;
-    const Scalar t16 = k.k0/(t2*t2*t2);
-    const Scalar t17 = k.k0/(t5*t5*t5);
-    const Scalar t18 = t16 + t17;
-    const Scalar t19 = k.k0*t3;
-    const Scalar t20 = -k.k0*t6;
-    const Scalar t21 = Scalar(2056.121826171875)*memory.xk1;
-    const Scalar t22 = Scalar(21054.6875)*memory.xk2;
-    const Scalar w_u1_x2 = (-(t18*t12 + t16 + t17)*t2 + t19 + t20 - t13 + t21 + t22)*t15;
+    const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t2*p.k;
+    const Scalar t11 = ctrlgen::sign(s);
+    const Scalar t12 = Scalar(-0.5)*t11;
+    const Scalar t13 = p.eps + xi_star_u1;
+    const Scalar t14 = Scalar(1)/t13;
+    const Scalar h_u1 = (Scalar(-0.5) + t12)*t0*t14*ds_dt - (y[1] + k.k3)*p.R;
+    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t2*p.k;
+    const Scalar t15 = Scalar(0.5)*t11;
+    const Scalar w_u1_x2 = (-t6*t0 + (Scalar(0.5) + t15)*t7*ds_dx2)*t1*t14;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
-    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
-    const Scalar t23 = t19 + t20 + t21 + t22;
-    const Scalar t24 = ctrlgen::sign(t23);
-    const Scalar t25 = std::abs(t23);
-    const Scalar t26 = (k.k4*t3 - k.k4*t6 + k.k1*t25 + k.k5*memory.xk1 + k.k6*memory.xk2)*t10 + k.k2;
-    const Scalar t27 = Scalar(1)/std::sqrt(t26);
-    const Scalar h_u2 = (Scalar(2467346.19140625)*memory.xk1 + Scalar(3947753.90625)*memory.xk2 - Scalar(21560000)*
-            y[0])*(Scalar(1) + t24)*t5*t27 - (y[2] + k.k3)*p.R;
-    const Scalar g_u2_x2 = (std::sqrt(t26) + y[2])*t6*p.k;
-    const Scalar w_u2_x2 = ((t18*t24 + t16 + t17)*t5 + t19 + t20 + t25 + t21 + t22)*t27;
-    const Scalar qa_x1 = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2;
-    const Scalar qa_x2 = (g_u1_x2 + Scalar(0.00269218648972)*phi_u1)*e_u1 + (g_u2_x2 + Scalar(0.00269218648972)*phi_u2)*
-            e_u2;
+    const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t5*p.k;
+    const Scalar t16 = p.eps + xi_star_u2;
+    const Scalar t17 = Scalar(1)/t16;
+    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t17*ds_dt - (y[2] + k.k3)*p.R;
+    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t5*p.k;
+    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t17;
+    const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
+    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
-    const Scalar qa_xk1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u2*phi_u2;
-    const Scalar qa_xk2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u2*phi_u2;
+    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t28 = Scalar(0.0231910946197)*qa_x1 - Scalar(0.00067304662243)*qa_x2 - Scalar(0.00277719068923)*
-            qa_xk1 + Scalar(0.001508986729425)*qa_xk2;
-    out.u[0] = t28*phi_u1 - k.k7*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 + Scalar(0.25)*qb_x2*
-            w_u1_x2 - h_u1;
-    out.u[1] = t28*phi_u2 - k.k8*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 + Scalar(0.25)*qb_x2*
-            w_u2_x2 - h_u2;
+    out.u[0] = -k.k5*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
+            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
+    out.u[1] = -k.k6*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
+            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;

@@ -59,6 +59,22 @@ struct Output {
     Scalar xi_star_u7;  // desired current of `u7` minus the bias, eq. (23)-(24)
     Scalar xi_star_u6;  // desired current of `u6` minus the bias, eq. (23)-(24)
     Scalar xi_star_u8;  // desired current of `u8` minus the bias, eq. (23)-(24)
+    Scalar df_star_f_x_dt;  // df_star_f_x/dt along the closed loop, the velocities' terms left out
+    Scalar df_star_f_y_dt;  // df_star_f_y/dt along the closed loop, the velocities' terms left out
+    Scalar df_star_tau_y_dt;  // df_star_tau_y/dt along the closed loop, the velocities' terms left out
+    Scalar df_star_tau_x_dt;  // df_star_tau_x/dt along the closed loop, the velocities' terms left out
+    Scalar ds1_dt;  // ds1/dt along the closed loop, the velocities' terms left out
+    Scalar ds1_dv_xG;  // coefficient of v_xG in ds1/dt
+    Scalar ds1_dw_y;  // coefficient of w_y in ds1/dt
+    Scalar ds2_dt;  // ds2/dt along the closed loop, the velocities' terms left out
+    Scalar ds2_dv_yG;  // coefficient of v_yG in ds2/dt
+    Scalar ds2_dw_x;  // coefficient of w_x in ds2/dt
+    Scalar ds3_dt;  // ds3/dt along the closed loop, the velocities' terms left out
+    Scalar ds3_dv_xG;  // coefficient of v_xG in ds3/dt
+    Scalar ds3_dw_y;  // coefficient of w_y in ds3/dt
+    Scalar ds4_dt;  // ds4/dt along the closed loop, the velocities' terms left out
+    Scalar ds4_dv_yG;  // coefficient of v_yG in ds4/dt
+    Scalar ds4_dw_x;  // coefficient of w_x in ds4/dt
     Scalar e_u1;  // current error of `u1`: xi - xi*
     Scalar phi_u1;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u1;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
@@ -115,26 +131,22 @@ struct Output {
     Scalar w_u8_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
     Scalar g_u8_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
     Scalar w_u8_w_x;  // coefficient of w_x in L dxi*/dt (w of Theorem 1)
-    Scalar qa_x_G;  // component x_G of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_v_xG;  // component v_xG of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar f_e_f_x;  // `f_x` of f_e = sum direction phi e, eq. (28)
+    Scalar f_e_f_y;  // `f_y` of f_e = sum direction phi e, eq. (28)
+    Scalar f_e_tau_y;  // `tau_y` of f_e = sum direction phi e, eq. (28)
+    Scalar f_e_tau_x;  // `tau_x` of f_e = sum direction phi e, eq. (28)
+    Scalar qa_v_xG;  // component v_xG of q_a = 2 P B_c f_e + sum e g
     Scalar qb_v_xG;  // component v_xG of q_b = -sum e w
-    Scalar qa_y_G;  // component y_G of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_v_yG;  // component v_yG of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qa_v_yG;  // component v_yG of q_a = 2 P B_c f_e + sum e g
     Scalar qb_v_yG;  // component v_yG of q_b = -sum e w
-    Scalar qa_theta_y;  // component theta_y of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_w_y;  // component w_y of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qa_w_y;  // component w_y of q_a = 2 P B_c f_e + sum e g
     Scalar qb_w_y;  // component w_y of q_b = -sum e w
-    Scalar qa_theta_x;  // component theta_x of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_w_x;  // component w_x of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar qa_w_x;  // component w_x of q_a = 2 P B_c f_e + sum e g
     Scalar qb_w_x;  // component w_x of q_b = -sum e w
-    Scalar qa_xk_f_x_1;  // component xk_f_x_1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_f_x_2;  // component xk_f_x_2 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_f_y_1;  // component xk_f_y_1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_f_y_2;  // component xk_f_y_2 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_tau_y_1;  // component xk_tau_y_1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_tau_y_2;  // component xk_tau_y_2 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_tau_x_1;  // component xk_tau_x_1 of q_a = sum e (2 P B_c phi + coil terms)
-    Scalar qa_xk_tau_x_2;  // component xk_tau_x_2 of q_a = sum e (2 P B_c phi + coil terms)
+    Scalar bpq_f_x;  // `f_x` of 2 B_c' P q_a
+    Scalar bpq_f_y;  // `f_y` of 2 B_c' P q_a
+    Scalar bpq_tau_y;  // `tau_y` of 2 B_c' P q_a
+    Scalar bpq_tau_x;  // `tau_x` of 2 B_c' P q_a
 };
 
 // What a control period needs of the law: the inputs and the mode (control() and step()
@@ -180,7 +192,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 1821 operations (arithmetic and calls, every mode's branch counted).
+// 1012 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -198,551 +210,363 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = p.l*y[2];
     const Scalar t3 = -p.X0;
     const Scalar t4 = t2 + t3 + y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = -t1*t5;
+    const Scalar t5 = Scalar(1)/t4;
+    const Scalar t6 = t5*t5;
     const Scalar t7 = t2 + p.X0 + y[0];
-    const Scalar t8 = Scalar(1)/(t7*t7);
-    const Scalar t9 = t1*t8;
+    const Scalar t8 = Scalar(1)/t7;
+    const Scalar t9 = t8*t8;
     const Scalar t10 = Scalar(0.5)/p.l;
     const Scalar t11 = Scalar(0.5)*f_star_f_x;
-    const Scalar s1 = t6 + t9 + t10*f_star_tau_y + t11;
+    const Scalar s1 = -t1*t6 + t1*t9 + t10*f_star_tau_y + t11;
     out.s1 = s1;
     const Scalar t12 = p.l*y[3];
     const Scalar t13 = -y[1];
     const Scalar t14 = t12 + t3 + t13;
-    const Scalar t15 = Scalar(1)/(t14*t14);
-    const Scalar t16 = t1*t15;
+    const Scalar t15 = Scalar(1)/t14;
+    const Scalar t16 = t15*t15;
     const Scalar t17 = t12 + p.X0 + t13;
-    const Scalar t18 = Scalar(1)/(t17*t17);
-    const Scalar t19 = -t1*t18;
+    const Scalar t18 = Scalar(1)/t17;
+    const Scalar t19 = t18*t18;
     const Scalar t20 = Scalar(0.5)*f_star_f_y;
-    const Scalar s2 = t16 + t19 - t10*f_star_tau_x + t20;
+    const Scalar s2 = t1*t16 - t1*t19 - t10*f_star_tau_x + t20;
     out.s2 = s2;
     const Scalar t21 = -y[0];
     const Scalar t22 = t2 + t3 + t21;
-    const Scalar t23 = Scalar(1)/(t22*t22);
-    const Scalar t24 = t1*t23;
+    const Scalar t23 = Scalar(1)/t22;
+    const Scalar t24 = t23*t23;
     const Scalar t25 = t2 + p.X0 + t21;
-    const Scalar t26 = Scalar(1)/(t25*t25);
-    const Scalar t27 = -t1*t26;
-    const Scalar s3 = t24 + t27 - t10*f_star_tau_y + t11;
+    const Scalar t26 = Scalar(1)/t25;
+    const Scalar t27 = t26*t26;
+    const Scalar s3 = t1*t24 - t1*t27 - t10*f_star_tau_y + t11;
     out.s3 = s3;
     const Scalar t28 = t12 + t3 + y[1];
-    const Scalar t29 = Scalar(1)/(t28*t28);
-    const Scalar t30 = -t1*t29;
+    const Scalar t29 = Scalar(1)/t28;
+    const Scalar t30 = t29*t29;
     const Scalar t31 = t12 + p.X0 + y[1];
-    const Scalar t32 = Scalar(1)/(t31*t31);
-    const Scalar t33 = t1*t32;
-    const Scalar s4 = t30 + t33 + t10*f_star_tau_x + t20;
+    const Scalar t32 = Scalar(1)/t31;
+    const Scalar t33 = t32*t32;
+    const Scalar s4 = -t1*t30 + t1*t33 + t10*f_star_tau_x + t20;
     out.s4 = s4;
     const Scalar t34 = Scalar(0.5)/p.k;
-    const Scalar t35 = t4*t4;
-    const Scalar t36 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t34*(std::abs(s1) + s1)*t35 + t0) + t36;
+    const Scalar t35 = std::abs(s1) + s1;
+    const Scalar t36 = t4*t4;
+    const Scalar t37 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t34*t35*t36 + t0) + t37;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t37 = -s1;
-    const Scalar t38 = t7*t7;
-    const Scalar xi_star_u3 = std::sqrt(t34*(std::abs(t37) + t37)*t38 + t0) + t36;
+    const Scalar t38 = -s1;
+    const Scalar t39 = std::abs(t38) + t38;
+    const Scalar t40 = t7*t7;
+    const Scalar xi_star_u3 = std::sqrt(t34*t39*t40 + t0) + t37;
     out.xi_star_u3 = xi_star_u3;
-    const Scalar t39 = t17*t17;
-    const Scalar xi_star_u2 = std::sqrt(t34*(std::abs(s2) + s2)*t39 + t0) + t36;
+    const Scalar t41 = std::abs(s2) + s2;
+    const Scalar t42 = t17*t17;
+    const Scalar xi_star_u2 = std::sqrt(t34*t41*t42 + t0) + t37;
     out.xi_star_u2 = xi_star_u2;
-    const Scalar t40 = -s2;
-    const Scalar t41 = t14*t14;
-    const Scalar xi_star_u4 = std::sqrt(t34*(std::abs(t40) + t40)*t41 + t0) + t36;
+    const Scalar t43 = -s2;
+    const Scalar t44 = std::abs(t43) + t43;
+    const Scalar t45 = t14*t14;
+    const Scalar xi_star_u4 = std::sqrt(t34*t44*t45 + t0) + t37;
     out.xi_star_u4 = xi_star_u4;
-    const Scalar t42 = t25*t25;
-    const Scalar xi_star_u5 = std::sqrt(t34*(std::abs(s3) + s3)*t42 + t0) + t36;
+    const Scalar t46 = std::abs(s3) + s3;
+    const Scalar t47 = t25*t25;
+    const Scalar xi_star_u5 = std::sqrt(t34*t46*t47 + t0) + t37;
     out.xi_star_u5 = xi_star_u5;
-    const Scalar t43 = -s3;
-    const Scalar t44 = t22*t22;
-    const Scalar xi_star_u7 = std::sqrt(t34*(std::abs(t43) + t43)*t44 + t0) + t36;
+    const Scalar t48 = -s3;
+    const Scalar t49 = std::abs(t48) + t48;
+    const Scalar t50 = t22*t22;
+    const Scalar xi_star_u7 = std::sqrt(t34*t49*t50 + t0) + t37;
     out.xi_star_u7 = xi_star_u7;
-    const Scalar t45 = t28*t28;
-    const Scalar xi_star_u6 = std::sqrt(t34*(std::abs(s4) + s4)*t45 + t0) + t36;
+    const Scalar t51 = std::abs(s4) + s4;
+    const Scalar t52 = t28*t28;
+    const Scalar xi_star_u6 = std::sqrt(t34*t51*t52 + t0) + t37;
     out.xi_star_u6 = xi_star_u6;
-    const Scalar t46 = -s4;
-    const Scalar t47 = t31*t31;
-    const Scalar xi_star_u8 = std::sqrt(t34*(std::abs(t46) + t46)*t47 + t0) + t36;
+    const Scalar t53 = -s4;
+    const Scalar t54 = std::abs(t53) + t53;
+    const Scalar t55 = t31*t31;
+    const Scalar xi_star_u8 = std::sqrt(t34*t54*t55 + t0) + t37;
     out.xi_star_u8 = xi_star_u8;
-    const Scalar e_u1 = y[4] + t36 - xi_star_u1;
+    const Scalar df_star_f_x_dt = Scalar(-43120000)*y[0] + Scalar(4934692.3828125)*memory.xk_f_x_1 +
+            Scalar(7895507.8125)*memory.xk_f_x_2;
+    out.df_star_f_x_dt = df_star_f_x_dt;
+    const Scalar df_star_f_y_dt = Scalar(4934692.3828125)*memory.xk_f_y_1 + Scalar(7895507.8125)*memory.xk_f_y_2 -
+            Scalar(43120000)*y[1];
+    out.df_star_f_y_dt = df_star_f_y_dt;
+    const Scalar df_star_tau_y_dt = Scalar(-602292)*y[2] + Scalar(68926.84936523438)*memory.xk_tau_y_1 +
+            Scalar(110282.958984375)*memory.xk_tau_y_2;
+    out.df_star_tau_y_dt = df_star_tau_y_dt;
+    const Scalar df_star_tau_x_dt = Scalar(-602292)*y[3] + Scalar(68926.84936523438)*memory.xk_tau_x_1 +
+            Scalar(110282.958984375)*memory.xk_tau_x_2;
+    out.df_star_tau_x_dt = df_star_tau_x_dt;
+    const Scalar t56 = Scalar(0.5)*df_star_f_x_dt;
+    const Scalar ds1_dt = t10*df_star_tau_y_dt + t56;
+    out.ds1_dt = ds1_dt;
+    const Scalar t57 = Scalar(2)*t0*p.k;
+    const Scalar t58 = t5*t5*t5;
+    const Scalar t59 = t8*t8*t8;
+    const Scalar ds1_dv_xG = t57*t58 - t57*t59;
+    out.ds1_dv_xG = ds1_dv_xG;
+    const Scalar t60 = Scalar(2)*t0*p.k*p.l;
+    const Scalar ds1_dw_y = t60*t58 - t60*t59;
+    out.ds1_dw_y = ds1_dw_y;
+    const Scalar t61 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -t10*df_star_tau_x_dt + t61;
+    out.ds2_dt = ds2_dt;
+    const Scalar t62 = t15*t15*t15;
+    const Scalar t63 = t18*t18*t18;
+    const Scalar ds2_dv_yG = t57*t62 - t57*t63;
+    out.ds2_dv_yG = ds2_dv_yG;
+    const Scalar ds2_dw_x = -t60*t62 + t60*t63;
+    out.ds2_dw_x = ds2_dw_x;
+    const Scalar ds3_dt = -t10*df_star_tau_y_dt + t56;
+    out.ds3_dt = ds3_dt;
+    const Scalar t64 = t23*t23*t23;
+    const Scalar t65 = t26*t26*t26;
+    const Scalar ds3_dv_xG = t57*t64 - t57*t65;
+    out.ds3_dv_xG = ds3_dv_xG;
+    const Scalar ds3_dw_y = -t60*t64 + t60*t65;
+    out.ds3_dw_y = ds3_dw_y;
+    const Scalar ds4_dt = t10*df_star_tau_x_dt + t61;
+    out.ds4_dt = ds4_dt;
+    const Scalar t66 = t29*t29*t29;
+    const Scalar t67 = t32*t32*t32;
+    const Scalar ds4_dv_yG = t57*t66 - t57*t67;
+    out.ds4_dv_yG = ds4_dv_yG;
+    const Scalar ds4_dw_x = t60*t66 - t60*t67;
+    out.ds4_dw_x = ds4_dw_x;
+    const Scalar e_u1 = y[4] + t37 - xi_star_u1;
     out.e_u1 = e_u1;
-    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t5*p.k;
+    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t6*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t48 = Scalar(500000000000000)*(Scalar(150573)/p.l + Scalar(10780000)*p.l);
-    const Scalar t49 = t48*y[0];
-    const Scalar t50 = Scalar(-7.52865e+19)*p.X0/p.l;
-    const Scalar t51 = Scalar(6.168365478515625e+20)*p.l;
-    const Scalar t52 = -t51*memory.xk_f_x_1;
-    const Scalar t53 = Scalar(9.869384765625e+20)*p.l;
-    const Scalar t54 = -t53*memory.xk_f_x_2;
-    const Scalar t55 = Scalar(7.52865e+19)*y[2];
-    const Scalar t56 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t57 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t58 = (t49 + t50 + t52 + t54 + t55 + t56 + t57)*y[2];
-    const Scalar t59 = Scalar(8.615856170654297e+18)/p.l;
-    const Scalar t60 = t59*memory.xk_tau_y_1;
-    const Scalar t61 = Scalar(1.3785369873046874e+19)/p.l;
-    const Scalar t62 = t61*memory.xk_tau_y_2;
-    const Scalar t63 = Scalar(5.39e+21)*p.X0;
-    const Scalar t64 = Scalar(-5.39e+21)*y[0];
-    const Scalar t65 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t66 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t67 = -(t60 + t62 + t63 + t64 + t65 + t66)*y[0];
-    const Scalar t68 = Scalar(8.615856170654297e+18)*p.X0/p.l;
-    const Scalar t69 = t68*memory.xk_tau_y_1;
-    const Scalar t70 = Scalar(1.3785369873046874e+19)*p.X0/p.l;
-    const Scalar t71 = t70*memory.xk_tau_y_2;
-    const Scalar t72 = Scalar(6.168365478515625e+20)*p.X0;
-    const Scalar t73 = t72*memory.xk_f_x_1;
-    const Scalar t74 = Scalar(9.869384765625e+20)*p.X0;
-    const Scalar t75 = t74*memory.xk_f_x_2;
-    const Scalar t76 = Scalar(14.359760284423828)/p.l;
-    const Scalar t77 = -t76*memory.xk_tau_y_1;
-    const Scalar t78 = Scalar(147.0439453125)/p.l;
-    const Scalar t79 = -t78*memory.xk_tau_y_2;
-    const Scalar t80 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t81 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t82 = t6 + t9 + t77 + t79 + t80 + t81;
-    const Scalar t83 = ctrlgen::sign(t82);
-    const Scalar t84 = Scalar(0.5)*t0;
-    const Scalar t85 = Scalar(7.179880142211914)/(p.k*p.l);
-    const Scalar t86 = -t85*memory.xk_tau_y_1;
-    const Scalar t87 = Scalar(73.52197265625)/(p.k*p.l);
-    const Scalar t88 = -t87*memory.xk_tau_y_2;
-    const Scalar t89 = std::abs(t82);
-    const Scalar t90 = Scalar(514.0304565429688)/p.k;
-    const Scalar t91 = -t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(5263.671875)/p.k;
-    const Scalar t93 = -t92*memory.xk_f_x_2;
-    const Scalar t94 = (-t84*t5 + t84*t8 + t86 + t88 + t34*t89 + t91 + t93)*t35 + t0;
-    const Scalar t95 = Scalar(1)/std::sqrt(t94);
-    const Scalar h_u1 = Scalar(-2e-15)*((t58 + t67 + t69 + t71 + t73 + t75)*t83 + t58 + t67 + t69 + t71 + t73 + t75)*
-            t95 - (y[4] + t36)*p.R;
+    const Scalar t68 = Scalar(0.5)*p.l;
+    const Scalar t69 = t68*y[2];
+    const Scalar t70 = Scalar(-0.5)*p.X0;
+    const Scalar t71 = Scalar(0.5)*y[0];
+    const Scalar t72 = ctrlgen::sign(s1);
+    const Scalar t73 = Scalar(1) + t72;
+    const Scalar t74 = p.eps + xi_star_u1;
+    const Scalar t75 = Scalar(1)/t74;
+    const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
     out.h_u1 = h_u1;
-    const Scalar t96 = std::sqrt(t94) + y[4];
-    const Scalar g_u1_v_xG = -t96*t5*p.k;
+    const Scalar t76 = Scalar(2)*y[4] - e_u1;
+    const Scalar g_u1_v_xG = -t76*t6*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar t97 = Scalar(1)/(t4*t4*t4);
-    const Scalar t98 = t1*t97;
-    const Scalar t99 = Scalar(1)/(t7*t7*t7);
-    const Scalar t100 = -t1*t99;
-    const Scalar t101 = t98 + t100;
-    const Scalar t102 = t1*t5;
-    const Scalar t103 = -t1*t8;
-    const Scalar t104 = t76*memory.xk_tau_y_1;
-    const Scalar t105 = t78*memory.xk_tau_y_2;
-    const Scalar t106 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t107 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-(t101*t83 + t98 + t100)*t4 + t102 + t103 + t104 + t105 - t89 + t106 + t107)*t95;
+    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t75;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar t108 = p.k*p.l;
-    const Scalar g_u1_w_y = -t108*t96*t5;
+    const Scalar t77 = p.k*p.l;
+    const Scalar g_u1_w_y = -t77*t76*t6;
     out.g_u1_w_y = g_u1_w_y;
-    const Scalar t109 = t0*p.k*p.l;
-    const Scalar t110 = t109*t97;
-    const Scalar t111 = -t109*t99;
-    const Scalar t112 = t110 + t111;
-    const Scalar t113 = t109*t5;
-    const Scalar t114 = -t109*t8;
-    const Scalar t115 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t116 = t115*memory.xk_f_x_1;
-    const Scalar t117 = Scalar(10527.34375)*p.l;
-    const Scalar t118 = t117*memory.xk_f_x_2;
-    const Scalar t119 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t120 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t112*t83 + t110 + t111)*t4 + t113 + t114 - t89*p.l + t116 + t118 + t119 + t120)*t95;
+    const Scalar t78 = -t68*y[2];
+    const Scalar t79 = Scalar(0.5)*p.X0;
+    const Scalar t80 = Scalar(-0.5)*y[0];
+    const Scalar w_u1_w_y = ((t78 + t79 + t80)*t73*ds1_dw_y - t35*p.l)*t75;
     out.w_u1_w_y = w_u1_w_y;
-    const Scalar e_u2 = y[5] + t36 - xi_star_u2;
+    const Scalar e_u2 = y[5] + t37 - xi_star_u2;
     out.e_u2 = e_u2;
-    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
+    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t19*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t121 = t48*y[1];
-    const Scalar t122 = -t51*memory.xk_f_y_1;
-    const Scalar t123 = -t53*memory.xk_f_y_2;
-    const Scalar t124 = Scalar(-7.52865e+19)*y[3];
-    const Scalar t125 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t126 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t127 = (t121 + t50 + t122 + t123 + t124 + t125 + t126)*y[3];
-    const Scalar t128 = t59*memory.xk_tau_x_1;
-    const Scalar t129 = t61*memory.xk_tau_x_2;
-    const Scalar t130 = Scalar(-5.39e+21)*p.X0;
-    const Scalar t131 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t132 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t133 = Scalar(5.39e+21)*y[1];
-    const Scalar t134 = -(t128 + t129 + t130 + t131 + t132 + t133)*y[1];
-    const Scalar t135 = t68*memory.xk_tau_x_1;
-    const Scalar t136 = t70*memory.xk_tau_x_2;
-    const Scalar t137 = -t72*memory.xk_f_y_1;
-    const Scalar t138 = -t74*memory.xk_f_y_2;
-    const Scalar t139 = t76*memory.xk_tau_x_1;
-    const Scalar t140 = t78*memory.xk_tau_x_2;
-    const Scalar t141 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t142 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t143 = t16 + t19 + t139 + t140 + t141 + t142;
-    const Scalar t144 = ctrlgen::sign(t143);
-    const Scalar t145 = t85*memory.xk_tau_x_1;
-    const Scalar t146 = t87*memory.xk_tau_x_2;
-    const Scalar t147 = std::abs(t143);
-    const Scalar t148 = -t90*memory.xk_f_y_1;
-    const Scalar t149 = -t92*memory.xk_f_y_2;
-    const Scalar t150 = (t84*t15 - t84*t18 + t145 + t146 + t34*t147 + t148 + t149)*t39 + t0;
-    const Scalar t151 = Scalar(1)/std::sqrt(t150);
-    const Scalar h_u2 = Scalar(2e-15)*
-            ((t127 + t134 + t135 + t136 + t137 + t138)*t144 + t127 + t134 + t135 + t136 + t137 + t138)*t151 -
-            (y[5] + t36)*p.R;
+    const Scalar t81 = -t68*y[3];
+    const Scalar t82 = Scalar(0.5)*y[1];
+    const Scalar t83 = ctrlgen::sign(s2);
+    const Scalar t84 = Scalar(1) + t83;
+    const Scalar t85 = p.eps + xi_star_u2;
+    const Scalar t86 = Scalar(1)/t85;
+    const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
     out.h_u2 = h_u2;
-    const Scalar t152 = std::sqrt(t150) + y[5];
-    const Scalar g_u2_v_yG = -t152*t18*p.k;
+    const Scalar t87 = Scalar(2)*y[5] - e_u2;
+    const Scalar g_u2_v_yG = -t87*t19*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar t153 = Scalar(1)/(t14*t14*t14);
-    const Scalar t154 = t1*t153;
-    const Scalar t155 = Scalar(1)/(t17*t17*t17);
-    const Scalar t156 = -t1*t155;
-    const Scalar t157 = t154 + t156;
-    const Scalar t158 = -t1*t15;
-    const Scalar t159 = t1*t18;
-    const Scalar t160 = -t76*memory.xk_tau_x_1;
-    const Scalar t161 = -t78*memory.xk_tau_x_2;
-    const Scalar t162 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t163 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = ((t157*t144 + t154 + t156)*t17 + t158 + t159 + t160 + t161 - t147 + t162 + t163)*t151;
+    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t83)*t42*ds2_dv_yG)*t18*t86;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = t108*t152*t18;
+    const Scalar g_u2_w_x = t77*t87*t19;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t164 = t109*t153;
-    const Scalar t165 = -t109*t155;
-    const Scalar t166 = t164 + t165;
-    const Scalar t167 = t109*t15;
-    const Scalar t168 = -t109*t18;
-    const Scalar t169 = -t115*memory.xk_f_y_1;
-    const Scalar t170 = -t117*memory.xk_f_y_2;
-    const Scalar t171 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t172 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t166*t144 + t164 + t165)*t17 + t167 + t168 + t147*p.l + t169 + t170 + t171 + t172)*t151;
+    const Scalar t88 = t68*y[3];
+    const Scalar t89 = Scalar(-0.5)*y[1];
+    const Scalar w_u2_w_x = ((t88 + t79 + t89)*t84*ds2_dw_x + t41*p.l)*t86;
     out.w_u2_w_x = w_u2_w_x;
-    const Scalar e_u3 = y[6] + t36 - xi_star_u3;
+    const Scalar e_u3 = y[6] + t37 - xi_star_u3;
     out.e_u3 = e_u3;
-    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
+    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t173 = Scalar(7.52865e+19)*p.X0/p.l;
-    const Scalar t174 = (t49 + t173 + t52 + t54 + t55 + t56 + t57)*y[2];
-    const Scalar t175 = -(t60 + t62 + t130 + t64 + t65 + t66)*y[0];
-    const Scalar t176 = -t68*memory.xk_tau_y_1;
-    const Scalar t177 = -t70*memory.xk_tau_y_2;
-    const Scalar t178 = -t72*memory.xk_f_x_1;
-    const Scalar t179 = -t74*memory.xk_f_x_2;
-    const Scalar t180 = t102 + t103 + t104 + t105 + t106 + t107;
-    const Scalar t181 = ctrlgen::sign(t180);
-    const Scalar t182 = t85*memory.xk_tau_y_1;
-    const Scalar t183 = t87*memory.xk_tau_y_2;
-    const Scalar t184 = std::abs(t180);
-    const Scalar t185 = t90*memory.xk_f_x_1;
-    const Scalar t186 = t92*memory.xk_f_x_2;
-    const Scalar t187 = (t84*t5 - t84*t8 + t182 + t183 + t34*t184 + t185 + t186)*t38 + t0;
-    const Scalar t188 = Scalar(1)/std::sqrt(t187);
-    const Scalar h_u3 = Scalar(-2e-15)*
-            ((t174 + t175 + t176 + t177 + t178 + t179)*t181 + t174 + t175 + t176 + t177 + t178 + t179)*t188 -
-            (y[6] + t36)*p.R;
+    const Scalar t90 = Scalar(1) - t72;
+    const Scalar t91 = p.eps + xi_star_u3;
+    const Scalar t92 = Scalar(1)/t91;
+    const Scalar h_u3 = (t69 + t79 + t71)*t90*t92*ds1_dt - (y[6] + t37)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t189 = std::sqrt(t187) + y[6];
-    const Scalar g_u3_v_xG = t189*t8*p.k;
+    const Scalar t93 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t93*t9*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (-(t101*t181 + t98 + t100)*t7 + t102 + t103 + t104 + t105 + t184 + t106 + t107)*t188;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t92;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t108*t189*t8;
+    const Scalar g_u3_w_y = t77*t93*t9;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-(t112*t181 + t110 + t111)*t7 + t113 + t114 + t184*p.l + t116 + t118 + t119 + t120)*t188;
+    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t92;
     out.w_u3_w_y = w_u3_w_y;
-    const Scalar e_u4 = y[7] + t36 - xi_star_u4;
+    const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     out.e_u4 = e_u4;
-    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
+    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t190 = (t121 + t173 + t122 + t123 + t124 + t125 + t126)*y[3];
-    const Scalar t191 = -(t128 + t129 + t63 + t131 + t132 + t133)*y[1];
-    const Scalar t192 = -t68*memory.xk_tau_x_1;
-    const Scalar t193 = -t70*memory.xk_tau_x_2;
-    const Scalar t194 = t72*memory.xk_f_y_1;
-    const Scalar t195 = t74*memory.xk_f_y_2;
-    const Scalar t196 = t158 + t159 + t160 + t161 + t162 + t163;
-    const Scalar t197 = ctrlgen::sign(t196);
-    const Scalar t198 = -t85*memory.xk_tau_x_1;
-    const Scalar t199 = -t87*memory.xk_tau_x_2;
-    const Scalar t200 = std::abs(t196);
-    const Scalar t201 = t90*memory.xk_f_y_1;
-    const Scalar t202 = t92*memory.xk_f_y_2;
-    const Scalar t203 = (-t84*t15 + t84*t18 + t198 + t199 + t34*t200 + t201 + t202)*t41 + t0;
-    const Scalar t204 = Scalar(1)/std::sqrt(t203);
-    const Scalar h_u4 = Scalar(2e-15)*
-            ((t190 + t191 + t192 + t193 + t194 + t195)*t197 + t190 + t191 + t192 + t193 + t194 + t195)*t204 -
-            (y[7] + t36)*p.R;
+    const Scalar t94 = Scalar(1) - t83;
+    const Scalar t95 = p.eps + xi_star_u4;
+    const Scalar t96 = Scalar(1)/t95;
+    const Scalar h_u4 = (t81 + t79 + t82)*t94*t96*ds2_dt - (y[7] + t37)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t205 = std::sqrt(t203) + y[7];
-    const Scalar g_u4_v_yG = t205*t15*p.k;
+    const Scalar t97 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t97*t16*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = ((t157*t197 + t154 + t156)*t14 + t158 + t159 + t160 + t161 + t200 + t162 + t163)*t204;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t96;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t108*t205*t15;
+    const Scalar g_u4_w_x = -t77*t97*t16;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-(t166*t197 + t164 + t165)*t14 + t167 + t168 - t200*p.l + t169 + t170 + t171 + t172)*t204;
+    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t94*ds2_dw_x - t44*p.l)*t96;
     out.w_u4_w_x = w_u4_w_x;
-    const Scalar e_u5 = y[8] + t36 - xi_star_u5;
+    const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     out.e_u5 = e_u5;
-    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
+    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t206 = Scalar(-7.52865e+19)*y[2];
-    const Scalar t207 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t208 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t209 = (t49 + t50 + t52 + t54 + t206 + t207 + t208)*y[2];
-    const Scalar t210 = Scalar(5.39e+21)*y[0];
-    const Scalar t211 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t212 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t213 = -(t60 + t62 + t130 + t210 + t211 + t212)*y[0];
-    const Scalar t214 = t24 + t27 + t104 + t105 + t80 + t81;
-    const Scalar t215 = ctrlgen::sign(t214);
-    const Scalar t216 = std::abs(t214);
-    const Scalar t217 = (t84*t23 - t84*t26 + t182 + t183 + t34*t216 + t91 + t93)*t42 + t0;
-    const Scalar t218 = Scalar(1)/std::sqrt(t217);
-    const Scalar h_u5 = Scalar(2e-15)*
-            ((t209 + t213 + t69 + t71 + t178 + t179)*t215 + t209 + t213 + t69 + t71 + t178 + t179)*t218 - (y[8] + t36)*
-            p.R;
+    const Scalar t98 = ctrlgen::sign(s3);
+    const Scalar t99 = Scalar(1) + t98;
+    const Scalar t100 = p.eps + xi_star_u5;
+    const Scalar t101 = Scalar(1)/t100;
+    const Scalar h_u5 = (t78 + t70 + t71)*t99*t101*ds3_dt - (y[8] + t37)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t219 = std::sqrt(t217) + y[8];
-    const Scalar g_u5_v_xG = -t219*t26*p.k;
+    const Scalar t102 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t102*t27*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t220 = Scalar(1)/(t22*t22*t22);
-    const Scalar t221 = t1*t220;
-    const Scalar t222 = Scalar(1)/(t25*t25*t25);
-    const Scalar t223 = -t1*t222;
-    const Scalar t224 = t221 + t223;
-    const Scalar t225 = -t1*t23;
-    const Scalar t226 = t1*t26;
-    const Scalar w_u5_v_xG = ((t224*t215 + t221 + t223)*t25 + t225 + t226 + t77 + t79 - t216 + t106 + t107)*t218;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t98)*t47*ds3_dv_xG)*t26*t101;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t108*t219*t26;
+    const Scalar g_u5_w_y = t77*t102*t27;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t227 = t109*t220;
-    const Scalar t228 = -t109*t222;
-    const Scalar t229 = t227 + t228;
-    const Scalar t230 = t109*t23;
-    const Scalar t231 = -t109*t26;
-    const Scalar t232 = -t115*memory.xk_f_x_1;
-    const Scalar t233 = -t117*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t229*t215 + t227 + t228)*t25 + t230 + t231 + t216*p.l + t232 + t233 + t119 + t120)*t218;
+    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t99*ds3_dw_y + t46*p.l)*t101;
     out.w_u5_w_y = w_u5_w_y;
-    const Scalar e_u6 = y[9] + t36 - xi_star_u6;
+    const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     out.e_u6 = e_u6;
-    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
+    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t234 = Scalar(7.52865e+19)*y[3];
-    const Scalar t235 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t236 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t237 = (t121 + t50 + t122 + t123 + t234 + t235 + t236)*y[3];
-    const Scalar t238 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t239 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t240 = Scalar(-5.39e+21)*y[1];
-    const Scalar t241 = -(t128 + t129 + t63 + t238 + t239 + t240)*y[1];
-    const Scalar t242 = t30 + t33 + t160 + t161 + t141 + t142;
-    const Scalar t243 = ctrlgen::sign(t242);
-    const Scalar t244 = std::abs(t242);
-    const Scalar t245 = (-t84*t29 + t84*t32 + t198 + t199 + t34*t244 + t148 + t149)*t45 + t0;
-    const Scalar t246 = Scalar(1)/std::sqrt(t245);
-    const Scalar h_u6 = Scalar(-2e-15)*
-            ((t237 + t241 + t135 + t136 + t194 + t195)*t243 + t237 + t241 + t135 + t136 + t194 + t195)*t246 -
-            (y[9] + t36)*p.R;
+    const Scalar t103 = ctrlgen::sign(s4);
+    const Scalar t104 = Scalar(1) + t103;
+    const Scalar t105 = p.eps + xi_star_u6;
+    const Scalar t106 = Scalar(1)/t105;
+    const Scalar h_u6 = (t88 + t70 + t82)*t104*t106*ds4_dt - (y[9] + t37)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t247 = std::sqrt(t245) + y[9];
-    const Scalar g_u6_v_yG = -t247*t29*p.k;
+    const Scalar t107 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t107*t30*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t248 = Scalar(1)/(t28*t28*t28);
-    const Scalar t249 = t1*t248;
-    const Scalar t250 = Scalar(1)/(t31*t31*t31);
-    const Scalar t251 = -t1*t250;
-    const Scalar t252 = t249 + t251;
-    const Scalar t253 = t1*t29;
-    const Scalar t254 = -t1*t32;
-    const Scalar w_u6_v_yG = (-(t252*t243 + t249 + t251)*t28 + t253 + t254 + t139 + t140 - t244 + t162 + t163)*t246;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t103)*t52*ds4_dv_yG)*t29*t106;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t108*t247*t29;
+    const Scalar g_u6_w_x = -t77*t107*t30;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t255 = t109*t248;
-    const Scalar t256 = -t109*t250;
-    const Scalar t257 = t255 + t256;
-    const Scalar t258 = t109*t29;
-    const Scalar t259 = -t109*t32;
-    const Scalar t260 = t115*memory.xk_f_y_1;
-    const Scalar t261 = t117*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t257*t243 + t255 + t256)*t28 + t258 + t259 - t244*p.l + t260 + t261 + t171 + t172)*t246;
+    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t104*ds4_dw_x - t51*p.l)*t106;
     out.w_u6_w_x = w_u6_w_x;
-    const Scalar e_u7 = y[10] + t36 - xi_star_u7;
+    const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     out.e_u7 = e_u7;
-    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
+    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t262 = (t49 + t173 + t52 + t54 + t206 + t207 + t208)*y[2];
-    const Scalar t263 = -(t60 + t62 + t63 + t210 + t211 + t212)*y[0];
-    const Scalar t264 = t225 + t226 + t77 + t79 + t106 + t107;
-    const Scalar t265 = ctrlgen::sign(t264);
-    const Scalar t266 = std::abs(t264);
-    const Scalar t267 = (-t84*t23 + t84*t26 + t86 + t88 + t34*t266 + t185 + t186)*t44 + t0;
-    const Scalar t268 = Scalar(1)/std::sqrt(t267);
-    const Scalar h_u7 = Scalar(2e-15)*
-            ((t262 + t263 + t176 + t177 + t73 + t75)*t265 + t262 + t263 + t176 + t177 + t73 + t75)*t268 - (y[10] + t36)*
-            p.R;
+    const Scalar t108 = Scalar(1) - t98;
+    const Scalar t109 = p.eps + xi_star_u7;
+    const Scalar t110 = Scalar(1)/t109;
+    const Scalar h_u7 = (t78 + t79 + t71)*t108*t110*ds3_dt - (y[10] + t37)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t269 = std::sqrt(t267) + y[10];
-    const Scalar g_u7_v_xG = t269*t23*p.k;
+    const Scalar t111 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t111*t24*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = ((t224*t265 + t221 + t223)*t22 + t225 + t226 + t77 + t79 + t266 + t106 + t107)*t268;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t98)*t50*ds3_dv_xG)*t23*t110;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t108*t269*t23;
+    const Scalar g_u7_w_y = -t77*t111*t24;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-(t229*t265 + t227 + t228)*t22 + t230 + t231 - t266*p.l + t232 + t233 + t119 + t120)*t268;
+    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t108*ds3_dw_y - t49*p.l)*t110;
     out.w_u7_w_y = w_u7_w_y;
-    const Scalar e_u8 = y[11] + t36 - xi_star_u8;
+    const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     out.e_u8 = e_u8;
-    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
+    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t270 = (t121 + t173 + t122 + t123 + t234 + t235 + t236)*y[3];
-    const Scalar t271 = -(t128 + t129 + t130 + t238 + t239 + t240)*y[1];
-    const Scalar t272 = t253 + t254 + t139 + t140 + t162 + t163;
-    const Scalar t273 = ctrlgen::sign(t272);
-    const Scalar t274 = std::abs(t272);
-    const Scalar t275 = (t84*t29 - t84*t32 + t145 + t146 + t34*t274 + t201 + t202)*t47 + t0;
-    const Scalar t276 = Scalar(1)/std::sqrt(t275);
-    const Scalar h_u8 = Scalar(-2e-15)*
-            ((t270 + t271 + t192 + t193 + t137 + t138)*t273 + t270 + t271 + t192 + t193 + t137 + t138)*t276 -
-            (y[11] + t36)*p.R;
+    const Scalar t112 = Scalar(1) - t103;
+    const Scalar t113 = p.eps + xi_star_u8;
+    const Scalar t114 = Scalar(1)/t113;
+    const Scalar h_u8 = (t88 + t79 + t82)*t112*t114*ds4_dt - (y[11] + t37)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t277 = std::sqrt(t275) + y[11];
-    const Scalar g_u8_v_yG = t277*t32*p.k;
+    const Scalar t115 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t115*t33*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (-(t252*t273 + t249 + t251)*t31 + t253 + t254 + t139 + t140 + t274 + t162 + t163)*t276;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t103)*t55*ds4_dv_yG)*t32*t114;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t108*t277*t32;
+    const Scalar g_u8_w_x = t77*t115*t33;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-(t257*t273 + t255 + t256)*t31 + t258 + t259 + t274*p.l + t260 + t261 + t171 + t172)*t276;
+    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t112*ds4_dw_x + t54*p.l)*t114;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
-    out.qa_x_G = qa_x_G;
-    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
-            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
-            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
+    const Scalar t116 = e_u1*phi_u1;
+    const Scalar t117 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t116 + t117 + e_u5*phi_u5 + e_u7*phi_u7;
+    out.f_e_f_x = f_e_f_x;
+    const Scalar t118 = e_u2*phi_u2;
+    const Scalar t119 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t118 + t119 + e_u6*phi_u6 + e_u8*phi_u8;
+    out.f_e_f_y = f_e_f_y;
+    const Scalar f_e_tau_y = (t116 + t117 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    out.f_e_tau_y = f_e_tau_y;
+    const Scalar f_e_tau_x = -(t118 + t119 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    out.f_e_tau_x = f_e_tau_x;
+    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
+            f_e_f_x;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar t278 = Scalar(2.13994363126e-11)*p.l;
-    const Scalar qa_y_G = t278*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + t278*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u4*phi_u4 - t278*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - t278*e_u7*
-            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
-    out.qa_y_G = qa_y_G;
-    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
-            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
-            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
+    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
+            f_e_f_y;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar t279 = Scalar(2e-25)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l);
-    const Scalar t280 = Scalar(2e-25)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l);
-    const Scalar t281 = Scalar(6.64129691246)*p.l;
-    const Scalar qa_theta_y = -t279*e_u2*phi_u2 - t279*e_u4*phi_u4 - t280*e_u6*phi_u6 - t280*e_u8*phi_u8 - t281*e_u1*
-            phi_u1 - t281*e_u3*phi_u3 + t281*e_u5*phi_u5 + t281*e_u7*phi_u7;
-    out.qa_theta_y = qa_theta_y;
-    const Scalar t282 = Scalar(0.377023773748)*p.l;
-    const Scalar qa_w_y = (t282*phi_u1 + g_u1_w_y)*e_u1 + (t282*phi_u3 + g_u3_w_y)*e_u3 + (-t282*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t282*phi_u7 + g_u7_w_y)*e_u7;
+    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
+            f_e_tau_y;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar t283 = Scalar(4e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l);
-    const Scalar t284 = Scalar(4e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l);
-    const Scalar t285 = Scalar(14.25936279242)*p.l;
-    const Scalar qa_theta_x = t283*e_u6*phi_u6 + t283*e_u8*phi_u8 + t284*e_u2*phi_u2 + t284*e_u4*phi_u4 + t285*e_u1*
-            phi_u1 + t285*e_u3*phi_u3 - t285*e_u5*phi_u5 - t285*e_u7*phi_u7;
-    out.qa_theta_x = qa_theta_x;
-    const Scalar qa_w_x = (-t282*phi_u2 + g_u2_w_x)*e_u2 + (-t282*phi_u4 + g_u4_w_x)*e_u4 + (t282*phi_u6 + g_u6_w_x)*
-            e_u6 + (t282*phi_u8 + g_u8_w_x)*e_u8;
+    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
+            f_e_tau_x;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
-            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
-    out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
-            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
-    out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
-            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
-    out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
-            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
-    out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar t286 = Scalar(0.79531165959)*p.l;
-    const Scalar t287 = Scalar(1.452871763432)*p.l;
-    const Scalar qa_xk_tau_y_1 = t286*e_u1*phi_u1 - t287*e_u2*phi_u2 + t286*e_u3*phi_u3 - t287*e_u4*phi_u4 - t286*e_u5*
-            phi_u5 + t287*e_u6*phi_u6 - t286*e_u7*phi_u7 + t287*e_u8*phi_u8;
-    out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar t288 = Scalar(1.429941960056)*p.l;
-    const Scalar t289 = Scalar(0.356531314776)*p.l;
-    const Scalar qa_xk_tau_y_2 = -t288*e_u1*phi_u1 - t289*e_u2*phi_u2 - t288*e_u3*phi_u3 - t289*e_u4*phi_u4 + t288*e_u5*
-            phi_u5 + t289*e_u6*phi_u6 + t288*e_u7*phi_u7 + t289*e_u8*phi_u8;
-    out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar qa_xk_tau_x_1 = -t287*e_u1*phi_u1 - t286*e_u2*phi_u2 - t287*e_u3*phi_u3 - t286*e_u4*phi_u4 + t287*e_u5*
-            phi_u5 + t286*e_u6*phi_u6 + t287*e_u7*phi_u7 + t286*e_u8*phi_u8;
-    out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar qa_xk_tau_x_2 = -t289*e_u1*phi_u1 + t288*e_u2*phi_u2 - t289*e_u3*phi_u3 + t288*e_u4*phi_u4 + t289*e_u5*
-            phi_u5 - t288*e_u6*phi_u6 + t289*e_u7*phi_u7 - t288*e_u8*phi_u8;
-    out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
+    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    out.bpq_f_x = bpq_f_x;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
+            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    out.bpq_f_y = bpq_f_y;
+    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
+            Scalar(0.377023773748)*qa_w_y;
+    out.bpq_tau_y = bpq_tau_y;
+    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
+            Scalar(0.377023773748)*qa_w_x;
+    out.bpq_tau_x = bpq_tau_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t290 = Scalar(3.564840698105)*p.l;
-    const Scalar t291 = Scalar(1.660324228115)*p.l;
-    const Scalar t292 = Scalar(0.094255943437)*p.l;
-    const Scalar t293 = Scalar(0.363217940858)*p.l;
-    const Scalar t294 = Scalar(0.089132828694)*p.l;
-    const Scalar t295 = Scalar(0.1988279148975)*p.l;
-    const Scalar t296 = Scalar(0.357485490014)*p.l;
-    const Scalar t297 = Scalar(5.34985907815e-12)*p.l;
-    const Scalar t298 = Scalar(-0.00067304662243)*qa_v_xG;
-    const Scalar t299 = Scalar(0.0231910946197)*qa_x_G;
-    const Scalar t300 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
-    const Scalar t301 = Scalar(0.001508986729425)*qa_xk_f_x_2;
-    const Scalar t302 = -t290*qa_theta_x + t291*qa_theta_y - t292*qa_w_y + t293*qa_xk_tau_x_1 + t294*qa_xk_tau_x_2 -
-            t295*qa_xk_tau_y_1 + t296*qa_xk_tau_y_2 - t297*qa_y_G + t298 + t299 + t300 + t301;
-    out.u[0] = t302*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t120 = Scalar(0.25)*p.l;
+    const Scalar t121 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t122 = -t120*bpq_tau_y + t121;
+    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t303 = Scalar(-0.00067304662243)*qa_v_yG;
-    const Scalar t304 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
-    const Scalar t305 = Scalar(0.001508986729425)*qa_xk_f_y_2;
-    const Scalar t306 = Scalar(0.0231910946197)*qa_y_G;
-    const Scalar t307 = -(Scalar(1e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-26)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l))*qa_theta_y + t292*qa_w_x + t295*
-            qa_xk_tau_x_1 - t296*qa_xk_tau_x_2 + t293*qa_xk_tau_y_1 + t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
-    out.u[1] = t307*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t123 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t124 = t120*bpq_tau_x + t123;
+    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t302*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t307*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t308 = t290*qa_theta_x - t291*qa_theta_y + t292*qa_w_y - t293*qa_xk_tau_x_1 - t294*qa_xk_tau_x_2 +
-            t295*qa_xk_tau_y_1 - t296*qa_xk_tau_y_2 + t297*qa_y_G + t298 + t299 + t300 + t301;
-    out.u[4] = t308*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t125 = t120*bpq_tau_y + t121;
+    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t309 = -(Scalar(1e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-26)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l))*qa_theta_y - t292*qa_w_x - t295*
-            qa_xk_tau_x_1 + t296*qa_xk_tau_x_2 - t293*qa_xk_tau_y_1 - t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
-    out.u[5] = t309*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t126 = -t120*bpq_tau_x + t123;
+    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t308*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
@@ -752,7 +576,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 1821 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 1012 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -766,463 +590,263 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = p.l*y[2];
     const Scalar t3 = -p.X0;
     const Scalar t4 = t2 + t3 + y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = -t1*t5;
+    const Scalar t5 = Scalar(1)/t4;
+    const Scalar t6 = t5*t5;
     const Scalar t7 = t2 + p.X0 + y[0];
-    const Scalar t8 = Scalar(1)/(t7*t7);
-    const Scalar t9 = t1*t8;
+    const Scalar t8 = Scalar(1)/t7;
+    const Scalar t9 = t8*t8;
     const Scalar t10 = Scalar(0.5)/p.l;
     const Scalar t11 = Scalar(0.5)*f_star_f_x;
-    const Scalar s1 = t6 + t9 + t10*f_star_tau_y + t11;
+    const Scalar s1 = -t1*t6 + t1*t9 + t10*f_star_tau_y + t11;
     const Scalar t12 = p.l*y[3];
     const Scalar t13 = -y[1];
     const Scalar t14 = t12 + t3 + t13;
-    const Scalar t15 = Scalar(1)/(t14*t14);
-    const Scalar t16 = t1*t15;
+    const Scalar t15 = Scalar(1)/t14;
+    const Scalar t16 = t15*t15;
     const Scalar t17 = t12 + p.X0 + t13;
-    const Scalar t18 = Scalar(1)/(t17*t17);
-    const Scalar t19 = -t1*t18;
+    const Scalar t18 = Scalar(1)/t17;
+    const Scalar t19 = t18*t18;
     const Scalar t20 = Scalar(0.5)*f_star_f_y;
-    const Scalar s2 = t16 + t19 - t10*f_star_tau_x + t20;
+    const Scalar s2 = t1*t16 - t1*t19 - t10*f_star_tau_x + t20;
     const Scalar t21 = -y[0];
     const Scalar t22 = t2 + t3 + t21;
-    const Scalar t23 = Scalar(1)/(t22*t22);
-    const Scalar t24 = t1*t23;
+    const Scalar t23 = Scalar(1)/t22;
+    const Scalar t24 = t23*t23;
     const Scalar t25 = t2 + p.X0 + t21;
-    const Scalar t26 = Scalar(1)/(t25*t25);
-    const Scalar t27 = -t1*t26;
-    const Scalar s3 = t24 + t27 - t10*f_star_tau_y + t11;
+    const Scalar t26 = Scalar(1)/t25;
+    const Scalar t27 = t26*t26;
+    const Scalar s3 = t1*t24 - t1*t27 - t10*f_star_tau_y + t11;
     const Scalar t28 = t12 + t3 + y[1];
-    const Scalar t29 = Scalar(1)/(t28*t28);
-    const Scalar t30 = -t1*t29;
+    const Scalar t29 = Scalar(1)/t28;
+    const Scalar t30 = t29*t29;
     const Scalar t31 = t12 + p.X0 + y[1];
-    const Scalar t32 = Scalar(1)/(t31*t31);
-    const Scalar t33 = t1*t32;
-    const Scalar s4 = t30 + t33 + t10*f_star_tau_x + t20;
+    const Scalar t32 = Scalar(1)/t31;
+    const Scalar t33 = t32*t32;
+    const Scalar s4 = -t1*t30 + t1*t33 + t10*f_star_tau_x + t20;
     const Scalar t34 = Scalar(0.5)/p.k;
-    const Scalar t35 = t4*t4;
-    const Scalar t36 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t34*(std::abs(s1) + s1)*t35 + t0) + t36;
-    const Scalar t37 = -s1;
-    const Scalar t38 = t7*t7;
-    const Scalar xi_star_u3 = std::sqrt(t34*(std::abs(t37) + t37)*t38 + t0) + t36;
-    const Scalar t39 = t17*t17;
-    const Scalar xi_star_u2 = std::sqrt(t34*(std::abs(s2) + s2)*t39 + t0) + t36;
-    const Scalar t40 = -s2;
-    const Scalar t41 = t14*t14;
-    const Scalar xi_star_u4 = std::sqrt(t34*(std::abs(t40) + t40)*t41 + t0) + t36;
-    const Scalar t42 = t25*t25;
-    const Scalar xi_star_u5 = std::sqrt(t34*(std::abs(s3) + s3)*t42 + t0) + t36;
-    const Scalar t43 = -s3;
-    const Scalar t44 = t22*t22;
-    const Scalar xi_star_u7 = std::sqrt(t34*(std::abs(t43) + t43)*t44 + t0) + t36;
-    const Scalar t45 = t28*t28;
-    const Scalar xi_star_u6 = std::sqrt(t34*(std::abs(s4) + s4)*t45 + t0) + t36;
-    const Scalar t46 = -s4;
-    const Scalar t47 = t31*t31;
-    const Scalar xi_star_u8 = std::sqrt(t34*(std::abs(t46) + t46)*t47 + t0) + t36;
-    const Scalar e_u1 = y[4] + t36 - xi_star_u1;
-    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t5*p.k;
-    const Scalar t48 = Scalar(500000000000000)*(Scalar(150573)/p.l + Scalar(10780000)*p.l);
-    const Scalar t49 = t48*y[0];
-    const Scalar t50 = Scalar(-7.52865e+19)*p.X0/p.l;
-    const Scalar t51 = Scalar(6.168365478515625e+20)*p.l;
-    const Scalar t52 = -t51*memory.xk_f_x_1;
-    const Scalar t53 = Scalar(9.869384765625e+20)*p.l;
-    const Scalar t54 = -t53*memory.xk_f_x_2;
-    const Scalar t55 = Scalar(7.52865e+19)*y[2];
-    const Scalar t56 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t57 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t58 = (t49 + t50 + t52 + t54 + t55 + t56 + t57)*y[2];
-    const Scalar t59 = Scalar(8.615856170654297e+18)/p.l;
-    const Scalar t60 = t59*memory.xk_tau_y_1;
-    const Scalar t61 = Scalar(1.3785369873046874e+19)/p.l;
-    const Scalar t62 = t61*memory.xk_tau_y_2;
-    const Scalar t63 = Scalar(5.39e+21)*p.X0;
-    const Scalar t64 = Scalar(-5.39e+21)*y[0];
-    const Scalar t65 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t66 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t67 = -(t60 + t62 + t63 + t64 + t65 + t66)*y[0];
-    const Scalar t68 = Scalar(8.615856170654297e+18)*p.X0/p.l;
-    const Scalar t69 = t68*memory.xk_tau_y_1;
-    const Scalar t70 = Scalar(1.3785369873046874e+19)*p.X0/p.l;
-    const Scalar t71 = t70*memory.xk_tau_y_2;
-    const Scalar t72 = Scalar(6.168365478515625e+20)*p.X0;
-    const Scalar t73 = t72*memory.xk_f_x_1;
-    const Scalar t74 = Scalar(9.869384765625e+20)*p.X0;
-    const Scalar t75 = t74*memory.xk_f_x_2;
-    const Scalar t76 = Scalar(14.359760284423828)/p.l;
-    const Scalar t77 = -t76*memory.xk_tau_y_1;
-    const Scalar t78 = Scalar(147.0439453125)/p.l;
-    const Scalar t79 = -t78*memory.xk_tau_y_2;
-    const Scalar t80 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t81 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t82 = t6 + t9 + t77 + t79 + t80 + t81;
-    const Scalar t83 = ctrlgen::sign(t82);
-    const Scalar t84 = Scalar(0.5)*t0;
-    const Scalar t85 = Scalar(7.179880142211914)/(p.k*p.l);
-    const Scalar t86 = -t85*memory.xk_tau_y_1;
-    const Scalar t87 = Scalar(73.52197265625)/(p.k*p.l);
-    const Scalar t88 = -t87*memory.xk_tau_y_2;
-    const Scalar t89 = std::abs(t82);
-    const Scalar t90 = Scalar(514.0304565429688)/p.k;
-    const Scalar t91 = -t90*memory.xk_f_x_1;
-    const Scalar t92 = Scalar(5263.671875)/p.k;
-    const Scalar t93 = -t92*memory.xk_f_x_2;
-    const Scalar t94 = (-t84*t5 + t84*t8 + t86 + t88 + t34*t89 + t91 + t93)*t35 + t0;
-    const Scalar t95 = Scalar(1)/std::sqrt(t94);
-    const Scalar h_u1 = Scalar(-2e-15)*((t58 + t67 + t69 + t71 + t73 + t75)*t83 + t58 + t67 + t69 + t71 + t73 + t75)*
-            t95 - (y[4] + t36)*p.R;
-    const Scalar t96 = std::sqrt(t94) + y[4];
-    const Scalar g_u1_v_xG = -t96*t5*p.k;
-    const Scalar t97 = Scalar(1)/(t4*t4*t4);
-    const Scalar t98 = t1*t97;
-    const Scalar t99 = Scalar(1)/(t7*t7*t7);
-    const Scalar t100 = -t1*t99;
-    const Scalar t101 = t98 + t100;
-    const Scalar t102 = t1*t5;
-    const Scalar t103 = -t1*t8;
-    const Scalar t104 = t76*memory.xk_tau_y_1;
-    const Scalar t105 = t78*memory.xk_tau_y_2;
-    const Scalar t106 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t107 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-(t101*t83 + t98 + t100)*t4 + t102 + t103 + t104 + t105 - t89 + t106 + t107)*t95;
-    const Scalar t108 = p.k*p.l;
-    const Scalar g_u1_w_y = -t108*t96*t5;
-    const Scalar t109 = t0*p.k*p.l;
-    const Scalar t110 = t109*t97;
-    const Scalar t111 = -t109*t99;
-    const Scalar t112 = t110 + t111;
-    const Scalar t113 = t109*t5;
-    const Scalar t114 = -t109*t8;
-    const Scalar t115 = Scalar(1028.0609130859375)*p.l;
-    const Scalar t116 = t115*memory.xk_f_x_1;
-    const Scalar t117 = Scalar(10527.34375)*p.l;
-    const Scalar t118 = t117*memory.xk_f_x_2;
-    const Scalar t119 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t120 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t112*t83 + t110 + t111)*t4 + t113 + t114 - t89*p.l + t116 + t118 + t119 + t120)*t95;
-    const Scalar e_u2 = y[5] + t36 - xi_star_u2;
-    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t18*p.k;
-    const Scalar t121 = t48*y[1];
-    const Scalar t122 = -t51*memory.xk_f_y_1;
-    const Scalar t123 = -t53*memory.xk_f_y_2;
-    const Scalar t124 = Scalar(-7.52865e+19)*y[3];
-    const Scalar t125 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t126 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t127 = (t121 + t50 + t122 + t123 + t124 + t125 + t126)*y[3];
-    const Scalar t128 = t59*memory.xk_tau_x_1;
-    const Scalar t129 = t61*memory.xk_tau_x_2;
-    const Scalar t130 = Scalar(-5.39e+21)*p.X0;
-    const Scalar t131 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t132 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t133 = Scalar(5.39e+21)*y[1];
-    const Scalar t134 = -(t128 + t129 + t130 + t131 + t132 + t133)*y[1];
-    const Scalar t135 = t68*memory.xk_tau_x_1;
-    const Scalar t136 = t70*memory.xk_tau_x_2;
-    const Scalar t137 = -t72*memory.xk_f_y_1;
-    const Scalar t138 = -t74*memory.xk_f_y_2;
-    const Scalar t139 = t76*memory.xk_tau_x_1;
-    const Scalar t140 = t78*memory.xk_tau_x_2;
-    const Scalar t141 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t142 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t143 = t16 + t19 + t139 + t140 + t141 + t142;
-    const Scalar t144 = ctrlgen::sign(t143);
-    const Scalar t145 = t85*memory.xk_tau_x_1;
-    const Scalar t146 = t87*memory.xk_tau_x_2;
-    const Scalar t147 = std::abs(t143);
-    const Scalar t148 = -t90*memory.xk_f_y_1;
-    const Scalar t149 = -t92*memory.xk_f_y_2;
-    const Scalar t150 = (t84*t15 - t84*t18 + t145 + t146 + t34*t147 + t148 + t149)*t39 + t0;
-    const Scalar t151 = Scalar(1)/std::sqrt(t150);
-    const Scalar h_u2 = Scalar(2e-15)*
-            ((t127 + t134 + t135 + t136 + t137 + t138)*t144 + t127 + t134 + t135 + t136 + t137 + t138)*t151 -
-            (y[5] + t36)*p.R;
-    const Scalar t152 = std::sqrt(t150) + y[5];
-    const Scalar g_u2_v_yG = -t152*t18*p.k;
-    const Scalar t153 = Scalar(1)/(t14*t14*t14);
-    const Scalar t154 = t1*t153;
-    const Scalar t155 = Scalar(1)/(t17*t17*t17);
-    const Scalar t156 = -t1*t155;
-    const Scalar t157 = t154 + t156;
-    const Scalar t158 = -t1*t15;
-    const Scalar t159 = t1*t18;
-    const Scalar t160 = -t76*memory.xk_tau_x_1;
-    const Scalar t161 = -t78*memory.xk_tau_x_2;
-    const Scalar t162 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t163 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = ((t157*t144 + t154 + t156)*t17 + t158 + t159 + t160 + t161 - t147 + t162 + t163)*t151;
-    const Scalar g_u2_w_x = t108*t152*t18;
-    const Scalar t164 = t109*t153;
-    const Scalar t165 = -t109*t155;
-    const Scalar t166 = t164 + t165;
-    const Scalar t167 = t109*t15;
-    const Scalar t168 = -t109*t18;
-    const Scalar t169 = -t115*memory.xk_f_y_1;
-    const Scalar t170 = -t117*memory.xk_f_y_2;
-    const Scalar t171 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t172 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t166*t144 + t164 + t165)*t17 + t167 + t168 + t147*p.l + t169 + t170 + t171 + t172)*t151;
-    const Scalar e_u3 = y[6] + t36 - xi_star_u3;
-    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t8*p.k;
-    const Scalar t173 = Scalar(7.52865e+19)*p.X0/p.l;
-    const Scalar t174 = (t49 + t173 + t52 + t54 + t55 + t56 + t57)*y[2];
-    const Scalar t175 = -(t60 + t62 + t130 + t64 + t65 + t66)*y[0];
-    const Scalar t176 = -t68*memory.xk_tau_y_1;
-    const Scalar t177 = -t70*memory.xk_tau_y_2;
-    const Scalar t178 = -t72*memory.xk_f_x_1;
-    const Scalar t179 = -t74*memory.xk_f_x_2;
-    const Scalar t180 = t102 + t103 + t104 + t105 + t106 + t107;
-    const Scalar t181 = ctrlgen::sign(t180);
-    const Scalar t182 = t85*memory.xk_tau_y_1;
-    const Scalar t183 = t87*memory.xk_tau_y_2;
-    const Scalar t184 = std::abs(t180);
-    const Scalar t185 = t90*memory.xk_f_x_1;
-    const Scalar t186 = t92*memory.xk_f_x_2;
-    const Scalar t187 = (t84*t5 - t84*t8 + t182 + t183 + t34*t184 + t185 + t186)*t38 + t0;
-    const Scalar t188 = Scalar(1)/std::sqrt(t187);
-    const Scalar h_u3 = Scalar(-2e-15)*
-            ((t174 + t175 + t176 + t177 + t178 + t179)*t181 + t174 + t175 + t176 + t177 + t178 + t179)*t188 -
-            (y[6] + t36)*p.R;
-    const Scalar t189 = std::sqrt(t187) + y[6];
-    const Scalar g_u3_v_xG = t189*t8*p.k;
-    const Scalar w_u3_v_xG = (-(t101*t181 + t98 + t100)*t7 + t102 + t103 + t104 + t105 + t184 + t106 + t107)*t188;
-    const Scalar g_u3_w_y = t108*t189*t8;
-    const Scalar w_u3_w_y = (-(t112*t181 + t110 + t111)*t7 + t113 + t114 + t184*p.l + t116 + t118 + t119 + t120)*t188;
-    const Scalar e_u4 = y[7] + t36 - xi_star_u4;
-    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t15*p.k;
-    const Scalar t190 = (t121 + t173 + t122 + t123 + t124 + t125 + t126)*y[3];
-    const Scalar t191 = -(t128 + t129 + t63 + t131 + t132 + t133)*y[1];
-    const Scalar t192 = -t68*memory.xk_tau_x_1;
-    const Scalar t193 = -t70*memory.xk_tau_x_2;
-    const Scalar t194 = t72*memory.xk_f_y_1;
-    const Scalar t195 = t74*memory.xk_f_y_2;
-    const Scalar t196 = t158 + t159 + t160 + t161 + t162 + t163;
-    const Scalar t197 = ctrlgen::sign(t196);
-    const Scalar t198 = -t85*memory.xk_tau_x_1;
-    const Scalar t199 = -t87*memory.xk_tau_x_2;
-    const Scalar t200 = std::abs(t196);
-    const Scalar t201 = t90*memory.xk_f_y_1;
-    const Scalar t202 = t92*memory.xk_f_y_2;
-    const Scalar t203 = (-t84*t15 + t84*t18 + t198 + t199 + t34*t200 + t201 + t202)*t41 + t0;
-    const Scalar t204 = Scalar(1)/std::sqrt(t203);
-    const Scalar h_u4 = Scalar(2e-15)*
-            ((t190 + t191 + t192 + t193 + t194 + t195)*t197 + t190 + t191 + t192 + t193 + t194 + t195)*t204 -
-            (y[7] + t36)*p.R;
-    const Scalar t205 = std::sqrt(t203) + y[7];
-    const Scalar g_u4_v_yG = t205*t15*p.k;
-    const Scalar w_u4_v_yG = ((t157*t197 + t154 + t156)*t14 + t158 + t159 + t160 + t161 + t200 + t162 + t163)*t204;
-    const Scalar g_u4_w_x = -t108*t205*t15;
-    const Scalar w_u4_w_x = (-(t166*t197 + t164 + t165)*t14 + t167 + t168 - t200*p.l + t169 + t170 + t171 + t172)*t204;
-    const Scalar e_u5 = y[8] + t36 - xi_star_u5;
-    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
-    const Scalar t206 = Scalar(-7.52865e+19)*y[2];
-    const Scalar t207 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t208 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t209 = (t49 + t50 + t52 + t54 + t206 + t207 + t208)*y[2];
-    const Scalar t210 = Scalar(5.39e+21)*y[0];
-    const Scalar t211 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t212 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t213 = -(t60 + t62 + t130 + t210 + t211 + t212)*y[0];
-    const Scalar t214 = t24 + t27 + t104 + t105 + t80 + t81;
-    const Scalar t215 = ctrlgen::sign(t214);
-    const Scalar t216 = std::abs(t214);
-    const Scalar t217 = (t84*t23 - t84*t26 + t182 + t183 + t34*t216 + t91 + t93)*t42 + t0;
-    const Scalar t218 = Scalar(1)/std::sqrt(t217);
-    const Scalar h_u5 = Scalar(2e-15)*
-            ((t209 + t213 + t69 + t71 + t178 + t179)*t215 + t209 + t213 + t69 + t71 + t178 + t179)*t218 - (y[8] + t36)*
-            p.R;
-    const Scalar t219 = std::sqrt(t217) + y[8];
-    const Scalar g_u5_v_xG = -t219*t26*p.k;
-    const Scalar t220 = Scalar(1)/(t22*t22*t22);
-    const Scalar t221 = t1*t220;
-    const Scalar t222 = Scalar(1)/(t25*t25*t25);
-    const Scalar t223 = -t1*t222;
-    const Scalar t224 = t221 + t223;
-    const Scalar t225 = -t1*t23;
-    const Scalar t226 = t1*t26;
-    const Scalar w_u5_v_xG = ((t224*t215 + t221 + t223)*t25 + t225 + t226 + t77 + t79 - t216 + t106 + t107)*t218;
-    const Scalar g_u5_w_y = t108*t219*t26;
-    const Scalar t227 = t109*t220;
-    const Scalar t228 = -t109*t222;
-    const Scalar t229 = t227 + t228;
-    const Scalar t230 = t109*t23;
-    const Scalar t231 = -t109*t26;
-    const Scalar t232 = -t115*memory.xk_f_x_1;
-    const Scalar t233 = -t117*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t229*t215 + t227 + t228)*t25 + t230 + t231 + t216*p.l + t232 + t233 + t119 + t120)*t218;
-    const Scalar e_u6 = y[9] + t36 - xi_star_u6;
-    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t29*p.k;
-    const Scalar t234 = Scalar(7.52865e+19)*y[3];
-    const Scalar t235 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t236 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t237 = (t121 + t50 + t122 + t123 + t234 + t235 + t236)*y[3];
-    const Scalar t238 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t239 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t240 = Scalar(-5.39e+21)*y[1];
-    const Scalar t241 = -(t128 + t129 + t63 + t238 + t239 + t240)*y[1];
-    const Scalar t242 = t30 + t33 + t160 + t161 + t141 + t142;
-    const Scalar t243 = ctrlgen::sign(t242);
-    const Scalar t244 = std::abs(t242);
-    const Scalar t245 = (-t84*t29 + t84*t32 + t198 + t199 + t34*t244 + t148 + t149)*t45 + t0;
-    const Scalar t246 = Scalar(1)/std::sqrt(t245);
-    const Scalar h_u6 = Scalar(-2e-15)*
-            ((t237 + t241 + t135 + t136 + t194 + t195)*t243 + t237 + t241 + t135 + t136 + t194 + t195)*t246 -
-            (y[9] + t36)*p.R;
-    const Scalar t247 = std::sqrt(t245) + y[9];
-    const Scalar g_u6_v_yG = -t247*t29*p.k;
-    const Scalar t248 = Scalar(1)/(t28*t28*t28);
-    const Scalar t249 = t1*t248;
-    const Scalar t250 = Scalar(1)/(t31*t31*t31);
-    const Scalar t251 = -t1*t250;
-    const Scalar t252 = t249 + t251;
-    const Scalar t253 = t1*t29;
-    const Scalar t254 = -t1*t32;
-    const Scalar w_u6_v_yG = (-(t252*t243 + t249 + t251)*t28 + t253 + t254 + t139 + t140 - t244 + t162 + t163)*t246;
-    const Scalar g_u6_w_x = -t108*t247*t29;
-    const Scalar t255 = t109*t248;
-    const Scalar t256 = -t109*t250;
-    const Scalar t257 = t255 + t256;
-    const Scalar t258 = t109*t29;
-    const Scalar t259 = -t109*t32;
-    const Scalar t260 = t115*memory.xk_f_y_1;
-    const Scalar t261 = t117*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t257*t243 + t255 + t256)*t28 + t258 + t259 - t244*p.l + t260 + t261 + t171 + t172)*t246;
-    const Scalar e_u7 = y[10] + t36 - xi_star_u7;
-    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t23*p.k;
-    const Scalar t262 = (t49 + t173 + t52 + t54 + t206 + t207 + t208)*y[2];
-    const Scalar t263 = -(t60 + t62 + t63 + t210 + t211 + t212)*y[0];
-    const Scalar t264 = t225 + t226 + t77 + t79 + t106 + t107;
-    const Scalar t265 = ctrlgen::sign(t264);
-    const Scalar t266 = std::abs(t264);
-    const Scalar t267 = (-t84*t23 + t84*t26 + t86 + t88 + t34*t266 + t185 + t186)*t44 + t0;
-    const Scalar t268 = Scalar(1)/std::sqrt(t267);
-    const Scalar h_u7 = Scalar(2e-15)*
-            ((t262 + t263 + t176 + t177 + t73 + t75)*t265 + t262 + t263 + t176 + t177 + t73 + t75)*t268 - (y[10] + t36)*
-            p.R;
-    const Scalar t269 = std::sqrt(t267) + y[10];
-    const Scalar g_u7_v_xG = t269*t23*p.k;
-    const Scalar w_u7_v_xG = ((t224*t265 + t221 + t223)*t22 + t225 + t226 + t77 + t79 + t266 + t106 + t107)*t268;
-    const Scalar g_u7_w_y = -t108*t269*t23;
-    const Scalar w_u7_w_y = (-(t229*t265 + t227 + t228)*t22 + t230 + t231 - t266*p.l + t232 + t233 + t119 + t120)*t268;
-    const Scalar e_u8 = y[11] + t36 - xi_star_u8;
-    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
-    const Scalar t270 = (t121 + t173 + t122 + t123 + t234 + t235 + t236)*y[3];
-    const Scalar t271 = -(t128 + t129 + t130 + t238 + t239 + t240)*y[1];
-    const Scalar t272 = t253 + t254 + t139 + t140 + t162 + t163;
-    const Scalar t273 = ctrlgen::sign(t272);
-    const Scalar t274 = std::abs(t272);
-    const Scalar t275 = (t84*t29 - t84*t32 + t145 + t146 + t34*t274 + t201 + t202)*t47 + t0;
-    const Scalar t276 = Scalar(1)/std::sqrt(t275);
-    const Scalar h_u8 = Scalar(-2e-15)*
-            ((t270 + t271 + t192 + t193 + t137 + t138)*t273 + t270 + t271 + t192 + t193 + t137 + t138)*t276 -
-            (y[11] + t36)*p.R;
-    const Scalar t277 = std::sqrt(t275) + y[11];
-    const Scalar g_u8_v_yG = t277*t32*p.k;
-    const Scalar w_u8_v_yG = (-(t252*t273 + t249 + t251)*t31 + t253 + t254 + t139 + t140 + t274 + t162 + t163)*t276;
-    const Scalar g_u8_w_x = t108*t277*t32;
-    const Scalar w_u8_w_x = (-(t257*t273 + t255 + t256)*t31 + t258 + t259 + t274*p.l + t260 + t261 + t171 + t172)*t276;
-    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
-    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
-            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
-            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
+    const Scalar t35 = std::abs(s1) + s1;
+    const Scalar t36 = t4*t4;
+    const Scalar t37 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t34*t35*t36 + t0) + t37;
+    const Scalar t38 = -s1;
+    const Scalar t39 = std::abs(t38) + t38;
+    const Scalar t40 = t7*t7;
+    const Scalar xi_star_u3 = std::sqrt(t34*t39*t40 + t0) + t37;
+    const Scalar t41 = std::abs(s2) + s2;
+    const Scalar t42 = t17*t17;
+    const Scalar xi_star_u2 = std::sqrt(t34*t41*t42 + t0) + t37;
+    const Scalar t43 = -s2;
+    const Scalar t44 = std::abs(t43) + t43;
+    const Scalar t45 = t14*t14;
+    const Scalar xi_star_u4 = std::sqrt(t34*t44*t45 + t0) + t37;
+    const Scalar t46 = std::abs(s3) + s3;
+    const Scalar t47 = t25*t25;
+    const Scalar xi_star_u5 = std::sqrt(t34*t46*t47 + t0) + t37;
+    const Scalar t48 = -s3;
+    const Scalar t49 = std::abs(t48) + t48;
+    const Scalar t50 = t22*t22;
+    const Scalar xi_star_u7 = std::sqrt(t34*t49*t50 + t0) + t37;
+    const Scalar t51 = std::abs(s4) + s4;
+    const Scalar t52 = t28*t28;
+    const Scalar xi_star_u6 = std::sqrt(t34*t51*t52 + t0) + t37;
+    const Scalar t53 = -s4;
+    const Scalar t54 = std::abs(t53) + t53;
+    const Scalar t55 = t31*t31;
+    const Scalar xi_star_u8 = std::sqrt(t34*t54*t55 + t0) + t37;
+    const Scalar df_star_f_x_dt = Scalar(-43120000)*y[0] + Scalar(4934692.3828125)*memory.xk_f_x_1 +
+            Scalar(7895507.8125)*memory.xk_f_x_2;
+    const Scalar df_star_f_y_dt = Scalar(4934692.3828125)*memory.xk_f_y_1 + Scalar(7895507.8125)*memory.xk_f_y_2 -
+            Scalar(43120000)*y[1];
+    const Scalar df_star_tau_y_dt = Scalar(-602292)*y[2] + Scalar(68926.84936523438)*memory.xk_tau_y_1 +
+            Scalar(110282.958984375)*memory.xk_tau_y_2;
+    const Scalar df_star_tau_x_dt = Scalar(-602292)*y[3] + Scalar(68926.84936523438)*memory.xk_tau_x_1 +
+            Scalar(110282.958984375)*memory.xk_tau_x_2;
+    const Scalar t56 = Scalar(0.5)*df_star_f_x_dt;
+    const Scalar ds1_dt = t10*df_star_tau_y_dt + t56;
+    const Scalar t57 = Scalar(2)*t0*p.k;
+    const Scalar t58 = t5*t5*t5;
+    const Scalar t59 = t8*t8*t8;
+    const Scalar ds1_dv_xG = t57*t58 - t57*t59;
+    const Scalar t60 = Scalar(2)*t0*p.k*p.l;
+    const Scalar ds1_dw_y = t60*t58 - t60*t59;
+    const Scalar t61 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -t10*df_star_tau_x_dt + t61;
+    const Scalar t62 = t15*t15*t15;
+    const Scalar t63 = t18*t18*t18;
+    const Scalar ds2_dv_yG = t57*t62 - t57*t63;
+    const Scalar ds2_dw_x = -t60*t62 + t60*t63;
+    const Scalar ds3_dt = -t10*df_star_tau_y_dt + t56;
+    const Scalar t64 = t23*t23*t23;
+    const Scalar t65 = t26*t26*t26;
+    const Scalar ds3_dv_xG = t57*t64 - t57*t65;
+    const Scalar ds3_dw_y = -t60*t64 + t60*t65;
+    const Scalar ds4_dt = t10*df_star_tau_x_dt + t61;
+    const Scalar t66 = t29*t29*t29;
+    const Scalar t67 = t32*t32*t32;
+    const Scalar ds4_dv_yG = t57*t66 - t57*t67;
+    const Scalar ds4_dw_x = t60*t66 - t60*t67;
+    const Scalar e_u1 = y[4] + t37 - xi_star_u1;
+    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t6*p.k;
+    const Scalar t68 = Scalar(0.5)*p.l;
+    const Scalar t69 = t68*y[2];
+    const Scalar t70 = Scalar(-0.5)*p.X0;
+    const Scalar t71 = Scalar(0.5)*y[0];
+    const Scalar t72 = ctrlgen::sign(s1);
+    const Scalar t73 = Scalar(1) + t72;
+    const Scalar t74 = p.eps + xi_star_u1;
+    const Scalar t75 = Scalar(1)/t74;
+    const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
+    const Scalar t76 = Scalar(2)*y[4] - e_u1;
+    const Scalar g_u1_v_xG = -t76*t6*p.k;
+    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t75;
+    const Scalar t77 = p.k*p.l;
+    const Scalar g_u1_w_y = -t77*t76*t6;
+    const Scalar t78 = -t68*y[2];
+    const Scalar t79 = Scalar(0.5)*p.X0;
+    const Scalar t80 = Scalar(-0.5)*y[0];
+    const Scalar w_u1_w_y = ((t78 + t79 + t80)*t73*ds1_dw_y - t35*p.l)*t75;
+    const Scalar e_u2 = y[5] + t37 - xi_star_u2;
+    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t19*p.k;
+    const Scalar t81 = -t68*y[3];
+    const Scalar t82 = Scalar(0.5)*y[1];
+    const Scalar t83 = ctrlgen::sign(s2);
+    const Scalar t84 = Scalar(1) + t83;
+    const Scalar t85 = p.eps + xi_star_u2;
+    const Scalar t86 = Scalar(1)/t85;
+    const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
+    const Scalar t87 = Scalar(2)*y[5] - e_u2;
+    const Scalar g_u2_v_yG = -t87*t19*p.k;
+    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t83)*t42*ds2_dv_yG)*t18*t86;
+    const Scalar g_u2_w_x = t77*t87*t19;
+    const Scalar t88 = t68*y[3];
+    const Scalar t89 = Scalar(-0.5)*y[1];
+    const Scalar w_u2_w_x = ((t88 + t79 + t89)*t84*ds2_dw_x + t41*p.l)*t86;
+    const Scalar e_u3 = y[6] + t37 - xi_star_u3;
+    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
+    const Scalar t90 = Scalar(1) - t72;
+    const Scalar t91 = p.eps + xi_star_u3;
+    const Scalar t92 = Scalar(1)/t91;
+    const Scalar h_u3 = (t69 + t79 + t71)*t90*t92*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar t93 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t93*t9*p.k;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t92;
+    const Scalar g_u3_w_y = t77*t93*t9;
+    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t92;
+    const Scalar e_u4 = y[7] + t37 - xi_star_u4;
+    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
+    const Scalar t94 = Scalar(1) - t83;
+    const Scalar t95 = p.eps + xi_star_u4;
+    const Scalar t96 = Scalar(1)/t95;
+    const Scalar h_u4 = (t81 + t79 + t82)*t94*t96*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar t97 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t97*t16*p.k;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t96;
+    const Scalar g_u4_w_x = -t77*t97*t16;
+    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t94*ds2_dw_x - t44*p.l)*t96;
+    const Scalar e_u5 = y[8] + t37 - xi_star_u5;
+    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
+    const Scalar t98 = ctrlgen::sign(s3);
+    const Scalar t99 = Scalar(1) + t98;
+    const Scalar t100 = p.eps + xi_star_u5;
+    const Scalar t101 = Scalar(1)/t100;
+    const Scalar h_u5 = (t78 + t70 + t71)*t99*t101*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar t102 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t102*t27*p.k;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t98)*t47*ds3_dv_xG)*t26*t101;
+    const Scalar g_u5_w_y = t77*t102*t27;
+    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t99*ds3_dw_y + t46*p.l)*t101;
+    const Scalar e_u6 = y[9] + t37 - xi_star_u6;
+    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
+    const Scalar t103 = ctrlgen::sign(s4);
+    const Scalar t104 = Scalar(1) + t103;
+    const Scalar t105 = p.eps + xi_star_u6;
+    const Scalar t106 = Scalar(1)/t105;
+    const Scalar h_u6 = (t88 + t70 + t82)*t104*t106*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar t107 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t107*t30*p.k;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t103)*t52*ds4_dv_yG)*t29*t106;
+    const Scalar g_u6_w_x = -t77*t107*t30;
+    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t104*ds4_dw_x - t51*p.l)*t106;
+    const Scalar e_u7 = y[10] + t37 - xi_star_u7;
+    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
+    const Scalar t108 = Scalar(1) - t98;
+    const Scalar t109 = p.eps + xi_star_u7;
+    const Scalar t110 = Scalar(1)/t109;
+    const Scalar h_u7 = (t78 + t79 + t71)*t108*t110*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar t111 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t111*t24*p.k;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t98)*t50*ds3_dv_xG)*t23*t110;
+    const Scalar g_u7_w_y = -t77*t111*t24;
+    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t108*ds3_dw_y - t49*p.l)*t110;
+    const Scalar e_u8 = y[11] + t37 - xi_star_u8;
+    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
+    const Scalar t112 = Scalar(1) - t103;
+    const Scalar t113 = p.eps + xi_star_u8;
+    const Scalar t114 = Scalar(1)/t113;
+    const Scalar h_u8 = (t88 + t79 + t82)*t112*t114*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar t115 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t115*t33*p.k;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t103)*t55*ds4_dv_yG)*t32*t114;
+    const Scalar g_u8_w_x = t77*t115*t33;
+    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t112*ds4_dw_x + t54*p.l)*t114;
+    const Scalar t116 = e_u1*phi_u1;
+    const Scalar t117 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t116 + t117 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t118 = e_u2*phi_u2;
+    const Scalar t119 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t118 + t119 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t116 + t117 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t118 + t119 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
+            f_e_f_x;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar t278 = Scalar(2.13994363126e-11)*p.l;
-    const Scalar qa_y_G = t278*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + t278*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u4*phi_u4 - t278*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - t278*e_u7*
-            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
-    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
-            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
-            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
+    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
+            f_e_f_y;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar t279 = Scalar(2e-25)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l);
-    const Scalar t280 = Scalar(2e-25)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l);
-    const Scalar t281 = Scalar(6.64129691246)*p.l;
-    const Scalar qa_theta_y = -t279*e_u2*phi_u2 - t279*e_u4*phi_u4 - t280*e_u6*phi_u6 - t280*e_u8*phi_u8 - t281*e_u1*
-            phi_u1 - t281*e_u3*phi_u3 + t281*e_u5*phi_u5 + t281*e_u7*phi_u7;
-    const Scalar t282 = Scalar(0.377023773748)*p.l;
-    const Scalar qa_w_y = (t282*phi_u1 + g_u1_w_y)*e_u1 + (t282*phi_u3 + g_u3_w_y)*e_u3 + (-t282*phi_u5 + g_u5_w_y)*
-            e_u5 + (-t282*phi_u7 + g_u7_w_y)*e_u7;
+    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
+            f_e_tau_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar t283 = Scalar(4e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l);
-    const Scalar t284 = Scalar(4e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l);
-    const Scalar t285 = Scalar(14.25936279242)*p.l;
-    const Scalar qa_theta_x = t283*e_u6*phi_u6 + t283*e_u8*phi_u8 + t284*e_u2*phi_u2 + t284*e_u4*phi_u4 + t285*e_u1*
-            phi_u1 + t285*e_u3*phi_u3 - t285*e_u5*phi_u5 - t285*e_u7*phi_u7;
-    const Scalar qa_w_x = (-t282*phi_u2 + g_u2_w_x)*e_u2 + (-t282*phi_u4 + g_u4_w_x)*e_u4 + (t282*phi_u6 + g_u6_w_x)*
-            e_u6 + (t282*phi_u8 + g_u8_w_x)*e_u8;
+    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
+            f_e_tau_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
-            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
-    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
-            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
-    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
-            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
-    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
-            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
-    const Scalar t286 = Scalar(0.79531165959)*p.l;
-    const Scalar t287 = Scalar(1.452871763432)*p.l;
-    const Scalar qa_xk_tau_y_1 = t286*e_u1*phi_u1 - t287*e_u2*phi_u2 + t286*e_u3*phi_u3 - t287*e_u4*phi_u4 - t286*e_u5*
-            phi_u5 + t287*e_u6*phi_u6 - t286*e_u7*phi_u7 + t287*e_u8*phi_u8;
-    const Scalar t288 = Scalar(1.429941960056)*p.l;
-    const Scalar t289 = Scalar(0.356531314776)*p.l;
-    const Scalar qa_xk_tau_y_2 = -t288*e_u1*phi_u1 - t289*e_u2*phi_u2 - t288*e_u3*phi_u3 - t289*e_u4*phi_u4 + t288*e_u5*
-            phi_u5 + t289*e_u6*phi_u6 + t288*e_u7*phi_u7 + t289*e_u8*phi_u8;
-    const Scalar qa_xk_tau_x_1 = -t287*e_u1*phi_u1 - t286*e_u2*phi_u2 - t287*e_u3*phi_u3 - t286*e_u4*phi_u4 + t287*e_u5*
-            phi_u5 + t286*e_u6*phi_u6 + t287*e_u7*phi_u7 + t286*e_u8*phi_u8;
-    const Scalar qa_xk_tau_x_2 = -t289*e_u1*phi_u1 + t288*e_u2*phi_u2 - t289*e_u3*phi_u3 + t288*e_u4*phi_u4 + t289*e_u5*
-            phi_u5 - t288*e_u6*phi_u6 + t289*e_u7*phi_u7 - t288*e_u8*phi_u8;
+    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
+            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
+            Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
+            Scalar(0.377023773748)*qa_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t290 = Scalar(3.564840698105)*p.l;
-    const Scalar t291 = Scalar(1.660324228115)*p.l;
-    const Scalar t292 = Scalar(0.094255943437)*p.l;
-    const Scalar t293 = Scalar(0.363217940858)*p.l;
-    const Scalar t294 = Scalar(0.089132828694)*p.l;
-    const Scalar t295 = Scalar(0.1988279148975)*p.l;
-    const Scalar t296 = Scalar(0.357485490014)*p.l;
-    const Scalar t297 = Scalar(5.34985907815e-12)*p.l;
-    const Scalar t298 = Scalar(-0.00067304662243)*qa_v_xG;
-    const Scalar t299 = Scalar(0.0231910946197)*qa_x_G;
-    const Scalar t300 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
-    const Scalar t301 = Scalar(0.001508986729425)*qa_xk_f_x_2;
-    const Scalar t302 = -t290*qa_theta_x + t291*qa_theta_y - t292*qa_w_y + t293*qa_xk_tau_x_1 + t294*qa_xk_tau_x_2 -
-            t295*qa_xk_tau_y_1 + t296*qa_xk_tau_y_2 - t297*qa_y_G + t298 + t299 + t300 + t301;
-    out.u[0] = t302*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t120 = Scalar(0.25)*p.l;
+    const Scalar t121 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t122 = -t120*bpq_tau_y + t121;
+    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t303 = Scalar(-0.00067304662243)*qa_v_yG;
-    const Scalar t304 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
-    const Scalar t305 = Scalar(0.001508986729425)*qa_xk_f_y_2;
-    const Scalar t306 = Scalar(0.0231910946197)*qa_y_G;
-    const Scalar t307 = -(Scalar(1e-25)*(Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-26)*(Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l))*qa_theta_y + t292*qa_w_x + t295*
-            qa_xk_tau_x_1 - t296*qa_xk_tau_x_2 + t293*qa_xk_tau_y_1 + t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
-    out.u[1] = t307*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t123 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t124 = t120*bpq_tau_x + t123;
+    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t302*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t307*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t308 = t290*qa_theta_x - t291*qa_theta_y + t292*qa_w_y - t293*qa_xk_tau_x_1 - t294*qa_xk_tau_x_2 +
-            t295*qa_xk_tau_y_1 - t296*qa_xk_tau_y_2 + t297*qa_y_G + t298 + t299 + t300 + t301;
-    out.u[4] = t308*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t125 = t120*bpq_tau_y + t121;
+    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t309 = -(Scalar(1e-25)*(Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l))*qa_theta_x +
-            (Scalar(5e-26)*(Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l))*qa_theta_y - t292*qa_w_x - t295*
-            qa_xk_tau_x_1 + t296*qa_xk_tau_x_2 - t293*qa_xk_tau_y_1 - t294*qa_xk_tau_y_2 + t303 + t304 + t305 + t306;
-    out.u[5] = t309*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t126 = -t120*bpq_tau_x + t123;
+    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t308*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t309*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
@@ -1332,50 +956,9 @@ struct Coefficients {
     Scalar k18{};
     Scalar k19{};
     Scalar k20{};
-    Scalar k21{};
-    Scalar k22{};
-    Scalar k23{};
-    Scalar k24{};
-    Scalar k25{};
-    Scalar k26{};
-    Scalar k27{};
-    Scalar k28{};
-    Scalar k29{};
-    Scalar k30{};
-    Scalar k31{};
-    Scalar k32{};
-    Scalar k33{};
-    Scalar k34{};
-    Scalar k35{};
-    Scalar k36{};
-    Scalar k37{};
-    Scalar k38{};
-    Scalar k39{};
-    Scalar k40{};
-    Scalar k41{};
-    Scalar k42{};
-    Scalar k43{};
-    Scalar k44{};
-    Scalar k45{};
-    Scalar k46{};
-    Scalar k47{};
-    Scalar k48{};
-    Scalar k49{};
-    Scalar k50{};
-    Scalar k51{};
-    Scalar k52{};
-    Scalar k53{};
-    Scalar k54{};
-    Scalar k55{};
-    Scalar k56{};
-    Scalar k57{};
-    Scalar k58{};
-    Scalar k59{};
-    Scalar k60{};
-    Scalar k61{};
 };
 
-// The 62 parameter-only coefficients at p and c.
+// The 21 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -1386,70 +969,25 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k3 = Scalar(0.5)/p.k;
     k.k4 = t0;
     k.k5 = -p.eps;
-    k.k6 = Scalar(500000000000000)*(Scalar(150573)/p.l + Scalar(10780000)*p.l);
-    k.k7 = Scalar(-7.52865e+19)*p.X0/p.l;
-    k.k8 = Scalar(6.168365478515625e+20)*p.l;
-    k.k9 = Scalar(9.869384765625e+20)*p.l;
-    k.k10 = Scalar(8.615856170654297e+18)/p.l;
-    k.k11 = Scalar(1.3785369873046874e+19)/p.l;
-    k.k12 = Scalar(5.39e+21)*p.X0;
-    k.k13 = Scalar(8.615856170654297e+18)*p.X0/p.l;
-    k.k14 = Scalar(1.3785369873046874e+19)*p.X0/p.l;
-    k.k15 = Scalar(6.168365478515625e+20)*p.X0;
-    k.k16 = Scalar(9.869384765625e+20)*p.X0;
-    k.k17 = Scalar(14.359760284423828)/p.l;
-    k.k18 = Scalar(147.0439453125)/p.l;
-    k.k19 = Scalar(0.5)*t0;
-    k.k20 = Scalar(7.179880142211914)/(p.k*p.l);
-    k.k21 = Scalar(73.52197265625)/(p.k*p.l);
-    k.k22 = Scalar(514.0304565429688)/p.k;
-    k.k23 = Scalar(5263.671875)/p.k;
-    k.k24 = p.k*p.l;
-    k.k25 = t0*p.k*p.l;
-    k.k26 = Scalar(1028.0609130859375)*p.l;
-    k.k27 = Scalar(10527.34375)*p.l;
-    k.k28 = Scalar(-5.39e+21)*p.X0;
-    k.k29 = Scalar(7.52865e+19)*p.X0/p.l;
-    k.k30 = Scalar(2.13994363126e-11)*p.l;
-    const Scalar t1 = Scalar(894727376309) - Scalar(7.12968139621e+25)*p.l;
-    k.k31 = Scalar(2e-25)*t1;
-    const Scalar t2 = Scalar(894727376309) + Scalar(7.12968139621e+25)*p.l;
-    k.k32 = Scalar(2e-25)*t2;
-    k.k33 = Scalar(6.64129691246)*p.l;
-    k.k34 = Scalar(0.377023773748)*p.l;
-    const Scalar t3 = Scalar(257279356219) - Scalar(1.660324228115e+25)*p.l;
-    k.k35 = Scalar(4e-25)*t3;
-    const Scalar t4 = Scalar(257279356219) + Scalar(1.660324228115e+25)*p.l;
-    k.k36 = Scalar(4e-25)*t4;
-    k.k37 = Scalar(14.25936279242)*p.l;
-    k.k38 = Scalar(0.79531165959)*p.l;
-    k.k39 = Scalar(1.452871763432)*p.l;
-    k.k40 = Scalar(1.429941960056)*p.l;
-    k.k41 = Scalar(0.356531314776)*p.l;
-    k.k42 = Scalar(3.564840698105)*p.l;
-    k.k43 = Scalar(1.660324228115)*p.l;
-    k.k44 = Scalar(0.094255943437)*p.l;
-    k.k45 = Scalar(0.363217940858)*p.l;
-    k.k46 = Scalar(0.089132828694)*p.l;
-    k.k47 = Scalar(0.1988279148975)*p.l;
-    k.k48 = Scalar(0.357485490014)*p.l;
-    k.k49 = Scalar(5.34985907815e-12)*p.l;
-    k.k50 = p.R + c.c_u1;
-    k.k51 = Scalar(1e-25)*t4;
-    k.k52 = Scalar(5e-26)*t1;
-    k.k53 = p.R + c.c_u2;
-    k.k54 = p.R + c.c_u3;
-    k.k55 = p.R + c.c_u4;
-    k.k56 = p.R + c.c_u5;
-    k.k57 = Scalar(1e-25)*t3;
-    k.k58 = Scalar(5e-26)*t2;
-    k.k59 = p.R + c.c_u6;
-    k.k60 = p.R + c.c_u7;
-    k.k61 = p.R + c.c_u8;
+    k.k6 = Scalar(2)*t0*p.k;
+    k.k7 = Scalar(2)*t0*p.k*p.l;
+    k.k8 = Scalar(0.5)*p.l;
+    k.k9 = Scalar(-0.5)*p.X0;
+    k.k10 = p.k*p.l;
+    k.k11 = Scalar(0.5)*p.X0;
+    k.k12 = Scalar(0.25)*p.l;
+    k.k13 = p.R + c.c_u1;
+    k.k14 = p.R + c.c_u2;
+    k.k15 = p.R + c.c_u3;
+    k.k16 = p.R + c.c_u4;
+    k.k17 = p.R + c.c_u5;
+    k.k18 = p.R + c.c_u6;
+    k.k19 = p.R + c.c_u7;
+    k.k20 = p.R + c.c_u8;
     return k;
 }
 
-// 1718 operations (arithmetic and calls, every mode's branch counted).
+// 982 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1466,502 +1004,353 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.f_star_tau_x = f_star_tau_x;
     const Scalar t0 = p.l*y[2];
     const Scalar t1 = t0 + k.k1 + y[0];
-    const Scalar t2 = Scalar(1)/(t1*t1);
-    const Scalar t3 = -k.k0*t2;
+    const Scalar t2 = Scalar(1)/t1;
+    const Scalar t3 = t2*t2;
     const Scalar t4 = t0 + p.X0 + y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = k.k0*t5;
+    const Scalar t5 = Scalar(1)/t4;
+    const Scalar t6 = t5*t5;
     const Scalar t7 = Scalar(0.5)*f_star_f_x;
-    const Scalar s1 = t3 + t6 + k.k2*f_star_tau_y + t7;
+    const Scalar s1 = -k.k0*t3 + k.k0*t6 + k.k2*f_star_tau_y + t7;
     out.s1 = s1;
     const Scalar t8 = p.l*y[3];
     const Scalar t9 = -y[1];
     const Scalar t10 = t8 + k.k1 + t9;
-    const Scalar t11 = Scalar(1)/(t10*t10);
-    const Scalar t12 = k.k0*t11;
+    const Scalar t11 = Scalar(1)/t10;
+    const Scalar t12 = t11*t11;
     const Scalar t13 = t8 + p.X0 + t9;
-    const Scalar t14 = Scalar(1)/(t13*t13);
-    const Scalar t15 = -k.k0*t14;
+    const Scalar t14 = Scalar(1)/t13;
+    const Scalar t15 = t14*t14;
     const Scalar t16 = Scalar(0.5)*f_star_f_y;
-    const Scalar s2 = t12 + t15 - k.k2*f_star_tau_x + t16;
+    const Scalar s2 = k.k0*t12 - k.k0*t15 - k.k2*f_star_tau_x + t16;
     out.s2 = s2;
     const Scalar t17 = -y[0];
     const Scalar t18 = t0 + k.k1 + t17;
-    const Scalar t19 = Scalar(1)/(t18*t18);
-    const Scalar t20 = k.k0*t19;
+    const Scalar t19 = Scalar(1)/t18;
+    const Scalar t20 = t19*t19;
     const Scalar t21 = t0 + p.X0 + t17;
-    const Scalar t22 = Scalar(1)/(t21*t21);
-    const Scalar t23 = -k.k0*t22;
-    const Scalar s3 = t20 + t23 - k.k2*f_star_tau_y + t7;
+    const Scalar t22 = Scalar(1)/t21;
+    const Scalar t23 = t22*t22;
+    const Scalar s3 = k.k0*t20 - k.k0*t23 - k.k2*f_star_tau_y + t7;
     out.s3 = s3;
     const Scalar t24 = t8 + k.k1 + y[1];
-    const Scalar t25 = Scalar(1)/(t24*t24);
-    const Scalar t26 = -k.k0*t25;
+    const Scalar t25 = Scalar(1)/t24;
+    const Scalar t26 = t25*t25;
     const Scalar t27 = t8 + p.X0 + y[1];
-    const Scalar t28 = Scalar(1)/(t27*t27);
-    const Scalar t29 = k.k0*t28;
-    const Scalar s4 = t26 + t29 + k.k2*f_star_tau_x + t16;
+    const Scalar t28 = Scalar(1)/t27;
+    const Scalar t29 = t28*t28;
+    const Scalar s4 = -k.k0*t26 + k.k0*t29 + k.k2*f_star_tau_x + t16;
     out.s4 = s4;
-    const Scalar t30 = t1*t1;
-    const Scalar xi_star_u1 = std::sqrt(k.k3*(std::abs(s1) + s1)*t30 + k.k4) + k.k5;
+    const Scalar t30 = std::abs(s1) + s1;
+    const Scalar t31 = t1*t1;
+    const Scalar xi_star_u1 = std::sqrt(k.k3*t30*t31 + k.k4) + k.k5;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t31 = -s1;
-    const Scalar t32 = t4*t4;
-    const Scalar xi_star_u3 = std::sqrt(k.k3*(std::abs(t31) + t31)*t32 + k.k4) + k.k5;
+    const Scalar t32 = -s1;
+    const Scalar t33 = std::abs(t32) + t32;
+    const Scalar t34 = t4*t4;
+    const Scalar xi_star_u3 = std::sqrt(k.k3*t33*t34 + k.k4) + k.k5;
     out.xi_star_u3 = xi_star_u3;
-    const Scalar t33 = t13*t13;
-    const Scalar xi_star_u2 = std::sqrt(k.k3*(std::abs(s2) + s2)*t33 + k.k4) + k.k5;
+    const Scalar t35 = std::abs(s2) + s2;
+    const Scalar t36 = t13*t13;
+    const Scalar xi_star_u2 = std::sqrt(k.k3*t35*t36 + k.k4) + k.k5;
     out.xi_star_u2 = xi_star_u2;
-    const Scalar t34 = -s2;
-    const Scalar t35 = t10*t10;
-    const Scalar xi_star_u4 = std::sqrt(k.k3*(std::abs(t34) + t34)*t35 + k.k4) + k.k5;
+    const Scalar t37 = -s2;
+    const Scalar t38 = std::abs(t37) + t37;
+    const Scalar t39 = t10*t10;
+    const Scalar xi_star_u4 = std::sqrt(k.k3*t38*t39 + k.k4) + k.k5;
     out.xi_star_u4 = xi_star_u4;
-    const Scalar t36 = t21*t21;
-    const Scalar xi_star_u5 = std::sqrt(k.k3*(std::abs(s3) + s3)*t36 + k.k4) + k.k5;
+    const Scalar t40 = std::abs(s3) + s3;
+    const Scalar t41 = t21*t21;
+    const Scalar xi_star_u5 = std::sqrt(k.k3*t40*t41 + k.k4) + k.k5;
     out.xi_star_u5 = xi_star_u5;
-    const Scalar t37 = -s3;
-    const Scalar t38 = t18*t18;
-    const Scalar xi_star_u7 = std::sqrt(k.k3*(std::abs(t37) + t37)*t38 + k.k4) + k.k5;
+    const Scalar t42 = -s3;
+    const Scalar t43 = std::abs(t42) + t42;
+    const Scalar t44 = t18*t18;
+    const Scalar xi_star_u7 = std::sqrt(k.k3*t43*t44 + k.k4) + k.k5;
     out.xi_star_u7 = xi_star_u7;
-    const Scalar t39 = t24*t24;
-    const Scalar xi_star_u6 = std::sqrt(k.k3*(std::abs(s4) + s4)*t39 + k.k4) + k.k5;
+    const Scalar t45 = std::abs(s4) + s4;
+    const Scalar t46 = t24*t24;
+    const Scalar xi_star_u6 = std::sqrt(k.k3*t45*t46 + k.k4) + k.k5;
     out.xi_star_u6 = xi_star_u6;
-    const Scalar t40 = -s4;
-    const Scalar t41 = t27*t27;
-    const Scalar xi_star_u8 = std::sqrt(k.k3*(std::abs(t40) + t40)*t41 + k.k4) + k.k5;
+    const Scalar t47 = -s4;
+    const Scalar t48 = std::abs(t47) + t47;
+    const Scalar t49 = t27*t27;
+    const Scalar xi_star_u8 = std::sqrt(k.k3*t48*t49 + k.k4) + k.k5;
     out.xi_star_u8 = xi_star_u8;
+    const Scalar df_star_f_x_dt = Scalar(-43120000)*y[0] + Scalar(4934692.3828125)*memory.xk_f_x_1 +
+            Scalar(7895507.8125)*memory.xk_f_x_2;
+    out.df_star_f_x_dt = df_star_f_x_dt;
+    const Scalar df_star_f_y_dt = Scalar(4934692.3828125)*memory.xk_f_y_1 + Scalar(7895507.8125)*memory.xk_f_y_2 -
+            Scalar(43120000)*y[1];
+    out.df_star_f_y_dt = df_star_f_y_dt;
+    const Scalar df_star_tau_y_dt = Scalar(-602292)*y[2] + Scalar(68926.84936523438)*memory.xk_tau_y_1 +
+            Scalar(110282.958984375)*memory.xk_tau_y_2;
+    out.df_star_tau_y_dt = df_star_tau_y_dt;
+    const Scalar df_star_tau_x_dt = Scalar(-602292)*y[3] + Scalar(68926.84936523438)*memory.xk_tau_x_1 +
+            Scalar(110282.958984375)*memory.xk_tau_x_2;
+    out.df_star_tau_x_dt = df_star_tau_x_dt;
+    const Scalar t50 = Scalar(0.5)*df_star_f_x_dt;
+    const Scalar ds1_dt = k.k2*df_star_tau_y_dt + t50;
+    out.ds1_dt = ds1_dt;
+    const Scalar t51 = t2*t2*t2;
+    const Scalar t52 = t5*t5*t5;
+    const Scalar ds1_dv_xG = k.k6*t51 - k.k6*t52;
+    out.ds1_dv_xG = ds1_dv_xG;
+    const Scalar ds1_dw_y = k.k7*t51 - k.k7*t52;
+    out.ds1_dw_y = ds1_dw_y;
+    const Scalar t53 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -k.k2*df_star_tau_x_dt + t53;
+    out.ds2_dt = ds2_dt;
+    const Scalar t54 = t11*t11*t11;
+    const Scalar t55 = t14*t14*t14;
+    const Scalar ds2_dv_yG = k.k6*t54 - k.k6*t55;
+    out.ds2_dv_yG = ds2_dv_yG;
+    const Scalar ds2_dw_x = -k.k7*t54 + k.k7*t55;
+    out.ds2_dw_x = ds2_dw_x;
+    const Scalar ds3_dt = -k.k2*df_star_tau_y_dt + t50;
+    out.ds3_dt = ds3_dt;
+    const Scalar t56 = t19*t19*t19;
+    const Scalar t57 = t22*t22*t22;
+    const Scalar ds3_dv_xG = k.k6*t56 - k.k6*t57;
+    out.ds3_dv_xG = ds3_dv_xG;
+    const Scalar ds3_dw_y = -k.k7*t56 + k.k7*t57;
+    out.ds3_dw_y = ds3_dw_y;
+    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t53;
+    out.ds4_dt = ds4_dt;
+    const Scalar t58 = t25*t25*t25;
+    const Scalar t59 = t28*t28*t28;
+    const Scalar ds4_dv_yG = k.k6*t58 - k.k6*t59;
+    out.ds4_dv_yG = ds4_dv_yG;
+    const Scalar ds4_dw_x = k.k7*t58 - k.k7*t59;
+    out.ds4_dw_x = ds4_dw_x;
     const Scalar e_u1 = y[4] + k.k5 - xi_star_u1;
     out.e_u1 = e_u1;
-    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t2*p.k;
+    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t3*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t42 = k.k6*y[0];
-    const Scalar t43 = -k.k8*memory.xk_f_x_1;
-    const Scalar t44 = -k.k9*memory.xk_f_x_2;
-    const Scalar t45 = Scalar(7.52865e+19)*y[2];
-    const Scalar t46 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t47 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t48 = (t42 + k.k7 + t43 + t44 + t45 + t46 + t47)*y[2];
-    const Scalar t49 = k.k10*memory.xk_tau_y_1;
-    const Scalar t50 = k.k11*memory.xk_tau_y_2;
-    const Scalar t51 = Scalar(-5.39e+21)*y[0];
-    const Scalar t52 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t53 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t54 = -(t49 + t50 + k.k12 + t51 + t52 + t53)*y[0];
-    const Scalar t55 = k.k13*memory.xk_tau_y_1;
-    const Scalar t56 = k.k14*memory.xk_tau_y_2;
-    const Scalar t57 = k.k15*memory.xk_f_x_1;
-    const Scalar t58 = k.k16*memory.xk_f_x_2;
-    const Scalar t59 = -k.k17*memory.xk_tau_y_1;
-    const Scalar t60 = -k.k18*memory.xk_tau_y_2;
-    const Scalar t61 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t62 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t63 = t3 + t6 + t59 + t60 + t61 + t62;
-    const Scalar t64 = ctrlgen::sign(t63);
-    const Scalar t65 = -k.k20*memory.xk_tau_y_1;
-    const Scalar t66 = -k.k21*memory.xk_tau_y_2;
-    const Scalar t67 = std::abs(t63);
-    const Scalar t68 = -k.k22*memory.xk_f_x_1;
-    const Scalar t69 = -k.k23*memory.xk_f_x_2;
-    const Scalar t70 = (-k.k19*t2 + k.k19*t5 + t65 + t66 + k.k3*t67 + t68 + t69)*t30 + k.k4;
-    const Scalar t71 = Scalar(1)/std::sqrt(t70);
-    const Scalar h_u1 = Scalar(-2e-15)*((t48 + t54 + t55 + t56 + t57 + t58)*t64 + t48 + t54 + t55 + t56 + t57 + t58)*
-            t71 - (y[4] + k.k5)*p.R;
+    const Scalar t60 = k.k8*y[2];
+    const Scalar t61 = Scalar(0.5)*y[0];
+    const Scalar t62 = ctrlgen::sign(s1);
+    const Scalar t63 = Scalar(1) + t62;
+    const Scalar t64 = p.eps + xi_star_u1;
+    const Scalar t65 = Scalar(1)/t64;
+    const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
     out.h_u1 = h_u1;
-    const Scalar t72 = std::sqrt(t70) + y[4];
-    const Scalar g_u1_v_xG = -t72*t2*p.k;
+    const Scalar t66 = Scalar(2)*y[4] - e_u1;
+    const Scalar g_u1_v_xG = -t66*t3*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar t73 = Scalar(1)/(t1*t1*t1);
-    const Scalar t74 = k.k0*t73;
-    const Scalar t75 = Scalar(1)/(t4*t4*t4);
-    const Scalar t76 = -k.k0*t75;
-    const Scalar t77 = t74 + t76;
-    const Scalar t78 = k.k0*t2;
-    const Scalar t79 = -k.k0*t5;
-    const Scalar t80 = k.k17*memory.xk_tau_y_1;
-    const Scalar t81 = k.k18*memory.xk_tau_y_2;
-    const Scalar t82 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t83 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-(t77*t64 + t74 + t76)*t1 + t78 + t79 + t80 + t81 - t67 + t82 + t83)*t71;
+    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar g_u1_w_y = -k.k24*t72*t2;
+    const Scalar g_u1_w_y = -k.k10*t66*t3;
     out.g_u1_w_y = g_u1_w_y;
-    const Scalar t84 = k.k25*t73;
-    const Scalar t85 = -k.k25*t75;
-    const Scalar t86 = t84 + t85;
-    const Scalar t87 = k.k25*t2;
-    const Scalar t88 = -k.k25*t5;
-    const Scalar t89 = k.k26*memory.xk_f_x_1;
-    const Scalar t90 = k.k27*memory.xk_f_x_2;
-    const Scalar t91 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t92 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t86*t64 + t84 + t85)*t1 + t87 + t88 - t67*p.l + t89 + t90 + t91 + t92)*t71;
+    const Scalar t67 = -k.k8*y[2];
+    const Scalar t68 = Scalar(-0.5)*y[0];
+    const Scalar w_u1_w_y = ((t67 + k.k11 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
     out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     out.e_u2 = e_u2;
-    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t14*p.k;
+    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t93 = k.k6*y[1];
-    const Scalar t94 = -k.k8*memory.xk_f_y_1;
-    const Scalar t95 = -k.k9*memory.xk_f_y_2;
-    const Scalar t96 = Scalar(-7.52865e+19)*y[3];
-    const Scalar t97 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t98 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t99 = (t93 + k.k7 + t94 + t95 + t96 + t97 + t98)*y[3];
-    const Scalar t100 = k.k10*memory.xk_tau_x_1;
-    const Scalar t101 = k.k11*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t104 = Scalar(5.39e+21)*y[1];
-    const Scalar t105 = -(t100 + t101 + k.k28 + t102 + t103 + t104)*y[1];
-    const Scalar t106 = k.k13*memory.xk_tau_x_1;
-    const Scalar t107 = k.k14*memory.xk_tau_x_2;
-    const Scalar t108 = -k.k15*memory.xk_f_y_1;
-    const Scalar t109 = -k.k16*memory.xk_f_y_2;
-    const Scalar t110 = k.k17*memory.xk_tau_x_1;
-    const Scalar t111 = k.k18*memory.xk_tau_x_2;
-    const Scalar t112 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t113 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t114 = t12 + t15 + t110 + t111 + t112 + t113;
-    const Scalar t115 = ctrlgen::sign(t114);
-    const Scalar t116 = k.k20*memory.xk_tau_x_1;
-    const Scalar t117 = k.k21*memory.xk_tau_x_2;
-    const Scalar t118 = std::abs(t114);
-    const Scalar t119 = -k.k22*memory.xk_f_y_1;
-    const Scalar t120 = -k.k23*memory.xk_f_y_2;
-    const Scalar t121 = (k.k19*t11 - k.k19*t14 + t116 + t117 + k.k3*t118 + t119 + t120)*t33 + k.k4;
-    const Scalar t122 = Scalar(1)/std::sqrt(t121);
-    const Scalar h_u2 = Scalar(2e-15)*
-            ((t99 + t105 + t106 + t107 + t108 + t109)*t115 + t99 + t105 + t106 + t107 + t108 + t109)*t122 -
-            (y[5] + k.k5)*p.R;
+    const Scalar t69 = -k.k8*y[3];
+    const Scalar t70 = Scalar(0.5)*y[1];
+    const Scalar t71 = ctrlgen::sign(s2);
+    const Scalar t72 = Scalar(1) + t71;
+    const Scalar t73 = p.eps + xi_star_u2;
+    const Scalar t74 = Scalar(1)/t73;
+    const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
     out.h_u2 = h_u2;
-    const Scalar t123 = std::sqrt(t121) + y[5];
-    const Scalar g_u2_v_yG = -t123*t14*p.k;
+    const Scalar t75 = Scalar(2)*y[5] - e_u2;
+    const Scalar g_u2_v_yG = -t75*t15*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar t124 = Scalar(1)/(t10*t10*t10);
-    const Scalar t125 = k.k0*t124;
-    const Scalar t126 = Scalar(1)/(t13*t13*t13);
-    const Scalar t127 = -k.k0*t126;
-    const Scalar t128 = t125 + t127;
-    const Scalar t129 = -k.k0*t11;
-    const Scalar t130 = k.k0*t14;
-    const Scalar t131 = -k.k17*memory.xk_tau_x_1;
-    const Scalar t132 = -k.k18*memory.xk_tau_x_2;
-    const Scalar t133 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t134 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = ((t128*t115 + t125 + t127)*t13 + t129 + t130 + t131 + t132 - t118 + t133 + t134)*t122;
+    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = k.k24*t123*t14;
+    const Scalar g_u2_w_x = k.k10*t75*t15;
     out.g_u2_w_x = g_u2_w_x;
-    const Scalar t135 = k.k25*t124;
-    const Scalar t136 = -k.k25*t126;
-    const Scalar t137 = t135 + t136;
-    const Scalar t138 = k.k25*t11;
-    const Scalar t139 = -k.k25*t14;
-    const Scalar t140 = -k.k26*memory.xk_f_y_1;
-    const Scalar t141 = -k.k27*memory.xk_f_y_2;
-    const Scalar t142 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t143 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t137*t115 + t135 + t136)*t13 + t138 + t139 + t118*p.l + t140 + t141 + t142 + t143)*t122;
+    const Scalar t76 = k.k8*y[3];
+    const Scalar t77 = Scalar(-0.5)*y[1];
+    const Scalar w_u2_w_x = ((t76 + k.k11 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     out.e_u3 = e_u3;
-    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t5*p.k;
+    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t144 = (t42 + k.k29 + t43 + t44 + t45 + t46 + t47)*y[2];
-    const Scalar t145 = -(t49 + t50 + k.k28 + t51 + t52 + t53)*y[0];
-    const Scalar t146 = -k.k13*memory.xk_tau_y_1;
-    const Scalar t147 = -k.k14*memory.xk_tau_y_2;
-    const Scalar t148 = -k.k15*memory.xk_f_x_1;
-    const Scalar t149 = -k.k16*memory.xk_f_x_2;
-    const Scalar t150 = t78 + t79 + t80 + t81 + t82 + t83;
-    const Scalar t151 = ctrlgen::sign(t150);
-    const Scalar t152 = k.k20*memory.xk_tau_y_1;
-    const Scalar t153 = k.k21*memory.xk_tau_y_2;
-    const Scalar t154 = std::abs(t150);
-    const Scalar t155 = k.k22*memory.xk_f_x_1;
-    const Scalar t156 = k.k23*memory.xk_f_x_2;
-    const Scalar t157 = (k.k19*t2 - k.k19*t5 + t152 + t153 + k.k3*t154 + t155 + t156)*t32 + k.k4;
-    const Scalar t158 = Scalar(1)/std::sqrt(t157);
-    const Scalar h_u3 = Scalar(-2e-15)*
-            ((t144 + t145 + t146 + t147 + t148 + t149)*t151 + t144 + t145 + t146 + t147 + t148 + t149)*t158 -
-            (y[6] + k.k5)*p.R;
+    const Scalar t78 = Scalar(1) - t62;
+    const Scalar t79 = p.eps + xi_star_u3;
+    const Scalar t80 = Scalar(1)/t79;
+    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t80*ds1_dt - (y[6] + k.k5)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t159 = std::sqrt(t157) + y[6];
-    const Scalar g_u3_v_xG = t159*t5*p.k;
+    const Scalar t81 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t81*t6*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (-(t77*t151 + t74 + t76)*t4 + t78 + t79 + t80 + t81 + t154 + t82 + t83)*t158;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t80;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = k.k24*t159*t5;
+    const Scalar g_u3_w_y = k.k10*t81*t6;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = (-(t86*t151 + t84 + t85)*t4 + t87 + t88 + t154*p.l + t89 + t90 + t91 + t92)*t158;
+    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t80;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     out.e_u4 = e_u4;
-    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t11*p.k;
+    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t160 = (t93 + k.k29 + t94 + t95 + t96 + t97 + t98)*y[3];
-    const Scalar t161 = -(t100 + t101 + k.k12 + t102 + t103 + t104)*y[1];
-    const Scalar t162 = -k.k13*memory.xk_tau_x_1;
-    const Scalar t163 = -k.k14*memory.xk_tau_x_2;
-    const Scalar t164 = k.k15*memory.xk_f_y_1;
-    const Scalar t165 = k.k16*memory.xk_f_y_2;
-    const Scalar t166 = t129 + t130 + t131 + t132 + t133 + t134;
-    const Scalar t167 = ctrlgen::sign(t166);
-    const Scalar t168 = -k.k20*memory.xk_tau_x_1;
-    const Scalar t169 = -k.k21*memory.xk_tau_x_2;
-    const Scalar t170 = std::abs(t166);
-    const Scalar t171 = k.k22*memory.xk_f_y_1;
-    const Scalar t172 = k.k23*memory.xk_f_y_2;
-    const Scalar t173 = (-k.k19*t11 + k.k19*t14 + t168 + t169 + k.k3*t170 + t171 + t172)*t35 + k.k4;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u4 = Scalar(2e-15)*
-            ((t160 + t161 + t162 + t163 + t164 + t165)*t167 + t160 + t161 + t162 + t163 + t164 + t165)*t174 -
-            (y[7] + k.k5)*p.R;
+    const Scalar t82 = Scalar(1) - t71;
+    const Scalar t83 = p.eps + xi_star_u4;
+    const Scalar t84 = Scalar(1)/t83;
+    const Scalar h_u4 = (t69 + k.k11 + t70)*t82*t84*ds2_dt - (y[7] + k.k5)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t175 = std::sqrt(t173) + y[7];
-    const Scalar g_u4_v_yG = t175*t11*p.k;
+    const Scalar t85 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t85*t12*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = ((t128*t167 + t125 + t127)*t10 + t129 + t130 + t131 + t132 + t170 + t133 + t134)*t174;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t84;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -k.k24*t175*t11;
+    const Scalar g_u4_w_x = -k.k10*t85*t12;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = (-(t137*t167 + t135 + t136)*t10 + t138 + t139 - t170*p.l + t140 + t141 + t142 + t143)*t174;
+    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t82*ds2_dw_x - t38*p.l)*t84;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     out.e_u5 = e_u5;
-    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t22*p.k;
+    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t176 = Scalar(-7.52865e+19)*y[2];
-    const Scalar t177 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t178 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t179 = (t42 + k.k7 + t43 + t44 + t176 + t177 + t178)*y[2];
-    const Scalar t180 = Scalar(5.39e+21)*y[0];
-    const Scalar t181 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t182 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t183 = -(t49 + t50 + k.k28 + t180 + t181 + t182)*y[0];
-    const Scalar t184 = t20 + t23 + t80 + t81 + t61 + t62;
-    const Scalar t185 = ctrlgen::sign(t184);
-    const Scalar t186 = std::abs(t184);
-    const Scalar t187 = (k.k19*t19 - k.k19*t22 + t152 + t153 + k.k3*t186 + t68 + t69)*t36 + k.k4;
-    const Scalar t188 = Scalar(1)/std::sqrt(t187);
-    const Scalar h_u5 = Scalar(2e-15)*
-            ((t179 + t183 + t55 + t56 + t148 + t149)*t185 + t179 + t183 + t55 + t56 + t148 + t149)*t188 - (y[8] + k.k5)*
-            p.R;
+    const Scalar t86 = ctrlgen::sign(s3);
+    const Scalar t87 = Scalar(1) + t86;
+    const Scalar t88 = p.eps + xi_star_u5;
+    const Scalar t89 = Scalar(1)/t88;
+    const Scalar h_u5 = (t67 + k.k9 + t61)*t87*t89*ds3_dt - (y[8] + k.k5)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t189 = std::sqrt(t187) + y[8];
-    const Scalar g_u5_v_xG = -t189*t22*p.k;
+    const Scalar t90 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t90*t23*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar t190 = Scalar(1)/(t18*t18*t18);
-    const Scalar t191 = k.k0*t190;
-    const Scalar t192 = Scalar(1)/(t21*t21*t21);
-    const Scalar t193 = -k.k0*t192;
-    const Scalar t194 = t191 + t193;
-    const Scalar t195 = -k.k0*t19;
-    const Scalar t196 = k.k0*t22;
-    const Scalar w_u5_v_xG = ((t194*t185 + t191 + t193)*t21 + t195 + t196 + t59 + t60 - t186 + t82 + t83)*t188;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t86)*t41*ds3_dv_xG)*t22*t89;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = k.k24*t189*t22;
+    const Scalar g_u5_w_y = k.k10*t90*t23;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar t197 = k.k25*t190;
-    const Scalar t198 = -k.k25*t192;
-    const Scalar t199 = t197 + t198;
-    const Scalar t200 = k.k25*t19;
-    const Scalar t201 = -k.k25*t22;
-    const Scalar t202 = -k.k26*memory.xk_f_x_1;
-    const Scalar t203 = -k.k27*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t199*t185 + t197 + t198)*t21 + t200 + t201 + t186*p.l + t202 + t203 + t91 + t92)*t188;
+    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t87*ds3_dw_y + t40*p.l)*t89;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     out.e_u6 = e_u6;
-    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t25*p.k;
+    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t204 = Scalar(7.52865e+19)*y[3];
-    const Scalar t205 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t206 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t207 = (t93 + k.k7 + t94 + t95 + t204 + t205 + t206)*y[3];
-    const Scalar t208 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t209 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t210 = Scalar(-5.39e+21)*y[1];
-    const Scalar t211 = -(t100 + t101 + k.k12 + t208 + t209 + t210)*y[1];
-    const Scalar t212 = t26 + t29 + t131 + t132 + t112 + t113;
-    const Scalar t213 = ctrlgen::sign(t212);
-    const Scalar t214 = std::abs(t212);
-    const Scalar t215 = (-k.k19*t25 + k.k19*t28 + t168 + t169 + k.k3*t214 + t119 + t120)*t39 + k.k4;
-    const Scalar t216 = Scalar(1)/std::sqrt(t215);
-    const Scalar h_u6 = Scalar(-2e-15)*
-            ((t207 + t211 + t106 + t107 + t164 + t165)*t213 + t207 + t211 + t106 + t107 + t164 + t165)*t216 -
-            (y[9] + k.k5)*p.R;
+    const Scalar t91 = ctrlgen::sign(s4);
+    const Scalar t92 = Scalar(1) + t91;
+    const Scalar t93 = p.eps + xi_star_u6;
+    const Scalar t94 = Scalar(1)/t93;
+    const Scalar h_u6 = (t76 + k.k9 + t70)*t92*t94*ds4_dt - (y[9] + k.k5)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t217 = std::sqrt(t215) + y[9];
-    const Scalar g_u6_v_yG = -t217*t25*p.k;
+    const Scalar t95 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t95*t26*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar t218 = Scalar(1)/(t24*t24*t24);
-    const Scalar t219 = k.k0*t218;
-    const Scalar t220 = Scalar(1)/(t27*t27*t27);
-    const Scalar t221 = -k.k0*t220;
-    const Scalar t222 = t219 + t221;
-    const Scalar t223 = k.k0*t25;
-    const Scalar t224 = -k.k0*t28;
-    const Scalar w_u6_v_yG = (-(t222*t213 + t219 + t221)*t24 + t223 + t224 + t110 + t111 - t214 + t133 + t134)*t216;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t91)*t46*ds4_dv_yG)*t25*t94;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -k.k24*t217*t25;
+    const Scalar g_u6_w_x = -k.k10*t95*t26;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar t225 = k.k25*t218;
-    const Scalar t226 = -k.k25*t220;
-    const Scalar t227 = t225 + t226;
-    const Scalar t228 = k.k25*t25;
-    const Scalar t229 = -k.k25*t28;
-    const Scalar t230 = k.k26*memory.xk_f_y_1;
-    const Scalar t231 = k.k27*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t227*t213 + t225 + t226)*t24 + t228 + t229 - t214*p.l + t230 + t231 + t142 + t143)*t216;
+    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t92*ds4_dw_x - t45*p.l)*t94;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     out.e_u7 = e_u7;
-    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t19*p.k;
+    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t232 = (t42 + k.k29 + t43 + t44 + t176 + t177 + t178)*y[2];
-    const Scalar t233 = -(t49 + t50 + k.k12 + t180 + t181 + t182)*y[0];
-    const Scalar t234 = t195 + t196 + t59 + t60 + t82 + t83;
-    const Scalar t235 = ctrlgen::sign(t234);
-    const Scalar t236 = std::abs(t234);
-    const Scalar t237 = (-k.k19*t19 + k.k19*t22 + t65 + t66 + k.k3*t236 + t155 + t156)*t38 + k.k4;
-    const Scalar t238 = Scalar(1)/std::sqrt(t237);
-    const Scalar h_u7 = Scalar(2e-15)*
-            ((t232 + t233 + t146 + t147 + t57 + t58)*t235 + t232 + t233 + t146 + t147 + t57 + t58)*t238 -
-            (y[10] + k.k5)*p.R;
+    const Scalar t96 = Scalar(1) - t86;
+    const Scalar t97 = p.eps + xi_star_u7;
+    const Scalar t98 = Scalar(1)/t97;
+    const Scalar h_u7 = (t67 + k.k11 + t61)*t96*t98*ds3_dt - (y[10] + k.k5)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t239 = std::sqrt(t237) + y[10];
-    const Scalar g_u7_v_xG = t239*t19*p.k;
+    const Scalar t99 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t99*t20*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = ((t194*t235 + t191 + t193)*t18 + t195 + t196 + t59 + t60 + t236 + t82 + t83)*t238;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t86)*t44*ds3_dv_xG)*t19*t98;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -k.k24*t239*t19;
+    const Scalar g_u7_w_y = -k.k10*t99*t20;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = (-(t199*t235 + t197 + t198)*t18 + t200 + t201 - t236*p.l + t202 + t203 + t91 + t92)*t238;
+    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t96*ds3_dw_y - t43*p.l)*t98;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     out.e_u8 = e_u8;
-    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t28*p.k;
+    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t240 = (t93 + k.k29 + t94 + t95 + t204 + t205 + t206)*y[3];
-    const Scalar t241 = -(t100 + t101 + k.k28 + t208 + t209 + t210)*y[1];
-    const Scalar t242 = t223 + t224 + t110 + t111 + t133 + t134;
-    const Scalar t243 = ctrlgen::sign(t242);
-    const Scalar t244 = std::abs(t242);
-    const Scalar t245 = (k.k19*t25 - k.k19*t28 + t116 + t117 + k.k3*t244 + t171 + t172)*t41 + k.k4;
-    const Scalar t246 = Scalar(1)/std::sqrt(t245);
-    const Scalar h_u8 = Scalar(-2e-15)*
-            ((t240 + t241 + t162 + t163 + t108 + t109)*t243 + t240 + t241 + t162 + t163 + t108 + t109)*t246 -
-            (y[11] + k.k5)*p.R;
+    const Scalar t100 = Scalar(1) - t91;
+    const Scalar t101 = p.eps + xi_star_u8;
+    const Scalar t102 = Scalar(1)/t101;
+    const Scalar h_u8 = (t76 + k.k11 + t70)*t100*t102*ds4_dt - (y[11] + k.k5)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t247 = std::sqrt(t245) + y[11];
-    const Scalar g_u8_v_yG = t247*t28*p.k;
+    const Scalar t103 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t103*t29*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (-(t222*t243 + t219 + t221)*t27 + t223 + t224 + t110 + t111 + t244 + t133 + t134)*t246;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t91)*t49*ds4_dv_yG)*t28*t102;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = k.k24*t247*t28;
+    const Scalar g_u8_w_x = k.k10*t103*t29;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = (-(t227*t243 + t225 + t226)*t27 + t228 + t229 + t244*p.l + t230 + t231 + t142 + t143)*t246;
+    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t100*ds4_dw_x + t48*p.l)*t102;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
-    out.qa_x_G = qa_x_G;
-    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
-            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
-            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
+    const Scalar t104 = e_u1*phi_u1;
+    const Scalar t105 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t104 + t105 + e_u5*phi_u5 + e_u7*phi_u7;
+    out.f_e_f_x = f_e_f_x;
+    const Scalar t106 = e_u2*phi_u2;
+    const Scalar t107 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t106 + t107 + e_u6*phi_u6 + e_u8*phi_u8;
+    out.f_e_f_y = f_e_f_y;
+    const Scalar f_e_tau_y = (t104 + t105 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    out.f_e_tau_y = f_e_tau_y;
+    const Scalar f_e_tau_x = -(t106 + t107 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    out.f_e_tau_x = f_e_tau_x;
+    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
+            f_e_f_x;
     out.qa_v_xG = qa_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
     out.qb_v_xG = qb_v_xG;
-    const Scalar qa_y_G = k.k30*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + k.k30*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u4*phi_u4 - k.k30*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - k.k30*e_u7*
-            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
-    out.qa_y_G = qa_y_G;
-    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
-            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
-            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
+    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
+            f_e_f_y;
     out.qa_v_yG = qa_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
     out.qb_v_yG = qb_v_yG;
-    const Scalar qa_theta_y = -k.k31*e_u2*phi_u2 - k.k31*e_u4*phi_u4 - k.k32*e_u6*phi_u6 - k.k32*e_u8*phi_u8 - k.k33*
-            e_u1*phi_u1 - k.k33*e_u3*phi_u3 + k.k33*e_u5*phi_u5 + k.k33*e_u7*phi_u7;
-    out.qa_theta_y = qa_theta_y;
-    const Scalar qa_w_y = (k.k34*phi_u1 + g_u1_w_y)*e_u1 + (k.k34*phi_u3 + g_u3_w_y)*e_u3 + (-k.k34*phi_u5 + g_u5_w_y)*
-            e_u5 + (-k.k34*phi_u7 + g_u7_w_y)*e_u7;
+    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
+            f_e_tau_y;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
     out.qb_w_y = qb_w_y;
-    const Scalar qa_theta_x = k.k35*e_u6*phi_u6 + k.k35*e_u8*phi_u8 + k.k36*e_u2*phi_u2 + k.k36*e_u4*phi_u4 + k.k37*
-            e_u1*phi_u1 + k.k37*e_u3*phi_u3 - k.k37*e_u5*phi_u5 - k.k37*e_u7*phi_u7;
-    out.qa_theta_x = qa_theta_x;
-    const Scalar qa_w_x = (-k.k34*phi_u2 + g_u2_w_x)*e_u2 + (-k.k34*phi_u4 + g_u4_w_x)*e_u4 + (k.k34*phi_u6 + g_u6_w_x)*
-            e_u6 + (k.k34*phi_u8 + g_u8_w_x)*e_u8;
+    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
+            f_e_tau_x;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
     out.qb_w_x = qb_w_x;
-    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
-            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
-    out.qa_xk_f_x_1 = qa_xk_f_x_1;
-    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
-            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
-    out.qa_xk_f_x_2 = qa_xk_f_x_2;
-    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
-            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
-    out.qa_xk_f_y_1 = qa_xk_f_y_1;
-    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
-            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
-    out.qa_xk_f_y_2 = qa_xk_f_y_2;
-    const Scalar qa_xk_tau_y_1 = k.k38*e_u1*phi_u1 - k.k39*e_u2*phi_u2 + k.k38*e_u3*phi_u3 - k.k39*e_u4*phi_u4 - k.k38*
-            e_u5*phi_u5 + k.k39*e_u6*phi_u6 - k.k38*e_u7*phi_u7 + k.k39*e_u8*phi_u8;
-    out.qa_xk_tau_y_1 = qa_xk_tau_y_1;
-    const Scalar qa_xk_tau_y_2 = -k.k40*e_u1*phi_u1 - k.k41*e_u2*phi_u2 - k.k40*e_u3*phi_u3 - k.k41*e_u4*phi_u4 + k.k40*
-            e_u5*phi_u5 + k.k41*e_u6*phi_u6 + k.k40*e_u7*phi_u7 + k.k41*e_u8*phi_u8;
-    out.qa_xk_tau_y_2 = qa_xk_tau_y_2;
-    const Scalar qa_xk_tau_x_1 = -k.k39*e_u1*phi_u1 - k.k38*e_u2*phi_u2 - k.k39*e_u3*phi_u3 - k.k38*e_u4*phi_u4 + k.k39*
-            e_u5*phi_u5 + k.k38*e_u6*phi_u6 + k.k39*e_u7*phi_u7 + k.k38*e_u8*phi_u8;
-    out.qa_xk_tau_x_1 = qa_xk_tau_x_1;
-    const Scalar qa_xk_tau_x_2 = -k.k41*e_u1*phi_u1 + k.k40*e_u2*phi_u2 - k.k41*e_u3*phi_u3 + k.k40*e_u4*phi_u4 + k.k41*
-            e_u5*phi_u5 - k.k40*e_u6*phi_u6 + k.k41*e_u7*phi_u7 - k.k40*e_u8*phi_u8;
-    out.qa_xk_tau_x_2 = qa_xk_tau_x_2;
+    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    out.bpq_f_x = bpq_f_x;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
+            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    out.bpq_f_y = bpq_f_y;
+    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
+            Scalar(0.377023773748)*qa_w_y;
+    out.bpq_tau_y = bpq_tau_y;
+    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
+            Scalar(0.377023773748)*qa_w_x;
+    out.bpq_tau_x = bpq_tau_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t248 = Scalar(-0.00067304662243)*qa_v_xG;
-    const Scalar t249 = Scalar(0.0231910946197)*qa_x_G;
-    const Scalar t250 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
-    const Scalar t251 = Scalar(0.001508986729425)*qa_xk_f_x_2;
-    const Scalar t252 = -k.k42*qa_theta_x + k.k43*qa_theta_y - k.k44*qa_w_y + k.k45*qa_xk_tau_x_1 + k.k46*
-            qa_xk_tau_x_2 - k.k47*qa_xk_tau_y_1 + k.k48*qa_xk_tau_y_2 - k.k49*qa_y_G + t248 + t249 + t250 + t251;
-    out.u[0] = t252*phi_u1 - k.k50*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t108 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t109 = -k.k12*bpq_tau_y + t108;
+    out.u[0] = t109*phi_u1 - k.k13*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t253 = Scalar(-0.00067304662243)*qa_v_yG;
-    const Scalar t254 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
-    const Scalar t255 = Scalar(0.001508986729425)*qa_xk_f_y_2;
-    const Scalar t256 = Scalar(0.0231910946197)*qa_y_G;
-    const Scalar t257 = -k.k51*qa_theta_x + k.k52*qa_theta_y + k.k44*qa_w_x + k.k47*qa_xk_tau_x_1 - k.k48*
-            qa_xk_tau_x_2 + k.k45*qa_xk_tau_y_1 + k.k46*qa_xk_tau_y_2 + t253 + t254 + t255 + t256;
-    out.u[1] = t257*phi_u2 - k.k53*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t110 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t111 = k.k12*bpq_tau_x + t110;
+    out.u[1] = t111*phi_u2 - k.k14*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t252*phi_u3 - k.k54*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t109*phi_u3 - k.k15*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t257*phi_u4 - k.k55*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t111*phi_u4 - k.k16*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t258 = k.k42*qa_theta_x - k.k43*qa_theta_y + k.k44*qa_w_y - k.k45*qa_xk_tau_x_1 - k.k46*
-            qa_xk_tau_x_2 + k.k47*qa_xk_tau_y_1 - k.k48*qa_xk_tau_y_2 + k.k49*qa_y_G + t248 + t249 + t250 + t251;
-    out.u[4] = t258*phi_u5 - k.k56*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t112 = k.k12*bpq_tau_y + t108;
+    out.u[4] = t112*phi_u5 - k.k17*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t259 = -k.k57*qa_theta_x + k.k58*qa_theta_y - k.k44*qa_w_x - k.k47*qa_xk_tau_x_1 + k.k48*
-            qa_xk_tau_x_2 - k.k45*qa_xk_tau_y_1 - k.k46*qa_xk_tau_y_2 + t253 + t254 + t255 + t256;
-    out.u[5] = t259*phi_u6 - k.k59*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t113 = -k.k12*bpq_tau_x + t110;
+    out.u[5] = t113*phi_u6 - k.k18*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t258*phi_u7 - k.k60*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t112*phi_u7 - k.k19*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t259*phi_u8 - k.k61*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t113*phi_u8 - k.k20*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
@@ -1971,7 +1360,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 1718 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 982 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1984,414 +1373,253 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar f_star_tau_x = Scalar(-28.719520568847656)*memory.xk_tau_x_1 - Scalar(294.087890625)*memory.xk_tau_x_2;
     const Scalar t0 = p.l*y[2];
     const Scalar t1 = t0 + k.k1 + y[0];
-    const Scalar t2 = Scalar(1)/(t1*t1);
-    const Scalar t3 = -k.k0*t2;
+    const Scalar t2 = Scalar(1)/t1;
+    const Scalar t3 = t2*t2;
     const Scalar t4 = t0 + p.X0 + y[0];
-    const Scalar t5 = Scalar(1)/(t4*t4);
-    const Scalar t6 = k.k0*t5;
+    const Scalar t5 = Scalar(1)/t4;
+    const Scalar t6 = t5*t5;
     const Scalar t7 = Scalar(0.5)*f_star_f_x;
-    const Scalar s1 = t3 + t6 + k.k2*f_star_tau_y + t7;
+    const Scalar s1 = -k.k0*t3 + k.k0*t6 + k.k2*f_star_tau_y + t7;
     const Scalar t8 = p.l*y[3];
     const Scalar t9 = -y[1];
     const Scalar t10 = t8 + k.k1 + t9;
-    const Scalar t11 = Scalar(1)/(t10*t10);
-    const Scalar t12 = k.k0*t11;
+    const Scalar t11 = Scalar(1)/t10;
+    const Scalar t12 = t11*t11;
     const Scalar t13 = t8 + p.X0 + t9;
-    const Scalar t14 = Scalar(1)/(t13*t13);
-    const Scalar t15 = -k.k0*t14;
+    const Scalar t14 = Scalar(1)/t13;
+    const Scalar t15 = t14*t14;
     const Scalar t16 = Scalar(0.5)*f_star_f_y;
-    const Scalar s2 = t12 + t15 - k.k2*f_star_tau_x + t16;
+    const Scalar s2 = k.k0*t12 - k.k0*t15 - k.k2*f_star_tau_x + t16;
     const Scalar t17 = -y[0];
     const Scalar t18 = t0 + k.k1 + t17;
-    const Scalar t19 = Scalar(1)/(t18*t18);
-    const Scalar t20 = k.k0*t19;
+    const Scalar t19 = Scalar(1)/t18;
+    const Scalar t20 = t19*t19;
     const Scalar t21 = t0 + p.X0 + t17;
-    const Scalar t22 = Scalar(1)/(t21*t21);
-    const Scalar t23 = -k.k0*t22;
-    const Scalar s3 = t20 + t23 - k.k2*f_star_tau_y + t7;
+    const Scalar t22 = Scalar(1)/t21;
+    const Scalar t23 = t22*t22;
+    const Scalar s3 = k.k0*t20 - k.k0*t23 - k.k2*f_star_tau_y + t7;
     const Scalar t24 = t8 + k.k1 + y[1];
-    const Scalar t25 = Scalar(1)/(t24*t24);
-    const Scalar t26 = -k.k0*t25;
+    const Scalar t25 = Scalar(1)/t24;
+    const Scalar t26 = t25*t25;
     const Scalar t27 = t8 + p.X0 + y[1];
-    const Scalar t28 = Scalar(1)/(t27*t27);
-    const Scalar t29 = k.k0*t28;
-    const Scalar s4 = t26 + t29 + k.k2*f_star_tau_x + t16;
-    const Scalar t30 = t1*t1;
-    const Scalar xi_star_u1 = std::sqrt(k.k3*(std::abs(s1) + s1)*t30 + k.k4) + k.k5;
-    const Scalar t31 = -s1;
-    const Scalar t32 = t4*t4;
-    const Scalar xi_star_u3 = std::sqrt(k.k3*(std::abs(t31) + t31)*t32 + k.k4) + k.k5;
-    const Scalar t33 = t13*t13;
-    const Scalar xi_star_u2 = std::sqrt(k.k3*(std::abs(s2) + s2)*t33 + k.k4) + k.k5;
-    const Scalar t34 = -s2;
-    const Scalar t35 = t10*t10;
-    const Scalar xi_star_u4 = std::sqrt(k.k3*(std::abs(t34) + t34)*t35 + k.k4) + k.k5;
-    const Scalar t36 = t21*t21;
-    const Scalar xi_star_u5 = std::sqrt(k.k3*(std::abs(s3) + s3)*t36 + k.k4) + k.k5;
-    const Scalar t37 = -s3;
-    const Scalar t38 = t18*t18;
-    const Scalar xi_star_u7 = std::sqrt(k.k3*(std::abs(t37) + t37)*t38 + k.k4) + k.k5;
-    const Scalar t39 = t24*t24;
-    const Scalar xi_star_u6 = std::sqrt(k.k3*(std::abs(s4) + s4)*t39 + k.k4) + k.k5;
-    const Scalar t40 = -s4;
-    const Scalar t41 = t27*t27;
-    const Scalar xi_star_u8 = std::sqrt(k.k3*(std::abs(t40) + t40)*t41 + k.k4) + k.k5;
+    const Scalar t28 = Scalar(1)/t27;
+    const Scalar t29 = t28*t28;
+    const Scalar s4 = -k.k0*t26 + k.k0*t29 + k.k2*f_star_tau_x + t16;
+    const Scalar t30 = std::abs(s1) + s1;
+    const Scalar t31 = t1*t1;
+    const Scalar xi_star_u1 = std::sqrt(k.k3*t30*t31 + k.k4) + k.k5;
+    const Scalar t32 = -s1;
+    const Scalar t33 = std::abs(t32) + t32;
+    const Scalar t34 = t4*t4;
+    const Scalar xi_star_u3 = std::sqrt(k.k3*t33*t34 + k.k4) + k.k5;
+    const Scalar t35 = std::abs(s2) + s2;
+    const Scalar t36 = t13*t13;
+    const Scalar xi_star_u2 = std::sqrt(k.k3*t35*t36 + k.k4) + k.k5;
+    const Scalar t37 = -s2;
+    const Scalar t38 = std::abs(t37) + t37;
+    const Scalar t39 = t10*t10;
+    const Scalar xi_star_u4 = std::sqrt(k.k3*t38*t39 + k.k4) + k.k5;
+    const Scalar t40 = std::abs(s3) + s3;
+    const Scalar t41 = t21*t21;
+    const Scalar xi_star_u5 = std::sqrt(k.k3*t40*t41 + k.k4) + k.k5;
+    const Scalar t42 = -s3;
+    const Scalar t43 = std::abs(t42) + t42;
+    const Scalar t44 = t18*t18;
+    const Scalar xi_star_u7 = std::sqrt(k.k3*t43*t44 + k.k4) + k.k5;
+    const Scalar t45 = std::abs(s4) + s4;
+    const Scalar t46 = t24*t24;
+    const Scalar xi_star_u6 = std::sqrt(k.k3*t45*t46 + k.k4) + k.k5;
+    const Scalar t47 = -s4;
+    const Scalar t48 = std::abs(t47) + t47;
+    const Scalar t49 = t27*t27;
+    const Scalar xi_star_u8 = std::sqrt(k.k3*t48*t49 + k.k4) + k.k5;
+    const Scalar df_star_f_x_dt = Scalar(-43120000)*y[0] + Scalar(4934692.3828125)*memory.xk_f_x_1 +
+            Scalar(7895507.8125)*memory.xk_f_x_2;
+    const Scalar df_star_f_y_dt = Scalar(4934692.3828125)*memory.xk_f_y_1 + Scalar(7895507.8125)*memory.xk_f_y_2 -
+            Scalar(43120000)*y[1];
+    const Scalar df_star_tau_y_dt = Scalar(-602292)*y[2] + Scalar(68926.84936523438)*memory.xk_tau_y_1 +
+            Scalar(110282.958984375)*memory.xk_tau_y_2;
+    const Scalar df_star_tau_x_dt = Scalar(-602292)*y[3] + Scalar(68926.84936523438)*memory.xk_tau_x_1 +
+            Scalar(110282.958984375)*memory.xk_tau_x_2;
+    const Scalar t50 = Scalar(0.5)*df_star_f_x_dt;
+    const Scalar ds1_dt = k.k2*df_star_tau_y_dt + t50;
+    const Scalar t51 = t2*t2*t2;
+    const Scalar t52 = t5*t5*t5;
+    const Scalar ds1_dv_xG = k.k6*t51 - k.k6*t52;
+    const Scalar ds1_dw_y = k.k7*t51 - k.k7*t52;
+    const Scalar t53 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -k.k2*df_star_tau_x_dt + t53;
+    const Scalar t54 = t11*t11*t11;
+    const Scalar t55 = t14*t14*t14;
+    const Scalar ds2_dv_yG = k.k6*t54 - k.k6*t55;
+    const Scalar ds2_dw_x = -k.k7*t54 + k.k7*t55;
+    const Scalar ds3_dt = -k.k2*df_star_tau_y_dt + t50;
+    const Scalar t56 = t19*t19*t19;
+    const Scalar t57 = t22*t22*t22;
+    const Scalar ds3_dv_xG = k.k6*t56 - k.k6*t57;
+    const Scalar ds3_dw_y = -k.k7*t56 + k.k7*t57;
+    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t53;
+    const Scalar t58 = t25*t25*t25;
+    const Scalar t59 = t28*t28*t28;
+    const Scalar ds4_dv_yG = k.k6*t58 - k.k6*t59;
+    const Scalar ds4_dw_x = k.k7*t58 - k.k7*t59;
     const Scalar e_u1 = y[4] + k.k5 - xi_star_u1;
-    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t2*p.k;
-    const Scalar t42 = k.k6*y[0];
-    const Scalar t43 = -k.k8*memory.xk_f_x_1;
-    const Scalar t44 = -k.k9*memory.xk_f_x_2;
-    const Scalar t45 = Scalar(7.52865e+19)*y[2];
-    const Scalar t46 = Scalar(-8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t47 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t48 = (t42 + k.k7 + t43 + t44 + t45 + t46 + t47)*y[2];
-    const Scalar t49 = k.k10*memory.xk_tau_y_1;
-    const Scalar t50 = k.k11*memory.xk_tau_y_2;
-    const Scalar t51 = Scalar(-5.39e+21)*y[0];
-    const Scalar t52 = Scalar(6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t53 = Scalar(9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t54 = -(t49 + t50 + k.k12 + t51 + t52 + t53)*y[0];
-    const Scalar t55 = k.k13*memory.xk_tau_y_1;
-    const Scalar t56 = k.k14*memory.xk_tau_y_2;
-    const Scalar t57 = k.k15*memory.xk_f_x_1;
-    const Scalar t58 = k.k16*memory.xk_f_x_2;
-    const Scalar t59 = -k.k17*memory.xk_tau_y_1;
-    const Scalar t60 = -k.k18*memory.xk_tau_y_2;
-    const Scalar t61 = Scalar(-1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t62 = Scalar(-10527.34375)*memory.xk_f_x_2;
-    const Scalar t63 = t3 + t6 + t59 + t60 + t61 + t62;
-    const Scalar t64 = ctrlgen::sign(t63);
-    const Scalar t65 = -k.k20*memory.xk_tau_y_1;
-    const Scalar t66 = -k.k21*memory.xk_tau_y_2;
-    const Scalar t67 = std::abs(t63);
-    const Scalar t68 = -k.k22*memory.xk_f_x_1;
-    const Scalar t69 = -k.k23*memory.xk_f_x_2;
-    const Scalar t70 = (-k.k19*t2 + k.k19*t5 + t65 + t66 + k.k3*t67 + t68 + t69)*t30 + k.k4;
-    const Scalar t71 = Scalar(1)/std::sqrt(t70);
-    const Scalar h_u1 = Scalar(-2e-15)*((t48 + t54 + t55 + t56 + t57 + t58)*t64 + t48 + t54 + t55 + t56 + t57 + t58)*
-            t71 - (y[4] + k.k5)*p.R;
-    const Scalar t72 = std::sqrt(t70) + y[4];
-    const Scalar g_u1_v_xG = -t72*t2*p.k;
-    const Scalar t73 = Scalar(1)/(t1*t1*t1);
-    const Scalar t74 = k.k0*t73;
-    const Scalar t75 = Scalar(1)/(t4*t4*t4);
-    const Scalar t76 = -k.k0*t75;
-    const Scalar t77 = t74 + t76;
-    const Scalar t78 = k.k0*t2;
-    const Scalar t79 = -k.k0*t5;
-    const Scalar t80 = k.k17*memory.xk_tau_y_1;
-    const Scalar t81 = k.k18*memory.xk_tau_y_2;
-    const Scalar t82 = Scalar(1028.0609130859375)*memory.xk_f_x_1;
-    const Scalar t83 = Scalar(10527.34375)*memory.xk_f_x_2;
-    const Scalar w_u1_v_xG = (-(t77*t64 + t74 + t76)*t1 + t78 + t79 + t80 + t81 - t67 + t82 + t83)*t71;
-    const Scalar g_u1_w_y = -k.k24*t72*t2;
-    const Scalar t84 = k.k25*t73;
-    const Scalar t85 = -k.k25*t75;
-    const Scalar t86 = t84 + t85;
-    const Scalar t87 = k.k25*t2;
-    const Scalar t88 = -k.k25*t5;
-    const Scalar t89 = k.k26*memory.xk_f_x_1;
-    const Scalar t90 = k.k27*memory.xk_f_x_2;
-    const Scalar t91 = Scalar(14.359760284423828)*memory.xk_tau_y_1;
-    const Scalar t92 = Scalar(147.0439453125)*memory.xk_tau_y_2;
-    const Scalar w_u1_w_y = (-(t86*t64 + t84 + t85)*t1 + t87 + t88 - t67*p.l + t89 + t90 + t91 + t92)*t71;
+    const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t3*p.k;
+    const Scalar t60 = k.k8*y[2];
+    const Scalar t61 = Scalar(0.5)*y[0];
+    const Scalar t62 = ctrlgen::sign(s1);
+    const Scalar t63 = Scalar(1) + t62;
+    const Scalar t64 = p.eps + xi_star_u1;
+    const Scalar t65 = Scalar(1)/t64;
+    const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
+    const Scalar t66 = Scalar(2)*y[4] - e_u1;
+    const Scalar g_u1_v_xG = -t66*t3*p.k;
+    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
+    const Scalar g_u1_w_y = -k.k10*t66*t3;
+    const Scalar t67 = -k.k8*y[2];
+    const Scalar t68 = Scalar(-0.5)*y[0];
+    const Scalar w_u1_w_y = ((t67 + k.k11 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
-    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t14*p.k;
-    const Scalar t93 = k.k6*y[1];
-    const Scalar t94 = -k.k8*memory.xk_f_y_1;
-    const Scalar t95 = -k.k9*memory.xk_f_y_2;
-    const Scalar t96 = Scalar(-7.52865e+19)*y[3];
-    const Scalar t97 = Scalar(8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t98 = Scalar(1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t99 = (t93 + k.k7 + t94 + t95 + t96 + t97 + t98)*y[3];
-    const Scalar t100 = k.k10*memory.xk_tau_x_1;
-    const Scalar t101 = k.k11*memory.xk_tau_x_2;
-    const Scalar t102 = Scalar(-6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t103 = Scalar(-9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t104 = Scalar(5.39e+21)*y[1];
-    const Scalar t105 = -(t100 + t101 + k.k28 + t102 + t103 + t104)*y[1];
-    const Scalar t106 = k.k13*memory.xk_tau_x_1;
-    const Scalar t107 = k.k14*memory.xk_tau_x_2;
-    const Scalar t108 = -k.k15*memory.xk_f_y_1;
-    const Scalar t109 = -k.k16*memory.xk_f_y_2;
-    const Scalar t110 = k.k17*memory.xk_tau_x_1;
-    const Scalar t111 = k.k18*memory.xk_tau_x_2;
-    const Scalar t112 = Scalar(-1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t113 = Scalar(-10527.34375)*memory.xk_f_y_2;
-    const Scalar t114 = t12 + t15 + t110 + t111 + t112 + t113;
-    const Scalar t115 = ctrlgen::sign(t114);
-    const Scalar t116 = k.k20*memory.xk_tau_x_1;
-    const Scalar t117 = k.k21*memory.xk_tau_x_2;
-    const Scalar t118 = std::abs(t114);
-    const Scalar t119 = -k.k22*memory.xk_f_y_1;
-    const Scalar t120 = -k.k23*memory.xk_f_y_2;
-    const Scalar t121 = (k.k19*t11 - k.k19*t14 + t116 + t117 + k.k3*t118 + t119 + t120)*t33 + k.k4;
-    const Scalar t122 = Scalar(1)/std::sqrt(t121);
-    const Scalar h_u2 = Scalar(2e-15)*
-            ((t99 + t105 + t106 + t107 + t108 + t109)*t115 + t99 + t105 + t106 + t107 + t108 + t109)*t122 -
-            (y[5] + k.k5)*p.R;
-    const Scalar t123 = std::sqrt(t121) + y[5];
-    const Scalar g_u2_v_yG = -t123*t14*p.k;
-    const Scalar t124 = Scalar(1)/(t10*t10*t10);
-    const Scalar t125 = k.k0*t124;
-    const Scalar t126 = Scalar(1)/(t13*t13*t13);
-    const Scalar t127 = -k.k0*t126;
-    const Scalar t128 = t125 + t127;
-    const Scalar t129 = -k.k0*t11;
-    const Scalar t130 = k.k0*t14;
-    const Scalar t131 = -k.k17*memory.xk_tau_x_1;
-    const Scalar t132 = -k.k18*memory.xk_tau_x_2;
-    const Scalar t133 = Scalar(1028.0609130859375)*memory.xk_f_y_1;
-    const Scalar t134 = Scalar(10527.34375)*memory.xk_f_y_2;
-    const Scalar w_u2_v_yG = ((t128*t115 + t125 + t127)*t13 + t129 + t130 + t131 + t132 - t118 + t133 + t134)*t122;
-    const Scalar g_u2_w_x = k.k24*t123*t14;
-    const Scalar t135 = k.k25*t124;
-    const Scalar t136 = -k.k25*t126;
-    const Scalar t137 = t135 + t136;
-    const Scalar t138 = k.k25*t11;
-    const Scalar t139 = -k.k25*t14;
-    const Scalar t140 = -k.k26*memory.xk_f_y_1;
-    const Scalar t141 = -k.k27*memory.xk_f_y_2;
-    const Scalar t142 = Scalar(14.359760284423828)*memory.xk_tau_x_1;
-    const Scalar t143 = Scalar(147.0439453125)*memory.xk_tau_x_2;
-    const Scalar w_u2_w_x = (-(t137*t115 + t135 + t136)*t13 + t138 + t139 + t118*p.l + t140 + t141 + t142 + t143)*t122;
+    const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
+    const Scalar t69 = -k.k8*y[3];
+    const Scalar t70 = Scalar(0.5)*y[1];
+    const Scalar t71 = ctrlgen::sign(s2);
+    const Scalar t72 = Scalar(1) + t71;
+    const Scalar t73 = p.eps + xi_star_u2;
+    const Scalar t74 = Scalar(1)/t73;
+    const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
+    const Scalar t75 = Scalar(2)*y[5] - e_u2;
+    const Scalar g_u2_v_yG = -t75*t15*p.k;
+    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
+    const Scalar g_u2_w_x = k.k10*t75*t15;
+    const Scalar t76 = k.k8*y[3];
+    const Scalar t77 = Scalar(-0.5)*y[1];
+    const Scalar w_u2_w_x = ((t76 + k.k11 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
-    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t5*p.k;
-    const Scalar t144 = (t42 + k.k29 + t43 + t44 + t45 + t46 + t47)*y[2];
-    const Scalar t145 = -(t49 + t50 + k.k28 + t51 + t52 + t53)*y[0];
-    const Scalar t146 = -k.k13*memory.xk_tau_y_1;
-    const Scalar t147 = -k.k14*memory.xk_tau_y_2;
-    const Scalar t148 = -k.k15*memory.xk_f_x_1;
-    const Scalar t149 = -k.k16*memory.xk_f_x_2;
-    const Scalar t150 = t78 + t79 + t80 + t81 + t82 + t83;
-    const Scalar t151 = ctrlgen::sign(t150);
-    const Scalar t152 = k.k20*memory.xk_tau_y_1;
-    const Scalar t153 = k.k21*memory.xk_tau_y_2;
-    const Scalar t154 = std::abs(t150);
-    const Scalar t155 = k.k22*memory.xk_f_x_1;
-    const Scalar t156 = k.k23*memory.xk_f_x_2;
-    const Scalar t157 = (k.k19*t2 - k.k19*t5 + t152 + t153 + k.k3*t154 + t155 + t156)*t32 + k.k4;
-    const Scalar t158 = Scalar(1)/std::sqrt(t157);
-    const Scalar h_u3 = Scalar(-2e-15)*
-            ((t144 + t145 + t146 + t147 + t148 + t149)*t151 + t144 + t145 + t146 + t147 + t148 + t149)*t158 -
-            (y[6] + k.k5)*p.R;
-    const Scalar t159 = std::sqrt(t157) + y[6];
-    const Scalar g_u3_v_xG = t159*t5*p.k;
-    const Scalar w_u3_v_xG = (-(t77*t151 + t74 + t76)*t4 + t78 + t79 + t80 + t81 + t154 + t82 + t83)*t158;
-    const Scalar g_u3_w_y = k.k24*t159*t5;
-    const Scalar w_u3_w_y = (-(t86*t151 + t84 + t85)*t4 + t87 + t88 + t154*p.l + t89 + t90 + t91 + t92)*t158;
+    const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
+    const Scalar t78 = Scalar(1) - t62;
+    const Scalar t79 = p.eps + xi_star_u3;
+    const Scalar t80 = Scalar(1)/t79;
+    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t80*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar t81 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t81*t6*p.k;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t80;
+    const Scalar g_u3_w_y = k.k10*t81*t6;
+    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t80;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
-    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t11*p.k;
-    const Scalar t160 = (t93 + k.k29 + t94 + t95 + t96 + t97 + t98)*y[3];
-    const Scalar t161 = -(t100 + t101 + k.k12 + t102 + t103 + t104)*y[1];
-    const Scalar t162 = -k.k13*memory.xk_tau_x_1;
-    const Scalar t163 = -k.k14*memory.xk_tau_x_2;
-    const Scalar t164 = k.k15*memory.xk_f_y_1;
-    const Scalar t165 = k.k16*memory.xk_f_y_2;
-    const Scalar t166 = t129 + t130 + t131 + t132 + t133 + t134;
-    const Scalar t167 = ctrlgen::sign(t166);
-    const Scalar t168 = -k.k20*memory.xk_tau_x_1;
-    const Scalar t169 = -k.k21*memory.xk_tau_x_2;
-    const Scalar t170 = std::abs(t166);
-    const Scalar t171 = k.k22*memory.xk_f_y_1;
-    const Scalar t172 = k.k23*memory.xk_f_y_2;
-    const Scalar t173 = (-k.k19*t11 + k.k19*t14 + t168 + t169 + k.k3*t170 + t171 + t172)*t35 + k.k4;
-    const Scalar t174 = Scalar(1)/std::sqrt(t173);
-    const Scalar h_u4 = Scalar(2e-15)*
-            ((t160 + t161 + t162 + t163 + t164 + t165)*t167 + t160 + t161 + t162 + t163 + t164 + t165)*t174 -
-            (y[7] + k.k5)*p.R;
-    const Scalar t175 = std::sqrt(t173) + y[7];
-    const Scalar g_u4_v_yG = t175*t11*p.k;
-    const Scalar w_u4_v_yG = ((t128*t167 + t125 + t127)*t10 + t129 + t130 + t131 + t132 + t170 + t133 + t134)*t174;
-    const Scalar g_u4_w_x = -k.k24*t175*t11;
-    const Scalar w_u4_w_x = (-(t137*t167 + t135 + t136)*t10 + t138 + t139 - t170*p.l + t140 + t141 + t142 + t143)*t174;
+    const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
+    const Scalar t82 = Scalar(1) - t71;
+    const Scalar t83 = p.eps + xi_star_u4;
+    const Scalar t84 = Scalar(1)/t83;
+    const Scalar h_u4 = (t69 + k.k11 + t70)*t82*t84*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar t85 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t85*t12*p.k;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t84;
+    const Scalar g_u4_w_x = -k.k10*t85*t12;
+    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t82*ds2_dw_x - t38*p.l)*t84;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
-    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t22*p.k;
-    const Scalar t176 = Scalar(-7.52865e+19)*y[2];
-    const Scalar t177 = Scalar(8.615856170654297e+18)*memory.xk_tau_y_1;
-    const Scalar t178 = Scalar(1.3785369873046874e+19)*memory.xk_tau_y_2;
-    const Scalar t179 = (t42 + k.k7 + t43 + t44 + t176 + t177 + t178)*y[2];
-    const Scalar t180 = Scalar(5.39e+21)*y[0];
-    const Scalar t181 = Scalar(-6.168365478515625e+20)*memory.xk_f_x_1;
-    const Scalar t182 = Scalar(-9.869384765625e+20)*memory.xk_f_x_2;
-    const Scalar t183 = -(t49 + t50 + k.k28 + t180 + t181 + t182)*y[0];
-    const Scalar t184 = t20 + t23 + t80 + t81 + t61 + t62;
-    const Scalar t185 = ctrlgen::sign(t184);
-    const Scalar t186 = std::abs(t184);
-    const Scalar t187 = (k.k19*t19 - k.k19*t22 + t152 + t153 + k.k3*t186 + t68 + t69)*t36 + k.k4;
-    const Scalar t188 = Scalar(1)/std::sqrt(t187);
-    const Scalar h_u5 = Scalar(2e-15)*
-            ((t179 + t183 + t55 + t56 + t148 + t149)*t185 + t179 + t183 + t55 + t56 + t148 + t149)*t188 - (y[8] + k.k5)*
-            p.R;
-    const Scalar t189 = std::sqrt(t187) + y[8];
-    const Scalar g_u5_v_xG = -t189*t22*p.k;
-    const Scalar t190 = Scalar(1)/(t18*t18*t18);
-    const Scalar t191 = k.k0*t190;
-    const Scalar t192 = Scalar(1)/(t21*t21*t21);
-    const Scalar t193 = -k.k0*t192;
-    const Scalar t194 = t191 + t193;
-    const Scalar t195 = -k.k0*t19;
-    const Scalar t196 = k.k0*t22;
-    const Scalar w_u5_v_xG = ((t194*t185 + t191 + t193)*t21 + t195 + t196 + t59 + t60 - t186 + t82 + t83)*t188;
-    const Scalar g_u5_w_y = k.k24*t189*t22;
-    const Scalar t197 = k.k25*t190;
-    const Scalar t198 = -k.k25*t192;
-    const Scalar t199 = t197 + t198;
-    const Scalar t200 = k.k25*t19;
-    const Scalar t201 = -k.k25*t22;
-    const Scalar t202 = -k.k26*memory.xk_f_x_1;
-    const Scalar t203 = -k.k27*memory.xk_f_x_2;
-    const Scalar w_u5_w_y = (-(t199*t185 + t197 + t198)*t21 + t200 + t201 + t186*p.l + t202 + t203 + t91 + t92)*t188;
+    const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
+    const Scalar t86 = ctrlgen::sign(s3);
+    const Scalar t87 = Scalar(1) + t86;
+    const Scalar t88 = p.eps + xi_star_u5;
+    const Scalar t89 = Scalar(1)/t88;
+    const Scalar h_u5 = (t67 + k.k9 + t61)*t87*t89*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar t90 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t90*t23*p.k;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t86)*t41*ds3_dv_xG)*t22*t89;
+    const Scalar g_u5_w_y = k.k10*t90*t23;
+    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t87*ds3_dw_y + t40*p.l)*t89;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
-    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t25*p.k;
-    const Scalar t204 = Scalar(7.52865e+19)*y[3];
-    const Scalar t205 = Scalar(-8.615856170654297e+18)*memory.xk_tau_x_1;
-    const Scalar t206 = Scalar(-1.3785369873046874e+19)*memory.xk_tau_x_2;
-    const Scalar t207 = (t93 + k.k7 + t94 + t95 + t204 + t205 + t206)*y[3];
-    const Scalar t208 = Scalar(6.168365478515625e+20)*memory.xk_f_y_1;
-    const Scalar t209 = Scalar(9.869384765625e+20)*memory.xk_f_y_2;
-    const Scalar t210 = Scalar(-5.39e+21)*y[1];
-    const Scalar t211 = -(t100 + t101 + k.k12 + t208 + t209 + t210)*y[1];
-    const Scalar t212 = t26 + t29 + t131 + t132 + t112 + t113;
-    const Scalar t213 = ctrlgen::sign(t212);
-    const Scalar t214 = std::abs(t212);
-    const Scalar t215 = (-k.k19*t25 + k.k19*t28 + t168 + t169 + k.k3*t214 + t119 + t120)*t39 + k.k4;
-    const Scalar t216 = Scalar(1)/std::sqrt(t215);
-    const Scalar h_u6 = Scalar(-2e-15)*
-            ((t207 + t211 + t106 + t107 + t164 + t165)*t213 + t207 + t211 + t106 + t107 + t164 + t165)*t216 -
-            (y[9] + k.k5)*p.R;
-    const Scalar t217 = std::sqrt(t215) + y[9];
-    const Scalar g_u6_v_yG = -t217*t25*p.k;
-    const Scalar t218 = Scalar(1)/(t24*t24*t24);
-    const Scalar t219 = k.k0*t218;
-    const Scalar t220 = Scalar(1)/(t27*t27*t27);
-    const Scalar t221 = -k.k0*t220;
-    const Scalar t222 = t219 + t221;
-    const Scalar t223 = k.k0*t25;
-    const Scalar t224 = -k.k0*t28;
-    const Scalar w_u6_v_yG = (-(t222*t213 + t219 + t221)*t24 + t223 + t224 + t110 + t111 - t214 + t133 + t134)*t216;
-    const Scalar g_u6_w_x = -k.k24*t217*t25;
-    const Scalar t225 = k.k25*t218;
-    const Scalar t226 = -k.k25*t220;
-    const Scalar t227 = t225 + t226;
-    const Scalar t228 = k.k25*t25;
-    const Scalar t229 = -k.k25*t28;
-    const Scalar t230 = k.k26*memory.xk_f_y_1;
-    const Scalar t231 = k.k27*memory.xk_f_y_2;
-    const Scalar w_u6_w_x = (-(t227*t213 + t225 + t226)*t24 + t228 + t229 - t214*p.l + t230 + t231 + t142 + t143)*t216;
+    const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
+    const Scalar t91 = ctrlgen::sign(s4);
+    const Scalar t92 = Scalar(1) + t91;
+    const Scalar t93 = p.eps + xi_star_u6;
+    const Scalar t94 = Scalar(1)/t93;
+    const Scalar h_u6 = (t76 + k.k9 + t70)*t92*t94*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar t95 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t95*t26*p.k;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t91)*t46*ds4_dv_yG)*t25*t94;
+    const Scalar g_u6_w_x = -k.k10*t95*t26;
+    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t92*ds4_dw_x - t45*p.l)*t94;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
-    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t19*p.k;
-    const Scalar t232 = (t42 + k.k29 + t43 + t44 + t176 + t177 + t178)*y[2];
-    const Scalar t233 = -(t49 + t50 + k.k12 + t180 + t181 + t182)*y[0];
-    const Scalar t234 = t195 + t196 + t59 + t60 + t82 + t83;
-    const Scalar t235 = ctrlgen::sign(t234);
-    const Scalar t236 = std::abs(t234);
-    const Scalar t237 = (-k.k19*t19 + k.k19*t22 + t65 + t66 + k.k3*t236 + t155 + t156)*t38 + k.k4;
-    const Scalar t238 = Scalar(1)/std::sqrt(t237);
-    const Scalar h_u7 = Scalar(2e-15)*
-            ((t232 + t233 + t146 + t147 + t57 + t58)*t235 + t232 + t233 + t146 + t147 + t57 + t58)*t238 -
-            (y[10] + k.k5)*p.R;
-    const Scalar t239 = std::sqrt(t237) + y[10];
-    const Scalar g_u7_v_xG = t239*t19*p.k;
-    const Scalar w_u7_v_xG = ((t194*t235 + t191 + t193)*t18 + t195 + t196 + t59 + t60 + t236 + t82 + t83)*t238;
-    const Scalar g_u7_w_y = -k.k24*t239*t19;
-    const Scalar w_u7_w_y = (-(t199*t235 + t197 + t198)*t18 + t200 + t201 - t236*p.l + t202 + t203 + t91 + t92)*t238;
+    const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
+    const Scalar t96 = Scalar(1) - t86;
+    const Scalar t97 = p.eps + xi_star_u7;
+    const Scalar t98 = Scalar(1)/t97;
+    const Scalar h_u7 = (t67 + k.k11 + t61)*t96*t98*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar t99 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t99*t20*p.k;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t86)*t44*ds3_dv_xG)*t19*t98;
+    const Scalar g_u7_w_y = -k.k10*t99*t20;
+    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t96*ds3_dw_y - t43*p.l)*t98;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
-    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t28*p.k;
-    const Scalar t240 = (t93 + k.k29 + t94 + t95 + t204 + t205 + t206)*y[3];
-    const Scalar t241 = -(t100 + t101 + k.k28 + t208 + t209 + t210)*y[1];
-    const Scalar t242 = t223 + t224 + t110 + t111 + t133 + t134;
-    const Scalar t243 = ctrlgen::sign(t242);
-    const Scalar t244 = std::abs(t242);
-    const Scalar t245 = (k.k19*t25 - k.k19*t28 + t116 + t117 + k.k3*t244 + t171 + t172)*t41 + k.k4;
-    const Scalar t246 = Scalar(1)/std::sqrt(t245);
-    const Scalar h_u8 = Scalar(-2e-15)*
-            ((t240 + t241 + t162 + t163 + t108 + t109)*t243 + t240 + t241 + t162 + t163 + t108 + t109)*t246 -
-            (y[11] + k.k5)*p.R;
-    const Scalar t247 = std::sqrt(t245) + y[11];
-    const Scalar g_u8_v_yG = t247*t28*p.k;
-    const Scalar w_u8_v_yG = (-(t222*t243 + t219 + t221)*t27 + t223 + t224 + t110 + t111 + t244 + t133 + t134)*t246;
-    const Scalar g_u8_w_x = k.k24*t247*t28;
-    const Scalar w_u8_w_x = (-(t227*t243 + t225 + t226)*t27 + t228 + t229 + t244*p.l + t230 + t231 + t142 + t143)*t246;
-    const Scalar qa_x_G = Scalar(-0.0927643784788)*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u7*phi_u7;
-    const Scalar qa_v_xG = (g_u1_v_xG + Scalar(0.00269218648972)*phi_u1)*e_u1 +
-            (g_u3_v_xG + Scalar(0.00269218648972)*phi_u3)*e_u3 + (g_u5_v_xG + Scalar(0.00269218648972)*phi_u5)*e_u5 +
-            (g_u7_v_xG + Scalar(0.00269218648972)*phi_u7)*e_u7;
+    const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
+    const Scalar t100 = Scalar(1) - t91;
+    const Scalar t101 = p.eps + xi_star_u8;
+    const Scalar t102 = Scalar(1)/t101;
+    const Scalar h_u8 = (t76 + k.k11 + t70)*t100*t102*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar t103 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t103*t29*p.k;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t91)*t49*ds4_dv_yG)*t28*t102;
+    const Scalar g_u8_w_x = k.k10*t103*t29;
+    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t100*ds4_dw_x + t48*p.l)*t102;
+    const Scalar t104 = e_u1*phi_u1;
+    const Scalar t105 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t104 + t105 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t106 = e_u2*phi_u2;
+    const Scalar t107 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t106 + t107 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t104 + t105 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t106 + t107 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
+            f_e_f_x;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
-    const Scalar qa_y_G = k.k30*e_u1*phi_u1 - Scalar(0.0927643784788)*e_u2*phi_u2 + k.k30*e_u3*phi_u3 -
-            Scalar(0.0927643784788)*e_u4*phi_u4 - k.k30*e_u5*phi_u5 - Scalar(0.0927643784788)*e_u6*phi_u6 - k.k30*e_u7*
-            phi_u7 - Scalar(0.0927643784788)*e_u8*phi_u8;
-    const Scalar qa_v_yG = (g_u2_v_yG + Scalar(0.00269218648972)*phi_u2)*e_u2 +
-            (g_u4_v_yG + Scalar(0.00269218648972)*phi_u4)*e_u4 + (g_u6_v_yG + Scalar(0.00269218648972)*phi_u6)*e_u6 +
-            (g_u8_v_yG + Scalar(0.00269218648972)*phi_u8)*e_u8;
+    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
+            f_e_f_y;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar qa_theta_y = -k.k31*e_u2*phi_u2 - k.k31*e_u4*phi_u4 - k.k32*e_u6*phi_u6 - k.k32*e_u8*phi_u8 - k.k33*
-            e_u1*phi_u1 - k.k33*e_u3*phi_u3 + k.k33*e_u5*phi_u5 + k.k33*e_u7*phi_u7;
-    const Scalar qa_w_y = (k.k34*phi_u1 + g_u1_w_y)*e_u1 + (k.k34*phi_u3 + g_u3_w_y)*e_u3 + (-k.k34*phi_u5 + g_u5_w_y)*
-            e_u5 + (-k.k34*phi_u7 + g_u7_w_y)*e_u7;
+    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
+            f_e_tau_y;
     const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar qa_theta_x = k.k35*e_u6*phi_u6 + k.k35*e_u8*phi_u8 + k.k36*e_u2*phi_u2 + k.k36*e_u4*phi_u4 + k.k37*
-            e_u1*phi_u1 + k.k37*e_u3*phi_u3 - k.k37*e_u5*phi_u5 - k.k37*e_u7*phi_u7;
-    const Scalar qa_w_x = (-k.k34*phi_u2 + g_u2_w_x)*e_u2 + (-k.k34*phi_u4 + g_u4_w_x)*e_u4 + (k.k34*phi_u6 + g_u6_w_x)*
-            e_u6 + (k.k34*phi_u8 + g_u8_w_x)*e_u8;
+    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
+            f_e_tau_x;
     const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
-    const Scalar qa_xk_f_x_1 = Scalar(0.01110876275692)*e_u1*phi_u1 + Scalar(0.01110876275692)*e_u3*phi_u3 +
-            Scalar(0.01110876275692)*e_u5*phi_u5 + Scalar(0.01110876275692)*e_u7*phi_u7;
-    const Scalar qa_xk_f_x_2 = Scalar(-0.0060359469177)*e_u1*phi_u1 - Scalar(0.0060359469177)*e_u3*phi_u3 -
-            Scalar(0.0060359469177)*e_u5*phi_u5 - Scalar(0.0060359469177)*e_u7*phi_u7;
-    const Scalar qa_xk_f_y_1 = Scalar(0.01110876275692)*e_u2*phi_u2 + Scalar(0.01110876275692)*e_u4*phi_u4 +
-            Scalar(0.01110876275692)*e_u6*phi_u6 + Scalar(0.01110876275692)*e_u8*phi_u8;
-    const Scalar qa_xk_f_y_2 = Scalar(-0.0060359469177)*e_u2*phi_u2 - Scalar(0.0060359469177)*e_u4*phi_u4 -
-            Scalar(0.0060359469177)*e_u6*phi_u6 - Scalar(0.0060359469177)*e_u8*phi_u8;
-    const Scalar qa_xk_tau_y_1 = k.k38*e_u1*phi_u1 - k.k39*e_u2*phi_u2 + k.k38*e_u3*phi_u3 - k.k39*e_u4*phi_u4 - k.k38*
-            e_u5*phi_u5 + k.k39*e_u6*phi_u6 - k.k38*e_u7*phi_u7 + k.k39*e_u8*phi_u8;
-    const Scalar qa_xk_tau_y_2 = -k.k40*e_u1*phi_u1 - k.k41*e_u2*phi_u2 - k.k40*e_u3*phi_u3 - k.k41*e_u4*phi_u4 + k.k40*
-            e_u5*phi_u5 + k.k41*e_u6*phi_u6 + k.k40*e_u7*phi_u7 + k.k41*e_u8*phi_u8;
-    const Scalar qa_xk_tau_x_1 = -k.k39*e_u1*phi_u1 - k.k38*e_u2*phi_u2 - k.k39*e_u3*phi_u3 - k.k38*e_u4*phi_u4 + k.k39*
-            e_u5*phi_u5 + k.k38*e_u6*phi_u6 + k.k39*e_u7*phi_u7 + k.k38*e_u8*phi_u8;
-    const Scalar qa_xk_tau_x_2 = -k.k41*e_u1*phi_u1 + k.k40*e_u2*phi_u2 - k.k41*e_u3*phi_u3 + k.k40*e_u4*phi_u4 + k.k41*
-            e_u5*phi_u5 - k.k40*e_u6*phi_u6 + k.k41*e_u7*phi_u7 - k.k40*e_u8*phi_u8;
+    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
+            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
+            Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
+            Scalar(0.377023773748)*qa_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t248 = Scalar(-0.00067304662243)*qa_v_xG;
-    const Scalar t249 = Scalar(0.0231910946197)*qa_x_G;
-    const Scalar t250 = Scalar(-0.00277719068923)*qa_xk_f_x_1;
-    const Scalar t251 = Scalar(0.001508986729425)*qa_xk_f_x_2;
-    const Scalar t252 = -k.k42*qa_theta_x + k.k43*qa_theta_y - k.k44*qa_w_y + k.k45*qa_xk_tau_x_1 + k.k46*
-            qa_xk_tau_x_2 - k.k47*qa_xk_tau_y_1 + k.k48*qa_xk_tau_y_2 - k.k49*qa_y_G + t248 + t249 + t250 + t251;
-    out.u[0] = t252*phi_u1 - k.k50*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
+    const Scalar t108 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t109 = -k.k12*bpq_tau_y + t108;
+    out.u[0] = t109*phi_u1 - k.k13*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
             qb_w_y*w_u1_w_y - h_u1;
-    const Scalar t253 = Scalar(-0.00067304662243)*qa_v_yG;
-    const Scalar t254 = Scalar(-0.00277719068923)*qa_xk_f_y_1;
-    const Scalar t255 = Scalar(0.001508986729425)*qa_xk_f_y_2;
-    const Scalar t256 = Scalar(0.0231910946197)*qa_y_G;
-    const Scalar t257 = -k.k51*qa_theta_x + k.k52*qa_theta_y + k.k44*qa_w_x + k.k47*qa_xk_tau_x_1 - k.k48*
-            qa_xk_tau_x_2 + k.k45*qa_xk_tau_y_1 + k.k46*qa_xk_tau_y_2 + t253 + t254 + t255 + t256;
-    out.u[1] = t257*phi_u2 - k.k53*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
+    const Scalar t110 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t111 = k.k12*bpq_tau_x + t110;
+    out.u[1] = t111*phi_u2 - k.k14*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
             qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t252*phi_u3 - k.k54*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
+    out.u[2] = t109*phi_u3 - k.k15*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
             qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t257*phi_u4 - k.k55*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
+    out.u[3] = t111*phi_u4 - k.k16*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
             qb_w_x*w_u4_w_x - h_u4;
-    const Scalar t258 = k.k42*qa_theta_x - k.k43*qa_theta_y + k.k44*qa_w_y - k.k45*qa_xk_tau_x_1 - k.k46*
-            qa_xk_tau_x_2 + k.k47*qa_xk_tau_y_1 - k.k48*qa_xk_tau_y_2 + k.k49*qa_y_G + t248 + t249 + t250 + t251;
-    out.u[4] = t258*phi_u5 - k.k56*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
+    const Scalar t112 = k.k12*bpq_tau_y + t108;
+    out.u[4] = t112*phi_u5 - k.k17*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
             qb_w_y*w_u5_w_y - h_u5;
-    const Scalar t259 = -k.k57*qa_theta_x + k.k58*qa_theta_y - k.k44*qa_w_x - k.k47*qa_xk_tau_x_1 + k.k48*
-            qa_xk_tau_x_2 - k.k45*qa_xk_tau_y_1 - k.k46*qa_xk_tau_y_2 + t253 + t254 + t255 + t256;
-    out.u[5] = t259*phi_u6 - k.k59*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
+    const Scalar t113 = -k.k12*bpq_tau_x + t110;
+    out.u[5] = t113*phi_u6 - k.k18*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
             qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t258*phi_u7 - k.k60*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
+    out.u[6] = t112*phi_u7 - k.k19*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
             (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
             qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t259*phi_u8 - k.k61*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
+    out.u[7] = t113*phi_u8 - k.k20*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
             (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
             qb_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {

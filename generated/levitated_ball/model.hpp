@@ -64,17 +64,18 @@ struct Params {
     Scalar R = Scalar(1);  // resistance of the coil [Ohm]
 };
 
-// f(x): the drift, dx/dt at u = 0 and no disturbance. 24 operations.
+// f(x): the drift, dx/dt at u = 0 and no disturbance. 26 operations.
 template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = p.L0*p.a;
     const Scalar t1 = p.a + x[0];
-    const Scalar t2 = Scalar(1)/(t1*t1);
-    out[1] = -(Scalar(0.5)/p.m)*(t0*t2*x[2]*x[2] + (Scalar(2)*p.k)*x[1]) + p.g0;
-    const Scalar t3 = t0/t1 + p.L1;
-    out[2] = (t0*t2*x[1] - p.R)*x[2]/t3;
+    const Scalar t2 = Scalar(1)/t1;
+    const Scalar t3 = t2*t2;
+    out[1] = -(Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1]) + p.g0;
+    const Scalar t4 = t0*t2 + p.L1;
+    out[2] = (t0*t3*x[1] - p.R)*x[2]/t4;
     return out;
 }
 
@@ -91,7 +92,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 28 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 30 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
@@ -99,10 +100,11 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[0] = x[1];
     const Scalar t0 = p.L0*p.a;
     const Scalar t1 = p.a + x[0];
-    const Scalar t2 = Scalar(1)/(t1*t1);
-    out[1] = -(Scalar(0.5)/p.m)*(t0*t2*x[2]*x[2] + (Scalar(2)*p.k)*x[1] + Scalar(2)*d[0]) + p.g0;
-    const Scalar t3 = t0/t1 + p.L1;
-    out[2] = ((t0*t2*x[1] - p.R)*x[2] + u[0])/t3;
+    const Scalar t2 = Scalar(1)/t1;
+    const Scalar t3 = t2*t2;
+    out[1] = -(Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1] + Scalar(2)*d[0]) + p.g0;
+    const Scalar t4 = t0*t2 + p.L1;
+    out[2] = ((t0*t3*x[1] - p.R)*x[2] + u[0])/t4;
     return out;
 }
 
@@ -115,7 +117,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 36 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 38 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -126,18 +128,19 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(0, 2) = Scalar(0);
     const Scalar t0 = p.L0*p.a/p.m;
     const Scalar t1 = p.a + x[0];
-    out(1, 0) = t0*x[2]*x[2]/(t1*t1*t1);
+    const Scalar t2 = Scalar(1)/t1;
+    out(1, 0) = t0*t2*t2*t2*x[2]*x[2];
     out(1, 1) = -p.k/p.m;
-    const Scalar t2 = Scalar(1)/(t1*t1);
-    out(1, 2) = -t0*t2*x[2];
-    const Scalar t3 = p.L0*p.a;
-    const Scalar t4 = t3*t2*x[1] - p.R;
-    const Scalar t5 = Scalar(1)/t1;
-    const Scalar t6 = t3*t5 + p.L1;
-    const Scalar t7 = Scalar(1)/t6;
-    out(2, 0) = t3*((t4*x[2] + u[0])*t7 - Scalar(2)*t5*x[1]*x[2])*t7*t2;
-    out(2, 1) = t3*t7*t2*x[2];
-    out(2, 2) = t4*t7;
+    const Scalar t3 = t2*t2;
+    out(1, 2) = -t0*t3*x[2];
+    const Scalar t4 = p.L0*p.a;
+    const Scalar t5 = t4*t3*x[1] - p.R;
+    const Scalar t6 = t2;
+    const Scalar t7 = t4*t6 + p.L1;
+    const Scalar t8 = Scalar(1)/t7;
+    out(2, 0) = t4*((t5*x[2] + u[0])*t8 - Scalar(2)*t6*x[1]*x[2])*t8*t3;
+    out(2, 1) = t4*t8*t3*x[2];
+    out(2, 2) = t5*t8;
     return out;
 }
 

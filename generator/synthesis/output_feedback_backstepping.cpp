@@ -681,7 +681,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         law.signals.push_back({name, realsymbol(name), e, doc});
         return ex(law.signals.back().symbol);
     };
-    std::vector<ex> f_star_signal, s_signal;
+    std::vector<ex> f_star_signal, s_signal, s_expression;
     for (size_t k = 0; k < nf; ++k) {
         const std::string name = nf == 1 ? "f_star" : "f_star_" + model.outputs[loops[k].force_output].name;
         f_star_signal.push_back(signal(name, force_star[k], "requested `" + model.outputs[loops[k].force_output].name + "` = K(s) " +
@@ -692,7 +692,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         for (size_t k = 0; k < nf; ++k) in_signals += D_inverse(static_cast<unsigned>(p), static_cast<unsigned>(k)) * f_star_signal[k];
         in_signals -= switching == "bias" ? pair_bias[p] : ex(0);
         const std::string name = nf == 1 ? "s" : fmt::format("s{}", p + 1);
-        s_signal.push_back(signal(name, in_signals.subs(measured),
+        s_expression.push_back(in_signals.subs(measured));
+        s_signal.push_back(signal(name, s_expression.back(),
                                   "switching function of `" + model.inputs[coils[pairs[p].plus].input].name + "`/`" +
                                       model.inputs[coils[pairs[p].minus].input].name + "`: > 0 drives the first above the bias"));
     }
@@ -700,17 +701,17 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     // The desired currents in one continuous formula (both branches: the
     // square of the active current is bias^2 + s/alpha, the idle one's the
     // bias^2), for the Output: what the currents are steered to.
-    std::vector<ex> xi_star_signal(nc);
-    if (switching == "bias")
-        for (size_t p = 0; p < nf; ++p)
-            for (bool plus_side : {true, false}) {
-                const size_t m = plus_side ? pairs[p].plus : pairs[p].minus;
-                const Coil& c = coils[m];
-                const ex push = plus_side ? s_signal[p] : -s_signal[p];
-                xi_star_signal[m] = signal("xi_star_" + model.inputs[c.input].name,
-                       (-c.bias + sqrt(pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha)))).subs(measured),
-                       "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
-            }
+    std::vector<ex> xi_star_signal(nc), xi_star_argument(nc);  // xi* = -b + sqrt(its argument)
+    if (switching != "bias") throw std::logic_error("the allocation's checks passed a switching surface other than the bias");
+    for (size_t p = 0; p < nf; ++p)
+        for (bool plus_side : {true, false}) {
+            const size_t m = plus_side ? pairs[p].plus : pairs[p].minus;
+            const Coil& c = coils[m];
+            const ex push = plus_side ? s_signal[p] : -s_signal[p];
+            xi_star_argument[m] = (pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha))).subs(measured);
+            xi_star_signal[m] = signal("xi_star_" + model.inputs[c.input].name, -c.bias.subs(measured) + sqrt(xi_star_argument[m]),
+                   "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
+        }
 
     // Along the closed loop: d/dt of a function of the plant's and the law's states.
     auto time_derivative = [&](const ex& e) {
@@ -767,7 +768,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         // The pieces of dV/dt, in the states (velocities included).
         std::vector<ex> e(nc), A_part(nz, ex(0)), B_part(nz, ex(0));
         std::vector<std::vector<ex>> qa(nc), qb(nc);
-        std::vector<ex> h(nc), dissipation(nc);
+        std::vector<ex> h(nc), h_drive(nc), dissipation(nc);
+        std::vector<std::vector<ex>> drive_velocity_part(nc), inductance_velocity_part(nc);  // of L dxi/dt - u and of dL/dt
         std::vector<std::vector<ex>> coil_velocity_part(nc), star_velocity_part(nc);  // per zeta entry, nonzero at velocities
         for (size_t m = 0; m < nc; ++m) {
             const Coil& c = coils[m];
@@ -781,6 +783,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             std::vector<ex> phi(nf);
             for (size_t k = 0; k < nf; ++k) phi[k] = c.direction[k] * c.alpha * (xi + xi_star[m] + 2 * c.bias);
             qa[m] = coil_velocity_part[m] = velocity_part(drive + L_rate * e[m] / 2);
+            drive_velocity_part[m] = velocity_part(drive), inductance_velocity_part[m] = velocity_part(L_rate);
             star_velocity_part[m] = velocity_part(L_xi_star_rate);
             qb[m] = velocity_part(-L_xi_star_rate);
             for (size_t i = 0; i < nz; ++i) {
@@ -792,6 +795,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 B_part[i] += e[m] * qb[m][i];
             }
             const ex drive_measured = drive.subs(velocities_zero);
+            h_drive[m] = drive_measured;
             h[m] = drive_measured - L_xi_star_rate.subs(velocities_zero);
             // The coil's own damping (-R e^2): kept, not cancelled.
             const ex own = normal(derivative(drive_measured, ex_to<symbol>(xi)));
@@ -800,54 +804,158 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         std::vector<ex> u(nc);
         for (size_t m = 0; m < nc; ++m)
             u[m] = -h[m] + dissipation[m] * e[m] - dot(qa[m], A_part) / 4 - dot(qb[m], A_part) / 2 - dot(qb[m], B_part) / 4 - gain[m] * e[m];
-        // The law as firmware computes it: per coil e, alpha (xi + xi* + 2 b)
-        // (f_e = sum direction alpha (xi + xi* + 2 b) e), the measured drive
-        // h, and per velocity z the coefficients of z in the coil's own terms
-        // and in L xi*' (w of Theorem 1); then the two halves of q, A = sum e
-        // q_a and B = sum e q_b, each once; then the voltages.
+        // The law as firmware computes it. L dxi*/dt by the chain rule through
+        // the law's own quantities, not expanded: each of f*, s and xi* has its
+        // rate along the closed loop as a measured part and the coefficients of
+        // the unmeasured velocities, named in turn, so that a rate costs about
+        // what its quantity does (expanded, as u above for the checks, it is
+        // many times larger). Then per coil e, phi, the measured drive h and
+        // the coefficients of each velocity in the coil's own terms (g) and in
+        // L xi*' (w, Theorem 1); per force f_e = sum direction phi e (28);
+        // q_a = 2 P B_c f_e + sum e g and q_b = -sum e w, each once; and the
+        // voltages, whose P B_c part goes through the forces as well:
+        // q_a' (2 P B_c direction phi) = phi direction' (2 B_c' P q_a).
         std::vector<ex> u_law(nc);
         {
+            const size_t nv = unmeasured.size();
+            struct Rate {
+                ex measured;
+                std::vector<ex> velocity;  // per unmeasured velocity
+            };
+            std::vector<std::pair<ex, Rate>> rates;  // of the symbols the law's quantities are written in
+            lst varying;                             // every symbol that changes along the closed loop
+            for (const Variable& y : law.measurements) varying.append(y.symbol);
+            for (const ControllerState& z : law.states) varying.append(z.symbol);
+            auto rate_of = [&](const ex& e) {
+                for (const ex& x : symbols_of(e))
+                    if (depends_on(x, varying) && std::none_of(rates.begin(), rates.end(), [&](const auto& r) { return r.first.is_equal(x); }))
+                        throw std::logic_error("the rate of " + to_text(x) + " along the closed loop is not known");
+                Rate r{0, std::vector<ex>(nv, ex(0))};
+                for (const auto& [x, known] : rates) {
+                    const ex d = derivative(e, ex_to<symbol>(x));
+                    if (d.is_zero()) continue;
+                    r.measured += d * known.measured;
+                    for (size_t j = 0; j < nv; ++j) r.velocity[j] += d * known.velocity[j];
+                }
+                return r;
+            };
+            // Names a quantity's rate: its measured part and its velocity coefficients as signals.
+            auto named_rate = [&](const ex& quantity, const Rate& r) {
+                const std::string q = ex_to<symbol>(quantity).get_name();
+                Rate named{0, std::vector<ex>(nv, ex(0))};
+                if (!r.measured.is_zero())
+                    named.measured = signal("d" + q + "_dt", r.measured, "d" + q + "/dt along the closed loop, the velocities' terms left out");
+                for (size_t j = 0; j < nv; ++j) {
+                    const std::string v = model.states[unmeasured[j]].name;
+                    if (!r.velocity[j].is_zero())
+                        named.velocity[j] = signal("d" + q + "_d" + v, r.velocity[j], "coefficient of " + v + " in d" + q + "/dt");
+                }
+                rates.push_back({quantity, named});
+                varying.append(quantity);
+            };
+            // The law's states and the positions: their rates from the loops and the model.
+            for (size_t i = 0; i < law.states.size(); ++i)
+                rates.push_back({law.states[i].symbol, Rate{zeta_rate_k[i].subs(measured), std::vector<ex>(nv, ex(0))}});
+            lst velocity_symbols;
+            for (size_t z : unmeasured) velocity_symbols.append(model.states[z].symbol);
+            for (const Variable& y : law.measurements) {
+                const auto o = std::find_if(model.outputs.begin(), model.outputs.end(), [&](const Output& out) { return out.name == y.name; });
+                ex rate = 0;
+                for (size_t i = 0; i < model.states.size(); ++i) {
+                    const ex d = derivative(o->expr, model.states[i].symbol);
+                    if (!d.is_zero()) rate += d * model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance);
+                }
+                if (depends_on(rate, model.input_symbols())) continue;  // a coil's current: its voltage drives it
+                Rate r{rate.subs(velocities_zero).subs(measured), {}};
+                for (size_t z : unmeasured) {
+                    const ex coefficient = derivative(rate, model.states[z].symbol);
+                    if (depends_on(coefficient, velocity_symbols)) throw std::logic_error("a position's rate is not affine in the velocities");
+                    r.velocity.push_back(coefficient.subs(measured));
+                }
+                rates.push_back({y.symbol, r});
+            }
+            for (size_t k = 0; k < nf; ++k) named_rate(f_star_signal[k], rate_of(force_star[k]));
+            for (size_t p = 0; p < nf; ++p) named_rate(s_signal[p], rate_of(s_expression[p]));
+            // xi* = -b + sqrt(a): dxi*/dt = a' / (2 (xi* + b)) - b'.
+            std::vector<Rate> xi_star_rate(nc);
+            for (size_t m = 0; m < nc; ++m) {
+                const ex bias = coils[m].bias.subs(measured);
+                const Rate a = rate_of(xi_star_argument[m]), b = rate_of(bias);
+                const ex half_over_root = 1 / (2 * (xi_star_signal[m] + bias));
+                xi_star_rate[m].measured = a.measured * half_over_root - b.measured;
+                for (size_t j = 0; j < nv; ++j) xi_star_rate[m].velocity.push_back(a.velocity[j] * half_over_root - b.velocity[j]);
+            }
+
             auto named = [&](const std::string& n, const ex& e) { return signal(n, e.subs(measured), ""); };
             std::vector<ex> E(nc), Phi(nc), H(nc);
-            std::vector<std::vector<ex>> QA(nc, std::vector<ex>(nz, ex(0))), QB(nc, std::vector<ex>(nz, ex(0)));
+            std::vector<std::vector<ex>> G(nc, std::vector<ex>(nz, ex(0))), W(nc, std::vector<ex>(nz, ex(0)));
             for (size_t m = 0; m < nc; ++m) {
                 const std::string u = model.inputs[coils[m].input].name;
                 const ex xi = model.states[coils[m].state].symbol;
+                const ex L = coils[m].inductance.subs(measured);
                 E[m] = named("e_" + u, xi - xi_star_signal[m]);
                 law.signals.back().doc = "current error of `" + u + "`: xi - xi*";
                 Phi[m] = named("phi_" + u, coils[m].alpha * (xi + xi_star_signal[m] + 2 * coils[m].bias));
                 law.signals.back().doc = "f_e = sum over coils of direction * phi * e, eq. (28)";
-                H[m] = named("h_" + u, h[m]);
+                H[m] = named("h_" + u, h_drive[m].subs(measured) - L * xi_star_rate[m].measured);
                 law.signals.back().doc = "the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)";
-                for (size_t i = 0; i < nz; ++i) {
-                    ex pb = 0;
-                    for (size_t k = 0; k < nf; ++k)
-                        if (PBc[i][k] != 0 && !coils[m].direction[k].is_zero()) pb += 2 * exact_decimal(PBc[i][k]) * coils[m].direction[k];
-                    QA[m][i] = pb * Phi[m];
-                }
-                for (size_t z : unmeasured) {
+                for (size_t j = 0; j < nv; ++j) {
+                    const size_t z = unmeasured[j];
                     const size_t i = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), z) - rotor.begin());
                     const std::string v = model.states[z].name;
                     if (!coil_velocity_part[m][i].is_zero()) {
-                        QA[m][i] += named("g_" + u + "_" + v, coil_velocity_part[m][i]);
+                        G[m][i] = named("g_" + u + "_" + v, simplify(drive_velocity_part[m][i] + inductance_velocity_part[m][i] * E[m] / 2));
                         law.signals.back().doc = "coefficient of " + v + " in the coil's own terms of dV/dt, over e";
                     }
                     if (!star_velocity_part[m][i].is_zero()) {
-                        QB[m][i] = -named("w_" + u + "_" + v, star_velocity_part[m][i]);
+                        W[m][i] = named("w_" + u + "_" + v, L * xi_star_rate[m].velocity[j]);
                         law.signals.back().doc = "coefficient of " + v + " in L dxi*/dt (w of Theorem 1)";
                     }
                 }
             }
-            std::vector<ex> A_sum(nz, ex(0)), B_sum(nz, ex(0));
+            std::vector<ex> force_error(nf, ex(0));
+            for (size_t k = 0; k < nf; ++k) {
+                ex sum = 0;
+                for (size_t m = 0; m < nc; ++m)
+                    if (!coils[m].direction[k].is_zero()) sum += coils[m].direction[k] * Phi[m] * E[m];
+                const std::string force = model.outputs[loops[k].force_output].name;
+                force_error[k] = signal(nf == 1 ? "f_e" : "f_e_" + force, sum, "`" + force + "` of f_e = sum direction phi e, eq. (28)");
+            }
+            // q_a at the velocities (where the coils' own terms enter): the law
+            // needs it there only; elsewhere q_a = 2 P B_c f_e, and its part
+            // of 2 B_c' P q_a is 4 (P B_c)' (P B_c) f_e over those rows.
+            std::vector<ex> A_sum(nz, ex(0)), B_sum(nz, ex(0)), coil_part(nz, ex(0));
             for (size_t i = 0; i < nz; ++i) {
                 ex a = 0, b = 0;
-                for (size_t m = 0; m < nc; ++m) a += E[m] * QA[m][i], b += E[m] * QB[m][i];
+                for (size_t m = 0; m < nc; ++m) coil_part[i] += E[m] * G[m][i], b -= E[m] * W[m][i];
+                if (coil_part[i].is_zero()) continue;
+                for (size_t k = 0; k < nf; ++k)
+                    if (PBc[i][k] != 0) a += 2 * exact_decimal(PBc[i][k]) * force_error[k];
                 const std::string at = i < nr ? model.states[rotor[i]].name : law.states[i - nr].name;
-                if (!a.is_zero()) A_sum[i] = signal("qa_" + at, a, "component " + at + " of q_a = sum e (2 P B_c phi + coil terms)");
+                A_sum[i] = signal("qa_" + at, a + coil_part[i], "component " + at + " of q_a = 2 P B_c f_e + sum e g");
                 if (!b.is_zero()) B_sum[i] = signal("qb_" + at, b, "component " + at + " of q_b = -sum e w");
             }
-            for (size_t m = 0; m < nc; ++m)
-                u_law[m] = -H[m] + dissipation[m] * E[m] - dot(QA[m], A_sum) / 4 - dot(QB[m], A_sum) / 2 - dot(QB[m], B_sum) / 4 - gain[m] * E[m];
+            std::vector<ex> force_share(nf, ex(0));  // 2 B_c' P q_a: what q_a' 2 P B_c direction phi is per unit phi direction
+            for (size_t k = 0; k < nf; ++k) {
+                ex sum = 0;
+                for (size_t j = 0; j < nf; ++j) {
+                    numeric product = 0;  // 4 (P B_c)' (P B_c) over the rows without coil terms, exact in the rounded entries
+                    for (size_t i = 0; i < nz; ++i)
+                        if (coil_part[i].is_zero()) product += 4 * exact_decimal(PBc[i][k]) * exact_decimal(PBc[i][j]);
+                    if (!product.is_zero()) sum += product * force_error[j];
+                }
+                for (size_t i = 0; i < nz; ++i)
+                    if (PBc[i][k] != 0 && !coil_part[i].is_zero()) sum += 2 * exact_decimal(PBc[i][k]) * A_sum[i];
+                const std::string force = model.outputs[loops[k].force_output].name;
+                force_share[k] = signal(nf == 1 ? "bpq" : "bpq_" + force, sum, "`" + force + "` of 2 B_c' P q_a");
+            }
+            for (size_t m = 0; m < nc; ++m) {
+                ex through_forces = 0;
+                for (size_t k = 0; k < nf; ++k)
+                    if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
+                u_law[m] = -H[m] + dissipation[m] * E[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], A_sum) / 2 +
+                           dot(W[m], B_sum) / 4 - gain[m] * E[m];
+            }
         }
 
         // dV/dt along the closed loop, by the chain rule, against the closed form.
