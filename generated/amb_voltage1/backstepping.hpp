@@ -300,11 +300,10 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     if (!(memory.hold_step == dt)) prepare(memory, dt);
+    // z+ = Ad z + Bd w, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
-    z[0] = memory.xk1;
-    z[1] = memory.xk2;
-    const ctrlgen::Vector<Scalar, 1> w{{y[0]}};
-    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
+    z[0] = memory.hold_Ad(0, 0)*memory.xk1 + memory.hold_Ad(0, 1)*memory.xk2 + memory.hold_Bd(0, 0)*y[0];
+    z[1] = memory.hold_Ad(1, 0)*memory.xk1 + memory.hold_Ad(1, 1)*memory.xk2 + memory.hold_Bd(1, 0)*y[0];
     memory.xk1 = z[0];
     memory.xk2 = z[1];
     return out;
@@ -533,11 +532,10 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     if (!(memory.hold_step == dt)) prepare(memory, dt);
+    // z+ = Ad z + Bd w, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
-    z[0] = memory.xk1;
-    z[1] = memory.xk2;
-    const ctrlgen::Vector<Scalar, 1> w{{y[0]}};
-    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
+    z[0] = memory.hold_Ad(0, 0)*memory.xk1 + memory.hold_Ad(0, 1)*memory.xk2 + memory.hold_Bd(0, 0)*y[0];
+    z[1] = memory.hold_Ad(1, 0)*memory.xk1 + memory.hold_Ad(1, 1)*memory.xk2 + memory.hold_Bd(1, 0)*y[0];
     memory.xk1 = z[0];
     memory.xk2 = z[1];
     return out;

@@ -173,10 +173,12 @@ struct Memory {
     Scalar xk_tau_x_1 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
     Scalar xk_tau_x_2 = Scalar(0);  // state of K(s) of `tau_x`, eq. (17)
     // The exact discretisation step() advances the states with, for the step hold_step
-    // (0: not yet computed; step() computes it when dt differs).
+    // (0: not yet computed; step() computes it when dt differs): Ad and Bd of the blocks of states
+    // that advance independently, one pair for the blocks with the same A and B.
     Scalar hold_step = Scalar(0);
-    ctrlgen::Matrix<Scalar, 8, 8> hold_Ad{};
-    ctrlgen::Matrix<Scalar, 8, 4> hold_Bd{};
+    // z = (xk_f_x_1, xk_f_x_2), (xk_f_y_1, xk_f_y_2), (xk_tau_y_1, xk_tau_y_2), (xk_tau_x_1, xk_tau_x_2)
+    ctrlgen::Matrix<Scalar, 2, 2> hold_Ad{};
+    ctrlgen::Matrix<Scalar, 2, 1> hold_Bd{};  // w = (y[0]), (y[1]), (y[2]), (y[3])
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
@@ -1237,18 +1239,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
 // what the others do.
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
-    const ctrlgen::Matrix<Scalar, 8, 8> A{{Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400), Scalar(0), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(256), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(-234.375), Scalar(-400)}};
-    const ctrlgen::Matrix<Scalar, 8, 4> B{{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048), Scalar(0),
-            Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(2048)}};
+    // xk_f_x_1, xk_f_x_2 from y[0], and with the same A and B: xk_f_y_1, xk_f_y_2 from y[1]; xk_tau_y_1, xk_tau_y_2
+    // from y[2]; xk_tau_x_1, xk_tau_x_2 from y[3].
+    const ctrlgen::Matrix<Scalar, 2, 2> A{{Scalar(0), Scalar(256), Scalar(-234.375), Scalar(-400)}};
+    const ctrlgen::Matrix<Scalar, 2, 1> B{{Scalar(0), Scalar(2048)}};
     ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
     memory.hold_step = dt;
 }
@@ -1276,23 +1270,23 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 // One control period: u = control(...) at y, applied and held for dt. The controller's
 // states are linear, z' = A z + B w with w = (y[0], y[1], y[2], y[3]) held over the
 // step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
+// A is block diagonal: 4 blocks of states that advance independently (equal ones share Ad, Bd).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     if (!(memory.hold_step == dt)) prepare(memory, dt);
+    // z+ = Ad z + Bd w in 4 independent blocks, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
-    z[0] = memory.xk_f_x_1;
-    z[1] = memory.xk_f_x_2;
-    z[2] = memory.xk_f_y_1;
-    z[3] = memory.xk_f_y_2;
-    z[4] = memory.xk_tau_y_1;
-    z[5] = memory.xk_tau_y_2;
-    z[6] = memory.xk_tau_x_1;
-    z[7] = memory.xk_tau_x_2;
-    const ctrlgen::Vector<Scalar, 4> w{{y[0], y[1], y[2], y[3]}};
-    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
+    z[0] = memory.hold_Ad(0, 0)*memory.xk_f_x_1 + memory.hold_Ad(0, 1)*memory.xk_f_x_2 + memory.hold_Bd(0, 0)*y[0];
+    z[1] = memory.hold_Ad(1, 0)*memory.xk_f_x_1 + memory.hold_Ad(1, 1)*memory.xk_f_x_2 + memory.hold_Bd(1, 0)*y[0];
+    z[2] = memory.hold_Ad(0, 0)*memory.xk_f_y_1 + memory.hold_Ad(0, 1)*memory.xk_f_y_2 + memory.hold_Bd(0, 0)*y[1];
+    z[3] = memory.hold_Ad(1, 0)*memory.xk_f_y_1 + memory.hold_Ad(1, 1)*memory.xk_f_y_2 + memory.hold_Bd(1, 0)*y[1];
+    z[4] = memory.hold_Ad(0, 0)*memory.xk_tau_y_1 + memory.hold_Ad(0, 1)*memory.xk_tau_y_2 + memory.hold_Bd(0, 0)*y[2];
+    z[5] = memory.hold_Ad(1, 0)*memory.xk_tau_y_1 + memory.hold_Ad(1, 1)*memory.xk_tau_y_2 + memory.hold_Bd(1, 0)*y[2];
+    z[6] = memory.hold_Ad(0, 0)*memory.xk_tau_x_1 + memory.hold_Ad(0, 1)*memory.xk_tau_x_2 + memory.hold_Bd(0, 0)*y[3];
+    z[7] = memory.hold_Ad(1, 0)*memory.xk_tau_x_1 + memory.hold_Ad(1, 1)*memory.xk_tau_x_2 + memory.hold_Bd(1, 0)*y[3];
     memory.xk_f_x_1 = z[0];
     memory.xk_f_x_2 = z[1];
     memory.xk_f_y_1 = z[2];
@@ -2425,6 +2419,7 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
 // One control period: u = control(...) at y, applied and held for dt. The controller's
 // states are linear, z' = A z + B w with w = (y[0], y[1], y[2], y[3]) held over the
 // step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
+// A is block diagonal: 4 blocks of states that advance independently (equal ones share Ad, Bd).
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -2432,17 +2427,16 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     if (!(memory.hold_step == dt)) prepare(memory, dt);
+    // z+ = Ad z + Bd w in 4 independent blocks, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
-    z[0] = memory.xk_f_x_1;
-    z[1] = memory.xk_f_x_2;
-    z[2] = memory.xk_f_y_1;
-    z[3] = memory.xk_f_y_2;
-    z[4] = memory.xk_tau_y_1;
-    z[5] = memory.xk_tau_y_2;
-    z[6] = memory.xk_tau_x_1;
-    z[7] = memory.xk_tau_x_2;
-    const ctrlgen::Vector<Scalar, 4> w{{y[0], y[1], y[2], y[3]}};
-    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);
+    z[0] = memory.hold_Ad(0, 0)*memory.xk_f_x_1 + memory.hold_Ad(0, 1)*memory.xk_f_x_2 + memory.hold_Bd(0, 0)*y[0];
+    z[1] = memory.hold_Ad(1, 0)*memory.xk_f_x_1 + memory.hold_Ad(1, 1)*memory.xk_f_x_2 + memory.hold_Bd(1, 0)*y[0];
+    z[2] = memory.hold_Ad(0, 0)*memory.xk_f_y_1 + memory.hold_Ad(0, 1)*memory.xk_f_y_2 + memory.hold_Bd(0, 0)*y[1];
+    z[3] = memory.hold_Ad(1, 0)*memory.xk_f_y_1 + memory.hold_Ad(1, 1)*memory.xk_f_y_2 + memory.hold_Bd(1, 0)*y[1];
+    z[4] = memory.hold_Ad(0, 0)*memory.xk_tau_y_1 + memory.hold_Ad(0, 1)*memory.xk_tau_y_2 + memory.hold_Bd(0, 0)*y[2];
+    z[5] = memory.hold_Ad(1, 0)*memory.xk_tau_y_1 + memory.hold_Ad(1, 1)*memory.xk_tau_y_2 + memory.hold_Bd(1, 0)*y[2];
+    z[6] = memory.hold_Ad(0, 0)*memory.xk_tau_x_1 + memory.hold_Ad(0, 1)*memory.xk_tau_x_2 + memory.hold_Bd(0, 0)*y[3];
+    z[7] = memory.hold_Ad(1, 0)*memory.xk_tau_x_1 + memory.hold_Ad(1, 1)*memory.xk_tau_x_2 + memory.hold_Bd(1, 0)*y[3];
     memory.xk_f_x_1 = z[0];
     memory.xk_f_x_2 = z[1];
     memory.xk_f_y_1 = z[2];

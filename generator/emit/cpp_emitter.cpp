@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <deque>
 #include <filesystem>
 #include <memory>
@@ -625,10 +626,107 @@ void reference_access(const Law& law, std::map<std::string, std::string>& access
 // measurements and inputs they read: their step is exact (a zero-order hold),
 // not a Runge-Kutta approximation. The inputs w, by name, in the order the
 // measurements and then the law's outputs come.
+//
+// The states split into blocks that advance independently: the connected
+// components of A's graph (z_i and z_j in one block when A_ij or A_ji is not
+// 0), each with the inputs its rows of B read. e^(A h) is block diagonal
+// then, and each block's Ad, Bd are the exact discretisation of its own A and
+// B: prepare() computes them block by block, and step() prints each block's
+// update with its structurally nonzero products only (Ad_ij is 0 for every h
+// unless z_j reaches z_i along A's graph, Bd_ik unless a state w_k drives does).
+// Blocks with equal A and B (the same K(s) in several loops) share one Ad, Bd:
+// computed once, and loaded once in a step.
+struct LinearBlock {
+    std::vector<size_t> states;  // indices into the law's states, in its order
+    std::vector<size_t> inputs;  // indices into LinearStates::inputs, in their order
+    std::vector<std::vector<numeric>> A, B;
+    std::vector<std::vector<bool>> Ad_nonzero, Bd_nonzero;
+    std::string Ad, Bd;  // the Memory fields: hold_Ad, hold_Bd, numbered when there are several
+    int same_as = -1;    // an earlier block with the same A and B, whose Ad, Bd it uses
+};
+
 struct LinearStates {
     std::vector<std::string> inputs;  // C++ text of each w_j
     std::vector<std::vector<numeric>> A, B;
+    std::vector<LinearBlock> blocks;  // in the order of their first states
 };
+
+// The blocks of linear.A and linear.B, as LinearBlock says.
+std::vector<LinearBlock> linear_blocks(const LinearStates& linear) {
+    const size_t n = linear.A.size(), m = linear.inputs.size();
+    std::vector<size_t> root(n);
+    for (size_t i = 0; i < n; ++i) root[i] = i;
+    const auto find = [&](size_t i) {
+        while (root[i] != i) i = root[i];
+        return i;
+    };
+    for (size_t i = 0; i < n; ++i)
+        for (size_t j = 0; j < n; ++j)
+            if (!linear.A[i][j].is_zero()) {
+                const size_t a = find(i), b = find(j);
+                root[std::max(a, b)] = std::min(a, b);  // the smallest index roots each block
+            }
+    std::vector<LinearBlock> blocks;
+    std::map<size_t, size_t> block_of_root;
+    for (size_t i = 0; i < n; ++i) {
+        const auto [it, added] = block_of_root.try_emplace(find(i), blocks.size());
+        if (added) blocks.emplace_back();
+        blocks[it->second].states.push_back(i);
+    }
+    for (size_t b = 0; b < blocks.size(); ++b) {
+        LinearBlock& block = blocks[b];
+        const size_t size = block.states.size();
+        for (size_t k = 0; k < m; ++k) {
+            bool reads = false;
+            for (size_t i : block.states) reads = reads || !linear.B[i][k].is_zero();
+            if (reads) block.inputs.push_back(k);
+        }
+        for (size_t i : block.states) {
+            block.A.emplace_back();
+            for (size_t j : block.states) block.A.back().push_back(linear.A[i][j]);
+            block.B.emplace_back();
+            for (size_t k : block.inputs) block.B.back().push_back(linear.B[i][k]);
+        }
+        // reach[i][j]: z_j reaches z_i (a path j -> i in A's graph, or i = j).
+        std::vector<std::vector<bool>> reach(size, std::vector<bool>(size, false));
+        for (size_t i = 0; i < size; ++i)
+            for (size_t j = 0; j < size; ++j) reach[i][j] = i == j || !block.A[i][j].is_zero();
+        for (size_t l = 0; l < size; ++l)
+            for (size_t i = 0; i < size; ++i)
+                for (size_t j = 0; j < size; ++j) reach[i][j] = reach[i][j] || (reach[i][l] && reach[l][j]);
+        block.Ad_nonzero = reach;
+        block.Bd_nonzero.assign(size, std::vector<bool>(block.inputs.size(), false));
+        for (size_t i = 0; i < size; ++i)
+            for (size_t k = 0; k < block.inputs.size(); ++k)
+                for (size_t l = 0; l < size; ++l)
+                    if (reach[i][l] && !block.B[l][k].is_zero()) block.Bd_nonzero[i][k] = true;
+        for (size_t e = 0; e < b && block.same_as < 0; ++e) {
+            const LinearBlock& earlier = blocks[e];
+            if (earlier.A.size() != size || earlier.inputs.size() != block.inputs.size()) continue;
+            bool same = true;
+            for (size_t i = 0; i < size; ++i) {
+                for (size_t j = 0; j < size; ++j) same = same && earlier.A[i][j].is_equal(block.A[i][j]);
+                for (size_t k = 0; k < block.inputs.size(); ++k) same = same && earlier.B[i][k].is_equal(block.B[i][k]);
+            }
+            if (same) block.same_as = static_cast<int>(e);
+        }
+    }
+    // One Ad, Bd per distinct block, numbered when there are several.
+    size_t distinct = 0;
+    for (const LinearBlock& block : blocks) distinct += block.same_as < 0 ? 1 : 0;
+    size_t number = 0;
+    for (LinearBlock& block : blocks) {
+        if (block.same_as >= 0) {
+            block.Ad = blocks[static_cast<size_t>(block.same_as)].Ad;
+            block.Bd = blocks[static_cast<size_t>(block.same_as)].Bd;
+            continue;
+        }
+        const std::string suffix = distinct > 1 ? std::to_string(number++) : "";
+        block.Ad = "hold_Ad" + suffix;
+        block.Bd = block.inputs.empty() ? "" : "hold_Bd" + suffix;
+    }
+    return blocks;
+}
 
 std::optional<LinearStates> linear_states(const Law& law, const lst& signals, const std::string& measured) {
     std::map<std::string, std::string> input_text;  // name -> C++ text, for measurements and outputs
@@ -671,6 +769,7 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
         for (size_t i = 0; i < n; ++i) linear.B[i].push_back(it->second[i]);
     }
     if (linear.inputs.empty()) return std::nullopt;
+    linear.blocks = linear_blocks(linear);
     return linear;
 }
 
@@ -679,6 +778,119 @@ std::string matrix_literal(const std::vector<std::vector<numeric>>& rows) {
     for (const auto& row : rows)
         for (const numeric& v : row) s += (s.empty() ? "" : ", ") + scalar_literal(v);
     return "{{" + s + "}}";
+}
+
+// The names of a block's states, and of its inputs: "a, b" and "y[0], y[1]".
+std::string block_states(const Law& law, const LinearBlock& block) {
+    std::string s;
+    for (size_t i : block.states) s += (s.empty() ? "" : ", ") + law.states[i].name;
+    return s;
+}
+
+std::string block_inputs(const LinearStates& linear, const LinearBlock& block) {
+    std::string s;
+    for (size_t k : block.inputs) s += (s.empty() ? "" : ", ") + linear.inputs[k];
+    return s;
+}
+
+// The Memory fields of the discretisation: hold_step, and Ad, Bd per distinct block.
+std::string linear_memory(const Law& law, const LinearStates& linear) {
+    std::string s = "    // The exact discretisation step() advances the states with, for the step hold_step\n"
+                    "    // (0: not yet computed; step() computes it when dt differs)";
+    s += linear.blocks.size() > 1 ? ": Ad and Bd of the blocks of states\n"
+                                    "    // that advance independently, one pair for the blocks with the same A and B.\n"
+                                  : ".\n";
+    s += "    Scalar hold_step = Scalar(0);\n";
+    const bool several = linear.blocks.size() > 1;
+    for (size_t b = 0; b < linear.blocks.size(); ++b) {
+        const LinearBlock& block = linear.blocks[b];
+        if (block.same_as >= 0) continue;
+        std::string states, inputs;
+        for (const LinearBlock& user : linear.blocks)
+            if (user.Ad == block.Ad) {
+                states += (states.empty() ? "z = (" : ", (") + block_states(law, user) + ")";
+                inputs += (inputs.empty() ? "w = (" : ", (") + block_inputs(linear, user) + ")";
+            }
+        const size_t size = block.states.size();
+        s += field("    ", fmt::format("ctrlgen::Matrix<Scalar, {0}, {0}> {1}{{}};", size, block.Ad),
+                   several ? doc_comment("", states) : "");
+        if (!block.Bd.empty())
+            s += field("    ", fmt::format("ctrlgen::Matrix<Scalar, {}, {}> {}{{}};", size, block.inputs.size(), block.Bd),
+                       several ? doc_comment("", inputs) : "");
+    }
+    return s;
+}
+
+// prepare(memory, dt) of linear states: each distinct block's Ad, Bd by
+// ctrlgen::zero_order_hold of its own A and B.
+std::string linear_prepare(const Law& law, const LinearStates& linear) {
+    std::string s = "// The discretisation for the step dt, into memory: what step() computes when dt differs from\n"
+                    "// the last call's. Call it before the control loop starts, so that the first period costs\n"
+                    "// what the others do.\ntemplate <typename Scalar>\n"
+                    "inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {\n";
+    const bool several = linear.blocks.size() > 1;
+    for (size_t b = 0; b < linear.blocks.size(); ++b) {
+        const LinearBlock& block = linear.blocks[b];
+        if (block.same_as >= 0) continue;
+        const size_t size = block.states.size(), m = block.inputs.size();
+        const std::string number = block.Ad.substr(std::string("hold_Ad").size());
+        if (several) {
+            auto reads = [&](const LinearBlock& user) {
+                return block_states(law, user) + (m ? " from " + block_inputs(linear, user) : ", reading no input");
+            };
+            std::string text = reads(block), same;
+            for (const LinearBlock& user : linear.blocks)
+                if (&user != &block && user.Ad == block.Ad) same += (same.empty() ? "" : "; ") + reads(user);
+            if (!same.empty()) text += ", and with the same A and B: " + same;
+            s += comment("    ", text + ".");
+        }
+        s += statement("    ", fmt::format("const ctrlgen::Matrix<Scalar, {}, {}> A{}", size, size, number),
+                       matrix_literal(block.A), ";");
+        if (m) {
+            s += statement("    ", fmt::format("const ctrlgen::Matrix<Scalar, {}, {}> B{}", size, m, number),
+                           matrix_literal(block.B), ";");
+            s += fmt::format("    ctrlgen::zero_order_hold(A{0}, B{0}, dt, memory.{1}, memory.{2});\n", number, block.Ad,
+                             block.Bd);
+        } else {
+            s += fmt::format("    const ctrlgen::Matrix<Scalar, {0}, 0> B{1}{{}};\n    ctrlgen::Matrix<Scalar, {0}, 0> Bd{1}{{}};\n",
+                             size, number);
+            s += fmt::format("    ctrlgen::zero_order_hold(A{0}, B{0}, dt, memory.{1}, Bd{0});\n", number, block.Ad);
+        }
+    }
+    return s + "    memory.hold_step = dt;\n}\n\n";
+}
+
+// The states' new values z[i] in step(): z+ = Ad z + Bd w block by block,
+// the structurally nonzero products only.
+std::string linear_update(const Law& law, const LinearStates& linear) {
+    std::string s = linear.blocks.size() > 1
+        ? fmt::format("    // z+ = Ad z + Bd w in {} independent blocks, the products that are not 0 for every dt.\n",
+                      linear.blocks.size())
+        : "    // z+ = Ad z + Bd w, the products that are not 0 for every dt.\n";
+    s += "    ControllerStateVector<Scalar> z{};\n";
+    for (const LinearBlock& block : linear.blocks)
+        for (size_t i = 0; i < block.states.size(); ++i) {
+            std::vector<std::string> terms;
+            for (size_t j = 0; j < block.states.size(); ++j)
+                if (block.Ad_nonzero[i][j])
+                    terms.push_back(fmt::format("memory.{}({}, {})*memory.{}", block.Ad, i, j, law.states[block.states[j]].name));
+            for (size_t k = 0; k < block.inputs.size(); ++k)
+                if (block.Bd_nonzero[i][k])
+                    terms.push_back(fmt::format("memory.{}({}, {})*{}", block.Bd, i, k, linear.inputs[block.inputs[k]]));
+            // Lines broken between the products, never inside one.
+            std::string line = fmt::format("    z[{}] = {}", block.states[i], terms[0]);
+            for (size_t t = 1; t < terms.size(); ++t) {
+                const bool last = t + 1 == terms.size();
+                if (line.size() + 3 + terms[t].size() + (last ? 1 : 2) > kLineWidth) {
+                    s += line + " +\n";
+                    line = "            " + terms[t];
+                } else {
+                    line += " + " + terms[t];
+                }
+            }
+            s += line + ";\n";
+        }
+    return s;
 }
 
 // controller_rates() and step() of a dynamic law.
@@ -723,28 +935,19 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
          measured + ",\n                           " + (tracks ? "const Reference<Scalar>& r, " : "") +
          "Memory<Scalar>& memory, Scalar dt) noexcept {\n";
     if (linear) {
-        const size_t n = law.states.size(), m = linear->inputs.size();
+        const size_t m = linear->inputs.size();
         s += "// One control period: u = control(...) at " + measured + ", applied and held for dt. The controller's\n"
              "// states are linear, z' = A z + B w with w = (";
         for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
         s += ") held over the\n// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.\n";
-        std::string prepare = "// The discretisation for the step dt, into memory: what step() computes when dt differs from\n"
-                              "// the last call's. Call it before the control loop starts, so that the first period costs\n"
-                              "// what the others do.\ntemplate <typename Scalar>\n"
-                              "inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {\n";
-        prepare += statement("    ", fmt::format("const ctrlgen::Matrix<Scalar, {}, {}> A", n, n), matrix_literal(linear->A), ";");
-        prepare += statement("    ", fmt::format("const ctrlgen::Matrix<Scalar, {}, {}> B", n, m), matrix_literal(linear->B), ";");
-        prepare += "    ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);\n";
-        prepare += "    memory.hold_step = dt;\n}\n\n";
-        s = (coefficients ? "" : prepare) + s + signature;
+        if (linear->blocks.size() > 1)
+            s += fmt::format("// A is block diagonal: {} blocks of states that advance independently (equal ones share Ad, Bd).\n",
+                             linear->blocks.size());
+        s = (coefficients ? "" : linear_prepare(law, *linear)) + s + signature;
         s += "    const Control<Scalar> out = control(" + k + "p, c, " + measured + r + ", memory);\n";
         s += "    if (out.mode == Mode::fault) return out;  // the states stay as they were\n";
         s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
-        s += "    ControllerStateVector<Scalar> z{};\n";
-        for (size_t i = 0; i < n; ++i) s += fmt::format("    z[{}] = memory.{};\n", i, law.states[i].name);
-        s += fmt::format("    const ctrlgen::Vector<Scalar, {}> w{{{{", m);
-        for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
-        s += "}};\n    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);\n";
+        s += linear_update(law, *linear);
     } else {
         if (!coefficients)
             s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
@@ -891,13 +1094,7 @@ std::string controller_header(const Model& model, const Law& law) {
         for (const ControllerState& z : law.states)
             s += field("    ", "Scalar " + z.name + " = Scalar(" + shortest(z.initial) + ");", doc_comment("", z.doc));
         if (law.remembers_mode) s += "    Mode mode = Mode::" + law.modes[law.initial_mode].name + ";\n";
-        if (linear) {
-            s += "    // The exact discretisation step() advances the states with, for the step hold_step\n"
-                 "    // (0: not yet computed; step() computes it when dt differs).\n";
-            s += "    Scalar hold_step = Scalar(0);\n";
-            s += fmt::format("    ctrlgen::Matrix<Scalar, {0}, {0}> hold_Ad{{}};\n", law.states.size());
-            s += fmt::format("    ctrlgen::Matrix<Scalar, {}, {}> hold_Bd{{}};\n", law.states.size(), linear->inputs.size());
-        }
+        if (linear) s += linear_memory(law, *linear);
         s += "};\n\n";
         s += "// The control law at the measurements " + measured + " and the controller's states in memory";
         s += law.remembers_mode ? " (updates the mode).\n" : " (does not change them: step() does).\n";

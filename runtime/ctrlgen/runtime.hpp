@@ -175,6 +175,8 @@ void zero_order_hold(const Matrix<Scalar, N, N>& A, const Matrix<Scalar, N, M>& 
 }
 
 // z advanced by one step of a zero-order-hold discretisation: Ad z + Bd w.
+// (A generated step() prints these sums itself, block by block of states that
+// advance independently, with the products that are not 0 for every step.)
 template <typename Scalar, int N, int M>
 Vector<Scalar, N> hold_step(const Matrix<Scalar, N, N>& Ad, const Matrix<Scalar, N, M>& Bd, const Vector<Scalar, N>& z,
                             const Vector<Scalar, M>& w) noexcept {
