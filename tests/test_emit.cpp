@@ -120,20 +120,25 @@ TEST(Emit, LatexDenominatorSumsKeepTheirParentheses) {
 
 namespace {
 
-// amb_voltage1's spec with `from` replaced by `to` (once), compiled, and the
-// text of its controller header.
-std::string voltage1_law_with(const std::vector<std::pair<std::string, std::string>>& edits) {
-    std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
+// A spec of specs/ (NAME.toml) with `from` replaced by `to` (once), compiled,
+// and the text of its controller header NAME/CONTROLLER.hpp.
+std::string law_with(const std::string& spec, const std::string& controller,
+                     const std::vector<std::pair<std::string, std::string>>& edits) {
+    std::ifstream in(ctrlgen::test::spec_path(spec + ".toml"));
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     for (const auto& [from, to] : edits) {
         const size_t at = text.find(from);
-        if (at == std::string::npos) throw std::runtime_error("amb_voltage1.toml has no `" + from + "`");
+        if (at == std::string::npos) throw std::runtime_error(spec + ".toml has no `" + from + "`");
         text.replace(at, from.size(), to);
     }
-    const ctrlgen::Compiled c = ctrlgen::compile_model(ctrlgen::parse_spec(text, "amb_voltage1.toml"));
+    const ctrlgen::Compiled c = ctrlgen::compile_model(ctrlgen::parse_spec(text, spec + ".toml"));
     for (const auto& [name, file] : ctrlgen::generated_files(c))
-        if (name == "amb_voltage1/backstepping.hpp") return file;
-    throw std::runtime_error("no backstepping.hpp");
+        if (name == spec + "/" + controller + ".hpp") return file;
+    throw std::runtime_error("no " + controller + ".hpp");
+}
+
+std::string voltage1_law_with(const std::vector<std::pair<std::string, std::string>>& edits) {
+    return law_with("amb_voltage1", "backstepping", edits);
 }
 
 }  // namespace
@@ -159,4 +164,84 @@ TEST(Emit, KStatesHoldWhileSaturatedOnlyWithIntegralAction) {
           "K      = { numerator = [-4.312e7, -1.078e9, -1e10], denominator = [1, 400, 6e4, 0] }"}});
     EXPECT_EQ(unranged.find("_saturated"), std::string::npos);
     EXPECT_EQ(unranged.find("if (!limited)"), std::string::npos);
+}
+
+namespace {
+
+size_t occurrences(const std::string& text, const std::string& what) {
+    size_t count = 0;
+    for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + what.size())) ++count;
+    return count;
+}
+
+// The states' updates z[i] = ... that step() prints (every overload), from
+// the comment before them to the first store into memory after them.
+std::string updates(const std::string& text) {
+    std::string out;
+    for (size_t at = text.find("// z+ = Ad z + Bd w"); at != std::string::npos; at = text.find("// z+ = Ad z + Bd w", at + 1))
+        out += text.substr(at, text.find("\n    memory.", at) - at);
+    return out;
+}
+
+}  // namespace
+
+// Linear states advance block by block, with the products that are not 0 for
+// every dt only. A K(s) of order 3 with a pole at 0 is one block of three
+// coupled states (controllable form: z1' and z2' read the next state, z3' all
+// but z1, whose column of A is 0 then), so nothing reaches z1 but z1 itself:
+// Ad has 7 products that are not 0 for every dt, not 9, and Bd 3 (w drives z3,
+// which reaches all). amb_voltage4's four loops, two states each reading one
+// position, are four blocks of 2 x 2 and 2 x 1: 6 products a block, 24 for the
+// 8 x 8 and 8 x 4 of a dense step (96); its loops' K(s) are equal, so the
+// blocks share one Ad, Bd, computed once; with the first loop's K(s) of order
+// 3 they are a block of 3 with its own Ad0, Bd0 and three of 2 sharing Ad1,
+// Bd1. (Both step() overloads print the same update, hence the factors 2.)
+TEST(Emit, LinearStatesAdvanceInIndependentBlocks) {
+    const std::string order3_header = voltage1_law_with(
+        {{"K      = { numerator = [-4.312e7, -1.078e9], denominator = [1, 400, 6e4] }",
+          "K      = { numerator = [-4.312e7, -1.078e9, -1e10], denominator = [1, 400, 6e4, 0] }"}});
+    EXPECT_NE(order3_header.find("    ctrlgen::Matrix<Scalar, 3, 3> hold_Ad{};\n"), std::string::npos);
+    EXPECT_NE(order3_header.find("    ctrlgen::Matrix<Scalar, 3, 1> hold_Bd{};\n"), std::string::npos);
+    EXPECT_NE(order3_header.find("ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);"), std::string::npos);
+    EXPECT_EQ(order3_header.find("hold_Ad0"), std::string::npos);
+    const std::string order3 = updates(order3_header);
+    EXPECT_EQ(occurrences(order3, "*memory.xk1"), 2u * 1);  // z1 reaches z1 only
+    EXPECT_EQ(occurrences(order3, "*memory.xk2"), 2u * 3);
+    EXPECT_EQ(occurrences(order3, "*memory.xk3"), 2u * 3);
+    EXPECT_EQ(occurrences(order3, "memory.hold_Ad("), 2u * 7);
+    EXPECT_EQ(occurrences(order3, "memory.hold_Bd("), 2u * 3);
+
+    std::ifstream in(std::string(CTRLGEN_SOURCE_DIR) + "/generated/amb_voltage4/backstepping.hpp");
+    const std::string voltage4_header((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_FALSE(voltage4_header.empty());
+    EXPECT_NE(voltage4_header.find("    ctrlgen::Matrix<Scalar, 2, 2> hold_Ad{};"), std::string::npos);
+    EXPECT_NE(voltage4_header.find("    ctrlgen::Matrix<Scalar, 2, 1> hold_Bd{};"), std::string::npos);
+    EXPECT_EQ(voltage4_header.find("hold_Ad0"), std::string::npos);  // the four loops' K(s) are equal: one Ad, Bd
+    EXPECT_EQ(occurrences(voltage4_header, "ctrlgen::zero_order_hold("), 1u);
+    EXPECT_EQ(voltage4_header.find("Matrix<Scalar, 8, 8>"), std::string::npos);
+    EXPECT_EQ(voltage4_header.find("hold_step("), std::string::npos);
+    const std::string voltage4 = updates(voltage4_header);
+    EXPECT_EQ(occurrences(voltage4, "memory.hold_Ad("), 2u * 4 * 4);
+    EXPECT_EQ(occurrences(voltage4, "memory.hold_Bd("), 2u * 4 * 2);
+    for (const std::string state : {"xk_f_x_1", "xk_f_x_2", "xk_f_y_1", "xk_f_y_2", "xk_tau_y_1", "xk_tau_y_2", "xk_tau_x_1",
+                                    "xk_tau_x_2"})
+        EXPECT_EQ(occurrences(voltage4, "*memory." + state + " "), 2u * 2) << state;  // the 2 states of its block
+    for (const std::string position : {"y[0]", "y[1]", "y[2]", "y[3]"})
+        EXPECT_EQ(occurrences(voltage4, "*" + position + ";"), 2u * 2) << position;
+
+    const std::string mixed_header = law_with(
+        "amb_voltage4", "backstepping",
+        {{"K      = { numerator = [-4.312e+07, -1.078e+09], denominator = [1, 400, 60000] }",
+          "K      = { numerator = [-4.312e7, -1.078e9, -1e10], denominator = [1, 400, 6e4, 0] }"}});
+    EXPECT_NE(mixed_header.find("    ctrlgen::Matrix<Scalar, 3, 3> hold_Ad0{};"), std::string::npos);
+    EXPECT_NE(mixed_header.find("    ctrlgen::Matrix<Scalar, 3, 1> hold_Bd0{};"), std::string::npos);
+    EXPECT_NE(mixed_header.find("    ctrlgen::Matrix<Scalar, 2, 2> hold_Ad1{};\n"), std::string::npos);
+    EXPECT_NE(mixed_header.find("    ctrlgen::Matrix<Scalar, 2, 1> hold_Bd1{};"), std::string::npos);
+    EXPECT_EQ(mixed_header.find("hold_Ad2"), std::string::npos);
+    EXPECT_EQ(occurrences(mixed_header, "ctrlgen::zero_order_hold("), 2u);
+    const std::string mixed = updates(mixed_header);
+    EXPECT_EQ(occurrences(mixed, "memory.hold_Ad0("), 2u * 7);
+    EXPECT_EQ(occurrences(mixed, "memory.hold_Bd0("), 2u * 3);
+    EXPECT_EQ(occurrences(mixed, "memory.hold_Ad1("), 2u * 3 * 4);
+    EXPECT_EQ(occurrences(mixed, "memory.hold_Bd1("), 2u * 3 * 2);
 }

@@ -1,9 +1,12 @@
 // The runtime's exact discretisation of linear states (ctrlgen::zero_order_hold,
 // hold_step) against Eigen's matrix exponential of the augmented matrix, for
 // random systems and steps from 1e-6 to 10 times their time constants, in
-// double and float; and the generated step() of amb_voltage1's linear K(s)
-// states against Runge-Kutta integration of its controller_rates().
+// double and float; the generated step() of amb_voltage1's linear K(s)
+// states against Runge-Kutta integration of its controller_rates(); and
+// amb_voltage4's step(), whose K(s) states advance in four independent blocks,
+// against the dense discretisation of all eight.
 #include "amb_voltage1/backstepping.hpp"
+#include "amb_voltage4/backstepping.hpp"
 #include "ctrlgen/runtime.hpp"
 
 #include <Eigen/Dense>
@@ -95,4 +98,98 @@ TEST(Runtime, GeneratedLinearStepIsTheExactSolutionOfControllerRates) {
     // A new step length: the discretisation follows.
     law::step(p, c, law::MeasurementVector<double>{{1e-4, 0, 0}}, exact, 2 * dt);
     EXPECT_EQ(exact.hold_step, 2 * dt);
+}
+
+namespace {
+
+// The larger of worst and e; NaN when e is (std::max would drop it).
+double worse(double worst, double e) { return e <= worst ? worst : e; }
+
+// amb_voltage4's K(s) states, in the order of controller_state.
+template <typename Scalar>
+ctrlgen::Vector<Scalar, 8> voltage4_states(const amb_voltage4::backstepping::Memory<Scalar>& m) {
+    return {{m.xk_f_x_1, m.xk_f_x_2, m.xk_f_y_1, m.xk_f_y_2, m.xk_tau_y_1, m.xk_tau_y_2, m.xk_tau_x_1, m.xk_tau_x_2}};
+}
+
+// The worst relative difference, over 500 steps of random measurements,
+// between amb_voltage4's step() (four blocks of two states, with their
+// Ad, Bd and only the products that are not 0 for every dt) and
+// hold_step() with the dense zero_order_hold() of the whole A (8 x 8) and B
+// (8 x 12, one column per measurement), read off controller_rates(): the
+// rates are linear, so their values at unit vectors are A's and B's columns.
+// Checks on the way that the dense Ad, Bd are 0 outside the blocks and equal
+// the blocks' own inside them.
+template <typename Scalar>
+double voltage4_block_step_error(double dt) {
+    namespace law = amb_voltage4::backstepping;
+    constexpr int n = law::kControllerStates, m = law::kMeasurements;
+    const amb_voltage4::Params<Scalar> p{};
+    const law::Gains<Scalar> c{};
+    const decltype(law::Control<Scalar>{}.u) u{};
+    ctrlgen::Matrix<Scalar, n, n> A, Ad;
+    ctrlgen::Matrix<Scalar, n, m> B, Bd;
+    for (int j = 0; j < n; ++j) {
+        law::ControllerStateVector<Scalar> unit{};
+        unit[j] = Scalar(1);
+        const auto column = law::controller_rates(p, c, law::MeasurementVector<Scalar>{}, u, unit);
+        for (int i = 0; i < n; ++i) A(i, j) = column[i];
+    }
+    for (int j = 0; j < m; ++j) {
+        law::MeasurementVector<Scalar> unit{};
+        unit[j] = Scalar(1);
+        const auto column = law::controller_rates(p, c, unit, u, law::ControllerStateVector<Scalar>{});
+        for (int i = 0; i < n; ++i) B(i, j) = column[i];
+    }
+    ctrlgen::zero_order_hold(A, B, static_cast<Scalar>(dt), Ad, Bd);
+    law::Memory<Scalar> memory{};
+    law::prepare(memory, static_cast<Scalar>(dt));
+    // Block b is the states 2b, 2b + 1 and reads the position y[b]; the four
+    // loops' K(s) are equal, so the blocks share one 2 x 2 Ad and 2 x 1 Bd.
+    const ctrlgen::Matrix<Scalar, 2, 2>& block_Ad = memory.hold_Ad;
+    const ctrlgen::Matrix<Scalar, 2, 1>& block_Bd = memory.hold_Bd;
+    double worst = 0;
+    const double Ad_scale = 1, Bd_scale = std::abs(static_cast<double>(Bd(1, 0))) + std::abs(static_cast<double>(Bd(0, 0)));
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) {
+            const double blocked = i / 2 == j / 2 ? static_cast<double>(block_Ad(i % 2, j % 2)) : 0.0;
+            worst = worse(worst, std::abs(static_cast<double>(Ad(i, j)) - blocked) / Ad_scale);
+        }
+        for (int j = 0; j < m; ++j) {
+            const double blocked = j == i / 2 ? static_cast<double>(block_Bd(i % 2, 0)) : 0.0;
+            worst = worse(worst, std::abs(static_cast<double>(Bd(i, j)) - blocked) / Bd_scale);
+        }
+    }
+    std::mt19937 random(11);
+    std::uniform_real_distribution<double> position(-2e-4, 2e-4), current(-0.5, 0.5);
+    for (int k = 0; k < 500; ++k) {
+        law::MeasurementVector<Scalar> y{};
+        for (int j = 0; j < m; ++j) y[j] = static_cast<Scalar>(j < 4 ? position(random) : current(random));
+        const ctrlgen::Vector<Scalar, n> before = voltage4_states(memory);
+        const ctrlgen::Vector<Scalar, n> dense = ctrlgen::hold_step(Ad, Bd, before, y);
+        const auto out = law::step(p, c, y, memory, static_cast<Scalar>(dt));
+        EXPECT_NE(out.mode, law::Mode::fault);
+        const ctrlgen::Vector<Scalar, n> blocked = voltage4_states(memory);
+        double scale = 0;
+        for (int i = 0; i < n; ++i) scale = std::max(scale, std::abs(static_cast<double>(dense[i])));
+        EXPECT_GT(scale, 0.0);
+        for (int i = 0; i < n; ++i)
+            worst = worse(worst, std::abs(static_cast<double>(blocked[i]) - static_cast<double>(dense[i])) / scale);
+    }
+    return worst;
+}
+
+}  // namespace
+
+// The block split is exact: the states' step equals the dense discretisation's
+// at 20 kHz and at a period 100 times longer (where the blocks' Ad are far
+// from the identity), to rounding in double and float. (With GCC on x86-64
+// the two are the same bits: the dense computation adds exact zeros, and its
+// scaling picks the blocks' number of squarings, the norms being equal;
+// contracted multiply-adds elsewhere may round differently.)
+TEST(Runtime, BlockSplitLinearStepIsTheDenseDiscretisation) {
+    for (double dt : {5e-5, 5e-3}) {
+        SCOPED_TRACE(testing::Message() << "dt = " << dt);
+        EXPECT_LT(voltage4_block_step_error<double>(dt), 1e-12);
+        EXPECT_LT(voltage4_block_step_error<float>(dt), 1e-5);
+    }
 }
