@@ -249,33 +249,59 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).
+// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
+// dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
+// of the step, itself only in side()).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.eta;
-    z[1] = memory.lambda;
-    z[2] = memory.rho_hat;
-    z[3] = memory.theta_hat;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.k)*dt)*dt;
+    const Scalar next_eta = -(c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = p.X0 + y[0];
+    const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
+    const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
+    const Scalar t2 = c.c1 + c.d1 + c.k;
+    const Scalar t3 = t2*y[0];
+    const Scalar t4 = t3 + mid_eta;
+    const Scalar t5 = t3 + memory.eta;
+    const Scalar t6 = Scalar(1) + ctrlgen::side(t5*c.gamma_rho*y[0]);
+    const Scalar t7 = -c.rho_hat_max;
+    const Scalar t8 = -t6*(Scalar(1) + ctrlgen::side(memory.rho_hat + t7));
+    const Scalar t9 = Scalar(1) + ctrlgen::side(-t5*c.gamma_rho*y[0]);
+    const Scalar t10 = -t9*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
+    const Scalar euler_rho_hat = (Scalar(0.25)*c.gamma_rho)*t4*(Scalar(4) + t8 + t10)*dt*y[0] + memory.rho_hat;
+    const Scalar next_rho_hat = (Scalar(0.125)*c.gamma_rho)*t4*
+            (Scalar(8) - t6*(Scalar(1) + ctrlgen::side(euler_rho_hat + t7)) + t8 - t9*
+            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t10)*dt*y[0] + memory.rho_hat;
+    const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
+    const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
+    const Scalar t11 = t4*mid_rho_hat + mid_lambda;
+    const Scalar t12 = t2*mid_lambda*mid_rho_hat + y[0];
+    const Scalar t13 = t5*memory.rho_hat + memory.lambda;
+    const Scalar t14 = t2*memory.lambda*memory.rho_hat + y[0];
+    const Scalar t15 = Scalar(1) + ctrlgen::side(t13*t14*c.gamma_theta);
+    const Scalar t16 = -c.theta_hat_max;
+    const Scalar t17 = -t15*(Scalar(1) + ctrlgen::side(memory.theta_hat + t16));
+    const Scalar t18 = Scalar(1) + ctrlgen::side(-t13*t14*c.gamma_theta);
+    const Scalar t19 = -t18*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
+    const Scalar euler_theta_hat = (Scalar(0.25)*c.gamma_theta)*t11*t12*(Scalar(4) + t17 + t19)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = (Scalar(0.125)*c.gamma_theta)*t11*t12*
+            (Scalar(8) - t15*(Scalar(1) + ctrlgen::side(euler_theta_hat + t16)) + t17 - t18*
+            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t19)*dt + memory.theta_hat;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
-    memory.eta = z[0];
-    memory.lambda = z[1];
-    if (!limited) memory.rho_hat = z[2];
-    if (!limited) memory.theta_hat = z[3];
+    memory.eta = next_eta;
+    memory.lambda = next_lambda;
+    if (!limited) memory.rho_hat = next_rho_hat;
+    if (!limited) memory.theta_hat = next_theta_hat;
     return out;
 }
 
@@ -293,9 +319,12 @@ struct Coefficients {
     Scalar k4{};
     Scalar k5{};
     Scalar k6{};
+    Scalar k7{};
+    Scalar k8{};
+    Scalar k9{};
 };
 
-// The 7 parameter-only coefficients at p and c.
+// The 10 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
@@ -308,6 +337,9 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k4 = -c.rho_hat_max;
     k.k5 = Scalar(0.25)*c.gamma_theta;
     k.k6 = -c.theta_hat_max;
+    k.k7 = Scalar(0.5)*c.k;
+    k.k8 = Scalar(0.125)*c.gamma_rho;
+    k.k9 = Scalar(0.125)*c.gamma_theta;
     return k;
 }
 
@@ -465,30 +497,53 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     return out;
 }
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
+// dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
+// of the step, itself only in side()).
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.eta;
-    z[1] = memory.lambda;
-    z[2] = memory.rho_hat;
-    z[3] = memory.theta_hat;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(k, p, c, y, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar heun_gain0 = (Scalar(1) - k.k7*dt)*dt;
+    const Scalar next_eta = -(k.k2*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = p.X0 + y[0];
+    const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
+    const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
+    const Scalar t2 = k.k0*y[0];
+    const Scalar t3 = t2 + mid_eta;
+    const Scalar t4 = t2 + memory.eta;
+    const Scalar t5 = Scalar(1) + ctrlgen::side(t4*c.gamma_rho*y[0]);
+    const Scalar t6 = -t5*(Scalar(1) + ctrlgen::side(memory.rho_hat + k.k4));
+    const Scalar t7 = Scalar(1) + ctrlgen::side(-t4*c.gamma_rho*y[0]);
+    const Scalar t8 = -t7*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
+    const Scalar euler_rho_hat = k.k3*t3*(Scalar(4) + t6 + t8)*dt*y[0] + memory.rho_hat;
+    const Scalar next_rho_hat = k.k8*t3*
+            (Scalar(8) - t5*(Scalar(1) + ctrlgen::side(euler_rho_hat + k.k4)) + t6 - t7*
+            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t8)*dt*y[0] + memory.rho_hat;
+    const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
+    const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
+    const Scalar t9 = t3*mid_rho_hat + mid_lambda;
+    const Scalar t10 = k.k0*mid_lambda*mid_rho_hat + y[0];
+    const Scalar t11 = t4*memory.rho_hat + memory.lambda;
+    const Scalar t12 = k.k0*memory.lambda*memory.rho_hat + y[0];
+    const Scalar t13 = Scalar(1) + ctrlgen::side(t11*t12*c.gamma_theta);
+    const Scalar t14 = -t13*(Scalar(1) + ctrlgen::side(memory.theta_hat + k.k6));
+    const Scalar t15 = Scalar(1) + ctrlgen::side(-t11*t12*c.gamma_theta);
+    const Scalar t16 = -t15*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
+    const Scalar euler_theta_hat = k.k5*t9*t10*(Scalar(4) + t14 + t16)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = k.k9*t9*t10*
+            (Scalar(8) - t13*(Scalar(1) + ctrlgen::side(euler_theta_hat + k.k6)) + t14 - t15*
+            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t16)*dt + memory.theta_hat;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
-    memory.eta = z[0];
-    memory.lambda = z[1];
-    if (!limited) memory.rho_hat = z[2];
-    if (!limited) memory.theta_hat = z[3];
+    memory.eta = next_eta;
+    memory.lambda = next_lambda;
+    if (!limited) memory.rho_hat = next_rho_hat;
+    if (!limited) memory.theta_hat = next_theta_hat;
     return out;
 }
 

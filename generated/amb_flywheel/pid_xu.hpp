@@ -218,29 +218,25 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).
+// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: integral and filtered are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1
+// - a dt/2) z'.
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.integral;
-    z[1] = memory.filtered;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar next_integral = dt*y[0] + memory.integral;
+    const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.filter_rate)*dt)*dt;
+    const Scalar next_filtered = -(memory.filtered - y[0])*c.filter_rate*heun_gain0 + memory.filtered;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::first_limited || out.mode == Mode::second_limited;
-    if (!limited) memory.integral = z[0];
-    memory.filtered = z[1];
+    if (!limited) memory.integral = next_integral;
+    memory.filtered = next_filtered;
     return out;
 }
 
@@ -255,9 +251,10 @@ struct Coefficients {
     Scalar k1{};
     Scalar k2{};
     Scalar k3{};
+    Scalar k4{};
 };
 
-// The 4 parameter-only coefficients at p and c.
+// The 5 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
@@ -267,6 +264,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k1 = c.current_limit*c.current_limit;
     k.k2 = t0;
     k.k3 = c.bias - c.current_limit;
+    k.k4 = Scalar(0.5)*c.filter_rate;
     return k;
 }
 
@@ -414,26 +412,22 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     return out;
 }
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: integral and filtered are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1
+// - a dt/2) z'.
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.integral;
-    z[1] = memory.filtered;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(k, p, c, y, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar next_integral = dt*y[0] + memory.integral;
+    const Scalar heun_gain0 = (Scalar(1) - k.k4*dt)*dt;
+    const Scalar next_filtered = -(memory.filtered - y[0])*c.filter_rate*heun_gain0 + memory.filtered;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::first_limited || out.mode == Mode::second_limited;
-    if (!limited) memory.integral = z[0];
-    memory.filtered = z[1];
+    if (!limited) memory.integral = next_integral;
+    memory.filtered = next_filtered;
     return out;
 }
 

@@ -264,33 +264,63 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     return out;
 }
 
-// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).
+// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
+// dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
+// of the step, itself only in side()).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.eta;
-    z[1] = memory.lambda;
-    z[2] = memory.rho_hat;
-    z[3] = memory.theta_hat;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(p, c, y, r, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.k)*dt)*dt;
+    const Scalar next_eta = -(c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = p.X0 + y[0];
+    const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
+    const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
+    const Scalar t2 = c.c1 + c.d1 + c.k;
+    const Scalar t3 = t2*y[0];
+    const Scalar t4 = -(c.c1 + c.d1)*r.y[0];
+    const Scalar t5 = -r.y[1];
+    const Scalar t6 = t3 + t4 + mid_eta + t5;
+    const Scalar t7 = t3 + t4 + memory.eta + t5;
+    const Scalar t8 = -r.y[0];
+    const Scalar t9 = y[0] + t8;
+    const Scalar t10 = Scalar(1) + ctrlgen::side(t7*t9*c.gamma_rho);
+    const Scalar t11 = -c.rho_hat_max;
+    const Scalar t12 = -t10*(Scalar(1) + ctrlgen::side(memory.rho_hat + t11));
+    const Scalar t13 = Scalar(1) + ctrlgen::side(-t7*t9*c.gamma_rho);
+    const Scalar t14 = -t13*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
+    const Scalar euler_rho_hat = (Scalar(0.25)*c.gamma_rho)*t6*(Scalar(4) + t12 + t14)*t9*dt + memory.rho_hat;
+    const Scalar next_rho_hat = (Scalar(0.125)*c.gamma_rho)*t6*
+            (Scalar(8) - t10*(Scalar(1) + ctrlgen::side(euler_rho_hat + t11)) + t12 - t13*
+            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t14)*t9*dt + memory.rho_hat;
+    const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
+    const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
+    const Scalar t15 = t6*mid_rho_hat + mid_lambda;
+    const Scalar t16 = t2*mid_lambda*mid_rho_hat + y[0] + t8;
+    const Scalar t17 = t7*memory.rho_hat + memory.lambda;
+    const Scalar t18 = t2*memory.lambda*memory.rho_hat + y[0] + t8;
+    const Scalar t19 = Scalar(1) + ctrlgen::side(t17*t18*c.gamma_theta);
+    const Scalar t20 = -c.theta_hat_max;
+    const Scalar t21 = -t19*(Scalar(1) + ctrlgen::side(memory.theta_hat + t20));
+    const Scalar t22 = Scalar(1) + ctrlgen::side(-t17*t18*c.gamma_theta);
+    const Scalar t23 = -t22*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
+    const Scalar euler_theta_hat = (Scalar(0.25)*c.gamma_theta)*t15*t16*(Scalar(4) + t21 + t23)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = (Scalar(0.125)*c.gamma_theta)*t15*t16*
+            (Scalar(8) - t19*(Scalar(1) + ctrlgen::side(euler_theta_hat + t20)) + t21 - t22*
+            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t23)*dt + memory.theta_hat;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
-    memory.eta = z[0];
-    memory.lambda = z[1];
-    if (!limited) memory.rho_hat = z[2];
-    if (!limited) memory.theta_hat = z[3];
+    memory.eta = next_eta;
+    memory.lambda = next_lambda;
+    if (!limited) memory.rho_hat = next_rho_hat;
+    if (!limited) memory.theta_hat = next_theta_hat;
     return out;
 }
 
@@ -335,9 +365,12 @@ struct Coefficients {
     Scalar k5{};
     Scalar k6{};
     Scalar k7{};
+    Scalar k8{};
+    Scalar k9{};
+    Scalar k10{};
 };
 
-// The 8 parameter-only coefficients at p and c.
+// The 11 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
@@ -351,6 +384,9 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k5 = -c.rho_hat_max;
     k.k6 = Scalar(0.25)*c.gamma_theta;
     k.k7 = -c.theta_hat_max;
+    k.k8 = Scalar(0.5)*c.k;
+    k.k9 = Scalar(0.125)*c.gamma_rho;
+    k.k10 = Scalar(0.125)*c.gamma_theta;
     return k;
 }
 
@@ -514,30 +550,57 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     return out;
 }
 
-// One control period: u = control(...) at y, applied and held for dt; the controller's
-// states advance by dt (Heun's method, second order, y and u held: they are slow
-// against a control period, and it needs half the rate evaluations of RK4).
+// One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
+// u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
+// dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
+// of the step, itself only in side()).
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(k, p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.eta;
-    z[1] = memory.lambda;
-    z[2] = memory.rho_hat;
-    z[3] = memory.theta_hat;
-    const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {
-        return controller_rates(k, p, c, y, r, out.u, at);
-    };
-    z = ctrlgen::heun_step(rates, Scalar(0), z, dt);
+    const Scalar heun_gain0 = (Scalar(1) - k.k8*dt)*dt;
+    const Scalar next_eta = -(k.k3*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar t0 = p.X0 - y[0];
+    const Scalar t1 = p.X0 + y[0];
+    const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
+    const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
+    const Scalar t2 = k.k0*y[0];
+    const Scalar t3 = -k.k1*r.y[0];
+    const Scalar t4 = -r.y[1];
+    const Scalar t5 = t2 + t3 + mid_eta + t4;
+    const Scalar t6 = t2 + t3 + memory.eta + t4;
+    const Scalar t7 = -r.y[0];
+    const Scalar t8 = y[0] + t7;
+    const Scalar t9 = Scalar(1) + ctrlgen::side(t6*t8*c.gamma_rho);
+    const Scalar t10 = -t9*(Scalar(1) + ctrlgen::side(memory.rho_hat + k.k5));
+    const Scalar t11 = Scalar(1) + ctrlgen::side(-t6*t8*c.gamma_rho);
+    const Scalar t12 = -t11*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
+    const Scalar euler_rho_hat = k.k4*t5*(Scalar(4) + t10 + t12)*t8*dt + memory.rho_hat;
+    const Scalar next_rho_hat = k.k9*t5*
+            (Scalar(8) - t9*(Scalar(1) + ctrlgen::side(euler_rho_hat + k.k5)) + t10 - t11*
+            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t12)*t8*dt + memory.rho_hat;
+    const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
+    const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
+    const Scalar t13 = t5*mid_rho_hat + mid_lambda;
+    const Scalar t14 = k.k0*mid_lambda*mid_rho_hat + y[0] + t7;
+    const Scalar t15 = t6*memory.rho_hat + memory.lambda;
+    const Scalar t16 = k.k0*memory.lambda*memory.rho_hat + y[0] + t7;
+    const Scalar t17 = Scalar(1) + ctrlgen::side(t15*t16*c.gamma_theta);
+    const Scalar t18 = -t17*(Scalar(1) + ctrlgen::side(memory.theta_hat + k.k7));
+    const Scalar t19 = Scalar(1) + ctrlgen::side(-t15*t16*c.gamma_theta);
+    const Scalar t20 = -t19*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
+    const Scalar euler_theta_hat = k.k6*t13*t14*(Scalar(4) + t18 + t20)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = k.k10*t13*t14*
+            (Scalar(8) - t17*(Scalar(1) + ctrlgen::side(euler_theta_hat + k.k7)) + t18 - t19*
+            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t20)*dt + memory.theta_hat;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
-    memory.eta = z[0];
-    memory.lambda = z[1];
-    if (!limited) memory.rho_hat = z[2];
-    if (!limited) memory.theta_hat = z[3];
+    memory.eta = next_eta;
+    memory.lambda = next_lambda;
+    if (!limited) memory.rho_hat = next_rho_hat;
+    if (!limited) memory.theta_hat = next_theta_hat;
     return out;
 }
 

@@ -5,7 +5,9 @@
 #include "emit/expression_graph.hpp"
 #include "emit/layout.hpp"
 #include "emit/sha256.hpp"
+#include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <fmt/format.h>
 
@@ -674,11 +676,178 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
     return linear;
 }
 
+// How step() advances a law's nonlinear states with y and u held over the
+// step h, in one straight line of arithmetic (no rate function called twice,
+// no vectors copied):
+//  - a state whose rate is -a z + r, with a of the parameters only and r free
+//    of the controller's states (a filter of the held inputs; an integrator
+//    for a = 0), by Heun's method in closed form: for such a rate the two
+//    stages give z+ = z + h (1 - a h / 2) z', the same numbers for one
+//    evaluation of z';
+//  - the others, in the law's order, by the midpoint rule: z+ = z + h f(mid),
+//    the linear states at the mean of their ends, the states before at the
+//    mean of theirs, the state itself and those after at the start. That is
+//    second order when no rate depends (almost everywhere) on its own state
+//    or on a later one: the adaptive estimates, whose own value enters only
+//    their projection's side(). Where that fails, none of this applies
+//    (std::nullopt) and step() takes a step of Heun's method.
+struct StepPlan {
+    std::vector<bool> linear;  // per state: linear in itself, as above
+    std::vector<ex> rate_of;  // per linear state: a (0 for an integrator)
+};
+
+std::optional<StepPlan> step_plan(const Law& law, const lst& signals) {
+    const size_t n = law.states.size();
+    // What varies from call to call or within a step: the states, the measurements, the inputs, the references.
+    std::set<std::string> varying;
+    for (const ControllerState& z : law.states) varying.insert(z.name);
+    for (const Variable& v : law.measurements) varying.insert(v.name);
+    for (const realsymbol& u : law.output_symbols) varying.insert(u.get_name());
+    for (const Reference& r : law.references)
+        for (const realsymbol& d : r.derivatives) varying.insert(d.get_name());
+    auto parameters_only = [&](const ex& e) {
+        for (const ex& x : symbols_of(e))
+            if (varying.count(ex_to<symbol>(x).get_name())) return false;
+        return true;
+    };
+    StepPlan plan;
+    plan.linear.assign(n, false);
+    plan.rate_of.assign(n, ex(0));
+    std::vector<ex> f;
+    for (const ControllerState& z : law.states) f.push_back(z.derivative.subs(signals));
+    std::vector<size_t> rest;
+    for (size_t i = 0; i < n; ++i) {
+        bool linear = true;
+        for (size_t l = 0; l < n && linear; ++l)
+            if (l != i) linear = vanishes(derivative(f[i], ex_to<symbol>(law.states[l].symbol)));
+        const ex a = -derivative(f[i], ex_to<symbol>(law.states[i].symbol));
+        linear = linear && parameters_only(a);
+        if (!linear) {
+            rest.push_back(i);
+            continue;
+        }
+        plan.linear[i] = true;
+        plan.rate_of[i] = vanishes(a) ? ex(0) : a;
+    }
+    // The midpoint rule's condition: no rate of the rest depends on its own state or a later one.
+    for (size_t j = 0; j < rest.size(); ++j)
+        for (size_t l = j; l < rest.size(); ++l)
+            if (!vanishes(derivative(f[rest[j]], ex_to<symbol>(law.states[rest[l]].symbol)))) return std::nullopt;
+    return plan;
+}
+
 std::string matrix_literal(const std::vector<std::vector<numeric>>& rows) {
     std::string s;
     for (const auto& row : rows)
         for (const numeric& v : row) s += (s.empty() ? "" : ", ") + scalar_literal(v);
     return "{{" + s + "}}";
+}
+
+// e with `values` substituted except inside side() and sign(): those stay at
+// the start of the step (they switch only where their argument crosses 0,
+// between one step and the next; the start's are the ones control() computed).
+ex substituted_outside_sides(const ex& e, const lst& values) {
+    struct Outside : map_function {
+        const lst& values;
+        explicit Outside(const lst& v) : values(v) {}
+        ex operator()(const ex& x) override {
+            if (is_ex_the_function(x, side) || is_ex_the_function(x, sign)) return x;
+            if (is_a<symbol>(x)) return x.subs(values);
+            return x.map(*this);
+        }
+    } outside(values);
+    return outside(e);
+}
+
+// prepare() and step() up to the new values next_<state> (which the caller
+// stores) for states advanced as `plan` says (step_plan()). `arguments`:
+// control()'s, after the leading k.
+std::string straight_step(const Model& model, const Law& law, std::map<std::string, std::string> access,
+                       const std::string& measured, const StepPlan& plan, const lst& signals,
+                       const std::string& signature, const std::string& arguments, CoefficientSet* coefficients) {
+    const size_t n = law.states.size();
+    std::set<std::string> parameters = model_parameters(model);
+    for (const LawParameter& p : law.parameters) parameters.insert(p.name);
+    std::string s;
+    if (!coefficients)
+        s += "// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).\n"
+             "template <typename Scalar>\ninline void prepare(Memory<Scalar>&, Scalar) noexcept {}\n\n";
+    std::vector<std::string> linear_names, midpoint_names;
+    for (size_t i = 0; i < n; ++i) (plan.linear[i] ? linear_names : midpoint_names).push_back(law.states[i].name);
+    auto list = [](const std::vector<std::string>& names) {
+        std::string t;
+        for (size_t i = 0; i < names.size(); ++i) t += (i ? (i + 1 == names.size() ? " and " : ", ") : "") + names[i];
+        return t;
+    };
+    std::string what;
+    if (!linear_names.empty())
+        what = list(linear_names) + (linear_names.size() == 1 ? " is" : " are") + " linear in " +
+               (linear_names.size() == 1 ? "itself" : "themselves") +
+               " (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a dt/2) z'";
+    if (!midpoint_names.empty())
+        what += (what.empty() ? "" : "; ") + list(midpoint_names) + " by the midpoint rule (second order: a rate reads the states before it at "
+                "the middle of the step, itself only in side())";
+    s += comment("", "One control period: u = control(...) at " + measured + ", applied and held for dt; the controller's "
+                     "states advance by dt with " + measured + " and u held: " + what + ".");
+    s += signature;
+    s += "    const Control<Scalar> out = control(" + arguments + ", memory);\n";
+    s += "    if (out.mode == Mode::fault) return out;  // the states stay as they were\n";
+    law_access(law, access, "memory");
+    reference_access(law, access);
+    for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+    const realsymbol dt("dt");
+    access["dt"] = "dt";
+    // The new values in order, each a name the later ones read: next_<state>, and mid_<state> =
+    // (start + next)/2 where a later rate reads a state at the middle of the step.
+    std::vector<Assignment> targets;
+    std::vector<realsymbol> next, mid;
+    for (size_t i = 0; i < n; ++i) {
+        next.push_back(realsymbol("next_" + law.states[i].name));
+        mid.push_back(realsymbol("mid_" + law.states[i].name));
+        access[next[i].get_name()] = next[i].get_name();
+        access[mid[i].get_name()] = mid[i].get_name();
+    }
+    // The linear states' step gains dt (1 - a dt/2), one per distinct a (dt itself for a = 0).
+    std::vector<std::pair<std::string, realsymbol>> gains;
+    for (size_t i = 0; i < n; ++i) {
+        if (!plan.linear[i]) continue;
+        ex g = dt;
+        if (!plan.rate_of[i].is_zero()) {
+            const std::string key = to_text(plan.rate_of[i]);
+            size_t q = 0;
+            while (q < gains.size() && gains[q].first != key) ++q;
+            if (q == gains.size()) {
+                gains.push_back({key, realsymbol(fmt::format("heun_gain{}", q))});
+                access[gains[q].second.get_name()] = gains[q].second.get_name();
+                targets.push_back({"const Scalar " + gains[q].second.get_name(), dt * (1 - plan.rate_of[i] * dt / 2)});
+            }
+            g = gains[q].second;
+        }
+        targets.push_back({"const Scalar " + next[i].get_name(), law.states[i].symbol + g * law.states[i].derivative.subs(signals)});
+    }
+    std::vector<bool> has_mid(n, false);
+    lst middle;
+    for (size_t j = 0; j < n; ++j) {
+        if (plan.linear[j]) continue;
+        const ex rate = law.states[j].derivative.subs(signals);
+        for (size_t l = 0; l < n; ++l) {
+            const bool before = plan.linear[l] || l < j;  // the linear ones, and the midpoint ones before j
+            if (!before || has_mid[l] || !depends_on(rate, lst{law.states[l].symbol})) continue;
+            targets.push_back({"const Scalar " + mid[l].get_name(), (law.states[l].symbol + next[l]) / 2});
+            middle.append(law.states[l].symbol == mid[l]);
+            has_mid[l] = true;
+        }
+        // The state's own value, which its rate reads only in side() (where a projection stops it), by
+        // Heun's method: at the start and at the end of an Euler step (a full step where both agree).
+        const ex at_start = substituted_outside_sides(rate, middle);
+        const realsymbol end("euler_" + law.states[j].name);
+        access[end.get_name()] = end.get_name();
+        targets.push_back({"const Scalar " + end.get_name(), law.states[j].symbol + dt * at_start});
+        const ex at_end = at_start.subs(law.states[j].symbol == end);
+        targets.push_back({"const Scalar " + next[j].get_name(), law.states[j].symbol + dt * (at_start + at_end) / 2});
+    }
+    s += assignments(access, folded_constants(model), parameters, targets, "    ", {}, nullptr, nullptr, coefficients);
+    return s;
 }
 
 // controller_rates() and step() of a dynamic law.
@@ -687,7 +856,8 @@ std::string matrix_literal(const std::vector<std::vector<numeric>>& rows) {
 // With `coefficients`, the overloads that take a Coefficients k (prepare() is not repeated).
 std::string dynamics(const Model& model, const Law& law, std::map<std::string, std::string> access, const std::string& measured,
                      const lst& signals, const std::optional<LinearStates>& linear,
-                     CoefficientSet* coefficients = nullptr) {
+                     const std::optional<StepPlan>& plan, CoefficientSet* coefficients = nullptr) {
+    const auto step_access = access;  // the law's parameters; step() adds the rest
     const std::string k = coefficients ? "k, " : "";
     // The leading parameters of a signature, and what follows them.
     const std::string lead = coefficients ? kCoefficientsLead : kParamsAndGains;
@@ -745,6 +915,8 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         s += fmt::format("    const ctrlgen::Vector<Scalar, {}> w{{{{", m);
         for (size_t j = 0; j < m; ++j) s += (j ? ", " : "") + linear->inputs[j];
         s += "}};\n    z = ctrlgen::hold_step(memory.hold_Ad, memory.hold_Bd, z, w);\n";
+    } else if (plan) {
+        s += straight_step(model, law, step_access, measured, *plan, signals, signature, k + "p, c, " + measured + r, coefficients);
     } else {
         if (!coefficients)
             s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
@@ -774,8 +946,8 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         s += statement("    ", "const bool limited = ", any, ";");
     }
     for (size_t i = 0; i < law.states.size(); ++i)
-        s += fmt::format("    {}memory.{} = z[{}];\n", holds && !limited.empty() && law.states[i].integrates ? "if (!limited) " : "",
-                         law.states[i].name, i);
+        s += fmt::format("    {}memory.{} = {};\n", holds && !limited.empty() && law.states[i].integrates ? "if (!limited) " : "",
+                         law.states[i].name, plan ? "next_" + law.states[i].name : fmt::format("z[{}]", i));
     s += "    return out;\n}\n\n";
     return s;
 }
@@ -810,6 +982,7 @@ std::string controller_header(const Model& model, const Law& law) {
     const std::string measured = law.reads_outputs ? "y" : "x";
     const lst signals = signal_expressions(law);
     const std::optional<LinearStates> linear = dynamic ? linear_states(law, signals, measured) : std::nullopt;
+    const std::optional<StepPlan> plan = dynamic && !linear ? step_plan(law, signals) : std::nullopt;
     const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
@@ -946,7 +1119,7 @@ std::string controller_header(const Model& model, const Law& law) {
         f += guard + unused(lean, arguments, indent);
         f += indent + "Control<Scalar> out{};\n" + lean + "}\n\n";
         if (dynamic) {
-            f += dynamics(model, law, plain_access, measured, signals, linear, coefficients);
+            f += dynamics(model, law, plain_access, measured, signals, linear, plan, coefficients);
         } else if (!law.remembers_mode) {
             // Every controller can be called as evaluate(p, c, x, memory), so
             // code that drives any generated law needs one calling convention.
