@@ -57,6 +57,7 @@ struct Output {
     Scalar qa_x2;  // component x2 of q_a = 2 P B_c f_e + sum e g
     Scalar qb_x2;  // component x2 of q_b = -sum e w
     Scalar bpq;  // `f` of 2 B_c' P q_a
+    Scalar qw_x2;  // q_a/2 + q_b/4 at x2: what each coil's w multiplies
 };
 
 // What a control period needs of the law: the inputs and the mode (control() and step()
@@ -95,7 +96,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 179 operations (arithmetic and calls, every mode's branch counted).
+// 175 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -166,12 +167,12 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qb_x2 = qb_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     out.bpq = bpq;
+    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = -(p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
-            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = -(p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
-            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -(p.R + c.c_u1)*e_u1 - Scalar(0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 - h_u1;
+    out.u[1] = -(p.R + c.c_u2)*e_u2 - Scalar(0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -179,7 +180,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 179 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 175 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -229,12 +230,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = -(p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
-            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = -(p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
-            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -(p.R + c.c_u1)*e_u1 - Scalar(0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 - h_u1;
+    out.u[1] = -(p.R + c.c_u2)*e_u2 - Scalar(0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -316,7 +316,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 170 operations (arithmetic and calls, every mode's branch counted).
+// 166 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -384,12 +384,12 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qb_x2 = qb_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     out.bpq = bpq;
+    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = -k.k5*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
-            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = -k.k6*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
-            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -k.k5*e_u1 - Scalar(0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 - h_u1;
+    out.u[1] = -k.k6*e_u2 - Scalar(0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -397,7 +397,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 170 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 166 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -444,12 +444,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = -k.k5*e_u1 + (Scalar(-0.25)*g_u1_x2 + Scalar(0.5)*w_u1_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u1 +
-            Scalar(0.25)*qb_x2*w_u1_x2 - h_u1;
-    out.u[1] = -k.k6*e_u2 + (Scalar(-0.25)*g_u2_x2 + Scalar(0.5)*w_u2_x2)*qa_x2 - Scalar(0.25)*bpq*phi_u2 +
-            Scalar(0.25)*qb_x2*w_u2_x2 - h_u2;
+    out.u[0] = -k.k5*e_u1 - Scalar(0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 - h_u1;
+    out.u[1] = -k.k6*e_u2 - Scalar(0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 - h_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;

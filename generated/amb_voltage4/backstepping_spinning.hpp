@@ -147,6 +147,10 @@ struct Output {
     Scalar bpq_f_y;  // `f_y` of 2 B_c' P q_a
     Scalar bpq_tau_y;  // `tau_y` of 2 B_c' P q_a
     Scalar bpq_tau_x;  // `tau_x` of 2 B_c' P q_a
+    Scalar qw_v_xG;  // q_a/2 + q_b/4 at v_xG: what each coil's w multiplies
+    Scalar qw_v_yG;  // q_a/2 + q_b/4 at v_yG: what each coil's w multiplies
+    Scalar qw_w_y;  // q_a/2 + q_b/4 at w_y: what each coil's w multiplies
+    Scalar qw_w_x;  // q_a/2 + q_b/4 at w_x: what each coil's w multiplies
 };
 
 // What a control period needs of the law: the inputs and the mode (control() and step()
@@ -194,7 +198,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 1012 operations (arithmetic and calls, every mode's branch counted).
+// 964 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -538,39 +542,39 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
             Scalar(0.377023773748)*qa_w_x;
     out.bpq_tau_x = bpq_tau_x;
+    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    out.qw_v_xG = qw_v_xG;
+    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    out.qw_v_yG = qw_v_yG;
+    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    out.qw_w_y = qw_w_y;
+    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t120 = Scalar(0.25)*p.l;
     const Scalar t121 = Scalar(-0.25)*bpq_f_x;
     const Scalar t122 = -t120*bpq_tau_y + t121;
-    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
-            qb_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
+            qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
     const Scalar t123 = Scalar(-0.25)*bpq_f_y;
     const Scalar t124 = t120*bpq_tau_x + t123;
-    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
-            qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
-            qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
-            qb_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
+            qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
+    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
+            qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
+    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
+            qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
     const Scalar t125 = t120*bpq_tau_y + t121;
-    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
-            qb_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
+            qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
     const Scalar t126 = -t120*bpq_tau_x + t123;
-    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
-            qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
-            qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
-            qb_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
+            qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
+    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
+            qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
+    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
+            qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -578,7 +582,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 1012 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 964 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -818,39 +822,35 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             Scalar(0.377023773748)*qa_w_y;
     const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
             Scalar(0.377023773748)*qa_w_x;
+    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t120 = Scalar(0.25)*p.l;
     const Scalar t121 = Scalar(-0.25)*bpq_f_x;
     const Scalar t122 = -t120*bpq_tau_y + t121;
-    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
-            qb_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
+            qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
     const Scalar t123 = Scalar(-0.25)*bpq_f_y;
     const Scalar t124 = t120*bpq_tau_x + t123;
-    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
-            qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
-            qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
-            qb_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
+            qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
+    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
+            qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
+    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
+            qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
     const Scalar t125 = t120*bpq_tau_y + t121;
-    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
-            qb_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
+            qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
     const Scalar t126 = -t120*bpq_tau_x + t123;
-    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
-            qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
-            qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
-            qb_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
+            qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
+    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
+            qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
+    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
+            qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -981,7 +981,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 982 operations (arithmetic and calls, every mode's branch counted).
+// 934 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1315,38 +1315,38 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
             Scalar(0.377023773748)*qa_w_x;
     out.bpq_tau_x = bpq_tau_x;
+    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    out.qw_v_xG = qw_v_xG;
+    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    out.qw_v_yG = qw_v_yG;
+    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    out.qw_w_y = qw_w_y;
+    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t108 = Scalar(-0.25)*bpq_f_x;
     const Scalar t109 = -k.k12*bpq_tau_y + t108;
-    out.u[0] = t109*phi_u1 - k.k13*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
-            qb_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t109*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
+            w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
     const Scalar t110 = Scalar(-0.25)*bpq_f_y;
     const Scalar t111 = k.k12*bpq_tau_x + t110;
-    out.u[1] = t111*phi_u2 - k.k14*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
-            qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t109*phi_u3 - k.k15*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
-            qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t111*phi_u4 - k.k16*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
-            qb_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t111*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
+            w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
+    out.u[2] = t109*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
+            w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
+    out.u[3] = t111*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
+            w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
     const Scalar t112 = k.k12*bpq_tau_y + t108;
-    out.u[4] = t112*phi_u5 - k.k17*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
-            qb_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t112*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
+            w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
     const Scalar t113 = -k.k12*bpq_tau_x + t110;
-    out.u[5] = t113*phi_u6 - k.k18*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
-            qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t112*phi_u7 - k.k19*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
-            qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t113*phi_u8 - k.k20*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
-            qb_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t113*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
+            w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
+    out.u[6] = t112*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
+            w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
+    out.u[7] = t113*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
+            w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1354,7 +1354,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 982 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 934 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1584,38 +1584,34 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
             Scalar(0.377023773748)*qa_w_y;
     const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
             Scalar(0.377023773748)*qa_w_x;
+    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t108 = Scalar(-0.25)*bpq_f_x;
     const Scalar t109 = -k.k12*bpq_tau_y + t108;
-    out.u[0] = t109*phi_u1 - k.k13*e_u1 + (Scalar(-0.25)*g_u1_v_xG + Scalar(0.5)*w_u1_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u1_w_y + Scalar(0.5)*w_u1_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u1_v_xG + Scalar(0.25)*
-            qb_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t109*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
+            w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
     const Scalar t110 = Scalar(-0.25)*bpq_f_y;
     const Scalar t111 = k.k12*bpq_tau_x + t110;
-    out.u[1] = t111*phi_u2 - k.k14*e_u2 + (Scalar(-0.25)*g_u2_v_yG + Scalar(0.5)*w_u2_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u2_w_x + Scalar(0.5)*w_u2_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u2_v_yG + Scalar(0.25)*
-            qb_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t109*phi_u3 - k.k15*e_u3 + (Scalar(-0.25)*g_u3_v_xG + Scalar(0.5)*w_u3_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u3_w_y + Scalar(0.5)*w_u3_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u3_v_xG + Scalar(0.25)*
-            qb_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t111*phi_u4 - k.k16*e_u4 + (Scalar(-0.25)*g_u4_v_yG + Scalar(0.5)*w_u4_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u4_w_x + Scalar(0.5)*w_u4_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u4_v_yG + Scalar(0.25)*
-            qb_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t111*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
+            w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
+    out.u[2] = t109*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
+            w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
+    out.u[3] = t111*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
+            w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
     const Scalar t112 = k.k12*bpq_tau_y + t108;
-    out.u[4] = t112*phi_u5 - k.k17*e_u5 + (Scalar(-0.25)*g_u5_v_xG + Scalar(0.5)*w_u5_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u5_w_y + Scalar(0.5)*w_u5_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u5_v_xG + Scalar(0.25)*
-            qb_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t112*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
+            w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
     const Scalar t113 = -k.k12*bpq_tau_x + t110;
-    out.u[5] = t113*phi_u6 - k.k18*e_u6 + (Scalar(-0.25)*g_u6_v_yG + Scalar(0.5)*w_u6_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u6_w_x + Scalar(0.5)*w_u6_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u6_v_yG + Scalar(0.25)*
-            qb_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t112*phi_u7 - k.k19*e_u7 + (Scalar(-0.25)*g_u7_v_xG + Scalar(0.5)*w_u7_v_xG)*qa_v_xG +
-            (Scalar(-0.25)*g_u7_w_y + Scalar(0.5)*w_u7_w_y)*qa_w_y + Scalar(0.25)*qb_v_xG*w_u7_v_xG + Scalar(0.25)*
-            qb_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t113*phi_u8 - k.k20*e_u8 + (Scalar(-0.25)*g_u8_v_yG + Scalar(0.5)*w_u8_v_yG)*qa_v_yG +
-            (Scalar(-0.25)*g_u8_w_x + Scalar(0.5)*w_u8_w_x)*qa_w_x + Scalar(0.25)*qb_v_yG*w_u8_v_yG + Scalar(0.25)*
-            qb_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t113*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
+            w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
+    out.u[6] = t112*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
+            w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
+    out.u[7] = t113*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
+            w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;

@@ -949,12 +949,19 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 const std::string force = model.outputs[loops[k].force_output].name;
                 force_share[k] = signal(nf == 1 ? "bpq" : "bpq_" + force, sum, "`" + force + "` of 2 B_c' P q_a");
             }
+            // w' (q_a/2 + q_b/4): the sum per velocity, named, is the same for every coil.
+            std::vector<ex> q_w(nz, ex(0));
+            for (size_t i = 0; i < nz; ++i)
+                if (!B_sum[i].is_zero()) {
+                    const std::string at = i < nr ? model.states[rotor[i]].name : law.states[i - nr].name;
+                    q_w[i] = signal("qw_" + at, A_sum[i] / 2 + B_sum[i] / 4, "q_a/2 + q_b/4 at " + at + ": what each coil's w multiplies");
+                }
             for (size_t m = 0; m < nc; ++m) {
                 ex through_forces = 0;
                 for (size_t k = 0; k < nf; ++k)
                     if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
-                u_law[m] = -H[m] + dissipation[m] * E[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], A_sum) / 2 +
-                           dot(W[m], B_sum) / 4 - gain[m] * E[m];
+                u_law[m] = -H[m] + dissipation[m] * E[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w) -
+                           gain[m] * E[m];
             }
         }
 
