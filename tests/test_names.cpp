@@ -77,7 +77,7 @@ std::set<std::string> macros() {
 
 // Identifiers the generator writes itself: those of the runtime's headers and
 // those that the generated headers of at least two models share (a model's
-// own names, qa_xk_f_x_1 say, come from its spec).
+// own names, qa_v_xG say, come from its spec).
 std::set<std::string> generated_identifiers() {
     std::map<std::string, std::set<std::string>> models_using;
     for (const auto& folder : fs::directory_iterator(fs::path(CTRLGEN_SOURCE_DIR) / "generated")) {
