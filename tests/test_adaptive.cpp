@@ -566,11 +566,18 @@ TEST(AdaptiveBackstepping, RelativeDegreeThreeClosedLoop) {
 
 // step() advances the law's states in one straight line with y and u held:
 // the filters eta, lambda (linear in themselves) by Heun's method in closed
-// form, the estimates by the midpoint rule, one evaluation of their rates
-// where Heun needed two and RK4 four. At 20 kHz the closed loop is the one RK4
-// gives, to 1e-6 of the output's amplitude and 1e-5 of the estimates, from
-// 70 % of the gap with the estimates 30 % off (measured: 4.3e-7, 9.6e-7 and
-// 1.9e-10; Heun's method, before, 1.3e-6 and 1.3e-5).
+// form, the estimates by the midpoint rule of their projected rates, stopped
+// at a bound the step reaches (ctrlgen::project_step), one evaluation of their
+// rates where Heun needed two and RK4 four. At 20 kHz the closed loop is the
+// one RK4 gives, to 1e-6 of the output's amplitude and 1e-5 of the estimates,
+// from 70 % of the gap with the estimates 30 % off. The reference is RK4 of
+// the controller's ODE in 100 substeps of the period (y and u held): one RK4
+// step per period crosses rho_hat's bound by 2.2e-4 of nominal here (only its
+// last stage sees the projection stop; rho_hat ends at 2.00022 of nominal,
+// over the bound of 2), the substepped one by 3.3e-6, step(), stopped at the
+// bound, not at all (measured: 4.6e-7 of the amplitude, 3.3e-6 of rho, the
+// reference's own overshoot, 1.9e-10 of theta; single-step RK4 against 200
+// substeps: 3.1e-6 and 2.2e-4). The estimates of step() never leave their bounds.
 TEST(AdaptiveBackstepping, StepGivesRungeKuttasClosedLoopAt20kHz) {
     const axis::Params<double> p{};
     const law::Gains<double> c{};
@@ -588,9 +595,10 @@ TEST(AdaptiveBackstepping, StepGivesRungeKuttasClosedLoopAt20kHz) {
         const auto out_rk4 = law::control(p, c, y_rk4, rk4);
         const auto u_rk4 = out_rk4.u;
         law::ControllerStateVector<double> z{{rk4.eta, rk4.lambda, rk4.rho_hat, rk4.theta_hat}};
-        z = ctrlgen::rk4_step([&](double, const law::ControllerStateVector<double>& at) {
-            return law::controller_rates(p, c, y_rk4, u_rk4, at);
-        }, 0.0, z, h);
+        for (int k = 0; k < 100; ++k)
+            z = ctrlgen::rk4_step([&](double, const law::ControllerStateVector<double>& at) {
+                return law::controller_rates(p, c, y_rk4, u_rk4, at);
+            }, 0.0, z, h / 100);
         rk4.eta = z[0], rk4.lambda = z[1];
         // With a coil at its limit the estimates hold (anti-windup), as in step().
         if (out_rk4.mode != law::Mode::plus_limited && out_rk4.mode != law::Mode::minus_limited)
@@ -601,6 +609,8 @@ TEST(AdaptiveBackstepping, StepGivesRungeKuttasClosedLoopAt20kHz) {
         worst_y = std::max(worst_y, std::abs(x_heun[0] - x_rk4[0]));
         worst_rho = std::max(worst_rho, std::abs(heun.rho_hat - rk4.rho_hat) * theta);
         worst_theta = std::max(worst_theta, std::abs(heun.theta_hat - rk4.theta_hat) / theta);
+        ASSERT_TRUE(heun.rho_hat >= c.rho_hat_min && heun.rho_hat <= c.rho_hat_max) << "step " << i;
+        ASSERT_TRUE(heun.theta_hat >= c.theta_hat_min && heun.theta_hat <= c.theta_hat_max) << "step " << i;
     }
     EXPECT_LT(worst_y, 1e-6 * amplitude);
     EXPECT_LT(worst_rho, 1e-5);

@@ -9,7 +9,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 4, "generated for ctrlgen runtime version 4");
+static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
 
 namespace amb_flux3 {
 

@@ -89,7 +89,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 84 operations (arithmetic and calls, every mode's branch counted).
+// 58 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -105,24 +105,21 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.z2 = z2;
     const Scalar dalpha1_dy = -t0*memory.rho_hat;
     out.dalpha1_dy = dalpha1_dy;
-    const Scalar t3 = -memory.rho_hat;
-    const Scalar dalpha1_deta = t3;
+    const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
     const Scalar dalpha1_drho_hat = -t0*y[0] - memory.eta;
     out.dalpha1_drho_hat = dalpha1_drho_hat;
-    const Scalar t4 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
-    const Scalar x2_hat = t4;
+    const Scalar t3 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
+    const Scalar x2_hat = t3;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 + (c.k*c.k*y[0] + memory.eta*c.k)*
-            memory.rho_hat - t4*t0*memory.rho_hat - (Scalar(0.25)*c.gamma_rho)*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t1*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat - c.rho_hat_max)) -
-            (Scalar(1) + ctrlgen::side(-t1*c.gamma_rho*y[0]))*(Scalar(1) + ctrlgen::side(t3 + c.rho_hat_min)))*t1*t1*
-            y[0] + c.k*memory.lambda - memory.theta_hat*y[0];
+    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
+            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - t3*t0*memory.rho_hat + c.k*memory.lambda -
+            memory.theta_hat*y[0];
     out.beta_u = beta_u;
-    const bool t5 = beta_u >= Scalar(0);
-    const Scalar t6 = p.Y0 - y[0];
-    if ((t5) && (t6*t6*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
+    const bool t4 = beta_u >= Scalar(0);
+    const Scalar t5 = p.Y0 - y[0];
+    if ((t4) && (t5*t5*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
@@ -132,9 +129,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         }
         return out;
     }
-    if (t5) {  // requested beta u >= 0: u6 = beta_u / beta
+    if (t4) {  // requested beta u >= 0: u6 = beta_u / beta
         out.mode = Mode::plus;
-        out.u[0] = t6*t6*beta_u;
+        out.u[0] = t5*t5*beta_u;
         out.u[1] = Scalar(0);
         if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
@@ -142,8 +139,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         }
         return out;
     }
-    const Scalar t7 = p.Y0 + y[0];
-    if (-t7*t7*beta_u >= c.input_limit) {  // requested beta u < 0: u8 at its limit
+    const Scalar t6 = p.Y0 + y[0];
+    if (-t6*t6*beta_u >= c.input_limit) {  // requested beta u < 0: u8 at its limit
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
@@ -156,7 +153,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // minus: requested beta u < 0: u8 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
-    out.u[1] = -t7*t7*beta_u;
+    out.u[1] = -t6*t6*beta_u;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -164,7 +161,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 79 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 53 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -172,14 +169,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = c.c1 + c.d1 + c.k;
     const Scalar t1 = t0*y[0] + memory.eta;
     const Scalar t2 = t1*memory.rho_hat + memory.lambda;
-    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 + (c.k*c.k*y[0] + memory.eta*c.k)*
-            memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*t0*memory.rho_hat -
-            (Scalar(0.25)*c.gamma_rho)*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t1*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat - c.rho_hat_max)) -
-            (Scalar(1) + ctrlgen::side(-t1*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min)))*t1*t1*y[0] + c.k*memory.lambda -
-            memory.theta_hat*y[0];
+    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
+            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*
+            t0*memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
     const bool t3 = beta_u >= Scalar(0);
     const Scalar t4 = p.Y0 - y[0];
     if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
@@ -236,16 +229,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     out[1] = u[0]/(t0*t0) - u[1]/(t1*t1) - c.k*z[1];
     const Scalar t2 = c.c1 + c.d1 + c.k;
     const Scalar t3 = t2*y[0] + z[0];
-    out[2] = (Scalar(0.25)*c.gamma_rho)*t3*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t3*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(z[2] - c.rho_hat_max)) - (Scalar(1) + ctrlgen::side(-t3*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(-z[2] + c.rho_hat_min)))*y[0];
-    const Scalar t4 = t3*z[2] + z[1];
-    const Scalar t5 = t2*z[1]*z[2] + y[0];
-    out[3] = (Scalar(0.25)*c.gamma_theta)*t4*t5*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t4*t5*c.gamma_theta))*
-            (Scalar(1) + ctrlgen::side(z[3] - c.theta_hat_max)) - (Scalar(1) + ctrlgen::side(-t4*t5*c.gamma_theta))*
-            (Scalar(1) + ctrlgen::side(-z[3] + c.theta_hat_min)));
+    out[2] = ctrlgen::project(t3*c.gamma_rho*y[0], z[2], c.rho_hat_min, c.rho_hat_max);
+    out[3] = ctrlgen::project((t3*z[2] + z[1])*(t2*z[1]*z[2] + y[0])*c.gamma_theta, z[3], c.theta_hat_min,
+            c.theta_hat_max);
     return out;
 }
 
@@ -256,7 +242,8 @@ inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 // One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
 // u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
 // dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
-// of the step, itself only in side()).
+// of the step, itself only in side() or project(); rho_hat and theta_hat stopped at a projection bound the step
+// reaches).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
@@ -269,33 +256,13 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
     const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
     const Scalar t2 = c.c1 + c.d1 + c.k;
-    const Scalar t3 = t2*y[0];
-    const Scalar t4 = t3 + mid_eta;
-    const Scalar t5 = t3 + memory.eta;
-    const Scalar t6 = Scalar(1) + ctrlgen::side(t5*c.gamma_rho*y[0]);
-    const Scalar t7 = -c.rho_hat_max;
-    const Scalar t8 = -t6*(Scalar(1) + ctrlgen::side(memory.rho_hat + t7));
-    const Scalar t9 = Scalar(1) + ctrlgen::side(-t5*c.gamma_rho*y[0]);
-    const Scalar t10 = -t9*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
-    const Scalar euler_rho_hat = (Scalar(0.25)*c.gamma_rho)*t4*(Scalar(4) + t8 + t10)*dt*y[0] + memory.rho_hat;
-    const Scalar next_rho_hat = (Scalar(0.125)*c.gamma_rho)*t4*
-            (Scalar(8) - t6*(Scalar(1) + ctrlgen::side(euler_rho_hat + t7)) + t8 - t9*
-            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t10)*dt*y[0] + memory.rho_hat;
+    const Scalar t3 = t2*y[0] + mid_eta;
+    const Scalar next_rho_hat = ctrlgen::project_step(memory.rho_hat, t3*dt*c.gamma_rho*y[0], c.rho_hat_min,
+            c.rho_hat_max);
     const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
     const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
-    const Scalar t11 = t4*mid_rho_hat + mid_lambda;
-    const Scalar t12 = t2*mid_lambda*mid_rho_hat + y[0];
-    const Scalar t13 = t5*memory.rho_hat + memory.lambda;
-    const Scalar t14 = t2*memory.lambda*memory.rho_hat + y[0];
-    const Scalar t15 = Scalar(1) + ctrlgen::side(t13*t14*c.gamma_theta);
-    const Scalar t16 = -c.theta_hat_max;
-    const Scalar t17 = -t15*(Scalar(1) + ctrlgen::side(memory.theta_hat + t16));
-    const Scalar t18 = Scalar(1) + ctrlgen::side(-t13*t14*c.gamma_theta);
-    const Scalar t19 = -t18*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
-    const Scalar euler_theta_hat = (Scalar(0.25)*c.gamma_theta)*t11*t12*(Scalar(4) + t17 + t19)*dt + memory.theta_hat;
-    const Scalar next_theta_hat = (Scalar(0.125)*c.gamma_theta)*t11*t12*
-            (Scalar(8) - t15*(Scalar(1) + ctrlgen::side(euler_theta_hat + t16)) + t17 - t18*
-            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t19)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = ctrlgen::project_step(memory.theta_hat, (t3*mid_rho_hat + mid_lambda)*
+            (t2*mid_lambda*mid_rho_hat + y[0])*dt*c.gamma_theta, c.theta_hat_min, c.theta_hat_max);
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
     memory.eta = next_eta;
@@ -316,15 +283,9 @@ struct Coefficients {
     Scalar k1{};
     Scalar k2{};
     Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
 };
 
-// The 10 parameter-only coefficients at p and c.
+// The 4 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
@@ -333,17 +294,11 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     const Scalar t0 = c.c1 + c.d1 + c.k;
     k.k1 = t0*t0*c.d2;
     k.k2 = c.k*c.k;
-    k.k3 = Scalar(0.25)*c.gamma_rho;
-    k.k4 = -c.rho_hat_max;
-    k.k5 = Scalar(0.25)*c.gamma_theta;
-    k.k6 = -c.theta_hat_max;
-    k.k7 = Scalar(0.5)*c.k;
-    k.k8 = Scalar(0.125)*c.gamma_rho;
-    k.k9 = Scalar(0.125)*c.gamma_theta;
+    k.k3 = Scalar(0.5)*c.k;
     return k;
 }
 
-// 77 operations (arithmetic and calls, every mode's branch counted).
+// 52 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -359,23 +314,21 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.z2 = z2;
     const Scalar dalpha1_dy = -k.k0*memory.rho_hat;
     out.dalpha1_dy = dalpha1_dy;
-    const Scalar t2 = -memory.rho_hat;
-    const Scalar dalpha1_deta = t2;
+    const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
     const Scalar dalpha1_drho_hat = -k.k0*y[0] - memory.eta;
     out.dalpha1_drho_hat = dalpha1_drho_hat;
-    const Scalar t3 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
-    const Scalar x2_hat = t3;
+    const Scalar t2 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
+    const Scalar x2_hat = t2;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 + (k.k2*y[0] + memory.eta*c.k)*
-            memory.rho_hat - t3*k.k0*memory.rho_hat - k.k3*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t0*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat + k.k4)) - (Scalar(1) + ctrlgen::side(-t0*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(t2 + c.rho_hat_min)))*t0*t0*y[0] + c.k*memory.lambda - memory.theta_hat*y[0];
+    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
+            ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - t2*k.k0*memory.rho_hat + c.k*memory.lambda - memory.theta_hat*
+            y[0];
     out.beta_u = beta_u;
-    const bool t4 = beta_u >= Scalar(0);
-    const Scalar t5 = p.Y0 - y[0];
-    if ((t4) && (t5*t5*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
+    const bool t3 = beta_u >= Scalar(0);
+    const Scalar t4 = p.Y0 - y[0];
+    if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
@@ -385,9 +338,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         }
         return out;
     }
-    if (t4) {  // requested beta u >= 0: u6 = beta_u / beta
+    if (t3) {  // requested beta u >= 0: u6 = beta_u / beta
         out.mode = Mode::plus;
-        out.u[0] = t5*t5*beta_u;
+        out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
         if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
@@ -395,8 +348,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         }
         return out;
     }
-    const Scalar t6 = p.Y0 + y[0];
-    if (-t6*t6*beta_u >= c.input_limit) {  // requested beta u < 0: u8 at its limit
+    const Scalar t5 = p.Y0 + y[0];
+    if (-t5*t5*beta_u >= c.input_limit) {  // requested beta u < 0: u8 at its limit
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
@@ -409,7 +362,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // minus: requested beta u < 0: u8 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
-    out.u[1] = -t6*t6*beta_u;
+    out.u[1] = -t5*t5*beta_u;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -417,7 +370,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 72 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 47 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -425,12 +378,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar t0 = k.k0*y[0] + memory.eta;
     const Scalar t1 = t0*memory.rho_hat + memory.lambda;
-    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 + (k.k2*y[0] + memory.eta*c.k)*
-            memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*memory.rho_hat - k.k3*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t0*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat + k.k4)) - (Scalar(1) + ctrlgen::side(-t0*c.gamma_rho*y[0]))*
-            (Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min)))*t0*t0*y[0] + c.k*memory.lambda -
-            memory.theta_hat*y[0];
+    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
+            ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*
+            memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
     const bool t2 = beta_u >= Scalar(0);
     const Scalar t3 = p.Y0 - y[0];
     if ((t2) && (t3*t3*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
@@ -486,58 +437,36 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     const Scalar t1 = p.Y0 + y[0];
     out[1] = u[0]/(t0*t0) - u[1]/(t1*t1) - c.k*z[1];
     const Scalar t2 = k.k0*y[0] + z[0];
-    out[2] = k.k3*t2*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t2*c.gamma_rho*y[0]))*(Scalar(1) + ctrlgen::side(z[2] + k.k4)) -
-            (Scalar(1) + ctrlgen::side(-t2*c.gamma_rho*y[0]))*(Scalar(1) + ctrlgen::side(-z[2] + c.rho_hat_min)))*y[0];
-    const Scalar t3 = t2*z[2] + z[1];
-    const Scalar t4 = k.k0*z[1]*z[2] + y[0];
-    out[3] = k.k5*t3*t4*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t3*t4*c.gamma_theta))*(Scalar(1) + ctrlgen::side(z[3] + k.k6)) -
-            (Scalar(1) + ctrlgen::side(-t3*t4*c.gamma_theta))*(Scalar(1) + ctrlgen::side(-z[3] + c.theta_hat_min)));
+    out[2] = ctrlgen::project(t2*c.gamma_rho*y[0], z[2], c.rho_hat_min, c.rho_hat_max);
+    out[3] = ctrlgen::project((t2*z[2] + z[1])*(k.k0*z[1]*z[2] + y[0])*c.gamma_theta, z[3], c.theta_hat_min,
+            c.theta_hat_max);
     return out;
 }
 
 // One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
 // u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
 // dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
-// of the step, itself only in side()).
+// of the step, itself only in side() or project(); rho_hat and theta_hat stopped at a projection bound the step
+// reaches).
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    const Scalar heun_gain0 = (Scalar(1) - k.k7*dt)*dt;
+    const Scalar heun_gain0 = (Scalar(1) - k.k3*dt)*dt;
     const Scalar next_eta = -(k.k2*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
     const Scalar t0 = p.Y0 - y[0];
     const Scalar t1 = p.Y0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
     const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
-    const Scalar t2 = k.k0*y[0];
-    const Scalar t3 = t2 + mid_eta;
-    const Scalar t4 = t2 + memory.eta;
-    const Scalar t5 = Scalar(1) + ctrlgen::side(t4*c.gamma_rho*y[0]);
-    const Scalar t6 = -t5*(Scalar(1) + ctrlgen::side(memory.rho_hat + k.k4));
-    const Scalar t7 = Scalar(1) + ctrlgen::side(-t4*c.gamma_rho*y[0]);
-    const Scalar t8 = -t7*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
-    const Scalar euler_rho_hat = k.k3*t3*(Scalar(4) + t6 + t8)*dt*y[0] + memory.rho_hat;
-    const Scalar next_rho_hat = k.k8*t3*
-            (Scalar(8) - t5*(Scalar(1) + ctrlgen::side(euler_rho_hat + k.k4)) + t6 - t7*
-            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t8)*dt*y[0] + memory.rho_hat;
+    const Scalar t2 = k.k0*y[0] + mid_eta;
+    const Scalar next_rho_hat = ctrlgen::project_step(memory.rho_hat, t2*dt*c.gamma_rho*y[0], c.rho_hat_min,
+            c.rho_hat_max);
     const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
     const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
-    const Scalar t9 = t3*mid_rho_hat + mid_lambda;
-    const Scalar t10 = k.k0*mid_lambda*mid_rho_hat + y[0];
-    const Scalar t11 = t4*memory.rho_hat + memory.lambda;
-    const Scalar t12 = k.k0*memory.lambda*memory.rho_hat + y[0];
-    const Scalar t13 = Scalar(1) + ctrlgen::side(t11*t12*c.gamma_theta);
-    const Scalar t14 = -t13*(Scalar(1) + ctrlgen::side(memory.theta_hat + k.k6));
-    const Scalar t15 = Scalar(1) + ctrlgen::side(-t11*t12*c.gamma_theta);
-    const Scalar t16 = -t15*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
-    const Scalar euler_theta_hat = k.k5*t9*t10*(Scalar(4) + t14 + t16)*dt + memory.theta_hat;
-    const Scalar next_theta_hat = k.k9*t9*t10*
-            (Scalar(8) - t13*(Scalar(1) + ctrlgen::side(euler_theta_hat + k.k6)) + t14 - t15*
-            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t16)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = ctrlgen::project_step(memory.theta_hat, (t2*mid_rho_hat + mid_lambda)*
+            (k.k0*mid_lambda*mid_rho_hat + y[0])*dt*c.gamma_theta, c.theta_hat_min, c.theta_hat_max);
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
     memory.eta = next_eta;

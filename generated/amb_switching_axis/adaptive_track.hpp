@@ -96,7 +96,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 99 operations (arithmetic and calls, every mode's branch counted).
+// 73 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Reference<Scalar>& r,
@@ -115,24 +115,21 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.z2 = z2;
     const Scalar dalpha1_dy = -t1*memory.rho_hat;
     out.dalpha1_dy = dalpha1_dy;
-    const Scalar t5 = -memory.rho_hat;
-    const Scalar dalpha1_deta = t5;
+    const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
     const Scalar dalpha1_drho_hat = -t1*y[0] + t2*r.y[0] - memory.eta + r.y[1];
     out.dalpha1_drho_hat = dalpha1_drho_hat;
-    const Scalar t6 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
-    const Scalar x2_hat = t6;
+    const Scalar t5 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
+    const Scalar x2_hat = t5;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -(t1*t1*c.d2)*t4*memory.rho_hat*memory.rho_hat - t4*c.c2 + (c.k*c.k*y[0] + memory.eta*c.k)*
-            memory.rho_hat - t6*t1*memory.rho_hat - (Scalar(0.25)*c.gamma_rho)*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t3*t0*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat - c.rho_hat_max)) -
-            (Scalar(1) + ctrlgen::side(-t3*t0*c.gamma_rho))*(Scalar(1) + ctrlgen::side(t5 + c.rho_hat_min)))*t0*t3*t3 +
-            t2*memory.rho_hat*r.y[1] - t0*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
+    const Scalar beta_u = -(t1*t1*c.d2)*t4*memory.rho_hat*memory.rho_hat - t4*c.c2 - t3*
+            ctrlgen::project(t3*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - t5*t1*memory.rho_hat + t2*memory.rho_hat*r.y[1] - t0*
+            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
     out.beta_u = beta_u;
-    const bool t7 = beta_u >= Scalar(0);
-    const Scalar t8 = p.X0 - y[0];
-    if ((t7) && (t8*t8*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
+    const bool t6 = beta_u >= Scalar(0);
+    const Scalar t7 = p.X0 - y[0];
+    if ((t6) && (t7*t7*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
@@ -142,9 +139,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         }
         return out;
     }
-    if (t7) {  // requested beta u >= 0: u1 = beta_u / beta
+    if (t6) {  // requested beta u >= 0: u1 = beta_u / beta
         out.mode = Mode::plus;
-        out.u[0] = t8*t8*beta_u;
+        out.u[0] = t7*t7*beta_u;
         out.u[1] = Scalar(0);
         if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
@@ -152,8 +149,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         }
         return out;
     }
-    const Scalar t9 = p.X0 + y[0];
-    if (-t9*t9*beta_u >= c.input_limit) {  // requested beta u < 0: u3 at its limit
+    const Scalar t8 = p.X0 + y[0];
+    if (-t8*t8*beta_u >= c.input_limit) {  // requested beta u < 0: u3 at its limit
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
@@ -166,7 +163,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // minus: requested beta u < 0: u3 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
-    out.u[1] = -t9*t9*beta_u;
+    out.u[1] = -t8*t8*beta_u;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -174,7 +171,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 91 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 65 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Reference<Scalar>& r,
@@ -185,14 +182,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = t0*y[0] - t1*r.y[0] + memory.eta - r.y[1];
     const Scalar t3 = t2*memory.rho_hat + memory.lambda;
     const Scalar t4 = y[0] - r.y[0];
-    const Scalar beta_u = -(t0*t0*c.d2)*t3*memory.rho_hat*memory.rho_hat - t3*c.c2 + (c.k*c.k*y[0] + memory.eta*c.k)*
-            memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*t0*memory.rho_hat -
-            (Scalar(0.25)*c.gamma_rho)*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t2*t4*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat - c.rho_hat_max)) -
-            (Scalar(1) + ctrlgen::side(-t2*t4*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min)))*t4*t2*t2 + t1*memory.rho_hat*r.y[1] - t4*
-            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
+    const Scalar beta_u = -(t0*t0*c.d2)*t3*memory.rho_hat*memory.rho_hat - t3*c.c2 - t2*
+            ctrlgen::project(t2*t4*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*
+            t0*memory.rho_hat + t1*memory.rho_hat*r.y[1] - t4*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*
+            r.y[2];
     const bool t5 = beta_u >= Scalar(0);
     const Scalar t6 = p.X0 - y[0];
     if ((t5) && (t6*t6*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
@@ -250,17 +244,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     const Scalar t2 = c.c1 + c.d1 + c.k;
     const Scalar t3 = t2*y[0] - (c.c1 + c.d1)*r.y[0] + z[0] - r.y[1];
     const Scalar t4 = -r.y[0];
-    const Scalar t5 = y[0] + t4;
-    out[2] = (Scalar(0.25)*c.gamma_rho)*t3*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t3*t5*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(z[2] - c.rho_hat_max)) - (Scalar(1) + ctrlgen::side(-t3*t5*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(-z[2] + c.rho_hat_min)))*t5;
-    const Scalar t6 = t3*z[2] + z[1];
-    const Scalar t7 = t2*z[1]*z[2] + y[0] + t4;
-    out[3] = (Scalar(0.25)*c.gamma_theta)*t6*t7*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t6*t7*c.gamma_theta))*
-            (Scalar(1) + ctrlgen::side(z[3] - c.theta_hat_max)) - (Scalar(1) + ctrlgen::side(-t6*t7*c.gamma_theta))*
-            (Scalar(1) + ctrlgen::side(-z[3] + c.theta_hat_min)));
+    out[2] = ctrlgen::project(t3*(y[0] + t4)*c.gamma_rho, z[2], c.rho_hat_min, c.rho_hat_max);
+    out[3] = ctrlgen::project((t3*z[2] + z[1])*(t2*z[1]*z[2] + y[0] + t4)*c.gamma_theta, z[3], c.theta_hat_min,
+            c.theta_hat_max);
     return out;
 }
 
@@ -271,7 +257,8 @@ inline void prepare(Memory<Scalar>&, Scalar) noexcept {}
 // One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
 // u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
 // dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
-// of the step, itself only in side()).
+// of the step, itself only in side() or project(); rho_hat and theta_hat stopped at a projection bound the step
+// reaches).
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
@@ -284,37 +271,14 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
     const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
     const Scalar t2 = c.c1 + c.d1 + c.k;
-    const Scalar t3 = t2*y[0];
-    const Scalar t4 = -(c.c1 + c.d1)*r.y[0];
-    const Scalar t5 = -r.y[1];
-    const Scalar t6 = t3 + t4 + mid_eta + t5;
-    const Scalar t7 = t3 + t4 + memory.eta + t5;
-    const Scalar t8 = -r.y[0];
-    const Scalar t9 = y[0] + t8;
-    const Scalar t10 = Scalar(1) + ctrlgen::side(t7*t9*c.gamma_rho);
-    const Scalar t11 = -c.rho_hat_max;
-    const Scalar t12 = -t10*(Scalar(1) + ctrlgen::side(memory.rho_hat + t11));
-    const Scalar t13 = Scalar(1) + ctrlgen::side(-t7*t9*c.gamma_rho);
-    const Scalar t14 = -t13*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
-    const Scalar euler_rho_hat = (Scalar(0.25)*c.gamma_rho)*t6*(Scalar(4) + t12 + t14)*t9*dt + memory.rho_hat;
-    const Scalar next_rho_hat = (Scalar(0.125)*c.gamma_rho)*t6*
-            (Scalar(8) - t10*(Scalar(1) + ctrlgen::side(euler_rho_hat + t11)) + t12 - t13*
-            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t14)*t9*dt + memory.rho_hat;
+    const Scalar t3 = t2*y[0] - (c.c1 + c.d1)*r.y[0] + mid_eta - r.y[1];
+    const Scalar t4 = -r.y[0];
+    const Scalar next_rho_hat = ctrlgen::project_step(memory.rho_hat, t3*(y[0] + t4)*dt*c.gamma_rho, c.rho_hat_min,
+            c.rho_hat_max);
     const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
     const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
-    const Scalar t15 = t6*mid_rho_hat + mid_lambda;
-    const Scalar t16 = t2*mid_lambda*mid_rho_hat + y[0] + t8;
-    const Scalar t17 = t7*memory.rho_hat + memory.lambda;
-    const Scalar t18 = t2*memory.lambda*memory.rho_hat + y[0] + t8;
-    const Scalar t19 = Scalar(1) + ctrlgen::side(t17*t18*c.gamma_theta);
-    const Scalar t20 = -c.theta_hat_max;
-    const Scalar t21 = -t19*(Scalar(1) + ctrlgen::side(memory.theta_hat + t20));
-    const Scalar t22 = Scalar(1) + ctrlgen::side(-t17*t18*c.gamma_theta);
-    const Scalar t23 = -t22*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
-    const Scalar euler_theta_hat = (Scalar(0.25)*c.gamma_theta)*t15*t16*(Scalar(4) + t21 + t23)*dt + memory.theta_hat;
-    const Scalar next_theta_hat = (Scalar(0.125)*c.gamma_theta)*t15*t16*
-            (Scalar(8) - t19*(Scalar(1) + ctrlgen::side(euler_theta_hat + t20)) + t21 - t22*
-            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t23)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = ctrlgen::project_step(memory.theta_hat, (t3*mid_rho_hat + mid_lambda)*
+            (t2*mid_lambda*mid_rho_hat + y[0] + t4)*dt*c.gamma_theta, c.theta_hat_min, c.theta_hat_max);
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
     memory.eta = next_eta;
@@ -362,15 +326,9 @@ struct Coefficients {
     Scalar k2{};
     Scalar k3{};
     Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
 };
 
-// The 11 parameter-only coefficients at p and c.
+// The 5 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
@@ -380,17 +338,11 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     const Scalar t0 = c.c1 + c.d1 + c.k;
     k.k2 = t0*t0*c.d2;
     k.k3 = c.k*c.k;
-    k.k4 = Scalar(0.25)*c.gamma_rho;
-    k.k5 = -c.rho_hat_max;
-    k.k6 = Scalar(0.25)*c.gamma_theta;
-    k.k7 = -c.theta_hat_max;
-    k.k8 = Scalar(0.5)*c.k;
-    k.k9 = Scalar(0.125)*c.gamma_rho;
-    k.k10 = Scalar(0.125)*c.gamma_theta;
+    k.k4 = Scalar(0.5)*c.k;
     return k;
 }
 
-// 90 operations (arithmetic and calls, every mode's branch counted).
+// 65 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -407,24 +359,21 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.z2 = z2;
     const Scalar dalpha1_dy = -k.k0*memory.rho_hat;
     out.dalpha1_dy = dalpha1_dy;
-    const Scalar t3 = -memory.rho_hat;
-    const Scalar dalpha1_deta = t3;
+    const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
     const Scalar dalpha1_drho_hat = -k.k0*y[0] + k.k1*r.y[0] - memory.eta + r.y[1];
     out.dalpha1_drho_hat = dalpha1_drho_hat;
-    const Scalar t4 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
-    const Scalar x2_hat = t4;
+    const Scalar t3 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
+    const Scalar x2_hat = t3;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -k.k2*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 + (k.k3*y[0] + memory.eta*c.k)*
-            memory.rho_hat - t4*k.k0*memory.rho_hat - k.k4*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t1*t0*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat + k.k5)) - (Scalar(1) + ctrlgen::side(-t1*t0*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(t3 + c.rho_hat_min)))*t0*t1*t1 + k.k1*memory.rho_hat*r.y[1] - t0*
+    const Scalar beta_u = -k.k2*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
+            ctrlgen::project(t1*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (k.k3*y[0] + memory.eta*c.k)*memory.rho_hat - t3*k.k0*memory.rho_hat + k.k1*memory.rho_hat*r.y[1] - t0*
             memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
     out.beta_u = beta_u;
-    const bool t5 = beta_u >= Scalar(0);
-    const Scalar t6 = p.X0 - y[0];
-    if ((t5) && (t6*t6*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
+    const bool t4 = beta_u >= Scalar(0);
+    const Scalar t5 = p.X0 - y[0];
+    if ((t4) && (t5*t5*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
         out.mode = Mode::plus_limited;
         out.u[0] = c.input_limit;
         out.u[1] = Scalar(0);
@@ -434,9 +383,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         }
         return out;
     }
-    if (t5) {  // requested beta u >= 0: u1 = beta_u / beta
+    if (t4) {  // requested beta u >= 0: u1 = beta_u / beta
         out.mode = Mode::plus;
-        out.u[0] = t6*t6*beta_u;
+        out.u[0] = t5*t5*beta_u;
         out.u[1] = Scalar(0);
         if (!ctrlgen::all_finite(out.u, y[0])) {
             fault(out);
@@ -444,8 +393,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         }
         return out;
     }
-    const Scalar t7 = p.X0 + y[0];
-    if (-t7*t7*beta_u >= c.input_limit) {  // requested beta u < 0: u3 at its limit
+    const Scalar t6 = p.X0 + y[0];
+    if (-t6*t6*beta_u >= c.input_limit) {  // requested beta u < 0: u3 at its limit
         out.mode = Mode::minus_limited;
         out.u[0] = Scalar(0);
         out.u[1] = c.input_limit;
@@ -458,7 +407,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // minus: requested beta u < 0: u3 = beta_u / beta
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
-    out.u[1] = -t7*t7*beta_u;
+    out.u[1] = -t6*t6*beta_u;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -466,7 +415,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 82 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 57 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -475,12 +424,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t0 = k.k0*y[0] - k.k1*r.y[0] + memory.eta - r.y[1];
     const Scalar t1 = t0*memory.rho_hat + memory.lambda;
     const Scalar t2 = y[0] - r.y[0];
-    const Scalar beta_u = -k.k2*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 + (k.k3*y[0] + memory.eta*c.k)*
-            memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*memory.rho_hat - k.k4*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t0*t2*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(memory.rho_hat + k.k5)) - (Scalar(1) + ctrlgen::side(-t0*t2*c.gamma_rho))*
-            (Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min)))*t2*t0*t0 + k.k1*memory.rho_hat*r.y[1] - t2*
-            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
+    const Scalar beta_u = -k.k2*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
+            ctrlgen::project(t0*t2*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
+            (k.k3*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*
+            memory.rho_hat + k.k1*memory.rho_hat*r.y[1] - t2*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*
+            r.y[2];
     const bool t3 = beta_u >= Scalar(0);
     const Scalar t4 = p.X0 - y[0];
     if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
@@ -538,63 +486,37 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     out[1] = u[0]/(t0*t0) - u[1]/(t1*t1) - c.k*z[1];
     const Scalar t2 = k.k0*y[0] - k.k1*r.y[0] + z[0] - r.y[1];
     const Scalar t3 = -r.y[0];
-    const Scalar t4 = y[0] + t3;
-    out[2] = k.k4*t2*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t2*t4*c.gamma_rho))*(Scalar(1) + ctrlgen::side(z[2] + k.k5)) -
-            (Scalar(1) + ctrlgen::side(-t2*t4*c.gamma_rho))*(Scalar(1) + ctrlgen::side(-z[2] + c.rho_hat_min)))*t4;
-    const Scalar t5 = t2*z[2] + z[1];
-    const Scalar t6 = k.k0*z[1]*z[2] + y[0] + t3;
-    out[3] = k.k6*t5*t6*
-            (Scalar(4) - (Scalar(1) + ctrlgen::side(t5*t6*c.gamma_theta))*(Scalar(1) + ctrlgen::side(z[3] + k.k7)) -
-            (Scalar(1) + ctrlgen::side(-t5*t6*c.gamma_theta))*(Scalar(1) + ctrlgen::side(-z[3] + c.theta_hat_min)));
+    out[2] = ctrlgen::project(t2*(y[0] + t3)*c.gamma_rho, z[2], c.rho_hat_min, c.rho_hat_max);
+    out[3] = ctrlgen::project((t2*z[2] + z[1])*(k.k0*z[1]*z[2] + y[0] + t3)*c.gamma_theta, z[3], c.theta_hat_min,
+            c.theta_hat_max);
     return out;
 }
 
 // One control period: u = control(...) at y, applied and held for dt; the controller's states advance by dt with y and
 // u held: eta and lambda are linear in themselves (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a
 // dt/2) z'; rho_hat and theta_hat by the midpoint rule (second order: a rate reads the states before it at the middle
-// of the step, itself only in side()).
+// of the step, itself only in side() or project(); rho_hat and theta_hat stopped at a projection bound the step
+// reaches).
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
     const Control<Scalar> out = control(k, p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    const Scalar heun_gain0 = (Scalar(1) - k.k8*dt)*dt;
+    const Scalar heun_gain0 = (Scalar(1) - k.k4*dt)*dt;
     const Scalar next_eta = -(k.k3*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
     const Scalar t0 = p.X0 - y[0];
     const Scalar t1 = p.X0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
     const Scalar mid_eta = Scalar(0.5)*memory.eta + Scalar(0.5)*next_eta;
-    const Scalar t2 = k.k0*y[0];
-    const Scalar t3 = -k.k1*r.y[0];
-    const Scalar t4 = -r.y[1];
-    const Scalar t5 = t2 + t3 + mid_eta + t4;
-    const Scalar t6 = t2 + t3 + memory.eta + t4;
-    const Scalar t7 = -r.y[0];
-    const Scalar t8 = y[0] + t7;
-    const Scalar t9 = Scalar(1) + ctrlgen::side(t6*t8*c.gamma_rho);
-    const Scalar t10 = -t9*(Scalar(1) + ctrlgen::side(memory.rho_hat + k.k5));
-    const Scalar t11 = Scalar(1) + ctrlgen::side(-t6*t8*c.gamma_rho);
-    const Scalar t12 = -t11*(Scalar(1) + ctrlgen::side(-memory.rho_hat + c.rho_hat_min));
-    const Scalar euler_rho_hat = k.k4*t5*(Scalar(4) + t10 + t12)*t8*dt + memory.rho_hat;
-    const Scalar next_rho_hat = k.k9*t5*
-            (Scalar(8) - t9*(Scalar(1) + ctrlgen::side(euler_rho_hat + k.k5)) + t10 - t11*
-            (Scalar(1) + ctrlgen::side(-euler_rho_hat + c.rho_hat_min)) + t12)*t8*dt + memory.rho_hat;
+    const Scalar t2 = k.k0*y[0] - k.k1*r.y[0] + mid_eta - r.y[1];
+    const Scalar t3 = -r.y[0];
+    const Scalar next_rho_hat = ctrlgen::project_step(memory.rho_hat, t2*(y[0] + t3)*dt*c.gamma_rho, c.rho_hat_min,
+            c.rho_hat_max);
     const Scalar mid_lambda = Scalar(0.5)*memory.lambda + Scalar(0.5)*next_lambda;
     const Scalar mid_rho_hat = Scalar(0.5)*next_rho_hat + Scalar(0.5)*memory.rho_hat;
-    const Scalar t13 = t5*mid_rho_hat + mid_lambda;
-    const Scalar t14 = k.k0*mid_lambda*mid_rho_hat + y[0] + t7;
-    const Scalar t15 = t6*memory.rho_hat + memory.lambda;
-    const Scalar t16 = k.k0*memory.lambda*memory.rho_hat + y[0] + t7;
-    const Scalar t17 = Scalar(1) + ctrlgen::side(t15*t16*c.gamma_theta);
-    const Scalar t18 = -t17*(Scalar(1) + ctrlgen::side(memory.theta_hat + k.k7));
-    const Scalar t19 = Scalar(1) + ctrlgen::side(-t15*t16*c.gamma_theta);
-    const Scalar t20 = -t19*(Scalar(1) + ctrlgen::side(-memory.theta_hat + c.theta_hat_min));
-    const Scalar euler_theta_hat = k.k6*t13*t14*(Scalar(4) + t18 + t20)*dt + memory.theta_hat;
-    const Scalar next_theta_hat = k.k10*t13*t14*
-            (Scalar(8) - t17*(Scalar(1) + ctrlgen::side(euler_theta_hat + k.k7)) + t18 - t19*
-            (Scalar(1) + ctrlgen::side(-euler_theta_hat + c.theta_hat_min)) + t20)*dt + memory.theta_hat;
+    const Scalar next_theta_hat = ctrlgen::project_step(memory.theta_hat, (t2*mid_rho_hat + mid_lambda)*
+            (k.k0*mid_lambda*mid_rho_hat + y[0] + t3)*dt*c.gamma_theta, c.theta_hat_min, c.theta_hat_max);
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::plus_limited || out.mode == Mode::minus_limited;
     memory.eta = next_eta;

@@ -147,7 +147,7 @@ std::string model_header(const Model& model) {
     s += comment("", (model.title.empty() ? model.name : model.title) + (model.source.empty() ? "" : " (" + model.source + ")"));
     s += "// The plant: dx/dt = f(x) + g(x) u + disturbance terms, y = h(x).\n";
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n\n";
-    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 4, \"generated for ctrlgen runtime version 4\");\n\n";
+    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 5, \"generated for ctrlgen runtime version 5\");\n\n";
     s += "namespace " + model.name + " {\n\n";
     s += fmt::format("constexpr int kStates = {};\nconstexpr int kInputs = {};\nconstexpr int kDisturbances = {};\nconstexpr int kOutputs = {};\n\n", n, m, q, o);
     // The indices of x, u, d and y by name; with the spec's unit and doc of
@@ -285,11 +285,15 @@ std::vector<std::string> maskable_measurements(const Law& law, const std::string
         for (const ex& u : m.outputs) all += expanded(u);
         uses.push_back(all);
     }
-    std::vector<ex> masking;  // the arguments of sign() and side()
+    // The arguments of sign(), side() and project() (which stops an infinite rate at a bound).
+    std::vector<ex> masking;
     for (const ex& u : uses)
-        for (const_preorder_iterator it = u.preorder_begin(); it != u.preorder_end(); ++it)
-            if (is_a<function>(*it) && (ex_to<function>(*it).get_name() == "sign" || ex_to<function>(*it).get_name() == "side"))
-                masking.push_back(it->op(0));
+        for (const_preorder_iterator it = u.preorder_begin(); it != u.preorder_end(); ++it) {
+            if (!is_a<function>(*it)) continue;
+            const std::string name = ex_to<function>(*it).get_name();
+            if (name == "sign" || name == "side" || name == "project")
+                for (size_t k = 0; k < it->nops(); ++k) masking.push_back(it->op(k));
+        }
     std::vector<std::string> out;
     for (size_t i = 0; i < law.measurements.size(); ++i) {
         const ex& y = law.measurements[i].symbol;
@@ -971,6 +975,13 @@ ex substituted_outside_sides(const ex& e, const lst& values) {
     return outside(e);
 }
 
+// A rate project(r, z, low, high) of its own state z, with r free of z: step() takes the
+// midpoint step of r and stops it at the bound (ctrlgen::project_step).
+bool projected_rate(const ex& rate, const ex& z) {
+    return is_ex_the_function(rate, project) && rate.op(1).is_equal(z) && !depends_on(rate.op(0), lst{z}) &&
+           !depends_on(rate.op(2), lst{z}) && !depends_on(rate.op(3), lst{z});
+}
+
 // prepare() and step() up to the new values next_<state> (which the caller
 // stores) for states advanced as `plan` says (step_plan()). `arguments`:
 // control()'s, after the leading k.
@@ -984,8 +995,11 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
     if (!coefficients)
         s += "// Nothing to compute ahead for a step length (every controller has prepare(memory, dt)).\n"
              "template <typename Scalar>\ninline void prepare(Memory<Scalar>&, Scalar) noexcept {}\n\n";
-    std::vector<std::string> linear_names, midpoint_names;
+    std::vector<std::string> linear_names, midpoint_names, projected_names;
     for (size_t i = 0; i < n; ++i) (plan.linear[i] ? linear_names : midpoint_names).push_back(law.states[i].name);
+    for (size_t i = 0; i < n; ++i)
+        if (!plan.linear[i] && projected_rate(law.states[i].derivative.subs(signals), law.states[i].symbol))
+            projected_names.push_back(law.states[i].name);
     auto list = [](const std::vector<std::string>& names) {
         std::string t;
         for (size_t i = 0; i < names.size(); ++i) t += (i ? (i + 1 == names.size() ? " and " : ", ") : "") + names[i];
@@ -998,7 +1012,8 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
                " (z' = -a z + ...): Heun's step in closed form, z+ = z + dt (1 - a dt/2) z'";
     if (!midpoint_names.empty())
         what += (what.empty() ? "" : "; ") + list(midpoint_names) + " by the midpoint rule (second order: a rate reads the states before it at "
-                "the middle of the step, itself only in side())";
+                "the middle of the step, itself only in side() or project()" +
+                (projected_names.empty() ? std::string() : "; " + list(projected_names) + " stopped at a projection bound the step reaches") + ")";
     s += comment("", "One control period: u = control(...) at " + measured + ", applied and held for dt; the controller's "
                      "states advance by dt with " + measured + " and u held: " + what + ".");
     s += signature;
@@ -1048,6 +1063,14 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
             targets.push_back({"const Scalar " + mid[l].get_name(), (law.states[l].symbol + next[l]) / 2});
             middle.append(law.states[l].symbol == mid[l]);
             has_mid[l] = true;
+        }
+        // A projected rate, project(r, z, low, high) with r free of z: the midpoint step of r, stopped
+        // at the bound it reaches within the step (second order, and where the exact solution stops).
+        const ex& z = law.states[j].symbol;
+        if (projected_rate(rate, z)) {
+            targets.push_back({"const Scalar " + next[j].get_name(),
+                               project_step(z, dt * rate.op(0).subs(middle), rate.op(2), rate.op(3))});
+            continue;
         }
         // The state's own value, which its rate reads only in side() (where a projection stops it), by
         // Heun's method: at the start and at the end of an Euler step (a full step where both agree).

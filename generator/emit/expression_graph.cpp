@@ -498,7 +498,7 @@ std::string CppBlock::text_of(int id) {
             return "std::pow(" + print(n.args[0], true) + ", " + scalar_literal(n.value) + ")";
         }
         case Term::Op::call: {
-            std::string name = (n.name == "sign" || n.name == "side") ? "ctrlgen::" + n.name : "std::" + n.name;
+            std::string name = (n.name == "sign" || n.name == "side" || n.name.rfind("project", 0) == 0) ? "ctrlgen::" + n.name : "std::" + n.name;
             std::string s = name + "(";
             for (size_t i = 0; i < n.args.size(); ++i) s += (i ? ", " : "") + print(n.args[i], true);
             ++operations_;

@@ -125,7 +125,8 @@ std::string print(const Term& t) {
         }
         case Term::Op::call: {
             if (t.name == "abs") return "\\left|" + print(t.args[0]) + "\\right|";
-            std::string name = (t.name == "sign" || t.name == "side") ? "\\operatorname{" + t.name + "}" : "\\" + t.name;
+            const bool ours = t.name == "sign" || t.name == "side" || t.name == "project";
+            std::string name = ours ? "\\operatorname{" + t.name + "}" : "\\" + t.name;
             if (t.name == "atan2" || t.name == "pow") name = "\\operatorname{" + t.name + "}";
             std::string s = name + "\\left(";
             for (size_t i = 0; i < t.args.size(); ++i) s += (i ? ", " : "") + print(t.args[i]);

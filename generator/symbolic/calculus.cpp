@@ -78,12 +78,91 @@ void side_print_latex(const ex& arg, const print_context& c) {
     c.s << ")";
 }
 
+// Whether project(rate, estimate, low, high) stops at these numbers.
+bool project_stops(const numeric& rate, const numeric& estimate, const numeric& low, const numeric& high) {
+    return (estimate >= high && !rate.is_negative()) || (estimate <= low && !rate.is_positive());
+}
+
+bool all_real(std::initializer_list<ex> args) {
+    for (const ex& a : args)
+        if (!is_exactly_a<numeric>(a) || !ex_to<numeric>(a).is_real()) return false;
+    return true;
+}
+
+ex project_eval(const ex& rate, const ex& estimate, const ex& low, const ex& high) {
+    if (rate.is_zero()) return 0;
+    if (all_real({rate, estimate, low, high}))
+        return project_stops(ex_to<numeric>(rate), ex_to<numeric>(estimate), ex_to<numeric>(low), ex_to<numeric>(high))
+            ? ex(0) : rate;
+    return project(rate, estimate, low, high).hold();
+}
+
+ex project_evalf(const ex& rate, const ex& estimate, const ex& low, const ex& high) {
+    return project_eval(rate.evalf(), estimate.evalf(), low.evalf(), high.evalf());
+}
+
+// d/d rate: 1 where the projection passes the rate, 0 where it stops it.
+ex project_derivative(const ex& rate, const ex& estimate, const ex& low, const ex& high, unsigned parameter) {
+    if (parameter != 0) return 0;
+    auto holds = [](const ex& e) { return (1 + side(e)) / 2; };  // 1 where e >= 0
+    return 1 - holds(estimate - high) * holds(rate) - holds(low - estimate) * holds(-rate);
+}
+
+void print_latex_call(const char* name, std::initializer_list<ex> args, const print_context& c) {
+    c.s << "\\operatorname{" << name << "}(";
+    bool first = true;
+    for (const ex& a : args) {
+        if (!first) c.s << ", ";
+        first = false;
+        a.print(c);
+    }
+    c.s << ")";
+}
+
+void project_print_latex(const ex& r, const ex& e, const ex& l, const ex& h, const print_context& c) {
+    print_latex_call("project", {r, e, l, h}, c);
+}
+
+ex project_step_eval(const ex& estimate, const ex& increment, const ex& low, const ex& high) {
+    if (all_real({estimate, increment, low, high})) {
+        const numeric z = ex_to<numeric>(estimate), d = ex_to<numeric>(increment);
+        const numeric lo = ex_to<numeric>(low), hi = ex_to<numeric>(high);
+        const numeric next = project_stops(d, z, lo, hi) ? z : z + d;
+        if (next > hi && z <= hi) return hi;
+        if (next < lo && z >= lo) return lo;
+        return next;
+    }
+    return project_step(estimate, increment, low, high).hold();
+}
+
+ex project_step_evalf(const ex& estimate, const ex& increment, const ex& low, const ex& high) {
+    return project_step_eval(estimate.evalf(), increment.evalf(), low.evalf(), high.evalf());
+}
+
+ex project_step_derivative(const ex&, const ex&, const ex&, const ex&, unsigned) {
+    throw std::logic_error("project_step() is not differentiated");
+}
+
+void project_step_print_latex(const ex& z, const ex& d, const ex& l, const ex& h, const print_context& c) {
+    print_latex_call("project\\_step", {z, d, l, h}, c);
+}
+
 }  // namespace
 
 REGISTER_FUNCTION(side, eval_func(side_eval)
                             .evalf_func(side_evalf)
                             .derivative_func(sign_derivative)
                             .print_func<print_latex>(side_print_latex))
+
+REGISTER_FUNCTION(project, eval_func(project_eval)
+                               .evalf_func(project_evalf)
+                               .derivative_func(project_derivative)
+                               .print_func<print_latex>(project_print_latex))
+
+REGISTER_FUNCTION(project_step, eval_func(project_step_eval)
+                                    .evalf_func(project_step_evalf)
+                                    .derivative_func(project_step_derivative)
+                                    .print_func<print_latex>(project_step_print_latex))
 
 REGISTER_FUNCTION(sign, eval_func(sign_eval)
                             .evalf_func(sign_evalf)

@@ -16,6 +16,16 @@ DECLARE_FUNCTION_1P(sign)
 // side(x): 1 for x >= 0, -1 for x < 0; a sign that is never 0, for laws that
 // must pick a side of a singular set even on it.
 DECLARE_FUNCTION_1P(side)
+// project(rate, estimate, low, high): rate, or 0 where the estimate is at or
+// beyond a bound and the rate points further out (ctrlgen::project of the
+// runtime): the projection of an adaptation law. d/d rate is 1 where it is
+// not stopped, 0 where it is; d/d estimate, low, high are 0 almost everywhere.
+DECLARE_FUNCTION_4P(project)
+// project_step(estimate, increment, low, high): one step of a projected
+// estimate (ctrlgen::project_step): estimate + project(increment, ...),
+// stopped at a bound it crosses from inside. Written by the emitter into
+// step(), never differentiated.
+DECLARE_FUNCTION_4P(project_step)
 
 // The functions a spec expression may call: GiNaC's own, with `sign` added.
 const GiNaC::prototype_table& spec_functions();

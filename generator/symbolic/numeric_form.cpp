@@ -124,6 +124,8 @@ std::uint32_t NumericForm::compile(const ex& e) {
             {[](const ex& f) { return is_ex_the_function(f, abs); }, Op::abs},
             {[](const ex& f) { return is_ex_the_function(f, sign); }, Op::sign},
             {[](const ex& f) { return is_ex_the_function(f, side); }, Op::side},
+            {[](const ex& f) { return is_ex_the_function(f, project); }, Op::project},
+            {[](const ex& f) { return is_ex_the_function(f, project_step); }, Op::project_step},
         };
         const Entry* found = nullptr;
         for (const Entry& entry : table)
@@ -139,6 +141,23 @@ std::uint32_t NumericForm::compile(const ex& e) {
     seen_.emplace(e, index);
     return index;
 }
+
+namespace {
+
+// ctrlgen::project and ctrlgen::project_step of the runtime, in double.
+double project_value(double rate, double estimate, double low, double high) {
+    const bool stopped = (estimate >= high && rate >= 0) || (estimate <= low && rate <= 0);
+    return stopped ? 0.0 : rate;
+}
+
+double project_step_value(double estimate, double increment, double low, double high) {
+    const double next = estimate + project_value(increment, estimate, low, high);
+    if (next > high && estimate <= high) return high;
+    if (next < low && estimate >= low) return low;
+    return next;
+}
+
+}  // namespace
 
 std::vector<double> NumericForm::evaluate(const std::vector<double>& point) const {
     if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
@@ -180,6 +199,8 @@ std::vector<double> NumericForm::evaluate(const std::vector<double>& point) cons
         case Op::abs: v[i] = std::fabs(a(0)); break;
         case Op::sign: v[i] = std::isnan(a(0)) ? NAN : (a(0) > 0) - (a(0) < 0); break;
         case Op::side: v[i] = std::isnan(a(0)) ? NAN : (a(0) < 0 ? -1 : 1); break;
+        case Op::project: v[i] = project_value(a(0), a(1), a(2), a(3)); break;
+        case Op::project_step: v[i] = project_step_value(a(0), a(1), a(2), a(3)); break;
         }
     }
     std::vector<double> out;
@@ -313,6 +334,16 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
             error = std::fabs(a(0)) > e(0) ? 0 : infinity;
             if (std::isnan(a(0))) value = NAN;
             break;
+        case Op::project:
+        case Op::project_step: {
+            // Exact where no comparison is in doubt; unknown (infinite) where one is.
+            const size_t r = n.op == Op::project ? 0 : 1, z = n.op == Op::project ? 1 : 0;
+            const bool sure = std::fabs(a(r)) > e(r) && std::fabs(a(z) - a(2)) > e(z) + e(2) &&
+                              std::fabs(a(z) - a(3)) > e(z) + e(3);
+            value = n.op == Op::project ? project_value(a(0), a(1), a(2), a(3)) : project_step_value(a(0), a(1), a(2), a(3));
+            error = sure ? e(0) + (n.op == Op::project ? 0 : e(1) + 2 * u * std::fabs(value)) : infinity;
+            break;
+        }
         }
         if (std::isnan(value)) error = infinity;
         v[i] = {value, error};
@@ -375,6 +406,8 @@ std::optional<std::vector<numeric>> NumericForm::evaluate_precise(const std::vec
             case Op::abs: r = abs(a(0)); break;
             case Op::sign: r = a(0).is_zero() ? 0 : (a(0).is_positive() ? 1 : -1); break;
             case Op::side: r = a(0).is_negative() ? -1 : 1; break;
+            case Op::project: r = ex_to<numeric>(project(a(0), a(1), a(2), a(3))); break;
+            case Op::project_step: r = ex_to<numeric>(project_step(a(0), a(1), a(2), a(3))); break;
             }
             if (!r.is_real()) return std::nullopt;
             v[i] = r;

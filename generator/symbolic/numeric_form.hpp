@@ -46,7 +46,8 @@ public:
 private:
     enum class Op : std::uint8_t {
         constant, named_constant, variable, add, mul, power_integer, power,
-        exp, log, sin, cos, tan, asin, acos, atan, atan2, sinh, cosh, tanh, abs, sign, side
+        exp, log, sin, cos, tan, asin, acos, atan, atan2, sinh, cosh, tanh, abs, sign, side,
+        project, project_step
     };
     struct Node {
         Op op = Op::constant;

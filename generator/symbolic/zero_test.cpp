@@ -79,7 +79,8 @@ std::vector<double> to_doubles(const std::vector<numeric>& point) {
     return out;
 }
 
-bool nonsmooth(const ex& e) { return e.has(abs(wild())) || e.has(sign(wild())) || e.has(side(wild())); }
+bool nonsmooth(const ex& e) { return e.has(abs(wild())) || e.has(sign(wild())) || e.has(side(wild())) ||
+                                     e.has(project(wild(0), wild(1), wild(2), wild(3))); }
 
 bool symbolic_zero(const ex& e) {
     const ex s = simplify(e);

@@ -110,9 +110,10 @@ std::string latex_name(const std::string& name) {
 // projection of adaptive control, which keeps the estimates bounded under
 // disturbances and unmodelled coupling and does not increase V when the true
 // value is inside (the stopped term has the favourable sign).
+// ctrlgen::project of the runtime, which step() advances to second order and
+// stops at the bound (project_step).
 ex projected(const ex& rate, const ex& estimate, const ex& low, const ex& high) {
-    auto holds = [](const ex& e) { return (1 + side(e)) / 2; };  // 1 where e >= 0
-    return rate * (1 - holds(estimate - high) * holds(rate) - holds(low - estimate) * holds(-rate));
+    return project(rate, estimate, low, high);
 }
 
 
@@ -499,7 +500,8 @@ void add_report(const Model& model, Law& law, const Design& design, const ex& ap
                           {{"\\dot{\\hat\\rho}", design.rho_hat_update}, {"\\dot{\\hat\\theta}", design.theta_hat_update}}});
     if (design.range)
         law.report.push_back({fmt::format("Both updates are projected onto [{}, {}] times the nominal values: an update that would "
-                                          "take an estimate out stops there.",
+                                          "take an estimate out stops there: project(rate, estimate, low, high) is the rate, "
+                                          "or 0 where the estimate is at a bound and the rate points further out.",
                                           design.range->first, design.range->second),
                               {}});
     law.report.push_back({"With both update laws (eps for eps_1; |eps|^2 >= eps_1^2 bounds the rest):", {{"\\dot V \\le", design.V_closed_z}}});

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdint>
 
-#define CTRLGEN_RUNTIME_VERSION 4
+#define CTRLGEN_RUNTIME_VERSION 5
 
 namespace ctrlgen {
 
@@ -83,6 +83,26 @@ constexpr Scalar sign(Scalar x) noexcept {
 template <typename Scalar>
 constexpr Scalar side(Scalar x) noexcept {
     return x < Scalar(0) ? Scalar(-1) : Scalar(1);
+}
+
+// The projection of an adaptation law: rate, or 0 where the estimate is at or
+// beyond a bound of [low, high] and the rate points further out. A NaN rate
+// passes through (a fault stays visible).
+template <typename Scalar>
+constexpr Scalar project(Scalar rate, Scalar estimate, Scalar low, Scalar high) noexcept {
+    const bool stopped = (estimate >= high && rate >= Scalar(0)) || (estimate <= low && rate <= Scalar(0));
+    return stopped ? Scalar(0) : rate;
+}
+
+// One step of a projected estimate: estimate + increment, held where
+// project() stops the rate (increment = dt times the rate), and stopped at a
+// bound the step crosses from inside: where the exact solution stops.
+template <typename Scalar>
+constexpr Scalar project_step(Scalar estimate, Scalar increment, Scalar low, Scalar high) noexcept {
+    const Scalar next = estimate + project(increment, estimate, low, high);
+    if (next > high && estimate <= high) return high;
+    if (next < low && estimate >= low) return low;
+    return next;
 }
 
 // x clamped to [lo, hi].
