@@ -96,7 +96,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 175 operations (arithmetic and calls, every mode's branch counted).
+// 174 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -138,7 +138,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.phi_u1 = phi_u1;
     const Scalar t16 = ctrlgen::sign(s);
     const Scalar t17 = Scalar(-0.5)*t16;
-    const Scalar t18 = p.eps + xi_star_u1;
+    const Scalar t18 = p.eps + xi_star_u1 + xi_star_u2;
     const Scalar t19 = Scalar(1)/t18;
     const Scalar h_u1 = (Scalar(-0.5) + t17)*t2*t19*ds_dt - (y[1] + t11)*p.R;
     out.h_u1 = h_u1;
@@ -151,13 +151,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t7*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t21 = p.eps + xi_star_u2;
-    const Scalar t22 = Scalar(1)/t21;
-    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t22*ds_dt - (y[2] + t11)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t19*ds_dt - (y[2] + t11)*p.R;
     out.h_u2 = h_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t7*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t22;
+    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t19;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -180,7 +178,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 175 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 174 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -213,7 +211,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t4*p.k;
     const Scalar t16 = ctrlgen::sign(s);
     const Scalar t17 = Scalar(-0.5)*t16;
-    const Scalar t18 = p.eps + xi_star_u1;
+    const Scalar t18 = p.eps + xi_star_u1 + xi_star_u2;
     const Scalar t19 = Scalar(1)/t18;
     const Scalar h_u1 = (Scalar(-0.5) + t17)*t2*t19*ds_dt - (y[1] + t11)*p.R;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t4*p.k;
@@ -221,11 +219,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar w_u1_x2 = (-t9*t2 + (Scalar(0.5) + t20)*t10*ds_dx2)*t3*t19;
     const Scalar e_u2 = y[2] + t11 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t7*p.k;
-    const Scalar t21 = p.eps + xi_star_u2;
-    const Scalar t22 = Scalar(1)/t21;
-    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t22*ds_dt - (y[2] + t11)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t19*ds_dt - (y[2] + t11)*p.R;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t7*p.k;
-    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t22;
+    const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t19;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
@@ -316,7 +312,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 166 operations (arithmetic and calls, every mode's branch counted).
+// 165 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -355,7 +351,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.phi_u1 = phi_u1;
     const Scalar t11 = ctrlgen::sign(s);
     const Scalar t12 = Scalar(-0.5)*t11;
-    const Scalar t13 = p.eps + xi_star_u1;
+    const Scalar t13 = p.eps + xi_star_u1 + xi_star_u2;
     const Scalar t14 = Scalar(1)/t13;
     const Scalar h_u1 = (Scalar(-0.5) + t12)*t0*t14*ds_dt - (y[1] + k.k3)*p.R;
     out.h_u1 = h_u1;
@@ -368,13 +364,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t5*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t16 = p.eps + xi_star_u2;
-    const Scalar t17 = Scalar(1)/t16;
-    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t17*ds_dt - (y[2] + k.k3)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t14*ds_dt - (y[2] + k.k3)*p.R;
     out.h_u2 = h_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t5*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t17;
+    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t14;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -397,7 +391,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 166 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 165 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -427,7 +421,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t2*p.k;
     const Scalar t11 = ctrlgen::sign(s);
     const Scalar t12 = Scalar(-0.5)*t11;
-    const Scalar t13 = p.eps + xi_star_u1;
+    const Scalar t13 = p.eps + xi_star_u1 + xi_star_u2;
     const Scalar t14 = Scalar(1)/t13;
     const Scalar h_u1 = (Scalar(-0.5) + t12)*t0*t14*ds_dt - (y[1] + k.k3)*p.R;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t2*p.k;
@@ -435,11 +429,9 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar w_u1_x2 = (-t6*t0 + (Scalar(0.5) + t15)*t7*ds_dx2)*t1*t14;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t5*p.k;
-    const Scalar t16 = p.eps + xi_star_u2;
-    const Scalar t17 = Scalar(1)/t16;
-    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t17*ds_dt - (y[2] + k.k3)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t14*ds_dt - (y[2] + k.k3)*p.R;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t5*p.k;
-    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t17;
+    const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t14;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;

@@ -198,7 +198,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 960 operations (arithmetic and calls, every mode's branch counted).
+// 956 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -349,7 +349,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t71 = Scalar(0.5)*y[0];
     const Scalar t72 = ctrlgen::sign(s1);
     const Scalar t73 = Scalar(1) + t72;
-    const Scalar t74 = p.eps + xi_star_u1;
+    const Scalar t74 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t75 = Scalar(1)/t74;
     const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
     out.h_u1 = h_u1;
@@ -374,7 +374,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t82 = Scalar(0.5)*y[1];
     const Scalar t83 = ctrlgen::sign(s2);
     const Scalar t84 = Scalar(1) + t83;
-    const Scalar t85 = p.eps + xi_star_u2;
+    const Scalar t85 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t86 = Scalar(1)/t85;
     const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
     out.h_u2 = h_u2;
@@ -394,122 +394,114 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     out.phi_u3 = phi_u3;
     const Scalar t90 = Scalar(1) - t72;
-    const Scalar t91 = p.eps + xi_star_u3;
-    const Scalar t92 = Scalar(1)/t91;
-    const Scalar h_u3 = (t69 + t79 + t71)*t90*t92*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t93 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t93*t9*p.k;
+    const Scalar t91 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t91*t9*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t92;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t75;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t77*t93*t9;
+    const Scalar g_u3_w_y = t77*t91*t9;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t92;
+    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t75;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t94 = Scalar(1) - t83;
-    const Scalar t95 = p.eps + xi_star_u4;
-    const Scalar t96 = Scalar(1)/t95;
-    const Scalar h_u4 = (t81 + t79 + t82)*t94*t96*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar t92 = Scalar(1) - t83;
+    const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t97 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t97*t16*p.k;
+    const Scalar t93 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t93*t16*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t96;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t86;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t77*t97*t16;
+    const Scalar g_u4_w_x = -t77*t93*t16;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t94*ds2_dw_x - t44*p.l)*t96;
+    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t92*ds2_dw_x - t44*p.l)*t86;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t98 = ctrlgen::sign(s3);
-    const Scalar t99 = Scalar(1) + t98;
-    const Scalar t100 = p.eps + xi_star_u5;
-    const Scalar t101 = Scalar(1)/t100;
-    const Scalar h_u5 = (t78 + t70 + t71)*t99*t101*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar t94 = ctrlgen::sign(s3);
+    const Scalar t95 = Scalar(1) + t94;
+    const Scalar t96 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t97 = Scalar(1)/t96;
+    const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t102 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t102*t27*p.k;
+    const Scalar t98 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t98*t27*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t98)*t47*ds3_dv_xG)*t26*t101;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t94)*t47*ds3_dv_xG)*t26*t97;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t77*t102*t27;
+    const Scalar g_u5_w_y = t77*t98*t27;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t99*ds3_dw_y + t46*p.l)*t101;
+    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t95*ds3_dw_y + t46*p.l)*t97;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t103 = ctrlgen::sign(s4);
-    const Scalar t104 = Scalar(1) + t103;
-    const Scalar t105 = p.eps + xi_star_u6;
-    const Scalar t106 = Scalar(1)/t105;
-    const Scalar h_u6 = (t88 + t70 + t82)*t104*t106*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar t99 = ctrlgen::sign(s4);
+    const Scalar t100 = Scalar(1) + t99;
+    const Scalar t101 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t102 = Scalar(1)/t101;
+    const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t107 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t107*t30*p.k;
+    const Scalar t103 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t103*t30*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t103)*t52*ds4_dv_yG)*t29*t106;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t99)*t52*ds4_dv_yG)*t29*t102;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t77*t107*t30;
+    const Scalar g_u6_w_x = -t77*t103*t30;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t104*ds4_dw_x - t51*p.l)*t106;
+    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t100*ds4_dw_x - t51*p.l)*t102;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t108 = Scalar(1) - t98;
-    const Scalar t109 = p.eps + xi_star_u7;
-    const Scalar t110 = Scalar(1)/t109;
-    const Scalar h_u7 = (t78 + t79 + t71)*t108*t110*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar t104 = Scalar(1) - t94;
+    const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t111 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t111*t24*p.k;
+    const Scalar t105 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t105*t24*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t98)*t50*ds3_dv_xG)*t23*t110;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t94)*t50*ds3_dv_xG)*t23*t97;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t77*t111*t24;
+    const Scalar g_u7_w_y = -t77*t105*t24;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t108*ds3_dw_y - t49*p.l)*t110;
+    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t104*ds3_dw_y - t49*p.l)*t97;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t112 = Scalar(1) - t103;
-    const Scalar t113 = p.eps + xi_star_u8;
-    const Scalar t114 = Scalar(1)/t113;
-    const Scalar h_u8 = (t88 + t79 + t82)*t112*t114*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar t106 = Scalar(1) - t99;
+    const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t115 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t115*t33*p.k;
+    const Scalar t107 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t107*t33*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t103)*t55*ds4_dv_yG)*t32*t114;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t99)*t55*ds4_dv_yG)*t32*t102;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t77*t115*t33;
+    const Scalar g_u8_w_x = t77*t107*t33;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t112*ds4_dw_x + t54*p.l)*t114;
+    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t106*ds4_dw_x + t54*p.l)*t102;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t116 = e_u1*phi_u1;
-    const Scalar t117 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t116 + t117 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t108 = e_u1*phi_u1;
+    const Scalar t109 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t108 + t109 + e_u5*phi_u5 + e_u7*phi_u7;
     out.f_e_f_x = f_e_f_x;
-    const Scalar t118 = e_u2*phi_u2;
-    const Scalar t119 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t118 + t119 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar t110 = e_u2*phi_u2;
+    const Scalar t111 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t110 + t111 + e_u6*phi_u6 + e_u8*phi_u8;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (t116 + t117 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_y = (t108 + t109 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(t118 + t119 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar f_e_tau_x = -(t110 + t111 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
@@ -551,28 +543,28 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t120 = Scalar(0.25)*p.l;
-    const Scalar t121 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t122 = -t120*bpq_tau_y + t121;
-    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
+    const Scalar t112 = Scalar(0.25)*p.l;
+    const Scalar t113 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t114 = -t112*bpq_tau_y + t113;
+    out.u[0] = t114*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
             qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
-    const Scalar t123 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t124 = t120*bpq_tau_x + t123;
-    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
+    const Scalar t115 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t116 = t112*bpq_tau_x + t115;
+    out.u[1] = t116*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
             qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
+    out.u[2] = t114*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
             qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
+    out.u[3] = t116*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
             qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t125 = t120*bpq_tau_y + t121;
-    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
+    const Scalar t117 = t112*bpq_tau_y + t113;
+    out.u[4] = t117*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
             qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t126 = -t120*bpq_tau_x + t123;
-    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
+    const Scalar t118 = -t112*bpq_tau_x + t115;
+    out.u[5] = t118*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
             qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
+    out.u[6] = t117*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
             qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
+    out.u[7] = t118*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
             qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
@@ -581,7 +573,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 960 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 956 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -698,7 +690,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t71 = Scalar(0.5)*y[0];
     const Scalar t72 = ctrlgen::sign(s1);
     const Scalar t73 = Scalar(1) + t72;
-    const Scalar t74 = p.eps + xi_star_u1;
+    const Scalar t74 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t75 = Scalar(1)/t74;
     const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
     const Scalar t76 = Scalar(2)*y[4] - e_u1;
@@ -716,7 +708,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t82 = Scalar(0.5)*y[1];
     const Scalar t83 = ctrlgen::sign(s2);
     const Scalar t84 = Scalar(1) + t83;
-    const Scalar t85 = p.eps + xi_star_u2;
+    const Scalar t85 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t86 = Scalar(1)/t85;
     const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
     const Scalar t87 = Scalar(2)*y[5] - e_u2;
@@ -729,79 +721,71 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar e_u3 = y[6] + t37 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     const Scalar t90 = Scalar(1) - t72;
-    const Scalar t91 = p.eps + xi_star_u3;
-    const Scalar t92 = Scalar(1)/t91;
-    const Scalar h_u3 = (t69 + t79 + t71)*t90*t92*ds1_dt - (y[6] + t37)*p.R;
-    const Scalar t93 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t93*t9*p.k;
-    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t92;
-    const Scalar g_u3_w_y = t77*t93*t9;
-    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t92;
+    const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar t91 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t91*t9*p.k;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t75;
+    const Scalar g_u3_w_y = t77*t91*t9;
+    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t75;
     const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
-    const Scalar t94 = Scalar(1) - t83;
-    const Scalar t95 = p.eps + xi_star_u4;
-    const Scalar t96 = Scalar(1)/t95;
-    const Scalar h_u4 = (t81 + t79 + t82)*t94*t96*ds2_dt - (y[7] + t37)*p.R;
-    const Scalar t97 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t97*t16*p.k;
-    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t96;
-    const Scalar g_u4_w_x = -t77*t97*t16;
-    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t94*ds2_dw_x - t44*p.l)*t96;
+    const Scalar t92 = Scalar(1) - t83;
+    const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar t93 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t93*t16*p.k;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t86;
+    const Scalar g_u4_w_x = -t77*t93*t16;
+    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t92*ds2_dw_x - t44*p.l)*t86;
     const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
-    const Scalar t98 = ctrlgen::sign(s3);
-    const Scalar t99 = Scalar(1) + t98;
-    const Scalar t100 = p.eps + xi_star_u5;
-    const Scalar t101 = Scalar(1)/t100;
-    const Scalar h_u5 = (t78 + t70 + t71)*t99*t101*ds3_dt - (y[8] + t37)*p.R;
-    const Scalar t102 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t102*t27*p.k;
-    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t98)*t47*ds3_dv_xG)*t26*t101;
-    const Scalar g_u5_w_y = t77*t102*t27;
-    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t99*ds3_dw_y + t46*p.l)*t101;
+    const Scalar t94 = ctrlgen::sign(s3);
+    const Scalar t95 = Scalar(1) + t94;
+    const Scalar t96 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t97 = Scalar(1)/t96;
+    const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar t98 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t98*t27*p.k;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t94)*t47*ds3_dv_xG)*t26*t97;
+    const Scalar g_u5_w_y = t77*t98*t27;
+    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t95*ds3_dw_y + t46*p.l)*t97;
     const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
-    const Scalar t103 = ctrlgen::sign(s4);
-    const Scalar t104 = Scalar(1) + t103;
-    const Scalar t105 = p.eps + xi_star_u6;
-    const Scalar t106 = Scalar(1)/t105;
-    const Scalar h_u6 = (t88 + t70 + t82)*t104*t106*ds4_dt - (y[9] + t37)*p.R;
-    const Scalar t107 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t107*t30*p.k;
-    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t103)*t52*ds4_dv_yG)*t29*t106;
-    const Scalar g_u6_w_x = -t77*t107*t30;
-    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t104*ds4_dw_x - t51*p.l)*t106;
+    const Scalar t99 = ctrlgen::sign(s4);
+    const Scalar t100 = Scalar(1) + t99;
+    const Scalar t101 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t102 = Scalar(1)/t101;
+    const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar t103 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t103*t30*p.k;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t99)*t52*ds4_dv_yG)*t29*t102;
+    const Scalar g_u6_w_x = -t77*t103*t30;
+    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t100*ds4_dw_x - t51*p.l)*t102;
     const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
-    const Scalar t108 = Scalar(1) - t98;
-    const Scalar t109 = p.eps + xi_star_u7;
-    const Scalar t110 = Scalar(1)/t109;
-    const Scalar h_u7 = (t78 + t79 + t71)*t108*t110*ds3_dt - (y[10] + t37)*p.R;
-    const Scalar t111 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t111*t24*p.k;
-    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t98)*t50*ds3_dv_xG)*t23*t110;
-    const Scalar g_u7_w_y = -t77*t111*t24;
-    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t108*ds3_dw_y - t49*p.l)*t110;
+    const Scalar t104 = Scalar(1) - t94;
+    const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar t105 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t105*t24*p.k;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t94)*t50*ds3_dv_xG)*t23*t97;
+    const Scalar g_u7_w_y = -t77*t105*t24;
+    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t104*ds3_dw_y - t49*p.l)*t97;
     const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
-    const Scalar t112 = Scalar(1) - t103;
-    const Scalar t113 = p.eps + xi_star_u8;
-    const Scalar t114 = Scalar(1)/t113;
-    const Scalar h_u8 = (t88 + t79 + t82)*t112*t114*ds4_dt - (y[11] + t37)*p.R;
-    const Scalar t115 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t115*t33*p.k;
-    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t103)*t55*ds4_dv_yG)*t32*t114;
-    const Scalar g_u8_w_x = t77*t115*t33;
-    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t112*ds4_dw_x + t54*p.l)*t114;
-    const Scalar t116 = e_u1*phi_u1;
-    const Scalar t117 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t116 + t117 + e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar t118 = e_u2*phi_u2;
-    const Scalar t119 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t118 + t119 + e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar f_e_tau_y = (t116 + t117 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
-    const Scalar f_e_tau_x = -(t118 + t119 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar t106 = Scalar(1) - t99;
+    const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar t107 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t107*t33*p.k;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t99)*t55*ds4_dv_yG)*t32*t102;
+    const Scalar g_u8_w_x = t77*t107*t33;
+    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t106*ds4_dw_x + t54*p.l)*t102;
+    const Scalar t108 = e_u1*phi_u1;
+    const Scalar t109 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t108 + t109 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t110 = e_u2*phi_u2;
+    const Scalar t111 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t110 + t111 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t108 + t109 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t110 + t111 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
@@ -826,28 +810,28 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t120 = Scalar(0.25)*p.l;
-    const Scalar t121 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t122 = -t120*bpq_tau_y + t121;
-    out.u[0] = t122*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
+    const Scalar t112 = Scalar(0.25)*p.l;
+    const Scalar t113 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t114 = -t112*bpq_tau_y + t113;
+    out.u[0] = t114*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
             qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
-    const Scalar t123 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t124 = t120*bpq_tau_x + t123;
-    out.u[1] = t124*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
+    const Scalar t115 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t116 = t112*bpq_tau_x + t115;
+    out.u[1] = t116*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
             qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t122*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
+    out.u[2] = t114*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
             qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t124*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
+    out.u[3] = t116*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
             qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t125 = t120*bpq_tau_y + t121;
-    out.u[4] = t125*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
+    const Scalar t117 = t112*bpq_tau_y + t113;
+    out.u[4] = t117*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
             qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t126 = -t120*bpq_tau_x + t123;
-    out.u[5] = t126*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
+    const Scalar t118 = -t112*bpq_tau_x + t115;
+    out.u[5] = t118*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
             qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t125*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
+    out.u[6] = t117*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
             qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t126*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
+    out.u[7] = t118*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
             qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
@@ -979,7 +963,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 930 operations (arithmetic and calls, every mode's branch counted).
+// 926 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1122,7 +1106,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t61 = Scalar(0.5)*y[0];
     const Scalar t62 = ctrlgen::sign(s1);
     const Scalar t63 = Scalar(1) + t62;
-    const Scalar t64 = p.eps + xi_star_u1;
+    const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
     out.h_u1 = h_u1;
@@ -1145,7 +1129,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t70 = Scalar(0.5)*y[1];
     const Scalar t71 = ctrlgen::sign(s2);
     const Scalar t72 = Scalar(1) + t71;
-    const Scalar t73 = p.eps + xi_star_u2;
+    const Scalar t73 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t74 = Scalar(1)/t73;
     const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
     out.h_u2 = h_u2;
@@ -1165,122 +1149,114 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     out.phi_u3 = phi_u3;
     const Scalar t78 = Scalar(1) - t62;
-    const Scalar t79 = p.eps + xi_star_u3;
-    const Scalar t80 = Scalar(1)/t79;
-    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t80*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
     out.h_u3 = h_u3;
-    const Scalar t81 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t81*t6*p.k;
+    const Scalar t79 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t79*t6*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t80;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = k.k10*t81*t6;
+    const Scalar g_u3_w_y = k.k10*t79*t6;
     out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t80;
+    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
     out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t82 = Scalar(1) - t71;
-    const Scalar t83 = p.eps + xi_star_u4;
-    const Scalar t84 = Scalar(1)/t83;
-    const Scalar h_u4 = (t69 + k.k11 + t70)*t82*t84*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar t80 = Scalar(1) - t71;
+    const Scalar h_u4 = (t69 + k.k11 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
     out.h_u4 = h_u4;
-    const Scalar t85 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t85*t12*p.k;
+    const Scalar t81 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t81*t12*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t84;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -k.k10*t85*t12;
+    const Scalar g_u4_w_x = -k.k10*t81*t12;
     out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t82*ds2_dw_x - t38*p.l)*t84;
+    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
     out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t86 = ctrlgen::sign(s3);
-    const Scalar t87 = Scalar(1) + t86;
-    const Scalar t88 = p.eps + xi_star_u5;
-    const Scalar t89 = Scalar(1)/t88;
-    const Scalar h_u5 = (t67 + k.k9 + t61)*t87*t89*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar t82 = ctrlgen::sign(s3);
+    const Scalar t83 = Scalar(1) + t82;
+    const Scalar t84 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t85 = Scalar(1)/t84;
+    const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
     out.h_u5 = h_u5;
-    const Scalar t90 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t90*t23*p.k;
+    const Scalar t86 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t86*t23*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t86)*t41*ds3_dv_xG)*t22*t89;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = k.k10*t90*t23;
+    const Scalar g_u5_w_y = k.k10*t86*t23;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t87*ds3_dw_y + t40*p.l)*t89;
+    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t91 = ctrlgen::sign(s4);
-    const Scalar t92 = Scalar(1) + t91;
-    const Scalar t93 = p.eps + xi_star_u6;
-    const Scalar t94 = Scalar(1)/t93;
-    const Scalar h_u6 = (t76 + k.k9 + t70)*t92*t94*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar t87 = ctrlgen::sign(s4);
+    const Scalar t88 = Scalar(1) + t87;
+    const Scalar t89 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t90 = Scalar(1)/t89;
+    const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
     out.h_u6 = h_u6;
-    const Scalar t95 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t95*t26*p.k;
+    const Scalar t91 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t91*t26*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t91)*t46*ds4_dv_yG)*t25*t94;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -k.k10*t95*t26;
+    const Scalar g_u6_w_x = -k.k10*t91*t26;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t92*ds4_dw_x - t45*p.l)*t94;
+    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t96 = Scalar(1) - t86;
-    const Scalar t97 = p.eps + xi_star_u7;
-    const Scalar t98 = Scalar(1)/t97;
-    const Scalar h_u7 = (t67 + k.k11 + t61)*t96*t98*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar t92 = Scalar(1) - t82;
+    const Scalar h_u7 = (t67 + k.k11 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
     out.h_u7 = h_u7;
-    const Scalar t99 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t99*t20*p.k;
+    const Scalar t93 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t93*t20*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t86)*t44*ds3_dv_xG)*t19*t98;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -k.k10*t99*t20;
+    const Scalar g_u7_w_y = -k.k10*t93*t20;
     out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t96*ds3_dw_y - t43*p.l)*t98;
+    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
     out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t100 = Scalar(1) - t91;
-    const Scalar t101 = p.eps + xi_star_u8;
-    const Scalar t102 = Scalar(1)/t101;
-    const Scalar h_u8 = (t76 + k.k11 + t70)*t100*t102*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar t94 = Scalar(1) - t87;
+    const Scalar h_u8 = (t76 + k.k11 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
     out.h_u8 = h_u8;
-    const Scalar t103 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t103*t29*p.k;
+    const Scalar t95 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t95*t29*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t91)*t49*ds4_dv_yG)*t28*t102;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = k.k10*t103*t29;
+    const Scalar g_u8_w_x = k.k10*t95*t29;
     out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t100*ds4_dw_x + t48*p.l)*t102;
+    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
     out.w_u8_w_x = w_u8_w_x;
-    const Scalar t104 = e_u1*phi_u1;
-    const Scalar t105 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t104 + t105 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t96 = e_u1*phi_u1;
+    const Scalar t97 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t96 + t97 + e_u5*phi_u5 + e_u7*phi_u7;
     out.f_e_f_x = f_e_f_x;
-    const Scalar t106 = e_u2*phi_u2;
-    const Scalar t107 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t106 + t107 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar t98 = e_u2*phi_u2;
+    const Scalar t99 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t98 + t99 + e_u6*phi_u6 + e_u8*phi_u8;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (t104 + t105 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_y = (t96 + t97 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(t106 + t107 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar f_e_tau_x = -(t98 + t99 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
@@ -1322,27 +1298,27 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t108 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t109 = -k.k12*bpq_tau_y + t108;
-    out.u[0] = t109*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
+    const Scalar t100 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t101 = -k.k12*bpq_tau_y + t100;
+    out.u[0] = t101*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
             w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
-    const Scalar t110 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t111 = k.k12*bpq_tau_x + t110;
-    out.u[1] = t111*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
+    const Scalar t102 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t103 = k.k12*bpq_tau_x + t102;
+    out.u[1] = t103*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
             w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t109*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
+    out.u[2] = t101*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
             w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t111*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
+    out.u[3] = t103*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
             w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t112 = k.k12*bpq_tau_y + t108;
-    out.u[4] = t112*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
+    const Scalar t104 = k.k12*bpq_tau_y + t100;
+    out.u[4] = t104*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
             w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t113 = -k.k12*bpq_tau_x + t110;
-    out.u[5] = t113*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
+    const Scalar t105 = -k.k12*bpq_tau_x + t102;
+    out.u[5] = t105*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
             w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t112*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
+    out.u[6] = t104*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
             w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t113*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
+    out.u[7] = t105*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
             w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
@@ -1351,7 +1327,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 930 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 926 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1460,7 +1436,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t61 = Scalar(0.5)*y[0];
     const Scalar t62 = ctrlgen::sign(s1);
     const Scalar t63 = Scalar(1) + t62;
-    const Scalar t64 = p.eps + xi_star_u1;
+    const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
     const Scalar t66 = Scalar(2)*y[4] - e_u1;
@@ -1476,7 +1452,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t70 = Scalar(0.5)*y[1];
     const Scalar t71 = ctrlgen::sign(s2);
     const Scalar t72 = Scalar(1) + t71;
-    const Scalar t73 = p.eps + xi_star_u2;
+    const Scalar t73 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t74 = Scalar(1)/t73;
     const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
     const Scalar t75 = Scalar(2)*y[5] - e_u2;
@@ -1489,79 +1465,71 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     const Scalar t78 = Scalar(1) - t62;
-    const Scalar t79 = p.eps + xi_star_u3;
-    const Scalar t80 = Scalar(1)/t79;
-    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t80*ds1_dt - (y[6] + k.k5)*p.R;
-    const Scalar t81 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t81*t6*p.k;
-    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t80;
-    const Scalar g_u3_w_y = k.k10*t81*t6;
-    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t80;
+    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar t79 = Scalar(2)*y[6] - e_u3;
+    const Scalar g_u3_v_xG = t79*t6*p.k;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
+    const Scalar g_u3_w_y = k.k10*t79*t6;
+    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
-    const Scalar t82 = Scalar(1) - t71;
-    const Scalar t83 = p.eps + xi_star_u4;
-    const Scalar t84 = Scalar(1)/t83;
-    const Scalar h_u4 = (t69 + k.k11 + t70)*t82*t84*ds2_dt - (y[7] + k.k5)*p.R;
-    const Scalar t85 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t85*t12*p.k;
-    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t84;
-    const Scalar g_u4_w_x = -k.k10*t85*t12;
-    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t82*ds2_dw_x - t38*p.l)*t84;
+    const Scalar t80 = Scalar(1) - t71;
+    const Scalar h_u4 = (t69 + k.k11 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar t81 = Scalar(2)*y[7] - e_u4;
+    const Scalar g_u4_v_yG = t81*t12*p.k;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
+    const Scalar g_u4_w_x = -k.k10*t81*t12;
+    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
-    const Scalar t86 = ctrlgen::sign(s3);
-    const Scalar t87 = Scalar(1) + t86;
-    const Scalar t88 = p.eps + xi_star_u5;
-    const Scalar t89 = Scalar(1)/t88;
-    const Scalar h_u5 = (t67 + k.k9 + t61)*t87*t89*ds3_dt - (y[8] + k.k5)*p.R;
-    const Scalar t90 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t90*t23*p.k;
-    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t86)*t41*ds3_dv_xG)*t22*t89;
-    const Scalar g_u5_w_y = k.k10*t90*t23;
-    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t87*ds3_dw_y + t40*p.l)*t89;
+    const Scalar t82 = ctrlgen::sign(s3);
+    const Scalar t83 = Scalar(1) + t82;
+    const Scalar t84 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t85 = Scalar(1)/t84;
+    const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar t86 = Scalar(2)*y[8] - e_u5;
+    const Scalar g_u5_v_xG = -t86*t23*p.k;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
+    const Scalar g_u5_w_y = k.k10*t86*t23;
+    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
-    const Scalar t91 = ctrlgen::sign(s4);
-    const Scalar t92 = Scalar(1) + t91;
-    const Scalar t93 = p.eps + xi_star_u6;
-    const Scalar t94 = Scalar(1)/t93;
-    const Scalar h_u6 = (t76 + k.k9 + t70)*t92*t94*ds4_dt - (y[9] + k.k5)*p.R;
-    const Scalar t95 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t95*t26*p.k;
-    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t91)*t46*ds4_dv_yG)*t25*t94;
-    const Scalar g_u6_w_x = -k.k10*t95*t26;
-    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t92*ds4_dw_x - t45*p.l)*t94;
+    const Scalar t87 = ctrlgen::sign(s4);
+    const Scalar t88 = Scalar(1) + t87;
+    const Scalar t89 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t90 = Scalar(1)/t89;
+    const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar t91 = Scalar(2)*y[9] - e_u6;
+    const Scalar g_u6_v_yG = -t91*t26*p.k;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
+    const Scalar g_u6_w_x = -k.k10*t91*t26;
+    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
-    const Scalar t96 = Scalar(1) - t86;
-    const Scalar t97 = p.eps + xi_star_u7;
-    const Scalar t98 = Scalar(1)/t97;
-    const Scalar h_u7 = (t67 + k.k11 + t61)*t96*t98*ds3_dt - (y[10] + k.k5)*p.R;
-    const Scalar t99 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t99*t20*p.k;
-    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t86)*t44*ds3_dv_xG)*t19*t98;
-    const Scalar g_u7_w_y = -k.k10*t99*t20;
-    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t96*ds3_dw_y - t43*p.l)*t98;
+    const Scalar t92 = Scalar(1) - t82;
+    const Scalar h_u7 = (t67 + k.k11 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar t93 = Scalar(2)*y[10] - e_u7;
+    const Scalar g_u7_v_xG = t93*t20*p.k;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
+    const Scalar g_u7_w_y = -k.k10*t93*t20;
+    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
-    const Scalar t100 = Scalar(1) - t91;
-    const Scalar t101 = p.eps + xi_star_u8;
-    const Scalar t102 = Scalar(1)/t101;
-    const Scalar h_u8 = (t76 + k.k11 + t70)*t100*t102*ds4_dt - (y[11] + k.k5)*p.R;
-    const Scalar t103 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t103*t29*p.k;
-    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t91)*t49*ds4_dv_yG)*t28*t102;
-    const Scalar g_u8_w_x = k.k10*t103*t29;
-    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t100*ds4_dw_x + t48*p.l)*t102;
-    const Scalar t104 = e_u1*phi_u1;
-    const Scalar t105 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t104 + t105 + e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar t106 = e_u2*phi_u2;
-    const Scalar t107 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t106 + t107 + e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar f_e_tau_y = (t104 + t105 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
-    const Scalar f_e_tau_x = -(t106 + t107 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar t94 = Scalar(1) - t87;
+    const Scalar h_u8 = (t76 + k.k11 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar t95 = Scalar(2)*y[11] - e_u8;
+    const Scalar g_u8_v_yG = t95*t29*p.k;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
+    const Scalar g_u8_w_x = k.k10*t95*t29;
+    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
+    const Scalar t96 = e_u1*phi_u1;
+    const Scalar t97 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t96 + t97 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t98 = e_u2*phi_u2;
+    const Scalar t99 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t98 + t99 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t96 + t97 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t98 + t99 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
@@ -1586,27 +1554,27 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t108 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t109 = -k.k12*bpq_tau_y + t108;
-    out.u[0] = t109*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
+    const Scalar t100 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t101 = -k.k12*bpq_tau_y + t100;
+    out.u[0] = t101*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
             w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
-    const Scalar t110 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t111 = k.k12*bpq_tau_x + t110;
-    out.u[1] = t111*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
+    const Scalar t102 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t103 = k.k12*bpq_tau_x + t102;
+    out.u[1] = t103*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
             w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t109*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
+    out.u[2] = t101*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
             w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t111*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
+    out.u[3] = t103*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
             w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t112 = k.k12*bpq_tau_y + t108;
-    out.u[4] = t112*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
+    const Scalar t104 = k.k12*bpq_tau_y + t100;
+    out.u[4] = t104*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
             w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t113 = -k.k12*bpq_tau_x + t110;
-    out.u[5] = t113*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
+    const Scalar t105 = -k.k12*bpq_tau_x + t102;
+    out.u[5] = t105*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
             w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t112*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
+    out.u[6] = t104*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
             w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t113*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
+    out.u[7] = t105*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
             w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);

@@ -877,11 +877,21 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             for (size_t k = 0; k < nf; ++k) named_rate(f_star_signal[k], rate_of(force_star[k]));
             for (size_t p = 0; p < nf; ++p) named_rate(s_signal[p], rate_of(s_expression[p]));
             // xi* = -b + sqrt(a): dxi*/dt = a' / (2 (xi* + b)) - b'.
+            // The root of a pair whose coils share the bias: xi*_+ + xi*_- + b,
+            // the active coil's (the idle one's xi* is 0). The idle coil's a'
+            // is 0 (max(+-s, 0) and its derivative vanish on its side), so its
+            // 1/(2 root) may be the active one's: one division per pair.
+            std::vector<ex> root(nc);
+            for (size_t m = 0; m < nc; ++m) root[m] = xi_star_signal[m] + coils[m].bias.subs(measured);
+            for (const Pair& pair : pairs)
+                if (vanishes(coils[pair.plus].bias - coils[pair.minus].bias))
+                    root[pair.plus] = root[pair.minus] =
+                        xi_star_signal[pair.plus] + xi_star_signal[pair.minus] + coils[pair.plus].bias.subs(measured);
             std::vector<Rate> xi_star_rate(nc);
             for (size_t m = 0; m < nc; ++m) {
                 const ex bias = coils[m].bias.subs(measured);
                 const Rate a = rate_of(xi_star_argument[m]), b = rate_of(bias);
-                const ex half_over_root = 1 / (2 * (xi_star_signal[m] + bias));
+                const ex half_over_root = 1 / (2 * root[m]);
                 xi_star_rate[m].measured = a.measured * half_over_root - b.measured;
                 for (size_t j = 0; j < nv; ++j) xi_star_rate[m].velocity.push_back(a.velocity[j] * half_over_root - b.velocity[j]);
             }
