@@ -13,6 +13,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace {
@@ -192,4 +193,29 @@ TEST(Runtime, BlockSplitLinearStepIsTheDenseDiscretisation) {
         EXPECT_LT(voltage4_block_step_error<double>(dt), 1e-12);
         EXPECT_LT(voltage4_block_step_error<float>(dt), 1e-5);
     }
+}
+
+// The projection of the adaptive laws: the rate inside [low, high] and where
+// it points back in; 0 at or beyond a bound it points out of; a NaN passes.
+// A step stops at a bound it crosses from inside, and moves an estimate that
+// started outside back towards the interval.
+TEST(Runtime, ProjectionStopsAtTheBoundsAndPassesNaN) {
+    using ctrlgen::project;
+    using ctrlgen::project_step;
+    EXPECT_EQ(project(0.5, 1.0, 0.0, 2.0), 0.5);
+    EXPECT_EQ(project(-0.5, 1.0, 0.0, 2.0), -0.5);
+    EXPECT_EQ(project(0.5, 2.0, 0.0, 2.0), 0.0);
+    EXPECT_EQ(project(0.5, 2.5, 0.0, 2.0), 0.0);
+    EXPECT_EQ(project(-0.5, 2.0, 0.0, 2.0), -0.5);
+    EXPECT_EQ(project(-0.5, 0.0, 0.0, 2.0), 0.0);
+    EXPECT_EQ(project(0.5, -1.0, 0.0, 2.0), 0.5);
+    EXPECT_TRUE(std::isnan(project(std::nan(""), 2.0, 0.0, 2.0)));
+    EXPECT_EQ(project_step(1.0, 0.5, 0.0, 2.0), 1.5);
+    EXPECT_EQ(project_step(1.9, 0.5, 0.0, 2.0), 2.0);
+    EXPECT_EQ(project_step(0.1, -0.5, 0.0, 2.0), 0.0);
+    EXPECT_EQ(project_step(2.0, 0.5, 0.0, 2.0), 2.0);
+    EXPECT_EQ(project_step(2.5, -0.25, 0.0, 2.0), 2.25);
+    EXPECT_EQ(project_step(2.5, 0.25, 0.0, 2.0), 2.5);
+    EXPECT_FLOAT_EQ(project_step(1.9f, 0.5f, 0.0f, 2.0f), 2.0f);
+    EXPECT_TRUE(std::isnan(project_step(1.0, std::nan(""), 0.0, 2.0)));
 }
