@@ -78,6 +78,7 @@ struct Output {
     Scalar e_u1;  // current error of `u1`: xi - xi*
     Scalar phi_u1;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u1;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u1;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u1_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u1_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
     Scalar g_u1_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
@@ -85,6 +86,7 @@ struct Output {
     Scalar e_u2;  // current error of `u2`: xi - xi*
     Scalar phi_u2;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u2;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u2;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u2_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u2_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
     Scalar g_u2_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
@@ -92,6 +94,7 @@ struct Output {
     Scalar e_u3;  // current error of `u3`: xi - xi*
     Scalar phi_u3;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u3;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u3;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u3_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u3_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
     Scalar g_u3_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
@@ -99,6 +102,7 @@ struct Output {
     Scalar e_u4;  // current error of `u4`: xi - xi*
     Scalar phi_u4;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u4;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u4;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u4_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u4_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
     Scalar g_u4_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
@@ -106,6 +110,7 @@ struct Output {
     Scalar e_u5;  // current error of `u5`: xi - xi*
     Scalar phi_u5;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u5;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u5;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u5_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u5_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
     Scalar g_u5_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
@@ -113,6 +118,7 @@ struct Output {
     Scalar e_u6;  // current error of `u6`: xi - xi*
     Scalar phi_u6;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u6;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u6;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u6_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u6_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
     Scalar g_u6_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
@@ -120,6 +126,7 @@ struct Output {
     Scalar e_u7;  // current error of `u7`: xi - xi*
     Scalar phi_u7;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u7;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u7;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u7_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u7_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
     Scalar g_u7_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
@@ -127,6 +134,7 @@ struct Output {
     Scalar e_u8;  // current error of `u8`: xi - xi*
     Scalar phi_u8;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u8;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
+    Scalar own_u8;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u8_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u8_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
     Scalar g_u8_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
@@ -198,7 +206,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 956 operations (arithmetic and calls, every mode's branch counted).
+// 964 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -353,6 +361,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t75 = Scalar(1)/t74;
     const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
     out.h_u1 = h_u1;
+    const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
+    out.own_u1 = own_u1;
     const Scalar t76 = Scalar(2)*y[4] - e_u1;
     const Scalar g_u1_v_xG = -t76*t6*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
@@ -378,6 +388,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t86 = Scalar(1)/t85;
     const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
     out.h_u2 = h_u2;
+    const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
+    out.own_u2 = own_u2;
     const Scalar t87 = Scalar(2)*y[5] - e_u2;
     const Scalar g_u2_v_yG = -t87*t19*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
@@ -396,6 +408,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t90 = Scalar(1) - t72;
     const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
     out.h_u3 = h_u3;
+    const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
+    out.own_u3 = own_u3;
     const Scalar t91 = Scalar(2)*y[6] - e_u3;
     const Scalar g_u3_v_xG = t91*t9*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
@@ -412,6 +426,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t92 = Scalar(1) - t83;
     const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
     out.h_u4 = h_u4;
+    const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
+    out.own_u4 = own_u4;
     const Scalar t93 = Scalar(2)*y[7] - e_u4;
     const Scalar g_u4_v_yG = t93*t16*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
@@ -431,6 +447,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t97 = Scalar(1)/t96;
     const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
     out.h_u5 = h_u5;
+    const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
+    out.own_u5 = own_u5;
     const Scalar t98 = Scalar(2)*y[8] - e_u5;
     const Scalar g_u5_v_xG = -t98*t27*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
@@ -450,6 +468,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t102 = Scalar(1)/t101;
     const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
     out.h_u6 = h_u6;
+    const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
+    out.own_u6 = own_u6;
     const Scalar t103 = Scalar(2)*y[9] - e_u6;
     const Scalar g_u6_v_yG = -t103*t30*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
@@ -466,6 +486,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t104 = Scalar(1) - t94;
     const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
     out.h_u7 = h_u7;
+    const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
+    out.own_u7 = own_u7;
     const Scalar t105 = Scalar(2)*y[10] - e_u7;
     const Scalar g_u7_v_xG = t105*t24*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
@@ -482,6 +504,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t106 = Scalar(1) - t99;
     const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
     out.h_u8 = h_u8;
+    const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
+    out.own_u8 = own_u8;
     const Scalar t107 = Scalar(2)*y[11] - e_u8;
     const Scalar g_u8_v_yG = t107*t33*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
@@ -546,26 +570,26 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t112 = Scalar(0.25)*p.l;
     const Scalar t113 = Scalar(-0.25)*bpq_f_x;
     const Scalar t114 = -t112*bpq_tau_y + t113;
-    out.u[0] = t114*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
-            qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t114*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
+            w_u1_w_y + own_u1;
     const Scalar t115 = Scalar(-0.25)*bpq_f_y;
     const Scalar t116 = t112*bpq_tau_x + t115;
-    out.u[1] = t116*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
-            qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t114*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
-            qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t116*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
-            qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t116*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
+            w_u2_w_x + own_u2;
+    out.u[2] = t114*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
+            w_u3_w_y + own_u3;
+    out.u[3] = t116*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
+            w_u4_w_x + own_u4;
     const Scalar t117 = t112*bpq_tau_y + t113;
-    out.u[4] = t117*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
-            qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t117*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
+            w_u5_w_y + own_u5;
     const Scalar t118 = -t112*bpq_tau_x + t115;
-    out.u[5] = t118*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
-            qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t117*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
-            qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t118*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
-            qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t118*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
+            w_u6_w_x + own_u6;
+    out.u[6] = t117*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
+            w_u7_w_y + own_u7;
+    out.u[7] = t118*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
+            w_u8_w_x + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -573,7 +597,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 956 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 964 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -693,6 +717,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t74 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t75 = Scalar(1)/t74;
     const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
+    const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
     const Scalar t76 = Scalar(2)*y[4] - e_u1;
     const Scalar g_u1_v_xG = -t76*t6*p.k;
     const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t75;
@@ -711,6 +736,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t85 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t86 = Scalar(1)/t85;
     const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
+    const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     const Scalar t87 = Scalar(2)*y[5] - e_u2;
     const Scalar g_u2_v_yG = -t87*t19*p.k;
     const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t83)*t42*ds2_dv_yG)*t18*t86;
@@ -722,6 +748,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     const Scalar t90 = Scalar(1) - t72;
     const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
     const Scalar t91 = Scalar(2)*y[6] - e_u3;
     const Scalar g_u3_v_xG = t91*t9*p.k;
     const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t75;
@@ -731,6 +758,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     const Scalar t92 = Scalar(1) - t83;
     const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
     const Scalar t93 = Scalar(2)*y[7] - e_u4;
     const Scalar g_u4_v_yG = t93*t16*p.k;
     const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t86;
@@ -743,6 +771,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t96 = p.eps + xi_star_u5 + xi_star_u7;
     const Scalar t97 = Scalar(1)/t96;
     const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
     const Scalar t98 = Scalar(2)*y[8] - e_u5;
     const Scalar g_u5_v_xG = -t98*t27*p.k;
     const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t94)*t47*ds3_dv_xG)*t26*t97;
@@ -755,6 +784,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t101 = p.eps + xi_star_u6 + xi_star_u8;
     const Scalar t102 = Scalar(1)/t101;
     const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
     const Scalar t103 = Scalar(2)*y[9] - e_u6;
     const Scalar g_u6_v_yG = -t103*t30*p.k;
     const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t99)*t52*ds4_dv_yG)*t29*t102;
@@ -764,6 +794,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
     const Scalar t104 = Scalar(1) - t94;
     const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
     const Scalar t105 = Scalar(2)*y[10] - e_u7;
     const Scalar g_u7_v_xG = t105*t24*p.k;
     const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t94)*t50*ds3_dv_xG)*t23*t97;
@@ -773,6 +804,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
     const Scalar t106 = Scalar(1) - t99;
     const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
     const Scalar t107 = Scalar(2)*y[11] - e_u8;
     const Scalar g_u8_v_yG = t107*t33*p.k;
     const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t99)*t55*ds4_dv_yG)*t32*t102;
@@ -813,26 +845,26 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t112 = Scalar(0.25)*p.l;
     const Scalar t113 = Scalar(-0.25)*bpq_f_x;
     const Scalar t114 = -t112*bpq_tau_y + t113;
-    out.u[0] = t114*phi_u1 - (p.R + c.c_u1)*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y +
-            qw_v_xG*w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
+    out.u[0] = t114*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
+            w_u1_w_y + own_u1;
     const Scalar t115 = Scalar(-0.25)*bpq_f_y;
     const Scalar t116 = t112*bpq_tau_x + t115;
-    out.u[1] = t116*phi_u2 - (p.R + c.c_u2)*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x +
-            qw_v_yG*w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t114*phi_u3 - (p.R + c.c_u3)*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y +
-            qw_v_xG*w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t116*phi_u4 - (p.R + c.c_u4)*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x +
-            qw_v_yG*w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
+    out.u[1] = t116*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
+            w_u2_w_x + own_u2;
+    out.u[2] = t114*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
+            w_u3_w_y + own_u3;
+    out.u[3] = t116*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
+            w_u4_w_x + own_u4;
     const Scalar t117 = t112*bpq_tau_y + t113;
-    out.u[4] = t117*phi_u5 - (p.R + c.c_u5)*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y +
-            qw_v_xG*w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
+    out.u[4] = t117*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
+            w_u5_w_y + own_u5;
     const Scalar t118 = -t112*bpq_tau_x + t115;
-    out.u[5] = t118*phi_u6 - (p.R + c.c_u6)*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x +
-            qw_v_yG*w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t117*phi_u7 - (p.R + c.c_u7)*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y +
-            qw_v_xG*w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t118*phi_u8 - (p.R + c.c_u8)*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x +
-            qw_v_yG*w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
+    out.u[5] = t118*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
+            w_u6_w_x + own_u6;
+    out.u[6] = t117*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
+            w_u7_w_y + own_u7;
+    out.u[7] = t118*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
+            w_u8_w_x + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -949,21 +981,21 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k7 = Scalar(2)*t0*p.k*p.l;
     k.k8 = Scalar(0.5)*p.l;
     k.k9 = Scalar(-0.5)*p.X0;
-    k.k10 = p.k*p.l;
-    k.k11 = Scalar(0.5)*p.X0;
-    k.k12 = Scalar(0.25)*p.l;
-    k.k13 = p.R + c.c_u1;
-    k.k14 = p.R + c.c_u2;
-    k.k15 = p.R + c.c_u3;
-    k.k16 = p.R + c.c_u4;
-    k.k17 = p.R + c.c_u5;
-    k.k18 = p.R + c.c_u6;
-    k.k19 = p.R + c.c_u7;
-    k.k20 = p.R + c.c_u8;
+    k.k10 = p.R + c.c_u1;
+    k.k11 = p.k*p.l;
+    k.k12 = Scalar(0.5)*p.X0;
+    k.k13 = p.R + c.c_u2;
+    k.k14 = p.R + c.c_u3;
+    k.k15 = p.R + c.c_u4;
+    k.k16 = p.R + c.c_u5;
+    k.k17 = p.R + c.c_u6;
+    k.k18 = p.R + c.c_u7;
+    k.k19 = p.R + c.c_u8;
+    k.k20 = Scalar(0.25)*p.l;
     return k;
 }
 
-// 926 operations (arithmetic and calls, every mode's branch counted).
+// 934 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1110,16 +1142,18 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
     out.h_u1 = h_u1;
+    const Scalar own_u1 = -k.k10*e_u1 - h_u1;
+    out.own_u1 = own_u1;
     const Scalar t66 = Scalar(2)*y[4] - e_u1;
     const Scalar g_u1_v_xG = -t66*t3*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
     const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar g_u1_w_y = -k.k10*t66*t3;
+    const Scalar g_u1_w_y = -k.k11*t66*t3;
     out.g_u1_w_y = g_u1_w_y;
     const Scalar t67 = -k.k8*y[2];
     const Scalar t68 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t67 + k.k11 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
+    const Scalar w_u1_w_y = ((t67 + k.k12 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
     out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     out.e_u2 = e_u2;
@@ -1133,30 +1167,34 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t74 = Scalar(1)/t73;
     const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
     out.h_u2 = h_u2;
+    const Scalar own_u2 = -k.k13*e_u2 - h_u2;
+    out.own_u2 = own_u2;
     const Scalar t75 = Scalar(2)*y[5] - e_u2;
     const Scalar g_u2_v_yG = -t75*t15*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
     const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = k.k10*t75*t15;
+    const Scalar g_u2_w_x = k.k11*t75*t15;
     out.g_u2_w_x = g_u2_w_x;
     const Scalar t76 = k.k8*y[3];
     const Scalar t77 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t76 + k.k11 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
+    const Scalar w_u2_w_x = ((t76 + k.k12 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
     out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     out.phi_u3 = phi_u3;
     const Scalar t78 = Scalar(1) - t62;
-    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar h_u3 = (t60 + k.k12 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
     out.h_u3 = h_u3;
+    const Scalar own_u3 = -k.k14*e_u3 - h_u3;
+    out.own_u3 = own_u3;
     const Scalar t79 = Scalar(2)*y[6] - e_u3;
     const Scalar g_u3_v_xG = t79*t6*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
     const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = k.k10*t79*t6;
+    const Scalar g_u3_w_y = k.k11*t79*t6;
     out.g_u3_w_y = g_u3_w_y;
     const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
     out.w_u3_w_y = w_u3_w_y;
@@ -1165,14 +1203,16 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     out.phi_u4 = phi_u4;
     const Scalar t80 = Scalar(1) - t71;
-    const Scalar h_u4 = (t69 + k.k11 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar h_u4 = (t69 + k.k12 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
     out.h_u4 = h_u4;
+    const Scalar own_u4 = -k.k15*e_u4 - h_u4;
+    out.own_u4 = own_u4;
     const Scalar t81 = Scalar(2)*y[7] - e_u4;
     const Scalar g_u4_v_yG = t81*t12*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
     const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -k.k10*t81*t12;
+    const Scalar g_u4_w_x = -k.k11*t81*t12;
     out.g_u4_w_x = g_u4_w_x;
     const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
     out.w_u4_w_x = w_u4_w_x;
@@ -1186,14 +1226,16 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t85 = Scalar(1)/t84;
     const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
     out.h_u5 = h_u5;
+    const Scalar own_u5 = -k.k16*e_u5 - h_u5;
+    out.own_u5 = own_u5;
     const Scalar t86 = Scalar(2)*y[8] - e_u5;
     const Scalar g_u5_v_xG = -t86*t23*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
     const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = k.k10*t86*t23;
+    const Scalar g_u5_w_y = k.k11*t86*t23;
     out.g_u5_w_y = g_u5_w_y;
-    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
+    const Scalar w_u5_w_y = ((t60 + k.k12 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
     out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     out.e_u6 = e_u6;
@@ -1205,28 +1247,32 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t90 = Scalar(1)/t89;
     const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
     out.h_u6 = h_u6;
+    const Scalar own_u6 = -k.k17*e_u6 - h_u6;
+    out.own_u6 = own_u6;
     const Scalar t91 = Scalar(2)*y[9] - e_u6;
     const Scalar g_u6_v_yG = -t91*t26*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
     const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -k.k10*t91*t26;
+    const Scalar g_u6_w_x = -k.k11*t91*t26;
     out.g_u6_w_x = g_u6_w_x;
-    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
+    const Scalar w_u6_w_x = ((t69 + k.k12 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
     out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     out.phi_u7 = phi_u7;
     const Scalar t92 = Scalar(1) - t82;
-    const Scalar h_u7 = (t67 + k.k11 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar h_u7 = (t67 + k.k12 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
     out.h_u7 = h_u7;
+    const Scalar own_u7 = -k.k18*e_u7 - h_u7;
+    out.own_u7 = own_u7;
     const Scalar t93 = Scalar(2)*y[10] - e_u7;
     const Scalar g_u7_v_xG = t93*t20*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
     const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -k.k10*t93*t20;
+    const Scalar g_u7_w_y = -k.k11*t93*t20;
     out.g_u7_w_y = g_u7_w_y;
     const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
     out.w_u7_w_y = w_u7_w_y;
@@ -1235,14 +1281,16 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     out.phi_u8 = phi_u8;
     const Scalar t94 = Scalar(1) - t87;
-    const Scalar h_u8 = (t76 + k.k11 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar h_u8 = (t76 + k.k12 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
     out.h_u8 = h_u8;
+    const Scalar own_u8 = -k.k19*e_u8 - h_u8;
+    out.own_u8 = own_u8;
     const Scalar t95 = Scalar(2)*y[11] - e_u8;
     const Scalar g_u8_v_yG = t95*t29*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
     const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = k.k10*t95*t29;
+    const Scalar g_u8_w_x = k.k11*t95*t29;
     out.g_u8_w_x = g_u8_w_x;
     const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
     out.w_u8_w_x = w_u8_w_x;
@@ -1299,27 +1347,27 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t100 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t101 = -k.k12*bpq_tau_y + t100;
-    out.u[0] = t101*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
-            w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
+    const Scalar t101 = -k.k20*bpq_tau_y + t100;
+    out.u[0] = t101*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
+            w_u1_w_y + own_u1;
     const Scalar t102 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t103 = k.k12*bpq_tau_x + t102;
-    out.u[1] = t103*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
-            w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t101*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
-            w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t103*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
-            w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t104 = k.k12*bpq_tau_y + t100;
-    out.u[4] = t104*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
-            w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t105 = -k.k12*bpq_tau_x + t102;
-    out.u[5] = t105*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
-            w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t104*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
-            w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t105*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
-            w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
+    const Scalar t103 = k.k20*bpq_tau_x + t102;
+    out.u[1] = t103*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
+            w_u2_w_x + own_u2;
+    out.u[2] = t101*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
+            w_u3_w_y + own_u3;
+    out.u[3] = t103*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
+            w_u4_w_x + own_u4;
+    const Scalar t104 = k.k20*bpq_tau_y + t100;
+    out.u[4] = t104*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
+            w_u5_w_y + own_u5;
+    const Scalar t105 = -k.k20*bpq_tau_x + t102;
+    out.u[5] = t105*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
+            w_u6_w_x + own_u6;
+    out.u[6] = t104*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
+            w_u7_w_y + own_u7;
+    out.u[7] = t105*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
+            w_u8_w_x + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1327,7 +1375,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 926 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 934 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1439,13 +1487,14 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
+    const Scalar own_u1 = -k.k10*e_u1 - h_u1;
     const Scalar t66 = Scalar(2)*y[4] - e_u1;
     const Scalar g_u1_v_xG = -t66*t3*p.k;
     const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
-    const Scalar g_u1_w_y = -k.k10*t66*t3;
+    const Scalar g_u1_w_y = -k.k11*t66*t3;
     const Scalar t67 = -k.k8*y[2];
     const Scalar t68 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t67 + k.k11 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
+    const Scalar w_u1_w_y = ((t67 + k.k12 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
     const Scalar t69 = -k.k8*y[3];
@@ -1455,30 +1504,33 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t73 = p.eps + xi_star_u2 + xi_star_u4;
     const Scalar t74 = Scalar(1)/t73;
     const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
+    const Scalar own_u2 = -k.k13*e_u2 - h_u2;
     const Scalar t75 = Scalar(2)*y[5] - e_u2;
     const Scalar g_u2_v_yG = -t75*t15*p.k;
     const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
-    const Scalar g_u2_w_x = k.k10*t75*t15;
+    const Scalar g_u2_w_x = k.k11*t75*t15;
     const Scalar t76 = k.k8*y[3];
     const Scalar t77 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t76 + k.k11 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
+    const Scalar w_u2_w_x = ((t76 + k.k12 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     const Scalar t78 = Scalar(1) - t62;
-    const Scalar h_u3 = (t60 + k.k11 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar h_u3 = (t60 + k.k12 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar own_u3 = -k.k14*e_u3 - h_u3;
     const Scalar t79 = Scalar(2)*y[6] - e_u3;
     const Scalar g_u3_v_xG = t79*t6*p.k;
     const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
-    const Scalar g_u3_w_y = k.k10*t79*t6;
+    const Scalar g_u3_w_y = k.k11*t79*t6;
     const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     const Scalar t80 = Scalar(1) - t71;
-    const Scalar h_u4 = (t69 + k.k11 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar h_u4 = (t69 + k.k12 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar own_u4 = -k.k15*e_u4 - h_u4;
     const Scalar t81 = Scalar(2)*y[7] - e_u4;
     const Scalar g_u4_v_yG = t81*t12*p.k;
     const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
-    const Scalar g_u4_w_x = -k.k10*t81*t12;
+    const Scalar g_u4_w_x = -k.k11*t81*t12;
     const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
@@ -1487,11 +1539,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t84 = p.eps + xi_star_u5 + xi_star_u7;
     const Scalar t85 = Scalar(1)/t84;
     const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar own_u5 = -k.k16*e_u5 - h_u5;
     const Scalar t86 = Scalar(2)*y[8] - e_u5;
     const Scalar g_u5_v_xG = -t86*t23*p.k;
     const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
-    const Scalar g_u5_w_y = k.k10*t86*t23;
-    const Scalar w_u5_w_y = ((t60 + k.k11 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
+    const Scalar g_u5_w_y = k.k11*t86*t23;
+    const Scalar w_u5_w_y = ((t60 + k.k12 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
     const Scalar t87 = ctrlgen::sign(s4);
@@ -1499,28 +1552,31 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t89 = p.eps + xi_star_u6 + xi_star_u8;
     const Scalar t90 = Scalar(1)/t89;
     const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar own_u6 = -k.k17*e_u6 - h_u6;
     const Scalar t91 = Scalar(2)*y[9] - e_u6;
     const Scalar g_u6_v_yG = -t91*t26*p.k;
     const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
-    const Scalar g_u6_w_x = -k.k10*t91*t26;
-    const Scalar w_u6_w_x = ((t69 + k.k11 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
+    const Scalar g_u6_w_x = -k.k11*t91*t26;
+    const Scalar w_u6_w_x = ((t69 + k.k12 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     const Scalar t92 = Scalar(1) - t82;
-    const Scalar h_u7 = (t67 + k.k11 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar h_u7 = (t67 + k.k12 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar own_u7 = -k.k18*e_u7 - h_u7;
     const Scalar t93 = Scalar(2)*y[10] - e_u7;
     const Scalar g_u7_v_xG = t93*t20*p.k;
     const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
-    const Scalar g_u7_w_y = -k.k10*t93*t20;
+    const Scalar g_u7_w_y = -k.k11*t93*t20;
     const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     const Scalar t94 = Scalar(1) - t87;
-    const Scalar h_u8 = (t76 + k.k11 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar h_u8 = (t76 + k.k12 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar own_u8 = -k.k19*e_u8 - h_u8;
     const Scalar t95 = Scalar(2)*y[11] - e_u8;
     const Scalar g_u8_v_yG = t95*t29*p.k;
     const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
-    const Scalar g_u8_w_x = k.k10*t95*t29;
+    const Scalar g_u8_w_x = k.k11*t95*t29;
     const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
     const Scalar t96 = e_u1*phi_u1;
     const Scalar t97 = e_u3*phi_u3;
@@ -1555,27 +1611,27 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
     const Scalar t100 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t101 = -k.k12*bpq_tau_y + t100;
-    out.u[0] = t101*phi_u1 - k.k13*e_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*
-            w_u1_v_xG + qw_w_y*w_u1_w_y - h_u1;
+    const Scalar t101 = -k.k20*bpq_tau_y + t100;
+    out.u[0] = t101*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
+            w_u1_w_y + own_u1;
     const Scalar t102 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t103 = k.k12*bpq_tau_x + t102;
-    out.u[1] = t103*phi_u2 - k.k14*e_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*
-            w_u2_v_yG + qw_w_x*w_u2_w_x - h_u2;
-    out.u[2] = t101*phi_u3 - k.k15*e_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*
-            w_u3_v_xG + qw_w_y*w_u3_w_y - h_u3;
-    out.u[3] = t103*phi_u4 - k.k16*e_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*
-            w_u4_v_yG + qw_w_x*w_u4_w_x - h_u4;
-    const Scalar t104 = k.k12*bpq_tau_y + t100;
-    out.u[4] = t104*phi_u5 - k.k17*e_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*
-            w_u5_v_xG + qw_w_y*w_u5_w_y - h_u5;
-    const Scalar t105 = -k.k12*bpq_tau_x + t102;
-    out.u[5] = t105*phi_u6 - k.k18*e_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*
-            w_u6_v_yG + qw_w_x*w_u6_w_x - h_u6;
-    out.u[6] = t104*phi_u7 - k.k19*e_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*
-            w_u7_v_xG + qw_w_y*w_u7_w_y - h_u7;
-    out.u[7] = t105*phi_u8 - k.k20*e_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*
-            w_u8_v_yG + qw_w_x*w_u8_w_x - h_u8;
+    const Scalar t103 = k.k20*bpq_tau_x + t102;
+    out.u[1] = t103*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
+            w_u2_w_x + own_u2;
+    out.u[2] = t101*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
+            w_u3_w_y + own_u3;
+    out.u[3] = t103*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
+            w_u4_w_x + own_u4;
+    const Scalar t104 = k.k20*bpq_tau_y + t100;
+    out.u[4] = t104*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
+            w_u5_w_y + own_u5;
+    const Scalar t105 = -k.k20*bpq_tau_x + t102;
+    out.u[5] = t105*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
+            w_u6_w_x + own_u6;
+    out.u[6] = t104*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
+            w_u7_w_y + own_u7;
+    out.u[7] = t105*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
+            w_u8_w_x + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;

@@ -897,7 +897,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             }
 
             auto named = [&](const std::string& n, const ex& e) { return signal(n, e.subs(measured), ""); };
-            std::vector<ex> E(nc), Phi(nc), H(nc);
+            std::vector<ex> E(nc), Phi(nc), H(nc), Own(nc);
             std::vector<std::vector<ex>> G(nc, std::vector<ex>(nz, ex(0))), W(nc, std::vector<ex>(nz, ex(0)));
             for (size_t m = 0; m < nc; ++m) {
                 const std::string u = model.inputs[coils[m].input].name;
@@ -909,6 +909,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 law.signals.back().doc = "f_e = sum over coils of direction * phi * e, eq. (28)";
                 H[m] = named("h_" + u, h_drive[m].subs(measured) - L * xi_star_rate[m].measured);
                 law.signals.back().doc = "the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)";
+                // Named here, with the coil's other values, so that e and h need not live until the voltages.
+                Own[m] = signal("own_" + u, -H[m] + (dissipation[m] - gain[m]) * E[m], "the coil's own part of its voltage, -h - (c + R) e");
                 for (size_t j = 0; j < nv; ++j) {
                     const size_t z = unmeasured[j];
                     const size_t i = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), z) - rotor.begin());
@@ -970,8 +972,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex through_forces = 0;
                 for (size_t k = 0; k < nf; ++k)
                     if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
-                u_law[m] = -H[m] + dissipation[m] * E[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w) -
-                           gain[m] * E[m];
+                u_law[m] = Own[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w);
             }
         }
 
