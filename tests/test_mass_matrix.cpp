@@ -252,7 +252,7 @@ TEST(MassMatrix, TheReaderAcceptsAGoodBlock) {
 
 TEST(MassMatrix, TheReaderRejectsABadBlockWithItsLine) {
     const std::string not_symmetric = replaced(kBlock, "[\"0.1*cos(q2)\", \"m\"]", "[\"0.2*cos(q2)\", \"m\"]");
-    EXPECT_NE(error_of(not_symmetric).find("two.toml:5: [[mass_matrix]] at line 16: key `M`: not symmetric: M(1,2) = 0.1*cos(q2) but M(2,1) = 0.2*cos(q2)"), std::string::npos)
+    EXPECT_NE(error_of(not_symmetric).find("two.toml:5: [[mass_matrix]] at line 16: key `M`: not symmetric: M(1,2) = cos(q2)/10 but M(2,1) = cos(q2)/5"), std::string::npos)
         << error_of(not_symmetric);
     const std::string indefinite = replaced(kBlock, "0.1*cos(q2)\"], [\"0.1*cos(q2)", "2*cos(q2)\"], [\"2*cos(q2)");
     EXPECT_NE(error_of(indefinite).find("key `M`: not positive definite at"), std::string::npos) << error_of(indefinite);

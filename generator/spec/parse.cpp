@@ -157,6 +157,23 @@ void check_expression_shape(const ex& e, const std::string& text, const Location
 // A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors
 // that name the key, the unknown name or function, and the text. `pi` is
 // the constant (no spec name can be `pi`).
+// Every decimal of an expression (GiNaC's parser reads 1.5 as a float) as the
+// exact rational its shortest form denotes, 3/2: with floats, terms that are
+// equal cancel only up to rounding, and the checks that decide whether an
+// expression is affine, constant or zero would see the rounding.
+ex exact_numbers(const ex& e) {
+    struct Exact : map_function {
+        ex operator()(const ex& x) override {
+            if (is_a<numeric>(x)) {
+                const numeric& n = ex_to<numeric>(x);
+                return n.is_real() && !n.is_rational() ? ex(exact_decimal(double_of(n))) : x;
+            }
+            return x.map(*this);
+        }
+    } exact;
+    return exact(e);
+}
+
 ex parse_over(const symtab& table, const std::string& text, const Location& where, const std::string& context) {
     check_expression_characters(text, where, context);
     check_expression_nesting(text, where, context);
@@ -175,7 +192,7 @@ ex parse_over(const symtab& table, const std::string& text, const Location& wher
             throw SpecError(where, context + ": the number " + s.str() + " does not fit a double in `" + text + "`");
         }
         check_expression_shape(e, text, where, context);
-        return e;
+        return exact_numbers(e);
     } catch (const SpecError&) {
         throw;
     } catch (const std::exception& e) {
