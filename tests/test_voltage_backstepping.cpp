@@ -403,3 +403,42 @@ TEST(VoltageBackstepping, CopperLossIsAFractionOfTheLargeBiasLinearControllers) 
 }
 
 }  // namespace
+
+// Coils of a pair with different biases: the law divides by each coil's own
+// root xi* + b (with equal biases, one root per pair serves both coils). The
+// generator checks the law's signals against the expanded derivation at
+// random states and dV/dt against its closed form; here the law must come
+// out of those checks, and its voltages at random states be finite and
+// differ from the equal-bias law's.
+TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
+    std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string equal = text.str();
+    std::string s = equal;
+    const std::string bias = "i2 = \"xi2 + eps\"";
+    ASSERT_NE(s.find(bias), std::string::npos);
+    s.replace(s.find(bias), bias.size(), "i2 = \"xi2 + 1.5*eps\"");
+    const Model model = parse_spec(s, "biases.toml"), model_equal = parse_spec(equal, "equal.toml");
+    const Law unequal = synthesise(model, model.controllers.at(0));
+    const Law same = synthesise(model_equal, model_equal.controllers.at(0));
+    std::mt19937 random(7);
+    std::uniform_real_distribution<double> position(-0.2e-3, 0.2e-3), current(-0.05, 0.3), filter(-1e-6, 1e-6);
+    int differ = 0;
+    for (int trial = 0; trial < 50; ++trial) {
+        const double y = position(random), i1 = current(random), i2 = current(random), z1 = filter(random), z2 = filter(random);
+        auto at = [&](const Model& m, const Law& law) {
+            lst point;
+            for (const Parameter& q : m.parameters) point.append(q.symbol == q.value);
+            const double values[] = {y, i1, i2};
+            for (size_t k = 0; k < law.measurements.size(); ++k) point.append(law.measurements[k].symbol == values[k]);
+            point.append(law.states[0].symbol == z1), point.append(law.states[1].symbol == z2);
+            for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
+            return evaluate(law, point);
+        };
+        const LawValue a = at(model, unequal), b = at(model_equal, same);
+        ASSERT_TRUE(std::isfinite(a.outputs[0]) && std::isfinite(a.outputs[1])) << trial;
+        if (std::abs(a.outputs[1] - b.outputs[1]) > 1e-6 * (std::abs(b.outputs[1]) + 1)) ++differ;
+    }
+    EXPECT_GT(differ, 40);
+}
