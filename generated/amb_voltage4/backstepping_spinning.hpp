@@ -81,64 +81,48 @@ struct Output {
     Scalar own_u1;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u1_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u1_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u1_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
-    Scalar w_u1_w_y;  // coefficient of w_y in L dxi*/dt (w of Theorem 1)
     Scalar e_u2;  // current error of `u2`: xi - xi*
     Scalar phi_u2;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u2;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u2;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u2_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u2_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u2_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
-    Scalar w_u2_w_x;  // coefficient of w_x in L dxi*/dt (w of Theorem 1)
     Scalar e_u3;  // current error of `u3`: xi - xi*
     Scalar phi_u3;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u3;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u3;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u3_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u3_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u3_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
-    Scalar w_u3_w_y;  // coefficient of w_y in L dxi*/dt (w of Theorem 1)
     Scalar e_u4;  // current error of `u4`: xi - xi*
     Scalar phi_u4;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u4;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u4;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u4_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u4_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u4_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
-    Scalar w_u4_w_x;  // coefficient of w_x in L dxi*/dt (w of Theorem 1)
     Scalar e_u5;  // current error of `u5`: xi - xi*
     Scalar phi_u5;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u5;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u5;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u5_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u5_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u5_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
-    Scalar w_u5_w_y;  // coefficient of w_y in L dxi*/dt (w of Theorem 1)
     Scalar e_u6;  // current error of `u6`: xi - xi*
     Scalar phi_u6;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u6;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u6;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u6_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u6_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u6_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
-    Scalar w_u6_w_x;  // coefficient of w_x in L dxi*/dt (w of Theorem 1)
     Scalar e_u7;  // current error of `u7`: xi - xi*
     Scalar phi_u7;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u7;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u7;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u7_v_xG;  // coefficient of v_xG in the coil's own terms of dV/dt, over e
     Scalar w_u7_v_xG;  // coefficient of v_xG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u7_w_y;  // coefficient of w_y in the coil's own terms of dV/dt, over e
-    Scalar w_u7_w_y;  // coefficient of w_y in L dxi*/dt (w of Theorem 1)
     Scalar e_u8;  // current error of `u8`: xi - xi*
     Scalar phi_u8;  // f_e = sum over coils of direction * phi * e, eq. (28)
     Scalar h_u8;  // the measured part of L dxi/dt - u - L dxi*/dt (-R xi - v of Theorem 1)
     Scalar own_u8;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u8_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u8_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
-    Scalar g_u8_w_x;  // coefficient of w_x in the coil's own terms of dV/dt, over e
-    Scalar w_u8_w_x;  // coefficient of w_x in L dxi*/dt (w of Theorem 1)
     Scalar f_e_f_x;  // `f_x` of f_e = sum direction phi e, eq. (28)
     Scalar f_e_f_y;  // `f_y` of f_e = sum direction phi e, eq. (28)
     Scalar f_e_tau_y;  // `tau_y` of f_e = sum direction phi e, eq. (28)
@@ -206,7 +190,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 968 operations (arithmetic and calls, every mode's branch counted).
+// 859 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -356,196 +340,149 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t70 = Scalar(-0.5)*p.X0;
     const Scalar t71 = Scalar(0.5)*y[0];
     const Scalar t72 = ctrlgen::sign(s1);
-    const Scalar t73 = Scalar(1) + t72;
-    const Scalar t74 = p.eps + xi_star_u1 + xi_star_u3;
-    const Scalar t75 = Scalar(1)/t74;
-    const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
+    const Scalar t73 = p.eps + xi_star_u1 + xi_star_u3;
+    const Scalar t74 = Scalar(1)/t73;
+    const Scalar h_u1 = (t69 + t70 + t71)*(Scalar(1) + t72)*t74*ds1_dt - (y[4] + t37)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
     out.own_u1 = own_u1;
-    const Scalar t76 = Scalar(2)*y[4] - e_u1;
-    const Scalar g_u1_v_xG = -t76*t6*p.k;
+    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t6*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t75;
+    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t74;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar t77 = p.k*p.l;
-    const Scalar g_u1_w_y = -t77*t76*t6;
-    out.g_u1_w_y = g_u1_w_y;
-    const Scalar t78 = -t68*y[2];
-    const Scalar t79 = Scalar(0.5)*p.X0;
-    const Scalar t80 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t78 + t79 + t80)*t73*ds1_dw_y - t35*p.l)*t75;
-    out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + t37 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t19*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t81 = -t68*y[3];
-    const Scalar t82 = Scalar(0.5)*y[1];
-    const Scalar t83 = ctrlgen::sign(s2);
-    const Scalar t84 = Scalar(1) + t83;
-    const Scalar t85 = p.eps + xi_star_u2 + xi_star_u4;
-    const Scalar t86 = Scalar(1)/t85;
-    const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
+    const Scalar t75 = -t68*y[3];
+    const Scalar t76 = Scalar(0.5)*y[1];
+    const Scalar t77 = ctrlgen::sign(s2);
+    const Scalar t78 = p.eps + xi_star_u2 + xi_star_u4;
+    const Scalar t79 = Scalar(1)/t78;
+    const Scalar h_u2 = (t75 + t70 + t76)*(Scalar(1) + t77)*t79*ds2_dt - (y[5] + t37)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     out.own_u2 = own_u2;
-    const Scalar t87 = Scalar(2)*y[5] - e_u2;
-    const Scalar g_u2_v_yG = -t87*t19*p.k;
+    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t19*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t83)*t42*ds2_dv_yG)*t18*t86;
+    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t77)*t42*ds2_dv_yG)*t18*t79;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = t77*t87*t19;
-    out.g_u2_w_x = g_u2_w_x;
-    const Scalar t88 = t68*y[3];
-    const Scalar t89 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t88 + t79 + t89)*t84*ds2_dw_x + t41*p.l)*t86;
-    out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + t37 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t90 = Scalar(1) - t72;
-    const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar t80 = Scalar(0.5)*p.X0;
+    const Scalar h_u3 = (t69 + t80 + t71)*(Scalar(1) - t72)*t74*ds1_dt - (y[6] + t37)*p.R;
     out.h_u3 = h_u3;
     const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
     out.own_u3 = own_u3;
-    const Scalar t91 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t91*t9*p.k;
+    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t9*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t75;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t74;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = t77*t91*t9;
-    out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t75;
-    out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t92 = Scalar(1) - t83;
-    const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar h_u4 = (t75 + t80 + t76)*(Scalar(1) - t77)*t79*ds2_dt - (y[7] + t37)*p.R;
     out.h_u4 = h_u4;
     const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
     out.own_u4 = own_u4;
-    const Scalar t93 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t93*t16*p.k;
+    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t16*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t86;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t77)*t45*ds2_dv_yG)*t15*t79;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -t77*t93*t16;
-    out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t92*ds2_dw_x - t44*p.l)*t86;
-    out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t94 = ctrlgen::sign(s3);
-    const Scalar t95 = Scalar(1) + t94;
-    const Scalar t96 = p.eps + xi_star_u5 + xi_star_u7;
-    const Scalar t97 = Scalar(1)/t96;
-    const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar t81 = -t68*y[2];
+    const Scalar t82 = ctrlgen::sign(s3);
+    const Scalar t83 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t84 = Scalar(1)/t83;
+    const Scalar h_u5 = (t81 + t70 + t71)*(Scalar(1) + t82)*t84*ds3_dt - (y[8] + t37)*p.R;
     out.h_u5 = h_u5;
     const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
     out.own_u5 = own_u5;
-    const Scalar t98 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t98*t27*p.k;
+    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t27*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t94)*t47*ds3_dv_xG)*t26*t97;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t82)*t47*ds3_dv_xG)*t26*t84;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = t77*t98*t27;
-    out.g_u5_w_y = g_u5_w_y;
-    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t95*ds3_dw_y + t46*p.l)*t97;
-    out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t99 = ctrlgen::sign(s4);
-    const Scalar t100 = Scalar(1) + t99;
-    const Scalar t101 = p.eps + xi_star_u6 + xi_star_u8;
-    const Scalar t102 = Scalar(1)/t101;
-    const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar t85 = t68*y[3];
+    const Scalar t86 = ctrlgen::sign(s4);
+    const Scalar t87 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t88 = Scalar(1)/t87;
+    const Scalar h_u6 = (t85 + t70 + t76)*(Scalar(1) + t86)*t88*ds4_dt - (y[9] + t37)*p.R;
     out.h_u6 = h_u6;
     const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
     out.own_u6 = own_u6;
-    const Scalar t103 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t103*t30*p.k;
+    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t30*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t99)*t52*ds4_dv_yG)*t29*t102;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t86)*t52*ds4_dv_yG)*t29*t88;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -t77*t103*t30;
-    out.g_u6_w_x = g_u6_w_x;
-    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t100*ds4_dw_x - t51*p.l)*t102;
-    out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t104 = Scalar(1) - t94;
-    const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar h_u7 = (t81 + t80 + t71)*(Scalar(1) - t82)*t84*ds3_dt - (y[10] + t37)*p.R;
     out.h_u7 = h_u7;
     const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
     out.own_u7 = own_u7;
-    const Scalar t105 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t105*t24*p.k;
+    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t24*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t94)*t50*ds3_dv_xG)*t23*t97;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t82)*t50*ds3_dv_xG)*t23*t84;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -t77*t105*t24;
-    out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t104*ds3_dw_y - t49*p.l)*t97;
-    out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t106 = Scalar(1) - t99;
-    const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar h_u8 = (t85 + t80 + t76)*(Scalar(1) - t86)*t88*ds4_dt - (y[11] + t37)*p.R;
     out.h_u8 = h_u8;
     const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
     out.own_u8 = own_u8;
-    const Scalar t107 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t107*t33*p.k;
+    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t33*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t99)*t55*ds4_dv_yG)*t32*t102;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t86)*t55*ds4_dv_yG)*t32*t88;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = t77*t107*t33;
-    out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t106*ds4_dw_x + t54*p.l)*t102;
-    out.w_u8_w_x = w_u8_w_x;
-    const Scalar t108 = e_u1*phi_u1;
-    const Scalar t109 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t108 + t109 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t89 = e_u1*phi_u1;
+    const Scalar t90 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t89 + t90 + e_u5*phi_u5 + e_u7*phi_u7;
     out.f_e_f_x = f_e_f_x;
-    const Scalar t110 = e_u2*phi_u2;
-    const Scalar t111 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t110 + t111 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar t91 = e_u2*phi_u2;
+    const Scalar t92 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t91 + t92 + e_u6*phi_u6 + e_u8*phi_u8;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (t108 + t109 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_y = (t89 + t90 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(t110 + t111 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar f_e_tau_x = -(t91 + t92 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
     out.qa_v_xG = qa_v_xG;
-    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
+    const Scalar t93 = -e_u5*w_u5_v_xG;
+    const Scalar t94 = -e_u7*w_u7_v_xG;
+    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t93 + t94;
     out.qb_v_xG = qb_v_xG;
     const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
             f_e_f_y;
     out.qa_v_yG = qa_v_yG;
-    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
+    const Scalar t95 = -e_u6*w_u6_v_yG;
+    const Scalar t96 = -e_u8*w_u8_v_yG;
+    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t95 + t96;
     out.qb_v_yG = qb_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
-            f_e_tau_y;
+    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
+            Scalar(0.377023773748)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
-    const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
+    const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t93 + t94)*p.l;
     out.qb_w_y = qb_w_y;
-    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
-            f_e_tau_x;
+    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
+            Scalar(0.377023773748)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
-    const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
+    const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t95 + t96)*p.l;
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     out.bpq_f_x = bpq_f_x;
@@ -568,29 +505,33 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t112 = Scalar(0.25)*p.l;
-    const Scalar t113 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t114 = -t112*bpq_tau_y + t113;
-    out.u[0] = t114*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
-            w_u1_w_y + own_u1;
-    const Scalar t115 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t116 = t112*bpq_tau_x + t115;
-    out.u[1] = t116*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
-            w_u2_w_x + own_u2;
-    out.u[2] = t114*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
-            w_u3_w_y + own_u3;
-    out.u[3] = t116*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
-            w_u4_w_x + own_u4;
-    const Scalar t117 = t112*bpq_tau_y + t113;
-    out.u[4] = t117*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
-            w_u5_w_y + own_u5;
-    const Scalar t118 = -t112*bpq_tau_x + t115;
-    out.u[5] = t118*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
-            w_u6_w_x + own_u6;
-    out.u[6] = t117*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
-            w_u7_w_y + own_u7;
-    out.u[7] = t118*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
-            w_u8_w_x + own_u8;
+    const Scalar t97 = Scalar(0.25)*p.l;
+    const Scalar t98 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t99 = -t97*bpq_tau_y + t98;
+    const Scalar t100 = Scalar(-0.25)*qa_v_xG;
+    const Scalar t101 = -t97*qa_w_y + t100;
+    const Scalar t102 = p.l*qw_w_y;
+    const Scalar t103 = t102 + qw_v_xG;
+    out.u[0] = t99*phi_u1 + t101*g_u1_v_xG + t103*w_u1_v_xG + own_u1;
+    const Scalar t104 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t105 = t97*bpq_tau_x + t104;
+    const Scalar t106 = Scalar(-0.25)*qa_v_yG;
+    const Scalar t107 = t97*qa_w_x + t106;
+    const Scalar t108 = p.l*qw_w_x;
+    const Scalar t109 = t108 - qw_v_yG;
+    out.u[1] = t105*phi_u2 + t107*g_u2_v_yG - t109*w_u2_v_yG + own_u2;
+    out.u[2] = t99*phi_u3 + t101*g_u3_v_xG + t103*w_u3_v_xG + own_u3;
+    out.u[3] = t105*phi_u4 + t107*g_u4_v_yG - t109*w_u4_v_yG + own_u4;
+    const Scalar t110 = t97*bpq_tau_y + t98;
+    const Scalar t111 = t97*qa_w_y + t100;
+    const Scalar t112 = t102 - qw_v_xG;
+    out.u[4] = t110*phi_u5 + t111*g_u5_v_xG - t112*w_u5_v_xG + own_u5;
+    const Scalar t113 = -t97*bpq_tau_x + t104;
+    const Scalar t114 = -t97*qa_w_x + t106;
+    const Scalar t115 = t108 + qw_v_yG;
+    out.u[5] = t113*phi_u6 + t114*g_u6_v_yG + t115*w_u6_v_yG + own_u6;
+    out.u[6] = t110*phi_u7 + t111*g_u7_v_xG - t112*w_u7_v_xG + own_u7;
+    out.u[7] = t113*phi_u8 + t114*g_u8_v_yG + t115*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -598,7 +539,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 968 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 840 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -686,151 +627,107 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t56 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = t10*df_star_tau_y_dt + t56;
     const Scalar t57 = Scalar(2)*t0*p.k;
-    const Scalar t58 = t5*t5*t5;
-    const Scalar t59 = t8*t8*t8;
-    const Scalar ds1_dv_xG = t57*t58 - t57*t59;
-    const Scalar t60 = Scalar(2)*t0*p.k*p.l;
-    const Scalar ds1_dw_y = t60*t58 - t60*t59;
-    const Scalar t61 = Scalar(0.5)*df_star_f_y_dt;
-    const Scalar ds2_dt = -t10*df_star_tau_x_dt + t61;
-    const Scalar t62 = t15*t15*t15;
-    const Scalar t63 = t18*t18*t18;
-    const Scalar ds2_dv_yG = t57*t62 - t57*t63;
-    const Scalar ds2_dw_x = -t60*t62 + t60*t63;
+    const Scalar ds1_dv_xG = t57*t5*t5*t5 - t57*t8*t8*t8;
+    const Scalar t58 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -t10*df_star_tau_x_dt + t58;
+    const Scalar ds2_dv_yG = t57*t15*t15*t15 - t57*t18*t18*t18;
     const Scalar ds3_dt = -t10*df_star_tau_y_dt + t56;
-    const Scalar t64 = t23*t23*t23;
-    const Scalar t65 = t26*t26*t26;
-    const Scalar ds3_dv_xG = t57*t64 - t57*t65;
-    const Scalar ds3_dw_y = -t60*t64 + t60*t65;
-    const Scalar ds4_dt = t10*df_star_tau_x_dt + t61;
-    const Scalar t66 = t29*t29*t29;
-    const Scalar t67 = t32*t32*t32;
-    const Scalar ds4_dv_yG = t57*t66 - t57*t67;
-    const Scalar ds4_dw_x = t60*t66 - t60*t67;
+    const Scalar ds3_dv_xG = t57*t23*t23*t23 - t57*t26*t26*t26;
+    const Scalar ds4_dt = t10*df_star_tau_x_dt + t58;
+    const Scalar ds4_dv_yG = t57*t29*t29*t29 - t57*t32*t32*t32;
     const Scalar e_u1 = y[4] + t37 - xi_star_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t6*p.k;
-    const Scalar t68 = Scalar(0.5)*p.l;
-    const Scalar t69 = t68*y[2];
-    const Scalar t70 = Scalar(-0.5)*p.X0;
-    const Scalar t71 = Scalar(0.5)*y[0];
-    const Scalar t72 = ctrlgen::sign(s1);
-    const Scalar t73 = Scalar(1) + t72;
-    const Scalar t74 = p.eps + xi_star_u1 + xi_star_u3;
-    const Scalar t75 = Scalar(1)/t74;
-    const Scalar h_u1 = (t69 + t70 + t71)*t73*t75*ds1_dt - (y[4] + t37)*p.R;
+    const Scalar t59 = Scalar(0.5)*p.l;
+    const Scalar t60 = t59*y[2];
+    const Scalar t61 = Scalar(-0.5)*p.X0;
+    const Scalar t62 = Scalar(0.5)*y[0];
+    const Scalar t63 = ctrlgen::sign(s1);
+    const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
+    const Scalar t65 = Scalar(1)/t64;
+    const Scalar h_u1 = (t60 + t61 + t62)*(Scalar(1) + t63)*t65*ds1_dt - (y[4] + t37)*p.R;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
-    const Scalar t76 = Scalar(2)*y[4] - e_u1;
-    const Scalar g_u1_v_xG = -t76*t6*p.k;
-    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t72)*t36*ds1_dv_xG)*t5*t75;
-    const Scalar t77 = p.k*p.l;
-    const Scalar g_u1_w_y = -t77*t76*t6;
-    const Scalar t78 = -t68*y[2];
-    const Scalar t79 = Scalar(0.5)*p.X0;
-    const Scalar t80 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t78 + t79 + t80)*t73*ds1_dw_y - t35*p.l)*t75;
+    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t6*p.k;
+    const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t63)*t36*ds1_dv_xG)*t5*t65;
     const Scalar e_u2 = y[5] + t37 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t19*p.k;
-    const Scalar t81 = -t68*y[3];
-    const Scalar t82 = Scalar(0.5)*y[1];
-    const Scalar t83 = ctrlgen::sign(s2);
-    const Scalar t84 = Scalar(1) + t83;
-    const Scalar t85 = p.eps + xi_star_u2 + xi_star_u4;
-    const Scalar t86 = Scalar(1)/t85;
-    const Scalar h_u2 = (t81 + t70 + t82)*t84*t86*ds2_dt - (y[5] + t37)*p.R;
+    const Scalar t66 = -t59*y[3];
+    const Scalar t67 = Scalar(0.5)*y[1];
+    const Scalar t68 = ctrlgen::sign(s2);
+    const Scalar t69 = p.eps + xi_star_u2 + xi_star_u4;
+    const Scalar t70 = Scalar(1)/t69;
+    const Scalar h_u2 = (t66 + t61 + t67)*(Scalar(1) + t68)*t70*ds2_dt - (y[5] + t37)*p.R;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
-    const Scalar t87 = Scalar(2)*y[5] - e_u2;
-    const Scalar g_u2_v_yG = -t87*t19*p.k;
-    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t83)*t42*ds2_dv_yG)*t18*t86;
-    const Scalar g_u2_w_x = t77*t87*t19;
-    const Scalar t88 = t68*y[3];
-    const Scalar t89 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t88 + t79 + t89)*t84*ds2_dw_x + t41*p.l)*t86;
+    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t19*p.k;
+    const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t68)*t42*ds2_dv_yG)*t18*t70;
     const Scalar e_u3 = y[6] + t37 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
-    const Scalar t90 = Scalar(1) - t72;
-    const Scalar h_u3 = (t69 + t79 + t71)*t90*t75*ds1_dt - (y[6] + t37)*p.R;
+    const Scalar t71 = Scalar(0.5)*p.X0;
+    const Scalar h_u3 = (t60 + t71 + t62)*(Scalar(1) - t63)*t65*ds1_dt - (y[6] + t37)*p.R;
     const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
-    const Scalar t91 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t91*t9*p.k;
-    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t72)*t40*ds1_dv_xG)*t8*t75;
-    const Scalar g_u3_w_y = t77*t91*t9;
-    const Scalar w_u3_w_y = ((t78 + t70 + t80)*t90*ds1_dw_y + t39*p.l)*t75;
+    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t9*p.k;
+    const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t63)*t40*ds1_dv_xG)*t8*t65;
     const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
-    const Scalar t92 = Scalar(1) - t83;
-    const Scalar h_u4 = (t81 + t79 + t82)*t92*t86*ds2_dt - (y[7] + t37)*p.R;
+    const Scalar h_u4 = (t66 + t71 + t67)*(Scalar(1) - t68)*t70*ds2_dt - (y[7] + t37)*p.R;
     const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
-    const Scalar t93 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t93*t16*p.k;
-    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t83)*t45*ds2_dv_yG)*t15*t86;
-    const Scalar g_u4_w_x = -t77*t93*t16;
-    const Scalar w_u4_w_x = ((t88 + t70 + t89)*t92*ds2_dw_x - t44*p.l)*t86;
+    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t16*p.k;
+    const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t68)*t45*ds2_dv_yG)*t15*t70;
     const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
-    const Scalar t94 = ctrlgen::sign(s3);
-    const Scalar t95 = Scalar(1) + t94;
-    const Scalar t96 = p.eps + xi_star_u5 + xi_star_u7;
-    const Scalar t97 = Scalar(1)/t96;
-    const Scalar h_u5 = (t78 + t70 + t71)*t95*t97*ds3_dt - (y[8] + t37)*p.R;
+    const Scalar t72 = -t59*y[2];
+    const Scalar t73 = ctrlgen::sign(s3);
+    const Scalar t74 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t75 = Scalar(1)/t74;
+    const Scalar h_u5 = (t72 + t61 + t62)*(Scalar(1) + t73)*t75*ds3_dt - (y[8] + t37)*p.R;
     const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
-    const Scalar t98 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t98*t27*p.k;
-    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t94)*t47*ds3_dv_xG)*t26*t97;
-    const Scalar g_u5_w_y = t77*t98*t27;
-    const Scalar w_u5_w_y = ((t69 + t79 + t80)*t95*ds3_dw_y + t46*p.l)*t97;
+    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t27*p.k;
+    const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t73)*t47*ds3_dv_xG)*t26*t75;
     const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
-    const Scalar t99 = ctrlgen::sign(s4);
-    const Scalar t100 = Scalar(1) + t99;
-    const Scalar t101 = p.eps + xi_star_u6 + xi_star_u8;
-    const Scalar t102 = Scalar(1)/t101;
-    const Scalar h_u6 = (t88 + t70 + t82)*t100*t102*ds4_dt - (y[9] + t37)*p.R;
+    const Scalar t76 = t59*y[3];
+    const Scalar t77 = ctrlgen::sign(s4);
+    const Scalar t78 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t79 = Scalar(1)/t78;
+    const Scalar h_u6 = (t76 + t61 + t67)*(Scalar(1) + t77)*t79*ds4_dt - (y[9] + t37)*p.R;
     const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
-    const Scalar t103 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t103*t30*p.k;
-    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t99)*t52*ds4_dv_yG)*t29*t102;
-    const Scalar g_u6_w_x = -t77*t103*t30;
-    const Scalar w_u6_w_x = ((t81 + t79 + t89)*t100*ds4_dw_x - t51*p.l)*t102;
+    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t30*p.k;
+    const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t77)*t52*ds4_dv_yG)*t29*t79;
     const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
-    const Scalar t104 = Scalar(1) - t94;
-    const Scalar h_u7 = (t78 + t79 + t71)*t104*t97*ds3_dt - (y[10] + t37)*p.R;
+    const Scalar h_u7 = (t72 + t71 + t62)*(Scalar(1) - t73)*t75*ds3_dt - (y[10] + t37)*p.R;
     const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
-    const Scalar t105 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t105*t24*p.k;
-    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t94)*t50*ds3_dv_xG)*t23*t97;
-    const Scalar g_u7_w_y = -t77*t105*t24;
-    const Scalar w_u7_w_y = ((t69 + t70 + t80)*t104*ds3_dw_y - t49*p.l)*t97;
+    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t24*p.k;
+    const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t73)*t50*ds3_dv_xG)*t23*t75;
     const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
-    const Scalar t106 = Scalar(1) - t99;
-    const Scalar h_u8 = (t88 + t79 + t82)*t106*t102*ds4_dt - (y[11] + t37)*p.R;
+    const Scalar h_u8 = (t76 + t71 + t67)*(Scalar(1) - t77)*t79*ds4_dt - (y[11] + t37)*p.R;
     const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
-    const Scalar t107 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t107*t33*p.k;
-    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t99)*t55*ds4_dv_yG)*t32*t102;
-    const Scalar g_u8_w_x = t77*t107*t33;
-    const Scalar w_u8_w_x = ((t81 + t70 + t89)*t106*ds4_dw_x + t54*p.l)*t102;
-    const Scalar t108 = e_u1*phi_u1;
-    const Scalar t109 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t108 + t109 + e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar t110 = e_u2*phi_u2;
-    const Scalar t111 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t110 + t111 + e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar f_e_tau_y = (t108 + t109 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
-    const Scalar f_e_tau_x = -(t110 + t111 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t33*p.k;
+    const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t77)*t55*ds4_dv_yG)*t32*t79;
+    const Scalar t80 = e_u1*phi_u1;
+    const Scalar t81 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t80 + t81 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t82 = e_u2*phi_u2;
+    const Scalar t83 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t82 + t83 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t80 + t81 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t82 + t83 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
-    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
+    const Scalar t84 = -e_u5*w_u5_v_xG;
+    const Scalar t85 = -e_u7*w_u7_v_xG;
+    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t84 + t85;
     const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
             f_e_f_y;
-    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
-            f_e_tau_y;
-    const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
-            f_e_tau_x;
-    const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
+    const Scalar t86 = -e_u6*w_u6_v_yG;
+    const Scalar t87 = -e_u8*w_u8_v_yG;
+    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t86 + t87;
+    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
+            Scalar(0.377023773748)*f_e_tau_y;
+    const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t84 + t85)*p.l;
+    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
+            Scalar(0.377023773748)*f_e_tau_x;
+    const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t86 + t87)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
             Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
@@ -844,29 +741,33 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t112 = Scalar(0.25)*p.l;
-    const Scalar t113 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t114 = -t112*bpq_tau_y + t113;
-    out.u[0] = t114*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
-            w_u1_w_y + own_u1;
-    const Scalar t115 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t116 = t112*bpq_tau_x + t115;
-    out.u[1] = t116*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
-            w_u2_w_x + own_u2;
-    out.u[2] = t114*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
-            w_u3_w_y + own_u3;
-    out.u[3] = t116*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
-            w_u4_w_x + own_u4;
-    const Scalar t117 = t112*bpq_tau_y + t113;
-    out.u[4] = t117*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
-            w_u5_w_y + own_u5;
-    const Scalar t118 = -t112*bpq_tau_x + t115;
-    out.u[5] = t118*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
-            w_u6_w_x + own_u6;
-    out.u[6] = t117*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
-            w_u7_w_y + own_u7;
-    out.u[7] = t118*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
-            w_u8_w_x + own_u8;
+    const Scalar t88 = Scalar(0.25)*p.l;
+    const Scalar t89 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t90 = -t88*bpq_tau_y + t89;
+    const Scalar t91 = Scalar(-0.25)*qa_v_xG;
+    const Scalar t92 = -t88*qa_w_y + t91;
+    const Scalar t93 = p.l*qw_w_y;
+    const Scalar t94 = t93 + qw_v_xG;
+    out.u[0] = t90*phi_u1 + t92*g_u1_v_xG + t94*w_u1_v_xG + own_u1;
+    const Scalar t95 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t96 = t88*bpq_tau_x + t95;
+    const Scalar t97 = Scalar(-0.25)*qa_v_yG;
+    const Scalar t98 = t88*qa_w_x + t97;
+    const Scalar t99 = p.l*qw_w_x;
+    const Scalar t100 = t99 - qw_v_yG;
+    out.u[1] = t96*phi_u2 + t98*g_u2_v_yG - t100*w_u2_v_yG + own_u2;
+    out.u[2] = t90*phi_u3 + t92*g_u3_v_xG + t94*w_u3_v_xG + own_u3;
+    out.u[3] = t96*phi_u4 + t98*g_u4_v_yG - t100*w_u4_v_yG + own_u4;
+    const Scalar t101 = t88*bpq_tau_y + t89;
+    const Scalar t102 = t88*qa_w_y + t91;
+    const Scalar t103 = t93 - qw_v_xG;
+    out.u[4] = t101*phi_u5 + t102*g_u5_v_xG - t103*w_u5_v_xG + own_u5;
+    const Scalar t104 = -t88*bpq_tau_x + t95;
+    const Scalar t105 = -t88*qa_w_x + t97;
+    const Scalar t106 = t99 + qw_v_yG;
+    out.u[5] = t104*phi_u6 + t105*g_u6_v_yG + t106*w_u6_v_yG + own_u6;
+    out.u[6] = t101*phi_u7 + t102*g_u7_v_xG - t103*w_u7_v_xG + own_u7;
+    out.u[7] = t104*phi_u8 + t105*g_u8_v_yG + t106*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -965,10 +866,9 @@ struct Coefficients {
     Scalar k17{};
     Scalar k18{};
     Scalar k19{};
-    Scalar k20{};
 };
 
-// The 21 parameter-only coefficients at p and c.
+// The 20 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -984,20 +884,19 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k8 = Scalar(0.5)*p.l;
     k.k9 = Scalar(-0.5)*p.X0;
     k.k10 = p.R + c.c_u1;
-    k.k11 = p.k*p.l;
+    k.k11 = p.R + c.c_u2;
     k.k12 = Scalar(0.5)*p.X0;
-    k.k13 = p.R + c.c_u2;
-    k.k14 = p.R + c.c_u3;
-    k.k15 = p.R + c.c_u4;
-    k.k16 = p.R + c.c_u5;
-    k.k17 = p.R + c.c_u6;
-    k.k18 = p.R + c.c_u7;
-    k.k19 = p.R + c.c_u8;
-    k.k20 = Scalar(0.25)*p.l;
+    k.k13 = p.R + c.c_u3;
+    k.k14 = p.R + c.c_u4;
+    k.k15 = p.R + c.c_u5;
+    k.k16 = p.R + c.c_u6;
+    k.k17 = p.R + c.c_u7;
+    k.k18 = p.R + c.c_u8;
+    k.k19 = Scalar(0.25)*p.l;
     return k;
 }
 
-// 938 operations (arithmetic and calls, every mode's branch counted).
+// 830 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1139,194 +1038,148 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t60 = k.k8*y[2];
     const Scalar t61 = Scalar(0.5)*y[0];
     const Scalar t62 = ctrlgen::sign(s1);
-    const Scalar t63 = Scalar(1) + t62;
-    const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
-    const Scalar t65 = Scalar(1)/t64;
-    const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
+    const Scalar t63 = p.eps + xi_star_u1 + xi_star_u3;
+    const Scalar t64 = Scalar(1)/t63;
+    const Scalar h_u1 = (t60 + k.k9 + t61)*(Scalar(1) + t62)*t64*ds1_dt - (y[4] + k.k5)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -k.k10*e_u1 - h_u1;
     out.own_u1 = own_u1;
-    const Scalar t66 = Scalar(2)*y[4] - e_u1;
-    const Scalar g_u1_v_xG = -t66*t3*p.k;
+    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t3*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
+    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t64;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar g_u1_w_y = -k.k11*t66*t3;
-    out.g_u1_w_y = g_u1_w_y;
-    const Scalar t67 = -k.k8*y[2];
-    const Scalar t68 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t67 + k.k12 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
-    out.w_u1_w_y = w_u1_w_y;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar t69 = -k.k8*y[3];
-    const Scalar t70 = Scalar(0.5)*y[1];
-    const Scalar t71 = ctrlgen::sign(s2);
-    const Scalar t72 = Scalar(1) + t71;
-    const Scalar t73 = p.eps + xi_star_u2 + xi_star_u4;
-    const Scalar t74 = Scalar(1)/t73;
-    const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
+    const Scalar t65 = -k.k8*y[3];
+    const Scalar t66 = Scalar(0.5)*y[1];
+    const Scalar t67 = ctrlgen::sign(s2);
+    const Scalar t68 = p.eps + xi_star_u2 + xi_star_u4;
+    const Scalar t69 = Scalar(1)/t68;
+    const Scalar h_u2 = (t65 + k.k9 + t66)*(Scalar(1) + t67)*t69*ds2_dt - (y[5] + k.k5)*p.R;
     out.h_u2 = h_u2;
-    const Scalar own_u2 = -k.k13*e_u2 - h_u2;
+    const Scalar own_u2 = -k.k11*e_u2 - h_u2;
     out.own_u2 = own_u2;
-    const Scalar t75 = Scalar(2)*y[5] - e_u2;
-    const Scalar g_u2_v_yG = -t75*t15*p.k;
+    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t15*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
+    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t67)*t36*ds2_dv_yG)*t14*t69;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar g_u2_w_x = k.k11*t75*t15;
-    out.g_u2_w_x = g_u2_w_x;
-    const Scalar t76 = k.k8*y[3];
-    const Scalar t77 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t76 + k.k12 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
-    out.w_u2_w_x = w_u2_w_x;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar t78 = Scalar(1) - t62;
-    const Scalar h_u3 = (t60 + k.k12 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar h_u3 = (t60 + k.k12 + t61)*(Scalar(1) - t62)*t64*ds1_dt - (y[6] + k.k5)*p.R;
     out.h_u3 = h_u3;
-    const Scalar own_u3 = -k.k14*e_u3 - h_u3;
+    const Scalar own_u3 = -k.k13*e_u3 - h_u3;
     out.own_u3 = own_u3;
-    const Scalar t79 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t79*t6*p.k;
+    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t6*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t64;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar g_u3_w_y = k.k11*t79*t6;
-    out.g_u3_w_y = g_u3_w_y;
-    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
-    out.w_u3_w_y = w_u3_w_y;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar t80 = Scalar(1) - t71;
-    const Scalar h_u4 = (t69 + k.k12 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar h_u4 = (t65 + k.k12 + t66)*(Scalar(1) - t67)*t69*ds2_dt - (y[7] + k.k5)*p.R;
     out.h_u4 = h_u4;
-    const Scalar own_u4 = -k.k15*e_u4 - h_u4;
+    const Scalar own_u4 = -k.k14*e_u4 - h_u4;
     out.own_u4 = own_u4;
-    const Scalar t81 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t81*t12*p.k;
+    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t12*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t67)*t39*ds2_dv_yG)*t11*t69;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar g_u4_w_x = -k.k11*t81*t12;
-    out.g_u4_w_x = g_u4_w_x;
-    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
-    out.w_u4_w_x = w_u4_w_x;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t82 = ctrlgen::sign(s3);
-    const Scalar t83 = Scalar(1) + t82;
-    const Scalar t84 = p.eps + xi_star_u5 + xi_star_u7;
-    const Scalar t85 = Scalar(1)/t84;
-    const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar t70 = -k.k8*y[2];
+    const Scalar t71 = ctrlgen::sign(s3);
+    const Scalar t72 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t73 = Scalar(1)/t72;
+    const Scalar h_u5 = (t70 + k.k9 + t61)*(Scalar(1) + t71)*t73*ds3_dt - (y[8] + k.k5)*p.R;
     out.h_u5 = h_u5;
-    const Scalar own_u5 = -k.k16*e_u5 - h_u5;
+    const Scalar own_u5 = -k.k15*e_u5 - h_u5;
     out.own_u5 = own_u5;
-    const Scalar t86 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t86*t23*p.k;
+    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t23*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t71)*t41*ds3_dv_xG)*t22*t73;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar g_u5_w_y = k.k11*t86*t23;
-    out.g_u5_w_y = g_u5_w_y;
-    const Scalar w_u5_w_y = ((t60 + k.k12 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
-    out.w_u5_w_y = w_u5_w_y;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar t87 = ctrlgen::sign(s4);
-    const Scalar t88 = Scalar(1) + t87;
-    const Scalar t89 = p.eps + xi_star_u6 + xi_star_u8;
-    const Scalar t90 = Scalar(1)/t89;
-    const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar t74 = k.k8*y[3];
+    const Scalar t75 = ctrlgen::sign(s4);
+    const Scalar t76 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t77 = Scalar(1)/t76;
+    const Scalar h_u6 = (t74 + k.k9 + t66)*(Scalar(1) + t75)*t77*ds4_dt - (y[9] + k.k5)*p.R;
     out.h_u6 = h_u6;
-    const Scalar own_u6 = -k.k17*e_u6 - h_u6;
+    const Scalar own_u6 = -k.k16*e_u6 - h_u6;
     out.own_u6 = own_u6;
-    const Scalar t91 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t91*t26*p.k;
+    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t26*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t75)*t46*ds4_dv_yG)*t25*t77;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar g_u6_w_x = -k.k11*t91*t26;
-    out.g_u6_w_x = g_u6_w_x;
-    const Scalar w_u6_w_x = ((t69 + k.k12 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
-    out.w_u6_w_x = w_u6_w_x;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar t92 = Scalar(1) - t82;
-    const Scalar h_u7 = (t67 + k.k12 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar h_u7 = (t70 + k.k12 + t61)*(Scalar(1) - t71)*t73*ds3_dt - (y[10] + k.k5)*p.R;
     out.h_u7 = h_u7;
-    const Scalar own_u7 = -k.k18*e_u7 - h_u7;
+    const Scalar own_u7 = -k.k17*e_u7 - h_u7;
     out.own_u7 = own_u7;
-    const Scalar t93 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t93*t20*p.k;
+    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t20*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t71)*t44*ds3_dv_xG)*t19*t73;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar g_u7_w_y = -k.k11*t93*t20;
-    out.g_u7_w_y = g_u7_w_y;
-    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
-    out.w_u7_w_y = w_u7_w_y;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar t94 = Scalar(1) - t87;
-    const Scalar h_u8 = (t76 + k.k12 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar h_u8 = (t74 + k.k12 + t66)*(Scalar(1) - t75)*t77*ds4_dt - (y[11] + k.k5)*p.R;
     out.h_u8 = h_u8;
-    const Scalar own_u8 = -k.k19*e_u8 - h_u8;
+    const Scalar own_u8 = -k.k18*e_u8 - h_u8;
     out.own_u8 = own_u8;
-    const Scalar t95 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t95*t29*p.k;
+    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t29*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t75)*t49*ds4_dv_yG)*t28*t77;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar g_u8_w_x = k.k11*t95*t29;
-    out.g_u8_w_x = g_u8_w_x;
-    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
-    out.w_u8_w_x = w_u8_w_x;
-    const Scalar t96 = e_u1*phi_u1;
-    const Scalar t97 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t96 + t97 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t78 = e_u1*phi_u1;
+    const Scalar t79 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t78 + t79 + e_u5*phi_u5 + e_u7*phi_u7;
     out.f_e_f_x = f_e_f_x;
-    const Scalar t98 = e_u2*phi_u2;
-    const Scalar t99 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t98 + t99 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar t80 = e_u2*phi_u2;
+    const Scalar t81 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t80 + t81 + e_u6*phi_u6 + e_u8*phi_u8;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (t96 + t97 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_y = (t78 + t79 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(t98 + t99 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar f_e_tau_x = -(t80 + t81 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
     out.qa_v_xG = qa_v_xG;
-    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
+    const Scalar t82 = -e_u5*w_u5_v_xG;
+    const Scalar t83 = -e_u7*w_u7_v_xG;
+    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t82 + t83;
     out.qb_v_xG = qb_v_xG;
     const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
             f_e_f_y;
     out.qa_v_yG = qa_v_yG;
-    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
+    const Scalar t84 = -e_u6*w_u6_v_yG;
+    const Scalar t85 = -e_u8*w_u8_v_yG;
+    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t84 + t85;
     out.qb_v_yG = qb_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
-            f_e_tau_y;
+    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
+            Scalar(0.377023773748)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
-    const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
+    const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t82 + t83)*p.l;
     out.qb_w_y = qb_w_y;
-    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
-            f_e_tau_x;
+    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
+            Scalar(0.377023773748)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
-    const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
+    const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t84 + t85)*p.l;
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     out.bpq_f_x = bpq_f_x;
@@ -1349,28 +1202,32 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t100 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t101 = -k.k20*bpq_tau_y + t100;
-    out.u[0] = t101*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
-            w_u1_w_y + own_u1;
-    const Scalar t102 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t103 = k.k20*bpq_tau_x + t102;
-    out.u[1] = t103*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
-            w_u2_w_x + own_u2;
-    out.u[2] = t101*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
-            w_u3_w_y + own_u3;
-    out.u[3] = t103*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
-            w_u4_w_x + own_u4;
-    const Scalar t104 = k.k20*bpq_tau_y + t100;
-    out.u[4] = t104*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
-            w_u5_w_y + own_u5;
-    const Scalar t105 = -k.k20*bpq_tau_x + t102;
-    out.u[5] = t105*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
-            w_u6_w_x + own_u6;
-    out.u[6] = t104*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
-            w_u7_w_y + own_u7;
-    out.u[7] = t105*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
-            w_u8_w_x + own_u8;
+    const Scalar t86 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t87 = -k.k19*bpq_tau_y + t86;
+    const Scalar t88 = Scalar(-0.25)*qa_v_xG;
+    const Scalar t89 = -k.k19*qa_w_y + t88;
+    const Scalar t90 = p.l*qw_w_y;
+    const Scalar t91 = t90 + qw_v_xG;
+    out.u[0] = t87*phi_u1 + t89*g_u1_v_xG + t91*w_u1_v_xG + own_u1;
+    const Scalar t92 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t93 = k.k19*bpq_tau_x + t92;
+    const Scalar t94 = Scalar(-0.25)*qa_v_yG;
+    const Scalar t95 = k.k19*qa_w_x + t94;
+    const Scalar t96 = p.l*qw_w_x;
+    const Scalar t97 = t96 - qw_v_yG;
+    out.u[1] = t93*phi_u2 + t95*g_u2_v_yG - t97*w_u2_v_yG + own_u2;
+    out.u[2] = t87*phi_u3 + t89*g_u3_v_xG + t91*w_u3_v_xG + own_u3;
+    out.u[3] = t93*phi_u4 + t95*g_u4_v_yG - t97*w_u4_v_yG + own_u4;
+    const Scalar t98 = k.k19*bpq_tau_y + t86;
+    const Scalar t99 = k.k19*qa_w_y + t88;
+    const Scalar t100 = t90 - qw_v_xG;
+    out.u[4] = t98*phi_u5 + t99*g_u5_v_xG - t100*w_u5_v_xG + own_u5;
+    const Scalar t101 = -k.k19*bpq_tau_x + t92;
+    const Scalar t102 = -k.k19*qa_w_x + t94;
+    const Scalar t103 = t96 + qw_v_yG;
+    out.u[5] = t101*phi_u6 + t102*g_u6_v_yG + t103*w_u6_v_yG + own_u6;
+    out.u[6] = t98*phi_u7 + t99*g_u7_v_xG - t100*w_u7_v_xG + own_u7;
+    out.u[7] = t101*phi_u8 + t102*g_u8_v_yG + t103*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1378,7 +1235,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 938 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 814 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1461,146 +1318,104 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
             Scalar(110282.958984375)*memory.xk_tau_x_2;
     const Scalar t50 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = k.k2*df_star_tau_y_dt + t50;
-    const Scalar t51 = t2*t2*t2;
-    const Scalar t52 = t5*t5*t5;
-    const Scalar ds1_dv_xG = k.k6*t51 - k.k6*t52;
-    const Scalar ds1_dw_y = k.k7*t51 - k.k7*t52;
-    const Scalar t53 = Scalar(0.5)*df_star_f_y_dt;
-    const Scalar ds2_dt = -k.k2*df_star_tau_x_dt + t53;
-    const Scalar t54 = t11*t11*t11;
-    const Scalar t55 = t14*t14*t14;
-    const Scalar ds2_dv_yG = k.k6*t54 - k.k6*t55;
-    const Scalar ds2_dw_x = -k.k7*t54 + k.k7*t55;
+    const Scalar ds1_dv_xG = k.k6*t2*t2*t2 - k.k6*t5*t5*t5;
+    const Scalar t51 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = -k.k2*df_star_tau_x_dt + t51;
+    const Scalar ds2_dv_yG = k.k6*t11*t11*t11 - k.k6*t14*t14*t14;
     const Scalar ds3_dt = -k.k2*df_star_tau_y_dt + t50;
-    const Scalar t56 = t19*t19*t19;
-    const Scalar t57 = t22*t22*t22;
-    const Scalar ds3_dv_xG = k.k6*t56 - k.k6*t57;
-    const Scalar ds3_dw_y = -k.k7*t56 + k.k7*t57;
-    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t53;
-    const Scalar t58 = t25*t25*t25;
-    const Scalar t59 = t28*t28*t28;
-    const Scalar ds4_dv_yG = k.k6*t58 - k.k6*t59;
-    const Scalar ds4_dw_x = k.k7*t58 - k.k7*t59;
+    const Scalar ds3_dv_xG = k.k6*t19*t19*t19 - k.k6*t22*t22*t22;
+    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t51;
+    const Scalar ds4_dv_yG = k.k6*t25*t25*t25 - k.k6*t28*t28*t28;
     const Scalar e_u1 = y[4] + k.k5 - xi_star_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t3*p.k;
-    const Scalar t60 = k.k8*y[2];
-    const Scalar t61 = Scalar(0.5)*y[0];
-    const Scalar t62 = ctrlgen::sign(s1);
-    const Scalar t63 = Scalar(1) + t62;
-    const Scalar t64 = p.eps + xi_star_u1 + xi_star_u3;
-    const Scalar t65 = Scalar(1)/t64;
-    const Scalar h_u1 = (t60 + k.k9 + t61)*t63*t65*ds1_dt - (y[4] + k.k5)*p.R;
+    const Scalar t52 = k.k8*y[2];
+    const Scalar t53 = Scalar(0.5)*y[0];
+    const Scalar t54 = ctrlgen::sign(s1);
+    const Scalar t55 = p.eps + xi_star_u1 + xi_star_u3;
+    const Scalar t56 = Scalar(1)/t55;
+    const Scalar h_u1 = (t52 + k.k9 + t53)*(Scalar(1) + t54)*t56*ds1_dt - (y[4] + k.k5)*p.R;
     const Scalar own_u1 = -k.k10*e_u1 - h_u1;
-    const Scalar t66 = Scalar(2)*y[4] - e_u1;
-    const Scalar g_u1_v_xG = -t66*t3*p.k;
-    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t62)*t31*ds1_dv_xG)*t2*t65;
-    const Scalar g_u1_w_y = -k.k11*t66*t3;
-    const Scalar t67 = -k.k8*y[2];
-    const Scalar t68 = Scalar(-0.5)*y[0];
-    const Scalar w_u1_w_y = ((t67 + k.k12 + t68)*t63*ds1_dw_y - t30*p.l)*t65;
+    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t3*p.k;
+    const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t54)*t31*ds1_dv_xG)*t2*t56;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
-    const Scalar t69 = -k.k8*y[3];
-    const Scalar t70 = Scalar(0.5)*y[1];
-    const Scalar t71 = ctrlgen::sign(s2);
-    const Scalar t72 = Scalar(1) + t71;
-    const Scalar t73 = p.eps + xi_star_u2 + xi_star_u4;
-    const Scalar t74 = Scalar(1)/t73;
-    const Scalar h_u2 = (t69 + k.k9 + t70)*t72*t74*ds2_dt - (y[5] + k.k5)*p.R;
-    const Scalar own_u2 = -k.k13*e_u2 - h_u2;
-    const Scalar t75 = Scalar(2)*y[5] - e_u2;
-    const Scalar g_u2_v_yG = -t75*t15*p.k;
-    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t71)*t36*ds2_dv_yG)*t14*t74;
-    const Scalar g_u2_w_x = k.k11*t75*t15;
-    const Scalar t76 = k.k8*y[3];
-    const Scalar t77 = Scalar(-0.5)*y[1];
-    const Scalar w_u2_w_x = ((t76 + k.k12 + t77)*t72*ds2_dw_x + t35*p.l)*t74;
+    const Scalar t57 = -k.k8*y[3];
+    const Scalar t58 = Scalar(0.5)*y[1];
+    const Scalar t59 = ctrlgen::sign(s2);
+    const Scalar t60 = p.eps + xi_star_u2 + xi_star_u4;
+    const Scalar t61 = Scalar(1)/t60;
+    const Scalar h_u2 = (t57 + k.k9 + t58)*(Scalar(1) + t59)*t61*ds2_dt - (y[5] + k.k5)*p.R;
+    const Scalar own_u2 = -k.k11*e_u2 - h_u2;
+    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t15*p.k;
+    const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t59)*t36*ds2_dv_yG)*t14*t61;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
-    const Scalar t78 = Scalar(1) - t62;
-    const Scalar h_u3 = (t60 + k.k12 + t61)*t78*t65*ds1_dt - (y[6] + k.k5)*p.R;
-    const Scalar own_u3 = -k.k14*e_u3 - h_u3;
-    const Scalar t79 = Scalar(2)*y[6] - e_u3;
-    const Scalar g_u3_v_xG = t79*t6*p.k;
-    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t62)*t34*ds1_dv_xG)*t5*t65;
-    const Scalar g_u3_w_y = k.k11*t79*t6;
-    const Scalar w_u3_w_y = ((t67 + k.k9 + t68)*t78*ds1_dw_y + t33*p.l)*t65;
+    const Scalar h_u3 = (t52 + k.k12 + t53)*(Scalar(1) - t54)*t56*ds1_dt - (y[6] + k.k5)*p.R;
+    const Scalar own_u3 = -k.k13*e_u3 - h_u3;
+    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t6*p.k;
+    const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t54)*t34*ds1_dv_xG)*t5*t56;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
-    const Scalar t80 = Scalar(1) - t71;
-    const Scalar h_u4 = (t69 + k.k12 + t70)*t80*t74*ds2_dt - (y[7] + k.k5)*p.R;
-    const Scalar own_u4 = -k.k15*e_u4 - h_u4;
-    const Scalar t81 = Scalar(2)*y[7] - e_u4;
-    const Scalar g_u4_v_yG = t81*t12*p.k;
-    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t71)*t39*ds2_dv_yG)*t11*t74;
-    const Scalar g_u4_w_x = -k.k11*t81*t12;
-    const Scalar w_u4_w_x = ((t76 + k.k9 + t77)*t80*ds2_dw_x - t38*p.l)*t74;
+    const Scalar h_u4 = (t57 + k.k12 + t58)*(Scalar(1) - t59)*t61*ds2_dt - (y[7] + k.k5)*p.R;
+    const Scalar own_u4 = -k.k14*e_u4 - h_u4;
+    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t12*p.k;
+    const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t59)*t39*ds2_dv_yG)*t11*t61;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
-    const Scalar t82 = ctrlgen::sign(s3);
-    const Scalar t83 = Scalar(1) + t82;
-    const Scalar t84 = p.eps + xi_star_u5 + xi_star_u7;
-    const Scalar t85 = Scalar(1)/t84;
-    const Scalar h_u5 = (t67 + k.k9 + t61)*t83*t85*ds3_dt - (y[8] + k.k5)*p.R;
-    const Scalar own_u5 = -k.k16*e_u5 - h_u5;
-    const Scalar t86 = Scalar(2)*y[8] - e_u5;
-    const Scalar g_u5_v_xG = -t86*t23*p.k;
-    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t82)*t41*ds3_dv_xG)*t22*t85;
-    const Scalar g_u5_w_y = k.k11*t86*t23;
-    const Scalar w_u5_w_y = ((t60 + k.k12 + t68)*t83*ds3_dw_y + t40*p.l)*t85;
+    const Scalar t62 = -k.k8*y[2];
+    const Scalar t63 = ctrlgen::sign(s3);
+    const Scalar t64 = p.eps + xi_star_u5 + xi_star_u7;
+    const Scalar t65 = Scalar(1)/t64;
+    const Scalar h_u5 = (t62 + k.k9 + t53)*(Scalar(1) + t63)*t65*ds3_dt - (y[8] + k.k5)*p.R;
+    const Scalar own_u5 = -k.k15*e_u5 - h_u5;
+    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t23*p.k;
+    const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t63)*t41*ds3_dv_xG)*t22*t65;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
-    const Scalar t87 = ctrlgen::sign(s4);
-    const Scalar t88 = Scalar(1) + t87;
-    const Scalar t89 = p.eps + xi_star_u6 + xi_star_u8;
-    const Scalar t90 = Scalar(1)/t89;
-    const Scalar h_u6 = (t76 + k.k9 + t70)*t88*t90*ds4_dt - (y[9] + k.k5)*p.R;
-    const Scalar own_u6 = -k.k17*e_u6 - h_u6;
-    const Scalar t91 = Scalar(2)*y[9] - e_u6;
-    const Scalar g_u6_v_yG = -t91*t26*p.k;
-    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t87)*t46*ds4_dv_yG)*t25*t90;
-    const Scalar g_u6_w_x = -k.k11*t91*t26;
-    const Scalar w_u6_w_x = ((t69 + k.k12 + t77)*t88*ds4_dw_x - t45*p.l)*t90;
+    const Scalar t66 = k.k8*y[3];
+    const Scalar t67 = ctrlgen::sign(s4);
+    const Scalar t68 = p.eps + xi_star_u6 + xi_star_u8;
+    const Scalar t69 = Scalar(1)/t68;
+    const Scalar h_u6 = (t66 + k.k9 + t58)*(Scalar(1) + t67)*t69*ds4_dt - (y[9] + k.k5)*p.R;
+    const Scalar own_u6 = -k.k16*e_u6 - h_u6;
+    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t26*p.k;
+    const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t67)*t46*ds4_dv_yG)*t25*t69;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
-    const Scalar t92 = Scalar(1) - t82;
-    const Scalar h_u7 = (t67 + k.k12 + t61)*t92*t85*ds3_dt - (y[10] + k.k5)*p.R;
-    const Scalar own_u7 = -k.k18*e_u7 - h_u7;
-    const Scalar t93 = Scalar(2)*y[10] - e_u7;
-    const Scalar g_u7_v_xG = t93*t20*p.k;
-    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t82)*t44*ds3_dv_xG)*t19*t85;
-    const Scalar g_u7_w_y = -k.k11*t93*t20;
-    const Scalar w_u7_w_y = ((t60 + k.k9 + t68)*t92*ds3_dw_y - t43*p.l)*t85;
+    const Scalar h_u7 = (t62 + k.k12 + t53)*(Scalar(1) - t63)*t65*ds3_dt - (y[10] + k.k5)*p.R;
+    const Scalar own_u7 = -k.k17*e_u7 - h_u7;
+    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t20*p.k;
+    const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t63)*t44*ds3_dv_xG)*t19*t65;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
-    const Scalar t94 = Scalar(1) - t87;
-    const Scalar h_u8 = (t76 + k.k12 + t70)*t94*t90*ds4_dt - (y[11] + k.k5)*p.R;
-    const Scalar own_u8 = -k.k19*e_u8 - h_u8;
-    const Scalar t95 = Scalar(2)*y[11] - e_u8;
-    const Scalar g_u8_v_yG = t95*t29*p.k;
-    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t87)*t49*ds4_dv_yG)*t28*t90;
-    const Scalar g_u8_w_x = k.k11*t95*t29;
-    const Scalar w_u8_w_x = ((t69 + k.k9 + t77)*t94*ds4_dw_x + t48*p.l)*t90;
-    const Scalar t96 = e_u1*phi_u1;
-    const Scalar t97 = e_u3*phi_u3;
-    const Scalar f_e_f_x = t96 + t97 + e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar t98 = e_u2*phi_u2;
-    const Scalar t99 = e_u4*phi_u4;
-    const Scalar f_e_f_y = t98 + t99 + e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar f_e_tau_y = (t96 + t97 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
-    const Scalar f_e_tau_x = -(t98 + t99 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
+    const Scalar h_u8 = (t66 + k.k12 + t58)*(Scalar(1) - t67)*t69*ds4_dt - (y[11] + k.k5)*p.R;
+    const Scalar own_u8 = -k.k18*e_u8 - h_u8;
+    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t29*p.k;
+    const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t67)*t49*ds4_dv_yG)*t28*t69;
+    const Scalar t70 = e_u1*phi_u1;
+    const Scalar t71 = e_u3*phi_u3;
+    const Scalar f_e_f_x = t70 + t71 + e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar t72 = e_u2*phi_u2;
+    const Scalar t73 = e_u4*phi_u4;
+    const Scalar f_e_f_y = t72 + t73 + e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_tau_y = (t70 + t71 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
+    const Scalar f_e_tau_x = -(t72 + t73 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
             f_e_f_x;
-    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG - e_u5*w_u5_v_xG - e_u7*w_u7_v_xG;
+    const Scalar t74 = -e_u5*w_u5_v_xG;
+    const Scalar t75 = -e_u7*w_u7_v_xG;
+    const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t74 + t75;
     const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
             f_e_f_y;
-    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG - e_u6*w_u6_v_yG - e_u8*w_u8_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_w_y + e_u3*g_u3_w_y + e_u5*g_u5_w_y + e_u7*g_u7_w_y + Scalar(0.377023773748)*
-            f_e_tau_y;
-    const Scalar qb_w_y = -e_u1*w_u1_w_y - e_u3*w_u3_w_y - e_u5*w_u5_w_y - e_u7*w_u7_w_y;
-    const Scalar qa_w_x = e_u2*g_u2_w_x + e_u4*g_u4_w_x + e_u6*g_u6_w_x + e_u8*g_u8_w_x + Scalar(0.377023773748)*
-            f_e_tau_x;
-    const Scalar qb_w_x = -e_u2*w_u2_w_x - e_u4*w_u4_w_x - e_u6*w_u6_w_x - e_u8*w_u8_w_x;
+    const Scalar t76 = -e_u6*w_u6_v_yG;
+    const Scalar t77 = -e_u8*w_u8_v_yG;
+    const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t76 + t77;
+    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
+            Scalar(0.377023773748)*f_e_tau_y;
+    const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t74 + t75)*p.l;
+    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
+            Scalar(0.377023773748)*f_e_tau_x;
+    const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t76 + t77)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
             Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
@@ -1614,28 +1429,32 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t100 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t101 = -k.k20*bpq_tau_y + t100;
-    out.u[0] = t101*phi_u1 - Scalar(0.25)*g_u1_v_xG*qa_v_xG - Scalar(0.25)*g_u1_w_y*qa_w_y + qw_v_xG*w_u1_v_xG + qw_w_y*
-            w_u1_w_y + own_u1;
-    const Scalar t102 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t103 = k.k20*bpq_tau_x + t102;
-    out.u[1] = t103*phi_u2 - Scalar(0.25)*g_u2_v_yG*qa_v_yG - Scalar(0.25)*g_u2_w_x*qa_w_x + qw_v_yG*w_u2_v_yG + qw_w_x*
-            w_u2_w_x + own_u2;
-    out.u[2] = t101*phi_u3 - Scalar(0.25)*g_u3_v_xG*qa_v_xG - Scalar(0.25)*g_u3_w_y*qa_w_y + qw_v_xG*w_u3_v_xG + qw_w_y*
-            w_u3_w_y + own_u3;
-    out.u[3] = t103*phi_u4 - Scalar(0.25)*g_u4_v_yG*qa_v_yG - Scalar(0.25)*g_u4_w_x*qa_w_x + qw_v_yG*w_u4_v_yG + qw_w_x*
-            w_u4_w_x + own_u4;
-    const Scalar t104 = k.k20*bpq_tau_y + t100;
-    out.u[4] = t104*phi_u5 - Scalar(0.25)*g_u5_v_xG*qa_v_xG - Scalar(0.25)*g_u5_w_y*qa_w_y + qw_v_xG*w_u5_v_xG + qw_w_y*
-            w_u5_w_y + own_u5;
-    const Scalar t105 = -k.k20*bpq_tau_x + t102;
-    out.u[5] = t105*phi_u6 - Scalar(0.25)*g_u6_v_yG*qa_v_yG - Scalar(0.25)*g_u6_w_x*qa_w_x + qw_v_yG*w_u6_v_yG + qw_w_x*
-            w_u6_w_x + own_u6;
-    out.u[6] = t104*phi_u7 - Scalar(0.25)*g_u7_v_xG*qa_v_xG - Scalar(0.25)*g_u7_w_y*qa_w_y + qw_v_xG*w_u7_v_xG + qw_w_y*
-            w_u7_w_y + own_u7;
-    out.u[7] = t105*phi_u8 - Scalar(0.25)*g_u8_v_yG*qa_v_yG - Scalar(0.25)*g_u8_w_x*qa_w_x + qw_v_yG*w_u8_v_yG + qw_w_x*
-            w_u8_w_x + own_u8;
+    const Scalar t78 = Scalar(-0.25)*bpq_f_x;
+    const Scalar t79 = -k.k19*bpq_tau_y + t78;
+    const Scalar t80 = Scalar(-0.25)*qa_v_xG;
+    const Scalar t81 = -k.k19*qa_w_y + t80;
+    const Scalar t82 = p.l*qw_w_y;
+    const Scalar t83 = t82 + qw_v_xG;
+    out.u[0] = t79*phi_u1 + t81*g_u1_v_xG + t83*w_u1_v_xG + own_u1;
+    const Scalar t84 = Scalar(-0.25)*bpq_f_y;
+    const Scalar t85 = k.k19*bpq_tau_x + t84;
+    const Scalar t86 = Scalar(-0.25)*qa_v_yG;
+    const Scalar t87 = k.k19*qa_w_x + t86;
+    const Scalar t88 = p.l*qw_w_x;
+    const Scalar t89 = t88 - qw_v_yG;
+    out.u[1] = t85*phi_u2 + t87*g_u2_v_yG - t89*w_u2_v_yG + own_u2;
+    out.u[2] = t79*phi_u3 + t81*g_u3_v_xG + t83*w_u3_v_xG + own_u3;
+    out.u[3] = t85*phi_u4 + t87*g_u4_v_yG - t89*w_u4_v_yG + own_u4;
+    const Scalar t90 = k.k19*bpq_tau_y + t78;
+    const Scalar t91 = k.k19*qa_w_y + t80;
+    const Scalar t92 = t82 - qw_v_xG;
+    out.u[4] = t90*phi_u5 + t91*g_u5_v_xG - t92*w_u5_v_xG + own_u5;
+    const Scalar t93 = -k.k19*bpq_tau_x + t84;
+    const Scalar t94 = -k.k19*qa_w_x + t86;
+    const Scalar t95 = t88 + qw_v_yG;
+    out.u[5] = t93*phi_u6 + t94*g_u6_v_yG + t95*w_u6_v_yG + own_u6;
+    out.u[6] = t90*phi_u7 + t91*g_u7_v_xG - t92*w_u7_v_xG + own_u7;
+    out.u[7] = t93*phi_u8 + t94*g_u8_v_yG + t95*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;

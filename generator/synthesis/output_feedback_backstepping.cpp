@@ -899,6 +899,29 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             auto named = [&](const std::string& n, const ex& e) { return signal(n, e.subs(measured), ""); };
             std::vector<ex> E(nc), Phi(nc), H(nc), Own(nc);
             std::vector<std::vector<ex>> G(nc, std::vector<ex>(nz, ex(0))), W(nc, std::vector<ex>(nz, ex(0)));
+            // A coil whose quantities depend on the positions through one
+            // combination (its gap, x_G + l theta_y): every velocity
+            // coefficient of the coil is that combination's rate, c (1, l),
+            // times one number, so g and w are computed at the first velocity
+            // only and the voltages read c' q once per combination.
+            std::vector<std::vector<ex>> along(nc);  // c per zeta entry, empty where the coil has no such combination
+            std::vector<size_t> first(nc, nz);
+            for (size_t m = 0; m < nc; ++m) {
+                const std::vector<ex>& l_part = inductance_velocity_part[m];
+                for (size_t i = 0; i < nz && first[m] == nz; ++i)
+                    if (!l_part[i].is_zero()) first[m] = i;
+                if (first[m] == nz) continue;
+                std::vector<ex> c(nz, ex(0));
+                bool parallel = true;
+                for (size_t i = 0; i < nz && parallel; ++i) {
+                    if (l_part[i].is_zero() && coil_velocity_part[m][i].is_zero() && star_velocity_part[m][i].is_zero()) continue;
+                    c[i] = l_part[i] / l_part[first[m]];
+                    parallel = !depends_on(c[i], model.state_symbols()) &&
+                               vanishes(coil_velocity_part[m][i] - c[i] * coil_velocity_part[m][first[m]]) &&
+                               vanishes(star_velocity_part[m][i] - c[i] * star_velocity_part[m][first[m]]);
+                }
+                if (parallel) along[m] = c;
+            }
             for (size_t m = 0; m < nc; ++m) {
                 const std::string u = model.inputs[coils[m].input].name;
                 const ex xi = model.states[coils[m].state].symbol;
@@ -915,6 +938,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     const size_t z = unmeasured[j];
                     const size_t i = static_cast<size_t>(std::find(rotor.begin(), rotor.end(), z) - rotor.begin());
                     const std::string v = model.states[z].name;
+                    if (!along[m].empty() && i != first[m]) continue;
                     if (!coil_velocity_part[m][i].is_zero()) {
                         G[m][i] = named("g_" + u + "_" + v, simplify(drive_velocity_part[m][i] + inductance_velocity_part[m][i] * E[m] / 2));
                         law.signals.back().doc = "coefficient of " + v + " in the coil's own terms of dV/dt, over e";
@@ -924,6 +948,9 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                         law.signals.back().doc = "coefficient of " + v + " in L dxi*/dt (w of Theorem 1)";
                     }
                 }
+                if (!along[m].empty())
+                    for (size_t i = 0; i < nz; ++i)
+                        if (i != first[m]) G[m][i] = along[m][i] * G[m][first[m]], W[m][i] = along[m][i] * W[m][first[m]];
             }
             std::vector<ex> force_error(nf, ex(0));
             for (size_t k = 0; k < nf; ++k) {
@@ -972,7 +999,12 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex through_forces = 0;
                 for (size_t k = 0; k < nf; ++k)
                     if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
-                u_law[m] = Own[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w);
+                if (along[m].empty()) {
+                    u_law[m] = Own[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w);
+                } else {  // c' q_a and c' q_w, the same for the coils that share the combination
+                    u_law[m] = Own[m] - (Phi[m] * through_forces + G[m][first[m]] * dot(along[m], A_sum)) / 4 +
+                               W[m][first[m]] * dot(along[m], q_w);
+                }
             }
         }
 
