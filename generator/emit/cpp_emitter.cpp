@@ -7,6 +7,7 @@
 #include "emit/sha256.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/connected_groups.hpp"
 #include "symbolic/zero_test.hpp"
 
 #include <fmt/format.h>
@@ -660,24 +661,10 @@ struct LinearStates {
 // The blocks of linear.A and linear.B, as LinearBlock says.
 std::vector<LinearBlock> linear_blocks(const LinearStates& linear) {
     const size_t n = linear.A.size(), m = linear.inputs.size();
-    std::vector<size_t> root(n);
-    for (size_t i = 0; i < n; ++i) root[i] = i;
-    const auto find = [&](size_t i) {
-        while (root[i] != i) i = root[i];
-        return i;
-    };
-    for (size_t i = 0; i < n; ++i)
-        for (size_t j = 0; j < n; ++j)
-            if (!linear.A[i][j].is_zero()) {
-                const size_t a = find(i), b = find(j);
-                root[std::max(a, b)] = std::min(a, b);  // the smallest index roots each block
-            }
     std::vector<LinearBlock> blocks;
-    std::map<size_t, size_t> block_of_root;
-    for (size_t i = 0; i < n; ++i) {
-        const auto [it, added] = block_of_root.try_emplace(find(i), blocks.size());
-        if (added) blocks.emplace_back();
-        blocks[it->second].states.push_back(i);
+    for (std::vector<size_t>& states : connected_groups(n, [&](size_t i, size_t j) { return !linear.A[i][j].is_zero(); })) {
+        blocks.emplace_back();
+        blocks.back().states = std::move(states);
     }
     for (size_t b = 0; b < blocks.size(); ++b) {
         LinearBlock& block = blocks[b];

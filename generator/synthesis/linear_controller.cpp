@@ -1,5 +1,7 @@
 #include "synthesis/linear_controller.hpp"
 
+#include "symbolic/connected_groups.hpp"
+
 #include <fmt/format.h>
 
 #include <cmath>
@@ -120,49 +122,28 @@ Eigen::VectorXd balancing(const Eigen::MatrixXd& A, Eigen::Index fixed) {
     return t;
 }
 
-// The states in groups A and Q do not couple: i and j share a group when
-// A(i, j), A(j, i) or Q(i, j) is nonzero. Each group in increasing order.
-std::vector<std::vector<Eigen::Index>> uncoupled_groups(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
-    const Eigen::Index n = A.rows();
-    std::vector<Eigen::Index> group(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) group[static_cast<size_t>(i)] = i;
-    auto root = [&](Eigen::Index i) {
-        while (group[static_cast<size_t>(i)] != i) i = group[static_cast<size_t>(i)];
-        return i;
-    };
-    for (Eigen::Index i = 0; i < n; ++i)
-        for (Eigen::Index j = 0; j < n; ++j)
-            if (A(i, j) != 0 || Q(i, j) != 0) {
-                const Eigen::Index a = root(i), b = root(j);
-                if (a != b) group[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-            }
-    std::vector<std::vector<Eigen::Index>> groups;
-    std::vector<long> index_of(static_cast<size_t>(n), -1);
-    for (Eigen::Index i = 0; i < n; ++i) {
-        const auto r = static_cast<size_t>(root(i));
-        if (index_of[r] < 0) index_of[r] = static_cast<long>(groups.size()), groups.emplace_back();
-        groups[static_cast<size_t>(index_of[r])].push_back(i);
-    }
-    return groups;
-}
-
 }  // namespace
 
 Eigen::MatrixXd lyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Q) {
     // Uncoupled groups of states (decentralised loops) are solved one by one:
     // P is zero between them exactly, not to the solver's rounding (which
     // the law would compute as products by 1e-13 every period).
-    const std::vector<std::vector<Eigen::Index>> groups = uncoupled_groups(A, Q);
+    const auto groups = connected_groups(static_cast<size_t>(A.rows()), [&](size_t i, size_t j) {
+        const auto r = static_cast<Eigen::Index>(i), c = static_cast<Eigen::Index>(j);
+        return A(r, c) != 0 || Q(r, c) != 0;
+    });
     if (groups.size() > 1) {
         Eigen::MatrixXd P = Eigen::MatrixXd::Zero(A.rows(), A.cols());
         for (const auto& g : groups) {
             const auto m = static_cast<Eigen::Index>(g.size());
             Eigen::MatrixXd Ag(m, m), Qg(m, m);
+            const auto at = [&](size_t k) { return static_cast<Eigen::Index>(g[k]); };
             for (size_t i = 0; i < g.size(); ++i)
-                for (size_t j = 0; j < g.size(); ++j) Ag(Eigen::Index(i), Eigen::Index(j)) = A(g[i], g[j]), Qg(Eigen::Index(i), Eigen::Index(j)) = Q(g[i], g[j]);
+                for (size_t j = 0; j < g.size(); ++j)
+                    Ag(Eigen::Index(i), Eigen::Index(j)) = A(at(i), at(j)), Qg(Eigen::Index(i), Eigen::Index(j)) = Q(at(i), at(j));
             const Eigen::MatrixXd Pg = lyapunov(Ag, Qg);
             for (size_t i = 0; i < g.size(); ++i)
-                for (size_t j = 0; j < g.size(); ++j) P(g[i], g[j]) = Pg(Eigen::Index(i), Eigen::Index(j));
+                for (size_t j = 0; j < g.size(); ++j) P(at(i), at(j)) = Pg(Eigen::Index(i), Eigen::Index(j));
         }
         return P;
     }

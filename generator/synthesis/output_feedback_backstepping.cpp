@@ -858,21 +858,18 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 rates.push_back({law.states[i].symbol, Rate{zeta_rate_k[i].subs(measured), std::vector<ex>(nv, ex(0))}});
             lst velocity_symbols;
             for (size_t z : unmeasured) velocity_symbols.append(model.states[z].symbol);
-            for (const Variable& y : law.measurements) {
-                const auto o = std::find_if(model.outputs.begin(), model.outputs.end(), [&](const Output& out) { return out.name == y.name; });
-                ex rate = 0;
-                for (size_t i = 0; i < model.states.size(); ++i) {
-                    const ex d = derivative(o->expr, model.states[i].symbol);
-                    if (!d.is_zero()) rate += d * model.rate(static_cast<unsigned>(i), 0).subs(no_disturbance);
-                }
-                if (depends_on(rate, model.input_symbols())) continue;  // a coil's current: its voltage drives it
+            auto measurement_of = [&](size_t output) {  // law.measurements are the measured outputs in order
+                return static_cast<size_t>(std::find(measured_outputs.begin(), measured_outputs.end(), output) - measured_outputs.begin());
+            };
+            for (const LoopSpec& loop_spec : loops) {  // the positions (the currents' rates have the voltages in them)
+                const ex rate = time_derivative(model.outputs[loop_spec.position_output].expr);
                 Rate r{rate.subs(velocities_zero).subs(measured), {}};
                 for (size_t z : unmeasured) {
                     const ex coefficient = derivative(rate, model.states[z].symbol);
                     if (depends_on(coefficient, velocity_symbols)) throw std::logic_error("a position's rate is not affine in the velocities");
                     r.velocity.push_back(coefficient.subs(measured));
                 }
-                rates.push_back({y.symbol, r});
+                rates.push_back({law.measurements[measurement_of(loop_spec.position_output)].symbol, r});
             }
             for (size_t k = 0; k < nf; ++k) named_rate(f_star_signal[k], rate_of(force_star[k]));
             for (size_t p = 0; p < nf; ++p) named_rate(s_signal[p], rate_of(s_expression[p]));
