@@ -190,7 +190,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 859 operations (arithmetic and calls, every mode's branch counted).
+// 851 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -486,14 +486,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     out.bpq_f_x = bpq_f_x;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
-            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
     out.bpq_f_y = bpq_f_y;
-    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
-            Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_y = Scalar(252.35145750970514)*f_e_tau_y + Scalar(0.377023773748)*qa_w_y;
     out.bpq_tau_y = bpq_tau_y;
-    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
-            Scalar(0.377023773748)*qa_w_x;
+    const Scalar bpq_tau_x = Scalar(252.35145750970514)*f_e_tau_x + Scalar(0.377023773748)*qa_w_x;
     out.bpq_tau_x = bpq_tau_x;
     const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
     out.qw_v_xG = qw_v_xG;
@@ -539,7 +536,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 840 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 832 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -729,12 +726,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             Scalar(0.377023773748)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t86 + t87)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
-            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
-    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
-            Scalar(0.377023773748)*qa_w_y;
-    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
-            Scalar(0.377023773748)*qa_w_x;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_tau_y = Scalar(252.35145750970514)*f_e_tau_y + Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_x = Scalar(252.35145750970514)*f_e_tau_x + Scalar(0.377023773748)*qa_w_x;
     const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
     const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
     const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
@@ -896,7 +890,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 830 operations (arithmetic and calls, every mode's branch counted).
+// 822 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1183,14 +1177,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     out.bpq_f_x = bpq_f_x;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
-            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
     out.bpq_f_y = bpq_f_y;
-    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
-            Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_y = Scalar(252.35145750970514)*f_e_tau_y + Scalar(0.377023773748)*qa_w_y;
     out.bpq_tau_y = bpq_tau_y;
-    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
-            Scalar(0.377023773748)*qa_w_x;
+    const Scalar bpq_tau_x = Scalar(252.35145750970514)*f_e_tau_x + Scalar(0.377023773748)*qa_w_x;
     out.bpq_tau_x = bpq_tau_x;
     const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
     out.qw_v_xG = qw_v_xG;
@@ -1235,7 +1226,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 814 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 806 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1417,12 +1408,9 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
             Scalar(0.377023773748)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t76 + t77)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(1.868181014181248e-12)*f_e_tau_x +
-            Scalar(6.707804947506689e-13)*f_e_tau_y + Scalar(0.00269218648972)*qa_v_yG;
-    const Scalar bpq_tau_y = Scalar(6.707804947506689e-13)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_y +
-            Scalar(0.377023773748)*qa_w_y;
-    const Scalar bpq_tau_x = Scalar(1.868181014181248e-12)*f_e_f_y + Scalar(252.35145750970514)*f_e_tau_x +
-            Scalar(0.377023773748)*qa_w_x;
+    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_tau_y = Scalar(252.35145750970514)*f_e_tau_y + Scalar(0.377023773748)*qa_w_y;
+    const Scalar bpq_tau_x = Scalar(252.35145750970514)*f_e_tau_x + Scalar(0.377023773748)*qa_w_x;
     const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
     const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
     const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;

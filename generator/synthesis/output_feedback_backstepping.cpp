@@ -395,7 +395,10 @@ void rotor_linear_part(Design& d) {
             for (unsigned k = 0; k < nf; ++k) B(r, k) = rounded(double_of(ex_to<numeric>(Bt(k, r))));
         for (size_t r = 0; r < nr; ++r) {
             ex linear = rotor_rate[r];
-            for (size_t k = 0; k < nf; ++k) linear -= exact_rational(B(r, k)) * F[k];
+            // The exact B, not the rounded one: what rounding leaves of B F has
+            // the bias forces' stiffness in it, 1e-9 entries of A that couple
+            // the loops (and P with them) where nothing does.
+            for (size_t k = 0; k < nf; ++k) linear -= Bt(static_cast<unsigned>(k), static_cast<unsigned>(r)) * F[k];
             for (size_t i = 0; i < nr; ++i)
                 A(r, i) = rounded(double_of(exact_value(diff(linear, model.states[rotor[i]].symbol), at_exact)));
             for (int trial = 0; trial < 5; ++trial) {

@@ -13,6 +13,8 @@
 // the calls ran (their whole code, from the disassembly's labels), and the
 // cycles of the floating-point arithmetic alone (VADD ... VDIV, VSQRT, VCVT,
 // VCMP: what the call costs if every load, store, move and branch were free).
+// With TRACE_COST_MNEMONICS set, also writes to standard error, per call, each
+// mnemonic's count and estimated cycles, most cycles first: where a law's time goes.
 //
 // The cycle model (Cortex-M4 Technical Reference Manual, r0p1, ch. 3 and the
 // FPU's ch. 7; no wait states, no interrupts): 1 per instruction, except
@@ -27,7 +29,9 @@
 // It is an estimate: it ignores register dependencies between FPU
 // instructions (a result used by the next one can stall a cycle) and bus
 // contention; the instruction counts are exact.
+#include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -136,6 +140,7 @@ int main(int argc, char** argv) {
     }
 
     Totals total;
+    std::map<std::string, std::pair<double, double>> by_mnemonic;  // count, cycles
     long calls = 0;
     std::set<std::uint32_t> ran;  // functions, by start address
     bool inside = false, previous_memory = false;
@@ -191,6 +196,8 @@ int main(int argc, char** argv) {
         previous_memory = memory;
         total.instructions += 1;
         total.cycles += cycles;
+        by_mnemonic[m].first += 1;
+        by_mnemonic[m].second += cycles;
     }
     if (calls == 0) {
         std::cerr << "trace_cost: the function at " << argv[3] << " never ran\n";
@@ -202,6 +209,12 @@ int main(int argc, char** argv) {
         auto next = functions.upper_bound(start);
         const std::uint32_t end = next != functions.end() ? next->first : std::prev(program.end())->first + std::prev(program.end())->second.size;
         bytes += end - start;
+    }
+    if (std::getenv("TRACE_COST_MNEMONICS")) {
+        std::vector<std::pair<std::string, std::pair<double, double>>> rows(by_mnemonic.begin(), by_mnemonic.end());
+        std::stable_sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.second.second > b.second.second; });
+        for (const auto& [mnemonic, row] : rows)
+            std::fprintf(stderr, "%-8s %8.2f instructions %8.2f cycles\n", mnemonic.c_str(), row.first / calls, row.second / calls);
     }
     std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u %.2f\n", calls, total.instructions / calls, total.cycles / calls,
                 total.vdiv / calls, total.vsqrt / calls, total.mac / calls, total.memory / calls, total.taken / calls, bytes,
