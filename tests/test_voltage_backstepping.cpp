@@ -27,6 +27,7 @@
 
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
 using namespace GiNaC;
@@ -439,6 +440,66 @@ TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
         const LawValue a = at(model, unequal), b = at(model_equal, same);
         ASSERT_TRUE(std::isfinite(a.outputs[0]) && std::isfinite(a.outputs[1])) << trial;
         if (std::abs(a.outputs[1] - b.outputs[1]) > 1e-6 * (std::abs(b.outputs[1]) + 1)) ++differ;
+    }
+    EXPECT_GT(differ, 40);
+}
+
+// Forces that do not come from the co-energy (here k X0 i^2/gap^3, against
+// L' i^2/2 = k i^2/gap^2): the coil's own velocity coefficient g is then no
+// constant times phi, and the law keeps g per coil and the sums e g over
+// the coils (with forces from the co-energy, g = -phi and sum e g is -f_e).
+// The generator checks those signals against the expanded derivation at
+// random states and dV/dt against its closed form: the law must come out of
+// those checks, name its g for the voltages to use, and differ from the
+// co-energy law at random states.
+TEST(VoltageBackstepping, ForcesNotFromTheCoEnergyKeepEachCoilsVelocityCoefficient) {
+    std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string co_energy = text.str();
+    std::string s = co_energy;
+    const std::string force = "force = \"k*(i1^2/(X0 - x1)^2 - i2^2/(X0 + x1)^2)\"";
+    ASSERT_NE(s.find(force), std::string::npos);
+    s.replace(s.find(force), force.size(), "force = \"k*X0*(i1^2/(X0 - x1)^3 - i2^2/(X0 + x1)^3)\"");
+    const Model model = parse_spec(s, "cubic.toml"), model_co_energy = parse_spec(co_energy, "co_energy.toml");
+    const Law cubic = synthesise(model, model.controllers.at(0));
+    const Law law_co_energy = synthesise(model_co_energy, model_co_energy.controllers.at(0));
+    // What a voltage reads: its symbols, and those of the signals it reads, in turn.
+    auto voltage_reads = [](const Law& law, size_t input, const std::string& name) {
+        std::vector<ex> open = symbols_of(law.modes.at(0).outputs.at(input));
+        std::set<std::string> seen;
+        while (!open.empty()) {
+            const std::string n = ex_to<symbol>(open.back()).get_name();
+            open.pop_back();
+            if (!seen.insert(n).second) continue;
+            for (const Signal& signal : law.signals)
+                if (signal.name == n)
+                    for (const ex& x : symbols_of(signal.expr)) open.push_back(x);
+        }
+        return seen.count(name) > 0;
+    };
+    EXPECT_TRUE(voltage_reads(cubic, 0, "g_u1_x2") && voltage_reads(cubic, 1, "g_u2_x2"));
+    EXPECT_TRUE(voltage_reads(cubic, 0, "g_u2_x2")) << "u1 reads sum e g over the coils";
+    EXPECT_FALSE(voltage_reads(law_co_energy, 0, "g_u1_x2") || voltage_reads(law_co_energy, 1, "g_u2_x2"))
+        << "with forces from the co-energy g = -phi";
+    EXPECT_TRUE(voltage_reads(law_co_energy, 0, "phi_u1") && voltage_reads(law_co_energy, 0, "f_e"));
+    std::mt19937 random(11);
+    std::uniform_real_distribution<double> position(-0.2e-3, 0.2e-3), current(-0.05, 0.3), filter(-1e-6, 1e-6);
+    int differ = 0;
+    for (int trial = 0; trial < 50; ++trial) {
+        const double y = position(random), i1 = current(random), i2 = current(random), z1 = filter(random), z2 = filter(random);
+        auto at = [&](const Model& m, const Law& law) {
+            lst point;
+            for (const Parameter& q : m.parameters) point.append(q.symbol == q.value);
+            const double values[] = {y, i1, i2};
+            for (size_t k = 0; k < law.measurements.size(); ++k) point.append(law.measurements[k].symbol == values[k]);
+            point.append(law.states[0].symbol == z1), point.append(law.states[1].symbol == z2);
+            for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
+            return evaluate(law, point);
+        };
+        const LawValue a = at(model, cubic), b = at(model_co_energy, law_co_energy);
+        ASSERT_TRUE(std::isfinite(a.outputs[0]) && std::isfinite(a.outputs[1])) << trial;
+        if (std::abs(a.outputs[0] - b.outputs[0]) > 1e-6 * (std::abs(b.outputs[0]) + 1)) ++differ;
     }
     EXPECT_GT(differ, 40);
 }

@@ -98,7 +98,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 176 operations (arithmetic and calls, every mode's branch counted).
+// 167 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -165,7 +165,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
-    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
+    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
@@ -175,8 +175,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = Scalar(-0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 + own_u2;
+    const Scalar t21 = bpq - qa_x2;
+    out.u[0] = Scalar(-0.25)*t21*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25)*t21*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -184,7 +185,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 176 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 157 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -221,24 +222,23 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t19 = Scalar(1)/t18;
     const Scalar h_u1 = (Scalar(-0.5) + t17)*t2*t19*ds_dt - (y[1] + t11)*p.R;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
-    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t4*p.k;
     const Scalar t20 = Scalar(0.5)*t16;
     const Scalar w_u1_x2 = (-t9*t2 + (Scalar(0.5) + t20)*t10*ds_dx2)*t3*t19;
     const Scalar e_u2 = y[2] + t11 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t7*p.k;
     const Scalar h_u2 = (Scalar(0.5) + t17)*t5*t19*ds_dt - (y[2] + t11)*p.R;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
-    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t7*p.k;
     const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t19;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
-    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
+    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = Scalar(-0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 + own_u2;
+    const Scalar t21 = bpq - qa_x2;
+    out.u[0] = Scalar(-0.25)*t21*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25)*t21*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -320,7 +320,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 167 operations (arithmetic and calls, every mode's branch counted).
+// 158 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -384,7 +384,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
-    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
+    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
@@ -394,8 +394,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = Scalar(-0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 + own_u2;
+    const Scalar t16 = bpq - qa_x2;
+    out.u[0] = Scalar(-0.25)*t16*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25)*t16*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -403,7 +404,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 167 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 148 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -437,24 +438,23 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t14 = Scalar(1)/t13;
     const Scalar h_u1 = (Scalar(-0.5) + t12)*t0*t14*ds_dt - (y[1] + k.k3)*p.R;
     const Scalar own_u1 = -k.k5*e_u1 - h_u1;
-    const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t2*p.k;
     const Scalar t15 = Scalar(0.5)*t11;
     const Scalar w_u1_x2 = (-t6*t0 + (Scalar(0.5) + t15)*t7*ds_dx2)*t1*t14;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t5*p.k;
     const Scalar h_u2 = (Scalar(0.5) + t12)*t3*t14*ds_dt - (y[2] + k.k3)*p.R;
     const Scalar own_u2 = -k.k6*e_u2 - h_u2;
-    const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t5*p.k;
     const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t14;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
-    const Scalar qa_x2 = e_u1*g_u1_x2 + e_u2*g_u2_x2 + Scalar(0.00269218648972)*f_e;
+    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
     const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    out.u[0] = Scalar(-0.25)*bpq*phi_u1 - Scalar(0.25)*g_u1_x2*qa_x2 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*bpq*phi_u2 - Scalar(0.25)*g_u2_x2*qa_x2 + qw_x2*w_u2_x2 + own_u2;
+    const Scalar t16 = bpq - qa_x2;
+    out.u[0] = Scalar(-0.25)*t16*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25)*t16*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;

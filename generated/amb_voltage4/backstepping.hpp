@@ -190,7 +190,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 851 operations (arithmetic and calls, every mode's branch counted).
+// 790 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -460,27 +460,23 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.f_e_tau_y = f_e_tau_y;
     const Scalar f_e_tau_x = -(t91 + t92 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
-    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
-            f_e_f_x;
+    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     out.qa_v_xG = qa_v_xG;
     const Scalar t93 = -e_u5*w_u5_v_xG;
     const Scalar t94 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t93 + t94;
     out.qb_v_xG = qb_v_xG;
-    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
-            f_e_f_y;
+    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     out.qa_v_yG = qa_v_yG;
     const Scalar t95 = -e_u6*w_u6_v_yG;
     const Scalar t96 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t95 + t96;
     out.qb_v_yG = qb_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_y;
+    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t93 + t94)*p.l;
     out.qb_w_y = qb_w_y;
-    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_x;
+    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t95 + t96)*p.l;
     out.qb_w_x = qb_w_x;
@@ -502,33 +498,28 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t97 = Scalar(0.25)*p.l;
-    const Scalar t98 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t99 = -t97*bpq_tau_y + t98;
-    const Scalar t100 = Scalar(-0.25)*qa_v_xG;
-    const Scalar t101 = -t97*qa_w_y + t100;
-    const Scalar t102 = p.l*qw_w_y;
-    const Scalar t103 = t102 + qw_v_xG;
-    out.u[0] = t99*phi_u1 + t101*g_u1_v_xG + t103*w_u1_v_xG + own_u1;
-    const Scalar t104 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t105 = t97*bpq_tau_x + t104;
-    const Scalar t106 = Scalar(-0.25)*qa_v_yG;
-    const Scalar t107 = t97*qa_w_x + t106;
-    const Scalar t108 = p.l*qw_w_x;
-    const Scalar t109 = t108 - qw_v_yG;
-    out.u[1] = t105*phi_u2 + t107*g_u2_v_yG - t109*w_u2_v_yG + own_u2;
-    out.u[2] = t99*phi_u3 + t101*g_u3_v_xG + t103*w_u3_v_xG + own_u3;
-    out.u[3] = t105*phi_u4 + t107*g_u4_v_yG - t109*w_u4_v_yG + own_u4;
-    const Scalar t110 = t97*bpq_tau_y + t98;
-    const Scalar t111 = t97*qa_w_y + t100;
-    const Scalar t112 = t102 - qw_v_xG;
-    out.u[4] = t110*phi_u5 + t111*g_u5_v_xG - t112*w_u5_v_xG + own_u5;
-    const Scalar t113 = -t97*bpq_tau_x + t104;
-    const Scalar t114 = -t97*qa_w_x + t106;
-    const Scalar t115 = t108 + qw_v_yG;
-    out.u[5] = t113*phi_u6 + t114*g_u6_v_yG + t115*w_u6_v_yG + own_u6;
-    out.u[6] = t110*phi_u7 + t111*g_u7_v_xG - t112*w_u7_v_xG + own_u7;
-    out.u[7] = t113*phi_u8 + t114*g_u8_v_yG + t115*w_u8_v_yG + own_u8;
+    const Scalar t97 = bpq_tau_y*p.l;
+    const Scalar t98 = -p.l*qa_w_y;
+    const Scalar t99 = t97 + t98 + bpq_f_x - qa_v_xG;
+    const Scalar t100 = p.l*qw_w_y;
+    const Scalar t101 = t100 + qw_v_xG;
+    out.u[0] = Scalar(-0.25)*t99*phi_u1 + t101*w_u1_v_xG + own_u1;
+    const Scalar t102 = bpq_tau_x*p.l;
+    const Scalar t103 = -p.l*qa_w_x;
+    const Scalar t104 = t102 + t103 - bpq_f_y + qa_v_yG;
+    const Scalar t105 = p.l*qw_w_x;
+    const Scalar t106 = t105 - qw_v_yG;
+    out.u[1] = Scalar(0.25)*t104*phi_u2 - t106*w_u2_v_yG + own_u2;
+    out.u[2] = Scalar(-0.25)*t99*phi_u3 + t101*w_u3_v_xG + own_u3;
+    out.u[3] = Scalar(0.25)*t104*phi_u4 - t106*w_u4_v_yG + own_u4;
+    const Scalar t107 = t97 + t98 - bpq_f_x + qa_v_xG;
+    const Scalar t108 = t100 - qw_v_xG;
+    out.u[4] = Scalar(0.25)*t107*phi_u5 - t108*w_u5_v_xG + own_u5;
+    const Scalar t109 = t102 + t103 + bpq_f_y - qa_v_yG;
+    const Scalar t110 = t105 + qw_v_yG;
+    out.u[5] = Scalar(-0.25)*t109*phi_u6 + t110*w_u6_v_yG + own_u6;
+    out.u[6] = Scalar(0.25)*t107*phi_u7 - t108*w_u7_v_xG + own_u7;
+    out.u[7] = Scalar(-0.25)*t109*phi_u8 + t110*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -536,7 +527,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 832 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 731 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -643,7 +634,6 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u1 = (t60 + t61 + t62)*(Scalar(1) + t63)*t65*ds1_dt - (y[4] + t37)*p.R;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
-    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t6*p.k;
     const Scalar w_u1_v_xG = (-t4*t35 + (Scalar(-0.5) - Scalar(0.5)*t63)*t36*ds1_dv_xG)*t5*t65;
     const Scalar e_u2 = y[5] + t37 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t19*p.k;
@@ -654,20 +644,17 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t70 = Scalar(1)/t69;
     const Scalar h_u2 = (t66 + t61 + t67)*(Scalar(1) + t68)*t70*ds2_dt - (y[5] + t37)*p.R;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
-    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t19*p.k;
     const Scalar w_u2_v_yG = (-t17*t41 + (Scalar(0.5) + Scalar(0.5)*t68)*t42*ds2_dv_yG)*t18*t70;
     const Scalar e_u3 = y[6] + t37 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     const Scalar t71 = Scalar(0.5)*p.X0;
     const Scalar h_u3 = (t60 + t71 + t62)*(Scalar(1) - t63)*t65*ds1_dt - (y[6] + t37)*p.R;
     const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
-    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t9*p.k;
     const Scalar w_u3_v_xG = (t7*t39 + (Scalar(-0.5) + Scalar(0.5)*t63)*t40*ds1_dv_xG)*t8*t65;
     const Scalar e_u4 = y[7] + t37 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     const Scalar h_u4 = (t66 + t71 + t67)*(Scalar(1) - t68)*t70*ds2_dt - (y[7] + t37)*p.R;
     const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
-    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t16*p.k;
     const Scalar w_u4_v_yG = (t14*t44 + (Scalar(0.5) - Scalar(0.5)*t68)*t45*ds2_dv_yG)*t15*t70;
     const Scalar e_u5 = y[8] + t37 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t27*p.k;
@@ -677,7 +664,6 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t75 = Scalar(1)/t74;
     const Scalar h_u5 = (t72 + t61 + t62)*(Scalar(1) + t73)*t75*ds3_dt - (y[8] + t37)*p.R;
     const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
-    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t27*p.k;
     const Scalar w_u5_v_xG = (-t25*t46 + (Scalar(0.5) + Scalar(0.5)*t73)*t47*ds3_dv_xG)*t26*t75;
     const Scalar e_u6 = y[9] + t37 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t30*p.k;
@@ -687,19 +673,16 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t79 = Scalar(1)/t78;
     const Scalar h_u6 = (t76 + t61 + t67)*(Scalar(1) + t77)*t79*ds4_dt - (y[9] + t37)*p.R;
     const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
-    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t30*p.k;
     const Scalar w_u6_v_yG = (-t28*t51 + (Scalar(-0.5) - Scalar(0.5)*t77)*t52*ds4_dv_yG)*t29*t79;
     const Scalar e_u7 = y[10] + t37 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t24*p.k;
     const Scalar h_u7 = (t72 + t71 + t62)*(Scalar(1) - t73)*t75*ds3_dt - (y[10] + t37)*p.R;
     const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
-    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t24*p.k;
     const Scalar w_u7_v_xG = (t22*t49 + (Scalar(0.5) - Scalar(0.5)*t73)*t50*ds3_dv_xG)*t23*t75;
     const Scalar e_u8 = y[11] + t37 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t33*p.k;
     const Scalar h_u8 = (t76 + t71 + t67)*(Scalar(1) - t77)*t79*ds4_dt - (y[11] + t37)*p.R;
     const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
-    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t33*p.k;
     const Scalar w_u8_v_yG = (t31*t54 + (Scalar(-0.5) + Scalar(0.5)*t77)*t55*ds4_dv_yG)*t32*t79;
     const Scalar t80 = e_u1*phi_u1;
     const Scalar t81 = e_u3*phi_u3;
@@ -709,21 +692,17 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar f_e_f_y = t82 + t83 + e_u6*phi_u6 + e_u8*phi_u8;
     const Scalar f_e_tau_y = (t80 + t81 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     const Scalar f_e_tau_x = -(t82 + t83 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
-    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
-            f_e_f_x;
+    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     const Scalar t84 = -e_u5*w_u5_v_xG;
     const Scalar t85 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t84 + t85;
-    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
-            f_e_f_y;
+    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     const Scalar t86 = -e_u6*w_u6_v_yG;
     const Scalar t87 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t86 + t87;
-    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_y;
+    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t84 + t85)*p.l;
-    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_x;
+    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t86 + t87)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
@@ -735,33 +714,28 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t88 = Scalar(0.25)*p.l;
-    const Scalar t89 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t90 = -t88*bpq_tau_y + t89;
-    const Scalar t91 = Scalar(-0.25)*qa_v_xG;
-    const Scalar t92 = -t88*qa_w_y + t91;
-    const Scalar t93 = p.l*qw_w_y;
-    const Scalar t94 = t93 + qw_v_xG;
-    out.u[0] = t90*phi_u1 + t92*g_u1_v_xG + t94*w_u1_v_xG + own_u1;
-    const Scalar t95 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t96 = t88*bpq_tau_x + t95;
-    const Scalar t97 = Scalar(-0.25)*qa_v_yG;
-    const Scalar t98 = t88*qa_w_x + t97;
-    const Scalar t99 = p.l*qw_w_x;
-    const Scalar t100 = t99 - qw_v_yG;
-    out.u[1] = t96*phi_u2 + t98*g_u2_v_yG - t100*w_u2_v_yG + own_u2;
-    out.u[2] = t90*phi_u3 + t92*g_u3_v_xG + t94*w_u3_v_xG + own_u3;
-    out.u[3] = t96*phi_u4 + t98*g_u4_v_yG - t100*w_u4_v_yG + own_u4;
-    const Scalar t101 = t88*bpq_tau_y + t89;
-    const Scalar t102 = t88*qa_w_y + t91;
-    const Scalar t103 = t93 - qw_v_xG;
-    out.u[4] = t101*phi_u5 + t102*g_u5_v_xG - t103*w_u5_v_xG + own_u5;
-    const Scalar t104 = -t88*bpq_tau_x + t95;
-    const Scalar t105 = -t88*qa_w_x + t97;
-    const Scalar t106 = t99 + qw_v_yG;
-    out.u[5] = t104*phi_u6 + t105*g_u6_v_yG + t106*w_u6_v_yG + own_u6;
-    out.u[6] = t101*phi_u7 + t102*g_u7_v_xG - t103*w_u7_v_xG + own_u7;
-    out.u[7] = t104*phi_u8 + t105*g_u8_v_yG + t106*w_u8_v_yG + own_u8;
+    const Scalar t88 = bpq_tau_y*p.l;
+    const Scalar t89 = -p.l*qa_w_y;
+    const Scalar t90 = t88 + t89 + bpq_f_x - qa_v_xG;
+    const Scalar t91 = p.l*qw_w_y;
+    const Scalar t92 = t91 + qw_v_xG;
+    out.u[0] = Scalar(-0.25)*t90*phi_u1 + t92*w_u1_v_xG + own_u1;
+    const Scalar t93 = bpq_tau_x*p.l;
+    const Scalar t94 = -p.l*qa_w_x;
+    const Scalar t95 = t93 + t94 - bpq_f_y + qa_v_yG;
+    const Scalar t96 = p.l*qw_w_x;
+    const Scalar t97 = t96 - qw_v_yG;
+    out.u[1] = Scalar(0.25)*t95*phi_u2 - t97*w_u2_v_yG + own_u2;
+    out.u[2] = Scalar(-0.25)*t90*phi_u3 + t92*w_u3_v_xG + own_u3;
+    out.u[3] = Scalar(0.25)*t95*phi_u4 - t97*w_u4_v_yG + own_u4;
+    const Scalar t98 = t88 + t89 - bpq_f_x + qa_v_xG;
+    const Scalar t99 = t91 - qw_v_xG;
+    out.u[4] = Scalar(0.25)*t98*phi_u5 - t99*w_u5_v_xG + own_u5;
+    const Scalar t100 = t93 + t94 + bpq_f_y - qa_v_yG;
+    const Scalar t101 = t96 + qw_v_yG;
+    out.u[5] = Scalar(-0.25)*t100*phi_u6 + t101*w_u6_v_yG + own_u6;
+    out.u[6] = Scalar(0.25)*t98*phi_u7 - t99*w_u7_v_xG + own_u7;
+    out.u[7] = Scalar(-0.25)*t100*phi_u8 + t101*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -859,10 +833,9 @@ struct Coefficients {
     Scalar k16{};
     Scalar k17{};
     Scalar k18{};
-    Scalar k19{};
 };
 
-// The 20 parameter-only coefficients at p and c.
+// The 19 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -886,11 +859,10 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k16 = p.R + c.c_u6;
     k.k17 = p.R + c.c_u7;
     k.k18 = p.R + c.c_u8;
-    k.k19 = Scalar(0.25)*p.l;
     return k;
 }
 
-// 822 operations (arithmetic and calls, every mode's branch counted).
+// 762 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1151,27 +1123,23 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.f_e_tau_y = f_e_tau_y;
     const Scalar f_e_tau_x = -(t80 + t81 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
     out.f_e_tau_x = f_e_tau_x;
-    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
-            f_e_f_x;
+    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     out.qa_v_xG = qa_v_xG;
     const Scalar t82 = -e_u5*w_u5_v_xG;
     const Scalar t83 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t82 + t83;
     out.qb_v_xG = qb_v_xG;
-    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
-            f_e_f_y;
+    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     out.qa_v_yG = qa_v_yG;
     const Scalar t84 = -e_u6*w_u6_v_yG;
     const Scalar t85 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t84 + t85;
     out.qb_v_yG = qb_v_yG;
-    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_y;
+    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t82 + t83)*p.l;
     out.qb_w_y = qb_w_y;
-    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_x;
+    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t84 + t85)*p.l;
     out.qb_w_x = qb_w_x;
@@ -1193,32 +1161,28 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t86 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t87 = -k.k19*bpq_tau_y + t86;
-    const Scalar t88 = Scalar(-0.25)*qa_v_xG;
-    const Scalar t89 = -k.k19*qa_w_y + t88;
-    const Scalar t90 = p.l*qw_w_y;
-    const Scalar t91 = t90 + qw_v_xG;
-    out.u[0] = t87*phi_u1 + t89*g_u1_v_xG + t91*w_u1_v_xG + own_u1;
-    const Scalar t92 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t93 = k.k19*bpq_tau_x + t92;
-    const Scalar t94 = Scalar(-0.25)*qa_v_yG;
-    const Scalar t95 = k.k19*qa_w_x + t94;
-    const Scalar t96 = p.l*qw_w_x;
-    const Scalar t97 = t96 - qw_v_yG;
-    out.u[1] = t93*phi_u2 + t95*g_u2_v_yG - t97*w_u2_v_yG + own_u2;
-    out.u[2] = t87*phi_u3 + t89*g_u3_v_xG + t91*w_u3_v_xG + own_u3;
-    out.u[3] = t93*phi_u4 + t95*g_u4_v_yG - t97*w_u4_v_yG + own_u4;
-    const Scalar t98 = k.k19*bpq_tau_y + t86;
-    const Scalar t99 = k.k19*qa_w_y + t88;
-    const Scalar t100 = t90 - qw_v_xG;
-    out.u[4] = t98*phi_u5 + t99*g_u5_v_xG - t100*w_u5_v_xG + own_u5;
-    const Scalar t101 = -k.k19*bpq_tau_x + t92;
-    const Scalar t102 = -k.k19*qa_w_x + t94;
-    const Scalar t103 = t96 + qw_v_yG;
-    out.u[5] = t101*phi_u6 + t102*g_u6_v_yG + t103*w_u6_v_yG + own_u6;
-    out.u[6] = t98*phi_u7 + t99*g_u7_v_xG - t100*w_u7_v_xG + own_u7;
-    out.u[7] = t101*phi_u8 + t102*g_u8_v_yG + t103*w_u8_v_yG + own_u8;
+    const Scalar t86 = bpq_tau_y*p.l;
+    const Scalar t87 = -p.l*qa_w_y;
+    const Scalar t88 = t86 + t87 + bpq_f_x - qa_v_xG;
+    const Scalar t89 = p.l*qw_w_y;
+    const Scalar t90 = t89 + qw_v_xG;
+    out.u[0] = Scalar(-0.25)*t88*phi_u1 + t90*w_u1_v_xG + own_u1;
+    const Scalar t91 = bpq_tau_x*p.l;
+    const Scalar t92 = -p.l*qa_w_x;
+    const Scalar t93 = t91 + t92 - bpq_f_y + qa_v_yG;
+    const Scalar t94 = p.l*qw_w_x;
+    const Scalar t95 = t94 - qw_v_yG;
+    out.u[1] = Scalar(0.25)*t93*phi_u2 - t95*w_u2_v_yG + own_u2;
+    out.u[2] = Scalar(-0.25)*t88*phi_u3 + t90*w_u3_v_xG + own_u3;
+    out.u[3] = Scalar(0.25)*t93*phi_u4 - t95*w_u4_v_yG + own_u4;
+    const Scalar t96 = t86 + t87 - bpq_f_x + qa_v_xG;
+    const Scalar t97 = t89 - qw_v_xG;
+    out.u[4] = Scalar(0.25)*t96*phi_u5 - t97*w_u5_v_xG + own_u5;
+    const Scalar t98 = t91 + t92 + bpq_f_y - qa_v_yG;
+    const Scalar t99 = t94 + qw_v_yG;
+    out.u[5] = Scalar(-0.25)*t98*phi_u6 + t99*w_u6_v_yG + own_u6;
+    out.u[6] = Scalar(0.25)*t96*phi_u7 - t97*w_u7_v_xG + own_u7;
+    out.u[7] = Scalar(-0.25)*t98*phi_u8 + t99*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1226,7 +1190,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 806 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 706 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1326,7 +1290,6 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t56 = Scalar(1)/t55;
     const Scalar h_u1 = (t52 + k.k9 + t53)*(Scalar(1) + t54)*t56*ds1_dt - (y[4] + k.k5)*p.R;
     const Scalar own_u1 = -k.k10*e_u1 - h_u1;
-    const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t3*p.k;
     const Scalar w_u1_v_xG = (-t1*t30 + (Scalar(-0.5) - Scalar(0.5)*t54)*t31*ds1_dv_xG)*t2*t56;
     const Scalar e_u2 = y[5] + k.k5 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t15*p.k;
@@ -1337,19 +1300,16 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t61 = Scalar(1)/t60;
     const Scalar h_u2 = (t57 + k.k9 + t58)*(Scalar(1) + t59)*t61*ds2_dt - (y[5] + k.k5)*p.R;
     const Scalar own_u2 = -k.k11*e_u2 - h_u2;
-    const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t15*p.k;
     const Scalar w_u2_v_yG = (-t13*t35 + (Scalar(0.5) + Scalar(0.5)*t59)*t36*ds2_dv_yG)*t14*t61;
     const Scalar e_u3 = y[6] + k.k5 - xi_star_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     const Scalar h_u3 = (t52 + k.k12 + t53)*(Scalar(1) - t54)*t56*ds1_dt - (y[6] + k.k5)*p.R;
     const Scalar own_u3 = -k.k13*e_u3 - h_u3;
-    const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t6*p.k;
     const Scalar w_u3_v_xG = (t4*t33 + (Scalar(-0.5) + Scalar(0.5)*t54)*t34*ds1_dv_xG)*t5*t56;
     const Scalar e_u4 = y[7] + k.k5 - xi_star_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t12*p.k;
     const Scalar h_u4 = (t57 + k.k12 + t58)*(Scalar(1) - t59)*t61*ds2_dt - (y[7] + k.k5)*p.R;
     const Scalar own_u4 = -k.k14*e_u4 - h_u4;
-    const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t12*p.k;
     const Scalar w_u4_v_yG = (t10*t38 + (Scalar(0.5) - Scalar(0.5)*t59)*t39*ds2_dv_yG)*t11*t61;
     const Scalar e_u5 = y[8] + k.k5 - xi_star_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t23*p.k;
@@ -1359,7 +1319,6 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t65 = Scalar(1)/t64;
     const Scalar h_u5 = (t62 + k.k9 + t53)*(Scalar(1) + t63)*t65*ds3_dt - (y[8] + k.k5)*p.R;
     const Scalar own_u5 = -k.k15*e_u5 - h_u5;
-    const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t23*p.k;
     const Scalar w_u5_v_xG = (-t21*t40 + (Scalar(0.5) + Scalar(0.5)*t63)*t41*ds3_dv_xG)*t22*t65;
     const Scalar e_u6 = y[9] + k.k5 - xi_star_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t26*p.k;
@@ -1369,19 +1328,16 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t69 = Scalar(1)/t68;
     const Scalar h_u6 = (t66 + k.k9 + t58)*(Scalar(1) + t67)*t69*ds4_dt - (y[9] + k.k5)*p.R;
     const Scalar own_u6 = -k.k16*e_u6 - h_u6;
-    const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t26*p.k;
     const Scalar w_u6_v_yG = (-t24*t45 + (Scalar(-0.5) - Scalar(0.5)*t67)*t46*ds4_dv_yG)*t25*t69;
     const Scalar e_u7 = y[10] + k.k5 - xi_star_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t20*p.k;
     const Scalar h_u7 = (t62 + k.k12 + t53)*(Scalar(1) - t63)*t65*ds3_dt - (y[10] + k.k5)*p.R;
     const Scalar own_u7 = -k.k17*e_u7 - h_u7;
-    const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t20*p.k;
     const Scalar w_u7_v_xG = (t18*t43 + (Scalar(0.5) - Scalar(0.5)*t63)*t44*ds3_dv_xG)*t19*t65;
     const Scalar e_u8 = y[11] + k.k5 - xi_star_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t29*p.k;
     const Scalar h_u8 = (t66 + k.k12 + t58)*(Scalar(1) - t67)*t69*ds4_dt - (y[11] + k.k5)*p.R;
     const Scalar own_u8 = -k.k18*e_u8 - h_u8;
-    const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t29*p.k;
     const Scalar w_u8_v_yG = (t27*t48 + (Scalar(-0.5) + Scalar(0.5)*t67)*t49*ds4_dv_yG)*t28*t69;
     const Scalar t70 = e_u1*phi_u1;
     const Scalar t71 = e_u3*phi_u3;
@@ -1391,21 +1347,17 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar f_e_f_y = t72 + t73 + e_u6*phi_u6 + e_u8*phi_u8;
     const Scalar f_e_tau_y = (t70 + t71 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     const Scalar f_e_tau_x = -(t72 + t73 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
-    const Scalar qa_v_xG = e_u1*g_u1_v_xG + e_u3*g_u3_v_xG + e_u5*g_u5_v_xG + e_u7*g_u7_v_xG + Scalar(0.00269218648972)*
-            f_e_f_x;
+    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     const Scalar t74 = -e_u5*w_u5_v_xG;
     const Scalar t75 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t74 + t75;
-    const Scalar qa_v_yG = e_u2*g_u2_v_yG + e_u4*g_u4_v_yG + e_u6*g_u6_v_yG + e_u8*g_u8_v_yG + Scalar(0.00269218648972)*
-            f_e_f_y;
+    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     const Scalar t76 = -e_u6*w_u6_v_yG;
     const Scalar t77 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t76 + t77;
-    const Scalar qa_w_y = e_u1*g_u1_v_xG*p.l + e_u3*g_u3_v_xG*p.l - e_u5*g_u5_v_xG*p.l - e_u7*g_u7_v_xG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_y;
+    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t74 + t75)*p.l;
-    const Scalar qa_w_x = -e_u2*g_u2_v_yG*p.l - e_u4*g_u4_v_yG*p.l + e_u6*g_u6_v_yG*p.l + e_u8*g_u8_v_yG*p.l +
-            Scalar(0.1927421938806)*f_e_tau_x;
+    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t76 + t77)*p.l;
     const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
     const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
@@ -1417,32 +1369,28 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t78 = Scalar(-0.25)*bpq_f_x;
-    const Scalar t79 = -k.k19*bpq_tau_y + t78;
-    const Scalar t80 = Scalar(-0.25)*qa_v_xG;
-    const Scalar t81 = -k.k19*qa_w_y + t80;
-    const Scalar t82 = p.l*qw_w_y;
-    const Scalar t83 = t82 + qw_v_xG;
-    out.u[0] = t79*phi_u1 + t81*g_u1_v_xG + t83*w_u1_v_xG + own_u1;
-    const Scalar t84 = Scalar(-0.25)*bpq_f_y;
-    const Scalar t85 = k.k19*bpq_tau_x + t84;
-    const Scalar t86 = Scalar(-0.25)*qa_v_yG;
-    const Scalar t87 = k.k19*qa_w_x + t86;
-    const Scalar t88 = p.l*qw_w_x;
-    const Scalar t89 = t88 - qw_v_yG;
-    out.u[1] = t85*phi_u2 + t87*g_u2_v_yG - t89*w_u2_v_yG + own_u2;
-    out.u[2] = t79*phi_u3 + t81*g_u3_v_xG + t83*w_u3_v_xG + own_u3;
-    out.u[3] = t85*phi_u4 + t87*g_u4_v_yG - t89*w_u4_v_yG + own_u4;
-    const Scalar t90 = k.k19*bpq_tau_y + t78;
-    const Scalar t91 = k.k19*qa_w_y + t80;
-    const Scalar t92 = t82 - qw_v_xG;
-    out.u[4] = t90*phi_u5 + t91*g_u5_v_xG - t92*w_u5_v_xG + own_u5;
-    const Scalar t93 = -k.k19*bpq_tau_x + t84;
-    const Scalar t94 = -k.k19*qa_w_x + t86;
-    const Scalar t95 = t88 + qw_v_yG;
-    out.u[5] = t93*phi_u6 + t94*g_u6_v_yG + t95*w_u6_v_yG + own_u6;
-    out.u[6] = t90*phi_u7 + t91*g_u7_v_xG - t92*w_u7_v_xG + own_u7;
-    out.u[7] = t93*phi_u8 + t94*g_u8_v_yG + t95*w_u8_v_yG + own_u8;
+    const Scalar t78 = bpq_tau_y*p.l;
+    const Scalar t79 = -p.l*qa_w_y;
+    const Scalar t80 = t78 + t79 + bpq_f_x - qa_v_xG;
+    const Scalar t81 = p.l*qw_w_y;
+    const Scalar t82 = t81 + qw_v_xG;
+    out.u[0] = Scalar(-0.25)*t80*phi_u1 + t82*w_u1_v_xG + own_u1;
+    const Scalar t83 = bpq_tau_x*p.l;
+    const Scalar t84 = -p.l*qa_w_x;
+    const Scalar t85 = t83 + t84 - bpq_f_y + qa_v_yG;
+    const Scalar t86 = p.l*qw_w_x;
+    const Scalar t87 = t86 - qw_v_yG;
+    out.u[1] = Scalar(0.25)*t85*phi_u2 - t87*w_u2_v_yG + own_u2;
+    out.u[2] = Scalar(-0.25)*t80*phi_u3 + t82*w_u3_v_xG + own_u3;
+    out.u[3] = Scalar(0.25)*t85*phi_u4 - t87*w_u4_v_yG + own_u4;
+    const Scalar t88 = t78 + t79 - bpq_f_x + qa_v_xG;
+    const Scalar t89 = t81 - qw_v_xG;
+    out.u[4] = Scalar(0.25)*t88*phi_u5 - t89*w_u5_v_xG + own_u5;
+    const Scalar t90 = t83 + t84 + bpq_f_y - qa_v_yG;
+    const Scalar t91 = t86 + qw_v_yG;
+    out.u[5] = Scalar(-0.25)*t90*phi_u6 + t91*w_u6_v_yG + own_u6;
+    out.u[6] = Scalar(0.25)*t88*phi_u7 - t89*w_u7_v_xG + own_u7;
+    out.u[7] = Scalar(-0.25)*t90*phi_u8 + t91*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;

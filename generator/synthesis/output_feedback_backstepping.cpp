@@ -20,6 +20,7 @@
 // along the closed loop split into L xi*' = w' z + v (z the unmeasured
 // velocities); the law, and dV/dt against its closed form.
 #include "symbolic/calculus.hpp"
+#include "symbolic/definition.hpp"
 #include "symbolic/numeric_form.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
@@ -31,6 +32,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 
 namespace ctrlgen {
@@ -899,6 +901,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             auto named = [&](const std::string& n, const ex& e) { return signal(n, e.subs(measured), ""); };
             std::vector<ex> E(nc), Phi(nc), H(nc), Own(nc);
             std::vector<std::vector<ex>> G(nc, std::vector<ex>(nz, ex(0))), W(nc, std::vector<ex>(nz, ex(0)));
+            // g per velocity over phi where every one is a constant; empty where one is not.
+            std::vector<std::vector<ex>> phi_multiple(nc, std::vector<ex>(nz, ex(0)));
             // A coil whose quantities depend on the positions through one
             // combination (its gap, x_G + l theta_y): every velocity
             // coefficient of the coil is that combination's rate, c (1, l),
@@ -942,6 +946,16 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     if (!coil_velocity_part[m][i].is_zero()) {
                         G[m][i] = named("g_" + u + "_" + v, simplify(drive_velocity_part[m][i] + inductance_velocity_part[m][i] * E[m] / 2));
                         law.signals.back().doc = "coefficient of " + v + " in the coil's own terms of dV/dt, over e";
+                        // A force from the co-energy (L' i^2/2) makes g = -L' (xi + xi* + 2 b)/2
+                        // a constant times phi: then the law reads phi, and g stays a diagnostic.
+                        if (phi_multiple[m].size() == nz) {
+                            const ex g = drive_velocity_part[m][i] + inductance_velocity_part[m][i] * (xi - xi_star_signal[m]) / 2;
+                            const ex ratio = normal(without_definitions(g / (coils[m].alpha * (xi + xi_star_signal[m] + 2 * coils[m].bias))));
+                            if (depends_on(ratio, varying) || depends_on(ratio, model.state_symbols()))
+                                phi_multiple[m].clear();
+                            else
+                                phi_multiple[m][i] = ratio;
+                        }
                     }
                     if (!star_velocity_part[m][i].is_zero()) {
                         W[m][i] = named("w_" + u + "_" + v, L * xi_star_rate[m].velocity[j]);
@@ -950,9 +964,45 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 }
                 if (!along[m].empty())
                     for (size_t i = 0; i < nz; ++i)
-                        if (i != first[m]) G[m][i] = along[m][i] * G[m][first[m]], W[m][i] = along[m][i] * W[m][first[m]];
+                        if (i != first[m]) {
+                            G[m][i] = along[m][i] * G[m][first[m]], W[m][i] = along[m][i] * W[m][first[m]];
+                            if (phi_multiple[m].size() == nz) phi_multiple[m][i] = along[m][i] * phi_multiple[m][first[m]];
+                        }
+                if (phi_multiple[m].size() == nz)
+                    for (size_t i = 0; i < nz; ++i) G[m][i] = phi_multiple[m][i] * Phi[m];
             }
             std::vector<ex> force_error(nf, ex(0));
+            // sum e g at velocity i through the forces' f_e: where every coil's g
+            // is c phi and c = sum_k t_k direction_k for constants t (the
+            // velocity's share of each force), sum e g = sum_k t_k f_e_k, no
+            // product per coil.
+            auto in_force_errors = [&](size_t i) -> std::optional<ex> {
+                lst equations, unknowns;
+                std::vector<realsymbol> share;
+                for (size_t k = 0; k < nf; ++k) share.emplace_back(fmt::format("share{}", k)), unknowns.append(share.back());
+                for (size_t m = 0; m < nc; ++m) {
+                    if (phi_multiple[m].size() != nz) return std::nullopt;
+                    ex combination = 0;
+                    for (size_t k = 0; k < nf; ++k) combination += coils[m].direction[k] * share[k];
+                    equations.append(combination == phi_multiple[m][i]);
+                }
+                ex solved;
+                try {
+                    solved = lsolve(equations, unknowns);
+                } catch (const std::exception&) {
+                    return std::nullopt;
+                }
+                if (!is_a<lst>(solved) || solved.nops() != nf) return std::nullopt;
+                for (const ex& equation : equations)
+                    if (!vanishes((equation.lhs() - equation.rhs()).subs(solved))) return std::nullopt;
+                ex sum = 0;
+                for (size_t k = 0; k < nf; ++k) {
+                    const ex t = ex(share[k]).subs(solved);
+                    if (depends_on(t, unknowns)) return std::nullopt;  // a free share: the directions are dependent
+                    sum += t * force_error[k];
+                }
+                return sum;
+            };
             for (size_t k = 0; k < nf; ++k) {
                 ex sum = 0;
                 for (size_t m = 0; m < nc; ++m)
@@ -968,6 +1018,7 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex a = 0, b = 0;
                 for (size_t m = 0; m < nc; ++m) coil_part[i] += E[m] * G[m][i], b -= E[m] * W[m][i];
                 if (coil_part[i].is_zero()) continue;
+                if (const std::optional<ex> through = in_force_errors(i)) coil_part[i] = *through;
                 for (size_t k = 0; k < nf; ++k)
                     if (PBc[i][k] != 0) a += 2 * exact_decimal(PBc[i][k]) * force_error[k];
                 const std::string at = i < nr ? model.states[rotor[i]].name : law.states[i - nr].name;
@@ -999,7 +1050,11 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex through_forces = 0;
                 for (size_t k = 0; k < nf; ++k)
                     if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
-                if (along[m].empty()) {
+                if (phi_multiple[m].size() == nz) {  // g = c phi: one product with phi
+                    u_law[m] = Own[m] - Phi[m] * (through_forces + dot(phi_multiple[m], A_sum)) / 4 + dot(W[m], q_w);
+                    if (!along[m].empty()) u_law[m] = Own[m] - Phi[m] * (through_forces + dot(phi_multiple[m], A_sum)) / 4 +
+                                                      W[m][first[m]] * dot(along[m], q_w);
+                } else if (along[m].empty()) {
                     u_law[m] = Own[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w);
                 } else {  // c' q_a and c' q_w, the same for the coils that share the combination
                     u_law[m] = Own[m] - (Phi[m] * through_forces + G[m][first[m]] * dot(along[m], A_sum)) / 4 +
