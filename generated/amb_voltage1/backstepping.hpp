@@ -98,7 +98,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 167 operations (arithmetic and calls, every mode's branch counted).
+// 162 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -169,15 +169,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
-    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    const Scalar bpq = Scalar(0.006080128558116308)*f_e;
     out.bpq = bpq;
-    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
     out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t21 = bpq - qa_x2;
-    out.u[0] = Scalar(-0.25)*t21*phi_u1 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*t21*phi_u2 + qw_x2*w_u2_x2 + own_u2;
+    out.u[0] = Scalar(-0.25084698551709905)*f_e*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25084698551709905)*f_e*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -185,7 +184,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 157 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 150 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -230,15 +229,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     const Scalar w_u2_x2 = (t13*t5 + (Scalar(-0.5) + t20)*t14*ds_dx2)*t6*t19;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
-    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
-    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
-    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t21 = bpq - qa_x2;
-    out.u[0] = Scalar(-0.25)*t21*phi_u1 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*t21*phi_u2 + qw_x2*w_u2_x2 + own_u2;
+    out.u[0] = Scalar(-0.25084698551709905)*f_e*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25084698551709905)*f_e*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -320,7 +316,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 158 operations (arithmetic and calls, every mode's branch counted).
+// 153 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -388,15 +384,14 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qa_x2 = qa_x2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     out.qb_x2 = qb_x2;
-    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
+    const Scalar bpq = Scalar(0.006080128558116308)*f_e;
     out.bpq = bpq;
-    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
     out.qw_x2 = qw_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t16 = bpq - qa_x2;
-    out.u[0] = Scalar(-0.25)*t16*phi_u1 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*t16*phi_u2 + qw_x2*w_u2_x2 + own_u2;
+    out.u[0] = Scalar(-0.25084698551709905)*f_e*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25084698551709905)*f_e*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;
@@ -404,7 +399,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 148 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 141 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -446,15 +441,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar own_u2 = -k.k6*e_u2 - h_u2;
     const Scalar w_u2_x2 = (t9*t3 + (Scalar(-0.5) + t15)*t10*ds_dx2)*t4*t14;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
-    const Scalar qa_x2 = Scalar(-0.99730781351028)*f_e;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
-    const Scalar bpq = Scalar(0.008765067179740878)*f_e + Scalar(0.00269218648972)*qa_x2;
-    const Scalar qw_x2 = Scalar(0.5)*qa_x2 + Scalar(0.25)*qb_x2;
+    const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t16 = bpq - qa_x2;
-    out.u[0] = Scalar(-0.25)*t16*phi_u1 + qw_x2*w_u1_x2 + own_u1;
-    out.u[1] = Scalar(-0.25)*t16*phi_u2 + qw_x2*w_u2_x2 + own_u2;
+    out.u[0] = Scalar(-0.25084698551709905)*f_e*phi_u1 + qw_x2*w_u1_x2 + own_u1;
+    out.u[1] = Scalar(-0.25084698551709905)*f_e*phi_u2 + qw_x2*w_u2_x2 + own_u2;
     if (!ctrlgen::all_finite(out.u, y[0])) {
         fault(out);
         return out;

@@ -190,7 +190,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 790 operations (arithmetic and calls, every mode's branch counted).
+// 765 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -480,46 +480,45 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t95 + t96)*p.l;
     out.qb_w_x = qb_w_x;
-    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    const Scalar bpq_f_x = Scalar(0.006080128558116308)*f_e_f_x;
     out.bpq_f_x = bpq_f_x;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_f_y = Scalar(0.006080128558116308)*f_e_f_y;
     out.bpq_f_y = bpq_f_y;
-    const Scalar bpq_tau_y = Scalar(44.9260839325633)*f_e_tau_y + Scalar(0.1927421938806)*qa_w_y;
+    const Scalar bpq_tau_y = Scalar(44.770491291984605)*f_e_tau_y;
     out.bpq_tau_y = bpq_tau_y;
-    const Scalar bpq_tau_x = Scalar(44.9260839325633)*f_e_tau_x + Scalar(0.1927421938806)*qa_w_x;
+    const Scalar bpq_tau_x = Scalar(44.770491291984605)*f_e_tau_x;
     out.bpq_tau_x = bpq_tau_x;
-    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_xG = Scalar(-0.49865390675514)*f_e_f_x + Scalar(0.25)*qb_v_xG;
     out.qw_v_xG = qw_v_xG;
-    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_v_yG = Scalar(-0.49865390675514)*f_e_f_y + Scalar(0.25)*qb_v_yG;
     out.qw_v_yG = qw_v_yG;
-    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_y = Scalar(-0.4036289030597)*f_e_tau_y + Scalar(0.25)*qb_w_y;
     out.qw_w_y = qw_w_y;
-    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    const Scalar qw_w_x = Scalar(-0.4036289030597)*f_e_tau_x + Scalar(0.25)*qb_w_x;
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t97 = bpq_tau_y*p.l;
-    const Scalar t98 = -p.l*qa_w_y;
-    const Scalar t99 = t97 + t98 + bpq_f_x - qa_v_xG;
+    const Scalar t97 = Scalar(11.394437274526002)*p.l;
+    const Scalar t98 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t99 = -t97*f_e_tau_y + t98;
     const Scalar t100 = p.l*qw_w_y;
     const Scalar t101 = t100 + qw_v_xG;
-    out.u[0] = Scalar(-0.25)*t99*phi_u1 + t101*w_u1_v_xG + own_u1;
-    const Scalar t102 = bpq_tau_x*p.l;
-    const Scalar t103 = -p.l*qa_w_x;
-    const Scalar t104 = t102 + t103 - bpq_f_y + qa_v_yG;
-    const Scalar t105 = p.l*qw_w_x;
-    const Scalar t106 = t105 - qw_v_yG;
-    out.u[1] = Scalar(0.25)*t104*phi_u2 - t106*w_u2_v_yG + own_u2;
-    out.u[2] = Scalar(-0.25)*t99*phi_u3 + t101*w_u3_v_xG + own_u3;
-    out.u[3] = Scalar(0.25)*t104*phi_u4 - t106*w_u4_v_yG + own_u4;
-    const Scalar t107 = t97 + t98 - bpq_f_x + qa_v_xG;
-    const Scalar t108 = t100 - qw_v_xG;
-    out.u[4] = Scalar(0.25)*t107*phi_u5 - t108*w_u5_v_xG + own_u5;
-    const Scalar t109 = t102 + t103 + bpq_f_y - qa_v_yG;
-    const Scalar t110 = t105 + qw_v_yG;
-    out.u[5] = Scalar(-0.25)*t109*phi_u6 + t110*w_u6_v_yG + own_u6;
-    out.u[6] = Scalar(0.25)*t107*phi_u7 - t108*w_u7_v_xG + own_u7;
-    out.u[7] = Scalar(-0.25)*t109*phi_u8 + t110*w_u8_v_yG + own_u8;
+    out.u[0] = t99*phi_u1 + t101*w_u1_v_xG + own_u1;
+    const Scalar t102 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t103 = t97*f_e_tau_x + t102;
+    const Scalar t104 = p.l*qw_w_x;
+    const Scalar t105 = t104 - qw_v_yG;
+    out.u[1] = t103*phi_u2 - t105*w_u2_v_yG + own_u2;
+    out.u[2] = t99*phi_u3 + t101*w_u3_v_xG + own_u3;
+    out.u[3] = t103*phi_u4 - t105*w_u4_v_yG + own_u4;
+    const Scalar t106 = t97*f_e_tau_y + t98;
+    const Scalar t107 = t100 - qw_v_xG;
+    out.u[4] = t106*phi_u5 - t107*w_u5_v_xG + own_u5;
+    const Scalar t108 = -t97*f_e_tau_x + t102;
+    const Scalar t109 = t104 + qw_v_yG;
+    out.u[5] = t108*phi_u6 + t109*w_u6_v_yG + own_u6;
+    out.u[6] = t106*phi_u7 - t107*w_u7_v_xG + own_u7;
+    out.u[7] = t108*phi_u8 + t109*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -527,7 +526,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 731 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 698 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -692,50 +691,41 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar f_e_f_y = t82 + t83 + e_u6*phi_u6 + e_u8*phi_u8;
     const Scalar f_e_tau_y = (t80 + t81 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     const Scalar f_e_tau_x = -(t82 + t83 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
-    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     const Scalar t84 = -e_u5*w_u5_v_xG;
     const Scalar t85 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t84 + t85;
-    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     const Scalar t86 = -e_u6*w_u6_v_yG;
     const Scalar t87 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t86 + t87;
-    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t84 + t85)*p.l;
-    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t86 + t87)*p.l;
-    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
-    const Scalar bpq_tau_y = Scalar(44.9260839325633)*f_e_tau_y + Scalar(0.1927421938806)*qa_w_y;
-    const Scalar bpq_tau_x = Scalar(44.9260839325633)*f_e_tau_x + Scalar(0.1927421938806)*qa_w_x;
-    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
-    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
-    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
-    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    const Scalar qw_v_xG = Scalar(-0.49865390675514)*f_e_f_x + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_yG = Scalar(-0.49865390675514)*f_e_f_y + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_w_y = Scalar(-0.4036289030597)*f_e_tau_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_x = Scalar(-0.4036289030597)*f_e_tau_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t88 = bpq_tau_y*p.l;
-    const Scalar t89 = -p.l*qa_w_y;
-    const Scalar t90 = t88 + t89 + bpq_f_x - qa_v_xG;
+    const Scalar t88 = Scalar(11.394437274526002)*p.l;
+    const Scalar t89 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t90 = -t88*f_e_tau_y + t89;
     const Scalar t91 = p.l*qw_w_y;
     const Scalar t92 = t91 + qw_v_xG;
-    out.u[0] = Scalar(-0.25)*t90*phi_u1 + t92*w_u1_v_xG + own_u1;
-    const Scalar t93 = bpq_tau_x*p.l;
-    const Scalar t94 = -p.l*qa_w_x;
-    const Scalar t95 = t93 + t94 - bpq_f_y + qa_v_yG;
-    const Scalar t96 = p.l*qw_w_x;
-    const Scalar t97 = t96 - qw_v_yG;
-    out.u[1] = Scalar(0.25)*t95*phi_u2 - t97*w_u2_v_yG + own_u2;
-    out.u[2] = Scalar(-0.25)*t90*phi_u3 + t92*w_u3_v_xG + own_u3;
-    out.u[3] = Scalar(0.25)*t95*phi_u4 - t97*w_u4_v_yG + own_u4;
-    const Scalar t98 = t88 + t89 - bpq_f_x + qa_v_xG;
-    const Scalar t99 = t91 - qw_v_xG;
-    out.u[4] = Scalar(0.25)*t98*phi_u5 - t99*w_u5_v_xG + own_u5;
-    const Scalar t100 = t93 + t94 + bpq_f_y - qa_v_yG;
-    const Scalar t101 = t96 + qw_v_yG;
-    out.u[5] = Scalar(-0.25)*t100*phi_u6 + t101*w_u6_v_yG + own_u6;
-    out.u[6] = Scalar(0.25)*t98*phi_u7 - t99*w_u7_v_xG + own_u7;
-    out.u[7] = Scalar(-0.25)*t100*phi_u8 + t101*w_u8_v_yG + own_u8;
+    out.u[0] = t90*phi_u1 + t92*w_u1_v_xG + own_u1;
+    const Scalar t93 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t94 = t88*f_e_tau_x + t93;
+    const Scalar t95 = p.l*qw_w_x;
+    const Scalar t96 = t95 - qw_v_yG;
+    out.u[1] = t94*phi_u2 - t96*w_u2_v_yG + own_u2;
+    out.u[2] = t90*phi_u3 + t92*w_u3_v_xG + own_u3;
+    out.u[3] = t94*phi_u4 - t96*w_u4_v_yG + own_u4;
+    const Scalar t97 = t88*f_e_tau_y + t89;
+    const Scalar t98 = t91 - qw_v_xG;
+    out.u[4] = t97*phi_u5 - t98*w_u5_v_xG + own_u5;
+    const Scalar t99 = -t88*f_e_tau_x + t93;
+    const Scalar t100 = t95 + qw_v_yG;
+    out.u[5] = t99*phi_u6 + t100*w_u6_v_yG + own_u6;
+    out.u[6] = t97*phi_u7 - t98*w_u7_v_xG + own_u7;
+    out.u[7] = t99*phi_u8 + t100*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -833,9 +823,10 @@ struct Coefficients {
     Scalar k16{};
     Scalar k17{};
     Scalar k18{};
+    Scalar k19{};
 };
 
-// The 19 parameter-only coefficients at p and c.
+// The 20 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -859,10 +850,11 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k16 = p.R + c.c_u6;
     k.k17 = p.R + c.c_u7;
     k.k18 = p.R + c.c_u8;
+    k.k19 = Scalar(11.394437274526002)*p.l;
     return k;
 }
 
-// 762 operations (arithmetic and calls, every mode's branch counted).
+// 736 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1143,46 +1135,44 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qa_w_x = qa_w_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t84 + t85)*p.l;
     out.qb_w_x = qb_w_x;
-    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
+    const Scalar bpq_f_x = Scalar(0.006080128558116308)*f_e_f_x;
     out.bpq_f_x = bpq_f_x;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
+    const Scalar bpq_f_y = Scalar(0.006080128558116308)*f_e_f_y;
     out.bpq_f_y = bpq_f_y;
-    const Scalar bpq_tau_y = Scalar(44.9260839325633)*f_e_tau_y + Scalar(0.1927421938806)*qa_w_y;
+    const Scalar bpq_tau_y = Scalar(44.770491291984605)*f_e_tau_y;
     out.bpq_tau_y = bpq_tau_y;
-    const Scalar bpq_tau_x = Scalar(44.9260839325633)*f_e_tau_x + Scalar(0.1927421938806)*qa_w_x;
+    const Scalar bpq_tau_x = Scalar(44.770491291984605)*f_e_tau_x;
     out.bpq_tau_x = bpq_tau_x;
-    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_xG = Scalar(-0.49865390675514)*f_e_f_x + Scalar(0.25)*qb_v_xG;
     out.qw_v_xG = qw_v_xG;
-    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_v_yG = Scalar(-0.49865390675514)*f_e_f_y + Scalar(0.25)*qb_v_yG;
     out.qw_v_yG = qw_v_yG;
-    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_y = Scalar(-0.4036289030597)*f_e_tau_y + Scalar(0.25)*qb_w_y;
     out.qw_w_y = qw_w_y;
-    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    const Scalar qw_w_x = Scalar(-0.4036289030597)*f_e_tau_x + Scalar(0.25)*qb_w_x;
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t86 = bpq_tau_y*p.l;
-    const Scalar t87 = -p.l*qa_w_y;
-    const Scalar t88 = t86 + t87 + bpq_f_x - qa_v_xG;
-    const Scalar t89 = p.l*qw_w_y;
-    const Scalar t90 = t89 + qw_v_xG;
-    out.u[0] = Scalar(-0.25)*t88*phi_u1 + t90*w_u1_v_xG + own_u1;
-    const Scalar t91 = bpq_tau_x*p.l;
-    const Scalar t92 = -p.l*qa_w_x;
-    const Scalar t93 = t91 + t92 - bpq_f_y + qa_v_yG;
-    const Scalar t94 = p.l*qw_w_x;
-    const Scalar t95 = t94 - qw_v_yG;
-    out.u[1] = Scalar(0.25)*t93*phi_u2 - t95*w_u2_v_yG + own_u2;
-    out.u[2] = Scalar(-0.25)*t88*phi_u3 + t90*w_u3_v_xG + own_u3;
-    out.u[3] = Scalar(0.25)*t93*phi_u4 - t95*w_u4_v_yG + own_u4;
-    const Scalar t96 = t86 + t87 - bpq_f_x + qa_v_xG;
-    const Scalar t97 = t89 - qw_v_xG;
-    out.u[4] = Scalar(0.25)*t96*phi_u5 - t97*w_u5_v_xG + own_u5;
-    const Scalar t98 = t91 + t92 + bpq_f_y - qa_v_yG;
-    const Scalar t99 = t94 + qw_v_yG;
-    out.u[5] = Scalar(-0.25)*t98*phi_u6 + t99*w_u6_v_yG + own_u6;
-    out.u[6] = Scalar(0.25)*t96*phi_u7 - t97*w_u7_v_xG + own_u7;
-    out.u[7] = Scalar(-0.25)*t98*phi_u8 + t99*w_u8_v_yG + own_u8;
+    const Scalar t86 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t87 = -k.k19*f_e_tau_y + t86;
+    const Scalar t88 = p.l*qw_w_y;
+    const Scalar t89 = t88 + qw_v_xG;
+    out.u[0] = t87*phi_u1 + t89*w_u1_v_xG + own_u1;
+    const Scalar t90 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t91 = k.k19*f_e_tau_x + t90;
+    const Scalar t92 = p.l*qw_w_x;
+    const Scalar t93 = t92 - qw_v_yG;
+    out.u[1] = t91*phi_u2 - t93*w_u2_v_yG + own_u2;
+    out.u[2] = t87*phi_u3 + t89*w_u3_v_xG + own_u3;
+    out.u[3] = t91*phi_u4 - t93*w_u4_v_yG + own_u4;
+    const Scalar t94 = k.k19*f_e_tau_y + t86;
+    const Scalar t95 = t88 - qw_v_xG;
+    out.u[4] = t94*phi_u5 - t95*w_u5_v_xG + own_u5;
+    const Scalar t96 = -k.k19*f_e_tau_x + t90;
+    const Scalar t97 = t92 + qw_v_yG;
+    out.u[5] = t96*phi_u6 + t97*w_u6_v_yG + own_u6;
+    out.u[6] = t94*phi_u7 - t95*w_u7_v_xG + own_u7;
+    out.u[7] = t96*phi_u8 + t97*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1190,7 +1180,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 706 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 672 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1347,50 +1337,40 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar f_e_f_y = t72 + t73 + e_u6*phi_u6 + e_u8*phi_u8;
     const Scalar f_e_tau_y = (t70 + t71 - e_u5*phi_u5 - e_u7*phi_u7)*p.l;
     const Scalar f_e_tau_x = -(t72 + t73 - e_u6*phi_u6 - e_u8*phi_u8)*p.l;
-    const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     const Scalar t74 = -e_u5*w_u5_v_xG;
     const Scalar t75 = -e_u7*w_u7_v_xG;
     const Scalar qb_v_xG = -e_u1*w_u1_v_xG - e_u3*w_u3_v_xG + t74 + t75;
-    const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     const Scalar t76 = -e_u6*w_u6_v_yG;
     const Scalar t77 = -e_u8*w_u8_v_yG;
     const Scalar qb_v_yG = -e_u2*w_u2_v_yG - e_u4*w_u4_v_yG + t76 + t77;
-    const Scalar qa_w_y = Scalar(-0.8072578061194)*f_e_tau_y;
     const Scalar qb_w_y = -(e_u1*w_u1_v_xG + e_u3*w_u3_v_xG + t74 + t75)*p.l;
-    const Scalar qa_w_x = Scalar(-0.8072578061194)*f_e_tau_x;
     const Scalar qb_w_x = (e_u2*w_u2_v_yG + e_u4*w_u4_v_yG + t76 + t77)*p.l;
-    const Scalar bpq_f_x = Scalar(0.008765067179740878)*f_e_f_x + Scalar(0.00269218648972)*qa_v_xG;
-    const Scalar bpq_f_y = Scalar(0.008765067179740878)*f_e_f_y + Scalar(0.00269218648972)*qa_v_yG;
-    const Scalar bpq_tau_y = Scalar(44.9260839325633)*f_e_tau_y + Scalar(0.1927421938806)*qa_w_y;
-    const Scalar bpq_tau_x = Scalar(44.9260839325633)*f_e_tau_x + Scalar(0.1927421938806)*qa_w_x;
-    const Scalar qw_v_xG = Scalar(0.5)*qa_v_xG + Scalar(0.25)*qb_v_xG;
-    const Scalar qw_v_yG = Scalar(0.5)*qa_v_yG + Scalar(0.25)*qb_v_yG;
-    const Scalar qw_w_y = Scalar(0.5)*qa_w_y + Scalar(0.25)*qb_w_y;
-    const Scalar qw_w_x = Scalar(0.5)*qa_w_x + Scalar(0.25)*qb_w_x;
+    const Scalar qw_v_xG = Scalar(-0.49865390675514)*f_e_f_x + Scalar(0.25)*qb_v_xG;
+    const Scalar qw_v_yG = Scalar(-0.49865390675514)*f_e_f_y + Scalar(0.25)*qb_v_yG;
+    const Scalar qw_w_y = Scalar(-0.4036289030597)*f_e_tau_y + Scalar(0.25)*qb_w_y;
+    const Scalar qw_w_x = Scalar(-0.4036289030597)*f_e_tau_x + Scalar(0.25)*qb_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t78 = bpq_tau_y*p.l;
-    const Scalar t79 = -p.l*qa_w_y;
-    const Scalar t80 = t78 + t79 + bpq_f_x - qa_v_xG;
-    const Scalar t81 = p.l*qw_w_y;
-    const Scalar t82 = t81 + qw_v_xG;
-    out.u[0] = Scalar(-0.25)*t80*phi_u1 + t82*w_u1_v_xG + own_u1;
-    const Scalar t83 = bpq_tau_x*p.l;
-    const Scalar t84 = -p.l*qa_w_x;
-    const Scalar t85 = t83 + t84 - bpq_f_y + qa_v_yG;
-    const Scalar t86 = p.l*qw_w_x;
-    const Scalar t87 = t86 - qw_v_yG;
-    out.u[1] = Scalar(0.25)*t85*phi_u2 - t87*w_u2_v_yG + own_u2;
-    out.u[2] = Scalar(-0.25)*t80*phi_u3 + t82*w_u3_v_xG + own_u3;
-    out.u[3] = Scalar(0.25)*t85*phi_u4 - t87*w_u4_v_yG + own_u4;
-    const Scalar t88 = t78 + t79 - bpq_f_x + qa_v_xG;
-    const Scalar t89 = t81 - qw_v_xG;
-    out.u[4] = Scalar(0.25)*t88*phi_u5 - t89*w_u5_v_xG + own_u5;
-    const Scalar t90 = t83 + t84 + bpq_f_y - qa_v_yG;
-    const Scalar t91 = t86 + qw_v_yG;
-    out.u[5] = Scalar(-0.25)*t90*phi_u6 + t91*w_u6_v_yG + own_u6;
-    out.u[6] = Scalar(0.25)*t88*phi_u7 - t89*w_u7_v_xG + own_u7;
-    out.u[7] = Scalar(-0.25)*t90*phi_u8 + t91*w_u8_v_yG + own_u8;
+    const Scalar t78 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t79 = -k.k19*f_e_tau_y + t78;
+    const Scalar t80 = p.l*qw_w_y;
+    const Scalar t81 = t80 + qw_v_xG;
+    out.u[0] = t79*phi_u1 + t81*w_u1_v_xG + own_u1;
+    const Scalar t82 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t83 = k.k19*f_e_tau_x + t82;
+    const Scalar t84 = p.l*qw_w_x;
+    const Scalar t85 = t84 - qw_v_yG;
+    out.u[1] = t83*phi_u2 - t85*w_u2_v_yG + own_u2;
+    out.u[2] = t79*phi_u3 + t81*w_u3_v_xG + own_u3;
+    out.u[3] = t83*phi_u4 - t85*w_u4_v_yG + own_u4;
+    const Scalar t86 = k.k19*f_e_tau_y + t78;
+    const Scalar t87 = t80 - qw_v_xG;
+    out.u[4] = t86*phi_u5 - t87*w_u5_v_xG + own_u5;
+    const Scalar t88 = -k.k19*f_e_tau_x + t82;
+    const Scalar t89 = t84 + qw_v_yG;
+    out.u[5] = t88*phi_u6 + t89*w_u6_v_yG + own_u6;
+    out.u[6] = t86*phi_u7 - t87*w_u7_v_xG + own_u7;
+    out.u[7] = t88*phi_u8 + t89*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;

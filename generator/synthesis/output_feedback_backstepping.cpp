@@ -1018,11 +1018,15 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex a = 0, b = 0;
                 for (size_t m = 0; m < nc; ++m) coil_part[i] += E[m] * G[m][i], b -= E[m] * W[m][i];
                 if (coil_part[i].is_zero()) continue;
-                if (const std::optional<ex> through = in_force_errors(i)) coil_part[i] = *through;
+                const std::optional<ex> through = in_force_errors(i);
+                if (through) coil_part[i] = *through;
                 for (size_t k = 0; k < nf; ++k)
                     if (PBc[i][k] != 0) a += 2 * exact_decimal(PBc[i][k]) * force_error[k];
                 const std::string at = i < nr ? model.states[rotor[i]].name : law.states[i - nr].name;
                 A_sum[i] = signal("qa_" + at, a + coil_part[i], "component " + at + " of q_a = 2 P B_c f_e + sum e g");
+                // A combination of the f_e: the law reads it as one, so that its
+                // numbers merge with those of bpq and the voltages (a diagnostic name).
+                if (through) A_sum[i] = a + coil_part[i];
                 if (!b.is_zero()) B_sum[i] = signal("qb_" + at, b, "component " + at + " of q_b = -sum e w");
             }
             std::vector<ex> force_share(nf, ex(0));  // 2 B_c' P q_a: what q_a' 2 P B_c direction phi is per unit phi direction
@@ -1038,6 +1042,9 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     if (PBc[i][k] != 0 && !coil_part[i].is_zero()) sum += 2 * exact_decimal(PBc[i][k]) * A_sum[i];
                 const std::string force = model.outputs[loops[k].force_output].name;
                 force_share[k] = signal(nf == 1 ? "bpq" : "bpq_" + force, sum, "`" + force + "` of 2 B_c' P q_a");
+                bool in_force_errors_only = true;  // q_a read as combinations of the f_e: so is this
+                for (size_t i = 0; i < nz; ++i) in_force_errors_only = in_force_errors_only && !is_a<symbol>(A_sum[i]);
+                if (in_force_errors_only) force_share[k] = sum;
             }
             // w' (q_a/2 + q_b/4): the sum per velocity, named, is the same for every coil.
             std::vector<ex> q_w(nz, ex(0));
