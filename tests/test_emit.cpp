@@ -245,3 +245,18 @@ TEST(Emit, LinearStatesAdvanceInIndependentBlocks) {
     EXPECT_EQ(occurrences(mixed, "memory.hold_Ad1("), 2u * 3 * 4);
     EXPECT_EQ(occurrences(mixed, "memory.hold_Bd1("), 2u * 3 * 2);
 }
+
+// Two varying bases with reciprocals: one division for both, 1/u = v/(u v)
+// and 1/v = u/(u v) (three products for a division), and each reciprocal's
+// powers by products. A single reciprocal divides as before.
+TEST(Emit, TwoReciprocalsShareOneDivision) {
+    const ex u = x - a, v = x + a;
+    const std::string both = printed(pow(u, -2) + y * pow(u, -1) + pow(v, -3) + y * pow(v, -1));
+    EXPECT_EQ(std::count(both.begin(), both.end(), '/'), 1) << both;
+    EXPECT_NE(both.find("Scalar(1)/(t0*t1)"), std::string::npos) << both;
+    const std::string one = printed(pow(u, -2) + y * pow(u, -1));
+    EXPECT_EQ(std::count(one.begin(), one.end(), '/'), 1) << one;
+    EXPECT_NE(one.find("Scalar(1)/t0;"), std::string::npos) << one;
+    // 1/(a - x) is -1/u: u^-2 + y/u, read from the pair's reciprocals.
+    EXPECT_NE(both.find("= -t3*x[1] + t4*x[1] + t3*t3 + t4*t4*t4"), std::string::npos) << both;
+}

@@ -150,34 +150,33 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(0, 3) = Scalar(0);
     const Scalar t0 = Scalar(2)*p.k/p.M;
     const Scalar t1 = p.X0 - x[0];
-    const Scalar t2 = Scalar(1)/t1;
-    const Scalar t3 = p.eps + x[2];
-    const Scalar t4 = p.X0 + x[0];
-    const Scalar t5 = Scalar(1)/t4;
-    const Scalar t6 = p.eps + x[3];
-    out(1, 0) = t0*(t2*t2*t2*t3*t3 + t5*t5*t5*t6*t6);
+    const Scalar t2 = p.X0 + x[0];
+    const Scalar t3 = Scalar(1)/(t1*t2);
+    const Scalar t4 = t2*t3;
+    const Scalar t5 = t1*t3;
+    const Scalar t6 = p.eps + x[2];
+    const Scalar t7 = p.eps + x[3];
+    out(1, 0) = t0*(t4*t4*t4*t6*t6 + t5*t5*t5*t7*t7);
     out(1, 1) = Scalar(0);
-    const Scalar t7 = t2*t2;
-    out(1, 2) = t0*t3*t7;
-    const Scalar t8 = t5*t5;
-    out(1, 3) = -t0*t6*t8;
-    const Scalar t9 = Scalar(0.5)/p.k;
-    const Scalar t10 = Scalar(2)*p.k;
-    const Scalar t11 = Scalar(-2)*p.eps;
-    const Scalar t12 = t2;
-    out(2, 0) = (t9*(t10*t3*t7*x[1] + p.R*x[2] - u[0])*t1 + (t11 - Scalar(2)*x[2])*t12*x[1])*t12;
-    out(2, 1) = -t3*t12;
-    out(2, 2) = -t9*(t10*t7*x[1] + p.R)*t1;
+    const Scalar t8 = t4*t4;
+    out(1, 2) = t0*t6*t8;
+    const Scalar t9 = t5*t5;
+    out(1, 3) = -t0*t7*t9;
+    const Scalar t10 = Scalar(0.5)/p.k;
+    const Scalar t11 = Scalar(2)*p.k;
+    const Scalar t12 = Scalar(-2)*p.eps;
+    out(2, 0) = (t10*(t11*t6*t8*x[1] + p.R*x[2] - u[0])*t1 + (t12 - Scalar(2)*x[2])*t4*x[1])*t4;
+    out(2, 1) = -t6*t4;
+    out(2, 2) = -t10*(t11*t8*x[1] + p.R)*t1;
     out(2, 3) = Scalar(0);
-    const Scalar t13 = t5;
-    out(3, 0) = (t9*(t10*t6*t8*x[1] - p.R*x[3] + u[1])*t4 + (t11 - Scalar(2)*x[3])*t13*x[1])*t13;
-    out(3, 1) = t6*t13;
+    out(3, 0) = (t10*(t11*t7*t9*x[1] - p.R*x[3] + u[1])*t2 + (t12 - Scalar(2)*x[3])*t5*x[1])*t5;
+    out(3, 1) = t7*t5;
     out(3, 2) = Scalar(0);
-    out(3, 3) = t9*(t10*t8*x[1] - p.R)*t4;
+    out(3, 3) = t10*(t11*t9*x[1] - p.R)*t2;
     return out;
 }
 
-// C = dh/dx, the Jacobian of outputs(). 26 operations.
+// C = dh/dx, the Jacobian of outputs(). 28 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<Scalar>& p,
         const StateVector<Scalar>& x) noexcept {
@@ -188,15 +187,16 @@ inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<S
     out(0, 3) = Scalar(0);
     const Scalar t0 = Scalar(2)*p.k;
     const Scalar t1 = p.X0 - x[0];
-    const Scalar t2 = Scalar(1)/t1;
-    const Scalar t3 = p.eps + x[2];
-    const Scalar t4 = p.X0 + x[0];
-    const Scalar t5 = Scalar(1)/t4;
-    const Scalar t6 = p.eps + x[3];
-    out(1, 0) = t0*(t2*t2*t2*t3*t3 + t5*t5*t5*t6*t6);
+    const Scalar t2 = p.X0 + x[0];
+    const Scalar t3 = Scalar(1)/(t1*t2);
+    const Scalar t4 = t2*t3;
+    const Scalar t5 = t1*t3;
+    const Scalar t6 = p.eps + x[2];
+    const Scalar t7 = p.eps + x[3];
+    out(1, 0) = t0*(t4*t4*t4*t6*t6 + t5*t5*t5*t7*t7);
     out(1, 1) = Scalar(0);
-    out(1, 2) = t0*t3*t2*t2;
-    out(1, 3) = -t0*t6*t5*t5;
+    out(1, 2) = t0*t6*t4*t4;
+    out(1, 3) = -t0*t7*t5*t5;
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(0);
     out(2, 2) = Scalar(1);

@@ -64,7 +64,7 @@ struct Params {
     Scalar R = Scalar(1);  // resistance of the coil [Ohm]
 };
 
-// f(x): the drift, dx/dt at u = 0 and no disturbance. 26 operations.
+// f(x): the drift, dx/dt at u = 0 and no disturbance. 25 operations.
 template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
@@ -92,7 +92,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 30 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 29 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
@@ -128,19 +128,18 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(0, 2) = Scalar(0);
     const Scalar t0 = p.L0*p.a/p.m;
     const Scalar t1 = p.a + x[0];
-    const Scalar t2 = Scalar(1)/t1;
-    out(1, 0) = t0*t2*t2*t2*x[2]*x[2];
+    const Scalar t2 = p.L0*p.a;
+    const Scalar t3 = Scalar(1)/t1;
+    const Scalar t4 = t2*t3 + p.L1;
+    out(1, 0) = t0*t3*t3*t3*x[2]*x[2];
     out(1, 1) = -p.k/p.m;
-    const Scalar t3 = t2*t2;
-    out(1, 2) = -t0*t3*x[2];
-    const Scalar t4 = p.L0*p.a;
-    const Scalar t5 = t4*t3*x[1] - p.R;
-    const Scalar t6 = t2;
-    const Scalar t7 = t4*t6 + p.L1;
-    const Scalar t8 = Scalar(1)/t7;
-    out(2, 0) = t4*((t5*x[2] + u[0])*t8 - Scalar(2)*t6*x[1]*x[2])*t8*t3;
-    out(2, 1) = t4*t8*t3*x[2];
-    out(2, 2) = t5*t8;
+    const Scalar t5 = t3*t3;
+    out(1, 2) = -t0*t5*x[2];
+    const Scalar t6 = t2*t5*x[1] - p.R;
+    const Scalar t7 = Scalar(1)/t4;
+    out(2, 0) = t2*((t6*x[2] + u[0])*t7 - Scalar(2)*t3*x[1]*x[2])*t7*t5;
+    out(2, 1) = t2*t7*t5*x[2];
+    out(2, 2) = t6*t7;
     return out;
 }
 

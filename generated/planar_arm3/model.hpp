@@ -67,7 +67,7 @@ struct Params {
     Scalar g0 = Scalar(9.81);  // gravity, along -y of the arm's plane [m/s^2]
 };
 
-// f(x): the drift, dx/dt at u = 0 and no disturbance. 200 operations.
+// f(x): the drift, dx/dt at u = 0 and no disturbance. 203 operations.
 template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
@@ -107,28 +107,28 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t29 = (t18 + t20 + t22 + p.I2 + p.I3) + t9*t23 + t25 + t28;
     const Scalar t30 = (t0*p.l1*p.l1 + t18 + p.lc1*p.lc1*p.m1 + t20 + t22 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t8*p.l1)*
             t23 + (Scalar(2)*p.l1*p.lc3*p.m3)*t24 + t28;
-    const Scalar t31 = Scalar(1)/t30;
-    const Scalar t32 = x[3]*x[3];
-    const Scalar t33 = t16*t29*t31 - (t9*t10 + t5*t7)*t32 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4];
-    const Scalar t34 = -t21*p.m3;
-    const Scalar t35 = -p.I3;
-    const Scalar t36 = t22 + p.I3;
-    const Scalar t37 = (t36) + t25 + t1*t27;
-    const Scalar t38 = (t34 + t35) + t29*t37*t31 - t1*t27;
-    const Scalar t39 = (-t17*p.m3 - t19*p.m2 + t34 - p.I2 + t35) + t29*t29*t31 - t26*t27;
-    const Scalar t40 = Scalar(1)/t39;
-    const Scalar t41 = x[3] + x[4];
-    const Scalar t42 = t33*t38*t40 - t16*t37*t31 + t1*t41*t41*t4 + t5*t32*t7 + t15 + p.fv*x[5];
-    const Scalar t43 = t36 + t38*t38*t40 - t37*t37*t31;
-    const Scalar t44 = Scalar(1)/t43;
-    const Scalar t45 = t42*t38*t44*t40 - t33*t40;
-    out[3] = -t45*t29*t31 + t42*t37*t44*t31 - t16*t31;
+    const Scalar t31 = -t21*p.m3;
+    const Scalar t32 = -p.I3;
+    const Scalar t33 = Scalar(1)/t30;
+    const Scalar t34 = (-t17*p.m3 - t19*p.m2 + t31 - p.I2 + t32) + t29*t29*t33 - t26*t27;
+    const Scalar t35 = x[3]*x[3];
+    const Scalar t36 = t16*t29*t33 - (t9*t10 + t5*t7)*t35 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4];
+    const Scalar t37 = t22 + p.I3;
+    const Scalar t38 = (t37) + t25 + t1*t27;
+    const Scalar t39 = (t31 + t32) + t29*t38*t33 - t1*t27;
+    const Scalar t40 = Scalar(1)/t34;
+    const Scalar t41 = t37 + t39*t39*t40 - t38*t38*t33;
+    const Scalar t42 = x[3] + x[4];
+    const Scalar t43 = t36*t39*t40 - t16*t38*t33 + t1*t42*t42*t4 + t5*t35*t7 + t15 + p.fv*x[5];
+    const Scalar t44 = Scalar(1)/t41;
+    const Scalar t45 = t43*t39*t44*t40 - t36*t40;
+    out[3] = -t45*t29*t33 + t43*t38*t44*t33 - t16*t33;
     out[4] = t45;
-    out[5] = -t42*t44;
+    out[5] = -t43*t44;
     return out;
 }
 
-// g(x): column j is d(dx/dt)/du_j. 149 operations.
+// g(x): column j is d(dx/dt)/du_j. 150 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scalar>& p,
         const StateVector<Scalar>& x) noexcept {
@@ -164,29 +164,28 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t19 = ((p.m2 + p.m3)*p.l1*p.l1 + t4 + p.lc1*p.lc1*p.m1 + t6 + t7 + p.I1 + p.I2 + p.I3) +
             (Scalar(2)*t8*p.l1)*t9 + (Scalar(2)*p.l1*p.lc3*p.m3)*t10 + t14;
     const Scalar t20 = Scalar(1)/t19;
-    const Scalar t21 = (t1 + t2) + t15*t18*t20 - t17*t13;
-    const Scalar t22 = (-t3*p.m3 - t5*p.m2 + t1 - p.I2 + t2) + t15*t15*t20 - t12*t13;
-    const Scalar t23 = Scalar(1)/t22;
-    const Scalar t24 = t23;
-    const Scalar t25 = t21*t15*t24*t20 - t18*t20;
-    const Scalar t26 = t21*t21;
-    const Scalar t27 = t16 + t26*t24 - t18*t18*t20;
-    const Scalar t28 = Scalar(1)/t27;
-    out(3, 0) = (t25*t21*t28*t24 - t15*t24*t20)*t15*t20 - t25*t18*t28*t20 + t20;
-    const Scalar t29 = t26*t28*t23*t23 - t24;
-    out(3, 1) = t21*t18*t28*t24*t20 - t15*t29*t20;
-    out(3, 2) = t21*t15*t28*t24*t20 - t18*t28*t20;
-    out(4, 0) = -t25*t21*t28*t24 + t15*t24*t20;
-    out(4, 1) = t29;
-    const Scalar t30 = -t21*t28*t24;
-    out(4, 2) = t30;
-    out(5, 0) = t25*t28;
-    out(5, 1) = t30;
-    out(5, 2) = t28;
+    const Scalar t21 = (-t3*p.m3 - t5*p.m2 + t1 - p.I2 + t2) + t15*t15*t20 - t12*t13;
+    const Scalar t22 = (t1 + t2) + t15*t18*t20 - t17*t13;
+    const Scalar t23 = t22*t22;
+    const Scalar t24 = Scalar(1)/t21;
+    const Scalar t25 = t16 + t23*t24 - t18*t18*t20;
+    const Scalar t26 = t22*t15*t24*t20 - t18*t20;
+    const Scalar t27 = Scalar(1)/t25;
+    out(3, 0) = (t26*t22*t27*t24 - t15*t24*t20)*t15*t20 - t26*t18*t27*t20 + t20;
+    const Scalar t28 = t23*t27*t24*t24 - t24;
+    out(3, 1) = t22*t18*t27*t24*t20 - t15*t28*t20;
+    out(3, 2) = t22*t15*t27*t24*t20 - t18*t27*t20;
+    out(4, 0) = -t26*t22*t27*t24 + t15*t24*t20;
+    out(4, 1) = t28;
+    const Scalar t29 = -t22*t27*t24;
+    out(4, 2) = t29;
+    out(5, 0) = t26*t27;
+    out(5, 1) = t29;
+    out(5, 2) = t27;
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 203 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 206 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
@@ -228,24 +227,24 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t29 = (t18 + t20 + t22 + p.I2 + p.I3) + t9*t23 + t25 + t28;
     const Scalar t30 = (t0*p.l1*p.l1 + t18 + p.lc1*p.lc1*p.m1 + t20 + t22 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t8*p.l1)*
             t23 + (Scalar(2)*p.l1*p.lc3*p.m3)*t24 + t28;
-    const Scalar t31 = Scalar(1)/t30;
-    const Scalar t32 = x[3]*x[3];
-    const Scalar t33 = t16*t29*t31 - (t9*t10 + t5*t7)*t32 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4] + u[1];
-    const Scalar t34 = -t21*p.m3;
-    const Scalar t35 = -p.I3;
-    const Scalar t36 = t22 + p.I3;
-    const Scalar t37 = (t36) + t25 + t1*t27;
-    const Scalar t38 = (t34 + t35) + t29*t37*t31 - t1*t27;
-    const Scalar t39 = (-t17*p.m3 - t19*p.m2 + t34 - p.I2 + t35) + t29*t29*t31 - t26*t27;
-    const Scalar t40 = Scalar(1)/t39;
-    const Scalar t41 = x[3] + x[4];
-    const Scalar t42 = t33*t38*t40 - t16*t37*t31 + t1*t41*t41*t4 + t5*t32*t7 + t15 + p.fv*x[5] - u[2];
-    const Scalar t43 = t36 + t38*t38*t40 - t37*t37*t31;
-    const Scalar t44 = Scalar(1)/t43;
-    const Scalar t45 = t42*t38*t44*t40 - t33*t40;
-    out[3] = -t45*t29*t31 + t42*t37*t44*t31 - t16*t31;
+    const Scalar t31 = -t21*p.m3;
+    const Scalar t32 = -p.I3;
+    const Scalar t33 = Scalar(1)/t30;
+    const Scalar t34 = (-t17*p.m3 - t19*p.m2 + t31 - p.I2 + t32) + t29*t29*t33 - t26*t27;
+    const Scalar t35 = x[3]*x[3];
+    const Scalar t36 = t16*t29*t33 - (t9*t10 + t5*t7)*t35 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4] + u[1];
+    const Scalar t37 = t22 + p.I3;
+    const Scalar t38 = (t37) + t25 + t1*t27;
+    const Scalar t39 = (t31 + t32) + t29*t38*t33 - t1*t27;
+    const Scalar t40 = Scalar(1)/t34;
+    const Scalar t41 = t37 + t39*t39*t40 - t38*t38*t33;
+    const Scalar t42 = x[3] + x[4];
+    const Scalar t43 = t36*t39*t40 - t16*t38*t33 + t1*t42*t42*t4 + t5*t35*t7 + t15 + p.fv*x[5] - u[2];
+    const Scalar t44 = Scalar(1)/t41;
+    const Scalar t45 = t43*t39*t44*t40 - t36*t40;
+    out[3] = -t45*t29*t33 + t43*t38*t44*t33 - t16*t33;
     out[4] = t45;
-    out[5] = -t42*t44;
+    out[5] = -t43*t44;
     return out;
 }
 
@@ -260,7 +259,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 897 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 896 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -319,147 +318,145 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t32 = Scalar(2)*p.l1*p.lc3*p.m3;
     const Scalar t33 = t32*t23;
     const Scalar t34 = (t29*p.l1*p.l1 + t12 + p.lc1*p.lc1*p.m1 + t14 + t16 + p.I1 + p.I2 + p.I3) + t31 + t33 + t27;
-    const Scalar t35 = Scalar(1)/t34;
-    const Scalar t36 = t35;
-    const Scalar t37 = -t6*t8;
-    const Scalar t38 = t10*t28*t36 - t2*t4 + t37;
-    const Scalar t39 = -t15*p.m3;
-    const Scalar t40 = -p.I3;
-    const Scalar t41 = t16 + p.I3;
-    const Scalar t42 = p.l2*p.lc3*p.m3;
-    const Scalar t43 = (t41) + t24 + t42*t26;
-    const Scalar t44 = (t39 + t40) + t28*t43*t36 - t42*t26;
-    const Scalar t45 = -t25*t26;
-    const Scalar t46 = (-t11*p.m3 - t13*p.m2 + t39 - p.I2 + t40) + t28*t28*t36 + t45;
-    const Scalar t47 = Scalar(1)/t46;
-    const Scalar t48 = t47;
-    const Scalar t49 = Scalar(2)*p.g0*p.lc3*p.m3;
-    const Scalar t50 = t44*t44;
-    const Scalar t51 = t43*t43;
-    const Scalar t52 = t41 + t50*t48 - t51*t36;
-    const Scalar t53 = Scalar(1)/t52;
-    out(3, 0) = (((t38*t44*t48 + t43*(-(Scalar(2)*t0)*t1 - (Scalar(2)*t2)*t4 - t49*t8)*t36 + t9)*t28*t36 + (t5 + t9)*
-            t43*t36)*t44*t48 + (t10*t43*t36 + t37)*t43*t36)*t53 - t38*t28*t48*t36 + t10*t36;
-    const Scalar t54 = t29*p.l1 + p.lc1*p.m1;
-    const Scalar t55 = t54*p.g0;
-    const Scalar t56 = std::cos(x[0]);
-    const Scalar t57 = Scalar(2)*x[3];
-    const Scalar t58 = t57 + Scalar(2)*x[4] + x[5];
-    const Scalar t59 = std::sin(x[2]);
-    const Scalar t60 = t57 + x[4] + x[5];
-    const Scalar t61 = x[4] + x[5];
-    const Scalar t62 = std::sin(t22);
-    const Scalar t63 = t57 + x[4];
-    const Scalar t64 = std::sin(x[1]);
-    const Scalar t65 = t17*p.g0;
-    const Scalar t66 = std::cos(t3);
-    const Scalar t67 = std::cos(t7);
-    const Scalar t68 = t6*t67;
-    const Scalar t69 = t55*t56 - t42*t58*t59*x[5] - t21*t60*t61*t62 - t18*t63*t64*x[4] + t65*t66 + t68 + p.fv*x[3] -
+    const Scalar t35 = -t15*p.m3;
+    const Scalar t36 = -p.I3;
+    const Scalar t37 = Scalar(1)/t34;
+    const Scalar t38 = -t25*t26;
+    const Scalar t39 = (-t11*p.m3 - t13*p.m2 + t35 - p.I2 + t36) + t28*t28*t37 + t38;
+    const Scalar t40 = -t6*t8;
+    const Scalar t41 = t10*t28*t37 - t2*t4 + t40;
+    const Scalar t42 = t16 + p.I3;
+    const Scalar t43 = p.l2*p.lc3*p.m3;
+    const Scalar t44 = (t42) + t24 + t43*t26;
+    const Scalar t45 = (t35 + t36) + t28*t44*t37 - t43*t26;
+    const Scalar t46 = t45*t45;
+    const Scalar t47 = Scalar(1)/t39;
+    const Scalar t48 = t44*t44;
+    const Scalar t49 = t42 + t46*t47 - t48*t37;
+    const Scalar t50 = Scalar(2)*p.g0*p.lc3*p.m3;
+    const Scalar t51 = Scalar(1)/t49;
+    out(3, 0) = (((t41*t45*t47 + t44*(-(Scalar(2)*t0)*t1 - (Scalar(2)*t2)*t4 - t50*t8)*t37 + t9)*t28*t37 + (t5 + t9)*
+            t44*t37)*t45*t47 + (t10*t44*t37 + t40)*t44*t37)*t51 - t41*t28*t47*t37 + t10*t37;
+    const Scalar t52 = t29*p.l1 + p.lc1*p.m1;
+    const Scalar t53 = t52*p.g0;
+    const Scalar t54 = std::cos(x[0]);
+    const Scalar t55 = Scalar(2)*x[3];
+    const Scalar t56 = t55 + Scalar(2)*x[4] + x[5];
+    const Scalar t57 = std::sin(x[2]);
+    const Scalar t58 = t55 + x[4] + x[5];
+    const Scalar t59 = x[4] + x[5];
+    const Scalar t60 = std::sin(t22);
+    const Scalar t61 = t55 + x[4];
+    const Scalar t62 = std::sin(x[1]);
+    const Scalar t63 = t17*p.g0;
+    const Scalar t64 = std::cos(t3);
+    const Scalar t65 = std::cos(t7);
+    const Scalar t66 = t6*t65;
+    const Scalar t67 = t53*t54 - t43*t56*t57*x[5] - t21*t58*t59*t60 - t18*t61*t62*x[4] + t63*t64 + t66 + p.fv*x[3] -
             u[0];
-    const Scalar t70 = t21*t62;
-    const Scalar t71 = t18*t64 + t70;
-    const Scalar t72 = x[3]*x[3];
-    const Scalar t73 = t69*t28*t36 - t71*t72 + t42*t58*t59*x[5] - t65*t66 - t6*t67 - p.fv*x[4] + u[1];
-    const Scalar t74 = x[3] + x[4];
-    const Scalar t75 = t74*t74;
-    const Scalar t76 = t73*t44*t48 - t69*t43*t36 + t42*t75*t59 + t21*t72*t62 + t68 + p.fv*x[5] - u[2];
-    const Scalar t77 = t76*t44*t53*t48 - t73*t48;
-    const Scalar t78 = Scalar(-2)*t15*p.m3;
-    const Scalar t79 = Scalar(-2)*p.I3;
-    const Scalar t80 = -t32*t23;
-    const Scalar t81 = Scalar(4)*p.l2*p.lc3*p.m3;
-    const Scalar t82 = Scalar(1) +
-            ((Scalar(-2)*t11*p.m3 - Scalar(2)*t13*p.m2 + t78 - Scalar(2)*p.I2 + t79) - t30*t19 + t80 - t81*t26)*t36;
-    const Scalar t83 = t78 + t79;
-    const Scalar t84 = Scalar(2)*t15*p.m3;
-    const Scalar t85 = Scalar(2)*p.I3;
-    const Scalar t86 = (Scalar(2)*t11*p.m3 + Scalar(2)*t13*p.m2 + t84 + Scalar(2)*p.I2 + t85) + t31 + t33 + t81*t26;
-    const Scalar t87 = Scalar(1) - t28*t36;
-    const Scalar t88 = t30*t64 + t32*t62;
-    const Scalar t89 = -t21*t62;
-    const Scalar t90 = t43*t88*t36 + t89;
-    const Scalar t91 = t28*t71*((t83) + t43*t86*t36 + t45)*t87*t48*t36 + t28*t90*t36 - t71*t43*t36;
-    const Scalar t92 = t47*t47;
-    const Scalar t93 = t21*t60*t61*t23;
-    const Scalar t94 = t65*t4;
-    const Scalar t95 = t93 + t18*t63*t19*x[4] + t94 + t9;
-    const Scalar t96 = -t65*t4;
-    const Scalar t97 = t69*t71*t82*t36 + t95*t28*t36 + (t20 + t24)*t72 + t96 + t37;
-    const Scalar t98 = t35*t35;
-    const Scalar t99 = -t21*t72*t23;
-    const Scalar t100 = Scalar(2)*t76*(t44*t91*t48 - t28*t71*t87*t50*t92*t36 + t71*t51*t98 - t43*t90*t36)*t53 - t73*t91*
-            t48 + t97*t44*t48 + t69*t90*t36 - t95*t43*t36 + t99 + t9;
-    const Scalar t101 = t76*t91*t53*t48 - Scalar(2)*t73*t28*t71*t87*t92*t36 + t97*t48 - t44*t100*t53*t48;
-    const Scalar t102 = -(Scalar(2)*t54*p.g0)*t56 + t25*t58*t59*x[5] + t32*t60*t61*t62 + t30*t63*t64*x[4] -
-            (Scalar(2)*t17*p.g0)*t66 - t49*t67 - (Scalar(2)*p.fv)*x[3] + Scalar(2)*u[0];
-    out(3, 1) = t77*t71*t82*t36 - t101*t28*t36 + t76*t90*t53*t36 + t71*t102*t98 + t95*t36 - t43*t100*t53*t36;
-    const Scalar t103 = t42*t59;
-    const Scalar t104 = t70 + t103;
-    const Scalar t105 = t104*t86*t36 + t89 - t25*t59;
-    const Scalar t106 = t83 + t80 + t45;
-    const Scalar t107 = Scalar(1) + t106*t36;
-    const Scalar t108 = t42*t58*t26*x[5];
-    const Scalar t109 = t108 + t93 + t9;
-    const Scalar t110 = t21*t28*t36;
-    const Scalar t111 = -p.l1*p.lc3*p.m3;
-    const Scalar t112 = Scalar(-2)*p.l2*p.lc3*p.m3;
-    const Scalar t113 = (t110 + t111)*t62 + (t42*t28*t36 + t112)*t59;
-    const Scalar t114 = Scalar(2)*t113*t28*t36 + t25*t59;
-    const Scalar t115 = t44*t114*t48 + (t110 - t43*(t32*t28*t36 + t111)*t36)*t62 -
-            (t43*(t25*t28*t36 + t112)*t36 - t42*t28*t36 + t42)*t59;
-    const Scalar t116 = t69*t105*t36 - t109*t28*t36 + t108 + t99 + t9;
-    const Scalar t117 = Scalar(2)*((t113*t28*t36 + t103)*t50*t92 - t44*t115*t48 + t43*t104*t107*t36 + t104*t51*t98)*t76*
-            t53 + t73*t115*t48 - t116*t44*t48 - t69*t104*t107*t36 - t109*t43*t36 - t42*t75*t26 + t99 + t9;
-    const Scalar t118 = t73*t114*t92 - t76*t115*t53*t48 - t116*t48 - t44*t117*t53*t48;
-    out(3, 2) = -t77*t105*t36 - t76*t104*t107*t53*t36 + t104*t102*t98 + t109*t36 - t28*t118*t36 - t43*t117*t53*t36;
-    const Scalar t119 = t30*t64*x[4];
-    const Scalar t120 = t25*t59*x[5];
-    const Scalar t121 = -p.fv;
-    const Scalar t122 = (t32*x[4] + t32*x[5])*t62 + t119 + t120 + t121;
-    const Scalar t123 = t88*x[3];
-    const Scalar t124 = -t25*t59*x[5];
-    const Scalar t125 = t28*t122*t36 + t123 + t124;
-    const Scalar t126 = (-t25*x[3] - t25*x[4])*t59;
-    const Scalar t127 = -t32*t62*x[3];
-    out(3, 3) = (((t44*t125*t48 + t106*t122*t36 + t126 + t127)*t28*t36 + t43*((-t30*t64 - t32*t62)*x[3] + t120)*t36)*
-            t44*t48 + (t43*t122*t36 + (t25*x[3] + t25*x[4])*t59 + t32*t62*x[3])*t43*t36)*t53 - t125*t28*t48*t36 + t122*
-            t36;
-    const Scalar t128 = (t21*x[3] + t21*x[4] + t21*x[5])*t62;
-    const Scalar t129 = (t18*x[3] + t18*x[4])*t64 + t128 + t42*t59*x[5];
-    const Scalar t130 = Scalar(2)*t129*t28*t36 + t124 + p.fv;
-    const Scalar t131 = t44*t130*t48;
-    const Scalar t132 = t42*x[3];
-    const Scalar t133 = t42*x[4];
-    out(3, 4) = (((t131 - Scalar(4)*t129*t43*t36 + t126)*t28*t36 + t43*(t120 + t121)*t36)*t44*t48 + Scalar(2)*
-            (t129*t43*t36 + (t132 + t133)*t59)*t43*t36)*t53 + Scalar(2)*t129*t36 - t28*t130*t48*t36;
-    const Scalar t134 = t132 + t133 + t42*x[5];
-    const Scalar t135 = t128 + t134*t59;
-    const Scalar t136 = t135*t28*t36 - t134*t59;
-    const Scalar t137 = Scalar(2)*t136*t44*t48;
-    out(3, 5) = (t44*(t28*(t137 - Scalar(4)*t135*t43*t36 + t121)*t36 + ((t84 + t85) + t33 + t27)*t134*t36*t59)*t48 +
-            t43*(Scalar(2)*t135*t43*t36 + p.fv)*t36)*t53 - Scalar(2)*t136*t28*t48*t36 + Scalar(2)*t135*t36;
-    const Scalar t138 = t55*t1 + t94 + t9;
-    const Scalar t139 = t138*t28*t36 + t96 + t37;
-    const Scalar t140 = t139*t44*t48 - t138*t43*t36 + t9;
-    out(4, 0) = -t140*t44*t53*t48 + t139*t48;
-    out(4, 1) = t101;
-    out(4, 2) = t118;
-    const Scalar t141 = t119 + t32*t61*t62 + t120 + t121;
-    const Scalar t142 = t28*t141*t36 + t123 + t124;
-    const Scalar t143 = -t25*t74*t59;
-    const Scalar t144 = t44*t142*t48 - t43*t141*t36 + t143 + t127;
-    out(4, 3) = -t144*t44*t53*t48 + t142*t48;
-    const Scalar t145 = t131 - Scalar(2)*t129*t43*t36 + t143;
-    out(4, 4) = -t145*t44*t53*t48 + t130*t48;
-    const Scalar t146 = t137 - Scalar(2)*t135*t43*t36 + t121;
-    out(4, 5) = Scalar(2)*t136*t48 - t44*t146*t53*t48;
-    out(5, 0) = t140*t53;
-    out(5, 1) = t100*t53;
-    out(5, 2) = t117*t53;
-    out(5, 3) = t144*t53;
-    out(5, 4) = t145*t53;
-    out(5, 5) = t146*t53;
+    const Scalar t68 = t21*t60;
+    const Scalar t69 = t18*t62 + t68;
+    const Scalar t70 = x[3]*x[3];
+    const Scalar t71 = t67*t28*t37 - t69*t70 + t43*t56*t57*x[5] - t63*t64 - t6*t65 - p.fv*x[4] + u[1];
+    const Scalar t72 = x[3] + x[4];
+    const Scalar t73 = t72*t72;
+    const Scalar t74 = t71*t45*t47 - t67*t44*t37 + t43*t73*t57 + t21*t70*t60 + t66 + p.fv*x[5] - u[2];
+    const Scalar t75 = t74*t45*t51*t47 - t71*t47;
+    const Scalar t76 = Scalar(-2)*t15*p.m3;
+    const Scalar t77 = Scalar(-2)*p.I3;
+    const Scalar t78 = -t32*t23;
+    const Scalar t79 = Scalar(4)*p.l2*p.lc3*p.m3;
+    const Scalar t80 = Scalar(1) +
+            ((Scalar(-2)*t11*p.m3 - Scalar(2)*t13*p.m2 + t76 - Scalar(2)*p.I2 + t77) - t30*t19 + t78 - t79*t26)*t37;
+    const Scalar t81 = t76 + t77;
+    const Scalar t82 = Scalar(2)*t15*p.m3;
+    const Scalar t83 = Scalar(2)*p.I3;
+    const Scalar t84 = (Scalar(2)*t11*p.m3 + Scalar(2)*t13*p.m2 + t82 + Scalar(2)*p.I2 + t83) + t31 + t33 + t79*t26;
+    const Scalar t85 = Scalar(1) - t28*t37;
+    const Scalar t86 = t30*t62 + t32*t60;
+    const Scalar t87 = -t21*t60;
+    const Scalar t88 = t44*t86*t37 + t87;
+    const Scalar t89 = t28*t69*((t81) + t44*t84*t37 + t38)*t85*t47*t37 + t28*t88*t37 - t69*t44*t37;
+    const Scalar t90 = t47*t47;
+    const Scalar t91 = t21*t58*t59*t23;
+    const Scalar t92 = t63*t4;
+    const Scalar t93 = t91 + t18*t61*t19*x[4] + t92 + t9;
+    const Scalar t94 = -t63*t4;
+    const Scalar t95 = t67*t69*t80*t37 + t93*t28*t37 + (t20 + t24)*t70 + t94 + t40;
+    const Scalar t96 = t37*t37;
+    const Scalar t97 = -t21*t70*t23;
+    const Scalar t98 = Scalar(2)*t74*(t45*t89*t47 - t28*t69*t85*t46*t90*t37 + t69*t48*t96 - t44*t88*t37)*t51 - t71*t89*
+            t47 + t95*t45*t47 + t67*t88*t37 - t93*t44*t37 + t97 + t9;
+    const Scalar t99 = t74*t89*t51*t47 - Scalar(2)*t71*t28*t69*t85*t90*t37 + t95*t47 - t45*t98*t51*t47;
+    const Scalar t100 = -(Scalar(2)*t52*p.g0)*t54 + t25*t56*t57*x[5] + t32*t58*t59*t60 + t30*t61*t62*x[4] -
+            (Scalar(2)*t17*p.g0)*t64 - t50*t65 - (Scalar(2)*p.fv)*x[3] + Scalar(2)*u[0];
+    out(3, 1) = t75*t69*t80*t37 - t99*t28*t37 + t74*t88*t51*t37 + t69*t100*t96 + t93*t37 - t44*t98*t51*t37;
+    const Scalar t101 = t43*t57;
+    const Scalar t102 = t68 + t101;
+    const Scalar t103 = t102*t84*t37 + t87 - t25*t57;
+    const Scalar t104 = t81 + t78 + t38;
+    const Scalar t105 = Scalar(1) + t104*t37;
+    const Scalar t106 = t43*t56*t26*x[5];
+    const Scalar t107 = t106 + t91 + t9;
+    const Scalar t108 = t21*t28*t37;
+    const Scalar t109 = -p.l1*p.lc3*p.m3;
+    const Scalar t110 = Scalar(-2)*p.l2*p.lc3*p.m3;
+    const Scalar t111 = (t108 + t109)*t60 + (t43*t28*t37 + t110)*t57;
+    const Scalar t112 = Scalar(2)*t111*t28*t37 + t25*t57;
+    const Scalar t113 = t45*t112*t47 + (t108 - t44*(t32*t28*t37 + t109)*t37)*t60 -
+            (t44*(t25*t28*t37 + t110)*t37 - t43*t28*t37 + t43)*t57;
+    const Scalar t114 = t67*t103*t37 - t107*t28*t37 + t106 + t97 + t9;
+    const Scalar t115 = Scalar(2)*((t111*t28*t37 + t101)*t46*t90 - t45*t113*t47 + t44*t102*t105*t37 + t102*t48*t96)*t74*
+            t51 + t71*t113*t47 - t114*t45*t47 - t67*t102*t105*t37 - t107*t44*t37 - t43*t73*t26 + t97 + t9;
+    const Scalar t116 = t71*t112*t90 - t74*t113*t51*t47 - t114*t47 - t45*t115*t51*t47;
+    out(3, 2) = -t75*t103*t37 - t74*t102*t105*t51*t37 + t102*t100*t96 + t107*t37 - t28*t116*t37 - t44*t115*t51*t37;
+    const Scalar t117 = t30*t62*x[4];
+    const Scalar t118 = t25*t57*x[5];
+    const Scalar t119 = -p.fv;
+    const Scalar t120 = (t32*x[4] + t32*x[5])*t60 + t117 + t118 + t119;
+    const Scalar t121 = t86*x[3];
+    const Scalar t122 = -t25*t57*x[5];
+    const Scalar t123 = t28*t120*t37 + t121 + t122;
+    const Scalar t124 = (-t25*x[3] - t25*x[4])*t57;
+    const Scalar t125 = -t32*t60*x[3];
+    out(3, 3) = (((t45*t123*t47 + t104*t120*t37 + t124 + t125)*t28*t37 + t44*((-t30*t62 - t32*t60)*x[3] + t118)*t37)*
+            t45*t47 + (t44*t120*t37 + (t25*x[3] + t25*x[4])*t57 + t32*t60*x[3])*t44*t37)*t51 - t123*t28*t47*t37 + t120*
+            t37;
+    const Scalar t126 = (t21*x[3] + t21*x[4] + t21*x[5])*t60;
+    const Scalar t127 = (t18*x[3] + t18*x[4])*t62 + t126 + t43*t57*x[5];
+    const Scalar t128 = Scalar(2)*t127*t28*t37 + t122 + p.fv;
+    const Scalar t129 = t45*t128*t47;
+    const Scalar t130 = t43*x[3];
+    const Scalar t131 = t43*x[4];
+    out(3, 4) = (((t129 - Scalar(4)*t127*t44*t37 + t124)*t28*t37 + t44*(t118 + t119)*t37)*t45*t47 + Scalar(2)*
+            (t127*t44*t37 + (t130 + t131)*t57)*t44*t37)*t51 + Scalar(2)*t127*t37 - t28*t128*t47*t37;
+    const Scalar t132 = t130 + t131 + t43*x[5];
+    const Scalar t133 = t126 + t132*t57;
+    const Scalar t134 = t133*t28*t37 - t132*t57;
+    const Scalar t135 = Scalar(2)*t134*t45*t47;
+    out(3, 5) = (t45*(t28*(t135 - Scalar(4)*t133*t44*t37 + t119)*t37 + ((t82 + t83) + t33 + t27)*t132*t37*t57)*t47 +
+            t44*(Scalar(2)*t133*t44*t37 + p.fv)*t37)*t51 - Scalar(2)*t134*t28*t47*t37 + Scalar(2)*t133*t37;
+    const Scalar t136 = t53*t1 + t92 + t9;
+    const Scalar t137 = t136*t28*t37 + t94 + t40;
+    const Scalar t138 = t137*t45*t47 - t136*t44*t37 + t9;
+    out(4, 0) = -t138*t45*t51*t47 + t137*t47;
+    out(4, 1) = t99;
+    out(4, 2) = t116;
+    const Scalar t139 = t117 + t32*t59*t60 + t118 + t119;
+    const Scalar t140 = t28*t139*t37 + t121 + t122;
+    const Scalar t141 = -t25*t72*t57;
+    const Scalar t142 = t45*t140*t47 - t44*t139*t37 + t141 + t125;
+    out(4, 3) = -t142*t45*t51*t47 + t140*t47;
+    const Scalar t143 = t129 - Scalar(2)*t127*t44*t37 + t141;
+    out(4, 4) = -t143*t45*t51*t47 + t128*t47;
+    const Scalar t144 = t135 - Scalar(2)*t133*t44*t37 + t119;
+    out(4, 5) = Scalar(2)*t134*t47 - t45*t144*t51*t47;
+    out(5, 0) = t138*t51;
+    out(5, 1) = t98*t51;
+    out(5, 2) = t115*t51;
+    out(5, 3) = t142*t51;
+    out(5, 4) = t143*t51;
+    out(5, 5) = t144*t51;
     return out;
 }
 

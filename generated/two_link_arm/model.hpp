@@ -61,7 +61,7 @@ struct Params {
     Scalar g0 = Scalar(9.81);  // gravity, along -y of the arm's plane [m/s^2]
 };
 
-// f(x): the drift, dx/dt at u = 0 and no disturbance. 118 operations.
+// f(x): the drift, dx/dt at u = 0 and no disturbance. 120 operations.
 template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
@@ -83,14 +83,14 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t13 = p.l1*p.l1;
     const Scalar t14 = (t13*p.m1 + Scalar(3)*t13*p.m2 + t9*p.m2) + t11;
     const Scalar t15 = Scalar(1)/t14;
-    const Scalar t16 = x[2]*x[2];
-    const Scalar t17 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
-    const Scalar t18 = Scalar(6)*p.fv;
-    const Scalar t19 = t15*t12*t12 - Scalar(4)*t9*p.m2;
-    const Scalar t20 = Scalar(1)/t19;
-    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2])*t12*t15 - t10*t16*t2 + t17 - t18*x[3])*t12*t20*t15 +
+    const Scalar t16 = t15*t12*t12 - Scalar(4)*t9*p.m2;
+    const Scalar t17 = x[2]*x[2];
+    const Scalar t18 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
+    const Scalar t19 = Scalar(6)*p.fv;
+    const Scalar t20 = Scalar(1)/t16;
+    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2])*t12*t15 - t10*t17*t2 + t18 - t19*x[3])*t12*t20*t15 +
             (t0*t1*t2*x[3] - t4*t5 - t6*t7 - t8*x[2])*t15;
-    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t17 - t18*x[2])*t15 + (Scalar(6)*p.l1*p.l2*p.m2)*t16*t2 +
+    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t18 - t19*x[2])*t15 + (Scalar(6)*p.l1*p.l2*p.m2)*t17*t2 +
             (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3])*t20;
     return out;
 }
@@ -110,20 +110,19 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t3 = (Scalar(3)*p.l1*p.l2*p.m2)*t2;
     const Scalar t4 = (t0*p.m1 + Scalar(3)*t0*p.m2 + t1*p.m2) + t3;
     const Scalar t5 = Scalar(1)/t4;
-    const Scalar t6 = t5;
-    const Scalar t7 = Scalar(2)*t1*p.m2 + t3;
-    const Scalar t8 = t7*t7;
-    const Scalar t9 = t6*t8 - Scalar(4)*t1*p.m2;
-    const Scalar t10 = Scalar(1)/t9;
-    out(2, 0) = Scalar(-3)*t10*t5*t5*t8 + Scalar(3)*t6;
-    const Scalar t11 = (Scalar(12)*t1*p.m2 + (Scalar(18)*p.l1*p.l2*p.m2)*t2)*t10*t6;
-    out(2, 1) = t11;
-    out(3, 0) = t11;
-    out(3, 1) = Scalar(-12)*t10;
+    const Scalar t6 = Scalar(2)*t1*p.m2 + t3;
+    const Scalar t7 = t6*t6;
+    const Scalar t8 = t5*t7 - Scalar(4)*t1*p.m2;
+    const Scalar t9 = Scalar(1)/t8;
+    out(2, 0) = Scalar(-3)*t9*t5*t5*t7 + Scalar(3)*t5;
+    const Scalar t10 = (Scalar(12)*t1*p.m2 + (Scalar(18)*p.l1*p.l2*p.m2)*t2)*t9*t5;
+    out(2, 1) = t10;
+    out(3, 0) = t10;
+    out(3, 1) = Scalar(-12)*t9;
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 128 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 130 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
@@ -147,15 +146,15 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t13 = p.l1*p.l1;
     const Scalar t14 = (t13*p.m1 + Scalar(3)*t13*p.m2 + t9*p.m2) + t11;
     const Scalar t15 = Scalar(1)/t14;
-    const Scalar t16 = x[2]*x[2];
-    const Scalar t17 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
-    const Scalar t18 = Scalar(6)*p.fv;
-    const Scalar t19 = t15*t12*t12 - Scalar(4)*t9*p.m2;
-    const Scalar t20 = Scalar(1)/t19;
-    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2] - Scalar(3)*u[0])*t12*t15 - t10*t16*t2 + t17 - t18*x[3] +
+    const Scalar t16 = t15*t12*t12 - Scalar(4)*t9*p.m2;
+    const Scalar t17 = x[2]*x[2];
+    const Scalar t18 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
+    const Scalar t19 = Scalar(6)*p.fv;
+    const Scalar t20 = Scalar(1)/t16;
+    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2] - Scalar(3)*u[0])*t12*t15 - t10*t17*t2 + t18 - t19*x[3] +
             Scalar(6)*u[1])*t12*t20*t15 + (t0*t1*t2*x[3] - t4*t5 - t6*t7 - t8*x[2] + Scalar(3)*u[0])*t15;
-    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t17 - t18*x[2] + Scalar(6)*u[0])*t15 +
-            (Scalar(6)*p.l1*p.l2*p.m2)*t16*t2 + (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3] - Scalar(12)*
+    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t18 - t19*x[2] + Scalar(6)*u[0])*t15 +
+            (Scalar(6)*p.l1*p.l2*p.m2)*t17*t2 + (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3] - Scalar(12)*
             u[1])*t20;
     return out;
 }
@@ -198,54 +197,53 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t11 = p.l1*p.l1;
     const Scalar t12 = (t11*p.m1 + Scalar(3)*t11*p.m2 + t6*p.m2) + t9;
     const Scalar t13 = Scalar(1)/t12;
-    const Scalar t14 = t13;
+    const Scalar t14 = t13*t10*t10 - Scalar(4)*t6*p.m2;
     const Scalar t15 = Scalar(3)*p.g0*p.l2*p.m2;
     const Scalar t16 = t15*t5;
-    const Scalar t17 = t14*t10*t10 - Scalar(4)*t6*p.m2;
-    const Scalar t18 = Scalar(1)/t17;
-    const Scalar t19 = t3*t5;
-    out(2, 0) = ((-t1*t2 - t3*t5)*t10*t14 + t16)*t10*t18*t14 + (t1*t2 + t19)*t14;
-    const Scalar t20 = p.l1*p.l2*p.m2;
-    const Scalar t21 = t20*t10*t14;
-    const Scalar t22 = Scalar(4.5)*p.l1*p.l2*p.m2;
-    const Scalar t23 = Scalar(2)*x[2] + x[3];
-    const Scalar t24 = std::sin(x[1]);
-    const Scalar t25 = std::cos(x[0]);
-    const Scalar t26 = std::cos(t4);
-    const Scalar t27 = Scalar(9)*p.l1*p.l2*p.m2;
-    const Scalar t28 = x[2]*x[2];
-    const Scalar t29 = Scalar(9)*p.g0*p.l2*p.m2;
-    const Scalar t30 = Scalar(18)*p.fv;
-    const Scalar t31 = p.g0*p.l2*p.m2;
-    const Scalar t32 = t20*t23*t24*x[3] - (t0*p.g0)*t25 - t31*t26 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
-    const Scalar t33 = t21 - Scalar(2)*p.l1*p.l2*p.m2;
-    const Scalar t34 = Scalar(3)*t0*p.g0;
-    const Scalar t35 = Scalar(6)*p.l1*p.l2*p.m2;
-    const Scalar t36 = Scalar(6)*p.g0*p.l2*p.m2;
-    const Scalar t37 = Scalar(12)*p.fv;
-    out(2, 1) = (t21 - p.l1*p.l2*p.m2)*
-            ((-t22*t23*t24*x[3] + (Scalar(4.5)*t0*p.g0)*t25 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t26 + (Scalar(9)*p.fv)*
-            x[2] - Scalar(9)*u[0])*t10*t14 - t27*t28*t24 - t29*t26 - t30*x[3] + Scalar(18)*u[1])*t18*t14*t24 +
-            ((Scalar(1.5)*p.l1*p.l2*p.m2)*t23*t8*x[3] + t19)*t14 + t22*t32*t13*t13*t24 +
-            (t33*t10*
-            (t10*(t7*t23*t24*x[3] - t34*t25 - t15*t26 - (Scalar(6)*p.fv)*x[2] + Scalar(6)*u[0])*t14 + t35*t28*t24 + t36*
-            t26 + t37*x[3] - Scalar(12)*u[1])*t18*t14*t24 + t32*(-t7*t10*t14 + t7)*t14*t24 - (t20*t23*t8*x[3] + t31*t5)*
-            t10*t14 - (Scalar(2)*p.l1*p.l2*p.m2)*t28*t8 + (Scalar(2)*p.g0*p.l2*p.m2)*t5)*(Scalar(3)*t6*p.m2 + t22*t8)*
-            t18*t14;
-    out(2, 2) = ((-t7*t24*x[3] + Scalar(3)*p.fv)*t10*t14 - t35*t24*x[2])*t10*t18*t14 + (t7*t24*x[3] - Scalar(3)*p.fv)*
-            t14;
-    const Scalar t38 = x[2] + x[3];
-    const Scalar t39 = Scalar(-6)*p.fv;
-    out(2, 3) = (-t7*t10*t38*t14*t24 + t39)*t10*t18*t14 + t7*t38*t14*t24;
-    const Scalar t40 = -t36*t5;
-    out(3, 0) = (t10*(t34*t2 + t16)*t14 + t40)*t18;
-    out(3, 1) = (t33*
-            ((-t27*t23*t24*x[3] + (Scalar(9)*t0*p.g0)*t25 + t29*t26 + t30*x[2] - Scalar(18)*u[0])*t10*t14 -
-            (Scalar(18)*p.l1*p.l2*p.m2)*t28*t24 - (Scalar(18)*p.g0*p.l2*p.m2)*t26 - (Scalar(36)*p.fv)*x[3] + Scalar(36)*
-            u[1])*t10*t18*t14*t24 + t32*(t27*t10*t14 - Scalar(9)*p.l1*p.l2*p.m2)*t14*t24 + t10*(t7*t23*t8*x[3] + t16)*
-            t14 + t35*t28*t8 + t40)*t18;
-    out(3, 2) = (t10*(t35*t24*x[3] + t39)*t14 + (Scalar(12)*p.l1*p.l2*p.m2)*t24*x[2])*t18;
-    out(3, 3) = (t35*t10*t38*t14*t24 + t37)*t18;
+    const Scalar t17 = Scalar(1)/t14;
+    const Scalar t18 = t3*t5;
+    out(2, 0) = ((-t1*t2 - t3*t5)*t10*t13 + t16)*t10*t17*t13 + (t1*t2 + t18)*t13;
+    const Scalar t19 = p.l1*p.l2*p.m2;
+    const Scalar t20 = t19*t10*t13;
+    const Scalar t21 = Scalar(4.5)*p.l1*p.l2*p.m2;
+    const Scalar t22 = Scalar(2)*x[2] + x[3];
+    const Scalar t23 = std::sin(x[1]);
+    const Scalar t24 = std::cos(x[0]);
+    const Scalar t25 = std::cos(t4);
+    const Scalar t26 = Scalar(9)*p.l1*p.l2*p.m2;
+    const Scalar t27 = x[2]*x[2];
+    const Scalar t28 = Scalar(9)*p.g0*p.l2*p.m2;
+    const Scalar t29 = Scalar(18)*p.fv;
+    const Scalar t30 = p.g0*p.l2*p.m2;
+    const Scalar t31 = t19*t22*t23*x[3] - (t0*p.g0)*t24 - t30*t25 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
+    const Scalar t32 = t20 - Scalar(2)*p.l1*p.l2*p.m2;
+    const Scalar t33 = Scalar(3)*t0*p.g0;
+    const Scalar t34 = Scalar(6)*p.l1*p.l2*p.m2;
+    const Scalar t35 = Scalar(6)*p.g0*p.l2*p.m2;
+    const Scalar t36 = Scalar(12)*p.fv;
+    out(2, 1) = (t20 - p.l1*p.l2*p.m2)*
+            ((-t21*t22*t23*x[3] + (Scalar(4.5)*t0*p.g0)*t24 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t25 + (Scalar(9)*p.fv)*
+            x[2] - Scalar(9)*u[0])*t10*t13 - t26*t27*t23 - t28*t25 - t29*x[3] + Scalar(18)*u[1])*t17*t13*t23 +
+            ((Scalar(1.5)*p.l1*p.l2*p.m2)*t22*t8*x[3] + t18)*t13 + t21*t31*t13*t13*t23 +
+            (t32*t10*
+            (t10*(t7*t22*t23*x[3] - t33*t24 - t15*t25 - (Scalar(6)*p.fv)*x[2] + Scalar(6)*u[0])*t13 + t34*t27*t23 + t35*
+            t25 + t36*x[3] - Scalar(12)*u[1])*t17*t13*t23 + t31*(-t7*t10*t13 + t7)*t13*t23 - (t19*t22*t8*x[3] + t30*t5)*
+            t10*t13 - (Scalar(2)*p.l1*p.l2*p.m2)*t27*t8 + (Scalar(2)*p.g0*p.l2*p.m2)*t5)*(Scalar(3)*t6*p.m2 + t21*t8)*
+            t17*t13;
+    out(2, 2) = ((-t7*t23*x[3] + Scalar(3)*p.fv)*t10*t13 - t34*t23*x[2])*t10*t17*t13 + (t7*t23*x[3] - Scalar(3)*p.fv)*
+            t13;
+    const Scalar t37 = x[2] + x[3];
+    const Scalar t38 = Scalar(-6)*p.fv;
+    out(2, 3) = (-t7*t10*t37*t13*t23 + t38)*t10*t17*t13 + t7*t37*t13*t23;
+    const Scalar t39 = -t35*t5;
+    out(3, 0) = (t10*(t33*t2 + t16)*t13 + t39)*t17;
+    out(3, 1) = (t32*
+            ((-t26*t22*t23*x[3] + (Scalar(9)*t0*p.g0)*t24 + t28*t25 + t29*x[2] - Scalar(18)*u[0])*t10*t13 -
+            (Scalar(18)*p.l1*p.l2*p.m2)*t27*t23 - (Scalar(18)*p.g0*p.l2*p.m2)*t25 - (Scalar(36)*p.fv)*x[3] + Scalar(36)*
+            u[1])*t10*t17*t13*t23 + t31*(t26*t10*t13 - Scalar(9)*p.l1*p.l2*p.m2)*t13*t23 + t10*(t7*t22*t8*x[3] + t16)*
+            t13 + t34*t27*t8 + t39)*t17;
+    out(3, 2) = (t10*(t34*t23*x[3] + t38)*t13 + (Scalar(12)*p.l1*p.l2*p.m2)*t23*x[2])*t17;
+    out(3, 3) = (t34*t10*t37*t13*t23 + t36)*t17;
     return out;
 }
 

@@ -344,11 +344,15 @@ public:
             for (const ex& g : law_.modes[i].guards)
                 if (!special(g)) common.push_back(node(g));
         top_->plan(common);
+        std::set<std::string> later;
+        for (const Signal& sig : law_.signals) later.insert(sig.name);
+        top_->print_later(later);
         std::string body;
         for (size_t i = 0; i < reported.size(); ++i) {
             const std::string text = top_->expression(common[i]);
             body += top_->take_lines();
             body += statement(indent_, "const Scalar " + reported[i]->name + " = ", text, ";");
+            top_->printed(reported[i]->name);
             if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
         }
         for (const Decision& d : law_.decisions) body += decision(d);

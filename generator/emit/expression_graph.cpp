@@ -318,6 +318,35 @@ void CppBlock::plan(const std::vector<int>& roots) {
     }
     for (const auto& [base, exponents] : negative_powers)
         if (exponents.size() >= 2 && !parent_) shared_reciprocal_.insert(base);
+    // A varying 1/x used twice or more is one division, named, as well: it
+    // pairs with the others (see reciprocal()).
+    for (const auto& [id, n] : uses) {
+        const auto& node = graph_.node(id);
+        if (!parent_ && n >= 2 && integer_power(node) && node.value.is_equal(numeric(-1)) && !node.fixed && !defined(id))
+            shared_reciprocal_.insert(node.args[0]);
+    }
+}
+
+// Whether node `id` can be printed here and now: none of its symbols is a
+// name printed later.
+bool CppBlock::printable(int id) const {
+    if (named(id)) return true;
+    const auto& n = graph_.node(id);
+    if (n.op == Term::Op::symbol) return !later_.count(n.name);
+    for (int a : n.args)
+        if (!printable(a)) return false;
+    return true;
+}
+
+// The node as a temporary's name (printed now if it is not one yet).
+std::string CppBlock::named_text(int id) {
+    if (leaf(graph_.node(id)) || defined(id)) return print(id, false);
+    const std::string text = print(id, false);
+    if (named(id)) return text;
+    const std::string name = "t" + std::to_string((*counter_)++);
+    lines_ += statement(indent_, "const Scalar " + name + " = ", text, ";");
+    names_[id] = name;
+    return name;
 }
 
 bool CppBlock::shares_reciprocal(int base) const {
@@ -330,6 +359,30 @@ std::string CppBlock::reciprocal(int base) {
     for (const CppBlock* b = this; b; b = b->parent_) {
         const auto it = b->reciprocal_names_.find(base);
         if (it != b->reciprocal_names_.end()) return it->second;
+    }
+    // Two reciprocals for one division: 1/a = b/(a b), 1/b = a/(a b), three
+    // products for a division (14 cycles on a Cortex-M4F, 1 a product).
+    // Pairs only, so that a b stays in float's range wherever 1/a and 1/b
+    // are. The partner: the first other base, by node, printable here.
+    // (Printing a and b may need other reciprocals, even 1/a: those nested
+    // calls pair among the rest or divide, and a taken partner, divides.)
+    if (!parent_ && !pairing_.count(base) && printable(base)) {
+        for (int partner : shared_reciprocal_) {
+            if (partner == base || reciprocal_names_.count(partner) || pairing_.count(partner) || !printable(partner)) continue;
+            pairing_.insert(base), pairing_.insert(partner);
+            const std::string a = named_text(base), b = named_text(partner);
+            pairing_.erase(base), pairing_.erase(partner);
+            if (const auto done = reciprocal_names_.find(base); done != reciprocal_names_.end()) return done->second;
+            if (reciprocal_names_.count(partner)) break;
+            const std::string both = "t" + std::to_string((*counter_)++);
+            lines_ += statement(indent_, "const Scalar " + both + " = ", "Scalar(1)/(" + a + "*" + b + ")", ";");
+            const std::string over_a = "t" + std::to_string((*counter_)++), over_b = "t" + std::to_string((*counter_)++);
+            lines_ += statement(indent_, "const Scalar " + over_a + " = ", b + "*" + both, ";");
+            lines_ += statement(indent_, "const Scalar " + over_b + " = ", a + "*" + both, ";");
+            operations_ += 4;
+            reciprocal_names_[base] = over_a, reciprocal_names_[partner] = over_b;
+            return over_a;
+        }
     }
     std::string text = print(base, false);
     if (!defined(base) && graph_.node(base).op == Term::Op::add) text = "(" + text + ")";
@@ -377,6 +430,8 @@ std::string CppBlock::print(int id, bool) {
         const auto it = b->names_.find(id);
         if (it != b->names_.end()) return it->second;
     }
+    if (const auto& n = graph_.node(id); integer_power(n) && n.value.is_equal(numeric(-1)) && shares_reciprocal(n.args[0]))
+        return reciprocal(n.args[0]);
     if (hoist_.count(id)) {
         const std::string text = text_of(id);
         const std::string name = "t" + std::to_string((*counter_)++);

@@ -115,6 +115,11 @@ public:
     // Print the law's parameter-only coefficients as `k.kN` (from `set`), not
     // as their arithmetic; blocks made with this one as parent do so too.
     void use_coefficients(CoefficientSet* set) { coefficients_ = set; }
+    // Symbols that are C++ names only once their statement is printed (the
+    // law's signals): a reciprocal of an expression in them pairs with
+    // another (one division for both) only after they are printed.
+    void print_later(std::set<std::string> symbols) { later_ = std::move(symbols); }
+    void printed(const std::string& symbol) { later_.erase(symbol); }
 
 private:
     std::string print(int id, bool top);
@@ -124,6 +129,8 @@ private:
     bool named(int id) const;    // a temporary
     bool shares_reciprocal(int base) const;
     std::string reciprocal(int base);
+    bool printable(int id) const;
+    std::string named_text(int id);
     std::string power_text(const std::string& base, long k);
 
     const ExpressionGraph& graph_;
@@ -137,6 +144,8 @@ private:
     // 1/x, named in reciprocal_names_ where first printed, and its powers.
     std::set<int> shared_reciprocal_;
     std::map<int, std::string> reciprocal_names_;
+    std::set<std::string> later_;
+    std::set<int> pairing_;  // bases whose pair reciprocal() is printing
     std::string lines_;
     int operations_ = 0;
     CoefficientSet* coefficients_ = nullptr;
