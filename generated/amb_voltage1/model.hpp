@@ -138,7 +138,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 80 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 75 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -164,12 +164,11 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(1, 3) = -t0*t7*t9;
     const Scalar t10 = Scalar(0.5)/p.k;
     const Scalar t11 = Scalar(2)*p.k;
-    const Scalar t12 = Scalar(-2)*p.eps;
-    out(2, 0) = (t10*(t11*t6*t8*x[1] + p.R*x[2] - u[0])*t1 + (t12 - Scalar(2)*x[2])*t4*x[1])*t4;
+    out(2, 0) = (t10*(t11*t6*t8*x[1] + p.R*x[2] - u[0])*t1 - Scalar(2)*t6*t4*x[1])*t4;
     out(2, 1) = -t6*t4;
     out(2, 2) = -t10*(t11*t8*x[1] + p.R)*t1;
     out(2, 3) = Scalar(0);
-    out(3, 0) = (t10*(t11*t7*t9*x[1] - p.R*x[3] + u[1])*t2 + (t12 - Scalar(2)*x[3])*t5*x[1])*t5;
+    out(3, 0) = (t10*(t11*t7*t9*x[1] - p.R*x[3] + u[1])*t2 - Scalar(2)*t7*t5*x[1])*t5;
     out(3, 1) = t7*t5;
     out(3, 2) = Scalar(0);
     out(3, 3) = t10*(t11*t9*x[1] - p.R)*t2;

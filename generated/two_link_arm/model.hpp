@@ -95,7 +95,7 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     return out;
 }
 
-// g(x): column j is d(dx/dt)/du_j. 46 operations.
+// g(x): column j is d(dx/dt)/du_j. 39 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scalar>& p,
         const StateVector<Scalar>& x) noexcept {
@@ -106,19 +106,18 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(1, 1) = Scalar(0);
     const Scalar t0 = p.l1*p.l1;
     const Scalar t1 = p.l2*p.l2;
-    const Scalar t2 = std::cos(x[1]);
-    const Scalar t3 = (Scalar(3)*p.l1*p.l2*p.m2)*t2;
-    const Scalar t4 = (t0*p.m1 + Scalar(3)*t0*p.m2 + t1*p.m2) + t3;
-    const Scalar t5 = Scalar(1)/t4;
-    const Scalar t6 = Scalar(2)*t1*p.m2 + t3;
-    const Scalar t7 = t6*t6;
-    const Scalar t8 = t5*t7 - Scalar(4)*t1*p.m2;
-    const Scalar t9 = Scalar(1)/t8;
-    out(2, 0) = Scalar(-3)*t9*t5*t5*t7 + Scalar(3)*t5;
-    const Scalar t10 = (Scalar(12)*t1*p.m2 + (Scalar(18)*p.l1*p.l2*p.m2)*t2)*t9*t5;
-    out(2, 1) = t10;
-    out(3, 0) = t10;
-    out(3, 1) = Scalar(-12)*t9;
+    const Scalar t2 = (Scalar(3)*p.l1*p.l2*p.m2)*std::cos(x[1]);
+    const Scalar t3 = (t0*p.m1 + Scalar(3)*t0*p.m2 + t1*p.m2) + t2;
+    const Scalar t4 = Scalar(1)/t3;
+    const Scalar t5 = Scalar(2)*t1*p.m2 + t2;
+    const Scalar t6 = t5*t5;
+    const Scalar t7 = t4*t6 - Scalar(4)*t1*p.m2;
+    const Scalar t8 = Scalar(1)/t7;
+    out(2, 0) = Scalar(-3)*t8*t4*t4*t6 + Scalar(3)*t4;
+    const Scalar t9 = Scalar(6)*t5*t8*t4;
+    out(2, 1) = t9;
+    out(3, 0) = t9;
+    out(3, 1) = Scalar(-12)*t8;
     return out;
 }
 
@@ -169,7 +168,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 369 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 289 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -198,52 +197,42 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t12 = (t11*p.m1 + Scalar(3)*t11*p.m2 + t6*p.m2) + t9;
     const Scalar t13 = Scalar(1)/t12;
     const Scalar t14 = t13*t10*t10 - Scalar(4)*t6*p.m2;
-    const Scalar t15 = Scalar(3)*p.g0*p.l2*p.m2;
-    const Scalar t16 = t15*t5;
-    const Scalar t17 = Scalar(1)/t14;
-    const Scalar t18 = t3*t5;
-    out(2, 0) = ((-t1*t2 - t3*t5)*t10*t13 + t16)*t10*t17*t13 + (t1*t2 + t18)*t13;
-    const Scalar t19 = p.l1*p.l2*p.m2;
-    const Scalar t20 = t19*t10*t13;
+    const Scalar t15 = (Scalar(3)*p.g0*p.l2*p.m2)*t5;
+    const Scalar t16 = Scalar(1)/t14;
+    const Scalar t17 = t3*t5;
+    out(2, 0) = ((-t1*t2 - t3*t5)*t10*t13 + t15)*t10*t16*t13 + (t1*t2 + t17)*t13;
+    const Scalar t18 = p.l1*p.l2*p.m2;
+    const Scalar t19 = t18*t10*t13;
+    const Scalar t20 = t19 - p.l1*p.l2*p.m2;
     const Scalar t21 = Scalar(4.5)*p.l1*p.l2*p.m2;
     const Scalar t22 = Scalar(2)*x[2] + x[3];
     const Scalar t23 = std::sin(x[1]);
     const Scalar t24 = std::cos(x[0]);
     const Scalar t25 = std::cos(t4);
-    const Scalar t26 = Scalar(9)*p.l1*p.l2*p.m2;
-    const Scalar t27 = x[2]*x[2];
-    const Scalar t28 = Scalar(9)*p.g0*p.l2*p.m2;
-    const Scalar t29 = Scalar(18)*p.fv;
-    const Scalar t30 = p.g0*p.l2*p.m2;
-    const Scalar t31 = t19*t22*t23*x[3] - (t0*p.g0)*t24 - t30*t25 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
-    const Scalar t32 = t20 - Scalar(2)*p.l1*p.l2*p.m2;
-    const Scalar t33 = Scalar(3)*t0*p.g0;
-    const Scalar t34 = Scalar(6)*p.l1*p.l2*p.m2;
-    const Scalar t35 = Scalar(6)*p.g0*p.l2*p.m2;
-    const Scalar t36 = Scalar(12)*p.fv;
-    out(2, 1) = (t20 - p.l1*p.l2*p.m2)*
+    const Scalar t26 = x[2]*x[2];
+    const Scalar t27 = p.g0*p.l2*p.m2;
+    const Scalar t28 = t18*t22*t23*x[3] - (t0*p.g0)*t24 - t27*t25 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
+    const Scalar t29 = Scalar(6)*p.l1*p.l2*p.m2;
+    const Scalar t30 = Scalar(6)*p.g0*p.l2*p.m2;
+    const Scalar t31 = Scalar(12)*p.fv;
+    const Scalar t32 = (t19 - Scalar(2)*p.l1*p.l2*p.m2)*t10*
+            (Scalar(3)*t28*t10*t13 + t29*t26*t23 + t30*t25 + t31*x[3] - Scalar(12)*u[1])*t16*t13*t23 - Scalar(3)*t20*
+            t28*t13*t23 - (t18*t22*t8*x[3] + t27*t5)*t10*t13 - (Scalar(2)*p.l1*p.l2*p.m2)*t26*t8 +
+            (Scalar(2)*p.g0*p.l2*p.m2)*t5;
+    out(2, 1) = t20*
             ((-t21*t22*t23*x[3] + (Scalar(4.5)*t0*p.g0)*t24 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t25 + (Scalar(9)*p.fv)*
-            x[2] - Scalar(9)*u[0])*t10*t13 - t26*t27*t23 - t28*t25 - t29*x[3] + Scalar(18)*u[1])*t17*t13*t23 +
-            ((Scalar(1.5)*p.l1*p.l2*p.m2)*t22*t8*x[3] + t18)*t13 + t21*t31*t13*t13*t23 +
-            (t32*t10*
-            (t10*(t7*t22*t23*x[3] - t33*t24 - t15*t25 - (Scalar(6)*p.fv)*x[2] + Scalar(6)*u[0])*t13 + t34*t27*t23 + t35*
-            t25 + t36*x[3] - Scalar(12)*u[1])*t17*t13*t23 + t31*(-t7*t10*t13 + t7)*t13*t23 - (t19*t22*t8*x[3] + t30*t5)*
-            t10*t13 - (Scalar(2)*p.l1*p.l2*p.m2)*t27*t8 + (Scalar(2)*p.g0*p.l2*p.m2)*t5)*(Scalar(3)*t6*p.m2 + t21*t8)*
-            t17*t13;
-    out(2, 2) = ((-t7*t23*x[3] + Scalar(3)*p.fv)*t10*t13 - t34*t23*x[2])*t10*t17*t13 + (t7*t23*x[3] - Scalar(3)*p.fv)*
+            x[2] - Scalar(9)*u[0])*t10*t13 - (Scalar(9)*p.l1*p.l2*p.m2)*t26*t23 - (Scalar(9)*p.g0*p.l2*p.m2)*t25 -
+            (Scalar(18)*p.fv)*x[3] + Scalar(18)*u[1])*t16*t13*t23 + ((Scalar(1.5)*p.l1*p.l2*p.m2)*t22*t8*x[3] + t17)*
+            t13 + t21*t28*t13*t13*t23 + Scalar(1.5)*t10*t32*t16*t13;
+    out(2, 2) = ((-t7*t23*x[3] + Scalar(3)*p.fv)*t10*t13 - t29*t23*x[2])*t10*t16*t13 + (t7*t23*x[3] - Scalar(3)*p.fv)*
             t13;
-    const Scalar t37 = x[2] + x[3];
-    const Scalar t38 = Scalar(-6)*p.fv;
-    out(2, 3) = (-t7*t10*t37*t13*t23 + t38)*t10*t17*t13 + t7*t37*t13*t23;
-    const Scalar t39 = -t35*t5;
-    out(3, 0) = (t10*(t33*t2 + t16)*t13 + t39)*t17;
-    out(3, 1) = (t32*
-            ((-t26*t22*t23*x[3] + (Scalar(9)*t0*p.g0)*t24 + t28*t25 + t29*x[2] - Scalar(18)*u[0])*t10*t13 -
-            (Scalar(18)*p.l1*p.l2*p.m2)*t27*t23 - (Scalar(18)*p.g0*p.l2*p.m2)*t25 - (Scalar(36)*p.fv)*x[3] + Scalar(36)*
-            u[1])*t10*t17*t13*t23 + t31*(t26*t10*t13 - Scalar(9)*p.l1*p.l2*p.m2)*t13*t23 + t10*(t7*t22*t8*x[3] + t16)*
-            t13 + t34*t27*t8 + t39)*t17;
-    out(3, 2) = (t10*(t34*t23*x[3] + t38)*t13 + (Scalar(12)*p.l1*p.l2*p.m2)*t23*x[2])*t17;
-    out(3, 3) = (t34*t10*t37*t13*t23 + t36)*t17;
+    const Scalar t33 = x[2] + x[3];
+    const Scalar t34 = Scalar(-6)*p.fv;
+    out(2, 3) = (-t7*t10*t33*t13*t23 + t34)*t10*t16*t13 + t7*t33*t13*t23;
+    out(3, 0) = (t10*((Scalar(3)*t0*p.g0)*t2 + t15)*t13 - t30*t5)*t16;
+    out(3, 1) = Scalar(-3)*t32*t16;
+    out(3, 2) = (t10*(t29*t23*x[3] + t34)*t13 + (Scalar(12)*p.l1*p.l2*p.m2)*t23*x[2])*t16;
+    out(3, 3) = (t29*t10*t33*t13*t23 + t31)*t16;
     return out;
 }
 

@@ -98,6 +98,9 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
         else others.push_back(a);
     }
     if (!sum || abs(coefficient).is_equal(numeric(1))) return std::nullopt;
+    // A sum the graph has already (a gap, x - X0, that other terms divide by):
+    // one product by it is cheaper than a sum of its terms scaled.
+    if (by_key_.count(sum->key)) return std::nullopt;
     int bare_terms = 0;
     for (const Term& a : sum->args) {
         bool has_constant = fixed(a);
