@@ -98,7 +98,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 163 operations (arithmetic and calls, every mode's branch counted).
+// 161 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -117,52 +117,50 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar s = -t1*t7 + t1*t8 + f_star;
     out.s = s;
     const Scalar t9 = Scalar(0.5)/p.k;
-    const Scalar t10 = std::abs(s) + s;
-    const Scalar t11 = t2*t2;
-    const Scalar t12 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t9*t10*t11 + t0) + t12;
+    const Scalar t10 = std::abs(s);
+    const Scalar t11 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t9*(t10 + s)*t2*t2 + t0) + t11;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t13 = -s;
-    const Scalar t14 = std::abs(t13) + t13;
-    const Scalar t15 = t3*t3;
-    const Scalar xi_star_u2 = std::sqrt(t9*t14*t15 + t0) + t12;
+    const Scalar t12 = -s;
+    const Scalar t13 = std::abs(t12);
+    const Scalar xi_star_u2 = std::sqrt(t9*(t13 + t12)*t3*t3 + t0) + t11;
     out.xi_star_u2 = xi_star_u2;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     out.df_star_dt = df_star_dt;
     const Scalar ds_dt = df_star_dt;
     out.ds_dt = ds_dt;
-    const Scalar t16 = Scalar(2)*t0*p.k;
-    const Scalar ds_dx2 = -t16*t5*t5*t5 - t16*t6*t6*t6;
+    const Scalar t14 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t14*t5*t5*t5 - t14*t6*t6*t6;
     out.ds_dx2 = ds_dx2;
-    const Scalar e_u1 = y[1] + t12 - xi_star_u1;
+    const Scalar e_u1 = y[1] + t11 - xi_star_u1;
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t7*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t17 = ctrlgen::sign(s);
-    const Scalar t18 = Scalar(-0.5)*t17;
-    const Scalar t19 = p.eps + xi_star_u1 + xi_star_u2;
-    const Scalar t20 = Scalar(1)/t19;
-    const Scalar h_u1 = (Scalar(-0.5) + t18)*t2*t20*ds_dt - (y[1] + t12)*p.R;
+    const Scalar t15 = ctrlgen::sign(s);
+    const Scalar t16 = Scalar(-0.5)*t15;
+    const Scalar t17 = p.eps + xi_star_u1 + xi_star_u2;
+    const Scalar t18 = Scalar(1)/t17;
+    const Scalar h_u1 = (Scalar(-0.5) + t16)*t2*t18*ds_dt - (y[1] + t11)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t7*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t21 = Scalar(0.5)*t17;
-    const Scalar w_u1_x2 = (-t10*t2 + (Scalar(0.5) + t21)*t11*ds_dx2)*t5*t20;
+    const Scalar t19 = Scalar(0.5)*t15;
+    const Scalar w_u1_x2 = ((Scalar(0.5) + t19)*t2*ds_dx2 - t10 + t12)*t18;
     out.w_u1_x2 = w_u1_x2;
-    const Scalar e_u2 = y[2] + t12 - xi_star_u2;
+    const Scalar e_u2 = y[2] + t11 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = (Scalar(0.5) + t18)*t3*t20*ds_dt - (y[2] + t12)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t16)*t3*t18*ds_dt - (y[2] + t11)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t8*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t14*t3 + (Scalar(-0.5) + t21)*t15*ds_dx2)*t6*t20;
+    const Scalar w_u2_x2 = ((Scalar(-0.5) + t19)*t3*ds_dx2 + t13 + t12)*t18;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -185,7 +183,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 151 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 149 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -202,34 +200,32 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t8 = t6*t6;
     const Scalar s = -t1*t7 + t1*t8 + f_star;
     const Scalar t9 = Scalar(0.5)/p.k;
-    const Scalar t10 = std::abs(s) + s;
-    const Scalar t11 = t2*t2;
-    const Scalar t12 = -p.eps;
-    const Scalar xi_star_u1 = std::sqrt(t9*t10*t11 + t0) + t12;
-    const Scalar t13 = -s;
-    const Scalar t14 = std::abs(t13) + t13;
-    const Scalar t15 = t3*t3;
-    const Scalar xi_star_u2 = std::sqrt(t9*t14*t15 + t0) + t12;
+    const Scalar t10 = std::abs(s);
+    const Scalar t11 = -p.eps;
+    const Scalar xi_star_u1 = std::sqrt(t9*(t10 + s)*t2*t2 + t0) + t11;
+    const Scalar t12 = -s;
+    const Scalar t13 = std::abs(t12);
+    const Scalar xi_star_u2 = std::sqrt(t9*(t13 + t12)*t3*t3 + t0) + t11;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     const Scalar ds_dt = df_star_dt;
-    const Scalar t16 = Scalar(2)*t0*p.k;
-    const Scalar ds_dx2 = -t16*t5*t5*t5 - t16*t6*t6*t6;
-    const Scalar e_u1 = y[1] + t12 - xi_star_u1;
+    const Scalar t14 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t14*t5*t5*t5 - t14*t6*t6*t6;
+    const Scalar e_u1 = y[1] + t11 - xi_star_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t7*p.k;
-    const Scalar t17 = ctrlgen::sign(s);
-    const Scalar t18 = Scalar(-0.5)*t17;
-    const Scalar t19 = p.eps + xi_star_u1 + xi_star_u2;
-    const Scalar t20 = Scalar(1)/t19;
-    const Scalar h_u1 = (Scalar(-0.5) + t18)*t2*t20*ds_dt - (y[1] + t12)*p.R;
+    const Scalar t15 = ctrlgen::sign(s);
+    const Scalar t16 = Scalar(-0.5)*t15;
+    const Scalar t17 = p.eps + xi_star_u1 + xi_star_u2;
+    const Scalar t18 = Scalar(1)/t17;
+    const Scalar h_u1 = (Scalar(-0.5) + t16)*t2*t18*ds_dt - (y[1] + t11)*p.R;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
-    const Scalar t21 = Scalar(0.5)*t17;
-    const Scalar w_u1_x2 = (-t10*t2 + (Scalar(0.5) + t21)*t11*ds_dx2)*t5*t20;
-    const Scalar e_u2 = y[2] + t12 - xi_star_u2;
+    const Scalar t19 = Scalar(0.5)*t15;
+    const Scalar w_u1_x2 = ((Scalar(0.5) + t19)*t2*ds_dx2 - t10 + t12)*t18;
+    const Scalar e_u2 = y[2] + t11 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
-    const Scalar h_u2 = (Scalar(0.5) + t18)*t3*t20*ds_dt - (y[2] + t12)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t16)*t3*t18*ds_dt - (y[2] + t11)*p.R;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
-    const Scalar w_u2_x2 = (t14*t3 + (Scalar(-0.5) + t21)*t15*ds_dx2)*t6*t20;
+    const Scalar w_u2_x2 = ((Scalar(-0.5) + t19)*t3*ds_dx2 + t13 + t12)*t18;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
@@ -318,7 +314,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 154 operations (arithmetic and calls, every mode's branch counted).
+// 152 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -336,14 +332,12 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t6 = t4*t4;
     const Scalar s = -k.k0*t5 + k.k0*t6 + f_star;
     out.s = s;
-    const Scalar t7 = std::abs(s) + s;
-    const Scalar t8 = t0*t0;
-    const Scalar xi_star_u1 = std::sqrt(k.k1*t7*t8 + k.k2) + k.k3;
+    const Scalar t7 = std::abs(s);
+    const Scalar xi_star_u1 = std::sqrt(k.k1*(t7 + s)*t0*t0 + k.k2) + k.k3;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t9 = -s;
-    const Scalar t10 = std::abs(t9) + t9;
-    const Scalar t11 = t1*t1;
-    const Scalar xi_star_u2 = std::sqrt(k.k1*t10*t11 + k.k2) + k.k3;
+    const Scalar t8 = -s;
+    const Scalar t9 = std::abs(t8);
+    const Scalar xi_star_u2 = std::sqrt(k.k1*(t9 + t8)*t1*t1 + k.k2) + k.k3;
     out.xi_star_u2 = xi_star_u2;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
@@ -356,30 +350,30 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t12 = ctrlgen::sign(s);
-    const Scalar t13 = Scalar(-0.5)*t12;
-    const Scalar t14 = p.eps + xi_star_u1 + xi_star_u2;
-    const Scalar t15 = Scalar(1)/t14;
-    const Scalar h_u1 = (Scalar(-0.5) + t13)*t0*t15*ds_dt - (y[1] + k.k3)*p.R;
+    const Scalar t10 = ctrlgen::sign(s);
+    const Scalar t11 = Scalar(-0.5)*t10;
+    const Scalar t12 = p.eps + xi_star_u1 + xi_star_u2;
+    const Scalar t13 = Scalar(1)/t12;
+    const Scalar h_u1 = (Scalar(-0.5) + t11)*t0*t13*ds_dt - (y[1] + k.k3)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -k.k5*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t5*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar t16 = Scalar(0.5)*t12;
-    const Scalar w_u1_x2 = (-t7*t0 + (Scalar(0.5) + t16)*t8*ds_dx2)*t3*t15;
+    const Scalar t14 = Scalar(0.5)*t10;
+    const Scalar w_u1_x2 = ((Scalar(0.5) + t14)*t0*ds_dx2 - t7 + t8)*t13;
     out.w_u1_x2 = w_u1_x2;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = (Scalar(0.5) + t13)*t1*t15*ds_dt - (y[2] + k.k3)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t11)*t1*t13*ds_dt - (y[2] + k.k3)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -k.k6*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t6*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t10*t1 + (Scalar(-0.5) + t16)*t11*ds_dx2)*t4*t15;
+    const Scalar w_u2_x2 = ((Scalar(-0.5) + t14)*t1*ds_dx2 + t9 + t8)*t13;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -402,7 +396,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 142 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 140 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -418,32 +412,30 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t5 = t3*t3;
     const Scalar t6 = t4*t4;
     const Scalar s = -k.k0*t5 + k.k0*t6 + f_star;
-    const Scalar t7 = std::abs(s) + s;
-    const Scalar t8 = t0*t0;
-    const Scalar xi_star_u1 = std::sqrt(k.k1*t7*t8 + k.k2) + k.k3;
-    const Scalar t9 = -s;
-    const Scalar t10 = std::abs(t9) + t9;
-    const Scalar t11 = t1*t1;
-    const Scalar xi_star_u2 = std::sqrt(k.k1*t10*t11 + k.k2) + k.k3;
+    const Scalar t7 = std::abs(s);
+    const Scalar xi_star_u1 = std::sqrt(k.k1*(t7 + s)*t0*t0 + k.k2) + k.k3;
+    const Scalar t8 = -s;
+    const Scalar t9 = std::abs(t8);
+    const Scalar xi_star_u2 = std::sqrt(k.k1*(t9 + t8)*t1*t1 + k.k2) + k.k3;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     const Scalar ds_dt = df_star_dt;
     const Scalar ds_dx2 = -k.k4*t3*t3*t3 - k.k4*t4*t4*t4;
     const Scalar e_u1 = y[1] + k.k3 - xi_star_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
-    const Scalar t12 = ctrlgen::sign(s);
-    const Scalar t13 = Scalar(-0.5)*t12;
-    const Scalar t14 = p.eps + xi_star_u1 + xi_star_u2;
-    const Scalar t15 = Scalar(1)/t14;
-    const Scalar h_u1 = (Scalar(-0.5) + t13)*t0*t15*ds_dt - (y[1] + k.k3)*p.R;
+    const Scalar t10 = ctrlgen::sign(s);
+    const Scalar t11 = Scalar(-0.5)*t10;
+    const Scalar t12 = p.eps + xi_star_u1 + xi_star_u2;
+    const Scalar t13 = Scalar(1)/t12;
+    const Scalar h_u1 = (Scalar(-0.5) + t11)*t0*t13*ds_dt - (y[1] + k.k3)*p.R;
     const Scalar own_u1 = -k.k5*e_u1 - h_u1;
-    const Scalar t16 = Scalar(0.5)*t12;
-    const Scalar w_u1_x2 = (-t7*t0 + (Scalar(0.5) + t16)*t8*ds_dx2)*t3*t15;
+    const Scalar t14 = Scalar(0.5)*t10;
+    const Scalar w_u1_x2 = ((Scalar(0.5) + t14)*t0*ds_dx2 - t7 + t8)*t13;
     const Scalar e_u2 = y[2] + k.k3 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
-    const Scalar h_u2 = (Scalar(0.5) + t13)*t1*t15*ds_dt - (y[2] + k.k3)*p.R;
+    const Scalar h_u2 = (Scalar(0.5) + t11)*t1*t13*ds_dt - (y[2] + k.k3)*p.R;
     const Scalar own_u2 = -k.k6*e_u2 - h_u2;
-    const Scalar w_u2_x2 = (t10*t1 + (Scalar(-0.5) + t16)*t11*ds_dx2)*t4*t15;
+    const Scalar w_u2_x2 = ((Scalar(-0.5) + t14)*t1*ds_dx2 + t9 + t8)*t13;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;

@@ -889,10 +889,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 if (vanishes(coils[pair.plus].bias - coils[pair.minus].bias))
                     root[pair.plus] = root[pair.minus] =
                         xi_star_signal[pair.plus] + xi_star_signal[pair.minus] + coils[pair.plus].bias.subs(measured);
-            std::vector<Rate> xi_star_rate(nc);
+            std::vector<Rate> xi_star_rate(nc), argument_rate(nc), bias_rate(nc);
             for (size_t m = 0; m < nc; ++m) {
                 const ex bias = coils[m].bias.subs(measured);
-                const Rate a = rate_of(xi_star_argument[m]), b = rate_of(bias);
+                const Rate &a = argument_rate[m] = rate_of(xi_star_argument[m]), &b = bias_rate[m] = rate_of(bias);
                 const ex half_over_root = 1 / (2 * root[m]);
                 xi_star_rate[m].measured = a.measured * half_over_root - b.measured;
                 for (size_t j = 0; j < nv; ++j) xi_star_rate[m].velocity.push_back(a.velocity[j] * half_over_root - b.velocity[j]);
@@ -958,7 +958,15 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                         }
                     }
                     if (!star_velocity_part[m][i].is_zero()) {
-                        W[m][i] = named("w_" + u + "_" + v, L * xi_star_rate[m].velocity[j]);
+                        // L dxi*/dt's coefficient, L a'/(2 root) - L b', with L taken into
+                        // each term of a': there L = 2k/gap cancels the gap^2 of 1/alpha.
+                        const ex& a_v = argument_rate[m].velocity[j];
+                        ex L_a_v = 0;
+                        if (is_a<add>(a_v))
+                            for (const ex& term : a_v) L_a_v += L * term;
+                        else
+                            L_a_v = L * a_v;
+                        W[m][i] = named("w_" + u + "_" + v, L_a_v / (2 * root[m]) - L * bias_rate[m].velocity[j]);
                         law.signals.back().doc = "coefficient of " + v + " in L dxi*/dt (w of Theorem 1)";
                     }
                 }
