@@ -116,6 +116,12 @@ TEST(VoltageBackstepping, GeneratedLawIsTheDerivation) {
     const law::Gains<double> c{};
     RandomState draw;
     int compared = 0;
+    auto signal = [&](const LawValue& value, const std::string& name) {
+        for (size_t k = 0; k < l.signals.size(); ++k)
+            if (l.signals[k].name == name) return value.signals[k];
+        ADD_FAILURE() << "no signal " << name;
+        return 0.0;
+    };
     for (int k = 0; k < 1000; ++k) {
         const auto [x, m] = draw();
         const LawValue want = evaluate(l, law_point(x, m));
@@ -123,9 +129,13 @@ TEST(VoltageBackstepping, GeneratedLawIsTheDerivation) {
         const auto out = law::evaluate(p, c, y, m);
         ASSERT_EQ(static_cast<size_t>(out.mode), want.mode);
         for (int j = 0; j < 2; ++j) EXPECT_TRUE(close(out.u[j], want.outputs[static_cast<size_t>(j)], 1e-9)) << "u" << j + 1 << " at " << k;
-        EXPECT_TRUE(close(out.f_star, want.signals[0], 1e-12));
-        EXPECT_TRUE(close(out.xi_star_u1, want.signals[2], 1e-9, 1e-3));
-        EXPECT_TRUE(close(out.xi_star_u2, want.signals[3], 1e-9, 1e-3));
+        EXPECT_TRUE(close(out.f_star, signal(want, "f_star"), 1e-12));
+        EXPECT_TRUE(close(out.xi_star_u1, signal(want, "xi_star_u1"), 1e-9, 1e-3));
+        EXPECT_TRUE(close(out.xi_star_u2, signal(want, "xi_star_u2"), 1e-9, 1e-3));
+        EXPECT_TRUE(close(out.root, signal(want, "root"), 1e-9, 1e-3));
+        // The pair's root is the active coil's xi* + bias; the idle coil's xi* is 0.
+        EXPECT_TRUE(close(out.root, std::max(out.xi_star_u1, out.xi_star_u2) + p.eps, 1e-12, 1e-12));
+        EXPECT_EQ(std::min(out.xi_star_u1, out.xi_star_u2), 0.0);
         const auto rates = law::controller_rates(p, c, y, out.u, law::ControllerStateVector<double>{{m.xk1, m.xk2}});
         for (int i = 0; i < 2; ++i) EXPECT_TRUE(close(rates[i], want.state_rates[static_cast<size_t>(i)], 1e-12, 1e-12));
         // Float: the same law to float's precision, relative to the size of the voltages.

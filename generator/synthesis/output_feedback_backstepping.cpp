@@ -707,16 +707,38 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     // square of the active current is bias^2 + s/alpha, the idle one's the
     // bias^2), for the Output: what the currents are steered to.
     std::vector<ex> xi_star_signal(nc), xi_star_argument(nc);  // xi* = -b + sqrt(its argument)
+    // The root of a pair whose coils share the bias: the active coil's
+    // xi* + b (the idle one's xi* is 0), one square root for both coils,
+    // sqrt(b^2 + (s + |s|)/(2 alpha+) + (|s| - s)/(-2 alpha-)) (one of the
+    // two is 0); then xi*+- = (1 +- sign s)/2 (root - b).
+    std::vector<ex> pair_root(nf);
     if (switching != "bias") throw std::logic_error("the allocation's checks passed a switching surface other than the bias");
-    for (size_t p = 0; p < nf; ++p)
+    for (size_t p = 0; p < nf; ++p) {
+        const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
         for (bool plus_side : {true, false}) {
             const size_t m = plus_side ? pairs[p].plus : pairs[p].minus;
             const Coil& c = coils[m];
             const ex push = plus_side ? s_signal[p] : -s_signal[p];
             xi_star_argument[m] = (pow(c.bias, 2) + (push + abs(push)) / (2 * (plus_side ? c.alpha : -c.alpha))).subs(measured);
-            xi_star_signal[m] = signal("xi_star_" + model.inputs[c.input].name, -c.bias.subs(measured) + sqrt(xi_star_argument[m]),
-                   "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
         }
+        if (!vanishes(plus.bias - minus.bias)) continue;
+        const ex side = sign(s_signal[p]), bias = plus.bias.subs(measured);
+        // Both arguments less one b^2: the idle coil's push part is 0.
+        const ex argument = xi_star_argument[pairs[p].plus] + xi_star_argument[pairs[p].minus] - pow(bias, 2);
+        pair_root[p] = signal(nf == 1 ? "root" : fmt::format("root{}", p + 1), sqrt(argument),
+                              "xi* + bias of the active coil of `" + model.inputs[plus.input].name + "`/`" +
+                                  model.inputs[minus.input].name + "` (the idle one's xi* is 0): one square root per pair");
+        for (bool plus_side : {true, false}) {
+            const Coil& c = plus_side ? plus : minus;
+            xi_star_signal[plus_side ? pairs[p].plus : pairs[p].minus] =
+                signal("xi_star_" + model.inputs[c.input].name, (plus_side ? 1 + side : 1 - side) / 2 * (pair_root[p] - bias),
+                       "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
+        }
+    }
+    for (size_t m = 0; m < nc; ++m)
+        if (xi_star_signal[m].is_zero())
+            xi_star_signal[m] = signal("xi_star_" + model.inputs[coils[m].input].name, -coils[m].bias.subs(measured) + sqrt(xi_star_argument[m]),
+                                       "desired current of `" + model.inputs[coils[m].input].name + "` minus the bias, eq. (23)-(24)");
 
     // Along the closed loop: d/dt of a function of the plant's and the law's states.
     auto time_derivative = [&](const ex& e) {
@@ -885,10 +907,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             // 1/(2 root) may be the active one's: one division per pair.
             std::vector<ex> root(nc);
             for (size_t m = 0; m < nc; ++m) root[m] = xi_star_signal[m] + coils[m].bias.subs(measured);
-            for (const Pair& pair : pairs)
-                if (vanishes(coils[pair.plus].bias - coils[pair.minus].bias))
-                    root[pair.plus] = root[pair.minus] =
-                        xi_star_signal[pair.plus] + xi_star_signal[pair.minus] + coils[pair.plus].bias.subs(measured);
+            for (size_t p = 0; p < nf; ++p)
+                if (!pair_root[p].is_zero()) root[pairs[p].plus] = root[pairs[p].minus] = pair_root[p];
             std::vector<Rate> xi_star_rate(nc), argument_rate(nc), bias_rate(nc);
             for (size_t m = 0; m < nc; ++m) {
                 const ex bias = coils[m].bias.subs(measured);
