@@ -96,11 +96,9 @@ set_tests_properties(firmware PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME target_cost
   COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets.txt)
 set_tests_properties(target_cost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
-# The same with the coefficients computed ahead (law::coefficients(p, c)), for
-# the laws whose budgets of issue 11 that call meets or approaches.
+# The same with the coefficients computed ahead (law::coefficients(p, c)), the
+# call firmware with its parameters in RAM makes, for every law.
 add_test(NAME target_cost_coefficients
   COMMAND ${CMAKE_COMMAND} -E env CTRLGEN_TARGET_FLAGS=-DCTRLGEN_COEFFICIENTS
-          bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets_coefficients.txt
-          amb_flux3/fl amb_selfsensing4/flat_x1_x3 amb_selfsensing4/flat_placed amb_selfsensing4/flat
-          amb_liftoff4/flat_track amb_switching_axis/adaptive)
+          bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets_coefficients.txt)
 set_tests_properties(target_cost_coefficients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)

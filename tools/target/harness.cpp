@@ -3,7 +3,7 @@
 // the law's step() kCalls times from states of the spec's operating region,
 // its memory carried over from call to call (prepared for the period where
 // the law has prepare()), parameters and gains in RAM (so that they are
-// loaded, as in firmware that can change them). Every call goes
+// loaded, as in firmware that can change them: see main()). Every call goes
 // through measured(), which target_cost.sh finds in the trace; the states are
 // prepared outside it.
 //
@@ -11,7 +11,9 @@
 // -DCTRLGEN_HEADER='"amb_flux3/fl.hpp"' [-DCTRLGEN_SCALAR=double]
 // [-DCTRLGEN_COEFFICIENTS: step() with the law's parameter-only coefficients
 // computed ahead, law::coefficients(params, gains) once before the loop, in RAM
-// as firmware that tunes its parameters keeps them]; with
+// as firmware that tunes its parameters keeps them] [-DCTRLGEN_CONSTANT_PARAMETERS:
+// the parameters and gains `const`, which the compiler folds into the code, as
+// in firmware whose parameters are fixed when it is built]; with
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
 // count, to validate the counting.
 #include <cstdint>
@@ -146,8 +148,13 @@ spec::StateVector<Scalar> region(Sequence& s) {
     return x;
 }
 
+#ifdef CTRLGEN_CONSTANT_PARAMETERS
+const spec::Params<Scalar> params;
+const law::Gains<Scalar> gains;
+#else
 spec::Params<Scalar> params;
 law::Gains<Scalar> gains;
+#endif
 law::ControllerMemory<Scalar> memory{};
 law::Measurements<Scalar> measurement;
 // What firmware uses of a call: the inputs and the mode (the signals are
@@ -174,6 +181,14 @@ __attribute__((noinline)) void measured() {
 int main() {
     Sequence s;
     float sum = 0;
+#ifndef CTRLGEN_CONSTANT_PARAMETERS
+    // Firmware that can change its parameters writes them somewhere. Without
+    // a write, GCC sees that these globals of this file keep their initial
+    // values, makes them read-only and folds them into the law (fl: 56
+    // estimated cycles folded, 83 loaded): a write it cannot rule out (sink
+    // is volatile, and never negative) keeps them in RAM.
+    if (sink < 0) params = spec::Params<Scalar>{}, gains = law::Gains<Scalar>{};
+#endif
     // What firmware does before its control loop: a law with linear states
     // computes their discretisation for the period here, not in a call.
     law::prepare(memory, Scalar(5e-5));
