@@ -73,22 +73,22 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 54 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 50 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
     Control<Scalar> out{};
-    const Scalar v_y1 = -(Scalar(2)*c.alpha_y1_0/(p.Ag*p.N*p.mu0))*(p.s0 - x[0])*x[2];
-    const Scalar v_y2 = -(Scalar(2)*c.alpha_y2_0/(p.Ag*p.N*p.mu0))*(p.s0 + x[0])*x[3];
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t0 = Scalar(0.5)*p.N*p.N*p.Ag*p.mu0;
-    const Scalar t1 = Scalar(4)*p.R/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0);
-    const Scalar t2 = p.s0 - x[0];
+    const Scalar t0 = p.s0 - x[0];
+    const Scalar v_y1 = -(Scalar(2)*c.alpha_y1_0/(p.Ag*p.N*p.mu0))*t0*x[2];
+    const Scalar t1 = Scalar(0.5)*p.N*p.N*p.Ag*p.mu0;
+    const Scalar t2 = Scalar(4)*p.R/(p.Ag*p.Ag*p.N*p.N*p.N*p.mu0*p.mu0);
     const Scalar t3 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    out.u[0] = t0*(t1*t2*t2*x[2] + t3*x[1]*x[2] + v_y1)/t2;
+    out.u[0] = t1*(t2*t0*t0*x[2] + t3*x[1]*x[2] + v_y1)/t0;
     const Scalar t4 = p.s0 + x[0];
-    out.u[1] = t0*(t1*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
+    const Scalar v_y2 = -(Scalar(2)*c.alpha_y2_0/(p.Ag*p.N*p.mu0))*t4*x[3];
+    out.u[1] = t1*(t2*t4*t4*x[3] - t3*x[1]*x[3] + v_y2)/t4;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -173,20 +173,20 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 32 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 28 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
     static_cast<void>(c);
     Control<Scalar> out{};
-    const Scalar v_y1 = -k.k0*(p.s0 - x[0])*x[2];
-    const Scalar v_y2 = -k.k1*(p.s0 + x[0])*x[3];
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     const Scalar t0 = p.s0 - x[0];
+    const Scalar v_y1 = -k.k0*t0*x[2];
     out.u[0] = k.k2*(k.k3*t0*t0*x[2] + k.k4*x[1]*x[2] + v_y1)/t0;
     const Scalar t1 = p.s0 + x[0];
+    const Scalar v_y2 = -k.k1*t1*x[3];
     out.u[1] = k.k2*(k.k3*t1*t1*x[3] - k.k4*x[1]*x[3] + v_y2)/t1;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

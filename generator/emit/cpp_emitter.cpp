@@ -343,22 +343,95 @@ public:
         for (size_t i = 0; i + 1 < law_.modes.size(); ++i)
             for (const ex& g : law_.modes[i].guards)
                 if (!special(g)) common.push_back(node(g));
-        top_->plan(common);
+        const std::vector<std::vector<size_t>> groups = signals_ ? std::vector<std::vector<size_t>>{} : independent_inputs();
+        std::vector<int> planned = common;
+        if (groups.size() > 1)  // the inputs are printed in this block, with the signals
+            for (const ex& u : law_.modes.back().outputs) planned.push_back(node(u));
+        top_->plan(planned);
         std::set<std::string> later;
         for (const Signal& sig : law_.signals) later.insert(sig.name);
         top_->print_later(later);
         std::string body;
-        for (size_t i = 0; i < reported.size(); ++i) {
+        auto print_signal = [&](size_t i) {
             const std::string text = top_->expression(common[i]);
             body += top_->take_lines();
             body += statement(indent_, "const Scalar " + reported[i]->name + " = ", text, ";");
             top_->printed(reported[i]->name);
             if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
+        };
+        if (groups.size() > 1) {
+            // Inputs that share no signal (the x and the y bearings' coils of
+            // amb_voltage4) computed one group after the other, each group's
+            // signals and then its inputs: what one group keeps for its
+            // inputs is not live while the other's is computed.
+            const Mode& mode = law_.modes.back();
+            if (!mode.doc.empty()) body += indent_ + "// " + mode.name + ": " + mode.doc + "\n";
+            body += indent_ + "out.mode = Mode::" + mode.name + ";\n";
+            std::vector<bool> printed(reported.size(), false);
+            for (const std::vector<size_t>& inputs : groups) {
+                const std::set<std::string> uses = signals_used_by(inputs);
+                for (size_t i = 0; i < reported.size(); ++i)
+                    if (!printed[i] && uses.count(reported[i]->name)) print_signal(i), printed[i] = true;
+                for (size_t j : inputs) {
+                    const std::string text = top_->expression(node(mode.outputs[j]));
+                    body += top_->take_lines();
+                    body += statement(indent_, fmt::format("out.u[{}] = ", j), text, ";");
+                }
+            }
+            operations_ += top_->operations();
+            return body + mode_end(law_.modes.size() - 1, indent_);
         }
+        for (size_t i = 0; i < reported.size(); ++i) print_signal(i);
         for (const Decision& d : law_.decisions) body += decision(d);
         for (size_t i = 0; i < law_.modes.size(); ++i) body += mode(i);
         operations_ += top_->operations();
         return body;
+    }
+
+    // The signals the inputs `inputs` of the only mode use, directly or
+    // through other signals.
+    std::set<std::string> signals_used_by(const std::vector<size_t>& inputs) const {
+        std::map<std::string, const Signal*> by_name;
+        for (const Signal& sig : law_.signals) by_name[sig.name] = &sig;
+        std::set<std::string> used;
+        std::vector<ex> pending;
+        for (size_t j : inputs) pending.push_back(law_.modes.back().outputs[j]);
+        while (!pending.empty()) {
+            const ex e = pending.back();
+            pending.pop_back();
+            for (const ex& x : symbols_of(e)) {
+                const auto it = by_name.find(ex_to<symbol>(x).get_name());
+                if (it != by_name.end() && used.insert(it->first).second) pending.push_back(it->second->expr);
+            }
+        }
+        return used;
+    }
+
+    // The inputs of a law with one mode (no guards, no decisions) in groups
+    // that share no signal, each group in input order, the groups by their
+    // first input; one group where they all share.
+    std::vector<std::vector<size_t>> independent_inputs() const {
+        if (law_.modes.size() != 1 || !law_.decisions.empty() || law_.remembers_mode) return {};
+        const size_t n = law_.modes.back().outputs.size();
+        std::vector<std::set<std::string>> uses(n);
+        for (size_t j = 0; j < n; ++j) uses[j] = signals_used_by({j});
+        std::vector<size_t> group(n);
+        for (size_t j = 0; j < n; ++j) group[j] = j;
+        auto root = [&](size_t j) {
+            while (group[j] != j) j = group[j];
+            return j;
+        };
+        for (size_t a = 0; a < n; ++a)
+            for (size_t b = a + 1; b < n; ++b) {
+                bool shared = false;
+                for (const std::string& name : uses[a]) shared = shared || uses[b].count(name);
+                if (shared) group[std::max(root(a), root(b))] = std::min(root(a), root(b));
+            }
+        std::map<size_t, std::vector<size_t>> by_root;
+        for (size_t j = 0; j < n; ++j) by_root[root(j)].push_back(j);
+        std::vector<std::vector<size_t>> groups;
+        for (auto& [first, inputs] : by_root) groups.push_back(inputs);
+        return groups;
     }
 
     // Arithmetic operations and calls the statements print, every branch counted.
@@ -508,12 +581,19 @@ private:
         // is not (a division at a singular point, a NaN parameter) is a fault,
         // and a fault leaves the memory as it was: tested once, at the end,
         // before the mode is remembered (nothing before has an effect).
-        body += branch_indent + "if (!" + fault_test_ + ") {\n" + branch_indent + "    fault(out);\n" + branch_indent +
-                "    return out;\n" + branch_indent + "}\n";
+        body += mode_end(i, branch_indent);
+        if (!last) body += indent_ + "}\n";
+        return body;
+    }
+
+    // A mode's statements after its inputs: the fault test, the limits, the return.
+    std::string mode_end(size_t i, const std::string& branch_indent) {
+        const Mode& mode = law_.modes[i];
+        std::string body = branch_indent + "if (!" + fault_test_ + ") {\n" + branch_indent + "    fault(out);\n" + branch_indent +
+                           "    return out;\n" + branch_indent + "}\n";
         body += saturation(mode, branch_indent);
         if (law_.remembers_mode) body += branch_indent + "memory.mode = Mode::" + mode.name + ";\n";
         body += branch_indent + "return out;\n";
-        if (!last) body += indent_ + "}\n";
         return body;
     }
 
