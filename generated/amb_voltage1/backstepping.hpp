@@ -123,49 +123,47 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t12 = std::abs(s);
     const Scalar root = std::sqrt(t9*(t11 + t10)*t3*t3 + t9*(t12 + s)*t2*t2 + t0);
     out.root = root;
-    const Scalar t13 = ctrlgen::sign(s);
-    const Scalar t14 = Scalar(-0.5)*t13;
-    const Scalar t15 = Scalar(-0.5) + t14;
-    const Scalar t16 = p.eps - root;
-    const Scalar xi_star_u1 = t15*t16;
+    const Scalar t13 = Scalar(-0.5)*p.eps + Scalar(0.5)*root;
+    const Scalar t14 = ctrlgen::sign(s);
+    const Scalar t15 = Scalar(1) + t14;
+    const Scalar xi_star_u1 = t13*t15;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t17 = Scalar(0.5)*t13;
-    const Scalar t18 = Scalar(-0.5) + t17;
-    const Scalar xi_star_u2 = t18*t16;
+    const Scalar t16 = Scalar(1) - t14;
+    const Scalar xi_star_u2 = t13*t16;
     out.xi_star_u2 = xi_star_u2;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     out.df_star_dt = df_star_dt;
     const Scalar ds_dt = df_star_dt;
     out.ds_dt = ds_dt;
-    const Scalar t19 = Scalar(2)*t0*p.k;
-    const Scalar ds_dx2 = -t19*t5*t5*t5 - t19*t6*t6*t6;
+    const Scalar t17 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t17*t5*t5*t5 - t17*t6*t6*t6;
     out.ds_dx2 = ds_dx2;
-    const Scalar t20 = -p.eps;
-    const Scalar e_u1 = y[1] + t20 - xi_star_u1;
+    const Scalar t18 = -p.eps;
+    const Scalar e_u1 = y[1] + t18 - xi_star_u1;
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t7*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t21 = Scalar(1)/root;
-    const Scalar h_u1 = t15*t2*t21*ds_dt - (y[1] + t20)*p.R;
+    const Scalar t19 = Scalar(1)/root;
+    const Scalar h_u1 = Scalar(-0.5)*t15*t2*t19*ds_dt - (y[1] + t18)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t7*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar w_u1_x2 = ((Scalar(0.5) + t17)*t2*ds_dx2 - t12 + t10)*t21;
+    const Scalar w_u1_x2 = (Scalar(0.5)*t15*t2*ds_dx2 - t12 + t10)*t19;
     out.w_u1_x2 = w_u1_x2;
-    const Scalar e_u2 = y[2] + t20 - xi_star_u2;
+    const Scalar e_u2 = y[2] + t18 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = (Scalar(0.5) + t14)*t3*t21*ds_dt - (y[2] + t20)*p.R;
+    const Scalar h_u2 = Scalar(0.5)*t16*t3*t19*ds_dt - (y[2] + t18)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t8*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t18*t3*ds_dx2 + t11 + t10)*t21;
+    const Scalar w_u2_x2 = (Scalar(-0.5)*t16*t3*ds_dx2 + t11 + t10)*t19;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -209,31 +207,29 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t11 = std::abs(t10);
     const Scalar t12 = std::abs(s);
     const Scalar root = std::sqrt(t9*(t11 + t10)*t3*t3 + t9*(t12 + s)*t2*t2 + t0);
-    const Scalar t13 = ctrlgen::sign(s);
-    const Scalar t14 = Scalar(-0.5)*t13;
-    const Scalar t15 = Scalar(-0.5) + t14;
-    const Scalar t16 = p.eps - root;
-    const Scalar xi_star_u1 = t15*t16;
-    const Scalar t17 = Scalar(0.5)*t13;
-    const Scalar t18 = Scalar(-0.5) + t17;
-    const Scalar xi_star_u2 = t18*t16;
+    const Scalar t13 = Scalar(-0.5)*p.eps + Scalar(0.5)*root;
+    const Scalar t14 = ctrlgen::sign(s);
+    const Scalar t15 = Scalar(1) + t14;
+    const Scalar xi_star_u1 = t13*t15;
+    const Scalar t16 = Scalar(1) - t14;
+    const Scalar xi_star_u2 = t13*t16;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     const Scalar ds_dt = df_star_dt;
-    const Scalar t19 = Scalar(2)*t0*p.k;
-    const Scalar ds_dx2 = -t19*t5*t5*t5 - t19*t6*t6*t6;
-    const Scalar t20 = -p.eps;
-    const Scalar e_u1 = y[1] + t20 - xi_star_u1;
+    const Scalar t17 = Scalar(2)*t0*p.k;
+    const Scalar ds_dx2 = -t17*t5*t5*t5 - t17*t6*t6*t6;
+    const Scalar t18 = -p.eps;
+    const Scalar e_u1 = y[1] + t18 - xi_star_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t7*p.k;
-    const Scalar t21 = Scalar(1)/root;
-    const Scalar h_u1 = t15*t2*t21*ds_dt - (y[1] + t20)*p.R;
+    const Scalar t19 = Scalar(1)/root;
+    const Scalar h_u1 = Scalar(-0.5)*t15*t2*t19*ds_dt - (y[1] + t18)*p.R;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
-    const Scalar w_u1_x2 = ((Scalar(0.5) + t17)*t2*ds_dx2 - t12 + t10)*t21;
-    const Scalar e_u2 = y[2] + t20 - xi_star_u2;
+    const Scalar w_u1_x2 = (Scalar(0.5)*t15*t2*ds_dx2 - t12 + t10)*t19;
+    const Scalar e_u2 = y[2] + t18 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t8*p.k;
-    const Scalar h_u2 = (Scalar(0.5) + t14)*t3*t21*ds_dt - (y[2] + t20)*p.R;
+    const Scalar h_u2 = Scalar(0.5)*t16*t3*t19*ds_dt - (y[2] + t18)*p.R;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
-    const Scalar w_u2_x2 = (t18*t3*ds_dx2 + t11 + t10)*t21;
+    const Scalar w_u2_x2 = (Scalar(-0.5)*t16*t3*ds_dx2 + t11 + t10)*t19;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;
@@ -305,9 +301,10 @@ struct Coefficients {
     Scalar k4{};
     Scalar k5{};
     Scalar k6{};
+    Scalar k7{};
 };
 
-// The 7 parameter-only coefficients at p and c.
+// The 8 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -315,14 +312,15 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k0 = t0*p.k;
     k.k1 = Scalar(0.5)/p.k;
     k.k2 = t0;
-    k.k3 = Scalar(2)*t0*p.k;
-    k.k4 = -p.eps;
-    k.k5 = p.R + c.c_u1;
-    k.k6 = p.R + c.c_u2;
+    k.k3 = Scalar(-0.5)*p.eps;
+    k.k4 = Scalar(2)*t0*p.k;
+    k.k5 = -p.eps;
+    k.k6 = p.R + c.c_u1;
+    k.k7 = p.R + c.c_u2;
     return k;
 }
 
-// 148 operations (arithmetic and calls, every mode's branch counted).
+// 147 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -345,47 +343,45 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t9 = std::abs(s);
     const Scalar root = std::sqrt(k.k1*(t8 + t7)*t1*t1 + k.k1*(t9 + s)*t0*t0 + k.k2);
     out.root = root;
-    const Scalar t10 = ctrlgen::sign(s);
-    const Scalar t11 = Scalar(-0.5)*t10;
-    const Scalar t12 = Scalar(-0.5) + t11;
-    const Scalar t13 = p.eps - root;
-    const Scalar xi_star_u1 = t12*t13;
+    const Scalar t10 = k.k3 + Scalar(0.5)*root;
+    const Scalar t11 = ctrlgen::sign(s);
+    const Scalar t12 = Scalar(1) + t11;
+    const Scalar xi_star_u1 = t10*t12;
     out.xi_star_u1 = xi_star_u1;
-    const Scalar t14 = Scalar(0.5)*t10;
-    const Scalar t15 = Scalar(-0.5) + t14;
-    const Scalar xi_star_u2 = t15*t13;
+    const Scalar t13 = Scalar(1) - t11;
+    const Scalar xi_star_u2 = t10*t13;
     out.xi_star_u2 = xi_star_u2;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     out.df_star_dt = df_star_dt;
     const Scalar ds_dt = df_star_dt;
     out.ds_dt = ds_dt;
-    const Scalar ds_dx2 = -k.k3*t3*t3*t3 - k.k3*t4*t4*t4;
+    const Scalar ds_dx2 = -k.k4*t3*t3*t3 - k.k4*t4*t4*t4;
     out.ds_dx2 = ds_dx2;
-    const Scalar e_u1 = y[1] + k.k4 - xi_star_u1;
+    const Scalar e_u1 = y[1] + k.k5 - xi_star_u1;
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t16 = Scalar(1)/root;
-    const Scalar h_u1 = t12*t0*t16*ds_dt - (y[1] + k.k4)*p.R;
+    const Scalar t14 = Scalar(1)/root;
+    const Scalar h_u1 = Scalar(-0.5)*t12*t0*t14*ds_dt - (y[1] + k.k5)*p.R;
     out.h_u1 = h_u1;
-    const Scalar own_u1 = -k.k5*e_u1 - h_u1;
+    const Scalar own_u1 = -k.k6*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_x2 = -(Scalar(2)*y[1] - e_u1)*t5*p.k;
     out.g_u1_x2 = g_u1_x2;
-    const Scalar w_u1_x2 = ((Scalar(0.5) + t14)*t0*ds_dx2 - t9 + t7)*t16;
+    const Scalar w_u1_x2 = (Scalar(0.5)*t12*t0*ds_dx2 - t9 + t7)*t14;
     out.w_u1_x2 = w_u1_x2;
-    const Scalar e_u2 = y[2] + k.k4 - xi_star_u2;
+    const Scalar e_u2 = y[2] + k.k5 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = (Scalar(0.5) + t11)*t1*t16*ds_dt - (y[2] + k.k4)*p.R;
+    const Scalar h_u2 = Scalar(0.5)*t13*t1*t14*ds_dt - (y[2] + k.k5)*p.R;
     out.h_u2 = h_u2;
-    const Scalar own_u2 = -k.k6*e_u2 - h_u2;
+    const Scalar own_u2 = -k.k7*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_x2 = (Scalar(2)*y[2] - e_u2)*t6*p.k;
     out.g_u2_x2 = g_u2_x2;
-    const Scalar w_u2_x2 = (t15*t1*ds_dx2 + t8 + t7)*t16;
+    const Scalar w_u2_x2 = (Scalar(-0.5)*t13*t1*ds_dx2 + t8 + t7)*t14;
     out.w_u2_x2 = w_u2_x2;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     out.f_e = f_e;
@@ -408,7 +404,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 136 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 135 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -428,29 +424,27 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t8 = std::abs(t7);
     const Scalar t9 = std::abs(s);
     const Scalar root = std::sqrt(k.k1*(t8 + t7)*t1*t1 + k.k1*(t9 + s)*t0*t0 + k.k2);
-    const Scalar t10 = ctrlgen::sign(s);
-    const Scalar t11 = Scalar(-0.5)*t10;
-    const Scalar t12 = Scalar(-0.5) + t11;
-    const Scalar t13 = p.eps - root;
-    const Scalar xi_star_u1 = t12*t13;
-    const Scalar t14 = Scalar(0.5)*t10;
-    const Scalar t15 = Scalar(-0.5) + t14;
-    const Scalar xi_star_u2 = t15*t13;
+    const Scalar t10 = k.k3 + Scalar(0.5)*root;
+    const Scalar t11 = ctrlgen::sign(s);
+    const Scalar t12 = Scalar(1) + t11;
+    const Scalar xi_star_u1 = t10*t12;
+    const Scalar t13 = Scalar(1) - t11;
+    const Scalar xi_star_u2 = t10*t13;
     const Scalar df_star_dt = Scalar(4934692.3828125)*memory.xk1 + Scalar(7895507.8125)*memory.xk2 - Scalar(43120000)*
             y[0];
     const Scalar ds_dt = df_star_dt;
-    const Scalar ds_dx2 = -k.k3*t3*t3*t3 - k.k3*t4*t4*t4;
-    const Scalar e_u1 = y[1] + k.k4 - xi_star_u1;
+    const Scalar ds_dx2 = -k.k4*t3*t3*t3 - k.k4*t4*t4*t4;
+    const Scalar e_u1 = y[1] + k.k5 - xi_star_u1;
     const Scalar phi_u1 = (y[1] + p.eps + xi_star_u1)*t5*p.k;
-    const Scalar t16 = Scalar(1)/root;
-    const Scalar h_u1 = t12*t0*t16*ds_dt - (y[1] + k.k4)*p.R;
-    const Scalar own_u1 = -k.k5*e_u1 - h_u1;
-    const Scalar w_u1_x2 = ((Scalar(0.5) + t14)*t0*ds_dx2 - t9 + t7)*t16;
-    const Scalar e_u2 = y[2] + k.k4 - xi_star_u2;
+    const Scalar t14 = Scalar(1)/root;
+    const Scalar h_u1 = Scalar(-0.5)*t12*t0*t14*ds_dt - (y[1] + k.k5)*p.R;
+    const Scalar own_u1 = -k.k6*e_u1 - h_u1;
+    const Scalar w_u1_x2 = (Scalar(0.5)*t12*t0*ds_dx2 - t9 + t7)*t14;
+    const Scalar e_u2 = y[2] + k.k5 - xi_star_u2;
     const Scalar phi_u2 = -(y[2] + p.eps + xi_star_u2)*t6*p.k;
-    const Scalar h_u2 = (Scalar(0.5) + t11)*t1*t16*ds_dt - (y[2] + k.k4)*p.R;
-    const Scalar own_u2 = -k.k6*e_u2 - h_u2;
-    const Scalar w_u2_x2 = (t15*t1*ds_dx2 + t8 + t7)*t16;
+    const Scalar h_u2 = Scalar(0.5)*t13*t1*t14*ds_dt - (y[2] + k.k5)*p.R;
+    const Scalar own_u2 = -k.k7*e_u2 - h_u2;
+    const Scalar w_u2_x2 = (Scalar(-0.5)*t13*t1*ds_dx2 + t8 + t7)*t14;
     const Scalar f_e = e_u1*phi_u1 + e_u2*phi_u2;
     const Scalar qb_x2 = -e_u1*w_u1_x2 - e_u2*w_u2_x2;
     const Scalar qw_x2 = Scalar(-0.49865390675514)*f_e + Scalar(0.25)*qb_x2;

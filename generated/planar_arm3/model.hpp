@@ -259,7 +259,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 806 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 812 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -356,88 +356,91 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t66 = t65*t65;
     const Scalar t67 = t64*t41*t43 - t60*t40*t34 + t39*t66*t50 + t20*t63*t53 + t59 + p.fv*x[5] - u[2];
     const Scalar t68 = t67*t41*t46*t43 - t64*t43;
-    const Scalar t69 = Scalar(1) - Scalar(2)*t27*t34;
-    const Scalar t70 = Scalar(1) - t27*t34;
+    const Scalar t69 = Scalar(-2)*t27*t34;
+    const Scalar t70 = Scalar(1) + t69;
     const Scalar t71 = -t20*t53;
     const Scalar t72 = Scalar(2)*t62*t40*t34 + t71;
-    const Scalar t73 = Scalar(2)*t41*t27*t62*t70*t43*t34 + t27*t72*t34 - t62*t40*t34;
+    const Scalar t73 = t41*t27*t62*(Scalar(2) + t69)*t43*t34 + t27*t72*t34 - t62*t40*t34;
     const Scalar t74 = t43*t43;
     const Scalar t75 = t20*t51*t52*t22;
     const Scalar t76 = t56*t3;
     const Scalar t77 = t75 + t17*t54*t18*x[4] + t76 + t8;
     const Scalar t78 = -t56*t3;
-    const Scalar t79 = t60*t62*t69*t34 + t77*t27*t34 + (t19 + t23)*t63 + t78 + t36;
+    const Scalar t79 = t60*t62*t70*t34 + t77*t27*t34 + (t19 + t23)*t63 + t78 + t36;
     const Scalar t80 = t34*t34;
     const Scalar t81 = -t20*t63*t22;
-    const Scalar t82 = Scalar(2)*t67*(t41*t73*t43 - t27*t62*t70*t42*t74*t34 + t62*t44*t80 - t40*t72*t34)*t46 - t64*t73*
-            t43 + t79*t41*t43 + t60*t72*t34 - t77*t40*t34 + t81 + t8;
-    const Scalar t83 = t67*t73*t46*t43 - Scalar(2)*t64*t27*t62*t70*t74*t34 + t79*t43 - t41*t82*t46*t43;
-    out(3, 1) = t68*t62*t69*t34 - t83*t27*t34 + t67*t72*t46*t34 - Scalar(2)*t60*t62*t80 + t77*t34 - t40*t82*t46*t34;
-    const Scalar t84 = t39*t50;
-    const Scalar t85 = t61 + t84;
-    const Scalar t86 = Scalar(2)*t27*t85*t34 + t71 - t24*t50;
-    const Scalar t87 = Scalar(1) - Scalar(2)*t40*t34;
-    const Scalar t88 = t39*t49*t25*x[5];
-    const Scalar t89 = t88 + t75 + t8;
-    const Scalar t90 = t20*t27*t34;
-    const Scalar t91 = -p.l1*p.lc3*p.m3;
-    const Scalar t92 = Scalar(-2)*p.l2*p.lc3*p.m3;
-    const Scalar t93 = (t90 + t91)*t53 + (t39*t27*t34 + t92)*t50;
-    const Scalar t94 = Scalar(2)*t93*t27*t34 + t24*t50;
-    const Scalar t95 = t41*t94*t43 + (t90 - t40*(t30*t27*t34 + t91)*t34)*t53 -
-            (t40*(t24*t27*t34 + t92)*t34 - t39*t27*t34 + t39)*t50;
-    const Scalar t96 = t60*t86*t34 - t89*t27*t34 + t88 + t81 + t8;
-    const Scalar t97 = Scalar(2)*((t93*t27*t34 + t84)*t42*t74 - t41*t95*t43 + t40*t85*t87*t34 + t85*t44*t80)*t67*t46 +
-            t64*t95*t43 - t96*t41*t43 - t60*t85*t87*t34 - t89*t40*t34 - t39*t66*t25 + t81 + t8;
-    const Scalar t98 = t64*t94*t74 - t67*t95*t46*t43 - t96*t43 - t41*t97*t46*t43;
-    out(3, 2) = -t68*t86*t34 - t67*t85*t87*t46*t34 - Scalar(2)*t60*t85*t80 + t89*t34 - t27*t98*t34 - t40*t97*t46*t34;
-    const Scalar t99 = t29*t55*x[4];
-    const Scalar t100 = t24*t50*x[5];
-    const Scalar t101 = -p.fv;
-    const Scalar t102 = (t30*x[4] + t30*x[5])*t53 + t99 + t100 + t101;
-    const Scalar t103 = Scalar(2)*t62*x[3];
-    const Scalar t104 = -t24*t50*x[5];
-    const Scalar t105 = t27*t102*t34 + t103 + t104;
-    const Scalar t106 = (-t24*x[3] - t24*x[4])*t50;
-    const Scalar t107 = -t30*t53*x[3];
-    out(3, 3) = (((t41*t105*t43 - Scalar(2)*t40*t102*t34 + t106 + t107)*t27*t34 + t40*(Scalar(-2)*t62*x[3] + t100)*t34)*
-            t41*t43 + (t40*t102*t34 + (t24*x[3] + t24*x[4])*t50 + t30*t53*x[3])*t40*t34)*t46 - t105*t27*t43*t34 + t102*
+    const Scalar t82 = Scalar(2)*t67*
+            (t41*t73*t43 - t27*t62*(Scalar(1) - t27*t34)*t42*t74*t34 + t62*t44*t80 - t40*t72*t34)*t46 - t64*t73*t43 +
+            t79*t41*t43 + t60*t72*t34 - t77*t40*t34 + t81 + t8;
+    const Scalar t83 = t67*t73*t46*t43 + t64*t27*t62*(Scalar(-2) + Scalar(2)*t27*t34)*t74*t34 + t79*t43 - t41*t82*t46*
+            t43;
+    out(3, 1) = t68*t62*t70*t34 - t83*t27*t34 + t67*t72*t46*t34 - Scalar(2)*t60*t62*t80 + t77*t34 - t40*t82*t46*t34;
+    const Scalar t84 = t24*t50;
+    const Scalar t85 = t27*(t30*t53 + t84)*t34 + t71 - t24*t50;
+    const Scalar t86 = t39*t50;
+    const Scalar t87 = t61 + t86;
+    const Scalar t88 = Scalar(1) - Scalar(2)*t40*t34;
+    const Scalar t89 = t39*t49*t25*x[5];
+    const Scalar t90 = t89 + t75 + t8;
+    const Scalar t91 = t20*t27*t34;
+    const Scalar t92 = -p.l1*p.lc3*p.m3;
+    const Scalar t93 = Scalar(-2)*p.l2*p.lc3*p.m3;
+    const Scalar t94 = (t91 + t92)*t53 + (t39*t27*t34 + t93)*t50;
+    const Scalar t95 = Scalar(2)*t94*t27*t34 + t84;
+    const Scalar t96 = t41*t95*t43 + (t91 - t40*(t30*t27*t34 + t92)*t34)*t53 -
+            (t40*(t24*t27*t34 + t93)*t34 - t39*t27*t34 + t39)*t50;
+    const Scalar t97 = t60*t85*t34 - t90*t27*t34 + t89 + t81 + t8;
+    const Scalar t98 = Scalar(2)*((t94*t27*t34 + t86)*t42*t74 - t41*t96*t43 + t40*t87*t88*t34 + t87*t44*t80)*t67*t46 +
+            t64*t96*t43 - t97*t41*t43 - t60*t87*t88*t34 - t90*t40*t34 - t39*t66*t25 + t81 + t8;
+    const Scalar t99 = t64*t95*t74 - t67*t96*t46*t43 - t97*t43 - t41*t98*t46*t43;
+    out(3, 2) = -t68*t85*t34 - t67*t87*t88*t46*t34 - Scalar(2)*t60*t87*t80 + t90*t34 - t27*t99*t34 - t40*t98*t46*t34;
+    const Scalar t100 = t29*t55*x[4];
+    const Scalar t101 = t24*t50*x[5];
+    const Scalar t102 = -p.fv;
+    const Scalar t103 = (t30*x[4] + t30*x[5])*t53 + t100 + t101 + t102;
+    const Scalar t104 = Scalar(2)*t62*x[3];
+    const Scalar t105 = -t24*t50*x[5];
+    const Scalar t106 = t27*t103*t34 + t104 + t105;
+    const Scalar t107 = (-t24*x[3] - t24*x[4])*t50;
+    const Scalar t108 = -t30*t53*x[3];
+    out(3, 3) = (((t41*t106*t43 - Scalar(2)*t40*t103*t34 + t107 + t108)*t27*t34 + t40*(Scalar(-2)*t62*x[3] + t101)*t34)*
+            t41*t43 + (t40*t103*t34 + (t24*x[3] + t24*x[4])*t50 + t30*t53*x[3])*t40*t34)*t46 - t106*t27*t43*t34 + t103*
             t34;
-    const Scalar t108 = (t20*x[3] + t20*x[4] + t20*x[5])*t53;
-    const Scalar t109 = (t17*x[3] + t17*x[4])*t55 + t108 + t39*t50*x[5];
-    const Scalar t110 = Scalar(2)*t109*t27*t34 + t104 + p.fv;
-    const Scalar t111 = t41*t110*t43;
-    const Scalar t112 = t39*x[3];
-    const Scalar t113 = t39*x[4];
-    out(3, 4) = (((t111 - Scalar(4)*t109*t40*t34 + t106)*t27*t34 + t40*(t100 + t101)*t34)*t41*t43 + Scalar(2)*
-            (t109*t40*t34 + (t112 + t113)*t50)*t40*t34)*t46 + Scalar(2)*t109*t34 - t27*t110*t43*t34;
-    const Scalar t114 = t112 + t113 + t39*x[5];
-    const Scalar t115 = t108 + t114*t50;
-    const Scalar t116 = t115*t27*t34 - t114*t50;
-    const Scalar t117 = Scalar(2)*t116*t41*t43;
-    out(3, 5) = (t41*(t27*(t117 - Scalar(4)*t115*t40*t34 + t101)*t34 + Scalar(2)*t40*t114*t34*t50)*t43 + t40*
-            (Scalar(2)*t115*t40*t34 + p.fv)*t34)*t46 - Scalar(2)*t116*t27*t43*t34 + Scalar(2)*t115*t34;
-    const Scalar t118 = t47*t0 + t76 + t8;
-    const Scalar t119 = t118*t27*t34 + t78 + t36;
-    const Scalar t120 = t119*t41*t43 - t118*t40*t34 + t8;
-    out(4, 0) = -t120*t41*t46*t43 + t119*t43;
+    const Scalar t109 = (t20*x[3] + t20*x[4] + t20*x[5])*t53;
+    const Scalar t110 = (t17*x[3] + t17*x[4])*t55 + t109 + t39*t50*x[5];
+    const Scalar t111 = Scalar(2)*t110*t27*t34 + t105 + p.fv;
+    const Scalar t112 = t41*t111*t43;
+    const Scalar t113 = t39*x[3];
+    const Scalar t114 = t39*x[4];
+    out(3, 4) = (((t112 - Scalar(4)*t110*t40*t34 + t107)*t27*t34 + t40*(t101 + t102)*t34)*t41*t43 + Scalar(2)*
+            (t110*t40*t34 + (t113 + t114)*t50)*t40*t34)*t46 + Scalar(2)*t110*t34 - t27*t111*t43*t34;
+    const Scalar t115 = t113 + t114 + t39*x[5];
+    const Scalar t116 = t109 + t115*t50;
+    const Scalar t117 = t116*t27*t34 - t115*t50;
+    const Scalar t118 = Scalar(2)*t117*t41*t43;
+    out(3, 5) = (t41*(t27*(t118 - Scalar(4)*t116*t40*t34 + t102)*t34 + Scalar(2)*t40*t115*t34*t50)*t43 + t40*
+            (Scalar(2)*t116*t40*t34 + p.fv)*t34)*t46 - Scalar(2)*t117*t27*t43*t34 + Scalar(2)*t116*t34;
+    const Scalar t119 = t47*t0 + t76 + t8;
+    const Scalar t120 = t119*t27*t34 + t78 + t36;
+    const Scalar t121 = t120*t41*t43 - t119*t40*t34 + t8;
+    out(4, 0) = -t121*t41*t46*t43 + t120*t43;
     out(4, 1) = t83;
-    out(4, 2) = t98;
-    const Scalar t121 = t99 + t30*t52*t53 + t100 + t101;
-    const Scalar t122 = t27*t121*t34 + t103 + t104;
-    const Scalar t123 = -t24*t65*t50;
-    const Scalar t124 = t41*t122*t43 - t40*t121*t34 + t123 + t107;
-    out(4, 3) = -t124*t41*t46*t43 + t122*t43;
-    const Scalar t125 = t111 - Scalar(2)*t109*t40*t34 + t123;
-    out(4, 4) = -t125*t41*t46*t43 + t110*t43;
-    const Scalar t126 = t117 - Scalar(2)*t115*t40*t34 + t101;
-    out(4, 5) = Scalar(2)*t116*t43 - t41*t126*t46*t43;
-    out(5, 0) = t120*t46;
+    out(4, 2) = t99;
+    const Scalar t122 = t100 + t30*t52*t53 + t101 + t102;
+    const Scalar t123 = t27*t122*t34 + t104 + t105;
+    const Scalar t124 = -t24*t65*t50;
+    const Scalar t125 = t41*t123*t43 - t40*t122*t34 + t124 + t108;
+    out(4, 3) = -t125*t41*t46*t43 + t123*t43;
+    const Scalar t126 = t112 - Scalar(2)*t110*t40*t34 + t124;
+    out(4, 4) = -t126*t41*t46*t43 + t111*t43;
+    const Scalar t127 = t118 - Scalar(2)*t116*t40*t34 + t102;
+    out(4, 5) = Scalar(2)*t117*t43 - t41*t127*t46*t43;
+    out(5, 0) = t121*t46;
     out(5, 1) = t82*t46;
-    out(5, 2) = t97*t46;
-    out(5, 3) = t124*t46;
-    out(5, 4) = t125*t46;
-    out(5, 5) = t126*t46;
+    out(5, 2) = t98*t46;
+    out(5, 3) = t125*t46;
+    out(5, 4) = t126*t46;
+    out(5, 5) = t127*t46;
     return out;
 }
 

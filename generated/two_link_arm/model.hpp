@@ -168,7 +168,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 289 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 322 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -188,51 +188,55 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t3 = Scalar(1.5)*p.g0*p.l2*p.m2;
     const Scalar t4 = x[0] + x[1];
     const Scalar t5 = std::sin(t4);
-    const Scalar t6 = p.l2*p.l2;
-    const Scalar t7 = Scalar(3)*p.l1*p.l2*p.m2;
-    const Scalar t8 = std::cos(x[1]);
-    const Scalar t9 = t7*t8;
-    const Scalar t10 = Scalar(2)*t6*p.m2 + t9;
-    const Scalar t11 = p.l1*p.l1;
-    const Scalar t12 = (t11*p.m1 + Scalar(3)*t11*p.m2 + t6*p.m2) + t9;
-    const Scalar t13 = Scalar(1)/t12;
-    const Scalar t14 = t13*t10*t10 - Scalar(4)*t6*p.m2;
-    const Scalar t15 = (Scalar(3)*p.g0*p.l2*p.m2)*t5;
-    const Scalar t16 = Scalar(1)/t14;
-    const Scalar t17 = t3*t5;
-    out(2, 0) = ((-t1*t2 - t3*t5)*t10*t13 + t15)*t10*t16*t13 + (t1*t2 + t17)*t13;
-    const Scalar t18 = p.l1*p.l2*p.m2;
-    const Scalar t19 = t18*t10*t13;
-    const Scalar t20 = t19 - p.l1*p.l2*p.m2;
-    const Scalar t21 = Scalar(4.5)*p.l1*p.l2*p.m2;
-    const Scalar t22 = Scalar(2)*x[2] + x[3];
-    const Scalar t23 = std::sin(x[1]);
-    const Scalar t24 = std::cos(x[0]);
-    const Scalar t25 = std::cos(t4);
-    const Scalar t26 = x[2]*x[2];
-    const Scalar t27 = p.g0*p.l2*p.m2;
-    const Scalar t28 = t18*t22*t23*x[3] - (t0*p.g0)*t24 - t27*t25 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
-    const Scalar t29 = Scalar(6)*p.l1*p.l2*p.m2;
-    const Scalar t30 = Scalar(6)*p.g0*p.l2*p.m2;
-    const Scalar t31 = Scalar(12)*p.fv;
-    const Scalar t32 = (t19 - Scalar(2)*p.l1*p.l2*p.m2)*t10*
-            (Scalar(3)*t28*t10*t13 + t29*t26*t23 + t30*t25 + t31*x[3] - Scalar(12)*u[1])*t16*t13*t23 - Scalar(3)*t20*
-            t28*t13*t23 - (t18*t22*t8*x[3] + t27*t5)*t10*t13 - (Scalar(2)*p.l1*p.l2*p.m2)*t26*t8 +
-            (Scalar(2)*p.g0*p.l2*p.m2)*t5;
-    out(2, 1) = t20*
-            ((-t21*t22*t23*x[3] + (Scalar(4.5)*t0*p.g0)*t24 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t25 + (Scalar(9)*p.fv)*
-            x[2] - Scalar(9)*u[0])*t10*t13 - (Scalar(9)*p.l1*p.l2*p.m2)*t26*t23 - (Scalar(9)*p.g0*p.l2*p.m2)*t25 -
-            (Scalar(18)*p.fv)*x[3] + Scalar(18)*u[1])*t16*t13*t23 + ((Scalar(1.5)*p.l1*p.l2*p.m2)*t22*t8*x[3] + t17)*
-            t13 + t21*t28*t13*t13*t23 + Scalar(1.5)*t10*t32*t16*t13;
-    out(2, 2) = ((-t7*t23*x[3] + Scalar(3)*p.fv)*t10*t13 - t29*t23*x[2])*t10*t16*t13 + (t7*t23*x[3] - Scalar(3)*p.fv)*
-            t13;
-    const Scalar t33 = x[2] + x[3];
-    const Scalar t34 = Scalar(-6)*p.fv;
-    out(2, 3) = (-t7*t10*t33*t13*t23 + t34)*t10*t16*t13 + t7*t33*t13*t23;
-    out(3, 0) = (t10*((Scalar(3)*t0*p.g0)*t2 + t15)*t13 - t30*t5)*t16;
-    out(3, 1) = Scalar(-3)*t32*t16;
-    out(3, 2) = (t10*(t29*t23*x[3] + t34)*t13 + (Scalar(12)*p.l1*p.l2*p.m2)*t23*x[2])*t16;
-    out(3, 3) = (t29*t10*t33*t13*t23 + t31)*t16;
+    const Scalar t6 = -t3*t5;
+    const Scalar t7 = p.l2*p.l2;
+    const Scalar t8 = Scalar(3)*p.l1*p.l2*p.m2;
+    const Scalar t9 = std::cos(x[1]);
+    const Scalar t10 = t8*t9;
+    const Scalar t11 = Scalar(2)*t7*p.m2 + t10;
+    const Scalar t12 = p.l1*p.l1;
+    const Scalar t13 = (t12*p.m1 + Scalar(3)*t12*p.m2 + t7*p.m2) + t10;
+    const Scalar t14 = Scalar(1)/t13;
+    const Scalar t15 = t14*t11*t11 - Scalar(4)*t7*p.m2;
+    const Scalar t16 = (Scalar(3)*p.g0*p.l2*p.m2)*t5;
+    const Scalar t17 = Scalar(1)/t15;
+    const Scalar t18 = t3*t5;
+    out(2, 0) = ((-t1*t2 + t6)*t11*t14 + t16)*t11*t17*t14 + (t1*t2 + t18)*t14;
+    const Scalar t19 = p.l1*p.l2*p.m2;
+    const Scalar t20 = t19*t11*t14;
+    const Scalar t21 = t20 - p.l1*p.l2*p.m2;
+    const Scalar t22 = Scalar(4.5)*p.l1*p.l2*p.m2;
+    const Scalar t23 = Scalar(2)*x[2] + x[3];
+    const Scalar t24 = std::sin(x[1]);
+    const Scalar t25 = std::cos(x[0]);
+    const Scalar t26 = std::cos(t4);
+    const Scalar t27 = Scalar(9)*p.l1*p.l2*p.m2;
+    const Scalar t28 = x[2]*x[2];
+    const Scalar t29 = Scalar(9)*p.g0*p.l2*p.m2;
+    const Scalar t30 = Scalar(18)*p.fv;
+    const Scalar t31 = Scalar(1.5)*p.l1*p.l2*p.m2;
+    const Scalar t32 = t19*t23*t24*x[3] - (t0*p.g0)*t25 - (p.g0*p.l2*p.m2)*t26 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
+    const Scalar t33 = t20 - Scalar(2)*p.l1*p.l2*p.m2;
+    out(2, 1) = t21*
+            ((-t22*t23*t24*x[3] + (Scalar(4.5)*t0*p.g0)*t25 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t26 + (Scalar(9)*p.fv)*
+            x[2] - Scalar(9)*u[0])*t11*t14 - t27*t28*t24 - t29*t26 - t30*x[3] + Scalar(18)*u[1])*t17*t14*t24 +
+            (t31*t23*t9*x[3] + t18)*t14 + t22*t32*t14*t14*t24 + t11*
+            (t33*t11*(Scalar(4.5)*t32*t11*t14 + t27*t28*t24 + t29*t26 + t30*x[3] - Scalar(18)*u[1])*t17*t14*t24 -
+            Scalar(4.5)*t21*t32*t14*t24 + (-t31*t23*t9*x[3] + t6)*t11*t14 - t8*t28*t9 + t16)*t17*t14;
+    const Scalar t34 = Scalar(6)*p.l1*p.l2*p.m2;
+    out(2, 2) = ((-t8*t24*x[3] + Scalar(3)*p.fv)*t11*t14 - t34*t24*x[2])*t11*t17*t14 + (t8*t24*x[3] - Scalar(3)*p.fv)*
+            t14;
+    const Scalar t35 = x[2] + x[3];
+    const Scalar t36 = Scalar(-6)*p.fv;
+    out(2, 3) = (-t8*t11*t35*t14*t24 + t36)*t11*t17*t14 + t8*t35*t14*t24;
+    const Scalar t37 = -(Scalar(6)*p.g0*p.l2*p.m2)*t5;
+    out(3, 0) = (t11*((Scalar(3)*t0*p.g0)*t2 + t16)*t14 + t37)*t17;
+    out(3, 1) = (t33*
+            (Scalar(-9)*t32*t11*t14 - (Scalar(18)*p.l1*p.l2*p.m2)*t28*t24 - (Scalar(18)*p.g0*p.l2*p.m2)*t26 -
+            (Scalar(36)*p.fv)*x[3] + Scalar(36)*u[1])*t11*t17*t14*t24 + Scalar(9)*t21*t32*t14*t24 + t11*
+            (t8*t23*t9*x[3] + t16)*t14 + t34*t28*t9 + t37)*t17;
+    out(3, 2) = (t11*(t34*t24*x[3] + t36)*t14 + (Scalar(12)*p.l1*p.l2*p.m2)*t24*x[2])*t17;
+    out(3, 3) = (t34*t11*t35*t14*t24 + Scalar(12)*p.fv)*t17;
     return out;
 }
 

@@ -320,6 +320,14 @@ public:
         // Signals outside the Output are names for their expressions only.
         for (const Signal& sig : law.signals)
             if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
+        std::vector<ex> all;
+        for (const Signal& sig : law.signals)
+            if (sig.in_output) all.push_back(substituted(sig.expr));
+        for (const Mode& m : law.modes) {
+            for (const ex& u : m.outputs) all.push_back(substituted(u));
+            for (const ex& g : m.guards) all.push_back(substituted(g));
+        }
+        graph_.will_add(all);
     }
 
     // The body of evaluate() (signals stored) or of control() (`signals`
@@ -450,9 +458,16 @@ private:
     int node(const ex& e) {
         const auto known = nodes_.find(&ex_to<basic>(e));
         if (known != nodes_.end()) return known->second;
-        const int id = graph_.add(e.subs(inline_));
+        const int id = graph_.add(substituted(e));
         nodes_.emplace(&ex_to<basic>(e), id);
         return id;
+    }
+
+    // A law expression with the signals outside the Output replaced, made once.
+    const ex& substituted(const ex& e) {
+        const auto known = substituted_.find(&ex_to<basic>(e));
+        if (known != substituted_.end()) return known->second;
+        return substituted_.emplace(&ex_to<basic>(e), e.subs(inline_)).first->second;
     }
 
     // The signals the modes, their guards and the decisions use, directly or
@@ -628,6 +643,7 @@ private:
     const std::string fault_test_;
     std::unique_ptr<CppBlock> top_;
     std::map<const basic*, int> nodes_;  // keys: the law's own expressions, which outlive this
+    std::map<const basic*, ex> substituted_;
     lst inline_;
 };
 

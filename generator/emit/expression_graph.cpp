@@ -42,16 +42,40 @@ ExpressionGraph::ExpressionGraph(std::map<std::string, std::string> access, GiNa
     parameters_.insert("__pi");
 }
 
-int ExpressionGraph::add(const ex& e) {
-    if (const auto known = by_expression_.find(&ex_to<basic>(e)); known != by_expression_.end()) return known->second;
+const Term& ExpressionGraph::term_of(const ex& e) {
+    if (const auto known = terms_.find(&ex_to<basic>(e)); known != terms_.end()) return known->second;
     // Each definition replaced by the printed form of its own expression: one
     // subterm, which CSE computes once however many expressions use it.
     const ex printed = printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_);
     ex inlined = replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); });
     if (inlined.has(Pi)) inlined = inlined.subs(Pi == pi_in_code());
-    const int id = add(to_term(inlined));
-    by_expression_.emplace(&ex_to<basic>(e), id);
     added_.push_back(e);
+    return terms_.emplace(&ex_to<basic>(e), to_term(inlined)).first->second;
+}
+
+void ExpressionGraph::will_add(const std::vector<ex>& expressions) {
+    std::vector<const Term*> open;
+    for (const ex& e : expressions) open.push_back(&term_of(e));
+    std::set<std::string> seen;
+    while (!open.empty()) {
+        const Term& t = *open.back();
+        open.pop_back();
+        if (!seen.insert(t.key).second) continue;
+        if (t.op == Term::Op::add) unscaled_sums_.insert(t.key);
+        bool scaled = false;
+        if (t.op == Term::Op::mul)
+            for (const Term& a : t.args) scaled = scaled || (a.op == Term::Op::number && !abs(a.value).is_equal(numeric(1)));
+        for (const Term& a : t.args)
+            if (!(scaled && a.op == Term::Op::add)) open.push_back(&a);
+            else
+                for (const Term& b : a.args) open.push_back(&b);
+    }
+}
+
+int ExpressionGraph::add(const ex& e) {
+    if (const auto known = by_expression_.find(&ex_to<basic>(e)); known != by_expression_.end()) return known->second;
+    const int id = add(term_of(e));
+    by_expression_.emplace(&ex_to<basic>(e), id);
     return id;
 }
 
@@ -91,16 +115,25 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
     numeric coefficient = 1;
     const Term* sum = nullptr;
     std::vector<Term> others;
+    // The sum the number goes into: the first that no other expression uses
+    // as it is (of 1/2 (1 + sign s)(root - b), root - b, which both coils of
+    // a pair scale alike, where 1 + sign s is used as it is); else the first,
+    // unless the graph has it already (a gap, x - X0, that other terms divide
+    // by: one product by it is cheaper than a sum of its terms scaled).
+    for (const Term& a : product.args)
+        if (a.op == Term::Op::add && !unscaled_sums_.count(a.key) && !by_key_.count(a.key)) {
+            sum = &a;
+            break;
+        }
+    for (const Term& a : product.args)
+        if (!sum && a.op == Term::Op::add) sum = &a;
+    if (sum && by_key_.count(sum->key)) return std::nullopt;
     for (const Term& a : product.args) {
         if (a.op == Term::Op::number) coefficient *= a.value;
         else if (fixed(a)) return std::nullopt;  // the coefficient joins the parameters' factor instead
-        else if (a.op == Term::Op::add && !sum) sum = &a;
-        else others.push_back(a);
+        else if (&a != sum) others.push_back(a);
     }
     if (!sum || abs(coefficient).is_equal(numeric(1))) return std::nullopt;
-    // A sum the graph has already (a gap, x - X0, that other terms divide by):
-    // one product by it is cheaper than a sum of its terms scaled.
-    if (by_key_.count(sum->key)) return std::nullopt;
     int bare_terms = 0;
     for (const Term& a : sum->args) {
         bool has_constant = fixed(a);

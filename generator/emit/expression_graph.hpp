@@ -35,6 +35,9 @@ public:
                              std::set<std::string> parameters = {});
 
     int add(const GiNaC::ex& e);
+    // The expressions that will be added: a sum one of them uses as it is is
+    // not scaled into a new one where another multiplies it by a number.
+    void will_add(const std::vector<GiNaC::ex>& expressions);
 
     struct Node {
         Term::Op op;
@@ -64,6 +67,9 @@ private:
     // Expressions added before, by object (kept alive so that no address is
     // reused): the same expression again costs no printed form.
     std::map<const GiNaC::basic*, int> by_expression_;
+    std::map<const GiNaC::basic*, Term> terms_;  // each expression's term, computed once
+    std::set<std::string> unscaled_sums_;
+    const Term& term_of(const GiNaC::ex& e);
     std::vector<GiNaC::ex> added_;
     std::map<std::string, std::string> access_;
     GiNaC::lst constants_;
