@@ -18,7 +18,10 @@
 # The counting is first checked on a routine of known count (24 instructions).
 #
 # CTRLGEN_TARGET_FLAGS adds compiler flags (-fno-math-errno, say; -DCTRLGEN_COEFFICIENTS
-# calls step() with the coefficients computed ahead, law::coefficients(params, gains)).
+# calls step() with the coefficients computed ahead, law::coefficients(params, gains);
+# -DCTRLGEN_CONSTANT_PARAMETERS makes the parameters and gains const, folded into
+# the code, where by default they are in RAM). TRACE_COST_MNEMONICS=1 prints, to
+# standard error, each mnemonic's count and cycles per call.
 #
 # --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
 # budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
@@ -30,7 +33,7 @@ while [[ $# -gt 0 ]]; do
     case $1 in
         --check) budgets=$2; shift 2 ;;
         --keep) keep=$2; shift 2 ;;
-        -h|--help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
