@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace {
@@ -218,4 +219,34 @@ TEST(Runtime, ProjectionStopsAtTheBoundsAndPassesNaN) {
     EXPECT_EQ(project_step(2.5, 0.25, 0.0, 2.0), 2.5);
     EXPECT_FLOAT_EQ(project_step(1.9f, 0.5f, 0.0f, 2.0f), 2.0f);
     EXPECT_TRUE(std::isnan(project_step(1.0, std::nan(""), 0.0, 2.0)));
+}
+
+// all_finite: false for a NaN or an infinity at any entry of the vector or in
+// any further scalar, true for finite values however large or small (the
+// sum of x - x is 0 for those, whatever their magnitude); float and double.
+template <typename Scalar, int N>
+void check_all_finite() {
+    const Scalar bad[] = {std::numeric_limits<Scalar>::quiet_NaN(), std::numeric_limits<Scalar>::infinity(),
+                          -std::numeric_limits<Scalar>::infinity()};
+    ctrlgen::Vector<Scalar, N> v;
+    for (int i = 0; i < N; ++i) v[i] = i % 2 ? std::numeric_limits<Scalar>::max() : -std::numeric_limits<Scalar>::denorm_min();
+    EXPECT_TRUE(ctrlgen::all_finite(v, Scalar(-0.0), std::numeric_limits<Scalar>::lowest()));
+    for (int i = 0; i < N; ++i)
+        for (Scalar b : bad) {
+            ctrlgen::Vector<Scalar, N> w = v;
+            w[i] = b;
+            EXPECT_FALSE(ctrlgen::all_finite(w, Scalar(1))) << "entry " << i << " of " << N << ": " << b;
+        }
+    for (Scalar b : bad) {
+        EXPECT_FALSE(ctrlgen::all_finite(v, b, Scalar(1))) << b;
+        EXPECT_FALSE(ctrlgen::all_finite(v, Scalar(1), b)) << b;
+    }
+}
+
+TEST(Runtime, AllFiniteFindsANaNOrAnInfinityAnywhere) {
+    check_all_finite<float, 1>();
+    check_all_finite<float, 2>();
+    check_all_finite<float, 8>();
+    check_all_finite<double, 8>();
+    check_all_finite<double, 16>();
 }

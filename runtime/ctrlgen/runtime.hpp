@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <utility>
 
 #define CTRLGEN_RUNTIME_VERSION 5
 
@@ -50,12 +51,30 @@ struct Matrix {
 // adding x leaves x (a compiler may drop that addition; from +0 it may not).
 // It needs IEEE arithmetic: -ffast-math or -ffinite-math-only let the
 // compiler assume the answer.
-template <typename Scalar, int N, typename... More>
-constexpr bool all_finite(const Vector<Scalar, N>& v, More... more) noexcept {
+// From 4 entries on they are summed by a fold over their indices, not a
+// loop: GCC -O2 keeps a loop of 8 (amb_voltage4's voltages) as a loop, which
+// stores the voltages to the stack to read them back and takes a branch an
+// entry (60 estimated cycles on a Cortex-M4F against 16 straight). Shorter
+// loops it unrolls itself, and there the loop gives the fewer x86
+// instructions (flat_x1_x3: 48 against 51).
+template <typename Scalar, int N, int... I, typename... More>
+constexpr bool all_finite_at(const Vector<Scalar, N>& v, std::integer_sequence<int, I...>, More... more) noexcept {
     Scalar sum = Scalar(-0.0);
-    for (int i = 0; i < N; ++i) sum += v.data[i] - v.data[i];
+    ((sum += v.data[I] - v.data[I]), ...);
     ((sum += Scalar(more) - Scalar(more)), ...);
     return sum == Scalar(0);
+}
+
+template <typename Scalar, int N, typename... More>
+constexpr bool all_finite(const Vector<Scalar, N>& v, More... more) noexcept {
+    if constexpr (N >= 4) {
+        return all_finite_at(v, std::make_integer_sequence<int, N>{}, more...);
+    } else {
+        Scalar sum = Scalar(-0.0);
+        for (int i = 0; i < N; ++i) sum += v.data[i] - v.data[i];
+        ((sum += Scalar(more) - Scalar(more)), ...);
+        return sum == Scalar(0);
+    }
 }
 
 // u clamped to [low, high] in place; true when it was outside (a generated
