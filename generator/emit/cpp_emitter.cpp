@@ -378,6 +378,11 @@ public:
             std::vector<bool> printed(reported.size(), false);
             for (const std::vector<size_t>& inputs : groups) {
                 const std::set<std::string> uses = signals_used_by(inputs);
+                std::vector<int> roots;  // what this group prints: its reciprocals pair among themselves
+                for (size_t i = 0; i < reported.size(); ++i)
+                    if (!printed[i] && uses.count(reported[i]->name)) roots.push_back(common[i]);
+                for (size_t j : inputs) roots.push_back(node(mode.outputs[j]));
+                top_->pair_within(roots);
                 for (size_t i = 0; i < reported.size(); ++i)
                     if (!printed[i] && uses.count(reported[i]->name)) print_signal(i), printed[i] = true;
                 for (size_t j : inputs) {

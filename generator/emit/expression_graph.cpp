@@ -363,6 +363,18 @@ void CppBlock::plan(const std::vector<int>& roots) {
     }
 }
 
+void CppBlock::pair_within(const std::vector<int>& roots) {
+    std::set<int> reached;
+    std::vector<int> open = roots;
+    while (!open.empty()) {
+        const int id = open.back();
+        open.pop_back();
+        if (!reached.insert(id).second) continue;
+        for (int a : graph_.node(id).args) open.push_back(a);
+    }
+    pair_scope_ = std::move(reached);
+}
+
 // Whether node `id` can be printed here and now: none of its symbols is a
 // name printed later.
 bool CppBlock::printable(int id) const {
@@ -404,7 +416,9 @@ std::string CppBlock::reciprocal(int base) {
     // calls pair among the rest or divide, and a taken partner, divides.)
     if (!parent_ && !pairing_.count(base) && printable(base)) {
         for (int partner : shared_reciprocal_) {
-            if (partner == base || reciprocal_names_.count(partner) || pairing_.count(partner) || !printable(partner)) continue;
+            if (partner == base || reciprocal_names_.count(partner) || pairing_.count(partner) || !printable(partner) ||
+                (pair_scope_ && !pair_scope_->count(partner)))
+                continue;
             pairing_.insert(base), pairing_.insert(partner);
             const std::string a = named_text(base), b = named_text(partner);
             pairing_.erase(base), pairing_.erase(partner);

@@ -126,6 +126,9 @@ public:
     // another (one division for both) only after they are printed.
     void print_later(std::set<std::string> symbols) { later_ = std::move(symbols); }
     void printed(const std::string& symbol) { later_.erase(symbol); }
+    // Reciprocals pair only with partners among the nodes `roots` reach
+    // (what is printed next), so that no pair pulls a later part forward.
+    void pair_within(const std::vector<int>& roots);
 
 private:
     std::string print(int id, bool top);
@@ -152,6 +155,7 @@ private:
     std::map<int, std::string> reciprocal_names_;
     std::set<std::string> later_;
     std::set<int> pairing_;  // bases whose pair reciprocal() is printing
+    std::optional<std::set<int>> pair_scope_;
     std::string lines_;
     int operations_ = 0;
     CoefficientSet* coefficients_ = nullptr;

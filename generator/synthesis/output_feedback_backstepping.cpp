@@ -1031,10 +1031,46 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 }
                 return sum;
             };
+            // With several pairs, whose coils pull along one direction each: the
+            // sums per pair first, phi e of its two coils and e w (the coils of
+            // a pair share their gap, so one w per pair and velocity), and the
+            // forces' and the velocities' sums of those, so that each product
+            // is added once, not once per force it enters.
+            std::vector<ex> pair_error(nf), pair_rate(nf);
+            auto same_direction = [&](const Pair& pair) {
+                for (size_t k = 0; k < nf; ++k)
+                    if (!vanishes(coils[pair.plus].direction[k] - coils[pair.minus].direction[k])) return false;
+                return true;
+            };
+            auto same_combination = [&](const Pair& pair) {
+                const std::vector<ex>&a = along[pair.plus], &b = along[pair.minus];
+                if (a.empty() || b.empty() || first[pair.plus] != first[pair.minus]) return false;
+                for (size_t i = 0; i < nz; ++i)
+                    if (!vanishes(a[i] - b[i])) return false;
+                return true;
+            };
+            for (size_t p = 0; p < nf && nf > 1; ++p) {
+                const Pair& pair = pairs[p];
+                const std::string name = model.inputs[coils[pair.plus].input].name + "_" + model.inputs[coils[pair.minus].input].name;
+                if (same_direction(pair))
+                    pair_error[p] = signal("f_e_" + name, Phi[pair.plus] * E[pair.plus] + Phi[pair.minus] * E[pair.minus],
+                                           "phi e of `" + model.inputs[coils[pair.plus].input].name + "` and `" +
+                                               model.inputs[coils[pair.minus].input].name + "`: the pair's part of f_e");
+                const size_t i = first[pair.plus];
+                if (same_combination(pair) && !(W[pair.plus][i].is_zero() && W[pair.minus][i].is_zero()))
+                    pair_rate[p] = signal("ew_" + name, E[pair.plus] * W[pair.plus][i] + E[pair.minus] * W[pair.minus][i],
+                                          "e w of the pair at its first velocity: the pair's part of q_b there, over -1");
+            }
             for (size_t k = 0; k < nf; ++k) {
                 ex sum = 0;
+                std::vector<bool> counted(nc, false);
+                for (size_t p = 0; p < nf; ++p)
+                    if (!pair_error[p].is_zero() && !coils[pairs[p].plus].direction[k].is_zero()) {
+                        sum += coils[pairs[p].plus].direction[k] * pair_error[p];
+                        counted[pairs[p].plus] = counted[pairs[p].minus] = true;
+                    }
                 for (size_t m = 0; m < nc; ++m)
-                    if (!coils[m].direction[k].is_zero()) sum += coils[m].direction[k] * Phi[m] * E[m];
+                    if (!counted[m] && !coils[m].direction[k].is_zero()) sum += coils[m].direction[k] * Phi[m] * E[m];
                 const std::string force = model.outputs[loops[k].force_output].name;
                 force_error[k] = signal(nf == 1 ? "f_e" : "f_e_" + force, sum, "`" + force + "` of f_e = sum direction phi e, eq. (28)");
             }
@@ -1044,7 +1080,16 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
             std::vector<ex> A_sum(nz, ex(0)), B_sum(nz, ex(0)), coil_part(nz, ex(0));
             for (size_t i = 0; i < nz; ++i) {
                 ex a = 0, b = 0;
-                for (size_t m = 0; m < nc; ++m) coil_part[i] += E[m] * G[m][i], b -= E[m] * W[m][i];
+                std::vector<bool> counted(nc, false);
+                for (size_t p = 0; p < nf; ++p)
+                    if (!pair_rate[p].is_zero()) {
+                        b -= along[pairs[p].plus][i] * pair_rate[p];
+                        counted[pairs[p].plus] = counted[pairs[p].minus] = true;
+                    }
+                for (size_t m = 0; m < nc; ++m) {
+                    coil_part[i] += E[m] * G[m][i];
+                    if (!counted[m]) b -= E[m] * W[m][i];
+                }
                 if (coil_part[i].is_zero()) continue;
                 const std::optional<ex> through = in_force_errors(i);
                 if (through) coil_part[i] = *through;
