@@ -341,7 +341,7 @@ TEST(Cli, PiIsAConstant) {
     EXPECT_TRUE(near(fl.at("u").at(0), -2 - M_PI));
     const RunResult run = run_ctrlgen({"generate", spec, "-o", output.path()});
     ASSERT_EQ(run.exit_code, 0) << run.err;
-    EXPECT_NE(file_bytes(output.file("small/fl.hpp")).find("-Scalar(3.14159265358979323846)*x[0]"), std::string::npos);
+    EXPECT_NE(file_bytes(output.file("small/fl.hpp")).find("v_y - Scalar(3.14159265358979323846)*x[0]"), std::string::npos);
 }
 
 // y = x1^x2: its Lie derivatives have log(x1) and x1^(x2 - 1); at x1 = 0

@@ -257,6 +257,18 @@ TEST(Emit, TwoReciprocalsShareOneDivision) {
     const std::string one = printed(pow(u, -2) + y * pow(u, -1));
     EXPECT_EQ(std::count(one.begin(), one.end(), '/'), 1) << one;
     EXPECT_NE(one.find("Scalar(1)/t0;"), std::string::npos) << one;
-    // 1/(a - x) is -1/u: u^-2 + y/u, read from the pair's reciprocals.
-    EXPECT_NE(both.find("= -t3*x[1] + t4*x[1] + t3*t3 + t4*t4*t4"), std::string::npos) << both;
+    // t3 = 1/(a + x) = 1/v, t4 = 1/(a - x) = -1/u: u^-2 + y/u + v^-3 + y/v.
+    EXPECT_NE(both.find("= t3*x[1] - t4*x[1] + t4*t4 + t3*t3*t3"), std::string::npos) << both;
+}
+
+// A sum whose first term (in canonical order) is negative leads with one that
+// is not: the product then prints with its number's magnitude, 0.5*x*y as
+// elsewhere, which a compiler shares with the same product in another sum.
+TEST(Emit, ASumLeadsWithATermThatIsNotNegative) {
+    const std::string text = printed(-x * y / 2 + sin(y) + cos(x));
+    EXPECT_EQ(text.find("= Scalar(-0.5)"), std::string::npos) << text;
+    EXPECT_NE(text.find(" - Scalar(0.5)*x[0]*x[1]"), std::string::npos) << text;
+    // All negative: nothing to lead with.
+    const std::string negative = printed(-x * y / 2 - sin(y));
+    EXPECT_EQ(negative.find("= Scalar(-0.5)*x[0]*x[1] - std::sin(x[1])"), 0u) << negative;
 }

@@ -112,10 +112,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t3 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
     const Scalar x2_hat = t3;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
-            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - t3*t0*memory.rho_hat + c.k*memory.lambda -
-            memory.theta_hat*y[0];
+    const Scalar beta_u = (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (t0*t0*c.d2)*t2*memory.rho_hat*
+            memory.rho_hat - t2*c.c2 - t1*
+            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) - t3*t0*
+            memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
     out.beta_u = beta_u;
     const bool t4 = beta_u >= Scalar(0);
     const Scalar t5 = p.Y0 - y[0];
@@ -169,10 +169,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = c.c1 + c.d1 + c.k;
     const Scalar t1 = t0*y[0] + memory.eta;
     const Scalar t2 = t1*memory.rho_hat + memory.lambda;
-    const Scalar beta_u = -(t0*t0*c.d2)*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
-            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*
-            t0*memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
+    const Scalar beta_u = (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (t0*t0*c.d2)*t2*memory.rho_hat*
+            memory.rho_hat - t2*c.c2 - t1*
+            ctrlgen::project(t1*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) -
+            (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*t0*memory.rho_hat + c.k*memory.lambda -
+            memory.theta_hat*y[0];
     const bool t3 = beta_u >= Scalar(0);
     const Scalar t4 = p.Y0 - y[0];
     if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
@@ -250,7 +251,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.k)*dt)*dt;
-    const Scalar next_eta = -(c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar next_eta = memory.eta - (c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0;
     const Scalar t0 = p.Y0 - y[0];
     const Scalar t1 = p.Y0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
@@ -291,9 +292,9 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     static_cast<void>(p);
     Coefficients<Scalar> k{};
     k.k0 = c.c1 + c.d1 + c.k;
+    k.k1 = c.k*c.k;
     const Scalar t0 = c.c1 + c.d1 + c.k;
-    k.k1 = t0*t0*c.d2;
-    k.k2 = c.k*c.k;
+    k.k2 = t0*t0*c.d2;
     k.k3 = Scalar(0.5)*c.k;
     return k;
 }
@@ -321,10 +322,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t2 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
     const Scalar x2_hat = t2;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
-            ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - t2*k.k0*memory.rho_hat + c.k*memory.lambda - memory.theta_hat*
-            y[0];
+    const Scalar beta_u = (k.k1*y[0] + memory.eta*c.k)*memory.rho_hat - k.k2*t1*memory.rho_hat*memory.rho_hat - t1*
+            c.c2 - t0*ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) - t2*k.k0*
+            memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
     out.beta_u = beta_u;
     const bool t3 = beta_u >= Scalar(0);
     const Scalar t4 = p.Y0 - y[0];
@@ -378,10 +378,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar t0 = k.k0*y[0] + memory.eta;
     const Scalar t1 = t0*memory.rho_hat + memory.lambda;
-    const Scalar beta_u = -k.k1*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
-            ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*
-            memory.rho_hat + c.k*memory.lambda - memory.theta_hat*y[0];
+    const Scalar beta_u = (k.k1*y[0] + memory.eta*c.k)*memory.rho_hat - k.k2*t1*memory.rho_hat*memory.rho_hat - t1*
+            c.c2 - t0*ctrlgen::project(t0*c.gamma_rho*y[0], memory.rho_hat, c.rho_hat_min, c.rho_hat_max) -
+            (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*memory.rho_hat + c.k*memory.lambda -
+            memory.theta_hat*y[0];
     const bool t2 = beta_u >= Scalar(0);
     const Scalar t3 = p.Y0 - y[0];
     if ((t2) && (t3*t3*beta_u >= c.input_limit)) {  // requested beta u >= 0: u6 at its limit
@@ -432,7 +432,7 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const ctrlgen::Vector<Scalar, 2>& u, const ControllerStateVector<Scalar>& z) noexcept {
     ControllerStateVector<Scalar> out{};
-    out[0] = -k.k2*y[0] - z[0]*c.k;
+    out[0] = -k.k1*y[0] - z[0]*c.k;
     const Scalar t0 = p.Y0 - y[0];
     const Scalar t1 = p.Y0 + y[0];
     out[1] = u[0]/(t0*t0) - u[1]/(t1*t1) - c.k*z[1];
@@ -455,7 +455,7 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar heun_gain0 = (Scalar(1) - k.k3*dt)*dt;
-    const Scalar next_eta = -(k.k2*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar next_eta = memory.eta - (k.k1*y[0] + memory.eta*c.k)*heun_gain0;
     const Scalar t0 = p.Y0 - y[0];
     const Scalar t1 = p.Y0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;

@@ -232,7 +232,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar next_integral = dt*y[0] + memory.integral;
     const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.filter_rate)*dt)*dt;
-    const Scalar next_filtered = -(memory.filtered - y[0])*c.filter_rate*heun_gain0 + memory.filtered;
+    const Scalar next_filtered = memory.filtered - (memory.filtered - y[0])*c.filter_rate*heun_gain0;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::first_limited || out.mode == Mode::second_limited;
     if (!limited) memory.integral = next_integral;
@@ -423,7 +423,7 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar next_integral = dt*y[0] + memory.integral;
     const Scalar heun_gain0 = (Scalar(1) - k.k4*dt)*dt;
-    const Scalar next_filtered = -(memory.filtered - y[0])*c.filter_rate*heun_gain0 + memory.filtered;
+    const Scalar next_filtered = memory.filtered - (memory.filtered - y[0])*c.filter_rate*heun_gain0;
     // An input at its limit: the integrating states hold (anti-windup).
     const bool limited = out.mode == Mode::first_limited || out.mode == Mode::second_limited;
     if (!limited) memory.integral = next_integral;

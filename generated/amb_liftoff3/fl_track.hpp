@@ -66,8 +66,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
     Output<Scalar> out{};
     const Scalar t0 = std::abs(x[2]);
-    const Scalar v_y = -((Scalar(1)/(p.Ag*p.m*p.mu0))*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 -
-            (x[1] - r.y[1])*c.alpha_y_1 + r.y[3];
+    const Scalar v_y = r.y[3] - ((Scalar(1)/(p.Ag*p.m*p.mu0))*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*
+            c.alpha_y_0 - (x[1] - r.y[1])*c.alpha_y_1;
     out.v_y = v_y;
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
@@ -96,8 +96,8 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
     Control<Scalar> out{};
     const Scalar t0 = std::abs(x[2]);
-    const Scalar v_y = -((Scalar(1)/(p.Ag*p.m*p.mu0))*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 -
-            (x[1] - r.y[1])*c.alpha_y_1 + r.y[3];
+    const Scalar v_y = r.y[3] - ((Scalar(1)/(p.Ag*p.m*p.mu0))*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*
+            c.alpha_y_0 - (x[1] - r.y[1])*c.alpha_y_1;
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0/c.epsilon)*v_y;
@@ -208,8 +208,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     static_cast<void>(p);
     Output<Scalar> out{};
     const Scalar t0 = std::abs(x[2]);
-    const Scalar v_y = -(k.k0*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 - (x[1] - r.y[1])*
-            c.alpha_y_1 + r.y[3];
+    const Scalar v_y = r.y[3] - (k.k0*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 - (x[1] - r.y[1])*
+            c.alpha_y_1;
     out.v_y = v_y;
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
@@ -240,8 +240,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     static_cast<void>(p);
     Control<Scalar> out{};
     const Scalar t0 = std::abs(x[2]);
-    const Scalar v_y = -(k.k0*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 - (x[1] - r.y[1])*
-            c.alpha_y_1 + r.y[3];
+    const Scalar v_y = r.y[3] - (k.k0*t0*x[2] - r.y[2])*c.alpha_y_2 - (x[0] - r.y[0])*c.alpha_y_0 - (x[1] - r.y[1])*
+            c.alpha_y_1;
     if (t0 <= c.epsilon) {  // u = A^-1 (v - b) with |x3| held at epsilon where it divides
         out.mode = Mode::band;
         out.u[0] = k.k1*v_y;

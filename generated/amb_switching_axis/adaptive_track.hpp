@@ -117,15 +117,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.dalpha1_dy = dalpha1_dy;
     const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
-    const Scalar dalpha1_drho_hat = -t1*y[0] + t2*r.y[0] - memory.eta + r.y[1];
+    const Scalar dalpha1_drho_hat = t2*r.y[0] - t1*y[0] - memory.eta + r.y[1];
     out.dalpha1_drho_hat = dalpha1_drho_hat;
     const Scalar t5 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
     const Scalar x2_hat = t5;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -(t1*t1*c.d2)*t4*memory.rho_hat*memory.rho_hat - t4*c.c2 - t3*
-            ctrlgen::project(t3*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - t5*t1*memory.rho_hat + t2*memory.rho_hat*r.y[1] - t0*
-            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
+    const Scalar beta_u = (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (t1*t1*c.d2)*t4*memory.rho_hat*
+            memory.rho_hat - t4*c.c2 - t3*
+            ctrlgen::project(t3*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) - t5*t1*memory.rho_hat +
+            t2*memory.rho_hat*r.y[1] - t0*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
     out.beta_u = beta_u;
     const bool t6 = beta_u >= Scalar(0);
     const Scalar t7 = p.X0 - y[0];
@@ -182,11 +182,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = t0*y[0] - t1*r.y[0] + memory.eta - r.y[1];
     const Scalar t3 = t2*memory.rho_hat + memory.lambda;
     const Scalar t4 = y[0] - r.y[0];
-    const Scalar beta_u = -(t0*t0*c.d2)*t3*memory.rho_hat*memory.rho_hat - t3*c.c2 - t2*
-            ctrlgen::project(t2*t4*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*
-            t0*memory.rho_hat + t1*memory.rho_hat*r.y[1] - t4*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*
-            r.y[2];
+    const Scalar beta_u = (c.k*c.k*y[0] + memory.eta*c.k)*memory.rho_hat - (t0*t0*c.d2)*t3*memory.rho_hat*
+            memory.rho_hat - t3*c.c2 - t2*
+            ctrlgen::project(t2*t4*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) -
+            (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*t0*memory.rho_hat + t1*memory.rho_hat*r.y[1] - t4*
+            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
     const bool t5 = beta_u >= Scalar(0);
     const Scalar t6 = p.X0 - y[0];
     if ((t5) && (t6*t6*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
@@ -265,7 +265,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     const Control<Scalar> out = control(p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar heun_gain0 = (Scalar(1) - (Scalar(0.5)*c.k)*dt)*dt;
-    const Scalar next_eta = -(c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar next_eta = memory.eta - (c.k*c.k*y[0] + memory.eta*c.k)*heun_gain0;
     const Scalar t0 = p.X0 - y[0];
     const Scalar t1 = p.X0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;
@@ -335,9 +335,9 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     Coefficients<Scalar> k{};
     k.k0 = c.c1 + c.d1 + c.k;
     k.k1 = c.c1 + c.d1;
+    k.k2 = c.k*c.k;
     const Scalar t0 = c.c1 + c.d1 + c.k;
-    k.k2 = t0*t0*c.d2;
-    k.k3 = c.k*c.k;
+    k.k3 = t0*t0*c.d2;
     k.k4 = Scalar(0.5)*c.k;
     return k;
 }
@@ -361,15 +361,15 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.dalpha1_dy = dalpha1_dy;
     const Scalar dalpha1_deta = -memory.rho_hat;
     out.dalpha1_deta = dalpha1_deta;
-    const Scalar dalpha1_drho_hat = -k.k0*y[0] + k.k1*r.y[0] - memory.eta + r.y[1];
+    const Scalar dalpha1_drho_hat = k.k1*r.y[0] - k.k0*y[0] - memory.eta + r.y[1];
     out.dalpha1_drho_hat = dalpha1_drho_hat;
     const Scalar t3 = c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta;
     const Scalar x2_hat = t3;
     out.x2_hat = x2_hat;
-    const Scalar beta_u = -k.k2*t2*memory.rho_hat*memory.rho_hat - t2*c.c2 - t1*
-            ctrlgen::project(t1*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (k.k3*y[0] + memory.eta*c.k)*memory.rho_hat - t3*k.k0*memory.rho_hat + k.k1*memory.rho_hat*r.y[1] - t0*
-            memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
+    const Scalar beta_u = (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - k.k3*t2*memory.rho_hat*memory.rho_hat - t2*
+            c.c2 - t1*ctrlgen::project(t1*t0*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) - t3*k.k0*
+            memory.rho_hat + k.k1*memory.rho_hat*r.y[1] - t0*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*
+            r.y[2];
     out.beta_u = beta_u;
     const bool t4 = beta_u >= Scalar(0);
     const Scalar t5 = p.X0 - y[0];
@@ -424,11 +424,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t0 = k.k0*y[0] - k.k1*r.y[0] + memory.eta - r.y[1];
     const Scalar t1 = t0*memory.rho_hat + memory.lambda;
     const Scalar t2 = y[0] - r.y[0];
-    const Scalar beta_u = -k.k2*t1*memory.rho_hat*memory.rho_hat - t1*c.c2 - t0*
-            ctrlgen::project(t0*t2*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) +
-            (k.k3*y[0] + memory.eta*c.k)*memory.rho_hat - (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*
-            memory.rho_hat + k.k1*memory.rho_hat*r.y[1] - t2*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*
-            r.y[2];
+    const Scalar beta_u = (k.k2*y[0] + memory.eta*c.k)*memory.rho_hat - k.k3*t1*memory.rho_hat*memory.rho_hat - t1*
+            c.c2 - t0*ctrlgen::project(t0*t2*c.gamma_rho, memory.rho_hat, c.rho_hat_min, c.rho_hat_max) -
+            (c.k*y[0] + memory.lambda*memory.theta_hat + memory.eta)*k.k0*memory.rho_hat + k.k1*memory.rho_hat*r.y[1] -
+            t2*memory.theta_hat + c.k*memory.lambda + memory.rho_hat*r.y[2];
     const bool t3 = beta_u >= Scalar(0);
     const Scalar t4 = p.X0 - y[0];
     if ((t3) && (t4*t4*beta_u >= c.input_limit)) {  // requested beta u >= 0: u1 at its limit
@@ -480,7 +479,7 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
                                 const Reference<Scalar>& r, const ctrlgen::Vector<Scalar, 2>& u,
                                 const ControllerStateVector<Scalar>& z) noexcept {
     ControllerStateVector<Scalar> out{};
-    out[0] = -k.k3*y[0] - z[0]*c.k;
+    out[0] = -k.k2*y[0] - z[0]*c.k;
     const Scalar t0 = p.X0 - y[0];
     const Scalar t1 = p.X0 + y[0];
     out[1] = u[0]/(t0*t0) - u[1]/(t1*t1) - c.k*z[1];
@@ -504,7 +503,7 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     const Control<Scalar> out = control(k, p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar heun_gain0 = (Scalar(1) - k.k4*dt)*dt;
-    const Scalar next_eta = -(k.k3*y[0] + memory.eta*c.k)*heun_gain0 + memory.eta;
+    const Scalar next_eta = memory.eta - (k.k2*y[0] + memory.eta*c.k)*heun_gain0;
     const Scalar t0 = p.X0 - y[0];
     const Scalar t1 = p.X0 + y[0];
     const Scalar next_lambda = (out.u[0]/(t0*t0) - out.u[1]/(t1*t1) - c.k*memory.lambda)*heun_gain0 + memory.lambda;

@@ -73,7 +73,7 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t1 = p.a + x[0];
     const Scalar t2 = Scalar(1)/t1;
     const Scalar t3 = t2*t2;
-    out[1] = -(Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1]) + p.g0;
+    out[1] = p.g0 - (Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1]);
     const Scalar t4 = t0*t2 + p.L1;
     out[2] = (t0*t3*x[1] - p.R)*x[2]/t4;
     return out;
@@ -102,7 +102,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t1 = p.a + x[0];
     const Scalar t2 = Scalar(1)/t1;
     const Scalar t3 = t2*t2;
-    out[1] = -(Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1] + Scalar(2)*d[0]) + p.g0;
+    out[1] = p.g0 - (Scalar(0.5)/p.m)*(t0*t3*x[2]*x[2] + (Scalar(2)*p.k)*x[1] + Scalar(2)*d[0]);
     const Scalar t4 = t0*t2 + p.L1;
     out[2] = ((t0*t3*x[1] - p.R)*x[2] + u[0])/t4;
     return out;

@@ -110,7 +110,7 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t31 = -t21*p.m3;
     const Scalar t32 = -p.I3;
     const Scalar t33 = Scalar(1)/t30;
-    const Scalar t34 = (-t17*p.m3 - t19*p.m2 + t31 - p.I2 + t32) + t29*t29*t33 - t26*t27;
+    const Scalar t34 = (t31 - t17*p.m3 - t19*p.m2 - p.I2 + t32) + t29*t29*t33 - t26*t27;
     const Scalar t35 = x[3]*x[3];
     const Scalar t36 = t16*t29*t33 - (t9*t10 + t5*t7)*t35 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4];
     const Scalar t37 = t22 + p.I3;
@@ -122,7 +122,7 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t43 = t36*t39*t40 - t16*t38*t33 + t1*t42*t42*t4 + t5*t35*t7 + t15 + p.fv*x[5];
     const Scalar t44 = Scalar(1)/t41;
     const Scalar t45 = t43*t39*t44*t40 - t36*t40;
-    out[3] = -t45*t29*t33 + t43*t38*t44*t33 - t16*t33;
+    out[3] = t43*t38*t44*t33 - t45*t29*t33 - t16*t33;
     out[4] = t45;
     out[5] = -t43*t44;
     return out;
@@ -164,7 +164,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t19 = ((p.m2 + p.m3)*p.l1*p.l1 + t4 + p.lc1*p.lc1*p.m1 + t6 + t7 + p.I1 + p.I2 + p.I3) +
             (Scalar(2)*t8*p.l1)*t9 + (Scalar(2)*p.l1*p.lc3*p.m3)*t10 + t14;
     const Scalar t20 = Scalar(1)/t19;
-    const Scalar t21 = (-t3*p.m3 - t5*p.m2 + t1 - p.I2 + t2) + t15*t15*t20 - t12*t13;
+    const Scalar t21 = (t1 - t3*p.m3 - t5*p.m2 - p.I2 + t2) + t15*t15*t20 - t12*t13;
     const Scalar t22 = (t1 + t2) + t15*t18*t20 - t17*t13;
     const Scalar t23 = t22*t22;
     const Scalar t24 = Scalar(1)/t21;
@@ -175,7 +175,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t28 = t23*t27*t24*t24 - t24;
     out(3, 1) = t22*t18*t27*t24*t20 - t15*t28*t20;
     out(3, 2) = t22*t15*t27*t24*t20 - t18*t27*t20;
-    out(4, 0) = -t26*t22*t27*t24 + t15*t24*t20;
+    out(4, 0) = t15*t24*t20 - t26*t22*t27*t24;
     out(4, 1) = t28;
     const Scalar t29 = -t22*t27*t24;
     out(4, 2) = t29;
@@ -230,7 +230,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t31 = -t21*p.m3;
     const Scalar t32 = -p.I3;
     const Scalar t33 = Scalar(1)/t30;
-    const Scalar t34 = (-t17*p.m3 - t19*p.m2 + t31 - p.I2 + t32) + t29*t29*t33 - t26*t27;
+    const Scalar t34 = (t31 - t17*p.m3 - t19*p.m2 - p.I2 + t32) + t29*t29*t33 - t26*t27;
     const Scalar t35 = x[3]*x[3];
     const Scalar t36 = t16*t29*t33 - (t9*t10 + t5*t7)*t35 + t1*t3*t4*x[5] - t11*t12 - t13*t14 - p.fv*x[4] + u[1];
     const Scalar t37 = t22 + p.I3;
@@ -242,7 +242,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t43 = t36*t39*t40 - t16*t38*t33 + t1*t42*t42*t4 + t5*t35*t7 + t15 + p.fv*x[5] - u[2];
     const Scalar t44 = Scalar(1)/t41;
     const Scalar t45 = t43*t39*t44*t40 - t36*t40;
-    out[3] = -t45*t29*t33 + t43*t38*t44*t33 - t16*t33;
+    out[3] = t43*t38*t44*t33 - t45*t29*t33 - t16*t33;
     out[4] = t45;
     out[5] = -t43*t44;
     return out;
@@ -319,7 +319,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t32 = -t14*p.m3;
     const Scalar t33 = -p.I3;
     const Scalar t34 = Scalar(1)/t31;
-    const Scalar t35 = (-t10*p.m3 - t12*p.m2 + t32 - p.I2 + t33) + t27*t27*t34 - t24*t25;
+    const Scalar t35 = (t32 - t10*p.m3 - t12*p.m2 - p.I2 + t33) + t27*t27*t34 - t24*t25;
     const Scalar t36 = -t5*t7;
     const Scalar t37 = t9*t27*t34 - t1*t3 + t36;
     const Scalar t38 = t15 + p.I3;
@@ -372,28 +372,28 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t82 = Scalar(2)*t67*
             (t41*t73*t43 - t27*t62*(Scalar(1) - t27*t34)*t42*t74*t34 + t62*t44*t80 - t40*t72*t34)*t46 - t64*t73*t43 +
             t79*t41*t43 + t60*t72*t34 - t77*t40*t34 + t81 + t8;
-    const Scalar t83 = t67*t73*t46*t43 + t64*t27*t62*(Scalar(-2) + Scalar(2)*t27*t34)*t74*t34 + t79*t43 - t41*t82*t46*
+    const Scalar t83 = t67*t73*t46*t43 + t64*t27*t62*(Scalar(2)*t27*t34 - Scalar(2))*t74*t34 + t79*t43 - t41*t82*t46*
             t43;
     out(3, 1) = t68*t62*t70*t34 - t83*t27*t34 + t67*t72*t46*t34 - Scalar(2)*t60*t62*t80 + t77*t34 - t40*t82*t46*t34;
-    const Scalar t84 = t24*t50;
-    const Scalar t85 = t27*(t30*t53 + t84)*t34 + t71 - t24*t50;
-    const Scalar t86 = t39*t50;
-    const Scalar t87 = t61 + t86;
-    const Scalar t88 = Scalar(1) - Scalar(2)*t40*t34;
-    const Scalar t89 = t39*t49*t25*x[5];
-    const Scalar t90 = t89 + t75 + t8;
+    const Scalar t84 = t39*t49*t25*x[5];
+    const Scalar t85 = t84 + t75 + t8;
+    const Scalar t86 = t24*t50;
+    const Scalar t87 = t27*(t30*t53 + t86)*t34 + t71 - t24*t50;
+    const Scalar t88 = t39*t50;
+    const Scalar t89 = t61 + t88;
+    const Scalar t90 = Scalar(1) - Scalar(2)*t40*t34;
     const Scalar t91 = t20*t27*t34;
     const Scalar t92 = -p.l1*p.lc3*p.m3;
     const Scalar t93 = Scalar(-2)*p.l2*p.lc3*p.m3;
     const Scalar t94 = (t91 + t92)*t53 + (t39*t27*t34 + t93)*t50;
-    const Scalar t95 = Scalar(2)*t94*t27*t34 + t84;
+    const Scalar t95 = Scalar(2)*t94*t27*t34 + t86;
     const Scalar t96 = t41*t95*t43 + (t91 - t40*(t30*t27*t34 + t92)*t34)*t53 -
             (t40*(t24*t27*t34 + t93)*t34 - t39*t27*t34 + t39)*t50;
-    const Scalar t97 = t60*t85*t34 - t90*t27*t34 + t89 + t81 + t8;
-    const Scalar t98 = Scalar(2)*((t94*t27*t34 + t86)*t42*t74 - t41*t96*t43 + t40*t87*t88*t34 + t87*t44*t80)*t67*t46 +
-            t64*t96*t43 - t97*t41*t43 - t60*t87*t88*t34 - t90*t40*t34 - t39*t66*t25 + t81 + t8;
+    const Scalar t97 = t60*t87*t34 - t85*t27*t34 + t84 + t81 + t8;
+    const Scalar t98 = Scalar(2)*((t94*t27*t34 + t88)*t42*t74 - t41*t96*t43 + t40*t89*t90*t34 + t89*t44*t80)*t67*t46 +
+            t64*t96*t43 - t97*t41*t43 - t60*t89*t90*t34 - t85*t40*t34 - t39*t66*t25 + t81 + t8;
     const Scalar t99 = t64*t95*t74 - t67*t96*t46*t43 - t97*t43 - t41*t98*t46*t43;
-    out(3, 2) = -t68*t85*t34 - t67*t87*t88*t46*t34 - Scalar(2)*t60*t87*t80 + t90*t34 - t27*t99*t34 - t40*t98*t46*t34;
+    out(3, 2) = t85*t34 - t68*t87*t34 - t67*t89*t90*t46*t34 - Scalar(2)*t60*t89*t80 - t27*t99*t34 - t40*t98*t46*t34;
     const Scalar t100 = t29*t55*x[4];
     const Scalar t101 = t24*t50*x[5];
     const Scalar t102 = -p.fv;
@@ -403,7 +403,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t106 = t27*t103*t34 + t104 + t105;
     const Scalar t107 = (-t24*x[3] - t24*x[4])*t50;
     const Scalar t108 = -t30*t53*x[3];
-    out(3, 3) = (((t41*t106*t43 - Scalar(2)*t40*t103*t34 + t107 + t108)*t27*t34 + t40*(Scalar(-2)*t62*x[3] + t101)*t34)*
+    out(3, 3) = (((t41*t106*t43 - Scalar(2)*t40*t103*t34 + t107 + t108)*t27*t34 + t40*(t101 - Scalar(2)*t62*x[3])*t34)*
             t41*t43 + (t40*t103*t34 + (t24*x[3] + t24*x[4])*t50 + t30*t53*x[3])*t40*t34)*t46 - t106*t27*t43*t34 + t103*
             t34;
     const Scalar t109 = (t20*x[3] + t20*x[4] + t20*x[5])*t53;
@@ -423,16 +423,16 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t119 = t47*t0 + t76 + t8;
     const Scalar t120 = t119*t27*t34 + t78 + t36;
     const Scalar t121 = t120*t41*t43 - t119*t40*t34 + t8;
-    out(4, 0) = -t121*t41*t46*t43 + t120*t43;
+    out(4, 0) = t120*t43 - t121*t41*t46*t43;
     out(4, 1) = t83;
     out(4, 2) = t99;
     const Scalar t122 = t100 + t30*t52*t53 + t101 + t102;
     const Scalar t123 = t27*t122*t34 + t104 + t105;
     const Scalar t124 = -t24*t65*t50;
     const Scalar t125 = t41*t123*t43 - t40*t122*t34 + t124 + t108;
-    out(4, 3) = -t125*t41*t46*t43 + t123*t43;
+    out(4, 3) = t123*t43 - t125*t41*t46*t43;
     const Scalar t126 = t112 - Scalar(2)*t110*t40*t34 + t124;
-    out(4, 4) = -t126*t41*t46*t43 + t111*t43;
+    out(4, 4) = t111*t43 - t126*t41*t46*t43;
     const Scalar t127 = t118 - Scalar(2)*t116*t40*t34 + t102;
     out(4, 5) = Scalar(2)*t117*t43 - t41*t127*t46*t43;
     out(5, 0) = t121*t46;

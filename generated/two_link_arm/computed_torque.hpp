@@ -70,9 +70,9 @@ template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
     Output<Scalar> out{};
-    const Scalar v_y1 = -(x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1 + r.y1[2];
+    const Scalar v_y1 = r.y1[2] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1;
     out.v_y1 = v_y1;
-    const Scalar v_y2 = -(x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1 + r.y2[2];
+    const Scalar v_y2 = r.y2[2] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1;
     out.v_y2 = v_y2;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
@@ -101,8 +101,8 @@ template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
     Control<Scalar> out{};
-    const Scalar v_y1 = -(x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1 + r.y1[2];
-    const Scalar v_y2 = -(x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1 + r.y2[2];
+    const Scalar v_y1 = r.y1[2] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1;
+    const Scalar v_y2 = r.y2[2] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
     const Scalar t0 = p.l1*p.l1;
@@ -221,9 +221,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r) noexcept {
     Output<Scalar> out{};
-    const Scalar v_y1 = -(x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1 + r.y1[2];
+    const Scalar v_y1 = r.y1[2] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1;
     out.v_y1 = v_y1;
-    const Scalar v_y2 = -(x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1 + r.y2[2];
+    const Scalar v_y2 = r.y2[2] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1;
     out.v_y2 = v_y2;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
@@ -249,8 +249,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r) noexcept {
     Control<Scalar> out{};
-    const Scalar v_y1 = -(x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1 + r.y1[2];
-    const Scalar v_y2 = -(x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1 + r.y2[2];
+    const Scalar v_y1 = r.y1[2] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[2] - r.y1[1])*c.alpha_y1_1;
+    const Scalar v_y2 = r.y2[2] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
     const Scalar t0 = std::cos(x[1]);

@@ -67,12 +67,12 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     StateVector<Scalar> out{};
     out[0] = x[2];
     out[1] = x[3];
-    const Scalar t0 = Scalar(1.5)*p.l1*p.l2*p.m2;
-    const Scalar t1 = Scalar(2)*x[2] + x[3];
-    const Scalar t2 = std::sin(x[1]);
-    const Scalar t3 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
-    const Scalar t4 = Scalar(1.5)*t3*p.g0;
-    const Scalar t5 = std::cos(x[0]);
+    const Scalar t0 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
+    const Scalar t1 = Scalar(1.5)*t0*p.g0;
+    const Scalar t2 = std::cos(x[0]);
+    const Scalar t3 = Scalar(1.5)*p.l1*p.l2*p.m2;
+    const Scalar t4 = Scalar(2)*x[2] + x[3];
+    const Scalar t5 = std::sin(x[1]);
     const Scalar t6 = Scalar(1.5)*p.g0*p.l2*p.m2;
     const Scalar t7 = std::cos(x[0] + x[1]);
     const Scalar t8 = Scalar(3)*p.fv;
@@ -88,9 +88,9 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t18 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
     const Scalar t19 = Scalar(6)*p.fv;
     const Scalar t20 = Scalar(1)/t16;
-    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2])*t12*t15 - t10*t17*t2 + t18 - t19*x[3])*t12*t20*t15 +
-            (t0*t1*t2*x[3] - t4*t5 - t6*t7 - t8*x[2])*t15;
-    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t18 - t19*x[2])*t15 + (Scalar(6)*p.l1*p.l2*p.m2)*t17*t2 +
+    out[2] = ((t1*t2 - t3*t4*t5*x[3] + t6*t7 + t8*x[2])*t12*t15 - t10*t17*t5 + t18 - t19*x[3])*t12*t20*t15 +
+            (t3*t4*t5*x[3] - t1*t2 - t6*t7 - t8*x[2])*t15;
+    out[3] = (t12*(t10*t4*t5*x[3] - (Scalar(3)*t0*p.g0)*t2 + t18 - t19*x[2])*t15 + (Scalar(6)*p.l1*p.l2*p.m2)*t17*t5 +
             (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3])*t20;
     return out;
 }
@@ -113,7 +113,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t6 = t5*t5;
     const Scalar t7 = t4*t6 - Scalar(4)*t1*p.m2;
     const Scalar t8 = Scalar(1)/t7;
-    out(2, 0) = Scalar(-3)*t8*t4*t4*t6 + Scalar(3)*t4;
+    out(2, 0) = Scalar(3)*t4 - Scalar(3)*t8*t4*t4*t6;
     const Scalar t9 = Scalar(6)*t5*t8*t4;
     out(2, 1) = t9;
     out(3, 0) = t9;
@@ -129,12 +129,12 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     StateVector<Scalar> out{};
     out[0] = x[2];
     out[1] = x[3];
-    const Scalar t0 = Scalar(1.5)*p.l1*p.l2*p.m2;
-    const Scalar t1 = Scalar(2)*x[2] + x[3];
-    const Scalar t2 = std::sin(x[1]);
-    const Scalar t3 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
-    const Scalar t4 = Scalar(1.5)*t3*p.g0;
-    const Scalar t5 = std::cos(x[0]);
+    const Scalar t0 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
+    const Scalar t1 = Scalar(1.5)*t0*p.g0;
+    const Scalar t2 = std::cos(x[0]);
+    const Scalar t3 = Scalar(1.5)*p.l1*p.l2*p.m2;
+    const Scalar t4 = Scalar(2)*x[2] + x[3];
+    const Scalar t5 = std::sin(x[1]);
     const Scalar t6 = Scalar(1.5)*p.g0*p.l2*p.m2;
     const Scalar t7 = std::cos(x[0] + x[1]);
     const Scalar t8 = Scalar(3)*p.fv;
@@ -150,10 +150,10 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t18 = -(Scalar(3)*p.g0*p.l2*p.m2)*t7;
     const Scalar t19 = Scalar(6)*p.fv;
     const Scalar t20 = Scalar(1)/t16;
-    out[2] = ((-t0*t1*t2*x[3] + t4*t5 + t6*t7 + t8*x[2] - Scalar(3)*u[0])*t12*t15 - t10*t17*t2 + t18 - t19*x[3] +
-            Scalar(6)*u[1])*t12*t20*t15 + (t0*t1*t2*x[3] - t4*t5 - t6*t7 - t8*x[2] + Scalar(3)*u[0])*t15;
-    out[3] = (t12*(t10*t1*t2*x[3] - (Scalar(3)*t3*p.g0)*t5 + t18 - t19*x[2] + Scalar(6)*u[0])*t15 +
-            (Scalar(6)*p.l1*p.l2*p.m2)*t17*t2 + (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3] - Scalar(12)*
+    out[2] = ((t1*t2 - t3*t4*t5*x[3] + t6*t7 + t8*x[2] - Scalar(3)*u[0])*t12*t15 - t10*t17*t5 + t18 - t19*x[3] +
+            Scalar(6)*u[1])*t12*t20*t15 + (t3*t4*t5*x[3] - t1*t2 - t6*t7 - t8*x[2] + Scalar(3)*u[0])*t15;
+    out[3] = (t12*(t10*t4*t5*x[3] - (Scalar(3)*t0*p.g0)*t2 + t18 - t19*x[2] + Scalar(6)*u[0])*t15 +
+            (Scalar(6)*p.l1*p.l2*p.m2)*t17*t5 + (Scalar(6)*p.g0*p.l2*p.m2)*t7 + (Scalar(12)*p.fv)*x[3] - Scalar(12)*
             u[1])*t20;
     return out;
 }
@@ -182,13 +182,13 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(1, 1) = Scalar(0);
     out(1, 2) = Scalar(0);
     out(1, 3) = Scalar(1);
-    const Scalar t0 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
-    const Scalar t1 = Scalar(1.5)*t0*p.g0;
-    const Scalar t2 = std::sin(x[0]);
-    const Scalar t3 = Scalar(1.5)*p.g0*p.l2*p.m2;
-    const Scalar t4 = x[0] + x[1];
-    const Scalar t5 = std::sin(t4);
-    const Scalar t6 = -t3*t5;
+    const Scalar t0 = Scalar(1.5)*p.g0*p.l2*p.m2;
+    const Scalar t1 = x[0] + x[1];
+    const Scalar t2 = std::sin(t1);
+    const Scalar t3 = -t0*t2;
+    const Scalar t4 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
+    const Scalar t5 = Scalar(1.5)*t4*p.g0;
+    const Scalar t6 = std::sin(x[0]);
     const Scalar t7 = p.l2*p.l2;
     const Scalar t8 = Scalar(3)*p.l1*p.l2*p.m2;
     const Scalar t9 = std::cos(x[1]);
@@ -198,45 +198,45 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t13 = (t12*p.m1 + Scalar(3)*t12*p.m2 + t7*p.m2) + t10;
     const Scalar t14 = Scalar(1)/t13;
     const Scalar t15 = t14*t11*t11 - Scalar(4)*t7*p.m2;
-    const Scalar t16 = (Scalar(3)*p.g0*p.l2*p.m2)*t5;
+    const Scalar t16 = (Scalar(3)*p.g0*p.l2*p.m2)*t2;
     const Scalar t17 = Scalar(1)/t15;
-    const Scalar t18 = t3*t5;
-    out(2, 0) = ((-t1*t2 + t6)*t11*t14 + t16)*t11*t17*t14 + (t1*t2 + t18)*t14;
+    const Scalar t18 = t0*t2;
+    out(2, 0) = ((t3 - t5*t6)*t11*t14 + t16)*t11*t17*t14 + (t5*t6 + t18)*t14;
     const Scalar t19 = p.l1*p.l2*p.m2;
     const Scalar t20 = t19*t11*t14;
     const Scalar t21 = t20 - p.l1*p.l2*p.m2;
-    const Scalar t22 = Scalar(4.5)*p.l1*p.l2*p.m2;
-    const Scalar t23 = Scalar(2)*x[2] + x[3];
-    const Scalar t24 = std::sin(x[1]);
-    const Scalar t25 = std::cos(x[0]);
-    const Scalar t26 = std::cos(t4);
+    const Scalar t22 = std::cos(x[0]);
+    const Scalar t23 = Scalar(4.5)*p.l1*p.l2*p.m2;
+    const Scalar t24 = Scalar(2)*x[2] + x[3];
+    const Scalar t25 = std::sin(x[1]);
+    const Scalar t26 = std::cos(t1);
     const Scalar t27 = Scalar(9)*p.l1*p.l2*p.m2;
     const Scalar t28 = x[2]*x[2];
     const Scalar t29 = Scalar(9)*p.g0*p.l2*p.m2;
     const Scalar t30 = Scalar(18)*p.fv;
     const Scalar t31 = Scalar(1.5)*p.l1*p.l2*p.m2;
-    const Scalar t32 = t19*t23*t24*x[3] - (t0*p.g0)*t25 - (p.g0*p.l2*p.m2)*t26 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
+    const Scalar t32 = t19*t24*t25*x[3] - (t4*p.g0)*t22 - (p.g0*p.l2*p.m2)*t26 - (Scalar(2)*p.fv)*x[2] + Scalar(2)*u[0];
     const Scalar t33 = t20 - Scalar(2)*p.l1*p.l2*p.m2;
     out(2, 1) = t21*
-            ((-t22*t23*t24*x[3] + (Scalar(4.5)*t0*p.g0)*t25 + (Scalar(4.5)*p.g0*p.l2*p.m2)*t26 + (Scalar(9)*p.fv)*
-            x[2] - Scalar(9)*u[0])*t11*t14 - t27*t28*t24 - t29*t26 - t30*x[3] + Scalar(18)*u[1])*t17*t14*t24 +
-            (t31*t23*t9*x[3] + t18)*t14 + t22*t32*t14*t14*t24 + t11*
-            (t33*t11*(Scalar(4.5)*t32*t11*t14 + t27*t28*t24 + t29*t26 + t30*x[3] - Scalar(18)*u[1])*t17*t14*t24 -
-            Scalar(4.5)*t21*t32*t14*t24 + (-t31*t23*t9*x[3] + t6)*t11*t14 - t8*t28*t9 + t16)*t17*t14;
+            (((Scalar(4.5)*t4*p.g0)*t22 - t23*t24*t25*x[3] + (Scalar(4.5)*p.g0*p.l2*p.m2)*t26 + (Scalar(9)*p.fv)*x[2] -
+            Scalar(9)*u[0])*t11*t14 - t27*t28*t25 - t29*t26 - t30*x[3] + Scalar(18)*u[1])*t17*t14*t25 +
+            (t31*t24*t9*x[3] + t18)*t14 + t23*t32*t14*t14*t25 + t11*
+            (t33*t11*(Scalar(4.5)*t32*t11*t14 + t27*t28*t25 + t29*t26 + t30*x[3] - Scalar(18)*u[1])*t17*t14*t25 -
+            Scalar(4.5)*t21*t32*t14*t25 + (t3 - t31*t24*t9*x[3])*t11*t14 - t8*t28*t9 + t16)*t17*t14;
     const Scalar t34 = Scalar(6)*p.l1*p.l2*p.m2;
-    out(2, 2) = ((-t8*t24*x[3] + Scalar(3)*p.fv)*t11*t14 - t34*t24*x[2])*t11*t17*t14 + (t8*t24*x[3] - Scalar(3)*p.fv)*
+    out(2, 2) = ((Scalar(3)*p.fv - t8*t25*x[3])*t11*t14 - t34*t25*x[2])*t11*t17*t14 + (t8*t25*x[3] - Scalar(3)*p.fv)*
             t14;
-    const Scalar t35 = x[2] + x[3];
-    const Scalar t36 = Scalar(-6)*p.fv;
-    out(2, 3) = (-t8*t11*t35*t14*t24 + t36)*t11*t17*t14 + t8*t35*t14*t24;
-    const Scalar t37 = -(Scalar(6)*p.g0*p.l2*p.m2)*t5;
-    out(3, 0) = (t11*((Scalar(3)*t0*p.g0)*t2 + t16)*t14 + t37)*t17;
+    const Scalar t35 = Scalar(-6)*p.fv;
+    const Scalar t36 = x[2] + x[3];
+    out(2, 3) = (t35 - t8*t11*t36*t14*t25)*t11*t17*t14 + t8*t36*t14*t25;
+    const Scalar t37 = -(Scalar(6)*p.g0*p.l2*p.m2)*t2;
+    out(3, 0) = (t11*((Scalar(3)*t4*p.g0)*t6 + t16)*t14 + t37)*t17;
     out(3, 1) = (t33*
-            (Scalar(-9)*t32*t11*t14 - (Scalar(18)*p.l1*p.l2*p.m2)*t28*t24 - (Scalar(18)*p.g0*p.l2*p.m2)*t26 -
-            (Scalar(36)*p.fv)*x[3] + Scalar(36)*u[1])*t11*t17*t14*t24 + Scalar(9)*t21*t32*t14*t24 + t11*
-            (t8*t23*t9*x[3] + t16)*t14 + t34*t28*t9 + t37)*t17;
-    out(3, 2) = (t11*(t34*t24*x[3] + t36)*t14 + (Scalar(12)*p.l1*p.l2*p.m2)*t24*x[2])*t17;
-    out(3, 3) = (t34*t11*t35*t14*t24 + Scalar(12)*p.fv)*t17;
+            (Scalar(36)*u[1] - Scalar(9)*t32*t11*t14 - (Scalar(18)*p.l1*p.l2*p.m2)*t28*t25 -
+            (Scalar(18)*p.g0*p.l2*p.m2)*t26 - (Scalar(36)*p.fv)*x[3])*t11*t17*t14*t25 + Scalar(9)*t21*t32*t14*t25 + t11*
+            (t8*t24*t9*x[3] + t16)*t14 + t34*t28*t9 + t37)*t17;
+    out(3, 2) = (t11*(t34*t25*x[3] + t35)*t14 + (Scalar(12)*p.l1*p.l2*p.m2)*t25*x[2])*t17;
+    out(3, 3) = (t34*t11*t36*t14*t25 + Scalar(12)*p.fv)*t17;
     return out;
 }
 

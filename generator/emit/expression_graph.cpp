@@ -573,7 +573,19 @@ std::string CppBlock::text_of(int id) {
         case Term::Op::symbol: return graph_.access(n.name);
         case Term::Op::add: {
             std::string s;
-            for (int a : n.args) {
+            // A negative first term leads with a term that is not, where there
+            // is one (a - 0.5 x y, not -0.5 x y + a): a product then prints
+            // with its number's magnitude, as the same product does elsewhere,
+            // and a compiler shares the two.
+            std::vector<int> terms = n.args;
+            if (!terms.empty() && negative(terms.front())) {
+                const auto lead = std::find_if(terms.begin(), terms.end(), [&](int a) {
+                    const auto& c = graph_.node(a);
+                    return !negative(a) && !(c.op == Term::Op::add && !defined(a));
+                });
+                if (lead != terms.end()) std::rotate(terms.begin(), lead, lead + 1);
+            }
+            for (int a : terms) {
                 const auto& c = graph_.node(a);
                 if (c.op == Term::Op::add && !defined(a)) {  // the parameters' terms (see sum_terms)
                     s += (s.empty() ? "(" : " + (") + print(a, false) + ")";
