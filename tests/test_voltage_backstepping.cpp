@@ -413,27 +413,29 @@ TEST(VoltageBackstepping, CopperLossIsAFractionOfTheLargeBiasLinearControllers) 
     EXPECT_TRUE(close(high.copper_loss, 2 * p.R * 1.0 * 1.0, 0.05));
 }
 
-}  // namespace
-
-// Coils of a pair with different biases: the law divides by each coil's own
-// root xi* + b (with equal biases, one root per pair serves both coils). The
-// generator checks the law's signals against the expanded derivation at
-// random states and dV/dt against its closed form; here the law must come
-// out of those checks, and its voltages at random states be finite and
-// differ from the equal-bias law's.
-TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
+std::string voltage1_spec() {
     std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
     std::stringstream text;
     text << in.rdbuf();
-    const std::string equal = text.str();
-    std::string s = equal;
-    const std::string bias = "i2 = \"xi2 + eps\"";
-    ASSERT_NE(s.find(bias), std::string::npos);
-    s.replace(s.find(bias), bias.size(), "i2 = \"xi2 + 1.5*eps\"");
-    const Model model = parse_spec(s, "biases.toml"), model_equal = parse_spec(equal, "equal.toml");
-    const Law unequal = synthesise(model, model.controllers.at(0));
-    const Law same = synthesise(model_equal, model_equal.controllers.at(0));
-    std::mt19937 random(7);
+    return text.str();
+}
+
+// amb_voltage1's spec with `from` replaced by `to` (which must be in it).
+std::string voltage1_spec_with(const std::string& from, const std::string& to) {
+    std::string s = voltage1_spec();
+    const size_t at = s.find(from);
+    if (at == std::string::npos) {
+        ADD_FAILURE() << "amb_voltage1.toml has no " << from;
+        return s;
+    }
+    return s.replace(at, from.size(), to);
+}
+
+// At 50 random measurements and filter states: how often voltage `input` of
+// law a differs from law b's by more than 1e-6 (relative), each of a's
+// voltages finite.
+int voltages_differ(const Model& model_a, const Law& a, const Model& model_b, const Law& b, size_t input, unsigned seed) {
+    std::mt19937 random(seed);
     std::uniform_real_distribution<double> position(-0.2e-3, 0.2e-3), current(-0.05, 0.3), filter(-1e-6, 1e-6);
     int differ = 0;
     for (int trial = 0; trial < 50; ++trial) {
@@ -447,11 +449,27 @@ TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
             for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
             return evaluate(law, point);
         };
-        const LawValue a = at(model, unequal), b = at(model_equal, same);
-        ASSERT_TRUE(std::isfinite(a.outputs[0]) && std::isfinite(a.outputs[1])) << trial;
-        if (std::abs(a.outputs[1] - b.outputs[1]) > 1e-6 * (std::abs(b.outputs[1]) + 1)) ++differ;
+        const LawValue va = at(model_a, a), vb = at(model_b, b);
+        EXPECT_TRUE(std::isfinite(va.outputs[0]) && std::isfinite(va.outputs[1])) << trial;
+        if (std::abs(va.outputs[input] - vb.outputs[input]) > 1e-6 * (std::abs(vb.outputs[input]) + 1)) ++differ;
     }
-    EXPECT_GT(differ, 40);
+    return differ;
+}
+
+}  // namespace
+
+// Coils of a pair with different biases: the law divides by each coil's own
+// root xi* + b (with equal biases, one root per pair serves both coils). The
+// generator checks the law's signals against the expanded derivation at
+// random states and dV/dt against its closed form; here the law must come
+// out of those checks, and its voltages at random states be finite and
+// differ from the equal-bias law's.
+TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
+    const Model model = parse_spec(voltage1_spec_with("i2 = \"xi2 + eps\"", "i2 = \"xi2 + 1.5*eps\""), "biases.toml");
+    const Model model_equal = parse_spec(voltage1_spec(), "equal.toml");
+    const Law unequal = synthesise(model, model.controllers.at(0));
+    const Law same = synthesise(model_equal, model_equal.controllers.at(0));
+    EXPECT_GT(voltages_differ(model, unequal, model_equal, same, 1, 7), 40);
 }
 
 // Forces that do not come from the co-energy (here k X0 i^2/gap^3, against
@@ -463,15 +481,10 @@ TEST(VoltageBackstepping, CoilsWithDifferentBiasesGiveALaw) {
 // those checks, name its g for the voltages to use, and differ from the
 // co-energy law at random states.
 TEST(VoltageBackstepping, ForcesNotFromTheCoEnergyKeepEachCoilsVelocityCoefficient) {
-    std::ifstream in(ctrlgen::test::spec_path("amb_voltage1.toml"));
-    std::stringstream text;
-    text << in.rdbuf();
-    const std::string co_energy = text.str();
-    std::string s = co_energy;
-    const std::string force = "force = \"k*(i1^2/(X0 - x1)^2 - i2^2/(X0 + x1)^2)\"";
-    ASSERT_NE(s.find(force), std::string::npos);
-    s.replace(s.find(force), force.size(), "force = \"k*X0*(i1^2/(X0 - x1)^3 - i2^2/(X0 + x1)^3)\"");
-    const Model model = parse_spec(s, "cubic.toml"), model_co_energy = parse_spec(co_energy, "co_energy.toml");
+    const Model model = parse_spec(voltage1_spec_with("force = \"k*(i1^2/(X0 - x1)^2 - i2^2/(X0 + x1)^2)\"",
+                                                      "force = \"k*X0*(i1^2/(X0 - x1)^3 - i2^2/(X0 + x1)^3)\""),
+                                   "cubic.toml");
+    const Model model_co_energy = parse_spec(voltage1_spec(), "co_energy.toml");
     const Law cubic = synthesise(model, model.controllers.at(0));
     const Law law_co_energy = synthesise(model_co_energy, model_co_energy.controllers.at(0));
     // What a voltage reads: its symbols, and those of the signals it reads, in turn.
@@ -493,23 +506,5 @@ TEST(VoltageBackstepping, ForcesNotFromTheCoEnergyKeepEachCoilsVelocityCoefficie
     EXPECT_FALSE(voltage_reads(law_co_energy, 0, "g_u1_x2") || voltage_reads(law_co_energy, 1, "g_u2_x2"))
         << "with forces from the co-energy g = -phi";
     EXPECT_TRUE(voltage_reads(law_co_energy, 0, "phi_u1") && voltage_reads(law_co_energy, 0, "f_e"));
-    std::mt19937 random(11);
-    std::uniform_real_distribution<double> position(-0.2e-3, 0.2e-3), current(-0.05, 0.3), filter(-1e-6, 1e-6);
-    int differ = 0;
-    for (int trial = 0; trial < 50; ++trial) {
-        const double y = position(random), i1 = current(random), i2 = current(random), z1 = filter(random), z2 = filter(random);
-        auto at = [&](const Model& m, const Law& law) {
-            lst point;
-            for (const Parameter& q : m.parameters) point.append(q.symbol == q.value);
-            const double values[] = {y, i1, i2};
-            for (size_t k = 0; k < law.measurements.size(); ++k) point.append(law.measurements[k].symbol == values[k]);
-            point.append(law.states[0].symbol == z1), point.append(law.states[1].symbol == z2);
-            for (const LawParameter& q : law.parameters) point.append(q.symbol == q.value);
-            return evaluate(law, point);
-        };
-        const LawValue a = at(model, cubic), b = at(model_co_energy, law_co_energy);
-        ASSERT_TRUE(std::isfinite(a.outputs[0]) && std::isfinite(a.outputs[1])) << trial;
-        if (std::abs(a.outputs[0] - b.outputs[0]) > 1e-6 * (std::abs(b.outputs[0]) + 1)) ++differ;
-    }
-    EXPECT_GT(differ, 40);
+    EXPECT_GT(voltages_differ(model, cubic, model_co_energy, law_co_energy, 0, 11), 40);
 }

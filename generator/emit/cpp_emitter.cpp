@@ -378,13 +378,14 @@ public:
             std::vector<bool> printed(reported.size(), false);
             for (const std::vector<size_t>& inputs : groups) {
                 const std::set<std::string> uses = signals_used_by(inputs);
-                std::vector<int> roots;  // what this group prints: its reciprocals pair among themselves
+                std::vector<size_t> signals;  // the group's, not printed by a group before
                 for (size_t i = 0; i < reported.size(); ++i)
-                    if (!printed[i] && uses.count(reported[i]->name)) roots.push_back(common[i]);
+                    if (!printed[i] && uses.count(reported[i]->name)) signals.push_back(i), printed[i] = true;
+                std::vector<int> roots;  // what this group prints: its reciprocals pair among themselves
+                for (size_t i : signals) roots.push_back(common[i]);
                 for (size_t j : inputs) roots.push_back(node(mode.outputs[j]));
                 top_->pair_within(roots);
-                for (size_t i = 0; i < reported.size(); ++i)
-                    if (!printed[i] && uses.count(reported[i]->name)) print_signal(i), printed[i] = true;
+                for (size_t i : signals) print_signal(i);
                 for (size_t j : inputs) {
                     const std::string text = top_->expression(node(mode.outputs[j]));
                     body += top_->take_lines();
@@ -428,23 +429,11 @@ public:
         const size_t n = law_.modes.back().outputs.size();
         std::vector<std::set<std::string>> uses(n);
         for (size_t j = 0; j < n; ++j) uses[j] = signals_used_by({j});
-        std::vector<size_t> group(n);
-        for (size_t j = 0; j < n; ++j) group[j] = j;
-        auto root = [&](size_t j) {
-            while (group[j] != j) j = group[j];
-            return j;
-        };
-        for (size_t a = 0; a < n; ++a)
-            for (size_t b = a + 1; b < n; ++b) {
-                bool shared = false;
-                for (const std::string& name : uses[a]) shared = shared || uses[b].count(name);
-                if (shared) group[std::max(root(a), root(b))] = std::min(root(a), root(b));
-            }
-        std::map<size_t, std::vector<size_t>> by_root;
-        for (size_t j = 0; j < n; ++j) by_root[root(j)].push_back(j);
-        std::vector<std::vector<size_t>> groups;
-        for (auto& [first, inputs] : by_root) groups.push_back(inputs);
-        return groups;
+        return connected_groups(n, [&](size_t a, size_t b) {
+            for (const std::string& name : uses[a])
+                if (uses[b].count(name)) return true;
+            return false;
+        });
     }
 
     // Arithmetic operations and calls the statements print, every branch counted.

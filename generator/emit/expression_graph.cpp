@@ -120,13 +120,12 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
     // a pair scale alike, where 1 + sign s is used as it is); else the first,
     // unless the graph has it already (a gap, x - X0, that other terms divide
     // by: one product by it is cheaper than a sum of its terms scaled).
-    for (const Term& a : product.args)
-        if (a.op == Term::Op::add && !unscaled_sums_.count(a.key) && !by_key_.count(a.key)) {
-            sum = &a;
-            break;
-        }
-    for (const Term& a : product.args)
-        if (!sum && a.op == Term::Op::add) sum = &a;
+    const auto& args = product.args;
+    auto it = std::find_if(args.begin(), args.end(), [&](const Term& a) {
+        return a.op == Term::Op::add && !unscaled_sums_.count(a.key) && !by_key_.count(a.key);
+    });
+    if (it == args.end()) it = std::find_if(args.begin(), args.end(), [](const Term& a) { return a.op == Term::Op::add; });
+    if (it != args.end()) sum = &*it;
     if (sum && by_key_.count(sum->key)) return std::nullopt;
     for (const Term& a : product.args) {
         if (a.op == Term::Op::number) coefficient *= a.value;

@@ -712,6 +712,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     // sqrt(b^2 + (s + |s|)/(2 alpha+) + (|s| - s)/(-2 alpha-)) (one of the
     // two is 0); then xi*+- = (1 +- sign s)/2 (root - b).
     std::vector<ex> pair_root(nf);
+    auto name_xi_star = [&](size_t m, const ex& e) {
+        const std::string& u = model.inputs[coils[m].input].name;
+        xi_star_signal[m] = signal("xi_star_" + u, e, "desired current of `" + u + "` minus the bias, eq. (23)-(24)");
+    };
     if (switching != "bias") throw std::logic_error("the allocation's checks passed a switching surface other than the bias");
     for (size_t p = 0; p < nf; ++p) {
         const Coil &plus = coils[pairs[p].plus], &minus = coils[pairs[p].minus];
@@ -728,17 +732,11 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         pair_root[p] = signal(nf == 1 ? "root" : fmt::format("root{}", p + 1), sqrt(argument),
                               "xi* + bias of the active coil of `" + model.inputs[plus.input].name + "`/`" +
                                   model.inputs[minus.input].name + "` (the idle one's xi* is 0): one square root per pair");
-        for (bool plus_side : {true, false}) {
-            const Coil& c = plus_side ? plus : minus;
-            xi_star_signal[plus_side ? pairs[p].plus : pairs[p].minus] =
-                signal("xi_star_" + model.inputs[c.input].name, (plus_side ? 1 + side : 1 - side) / 2 * (pair_root[p] - bias),
-                       "desired current of `" + model.inputs[c.input].name + "` minus the bias, eq. (23)-(24)");
-        }
+        name_xi_star(pairs[p].plus, (1 + side) / 2 * (pair_root[p] - bias));
+        name_xi_star(pairs[p].minus, (1 - side) / 2 * (pair_root[p] - bias));
     }
     for (size_t m = 0; m < nc; ++m)
-        if (xi_star_signal[m].is_zero())
-            xi_star_signal[m] = signal("xi_star_" + model.inputs[coils[m].input].name, -coils[m].bias.subs(measured) + sqrt(xi_star_argument[m]),
-                                       "desired current of `" + model.inputs[coils[m].input].name + "` minus the bias, eq. (23)-(24)");
+        if (xi_star_signal[m].is_zero()) name_xi_star(m, -coils[m].bias.subs(measured) + sqrt(xi_star_argument[m]));
 
     // Along the closed loop: d/dt of a function of the plant's and the law's states.
     auto time_derivative = [&](const ex& e) {
@@ -1103,6 +1101,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 if (!b.is_zero()) B_sum[i] = signal("qb_" + at, b, "component " + at + " of q_b = -sum e w");
             }
             std::vector<ex> force_share(nf, ex(0));  // 2 B_c' P q_a: what q_a' 2 P B_c direction phi is per unit phi direction
+            bool in_force_errors_only = true;  // q_a read as combinations of the f_e: so is 2 B_c' P q_a
+            for (size_t i = 0; i < nz; ++i) in_force_errors_only = in_force_errors_only && !is_a<symbol>(A_sum[i]);
             for (size_t k = 0; k < nf; ++k) {
                 ex sum = 0;
                 for (size_t j = 0; j < nf; ++j) {
@@ -1115,8 +1115,6 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     if (PBc[i][k] != 0 && !coil_part[i].is_zero()) sum += 2 * exact_decimal(PBc[i][k]) * A_sum[i];
                 const std::string force = model.outputs[loops[k].force_output].name;
                 force_share[k] = signal(nf == 1 ? "bpq" : "bpq_" + force, sum, "`" + force + "` of 2 B_c' P q_a");
-                bool in_force_errors_only = true;  // q_a read as combinations of the f_e: so is this
-                for (size_t i = 0; i < nz; ++i) in_force_errors_only = in_force_errors_only && !is_a<symbol>(A_sum[i]);
                 if (in_force_errors_only) force_share[k] = sum;
             }
             // w' (q_a/2 + q_b/4): the sum per velocity, named, is the same for every coil.
@@ -1130,15 +1128,13 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                 ex through_forces = 0;
                 for (size_t k = 0; k < nf; ++k)
                     if (!coils[m].direction[k].is_zero()) through_forces += coils[m].direction[k] * force_share[k];
+                // c' q_a and c' q_w where the coil has a combination: the same for the coils that share it.
+                const ex w_part = along[m].empty() ? dot(W[m], q_w) : W[m][first[m]] * dot(along[m], q_w);
                 if (phi_multiple[m].size() == nz) {  // g = c phi: one product with phi
-                    u_law[m] = Own[m] - Phi[m] * (through_forces + dot(phi_multiple[m], A_sum)) / 4 + dot(W[m], q_w);
-                    if (!along[m].empty()) u_law[m] = Own[m] - Phi[m] * (through_forces + dot(phi_multiple[m], A_sum)) / 4 +
-                                                      W[m][first[m]] * dot(along[m], q_w);
-                } else if (along[m].empty()) {
-                    u_law[m] = Own[m] - (Phi[m] * through_forces + dot(G[m], A_sum)) / 4 + dot(W[m], q_w);
-                } else {  // c' q_a and c' q_w, the same for the coils that share the combination
-                    u_law[m] = Own[m] - (Phi[m] * through_forces + G[m][first[m]] * dot(along[m], A_sum)) / 4 +
-                               W[m][first[m]] * dot(along[m], q_w);
+                    u_law[m] = Own[m] - Phi[m] * (through_forces + dot(phi_multiple[m], A_sum)) / 4 + w_part;
+                } else {
+                    const ex g_part = along[m].empty() ? dot(G[m], A_sum) : G[m][first[m]] * dot(along[m], A_sum);
+                    u_law[m] = Own[m] - (Phi[m] * through_forces + g_part) / 4 + w_part;
                 }
             }
         }
