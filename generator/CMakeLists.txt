@@ -22,6 +22,8 @@ add_library(ctrlgen_core STATIC
   analysis/relative_degree.cpp
   analysis/decoupling.cpp
   analysis/normal_form.cpp
+  analysis/equilibrium.cpp
+  analysis/zero_dynamics.cpp
   analysis/derivation.cpp
   analysis/analyses.cpp
   analysis/flatness.cpp

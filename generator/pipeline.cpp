@@ -6,7 +6,12 @@
 #include "spec/parse.hpp"
 #include "synthesis/methods.hpp"
 
+#include "symbolic/canonical.hpp"
+
 #include <cln/float.h>
+#include <fmt/format.h>
+
+#include <cmath>
 
 #include <map>
 #include <set>
@@ -57,6 +62,82 @@ void check_law_names(const Model& model, const ControllerRequest& request, const
         }
 }
 
+std::string joined_descriptions(const std::vector<std::string>& parts) {
+    std::string s;
+    for (const std::string& p : parts) s += (s.empty() ? "" : ", ") + p;
+    return s;
+}
+
+// What would work instead of a law the guard refuses.
+std::string remedies(const Model& model, const HeldOutputs& held, Analyses& analyses) {
+    std::string s = " What would work instead: another choice of outputs (one whose zero dynamics are stable at the operating "
+                    "point; `ctrlgen analyze` judges the spec's outputs)";
+    if (analyses.has_flatness()) {
+        std::string flat;
+        for (const FlatOutputCandidate& c : analyses.flatness().candidates)
+            if (c.valid && !c.outputs.empty()) {
+                std::string one;
+                for (const GiNaC::ex& y : c.outputs) one += (one.empty() ? "" : ", ") + to_text(y);
+                flat += (flat.empty() ? "(" : "; (") + one + ")";
+            }
+        s += flat.empty() ? "; the flatness analysis found no flat outputs" : "; the flat outputs " + flat +
+                                                                                  " the flatness analysis found (method flat_linearization, no zero dynamics)";
+    } else {
+        s += "; flat outputs, which have no zero dynamics (`ctrlgen analyze --flatness` looks for them)";
+    }
+    const Equilibrium& e = held.zero_dynamics.equilibrium;
+    if (e.found) {
+        const size_t rank = controllability_rank_at(model, e);
+        if (rank == model.states.size())
+            s += "; a linear design at the equilibrium (its linearisation is controllable, rank " + std::to_string(rank) +
+                 ": `ctrlgen analyze --at` gives A and B there)";
+        else if (rank > 0)
+            s += "; the linearisation at the equilibrium is not controllable (rank " + std::to_string(rank) + " < " +
+                 std::to_string(model.states.size()) + "), so no linear design stabilises it there either";
+    }
+    return s + ". `zero_dynamics = \"accept_unstable\"` generates this law anyway, with a warning.";
+}
+
+// Whether the law's band holds it at the operating point: |factor(x*)| <= epsilon.
+bool inside_band(const Model& model, const HeldOutputs& held) {
+    if (held.band_factor.is_zero() || !held.zero_dynamics.equilibrium.found) return false;
+    const auto value = value_at_equilibrium(model, held.zero_dynamics.equilibrium, held.band_factor);
+    return !value || std::fabs(*value) <= held.band_epsilon;
+}
+
+// The guard: a law that holds outputs whose zero dynamics are unstable or
+// undecided at the operating point, or whose operating point is on its
+// singular set outside a band, cannot stabilise the plant there; it is
+// refused unless the spec accepts it. Marginal zero dynamics and a band
+// around the operating point are warned of.
+void guard(const Model& model, const ControllerRequest& request, Law& law, Analyses& analyses) {
+    if (law.held_outputs.empty()) return;
+    const std::string who = "[[controller]] `" + request.name + "` (" + request.method + "): ";
+    bool some_regular = false;
+    for (const HeldOutputs& held : law.held_outputs)
+        some_regular = some_regular || !held.zero_dynamics.on_singular_set() || inside_band(model, held);
+    for (const HeldOutputs& held : law.held_outputs) {
+        const ZeroDynamicsVerdict& v = held.zero_dynamics;
+        const std::string point = v.equilibrium.found ? equilibrium_text(model, v.equilibrium) : std::string();
+        if (inside_band(model, held))
+            law.warnings.push_back(who + held.what + ": the operating point " + point + " is inside the singular band |" +
+                                   to_text(held.band_factor) + "| <= " + fmt::format("{}", held.band_epsilon) +
+                                   ": the law runs its band law there, not the linearizing law");
+        else if (v.on_singular_set() && !some_regular)
+            throw SpecError(request.where, who + "refused: " + held.what + ": the operating point " + point +
+                                               " is on the singular set of the law (" + joined_descriptions(v.singular_at_equilibrium) +
+                                               "), where it divides by zero, and no `singular_band` surrounds it. Add a "
+                                               "`singular_band` around that factor, or choose outputs whose law is defined there.");
+        const bool bad = v.kind == ZeroDynamicsKind::unstable || v.kind == ZeroDynamicsKind::undecided;
+        if (bad && !law.accepts_unstable_zero_dynamics)
+            throw SpecError(request.where, who + "refused: " + held.what + ": " + v.verdict + "." + remedies(model, held, analyses));
+        if (bad)
+            law.warnings.push_back(who + held.what + ": generated although the zero dynamics are " + zero_dynamics_word(v.kind) +
+                                   " (zero_dynamics = \"accept_unstable\"): " + v.verdict);
+        if (v.kind == ZeroDynamicsKind::marginal) law.warnings.push_back(who + held.what + ": " + v.verdict);
+    }
+}
+
 }  // namespace
 
 Compiled compile_model(Model model, const CompileOptions& options) {
@@ -70,8 +151,15 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         // Run before the controllers, so that what the report shows is what they used.
         if (flat) analyses.flatness();
         for (const ControllerRequest& request : model.controllers) {
-            c.laws.push_back(synthesise(model, request, analyses));
-            check_law_names(model, request, c.laws.back());
+            try {
+                Law law = synthesise(model, request, analyses);
+                check_law_names(model, request, law);
+                guard(model, request, law, analyses);
+                c.laws.push_back(std::move(law));
+            } catch (const SpecError& e) {
+                if (!options.keep_refusals) throw;
+                c.refusals.push_back({request.name, e.what()});
+            }
         }
         if (analyses.has_flatness()) c.flatness = analyses.flatness();
         c.model = std::move(model);
@@ -94,6 +182,11 @@ Compiled compile_spec(const std::string& path, const CompileOptions& options) {
 }
 
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& c) {
+    if (!c.refusals.empty()) {
+        std::string all;
+        for (const Refusal& r : c.refusals) all += (all.empty() ? "" : "\n") + r.message;
+        throw RefusedControllers(all);
+    }
     std::vector<std::pair<std::string, std::string>> files;
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));

@@ -13,23 +13,43 @@
 
 namespace ctrlgen {
 
+// A [[controller]] the pipeline did not turn into a law: a key it cannot
+// read, a method that does not apply, or the guard's verdict (zero dynamics,
+// an operating point on the singular set). `message` starts with FILE:LINE.
+struct Refusal {
+    std::string controller;
+    std::string message;
+};
+
+// generated_files() of a spec with refused controllers: every refusal's
+// message, one a line.
+class RefusedControllers : public SpecError {
+public:
+    explicit RefusedControllers(const std::string& messages) : SpecError(messages) {}
+};
+
 struct Compiled {
     Model model;
     Derivation derivation;      // of all the model's outputs
     // H_k sequence, chains, flat outputs of the model: run only when a
     // flat_linearization controller uses it or the caller asks for it.
     std::optional<FlatnessAnalysis> flatness;
-    std::vector<Law> laws;      // one per [[controller]], in spec order
+    std::vector<Law> laws;      // one per [[controller]] not refused, in spec order
+    std::vector<Refusal> refusals;  // the others, in spec order
 };
 
 struct CompileOptions {
     bool flatness = false;      // run the flatness analysis even if no controller uses it
+    // Keep going past a refused controller, listing it in Compiled::refusals
+    // (analyze, eval); otherwise the first refusal throws its SpecError.
+    bool keep_refusals = false;
 };
 
 Compiled compile_spec(const std::string& path, const CompileOptions& options = {});
 Compiled compile_model(Model model, const CompileOptions& options = {});
 
-// Relative path (NAME/file) and contents of every generated file.
+// Relative path (NAME/file) and contents of every generated file; a
+// SpecError listing every refusal when a controller was refused.
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& compiled);
 
 }  // namespace ctrlgen

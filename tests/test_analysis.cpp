@@ -88,7 +88,8 @@ TEST(Decoupling, LawLinearisesThePendulum) {
     const ex k = m.parameters[0].symbol;
     const matrix u = linearizing_law(d.decoupling, column_of({v}));
     EXPECT_TRUE(same_expression(u(0, 0), k * (v + k * sin(m.states[0].symbol))));
-    EXPECT_NE(d.normal_form.stability.find("no zero dynamics"), std::string::npos);
+    EXPECT_EQ(d.zero_dynamics.kind, ZeroDynamicsKind::none) << d.zero_dynamics.verdict;
+    EXPECT_NE(d.zero_dynamics.verdict.find("no zero dynamics"), std::string::npos);
 }
 
 TEST(Decoupling, SingularSetOfAStateDependentGain) {
@@ -106,17 +107,19 @@ TEST(NormalForm, StableAndUnstableZeroDynamics) {
     auto verdict = [](const std::string& a) {
         const Model m = model_of("[[state]]\nname = \"x1\"\nrate = \"" + a + "*x1 + x2\"\n[[state]]\nname = \"x2\"\n"
                                  "rate = \"u\"\n[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x2\"\n");
-        return derive(m).normal_form;
+        return derive(m);
     };
-    const NormalForm stable = verdict("-3");
-    ASSERT_TRUE(stable.available) << stable.diagnostic;
-    EXPECT_TRUE(stable.stable) << stable.stability;
-    ASSERT_EQ(stable.zero_dynamics.size(), 1u);
-    EXPECT_TRUE(same_expression(stable.zero_dynamics[0], -3 * stable.z.op(1)));
-    EXPECT_EQ(stable.eigenvalues, std::vector<std::string>{"-3"});
-    const NormalForm unstable = verdict("2");
-    EXPECT_FALSE(unstable.stable);
-    EXPECT_NE(unstable.stability.find("UNSTABLE"), std::string::npos);
+    const Derivation stable = verdict("-3");
+    ASSERT_TRUE(stable.normal_form.available) << stable.normal_form.diagnostic;
+    EXPECT_EQ(stable.zero_dynamics.kind, ZeroDynamicsKind::stable) << stable.zero_dynamics.verdict;
+    ASSERT_EQ(stable.normal_form.zero_dynamics.size(), 1u);
+    EXPECT_TRUE(same_expression(stable.normal_form.zero_dynamics[0], -3 * stable.normal_form.z.op(1)));
+    ASSERT_EQ(stable.zero_dynamics.eigenvalues.size(), 1u);
+    EXPECT_NEAR(stable.zero_dynamics.eigenvalues[0].real(), -3, 1e-12);
+    EXPECT_EQ(stable.zero_dynamics.method, "symbolic");
+    const Derivation unstable = verdict("2");
+    EXPECT_EQ(unstable.zero_dynamics.kind, ZeroDynamicsKind::unstable);
+    EXPECT_NE(unstable.zero_dynamics.verdict.find("UNSTABLE"), std::string::npos);
 }
 
 TEST(NormalForm, CoordinatesAreADiffeomorphism) {
@@ -124,28 +127,30 @@ TEST(NormalForm, CoordinatesAreADiffeomorphism) {
     const Model m = model_of(
         "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"-x1\"\n[[state]]\nname = \"x3\"\n"
         "rate = \"u - x3\"\n[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"(1 + x1^2)*x3\"\n");
-    const NormalForm nf = derive(m).normal_form;
+    const Derivation d = derive(m);
+    const NormalForm& nf = d.normal_form;
     ASSERT_TRUE(nf.available) << nf.diagnostic;
     ASSERT_EQ(nf.coordinates.size(), 3u);
     lst z_of_x;
     for (size_t i = 0; i < 3; ++i) z_of_x.append(nf.z.op(i) == nf.coordinates[i]);
     for (const ex& eq : nf.inverse) EXPECT_TRUE(same_expression(eq.op(1).subs(z_of_x), eq.op(0)));
     // Internal dynamics of a harmonic oscillator: marginal, not asymptotically stable.
-    EXPECT_FALSE(nf.stable);
-    EXPECT_NE(nf.stability.find("marginal"), std::string::npos) << nf.stability;
+    EXPECT_EQ(d.zero_dynamics.kind, ZeroDynamicsKind::marginal) << d.zero_dynamics.verdict;
+    EXPECT_NE(d.zero_dynamics.verdict.find("marginal"), std::string::npos) << d.zero_dynamics.verdict;
 }
 
-// x1' = 1 + x2 u, x2' = u, y = x1: A = x2 vanishes at the origin, so the
-// zero dynamics' linearisation there does not exist. That is a property of
-// the model, reported; it made analyze, eval and generate fail with
-// "division by zero".
+// x1' = 1 + x2 u, x2' = u, y = x1: A = x2 vanishes at the origin, which made
+// analyze, eval and generate fail with "division by zero". The origin is not
+// an equilibrium either: no point has 1 + x2 u = 0 with u = 0, so the
+// verdict is undecided, for that reason.
 TEST(NormalForm, SingularAtTheOriginIsReportedNotAFailure) {
     const Model m = model_of("[[state]]\nname = \"x1\"\nrate = \"1 + x2*u\"\n[[state]]\nname = \"x2\"\nrate = \"u\"\n"
                              "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n");
     const Derivation d = derive(m);
     ASSERT_TRUE(d.normal_form.available) << d.normal_form.diagnostic;
-    EXPECT_FALSE(d.normal_form.stable);
-    EXPECT_NE(d.normal_form.stability.find("zero dynamics not linearised"), std::string::npos) << d.normal_form.stability;
+    EXPECT_EQ(d.zero_dynamics.kind, ZeroDynamicsKind::undecided);
+    EXPECT_NE(d.zero_dynamics.verdict.find("no equilibrium with the outputs at their set point"), std::string::npos)
+        << d.zero_dynamics.verdict;
     ASSERT_EQ(d.at_origin.size(), 1u);
     EXPECT_FALSE(d.at_origin[0].relative_degree);
     EXPECT_NE(d.at_origin[0].diagnostic.find("singular set"), std::string::npos) << d.at_origin[0].diagnostic;

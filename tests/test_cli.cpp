@@ -540,7 +540,7 @@ TEST(Cli, AnalyzeWithoutAtHasNoLinearization) {
     EXPECT_FALSE(run_json({"analyze", kFlux3, "--json"}).contains("linearization"));
     const RunResult run = run_ctrlgen({"analyze", kFlux3});
     EXPECT_EQ(run.exit_code, 0) << run.err;
-    EXPECT_EQ(run.out.find("linearization"), std::string::npos) << run.out;
+    EXPECT_EQ(run.out.find("\nlinearization"), std::string::npos) << run.out;
 }
 
 TEST(Cli, AnalyzeAtUsageErrors) {

@@ -159,9 +159,10 @@ TEST(SelfSensing4, ZeroDynamicsEq24AreUnstable) {
     const NormalForm& nf = s.d.normal_form;
     EXPECT_TRUE(same_expression(nf.zero_dynamics[0], nf.z.op(3)));
     EXPECT_TRUE(same_expression(nf.zero_dynamics[1], s.fe / s.mass));
-    EXPECT_FALSE(nf.stable);
-    EXPECT_NE(nf.stability.find("double integrator"), std::string::npos) << nf.stability;
-    EXPECT_NE(nf.stability.find("driven by the disturbance fe"), std::string::npos) << nf.stability;
+    const ZeroDynamicsVerdict& v = s.d.zero_dynamics;
+    EXPECT_EQ(v.kind, ZeroDynamicsKind::unstable) << v.verdict;
+    EXPECT_NE(v.verdict.find("double integrator"), std::string::npos) << v.verdict;
+    EXPECT_NE(v.verdict.find("driven by the disturbance fe"), std::string::npos) << v.verdict;
 }
 
 TEST(Flux3, ZeroBiasLeavesTheRelativeDegreeUndefinedAtTheOrigin) {

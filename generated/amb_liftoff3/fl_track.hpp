@@ -2,6 +2,8 @@
 // 1c93109d29a9e9c16ff669b5ce823f7f8d06f3d30de0d810ba42f9fc5dc4a98a).
 // Do not edit: change the spec and regenerate.
 // Controller `fl_track` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)).
+// WARNING: [[controller]] `fl_track` (io_linearization): outputs y: the operating point x1 = 0, x2 = 0, x3 = 0; u = 0
+// is inside the singular band |x3| <= 1e-06: the law runs its band law there, not the linearizing law.
 #pragma once
 
 #include <cmath>

@@ -3,6 +3,12 @@
 // Do not edit: change the spec and regenerate.
 // Controller `flat_track` (method flat_linearization): linearization with respect to flat outputs, switching between 2
 // choices.
+// WARNING: [[controller]] `flat_track` (flat_linearization): flat outputs (x1, x3): the operating point x1 = 0, x2 = 0,
+// x3 = 0, x4 = 0; u1 = 0, u2 = 0 is inside the singular band |x4| <= 2e-05: the law runs its band law there, not the
+// linearizing law.
+// WARNING: [[controller]] `flat_track` (flat_linearization): flat outputs (x1, x4): the operating point x1 = 0, x2 = 0,
+// x3 = 0, x4 = 0; u1 = 0, u2 = 0 is inside the singular band |x3| <= 2e-05: the law runs its band law there, not the
+// linearizing law.
 #pragma once
 
 #include <cmath>

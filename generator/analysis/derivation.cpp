@@ -39,9 +39,9 @@ Derivation derive(const Model& model, const std::vector<std::string>& names, std
                        model.rate,
                        x,
                        model.input_symbols(),
-                       model.disturbance_symbols(),
-                       model.parameter_values()};
+                       model.disturbance_symbols()};
     d.normal_form = normal_form(in);
+    d.zero_dynamics = judge_zero_dynamics(model, d.outputs, d.decoupling, d.normal_form, default_set_point(model, d.outputs));
     return d;
 }
 

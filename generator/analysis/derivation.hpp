@@ -6,6 +6,7 @@
 #include "analysis/decoupling.hpp"
 #include "analysis/normal_form.hpp"
 #include "analysis/relative_degree.hpp"
+#include "analysis/zero_dynamics.hpp"
 #include "spec/model.hpp"
 
 #include <string>
@@ -21,6 +22,9 @@ struct Derivation {
     std::vector<PointDegree> at_origin;
     Decoupling decoupling;
     NormalForm normal_form;
+    // At the equilibrium with the outputs at default_set_point(): h at the
+    // spec's [operating_point], or 0.
+    ZeroDynamicsVerdict zero_dynamics;
 };
 
 // Outputs by index into model.outputs; empty means all of them.

@@ -5,11 +5,7 @@
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 
-#include <Eigen/Dense>
-#include <fmt/format.h>
-
-#include <complex>
-#include <sstream>
+#include <algorithm>
 
 namespace ctrlgen {
 
@@ -21,44 +17,6 @@ unsigned rank_of(const std::vector<ex>& functions, const lst& x) {
     matrix F(static_cast<unsigned>(functions.size()), 1);
     for (unsigned i = 0; i < functions.size(); ++i) F(i, 0) = functions[i];
     return static_cast<unsigned>(generic_rank(jacobian(F, x)));
-}
-
-// Eigenvalues of J with algebraic and geometric multiplicities.
-struct Eigen_ {
-    std::complex<double> value;
-    int algebraic = 0;
-    int geometric = 0;
-};
-
-std::vector<Eigen_> eigen_structure(const Eigen::MatrixXd& J) {
-    std::vector<Eigen_> out;
-    if (J.rows() == 0) return out;
-    Eigen::EigenSolver<Eigen::MatrixXd> solver(J, false);
-    const double scale = 1.0 + J.cwiseAbs().maxCoeff();
-    const double tolerance = 1e-8 * scale;
-    for (Eigen::Index i = 0; i < J.rows(); ++i) {
-        const std::complex<double> l = solver.eigenvalues()(i);
-        bool found = false;
-        for (Eigen_& e : out)
-            if (std::abs(e.value - l) < 1e-6 * scale) {
-                ++e.algebraic;
-                found = true;
-            }
-        if (!found) out.push_back({l, 1, 0});
-    }
-    for (Eigen_& e : out) {
-        const Eigen::MatrixXcd shifted =
-            J.cast<std::complex<double>>() - e.value * Eigen::MatrixXcd::Identity(J.rows(), J.cols());
-        Eigen::FullPivLU<Eigen::MatrixXcd> lu(shifted);
-        lu.setThreshold(tolerance / scale);
-        e.geometric = static_cast<int>(J.rows() - lu.rank());
-    }
-    return out;
-}
-
-std::string complex_text(std::complex<double> c) {
-    if (std::abs(c.imag()) < 1e-12 * (1 + std::abs(c.real()))) return fmt::format("{:.6g}", c.real());
-    return fmt::format("{:.6g}{:+.6g}i", c.real(), c.imag());
 }
 
 }  // namespace
@@ -109,8 +67,6 @@ NormalForm normal_form(const NormalFormInput& in) {
     for (size_t j = 0; j < in.inputs.nops(); ++j) nf.v.append(realsymbol("v" + std::to_string(j + 1)));
     if (nf.linear_part == n) {
         nf.available = true;
-        nf.stable = true;
-        nf.stability = "no zero dynamics: the relative degrees sum to n, the whole state is linearised";
         return nf;
     }
 
@@ -155,90 +111,16 @@ NormalForm normal_form(const NormalFormInput& in) {
     for (const ex& vj : nf.v) xi_zero.append(vj == 0);
     for (size_t j = 0; j < eta_states.size(); ++j) {
         const ex rate = in.rate(static_cast<unsigned>(eta_states[j]), 0);
-        const ex in_z = rate.subs(u_is_law).subs(inverse);
         // No normal(): substituting x(z) into the rate already cancels what
         // cancels, and keeps the form (23) of the paper.
-        nf.internal.push_back(simplify_nonsmooth(in_z));
-        try {
-            nf.zero_dynamics.push_back(simplify_nonsmooth(nf.internal.back().subs(xi_zero)));
-        } catch (const std::exception&) {  // the law divides by a factor that vanishes with the outputs
-            nf.zero_dynamics.clear();
-            nf.available = true;
-            nf.stable = false;
-            nf.stability = "no zero dynamics: the internal dynamics divide by zero where the outputs and their derivatives "
-                           "vanish (the linearizing law is singular on the whole output-zeroing manifold), so holding these "
-                           "outputs at zero is not possible with this law";
-            return nf;
-        }
+        nf.internal.push_back(simplify_nonsmooth(rate.subs(u_is_law).subs(inverse)));
     }
-
-    // Stability of the zero dynamics from their linearisation at eta = 0, d = 0.
-    const size_t q = eta_states.size();
-    if (q == 0) {
-        nf.available = true;
-        nf.stable = true;
-        nf.stability = "no zero dynamics: the relative degrees sum to n, the whole state is linearised";
-        return nf;
-    }
-    lst at_origin = in.parameter_values;
-    for (size_t j = 0; j < q; ++j) at_origin.append(nf.z.op(nf.linear_part + j) == 0);
-    for (const ex& dist : in.disturbances) at_origin.append(dist == 0);
-    Eigen::MatrixXd J(q, q);
     try {
-        for (size_t r = 0; r < q; ++r)
-            for (size_t c = 0; c < q; ++c)
-                J(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) =
-                    to_double(derivative(nf.zero_dynamics[r], ex_to<symbol>(nf.z.op(nf.linear_part + c))), at_origin);
-    } catch (const std::exception&) {
-        // The linearising law divides by zero at the origin (det A(0) = 0):
-        // the zero dynamics exist off the singular set, but their
-        // linearisation at eta = 0 does not.
-        nf.available = true;
-        nf.stable = false;
-        nf.stability = "zero dynamics not linearised: they cannot be evaluated at eta = 0 (the linearizing law divides by zero "
-                       "there: the origin is on the singular set of the decoupling matrix), so their stability is not decided";
-        return nf;
-    }
-    bool unstable = false, marginal = false;
-    std::string structure;
-    for (const Eigen_& e : eigen_structure(J)) {
-        for (int k = 0; k < e.algebraic; ++k) nf.eigenvalues.push_back(complex_text(e.value));
-        if (e.value.real() > 1e-9) unstable = true;
-        else if (std::abs(e.value.real()) <= 1e-9) {
-            if (e.geometric < e.algebraic) {
-                unstable = true;
-                structure += fmt::format("; the eigenvalue {} has algebraic multiplicity {} but only {} eigenvector{}",
-                                         complex_text(e.value), e.algebraic, e.geometric, e.geometric == 1 ? "" : "s");
-                if (std::abs(e.value) < 1e-12 && e.geometric == 1)
-                    structure += fmt::format(" (a chain of {} integrators{})", e.algebraic,
-                                             e.algebraic == 2 ? ", a double integrator" : "");
-            } else {
-                marginal = true;
-            }
-        }
-    }
-    std::vector<std::string> drivers;
-    for (const ex& dist : in.disturbances)
-        for (const ex& zd : nf.zero_dynamics)
-            if (zd.has(dist)) {
-                drivers.push_back(to_text(dist));
-                break;
-            }
-    std::string driven;
-    for (size_t i = 0; i < drivers.size(); ++i) driven += (i ? ", " : "") + drivers[i];
-    std::string eig;
-    for (size_t i = 0; i < nf.eigenvalues.size(); ++i) eig += (i ? ", " : "") + nf.eigenvalues[i];
-    if (unstable) {
-        nf.stability = "UNSTABLE zero dynamics: linearised at eta = 0 the eigenvalues are " + eig + structure +
-                       (driven.empty() ? "" : "; driven by the disturbance " + driven) +
-                       ". Holding these outputs at zero lets the internal states drift: i/o linearization of these outputs does not stabilise the plant";
-    } else if (marginal) {
-        nf.stability = "marginal zero dynamics (eigenvalues " + eig +
-                       " on the imaginary axis, linearisation inconclusive)" +
-                       (driven.empty() ? "" : "; driven by the disturbance " + driven);
-    } else {
-        nf.stable = true;
-        nf.stability = "locally exponentially stable zero dynamics (eigenvalues " + eig + ")";
+        for (const ex& eta_rate : nf.internal) nf.zero_dynamics.push_back(simplify_nonsmooth(eta_rate.subs(xi_zero)));
+    } catch (const std::exception&) {  // the law divides by a factor that vanishes with the outputs
+        nf.zero_dynamics.clear();
+        nf.diagnostic = "no zero dynamics in z at xi = 0: the internal dynamics divide by zero where the outputs and their "
+                        "derivatives vanish (the linearizing law is singular on the whole output-zeroing manifold)";
     }
     nf.available = true;
     return nf;

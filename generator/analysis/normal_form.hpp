@@ -18,7 +18,6 @@ struct NormalFormInput {
     Decoupling decoupling;
     GiNaC::matrix rate;          // full rate f + g u + disturbance terms
     GiNaC::lst states, inputs, disturbances;
-    GiNaC::lst parameter_values; // p == value, for the stability verdict
 };
 
 struct NormalForm {
@@ -31,9 +30,8 @@ struct NormalForm {
     GiNaC::lst inverse;                   // x_k == x_k(z)
     std::vector<GiNaC::ex> internal;      // d/dt of eta, in z, v and disturbances
     std::vector<GiNaC::ex> zero_dynamics; // internal with xi = 0, v = 0
-    std::vector<std::string> eigenvalues; // of the zero dynamics linearised at eta = 0
-    bool stable = false;
-    std::string stability;                // plain verdict
+    // Their stability is judged at the equilibrium, not here:
+    // analysis/zero_dynamics.hpp.
 };
 
 NormalForm normal_form(const NormalFormInput& in);

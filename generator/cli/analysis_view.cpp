@@ -105,7 +105,31 @@ void add_decoupling(json& j, const Decoupling& dec) {
     if (!dec.diagnostic.empty()) j["diagnostic"] = dec.diagnostic;
 }
 
-json normal_form_view(const NormalForm& nf) {
+}  // namespace
+
+json zero_dynamics_view(const Model& model, const ZeroDynamicsVerdict& v) {
+    json z;
+    z["verdict"] = zero_dynamics_word(v.kind);
+    z["text"] = v.verdict;
+    z["set_point"] = v.set_point;
+    if (v.equilibrium.found) {
+        json x = json::object(), u = json::object();
+        for (size_t i = 0; i < v.equilibrium.x.size(); ++i) x[model.states[i].name] = v.equilibrium.x[i];
+        for (size_t j = 0; j < v.equilibrium.u.size(); ++j) u[model.inputs[j].name] = v.equilibrium.u[j];
+        z["equilibrium"] = {{"states", x}, {"inputs", u}, {"found_from", v.equilibrium.how}, {"distinct", v.equilibrium.distinct}};
+    }
+    z["singular_at_equilibrium"] = v.singular_at_equilibrium;
+    z["eigenvalues"] = json::array();
+    // 12 digits: their last bits follow the order of the terms (GiNaC's), and the view is the same in every run.
+    const auto digits12 = [](double d) { return d == 0 ? 0.0 : std::stod(fmt::format("{:.12g}", d)); };
+    for (const auto& e : v.eigenvalues) z["eigenvalues"].push_back({digits12(e.real()), digits12(e.imag())});
+    if (!v.method.empty()) z["method"] = v.method;
+    return z;
+}
+
+namespace {
+
+json normal_form_view(const NormalForm& nf, const ZeroDynamicsVerdict& verdict) {
     json n;
     n["available"] = nf.available;
     if (!nf.available) {
@@ -121,13 +145,13 @@ json normal_form_view(const NormalForm& nf) {
     n["linear_part"] = nf.linear_part;
     n["internal_dynamics"] = json::array();
     n["zero_dynamics"] = json::array();
-    for (size_t i = 0; i < nf.internal.size(); ++i) {
-        const std::string z = to_text(nf.z.op(nf.linear_part + i));
-        n["internal_dynamics"].push_back("d" + z + "/dt = " + to_text(nf.internal[i]));
-        n["zero_dynamics"].push_back("d" + z + "/dt = " + to_text(nf.zero_dynamics[i]));
-    }
-    n["stable"] = nf.stable;
-    n["stability"] = nf.stability;
+    for (size_t i = 0; i < nf.internal.size(); ++i)
+        n["internal_dynamics"].push_back("d" + to_text(nf.z.op(nf.linear_part + i)) + "/dt = " + to_text(nf.internal[i]));
+    for (size_t i = 0; i < nf.zero_dynamics.size(); ++i)
+        n["zero_dynamics"].push_back("d" + to_text(nf.z.op(nf.linear_part + i)) + "/dt = " + to_text(nf.zero_dynamics[i]));
+    if (!nf.diagnostic.empty()) n["diagnostic"] = nf.diagnostic;
+    n["stable"] = verdict.kind == ZeroDynamicsKind::stable || verdict.kind == ZeroDynamicsKind::none;
+    n["stability"] = verdict.verdict;
     return n;
 }
 
@@ -247,13 +271,15 @@ std::string decoupling_text(const json& j) {
 std::string normal_form_text(const json& nf, size_t n) {
     if (!nf["available"].get<bool>()) return string_of(nf["diagnostic"]) + "\n";
     const size_t linear_part = nf["linear_part"].get<size_t>();
-    if (linear_part == n) return fmt::format("normal form: the relative degrees sum to n = {}, no internal dynamics\n", n);
+    if (linear_part == n)
+        return fmt::format("normal form: the relative degrees sum to n = {}, no internal dynamics\n", n) + string_of(nf["stability"]) + "\n";
     std::string s = fmt::format("normal form (relative degrees sum to {} < n = {}):\n", linear_part, n);
     for (const json& c : nf["coordinates"]) s += "  " + string_of(c) + "\n";
     s += "  inverse: " + joined(nf["inverse"], ", ") + "\n";
     s += "internal dynamics under the linearizing law (dz/dt = v for the linear part):\n";
     for (const json& e : nf["internal_dynamics"]) s += "  " + string_of(e) + "\n";
-    s += "zero dynamics (outputs held at 0, v = 0):\n";
+    if (nf.contains("diagnostic")) s += string_of(nf["diagnostic"]) + "\n";
+    else s += "zero dynamics (outputs held at 0, v = 0):\n";
     for (const json& e : nf["zero_dynamics"]) s += "  " + string_of(e) + "\n";
     return s + string_of(nf["stability"]) + "\n";
 }
@@ -280,6 +306,42 @@ std::string flatness_text(const json& f) {
     return s;
 }
 
+// Per [[controller]], in spec order: name, method, and either the law's
+// warnings and the guard's verdict on each choice of outputs it holds, or why
+// it was refused.
+json controllers_view(const Compiled& c) {
+    json out = json::array();
+    for (const ControllerRequest& request : c.model.controllers) {
+        json one{{"name", request.name}, {"method", request.method}};
+        for (const Refusal& r : c.refusals)
+            if (r.controller == request.name) one["refused"] = r.message;
+        for (const Law& law : c.laws) {
+            if (law.name != request.name) continue;
+            one["warnings"] = law.warnings;
+            one["held_outputs"] = json::array();
+            for (const HeldOutputs& held : law.held_outputs)
+                one["held_outputs"].push_back({{"what", held.what}, {"zero_dynamics", zero_dynamics_view(c.model, held.zero_dynamics)}});
+        }
+        out.push_back(one);
+    }
+    return out;
+}
+
+std::string controllers_text(const json& controllers) {
+    std::string s;
+    for (const json& one : controllers) {
+        s += "\ncontroller " + string_of(one["name"]) + " (" + string_of(one["method"]) + "): ";
+        if (one.contains("refused")) {
+            s += "REFUSED\n  " + string_of(one["refused"]) + "\n";
+            continue;
+        }
+        s += "generated\n";
+        for (const json& held : one["held_outputs"]) s += "  " + string_of(held["what"]) + ": " + string_of(held["zero_dynamics"]["text"]) + "\n";
+        for (const json& w : one["warnings"]) s += "  warning: " + string_of(w) + "\n";
+    }
+    return s;
+}
+
 }  // namespace
 
 json analysis_view(const Compiled& c, const Point* at) {
@@ -287,9 +349,11 @@ json analysis_view(const Compiled& c, const Point* at) {
     add_model(j, c.model);
     j["outputs"] = outputs_view(c.derivation);
     add_decoupling(j, c.derivation.decoupling);
-    j["normal_form"] = normal_form_view(c.derivation.normal_form);
+    j["normal_form"] = normal_form_view(c.derivation.normal_form, c.derivation.zero_dynamics);
+    j["zero_dynamics"] = zero_dynamics_view(c.model, c.derivation.zero_dynamics);
     j["flatness"] = flatness_view(c);
     if (at) j["linearization"] = linearization_view(c.model, *at);
+    j["controllers"] = controllers_view(c);
     return j;
 }
 
@@ -300,6 +364,7 @@ std::string analysis_text(const json& j) {
     s += normal_form_text(j["normal_form"], j["states"].size());
     s += flatness_text(j["flatness"]);
     if (j.contains("linearization")) s += "\n" + linearization_text(j["linearization"]);
+    s += controllers_text(j["controllers"]);
     return s;
 }
 

@@ -28,6 +28,11 @@ namespace ctrlgen::cli {
 // there.
 nlohmann::json analysis_view(const Compiled& compiled, const Point* at = nullptr);
 
+// verdict (none, stable, unstable, marginal, undecided), text, set_point,
+// equilibrium (states, inputs by name, found_from, distinct), singular_at_equilibrium,
+// eigenvalues ([re, im] each), method (symbolic or numeric).
+nlohmann::json zero_dynamics_view(const Model& model, const ZeroDynamicsVerdict& verdict);
+
 // The view as the text `analyze` prints.
 std::string analysis_text(const nlohmann::json& view);
 

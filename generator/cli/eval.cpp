@@ -123,6 +123,7 @@ json eval_view(const Compiled& c, const Point& point) {
     }
     j["controllers"] = json::object();
     for (const Law& law : c.laws) j["controllers"][law.name] = controller_view(law, point);
+    for (const Refusal& r : c.refusals) j["controllers"][r.controller] = {{"u", nullptr}, {"refused", r.message}};
     return j;
 }
 
@@ -148,7 +149,7 @@ std::string eval_text(const json& j) {
     for (const auto& [name, c] : j["controllers"].items()) {
         s += "controller " + name + ": ";
         if (c["u"].is_null()) {
-            s += values_text(c["diagnostic"]) + "\n";
+            s += (c.contains("refused") ? "refused: " + values_text(c["refused"]) : values_text(c["diagnostic"])) + "\n";
             continue;
         }
         s += "mode " + values_text(c["mode"]) + ", u = " + values_text(c["u"]);

@@ -88,6 +88,14 @@ std::string how_the_child_ended(int status) {
     return fmt::format("exited with code {}", WEXITSTATUS(status));
 }
 
+// The files of one spec, its laws' warnings on stderr.
+std::vector<std::pair<std::string, std::string>> files_of(const std::string& spec) {
+    const Compiled compiled = compile_spec(spec);
+    for (const Law& law : compiled.laws)
+        for (const std::string& warning : law.warnings) std::cerr << spec << ": warning: " << warning << "\n";
+    return generated_files(compiled);
+}
+
 // The files of one spec, compiled in a child process: every spec starts
 // from the same GiNaC state. GiNaC numbers its symbols in the order they are
 // made and orders terms by those numbers, so a spec compiled after another
@@ -97,18 +105,18 @@ std::string how_the_child_ended(int status) {
 std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec) {
     std::cout.flush();
     int channel[2];
-    if (pipe(channel) != 0) return generated_files(compile_spec(spec));
+    if (pipe(channel) != 0) return files_of(spec);
     const pid_t child = fork();
     if (child < 0) {
         close(channel[0]), close(channel[1]);
-        return generated_files(compile_spec(spec));
+        return files_of(spec);
     }
     if (child == 0) {
         close(channel[0]);
         int code = 0;
         std::string bytes;
         try {
-            for (const auto& [path, text] : generated_files(compile_spec(spec)))
+            for (const auto& [path, text] : files_of(spec))
                 bytes += std::to_string(path.size()) + " " + std::to_string(text.size()) + "\n" + path + text;
         } catch (const SpecError& e) {
             std::cerr << e.what() << "\n";
@@ -244,6 +252,7 @@ struct InspectArguments {
 InspectArguments inspect_arguments(const std::string& verb, const std::vector<std::string>& args) {
     InspectArguments parsed;
     std::vector<std::string> specs;
+    parsed.options.keep_refusals = true;  // the plant is shown whatever its controllers
     for (size_t i = 0; i < args.size(); ++i) {
         const bool point_option = args[i] == "--at" || (verb == "eval" && args[i] == "--set");
         if (args[i] == "--json") parsed.as_json = true;

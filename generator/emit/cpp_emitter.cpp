@@ -1294,6 +1294,7 @@ std::string controller_header(const Model& model, const Law& law) {
 
     std::string s = generated_banner(model);
     s += comment("", "Controller `" + law.name + "` (method " + law.method + "): " + law.doc + ".");
+    for (const std::string& warning : law.warnings) s += comment("", "WARNING: " + warning + ".");
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n\n";
     s += "namespace " + model.name + " {\nnamespace " + law.name + " {\n\n";
     s += "// Gains and design constants; the defaults are the spec's values.\ntemplate <typename Scalar>\nstruct Gains {\n";

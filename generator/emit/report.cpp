@@ -164,8 +164,8 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
         s += "Zero dynamics (outputs held at zero, $v = 0$):\n\n";
         for (size_t j = 0; j < nf.zero_dynamics.size(); ++j)
             s += display("\\dot{" + latex(nf.z.op(nf.linear_part + j)) + "}", nf.zero_dynamics[j]);
-        s += "**" + nf.stability + ".**\n\n";
     }
+    s += "**" + markdown_text(d.zero_dynamics.verdict) + ".**\n\n";
 
     s += "## 5. Flatness\n\n";
     s += flatness ? flatness_section(model, *flatness)
@@ -175,6 +175,7 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
     for (const Law& law : laws) {
         s += fmt::format("## {}. Controller `{}` ({})\n\n", section++, law.name, law.method);
         s += markdown_text(law.doc) + ".\n\n";
+        for (const std::string& warning : law.warnings) s += "**Warning:** " + markdown_text(warning) + ".\n\n";
         if (!law.parameters.empty()) {
             s += "| parameter | value | meaning |\n|---|---|---|\n";
             for (const LawParameter& p : law.parameters)

@@ -26,6 +26,10 @@ class SpecError : public std::runtime_error {
 public:
     SpecError(const Location& where, const std::string& what)
         : std::runtime_error(where.str() + ": " + what) {}
+
+protected:
+    // Messages that already start with their FILE:LINE (several, one a line).
+    explicit SpecError(const std::string& located) : std::runtime_error(located) {}
 };
 
 // A generic TOML value, kept for the controller keys that only a synthesis
@@ -126,6 +130,17 @@ struct ControllerRequest {
     Value keys;              // every key of the table except name and method
 };
 
+// The spec's [operating_point] table: values of states and inputs where the
+// plant is meant to run. A hint for the equilibrium search of the zero
+// dynamics (analysis/equilibrium.hpp), never required; what it leaves out is
+// searched for.
+struct OperatingPoint {
+    std::vector<std::pair<size_t, double>> states;  // index into Model::states, value
+    std::vector<std::pair<size_t, double>> inputs;  // index into Model::inputs, value
+    Location where;                                 // the table; line 0 when the spec has none
+    bool given() const { return where.line > 0; }
+};
+
 struct Model {
     std::string file;
     std::string name;
@@ -145,6 +160,7 @@ struct Model {
     std::vector<Variable> disturbances;
     std::vector<Output> outputs;
     std::vector<ControllerRequest> controllers;
+    OperatingPoint operating_point;
 
     // Control-affine split: rate = f + g u + (terms in the disturbances).
     GiNaC::matrix f;         // n x 1, rate at u = 0 and d = 0

@@ -234,7 +234,7 @@ public:
         }
         check_keys(root, "the top level",
                    {"name", "title", "source", "parameters", "definitions", "state", "input", "disturbance",
-                    "mass_matrix", "output", "controller"});
+                    "mass_matrix", "output", "controller", "operating_point"});
         read_header(root);
         read_parameters(root);
         read_variables(root, "input", model_.inputs);
@@ -245,6 +245,7 @@ public:
         read_rates();
         read_outputs(root);
         read_controllers(root);
+        read_operating_point(root);
         split_affine();
         check_defined_at_parameters();
         return std::move(model_);
@@ -367,6 +368,46 @@ private:
             symbols_[name] = p.symbol;
             model_.parameters.push_back(p);
         }
+    }
+
+    // [operating_point]: state and input names with numbers (parameters,
+    // disturbances and outputs are not part of it: parameters keep their
+    // values, disturbances are 0 at an operating point).
+    void read_operating_point(const toml::table& root) {
+        const toml::node* node = root.get("operating_point");
+        if (!node) return;
+        if (!node->is_table())
+            throw SpecError(at(line_of(*node)), "`operating_point` must be a table: write [operating_point] with state and input values");
+        OperatingPoint& op = model_.operating_point;
+        for (auto&& [key, value] : *node->as_table()) {
+            const std::string name(key.str());
+            const Location where = at(line_of(key));
+            const std::string owner = "[operating_point] key `" + name + "`";
+            if (!value.is_number()) throw SpecError(where, owner + ": must be a number (the value of the state or input there)");
+            const double v = number_of(value);
+            if (!std::isfinite(v)) throw SpecError(where, owner + ": the value must be a finite number");
+            bool found = false;
+            for (size_t i = 0; i < model_.states.size() && !found; ++i)
+                if (model_.states[i].name == name) op.states.emplace_back(i, v), found = true;
+            for (size_t j = 0; j < model_.inputs.size() && !found; ++j)
+                if (model_.inputs[j].name == name) {
+                    const auto& range = model_.inputs[j].range;
+                    if (range && (v < range->first || v > range->second))
+                        throw SpecError(where, owner + fmt::format(": {} is outside the input's range [{}, {}]", v, range->first,
+                                                                   range->second));
+                    op.inputs.emplace_back(j, v), found = true;
+                }
+            if (found) continue;
+            const auto it = declared_.find(name);
+            throw SpecError(where, owner + ": " +
+                                       (it == declared_.end() ? std::string("not a state or input of the spec")
+                                                              : "`" + name + "` is a " + it->second.first +
+                                                                    ": an operating point gives states and inputs only"));
+        }
+        std::sort(op.states.begin(), op.states.end());
+        std::sort(op.inputs.begin(), op.inputs.end());
+        op.where = at(line_of(*node));
+        if (op.where.line <= 0) op.where.line = 1;
     }
 
     const toml::array* array_of_tables(const toml::table& root, const std::string& key) {

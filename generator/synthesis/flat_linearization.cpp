@@ -99,7 +99,7 @@ std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, const
 }  // namespace
 
 Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking"});
+    const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking", "zero_dynamics"});
     std::vector<ReportItem> proposals;
     const Value* rows = keys.get("alternatives");
     std::vector<Alternative> alternatives;
@@ -147,6 +147,11 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
                 keys.fail("needs a `singular_band` with `epsilon`: the alternatives are singular where " + to_text(a.factor) +
                           " = 0, and near both singular sets at once no alternative is defined");
     }
+
+    law.accepts_unstable_zero_dynamics = keys.accepts_unstable_zero_dynamics();
+    for (const Alternative& a : alternatives)
+        law.held_outputs.push_back({"flat outputs (" + joined(a.texts) + ")", a.derivation.zero_dynamics, epsilon ? a.factor : ex(0),
+                                    epsilon ? epsilon->value : 0.0});
 
     // Distances from the singular sets; the law selects the larger one.
     for (size_t i = 0; i < alternatives.size(); ++i) {

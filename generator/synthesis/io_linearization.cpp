@@ -52,10 +52,23 @@ std::optional<std::vector<ex>> computed_torque(const Model& model, const Derivat
     return out;
 }
 
+// The outputs as the guard judges them: at their set point, which is 0 for a
+// law that regulates to y = 0 and h at the spec's [operating_point] for one
+// that tracks.
+HeldOutputs held_outputs(const Model& model, const Derivation& d, bool tracking) {
+    std::string names;
+    for (const std::string& n : d.output_names) names += (names.empty() ? "" : ", ") + n;
+    const std::vector<double> set_point = tracking ? default_set_point(model, d.outputs) : std::vector<double>(d.outputs.size(), 0.0);
+    HeldOutputs held{"outputs " + names, d.zero_dynamics};
+    if (set_point != d.zero_dynamics.set_point)
+        held.zero_dynamics = judge_zero_dynamics(model, d.outputs, d.decoupling, d.normal_form, set_point);
+    return held;
+}
+
 }  // namespace
 
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request, {"outputs", "gains", "poles", "singular_band", "tracking"});
+    const ControllerKeys keys(model, request, {"outputs", "gains", "poles", "singular_band", "tracking", "zero_dynamics"});
     const Derivation& d = analyses.derivation(keys.outputs());
     for (size_t i = 0; i < d.outputs.size(); ++i)
         if (!d.outputs[i].relative_degree) keys.fail("output `" + d.output_names[i] + "`: " + d.outputs[i].diagnostic);
@@ -71,6 +84,8 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
     const auto alpha = gain_parameters(d, read_gains(keys, d, law.report));
     for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());
     read_tracking(keys, d, law);
+    law.accepts_unstable_zero_dynamics = keys.accepts_unstable_zero_dynamics();
+    law.held_outputs.push_back(held_outputs(model, d, !law.references.empty()));
     const matrix v_expr = new_inputs(d, alpha, law.references);
     matrix v(v_expr.rows(), 1);
     for (unsigned i = 0; i < v_expr.rows(); ++i) {
@@ -138,6 +153,8 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
                                   "holds it there (see docs/paper-errata.md).",
                               {}});
     }
+    law.held_outputs.back().band_factor = band->factor;
+    law.held_outputs.back().band_epsilon = band->epsilon;
     law.modes.push_back(in_band);
     law.modes.push_back(regular);
     return law;

@@ -29,6 +29,16 @@ void ControllerKeys::fail(const Value& at, const std::string& key, const std::st
 
 void ControllerKeys::fail(const std::string& what) const { throw SpecError(request_.where, owner() + ": " + what); }
 
+bool ControllerKeys::accepts_unstable_zero_dynamics() const {
+    const Value* v = get("zero_dynamics");
+    if (!v) return false;
+    const std::string policy = string(*v, "zero_dynamics");
+    if (policy != "accept_unstable" && policy != "refuse")
+        fail(*v, "zero_dynamics", "must be \"accept_unstable\" (generate the law although its zero dynamics are unstable or "
+                                  "undecided, with a warning) or \"refuse\" (the default)");
+    return policy == "accept_unstable";
+}
+
 std::vector<size_t> ControllerKeys::outputs() const {
     std::vector<size_t> out;
     const Value* v = get("outputs");

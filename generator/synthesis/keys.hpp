@@ -27,6 +27,9 @@ public:
     bool boolean(const Value& v, const std::string& key) const;
     // A true/false key, false when absent.
     bool flag(const std::string& key) const;
+    // `zero_dynamics = "accept_unstable"`: generate a law whose zero dynamics
+    // are unstable or undecided (with a warning); absent or "refuse": refuse it.
+    bool accepts_unstable_zero_dynamics() const;
     // Rejects keys of a sub-table not in `allowed`.
     void check_table(const Value& table, const std::string& key, const std::vector<std::string>& allowed) const;
     // An array of arrays of numbers, one row per output.

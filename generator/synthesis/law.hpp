@@ -6,6 +6,7 @@
 // law that switches with hysteresis remembers its mode between calls.
 #pragma once
 
+#include "analysis/zero_dynamics.hpp"
 #include "spec/model.hpp"
 
 #include <ginac/ginac.h>
@@ -95,6 +96,17 @@ struct ReportItem {
     std::vector<std::pair<std::string, GiNaC::ex>> equations;
 };
 
+// One choice of outputs a law holds at their set point by linearisation, for
+// the pipeline's guard (pipeline.cpp): the analysis' verdict on their zero
+// dynamics at the equilibrium, and the factor the law's singular band
+// surrounds for them (0 when it has no band).
+struct HeldOutputs {
+    std::string what;                 // "outputs y1, y2", "flat outputs (x1, x3)"
+    ZeroDynamicsVerdict zero_dynamics;
+    GiNaC::ex band_factor = 0;
+    double band_epsilon = 0;
+};
+
 struct Law {
     std::string name;                // the controller's name
     std::string method;
@@ -115,6 +127,13 @@ struct Law {
     // than its states; `measurements` are then the outputs, in model order.
     bool reads_outputs = false;
     std::vector<ReportItem> report;       // for derivation.md
+    // What the guard judges; empty for methods that do not linearise outputs.
+    std::vector<HeldOutputs> held_outputs;
+    bool accepts_unstable_zero_dynamics = false;  // zero_dynamics = "accept_unstable"
+    // What the guard warns of (unstable zero dynamics accepted, marginal ones,
+    // a band around the operating point): on stderr, in the header's comment
+    // and in derivation.md.
+    std::vector<std::string> warnings;
     // A Lyapunov function the design guarantees, when the method has one (for
     // tests): per mode, V and its rate along the closed loop in closed form,
     // in the plant's states, the law's states and parameters.
