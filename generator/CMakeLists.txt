@@ -14,6 +14,8 @@ add_library(ctrlgen_core STATIC
   symbolic/numeric_form.cpp
   symbolic/zero_test.cpp
   symbolic/function_algebra.cpp
+  symbolic/factor_set.cpp
+  symbolic/positivity.cpp
   spec/parse.cpp
   spec/names.cpp
   spec/expression_checks.cpp

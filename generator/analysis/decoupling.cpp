@@ -12,48 +12,6 @@ using namespace GiNaC;
 
 namespace {
 
-void collect_factors(const ex& e, exvector& out) {
-    if (is_a<mul>(e)) {
-        for (size_t i = 0; i < e.nops(); ++i) collect_factors(e.op(i), out);
-        return;
-    }
-    if (is_a<power>(e)) {
-        collect_factors(e.op(0), out);
-        return;
-    }
-    if (is_ex_the_function(e, abs)) {
-        collect_factors(e.op(0), out);
-        return;
-    }
-    out.push_back(e);
-}
-
-// Between e and -e, the one whose canonical text is shorter or, equally long,
-// smaller: a deterministic representative of the factor's sign.
-ex sign_representative(const ex& e) {
-    const ex minus = (-e).expand();
-    const std::string a = to_text(e.expand()), b = to_text(minus);
-    if (b.size() < a.size() || (b.size() == a.size() && b < a)) return minus;
-    return e.expand();
-}
-
-std::string describe(const ex& factor, const lst& x) {
-    // A factor linear in exactly one state reads better solved for it.
-    for (const ex& s : x) {
-        if (!factor.has(s)) continue;
-        try {
-            const ex rest = factor.subs(s == 0);  // throws where the factor has a pole at s = 0
-            const ex slope = simplify(derivative(factor, ex_to<symbol>(s)));
-            if (!depends_on(slope, x) && !depends_on(rest, x) && !slope.is_zero()) {
-                const ex value = simplify(-rest / slope);
-                return to_text(s) + " = " + to_text(value);
-            }
-        } catch (const std::exception&) {  // not linear in s: the next state, or the plain form
-        }
-    }
-    return to_text(factor) + " = 0";
-}
-
 // Determinant by cofactor expansion. GiNaC's own determinant() and inverse()
 // normalise their results, and normal() chooses the signs of denominators by
 // hash order, which would change the emitted code from run to run.
@@ -96,42 +54,7 @@ matrix adjugate(const matrix& A) {
 
 }  // namespace
 
-std::vector<SingularFactor> zero_set(const ex& e, const lst& x) {
-    // Factor by factor: a determinant is often a product of many factors
-    // (one per output of a chain), and normal() of the whole product
-    // multiplies them out, which grows exponentially with their number.
-    exvector top;
-    collect_factors(simplify_nonsmooth(e), top);
-    exvector factors;
-    for (const ex& t : top) {
-        if (!depends_on(t, x)) continue;
-        const ex nd = simplify_nonsmooth(t).normal().numer_denom();
-        for (int part = 0; part < 2; ++part) {
-            const ex polynomial = nd.op(part);
-            ex factored = polynomial;
-            try {
-                factored = factor(polynomial);
-            } catch (const std::exception&) {
-            }
-            collect_factors(factored, factors);
-        }
-    }
-    std::vector<SingularFactor> out;
-    std::vector<std::string> seen;
-    for (const ex& f : factors) {
-        if (!depends_on(f, x)) continue;
-        const ex representative = sign_representative(f);
-        const std::string key = to_text(representative);
-        if (std::find(seen.begin(), seen.end(), key) != seen.end()) continue;
-        seen.push_back(key);
-        out.push_back({representative, describe(representative, x)});
-    }
-    std::sort(out.begin(), out.end(),
-              [](const SingularFactor& a, const SingularFactor& b) { return a.description < b.description; });
-    return out;
-}
-
-Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, const lst& x) {
+Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, const lst& x, const lst& parameter_values) {
     Decoupling d;
     for (const OutputDegree& o : outputs)
         if (!o.relative_degree) {
@@ -162,7 +85,16 @@ Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, c
                        "): no vector relative degree exists for these outputs, so no static i/o-linearizing law";
         return d;
     }
-    d.singular_set = zero_set(d.determinant, x);
+    FactorSet set = zero_set(d.determinant, x, parameter_values);
+    d.singular_set = std::move(set.factors);
+    d.dropped = std::move(set.dropped);
+    if (!set.vanishing_constants.empty()) {
+        std::string constants;
+        for (const ex& c : set.vanishing_constants) constants += (constants.empty() ? "" : ", ") + to_text(c);
+        d.singular_everywhere = true;
+        d.diagnostic = "the decoupling matrix is singular for every x at the spec's parameters: det A has the factor " +
+                       constants + ", which is 0 there, so there is no static i/o-linearizing law with these values";
+    }
     return d;
 }
 

@@ -33,7 +33,7 @@ Derivation derive(const Model& model, const std::vector<std::string>& names, std
         d.at_origin.push_back(relative_degree_at(o, origin));
     }
     if (d.outputs.empty()) return d;
-    d.decoupling = decoupling(d.outputs, model.inputs.size(), x);
+    d.decoupling = decoupling(d.outputs, model.inputs.size(), x, model.parameter_values());
     NormalFormInput in{d.outputs,
                        d.decoupling,
                        model.rate,

@@ -97,6 +97,8 @@ void add_decoupling(json& j, const Decoupling& dec) {
     if (square) j["determinant"] = to_text(dec.determinant);
     j["singular_set"] = json::array();
     for (const SingularFactor& f : dec.singular_set) j["singular_set"].push_back(f.description);
+    j["dropped_factors"] = json::array();
+    for (const DroppedFactor& f : dec.dropped) j["dropped_factors"].push_back({{"factor", to_text(f.factor)}, {"reason", f.reason}});
     if (!dec.singular_everywhere && square) {
         GiNaC::matrix v(dec.A.rows(), 1);
         for (unsigned r = 0; r < dec.A.rows(); ++r) v(r, 0) = GiNaC::realsymbol("v" + std::to_string(r + 1));
@@ -237,6 +239,8 @@ std::string decoupling_text(const json& j) {
     if (j.contains("linearizing_law")) {
         s += "singular set: " +
              (j["singular_set"].empty() ? std::string("empty (A is non-singular everywhere)") : joined(j["singular_set"], "; ")) + "\n";
+        for (const json& f : j["dropped_factors"])
+            s += "  not singular: " + string_of(f["factor"]) + " (" + string_of(f["reason"]) + ")\n";
         s += "i/o-linearizing law u = A^-1 (v - b):\n";
         for (size_t r = 0; r < j["linearizing_law"].size(); ++r)
             s += "  " + string_of(j["inputs"][r]) + " = " + string_of(j["linearizing_law"][r]) + "\n";

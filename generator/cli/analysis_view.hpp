@@ -19,7 +19,8 @@ namespace ctrlgen::cli {
 // mass-matrix block); f, g; outputs (name, relative_degree or null with a
 // diagnostic, relative_degree_at_origin or null with diagnostic_at_origin,
 // lie_f, lg_lf); decoupling_matrix (rows, or null), b (L_f^r h, one per
-// output), determinant, singular_set, linearizing_law (u = A^-1 (v - b), where
+// output), determinant, singular_set, dropped_factors (factor, reason: what
+// the singular set leaves out, proved), linearizing_law (u = A^-1 (v - b), where
 // A is square and not singular everywhere), diagnostic; normal_form
 // (available, diagnostic or coordinates, inverse, linear_part,
 // internal_dynamics, zero_dynamics, stable, stability); flatness (computed,

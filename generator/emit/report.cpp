@@ -142,6 +142,11 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
         } else if (!d.decoupling.singular_everywhere && d.decoupling.A.rows() == d.decoupling.A.cols()) {
             s += "The decoupling matrix is non-singular everywhere.\n\n";
         }
+        if (!d.decoupling.dropped.empty()) {
+            s += "Factors of det A that are not part of the singular set:\n\n";
+            for (const DroppedFactor& f : d.decoupling.dropped) s += "- $" + latex(f.factor) + "$: " + f.reason + "\n";
+            s += "\n";
+        }
     } else {
         s += d.decoupling.diagnostic + ".\n\n";
     }

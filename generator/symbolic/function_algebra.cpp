@@ -12,17 +12,15 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-namespace {
-
-// ---------------------------------------------------------------------------
-// Entries of the elimination kept small and deterministic.
-
-// cos(a)^2 -> 1 - sin(a)^2 in a polynomial: a normal form modulo
-// sin^2 + cos^2 = 1, so that identities cancel instead of piling up.
 ex reduce_trig(const ex& e) {
     if (!e.has(cos(wild(0)))) return e;
     return e.subs(pow(cos(wild(0)), 2) == 1 - pow(sin(wild(0)), 2), subs_options::algebraic).expand();
 }
+
+namespace {
+
+// ---------------------------------------------------------------------------
+// Entries of the elimination kept small and deterministic.
 
 size_t size_bound = 0;  // 0: none
 

@@ -34,6 +34,11 @@ struct SizeBoundExceeded : std::runtime_error {
     size_t limit;
 };
 
+// cos(a)^2 -> 1 - sin(a)^2 in a polynomial, expanded: a normal form modulo
+// sin^2 + cos^2 = 1, so that identities cancel instead of piling up (e
+// itself when it has no cos).
+GiNaC::ex reduce_trig(const GiNaC::ex& e);
+
 // e as numerator / denominator, both expanded, common factors cancelled,
 // identities of sin and cos reduced, and the sign of the denominator chosen
 // by canonical text (normal() picks it by hash order).

@@ -139,8 +139,17 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         if (!e) keys.fail(*table, "singular_band", "missing key `epsilon`");
         const double value = keys.number(*e, "singular_band.epsilon");
         if (!(value > 0)) keys.fail(*e, "singular_band.epsilon", "must be positive");
-        epsilon = LawParameter{"epsilon", realsymbol("epsilon"), value, "half-width of the band around each alternative's singular set"};
+        // In the spec's terms: the factor each alternative's band measures.
+        std::string meanings;
+        for (size_t i = 0; i < alternatives.size(); ++i)
+            if (!alternatives[i].factor.is_zero())
+                meanings += fmt::format("{}alternative {}: {}", meanings.empty() ? "" : "; ", i + 1,
+                                        band_meaning(model, alternatives[i].factor, value));
+        epsilon = LawParameter{"epsilon", realsymbol("epsilon"), value,
+                               "half-width of the band around each alternative's singular set" +
+                                   (meanings.empty() ? std::string() : " (" + meanings + ")")};
         law.parameters.push_back(*epsilon);
+        if (!meanings.empty()) law.report.push_back({"Singular band: " + meanings + ".", {}});
     } else {
         for (const Alternative& a : alternatives)
             if (!a.factor.is_zero())

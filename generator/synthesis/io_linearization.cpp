@@ -108,7 +108,8 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
     }
 
     const std::string factor = to_text(band->factor);
-    LawParameter eps{"epsilon", realsymbol("epsilon"), band->epsilon, "half-width of the singular band |" + factor + "| <= epsilon"};
+    const std::string meaning = band_meaning(model, band->factor, band->epsilon);
+    LawParameter eps{"epsilon", realsymbol("epsilon"), band->epsilon, "half-width of the singular band " + meaning};
     law.parameters.push_back(eps);
     Mode in_band{"band", {abs(band->factor) <= eps.symbol}, {}, ""};
     if (band->law == "regularized") {
@@ -116,14 +117,14 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
         // continuous there, finite inside, and of the sign the outer loop
         // asks for, so the trajectory crosses the band instead of being held in it.
         for (const ex& u : regular.outputs) {
-            const auto held = regularized(u, band->factor, eps.symbol);
+            const auto held = regularized(u, band->factor, eps.symbol, model.state_symbols());
             if (!held)
                 keys.fail(*band->where, "singular_band", "law = \"regularized\": the law " + to_text(u) +
                                                              " divides by " + factor + " in a form the band cannot hold");
             in_band.outputs.push_back(*held);
         }
         in_band.doc = "u = A^-1 (v - b) with |" + factor + "| held at epsilon where it divides";
-        law.report.push_back({"Singular band |" + factor + "| <= epsilon: the law is evaluated with |" + factor +
+        law.report.push_back({"Singular band " + meaning + ": the law is evaluated with |" + factor +
                                   "| = epsilon wherever it divides by it, so the input is continuous at the band's edge, "
                                   "bounded inside it and pushes the flux through zero in the direction v asks for.",
                               {}});
@@ -133,7 +134,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
         law.parameters.push_back(k);
         in_band.outputs.push_back(-k.symbol * sign(band->factor));
         in_band.doc = "u = -k sign(" + factor + "), eq. (14) of Mystkowski et al.";
-        law.report.push_back({"Singular band |" + factor + "| <= epsilon: u = -k sign(" + factor +
+        law.report.push_back({"Singular band " + meaning + ": u = -k sign(" + factor +
                                   ") as eq. (14) of Mystkowski et al. proposes. It drives the factor towards zero and "
                                   "holds it there (see docs/paper-errata.md).",
                               {}});

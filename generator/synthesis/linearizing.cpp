@@ -3,11 +3,14 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/definition.hpp"
+#include "symbolic/factor_set.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 namespace ctrlgen {
 
@@ -162,6 +165,8 @@ std::vector<ex> linearizing_inputs(const Derivation& d, const matrix& v) {
     return u;
 }
 
+std::optional<std::pair<ex, ex>> split_band_factor(const ex& factor, const lst& x);
+
 // The band is a region of the state space (around part of the singular set
 // of the decoupling matrix, a function of x): an `around` that reads an input
 // or a disturbance would make the law's mode depend on what it computes.
@@ -178,6 +183,37 @@ void check_band_is_around_states(const ControllerKeys& keys, const Value& around
     if (!has_state) keys.fail(around, "singular_band.around", "must depend on a state (the band is a region of the state space)");
 }
 
+namespace {
+
+std::string set_text(const std::vector<SingularFactor>& set) {
+    std::string parts;
+    for (const auto& f : set) parts += (parts.empty() ? "" : ", ") + f.description;
+    return parts.empty() ? "empty" : parts;
+}
+
+}  // namespace
+
+// `around` must be one factor of the singular set, times constants: a band
+// around anything else holds nothing the law divides by.
+void check_band_is_around_a_factor(const ControllerKeys& keys, const Value& around, const GiNaC::ex& factor,
+                                   const Decoupling& decoupling) {
+    const lst x = keys.model().state_symbols();
+    const auto split = split_band_factor(factor, x);
+    if (!split)
+        keys.fail(around, "singular_band.around",
+                  "`" + to_text(factor) + "` is not one factor (times constants): name one factor of the singular set (" +
+                      set_text(decoupling.singular_set) + ")");
+    const std::string key = to_text(split->first);
+    for (const SingularFactor& f : decoupling.singular_set)
+        if (to_text(f.factor) == key) return;
+    for (const DroppedFactor& f : decoupling.dropped)
+        if (to_text(f.factor) == key)
+            keys.fail(around, "singular_band.around",
+                      "`" + to_text(factor) + "` never vanishes, so there is no band to place around it: " + f.reason);
+    keys.fail(around, "singular_band.around",
+              "`" + to_text(factor) + "` is not a factor of the singular set (" + set_text(decoupling.singular_set) + ")");
+}
+
 std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, const std::vector<std::string>& allowed_laws) {
     const Value* table = keys.get("singular_band");
     if (!table) return std::nullopt;
@@ -189,6 +225,7 @@ std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, c
         band.factor = parse_expression(keys.model(), keys.string(*around, "singular_band.around"), around->where,
                                        keys.owner() + ": key `singular_band.around`");
         check_band_is_around_states(keys, *around, band.factor);
+        check_band_is_around_a_factor(keys, *around, band.factor, d.decoupling);
     } else {
         if (set.size() != 1) {
             std::string parts;
@@ -216,36 +253,155 @@ std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, c
     return band;
 }
 
+// The band's factor F = scale * target: target the one factor of F (in its
+// normal form, symbolic/factor_set.hpp) that depends on the states (on
+// anything but numbers when no states are given), scale the rest.
+std::optional<std::pair<ex, ex>> split_band_factor(const ex& factor, const lst& x) {
+    const Factorization f = factorize(factor);
+    std::optional<ex> target;
+    ex scale = f.constant;
+    for (const auto& [piece, k] : f.factors) {
+        const bool is_target = x.nops() == 0 ? true : depends_on(piece, x);
+        if (!is_target) {
+            scale *= pow(piece, k);
+        } else {
+            if (target || k != 1) return std::nullopt;
+            target = piece;
+        }
+    }
+    if (!target) return std::nullopt;
+    return std::make_pair(*target, scale);
+}
+
+std::optional<BandInterval> band_interval(const ex& factor, double epsilon, const lst& x, const lst& parameter_values,
+                                          const lst& point) {
+    const ex at_point = point.nops() ? factor.subs(point) : factor;
+    const auto linear = linear_in_one_state(at_point, x);
+    if (!linear) return std::nullopt;
+    try {
+        const double slope = to_double(linear->slope, parameter_values), rest = to_double(linear->rest, parameter_values);
+        if (slope == 0 || !std::isfinite(slope) || !std::isfinite(rest)) return std::nullopt;
+        const double a = (-rest - epsilon) / slope, b = (-rest + epsilon) / slope;
+        return BandInterval{linear->state, std::min(a, b), std::max(a, b)};
+    } catch (const std::exception&) {  // not a number at the parameters
+        return std::nullopt;
+    }
+}
+
+std::string band_meaning(const Model& model, const ex& factor, double epsilon) {
+    const lst x = model.state_symbols();
+    ex shown = factor;
+    if (const auto linear = linear_in_one_state(factor, x)) shown = simplify(linear->slope) * linear->state + linear->rest;
+    std::string text = fmt::format("|{}| <= epsilon = {}", to_text(shown), epsilon);
+    const bool is_a_state = std::find(x.begin(), x.end(), factor) != x.end() ||
+                            std::find(x.begin(), x.end(), -factor) != x.end();
+    if (is_a_state) return text;  // the interval would repeat it
+    if (const auto interval = band_interval(factor, epsilon, x, model.parameter_values()))
+        text += fmt::format(", i.e. {} in [{:.6g}, {:.6g}] at the spec's parameters", to_text(interval->state), interval->low,
+                            interval->high);
+    return text;
+}
+
 namespace {
 
-struct HoldAtEdge : public map_function {
-    ex factor, epsilon;
-    HoldAtEdge(ex f, ex e) : factor(std::move(f)), epsilon(std::move(e)) {}
-    bool is_factor(const ex& b) const { return b.is_equal(factor) || (b + factor).expand().is_zero(); }
+// Holds the band's factor at the band's edge wherever the law divides by it:
+// every denominator (and |denominator|) is factored, and each factor that is
+// the band's target, in whatever form the law writes it (expanded, times
+// constants, inside a definition), is replaced by its value at the edge.
+// The replacement is built from the normal forms of the factors, so the
+// result does not depend on the form (or the term order) the law came in.
+class HoldAtEdge : public map_function {
+public:
+    HoldAtEdge(const ex& target, const ex& at_edge, const ex& magnitude_at_edge)
+        : target_(target), key_(to_text(target)), at_edge_(at_edge), magnitude_(magnitude_at_edge),
+          symbols_(symbols_of(target)) {}
+
     ex operator()(const ex& e) override {
-        if (is_a<power>(e) && is_a<numeric>(e.op(1)) && ex_to<numeric>(e.op(1)).is_negative()) {
-            const ex base = e.op(0);
-            if (is_ex_the_function(base, abs) && is_factor(base.op(0))) return pow(epsilon, e.op(1));
-            if (is_factor(base)) return pow(epsilon * side(base), e.op(1));
+        if (is_a<power>(e) && is_a<numeric>(e.op(1)) && ex_to<numeric>(e.op(1)).is_negative() && reaches(e.op(0))) {
+            const bool absolute = is_ex_the_function(e.op(0), abs);
+            const ex base = absolute ? e.op(0).op(0) : e.op(0);
+            const Factorization f = split(base);
+            int multiplicity = 0;
+            ex rest = f.constant;
+            for (const auto& [piece, k] : f.factors) {
+                if (to_text(piece) == key_) multiplicity += k;
+                else rest *= pow((*this)(piece), k);
+            }
+            if (multiplicity == 0) return e.map(*this);
+            const ex k = e.op(1);
+            const bool integer = ex_to<numeric>(k).is_integer();
+            const ex held = absolute || !integer ? magnitude_ : at_edge_;
+            return pow(absolute ? abs(rest) : rest, k) * pow(held, multiplicity * k);
         }
+        if (is_exactly_a<definition>(e) && divides(ex_to<definition>(e).expression()))
+            return (*this)(ex_to<definition>(e).expression());
         return e.map(*this);
     }
-};
 
-bool divides_by(const ex& e, const ex& factor) {
-    if (is_a<power>(e) && is_a<numeric>(e.op(1)) && ex_to<numeric>(e.op(1)).is_negative() && e.op(0).has(factor)) return true;
-    for (size_t i = 0; i < e.nops(); ++i)
-        if (divides_by(e.op(i), factor)) return true;
-    return false;
-}
+    // True when e still divides by the target somewhere (in a definition too).
+    bool divides(const ex& e) {
+        if (is_a<power>(e) && is_a<numeric>(e.op(1)) && ex_to<numeric>(e.op(1)).is_negative() && reaches(e.op(0))) {
+            const ex base = is_ex_the_function(e.op(0), abs) ? e.op(0).op(0) : e.op(0);
+            for (const auto& [piece, k] : split(base).factors)
+                if (to_text(piece) == key_ && k > 0) return true;
+        }
+        if (is_exactly_a<definition>(e)) {
+            const void* id = ex_to<definition>(e).identity();
+            const auto found = definitions_.find(id);
+            if (found != definitions_.end()) return found->second;
+            const bool result = divides(ex_to<definition>(e).expression());
+            definitions_.emplace(id, result);
+            kept_.push_back(e);
+            return result;
+        }
+        for (size_t i = 0; i < e.nops(); ++i)
+            if (divides(e.op(i))) return true;
+        return false;
+    }
+
+private:
+    bool reaches(const ex& e) const {
+        for (const ex& s : symbols_)
+            if (e.has(s)) return true;
+        return false;
+    }
+    // A denominator's factors; its definitions written out when only that
+    // shows the target (a definition D = x1*k hides the factor x1).
+    Factorization split(const ex& base) {
+        const std::string key = to_text(base);
+        const auto found = splits_.find(key);
+        if (found != splits_.end()) return found->second;
+        Factorization f = factorize(base);
+        bool found_target = false;
+        for (const auto& [piece, k] : f.factors) found_target = found_target || (to_text(piece) == key_ && k > 0);
+        if (!found_target && !definitions_in(base).empty()) {
+            Factorization written_out = factorize(without_definitions(base));
+            for (const auto& [piece, k] : written_out.factors)
+                if (to_text(piece) == key_ && k > 0) f = written_out;
+        }
+        splits_.emplace(key, f);
+        return f;
+    }
+
+    ex target_;
+    std::string key_;
+    ex at_edge_, magnitude_;
+    std::vector<ex> symbols_;
+    std::map<std::string, Factorization> splits_;
+    std::map<const void*, bool> definitions_;
+    std::vector<ex> kept_;  // keeps the definitions whose identities are keys alive
+};
 
 }  // namespace
 
-std::optional<ex> regularized(const ex& u, const ex& factor, const ex& epsilon) {
-    HoldAtEdge hold(factor, epsilon);
+std::optional<ex> regularized(const ex& u, const ex& factor, const ex& epsilon, const lst& x) {
+    const auto split = split_band_factor(factor, x);
+    if (!split) return std::nullopt;
+    const auto& [target, scale] = *split;
+    // factor = scale * target is held at epsilon side(factor): target at that over scale.
+    HoldAtEdge hold(target, epsilon * side(factor) / scale, epsilon / abs(scale));
     const ex held = simplify_nonsmooth(hold(u));
-    // What is left must not divide by the factor (side(factor) itself is never 0).
-    if (divides_by(held.subs(side(factor) == 1), factor)) return std::nullopt;
+    if (hold.divides(held)) return std::nullopt;
     return held;
 }
 

@@ -44,14 +44,38 @@ struct Band {
     const Value* where = nullptr;
 };
 // The band around the singular set of d, or nothing when the key is absent.
-// `allowed_laws` limits the band laws a method offers.
+// `allowed_laws` limits the band laws a method offers. `around` may name any
+// factor of the (simplified) set, times constants; without it the set must
+// have one factor.
 std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, const std::vector<std::string>& allowed_laws);
 
+// What a band's epsilon covers in the spec's terms: for a factor linear in
+// one state s (the other states at `point`, `state == value`, where the
+// factor depends on them), |factor| <= epsilon is s in [low, high] at the
+// parameters' values. Nothing when the factor is not linear in one state, or
+// its slope is 0 there.
+struct BandInterval {
+    GiNaC::ex state;
+    double low = 0, high = 0;
+};
+std::optional<BandInterval> band_interval(const GiNaC::ex& factor, double epsilon, const GiNaC::lst& x,
+                                          const GiNaC::lst& parameter_values, const GiNaC::lst& point = GiNaC::lst());
+
+// "|(Ld - Lq)*id + psi_m| <= epsilon = 0.5, i.e. id in [-160, 240] at the
+// spec's parameters", or without the interval where band_interval() has none.
+std::string band_meaning(const Model& model, const GiNaC::ex& factor, double epsilon);
+
 // The law with the band's factor held at the edge of the band wherever it
-// divides: |factor|^-k -> epsilon^-k, (+-factor)^-k -> (epsilon side(+-factor))^-k.
-// Continuous at the edge, bounded inside, of the sign the law asks for; terms
-// that do not divide by the factor are left alone. Empty when the law still
-// divides by the factor in another form.
-std::optional<GiNaC::ex> regularized(const GiNaC::ex& u, const GiNaC::ex& factor, const GiNaC::ex& epsilon);
+// divides: every denominator is factored (symbolic/factor_set.hpp), and a
+// factor c*F of it (F the band's factor, c a constant, written in any form:
+// expanded, as beta*x1 - 2*sigma*x1, inside a definition) becomes c*epsilon
+// side(F), |c*F| becomes |c| epsilon. Continuous at the edge, bounded inside,
+// of the sign the law asks for; terms that do not divide by F are left alone,
+// and the result is the same expression whatever form u came in. `x`: the
+// states (F's factors free of them are constants); empty: F must be one
+// factor. Empty when F is not one factor (times constants) or the law still
+// divides by it.
+std::optional<GiNaC::ex> regularized(const GiNaC::ex& u, const GiNaC::ex& factor, const GiNaC::ex& epsilon,
+                                     const GiNaC::lst& x = GiNaC::lst());
 
 }  // namespace ctrlgen
