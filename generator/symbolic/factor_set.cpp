@@ -101,36 +101,50 @@ bool has_definition(const ex& e) {
     return false;
 }
 
+// A piece of e with its exponent in e, summed over its occurrences: a piece
+// whose exponents sum to 0 cancels (x1/x1 after sin^2 + cos^2 = 1).
+struct Piece {
+    ex factor;
+    numeric exponent = 0;
+};
+using Pieces = std::map<std::string, Piece>;  // by the normal form of the piece modulo sin^2 + cos^2 = 1
+
+void add_piece(const ex& f, const numeric& k, Pieces& out) {
+    Piece& p = out[to_text(normal_factor(reduce_trig(f)).factor)];
+    if (p.exponent.is_zero() && p.factor.is_zero()) p.factor = f;
+    p.exponent += k;
+}
+
 // The pieces whose zeros are the zeros and poles of e: the factors of every
 // sum (in their normal form), the bases of powers, the arguments of |.|, the
-// atoms. A sum is reduced modulo sin^2 + cos^2 = 1 before it is factored; a
-// factor of the reduced sum that is the reduction of a factor of the sum as
-// written is kept as written.
-void zero_pieces(const ex& e, exvector& out) {
+// atoms, each with its exponent. A sum is reduced modulo sin^2 + cos^2 = 1
+// before it is factored; a factor of the reduced sum that is the reduction of
+// a factor of the sum as written is kept as written.
+void zero_pieces(const ex& e, const numeric& k, Pieces& out) {
     if (is_a<numeric>(e)) return;
     if (is_a<mul>(e)) {
-        for (size_t i = 0; i < e.nops(); ++i) zero_pieces(e.op(i), out);
+        for (size_t i = 0; i < e.nops(); ++i) zero_pieces(e.op(i), k, out);
     } else if (is_a<power>(e) && is_a<numeric>(e.op(1))) {
-        zero_pieces(e.op(0), out);
+        zero_pieces(e.op(0), k * ex_to<numeric>(e.op(1)), out);
     } else if (is_ex_the_function(e, abs)) {
-        zero_pieces(e.op(0), out);
+        zero_pieces(e.op(0), k, out);
     } else if (is_a<add>(e)) {
         const ex reduced = reduce_trig(e);
         const Factorization r = factorize(reduced);
         std::vector<std::pair<ex, int>> as_written;
         if (!reduced.is_equal(e)) as_written = factorize(e).factors;
-        for (const auto& [f, k] : r.factors) {
+        for (const auto& [f, j] : r.factors) {
             if (!is_a<add>(f)) {
-                zero_pieces(f, out);
+                zero_pieces(f, k * j, out);
                 continue;
             }
             ex piece = f;
-            for (const auto& [g, j] : as_written)
+            for (const auto& [g, i] : as_written)
                 if (is_a<add>(g) && to_text(normal_factor(reduce_trig(g)).factor) == to_text(f)) piece = g;
-            out.push_back(piece);
+            add_piece(piece, k * j, out);
         }
     } else {
-        out.push_back(e);
+        add_piece(e, k, out);
     }
 }
 
@@ -150,11 +164,14 @@ std::optional<numeric> constant_value(const ex& c, const lst& values) {
 }
 
 // The pieces sorted into the set, the dropped and the vanishing constants.
-FactorSet classify(const exvector& pieces, const lst& x, const lst& values) {
+FactorSet classify(const Pieces& pieces, const lst& x, const lst& values) {
     FactorSet set;
-    std::set<std::string> seen;
-    for (const ex& p : pieces) {
-        if (!seen.insert(to_text(p)).second) continue;
+    for (const auto& [key, piece] : pieces) {
+        const ex& p = piece.factor;
+        if (piece.exponent.is_zero()) {
+            if (depends_on(p, x)) set.dropped.push_back({p, "cancels: it divides the numerator and the denominator alike"});
+            continue;
+        }
         if (!depends_on(p, x)) {
             if (is_a<numeric>(p)) continue;
             const auto value = constant_value(p, values);
@@ -300,8 +317,8 @@ FactorSet zero_set(const ex& e, const lst& x, const lst& parameter_values) {
     // Factor by factor: a determinant is often a product of many factors
     // (one per output of a chain), and expanding the whole product
     // multiplies them out, which grows exponentially with their number.
-    exvector pieces;
-    zero_pieces(simplify_nonsmooth(e), pieces);
+    Pieces pieces;
+    zero_pieces(simplify_nonsmooth(e), 1, pieces);
     FactorSet set = with_definitions_expanded(classify(pieces, x, parameter_values), e, x, parameter_values);
     sort_set(set);
     return set;
