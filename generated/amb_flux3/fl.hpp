@@ -18,7 +18,7 @@ struct Gains {
     Scalar alpha_y_0 = Scalar(5670);  // alpha^0 of output y
     Scalar alpha_y_1 = Scalar(963);  // alpha^1 of output y
     Scalar alpha_y_2 = Scalar(54);  // alpha^2 of output y
-    Scalar epsilon = Scalar(1e-06);  // half-width of the singular band |x3| <= epsilon
+    Scalar epsilon = Scalar(1e-06);  // half-width of the singular band |x3| <= epsilon = 1e-06
 };
 
 // `fault`: a measurement or an input was not finite; u is zero and the memory as it was.

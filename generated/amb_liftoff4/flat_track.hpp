@@ -21,7 +21,9 @@ struct Gains {
     Scalar alpha_flat1_1 = Scalar(96300);  // alpha^1 of output flat1
     Scalar alpha_flat1_2 = Scalar(540);  // alpha^2 of output flat1
     Scalar alpha_flat2_0 = Scalar(200);  // alpha^0 of output flat2
-    Scalar epsilon = Scalar(2e-05);  // half-width of the band around each alternative's singular set
+    // half-width of the band around each alternative's singular set (alternative 1: |x4| <= epsilon = 2e-05;
+    // alternative 2: |x3| <= epsilon = 2e-05)
+    Scalar epsilon = Scalar(2e-05);
     // a switch needs the other alternative this many times farther from its singular set
     Scalar hysteresis = Scalar(2);
     Scalar u1_low = Scalar(-24);  // lowest value of u1 (its [[input]] range): the law saturates there

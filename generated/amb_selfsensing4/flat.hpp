@@ -21,7 +21,9 @@ struct Gains {
     Scalar alpha_flat1_1 = Scalar(24000);  // alpha^1 of output flat1
     Scalar alpha_flat1_2 = Scalar(2200);  // alpha^2 of output flat1
     Scalar alpha_flat2_0 = Scalar(0.1);  // alpha^0 of output flat2
-    Scalar epsilon = Scalar(1e-07);  // half-width of the band around each alternative's singular set
+    // half-width of the band around each alternative's singular set (alternative 1: |x4| <= epsilon = 1e-07;
+    // alternative 2: |x3| <= epsilon = 1e-07)
+    Scalar epsilon = Scalar(1e-07);
     // a switch needs the other alternative this many times farther from its singular set
     Scalar hysteresis = Scalar(2);
 };

@@ -21,7 +21,8 @@ struct Gains {
     Scalar alpha_flat1_1 = Scalar(963);  // alpha^1 of output flat1
     Scalar alpha_flat1_2 = Scalar(54);  // alpha^2 of output flat1
     Scalar alpha_flat2_0 = Scalar(20);  // alpha^0 of output flat2
-    Scalar epsilon = Scalar(1e-07);  // half-width of the band around each alternative's singular set
+    // half-width of the band around each alternative's singular set (alternative 1: |x4| <= epsilon = 1e-07)
+    Scalar epsilon = Scalar(1e-07);
 };
 
 // `fault`: a measurement or an input was not finite; u is zero and the memory as it was.
