@@ -338,3 +338,66 @@ TEST(Band, PmsmGeneratesTheSameLawInEveryProcess) {
         }
     }
 }
+
+namespace {
+
+std::string gain_spec(const std::string& beta_value) {
+    return R"(name = "gain"
+[parameters]
+beta  = )" + beta_value + R"(
+sigma = 0.2
+M     = 2
+m     = 1
+[[state]]
+name = "x1"
+rate = "x2"
+[[state]]
+name = "x2"
+rate = "(beta*x1 - 2*sigma*x1)*(M + m*sin(x1)^2)*u"
+[[input]]
+name = "u"
+[[output]]
+name = "y"
+expr = "x1"
+[[controller]]
+name = "io"
+method = "io_linearization"
+poles = [[-1, -2]]
+[controller.singular_band]
+epsilon = 0.01
+)";
+}
+
+}  // namespace
+
+TEST(SingularSet, DecouplingReadsTheSpecsParameters) {
+    // det A = (beta - 2 sigma) x1 (M + m sin^2 x1): the set is x1 = 0, the
+    // other two factors are dropped with their reasons...
+    const Compiled c = compile_model(parse_spec(gain_spec("1.1"), "gain.toml"));
+    const Decoupling& d = c.derivation.decoupling;
+    ASSERT_EQ(d.singular_set.size(), 1u);
+    EXPECT_EQ(d.singular_set[0].description, "x1 = 0");
+    std::string reasons;
+    for (const DroppedFactor& f : d.dropped) reasons += to_text(f.factor) + ": " + f.reason + "\n";
+    EXPECT_EQ(d.dropped.size(), 2u) << reasons;
+    EXPECT_TRUE(contains(reasons, "0.7 at the spec's parameters")) << reasons;
+    EXPECT_TRUE(contains(reasons, "positive for every state: its values lie in [2, 3]")) << reasons;
+    // ...and the band, with no `around`, is around x1 and holds it although
+    // the law divides by beta*x1 - 2*sigma*x1 (once "a form the band cannot hold").
+    ASSERT_EQ(c.laws.size(), 1u);
+    const Law& law = c.laws[0];
+    ASSERT_EQ(law.modes.size(), 2u);
+    lst point = c.model.parameter_values();
+    for (const LawParameter& p : law.parameters) point.append(p.symbol == p.value);
+    for (const Signal& s : law.signals) point.append(s.symbol == 0.5);
+    point.append(c.model.states[0].symbol == 0);
+    point.append(c.model.states[1].symbol == 0.25);
+    EXPECT_TRUE(std::isfinite(to_double(law.modes[0].outputs[0].subs(side(wild()) == 1), point)));
+    // With beta = 2 sigma at the spec's values A is singular for every x.
+    Model singular = parse_spec(gain_spec("0.4"), "gain.toml");
+    singular.controllers.clear();  // the plant only: its controller would be refused
+    const Compiled zero = compile_model(singular);
+    EXPECT_TRUE(zero.derivation.decoupling.singular_everywhere);
+    EXPECT_TRUE(contains(zero.derivation.decoupling.diagnostic, "singular for every x at the spec's parameters"))
+        << zero.derivation.decoupling.diagnostic;
+}

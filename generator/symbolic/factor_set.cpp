@@ -101,6 +101,32 @@ bool has_definition(const ex& e) {
     return false;
 }
 
+// reduce_trig() with definitions as atoms: has() and subs() see through a
+// definition (symbolic/definition.hpp), which would write it out and walk
+// its whole tree; the identity is applied to what the expression itself says.
+struct HideDefinitions : map_function {
+    exmap back;
+    std::map<const void*, ex> hidden;
+    ex operator()(const ex& e) override {
+        if (!is_exactly_a<definition>(e)) return e.nops() ? e.map(*this) : e;
+        const void* id = ex_to<definition>(e).identity();
+        const auto found = hidden.find(id);
+        if (found != hidden.end()) return found->second;
+        const symbol s;
+        hidden.emplace(id, s);
+        back[s] = e;
+        return s;
+    }
+};
+
+ex reduced_trig(const ex& e) {
+    if (!has_definition(e)) return reduce_trig(e);
+    HideDefinitions hide;
+    const ex hidden = hide(e);
+    const ex reduced = reduce_trig(hidden);
+    return reduced.is_equal(hidden) ? e : reduced.subs(hide.back, subs_options::no_pattern);
+}
+
 // A piece of e with its exponent in e, summed over its occurrences: a piece
 // whose exponents sum to 0 cancels (x1/x1 after sin^2 + cos^2 = 1).
 struct Piece {
@@ -110,7 +136,7 @@ struct Piece {
 using Pieces = std::map<std::string, Piece>;  // by the normal form of the piece modulo sin^2 + cos^2 = 1
 
 void add_piece(const ex& f, const numeric& k, Pieces& out) {
-    Piece& p = out[to_text(normal_factor(reduce_trig(f)).factor)];
+    Piece& p = out[to_text(normal_factor(reduced_trig(f)).factor)];
     if (p.exponent.is_zero() && p.factor.is_zero()) p.factor = f;
     p.exponent += k;
 }
@@ -129,7 +155,7 @@ void zero_pieces(const ex& e, const numeric& k, Pieces& out) {
     } else if (is_ex_the_function(e, abs)) {
         zero_pieces(e.op(0), k, out);
     } else if (is_a<add>(e)) {
-        const ex reduced = reduce_trig(e);
+        const ex reduced = reduced_trig(e);
         const Factorization r = factorize(reduced);
         std::vector<std::pair<ex, int>> as_written;
         if (!reduced.is_equal(e)) as_written = factorize(e).factors;
@@ -140,7 +166,7 @@ void zero_pieces(const ex& e, const numeric& k, Pieces& out) {
             }
             ex piece = f;
             for (const auto& [g, i] : as_written)
-                if (is_a<add>(g) && to_text(normal_factor(reduce_trig(g)).factor) == to_text(f)) piece = g;
+                if (is_a<add>(g) && to_text(normal_factor(reduced_trig(g)).factor) == to_text(f)) piece = g;
             add_piece(piece, k * j, out);
         }
     } else {
@@ -188,7 +214,7 @@ FactorSet classify(const Pieces& pieces, const lst& x, const lst& values) {
             set.dropped.push_back({p, *reason});
             continue;
         }
-        const ex reduced = reduce_trig(p);
+        const ex reduced = reduced_trig(p);
         if (!reduced.is_equal(p))
             if (auto reason = never_zero(reduced, values)) {
                 set.dropped.push_back({p, "with sin^2 + cos^2 = 1 it is " + to_text(reduced) + ": " + *reason});
@@ -223,13 +249,15 @@ constexpr size_t kLargestExpansion = 4000;
 // its expression written out, unless that is one factor not already in the
 // set, with no constant beside it: D = x1*(beta - 2*sigma) is the set x1 = 0,
 // but L = L1 + L0*a/(a + x1) stays L = 0 (its pole x1 = -a is in the set).
-FactorSet with_definitions_expanded(FactorSet set, const ex& e, const lst& x, const lst& values) {
+// `single_piece`: e has one factor with states, which is then the whole.
+FactorSet with_definitions_expanded(FactorSet set, const ex& e, bool single_piece, const lst& x, const lst& values) {
     bool any = false;
     for (const SingularFactor& f : set.factors) any = any || has_definition(f.factor);
     if (!any || nodes(without_definitions(e), kLargestExpansion) > kLargestExpansion) return set;
     // Written out as a whole, factors of the numerator and the denominator
-    // may cancel: then the written-out set is the set.
-    FactorSet whole = zero_set(without_definitions(e), x, values);
+    // may cancel: then the written-out set is the set. (With one piece the
+    // whole is that piece, written out below.)
+    const FactorSet whole = single_piece ? FactorSet() : zero_set(without_definitions(e), x, values);
     std::set<std::string> expanded_keys;
     FactorSet out;
     out.dropped = set.dropped;
@@ -260,7 +288,7 @@ FactorSet with_definitions_expanded(FactorSet set, const ex& e, const lst& x, co
                 out.dropped.push_back({f.factor, "written out, " + to_text(without_definitions(f.factor)) + " has no factor that can vanish"});
         }
     }
-    if (keys_of(whole.factors) != expanded_keys) return whole;
+    if (!single_piece && keys_of(whole.factors) != expanded_keys) return whole;
     // Written out, a definition's factors may repeat a factor already there.
     std::set<std::string> seen;
     std::vector<SingularFactor> unique;
@@ -319,7 +347,9 @@ FactorSet zero_set(const ex& e, const lst& x, const lst& parameter_values) {
     // multiplies them out, which grows exponentially with their number.
     Pieces pieces;
     zero_pieces(simplify_nonsmooth(e), 1, pieces);
-    FactorSet set = with_definitions_expanded(classify(pieces, x, parameter_values), e, x, parameter_values);
+    size_t with_states = 0;
+    for (const auto& [key, piece] : pieces) with_states += depends_on(piece.factor, x) ? 1 : 0;
+    FactorSet set = with_definitions_expanded(classify(pieces, x, parameter_values), e, with_states == 1, x, parameter_values);
     sort_set(set);
     return set;
 }
@@ -329,8 +359,9 @@ std::optional<LinearFactor> linear_in_one_state(const ex& factor, const lst& x) 
         if (!factor.has(s)) continue;
         try {
             const ex rest = factor.subs(s == 0);  // throws where the factor has a pole at s = 0
+            if (depends_on(rest, x)) continue;     // before the derivative, which costs more
             const ex slope = simplify(derivative(factor, ex_to<symbol>(s)));
-            if (!depends_on(slope, x) && !depends_on(rest, x) && !slope.is_zero()) return LinearFactor{s, slope, rest};
+            if (!depends_on(slope, x) && !slope.is_zero()) return LinearFactor{s, slope, rest};
         } catch (const std::exception&) {  // not linear in s: the next state
         }
     }

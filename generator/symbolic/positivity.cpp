@@ -189,7 +189,15 @@ Interval IntervalBound::of(const ex& e) {
         return product;
     }
     if (is_a<GiNaC::power>(e)) return power(e);
-    if (is_exactly_a<definition>(e)) return of(ex_to<definition>(e).expression());
+    if (is_exactly_a<definition>(e)) {  // once per definition: they share their definitions, a DAG
+        const void* id = ex_to<definition>(e).identity();
+        const auto found = definitions_.find(id);
+        if (found != definitions_.end()) return found->second;
+        const Interval bound = of(ex_to<definition>(e).expression());
+        definitions_.emplace(id, bound);
+        kept_.push_back(e);
+        return bound;
+    }
     if (is_a<GiNaC::function>(e)) return function(e);
     return Interval::whole();
 }

@@ -8,9 +8,11 @@
 
 #include <ginac/ginac.h>
 
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 namespace ctrlgen {
 
@@ -44,6 +46,8 @@ private:
     Interval function(const GiNaC::ex& e);
     GiNaC::exmap values_;
     std::set<std::string> facts_;
+    std::map<const void*, Interval> definitions_;  // by identity
+    std::vector<GiNaC::ex> kept_;                  // keeps those identities alive
 };
 
 // Why e is never zero on the real line at the parameters' values, or nothing
