@@ -146,22 +146,26 @@ void add_piece(const ex& f, const numeric& k, Pieces& out) {
 // atoms, each with its exponent. A sum is reduced modulo sin^2 + cos^2 = 1
 // before it is factored; a factor of the reduced sum that is the reduction of
 // a factor of the sum as written is kept as written.
-void zero_pieces(const ex& e, const numeric& k, Pieces& out) {
+void zero_pieces(const ex& e, const numeric& k, const lst& values, Pieces& out) {
     if (is_a<numeric>(e)) return;
     if (is_a<mul>(e)) {
-        for (size_t i = 0; i < e.nops(); ++i) zero_pieces(e.op(i), k, out);
+        for (size_t i = 0; i < e.nops(); ++i) zero_pieces(e.op(i), k, values, out);
     } else if (is_a<power>(e) && is_a<numeric>(e.op(1))) {
-        zero_pieces(e.op(0), k * ex_to<numeric>(e.op(1)), out);
+        zero_pieces(e.op(0), k * ex_to<numeric>(e.op(1)), values, out);
     } else if (is_ex_the_function(e, abs)) {
-        zero_pieces(e.op(0), k, out);
+        zero_pieces(e.op(0), k, values, out);
     } else if (is_a<add>(e)) {
         const ex reduced = reduced_trig(e);
         const Factorization r = factorize(reduced);
+        // The sum as written is factored only to show a factor that may
+        // vanish in the spec's form (factoring it costs as much again).
+        bool shown = false;
+        for (const auto& [f, j] : r.factors) shown = shown || (is_a<add>(f) && !never_zero(f, values));
         std::vector<std::pair<ex, int>> as_written;
-        if (!reduced.is_equal(e)) as_written = factorize(e).factors;
+        if (shown && !reduced.is_equal(e)) as_written = factorize(e).factors;
         for (const auto& [f, j] : r.factors) {
             if (!is_a<add>(f)) {
-                zero_pieces(f, k * j, out);
+                zero_pieces(f, k * j, values, out);
                 continue;
             }
             ex piece = f;
@@ -346,7 +350,7 @@ FactorSet zero_set(const ex& e, const lst& x, const lst& parameter_values) {
     // (one per output of a chain), and expanding the whole product
     // multiplies them out, which grows exponentially with their number.
     Pieces pieces;
-    zero_pieces(simplify_nonsmooth(e), 1, pieces);
+    zero_pieces(simplify_nonsmooth(e), 1, parameter_values, pieces);
     size_t with_states = 0;
     for (const auto& [key, piece] : pieces) with_states += depends_on(piece.factor, x) ? 1 : 0;
     FactorSet set = with_definitions_expanded(classify(pieces, x, parameter_values), e, with_states == 1, x, parameter_values);
