@@ -161,7 +161,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
     for (size_t i = 0; i < alternatives.size(); ++i) {
         const std::string name = fmt::format("distance_a{}", i + 1);
         law.signals.push_back({name, realsymbol(name), abs(alternatives[i].factor),
-                               "|" + to_text(alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
+                               "|" + band_factor_text(model, alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
                                    " is from its singular set"});
     }
 
@@ -175,7 +175,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         std::vector<Mode> modes;
         if (epsilon && !a.factor.is_zero()) {
             Mode band{fmt::format("a{}_band", i + 1), {law.signals[i].symbol <= epsilon->symbol}, {},
-                      "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
+                      "flat outputs (" + outputs + "), " + band_factor_text(model, a.factor) + " held at +-epsilon"};
             for (const ex& u : linearizing_inputs(a.derivation, v)) {
                 const auto held = regularized(u, a.factor, epsilon->symbol);
                 if (!held) keys.fail(*rows, "alternatives", "the law of (" + outputs + ") divides by " + to_text(a.factor) + " in a form the band cannot hold");

@@ -288,11 +288,15 @@ std::optional<BandInterval> band_interval(const ex& factor, double epsilon, cons
     }
 }
 
+std::string band_factor_text(const Model& model, const ex& factor) {
+    if (const auto linear = linear_in_one_state(factor, model.state_symbols()))
+        return to_text(simplify(linear->slope) * linear->state + linear->rest);
+    return to_text(factor);
+}
+
 std::string band_meaning(const Model& model, const ex& factor, double epsilon) {
     const lst x = model.state_symbols();
-    ex shown = factor;
-    if (const auto linear = linear_in_one_state(factor, x)) shown = simplify(linear->slope) * linear->state + linear->rest;
-    std::string text = fmt::format("|{}| <= epsilon = {}", to_text(shown), epsilon);
+    std::string text = fmt::format("|{}| <= epsilon = {}", band_factor_text(model, factor), epsilon);
     const bool is_a_state = std::find(x.begin(), x.end(), factor) != x.end() ||
                             std::find(x.begin(), x.end(), -factor) != x.end();
     if (is_a_state) return text;  // the interval would repeat it

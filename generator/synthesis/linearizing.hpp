@@ -61,6 +61,10 @@ struct BandInterval {
 std::optional<BandInterval> band_interval(const GiNaC::ex& factor, double epsilon, const GiNaC::lst& x,
                                           const GiNaC::lst& parameter_values, const GiNaC::lst& point = GiNaC::lst());
 
+// A band's factor as text, collected in its state where it is linear in one
+// ("(Ld - Lq)*id + psi_m", not "Ld*id - Lq*id + psi_m").
+std::string band_factor_text(const Model& model, const GiNaC::ex& factor);
+
 // "|(Ld - Lq)*id + psi_m| <= epsilon = 0.5, i.e. id in [-160, 240] at the
 // spec's parameters", or without the interval where band_interval() has none.
 std::string band_meaning(const Model& model, const GiNaC::ex& factor, double epsilon);
