@@ -14,7 +14,10 @@
 #include "run_ctrlgen.hpp"
 #include "support.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
+#include <random>
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -400,4 +403,62 @@ TEST(SingularSet, DecouplingReadsTheSpecsParameters) {
     EXPECT_TRUE(zero.derivation.decoupling.singular_everywhere);
     EXPECT_TRUE(contains(zero.derivation.decoupling.diagnostic, "singular for every x at the spec's parameters"))
         << zero.derivation.decoupling.diagnostic;
+}
+
+namespace {
+
+// A plant whose input gain is a linear factor written in one of several
+// forms (expanded, collected, inside a definition, terms in another order)
+// times a gain that cannot vanish: x1' = x2, x2' = f(x) + F(x1) G(x) u.
+std::string random_band_spec(std::mt19937& random) {
+    const std::vector<std::string> forms{"(a - b)*x1 + c", "a*x1 - b*x1 + c", "c + x1*(a - b)", "-b*x1 + c + a*x1",
+                                         "(x1*a + c) - x1*b"};
+    const std::vector<std::string> gains{"2 + cos(x2)", "1 + x2^2", "exp(-x1^2)", "3 - sin(x1)^2", "cosh(x2)"};
+    const std::string factor = forms[random() % forms.size()], gain = gains[random() % gains.size()];
+    const bool in_definition = random() % 2 == 0;
+    // a != b, so that the factor depends on x1.
+    const int a = 10 + static_cast<int>(random() % 90), b = a + 5 + static_cast<int>(random() % 40), c = 1 + static_cast<int>(random() % 99);
+    std::string spec = fmt::format("name = \"band\"\n[parameters]\na = {}\nb = {}\nc = {}\n", a / 10.0, b / 10.0, c / 10.0);
+    if (in_definition) spec += "[definitions]\nF = \"" + factor + "\"\n";
+    spec += "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"-x1*x2 + (" +
+            (in_definition ? std::string("F") : factor) + ")*(" + gain + ")*u\"\n";
+    spec += "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n";
+    spec += "[[controller]]\nname = \"io\"\nmethod = \"io_linearization\"\npoles = [[-1, -2]]\n"
+            "[controller.singular_band]\nepsilon = 0.25\n";
+    return spec;
+}
+
+}  // namespace
+
+TEST(Band, RandomFormsOfTheFactorGiveOneBandLawInEveryProcess) {
+    std::mt19937 random(2112);
+    const test::ScratchDir dir;
+    for (int model = 0; model < 4; ++model) {
+        const std::string text = random_band_spec(random);
+        const std::string spec = dir.write("band" + std::to_string(model) + ".toml", text);
+        // The band law holds the factor: finite where it is 0, x1 = c/(b - a).
+        const Compiled c = compile_model(parse_spec(text, "band.toml"));
+        ASSERT_EQ(c.laws.size(), 1u);
+        const Law& law = c.laws[0];
+        ASSERT_EQ(law.modes.size(), 2u);
+        lst point = c.model.parameter_values();
+        for (const LawParameter& p : law.parameters) point.append(p.symbol == p.value);
+        for (const Signal& sig : law.signals) point.append(sig.symbol == 0.5);
+        const ex at_root = c.model.parameters[2].symbol / (c.model.parameters[1].symbol - c.model.parameters[0].symbol);
+        point.append(c.model.states[0].symbol == to_double(at_root, c.model.parameter_values()));
+        point.append(c.model.states[1].symbol == 0.75);
+        EXPECT_TRUE(std::isfinite(to_double(law.modes[0].outputs[0].subs(side(wild()) == 1), point))) << text;
+        std::string first;
+        for (int run = 0; run < 20; ++run) {
+            const std::string out = dir.file("m" + std::to_string(model) + "_" + std::to_string(run));
+            const test::RunResult r = test::run_ctrlgen({"generate", spec, "-o", out});
+            ASSERT_EQ(r.exit_code, 0) << text << r.err;
+            const std::string header = test::file_bytes(out + "/band/io.hpp");
+            if (run == 0) {
+                first = header;
+            } else {
+                ASSERT_EQ(header, first) << text << "run " << run << " wrote another law";
+            }
+        }
+    }
 }
