@@ -165,7 +165,29 @@ std::vector<ex> linearizing_inputs(const Derivation& d, const matrix& v) {
     return u;
 }
 
-std::optional<std::pair<ex, ex>> split_band_factor(const ex& factor, const lst& x);
+namespace {
+
+// The band's factor F = scale * target: target the one factor of F (in its
+// normal form, symbolic/factor_set.hpp) that depends on the states (on
+// anything but numbers when no states are given), scale the rest.
+std::optional<std::pair<ex, ex>> split_band_factor(const ex& factor, const lst& x) {
+    const Factorization f = factorize(factor);
+    std::optional<ex> target;
+    ex scale = f.constant;
+    for (const auto& [piece, k] : f.factors) {
+        const bool is_target = x.nops() == 0 ? true : depends_on(piece, x);
+        if (!is_target) {
+            scale *= pow(piece, k);
+        } else {
+            if (target || k != 1) return std::nullopt;
+            target = piece;
+        }
+    }
+    if (!target) return std::nullopt;
+    return std::make_pair(*target, scale);
+}
+
+}  // namespace
 
 // The band is a region of the state space (around part of the singular set
 // of the decoupling matrix, a function of x): an `around` that reads an input
@@ -253,26 +275,6 @@ std::optional<Band> read_band(const ControllerKeys& keys, const Derivation& d, c
     return band;
 }
 
-// The band's factor F = scale * target: target the one factor of F (in its
-// normal form, symbolic/factor_set.hpp) that depends on the states (on
-// anything but numbers when no states are given), scale the rest.
-std::optional<std::pair<ex, ex>> split_band_factor(const ex& factor, const lst& x) {
-    const Factorization f = factorize(factor);
-    std::optional<ex> target;
-    ex scale = f.constant;
-    for (const auto& [piece, k] : f.factors) {
-        const bool is_target = x.nops() == 0 ? true : depends_on(piece, x);
-        if (!is_target) {
-            scale *= pow(piece, k);
-        } else {
-            if (target || k != 1) return std::nullopt;
-            target = piece;
-        }
-    }
-    if (!target) return std::nullopt;
-    return std::make_pair(*target, scale);
-}
-
 std::optional<BandInterval> band_interval(const ex& factor, double epsilon, const lst& x, const lst& parameter_values,
                                           const lst& point) {
     const ex at_point = point.nops() ? factor.subs(point) : factor;
@@ -297,9 +299,8 @@ std::string band_factor_text(const Model& model, const ex& factor) {
 std::string band_meaning(const Model& model, const ex& factor, double epsilon) {
     const lst x = model.state_symbols();
     std::string text = fmt::format("|{}| <= epsilon = {}", band_factor_text(model, factor), epsilon);
-    const bool is_a_state = std::find(x.begin(), x.end(), factor) != x.end() ||
-                            std::find(x.begin(), x.end(), -factor) != x.end();
-    if (is_a_state) return text;  // the interval would repeat it
+    for (const ex& state : x)
+        if (factor.is_equal(state) || (-factor).is_equal(state)) return text;  // the interval would repeat it
     if (const auto interval = band_interval(factor, epsilon, x, model.parameter_values()))
         text += fmt::format(", i.e. {} in [{:.6g}, {:.6g}] at the spec's parameters", to_text(interval->state), interval->low,
                             interval->high);
