@@ -139,8 +139,17 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         if (!e) keys.fail(*table, "singular_band", "missing key `epsilon`");
         const double value = keys.number(*e, "singular_band.epsilon");
         if (!(value > 0)) keys.fail(*e, "singular_band.epsilon", "must be positive");
-        epsilon = LawParameter{"epsilon", realsymbol("epsilon"), value, "half-width of the band around each alternative's singular set"};
+        // In the spec's terms: the factor each alternative's band measures.
+        std::string meanings;
+        for (size_t i = 0; i < alternatives.size(); ++i)
+            if (!alternatives[i].factor.is_zero())
+                meanings += fmt::format("{}alternative {}: {}", meanings.empty() ? "" : "; ", i + 1,
+                                        band_meaning(model, alternatives[i].factor, value));
+        epsilon = LawParameter{"epsilon", realsymbol("epsilon"), value,
+                               "half-width of the band around each alternative's singular set" +
+                                   (meanings.empty() ? std::string() : " (" + meanings + ")")};
         law.parameters.push_back(*epsilon);
+        if (!meanings.empty()) law.report.push_back({"Singular band: " + meanings + ".", {}});
     } else {
         for (const Alternative& a : alternatives)
             if (!a.factor.is_zero())
@@ -157,7 +166,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
     for (size_t i = 0; i < alternatives.size(); ++i) {
         const std::string name = fmt::format("distance_a{}", i + 1);
         law.signals.push_back({name, realsymbol(name), abs(alternatives[i].factor),
-                               "|" + to_text(alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
+                               "|" + band_factor_text(model, alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
                                    " is from its singular set"});
     }
 
@@ -171,7 +180,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         std::vector<Mode> modes;
         if (epsilon && !a.factor.is_zero()) {
             Mode band{fmt::format("a{}_band", i + 1), {law.signals[i].symbol <= epsilon->symbol}, {},
-                      "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
+                      "flat outputs (" + outputs + "), " + band_factor_text(model, a.factor) + " held at +-epsilon"};
             for (const ex& u : linearizing_inputs(a.derivation, v)) {
                 const auto held = regularized(u, a.factor, epsilon->symbol);
                 if (!held) keys.fail(*rows, "alternatives", "the law of (" + outputs + ") divides by " + to_text(a.factor) + " in a form the band cannot hold");
