@@ -48,64 +48,77 @@ Row lie_row(const Row& w, const matrix& F, const lst& x) {
 }
 
 // ---------------------------------------------------------------------------
-// The sequence H_k.
+// The sequence H_k, through the distributions D_k = ann(H_k).
+//
+// For omega in H_k = ann(D_k) and Z in D_k, (L_X omega) . Z = X(omega . Z) -
+// omega . [X, Z] = -omega . [X, Z], so L_X omega is in H_k exactly when omega
+// annihilates [X, D_k]. Hence D_1 = 0 and
+//
+//   D_(k+1) = D_k + span{g_j} + [f, D_k] + sum_j [g_j, D_k],
+//
+// H_k is integrable iff D_k is involutive, and dim H_k = n - dim D_k. The
+// distributions need only brackets (differentiation, which keeps a spec's
+// definitions named) and generic ranks (evaluation): no elimination, whose
+// entries swell on a mass-matrix model (every entry of M^-1 a quotient of
+// named factors that normal() cannot cancel against each other). The bases
+// of H_k are eliminated afterwards, one kernel each, and only the chains
+// need them.
 
-// The conditions on c for omega = sum_l c_l beta_l (beta_l the basis of H_k)
-// to lie in H_(k+1): omega . g_j = 0, and (L_f omega) . z = (L_gj omega) . z = 0
-// for every z of the distribution H_k annihilates. The derivatives of c
-// multiply beta_l, which is in H_k already, so the conditions are linear in c.
-std::vector<Row> next_conditions(const std::vector<Row>& basis, const matrix& f, const matrix& g, const lst& x) {
+struct Distribution {
+    std::vector<Row> basis;  // vector fields, independent at generic x
+    bool involutive = true;
+};
+
+// [X, Y]_i = L_X Y_i - L_Y X_i, not expanded: a spec's definitions stay
+// factors, and the ranks below are taken by evaluation anyway.
+Row bracket_row(const Row& X, const Row& Y, const lst& x) {
+    const matrix Xc = as_column(X), Yc = as_column(Y);
+    Row out;
+    for (size_t i = 0; i < X.size(); ++i) {
+        const ex along_x = Y[i].is_zero() ? ex(0) : ctrlgen::lie_derivative(Y[i], Xc, x);
+        const ex along_y = X[i].is_zero() ? ex(0) : ctrlgen::lie_derivative(X[i], Yc, x);
+        out.push_back(along_x - along_y);
+    }
+    return out;
+}
+
+// The fields of `candidates` that raise the generic rank of `basis`, in order.
+std::vector<Row> extended_basis(std::vector<Row> basis, const std::vector<Row>& candidates, size_t n) {
+    std::vector<Row> all = basis;
+    all.insert(all.end(), candidates.begin(), candidates.end());
+    const size_t rank = generic_rank(all, n);
+    if (rank == all.size()) return all;
+    for (const Row& c : candidates) {
+        if (basis.size() == rank) break;
+        basis.push_back(c);
+        if (generic_rank(basis, n) < basis.size()) basis.pop_back();
+    }
+    return basis;
+}
+
+// Frobenius on the basis: every bracket of two basis fields lies in their span.
+bool is_involutive(const std::vector<Row>& basis, const lst& x) {
     const size_t n = x.nops();
-    const std::vector<Row> Z = kernel(basis, n);
-    std::vector<Row> per_form;  // per_form[l]: every condition's coefficient of c_l
-    for (const Row& beta : basis) {
-        Row conditions;
-        for (unsigned j = 0; j < g.cols(); ++j) conditions.push_back(dot(beta, column_row(g, j)));
-        const Row lf = lie_row(beta, f, x);
-        for (const Row& z : Z) conditions.push_back(dot(lf, z));
-        for (unsigned j = 0; j < g.cols(); ++j) {
-            const Row lg = lie_row(beta, column(g, j), x);
-            for (const Row& z : Z) conditions.push_back(dot(lg, z));
-        }
-        per_form.push_back(conditions);
-    }
-    std::vector<Row> M;  // one row per condition
-    const size_t count = per_form.empty() ? 0 : per_form[0].size();
-    for (size_t p = 0; p < count; ++p) {
-        Row row;
-        for (const Row& c : per_form) row.push_back(c[p]);
-        M.push_back(row);
-    }
-    return M;
+    if (basis.size() <= 1 || basis.size() == n) return true;
+    std::vector<Row> with_brackets = basis;
+    for (size_t a = 0; a < basis.size(); ++a)
+        for (size_t b = a + 1; b < basis.size(); ++b) with_brackets.push_back(bracket_row(basis[a], basis[b], x));
+    return generic_rank(with_brackets, n) == basis.size();
 }
 
-Codistribution next_codistribution(const Codistribution& H, const matrix& f, const matrix& g, const lst& x) {
-    const std::vector<Row> basis = rows_of(H);
-    const std::vector<Row> K = kernel(next_conditions(basis, f, g, x), basis.size());
-    std::vector<Row> forms;
-    for (const Row& c : K) {
-        Row w(x.nops(), 0);
-        for (size_t l = 0; l < basis.size(); ++l)
-            if (!c[l].is_zero())
-                for (size_t i = 0; i < w.size(); ++i) w[i] += c[l] * basis[l][i];
-        for (ex& e : w) e = tidy(e);
-        forms.push_back(w);
-    }
-    return span_of(forms, x.nops());
-}
-
-// Frobenius: H is integrable iff the distribution it annihilates is
-// involutive, i.e. beta . [z_a, z_b] = 0 for the basis of both.
-bool is_integrable(const Codistribution& H, const lst& x) {
-    const std::vector<Row> basis = rows_of(H);
-    const std::vector<Row> Z = kernel(basis, x.nops());
-    for (size_t a = 0; a < Z.size(); ++a)
-        for (size_t b = a + 1; b < Z.size(); ++b) {
-            const Row bracket = column_row(lie_bracket(as_column(Z[a]), as_column(Z[b]), x), 0);
-            for (const Row& beta : basis)
-                if (!vanishes(dot(beta, bracket))) return false;
-        }
-    return true;
+Distribution next_distribution(const Distribution& D, const matrix& f, const matrix& g, const lst& x) {
+    std::vector<Row> candidates;
+    if (D.basis.empty())
+        for (unsigned j = 0; j < g.cols(); ++j) candidates.push_back(column_row(g, j));
+    for (const Row& Z : D.basis) candidates.push_back(bracket_row(column_row(f, 0), Z, x));
+    // g_j lies in D_k for k >= 2, so [g_j, D_k] adds to D_k only where D_k is not involutive.
+    if (!D.involutive)
+        for (unsigned j = 0; j < g.cols(); ++j)
+            for (const Row& Z : D.basis) candidates.push_back(bracket_row(column_row(g, j), Z, x));
+    Distribution next;
+    next.basis = extended_basis(D.basis, candidates, x.nops());
+    next.involutive = is_involutive(next.basis, x);
+    return next;
 }
 
 // ---------------------------------------------------------------------------
@@ -490,8 +503,23 @@ void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const ls
                         " inputs: the columns of g are dependent, so some inputs are redundant";
 }
 
-// H_k to the first zero or repeated one, then the chains and flat outputs.
-FlatnessAnalysis sequence_and_chains(const matrix& f, const matrix& g, const lst& x);
+// D_k to the first full or repeated one (H_k to the first zero or repeated one).
+std::vector<Distribution> distributions(const matrix& f, const matrix& g, const lst& x) {
+    const size_t n = x.nops();
+    std::vector<Distribution> D{Distribution{}};
+    // D_k is a subspace of D_(k+1): equal dimensions mean equal spaces, and every later one is the same.
+    while (D.back().basis.size() != n) {
+        Distribution next = next_distribution(D.back(), f, g, x);
+        const bool stationary = next.basis.size() == D.back().basis.size();
+        D.push_back(std::move(next));
+        if (stationary) break;
+    }
+    return D;
+}
+
+std::string swelled(size_t nodes, const std::string& what) {
+    return fmt::format("{} grew past {} nodes (the symbolic elimination swells on this model)", what, nodes);
+}
 
 }  // namespace
 
@@ -602,44 +630,53 @@ FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& 
 FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
     // The elimination normalises its entries symbolically; on models with
     // many transcendental atoms they swell, and normal() of one can take
-    // minutes. Bounded: the analysis stops with a diagnostic instead.
+    // minutes. Bounded: what the elimination gives is then left out and said
+    // so; the verdict, from the distributions alone, stands.
     constexpr size_t largest_entry = 8000;
     const SizeBound bound(largest_entry);
-    try {
-        return sequence_and_chains(f, g, x);
-    } catch (const SizeBoundExceeded&) {
-        FlatnessAnalysis a;
-        a.diagnostic = fmt::format("not completed: an entry of the codistributions H_k grew past {} nodes (the symbolic "
-                                   "elimination swells on this model), so the analysis stops there; flat outputs can still "
-                                   "be given as `alternatives` and are then checked", largest_entry);
-        return a;
-    }
-}
-
-namespace {
-
-FlatnessAnalysis sequence_and_chains(const matrix& f, const matrix& g, const lst& x) {
-    FlatnessAnalysis a;
     const size_t n = x.nops();
-    std::vector<Row> identity(n, Row(n, 0));
-    for (size_t i = 0; i < n; ++i) identity[i][i] = 1;
-    a.H.push_back(span_of(identity, n));
-    // H_(k+1) is a subspace of H_k: equal dimensions mean equal spaces, and every later one is the same.
-    while (a.H.back().dimension() != 0) {
-        Codistribution next = next_codistribution(a.H.back(), f, g, x);
-        next.integrable = is_integrable(next, x);
-        const bool stationary = next.dimension() == a.H.back().dimension();
-        a.H.push_back(std::move(next));
-        if (stationary) break;
+    FlatnessAnalysis a;
+    const std::vector<Distribution> D = distributions(f, g, x);
+    for (const Distribution& d : D) {
+        Codistribution H;
+        H.integrable = d.involutive;
+        H.basis_computed = false;
+        a.H.push_back(H);
+        a.dimensions.push_back(static_cast<int>(n - d.basis.size()));
     }
-    for (const Codistribution& H : a.H) a.dimensions.push_back(static_cast<int>(H.dimension()));
+    // The bases: only the chains need them, so from the first H_k that is
+    // not integrable on (the verdict is then "not static feedback
+    // linearizable") they are left out, as they are where they swell.
+    bool bases = true;
+    try {
+        for (size_t k = 0; k < D.size(); ++k) {
+            if (!a.H[k].integrable) break;
+            if (D[k].basis.size() < n) a.H[k].basis = span_of(kernel(D[k].basis, n), n).basis;  // H_k = 0 when D_k is all
+            a.H[k].basis_computed = true;
+        }
+    } catch (const SizeBoundExceeded&) {
+        bases = false;
+    }
+    for (Codistribution& H : a.H)
+        if (!H.basis_computed) H.basis.clear();
     a.diagnostic = obstruction(a);
     if (!a.diagnostic.empty()) return a;
     a.static_feedback_linearizable = true;
-    find_chains(a, f, g, x);
+    const std::string verdict = "static feedback linearizable (" + dimensions_text(a.dimensions) + ", every H_k integrable)";
+    if (!bases) {
+        a.diagnostic = verdict + "; the chains are not searched: " + swelled(largest_entry, "an entry of a basis of H_k") +
+                       "; flat outputs can still be given as `alternatives` and are then checked";
+        return a;
+    }
+    try {
+        find_chains(a, f, g, x);
+    } catch (const SizeBoundExceeded&) {
+        a.chains.clear();
+        a.candidates.clear();
+        a.diagnostic = verdict + "; the chains are not completed: " + swelled(largest_entry, "an entry of a chain start") +
+                       "; flat outputs can still be given as `alternatives` and are then checked";
+    }
     return a;
 }
-
-}  // namespace
 
 }  // namespace ctrlgen

@@ -19,12 +19,21 @@
 // H_k annihilates (first integrals), else by dividing a form by one of its
 // coefficients; a start that neither makes exact is returned as a one-form.
 //
+// The sequence itself is computed on the distributions D_k = ann(H_k):
+// D_1 = 0, D_(k+1) = D_k + span{g_j} + [f, D_k] + sum_j [g_j, D_k], H_k
+// integrable iff D_k is involutive. That needs only brackets and generic
+// ranks, no elimination, so a spec's definitions stay named throughout (a
+// mass-matrix model's M^-1 entries stay the reader's intermediates); the
+// bases of H_k are eliminated afterwards (kernels of D_k), up to the first
+// H_k that is not integrable, since only the chains need them.
+//
 // Ranks are generic: everything holds on an open dense set of x, away from
 // where a pivot of the elimination vanishes. Zero tests and ranks are the
 // analysis' one zero test (symbolic/zero_test.hpp): evaluation at random real
 // points, which sees identities normal() cannot (sin^2 + cos^2 = 1). The
-// entries themselves are normalised symbolically (tidy()); where one grows
-// past 8000 nodes the analysis stops with a "not completed" diagnostic.
+// entries of the bases are normalised symbolically (tidy()); where one grows
+// past 8000 nodes (a definition counting as one) the bases or the chains are
+// left out with a diagnostic, and the verdict stands.
 #pragma once
 
 #include "analysis/decoupling.hpp"
@@ -50,7 +59,11 @@ struct Codistribution {
     // Frobenius: the distribution it annihilates is involutive, so the
     // codistribution is spanned by the differentials of basis.size() functions.
     bool integrable = true;
-    size_t dimension() const { return basis.size(); }
+    // False when the elimination of the basis swelled past the analysis'
+    // bound (basis empty): the dimension and integrability, which come from
+    // the distribution it annihilates, still hold.
+    bool basis_computed = true;
+    size_t dimension() const { return basis.size(); }  // of a computed basis
 };
 
 // A Brunovsky chain y, dy/dt, ..., y^(length-1) with dy a multiple of `start`.

@@ -158,11 +158,13 @@ json flatness_view(const Compiled& c) {
     j["dimensions"] = fa.dimensions;
     j["H"] = json::array();
     j["integrable"] = json::array();
+    j["basis_computed"] = json::array();
     for (const Codistribution& h : fa.H) {
         json basis = json::array();
         for (const OneForm& w : h.basis) basis.push_back(to_text(w, x));
         j["H"].push_back(basis);
         j["integrable"].push_back(h.integrable);
+        j["basis_computed"].push_back(h.basis_computed);
     }
     j["chains"] = json::array();
     for (const Chain& ch : fa.chains) j["chains"].push_back({{"length", ch.length}, {"start", to_text(ch.start, x)}});
@@ -271,7 +273,8 @@ std::string flatness_text(const json& f) {
     std::string s = "\nflatness (H_1 = span{dx}, H_k+1 = {w in H_k : dw/dt in H_k}):\n";
     if (!f["computed"].get<bool>()) return s + "  " + string_of(f["diagnostic"]) + "\n";
     for (size_t k = 0; k < f["H"].size(); ++k)
-        s += fmt::format("  H_{} (dim {}) = span{{{}}}{}\n", k + 1, values_text(f["dimensions"][k]), joined(f["H"][k], ", "),
+        s += fmt::format("  H_{} (dim {}) {}{}\n", k + 1, values_text(f["dimensions"][k]),
+                         f["basis_computed"][k].get<bool>() ? "= span{" + joined(f["H"][k], ", ") + "}" : "basis not computed",
                          f["integrable"][k].get<bool>() ? "" : "  (not integrable)");
     if (!f["static_feedback_linearizable"].get<bool>()) return s + "  " + f.value("diagnostic", std::string()) + "\n";
     for (const json& ch : f["chains"])

@@ -65,7 +65,11 @@ std::string flatness_section(const Model& model, const FlatnessAnalysis& fa) {
     for (size_t k = 0; k < fa.H.size(); ++k) {
         std::string basis;
         for (const OneForm& w : fa.H[k].basis) basis += (basis.empty() ? "" : ", ") + form(w);
-        s += fmt::format("$$\\mathcal{{H}}_{{{}}} = \\operatorname{{span}}\\{{{}\\}} \\quad (\\dim {})$$\n\n", k + 1, basis, fa.dimensions[k]);
+        if (!fa.H[k].basis_computed)
+            s += fmt::format("$\\mathcal{{H}}_{{{}}}$: dimension {}{}, basis not computed.\n\n", k + 1, fa.dimensions[k],
+                             fa.H[k].integrable ? "" : ", not integrable");
+        else
+            s += fmt::format("$$\\mathcal{{H}}_{{{}}} = \\operatorname{{span}}\\{{{}\\}} \\quad (\\dim {})$$\n\n", k + 1, basis, fa.dimensions[k]);
     }
     if (!fa.static_feedback_linearizable) {
         s += fa.diagnostic + ".\n\n";

@@ -2,6 +2,7 @@
 
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/definition.hpp"
 #include "symbolic/zero_test.hpp"
 
 #include <algorithm>
@@ -29,6 +30,7 @@ size_t size_bound = 0;  // 0: none
 // The number of nodes of e as a tree, counted up to `cap`.
 size_t nodes(const ex& e, size_t cap) {
     size_t count = 1;
+    if (is_exactly_a<definition>(e)) return count;
     for (size_t i = 0; i < e.nops() && count <= cap; ++i) count += nodes(e.op(i), cap - count);
     return count;
 }
