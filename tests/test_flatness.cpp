@@ -2,7 +2,10 @@
 // flat outputs and their verifier, on the fourth-order bearing of section
 // 3.2.2 and on systems with known answers that are not from the papers.
 #include "analysis/flatness.hpp"
+#include "analysis/lie.hpp"
+#include "spec/parse.hpp"
 #include "support.hpp"
+#include "symbolic/definition.hpp"
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -339,8 +342,11 @@ TEST(Flatness, PotentialsOfExactForms) {
 }
 
 // The 3-state model of issue 10 made the elimination's entries swell until
-// one normal() ran for minutes: the analysis is bounded and says so.
-TEST(Flatness, StopsWithADiagnosticWhereTheEliminationSwells) {
+// one normal() ran for minutes. The verdict needs no elimination: D_3 =
+// span{g, [f, g]} is not involutive ([g, [f, g]] is independent of both at
+// generic x), so H_3 is not integrable; its basis, which would swell, is not
+// computed, and said so.
+TEST(Flatness, TheVerdictNeedsNoEliminationWhereTheBasesWouldSwell) {
     const realsymbol x1("x1"), x2("x2"), x3("x3");
     const lst x{x1, x2, x3};
     const matrix f = column_of({numeric(-3, 10) * exp(-pow(x1, 2)) + numeric(2, 5) * pow(x3, 2) * x1,
@@ -349,6 +355,189 @@ TEST(Flatness, StopsWithADiagnosticWhereTheEliminationSwells) {
     const matrix g = column_of({1, 0, sin(2 * x2)});
     const FlatnessAnalysis a = flatness(f, g, x);
     EXPECT_FALSE(a.static_feedback_linearizable);
-    EXPECT_NE(a.diagnostic.find("not completed"), std::string::npos) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    ASSERT_EQ(a.H.size(), 4u);
+    EXPECT_TRUE(a.H[1].integrable);
+    EXPECT_FALSE(a.H[2].integrable);
+    EXPECT_FALSE(a.H[2].basis_computed);
+    EXPECT_TRUE(a.H[2].basis.empty());
+    // H_2 = ann(g): its basis annihilates g.
+    ASSERT_TRUE(a.H[1].basis_computed);
+    for (const OneForm& w : a.H[1].basis) EXPECT_TRUE(vanishes(w.coefficients[0] + w.coefficients[2] * sin(2 * x2)));
+    // [g, [f, g]] against span{g, [f, g]}: rank 3, by brackets of lie.hpp.
+    const matrix adf = lie_bracket(f, g, x), second = lie_bracket(g, adf, x);
+    matrix span(3, 3);
+    for (unsigned i = 0; i < 3; ++i) {
+        span(0, i) = g(i, 0);
+        span(1, i) = adf(i, 0);
+        span(2, i) = second(i, 0);
+    }
+    EXPECT_EQ(generic_rank(span), 3u);
+    EXPECT_TRUE(contains(a.diagnostic, "H_3 is not integrable")) << a.diagnostic;
+    EXPECT_TRUE(contains(a.diagnostic, "single input")) << a.diagnostic;
+    EXPECT_FALSE(contains(a.diagnostic, "not completed")) << a.diagnostic;
     EXPECT_TRUE(a.candidates.empty());
+}
+
+// ---------------------------------------------------------------------------
+// Mass-matrix specs: the analysis works on the reader's named intermediates
+// (D_M_2, L_M_2_1, g_v_F, ...) and never expands M^-1.
+
+namespace {
+
+// An overhead crane: a cart (mass mc, force F) with a pendulum load (mass ml
+// on a rope of fixed length l), in the mass-matrix form of Lagrange's equations.
+constexpr const char* kCrane = R"SPEC(name = "crane"
+[parameters]
+mc = { value = 10.0 }
+ml = { value = 2.0 }
+l  = { value = 1.5 }
+g0 = { value = 9.81 }
+b  = { value = 0.5 }
+[definitions]
+c = "cos(th)"
+s = "sin(th)"
+M11 = "mc + ml"
+M12 = "ml*l*c"
+M22 = "ml*l^2"
+M = [["M11", "M12"], ["M12", "M22"]]
+[[state]]
+name = "xc"
+rate = "v"
+[[state]]
+name = "th"
+rate = "w"
+[[state]]
+name = "v"
+[[state]]
+name = "w"
+[[mass_matrix]]
+states = ["v", "w"]
+M = "M"
+forces = ["F + ml*l*s*w^2 - b*v", "-ml*g0*l*s"]
+[[input]]
+name = "F"
+)SPEC";
+
+// The acrobot (Spong 1995): two links, the torque at the elbow only.
+constexpr const char* kAcrobot = R"SPEC(name = "acrobot"
+[parameters]
+m1 = { value = 1.0 }
+m2 = { value = 1.0 }
+l1 = { value = 1.0 }
+lc1 = { value = 0.5 }
+lc2 = { value = 0.5 }
+I1 = { value = 0.083 }
+I2 = { value = 0.33 }
+g0 = { value = 9.81 }
+[definitions]
+c2 = "cos(q2)"
+s2 = "sin(q2)"
+M22 = "m2*lc2^2 + I2"
+M12 = "M22 + m2*l1*lc2*c2"
+M11 = "m1*lc1^2 + m2*(l1^2 + lc2^2 + 2*l1*lc2*c2) + I1 + I2"
+M = [["M11", "M12"], ["M12", "M22"]]
+k1 = "-m2*l1*lc2*s2*w2*(2*w1 + w2)"
+k2 = "m2*l1*lc2*s2*w1^2"
+G2 = "m2*lc2*g0*cos(q1 + q2)"
+G1 = "(m1*lc1 + m2*l1)*g0*cos(q1) + G2"
+[[state]]
+name = "q1"
+rate = "w1"
+[[state]]
+name = "q2"
+rate = "w2"
+[[state]]
+name = "w1"
+[[state]]
+name = "w2"
+[[mass_matrix]]
+states = ["w1", "w2"]
+M = "M"
+forces = ["-k1 - G1", "tau - k2 - G2"]
+[[input]]
+name = "tau"
+)SPEC";
+
+// The rank of span{g, [f, g], [g, [f, g]]} at generic x, on the expanded
+// rates (every definition and intermediate pasted in): an answer that does
+// not go through the analysis' own named forms.
+size_t rank_of_first_brackets(const Model& m) {
+    const lst x = m.state_symbols();
+    const size_t n = x.nops();
+    matrix f(static_cast<unsigned>(n), 1), g(static_cast<unsigned>(n), 1);
+    for (unsigned i = 0; i < n; ++i) {
+        f(i, 0) = without_definitions(m.f(i, 0));
+        g(i, 0) = without_definitions(m.g(i, 0));
+    }
+    const matrix adf = lie_bracket(f, g, x), second = lie_bracket(g, adf, x);
+    std::vector<std::vector<ex>> rows(3, std::vector<ex>(n));
+    for (unsigned i = 0; i < n; ++i) {
+        rows[0][i] = g(i, 0);
+        rows[1][i] = adf(i, 0);
+        rows[2][i] = second(i, 0);
+    }
+    return generic_rank(rows, n);
+}
+
+}  // namespace
+
+TEST(Flatness, CraneWithAMassMatrixIsNotFlat) {
+    const Model m = parse_spec(kCrane, "crane.toml");
+    const lst x = m.state_symbols();
+    const FlatnessAnalysis a = flatness(m.f, m.g, x);
+    EXPECT_FALSE(contains(a.diagnostic, "not completed")) << a.diagnostic;
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    // H_2 = ann(g) = span{dxc, dth, dv - (g_v/g_w) dw}; H_3 = span{g, ad_f g}^perp
+    // is not integrable: [g, ad_f g] leaves span{g, ad_f g}.
+    EXPECT_EQ(a.dimensions, (std::vector<int>{4, 3, 2, 0}));
+    EXPECT_TRUE(a.H[1].integrable);
+    EXPECT_FALSE(a.H[2].integrable);
+    EXPECT_EQ(rank_of_first_brackets(m), 3u);
+    ASSERT_EQ(a.H[1].basis.size(), 3u);
+    for (const OneForm& w : a.H[1].basis) {
+        ex along_g = 0;
+        for (unsigned i = 0; i < 4; ++i) along_g += w.coefficients[i] * m.g(i, 0);
+        EXPECT_TRUE(vanishes(without_definitions(along_g))) << to_text(w, x);
+    }
+    EXPECT_TRUE(contains(a.diagnostic, "H_3 is not integrable")) << a.diagnostic;
+    EXPECT_TRUE(contains(a.diagnostic, "not flat")) << a.diagnostic;
+    EXPECT_TRUE(a.candidates.empty());
+    // The load's position x_L = xc + l sin(th) is not a flat output either:
+    // F appears in its second derivative, leaving zero dynamics of dimension 2.
+    const FlatOutputCandidate load = verify_flat_outputs({x.op(0) + m.find("l")->symbol * sin(x.op(1))}, m.f, m.g, x);
+    EXPECT_FALSE(load.valid);
+    EXPECT_EQ(load.relative_degrees, std::vector<int>{2});
+}
+
+TEST(Flatness, AcrobotWithAMassMatrixIsNotFlat) {
+    const Model m = parse_spec(kAcrobot, "acrobot.toml");
+    const lst x = m.state_symbols();
+    const FlatnessAnalysis a = flatness(m.f, m.g, x);
+    EXPECT_FALSE(contains(a.diagnostic, "not completed")) << a.diagnostic;
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    // span{g, ad_f g} is involutive, span{g, ad_f g, ad_f^2 g} is not: H_4 fails.
+    EXPECT_EQ(a.dimensions, (std::vector<int>{4, 3, 2, 1, 0}));
+    EXPECT_TRUE(a.H[2].integrable);
+    EXPECT_FALSE(a.H[3].integrable);
+    EXPECT_TRUE(a.H[2].basis_computed);
+    EXPECT_FALSE(a.H[3].basis_computed);
+    EXPECT_EQ(rank_of_first_brackets(m), 2u);
+    EXPECT_TRUE(contains(a.diagnostic, "H_4 is not integrable")) << a.diagnostic;
+    EXPECT_TRUE(contains(a.diagnostic, "not flat")) << a.diagnostic;
+    EXPECT_TRUE(a.candidates.empty());
+}
+
+// A fully actuated arm with a mass matrix is linearizable: chains (2, 2, 2)
+// from dq1, dq2, dq3, the joint angles its flat outputs (computed torque).
+TEST(Flatness, ThreeLinkArmWithAMassMatrixHasTheJointAnglesAsFlatOutputs) {
+    const Model& m = ctrlgen::test::compiled("planar_arm3.toml").model;
+    const lst x = m.state_symbols();
+    const FlatnessAnalysis a = flatness(m.f, m.g, x);
+    ASSERT_TRUE(a.static_feedback_linearizable) << a.diagnostic;
+    EXPECT_EQ(a.dimensions, (std::vector<int>{6, 3, 0}));
+    EXPECT_EQ(lengths(a), (std::vector<int>{2, 2, 2}));
+    ASSERT_EQ(a.candidates.size(), 1u);
+    ASSERT_TRUE(a.candidates[0].valid) << a.candidates[0].diagnostic;
+    for (size_t i = 0; i < 3; ++i) EXPECT_TRUE(same_expression(a.candidates[0].outputs[i], x.op(i)));
 }

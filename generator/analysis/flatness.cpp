@@ -398,14 +398,20 @@ std::string join(const std::vector<int>& values) {
 std::string dimensions_text(const std::vector<int>& dims) { return "dim H_k = " + join(dims) + " for k = 1.." + std::to_string(dims.size()); }
 
 // Why the sequence shows there is no static feedback linearization; empty when it does not.
-std::string obstruction(const FlatnessAnalysis& a) {
+// With one input, dynamic feedback linearizes only what static feedback does
+// (Charlet, Levine & Marino 1989), so a flat output would be a static one.
+std::string obstruction(const FlatnessAnalysis& a, size_t inputs) {
     std::string why;
     for (size_t k = 0; k < a.H.size(); ++k)
         if (!a.H[k].integrable) {
             why = "H_" + std::to_string(k + 1) +
                   " is not integrable (the distribution it annihilates is not involutive), so no static feedback "
-                  "linearizes the system; it may still be flat, with flat outputs that need a dynamic extension "
-                  "(inputs delayed through integrators), which this analysis does not search for";
+                  "linearizes the system; " +
+                  (inputs == 1 ? std::string("with a single input no dynamic feedback does either (Charlet, Levine and "
+                                             "Marino 1989), so the system is not flat: it has no flat output, not even "
+                                             "one that depends on the input and its derivatives")
+                               : std::string("it may still be flat, with flat outputs that need a dynamic extension "
+                                             "(inputs delayed through integrators), which this analysis does not search for"));
             break;
         }
     const int last = a.dimensions.back();
@@ -659,7 +665,7 @@ FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
     }
     for (Codistribution& H : a.H)
         if (!H.basis_computed) H.basis.clear();
-    a.diagnostic = obstruction(a);
+    a.diagnostic = obstruction(a, g.cols());
     if (!a.diagnostic.empty()) return a;
     a.static_feedback_linearizable = true;
     const std::string verdict = "static feedback linearizable (" + dimensions_text(a.dimensions) + ", every H_k integrable)";
