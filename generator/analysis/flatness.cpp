@@ -180,20 +180,96 @@ std::optional<ex> antiderivative(const ex& e, const symbol& x) {
     return std::nullopt;
 }
 
-// y with dy = lambda omega for a cheap integrating factor: lambda = 1, or
-// 1 / w_i for a coefficient w_i that depends on the states (dx1 + x1^2 dx2 is
-// not exact; divided by x1^2 it is d(x2 - 1/x1)). The fallback when the flows
-// below do not solve.
-std::optional<ex> first_integral(const Row& omega, const lst& x) {
-    if (const std::optional<ex> y = potential(OneForm{omega}, x)) return y;
+// The integrating factors worth trying on a form that is not exact, in this
+// order (the first that makes it exact is taken):
+//  - the denominators of its coefficients, each and squared, then their
+//    product: the echelon form of a stored energy, dx1 + (C x2 / (L x1)) dx2,
+//    times L x1 is d(L x1^2/2 + C x2^2/2);
+//  - 1 / w_k for a coefficient w_k: dx1 + x1^2 dx2 divided by x1^2 is
+//    d(x2 - 1/x1);
+//  - with two differentials P dx_i + Q dx_j in those two states only, the
+//    textbook factor of one variable: exp(int (P_j - Q_i)/Q dx_i) when that
+//    ratio is free of x_j, and likewise in x_j.
+// Each is kept once (by canonical text), in an order of the form's own terms.
+std::vector<ex> integrating_factor_trials(const Row& omega, const lst& x) {
+    std::vector<ex> trials;
+    std::vector<std::string> seen{"1"};
+    const auto add = [&](const ex& mu) {
+        const ex t = tidy(mu);
+        if (!depends_on(t, x)) return;
+        const std::string key = to_text(t);
+        if (std::find(seen.begin(), seen.end(), key) != seen.end()) return;
+        seen.push_back(key);
+        trials.push_back(t);
+    };
+    std::vector<ex> denominators;
     for (const ex& w : omega) {
-        if (w.is_zero() || !depends_on(w, x)) continue;
+        if (w.is_zero()) continue;
+        const ex den = tidy(w).numer_denom().op(1);
+        if (!depends_on(den, x)) continue;
+        const bool known = std::any_of(denominators.begin(), denominators.end(), [&](const ex& d) { return to_text(d) == to_text(den); });
+        if (!known) denominators.push_back(den);
+    }
+    for (const ex& d : denominators) {
+        add(d);
+        add(pow(d, 2));
+    }
+    if (denominators.size() > 1) {
+        ex product = 1;
+        for (const ex& d : denominators) product *= d;
+        add(product);
+    }
+    for (const ex& w : omega)
+        if (!w.is_zero()) add(1 / w);
+    std::vector<size_t> terms;
+    for (size_t i = 0; i < omega.size(); ++i)
+        if (!omega[i].is_zero()) terms.push_back(i);
+    if (terms.size() == 2) {
+        const lst pair{x.op(terms[0]), x.op(terms[1])};
+        lst others;
+        for (size_t i = 0; i < x.nops(); ++i)
+            if (i != terms[0] && i != terms[1]) others.append(x.op(i));
+        const ex P = omega[terms[0]], Q = omega[terms[1]];
+        if (!depends_on(P, others) && !depends_on(Q, others)) {
+            const symbol& xi = ex_to<symbol>(pair.op(0));
+            const symbol& xj = ex_to<symbol>(pair.op(1));
+            const ex curl = derivative(P, xj) - derivative(Q, xi);
+            for (const auto& [ratio, along, other] : {std::tuple<ex, symbol, symbol>{tidy(curl / Q), xi, xj},
+                                                      std::tuple<ex, symbol, symbol>{tidy(-curl / P), xj, xi}}) {
+                if (ratio.has(other)) continue;
+                if (const std::optional<ex> A = antiderivative(ratio, along)) add(simplify_nonsmooth(exp(*A)));
+            }
+        }
+    }
+    return trials;
+}
+
+}  // namespace
+
+bool integrable(const OneForm& omega, const lst& x) {
+    const Row& w = omega.coefficients;
+    const auto curl = [&](size_t i, size_t j) {
+        return derivative(w[j], ex_to<symbol>(x.op(i))) - derivative(w[i], ex_to<symbol>(x.op(j)));
+    };
+    for (size_t i = 0; i < w.size(); ++i)
+        for (size_t j = i + 1; j < w.size(); ++j)
+            for (size_t k = j + 1; k < w.size(); ++k)
+                if (!vanishes(w[i] * curl(j, k) - w[j] * curl(i, k) + w[k] * curl(i, j))) return false;
+    return true;
+}
+
+std::optional<IntegratedForm> integrate(const OneForm& omega, const lst& x) {
+    if (const std::optional<ex> y = potential(omega, x)) return IntegratedForm{*y, 1};
+    if (!integrable(omega, x)) return std::nullopt;  // no factor makes it exact
+    for (const ex& mu : integrating_factor_trials(omega.coefficients, x)) {
         Row scaled;
-        for (const ex& c : omega) scaled.push_back(tidy(c / w));
-        if (const std::optional<ex> y = potential(OneForm{scaled}, x)) return y;
+        for (const ex& c : omega.coefficients) scaled.push_back(tidy(mu * c));
+        if (const std::optional<ex> y = potential(OneForm{scaled}, x)) return IntegratedForm{*y, mu};
     }
     return std::nullopt;
 }
+
+namespace {
 
 // ---------------------------------------------------------------------------
 // First integrals of an integrable codistribution, by flows.
@@ -343,18 +419,22 @@ std::vector<std::vector<size_t>> subsets(size_t n, size_t k) {
 struct Start {
     Row form;
     std::optional<ex> output;
+    ex integrating_factor = 1;  // d output = integrating_factor * form
 };
 
 // The forms to choose the starts in H_k from: the differentials of its first
 // integrals when the flows find them, else its echelon basis, each
-// integrated on its own where a cheap integrating factor makes it exact.
+// integrated on its own where an integrating factor makes it exact.
 std::vector<Start> start_pool(const Codistribution& H, const lst& x) {
     std::vector<Start> pool;
     if (const std::optional<std::vector<ex>> ys = first_integrals(H, x)) {
         for (const ex& y : *ys) pool.push_back({gradient_row(y, x), y});
         return pool;
     }
-    for (const OneForm& w : H.basis) pool.push_back({w.coefficients, first_integral(w.coefficients, x)});
+    for (const OneForm& w : H.basis) {
+        const std::optional<IntegratedForm> y = integrate(w, x);
+        pool.push_back({w.coefficients, y ? std::optional<ex>(y->output) : std::nullopt, y ? y->integrating_factor : ex(1)});
+    }
     return pool;
 }
 
@@ -432,16 +512,23 @@ FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matri
         if (!starts[i].output) {
             FlatOutputCandidate c;
             for (const Start& s : starts) c.starts.push_back({s.form});
-            c.diagnostic = "the start of chain " + std::to_string(i + 1) + ", " + to_text(OneForm{starts[i].form}, x) +
+            const OneForm w{starts[i].form};
+            c.diagnostic = "the start of chain " + std::to_string(i + 1) + ", " + to_text(w, x) +
                            ", is not integrated: the flows along the distribution H_k annihilates did not solve "
-                           "symbolically, the form is not exact, and neither is its quotient by any of its "
-                           "coefficients; the chain is returned as this one-form";
+                           "symbolically, and the form is not exact" +
+                           (integrable(w, x) ? ", nor made exact by any integrating factor tried (the denominators of its "
+                                               "coefficients, their squares and product, the reciprocals of its coefficients)"
+                                             : ", nor integrable on its own (w ^ dw != 0, so no integrating factor exists)") +
+                           "; the chain is returned as this one-form";
             return c;
         }
         outputs.push_back(*starts[i].output);
     }
     FlatOutputCandidate c = verify_flat_outputs(outputs, f, g, x);
-    for (const Start& s : starts) c.starts.push_back({s.form});
+    for (const Start& s : starts) {
+        c.starts.push_back({s.form});
+        c.integrating_factors.push_back(s.integrating_factor);
+    }
     return c;
 }
 

@@ -16,8 +16,9 @@
 // length >= k; the longest start at the basis of the last non-zero H_k, the
 // shorter ones at forms of H_k that complete H_(k+1) + L_f H_(k+1). The
 // starts are integrated to functions by flowing along the distribution each
-// H_k annihilates (first integrals), else by dividing a form by one of its
-// coefficients; a start that neither makes exact is returned as a one-form.
+// H_k annihilates (first integrals), else by multiplying a form by an
+// integrating factor (integrate(), below); a start that neither makes exact
+// is returned as a one-form.
 //
 // The sequence itself is computed on the distributions D_k = ann(H_k):
 // D_1 = 0, D_(k+1) = D_k + span{g_j} + [f, D_k] + sum_j [g_j, D_k], H_k
@@ -75,6 +76,7 @@ struct Chain {
 struct FlatOutputCandidate {
     std::vector<OneForm> starts;               // chain starts, longest chain first (empty from verify_flat_outputs)
     std::vector<GiNaC::ex> outputs;            // y_i with dy_i a multiple of starts[i]; empty when a start would not integrate
+    std::vector<GiNaC::ex> integrating_factors;  // mu_i with dy_i = mu_i starts[i]: 1 where starts[i] is exact (empty from verify_flat_outputs)
     std::vector<int> relative_degrees;
     GiNaC::matrix decoupling;                  // A(x): rows L_gj L_f^(ri-1) y_i
     std::vector<SingularFactor> singular_set;  // the candidate is valid off these sets
@@ -110,6 +112,22 @@ bool closed(const OneForm& omega, const GiNaC::lst& x);
 // powers of linear terms, exp, sin, cos of linear terms); checked by
 // differentiating back.
 std::optional<GiNaC::ex> potential(const OneForm& omega, const GiNaC::lst& x);
+
+// omega ^ d omega = 0: the condition (Frobenius, for one form) for a factor
+// mu(x) with mu omega exact to exist.
+bool integrable(const OneForm& omega, const GiNaC::lst& x);
+
+// y and mu with dy = mu omega: mu = 1 when omega is exact, else the first of
+// the factors flatness.cpp tries (the denominators of the coefficients, their
+// squares and product, the coefficients' reciprocals, a factor of one
+// variable for a form in two states) that makes it exact; each checked by
+// the zero test and y by differentiating back. Empty when omega is not
+// integrable or no factor tried works.
+struct IntegratedForm {
+    GiNaC::ex output;
+    GiNaC::ex integrating_factor;
+};
+std::optional<IntegratedForm> integrate(const OneForm& omega, const GiNaC::lst& x);
 
 // "dx1 + 2*x2*dx2", in canonical order of the states.
 std::string to_text(const OneForm& omega, const GiNaC::lst& x);

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <vector>
 
 namespace ctrlgen::cli {
@@ -136,6 +137,7 @@ json candidate_view(const FlatOutputCandidate& cand, const GiNaC::lst& x) {
     o["functions"] = texts(cand.outputs);
     o["starts"] = json::array();
     for (const OneForm& w : cand.starts) o["starts"].push_back(to_text(w, x));
+    o["integrating_factors"] = texts(cand.integrating_factors);
     o["relative_degrees"] = cand.relative_degrees;
     o["valid"] = cand.valid;
     o["singular_set"] = json::array();
@@ -266,6 +268,9 @@ std::string candidate_text(const json& cand) {
     if (!cand["valid"].get<bool>()) s += ", not valid: " + cand.value("diagnostic", std::string());
     else if (cand["singular_set"].empty()) s += ", decoupling matrix non-singular everywhere";
     else s += ", singular where " + joined(cand["singular_set"], " or ");
+    const json& factors = cand["integrating_factors"];
+    if (std::any_of(factors.begin(), factors.end(), [](const json& mu) { return mu.get<std::string>() != "1"; }))
+        s += "; d(flat output) = integrating factor * chain start, integrating factors (" + joined(factors, ", ") + ")";
     return s + "\n";
 }
 

@@ -81,8 +81,15 @@ std::string flatness_section(const Model& model, const FlatnessAnalysis& fa) {
             for (const ex& y : c.outputs) ys += (ys.empty() ? "" : ", ") + latex(y);
             for (int r : c.relative_degrees) rs += (rs.empty() ? "" : ", ") + std::to_string(r);
             for (const SingularFactor& f : c.singular_set) set += (set.empty() ? "" : " or ") + f.description;
+            std::string factors;
+            bool any_factor = false;
+            for (const ex& mu : c.integrating_factors) {
+                factors += (factors.empty() ? "" : ", ") + latex(mu);
+                any_factor = any_factor || !mu.is_equal(1);
+            }
             s += "- $(" + ys + ")$: relative degrees (" + rs + ")" +
-                 (c.valid ? (set.empty() ? ", non-singular everywhere" : ", singular where " + set) : ", not valid: " + c.diagnostic) + "\n";
+                 (c.valid ? (set.empty() ? ", non-singular everywhere" : ", singular where " + set) : ", not valid: " + c.diagnostic) +
+                 (any_factor ? "; integrating factors $(" + factors + ")$ (the differential of each output is its factor times its chain's start)" : "") + "\n";
         }
         s += "\n";
     }
