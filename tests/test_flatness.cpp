@@ -6,6 +6,7 @@
 #include "spec/parse.hpp"
 #include "support.hpp"
 #include "symbolic/definition.hpp"
+#include "symbolic/function_algebra.hpp"
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -540,4 +541,134 @@ TEST(Flatness, ThreeLinkArmWithAMassMatrixHasTheJointAnglesAsFlatOutputs) {
     ASSERT_EQ(a.candidates.size(), 1u);
     ASSERT_TRUE(a.candidates[0].valid) << a.candidates[0].diagnostic;
     for (size_t i = 0; i < 3; ++i) EXPECT_TRUE(same_expression(a.candidates[0].outputs[i], x.op(i)));
+}
+
+// ---------------------------------------------------------------------------
+// Integrating factors: chain starts that become exact only after multiplying
+// by a function.
+
+namespace {
+
+// y = k Y + offset for a constant k != 0, by the zero test: what "the flat
+// output, up to a constant factor and offset" means.
+::testing::AssertionResult affine_in(const ex& y, const ex& Y, const lst& x) {
+    const ex dY = derivative(Y, ex_to<symbol>(x.op(x.nops() - 1)));
+    const ex k = tidy(derivative(y, ex_to<symbol>(x.op(x.nops() - 1))) / dY);
+    if (k.is_zero() || depends_on(k, x)) return ::testing::AssertionFailure() << to_text(y) << " is not a multiple of " << to_text(Y);
+    for (size_t i = 0; i < x.nops(); ++i) {
+        const symbol& xi = ex_to<symbol>(x.op(i));
+        if (!vanishes(derivative(y, xi) - k * derivative(Y, xi)))
+            return ::testing::AssertionFailure() << to_text(y) << " is not " << to_text(k) << " * (" << to_text(Y) << ") + constant";
+    }
+    return ::testing::AssertionSuccess();
+}
+
+// d y = mu * start, componentwise.
+::testing::AssertionResult differential_is(const ex& y, const ex& mu, const OneForm& start, const lst& x) {
+    for (size_t i = 0; i < x.nops(); ++i)
+        if (!vanishes(derivative(y, ex_to<symbol>(x.op(i))) - mu * start.coefficients[i]))
+            return ::testing::AssertionFailure() << "d" << to_text(y) << " is not (" << to_text(mu) << ") * (" << to_text(start, x) << ")";
+    return ::testing::AssertionSuccess();
+}
+
+}  // namespace
+
+TEST(Flatness, FieldControlledMotorNeedsTheDenominatorAsIntegratingFactor) {
+    // Khalil (Nonlinear Systems, Example 13.9): a field-controlled DC motor,
+    // x1 the field current, x2 the armature current, x3 the speed; u the
+    // field voltage. H_3 = span{g, ad_f g}^perp = span{dx2 + (c x3/(theta x2)) dx3},
+    // not exact; times theta x2 it is d(theta x2^2/2 + c x3^2/2). The flows
+    // do not solve it (dx2/ds = -c s/(theta x2) is not linear in x2).
+    const realsymbol x1("x1"), x2("x2"), x3("x3"), a("a"), b("b"), k("k"), c("c"), theta("theta");
+    const lst x{x1, x2, x3};
+    const matrix f = column_of({-a * x1, -b * x2 + k - c * x1 * x3, theta * x1 * x2}), g = column_of({1, 0, 0});
+    const FlatnessAnalysis fa = flatness(f, g, x);
+    ASSERT_TRUE(fa.static_feedback_linearizable) << fa.diagnostic;
+    EXPECT_EQ(fa.dimensions, (std::vector<int>{3, 2, 1, 0}));
+    EXPECT_TRUE(form_is(fa.H[2].basis[0], {0, 1, c * x3 / (theta * x2)}, x));
+    EXPECT_FALSE(closed(fa.H[2].basis[0], x));
+    ASSERT_EQ(fa.candidates.size(), 1u);
+    const FlatOutputCandidate& cand = fa.candidates[0];
+    ASSERT_TRUE(cand.valid) << cand.diagnostic;
+    EXPECT_TRUE(affine_in(cand.outputs[0], theta * pow(x2, 2) + c * pow(x3, 2), x));
+    ASSERT_EQ(cand.integrating_factors.size(), 1u);
+    EXPECT_FALSE(cand.integrating_factors[0].is_equal(1));
+    EXPECT_TRUE(differential_is(cand.outputs[0], cand.integrating_factors[0], cand.starts[0], x));
+    EXPECT_EQ(cand.relative_degrees, std::vector<int>{3});
+    // L_g L_f^2 Y = -c theta x3 (k - 2 b x2) for Y = theta x2^2/2 + c x3^2/2, y = s Y + offset.
+    const ex scale = tidy(derivative(cand.outputs[0], x3) / (c * x3));
+    EXPECT_TRUE(vanishes(cand.decoupling(0, 0) - scale * (-c * theta * x3 * (k - 2 * b * x2))));
+    EXPECT_EQ(descriptions(cand.singular_set), (std::vector<std::string>{"x2 = k/(2*b)", "x3 = 0"}));
+}
+
+TEST(Flatness, SeparatelyExcitedMotorDrivenByItsFieldCurrentHasItsEnergyAsFlatOutput) {
+    // L di/dt = V - R i - K u w, J dw/dt = K u i - B w, u the field current:
+    // H_2 = ann(g) = span{di + (J w/(L i)) dw}, exact after the factor L i:
+    // the stored energy L i^2/2 + J w^2/2.
+    const realsymbol i("i"), w("w"), L("L"), R("R"), K("K"), J("J"), B("B"), V("V");
+    const lst x{i, w};
+    const matrix f = column_of({(V - R * i) / L, -B * w / J}), g = column_of({-K * w / L, K * i / J});
+    const FlatnessAnalysis fa = flatness(f, g, x);
+    ASSERT_TRUE(fa.static_feedback_linearizable) << fa.diagnostic;
+    ASSERT_EQ(fa.candidates.size(), 1u);
+    const FlatOutputCandidate& cand = fa.candidates[0];
+    ASSERT_TRUE(cand.valid) << cand.diagnostic;
+    EXPECT_TRUE(affine_in(cand.outputs[0], L * pow(i, 2) + J * pow(w, 2), x));
+    EXPECT_TRUE(differential_is(cand.outputs[0], cand.integrating_factors[0], cand.starts[0], x));
+    EXPECT_EQ(cand.relative_degrees, std::vector<int>{2});
+}
+
+TEST(Flatness, BoostConverterHasItsStoredEnergyAsFlatOutput) {
+    // The averaged boost converter: L di/dt = E - (1 - u) v, C dv/dt = (1 - u) i - v/R.
+    // g = (v/L, -i/C), H_2 = span{di + (C v/(L i)) dv}: times L i, the energy.
+    const realsymbol i("i"), v("v"), L("L"), C("C"), E("E"), R("R");
+    const lst x{i, v};
+    const matrix f = column_of({(E - v) / L, (i - v / R) / C}), g = column_of({v / L, -i / C});
+    const FlatnessAnalysis fa = flatness(f, g, x);
+    ASSERT_TRUE(fa.static_feedback_linearizable) << fa.diagnostic;
+    EXPECT_TRUE(form_is(fa.H[1].basis[0], {1, C * v / (L * i)}, x));
+    ASSERT_EQ(fa.candidates.size(), 1u);
+    const FlatOutputCandidate& cand = fa.candidates[0];
+    ASSERT_TRUE(cand.valid) << cand.diagnostic;
+    EXPECT_TRUE(affine_in(cand.outputs[0], L * pow(i, 2) / 2 + C * pow(v, 2) / 2, x));
+    EXPECT_TRUE(differential_is(cand.outputs[0], cand.integrating_factors[0], cand.starts[0], x));
+    EXPECT_FALSE(depends_on(tidy(cand.integrating_factors[0] / (L * i)), x));  // mu is a multiple of L i
+    EXPECT_EQ(cand.relative_degrees, std::vector<int>{2});
+    // Y' = E i - v^2/R for Y = L i^2/2 + C v^2/2 (u cancels), so L_g L_f Y =
+    // E v/L + 2 i v/(R C); y = s Y + offset.
+    const ex scale = tidy(derivative(cand.outputs[0], v) / (C * v));
+    EXPECT_TRUE(vanishes(cand.decoupling(0, 0) - scale * (E * v / L + 2 * i * v / (R * C))));
+}
+
+TEST(Flatness, IntegratingFactorsAndFormsThatHaveNone) {
+    const realsymbol x1("x1"), x2("x2"), x3("x3");
+    // x2 dx1 - x1 dx2: no denominators, neither reciprocal of a coefficient
+    // works; the one-variable factor of the ODE, 1/x1^2, gives d(-x2/x1).
+    {
+        const lst x{x1, x2};
+        const OneForm w{{x2, -x1}};
+        EXPECT_FALSE(closed(w, x));
+        const std::optional<IntegratedForm> y = integrate(w, x);
+        ASSERT_TRUE(y.has_value());
+        EXPECT_TRUE(differential_is(y->output, y->integrating_factor, w, x));
+        EXPECT_TRUE(affine_in(y->output, x2 / x1, x) || affine_in(y->output, x1 / x2, x) ||
+                    affine_in(y->output, log(abs(x2 / x1)), x))
+            << to_text(y->output);
+    }
+    // x2 dx1 + dx3 (the contact form): w ^ dw = dx1 ^ dx2 ^ dx3 != 0, so no
+    // factor makes it exact, and none is claimed.
+    {
+        const lst x{x1, x2, x3};
+        const OneForm w{{x2, 0, 1}};
+        EXPECT_FALSE(integrable(w, x));
+        EXPECT_FALSE(integrate(w, x).has_value());
+    }
+    // The Riccati start of StartWithoutASymbolicFirstIntegralIsReturnedAsAForm:
+    // integrable (two states), but no factor tried works: none is claimed.
+    {
+        const lst x{x1, x2, x3};
+        const OneForm w{{1, pow(x1, 2) + x2, 0}};
+        EXPECT_TRUE(integrable(w, x));
+        EXPECT_FALSE(integrate(w, x).has_value());
+    }
 }

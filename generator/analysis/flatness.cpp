@@ -180,6 +180,24 @@ std::optional<ex> antiderivative(const ex& e, const symbol& x) {
     return std::nullopt;
 }
 
+// exp(A) with exp(c log u) written u^c: the factor of dx1/x1 is x1, not
+// exp(log|x1|).
+ex exp_of(const ex& A) {
+    const auto factor_of = [](const ex& t) -> ex {
+        if (is_ex_the_function(t, log)) return t.op(0);
+        if (is_a<mul>(t) && t.nops() == 2)
+            for (size_t i = 0; i < 2; ++i)
+                if (is_ex_the_function(t.op(i), log) && is_a<numeric>(t.op(1 - i))) return pow(t.op(i).op(0), t.op(1 - i));
+        return exp(t);
+    };
+    ex out = 1;
+    if (is_a<add>(A))
+        for (const ex& t : A) out *= factor_of(t);
+    else
+        out = factor_of(A);
+    return simplify_nonsmooth(out);
+}
+
 // The integrating factors worth trying on a form that is not exact, in this
 // order (the first that makes it exact is taken):
 //  - the denominators of its coefficients, each and squared, then their
@@ -225,20 +243,18 @@ std::vector<ex> integrating_factor_trials(const Row& omega, const lst& x) {
     for (size_t i = 0; i < omega.size(); ++i)
         if (!omega[i].is_zero()) terms.push_back(i);
     if (terms.size() == 2) {
-        const lst pair{x.op(terms[0]), x.op(terms[1])};
         lst others;
         for (size_t i = 0; i < x.nops(); ++i)
             if (i != terms[0] && i != terms[1]) others.append(x.op(i));
         const ex P = omega[terms[0]], Q = omega[terms[1]];
         if (!depends_on(P, others) && !depends_on(Q, others)) {
-            const symbol& xi = ex_to<symbol>(pair.op(0));
-            const symbol& xj = ex_to<symbol>(pair.op(1));
-            const ex curl = derivative(P, xj) - derivative(Q, xi);
-            for (const auto& [ratio, along, other] : {std::tuple<ex, symbol, symbol>{tidy(curl / Q), xi, xj},
-                                                      std::tuple<ex, symbol, symbol>{tidy(-curl / P), xj, xi}}) {
-                if (ratio.has(other)) continue;
-                if (const std::optional<ex> A = antiderivative(ratio, along)) add(simplify_nonsmooth(exp(*A)));
-            }
+            const ex xi = x.op(terms[0]), xj = x.op(terms[1]);  // as ex: a copied symbol would lose its realsymbol type
+            const ex curl = derivative(P, ex_to<symbol>(xj)) - derivative(Q, ex_to<symbol>(xi));
+            const ex by_xi = tidy(curl / Q), by_xj = tidy(-curl / P);
+            if (!by_xi.has(xj))
+                if (const std::optional<ex> A = antiderivative(by_xi, ex_to<symbol>(xi))) add(exp_of(*A));
+            if (!by_xj.has(xi))
+                if (const std::optional<ex> A = antiderivative(by_xj, ex_to<symbol>(xj))) add(exp_of(*A));
         }
     }
     return trials;
