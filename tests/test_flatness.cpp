@@ -7,6 +7,10 @@
 #include "support.hpp"
 #include "symbolic/definition.hpp"
 #include "symbolic/function_algebra.hpp"
+#include "symbolic/numeric_form.hpp"
+#include "synthesis/law.hpp"
+
+#include <cmath>
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -671,4 +675,80 @@ TEST(Flatness, IntegratingFactorsAndFormsThatHaveNone) {
         EXPECT_TRUE(integrable(w, x));
         EXPECT_FALSE(integrate(w, x).has_value());
     }
+}
+
+// The flat law of an output found with an integrating factor, in closed
+// loop: a boost converter feeding a constant-current load I0. Its stored
+// energy y = L i^2/2 + C v^2/2 has y' = E i - I0 v and L_g L_f y = E v/L +
+// I0 i/C, which vanishes only on a line outside the operating region (i, v
+// > 0): a proper singular set (the law's factor is C E v + I0 L i, 0.308 at
+// the set point; the band holds it where it is below 0.01). flat_linearization, given no `alternatives`,
+// takes the analysis' output; holding y at y* with y' = 0 pins the converter
+// to i* = I0 v*/E. The plant below is written out by hand, not taken from the
+// model, and the law evaluated by GiNaC, held over each step.
+TEST(Flatness, FlatLawOfTheConverterEnergySettlesTheConverter) {
+    const std::string spec = R"SPEC(name = "boost_cc"
+[parameters]
+L  = { value = 0.01 }
+C  = { value = 0.001 }
+E  = { value = 12.0 }
+I0 = { value = 1.0 }
+[[state]]
+name = "i"
+rate = "(E - v + u*v)/L"
+[[state]]
+name = "v"
+rate = "(i - I0 - u*i)/C"
+[[input]]
+name = "u"
+[[controller]]
+name = "energy"
+method = "flat_linearization"
+poles = [[-200, -300]]
+tracking = true
+singular_band = { epsilon = 0.01 }
+)SPEC";
+    const Compiled c = compile_model(parse_spec(spec, "boost_cc.toml"));
+    ASSERT_TRUE(c.flatness.has_value());
+    ASSERT_EQ(c.laws.size(), 1u);
+    const Law& law = c.laws[0];
+    const FlatOutputCandidate& cand = c.flatness->candidates.at(0);
+    ASSERT_TRUE(cand.valid) << cand.diagnostic;
+    const lst x = c.model.state_symbols();
+    const ex i = x.op(0), v = x.op(1);
+    const double L = 0.01, C = 0.001, E = 12, I0 = 1;
+    const ex y = cand.outputs[0].subs(c.model.parameter_values());
+    EXPECT_TRUE(affine_in(y, L * pow(i, 2) + C * pow(v, 2), x));
+    EXPECT_FALSE(cand.integrating_factors.at(0).is_equal(1));
+    // The set point: v* = 24 V, i* = I0 v*/E = 2 A, y* the law's own output there.
+    const double v_star = 24, i_star = I0 * v_star / E;
+    const double y_star = value_at(y, lst{i == i_star, v == v_star});
+    ASSERT_EQ(law.references.size(), 1u);
+    std::vector<double> s{1.5, 20.0};
+    const double h = 1e-4;
+    bool in_band = false;
+    for (int step = 0; step < 1500; ++step) {
+        lst at = c.model.parameter_values();
+        at.append(i == s[0]);
+        at.append(v == s[1]);
+        for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
+        const Reference& r = law.references[0];
+        for (size_t k = 0; k < r.derivatives.size(); ++k) at.append(r.derivatives[k] == (k == 0 ? y_star : 0.0));
+        const LawValue out = evaluate(law, at);
+        ASSERT_EQ(out.outputs.size(), 1u);
+        in_band = in_band || law.modes[out.mode].name.find("band") != std::string::npos;
+        const double u = out.outputs[0];
+        const auto rate = [&](const std::vector<double>& q) {
+            return std::vector<double>{(E - q[1] + u * q[1]) / L, (q[0] - I0 - u * q[0]) / C};
+        };
+        const auto along = [](const std::vector<double>& a, const std::vector<double>& b, double t) {
+            return std::vector<double>{a[0] + t * b[0], a[1] + t * b[1]};
+        };
+        const auto k1 = rate(s), k2 = rate(along(s, k1, h / 2)), k3 = rate(along(s, k2, h / 2)), k4 = rate(along(s, k3, h));
+        for (size_t j = 0; j < 2; ++j) s[j] += h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
+        ASSERT_TRUE(std::isfinite(s[0]) && std::isfinite(s[1])) << "step " << step;
+    }
+    EXPECT_FALSE(in_band) << "the loop stays away from the singular set";
+    EXPECT_NEAR(s[0], i_star, 1e-3 * i_star);
+    EXPECT_NEAR(s[1], v_star, 1e-3 * v_star);
 }
