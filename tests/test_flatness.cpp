@@ -752,3 +752,80 @@ singular_band = { epsilon = 0.01 }
     EXPECT_NEAR(s[0], i_star, 1e-3 * i_star);
     EXPECT_NEAR(s[1], v_star, 1e-3 * v_star);
 }
+
+// The field-controlled motor's flat output is singular on two parts, x2 =
+// k/(2 b) and x3 = 0: the flat law has a band mode per set of parts (both,
+// each), holding each part at +-epsilon where it divides. In closed loop from
+// (0.1, 3.8, 9), y -> y* with y' = y'' = 0 pins x2 = k/b, x1 = 0 and x3 to
+// +10 (inside Khalil's region x2 > k/(2 b), x3 > 0, which a faster loop or a
+// start farther away leaves: x2 dips while the speed rises); on both parts
+// at once the band law is finite.
+TEST(Flatness, FlatLawOfTheFieldControlledMotorHoldsBothPartsOfItsSingularSet) {
+    const std::string spec = R"SPEC(name = "field_motor"
+[parameters]
+a = { value = 10.0 }
+b = { value = 5.0 }
+k = { value = 20.0 }
+c = { value = 0.5 }
+theta = { value = 2.0 }
+[[state]]
+name = "x1"
+rate = "-a*x1 + u"
+[[state]]
+name = "x2"
+rate = "-b*x2 + k - c*x1*x3"
+[[state]]
+name = "x3"
+rate = "theta*x1*x2"
+[[input]]
+name = "u"
+[[controller]]
+name = "flat"
+method = "flat_linearization"
+poles = [[-5, -6, -7]]
+tracking = true
+singular_band = { epsilon = 0.05 }
+)SPEC";
+    const Compiled c = compile_model(parse_spec(spec, "field_motor.toml"));
+    const Law& law = c.laws.at(0);
+    std::vector<std::string> names;
+    for (const Mode& m : law.modes) names.push_back(m.name);
+    EXPECT_EQ(names, (std::vector<std::string>{"a1_band_1_2", "a1_band_1", "a1_band_2", "a1"}));
+    const FlatOutputCandidate& cand = c.flatness->candidates.at(0);
+    const lst x = c.model.state_symbols();
+    const ex y = cand.outputs[0].subs(c.model.parameter_values());
+    const double a = 10, b = 5, k = 20, cc = 0.5, theta = 2;
+    const std::vector<double> target{0, k / b, 10};
+    const double y_star = value_at(y, lst{x.op(0) == target[0], x.op(1) == target[1], x.op(2) == target[2]});
+    const auto law_at = [&](const std::vector<double>& s) {
+        lst at = c.model.parameter_values();
+        for (size_t j = 0; j < 3; ++j) at.append(x.op(j) == s[j]);
+        for (const LawParameter& q : law.parameters) at.append(q.symbol == q.value);
+        const Reference& r = law.references.at(0);
+        for (size_t d = 0; d < r.derivatives.size(); ++d) at.append(r.derivatives[d] == (d == 0 ? y_star : 0.0));
+        return evaluate(law, at);
+    };
+    // On both parts at once: the band law of both, finite.
+    const LawValue on_both = law_at({0.3, k / (2 * b), 0});
+    EXPECT_EQ(law.modes[on_both.mode].name, "a1_band_1_2");
+    EXPECT_TRUE(std::isfinite(on_both.outputs.at(0)));
+    std::vector<double> s{0.1, 3.8, 9};
+    const double h = 1e-3;
+    size_t regular = 0;
+    for (int step = 0; step < 5000; ++step) {
+        const LawValue out = law_at(s);
+        regular += law.modes[out.mode].name == "a1";
+        const double u = out.outputs.at(0);
+        const auto rate = [&](const std::vector<double>& q) {
+            return std::vector<double>{-a * q[0] + u, -b * q[1] + k - cc * q[0] * q[2], theta * q[0] * q[1]};
+        };
+        const auto along = [](const std::vector<double>& p, const std::vector<double>& d, double t) {
+            return std::vector<double>{p[0] + t * d[0], p[1] + t * d[1], p[2] + t * d[2]};
+        };
+        const auto k1 = rate(s), k2 = rate(along(s, k1, h / 2)), k3 = rate(along(s, k2, h / 2)), k4 = rate(along(s, k3, h));
+        for (size_t j = 0; j < 3; ++j) s[j] += h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
+        ASSERT_TRUE(std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2])) << "step " << step;
+    }
+    EXPECT_EQ(regular, 5000u) << "the loop stays off the singular set";
+    for (size_t j = 0; j < 3; ++j) EXPECT_NEAR(s[j], target[j], 1e-3 * (1 + std::abs(target[j]))) << "state " << j + 1;
+}

@@ -8,10 +8,14 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/function_algebra.hpp"
+#include "symbolic/zero_test.hpp"
 #include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
 #include <fmt/format.h>
+
+#include <algorithm>
 
 namespace ctrlgen {
 
@@ -19,12 +23,20 @@ using namespace GiNaC;
 
 namespace {
 
-// One choice of flat outputs with its derivation and its singular factor.
+// One choice of flat outputs with its derivation and its singular factors.
 struct Alternative {
     std::vector<std::string> texts;
     Derivation derivation;
-    ex factor;     // det A vanishes where factor = 0
+    std::vector<ex> parts;  // det A vanishes where one of them is 0 (the singular set's parts)
+    ex factor;              // the first part, 0 when there is none: what the switching measures
+    const Value* row = nullptr;
 };
+
+std::string parts_text(const std::vector<ex>& parts) {
+    std::string out;
+    for (const ex& p : parts) out += (out.empty() ? "" : ", ") + to_text(p);
+    return out;
+}
 
 std::string joined(const std::vector<std::string>& parts) {
     std::string s;
@@ -52,13 +64,16 @@ Alternative make_alternative(const ControllerKeys& keys, const Value& row, size_
         keys.fail(row, "alternatives", fmt::format("{} is not a set of flat outputs: the relative degrees sum to {}, not n = {}",
                                                    which, sum, model.states.size()));
     if (a.derivation.decoupling.singular_everywhere) keys.fail(row, "alternatives", which + ": " + a.derivation.decoupling.diagnostic);
+    // Several parts: a single alternative holds each where it is near; the
+    // switching between two measures one factor (checked once both are read).
+    constexpr size_t most_parts = 3;  // 2^3 - 1 band modes
     const auto& set = a.derivation.decoupling.singular_set;
-    if (set.size() > 1) {
-        std::string parts;
-        for (const auto& f : set) parts += (parts.empty() ? "" : ", ") + f.description;
-        keys.fail(row, "alternatives", which + ": the singular set has several parts (" + parts + "); the switching uses one");
-    }
+    if (set.size() > most_parts)
+        keys.fail(row, "alternatives", fmt::format("{}: the singular set has {} parts, more than the {} a band law holds", which,
+                                                   set.size(), most_parts));
+    for (const SingularFactor& f : set) a.parts.push_back(f.factor);
     a.factor = set.empty() ? ex(0) : set[0].factor;
+    a.row = &row;
     return a;
 }
 
@@ -96,6 +111,75 @@ std::vector<Alternative> proposed_alternatives(const ControllerKeys& keys, const
     return found;
 }
 
+// u with every part held at +-epsilon (regularized() part by part).
+std::optional<ex> held_at_edge(ex u, const std::vector<ex>& parts, const ex& epsilon) {
+    for (const ex& part : parts) {
+        const std::optional<ex> held = regularized(u, part, epsilon);
+        if (!held) return std::nullopt;
+        u = *held;
+    }
+    return u;
+}
+
+// u = N / det A with det A written as c * (product of the parts), c free of
+// the states: the form the band holds part by part when the determinant the
+// derivation keeps is not that product (theta (b x2 + c x1 x3 - k) + b theta
+// x2 - c theta x1 x3 is theta (2 b x2 - k)). Checked by the zero test; empty
+// when det A is not c times the parts.
+std::optional<ex> over_parts(const ex& u, const Alternative& a, const lst& states) {
+    if (a.parts.empty()) return std::nullopt;
+    const ex det = a.derivation.decoupling.determinant;
+    ex product = 1;
+    for (const ex& p : a.parts) product *= p;
+    const ex c = tidy(det / product);
+    if (c.is_zero() || depends_on(c, states)) return std::nullopt;
+    const ex factored = simplify_nonsmooth((u * det).expand()) / (c * product);
+    if (!vanishes(factored - u)) return std::nullopt;
+    return factored;
+}
+
+// The band modes of alternative `index`: one per non-empty subset of its
+// singular set's parts, larger subsets first (near two parts at once both are
+// held), each holding its parts at +-epsilon where the law divides by them.
+// One part: the one mode a<index>_band.
+std::vector<Mode> band_modes(const ControllerKeys& keys, const Value& rows, const Alternative& a, size_t index,
+                             const std::vector<ex>& distances, const ex& epsilon, const std::vector<ex>& u) {
+    const std::vector<ex> parts = a.parts.size() > 1 ? a.parts : std::vector<ex>{a.factor};
+    std::vector<std::vector<size_t>> subsets;
+    for (unsigned mask = 1; mask < (1u << parts.size()); ++mask) {
+        std::vector<size_t> s;
+        for (size_t p = 0; p < parts.size(); ++p)
+            if (mask & (1u << p)) s.push_back(p);
+        subsets.push_back(s);
+    }
+    std::stable_sort(subsets.begin(), subsets.end(), [](const auto& l, const auto& r) {
+        return l.size() != r.size() ? l.size() > r.size() : l < r;
+    });
+    std::vector<Mode> modes;
+    for (const std::vector<size_t>& s : subsets) {
+        Mode band{fmt::format("a{}_band", index + 1), {}, u, ""};
+        std::vector<ex> held_parts;
+        for (size_t p : s) {
+            if (parts.size() > 1) band.name += fmt::format("_{}", p + 1);
+            band.guards.push_back(distances[p] <= epsilon);
+            held_parts.push_back(parts[p]);
+        }
+        band.doc = "flat outputs (" + joined(a.texts) + "), " + parts_text(held_parts) + " held at +-epsilon";
+        for (ex& out : band.outputs) {
+            std::optional<ex> held = held_at_edge(out, held_parts, epsilon);
+            if (!held)
+                if (const std::optional<ex> factored = over_parts(out, a, keys.model().state_symbols()))
+                    held = held_at_edge(*factored, held_parts, epsilon);
+            if (!held)
+                keys.fail(rows, "alternatives", "the law of (" + joined(a.texts) + ") divides by " + parts_text(held_parts) +
+                                                    " in a form the band cannot hold");
+            out = *held;
+        }
+        modes.push_back(band);
+    }
+    return modes;
+}
+
 }  // namespace
 
 Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
@@ -111,6 +195,14 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         alternatives = proposed_alternatives(keys, analyses.flatness(), proposals);
         rows = &keys.request().keys;
     }
+    if (alternatives.size() > 1)
+        for (const Alternative& a : alternatives)
+            if (a.parts.size() > 1) {
+                std::string parts;
+                for (const auto& f : a.derivation.decoupling.singular_set) parts += (parts.empty() ? "" : ", ") + f.description;
+                keys.fail(*a.row, "alternatives", "alternative (" + joined(a.texts) + "): the singular set has several parts (" +
+                                                      parts + "); the switching uses one");
+            }
     for (const Alternative& a : alternatives)
         for (size_t i = 0; i < a.derivation.outputs.size(); ++i)
             if (*a.derivation.outputs[i].relative_degree != *alternatives[0].derivation.outputs[i].relative_degree)
@@ -144,37 +236,36 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
     } else {
         for (const Alternative& a : alternatives)
             if (!a.factor.is_zero())
-                keys.fail("needs a `singular_band` with `epsilon`: the alternatives are singular where " + to_text(a.factor) +
+                keys.fail("needs a `singular_band` with `epsilon`: the alternatives are singular where " + parts_text(a.parts) +
                           " = 0, and near both singular sets at once no alternative is defined");
     }
 
-    // Distances from the singular sets; the law selects the larger one.
+    // Distances from the singular sets; the law selects the larger one. An
+    // alternative with several parts (then the only one) has one per part.
+    std::vector<std::vector<ex>> distances;
     for (size_t i = 0; i < alternatives.size(); ++i) {
-        const std::string name = fmt::format("distance_a{}", i + 1);
-        law.signals.push_back({name, realsymbol(name), abs(alternatives[i].factor),
-                               "|" + to_text(alternatives[i].factor) + "|: how far alternative " + std::to_string(i + 1) +
-                                   " is from its singular set"});
+        const Alternative& a = alternatives[i];
+        distances.emplace_back();
+        const std::vector<ex> measured = a.parts.size() > 1 ? a.parts : std::vector<ex>{a.factor};
+        for (size_t p = 0; p < measured.size(); ++p) {
+            const std::string name = measured.size() > 1 ? fmt::format("distance_a{}_{}", i + 1, p + 1) : fmt::format("distance_a{}", i + 1);
+            law.signals.push_back({name, realsymbol(name), abs(measured[p]),
+                                   "|" + to_text(measured[p]) + "|: how far alternative " + std::to_string(i + 1) + " is from " +
+                                       (measured.size() > 1 ? "part " + std::to_string(p + 1) + " of " : "") + "its singular set"});
+            distances.back().push_back(law.signals.back().symbol);
+        }
     }
 
-    // Each alternative's modes (its band, then its regular law), derived once;
-    // the switching below only adds guards.
+    // Each alternative's modes (its bands, then its regular law), derived
+    // once; the switching below only adds guards.
     std::vector<std::vector<Mode>> modes_of;
     for (size_t i = 0; i < alternatives.size(); ++i) {
         const Alternative& a = alternatives[i];
         const matrix v = new_inputs(a.derivation, alpha, law.references);
-        const std::string outputs = joined(a.texts);
+        const std::vector<ex> u = linearizing_inputs(a.derivation, v);
         std::vector<Mode> modes;
-        if (epsilon && !a.factor.is_zero()) {
-            Mode band{fmt::format("a{}_band", i + 1), {law.signals[i].symbol <= epsilon->symbol}, {},
-                      "flat outputs (" + outputs + "), " + to_text(a.factor) + " held at +-epsilon"};
-            for (const ex& u : linearizing_inputs(a.derivation, v)) {
-                const auto held = regularized(u, a.factor, epsilon->symbol);
-                if (!held) keys.fail(*rows, "alternatives", "the law of (" + outputs + ") divides by " + to_text(a.factor) + " in a form the band cannot hold");
-                band.outputs.push_back(*held);
-            }
-            modes.push_back(band);
-        }
-        modes.push_back({fmt::format("a{}", i + 1), {}, linearizing_inputs(a.derivation, v), "flat outputs (" + outputs + ")"});
+        if (epsilon && !a.factor.is_zero()) modes = band_modes(keys, *rows, a, i, distances[i], epsilon->symbol, u);
+        modes.push_back({fmt::format("a{}", i + 1), {}, u, "flat outputs (" + joined(a.texts) + ")"});
         modes_of.push_back(modes);
     }
 
