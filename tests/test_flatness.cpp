@@ -533,6 +533,62 @@ TEST(Flatness, AcrobotWithAMassMatrixIsNotFlat) {
     EXPECT_TRUE(a.candidates.empty());
 }
 
+// An overhead crane with hoisting: cart force F and rope force T on a load
+// hanging from a rope of varying length Lr. Two inputs, so a dynamic
+// extension may help (the load's position is its classic flat output, but
+// only through one); no static feedback linearizes it: D_3 = span{g, ad_f g}
+// (dimension 4) is not involutive.
+TEST(Flatness, HoistingCraneWithAMassMatrixNeedsADynamicExtension) {
+    const Model m = parse_spec(R"SPEC(name = "crane2"
+[parameters]
+mc = { value = 10.0 }
+ml = { value = 2.0 }
+g0 = { value = 9.81 }
+[definitions]
+c = "cos(th)"
+s = "sin(th)"
+M = [["mc + ml", "ml*s", "ml*Lr*c"], ["ml*s", "ml", "0"], ["ml*Lr*c", "0", "ml*Lr^2"]]
+[[state]]
+name = "xc"
+rate = "v"
+[[state]]
+name = "Lr"
+rate = "r"
+[[state]]
+name = "th"
+rate = "w"
+[[state]]
+name = "v"
+[[state]]
+name = "r"
+[[state]]
+name = "w"
+[[mass_matrix]]
+states = ["v", "r", "w"]
+M = "M"
+forces = ["F - ml*w*(2*r*c - Lr*w*s)", "-T + Lr*ml*w^2 + g0*ml*c", "-2*Lr*ml*r*w - Lr*g0*ml*s"]
+[[input]]
+name = "F"
+[[input]]
+name = "T"
+)SPEC",
+                               "crane2.toml");
+    const lst x = m.state_symbols();
+    const FlatnessAnalysis a = flatness(m.f, m.g, x);
+    EXPECT_FALSE(contains(a.diagnostic, "not completed")) << a.diagnostic;
+    EXPECT_FALSE(a.static_feedback_linearizable);
+    EXPECT_EQ(a.dimensions, (std::vector<int>{6, 4, 2, 0}));
+    EXPECT_TRUE(a.H[1].integrable);
+    EXPECT_FALSE(a.H[2].integrable);
+    EXPECT_TRUE(a.H[3].basis_computed);  // H_4 = 0
+    EXPECT_TRUE(contains(a.diagnostic, "dynamic extension")) << a.diagnostic;
+    // The load's position as a static output: relative degrees (2, 2), 4 of 6 states.
+    const ex Lr = x.op(1), th = x.op(2);
+    const FlatOutputCandidate load = verify_flat_outputs({x.op(0) + Lr * sin(th), -Lr * cos(th)}, m.f, m.g, x);
+    EXPECT_FALSE(load.valid);
+    EXPECT_EQ(load.relative_degrees, (std::vector<int>{2, 2}));
+}
+
 // A fully actuated arm with a mass matrix is linearizable: chains (2, 2, 2)
 // from dq1, dq2, dq3, the joint angles its flat outputs (computed torque).
 TEST(Flatness, ThreeLinkArmWithAMassMatrixHasTheJointAnglesAsFlatOutputs) {

@@ -766,8 +766,10 @@ FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
     } catch (const SizeBoundExceeded&) {
         bases = false;
     }
-    for (Codistribution& H : a.H)
-        if (!H.basis_computed) H.basis.clear();
+    for (size_t k = 0; k < D.size(); ++k) {
+        if (D[k].basis.size() == n) a.H[k].basis_computed = true;  // H_k = 0: nothing to eliminate
+        if (!a.H[k].basis_computed) a.H[k].basis.clear();
+    }
     a.diagnostic = obstruction(a, g.cols());
     if (!a.diagnostic.empty()) return a;
     a.static_feedback_linearizable = true;
