@@ -589,6 +589,25 @@ name = "T"
     EXPECT_EQ(load.relative_degrees, (std::vector<int>{2, 2}));
 }
 
+namespace {
+
+std::string derivation_md(const Compiled& c) {
+    for (const auto& [path, text] : generated_files(c))
+        if (path.size() >= 13 && path.compare(path.size() - 13, 13, "derivation.md") == 0) return text;
+    return "";
+}
+
+}  // namespace
+
+// derivation.md says which bases it leaves out and why the crane is not flat.
+TEST(Flatness, ReportOfTheCraneSaysWhichBasesAreLeftOut) {
+    CompileOptions options;
+    options.flatness = true;
+    const std::string md = derivation_md(compile_model(parse_spec(kCrane, "crane.toml"), options));
+    EXPECT_TRUE(contains(md, "$\\mathcal{H}_{3}$: dimension 2, not integrable, basis not computed.")) << md;
+    EXPECT_TRUE(contains(md, "the system is not flat")) << md;
+}
+
 // A fully actuated arm with a mass matrix is linearizable: chains (2, 2, 2)
 // from dq1, dq2, dq3, the joint angles its flat outputs (computed torque).
 TEST(Flatness, ThreeLinkArmWithAMassMatrixHasTheJointAnglesAsFlatOutputs) {
@@ -770,6 +789,7 @@ singular_band = { epsilon = 0.01 }
     const Law& law = c.laws[0];
     const FlatOutputCandidate& cand = c.flatness->candidates.at(0);
     ASSERT_TRUE(cand.valid) << cand.diagnostic;
+    EXPECT_TRUE(contains(derivation_md(c), "integrating factors $(L i)$")) << derivation_md(c);
     const lst x = c.model.state_symbols();
     const ex i = x.op(0), v = x.op(1);
     const double L = 0.01, C = 0.001, E = 12, I0 = 1;
