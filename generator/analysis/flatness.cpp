@@ -533,7 +533,8 @@ FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matri
                            ", is not integrated: the flows along the distribution H_k annihilates did not solve "
                            "symbolically, and the form is not exact" +
                            (integrable(w, x) ? ", nor made exact by any integrating factor tried (the denominators of its "
-                                               "coefficients, their squares and product, the reciprocals of its coefficients)"
+                                               "coefficients, their squares and product, the reciprocals of its coefficients, "
+                                               "for a form in two states a factor of one of them)"
                                              : ", nor integrable on its own (w ^ dw != 0, so no integrating factor exists)") +
                            "; the chain is returned as this one-form";
             return c;
