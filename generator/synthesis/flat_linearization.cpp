@@ -9,7 +9,6 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/function_algebra.hpp"
-#include "symbolic/zero_test.hpp"
 #include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
@@ -44,6 +43,15 @@ std::string joined(const std::vector<std::string>& parts) {
     return s;
 }
 
+// e or -e, whichever has the shorter (then the smaller) canonical text: a
+// part's sign decides how the band law is printed (side(2 b x2 - k) or
+// side(k - 2 b x2)), and GiNaC's term order must not.
+ex with_canonical_sign(const ex& e) {
+    const ex minus = (-e).expand();
+    const std::string a = to_text(e), b = to_text(minus);
+    return b.size() < a.size() || (b.size() == a.size() && b < a) ? minus : e;
+}
+
 // The alternative with flat outputs `outputs` (their texts for messages).
 Alternative make_alternative(const ControllerKeys& keys, const Value& row, size_t index, const std::vector<ex>& outputs,
                              std::vector<std::string> texts) {
@@ -71,7 +79,7 @@ Alternative make_alternative(const ControllerKeys& keys, const Value& row, size_
     if (set.size() > most_parts)
         keys.fail(row, "alternatives", fmt::format("{}: the singular set has {} parts, more than the {} a band law holds", which,
                                                    set.size(), most_parts));
-    for (const SingularFactor& f : set) a.parts.push_back(f.factor);
+    for (const SingularFactor& f : set) a.parts.push_back(set.size() > 1 ? with_canonical_sign(f.factor) : f.factor);
     a.factor = set.empty() ? ex(0) : set[0].factor;
     a.row = &row;
     return a;
@@ -121,21 +129,18 @@ std::optional<ex> held_at_edge(ex u, const std::vector<ex>& parts, const ex& eps
     return u;
 }
 
-// u = N / det A with det A written as c * (product of the parts), c free of
-// the states: the form the band holds part by part when the determinant the
-// derivation keeps is not that product (theta (b x2 + c x1 x3 - k) + b theta
-// x2 - c theta x1 x3 is theta (2 b x2 - k)). Checked by the zero test; empty
-// when det A is not c times the parts.
+// N = u * (product of the parts), tidied, when it is free of denominators
+// in x: u = N / product is the form the band holds part by part, also where
+// the determinant the derivation keeps is not literally that product
+// (theta (b x2 + c x1 x3 - k) + b theta x2 - c theta x1 x3 is theta (2 b x2 -
+// k)). tidy() is canonical, so N does not depend on the sign GiNaC's term
+// order gave det A. Empty when u times the parts still divides by x.
 std::optional<ex> over_parts(const ex& u, const Alternative& a, const lst& states) {
-    if (a.parts.empty()) return std::nullopt;
-    const ex det = a.derivation.decoupling.determinant;
     ex product = 1;
     for (const ex& p : a.parts) product *= p;
-    const ex c = tidy(det / product);
-    if (c.is_zero() || depends_on(c, states)) return std::nullopt;
-    const ex factored = simplify_nonsmooth((u * det).expand()) / (c * product);
-    if (!vanishes(factored - u)) return std::nullopt;
-    return factored;
+    const ex numerator = tidy(u * product);
+    if (depends_on(numerator.numer_denom().op(1), states)) return std::nullopt;
+    return numerator;
 }
 
 // The band modes of alternative `index`: one per non-empty subset of its
@@ -166,10 +171,18 @@ std::vector<Mode> band_modes(const ControllerKeys& keys, const Value& rows, cons
         }
         band.doc = "flat outputs (" + joined(a.texts) + "), " + parts_text(held_parts) + " held at +-epsilon";
         for (ex& out : band.outputs) {
-            std::optional<ex> held = held_at_edge(out, held_parts, epsilon);
-            if (!held)
-                if (const std::optional<ex> factored = over_parts(out, a, keys.model().state_symbols()))
-                    held = held_at_edge(*factored, held_parts, epsilon);
+            // Several parts: the law over their product, each part in S put
+            // at the edge by construction: the form, and its value on a part,
+            // do not depend on the sign GiNaC's term order keeps a part in.
+            std::optional<ex> held;
+            if (a.parts.size() > 1)
+                if (const std::optional<ex> numerator = over_parts(out, a, keys.model().state_symbols())) {
+                    ex denominator = 1;
+                    for (size_t p = 0; p < parts.size(); ++p)
+                        denominator *= std::find(s.begin(), s.end(), p) != s.end() ? epsilon * side(parts[p]) : parts[p];
+                    held = *numerator / denominator;
+                }
+            if (!held) held = held_at_edge(out, held_parts, epsilon);
             if (!held)
                 keys.fail(rows, "alternatives", "the law of (" + joined(a.texts) + ") divides by " + parts_text(held_parts) +
                                                     " in a form the band cannot hold");
