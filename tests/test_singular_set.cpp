@@ -187,7 +187,7 @@ rate = "x1*(x1 - 1)*(1 + sin(x1)^2)*u"
 name = "u"
 [[output]]
 name = "y"
-expr = "x1"
+expr = "x1 - 2"
 [[controller]]
 name = "io"
 method = "io_linearization"
@@ -205,6 +205,8 @@ std::string with_around(const std::string& around) {
 
 TEST(Band, AroundAcceptsAnyFactorOfTheSet) {
     // det A = x1 (x1 - 1) (1 + sin^2 x1): the set is x1 = 0 or x1 = 1 (1 + sin^2 dropped).
+    // The output holds x1 at 2, off both parts (at x1 = 0 the guard would
+    // refuse a band around x1 - 1: the operating point is on the other part).
     for (const std::string around : {"x1", "x1 - 1", "2 - 2*x1"}) {
         const Compiled c = compile_model(parse_spec(with_around(around), "two_parts.toml"));
         const auto& set = c.derivation.decoupling.singular_set;

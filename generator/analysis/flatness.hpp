@@ -16,15 +16,25 @@
 // length >= k; the longest start at the basis of the last non-zero H_k, the
 // shorter ones at forms of H_k that complete H_(k+1) + L_f H_(k+1). The
 // starts are integrated to functions by flowing along the distribution each
-// H_k annihilates (first integrals), else by dividing a form by one of its
-// coefficients; a start that neither makes exact is returned as a one-form.
+// H_k annihilates (first integrals), else by multiplying a form by an
+// integrating factor (integrate(), below); a start that neither makes exact
+// is returned as a one-form.
+//
+// The sequence itself is computed on the distributions D_k = ann(H_k):
+// D_1 = 0, D_(k+1) = D_k + span{g_j} + [f, D_k] + sum_j [g_j, D_k], H_k
+// integrable iff D_k is involutive. That needs only brackets and generic
+// ranks, no elimination, so a spec's definitions stay named throughout (a
+// mass-matrix model's M^-1 entries stay the reader's intermediates); the
+// bases of H_k are eliminated afterwards (kernels of D_k), up to the first
+// H_k that is not integrable, since only the chains need them.
 //
 // Ranks are generic: everything holds on an open dense set of x, away from
 // where a pivot of the elimination vanishes. Zero tests and ranks are the
 // analysis' one zero test (symbolic/zero_test.hpp): evaluation at random real
 // points, which sees identities normal() cannot (sin^2 + cos^2 = 1). The
-// entries themselves are normalised symbolically (tidy()); where one grows
-// past 8000 nodes the analysis stops with a "not completed" diagnostic.
+// entries of the bases are normalised symbolically (tidy()); where one grows
+// past 8000 nodes (a definition counting as one) the bases or the chains are
+// left out with a diagnostic, and the verdict stands.
 #pragma once
 
 #include "analysis/decoupling.hpp"
@@ -50,7 +60,11 @@ struct Codistribution {
     // Frobenius: the distribution it annihilates is involutive, so the
     // codistribution is spanned by the differentials of basis.size() functions.
     bool integrable = true;
-    size_t dimension() const { return basis.size(); }
+    // False when the elimination of the basis swelled past the analysis'
+    // bound (basis empty): the dimension and integrability, which come from
+    // the distribution it annihilates, still hold.
+    bool basis_computed = true;
+    size_t dimension() const { return basis.size(); }  // of a computed basis
 };
 
 // A Brunovsky chain y, dy/dt, ..., y^(length-1) with dy a multiple of `start`.
@@ -62,6 +76,7 @@ struct Chain {
 struct FlatOutputCandidate {
     std::vector<OneForm> starts;               // chain starts, longest chain first (empty from verify_flat_outputs)
     std::vector<GiNaC::ex> outputs;            // y_i with dy_i a multiple of starts[i]; empty when a start would not integrate
+    std::vector<GiNaC::ex> integrating_factors;  // mu_i with dy_i = mu_i starts[i]: 1 where starts[i] is exact (empty from verify_flat_outputs)
     std::vector<int> relative_degrees;
     GiNaC::matrix decoupling;                  // A(x): rows L_gj L_f^(ri-1) y_i
     std::vector<SingularFactor> singular_set;  // the candidate is valid off these sets
@@ -97,6 +112,22 @@ bool closed(const OneForm& omega, const GiNaC::lst& x);
 // powers of linear terms, exp, sin, cos of linear terms); checked by
 // differentiating back.
 std::optional<GiNaC::ex> potential(const OneForm& omega, const GiNaC::lst& x);
+
+// omega ^ d omega = 0: the condition (Frobenius, for one form) for a factor
+// mu(x) with mu omega exact to exist.
+bool integrable(const OneForm& omega, const GiNaC::lst& x);
+
+// y and mu with dy = mu omega: mu = 1 when omega is exact, else the first of
+// the factors flatness.cpp tries (the denominators of the coefficients, their
+// squares and product, the coefficients' reciprocals, a factor of one
+// variable for a form in two states) that makes it exact; each checked by
+// the zero test and y by differentiating back. Empty when omega is not
+// integrable or no factor tried works.
+struct IntegratedForm {
+    GiNaC::ex output;
+    GiNaC::ex integrating_factor;
+};
+std::optional<IntegratedForm> integrate(const OneForm& omega, const GiNaC::lst& x);
 
 // "dx1 + 2*x2*dx2", in canonical order of the states.
 std::string to_text(const OneForm& omega, const GiNaC::lst& x);

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <vector>
 
 namespace ctrlgen::cli {
@@ -162,6 +163,7 @@ json candidate_view(const FlatOutputCandidate& cand, const GiNaC::lst& x) {
     o["functions"] = texts(cand.outputs);
     o["starts"] = json::array();
     for (const OneForm& w : cand.starts) o["starts"].push_back(to_text(w, x));
+    o["integrating_factors"] = texts(cand.integrating_factors);
     o["relative_degrees"] = cand.relative_degrees;
     o["valid"] = cand.valid;
     o["singular_set"] = json::array();
@@ -184,11 +186,13 @@ json flatness_view(const Compiled& c) {
     j["dimensions"] = fa.dimensions;
     j["H"] = json::array();
     j["integrable"] = json::array();
+    j["basis_computed"] = json::array();
     for (const Codistribution& h : fa.H) {
         json basis = json::array();
         for (const OneForm& w : h.basis) basis.push_back(to_text(w, x));
         j["H"].push_back(basis);
         j["integrable"].push_back(h.integrable);
+        j["basis_computed"].push_back(h.basis_computed);
     }
     j["chains"] = json::array();
     for (const Chain& ch : fa.chains) j["chains"].push_back({{"length", ch.length}, {"start", to_text(ch.start, x)}});
@@ -294,6 +298,9 @@ std::string candidate_text(const json& cand) {
     if (!cand["valid"].get<bool>()) s += ", not valid: " + cand.value("diagnostic", std::string());
     else if (cand["singular_set"].empty()) s += ", decoupling matrix non-singular everywhere";
     else s += ", singular where " + joined(cand["singular_set"], " or ");
+    const json& factors = cand["integrating_factors"];
+    if (std::any_of(factors.begin(), factors.end(), [](const json& mu) { return mu.get<std::string>() != "1"; }))
+        s += "; d(flat output) = integrating factor * chain start, integrating factors (" + joined(factors, ", ") + ")";
     return s + "\n";
 }
 
@@ -301,7 +308,8 @@ std::string flatness_text(const json& f) {
     std::string s = "\nflatness (H_1 = span{dx}, H_k+1 = {w in H_k : dw/dt in H_k}):\n";
     if (!f["computed"].get<bool>()) return s + "  " + string_of(f["diagnostic"]) + "\n";
     for (size_t k = 0; k < f["H"].size(); ++k)
-        s += fmt::format("  H_{} (dim {}) = span{{{}}}{}\n", k + 1, values_text(f["dimensions"][k]), joined(f["H"][k], ", "),
+        s += fmt::format("  H_{} (dim {}) {}{}\n", k + 1, values_text(f["dimensions"][k]),
+                         f["basis_computed"][k].get<bool>() ? "= span{" + joined(f["H"][k], ", ") + "}" : "basis not computed",
                          f["integrable"][k].get<bool>() ? "" : "  (not integrable)");
     if (!f["static_feedback_linearizable"].get<bool>()) return s + "  " + f.value("diagnostic", std::string()) + "\n";
     for (const json& ch : f["chains"])
