@@ -1274,6 +1274,61 @@ std::string forwarding(const std::string& result, const std::string& name, const
 
 }  // namespace
 
+// The header's account of the Params fields the law does not follow: those
+// it was designed with (Law::design_time) and those it neither reads nor was
+// designed with. Empty when the law reads every field.
+std::string parameters_comment(const Model& model, const Law& law) {
+    std::string s;
+    if (!law.design_time.empty())
+        s += comment("", "Design-time constants: these values of Params fields were used when this law was generated, "
+                         "and the law does not read the fields, so changing them at run time changes nothing in the law "
+                         "(design_matches(p) is false then); regenerate to change them. " +
+                             design_time_summary(law) + ".");
+    std::string not_read;
+    for (const std::string& name : parameters_not_read(model, law)) not_read += (not_read.empty() ? "" : ", ") + name;
+    if (!not_read.empty())
+        s += comment("", "Not read by this law (nor used in its design): " + not_read + ".");
+    return s;
+}
+
+// kDesignTimeParameters, the generation-time values and design_matches(p):
+// false when a design-time field of p differs from its value by more than
+// 1e-6 of it (what float's rounding of a value read from elsewhere leaves),
+// or is not a number. Constexpr and once per change of p, not per call.
+std::string design_check(const Model& model, const Law& law) {
+    std::vector<const DesignTimeParameter*> fields;
+    for (const DesignTimeParameter& d : law.design_time)
+        for (const Parameter& q : model.parameters)
+            if (q.name == d.name && !q.fold) fields.push_back(&d);  // a folded one is no field
+    std::string s =
+        "// The Params fields this law was designed with and does not read (the comment at the top):\n"
+        "// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).\n"
+        "// Check it where the parameters are set, not per call; it is constexpr, so constant\n"
+        "// parameters can be held to the design by static_assert(design_matches(p)).\n";
+    s += fmt::format("constexpr int kDesignTimeParameters = {};\n", fields.size());
+    if (!fields.empty()) {
+        s += "namespace design_time {\n";
+        for (const DesignTimeParameter* d : fields) s += "constexpr double " + d->name + " = " + shortest(d->value) + ";\n";
+        s += "}  // namespace design_time\n";
+    }
+    s += "template <typename Scalar>\nconstexpr bool design_matches(const Params<Scalar>& p) noexcept {\n";
+    if (fields.empty()) return s + "    static_cast<void>(p);\n    return true;\n}\n";
+    std::vector<std::string> tests;  // one line each
+    for (const DesignTimeParameter* d : fields) {
+        const std::string field = "p." + d->name, value = "Scalar(design_time::" + d->name + ")";
+        if (d->value == 0) {
+            tests.push_back(field + " == Scalar(0)");
+        } else {
+            const std::string tolerance = fmt::format("Scalar({:.6g})", std::abs(d->value) * 1e-6);
+            tests.push_back(field + " - " + value + " <= " + tolerance);
+            tests.push_back(value + " - " + field + " <= " + tolerance);
+        }
+    }
+    std::string body;
+    for (size_t i = 0; i < tests.size(); ++i) body += (i ? " &&\n           " : "    return ") + tests[i];
+    return s + body + ";\n}\n";
+}
+
 std::string controller_header(const Model& model, const Law& law) {
     auto access = model_access(model);
     for (const LawParameter& p : law.parameters) access[p.name] = "c." + p.name;
@@ -1294,6 +1349,7 @@ std::string controller_header(const Model& model, const Law& law) {
 
     std::string s = generated_banner(model);
     s += comment("", "Controller `" + law.name + "` (method " + law.method + "): " + law.doc + ".");
+    s += parameters_comment(model, law);
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n\n";
     s += "namespace " + model.name + " {\nnamespace " + law.name + " {\n\n";
     s += "// Gains and design constants; the defaults are the spec's values.\ntemplate <typename Scalar>\nstruct Gains {\n";
@@ -1501,7 +1557,8 @@ std::string controller_header(const Model& model, const Law& law) {
     s += std::string("constexpr bool kTracks = ") + (tracks ? "true;  // evaluate(p, c, " + measured + ", r, ...) follows a Reference" : std::string("false;")) + "\n";
     s += std::string("constexpr bool kHasStates = ") +
          (dynamic ? "true;  // step(p, c, " + measured + ", memory, dt) advances them" : "false;  // step() is control()") +
-         "\n\n";
+         "\n";
+    s += design_check(model, law) + "\n";
     s += "}  // namespace " + law.name + "\n}  // namespace " + model.name + "\n";
     return s;
 }

@@ -181,6 +181,14 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
                 s += "| $" + latex_symbol(p.name) + "$ | " + fmt::format("{}", p.value) + " | " + markdown_text(p.doc, true) + " |\n";
             s += "\n";
         }
+        if (!law.design_time.empty())
+            s += "**Design-time constants.** These values of parameters were used when the law was generated, and the law "
+                 "does not read them: changing them in `Params` changes nothing in it (the header's `design_matches(p)` "
+                 "is false then); regenerate to change them. " +
+                 markdown_text(design_time_summary(law)) + ".\n\n";
+        std::string not_read;
+        for (const std::string& name : parameters_not_read(model, law)) not_read += (not_read.empty() ? "$" : ", $") + latex_symbol(name) + "$";
+        if (!not_read.empty()) s += "Not read by this law (nor used in its design): " + not_read + ".\n\n";
         for (const Signal& sig : law.signals) s += display(latex_symbol(sig.name), sig.expr);
         for (const Decision& d : law.decisions) {
             std::string any;

@@ -16,6 +16,7 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/zero_test.hpp"
 #include "synthesis/axis.hpp"
 #include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
@@ -239,6 +240,22 @@ void read_design_constants(const ControllerKeys& keys, Law& law, Design& design)
         design.theta_low = parameter("theta_hat_min", design.range->first * design.theta0, "projection: the smallest theta_hat");
         design.theta_high = parameter("theta_hat_max", design.range->second * design.theta0, "projection: the largest theta_hat");
     }
+}
+
+// The law estimates theta instead of reading it: the parameters theta is
+// made of enter only the estimates' start and the projection's bounds, at
+// the spec's values; those `neglect` sets to 0 enter nothing.
+void record_design_time(const Model& model, Law& law, const Design& design) {
+    for (const Parameter& q : model.parameters)
+        if (!vanishes(diff(design.theta, q.symbol)))
+            add_design_time(law, q, q.value,
+                            fmt::format("in theta = {}, which the law estimates (rho_hat, theta_hat): its value at the spec's "
+                                        "parameters, {:.6g}, only starts the estimates (Memory){}",
+                                        to_text(design.theta), design.theta0,
+                                        design.range ? " and sets the projection's bounds (Gains rho_hat_min ... theta_hat_max)" : ""));
+    for (size_t q : design.axis.neglected_parameters)
+        add_design_time(law, model.parameters[q], 0,
+                        "neglected (`neglect`): 0 in the model the law was designed on");
 }
 
 // Controller states: the K-filters eta, lambda (n - 1 each; plain names for
@@ -521,6 +538,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
     read_plant_form(keys, model, design);
     Law law = axis_law(keys, design.axis, "adaptive output backstepping with K-filters; theta = " + to_text(design.theta) + " unknown");
     read_design_constants(keys, law, design);
+    record_design_time(model, law, design);
     if (keys.flag("tracking")) {
         // y_r up to the n-th derivative: alpha_(n-1) reads y_r^(n-1), and w its rate.
         const Reference& r = add_reference(law, model, law.measurements.at(0).name, static_cast<int>(design.n));

@@ -79,6 +79,7 @@ Axis read_axis(const ControllerKeys& keys) {
                 keys.fail(item, "neglect", "`" + name + "` cannot be neglected: " + undefined->owner + " (" +
                                                undefined->where.str() + "): " + describe(*undefined));
             neglected.append(it->symbol == 0);
+            axis.neglected_parameters.push_back(static_cast<size_t>(it - model.parameters.begin()));
             axis.neglected += (axis.neglected.empty() ? "" : ", ") + name + " = 0";
         }
     }

@@ -28,6 +28,7 @@ struct Axis {
     GiNaC::ex drift;                 // of the last state's rate, in y
     std::vector<GiNaC::ex> gains;    // gain_j(y), one per driven input
     std::string neglected;           // for the report: "omega = 0", or empty
+    std::vector<size_t> neglected_parameters;  // indices into model.parameters of those set to 0
 };
 
 // Reads `output`, `inputs` and `neglect`; rejects what is not of the form,

@@ -3,7 +3,11 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
+#include <set>
 #include <stdexcept>
 
 namespace ctrlgen {
@@ -27,6 +31,53 @@ ex add_parameter(Law& law, const std::string& name, double value, const std::str
 ex add_state(Law& law, const std::string& name, double initial, const std::string& doc) {
     law.states.push_back({name, realsymbol(name), initial, 0, doc});
     return law.states.back().symbol;
+}
+
+void add_design_time(Law& law, const Parameter& parameter, double value, const std::string& why) {
+    for (DesignTimeParameter& known : law.design_time)
+        if (known.name == parameter.name) {
+            known.why += "; " + why;
+            return;
+        }
+    law.design_time.push_back({parameter.name, value, why});
+}
+
+std::string design_time_summary(const Law& law) {
+    std::string out;
+    for (size_t i = 0; i < law.design_time.size();) {
+        size_t end = i;
+        std::string names;
+        while (end < law.design_time.size() && law.design_time[end].why == law.design_time[i].why) {
+            names += fmt::format("{}{} = {}", names.empty() ? "" : ", ", law.design_time[end].name, law.design_time[end].value);
+            ++end;
+        }
+        out += (out.empty() ? "" : "; ") + names + ": " + law.design_time[i].why;
+        i = end;
+    }
+    return out;
+}
+
+std::vector<std::string> parameters_not_read(const Model& model, const Law& law) {
+    std::vector<ex> code;
+    for (const Signal& s : law.signals) code.push_back(s.expr);
+    for (const Decision& d : law.decisions)
+        for (const auto& clause : d.clauses) code.insert(code.end(), clause.begin(), clause.end());
+    for (const Mode& m : law.modes) {
+        code.insert(code.end(), m.guards.begin(), m.guards.end());
+        code.insert(code.end(), m.outputs.begin(), m.outputs.end());
+    }
+    for (const ControllerState& z : law.states) code.push_back(z.derivative);
+    for (const auto& range : law.input_ranges)
+        if (range) code.push_back(range->low), code.push_back(range->high);
+    std::set<std::string> read;  // symbols_of() sees through definitions (their values count)
+    for (const ex& symbol : symbols_of(code)) read.insert(ex_to<GiNaC::symbol>(symbol).get_name());
+    std::vector<std::string> out;
+    for (const Parameter& p : model.parameters) {
+        const bool design_time = std::any_of(law.design_time.begin(), law.design_time.end(),
+                                             [&](const DesignTimeParameter& d) { return d.name == p.name; });
+        if (!p.fold && !design_time && !read.count(p.name)) out.push_back(p.name);
+    }
+    return out;
 }
 
 // Values in double through each expression's compiled numeric form

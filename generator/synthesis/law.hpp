@@ -88,6 +88,17 @@ struct InputRange {
     GiNaC::ex low, high;
 };
 
+// A model parameter whose value the method used at generation time (the
+// numbers of a linear design, the gains placed on a linearisation, the start
+// of an estimate): the law's code does not read it, so a change of its
+// `Params` field changes nothing in the law. The emitter states it in the
+// controller's header and derivation.md and checks it in design_matches().
+struct DesignTimeParameter {
+    std::string name;   // the model parameter's
+    double value = 0;   // the value the design used (the spec's, a `design` point's, 0 where neglected)
+    std::string why;    // what was computed with it: "the rotor's B and P were computed with m = 10.78"
+};
+
 // A paragraph of the derivation report: text, then equations `lhs = rhs`
 // (lhs in LaTeX, rhs printed by the emitter).
 struct ReportItem {
@@ -115,6 +126,9 @@ struct Law {
     // than its states; `measurements` are then the outputs, in model order.
     bool reads_outputs = false;
     std::vector<ReportItem> report;       // for derivation.md
+    // The model parameters the law was designed with but does not read, in
+    // the model's order (synthesise() sorts them; add_design_time() adds one).
+    std::vector<DesignTimeParameter> design_time;
     // A Lyapunov function the design guarantees, when the method has one (for
     // tests): per mode, V and its rate along the closed loop in closed form,
     // in the plant's states, the law's states and parameters.
@@ -131,6 +145,23 @@ struct Law {
 // Appends a law parameter (a state) and returns its symbol.
 GiNaC::ex add_parameter(Law& law, const std::string& name, double value, const std::string& doc);
 GiNaC::ex add_state(Law& law, const std::string& name, double initial, const std::string& doc);
+
+// Records that the design used `parameter` at `value` (a second reason for
+// the same parameter is appended to its first).
+void add_design_time(Law& law, const Parameter& parameter, double value, const std::string& why);
+
+// The design-time parameters as one line of text for the header and the
+// report, those with the same reason together: "m = 10.78, J_r = 0.150573:
+// in the rotor's B ...; J_a = 0.0275912, omega = 0: in the rotor's A ...".
+// Empty when there are none.
+std::string design_time_summary(const Law& law);
+
+// The model parameters (fields of Params: not folded) that no expression of
+// the law's code reads (signals, decisions, guards, inputs, state rates,
+// input ranges) and that are not design-time either: a change of them
+// changes nothing in the law, and nothing was designed with them. In the
+// model's order.
+std::vector<std::string> parameters_not_read(const Model& model, const Law& law);
 
 // The law evaluated by GiNaC at a point (model parameters, measurements and
 // law parameters substituted), the reference the generated code is tested

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -41,6 +42,14 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
     try {
         Law law = it->second(model, request, analyses);
         add_input_ranges(model, law);
+        // The design-time parameters in the model's order, whatever order the method found them in.
+        auto order = [&](const DesignTimeParameter& d) {
+            size_t i = 0;
+            while (i < model.parameters.size() && model.parameters[i].name != d.name) ++i;
+            return i;
+        };
+        std::stable_sort(law.design_time.begin(), law.design_time.end(),
+                         [&](const DesignTimeParameter& a, const DesignTimeParameter& b) { return order(a) < order(b); });
         // A design constant the spec's numbers take beyond double's range
         // (a bound twice a nominal value near the largest double) would be
         // printed as inf, or tiny, as 0: refused, as the derivation's own

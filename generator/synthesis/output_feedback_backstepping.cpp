@@ -143,6 +143,9 @@ struct Design {
     std::mt19937 random{20261214};
     double force_scale = 0;         // the bias force of one coil: what F* is sampled against
     Eigen::MatrixXd A, B;           // dx/dt = A x + B F for the rotor
+    // The parameters A and B depend on (by index into model.parameters), with
+    // which of the two: their values are in the design's numbers, not read by the law.
+    std::vector<std::pair<size_t, std::string>> design_time;
     RotorLoop loop;                 // the linear loops closed, P
 
     Design(const Model& m, const ControllerKeys& k) : model(m), keys(k), is_coil(m.states.size(), false) {}
@@ -356,6 +359,48 @@ void find_pairs(Design& d) {
     d.D_inverse = D.inverse();
 }
 
+// The parameters the rotor's A and B depend on: the design point's numbers
+// of them are in A, B and P, so the law does not follow them. With `Bt` (B')
+// exact at the design point and the residual T_r = rate_r - sum_k B_rk F_k:
+// B depends on p when d/dp of dT_r/d(current) is not identically zero with
+// the other parameters at the design point (T_r's current terms are (B(p) -
+// B) F, zero along p exactly when B does not move with p); A depends on p
+// when dT_r/dp is not identically zero with those of B held at the design
+// point (T_r is then A x, for every value of the others, zero included:
+// J_a omega / J_r with omega = 0 still makes J_a a constant of A).
+void find_design_time(Design& d, const matrix& Bt, const std::vector<ex>& rotor_rate) {
+    const Model& model = d.model;
+    const lst exact = exact_point(d.parameters);  // in model.parameters' order
+    std::vector<ex> residual;
+    for (size_t r = 0; r < d.nr; ++r) {
+        ex t = rotor_rate[r];
+        for (size_t k = 0; k < d.nf; ++k) t -= Bt(static_cast<unsigned>(k), static_cast<unsigned>(r)) * d.F[k];
+        residual.push_back(t);
+    }
+    // One weighted sum of the current derivatives per row, not one test per coil.
+    auto current_part = [&](const ex& t) {
+        ex sum = 0;
+        for (size_t m = 0; m < d.nc; ++m) sum += static_cast<int>(m + 1) * diff(t, model.states[d.coils[m].state].symbol);
+        return sum;
+    };
+    std::vector<bool> in_B(model.parameters.size(), false);
+    lst B_fixed;
+    for (size_t q = 0; q < model.parameters.size(); ++q) {
+        lst others;
+        for (size_t j = 0; j < model.parameters.size(); ++j)
+            if (j != q) others.append(exact.op(j));
+        for (size_t r = 0; r < d.nr && !in_B[q]; ++r)
+            in_B[q] = !vanishes(diff(current_part(residual[r]), model.parameters[q].symbol).subs(others));
+        if (in_B[q]) B_fixed.append(exact.op(q));
+    }
+    for (size_t q = 0; q < model.parameters.size(); ++q) {
+        bool in_A = false;
+        for (size_t r = 0; r < d.nr && !in_A && !in_B[q]; ++r)
+            in_A = !vanishes(diff(residual[r].subs(B_fixed), model.parameters[q].symbol));
+        if (in_B[q] || in_A) d.design_time.push_back({q, in_B[q] ? "B" : "A"});
+    }
+}
+
 // The rotor: dx/dt = A x + B F, found at the spec's values and checked at
 // random points; then the linear loops closed around it, and P.
 void rotor_linear_part(Design& d) {
@@ -416,6 +461,7 @@ void rotor_linear_part(Design& d) {
                               " is not linear in the rotor's states and the forces (the virtual inputs)");
             }
         }
+        find_design_time(d, Bt, rotor_rate);
     }
     std::vector<Loop> design_loops;
     for (const LoopSpec& l : d.loops) {
@@ -600,6 +646,14 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     law.doc = "output feedback by backstepping with a linear loop per force and minimum-power switching currents" +
               (design_text.empty() ? std::string() : " (designed at " + design_text + ")");
     law.reads_outputs = true;
+    for (const auto& [q, matrix_name] : d.design_time) {
+        const Parameter& par = model.parameters[q];
+        const double at = double_of(ex_to<numeric>(parameters.op(q).rhs()));
+        add_design_time(law, par, at,
+                        fmt::format("in the rotor's {} (dx/dt = A x + B F), and so in the Lyapunov matrix P of the closed linear "
+                                    "loops (20){}",
+                                    matrix_name, at != par.value ? ", at the controller's `design` point" : ""));
+    }
     std::vector<size_t> measured_outputs;
     for (const LoopSpec& l : loops) measured_outputs.push_back(l.position_output);
     for (const Coil& c : coils) measured_outputs.push_back(c.output);

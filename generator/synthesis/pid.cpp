@@ -9,6 +9,7 @@
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/zero_test.hpp"
 #include "synthesis/axis.hpp"
 #include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
@@ -42,7 +43,8 @@ Law pid(const Model& model, const ControllerRequest& request, Analyses&) {
 
     // The acceleration with the drive, and its linearisation at y = 0, i = 0.
     const realsymbol y = axis.y, i("i");
-    const ex a = (axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2)).subs(model.parameter_values());
+    const ex acceleration = axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2);
+    const ex a = acceleration.subs(model.parameter_values());
     lst zero;
     zero.append(y == 0);
     zero.append(i == 0);
@@ -83,6 +85,21 @@ Law pid(const Model& model, const ControllerRequest& request, Analyses&) {
     const double filter_rate = omega > 0 ? filter * omega : filter;
 
     Law law = axis_law(keys, axis, fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0));
+    // Placed gains are numbers of the linearisation at the spec's values: the
+    // parameters k_x and k_i depend on, and those `neglect` set to 0, are
+    // design-time. Given gains depend on none (the law reads no parameter).
+    if (omega > 0) {
+        const ex k_i_of = diff(acceleration, i).subs(zero), k_x_of = diff(acceleration, y).subs(zero);
+        for (const Parameter& q : model.parameters)
+            if (!vanishes(diff(k_i_of, q.symbol)) || !vanishes(diff(k_x_of, q.symbol)))
+                add_design_time(law, q, q.value,
+                                fmt::format("in the linearisation d2y/dt2 = k_x y + k_i i (k_x = {:.6g}, k_i = {:.6g}) that kp, ki "
+                                            "and kd were placed on",
+                                            k_x, k_i));
+        for (size_t q : axis.neglected_parameters)
+            add_design_time(law, model.parameters[q], 0,
+                            "neglected (`neglect`): 0 in the model the gains were placed on");
+    }
     auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
     const ex kp_s = parameter("kp", kp, "proportional gain [A/m]");
     const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
