@@ -45,7 +45,7 @@ if(TARGET test_cli)
   target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
 endif()
 
-foreach(area IN ITEMS generated_numeric fault jacobians closed_loop section4 adaptive pid vibrating_base voltage_backstepping voltage_rotor mass_matrix runtime)
+foreach(area IN ITEMS generated_numeric design_time fault jacobians closed_loop section4 adaptive pid vibrating_base voltage_backstepping voltage_rotor mass_matrix runtime)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp LIBS flux3_controllers selfsensing4_controllers switching_axis_controllers flywheel_model voltage1_model voltage4_model arm_controllers)
     target_include_directories(test_${area} PRIVATE ${PROJECT_SOURCE_DIR}/examples)

@@ -3,6 +3,13 @@
 // Do not edit: change the spec and regenerate.
 // Controller `adaptive_xl` (method adaptive_output_backstepping): adaptive output backstepping with K-filters; theta =
 // (l_l^2*M + I_r)*K/(I_r*M) unknown.
+// Design-time constants: these values of Params fields were used when this law was generated, and the law does not read
+// the fields, so changing them at run time changes nothing in the law (design_matches(p) is false then); regenerate to
+// change them. M = 10.78, I_r = 0.150573, l_l = 0.13033, K = 2.463e-07: in theta = (l_l^2*M + I_r)*K/(I_r*M), which the
+// law estimates (rho_hat, theta_hat): its value at the spec's parameters, 5.06326e-08, only starts the estimates
+// (Memory) and sets the projection's bounds (Gains rho_hat_min ... theta_hat_max); omega = 0: neglected (`neglect`): 0
+// in the model the law was designed on.
+// Not read by this law (nor used in its design): I_a, l_u, Y0, clearance.
 #pragma once
 
 #include <cmath>
@@ -489,6 +496,30 @@ template <typename Scalar>
 using ControllerMemory = Memory<Scalar>;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = true;  // step(p, c, y, memory, dt) advances them
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 5;
+namespace design_time {
+constexpr double M = 10.78;
+constexpr double I_r = 0.150573;
+constexpr double l_l = 0.13033;
+constexpr double K = 2.463e-07;
+constexpr double omega = 0;
+}  // namespace design_time
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    return p.M - Scalar(design_time::M) <= Scalar(1.078e-05) &&
+           Scalar(design_time::M) - p.M <= Scalar(1.078e-05) &&
+           p.I_r - Scalar(design_time::I_r) <= Scalar(1.50573e-07) &&
+           Scalar(design_time::I_r) - p.I_r <= Scalar(1.50573e-07) &&
+           p.l_l - Scalar(design_time::l_l) <= Scalar(1.3033e-07) &&
+           Scalar(design_time::l_l) - p.l_l <= Scalar(1.3033e-07) &&
+           p.K - Scalar(design_time::K) <= Scalar(2.463e-13) &&
+           Scalar(design_time::K) - p.K <= Scalar(2.463e-13) &&
+           p.omega == Scalar(0);
+}
 
 }  // namespace adaptive_xl
 }  // namespace amb_flywheel

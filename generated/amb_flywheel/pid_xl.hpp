@@ -2,6 +2,12 @@
 // 1f7cb2ab88a78ed391d4774041aa9638401ac8e7f36a85a057d778b18f794680).
 // Do not edit: change the spec and regenerate.
 // Controller `pid_xl` (method pid): biased PID, currents i0 +- i with i0 = 0.5 A.
+// Design-time constants: these values of Params fields were used when this law was generated, and the law does not read
+// the fields, so changing them at run time changes nothing in the law (design_matches(p) is false then); regenerate to
+// change them. M = 10.78, I_r = 0.150573, l_l = 0.13033, K = 2.463e-07, X0 = 0.0005: in the linearisation d2y/dt2 = k_x
+// y + k_i i (k_x = 405.061, k_i = 0.405061) that kp, ki and kd were placed on; omega = 0: neglected (`neglect`): 0 in
+// the model the gains were placed on.
+// Not read by this law (nor used in its design): I_a, l_u, Y0, clearance.
 #pragma once
 
 #include <cmath>
@@ -444,6 +450,33 @@ template <typename Scalar>
 using ControllerMemory = Memory<Scalar>;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = true;  // step(p, c, y, memory, dt) advances them
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 6;
+namespace design_time {
+constexpr double M = 10.78;
+constexpr double I_r = 0.150573;
+constexpr double l_l = 0.13033;
+constexpr double K = 2.463e-07;
+constexpr double X0 = 0.0005;
+constexpr double omega = 0;
+}  // namespace design_time
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    return p.M - Scalar(design_time::M) <= Scalar(1.078e-05) &&
+           Scalar(design_time::M) - p.M <= Scalar(1.078e-05) &&
+           p.I_r - Scalar(design_time::I_r) <= Scalar(1.50573e-07) &&
+           Scalar(design_time::I_r) - p.I_r <= Scalar(1.50573e-07) &&
+           p.l_l - Scalar(design_time::l_l) <= Scalar(1.3033e-07) &&
+           Scalar(design_time::l_l) - p.l_l <= Scalar(1.3033e-07) &&
+           p.K - Scalar(design_time::K) <= Scalar(2.463e-13) &&
+           Scalar(design_time::K) - p.K <= Scalar(2.463e-13) &&
+           p.X0 - Scalar(design_time::X0) <= Scalar(5e-10) &&
+           Scalar(design_time::X0) - p.X0 <= Scalar(5e-10) &&
+           p.omega == Scalar(0);
+}
 
 }  // namespace pid_xl
 }  // namespace amb_flywheel

@@ -2,6 +2,7 @@
 // 1c93109d29a9e9c16ff669b5ce823f7f8d06f3d30de0d810ba42f9fc5dc4a98a).
 // Do not edit: change the spec and regenerate.
 // Controller `fl_track` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)).
+// Not read by this law (nor used in its design): s0.
 #pragma once
 
 #include <cmath>
@@ -334,6 +335,16 @@ template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kTracks = true;  // evaluate(p, c, x, r, ...) follows a Reference
 constexpr bool kHasStates = false;  // step() is control()
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 0;
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    static_cast<void>(p);
+    return true;
+}
 
 }  // namespace fl_track
 }  // namespace amb_liftoff3

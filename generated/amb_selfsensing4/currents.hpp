@@ -2,6 +2,7 @@
 // d23462f5c4641a83a9d5168427cfb4268fe51eb77ffefba5551cda0a23e4e764).
 // Do not edit: change the spec and regenerate.
 // Controller `currents` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)).
+// Not read by this law (nor used in its design): m.
 #pragma once
 
 #include <cmath>
@@ -230,6 +231,16 @@ template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = false;  // step() is control()
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 0;
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    static_cast<void>(p);
+    return true;
+}
 
 }  // namespace currents
 }  // namespace amb_selfsensing4

@@ -3,6 +3,10 @@
 // Do not edit: change the spec and regenerate.
 // Controller `backstepping` (method output_feedback_backstepping): output feedback by backstepping with a linear loop
 // per force and minimum-power switching currents.
+// Design-time constants: these values of Params fields were used when this law was generated, and the law does not read
+// the fields, so changing them at run time changes nothing in the law (design_matches(p) is false then); regenerate to
+// change them. M = 10.78: in the rotor's B (dx/dt = A x + B F), and so in the Lyapunov matrix P of the closed linear
+// loops (20).
 #pragma once
 
 #include <cmath>
@@ -506,6 +510,19 @@ template <typename Scalar>
 using ControllerMemory = Memory<Scalar>;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = true;  // step(p, c, y, memory, dt) advances them
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 1;
+namespace design_time {
+constexpr double M = 10.78;
+}  // namespace design_time
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    return p.M - Scalar(design_time::M) <= Scalar(1.078e-05) &&
+           Scalar(design_time::M) - p.M <= Scalar(1.078e-05);
+}
 
 }  // namespace backstepping
 }  // namespace amb_voltage1

@@ -3,6 +3,11 @@
 // Do not edit: change the spec and regenerate.
 // Controller `backstepping` (method output_feedback_backstepping): output feedback by backstepping with a linear loop
 // per force and minimum-power switching currents.
+// Design-time constants: these values of Params fields were used when this law was generated, and the law does not read
+// the fields, so changing them at run time changes nothing in the law (design_matches(p) is false then); regenerate to
+// change them. m = 10.78, J_r = 0.150573: in the rotor's B (dx/dt = A x + B F), and so in the Lyapunov matrix P of the
+// closed linear loops (20); J_a = 0.0275912, omega = 0: in the rotor's A (dx/dt = A x + B F), and so in the Lyapunov
+// matrix P of the closed linear loops (20).
 #pragma once
 
 #include <cmath>
@@ -1498,6 +1503,27 @@ template <typename Scalar>
 using ControllerMemory = Memory<Scalar>;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = true;  // step(p, c, y, memory, dt) advances them
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 4;
+namespace design_time {
+constexpr double m = 10.78;
+constexpr double J_r = 0.150573;
+constexpr double J_a = 0.0275912;
+constexpr double omega = 0;
+}  // namespace design_time
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    return p.m - Scalar(design_time::m) <= Scalar(1.078e-05) &&
+           Scalar(design_time::m) - p.m <= Scalar(1.078e-05) &&
+           p.J_r - Scalar(design_time::J_r) <= Scalar(1.50573e-07) &&
+           Scalar(design_time::J_r) - p.J_r <= Scalar(1.50573e-07) &&
+           p.J_a - Scalar(design_time::J_a) <= Scalar(2.75912e-08) &&
+           Scalar(design_time::J_a) - p.J_a <= Scalar(2.75912e-08) &&
+           p.omega == Scalar(0);
+}
 
 }  // namespace backstepping
 }  // namespace amb_voltage4

@@ -353,6 +353,16 @@ template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = false;  // step() is control()
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 0;
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    static_cast<void>(p);
+    return true;
+}
 
 }  // namespace computed_torque
 }  // namespace planar_arm3
