@@ -12,6 +12,7 @@
 #include "amb_voltage4/backstepping.hpp"
 #include "amb_voltage4/backstepping_spinning.hpp"
 #include "amb_flux3/fl.hpp"
+#include "emit/cpp_emitter.hpp"
 #include "support.hpp"
 #include "synthesis/law.hpp"
 
@@ -199,6 +200,44 @@ TEST(DesignTime, PlacedGainsAndEstimatesAreDesignTimeGivenGainsAreNot) {
     const Compiled& flux = compiled("amb_flux3.toml");
     EXPECT_TRUE(law_named(flux, "fl").design_time.empty());
     EXPECT_EQ(parameters_not_read(flux.model, law_named(flux, "fl")), std::vector<std::string>{"s0"});
+}
+
+// The header's first comment and derivation.md say what the law does not follow.
+TEST(DesignTime, HeaderAndReportListThem) {
+    const Compiled& voltage = compiled("amb_voltage4.toml");
+    const std::string header = controller_header(voltage.model, law_named(voltage, "backstepping"));
+    const std::string top = header.substr(0, header.find("#pragma once"));
+    EXPECT_NE(top.find("// Design-time constants: these values of Params fields were used when this law was generated"),
+              std::string::npos)
+        << top;
+    EXPECT_NE(top.find("m = 10.78, J_r = 0.150573: in the rotor's B"), std::string::npos) << top;
+    EXPECT_NE(top.find("J_a = 0.0275912, omega = 0: in the rotor's A"), std::string::npos) << top;
+    EXPECT_EQ(top.find("Not read by this law"), std::string::npos) << top;
+    const std::vector<std::string> files_of = [&] {
+        std::vector<std::string> texts;
+        for (const auto& [path, text] : generated_files(compiled("amb_flywheel.toml"))) texts.push_back(path + "\n" + text);
+        return texts;
+    }();
+    int found = 0;
+    for (const std::string& file : files_of) {
+        if (file.rfind("amb_flywheel/pid_xu.hpp\n", 0) == 0) {
+            EXPECT_NE(file.find("// Not read by this law (nor used in its design): I_a, l_l, Y0, clearance."), std::string::npos);
+            EXPECT_NE(file.find("constexpr int kDesignTimeParameters = 6;"), std::string::npos);
+            ++found;
+        }
+        if (file.rfind("amb_flywheel/derivation.md\n", 0) == 0) {
+            EXPECT_NE(file.find("**Design-time constants.**"), std::string::npos);
+            EXPECT_NE(file.find("omega = 0: neglected (`neglect`): 0 in the model the gains were placed on"), std::string::npos);
+            EXPECT_NE(file.find("Not read by this law (nor used in its design): $I_{a}$, $l_{l}$, $Y_{0}$"), std::string::npos);
+            ++found;
+        }
+    }
+    EXPECT_EQ(found, 2);
+    // A law that reads every field it depends on says nothing of the kind.
+    const Compiled& flux = compiled("amb_flux3.toml");
+    const std::string fl = controller_header(flux.model, law_named(flux, "fl"));
+    EXPECT_EQ(fl.find("Design-time constants"), std::string::npos);
+    EXPECT_NE(fl.find("// Not read by this law (nor used in its design): s0."), std::string::npos);
 }
 
 // The generated check: the defaults match the design of `backstepping`, not
