@@ -3,6 +3,7 @@
 // Controller `fl_sign_band` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)).
 // WARNING: [[controller]] `fl_sign_band` (io_linearization): outputs y: the operating point x1 = 0, x2 = 0, x3 = 0; u =
 // 0 is inside the singular band |x3| <= 1e-06: the law runs its band law there, not the linearizing law.
+// Not read by this law (nor used in its design): s0.
 #pragma once
 
 #include <cmath>
@@ -243,6 +244,16 @@ template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = false;  // step() is control()
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 0;
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    static_cast<void>(p);
+    return true;
+}
 
 }  // namespace fl_sign_band
 }  // namespace amb_flux3

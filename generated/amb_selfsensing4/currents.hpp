@@ -8,6 +8,7 @@
 // eigenvalues are 0, 0; the eigenvalue 0 has algebraic multiplicity 2 but only 1 eigenvector (a chain of 2 integrators,
 // a double integrator). Holding these outputs at their set point lets the internal states drift: i/o linearization of
 // these outputs does not stabilise the plant; driven by the disturbance fe.
+// Not read by this law (nor used in its design): m.
 #pragma once
 
 #include <cmath>
@@ -236,6 +237,16 @@ template <typename Scalar>
 using ControllerMemory = Memory;
 constexpr bool kTracks = false;
 constexpr bool kHasStates = false;  // step() is control()
+// The Params fields this law was designed with and does not read (the comment at the top):
+// design_matches(p) is false when p holds another value of one of them (beyond 1e-6 of it).
+// Check it where the parameters are set, not per call; it is constexpr, so constant
+// parameters can be held to the design by static_assert(design_matches(p)).
+constexpr int kDesignTimeParameters = 0;
+template <typename Scalar>
+constexpr bool design_matches(const Params<Scalar>& p) noexcept {
+    static_cast<void>(p);
+    return true;
+}
 
 }  // namespace currents
 }  // namespace amb_selfsensing4
