@@ -16,9 +16,9 @@ ctrlgen_add_controller(liftoff4_controllers ${PROJECT_SOURCE_DIR}/specs/amb_lift
 ctrlgen_add_controller(two_link_arm_controllers ${PROJECT_SOURCE_DIR}/specs/two_link_arm.toml)
 ctrlgen_add_controller(levitated_ball_controllers ${PROJECT_SOURCE_DIR}/specs/levitated_ball.toml)
 
-# ctrlgen_test(NAME SOURCES... [LIBS libs...])
+# ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
-  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "LIBS" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE ctrlgen_core GTest::gtest_main ${ARG_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -28,7 +28,11 @@ function(ctrlgen_test name)
     CTRLGEN_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
     CTRLGEN_CXX="${CMAKE_CXX_COMPILER}")
   add_dependencies(${name} ctrlgen)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  if(ARG_LABEL)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600 LABELS ${ARG_LABEL})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  endif()
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
@@ -58,6 +62,10 @@ target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 
 # The examples beyond bearings: the two-link arm and the levitated ball.
 ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levitated_ball_controllers)
+
+# The textbook corpus (tests/textbook/): published answers and closed loops.
+# Label `textbook`: ctest -L textbook.
+ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
