@@ -69,7 +69,8 @@ using Complex = std::complex<double>;
 struct Plant {
     const char* spec;                        // file in tests/textbook
     const char* source;                      // the book or paper (the spec's header has the section)
-    std::vector<int> relative_degrees;       // of the spec's outputs, in order
+    std::vector<std::string> outputs;        // the controller's outputs (its `outputs` key); empty: all the spec's
+    std::vector<int> relative_degrees;       // of those outputs, in order
     std::vector<std::string> singular_set;   // factors whose zero sets make up the singular set
     Verdict verdict;
     std::vector<Complex> eigenvalues;        // of the zero dynamics at the operating point
@@ -81,40 +82,40 @@ struct Plant {
 // spec's header from its own equations and parameters.
 const std::vector<Plant>& plants() {
     static const std::vector<Plant> table = {
-        {"khalil_normal_form.toml", "Khalil 13.2", {2}, {}, Verdict::stable, {-1.0}, {}, ""},
-        {"van_der_pol.toml", "Khalil 1.2.4, 13.2", {2}, {}, Verdict::none, {}, {}, "x1"},
-        {"van_der_pol_singular.toml", "Khalil 13.2", {1}, {"x2"}, Verdict::singular, {}, {}, ""},
-        {"isidori_normal_form.toml", "Isidori 4.1", {2}, {}, Verdict::stable, {-1.0}, {}, ""},
-        {"boost_current.toml", "Ortega et al. 1998", {1}, {"v"}, Verdict::stable, {-2.0 / (30.0 * 1e-4)},
+        {"khalil_normal_form.toml", "Khalil 13.2", {}, {2}, {}, Verdict::stable, {-1.0}, {}, ""},
+        {"van_der_pol.toml", "Khalil 1.2.4, 13.2", {}, {2}, {}, Verdict::none, {}, {}, "x1"},
+        {"van_der_pol_singular.toml", "Khalil 13.2", {}, {1}, {"x2"}, Verdict::singular, {}, {}, ""},
+        {"isidori_normal_form.toml", "Isidori 4.1", {}, {2}, {}, Verdict::stable, {-1.0}, {}, ""},
+        {"boost_current.toml", "Ortega et al. 1998", {"y_i"}, {1}, {"v"}, Verdict::stable, {-2.0 / (30.0 * 1e-4)},
          {{"i", 2.0}, {"v", 30.0}, {"u", 0.5}}, ""},
-        {"boost_voltage.toml", "Ortega et al. 1998", {1}, {"i"}, Verdict::unstable, {30.0 * 225.0 / (0.01 * 900.0)},
+        {"boost_voltage.toml", "Ortega et al. 1998", {}, {1}, {"i"}, Verdict::unstable, {30.0 * 225.0 / (0.01 * 900.0)},
          {{"i", 2.0}, {"v", 30.0}, {"u", 0.5}}, ""},
-        {"boost_energy.toml", "Sira-Ramirez 2006", {2}, {"v", "i + E*R*C/(2*L)"}, Verdict::none, {},
+        {"boost_energy.toml", "Sira-Ramirez 2006", {}, {2}, {"v", "i + E*R*C/(2*L)"}, Verdict::none, {},
          {{"i", 2.0}, {"v", 30.0}, {"u", 0.5}}, "L*i^2/2 + C*v^2/2"},
-        {"buck.toml", "Sira-Ramirez 2006", {2}, {}, Verdict::none, {}, {{"i", 1.2}, {"v", 12.0}, {"u", 0.5}}, "v"},
-        {"van_de_vusse.toml", "Doyle et al. 1995", {1}, {"CB"}, Verdict::stable, {-1.756820922315768},
+        {"buck.toml", "Sira-Ramirez 2006", {}, {2}, {}, Verdict::none, {}, {{"i", 1.2}, {"v", 12.0}, {"u", 0.5}}, "v"},
+        {"van_de_vusse.toml", "Doyle et al. 1995", {}, {1}, {"CB"}, Verdict::stable, {-1.756820922315768},
          {{"CA", 5.536218600054317}, {"CB", 1.2}, {"u", 2.177929583371054}}, ""},
-        {"van_de_vusse_nmp.toml", "Doyle et al. 1995", {1}, {"CB"}, Verdict::unstable, {2.8177104930208077},
+        {"van_de_vusse_nmp.toml", "Doyle et al. 1995", {}, {1}, {"CB"}, Verdict::unstable, {2.8177104930208077},
          {{"CA", 2.9998940882601395}, {"CB", 1.117}, {"u", 0.5713921876008202}}, ""},
-        {"chemostat.toml", "Bastin & Dochain 1990", {1}, {"X"}, Verdict::stable, {-1.0 / 3.0},
+        {"chemostat.toml", "Bastin & Dochain 1990", {}, {1}, {"X"}, Verdict::stable, {-1.0 / 3.0},
          {{"X", 4.0}, {"S", 2.0}, {"D", 1.0 / 3.0}}, ""},
-        {"spacecraft_mrp.toml", "Schaub & Junkins 2003", {2, 2, 2}, {}, Verdict::none, {}, {}, ""},
-        {"rigid_body_two_torques.toml", "Byrnes & Isidori 1991", {1, 2}, {"w1"}, Verdict::singular, {}, {}, ""},
-        {"duffing.toml", "Khalil 1.2.3", {2}, {}, Verdict::none, {}, {}, "x1"},
-        {"moore_greitzer.toml", "Krstic et al. 1995", {2}, {}, Verdict::none, {}, {}, "Phi"},
-        {"ship_heading.toml", "Fossen 2011, 7.1", {2}, {}, Verdict::none, {}, {{"psi", 0.5}}, "psi"},
-        {"lorenz.toml", "Lorenz 1963", {2}, {}, Verdict::stable, {-8.0 / 3.0}, {}, ""},
-        {"lorenz_singular.toml", "Lorenz 1963", {2}, {"x1"}, Verdict::singular, {}, {}, "x3 - x1^2/(2*sigma)"},
-        {"tunnel_diode.toml", "Khalil 1.2.2, Ex. 2.1", {2}, {}, Verdict::none, {},
+        {"spacecraft_mrp.toml", "Schaub & Junkins 2003", {}, {2, 2, 2}, {}, Verdict::none, {}, {}, ""},
+        {"rigid_body_two_torques.toml", "Byrnes & Isidori 1991", {}, {1, 2}, {"w1"}, Verdict::singular, {}, {}, ""},
+        {"duffing.toml", "Khalil 1.2.3", {}, {2}, {}, Verdict::none, {}, {}, "x1"},
+        {"moore_greitzer.toml", "Krstic et al. 1995", {}, {2}, {}, Verdict::none, {}, {}, "Phi"},
+        {"ship_heading.toml", "Fossen 2011, 7.1", {}, {2}, {}, Verdict::none, {}, {{"psi", 0.5}}, "psi"},
+        {"lorenz.toml", "Lorenz 1963", {}, {2}, {}, Verdict::stable, {-8.0 / 3.0}, {}, ""},
+        {"lorenz_singular.toml", "Lorenz 1963", {}, {2}, {"x1"}, Verdict::singular, {}, {}, "x3 - x1^2/(2*sigma)"},
+        {"tunnel_diode.toml", "Khalil 1.2.2, Ex. 2.1", {}, {2}, {}, Verdict::none, {},
          {{"x1", 0.285}, {"x2", 0.6110966504688746}, {"u", 1.2016449757033119}}, "x1"},
-        {"two_mass_benchmark.toml", "Wie & Bernstein 1992", {4}, {}, Verdict::none, {}, {}, "x2"},
-        {"slotine_li_internal.toml", "Slotine & Li 6.1.3", {1}, {}, Verdict::marginal, {0.0}, {}, ""},
-        {"tora.toml", "Bupp et al. 1998", {2}, {"cos(x3)"}, Verdict::unstable, {0.0, 0.0}, {}, ""},
-        {"tora_rotor.toml", "Bupp et al. 1998", {2}, {}, Verdict::marginal, {{0.0, 1.0}, {0.0, -1.0}}, {}, ""},
-        {"tora_flat.toml", "Jankovic et al. 1996", {4}, {"cos(x3)"}, Verdict::none, {}, {}, "x1 + eps*sin(x3)"},
-        {"acrobot.toml", "Spong 1995", {2}, {}, Verdict::unstable, {2.7114272919423588, -2.7114272919423588},
+        {"two_mass_benchmark.toml", "Wie & Bernstein 1992", {}, {4}, {}, Verdict::none, {}, {}, "x2"},
+        {"slotine_li_internal.toml", "Slotine & Li 6.1.3", {}, {1}, {}, Verdict::marginal, {0.0}, {}, ""},
+        {"tora.toml", "Bupp et al. 1998", {}, {2}, {"cos(x3)"}, Verdict::unstable, {0.0, 0.0}, {}, ""},
+        {"tora_rotor.toml", "Bupp et al. 1998", {}, {2}, {}, Verdict::marginal, {{0.0, 1.0}, {0.0, -1.0}}, {}, ""},
+        {"tora_flat.toml", "Jankovic et al. 1996", {}, {4}, {"cos(x3)"}, Verdict::none, {}, {}, "x1 + eps*sin(x3)"},
+        {"acrobot.toml", "Spong 1995", {}, {2}, {}, Verdict::unstable, {2.7114272919423588, -2.7114272919423588},
          {{"q1", 3.14159265358979323846 / 2}}, ""},
-        {"polar_arm.toml", "Craig 2005, ch. 6", {2, 2}, {}, Verdict::none, {}, {{"theta", 0.3}, {"d", 0.5}, {"tau1", 1.1 * 9.81 * std::cos(0.3)}, {"f2", 9.81 * std::sin(0.3)}}, ""},
+        {"polar_arm.toml", "Craig 2005, ch. 6", {}, {2, 2}, {}, Verdict::none, {}, {{"theta", 0.3}, {"d", 0.5}, {"tau1", 1.1 * 9.81 * std::cos(0.3)}, {"f2", 9.81 * std::sin(0.3)}}, ""},
     };
     return table;
 }
@@ -143,6 +144,18 @@ Analyses& analyses_of(const std::string& spec) {
     if (!slot) slot = std::make_unique<Analyses>(model_of(spec));
     return *slot;
 }
+
+// The controller's outputs as indices into model.outputs (empty: all).
+std::vector<size_t> output_indices(const Model& m, const Plant& p) {
+    std::vector<size_t> indices;
+    for (const std::string& name : p.outputs)
+        for (size_t i = 0; i < m.outputs.size(); ++i)
+            if (m.outputs[i].name == name) indices.push_back(i);
+    if (indices.size() != p.outputs.size()) throw std::logic_error(std::string(p.spec) + ": an unknown output in the table");
+    return indices;
+}
+
+const Derivation& derivation_of(const Plant& p) { return analyses_of(p.spec).derivation(output_indices(model_of(p.spec), p)); }
 
 // Parameters, and the operating point's states and inputs (0 where the table
 // names none), disturbances 0.
@@ -304,7 +317,7 @@ TEST_P(TextbookPlant, RelativeDegreesAndSingularSet) {
     const Plant& p = GetParam();
     SCOPED_TRACE(std::string(p.spec) + " (" + p.source + ")");
     const Model& m = model_of(p.spec);
-    const Derivation& d = analyses_of(p.spec).derivation();
+    const Derivation& d = derivation_of(p);
     ASSERT_EQ(d.outputs.size(), p.relative_degrees.size());
     for (size_t i = 0; i < d.outputs.size(); ++i) {
         ASSERT_TRUE(d.outputs[i].relative_degree.has_value()) << d.outputs[i].diagnostic;
@@ -337,10 +350,13 @@ struct Linearization {
     Eigen::MatrixXd A, B, C;
 };
 
-Linearization linearised(const Model& m, const lst& at) {
+Linearization linearised(const Model& m, const std::vector<size_t>& outputs, const lst& at) {
     const Eigen::Index n = static_cast<Eigen::Index>(m.states.size());
+    std::vector<size_t> rows = outputs;
+    if (rows.empty())
+        for (size_t i = 0; i < m.outputs.size(); ++i) rows.push_back(i);
     Linearization l{Eigen::MatrixXd(n, n), Eigen::MatrixXd(n, static_cast<Eigen::Index>(m.inputs.size())),
-                    Eigen::MatrixXd(static_cast<Eigen::Index>(m.outputs.size()), n)};
+                    Eigen::MatrixXd(static_cast<Eigen::Index>(rows.size()), n)};
     auto d = [&](const ex& e, const Variable& v) { return value_at(derivative(e, v.symbol), at); };
     for (Eigen::Index i = 0; i < n; ++i) {
         const ex& rate = m.states[static_cast<size_t>(i)].rate;
@@ -348,7 +364,7 @@ Linearization linearised(const Model& m, const lst& at) {
         for (Eigen::Index j = 0; j < l.B.cols(); ++j) l.B(i, j) = d(rate, m.inputs[static_cast<size_t>(j)]);
     }
     for (Eigen::Index i = 0; i < l.C.rows(); ++i)
-        for (Eigen::Index j = 0; j < n; ++j) l.C(i, j) = d(m.outputs[static_cast<size_t>(i)].expr, m.states[static_cast<size_t>(j)]);
+        for (Eigen::Index j = 0; j < n; ++j) l.C(i, j) = d(m.outputs[rows[static_cast<size_t>(i)]].expr, m.states[static_cast<size_t>(j)]);
     return l;
 }
 
@@ -406,7 +422,7 @@ TEST_P(TextbookPlant, ExpectedZeroDynamicsAreThoseOfTheLinearisedPlant) {
     const Plant& p = GetParam();
     if (p.verdict == Verdict::singular) GTEST_SKIP() << "no relative degree at the operating point";
     const Model& m = model_of(p.spec);
-    const Linearization l = linearised(m, operating_point(m, p));
+    const Linearization l = linearised(m, output_indices(m, p), operating_point(m, p));
     const double placed = -10 * largest_magnitude(p.eigenvalues);
     EXPECT_TRUE(same_eigenvalues(transmission_zeros(l, p.relative_degrees, placed), p.eigenvalues, 1e-6));
 }
@@ -418,7 +434,7 @@ TEST_P(TextbookPlant, ZeroDynamicsVerdictAtTheOperatingPoint) {
     if (p.verdict == Verdict::singular) GTEST_SKIP() << "the operating point is singular: refused, no verdict";
     SCOPED_TRACE(std::string(p.spec) + " (" + p.source + ")");
     const Model& m = model_of(p.spec);
-    const ZeroDynamicsFound found = zero_dynamics_found(m, analyses_of(p.spec).derivation());
+    const ZeroDynamicsFound found = zero_dynamics_found(m, derivation_of(p));
     EXPECT_EQ(name_of(found.verdict), std::string(name_of(p.verdict))) << found.text;
     if (p.verdict != Verdict::none) EXPECT_TRUE(same_eigenvalues(found.eigenvalues, p.eigenvalues, 1e-4)) << found.text;
 }
