@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <random>
@@ -287,6 +288,17 @@ TEST(Textbook, TheCorpusHasItsPlants) {
     }
     EXPECT_GE(generated, 15);
     EXPECT_GE(refused, 5);
+}
+
+TEST(Textbook, EverySpecOfTheFolderIsInTheTable) {
+    std::vector<std::string> missing;
+    for (const auto& entry : std::filesystem::directory_iterator(textbook("")))
+        if (entry.path().extension() == ".toml") {
+            bool listed = false;
+            for (const Plant& p : plants()) listed = listed || entry.path().filename() == p.spec;
+            if (!listed) missing.push_back(entry.path().filename().string());
+        }
+    EXPECT_TRUE(missing.empty()) << ::testing::PrintToString(missing);
 }
 
 // One test per plant (ctest lists them by the spec's name).
@@ -765,4 +777,29 @@ TEST_P(TextbookPlant, GeneratedWithoutWarningWhenItShouldBe) {
     const test::RunResult run = test::run_ctrlgen({"generate", textbook(p.spec), "-o", out.path()});
     EXPECT_EQ(run.exit_code, 0) << run.err;
     EXPECT_EQ(run.err, "");
+}
+
+namespace {
+
+// Everything one `ctrlgen generate` run gives: exit code, stderr and every
+// file written, by path.
+std::string generate_bytes(const std::string& spec) {
+    const test::ScratchDir out;
+    const test::RunResult run = test::run_ctrlgen({"generate", textbook(spec), "-o", out.path()});
+    std::map<std::string, std::string> files;
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(out.path()))
+        if (entry.is_regular_file()) files[entry.path().string().substr(out.path().size())] = test::file_bytes(entry.path().string());
+    std::string all = std::to_string(run.exit_code) + "\n" + run.err;
+    for (const auto& [path, bytes] : files) all += "\n--- " + path + "\n" + bytes;
+    return all;
+}
+
+}  // namespace
+
+TEST_P(TextbookPlant, SameBytesFromEveryRun) {
+    // Issue 21 item 7: one output per spec, run after run (the processes
+    // differ in their address layout, so GiNaC's term order can differ).
+    const Plant& p = GetParam();
+    const std::string first = generate_bytes(p.spec);
+    for (int k = 1; k < 5; ++k) EXPECT_EQ(generate_bytes(p.spec), first) << "run " << k + 1 << " differs from run 1";
 }
