@@ -677,6 +677,13 @@ TEST_P(TextbookClosedLoop, GeneratedLawConverges) {
     std::vector<double> x_op;
     const lst at = operating_point(m, p);
     for (const State& s : m.states) x_op.push_back(value_at(s.symbol, at));
+    if (!run.reference || std::string(run.spec) == "boost_energy.toml") {
+        // At rest at the operating point the law asks for the operating point's inputs.
+        const LawAt rest = law_at(m, *law, run, x_op, 0);
+        for (size_t j = 0; j < m.inputs.size(); ++j)
+            EXPECT_NEAR(rest.u[j], value_at(m.inputs[j].symbol, at), 1e-9 * std::max(1.0, std::abs(value_at(m.inputs[j].symbol, at))))
+                << m.inputs[j].name << " at the operating point";
+    }
     const Outcome continuous = closed_loop(m, *law, run, x_op, 0);
     EXPECT_TRUE(continuous.finite);
     EXPECT_TRUE(continuous.regular) << "left the regular mode";
