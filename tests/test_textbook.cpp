@@ -104,7 +104,7 @@ const std::vector<Plant>& plants() {
         {"rigid_body_two_torques.toml", "Byrnes & Isidori 1991", {}, {1, 2}, {"w1"}, Verdict::singular, {}, {}, ""},
         {"duffing.toml", "Khalil 1.2.3", {}, {2}, {}, Verdict::none, {}, {}, "x1"},
         {"moore_greitzer.toml", "Krstic et al. 1995", {}, {2}, {}, Verdict::none, {}, {}, "Phi"},
-        {"ship_heading.toml", "Fossen 2011, 7.1", {}, {2}, {}, Verdict::none, {}, {{"psi", 0.5}}, "psi"},
+        {"ship_heading.toml", "Fossen 2011, ch. 7", {}, {2}, {}, Verdict::none, {}, {{"psi", 0.5}}, "psi"},
         {"lorenz.toml", "Lorenz 1963", {}, {2}, {}, Verdict::stable, {-8.0 / 3.0}, {}, ""},
         {"lorenz_singular.toml", "Lorenz 1963", {}, {2}, {"x1"}, Verdict::singular, {}, {}, "x3 - x1^2/(2*sigma)"},
         {"tunnel_diode.toml", "Khalil 1.2.2, Ex. 2.1", {}, {2}, {}, Verdict::none, {},
@@ -120,7 +120,9 @@ const std::vector<Plant>& plants() {
         {"tora_flat.toml", "Jankovic et al. 1996", {}, {4}, {"cos(x3)"}, Verdict::none, {}, {}, "x1 + eps*sin(x3)"},
         {"acrobot.toml", "Spong 1995", {}, {2}, {}, Verdict::unstable, {2.7114272919423588, -2.7114272919423588},
          {{"q1", 3.14159265358979323846 / 2}}, ""},
-        {"polar_arm.toml", "Craig 2005, ch. 6", {}, {2, 2}, {}, Verdict::none, {}, {{"theta", 0.3}, {"d", 0.5}, {"tau1", 1.1 * 9.81 * std::cos(0.3)}, {"f2", 9.81 * std::sin(0.3)}}, ""},
+        // At rest the arm holds gravity: tau1 = (m1 l1 + m2 d) g cos(theta), f2 = m2 g sin(theta).
+        {"polar_arm.toml", "Craig 2005, ch. 6", {}, {2, 2}, {}, Verdict::none, {},
+         {{"theta", 0.3}, {"d", 0.5}, {"tau1", 1.1 * 9.81 * std::cos(0.3)}, {"f2", 9.81 * std::sin(0.3)}}, ""},
     };
     return table;
 }
@@ -141,8 +143,8 @@ const Model& model_of(const std::string& spec) {
     return it->second;
 }
 
-// The analyses of the spec's model (all its outputs), without synthesis: a
-// spec whose law the guard refuses still has its plant analysed.
+// The analyses of the spec's model, without synthesis: a spec whose law the
+// guard refuses still has its plant analysed.
 Analyses& analyses_of(const std::string& spec) {
     static std::map<std::string, std::unique_ptr<Analyses>> cache;
     auto& slot = cache[spec];
@@ -243,7 +245,8 @@ ZeroDynamicsFound zero_dynamics_found(const Model& m, const Derivation& d) {
 
 // ---- relative degrees and singular sets -----------------------------------
 
-// Random points around the operating point, the model defined there.
+// Random states around the operating point (each state within max(1, |x_op|)
+// of it); where an expression is undefined there, same_zero_set skips it.
 std::vector<lst> sample_points(const Model& m, const Plant& p, int count) {
     std::mt19937 rng(2112);
     std::uniform_real_distribution<double> unit(-1, 1);
