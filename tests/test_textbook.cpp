@@ -16,8 +16,12 @@
 //     spec's own rate (RK4), evaluated by GiNaC continuously and sampled and
 //     held, from a state near the operating point: it converges to the set
 //     point (or follows the reference) and stays in its regular mode;
+//   - at the operating point, a regulating law asks for its inputs;
 //   - (TextbookGuard) the refusals of `ctrlgen generate`: exit 1 at the
-//     controller's FILE:LINE with the reason, and the marginal ones warned.
+//     controller's FILE:LINE with the reason; (TextbookWarning) the marginal
+//     ones generated with a warning; the others generated silently;
+//   - one output per spec in 5 runs of `ctrlgen generate`.
+// Which of these fail today, and why, is in tests/textbook/README.md.
 #include "analysis/analyses.hpp"
 #include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
