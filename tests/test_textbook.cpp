@@ -202,29 +202,18 @@ struct ZeroDynamicsFound {
     std::string text;  // what the analysis says
 };
 
-Complex parse_complex(const std::string& s) {
-    // complex_text() of normal_form.cpp: "a" or "a+bi" / "a-bi".
-    const size_t i = s.find('i');
-    if (i == std::string::npos) return {std::stod(s), 0.0};
-    const size_t split = s.find_first_of("+-", 1);
-    return {std::stod(s.substr(0, split)), std::stod(s.substr(split, i - split))};
-}
-
-// The one place the test reads the analysis' zero-dynamics verdict. Today
-// NormalForm has `stable`, the eigenvalues as strings and a `stability` text
-// (linearised at eta = 0); retarget this when the verdict enum and the
-// equilibrium's eigenvalues land.
-ZeroDynamicsFound zero_dynamics_found(const Model& m, const Derivation& d) {
+ZeroDynamicsFound zero_dynamics_found(const Model&, const Derivation& d) {
     ZeroDynamicsFound found;
-    const NormalForm& nf = d.normal_form;
-    found.text = nf.stability.empty() ? nf.diagnostic : nf.stability;
-    for (const std::string& e : nf.eigenvalues) found.eigenvalues.push_back(parse_complex(e));
-    if (!nf.available) return found;
-    auto starts = [&](const char* prefix) { return nf.stability.rfind(prefix, 0) == 0; };
-    if (nf.linear_part == m.states.size()) found.verdict = Verdict::none;
-    else if (starts("locally exponentially stable")) found.verdict = Verdict::stable;
-    else if (starts("UNSTABLE")) found.verdict = Verdict::unstable;
-    else if (starts("marginal")) found.verdict = Verdict::marginal;
+    const ZeroDynamicsVerdict& v = d.zero_dynamics;
+    found.text = v.verdict;
+    found.eigenvalues = v.eigenvalues;
+    switch (v.kind) {
+        case ZeroDynamicsKind::none: found.verdict = Verdict::none; break;
+        case ZeroDynamicsKind::stable: found.verdict = Verdict::stable; break;
+        case ZeroDynamicsKind::unstable: found.verdict = Verdict::unstable; break;
+        case ZeroDynamicsKind::marginal: found.verdict = Verdict::marginal; break;
+        case ZeroDynamicsKind::undecided: found.verdict = v.on_singular_set() ? Verdict::singular : Verdict::undecided; break;
+    }
     return found;
 }
 
@@ -712,17 +701,17 @@ namespace {
 
 // ---- refusals ----------------------------------------------------------------
 
-struct Refusal {
+struct GuardCase {
     const char* spec;
     const char* reason;            // a word the message must have: "zero dynamics" or "singular"
     std::vector<double> numbers;   // the eigenvalues (real parts, moduli of the imaginary) it must show
     const char* factor;            // for a singular point: the factor it must name ("" otherwise)
 };
 
-void PrintTo(const Refusal& r, std::ostream* os) { *os << r.spec; }
+void PrintTo(const GuardCase& r, std::ostream* os) { *os << r.spec; }
 
-const std::vector<Refusal>& refusals() {
-    static const std::vector<Refusal> table = {
+const std::vector<GuardCase>& refusals() {
+    static const std::vector<GuardCase> table = {
         {"boost_voltage.toml", "zero dynamics", {750}, ""},
         {"van_de_vusse_nmp.toml", "zero dynamics", {2.8177}, ""},
         {"acrobot.toml", "zero dynamics", {2.7114}, ""},
@@ -759,13 +748,13 @@ std::string controller_location(const std::string& path) {
 
 // These fail until `generate` guards the zero dynamics and the operating
 // point (issue 21 item 2): today every one of them is generated silently.
-class TextbookGuard : public ::testing::TestWithParam<Refusal> {};
+class TextbookGuard : public ::testing::TestWithParam<GuardCase> {};
 
 INSTANTIATE_TEST_SUITE_P(Corpus, TextbookGuard, ::testing::ValuesIn(refusals()),
-                         [](const ::testing::TestParamInfo<Refusal>& info) { return test_name(info.param.spec); });
+                         [](const ::testing::TestParamInfo<GuardCase>& info) { return test_name(info.param.spec); });
 
 TEST_P(TextbookGuard, GenerateRefusesWithTheReason) {
-    const Refusal& r = GetParam();
+    const GuardCase& r = GetParam();
     const std::string path = textbook(r.spec);
     const test::ScratchDir out;
     const test::RunResult run = test::run_ctrlgen({"generate", path, "-o", out.path()});

@@ -19,6 +19,7 @@ using namespace GiNaC;
 namespace {
 
 constexpr int kStarts = 24;         // after the hint and the origin
+constexpr size_t kMaxOthers = 5;    // other equilibria judged beside the chosen one
 constexpr int kIterations = 80;
 constexpr int kHalvings = 40;
 constexpr double kTolerance = 1e-10;  // relative to the size of each equation's terms
@@ -111,7 +112,7 @@ bool within(const Eigen::VectorXd& F, const Eigen::VectorXd& tolerance) {
 // fell below 1e-13 of the start's: an equation x2 = 0 converges to x2 = 1e-30,
 // never to a tolerance relative to x2. A point running off beyond 1e15 (an
 // equilibrium "at infinity", x2 u = -1 with u -> 0) has none near it.
-std::optional<Eigen::VectorXd> solve_from(const EquilibriumEquations& eq, Eigen::VectorXd z) {
+std::optional<Eigen::VectorXd> solve_from(const EquilibriumEquations& eq, Eigen::VectorXd z, double smallest) {
     Eigen::VectorXd F, F_new;
     Eigen::MatrixXd J;
     if (!eq.residual(z, F)) return std::nullopt;
@@ -119,14 +120,16 @@ std::optional<Eigen::VectorXd> solve_from(const EquilibriumEquations& eq, Eigen:
     if (!eq.at(z, F, J)) return std::nullopt;
     const Eigen::VectorXd F0 = F;
     for (int iteration = 0; iteration < kIterations; ++iteration) {
-        if (within(F, tolerances(F0, J, z))) return z;
         // Rows equilibrated, so that equations in different units weigh alike.
         Eigen::VectorXd w = J.rowwise().norm();
         for (Eigen::Index i = 0; i < w.size(); ++i) w(i) = w(i) > 0 ? 1 / w(i) : 1;
         const Eigen::VectorXd step = (w.asDiagonal() * J).completeOrthogonalDecomposition().solve(-(w.asDiagonal() * F));
         if (!step.allFinite()) return std::nullopt;
         const double merit = (w.asDiagonal() * F).stableNorm();
-        if (merit <= 1e-13 * (w.asDiagonal() * F0).stableNorm()) return z;
+        // A small residual is not enough: at a multiple root (x2^3 = 0) it is
+        // 1e-12 while x2 is still 1e-4. The step must have stopped too.
+        const bool settled = step.cwiseAbs().maxCoeff() <= 1e-9 * std::max(z.cwiseAbs().maxCoeff(), smallest);
+        if (settled && (within(F, tolerances(F0, J, z)) || merit <= 1e-13 * (w.asDiagonal() * F0).stableNorm())) return z;
         double lambda = 1;
         bool improved = false;
         for (int h = 0; h < kHalvings && !improved; ++h, lambda /= 2) {
@@ -139,7 +142,7 @@ std::optional<Eigen::VectorXd> solve_from(const EquilibriumEquations& eq, Eigen:
         if (!improved || z.cwiseAbs().maxCoeff() > 1e15) return std::nullopt;
         if (!eq.at(z, F, J)) return std::nullopt;
     }
-    return within(F, tolerances(F0, J, z)) ? std::optional(z) : std::nullopt;
+    return std::nullopt;
 }
 
 // Entries below 1e-13 of the point's largest are rounding: 0, where the
@@ -207,9 +210,24 @@ std::vector<Start> starts(const Model& model) {
     return out;
 }
 
-bool same_point(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const double scale = std::max({1e-12, a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff()});
+// One equilibrium met twice: equal to 1e-6 of their size, or of the smallest
+// magnitude the starts take (the parameters' smallest decade), whichever is
+// larger; a search that stops at x3 = 1e-11 has found x3 = 0.
+bool same_point(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double smallest) {
+    const double scale = std::max({smallest, a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff()});
     return (a - b).cwiseAbs().maxCoeff() <= 1e-6 * scale;
+}
+
+// 10^(the parameters' smallest decade, at most 1e-6 .. 1e6; 1e-2 without parameters).
+double smallest_magnitude(const Model& model) {
+    double low = 0;
+    bool any = false;
+    for (const Parameter& p : model.parameters)
+        if (p.value != 0) {
+            low = any ? std::min(low, std::log10(std::fabs(p.value))) : std::log10(std::fabs(p.value));
+            any = true;
+        }
+    return std::pow(10.0, std::clamp(std::floor(any ? low : -2.0), -6.0, 6.0));
 }
 
 }  // namespace
@@ -224,35 +242,53 @@ Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs,
         e.diagnostic = std::string("the equilibrium equations cannot be evaluated numerically: ") + error.what();
         return e;
     }
-    std::vector<Eigen::VectorXd> found;
-    std::optional<Eigen::VectorXd> chosen;
     const std::vector<Start> all = starts(model);
-    for (size_t k = 0; k < all.size(); ++k) {
-        const auto solution = solve_from(*eq, all[k].z);
+    const auto point_of = [&](const Eigen::VectorXd& z, const std::string& how) {
+        Equilibrium p;
+        p.found = true;
+        p.how = how;
+        for (size_t i = 0; i < n; ++i) p.x.push_back(z(static_cast<Eigen::Index>(i)));
+        for (size_t j = 0; j < model.inputs.size(); ++j) p.u.push_back(z(static_cast<Eigen::Index>(n + j)));
+        return p;
+    };
+    const double smallest = smallest_magnitude(model);
+    size_t k = 0;
+    if (model.operating_point.given()) {
+        // The spec says where the plant runs: its equilibrium is the one.
+        if (const auto solution = solve_from(*eq, all[0].z, smallest)) {
+            Equilibrium hinted = point_of(rounded(snapped(*eq, *solution)), all[0].how);
+            hinted.distinct = 1;
+            return hinted;
+        }
+        k = 1;
+    }
+    // Otherwise every start: the equilibria the search meets, the origin's
+    // first, the others by their distance from the hint (or the origin).
+    std::vector<std::pair<Eigen::VectorXd, std::string>> found;
+    const auto distance = [&](const Eigen::VectorXd& p) { return (p - all.front().z).head(static_cast<Eigen::Index>(n)).norm(); };
+    for (; k < all.size(); ++k) {
+        const auto solution = solve_from(*eq, all[k].z, smallest);
         if (!solution) continue;
         const Eigen::VectorXd z = rounded(snapped(*eq, *solution));
         bool seen = false;
-        for (const Eigen::VectorXd& f : found) seen = seen || same_point(f, z);
-        if (!seen) found.push_back(z);
-        const bool preferred = k < all.size() - kStarts;  // the hint or the origin: the point the spec means
-        const auto distance = [&](const Eigen::VectorXd& p) { return (p - all.front().z).head(static_cast<Eigen::Index>(n)).norm(); };
-        // Nearer by more than rounding: of two equally near, the earlier start's, in every run.
-        if (preferred || !chosen || distance(z) < distance(*chosen) * (1 - 1e-9)) {
-            chosen = z;
-            e.how = all[k].how;
-        }
-        if (preferred) break;
+        for (const auto& f : found) seen = seen || same_point(f.first, z, smallest);
+        if (!seen) found.push_back({z, all[k].how});
     }
-    if (!chosen) {
+    if (found.empty()) {
         e.diagnostic = fmt::format("no equilibrium with the outputs at their set point was found inside the model's domain "
                                    "(a Gauss-Newton search from {} starts{}): give the states and inputs of one in [operating_point]",
                                    all.size(), model.operating_point.given() ? ", the spec's [operating_point] first" : "");
         return e;
     }
-    e.found = true;
+    // Nearer by more than rounding: of two equally near, the earlier start's, in every run.
+    std::stable_sort(found.begin(), found.end(), [&](const auto& a, const auto& b) {
+        const bool a_origin = a.second == "the origin", b_origin = b.second == "the origin";
+        if (a_origin != b_origin) return a_origin;
+        return distance(a.first) < distance(b.first) * (1 - 1e-9);
+    });
+    e = point_of(found.front().first, found.front().second);
     e.distinct = found.size();
-    for (size_t i = 0; i < n; ++i) e.x.push_back((*chosen)(static_cast<Eigen::Index>(i)));
-    for (size_t j = 0; j < model.inputs.size(); ++j) e.u.push_back((*chosen)(static_cast<Eigen::Index>(n + j)));
+    for (size_t i = 1; i < found.size() && i < kMaxOthers + 1; ++i) e.others.push_back(point_of(found[i].first, found[i].second));
     return e;
 }
 

@@ -30,6 +30,9 @@ struct Equilibrium {
     std::vector<double> u;          // per input
     std::string how;                // where the search that found it started
     size_t distinct = 0;            // distinct equilibria the search met (this one included)
+    // Without an [operating_point] that converged: the other equilibria met,
+    // nearest first (at most 5); the zero dynamics are judged at each.
+    std::vector<Equilibrium> others;
     std::string diagnostic;         // why none was found
 };
 

@@ -289,6 +289,94 @@ std::optional<std::string> no_normal_form(const std::vector<OutputDegree>& outpu
 
 }  // namespace
 
+namespace {
+
+// The verdict at out.equilibrium (found): kind, eigenvalues, the singular
+// factors vanishing there and the sentence.
+void judge_at(const Model& model, const std::vector<OutputDegree>& outputs, const Decoupling& d, const NormalForm& nf,
+              ZeroDynamicsVerdict& out) {
+    const AtPoint at(model, out.equilibrium);
+    for (const SingularFactor& f : d.singular_set)
+        if (at.vanishes_here(f.factor)) out.singular_at_equilibrium.push_back(f.description);
+    const std::string where = "at the equilibrium " + equilibrium_text(model, out.equilibrium) + " (found from " +
+                              out.equilibrium.how + ")";
+    size_t rho = 0;
+    for (const OutputDegree& o : outputs) rho += static_cast<size_t>(*o.relative_degree);
+    if (rho == model.states.size()) {
+        out.kind = ZeroDynamicsKind::none;
+        out.verdict = "no zero dynamics: the relative degrees sum to n, the whole state is linearised (operating point " + where + ")";
+        return;
+    }
+    if (out.on_singular_set()) {
+        std::string factors;
+        for (const std::string& f : out.singular_at_equilibrium) factors += (factors.empty() ? "" : ", ") + f;
+        out.verdict = "undecided: " + where + " is on the singular set (" + factors +
+                      "): the linearizing law is not defined there, so the zero dynamics cannot be linearised at it";
+        return;
+    }
+    std::optional<Eigen::MatrixXd> Z = symbolic_zero_dynamics(model, outputs, nf, out.equilibrium);
+    out.method = "symbolic";
+    std::string why;
+    if (!Z) {
+        Z = numeric_zero_dynamics(model, outputs, at, why);
+        out.method = "numeric";
+    }
+    if (!Z) {
+        out.method.clear();
+        out.verdict = "undecided: " + why + " (" + where + ")";
+        return;
+    }
+    give_verdict(out, *Z, where + (out.method == "symbolic" ? ", symbolically from the zero dynamics in z," : ", on the zero-output manifold,"));
+    std::string driven;
+    for (const Variable& dist : model.disturbances)
+        for (const ex& zd : nf.internal)
+            if (zd.has(dist.symbol)) {
+                driven += (driven.empty() ? "" : ", ") + dist.name;
+                break;
+            }
+    if (!driven.empty()) out.verdict += "; driven by the disturbance " + driven;
+}
+
+// Several equilibria hold the outputs at their set point and the spec does
+// not say which one the plant runs at: one verdict if they all agree, else
+// undecided, listing each.
+void judge_others(const Model& model, const std::vector<OutputDegree>& outputs, const Decoupling& d, const NormalForm& nf,
+                  ZeroDynamicsVerdict& out) {
+    // One entry per distinct verdict (kind, singular or not, eigenvalues), at
+    // its nearest equilibrium: a pendulum's 2 pi copies say nothing new.
+    const auto key = [](const ZeroDynamicsVerdict& v) {
+        return std::string(zero_dynamics_word(v.kind)) + (v.on_singular_set() ? " singular " : " ") + eigenvalues_text(v.eigenvalues);
+    };
+    std::vector<ZeroDynamicsVerdict> distinct;
+    for (const Equilibrium& e : out.equilibrium.others) {
+        ZeroDynamicsVerdict v;
+        v.equilibrium = e;
+        judge_at(model, outputs, d, nf, v);
+        bool seen = key(v) == key(out);
+        for (const ZeroDynamicsVerdict& w : distinct) seen = seen || key(w) == key(v);
+        if (!seen) distinct.push_back(v);
+    }
+    const size_t others = out.equilibrium.others.size();
+    if (distinct.empty()) {
+        out.verdict += fmt::format(" ({} other equilibri{} with the outputs at their set point give{} the same verdict)", others,
+                                   others == 1 ? "um" : "a", others == 1 ? "s" : "");
+        return;
+    }
+    const auto entry = [&](const ZeroDynamicsVerdict& v) {
+        return "at " + equilibrium_text(model, v.equilibrium) + ": " +
+               (v.on_singular_set() ? std::string("on the singular set") : zero_dynamics_word(v.kind)) +
+               (v.eigenvalues.empty() ? "" : " (" + eigenvalues_text(v.eigenvalues) + ")");
+    };
+    std::string list = entry(out);
+    for (const ZeroDynamicsVerdict& v : distinct) list += "; " + entry(v);
+    out.kind = ZeroDynamicsKind::undecided;
+    out.verdict = fmt::format("undecided: {} equilibria hold the outputs at their set point and their zero dynamics differ ({}): "
+                              "which one the plant runs at decides; give its states and inputs in [operating_point]",
+                              others + 1, list);
+}
+
+}  // namespace
+
 ZeroDynamicsVerdict judge_zero_dynamics(const Model& model, const std::vector<OutputDegree>& outputs, const Decoupling& d,
                                         const NormalForm& nf, const std::vector<double>& set_point) {
     ZeroDynamicsVerdict out;
@@ -304,46 +392,8 @@ ZeroDynamicsVerdict judge_zero_dynamics(const Model& model, const std::vector<Ou
         out.verdict = "undecided: " + out.equilibrium.diagnostic;
         return out;
     }
-    const AtPoint at(model, out.equilibrium);
-    for (const SingularFactor& f : d.singular_set)
-        if (at.vanishes_here(f.factor)) out.singular_at_equilibrium.push_back(f.description);
-    const std::string where = "at the equilibrium " + equilibrium_text(model, out.equilibrium) + " (found from " +
-                              out.equilibrium.how + ")";
-    size_t rho = 0;
-    for (const OutputDegree& o : outputs) rho += static_cast<size_t>(*o.relative_degree);
-    if (rho == model.states.size()) {
-        out.kind = ZeroDynamicsKind::none;
-        out.verdict = "no zero dynamics: the relative degrees sum to n, the whole state is linearised (operating point " + where + ")";
-        return out;
-    }
-    if (out.on_singular_set()) {
-        std::string factors;
-        for (const std::string& f : out.singular_at_equilibrium) factors += (factors.empty() ? "" : ", ") + f;
-        out.verdict = "undecided: " + where + " is on the singular set (" + factors +
-                      "): the linearizing law is not defined there, so the zero dynamics cannot be linearised at it";
-        return out;
-    }
-    std::optional<Eigen::MatrixXd> Z = symbolic_zero_dynamics(model, outputs, nf, out.equilibrium);
-    out.method = "symbolic";
-    std::string why;
-    if (!Z) {
-        Z = numeric_zero_dynamics(model, outputs, at, why);
-        out.method = "numeric";
-    }
-    if (!Z) {
-        out.method.clear();
-        out.verdict = "undecided: " + why + " (" + where + ")";
-        return out;
-    }
-    give_verdict(out, *Z, where + (out.method == "symbolic" ? " from the zero dynamics in z" : " on the zero-output manifold"));
-    std::string driven;
-    for (const Variable& dist : model.disturbances)
-        for (const ex& zd : nf.internal)
-            if (zd.has(dist.symbol)) {
-                driven += (driven.empty() ? "" : ", ") + dist.name;
-                break;
-            }
-    if (!driven.empty()) out.verdict += "; driven by the disturbance " + driven;
+    judge_at(model, outputs, d, nf, out);
+    if (!out.equilibrium.others.empty()) judge_others(model, outputs, d, nf, out);
     return out;
 }
 
