@@ -32,18 +32,20 @@ function(ctrlgen_test name)
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
-foreach(area IN ITEMS calculus definitions names zero_test random_models analysis flatness models flywheel cli spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
+foreach(area IN ITEMS calculus definitions names zero_test random_models analysis flatness models flywheel cli point_decisions spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp)
   endif()
 endforeach()
 
-# test_cli parses the executable's --json output (the generator's imported
+# test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
-if(TARGET test_cli)
-  find_package(nlohmann_json REQUIRED)
-  target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
-endif()
+find_package(nlohmann_json REQUIRED)
+foreach(reads_json IN ITEMS test_cli test_point_decisions)
+  if(TARGET ${reads_json})
+    target_link_libraries(${reads_json} PRIVATE nlohmann_json::nlohmann_json)
+  endif()
+endforeach()
 
 foreach(area IN ITEMS generated_numeric fault jacobians closed_loop section4 adaptive pid vibrating_base voltage_backstepping voltage_rotor mass_matrix runtime)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)

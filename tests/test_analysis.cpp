@@ -159,8 +159,7 @@ TEST(RelativeDegree, AtAPointWhereTheOutputCannotBeEvaluated) {
     const Derivation d = derive(m);
     ASSERT_EQ(d.at_origin.size(), 1u);
     EXPECT_FALSE(d.at_origin[0].relative_degree);
-    // L_g h = log(x1) x1^x2: GiNaC meets log(0) or pow(0, 0) first, as its term order has it.
-    const std::string& why = d.at_origin[0].diagnostic;
-    EXPECT_EQ(why.rfind("cannot be evaluated at this point: ", 0), 0u) << why;
-    EXPECT_TRUE(why.find("log(0)") != std::string::npos || why.find("pow(0,0) is undefined") != std::string::npos) << why;
+    // L_g h = log(x1) x1^x2: GiNaC meets log(0) or pow(0, 0) first, as its
+    // term order has it, so the message names neither (one message in every run).
+    EXPECT_EQ(d.at_origin[0].diagnostic, "cannot be evaluated at this point: L_g1 L_f^0 h has no real value here");
 }

@@ -4,6 +4,7 @@
 #include "spec/parse.hpp"
 #include "support.hpp"
 #include "synthesis/keys.hpp"
+#include "symbolic/numeric_form.hpp"
 #include "synthesis/methods.hpp"
 
 #include <fmt/format.h>
@@ -336,4 +337,29 @@ TEST(Axis, NeglectingAParameterThatDivides) {
                                      "[[controller]] `adaptive`: key `neglect`: `X0` cannot be neglected: key `rate` of "
                                      "[[state]] `x2` (" + rate_at.substr(0, rate_at.size() - 2) +
                                      "): `1/X0^2` is undefined (division by zero) with the parameter `X0` = 0");
+}
+
+// evaluate() decides a guard exactly where double cannot: at x = 3/10,
+// y = 1/10, z = 3/100 the signal x y - z is exactly 0, in double
+// 0.3 * 0.1 - 0.03 = 3.5e-18; `s > 0` must not hold, `s >= 0` must.
+TEST(LawEvaluation, GuardsOnAnExactZeroAreDecidedExactly) {
+    const realsymbol x("x"), y("y"), z("z"), w("w");
+    Law law;
+    law.signals.push_back({"s", realsymbol("s"), x * y - z, "x y - z"});
+    const ex s = law.signals[0].symbol;
+    law.modes.push_back({"strict", {s > 0}, {ex(1)}, ""});
+    law.modes.push_back({"closed", {s >= 0}, {ex(2)}, ""});
+    law.modes.push_back({"other", {}, {1 / s}, ""});
+    const lst exact{x == numeric(3, 10), y == numeric(1, 10), z == numeric(3, 100)};
+    const LawValue at_zero = evaluate(law, exact);
+    EXPECT_EQ(at_zero.mode, 1u);
+    EXPECT_EQ(at_zero.signals[0], 0.0);  // not the 3.5e-18 of double
+    EXPECT_EQ(at_zero.outputs[0], 2.0);
+    // Off the zero, double decides and the values are double's.
+    const LawValue off = evaluate(law, lst{x == numeric(3, 10), y == numeric(1, 10), z == numeric(1, 100)});
+    EXPECT_EQ(off.mode, 0u);
+    EXPECT_NEAR(off.signals[0], 0.02, 1e-16);
+    // A law dividing by the exact zero has no value there, not 1/3.5e-18.
+    law.modes.erase(law.modes.begin(), law.modes.begin() + 2);
+    EXPECT_THROW(evaluate(law, exact), UndefinedValue);
 }

@@ -132,3 +132,74 @@ TEST(NumericForm, PreciseValuesAndDomain) {
     EXPECT_DOUBLE_EQ(value_at(x * y + 1, lst{x == 2, y == 3}), 7.0);
     EXPECT_THROW(value_at(1 / x, lst{x == 0}), std::runtime_error);
 }
+
+// Decisions at a point: exact where the numbers are, certified where
+// transcendental constants remain, never by a double rounded in term order.
+TEST(SignAt, ExactZeroOfRationalFunctions) {
+    // 0.37*0.53 - 0.53*0.37 in double is 0 or 1e-17 by the order of the terms.
+    const ex e = numeric(37, 100) * x - numeric(53, 100) * y;
+    const lst singular{x == numeric(53, 100), y == numeric(37, 100)};
+    EXPECT_EQ(sign_at(e, singular), PointSign::zero);
+    EXPECT_EQ(sign_at(e * (x + y) / (1 + x * x), singular), PointSign::zero);
+    EXPECT_EQ(sign_at(e, lst{x == numeric(53, 100), y == numeric(36, 100)}), PointSign::positive);
+    EXPECT_EQ(sign_at(e, lst{x == numeric(53, 100), y == numeric(38, 100)}), PointSign::negative);
+    EXPECT_EQ(exact_value_at(e, singular), 0.0);
+}
+
+TEST(SignAt, TinyNonZeroValuesAreNotZero) {
+    const numeric tiny = numeric(1, 10).power(30);  // 1e-30 exactly
+    EXPECT_EQ(sign_at(x - numeric(1, 10), lst{x == numeric(1, 10) + tiny}), PointSign::positive);
+    EXPECT_EQ(sign_at(x - numeric(1, 10), lst{x == numeric(1, 10) - tiny}), PointSign::negative);
+    // Through transcendental constants: 1e-30 next to terms of size 1.
+    const ex circle = pow(sin(x), 2) + pow(cos(x), 2) - 1;
+    EXPECT_EQ(sign_at(circle + y, lst{x == numeric(1, 3), y == tiny}), PointSign::positive);
+    EXPECT_EQ(sign_at(circle - y, lst{x == numeric(1, 3), y == tiny}), PointSign::negative);
+    EXPECT_NEAR(exact_value_at(circle + y, lst{x == numeric(1, 3), y == tiny}), 1e-30, 1e-44);
+    // A double in the point is the rational it is: 0.1 is not 1/10.
+    EXPECT_EQ(sign_at(x - numeric(1, 10), lst{x == 0.1}), PointSign::positive);
+}
+
+TEST(SignAt, ZerosThroughIdentitiesAtRationalPoints) {
+    const ex circle = pow(sin(x), 2) + pow(cos(x), 2) - 1;
+    EXPECT_EQ(sign_at(circle, lst{x == numeric(1, 3)}), PointSign::zero);
+    EXPECT_EQ(sign_at(circle * y + z, lst{x == numeric(7, 5), y == numeric(-3), z == 0}), PointSign::zero);
+    EXPECT_EQ(exact_value_at(circle, lst{x == numeric(1, 3)}), 0.0);
+    EXPECT_EQ(sign_at(pow(sqrt(x), 2) - 2, lst{x == 2}), PointSign::zero);          // sqrt(2)^2 - 2
+    EXPECT_EQ(sign_at(sqrt(x) * sqrt(y) - sqrt(x * y), lst{x == 2, y == 3}), PointSign::zero);
+    EXPECT_EQ(sign_at(exp(x) * exp(-x) - 1, lst{x == numeric(2, 7)}), PointSign::zero);
+    EXPECT_EQ(sign_at(sqrt(x) - numeric(141421356, 100000000), lst{x == 2}), PointSign::positive);
+}
+
+TEST(SignAt, UndefinedWhereThereIsNoValue) {
+    EXPECT_EQ(sign_at(1 / (x - numeric(1, 2)), lst{x == numeric(1, 2)}), PointSign::undefined);
+    EXPECT_EQ(sign_at(log(x), lst{x == 0}), PointSign::undefined);
+    EXPECT_EQ(sign_at(sqrt(x), lst{x == -1}), PointSign::undefined);  // not real
+    // A division by a zero that only the digits can see: noise that grows.
+    EXPECT_EQ(sign_at(1 / (pow(sin(x), 2) + pow(cos(x), 2) - 1), lst{x == numeric(1, 3)}), PointSign::undefined);
+    EXPECT_THROW(exact_value_at(1 / x, lst{x == 0}), UndefinedValue);
+    EXPECT_THROW(sign_at(x + y, lst{x == 1}), std::runtime_error);  // y has no value
+}
+
+TEST(SignAt, RelativeDegreeAtASingularPoint) {
+    const realsymbol x1("x1"), x2("x2"), u("u");
+    const matrix f = {{x2}, {-x1}};
+    const matrix g = {{0}, {numeric(37, 100) * x1 - numeric(53, 100) * x2 + pow(sin(x1), 2) + pow(cos(x1), 2) - 1}};
+    const OutputDegree d = relative_degree(x2, f, g, lst{x1, x2});
+    ASSERT_EQ(d.relative_degree, 1);
+    EXPECT_FALSE(relative_degree_at(d, lst{x1 == numeric(53, 100), x2 == numeric(37, 100)}).relative_degree);
+    EXPECT_EQ(relative_degree_at(d, lst{x1 == numeric(53, 100), x2 == numeric(38, 100)}).relative_degree, 1);
+    EXPECT_EQ(relative_degree_at(d, lst{x1 == numeric(53, 100) + numeric(1, 10).power(30), x2 == numeric(37, 100)})
+                  .relative_degree,
+              1);
+}
+
+TEST(ExactDecimal, TextIsTheRationalItDenotes) {
+    EXPECT_EQ(exact_decimal(std::string("0.53")), numeric(53, 100));
+    EXPECT_EQ(exact_decimal(std::string("-1.25e-3")), numeric(-1, 800));
+    EXPECT_EQ(exact_decimal(std::string("+2E2")), numeric(200));
+    EXPECT_EQ(exact_decimal(std::string(".5")), numeric(1, 2));
+    EXPECT_EQ(exact_decimal(std::string("1e-310")), numeric(1, 10).power(310));
+    EXPECT_EQ(exact_decimal(0.1), numeric(1, 10));
+    for (const char* bad : {"", "-", "e5", "1e", "1.2.3", "0x1p3", "1e 5", "inf", "1e5x"})
+        EXPECT_THROW(exact_decimal(std::string(bad)), std::runtime_error) << bad;
+}

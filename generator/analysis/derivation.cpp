@@ -27,7 +27,7 @@ Derivation derive(const Model& model, const std::vector<std::string>& names, std
     const GiNaC::lst x = model.state_symbols();
     d.output_names = names;
     d.outputs = std::move(degrees);
-    GiNaC::lst origin = model.parameter_values();
+    GiNaC::lst origin = model.exact_parameter_values();  // exact: relative_degree_at() decides exactly
     for (const State& s : model.states) origin.append(s.symbol == 0);
     for (const OutputDegree& o : d.outputs) {
         d.at_origin.push_back(relative_degree_at(o, origin));

@@ -4,7 +4,6 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/zero_test.hpp"
 
-#include <cmath>
 
 namespace ctrlgen {
 
@@ -42,16 +41,24 @@ PointDegree relative_degree_at(const OutputDegree& generic, const lst& point) {
         out.diagnostic = generic.diagnostic;
         return out;
     }
+    // Decided exactly at the point (sign_at()), not by a value rounded in
+    // GiNaC's term order: on the singular set L_g h is exactly 0, and its
+    // double value was 0 or 1e-19 from run to run.
     bool nonzero = false;
-    for (const ex& e : generic.lg_lf) {
-        double value = 0;
+    for (size_t j = 0; j < generic.lg_lf.size(); ++j) {
+        PointSign sign = PointSign::undefined;
         try {
-            value = to_double(e, point);
-        } catch (const std::exception& error) {  // x1^x2 at x1 = 0: pow(0, 0), log(0)
+            sign = sign_at(generic.lg_lf[j], point);
+        } catch (const std::exception& error) {  // a symbol the point leaves free
             out.diagnostic = std::string("cannot be evaluated at this point: ") + error.what();
             return out;
         }
-        nonzero = nonzero || (std::isfinite(value) && value != 0.0);
+        if (sign == PointSign::undefined) {  // x1^x2 at x1 = 0, log(0), a division by zero
+            out.diagnostic = "cannot be evaluated at this point: L_g" + std::to_string(j + 1) + " L_f^" +
+                             std::to_string(*generic.relative_degree - 1) + " h has no real value here";
+            return out;
+        }
+        nonzero = nonzero || sign != PointSign::zero;
     }
     if (nonzero) {
         out.relative_degree = generic.relative_degree;

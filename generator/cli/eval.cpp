@@ -72,16 +72,18 @@ json flat_outputs_view(const Compiled& c, const Point& point) {
 }
 
 json controller_view(const Law& law, const Point& point) {
+    // Exact numbers throughout (the gains as the decimals they are), so that
+    // evaluate() decides its guards exactly where double cannot.
     GiNaC::lst full = point.substitution;
-    for (const LawParameter& p : law.parameters) full.append(p.symbol == numeric_of(p.value));
+    for (const LawParameter& p : law.parameters) full.append(p.symbol == exact_decimal(p.value));
     // A law that remembers its mode is evaluated as on its first call.
     if (law.remembers_mode) full.append(law.previous_mode == static_cast<int>(law.initial_mode));
     // A tracking law's references as --at gives them, 0 where it does not
     // (regulation, as its calls without a Reference).
     for (const Reference& r : law.references)
         for (const GiNaC::realsymbol& derivative : r.derivatives) {
-            const auto given = point.references.find(derivative.get_name());
-            full.append(derivative == numeric_of(given == point.references.end() ? 0.0 : given->second));
+            const auto given = point.exact_references.find(derivative.get_name());
+            full.append(derivative == (given == point.exact_references.end() ? GiNaC::numeric(0) : given->second));
         }
     json cj;
     try {

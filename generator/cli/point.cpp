@@ -3,6 +3,7 @@
 #include "cli/usage.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <cmath>
 #include <cstdlib>
@@ -13,9 +14,25 @@ namespace ctrlgen::cli {
 
 namespace {
 
-// "a=1,b=2" -> pairs; a malformed item is a usage error.
-std::vector<std::pair<std::string, double>> assignments(const std::string& text, const std::string& flag) {
-    std::vector<std::pair<std::string, double>> out;
+struct Assignment {
+    std::string name;
+    double value;
+    GiNaC::numeric exact;  // the rational the text denotes: 0.1 is 1/10
+};
+
+// The number as typed, exactly: a decimal is the rational it denotes; any
+// other form strtod takes (a hex float) is the double it is.
+GiNaC::numeric exact_number(const std::string& text, double value) {
+    try {
+        return exact_decimal(text);
+    } catch (const std::exception&) {
+        return exact_rational(value);
+    }
+}
+
+// "a=1,b=2" -> assignments; a malformed item is a usage error.
+std::vector<Assignment> assignments(const std::string& text, const std::string& flag) {
+    std::vector<Assignment> out;
     std::map<std::string, std::string> seen;  // name -> the item that gave it
     size_t start = 0;
     while (start <= text.size()) {
@@ -30,7 +47,7 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
         const double v = std::strtod(number.c_str(), &end);
         if (number.empty() || end != number.c_str() + number.size() || !std::isfinite(v))
             throw UsageError(flag + ": `" + number + "` is not a finite number (in `" + item + "`)");
-        out.emplace_back(item.substr(0, eq), v);
+        out.push_back({item.substr(0, eq), v, exact_number(number, v)});
         // Taking the last of two values would hide a typo in a long list.
         const auto [earlier, first_time] = seen.emplace(item.substr(0, eq), item);
         if (!first_time)
@@ -45,7 +62,9 @@ std::vector<std::pair<std::string, double>> assignments(const std::string& text,
 
 double Point::value(const GiNaC::ex& e) const {
     try {
-        return to_double(e, substitution);
+        // As sign_at() decides: exactly 0 where the value is, whatever
+        // GiNaC's term order (a double rounded in it gave 0 or 1e-19).
+        return exact_value_at(e, substitution);
     } catch (const std::exception&) {
         return std::nan("");
     }
@@ -57,38 +76,45 @@ Point point_of(const Model& m, const std::string& at, const std::string& set, co
     for (const State& x : m.states) point.variables[x.name] = 0;
     for (const Variable& v : m.inputs) point.variables[v.name] = 0;
     for (const Variable& v : m.disturbances) point.variables[v.name] = 0;
+    std::map<std::string, GiNaC::numeric> exact;  // every value, as the exact rational it denotes
+    for (const auto& [name, value] : point.variables) exact[name] = 0;
+    for (const auto& [name, value] : point.references) point.exact_references[name] = 0;
     std::map<std::string, double> params;
     for (const Parameter& p : m.parameters) params[p.name] = p.value;
     if (!at.empty())
-        for (const auto& [k, v] : assignments(at, "--at")) {
-            if (point.references.count(k)) {
-                point.references[k] = v;
+        for (const Assignment& a : assignments(at, "--at")) {
+            if (point.references.count(a.name)) {
+                point.references[a.name] = a.value;
+                point.exact_references[a.name] = a.exact;
                 continue;
             }
-            if (!point.variables.count(k)) {
-                if (params.count(k)) throw UsageError("--at: `" + k + "` is a parameter: give it with --set");
+            if (!point.variables.count(a.name)) {
+                if (params.count(a.name)) throw UsageError("--at: `" + a.name + "` is a parameter: give it with --set");
                 throw UsageError("--at: unknown state, input or disturbance" + std::string(references.empty() ? "" : " or reference") +
-                                 " `" + k + "`");
+                                 " `" + a.name + "`");
             }
-            point.variables[k] = v;
+            point.variables[a.name] = a.value;
+            exact[a.name] = a.exact;
         }
+    // The spec's values as the exact rationals the spec's decimals denote.
+    GiNaC::lst parameters = m.exact_parameter_values();
     if (!set.empty())
-        for (const auto& [k, v] : assignments(set, "--set")) {
-            if (!params.count(k)) {
-                if (point.variables.count(k)) throw UsageError("--set: `" + k + "` is not a parameter: give it with --at");
-                throw UsageError("--set: unknown parameter `" + k + "`");
+        for (const Assignment& a : assignments(set, "--set")) {
+            if (!params.count(a.name)) {
+                if (point.variables.count(a.name)) throw UsageError("--set: `" + a.name + "` is not a parameter: give it with --at");
+                throw UsageError("--set: unknown parameter `" + a.name + "`");
             }
-            params[k] = v;
+            for (size_t i = 0; i < m.parameters.size(); ++i)
+                if (m.parameters[i].name == a.name) parameters.let_op(i) = m.parameters[i].symbol == a.exact;
         }
-    // numeric_of: a subnormal value is a GiNaC number only as a rational.
-    GiNaC::lst parameters;
-    for (const Parameter& p : m.parameters) parameters.append(p.symbol == numeric_of(params[p.name]));
     if (const auto undefined = undefined_with(m, parameters))
         throw SpecError(undefined->where, undefined->owner + ": " + describe(*undefined) + " (given with --set)");
+    // Exact rationals, so that whether a quantity vanishes here is decided
+    // exactly (sign_at()) and its value does not depend on GiNaC's term order.
     point.substitution = parameters;
-    for (const State& x : m.states) point.substitution.append(x.symbol == numeric_of(point.variables[x.name]));
-    for (const Variable& v : m.inputs) point.substitution.append(v.symbol == numeric_of(point.variables[v.name]));
-    for (const Variable& v : m.disturbances) point.substitution.append(v.symbol == numeric_of(point.variables[v.name]));
+    for (const State& x : m.states) point.substitution.append(x.symbol == exact[x.name]);
+    for (const Variable& v : m.inputs) point.substitution.append(v.symbol == exact[v.name]);
+    for (const Variable& v : m.disturbances) point.substitution.append(v.symbol == exact[v.name]);
     return point;
 }
 

@@ -20,12 +20,16 @@ struct Point {
     // The tracking laws' references (`<output>_d<k>`) --at may give, 0 where
     // it does not (regulation).
     std::map<std::string, double> references;
-    // parameter == value, then state, input and disturbance == value: what
-    // to_double() substitutes.
+    // The same references as the exact rationals --at gives (0.1 is 1/10).
+    std::map<std::string, GiNaC::numeric> exact_references;
+    // parameter == value, then state, input and disturbance == value, every
+    // value an exact rational (the decimal typed, or the spec's): what
+    // value() and sign_at() substitute.
     GiNaC::lst substitution;
 
-    // e at the point in double; NaN where it has no value there (a pole, a
-    // symbol left free).
+    // e at the point, computed exactly (exact_value_at(): exact rationals,
+    // transcendental constants in 80 digits) and rounded to double; NaN
+    // where it has no value there (a pole, a symbol left free).
     double value(const GiNaC::ex& e) const;
 };
 

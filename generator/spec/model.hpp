@@ -156,6 +156,10 @@ struct Model {
     GiNaC::lst disturbance_symbols() const;
     // Parameters as substitution x == value.
     GiNaC::lst parameter_values() const;
+    // The same with each value as the exact rational its shortest decimal
+    // denotes (0.53 -> 53/100, exact_decimal()), as the spec's expressions
+    // hold their decimals: for decisions at a point (sign_at()).
+    GiNaC::lst exact_parameter_values() const;
     // The index of the state e is (e a state's symbol), or -1.
     long state_index(const GiNaC::ex& e) const;
     // Any variable by name, or nullptr.

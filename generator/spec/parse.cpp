@@ -1065,6 +1065,11 @@ GiNaC::lst Model::parameter_values() const {
     for (const Parameter& p : parameters) l.append(p.symbol == numeric_of(p.value));
     return l;
 }
+GiNaC::lst Model::exact_parameter_values() const {
+    lst l;
+    for (const Parameter& p : parameters) l.append(p.symbol == exact_decimal(p.value));
+    return l;
+}
 long Model::state_index(const GiNaC::ex& e) const {
     for (size_t i = 0; i < states.size(); ++i)
         if (e.is_equal(states[i].symbol)) return static_cast<long>(i);

@@ -443,26 +443,42 @@ double double_of(const numeric& n) {
 }
 
 numeric exact_decimal(double value) {
-    const std::string text = fmt::format("{}", value);  // shortest round-trip form
+    return exact_decimal(fmt::format("{}", value));  // shortest round-trip form
+}
+
+numeric exact_decimal(const std::string& text) {
+    const auto refused = [&] { return std::runtime_error("not a decimal number: " + text); };
+    size_t i = 0;
+    bool negative = false;
+    if (i < text.size() && (text[i] == '-' || text[i] == '+')) negative = text[i++] == '-';
     std::string digits;
     long exponent = 0;
-    bool negative = false, after_point = false;
-    for (size_t i = 0; i < text.size(); ++i) {
+    bool after_point = false;
+    for (; i < text.size(); ++i) {
         const char c = text[i];
-        if (c == '-') negative = true;
-        else if (c == '.') after_point = true;
-        else if (c == 'e' || c == 'E') {
-            exponent += std::stol(text.substr(i + 1));
-            break;
-        } else if (std::isdigit(static_cast<unsigned char>(c))) {
+        if (std::isdigit(static_cast<unsigned char>(c))) {
             digits += c;
             if (after_point) --exponent;
+        } else if (c == '.' && !after_point) {
+            after_point = true;
         } else {
-            throw std::runtime_error("cannot fold the constant " + text);
+            break;
         }
     }
-    numeric n(digits.c_str());
-    n = n * numeric(10).power(numeric(exponent));
+    if (digits.empty()) throw refused();
+    if (i < text.size()) {
+        const std::string power = text.substr(i + 1);
+        if ((text[i] != 'e' && text[i] != 'E') || power.empty() || std::isspace(static_cast<unsigned char>(power[0])))
+            throw refused();
+        size_t used = 0;
+        try {
+            exponent += std::stol(power, &used);
+        } catch (const std::exception&) {
+            throw refused();
+        }
+        if (used != power.size()) throw refused();
+    }
+    const numeric n = numeric(digits.c_str()) * numeric(10).power(numeric(exponent));
     return negative ? -n : n;
 }
 

@@ -77,5 +77,9 @@ double to_double(const GiNaC::ex& e, const GiNaC::lst& substitution);
 // The rational a double's shortest decimal form denotes: 0.0014 -> 7/5000,
 // so that folded constants combine exactly (and deterministically).
 GiNaC::numeric exact_decimal(double value);
+// The rational a decimal text denotes exactly ("-1.25e-3" -> -1/800; digits,
+// one point, an exponent): what a value typed at the command line means.
+// Throws std::runtime_error for any other text (hex floats, inf).
+GiNaC::numeric exact_decimal(const std::string& text);
 
 }  // namespace ctrlgen

@@ -209,8 +209,10 @@ std::vector<double> NumericForm::evaluate(const std::vector<double>& point) cons
     return out;
 }
 
-std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vector<double>& point) const {
-    if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
+std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vector<double>& point,
+                                                                 const std::vector<double>& input_errors) const {
+    if (point.size() != variables_.size() || (!input_errors.empty() && input_errors.size() != point.size()))
+        throw std::invalid_argument("a point of the wrong dimension");
     constexpr double u = unit_roundoff;
     std::vector<Bounded> v(nodes_.size());
     for (size_t i = 0; i < nodes_.size(); ++i) {
@@ -232,6 +234,7 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
             break;
         case Op::variable:
             value = point[n.first];
+            error = input_errors.empty() ? 0 : input_errors[n.first];
             break;
         case Op::add: {
             double magnitude = 0;
@@ -440,13 +443,15 @@ std::vector<double> point_values(const std::vector<ex>& variables, const lst& po
     return values;
 }
 
-double value_at(const ex& e, const lst& point) {
-    // Each expression is compiled once over its own symbols: the checks
-    // evaluate a few expressions at many points. Bounded, so that a long run
-    // does not keep every expression it ever evaluated.
-    // Keyed by the expression object (which the entry keeps alive, so its
-    // address is not reused): the checks pass the same objects again, and
-    // comparing equal trees node by node would cost what compiling does.
+namespace {
+
+// Each expression is compiled once over its own symbols: the checks evaluate
+// a few expressions at many points. Bounded, so that a long run does not keep
+// every expression it ever evaluated. Keyed by the expression object (which
+// the entry keeps alive, so its address is not reused): the checks pass the
+// same objects again, and comparing equal trees node by node would cost what
+// compiling does.
+const NumericForm& compiled_form(const ex& e) {
     struct Compiled {
         ex expression;
         NumericForm form;
@@ -461,12 +466,39 @@ double value_at(const ex& e, const lst& point) {
             throw std::runtime_error(std::string("expression is not numeric after substitution: ") + error.what());
         }
     }
-    const Compiled& compiled = it->second;
-    const std::vector<double> values = point_values(compiled.form.variables(), point);
-    const double value = compiled.form.evaluate(values)[0];
+    return it->second.form;
+}
+
+}  // namespace
+
+double value_at(const ex& e, const lst& point) {
+    const NumericForm& form = compiled_form(e);
+    const double value = form.evaluate(point_values(form.variables(), point))[0];
     if (std::isnan(value)) throw UndefinedValue("expression has no real value at this point");
     if (std::isinf(value)) throw UndefinedValue("division by zero at this point");
     return value;
+}
+
+NumericForm::Bounded bounded_value_at(const ex& e, const lst& point, const exmap& errors) {
+    const NumericForm& form = compiled_form(e);
+    const std::vector<double> values = point_values(form.variables(), point);
+    std::vector<double> input_errors;
+    for (size_t i = 0; i < values.size(); ++i) {
+        const ex& v = form.variables()[i];
+        const auto given = errors.find(v);
+        double error = given == errors.end() ? 0 : given->second.is_zero() ? 0 : double_of(ex_to<numeric>(given->second));
+        // A rational double does not hold (1/10) is rounded: half an ulp.
+        for (const ex& relation : point)
+            if (relation.lhs().is_equal(v)) {
+                const ex number = relation.rhs();
+                if (is_a<numeric>(number) && ex_to<numeric>(number).is_rational() &&
+                    exact_rational(values[i]) != ex_to<numeric>(number))
+                    error += unit_roundoff * std::fabs(values[i]);
+                break;
+            }
+        input_errors.push_back(error);
+    }
+    return form.evaluate_bounded(values, input_errors)[0];
 }
 
 }  // namespace ctrlgen

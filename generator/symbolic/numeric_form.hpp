@@ -36,7 +36,11 @@ public:
         double value;
         double error;
     };
-    std::vector<Bounded> evaluate_bounded(const std::vector<double>& point) const;
+    // `input_errors` (empty, or one per variable): bounds on the errors the
+    // point's values already carry (a value rounded to double, a value
+    // computed in double), propagated like the rounding of the operations.
+    std::vector<Bounded> evaluate_bounded(const std::vector<double>& point,
+                                          const std::vector<double>& input_errors = {}) const;
 
     // In `digits` significant decimal digits (CLN floats); nullopt where an
     // operation is undefined (a pole) or its value is not real.
@@ -87,5 +91,12 @@ public:
 // double; throws std::runtime_error when e has a symbol the point leaves free
 // or its value is not real or not finite (a pole).
 double value_at(const GiNaC::ex& e, const GiNaC::lst& point);
+
+// value_at() with a bound on its error: the point's numbers count as exact
+// when double holds them exactly, else as rounded to double; `errors` (symbol
+// -> bound) adds the errors some of the point's values already carry (values
+// computed in double). The value may be NaN or infinite (then the error says
+// nothing); the bound is infinite where the value is not trustworthy at all.
+NumericForm::Bounded bounded_value_at(const GiNaC::ex& e, const GiNaC::lst& point, const GiNaC::exmap& errors = {});
 
 }  // namespace ctrlgen

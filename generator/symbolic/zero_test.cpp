@@ -28,6 +28,10 @@ constexpr int attempts = 16;
 // Points confirmed in high precision when double cannot tell.
 constexpr int precise_points = 3;
 constexpr int low_digits = 40, high_digits = 80;
+// Decisions at a point: the numbers are exact, so only the constants' own
+// rounding is noise; twice the digits of vanishes() tells a value of 10^-60
+// of its terms' size from it.
+constexpr int point_low_digits = 80, point_high_digits = 160;
 
 std::uint64_t fnv1a(const std::string& text) {
     std::uint64_t h = 1469598103934665603ull;
@@ -131,6 +135,105 @@ bool vanishes(const ex& e) {
     for (const std::vector<numeric>& point : undecided)
         if (precise_nonzero(*form, point)) return false;
     return true;
+}
+
+lst exact_point(const lst& point) {
+    lst out;
+    for (const ex& relation : point) {
+        const ex value = relation.rhs();
+        const bool inexact = is_a<numeric>(value) && ex_to<numeric>(value).is_real() && !ex_to<numeric>(value).is_rational();
+        out.append(inexact ? relation.lhs() == exact_rational(double_of(ex_to<numeric>(value))) : relation);
+    }
+    return out;
+}
+
+namespace {
+
+// e at the exact point: an exact number, or a numeric expression (sqrt(2),
+// sin(1/3)) in `rest`, or undefined (a division by zero, log(0)).
+struct ExactValue {
+    bool undefined = false;
+    std::optional<numeric> number;
+    ex rest;
+};
+
+ExactValue exact_value(const ex& e, const lst& point) {
+    ExactValue out;
+    ex v;
+    try {
+        v = e.subs(exact_point(point), subs_options::no_pattern);
+    } catch (const std::exception&) {  // GiNaC's own evaluation: 1/0, log(0), 0^-1
+        out.undefined = true;
+        return out;
+    }
+    if (!symbols_of(v).empty())
+        throw std::runtime_error("expression is not numeric after substitution: " +
+                                 ex_to<symbol>(symbols_of(v).front()).get_name() + " has no value");
+    if (is_exactly_a<numeric>(v)) {
+        if (!ex_to<numeric>(v).is_real()) out.undefined = true;
+        else out.number = ex_to<numeric>(v);
+        return out;
+    }
+    out.rest = v;
+    return out;
+}
+
+// The 80- and 160-digit values of a numeric expression; empty where either is
+// undefined (a pole, not real) or the expression has a function the numeric
+// form does not know.
+std::optional<std::pair<numeric, numeric>> precise_values(const ex& e) {
+    std::optional<NumericForm> form;
+    try {
+        form.emplace(std::vector<ex>{e}, std::vector<ex>{});
+    } catch (const std::invalid_argument&) {  // a function the numeric form does not know: GiNaC's evalf
+        const long saved = static_cast<long>(Digits);
+        std::optional<std::pair<numeric, numeric>> out;
+        try {
+            Digits = point_low_digits;
+            const ex low = e.evalf();
+            Digits = point_high_digits;
+            const ex high = e.evalf();
+            if (is_a<numeric>(low) && is_a<numeric>(high) && ex_to<numeric>(low).is_real() && ex_to<numeric>(high).is_real())
+                out = std::pair{ex_to<numeric>(low), ex_to<numeric>(high)};
+        } catch (const std::exception&) {
+        }
+        Digits = saved;
+        return out;
+    }
+    const auto low = form->evaluate_precise({}, point_low_digits);
+    const auto high = form->evaluate_precise({}, point_high_digits);
+    if (!low || !high) return std::nullopt;
+    return std::pair{(*low)[0], (*high)[0]};
+}
+
+PointSign sign_of(const numeric& n) {
+    return n.is_zero() ? PointSign::zero : n.is_positive() ? PointSign::positive : PointSign::negative;
+}
+
+}  // namespace
+
+PointSign sign_at(const ex& e, const lst& point) {
+    const ExactValue v = exact_value(e, point);
+    if (v.undefined) return PointSign::undefined;
+    if (v.number) return sign_of(*v.number);
+    const auto values = precise_values(v.rest);
+    if (!values) return PointSign::undefined;
+    const numeric a = abs(values->first), b = abs(values->second);
+    if (!b.is_zero() && abs(values->first - values->second) <= b * numeric(1, 10000000000L)) return sign_of(values->second);
+    if (b.is_zero() || b <= a * numeric(1, 10).power(40) || (a.is_zero() && b <= numeric(1, 10).power(120)))
+        return PointSign::zero;
+    return PointSign::undefined;
+}
+
+double exact_value_at(const ex& e, const lst& point) {
+    const ExactValue v = exact_value(e, point);
+    if (v.undefined) throw UndefinedValue("no real value at this point (a division by zero or outside the domain)");
+    if (v.number) return double_of(*v.number);
+    switch (sign_at(v.rest, {})) {
+    case PointSign::undefined: throw UndefinedValue("no real value at this point (a division by zero or outside the domain)");
+    case PointSign::zero: return 0;
+    default: return double_of(precise_values(v.rest)->first);
+    }
 }
 
 size_t generic_rank(const std::vector<std::vector<ex>>& rows, size_t columns) {

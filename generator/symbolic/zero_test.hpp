@@ -26,4 +26,35 @@ bool vanishes(const GiNaC::ex& e);
 size_t generic_rank(const std::vector<std::vector<GiNaC::ex>>& rows, size_t columns);
 size_t generic_rank(const GiNaC::matrix& M);
 
+// The decisions at one point: "is this zero here", "which side of 0 is it
+// on". The point is `symbol == number` relations (what subs() takes); a
+// floating-point number in it counts as the exact rational it is (0.1 as
+// 3602879701896397/2^55), so give decimals as exact rationals (1/10) where the
+// decimal is meant. Decided exactly, never by a value rounded in GiNaC's term
+// order (which follows addresses): e is substituted with the exact numbers, so
+// a rational function of rationals is an exact rational; what remains (sqrt,
+// sin, exp of rationals) is evaluated at 80 and at 160 digits:
+//   - the two agree to 10 digits on a non-zero value: that sign;
+//   - the 160-digit value is 0, or below 10^-40 of the 80-digit one, or
+//     below 10^-120 while the 80-digit one is 0 (rounding noise of a zero
+//     shrinks with the digits): zero;
+//   - a division by zero, a value that is not real, or anything else
+//     (noise that grows with the digits: a division by a zero): undefined.
+// Throws std::runtime_error when e has a symbol the point leaves free.
+// docs/zero-test.md, "Decisions at a point".
+enum class PointSign { negative, zero, positive, undefined };
+PointSign sign_at(const GiNaC::ex& e, const GiNaC::lst& point);
+
+// e's value at the point (numbers as sign_at() takes them) computed as
+// sign_at() decides, then rounded to double: exact where it is a rational
+// (0 where it is exactly 0), else from 80 digits. Throws UndefinedValue
+// (symbolic/numeric_form.hpp) where sign_at() says undefined, and
+// std::runtime_error for a symbol left free. Far slower than value_at():
+// for the points where double cannot be trusted.
+double exact_value_at(const GiNaC::ex& e, const GiNaC::lst& point);
+
+// The point with every floating-point number replaced by the exact rational
+// it is (exact_rational()): what sign_at() substitutes.
+GiNaC::lst exact_point(const GiNaC::lst& point);
+
 }  // namespace ctrlgen

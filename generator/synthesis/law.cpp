@@ -2,22 +2,89 @@
 
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
+#include "symbolic/zero_test.hpp"
 
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace ctrlgen {
 
 using namespace GiNaC;
 
-bool holds(const ex& relation, const lst& point) {
-    const ex r = relation.subs(point).evalf();
-    if (!is_a<relational>(r)) throw std::runtime_error("a guard is not a relation");
-    if (!is_a<numeric>((r.op(0) - r.op(1)).evalf()))
-        throw std::runtime_error("a guard does not evaluate to a number");
-    // With a numeric difference, GiNaC's relational converts to its truth value.
-    return static_cast<bool>(ex_to<relational>(r));
-}
+namespace {
+
+// The point a law is evaluated at, known two ways: in double with a bound on
+// each value's error (fast; what the tests' many points take), and exactly
+// (sign_at(), exact_value_at()) for what double cannot decide: a guard
+// within its error of 0, a value that cannot be told from 0 or has no bound
+// (a division by something within its error of 0). So that the mode and the
+// values at a point on a singular set, where a factor is exactly 0, do not
+// follow the rounding of GiNaC's term order (0 or 1e-19 from run to run).
+class LawPoint {
+public:
+    explicit LawPoint(const lst& point) : known_(point), point_(point) {}
+
+    // The value of e, which may read every value added so far.
+    double value(const ex& e, double* error = nullptr) {
+        const NumericForm::Bounded b = bounded_value_at(e, known_, errors_);
+        const bool trusted = certain(b);
+        if (error) *error = trusted ? b.error : 0;
+        return trusted ? b.value : exact_value_at(e, exact());
+    }
+    // Whether the relation holds.
+    bool holds(const ex& relation) {
+        if (!is_a<relational>(relation)) throw std::runtime_error("a guard is not a relation");
+        const relational& r = ex_to<relational>(relation);
+        const ex difference = r.lhs() - r.rhs();
+        const NumericForm::Bounded b = bounded_value_at(difference, known_, errors_);
+        PointSign sign = PointSign::undefined;
+        if (certain(b))
+            sign = b.value > 0 ? PointSign::positive : b.value < 0 ? PointSign::negative : PointSign::zero;
+        else
+            sign = sign_at(difference, exact());
+        if (sign == PointSign::undefined) throw UndefinedValue("a guard has no value at this point");
+        const int s = sign == PointSign::negative ? -1 : sign == PointSign::zero ? 0 : 1;
+        if (r.info(info_flags::relation_equal)) return s == 0;
+        if (r.info(info_flags::relation_not_equal)) return s != 0;
+        if (r.info(info_flags::relation_less)) return s < 0;
+        if (r.info(info_flags::relation_less_or_equal)) return s <= 0;
+        if (r.info(info_flags::relation_greater)) return s > 0;
+        return s >= 0;
+    }
+    // symbol's value is `value` (within `error`), the value of `expression`.
+    void add(const ex& symbol, const ex& expression, double value, double error) {
+        known_.append(symbol == value);
+        if (error > 0) errors_[symbol] = numeric(error);
+        added_.push_back(symbol == expression);
+        exact_.reset();  // rebuilt when asked
+    }
+
+private:
+    // The bound tells the value from 0 (or the value is exact).
+    static bool certain(const NumericForm::Bounded& b) {
+        return std::isfinite(b.value) && std::isfinite(b.error) && (std::fabs(b.value) > 2 * b.error || b.error == 0);
+    }
+    // The point and every value added, exactly, built when first needed.
+    const lst& exact() {
+        if (!exact_) {
+            lst out = exact_point(point_);
+            for (const ex& relation : added_) out.append(relation.lhs() == relation.rhs().subs(out, subs_options::no_pattern));
+            exact_ = out;
+        }
+        return *exact_;
+    }
+
+    lst known_;
+    const lst point_;
+    exmap errors_;  // looked up only, never iterated
+    std::vector<ex> added_;
+    std::optional<lst> exact_;
+};
+
+}  // namespace
+
+bool holds(const ex& relation, const lst& point) { return LawPoint(point).holds(relation); }
 
 ex add_parameter(Law& law, const std::string& name, double value, const std::string& doc) {
     law.parameters.push_back({name, realsymbol(name), value, doc});
@@ -64,36 +131,37 @@ void add_input_ranges(const Model& model, Law& law) {
 
 LawValue evaluate(const Law& law, const lst& point) {
     LawValue out;
-    lst known = point;
+    LawPoint known(point);
     for (const Signal& s : law.signals) {
-        const double value = value_at(s.expr, known);
+        double error = 0;
+        const double value = known.value(s.expr, &error);
         out.signals.push_back(value);
-        known.append(s.symbol == value);
+        known.add(s.symbol, s.expr, value, error);
     }
     for (const Decision& d : law.decisions) {
         bool yes = false;
         for (const auto& clause : d.clauses) {
             bool all = true;
-            for (const ex& r : clause) all = all && holds(r, known);  // in order, as far as needed
+            for (const ex& r : clause) all = all && known.holds(r);  // in order, as far as needed
             yes = yes || all;
             if (yes) break;
         }
         out.decisions.push_back(yes);
-        known.append(d.symbol == (yes ? 1 : 0));
+        known.add(d.symbol, yes ? 1 : 0, yes ? 1 : 0, 0);
     }
     for (size_t m = 0; m < law.modes.size(); ++m) {
         const bool last = m + 1 == law.modes.size();
         bool all = true;
-        for (const ex& g : law.modes[m].guards) all = all && holds(g, known);
+        for (const ex& g : law.modes[m].guards) all = all && known.holds(g);
         if (!last && !all) continue;
         out.mode = m;
-        for (const ex& e : law.modes[m].outputs) out.outputs.push_back(value_at(e, known));
+        for (const ex& e : law.modes[m].outputs) out.outputs.push_back(known.value(e));
         break;
     }
     for (size_t j = 0; j < law.input_ranges.size() && j < out.outputs.size(); ++j) {
         const auto& range = law.input_ranges[j];
         if (!range || !std::isfinite(out.outputs[j])) continue;  // a fault, not a saturation
-        const double low = value_at(range->low, known), high = value_at(range->high, known);
+        const double low = known.value(range->low), high = known.value(range->high);
         if (out.outputs[j] < low || out.outputs[j] > high) {
             out.outputs[j] = out.outputs[j] < low ? low : high;
             out.saturated = true;
@@ -101,8 +169,11 @@ LawValue evaluate(const Law& law, const lst& point) {
     }
     if (!law.states.empty()) {
         if (law.output_symbols.size() != out.outputs.size()) throw std::logic_error("a dynamic law needs its output symbols");
-        for (size_t j = 0; j < out.outputs.size(); ++j) known.append(law.output_symbols[j] == out.outputs[j]);
-        for (const ControllerState& z : law.states) out.state_rates.push_back(value_at(z.derivative, known));
+        for (size_t j = 0; j < out.outputs.size(); ++j) {
+            const ex& u = law.output_symbols[j];
+            known.add(u, exact_rational(out.outputs[j]), out.outputs[j], 0);  // the input as applied (clamped)
+        }
+        for (const ControllerState& z : law.states) out.state_rates.push_back(known.value(z.derivative));
     }
     return out;
 }
