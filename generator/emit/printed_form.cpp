@@ -149,13 +149,17 @@ double expanded_terms(const ex& e) {
     return 1;
 }
 
-// to_term(e).key, once per distinct atom in a printed_form() call: the
-// polynomial forms of many nodes share their atoms.
+// sign_free_key(e), once per distinct atom in a printed_form() call: the
+// polynomial forms of many nodes share their atoms. Up to sign: GiNaC gives
+// a sum inside a product the sign its term order prefers, so a choice keyed
+// on the sum's own key (the atom most terms share, on a tie; the sum to
+// distribute into, on a tie) followed the run and printed the same algebra
+// in two byte forms.
 std::string canonical_key(const ex& e) {
     Memo* memo = active_memo;
-    if (!memo || e.nops() == 0) return to_term(e).key;
+    if (!memo || e.nops() == 0) return sign_free_key(e);
     if (const auto it = memo->key.find(e); it != memo->key.end()) return it->second;
-    std::string key = to_term(e).key;
+    std::string key = sign_free_key(e);
     memo->key.emplace(e, key);
     return key;
 }
@@ -265,7 +269,8 @@ ex distributed(const ex& product, const std::set<std::string>& parameters) {
         else rest *= f;
     }
     if (fixed.is_equal(1) || fixed.is_equal(-1) || sums.empty()) return product;
-    std::sort(sums.begin(), sums.end(), canonical_less);  // canonical order, not GiNaC's
+    // Canonical order, not GiNaC's, and blind to the sign GiNaC chose for each sum.
+    std::sort(sums.begin(), sums.end(), [](const ex& a, const ex& b) { return canonical_key(a) < canonical_key(b); });
     ex best = product;
     int cost = evaluation_cost(product, parameters);
     for (size_t k = 0; k < sums.size(); ++k) {

@@ -365,4 +365,13 @@ std::string to_text(const ex& e) { return to_text(to_term(e)); }
 
 bool canonical_less(const ex& a, const ex& b) { return to_term(a).key < to_term(b).key; }
 
+std::string sign_free_key(const ex& e) {
+    Term t = to_term(e);
+    bool flipped = false;
+    if (t.op == Term::Op::add) return canonical_sum(t, flipped).key;
+    if (t.op == Term::Op::power && t.args[0].op == Term::Op::add && t.value.is_integer())
+        return "(^ " + canonical_sum(t.args[0], flipped).key + " " + numeric_text(t.value) + ")";
+    return t.key;
+}
+
 }  // namespace ctrlgen

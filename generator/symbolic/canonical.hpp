@@ -36,4 +36,12 @@ std::string to_text(const Term& t);
 // Deterministic strict order on expressions (by canonical key).
 bool canonical_less(const GiNaC::ex& a, const GiNaC::ex& b);
 
+// The key of e up to its sign where e is a sum or an integer power of one:
+// the key of the sign a product's factor is printed with. GiNaC chooses the
+// sign of a sum inside a product itself, by its term order (of a + b and -a -
+// b, whichever leads with a positive coefficient in hash order, the product's
+// coefficient taking the other sign), so a choice keyed on a sum factor's own
+// key followed the run. Other expressions: their key.
+std::string sign_free_key(const GiNaC::ex& e);
+
 }  // namespace ctrlgen
