@@ -100,6 +100,7 @@ int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameter
     }
     if (is_a<mul>(e)) {
         int factors = 0;
+        ex last;  // the last factor that is not a constant
         bool constant = false, number_only = true, sum = false;
         for (size_t i = 0; i < e.nops(); ++i) {
             const ex& f = e.op(i);
@@ -110,6 +111,7 @@ int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameter
             }
             sum = sum || is_a<add>(f);
             ++factors;
+            last = f;
             // x^-k is a division by x^k: one operation like a product.
             if (is_a<power>(f) && is_a<numeric>(f.op(1)) && ex_to<numeric>(f.op(1)).is_negative())
                 cost += evaluation_cost(pow(f.op(0), -f.op(1)), parameters);
@@ -118,7 +120,12 @@ int uncached_evaluation_cost(const ex& e, const std::set<std::string>& parameter
         // A number times a sum goes into the sum's terms when printed (GiNaC
         // keeps it outside: 1/2 (a x + b y)), where it combines with their constants.
         if (number_only && sum) constant = false;
-        return cost + factors - 1 + (constant ? 1 : 0);
+        // -1/x is a division as 1/x is (the sign is free: a - b): the cost of
+        // a sum must not depend on which of S and -S GiNaC holds, which
+        // follows its term order.
+        const bool lone_division = factors == 1 && !constant && is_a<power>(last) && is_a<numeric>(last.op(1)) &&
+                                   ex_to<numeric>(last.op(1)).is_negative();
+        return cost + factors - 1 + (constant ? 1 : 0) + (lone_division ? 1 : 0);
     }
     if (is_a<power>(e) && is_a<numeric>(e.op(1))) {
         const numeric k = ex_to<numeric>(e.op(1));
