@@ -4,6 +4,7 @@
 #pragma once
 
 #include <fcntl.h>
+#include <sys/personality.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -69,6 +70,17 @@ struct RunResult {
     std::string out;
     std::string err;
 };
+
+// Whether processes started from here get randomised addresses (the kernel's
+// randomize_va_space above 0, and this process not run under `setarch -R`,
+// whose persona its children inherit): GiNaC's term order follows addresses,
+// so the determinism tests compare runs that must be able to differ.
+inline bool address_randomisation_on() {
+    std::ifstream in("/proc/sys/kernel/randomize_va_space");
+    int level = 0;
+    in >> level;
+    return level > 0 && (::personality(0xffffffff) & ADDR_NO_RANDOMIZE) == 0;
+}
 
 // CTRLGEN_EXE with `args`, stdout and stderr captured separately.
 inline RunResult run_ctrlgen(const std::vector<std::string>& args) {

@@ -1,6 +1,9 @@
 // Same spec, same bytes: generation in several processes (GiNaC's term order
-// changes from run to run, the emitter's must not), and the checked-in
+// changes from run to run, the emitter's must not), on specs/ and on random
+// plants with bands, definitions and MIMO flat laws, and the checked-in
 // generated/ equals what the generator makes of specs/ now.
+#include "random_specs.hpp"
+#include "run_ctrlgen.hpp"
 #include "support.hpp"
 
 #include <cstdlib>
@@ -63,4 +66,40 @@ TEST(Determinism, CheckedInGeneratedCodeIsUpToDate) {
     }
     for (const auto& [path, content] : checked_in)
         EXPECT_TRUE(fresh.count(path)) << "generated/" << path << " comes from no spec in specs/";
+}
+
+// Random plants (random_specs.hpp: definitions, a band around a factor of the
+// law, a MIMO flat law) and the textbook reproducers of tests/determinism/,
+// each generated in 20 processes with address randomisation on: one output
+// per spec. specs/ never produced the sums whose sign GiNaC picks by term
+// order inside the choices of the printed form; these do (the ball and beam's
+// io.hpp came out in two byte forms in 2 of 30 runs, 4 of 20 random specs did).
+TEST(Determinism, RandomSpecsGiveTheSameBytesInTwentyProcesses) {
+    ASSERT_TRUE(ctrlgen::test::address_randomisation_on())
+        << "address randomisation is off (randomize_va_space 0 or setarch -R): the runs could not differ";
+    const ctrlgen::test::ScratchDir dir;
+    std::vector<std::string> specs;
+    ctrlgen::test::RandomSpec random(1907);
+    for (int i = 0; i < 6; ++i) specs.push_back(dir.write("random_" + std::to_string(i) + ".toml", random.make(i)));
+    for (const char* name : {"ball_beam", "cart_pole", "cstr"})
+        specs.push_back(std::string(CTRLGEN_SOURCE_DIR) + "/tests/determinism/" + name + ".toml");
+    constexpr int kRuns = 20;
+    for (const std::string& spec : specs) {
+        std::map<std::string, std::string> first;
+        for (int run = 0; run < kRuns; ++run) {
+            const std::string out = dir.file("out_" + std::to_string(run));
+            fs::remove_all(out);
+            const ctrlgen::test::RunResult r = ctrlgen::test::run_ctrlgen({"generate", spec, "-o", out});
+            ASSERT_EQ(r.exit_code, 0) << spec << ": " << r.err << "\n" << ctrlgen::test::file_bytes(spec);
+            const auto files = read_tree(out);
+            if (run == 0) {
+                first = files;
+                ASSERT_EQ(first.size(), 3u + (ctrlgen::test::file_bytes(spec).find("flat_linearization") != std::string::npos)) << spec;
+                continue;
+            }
+            ASSERT_EQ(files.size(), first.size()) << spec;
+            for (const auto& [path, content] : first)
+                EXPECT_EQ(files.at(path), content) << path << " differs in run " << run << " of " << spec << ":\n" << ctrlgen::test::file_bytes(spec);
+        }
+    }
 }

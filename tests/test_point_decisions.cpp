@@ -6,15 +6,14 @@
 // u = 9.6e16 in 7 of 20 runs). Every run must give one answer: the same
 // relative degrees, diagnostics, modes and defined or undefined values, and
 // the same numbers (to 1e-12; double rounding may differ in the last bit).
+#include "random_specs.hpp"
 #include "run_ctrlgen.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/personality.h>
 
 #include <cmath>
-#include <fstream>
 #include <random>
 #include <string>
 #include <vector>
@@ -23,9 +22,6 @@ using nlohmann::json;
 using namespace ctrlgen::test;
 
 namespace {
-
-// A decimal of hundredths, exactly as text: -153 -> "-1.53".
-std::string hundredths(long k) { return fmt::format("{}{}.{:02d}", k < 0 ? "-" : "", std::labs(k) / 100, std::labs(k) % 100); }
 
 // Random models whose singular set has a rational point we know exactly:
 // each output's L_g L_f^(r-1) h is a factor x_k - b x_m - c (+ sin^2 + cos^2
@@ -138,13 +134,6 @@ private:
     }
     if (a == b) return ::testing::AssertionSuccess();
     return ::testing::AssertionFailure() << where << ": " << a.dump() << " vs " << b.dump();
-}
-
-bool address_randomisation_on() {
-    std::ifstream in("/proc/sys/kernel/randomize_va_space");
-    int level = 0;
-    in >> level;
-    return level > 0 && (::personality(0xffffffff) & ADDR_NO_RANDOMIZE) == 0;
 }
 
 }  // namespace
