@@ -3,6 +3,7 @@
 #include "cli/usage.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
+#include "symbolic/numeric_form.hpp"
 #include "symbolic/zero_test.hpp"
 
 #include <cmath>
@@ -62,8 +63,15 @@ std::vector<Assignment> assignments(const std::string& text, const std::string& 
 
 double Point::value(const GiNaC::ex& e) const {
     try {
-        // As sign_at() decides: exactly 0 where the value is, whatever
-        // GiNaC's term order (a double rounded in it gave 0 or 1e-19).
+        // In double where its error bound tells it from 0 (only its last bit
+        // may follow GiNaC's term order), exactly otherwise, as sign_at()
+        // decides: 0 where the value is exactly 0 (a double rounded in term
+        // order gave 0 or 1e-19 from run to run).
+        try {
+            const NumericForm::Bounded b = bounded_value_at(e, substitution);
+            if (sign_is_certain(b)) return b.value;
+        } catch (const std::runtime_error&) {  // a function the numeric form does not know: exactly
+        }
         return exact_value_at(e, substitution);
     } catch (const std::exception&) {
         return std::nan("");

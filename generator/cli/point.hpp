@@ -27,9 +27,10 @@ struct Point {
     // value() and sign_at() substitute.
     GiNaC::lst substitution;
 
-    // e at the point, computed exactly (exact_value_at(): exact rationals,
-    // transcendental constants in 80 digits) and rounded to double; NaN
-    // where it has no value there (a pole, a symbol left free).
+    // e at the point: in double where its error bound tells it from 0,
+    // otherwise exactly (exact_value_at(): exact rationals, transcendental
+    // constants in 80 digits, 0 where it is exactly 0); NaN where it has no
+    // value there (a pole, a symbol left free).
     double value(const GiNaC::ex& e) const;
 };
 

@@ -7,6 +7,7 @@
 
 #include <ginac/ginac.h>
 
+#include <cmath>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -98,5 +99,12 @@ double value_at(const GiNaC::ex& e, const GiNaC::lst& point);
 // computed in double). The value may be NaN or infinite (then the error says
 // nothing); the bound is infinite where the value is not trustworthy at all.
 NumericForm::Bounded bounded_value_at(const GiNaC::ex& e, const GiNaC::lst& point, const GiNaC::exmap& errors = {});
+
+// The bound tells the value from 0: finite, and exact (no error) or more than
+// twice its error away from 0, so its sign is certain. Where not, a decision
+// at the point goes to sign_at() (symbolic/zero_test.hpp).
+inline bool sign_is_certain(const NumericForm::Bounded& b) {
+    return std::isfinite(b.value) && std::isfinite(b.error) && (b.error == 0 || std::fabs(b.value) > 2 * b.error);
+}
 
 }  // namespace ctrlgen

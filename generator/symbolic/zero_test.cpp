@@ -210,13 +210,9 @@ PointSign sign_of(const numeric& n) {
     return n.is_zero() ? PointSign::zero : n.is_positive() ? PointSign::positive : PointSign::negative;
 }
 
-}  // namespace
-
-PointSign sign_at(const ex& e, const lst& point) {
-    const ExactValue v = exact_value(e, point);
-    if (v.undefined) return PointSign::undefined;
-    if (v.number) return sign_of(*v.number);
-    const auto values = precise_values(v.rest);
+// The decision on the 80- and 160-digit values of a numeric expression
+// (empty: undefined); see sign_at() in the header.
+PointSign sign_of_values(const std::optional<std::pair<numeric, numeric>>& values) {
     if (!values) return PointSign::undefined;
     const numeric a = abs(values->first), b = abs(values->second);
     if (!b.is_zero() && abs(values->first - values->second) <= b * numeric(1, 10000000000L)) return sign_of(values->second);
@@ -225,14 +221,25 @@ PointSign sign_at(const ex& e, const lst& point) {
     return PointSign::undefined;
 }
 
+}  // namespace
+
+PointSign sign_at(const ex& e, const lst& point) {
+    const ExactValue v = exact_value(e, point);
+    if (v.undefined) return PointSign::undefined;
+    if (v.number) return sign_of(*v.number);
+    return sign_of_values(precise_values(v.rest));
+}
+
 double exact_value_at(const ex& e, const lst& point) {
     const ExactValue v = exact_value(e, point);
-    if (v.undefined) throw UndefinedValue("no real value at this point (a division by zero or outside the domain)");
+    const char* const undefined = "no real value at this point (a division by zero or outside the domain)";
+    if (v.undefined) throw UndefinedValue(undefined);
     if (v.number) return double_of(*v.number);
-    switch (sign_at(v.rest, {})) {
-    case PointSign::undefined: throw UndefinedValue("no real value at this point (a division by zero or outside the domain)");
+    const auto values = precise_values(v.rest);
+    switch (sign_of_values(values)) {
+    case PointSign::undefined: throw UndefinedValue(undefined);
     case PointSign::zero: return 0;
-    default: return double_of(precise_values(v.rest)->first);
+    default: return double_of(values->first);
     }
 }
 

@@ -28,7 +28,7 @@ public:
     // The value of e, which may read every value added so far.
     double value(const ex& e, double* error = nullptr) {
         const NumericForm::Bounded b = bounded_value_at(e, known_, errors_);
-        const bool trusted = certain(b);
+        const bool trusted = sign_is_certain(b);
         if (error) *error = trusted ? b.error : 0;
         return trusted ? b.value : exact_value_at(e, exact());
     }
@@ -39,7 +39,7 @@ public:
         const ex difference = r.lhs() - r.rhs();
         const NumericForm::Bounded b = bounded_value_at(difference, known_, errors_);
         PointSign sign = PointSign::undefined;
-        if (certain(b))
+        if (sign_is_certain(b))
             sign = b.value > 0 ? PointSign::positive : b.value < 0 ? PointSign::negative : PointSign::zero;
         else
             sign = sign_at(difference, exact());
@@ -61,10 +61,6 @@ public:
     }
 
 private:
-    // The bound tells the value from 0 (or the value is exact).
-    static bool certain(const NumericForm::Bounded& b) {
-        return std::isfinite(b.value) && std::isfinite(b.error) && (std::fabs(b.value) > 2 * b.error || b.error == 0);
-    }
     // The point and every value added, exactly, built when first needed.
     const lst& exact() {
         if (!exact_) {
