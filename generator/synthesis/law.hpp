@@ -134,7 +134,11 @@ GiNaC::ex add_state(Law& law, const std::string& name, double initial, const std
 
 // The law evaluated by GiNaC at a point (model parameters, measurements and
 // law parameters substituted), the reference the generated code is tested
-// against.
+// against. Each signal, guard and output in double with an error bound, and
+// exactly where the bound cannot tell it from 0 (symbolic/zero_test.hpp,
+// sign_at() and exact_value_at(), the point's doubles taken as the rationals
+// they are): the mode at a point on a singular set does not follow GiNaC's
+// term order, and a law dividing by an exact 0 throws UndefinedValue.
 struct LawValue {
     size_t mode = 0;
     bool saturated = false;         // an output was clamped to its input range
@@ -154,7 +158,10 @@ const Reference& add_reference(Law& law, const Model& model, const std::string& 
 // <input>_high and Law::input_ranges, for every output with a range.
 void add_input_ranges(const Model& model, Law& law);
 
-// True when the relational holds numerically after substitution.
+// True when the relational holds at the point: decided in double where the
+// error bound of lhs - rhs tells it from 0, else exactly (sign_at()), as
+// evaluate() decides its guards; throws UndefinedValue where lhs - rhs has no
+// value there.
 bool holds(const GiNaC::ex& relation, const GiNaC::lst& point);
 
 }  // namespace ctrlgen
