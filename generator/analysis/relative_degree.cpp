@@ -2,6 +2,7 @@
 
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
+#include "symbolic/numeric_form.hpp"
 #include "symbolic/zero_test.hpp"
 
 
@@ -41,14 +42,16 @@ PointDegree relative_degree_at(const OutputDegree& generic, const lst& point) {
         out.diagnostic = generic.diagnostic;
         return out;
     }
-    // Decided exactly at the point (sign_at()), not by a value rounded in
+    // Decided in double only where its error bound tells the value from 0,
+    // else exactly at the point (sign_at()), never by a value rounded in
     // GiNaC's term order: on the singular set L_g h is exactly 0, and its
     // double value was 0 or 1e-19 from run to run.
     bool nonzero = false;
     for (size_t j = 0; j < generic.lg_lf.size(); ++j) {
         PointSign sign = PointSign::undefined;
         try {
-            sign = sign_at(generic.lg_lf[j], point);
+            const NumericForm::Bounded b = bounded_value_at(generic.lg_lf[j], point);
+            sign = sign_is_certain(b) ? (b.value == 0 ? PointSign::zero : PointSign::positive) : sign_at(generic.lg_lf[j], point);
         } catch (const std::exception& error) {  // a symbol the point leaves free
             out.diagnostic = std::string("cannot be evaluated at this point: ") + error.what();
             return out;

@@ -25,12 +25,15 @@ class LawPoint {
 public:
     explicit LawPoint(const lst& point) : known_(point), point_(point) {}
 
-    // The value of e, which may read every value added so far.
+    // The value of e, which may read every value added so far: double's
+    // where its error is bounded (its last bits may follow GiNaC's term
+    // order, as any value in double), exact where it is not (a division by
+    // something within its error of 0: 1/1e-19 or a pole from run to run).
     double value(const ex& e, double* error = nullptr) {
         const NumericForm::Bounded b = bounded_value_at(e, known_, errors_);
-        const bool trusted = sign_is_certain(b);
-        if (error) *error = trusted ? b.error : 0;
-        return trusted ? b.value : exact_value_at(e, exact());
+        const bool bounded = std::isfinite(b.value) && std::isfinite(b.error);
+        if (error) *error = bounded ? b.error : 0;
+        return bounded ? b.value : exact_value_at(e, exact());
     }
     // Whether the relation holds.
     bool holds(const ex& relation) {
@@ -57,16 +60,16 @@ public:
         known_.append(symbol == value);
         if (error > 0) errors_[symbol] = numeric(error);
         added_.push_back(symbol == expression);
-        exact_.reset();  // rebuilt when asked
     }
 
 private:
-    // The point and every value added, exactly, built when first needed.
+    // The point and every value added so far, exactly: built when first
+    // needed, then extended by the values added since (each substituted once).
     const lst& exact() {
-        if (!exact_) {
-            lst out = exact_point(point_);
-            for (const ex& relation : added_) out.append(relation.lhs() == relation.rhs().subs(out, subs_options::no_pattern));
-            exact_ = out;
+        if (!exact_) exact_ = exact_point(point_);
+        for (; exact_count_ < added_.size(); ++exact_count_) {
+            const ex& relation = added_[exact_count_];
+            exact_->append(relation.lhs() == relation.rhs().subs(*exact_, subs_options::no_pattern));
         }
         return *exact_;
     }
@@ -76,6 +79,7 @@ private:
     exmap errors_;  // looked up only, never iterated
     std::vector<ex> added_;
     std::optional<lst> exact_;
+    size_t exact_count_ = 0;  // how many of added_ exact_ holds
 };
 
 }  // namespace

@@ -134,11 +134,12 @@ GiNaC::ex add_state(Law& law, const std::string& name, double initial, const std
 
 // The law evaluated by GiNaC at a point (model parameters, measurements and
 // law parameters substituted), the reference the generated code is tested
-// against. Each signal, guard and output in double with an error bound, and
-// exactly where the bound cannot tell it from 0 (symbolic/zero_test.hpp,
-// sign_at() and exact_value_at(), the point's doubles taken as the rationals
-// they are): the mode at a point on a singular set does not follow GiNaC's
-// term order, and a law dividing by an exact 0 throws UndefinedValue.
+// against. Each signal, guard and output in double with an error bound; a
+// guard exactly where the bound cannot tell it from 0, a value exactly where
+// the bound is infinite (symbolic/zero_test.hpp, sign_at() and
+// exact_value_at(), the point's doubles taken as the rationals they are): the
+// mode at a point on a singular set does not follow GiNaC's term order, and a
+// law dividing by an exact 0 throws UndefinedValue.
 struct LawValue {
     size_t mode = 0;
     bool saturated = false;         // an output was clamped to its input range
