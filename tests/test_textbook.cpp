@@ -524,7 +524,9 @@ const std::vector<ClosedLoopRun>& runs() {
         {"tunnel_diode.toml", "io", {{"x1", 0.05}, {"x2", -0.05}}, 25, 0.01, 0.05, 1e-6, 1e-4, {}},
         {"tunnel_diode_current.toml", "io", {{"x1", 0.02}, {"x2", 0.03}}, 25, 0.01, 0.05, 1e-6, 1e-4, {}},
         {"two_mass_benchmark.toml", "flat", {{"x1", 0.2}, {"x2", 0.5}}, 20, 0.01, 0.05, 1e-6, 1e-4, {}},
-        {"tora_flat.toml", "flat", {{"x1", 0.3}, {"x3", 0.2}}, 25, 0.01, 0.05, 1e-6, 1e-4, {}},
+        // y + y'' = eps sin(x3) must stay within +-eps: the cart may start only
+        // a little off (from x1 = 0.3 the rotor is driven through cos(x3) = 0).
+        {"tora_flat.toml", "flat", {{"x1", 0.02}, {"x3", 0.05}}, 25, 0.01, 0.05, 1e-6, 1e-4, {}},
         {"polar_arm.toml", "computed_torque", {{"theta", 0.1}, {"d", -0.05}}, 6, 0.002, 0.01, 1e-6, 1e-3,
          [](double t) {
              return std::vector<std::vector<double>>{sinusoid(0.3, 0.1, 1, 2, t), sinusoid(0.5, 0.05, 2, 2, t)};

@@ -3,10 +3,12 @@
 // Do not edit: change the spec and regenerate.
 // Controller `currents` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)).
 // WARNING: [[controller]] `currents` (io_linearization): outputs y1, y2: generated although the zero dynamics are
-// undecided (zero_dynamics = "accept_unstable"): undecided: 3 equilibria hold the outputs at their set point and their
-// zero dynamics differ (at x1 = 0, x2 = 0, x3 = 0, x4 = 0; u1 = 0, u2 = 0: unstable (0, 0); at x1 = -0.00058, x2 = 0,
-// x3 = 0, x4 = 6.02861e-13; u1 = 0, u2 = 0: on the singular set): which one the plant runs at decides; give its states
-// and inputs in [operating_point].
+// unstable (zero_dynamics = "accept_unstable"): UNSTABLE zero dynamics (non-minimum phase): linearised at the
+// equilibrium x1 = 0, x2 = 0, x3 = 0, x4 = 0; u1 = 0, u2 = 0 (found from the origin), symbolically from the zero
+// dynamics in z, the eigenvalues are 0, 0; the eigenvalue 0 has algebraic multiplicity 2 but only 1 eigenvector (a
+// chain of 2 integrators, a double integrator). Holding these outputs at their set point lets the internal states
+// drift: i/o linearization of these outputs does not stabilise the plant; driven by the disturbance fe (2 other
+// equilibria on the singular set, where the law is not defined, not judged).
 // Not read by this law (nor used in its design): m.
 #pragma once
 

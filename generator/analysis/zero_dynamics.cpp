@@ -348,16 +348,27 @@ void judge_others(const Model& model, const std::vector<OutputDegree>& outputs, 
         return std::string(zero_dynamics_word(v.kind)) + (v.on_singular_set() ? " singular " : " ") + eigenvalues_text(v.eigenvalues);
     };
     std::vector<ZeroDynamicsVerdict> distinct;
+    size_t singular = 0;
     for (const Equilibrium& e : out.equilibrium.others) {
         ZeroDynamicsVerdict v;
         v.equilibrium = e;
         judge_at(model, outputs, d, nf, v);
+        // The law is not defined there: not an operating point it can hold (a
+        // bearing's rotor on the far pole piece, where the coil's gap is 0).
+        if (v.on_singular_set() && !out.on_singular_set()) {
+            ++singular;
+            continue;
+        }
         bool seen = key(v) == key(out);
         for (const ZeroDynamicsVerdict& w : distinct) seen = seen || key(w) == key(v);
         if (!seen) distinct.push_back(v);
     }
-    const size_t others = out.equilibrium.others.size();
+    const size_t others = out.equilibrium.others.size() - singular;
+    if (singular > 0)
+        out.verdict += fmt::format(" ({} other equilibri{} on the singular set, where the law is not defined, not judged)", singular,
+                                   singular == 1 ? "um" : "a");
     if (distinct.empty()) {
+        if (others == 0) return;
         out.verdict += fmt::format(" ({} other equilibri{} with the outputs at their set point give{} the same verdict)", others,
                                    others == 1 ? "um" : "a", others == 1 ? "s" : "");
         return;
