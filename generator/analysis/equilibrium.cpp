@@ -232,7 +232,8 @@ double smallest_magnitude(const Model& model) {
 
 }  // namespace
 
-Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs, const std::vector<double>& set_point) {
+Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs, const std::vector<double>& set_point,
+                             bool every_start) {
     Equilibrium e;
     const size_t n = model.states.size();
     std::optional<EquilibriumEquations> eq;
@@ -273,6 +274,7 @@ Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs,
         bool seen = false;
         for (const auto& f : found) seen = seen || same_point(f.first, z, smallest);
         if (!seen) found.push_back({z, all[k].how});
+        if (!every_start && all[k].how == "the origin") break;
     }
     if (found.empty()) {
         e.diagnostic = fmt::format("no equilibrium with the outputs at their set point was found inside the model's domain "

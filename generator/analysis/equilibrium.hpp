@@ -37,7 +37,10 @@ struct Equilibrium {
 };
 
 // Outputs h and their set points y*, one each.
-Equilibrium find_equilibrium(const Model& model, const std::vector<GiNaC::ex>& outputs, const std::vector<double>& set_point);
+// `every_start` false: stop at the origin's equilibrium when it converges
+// (outputs with no zero dynamics, whose verdict no other equilibrium changes).
+Equilibrium find_equilibrium(const Model& model, const std::vector<GiNaC::ex>& outputs, const std::vector<double>& set_point,
+                             bool every_start = true);
 
 // A computed number in 6 digits, the same in every run although its last
 // bits follow the order the terms were summed in (GiNaC's term order).

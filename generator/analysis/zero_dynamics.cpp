@@ -397,8 +397,9 @@ ZeroDynamicsVerdict judge_zero_dynamics(const Model& model, const std::vector<Ou
         return out;
     }
     std::vector<ex> h;
-    for (const OutputDegree& o : outputs) h.push_back(o.h);
-    out.equilibrium = find_equilibrium(model, h, set_point);
+    size_t rho = 0;
+    for (const OutputDegree& o : outputs) h.push_back(o.h), rho += static_cast<size_t>(*o.relative_degree);
+    out.equilibrium = find_equilibrium(model, h, set_point, rho < model.states.size());
     if (!out.equilibrium.found) {
         out.verdict = "undecided: " + out.equilibrium.diagnostic;
         return out;
