@@ -4,6 +4,8 @@
 #include "emit/cpp_emitter.hpp"
 #include "emit/report.hpp"
 #include "spec/parse.hpp"
+#include "symbolic/calculus.hpp"
+#include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
 #include "symbolic/canonical.hpp"
@@ -105,6 +107,32 @@ bool inside_band(const Model& model, const HeldOutputs& held) {
     return !value || std::fabs(*value) <= held.band_epsilon;
 }
 
+// What a band covers at the operating point, in the spec's terms: appended to
+// the doc of the law's `epsilon` (the header's comment) and to its report.
+void state_band_at_operating_point(const Model& model, Law& law, const HeldOutputs& held) {
+    const Equilibrium& e = held.zero_dynamics.equilibrium;
+    if (held.band_factor.is_zero() || !e.found) return;
+    // Each state of the factor, the others at the operating point.
+    std::string covered;
+    for (size_t k = 0; k < model.states.size(); ++k) {
+        if (!held.band_factor.has(model.states[k].symbol)) continue;
+        GiNaC::lst others;
+        for (size_t i = 0; i < model.states.size(); ++i)
+            if (i != k) others.append(model.states[i].symbol == numeric_of(e.x[i]));
+        const auto interval =
+            band_interval(held.band_factor, held.band_epsilon, model.state_symbols(), model.parameter_values(), others);
+        if (interval)
+            covered += (covered.empty() ? "" : ", ") + to_text(interval->state) + " in [" + stable_text(interval->low) + ", " +
+                       stable_text(interval->high) + "]";
+    }
+    if (covered.empty()) return;
+    const std::string text =
+        held.what + ": at the operating point (" + equilibrium_text(model, e) + ") the band covers " + covered + " (each with the other states there)";
+    for (LawParameter& p : law.parameters)
+        if (p.name == "epsilon") p.doc += "; " + text;
+    law.report.push_back({text + ".", {}});
+}
+
 // The guard: a law that holds outputs whose zero dynamics are unstable or
 // undecided at the operating point, or whose operating point is on its
 // singular set outside a band, cannot stabilise the plant there; it is
@@ -117,11 +145,12 @@ void guard(const Model& model, const ControllerRequest& request, Law& law, Analy
     for (const HeldOutputs& held : law.held_outputs)
         some_regular = some_regular || !held.zero_dynamics.on_singular_set() || inside_band(model, held);
     for (const HeldOutputs& held : law.held_outputs) {
+        state_band_at_operating_point(model, law, held);
         const ZeroDynamicsVerdict& v = held.zero_dynamics;
         const std::string point = v.equilibrium.found ? equilibrium_text(model, v.equilibrium) : std::string();
         if (inside_band(model, held))
             law.warnings.push_back(who + held.what + ": the operating point " + point + " is inside the singular band |" +
-                                   to_text(held.band_factor) + "| <= " + fmt::format("{}", held.band_epsilon) +
+                                   band_factor_text(model, held.band_factor) + "| <= " + fmt::format("{}", held.band_epsilon) +
                                    ": the law runs its band law there, not the linearizing law");
         else if (v.on_singular_set() && !some_regular)
             throw SpecError(request.where, who + "refused: " + held.what + ": the operating point " + point +

@@ -711,6 +711,36 @@ TEST(SpecErrorsExecutable, SpecsLargerThanTheBoundAreRefused) {
 }
 
 }  // namespace
+
+// [operating_point]: states and inputs by name, finite numbers, an input within its range.
+TEST(SpecErrors, OperatingPoint) {
+    const std::string table = "[operating_point]\n";
+    auto with = [&](const std::string& entries) { return valid_with("[[controller]]", table + entries + "\n[[controller]]"); };
+    EXPECT_NO_THROW(parse_spec(with("x1 = 0.5\nu = 1"), "bad.toml"));
+    const std::string unknown = with("q = 1");
+    EXPECT_EQ(parse_error(unknown), where(unknown, "q = 1") + "[operating_point] key `q`: not a state or input of the spec");
+    const std::string parameter = with("k = 1");
+    EXPECT_EQ(parse_error(parameter), where(parameter, "k = 1") +
+                                          "[operating_point] key `k`: `k` is a parameter: an operating point gives states and inputs only");
+    const std::string text = with("x1 = \"high\"");
+    EXPECT_EQ(parse_error(text), where(text, "x1 = \"high\"") +
+                                     "[operating_point] key `x1`: must be a number (the value of the state or input there)");
+    const std::string infinite = with("x1 = inf");
+    EXPECT_EQ(parse_error(infinite), where(infinite, "x1 = inf") + "[operating_point] key `x1`: the value must be a finite number");
+    const std::string ranged = valid_with("name = \"u\"", "name = \"u\"\nrange = [0, 24]");
+    std::string outside = ranged;
+    outside.replace(unique_offset(outside, "[[controller]]"), 14, "[operating_point]\nu = 30\n[[controller]]");
+    EXPECT_EQ(parse_error(outside), where(outside, "u = 30") + "[operating_point] key `u`: 30 is outside the input's range [0, 24]");
+    const std::string not_table = valid_with("name = \"plant\"", "name = \"plant\"\noperating_point = 3");
+    EXPECT_TRUE(reported(parse_error(not_table), where(not_table, "operating_point = 3"), {"`operating_point` must be a table"}));
+}
+
+TEST(SpecErrors, ZeroDynamicsPolicy) {
+    const std::string spec = valid_with("poles = ", "zero_dynamics = \"ignore\"\npoles = ");
+    EXPECT_TRUE(reported(compile_error(spec), where(spec, "zero_dynamics"),
+                         {"[[controller]] `c`", "key `zero_dynamics`", "\"accept_unstable\"", "\"refuse\""}));
+}
+
 }  // namespace ctrlgen::test
 
 namespace ctrlgen::test {
@@ -810,4 +840,3 @@ TEST(SpecErrors, InputRangeAndTracking) {
 
 }  // namespace
 }  // namespace ctrlgen::test
-

@@ -21,7 +21,9 @@ struct Gains {
     Scalar alpha_y_0 = Scalar(0.2);  // alpha^0 of output y
     Scalar alpha_y_1 = Scalar(8);  // alpha^1 of output y
     Scalar alpha_y_2 = Scalar(180);  // alpha^2 of output y
-    Scalar epsilon = Scalar(1e-06);  // half-width of the singular band |x3| <= epsilon = 1e-06
+    // half-width of the singular band |x3| <= epsilon = 1e-06; outputs y: at the operating point (x1 = 0, x2 = 0, x3 =
+    // 0; u = 0) the band covers x3 in [-1e-06, 1e-06] (each with the other states there)
+    Scalar epsilon = Scalar(1e-06);
     Scalar k = Scalar(1000);  // gain of u = -k sign in the singular band
 };
 

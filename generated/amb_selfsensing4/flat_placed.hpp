@@ -28,7 +28,10 @@ struct Gains {
     Scalar alpha_flat1_2 = Scalar(54);  // alpha^2 of output flat1
     Scalar alpha_flat2_0 = Scalar(20);  // alpha^0 of output flat2
     // half-width of the band around each alternative's singular set (alternative 1: |x4| <= epsilon = 1e-07;
-    // alternative 2: |x3| <= epsilon = 1e-07)
+    // alternative 2: |x3| <= epsilon = 1e-07); flat outputs (x1, x3): at the operating point (x1 = 0, x2 = 0, x3 = 0,
+    // x4 = 0; u1 = 0, u2 = 0) the band covers x4 in [-1e-07, 1e-07] (each with the other states there); flat outputs
+    // (x1, x4): at the operating point (x1 = 0, x2 = 0, x3 = 0, x4 = 0; u1 = 0, u2 = 0) the band covers x3 in [-1e-07,
+    // 1e-07] (each with the other states there)
     Scalar epsilon = Scalar(1e-07);
     // a switch needs the other alternative this many times farther from its singular set
     Scalar hysteresis = Scalar(2);

@@ -19,7 +19,9 @@ struct Gains {
     Scalar alpha_y_0 = Scalar(15000);  // alpha^0 of output y
     Scalar alpha_y_1 = Scalar(1850);  // alpha^1 of output y
     Scalar alpha_y_2 = Scalar(75);  // alpha^2 of output y
-    Scalar epsilon = Scalar(0.01);  // half-width of the singular band |x3| <= epsilon = 0.01
+    // half-width of the singular band |x3| <= epsilon = 0.01; outputs y: at the operating point (x1 = 0.05, x2 = 0, x3
+    // = 6.26418; v = 6.26418) the band covers x3 in [-0.01, 0.01] (each with the other states there)
+    Scalar epsilon = Scalar(0.01);
     Scalar v_low = Scalar(0);  // lowest value of v (its [[input]] range): the law saturates there
     Scalar v_high = Scalar(24);  // highest value of v (its [[input]] range): the law saturates there
 };

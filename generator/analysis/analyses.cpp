@@ -28,7 +28,7 @@ const Derivation& Analyses::derivation(std::vector<size_t> outputs) {
 }
 
 const FlatnessAnalysis& Analyses::flatness() {
-    if (!flatness_) flatness_ = ctrlgen::flatness(model_.f, model_.g, model_.state_symbols());
+    if (!flatness_) flatness_ = ctrlgen::flatness(model_.f, model_.g, model_.state_symbols(), model_.parameter_values());
     return *flatness_;
 }
 

@@ -82,7 +82,9 @@ Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, c
         d.determinant = 0;
         d.diagnostic = "the decoupling matrix is singular everywhere (det A = 0 identically, rank " +
                        std::to_string(generic_rank(d.A)) + " < " + std::to_string(m) +
-                       "): no vector relative degree exists for these outputs, so no static i/o-linearizing law";
+                       "): no vector relative degree exists for these outputs, so no static i/o-linearizing law (a dynamic "
+                       "extension, delaying inputs through integrators, or flat outputs, which `ctrlgen analyze --flatness` "
+                       "looks for, may give one)";
         return d;
     }
     FactorSet set = zero_set(d.determinant, x, parameter_values);

@@ -522,7 +522,8 @@ std::string obstruction(const FlatnessAnalysis& a, size_t inputs) {
     return why.empty() ? why : "not static feedback linearizable: " + why + " (" + dimensions_text(a.dimensions) + ")";
 }
 
-FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matrix& f, const matrix& g, const lst& x) {
+FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matrix& f, const matrix& g, const lst& x,
+                                   const lst& parameter_values) {
     std::vector<ex> outputs;
     for (size_t i = 0; i < starts.size(); ++i) {
         if (!starts[i].output) {
@@ -541,7 +542,7 @@ FlatOutputCandidate candidate_from(const std::vector<Start>& starts, const matri
         }
         outputs.push_back(*starts[i].output);
     }
-    FlatOutputCandidate c = verify_flat_outputs(outputs, f, g, x);
+    FlatOutputCandidate c = verify_flat_outputs(outputs, f, g, x, parameter_values);
     for (const Start& s : starts) {
         c.starts.push_back({s.form});
         c.integrating_factors.push_back(s.integrating_factor);
@@ -566,7 +567,7 @@ std::vector<std::vector<Start>> combinations(const std::vector<std::vector<std::
     return out;
 }
 
-void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const lst& x) {
+void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const lst& x, const lst& parameter_values) {
     constexpr size_t cap = 16;
     const int longest = static_cast<int>(a.dimensions.size()) - 1;  // the last H_k is 0
     std::vector<std::vector<std::vector<Start>>> levels;
@@ -600,7 +601,7 @@ void find_chains(FlatnessAnalysis& a, const matrix& f, const matrix& g, const ls
     }
     const std::vector<Start> first = combinations(levels, 1).front();
     for (size_t i = 0; i < lengths.size(); ++i) a.chains.push_back({lengths[i], OneForm{first[i].form}});
-    for (const std::vector<Start>& starts : combinations(levels, cap)) a.candidates.push_back(candidate_from(starts, f, g, x));
+    for (const std::vector<Start>& starts : combinations(levels, cap)) a.candidates.push_back(candidate_from(starts, f, g, x, parameter_values));
 
     size_t valid = 0;
     for (const FlatOutputCandidate& c : a.candidates) valid += c.valid ? 1 : 0;
@@ -690,7 +691,8 @@ std::string to_text(const OneForm& omega, const lst& x) {
     return out.empty() ? "0" : out;
 }
 
-FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& f, const matrix& g, const lst& x) {
+FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& f, const matrix& g, const lst& x,
+                                        const lst& parameter_values) {
     FlatOutputCandidate c;
     c.outputs = h;
     const size_t n = x.nops(), m = g.cols();
@@ -712,7 +714,7 @@ FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& 
         c.relative_degrees.push_back(*degrees.back().relative_degree);
         sum += c.relative_degrees.back();
     }
-    const Decoupling d = decoupling(degrees, m, x);
+    const Decoupling d = decoupling(degrees, m, x, parameter_values);
     c.decoupling = d.A;
     const std::string degrees_text = "relative degrees (" + join(c.relative_degrees) + ")";
     if (sum != static_cast<int>(n)) {
@@ -737,7 +739,7 @@ FlatOutputCandidate verify_flat_outputs(const std::vector<ex>& h, const matrix& 
     return c;
 }
 
-FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
+FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x, const lst& parameter_values) {
     // The elimination normalises its entries symbolically; on models with
     // many transcendental atoms they swell, and normal() of one can take
     // minutes. Bounded: what the elimination gives is then left out and said
@@ -781,7 +783,7 @@ FlatnessAnalysis flatness(const matrix& f, const matrix& g, const lst& x) {
         return a;
     }
     try {
-        find_chains(a, f, g, x);
+        find_chains(a, f, g, x, parameter_values);
     } catch (const SizeBoundExceeded&) {
         a.chains.clear();
         a.candidates.clear();

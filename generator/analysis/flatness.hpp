@@ -93,12 +93,16 @@ struct FlatnessAnalysis {
     std::string diagnostic;
 };
 
-FlatnessAnalysis flatness(const GiNaC::matrix& f, const GiNaC::matrix& g, const GiNaC::lst& x);
+// `parameter_values` (p == value): the candidates' singular sets drop the
+// factors proved not to vanish at them, as the derivation's do.
+FlatnessAnalysis flatness(const GiNaC::matrix& f, const GiNaC::matrix& g, const GiNaC::lst& x,
+                          const GiNaC::lst& parameter_values = GiNaC::lst());
 
 // Checks a candidate y = h(x): one output per input, relative degrees that sum
 // to n, and a decoupling matrix that is not singular everywhere.
 FlatOutputCandidate verify_flat_outputs(const std::vector<GiNaC::ex>& h, const GiNaC::matrix& f,
-                                        const GiNaC::matrix& g, const GiNaC::lst& x);
+                                        const GiNaC::matrix& g, const GiNaC::lst& x,
+                                        const GiNaC::lst& parameter_values = GiNaC::lst());
 
 // The one-form's Lie derivative along the vector field F:
 // (L_F omega)_i = sum_k F_k d w_i/d x_k + sum_k w_k d F_k/d x_i.

@@ -255,11 +255,17 @@ std::vector<double> default_set_point(const Model& model, const std::vector<Outp
     Equilibrium hint;
     hint.x.assign(model.states.size(), 0.0);
     hint.u.assign(model.inputs.size(), 0.0);
-    for (const auto& [i, v] : model.operating_point.states) hint.x[i] = v;
+    std::vector<bool> given(model.states.size(), false);
+    for (const auto& [i, v] : model.operating_point.states) hint.x[i] = v, given[i] = true;
     for (const auto& [j, v] : model.operating_point.inputs) hint.u[j] = v;
-    std::vector<ex> h;
-    for (const OutputDegree& o : outputs) h.push_back(o.h);
-    if (const auto values = AtPoint(model, hint).values(h)) y = *values;
+    const AtPoint at(model, hint);
+    for (size_t k = 0; k < outputs.size(); ++k) {
+        // Only an output whose every state the table gives has a set point there.
+        bool all_given = true;
+        for (size_t i = 0; i < model.states.size(); ++i) all_given = all_given && (given[i] || !outputs[k].h.has(model.states[i].symbol));
+        if (!all_given) continue;
+        if (const auto value = at.values({outputs[k].h})) y[k] = (*value)[0];
+    }
     return y;
 }
 

@@ -42,8 +42,9 @@ struct ZeroDynamicsVerdict {
     std::string verdict;                       // the whole sentence, with the point and the eigenvalues
 };
 
-// The set point the analysis judges at: h at the spec's [operating_point]
-// (states it leaves out at 0) where there is one, 0 otherwise.
+// The set point the analysis judges at: per output, h at the spec's
+// [operating_point] where the table gives every state h depends on, 0
+// otherwise (regulation to y = 0).
 std::vector<double> default_set_point(const Model& model, const std::vector<OutputDegree>& outputs);
 
 ZeroDynamicsVerdict judge_zero_dynamics(const Model& model, const std::vector<OutputDegree>& outputs,

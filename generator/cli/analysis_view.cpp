@@ -330,6 +330,11 @@ json controllers_view(const Compiled& c) {
         for (const Law& law : c.laws) {
             if (law.name != request.name) continue;
             one["warnings"] = law.warnings;
+            // Params fields the law does not read: designed with (regenerate to change them), or not used at all.
+            one["design_time"] = json::array();
+            for (const DesignTimeParameter& p : law.design_time)
+                one["design_time"].push_back({{"name", p.name}, {"value", p.value}, {"why", p.why}});
+            one["not_read"] = parameters_not_read(c.model, law);
             one["held_outputs"] = json::array();
             for (const HeldOutputs& held : law.held_outputs)
                 one["held_outputs"].push_back({{"what", held.what}, {"zero_dynamics", zero_dynamics_view(c.model, held.zero_dynamics)}});
@@ -349,6 +354,9 @@ std::string controllers_text(const json& controllers) {
         }
         s += "generated\n";
         for (const json& held : one["held_outputs"]) s += "  " + string_of(held["what"]) + ": " + string_of(held["zero_dynamics"]["text"]) + "\n";
+        for (const json& p : one["design_time"])
+            s += "  design-time constant " + string_of(p["name"]) + " = " + values_text(p["value"]) + ": " + string_of(p["why"]) + "\n";
+        if (!one["not_read"].empty()) s += "  not read by this law: " + joined(one["not_read"], ", ") + "\n";
         for (const json& w : one["warnings"]) s += "  warning: " + string_of(w) + "\n";
     }
     return s;
