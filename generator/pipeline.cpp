@@ -71,9 +71,38 @@ std::string joined_descriptions(const std::vector<std::string>& parts) {
 }
 
 // What would work instead of a law the guard refuses.
+// The spec's other choices of as many outputs as inputs whose zero dynamics
+// are stable (or absent) at their equilibrium: at most 20 choices judged.
+std::string stable_output_choices(const Model& model, const HeldOutputs& held, Analyses& analyses) {
+    const size_t m = model.inputs.size(), p = model.outputs.size();
+    if (m == 0 || p < m || p > 12) return {};
+    std::vector<size_t> choice(m);
+    for (size_t i = 0; i < m; ++i) choice[i] = i;
+    std::string found;
+    for (int judged = 0; judged < 20; ++judged) {
+        std::string names;
+        for (size_t i : choice) names += (names.empty() ? "" : ", ") + model.outputs[i].name;
+        if ("outputs " + names != held.what) {
+            const ZeroDynamicsKind kind = analyses.derivation(choice).zero_dynamics.kind;
+            if (kind == ZeroDynamicsKind::stable || kind == ZeroDynamicsKind::none)
+                found += (found.empty() ? "" : "; ") + names + " (" + zero_dynamics_word(kind) + ")";
+        }
+        // The next choice in lexicographic order.
+        size_t k = m;
+        while (k > 0 && choice[k - 1] == p - m + k - 1) --k;
+        if (k == 0) break;
+        ++choice[k - 1];
+        for (size_t i = k; i < m; ++i) choice[i] = choice[i - 1] + 1;
+    }
+    return found;
+}
+
 std::string remedies(const Model& model, const HeldOutputs& held, Analyses& analyses) {
-    std::string s = " What would work instead: another choice of outputs (one whose zero dynamics are stable at the operating "
-                    "point; `ctrlgen analyze` judges the spec's outputs)";
+    const std::string others = stable_output_choices(model, held, analyses);
+    std::string s = others.empty() ? " What would work instead: another choice of outputs (one whose zero dynamics are stable at "
+                                     "the operating point; none of the spec's other outputs is)"
+                                   : " What would work instead: the spec's outputs " + others +
+                                         ", whose zero dynamics are stable at their equilibrium (`outputs = [...]`)";
     if (analyses.has_flatness()) {
         std::string flat;
         for (const FlatOutputCandidate& c : analyses.flatness().candidates)

@@ -81,7 +81,7 @@ TEST(Determinism, RandomSpecsGiveTheSameBytesInTwentyProcesses) {
     std::vector<std::string> specs;
     ctrlgen::test::RandomSpec random(1907);
     for (int i = 0; i < 6; ++i) specs.push_back(dir.write("random_" + std::to_string(i) + ".toml", random.make(i)));
-    for (const char* name : {"ball_beam", "cart_pole", "cstr"})
+    for (const char* name : {"ball_beam", "cart_pole", "cstr", "pmsm_dq"})
         specs.push_back(std::string(CTRLGEN_SOURCE_DIR) + "/tests/determinism/" + name + ".toml");
     constexpr int kRuns = 20;
     for (const std::string& spec : specs) {
@@ -94,7 +94,11 @@ TEST(Determinism, RandomSpecsGiveTheSameBytesInTwentyProcesses) {
             const auto files = read_tree(out);
             if (run == 0) {
                 first = files;
-                ASSERT_EQ(first.size(), 3u + (ctrlgen::test::file_bytes(spec).find("flat_linearization") != std::string::npos)) << spec;
+                // model.hpp, derivation.md and one header per [[controller]].
+                const std::string text = ctrlgen::test::file_bytes(spec);
+                size_t controllers = 0;
+                for (size_t at = text.find("[[controller]]"); at != std::string::npos; at = text.find("[[controller]]", at + 1)) ++controllers;
+                ASSERT_EQ(first.size(), 2u + controllers) << spec;
                 continue;
             }
             ASSERT_EQ(files.size(), first.size()) << spec;

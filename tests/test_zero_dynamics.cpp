@@ -216,6 +216,17 @@ TEST(Guard, AnOperatingPointOnTheSingularSetIsRefusedOutsideABandAndWarnedInside
     EXPECT_TRUE(contains(warned.err, "is inside the singular band |x1| <= 0.01")) << warned.err;
 }
 
+// The refusal names the spec's other outputs that would work: z = x1 has
+// relative degree 2 = n, no zero dynamics.
+TEST(Guard, TheRefusalNamesTheOutputsThatWouldWork) {
+    std::string spec = kNonMinimumPhase;
+    spec.replace(spec.find("[[controller]]"), 14, "[[output]]\nname = \"z\"\nexpr = \"x1\"\n[[controller]]");
+    ScratchDir dir;
+    const RunResult run = run_ctrlgen({"generate", dir.write("nmp.toml", with_key(spec, "outputs = [\"y\"]")), "-o", dir.file("out")});
+    EXPECT_EQ(run.exit_code, 1);
+    EXPECT_TRUE(contains(run.err, "What would work instead: the spec's outputs z (none), whose zero dynamics are stable")) << run.err;
+}
+
 // analyze and eval show the plant and list the refusal; generate exits 1.
 TEST(Guard, AnalyzeAndEvalListTheRefusalAndShowThePlant) {
     ScratchDir dir;

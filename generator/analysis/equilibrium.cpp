@@ -3,6 +3,7 @@
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
+#include "symbolic/stable_hash.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -24,18 +25,6 @@ constexpr int kIterations = 80;
 constexpr int kHalvings = 40;
 constexpr double kTolerance = 1e-10;  // relative to the size of each equation's terms
 
-std::uint64_t mix(const std::string& text) {
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a, then splitmix64's finaliser
-    for (char c : text) {
-        h ^= static_cast<unsigned char>(c);
-        h *= 1099511628211ull;
-    }
-    h ^= h >> 30;
-    h *= 0xbf58476d1ce4e5b9ull;
-    h ^= h >> 27;
-    h *= 0x94d049bb133111ebull;
-    return h ^ (h >> 31);
-}
 
 // The residual [rate; h - y*] and its Jacobian over z = (x, u), compiled once.
 class EquilibriumEquations {
@@ -199,7 +188,7 @@ std::vector<Start> starts(const Model& model) {
     for (int k = 0; k < kStarts; ++k) {
         Eigen::VectorXd z(static_cast<Eigen::Index>(n + m));
         for (size_t i = 0; i < names.size(); ++i) {
-            const std::uint64_t h = mix(names[i] + "@" + std::to_string(k));
+            const std::uint64_t h = stable_hash(names[i] + "@" + std::to_string(k));
             const double fraction = static_cast<double>(h & 0xFFFFFFFFu) / 4294967296.0;
             const double magnitude = std::pow(10.0, low + (high - low) * fraction);
             const bool negative = k >= kStarts / 2 && ((h >> 40) & 1);

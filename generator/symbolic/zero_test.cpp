@@ -2,6 +2,7 @@
 
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
+#include "symbolic/stable_hash.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -33,20 +34,6 @@ constexpr int low_digits = 40, high_digits = 80;
 // of its terms' size from it.
 constexpr int point_low_digits = 80, point_high_digits = 160;
 
-std::uint64_t fnv1a(const std::string& text) {
-    std::uint64_t h = 1469598103934665603ull;
-    for (char c : text) {
-        h ^= static_cast<unsigned char>(c);
-        h *= 1099511628211ull;
-    }
-    // Final mix (splitmix64), so that neighbouring texts give unrelated bits.
-    h ^= h >> 30;
-    h *= 0xbf58476d1ce4e5b9ull;
-    h ^= h >> 27;
-    h *= 0x94d049bb133111ebull;
-    return h ^ (h >> 31);
-}
-
 // The sample points. A symbol's value depends on its name (and, among
 // symbols of one name, their creation order), the point and the attempt:
 // never on GiNaC's hash order, so verdicts are the same in every run. Values
@@ -65,7 +52,7 @@ public:
     std::vector<numeric> point(int index, int attempt) const {
         std::vector<numeric> out;
         for (const std::string& key : keys_) {
-            const std::uint64_t h = fnv1a(key + "@" + std::to_string(index) + "/" + std::to_string(attempt));
+            const std::uint64_t h = stable_hash(key + "@" + std::to_string(index) + "/" + std::to_string(attempt));
             const long k = (1L << 20) + 3 * static_cast<long>(h & ((1u << 20) - 1));
             const bool negative = attempt < attempts / 2 && ((h >> 40) & 1);
             out.push_back(numeric(negative ? -k : k, 1L << 21));
