@@ -263,7 +263,7 @@ Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs,
         bool seen = false;
         for (const auto& f : found) seen = seen || same_point(f.first, z, smallest);
         if (!seen) found.push_back({z, all[k].how});
-        if (!every_start && all[k].how == "the origin") break;
+        if (!every_start) break;  // the first equilibrium met: no other would change the verdict
     }
     if (found.empty()) {
         e.diagnostic = fmt::format("no equilibrium with the outputs at their set point was found inside the model's domain "

@@ -37,8 +37,9 @@ struct Equilibrium {
 };
 
 // Outputs h and their set points y*, one each.
-// `every_start` false: stop at the origin's equilibrium when it converges
-// (outputs with no zero dynamics, whose verdict no other equilibrium changes).
+// `every_start` false: stop at the first equilibrium met, the origin's when it
+// converges (outputs with no zero dynamics, whose verdict no other
+// equilibrium changes).
 Equilibrium find_equilibrium(const Model& model, const std::vector<GiNaC::ex>& outputs, const std::vector<double>& set_point,
                              bool every_start = true);
 
