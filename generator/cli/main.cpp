@@ -52,9 +52,12 @@ const char* const kAnalyzeHelp =
     "of mass-matrix blocks) every expression below is written with, f and g, Lie\n"
     "derivatives, relative degrees, decoupling matrix and its determinant, singular set,\n"
     "the i/o-linearizing law, the normal form and the zero dynamics with a stability\n"
-    "verdict, and the flatness analysis: the sequence H_k, the Brunovsky chains, the flat\n"
+    "verdict at their equilibrium (the outputs at their set point; [operating_point] is a\n"
+    "hint), and the flatness analysis: the sequence H_k, the Brunovsky chains, the flat\n"
     "outputs and their singular sets. The flatness analysis runs when a flat_linearization\n"
     "controller uses it or --flatness asks for it (it can cost more than the rest).\n"
+    "Last, every controller: generated (its verdict, warnings, design-time parameters)\n"
+    "or refused, with the reason generate would exit 1 with; analyze itself exits 0.\n"
     "--at adds the linearisation at that point, as eval gives it (states, inputs and\n"
     "disturbances not given are 0; parameters keep their spec values): A, B, C, the\n"
     "eigenvalues of A and the controllability and observability ranks. Without --at there\n"
@@ -73,7 +76,7 @@ const char* const kEvalHelp =
     "eigenvalues of A, controllability_rank, observability_rank), flat_outputs (functions,\n"
     "relative_degrees, decoupling_matrix; when the flatness analysis ran, see analyze\n"
     "--help), controllers (u, mode and the law's signals; a law that switches with\n"
-    "hysteresis is evaluated as on its first call).\n";
+    "hysteresis is evaluated as on its first call; a refused one: refused, its reason).\n";
 
 // How a child that compiled a spec ended, when it neither succeeded nor said
 // why it failed: killed by a signal (a stack overflow is SIGSEGV, the kernel's
