@@ -67,7 +67,7 @@ target_include_directories(test_coefficients PRIVATE ${gen_manifest_dir})
 target_compile_features(test_coefficients PRIVATE cxx_std_17)
 gtest_discover_tests(test_coefficients DISCOVERY_TIMEOUT 120)
 
-# The flags generated code promises to compile cleanly under (DESIGN.md), as a
+# The flags generated code promises to compile cleanly under (README.md, "Using a generated header"), as a
 # test, not as build flags: a warning fails `warnings`, not the whole build.
 set(gen_strict_flags -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)
 set(gen_include_flags -I${PROJECT_SOURCE_DIR}/runtime -I${gen_source_dir} -I${gen_manifest_dir})

@@ -1,6 +1,6 @@
 // The command line through the built executable: help (exit 0), usage errors
 // (exit 2, message and usage on stderr), `analyze --json`, and `eval --json`
-// with its keys as DESIGN.md lists them and its numbers checked against
+// with its keys as docs/cli.md and eval --help list them and its numbers checked against
 // closed forms worked out by hand from the specs' parameter values.
 #include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
@@ -371,7 +371,7 @@ TEST(Cli, AtOrSetGivenTwice) {
     EXPECT_TRUE(usage_error({"eval", kFlux3, "--at", "x1=1", "--set", "m=1", "--set", "N=2"}, "eval: --set is given twice"));
 }
 
-// The documented default (DESIGN.md, eval --help, the README's example): a
+// The documented default (docs/cli.md, eval --help, the README's example): a
 // state, input or disturbance not in --at is 0.
 // Equal JSON, numbers to 1e-14 relative: eval evaluates in double in GiNaC's
 // term order, which follows addresses, so two runs may differ in the last bit.

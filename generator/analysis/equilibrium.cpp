@@ -150,8 +150,7 @@ Eigen::VectorXd snapped(const EquilibriumEquations& eq, const Eigen::VectorXd& z
 // 12 significant digits: the search's last bits follow the evaluation order of
 // the terms, which follows GiNaC's term order; what is kept and printed must not.
 Eigen::VectorXd rounded(Eigen::VectorXd z) {
-    for (Eigen::Index i = 0; i < z.size(); ++i)
-        if (z(i) != 0) z(i) = std::stod(fmt::format("{:.12g}", z(i)));
+    for (Eigen::Index i = 0; i < z.size(); ++i) z(i) = round_to_digits(z(i), 12);
     return z;
 }
 
@@ -283,9 +282,13 @@ Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs,
     return e;
 }
 
+double round_to_digits(double value, int digits) {
+    return value == 0 || !std::isfinite(value) ? value : std::stod(fmt::format("{:.{}g}", value, digits));
+}
+
 std::string stable_text(double value) {
     // Rounded to 10 digits first, so that two values one rounding apart print alike.
-    return fmt::format("{:.6g}", std::stod(fmt::format("{:.10g}", value)));
+    return fmt::format("{:.6g}", round_to_digits(value, 10));
 }
 
 std::string equilibrium_text(const Model& model, const Equilibrium& e) {

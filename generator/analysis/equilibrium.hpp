@@ -43,6 +43,11 @@ struct Equilibrium {
 Equilibrium find_equilibrium(const Model& model, const std::vector<GiNaC::ex>& outputs, const std::vector<double>& set_point,
                              bool every_start = true);
 
+// value rounded to `digits` significant digits (0 stays 0): what a search or
+// an eigenvalue solver computed, without the last bits that follow the order
+// GiNaC's terms were summed in.
+double round_to_digits(double value, int digits);
+
 // A computed number in 6 digits, the same in every run although its last
 // bits follow the order the terms were summed in (GiNaC's term order).
 std::string stable_text(double value);

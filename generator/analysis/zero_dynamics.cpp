@@ -1,5 +1,6 @@
 #include "analysis/zero_dynamics.hpp"
 
+#include "analysis/controllability.hpp"
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
@@ -110,6 +111,18 @@ Eigen::MatrixXd as_matrix(const std::vector<double>& v, size_t rows, size_t cols
     return M;
 }
 
+// d rate/dx (n x n) then g (n x m), row by row: the linearisation's A and B.
+std::vector<ex> rate_jacobian_and_g(const Model& model) {
+    const size_t n = model.states.size(), m = model.inputs.size();
+    const matrix Jrate = jacobian(model.rate, model.state_symbols());
+    std::vector<ex> e;
+    for (unsigned i = 0; i < n; ++i)
+        for (unsigned j = 0; j < n; ++j) e.push_back(Jrate(i, j));
+    for (unsigned i = 0; i < n; ++i)
+        for (unsigned j = 0; j < m; ++j) e.push_back(model.g(i, j));
+    return e;
+}
+
 // The closed loop under u = A^-1 (v - b), v = 0, linearised at x* and
 // restricted to the tangent space of the zero-output manifold
 // {h = y*, L_f^k h = 0}: J_cl = d rate/dx + g du/dx, du/dx = -A^-1 d(b + A u*)/dx.
@@ -117,12 +130,7 @@ std::optional<Eigen::MatrixXd> numeric_zero_dynamics(const Model& model, const s
                                                      const AtPoint& at, std::string& why) {
     const size_t n = model.states.size(), m = model.inputs.size(), p = outputs.size();
     const lst x = model.state_symbols();
-    std::vector<ex> e;
-    const matrix Jrate = jacobian(model.rate, x);
-    for (unsigned i = 0; i < n; ++i)
-        for (unsigned j = 0; j < n; ++j) e.push_back(Jrate(i, j));
-    for (unsigned i = 0; i < n; ++i)
-        for (unsigned j = 0; j < m; ++j) e.push_back(model.g(i, j));
+    std::vector<ex> e = rate_jacobian_and_g(model);
     for (const OutputDegree& o : outputs) {
         ex w = o.lie_f.back();
         for (size_t j = 0; j < m; ++j) w += o.lg_lf[j] * model.inputs[j].symbol;
@@ -159,29 +167,16 @@ std::optional<Eigen::MatrixXd> numeric_zero_dynamics(const Model& model, const s
     return Eigen::MatrixXd(V.transpose() * closed * V);
 }
 
-// d(eta')/d(eta) of the normal form's internal dynamics at xi = (y*, 0, ...),
-// v = 0, eta = eta(x*).
-std::optional<Eigen::MatrixXd> symbolic_zero_dynamics(const Model& model, const std::vector<OutputDegree>& outputs,
-                                                      const NormalForm& nf, const Equilibrium& eq) {
+// d(eta')/d(eta) of the normal form's internal dynamics at z = z(x*) (xi =
+// (y*, 0, ...) there: x* is an equilibrium) and v = 0.
+std::optional<Eigen::MatrixXd> symbolic_zero_dynamics(const NormalForm& nf, const Model& model, const Equilibrium& eq) {
     if (!nf.available || nf.internal.empty() || nf.inverse.nops() == 0) return std::nullopt;
-    const size_t q = nf.internal.size();
+    const auto z_values = AtPoint(model, eq).values(nf.coordinates);
+    if (!z_values) return std::nullopt;
     std::vector<std::pair<ex, double>> extra;
-    size_t i = 0;
-    for (const OutputDegree& o : outputs)
-        for (int k = 0; k < *o.relative_degree; ++k, ++i) extra.push_back({nf.z.op(i), 0.0});
-    const AtPoint state_only(model, eq);
-    std::vector<ex> eta;
-    for (size_t j = 0; j < q; ++j) eta.push_back(nf.coordinates[nf.linear_part + j]);
-    std::vector<ex> xi_first;  // the outputs themselves: their set points
-    const auto eta_values = state_only.values(eta);
-    if (!eta_values) return std::nullopt;
-    i = 0;
-    for (const OutputDegree& o : outputs) {
-        extra[i].second = state_only.values({o.lie_f[0]}).value_or(std::vector<double>{0.0})[0];
-        i += static_cast<size_t>(*o.relative_degree);
-    }
-    for (size_t j = 0; j < q; ++j) extra.push_back({nf.z.op(nf.linear_part + j), (*eta_values)[j]});
+    for (size_t i = 0; i < nf.coordinates.size(); ++i) extra.push_back({nf.z.op(i), (*z_values)[i]});
     for (const ex& vj : nf.v) extra.push_back({vj, 0.0});
+    const size_t q = nf.internal.size();
     std::vector<ex> entries;
     for (size_t r = 0; r < q; ++r)
         for (size_t c = 0; c < q; ++c)
@@ -196,7 +191,9 @@ void give_verdict(ZeroDynamicsVerdict& out, const Eigen::MatrixXd& Z, const std:
     std::string structure;
     const double scale = 1.0 + Z.cwiseAbs().maxCoeff();
     for (const EigenStructure& e : eigen_structure(Z)) {
-        for (int k = 0; k < e.algebraic; ++k) out.eigenvalues.push_back(e.value);
+        // 12 digits: their last bits follow the order of the terms (GiNaC's), the verdict must not.
+        const std::complex<double> value(round_to_digits(e.value.real(), 12), round_to_digits(e.value.imag(), 12));
+        for (int k = 0; k < e.algebraic; ++k) out.eigenvalues.push_back(value);
         const double re = e.value.real();
         if (re > 1e-9 * scale) unstable = true;
         else if (std::fabs(re) <= 1e-9 * scale) {
@@ -320,7 +317,7 @@ void judge_at(const Model& model, const std::vector<OutputDegree>& outputs, cons
                       "): the linearizing law is not defined there, so the zero dynamics cannot be linearised at it";
         return;
     }
-    std::optional<Eigen::MatrixXd> Z = symbolic_zero_dynamics(model, outputs, nf, out.equilibrium);
+    std::optional<Eigen::MatrixXd> Z = symbolic_zero_dynamics(nf, model, out.equilibrium);
     out.method = "symbolic";
     std::string why;
     if (!Z) {
@@ -423,25 +420,9 @@ std::optional<double> value_at_equilibrium(const Model& model, const Equilibrium
 
 size_t controllability_rank_at(const Model& model, const Equilibrium& at) {
     const size_t n = model.states.size(), m = model.inputs.size();
-    const matrix Jrate = jacobian(model.rate, model.state_symbols());
-    std::vector<ex> e;
-    for (unsigned i = 0; i < n; ++i)
-        for (unsigned j = 0; j < n; ++j) e.push_back(Jrate(i, j));
-    for (unsigned i = 0; i < n; ++i)
-        for (unsigned j = 0; j < m; ++j) e.push_back(model.g(i, j));
-    const auto v = AtPoint(model, at).values(e);
+    const auto v = AtPoint(model, at).values(rate_jacobian_and_g(model));
     if (!v) return 0;
-    const Eigen::MatrixXd A = as_matrix(*v, n, n), B = as_matrix(*v, n, m, n * n);
-    Eigen::MatrixXd C(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n * m));
-    Eigen::MatrixXd block = B;
-    for (size_t k = 0; k < n; ++k, block = A * block) {
-        // Each block scaled to unit size: the powers of A differ by orders of magnitude.
-        const double size = block.cwiseAbs().maxCoeff();
-        C.middleCols(static_cast<Eigen::Index>(k * m), static_cast<Eigen::Index>(m)) = size > 0 ? Eigen::MatrixXd(block / size) : block;
-    }
-    Eigen::FullPivLU<Eigen::MatrixXd> lu(C);
-    lu.setThreshold(1e-10);
-    return static_cast<size_t>(lu.rank());
+    return controllability_rank(as_matrix(*v, n, n), as_matrix(*v, n, m, n * n));
 }
 
 }  // namespace ctrlgen

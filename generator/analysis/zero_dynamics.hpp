@@ -37,7 +37,7 @@ struct ZeroDynamicsVerdict {
     // descriptions): the law is not defined at the operating point.
     std::vector<std::string> singular_at_equilibrium;
     bool on_singular_set() const { return !singular_at_equilibrium.empty(); }
-    std::vector<std::complex<double>> eigenvalues;  // of the linearised zero dynamics
+    std::vector<std::complex<double>> eigenvalues;  // of the linearised zero dynamics, 12 significant digits
     std::string method;                        // "symbolic" or "numeric", where eigenvalues were computed
     std::string verdict;                       // the whole sentence, with the point and the eigenvalues
 };

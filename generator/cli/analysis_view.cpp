@@ -123,9 +123,7 @@ json zero_dynamics_view(const Model& model, const ZeroDynamicsVerdict& v) {
     }
     z["singular_at_equilibrium"] = v.singular_at_equilibrium;
     z["eigenvalues"] = json::array();
-    // 12 digits: their last bits follow the order of the terms (GiNaC's), and the view is the same in every run.
-    const auto digits12 = [](double d) { return d == 0 ? 0.0 : std::stod(fmt::format("{:.12g}", d)); };
-    for (const auto& e : v.eigenvalues) z["eigenvalues"].push_back({digits12(e.real()), digits12(e.imag())});
+    for (const auto& e : v.eigenvalues) z["eigenvalues"].push_back({e.real(), e.imag()});
     if (!v.method.empty()) z["method"] = v.method;
     return z;
 }

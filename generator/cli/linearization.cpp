@@ -1,5 +1,6 @@
 #include "cli/linearization.hpp"
 
+#include "analysis/controllability.hpp"
 #include "analysis/lie.hpp"
 #include "cli/text.hpp"
 
@@ -25,14 +26,6 @@ json rows(const Eigen::MatrixXd& M) {
         out.push_back(row);
     }
     return out;
-}
-
-// Numerical rank, scaled so that the threshold does not depend on units.
-Eigen::Index rank(Eigen::MatrixXd M) {
-    const double scale = M.size() ? M.cwiseAbs().maxCoeff() : 0.0;
-    if (!(scale > 0)) return 0;
-    M /= scale;
-    return Eigen::FullPivLU<Eigen::MatrixXd>(M).rank();
 }
 
 // Sorted so that the order is the matrix's, not the solver's: largest real
@@ -88,16 +81,8 @@ json linearization_view(const Model& m, const Point& point) {
     l["observability_rank"] = nullptr;
     if (!finite || n == 0) return l;
     l["eigenvalues"] = eigenvalues(A);
-    Eigen::MatrixXd controllability(n, n * k), observability(n * o, n);
-    Eigen::MatrixXd AkB = B, CAk = C;
-    for (unsigned i = 0; i < n; ++i) {
-        if (k) controllability.middleCols(i * k, k) = AkB;
-        if (o) observability.middleRows(i * o, o) = CAk;
-        AkB = A * AkB;
-        CAk = CAk * A;
-    }
-    l["controllability_rank"] = rank(controllability);
-    l["observability_rank"] = rank(observability);
+    l["controllability_rank"] = controllability_rank(A, B);
+    l["observability_rank"] = controllability_rank(A.transpose(), C.transpose());
     return l;
 }
 

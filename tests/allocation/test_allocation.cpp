@@ -1,4 +1,4 @@
-// Generated code must never touch the heap (DESIGN.md, "Generated code"). Every
+// Generated code must never touch the heap (README.md, "Using a generated header"). Every
 // function of every header in generated/ (the X-macro lists of
 // generated_headers.hpp) is called 10^5 times, for float and double, on states
 // spread over the model's operating region, with the global allocation
