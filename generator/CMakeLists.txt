@@ -9,6 +9,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
   symbolic/definition.cpp
+  symbolic/expression_size.cpp
   symbolic/symmetric_solve.cpp
   symbolic/canonical.cpp
   symbolic/numeric_form.cpp

@@ -9,6 +9,7 @@
 #include "synthesis/methods.hpp"
 
 #include "symbolic/canonical.hpp"
+#include "symbolic/expression_size.hpp"
 
 #include <cln/float.h>
 #include <fmt/format.h>
@@ -196,6 +197,48 @@ void guard(const Model& model, const ControllerRequest& request, Law& law, Analy
     }
 }
 
+// The printer writes each definition out where it is used: one subterm,
+// which its CSE computes once, but built as a tree, once per path to it, so
+// definitions that use each other several times (d2 = d1*(d1 + 1) writes d1
+// out twice; 24 such levels, 2^24 times) would take hours and gigabytes to
+// print. Refused before the printer, at the expression's line; analyze,
+// which prints definitions by name, still works.
+constexpr size_t kMaxPrintedNodes = 2000000;  // about 10 s and 1 GB of the printer's
+
+void check_printable(const GiNaC::ex& e, const Location& where, const std::string& what) {
+    if (tree_size(e, kMaxPrintedNodes, Definitions::written_out) > kMaxPrintedNodes)
+        throw SpecError(where, what + ": written out with the definitions it uses, it has more than " +
+                                   std::to_string(kMaxPrintedNodes) +
+                                   " terms (a definition used twice in the next one is written out twice, and so on down "
+                                   "the chain); the generated code writes definitions out where they are used, so this "
+                                   "cannot be generated: use each definition fewer times in the next (analyze still works)");
+}
+
+void check_printable(const Compiled& c) {
+    const Model& m = c.model;
+    GiNaC::matrix rates(static_cast<unsigned>(m.states.size()), 1);
+    for (size_t i = 0; i < m.states.size(); ++i) {
+        check_printable(m.states[i].rate, m.states[i].rate_where, "the rate of state `" + m.states[i].name + "`");
+        rates(static_cast<unsigned>(i), 0) = m.states[i].rate;
+    }
+    for (const Output& y : m.outputs) check_printable(y.expr, y.expr_where, "output `" + y.name + "`");
+    // The model header's Jacobians, where derivatives of definitions are written out too.
+    const GiNaC::matrix A = jacobian(rates, m.state_symbols());
+    for (unsigned i = 0; i < A.rows(); ++i)
+        for (unsigned j = 0; j < A.cols(); ++j)
+            check_printable(A(i, j), m.states[i].rate_where, "the Jacobian of the rate of state `" + m.states[i].name + "`");
+    for (const Law& law : c.laws) {
+        Location where{m.file, 0};
+        for (const ControllerRequest& r : m.controllers)
+            if (r.name == law.name) where = r.where;
+        const std::string what = "[[controller]] `" + law.name + "` (" + law.method + ")";
+        for (const Signal& sig : law.signals) check_printable(sig.expr, where, what + ", its signal `" + sig.name + "`");
+        for (const ControllerState& z : law.states) check_printable(z.derivative, where, what + ", its state `" + z.name + "`");
+        for (const Mode& mode : law.modes)
+            for (const GiNaC::ex& u : mode.outputs) check_printable(u, where, what + ", its mode `" + mode.name + "`");
+    }
+}
+
 }  // namespace
 
 Compiled compile_model(Model model, const CompileOptions& options) {
@@ -245,6 +288,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
         for (const Refusal& r : c.refusals) all += (all.empty() ? "" : "\n") + r.message;
         throw RefusedControllers(all);
     }
+    check_printable(c);
     std::vector<std::pair<std::string, std::string>> files;
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));

@@ -36,7 +36,7 @@ function(ctrlgen_test name)
 endfunction()
 
 # Each area of tests in its own file; see the file headers for what they check.
-foreach(area IN ITEMS calculus definitions names zero_test random_models analysis zero_dynamics singular_set flatness models flywheel cli point_decisions spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
+foreach(area IN ITEMS calculus definitions expression_growth names zero_test random_models analysis zero_dynamics singular_set flatness models flywheel cli point_decisions spec_errors determinism synthesis fold emit voltage_bearing linear_controller)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${area}.cpp)
     ctrlgen_test(test_${area} test_${area}.cpp)
   endif()

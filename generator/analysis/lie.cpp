@@ -1,9 +1,8 @@
 #include "analysis/lie.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/expression_size.hpp"
 
-#include <unordered_set>
-#include <vector>
 
 namespace ctrlgen {
 
@@ -11,25 +10,30 @@ using namespace GiNaC;
 
 namespace {
 
-// The number of distinct nodes of e, counted up to `limit`.
-size_t distinct_nodes(const ex& e, size_t limit) {
-    std::unordered_set<const basic*> seen;
-    std::vector<ex> pending{e};
-    while (!pending.empty() && seen.size() <= limit) {
-        const ex next = pending.back();
-        pending.pop_back();
-        if (!seen.insert(&ex_to<basic>(next)).second) continue;
-        for (size_t i = 0; i < next.nops(); ++i) pending.push_back(next.op(i));
-    }
-    return seen.size();
-}
-
+// The bound is on the expression's tree (every GiNaC algorithm after this
+// one walks the tree), definitions counted by name: the same spec is
+// refused on every machine, however fast, and as soon as a derivative is
+// too large, not after the next one has been built.
 ex within_bound(ex e, const char* what) {
-    if (distinct_nodes(e, kMaxDerivedNodes) > kMaxDerivedNodes)
+    if (tree_size(e, kMaxDerivedNodes) > kMaxDerivedNodes)
         throw ExpressionTooLarge(std::string(what) + " has more than " + std::to_string(kMaxDerivedNodes) +
-                                 " distinct terms: the spec's expressions are too deeply nested or their derivatives "
+                                 " terms written out: the spec's expressions are too deeply nested or their derivatives "
                                  "grow too fast to derive a law from (write nested parts as [definitions])");
     return e;
+}
+
+// A derivative of a product of sums repeats the sums in every term of the
+// product rule, so the unexpanded form of L_f^k h doubles with each k where
+// its expansion follows the true number of terms (the Faa di Bruno terms of
+// sin(x1) along a chain of integrators: 627 after 20 steps). Expanded only
+// where that is smaller: the factored forms of a bearing's model, (s0 -
+// x1)^2, print shorter and lose less in float than their expansion.
+ex smaller_of_expanded(const ex& e) {
+    constexpr size_t kExpandAbove = 64;  // tree nodes; below, expanding cannot pay
+    const size_t written = tree_size(e, kMaxDerivedNodes);
+    if (written <= kExpandAbove) return e;
+    const ex expanded = simplify_nonsmooth(e.expand());
+    return tree_size(expanded, written) < written ? expanded : e;
 }
 
 }  // namespace
@@ -53,7 +57,7 @@ ex lie_derivative(const ex& h, const matrix& f, const lst& x) {
         if (f(i, 0).is_zero()) continue;
         sum += derivative(h, ex_to<symbol>(x.op(i))) * f(i, 0);
     }
-    return within_bound(simplify_nonsmooth(sum), "a Lie derivative");
+    return within_bound(smaller_of_expanded(simplify_nonsmooth(sum)), "a Lie derivative");
 }
 
 ex lie_derivative(const ex& h, const matrix& f, const lst& x, int k) {

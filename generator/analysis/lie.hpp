@@ -1,7 +1,9 @@
 // Lie derivatives and brackets of vector fields given as GiNaC column matrices
 // over the state symbols. Results are simplified with the non-smooth identities
-// but not expanded: factored forms like (s0 - x1)^2 give shorter generated code
-// that loses less precision in float than their expansion.
+// and expanded only where the expansion is the smaller tree: factored forms
+// like (s0 - x1)^2 give shorter generated code that loses less precision in
+// float than their expansion, but a product of sums differentiated again and
+// again repeats its sums in every term.
 #pragma once
 
 #include <ginac/ginac.h>
@@ -15,8 +17,9 @@ namespace ctrlgen {
 // whose derivatives explode, such as a function nested hundreds of levels
 // deep): thrown by lie_derivative and lie_bracket, and reported by the
 // pipeline as an error of the spec at the output (or model) it came from.
-// The bound is on the expression's distinct nodes, so that the same spec is
-// refused on every machine, however fast.
+// The bound is on the expression's tree nodes (a definition counted as
+// one), what the algorithms after a derivative walk, so that the same spec
+// is refused on every machine, however fast.
 class ExpressionTooLarge : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;

@@ -69,6 +69,8 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
 // A number of the expression that the generated code could not hold as a
 // double (it would print as inf or 0), or nothing.
 std::optional<numeric> out_of_range(const ex& e) {
+    // A definition was checked where it was read.
+    if (is_exactly_a<definition>(e)) return std::nullopt;
     if (is_a<numeric>(e)) {
         const numeric n = ex_to<numeric>(e);
         if (!n.is_real()) return n;
@@ -132,26 +134,34 @@ std::string spelled_for_ginac(const std::string& text, const symtab& table, cons
 constexpr long kLargestExponent = 1000;
 constexpr long kLargestExponentOfASum = 32;
 
-// A list `{a, b}` (GiNaC's parser reads one) is not a number of the model,
-// and an exponent beyond the bounds above cannot be derived with: a
-// SpecError naming the part, else nothing.
-void check_expression_shape(const ex& e, const std::string& text, const Location& where, const std::string& context) {
-    for (const_preorder_iterator it = e.preorder_begin(); it != e.preorder_end(); ++it) {
-        if (is_a<lst>(*it) || is_a<matrix>(*it))
-            throw SpecError(where, context + ": a list or matrix `" + text +
-                                       "` is not a scalar expression (an expression here is one number)");
-        if (!is_a<power>(*it) || !is_a<numeric>(it->op(1))) continue;
-        const numeric exponent = ex_to<numeric>(it->op(1));
-        const bool sum = is_a<add>(without_definitions(it->op(0)));
-        const long bound = sum ? kLargestExponentOfASum : kLargestExponent;
-        if (abs(exponent) > numeric(bound)) {
-            std::ostringstream s;
-            s << exponent;
-            throw SpecError(where, context + ": the exponent " + s.str() + " in `" + text + "` is too large: at most " +
-                                       std::to_string(bound) +
-                                       (sum ? " for a power of a sum (the derivation expands it)" : " in magnitude"));
-        }
+// An integer power whose exponent is beyond the bounds above, which cannot
+// be derived with: a SpecError naming it.
+void check_exponent(const ex& e, const std::string& text, const Location& where, const std::string& context) {
+    const numeric exponent = ex_to<numeric>(e.op(1));
+    const ex& base = e.op(0);
+    const bool sum = is_a<add>(is_exactly_a<definition>(base) ? ex_to<definition>(base).expression() : base);
+    const long bound = sum ? kLargestExponentOfASum : kLargestExponent;
+    if (abs(exponent) > numeric(bound)) {
+        std::ostringstream s;
+        s << exponent;
+        throw SpecError(where, context + ": the exponent " + s.str() + " in `" + text + "` is too large: at most " +
+                                   std::to_string(bound) +
+                                   (sum ? " for a power of a sum (the derivation expands it)" : " in magnitude"));
     }
+}
+
+// A list `{a, b}` (GiNaC's parser reads one) is not a number of the model,
+// nor is an exponent beyond the bounds: a SpecError naming the part, else
+// nothing.
+void check_expression_shape(const ex& e, const std::string& text, const Location& where, const std::string& context) {
+    // A definition was checked where it was read, and a walk into it would
+    // meet the definitions it uses once per path through them.
+    if (is_exactly_a<definition>(e)) return;
+    if (is_a<lst>(e) || is_a<matrix>(e))
+        throw SpecError(where, context + ": a list or matrix `" + text +
+                                   "` is not a scalar expression (an expression here is one number)");
+    if (is_a<power>(e) && is_a<numeric>(e.op(1))) check_exponent(e, text, where, context);
+    for (size_t i = 0; i < e.nops(); ++i) check_expression_shape(e.op(i), text, where, context);
 }
 
 // A GiNaC expression over `table`; GiNaC's parse errors become SpecErrors

@@ -11,6 +11,7 @@
 #include <string>
 
 #include <set>
+#include <unordered_map>
 #include <unordered_set>
 #include <stdexcept>
 #include <vector>
@@ -183,32 +184,61 @@ const prototype_table& spec_functions() {
     return table;
 }
 
-ex derivative(const ex& e, const symbol& x) {
+namespace {
+
+// d/dx of one expression: each node differentiated once, by address (the
+// product rule and the chain rule meet the same factors, exp(exp(x1)) in
+// every term of a derivative of exp(exp(exp(x1))), again and again);
+// `alive` keeps the nodes so that no address is reused for another.
+class Differentiator {
+public:
+    explicit Differentiator(const symbol& x) : x(x) {}
+    ex of(const ex& e) {
+        if (e.nops() == 0 || is_exactly_a<definition>(e)) return of_node(e);
+        const basic* node = &ex_to<basic>(e);
+        if (const auto found = done_.find(node); found != done_.end()) return found->second;
+        const ex d = of_node(e);
+        done_.emplace(node, d);
+        alive_.push_back(e);
+        return d;
+    }
+
+private:
+    ex of_node(const ex& e);
+    const symbol& x;
+    std::unordered_map<const basic*, ex> done_;
+    std::vector<ex> alive_;
+};
+
+ex Differentiator::of_node(const ex& e) {
     if (!e.has(x)) return 0;
     if (is_a<symbol>(e)) return e.is_equal(x) ? 1 : 0;
     if (is_exactly_a<definition>(e)) return derivative_of_definition(ex_to<definition>(e), x);
+    // Sums are built once from all their terms: adding term by term would
+    // rebuild the sum each time, quadratic in the number of terms.
     if (is_a<add>(e)) {
-        ex sum = 0;
-        for (size_t i = 0; i < e.nops(); ++i) sum += derivative(e.op(i), x);
-        return sum;
+        exvector terms;
+        for (size_t i = 0; i < e.nops(); ++i) terms.push_back(of(e.op(i)));
+        return dynallocate<add>(std::move(terms));
     }
     if (is_a<mul>(e)) {
-        ex sum = 0;
+        exvector terms;
         for (size_t i = 0; i < e.nops(); ++i) {
-            ex term = derivative(e.op(i), x);
-            if (term.is_zero()) continue;
+            const ex inner = of(e.op(i));
+            if (inner.is_zero()) continue;
+            exvector factors{inner};
             for (size_t j = 0; j < e.nops(); ++j)
-                if (j != i) term *= e.op(j);
-            sum += term;
+                if (j != i) factors.push_back(e.op(j));
+            terms.push_back(dynallocate<mul>(std::move(factors)));
         }
-        return sum;
+        return dynallocate<add>(std::move(terms));
     }
     if (is_a<power>(e)) {
         const ex base = e.op(0), exponent = e.op(1);
-        if (!exponent.has(x)) return exponent * pow(base, exponent - 1) * derivative(base, x);
-        return e * (derivative(exponent, x) * log(base) + exponent * derivative(base, x) / base);
+        if (!exponent.has(x)) return exponent * pow(base, exponent - 1) * of(base);
+        return e * (of(exponent) * log(base) + exponent * of(base) / base);
     }
-    if (is_ex_the_function(e, abs)) return sign(e.op(0)) * derivative(e.op(0), x);
+    if (is_ex_the_function(e, abs)) return sign(e.op(0)) * of(e.op(0));
     if (is_ex_the_function(e, sign) || is_ex_the_function(e, side)) return 0;
     if (is_a<function>(e)) {
         // Chain rule, with GiNaC differentiating the outer function only: its
@@ -225,7 +255,7 @@ ex derivative(const ex& e, const symbol& x) {
         const ex outer = function(fn.get_serial(), placeholders);
         ex sum = 0;
         for (size_t i = 0; i < e.nops(); ++i) {
-            const ex inner = derivative(e.op(i), x);
+            const ex inner = of(e.op(i));
             if (inner.is_zero()) continue;
             sum += outer.diff(ex_to<symbol>(placeholders[i])).subs(back) * inner;
         }
@@ -233,6 +263,10 @@ ex derivative(const ex& e, const symbol& x) {
     }
     throw std::runtime_error("cannot differentiate this kind of expression");
 }
+
+}  // namespace
+
+ex derivative(const ex& e, const symbol& x) { return Differentiator(x).of(e); }
 
 namespace {
 
@@ -324,28 +358,49 @@ ex combine_product(const exvector& terms) {
     return result;
 }
 
+// Each node rewritten once, by address (a derivative shares subexpressions
+// that a tree walk would rewrite at every place they occur); `alive` keeps
+// the nodes so that no address is reused for another.
 struct NonsmoothRewrite : public map_function {
+    std::unordered_map<const basic*, ex> done;
+    std::vector<ex> alive;
     ex operator()(const ex& e) override {
-        ex mapped = e.map(*this);
-        mapped = normalize_nonsmooth_call(mapped);
-        if (is_a<power>(mapped)) return combine_product({mapped});
-        if (is_a<mul>(mapped)) {
-            exvector terms(mapped.begin(), mapped.end());
-            return combine_product(terms);
-        }
+        if (e.nops() == 0) return e;
+        const basic* node = &ex_to<basic>(e);
+        if (const auto found = done.find(node); found != done.end()) return found->second;
+        ex mapped = normalize_nonsmooth_call(e.map(*this));
+        if (is_a<power>(mapped)) mapped = combine_product({mapped});
+        else if (is_a<mul>(mapped)) mapped = combine_product(exvector(mapped.begin(), mapped.end()));
+        done.emplace(node, mapped);
+        alive.push_back(e);
         return mapped;
     }
 };
 
+// Whether e has an abs or a sign, each shared node looked at once: without
+// one, the rewrite has nothing to do.
+bool has_nonsmooth_call(const ex& e) {
+    std::unordered_set<const basic*> seen;
+    std::vector<ex> open{e}, alive;
+    while (!open.empty()) {
+        const ex t = open.back();
+        open.pop_back();
+        if (is_ex_the_function(t, abs) || is_ex_the_function(t, sign)) return true;
+        if (t.nops() == 0 || !seen.insert(&ex_to<basic>(t)).second) continue;
+        alive.push_back(t);
+        for (size_t i = 0; i < t.nops(); ++i) open.push_back(t.op(i));
+    }
+    return false;
+}
+
 }  // namespace
 
 ex simplify_nonsmooth(const ex& e) {
-    NonsmoothRewrite rewrite;
-    ex current = rewrite(e);
+    if (!has_nonsmooth_call(e)) return e;
+    const ex current = NonsmoothRewrite()(e);
     // The rewrite can create new products (abs(c*u) -> |c| abs(u)); a second
     // pass reaches a fixed point for everything the spec language produces.
-    ex next = rewrite(current);
-    return next;
+    return NonsmoothRewrite()(current);
 }
 
 ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expand()); }
@@ -386,7 +441,7 @@ bool symbol_before(const ex& a, const ex& b) {
 
 bool depends_on(const ex& e, const lst& symbols) {
     if (symbols.nops() == 0) return false;
-    if (symbols.nops() == 1) return e.has(symbols.op(0));
+    // Not has(), which walks a shared subexpression once per path to it.
     return any_symbol(e, [&](const ex& t) {
         for (const ex& s : symbols)
             if (t.is_equal(s)) return true;

@@ -1,8 +1,11 @@
 #include "symbolic/definition.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/expression_size.hpp"
 
 #include <set>
+#include <unordered_map>
+#include <vector>
 #include <stdexcept>
 
 namespace ctrlgen {
@@ -11,10 +14,18 @@ using namespace GiNaC;
 
 GINAC_IMPLEMENT_REGISTERED_CLASS(definition, basic)
 
+namespace {
+// Tree nodes a derivative of a definition may have before it is named.
+constexpr size_t kLargestWrittenOutDerivative = 256;
+}  // namespace
+
 definition::definition() : shared_(std::make_shared<Shared>()) {}
 
 definition::definition(const std::string& name, const ex& expression)
-    : shared_(std::make_shared<Shared>(Shared{name, expression, {}})) {}
+    : shared_(std::make_shared<Shared>()) {
+    shared_->name = name;
+    shared_->expression = expression;
+}
 
 int definition::compare_same_type(const basic& other) const {
     const definition& o = static_cast<const definition&>(other);
@@ -45,17 +56,117 @@ ex& definition::let_op(size_t) {
     throw std::logic_error("a definition's expression cannot be changed in place");
 }
 
+namespace {
+
+// One of GiNaC's walks (subs, evalf) over an expression in progress:
+// while it runs, the result for each definition met is remembered, so that
+// a definition reached along many paths (d2 = d1*(d1 + 1) reaches d1 twice)
+// is worked out once. A walk is told apart by its argument's address and
+// options: GiNaC passes the same map and pattern down the whole walk.
+template <typename Value>
+struct Walk {
+    const void* argument;
+    unsigned options;
+    std::unordered_map<const void*, Value> done;  // by definition identity
+};
+
+template <typename Value, typename Compute>
+Value remembered(Walk<Value>*& current, const void* argument, unsigned options, const void* identity,
+                 Compute compute) {
+    if (current && current->argument == argument && current->options == options) {
+        if (const auto found = current->done.find(identity); found != current->done.end()) return found->second;
+        Value value = compute();
+        current->done.emplace(identity, value);
+        return value;
+    }
+    Walk<Value> walk{argument, options, {}};
+    struct Restore {
+        Walk<Value>*& current;
+        Walk<Value>* outer;
+        ~Restore() { current = outer; }
+    } restore{current, current};
+    current = &walk;
+    return compute();
+}
+
+thread_local Walk<ex>* subs_walk = nullptr;
+thread_local Walk<ex>* evalf_walk = nullptr;
+
+}  // namespace
+
+const definition::Shared& definition::reach() const {
+    Shared& shared = *shared_;
+    if (shared.reach_known) return shared;
+    // The expression's own nodes once each (by address, kept alive), the
+    // definitions it uses through what they know already.
+    std::set<const basic*> seen;
+    std::vector<ex> pending{shared.expression}, alive;
+    while (!pending.empty()) {
+        const ex e = pending.back();
+        pending.pop_back();
+        if (is_exactly_a<definition>(e)) {
+            const definition& d = ex_to<definition>(e);
+            const Shared& below = d.reach();
+            shared.inner.insert(d.identity());
+            shared.inner.insert(below.inner.begin(), below.inner.end());
+            shared.symbols.insert(below.symbols.begin(), below.symbols.end());
+            continue;
+        }
+        if (is_a<symbol>(e)) shared.symbols.insert(e);
+        if (!seen.insert(&ex_to<basic>(e)).second) continue;
+        alive.push_back(e);
+        for (size_t i = 0; i < e.nops(); ++i) pending.push_back(e.op(i));
+    }
+    shared.reach_known = true;
+    return shared;
+}
+
+// Whether a substitution can reach inside: a symbol or definition it
+// replaces must occur in the expression; any other pattern (a power, a
+// function) may, as far as this test knows.
+bool definition::may_change_under(const exmap& m) const {
+    const Shared& r = reach();
+    for (const auto& [pattern, value] : m) {
+        if (is_a<symbol>(pattern)) {
+            if (r.symbols.count(pattern)) return true;
+        } else if (is_exactly_a<definition>(pattern)) {
+            if (r.inner.count(ex_to<definition>(pattern).identity())) return true;
+        } else {
+            return true;
+        }
+    }
+    return false;
+}
+
 ex definition::subs(const exmap& m, unsigned options) const {
     const auto whole = m.find(*this);
     if (whole != m.end()) return whole->second;
-    const ex inside = expression().subs(m, options);
-    if (inside.is_equal(expression())) return *this;
-    return inside;
+    if (!may_change_under(m)) return *this;
+    return remembered(subs_walk, &m, options, identity(), [&] {
+        const ex inside = expression().subs(m, options);
+        return inside.is_equal(expression()) ? ex(*this) : inside;
+    });
+}
+
+bool definition::has(const ex& pattern, unsigned options) const {
+    if (is_equal(ex_to<basic>(pattern))) return true;
+    if (is_a<symbol>(pattern)) return reach().symbols.count(pattern) > 0;
+    if (is_exactly_a<definition>(pattern)) return reach().inner.count(ex_to<definition>(pattern).identity()) > 0;
+    // Any other pattern (a wildcard, a function, a power): once per pattern
+    // for good, as the expression never changes; the zero test and GiNaC's
+    // own subs ask the same definitions the same question again and again.
+    auto& known = shared_->has_pattern[options];
+    if (const auto found = known.find(pattern); found != known.end()) return found->second;
+    const bool value = expression().has(pattern, options);
+    known.emplace(pattern, value);
+    return value;
 }
 
 ex definition::map(map_function&) const { return *this; }
 
-ex definition::evalf() const { return expression().evalf(); }
+ex definition::evalf() const {
+    return remembered(evalf_walk, nullptr, 0, identity(), [&] { return expression().evalf(); });
+}
 
 ex definition::expand(unsigned) const { return *this; }
 
@@ -105,7 +216,13 @@ bool definition::info(unsigned inf) const {
         case info_flags::real:
         case info_flags::positive:
         case info_flags::negative:
-        case info_flags::nonnegative: return expression().info(inf);
+        case info_flags::nonnegative: {
+            auto& known = shared_->info;
+            if (const auto found = known.find(inf); found != known.end()) return found->second;
+            const bool value = expression().info(inf);
+            known.emplace(inf, value);
+            return value;
+        }
         default: return false;
     }
 }
@@ -118,7 +235,15 @@ ex derivative_of_definition(const definition& d, const symbol& x) {
     auto& cache = d.shared_->derivatives;
     const auto found = cache.find(x);
     if (found != cache.end()) return found->second;
-    const ex result = ctrlgen::derivative(d.expression(), x);
+    ex result = ctrlgen::derivative(d.expression(), x);
+    // A derivative that would be large written out is a definition itself,
+    // so that the derivatives of a chain of definitions, each using the one
+    // before several times, stay a chain as long as the definitions' and do
+    // not double with each link. Small ones stay written out, where
+    // simplification sees into them. The name cannot be a spec's: it has a
+    // slash.
+    if (tree_size(result, kLargestWrittenOutDerivative) > kLargestWrittenOutDerivative)
+        result = named("d" + d.name() + "/d" + x.get_name(), result);
     cache.emplace(x, result);
     return result;
 }
@@ -159,9 +284,21 @@ void collect_definitions(const ex& e, std::set<const void*>& seen, std::vector<e
 
 }  // namespace
 
+namespace {
+// Whether e is a number (also one with constants, 2*pi): free of symbols
+// and of definitions, which are never numbers (named() would have returned
+// the number). Stops at the first definition, so it never walks one.
+bool is_constant(const ex& e) {
+    if (is_exactly_a<definition>(e) || is_a<symbol>(e)) return false;
+    for (size_t i = 0; i < e.nops(); ++i)
+        if (!is_constant(e.op(i))) return false;
+    return true;
+}
+}  // namespace
+
 ex named(const std::string& name, const ex& expression) {
-    if (is_a<numeric>(expression.evalf()) || is_a<symbol>(expression) || is_exactly_a<definition>(expression))
-        return expression;
+    if (is_a<symbol>(expression) || is_exactly_a<definition>(expression)) return expression;
+    if (is_constant(expression) && is_a<numeric>(expression.evalf())) return expression;
     return definition(name, expression);
 }
 

@@ -20,6 +20,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 
 namespace ctrlgen {
@@ -54,6 +55,7 @@ public:
     GiNaC::ex real_part() const override { return *this; }
     GiNaC::ex imag_part() const override { return 0; }
     bool info(unsigned inf) const override;
+    bool has(const GiNaC::ex& pattern, unsigned options = 0) const override;
     void print(const GiNaC::print_context& c, unsigned level = 0) const override;
 
 protected:
@@ -62,11 +64,22 @@ protected:
     bool is_equal_same_type(const GiNaC::basic& other) const override;
 
 private:
+    // What every copy shares, with the facts about the expression that are
+    // worked out once: the expression never changes, and a definition
+    // written with others twice (d2 = d1*(d1 + 1)) would otherwise be walked
+    // once per path through them, twice as often per level.
     struct Shared {
         std::string name;
         GiNaC::ex expression;
         std::map<GiNaC::ex, GiNaC::ex, GiNaC::ex_is_less> derivatives;  // by symbol
+        bool reach_known = false;
+        std::set<GiNaC::ex, GiNaC::ex_is_less> symbols;  // in the expression, through its definitions
+        std::set<const void*> inner;                     // the definitions it uses, directly or not
+        std::map<unsigned, bool> info;                   // by info flag
+        std::map<unsigned, std::map<GiNaC::ex, bool, GiNaC::ex_is_less>> has_pattern;  // by options, pattern
     };
+    const Shared& reach() const;  // symbols and inner filled in
+    bool may_change_under(const GiNaC::exmap& m) const;
     std::shared_ptr<Shared> shared_;
     friend GiNaC::ex derivative_of_definition(const definition& d, const GiNaC::symbol& x);
 };

@@ -3,6 +3,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/definition.hpp"
+#include "symbolic/expression_size.hpp"
 #include "symbolic/function_algebra.hpp"
 #include "symbolic/positivity.hpp"
 
@@ -85,13 +86,6 @@ void pieces_of(const ex& f, int exponent, numeric& constant, std::vector<std::pa
     } else {
         out.emplace_back(f, exponent);
     }
-}
-
-// The number of nodes of e as a tree, counted up to `cap`.
-size_t nodes(const ex& e, size_t cap) {
-    size_t count = 1;
-    for (size_t i = 0; i < e.nops() && count <= cap; ++i) count += nodes(e.op(i), cap - count);
-    return count;
 }
 
 bool has_definition(const ex& e) {
@@ -257,7 +251,7 @@ constexpr size_t kLargestExpansion = 4000;
 FactorSet with_definitions_expanded(FactorSet set, const ex& e, bool single_piece, const lst& x, const lst& values) {
     bool any = false;
     for (const SingularFactor& f : set.factors) any = any || has_definition(f.factor);
-    if (!any || nodes(without_definitions(e), kLargestExpansion) > kLargestExpansion) return set;
+    if (!any || tree_size(e, kLargestExpansion, Definitions::written_out) > kLargestExpansion) return set;
     // Written out as a whole, factors of the numerator and the denominator
     // may cancel: then the written-out set is the set. (With one piece the
     // whole is that piece, written out below.)
@@ -359,6 +353,10 @@ FactorSet zero_set(const ex& e, const lst& x, const lst& parameter_values) {
 }
 
 std::optional<LinearFactor> linear_in_one_state(const ex& factor, const lst& x) {
+    // Written out, a factor through definitions that use each other several
+    // times is far from linear, and substituting into it would build every
+    // path through them.
+    if (tree_size(factor, kLargestExpansion, Definitions::written_out) > kLargestExpansion) return std::nullopt;
     for (const ex& s : x) {
         if (!factor.has(s)) continue;
         try {

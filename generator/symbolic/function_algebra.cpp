@@ -3,6 +3,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/definition.hpp"
+#include "symbolic/expression_size.hpp"
 #include "symbolic/zero_test.hpp"
 
 #include <algorithm>
@@ -25,13 +26,6 @@ namespace {
 
 size_t size_bound = 0;  // 0: none
 
-// The number of nodes of e as a tree, counted up to `cap`.
-size_t nodes(const ex& e, size_t cap) {
-    size_t count = 1;
-    if (is_exactly_a<definition>(e)) return count;
-    for (size_t i = 0; i < e.nops() && count <= cap; ++i) count += nodes(e.op(i), cap - count);
-    return count;
-}
 
 }  // namespace
 
@@ -42,7 +36,7 @@ SizeBoundExceeded::SizeBoundExceeded(size_t nodes)
     : std::runtime_error("an expression of more than " + std::to_string(nodes) + " nodes"), limit(nodes) {}
 
 ex tidy(const ex& e) {
-    if (size_bound && nodes(e, size_bound) > size_bound) throw SizeBoundExceeded(size_bound);
+    if (size_bound && tree_size(e, size_bound) > size_bound) throw SizeBoundExceeded(size_bound);
     ex nd = simplify_nonsmooth(e).normal().numer_denom();
     ex num = simplify(nd.op(0)), den = simplify(nd.op(1));
     const ex num_reduced = reduce_trig(num), den_reduced = reduce_trig(den);
