@@ -48,7 +48,9 @@ add_library(ctrlgen_core STATIC
   emit/cpp_emitter.cpp
   emit/report.cpp
   pipeline.cpp
-  output_folder.cpp)
+  output_folder.cpp
+  symbolic/double_range.cpp
+  generated_numbers.cpp)
 target_include_directories(ctrlgen_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
 # -Wno-restrict: GCC 12 at -O2/-O3 reports impossible overlaps in

@@ -1,5 +1,7 @@
 #include "output_folder.hpp"
 
+#include "spec/names.hpp"
+
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -82,8 +84,7 @@ public:
     // Written next to `target`, so that the rename that replaces it stays on
     // one file system and is atomic.
     void stage(const fs::path& target, const std::string& bytes) {
-        const fs::path temporary =
-            target.parent_path() / ("." + target.filename().string() + ".ctrlgen-tmp-" + std::to_string(::getpid()));
+        const fs::path temporary = target.parent_path() / staged_file_name(target.filename().string(), std::to_string(::getpid()));
         std::error_code ignored;
         fs::remove(temporary, ignored);  // left by a killed run with this process id
         staged_.emplace_back(temporary, target);

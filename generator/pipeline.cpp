@@ -3,6 +3,7 @@
 #include "analysis/lie.hpp"
 #include "emit/cpp_emitter.hpp"
 #include "emit/report.hpp"
+#include "generated_numbers.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "synthesis/linearizing.hpp"
@@ -202,6 +203,7 @@ Compiled compile_model(Model model, const CompileOptions& options) {
     const Location spec{model.file, 0};
     try {
         Compiled c;
+        check_model_numbers(model);  // before the analyses, which a number beyond double's range misleads
         Analyses analyses(model);
         c.derivation = analyses.derivation();
         bool flat = options.flatness;
@@ -211,6 +213,7 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         for (const ControllerRequest& request : model.controllers) {
             try {
                 Law law = synthesise(model, request, analyses);
+                check_law_numbers(model, request, law);
                 check_law_names(model, request, law);
                 guard(model, request, law, analyses);
                 c.laws.push_back(std::move(law));

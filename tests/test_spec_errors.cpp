@@ -235,7 +235,7 @@ TEST(SpecErrors, NumberThatDoesNotFitADouble) {
     // It would be printed as Scalar(inf) in the generated code.
     const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2 + 1e400\"");
     EXPECT_TRUE(reported(parse_error(spec), where(spec, "rate = \"x2 + 1e400\""),
-                         {"key `rate` of [[state]] `x1`: the number", "does not fit a double", "`x2 + 1e400`"}));
+                         {"key `rate` of [[state]] `x1`: in `x2 + 1e400` the number 1e+400 is beyond double's range (1.8e308)"}));
 }
 
 TEST(SpecErrors, ParameterThatIsNotFinite) {

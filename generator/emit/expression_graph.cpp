@@ -4,6 +4,7 @@
 #include "emit/printed_form.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/definition.hpp"
+#include "symbolic/double_range.hpp"
 
 #include <fmt/format.h>
 
@@ -108,6 +109,16 @@ bool ExpressionGraph::fixed(const Term& t) const {
     return true;
 }
 
+namespace {
+
+// Whether every number of `t` is one a double literal holds (symbolic/double_range.hpp).
+bool fits_double(const Term& t) {
+    if (t.op == Term::Op::number && !outside_double(t.value).empty()) return false;
+    return std::all_of(t.args.begin(), t.args.end(), fits_double);
+}
+
+}  // namespace
+
 // GiNaC keeps a number outside a sum (1/2 (a x + b y)); inside, it combines
 // with the terms' constants (a x/2 + b y/2 costs no product), unless two or
 // more terms have none.
@@ -143,7 +154,10 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
     }
     if (bare_terms > 1) return std::nullopt;
     std::vector<Term> terms;
-    for (const Term& a : sum->args) terms.push_back(scaled_term(a, coefficient));
+    for (const Term& a : sum->args) {
+        terms.push_back(scaled_term(a, coefficient));
+        if (!fits_double(terms.back())) return std::nullopt;  // 1e300 (x + 1e10 y): the product stays
+    }
     others.push_back(sum_term(std::move(terms)));
     return others.size() == 1 ? others[0] : product_term(std::move(others));
 }

@@ -3,6 +3,7 @@
 #include "symbolic/definition.hpp"
 
 #include "symbolic/canonical.hpp"
+#include "symbolic/double_range.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -406,7 +407,12 @@ ex printed_form(const ex& e, const std::set<std::string>& parameters) {
     const ActiveMemo memo(parameters);
     PrintedForm form(parameters);
     LowestTerms lowest(parameters);
-    return lowest(form(e));
+    const ex printed = lowest(form(e));
+    // A rewrite multiplies numbers (1e300 (x + 1e10 y) expanded): one that
+    // takes a number out of double's range, where e's are inside, is not
+    // taken; the pipeline has checked e's (generated_numbers.hpp).
+    if (number_outside_double(printed) && !number_outside_double(e)) return e;
+    return printed;
 }
 
 }  // namespace ctrlgen

@@ -1,5 +1,7 @@
 #include "spec/names.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <set>
@@ -84,9 +86,30 @@ bool is_cpp_identifier(const std::string& name) {
     return true;
 }
 
+std::string staged_file_name(const std::string& file_name, const std::string& process_id) {
+    return "." + file_name + ".ctrlgen-tmp-" + process_id;
+}
+
+size_t longest_file_name(const std::string& name, NameRole role) {
+    switch (role) {
+    case NameRole::model: return name.size();  // the folder NAME/, made as it is
+    case NameRole::controller: return staged_file_name(name + ".hpp", std::string(kMaxProcessIdDigits, '9')).size();
+    default: return 0;
+    }
+}
+
 std::string why_unusable(const std::string& name, NameRole role) {
     if (cpp_keywords().count(name)) return "is a C++ keyword";
     if (!is_cpp_identifier(name)) return "is not a C++ identifier";
+    if (const size_t longest = longest_file_name(name, role); longest > kMaxFileName) {
+        const size_t most = name.size() - (longest - kMaxFileName);
+        if (role == NameRole::model)
+            return fmt::format("is {} characters long: a model's name is its folder's, at most {} characters (the longest "
+                               "file name a file system holds)", name.size(), most);
+        return fmt::format("is {} characters long: a controller's name can be at most {} characters (its header NAME.hpp "
+                           "is written first as {}, and a file name holds at most {} bytes)",
+                           name.size(), most, staged_file_name("NAME.hpp", "PID"), kMaxFileName);
+    }
     if (reserved_macros().count(name))
         return "is a macro of the standard C and C++ headers (the preprocessor would replace it in the generated code)";
     if (generated_everywhere().count(name))

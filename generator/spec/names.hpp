@@ -8,6 +8,7 @@
 // into another law.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace ctrlgen {
@@ -19,6 +20,22 @@ enum class NameRole {
     parameter,   // a field of the struct Params
     quantity,    // state, input, disturbance, output, definition: an enumerator or a spec-only name
 };
+
+// The longest file name the generator writes, in bytes: NAME_MAX of Linux's
+// and macOS's file systems (and Windows' 255 characters). A model's name is
+// the folder NAME/, a controller's the header NAME.hpp, which
+// output_folder.cpp writes first under staged_file_name() next to it: that
+// longer name is the one that must fit, and the reader refuses a name whose
+// files could not be written (why_unusable()).
+inline constexpr size_t kMaxFileName = 255;
+// The most digits a process id has (a 32-bit pid_t), for the longest staged name.
+inline constexpr size_t kMaxProcessIdDigits = 10;
+
+// The temporary name of `file_name` while it is written (".model.hpp.ctrlgen-tmp-4711").
+std::string staged_file_name(const std::string& file_name, const std::string& process_id);
+// The longest file name a spec name gives in `role`: the folder for a model,
+// the staged header for a controller; 0 for names that name no file.
+size_t longest_file_name(const std::string& name, NameRole role);
 
 // A C++ identifier that is not a keyword nor reserved to the implementation
 // (double underscore, or underscore and capital).

@@ -11,6 +11,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/double_range.hpp"
 
 #include <toml++/toml.h>
 #include <Eigen/Dense>
@@ -64,21 +65,6 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
     const toml::node* name = t.get("name");
     const std::string owner = "[[" + kind + "]]";
     return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
-}
-
-// A number of the expression that the generated code could not hold as a
-// double (it would print as inf or 0), or nothing.
-std::optional<numeric> out_of_range(const ex& e) {
-    if (is_a<numeric>(e)) {
-        const numeric n = ex_to<numeric>(e);
-        if (!n.is_real()) return n;
-        const double d = double_of(n);
-        if (!std::isfinite(d) || (d == 0.0 && !n.is_zero())) return n;
-        return std::nullopt;
-    }
-    for (size_t i = 0; i < e.nops(); ++i)
-        if (auto bad = out_of_range(e.op(i))) return bad;
-    return std::nullopt;
 }
 
 // The name GiNaC's parser is given for a spec quantity called `I`.
@@ -186,11 +172,9 @@ ex parse_over(const symtab& table, const std::string& text, const Location& wher
         parser p(with_pi, true, spec_functions());
         const ex e = p(spelled);
         check_expression_depth(e, text, where, context);
-        if (const auto bad = out_of_range(e)) {
-            std::ostringstream s;
-            s << *bad;
-            throw SpecError(where, context + ": the number " + s.str() + " does not fit a double in `" + text + "`");
-        }
+        if (const auto bad = number_outside_double(e))
+            throw SpecError(where, context + ": in `" + text + "` the number " + number_text(*bad) + " " + outside_double(*bad) +
+                                       ": every number of the generated code is a double (rescale the spec's units)");
         check_expression_shape(e, text, where, context);
         return exact_numbers(e);
     } catch (const SpecError&) {

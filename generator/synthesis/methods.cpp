@@ -1,6 +1,10 @@
 #include "synthesis/methods.hpp"
 
+#include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
+
+#include <cln/exception.h>
+#include <ginac/ginac.h>
 
 #include <fmt/format.h>
 
@@ -23,6 +27,22 @@ const std::map<std::string, Method>& registry() {
     };
     return methods;
 }
+
+// A method that divides by a number of its keys (a gain, a filter constant,
+// a `design` point's parameter) that is 0 meets GiNaC's division by zero
+// (power::eval(), numeric::div()) wherever it computes with it; the methods
+// refuse the zeros they know of at their keys (keys.fail), and this is the
+// net under them: a SpecError at the controller's `design` key when it has
+// one (the parameter values it designs at), else at the [[controller]].
+SpecError divides_by_zero(const ControllerRequest& request, const std::exception& e) {
+    const Value* design = request.keys.find("design");
+    return SpecError(design ? design->where : request.where,
+                     "[[controller]] `" + request.name + "` (method " + request.method + "): " +
+                         (design ? "key `design`: " : "") + "the design divides by zero (" + ginac_reason(e) +
+                         ") with the controller's numbers: a gain, design constant or `design` parameter of 0 where the "
+                         "method divides by it (docs/spec-format.md lists each key's range)");
+}
+
 }  // namespace
 
 std::vector<std::string> method_names() {
@@ -66,14 +86,24 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
                                                    "): the initial value of its state `" + z.name + "` is " +
                                                    fmt::format("{}", z.initial) + ": rescale the spec's parameters");
         return law;
+    } catch (const GiNaC::pole_error& e) {
+        throw divides_by_zero(request, e);
+    } catch (const std::overflow_error& e) {
+        if (std::string(e.what()).find("division by zero") == std::string::npos) throw;
+        throw divides_by_zero(request, e);
+    } catch (const cln::division_by_0_exception& e) {
+        throw divides_by_zero(request, e);
     } catch (const UndefinedValue& e) {
         // A method's numeric design or checks (at the spec's values, the
         // design point, random states of the operating region) met a point
         // where the model has no value: the spec's numbers put a singularity
         // there (a gap X0 = 0, say).
-        throw SpecError(request.where, "[[controller]] `" + request.name + "` (method " + request.method +
-                                           "): the model has no value where the method evaluates it (" + e.what() +
-                                           "): check the parameters' values and the operating region");
+        const Value* design = request.keys.find("design");
+        throw SpecError(design ? design->where : request.where,
+                        "[[controller]] `" + request.name + "` (method " + request.method + "): " +
+                            (design ? "key `design`: " : "") + "the model has no value where the method evaluates it (" +
+                            e.what() + "): check the parameters' values" + (design ? " at the design point" : "") +
+                            " and the operating region");
     }
 }
 

@@ -19,6 +19,7 @@
 // to keep both currents at or above the bias); the total derivative of xi*
 // along the closed loop split into L xi*' = w' z + v (z the unmeasured
 // velocities); the law, and dV/dt against its closed form.
+#include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/definition.hpp"
 #include "symbolic/numeric_form.hpp"
@@ -175,6 +176,15 @@ size_t output_named(const Design& d, const Value& v, const std::string& key) {
     d.keys.fail(v, key, "unknown output `" + name + "`");
 }
 
+// A refusal of what the parameters' values at the design point make of the
+// plant: at the `design` key when the controller has one, else at the
+// [[controller]].
+[[noreturn]] void fail_at_design_point(const Design& d, const std::string& what) {
+    if (const Value* design = d.keys.get("design"))
+        d.keys.fail(*design, "design", "at the design point " + d.design_text + ": " + what);
+    d.keys.fail("at the spec's parameter values: " + what);
+}
+
 // The parameter values the numbers of the design (A, B, P) are taken at:
 // the spec's, or those of `design = { name = value }` (a spin speed, say).
 void read_design_point(Design& d) {
@@ -197,6 +207,12 @@ void read_design_point(Design& d) {
             for (const auto& [name, v] : design->entries)
                 if (!model.find(name) || std::none_of(model.parameters.begin(), model.parameters.end(), [&](const Parameter& q) { return q.name == name; }))
                     keys.fail(v, "design", "unknown parameter `" + name + "`");
+    // The reader checked the model at the spec's values; a design point
+    // (M = 0) can make a divisor of it vanish whatever the state.
+    if (design && !design_text.empty())
+        if (const auto undefined = undefined_with(model, parameters))
+            keys.fail(*design, "design", "the model is undefined at the design point " + design_text + ": " + undefined->owner +
+                                             " (" + undefined->where.str() + "): " + describe(*undefined));
     for (const Variable& v : model.disturbances) d.no_disturbance.append(v.symbol == 0);
 }
 
@@ -437,7 +453,12 @@ void rotor_linear_part(Design& d) {
             for (unsigned k = 0; k < nf; ++k) G(k, m) = exact_value(diff(F[k], xi), at_exact);
             for (unsigned r = 0; r < nr; ++r) dr(r, m) = exact_value(diff(rotor_rate[r], xi), at_exact);
         }
-        const matrix Bt = G.mul(G.transpose()).inverse().mul(G).mul(dr.transpose());
+        const matrix normal_matrix = G.mul(G.transpose());
+        if (normal_matrix.determinant().is_zero())
+            fail_at_design_point(d, "the coils' currents do not determine the rotor's forces there (d force/d current has rank "
+                                    "below the number of forces, " + std::to_string(nf) + "): a parameter that sets a lever "
+                                    "arm or a coil constant is 0");
+        const matrix Bt = normal_matrix.inverse().mul(G).mul(dr.transpose());
         for (unsigned r = 0; r < nr; ++r)
             for (unsigned k = 0; k < nf; ++k) B(r, k) = rounded(double_of(ex_to<numeric>(Bt(k, r))));
         for (size_t r = 0; r < nr; ++r) {
@@ -1236,6 +1257,16 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
                     keys.fail(fmt::format("at the spec's values the design's numbers leave double's range (dV/dt = {} "
                                           "along the closed loop): check the units and magnitudes of the parameters",
                                           closed));
+                // A disagreement at the rounding level of the design's
+                // 12-digit P, amplified by an ill-conditioned loop (a K(s)
+                // with K(0) = 0 on a rotor with several forces): the spec's
+                // loop, which double cannot confirm; a larger one is a bug.
+                if (std::abs(rate - closed) > 1e-8 * scale && std::abs(rate - closed) <= 1e-4 * scale)
+                    keys.fail(*keys.get("loops"), "loops",
+                              fmt::format("the loops' Lyapunov rate cannot be confirmed in double (dV/dt = {} by the chain "
+                                          "rule, {} in closed form): the loop is too ill-conditioned (a K(s) with K(0) = 0, "
+                                          "no static stiffness?)",
+                                          rate, closed));
                 if (!(std::abs(rate - closed) <= 1e-8 * scale) || closed > 0)
                     throw std::logic_error(fmt::format("dV/dt = {} by the chain rule, {} in closed form", rate, closed));
             }

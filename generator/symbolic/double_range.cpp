@@ -1,0 +1,94 @@
+#include "symbolic/double_range.hpp"
+
+#include "symbolic/calculus.hpp"
+#include "symbolic/definition.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <limits>
+#include <unordered_set>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+std::string outside_double(const numeric& n) {
+    if (!n.is_real()) return "is not a real number";
+    if (n.is_zero()) return {};
+    const double d = std::fabs(double_of(n));
+    if (!std::isfinite(d)) return "is beyond double's range (1.8e308)";
+    if (d < std::numeric_limits<double>::min())
+        return d == 0 ? "is below double's range (4.9e-324): the generated code would hold 0"
+                      : "is below double's normal range (2.2e-308): a subnormal double holds it with fewer digits";
+    return {};
+}
+
+std::string number_text(const numeric& n) {
+    if (!n.is_real()) {
+        std::ostringstream s;
+        s << n;
+        return s.str();
+    }
+    if (n.is_zero() || outside_double(n).empty()) return fmt::format("{:.6g}", double_of(n));
+    // Outside double's normal range (a subnormal double has too few digits
+    // to show it): the decimal exponent from the logarithm.
+    const numeric magnitude = abs(n);
+    long exponent = static_cast<long>(std::floor(log(magnitude).to_double() / std::log(10.0)));
+    double mantissa = (magnitude / numeric(10).power(exponent)).to_double();
+    if (mantissa >= 10) mantissa /= 10, ++exponent;
+    if (mantissa < 1) mantissa *= 10, --exponent;
+    return fmt::format("{}{:.6g}e{:+03d}", n.is_negative() ? "-" : "", mantissa, exponent);
+}
+
+std::optional<numeric> number_outside_double(const ex& e) {
+    std::optional<numeric> large, small, complex;
+    std::unordered_set<const basic*> seen;
+    std::vector<ex> open{e};
+    while (!open.empty()) {
+        const ex x = open.back();
+        open.pop_back();
+        if (!seen.insert(&ex_to<basic>(x)).second) continue;
+        if (is_a<numeric>(x)) {
+            const numeric n = ex_to<numeric>(x);
+            if (outside_double(n).empty()) continue;
+            if (!n.is_real()) complex = n;
+            else if (std::isfinite(double_of(n))) {
+                if (!small || abs(n) < abs(*small)) small = n;
+            } else if (!large || abs(n) > abs(*large)) {
+                large = n;
+            }
+            continue;
+        }
+        for (size_t i = 0; i < x.nops(); ++i) open.push_back(x.op(i));
+    }
+    if (complex) return complex;
+    return large ? large : small;
+}
+
+namespace {
+
+struct Printed : map_function {
+    PrintedNumbers& numbers;
+    explicit Printed(PrintedNumbers& n) : numbers(n) {}
+    ex operator()(const ex& e) override { return numbers.printed(e); }
+};
+
+}  // namespace
+
+ex PrintedNumbers::printed(const ex& e) {
+    if (is_a<numeric>(e)) return e;
+    if (is_a<symbol>(e)) {
+        const auto it = folded_.find(e);
+        return it == folded_.end() ? e : it->second;
+    }
+    const basic* key = &ex_to<basic>(e);
+    if (const auto it = memo_.find(key); it != memo_.end()) return it->second;
+    Printed each(*this);
+    const ex result = is_a<definition>(e) ? printed(ex_to<definition>(e).expression()) : e.nops() ? e.map(each) : e;
+    alive_.push_back(e);
+    memo_.emplace(key, result);
+    return result;
+}
+
+}  // namespace ctrlgen
