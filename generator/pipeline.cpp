@@ -197,6 +197,25 @@ void guard(const Model& model, const ControllerRequest& request, Law& law, Analy
     }
 }
 
+// A number of the derivation past double's range in CLN's floats, which
+// say nowhere where it came from: at the line of the parameter with the
+// smallest nonzero magnitude (underflow) or the largest (overflow), the
+// likeliest cause, else at the spec.
+SpecError beyond_double(const Model& model, bool underflow) {
+    const Parameter* extreme = nullptr;
+    for (const Parameter& p : model.parameters)
+        if (p.value != 0 && (!extreme || (underflow ? std::fabs(p.value) < std::fabs(extreme->value)
+                                                    : std::fabs(p.value) > std::fabs(extreme->value))))
+            extreme = &p;
+    const std::string what = underflow ? "falls below double's range (floating-point underflow)"
+                                       : "is beyond double's range (floating-point overflow)";
+    if (!extreme)
+        return SpecError(Location{model.file, 0}, "a number of the derivation " + what + ": rescale the spec's units");
+    return SpecError(extreme->where, fmt::format("parameter `{}` = {}: a number of the derivation {}: this parameter, the "
+                                                 "spec's {} in magnitude, is the likeliest cause (rescale the units)",
+                                                 extreme->name, extreme->value, what, underflow ? "smallest" : "largest"));
+}
+
 }  // namespace
 
 Compiled compile_model(Model model, const CompileOptions& options) {
@@ -230,11 +249,9 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         throw SpecError(spec, e.what());
     } catch (const cln::floating_point_underflow_exception&) {
         // CLN's floats stop at about 1e-323 (a subnormal parameter times another small number).
-        throw SpecError(spec, "a number of the derivation falls below double's range (floating-point underflow): "
-                              "a parameter of the spec is too small for its units (rescale them)");
+        throw beyond_double(model, true);
     } catch (const cln::floating_point_overflow_exception&) {
-        throw SpecError(spec, "a number of the derivation is beyond double's range (floating-point overflow): "
-                              "a parameter of the spec is too large for its units (rescale them)");
+        throw beyond_double(model, false);
     }
 }
 

@@ -69,6 +69,10 @@ ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levit
 # Label `textbook`: ctest -L textbook.
 ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 
+# Hostile inputs (issue 22): numbers beyond double's range, design constants a
+# method divides by, names too long for a file; through the executable.
+ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
+
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
 

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <optional>
 
@@ -283,7 +284,9 @@ Equilibrium find_equilibrium(const Model& model, const std::vector<ex>& outputs,
 }
 
 double round_to_digits(double value, int digits) {
-    return value == 0 || !std::isfinite(value) ? value : std::stod(fmt::format("{:.{}g}", value, digits));
+    // strtod, not stod: a value that rounds past the largest double is inf,
+    // and a subnormal stays one, where stod throws.
+    return value == 0 || !std::isfinite(value) ? value : std::strtod(fmt::format("{:.{}g}", value, digits).c_str(), nullptr);
 }
 
 std::string stable_text(double value) {

@@ -37,7 +37,8 @@ std::string doc_comment(const std::string& unit, const std::string& doc) {
 // A field's line with its doc comment (from doc_comment) after it, or, when
 // that would pass the line width, the comment on lines of its own above it.
 std::string field(const std::string& indent, const std::string& declaration, const std::string& doc) {
-    if (indent.size() + declaration.size() + doc.size() <= kLineWidth) return indent + declaration + doc + "\n";
+    // Without a doc a declaration longer than the line (a 300-character name) stays one line.
+    if (doc.empty() || indent.size() + declaration.size() + doc.size() <= kLineWidth) return indent + declaration + doc + "\n";
     return comment(indent, doc.substr(5)) + indent + declaration + "\n";
 }
 

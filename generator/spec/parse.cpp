@@ -757,6 +757,9 @@ private:
             v.number = number_of(node);
             if (!std::isfinite(v.number))
                 throw SpecError(v.where, "a number of a [[controller]] must be finite (nan and inf are not gains, poles or limits)");
+            if (const std::string why = outside_double(numeric_of(v.number)); !why.empty())
+                throw SpecError(v.where, fmt::format("the number {} of a [[controller]] ", v.number) + why +
+                                             ": a gain, pole or limit of the generated code is a double (rescale the units)");
         } else if (node.is_string()) {
             v.kind = Value::Kind::string;
             v.string = std::string(**node.as_string());

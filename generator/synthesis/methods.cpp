@@ -4,6 +4,7 @@
 #include "symbolic/numeric_form.hpp"
 
 #include <cln/exception.h>
+#include <cln/float.h>
 #include <ginac/ginac.h>
 
 #include <fmt/format.h>
@@ -93,6 +94,14 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
         throw divides_by_zero(request, e);
     } catch (const cln::division_by_0_exception& e) {
         throw divides_by_zero(request, e);
+    } catch (const cln::floating_point_underflow_exception&) {
+        throw SpecError(request.where, "[[controller]] `" + request.name + "` (method " + request.method +
+                                           "): a number of the design falls below double's range (floating-point "
+                                           "underflow): a number of the controller or a parameter is too small for its units");
+    } catch (const cln::floating_point_overflow_exception&) {
+        throw SpecError(request.where, "[[controller]] `" + request.name + "` (method " + request.method +
+                                           "): a number of the design is beyond double's range (floating-point "
+                                           "overflow): a number of the controller or a parameter is too large for its units");
     } catch (const UndefinedValue& e) {
         // A method's numeric design or checks (at the spec's values, the
         // design point, random states of the operating region) met a point

@@ -33,6 +33,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <optional>
 #include <random>
 
@@ -63,7 +64,7 @@ double value(const ex& e, const lst& point) { return value_at(e, point); }
 // A number of the design (A, B, P B_c) to 12 significant digits: the
 // Lyapunov solve may differ in the last bits between builds, and the
 // generated code must not.
-double rounded(double v) { return std::stod(fmt::format("{:.12g}", v)); }
+double rounded(double v) { return std::strtod(fmt::format("{:.12g}", v).c_str(), nullptr); }  // inf past double, as stod throws
 
 // The point with its numbers exact, so that an expression evaluated there
 // with exact arithmetic has one value, whatever the order of its terms (in
