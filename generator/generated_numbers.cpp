@@ -4,7 +4,13 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/double_range.hpp"
 
+#include "symbolic/canonical.hpp"
+#include "symbolic/numeric_form.hpp"
+
 #include <fmt/format.h>
+
+#include <cmath>
+#include <unordered_set>
 
 namespace ctrlgen {
 
@@ -21,14 +27,52 @@ public:
 
     // `what` names the expression ("[[state]] `x2`: key `rate`"), `where` its line.
     void judge(const ex& e, const Location& where, const std::string& what) {
+        judge_exponents(e, where, what);
         const auto bad = as_printed_.outside(e);
         if (!bad) return;
         if (!unfolded_.outside(e)) blame_folded(e, what);
-        throw SpecError(where, what + ": the number " + number_text(*bad) + " " + outside_double(*bad) +
+        throw SpecError(where, what + ": the number " + number_text(bad->number) + " " + bad->why +
                                    ": every number of the generated code is a double (rescale the spec's units)");
     }
 
 private:
+    // An exponent made of parameters (10^m) whose value is beyond
+    // kMaxPrintedExponent: the analyses compute with the parameters' exact
+    // values, and GiNaC computes 10^(10^154) exactly, which does not end.
+    // (The reader bounds the exponents a spec writes as numbers.) Each node
+    // once, definitions' expressions included.
+    void judge_exponents(const ex& e, const Location& where, const std::string& what) {
+        std::vector<ex> open{e};
+        while (!open.empty()) {
+            const ex x = open.back();
+            open.pop_back();
+            if (!seen_.insert(&ex_to<basic>(x)).second) continue;
+            alive_.push_back(x);
+            for (size_t i = 0; i < x.nops(); ++i) open.push_back(x.op(i));
+            if (!is_a<power>(x) || is_a<numeric>(x.op(1)) || !parameters_only(x.op(1))) continue;
+            double value = 0;
+            try {
+                value = to_double(x.op(1), model_.parameter_values());
+            } catch (const std::exception&) {
+                continue;  // undefined there: the reader's check says so
+            }
+            if (std::isfinite(value) && std::fabs(value) <= static_cast<double>(kMaxPrintedExponent)) continue;
+            throw SpecError(where, fmt::format("{}: the exponent `{}` is {} with the parameters' values: at most {} in magnitude "
+                                               "(the derivation computes powers with the parameters' exact values)",
+                                               what, to_text(x.op(1)), value, kMaxPrintedExponent));
+        }
+    }
+
+    bool parameters_only(const ex& e) const {
+        for (const State& x : model_.states)
+            if (e.has(x.symbol)) return false;
+        for (const Variable& v : model_.inputs)
+            if (e.has(v.symbol)) return false;
+        for (const Variable& v : model_.disturbances)
+            if (e.has(v.symbol)) return false;
+        return true;
+    }
+
     static exmap folded(const Model& model, const Parameter* only) {
         exmap values;
         for (const Parameter& p : model.parameters)
@@ -54,15 +98,17 @@ private:
         fail(*first, *bad, what, others.empty() ? "" : " with " + others + " folded too");
     }
 
-    [[noreturn]] static void fail(const Parameter& p, const numeric& bad, const std::string& what, const std::string& with) {
+    [[noreturn]] static void fail(const Parameter& p, const OutsideDouble& bad, const std::string& what, const std::string& with) {
         throw SpecError(p.where, fmt::format("parameter `{}` (fold = true, value {}): folded into {}{}, it makes the number {}, "
                                              "which {}: do not fold it, or rescale the spec's units (every number of the "
                                              "generated code is a double)",
-                                             p.name, p.value, what, with, number_text(bad), outside_double(bad)));
+                                             p.name, p.value, what, with, number_text(bad.number), bad.why));
     }
 
     const Model& model_;
     PrintedNumbers as_printed_, unfolded_;
+    std::unordered_set<const basic*> seen_;
+    std::vector<ex> alive_;  // keeps the nodes in seen_ from being freed and their addresses reused
 };
 
 Location or_table(const Location& key, const Location& table) { return key.line > 0 ? key : table; }

@@ -131,6 +131,14 @@ TEST(HostileNumbers, FoldedParameterAsAnExponent) {
     EXPECT_TRUE(refused({chain("m = { value = 1e-320, fold = true }", "x2^m + u"), "m = {", {"parameter `m`", "1e-320", "below"}}));
 }
 
+TEST(HostileNumbers, ParameterAsAnExponentBeyondAThousand) {
+    // GiNaC computes 10^(10^154) exactly with the parameters' exact values: it did not end.
+    EXPECT_TRUE(refused({chain("m = { value = 1e154, fold = true }", "10^m*x1 + u", kLinearizing), "rate = \"10^m",
+                         {"[[state]] `x2`: key `rate`: the exponent `m` is 1e+154", "at most 1000"}}));
+    EXPECT_TRUE(refused({chain("m = 1.7976931348623157e308", "10^m*x1 + u", kLinearizing), "rate = \"10^m",
+                         {"[[state]] `x2`: key `rate`: the exponent `m` is 1.7976931348623157e+308", "at most 1000"}}));
+}
+
 TEST(HostileNumbers, SubnormalLiteralTimesTheInput) {
     // u*1e-310: the law divides by it, 1e310; the reader refuses the literal at its line.
     const std::string spec = chain("a = 1", "x1 + u*1e-310", kLinearizing);

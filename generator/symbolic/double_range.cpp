@@ -76,6 +76,42 @@ struct Printed : map_function {
 
 }  // namespace
 
+std::optional<OutsideDouble> PrintedNumbers::outside(const ex& e) {
+    const ex as_printed = printed(e);
+    std::optional<numeric> exponent;
+    if (!exponent_too_large_.empty()) {
+        std::unordered_set<const basic*> seen;
+        std::vector<ex> open{as_printed};
+        while (!open.empty() && !exponent) {
+            const ex x = open.back();
+            open.pop_back();
+            if (!seen.insert(&ex_to<basic>(x)).second) continue;
+            if (const auto it = exponent_too_large_.find(&ex_to<basic>(x)); it != exponent_too_large_.end()) exponent = it->second;
+            for (size_t i = 0; i < x.nops(); ++i) open.push_back(x.op(i));
+        }
+    }
+    if (exponent)
+        return OutsideDouble{*exponent, fmt::format("is an exponent beyond {} in magnitude (integer powers are computed "
+                                                               "exactly: this one would not end)",
+                                                               kMaxPrintedExponent)};
+    if (const auto n = number_outside_double(as_printed)) return OutsideDouble{*n, outside_double(*n)};
+    return std::nullopt;
+}
+
+// A power whose exponent folding makes a number beyond kMaxPrintedExponent
+// keeps its exponent as it is written (and is reported): GiNaC would
+// compute 10^(10^154) exactly.
+ex PrintedNumbers::printed_power(const ex& e) {
+    const ex exponent = printed(e.op(1));
+    if (is_a<numeric>(exponent) && !is_a<numeric>(e.op(1)) && abs(ex_to<numeric>(exponent)) > numeric(kMaxPrintedExponent)) {
+        const ex kept = pow(printed(e.op(0)), e.op(1));
+        alive_.push_back(kept);
+        exponent_too_large_.emplace(&ex_to<basic>(kept), ex_to<numeric>(exponent));
+        return kept;
+    }
+    return pow(printed(e.op(0)), exponent);
+}
+
 ex PrintedNumbers::printed(const ex& e) {
     if (is_a<numeric>(e)) return e;
     if (is_a<symbol>(e)) {
@@ -85,7 +121,10 @@ ex PrintedNumbers::printed(const ex& e) {
     const basic* key = &ex_to<basic>(e);
     if (const auto it = memo_.find(key); it != memo_.end()) return it->second;
     Printed each(*this);
-    const ex result = is_a<definition>(e) ? printed(ex_to<definition>(e).expression()) : e.nops() ? e.map(each) : e;
+    const ex result = is_a<definition>(e) ? printed(ex_to<definition>(e).expression())
+                      : is_a<power>(e)    ? printed_power(e)
+                      : e.nops()          ? e.map(each)
+                                          : e;
     alive_.push_back(e);
     memo_.emplace(key, result);
     return result;

@@ -37,14 +37,29 @@ std::optional<GiNaC::numeric> number_outside_double(const GiNaC::ex& e);
 // GiNaC multiplies its coefficient with the surrounding ones: 2 D with D =
 // 1e308 x is printed as 2e308 x). Memoized by node, so that a chain of
 // definitions each used twice costs its length, not 2^length.
+//
+// A folded value that becomes an exponent beyond kMaxPrintedExponent (10^m
+// with m = 1e154) is not substituted: GiNaC would compute the power exactly
+// and not end; outside() reports it instead.
+inline constexpr long kMaxPrintedExponent = 1000;  // as the reader bounds the exponents a spec writes
+
+struct OutsideDouble {
+    GiNaC::numeric number;
+    std::string why;  // as outside_double() says it, or why the exponent is refused
+};
+
 class PrintedNumbers {
 public:
     explicit PrintedNumbers(GiNaC::exmap folded) : folded_(std::move(folded)) {}
     GiNaC::ex printed(const GiNaC::ex& e);
-    // number_outside_double() of printed(e).
-    std::optional<GiNaC::numeric> outside(const GiNaC::ex& e) { return number_outside_double(printed(e)); }
+    // What of printed(e) the generated code cannot hold: an exponent too
+    // large, else number_outside_double().
+    std::optional<OutsideDouble> outside(const GiNaC::ex& e);
 
 private:
+    GiNaC::ex printed_power(const GiNaC::ex& e);
+    // The powers printed_power() left with their exponent as written, by node, with the exponent folding gives.
+    std::unordered_map<const GiNaC::basic*, GiNaC::numeric> exponent_too_large_;
     GiNaC::exmap folded_;
     std::unordered_map<const GiNaC::basic*, GiNaC::ex> memo_;
     std::vector<GiNaC::ex> alive_;  // keeps every memoized node's address from being reused

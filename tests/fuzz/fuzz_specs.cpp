@@ -15,7 +15,12 @@
 // must compile warning-free) and run: every controller's u from the
 // generated code must equal GiNaC's at a state, and the command line's
 // `analyze --json` and `eval --json` must exit 0 or 1 with JSON or a
-// message. A failing case is written to --save DIR (default: the current
+// message. A third of the cases are not mutations but the shapes of issue 22
+// (ShapeGenerator: integrator chains with transcendental outputs, chains of
+// definitions, folded parameters at the ends of double's range, names of 200
+// to 300 characters, design constants of 0), judged strictly: a refusal must
+// name its line, and an accepted spec's files are written; their sizes are
+// options (--chain-states ...; --shapes-only runs only them). A failing case is written to --save DIR (default: the current
 // folder) as fuzz-NNNN.toml; put it into tests/fuzz/regressions/ when its
 // class is fixed, where the test `fuzz_regressions` replays it for good.
 //
@@ -213,6 +218,196 @@ private:
     std::mt19937 random_;
 };
 
+// --- The shapes of issue 22 ----------------------------------------------------
+//
+// Hand-written hostile cases that mutations rarely reach: long chains of
+// integrators with transcendental outputs, deep chains of definitions each
+// used several times, folded parameters at the ends of double's range, names
+// too long for a file, design constants of 0. Their sizes are parameters
+// (command-line options): the chains stay where the generator is fast today
+// (issue 22.1 and 22.2: each Lie derivative or definition level doubles the
+// work); raise them as the blow-ups are fixed.
+struct ShapeSizes {
+    int chain_states = 10;         // --chain-states: sin(x1), cos(x1)*exp(x1), ... on this many integrators
+    int nested_chain_states = 6;   // --nested-chain-states: composed outputs (atan, tanh, exp(exp(...)) up to 4 deep) on at most this many
+    int definition_depth = 10;     // --definition-depth: d_k written with d_(k-1) twice or more
+    int transcendental_depth = 6;  // --transcendental-depth: the same with exp(d)*d - d levels
+    int name_min = 200, name_max = 300;  // --name-length MIN-MAX: model, controller, state and parameter names
+};
+
+// Values at and beyond the ends of double's range, and their products' neighbours.
+const std::vector<std::string> kExtremeValues = {
+    "1e-320", "4.9e-324", "1e-310", "2.2250738585072014e-308", "1e-308", "1e-160", "1e-154", "1e154", "1e160",
+    "1e300",  "1e308",    "1.7976931348623157e308", "400", "-400", "1e-300", "0.5", "-1e308", "-1e-320"};
+
+// Expressions of x1, x2 and a parameter m (and n): where a folded value meets the printer.
+const std::vector<std::string> kFoldedUses = {
+    "x1/m", "m*x1", "m*m*x1", "m*10*x1", "x1/(m*m)", "10^m*x1", "x2^m", "sin(m*x1)*m", "exp(m)*x1", "m*n*x1", "x1/(m*n)",
+    "m*x1 + n*x2", "(m + n)*x1", "x1*m^2/n", "1e10*m*x1", "m*1e-10*x1"};
+
+// Outputs of an integrator chain: products of one level (each Lie
+// derivative about 4 times the last on 10 states today) and compositions
+// (atan(x1) on 8 states 2.6 s, on 10 past 20 s).
+const std::vector<std::string> kChainOutputs = {"sin(x1)", "cos(x1)*exp(x1) - 1", "sin(x1)*exp(x1)", "exp(x1) - 1",
+                                                "sin(x1) + x1", "x1*exp(x1)"};
+const std::vector<std::string> kComposedOutputs = {"atan(x1)", "tanh(x1)", "sin(cos(x1) - 1)", "exp(exp(x1)) - exp(1)",
+                                                   "exp(exp(exp(x1))) - exp(exp(1))", "exp(exp(exp(exp(x1)))) - exp(exp(exp(1)))"};
+
+// Each definition written with the one before, D, twice or more.
+const std::vector<std::string> kPolynomialLevels = {"(D + 1)*(D - 2)", "D*D - D", "sin(D) + D^2", "(D + x2)*(D - 1)",
+                                                    "D^2/2 + D"};
+const std::vector<std::string> kTranscendentalLevels = {"exp(D)*D - D", "sin(D)*cos(D) + D", "exp(D - 1)*D"};
+
+class ShapeGenerator {
+public:
+    ShapeGenerator(Mutator& random, ShapeSizes sizes) : random_(random), sizes_(sizes) {}
+
+    std::string generate(const std::vector<std::string>& seeds) {
+        switch (random_.below(6)) {
+        case 0: return integrator_chain();
+        case 1: return definition_chain();
+        case 2: return folded_extreme();
+        case 3: return folded_extreme_in(random_.pick(seeds));
+        case 4: return long_names(random_.pick(seeds));
+        default: return zero_design_constant(random_.pick(seeds));
+        }
+    }
+
+private:
+    int between(int low, int high) { return low + static_cast<int>(random_.below(static_cast<size_t>(std::max(1, high - low + 1)))); }
+
+    static std::string controller(int relative_degree) {
+        std::string poles;
+        for (int k = 1; k <= relative_degree; ++k) poles += (k > 1 ? ", " : "") + std::to_string(-k);
+        return "[[controller]]\nname = \"fl\"\nmethod = \"io_linearization\"\npoles = [[" + poles + "]]\n";
+    }
+
+    // x1' = x2, ..., xn' = u with a transcendental output: relative degree n.
+    std::string integrator_chain() {
+        const bool composed = random_.below(3) == 0;
+        const std::string output = random_.pick(composed ? kComposedOutputs : kChainOutputs);
+        const int n = between(2, composed ? sizes_.nested_chain_states : sizes_.chain_states);
+        std::string spec = "name = \"chain\"\n";
+        for (int i = 1; i <= n; ++i)
+            spec += fmt::format("[[state]]\nname = \"x{}\"\nrate = \"{}\"\n", i, i < n ? fmt::format("x{}", i + 1) : "u");
+        spec += "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"" + output + "\"\n";
+        return random_.below(4) ? spec + controller(n) : spec;
+    }
+
+    // d0 = x1, d_k = LEVEL(d_(k-1)); the last ones used in a rate, an output and another rate.
+    std::string definition_chain() {
+        const bool transcendental = random_.below(3) == 0;
+        const int depth = between(1, transcendental ? sizes_.transcendental_depth : sizes_.definition_depth);
+        const std::string& level = random_.pick(transcendental ? kTranscendentalLevels : kPolynomialLevels);
+        std::string spec = "name = \"definitions\"\n[definitions]\nd0 = \"x1\"\n";
+        for (int k = 1; k <= depth; ++k)
+            spec += fmt::format("d{} = \"{}\"\n", k, std::regex_replace(level, std::regex("D"), fmt::format("d{}", k - 1)));
+        const int half = depth / 2;
+        spec += fmt::format("[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"d{} + d{}*x2 + u\"\n",
+                            depth, half);
+        spec += fmt::format("[[state]]\nname = \"x3\"\nrate = \"-x3 + d{}\"\n", half);
+        spec += "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"" +
+                std::string(random_.below(2) ? "x1" : fmt::format("x1 + d{}*x3", half)) + "\"\n";
+        return random_.below(4) ? spec + controller(2) : spec;
+    }
+
+    std::string parameter_line(const std::string& name) {
+        return name + " = { value = " + random_.pick(kExtremeValues) + ", fold = " + (random_.below(4) ? "true" : "false") + " }\n";
+    }
+
+    // A small plant where folded values at the ends of double's range meet the printer.
+    std::string folded_extreme() {
+        std::string spec = "name = \"folded\"\n[parameters]\n" + parameter_line("m") + parameter_line("n");
+        spec += "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"" + random_.pick(kFoldedUses) +
+                (random_.below(2) ? " + u" : " + " + random_.pick(kFoldedUses) + "*u") + "\"\n";
+        spec += "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n";
+        return random_.below(3) ? spec + controller(2) : spec;
+    }
+
+    // A parameter of a seed at an extreme value, folded.
+    std::string folded_extreme_in(const std::string& seed) {
+        return replace_one(seed, std::regex("= \\{ *value *= *[-0-9.eE+]+"), "= { value = " + random_.pick(kExtremeValues) + ", fold = true");
+    }
+
+    std::string long_name() {
+        const int length = between(sizes_.name_min, sizes_.name_max);
+        std::string name = "n";
+        static const std::string alphabet = "abcdefghijklmnopqrstuvwxyz0123456789";
+        while (static_cast<int>(name.size()) < length) name += alphabet[random_.below(alphabet.size())];
+        return name;
+    }
+
+    // One name of a seed (the model's, a controller's, a state's or a
+    // parameter's) 200 to 300 characters long; a quantity in every use.
+    std::string long_names(const std::string& seed) {
+        switch (random_.below(4)) {
+        case 0: return replace_one(seed, std::regex("^name *= *\"[^\"\n]*\""), "name = \"" + long_name() + "\"");
+        case 1: {
+            const std::regex controller_name("(\\[\\[controller\\]\\]\nname *= *)\"[^\"\n]*\"");
+            std::smatch m;
+            if (!std::regex_search(seed, m, controller_name)) return seed;
+            return replace_one(seed, controller_name, std::string(m[1]) + "\"" + long_name() + "\"");
+        }
+        default: {
+            const std::regex declared(random_.below(2) ? "\\[\\[state\\]\\]\nname *= *\"([A-Za-z_][A-Za-z0-9_]*)\""
+                                                      : "\n([A-Za-z_][A-Za-z0-9_]*) *= *\\{ *value");
+            std::vector<std::string> names;
+            for (auto it = std::sregex_iterator(seed.begin(), seed.end(), declared); it != std::sregex_iterator(); ++it)
+                names.push_back((*it)[1]);
+            if (names.empty()) return seed;
+            return std::regex_replace(seed, std::regex("\\b" + random_.pick(names) + "\\b"), long_name());
+        }
+        }
+    }
+
+    // A number of a [[controller]] at 0 or an extreme, or a design point
+    // with a parameter at 0 for the voltage-bearing method.
+    std::string zero_design_constant(const std::string& seed) {
+        const size_t start = seed.find("[[controller]]");
+        if (start == std::string::npos) return seed;
+        const std::string value = random_.below(3) ? "0" : random_.pick(kExtremeValues);
+        if (seed.find("output_feedback_backstepping") != std::string::npos && random_.below(2)) {
+            std::vector<std::string> parameters;
+            const std::regex declared("\n([A-Za-z_][A-Za-z0-9_]*) *= *\\{ *value");
+            for (auto it = std::sregex_iterator(seed.begin(), seed.end(), declared); it != std::sregex_iterator(); ++it)
+                parameters.push_back((*it)[1]);
+            if (!parameters.empty()) {
+                const std::string design = "design = { " + random_.pick(parameters) + " = " + value + " }";
+                const std::string without = std::regex_replace(seed, std::regex("\ndesign *= *\\{[^}\n]*\\}"), "");
+                return std::regex_replace(without, std::regex("(method *= *\"output_feedback_backstepping\"\n)"), "$1" + design + "\n",
+                                          std::regex_constants::format_first_only);
+            }
+        }
+        // A number that stands alone (not the 1 of x1), after the first [[controller]].
+        std::vector<std::pair<size_t, size_t>> numbers;
+        const std::regex number("-?[0-9][0-9.eE+-]*");
+        for (auto it = std::sregex_iterator(seed.begin() + static_cast<long>(start), seed.end(), number); it != std::sregex_iterator(); ++it) {
+            const size_t at = start + static_cast<size_t>(it->position());
+            const char before = seed[at - 1];
+            if (!std::isalnum(static_cast<unsigned char>(before)) && before != '_' && before != '.')
+                numbers.emplace_back(at, static_cast<size_t>(it->length()));
+        }
+        if (numbers.empty()) return seed;
+        const auto [at, length] = numbers[random_.below(numbers.size())];
+        std::string out = seed;
+        return out.replace(at, length, value);
+    }
+
+    // One match of `pattern` (a random one) replaced by `with`.
+    std::string replace_one(const std::string& text, const std::regex& pattern, const std::string& with) {
+        std::vector<std::pair<size_t, size_t>> spans;
+        for (auto it = std::sregex_iterator(text.begin(), text.end(), pattern); it != std::sregex_iterator(); ++it)
+            spans.emplace_back(static_cast<size_t>(it->position()), static_cast<size_t>(it->length()));
+        if (spans.empty()) return text;
+        const auto [at, length] = spans[random_.below(spans.size())];
+        std::string out = text;
+        return out.replace(at, length, with);
+    }
+
+    Mutator& random_;
+    ShapeSizes sizes_;
+};
+
 // --- One case ----------------------------------------------------------------
 
 // A state where the laws are evaluated: small, distinct, nonzero values (a
@@ -225,10 +420,18 @@ std::vector<double> probe_state(size_t n) {
 
 // In the child: the pipeline on `text`; with `dir`, the files and a driver
 // that prints every law's u at the probe state, and GiNaC's values beside it.
-int run_pipeline(const std::string& text, const fs::path& dir) {
+// `strict` (the shapes of issue 22): a refusal must name a line, and an
+// accepted spec's files are written (a name too long for a file must be
+// refused by the reader, not fail here).
+int run_pipeline(const std::string& text, const fs::path& dir, bool strict) {
     try {
         const Compiled c = compile_model(parse_spec(text, "fuzz.toml"));
         const auto files = generated_files(c);
+        if (dir.empty() && strict) {
+            const fs::path written = fs::temp_directory_path() / fmt::format("ctrlgen-fuzz-write-{}", ::getpid());
+            write_model_files({ModelFiles{c.model.name, files}}, written.string());
+            fs::remove_all(written);
+        }
         if (dir.empty()) return accepted;
         write_model_files({ModelFiles{c.model.name, files}}, dir.string());
         const std::vector<double> x = probe_state(c.model.states.size());
@@ -264,8 +467,8 @@ int run_pipeline(const std::string& text, const fs::path& dir) {
         std::ofstream(dir / "driver.cpp") << driver;
         return accepted;
     } catch (const SpecError& e) {
-        static const std::regex form("fuzz\\.toml(:[0-9]+)?: [^\n]+(\n[^\n]*)*");
-        if (std::regex_match(std::string(e.what()), form)) return refused;
+        static const std::regex form("fuzz\\.toml(:[0-9]+)?: [^\n]+(\n[^\n]*)*"), with_line("fuzz\\.toml:[0-9]+: [^\n]+(\n[^\n]*)*");
+        if (std::regex_match(std::string(e.what()), strict ? with_line : form)) return refused;
         std::cerr << "malformed message: " << e.what() << "\n";
         return malformed_message;
     } catch (const std::exception& e) {
@@ -281,7 +484,7 @@ struct Result {
 };
 
 // The child's fate, as the parent sees it.
-Result run_in_child(const std::string& text, const fs::path& dir) {
+Result run_in_child(const std::string& text, const fs::path& dir, bool strict = false) {
     std::fflush(nullptr);
     int pipe_ends[2];
     if (::pipe(pipe_ends) != 0) return {true, false, "pipe() failed"};
@@ -292,7 +495,7 @@ Result run_in_child(const std::string& text, const fs::path& dir) {
         const rlimit memory{kCaseMemory, kCaseMemory};
         ::setrlimit(RLIMIT_AS, &memory);
         ::alarm(kCaseSeconds);
-        std::_Exit(run_pipeline(text, dir));
+        std::_Exit(run_pipeline(text, dir, strict));
     }
     ::close(pipe_ends[1]);
     std::string said;
@@ -323,10 +526,10 @@ int shell(const std::string& command) {
 }
 
 // The accepted case, compiled and run; the command line on it.
-Result check_deeply(const std::string& text, const fs::path& dir) {
+Result check_deeply(const std::string& text, const fs::path& dir, bool strict = false) {
     fs::remove_all(dir);
     fs::create_directories(dir);
-    const Result r = run_in_child(text, dir);
+    const Result r = run_in_child(text, dir, strict);
     if (r.failed || !r.accepted) return r;
     const std::string compile = std::string(CTRLGEN_CXX) +
                                 " -std=c++17 -O0 -Wall -Wextra -Wpedantic -Wconversion -Werror -I" +
@@ -386,7 +589,9 @@ void save(const fs::path& folder, int index, const std::string& text, const std:
 }
 
 int usage() {
-    std::cerr << "usage: ctrlgen_fuzz [--seconds N] [--seed S] [--save DIR] [--check-every K] SEED_SPEC...\n"
+    std::cerr << "usage: ctrlgen_fuzz [--seconds N] [--seed S] [--save DIR] [--check-every K] [--shapes-only]\n"
+                 "                    [--chain-states N] [--nested-chain-states N] [--definition-depth N]\n"
+                 "                    [--transcendental-depth N] [--name-length MIN-MAX] SEED_SPEC...\n"
                  "       ctrlgen_fuzz --replay CASE...\n";
     return 2;
 }
@@ -397,7 +602,8 @@ int main(int argc, char** argv) {
     double seconds = 60;
     unsigned seed = 1;
     int check_every = 20;
-    bool replay = false;
+    bool replay = false, shapes_only = false;
+    ShapeSizes sizes;
     fs::path save_to = ".";
     std::vector<std::string> files;
     for (int i = 1; i < argc; ++i) {
@@ -412,6 +618,18 @@ int main(int argc, char** argv) {
             else if (a == "--check-every") check_every = std::max(1, std::stoi(value()));
             else if (a == "--save") save_to = value();
             else if (a == "--replay") replay = true;
+            else if (a == "--shapes-only") shapes_only = true;
+            else if (a == "--chain-states") sizes.chain_states = std::max(2, std::stoi(value()));
+            else if (a == "--nested-chain-states") sizes.nested_chain_states = std::max(2, std::stoi(value()));
+            else if (a == "--definition-depth") sizes.definition_depth = std::max(1, std::stoi(value()));
+            else if (a == "--transcendental-depth") sizes.transcendental_depth = std::max(1, std::stoi(value()));
+            else if (a == "--name-length") {
+                const std::string range = value();
+                const size_t dash = range.find('-');
+                if (dash == std::string::npos) return usage();
+                sizes.name_min = std::max(1, std::stoi(range.substr(0, dash)));
+                sizes.name_max = std::max(sizes.name_min, std::stoi(range.substr(dash + 1)));
+            }
             else if (!a.empty() && a[0] == '-') return usage();
             else files.push_back(a);
         } catch (const std::exception&) {
@@ -436,13 +654,17 @@ int main(int argc, char** argv) {
     std::vector<std::string> seeds;
     for (const std::string& f : files) seeds.push_back(read_file(f));
     Mutator mutator(seed);
+    ShapeGenerator shapes(mutator, sizes);
     const auto start = std::chrono::steady_clock::now();
-    int cases = 0, accepted_cases = 0;
+    int cases = 0, accepted_cases = 0, shape_cases = 0;
     while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < seconds) {
-        const std::string text = mutator.mutate(mutator.pick(seeds), seeds);
+        // A third of the cases (all with --shapes-only) are issue 22's shapes, judged strictly.
+        const bool shape = shapes_only || mutator.below(3) == 0;
+        const std::string text = shape ? shapes.generate(seeds) : mutator.mutate(mutator.pick(seeds), seeds);
         ++cases;
-        Result r = run_in_child(text, {});
-        if (!r.failed && r.accepted && ++accepted_cases % check_every == 0) r = check_deeply(text, scratch);
+        shape_cases += shape;
+        Result r = run_in_child(text, {}, shape);
+        if (!r.failed && r.accepted && ++accepted_cases % check_every == 0) r = check_deeply(text, scratch, shape);
         if (r.failed) {
             ++failures;
             std::cout << "case " << cases << ": " << r.why << "\n";
@@ -450,7 +672,7 @@ int main(int argc, char** argv) {
         }
     }
     fs::remove_all(scratch);
-    std::cout << fmt::format("ctrlgen_fuzz: {} cases in {:.0f} s (seed {}), {} accepted, {} failed\n", cases, seconds,
-                             seed, accepted_cases, failures);
+    std::cout << fmt::format("ctrlgen_fuzz: {} cases ({} of issue 22's shapes) in {:.0f} s (seed {}), {} accepted, {} failed\n",
+                             cases, shape_cases, seconds, seed, accepted_cases, failures);
     return failures ? 1 : 0;
 }
