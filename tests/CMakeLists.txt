@@ -102,7 +102,8 @@ add_test(NAME readme_example
 
 # The fuzzer over the spec reader and the pipeline (tests/fuzz/fuzz_specs.cpp):
 # every case it ever failed on replays in fuzz_regressions; fuzz_minute mutates
-# the seeds for a bounded minute (longer on demand: ctrlgen_fuzz --seconds N).
+# the seeds for a bounded minute, a third of its cases issue 22's shapes
+# (longer on demand: ctrlgen_fuzz --seconds N; larger shapes: --chain-states N ...).
 add_executable(ctrlgen_fuzz fuzz/fuzz_specs.cpp)
 target_link_libraries(ctrlgen_fuzz PRIVATE ctrlgen_core)
 target_include_directories(ctrlgen_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -118,6 +119,8 @@ endif()
 set(fuzz_seeds
   ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/pendulum.toml
   ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/ball.toml
+  ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/chain_sin.toml
+  ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/definitions_chain.toml
   ${PROJECT_SOURCE_DIR}/specs/amb_flux3.toml
   ${PROJECT_SOURCE_DIR}/specs/amb_selfsensing4.toml
   ${PROJECT_SOURCE_DIR}/specs/amb_switching_axis.toml
