@@ -6,6 +6,7 @@
 // and a message that starts with FILE:LINE of the line that causes it and
 // names the key and the name; each accepted neighbour (the longest name that
 // fits) is generated and written.
+#include "emit/expression_graph.hpp"
 #include "emit/printed_form.hpp"
 #include "run_ctrlgen.hpp"
 #include "spec/names.hpp"
@@ -208,13 +209,23 @@ TEST(HostileNumbers, OneTestOfWhatADoubleHolds) {
 }
 
 TEST(HostileNumbers, PrinterTakesNoRewriteThatLeavesTheRange) {
-    // 1e300 (x + 1e10 y) sin(y): moving the coefficient into the sum would
-    // make 1e310. The printed form keeps every number a double and the value.
+    // 1e300 (x + 1e10 y) sin(y): moving the coefficient into the sum (the
+    // printer's coefficient_into_sum) would print Scalar(1e+310), inf. The
+    // C++ keeps every number a double; printed_form() keeps the value.
     GiNaC::realsymbol x("x"), y("y");
-    const GiNaC::ex e = GiNaC::numeric(10).power(300) * (x + GiNaC::numeric(10).power(10) * y) * sin(y);
+    const GiNaC::numeric ten(10);
+    const GiNaC::ex e = ten.power(300) * (x + ten.power(10) * y) * sin(y);
     ASSERT_FALSE(number_outside_double(e));
+    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}});
+    const int root = graph.add(e);
+    CppBlock block(graph, "    ");
+    block.plan({root});
+    const std::string text = block.expression(root);
+    const std::string code = block.take_lines() + text;
+    EXPECT_EQ(code.find("inf"), std::string::npos) << code;
+    EXPECT_NE(code.find("Scalar(1e+300)"), std::string::npos) << code;
     const GiNaC::ex printed = printed_form(e, {});
-    EXPECT_FALSE(number_outside_double(printed));
+    EXPECT_FALSE(number_outside_double(printed)) << printed;
     const GiNaC::lst at{x == GiNaC::numeric(3, 7), y == GiNaC::numeric(-2, 9)};
     EXPECT_TRUE((printed.subs(at) - e.subs(at)).evalf().is_zero() ||
                 abs(GiNaC::ex_to<GiNaC::numeric>((printed.subs(at) / e.subs(at) - 1).evalf())) < GiNaC::numeric(1, 1000000000))
