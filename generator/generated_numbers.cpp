@@ -23,11 +23,17 @@ namespace {
 // expressions make from one that folding makes.
 class NumberJudge {
 public:
-    explicit NumberJudge(const Model& model) : model_(model), as_printed_(folded(model, nullptr)), unfolded_({}) {}
+    // `values`: the parameters' values the exponents are judged at (the spec's, or eval's --set).
+    NumberJudge(const Model& model, GiNaC::lst values, std::string given = "")
+        : model_(model), values_(std::move(values)), given_(std::move(given)), as_printed_(folded(model, nullptr)), unfolded_({}) {}
 
     // `what` names the expression ("[[state]] `x2`: key `rate`"), `where` its line.
     void judge(const ex& e, const Location& where, const std::string& what) {
         judge_exponents(e, where, what);
+        judge_numbers(e, where, what);
+    }
+
+    void judge_numbers(const ex& e, const Location& where, const std::string& what) {
         const auto bad = as_printed_.outside(e);
         if (!bad) return;
         if (!unfolded_.outside(e)) blame_folded(e, what);
@@ -35,7 +41,6 @@ public:
                                    ": every number of the generated code is a double (rescale the spec's units)");
     }
 
-private:
     // An exponent made of parameters (10^m) whose value is beyond
     // kMaxPrintedExponent: the analyses compute with the parameters' exact
     // values, and GiNaC computes 10^(10^154) exactly, which does not end.
@@ -52,16 +57,18 @@ private:
             if (!is_a<power>(x) || is_a<numeric>(x.op(1)) || !parameters_only(x.op(1))) continue;
             double value = 0;
             try {
-                value = to_double(x.op(1), model_.parameter_values());
+                value = to_double(x.op(1), values_);
             } catch (const std::exception&) {
                 continue;  // undefined there: the reader's check says so
             }
             if (std::isfinite(value) && std::fabs(value) <= static_cast<double>(kMaxPrintedExponent)) continue;
-            throw SpecError(where, fmt::format("{}: the exponent `{}` is {} with the parameters' values: at most {} in magnitude "
-                                               "(the derivation computes powers with the parameters' exact values)",
-                                               what, to_text(x.op(1)), value, kMaxPrintedExponent));
+            throw SpecError(where, fmt::format("{}: the exponent `{}` is {} with the parameters' values{}: at most {} in "
+                                               "magnitude (the derivation computes powers with the parameters' exact values)",
+                                               what, to_text(x.op(1)), value, given_, kMaxPrintedExponent));
         }
     }
+
+private:
 
     bool parameters_only(const ex& e) const {
         for (const State& x : model_.states)
@@ -106,6 +113,8 @@ private:
     }
 
     const Model& model_;
+    GiNaC::lst values_;
+    std::string given_;
     PrintedNumbers as_printed_, unfolded_;
     std::unordered_set<const basic*> seen_;
     std::vector<ex> alive_;  // keeps the nodes in seen_ from being freed and their addresses reused
@@ -116,7 +125,7 @@ Location or_table(const Location& key, const Location& table) { return key.line 
 }  // namespace
 
 void check_model_numbers(const Model& model) {
-    NumberJudge judge(model);
+    NumberJudge judge(model, model.parameter_values());
     for (const Definition& d : model.definitions)
         judge.judge(definition_expression(d), d.where, "[definitions] `" + d.name + "`");
     for (const Definition& d : model.intermediates)
@@ -151,8 +160,18 @@ void check_model_numbers(const Model& model) {
                             "` (model.hpp's output_jacobian())");
 }
 
+void check_parameter_exponents(const Model& model, const GiNaC::lst& values, const std::string& given) {
+    NumberJudge judge(model, values, given);
+    for (const Definition& d : model.definitions)
+        judge.judge_exponents(definition_expression(d), d.where, "[definitions] `" + d.name + "`");
+    for (const State& x : model.states)
+        judge.judge_exponents(x.rate, or_table(x.rate_where, x.where), "[[state]] `" + x.name + "`: key `rate`");
+    for (const Output& o : model.outputs)
+        judge.judge_exponents(o.expr, or_table(o.expr_where, o.where), "[[output]] `" + o.name + "`: key `expr`");
+}
+
 void check_law_numbers(const Model& model, const ControllerRequest& request, const Law& law) {
-    NumberJudge judge(model);
+    NumberJudge judge(model, model.parameter_values());
     const std::string who = "[[controller]] `" + request.name + "` (method " + request.method + ")";
     for (const Signal& s : law.signals) judge.judge(s.expr, request.where, who + ": its signal `" + s.name + "`");
     for (const ControllerState& z : law.states)

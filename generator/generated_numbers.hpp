@@ -19,6 +19,13 @@ namespace ctrlgen {
 // intermediates, f, g, the rates, the outputs and their Jacobians.
 void check_model_numbers(const Model& model);
 
+// The exponents made of parameters (10^m) at `values` (parameter == number:
+// eval's --set), which the analyses compute powers with exactly: each at most
+// kMaxPrintedExponent in magnitude, else a SpecError at the expression that
+// ends with `given` (" (given with --set)"). check_model_numbers() does this
+// at the spec's values.
+void check_parameter_exponents(const Model& model, const GiNaC::lst& values, const std::string& given);
+
 // A law's expressions as its header prints them: signals, decisions, guards,
 // outputs, state derivatives, input ranges.
 void check_law_numbers(const Model& model, const ControllerRequest& request, const Law& law);

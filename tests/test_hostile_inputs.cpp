@@ -140,6 +140,19 @@ TEST(HostileNumbers, ParameterAsAnExponentBeyondAThousand) {
                          {"[[state]] `x2`: key `rate`: the exponent `m` is 1.7976931348623157e+308", "at most 1000"}}));
 }
 
+TEST(HostileNumbers, ExponentGivenWithSetBeyondAThousand) {
+    // eval --set m=1e154 hung in undefined_with(), which computes with exact values.
+    const ScratchDir dir;
+    const std::string spec = chain("m = 2", "10^m*x1 + u");
+    const std::string path = dir.write("set.toml", spec);
+    const RunResult run = run_ctrlgen({"eval", path, "--at", "x1=0.1", "--set", "m=1e154"});
+    EXPECT_EQ(run.exit_code, 1) << run.err;
+    EXPECT_EQ(run.err.rfind(path + ":" + std::to_string(line_of(spec, "rate = \"10^m")) + ": [[state]] `x2`: key `rate`: the exponent `m` is 1e+154", 0), 0u)
+        << run.err;
+    EXPECT_NE(run.err.find("(given with --set)"), std::string::npos) << run.err;
+    EXPECT_EQ(run_ctrlgen({"eval", path, "--at", "x1=0.1", "--set", "m=3"}).exit_code, 0);
+}
+
 TEST(HostileNumbers, SubnormalLiteralTimesTheInput) {
     // u*1e-310: the law divides by it, 1e310; the reader refuses the literal at its line.
     const std::string spec = chain("a = 1", "x1 + u*1e-310", kLinearizing);

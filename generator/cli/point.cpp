@@ -1,6 +1,7 @@
 #include "cli/point.hpp"
 
 #include "cli/usage.hpp"
+#include "generated_numbers.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
@@ -115,6 +116,8 @@ Point point_of(const Model& m, const std::string& at, const std::string& set, co
             for (size_t i = 0; i < m.parameters.size(); ++i)
                 if (m.parameters[i].name == a.name) parameters.let_op(i) = m.parameters[i].symbol == a.exact;
         }
+    // First the exponents: undefined_with() computes with the exact values, 10^(10^154) too.
+    if (!set.empty()) check_parameter_exponents(m, parameters, " (given with --set)");
     if (const auto undefined = undefined_with(m, parameters))
         throw SpecError(undefined->where, undefined->owner + ": " + describe(*undefined) + " (given with --set)");
     // Exact rationals, so that whether a quantity vanishes here is decided
