@@ -2,10 +2,8 @@
 
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
-#include "symbolic/double_range.hpp"
-
 #include "symbolic/canonical.hpp"
-#include "symbolic/numeric_form.hpp"
+#include "symbolic/double_range.hpp"
 
 #include <fmt/format.h>
 
@@ -18,9 +16,11 @@ using namespace GiNaC;
 
 namespace {
 
-// Judges expressions twice: as printed (folded parameters replaced by their
-// values) and with every parameter a symbol, to tell a number the spec's
-// expressions make from one that folding makes.
+// Judges expressions: their exponents made of parameters, at the parameters'
+// values; their numbers as printed (folded parameters replaced by their
+// values) and, when one is outside double, again with every parameter a
+// symbol, to tell a number the spec's expressions make from one that folding
+// makes.
 class NumberJudge {
 public:
     // `values`: the parameters' values the exponents are judged at (the spec's, or eval's --set).
@@ -69,7 +69,6 @@ public:
     }
 
 private:
-
     bool parameters_only(const ex& e) const {
         for (const State& x : model_.states)
             if (e.has(x.symbol)) return false;
@@ -122,25 +121,30 @@ private:
 
 Location or_table(const Location& key, const Location& table) { return key.line > 0 ? key : table; }
 
+// `visit(expression, where, what)` for the model's own expressions:
+// definitions, intermediates, each state's rate, f and g, the outputs.
+template <class Visit>
+void visit_model_expressions(const Model& model, Visit visit) {
+    for (const Definition& d : model.definitions) visit(definition_expression(d), d.where, "[definitions] `" + d.name + "`");
+    for (const Definition& d : model.intermediates) visit(definition_expression(d), d.where, "the intermediate `" + d.name + "`");
+    for (unsigned i = 0; i < model.states.size(); ++i) {
+        const State& x = model.states[i];
+        const Location at = or_table(x.rate_where, x.where);
+        const std::string what = "[[state]] `" + x.name + "`: key `rate`";
+        visit(model.rate(i, 0), at, what);
+        visit(model.f(i, 0), at, what + " (its drift f)");
+        for (unsigned j = 0; j < model.inputs.size(); ++j)
+            visit(model.g(i, j), at, what + " (its factor of the input `" + model.inputs[j].name + "`)");
+    }
+    for (const Output& o : model.outputs) visit(o.expr, or_table(o.expr_where, o.where), "[[output]] `" + o.name + "`: key `expr`");
+}
+
 }  // namespace
 
 void check_model_numbers(const Model& model) {
     NumberJudge judge(model, model.parameter_values());
-    for (const Definition& d : model.definitions)
-        judge.judge(definition_expression(d), d.where, "[definitions] `" + d.name + "`");
-    for (const Definition& d : model.intermediates)
-        judge.judge(definition_expression(d), d.where, "the intermediate `" + d.name + "`");
+    visit_model_expressions(model, [&](const ex& e, const Location& where, const std::string& what) { judge.judge(e, where, what); });
     const unsigned n = static_cast<unsigned>(model.states.size());
-    for (unsigned i = 0; i < n; ++i) {
-        const State& x = model.states[i];
-        const Location at = or_table(x.rate_where, x.where);
-        const std::string what = "[[state]] `" + x.name + "`: key `rate`";
-        judge.judge(model.rate(i, 0), at, what);
-        judge.judge(model.f(i, 0), at, what + " (its drift f)");
-        for (unsigned j = 0; j < model.inputs.size(); ++j)
-            judge.judge(model.g(i, j), at, what + " (its factor of the input `" + model.inputs[j].name + "`)");
-    }
-    for (const Output& o : model.outputs) judge.judge(o.expr, or_table(o.expr_where, o.where), "[[output]] `" + o.name + "`: key `expr`");
     // The Jacobians model.hpp prints (state_jacobian(), output_jacobian()):
     // a derivative multiplies numbers (d/dx of 1e200 sin(1e200 x)).
     const lst x = model.state_symbols();
@@ -162,12 +166,9 @@ void check_model_numbers(const Model& model) {
 
 void check_parameter_exponents(const Model& model, const GiNaC::lst& values, const std::string& given) {
     NumberJudge judge(model, values, given);
-    for (const Definition& d : model.definitions)
-        judge.judge_exponents(definition_expression(d), d.where, "[definitions] `" + d.name + "`");
-    for (const State& x : model.states)
-        judge.judge_exponents(x.rate, or_table(x.rate_where, x.where), "[[state]] `" + x.name + "`: key `rate`");
-    for (const Output& o : model.outputs)
-        judge.judge_exponents(o.expr, or_table(o.expr_where, o.where), "[[output]] `" + o.name + "`: key `expr`");
+    visit_model_expressions(model, [&](const ex& e, const Location& where, const std::string& what) {
+        judge.judge_exponents(e, where, what);
+    });
 }
 
 void check_law_numbers(const Model& model, const ControllerRequest& request, const Law& law) {
