@@ -341,7 +341,13 @@ private:
     // parameter's) 200 to 300 characters long; a quantity in every use.
     std::string long_names(const std::string& seed) {
         switch (random_.below(4)) {
-        case 0: return replace_one(seed, std::regex("^name *= *\"[^\"\n]*\""), "name = \"" + long_name() + "\"");
+        case 0: {
+            // The model's: the first `name` line (top-level keys come before the tables).
+            std::smatch m;
+            if (!std::regex_search(seed, m, std::regex("(^|\n)name *= *\"[^\"\n]*\""))) return seed;
+            return seed.substr(0, static_cast<size_t>(m.position())) + std::string(m[1]) + "name = \"" + long_name() + "\"" +
+                   seed.substr(static_cast<size_t>(m.position() + m.length()));
+        }
         case 1: {
             const std::regex controller_name("(\\[\\[controller\\]\\]\nname *= *)\"[^\"\n]*\"");
             std::smatch m;
