@@ -55,6 +55,8 @@ NumericForm::NumericForm(const std::vector<ex>& expressions, const std::vector<e
     }
     for (const ex& e : expressions) outputs_.push_back(compile(e));
     seen_.clear();
+    seen_node_.clear();
+    alive_.clear();
 }
 
 NumericForm::NumericForm(const std::vector<ex>& expressions) : NumericForm(expressions, symbols_of(expressions)) {}
@@ -69,6 +71,15 @@ std::uint32_t NumericForm::add_node(Node node, const std::vector<std::uint32_t>&
 }
 
 std::uint32_t NumericForm::compile(const ex& e) {
+    const basic* node = &ex_to<basic>(e);
+    if (const auto it = seen_node_.find(node); it != seen_node_.end()) return it->second;
+    const std::uint32_t index = compile_node(e);
+    seen_node_.emplace(node, index);
+    alive_.push_back(e);
+    return index;
+}
+
+std::uint32_t NumericForm::compile_node(const ex& e) {
     if (const auto it = seen_.find(e); it != seen_.end()) return it->second;
     Node n;
     std::vector<std::uint32_t> operands;

@@ -63,6 +63,7 @@ private:
     };
 
     std::uint32_t compile(const GiNaC::ex& e);
+    std::uint32_t compile_node(const GiNaC::ex& e);
     std::uint32_t add_node(Node node, const std::vector<std::uint32_t>& operands);
 
     std::vector<Node> nodes_;
@@ -73,6 +74,11 @@ private:
 
     // Build-time only.
     std::unordered_map<GiNaC::ex, std::uint32_t, std::hash<GiNaC::ex>, GiNaC::ex_is_equal> seen_;
+    // Nodes by address first: a shared node is found without comparing
+    // trees (structurally equal copies of a large shared value compare in
+    // time exponential in its depth); `alive_` keeps the addresses unique.
+    std::unordered_map<const GiNaC::basic*, std::uint32_t> seen_node_;
+    std::vector<GiNaC::ex> alive_;
 };
 
 // The values of `variables` at a point given as `symbol == number` relations
