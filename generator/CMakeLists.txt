@@ -38,6 +38,7 @@ add_library(ctrlgen_core STATIC
   synthesis/flat_linearization.cpp
   synthesis/adaptive_output_backstepping.cpp
   synthesis/pid.cpp
+  synthesis/biased_pid.cpp
   synthesis/output_feedback_backstepping.cpp
   synthesis/linear_controller.cpp
   emit/expression_graph.cpp

@@ -726,7 +726,7 @@ void reference_access(const Law& law, std::map<std::string, std::string>& access
 // A law whose states obey z' = A z + B w with numbers A, B and w the
 // measurements and inputs they read: their step is exact (a zero-order hold),
 // not a Runge-Kutta approximation. The inputs w, by name, in the order the
-// measurements and then the law's outputs come.
+// measurements, the law's outputs and then its references come.
 //
 // The states split into blocks that advance independently: the connected
 // components of A's graph (z_i and z_j in one block when A_ij or A_ji is not
@@ -826,6 +826,13 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
         input_text[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
         order.push_back(law.output_symbols[j].get_name());
     }
+    // A tracking law's reference is held over the step as its measurements are (the caller passes
+    // both at the start of the period): an input w like them.
+    for (const Reference& ref : law.references)
+        for (size_t k = 0; k < ref.derivatives.size(); ++k) {
+            input_text[ref.derivatives[k].get_name()] = fmt::format("r.{}[{}]", ref.output, k);
+            order.push_back(ref.derivatives[k].get_name());
+        }
     std::map<std::string, size_t> state_index;
     for (size_t i = 0; i < law.states.size(); ++i) state_index[law.states[i].name] = i;
     const size_t n = law.states.size();
@@ -1363,7 +1370,8 @@ std::string controller_header(const Model& model, const Law& law) {
              "template <typename Scalar>\nstruct Reference {\n";
         for (const Reference& ref : law.references) {
             const size_t order = ref.derivatives.size() - 1;
-            std::string entries = fmt::format("{0}_d, d{0}_d/dt", ref.output);
+            // A reference of order 0 (a PID's set point) is y_d alone.
+            std::string entries = order == 0 ? ref.output + "_d" : fmt::format("{0}_d, d{0}_d/dt", ref.output);
             if (order >= 2) entries += fmt::format("{}d^{} {}_d/dt^{}", order > 2 ? ", ..., " : ", ", order, ref.output, order);
             s += field("    ", fmt::format("ctrlgen::Vector<Scalar, {}> {}{{}};", ref.derivatives.size(), ref.output),
                        doc_comment(ref.unit, entries));

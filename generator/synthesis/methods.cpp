@@ -19,6 +19,7 @@ const std::map<std::string, Method>& registry() {
         {"flat_linearization", &flat_linearization},
         {"adaptive_output_backstepping", &adaptive_output_backstepping},
         {"pid", &pid},
+        {"biased_pid", &biased_pid},
         {"output_feedback_backstepping", &output_feedback_backstepping},
     };
     return methods;

@@ -13,7 +13,10 @@ namespace ctrlgen {
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
+// A PID on one output of any plant; with the keys of the coil pair's PID
+// (bias, current_limit, ...) the same law as biased_pid.
 Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law biased_pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
 
 std::vector<std::string> method_names();

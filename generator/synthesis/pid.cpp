@@ -1,137 +1,312 @@
-// A biased PID on one axis of a coil-pair bearing, the baseline of Sivrioglu
-// (2007, section 4): coil currents i0 + i and i0 - i (bias i0, differential
-// drive), i = -(kp y + ki integral(y) + kd dy/dt filtered), each coil's current
-// clipped to [0, limit]. The inputs are the coils' squared currents (u = i^2),
-// as in the zero-bias switching models. Tuning: the gains place the closed
-// loop of the model linearised at y = 0 (with the bias), derivative filter
-// included, at (s + bandwidth)^3 (s + (filter - 3) bandwidth), the filter's
-// pole at filter * bandwidth; or `gains` as given.
-#include "spec/parse.hpp"
+// A PID on one output of any plant: a level, a speed, a temperature.
+//     u = offset + kp e + ki integral(e) - kd dy_f/dt,   e = y_d - y,
+// y_f the measurement low-passed at the filter's time constant Tf (the
+// derivative on the measurement: a step of the set point kicks nothing) or,
+// with `derivative_on = "error"`, kd de_f/dt. A zero gain leaves its term
+// and its state out: [kp, ki, 0] is a PI, [kp, 0, kd] a PD.
+//
+// The controller's states obey z' = A z + B w with numbers A, B (Tf is a
+// design constant) and w = (y, y_d) held over the control period, so the
+// emitter's prepare() discretises them exactly (a zero-order hold) for the
+// period step() is called with. The integral has integral action: while u
+// is clamped to its [[input]] range it holds (conditional integration), so it
+// does not wind up, and u leaves the limit without a bump.
+//
+// The direction of the loop is the sign of the high-frequency gain
+// L_g L_f^(r-1) h at the operating point (r the relative degree of y in u):
+// gains of the other sign would drive y away from its set point, and are
+// refused.
+//
+// With the keys of the bearing's coil pair (`bias`, `current_limit`, ...),
+// method `pid` is that PID, synthesis/biased_pid.cpp, as before.
+#include "synthesis/pid.hpp"
+
+#include "analysis/equilibrium.hpp"
+#include "analysis/relative_degree.hpp"
+#include "analysis/zero_dynamics.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
-#include "symbolic/zero_test.hpp"
-#include "synthesis/axis.hpp"
-#include "synthesis/keys.hpp"
 #include "synthesis/methods.hpp"
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace ctrlgen {
 
 using namespace GiNaC;
 
-Law pid(const Model& model, const ControllerRequest& request, Analyses&) {
-    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
-    const Axis axis = read_axis(keys);
-    if (axis.chain.size() != 2)
-        keys.fail("a position and its velocity: the inputs must drive d" + model.states[axis.velocity].name + "/dt (relative degree 2)");
-    if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
+PidGains read_pid_gains(const ControllerKeys& keys, const Value& gains) {
+    if (gains.kind != Value::Kind::array || gains.items.size() != 3) keys.fail(gains, "gains", "[kp, ki, kd]");
+    return {keys.number(gains.items[0], "gains"), keys.number(gains.items[1], "gains"), keys.number(gains.items[2], "gains")};
+}
 
-    const double i0 = [&] {
-        const Value* v = keys.get("bias");
-        if (!v) keys.fail("missing key `bias` (the bias current i0, A)");
-        const double x = keys.number(*v, "bias");
-        if (!(x > 0)) keys.fail(*v, "bias", "must be positive");
-        return x;
-    }();
-    const Value* limit_value = keys.get("current_limit");
-    if (!limit_value) keys.fail("missing key `current_limit` (the largest coil current, A)");
-    const double limit = keys.number(*limit_value, "current_limit");
-    if (!(limit >= 2 * i0)) keys.fail(*limit_value, "current_limit", fmt::format("must be at least twice the bias ({})", 2 * i0));
+ex add_derivative_filter(Law& law, const ex& input, const ex& rate, double initial, const std::string& doc) {
+    const ex filtered = add_state(law, "filtered", initial, doc);
+    const ex derivative = rate * (input - filtered);
+    law.states.back().derivative = derivative;
+    return derivative;
+}
 
-    // The acceleration with the drive, and its linearisation at y = 0, i = 0.
-    const realsymbol y = axis.y, i("i");
-    const ex acceleration = axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2);
-    const ex a = acceleration.subs(model.parameter_values());
-    lst zero;
-    zero.append(y == 0);
-    zero.append(i == 0);
-    const double k_i = to_double(diff(a, i), zero), k_x = to_double(diff(a, y), zero);
-    if (std::abs(to_double(a, zero)) > 1e-9 * std::abs(k_i))
-        keys.fail("the bias alone must not accelerate the rotor at y = 0 (an unbalanced pair)");
-    if (k_i == 0) keys.fail("the differential current does not act at y = 0");
-    // i > 0 energises the first input's coil more: the gains below carry
-    // k_i's sign, so the law pushes the right way whichever coil that is.
+namespace {
 
-    double kp, ki, kd, omega = 0;
-    const double filter = [&] {
-        const Value* v = keys.get("filter");
-        const double x = v ? keys.number(*v, "filter") : 10.0;
-        if (v && !(x > 0)) keys.fail(*v, "filter", "must be positive");
-        return x;
-    }();
-    if (const Value* g = keys.get("gains")) {
-        if (keys.get("bandwidth")) keys.fail(*g, "gains", "give `gains` or `bandwidth`, not both");
-        if (g->kind != Value::Kind::array || g->items.size() != 3) keys.fail(*g, "gains", "[kp, ki, kd]");
-        kp = keys.number(g->items[0], "gains");
-        ki = keys.number(g->items[1], "gains");
-        kd = keys.number(g->items[2], "gains");
-    } else {
-        const Value* b = keys.get("bandwidth");
-        if (!b) keys.fail("missing key `bandwidth` (rad/s) or `gains`");
-        omega = keys.number(*b, "bandwidth");
-        if (!(omega > 0)) keys.fail(*b, "bandwidth", "must be positive");
-        // With the derivative filter F = filter * bandwidth the loop is of
-        // fourth order, s (s + F)(s^2 - k_x) + k_i ((kp s + ki)(s + F) + kd F s^2);
-        // the gains make it (s + omega)^3 (s + F - 3 omega).
-        const double F = filter * omega, p4 = F - 3 * omega, w3 = omega * omega * omega;
-        if (!(p4 > 0)) keys.fail("`filter` must exceed 3: the derivative filter must be faster than the loop");
-        ki = w3 * p4 / (k_i * F);
-        kp = (w3 + 3 * omega * omega * p4 + k_x * F - k_i * ki) / (k_i * F);
-        kd = (3 * omega * omega + 3 * omega * p4 + k_x - k_i * kp) / (k_i * F);
+// The keys only the coil pair's PID has: a `pid` with any of them is that one.
+const std::vector<std::string> kBiasedPairKeys = {"bias", "current_limit", "bandwidth", "filter", "neglect", "inputs"};
+
+// The index among `names` that `key` names; without the key, the only one.
+size_t chosen(const ControllerKeys& keys, const std::string& key, const std::vector<std::string>& names,
+              const std::string& what, const std::string& role) {
+    const Value* v = keys.get(key);
+    if (!v) {
+        if (names.size() != 1)
+            keys.fail(fmt::format("the model has {} {}s: name the one the PID {} with `{}`", names.size(), what, role, key));
+        return 0;
     }
-    const double filter_rate = omega > 0 ? filter * omega : filter;
+    const std::string name = keys.string(*v, key);
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) keys.fail(*v, key, "unknown " + what + " `" + name + "`");
+    return static_cast<size_t>(it - names.begin());
+}
 
-    Law law = axis_law(keys, axis, fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0));
-    // Placed gains are numbers of the linearisation at the spec's values: the
-    // parameters k_x and k_i depend on, and those `neglect` set to 0, are
-    // design-time. Given gains depend on none (the law reads no parameter).
-    if (omega > 0) {
-        const ex k_i_of = diff(acceleration, i).subs(zero), k_x_of = diff(acceleration, y).subs(zero);
-        for (const Parameter& q : model.parameters)
-            if (!vanishes(diff(k_i_of, q.symbol)) || !vanishes(diff(k_x_of, q.symbol)))
-                add_design_time(law, q, q.value,
-                                fmt::format("in the linearisation d2y/dt2 = k_x y + k_i i (k_x = {:.6g}, k_i = {:.6g}) that kp, ki "
-                                            "and kd were placed on",
-                                            k_x, k_i));
-        for (size_t q : axis.neglected_parameters)
-            add_design_time(law, model.parameters[q], 0,
-                            "neglected (`neglect`): 0 in the model the gains were placed on");
+// "L_g h", "L_g L_f h", "L_g L_f^2 h": the high-frequency gain of relative degree r.
+std::string high_frequency_gain(int r) {
+    return r == 1 ? "L_g h" : r == 2 ? "L_g L_f h" : fmt::format("L_g L_f^{} h", r - 1);
+}
+
+// The [unit] of a gain from y to u, "" when a unit is not given.
+std::string gain_unit(const std::string& u, const std::string& y, const std::string& extra) {
+    if (u.empty() || y.empty()) return "";
+    return " [" + u + "/(" + y + extra + ")]";
+}
+
+// How the input acts on the output: y's relative degree in u alone and its
+// high-frequency gain L_g L_f^(r-1) h. Refused where u acts on no derivative of y.
+struct Action {
+    int degree = 0;
+    ex gain;
+};
+
+Action action_on(const ControllerKeys& keys, size_t output, size_t input) {
+    const Model& model = keys.model();
+    const unsigned n = static_cast<unsigned>(model.states.size());
+    matrix g(n, 1);
+    for (unsigned i = 0; i < n; ++i) g(i, 0) = model.g(i, static_cast<unsigned>(input));
+    const OutputDegree degree = relative_degree(model.outputs[output].expr, model.f, g, model.state_symbols());
+    if (!degree.relative_degree) {
+        const std::string what = "output `" + model.outputs[output].name + "` does not respond to input `" +
+                                 model.inputs[input].name + "`: L_g L_f^k h vanishes for every k (" + degree.diagnostic +
+                                 "), so u acts on no derivative of y and no PID on u can move it: choose another output or input";
+        if (const Value* v = keys.get("output")) keys.fail(*v, "output", what);
+        keys.fail(what);
     }
-    auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
-    const ex kp_s = parameter("kp", kp, "proportional gain [A/m]");
-    const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
-    const ex kd_s = parameter("kd", kd, "derivative gain [A s/m]");
-    const ex rate = parameter("filter_rate", filter_rate, "pole of the derivative filter [1/s]");
-    const ex bias = parameter("bias", i0, "bias current i0 [A]");
-    const ex i_max = parameter("current_limit", limit, "largest coil current [A]");
-    const ex integral = add_state(law, "integral", 0, "integral of y [m s]");
-    const ex filtered = add_state(law, "filtered", 0, "y low-passed at filter_rate: the derivative is filter_rate (y - filtered)");
-    law.states[0].derivative = y;
-    law.states[0].integrates = true;  // held while a coil is at its limit (anti-windup)
-    law.states[1].derivative = rate * (y - filtered);
+    return {*degree.relative_degree, degree.lg_lf[0]};
+}
 
-    const ex derivative = rate * (y - filtered);
-    law.signals.push_back({"y_rate", realsymbol("y_rate"), derivative, "filtered dy/dt"});
-    law.signals.push_back({"i", realsymbol("i"), -(kp_s * y + ki_s * integral + kd_s * law.signals[0].symbol), "differential current [A]"});
-    const ex di = law.signals[1].symbol;
-    auto currents = [&](const ex& first, const ex& second) { return std::vector<ex>{pow(first, 2), pow(second, 2)}; };
-    law.modes = {
-        {"first_limited", {di >= i_max - bias}, currents(i_max, 0), "first coil at the current limit, second off", true},
-        {"first_only", {di >= bias}, currents(bias + di, 0), "second coil's current i0 - i would be negative: off"},
-        {"both", {di > -bias}, currents(bias + di, bias - di), "currents i0 + i and i0 - i"},
-        {"second_only", {di > bias - i_max}, currents(0, bias - di), "first coil off"},
-        {"second_limited", {}, currents(0, i_max), "second coil at the current limit, first off", true},
-    };
-    law.report.push_back({fmt::format("Linearised at y = 0 with the bias{}: d2y/dt2 = {} y + {} i. ",
-                                      axis.neglected.empty() ? "" : " and " + axis.neglected, k_x, k_i) +
-                              (omega > 0 ? fmt::format("Gains for the closed loop (s + {})^3 (s + {}) with the derivative filter at {} 1/s: "
-                                                       "kp = {}, ki = {}, kd = {}.", omega, filter_rate - 3 * omega, filter_rate, kp, ki, kd)
-                                         : fmt::format("Gains as given: kp = {}, ki = {}, kd = {}.", kp, ki, kd)),
+// The derivative filter's time constant: `filter_time`, or Td/N with Td = |kd/kp| and N = `filter_n` (10).
+double filter_time(const ControllerKeys& keys, const PidGains& gains) {
+    const Value* time = keys.get("filter_time");
+    const Value* divisor = keys.get("filter_n");
+    if (gains.kd == 0) {
+        if (time) keys.fail(*time, "filter_time", "the derivative gain kd is 0: there is no derivative to filter");
+        if (divisor) keys.fail(*divisor, "filter_n", "the derivative gain kd is 0: there is no derivative to filter");
+        return 0;
+    }
+    if (time && divisor) keys.fail(*divisor, "filter_n", "give `filter_time` or `filter_n`, not both");
+    if (time) {
+        const double t = keys.number(*time, "filter_time");
+        if (!(t > 0)) keys.fail(*time, "filter_time", "must be positive (the derivative filter's time constant, s)");
+        return t;
+    }
+    const double n = divisor ? keys.number(*divisor, "filter_n") : 10.0;
+    if (divisor && !(n > 0)) keys.fail(*divisor, "filter_n", "must be positive (Tf = Td/N with the derivative time Td = kd/kp)");
+    if (gains.kp == 0) keys.fail(*keys.get("gains"), "gains", "with kp = 0 the derivative time kd/kp is undefined: give the filter's time constant `filter_time`");
+    return std::fabs(gains.kd / gains.kp) / n;
+}
+
+// The operating point the law holds y at: x*, u* with y = y*.
+struct OperatingPoint {
+    Equilibrium equilibrium;
+    double set_point = 0;
+    double gain = 0;  // L_g L_f^(r-1) h at x*
+};
+
+OperatingPoint operating_point(const ControllerKeys& keys, const OutputDegree& output, const Action& action, bool tracking) {
+    const Model& model = keys.model();
+    OperatingPoint op;
+    op.set_point = tracking ? round_to_digits(default_set_point(model, {output})[0], 12) : 0.0;
+    op.equilibrium = find_equilibrium(model, {output.h}, {op.set_point}, false);
+    if (!op.equilibrium.found) return op;
+    lst at = model.parameter_values();
+    for (size_t i = 0; i < model.states.size(); ++i) at.append(model.states[i].symbol == op.equilibrium.x[i]);
+    op.gain = round_to_digits(to_double(action.gain, at), 12);
+    return op;
+}
+
+// Gains of the sign of the high-frequency gain, or refused naming the one at fault.
+void check_direction(const ControllerKeys& keys, const PidGains& gains, const Action& action, const OperatingPoint& op,
+                     const std::string& y, const std::string& u) {
+    const Value& at = *keys.get("gains");
+    const std::string point = equilibrium_text(keys.model(), op.equilibrium);
+    const std::string b = high_frequency_gain(action.degree);
+    if (op.gain == 0)
+        keys.fail(at, "gains", fmt::format("`{}` does not act on `{}` at the operating point ({}): {} = {} vanishes there, "
+                                           "so a PID on `{}` cannot hold `{}` at {}", u, y, point, b, to_text(action.gain), u, y,
+                                           op.set_point));
+    for (const auto& [name, value] : {std::pair{"kp", gains.kp}, std::pair{"ki", gains.ki}, std::pair{"kd", gains.kd}})
+        if (value != 0 && (value > 0) != (op.gain > 0))
+            keys.fail(at, "gains",
+                      fmt::format("{} = {} has the wrong sign: at the operating point ({}) the high-frequency gain {} = {} is {}, "
+                                  "so raising `{}` {} d{}{}/dt{} and the gains must be {} (a {}-acting loop); with {} = {} the "
+                                  "loop would drive `{}` away from its set point",
+                                  name, value, point, b, stable_text(op.gain), op.gain > 0 ? "positive" : "negative", u,
+                                  op.gain > 0 ? "raises" : "lowers", action.degree > 1 ? fmt::format("^{} ", action.degree) : "", y,
+                                  action.degree > 1 ? fmt::format("^{}", action.degree) : "", op.gain > 0 ? ">= 0" : "<= 0",
+                                  op.gain > 0 ? "direct" : "reverse", name, value, y));
+}
+
+// The derivation report's paragraphs.
+void report(Law& law, const Model& model, const std::string& y, const std::string& u, const Action& action,
+            const OperatingPoint& op, const PidGains& gains, double tf, bool on_error, size_t input) {
+    const bool tracking = !law.references.empty();
+    law.report.push_back({fmt::format("A PID on the output `{}` driving the input `{}`, e = {} - {} ({}).", y, u,
+                                      tracking ? "y_d" : "0", y,
+                                      tracking ? "y_d the reference r." + y + "[0], the set point" : "regulation to y = 0"),
                           {}});
+    law.report.push_back({fmt::format("`{}` has relative degree {} in `{}`: the high-frequency gain is {} = ", y, action.degree, u,
+                                      high_frequency_gain(action.degree)) +
+                              to_text(action.gain) +
+                              (op.equilibrium.found
+                                   ? fmt::format(", {} at the operating point ({}): a {}-acting loop, the gains of its sign.",
+                                                 stable_text(op.gain), equilibrium_text(model, op.equilibrium),
+                                                 op.gain > 0 ? "direct" : "reverse")
+                                   : ". No operating point was found, so the gains' signs are not checked."),
+                          {}});
+    if (gains.kd != 0)
+        law.report.push_back({fmt::format("The derivative is taken on the {} through a first-order filter of time constant Tf = {} s: "
+                                          "d{}_f/dt = ({} - {}_f)/Tf{}.",
+                                          on_error ? "error" : "measurement (a step of the set point does not kick u)", tf,
+                                          on_error ? "e" : y, on_error ? "e" : y, on_error ? "e" : y,
+                                          gains.kp != 0 ? fmt::format(", N = Td/Tf = {}", std::fabs(gains.kd / gains.kp) / tf) : ""),
+                              {}});
+    law.report.push_back({"prepare(memory, dt) discretises the controller's states exactly for the period dt (a zero-order "
+                          "hold: the measurement and the reference held over the period): integral+ = integral + dt e, "
+                          "filtered+ = exp(-dt/Tf) filtered + (1 - exp(-dt/Tf)) " + std::string(on_error ? "e" : y) + ".",
+                          {}});
+    const Variable& in = model.inputs[input];
+    law.report.push_back({in.range
+                              ? fmt::format("Anti-windup: while `{}` is clamped to its range [{}, {}] the integral holds "
+                                            "(conditional integration), so it leaves the limit as soon as the error turns, "
+                                            "without a bump. A fault leaves the memory as it was. The memory's defaults start "
+                                            "the law at u = offset at the operating point.", u, in.range->first, in.range->second)
+                              : fmt::format("`{}` has no range in the spec: nothing for the integral to wind up against (give "
+                                            "its [[input]] a `range` for anti-windup).", u),
+                          {}});
+}
+
+Law pid_on_output(const Model& model, const ControllerRequest& request) {
+    const ControllerKeys keys(model, request, {"output", "input", "gains", "filter_time", "filter_n", "derivative_on", "tracking"});
+    std::vector<std::string> outputs, inputs;
+    for (const Output& o : model.outputs) outputs.push_back(o.name);
+    for (const Variable& u : model.inputs) inputs.push_back(u.name);
+    const size_t o = chosen(keys, "output", outputs, "output", "measures");
+    const size_t j = chosen(keys, "input", inputs, "input", "drives");
+    const Output& measured = model.outputs[o];
+    const Variable& driven = model.inputs[j];
+    const Value* gains_value = keys.get("gains");
+    if (!gains_value)
+        keys.fail("missing key `gains` ([kp, ki, kd]; a zero leaves its term out: [kp, ki, 0] is a PI, [kp, 0, kd] a PD)");
+    const PidGains gains = read_pid_gains(keys, *gains_value);
+    if (gains.kp == 0 && gains.ki == 0 && gains.kd == 0) keys.fail(*gains_value, "gains", "all three gains are 0: no control");
+    const double tf = filter_time(keys, gains);
+    bool on_error = false;
+    if (const Value* v = keys.get("derivative_on")) {
+        const std::string on = keys.string(*v, "derivative_on");
+        if (on != "measurement" && on != "error")
+            keys.fail(*v, "derivative_on", "must be \"measurement\" (the default: no kick at a step of the set point) or \"error\"");
+        if (gains.kd == 0) keys.fail(*v, "derivative_on", "the derivative gain kd is 0: there is no derivative term");
+        on_error = on == "error";
+    }
+    const bool tracking = keys.flag("tracking");
+
+    const Action action = action_on(keys, o, j);
+    OutputDegree output;
+    output.h = measured.expr;
+    const OperatingPoint op = operating_point(keys, output, action, tracking);
+
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    law.doc = fmt::format("P{}{} on `{}` driving `{}`", gains.ki != 0 ? "I" : "", gains.kd != 0 ? "D" : "", measured.name, driven.name);
+    if (gains.kp == 0) law.doc = fmt::format("{}{} control on `{}` driving `{}`", gains.ki != 0 ? "I" : "", gains.kd != 0 ? "D" : "",
+                                             measured.name, driven.name);
+    law.reads_outputs = true;
+    const realsymbol y(measured.name);
+    law.measurements.push_back(Variable{measured.name, y, measured.unit, "measured output", measured.where, std::nullopt});
+    law.outputs.push_back(driven.name);
+    law.output_symbols.push_back(driven.symbol);
+    if (op.equilibrium.found) {
+        check_direction(keys, gains, action, op, measured.name, driven.name);
+    } else {
+        law.warnings.push_back(fmt::format("no operating point with `{}` = {} was found ({}): the offset is 0 and the gains' signs "
+                                           "are not checked against the high-frequency gain {}",
+                                           measured.name, op.set_point, op.equilibrium.diagnostic, high_frequency_gain(action.degree)));
+    }
+    if (action.degree >= 3)
+        law.warnings.push_back(fmt::format("`{}` has relative degree {} in `{}`: the PID sees its error and one filtered derivative, "
+                                           "while the plant integrates {} times, so only gentle gains hold the loop; check its poles",
+                                           measured.name, action.degree, driven.name, action.degree));
+
+    const ex y_d = tracking ? ex(add_reference(law, model, measured.name, 0).derivatives[0]) : ex(0);
+    law.signals.push_back({"error", realsymbol("error"), y_d - y, "control error y_d - " + measured.name});
+    const ex error = law.signals.back().symbol;
+    const std::string& uu = driven.unit;
+    const std::string& yu = measured.unit;
+    const double offset = op.equilibrium.found ? round_to_digits(op.equilibrium.u[j], 12) : 0.0;
+    ex u = add_parameter(law, "offset", offset,
+                         "u at the operating point, where the error and the integral are 0" + (uu.empty() ? "" : " [" + uu + "]"));
+    if (gains.kp != 0) u += add_parameter(law, "kp", gains.kp, "proportional gain" + gain_unit(uu, yu, "")) * error;
+    if (gains.ki != 0) {
+        const ex ki = add_parameter(law, "ki", gains.ki, "integral gain" + gain_unit(uu, yu, " s"));
+        const ex integral = add_state(law, "integral", 0, "integral of the error" + (yu.empty() ? "" : " [" + yu + " s]"));
+        law.states.back().derivative = error;
+        law.states.back().integrates = true;  // held while u is at its limit (anti-windup)
+        u += ki * integral;
+    }
+    if (gains.kd != 0) {
+        const ex kd = add_parameter(law, "kd", gains.kd, "derivative gain" + gain_unit(uu, yu, "/s"));
+        const ex rate = ex(1.0 / tf);
+        const std::string of = on_error ? "the error" : measured.name;
+        const ex filtered_rate = add_derivative_filter(law, on_error ? error : ex(y), rate, on_error ? 0.0 : op.set_point,
+                                                       of + " low-passed with the time constant Tf = " + fmt::format("{}", tf) +
+                                                           " s: its filtered derivative is (" + (on_error ? "error" : measured.name) +
+                                                           " - filtered)/Tf");
+        law.signals.push_back({"derivative", realsymbol("derivative"), filtered_rate, "filtered d/dt of " + of});
+        u += (on_error ? 1 : -1) * kd * law.signals.back().symbol;
+    }
+    law.modes.push_back({"automatic", {}, {u}, law.doc});
+    if (op.equilibrium.found) {
+        // The offset and the signs' check were computed at the operating point with the spec's values.
+        const unsigned n = static_cast<unsigned>(model.states.size());
+        lst used;
+        for (unsigned i = 0; i < n; ++i) used.append(model.f(i, 0)).append(model.g(i, static_cast<unsigned>(j)));
+        used.append(measured.expr);
+        for (const Parameter& q : model.parameters)
+            if (depends_on(used, lst{q.symbol}))
+                add_design_time(law, q, q.value,
+                                "in the operating point (" + equilibrium_text(model, op.equilibrium) +
+                                    ") whose input is the default offset and where the gains' signs were checked");
+    }
+    report(law, model, measured.name, driven.name, action, op, gains, tf, on_error, j);
     return law;
+}
+
+}  // namespace
+
+Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses) {
+    for (const std::string& key : kBiasedPairKeys)
+        if (request.keys.find(key)) return biased_pid(model, request, analyses);
+    return pid_on_output(model, request);
 }
 
 }  // namespace ctrlgen
