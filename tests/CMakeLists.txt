@@ -15,6 +15,9 @@ ctrlgen_add_controller(liftoff3_controllers ${PROJECT_SOURCE_DIR}/specs/amb_lift
 ctrlgen_add_controller(liftoff4_controllers ${PROJECT_SOURCE_DIR}/specs/amb_liftoff4.toml)
 ctrlgen_add_controller(two_link_arm_controllers ${PROJECT_SOURCE_DIR}/specs/two_link_arm.toml)
 ctrlgen_add_controller(levitated_ball_controllers ${PROJECT_SOURCE_DIR}/specs/levitated_ball.toml)
+ctrlgen_add_controller(tank_level_controllers ${PROJECT_SOURCE_DIR}/specs/tank_level.toml)
+ctrlgen_add_controller(dc_motor_speed_controllers ${PROJECT_SOURCE_DIR}/specs/dc_motor_speed.toml)
+ctrlgen_add_controller(thermal_plant_controllers ${PROJECT_SOURCE_DIR}/specs/thermal_plant.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
@@ -64,6 +67,9 @@ target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 
 # The examples beyond bearings: the two-link arm and the levitated ball.
 ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levitated_ball_controllers)
+
+# The PID on any output: a level, a speed and a temperature loop.
+ctrlgen_test(test_pid_output test_pid_output.cpp LIBS tank_level_controllers dc_motor_speed_controllers thermal_plant_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

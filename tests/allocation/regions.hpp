@@ -151,4 +151,22 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
     return x;
 }
 
+// The PID loops of method `pid` (tests/test_pid_output.cpp): the tank from
+// nearly empty to nearly full (h > 0: the outflow's square root), the motor
+// within +-3 rad/s and +-30 A, the block from 280 K to 420 K.
+template <typename Scalar>
+tank_level::StateVector<Scalar> tank_level_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(0.05, 5)}};
+}
+
+template <typename Scalar>
+dc_motor_speed::StateVector<Scalar> dc_motor_speed_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(-3, 3), s.uniform<Scalar>(-30, 30)}};
+}
+
+template <typename Scalar>
+thermal_plant::StateVector<Scalar> thermal_plant_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(280, 420)}};
+}
+
 }  // namespace ctrlgen::test
