@@ -34,12 +34,15 @@
 #include "spec/parse.hpp"
 #include "spec/spec_file.hpp"
 #include "support.hpp"
+#include "symbolic/calculus.hpp"
+#include "synthesis/law.hpp"
 
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -530,6 +533,70 @@ gains  = [0.5, 0.2, 0.5]
     ASSERT_EQ(compiled.laws.size(), 1u);
     ASSERT_EQ(compiled.laws[0].warnings.size(), 1u);
     EXPECT_NE(compiled.laws[0].warnings[0].find("relative degree 3"), std::string::npos);
+}
+
+// The textbook corpus's Van de Vusse reactors (tests/textbook/) with a PI in
+// place of their controller: the output CB - CBs regulated to 0. Raising the
+// dilution lowers CB (L_g h = -CB): a reverse-acting loop, negative gains.
+std::string van_de_vusse_with_pi(const std::string& spec, const std::string& gains) {
+    std::string text = ctrlgen::read_spec_text(std::string(CTRLGEN_SOURCE_DIR) + "/tests/textbook/" + spec);
+    const size_t at = text.find("[[controller]]");
+    EXPECT_NE(at, std::string::npos);
+    return text.substr(0, at) + "[[controller]]\nname   = \"pi\"\nmethod = \"pid\"\ngains  = " + gains + "\n";
+}
+
+// At the minimum-phase point (CB = 1.2, zero dynamics -1.757) the PI holds CB:
+// from CB = 1.0 the loop, simulated with the law as GiNaC evaluates it
+// (evaluate(), the reference of the generated code) against the spec's
+// rate, settles at 1.2 with the integral supplying the dilution's change
+// from the offset. The law regulates (no reference), its states linear: the
+// header's step() is the exact hold.
+TEST(PidOutput, TextbookReactorHoldsItsConcentration) {
+    const ctrlgen::Compiled compiled =
+        ctrlgen::compile_model(ctrlgen::parse_spec(van_de_vusse_with_pi("van_de_vusse.toml", "[-2, -10, 0]"), "van_de_vusse.toml"));
+    ASSERT_EQ(compiled.laws.size(), 1u);
+    const ctrlgen::Model& m = compiled.model;
+    const ctrlgen::Law& law = compiled.laws[0];
+    EXPECT_TRUE(law.warnings.empty());
+    EXPECT_NE(ctrlgen::controller_header(m, law).find("ctrlgen::zero_order_hold"), std::string::npos);
+    ASSERT_EQ(law.states.size(), 1u);
+    const GiNaC::lst parameters = m.parameter_values();
+    // The plant's and the PI's states together: CA, CB, integral.
+    auto rates = [&](const std::array<double, 3>& s) {
+        GiNaC::lst at = parameters;
+        at.append(m.states[0].symbol == s[0]).append(m.states[1].symbol == s[1]);
+        GiNaC::lst point = parameters;
+        point.append(law.measurements[0].symbol == ctrlgen::to_double(m.outputs[0].expr, at));
+        point.append(law.states[0].symbol == s[2]);
+        for (const ctrlgen::LawParameter& q : law.parameters) point.append(q.symbol == q.value);
+        const ctrlgen::LawValue v = ctrlgen::evaluate(law, point);
+        at.append(m.inputs[0].symbol == v.outputs[0]);
+        return std::array<double, 3>{ctrlgen::to_double(m.rate(0, 0), at), ctrlgen::to_double(m.rate(1, 0), at), v.state_rates[0]};
+    };
+    std::array<double, 3> s{5.5362186, 1.0, 0};
+    const double h = 0.02;  // min
+    for (int k = 0; k < 600; ++k) {  // RK4, 12 min
+        auto add = [](std::array<double, 3> a, const std::array<double, 3>& b, double f) {
+            for (int i = 0; i < 3; ++i) a[i] += f * b[i];
+            return a;
+        };
+        const auto k1 = rates(s), k2 = rates(add(s, k1, h / 2)), k3 = rates(add(s, k2, h / 2)), k4 = rates(add(s, k3, h));
+        for (int i = 0; i < 3; ++i) s[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    EXPECT_NEAR(s[1], 1.2, 1e-4);
+    EXPECT_NEAR(s[0], 5.5362186, 1e-3);  // the equilibrium's CA: the minimum-phase one
+    EXPECT_NEAR(s[2], 0, 1e-3);          // the offset is the equilibrium's dilution: the integral returns to 0
+}
+
+// At the benchmark's point (CB = 1.117, zero dynamics +2.818) the output is
+// non-minimum phase: generated, with the warning.
+TEST(PidOutput, NonMinimumPhaseOutputIsWarned) {
+    const ctrlgen::Compiled compiled =
+        ctrlgen::compile_model(ctrlgen::parse_spec(van_de_vusse_with_pi("van_de_vusse_nmp.toml", "[-0.1, -0.1, 0]"), "van_de_vusse_nmp.toml"));
+    ASSERT_EQ(compiled.laws.size(), 1u);
+    ASSERT_EQ(compiled.laws[0].warnings.size(), 1u);
+    EXPECT_NE(compiled.laws[0].warnings[0].find("non-minimum-phase output"), std::string::npos) << compiled.laws[0].warnings[0];
+    EXPECT_NE(compiled.laws[0].warnings[0].find("2.81"), std::string::npos) << compiled.laws[0].warnings[0];
 }
 
 // `pid` with the coil pair's keys and `biased_pid` are one law: the headers

@@ -165,6 +165,21 @@ void check_direction(const ControllerKeys& keys, const PidGains& gains, const Ac
                                   op.gain > 0 ? "direct" : "reverse", name, value, y));
 }
 
+// A single-input plant's zero dynamics with y held at the set point: where
+// they are unstable (non-minimum phase) a PID's high gain destabilises the
+// plant, and a low one is all it can use; the engineer should know.
+void warn_of_zero_dynamics(Law& law, const Model& model, size_t output, double set_point, Analyses& analyses) {
+    if (model.inputs.size() != 1) return;  // the analysis holds y with every input; the PID drives one
+    const Derivation& d = analyses.derivation({output});
+    if (!d.outputs[0].relative_degree || d.decoupling.singular_everywhere) return;
+    const ZeroDynamicsVerdict verdict = d.zero_dynamics.set_point == std::vector<double>{set_point}
+                                            ? d.zero_dynamics
+                                            : judge_zero_dynamics(model, d.outputs, d.decoupling, d.normal_form, {set_point});
+    if (verdict.kind == ZeroDynamicsKind::unstable)
+        law.warnings.push_back("`" + model.outputs[output].name + "` is a non-minimum-phase output (" + verdict.verdict +
+                               "): a PID on it holds the plant only with low gains, if at all; check the closed loop");
+}
+
 // The derivation report's paragraphs.
 void report(Law& law, const Model& model, const std::string& y, const std::string& u, const Action& action,
             const OperatingPoint& op, const PidGains& gains, double tf, bool on_error, size_t input) {
@@ -204,7 +219,7 @@ void report(Law& law, const Model& model, const std::string& y, const std::strin
                           {}});
 }
 
-Law pid_on_output(const Model& model, const ControllerRequest& request) {
+Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const ControllerKeys keys(model, request, {"output", "input", "gains", "filter_time", "filter_n", "derivative_on", "tracking"});
     std::vector<std::string> outputs, inputs;
     for (const Output& o : model.outputs) outputs.push_back(o.name);
@@ -257,6 +272,8 @@ Law pid_on_output(const Model& model, const ControllerRequest& request) {
                                            "while the plant integrates {} times, so only gentle gains hold the loop; check its poles",
                                            measured.name, action.degree, driven.name, action.degree));
 
+    warn_of_zero_dynamics(law, model, o, op.set_point, analyses);
+
     const ex y_d = tracking ? ex(add_reference(law, model, measured.name, 0).derivatives[0]) : ex(0);
     law.signals.push_back({"error", realsymbol("error"), y_d - y, "control error y_d - " + measured.name});
     const ex error = law.signals.back().symbol;
@@ -306,7 +323,7 @@ Law pid_on_output(const Model& model, const ControllerRequest& request) {
 Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     for (const std::string& key : kBiasedPairKeys)
         if (request.keys.find(key)) return biased_pid(model, request, analyses);
-    return pid_on_output(model, request);
+    return pid_on_output(model, request, analyses);
 }
 
 }  // namespace ctrlgen
