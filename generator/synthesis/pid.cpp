@@ -219,94 +219,123 @@ void report(Law& law, const Model& model, const std::string& y, const std::strin
                           {}});
 }
 
-Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request, {"output", "input", "gains", "filter_time", "filter_n", "derivative_on", "tracking"});
+// What the keys ask for.
+struct PidRequest {
+    size_t output = 0, input = 0;  // indices into model.outputs, model.inputs
+    PidGains gains;
+    double filter_time = 0;        // Tf [s], 0 without a derivative term
+    bool on_error = false, tracking = false;
+};
+
+PidRequest read_request(const ControllerKeys& keys) {
+    const Model& model = keys.model();
     std::vector<std::string> outputs, inputs;
     for (const Output& o : model.outputs) outputs.push_back(o.name);
     for (const Variable& u : model.inputs) inputs.push_back(u.name);
-    const size_t o = chosen(keys, "output", outputs, "output", "measures");
-    const size_t j = chosen(keys, "input", inputs, "input", "drives");
-    const Output& measured = model.outputs[o];
-    const Variable& driven = model.inputs[j];
-    const Value* gains_value = keys.get("gains");
-    if (!gains_value)
-        keys.fail("missing key `gains` ([kp, ki, kd]; a zero leaves its term out: [kp, ki, 0] is a PI, [kp, 0, kd] a PD)");
-    const PidGains gains = read_pid_gains(keys, *gains_value);
-    if (gains.kp == 0 && gains.ki == 0 && gains.kd == 0) keys.fail(*gains_value, "gains", "all three gains are 0: no control");
-    const double tf = filter_time(keys, gains);
-    bool on_error = false;
+    PidRequest request;
+    request.output = chosen(keys, "output", outputs, "output", "measures");
+    request.input = chosen(keys, "input", inputs, "input", "drives");
+    const Value* gains = keys.get("gains");
+    if (!gains) keys.fail("missing key `gains` ([kp, ki, kd]; a zero leaves its term out: [kp, ki, 0] is a PI, [kp, 0, kd] a PD)");
+    request.gains = read_pid_gains(keys, *gains);
+    const PidGains& g = request.gains;
+    if (g.kp == 0 && g.ki == 0 && g.kd == 0) keys.fail(*gains, "gains", "all three gains are 0: no control");
+    request.filter_time = filter_time(keys, g);
     if (const Value* v = keys.get("derivative_on")) {
         const std::string on = keys.string(*v, "derivative_on");
         if (on != "measurement" && on != "error")
             keys.fail(*v, "derivative_on", "must be \"measurement\" (the default: no kick at a step of the set point) or \"error\"");
-        if (gains.kd == 0) keys.fail(*v, "derivative_on", "the derivative gain kd is 0: there is no derivative term");
-        on_error = on == "error";
+        if (g.kd == 0) keys.fail(*v, "derivative_on", "the derivative gain kd is 0: there is no derivative term");
+        request.on_error = on == "error";
     }
-    const bool tracking = keys.flag("tracking");
+    request.tracking = keys.flag("tracking");
+    return request;
+}
 
-    const Action action = action_on(keys, o, j);
-    OutputDegree output;
-    output.h = measured.expr;
-    const OperatingPoint op = operating_point(keys, output, action, tracking);
-
-    Law law;
-    law.name = request.name;
-    law.method = request.method;
-    law.doc = fmt::format("P{}{} on `{}` driving `{}`", gains.ki != 0 ? "I" : "", gains.kd != 0 ? "D" : "", measured.name, driven.name);
-    if (gains.kp == 0) law.doc = fmt::format("{}{} control on `{}` driving `{}`", gains.ki != 0 ? "I" : "", gains.kd != 0 ? "D" : "",
-                                             measured.name, driven.name);
-    law.reads_outputs = true;
-    const realsymbol y(measured.name);
-    law.measurements.push_back(Variable{measured.name, y, measured.unit, "measured output", measured.where, std::nullopt});
-    law.outputs.push_back(driven.name);
-    law.output_symbols.push_back(driven.symbol);
-    if (op.equilibrium.found) {
-        check_direction(keys, gains, action, op, measured.name, driven.name);
-    } else {
+// The warnings of a loop the PID may not hold, and the check of its direction.
+void judge_loop(const ControllerKeys& keys, Law& law, const PidRequest& pid, const Action& action, const OperatingPoint& op,
+                Analyses& analyses) {
+    const Model& model = keys.model();
+    const std::string& y = model.outputs[pid.output].name;
+    const std::string& u = model.inputs[pid.input].name;
+    if (op.equilibrium.found)
+        check_direction(keys, pid.gains, action, op, y, u);
+    else
         law.warnings.push_back(fmt::format("no operating point with `{}` = {} was found ({}): the offset is 0 and the gains' signs "
                                            "are not checked against the high-frequency gain {}",
-                                           measured.name, op.set_point, op.equilibrium.diagnostic, high_frequency_gain(action.degree)));
-    }
+                                           y, op.set_point, op.equilibrium.diagnostic, high_frequency_gain(action.degree)));
     if (action.degree >= 3)
         law.warnings.push_back(fmt::format("`{}` has relative degree {} in `{}`: the PID sees its error and one filtered derivative, "
                                            "while the plant integrates {} times, so only gentle gains hold the loop; check its poles",
-                                           measured.name, action.degree, driven.name, action.degree));
+                                           y, action.degree, u, action.degree));
+    warn_of_zero_dynamics(law, model, pid.output, op.set_point, analyses);
+}
 
-    warn_of_zero_dynamics(law, model, o, op.set_point, analyses);
-
-    const ex y_d = tracking ? ex(add_reference(law, model, measured.name, 0).derivatives[0]) : ex(0);
+// The law's gains, states, signals and its one mode: u = offset + kp e + ki integral -+ kd d/dt.
+void add_terms(Law& law, const Model& model, const PidRequest& pid, const OperatingPoint& op, const realsymbol& y) {
+    const Output& measured = model.outputs[pid.output];
+    const std::string& uu = model.inputs[pid.input].unit;
+    const std::string& yu = measured.unit;
+    const PidGains& g = pid.gains;
+    const ex y_d = pid.tracking ? ex(add_reference(law, model, measured.name, 0).derivatives[0]) : ex(0);
     law.signals.push_back({"error", realsymbol("error"), y_d - y, "control error y_d - " + measured.name});
     const ex error = law.signals.back().symbol;
-    const std::string& uu = driven.unit;
-    const std::string& yu = measured.unit;
-    const double offset = op.equilibrium.found ? round_to_digits(op.equilibrium.u[j], 12) : 0.0;
+    const double offset = op.equilibrium.found ? round_to_digits(op.equilibrium.u[pid.input], 12) : 0.0;
     ex u = add_parameter(law, "offset", offset,
                          "u at the operating point, where the error and the integral are 0" + (uu.empty() ? "" : " [" + uu + "]"));
-    if (gains.kp != 0) u += add_parameter(law, "kp", gains.kp, "proportional gain" + gain_unit(uu, yu, "")) * error;
-    if (gains.ki != 0) {
-        const ex ki = add_parameter(law, "ki", gains.ki, "integral gain" + gain_unit(uu, yu, " s"));
+    if (g.kp != 0) u += add_parameter(law, "kp", g.kp, "proportional gain" + gain_unit(uu, yu, "")) * error;
+    if (g.ki != 0) {
+        const ex ki = add_parameter(law, "ki", g.ki, "integral gain" + gain_unit(uu, yu, " s"));
         const ex integral = add_state(law, "integral", 0, "integral of the error" + (yu.empty() ? "" : " [" + yu + " s]"));
         law.states.back().derivative = error;
         law.states.back().integrates = true;  // held while u is at its limit (anti-windup)
         u += ki * integral;
     }
-    if (gains.kd != 0) {
-        const ex kd = add_parameter(law, "kd", gains.kd, "derivative gain" + gain_unit(uu, yu, "/s"));
-        const ex rate = ex(1.0 / tf);
-        const std::string of = on_error ? "the error" : measured.name;
-        const ex filtered_rate = add_derivative_filter(law, on_error ? error : ex(y), rate, on_error ? 0.0 : op.set_point,
-                                                       of + " low-passed with the time constant Tf = " + fmt::format("{}", tf) +
-                                                           " s: its filtered derivative is (" + (on_error ? "error" : measured.name) +
-                                                           " - filtered)/Tf");
+    if (g.kd != 0) {
+        const ex kd = add_parameter(law, "kd", g.kd, "derivative gain" + gain_unit(uu, yu, "/s"));
+        // A number, not a gain: the states' rates then have numbers for coefficients, which the
+        // emitter's prepare() discretises exactly.
+        const ex rate = ex(1.0 / pid.filter_time);
+        const std::string of = pid.on_error ? "the error" : measured.name;
+        // On the measurement the filter starts at the set point: started there, no derivative kick.
+        const ex filtered_rate = add_derivative_filter(
+            law, pid.on_error ? error : ex(y), rate, pid.on_error ? 0.0 : op.set_point,
+            fmt::format("{} low-passed with the time constant Tf = {} s: its filtered derivative is ({} - filtered)/Tf", of,
+                        pid.filter_time, pid.on_error ? "error" : measured.name));
         law.signals.push_back({"derivative", realsymbol("derivative"), filtered_rate, "filtered d/dt of " + of});
-        u += (on_error ? 1 : -1) * kd * law.signals.back().symbol;
+        u += (pid.on_error ? 1 : -1) * kd * law.signals.back().symbol;
     }
     law.modes.push_back({"automatic", {}, {u}, law.doc});
+}
+
+Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses& analyses) {
+    const ControllerKeys keys(model, request, {"output", "input", "gains", "filter_time", "filter_n", "derivative_on", "tracking"});
+    const PidRequest pid = read_request(keys);
+    const Output& measured = model.outputs[pid.output];
+    const Variable& driven = model.inputs[pid.input];
+    const Action action = action_on(keys, pid.output, pid.input);
+    OutputDegree output;
+    output.h = measured.expr;
+    const OperatingPoint op = operating_point(keys, output, action, pid.tracking);
+
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    const PidGains& g = pid.gains;
+    law.doc = fmt::format("{}{}{} on `{}` driving `{}`", g.kp != 0 ? "P" : "", g.ki != 0 ? "I" : "", g.kd != 0 ? "D" : "",
+                          measured.name, driven.name);
+    law.reads_outputs = true;
+    const realsymbol y(measured.name);
+    law.measurements.push_back(Variable{measured.name, y, measured.unit, "measured output", measured.where, std::nullopt});
+    law.outputs.push_back(driven.name);
+    law.output_symbols.push_back(driven.symbol);
+    judge_loop(keys, law, pid, action, op, analyses);
+    add_terms(law, model, pid, op, y);
     if (op.equilibrium.found) {
         // The offset and the signs' check were computed at the operating point with the spec's values.
-        const unsigned n = static_cast<unsigned>(model.states.size());
         lst used;
-        for (unsigned i = 0; i < n; ++i) used.append(model.f(i, 0)).append(model.g(i, static_cast<unsigned>(j)));
+        for (unsigned i = 0; i < model.states.size(); ++i)
+            used.append(model.f(i, 0)).append(model.g(i, static_cast<unsigned>(pid.input)));
         used.append(measured.expr);
         for (const Parameter& q : model.parameters)
             if (depends_on(used, lst{q.symbol}))
@@ -314,7 +343,7 @@ Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses
                                 "in the operating point (" + equilibrium_text(model, op.equilibrium) +
                                     ") whose input is the default offset and where the gains' signs were checked");
     }
-    report(law, model, measured.name, driven.name, action, op, gains, tf, on_error, j);
+    report(law, model, measured.name, driven.name, action, op, g, pid.filter_time, pid.on_error, pid.input);
     return law;
 }
 
