@@ -21,9 +21,9 @@ namespace speed_pid_on_error {
 template <typename Scalar>
 struct Gains {
     Scalar offset = Scalar(12.01);  // u at the operating point, where the error and the integral are 0 [V]
-    Scalar kp = Scalar(100);  // proportional gain [V/(rad/s)]
-    Scalar ki = Scalar(200);  // integral gain [V/(rad/s s)]
-    Scalar kd = Scalar(10);  // derivative gain [V/(rad/s/s)]
+    Scalar kp = Scalar(100);  // proportional gain [V per rad/s]
+    Scalar ki = Scalar(200);  // integral gain [V per ((rad/s) s)]
+    Scalar kd = Scalar(10);  // derivative gain [V per ((rad/s)/s)]
     Scalar v_low = Scalar(-24);  // lowest value of v (its [[input]] range): the law saturates there
     Scalar v_high = Scalar(24);  // highest value of v (its [[input]] range): the law saturates there
 };
@@ -82,7 +82,7 @@ using ControllerStateVector = ctrlgen::Vector<Scalar, kControllerStates>;
 // The controller's own states; the caller owns it, one per controller instance.
 template <typename Scalar>
 struct Memory {
-    Scalar integral = Scalar(0);  // integral of the error [rad/s s]
+    Scalar integral = Scalar(0);  // integral of the error [(rad/s) s]
     // the error low-passed with the time constant Tf = 0.01 s: its filtered derivative is (error - filtered)/Tf
     Scalar filtered = Scalar(0);
     // The exact discretisation step() advances the states with, for the step hold_step

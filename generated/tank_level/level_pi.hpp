@@ -21,8 +21,8 @@ template <typename Scalar>
 struct Gains {
     // u at the operating point, where the error and the integral are 0 [m^3/s]
     Scalar offset = Scalar(0.0221472345904);
-    Scalar kp = Scalar(0.19);  // proportional gain [m^3/s/(m)]
-    Scalar ki = Scalar(0.02);  // integral gain [m^3/s/(m s)]
+    Scalar kp = Scalar(0.19);  // proportional gain [m^3/s per m]
+    Scalar ki = Scalar(0.02);  // integral gain [m^3/s per (m s)]
     Scalar q_low = Scalar(0);  // lowest value of q (its [[input]] range): the law saturates there
     Scalar q_high = Scalar(0.05);  // highest value of q (its [[input]] range): the law saturates there
 };

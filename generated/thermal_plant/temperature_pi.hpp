@@ -21,8 +21,8 @@ namespace temperature_pi {
 template <typename Scalar>
 struct Gains {
     Scalar offset = Scalar(133.133793146);  // u at the operating point, where the error and the integral are 0 [W]
-    Scalar kp = Scalar(-0.44);  // proportional gain [W/(Ohm)]
-    Scalar ki = Scalar(-0.0087);  // integral gain [W/(Ohm s)]
+    Scalar kp = Scalar(-0.44);  // proportional gain [W per Ohm]
+    Scalar ki = Scalar(-0.0087);  // integral gain [W per (Ohm s)]
     Scalar P_low = Scalar(0);  // lowest value of P (its [[input]] range): the law saturates there
     Scalar P_high = Scalar(200);  // highest value of P (its [[input]] range): the law saturates there
 };

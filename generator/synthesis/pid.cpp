@@ -74,10 +74,15 @@ std::string high_frequency_gain(int r) {
     return r == 1 ? "L_g h" : r == 2 ? "L_g L_f h" : fmt::format("L_g L_f^{} h", r - 1);
 }
 
-// The [unit] of a gain from y to u, "" when a unit is not given.
+// A unit as a factor: "(rad/s)", "m".
+std::string grouped(const std::string& unit) {
+    return unit.find_first_of("/ *") == std::string::npos ? unit : "(" + unit + ")";
+}
+
+// The [unit] of a gain from y to u, "u per y" times `extra` ("s": per y s); "" when a unit is not given.
 std::string gain_unit(const std::string& u, const std::string& y, const std::string& extra) {
     if (u.empty() || y.empty()) return "";
-    return " [" + u + "/(" + y + extra + ")]";
+    return " [" + u + " per " + (extra.empty() ? y : "(" + grouped(y) + (extra[0] == '/' ? "" : " ") + extra + ")") + "]";
 }
 
 // How the input acts on the output: y's relative degree in u alone and its
@@ -285,8 +290,8 @@ void add_terms(Law& law, const Model& model, const PidRequest& pid, const Operat
                          "u at the operating point, where the error and the integral are 0" + (uu.empty() ? "" : " [" + uu + "]"));
     if (g.kp != 0) u += add_parameter(law, "kp", g.kp, "proportional gain" + gain_unit(uu, yu, "")) * error;
     if (g.ki != 0) {
-        const ex ki = add_parameter(law, "ki", g.ki, "integral gain" + gain_unit(uu, yu, " s"));
-        const ex integral = add_state(law, "integral", 0, "integral of the error" + (yu.empty() ? "" : " [" + yu + " s]"));
+        const ex ki = add_parameter(law, "ki", g.ki, "integral gain" + gain_unit(uu, yu, "s"));
+        const ex integral = add_state(law, "integral", 0, "integral of the error" + (yu.empty() ? "" : " [" + grouped(yu) + " s]"));
         law.states.back().derivative = error;
         law.states.back().integrates = true;  // held while u is at its limit (anti-windup)
         u += ki * integral;
