@@ -253,6 +253,43 @@ TEST(PidOutput, AFaultLeavesTheMemoryAsItWas) {
     EXPECT_EQ(law::step(p, c, y, r, memory, 1e-3).u[0], resumed.u[0]);
 }
 
+// The laws have no manual mode: firmware that drove the input by hand (u_m)
+// hands over to the PID by setting its memory so that the law's first u is
+// u_m (docs/spec-format.md, method `pid`): the filter at the measurement (no
+// derivative) and ki integral = u_m - offset - kp e. The first automatic u is
+// then u_m, and the next ones move from it as the plant does.
+TEST(PidOutput, HandOverFromManualIsBumpless) {
+    namespace law = motor::speed_pid;
+    const motor::Params<double> p{};
+    const law::Gains<double> c{};
+    motor::StateVector<double> x{{0, 0}};
+    const double dt = 1e-3, manual = 8.0;  // volts, by hand: the motor runs up to about 0.67 rad/s
+    auto plant_period = [&](double u) {
+        x = hold<double, 2>([&](double, const motor::StateVector<double>& s) {
+            return motor::rate(p, s, motor::InputVector<double>{{u}}, motor::DisturbanceVector<double>{});
+        }, x, dt, 2);
+    };
+    for (int k = 0; k < 2000; ++k) plant_period(manual);
+    law::Reference<double> r{};
+    r.speed[0] = 1;
+    const auto y = motor::outputs(p, x);
+    // Handed over with the memory's defaults instead, the law jumps (to the limit here).
+    EXPECT_GT(std::abs(law::control(p, c, y, r, law::Memory<double>{}).u[0] - manual), 5.0);
+    law::Memory<double> memory{};
+    memory.filtered = y[0];
+    memory.integral = (manual - c.offset - c.kp * (r.speed[0] - y[0])) / c.ki;
+    double previous = manual, largest_change = 0;
+    for (int k = 0; k < 200; ++k) {
+        const auto out = law::step(p, c, motor::outputs(p, x), r, memory, dt);
+        if (k == 0) EXPECT_NEAR(out.u[0], manual, 1e-12 * manual);
+        largest_change = std::max(largest_change, std::abs(out.u[0] - previous));
+        previous = out.u[0];
+        plant_period(out.u[0]);
+    }
+    // What the plant moves in a period: kp dw + kd d(dw_f/dt) + ki e dt, a fraction of a volt here.
+    EXPECT_LT(largest_change, 0.5);
+}
+
 // A step dr of the set point at the same measurement and memory moves u by
 // kp dr with the derivative on the measurement, and by (kp + kd/Tf) dr with
 // it on the error (the filtered derivative of the error jumps by dr/Tf).
