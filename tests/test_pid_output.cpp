@@ -539,6 +539,16 @@ TEST(PidOutput, FilterKeysNeedADerivative) {
     EXPECT_NE(refusal(text).find("key `filter_time`: the derivative gain kd is 0: there is no derivative to filter"), std::string::npos);
 }
 
+// A key of the coil pair's PID makes `pid` that PID; where it does not fit,
+// the refusal says which PID the key chose.
+TEST(PidOutput, ACoilPairKeyOnAnotherPlantSaysWhichPidItChose) {
+    std::string text = spec_text("tank_level.toml");
+    text.replace(text.find("tracking = true"), std::string("tracking = true").size(), "tracking = true\nbandwidth = 0.2");
+    const std::string message = refusal(text);
+    EXPECT_NE(message.find("(method `pid` with the key `bandwidth` is the coil pair's biased PID, `biased_pid`"), std::string::npos)
+        << message;
+}
+
 TEST(PidOutput, RelativeDegreeThreeIsWarned) {
     const std::string text = R"(name = "chain"
 

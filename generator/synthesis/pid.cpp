@@ -24,6 +24,7 @@
 #include "analysis/equilibrium.hpp"
 #include "analysis/relative_degree.hpp"
 #include "analysis/zero_dynamics.hpp"
+#include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "synthesis/methods.hpp"
@@ -189,8 +190,8 @@ void warn_of_zero_dynamics(Law& law, const Model& model, size_t output, double s
 void report(Law& law, const Model& model, const std::string& y, const std::string& u, const Action& action,
             const OperatingPoint& op, const PidGains& gains, double tf, bool on_error, size_t input) {
     const bool tracking = !law.references.empty();
-    law.report.push_back({fmt::format("A PID on the output `{}` driving the input `{}`, e = {} - {} ({}).", y, u,
-                                      tracking ? "y_d" : "0", y,
+    law.report.push_back({fmt::format("A {} on the output `{}` driving the input `{}`, e = {} - {} ({}).",
+                                      law.doc.substr(0, law.doc.find(' ')), y, u, tracking ? "y_d" : "0", y,
                                       tracking ? "y_d the reference r." + y + "[0], the set point" : "regulation to y = 0"),
                           {}});
     law.report.push_back({fmt::format("`{}` has relative degree {} in `{}`: the high-frequency gain is {} = ", y, action.degree, u,
@@ -209,11 +210,21 @@ void report(Law& law, const Model& model, const std::string& y, const std::strin
                                           on_error ? "e" : y, on_error ? "e" : y, on_error ? "e" : y,
                                           gains.kp != 0 ? fmt::format(", N = Td/Tf = {}", std::fabs(gains.kd / gains.kp) / tf) : ""),
                               {}});
-    law.report.push_back({"prepare(memory, dt) discretises the controller's states exactly for the period dt (a zero-order "
-                          "hold: the measurement and the reference held over the period): integral+ = integral + dt e, "
-                          "filtered+ = exp(-dt/Tf) filtered + (1 - exp(-dt/Tf)) " + std::string(on_error ? "e" : y) + ".",
-                          {}});
+    std::string holds;
+    if (gains.ki != 0) holds = "integral+ = integral + dt e";
+    if (gains.kd != 0)
+        holds += std::string(holds.empty() ? "" : ", ") + "filtered+ = exp(-dt/Tf) filtered + (1 - exp(-dt/Tf)) " + (on_error ? "e" : y);
+    if (!holds.empty())
+        law.report.push_back({"prepare(memory, dt) discretises the controller's states exactly for the period dt (a zero-order "
+                              "hold: the measurement and the reference held over the period): " + holds + ".",
+                              {}});
     const Variable& in = model.inputs[input];
+    if (gains.ki == 0) {
+        law.report.push_back({"No integral term: nothing winds up at the input's limits, and the loop keeps a steady error "
+                              "wherever the offset is not the input that holds the set point.",
+                              {}});
+        return;
+    }
     law.report.push_back({in.range
                               ? fmt::format("Anti-windup: while `{}` is clamped to its range [{}, {}] the integral holds "
                                             "(conditional integration), so it leaves the limit as soon as the error turns, "
@@ -354,9 +365,27 @@ Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses
 
 }  // namespace
 
+namespace {
+
+// A refusal of the coil pair's PID that `pid` chose by a key: the message
+// says so, for a user who meant a PID on any output.
+struct RefusedAsBiasedPid : SpecError {
+    explicit RefusedAsBiasedPid(const std::string& located) : SpecError(located) {}
+};
+
+}  // namespace
+
 Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     for (const std::string& key : kBiasedPairKeys)
-        if (request.keys.find(key)) return biased_pid(model, request, analyses);
+        if (request.keys.find(key)) {
+            try {
+                return biased_pid(model, request, analyses);
+            } catch (const SpecError& e) {
+                throw RefusedAsBiasedPid(std::string(e.what()) + " (method `pid` with the key `" + key +
+                                         "` is the coil pair's biased PID, `biased_pid`; a PID on any output takes `gains` and "
+                                         "none of " + one_of(kBiasedPairKeys) + ")");
+            }
+        }
     return pid_on_output(model, request, analyses);
 }
 
