@@ -13,14 +13,17 @@
 //     from the limit far sooner than the same PID integrating throughout;
 //   - bumpless mode changes: u is continuous where the law enters and leaves
 //     its saturated mode, a fault leaves the memory as it was (u after it is u
-//     before it), and a step of the set point moves u by kp times the step
-//     with the derivative on the measurement (kd/Tf times more on the error);
+//     before it), a hand-over from a manual input with the memory set from it
+//     starts at that input, and a step of the set point moves u by kp times
+//     the step with the derivative on the measurement (kd/Tf more on the error);
 //   - each loop in closed loop against the generated nonlinear plant, sampled,
-//     in double and float;
+//     in double and float; and the textbook Van de Vusse reactor
+//     (tests/textbook/) held by a PI as GiNaC evaluates the law;
 //   - the refusals a control engineer reads: gains of the wrong sign for the
 //     high-frequency gain, an output the input does not reach, a gain that
-//     vanishes at the operating point; and `pid` with the coil pair's keys is
-//     `biased_pid`.
+//     vanishes at the operating point, filter keys without a derivative; the
+//     warnings of a relative degree of 3 and of a non-minimum-phase output;
+//     and `pid` with the coil pair's keys is `biased_pid`.
 #include "dc_motor_speed/model.hpp"
 #include "dc_motor_speed/speed_pid.hpp"
 #include "dc_motor_speed/speed_pid_on_error.hpp"

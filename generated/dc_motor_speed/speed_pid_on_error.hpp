@@ -53,6 +53,7 @@ struct Output {
     ctrlgen::Vector<Scalar, 1> u;  // v
     Mode mode;
     Scalar error;  // control error y_d - speed
+    Scalar deviation;  // error - filtered: what the filter has not followed yet
     Scalar derivative;  // filtered d/dt of the error
 };
 
@@ -96,7 +97,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 15 operations (arithmetic and calls, every mode's branch counted).
+// 14 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Reference<Scalar>& r,
@@ -105,7 +106,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     Output<Scalar> out{};
     const Scalar error = r.speed[0] - y[0];
     out.error = error;
-    const Scalar derivative = Scalar(100)*error - Scalar(100)*memory.filtered;
+    const Scalar deviation = error - memory.filtered;
+    out.deviation = deviation;
+    const Scalar derivative = Scalar(100)*deviation;
     out.derivative = derivative;
     // automatic: PID on `speed` driving `v`
     out.mode = Mode::automatic;
@@ -118,7 +121,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 15 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 14 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Reference<Scalar>& r,
@@ -126,7 +129,8 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     static_cast<void>(p);
     Control<Scalar> out{};
     const Scalar error = r.speed[0] - y[0];
-    const Scalar derivative = Scalar(100)*error - Scalar(100)*memory.filtered;
+    const Scalar deviation = error - memory.filtered;
+    const Scalar derivative = Scalar(100)*deviation;
     // automatic: PID on `speed` driving `v`
     out.mode = Mode::automatic;
     out.u[0] = derivative*c.kd + error*c.kp + memory.integral*c.ki + c.offset;
@@ -233,7 +237,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 15 operations (arithmetic and calls, every mode's branch counted).
+// 14 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -243,7 +247,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     Output<Scalar> out{};
     const Scalar error = r.speed[0] - y[0];
     out.error = error;
-    const Scalar derivative = Scalar(100)*error - Scalar(100)*memory.filtered;
+    const Scalar deviation = error - memory.filtered;
+    out.deviation = deviation;
+    const Scalar derivative = Scalar(100)*deviation;
     out.derivative = derivative;
     // automatic: PID on `speed` driving `v`
     out.mode = Mode::automatic;
@@ -256,7 +262,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 15 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 14 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -265,7 +271,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     static_cast<void>(p);
     Control<Scalar> out{};
     const Scalar error = r.speed[0] - y[0];
-    const Scalar derivative = Scalar(100)*error - Scalar(100)*memory.filtered;
+    const Scalar deviation = error - memory.filtered;
+    const Scalar derivative = Scalar(100)*deviation;
     // automatic: PID on `speed` driving `v`
     out.mode = Mode::automatic;
     out.u[0] = derivative*c.kd + error*c.kp + memory.integral*c.ki + c.offset;

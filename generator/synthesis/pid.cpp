@@ -228,8 +228,7 @@ void report(Law& law, const Model& model, const std::string& y, const std::strin
     law.report.push_back({in.range
                               ? fmt::format("Anti-windup: while `{}` is clamped to its range [{}, {}] the integral holds "
                                             "(conditional integration), so it leaves the limit as soon as the error turns, "
-                                            "without a bump. A fault leaves the memory as it was. The memory's defaults start "
-                                            "the law at u = offset at the operating point.", u, in.range->first, in.range->second)
+                                            "without a bump. A fault leaves the memory as it was.", u, in.range->first, in.range->second)
                               : fmt::format("`{}` has no range in the spec: nothing for the integral to wind up against (give "
                                             "its [[input]] a `range` for anti-windup).", u),
                           {}});
@@ -313,12 +312,19 @@ void add_terms(Law& law, const Model& model, const PidRequest& pid, const Operat
         // emitter's prepare() discretises exactly.
         const ex rate = ex(1.0 / pid.filter_time);
         const std::string of = pid.on_error ? "the error" : measured.name;
-        // On the measurement the filter starts at the set point: started there, no derivative kick.
-        const ex filtered_rate = add_derivative_filter(
-            law, pid.on_error ? error : ex(y), rate, pid.on_error ? 0.0 : op.set_point,
-            fmt::format("{} low-passed with the time constant Tf = {} s: its filtered derivative is ({} - filtered)/Tf", of,
-                        pid.filter_time, pid.on_error ? "error" : measured.name));
-        law.signals.push_back({"derivative", realsymbol("derivative"), filtered_rate, "filtered d/dt of " + of});
+        // The filter starts at 0, as the integral does (and the bearing's PID's filter): the
+        // memory's defaults do not depend on the spec's [operating_point], a hint for the analysis.
+        // A law started elsewhere than y = 0 sets memory.filtered = y first (docs/spec-format.md).
+        const ex input = pid.on_error ? error : ex(y);
+        add_derivative_filter(law, input, rate, 0.0,
+                              fmt::format("{} low-passed with the time constant Tf = {} s: its filtered derivative is ({} - "
+                                          "filtered)/Tf", of, pid.filter_time, pid.on_error ? "error" : measured.name));
+        // The difference first, then the scaling: input - filtered is exact in floating point where
+        // the two are close (they are, but for a jump), and the filter's large 1/Tf multiplies it
+        // instead of multiplying each (100 y - 100 filtered rounds 100 y).
+        law.signals.push_back({"deviation", realsymbol("deviation"), input - law.states.back().symbol,
+                               (pid.on_error ? std::string("error") : measured.name) + " - filtered: what the filter has not followed yet"});
+        law.signals.push_back({"derivative", realsymbol("derivative"), rate * law.signals.back().symbol, "filtered d/dt of " + of});
         u += (pid.on_error ? 1 : -1) * kd * law.signals.back().symbol;
     }
     law.modes.push_back({"automatic", {}, {u}, law.doc});

@@ -153,7 +153,10 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
 
 // The PID loops of method `pid` (tests/test_pid_output.cpp): the tank from
 // nearly empty to nearly full (h > 0: the outflow's square root), the motor
-// within +-3 rad/s and +-30 A, the block from 280 K to 420 K.
+// within +-3 rad/s and +-30 A, the block from 280 K to 520 K: beyond the
+// 370 K its heater reaches, because these tests call the laws with a zero
+// reference, and regulating the thermistor to 0 Ohm the PI is unsaturated
+// only above 436 K (R_th < 152 Ohm).
 template <typename Scalar>
 tank_level::StateVector<Scalar> tank_level_region(Sequence& s) noexcept {
     return {{s.uniform<Scalar>(0.05, 5)}};
@@ -166,7 +169,7 @@ dc_motor_speed::StateVector<Scalar> dc_motor_speed_region(Sequence& s) noexcept 
 
 template <typename Scalar>
 thermal_plant::StateVector<Scalar> thermal_plant_region(Sequence& s) noexcept {
-    return {{s.uniform<Scalar>(280, 420)}};
+    return {{s.uniform<Scalar>(280, 520)}};
 }
 
 }  // namespace ctrlgen::test

@@ -135,8 +135,8 @@ spec::StateVector<Scalar> region(Sequence& s) {
         for (int i = 0; i < 3; ++i) x[i] = u(3.1), x[i + 3] = u(3);
     } else if constexpr (requires { p.Km; }) {  // dc_motor_speed, as regions.hpp
         x = {{u(3), u(30)}};
-    } else if constexpr (requires { p.R0; }) {  // thermal_plant: 280 K to 420 K
-        x = {{static_cast<Scalar>(s.uniform(280, 420))}};
+    } else if constexpr (requires { p.R0; }) {  // thermal_plant, as regions.hpp: 280 K to 520 K
+        x = {{static_cast<Scalar>(s.uniform(280, 520))}};
     } else if constexpr (requires { p.A; } && spec::kStates == 1) {  // tank_level: levels of 5 cm to 5 m
         x = {{static_cast<Scalar>(s.uniform(0.05, 5))}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
