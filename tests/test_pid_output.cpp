@@ -266,7 +266,7 @@ TEST(PidOutput, HandOverFromManualIsBumpless) {
     const motor::Params<double> p{};
     const law::Gains<double> c{};
     motor::StateVector<double> x{{0, 0}};
-    const double dt = 1e-3, manual = 8.0;  // volts, by hand: the motor runs up to about 0.67 rad/s
+    const double dt = 1e-3, manual = 8.0;  // volts, by hand: the motor settles at about 0.6 rad/s
     auto plant_period = [&](double u) {
         x = hold<double, 2>([&](double, const motor::StateVector<double>& s) {
             return motor::rate(p, s, motor::InputVector<double>{{u}}, motor::DisturbanceVector<double>{});
