@@ -105,6 +105,36 @@ TEST(PidOutput, StepIsTheExactHoldOfTheIntegralAndTheFilter) {
     }
 }
 
+// With the derivative on the error the filter low-passes e = y_d - y:
+// filtered+ = exp(-dt/Tf) filtered + (1 - exp(-dt/Tf)) e, and the term is
+// +kd (e - filtered)/Tf.
+TEST(PidOutput, DerivativeOnTheErrorFiltersTheError) {
+    namespace law = motor::speed_pid_on_error;
+    const motor::Params<double> p{};
+    law::Gains<double> c{};
+    c.v_low = -1e9;
+    c.v_high = 1e9;
+    const double tf = 0.01;
+    std::mt19937 random(29);
+    std::uniform_real_distribution<double> any(-2, 2), period(1e-4, 0.05);
+    for (int trial = 0; trial < 100; ++trial) {
+        law::Memory<double> memory{};
+        memory.integral = any(random);
+        memory.filtered = any(random);
+        const double integral = memory.integral, filtered = memory.filtered;
+        const law::MeasurementVector<double> y{{any(random)}};
+        law::Reference<double> r{};
+        r.speed[0] = any(random);
+        const double dt = period(random), e = r.speed[0] - y[0];
+        const auto out = law::step(p, c, y, r, memory, dt);
+        const double u = c.offset + c.kp * e + c.ki * integral + c.kd * (e - filtered) / tf;
+        EXPECT_NEAR(out.u[0], u, 1e-11 * (1 + std::abs(u)));
+        EXPECT_NEAR(memory.integral, integral + dt * e, 1e-13 * (1 + std::abs(integral)));
+        const double decay = std::exp(-dt / tf);
+        EXPECT_NEAR(memory.filtered, decay * filtered + (1 - decay) * e, 1e-13 * (1 + std::abs(filtered) + std::abs(e)));
+    }
+}
+
 TEST(PidOutput, PiHasNoDerivativeStateAndHoldsItsIntegralAtTheLimit) {
     namespace law = tank::level_pi;
     static_assert(law::kControllerStates == 1, "a PI: the integral only");
@@ -550,6 +580,23 @@ TEST(PidOutput, ACoilPairKeyOnAnotherPlantSaysWhichPidItChose) {
     const std::string message = refusal(text);
     EXPECT_NE(message.find("(method `pid` with the key `bandwidth` is the coil pair's biased PID, `biased_pid`"), std::string::npos)
         << message;
+}
+
+// A zero gain leaves its term and its state out: [kp, 0, kd] is a PD, with
+// the filter only; with kp = 0 the filter needs its time constant.
+TEST(PidOutput, AZeroGainLeavesItsTermOut) {
+    std::string text = spec_text("dc_motor_speed.toml");
+    const std::string given = "gains    = [100, 200, 10]";
+    text.replace(text.find(given), given.size(), "gains    = [100, 0, 10]");
+    const ctrlgen::Compiled compiled = ctrlgen::compile_model(ctrlgen::parse_spec(text, "dc_motor_speed.toml"));
+    const ctrlgen::Law& pd = compiled.laws[0];
+    ASSERT_EQ(pd.states.size(), 1u);
+    EXPECT_EQ(pd.states[0].name, "filtered");
+    for (const ctrlgen::LawParameter& q : pd.parameters) EXPECT_NE(q.name, "ki");
+    EXPECT_EQ(pd.doc.substr(0, 2), "PD");
+    std::string no_kp = spec_text("dc_motor_speed.toml");
+    no_kp.replace(no_kp.find(given), given.size(), "gains    = [0, 200, 10]");
+    EXPECT_NE(refusal(no_kp).find("with kp = 0 the derivative time kd/kp is undefined"), std::string::npos);
 }
 
 TEST(PidOutput, RelativeDegreeThreeIsWarned) {
