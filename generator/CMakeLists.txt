@@ -40,6 +40,7 @@ add_library(ctrlgen_core STATIC
   synthesis/pid.cpp
   synthesis/output_feedback_backstepping.cpp
   synthesis/linear_controller.cpp
+  synthesis/backstepping.cpp
   emit/expression_graph.cpp
   emit/layout.cpp
   emit/printed_form.cpp

@@ -65,6 +65,13 @@ target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 # The examples beyond bearings: the two-link arm and the levitated ball.
 ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levitated_ball_controllers)
 
+# method = "backstepping" on strict-feedback chains: the test plants of
+# tests/backstepping/ and specs/flexible_joint.toml.
+ctrlgen_add_controller(bs_book2_controllers ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/book2.toml)
+ctrlgen_add_controller(bs_chain3_controllers ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/chain3.toml)
+ctrlgen_add_controller(flexible_joint_controllers ${PROJECT_SOURCE_DIR}/specs/flexible_joint.toml)
+ctrlgen_test(test_backstepping test_backstepping.cpp LIBS bs_book2_controllers bs_chain3_controllers flexible_joint_controllers)
+
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.
 ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)

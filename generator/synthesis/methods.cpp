@@ -20,6 +20,7 @@ const std::map<std::string, Method>& registry() {
         {"adaptive_output_backstepping", &adaptive_output_backstepping},
         {"pid", &pid},
         {"output_feedback_backstepping", &output_feedback_backstepping},
+        {"backstepping", &backstepping},
     };
     return methods;
 }
