@@ -69,8 +69,10 @@ ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levit
 # tests/backstepping/ and specs/flexible_joint.toml.
 ctrlgen_add_controller(bs_book2_controllers ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/book2.toml)
 ctrlgen_add_controller(bs_chain3_controllers ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/chain3.toml)
+ctrlgen_add_controller(bs_adaptive2_controllers ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/adaptive2.toml)
 ctrlgen_add_controller(flexible_joint_controllers ${PROJECT_SOURCE_DIR}/specs/flexible_joint.toml)
-ctrlgen_test(test_backstepping test_backstepping.cpp LIBS bs_book2_controllers bs_chain3_controllers flexible_joint_controllers)
+ctrlgen_test(test_backstepping test_backstepping.cpp LIBS bs_book2_controllers bs_chain3_controllers bs_adaptive2_controllers
+             flexible_joint_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

@@ -14,10 +14,17 @@
 // random points; the closed loop against the generated plant with V(t) <=
 // V(0) exp(-2 min c t); tracking a sinusoid. Then the refusals: plants that
 // are not strict-feedback, each naming the term that breaks the form, and
-// g_i that can vanish.
+// g_i that can vanish. Last the adaptive variant (`unknown`, tuning
+// functions) on tests/backstepping/adaptive2.toml (x1' = x2 + theta x1^2,
+// x2' = u) and chain3.toml's `adaptive`: closed forms, dV/dt with the
+// estimation error, generated code and its controller_rates() against GiNaC,
+// closed loops with the true parameter far from the estimate's start.
+#include "bs_adaptive2/adaptive.hpp"
+#include "bs_adaptive2/model.hpp"
 #include "bs_book2/model.hpp"
 #include "bs_book2/regulate.hpp"
 #include "bs_book2/track.hpp"
+#include "bs_chain3/adaptive.hpp"
 #include "bs_chain3/model.hpp"
 #include "bs_chain3/track.hpp"
 #include "flexible_joint/model.hpp"
@@ -48,6 +55,7 @@ const Compiled& compiled_at(const std::string& path) {
 }
 const Compiled& book2() { return compiled_at(std::string(CTRLGEN_SOURCE_DIR) + "/tests/backstepping/book2.toml"); }
 const Compiled& chain3() { return compiled_at(std::string(CTRLGEN_SOURCE_DIR) + "/tests/backstepping/chain3.toml"); }
+const Compiled& adaptive2() { return compiled_at(std::string(CTRLGEN_SOURCE_DIR) + "/tests/backstepping/adaptive2.toml"); }
 const Compiled& joint() { return compiled_at(ctrlgen::test::spec_path("flexible_joint.toml")); }
 
 const Law& law_named(const Compiled& c, const std::string& name) {
@@ -70,6 +78,11 @@ ex full_signal(const Law& law, const std::string& name) {
     if (at == law.signals.size()) throw std::runtime_error("no signal " + name);
     ex e = law.signals[at].expr;
     for (size_t k = at; k-- > 0;) e = e.subs(law.signals[k].symbol == law.signals[k].expr);
+    return e;
+}
+// Any expression of the law's signals in the states, parameters, gains, estimates and reference.
+ex full_expr(const Law& law, ex e) {
+    for (size_t k = law.signals.size(); k-- > 0;) e = e.subs(law.signals[k].symbol == law.signals[k].expr);
     return e;
 }
 ex gain(const Law& law, const std::string& name) {
@@ -137,7 +150,8 @@ struct LawCase {
     std::string law;
 };
 std::vector<LawCase> all_laws() {
-    return {{&book2(), "regulate"}, {&book2(), "track"}, {&chain3(), "track"}, {&joint(), "track"}};
+    return {{&book2(), "regulate"}, {&book2(), "track"}, {&chain3(), "track"}, {&joint(), "track"},
+            {&adaptive2(), "adaptive"}, {&chain3(), "adaptive"}};
 }
 
 // dV/dt along the closed loop (no input limit), by the chain rule: the
@@ -151,8 +165,14 @@ ex closed_loop_rate(const Model& m, const Law& law, const ex& V) {
         const auto& d = law.references[0].derivatives;
         for (size_t k = 0; k + 1 < d.size(); ++k) rate += derivative(V, d[k]) * d[k + 1];
     }
+    for (const ControllerState& s : law.states) rate += derivative(V, s.symbol) * full_expr(law, s.derivative).subs(m.inputs[0].symbol == u);
     return rate;
 }
+
+std::string name_of_estimate(const ControllerState& s) { return s.name.substr(0, s.name.size() - 4); }
+
+// The estimate <name>_hat's parameter <name> (its true value, the model's symbol).
+ex estimated(const Model& m, const ControllerState& s) { return symbol_of(m, s.name.substr(0, s.name.size() - 4)); }
 
 TEST(Backstepping, LyapunovRateIsMinusSumCZSquared) {
     std::mt19937 rng(23);
@@ -167,6 +187,8 @@ TEST(Backstepping, LyapunovRateIsMinusSumCZSquared) {
             V += pow(z, 2) / 2;
             bound += gain(law, "c" + std::to_string(i + 1)) * pow(z, 2);
         }
+        for (const ControllerState& s : law.states)  // the estimation error's term
+            V += pow(estimated(m, s) - s.symbol, 2) / (2 * gain(law, "gamma_" + name_of_estimate(s)));
         ASSERT_EQ(law.lyapunov.size(), 1u);
         EXPECT_TRUE(same_expression(law.lyapunov[0], V)) << c.law;
         EXPECT_TRUE(same_expression(law.lyapunov_rate[0], -bound)) << c.law;
@@ -179,6 +201,10 @@ TEST(Backstepping, LyapunovRateIsMinusSumCZSquared) {
             for (const LawParameter& p : law.parameters) at.append(p.symbol == (p.name[0] == 'c' ? 0.5 + 5 * (ref(rng) + 1) : p.value));
             for (const Reference& r : law.references)
                 for (const auto& d : r.derivatives) at.append(d == ref(rng));
+            for (const ControllerState& s : law.states) at.append(s.symbol == 3 * ref(rng));
+            for (const ControllerState& s : law.states)  // the true value anywhere, not the spec's
+                for (size_t k = 0; k < at.nops(); ++k)
+                    if (at.op(k).lhs().is_equal(estimated(m, s))) at.let_op(k) = estimated(m, s) == 3 * ref(rng);
             const double dV = to_double(rate, at), b = to_double(bound, at);
             EXPECT_LE(dV, 1e-9 * b) << m.name << "::" << c.law;
             EXPECT_TRUE(close(dV, -b, 1e-9, 1e-12)) << m.name << "::" << c.law;
@@ -533,6 +559,204 @@ TEST(Backstepping, RefusesBadGains) {
     spec = spec_with({"x2", "u"});
     EXPECT_TRUE(contains(refusal(spec.replace(spec.find("c = [1, 1]"), 10, "gains = [1, 1]"), "gains ="),
                          "unknown key `gains` for method `backstepping`"));
+}
+
+// --- The adaptive variant: unknown = [...], tuning functions -------------------------
+
+TEST(BacksteppingAdaptive, BookExampleClosedForms) {
+    const Model& m = adaptive2().model;
+    const Law& law = law_named(adaptive2(), "adaptive");
+    const ex x1 = symbol_of(m, "x1"), x2 = symbol_of(m, "x2");
+    ASSERT_EQ(law.states.size(), 1u);
+    EXPECT_EQ(law.states[0].name, "theta_hat");
+    EXPECT_EQ(law.states[0].initial, 1.0);  // the spec's theta
+    EXPECT_TRUE(law.states[0].integrates);
+    const ex th = law.states[0].symbol, gamma = gain(law, "gamma_theta"), c1 = gain(law, "c1"), c2 = gain(law, "c2");
+    const ex yd0 = reference(law, 0), yd1 = reference(law, 1), yd2 = reference(law, 2);
+    // KKK's design with phi1 = x1^2, phi2 = 0: alpha1 = -c1 z1 - theta_hat x1^2 + y_d'.
+    const ex z1 = x1 - yd0, alpha1 = -c1 * z1 - th * pow(x1, 2) + yd1, z2 = x2 - alpha1;
+    EXPECT_TRUE(same_expression(full_signal(law, "alpha1"), alpha1));
+    const ex da1_dx1 = -c1 - 2 * th * x1, da1_dth = -pow(x1, 2);
+    const ex tau1 = pow(x1, 2) * z1, w2 = -da1_dx1 * pow(x1, 2), tau2 = tau1 + w2 * z2;
+    EXPECT_TRUE(same_expression(full_signal(law, "tau1_theta"), tau1));
+    EXPECT_TRUE(same_expression(full_signal(law, "tau2_theta"), tau2));
+    EXPECT_TRUE(same_expression(full_expr(law, law.states[0].derivative), gamma * tau2));
+    const ex alpha2 = -c2 * z2 - z1 + da1_dx1 * (x2 + th * pow(x1, 2)) + c1 * yd1 + yd2 + da1_dth * gamma * tau2;
+    EXPECT_TRUE(same_expression(full_signal(law, "alpha2"), alpha2));
+    // The true theta is read nowhere: the law is designed with its value only as the estimate's start.
+    EXPECT_FALSE(full_signal(law, "alpha2").has(symbol_of(m, "theta")));
+    ASSERT_EQ(law.design_time.size(), 1u);
+    EXPECT_EQ(law.design_time[0].name, "theta");
+}
+
+// The generated law, its outputs and controller_rates(), against evaluate() at
+// random states, estimates and references.
+template <int N, typename Run>
+void compare_adaptive(const Compiled& c, const std::string& name, const Run& run) {
+    const Law& law = law_named(c, name);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> state(-1.5, 1.5), ref(-1, 1);
+    for (int trial = 0; trial < 200; ++trial) {
+        std::vector<double> x(N), r(N + 1);
+        for (double& v : x) v = state(rng);
+        for (double& v : r) v = ref(rng);
+        const double estimate = 3 * ref(rng);
+        lst at = point_of(c.model, law, x, r);
+        at.append(law.states[0].symbol == estimate);
+        const LawValue want = evaluate(law, at);
+        for (const bool in_float : {false, true}) {
+            const auto [u, rate, signals] = run(x, r, estimate, in_float);
+            const double tolerance = in_float ? 2e-3 : 1e-12;
+            EXPECT_TRUE(close(u, want.outputs[0], tolerance, 1)) << name;
+            EXPECT_TRUE(close(rate, want.state_rates[0], tolerance, 1)) << name << ": controller_rates()";
+            size_t k = 0;
+            for (size_t s = 0; s < law.signals.size(); ++s)
+                if (law.signals[s].in_output) EXPECT_TRUE(close(signals.at(k++), want.signals[s], tolerance, 1)) << law.signals[s].name;
+            EXPECT_EQ(k, signals.size());
+        }
+    }
+}
+
+struct AdaptiveValue {
+    double u, rate;
+    std::vector<double> signals;
+};
+
+TEST(BacksteppingAdaptive, GeneratedCodeMatchesGiNaC) {
+    compare_adaptive<2>(adaptive2(), "adaptive", [](const auto& x, const auto& r, double estimate, bool in_float) {
+        auto run = [&](auto zero) {
+            using S = decltype(zero);
+            namespace a2 = bs_adaptive2;
+            const auto [xs, rs] = vectors<S, 2, 3>(x, r);
+            a2::adaptive::Reference<S> ref;
+            ref.y = rs;
+            a2::adaptive::Memory<S> memory;
+            memory.theta_hat = static_cast<S>(estimate);
+            const a2::Params<S> p{};
+            const a2::adaptive::Gains<S> c{};
+            const auto o = a2::adaptive::evaluate(p, c, xs, ref, memory);
+            const auto rates = a2::adaptive::controller_rates(p, c, xs, ref, o.u, {{memory.theta_hat}});
+            return AdaptiveValue{static_cast<double>(o.u[0]), static_cast<double>(rates[0]),
+                                 {o.z1, o.tau1_theta, o.alpha1, o.z2, o.tau2_theta, o.alpha2}};
+        };
+        return in_float ? run(0.0f) : run(0.0);
+    });
+    compare_adaptive<3>(chain3(), "adaptive", [](const auto& x, const auto& r, double estimate, bool in_float) {
+        auto run = [&](auto zero) {
+            using S = decltype(zero);
+            namespace c3 = bs_chain3;
+            const auto [xs, rs] = vectors<S, 3, 4>(x, r);
+            c3::adaptive::Reference<S> ref;
+            ref.y = rs;
+            c3::adaptive::Memory<S> memory;
+            memory.a_hat = static_cast<S>(estimate);
+            const c3::Params<S> p{};
+            const c3::adaptive::Gains<S> c{};
+            const auto o = c3::adaptive::evaluate(p, c, xs, ref, memory);
+            const auto rates = c3::adaptive::controller_rates(p, c, xs, ref, o.u, {{memory.a_hat}});
+            return AdaptiveValue{static_cast<double>(o.u[0]), static_cast<double>(rates[0]),
+                                 {o.z1, o.tau1_a, o.alpha1, o.z2, o.tau2_a, o.alpha2, o.z3, o.tau3_a, o.alpha3}};
+        };
+        return in_float ? run(0.0f) : run(0.0);
+    });
+}
+
+// The plant with its true parameter far from the estimate's start, the law
+// and its estimate integrated together (RK4, continuous time): V with the
+// estimation error never increases, the estimate stays within what V(0)
+// allows, and the output converges to the sinusoid.
+// Returns `error(t_end, s)` at the end.
+template <int N, typename LawFn, typename Plant, typename Error>
+double adaptive_closed_loop(ctrlgen::Vector<double, N + 1> s, double t_end, double gamma, double truth, const LawFn& law,
+                            const Plant& plant, const Error& error) {
+    const double h = 1e-4;
+    auto V = [&](double t, const ctrlgen::Vector<double, N + 1>& at) {
+        const double e = at[N] - truth;
+        return law(t, at).second + e * e / (2 * gamma);
+    };
+    const double V0 = V(0, s);
+    double last = V0;
+    const long steps = static_cast<long>(t_end / h + 0.5);
+    for (long k = 1; k <= steps; ++k) {
+        s = ctrlgen::rk4_step([&](double t, const ctrlgen::Vector<double, N + 1>& at) { return plant(at, law(t, at).first); },
+                              static_cast<double>(k - 1) * h, s, h);
+        const double now = V(static_cast<double>(k) * h, s);
+        if (!(now <= last * (1 + 1e-7) + 1e-20)) {
+            ADD_FAILURE() << "V rose at t = " << static_cast<double>(k) * h << ": " << last << " -> " << now;
+            return INFINITY;
+        }
+        last = now;
+        EXPECT_LE(std::abs(s[N] - truth), std::sqrt(2 * gamma * V0) * (1 + 1e-6));
+    }
+    return error(t_end, s);
+}
+
+TEST(BacksteppingAdaptive, ConvergesWithTheTrueParameterUnknown) {
+    {
+        namespace a2 = bs_adaptive2;
+        a2::Params<double> truth{};
+        truth.theta = 3;  // the law starts from the spec's 1
+        const a2::adaptive::Gains<double> c{};
+        // s = (x1, x2, theta_hat); law(t, s) = ({u, theta_hat'}, sum z^2/2)
+        const auto law = [&](double t, const ctrlgen::Vector<double, 3>& s) {
+            a2::adaptive::Reference<double> r;
+            r.y = sinusoid<3>(0.5, 2, t);
+            a2::adaptive::Memory<double> memory;
+            memory.theta_hat = s[2];
+            const a2::StateVector<double> x{{s[0], s[1]}};
+            const auto o = a2::adaptive::evaluate(a2::Params<double>{}, c, x, r, memory);
+            const auto rate = a2::adaptive::controller_rates(a2::Params<double>{}, c, x, r, o.u, {{s[2]}});
+            return std::pair{std::pair{o.u, rate[0]}, (o.z1 * o.z1 + o.z2 * o.z2) / 2};
+        };
+        const auto plant = [&](const ctrlgen::Vector<double, 3>& s, const std::pair<a2::InputVector<double>, double>& u) {
+            const auto dx = a2::rate(truth, a2::StateVector<double>{{s[0], s[1]}}, u.first, a2::DisturbanceVector<double>{});
+            return ctrlgen::Vector<double, 3>{{dx[0], dx[1], u.second}};
+        };
+        const double error = adaptive_closed_loop<2>({{0.8, 0, 1.0}}, 40.0, c.gamma_theta, truth.theta, law, plant,
+                                                     [](double t, const auto& s) { return std::abs(s[0] - 0.5 * std::sin(2 * t)); });
+        std::printf("adaptive2, theta = 3 estimated from 1: |y - y_d| after 40 s %.3g\n", error);
+        EXPECT_LT(error, 1e-4);
+    }
+    {
+        namespace c3 = bs_chain3;
+        c3::Params<double> truth{};
+        truth.a = 1.5;  // the law starts from the spec's 0.5
+        const c3::adaptive::Gains<double> c{};
+        const auto law = [&](double t, const ctrlgen::Vector<double, 4>& s) {
+            c3::adaptive::Reference<double> r;
+            r.y = sinusoid<4>(0.8, 1.5, t);
+            c3::adaptive::Memory<double> memory;
+            memory.a_hat = s[3];
+            const c3::StateVector<double> x{{s[0], s[1], s[2]}};
+            const auto o = c3::adaptive::evaluate(c3::Params<double>{}, c, x, r, memory);
+            const auto rate = c3::adaptive::controller_rates(c3::Params<double>{}, c, x, r, o.u, {{s[3]}});
+            return std::pair{std::pair{o.u, rate[0]}, (o.z1 * o.z1 + o.z2 * o.z2 + o.z3 * o.z3) / 2};
+        };
+        const auto plant = [&](const ctrlgen::Vector<double, 4>& s, const std::pair<c3::InputVector<double>, double>& u) {
+            const auto dx = c3::rate(truth, c3::StateVector<double>{{s[0], s[1], s[2]}}, u.first, c3::DisturbanceVector<double>{});
+            return ctrlgen::Vector<double, 4>{{dx[0], dx[1], dx[2], u.second}};
+        };
+        // States in the spec's order (xc, xa, xb), then a_hat; the output is xa.
+        const double final_error = adaptive_closed_loop<3>({{0.5, 1.0, -0.5, 0.5}}, 20.0, c.gamma_a, truth.a, law, plant,
+                                                           [](double t, const auto& s) { return std::abs(s[1] - 0.8 * std::sin(1.5 * t)); });
+        std::printf("chain3 adaptive, a = 1.5 estimated from 0.5: |y - y_d| after 20 s %.3g\n", final_error);
+        EXPECT_LT(final_error, 1e-4);
+    }
+}
+
+TEST(BacksteppingAdaptive, Refusals) {
+    auto with = [&](const std::string& extra) { return spec_with({"x2 + k*x1^2", "u"}, "x1", extra); };
+    EXPECT_TRUE(contains(refusal(with("unknown = [\"k\"]\n"), "unknown ="), "needs the adaptation gain `gamma`"));
+    EXPECT_TRUE(contains(refusal(with("unknown = [\"q\"]\ngamma = 1\n"), "unknown ="), "`q` is not a parameter of the spec"));
+    EXPECT_TRUE(contains(refusal(with("gamma = 1\n"), "gamma ="), "there are none"));
+    EXPECT_TRUE(contains(refusal(with("unknown = [\"k\"]\ngamma = 0\n"), "gamma ="), "key `gamma`: must be positive"));
+    // theta in g: the book's x2' = theta u.
+    EXPECT_TRUE(contains(refusal(spec_with({"x2", "k*u"}, "x1", "unknown = [\"k\"]\ngamma = 1\n"), "unknown ="),
+                         "`k` is in g2 = k (what multiplies u in dx2/dt): the adaptive design estimates parameters of the f_i only"));
+    EXPECT_TRUE(contains(refusal(spec_with({"x2 + k^2*x1", "u"}, "x1", "unknown = [\"k\"]\ngamma = 1\n"), "unknown ="),
+                         "`k` enters dx1/dt nonlinearly"));
+    EXPECT_TRUE(contains(refusal(spec_with({"x2", "u"}, "x1", "unknown = [\"k\"]\ngamma = 1\n"), "unknown ="),
+                         "`k` enters no rate of the chain"));
 }
 
 }  // namespace

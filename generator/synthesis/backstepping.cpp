@@ -191,15 +191,86 @@ std::vector<double> read_c(const ControllerKeys& keys, size_t n) {
     return values;
 }
 
-// The design in full expressions of the states and the reference (for
-// derivatives and the checks) beside the law's signals, which name them.
+// A parameter the law estimates (`unknown`): x_i' = f0_i + phi_i theta + g_i x_(i+1).
+struct Unknown {
+    const Parameter* parameter = nullptr;
+    ex theta;                // the model's symbol (the true value)
+    ex estimate, gamma;      // the law's state theta_hat and its adaptation gain
+    std::vector<ex> phi;     // per link, d f_i / d theta
+};
+
+// The design in full expressions of the states, estimates and reference
+// (for derivatives and the checks) beside the law's signals, which name them.
 struct Design {
     std::vector<ex> x;          // the chain's states, in chain order
-    std::vector<ex> x_rate;     // their rates f_i + g_i x_(i+1) (without the last)
+    std::vector<ex> f;          // f_i with each unknown at its estimate (certainty equivalence)
+    std::vector<ex> x_rate;     // f_i + g_i x_(i+1) so (without the last)
     std::vector<ex> y_d;        // y_d, y_d', ..., y_d^(n) (0 without tracking)
     std::vector<ex> c;          // the gains' symbols
-    std::vector<ex> z, alpha;   // in x and y_d
+    std::vector<Unknown> unknowns;
+    std::vector<ex> z, alpha;   // full expressions
+    // Per alpha_i (i < n), its partial by each estimate: full and the signal's symbol.
+    std::vector<std::vector<std::pair<ex, ex>>> dalpha_destimate;
+    std::vector<std::pair<ex, ex>> tau;  // tau_n per unknown, full and signal
+    ex u_signal;
 };
+
+// The `unknown` parameters and their gains `gamma`: each must enter the
+// f_i linearly and no g_i (parametric strict-feedback form,
+// x_i' = f0_i + phi_i theta + g_i x_(i+1)). Each becomes a state of the law,
+// its estimate <name>_hat, starting at the spec's value, and a gain
+// gamma_<name>.
+std::vector<Unknown> read_unknowns(const ControllerKeys& keys, const Model& model, const std::vector<Link>& links, Law& law) {
+    std::vector<Unknown> unknowns;
+    const Value* names = keys.get("unknown");
+    const Value* gamma = keys.get("gamma");
+    if (!names) {
+        if (gamma) keys.fail(*gamma, "gamma", "is the adaptation gain of the `unknown` parameters, and there are none");
+        return unknowns;
+    }
+    if (names->kind != Value::Kind::array || names->items.empty()) keys.fail(*names, "unknown", "must be an array of parameter names");
+    if (!gamma) keys.fail(*names, "unknown", "needs the adaptation gain `gamma` (a number > 0, or one per unknown parameter)");
+    if (gamma->kind == Value::Kind::array && gamma->items.size() != names->items.size())
+        keys.fail(*gamma, "gamma", fmt::format("{} gains for {} unknown parameters", gamma->items.size(), names->items.size()));
+    for (size_t j = 0; j < names->items.size(); ++j) {
+        const Value& item = names->items[j];
+        const std::string name = keys.string(item, "unknown");
+        const Parameter* parameter = nullptr;
+        for (const Parameter& p : model.parameters)
+            if (p.name == name) parameter = &p;
+        if (!parameter) keys.fail(item, "unknown", "`" + name + "` is not a parameter of the spec");
+        for (const Unknown& q : unknowns)
+            if (q.parameter == parameter) keys.fail(item, "unknown", "`" + name + "` is named twice");
+        Unknown q;
+        q.parameter = parameter;
+        q.theta = parameter->symbol;
+        const symbol& theta = parameter->symbol;
+        bool enters = false;
+        for (size_t i = 0; i < links.size(); ++i) {
+            const std::string rate = rate_name(model, links[i].state);
+            if (links[i].g.has(theta))
+                keys.fail(item, "unknown", fmt::format("`{}` is in g{} = {} (what multiplies {} in {}): the adaptive design "
+                                                       "estimates parameters of the f_i only (x_i' = f_i + phi_i theta + g_i x_(i+1))",
+                                                       name, i + 1, to_text(links[i].g),
+                                                       i + 1 == links.size() ? model.inputs[0].name : model.states[links[i + 1].state].name, rate));
+            const ex phi = simplify_nonsmooth(derivative(links[i].f, theta));
+            if (!vanishes(derivative(phi, theta)))
+                keys.fail(item, "unknown", "`" + name + "` enters " + rate + " nonlinearly (" + part_with(links[i].f, theta) +
+                                               "): the adaptive design needs it linear, f_i = f0_i + phi_i " + name);
+            enters = enters || !vanishes(phi);
+            q.phi.push_back(phi.has(theta) ? simplify(phi) : phi);
+        }
+        if (!enters) keys.fail(item, "unknown", "`" + name + "` enters no rate of the chain: there is nothing to estimate");
+        const double g = gamma->kind == Value::Kind::array ? keys.number(gamma->items[j], "gamma") : keys.number(*gamma, "gamma");
+        if (!(g > 0)) keys.fail(gamma->kind == Value::Kind::array ? gamma->items[j] : *gamma, "gamma", "must be positive");
+        q.gamma = add_parameter(law, "gamma_" + name, g, "adaptation gain of the estimate " + name + "_hat");
+        q.estimate = add_state(law, name + "_hat", parameter->value, "estimate of " + name + " (starts at the spec's value)");
+        law.states.back().integrates = true;
+        add_design_time(law, *parameter, parameter->value, "the estimate " + name + "_hat starts at it; the law reads the estimate");
+        unknowns.push_back(q);
+    }
+    return unknowns;
+}
 
 // The variables alpha_i reads (x_1..x_i and y_d..y_d^(i)) and their rates.
 std::pair<lst, matrix> reads_of_alpha(const Design& design, size_t i) {
@@ -217,69 +288,137 @@ ex signal(Law& law, const std::string& name, const ex& e, const std::string& doc
     return law.signals.back().symbol;
 }
 
-// The signals z_i, alpha_i (u = alpha_n) and, inlined into each alpha, the
-// partial derivatives of the one before; fills design.z and design.alpha.
+std::string name_of(const ex& symbol) { return ex_to<GiNaC::symbol>(symbol).get_name(); }
+
+// What step i (0-based, i > 0) of the design adds to alpha_i's numerator
+// from alpha_(i-1): d alpha_(i-1)/dt along the known part of the loop (x_k'
+// with the estimates, the reference's derivatives), and, with unknowns, the
+// regressors w_i = phi_i - sum_k d alpha_(i-1)/d x_k phi_k; full and as signals.
+struct StepTerms {
+    std::pair<ex, ex> known_rate{0, 0};
+    std::vector<std::pair<ex, ex>> w;
+};
+StepTerms terms_of_step(Law& law, Design& design, size_t i) {
+    StepTerms t;
+    for (const Unknown& q : design.unknowns) t.w.push_back({q.phi[i], q.phi[i]});
+    if (i == 0) {
+        t.known_rate = {design.y_d[1], design.y_d[1]};
+        return t;
+    }
+    const auto [vars, F] = reads_of_alpha(design, i);
+    const matrix partials = gradient(design.alpha[i - 1], vars);
+    for (unsigned k = 0; k < vars.nops(); ++k) {
+        const ex p = partials(0, k);
+        if (p.is_zero()) continue;
+        const std::string by = name_of(vars.op(k));
+        const ex named = signal(law, fmt::format("dalpha{}_d{}", i, by), p, fmt::format("d alpha{} / d {}", i, by), false);
+        t.known_rate.first += p * F(k, 0);
+        t.known_rate.second += named * F(k, 0);
+        if (k < i)  // by a state x_k: its regressors
+            for (size_t j = 0; j < design.unknowns.size(); ++j) {
+                t.w[j].first -= p * design.unknowns[j].phi[k];
+                t.w[j].second -= named * design.unknowns[j].phi[k];
+            }
+    }
+    std::vector<std::pair<ex, ex>> by_estimate;
+    for (const Unknown& q : design.unknowns) {
+        const ex p = simplify_nonsmooth(derivative(design.alpha[i - 1], ex_to<symbol>(q.estimate)));
+        const std::string by = name_of(q.estimate);
+        by_estimate.push_back({p, signal(law, fmt::format("dalpha{}_d{}", i, by), p, fmt::format("d alpha{} / d {}", i, by), false)});
+    }
+    design.dalpha_destimate.push_back(by_estimate);
+    return t;
+}
+
+// The tuning terms of alpha_i (i > 0; Krstic, Kanellakopoulos and Kokotovic,
+// Table 4.1): d alpha_(i-1)/d theta_hat Gamma tau_i + sum_(k=1..i-1) z_k
+// d alpha_(k-1)/d theta_hat Gamma w_i (0-based z_k, alpha_(k-1)), full and signal.
+std::pair<ex, ex> tuning_terms(const Design& design, const std::vector<std::pair<ex, ex>>& z, size_t i,
+                               const std::vector<std::pair<ex, ex>>& tau, const std::vector<std::pair<ex, ex>>& w) {
+    std::pair<ex, ex> sum{0, 0};
+    for (size_t j = 0; j < design.unknowns.size(); ++j) {
+        const ex gamma = design.unknowns[j].gamma;
+        const auto& d = design.dalpha_destimate[i - 1][j];
+        sum.first += d.first * gamma * tau[j].first;
+        sum.second += d.second * gamma * tau[j].second;
+        for (size_t k = 1; k < i; ++k) {
+            const auto& earlier = design.dalpha_destimate[k - 1][j];
+            sum.first += z[k].first * earlier.first * gamma * w[j].first;
+            sum.second += z[k].second * earlier.second * gamma * w[j].second;
+        }
+    }
+    return sum;
+}
+
+// The signals z_i, alpha_i (u = alpha_n), with unknowns the tuning functions
+// tau_i, and, inlined into each alpha, the partial derivatives of the one
+// before; fills design.z, design.alpha and design.tau.
 void derive(Law& law, const Model& model, const std::vector<Link>& links, Design& design) {
     const size_t n = links.size();
-    ex z_prev_signal;
+    std::vector<std::pair<ex, ex>> z;  // full, signal
+    std::vector<std::pair<ex, ex>> tau(design.unknowns.size(), {0, 0});
     for (size_t i = 0; i < n; ++i) {
         const std::string xi = model.states[links[i].state].name;
-        ex z_full, z_signal_expr, alpha_numerator_full, alpha_numerator_signal;
-        if (i == 0) {
-            z_full = design.x[0] - design.y_d[0];
-            z_signal_expr = z_full;
-        } else {
-            z_full = design.x[i] - design.alpha[i - 1];
-            z_signal_expr = design.x[i] - law.signals[law.signals.size() - 1].symbol;
-        }
+        const ex z_full = i == 0 ? design.x[0] - design.y_d[0] : design.x[i] - design.alpha[i - 1];
+        const ex z_expr = i == 0 ? z_full : design.x[i] - law.signals.back().symbol;  // the last signal is alpha_i
+        z.push_back({z_full, signal(law, fmt::format("z{}", i + 1), z_expr,
+                                    i == 0 ? "error " + xi + " - y_d" : fmt::format("error {} - alpha{}", xi, i))});
         design.z.push_back(z_full);
-        const ex z_signal = signal(law, fmt::format("z{}", i + 1), z_signal_expr,
-                                   i == 0 ? "error " + xi + " - y_d" : fmt::format("error {} - alpha{}", xi, i));
-        // d alpha_(i-1)/dt along the known part of the loop, as partials times rates.
-        ex known_rate_full = i == 0 ? design.y_d[1] : ex(0), known_rate_signal = known_rate_full;
+        const StepTerms t = terms_of_step(law, design, i);
+        for (size_t j = 0; j < design.unknowns.size(); ++j) {
+            const std::string name = fmt::format("tau{}_{}", i + 1, design.unknowns[j].parameter->name);
+            tau[j] = {tau[j].first + t.w[j].first * z_full,
+                      signal(law, name, tau[j].second + t.w[j].second * z.back().second,
+                             fmt::format("tuning function {}: tau{} + w{} z{}", i + 1, i, i + 1, i + 1))};
+        }
+        std::pair<ex, ex> numerator{-design.c[i] * z_full - design.f[i] + t.known_rate.first,
+                                    -design.c[i] * z.back().second - design.f[i] + t.known_rate.second};
         if (i > 0) {
-            const auto [vars, F] = reads_of_alpha(design, i);
-            const matrix partials = gradient(design.alpha[i - 1], vars);
-            for (unsigned k = 0; k < vars.nops(); ++k) {
-                const ex p = partials(0, k);
-                if (p.is_zero()) continue;
-                known_rate_full += p * F(k, 0);
-                const ex named = signal(law, fmt::format("dalpha{}_d{}", i, ex_to<symbol>(vars.op(k)).get_name()), p,
-                                        fmt::format("d alpha{} / d {}", i, ex_to<symbol>(vars.op(k)).get_name()), false);
-                known_rate_signal += named * F(k, 0);
+            numerator.first -= links[i - 1].g * z[i - 1].first;
+            numerator.second -= links[i - 1].g * z[i - 1].second;
+            if (!design.unknowns.empty()) {
+                const auto tuning = tuning_terms(design, z, i, tau, t.w);
+                numerator.first += tuning.first, numerator.second += tuning.second;
             }
         }
-        const ex coupling_full = i == 0 ? ex(0) : links[i - 1].g * design.z[i - 1];
-        const ex coupling_signal = i == 0 ? ex(0) : links[i - 1].g * z_prev_signal;
-        alpha_numerator_full = -design.c[i] * z_full - coupling_full - links[i].f + known_rate_full;
-        alpha_numerator_signal = -design.c[i] * z_signal - coupling_signal - links[i].f + known_rate_signal;
-        design.alpha.push_back(simplify_nonsmooth(alpha_numerator_full / links[i].g));
-        signal(law, fmt::format("alpha{}", i + 1), simplify_nonsmooth(alpha_numerator_signal / links[i].g),
-               i + 1 == n ? fmt::format("the control u = alpha{} (before the input range)", n)
-                          : fmt::format("virtual control for {} (z{} = {} - alpha{})", model.states[links[i + 1].state].name, i + 2,
-                                        model.states[links[i + 1].state].name, i + 1));
-        z_prev_signal = z_signal;
+        design.alpha.push_back(simplify_nonsmooth(numerator.first / links[i].g));
+        const ex alpha = signal(law, fmt::format("alpha{}", i + 1), simplify_nonsmooth(numerator.second / links[i].g),
+                                i + 1 == n ? fmt::format("the control u = alpha{} (before the input range)", n)
+                                           : fmt::format("virtual control for {} (z{} = {} - alpha{})",
+                                                         model.states[links[i + 1].state].name, i + 2,
+                                                         model.states[links[i + 1].state].name, i + 1));
+        if (i + 1 == n) design.u_signal = alpha;
     }
+    design.tau = tau;
 }
 
 // The checks before the law is returned: the signals compute the derived u,
-// and along the closed loop dV/dt + sum c_i z_i^2 vanishes identically
-// (states, parameters, gains and the reference all free).
+// and along the closed loop (the plant's true rates, u the law's, the
+// estimates' updates) dV/dt + sum c_i z_i^2 vanishes identically (states,
+// parameters, the true unknowns, estimates, gains and the reference all free).
 void check_design(const Law& law, const Model& model, const std::vector<Link>& links, const Design& design) {
     const size_t n = links.size();
-    ex u = law.signals.back().symbol;
-    for (auto s = law.signals.rbegin(); s != law.signals.rend(); ++s) u = u.subs(s->symbol == s->expr);
-    if (!vanishes(u - design.alpha[n - 1])) throw std::logic_error("backstepping: the signals do not compute the derived u");
+    auto full = [&](ex e) {
+        for (auto s = law.signals.rbegin(); s != law.signals.rend(); ++s) e = e.subs(s->symbol == s->expr);
+        return e;
+    };
+    if (!vanishes(full(design.u_signal) - design.alpha[n - 1])) throw std::logic_error("backstepping: the signals do not compute the derived u");
     ex V = 0, bound = 0;
     for (size_t i = 0; i < n; ++i) V += pow(design.z[i], 2) / 2, bound += design.c[i] * pow(design.z[i], 2);
-    // The closed loop: the plant's rates in the chain's states, u the law's.
+    for (const Unknown& q : design.unknowns) V += pow(q.theta - q.estimate, 2) / (2 * q.gamma);
     const symbol& u_symbol = model.inputs[0].symbol;
     ex rate_of_V = 0;
     for (size_t k = 0; k < n; ++k) {
-        const ex rate = k + 1 < n ? design.x_rate[k] : links[k].f + links[k].g * u_symbol;
+        const ex rate = links[k].f + links[k].g * (k + 1 < n ? design.x[k + 1] : ex(u_symbol));
         rate_of_V += derivative(V, ex_to<symbol>(design.x[k])) * rate.subs(u_symbol == design.alpha[n - 1]);
     }
     for (size_t j = 0; j < n && is_a<symbol>(design.y_d[j]); ++j) rate_of_V += derivative(V, ex_to<symbol>(design.y_d[j])) * design.y_d[j + 1];
+    for (size_t j = 0; j < design.unknowns.size(); ++j) {
+        const Unknown& q = design.unknowns[j];
+        if (!vanishes(full(design.tau[j].second) - design.tau[j].first))
+            throw std::logic_error("backstepping: the signals do not compute the derived tuning function");
+        rate_of_V += derivative(V, ex_to<symbol>(q.estimate)) * q.gamma * design.tau[j].first;
+    }
     if (!vanishes(rate_of_V + bound))
         throw std::logic_error("backstepping: dV/dt + sum c_i z_i^2 does not vanish along the closed loop");
 }
@@ -317,20 +456,38 @@ void report(Law& law, const Model& model, const std::vector<Link>& links, const 
                     {}};
     for (const Signal& s : law.signals) laws.equations.push_back({latex_name(s.name), s.expr});
     law.report.push_back(laws);
+    if (!design.unknowns.empty()) {
+        ReportItem adaptive{"Unknown parameters, estimated (tuning functions, Krstic, Kanellakopoulos and Kokotovic 1995, "
+                            "Table 4.1): f_i = f0_i + phi_i theta is used with theta_hat for theta; w_i = phi_i - sum_k "
+                            "d alpha_(i-1)/d x_k phi_k, tau_i = tau_(i-1) + w_i z_i, alpha_i gains d alpha_(i-1)/d theta_hat Gamma tau_i "
+                            "+ sum_(k=2..i-1) z_k d alpha_(k-1)/d theta_hat Gamma w_i, and the estimates follow theta_hat' = Gamma tau_n. "
+                            "V = sum z_i^2/2 + sum (theta - theta_hat)^2/(2 gamma): dV/dt = -sum c_i z_i^2 for every value of theta, "
+                            "so z -> 0 and the estimates stay bounded (they need not converge to theta). The estimates hold while u "
+                            "is at a limit.",
+                            {}};
+        for (size_t j = 0; j < design.unknowns.size(); ++j)
+            adaptive.equations.push_back({"\\dot{\\hat{" + design.unknowns[j].parameter->name + "}}", law.states[j].derivative});
+        law.report.push_back(adaptive);
+    }
     ex bound = 0;
     for (size_t i = 0; i < n; ++i) bound -= design.c[i] * pow(realsymbol(fmt::format("z{}", i + 1)), 2);
-    law.report.push_back({"Lyapunov function V = sum z_i^2/2. Along the closed loop z_1' = -c_1 z_1 + g_1 z_2, "
-                          "z_i' = -g_(i-1) z_(i-1) - c_i z_i + g_i z_(i+1), z_n' = -g_(n-1) z_(n-1) - c_n z_n, so the cross terms "
-                          "cancel and dV/dt equals the bound below: the generator checked dV/dt + sum c_i z_i^2 = 0 identically "
-                          "(the zero test of docs/zero-test.md) before emitting, so V(t) <= V(0) exp(-2 min c_i t) wherever u is not at a limit.",
-                          {{"\\dot V", bound}}});
+    const std::string lyapunov =
+        design.unknowns.empty()
+            ? "Lyapunov function V = sum z_i^2/2. Along the closed loop z_1' = -c_1 z_1 + g_1 z_2, z_i' = -g_(i-1) z_(i-1) - "
+              "c_i z_i + g_i z_(i+1), z_n' = -g_(n-1) z_(n-1) - c_n z_n, so the cross terms cancel and dV/dt equals the bound "
+              "below: the generator checked dV/dt + sum c_i z_i^2 = 0 identically (the zero test of docs/zero-test.md) before "
+              "emitting, so V(t) <= V(0) exp(-2 min c_i t) wherever u is not at a limit."
+            : "Lyapunov function V = sum z_i^2/2 + sum (theta - theta_hat)^2/(2 gamma): the generator checked dV/dt + sum c_i "
+              "z_i^2 = 0 identically along the closed loop with the updates above, for every value of the unknowns (the zero "
+              "test of docs/zero-test.md), before emitting; V does not increase wherever u is not at a limit.";
+    law.report.push_back({lyapunov, {{"\\dot V", bound}}});
 }
 
 }  // namespace
 
 Law backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     (void)analyses;  // the chain is read from the rates themselves
-    const ControllerKeys keys(model, request, {"outputs", "c", "tracking"});
+    const ControllerKeys keys(model, request, {"outputs", "c", "tracking", "unknown", "gamma"});
     const std::vector<Link> links = strict_feedback_chain(keys, model);
     check_gains_of_the_chain(keys, model, links);
     const size_t n = links.size();
@@ -339,17 +496,24 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
     Law law;
     law.name = request.name;
     law.method = request.method;
-    law.doc = "integrator backstepping on a strict-feedback chain, V = sum z_i^2/2, dV/dt = -sum c_i z_i^2";
     for (const State& s : model.states) law.measurements.push_back(s);
     law.outputs.push_back(model.inputs[0].name);
     law.output_symbols.push_back(model.inputs[0].symbol);
 
     Design design;
-    for (size_t i = 0; i < n; ++i) {
+    for (size_t i = 0; i < n; ++i)
         design.c.push_back(add_parameter(law, fmt::format("c{}", i + 1), c[i], fmt::format("gain of the error z{}", i + 1)));
+    design.unknowns = read_unknowns(keys, model, links, law);
+    lst at_estimates;
+    for (const Unknown& q : design.unknowns) at_estimates.append(q.theta == q.estimate);
+    for (size_t i = 0; i < n; ++i) {
         design.x.push_back(model.states[links[i].state].symbol);
-        if (i + 1 < n) design.x_rate.push_back(links[i].f + links[i].g * model.states[links[i + 1].state].symbol);
+        design.f.push_back(at_estimates.nops() ? links[i].f.subs(at_estimates) : links[i].f);
+        if (i + 1 < n) design.x_rate.push_back(design.f[i] + links[i].g * model.states[links[i + 1].state].symbol);
     }
+    law.doc = design.unknowns.empty()
+                  ? "integrator backstepping on a strict-feedback chain, V = sum z_i^2/2, dV/dt = -sum c_i z_i^2"
+                  : "adaptive backstepping with tuning functions on a strict-feedback chain, dV/dt = -sum c_i z_i^2";
     if (keys.flag("tracking")) {
         const std::vector<size_t> outputs = keys.outputs();
         const Reference& r = add_reference(law, model, model.outputs[outputs[0]].name, static_cast<int>(n));
@@ -363,13 +527,16 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
         design.y_d.assign(n + 1, ex(0));
     }
     derive(law, model, links, design);
+    for (size_t j = 0; j < design.unknowns.size(); ++j)
+        law.states[j].derivative = design.unknowns[j].gamma * design.tau[j].second;
     check_design(law, model, links, design);
 
     ex V = 0, rate = 0;
     for (size_t i = 0; i < n; ++i) V += pow(design.z[i], 2) / 2, rate -= design.c[i] * pow(design.z[i], 2);
+    for (const Unknown& q : design.unknowns) V += pow(q.theta - q.estimate, 2) / (2 * q.gamma);
     law.lyapunov.push_back(V);
     law.lyapunov_rate.push_back(rate);
-    law.modes.push_back({"regular", {}, {law.signals.back().symbol}, fmt::format("u = alpha{}", n)});
+    law.modes.push_back({"regular", {}, {design.u_signal}, fmt::format("u = alpha{}", n)});
     report(law, model, links, design);
     return law;
 }

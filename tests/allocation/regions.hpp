@@ -151,4 +151,12 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
     return x;
 }
 
+template <typename Scalar>
+flexible_joint::StateVector<Scalar> flexible_joint_region(Sequence& s) noexcept {
+    // Link and motor angles within 1 rad, their rates up to 3 rad/s.
+    flexible_joint::StateVector<Scalar> x{};
+    for (int i = 0; i < 4; ++i) x[i] = i % 2 == 0 ? s.uniform<Scalar>(-1, 1) : s.uniform<Scalar>(-3, 3);
+    return x;
+}
+
 }  // namespace ctrlgen::test

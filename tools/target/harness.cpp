@@ -133,6 +133,8 @@ spec::StateVector<Scalar> region(Sequence& s) {
         x = {{static_cast<Scalar>(gap), u(velocity * 10), band ? u(0.01) : static_cast<Scalar>(s.uniform(0, 2 * holding))}};
     } else if constexpr (requires { p.l1; }) {  // planar_arm3
         for (int i = 0; i < 3; ++i) x[i] = u(3.1), x[i + 3] = u(3);
+    } else if constexpr (requires { p.MgL; }) {  // flexible_joint, as regions.hpp: angles within 1 rad, rates 3 rad/s
+        x = {{u(1), u(3), u(1), u(3)}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
         x = {{u(gap * p.X0), u(velocity)}};
     } else if constexpr (spec::kStates == 4) {  // amb_voltage1
