@@ -73,6 +73,11 @@ ctrlgen_add_controller(bs_adaptive2_controllers ${CMAKE_CURRENT_SOURCE_DIR}/back
 ctrlgen_add_controller(flexible_joint_controllers ${PROJECT_SOURCE_DIR}/specs/flexible_joint.toml)
 ctrlgen_test(test_backstepping test_backstepping.cpp LIBS bs_book2_controllers bs_chain3_controllers bs_adaptive2_controllers
              flexible_joint_controllers)
+add_test(NAME backstepping_warnings
+  COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror -O2
+          -I${PROJECT_SOURCE_DIR}/runtime -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_book2_controllers
+          -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_chain3_controllers -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_adaptive2_controllers
+          -c ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/strict_warnings.cpp -o ${CMAKE_CURRENT_BINARY_DIR}/backstepping_warnings.o)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

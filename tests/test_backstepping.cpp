@@ -696,7 +696,8 @@ TEST(BacksteppingAdaptive, ConvergesWithTheTrueParameterUnknown) {
         namespace a2 = bs_adaptive2;
         a2::Params<double> truth{};
         truth.theta = 3;  // the law starts from the spec's 1
-        const a2::adaptive::Gains<double> c{};
+        a2::adaptive::Gains<double> c{};
+        c.u_low = -1e9, c.u_high = 1e9;  // the spec's +-50 out of the way: continuous time, no clamp
         // s = (x1, x2, theta_hat); law(t, s) = ({u, theta_hat'}, sum z^2/2)
         const auto law = [&](double t, const ctrlgen::Vector<double, 3>& s) {
             a2::adaptive::Reference<double> r;
@@ -742,6 +743,63 @@ TEST(BacksteppingAdaptive, ConvergesWithTheTrueParameterUnknown) {
         std::printf("chain3 adaptive, a = 1.5 estimated from 0.5: |y - y_d| after 20 s %.3g\n", final_error);
         EXPECT_LT(final_error, 1e-4);
     }
+}
+
+// step() with the spec's +-50: the estimate advances by Heun's step of its
+// rate where u is free and holds where u is clamped; sampled at 1 kHz from
+// rest, theta = 3 in the plant, the loop meets the limit and still tracks.
+TEST(BacksteppingAdaptive, StepHoldsTheEstimateWhileClamped) {
+    namespace a2 = bs_adaptive2;
+    const a2::Params<double> p{};
+    const a2::adaptive::Gains<double> c{};
+    a2::adaptive::Reference<double> r;
+    r.y = sinusoid<3>(0.5, 2, 0.3);
+    const double dt = 1e-3;
+    {
+        a2::adaptive::Memory<double> memory;
+        const a2::StateVector<double> x{{0.2, 0.1}};
+        const auto o = a2::adaptive::evaluate(p, c, x, r, memory);
+        ASSERT_EQ(o.mode, a2::adaptive::Mode::regular);
+        const double rate = a2::adaptive::controller_rates(p, c, x, r, o.u, {{memory.theta_hat}})[0];
+        ASSERT_NE(rate, 0.0);
+        const double before = memory.theta_hat;
+        a2::adaptive::step(p, c, x, r, memory, dt);
+        const double second = a2::adaptive::controller_rates(p, c, x, r, o.u, {{before + dt * rate}})[0];
+        EXPECT_TRUE(close(memory.theta_hat - before, dt * (rate + second) / 2, 1e-12)) << "Heun's step of the rate";
+    }
+    {
+        a2::adaptive::Memory<double> memory;
+        const a2::StateVector<double> x{{2.0, -3.0}};
+        const auto o = a2::adaptive::evaluate(p, c, x, r, memory);
+        ASSERT_EQ(o.mode, a2::adaptive::Mode::regular_saturated);
+        EXPECT_GT(std::abs(o.alpha2), 50.0);
+        a2::adaptive::step(p, c, x, r, memory, dt);
+        EXPECT_EQ(memory.theta_hat, 1.0);
+    }
+    a2::Params<double> truth{};
+    truth.theta = 3;
+    a2::adaptive::Memory<double> memory;
+    int saturated = 0;
+    double worst_late = 0;
+    ctrlgen::simulate(
+        a2::StateVector<double>{{1.2, 0}}, 40.0, dt,
+        [&](double t, const a2::StateVector<double>& x) {
+            a2::adaptive::Reference<double> ref;
+            ref.y = sinusoid<3>(0.5, 2, t);
+            const auto out = a2::adaptive::step(p, c, x, ref, memory, dt);
+            saturated += out.mode == a2::adaptive::Mode::regular_saturated;
+            return out.u;
+        },
+        [&](double, const a2::StateVector<double>& x, const a2::InputVector<double>& u) {
+            return a2::rate(truth, x, u, a2::DisturbanceVector<double>{});
+        },
+        [&](double t, const a2::StateVector<double>& x, const a2::InputVector<double>&) {
+            if (t > 35) worst_late = std::max(worst_late, std::abs(x[0] - 0.5 * std::sin(2 * t)));
+        });
+    std::printf("adaptive2 sampled at 1 kHz within +-50: %d periods clamped, |y - y_d| after 35 s at most %.3g, theta_hat %.4g\n",
+                saturated, worst_late, memory.theta_hat);
+    EXPECT_GT(saturated, 0);
+    EXPECT_LT(worst_late, 1e-3);
 }
 
 TEST(BacksteppingAdaptive, Refusals) {
