@@ -30,6 +30,7 @@
 #include "flexible_joint/model.hpp"
 #include "flexible_joint/track.hpp"
 #include "ctrlgen/simulate.hpp"
+#include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 
@@ -38,6 +39,7 @@
 #include <functional>
 #include <map>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 
 using namespace GiNaC;
@@ -815,6 +817,32 @@ TEST(BacksteppingAdaptive, Refusals) {
                          "`k` enters dx1/dt nonlinearly"));
     EXPECT_TRUE(contains(refusal(spec_with({"x2", "u"}, "x1", "unknown = [\"k\"]\ngamma = 1\n"), "unknown ="),
                          "`k` enters no rate of the chain"));
+}
+
+// --- The same bytes from every process ---------------------------------------------
+
+// The test laws (the adaptive ones too), generated in 12 processes with
+// address randomisation on: one byte form each (specs/flexible_joint.toml is
+// in Determinism.SeveralProcessesWriteTheSameBytes).
+TEST(Backstepping, SameBytesInEveryProcess) {
+    ASSERT_TRUE(ctrlgen::test::address_randomisation_on());
+    const ctrlgen::test::ScratchDir dir;
+    for (const char* name : {"book2", "chain3", "adaptive2"}) {
+        const std::string spec = std::string(CTRLGEN_SOURCE_DIR) + "/tests/backstepping/" + name + ".toml";
+        std::map<std::string, std::string> first;
+        for (int run = 0; run < 12; ++run) {
+            const std::string out = dir.file(std::string(name) + "_" + std::to_string(run));
+            const ctrlgen::test::RunResult r = ctrlgen::test::run_ctrlgen({"generate", spec, "-o", out});
+            ASSERT_EQ(r.exit_code, 0) << r.err;
+            std::map<std::string, std::string> files;
+            for (const auto& entry : std::filesystem::recursive_directory_iterator(out))
+                if (entry.is_regular_file())
+                    files[std::filesystem::relative(entry.path(), out).string()] = ctrlgen::test::file_bytes(entry.path().string());
+            if (run == 0) first = files;
+            EXPECT_EQ(files, first) << name << ": run " << run << " wrote other bytes";
+        }
+        EXPECT_GE(first.size(), 3u);
+    }
 }
 
 }  // namespace
