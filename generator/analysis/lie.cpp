@@ -9,9 +9,6 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-namespace {
-
-// The number of distinct nodes of e, counted up to `limit`.
 size_t distinct_nodes(const ex& e, size_t limit) {
     std::unordered_set<const basic*> seen;
     std::vector<ex> pending{e};
@@ -23,6 +20,8 @@ size_t distinct_nodes(const ex& e, size_t limit) {
     }
     return seen.size();
 }
+
+namespace {
 
 ex within_bound(ex e, const char* what) {
     if (distinct_nodes(e, kMaxDerivedNodes) > kMaxDerivedNodes)

@@ -22,6 +22,9 @@ public:
     using std::runtime_error::runtime_error;
 };
 constexpr size_t kMaxDerivedNodes = 200000;
+// The number of distinct nodes of e (shared subexpressions once), counted up
+// to `limit` (a count above it means "more than limit").
+size_t distinct_nodes(const GiNaC::ex& e, size_t limit);
 
 // d F / d x: rows of F, columns of x.
 GiNaC::matrix jacobian(const GiNaC::matrix& F, const GiNaC::lst& x);

@@ -20,6 +20,11 @@
 // is x_1, each next state the one the last rate reaches), the alphas and
 // their partials, V; and dV/dt + sum c_i z_i^2 = 0 is checked by the zero
 // test (symbolic/zero_test.hpp) on the closed loop before the law is returned.
+//
+// Parameters marked `unknown` (entering the f_i linearly) are estimated with
+// the tuning functions of the same book (section 4.2, Table 4.1), here with
+// state-dependent g_i: V gains sum (theta - theta_hat)^2/(2 gamma) and the
+// same identity is checked for every value of theta.
 #include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
@@ -306,13 +311,16 @@ StepTerms terms_of_step(Law& law, Design& design, size_t i) {
         return t;
     }
     const auto [vars, F] = reads_of_alpha(design, i);
+    // As a Lie derivative: past kMaxDerivedNodes it throws ExpressionTooLarge
+    // (the "explosion of complexity" of backstepping on long chains), which
+    // the pipeline reports as the spec's error instead of deriving for hours.
+    t.known_rate.first = lie_derivative(design.alpha[i - 1], F, vars);
     const matrix partials = gradient(design.alpha[i - 1], vars);
     for (unsigned k = 0; k < vars.nops(); ++k) {
         const ex p = partials(0, k);
         if (p.is_zero()) continue;
         const std::string by = name_of(vars.op(k));
         const ex named = signal(law, fmt::format("dalpha{}_d{}", i, by), p, fmt::format("d alpha{} / d {}", i, by), false);
-        t.known_rate.first += p * F(k, 0);
         t.known_rate.second += named * F(k, 0);
         if (k < i)  // by a state x_k: its regressors
             for (size_t j = 0; j < design.unknowns.size(); ++j) {
@@ -350,10 +358,18 @@ std::pair<ex, ex> tuning_terms(const Design& design, const std::vector<std::pair
     return sum;
 }
 
+// The largest alpha_i (distinct nodes of its full expression) the method
+// derives a law from. A 5-state chain whose f_i and g_i are all transcendental
+// reaches about 3,000 at alpha5 (20 s to generate); with a sixth state about
+// 30,000 (9 minutes, 3 GB). The count follows how GiNaC shares
+// subexpressions, so a spec near the bound may be refused in one run and not
+// in another; the bound is set far from the laws this method is meant for.
+constexpr size_t kMaxAlphaNodes = 8000;
+
 // The signals z_i, alpha_i (u = alpha_n), with unknowns the tuning functions
 // tau_i, and, inlined into each alpha, the partial derivatives of the one
 // before; fills design.z, design.alpha and design.tau.
-void derive(Law& law, const Model& model, const std::vector<Link>& links, Design& design) {
+void derive(const ControllerKeys& keys, Law& law, const Model& model, const std::vector<Link>& links, Design& design) {
     const size_t n = links.size();
     std::vector<std::pair<ex, ex>> z;  // full, signal
     std::vector<std::pair<ex, ex>> tau(design.unknowns.size(), {0, 0});
@@ -382,6 +398,13 @@ void derive(Law& law, const Model& model, const std::vector<Link>& links, Design
             }
         }
         design.alpha.push_back(simplify_nonsmooth(numerator.first / links[i].g));
+        if (distinct_nodes(design.alpha.back(), kMaxAlphaNodes) > kMaxAlphaNodes)
+            keys.fail(fmt::format("alpha{} has more than {} distinct terms: each step of backstepping differentiates the "
+                                  "last virtual control, so its expressions grow with every state of the chain (the "
+                                  "\"explosion of complexity\"), and past this size the generated law would take the "
+                                  "generator minutes and the target thousands of operations: shorten the chain, or "
+                                  "make its f_i and g_i simpler (constant g_i, polynomial f_i)",
+                                  i + 1, kMaxAlphaNodes));
         const ex alpha = signal(law, fmt::format("alpha{}", i + 1), simplify_nonsmooth(numerator.second / links[i].g),
                                 i + 1 == n ? fmt::format("the control u = alpha{} (before the input range)", n)
                                            : fmt::format("virtual control for {} (z{} = {} - alpha{})",
@@ -526,7 +549,7 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
     } else {
         design.y_d.assign(n + 1, ex(0));
     }
-    derive(law, model, links, design);
+    derive(keys, law, model, links, design);
     for (size_t j = 0; j < design.unknowns.size(); ++j)
         law.states[j].derivative = design.unknowns[j].gamma * design.tau[j].second;
     check_design(law, model, links, design);
