@@ -446,7 +446,8 @@ void check_design(const Law& law, const Model& model, const std::vector<Link>& l
         throw std::logic_error("backstepping: dV/dt + sum c_i z_i^2 does not vanish along the closed loop");
 }
 
-// z1 -> z_{1}, alpha2 -> \\alpha_{2}, dalpha1_dx1 -> \\partial \\alpha_{1} / \\partial x1 (as text).
+// The report's name of a signal: z1 -> z_{1}, alpha2 -> \alpha_{2}, tau2_theta ->
+// \tau_{2,theta}, dalpha1_dx1 -> \partial \alpha_{1} / \partial x1.
 std::string latex_name(const std::string& name) {
     if (name.rfind("dalpha", 0) == 0) {
         const size_t bar = name.find("_d");
@@ -455,6 +456,12 @@ std::string latex_name(const std::string& name) {
         return "\\frac{\\partial \\alpha_{" + name.substr(6, bar - 6) + "}}{\\partial \\mathrm{" + by + "}}";
     }
     if (name.rfind("alpha", 0) == 0) return "\\alpha_{" + name.substr(5) + "}";
+    if (name.rfind("tau", 0) == 0) {  // tau<i>_<parameter>
+        const size_t bar = name.find('_');
+        std::string of;
+        for (char ch : name.substr(bar + 1)) of += ch == '_' ? std::string("\\_") : std::string(1, ch);
+        return "\\tau_{" + name.substr(3, bar - 3) + ",\\mathrm{" + of + "}}";
+    }
     return "z_{" + name.substr(1) + "}";
 }
 
@@ -541,7 +548,7 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
         const std::vector<size_t> outputs = keys.outputs();
         const Reference& r = add_reference(law, model, model.outputs[outputs[0]].name, static_cast<int>(n));
         for (const auto& d : r.derivatives) design.y_d.push_back(d);
-        law.report.push_back({fmt::format("The law tracks y_d: the caller passes y_d and its derivatives up to the {}th "
+        law.report.push_back({fmt::format("The law tracks y_d: the caller passes y_d and its derivatives up to order {} "
                                           "(Reference<Scalar>), which alpha_i and its time derivatives read; all zero is "
                                           "regulation to y = 0.",
                                           n),
