@@ -159,4 +159,17 @@ flexible_joint::StateVector<Scalar> flexible_joint_region(Sequence& s) noexcept 
     return x;
 }
 
+// The |u| below which test_float compares absolutely: 1e-4 of this, not of |u|.
+// 0 (relative everywhere) for every law but those below.
+template <typename Params>
+constexpr double u_floor = 0;
+// The backstepping law of the flexible joint sums terms of up to J (k/I)^2 |x|,
+// some 500 N m in this region, to a u within +-10 N m: float's rounding of
+// them reaches 2.5e-5 N m (2.5e-6 of the range), which is more than 1e-4 of u
+// wherever |u| is below 0.25 N m and the terms cancel (1.3e-3 of u at
+// u = 4.6e-3 N m). Compared to 1e-4 of 1 N m there (a tenth of the range):
+// 1e-4 N m.
+template <>
+constexpr double u_floor<flexible_joint::Params<double>> = 1;
+
 }  // namespace ctrlgen::test

@@ -1,6 +1,7 @@
 // Every generated law is safe in float: instantiated with float it agrees with
 // its double instantiation at 10^4 states of each spec's operating region
-// (regions.hpp), to 1e-4 of the largest |u_j| at that state, with every input
+// (regions.hpp), to 1e-4 of the largest |u_j| at that state (or of the spec's
+// u_floor where that is larger, regions.hpp), with every input
 // finite. Both see the same state (the double law gets the float-rounded
 // state), so the difference is the law's own rounding. States where the two
 // pick different modes (a guard such as |x3| <= epsilon decided differently
@@ -58,7 +59,7 @@ auto to_double(const Vec& v) {
                 ++other_mode;                                                                           \
                 continue;                                                                               \
             }                                                                                           \
-            double scale = 0;                                                                           \
+            double scale = u_floor<spec::Params<double>>;                                               \
             for (int j = 0; j < decltype(ud.u)::size(); ++j) scale = std::max(scale, std::abs(ud.u[j]));  \
             for (int j = 0; j < decltype(ud.u)::size(); ++j)                                            \
                 if (scale > 0) worst = std::max(worst, std::abs(static_cast<double>(uf.u[j]) - ud.u[j]) / scale); \
