@@ -539,6 +539,16 @@ TEST(Backstepping, RefusesPlantsThatAreNotStrictFeedback) {
                          "dx2/dt depends neither on the input u nor on a state beyond the chain x1 -> x2 (x3 not reached"));
     // The output is not a state.
     EXPECT_TRUE(contains(refusal(spec_with({"x2", "u"}, "x1 + x2")), "output `y` = x1 + x2 is not a state"));
+    // Two outputs and no `outputs`; then `outputs` choosing the one that is a chain's start.
+    std::string two = spec_with({"x2", "u"});
+    two.replace(two.find("[[controller]]"), 0, "[[output]]\nname = \"v\"\nexpr = \"x2\"\n\n");
+    EXPECT_TRUE(contains(refusal(two), "this method controls one output, the first state of a strict-feedback chain; the spec has 2: "
+                                       "name one with `outputs` (outputs that are states: `y`, `v`)"));
+    EXPECT_NO_THROW(compile_model(parse_spec(two + "outputs = [\"y\"]\n", "good.toml")));
+    // Two inputs.
+    std::string inputs = spec_with({"x2 + w", "u"});
+    inputs.replace(inputs.find("[[output]]"), 0, "[[input]]\nname = \"w\"\n\n");
+    EXPECT_TRUE(contains(refusal(inputs), "this method needs one input (a strict-feedback chain ends in u); the model has 2"));
 }
 
 TEST(Backstepping, RefusesAVanishingG) {
