@@ -209,7 +209,7 @@ struct Unknown {
 struct Design {
     std::vector<ex> x;          // the chain's states, in chain order
     std::vector<ex> f;          // f_i with each unknown at its estimate (certainty equivalence)
-    std::vector<ex> x_rate;     // f_i + g_i x_(i+1) so (without the last)
+    std::vector<ex> x_rate;     // f_i + g_i x_(i+1) with those f_i (without the last)
     std::vector<ex> y_d;        // y_d, y_d', ..., y_d^(n) (0 without tracking)
     std::vector<ex> c;          // the gains' symbols
     std::vector<Unknown> unknowns;
@@ -360,7 +360,7 @@ std::pair<ex, ex> tuning_terms(const Design& design, const std::vector<std::pair
 
 // The largest alpha_i (distinct nodes of its full expression) the method
 // derives a law from. A 5-state chain whose f_i and g_i are all transcendental
-// reaches about 3,000 at alpha5 (20 s to generate); with a sixth state about
+// reaches about 3,000 at alpha5 (12 s to generate); with a sixth state about
 // 30,000 (9 minutes, 3 GB). The count follows how GiNaC shares
 // subexpressions, so a spec near the bound may be refused in one run and not
 // in another; the bound is set far from the laws this method is meant for.
