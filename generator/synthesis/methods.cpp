@@ -26,6 +26,7 @@ const std::map<std::string, Method>& registry() {
         {"pid", &pid},
         {"biased_pid", &biased_pid},
         {"output_feedback_backstepping", &output_feedback_backstepping},
+        {"backstepping", &backstepping},
     };
     return methods;
 }

@@ -18,6 +18,7 @@ Law adaptive_output_backstepping(const Model& model, const ControllerRequest& re
 Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law biased_pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
 
 std::vector<std::string> method_names();
 // The Law for one [[controller]]; an unknown method is a SpecError at `method`.

@@ -139,6 +139,8 @@ spec::StateVector<Scalar> region(Sequence& s) {
         x = {{static_cast<Scalar>(s.uniform(280, 520))}};
     } else if constexpr (requires { p.A; } && spec::kStates == 1) {  // tank_level: levels of 5 cm to 5 m
         x = {{static_cast<Scalar>(s.uniform(0.05, 5))}};
+    } else if constexpr (requires { p.MgL; }) {  // flexible_joint, as regions.hpp: angles within 1 rad, rates 3 rad/s
+        x = {{u(1), u(3), u(1), u(3)}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
         x = {{u(gap * p.X0), u(velocity)}};
     } else if constexpr (spec::kStates == 4) {  // amb_voltage1
