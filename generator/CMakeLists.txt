@@ -40,6 +40,11 @@ add_library(ctrlgen_core STATIC
   synthesis/pid.cpp
   synthesis/output_feedback_backstepping.cpp
   synthesis/linear_controller.cpp
+  synthesis/riccati.cpp
+  synthesis/placement.cpp
+  synthesis/linear_design.cpp
+  synthesis/lqr.cpp
+  synthesis/pole_placement.cpp
   emit/expression_graph.cpp
   emit/layout.cpp
   emit/printed_form.cpp

@@ -336,6 +336,12 @@ json controllers_view(const Compiled& c) {
             one["held_outputs"] = json::array();
             for (const HeldOutputs& held : law.held_outputs)
                 one["held_outputs"].push_back({{"what", held.what}, {"zero_dynamics", zero_dynamics_view(c.model, held.zero_dynamics)}});
+            if (law.closed_loop) {  // a linear design's closed loop at its equilibrium
+                json values = json::array();
+                for (const auto& z : law.closed_loop->eigenvalues) values.push_back(json::array({z.real(), z.imag()}));
+                one["closed_loop"] = {{"at", law.closed_loop->at}, {"discrete", law.closed_loop->discrete},
+                                      {"period", law.closed_loop->period}, {"eigenvalues", values}};
+            }
         }
         out.push_back(one);
     }
@@ -352,6 +358,15 @@ std::string controllers_text(const json& controllers) {
         }
         s += "generated\n";
         for (const json& held : one["held_outputs"]) s += "  " + string_of(held["what"]) + ": " + string_of(held["zero_dynamics"]["text"]) + "\n";
+        if (one.contains("closed_loop")) {
+            const json& loop = one["closed_loop"];
+            std::string values;
+            for (const json& z : loop["eigenvalues"])
+                values += (values.empty() ? "" : ", ") + values_text(z[0]) +
+                          (z[1].get<double>() == 0 ? "" : (z[1].get<double>() > 0 ? "+" : "-") + values_text(json(std::abs(z[1].get<double>()))) + "i");
+            s += "  closed-loop eigenvalues at " + string_of(loop["at"]) + " (" +
+                 (loop["discrete"].get<bool>() ? "z, period " + values_text(loop["period"]) : std::string("s")) + "): " + values + "\n";
+        }
         for (const json& p : one["design_time"])
             s += "  design-time constant " + string_of(p["name"]) + " = " + values_text(p["value"]) + ": " + string_of(p["why"]) + "\n";
         if (!one["not_read"].empty()) s += "  not read by this law: " + joined(one["not_read"], ", ") + "\n";

@@ -11,6 +11,7 @@
 
 #include <ginac/ginac.h>
 
+#include <complex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -118,6 +119,15 @@ struct HeldOutputs {
     double band_epsilon = 0;
 };
 
+// The closed loop linearised at the equilibrium a linear design holds (lqr,
+// pole_placement): analyze and derivation.md list its eigenvalues.
+struct LinearisedClosedLoop {
+    std::string at;         // the equilibrium, as equilibrium_text() writes it
+    bool discrete = false;  // eigenvalues z of Ad - Bd K for `period`, else s of A - B K
+    double period = 0;
+    std::vector<std::complex<double>> eigenvalues;  // largest real part first
+};
+
 struct Law {
     std::string name;                // the controller's name
     std::string method;
@@ -152,6 +162,7 @@ struct Law {
     // tests): per mode, V and its rate along the closed loop in closed form,
     // in the plant's states, the law's states and parameters.
     std::vector<GiNaC::ex> lyapunov, lyapunov_rate;
+    std::optional<LinearisedClosedLoop> closed_loop;  // linear designs only
 
     // Guards and decisions may compare `previous_mode`, the index of the mode
     // of the previous call, with a mode's index, when the law remembers it

@@ -20,6 +20,8 @@ const std::map<std::string, Method>& registry() {
         {"adaptive_output_backstepping", &adaptive_output_backstepping},
         {"pid", &pid},
         {"output_feedback_backstepping", &output_feedback_backstepping},
+        {"lqr", &lqr},
+        {"pole_placement", &pole_placement},
     };
     return methods;
 }

@@ -15,6 +15,9 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
 Law adaptive_output_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law pid(const Model& model, const ControllerRequest& request, Analyses& analyses);
 Law output_feedback_backstepping(const Model& model, const ControllerRequest& request, Analyses& analyses);
+// Linear designs at an equilibrium (synthesis/linear_design.hpp).
+Law lqr(const Model& model, const ControllerRequest& request, Analyses& analyses);
+Law pole_placement(const Model& model, const ControllerRequest& request, Analyses& analyses);
 
 std::vector<std::string> method_names();
 // The Law for one [[controller]]; an unknown method is a SpecError at `method`.
