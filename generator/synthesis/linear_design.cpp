@@ -190,11 +190,11 @@ void require_controllable(const ControllerKeys& keys, const LinearPlant& plant, 
     }
     if (named.empty()) return;  // only stable modes are out of reach: stabilisable
     keys.fail(fmt::format("the plant linearised at the equilibrium ({}) is not {}: no input reaches {} "
-                          "(controllability rank {} of {}{}); {} needs every {} mode reached: "
+                          "(controllability rank {} of {}{}); {} needs every {}mode reached: "
                           "choose other inputs or another [operating_point]",
                           equilibrium_text(keys.model(), plant.at), every_mode ? "controllable" : "stabilisable", named, rank, n,
                           plant.discrete() ? fmt::format(", sampled with period {}", plant.period) : "", what,
-                          every_mode ? "" : (plant.discrete() ? "|z| >= 1" : "unstable or marginal")));
+                          every_mode ? "" : (plant.discrete() ? "|z| >= 1 " : "unstable or marginal ")));
 }
 
 Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const MatrixXd& K_designed, const std::string& doc,

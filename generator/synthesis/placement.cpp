@@ -102,6 +102,9 @@ std::optional<Placement> robust(const MatrixXd& A, const MatrixXd& B, const std:
             const VectorXcd normal = (oq.householderQ() * MatrixXcd::Identity(n, n)).col(n - 1);
             const VectorXcd projected = S[j] * (S[j].adjoint() * normal);
             if (projected.norm() < 1e-12) continue;
+            // A complex pole's vector must stay independent of its conjugate
+            // (x' x = 0 for a circular one, |x' x| = 1 for a real one up to phase).
+            if (partner[j] >= 0 && std::abs(projected.normalized().transpose().dot(projected.normalized().conjugate())) > 0.9) continue;
             X.col(static_cast<Eigen::Index>(j)) = projected.normalized();
             if (partner[j] >= 0) X.col(partner[j]) = X.col(static_cast<Eigen::Index>(j)).conjugate();
         }
