@@ -151,4 +151,33 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
     return x;
 }
 
+// The linear designs at an equilibrium: states around it, as far as the laws hold them.
+template <typename Scalar>
+cart_pole_lqr::StateVector<Scalar> cart_pole_lqr_region(Sequence& s) noexcept {
+    // The cart within 1 m, 2 m/s; the pendulum within 0.9 rad of the upright, 2 rad/s.
+    const double scale[4] = {1, 2, 0.9, 2};
+    cart_pole_lqr::StateVector<Scalar> x{};
+    for (int i = 0; i < 4; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    return x;
+}
+
+template <typename Scalar>
+tora_lqr::StateVector<Scalar> tora_lqr_region(Sequence& s) noexcept {
+    // Normalised cart displacements up to 5, any rotor angle, rates up to 2.
+    const double scale[4] = {5, 2, 3.14159, 2};
+    tora_lqr::StateVector<Scalar> x{};
+    for (int i = 0; i < 4; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    return x;
+}
+
+template <typename Scalar>
+acrobot_lqr::StateVector<Scalar> acrobot_lqr_region(Sequence& s) noexcept {
+    // Within 0.3 rad of the upright (q1 = pi/2, q2 = 0), rates up to 2 rad/s.
+    acrobot_lqr::StateVector<Scalar> x{};
+    x[0] = s.uniform<Scalar>(1.2708, 1.8708);
+    x[1] = s.uniform<Scalar>(-0.3, 0.3);
+    for (int i = 2; i < 4; ++i) x[i] = s.uniform<Scalar>(-2, 2);
+    return x;
+}
+
 }  // namespace ctrlgen::test
