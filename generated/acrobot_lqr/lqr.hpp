@@ -20,10 +20,6 @@ namespace lqr {
 template <typename Scalar>
 struct Gains {
     Scalar q1_eq = Scalar(1.57079632679);  // equilibrium value of q1 the gains were designed at [rad]
-    Scalar q2_eq = Scalar(0);  // equilibrium value of q2 the gains were designed at [rad]
-    Scalar w1_eq = Scalar(0);  // equilibrium value of w1 the gains were designed at [rad/s]
-    Scalar w2_eq = Scalar(0);  // equilibrium value of w2 the gains were designed at [rad/s]
-    Scalar tau_eq = Scalar(0);  // equilibrium value of tau [N m]
     Scalar k_tau_q1 = Scalar(-309.5580798);  // gain of tau on q1 - q1_eq
     Scalar k_tau_q2 = Scalar(-78.62681322);  // gain of tau on q2 - q2_eq
     Scalar k_tau_w1 = Scalar(-113.7140116);  // gain of tau on w1 - w1_eq
@@ -56,7 +52,7 @@ constexpr void fault(Result& out) noexcept {
 }
 
 // The control law at the measured state x.
-// 17 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -64,8 +60,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.tau_eq - (x[0] - c.q1_eq)*c.k_tau_q1 - (x[1] - c.q2_eq)*c.k_tau_q2 - (x[2] - c.w1_eq)*c.k_tau_w1 -
-            (x[3] - c.w2_eq)*c.k_tau_w2;
+    out.u[0] = -(x[0] - c.q1_eq)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -73,7 +68,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 17 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -81,8 +76,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.tau_eq - (x[0] - c.q1_eq)*c.k_tau_q1 - (x[1] - c.q2_eq)*c.k_tau_q2 - (x[2] - c.w1_eq)*c.k_tau_w1 -
-            (x[3] - c.w2_eq)*c.k_tau_w2;
+    out.u[0] = -(x[0] - c.q1_eq)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -125,24 +119,18 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 template <typename Scalar>
 struct Coefficients {
     Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
 };
 
-// The 4 parameter-only coefficients at p and c.
+// The 1 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
     Coefficients<Scalar> k{};
     k.k0 = -c.q1_eq;
-    k.k1 = -c.q2_eq;
-    k.k2 = -c.w1_eq;
-    k.k3 = -c.w2_eq;
     return k;
 }
 
-// 17 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -151,8 +139,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.tau_eq - (x[0] + k.k0)*c.k_tau_q1 - (x[1] + k.k1)*c.k_tau_q2 - (x[2] + k.k2)*c.k_tau_w1 -
-            (x[3] + k.k3)*c.k_tau_w2;
+    out.u[0] = -(x[0] + k.k0)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -160,7 +147,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 17 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -169,8 +156,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.tau_eq - (x[0] + k.k0)*c.k_tau_q1 - (x[1] + k.k1)*c.k_tau_q2 - (x[2] + k.k2)*c.k_tau_w1 -
-            (x[3] + k.k3)*c.k_tau_w2;
+    out.u[0] = -(x[0] + k.k0)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;

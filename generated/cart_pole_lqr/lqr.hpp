@@ -20,16 +20,10 @@ namespace lqr {
 // Gains and design constants; the defaults are the spec's values.
 template <typename Scalar>
 struct Gains {
-    Scalar x_eq = Scalar(0);  // equilibrium value of x the gains were designed at [m]
-    Scalar v_eq = Scalar(0);  // equilibrium value of v the gains were designed at [m/s]
-    Scalar theta_eq = Scalar(0);  // equilibrium value of theta the gains were designed at [rad]
-    Scalar omega_eq = Scalar(0);  // equilibrium value of omega the gains were designed at [rad/s]
-    Scalar F_eq = Scalar(0);  // equilibrium value of F [N]
     Scalar k_F_x = Scalar(-3.16227766);  // gain of F on x - x_eq
     Scalar k_F_v = Scalar(-5.720126664);  // gain of F on v - v_eq
     Scalar k_F_theta = Scalar(-46.03169407);  // gain of F on theta - theta_eq
     Scalar k_F_omega = Scalar(-10.4066225);  // gain of F on omega - omega_eq
-    Scalar y_eq = Scalar(0);  // value of output y at the equilibrium [m]
     Scalar n_F_y = Scalar(-3.16227766);  // feedforward of the reference of y to F
     Scalar F_low = Scalar(-20);  // lowest value of F (its [[input]] range): the law saturates there
     Scalar F_high = Scalar(20);  // highest value of F (its [[input]] range): the law saturates there
@@ -70,7 +64,7 @@ constexpr void fault(Result& out) noexcept {
 }
 
 // The control law at the measured state x.
-// 23 operations (arithmetic and calls, every mode's branch counted).
+// 12 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
@@ -78,8 +72,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*) + N (r - y*)
     out.mode = Mode::linear;
-    out.u[0] = (r.y[0] - c.y_eq)*c.n_F_y - (x[3] - c.omega_eq)*c.k_F_omega - (x[2] - c.theta_eq)*c.k_F_theta -
-            (x[1] - c.v_eq)*c.k_F_v - (x[0] - c.x_eq)*c.k_F_x + c.F_eq;
+    out.u[0] = c.n_F_y*r.y[0] - c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -88,7 +81,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 23 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 12 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
@@ -96,8 +89,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*) + N (r - y*)
     out.mode = Mode::linear;
-    out.u[0] = (r.y[0] - c.y_eq)*c.n_F_y - (x[3] - c.omega_eq)*c.k_F_omega - (x[2] - c.theta_eq)*c.k_F_theta -
-            (x[1] - c.v_eq)*c.k_F_v - (x[0] - c.x_eq)*c.k_F_x + c.F_eq;
+    out.u[0] = c.n_F_y*r.y[0] - c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -172,37 +164,28 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
 };
 
-// The 5 parameter-only coefficients at p and c.
+// The 0 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
+    static_cast<void>(c);
     Coefficients<Scalar> k{};
-    k.k0 = -c.y_eq;
-    k.k1 = -c.omega_eq;
-    k.k2 = -c.theta_eq;
-    k.k3 = -c.v_eq;
-    k.k4 = -c.x_eq;
     return k;
 }
 
-// 23 operations (arithmetic and calls, every mode's branch counted).
+// 12 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*) + N (r - y*)
     out.mode = Mode::linear;
-    out.u[0] = (r.y[0] + k.k0)*c.n_F_y - (x[3] + k.k1)*c.k_F_omega - (x[2] + k.k2)*c.k_F_theta - (x[1] + k.k3)*
-            c.k_F_v - (x[0] + k.k4)*c.k_F_x + c.F_eq;
+    out.u[0] = c.n_F_y*r.y[0] - c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -211,17 +194,17 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 23 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 12 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*) + N (r - y*)
     out.mode = Mode::linear;
-    out.u[0] = (r.y[0] + k.k0)*c.n_F_y - (x[3] + k.k1)*c.k_F_omega - (x[2] + k.k2)*c.k_F_theta - (x[1] + k.k3)*
-            c.k_F_v - (x[0] + k.k4)*c.k_F_x + c.F_eq;
+    out.u[0] = c.n_F_y*r.y[0] - c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;

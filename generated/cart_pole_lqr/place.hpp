@@ -20,11 +20,6 @@ namespace place {
 // Gains and design constants; the defaults are the spec's values.
 template <typename Scalar>
 struct Gains {
-    Scalar x_eq = Scalar(0);  // equilibrium value of x the gains were designed at [m]
-    Scalar v_eq = Scalar(0);  // equilibrium value of v the gains were designed at [m/s]
-    Scalar theta_eq = Scalar(0);  // equilibrium value of theta the gains were designed at [rad]
-    Scalar omega_eq = Scalar(0);  // equilibrium value of omega the gains were designed at [rad/s]
-    Scalar F_eq = Scalar(0);  // equilibrium value of F [N]
     Scalar k_F_x = Scalar(-5.198776758);  // gain of F on x - x_eq
     Scalar k_F_v = Scalar(-6.778797146);  // gain of F on v - v_eq
     Scalar k_F_theta = Scalar(-44.89038838);  // gain of F on theta - theta_eq
@@ -61,7 +56,7 @@ constexpr void fault(Result& out) noexcept {
 }
 
 // The control law at the measured state x.
-// 19 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -69,8 +64,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.F_eq - (x[3] - c.omega_eq)*c.k_F_omega - (x[2] - c.theta_eq)*c.k_F_theta - (x[1] - c.v_eq)*c.k_F_v -
-            (x[0] - c.x_eq)*c.k_F_x;
+    out.u[0] = -c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -79,7 +73,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 19 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -87,8 +81,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.F_eq - (x[3] - c.omega_eq)*c.k_F_omega - (x[2] - c.theta_eq)*c.k_F_theta - (x[1] - c.v_eq)*c.k_F_v -
-            (x[0] - c.x_eq)*c.k_F_x;
+    out.u[0] = -c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -131,35 +124,28 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
 };
 
-// The 4 parameter-only coefficients at p and c.
+// The 0 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
+    static_cast<void>(c);
     Coefficients<Scalar> k{};
-    k.k0 = -c.omega_eq;
-    k.k1 = -c.theta_eq;
-    k.k2 = -c.v_eq;
-    k.k3 = -c.x_eq;
     return k;
 }
 
-// 19 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.F_eq - (x[3] + k.k0)*c.k_F_omega - (x[2] + k.k1)*c.k_F_theta - (x[1] + k.k2)*c.k_F_v - (x[0] + k.k3)*
-            c.k_F_x;
+    out.u[0] = -c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -168,17 +154,17 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 19 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.F_eq - (x[3] + k.k0)*c.k_F_omega - (x[2] + k.k1)*c.k_F_theta - (x[1] + k.k2)*c.k_F_v - (x[0] + k.k3)*
-            c.k_F_x;
+    out.u[0] = -c.k_F_omega*x[3] - c.k_F_theta*x[2] - c.k_F_v*x[1] - c.k_F_x*x[0];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;

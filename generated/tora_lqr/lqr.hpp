@@ -18,11 +18,6 @@ namespace lqr {
 // Gains and design constants; the defaults are the spec's values.
 template <typename Scalar>
 struct Gains {
-    Scalar x1_eq = Scalar(0);  // equilibrium value of x1 the gains were designed at
-    Scalar x2_eq = Scalar(0);  // equilibrium value of x2 the gains were designed at
-    Scalar x3_eq = Scalar(0);  // equilibrium value of x3 the gains were designed at
-    Scalar x4_eq = Scalar(0);  // equilibrium value of x4 the gains were designed at
-    Scalar v_eq = Scalar(0);  // equilibrium value of v
     Scalar k_v_x1 = Scalar(-1.317312506);  // gain of v on x1 - x1_eq
     Scalar k_v_x2 = Scalar(0.03500370431);  // gain of v on x2 - x2_eq
     Scalar k_v_x3 = Scalar(1);  // gain of v on x3 - x3_eq
@@ -59,7 +54,7 @@ constexpr void fault(Result& out) noexcept {
 }
 
 // The control law at the measured state x.
-// 19 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -67,8 +62,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.v_eq - (x[0] - c.x1_eq)*c.k_v_x1 - (x[1] - c.x2_eq)*c.k_v_x2 - (x[2] - c.x3_eq)*c.k_v_x3 -
-            (x[3] - c.x4_eq)*c.k_v_x4;
+    out.u[0] = -c.k_v_x1*x[0] - c.k_v_x2*x[1] - c.k_v_x3*x[2] - c.k_v_x4*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -77,7 +71,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 19 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
@@ -85,8 +79,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.v_eq - (x[0] - c.x1_eq)*c.k_v_x1 - (x[1] - c.x2_eq)*c.k_v_x2 - (x[2] - c.x3_eq)*c.k_v_x3 -
-            (x[3] - c.x4_eq)*c.k_v_x4;
+    out.u[0] = -c.k_v_x1*x[0] - c.k_v_x2*x[1] - c.k_v_x3*x[2] - c.k_v_x4*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -129,35 +122,28 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
 };
 
-// The 4 parameter-only coefficients at p and c.
+// The 0 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     static_cast<void>(p);
+    static_cast<void>(c);
     Coefficients<Scalar> k{};
-    k.k0 = -c.x1_eq;
-    k.k1 = -c.x2_eq;
-    k.k2 = -c.x3_eq;
-    k.k3 = -c.x4_eq;
     return k;
 }
 
-// 19 operations (arithmetic and calls, every mode's branch counted).
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Output<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.v_eq - (x[0] + k.k0)*c.k_v_x1 - (x[1] + k.k1)*c.k_v_x2 - (x[2] + k.k2)*c.k_v_x3 - (x[3] + k.k3)*
-            c.k_v_x4;
+    out.u[0] = -c.k_v_x1*x[0] - c.k_v_x2*x[1] - c.k_v_x3*x[2] - c.k_v_x4*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -166,17 +152,17 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 19 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(k);
     static_cast<void>(p);
     Control<Scalar> out{};
     // linear: u = u* - K (x - x*)
     out.mode = Mode::linear;
-    out.u[0] = c.v_eq - (x[0] + k.k0)*c.k_v_x1 - (x[1] + k.k1)*c.k_v_x2 - (x[2] + k.k2)*c.k_v_x3 - (x[3] + k.k3)*
-            c.k_v_x4;
+    out.u[0] = -c.k_v_x1*x[0] - c.k_v_x2*x[1] - c.k_v_x3*x[2] - c.k_v_x4*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;

@@ -167,7 +167,8 @@ std::vector<Start> starts(const Model& model) {
         Eigen::VectorXd hint = origin;
         for (const auto& [i, v] : model.operating_point.states) hint(static_cast<Eigen::Index>(i)) = v;
         for (const auto& [j, v] : model.operating_point.inputs) hint(static_cast<Eigen::Index>(n + j)) = v;
-        out.push_back({hint, "the spec's [operating_point] (" + model.operating_point.where.str() + ")"});
+        // Its line, not the file's path: generated reports must not depend on where the spec lies.
+        out.push_back({hint, "the spec's [operating_point] (line " + std::to_string(model.operating_point.where.line) + ")"});
     }
     out.push_back({origin, "the origin"});
     double low = 0, high = 0;

@@ -211,15 +211,21 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
     const MatrixXd K = cleaned(K_designed);
     std::vector<ex> u(m);
     std::vector<ex> x_eq(n);
+    // An equilibrium value is a Gains field (the set point can be moved at run
+    // time) where it is not 0; a 0 is a 0 in the law, which then costs nothing.
+    const auto value = [&](const std::string& name, double v, const std::string& doc) -> ex {
+        return v == 0 ? ex(0) : add_parameter(law, name, v, doc);
+    };
     for (size_t i = 0; i < n; ++i) {
         const State& s = model.states[i];
-        x_eq[i] = add_parameter(law, s.name + "_eq", plant.at.x[i],
+        x_eq[i] = value(s.name + "_eq", plant.at.x[i],
                                 "equilibrium value of " + s.name + " the gains were designed at" + (s.unit.empty() ? "" : " [" + s.unit + "]"));
     }
     for (size_t j = 0; j < m; ++j) {
         const Variable& input = model.inputs[j];
-        u[j] = add_parameter(law, input.name + "_eq", plant.at.u[j],
+        u[j] = value(input.name + "_eq", plant.at.u[j],
                              "equilibrium value of " + input.name + (input.unit.empty() ? "" : " [" + input.unit + "]"));
+        // K (x - x*), the difference first: float keeps the digits of a small deviation from a large x*.
         for (size_t i = 0; i < n; ++i)
             u[j] -= add_parameter(law, "k_" + input.name + "_" + model.states[i].name, K(Eigen::Index(j), Eigen::Index(i)),
                                   "gain of " + input.name + " on " + model.states[i].name + " - " + model.states[i].name + "_eq") *
@@ -232,12 +238,13 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
         for (size_t l = 0; l < plant.tracked.size(); ++l) {
             const Output& y = model.outputs[plant.tracked[l]];
             const ex r = add_reference(law, model, y.name, 0).derivatives[0];
-            const ex y_eq = add_parameter(law, y.name + "_eq", round_to_digits(plant.y[l], 12),
+            const ex y_eq = value(y.name + "_eq", round_to_digits(plant.y[l], 12),
                                           "value of output " + y.name + " at the equilibrium" + (y.unit.empty() ? "" : " [" + y.unit + "]"));
-            for (size_t j = 0; j < m; ++j)
-                u[j] += add_parameter(law, "n_" + model.inputs[j].name + "_" + y.name, N(Eigen::Index(j), Eigen::Index(l)),
-                                      "feedforward of the reference of " + y.name + " to " + model.inputs[j].name) *
-                        (r - y_eq);
+            for (size_t j = 0; j < m; ++j) {
+                const ex gain = add_parameter(law, "n_" + model.inputs[j].name + "_" + y.name, N(Eigen::Index(j), Eigen::Index(l)),
+                                              "feedforward of the reference of " + y.name + " to " + model.inputs[j].name);
+                u[j] += gain * (r - y_eq);
+            }
         }
         tracking = "Tracking: the set point of the linearisation for the reference r is x = x* + Nx (r - y*), u = u* + Nu (r - y*) "
                    "([A B; C 0] [Nx; Nu] = [0; I]" + std::string(plant.discrete() ? " with Ad - I for A" : "") +
@@ -266,7 +273,7 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
     for (const auto& z : loop.eigenvalues) eigenvalues += (eigenvalues.empty() ? "" : ", ") + complex_text(z);
     law.closed_loop = loop;
 
-    law.report.push_back({"Equilibrium (" + plant.at.how + "): " + loop.at + ". Linearised there: A = " + numbers_text(plant.A) +
+    law.report.push_back({"Equilibrium (from " + plant.at.how + "): " + loop.at + ". Linearised there: A = " + numbers_text(plant.A) +
                               ", B = " + numbers_text(plant.B) + "." +
                               (plant.discrete() ? fmt::format(" Sampled with period T = {} (zero-order hold, exactly: "
                                                               "[[Ad, Bd], [0, I]] = exp([[A, B], [0, 0]] T)): Ad = {}, Bd = {}.",

@@ -154,10 +154,18 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
 // The linear designs at an equilibrium: states around it, as far as the laws hold them.
 template <typename Scalar>
 cart_pole_lqr::StateVector<Scalar> cart_pole_lqr_region(Sequence& s) noexcept {
-    // The cart within 1 m, 2 m/s; the pendulum within 0.9 rad of the upright, 2 rad/s.
-    const double scale[4] = {1, 2, 0.9, 2};
+    // The pendulum 0.3 to 0.9 rad off the upright, either side, the cart within
+    // 0.2 m and 0.5 m/s, the pendulum's rate within 0.5 rad/s: u = u* - K (x - x*)
+    // is a sum of terms up to 40 N, and where they cancel to a u near 0 float's
+    // error relative to |u| (test_float's bound) is that of the terms, 1e-3 of
+    // |u| one state in 10^4 over a box around the upright. Here the angle's
+    // term dominates and |u| stays above 5 N.
     cart_pole_lqr::StateVector<Scalar> x{};
-    for (int i = 0; i < 4; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    const double angle = s.uniform<double>(0.3, 0.9);
+    x[0] = s.uniform<Scalar>(-0.2, 0.2);
+    x[1] = s.uniform<Scalar>(-0.5, 0.5);
+    x[2] = static_cast<Scalar>(s.uniform<double>(0, 1) < 0.5 ? -angle : angle);
+    x[3] = s.uniform<Scalar>(-0.5, 0.5);
     return x;
 }
 
@@ -172,11 +180,15 @@ tora_lqr::StateVector<Scalar> tora_lqr_region(Sequence& s) noexcept {
 
 template <typename Scalar>
 acrobot_lqr::StateVector<Scalar> acrobot_lqr_region(Sequence& s) noexcept {
-    // Within 0.3 rad of the upright (q1 = pi/2, q2 = 0), rates up to 2 rad/s.
+    // The arm 0.1 to 0.3 rad off the upright (q1 = pi/2), either side, the
+    // elbow within 0.02 rad, the rates within 0.1 rad/s: as for the cart-pole,
+    // the shoulder's term (gain 310) dominates, so u does not cancel to near 0,
+    // where float's error relative to |u| would be that of the terms.
     acrobot_lqr::StateVector<Scalar> x{};
-    x[0] = s.uniform<Scalar>(1.2708, 1.8708);
-    x[1] = s.uniform<Scalar>(-0.3, 0.3);
-    for (int i = 2; i < 4; ++i) x[i] = s.uniform<Scalar>(-2, 2);
+    const double tilt = s.uniform<double>(0.1, 0.3);
+    x[0] = static_cast<Scalar>(1.5707963267948966 + (s.uniform<double>(0, 1) < 0.5 ? -tilt : tilt));
+    x[1] = s.uniform<Scalar>(-0.02, 0.02);
+    for (int i = 2; i < 4; ++i) x[i] = s.uniform<Scalar>(-0.1, 0.1);
     return x;
 }
 

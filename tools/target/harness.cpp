@@ -119,13 +119,13 @@ spec::StateVector<Scalar> region(Sequence& s) {
     constexpr double gap = 0.9, velocity = 0.05, flux = 1.5e-3;
     const P p{};
     auto u = [&](double bound) { return static_cast<Scalar>(s.uniform(-bound, bound)); };
-    if constexpr (requires { p.mc; }) {  // cart_pole_lqr, as regions.hpp
+    if constexpr (requires { p.mc; }) {  // cart_pole_lqr: a box around the upright
         const double scale[4] = {1, 2, 0.9, 2};
         for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
-    } else if constexpr (requires { p.eps; }) {  // tora_lqr, as regions.hpp
+    } else if constexpr (requires { p.eps; }) {  // tora_lqr: a box around the origin
         const double scale[4] = {5, 2, 3.14159, 2};
         for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
-    } else if constexpr (requires { p.lc1; }) {  // acrobot_lqr, as regions.hpp: near the upright
+    } else if constexpr (requires { p.lc1; }) {  // acrobot_lqr: near the upright
         x = {{static_cast<Scalar>(1.5708 + s.uniform(-0.3, 0.3)), u(0.3), u(2), u(2)}};
     } else if constexpr (requires { p.s0; } && spec::kStates == 3) {  // amb_flux3: 1 in 8 in the band |x3| <= 1e-6
         const double band = s.uniform(0, 1) < 0.125 ? 1e-6 : flux;
