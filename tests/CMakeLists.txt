@@ -18,6 +18,7 @@ ctrlgen_add_controller(levitated_ball_controllers ${PROJECT_SOURCE_DIR}/specs/le
 ctrlgen_add_controller(cart_pole_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/cart_pole_lqr.toml)
 ctrlgen_add_controller(tora_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/tora_lqr.toml)
 ctrlgen_add_controller(acrobot_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/acrobot_lqr.toml)
+ctrlgen_add_controller(pvtol_hover_controllers ${PROJECT_SOURCE_DIR}/specs/pvtol_hover.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
@@ -69,8 +70,8 @@ target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levitated_ball_controllers)
 
 # Linear designs at an equilibrium (lqr, pole_placement): the solvers, and the
-# cart-pole, the TORA and the acrobot in closed loop with their regions of attraction.
-ctrlgen_test(test_linear_design test_linear_design.cpp LIBS cart_pole_lqr_controllers tora_lqr_controllers acrobot_lqr_controllers)
+# cart-pole, the TORA, the acrobot and the PVTOL in closed loop with their regions of attraction.
+ctrlgen_test(test_linear_design test_linear_design.cpp LIBS cart_pole_lqr_controllers tora_lqr_controllers acrobot_lqr_controllers pvtol_hover_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

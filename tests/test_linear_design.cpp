@@ -9,7 +9,8 @@
 // - the generated laws' gains against a design on the generated plant's
 //   linearisation by finite differences, and the closed-loop eigenvalues;
 // - the closed loops against the NONLINEAR generated plants (specs/
-//   cart_pole_lqr.toml, tora_lqr.toml, acrobot_lqr.toml), continuous and
+//   cart_pole_lqr.toml, tora_lqr.toml, acrobot_lqr.toml, pvtol_hover.toml:
+//   two inputs, hover thrust found by the search), continuous and
 //   sampled, with the region of attraction in the initial angle or
 //   displacement found by bisection (the numbers docs/choosing-a-method.md
 //   states);
@@ -21,6 +22,10 @@
 #include "cart_pole_lqr/lqr_sampled.hpp"
 #include "cart_pole_lqr/model.hpp"
 #include "cart_pole_lqr/place.hpp"
+#include "pvtol_hover/lqr.hpp"
+#include "pvtol_hover/model.hpp"
+#include "pvtol_hover/place.hpp"
+#include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 #include "synthesis/linear_design.hpp"
@@ -326,6 +331,20 @@ TEST(LinearDesign, GeneratedLawIsGiNaCsLaw) {
     }
 }
 
+TEST(LinearDesign, AnalyzeAndTheReportListTheClosedLoopEigenvalues) {
+    const auto run = ctrlgen::test::run_ctrlgen({"analyze", ctrlgen::test::spec_path("cart_pole_lqr.toml")});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    // The placed poles, as placed (to 8 digits), and the sampled loop's z.
+    EXPECT_NE(run.out.find("controller place (pole_placement): generated\n  closed-loop eigenvalues at x = 0, v = 0, theta = 0, "
+                           "omega = 0; F = 0 (s): -2.0, -3.0, -4.0+1.0i, -4.0-1.0i"),
+              std::string::npos)
+        << run.out;
+    EXPECT_NE(run.out.find("(z, period 0.01): 0.98770"), std::string::npos) << run.out;
+    const std::string report = ctrlgen::test::file_bytes(std::string(CTRLGEN_SOURCE_DIR) + "/generated/cart_pole_lqr/derivation.md");
+    EXPECT_NE(report.find("Closed-loop eigenvalues at the equilibrium (s of A - B K): -2, -3, -4+1i, -4-1i."), std::string::npos);
+    EXPECT_NE(report.find("Closed-loop eigenvalues at the equilibrium (z of Ad - Bd K): 0.987707"), std::string::npos);
+}
+
 // --- Closed loops against the nonlinear plants, regions of attraction -------
 
 // Simulates `seconds` with the law applied every `dt` (held) and the plant by
@@ -463,6 +482,49 @@ TEST(LinearDesignClosedLoop, AcrobotLqrRegionOfAttraction) {
         1.0);
     std::printf("acrobot: lqr converges from q1(0) = pi/2 + %.4f rad\n", largest);
     EXPECT_NEAR(largest, 0.0228, 1e-3);  // docs/choosing-a-method.md
+}
+
+TEST(LinearDesignClosedLoop, PvtolHoverTwoInputs) {
+    using State = pvtol_hover::StateVector<double>;
+    const pvtol_hover::Params<double> p{};
+    const auto rate = [&](const State& x, const pvtol_hover::InputVector<double>& u) { return pvtol_hover::rate(p, x, u, {}); };
+    // The equilibrium: the hover thrust u1 = g0 found by the search.
+    const pvtol_hover::lqr::Gains<double> c{};
+    EXPECT_EQ(c.u1_eq, 1.0);
+    // The robust two-input placement on the generated plant (finite differences): the poles, each twice.
+    MatrixXd A, B;
+    pvtol_hover::InputVector<double> hover{};
+    hover[0] = 1;
+    finite_differences<6, 2>(rate, State{}, hover, A, B);
+    const pvtol_hover::place::Gains<double> g{};
+    MatrixXd K(2, 6);
+    K << g.k_u1_x, g.k_u1_vx, g.k_u1_y, g.k_u1_vy, g.k_u1_theta, g.k_u1_omega, g.k_u2_x, g.k_u2_vx, g.k_u2_y, g.k_u2_vy, g.k_u2_theta,
+        g.k_u2_omega;
+    const std::vector<double> want = characteristic_coefficients({-1.0, -1.0, -2.0, -2.0, {-1.5, 1}, {-1.5, -1}}),
+                              got = characteristic_coefficients(sorted_eigenvalues(A - B * K));
+    for (size_t k = 0; k < want.size(); ++k) EXPECT_TRUE(close(got[k], want[k], 1e-6)) << k;
+    // Tracking a position (two outputs, two inputs), from rest at the origin.
+    pvtol_hover::lqr::Reference<double> r{};
+    r.px[0] = 1, r.py[0] = 0.5;
+    State target{};
+    target[0] = 1, target[2] = 0.5;
+    EXPECT_TRUE(converges(rate, [&](const State& x) { return pvtol_hover::lqr::control(p, c, x, r).u; }, State{}, target, 1e-2, 2, 60.0, 10.0));
+    // The region in the horizontal displacement, for both laws.
+    const auto lqr = [&](const State& x) { return pvtol_hover::lqr::control(p, c, x).u; };
+    const auto placed = [&](const State& x) { return pvtol_hover::place::control(p, g, x).u; };
+    auto region_of = [&](const auto& law) {
+        return region(
+            [&](double x0) {
+                State x{};
+                x[0] = x0;
+                return converges(rate, law, x, State{}, 1e-2, 2, 60.0, 1e3);
+            },
+            100.0);
+    };
+    const double largest_lqr = region_of(lqr), largest_placed = region_of(placed);
+    std::printf("PVTOL: lqr converges from x(0) up to %.4f, place up to %.4f\n", largest_lqr, largest_placed);
+    EXPECT_NEAR(largest_lqr, 7.89, 2e-2);  // docs/choosing-a-method.md
+    EXPECT_NEAR(largest_placed, 2.15, 2e-2);
 }
 
 // --- Refusals ---------------------------------------------------------------

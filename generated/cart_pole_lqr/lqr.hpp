@@ -33,7 +33,7 @@ struct Gains {
 // d^k y_d/dt^k, up to the output's relative degree. All zero: regulation to y = 0.
 template <typename Scalar>
 struct Reference {
-    ctrlgen::Vector<Scalar, 1> y{};  // y_d, dy_d/dt [m]
+    ctrlgen::Vector<Scalar, 1> y{};  // y_d [m]
 };
 
 // `fault`: a measurement or an input was not finite; u is zero and the memory as it was.

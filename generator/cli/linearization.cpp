@@ -1,7 +1,7 @@
 #include "cli/linearization.hpp"
 
 #include "analysis/controllability.hpp"
-#include "analysis/lie.hpp"
+#include "analysis/linearization.hpp"
 #include "cli/text.hpp"
 
 #include <Eigen/Dense>
@@ -53,10 +53,10 @@ std::string complex_text(const json& pair) {
 json linearization_view(const Model& m, const Point& point) {
     const unsigned n = static_cast<unsigned>(m.states.size()), k = static_cast<unsigned>(m.inputs.size()),
                    o = static_cast<unsigned>(m.outputs.size());
-    GiNaC::matrix rates(n, 1), h(o ? o : 1, 1);
-    for (unsigned i = 0; i < n; ++i) rates(i, 0) = m.rate(i, 0);
-    for (unsigned i = 0; i < o; ++i) h(i, 0) = m.outputs[i].expr;
-    const GiNaC::matrix dA = jacobian(rates, m.state_symbols()), dC = jacobian(h, m.state_symbols());
+    std::vector<GiNaC::ex> h;
+    for (const Output& y : m.outputs) h.push_back(y.expr);
+    const LinearizationExpressions jacobians = linearization_expressions(m, h);
+    const GiNaC::matrix &dA = jacobians.A, &dC = jacobians.C;
     Eigen::MatrixXd A(n, n), B(n, k), C(o, n);
     bool finite = true;
     auto entry = [&](const GiNaC::ex& e) {
@@ -67,7 +67,7 @@ json linearization_view(const Model& m, const Point& point) {
     for (unsigned i = 0; i < n; ++i)
         for (unsigned j = 0; j < n; ++j) A(i, j) = entry(dA(i, j));
     for (unsigned i = 0; i < n; ++i)
-        for (unsigned j = 0; j < k; ++j) B(i, j) = entry(m.g(i, j));
+        for (unsigned j = 0; j < k; ++j) B(i, j) = entry(jacobians.B(i, j));
     for (unsigned i = 0; i < o; ++i)
         for (unsigned j = 0; j < n; ++j) C(i, j) = entry(dC(i, j));
     json l;

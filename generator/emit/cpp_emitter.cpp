@@ -1363,7 +1363,8 @@ std::string controller_header(const Model& model, const Law& law) {
              "template <typename Scalar>\nstruct Reference {\n";
         for (const Reference& ref : law.references) {
             const size_t order = ref.derivatives.size() - 1;
-            std::string entries = fmt::format("{0}_d, d{0}_d/dt", ref.output);
+            // A set point alone (order 0: a linear design's tracking) has no derivatives.
+            std::string entries = order == 0 ? ref.output + "_d" : fmt::format("{0}_d, d{0}_d/dt", ref.output);
             if (order >= 2) entries += fmt::format("{}d^{} {}_d/dt^{}", order > 2 ? ", ..., " : ", ", order, ref.output, order);
             s += field("    ", fmt::format("ctrlgen::Vector<Scalar, {}> {}{{}};", ref.derivatives.size(), ref.output),
                        doc_comment(ref.unit, entries));

@@ -1,7 +1,7 @@
 #include "synthesis/linear_design.hpp"
 
 #include "analysis/controllability.hpp"
-#include "analysis/lie.hpp"
+#include "analysis/linearization.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/definition.hpp"
 #include "symbolic/zero_test.hpp"
@@ -100,21 +100,20 @@ LinearPlant linear_plant(const ControllerKeys& keys) {
     plant.at = find_equilibrium(model, held, values, false);
     if (!plant.at.found) keys.fail("no equilibrium to design at: " + plant.at.diagnostic);
     const lst point = design_point(model, plant.at);
-    matrix rates(static_cast<unsigned>(model.states.size()), 1);
-    for (unsigned i = 0; i < rates.rows(); ++i) rates(i, 0) = model.rate(i, 0);
-    plant.A = values_at(jacobian(rates, model.state_symbols()), point);
-    plant.B = values_at(model.g, point);
+    if (keys.get("outputs") && !keys.flag("tracking"))
+        keys.fail(*keys.get("outputs"), "outputs", "names the outputs `tracking = true` follows; without it the law holds x*");
+    if (keys.flag("tracking")) plant.tracked = keys.outputs();
+    std::vector<ex> tracked;
+    for (size_t k : plant.tracked) tracked.push_back(model.outputs[k].expr);
+    const LinearizationExpressions jacobians = linearization_expressions(model, tracked);
+    plant.A = values_at(jacobians.A, point);
+    plant.B = values_at(jacobians.B, point);
     plant.period = positive_number(keys, "period");
     plant.Ad = plant.A, plant.Bd = plant.B;
     if (plant.discrete()) zero_order_hold(plant.A, plant.B, plant.period, plant.Ad, plant.Bd);
-    if (keys.get("outputs") && !keys.flag("tracking"))
-        keys.fail(*keys.get("outputs"), "outputs", "names the outputs `tracking = true` follows; without it the law holds x*");
-    if (keys.flag("tracking")) {
-        plant.tracked = keys.outputs();
-        matrix h(static_cast<unsigned>(plant.tracked.size()), 1);
-        for (size_t k = 0; k < plant.tracked.size(); ++k) h(static_cast<unsigned>(k), 0) = model.outputs[plant.tracked[k]].expr;
-        plant.C = values_at(jacobian(h, model.state_symbols()), point);
-        for (unsigned k = 0; k < h.rows(); ++k) plant.y.push_back(exact_value_at(h(k, 0), point));
+    if (!tracked.empty()) {
+        plant.C = values_at(jacobians.C, point);
+        for (const ex& h : tracked) plant.y.push_back(exact_value_at(h, point));
     }
     return plant;
 }

@@ -192,4 +192,16 @@ acrobot_lqr::StateVector<Scalar> acrobot_lqr_region(Sequence& s) noexcept {
     return x;
 }
 
+template <typename Scalar>
+pvtol_hover::StateVector<Scalar> pvtol_hover_region(Sequence& s) noexcept {
+    // The roll 0.2 to 0.5 rad off level, either side, the rest within 0.05 of
+    // hover: the roll's terms dominate both inputs (as for the cart-pole, so
+    // that u does not cancel to near 0).
+    pvtol_hover::StateVector<Scalar> x{};
+    for (int i = 0; i < 6; ++i) x[i] = s.uniform<Scalar>(-0.05, 0.05);
+    const double roll = s.uniform<double>(0.2, 0.5);
+    x[4] = static_cast<Scalar>(s.uniform<double>(0, 1) < 0.5 ? -roll : roll);
+    return x;
+}
+
 }  // namespace ctrlgen::test

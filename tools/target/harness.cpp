@@ -122,6 +122,8 @@ spec::StateVector<Scalar> region(Sequence& s) {
     if constexpr (requires { p.mc; }) {  // cart_pole_lqr: a box around the upright
         const double scale[4] = {1, 2, 0.9, 2};
         for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
+    } else if constexpr (spec::kStates == 6 && requires { p.eps; }) {  // pvtol_hover: near hover
+        for (int i = 0; i < 6; ++i) x[i] = u(0.5);
     } else if constexpr (requires { p.eps; }) {  // tora_lqr: a box around the origin
         const double scale[4] = {5, 2, 3.14159, 2};
         for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
