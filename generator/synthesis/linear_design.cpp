@@ -196,6 +196,64 @@ void require_controllable(const ControllerKeys& keys, const LinearPlant& plant, 
                           every_mode ? "" : (plant.discrete() ? "|z| >= 1 " : "unstable or marginal ")));
 }
 
+namespace {
+
+// An equilibrium value as a Gains field (the set point can be moved at run
+// time) where it is not 0; a 0 is a 0 in the law, which then costs nothing.
+ex equilibrium_value(Law& law, const std::string& name, double value, const std::string& doc) {
+    return value == 0 ? ex(0) : add_parameter(law, name, value, doc);
+}
+
+std::string with_unit(const std::string& text, const std::string& unit) { return unit.empty() ? text : text + " [" + unit + "]"; }
+
+// The references of the tracked outputs and the feedforward N (r - y*) in u;
+// the report's paragraph on it.
+std::string add_tracking(const ControllerKeys& keys, const LinearPlant& plant, const MatrixXd& K, Law& law, std::vector<ex>& u) {
+    const Model& model = keys.model();
+    const Eigen::Index n = plant.A.rows(), m = plant.B.cols();
+    const MatrixXd Nxu = set_point_map(keys, plant);
+    const MatrixXd N = cleaned(Nxu.bottomRows(m) + K * Nxu.topRows(n));
+    for (size_t l = 0; l < plant.tracked.size(); ++l) {
+        const Output& y = model.outputs[plant.tracked[l]];
+        const ex r = add_reference(law, model, y.name, 0).derivatives[0];
+        const ex y_eq = equilibrium_value(law, y.name + "_eq", round_to_digits(plant.y[l], 12),
+                                          with_unit("value of output " + y.name + " at the equilibrium", y.unit));
+        for (size_t j = 0; j < u.size(); ++j) {
+            const ex gain = add_parameter(law, "n_" + model.inputs[j].name + "_" + y.name, N(Eigen::Index(j), Eigen::Index(l)),
+                                          "feedforward of the reference of " + y.name + " to " + model.inputs[j].name);
+            u[j] += gain * (r - y_eq);
+        }
+    }
+    return "Tracking: the set point of the linearisation for the reference r is x = x* + Nx (r - y*), u = u* + Nu (r - y*) "
+           "([A B; C 0] [Nx; Nu] = [0; I]" + std::string(plant.discrete() ? " with Ad - I for A" : "") +
+           "), so u = u* - K (x - x*) + N (r - y*) with N = Nu + K Nx = " + numbers_text(N) + ".";
+}
+
+// Every model parameter the equilibrium or the linearisation depends on went into numbers.
+void add_design_time_parameters(const Model& model, const LinearPlant& plant, Law& law) {
+    for (const Parameter& q : model.parameters) {
+        bool used = false;
+        for (unsigned i = 0; i < model.rate.rows() && !used; ++i) used = depends_on(without_definitions(model.rate(i, 0)), lst{q.symbol});
+        for (size_t k : plant.tracked) used = used || depends_on(without_definitions(model.outputs[k].expr), lst{q.symbol});
+        if (used) add_design_time(law, q, q.value, "in the equilibrium and the linearisation the gains were computed at");
+    }
+}
+
+// The eigenvalues of Ad - Bd K (A - B K), to 8 digits: the gains' rounding
+// to 10 moves them in the ninth, and the report must not follow it.
+LinearisedClosedLoop closed_loop_of(const Model& model, const LinearPlant& plant, const MatrixXd& K) {
+    LinearisedClosedLoop loop{equilibrium_text(model, plant.at), plant.discrete(), plant.period, {}};
+    const std::vector<std::complex<double>> values = sorted_eigenvalues(plant.Ad - plant.Bd * K);
+    MatrixXd parts(2, static_cast<Eigen::Index>(values.size()));
+    for (size_t k = 0; k < values.size(); ++k) parts(0, Eigen::Index(k)) = values[k].real(), parts(1, Eigen::Index(k)) = values[k].imag();
+    parts = cleaned(parts);
+    for (Eigen::Index k = 0; k < parts.cols(); ++k)
+        loop.eigenvalues.emplace_back(round_to_digits(parts(0, k), 8), round_to_digits(parts(1, k), 8));
+    return loop;
+}
+
+}  // namespace
+
 Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const MatrixXd& K_designed, const std::string& doc,
                const std::string& summary) {
     const Model& model = keys.model();
@@ -208,72 +266,29 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
     for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
     // 10 digits: the solver's last bits follow the build, the Gains must not.
     const MatrixXd K = cleaned(K_designed);
-    std::vector<ex> u(m);
-    std::vector<ex> x_eq(n);
-    // An equilibrium value is a Gains field (the set point can be moved at run
-    // time) where it is not 0; a 0 is a 0 in the law, which then costs nothing.
-    const auto value = [&](const std::string& name, double v, const std::string& doc) -> ex {
-        return v == 0 ? ex(0) : add_parameter(law, name, v, doc);
-    };
+    std::vector<ex> u(m), x_eq(n);
     for (size_t i = 0; i < n; ++i) {
         const State& s = model.states[i];
-        x_eq[i] = value(s.name + "_eq", plant.at.x[i],
-                                "equilibrium value of " + s.name + " the gains were designed at" + (s.unit.empty() ? "" : " [" + s.unit + "]"));
+        x_eq[i] = equilibrium_value(law, s.name + "_eq", plant.at.x[i], with_unit("equilibrium value of " + s.name + " the gains were designed at", s.unit));
     }
     for (size_t j = 0; j < m; ++j) {
         const Variable& input = model.inputs[j];
-        u[j] = value(input.name + "_eq", plant.at.u[j],
-                             "equilibrium value of " + input.name + (input.unit.empty() ? "" : " [" + input.unit + "]"));
+        u[j] = equilibrium_value(law, input.name + "_eq", plant.at.u[j], with_unit("equilibrium value of " + input.name, input.unit));
         // K (x - x*), the difference first: float keeps the digits of a small deviation from a large x*.
         for (size_t i = 0; i < n; ++i)
             u[j] -= add_parameter(law, "k_" + input.name + "_" + model.states[i].name, K(Eigen::Index(j), Eigen::Index(i)),
                                   "gain of " + input.name + " on " + model.states[i].name + " - " + model.states[i].name + "_eq") *
                     (model.states[i].symbol - x_eq[i]);
     }
-    std::string tracking;
-    if (!plant.tracked.empty()) {
-        const MatrixXd Nxu = set_point_map(keys, plant);
-        const MatrixXd N = cleaned(Nxu.bottomRows(Eigen::Index(m)) + K * Nxu.topRows(Eigen::Index(n)));
-        for (size_t l = 0; l < plant.tracked.size(); ++l) {
-            const Output& y = model.outputs[plant.tracked[l]];
-            const ex r = add_reference(law, model, y.name, 0).derivatives[0];
-            const ex y_eq = value(y.name + "_eq", round_to_digits(plant.y[l], 12),
-                                          "value of output " + y.name + " at the equilibrium" + (y.unit.empty() ? "" : " [" + y.unit + "]"));
-            for (size_t j = 0; j < m; ++j) {
-                const ex gain = add_parameter(law, "n_" + model.inputs[j].name + "_" + y.name, N(Eigen::Index(j), Eigen::Index(l)),
-                                              "feedforward of the reference of " + y.name + " to " + model.inputs[j].name);
-                u[j] += gain * (r - y_eq);
-            }
-        }
-        tracking = "Tracking: the set point of the linearisation for the reference r is x = x* + Nx (r - y*), u = u* + Nu (r - y*) "
-                   "([A B; C 0] [Nx; Nu] = [0; I]" + std::string(plant.discrete() ? " with Ad - I for A" : "") +
-                   "), so u = u* - K (x - x*) + N (r - y*) with N = Nu + K Nx = " + numbers_text(N) + ".";
-    }
+    const std::string tracking = plant.tracked.empty() ? "" : add_tracking(keys, plant, K, law, u);
     law.modes.push_back({"linear", {}, u, plant.tracked.empty() ? "u = u* - K (x - x*)" : "u = u* - K (x - x*) + N (r - y*)"});
+    add_design_time_parameters(model, plant, law);
+    law.closed_loop = closed_loop_of(model, plant, K);
 
-    // Every model parameter the equilibrium or the linearisation depends on went into numbers.
-    for (const Parameter& q : model.parameters) {
-        bool used = false;
-        for (unsigned i = 0; i < model.rate.rows() && !used; ++i) used = depends_on(without_definitions(model.rate(i, 0)), lst{q.symbol});
-        for (size_t k : plant.tracked) used = used || depends_on(without_definitions(model.outputs[k].expr), lst{q.symbol});
-        if (used) add_design_time(law, q, q.value, "in the equilibrium and the linearisation the gains were computed at");
-    }
-
-    const MatrixXd closed = plant.Ad - plant.Bd * K;
-    LinearisedClosedLoop loop{equilibrium_text(model, plant.at), plant.discrete(), plant.period, {}};
-    const std::vector<std::complex<double>> values = sorted_eigenvalues(closed);
-    MatrixXd parts(2, static_cast<Eigen::Index>(values.size()));
-    for (size_t k = 0; k < values.size(); ++k) parts(0, Eigen::Index(k)) = values[k].real(), parts(1, Eigen::Index(k)) = values[k].imag();
-    parts = cleaned(parts);
-    // 8 digits: the gains' rounding to 10 moves them in the ninth.
-    for (size_t k = 0; k < values.size(); ++k)
-        loop.eigenvalues.emplace_back(round_to_digits(parts(0, Eigen::Index(k)), 8), round_to_digits(parts(1, Eigen::Index(k)), 8));
     std::string eigenvalues;
-    for (const auto& z : loop.eigenvalues) eigenvalues += (eigenvalues.empty() ? "" : ", ") + complex_text(z);
-    law.closed_loop = loop;
-
-    law.report.push_back({"Equilibrium (from " + plant.at.how + "): " + loop.at + ". Linearised there: A = " + numbers_text(plant.A) +
-                              ", B = " + numbers_text(plant.B) + "." +
+    for (const auto& z : law.closed_loop->eigenvalues) eigenvalues += (eigenvalues.empty() ? "" : ", ") + complex_text(z);
+    law.report.push_back({"Equilibrium (from " + plant.at.how + "): " + law.closed_loop->at + ". Linearised there: A = " +
+                              numbers_text(plant.A) + ", B = " + numbers_text(plant.B) + "." +
                               (plant.discrete() ? fmt::format(" Sampled with period T = {} (zero-order hold, exactly: "
                                                               "[[Ad, Bd], [0, I]] = exp([[A, B], [0, 0]] T)): Ad = {}, Bd = {}.",
                                                               plant.period, numbers_text(plant.Ad), numbers_text(plant.Bd))
@@ -282,7 +297,7 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
     law.report.push_back({summary, {}});
     law.report.push_back({"u = u* - K (x - x*) with K = " + numbers_text(K) + " (the Gains k_<input>_<state>). Closed-loop eigenvalues at the equilibrium (" +
                               (plant.discrete() ? "z of Ad - Bd K" : "s of A - B K") + "): " + eigenvalues + "." +
-                              (plant.discrete() ? " Call step() with dt = " + fmt::format("{}", plant.period) + ": the gains hold for that period." : ""),
+                              (plant.discrete() ? fmt::format(" Call step() with dt = {}: the gains hold for that period.", plant.period) : ""),
                           {}});
     if (!tracking.empty()) law.report.push_back({tracking, {}});
     return law;
