@@ -331,6 +331,27 @@ TEST(LinearDesign, GeneratedLawIsGiNaCsLaw) {
     }
 }
 
+TEST(LinearDesign, InputLimitsAndFaultsAsEveryLaw) {
+    const cart_pole_lqr::Params<double> p{};
+    const cart_pole_lqr::lqr::Gains<double> c{};
+    namespace law = cart_pole_lqr::lqr;
+    // 0.8 rad asks for 46 N x 0.8 = 37 N: clamped to the range's 20 N.
+    cart_pole_lqr::StateVector<double> x{};
+    x[2] = 0.8;
+    const auto far = law::control(p, c, x);
+    EXPECT_EQ(far.mode, law::Mode::linear_saturated);
+    EXPECT_EQ(far.u[0], 20.0);
+    x[2] = 0.01;
+    const auto near = law::control(p, c, x);
+    EXPECT_EQ(near.mode, law::Mode::linear);
+    EXPECT_TRUE(close(near.u[0], -c.k_F_theta * 0.01, 1e-15));
+    // A measurement that is not finite: the fault mode, u = 0.
+    x[1] = std::nan("");
+    const auto fault = law::control(p, c, x);
+    EXPECT_EQ(fault.mode, law::Mode::fault);
+    EXPECT_EQ(fault.u[0], 0.0);
+}
+
 TEST(LinearDesign, AnalyzeAndTheReportListTheClosedLoopEigenvalues) {
     const auto run = ctrlgen::test::run_ctrlgen({"analyze", ctrlgen::test::spec_path("cart_pole_lqr.toml")});
     ASSERT_EQ(run.exit_code, 0) << run.err;
