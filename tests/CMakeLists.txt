@@ -18,6 +18,10 @@ ctrlgen_add_controller(levitated_ball_controllers ${PROJECT_SOURCE_DIR}/specs/le
 ctrlgen_add_controller(tank_level_controllers ${PROJECT_SOURCE_DIR}/specs/tank_level.toml)
 ctrlgen_add_controller(dc_motor_speed_controllers ${PROJECT_SOURCE_DIR}/specs/dc_motor_speed.toml)
 ctrlgen_add_controller(thermal_plant_controllers ${PROJECT_SOURCE_DIR}/specs/thermal_plant.toml)
+ctrlgen_add_controller(cart_pole_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/cart_pole_lqr.toml)
+ctrlgen_add_controller(tora_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/tora_lqr.toml)
+ctrlgen_add_controller(acrobot_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/acrobot_lqr.toml)
+ctrlgen_add_controller(pvtol_hover_controllers ${PROJECT_SOURCE_DIR}/specs/pvtol_hover.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
@@ -84,6 +88,9 @@ add_test(NAME backstepping_warnings
           -I${PROJECT_SOURCE_DIR}/runtime -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_book2_controllers
           -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_chain3_controllers -I${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/bs_adaptive2_controllers
           -c ${CMAKE_CURRENT_SOURCE_DIR}/backstepping/strict_warnings.cpp -o ${CMAKE_CURRENT_BINARY_DIR}/backstepping_warnings.o)
+# Linear designs at an equilibrium (lqr, pole_placement): the solvers, and the
+# cart-pole, the TORA, the acrobot and the PVTOL in closed loop with their regions of attraction.
+ctrlgen_test(test_linear_design test_linear_design.cpp LIBS cart_pole_lqr_controllers tora_lqr_controllers acrobot_lqr_controllers pvtol_hover_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

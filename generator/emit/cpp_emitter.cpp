@@ -1371,7 +1371,7 @@ std::string controller_header(const Model& model, const Law& law) {
              "template <typename Scalar>\nstruct Reference {\n";
         for (const Reference& ref : law.references) {
             const size_t order = ref.derivatives.size() - 1;
-            // A reference of order 0 (a PID's set point) is y_d alone.
+            // A reference of order 0 (a PID's set point, a linear design's tracking) is y_d alone.
             std::string entries = order == 0 ? ref.output + "_d" : fmt::format("{0}_d, d{0}_d/dt", ref.output);
             if (order >= 2) entries += fmt::format("{}d^{} {}_d/dt^{}", order > 2 ? ", ..., " : ", ", order, ref.output, order);
             s += field("    ", fmt::format("ctrlgen::Vector<Scalar, {}> {}{{}};", ref.derivatives.size(), ref.output),

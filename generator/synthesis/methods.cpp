@@ -27,6 +27,8 @@ const std::map<std::string, Method>& registry() {
         {"biased_pid", &biased_pid},
         {"output_feedback_backstepping", &output_feedback_backstepping},
         {"backstepping", &backstepping},
+        {"lqr", &lqr},
+        {"pole_placement", &pole_placement},
     };
     return methods;
 }

@@ -192,5 +192,57 @@ constexpr double u_floor = 0;
 // 1e-4 N m.
 template <>
 constexpr double u_floor<flexible_joint::Params<double>> = 1;
+// The linear designs at an equilibrium: states around it, as far as the laws hold them.
+template <typename Scalar>
+cart_pole_lqr::StateVector<Scalar> cart_pole_lqr_region(Sequence& s) noexcept {
+    // The pendulum 0.3 to 0.9 rad off the upright, either side, the cart within
+    // 0.2 m and 0.5 m/s, the pendulum's rate within 0.5 rad/s: u = u* - K (x - x*)
+    // is a sum of terms up to 40 N, and where they cancel to a u near 0 float's
+    // error relative to |u| (test_float's bound) is that of the terms, 1e-3 of
+    // |u| one state in 10^4 over a box around the upright. Here the angle's
+    // term dominates and |u| stays above 5 N.
+    cart_pole_lqr::StateVector<Scalar> x{};
+    const double angle = s.uniform<double>(0.3, 0.9);
+    x[0] = s.uniform<Scalar>(-0.2, 0.2);
+    x[1] = s.uniform<Scalar>(-0.5, 0.5);
+    x[2] = static_cast<Scalar>(s.uniform<double>(0, 1) < 0.5 ? -angle : angle);
+    x[3] = s.uniform<Scalar>(-0.5, 0.5);
+    return x;
+}
+
+template <typename Scalar>
+tora_lqr::StateVector<Scalar> tora_lqr_region(Sequence& s) noexcept {
+    // Normalised cart displacements up to 5, any rotor angle, rates up to 2.
+    const double scale[4] = {5, 2, 3.14159, 2};
+    tora_lqr::StateVector<Scalar> x{};
+    for (int i = 0; i < 4; ++i) x[i] = s.uniform<Scalar>(-scale[i], scale[i]);
+    return x;
+}
+
+template <typename Scalar>
+acrobot_lqr::StateVector<Scalar> acrobot_lqr_region(Sequence& s) noexcept {
+    // The arm 0.1 to 0.3 rad off the upright (q1 = pi/2), either side, the
+    // elbow within 0.02 rad, the rates within 0.1 rad/s: as for the cart-pole,
+    // the shoulder's term (gain 310) dominates, so u does not cancel to near 0,
+    // where float's error relative to |u| would be that of the terms.
+    acrobot_lqr::StateVector<Scalar> x{};
+    const double tilt = s.uniform<double>(0.1, 0.3);
+    x[0] = static_cast<Scalar>(1.5707963267948966 + (s.uniform<double>(0, 1) < 0.5 ? -tilt : tilt));
+    x[1] = s.uniform<Scalar>(-0.02, 0.02);
+    for (int i = 2; i < 4; ++i) x[i] = s.uniform<Scalar>(-0.1, 0.1);
+    return x;
+}
+
+template <typename Scalar>
+pvtol_hover::StateVector<Scalar> pvtol_hover_region(Sequence& s) noexcept {
+    // The roll 0.2 to 0.5 rad off level, either side, the rest within 0.05 of
+    // hover: the roll's terms dominate both inputs (as for the cart-pole, so
+    // that u does not cancel to near 0).
+    pvtol_hover::StateVector<Scalar> x{};
+    for (int i = 0; i < 6; ++i) x[i] = s.uniform<Scalar>(-0.05, 0.05);
+    const double roll = s.uniform<double>(0.2, 0.5);
+    x[4] = static_cast<Scalar>(s.uniform<double>(0, 1) < 0.5 ? -roll : roll);
+    return x;
+}
 
 }  // namespace ctrlgen::test
