@@ -29,6 +29,8 @@ add_library(ctrlgen_core STATIC
   analysis/derivation.cpp
   analysis/analyses.cpp
   analysis/flatness.cpp
+  analysis/dynamic_extension.cpp
+  synthesis/extended_law.cpp
   synthesis/law.cpp
   synthesis/keys.cpp
   synthesis/methods.cpp

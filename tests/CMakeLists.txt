@@ -15,6 +15,9 @@ ctrlgen_add_controller(liftoff3_controllers ${PROJECT_SOURCE_DIR}/specs/amb_lift
 ctrlgen_add_controller(liftoff4_controllers ${PROJECT_SOURCE_DIR}/specs/amb_liftoff4.toml)
 ctrlgen_add_controller(two_link_arm_controllers ${PROJECT_SOURCE_DIR}/specs/two_link_arm.toml)
 ctrlgen_add_controller(levitated_ball_controllers ${PROJECT_SOURCE_DIR}/specs/levitated_ball.toml)
+ctrlgen_add_controller(unicycle_controllers ${PROJECT_SOURCE_DIR}/specs/unicycle.toml)
+ctrlgen_add_controller(pvtol_controllers ${PROJECT_SOURCE_DIR}/specs/pvtol.toml)
+ctrlgen_add_controller(quadrotor_controllers ${PROJECT_SOURCE_DIR}/specs/quadrotor.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
@@ -64,6 +67,9 @@ target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)
 
 # The examples beyond bearings: the two-link arm and the levitated ball.
 ctrlgen_test(test_examples test_examples.cpp LIBS two_link_arm_controllers levitated_ball_controllers)
+
+# Dynamic extension: the algorithm, and the unicycle, PVTOL and quadrotor in closed loop.
+ctrlgen_test(test_dynamic_extension test_dynamic_extension.cpp LIBS unicycle_controllers pvtol_controllers quadrotor_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

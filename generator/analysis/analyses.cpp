@@ -27,6 +27,17 @@ const Derivation& Analyses::derivation(std::vector<size_t> outputs) {
     return derivations_.emplace(outputs, derive(model_, names, std::move(degrees))).first->second;
 }
 
+Analyses::Extended& Analyses::dynamic_extension(std::vector<size_t> outputs) {
+    if (outputs.empty())
+        for (size_t i = 0; i < model_.outputs.size(); ++i) outputs.push_back(i);
+    auto it = extensions_.find(outputs);
+    if (it != extensions_.end()) return it->second;
+    Extended e{ctrlgen::dynamic_extension(model_, outputs), nullptr};
+    it = extensions_.emplace(outputs, std::move(e)).first;
+    if (it->second.extension.regular) it->second.analyses = std::make_unique<Analyses>(it->second.extension.model);
+    return it->second;
+}
+
 const FlatnessAnalysis& Analyses::flatness() {
     if (!flatness_) flatness_ = ctrlgen::flatness(model_.f, model_.g, model_.state_symbols(), model_.parameter_values());
     return *flatness_;

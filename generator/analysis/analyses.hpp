@@ -6,10 +6,12 @@
 #pragma once
 
 #include "analysis/derivation.hpp"
+#include "analysis/dynamic_extension.hpp"
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -26,11 +28,24 @@ public:
     const FlatnessAnalysis& flatness();
     bool has_flatness() const { return flatness_.has_value(); }
 
+    // The dynamic extension of a choice of outputs (analysis/dynamic_extension.hpp)
+    // and the analyses of its extended model, whose outputs are the chosen
+    // ones in their order: run once per choice, when a controller asks
+    // (`dynamic_extension = true`) or a refusal proposes it.
+    struct Extended {
+        DynamicExtension extension;
+        std::unique_ptr<Analyses> analyses;  // of extension.model; empty when the algorithm failed
+    };
+    Extended& dynamic_extension(std::vector<size_t> outputs = {});
+    // The extensions run so far, by choice of outputs (for analyze and the report).
+    const std::map<std::vector<size_t>, Extended>& extensions() const { return extensions_; }
+
 private:
     const Model& model_;
     std::map<std::vector<size_t>, Derivation> derivations_;
     std::map<size_t, OutputDegree> degrees_;  // per output: shared by every choice of outputs
     std::optional<FlatnessAnalysis> flatness_;
+    std::map<std::vector<size_t>, Extended> extensions_;  // nodes: the nested Analyses keep their model's address
 };
 
 }  // namespace ctrlgen

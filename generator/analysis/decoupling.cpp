@@ -10,8 +10,6 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-namespace {
-
 // Determinant by cofactor expansion. GiNaC's own determinant() and inverse()
 // normalise their results, and normal() chooses the signs of denominators by
 // hash order, which would change the emitted code from run to run.
@@ -51,8 +49,6 @@ matrix adjugate(const matrix& A) {
         }
     return adj;
 }
-
-}  // namespace
 
 Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, const lst& x, const lst& parameter_values) {
     Decoupling d;

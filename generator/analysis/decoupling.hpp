@@ -34,6 +34,11 @@ struct Decoupling {
 Decoupling decoupling(const std::vector<OutputDegree>& outputs, size_t inputs, const GiNaC::lst& x,
                       const GiNaC::lst& parameter_values = GiNaC::lst());
 
+// det M and adj(M) of a square matrix by cofactor expansion: GiNaC's own
+// determinant() and inverse() normalise, choosing signs by hash order.
+GiNaC::ex cofactor_determinant(const GiNaC::matrix& M);
+GiNaC::matrix adjugate(const GiNaC::matrix& M);
+
 // u = A^-1 (v - b) = adj(A) (v - b) / det A. A must be square and non-singular.
 GiNaC::matrix linearizing_law(const Decoupling& d, const GiNaC::matrix& v);
 // adj(A) (v - b): the numerator of the law, for laws that treat det A apart

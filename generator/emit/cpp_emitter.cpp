@@ -267,6 +267,15 @@ lst signal_expressions(const Law& law) {
     return signals;
 }
 
+// The same for a control period's step: a held signal stays itself (its
+// value at the start of the period, out.<name>), as the applied inputs do.
+lst step_signal_expressions(const Law& law) {
+    lst signals;
+    for (const Signal& sig : law.signals)
+        if (!sig.held) signals.append(sig.symbol == sig.expr.subs(signals));
+    return signals;
+}
+
 // The measurements a NaN could hide in: a finite u computed from a NaN
 // measurement. Arithmetic carries a NaN into u, which the fault test sees;
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
@@ -365,7 +374,7 @@ public:
             body += top_->take_lines();
             body += statement(indent_, "const Scalar " + reported[i]->name + " = ", text, ";");
             top_->printed(reported[i]->name);
-            if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
+            if (signals_ || reported[i]->held) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
         };
         if (groups.size() > 1) {
             // Inputs that share no signal (the x and the y bearings' coils of
@@ -392,6 +401,8 @@ public:
                     body += statement(indent_, fmt::format("out.u[{}] = ", j), text, ";");
                 }
             }
+            for (size_t i = 0; i < reported.size(); ++i)  // held signals no input reads
+                if (!printed[i]) print_signal(i);
             operations_ += top_->operations();
             return body + mode_end(law_.modes.size() - 1, indent_);
         }
@@ -477,6 +488,8 @@ private:
         std::map<std::string, const Signal*> by_name;
         for (const Signal& sig : law_.signals) by_name[sig.name] = &sig;
         std::set<std::string> needed;
+        for (const Signal& sig : law_.signals)
+            if (sig.held && needed.insert(sig.name).second) uses.push_back(sig.expr);  // control() returns them
         std::vector<ex> pending = uses;
         while (!pending.empty()) {
             const ex e = pending.back();
@@ -826,6 +839,11 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
         input_text[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
         order.push_back(law.output_symbols[j].get_name());
     }
+    for (const Signal& sig : law.signals)
+        if (sig.held) {
+            input_text[sig.name] = "out." + sig.name;
+            order.push_back(sig.name);
+        }
     std::map<std::string, size_t> state_index;
     for (size_t i = 0; i < law.states.size(); ++i) state_index[law.states[i].name] = i;
     const size_t n = law.states.size();
@@ -887,6 +905,8 @@ std::optional<StepPlan> step_plan(const Law& law, const lst& signals) {
     for (const ControllerState& z : law.states) varying.insert(z.name);
     for (const Variable& v : law.measurements) varying.insert(v.name);
     for (const realsymbol& u : law.output_symbols) varying.insert(u.get_name());
+    for (const Signal& sig : law.signals)
+        if (sig.held) varying.insert(sig.name);
     for (const Reference& r : law.references)
         for (const realsymbol& d : r.derivatives) varying.insert(d.get_name());
     auto parameters_only = [&](const ex& e) {
@@ -1103,6 +1123,8 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
     law_access(law, access, "memory");
     reference_access(law, access);
     for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+    for (const Signal& sig : law.signals)
+        if (sig.held) access[sig.name] = "out." + sig.name;
     const realsymbol dt("dt");
     access["dt"] = "dt";
     // The new values in order, each a name the later ones read: next_<state>, and mid_<state> =
@@ -1223,7 +1245,8 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
         s += linear_update(law, *linear);
     } else if (plan) {
-        s += straight_step(model, law, step_access, measured, *plan, signals, signature, k + "p, c, " + measured + r, coefficients);
+        s += straight_step(model, law, step_access, measured, *plan, step_signal_expressions(law), signature, k + "p, c, " + measured + r,
+                           coefficients);
     } else {
         if (!coefficients)
             s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
@@ -1342,9 +1365,9 @@ std::string controller_header(const Model& model, const Law& law) {
     const bool tracks = !law.references.empty();
     const std::string reference_parameter = tracks ? ", const Reference<Scalar>& r" : "";
     const std::string measured = law.reads_outputs ? "y" : "x";
-    const lst signals = signal_expressions(law);
-    const std::optional<LinearStates> linear = dynamic ? linear_states(law, signals, measured) : std::nullopt;
-    const std::optional<StepPlan> plan = dynamic && !linear ? step_plan(law, signals) : std::nullopt;
+    const lst signals = signal_expressions(law), step_signals = step_signal_expressions(law);
+    const std::optional<LinearStates> linear = dynamic ? linear_states(law, step_signals, measured) : std::nullopt;
+    const std::optional<StepPlan> plan = dynamic && !linear ? step_plan(law, step_signals) : std::nullopt;
     const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
@@ -1398,7 +1421,10 @@ std::string controller_header(const Model& model, const Law& law) {
     s += "// What a control period needs of the law: the inputs and the mode (control() and step()\n"
          "// return it; evaluate() returns the Output, with the signals, for diagnostics).\n";
     s += "template <typename Scalar>\nstruct Control {\n";
-    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n}};\n\n", law.outputs.size());
+    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n", law.outputs.size());
+    for (const Signal& sig : law.signals)
+        if (sig.held) s += field("    ", "Scalar " + sig.name + ";", doc_comment("", sig.doc + " (held over the control period)"));
+    s += "};\n\n";
     // In place, so that every return of evaluate() and control() returns
     // the one named result (a copy per return costs more than the law on the target).
     s += "// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals\n"

@@ -5,6 +5,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/zero_test.hpp"
+#include "synthesis/extended_law.hpp"
 #include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
@@ -68,11 +69,14 @@ HeldOutputs held_outputs(const Model& model, const Derivation& d, bool tracking)
 }  // namespace
 
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request, {"outputs", "gains", "poles", "singular_band", "tracking", "zero_dynamics"});
+    const ControllerKeys keys(model, request,
+                              {"outputs", "gains", "poles", "singular_band", "tracking", "zero_dynamics", "dynamic_extension"});
+    if (keys.flag("dynamic_extension")) return extended_law(keys, analyses, &io_linearization, keys.outputs());
     const Derivation& d = analyses.derivation(keys.outputs());
     for (size_t i = 0; i < d.outputs.size(); ++i)
         if (!d.outputs[i].relative_degree) keys.fail("output `" + d.output_names[i] + "`: " + d.outputs[i].diagnostic);
-    if (d.decoupling.A.rows() != d.decoupling.A.cols() || d.decoupling.singular_everywhere) keys.fail(d.decoupling.diagnostic);
+    if (d.decoupling.A.rows() != d.decoupling.A.cols()) keys.fail(d.decoupling.diagnostic);
+    if (d.decoupling.singular_everywhere) keys.fail(d.decoupling.diagnostic + extension_proposal(analyses, keys.outputs()));
 
     Law law;
     law.name = request.name;

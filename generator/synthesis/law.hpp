@@ -34,6 +34,12 @@ struct Signal {
     GiNaC::ex expr;
     std::string doc;
     bool in_output = true;
+    // Held over a control period, as the inputs the law applies are: the
+    // controller's states read it (the new input of a dynamic extension's
+    // integrators), and step() advances them with its value at the start of
+    // the period, so integrators of it advance exactly. In the Output and in
+    // the Control that control() and step() return.
+    bool held = false;
 };
 
 // A yes/no the modes' guards can test (`is_true`): true when any clause
