@@ -2,6 +2,7 @@
 #pragma once
 
 #include "analysis/derivation.hpp"
+#include "analysis/dynamic_extension.hpp"
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
@@ -28,6 +29,14 @@ public:
     explicit RefusedControllers(const std::string& messages) : SpecError(messages) {}
 };
 
+// A dynamic extension the pipeline ran (analysis/dynamic_extension.hpp): for
+// a controller with `dynamic_extension = true`, or for the spec's outputs
+// when their decoupling matrix is singular everywhere (what analyze shows).
+struct ExtendedOutputs {
+    DynamicExtension extension;
+    std::vector<std::string> singular_set;  // of the extended decoupling matrix (regular extensions)
+};
+
 struct Compiled {
     Model model;
     Derivation derivation;      // of all the model's outputs
@@ -36,6 +45,7 @@ struct Compiled {
     std::optional<FlatnessAnalysis> flatness;
     std::vector<Law> laws;      // one per [[controller]] not refused, in spec order
     std::vector<Refusal> refusals;  // the others, in spec order
+    std::vector<ExtendedOutputs> extensions;  // by choice of outputs (their indices' order)
 };
 
 struct CompileOptions {

@@ -12,6 +12,8 @@
 #include "quadrotor/model.hpp"
 #include "quadrotor/tracking.hpp"
 
+#include "run_ctrlgen.hpp"
+
 #include "analysis/analyses.hpp"
 #include "analysis/lie.hpp"
 #include "pipeline.hpp"
@@ -106,6 +108,10 @@ TEST(DynamicExtension, PvtolDelaysTheThrustTwice) {
     EXPECT_EQ(e.steps[0].delayed, (std::vector<std::string>{"u1"}));
     EXPECT_EQ(state_names(e), (std::vector<std::string>{"xi_u1", "xi_u1_1"}));
     EXPECT_EQ(e.relative_degrees, (std::vector<int>{4, 4}));
+    // Step 2: u2 reaches y''' through 2 eps w u2, so du1/dt is compressed with it.
+    ASSERT_EQ(e.steps[1].compression.size(), 1u);
+    EXPECT_EQ(e.steps[1].compression[0].first, "du1/dt");
+    EXPECT_EQ(e.steps[1].delayed, (std::vector<std::string>{"du1/dt"}));
     // det of the extended matrix: the thrust less the centripetal part, -(xi_u1 - eps w^2) up to sign.
     const Derivation& d = extended.analyses->derivation();
     const Model& m = e.model;
@@ -216,6 +222,20 @@ TEST(DynamicExtension, RefusalProposesIt) {
         EXPECT_NE(what.find("`dynamic_extension = true`"), std::string::npos) << what;
         EXPECT_NE(what.find("delaying v through 1 integrator (extension state xi_v)"), std::string::npos) << what;
     }
+}
+
+// analyze reports the extension (text and JSON from one view).
+TEST(DynamicExtension, AnalyzeReportsIt) {
+    const test::RunResult text = test::run_ctrlgen({"analyze", spec_path("pvtol")});
+    ASSERT_EQ(text.exit_code, 0) << text.err;
+    EXPECT_NE(text.out.find("dynamic extension of outputs y1, y2"), std::string::npos) << text.out;
+    EXPECT_NE(text.out.find("extension state xi_u1_1' = w_u1"), std::string::npos) << text.out;
+    EXPECT_NE(text.out.find("extended relative degrees 4, 4; singular set: w^2*eps - xi_u1 = 0"), std::string::npos) << text.out;
+    const test::RunResult json = test::run_ctrlgen({"analyze", "--json", spec_path("unicycle")});
+    ASSERT_EQ(json.exit_code, 0) << json.err;
+    EXPECT_NE(json.out.find("\"dynamic_extension\""), std::string::npos);
+    EXPECT_NE(json.out.find("\"xi_v = 0\""), std::string::npos) << json.out;
+    EXPECT_NE(json.out.find("\"delayed\""), std::string::npos) << json.out;
 }
 
 TEST(DynamicExtension, LawKeepsTheExtensionStates) {

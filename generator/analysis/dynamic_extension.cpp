@@ -142,7 +142,7 @@ void extend_once(DynamicExtension& e, std::vector<InputChain>& chains, const mat
             new_inputs[p] = bar;
             new_chains[p] = {bar.name, 0};
         }
-        if (!correction.is_zero()) step.compression.push_back({old.name, compressed - correction});
+        if (!correction.is_zero()) step.compression.push_back({derivative_name(chain.base, chain.order), compressed - correction});
         substitution.append(old.symbol == compressed - correction);
     }
     for (State& s : m.states) s.rate = s.rate.subs(substitution);

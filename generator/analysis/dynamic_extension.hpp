@@ -34,8 +34,9 @@ struct ExtensionStep {
     size_t rank = 0;                          // of the decoupling matrix then (< number of outputs)
     std::vector<std::string> independent_outputs, dependent_outputs;
     std::vector<std::string> delayed;         // the (compressed) inputs delayed by one integrator
-    // The column compression when it is not a mere choice of columns:
-    // input = its expression in the new inputs (u_p = ubar_p - C u_free).
+    // The column compression when it is not a mere choice of columns: the
+    // input (a spec input, or "du1/dt" for a chain's) = its expression in the
+    // new states and inputs (u_p = ubar_p - C u_free).
     std::vector<std::pair<std::string, GiNaC::ex>> compression;
 };
 

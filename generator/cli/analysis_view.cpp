@@ -360,6 +360,64 @@ std::string controllers_text(const json& controllers) {
     return s;
 }
 
+// The dynamic extensions the pipeline ran: steps, states, inputs, the extended relative degrees and singular set.
+json extensions_view(const Compiled& c) {
+    json out = json::array();
+    for (const ExtendedOutputs& x : c.extensions) {
+        const DynamicExtension& e = x.extension;
+        json one{{"outputs", e.output_names}, {"regular", e.regular}, {"summary", extension_summary(e)}};
+        if (!e.regular) one["diagnostic"] = e.diagnostic;
+        one["steps"] = json::array();
+        for (const ExtensionStep& s : e.steps) {
+            json compression = json::array();
+            for (const auto& [input, value] : s.compression) compression.push_back({{"input", input}, {"expression", to_text(value)}});
+            one["steps"].push_back({{"relative_degrees", s.relative_degrees},
+                                    {"rank", s.rank},
+                                    {"independent_outputs", s.independent_outputs},
+                                    {"dependent_outputs", s.dependent_outputs},
+                                    {"delayed", s.delayed},
+                                    {"compression", compression}});
+        }
+        one["states"] = json::array();
+        const size_t n = c.model.states.size();
+        for (size_t k = 0; k < e.states.size(); ++k)
+            one["states"].push_back({{"name", e.states[k].name},
+                                     {"input", e.states[k].input},
+                                     {"order", e.states[k].order},
+                                     {"rate", to_text(e.model.states[n + k].rate)}});
+        if (e.regular) {
+            one["relative_degrees"] = e.relative_degrees;
+            one["inputs"] = json::array();
+            for (size_t j = 0; j < c.model.inputs.size(); ++j)
+                one["inputs"].push_back({{"input", c.model.inputs[j].name}, {"expression", to_text(e.spec_inputs[j])}});
+            one["singular_set"] = x.singular_set;
+        }
+        out.push_back(one);
+    }
+    return out;
+}
+
+std::string extensions_text(const json& extensions) {
+    std::string s;
+    for (const json& e : extensions) {
+        s += "\ndynamic extension of outputs " + joined(e["outputs"], ", ") + " (Isidori's algorithm): " + string_of(e["summary"]) + "\n";
+        size_t k = 0;
+        for (const json& step : e["steps"]) {
+            s += fmt::format("  step {}: relative degrees {}, decoupling matrix of rank {}; independent outputs {}, dependent {}; delayed {}\n",
+                             ++k, joined(step["relative_degrees"], ", "), step["rank"].get<size_t>(), joined(step["independent_outputs"], ", "),
+                             joined(step["dependent_outputs"], ", "), joined(step["delayed"], ", "));
+            for (const json& c : step["compression"])
+                s += "    compressed: " + string_of(c["input"]) + " = " + string_of(c["expression"]) + "\n";
+        }
+        for (const json& state : e["states"]) s += "  extension state " + string_of(state["name"]) + "' = " + string_of(state["rate"]) + "\n";
+        if (!e["regular"].get<bool>()) continue;
+        for (const json& input : e["inputs"]) s += "  " + string_of(input["input"]) + " = " + string_of(input["expression"]) + "\n";
+        s += "  extended relative degrees " + joined(e["relative_degrees"], ", ") + "; singular set: " +
+             (e["singular_set"].empty() ? std::string("empty") : joined(e["singular_set"], "; ")) + "\n";
+    }
+    return s;
+}
+
 }  // namespace
 
 json analysis_view(const Compiled& c, const Point* at) {
@@ -370,6 +428,7 @@ json analysis_view(const Compiled& c, const Point* at) {
     j["normal_form"] = normal_form_view(c.derivation.normal_form, c.derivation.zero_dynamics);
     j["zero_dynamics"] = zero_dynamics_view(c.model, c.derivation.zero_dynamics);
     j["flatness"] = flatness_view(c);
+    j["dynamic_extension"] = extensions_view(c);
     if (at) j["linearization"] = linearization_view(c.model, *at);
     j["controllers"] = controllers_view(c);
     return j;
@@ -381,6 +440,7 @@ std::string analysis_text(const json& j) {
     s += "\n" + decoupling_text(j);
     s += normal_form_text(j["normal_form"], j["states"].size());
     s += flatness_text(j["flatness"]);
+    s += extensions_text(j["dynamic_extension"]);
     if (j.contains("linearization")) s += "\n" + linearization_text(j["linearization"]);
     s += controllers_text(j["controllers"]);
     return s;

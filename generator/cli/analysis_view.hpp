@@ -25,7 +25,9 @@ namespace ctrlgen::cli {
 // (available, diagnostic or coordinates, inverse, linear_part,
 // internal_dynamics, zero_dynamics, stable, stability); flatness (computed,
 // dimensions, H, integrable, chains, static_feedback_linearizable,
-// candidates, diagnostic); with a point, linearization (linearization.hpp)
+// candidates, diagnostic); dynamic_extension (per extension the pipeline ran:
+// outputs, regular, summary, steps, states, inputs, relative_degrees,
+// singular_set; analysis/dynamic_extension.hpp); with a point, linearization (linearization.hpp)
 // there.
 nlohmann::json analysis_view(const Compiled& compiled, const Point* at = nullptr);
 

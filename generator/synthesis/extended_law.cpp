@@ -23,6 +23,13 @@ std::string degrees_text(const std::vector<int>& degrees) {
     return s;
 }
 
+// LaTeX of an extension state's name: xi_v -> \xi_{v}, xi_u1_1 -> \xi_{u1,1};
+// of anything else, the text itself.
+std::string state_latex(const ExtensionState& s) {
+    return s.order == 0 ? "\\xi_{" + s.input + "}" : fmt::format("\\xi_{{{},{}}}", s.input, s.order);
+}
+std::string text_latex(const std::string& text) { return "\\text{" + text + "}"; }
+
 // What derivation.md says of the extension: the steps, the states, the map
 // from the new inputs to the plant's, the extended singular set.
 std::vector<ReportItem> extension_report(const Model& model, const DynamicExtension& e, const Derivation& extended) {
@@ -40,13 +47,13 @@ std::vector<ReportItem> extension_report(const Model& model, const DynamicExtens
                                        joined(s.independent_outputs), joined(s.dependent_outputs), joined(s.delayed));
         std::vector<std::pair<std::string, ex>> equations;
         if (!s.compression.empty()) text += " The inputs were compressed first (A beta = [A_P 0]):";
-        for (const auto& [input, value] : s.compression) equations.push_back({input, value});
+        for (const auto& [input, value] : s.compression) equations.push_back({text_latex(input), value});
         items.push_back({text, equations});
     }
     std::vector<std::pair<std::string, ex>> rates, inputs;
     const size_t n = model.states.size();
-    for (size_t k = 0; k < e.states.size(); ++k) rates.push_back({"\\dot{" + e.states[k].name + "}", e.model.states[n + k].rate});
-    for (size_t j = 0; j < model.inputs.size(); ++j) inputs.push_back({model.inputs[j].name, e.spec_inputs[j]});
+    for (size_t k = 0; k < e.states.size(); ++k) rates.push_back({"\\dot{" + state_latex(e.states[k]) + "}", e.model.states[n + k].rate});
+    for (size_t j = 0; j < model.inputs.size(); ++j) inputs.push_back({text_latex(model.inputs[j].name), e.spec_inputs[j]});
     items.push_back({fmt::format("The extended plant has {} states ({} of the plant, {} of the extension, which the law keeps as "
                                  "its own states); its decoupling matrix is regular with relative degrees {} (sum {}). "
                                  "The extension's integrators:",
