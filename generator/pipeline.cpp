@@ -223,10 +223,10 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         // The textbook remedy for the spec's outputs, shown by analyze even when no controller asks for it.
         const Decoupling& spec_decoupling = c.derivation.decoupling;
         if (spec_decoupling.singular_everywhere && spec_decoupling.A.rows() == spec_decoupling.A.cols()) analyses.dynamic_extension();
-        for (const auto& [outputs, extended] : analyses.extensions()) {
-            ExtendedOutputs e{extended.extension, {}};
-            if (extended.analyses)
-                for (const SingularFactor& f : extended.analyses->derivation().decoupling.singular_set) e.singular_set.push_back(f.description);
+        for (const Analyses::Extended* extended : analyses.extensions()) {
+            ExtendedOutputs e{extended->extension, {}};
+            if (extended->analyses)
+                for (const SingularFactor& f : extended->analyses->derivation().decoupling.singular_set) e.singular_set.push_back(f.description);
             c.extensions.push_back(std::move(e));
         }
         c.model = std::move(model);

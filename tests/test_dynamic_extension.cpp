@@ -224,6 +224,97 @@ TEST(DynamicExtension, RefusalProposesIt) {
     }
 }
 
+// flat_linearization with dynamic_extension = true: flat outputs that need a
+// prolongation of the inputs. y1 = x1, y2 = x2 see u1 alike at their first
+// derivative; one integrator on u1 gives y'' = (w, w + u2): a regular
+// constant decoupling matrix, relative degrees 2 + 2 = 4 = 3 + 1, so (x1, x2)
+// are flat outputs of the extended plant. The flat law is the io law of the
+// same outputs, at any point.
+TEST(DynamicExtension, FlatOutputsThatNeedAProlongation) {
+    const Model model = spec_from_text(R"toml(
+name = "prolonged"
+[[state]]
+name = "x1"
+rate = "u1"
+[[state]]
+name = "x2"
+rate = "x3 + u1"
+[[state]]
+name = "x3"
+rate = "u2 - x3"
+[[input]]
+name = "u1"
+[[input]]
+name = "u2"
+[[output]]
+name = "y1"
+expr = "x1"
+[[output]]
+name = "y2"
+expr = "x2"
+[[controller]]
+name = "io"
+method = "io_linearization"
+dynamic_extension = true
+poles = [[-1, -2], [-3, -4]]
+[[controller]]
+name = "flat"
+method = "flat_linearization"
+alternatives = [["x1", "x2"]]
+dynamic_extension = true
+poles = [[-1, -2], [-3, -4]]
+)toml");
+    const Compiled c = compile_model(model);
+    ASSERT_EQ(c.laws.size(), 2u);
+    const Law &io = c.laws[0], &flat = c.laws[1];
+    ASSERT_EQ(flat.states.size(), 1u);
+    EXPECT_EQ(flat.states[0].name, "xi_u1");
+    EXPECT_EQ(to_text(flat.modes.at(0).outputs.at(0)), "xi_u1");
+    for (const auto& x : std::vector<std::vector<double>>{{0.3, -1.2, 0.7, 0.4}, {-2.0, 0.5, 1.1, -0.8}}) {
+        lst io_point, flat_point;
+        for (size_t i = 0; i < 3; ++i) {
+            io_point.append(c.model.states[i].symbol == x[i]);
+            flat_point.append(c.model.states[i].symbol == x[i]);
+        }
+        io_point.append(io.states[0].symbol == x[3]);
+        flat_point.append(flat.states[0].symbol == x[3]);
+        for (const LawParameter& p : io.parameters) io_point.append(p.symbol == p.value);
+        for (const LawParameter& p : flat.parameters) flat_point.append(p.symbol == p.value);
+        const LawValue a = evaluate(io, io_point), b = evaluate(flat, flat_point);
+        ASSERT_EQ(a.outputs.size(), 2u);
+        for (size_t j = 0; j < 2; ++j) EXPECT_NEAR(a.outputs[j], b.outputs[j], 1e-12);
+        // By hand: y1' = xi, y1'' = w = v1 = -2 x1 - 3 xi (poles -1, -2: s^2 + 3 s + 2); y2' = x3 + xi,
+        // y2'' = u2 - x3 + w = v2 = -12 x2 - 7 (x3 + xi) (poles -3, -4), so u2 = v2 + x3 - w.
+        const double w = -2 * x[0] - 3 * x[3], v2 = -12 * x[1] - 7 * (x[2] + x[3]);
+        EXPECT_NEAR(a.outputs[1], v2 + x[2] - w, 1e-12);
+        EXPECT_NEAR(a.state_rates.at(0), w, 1e-12);
+    }
+}
+
+TEST(DynamicExtension, FlatLawRefusedWhereItWouldNeedABand) {
+    Model model = parse_spec_file(spec_path("pvtol"));
+    ControllerRequest flat = model.controllers.at(0);
+    flat.name = "flat";
+    flat.method = "flat_linearization";
+    Value alternatives, row, y1, y2;
+    alternatives.kind = row.kind = Value::Kind::array;
+    y1.kind = y2.kind = Value::Kind::string;
+    y1.string = "px - eps*sin(theta)";
+    y2.string = "pz + eps*cos(theta)";
+    row.items = {y1, y2};
+    alternatives.items = {row};
+    flat.keys.entries.push_back({"alternatives", alternatives});
+    model.controllers = {flat};
+    try {
+        compile_model(model);
+        FAIL() << "not refused";
+    } catch (const SpecError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("singular where w^2*eps - xi_u1 = 0"), std::string::npos) << what;
+        EXPECT_NE(what.find("use io_linearization"), std::string::npos) << what;
+    }
+}
+
 // analyze reports the extension (text and JSON from one view).
 TEST(DynamicExtension, AnalyzeReportsIt) {
     const test::RunResult text = test::run_ctrlgen({"analyze", spec_path("pvtol")});

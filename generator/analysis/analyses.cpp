@@ -1,6 +1,7 @@
 #include "analysis/analyses.hpp"
 
 #include "analysis/lie.hpp"
+#include "symbolic/canonical.hpp"
 
 namespace ctrlgen {
 
@@ -36,6 +37,24 @@ Analyses::Extended& Analyses::dynamic_extension(std::vector<size_t> outputs) {
     it = extensions_.emplace(outputs, std::move(e)).first;
     if (it->second.extension.regular) it->second.analyses = std::make_unique<Analyses>(it->second.extension.model);
     return it->second;
+}
+
+Analyses::Extended& Analyses::dynamic_extension(const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs) {
+    std::vector<std::string> key;
+    for (const GiNaC::ex& y : outputs) key.push_back(to_text(y));
+    auto it = other_extensions_.find(key);
+    if (it != other_extensions_.end()) return it->second;
+    Extended e{ctrlgen::dynamic_extension(model_, names, outputs), nullptr};
+    it = other_extensions_.emplace(key, std::move(e)).first;
+    if (it->second.extension.regular) it->second.analyses = std::make_unique<Analyses>(it->second.extension.model);
+    return it->second;
+}
+
+std::vector<const Analyses::Extended*> Analyses::extensions() const {
+    std::vector<const Extended*> all;
+    for (const auto& [outputs, e] : extensions_) all.push_back(&e);
+    for (const auto& [texts, e] : other_extensions_) all.push_back(&e);
+    return all;
 }
 
 const FlatnessAnalysis& Analyses::flatness() {

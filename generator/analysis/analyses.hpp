@@ -37,8 +37,10 @@ public:
         std::unique_ptr<Analyses> analyses;  // of extension.model; empty when the algorithm failed
     };
     Extended& dynamic_extension(std::vector<size_t> outputs = {});
-    // The extensions run so far, by choice of outputs (for analyze and the report).
-    const std::map<std::vector<size_t>, Extended>& extensions() const { return extensions_; }
+    // The same for any outputs (flat outputs), known by their canonical texts.
+    Extended& dynamic_extension(const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
+    // The extensions run so far: of the spec's outputs, by choice, then of other outputs, by their texts.
+    std::vector<const Extended*> extensions() const;
 
 private:
     const Model& model_;
@@ -46,6 +48,7 @@ private:
     std::map<size_t, OutputDegree> degrees_;  // per output: shared by every choice of outputs
     std::optional<FlatnessAnalysis> flatness_;
     std::map<std::vector<size_t>, Extended> extensions_;  // nodes: the nested Analyses keep their model's address
+    std::map<std::vector<std::string>, Extended> other_extensions_;
 };
 
 }  // namespace ctrlgen

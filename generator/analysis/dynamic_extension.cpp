@@ -155,19 +155,34 @@ void extend_once(DynamicExtension& e, std::vector<InputChain>& chains, const mat
 }  // namespace
 
 DynamicExtension dynamic_extension(const Model& model, const std::vector<size_t>& chosen) {
+    std::vector<std::string> names;
+    std::vector<ex> outputs;
+    for (size_t i : chosen) {
+        names.push_back(model.outputs[i].name);
+        outputs.push_back(model.outputs[i].expr);
+    }
+    DynamicExtension e = dynamic_extension(model, names, outputs);
+    for (size_t k = 0; k < chosen.size(); ++k) e.model.outputs[k] = model.outputs[chosen[k]];  // with their units and lines
+    return e;
+}
+
+DynamicExtension dynamic_extension(const Model& model, const std::vector<std::string>& names, const std::vector<ex>& outputs) {
     DynamicExtension e;
     e.model = model;
     e.model.mass_matrix_blocks.clear();
     e.model.controllers.clear();
     e.model.outputs.clear();
-    for (size_t i : chosen) {
-        e.model.outputs.push_back(model.outputs[i]);
-        e.output_names.push_back(model.outputs[i].name);
+    for (size_t i = 0; i < outputs.size(); ++i) {
+        Output y;
+        y.name = names[i];
+        y.expr = outputs[i];
+        e.model.outputs.push_back(y);
+        e.output_names.push_back(names[i]);
     }
     for (const Variable& u : model.inputs) e.spec_inputs.push_back(u.symbol);
     std::vector<InputChain> chains;
     for (const Variable& u : model.inputs) chains.push_back({u.name, 0});
-    const size_t m = chosen.size(), n = model.states.size();
+    const size_t m = outputs.size(), n = model.states.size();
     if (m != model.inputs.size()) {
         e.diagnostic = fmt::format("a dynamic extension needs as many outputs as inputs ({} outputs, {} inputs)", m, model.inputs.size());
         return e;

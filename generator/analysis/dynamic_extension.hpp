@@ -68,6 +68,9 @@ struct DynamicExtension {
 // The algorithm on the outputs `outputs` (indices into model.outputs; as many
 // as inputs). Throws ExpressionTooLarge as the derivations do.
 DynamicExtension dynamic_extension(const Model& model, const std::vector<size_t>& outputs);
+// The same for any outputs y_i = h_i(x), named (the flat outputs of a
+// flat_linearization controller).
+DynamicExtension dynamic_extension(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
 
 // "delaying v through 1 integrator (state xi_v) makes the decoupling matrix
 // regular: relative degrees 2, 2", or the diagnostic.

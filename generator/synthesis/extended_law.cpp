@@ -98,14 +98,13 @@ Equilibrium plant_equilibrium(const Model& model, const DynamicExtension& e, Equ
 
 }  // namespace
 
-Law extended_law(const ControllerKeys& keys, Analyses& analyses, Method method, const std::vector<size_t>& outputs) {
+Law extended_law(const ControllerKeys& keys, Analyses::Extended& extended, Method method) {
     const Model& model = keys.model();
     const Value& key = *keys.get("dynamic_extension");
     if (const Value* band = keys.get("singular_band"))
         keys.fail(*band, "singular_band",
                   "a singular band is not offered with dynamic_extension = true (the extension's integrators read one new input "
                   "in every mode): keep the trajectory away from the extended singular set instead");
-    Analyses::Extended& extended = analyses.dynamic_extension(outputs);
     const DynamicExtension& e = extended.extension;
     if (!e.regular) keys.fail(key, "dynamic_extension", "no dynamic extension makes the decoupling matrix regular: " + e.diagnostic);
     if (e.states.empty())

@@ -16,11 +16,12 @@ namespace ctrlgen {
 
 using Method = Law (*)(const Model&, const ControllerRequest&, Analyses&);
 
-// The law `method` designs for `request` (without its `dynamic_extension`
-// key) on the extension of the outputs `keys.outputs()`, folded back onto
-// `model`. Refuses (keys.fail) where the algorithm fails, where the
-// decoupling matrix was regular already, and band laws (one mode only).
-Law extended_law(const ControllerKeys& keys, Analyses& analyses, Method method, const std::vector<size_t>& outputs);
+// The law `method` designs for the controller of `keys` (without its
+// `dynamic_extension` key) on the extension `extended` (of the outputs the
+// controller holds), folded back onto keys.model(). Refuses (keys.fail) where
+// the algorithm fails, where the decoupling matrix was regular already, and
+// band laws (one mode only).
+Law extended_law(const ControllerKeys& keys, Analyses::Extended& extended, Method method);
 
 // For a refusal of a singular decoupling matrix: the sentence proposing
 // `dynamic_extension = true` when the algorithm makes the matrix regular

@@ -9,6 +9,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/function_algebra.hpp"
+#include "synthesis/extended_law.hpp"
 #include "synthesis/linearizing.hpp"
 #include "synthesis/methods.hpp"
 
@@ -193,10 +194,43 @@ std::vector<Mode> band_modes(const ControllerKeys& keys, const Value& rows, cons
     return modes;
 }
 
+// Flat outputs that need a prolongation of the inputs (the PVTOL's centre of
+// oscillation): one alternative, whose dynamic extension the law is designed on.
+Law extended_flat_law(const ControllerKeys& keys, Analyses& analyses) {
+    const Model& model = keys.model();
+    const Value* rows = keys.get("alternatives");
+    if (!rows || rows->kind != Value::Kind::array || rows->items.size() != 1)
+        keys.fail(rows ? *rows : *keys.get("dynamic_extension"), rows ? "alternatives" : "dynamic_extension",
+                  "dynamic_extension = true needs `alternatives` with one choice of flat outputs (the extension is built for them)");
+    const Value& row = rows->items[0];
+    if (row.kind != Value::Kind::array || row.items.size() != model.inputs.size())
+        keys.fail(row, "alternatives", fmt::format("each alternative is an array of {} flat outputs (one per input)", model.inputs.size()));
+    std::vector<std::string> names;
+    std::vector<ex> outputs;
+    for (const Value& item : row.items) {
+        names.push_back(keys.string(item, "alternatives"));
+        outputs.push_back(parse_expression(model, names.back(), item.where, keys.owner() + ": key `alternatives`"));
+    }
+    Analyses::Extended& extended = analyses.dynamic_extension(names, outputs);
+    // A singular set needs this method's band, whose modes the extension's integrators cannot follow.
+    if (extended.analyses && !extended.analyses->derivation().decoupling.singular_set.empty()) {
+        std::string set;
+        for (const SingularFactor& f : extended.analyses->derivation().decoupling.singular_set) set += (set.empty() ? "" : ", ") + f.description;
+        keys.fail(*keys.get("dynamic_extension"), "dynamic_extension",
+                  "the extended law of these flat outputs is singular where " + set +
+                      ", and flat_linearization needs a `singular_band` there, which the extension's integrators cannot follow "
+                      "(they read one new input in every mode): declare the flat outputs as [[output]]s and use io_linearization "
+                      "with dynamic_extension = true, which runs the same law without a band");
+    }
+    return extended_law(keys, extended, &flat_linearization);
+}
+
 }  // namespace
 
 Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request, {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking", "zero_dynamics"});
+    const ControllerKeys keys(model, request,
+                              {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking", "zero_dynamics", "dynamic_extension"});
+    if (keys.flag("dynamic_extension")) return extended_flat_law(keys, analyses);
     std::vector<ReportItem> proposals;
     const Value* rows = keys.get("alternatives");
     std::vector<Alternative> alternatives;

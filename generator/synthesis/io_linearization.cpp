@@ -71,7 +71,7 @@ HeldOutputs held_outputs(const Model& model, const Derivation& d, bool tracking)
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const ControllerKeys keys(model, request,
                               {"outputs", "gains", "poles", "singular_band", "tracking", "zero_dynamics", "dynamic_extension"});
-    if (keys.flag("dynamic_extension")) return extended_law(keys, analyses, &io_linearization, keys.outputs());
+    if (keys.flag("dynamic_extension")) return extended_law(keys, analyses.dynamic_extension(keys.outputs()), &io_linearization);
     const Derivation& d = analyses.derivation(keys.outputs());
     for (size_t i = 0; i < d.outputs.size(); ++i)
         if (!d.outputs[i].relative_degree) keys.fail("output `" + d.output_names[i] + "`: " + d.outputs[i].diagnostic);
