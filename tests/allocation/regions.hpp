@@ -151,4 +151,26 @@ amb_voltage4::StateVector<Scalar> amb_voltage4_region(Sequence& s) noexcept {
     return x;
 }
 
+// The dynamic-extension examples: positions of a few metres, headings and
+// velocities of either sign, attitudes within 0.5 rad of level.
+template <typename Scalar>
+unicycle::StateVector<Scalar> unicycle_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(-5, 5), s.uniform<Scalar>(-5, 5), s.uniform<Scalar>(-3.14, 3.14)}};
+}
+
+template <typename Scalar>
+pvtol::StateVector<Scalar> pvtol_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(-2, 2), s.uniform<Scalar>(-2, 2), s.uniform<Scalar>(-0.5, 0.5), s.uniform<Scalar>(-1, 1),
+             s.uniform<Scalar>(-1, 1), s.uniform<Scalar>(-1, 1)}};
+}
+
+template <typename Scalar>
+quadrotor::StateVector<Scalar> quadrotor_region(Sequence& s) noexcept {
+    quadrotor::StateVector<Scalar> x{};
+    for (int i = 0; i < 3; ++i) x[i] = s.uniform<Scalar>(-2, 2);
+    for (int i = 3; i < 6; ++i) x[i] = s.uniform<Scalar>(-0.5, 0.5);
+    for (int i = 6; i < quadrotor::kStates; ++i) x[i] = s.uniform<Scalar>(-1, 1);
+    return x;
+}
+
 }  // namespace ctrlgen::test

@@ -77,8 +77,12 @@ template <typename Result>
 // A struct of Scalars (Params, Gains, a Reference) as an array of them.
 template <typename Scalar, typename Struct>
 constexpr size_t scalars_in() {
-    static_assert(std::is_trivially_copyable_v<Struct> && sizeof(Struct) % sizeof(Scalar) == 0);
-    return sizeof(Struct) / sizeof(Scalar);
+    if constexpr (std::is_empty_v<Struct>) {
+        return 0;  // the Params of a spec without parameters (the kinematic unicycle)
+    } else {
+        static_assert(std::is_trivially_copyable_v<Struct> && sizeof(Struct) % sizeof(Scalar) == 0);
+        return sizeof(Struct) / sizeof(Scalar);
+    }
 }
 template <typename Scalar, typename Struct>
 Scalar get(const Struct& s, size_t i) {
