@@ -239,8 +239,16 @@ std::string extension_summary(const DynamicExtension& e) {
     std::string degrees;
     for (int r : e.relative_degrees) degrees += (degrees.empty() ? "" : ", ") + std::to_string(r);
     if (e.states.empty()) return "the decoupling matrix is regular without an extension (relative degrees " + degrees + ")";
+    int sum = 0;
+    for (int r : e.relative_degrees) sum += r;
+    // Relative degrees that sum to the extended dimension: no zero dynamics,
+    // the outputs are flat outputs of the plant (after the prolongation).
+    const std::string flat = static_cast<size_t>(sum) == e.model.states.size()
+                                 ? fmt::format(", sum {} = {} states + {}: no zero dynamics, these are flat outputs (with the prolongation)",
+                                               sum, e.model.states.size() - e.states.size(), e.states.size())
+                                 : std::string();
     return "delaying " + names_text(chains) + " (extension state" + (states.size() == 1 ? " " : "s ") + names_text(states) +
-           ") makes the decoupling matrix regular: relative degrees " + degrees;
+           ") makes the decoupling matrix regular: relative degrees " + degrees + flat;
 }
 
 }  // namespace ctrlgen

@@ -17,6 +17,7 @@
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
 // count, to validate the counting.
 #include <cstdint>
+#include <type_traits>
 
 #ifndef CTRLGEN_KNOWN_COUNT
 #include CTRLGEN_HEADER
@@ -133,6 +134,12 @@ spec::StateVector<Scalar> region(Sequence& s) {
         x = {{static_cast<Scalar>(gap), u(velocity * 10), band ? u(0.01) : static_cast<Scalar>(s.uniform(0, 2 * holding))}};
     } else if constexpr (requires { p.l1; }) {  // planar_arm3
         for (int i = 0; i < 3; ++i) x[i] = u(3.1), x[i + 3] = u(3);
+    } else if constexpr (requires { p.Ix; }) {  // quadrotor, as regions.hpp: positions, attitudes within 0.5 rad
+        for (int i = 0; i < spec::kStates; ++i) x[i] = u(i < 3 ? 2 : i < 6 ? 0.5 : 1);
+    } else if constexpr (requires { p.eps; }) {  // pvtol
+        x = {{u(2), u(2), u(0.5), u(1), u(1), u(1)}};
+    } else if constexpr (std::is_empty_v<P> && spec::kStates == 3) {  // unicycle
+        x = {{u(5), u(5), u(3.14)}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
         x = {{u(gap * p.X0), u(velocity)}};
     } else if constexpr (spec::kStates == 4) {  // amb_voltage1
