@@ -2,7 +2,8 @@
 // Do not edit: change the spec and regenerate.
 // Controller `tracking` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)), on the dynamic
 // extension of the plant (delaying u1 through 2 integrators (extension states xi_u1, xi_u1_1) makes the decoupling
-// matrix regular: relative degrees 4, 4, 4, 2).
+// matrix regular: relative degrees 4, 4, 4, 2, sum 14 = 12 states + 2: no zero dynamics, these are flat outputs (with
+// the prolongation)).
 #pragma once
 
 #include <cmath>

@@ -2,7 +2,7 @@
 // Do not edit: change the spec and regenerate.
 // Controller `tracking` (method io_linearization): input-output linearization u = A(x)^-1 (v - b(x)), on the dynamic
 // extension of the plant (delaying v through 1 integrator (extension state xi_v) makes the decoupling matrix regular:
-// relative degrees 2, 2).
+// relative degrees 2, 2, sum 4 = 3 states + 1: no zero dynamics, these are flat outputs (with the prolongation)).
 // WARNING: [[controller]] `tracking`: the equilibrium with the outputs at their set point is on the extended singular
 // set (xi_v = 0): the law tracks trajectories that keep away from it, and cannot hold the plant at rest there.
 #pragma once
