@@ -315,6 +315,172 @@ TEST(DynamicExtension, FlatLawRefusedWhereItWouldNeedABand) {
     }
 }
 
+// A car-like robot (the kinematic bicycle: wheelbase L, steering angle phi
+// driven at rate omega), its rear axle's position as outputs: the speed is
+// delayed twice (the steering reaches the outputs only through theta'' ), so
+// relative degrees 3, 3 = 4 states + 2. On the extended plant the law makes
+// y^(3) = v exactly: b + A u = v at random points, with u the law's own values.
+TEST(DynamicExtension, CarLikeRobotIsLinearisedExactly) {
+    const Model model = spec_from_text(R"toml(
+name = "car"
+[parameters]
+L = { value = 2.5, unit = "m" }
+[[state]]
+name = "px"
+rate = "v*cos(theta)"
+[[state]]
+name = "py"
+rate = "v*sin(theta)"
+[[state]]
+name = "theta"
+rate = "v*tan(phi)/L"
+[[state]]
+name = "phi"
+rate = "omega"
+[[input]]
+name = "v"
+[[input]]
+name = "omega"
+[[output]]
+name = "x_pos"
+expr = "px"
+[[output]]
+name = "y_pos"
+expr = "py"
+[operating_point]
+v = 2.0
+[[controller]]
+name = "drive"
+method = "io_linearization"
+dynamic_extension = true
+tracking = true
+poles = [[-1, -2, -3], [-1, -2, -3]]
+)toml");
+    Analyses analyses(model);
+    const auto& extended = analyses.dynamic_extension();
+    const DynamicExtension& e = extended.extension;
+    ASSERT_TRUE(e.regular) << e.diagnostic;
+    EXPECT_EQ(state_names(e), (std::vector<std::string>{"xi_v", "xi_v_1"}));
+    EXPECT_EQ(e.relative_degrees, (std::vector<int>{3, 3}));
+    const Compiled c = compile_model(model);
+    ASSERT_EQ(c.laws.size(), 1u);
+    const Law& law = c.laws[0];
+    const Derivation& d = extended.analyses->derivation();
+    for (const auto& s : std::vector<std::vector<double>>{{1.0, -2.0, 0.4, 0.2, 1.7, 0.3}, {-3.0, 0.5, 2.2, -0.35, -1.1, -0.8}}) {
+        lst point = c.model.parameter_values(), ext = e.model.parameter_values();
+        for (size_t i = 0; i < 6; ++i) ext.append(e.model.states[i].symbol == s[i]);
+        for (size_t i = 0; i < 4; ++i) point.append(c.model.states[i].symbol == s[i]);
+        point.append(law.states[0].symbol == s[4]);
+        point.append(law.states[1].symbol == s[5]);
+        for (const LawParameter& p : law.parameters) point.append(p.symbol == p.value);
+        const std::vector<double> yd{0.3, -0.2, 0.1, 0.05};  // reference entries, the same for both outputs
+        for (const Reference& r : law.references)
+            for (size_t k = 0; k < r.derivatives.size(); ++k) point.append(r.derivatives[k] == yd[k]);
+        const LawValue value = evaluate(law, point);
+        // The extended inputs the law applies: w_v (a signal) and omega.
+        size_t w = 0;
+        while (law.signals[w].name != "w_v") ++w;
+        const double u_ext[2] = {value.signals[w], value.outputs[1]};
+        EXPECT_EQ(value.outputs[0], s[4]);  // v = xi_v
+        for (size_t i = 0; i < 2; ++i) {
+            double y3 = at(d.decoupling.b(static_cast<unsigned>(i), 0), ext);
+            for (unsigned j = 0; j < 2; ++j) y3 += at(d.decoupling.A(static_cast<unsigned>(i), j), ext) * u_ext[j];
+            EXPECT_NEAR(y3, value.signals[i], 1e-9 * (1 + std::abs(y3))) << "output " << i;
+        }
+    }
+}
+
+// What the key refuses, in the spec's terms.
+TEST(DynamicExtension, RefusesWhereItDoesNotApply) {
+    auto refusal = [](const std::string& spec) {
+        try {
+            compile_model(spec_from_text(spec));
+        } catch (const SpecError& e) {
+            return std::string(e.what());
+        }
+        return std::string("not refused");
+    };
+    const std::string plant = R"toml(
+name = "plant"
+[[state]]
+name = "x1"
+rate = "u1"
+[[state]]
+name = "x2"
+rate = "u2"
+[[state]]
+name = "x3"
+rate = "u1"
+[[input]]
+name = "u1"
+[[input]]
+name = "u2"
+[[output]]
+name = "y1"
+expr = "x1"
+)toml";
+    // Regular already: no integrators needed.
+    const std::string regular = refusal(plant + R"toml([[output]]
+name = "y2"
+expr = "x2"
+[[controller]]
+name = "c"
+method = "io_linearization"
+dynamic_extension = true
+poles = [[-1], [-2]]
+)toml");
+    EXPECT_NE(regular.find("dynext_case.toml:"), std::string::npos) << regular;
+    EXPECT_NE(regular.find("regular without an extension"), std::string::npos) << regular;
+    // Outputs no extension decouples: y1 - y2 never sees an input.
+    const std::string coupled = refusal(plant + R"toml([[output]]
+name = "y2"
+expr = "x3"
+[[controller]]
+name = "c"
+method = "io_linearization"
+dynamic_extension = true
+poles = [[-1], [-2]]
+)toml");
+    EXPECT_NE(coupled.find("no dynamic extension makes the decoupling matrix regular"), std::string::npos) << coupled;
+    EXPECT_NE(coupled.find("after 3 steps"), std::string::npos) << coupled;
+    EXPECT_NE(coupled.find("key `dynamic_extension`"), std::string::npos) << coupled;
+    // Without the key, the refusal does not propose what would not work.
+    const std::string plain = refusal(plant + R"toml([[output]]
+name = "y2"
+expr = "x3"
+[[controller]]
+name = "c"
+method = "io_linearization"
+poles = [[-1], [-2]]
+)toml");
+    EXPECT_NE(plain.find("singular everywhere"), std::string::npos) << plain;
+    EXPECT_EQ(plain.find("dynamic_extension = true"), std::string::npos) << plain;
+    // A band: the integrators read one new input in every mode.
+    const std::string band = refusal(plant + R"toml([[output]]
+name = "y2"
+expr = "x3"
+[[controller]]
+name = "c"
+method = "io_linearization"
+dynamic_extension = true
+poles = [[-1], [-2]]
+[controller.singular_band]
+epsilon = 0.1
+)toml");
+    EXPECT_NE(band.find("key `singular_band`: a singular band is not offered with dynamic_extension = true"), std::string::npos) << band;
+    // Not a boolean.
+    const std::string typed = refusal(plant + R"toml([[output]]
+name = "y2"
+expr = "x2"
+[[controller]]
+name = "c"
+method = "io_linearization"
+dynamic_extension = "yes"
+)toml");
+    EXPECT_NE(typed.find("dynamic_extension"), std::string::npos) << typed;
+    EXPECT_NE(typed.find("dynext_case.toml:"), std::string::npos) << typed;
+}
+
 // analyze reports the extension (text and JSON from one view).
 TEST(DynamicExtension, AnalyzeReportsIt) {
     const test::RunResult text = test::run_ctrlgen({"analyze", spec_path("pvtol")});

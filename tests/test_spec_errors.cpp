@@ -202,7 +202,7 @@ TEST(SpecErrors, UnknownControllerKey) {
     const std::string spec = valid_with("poles = ", "colour = 1\npoles = ");
     EXPECT_EQ(compile_error(spec), where(spec, "colour") +
                                        "[[controller]] `c`: unknown key `colour` for method `io_linearization` "
-                                       "(expected `outputs`, `gains`, `poles`, `singular_band`, `tracking` or `zero_dynamics`)");
+                                       "(expected `outputs`, `gains`, `poles`, `singular_band`, `tracking`, `zero_dynamics` or `dynamic_extension`)");
 }
 
 TEST(SpecErrors, ModelNameNotAnIdentifier) {

@@ -193,9 +193,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar next_xi_u1_1 = dt*out.w_u1 + memory.xi_u1_1;
     const Scalar mid_xi_u1_1 = Scalar(0.5)*next_xi_u1_1 + Scalar(0.5)*memory.xi_u1_1;
-    const Scalar t0 = ((Scalar(2)*p.eps)*out.u[1]*x[5] + mid_xi_u1_1)*dt + memory.xi_u1;
-    const Scalar euler_xi_u1 = t0;
-    const Scalar next_xi_u1 = t0;
+    const Scalar next_xi_u1 = ((Scalar(2)*p.eps)*out.u[1]*x[5] + mid_xi_u1_1)*dt + memory.xi_u1;
     memory.xi_u1 = next_xi_u1;
     memory.xi_u1_1 = next_xi_u1_1;
     return out;
@@ -382,9 +380,7 @@ inline Control<Scalar> step(const Coefficients<Scalar>& k,
     if (out.mode == Mode::fault) return out;  // the states stay as they were
     const Scalar next_xi_u1_1 = dt*out.w_u1 + memory.xi_u1_1;
     const Scalar mid_xi_u1_1 = Scalar(0.5)*next_xi_u1_1 + Scalar(0.5)*memory.xi_u1_1;
-    const Scalar t0 = (k.k9*out.u[1]*x[5] + mid_xi_u1_1)*dt + memory.xi_u1;
-    const Scalar euler_xi_u1 = t0;
-    const Scalar next_xi_u1 = t0;
+    const Scalar next_xi_u1 = (k.k9*out.u[1]*x[5] + mid_xi_u1_1)*dt + memory.xi_u1;
     memory.xi_u1 = next_xi_u1;
     memory.xi_u1_1 = next_xi_u1_1;
     return out;

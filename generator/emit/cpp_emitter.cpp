@@ -1178,6 +1178,10 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
         // The state's own value, which its rate reads only in side() (where a projection stops it), by
         // Heun's method: at the start and at the end of an Euler step (a full step where both agree).
         const ex at_start = substituted_outside_sides(rate, middle);
+        if (!depends_on(at_start, lst{z})) {  // the rate does not read the state itself: the midpoint step is all
+            targets.push_back({"const Scalar " + next[j].get_name(), law.states[j].symbol + dt * at_start});
+            continue;
+        }
         const realsymbol end("euler_" + law.states[j].name);
         access[end.get_name()] = end.get_name();
         targets.push_back({"const Scalar " + end.get_name(), law.states[j].symbol + dt * at_start});
