@@ -62,78 +62,107 @@ void split_rates(Model& m) {
     }
 }
 
-// One step on the current model: delays the compressed inputs that reach a
-// dependent row of A, appending their integrators. `chains` follows the inputs.
-void extend_once(DynamicExtension& e, std::vector<InputChain>& chains, const matrix& A, ExtensionStep& step) {
-    Model& m = e.model;
+// A's independent rows (outputs) and pivot columns (inputs), each chosen
+// greedily in order, and the other columns.
+struct Split {
+    std::vector<size_t> rows, pivots, free;
+    std::vector<bool> independent;  // per row
+};
+
+Split split_of(const matrix& A) {
     const size_t outputs = A.rows(), inputs = A.cols();
     std::vector<std::vector<ex>> rows(outputs, std::vector<ex>(inputs)), columns(inputs, std::vector<ex>(outputs));
     for (unsigned i = 0; i < outputs; ++i)
         for (unsigned j = 0; j < inputs; ++j) rows[i][j] = columns[j][i] = A(i, j);
-    const std::vector<size_t> rows_in = independent_rows(rows, inputs), pivots = independent_rows(columns, outputs);
-    std::vector<bool> independent(outputs, false), pivot(inputs, false);
-    for (size_t i : rows_in) independent[i] = true;
-    for (size_t j : pivots) pivot[j] = true;
-    for (size_t i = 0; i < outputs; ++i)
-        (independent[i] ? step.independent_outputs : step.dependent_outputs).push_back(e.output_names[i]);
-    std::vector<size_t> free;
-    for (size_t j = 0; j < inputs; ++j)
-        if (!pivot[j]) free.push_back(j);
-    // Column compression A beta = [A_P 0]: A_F = A_P C on the independent rows
-    // (and so on all of them), C = adj(A_IP) A_IF / det A_IP by cofactors.
-    const unsigned rho = static_cast<unsigned>(pivots.size());
-    matrix AIP(rho, rho), AIF(rho, static_cast<unsigned>(free.size()));
+    Split split{independent_rows(rows, inputs), independent_rows(columns, outputs), {}, std::vector<bool>(outputs, false)};
+    for (size_t i : split.rows) split.independent[i] = true;
+    for (size_t j = 0, k = 0; j < inputs; ++j) {
+        if (k < split.pivots.size() && split.pivots[k] == j) ++k;
+        else split.free.push_back(j);
+    }
+    return split;
+}
+
+// The column compression A beta = [A_P 0]: A_F = A_P C on the independent
+// rows (and so on all of them), C = adj(A_IP) A_IF / det A_IP by cofactors.
+// Per pivot p, the share of the free inputs u_p gives up: (C u_free)_p.
+std::vector<ex> corrections(const matrix& A, const Split& split, const std::vector<Variable>& inputs) {
+    const unsigned rho = static_cast<unsigned>(split.pivots.size()), free = static_cast<unsigned>(split.free.size());
+    matrix AIP(rho, rho), AIF(rho, free);
     for (unsigned r = 0; r < rho; ++r) {
-        for (unsigned c = 0; c < rho; ++c) AIP(r, c) = A(static_cast<unsigned>(rows_in[r]), static_cast<unsigned>(pivots[c]));
-        for (unsigned c = 0; c < free.size(); ++c) AIF(r, c) = A(static_cast<unsigned>(rows_in[r]), static_cast<unsigned>(free[c]));
+        const unsigned row = static_cast<unsigned>(split.rows[r]);
+        for (unsigned c = 0; c < rho; ++c) AIP(r, c) = A(row, static_cast<unsigned>(split.pivots[c]));
+        for (unsigned c = 0; c < free; ++c) AIF(r, c) = A(row, static_cast<unsigned>(split.free[c]));
     }
     const ex det = cofactor_determinant(AIP);
     const matrix C = adjugate(AIP).mul(AIF);
+    std::vector<ex> out(rho, 0);
+    for (unsigned r = 0; r < rho; ++r)
+        for (unsigned c = 0; c < free; ++c) {
+            const ex entry = simplify_nonsmooth(C(r, c) / det);
+            if (!vanishes(entry)) out[r] += entry * inputs[split.free[c]].symbol;
+        }
+    return out;
+}
+
+// The integrator that delays input p of the current model (the chain's next
+// derivative): its state, appended, and the new input w that drives it.
+// `plain`: the state holds the spec's input itself, so the spec's
+// [operating_point] value of it is where the equilibrium search starts.
+Variable add_integrator(DynamicExtension& e, size_t p, const InputChain& chain, bool plain) {
+    Model& m = e.model;
+    const Variable& old = m.inputs[p];
+    State xi;
+    xi.name = chain.order == 0 ? "xi_" + chain.base : fmt::format("xi_{}_{}", chain.base, chain.order);
+    xi.symbol = realsymbol(xi.name);
+    xi.unit = old.unit;
+    xi.doc = (chain.order == 0 ? "the input " : "") + derivative_name(chain.base, chain.order) +
+             ", held by the dynamic extension's integrator";
+    xi.where = xi.rate_where = old.where;
+    Variable w;
+    w.name = "w_" + chain.base;
+    w.symbol = realsymbol(w.name);
+    w.doc = derivative_name(chain.base, chain.order + 1) + ": the input of the dynamic extension's integrators";
+    w.where = old.where;
+    xi.rate = w.symbol;
+    e.states.push_back({xi.name, xi.symbol, chain.base, chain.order});
+    OperatingPoint& op = m.operating_point;
+    for (size_t k = 0; k < op.inputs.size(); ++k)
+        if (op.inputs[k].first == p) {
+            if (plain) op.states.push_back({m.states.size(), op.inputs[k].second});
+            op.inputs.erase(op.inputs.begin() + static_cast<long>(k));
+            break;
+        }
+    m.states.push_back(xi);
+    return w;
+}
+
+// One step on the current model: the compressed inputs that reach a
+// dependent row of A delayed through an integrator each, the others
+// compressed where they must be. `chains` follows the inputs.
+void extend_once(DynamicExtension& e, std::vector<InputChain>& chains, const matrix& A, ExtensionStep& step) {
+    Model& m = e.model;
+    const Split split = split_of(A);
+    for (size_t i = 0; i < A.rows(); ++i)
+        (split.independent[i] ? step.independent_outputs : step.dependent_outputs).push_back(e.output_names[i]);
+    const std::vector<ex> correction = corrections(A, split, m.inputs);
     lst substitution;
     std::vector<Variable> new_inputs = m.inputs;
     std::vector<InputChain> new_chains = chains;
-    for (unsigned r = 0; r < rho; ++r) {
-        const size_t p = pivots[r];
-        ex correction = 0;
-        for (unsigned c = 0; c < free.size(); ++c) {
-            const ex entry = simplify_nonsmooth(C(r, c) / det);
-            if (!vanishes(entry)) correction += entry * m.inputs[free[c]].symbol;
-        }
+    for (size_t r = 0; r < split.pivots.size(); ++r) {
+        const size_t p = split.pivots[r];
         bool delay = false;
-        for (size_t i = 0; i < outputs; ++i) delay = delay || (!independent[i] && !vanishes(A(static_cast<unsigned>(i), static_cast<unsigned>(p))));
-        const Variable& old = m.inputs[p];
+        for (size_t i = 0; i < A.rows(); ++i)
+            delay = delay || (!split.independent[i] && !vanishes(A(static_cast<unsigned>(i), static_cast<unsigned>(p))));
+        const Variable old = m.inputs[p];
         const InputChain chain = chains[p];
         ex compressed = old.symbol;
         if (delay) {
-            State xi;
-            xi.name = chain.order == 0 ? "xi_" + chain.base : fmt::format("xi_{}_{}", chain.base, chain.order);
-            xi.symbol = realsymbol(xi.name);
-            xi.unit = old.unit;
-            xi.doc = (chain.order == 0 ? "the input " : "") + derivative_name(chain.base, chain.order) +
-                     ", held by the dynamic extension's integrator";
-            xi.where = old.where;
-            xi.rate_where = old.where;
-            Variable w;
-            w.name = "w_" + chain.base;
-            w.symbol = realsymbol(w.name);
-            w.doc = derivative_name(chain.base, chain.order + 1) + ": the input of the dynamic extension's integrators";
-            w.where = old.where;
-            xi.rate = w.symbol;
-            compressed = xi.symbol;
-            e.states.push_back({xi.name, xi.symbol, chain.base, chain.order});
-            // The spec's value of an input held at the operating point starts its integrator's search there.
-            OperatingPoint& op = m.operating_point;
-            for (size_t k = 0; k < op.inputs.size(); ++k)
-                if (op.inputs[k].first == p) {
-                    if (chain.order == 0 && correction.is_zero()) op.states.push_back({m.states.size(), op.inputs[k].second});
-                    op.inputs.erase(op.inputs.begin() + static_cast<long>(k));
-                    break;
-                }
-            m.states.push_back(xi);
-            new_inputs[p] = w;
+            new_inputs[p] = add_integrator(e, p, chain, chain.order == 0 && correction[r].is_zero());
+            compressed = m.states.back().symbol;
             new_chains[p] = {chain.base, chain.order + 1};
             step.delayed.push_back(derivative_name(chain.base, chain.order));
-        } else if (!correction.is_zero()) {
+        } else if (!correction[r].is_zero()) {
             Variable bar = old;
             bar.name = old.name + "_bar";
             bar.symbol = realsymbol(bar.name);
@@ -142,8 +171,8 @@ void extend_once(DynamicExtension& e, std::vector<InputChain>& chains, const mat
             new_inputs[p] = bar;
             new_chains[p] = {bar.name, 0};
         }
-        if (!correction.is_zero()) step.compression.push_back({derivative_name(chain.base, chain.order), compressed - correction});
-        substitution.append(old.symbol == compressed - correction);
+        if (!correction[r].is_zero()) step.compression.push_back({derivative_name(chain.base, chain.order), compressed - correction[r]});
+        substitution.append(old.symbol == compressed - correction[r]);
     }
     for (State& s : m.states) s.rate = s.rate.subs(substitution);
     for (ex& u : e.spec_inputs) u = u.subs(substitution);
