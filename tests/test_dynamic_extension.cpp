@@ -495,6 +495,21 @@ TEST(DynamicExtension, AnalyzeReportsIt) {
     EXPECT_NE(json.out.find("\"delayed\""), std::string::npos) << json.out;
 }
 
+TEST(DynamicExtension, RegulatingTheUnicycleToAPointIsRefused) {
+    Model model = parse_spec_file(spec_path("unicycle"));
+    auto& keys = model.controllers.at(0).keys.entries;
+    for (size_t i = 0; i < keys.size(); ++i)
+        if (keys[i].first == "tracking") keys.erase(keys.begin() + static_cast<long>(i--));
+    try {
+        compile_model(model);
+        FAIL() << "not refused";
+    } catch (const SpecError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("on the extended singular set (xi_v = 0)"), std::string::npos) << what;
+        EXPECT_NE(what.find("`tracking = true`"), std::string::npos) << what;
+    }
+}
+
 TEST(DynamicExtension, LawKeepsTheExtensionStates) {
     const Compiled c = compile_spec(spec_path("pvtol"));
     ASSERT_EQ(c.laws.size(), 1u);

@@ -154,6 +154,11 @@ Law extended_law(const ControllerKeys& keys, Analyses::Extended& extended, Metho
     const bool tracking = !law.references.empty();
     for (HeldOutputs& held : law.held_outputs) {
         ZeroDynamicsVerdict& v = held.zero_dynamics;
+        if (!tracking && v.on_singular_set())
+            keys.fail("the equilibrium the law would hold (the outputs at 0) is on the extended singular set (" +
+                      joined(v.singular_at_equilibrium) +
+                      "): at rest a delayed input is 0 there and the extended law divides by it, and no band is offered with "
+                      "the extension. Track a trajectory that keeps away from it instead (`tracking = true`, a moving reference)");
         if (tracking && v.on_singular_set()) {
             // At rest a delayed input is often 0 (the unicycle's speed) and the extended
             // law divides by it there: a tracking law runs along trajectories away from it.
