@@ -222,7 +222,12 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         if (analyses.has_flatness()) c.flatness = analyses.flatness();
         // The textbook remedy for the spec's outputs, shown by analyze even when no controller asks for it.
         const Decoupling& spec_decoupling = c.derivation.decoupling;
-        if (spec_decoupling.singular_everywhere && spec_decoupling.A.rows() == spec_decoupling.A.cols()) analyses.dynamic_extension();
+        if (spec_decoupling.singular_everywhere && spec_decoupling.A.rows() == spec_decoupling.A.cols()) {
+            try {
+                analyses.dynamic_extension();
+            } catch (const ExpressionTooLarge&) {  // only a report: the spec's controllers did not ask for it
+            }
+        }
         for (const Analyses::Extended* extended : analyses.extensions()) {
             ExtendedOutputs e{extended->extension, {}};
             if (extended->analyses)

@@ -1,5 +1,6 @@
 #include "synthesis/extended_law.hpp"
 
+#include "analysis/lie.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
 
@@ -176,7 +177,13 @@ Law extended_law(const ControllerKeys& keys, Analyses::Extended& extended, Metho
 }
 
 std::string extension_proposal(Analyses& analyses, const std::vector<size_t>& outputs) {
-    const DynamicExtension& e = analyses.dynamic_extension(outputs).extension;
+    const DynamicExtension* extension = nullptr;
+    try {
+        extension = &analyses.dynamic_extension(outputs).extension;
+    } catch (const ExpressionTooLarge&) {  // no proposal, the refusal as it is
+        return {};
+    }
+    const DynamicExtension& e = *extension;
     if (!e.regular || e.states.empty()) return {};
     return ". A dynamic extension makes it regular: " + extension_summary(e) +
            "; `dynamic_extension = true` in the [[controller]] designs the law on the extended plant (the extension "
