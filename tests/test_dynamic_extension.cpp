@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <complex>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -843,6 +844,23 @@ TEST(DynamicExtensionLoop, StepAdvancesTheIntegratorsExactly) {
     EXPECT_NEAR(memory.xi_u1_1, 0.3 + dt * w, 1e-14);
     // xi_u1' = xi_u1_1 + 2 eps w_theta u2 with x and u held: the ramp integrated exactly.
     EXPECT_NEAR(memory.xi_u1, 9.5 + dt * 0.3 + dt * dt / 2 * w + dt * 2 * p.eps * x[5] * control.u[1], 1e-13);
+}
+
+// A reference that is not finite makes the new input w (and u) not finite: a
+// fault, and the integrators keep their values (a NaN would stay in them for
+// good). The fault test reads w itself, as it reads u.
+TEST(DynamicExtensionLoop, NotFiniteNewInputIsAFault) {
+    const unicycle::Params<double> p{};
+    const uni::Gains<double> c{};
+    uni::Memory<double> memory{};
+    memory.xi_v = 0.8;
+    auto r = unicycle_reference(0.3);
+    r.x_pos[2] = std::numeric_limits<double>::infinity();  // w_v reads the reference's acceleration
+    const auto out = uni::step(p, c, unicycle::StateVector<double>{2.4, -0.3, 1.2}, r, memory, 0.01);
+    EXPECT_EQ(out.mode, uni::Mode::fault);
+    EXPECT_EQ(memory.xi_v, 0.8);
+    const std::string header = test::file_bytes(std::string(CTRLGEN_SOURCE_DIR) + "/generated/unicycle/tracking.hpp");
+    EXPECT_NE(header.find("if (!ctrlgen::all_finite(out.u, out.w_v)) {"), std::string::npos);
 }
 
 namespace quad = quadrotor::tracking;

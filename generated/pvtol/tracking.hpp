@@ -112,7 +112,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
     out.u[1] = ((Scalar(2)*t2*x[5]*memory.xi_u1_1 + v_y1)*t2 + (Scalar(2)*t1*x[5]*memory.xi_u1_1 + v_y2)*t1)/(t3*t6);
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -147,7 +147,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = ((Scalar(2)*t2*x[5]*memory.xi_u1_1 + v_y1)*t2 + (Scalar(2)*t1*x[5]*memory.xi_u1_1 + v_y2)*t1)*t7/t3;
     const Scalar w_u1 = -((t3*t4 + t3*t5)*t0 - t2*v_y2 + t1*v_y1)*t7;
     out.w_u1 = w_u1;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -303,7 +303,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
     out.u[1] = ((Scalar(2)*t2*x[5]*memory.xi_u1_1 + v_y1)*t2 + (Scalar(2)*t1*x[5]*memory.xi_u1_1 + v_y2)*t1)/(t3*t6);
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -337,7 +337,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.u[1] = ((Scalar(2)*t2*x[5]*memory.xi_u1_1 + v_y1)*t2 + (Scalar(2)*t1*x[5]*memory.xi_u1_1 + v_y2)*t1)*t7/t3;
     const Scalar w_u1 = -((t3*t4 + t3*t5)*t0 - t2*v_y2 + t1*v_y1)*t7;
     out.w_u1 = w_u1;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }

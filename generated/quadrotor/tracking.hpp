@@ -198,7 +198,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t50 = t49*t21 + t49*t22;
     const Scalar t51 = t50*t24 + t50*t25;
     out.u[3] = (t51*t39 + t51*t40)*t42*v_yaw;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -293,7 +293,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar w_u1 = (t20*(t51*t7*t5 + t50*t6*t4*t3) - t25*(t51*t4*t7 - t50*t6*t5*t3) + t32*(t50*t28 + t50*t29)*t6*
             t1 + (t52*t28 + t52*t29)*t6*t7*t3*v_yaw*memory.xi_u1)*t40;
     out.w_u1 = w_u1;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -560,7 +560,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t37 = k.k15*t14 + k.k15*t15;
     const Scalar t38 = t37*t17 + t37*t18;
     out.u[3] = (t38*t29 + t38*t30)*t32*v_yaw;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }
@@ -644,7 +644,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar w_u1 = (t14*(t38*t5*t3 + k.k8*t4*t2*t1) - t18*(t38*t2*t5 - k.k8*t4*t3*t1) + t24*(k.k8*t20 + k.k8*t21)*
             t4*t0 + (t39*t20 + t39*t21)*t4*t5*t1*v_yaw*memory.xi_u1)*t31;
     out.w_u1 = w_u1;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
     }

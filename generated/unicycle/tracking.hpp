@@ -105,7 +105,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_v;
     out.u[1] = (t0*v_y_pos - t1*v_x_pos)/(t2*memory.xi_v);
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_v)) {
         fault(out);
         return out;
     }
@@ -133,7 +133,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[1] = (t0*v_y_pos - t1*v_x_pos)*t3/memory.xi_v;
     const Scalar w_v = (t0*v_x_pos + t1*v_y_pos)*t3;
     out.w_v = w_v;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_v)) {
         fault(out);
         return out;
     }
@@ -250,7 +250,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_v;
     out.u[1] = (t0*v_y_pos - t1*v_x_pos)/(t2*memory.xi_v);
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_v)) {
         fault(out);
         return out;
     }
@@ -279,7 +279,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.u[1] = (t0*v_y_pos - t1*v_x_pos)*t3/memory.xi_v;
     const Scalar w_v = (t0*v_x_pos + t1*v_y_pos)*t3;
     out.w_v = w_v;
-    if (!ctrlgen::all_finite(out.u)) {
+    if (!ctrlgen::all_finite(out.u, out.w_v)) {
         fault(out);
         return out;
     }

@@ -638,6 +638,9 @@ private:
     static std::string fault_test(const Law& law) {
         std::string test = "ctrlgen::all_finite(out.u";
         for (const std::string& y : maskable_measurements(law, law.reads_outputs ? "y" : "x")) test += ", " + y;
+        // A held signal drives the states in step(): not finite, it is a fault, as an input is.
+        for (const Signal& sig : law.signals)
+            if (sig.held) test += ", out." + sig.name;
         return test + ")";
     }
 
