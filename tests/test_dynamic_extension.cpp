@@ -137,6 +137,7 @@ TEST(DynamicExtension, QuadrotorDelaysTheThrustTwice) {
     EXPECT_EQ(state_names(e), (std::vector<std::string>{"xi_u1", "xi_u1_1"}));
     EXPECT_EQ(e.relative_degrees, (std::vector<int>{4, 4, 4, 2}));
     EXPECT_EQ(e.model.states.size(), 14u);
+    EXPECT_TRUE(flat_after_extension(e));  // 4 + 4 + 4 + 2 = 12 + 2: flat outputs with the prolongation
 }
 
 // The unicycle driven through mixed inputs v = a + b, omega = b - a: the
@@ -180,6 +181,42 @@ expr = "py"
     EXPECT_NEAR(std::abs(at(extended.analyses->derivation().decoupling.determinant, p)), 2 * 1.3, 1e-13);
 }
 
+// A unicycle towing a first-order state the outputs do not see: the same
+// extension, relative degrees 2 + 2 = 4 < 4 + 1, so zero dynamics remain and
+// the outputs are not flat outputs.
+TEST(DynamicExtension, RegularButWithZeroDynamicsIsNotFlat) {
+    const Model model = spec_from_text(R"toml(
+name = "towing"
+[[state]]
+name = "px"
+rate = "v*cos(theta)"
+[[state]]
+name = "py"
+rate = "v*sin(theta)"
+[[state]]
+name = "theta"
+rate = "omega"
+[[state]]
+name = "q"
+rate = "px - q"
+[[input]]
+name = "v"
+[[input]]
+name = "omega"
+[[output]]
+name = "y1"
+expr = "px"
+[[output]]
+name = "y2"
+expr = "py"
+)toml");
+    const DynamicExtension e = dynamic_extension(model, {0, 1});
+    ASSERT_TRUE(e.regular) << e.diagnostic;
+    EXPECT_EQ(e.relative_degrees, (std::vector<int>{2, 2}));
+    EXPECT_FALSE(flat_after_extension(e));
+    EXPECT_EQ(extension_summary(e).find("flat outputs"), std::string::npos) << extension_summary(e);
+}
+
 TEST(DynamicExtension, FailsWhereOutputsStayCoupled) {
     // y1 - y2 never sees an input: no extension decouples y1 and y2.
     const Model model = spec_from_text(R"toml(
@@ -206,6 +243,7 @@ expr = "x2"
 )toml");
     const DynamicExtension e = dynamic_extension(model, {0, 1});
     EXPECT_FALSE(e.regular);
+    EXPECT_FALSE(flat_after_extension(e));
     EXPECT_NE(e.diagnostic.find("after 3 steps"), std::string::npos) << e.diagnostic;
 }
 
@@ -494,6 +532,7 @@ TEST(DynamicExtension, AnalyzeReportsIt) {
     EXPECT_NE(json.out.find("\"dynamic_extension\""), std::string::npos);
     EXPECT_NE(json.out.find("\"xi_v = 0\""), std::string::npos) << json.out;
     EXPECT_NE(json.out.find("\"delayed\""), std::string::npos) << json.out;
+    EXPECT_NE(json.out.find("\"flat_outputs\": true"), std::string::npos) << json.out;
 }
 
 TEST(DynamicExtension, RegulatingTheUnicycleToAPointIsRefused) {

@@ -251,6 +251,12 @@ DynamicExtension dynamic_extension(const Model& model, const std::vector<std::st
     }
 }
 
+bool flat_after_extension(const DynamicExtension& e) {
+    int sum = 0;
+    for (int r : e.relative_degrees) sum += r;
+    return e.regular && static_cast<size_t>(sum) == e.model.states.size();
+}
+
 std::string extension_summary(const DynamicExtension& e) {
     if (!e.regular) return e.diagnostic;
     std::vector<std::string> chains, states;
@@ -268,13 +274,9 @@ std::string extension_summary(const DynamicExtension& e) {
     std::string degrees;
     for (int r : e.relative_degrees) degrees += (degrees.empty() ? "" : ", ") + std::to_string(r);
     if (e.states.empty()) return "the decoupling matrix is regular without an extension (relative degrees " + degrees + ")";
-    int sum = 0;
-    for (int r : e.relative_degrees) sum += r;
-    // Relative degrees that sum to the extended dimension: no zero dynamics,
-    // the outputs are flat outputs of the plant (after the prolongation).
-    const std::string flat = static_cast<size_t>(sum) == e.model.states.size()
+    const std::string flat = flat_after_extension(e)
                                  ? fmt::format(", sum {} = {} states + {}: no zero dynamics, these are flat outputs (with the prolongation)",
-                                               sum, e.model.states.size() - e.states.size(), e.states.size())
+                                               e.model.states.size(), e.model.states.size() - e.states.size(), e.states.size())
                                  : std::string();
     return "delaying " + names_text(chains) + " (extension state" + (states.size() == 1 ? " " : "s ") + names_text(states) +
            ") makes the decoupling matrix regular: relative degrees " + degrees + flat;

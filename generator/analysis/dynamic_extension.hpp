@@ -72,6 +72,12 @@ DynamicExtension dynamic_extension(const Model& model, const std::vector<size_t>
 // flat_linearization controller).
 DynamicExtension dynamic_extension(const Model& model, const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
 
+// The extension is regular and its relative degrees sum to the extended
+// state dimension: no zero dynamics, the outputs are flat outputs of the
+// plant with the prolongation of its inputs (the unicycle's position, the
+// PVTOL's centre of oscillation).
+bool flat_after_extension(const DynamicExtension& e);
+
 // "delaying v through 1 integrator (state xi_v) makes the decoupling matrix
 // regular: relative degrees 2, 2", or the diagnostic.
 std::string extension_summary(const DynamicExtension& e);

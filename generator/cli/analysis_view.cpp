@@ -365,7 +365,10 @@ json extensions_view(const Compiled& c) {
     json out = json::array();
     for (const ExtendedOutputs& x : c.extensions) {
         const DynamicExtension& e = x.extension;
-        json one{{"outputs", e.output_names}, {"regular", e.regular}, {"summary", extension_summary(e)}};
+        json one{{"outputs", e.output_names},
+                 {"regular", e.regular},
+                 {"flat_outputs", flat_after_extension(e)},
+                 {"summary", extension_summary(e)}};
         if (!e.regular) one["diagnostic"] = e.diagnostic;
         one["steps"] = json::array();
         for (const ExtensionStep& s : e.steps) {
