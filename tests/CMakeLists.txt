@@ -22,6 +22,9 @@ ctrlgen_add_controller(cart_pole_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/car
 ctrlgen_add_controller(tora_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/tora_lqr.toml)
 ctrlgen_add_controller(acrobot_lqr_controllers ${PROJECT_SOURCE_DIR}/specs/acrobot_lqr.toml)
 ctrlgen_add_controller(pvtol_hover_controllers ${PROJECT_SOURCE_DIR}/specs/pvtol_hover.toml)
+ctrlgen_add_controller(unicycle_controllers ${PROJECT_SOURCE_DIR}/specs/unicycle.toml)
+ctrlgen_add_controller(pvtol_controllers ${PROJECT_SOURCE_DIR}/specs/pvtol.toml)
+ctrlgen_add_controller(quadrotor_controllers ${PROJECT_SOURCE_DIR}/specs/quadrotor.toml)
 
 # ctrlgen_test(NAME SOURCES... [LIBS libs...] [LABEL label])
 function(ctrlgen_test name)
@@ -91,6 +94,8 @@ add_test(NAME backstepping_warnings
 # Linear designs at an equilibrium (lqr, pole_placement): the solvers, and the
 # cart-pole, the TORA, the acrobot and the PVTOL in closed loop with their regions of attraction.
 ctrlgen_test(test_linear_design test_linear_design.cpp LIBS cart_pole_lqr_controllers tora_lqr_controllers acrobot_lqr_controllers pvtol_hover_controllers)
+# Dynamic extension: the algorithm, and the unicycle, PVTOL and quadrotor in closed loop.
+ctrlgen_test(test_dynamic_extension test_dynamic_extension.cpp LIBS unicycle_controllers pvtol_controllers quadrotor_controllers)
 
 # The textbook corpus (tests/textbook/): published answers and closed loops.
 # Label `textbook`: ctest -L textbook.

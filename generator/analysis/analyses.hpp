@@ -6,10 +6,12 @@
 #pragma once
 
 #include "analysis/derivation.hpp"
+#include "analysis/dynamic_extension.hpp"
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -26,11 +28,27 @@ public:
     const FlatnessAnalysis& flatness();
     bool has_flatness() const { return flatness_.has_value(); }
 
+    // The dynamic extension of a choice of outputs (analysis/dynamic_extension.hpp)
+    // and the analyses of its extended model, whose outputs are the chosen
+    // ones in their order: run once per choice, when a controller asks
+    // (`dynamic_extension = true`) or a refusal proposes it.
+    struct Extended {
+        DynamicExtension extension;
+        std::unique_ptr<Analyses> analyses;  // of extension.model; empty when the algorithm failed
+    };
+    Extended& dynamic_extension(std::vector<size_t> outputs = {});
+    // The same for any outputs (flat outputs), known by their canonical texts.
+    Extended& dynamic_extension(const std::vector<std::string>& names, const std::vector<GiNaC::ex>& outputs);
+    // The extensions run so far: of the spec's outputs, by choice, then of other outputs, by their texts.
+    std::vector<const Extended*> extensions() const;
+
 private:
     const Model& model_;
     std::map<std::vector<size_t>, Derivation> derivations_;
     std::map<size_t, OutputDegree> degrees_;  // per output: shared by every choice of outputs
     std::optional<FlatnessAnalysis> flatness_;
+    std::map<std::vector<size_t>, Extended> extensions_;  // nodes: the nested Analyses keep their model's address
+    std::map<std::vector<std::string>, Extended> other_extensions_;
 };
 
 }  // namespace ctrlgen

@@ -268,6 +268,15 @@ lst signal_expressions(const Law& law) {
     return signals;
 }
 
+// The same for a control period's step: a held signal stays itself (its
+// value at the start of the period, out.<name>), as the applied inputs do.
+lst step_signal_expressions(const Law& law) {
+    lst signals;
+    for (const Signal& sig : law.signals)
+        if (!sig.held) signals.append(sig.symbol == sig.expr.subs(signals));
+    return signals;
+}
+
 // The measurements a NaN could hide in: a finite u computed from a NaN
 // measurement. Arithmetic carries a NaN into u, which the fault test sees;
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
@@ -366,7 +375,7 @@ public:
             body += top_->take_lines();
             body += statement(indent_, "const Scalar " + reported[i]->name + " = ", text, ";");
             top_->printed(reported[i]->name);
-            if (signals_) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
+            if (signals_ || reported[i]->held) body += indent_ + "out." + reported[i]->name + " = " + reported[i]->name + ";\n";
         };
         if (groups.size() > 1) {
             // Inputs that share no signal (the x and the y bearings' coils of
@@ -393,6 +402,8 @@ public:
                     body += statement(indent_, fmt::format("out.u[{}] = ", j), text, ";");
                 }
             }
+            for (size_t i = 0; i < reported.size(); ++i)  // held signals no input reads
+                if (!printed[i]) print_signal(i);
             operations_ += top_->operations();
             return body + mode_end(law_.modes.size() - 1, indent_);
         }
@@ -478,6 +489,8 @@ private:
         std::map<std::string, const Signal*> by_name;
         for (const Signal& sig : law_.signals) by_name[sig.name] = &sig;
         std::set<std::string> needed;
+        for (const Signal& sig : law_.signals)
+            if (sig.held && needed.insert(sig.name).second) uses.push_back(sig.expr);  // control() returns them
         std::vector<ex> pending = uses;
         while (!pending.empty()) {
             const ex e = pending.back();
@@ -626,6 +639,9 @@ private:
     static std::string fault_test(const Law& law) {
         std::string test = "ctrlgen::all_finite(out.u";
         for (const std::string& y : maskable_measurements(law, law.reads_outputs ? "y" : "x")) test += ", " + y;
+        // A held signal drives the states in step(): not finite, it is a fault, as an input is.
+        for (const Signal& sig : law.signals)
+            if (sig.held) test += ", out." + sig.name;
         return test + ")";
     }
 
@@ -834,6 +850,12 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
             input_text[ref.derivatives[k].get_name()] = fmt::format("r.{}[{}]", ref.output, k);
             order.push_back(ref.derivatives[k].get_name());
         }
+    // A held signal (an extension's input w) is an input of the step too.
+    for (const Signal& sig : law.signals)
+        if (sig.held) {
+            input_text[sig.name] = "out." + sig.name;
+            order.push_back(sig.name);
+        }
     std::map<std::string, size_t> state_index;
     for (size_t i = 0; i < law.states.size(); ++i) state_index[law.states[i].name] = i;
     const size_t n = law.states.size();
@@ -895,6 +917,8 @@ std::optional<StepPlan> step_plan(const Law& law, const lst& signals) {
     for (const ControllerState& z : law.states) varying.insert(z.name);
     for (const Variable& v : law.measurements) varying.insert(v.name);
     for (const realsymbol& u : law.output_symbols) varying.insert(u.get_name());
+    for (const Signal& sig : law.signals)
+        if (sig.held) varying.insert(sig.name);
     for (const Reference& r : law.references)
         for (const realsymbol& d : r.derivatives) varying.insert(d.get_name());
     auto parameters_only = [&](const ex& e) {
@@ -1111,6 +1135,8 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
     law_access(law, access, "memory");
     reference_access(law, access);
     for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+    for (const Signal& sig : law.signals)
+        if (sig.held) access[sig.name] = "out." + sig.name;
     const realsymbol dt("dt");
     access["dt"] = "dt";
     // The new values in order, each a name the later ones read: next_<state>, and mid_<state> =
@@ -1164,6 +1190,10 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
         // The state's own value, which its rate reads only in side() (where a projection stops it), by
         // Heun's method: at the start and at the end of an Euler step (a full step where both agree).
         const ex at_start = substituted_outside_sides(rate, middle);
+        if (!depends_on(at_start, lst{z})) {  // the rate does not read the state itself: the midpoint step is all
+            targets.push_back({"const Scalar " + next[j].get_name(), law.states[j].symbol + dt * at_start});
+            continue;
+        }
         const realsymbol end("euler_" + law.states[j].name);
         access[end.get_name()] = end.get_name();
         targets.push_back({"const Scalar " + end.get_name(), law.states[j].symbol + dt * at_start});
@@ -1231,7 +1261,8 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
         s += "    if (!(memory.hold_step == dt)) prepare(memory, dt);\n";
         s += linear_update(law, *linear);
     } else if (plan) {
-        s += straight_step(model, law, step_access, measured, *plan, signals, signature, k + "p, c, " + measured + r, coefficients);
+        s += straight_step(model, law, step_access, measured, *plan, step_signal_expressions(law), signature, k + "p, c, " + measured + r,
+                           coefficients);
     } else {
         if (!coefficients)
             s += "// Nothing to compute ahead for a step length: the states are nonlinear (step() integrates them).\n"
@@ -1350,9 +1381,9 @@ std::string controller_header(const Model& model, const Law& law) {
     const bool tracks = !law.references.empty();
     const std::string reference_parameter = tracks ? ", const Reference<Scalar>& r" : "";
     const std::string measured = law.reads_outputs ? "y" : "x";
-    const lst signals = signal_expressions(law);
-    const std::optional<LinearStates> linear = dynamic ? linear_states(law, signals, measured) : std::nullopt;
-    const std::optional<StepPlan> plan = dynamic && !linear ? step_plan(law, signals) : std::nullopt;
+    const lst signals = signal_expressions(law), step_signals = step_signal_expressions(law);
+    const std::optional<LinearStates> linear = dynamic ? linear_states(law, step_signals, measured) : std::nullopt;
+    const std::optional<StepPlan> plan = dynamic && !linear ? step_plan(law, step_signals) : std::nullopt;
     const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
 
     std::string s = generated_banner(model);
@@ -1407,7 +1438,10 @@ std::string controller_header(const Model& model, const Law& law) {
     s += "// What a control period needs of the law: the inputs and the mode (control() and step()\n"
          "// return it; evaluate() returns the Output, with the signals, for diagnostics).\n";
     s += "template <typename Scalar>\nstruct Control {\n";
-    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n}};\n\n", law.outputs.size());
+    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n", law.outputs.size());
+    for (const Signal& sig : law.signals)
+        if (sig.held) s += field("    ", "Scalar " + sig.name + ";", doc_comment("", sig.doc + " (held over the control period)"));
+    s += "};\n\n";
     // In place, so that every return of evaluate() and control() returns
     // the one named result (a copy per return costs more than the law on the target).
     s += "// What evaluate() and control() return on a fault: u zero, the mode `fault` (the signals\n"

@@ -17,6 +17,7 @@
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
 // count, to validate the counting.
 #include <cstdint>
+#include <type_traits>
 
 #ifndef CTRLGEN_KNOWN_COUNT
 #include CTRLGEN_HEADER
@@ -151,6 +152,12 @@ spec::StateVector<Scalar> region(Sequence& s) {
         x = {{static_cast<Scalar>(s.uniform(0.05, 5))}};
     } else if constexpr (requires { p.MgL; }) {  // flexible_joint, as regions.hpp: angles within 1 rad, rates 3 rad/s
         x = {{u(1), u(3), u(1), u(3)}};
+    } else if constexpr (requires { p.Ix; }) {  // quadrotor, as regions.hpp: positions, attitudes within 0.5 rad
+        for (int i = 0; i < spec::kStates; ++i) x[i] = u(i < 3 ? 2 : i < 6 ? 0.5 : 1);
+    } else if constexpr (requires { p.eps; }) {  // pvtol
+        x = {{u(2), u(2), u(0.5), u(1), u(1), u(1)}};
+    } else if constexpr (std::is_empty_v<P> && spec::kStates == 3) {  // unicycle
+        x = {{u(5), u(5), u(3.14)}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
         x = {{u(gap * p.X0), u(velocity)}};
     } else if constexpr (spec::kStates == 4) {  // amb_voltage1
