@@ -192,6 +192,7 @@ constexpr double u_floor = 0;
 // 1e-4 N m.
 template <>
 constexpr double u_floor<flexible_joint::Params<double>> = 1;
+
 // The linear designs at an equilibrium: states around it, as far as the laws hold them.
 template <typename Scalar>
 cart_pole_lqr::StateVector<Scalar> cart_pole_lqr_region(Sequence& s) noexcept {
@@ -242,6 +243,9 @@ pvtol_hover::StateVector<Scalar> pvtol_hover_region(Sequence& s) noexcept {
     for (int i = 0; i < 6; ++i) x[i] = s.uniform<Scalar>(-0.05, 0.05);
     const double roll = s.uniform<double>(0.2, 0.5);
     x[4] = static_cast<Scalar>(s.uniform<double>(0, 1) < 0.5 ? -roll : roll);
+    return x;
+}
+
 // The dynamic-extension examples: positions of a few metres, headings and
 // velocities of either sign, attitudes within 0.5 rad of level.
 template <typename Scalar>
