@@ -63,6 +63,31 @@ std::string fmt_g(double v) {
 
 // ---------------------------------------------------------------- analysis
 
+// The flatness analysis searches for flat outputs that need a prolongation
+// where no static feedback linearizes (docs/spec-format.md): the books' flat
+// outputs of the unicycle (its position), the PVTOL (its centre of
+// oscillation, the spec's outputs; its position is not flat) and the
+// quadrotor (position and yaw).
+std::vector<std::vector<std::string>> prolonged(const std::string& spec) {
+    const Model model = parse_spec_file(spec_path(spec));  // Analyses keeps a reference to it
+    Analyses analyses(model);
+    const FlatnessAnalysis& fa = analyses.flatness();
+    EXPECT_FALSE(fa.static_feedback_linearizable) << spec;
+    EXPECT_FALSE(fa.prolongation_search.empty()) << spec;
+    std::vector<std::vector<std::string>> found;
+    for (const auto& [names, summary] : fa.with_prolongation) found.push_back(names);
+    return found;
+}
+
+TEST(DynamicExtension, FlatnessFindsTheBooksFlatOutputsWithAProlongation) {
+    // The unicycle's spec outputs are its position, px and py: found once.
+    EXPECT_EQ(prolonged("unicycle"), (std::vector<std::vector<std::string>>{{"x_pos", "y_pos"}}));
+    // The PVTOL: the centre of oscillation (the spec's y1, y2), and no pair of
+    // states among the 15 (x, y among them: not flat for eps != 0).
+    EXPECT_EQ(prolonged("pvtol"), (std::vector<std::vector<std::string>>{{"y1", "y2"}}));
+    EXPECT_EQ(prolonged("quadrotor"), (std::vector<std::vector<std::string>>{{"x_pos", "y_pos", "z_pos", "yaw"}}));
+}
+
 TEST(DynamicExtension, UnicycleDelaysTheSpeedOnce) {
     const Model model = parse_spec_file(spec_path("unicycle"));
     Analyses analyses(model);

@@ -507,7 +507,7 @@ std::string obstruction(const FlatnessAnalysis& a, size_t inputs) {
                                              "Marino 1989), so the system is not flat: it has no flat output, not even "
                                              "one that depends on the input and its derivatives")
                                : std::string("it may still be flat, with flat outputs that need a dynamic extension "
-                                             "(inputs delayed through integrators), which this analysis does not search for"));
+                                             "(inputs delayed through integrators): searched for below"));
             break;
         }
     const int last = a.dimensions.back();

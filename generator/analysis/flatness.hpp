@@ -91,6 +91,12 @@ struct FlatnessAnalysis {
     bool static_feedback_linearizable = false;
     std::vector<FlatOutputCandidate> candidates;   // every choice of chain starts found (at most 16)
     std::string diagnostic;
+    // Where no static feedback linearizes a plant of several inputs: the
+    // flat outputs with a prolongation of the inputs (a dynamic extension)
+    // found among the spec's outputs and the states taken m at a time
+    // (analyses.cpp); each as its outputs' names and the extension's summary.
+    std::vector<std::pair<std::vector<std::string>, std::string>> with_prolongation;
+    std::string prolongation_search;  // what was searched, and what was not
 };
 
 // `parameter_values` (p == value): the candidates' singular sets drop the

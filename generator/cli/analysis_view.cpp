@@ -198,6 +198,12 @@ json flatness_view(const Compiled& c) {
     if (!fa.diagnostic.empty()) j["diagnostic"] = fa.diagnostic;
     j["candidates"] = json::array();
     for (const FlatOutputCandidate& cand : fa.candidates) j["candidates"].push_back(candidate_view(cand, x));
+    if (!fa.prolongation_search.empty()) {
+        j["with_prolongation"] = json::array();
+        for (const auto& [names, summary] : fa.with_prolongation)
+            j["with_prolongation"].push_back({{"outputs", names}, {"extension", summary}});
+        j["prolongation_search"] = fa.prolongation_search;
+    }
     return j;
 }
 
@@ -309,7 +315,15 @@ std::string flatness_text(const json& f) {
         s += fmt::format("  H_{} (dim {}) {}{}\n", k + 1, values_text(f["dimensions"][k]),
                          f["basis_computed"][k].get<bool>() ? "= span{" + joined(f["H"][k], ", ") + "}" : "basis not computed",
                          f["integrable"][k].get<bool>() ? "" : "  (not integrable)");
-    if (!f["static_feedback_linearizable"].get<bool>()) return s + "  " + f.value("diagnostic", std::string()) + "\n";
+    if (!f["static_feedback_linearizable"].get<bool>()) {
+        s += "  " + f.value("diagnostic", std::string()) + "\n";
+        if (!f.contains("prolongation_search")) return s;
+        s += "  flat outputs with a prolongation of the inputs (searched: " + string_of(f["prolongation_search"]) + "):" +
+             (f["with_prolongation"].empty() ? " none found\n" : "\n");
+        for (const json& w : f["with_prolongation"])
+            s += "    (" + joined(w["outputs"], ", ") + "): " + string_of(w["extension"]) + "\n";
+        return s;
+    }
     for (const json& ch : f["chains"])
         s += "  Brunovsky chain of length " + values_text(ch["length"]) + " from " + string_of(ch["start"]) + "\n";
     for (const json& cand : f["candidates"]) s += candidate_text(cand);
