@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <map>
 #include <set>
+#include <unordered_map>
 
 namespace ctrlgen {
 
@@ -242,6 +243,46 @@ void sort_set(FactorSet& set) {
 // solved intermediates can be large, and factoring them would cost more
 // than the whole analysis. Past this, the definitions stay atoms.
 constexpr size_t kLargestExpansion = 4000;
+// Nor is a written-out expression factored whose total degree in its atoms
+// (functions and symbols) passes this: definitions that square the one
+// before (d_k = sin(d_(k-1)) + d_(k-1)^2) reach degree 2^k in few nodes, and
+// GiNaC's factor() runs for minutes on them.
+constexpr long kLargestExpansionDegree = 16;
+
+// An upper bound of the total degree of e as a polynomial in the states and
+// the functions (parameters are coefficients), its definitions written out;
+// memoized by node.
+class DegreeBound {
+public:
+    explicit DegreeBound(const lst& x) : x_(x) {}
+    long of(const ex& e) {
+        if (is_a<numeric>(e)) return 0;
+        if (is_a<symbol>(e)) return x_.has(e) ? 1 : 0;
+        if (is_a<function>(e)) return 1;
+        const void* key = is_exactly_a<definition>(e) ? ex_to<definition>(e).identity() : &ex_to<basic>(e);
+        if (const auto found = known_.find(key); found != known_.end()) return found->second;
+        long d = 1;
+        if (is_exactly_a<definition>(e)) {
+            d = of(ex_to<definition>(e).expression());
+        } else if (is_a<add>(e)) {
+            d = 0;
+            for (size_t i = 0; i < e.nops(); ++i) d = std::max(d, of(e.op(i)));
+        } else if (is_a<mul>(e)) {
+            d = 0;
+            for (size_t i = 0; i < e.nops(); ++i) d = std::min(d + of(e.op(i)), 1L << 40);
+        } else if (is_a<power>(e) && is_a<numeric>(e.op(1)) && ex_to<numeric>(e.op(1)).is_integer()) {
+            d = std::min(std::labs(ex_to<numeric>(e.op(1)).to_long()) * of(e.op(0)), 1L << 40);
+        }
+        known_.emplace(key, d);
+        alive_.push_back(e);
+        return d;
+    }
+
+private:
+    const lst& x_;
+    std::unordered_map<const void*, long> known_;
+    std::vector<ex> alive_;
+};
 
 // A factor that is a definition (or has one) is replaced by the factors of
 // its expression written out, unless that is one factor not already in the
@@ -251,7 +292,9 @@ constexpr size_t kLargestExpansion = 4000;
 FactorSet with_definitions_expanded(FactorSet set, const ex& e, bool single_piece, const lst& x, const lst& values) {
     bool any = false;
     for (const SingularFactor& f : set.factors) any = any || has_definition(f.factor);
-    if (!any || tree_size(e, kLargestExpansion, Definitions::written_out) > kLargestExpansion) return set;
+    if (!any || tree_size(e, kLargestExpansion, Definitions::written_out) > kLargestExpansion ||
+        DegreeBound(x).of(e) > kLargestExpansionDegree)
+        return set;
     // Written out as a whole, factors of the numerator and the denominator
     // may cancel: then the written-out set is the set. (With one piece the
     // whole is that piece, written out below.)
