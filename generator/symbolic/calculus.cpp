@@ -377,20 +377,32 @@ struct NonsmoothRewrite : public map_function {
     }
 };
 
-// Whether e has an abs or a sign, each shared node looked at once: without
-// one, the rewrite has nothing to do.
-bool has_nonsmooth_call(const ex& e) {
+// Calls found(node) for the nodes of e, each shared node once, until it
+// returns true (has() and op() recursion walk a shared subtree every time it
+// is reached, which on the DAG a long derivation builds is exponential);
+// into a definition's expression only with `into_definitions`. `alive`
+// keeps the visited temporaries (add::op builds some), so that no address is
+// reused for another node.
+template <class Found>
+bool any_node(const ex& e, bool into_definitions, Found found) {
     std::unordered_set<const basic*> seen;
     std::vector<ex> open{e}, alive;
     while (!open.empty()) {
         const ex t = open.back();
         open.pop_back();
-        if (is_ex_the_function(t, abs) || is_ex_the_function(t, sign)) return true;
-        if (t.nops() == 0 || !seen.insert(&ex_to<basic>(t)).second) continue;
+        if (found(t)) return true;
+        if (t.nops() == 0 || (!into_definitions && is_exactly_a<definition>(t)) || !seen.insert(&ex_to<basic>(t)).second)
+            continue;
         alive.push_back(t);
         for (size_t i = 0; i < t.nops(); ++i) open.push_back(t.op(i));
     }
     return false;
+}
+
+// Whether e has an abs or a sign outside its definitions (the rewrite does
+// not enter one: map() stops at it): without one, it has nothing to do.
+bool has_nonsmooth_call(const ex& e) {
+    return any_node(e, false, [](const ex& t) { return is_ex_the_function(t, abs) || is_ex_the_function(t, sign); });
 }
 
 }  // namespace
@@ -407,28 +419,11 @@ ex simplify(const ex& e) { return simplify_nonsmooth(simplify_nonsmooth(e).expan
 
 namespace {
 
-// Calls found(symbol) for the symbols of e until it returns true; each
-// shared subexpression is visited once (has() and op() recursion walk a
-// shared subtree every time it is reached, which on the DAG a long
-// derivation builds is exponential). `alive` keeps the visited temporaries
-// (add::op builds some), so that no address is reused for another node.
+// Calls found(symbol) for the symbols of e, through its definitions, until
+// it returns true.
 template <class Found>
 bool any_symbol(const ex& e, Found found) {
-    std::unordered_set<const basic*> seen;
-    std::vector<ex> alive;
-    std::vector<ex> open{e};
-    while (!open.empty()) {
-        const ex t = open.back();
-        open.pop_back();
-        if (is_a<symbol>(t)) {
-            if (found(t)) return true;
-            continue;
-        }
-        if (t.nops() == 0 || !seen.insert(&ex_to<basic>(t)).second) continue;
-        alive.push_back(t);
-        for (size_t i = 0; i < t.nops(); ++i) open.push_back(t.op(i));
-    }
-    return false;
+    return any_node(e, true, [&](const ex& t) { return is_a<symbol>(t) && found(t); });
 }
 
 bool symbol_before(const ex& a, const ex& b) {
