@@ -1,0 +1,246 @@
+// The lowered program: what a generated file computes, in no language.
+//
+// Between the Law (synthesis/law.hpp) and the text sits this small typed
+// module: records with documented fields (Params, Gains, Output, Control,
+// Memory, Reference, Coefficients), enumerations, constants, and functions
+// with typed arguments whose bodies are statements (declare, assign, if,
+// return, calls of the runtime's kernels, comments) over one pool of
+// expressions. Every decision about what the code does (which functions
+// exist, which temporaries are shared, which divisions are paired, where the
+// fault test goes, saturation and anti-windup, how controller states step) is
+// made while lowering (generator/lower/); a printer (generator/print/) only
+// spells it: C++ templated on the scalar, or C99 once per scalar type.
+//
+// The expressions are a concrete syntax: a Product's factors are multiplied
+// left to right, a Sum's terms added left to right, and a Group is a pair of
+// parentheses the evaluation order needs (or that the C++ printer always
+// printed there). Printers add no parentheses and remove none, so the order
+// of every floating-point operation is the program's, the same in every
+// backend: a C law and a C++ law built from one program round alike.
+#pragma once
+
+#include <ginac/ginac.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ctrlgen::lower {
+
+// ---------------------------------------------------------------- types
+
+// The type of an argument, a field, a local or a result. `scalar` is the
+// generated code's floating-point type (the C++ template parameter Scalar;
+// float or double in C, one instantiation each).
+struct Type {
+    enum class Kind : std::uint8_t {
+        none,     // a function that returns nothing
+        scalar,
+        boolean,
+        integer,  // a constant's type (kStates)
+        mode,     // the law's Mode enumeration
+        vector,   // `size` scalars (size_name: the constant that names the size, e.g. kStates)
+        matrix,   // rows x cols scalars, row-major
+        record,   // a record of this module (`name`) or of the model's (Params)
+    };
+    Kind kind = Kind::scalar;
+    std::string name;  // record: the record's name
+    int rows = 0, cols = 0;
+    std::string rows_name, cols_name;  // named sizes (kStates), empty for a literal size
+
+    static Type none() { return {Kind::none, {}, 0, 0, {}, {}}; }
+    static Type scalar() { return {}; }
+    static Type boolean() { return {Kind::boolean, {}, 0, 0, {}, {}}; }
+    static Type integer() { return {Kind::integer, {}, 0, 0, {}, {}}; }
+    static Type mode() { return {Kind::mode, {}, 0, 0, {}, {}}; }
+    static Type vector(int size, std::string size_name = {}) { return {Kind::vector, {}, size, 1, std::move(size_name), {}}; }
+    static Type matrix(int rows, int cols, std::string rows_name = {}, std::string cols_name = {}) {
+        return {Kind::matrix, {}, rows, cols, std::move(rows_name), std::move(cols_name)};
+    }
+    static Type record(std::string name) { return {Kind::record, std::move(name), 0, 0, {}, {}}; }
+};
+
+// ---------------------------------------------------------------- expressions
+
+using ExprId = int;
+
+// A place a value is read from or written to: `root` (an argument, a local,
+// a module constant), then optionally a field, then optionally one or two
+// indices: p.m, x[0], r.y1[2], out.u[1], out(0, 2), k.k3, t4.
+struct Place {
+    std::string root;
+    std::string field;
+    std::vector<int> index;  // none, one (vector) or two (matrix: row, column)
+
+    bool operator==(const Place& o) const { return root == o.root && field == o.field && index == o.index; }
+};
+
+struct Expr {
+    enum class Kind : std::uint8_t {
+        number,     // `value`: an exact rational or a double the printer spells as a literal of the scalar type
+        constant,   // a named constant of the language-neutral runtime: `name` (pi)
+        read,       // `place`
+        sum,        // args added left to right; `negated[i]`: subtract args[i] (never the first)
+        product,    // `negative`: a leading minus; args (the numerator) multiplied left to right, then divided
+                    // by the product of `denominator` (in one Group when `grouped`); no args: the number 1
+        group,      // args[0] in parentheses
+        call,       // `name` (symbolic/functions.hpp: sin, sqrt, sign, ...; or a runtime kernel) of args
+        relation,   // args[0] `name` args[1], name one of < <= > >= == !=
+        logical,    // args joined by `name` (&& or ||), each as it is (Group them where needed)
+        negation,   // !args[0]
+        mode_value, // the Mode enumerator `name`
+        mode_index, // the mode in `place` as a scalar (the previous mode in a guard)
+    };
+    Kind kind = Kind::number;
+    GiNaC::numeric value;
+    std::string name;
+    Place place;
+    std::vector<ExprId> args;
+    std::vector<bool> negated;           // sum
+    bool negative = false;               // product
+    std::vector<ExprId> denominator;     // product
+    bool grouped = false;                // product: the denominator in parentheses
+};
+
+// The expressions of a module: one pool, nodes referred to by index. A node
+// can be read from several statements (a Place, a number), and the same
+// subexpression is one node when the lowering shares it.
+class ExprPool {
+public:
+    ExprId add(Expr e) {
+        nodes_.push_back(std::move(e));
+        return static_cast<ExprId>(nodes_.size() - 1);
+    }
+    const Expr& operator[](ExprId id) const { return nodes_[static_cast<size_t>(id)]; }
+    size_t size() const { return nodes_.size(); }
+
+    ExprId number(const GiNaC::numeric& v);
+    ExprId read(Place p);
+    ExprId group(ExprId e);
+    ExprId call(std::string name, std::vector<ExprId> args);
+    ExprId relation(std::string op, ExprId lhs, ExprId rhs);
+    ExprId logical(std::string op, std::vector<ExprId> args);
+    ExprId negation(ExprId e);
+    ExprId mode_value(std::string name);
+
+private:
+    std::vector<Expr> nodes_;
+};
+
+// ---------------------------------------------------------------- statements
+
+struct Statement;
+using Block = std::vector<Statement>;
+
+struct Statement {
+    enum class Kind : std::uint8_t {
+        declare,  // const `type` `name` = value (a local, never assigned again unless `mutable_local`)
+        assign,   // place = value
+        if_,      // if (value) then_block else else_block
+        ret,      // return value (or the named result `name`; or nothing)
+        call,     // the kernel `name` of args, its result unused (fault(out), prepare(memory, dt))
+        comment,  // `text`, a comment line of its own (or after the statement, see trailing)
+    };
+    Kind kind = Kind::comment;
+    Type type;                 // declare
+    std::string name;          // declare: the local; ret: a named result; call: the kernel
+    bool mutable_local = false;
+    Place place;               // assign
+    std::optional<ExprId> value;
+    std::vector<ExprId> args;  // call
+    Block then_block, else_block;
+    std::string text;          // comment; for an if_, a comment after its opening line
+    std::string trailing;      // a comment after the statement on its line
+
+    static Statement declare(Type t, std::string name, ExprId value);
+    static Statement assign(Place target, ExprId value);
+    static Statement if_then(ExprId condition, Block then_block, std::string text = {});
+    static Statement ret(std::optional<ExprId> value = std::nullopt);
+    static Statement ret_named(std::string name);
+    static Statement call(std::string kernel, std::vector<ExprId> args);
+    static Statement comment(std::string text);
+};
+
+// ---------------------------------------------------------------- declarations
+
+struct Field {
+    std::string name;
+    Type type;
+    std::optional<ExprId> initial;  // the default (a number, a Mode); none: zero
+    std::string doc;                // what it holds, with its unit
+};
+
+struct Record {
+    std::string name;  // Params, Gains, Output, Control, Memory, Reference, Coefficients
+    std::vector<Field> fields;
+    std::string doc;
+    bool scalar_dependent = true;  // false: no scalar field (a Memory holding a mode only)
+};
+
+struct Enumeration {
+    std::string name;  // empty: unnamed indices (state::x1 = 0, ...)
+    std::string scope; // the names' scope (state, input, measurement); empty for the Mode
+    std::vector<std::string> values;
+    std::vector<std::string> docs;  // per value, may be empty
+    std::string doc;
+};
+
+struct Constant {
+    std::string name;
+    Type type;      // integer, boolean or scalar (a double in every backend)
+    std::string value;  // the literal as the spec's number prints (shortest round trip)
+    std::string doc;
+};
+
+struct Argument {
+    std::string name;
+    Type type;
+    bool output = false;  // written by the function (Memory&), else read only (const)
+    bool used = true;     // false: the function does not read it (printers silence the warning)
+};
+
+// A function. `variant` says which of a law's forms it is: "" (parameters
+// and gains), "coefficients" (reads the parameter-only coefficients from k);
+// printers of a language without overloading put it in the name.
+struct Function {
+    std::string name;
+    std::string variant;
+    Type result;
+    std::vector<Argument> arguments;
+    std::string result_name;  // the named result every return returns (out), declared first, zeroed
+    Block body;
+    std::string doc;
+    int operations = 0;       // arithmetic operations and calls, every branch counted
+    // Which convenience it is: a call forwarding to another with default
+    // arguments (a zero reference, an unused Memory). Printers of languages
+    // without overloading may leave it out.
+    bool forwarding = false;
+    // Parameter-only subexpressions a float cannot hold at the spec's values:
+    // an instantiation in float must not compile ("canonical form = value").
+    std::vector<std::string> outside_float;
+};
+
+// One generated file's worth: a model's or a law's.
+struct Module {
+    std::string model;  // the model's name (the outer namespace or prefix)
+    std::string law;    // the law's name, empty for the model's module
+    std::vector<std::string> banner;  // comment paragraphs at the top
+    std::vector<Constant> constants;
+    std::vector<Enumeration> enumerations;
+    std::vector<Record> records;
+    std::vector<Function> functions;
+    ExprPool expressions;
+};
+
+// Arithmetic operations by kind in an expression as the printers print it
+// (every node counted at each use: shared ones are Places).
+struct OperationCounts {
+    int additions = 0, multiplications = 0, divisions = 0, calls = 0, comparisons = 0;
+    int total() const { return additions + multiplications + divisions + calls + comparisons; }
+    OperationCounts& operator+=(const OperationCounts& o);
+};
+OperationCounts count_operations(const ExprPool& pool, ExprId e);
+OperationCounts count_operations(const ExprPool& pool, const Block& block);
+
+}  // namespace ctrlgen::lower
