@@ -184,7 +184,7 @@ void check_law_numbers(const Model& model, const ControllerRequest& request, con
         for (const ex& guard : m.guards) judge.judge(guard, request.where, who + ": a guard of its mode `" + m.name + "`");
         for (size_t j = 0; j < m.outputs.size(); ++j)
             judge.judge(m.outputs[j], request.where,
-                        who + ": its mode `" + m.name + "`'s value of `" + (j < law.outputs.size() ? law.outputs[j] : "?") + "`");
+                        who + ": its mode `" + m.name + "`'s value of `" + (j < law.plant_inputs.size() ? law.plant_inputs[j] : "?") + "`");
     }
     for (const auto& range : law.input_ranges)
         if (range) {

@@ -180,7 +180,7 @@ void check_law(const Model& m, const Law& law, const std::vector<Point>& points,
         }
         if (remembered != static_cast<int>(got.mode) && mode_mismatches++ < 3)
             ADD_FAILURE() << law.name << ": remembers mode " << remembered << " after mode " << static_cast<int>(got.mode);
-        inputs.compare(doubles(got.u, static_cast<int>(law.outputs.size())), want.outputs);
+        inputs.compare(doubles(got.u, static_cast<int>(law.plant_inputs.size())), want.outputs);
         std::vector<double> reported;
         for (size_t k = 0; k < law.signals.size(); ++k)
             if (law.signals[k].in_output) reported.push_back(want.signals[k]);

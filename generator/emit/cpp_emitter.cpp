@@ -839,9 +839,9 @@ std::optional<LinearStates> linear_states(const Law& law, const lst& signals, co
         input_text[law.measurements[i].name] = fmt::format("{}[{}]", measured, i);
         order.push_back(law.measurements[i].name);
     }
-    for (size_t j = 0; j < law.output_symbols.size(); ++j) {
-        input_text[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
-        order.push_back(law.output_symbols[j].get_name());
+    for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) {
+        input_text[law.plant_input_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+        order.push_back(law.plant_input_symbols[j].get_name());
     }
     // A tracking law's reference is held over the step as its measurements are (the caller passes
     // both at the start of the period): an input w like them.
@@ -916,7 +916,7 @@ std::optional<StepPlan> step_plan(const Law& law, const lst& signals) {
     std::set<std::string> varying;
     for (const ControllerState& z : law.states) varying.insert(z.name);
     for (const Variable& v : law.measurements) varying.insert(v.name);
-    for (const realsymbol& u : law.output_symbols) varying.insert(u.get_name());
+    for (const realsymbol& u : law.plant_input_symbols) varying.insert(u.get_name());
     for (const Signal& sig : law.signals)
         if (sig.held) varying.insert(sig.name);
     for (const Reference& r : law.references)
@@ -1134,7 +1134,7 @@ std::string straight_step(const Model& model, const Law& law, std::map<std::stri
     s += "    if (out.mode == Mode::fault) return out;  // the states stay as they were\n";
     law_access(law, access, "memory");
     reference_access(law, access);
-    for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
+    for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) access[law.plant_input_symbols[j].get_name()] = fmt::format("out.u[{}]", j);
     for (const Signal& sig : law.signals)
         if (sig.held) access[sig.name] = "out." + sig.name;
     const realsymbol dt("dt");
@@ -1220,7 +1220,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
     reference_access(law, access);
     const bool tracks = !law.references.empty();
     const std::string r = tracks ? ", r" : "", reference_parameter = tracks ? ", const Reference<Scalar>& r" : "";
-    for (size_t j = 0; j < law.output_symbols.size(); ++j) access[law.output_symbols[j].get_name()] = fmt::format("u[{}]", j);
+    for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) access[law.plant_input_symbols[j].get_name()] = fmt::format("u[{}]", j);
     std::vector<Assignment> targets;
     for (size_t i = 0; i < law.states.size(); ++i)
         targets.push_back({fmt::format("out[{}]", i), law.states[i].derivative.subs(signals)});
@@ -1229,7 +1229,7 @@ std::string dynamics(const Model& model, const Law& law, std::map<std::string, s
     const std::string body =
         assignments(access, folded_constants(model), parameters, targets, "    ", {}, nullptr, nullptr, coefficients);
     const std::string measured_type = std::string(law.reads_outputs ? "MeasurementVector" : "StateVector") + "<Scalar>";
-    const std::string input = fmt::format("ctrlgen::Vector<Scalar, {}>", law.outputs.size());
+    const std::string input = fmt::format("ctrlgen::Vector<Scalar, {}>", law.plant_inputs.size());
     std::string s = "// d/dt of the controller's states z at the measurements " + measured + " with the inputs u applied.\n" +
                     signature("ControllerStateVector", "controller_rates",
                               then + "const " + measured_type + "& " + measured + reference_parameter + ", const " + input +
@@ -1429,8 +1429,8 @@ std::string controller_header(const Model& model, const Law& law) {
     with_fault.push_back("fault");
     s += enumeration("enum class Mode : std::uint8_t { ", with_fault, " };") + "\n";
     s += "template <typename Scalar>\nstruct Output {\n";
-    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;  // ", law.outputs.size());
-    for (size_t i = 0; i < law.outputs.size(); ++i) s += (i ? ", " : "") + law.outputs[i];
+    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;  // ", law.plant_inputs.size());
+    for (size_t i = 0; i < law.plant_inputs.size(); ++i) s += (i ? ", " : "") + law.plant_inputs[i];
     s += "\n    Mode mode;\n";
     for (const Signal& sig : law.signals)
         if (sig.in_output) s += field("    ", "Scalar " + sig.name + ";", doc_comment("", sig.doc));
@@ -1438,7 +1438,7 @@ std::string controller_header(const Model& model, const Law& law) {
     s += "// What a control period needs of the law: the inputs and the mode (control() and step()\n"
          "// return it; evaluate() returns the Output, with the signals, for diagnostics).\n";
     s += "template <typename Scalar>\nstruct Control {\n";
-    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n", law.outputs.size());
+    s += fmt::format("    ctrlgen::Vector<Scalar, {}> u;\n    Mode mode;\n", law.plant_inputs.size());
     for (const Signal& sig : law.signals)
         if (sig.held) s += field("    ", "Scalar " + sig.name + ";", doc_comment("", sig.doc + " (held over the control period)"));
     s += "};\n\n";
@@ -1559,7 +1559,7 @@ std::string controller_header(const Model& model, const Law& law) {
             if (dynamic)
                 f += forward("ControllerStateVector", "controller_rates", "",
                              fmt::format(", const ctrlgen::Vector<Scalar, {}>& u, const ControllerStateVector<Scalar>& z",
-                                         law.outputs.size()),
+                                         law.plant_inputs.size()),
                              "controller_rates(" + k + "p, c, " + measured + ", " + zero + ", u, z)");
             f += forward("Control", "step", "", dynamic ? ", Memory<Scalar>& memory, Scalar dt" : ", Memory& memory, Scalar dt",
                          "step(" + k + "p, c, " + measured + ", " + zero + ", memory, dt)");

@@ -228,7 +228,7 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
             }
             s += "Mode `" + mode.name + "`" + (last ? (law.modes.size() > 1 ? " (otherwise)" : "") : " when $" + when + "$") +
                  (mode.doc.empty() ? "" : ": " + markdown_text(mode.doc)) + "\n\n";
-            for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.outputs[j]), mode.outputs[j]);
+            for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.plant_inputs[j]), mode.outputs[j]);
         }
         for (const ReportItem& item : law.report) {
             s += markdown_text(item.text) + "\n\n";

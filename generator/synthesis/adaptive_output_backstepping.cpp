@@ -480,7 +480,7 @@ void add_modes(const Model& model, Law& law, const Design& design, const ex& req
 ex set_controller_rates(Law& law, const Design& design) {
     const size_t n = design.n;
     ex applied = 0;
-    for (size_t j = 0; j < design.beta.size(); ++j) applied += design.beta[j] * law.output_symbols[j];
+    for (size_t j = 0; j < design.beta.size(); ++j) applied += design.beta[j] * law.plant_input_symbols[j];
     for (size_t i = 0; i + 1 < n; ++i) {
         law.states[i].derivative = design.eta_rate[i];
         law.states[n - 1 + i].derivative = design.lambda_rate[i].subs(design.w == applied);

@@ -138,8 +138,8 @@ Law axis_law(const ControllerKeys& keys, const Axis& axis, const std::string& do
     law.reads_outputs = true;
     law.measurements.push_back(Variable{measured.name, axis.y, "", "measured output", measured.where, std::nullopt});
     for (size_t j : axis.inputs) {
-        law.outputs.push_back(model.inputs[j].name);
-        law.output_symbols.push_back(model.inputs[j].symbol);
+        law.plant_inputs.push_back(model.inputs[j].name);
+        law.plant_input_symbols.push_back(model.inputs[j].symbol);
     }
     return law;
 }

@@ -526,8 +526,8 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
     law.name = request.name;
     law.method = request.method;
     for (const State& s : model.states) law.measurements.push_back(s);
-    law.outputs.push_back(model.inputs[0].name);
-    law.output_symbols.push_back(model.inputs[0].symbol);
+    law.plant_inputs.push_back(model.inputs[0].name);
+    law.plant_input_symbols.push_back(model.inputs[0].symbol);
 
     Design design;
     for (size_t i = 0; i < n; ++i)

@@ -143,12 +143,12 @@ Law extended_law(const ControllerKeys& keys, Analyses::Extended& extended, Metho
         law.states.push_back({s.name, s.symbol, initial_value(model, s), x.rate,
                               x.doc + " (set it to the actuator's present value before the first call)", true});
     }
-    law.outputs.clear();
-    law.output_symbols.clear();
+    law.plant_inputs.clear();
+    law.plant_input_symbols.clear();
     law.modes[0].outputs.clear();
     for (size_t j = 0; j < model.inputs.size(); ++j) {
-        law.outputs.push_back(model.inputs[j].name);
-        law.output_symbols.push_back(model.inputs[j].symbol);
+        law.plant_inputs.push_back(model.inputs[j].name);
+        law.plant_input_symbols.push_back(model.inputs[j].symbol);
         law.modes[0].outputs.push_back(e.spec_inputs[j].subs(applied));
     }
     law.doc += ", on the dynamic extension of the plant (" + extension_summary(e) + ")";

@@ -261,7 +261,7 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
     law.doc = "linearization with respect to flat outputs, switching between " + std::to_string(alternatives.size()) + " choice" +
               (alternatives.size() > 1 ? "s" : "");
     for (const State& s : model.states) law.measurements.push_back(s);
-    for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
+    for (const Variable& u : model.inputs) law.plant_inputs.push_back(u.name);
     law.report = proposals;
 
     const auto alpha = gain_parameters(alternatives[0].derivation, read_gains(keys, alternatives[0].derivation, law.report));

@@ -83,7 +83,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
     law.method = request.method;
     law.doc = "input-output linearization u = A(x)^-1 (v - b(x))";
     for (const State& s : model.states) law.measurements.push_back(s);
-    for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
+    for (const Variable& u : model.inputs) law.plant_inputs.push_back(u.name);
 
     const auto alpha = gain_parameters(d, read_gains(keys, d, law.report));
     for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());

@@ -160,9 +160,9 @@ const Reference& add_reference(Law& law, const Model& model, const std::string& 
 }
 
 void add_input_ranges(const Model& model, Law& law) {
-    law.input_ranges.assign(law.outputs.size(), std::nullopt);
-    for (size_t j = 0; j < law.outputs.size(); ++j) {
-        const Variable* input = model.find(law.outputs[j]);
+    law.input_ranges.assign(law.plant_inputs.size(), std::nullopt);
+    for (size_t j = 0; j < law.plant_inputs.size(); ++j) {
+        const Variable* input = model.find(law.plant_inputs[j]);
         if (!input || !input->range) continue;
         InputRange range;
         for (const auto& [suffix, value] : {std::pair{"_low", input->range->first}, std::pair{"_high", input->range->second}}) {
@@ -219,9 +219,9 @@ LawValue evaluate(const Law& law, const lst& point) {
         }
     }
     if (!law.states.empty()) {
-        if (law.output_symbols.size() != out.outputs.size()) throw std::logic_error("a dynamic law needs its output symbols");
+        if (law.plant_input_symbols.size() != out.outputs.size()) throw std::logic_error("a dynamic law needs its output symbols");
         for (size_t j = 0; j < out.outputs.size(); ++j) {
-            const ex& u = law.output_symbols[j];
+            const ex& u = law.plant_input_symbols[j];
             known.add(u, exact_rational(out.outputs[j]), out.outputs[j], 0);  // the input as applied (clamped)
         }
         for (const ControllerState& z : law.states) out.state_rates.push_back(known.value(z.derivative));

@@ -58,7 +58,7 @@ inline GiNaC::ex is_true(const Decision& d) { return d.symbol == 1; }
 
 // A state of a dynamic law (a filter, an observer, a parameter estimate). Its
 // derivative may read the measurements, the law's states and parameters, its
-// signals, and the inputs the law applies (Law::output_symbols): the
+// signals, and the inputs the law applies (Law::plant_input_symbols): the
 // generated step() holds u over a control period, as the plant sees it.
 struct ControllerState {
     std::string name;
@@ -85,7 +85,7 @@ struct Reference {
 struct Mode {
     std::string name;
     std::vector<GiNaC::ex> guards;   // relationals that must all hold; empty for the last mode
-    std::vector<GiNaC::ex> outputs;  // one per Law::outputs
+    std::vector<GiNaC::ex> outputs;  // one per Law::plant_inputs
     std::string doc;
     bool limited = false;            // the method's own mode with an input at its limit (anti-windup holds)
 };
@@ -145,11 +145,11 @@ struct Law {
     std::vector<Signal> signals;
     std::vector<Decision> decisions;
     std::vector<Mode> modes;
-    std::vector<std::string> outputs;     // names (the plant's inputs)
+    std::vector<std::string> plant_inputs;  // what the law computes: the plant's inputs, by name
     // Per output, the range every mode's value is clamped to (after the fault
     // test); a mode whose value was clamped is reported as <mode>_saturated.
     std::vector<std::optional<InputRange>> input_ranges;
-    std::vector<GiNaC::realsymbol> output_symbols;  // the plant inputs' symbols, for state derivatives
+    std::vector<GiNaC::realsymbol> plant_input_symbols;  // their symbols, which the states' derivatives read
     // The law measures the plant's outputs y = h(x) (output feedback) rather
     // than its states; `measurements` are then the outputs, in model order.
     bool reads_outputs = false;

@@ -263,7 +263,7 @@ Law linear_law(const ControllerKeys& keys, const LinearPlant& plant, const Matri
     law.method = keys.request().method;
     law.doc = doc;
     for (const State& s : model.states) law.measurements.push_back(s);
-    for (const Variable& u : model.inputs) law.outputs.push_back(u.name);
+    for (const Variable& u : model.inputs) law.plant_inputs.push_back(u.name);
     // 10 digits: the solver's last bits follow the build, the Gains must not.
     const MatrixXd K = cleaned(K_designed);
     std::vector<ex> u(m), x_eq(n);

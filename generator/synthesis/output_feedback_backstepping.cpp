@@ -696,8 +696,8 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
     for (size_t i : rotor)
         if (!is_measured[i]) unmeasured.push_back(i);
     for (const Coil& c : coils) {
-        law.outputs.push_back(model.inputs[c.input].name);
-        law.output_symbols.push_back(model.inputs[c.input].symbol);
+        law.plant_inputs.push_back(model.inputs[c.input].name);
+        law.plant_input_symbols.push_back(model.inputs[c.input].symbol);
     }
     std::vector<double> gain_values(nc, 0);
     {

@@ -349,8 +349,8 @@ Law pid_on_output(const Model& model, const ControllerRequest& request, Analyses
     law.reads_outputs = true;
     const realsymbol y(measured.name);
     law.measurements.push_back(Variable{measured.name, y, measured.unit, "measured output", measured.where, std::nullopt});
-    law.outputs.push_back(driven.name);
-    law.output_symbols.push_back(driven.symbol);
+    law.plant_inputs.push_back(driven.name);
+    law.plant_input_symbols.push_back(driven.symbol);
     judge_loop(keys, law, pid, action, op, analyses);
     add_terms(law, model, pid, op, y);
     if (op.equilibrium.found) {
