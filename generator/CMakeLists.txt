@@ -51,7 +51,9 @@ add_library(ctrlgen_core STATIC
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
   lower/program.cpp
-  emit/expression_graph.cpp
+  lower/expression_graph.cpp
+  lower/block_lowering.cpp
+  print/cpp_printer.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp

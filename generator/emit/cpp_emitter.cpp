@@ -2,7 +2,8 @@
 
 #include "analysis/lie.hpp"
 
-#include "emit/expression_graph.hpp"
+#include "emit/cpp_block.hpp"
+#include "lower/expression_graph.hpp"
 #include "emit/layout.hpp"
 #include "emit/sha256.hpp"
 #include "symbolic/calculus.hpp"
@@ -1582,8 +1583,9 @@ std::string controller_header(const Model& model, const Law& law) {
     s += fmt::format("// The {} parameter-only coefficients at p and c.\n", coefficients.size());
     s += "template <typename Scalar>\n"
          "inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {\n";
-    s += guard + unused(coefficients.statements(), {{"p", "p."}, {"c", "c."}}, indent);
-    s += indent + "Coefficients<Scalar> k{};\n" + coefficients.statements() + indent + "return k;\n}\n\n";
+    const std::string coefficient_statements = cpp_statements(coefficients.pool(), coefficients.statements(), indent);
+    s += guard + unused(coefficient_statements, {{"p", "p."}, {"c", "c."}}, indent);
+    s += indent + "Coefficients<Scalar> k{};\n" + coefficient_statements + indent + "return k;\n}\n\n";
     s += with_coefficients;
     // The same spelling for every controller, for code that drives any of them.
     s += "// What evaluate() measures and what it keeps, spelled the same for every controller.\n";

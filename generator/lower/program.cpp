@@ -1,6 +1,27 @@
 #include "lower/program.hpp"
 
+#include <stdexcept>
+
 namespace ctrlgen::lower {
+
+Place place_of(const std::string& text) {
+    Place p;
+    const size_t open = text.find_first_of("[(");
+    const std::string head = text.substr(0, open);
+    const size_t dot = head.find('.');
+    p.root = head.substr(0, dot);
+    if (dot != std::string::npos) p.field = head.substr(dot + 1);
+    if (open != std::string::npos) {
+        const size_t close = text.find_first_of("])", open);
+        if (close == std::string::npos || close + 1 != text.size()) throw std::logic_error("not a place: " + text);
+        const std::string inside = text.substr(open + 1, close - open - 1);
+        const size_t comma = inside.find(',');
+        p.index.push_back(std::stoi(inside.substr(0, comma)));
+        if (comma != std::string::npos) p.index.push_back(std::stoi(inside.substr(comma + 1)));
+    }
+    if (p.root.empty() || p.root.find_first_of(" <>*/+-") != std::string::npos) throw std::logic_error("not a place: " + text);
+    return p;
+}
 
 ExprId ExprPool::number(const GiNaC::numeric& v) {
     Expr e;
@@ -59,6 +80,45 @@ ExprId ExprPool::mode_value(std::string name) {
     e.kind = Expr::Kind::mode_value;
     e.name = std::move(name);
     return add(std::move(e));
+}
+
+ExprId ExprPool::product(bool negative, std::vector<ExprId> numerator, std::vector<ExprId> denominator, bool grouped) {
+    auto splice = [&](const std::vector<ExprId>& factors) {
+        std::vector<ExprId> out;
+        for (ExprId f : factors) {
+            const Expr& e = (*this)[f];
+            if (e.kind == Expr::Kind::product && !e.negative && e.denominator.empty() && !e.args.empty())
+                out.insert(out.end(), e.args.begin(), e.args.end());
+            else
+                out.push_back(f);
+        }
+        return out;
+    };
+    Expr e;
+    e.kind = Expr::Kind::product;
+    e.negative = negative;
+    e.args = splice(numerator);
+    e.denominator = splice(denominator);
+    e.grouped = grouped;
+    return add(std::move(e));
+}
+
+ExprId ExprPool::sum(std::vector<ExprId> terms, std::vector<bool> negated) {
+    Expr e;
+    e.kind = Expr::Kind::sum;
+    e.args = std::move(terms);
+    e.negated = std::move(negated);
+    return add(std::move(e));
+}
+
+bool ExprPool::multiplies(ExprId id) const {
+    const Expr& e = (*this)[id];
+    if (e.kind == Expr::Kind::product && (e.args.size() >= 2 || e.denominator.size() >= 2)) return true;
+    for (ExprId a : e.args)
+        if (multiplies(a)) return true;
+    for (ExprId a : e.denominator)
+        if (multiplies(a)) return true;
+    return false;
 }
 
 Statement Statement::declare(Type t, std::string name, ExprId value) {

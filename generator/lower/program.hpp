@@ -76,6 +76,10 @@ struct Place {
     bool operator==(const Place& o) const { return root == o.root && field == o.field && index == o.index; }
 };
 
+// The place a C-like spelling names: "t4", "p.m", "x[0]", "r.y1[2]",
+// "out(0, 2)" (what the emitter's access maps wrote).
+Place place_of(const std::string& text);
+
 struct Expr {
     enum class Kind : std::uint8_t {
         number,     // `value`: an exact rational or a double the printer spells as a literal of the scalar type
@@ -123,6 +127,15 @@ public:
     ExprId logical(std::string op, std::vector<ExprId> args);
     ExprId negation(ExprId e);
     ExprId mode_value(std::string name);
+    // A product: a factor that is itself a product without sign and
+    // denominator (x*x, a power) joins the list, so that the program's order
+    // is the printed order: a*x*x multiplies (a*x)*x, as C does.
+    ExprId product(bool negative, std::vector<ExprId> numerator, std::vector<ExprId> denominator = {},
+                   bool grouped = false);
+    ExprId sum(std::vector<ExprId> terms, std::vector<bool> negated);
+    // Whether the printed expression contains a multiplication sign: a
+    // single denominator factor that does is put in parentheses.
+    bool multiplies(ExprId id) const;
 
 private:
     std::vector<Expr> nodes_;
