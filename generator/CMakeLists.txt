@@ -54,6 +54,9 @@ add_library(ctrlgen_core STATIC
   lower/expression_graph.cpp
   lower/block_lowering.cpp
   print/cpp_printer.cpp
+  print/cpp_header.cpp
+  lower/support.cpp
+  lower/model_lowering.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp

@@ -187,7 +187,7 @@ struct Field {
 struct Record {
     std::string name;  // Params, Gains, Output, Control, Memory, Reference, Coefficients
     std::vector<Field> fields;
-    std::string doc;
+    std::vector<std::string> doc;  // comment lines above it
     bool scalar_dependent = true;  // false: no scalar field (a Memory holding a mode only)
 };
 
@@ -195,8 +195,8 @@ struct Enumeration {
     std::string name;  // empty: unnamed indices (state::x1 = 0, ...)
     std::string scope; // the names' scope (state, input, measurement); empty for the Mode
     std::vector<std::string> values;
-    std::vector<std::string> docs;  // per value, may be empty
-    std::string doc;
+    std::vector<std::string> docs;  // per value its doc and [unit], or none
+    std::vector<std::string> doc;   // comment lines above it
 };
 
 struct Constant {
@@ -238,7 +238,8 @@ struct Function {
 struct Module {
     std::string model;  // the model's name (the outer namespace or prefix)
     std::string law;    // the law's name, empty for the model's module
-    std::vector<std::string> banner;  // comment paragraphs at the top
+    std::string spec_identity;        // "NAME.toml (sha256 ...)": which spec, which bytes
+    std::vector<std::string> banner;  // comment paragraphs at the top, after the spec's identity
     std::vector<Constant> constants;
     std::vector<Enumeration> enumerations;
     std::vector<Record> records;

@@ -1,0 +1,19 @@
+// The lowering: a Model and its Laws into the lowered program
+// (lower/program.hpp), every decision about the generated code made here,
+// none in a printer.
+#pragma once
+
+#include "lower/program.hpp"
+#include "spec/model.hpp"
+#include "synthesis/law.hpp"
+
+namespace ctrlgen::lower {
+
+// The plant's module: sizes, indices, Params, and drift, input_matrix, rate,
+// outputs, state_jacobian and output_jacobian.
+Module lower_model(const Model& model);
+
+// "NAME.toml (sha256 ...)": which spec, which bytes.
+std::string spec_identity(const Model& model);
+
+}  // namespace ctrlgen::lower
