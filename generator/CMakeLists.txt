@@ -55,8 +55,15 @@ add_library(ctrlgen_core STATIC
   lower/block_lowering.cpp
   print/cpp_printer.cpp
   print/cpp_header.cpp
+  print/cpp_law.cpp
   lower/support.cpp
   lower/model_lowering.cpp
+  lower/law_body.cpp
+  lower/law_modes.cpp
+  lower/law_linear.cpp
+  lower/law_step.cpp
+  lower/law_lowering.cpp
+  lower/law_module.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp

@@ -118,7 +118,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
+    Scalar k0{};  // -q1_eq
 };
 
 // The 1 parameter-only coefficients at p and c.

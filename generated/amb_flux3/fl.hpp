@@ -140,9 +140,9 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
+    Scalar k0{};  // alpha_y_2/(Ag*m*mu0)
+    Scalar k1{};  // Ag*N*m*mu0/(2*epsilon)
+    Scalar k2{};  // Ag*N*m*mu0/2
 };
 
 // The 3 parameter-only coefficients at p and c.

@@ -141,8 +141,8 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
+    Scalar k0{};  // alpha_y_2/(Ag*m*mu0)
+    Scalar k1{};  // Ag*N*m*mu0/2
 };
 
 // The 2 parameter-only coefficients at p and c.

@@ -287,10 +287,10 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
+    Scalar k0{};  // c1 + d1 + k
+    Scalar k1{};  // k^2
+    Scalar k2{};  // (c1 + d1 + k)^2*d2
+    Scalar k3{};  // k/2
 };
 
 // The 4 parameter-only coefficients at p and c.

@@ -253,11 +253,11 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
+    Scalar k0{};  // -bias + current_limit
+    Scalar k1{};  // current_limit^2
+    Scalar k2{};  // -bias
+    Scalar k3{};  // bias - current_limit
+    Scalar k4{};  // filter_rate/2
 };
 
 // The 5 parameter-only coefficients at p and c.

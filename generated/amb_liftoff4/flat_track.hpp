@@ -425,34 +425,34 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
-    Scalar k17{};
-    Scalar k18{};
-    Scalar k19{};
-    Scalar k20{};
-    Scalar k21{};
-    Scalar k22{};
-    Scalar k23{};
-    Scalar k24{};
-    Scalar k25{};
-    Scalar k26{};
-    Scalar k27{};
+    Scalar k0{};  // (alpha_flat1_2 - 2*alpha_flat2_0)/epsilon
+    Scalar k1{};  // 2*alpha_flat2_0/epsilon
+    Scalar k2{};  // 2/epsilon
+    Scalar k3{};  // 4*R*s0/(Ag*N^2*epsilon*mu0) - alpha_flat1_2/epsilon
+    Scalar k4{};  // 4*R/(Ag*N^2*epsilon*mu0)
+    Scalar k5{};  // Ag*alpha_flat1_0*m*mu0/epsilon
+    Scalar k6{};  // Ag*alpha_flat1_1*m*mu0/epsilon
+    Scalar k7{};  // Ag*alpha_flat1_2*m*mu0/epsilon
+    Scalar k8{};  // Ag*m*mu0/epsilon
+    Scalar k9{};  // 2*R/(Ag*N^2*mu0)
+    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/epsilon
+    Scalar k11{};  // 2*N*alpha_flat2_0/epsilon
+    Scalar k12{};  // 2*N/epsilon
+    Scalar k13{};  // 4*R*s0/(Ag*N*epsilon*mu0) - N*alpha_flat1_2/epsilon
+    Scalar k14{};  // 4*R/(Ag*N*epsilon*mu0)
+    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0/epsilon
+    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0/epsilon
+    Scalar k17{};  // Ag*N*alpha_flat1_2*m*mu0/epsilon
+    Scalar k18{};  // Ag*N*m*mu0/epsilon
+    Scalar k19{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N
+    Scalar k20{};  // 2*N*alpha_flat2_0
+    Scalar k21{};  // 2*N
+    Scalar k22{};  // 4*R*s0/(Ag*N*mu0) - N*alpha_flat1_2
+    Scalar k23{};  // 4*R/(Ag*N*mu0)
+    Scalar k24{};  // Ag*N*alpha_flat1_0*m*mu0
+    Scalar k25{};  // Ag*N*alpha_flat1_1*m*mu0
+    Scalar k26{};  // Ag*N*alpha_flat1_2*m*mu0
+    Scalar k27{};  // Ag*N*m*mu0
 };
 
 // The 28 parameter-only coefficients at p and c.

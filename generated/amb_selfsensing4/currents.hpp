@@ -138,11 +138,11 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
+    Scalar k0{};  // 2*alpha_y1_0/(Ag*N*mu0)
+    Scalar k1{};  // 2*alpha_y2_0/(Ag*N*mu0)
+    Scalar k2{};  // N^2*Ag*mu0/2
+    Scalar k3{};  // 4*R/(Ag^2*N^3*mu0^2)
+    Scalar k4{};  // 2/(Ag*N*mu0)
 };
 
 // The 5 parameter-only coefficients at p and c.

@@ -310,23 +310,23 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
+    Scalar k0{};  // 2*R*s0/(Ag*N^2*epsilon*mu0) - alpha_flat1_2/(2*epsilon)
+    Scalar k1{};  // 2*R/(Ag*N^2*epsilon*mu0)
+    Scalar k2{};  // (alpha_flat1_2 - 2*alpha_flat2_0)/(2*epsilon)
+    Scalar k3{};  // Ag*alpha_flat1_0*m*mu0/(2*epsilon)
+    Scalar k4{};  // Ag*alpha_flat1_1*m*mu0/(2*epsilon)
+    Scalar k5{};  // 2*R/(Ag*N^2*mu0)
+    Scalar k6{};  // 2*R/(Ag*N*mu0)
+    Scalar k7{};  // -N*alpha_flat2_0
+    Scalar k8{};  // 2*R*s0/(Ag*N*epsilon*mu0) - N*alpha_flat1_2/(2*epsilon)
+    Scalar k9{};  // 2*R/(Ag*N*epsilon*mu0)
+    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/(2*epsilon)
+    Scalar k11{};  // Ag*N*alpha_flat1_0*m*mu0/(2*epsilon)
+    Scalar k12{};  // Ag*N*alpha_flat1_1*m*mu0/(2*epsilon)
+    Scalar k13{};  // 2*R*s0/(Ag*N*mu0) - N*alpha_flat1_2/2
+    Scalar k14{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/2
+    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0/2
+    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0/2
 };
 
 // The 17 parameter-only coefficients at p and c.

@@ -164,17 +164,17 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
+    Scalar k0{};  // 2*R/(Ag*N*mu0)
+    Scalar k1{};  // -N*alpha_flat2_0
+    Scalar k2{};  // 2*R*s0/(Ag*N*epsilon*mu0) - N*alpha_flat1_2/(2*epsilon)
+    Scalar k3{};  // 2*R/(Ag*N*epsilon*mu0)
+    Scalar k4{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/(2*epsilon)
+    Scalar k5{};  // Ag*N*alpha_flat1_0*m*mu0/(2*epsilon)
+    Scalar k6{};  // Ag*N*alpha_flat1_1*m*mu0/(2*epsilon)
+    Scalar k7{};  // 2*R*s0/(Ag*N*mu0) - N*alpha_flat1_2/2
+    Scalar k8{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/2
+    Scalar k9{};  // Ag*N*alpha_flat1_0*m*mu0/2
+    Scalar k10{};  // Ag*N*alpha_flat1_1*m*mu0/2
 };
 
 // The 11 parameter-only coefficients at p and c.

@@ -326,11 +326,11 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
+    Scalar k0{};  // c1 + d1 + k
+    Scalar k1{};  // c1 + d1
+    Scalar k2{};  // k^2
+    Scalar k3{};  // (c1 + d1 + k)^2*d2
+    Scalar k4{};  // k/2
 };
 
 // The 5 parameter-only coefficients at p and c.

@@ -298,14 +298,14 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
+    Scalar k0{};  // eps^2*k
+    Scalar k1{};  // 1/(2*k)
+    Scalar k2{};  // eps^2
+    Scalar k3{};  // -eps/2
+    Scalar k4{};  // 2*eps^2*k
+    Scalar k5{};  // -eps
+    Scalar k6{};  // R + c_u1
+    Scalar k7{};  // R + c_u2
 };
 
 // The 8 parameter-only coefficients at p and c.

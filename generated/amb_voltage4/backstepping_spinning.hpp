@@ -842,24 +842,24 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, con
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
-    Scalar k17{};
+    Scalar k0{};  // eps^2*k
+    Scalar k1{};  // -X0
+    Scalar k2{};  // 1/(2*l)
+    Scalar k3{};  // 1/(2*k)
+    Scalar k4{};  // eps^2
+    Scalar k5{};  // -eps/2
+    Scalar k6{};  // 2*eps^2*k
+    Scalar k7{};  // 2*eps^2*k*l
+    Scalar k8{};  // -eps
+    Scalar k9{};  // R + c_u1
+    Scalar k10{};  // R + c_u2
+    Scalar k11{};  // R + c_u3
+    Scalar k12{};  // R + c_u4
+    Scalar k13{};  // R + c_u5
+    Scalar k14{};  // R + c_u6
+    Scalar k15{};  // R + c_u7
+    Scalar k16{};  // R + c_u8
+    Scalar k17{};  // 12636977844409015985675777*l/200000000000000000000000
 };
 
 // The 18 parameter-only coefficients at p and c.

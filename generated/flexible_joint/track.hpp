@@ -222,23 +222,23 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
+    Scalar k0{};  // I/k
+    Scalar k1{};  // MgL/I
+    Scalar k2{};  // k/I
+    Scalar k3{};  // (1 + c1*c2)*I/k
+    Scalar k4{};  // (I*c1*c2 + I - k)/k
+    Scalar k5{};  // MgL/k
+    Scalar k6{};  // (c1 + c2)*MgL/k
+    Scalar k7{};  // (c1 + c2)*I/k
+    Scalar k8{};  // c1 + c2
+    Scalar k9{};  // -c1*k/I - I*c1*c2*c3/k - I*c3/k + c1 + c2 + c3
+    Scalar k10{};  // (MgL*c1 + MgL*c2 + MgL*c3)/k
+    Scalar k11{};  // (1 + c1*c2)*I*c3/k + c1*k/I
+    Scalar k12{};  // (1 + c1*c2)*I/k + (c1 + c2)*I*c3/k + k/I
+    Scalar k13{};  // (c1 + c2)*I/k + I*c3/k
+    Scalar k14{};  // 1 - (c1 + c2)*I*c3/k - k/I - I*c1*c2/k - I/k
+    Scalar k15{};  // c1 + c2 + c3
+    Scalar k16{};  // k/J
 };
 
 // The 17 parameter-only coefficients at p and c.

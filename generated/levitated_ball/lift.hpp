@@ -217,20 +217,20 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
+    Scalar k0{};  // alpha_y_2/2
+    Scalar k1{};  // L0*a
+    Scalar k2{};  // 2*k
+    Scalar k3{};  // -2*g0
+    Scalar k4{};  // m/(2*L0*a*epsilon)
+    Scalar k5{};  // 2*L0^2*a^2/m
+    Scalar k6{};  // -2*L0*R*a/m
+    Scalar k7{};  // k/m^2
+    Scalar k8{};  // 2*L0*a/m
+    Scalar k9{};  // 2*g0*k/m
+    Scalar k10{};  // k/(2*L0*a*m)
+    Scalar k11{};  // -R
+    Scalar k12{};  // -g0*k/(L0*a)
+    Scalar k13{};  // m/(L0*a)
 };
 
 // The 14 parameter-only coefficients at p and c.

@@ -194,18 +194,18 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
+    Scalar k0{};  // l2^2*m3 + lc2^2*m2 + lc3^2*m3 + I2 + I3
+    Scalar k1{};  // (l2*m3 + lc2*m2)*l1
+    Scalar k2{};  // l1*lc3*m3
+    Scalar k3{};  // 2*l2*lc3*m3
+    Scalar k4{};  // ((m2 + m3)*l1 + lc1*m1)*g0
+    Scalar k5{};  // lc3^2*m3 + I3
+    Scalar k6{};  // l2*lc3*m3
+    Scalar k7{};  // (m2 + m3)*l1^2 + l2^2*m3 + lc1^2*m1 + lc2^2*m2 + lc3^2*m3 + I1 + I2 + I3
+    Scalar k8{};  // 2*(l2*m3 + lc2*m2)*l1
+    Scalar k9{};  // 2*l1*lc3*m3
+    Scalar k10{};  // (l2*m3 + lc2*m2)*g0
+    Scalar k11{};  // g0*lc3*m3
 };
 
 // The 12 parameter-only coefficients at p and c.

@@ -232,23 +232,23 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
+    Scalar k0{};  // alpha_y1_2*eps
+    Scalar k1{};  // -alpha_y1_0*eps
+    Scalar k2{};  // alpha_y1_3*eps
+    Scalar k3{};  // -alpha_y1_1*eps
+    Scalar k4{};  // alpha_y2_2*eps
+    Scalar k5{};  // -alpha_y2_0*eps
+    Scalar k6{};  // alpha_y2_3*eps
+    Scalar k7{};  // -alpha_y2_1*eps
+    Scalar k8{};  // alpha_y2_2*g0
+    Scalar k9{};  // 2*eps
+    Scalar k10{};  // -alpha_y1_1*eps + alpha_y2_1*eps
+    Scalar k11{};  // alpha_y1_3*eps - alpha_y2_3*eps
+    Scalar k12{};  // alpha_y1_3 - alpha_y2_3
+    Scalar k13{};  // -alpha_y2_2*eps
+    Scalar k14{};  // alpha_y2_0*eps
+    Scalar k15{};  // -alpha_y1_2*eps
+    Scalar k16{};  // alpha_y1_0*eps
 };
 
 // The 17 parameter-only coefficients at p and c.

@@ -428,25 +428,25 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
-    Scalar k6{};
-    Scalar k7{};
-    Scalar k8{};
-    Scalar k9{};
-    Scalar k10{};
-    Scalar k11{};
-    Scalar k12{};
-    Scalar k13{};
-    Scalar k14{};
-    Scalar k15{};
-    Scalar k16{};
-    Scalar k17{};
-    Scalar k18{};
+    Scalar k0{};  // alpha_x_pos_3/m
+    Scalar k1{};  // alpha_x_pos_2/m
+    Scalar k2{};  // alpha_y_pos_3/m
+    Scalar k3{};  // alpha_y_pos_2/m
+    Scalar k4{};  // alpha_z_pos_3/m
+    Scalar k5{};  // alpha_z_pos_2/m
+    Scalar k6{};  // alpha_z_pos_2*g0
+    Scalar k7{};  // 2/m
+    Scalar k8{};  // 1/(Ix*Iy*Iz*m^2)
+    Scalar k9{};  // 1/(Ix*Iy*Iz*m^3)
+    Scalar k10{};  // -1/(Ix*Iy*Iz*m^3)
+    Scalar k11{};  // 1/(Iy*Iz*m^2)
+    Scalar k12{};  // 1/(Iy*Iz*m^3)
+    Scalar k13{};  // 1/(Ix*Iz*m^2)
+    Scalar k14{};  // 1/(Ix*Iz*m^3)
+    Scalar k15{};  // 1/(Ix*Iy*m^3)
+    Scalar k16{};  // -alpha_x_pos_2/m
+    Scalar k17{};  // -alpha_y_pos_2/m
+    Scalar k18{};  // -alpha_z_pos_2/m
 };
 
 // The 19 parameter-only coefficients at p and c.

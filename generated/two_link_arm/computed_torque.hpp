@@ -191,12 +191,12 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
 template <typename Scalar>
 struct Coefficients {
-    Scalar k0{};
-    Scalar k1{};
-    Scalar k2{};
-    Scalar k3{};
-    Scalar k4{};
-    Scalar k5{};
+    Scalar k0{};  // l1^2*m1/3 + l1^2*m2 + l2^2*m2/3
+    Scalar k1{};  // l1*l2*m2
+    Scalar k2{};  // l2^2*m2/3
+    Scalar k3{};  // l1*l2*m2/2
+    Scalar k4{};  // (l1*m1 + 2*l1*m2)*g0/2
+    Scalar k5{};  // g0*l2*m2/2
 };
 
 // The 6 parameter-only coefficients at p and c.

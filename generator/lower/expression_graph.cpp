@@ -234,16 +234,28 @@ std::string infix(const std::string& key, size_t& at) {
     const std::string join = op == "+" ? " + " : op == "*" ? "*" : op == "^" ? "^" : ", ";
     for (size_t i = 0; i < args.size(); ++i) out += (i ? join : "") + args[i];
     if (op == "+") return "(" + out + ")";
+    if (op == "^" && args.size() == 2 && args[0].find('*') != std::string::npos) return "(" + args[0] + ")^" + args[1];
     if (op == "*" || op == "^") return out;
     return op + "(" + out + ")";
 }
 
 std::string infix(const std::string& key) {
     size_t at = 0;
-    return infix(key, at);
+    std::string out = infix(key, at);
+    for (size_t pi = out.find("__pi"); pi != std::string::npos; pi = out.find("__pi")) out.replace(pi, 4, "pi");
+    return out;
 }
 
 }  // namespace
+
+std::string key_formula(const std::string& key) { return infix(key); }
+
+Term ExpressionGraph::term(int id) const {
+    const Node& n = node(id);
+    Term t{n.op, n.value, n.name == "__pi" ? "pi" : n.name, {}, n.key};
+    for (int a : n.args) t.args.push_back(term(a));
+    return t;
+}
 
 std::vector<std::string> ExpressionGraph::outside_float_range(const std::map<std::string, double>& values) const {
     std::vector<double> value(nodes_.size(), std::nan(""));
@@ -311,12 +323,12 @@ lower::Place CoefficientSet::use(const ExpressionGraph& graph, int id) {
     const size_t index = count_++;
     by_key_.emplace(key, index);
     pending_.emplace_back(id, index);
-    forms_.push_back(key);
+    forms_.push_back(to_text(graph.term(id)));
     return lower::Place{"k", "k" + std::to_string(index), {}};
 }
 
 void CoefficientSet::finish(const ExpressionGraph& graph) {
-    LoweringBlock block(graph, pool_, nullptr, &counter_);
+    LoweringBlock block(graph, *target_, nullptr, &counter_);
     std::vector<int> roots;
     for (const auto& [id, index] : pending_) roots.push_back(id);
     block.plan(roots);

@@ -50,6 +50,8 @@ public:
         std::string key;     // the canonical key: the same term has it in every graph
     };
     const Node& node(int id) const { return nodes_[static_cast<size_t>(id)]; }
+    // Node `id` as a canonical term again (for its text in a comment).
+    Term term(int id) const;
 
     // The parameter-only subexpressions (and numbers) whose value at `values`
     // (the spec's parameters and gains, by name) a float cannot hold: beyond
@@ -82,6 +84,9 @@ private:
     std::set<std::string> parameters_;
 };
 
+// A canonical key, "(* (^ k -2) m)", as a formula of the spec's names, "k^-2*m".
+std::string key_formula(const std::string& key);
+
 // The parameter-only coefficients a law's functions read from a
 // `Coefficients<Scalar> k` instead of computing them: every maximal node made
 // of numbers and parameters alone that is not a bare number or parameter.
@@ -90,6 +95,10 @@ private:
 // controller's rates) is the same coefficient.
 class CoefficientSet {
 public:
+    // The coefficients' statements go into `pool` (the module's), or into one of their own.
+    explicit CoefficientSet(lower::ExprPool* pool = nullptr) : target_(pool ? pool : &pool_) {}
+    CoefficientSet(const CoefficientSet&) = delete;
+    CoefficientSet& operator=(const CoefficientSet&) = delete;
     static bool is_coefficient(const ExpressionGraph::Node& n);
     // k.kN for node `id` of `graph`, a new N on the first use of its term.
     lower::Place use(const ExpressionGraph& graph, int id);
@@ -100,8 +109,8 @@ public:
     size_t size() const { return count_; }
     // k.kN = ... for each coefficient (and the temporaries they share), over pool().
     const lower::Block& statements() const { return statements_; }
-    const lower::ExprPool& pool() const { return pool_; }
-    // Per coefficient, what it is: its canonical form (for the field's comment).
+    const lower::ExprPool& pool() const { return *target_; }
+    // Per coefficient, what it is: its formula in the spec's names (for the field's comment).
     const std::vector<std::string>& forms() const { return forms_; }
 
 private:
@@ -109,6 +118,7 @@ private:
     std::vector<std::pair<int, size_t>> pending_;  // (node, N) of the graph not finished yet
     lower::Block statements_;
     lower::ExprPool pool_;
+    lower::ExprPool* target_;
     std::vector<std::string> forms_;
     int counter_ = 0;
     size_t count_ = 0;

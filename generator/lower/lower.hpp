@@ -13,6 +13,12 @@ namespace ctrlgen::lower {
 // outputs, state_jacobian and output_jacobian.
 Module lower_model(const Model& model);
 
+// A law's module: Gains, Reference, Output, Control, Memory, Coefficients,
+// the Mode, and evaluate(), control(), prepare(), step() (controller_rates()
+// for a law with states), coefficients(), measure() and design_matches(), in
+// two variants where the parameters' coefficients can be computed ahead.
+Module lower_law(const Model& model, const Law& law);
+
 // "NAME.toml (sha256 ...)": which spec, which bytes.
 std::string spec_identity(const Model& model);
 

@@ -47,7 +47,7 @@ Record params(const Model& model, ExprPool& pool) {
         if (p.fold) folded += (folded.empty() ? "" : ", ") + p.name + " = " + shortest(p.value);
     if (!folded.empty()) r.doc.push_back("Folded into the code as constants (fold = true in the spec): " + folded + ".");
     for (const Parameter& p : model.parameters)
-        if (!p.fold) r.fields.push_back({p.name, Type::scalar(), pool.number(numeric(p.value)), with_unit(p.unit, p.doc)});
+        if (!p.fold) r.fields.push_back({p.name, Type::scalar(), pool.number(numeric(p.value)), with_unit(p.unit, p.doc), false, {}});
     return r;
 }
 
@@ -89,10 +89,10 @@ Module lower_model(const Model& model) {
     module.spec_identity = spec_identity(model);
     module.banner.push_back((model.title.empty() ? model.name : model.title) + (model.source.empty() ? "" : " (" + model.source + ")"));
     module.banner.push_back("The plant: dx/dt = f(x) + g(x) u + disturbance terms, y = h(x).");
-    module.constants = {{"kStates", Type::integer(), std::to_string(n), ""},
-                        {"kInputs", Type::integer(), std::to_string(m), ""},
-                        {"kDisturbances", Type::integer(), std::to_string(model.disturbances.size()), ""},
-                        {"kOutputs", Type::integer(), std::to_string(o), ""}};
+    module.constants = {{"", "kStates", Type::integer(), std::to_string(n), ""},
+                        {"", "kInputs", Type::integer(), std::to_string(m), ""},
+                        {"", "kDisturbances", Type::integer(), std::to_string(model.disturbances.size()), ""},
+                        {"", "kOutputs", Type::integer(), std::to_string(o), ""}};
     module.enumerations = {indices("state", model.states), indices("input", model.inputs),
                            indices("disturbance", model.disturbances), indices("output", model.outputs)};
     module.records.push_back(params(model, module.expressions));

@@ -121,6 +121,14 @@ bool ExprPool::multiplies(ExprId id) const {
     return false;
 }
 
+ExprId ExprPool::invoke(std::string function, std::vector<ExprId> args) {
+    Expr e;
+    e.kind = Expr::Kind::invoke;
+    e.name = std::move(function);
+    e.args = std::move(args);
+    return add(std::move(e));
+}
+
 Statement Statement::declare(Type t, std::string name, ExprId value) {
     Statement s;
     s.kind = Kind::declare;

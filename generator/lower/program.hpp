@@ -48,17 +48,22 @@ struct Type {
     std::string name;  // record: the record's name
     int rows = 0, cols = 0;
     std::string rows_name, cols_name;  // named sizes (kStates), empty for a literal size
+    bool scalar_free = false;          // record: one without scalar fields (a Memory holding a mode only)
 
-    static Type none() { return {Kind::none, {}, 0, 0, {}, {}}; }
+    static Type none() { return {Kind::none, {}, 0, 0, {}, {}, false}; }
     static Type scalar() { return {}; }
-    static Type boolean() { return {Kind::boolean, {}, 0, 0, {}, {}}; }
-    static Type integer() { return {Kind::integer, {}, 0, 0, {}, {}}; }
-    static Type mode() { return {Kind::mode, {}, 0, 0, {}, {}}; }
-    static Type vector(int size, std::string size_name = {}) { return {Kind::vector, {}, size, 1, std::move(size_name), {}}; }
-    static Type matrix(int rows, int cols, std::string rows_name = {}, std::string cols_name = {}) {
-        return {Kind::matrix, {}, rows, cols, std::move(rows_name), std::move(cols_name)};
+    static Type boolean() { return {Kind::boolean, {}, 0, 0, {}, {}, false}; }
+    static Type integer() { return {Kind::integer, {}, 0, 0, {}, {}, false}; }
+    static Type mode() { return {Kind::mode, {}, 0, 0, {}, {}, false}; }
+    static Type vector(int size, std::string size_name = {}) {
+        return {Kind::vector, {}, size, 1, std::move(size_name), {}, false};
     }
-    static Type record(std::string name) { return {Kind::record, std::move(name), 0, 0, {}, {}}; }
+    static Type matrix(int rows, int cols, std::string rows_name = {}, std::string cols_name = {}) {
+        return {Kind::matrix, {}, rows, cols, std::move(rows_name), std::move(cols_name), false};
+    }
+    static Type record(std::string name, bool scalar_free = false) {
+        return {Kind::record, std::move(name), 0, 0, {}, {}, scalar_free};
+    }
 };
 
 // ---------------------------------------------------------------- expressions
@@ -69,9 +74,14 @@ using ExprId = int;
 // a module constant), then optionally a field, then optionally one or two
 // indices: p.m, x[0], r.y1[2], out.u[1], out(0, 2), k.k3, t4.
 struct Place {
+    Place() = default;
+    Place(std::string root_, std::string field_ = {}, std::vector<int> index_ = {})
+        : root(std::move(root_)), field(std::move(field_)), index(std::move(index_)) {}
     std::string root;
     std::string field;
     std::vector<int> index;  // none, one (vector) or two (matrix: row, column)
+    std::string index_scope;  // an index given by name: output (y[output::x1]); the name is index_name
+    std::string index_name;
 
     bool operator==(const Place& o) const { return root == o.root && field == o.field && index == o.index; }
 };
@@ -95,6 +105,8 @@ struct Expr {
         negation,   // !args[0]
         mode_value, // the Mode enumerator `name`
         mode_index, // the mode in `place` as a scalar (the previous mode in a guard)
+        invoke,     // a function of this module, `name`, of args (whole arguments: reads of a root)
+        list,       // the numbers args as an initializer, row-major (a matrix of numbers)
     };
     Kind kind = Kind::number;
     GiNaC::numeric value;
@@ -127,6 +139,8 @@ public:
     ExprId logical(std::string op, std::vector<ExprId> args);
     ExprId negation(ExprId e);
     ExprId mode_value(std::string name);
+    ExprId invoke(std::string function, std::vector<ExprId> args);
+    ExprId root(const std::string& name) { return read(Place{name, {}, {}}); }
     // A product: a factor that is itself a product without sign and
     // denominator (x*x, a power) joins the list, so that the program's order
     // is the printed order: a*x*x multiplies (a*x)*x, as C does.
@@ -152,13 +166,21 @@ struct Statement {
         assign,   // place = value
         if_,      // if (value) then_block else else_block
         ret,      // return value (or the named result `name`; or nothing)
-        call,     // the kernel `name` of args, its result unused (fault(out), prepare(memory, dt))
+        call,     // the kernel `name` of args, its result unused (fault(out), zero_order_hold(...));
+                  // `own`: a function of this module (prepare(memory, dt))
         comment,  // `text`, a comment line of its own (or after the statement, see trailing)
     };
+    // How a printer breaks a long statement: where it likes (flow), only
+    // between the terms of a sum (a sum of products never broken inside
+    // one), or one operand of a logical per line.
+    enum class Layout : std::uint8_t { flow, between_terms, operand_per_line };
     Kind kind = Kind::comment;
     Type type;                 // declare
     std::string name;          // declare: the local; ret: a named result; call: the kernel
     bool mutable_local = false;
+    bool own = false;          // call: of this module's function
+    bool wrap = false;         // comment: broken into lines of the printer's width (else one line as it is)
+    Layout layout = Layout::flow;
     Place place;               // assign
     std::optional<ExprId> value;
     std::vector<ExprId> args;  // call
@@ -180,8 +202,10 @@ struct Statement {
 struct Field {
     std::string name;
     Type type;
-    std::optional<ExprId> initial;  // the default (a number, a Mode); none: zero
+    std::optional<ExprId> initial;  // the default (a number, a Mode)
     std::string doc;                // what it holds, with its unit
+    bool zeroed = false;            // without an initial value: zero (else left to the caller)
+    std::vector<std::string> comment_above;  // comment lines before it (a group of fields)
 };
 
 struct Record {
@@ -200,6 +224,7 @@ struct Enumeration {
 };
 
 struct Constant {
+    std::string scope;  // empty, or a group (design_time)
     std::string name;
     Type type;      // integer, boolean or scalar (a double in every backend)
     std::string value;  // the literal as the spec's number prints (shortest round trip)
@@ -224,18 +249,33 @@ struct Function {
     std::string result_name;  // the named result every return returns (out), declared first, zeroed
     Block body;
     std::string doc;
+    std::vector<std::string> notes;  // comment lines above it, as they are
     int operations = 0;       // arithmetic operations and calls, every branch counted
     // Which convenience it is: a call forwarding to another with default
     // arguments (a zero reference, an unused Memory). Printers of languages
     // without overloading may leave it out.
     bool forwarding = false;
+    bool compile_time = false;  // evaluable at compile time (constexpr)
     // Parameter-only subexpressions a float cannot hold at the spec's values:
     // an instantiation in float must not compile ("canonical form = value").
     std::vector<std::string> outside_float;
 };
 
+// What a law's module is like, for the printers' choice of calling
+// conventions (a Memory to pass, a Reference, output or state feedback).
+struct LawShape {
+    bool has_states = false;      // controller states in a Memory<Scalar>, advanced by step()
+    bool remembers_mode = false;  // a Memory (without scalars when there are no states) holding the mode
+    bool tracks = false;          // a Reference argument r
+    bool reads_outputs = false;   // measures y (a MeasurementVector), not the state x
+    int inputs = 0;               // the plant's inputs the law computes
+    int measurements = 0;
+    int states = 0;
+};
+
 // One generated file's worth: a model's or a law's.
 struct Module {
+    LawShape shape;     // a law's
     std::string model;  // the model's name (the outer namespace or prefix)
     std::string law;    // the law's name, empty for the model's module
     std::string spec_identity;        // "NAME.toml (sha256 ...)": which spec, which bytes

@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include <map>
+#include <optional>
 #include <stdexcept>
 
 namespace ctrlgen {
@@ -20,9 +22,33 @@ std::string scalar_literal(const numeric& n) {
     return fmt::format("Scalar({})", double_of(n));
 }
 
+std::string cpp_type(const lower::Type& t) {
+    using Kind = lower::Type::Kind;
+    switch (t.kind) {
+        case Kind::none: return "void";
+        case Kind::scalar: return "Scalar";
+        case Kind::boolean: return "bool";
+        case Kind::integer: return "int";
+        case Kind::mode: return "Mode";
+        case Kind::vector: {
+            static const std::map<std::string, std::string> named = {
+                {"kStates", "StateVector"}, {"kInputs", "InputVector"}, {"kDisturbances", "DisturbanceVector"},
+                {"kOutputs", "OutputVector"}, {"kControllerStates", "ControllerStateVector"}, {"kMeasurements", "MeasurementVector"}};
+            if (const auto it = named.find(t.rows_name); it != named.end()) return it->second + "<Scalar>";
+            return fmt::format("ctrlgen::Vector<Scalar, {}>", t.rows);
+        }
+        case Kind::matrix:
+            return "ctrlgen::Matrix<Scalar, " + (t.rows_name.empty() ? std::to_string(t.rows) : t.rows_name) + ", " +
+                   (t.cols_name.empty() ? std::to_string(t.cols) : t.cols_name) + ">";
+        case Kind::record: return t.scalar_free ? t.name : t.name + "<Scalar>";
+    }
+    throw std::logic_error("unknown type");
+}
+
 std::string cpp_place(const lower::Place& place) {
     std::string s = place.root;
     if (!place.field.empty()) s += "." + place.field;
+    if (!place.index_scope.empty()) return s + "[" + place.index_scope + "::" + place.index_name + "]";
     if (place.index.size() == 1) s += fmt::format("[{}]", place.index[0]);
     if (place.index.size() == 2) s += fmt::format("({}, {})", place.index[0], place.index[1]);
     return s;
@@ -32,8 +58,17 @@ namespace {
 
 // The runtime's kernels are ctrlgen::, the math functions std::.
 std::string function_name(const std::string& name) {
-    const bool kernel = name == "sign" || name == "side" || name.rfind("project", 0) == 0;
+    const bool kernel = name == "sign" || name == "side" || name.rfind("project", 0) == 0 || name == "all_finite" ||
+                        name == "limit" || name == "zero_order_hold" || name == "heun_step";
     return (kernel ? "ctrlgen::" : "std::") + name;
+}
+
+std::string constant_text(const Expr& e) {
+    if (e.name == "pi") return "Scalar(3.14159265358979323846)";
+    if (e.name == "true" || e.name == "false") return e.name;
+    if (e.name == "zero") return e.place.root + "<Scalar>{}";
+    if (!e.place.root.empty()) return "Scalar(" + e.place.root + "::" + e.place.field + ")";
+    throw std::logic_error("unknown constant " + e.name);
 }
 
 std::string joined(const ExprPool& pool, const std::vector<ExprId>& args, const std::string& separator) {
@@ -65,9 +100,7 @@ std::string cpp_expression(const ExprPool& pool, ExprId id) {
     const Expr& e = pool[id];
     switch (e.kind) {
         case Expr::Kind::number: return scalar_literal(e.value);
-        case Expr::Kind::constant:
-            if (e.name == "pi") return "Scalar(3.14159265358979323846)";
-            throw std::logic_error("unknown constant " + e.name);
+        case Expr::Kind::constant: return constant_text(e);
         case Expr::Kind::read: return cpp_place(e.place);
         case Expr::Kind::sum: return sum_text(pool, e);
         case Expr::Kind::product: return product_text(pool, e);
@@ -79,41 +112,113 @@ std::string cpp_expression(const ExprPool& pool, ExprId id) {
         case Expr::Kind::negation: return "!" + cpp_expression(pool, e.args[0]);
         case Expr::Kind::mode_value: return "Mode::" + e.name;
         case Expr::Kind::mode_index: return "static_cast<Scalar>(" + cpp_place(e.place) + ")";
+        case Expr::Kind::invoke: return e.name + "(" + joined(pool, e.args, ", ") + ")";
+        case Expr::Kind::list: return "{{" + joined(pool, e.args, ", ") + "}}";
     }
     throw std::logic_error("unknown expression kind");
 }
 
 namespace {
 
-std::string type_name(const lower::Type& t) {
-    switch (t.kind) {
-        case lower::Type::Kind::scalar: return "Scalar";
-        case lower::Type::Kind::boolean: return "bool";
-        case lower::Type::Kind::mode: return "Mode";
-        default: throw std::logic_error("a local of this type has no C++ spelling yet");
+std::string statement_text(const ExprPool& pool, const Statement& s, const std::string& indent);
+
+// A statement on the line of an `if` without braces: `place = value;`, `call(...);`, `return x;`.
+std::optional<std::string> inline_statement(const ExprPool& pool, const Statement& s) {
+    switch (s.kind) {
+        case Statement::Kind::assign: return cpp_place(s.place) + " = " + cpp_expression(pool, *s.value) + ";";
+        case Statement::Kind::call:
+            return (s.own ? s.name : function_name(s.name)) + "(" + joined(pool, s.args, ", ") + ");";
+        case Statement::Kind::ret:
+            if (!s.name.empty()) return "return " + s.name + ";";
+            return std::nullopt;
+        default: return std::nullopt;
     }
 }
 
-std::string statement_text(const ExprPool& pool, const Statement& s, const std::string& indent) {
-    switch (s.kind) {
-        case Statement::Kind::declare:
-            return statement(indent, (s.mutable_local ? "" : "const ") + type_name(s.type) + " " + s.name + " = ",
-                             cpp_expression(pool, *s.value), ";");
-        case Statement::Kind::assign:
-            return statement(indent, cpp_place(s.place) + " = ", cpp_expression(pool, *s.value), ";");
-        case Statement::Kind::if_: {
-            std::string t = statement(indent, "if (", cpp_expression(pool, *s.value),
-                                      ") {" + (s.text.empty() ? "" : "  // " + s.text));
-            t += cpp_statements(pool, s.then_block, indent + "    ");
-            if (!s.else_block.empty()) t += indent + "} else {\n" + cpp_statements(pool, s.else_block, indent + "    ");
-            return t + indent + "}\n";
+std::string if_text(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    const std::string condition = cpp_expression(pool, *s.value);
+    if (s.then_block.size() == 1 && s.else_block.empty() && s.text.empty())
+        if (const auto one = inline_statement(pool, s.then_block[0])) {
+            const std::string& note = s.then_block[0].trailing.empty() ? s.trailing : s.then_block[0].trailing;
+            return statement(indent, "if (", condition, ") " + *one + (note.empty() ? "" : "  // " + note));
         }
+    std::string t = statement(indent, "if (", condition, ") {" + (s.text.empty() ? "" : "  // " + s.text));
+    t += cpp_statements(pool, s.then_block, indent + "    ");
+    if (!s.else_block.empty()) t += indent + "} else {\n" + cpp_statements(pool, s.else_block, indent + "    ");
+    return t + indent + "}\n";
+}
+
+// A sum of products on lines broken between its terms, never inside one.
+std::string between_terms(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    std::vector<std::string> terms;
+    const Expr& e = pool[*s.value];
+    if (e.kind == Expr::Kind::sum) {
+        for (ExprId a : e.args) terms.push_back(cpp_expression(pool, a));
+    } else {
+        terms.push_back(cpp_expression(pool, *s.value));
+    }
+    std::string out, line = indent + cpp_place(s.place) + " = " + terms[0];
+    for (size_t t = 1; t < terms.size(); ++t) {
+        const bool last = t + 1 == terms.size();
+        if (line.size() + 3 + terms[t].size() + (last ? 1 : 2) > kLineWidth) {
+            out += line + " +\n";
+            line = indent + "        " + terms[t];
+        } else {
+            line += " + " + terms[t];
+        }
+    }
+    return out + line + ";\n";
+}
+
+// `return a &&\n           b ...;`: one operand of the conjunction per line.
+std::string operand_per_line(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    const Expr& e = pool[*s.value];
+    if (e.kind != Expr::Kind::logical) return indent + "return " + cpp_expression(pool, *s.value) + ";\n";
+    std::string body;
+    for (size_t i = 0; i < e.args.size(); ++i)
+        body += (i ? " " + e.name + "\n" + indent + "       " : indent + "return ") + cpp_expression(pool, e.args[i]);
+    return body + ";\n";
+}
+
+// z = heun_step(rates, ...) of a Runge-Kutta-like kernel over a rate function of the module: the function as a lambda.
+std::string heun_text(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    const Expr& step = pool[*s.value];
+    const Expr& rates = pool[step.args[0]];
+    std::string t = indent + "const auto rates = [&](Scalar, const ControllerStateVector<Scalar>& at) noexcept {\n";
+    t += indent + "    return " + cpp_expression(pool, step.args[0]) + ";\n" + indent + "};\n";
+    static_cast<void>(rates);
+    return t + indent + cpp_place(s.place) + " = ctrlgen::heun_step(rates, Scalar(0), " + cpp_expression(pool, step.args[1]) +
+           ", " + cpp_expression(pool, step.args[2]) + ");\n";
+}
+
+std::string declare_text(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    const std::string head = (s.mutable_local ? "" : "const ") + cpp_type(s.type) + " " + s.name;
+    if (!s.value) return indent + head + "{};\n";
+    if (pool[*s.value].kind == Expr::Kind::list) return statement(indent, head, cpp_expression(pool, *s.value), ";");
+    return statement(indent, head + " = ", cpp_expression(pool, *s.value), ";");
+}
+
+std::string statement_text(const ExprPool& pool, const Statement& s, const std::string& indent) {
+    const std::string trailing = s.trailing.empty() ? "" : "  // " + s.trailing;
+    switch (s.kind) {
+        case Statement::Kind::declare: return declare_text(pool, s, indent);
+        case Statement::Kind::assign:
+            if (s.layout == Statement::Layout::between_terms) return between_terms(pool, s, indent);
+            if (pool[*s.value].kind == Expr::Kind::call && pool[*s.value].name == "heun_step") return heun_text(pool, s, indent);
+            return statement(indent, cpp_place(s.place) + " = ", cpp_expression(pool, *s.value), ";" + trailing);
+        case Statement::Kind::if_: return if_text(pool, s, indent);
         case Statement::Kind::ret:
-            if (!s.name.empty()) return indent + "return " + s.name + ";\n";
+            if (!s.name.empty()) return indent + "return " + s.name + ";" + trailing + "\n";
             if (!s.value) return indent + "return;\n";
-            return statement(indent, "return ", cpp_expression(pool, *s.value), ";");
-        case Statement::Kind::call: return statement(indent, function_name(s.name) + "(", joined(pool, s.args, ", "), ");");
-        case Statement::Kind::comment: return comment(indent, s.text);
+            if (s.layout == Statement::Layout::operand_per_line) return operand_per_line(pool, s, indent);
+            if (pool[*s.value].kind == Expr::Kind::list) {
+                const Expr& list = pool[*s.value];
+                return statement(indent, "return {{", joined(pool, list.args, ", "), "}};");
+            }
+            return indent + "return " + cpp_expression(pool, *s.value) + ";" + trailing + "\n";
+        case Statement::Kind::call:
+            return statement(indent, (s.own ? s.name : function_name(s.name)) + "(", joined(pool, s.args, ", "), ");" + trailing);
+        case Statement::Kind::comment: return s.wrap ? comment(indent, s.text) : indent + "// " + s.text + "\n";
     }
     throw std::logic_error("unknown statement kind");
 }

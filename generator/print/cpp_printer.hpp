@@ -15,6 +15,8 @@ namespace ctrlgen {
 // Literal of the scalar type for a number: Scalar(2), Scalar(0.5).
 std::string scalar_literal(const GiNaC::numeric& n);
 
+// Scalar, bool, StateVector<Scalar>, ctrlgen::Matrix<Scalar, 2, 2>, Gains<Scalar>, Memory.
+std::string cpp_type(const lower::Type& type);
 std::string cpp_place(const lower::Place& place);
 std::string cpp_expression(const lower::ExprPool& pool, lower::ExprId id);
 // The statements of `block`, each line starting with `indent`.

@@ -1,0 +1,76 @@
+// The body of a law's evaluate() and control(): its signals, its decisions,
+// then each mode in its own branch (a mode's divisions are evaluated only
+// where its guard allows them), each branch ending in the fault test, the
+// clamping of the inputs to their ranges and the return.
+#pragma once
+
+#include "lower/block_lowering.hpp"
+#include "lower/program.hpp"
+#include "spec/model.hpp"
+#include "synthesis/law.hpp"
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace ctrlgen::lower {
+
+// Every signal as its expression in the law's inputs (signals use earlier
+// ones): the controller's rates, their linearity and the fault test are read
+// through them.
+GiNaC::lst signal_expressions(const Law& law);
+// The same for a control period's step: a held signal stays itself (its
+// value at the start of the period, out.<name>), as the applied inputs do.
+GiNaC::lst step_signal_expressions(const Law& law);
+
+class LawBody {
+public:
+    LawBody(const Model& model, const Law& law, std::map<std::string, std::string> access, ExprPool& pool);
+
+    // The body of evaluate() (signals stored) or of control() (`signals`
+    // false: computed where the modes need them, not stored); both from the
+    // one graph. With `coefficients`, the parameter-only coefficients are
+    // read from k (the overloads that take a Coefficients).
+    Block statements(bool signals, CoefficientSet* coefficients = nullptr);
+    // Arithmetic operations and calls of the last statements(), every branch counted.
+    int operations() const { return operations_; }
+    // Lowers the coefficients the bodies with `coefficients` read (CoefficientSet::finish).
+    void finish(CoefficientSet& coefficients) const { coefficients.finish(graph_); }
+    std::vector<std::string> outside_float_range(const std::map<std::string, double>& values) const {
+        return graph_.outside_float_range(values);
+    }
+
+private:
+    Block grouped_inputs(const std::vector<std::vector<size_t>>& groups, const std::vector<const Signal*>& reported,
+                         const std::vector<int>& common);
+    void signal(Block& body, const Signal& sig, int root);
+    std::set<std::string> signals_used_by(const std::vector<size_t>& inputs) const;
+    std::vector<std::vector<size_t>> independent_inputs() const;
+    int node(const GiNaC::ex& e);
+    const GiNaC::ex& substituted(const GiNaC::ex& e);
+    std::set<std::string> signals_needed() const;
+    std::optional<ExprId> special(const GiNaC::ex& relation);
+    Block decision(const Decision& d);
+    Block mode(size_t i);
+    Block mode_end(size_t i);
+    std::optional<Statement> saturation(const Mode& mode);
+    ExprId fault_test();
+    ExprId conjunction(const std::vector<ExprId>& relations);
+
+    const Law& law_;
+    ExprPool& pool_;
+    bool signals_ = true;
+    int operations_ = 0;
+    int counter_ = 0;
+    ExpressionGraph graph_;
+    std::vector<std::string> maskable_;
+    std::unique_ptr<LoweringBlock> top_;
+    std::map<const GiNaC::basic*, int> nodes_;  // keys: the law's own expressions, which outlive this
+    std::map<const GiNaC::basic*, GiNaC::ex> substituted_;
+    GiNaC::lst inline_;
+};
+
+}  // namespace ctrlgen::lower

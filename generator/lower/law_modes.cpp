@@ -1,0 +1,151 @@
+// LawBody's decisions and modes (lower/law_body.hpp).
+#include "lower/law_body.hpp"
+
+#include <deque>
+
+namespace ctrlgen::lower {
+
+using namespace GiNaC;
+
+namespace {
+
+ExprId truth(ExprPool& pool, bool value) {
+    Expr e;
+    e.kind = Expr::Kind::constant;
+    e.name = value ? "true" : "false";
+    return pool.add(e);
+}
+
+Statement mutable_bool(const std::string& name, ExprId value) {
+    Statement s = Statement::declare(Type::boolean(), name, value);
+    s.mutable_local = true;
+    return s;
+}
+
+}  // namespace
+
+// `bool name = false;`, then each clause: its relations in order, each
+// evaluated only when those before it hold; the temporaries a relation
+// needs are computed inside the branch where it is evaluated.
+Block LawBody::decision(const Decision& d) {
+    Block out;
+    bool declared = false;  // by the first clause, when it needs no branch
+    for (size_t c = 0; c < d.clauses.size(); ++c) {
+        Block* current = &out;
+        std::vector<ExprId> pending;
+        if (c > 0) pending.push_back(pool_.negation(pool_.root(d.name)));
+        std::deque<LoweringBlock> blocks;
+        const LoweringBlock* parent = top_.get();
+        for (const ex& r : d.clauses[c]) {
+            if (const auto relation = special(r)) {
+                pending.push_back(*relation);
+                continue;
+            }
+            const int id = node(r);
+            LoweringBlock& block = blocks.emplace_back(graph_, pool_, parent, &counter_);
+            block.plan({id});
+            const ExprId value = block.expression(id);
+            Block lines = block.take_statements();
+            if (!lines.empty() && !pending.empty()) {
+                current->push_back(Statement::if_then(conjunction(pending), {}));
+                current = &current->back().then_block;
+                pending.clear();
+            }
+            for (Statement& s : lines) current->push_back(std::move(s));
+            operations_ += block.operations();
+            parent = &block;
+            pending.push_back(value);
+        }
+        if (c == 0 && current == &out) {
+            out.push_back(mutable_bool(d.name, conjunction(pending)));
+            declared = true;
+            continue;
+        }
+        current->push_back(Statement::if_then(conjunction(pending), {Statement::assign(Place{d.name, {}, {}}, truth(pool_, true))}));
+    }
+    Block head;
+    head.push_back(Statement::comment(d.name + ": " + d.doc));
+    if (!declared) head.push_back(mutable_bool(d.name, truth(pool_, false)));
+    for (Statement& s : out) head.push_back(std::move(s));
+    return head;
+}
+
+Block LawBody::mode(size_t i) {
+    const Mode& mode = law_.modes[i];
+    const bool last = i + 1 == law_.modes.size();
+    Block body;
+    std::optional<ExprId> guard;
+    if (!last) {
+        std::vector<ExprId> relations;
+        for (const ex& g : mode.guards) {
+            const auto relation = special(g);
+            relations.push_back(relation ? *relation : top_->expression(node(g)));
+        }
+        for (Statement& t : top_->take_statements()) body.push_back(std::move(t));
+        guard = conjunction(relations);
+    } else if (!mode.doc.empty()) {
+        body.push_back(Statement::comment(mode.name + ": " + mode.doc));
+    }
+    Block branch_body;
+    LoweringBlock branch(graph_, pool_, top_.get(), &counter_);
+    std::vector<int> roots;
+    for (const ex& e : mode.outputs) roots.push_back(node(e));
+    branch.plan(roots);
+    branch_body.push_back(Statement::assign(Place{"out", "mode", {}}, pool_.mode_value(mode.name)));
+    for (size_t j = 0; j < roots.size(); ++j) {
+        const ExprId value = branch.expression(roots[j]);
+        for (Statement& t : branch.take_statements()) branch_body.push_back(std::move(t));
+        branch_body.push_back(Statement::assign(Place{"out", "u", {static_cast<int>(j)}}, value));
+    }
+    operations_ += branch.operations();
+    // A measurement that is not finite (a sensor fault) or an input that is
+    // not (a division at a singular point, a NaN parameter) is a fault, and a
+    // fault leaves the memory as it was: tested once, at the end, before the
+    // mode is remembered (nothing before has an effect).
+    for (Statement& s : mode_end(i)) branch_body.push_back(std::move(s));
+    if (!guard) {
+        for (Statement& s : branch_body) body.push_back(std::move(s));
+        return body;
+    }
+    body.push_back(Statement::if_then(*guard, std::move(branch_body), mode.doc));
+    return body;
+}
+
+// A mode's statements after its inputs: the fault test, the limits, the return.
+Block LawBody::mode_end(size_t i) {
+    const Mode& mode = law_.modes[i];
+    Statement fault = Statement::call("fault", {pool_.root("out")});
+    fault.own = true;
+    Block body{Statement::if_then(pool_.negation(fault_test()), {fault, Statement::ret_named("out")})};
+    if (auto limits = saturation(mode)) body.push_back(std::move(*limits));
+    if (law_.remembers_mode) body.push_back(Statement::assign(Place{"memory", "mode", {}}, pool_.mode_value(mode.name)));
+    body.push_back(Statement::ret_named("out"));
+    return body;
+}
+
+// Each input with a range clamped to it (after the fault test: a NaN is a
+// fault, not a saturation); the mode says when one was.
+std::optional<Statement> LawBody::saturation(const Mode& mode) {
+    std::vector<ExprId> limits;
+    for (size_t j = 0; j < law_.input_ranges.size(); ++j)
+        if (const auto& range = law_.input_ranges[j])
+            limits.push_back(pool_.call("limit", {pool_.read(Place{"out", "u", {static_cast<int>(j)}}),
+                                                  pool_.read(Place{"c", ex_to<symbol>(range->low).get_name(), {}}),
+                                                  pool_.read(Place{"c", ex_to<symbol>(range->high).get_name(), {}})}));
+    if (limits.empty()) return std::nullopt;
+    operations_ += 2 * static_cast<int>(limits.size());
+    const ExprId any = limits.size() == 1 ? limits[0] : pool_.logical("|", limits);
+    return Statement::if_then(any, {Statement::assign(Place{"out", "mode", {}}, pool_.mode_value(mode.name + "_saturated"))});
+}
+
+// all_finite(out.u, the measurements a NaN could hide in, the held signals).
+ExprId LawBody::fault_test() {
+    std::vector<ExprId> args{pool_.read(Place{"out", "u", {}})};
+    for (const std::string& y : maskable_) args.push_back(pool_.read(place_of(y)));
+    // A held signal drives the states in step(): not finite, it is a fault, as an input is.
+    for (const Signal& sig : law_.signals)
+        if (sig.held) args.push_back(pool_.read(Place{"out", sig.name, {}}));
+    return pool_.call("all_finite", args);
+}
+
+}  // namespace ctrlgen::lower
