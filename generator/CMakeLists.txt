@@ -64,6 +64,7 @@ add_library(ctrlgen_core STATIC
   lower/law_step.cpp
   lower/law_lowering.cpp
   lower/law_module.cpp
+  lower/lift.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp

@@ -104,6 +104,7 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 # Hostile inputs (issue 22): numbers beyond double's range, design constants a
 # method divides by, names too long for a file; through the executable.
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
+ctrlgen_test(test_lowering test_lowering.cpp)
 
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)

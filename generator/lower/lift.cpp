@@ -1,0 +1,161 @@
+#include "lower/lift.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <fmt/format.h>
+
+#include <functional>
+#include <stdexcept>
+
+namespace ctrlgen::lower {
+
+using namespace GiNaC;
+
+std::string place_key(const Place& place) {
+    std::string s = place.root;
+    if (!place.field.empty()) s += "." + place.field;
+    if (place.index.size() == 1) s += fmt::format("[{}]", place.index[0]);
+    if (place.index.size() == 2) s += fmt::format("({}, {})", place.index[0], place.index[1]);
+    return s;
+}
+
+namespace {
+
+ex call_of(const std::string& name, const exvector& a) {
+    static const std::map<std::string, std::function<ex(const exvector&)>> functions = {
+        {"sin", [](const exvector& v) { return sin(v[0]); }},
+        {"cos", [](const exvector& v) { return cos(v[0]); }},
+        {"tan", [](const exvector& v) { return tan(v[0]); }},
+        {"exp", [](const exvector& v) { return exp(v[0]); }},
+        {"log", [](const exvector& v) { return log(v[0]); }},
+        {"sqrt", [](const exvector& v) { return sqrt(v[0]); }},
+        {"abs", [](const exvector& v) { return abs(v[0]); }},
+        {"atan", [](const exvector& v) { return atan(v[0]); }},
+        {"asin", [](const exvector& v) { return asin(v[0]); }},
+        {"acos", [](const exvector& v) { return acos(v[0]); }},
+        {"sinh", [](const exvector& v) { return sinh(v[0]); }},
+        {"cosh", [](const exvector& v) { return cosh(v[0]); }},
+        {"tanh", [](const exvector& v) { return tanh(v[0]); }},
+        {"atan2", [](const exvector& v) { return atan2(v[0], v[1]); }},
+        {"pow", [](const exvector& v) { return pow(v[0], v[1]); }},
+        {"sign", [](const exvector& v) { return sign(v[0]); }},
+        {"side", [](const exvector& v) { return side(v[0]); }},
+        {"project", [](const exvector& v) { return project(v[0], v[1], v[2], v[3]); }},
+        {"project_step", [](const exvector& v) { return project_step(v[0], v[1], v[2], v[3]); }},
+    };
+    const auto it = functions.find(name);
+    if (it == functions.end()) throw std::logic_error("lift: no expression for a call of " + name);
+    return it->second(a);
+}
+
+ex constant_of(const Expr& e) {
+    if (e.name == "pi") return Pi;
+    if (e.name == "true") return 1;
+    if (e.name == "false" || e.name == "zero") return 0;
+    return realsymbol(e.place.root + "::" + e.place.field);
+}
+
+ex relation_of(const std::string& op, const ex& a, const ex& b) {
+    if (op == "<") return a < b;
+    if (op == "<=") return a <= b;
+    if (op == ">") return a > b;
+    if (op == ">=") return a >= b;
+    if (op == "==") return a == b;
+    return a != b;
+}
+
+}  // namespace
+
+ex lift(const ExprPool& pool, ExprId id, const std::map<std::string, ex>& values) {
+    const Expr& e = pool[id];
+    auto arg = [&](ExprId a) { return lift(pool, a, values); };
+    switch (e.kind) {
+        case Expr::Kind::number: return e.value;
+        case Expr::Kind::constant: return constant_of(e);
+        case Expr::Kind::read:
+        case Expr::Kind::mode_index: {
+            const std::string key = place_key(e.place);
+            const auto it = values.find(key);
+            return it != values.end() ? it->second : ex(realsymbol(key));
+        }
+        case Expr::Kind::sum: {
+            ex s = 0;
+            for (size_t i = 0; i < e.args.size(); ++i) s += e.negated[i] ? -arg(e.args[i]) : arg(e.args[i]);
+            return s;
+        }
+        case Expr::Kind::product: {
+            ex p = e.negative ? -1 : 1;
+            for (ExprId a : e.args) p *= arg(a);
+            for (ExprId a : e.denominator) p /= arg(a);
+            return p;
+        }
+        case Expr::Kind::group: return arg(e.args[0]);
+        case Expr::Kind::call: {
+            exvector a;
+            for (ExprId x : e.args) a.push_back(arg(x));
+            return call_of(e.name, a);
+        }
+        case Expr::Kind::relation: return relation_of(e.name, arg(e.args[0]), arg(e.args[1]));
+        // A path takes both ways at every if: what a condition is decides no value it computes.
+        case Expr::Kind::logical:
+        case Expr::Kind::negation: return realsymbol("condition");
+        default: throw std::logic_error("lift: a " + std::to_string(static_cast<int>(e.kind)) + " is no expression");
+    }
+}
+
+namespace {
+
+struct Walk {
+    const ExprPool& pool;
+    size_t limit;
+    std::vector<LiftedPath> returned;
+
+    void check() const {
+        if (returned.size() > limit) throw std::length_error("lift_paths: more paths than the limit");
+    }
+
+    // The paths that fall through `block` from `start`; those that return go to `returned`.
+    std::vector<LiftedPath> run(const Block& block, LiftedPath start) {
+        std::vector<LiftedPath> current{std::move(start)};
+        for (const Statement& s : block) {
+            std::vector<LiftedPath> next;
+            for (LiftedPath& path : current) step(s, path, next);
+            current = std::move(next);
+            if (current.size() + returned.size() > limit) throw std::length_error("lift_paths: more paths than the limit");
+        }
+        return current;
+    }
+
+    void step(const Statement& s, LiftedPath& path, std::vector<LiftedPath>& next) {
+        switch (s.kind) {
+            case Statement::Kind::declare: path.values[s.name] = s.value ? lift(pool, *s.value, path.values) : ex(0); break;
+            case Statement::Kind::assign:
+                if (pool[*s.value].kind == Expr::Kind::mode_value) path.mode = pool[*s.value].name;
+                else path.values[place_key(s.place)] = lift(pool, *s.value, path.values);
+                break;
+            case Statement::Kind::call:
+                if (s.own && s.name == "fault") path.mode = "fault";
+                break;
+            case Statement::Kind::ret: returned.push_back(path); check(); return;
+            case Statement::Kind::if_: {
+                for (LiftedPath& p : run(s.then_block, path)) next.push_back(std::move(p));
+                for (LiftedPath& p : run(s.else_block, path)) next.push_back(std::move(p));
+                return;
+            }
+            case Statement::Kind::comment: break;
+        }
+        next.push_back(std::move(path));
+    }
+};
+
+}  // namespace
+
+std::vector<LiftedPath> lift_paths(const ExprPool& pool, const Block& block, std::map<std::string, ex> values, size_t limit) {
+    Walk walk{pool, limit, {}};
+    LiftedPath start;
+    start.values = std::move(values);
+    for (LiftedPath& p : walk.run(block, start)) walk.returned.push_back(std::move(p));  // the end of a void function
+    return walk.returned;
+}
+
+}  // namespace ctrlgen::lower

@@ -1,0 +1,249 @@
+// lower/: the lowered program computes the Law. Every law of specs/ is
+// lowered, and every path through its evaluate(), control() (both variants:
+// with the parameter-only coefficients computed and read from k) and
+// controller_rates() is read back as expressions (lower/lift.hpp) and
+// compared with the Law's own expressions at random points: the round trip
+// Law -> program -> expressions, without compiling any code. And the
+// lowering's decisions are asserted as operation counts of the program.
+#include "lower/block_lowering.hpp"
+#include "lower/law_body.hpp"
+#include "lower/lift.hpp"
+#include "lower/lower.hpp"
+#include "lower/support.hpp"
+#include "pipeline.hpp"
+#include "support.hpp"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+
+using namespace GiNaC;
+using namespace ctrlgen;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> spec_files() {
+    std::vector<std::string> files;
+    for (const auto& entry : fs::directory_iterator(std::string(CTRLGEN_SOURCE_DIR) + "/specs"))
+        if (entry.path().extension() == ".toml") files.push_back(entry.path().string());
+    std::sort(files.begin(), files.end());
+    return files;
+}
+
+// Where the program reads each of the Law's symbols.
+std::map<std::string, ex> places(const Model& model, const Law& law) {
+    std::map<std::string, ex> at;
+    for (const Parameter& p : model.parameters) at["p." + p.name] = p.symbol;
+    for (const LawParameter& p : law.parameters) at["c." + p.name] = p.symbol;
+    const std::string measured = law.reads_outputs ? "y" : "x";
+    for (size_t i = 0; i < law.measurements.size(); ++i) at[fmt::format("{}[{}]", measured, i)] = law.measurements[i].symbol;
+    for (const ControllerState& z : law.states) at["memory." + z.name] = z.symbol;
+    for (const Reference& r : law.references)
+        for (size_t k = 0; k < r.derivatives.size(); ++k) at[fmt::format("r.{}[{}]", r.output, k)] = r.derivatives[k];
+    at["memory.mode"] = law.previous_mode;
+    return at;
+}
+
+// Random values for every symbol of the law (away from 0, both signs for the measurements).
+lst random_point(const Model& model, const Law& law, std::mt19937& rng) {
+    std::uniform_real_distribution<double> magnitude(0.3, 1.7);
+    lst point;
+    auto add = [&](const ex& s, bool any_sign) {
+        const double v = magnitude(rng) * (any_sign && rng() % 2 ? -1 : 1);
+        point.append(s == numeric_of(v));
+    };
+    for (const Parameter& p : model.parameters) add(p.symbol, false);
+    for (const LawParameter& p : law.parameters) add(p.symbol, false);
+    for (const Variable& v : law.measurements) add(v.symbol, true);
+    for (const ControllerState& z : law.states) add(z.symbol, true);
+    for (const Reference& r : law.references)
+        for (const realsymbol& d : r.derivatives) add(d, true);
+    for (const realsymbol& u : law.plant_input_symbols) add(u, true);
+    return point;
+}
+
+// The value of e at the point, when it is a finite real number.
+std::optional<double> value_at(const ex& e, const lst& point) {
+    try {
+        const ex v = e.subs(point).evalf();
+        if (!is_a<numeric>(v) || !ex_to<numeric>(v).is_real()) return std::nullopt;
+        const double d = ex_to<numeric>(v).to_double();
+        return std::isfinite(d) ? std::optional<double>(d) : std::nullopt;
+    } catch (const std::exception&) {
+        return std::nullopt;
+    }
+}
+
+// `program` (lifted) and `law` agree at the point, to 1e-9 of their size.
+void expect_equal(const ex& program, const ex& law, const lst& point, const std::string& what) {
+    const auto a = value_at(program, point), b = value_at(law, point);
+    if (!a || !b) return;  // a singular point of both (a random point on a band's edge): no comparison
+    EXPECT_NEAR(*a, *b, 1e-9 * std::max({1.0, std::abs(*a), std::abs(*b)})) << what;
+}
+
+struct LawCheck {
+    const Model& model;
+    const Law& law;
+    const lower::Module& module;
+    lst signals, folded;
+
+    ex expected(const ex& e) const { return e.subs(signals).subs(folded); }
+
+    // Every path of `f` that ends in one of the law's modes computes that mode's inputs and, in an Output, the signals.
+    int check_body(const lower::Function& f, const std::map<std::string, ex>& at, const lst& point) const {
+        int compared = 0;
+        for (const lower::LiftedPath& path : lower::lift_paths(module.expressions, f.body, at)) {
+            for (const Mode& mode : law.modes) {
+                if (path.mode != mode.name) continue;
+                for (size_t j = 0; j < mode.outputs.size(); ++j) {
+                    const auto u = path.values.find(fmt::format("out.u[{}]", j));
+                    EXPECT_NE(u, path.values.end()) << f.name << " mode " << mode.name;
+                    if (u == path.values.end()) continue;
+                    expect_equal(u->second, expected(mode.outputs[j]), point, law.name + " " + f.name + " " + f.variant + " mode " + mode.name);
+                    ++compared;
+                }
+                if (f.name != "evaluate") continue;
+                for (const Signal& sig : law.signals) {
+                    if (!sig.in_output) continue;
+                    const auto s = path.values.find("out." + sig.name);
+                    if (s != path.values.end()) expect_equal(s->second, expected(sig.expr), point, law.name + " signal " + sig.name);
+                }
+            }
+        }
+        return compared;
+    }
+};
+
+}  // namespace
+
+TEST(Lowering, EveryLawsProgramComputesTheLawOnEveryPath) {
+    std::mt19937 rng(24);
+    int laws = 0, compared = 0;
+    for (const std::string& file : spec_files()) {
+        const Compiled compiled = compile_spec(file);
+        for (const Law& law : compiled.laws) {
+            const lower::Module module = lower::lower_law(compiled.model, law);
+            LawCheck check{compiled.model, law, module, lower::signal_expressions(law), lower::folded_constants(compiled.model)};
+            std::map<std::string, ex> at = places(compiled.model, law);
+            // The coefficients read from k: what coefficients(p, c) computes.
+            std::map<std::string, ex> with_k = at;
+            for (const lower::Function& f : module.functions)
+                if (f.name == "coefficients")
+                    for (const lower::LiftedPath& path : lower::lift_paths(module.expressions, f.body, at))
+                        for (const auto& [key, value] : path.values)
+                            if (key.rfind("k.", 0) == 0) with_k[key] = value;
+            const lst point = random_point(compiled.model, law, rng);
+            int here = 0;
+            for (const lower::Function& f : module.functions)
+                if (!f.forwarding && (f.name == "evaluate" || f.name == "control"))
+                    here += check.check_body(f, f.variant.empty() ? at : with_k, point);
+            EXPECT_GE(here, 4 * static_cast<int>(law.plant_inputs.size())) << file << " " << law.name;  // 2 functions, 2 variants
+            compared += here;
+            ++laws;
+        }
+    }
+    EXPECT_GE(laws, 40);
+    EXPECT_GE(compared, 400);
+}
+
+TEST(Lowering, ControllerRatesAreTheStatesDerivatives) {
+    std::mt19937 rng(7);
+    int checked = 0;
+    for (const std::string& file : spec_files()) {
+        const Compiled compiled = compile_spec(file);
+        for (const Law& law : compiled.laws) {
+            if (law.states.empty()) continue;
+            const lower::Module module = lower::lower_law(compiled.model, law);
+            std::map<std::string, ex> at = places(compiled.model, law);
+            for (size_t i = 0; i < law.states.size(); ++i) at[fmt::format("z[{}]", i)] = law.states[i].symbol;
+            for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) at[fmt::format("u[{}]", j)] = law.plant_input_symbols[j];
+            const lst signals = lower::signal_expressions(law), folded = lower::folded_constants(compiled.model);
+            const lst point = random_point(compiled.model, law, rng);
+            for (const lower::Function& f : module.functions) {
+                if (f.name != "controller_rates" || f.forwarding || !f.variant.empty()) continue;
+                const auto paths = lower::lift_paths(module.expressions, f.body, at);
+                ASSERT_EQ(paths.size(), 1u);
+                for (size_t i = 0; i < law.states.size(); ++i) {
+                    expect_equal(paths[0].values.at(fmt::format("out[{}]", i)), law.states[i].derivative.subs(signals).subs(folded),
+                                 point, law.name + " rate of " + law.states[i].name);
+                    ++checked;
+                }
+            }
+        }
+    }
+    EXPECT_GE(checked, 20);
+}
+
+// The lowering's decisions, asserted as operation counts of the program (not as C++ text).
+namespace {
+
+struct Lowered {
+    lower::ExprPool pool;
+    lower::Block statements;
+    lower::ExprId root = 0;
+};
+
+Lowered lowered(const ex& e) {
+    static const std::set<std::string> parameters = {"a", "b", "k"};
+    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    Lowered out;
+    const int id = graph.add(e);
+    LoweringBlock block(graph, out.pool);
+    block.plan({id});
+    out.root = block.expression(id);
+    out.statements = block.take_statements();
+    return out;
+}
+
+lower::OperationCounts counts(const Lowered& l) {
+    lower::OperationCounts c = lower::count_operations(l.pool, l.statements);
+    c += lower::count_operations(l.pool, l.root);
+    return c;
+}
+
+const realsymbol x("x"), y("y"), a("a"), b("b"), k("k");
+
+}  // namespace
+
+TEST(Lowering, IntegerPowersAreProductsAndRepeatedSquares) {
+    EXPECT_EQ(counts(lowered(pow(x, 3))).multiplications, 2);
+    EXPECT_EQ(counts(lowered(pow(x, 3))).calls, 0);  // no pow
+    const lower::OperationCounts inverse_square = counts(lowered(pow(x, -2)));
+    EXPECT_EQ(inverse_square.multiplications, 1);
+    EXPECT_EQ(inverse_square.divisions, 1);
+    // x^13 = x * x^4 * x^8: three squarings (temporaries), two products.
+    const Lowered thirteen = lowered(pow(x, 13));
+    EXPECT_EQ(thirteen.statements.size(), 3u);
+    EXPECT_EQ(counts(thirteen).multiplications, 5);
+    // x^1000: 9 squarings and 5 more products, no call.
+    const lower::OperationCounts big = counts(lowered(pow(x, 1000)));
+    EXPECT_EQ(big.multiplications, 14);
+    EXPECT_EQ(big.calls, 0);
+}
+
+TEST(Lowering, SharedSubexpressionsAreComputedOnce) {
+    const ex shared = sin(x + y);
+    const Lowered l = lowered(shared * shared + 2 * shared);
+    ASSERT_EQ(l.statements.size(), 1u);  // sin(x + y) once
+    EXPECT_EQ(counts(l).calls, 1);
+    EXPECT_EQ(counts(l).additions, 2);        // x + y, and 2 + t0 (Horner form)
+    EXPECT_EQ(counts(l).multiplications, 1);  // (2 + t0)*t0
+    const ex back = lower::lift(l.pool, l.root, {{"t0", shared}, {"x[0]", x}, {"x[1]", y}});
+    EXPECT_TRUE((back - (shared * shared + 2 * shared)).expand().is_zero()) << back;
+}
+
+TEST(Lowering, ReciprocalsOfOneBaseShareOneDivision) {
+    // 1/d, 1/d^2 and 1/d^3 of one varying base d = x + y: one division, the powers by products.
+    const ex d = x + y;
+    const ex e = a / d + b / pow(d, 2) + k / pow(d, 3);
+    const Lowered l = lowered(e);
+    EXPECT_EQ(counts(l).divisions, 1);
+    std::map<std::string, ex> at{{"x[0]", x}, {"x[1]", y}, {"p.a", a}, {"p.b", b}, {"p.k", k}};
+    for (const lower::LiftedPath& path : lower::lift_paths(l.pool, l.statements, at)) at = path.values;
+    const ex back = lower::lift(l.pool, l.root, at);
+    const lst point{x == numeric(3, 7), y == numeric(5, 11), a == 2, b == numeric(-1, 3), k == 5};
+    EXPECT_TRUE((back.subs(point) - e.subs(point)).is_zero()) << back;
+}
