@@ -94,3 +94,7 @@ add_executable(ctrlgen
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
 target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)
+
+# What each of the lowering's decisions saves, measured by tools/pass_cost.sh.
+add_executable(ctrlgen_lowering_variant EXCLUDE_FROM_ALL ../tools/lowering_variant.cpp)
+target_link_libraries(ctrlgen_lowering_variant PRIVATE ctrlgen_core)

@@ -25,15 +25,18 @@
 #
 # --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
 # budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
+# CTRLGEN_GENERATED measures the headers of another folder than generated/
+# (tools/pass_cost.sh: the same laws lowered with a decision turned off).
 # Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+generated=${CTRLGEN_GENERATED:-$root/generated}
 budgets= keep= laws=()
 while [[ $# -gt 0 ]]; do
     case $1 in
         --check) budgets=$2; shift 2 ;;
         --keep) keep=$2; shift 2 ;;
-        -h|--help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
@@ -44,7 +47,7 @@ for tool in arm-none-eabi-g++ arm-none-eabi-objdump arm-none-eabi-nm arm-none-ea
     fi
 done
 if [[ ${#laws[@]} -eq 0 ]]; then
-    for header in "$root"/generated/*/*.hpp; do
+    for header in "$generated"/*/*.hpp; do
         name=$(basename "$header" .hpp)
         [[ $name == model ]] && continue
         laws+=("$(basename "$(dirname "$header")")/$name")
@@ -58,7 +61,7 @@ mkdir -p "$work"
 c++ -std=c++17 -O2 "$root/tools/target/trace_cost.cpp" -o "$work/trace_cost"
 flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
-       -I"$root/runtime" -I"$root/generated")
+       -I"$root/runtime" -I"$generated")
 
 # Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic".
 measure() {

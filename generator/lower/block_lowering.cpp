@@ -42,7 +42,7 @@ void LoweringBlock::plan(const std::vector<int>& roots) {
     for (const auto& [id, n] : uses) {
         const auto& node = graph_.node(id);
         if (leaf(node) || defined(id)) continue;
-        if (n >= 2) hoist_.insert(id);
+        if (n >= 2 && graph_.options().shared_temporaries) hoist_.insert(id);
         // The base of x^k is computed once, whatever it is.
         if (integer_power(node) && !leaf(graph_.node(node.args[0]))) hoist_.insert(node.args[0]);
     }
@@ -56,6 +56,7 @@ void LoweringBlock::plan(const std::vector<int>& roots) {
         if (integer_power(node) && node.value.is_negative() && !node.fixed && !defined(id))
             negative_powers[node.args[0]].insert(node.value.to_long());
     }
+    if (!graph_.options().shared_reciprocals) return;
     for (const auto& [base, exponents] : negative_powers)
         if (exponents.size() >= 2 && !parent_) shared_reciprocal_.insert(base);
     // A varying 1/x used twice or more is one division, named, as well: it
@@ -122,7 +123,7 @@ bool LoweringBlock::shares_reciprocal(int base) const {
 // and b may need other reciprocals, even 1/a: those nested calls pair among
 // the rest or divide, and a taken partner divides.)
 std::optional<ExprId> LoweringBlock::paired_reciprocal(int base) {
-    if (parent_ || pairing_.count(base) || !printable(base)) return std::nullopt;
+    if (parent_ || !graph_.options().paired_reciprocals || pairing_.count(base) || !printable(base)) return std::nullopt;
     for (int partner : shared_reciprocal_) {
         if (partner == base || reciprocal_names_.count(partner) || pairing_.count(partner) || !printable(partner) ||
             (pair_scope_ && !pair_scope_->count(partner)))

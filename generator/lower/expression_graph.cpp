@@ -35,8 +35,8 @@ const constant& pi_in_code() {
 }  // namespace
 
 ExpressionGraph::ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants,
-                                 std::set<std::string> parameters)
-    : constants_(std::move(constants)), parameters_(std::move(parameters)) {
+                                 std::set<std::string> parameters, lower::LoweringOptions options)
+    : constants_(std::move(constants)), parameters_(std::move(parameters)), options_(options) {
     for (const auto& [symbol, text] : access) {
         // The previous mode, compared with a mode's index in a guard.
         constexpr const char* kModeRead = "static_cast<Scalar>(";
@@ -54,8 +54,9 @@ const Term& ExpressionGraph::term_of(const ex& e) {
     if (const auto known = terms_.find(&ex_to<basic>(e)); known != terms_.end()) return known->second;
     // Each definition replaced by the printed form of its own expression: one
     // subterm, which CSE computes once however many expressions use it.
-    const ex printed = printed_form(constants_.nops() ? e.subs(constants_) : e, parameters_);
-    ex inlined = replace_definitions(printed, [&](const ex& d) { return printed_form(d, parameters_); });
+    auto rewritten = [&](const ex& x) { return options_.cost_driven_rewrites ? printed_form(x, parameters_) : x; };
+    const ex printed = rewritten(constants_.nops() ? e.subs(constants_) : e);
+    ex inlined = replace_definitions(printed, rewritten);
     if (inlined.has(Pi)) inlined = inlined.subs(Pi == pi_in_code());
     added_.push_back(e);
     return terms_.emplace(&ex_to<basic>(e), to_term(inlined)).first->second;
@@ -90,15 +91,16 @@ int ExpressionGraph::add(const ex& e) {
 int ExpressionGraph::add(const Term& t) {
     const auto found = by_key_.find(t.key);
     if (found != by_key_.end()) return found->second;
-    if (t.op == Term::Op::mul)
+    const bool grouping = options_.parameter_grouping;
+    if (t.op == Term::Op::mul && grouping)
         if (const auto inner = coefficient_into_sum(t)) {
             const int id = add(*inner);
             by_key_[t.key] = id;
             return id;
         }
     Node n{t.op, t.value, t.name, {}, fixed(t), t.key};
-    if (t.op == Term::Op::mul) n.args = product_factors(t);
-    else if (t.op == Term::Op::add) n.args = sum_terms(t);
+    if (t.op == Term::Op::mul && grouping) n.args = product_factors(t);
+    else if (t.op == Term::Op::add && grouping) n.args = sum_terms(t);
     else
         for (const Term& a : t.args) n.args.push_back(add(a));
     nodes_.push_back(n);

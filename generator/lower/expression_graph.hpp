@@ -34,7 +34,8 @@ public:
     // they are not.
     // The constant pi needs no entry: it prints as a literal.
     explicit ExpressionGraph(std::map<std::string, std::string> access, GiNaC::lst constants = {},
-                             std::set<std::string> parameters = {});
+                             std::set<std::string> parameters = {}, lower::LoweringOptions options = {});
+    const lower::LoweringOptions& options() const { return options_; }
 
     int add(const GiNaC::ex& e);
     // The expressions that will be added: a sum one of them uses as it is is
@@ -82,6 +83,7 @@ private:
     std::set<std::string> mode_reads_;
     GiNaC::lst constants_;
     std::set<std::string> parameters_;
+    lower::LoweringOptions options_;
 };
 
 // A canonical key, "(* (^ k -2) m)", as a formula of the spec's names, "k^-2*m".

@@ -79,8 +79,9 @@ Place out_input(size_t j) { return Place{"out", "u", {static_cast<int>(j)}}; }
 
 }  // namespace
 
-LawBody::LawBody(const Model& model, const Law& law, std::map<std::string, std::string> access, ExprPool& pool)
-    : law_(law), pool_(pool), graph_(std::move(access), folded_constants(model), parameter_names(model, law)),
+LawBody::LawBody(const Model& model, const Law& law, std::map<std::string, std::string> access, ExprPool& pool,
+                 const LoweringOptions& options)
+    : law_(law), pool_(pool), graph_(std::move(access), folded_constants(model), parameter_names(model, law), options),
       maskable_(maskable_measurements(law, law.reads_outputs ? "y" : "x")) {
     // Signals outside the Output are names for their expressions only.
     for (const Signal& sig : law.signals)
@@ -196,7 +197,7 @@ std::set<std::string> LawBody::signals_used_by(const std::vector<size_t>& inputs
 // that share no signal, each group in input order, the groups by their
 // first input; one group where they all share.
 std::vector<std::vector<size_t>> LawBody::independent_inputs() const {
-    if (law_.modes.size() != 1 || !law_.decisions.empty() || law_.remembers_mode) return {};
+    if (law_.modes.size() != 1 || !law_.decisions.empty() || law_.remembers_mode || !graph_.options().grouped_inputs) return {};
     const size_t n = law_.modes.back().outputs.size();
     std::vector<std::set<std::string>> uses(n);
     for (size_t j = 0; j < n; ++j) uses[j] = signals_used_by({j});

@@ -28,7 +28,8 @@ GiNaC::lst step_signal_expressions(const Law& law);
 
 class LawBody {
 public:
-    LawBody(const Model& model, const Law& law, std::map<std::string, std::string> access, ExprPool& pool);
+    LawBody(const Model& model, const Law& law, std::map<std::string, std::string> access, ExprPool& pool,
+            const LoweringOptions& options = {});
 
     // The body of evaluate() (signals stored) or of control() (`signals`
     // false: computed where the modes need them, not stored); both from the

@@ -175,7 +175,7 @@ Function measure(const LawContext& context) {
 
 }  // namespace
 
-Module lower_law(const Model& model, const Law& law) {
+Module lower_law(const Model& model, const Law& law, const LoweringOptions& options) {
     Module module;
     module.model = model.name;
     module.law = law.name;
@@ -198,7 +198,8 @@ Module lower_law(const Model& model, const Law& law) {
         module.enumerations.push_back({"", "measurement", measured_names, {}, {"What the law measures: these of the model's outputs, in this order."}});
     }
     module.enumerations.push_back(modes(law));
-    LawContext context{model, law, module, model_access(model), law.reads_outputs ? "y" : "x", !law.states.empty(), !law.references.empty()};
+    LawContext context{model, law, module, model_access(model), law.reads_outputs ? "y" : "x", !law.states.empty(), !law.references.empty(), {}};
+    context.options = options;
     for (const LawParameter& p : law.parameters) context.access[p.name] = "c." + p.name;
     const lst step_signals = step_signal_expressions(law);
     const std::optional<LinearStates> linear = context.dynamic ? linear_states(law, step_signals, context.measured) : std::nullopt;
@@ -216,7 +217,7 @@ Module lower_law(const Model& model, const Law& law) {
     if (law.remembers_mode) access[law.previous_mode.get_name()] = "static_cast<Scalar>(memory.mode)";
     law_access(law, access, "memory");
     reference_access(law, access);
-    LawBody body(model, law, access, pool);
+    LawBody body(model, law, access, pool, options);
     std::string note;
     if (context.dynamic)
         note = "The control law at the measurements " + context.measured + " and the controller's states in memory" +

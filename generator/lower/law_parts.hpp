@@ -23,6 +23,7 @@ struct LawContext {
     std::map<std::string, std::string> access;  // the model's, the gains (c.name); the rest per function
     std::string measured;                       // x, or y for output feedback
     bool dynamic = false, tracks = false;
+    LoweringOptions options;
 };
 
 bool saturates(const Law& law);

@@ -326,6 +326,7 @@ Function straight_step(const LawContext& context, const StepPlan& plan, Coeffici
     const std::vector<Assignment> targets = straight_targets(law, plan, signals, access);
     AssignmentOptions options;
     options.coefficients = coefficients;
+    options.lowering = context.options;
     for (Statement& s : assignments(context.module.expressions, access, folded_constants(context.model), parameter_names(context),
                                     targets, options))
         f.body.push_back(std::move(s));
@@ -404,6 +405,7 @@ Function controller_rates(const LawContext& context, CoefficientSet* coefficient
     for (size_t i = 0; i < law.states.size(); ++i) targets.push_back({fmt::format("out[{}]", i), law.states[i].derivative.subs(signals)});
     AssignmentOptions options;
     options.coefficients = coefficients;
+    options.lowering = context.options;
     f.body = assignments(context.module.expressions, access, folded_constants(context.model), parameter_names(context), targets, options);
     for (Argument& a : f.arguments) a.used = reads(context.module.expressions, f.body, a.name);
     f.body.push_back(Statement::ret_named("out"));

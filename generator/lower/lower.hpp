@@ -11,13 +11,13 @@ namespace ctrlgen::lower {
 
 // The plant's module: sizes, indices, Params, and drift, input_matrix, rate,
 // outputs, state_jacobian and output_jacobian.
-Module lower_model(const Model& model);
+Module lower_model(const Model& model, const LoweringOptions& options = {});
 
 // A law's module: Gains, Reference, Output, Control, Memory, Coefficients,
 // the Mode, and evaluate(), control(), prepare(), step() (controller_rates()
 // for a law with states), coefficients(), measure() and design_matches(), in
 // two variants where the parameters' coefficients can be computed ahead.
-Module lower_law(const Model& model, const Law& law);
+Module lower_law(const Model& model, const Law& law, const LoweringOptions& options = {});
 
 // "NAME.toml (sha256 ...)": which spec, which bytes.
 std::string spec_identity(const Model& model);

@@ -57,7 +57,7 @@ Argument argument(const std::string& name, Type type) { return {name, std::move(
 
 // One of the model's functions: `targets` assigned to out, arguments p, x (u, d).
 Function function(Module& module, const Model& model, const std::string& name, const std::string& doc, Type result,
-                  const std::vector<Assignment>& targets, bool with_inputs) {
+                  const std::vector<Assignment>& targets, bool with_inputs, const LoweringOptions& lowering) {
     Function f;
     f.name = name;
     f.doc = doc;
@@ -72,6 +72,7 @@ Function function(Module& module, const Model& model, const std::string& name, c
     options.values = spec_values(model);
     options.outside = &f.outside_float;
     options.operations = &f.operations;
+    options.lowering = lowering;
     f.body = assignments(module.expressions, model_access(model), folded_constants(model), model_parameters(model),
                          targets, options);
     for (Argument& a : f.arguments) a.used = reads(module.expressions, f.body, a.name);
@@ -81,7 +82,7 @@ Function function(Module& module, const Model& model, const std::string& name, c
 
 }  // namespace
 
-Module lower_model(const Model& model) {
+Module lower_model(const Model& model, const LoweringOptions& options) {
     const unsigned n = static_cast<unsigned>(model.states.size()), m = static_cast<unsigned>(model.inputs.size());
     const unsigned o = static_cast<unsigned>(model.outputs.size());
     Module module;
@@ -105,12 +106,12 @@ Module lower_model(const Model& model) {
     for (unsigned i = 0; i < o; ++i) h.push_back({fmt::format("out[{}]", i), model.outputs[i].expr});
     const Type matrix_n_m = Type::matrix(0, 0, "kStates", "kInputs");
     module.functions.push_back(function(module, model, "drift", "f(x): the drift, dx/dt at u = 0 and no disturbance.",
-                                        state_vector(), f, false));
-    module.functions.push_back(function(module, model, "input_matrix", "g(x): column j is d(dx/dt)/du_j.", matrix_n_m, g, false));
+                                        state_vector(), f, false, options));
+    module.functions.push_back(function(module, model, "input_matrix", "g(x): column j is d(dx/dt)/du_j.", matrix_n_m, g, false, options));
     module.functions.push_back(function(module, model, "rate",
                                         "dx/dt of the plant, disturbances included: what closed-loop simulations integrate.",
-                                        state_vector(), rate, true));
-    module.functions.push_back(function(module, model, "outputs", "y = h(x).", Type::vector(0, "kOutputs"), h, false));
+                                        state_vector(), rate, true, options));
+    module.functions.push_back(function(module, model, "outputs", "y = h(x).", Type::vector(0, "kOutputs"), h, false, options));
     // The linearisation an EKF or an MPC needs: A = d(dx/dt)/dx at (x, u, d)
     // and C = dh/dx (B = d(dx/dt)/du is input_matrix: the plant is affine in u).
     const lst x = model.state_symbols();
@@ -125,9 +126,9 @@ Module lower_model(const Model& model) {
         for (unsigned j = 0; j < n; ++j) c.push_back({fmt::format("out({}, {})", k, j), C(k, j)});
     module.functions.push_back(function(module, model, "state_jacobian",
                                         "A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix).",
-                                        Type::matrix(0, 0, "kStates", "kStates"), a, true));
+                                        Type::matrix(0, 0, "kStates", "kStates"), a, true, options));
     module.functions.push_back(function(module, model, "output_jacobian", "C = dh/dx, the Jacobian of outputs().",
-                                        Type::matrix(0, 0, "kOutputs", "kStates"), c, false));
+                                        Type::matrix(0, 0, "kOutputs", "kStates"), c, false, options));
     return module;
 }
 

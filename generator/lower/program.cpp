@@ -184,6 +184,16 @@ Statement Statement::comment(std::string text) {
     return s;
 }
 
+bool* lowering_option(LoweringOptions& options, const std::string& name) {
+    if (name == "cost_driven_rewrites") return &options.cost_driven_rewrites;
+    if (name == "parameter_grouping") return &options.parameter_grouping;
+    if (name == "shared_temporaries") return &options.shared_temporaries;
+    if (name == "shared_reciprocals") return &options.shared_reciprocals;
+    if (name == "paired_reciprocals") return &options.paired_reciprocals;
+    if (name == "grouped_inputs") return &options.grouped_inputs;
+    return nullptr;
+}
+
 OperationCounts& OperationCounts::operator+=(const OperationCounts& o) {
     additions += o.additions;
     multiplications += o.multiplications;

@@ -261,6 +261,21 @@ struct Function {
     std::vector<std::string> outside_float;
 };
 
+// The lowering's decisions that save operations, each of which can be
+// turned off to measure what it saves (tools/pass_cost.sh): the generated
+// code is the same law either way (tests/test_lowering.cpp), only dearer.
+struct LoweringOptions {
+    bool cost_driven_rewrites = true;  // printed_form(): factors out of sums, Horner form (lower/printed_form)
+    bool parameter_grouping = true;    // a product's parameter-only factors in one factor, a sum's terms first
+    bool shared_temporaries = true;    // a node used twice is computed once, into a temporary
+    bool shared_reciprocals = true;    // 1/x, 1/x^2, 1/x^3 of one base: one division
+    bool paired_reciprocals = true;    // 1/a and 1/b from one division, 1/(a b)
+    bool grouped_inputs = true;        // control(): inputs that share no signal one group after the other
+};
+
+// The option named `name` (cost_driven_rewrites, ...), or nullptr.
+bool* lowering_option(LoweringOptions& options, const std::string& name);
+
 // What a law's module is like, for the printers' choice of calling
 // conventions (a Memory to pass, a Reference, output or state feedback).
 struct LawShape {

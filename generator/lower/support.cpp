@@ -43,7 +43,7 @@ std::map<std::string, double> spec_values(const Model& model, const Law* law) {
 Block assignments(ExprPool& pool, const std::map<std::string, std::string>& access, const lst& constants,
                   const std::set<std::string>& parameters, const std::vector<Assignment>& targets,
                   const AssignmentOptions& options) {
-    ExpressionGraph graph(access, constants, parameters);
+    ExpressionGraph graph(access, constants, parameters, options.lowering);
     std::vector<int> roots;
     for (const Assignment& a : targets) roots.push_back(graph.add(a.value));
     LoweringBlock block(graph, pool);

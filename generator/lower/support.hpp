@@ -39,6 +39,7 @@ struct AssignmentOptions {
     std::vector<std::string>* outside = nullptr;  // what a float cannot hold of their parameter-only parts
     int* operations = nullptr;
     CoefficientSet* coefficients = nullptr;  // read the parameter-only coefficients from k
+    LoweringOptions lowering;
 };
 
 // Statements computing every target, temporaries shared.
