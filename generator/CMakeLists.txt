@@ -50,6 +50,7 @@ add_library(ctrlgen_core STATIC
   synthesis/linear_design.cpp
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
+  synthesis/lyapunov_check.cpp
   lower/program.cpp
   emit/expression_graph.cpp
   emit/layout.cpp

@@ -105,6 +105,9 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 # method divides by, names too long for a file; through the executable.
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
 
+# synthesise()'s post-condition on the laws' Lyapunov certificates (synthesis/lyapunov_check.hpp).
+ctrlgen_test(test_lyapunov_check test_lyapunov_check.cpp)
+
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
 

@@ -203,3 +203,25 @@ TEST(ExactDecimal, TextIsTheRationalItDenotes) {
     for (const char* bad : {"", "-", "e5", "1e", "1.2.3", "0x1p3", "1e 5", "inf", "1e5x"})
         EXPECT_THROW(exact_decimal(std::string(bad)), std::runtime_error) << bad;
 }
+
+// vanishes_within(): the sum of terms against the terms' size. A residual of
+// 1e-9 of the terms passes 1e-8 and fails 1e-11 (the size is that of the
+// operations, which the rounding bound counts a few times over); cancellation inside a term
+// (a huge sum that cancels) counts in the size; with 0 it is vanishes().
+TEST(VanishesWithin, ResidualAgainstTheTermsSize) {
+    const realsymbol x("x"), y("y");
+    const ex square = pow(x, 2) + pow(y, 2);
+    const std::vector<ex> off = {square, -square * (1 + numeric(1, 1000000000))};
+    EXPECT_TRUE(vanishes_within(off, 1e-8));
+    EXPECT_FALSE(vanishes_within(off, 1e-11));
+    EXPECT_FALSE(vanishes_within(off, 0));
+    EXPECT_TRUE(vanishes_within({pow(x + y, 2), -pow(x, 2) - 2 * x * y - pow(y, 2)}, 0));
+    // 1e12 (x + y)^2 - 1e12 (x^2 + 2 x y + y^2) + x (GiNaC does not expand the
+    // power) against -x (1 - 1e-5): 1e-5 of |x| but 1e-17 of the cancelling terms.
+    const ex cancelling = numeric(1000000000000L) * pow(x + y, 2) - numeric(1000000000000L) * (pow(x, 2) + 2 * x * y + pow(y, 2)) + x;
+    EXPECT_TRUE(vanishes_within({cancelling, -x * (1 - numeric(1, 100000))}, 1e-8));
+    EXPECT_FALSE(vanishes_within({x, -x * (1 - numeric(1, 100000))}, 1e-8));
+    // Non-smooth: zero on half the space only is not zero.
+    EXPECT_FALSE(vanishes_within({abs(x), -x}, 1e-6));
+    EXPECT_TRUE(vanishes_within({abs(x * y), -abs(x) * abs(y) * (1 + numeric(1, 10000000000L))}, 1e-8));
+}

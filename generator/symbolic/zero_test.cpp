@@ -4,6 +4,7 @@
 #include "symbolic/numeric_form.hpp"
 #include "symbolic/stable_hash.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -122,6 +123,35 @@ bool vanishes(const ex& e) {
     for (const std::vector<numeric>& point : undecided)
         if (precise_nonzero(*form, point)) return false;
     return true;
+}
+
+bool vanishes_within(const std::vector<ex>& terms, double relative) {
+    ex sum = 0;
+    for (const ex& t : terms) sum += t;
+    if (relative == 0) return vanishes(sum);
+    std::optional<NumericForm> form;
+    try {
+        form.emplace(terms);
+    } catch (const std::invalid_argument&) {  // a function the numeric form does not know
+        return symbolic_zero(sum);
+    }
+    const Sampler sampler(form->variables());
+    const int points = std::any_of(terms.begin(), terms.end(), nonsmooth) ? nonsmooth_points : smooth_points;
+    bool any_point = false;
+    for (int p = 0; p < points; ++p)
+        for (int attempt = 0; attempt < attempts; ++attempt) {
+            const std::vector<NumericForm::Bounded> v = form->evaluate_bounded(to_doubles(sampler.point(p, attempt)));
+            double total = 0, scale = 0, error = 0;
+            for (const NumericForm::Bounded& t : v) total += t.value, scale += std::fabs(t.value), error += t.error;
+            if (!std::isfinite(total) || !std::isfinite(scale) || !std::isfinite(error)) continue;  // another point
+            any_point = true;
+            // The terms' size: their magnitudes, or the operations' inside
+            // them where those cancel (the rounding bound scaled back).
+            const double size = std::max(scale, error / 0x1p-53);
+            if (std::fabs(total) > relative * size + 1e4 * error) return false;
+            break;
+        }
+    return any_point || symbolic_zero(sum);
 }
 
 lst exact_point(const lst& point) {

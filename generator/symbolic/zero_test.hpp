@@ -21,6 +21,13 @@ namespace ctrlgen {
 // everywhere). A structural zero costs nothing; anything else is evaluated.
 bool vanishes(const GiNaC::ex& e);
 
+// True when the sum of `terms` vanishes to within `relative` of the sum of
+// their magnitudes at every sample point of vanishes() (a rounding bound of
+// the double evaluation on top): for an identity whose numbers were computed
+// in double (a Lyapunov matrix solved and rounded), which holds to that
+// accuracy only. With relative = 0 it is vanishes() of the sum.
+bool vanishes_within(const std::vector<GiNaC::ex>& terms, double relative);
+
 // The rank of the matrix (given by its rows, every row `columns` long) at
 // almost every real point: its rank at random points, in high precision.
 size_t generic_rank(const std::vector<std::vector<GiNaC::ex>>& rows, size_t columns);

@@ -414,35 +414,19 @@ void derive(const ControllerKeys& keys, Law& law, const Model& model, const std:
     design.tau = tau;
 }
 
-// The checks before the law is returned: the signals compute the derived u,
-// and along the closed loop (the plant's true rates, u the law's, the
-// estimates' updates) dV/dt + sum c_i z_i^2 vanishes identically (states,
-// parameters, the true unknowns, estimates, gains and the reference all free).
-void check_design(const Law& law, const Model& model, const std::vector<Link>& links, const Design& design) {
-    const size_t n = links.size();
+// The checks before the law is returned: the signals compute the derived u
+// and the tuning functions. That dV/dt = -sum c_i z_i^2 along the closed loop
+// (states, parameters, the true unknowns, estimates, gains and the reference
+// all free) is synthesise()'s post-condition for every law with a V
+// (synthesis/lyapunov_check.hpp), on Law::lyapunov and lyapunov_rate below.
+void check_design(const Law& law, const Design& design) {
     auto full = [&](ex e) {
         for (auto s = law.signals.rbegin(); s != law.signals.rend(); ++s) e = e.subs(s->symbol == s->expr);
         return e;
     };
-    if (!vanishes(full(design.u_signal) - design.alpha[n - 1])) throw std::logic_error("backstepping: the signals do not compute the derived u");
-    ex V = 0, bound = 0;
-    for (size_t i = 0; i < n; ++i) V += pow(design.z[i], 2) / 2, bound += design.c[i] * pow(design.z[i], 2);
-    for (const Unknown& q : design.unknowns) V += pow(q.theta - q.estimate, 2) / (2 * q.gamma);
-    const symbol& u_symbol = model.inputs[0].symbol;
-    ex rate_of_V = 0;
-    for (size_t k = 0; k < n; ++k) {
-        const ex rate = links[k].f + links[k].g * (k + 1 < n ? design.x[k + 1] : ex(u_symbol));
-        rate_of_V += derivative(V, ex_to<symbol>(design.x[k])) * rate.subs(u_symbol == design.alpha[n - 1]);
-    }
-    for (size_t j = 0; j < n && is_a<symbol>(design.y_d[j]); ++j) rate_of_V += derivative(V, ex_to<symbol>(design.y_d[j])) * design.y_d[j + 1];
-    for (size_t j = 0; j < design.unknowns.size(); ++j) {
-        const Unknown& q = design.unknowns[j];
-        if (!vanishes(full(design.tau[j].second) - design.tau[j].first))
-            throw std::logic_error("backstepping: the signals do not compute the derived tuning function");
-        rate_of_V += derivative(V, ex_to<symbol>(q.estimate)) * q.gamma * design.tau[j].first;
-    }
-    if (!vanishes(rate_of_V + bound))
-        throw std::logic_error("backstepping: dV/dt + sum c_i z_i^2 does not vanish along the closed loop");
+    if (!vanishes(full(design.u_signal) - design.alpha.back())) throw std::logic_error("backstepping: the signals do not compute the derived u");
+    for (const auto& [derived, signal] : design.tau)
+        if (!vanishes(full(signal) - derived)) throw std::logic_error("backstepping: the signals do not compute the derived tuning function");
 }
 
 // The report's name of a signal: z1 -> z_{1}, alpha2 -> \alpha_{2}, tau2_theta ->
@@ -558,7 +542,7 @@ Law backstepping(const Model& model, const ControllerRequest& request, Analyses&
     derive(keys, law, model, links, design);
     for (size_t j = 0; j < design.unknowns.size(); ++j)
         law.states[j].derivative = design.unknowns[j].gamma * design.tau[j].second;
-    check_design(law, model, links, design);
+    check_design(law, design);
 
     ex V = 0, rate = 0;
     for (size_t i = 0; i < n; ++i) V += pow(design.z[i], 2) / 2, rate -= design.c[i] * pow(design.z[i], 2);

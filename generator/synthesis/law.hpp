@@ -168,6 +168,11 @@ struct Law {
     // tests): per mode, V and its rate along the closed loop in closed form,
     // in the plant's states, the law's states and parameters.
     std::vector<GiNaC::ex> lyapunov, lyapunov_rate;
+    // How exactly lyapunov_rate is dV/dt, which synthesise() checks
+    // (synthesis/lyapunov_check.hpp): 0, identically; else V's numbers were
+    // computed in double (a Lyapunov matrix solved numerically and rounded)
+    // and the rate holds to this fraction of the chain rule's terms.
+    double lyapunov_rate_tolerance = 0;
     std::optional<LinearisedClosedLoop> closed_loop;  // linear designs only
 
     // Guards and decisions may compare `previous_mode`, the index of the mode

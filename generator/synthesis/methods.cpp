@@ -1,5 +1,7 @@
 #include "synthesis/methods.hpp"
 
+#include "synthesis/lyapunov_check.hpp"
+
 #include "symbolic/calculus.hpp"
 #include "symbolic/numeric_form.hpp"
 
@@ -66,6 +68,7 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
     }
     try {
         Law law = it->second(model, request, analyses);
+        check_lyapunov_rates(model, request, law);
         add_input_ranges(model, law);
         // The design-time parameters in the model's order, whatever order the method found them in.
         auto order = [&](const DesignTimeParameter& d) {

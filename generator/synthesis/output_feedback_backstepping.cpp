@@ -1230,6 +1230,10 @@ Law output_feedback_backstepping(const Model& model, const ControllerRequest& re
         for (size_t m = 0; m < nc; ++m) with_law.append(model.inputs[coils[m].input].symbol == u[m]);
         law.lyapunov.push_back(V);
         law.lyapunov_rate.push_back(closed_form);
+        // P and the law's numbers are 12-digit roundings of the solve of (20):
+        // at the zero test's states (of size 1, a thousand gaps) the rate
+        // matches dV/dt to 6.4e-8 of its terms at worst (amb_voltage1, 4).
+        law.lyapunov_rate_tolerance = 1e-6;
         {
             // dV/dt = sum over the plant's and the law's states of dV/ds ds/dt.
             std::vector<std::pair<ex, ex>> factors;
