@@ -102,12 +102,16 @@ std::vector<std::pair<std::string, std::string>> files_of(const std::string& spe
     return generated_files(compiled);
 }
 
-// The files of one spec, compiled in a child process: every spec starts
-// from the same GiNaC state. GiNaC numbers its symbols in the order they are
-// made and orders terms by those numbers, so a spec compiled after another
-// in the same process could print differently than alone. The child reports
-// a bad spec on stderr itself (exit code 1); a child that dies without a word
-// is reported here. Either way this returns nothing.
+// The files of one spec, compiled in a child process, for crash isolation
+// only: a spec that kills the compiler (a stack overflow is SIGSEGV, the
+// out-of-memory killer sends SIGKILL) is reported as an internal error that
+// names the spec, and nothing is written, where one process would die with
+// no word on which spec did it (CliGenerate.AChildKilledByASignalIsReported).
+// Not for determinism: a spec's bytes do not depend on what the process
+// compiled before it (Determinism.AllSpecsInOneProcessInFourOrders compiles
+// all of specs/ in one process in four orders). The child reports a bad spec
+// on stderr itself (exit code 1); a child that dies without a word is
+// reported here. Either way this returns nothing.
 std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec) {
     std::cout.flush();
     int channel[2];
