@@ -16,6 +16,8 @@ rm -rf "$work/out"
 if ! diff -r "$work/out" "$source/generated" > "$work/diff.txt"; then
   echo "debug_build_same_bytes: a Debug build writes other bytes than generated/:" >&2
   head -40 "$work/diff.txt" >&2
+  echo "(when Determinism.CheckedInGeneratedCodeIsUpToDate fails too, generated/ is stale instead:" \
+       "cmake --build build --target regenerate, then commit generated/)" >&2
   exit 1
 fi
 echo "debug_build_same_bytes: the Debug generator writes generated/ byte for byte"

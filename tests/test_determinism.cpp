@@ -59,17 +59,71 @@ TEST(Determinism, SeveralProcessesWriteTheSameBytes) {
     }
 }
 
+namespace {
+
+// The command that rewrites generated/ (README.md).
+const char* const kRegenerate = "cmake --build build --target regenerate";
+
+std::vector<std::string> lines_of(const std::string& text) {
+    std::vector<std::string> lines;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    return lines;
+}
+
+// The head of a unified diff of `was` -> `now`: the lines both share at the
+// start and the end are trimmed, and the first `shown` lines of the rest of
+// each are printed, `-` for was and `+` for now, after one line of context.
+std::string diff_head(const std::string& was, const std::string& now, const std::string& path, size_t shown = 5) {
+    const std::vector<std::string> a = lines_of(was), b = lines_of(now);
+    size_t start = 0;
+    while (start < a.size() && start < b.size() && a[start] == b[start]) ++start;
+    size_t end_a = a.size(), end_b = b.size();
+    while (end_a > start && end_b > start && a[end_a - 1] == b[end_b - 1]) --end_a, --end_b;
+    const size_t context = start > 0 ? 1 : 0;
+    std::ostringstream out;
+    out << "--- generated/" << path << " (checked in)\n+++ generated/" << path << " (the generator now)\n";
+    out << "@@ -" << start + 1 - context << "," << end_a - start + context << " +" << start + 1 - context << ","
+        << end_b - start + context << " @@\n";
+    if (context) out << " " << a[start - 1] << "\n";
+    for (size_t i = start; i < end_a && i < start + shown; ++i) out << "-" << a[i] << "\n";
+    if (end_a - start > shown) out << "-... (" << end_a - start - shown << " more)\n";
+    for (size_t i = start; i < end_b && i < start + shown; ++i) out << "+" << b[i] << "\n";
+    if (end_b - start > shown) out << "+... (" << end_b - start - shown << " more)\n";
+    return out.str();
+}
+
+}  // namespace
+
+TEST(Determinism, DiffHeadShowsTheFirstDifferingLines) {
+    const std::string was = "a\nb\nc\nd\ne\n", now = "a\nb\nC\nD\ne\n";
+    EXPECT_EQ(diff_head(was, now, "m/x.hpp"),
+              "--- generated/m/x.hpp (checked in)\n+++ generated/m/x.hpp (the generator now)\n"
+              "@@ -2,3 +2,3 @@\n b\n-c\n-d\n+C\n+D\n");
+    // A line added at the start, no context; and a long change cut at `shown` lines.
+    EXPECT_EQ(diff_head("x\n", "new\nx\n", "p"), "--- generated/p (checked in)\n+++ generated/p (the generator now)\n@@ -1,0 +1,1 @@\n+new\n");
+    std::string many_was, many_now;
+    for (int i = 0; i < 9; ++i) many_was += "old" + std::to_string(i) + "\n", many_now += "new" + std::to_string(i) + "\n";
+    const std::string head = diff_head(many_was, many_now, "p", 5);
+    EXPECT_NE(head.find("-old4\n-... (4 more)\n+new0\n"), std::string::npos) << head;
+    EXPECT_EQ(head.find("old5"), std::string::npos) << head;
+    EXPECT_NE(head.find("+new4\n+... (4 more)\n"), std::string::npos) << head;
+}
+
+// A stale generated/ fails with, per stale file, the head of its diff and
+// the command that fixes it.
 TEST(Determinism, CheckedInGeneratedCodeIsUpToDate) {
     const auto fresh = read_tree(generate_into("golden"));
     const auto checked_in = read_tree(fs::path(CTRLGEN_SOURCE_DIR) / "generated");
     for (const auto& [path, content] : fresh) {
         const auto it = checked_in.find(path);
-        ASSERT_NE(it, checked_in.end()) << "generated/" << path << " is missing: run `cmake --build BUILD --target regenerate`";
-        EXPECT_EQ(it->second, content) << "generated/" << path
-                                       << " is stale: run `cmake --build BUILD --target regenerate` and commit";
+        ASSERT_NE(it, checked_in.end()) << "generated/" << path << " is missing: run `" << kRegenerate << "` and commit it";
+        EXPECT_TRUE(it->second == content) << "generated/" << path << " is stale: run `" << kRegenerate << "` and commit. It begins to differ:\n"
+                                           << diff_head(it->second, content, path);
     }
     for (const auto& [path, content] : checked_in)
-        EXPECT_TRUE(fresh.count(path)) << "generated/" << path << " comes from no spec in specs/";
+        EXPECT_TRUE(fresh.count(path)) << "generated/" << path << " comes from no spec in specs/: remove it (`" << kRegenerate
+                                       << "` removes what it wrote itself) and commit";
 }
 
 // Random plants (random_specs.hpp: definitions, a band around a factor of the
