@@ -1,10 +1,14 @@
 // analysis/ on systems with known answers, none from the papers: Lie brackets,
 // relative degrees (generic, at a point, undefined), decoupling matrices
 // (regular, singular everywhere), normal forms and zero-dynamics verdicts.
+#include "analysis/analyses.hpp"
 #include "analysis/derivation.hpp"
 #include "analysis/lie.hpp"
 #include "spec/parse.hpp"
+#include "symbolic/canonical.hpp"
 #include "support.hpp"
+
+#include <map>
 
 using namespace GiNaC;
 using namespace ctrlgen;
@@ -167,4 +171,112 @@ TEST(RelativeDegree, AtAPointWhereTheOutputCannotBeEvaluated) {
     // L_g h = log(x1) x1^x2: GiNaC meets log(0) or pow(0, 0) first, as its
     // term order has it, so the message names neither (one message in every run).
     EXPECT_EQ(d.at_origin[0].diagnostic, "cannot be evaluated at this point: L_g1 L_f^0 h has no real value here");
+}
+
+// Facts of specs/amb_flux3.toml and specs/amb_selfsensing4.toml that
+// tests/test_cli.cpp checked through `analyze --json` and `eval --json`, here
+// on Analyses itself (the CLI tests keep what the CLI adds: keys, the
+// printed form, that eval prints these values at its point).
+namespace {
+
+// The two specs share these values.
+constexpr double kM = 2.5, kMu0 = 1.25e-6, kAg = 0.0014, kN = 108, kS0 = 0.00058;
+constexpr double kKappa = kM * kMu0 * kAg;
+
+// The spec's parameter values and the states given (the others 0), as eval takes a point.
+lst point_of(const Model& m, const std::map<std::string, double>& states) {
+    lst point = m.parameter_values();
+    for (const State& s : m.states) point.append(s.symbol == (states.count(s.name) ? states.at(s.name) : 0.0));
+    return point;
+}
+
+ex state_of(const Model& m, const std::string& name) { return m.states[static_cast<size_t>(m.state_index(m.find(name)->symbol))].symbol; }
+
+}  // namespace
+
+// f = [x2, x3|x3|/kappa, 0], g = [0, 0, 1/N], L_f^k h = [x1, x2, x3|x3|/kappa, 0],
+// L_g L_f^2 h = 2|x3|/(N kappa), the definition kappa = m mu0 Ag kept by name;
+// their values at x1 = 0.00025, x3 = 1e-6 (was Cli.AnalyzeJson and Cli.EvalNumbersMatchTheHandComputation).
+TEST(AnalysesOfSpecs, Flux3DerivationIsTheHandComputation) {
+    const Model m = parse_spec_file(ctrlgen::test::spec_path("amb_flux3.toml"));
+    Analyses analyses(m);
+    const Derivation& d = analyses.derivation();
+    ASSERT_EQ(d.outputs.size(), 1u);
+    EXPECT_EQ(d.output_names, std::vector<std::string>{"y"});
+    const OutputDegree& y = d.outputs[0];
+    EXPECT_EQ(y.relative_degree, 3);
+    ASSERT_EQ(m.definitions.size(), 1u);
+    EXPECT_EQ(m.definitions[0].name, "kappa");
+    EXPECT_EQ(to_text(y.lie_f.at(2)), "abs(x3)*x3/kappa");
+    EXPECT_EQ(to_text(d.decoupling.A(0, 0)), "2*abs(x3)/(N*kappa)");
+    const ex X1 = state_of(m, "x1"), X2 = state_of(m, "x2"), X3 = state_of(m, "x3");
+    const ex N = m.find("N")->symbol, kappa_by_value = m.find("m")->symbol * m.find("mu0")->symbol * m.find("Ag")->symbol;
+    const std::vector<ex> lie = {X1, X2, X3 * abs(X3) / kappa_by_value, 0};
+    ASSERT_EQ(y.lie_f.size(), 4u);
+    for (size_t k = 0; k < 4; ++k) EXPECT_TRUE(same_expression(y.lie_f[k], lie[k])) << k;
+    ASSERT_EQ(y.lg_lf.size(), 1u);
+    EXPECT_TRUE(same_expression(y.lg_lf[0], 2 * abs(X3) / (N * kappa_by_value)));
+    EXPECT_TRUE(same_expression(d.decoupling.A(0, 0), 2 * abs(X3) / (N * kappa_by_value)));
+    // At the point, in numbers worked out by hand.
+    const double x1 = 0.00025, x3 = 1e-6, force = x3 * std::abs(x3) / kKappa, lg_lf = 2 * std::abs(x3) / (kN * kKappa);
+    const lst at = point_of(m, {{"x1", x1}, {"x3", x3}});
+    const std::vector<double> f = {0, force, 0}, g = {0, 0, 1 / kN}, lie_at = {x1, 0, force, 0};
+    for (unsigned i = 0; i < 3; ++i) {
+        EXPECT_TRUE(ctrlgen::test::close(to_double(m.f(i, 0), at), f[i], 1e-12)) << "f " << i;
+        EXPECT_TRUE(ctrlgen::test::close(to_double(m.g(i, 0), at), g[i], 1e-12)) << "g " << i;
+    }
+    for (size_t k = 0; k < 4; ++k) EXPECT_TRUE(ctrlgen::test::close(to_double(y.lie_f[k], at), lie_at[k], 1e-12)) << "lie_f " << k;
+    EXPECT_TRUE(ctrlgen::test::close(to_double(y.lg_lf[0], at), lg_lf, 1e-12));
+    EXPECT_TRUE(ctrlgen::test::close(to_double(d.decoupling.A(0, 0), at), lg_lf, 1e-12));
+    EXPECT_EQ(relative_degree_at(y, at).relative_degree, 3);
+}
+
+// On x3 = 0 L_g L_f^2 h = 0: no relative degree there, and the diagnostic
+// says the point is on the singular set (was Cli.EvalOnTheSingularSet).
+TEST(AnalysesOfSpecs, Flux3HasNoRelativeDegreeOnTheSingularSet) {
+    const Model m = parse_spec_file(ctrlgen::test::spec_path("amb_flux3.toml"));
+    Analyses analyses(m);
+    const OutputDegree& y = analyses.derivation().outputs[0];
+    const lst at = point_of(m, {{"x1", 0.00025}});
+    const PointDegree there = relative_degree_at(y, at);
+    EXPECT_FALSE(there.relative_degree.has_value());
+    EXPECT_NE(there.diagnostic.find("singular set"), std::string::npos) << there.diagnostic;
+    EXPECT_EQ(to_double(y.lg_lf[0], at), 0.0);
+}
+
+// The currents i1 = 2(s0 - x1) x3/(Ag N mu0), i2 = 2(s0 + x1) x4/(Ag N mu0):
+// each has relative degree 1 and only its own coil's voltage reaches it
+// (was Cli.SelfSensing4DecouplingMatrixIsDiagonal).
+TEST(AnalysesOfSpecs, SelfSensing4DecouplingMatrixIsDiagonal) {
+    const Model m = parse_spec_file(ctrlgen::test::spec_path("amb_selfsensing4.toml"));
+    Analyses analyses(m);
+    const Derivation& d = analyses.derivation();
+    ASSERT_EQ(d.outputs.size(), 2u);
+    EXPECT_EQ(d.outputs[0].relative_degree, 1);
+    EXPECT_EQ(d.outputs[1].relative_degree, 1);
+    const double x1 = 1e-4;
+    const lst at = point_of(m, {{"x1", x1}, {"x3", 1e-4}, {"x4", 2e-4}});
+    const matrix& A = d.decoupling.A;
+    EXPECT_TRUE(ctrlgen::test::close(to_double(A(0, 0), at), 2 * (kS0 - x1) / (kAg * kN * kN * kMu0), 1e-12));
+    EXPECT_TRUE(A(0, 1).is_zero());
+    EXPECT_TRUE(A(1, 0).is_zero());
+    EXPECT_TRUE(ctrlgen::test::close(to_double(A(1, 1), at), 2 * (kS0 + x1) / (kAg * kN * kN * kMu0), 1e-12));
+}
+
+// Two outputs that one combination of the inputs drives: det A = 0
+// identically, rank 1 of 2; amb_flux3's is regular (was
+// Cli.EvalSaysWhenTheDecouplingMatrixIsSingularEverywhere).
+TEST(AnalysesOfSpecs, DecouplingSingularEverywhereSaysItsRank) {
+    const Model m = model_of(
+        "[[state]]\nname = \"x1\"\nrate = \"u1 + u2\"\n[[state]]\nname = \"x2\"\nrate = \"u1 + u2\"\n"
+        "[[input]]\nname = \"u1\"\n[[input]]\nname = \"u2\"\n"
+        "[[output]]\nname = \"y1\"\nexpr = \"x1\"\n[[output]]\nname = \"y2\"\nexpr = \"x2\"\n");
+    Analyses analyses(m);
+    const Decoupling& singular = analyses.derivation().decoupling;
+    EXPECT_TRUE(singular.singular_everywhere);
+    EXPECT_NE(singular.diagnostic.find("det A = 0 identically, rank 1 < 2"), std::string::npos) << singular.diagnostic;
+    const Model flux3 = parse_spec_file(ctrlgen::test::spec_path("amb_flux3.toml"));
+    Analyses regular(flux3);
+    EXPECT_FALSE(regular.derivation().decoupling.singular_everywhere);
+    EXPECT_EQ(regular.derivation().decoupling.diagnostic, "");
 }

@@ -1,8 +1,13 @@
 // The command line through the built executable: help (exit 0), usage errors
 // (exit 2, message and usage on stderr), `analyze --json`, and `eval --json`
-// with its keys as docs/cli.md and eval --help list them and its numbers checked against
-// closed forms worked out by hand from the specs' parameter values.
+// with its keys as docs/cli.md and eval --help list them and its numbers
+// those of the in-process analyses and laws at its point. What the analyses
+// find (relative degrees, decoupling matrices, flat outputs, singular sets)
+// is tested on Analyses itself (test_analysis.cpp, test_flatness.cpp,
+// test_dynamic_extension.cpp); the laws' closed forms where one is worked out
+// by hand (fl below) stay here while no synthesis test has them.
 #include "run_ctrlgen.hpp"
+#include "analysis/relative_degree.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 
@@ -26,9 +31,12 @@ namespace ctrlgen::test {
 namespace {
 
 using nlohmann::json;
+using GiNaC::ex;
+using GiNaC::lst;
+using GiNaC::matrix;
 
 // specs/amb_flux3.toml and specs/amb_selfsensing4.toml share these values.
-constexpr double m = 2.5, mu0 = 1.25e-6, Ag = 0.0014, N = 108, s0 = 0.00058;
+constexpr double m = 2.5, mu0 = 1.25e-6, Ag = 0.0014, N = 108;
 constexpr double kappa = m * mu0 * Ag;
 constexpr double kTolerance = 1e-12;
 
@@ -162,35 +170,66 @@ TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     }
 }
 
-// x1 = 0.00025, x2 = 0, x3 = 1e-6: f = [x2, x3|x3|/kappa, 0], g = [0, 0, 1/N],
-// L_f^k h = [x1, x2, x3|x3|/kappa, 0], L_g L_f^2 h = 2|x3|/(N kappa).
-TEST(Cli, EvalNumbersMatchTheHandComputation) {
-    const double x1 = 0.00025, x3 = 1e-6;
-    const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    const double force = x3 * std::abs(x3) / kappa, lg_lf = 2 * std::abs(x3) / (N * kappa);
-    EXPECT_EQ(j.at("model"), "amb_flux3");
-    EXPECT_EQ(j.at("f").at(0), 0.0);
-    EXPECT_TRUE(near(j.at("f").at(1), force));
-    EXPECT_EQ(j.at("f").at(2), 0.0);
-    EXPECT_EQ(j.at("g").at(0), json({0.0}));
-    EXPECT_EQ(j.at("g").at(1), json({0.0}));
-    EXPECT_TRUE(near(j.at("g").at(2).at(0), 1 / N));
-    const json& y = j.at("outputs").at(0);
-    EXPECT_EQ(y.at("relative_degree"), 3);
-    ASSERT_EQ(y.at("lie_f").size(), 4u);
-    EXPECT_TRUE(near(y.at("lie_f").at(0), x1));
-    EXPECT_EQ(y.at("lie_f").at(1), 0.0);
-    EXPECT_TRUE(near(y.at("lie_f").at(2), force));
-    EXPECT_EQ(y.at("lie_f").at(3), 0.0);
-    ASSERT_EQ(y.at("lg_lf").size(), 1u);
-    EXPECT_TRUE(near(y.at("lg_lf").at(0), lg_lf));
-    EXPECT_TRUE(near(j.at("decoupling_matrix").at(0).at(0), lg_lf));
+// The point as eval takes it: the spec's parameter values, the states given, the others 0.
+lst eval_point(const Model& m, const std::map<std::string, double>& states) {
+    lst point = m.parameter_values();
+    for (const State& s : m.states) point.append(s.symbol == (states.count(s.name) ? states.at(s.name) : 0.0));
+    return point;
 }
 
+// eval prints the analyses' values at its point: f, g, per output the
+// relative degree there, L_f^k h and L_g L_f^(r-1) h, and the decoupling
+// matrix, each the in-process Derivation's expression at the point. (What
+// those expressions are is analysis' to test: AnalysesOfSpecs in
+// tests/test_analysis.cpp, which has the hand computations this test had.)
+::testing::AssertionResult eval_prints_the_derivation(const std::string& spec, const std::string& at,
+                                                      const std::map<std::string, double>& states) {
+    const json j = eval_json(spec_path(spec), at);
+    const Compiled& c = compiled(spec);
+    const lst point = eval_point(c.model, states);
+    auto same = [&](const json& printed, const ex& e, const std::string& what) -> ::testing::AssertionResult {
+        const auto ok = near(printed, to_double(e, point));
+        return ok ? ok : ::testing::AssertionFailure() << what << ": " << ok.message();
+    };
+    for (unsigned i = 0; i < c.model.states.size(); ++i) {
+        if (auto ok = same(j.at("f").at(i), c.model.f(i, 0), "f"); !ok) return ok;
+        for (unsigned k = 0; k < c.model.inputs.size(); ++k)
+            if (auto ok = same(j.at("g").at(i).at(k), c.model.g(i, k), "g"); !ok) return ok;
+    }
+    if (j.at("outputs").size() != c.derivation.outputs.size()) return ::testing::AssertionFailure() << "outputs";
+    for (size_t o = 0; o < c.derivation.outputs.size(); ++o) {
+        const OutputDegree& y = c.derivation.outputs[o];
+        const json& printed = j.at("outputs").at(o);
+        if (printed.at("name") != c.derivation.output_names[o]) return ::testing::AssertionFailure() << "name " << printed.at("name");
+        if (printed.at("relative_degree") != *relative_degree_at(y, point).relative_degree)
+            return ::testing::AssertionFailure() << "relative degree " << printed.at("relative_degree");
+        if (printed.at("lie_f").size() != y.lie_f.size()) return ::testing::AssertionFailure() << "lie_f's length";
+        for (size_t k = 0; k < y.lie_f.size(); ++k)
+            if (auto ok = same(printed.at("lie_f").at(k), y.lie_f[k], "lie_f"); !ok) return ok;
+        for (size_t k = 0; k < y.lg_lf.size(); ++k)
+            if (auto ok = same(printed.at("lg_lf").at(k), y.lg_lf[k], "lg_lf"); !ok) return ok;
+    }
+    const matrix& A = c.derivation.decoupling.A;
+    for (unsigned r = 0; r < A.rows(); ++r)
+        for (unsigned k = 0; k < A.cols(); ++k)
+            if (auto ok = same(j.at("decoupling_matrix").at(r).at(k), A(r, k), "decoupling_matrix"); !ok) return ok;
+    return ::testing::AssertionSuccess();
+}
+
+TEST(Cli, EvalPrintsTheDerivationAtItsPoint) {
+    EXPECT_TRUE(eval_prints_the_derivation("amb_flux3.toml", "x1=0.00025,x3=1e-6", {{"x1", 0.00025}, {"x3", 1e-6}}));
+    // Two outputs, a 2 x 2 decoupling matrix (diagonal: AnalysesOfSpecs.SelfSensing4DecouplingMatrixIsDiagonal).
+    EXPECT_TRUE(eval_prints_the_derivation("amb_selfsensing4.toml", "x1=1e-4,x3=1e-4,x4=2e-4", {{"x1", 1e-4}, {"x3", 1e-4}, {"x4", 2e-4}}));
+}
+
+// Where the output has no relative degree (the singular set x3 = 0:
+// AnalysesOfSpecs.Flux3HasNoRelativeDegreeOnTheSingularSet), eval prints null
+// and the analysis' diagnostic.
 TEST(Cli, EvalOnTheSingularSet) {
     const json y = eval_json(kFlux3, "x1=0.00025,x3=0").at("outputs").at(0);
     EXPECT_TRUE(y.at("relative_degree").is_null());
-    EXPECT_NE(y.at("diagnostic").get<std::string>().find("singular set"), std::string::npos) << y.at("diagnostic");
+    const Compiled& c = compiled("amb_flux3.toml");
+    EXPECT_EQ(y.at("diagnostic"), relative_degree_at(c.derivation.outputs[0], eval_point(c.model, {{"x1", 0.00025}})).diagnostic);
     EXPECT_EQ(y.at("lg_lf"), json({0.0}));
 }
 
@@ -248,21 +287,6 @@ TEST(Cli, GeneratedFlGainsComeFromThePoles) {
     }
 }
 
-// Currents i1 = 2(s0 - x1) x3/(Ag N mu0), i2 = 2(s0 + x1) x4/(Ag N mu0): each
-// has relative degree 1 and only its own coil's voltage reaches it.
-TEST(Cli, SelfSensing4DecouplingMatrixIsDiagonal) {
-    const double x1 = 1e-4;
-    const json j = eval_json(kSelfSensing4, "x1=1e-4,x3=1e-4,x4=2e-4");
-    ASSERT_EQ(j.at("outputs").size(), 2u);
-    EXPECT_EQ(j.at("outputs").at(0).at("relative_degree"), 1);
-    EXPECT_EQ(j.at("outputs").at(1).at("relative_degree"), 1);
-    const json& A = j.at("decoupling_matrix");
-    EXPECT_TRUE(near(A.at(0).at(0), 2 * (s0 - x1) / (Ag * N * N * mu0)));
-    EXPECT_EQ(A.at(0).at(1), 0.0);
-    EXPECT_EQ(A.at(1).at(0), 0.0);
-    EXPECT_TRUE(near(A.at(1).at(1), 2 * (s0 + x1) / (Ag * N * N * mu0)));
-}
-
 TEST(Cli, AnalyzeShowsTheFlatnessAnalysis) {
     const json f = run_json({"analyze", kSelfSensing4, "--json"}).at("flatness");
     EXPECT_EQ(f.at("dimensions"), json({4, 2, 1, 0}));
@@ -278,21 +302,38 @@ TEST(Cli, AnalyzeShowsTheFlatnessAnalysis) {
     EXPECT_NE(text.out.find("flat outputs (x1, x4): relative degrees (3, 1), singular where x3 = 0"), std::string::npos);
 }
 
+// eval prints the flat outputs' relative degrees and decoupling matrices at
+// its point, and the switched law's mode as on its first call, as the
+// analyses and the law have them in process (what they are:
+// Flatness.AnalysesOfTheSelfSensingBearingAsAnalyzeShowsThem,
+// FlatLinearization.TheFirstCallsMode).
 TEST(Cli, EvalGivesFlatOutputsAndTheSwitchedLawsMode) {
-    // x3 = 2 uWb, x4 = 1 uWb: (x1, x3) has A = [[2 x3/k, -2 x4/k], [1/N, 0]], k = Ag m N mu0.
-    const json j = eval_json(kSelfSensing4, "x1=1e-4,x3=2e-6,x4=1e-6");
-    ASSERT_EQ(j.at("flat_outputs").size(), 2u);
-    const json& first = j.at("flat_outputs").at(0);
-    EXPECT_EQ(first.at("relative_degrees"), json({3, 1}));
-    const double k = Ag * m * N * mu0;
-    EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(0).get<double>(), 2 * 2e-6 / k, 1e-9);
-    EXPECT_NEAR(first.at("decoupling_matrix").at(0).at(1).get<double>(), -2 * 1e-6 / k, 1e-9);
-    EXPECT_NEAR(first.at("decoupling_matrix").at(1).at(0).get<double>(), 1.0 / N, 1e-15);
-    // The switched law starts with (x1, x3); |x3| = 2 |x4| is not more than hysteresis 2 times |x4|.
-    EXPECT_EQ(j.at("controllers").at("flat").at("mode"), "a1");
-    EXPECT_EQ(eval_json(kSelfSensing4, "x1=1e-4,x3=2e-8,x4=1e-8").at("controllers").at("flat").at("mode"), "a1_band");
+    const Compiled& c = compiled("amb_selfsensing4.toml");
+    ASSERT_TRUE(c.flatness.has_value());
+    for (const auto& [at, states] : std::vector<std::pair<std::string, std::map<std::string, double>>>{
+             {"x1=1e-4,x3=2e-6,x4=1e-6", {{"x1", 1e-4}, {"x3", 2e-6}, {"x4", 1e-6}}},
+             {"x1=1e-4,x3=2e-8,x4=1e-8", {{"x1", 1e-4}, {"x3", 2e-8}, {"x4", 1e-8}}}}) {
+        SCOPED_TRACE(at);
+        const json j = eval_json(kSelfSensing4, at);
+        const lst point = eval_point(c.model, states);
+        ASSERT_EQ(j.at("flat_outputs").size(), c.flatness->candidates.size());
+        for (size_t k = 0; k < c.flatness->candidates.size(); ++k) {
+            const FlatOutputCandidate& candidate = c.flatness->candidates[k];
+            const json& printed = j.at("flat_outputs").at(k);
+            EXPECT_EQ(printed.at("relative_degrees"), json(candidate.relative_degrees));
+            for (unsigned r = 0; r < candidate.decoupling.rows(); ++r)
+                for (unsigned q = 0; q < candidate.decoupling.cols(); ++q)
+                    EXPECT_TRUE(near(printed.at("decoupling_matrix").at(r).at(q), to_double(candidate.decoupling(r, q), point)));
+        }
+        for (const Law& law : c.laws) {
+            if (law.name != "flat") continue;
+            lst with_law = point;
+            for (const LawParameter& p : law.parameters) with_law.append(p.symbol == p.value);
+            with_law.append(law.previous_mode == static_cast<int>(law.initial_mode));
+            EXPECT_EQ(j.at("controllers").at("flat").at("mode"), law.modes[evaluate(law, with_law).mode].name);
+        }
+    }
 }
-
 
 // A subnormal value is a double: eval reads it (stod refused it as out of
 // range) and keeps it (CLN's floats have none).

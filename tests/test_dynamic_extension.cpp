@@ -545,7 +545,33 @@ dynamic_extension = "yes"
     EXPECT_NE(typed.find("dynext_case.toml:"), std::string::npos) << typed;
 }
 
-// analyze reports the extension (text and JSON from one view).
+// What analyze reports of the extensions (below), on Analyses: the PVTOL's
+// extension state xi_u1_1' = w_u1, extended relative degrees 4, 4, singular
+// where w^2*eps - xi_u1 = 0; the unicycle's extended singular set xi_v = 0,
+// its thrust delayed.
+TEST(DynamicExtension, TheExtensionsAnalyzeReports) {
+    const Model pvtol = parse_spec_file(spec_path("pvtol"));
+    Analyses analyses(pvtol);
+    const auto& extended = analyses.dynamic_extension();
+    EXPECT_EQ(extended.extension.relative_degrees, (std::vector<int>{4, 4}));
+    const Model& m = extended.extension.model;
+    const auto xi = std::find_if(m.states.begin(), m.states.end(), [](const State& s) { return s.name == "xi_u1_1"; });
+    ASSERT_NE(xi, m.states.end());
+    EXPECT_EQ(to_text(xi->rate), "w_u1");
+    std::vector<std::string> singular;
+    for (const SingularFactor& f : extended.analyses->derivation().decoupling.singular_set) singular.push_back(f.description);
+    EXPECT_EQ(singular, std::vector<std::string>{"w^2*eps - xi_u1 = 0"});
+    const Model unicycle = parse_spec_file(spec_path("unicycle"));
+    Analyses of_unicycle(unicycle);
+    const auto& delayed = of_unicycle.dynamic_extension();
+    ASSERT_EQ(delayed.extension.steps.size(), 1u);
+    EXPECT_EQ(delayed.extension.steps[0].delayed, (std::vector<std::string>{"v"}));
+    ASSERT_EQ(delayed.analyses->derivation().decoupling.singular_set.size(), 1u);
+    EXPECT_EQ(delayed.analyses->derivation().decoupling.singular_set[0].description, "xi_v = 0");
+}
+
+// analyze reports the extension (text and JSON from one view): the facts are
+// TheExtensionsAnalyzeReports'; this is their printed form.
 TEST(DynamicExtension, AnalyzeReportsIt) {
     const test::RunResult text = test::run_ctrlgen({"analyze", spec_path("pvtol")});
     ASSERT_EQ(text.exit_code, 0) << text.err;

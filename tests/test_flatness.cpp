@@ -1,6 +1,7 @@
 // analysis/flatness: the codistributions H_k of eq. (25), Brunovsky chains,
 // flat outputs and their verifier, on the fourth-order bearing of section
 // 3.2.2 and on systems with known answers that are not from the papers.
+#include "analysis/analyses.hpp"
 #include "analysis/flatness.hpp"
 #include "analysis/lie.hpp"
 #include "spec/parse.hpp"
@@ -904,4 +905,41 @@ singular_band = { epsilon = 0.05 }
     }
     EXPECT_EQ(regular, 5000u) << "the loop stays off the singular set";
     for (size_t j = 0; j < 3; ++j) EXPECT_NEAR(s[j], target[j], 1e-3 * (1 + std::abs(target[j]))) << "state " << j + 1;
+}
+
+// What `analyze --json` and `eval --json` showed of amb_selfsensing4's
+// flatness (tests/test_cli.cpp checked it through the command line), on
+// Analyses::flatness(), which both call: H_3 = span{dx1}, chains of lengths 3
+// and 1 from dx1 and dx3, the flat outputs (x1, x3) and (x1, x4) with
+// relative degrees (3, 1), singular where x4 = 0 and x3 = 0, and the
+// decoupling matrix of (x1, x3) at x1 = 1e-4, x3 = 2 uWb, x4 = 1 uWb:
+// A = [[2 x3/k, -2 x4/k], [1/N, 0]], k = Ag m N mu0.
+TEST(Flatness, AnalysesOfTheSelfSensingBearingAsAnalyzeShowsThem) {
+    const Model model = parse_spec_file(ctrlgen::test::spec_path("amb_selfsensing4.toml"));
+    Analyses analyses(model);
+    const FlatnessAnalysis& a = analyses.flatness();
+    const lst x = model.state_symbols();
+    EXPECT_EQ(a.dimensions, (std::vector<int>{4, 2, 1, 0}));
+    ASSERT_EQ(a.H.at(2).dimension(), 1u);
+    EXPECT_TRUE(form_is(a.H[2].basis[0], {1, 0, 0, 0}, x));
+    EXPECT_EQ(lengths(a), (std::vector<int>{3, 1}));
+    EXPECT_TRUE(form_is(a.chains.at(0).start, {1, 0, 0, 0}, x));
+    EXPECT_TRUE(form_is(a.chains.at(1).start, {0, 0, 1, 0}, x));
+    ASSERT_EQ(a.candidates.size(), 2u);
+    const FlatOutputCandidate& first = a.candidates[0];
+    EXPECT_TRUE(same_expression(first.outputs.at(0), x.op(0)));
+    EXPECT_TRUE(same_expression(first.outputs.at(1), x.op(2)));
+    EXPECT_TRUE(same_expression(a.candidates[1].outputs.at(1), x.op(3)));
+    EXPECT_EQ(descriptions(first.singular_set), std::vector<std::string>{"x4 = 0"});
+    EXPECT_EQ(descriptions(a.candidates[1].singular_set), std::vector<std::string>{"x3 = 0"});
+    EXPECT_EQ(first.relative_degrees, (std::vector<int>{3, 1}));
+    const double m = 2.5, mu0 = 1.25e-6, Ag = 0.0014, N = 108, k = Ag * m * N * mu0;
+    lst at = model.parameter_values();
+    const double values[4] = {1e-4, 0, 2e-6, 1e-6};
+    for (size_t i = 0; i < 4; ++i) at.append(model.states[i].symbol == values[i]);
+    ASSERT_EQ(first.decoupling.rows(), 2u);
+    EXPECT_NEAR(to_double(first.decoupling(0, 0), at), 2 * 2e-6 / k, 1e-9);
+    EXPECT_NEAR(to_double(first.decoupling(0, 1), at), -2 * 1e-6 / k, 1e-9);
+    EXPECT_NEAR(to_double(first.decoupling(1, 0), at), 1.0 / N, 1e-15);
+    EXPECT_EQ(to_double(first.decoupling(1, 1), at), 0.0);
 }

@@ -100,6 +100,16 @@ TEST(FlatLinearization, ModesAreTheLawsOfThePaper) {
     EXPECT_TRUE(ctrlgen::test::same_expression(a1_band.outputs[0], a1.outputs[0]));
 }
 
+// On its first call (previous_mode the initial mode, as `eval` evaluates it)
+// the switched law starts with (x1, x3): |x3| = 2 |x4| is not more than
+// hysteresis 2 times |x4|; with both fluxes below epsilon = 1e-7, its band
+// (was Cli.EvalGivesFlatOutputsAndTheSwitchedLawsMode).
+TEST(FlatLinearization, TheFirstCallsMode) {
+    const std::string initial = flat_law().modes[flat_law().initial_mode].name;
+    EXPECT_EQ(mode_at(2e-6, 1e-6, initial), "a1");
+    EXPECT_EQ(mode_at(2e-8, 1e-8, initial), "a1_band");
+}
+
 TEST(FlatLinearization, SwitchesWithHysteresis) {
     // hysteresis = 2: the inactive alternative must be twice as far from its singular set.
     EXPECT_EQ(mode_at(1.5e-5, 1e-5, "a1"), "a1");  // |x3| = 1.5 |x4|: stay with (x1, x3), valid while x4 != 0
