@@ -52,11 +52,9 @@ struct Matrix {
 // It needs IEEE arithmetic: -ffast-math or -ffinite-math-only let the
 // compiler assume the answer.
 // From 4 entries on they are summed by a fold over their indices, not a
-// loop: GCC -O2 keeps a loop of 8 (amb_voltage4's voltages) as a loop, which
-// stores the voltages to the stack to read them back and takes a branch an
-// entry (60 estimated cycles on a Cortex-M4F against 16 straight). Shorter
-// loops it unrolls itself, and there the loop gives the fewer x86
-// instructions (flat_x1_x3: 48 against 51).
+// loop: GCC keeps a longer loop as a loop, through the stack with a branch an
+// entry, and unrolls shorter ones itself (docs/performance.md, "Why the code
+// looks as it does: measurements").
 template <typename Scalar, int N, int... I, typename... More>
 constexpr bool all_finite_at(const Vector<Scalar, N>& v, std::integer_sequence<int, I...>, More... more) noexcept {
     Scalar sum = Scalar(-0.0);

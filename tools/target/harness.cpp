@@ -209,8 +209,9 @@ int main() {
 #ifndef CTRLGEN_CONSTANT_PARAMETERS
     // Firmware that can change its parameters writes them somewhere. Without
     // a write, GCC sees that these globals of this file keep their initial
-    // values, makes them read-only and folds them into the law (fl: 56
-    // estimated cycles folded, 83 loaded): a write it cannot rule out (sink
+    // values, makes them read-only and folds them into the law, which then
+    // measures cheaper than firmware runs it (docs/performance.md, "Why the
+    // code looks as it does: measurements"): a write it cannot rule out (sink
     // is volatile, and never negative) keeps them in RAM.
     if (sink < 0) params = spec::Params<Scalar>{}, gains = law::Gains<Scalar>{};
 #endif
