@@ -106,6 +106,9 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
 ctrlgen_test(test_lowering test_lowering.cpp)
 
+# synthesise()'s post-condition on the laws' Lyapunov certificates (synthesis/lyapunov_check.hpp).
+ctrlgen_test(test_lyapunov_check test_lyapunov_check.cpp)
+
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
 
