@@ -8,6 +8,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # One folder per pipeline stage; the library is everything but the command line.
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
+  symbolic/functions.cpp
   symbolic/definition.cpp
   symbolic/expression_size.cpp
   symbolic/symmetric_solve.cpp

@@ -52,6 +52,9 @@ foreach(area IN ITEMS calculus definitions expression_growth names zero_test ran
   endif()
 endforeach()
 
+# The function table (symbolic/functions) and the name policies of the backends (targets/).
+ctrlgen_test(test_functions test_functions.cpp)
+
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
 find_package(nlohmann_json REQUIRED)

@@ -1,6 +1,7 @@
 // symbolic/: non-smooth differentiation, the |u|, sign(u) identities, the
 // canonical (hash-independent) printing.
 #include "support.hpp"
+#include "symbolic/functions.hpp"
 
 using namespace GiNaC;
 using namespace ctrlgen;

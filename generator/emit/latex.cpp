@@ -1,10 +1,12 @@
 #include "emit/latex.hpp"
 
 #include "symbolic/canonical.hpp"
+#include "symbolic/functions.hpp"
 
 #include <algorithm>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 namespace ctrlgen {
 
@@ -48,6 +50,15 @@ std::string number_latex(const numeric& n) {
 }
 
 std::string print(const Term& t);
+
+// A call as the function table spells it in LaTeX.
+std::string call(const std::string& name, const std::vector<Term>& args) {
+    const FunctionEntry* f = find_function(name);
+    if (!f) throw std::logic_error("the function table has no function `" + name + "`");
+    std::string s = f->latex_open;
+    for (size_t i = 0; i < args.size(); ++i) s += (i ? ", " : "") + print(args[i]);
+    return s + f->latex_close;
+}
 
 bool is_negative(const Term& t) {
     if (t.op == Term::Op::number) return t.value.is_negative();
@@ -109,7 +120,7 @@ std::string print(const Term& t) {
         }
         case Term::Op::mul: return product(t, false);
         case Term::Op::power: {
-            if (t.value.is_equal(numeric(1, 2))) return "\\sqrt{" + print(t.args[0]) + "}";
+            if (t.value.is_equal(numeric(1, 2))) return call("sqrt", t.args);
             if (t.value.is_negative()) {
                 Term m;
                 m.op = Term::Op::mul;
@@ -123,15 +134,7 @@ std::string print(const Term& t) {
                 base = "\\left(" + base + "\\right)";
             return "{" + base + "}^{" + number_latex(t.value) + "}";
         }
-        case Term::Op::call: {
-            if (t.name == "abs") return "\\left|" + print(t.args[0]) + "\\right|";
-            const bool ours = t.name == "sign" || t.name == "side" || t.name == "project";
-            std::string name = ours ? "\\operatorname{" + t.name + "}" : "\\" + t.name;
-            if (t.name == "atan2" || t.name == "pow") name = "\\operatorname{" + t.name + "}";
-            std::string s = name + "\\left(";
-            for (size_t i = 0; i < t.args.size(); ++i) s += (i ? ", " : "") + print(t.args[i]);
-            return s + "\\right)";
-        }
+        case Term::Op::call: return call(t.name, t.args);
         case Term::Op::relation: {
             std::string op = t.name == "<=" ? "\\le" : t.name == ">=" ? "\\ge" : t.name == "!=" ? "\\ne" : t.name;
             return print(t.args[0]) + " " + op + " " + print(t.args[1]);

@@ -1,6 +1,7 @@
 #include "spec/expression_checks.hpp"
 
 #include "symbolic/definition.hpp"
+#include "symbolic/functions.hpp"
 
 #include <fmt/format.h>
 
@@ -287,6 +288,40 @@ void check_function_nesting(const std::string& text, const Location& where, cons
             calls -= open.back();
             open.pop_back();
         }
+    }
+}
+
+namespace {
+
+// The number of arguments of the call whose `(` is token i: the commas at
+// its own level, plus one.
+size_t argument_count(const std::vector<Token>& tokens, size_t i) {
+    size_t commas = 0;
+    int depth = 0;
+    for (size_t k = i; k < tokens.size(); ++k) {
+        if (is(tokens, k, "(")) ++depth;
+        else if (is(tokens, k, ")") && --depth == 0) break;
+        else if (depth == 1 && is(tokens, k, ",")) ++commas;
+    }
+    return commas + 1;
+}
+
+}  // namespace
+
+void check_function_calls(const std::string& text, const Location& where, const std::string& context) {
+    const std::vector<Token> tokens = tokens_of(text);
+    for (size_t i = 1; i < tokens.size(); ++i) {
+        if (!is(tokens, i, "(") || tokens[i - 1].kind != Token::name) continue;
+        const std::string& name = tokens[i - 1].text;
+        const FunctionEntry* f = find_function(name);
+        if (!f || !f->in_spec)
+            throw SpecError(where, context + ": unknown function `" + name + "` in `" + text +
+                                       "` (the expression language's functions are " + spec_function_list() + ")");
+        const size_t count = argument_count(tokens, i);
+        if (count != f->arity)
+            throw SpecError(where, context + ": `" + name + "` takes " + std::to_string(f->arity) + " argument" +
+                                       (f->arity == 1 ? "" : "s") + ", not " + std::to_string(count) + ", in `" + text +
+                                       "`");
     }
 }
 

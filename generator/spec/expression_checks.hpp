@@ -42,6 +42,11 @@ inline constexpr int kMaxFunctionNesting = 32;
 // Refuses text with calls nested deeper than kMaxFunctionNesting.
 void check_function_nesting(const std::string& text, const Location& where, const std::string& context);
 
+// Refuses a call of a function the expression language does not have (the
+// `in_spec` entries of symbolic/functions.hpp, which the message lists) or
+// with another number of arguments than the function takes.
+void check_function_calls(const std::string& text, const Location& where, const std::string& context);
+
 // Refuses text nested deeper than kMaxExpressionNesting.
 void check_expression_nesting(const std::string& text, const Location& where, const std::string& context);
 

@@ -9,6 +9,7 @@
 #include "symbolic/symmetric_solve.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/functions.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/double_range.hpp"
@@ -172,6 +173,7 @@ ex parse_over(const symtab& table, const std::string& text, const Location& wher
     check_expression_characters(text, where, context);
     check_expression_nesting(text, where, context);
     check_function_nesting(text, where, context);
+    check_function_calls(text, where, context);
     const std::string spelled = spelled_for_ginac(with_signs_bound(text), table, where, context);
     try {
         symtab with_pi = table;
@@ -293,7 +295,8 @@ private:
     void declare(const std::string& name, const std::string& kind, const Location& where) {
         const std::string unusable = why_unusable(name, kind == "parameter" ? NameRole::parameter : NameRole::quantity);
         if (!unusable.empty()) throw SpecError(where, kind + " name `" + name + "` " + unusable);
-        if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "Pi" ||
+        const FunctionEntry* function = find_function(name);
+        if ((function && function->in_spec) || name == "Pi" ||
             name == "pi" || name == "Euler" || name == "Catalan")
             throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
         auto it = declared_.find(name);

@@ -10,7 +10,6 @@
 #include <cctype>
 #include <string>
 
-#include <set>
 #include <unordered_map>
 #include <unordered_set>
 #include <stdexcept>
@@ -169,20 +168,6 @@ REGISTER_FUNCTION(sign, eval_func(sign_eval)
                             .evalf_func(sign_evalf)
                             .derivative_func(sign_derivative)
                             .print_func<print_latex>(sign_print_latex))
-
-const prototype_table& spec_functions() {
-    static const prototype_table table = [] {
-        static const std::set<std::string> allowed = {
-            "abs",  "sign", "sqrt", "pow",  "exp",  "log",   "sin",  "cos",
-            "tan",  "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh"};
-        prototype_table t;
-        for (const auto& [proto, reader] : get_default_reader())
-            if (allowed.count(proto.first)) t[proto] = reader;
-        if (!t.count({"sign", 1})) throw std::logic_error("sign() is not registered with GiNaC");
-        return t;
-    }();
-    return table;
-}
 
 namespace {
 

@@ -1,6 +1,8 @@
-// Symbolic primitives every stage shares: the function table of the spec
-// language, differentiation that treats abs and sign as first-class non-smooth
-// functions, and the simplifications that go with them.
+// Symbolic primitives every stage shares: the GiNaC functions the spec
+// language adds (sign) and the methods make (side, project, project_step),
+// whose entries in the function table (symbolic/functions.hpp) say how each
+// is evaluated and spelled; differentiation that treats abs and sign as
+// first-class non-smooth functions, and the simplifications that go with them.
 #pragma once
 
 #include <ginac/ginac.h>
@@ -26,9 +28,6 @@ DECLARE_FUNCTION_4P(project)
 // stopped at a bound it crosses from inside. Written by the emitter into
 // step(), never differentiated.
 DECLARE_FUNCTION_4P(project_step)
-
-// The functions a spec expression may call: GiNaC's own, with `sign` added.
-const GiNaC::prototype_table& spec_functions();
 
 // d e / d x, almost everywhere: d|u|/dx = sign(u) du/dx and d sign(u)/dx = 0.
 // (GiNaC's own abs derivative is conj(u)/|u| style, which divides by |u|.)

@@ -17,6 +17,8 @@ namespace {
 
 constexpr double unit_roundoff = 0x1p-53;
 constexpr double infinity = std::numeric_limits<double>::infinity();
+// The most arguments a function of the table takes (project's four).
+constexpr size_t kMaxArity = 4;
 
 // Sets GiNaC's working precision for a scope.
 class DigitsGuard {
@@ -115,34 +117,11 @@ std::uint32_t NumericForm::compile_node(const ex& e) {
             operands.push_back(compile(exponent));
         }
     } else if (is_a<function>(e)) {
-        struct Entry {
-            bool (*is)(const ex&);
-            Op op;
-        };
-        static const Entry table[] = {
-            {[](const ex& f) { return is_ex_the_function(f, exp); }, Op::exp},
-            {[](const ex& f) { return is_ex_the_function(f, log); }, Op::log},
-            {[](const ex& f) { return is_ex_the_function(f, sin); }, Op::sin},
-            {[](const ex& f) { return is_ex_the_function(f, cos); }, Op::cos},
-            {[](const ex& f) { return is_ex_the_function(f, tan); }, Op::tan},
-            {[](const ex& f) { return is_ex_the_function(f, asin); }, Op::asin},
-            {[](const ex& f) { return is_ex_the_function(f, acos); }, Op::acos},
-            {[](const ex& f) { return is_ex_the_function(f, atan); }, Op::atan},
-            {[](const ex& f) { return is_ex_the_function(f, atan2); }, Op::atan2},
-            {[](const ex& f) { return is_ex_the_function(f, sinh); }, Op::sinh},
-            {[](const ex& f) { return is_ex_the_function(f, cosh); }, Op::cosh},
-            {[](const ex& f) { return is_ex_the_function(f, tanh); }, Op::tanh},
-            {[](const ex& f) { return is_ex_the_function(f, abs); }, Op::abs},
-            {[](const ex& f) { return is_ex_the_function(f, sign); }, Op::sign},
-            {[](const ex& f) { return is_ex_the_function(f, side); }, Op::side},
-            {[](const ex& f) { return is_ex_the_function(f, project); }, Op::project},
-            {[](const ex& f) { return is_ex_the_function(f, project_step); }, Op::project_step},
-        };
-        const Entry* found = nullptr;
-        for (const Entry& entry : table)
-            if (entry.is(e)) found = &entry;
-        if (!found) throw std::invalid_argument("a numeric form cannot evaluate " + ex_to<function>(e).get_name() + "()");
-        n.op = found->op;
+        const FunctionEntry* f = function_of(e);
+        if (!f || e.nops() > kMaxArity)
+            throw std::invalid_argument("a numeric form cannot evaluate " + ex_to<function>(e).get_name() + "()");
+        n.op = Op::call;
+        n.function = f;
         for (size_t i = 0; i < e.nops(); ++i) operands.push_back(compile(e.op(i)));
     } else {
         throw std::invalid_argument("a numeric form cannot evaluate this kind of expression");
@@ -152,23 +131,6 @@ std::uint32_t NumericForm::compile_node(const ex& e) {
     seen_.emplace(e, index);
     return index;
 }
-
-namespace {
-
-// ctrlgen::project and ctrlgen::project_step of the runtime, in double.
-double project_value(double rate, double estimate, double low, double high) {
-    const bool stopped = (estimate >= high && rate >= 0) || (estimate <= low && rate <= 0);
-    return stopped ? 0.0 : rate;
-}
-
-double project_step_value(double estimate, double increment, double low, double high) {
-    const double next = estimate + project_value(increment, estimate, low, high);
-    if (next > high && estimate <= high) return high;
-    if (next < low && estimate >= low) return low;
-    return next;
-}
-
-}  // namespace
 
 std::vector<double> NumericForm::evaluate(const std::vector<double>& point) const {
     if (point.size() != variables_.size()) throw std::invalid_argument("a point of the wrong dimension");
@@ -195,23 +157,12 @@ std::vector<double> NumericForm::evaluate(const std::vector<double>& point) cons
         }
         case Op::power_integer: v[i] = integer_power(a(0), n.exponent); break;
         case Op::power: v[i] = std::pow(a(0), a(1)); break;
-        case Op::exp: v[i] = std::exp(a(0)); break;
-        case Op::log: v[i] = a(0) > 0 ? std::log(a(0)) : (a(0) == 0 ? -infinity : NAN); break;
-        case Op::sin: v[i] = std::sin(a(0)); break;
-        case Op::cos: v[i] = std::cos(a(0)); break;
-        case Op::tan: v[i] = std::tan(a(0)); break;
-        case Op::asin: v[i] = std::asin(a(0)); break;
-        case Op::acos: v[i] = std::acos(a(0)); break;
-        case Op::atan: v[i] = std::atan(a(0)); break;
-        case Op::atan2: v[i] = std::atan2(a(0), a(1)); break;
-        case Op::sinh: v[i] = std::sinh(a(0)); break;
-        case Op::cosh: v[i] = std::cosh(a(0)); break;
-        case Op::tanh: v[i] = std::tanh(a(0)); break;
-        case Op::abs: v[i] = std::fabs(a(0)); break;
-        case Op::sign: v[i] = std::isnan(a(0)) ? NAN : (a(0) > 0) - (a(0) < 0); break;
-        case Op::side: v[i] = std::isnan(a(0)) ? NAN : (a(0) < 0 ? -1 : 1); break;
-        case Op::project: v[i] = project_value(a(0), a(1), a(2), a(3)); break;
-        case Op::project_step: v[i] = project_step_value(a(0), a(1), a(2), a(3)); break;
+        case Op::call: {
+            double args[kMaxArity];
+            for (size_t k = 0; k < n.count; ++k) args[k] = a(k);
+            v[i] = n.function->value(args);
+            break;
+        }
         }
     }
     std::vector<double> out;
@@ -232,11 +183,6 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
         const auto a = [&](size_t k) { return v[arg[k]].value; };
         const auto e = [&](size_t k) { return v[arg[k]].error; };
         double value = 0, error = 0;
-        // First order: |f'| times the argument's error, plus the rounding of f.
-        const auto smooth = [&](double f, double slope) {
-            value = f;
-            error = (e(0) < 0.1 * (1 + std::fabs(a(0))) ? std::fabs(slope) * e(0) : infinity) + 2 * u * std::fabs(f);
-        };
         switch (n.op) {
         case Op::constant:
         case Op::named_constant:
@@ -290,72 +236,12 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
                     4 * u * std::fabs(value);
             break;
         }
-        case Op::exp:
-            value = std::exp(a(0));
-            error = value * std::expm1(e(0)) + 2 * u * value;
-            break;
-        case Op::log:
-            value = a(0) > 0 ? std::log(a(0)) : NAN;
-            error = e(0) < 0.5 * a(0) ? 2 * e(0) / a(0) + 2 * u * std::fabs(value) : infinity;
-            break;
-        case Op::sin:
-            value = std::sin(a(0));
-            error = std::min(e(0), 2.0) + 2 * u;
-            break;
-        case Op::cos:
-            value = std::cos(a(0));
-            error = std::min(e(0), 2.0) + 2 * u;
-            break;
-        case Op::tan: {
-            const double t = std::tan(a(0));
-            smooth(t, 2 * (1 + t * t));
-            break;
-        }
-        case Op::asin:
-        case Op::acos: {
-            const double reach = std::fabs(a(0)) + e(0);
-            value = n.op == Op::asin ? std::asin(a(0)) : std::acos(a(0));
-            error = reach < 1 ? e(0) / std::sqrt(1 - reach * reach) + 2 * u * std::fabs(value) : infinity;
-            break;
-        }
-        case Op::atan:
-            value = std::atan(a(0));
-            error = e(0) + 2 * u * std::fabs(value);
-            break;
-        case Op::atan2: {
-            const double r = std::hypot(a(0), a(1)), spread = e(0) + e(1);
-            value = std::atan2(a(0), a(1));
-            error = spread < 0.5 * r ? 2 * spread / r + 2 * u * std::fabs(value) : infinity;
-            break;
-        }
-        case Op::sinh:
-            smooth(std::sinh(a(0)), 2 * std::cosh(std::fabs(a(0)) + e(0)));
-            break;
-        case Op::cosh:
-            smooth(std::cosh(a(0)), 2 * std::cosh(std::fabs(a(0)) + e(0)));
-            break;
-        case Op::tanh:
-            value = std::tanh(a(0));
-            error = e(0) + 2 * u * std::fabs(value);
-            break;
-        case Op::abs:
-            value = std::fabs(a(0));
-            error = e(0);
-            break;
-        case Op::sign:
-        case Op::side:
-            value = n.op == Op::sign ? (a(0) > 0) - (a(0) < 0) : (a(0) < 0 ? -1 : 1);
-            error = std::fabs(a(0)) > e(0) ? 0 : infinity;
-            if (std::isnan(a(0))) value = NAN;
-            break;
-        case Op::project:
-        case Op::project_step: {
-            // Exact where no comparison is in doubt; unknown (infinite) where one is.
-            const size_t r = n.op == Op::project ? 0 : 1, z = n.op == Op::project ? 1 : 0;
-            const bool sure = std::fabs(a(r)) > e(r) && std::fabs(a(z) - a(2)) > e(z) + e(2) &&
-                              std::fabs(a(z) - a(3)) > e(z) + e(3);
-            value = n.op == Op::project ? project_value(a(0), a(1), a(2), a(3)) : project_step_value(a(0), a(1), a(2), a(3));
-            error = sure ? e(0) + (n.op == Op::project ? 0 : e(1) + 2 * u * std::fabs(value)) : infinity;
+        case Op::call: {
+            double args[kMaxArity], errors[kMaxArity];
+            for (size_t k = 0; k < n.count; ++k) args[k] = a(k), errors[k] = e(k);
+            const Bounded b = n.function->bounded(args, errors);
+            value = b.value;
+            error = b.error;
             break;
         }
         }
@@ -399,29 +285,14 @@ std::optional<std::vector<numeric>> NumericForm::evaluate_precise(const std::vec
                 if (a(0).is_zero()) return std::nullopt;
                 r = a(0).power(a(1));
                 break;
-            case Op::exp: r = exp(a(0)); break;
-            case Op::log:
-                if (!a(0).is_positive()) return std::nullopt;
-                r = log(a(0));
+            case Op::call: {
+                numeric args[kMaxArity];
+                for (size_t k = 0; k < n.count; ++k) args[k] = a(k);
+                const std::optional<numeric> value = n.function->precise(args);
+                if (!value) return std::nullopt;
+                r = *value;
                 break;
-            case Op::sin: r = sin(a(0)); break;
-            case Op::cos: r = cos(a(0)); break;
-            case Op::tan: r = tan(a(0)); break;
-            case Op::asin: r = asin(a(0)); break;
-            case Op::acos: r = acos(a(0)); break;
-            case Op::atan: r = atan(a(0)); break;
-            case Op::atan2:
-                if (a(0).is_zero() && a(1).is_zero()) return std::nullopt;
-                r = atan(a(0), a(1));
-                break;
-            case Op::sinh: r = sinh(a(0)); break;
-            case Op::cosh: r = cosh(a(0)); break;
-            case Op::tanh: r = tanh(a(0)); break;
-            case Op::abs: r = abs(a(0)); break;
-            case Op::sign: r = a(0).is_zero() ? 0 : (a(0).is_positive() ? 1 : -1); break;
-            case Op::side: r = a(0).is_negative() ? -1 : 1; break;
-            case Op::project: r = ex_to<numeric>(project(a(0), a(1), a(2), a(3))); break;
-            case Op::project_step: r = ex_to<numeric>(project_step(a(0), a(1), a(2), a(3))); break;
+            }
             }
             if (!r.is_real()) return std::nullopt;
             v[i] = r;

@@ -5,6 +5,8 @@
 // match and rebuild the whole tree at every point.
 #pragma once
 
+#include "symbolic/functions.hpp"
+
 #include <ginac/ginac.h>
 
 #include <cmath>
@@ -33,10 +35,7 @@ public:
     // first order for the elementary functions); the bound is infinite where
     // the value is not trustworthy at all (a sign() whose argument is within
     // its error of 0, a division by something within its error of 0).
-    struct Bounded {
-        double value;
-        double error;
-    };
+    using Bounded = BoundedValue;
     // `input_errors` (empty, or one per variable): bounds on the errors the
     // point's values already carry (a value rounded to double, a value
     // computed in double), propagated like the rounding of the operations.
@@ -49,17 +48,16 @@ public:
                                                                  int digits) const;
 
 private:
-    enum class Op : std::uint8_t {
-        constant, named_constant, variable, add, mul, power_integer, power,
-        exp, log, sin, cos, tan, asin, acos, atan, atan2, sinh, cosh, tanh, abs, sign, side,
-        project, project_step
-    };
+    // Arithmetic, and `call`s of the function table's entries, which
+    // compute every function's value, error bound and precise value.
+    enum class Op : std::uint8_t { constant, named_constant, variable, add, mul, power_integer, power, call };
     struct Node {
         Op op = Op::constant;
         std::uint32_t first = 0;   // operands: operands_[first .. first + count); variable: its index
         std::uint32_t count = 0;
         long exponent = 0;         // power_integer
         double value = 0;          // constant
+        const FunctionEntry* function = nullptr;  // call
     };
 
     std::uint32_t compile(const GiNaC::ex& e);
