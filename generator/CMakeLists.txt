@@ -20,6 +20,7 @@ add_library(ctrlgen_core STATIC
   symbolic/positivity.cpp
   spec/parse.cpp
   spec/names.cpp
+  targets/name_policy.cpp
   spec/expression_checks.cpp
   spec/spec_file.cpp
   analysis/lie.cpp

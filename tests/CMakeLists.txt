@@ -54,6 +54,7 @@ endforeach()
 
 # The function table (symbolic/functions) and the name policies of the backends (targets/).
 ctrlgen_test(test_functions test_functions.cpp)
+ctrlgen_test(test_name_policy test_name_policy.cpp)
 
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).

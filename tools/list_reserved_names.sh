@@ -1,16 +1,28 @@
 #!/usr/bin/env bash
-# Writes generator/spec/reserved_names.inc: the macros and the global names
-# that the headers generated code includes (<cmath>, <cstdint> and
-# ctrlgen/runtime.hpp; <cstdlib>, which firmware includes beside it) declare,
-# for the host's g++ (glibc) and arm-none-eabi-g++ (newlib), both in GNU mode
-# (gnu++17 is GCC's default and predefines `linux` and `unix`).
+# Writes the name lists of the backends' name policies (generator/targets/):
+#
+# cpp_reserved_names.inc: the macros and the global names that the headers
+# generated C++ includes (<cmath>, <cstdint> and ctrlgen/runtime.hpp;
+# <cstdlib>, which firmware includes beside it) declare, for the host's g++
+# (glibc) and arm-none-eabi-g++ (newlib), both in GNU mode (gnu++17 is GCC's
+# default and predefines `linux` and `unix`).
+#
+# c99_reserved_names.inc: per header the generated C includes (<math.h>,
+# <stdint.h>, <stdbool.h>, <stddef.h>, <float.h>), the macros it defines and
+# the identifiers it declares at file scope (functions, typedefs, objects),
+# for gcc and arm-none-eabi-gcc in -std=c99 and in -std=gnu99 (glibc's
+# <math.h> declares M_PI, j0, y1, ... only in GNU mode, which firmware
+# builds often use); each name under its own header. The
+# macros GCC itself predefines in GNU mode (`linux`, `unix`) are listed
+# apart.
 #
 # A spec name that is one of the macros would be replaced by the preprocessor
-# in every role; a model name that is one of the global names would clash
-# with it at namespace scope. The spec reader refuses both
-# (generator/spec/names.cpp); tests/test_names.cpp checks the list against
+# in every role; a name that is one of the file-scope identifiers clashes
+# where the name is itself declared at file scope or as a local that calls
+# the function it hides. The name policies (generator/targets/name_policy.cpp)
+# say which role meets which; tests/test_names.cpp checks the C++ list against
 # the compilers of the machine it runs on. Rerun after a compiler or C
-# library upgrade; the list only ever needs to grow.
+# library upgrade; the lists only ever need to grow.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=$(mktemp -d)
@@ -64,5 +76,72 @@ emit() {  # a C++ initializer list of the sorted, unique names of file $1
   echo "#define CTRLGEN_RESERVED_GLOBALS \\"
   emit "$work/globals" | sed 's/$/ \\/'
   echo ""
-} > generator/spec/reserved_names.inc
-echo "list_reserved_names: $(LC_ALL=C sort -u "$work/macros" | wc -l) macros, $(LC_ALL=C sort -u "$work/globals" | wc -l) global names"
+} > generator/targets/cpp_reserved_names.inc
+echo "list_reserved_names: C++: $(LC_ALL=C sort -u "$work/macros" | wc -l) macros, $(LC_ALL=C sort -u "$work/globals" | wc -l) global names"
+
+# C99. Keywords of C99 and C11 (those that are not reserved identifiers
+# anyway), which a probe declaration cannot use.
+c_keywords="auto break case char const continue default do double else enum extern float for goto if inline int
+long register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while"
+printf '%s\n' $c_keywords > "$work/c_keywords"
+c_compilers=("gcc -std=c99" "gcc -std=gnu99")
+if command -v arm-none-eabi-gcc >/dev/null; then
+  arm="-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16"
+  c_compilers+=("arm-none-eabi-gcc -std=c99 $arm" "arm-none-eabi-gcc -std=gnu99 $arm")
+fi
+# The headers that others include first (newlib's <math.h> includes
+# <stddef.h>), so that each name is listed under its own header.
+c_headers=(stddef stdbool float stdint math)
+: > "$work/c_predefined"
+: > "$work/c_seen"
+for header in "${c_headers[@]}"; do
+  : > "$work/c_macros_$header"
+  : > "$work/c_identifiers_$header"
+  printf '#include <%s.h>\n' "$header" > "$work/$header.c"
+  for compiler in "${c_compilers[@]}"; do
+    # The compiler's own macros, defined with no header at all.
+    $compiler -dM -E - < /dev/null | awk '{print $2}' | sed 's/(.*//' | grep -E '^[A-Za-z][A-Za-z0-9_]*$' >> "$work/c_predefined" || true
+    $compiler -dM -E "$work/$header.c" | awk '{print $2}' | sed 's/(.*//' | grep -E '^[A-Za-z][A-Za-z0-9_]*$' |
+      grep -vxF -f <($compiler -dM -E - < /dev/null | awk '{print $2}' | sed 's/(.*//') >> "$work/c_macros_$header" || true
+    # File-scope identifiers: a probe declaration of each identifier of the
+    # preprocessed header, a function of a type nothing in it has; the
+    # compiler names each one that is already something, GCC's built-in
+    # functions (signbitf, exp10, ...) included (the line of its error says
+    # which).
+    # (A header's __builtin_exp10 or __signbitf says GCC may have a built-in
+    # exp10 or signbitf.)
+    $compiler -E -P "$work/$header.c" | grep -oE '\b(__builtin_|__)?[A-Za-z][A-Za-z0-9_]*\b' | sed 's/^__builtin_//; s/^__//' | LC_ALL=C sort -u |
+      grep -vxF -f "$work/c_keywords" | grep -vxF -f "$work/c_macros_$header" > "$work/c_candidates" || true
+    { cat "$work/$header.c"; sed 's/.*/struct ctrlgen_probe *\&(struct ctrlgen_probe *);/' "$work/c_candidates"; } > "$work/probe.c"
+    $compiler -fsyntax-only -fmax-errors=0 -Werror "$work/probe.c" 2>&1 | grep -oE '^[^:]*probe\.c:[0-9]+:[0-9]+: error' |
+      cut -d: -f2 | LC_ALL=C sort -un | while read -r line; do sed -n "$((line - 1))p" "$work/c_candidates"; done \
+      >> "$work/c_identifiers_$header" || true
+  done
+  # Each name under the first header that has it.
+  for kind in macros identifiers; do
+    LC_ALL=C sort -u "$work/c_${kind}_$header" | grep -vxF -f "$work/c_seen" > "$work/c_${kind}_$header.own" || true
+    cat "$work/c_${kind}_$header.own" >> "$work/c_seen"
+  done
+done
+LC_ALL=C sort -u "$work/c_predefined" | grep -v '^_' > "$work/c_predefined.sorted" || true
+{
+  echo "// Generated by tools/list_reserved_names.sh: do not edit."
+  echo "// C99 (gcc and arm-none-eabi-gcc, -std=c99 and -std=gnu99): per header the generated C"
+  echo "// includes, the macros it defines and the identifiers it declares at file scope."
+  for header in "${c_headers[@]}"; do
+    upper=$(echo "$header" | tr a-z A-Z)
+    echo "#define CTRLGEN_C99_${upper}_MACROS \\"
+    emit "$work/c_macros_$header.own" | sed 's/$/ \\/'
+    echo ""
+    echo "#define CTRLGEN_C99_${upper}_IDENTIFIERS \\"
+    emit "$work/c_identifiers_$header.own" | sed 's/$/ \\/'
+    echo ""
+  done
+  echo "// Macros GCC predefines (in GNU mode: linux, unix)."
+  echo "#define CTRLGEN_C99_PREDEFINED_MACROS \\"
+  emit "$work/c_predefined.sorted" | sed 's/$/ \\/'
+  echo ""
+} > generator/targets/c99_reserved_names.inc
+for header in "${c_headers[@]}"; do
+  echo "list_reserved_names: C99 <$header.h>: $(wc -l < "$work/c_macros_$header.own") macros, $(wc -l < "$work/c_identifiers_$header.own") identifiers"
+done

@@ -1,25 +1,17 @@
-// What a spec may call things. Every name of a spec is printed into C++ (the
-// model's namespace, a controller's namespace and header, a field of
-// Params, an enumerator of state::, input::, ...), so a name must be one
-// that C++ reads as that thing and nothing else: not a keyword, not a macro
-// of the headers generated code includes, not an identifier the generated
-// code declares itself in the same scope. The reader refuses the others with
-// FILE:LINE rather than emit a law that does not compile or, worse, compiles
-// into another law.
+// What a spec may call things. Every name of a spec is printed into the code
+// of every backend; the backends' name policies (targets/name_policy.hpp)
+// say which names each can hold in which role. The reader refuses a name
+// that is not an identifier, that names a file too long to write, or that
+// a policy reserves, with FILE:LINE, rather than emit a law that does not
+// compile or, worse, compiles into another law.
 #pragma once
+
+#include "targets/name_policy.hpp"
 
 #include <cstddef>
 #include <string>
 
 namespace ctrlgen {
-
-// Where a spec name ends up in generated code.
-enum class NameRole {
-    model,       // the namespace of everything generated, at global scope
-    controller,  // a namespace inside the model's, and the header's file name
-    parameter,   // a field of the struct Params
-    quantity,    // state, input, disturbance, output, definition: an enumerator or a spec-only name
-};
 
 // The longest file name the generator writes, in bytes: NAME_MAX of Linux's
 // and macOS's file systems (and Windows' 255 characters). A model's name is
@@ -37,12 +29,15 @@ std::string staged_file_name(const std::string& file_name, const std::string& pr
 // the staged header for a controller; 0 for names that name no file.
 size_t longest_file_name(const std::string& name, NameRole role);
 
-// A C++ identifier that is not a keyword nor reserved to the implementation
-// (double underscore, or underscore and capital).
-bool is_cpp_identifier(const std::string& name);
+// An identifier of C++ and C99 alike: letters, digits and underscores, not
+// starting with a digit, with no double underscore and not an underscore
+// and a capital (reserved to the implementation in both).
+bool is_identifier(const std::string& name);
 
 // Empty when `name` can be used in `role`; otherwise why not, as the end of a
-// sentence that starts with the name ("is a C++ keyword", ...).
+// sentence that starts with the name ("is a C++ keyword", ...). A name a
+// backend reserves gives the first backend's reason, names the others that
+// reserve it ("; the C99 backend reserves it too") and ends "; rename it".
 std::string why_unusable(const std::string& name, NameRole role);
 
 }  // namespace ctrlgen

@@ -68,6 +68,14 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
     return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
 }
 
+// The role of a name the reader declares as `kind`.
+NameRole role_of(const std::string& kind) {
+    static const std::map<std::string, NameRole> roles = {
+        {"parameter", NameRole::parameter}, {"state", NameRole::state},   {"input", NameRole::input},
+        {"disturbance", NameRole::disturbance}, {"output", NameRole::output}, {"definition", NameRole::definition}};
+    return roles.at(kind);
+}
+
 // The name GiNaC's parser is given for a spec quantity called `I`.
 const char* const kSpecI = "ctrlgen_spec_I";
 
@@ -293,7 +301,7 @@ private:
     }
 
     void declare(const std::string& name, const std::string& kind, const Location& where) {
-        const std::string unusable = why_unusable(name, kind == "parameter" ? NameRole::parameter : NameRole::quantity);
+        const std::string unusable = why_unusable(name, role_of(kind));
         if (!unusable.empty()) throw SpecError(where, kind + " name `" + name + "` " + unusable);
         const FunctionEntry* function = find_function(name);
         if ((function && function->in_spec) || name == "Pi" ||
