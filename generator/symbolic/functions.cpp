@@ -73,21 +73,27 @@ bool is_pow(const ex& e) { return is_a<power>(e) && !is_a<numeric>(e.op(1)); }
 
 #define CTRLGEN_IS(f) [](const ex& e) { return is_ex_the_function(e, f); }
 
-std::vector<FunctionEntry> make_table() {
+// sin, cos, tan and their inverses.
+std::vector<FunctionEntry> trigonometric_entries() {
     return {
-        {"abs", 1, true, false, CTRLGEN_IS(abs), [](const exvector& a) -> ex { return abs(a[0]); },
-         [](const double* a) { return std::fabs(a[0]); },
-         [](const double* a, const double* e) { return BoundedValue{std::fabs(a[0]), e[0]}; },
-         [](const numeric* a) { return real_only(abs(a[0])); },
-         "\\left|", "\\right|", "std::abs", "fabs", "fabsf"},
-        {"acos", 1, true, true, CTRLGEN_IS(acos), [](const exvector& a) -> ex { return acos(a[0]); },
-         [](const double* a) { return std::acos(a[0]); },
+        {"sin", 1, true, true, CTRLGEN_IS(sin), [](const exvector& a) -> ex { return sin(a[0]); },
+         [](const double* a) { return std::sin(a[0]); },
+         [](const double* a, const double* e) { return BoundedValue{std::sin(a[0]), std::min(e[0], 2.0) + 2 * u}; },
+         [](const numeric* a) { return real_only(sin(a[0])); },
+         "\\sin\\left(", "\\right)", "std::sin", "sin", "sinf"},
+        {"cos", 1, true, true, CTRLGEN_IS(cos), [](const exvector& a) -> ex { return cos(a[0]); },
+         [](const double* a) { return std::cos(a[0]); },
+         [](const double* a, const double* e) { return BoundedValue{std::cos(a[0]), std::min(e[0], 2.0) + 2 * u}; },
+         [](const numeric* a) { return real_only(cos(a[0])); },
+         "\\cos\\left(", "\\right)", "std::cos", "cos", "cosf"},
+        {"tan", 1, true, true, CTRLGEN_IS(tan), [](const exvector& a) -> ex { return tan(a[0]); },
+         [](const double* a) { return std::tan(a[0]); },
          [](const double* a, const double* e) {
-             const double reach = std::fabs(a[0]) + e[0], value = std::acos(a[0]);
-             return BoundedValue{value, reach < 1 ? e[0] / std::sqrt(1 - reach * reach) + 2 * u * std::fabs(value) : infinity};
+             const double t = std::tan(a[0]);
+             return smooth(t, 2 * (1 + t * t), a[0], e[0], kOneUlp);
          },
-         [](const numeric* a) { return real_only(acos(a[0])); },
-         "\\arccos\\left(", "\\right)", "std::acos", "acos", "acosf"},
+         [](const numeric* a) { return real_only(tan(a[0])); },
+         "\\tan\\left(", "\\right)", "std::tan", "tan", "tanf"},
         {"asin", 1, true, true, CTRLGEN_IS(asin), [](const exvector& a) -> ex { return asin(a[0]); },
          [](const double* a) { return std::asin(a[0]); },
          [](const double* a, const double* e) {
@@ -96,6 +102,14 @@ std::vector<FunctionEntry> make_table() {
          },
          [](const numeric* a) { return real_only(asin(a[0])); },
          "\\arcsin\\left(", "\\right)", "std::asin", "asin", "asinf"},
+        {"acos", 1, true, true, CTRLGEN_IS(acos), [](const exvector& a) -> ex { return acos(a[0]); },
+         [](const double* a) { return std::acos(a[0]); },
+         [](const double* a, const double* e) {
+             const double reach = std::fabs(a[0]) + e[0], value = std::acos(a[0]);
+             return BoundedValue{value, reach < 1 ? e[0] / std::sqrt(1 - reach * reach) + 2 * u * std::fabs(value) : infinity};
+         },
+         [](const numeric* a) { return real_only(acos(a[0])); },
+         "\\arccos\\left(", "\\right)", "std::acos", "acos", "acosf"},
         {"atan", 1, true, true, CTRLGEN_IS(atan), [](const exvector& a) -> ex { return atan(a[0]); },
          [](const double* a) { return std::atan(a[0]); },
          [](const double* a, const double* e) {
@@ -115,18 +129,12 @@ std::vector<FunctionEntry> make_table() {
              return real_only(atan(a[0], a[1]));
          },
          "\\operatorname{atan2}\\left(", "\\right)", "std::atan2", "atan2", "atan2f"},
-        {"cos", 1, true, true, CTRLGEN_IS(cos), [](const exvector& a) -> ex { return cos(a[0]); },
-         [](const double* a) { return std::cos(a[0]); },
-         [](const double* a, const double* e) { return BoundedValue{std::cos(a[0]), std::min(e[0], 2.0) + 2 * u}; },
-         [](const numeric* a) { return real_only(cos(a[0])); },
-         "\\cos\\left(", "\\right)", "std::cos", "cos", "cosf"},
-        {"cosh", 1, true, true, CTRLGEN_IS(cosh), [](const exvector& a) -> ex { return cosh(a[0]); },
-         [](const double* a) { return std::cosh(a[0]); },
-         [](const double* a, const double* e) {
-             return smooth(std::cosh(a[0]), 2 * std::cosh(std::fabs(a[0]) + e[0]), a[0], e[0], kTwoUlps);
-         },
-         [](const numeric* a) { return real_only(cosh(a[0])); },
-         "\\cosh\\left(", "\\right)", "std::cosh", "cosh", "coshf"},
+    };
+}
+
+// exp, log and the hyperbolic functions.
+std::vector<FunctionEntry> exponential_entries() {
+    return {
         {"exp", 1, true, true, CTRLGEN_IS(exp), [](const exvector& a) -> ex { return exp(a[0]); },
          [](const double* a) { return std::exp(a[0]); },
          [](const double* a, const double* e) {
@@ -146,24 +154,6 @@ std::vector<FunctionEntry> make_table() {
              return real_only(log(a[0]));
          },
          "\\log\\left(", "\\right)", "std::log", "log", "logf"},
-        {"pow", 2, true, true, is_pow, [](const exvector& a) -> ex { return pow(a[0], a[1]); },
-         [](const double* a) { return std::pow(a[0], a[1]); },
-         [](const double* a, const double* e) { return power_bounded(a[0], a[1], e[0], e[1]); },
-         [](const numeric* a) -> std::optional<numeric> {
-             if (a[0].is_zero()) return std::nullopt;
-             return real_only(a[0].power(a[1]));
-         },
-         "\\operatorname{pow}\\left(", "\\right)", "std::pow", "pow", "powf"},
-        {"sign", 1, true, false, CTRLGEN_IS(sign), [](const exvector& a) -> ex { return sign(a[0]); },
-         [](const double* a) { return std::isnan(a[0]) ? NAN : static_cast<double>((a[0] > 0) - (a[0] < 0)); },
-         [](const double* a, const double* e) { return sign_like((a[0] > 0) - (a[0] < 0), a[0], e[0]); },
-         [](const numeric* a) -> std::optional<numeric> { return numeric(a[0].is_zero() ? 0 : a[0].is_positive() ? 1 : -1); },
-         "\\operatorname{sign}\\left(", "\\right)", "ctrlgen::sign", "ctrlgen_sign_d", "ctrlgen_sign_f"},
-        {"sin", 1, true, true, CTRLGEN_IS(sin), [](const exvector& a) -> ex { return sin(a[0]); },
-         [](const double* a) { return std::sin(a[0]); },
-         [](const double* a, const double* e) { return BoundedValue{std::sin(a[0]), std::min(e[0], 2.0) + 2 * u}; },
-         [](const numeric* a) { return real_only(sin(a[0])); },
-         "\\sin\\left(", "\\right)", "std::sin", "sin", "sinf"},
         {"sinh", 1, true, true, CTRLGEN_IS(sinh), [](const exvector& a) -> ex { return sinh(a[0]); },
          [](const double* a) { return std::sinh(a[0]); },
          [](const double* a, const double* e) {
@@ -171,6 +161,27 @@ std::vector<FunctionEntry> make_table() {
          },
          [](const numeric* a) { return real_only(sinh(a[0])); },
          "\\sinh\\left(", "\\right)", "std::sinh", "sinh", "sinhf"},
+        {"cosh", 1, true, true, CTRLGEN_IS(cosh), [](const exvector& a) -> ex { return cosh(a[0]); },
+         [](const double* a) { return std::cosh(a[0]); },
+         [](const double* a, const double* e) {
+             return smooth(std::cosh(a[0]), 2 * std::cosh(std::fabs(a[0]) + e[0]), a[0], e[0], kTwoUlps);
+         },
+         [](const numeric* a) { return real_only(cosh(a[0])); },
+         "\\cosh\\left(", "\\right)", "std::cosh", "cosh", "coshf"},
+        {"tanh", 1, true, true, CTRLGEN_IS(tanh), [](const exvector& a) -> ex { return tanh(a[0]); },
+         [](const double* a) { return std::tanh(a[0]); },
+         [](const double* a, const double* e) {
+             const double value = std::tanh(a[0]);
+             return BoundedValue{value, e[0] + kTwoUlps * std::fabs(value)};
+         },
+         [](const numeric* a) { return real_only(tanh(a[0])); },
+         "\\tanh\\left(", "\\right)", "std::tanh", "tanh", "tanhf"},
+    };
+}
+
+// The powers a spec writes as calls (GiNaC makes them powers), abs and sign.
+std::vector<FunctionEntry> power_and_sign_entries() {
+    return {
         {"sqrt", 1, true, true, is_sqrt, [](const exvector& a) -> ex { return sqrt(a[0]); },
          [](const double* a) { return std::sqrt(a[0]); },
          [](const double* a, const double* e) {
@@ -180,24 +191,31 @@ std::vector<FunctionEntry> make_table() {
          },
          [](const numeric* a) -> std::optional<numeric> { return real_only(sqrt(a[0])); },
          "\\sqrt{", "}", "std::sqrt", "sqrt", "sqrtf"},
-        {"tan", 1, true, true, CTRLGEN_IS(tan), [](const exvector& a) -> ex { return tan(a[0]); },
-         [](const double* a) { return std::tan(a[0]); },
-         [](const double* a, const double* e) {
-             const double t = std::tan(a[0]);
-             return smooth(t, 2 * (1 + t * t), a[0], e[0], kOneUlp);
+        {"pow", 2, true, true, is_pow, [](const exvector& a) -> ex { return pow(a[0], a[1]); },
+         [](const double* a) { return std::pow(a[0], a[1]); },
+         [](const double* a, const double* e) { return power_bounded(a[0], a[1], e[0], e[1]); },
+         [](const numeric* a) -> std::optional<numeric> {
+             if (a[0].is_zero()) return std::nullopt;
+             return real_only(a[0].power(a[1]));
          },
-         [](const numeric* a) { return real_only(tan(a[0])); },
-         "\\tan\\left(", "\\right)", "std::tan", "tan", "tanf"},
-        {"tanh", 1, true, true, CTRLGEN_IS(tanh), [](const exvector& a) -> ex { return tanh(a[0]); },
-         [](const double* a) { return std::tanh(a[0]); },
-         [](const double* a, const double* e) {
-             const double value = std::tanh(a[0]);
-             return BoundedValue{value, e[0] + kTwoUlps * std::fabs(value)};
-         },
-         [](const numeric* a) { return real_only(tanh(a[0])); },
-         "\\tanh\\left(", "\\right)", "std::tanh", "tanh", "tanhf"},
-        // The methods' own: a law's sign that is never 0, and the projection
-        // of an adaptive estimate (calculus.hpp says what each computes).
+         "\\operatorname{pow}\\left(", "\\right)", "std::pow", "pow", "powf"},
+        {"abs", 1, true, false, CTRLGEN_IS(abs), [](const exvector& a) -> ex { return abs(a[0]); },
+         [](const double* a) { return std::fabs(a[0]); },
+         [](const double* a, const double* e) { return BoundedValue{std::fabs(a[0]), e[0]}; },
+         [](const numeric* a) { return real_only(abs(a[0])); },
+         "\\left|", "\\right|", "std::abs", "fabs", "fabsf"},
+        {"sign", 1, true, false, CTRLGEN_IS(sign), [](const exvector& a) -> ex { return sign(a[0]); },
+         [](const double* a) { return std::isnan(a[0]) ? NAN : static_cast<double>((a[0] > 0) - (a[0] < 0)); },
+         [](const double* a, const double* e) { return sign_like((a[0] > 0) - (a[0] < 0), a[0], e[0]); },
+         [](const numeric* a) -> std::optional<numeric> { return numeric(a[0].is_zero() ? 0 : a[0].is_positive() ? 1 : -1); },
+         "\\operatorname{sign}\\left(", "\\right)", "ctrlgen::sign", "ctrlgen_sign_d", "ctrlgen_sign_f"},
+    };
+}
+
+// The methods' own: a law's sign that is never 0, and the projection of an
+// adaptive estimate (calculus.hpp says what each computes).
+std::vector<FunctionEntry> method_entries() {
+    return {
         {"side", 1, false, false, CTRLGEN_IS(side), [](const exvector& a) -> ex { return side(a[0]); },
          [](const double* a) { return std::isnan(a[0]) ? NAN : (a[0] < 0 ? -1.0 : 1.0); },
          [](const double* a, const double* e) { return sign_like(a[0] < 0 ? -1 : 1, a[0], e[0]); },
@@ -222,6 +240,18 @@ std::vector<FunctionEntry> make_table() {
          "\\operatorname{project\\_step}\\left(", "\\right)", "ctrlgen::project_step", "ctrlgen_project_step_d",
          "ctrlgen_project_step_f"},
     };
+}
+
+// The spec's functions by name (the order messages list them in), then the
+// methods' own.
+std::vector<FunctionEntry> make_table() {
+    std::vector<FunctionEntry> table;
+    for (auto group : {trigonometric_entries, exponential_entries, power_and_sign_entries, method_entries})
+        for (const FunctionEntry& entry : group()) table.push_back(entry);
+    std::stable_sort(table.begin(), table.end(), [](const FunctionEntry& a, const FunctionEntry& b) {
+        return a.in_spec != b.in_spec ? a.in_spec : a.in_spec && std::string(a.name) < b.name;
+    });
+    return table;
 }
 
 #undef CTRLGEN_IS
