@@ -8,6 +8,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # One folder per pipeline stage; the library is everything but the command line.
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
+  symbolic/functions.cpp
   symbolic/definition.cpp
   symbolic/expression_size.cpp
   symbolic/symmetric_solve.cpp
@@ -19,6 +20,7 @@ add_library(ctrlgen_core STATIC
   symbolic/positivity.cpp
   spec/parse.cpp
   spec/names.cpp
+  targets/name_policy.cpp
   spec/expression_checks.cpp
   spec/spec_file.cpp
   analysis/lie.cpp
