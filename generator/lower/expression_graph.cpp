@@ -7,6 +7,7 @@
 #include "symbolic/calculus.hpp"
 #include "symbolic/definition.hpp"
 #include "symbolic/double_range.hpp"
+#include "symbolic/functions.hpp"
 
 #include <fmt/format.h>
 
@@ -279,10 +280,11 @@ std::vector<std::string> ExpressionGraph::outside_float_range(const std::map<std
             case Term::Op::mul: v = 1; for (size_t k = 0; k < n.args.size(); ++k) v *= arg(k); break;
             case Term::Op::power: v = std::pow(arg(0), n.value.to_double()); break;
             case Term::Op::call:
-                if (n.name == "sqrt") v = std::sqrt(arg(0));
-                else if (n.name == "abs") v = std::abs(arg(0));
-                else if (n.name == "exp") v = std::exp(arg(0));
-                else if (n.name == "log") v = std::log(arg(0));
+                if (const FunctionEntry* f = find_function(n.name)) {
+                    std::vector<double> args;
+                    for (size_t k = 0; k < n.args.size(); ++k) args.push_back(arg(k));
+                    v = f->value(args.data());
+                }
                 break;
             case Term::Op::relation: break;
         }

@@ -1,10 +1,10 @@
 #include "lower/lift.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/functions.hpp"
 
 #include <fmt/format.h>
 
-#include <functional>
 #include <stdexcept>
 
 namespace ctrlgen::lower {
@@ -21,31 +21,11 @@ std::string place_key(const Place& place) {
 
 namespace {
 
+// A call as its GiNaC function (the function table's).
 ex call_of(const std::string& name, const exvector& a) {
-    static const std::map<std::string, std::function<ex(const exvector&)>> functions = {
-        {"sin", [](const exvector& v) { return sin(v[0]); }},
-        {"cos", [](const exvector& v) { return cos(v[0]); }},
-        {"tan", [](const exvector& v) { return tan(v[0]); }},
-        {"exp", [](const exvector& v) { return exp(v[0]); }},
-        {"log", [](const exvector& v) { return log(v[0]); }},
-        {"sqrt", [](const exvector& v) { return sqrt(v[0]); }},
-        {"abs", [](const exvector& v) { return abs(v[0]); }},
-        {"atan", [](const exvector& v) { return atan(v[0]); }},
-        {"asin", [](const exvector& v) { return asin(v[0]); }},
-        {"acos", [](const exvector& v) { return acos(v[0]); }},
-        {"sinh", [](const exvector& v) { return sinh(v[0]); }},
-        {"cosh", [](const exvector& v) { return cosh(v[0]); }},
-        {"tanh", [](const exvector& v) { return tanh(v[0]); }},
-        {"atan2", [](const exvector& v) { return atan2(v[0], v[1]); }},
-        {"pow", [](const exvector& v) { return pow(v[0], v[1]); }},
-        {"sign", [](const exvector& v) { return sign(v[0]); }},
-        {"side", [](const exvector& v) { return side(v[0]); }},
-        {"project", [](const exvector& v) { return project(v[0], v[1], v[2], v[3]); }},
-        {"project_step", [](const exvector& v) { return project_step(v[0], v[1], v[2], v[3]); }},
-    };
-    const auto it = functions.find(name);
-    if (it == functions.end()) throw std::logic_error("lift: no expression for a call of " + name);
-    return it->second(a);
+    const FunctionEntry* f = find_function(name);
+    if (!f) throw std::logic_error("lift: no expression for a call of " + name);
+    return f->make(a);
 }
 
 ex constant_of(const Expr& e) {

@@ -1,6 +1,7 @@
 #include "print/cpp_printer.hpp"
 
 #include "emit/layout.hpp"
+#include "symbolic/functions.hpp"
 #include "symbolic/calculus.hpp"
 
 #include <fmt/format.h>
@@ -56,11 +57,11 @@ std::string cpp_place(const lower::Place& place) {
 
 namespace {
 
-// The runtime's kernels are ctrlgen::, the math functions std::.
+// A function of the spec language as the function table spells it
+// (std::sin, ctrlgen::sign); the runtime's other kernels are ctrlgen::.
 std::string function_name(const std::string& name) {
-    const bool kernel = name == "sign" || name == "side" || name.rfind("project", 0) == 0 || name == "all_finite" ||
-                        name == "limit" || name == "zero_order_hold" || name == "heun_step";
-    return (kernel ? "ctrlgen::" : "std::") + name;
+    if (find_function(name)) return cpp_spelling(name);
+    return "ctrlgen::" + name;
 }
 
 std::string constant_text(const Expr& e) {
