@@ -43,6 +43,8 @@ add_library(ctrlgen_core STATIC
   synthesis/pid.cpp
   synthesis/biased_pid.cpp
   synthesis/output_feedback_backstepping.cpp
+  synthesis/output_feedback_backstepping_plant.cpp
+  synthesis/output_feedback_backstepping_voltages.cpp
   synthesis/linear_controller.cpp
   synthesis/backstepping.cpp
   synthesis/riccati.cpp
