@@ -45,6 +45,7 @@ add_library(ctrlgen_core STATIC
   synthesis/output_feedback_backstepping.cpp
   synthesis/output_feedback_backstepping_plant.cpp
   synthesis/output_feedback_backstepping_voltages.cpp
+  passes/factor_sums.cpp
   synthesis/linear_controller.cpp
   synthesis/backstepping.cpp
   synthesis/riccati.cpp

@@ -4,6 +4,7 @@
 #include "emit/cpp_emitter.hpp"
 #include "emit/report.hpp"
 #include "generated_numbers.hpp"
+#include "passes/factor_sums.hpp"
 #include "spec/parse.hpp"
 #include "symbolic/calculus.hpp"
 #include "synthesis/linearizing.hpp"
@@ -30,7 +31,8 @@ namespace {
 // know a quantity by its name, so a gain or signal `v_y` beside a parameter
 // `v_y` would be one quantity, and the law wrong. (The law's inputs are the
 // model's, by design.)
-void check_law_names(const Model& model, const ControllerRequest& request, const Law& law) {
+// Every name the spec gives, with what it names.
+std::map<std::string, std::string> spec_names_of(const Model& model) {
     std::map<std::string, std::string> spec_names;
     for (const Parameter& p : model.parameters) spec_names[p.name] = "parameter";
     for (const State& x : model.states) spec_names[x.name] = "state";
@@ -40,6 +42,21 @@ void check_law_names(const Model& model, const ControllerRequest& request, const
     for (const Definition& d : model.intermediates) spec_names[d.name] = "intermediate";
     for (const MatrixDefinition& d : model.matrices) spec_names[d.name] = "matrix definition";
     for (const Output& o : model.outputs) spec_names[o.name] = "output";
+    return spec_names;
+}
+
+// The law as it is printed: its shared scaled sums named (passes/factor_sums.hpp),
+// the symbols that do not change within a call the model's parameters and the law's gains.
+Law printed_law(const Model& model, const Law& law) {
+    std::set<std::string> parameters, reserved;
+    for (const Parameter& p : model.parameters) parameters.insert(p.name);
+    for (const LawParameter& p : law.parameters) parameters.insert(p.name);
+    for (const auto& [name, what] : spec_names_of(model)) reserved.insert(name);
+    return factor_sums(law, parameters, reserved);
+}
+
+void check_law_names(const Model& model, const ControllerRequest& request, const Law& law) {
+    const std::map<std::string, std::string> spec_names = spec_names_of(model);
     auto check = [&](const std::string& name, const char* what) {
         const auto it = spec_names.find(name);
         if (it == spec_names.end()) return;
@@ -326,7 +343,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     std::vector<std::pair<std::string, std::string>> files;
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));
-    for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
+    for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, printed_law(c.model, law)));
     files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws));
     return files;
 }

@@ -52,6 +52,9 @@ foreach(area IN ITEMS calculus definitions expression_growth names zero_test ran
   endif()
 endforeach()
 
+# The passes between synthesis and printing (generator/passes/).
+ctrlgen_test(test_factor_sums test_factor_sums.cpp)
+
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
 find_package(nlohmann_json REQUIRED)

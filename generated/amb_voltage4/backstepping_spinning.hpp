@@ -74,15 +74,19 @@ struct Output {
     Scalar df_star_tau_y_dt;  // df_star_tau_y/dt along the closed loop, the velocities' terms left out
     Scalar df_star_tau_x_dt;  // df_star_tau_x/dt along the closed loop, the velocities' terms left out
     Scalar ds1_dt;  // ds1/dt along the closed loop, the velocities' terms left out
+    Scalar ds1_dv_xG_sum1;  // a sum that ds1_dv_xG, ds1_dw_y share (factor_sums)
     Scalar ds1_dv_xG;  // coefficient of v_xG in ds1/dt
     Scalar ds1_dw_y;  // coefficient of w_y in ds1/dt
     Scalar ds2_dt;  // ds2/dt along the closed loop, the velocities' terms left out
+    Scalar ds2_dv_yG_sum1;  // a sum that ds2_dv_yG, ds2_dw_x share (factor_sums)
     Scalar ds2_dv_yG;  // coefficient of v_yG in ds2/dt
     Scalar ds2_dw_x;  // coefficient of w_x in ds2/dt
     Scalar ds3_dt;  // ds3/dt along the closed loop, the velocities' terms left out
+    Scalar ds3_dv_xG_sum1;  // a sum that ds3_dv_xG, ds3_dw_y share (factor_sums)
     Scalar ds3_dv_xG;  // coefficient of v_xG in ds3/dt
     Scalar ds3_dw_y;  // coefficient of w_y in ds3/dt
     Scalar ds4_dt;  // ds4/dt along the closed loop, the velocities' terms left out
+    Scalar ds4_dv_yG_sum1;  // a sum that ds4_dv_yG, ds4_dw_x share (factor_sums)
     Scalar ds4_dv_yG;  // coefficient of v_yG in ds4/dt
     Scalar ds4_dw_x;  // coefficient of w_x in ds4/dt
     Scalar e_u1;  // current error of `u1`: xi - xi*
@@ -133,21 +137,21 @@ struct Output {
     Scalar own_u8;  // the coil's own part of its voltage, -h - (c + R) e
     Scalar g_u8_v_yG;  // coefficient of v_yG in the coil's own terms of dV/dt, over e
     Scalar w_u8_v_yG;  // coefficient of v_yG in L dxi*/dt (w of Theorem 1)
-    Scalar f_e_u1_u3;  // phi e of `u1` and `u3`: the pair's part of f_e
-    Scalar ew_u1_u3;  // e w of the pair at its first velocity: the pair's part of q_b there, over -1
-    Scalar f_e_u2_u4;  // phi e of `u2` and `u4`: the pair's part of f_e
-    Scalar ew_u2_u4;  // e w of the pair at its first velocity: the pair's part of q_b there, over -1
-    Scalar f_e_u5_u7;  // phi e of `u5` and `u7`: the pair's part of f_e
-    Scalar ew_u5_u7;  // e w of the pair at its first velocity: the pair's part of q_b there, over -1
-    Scalar f_e_u6_u8;  // phi e of `u6` and `u8`: the pair's part of f_e
-    Scalar ew_u6_u8;  // e w of the pair at its first velocity: the pair's part of q_b there, over -1
+    Scalar f_e_f_x_sum1;  // e_u1*phi_u1 + e_u3*phi_u3, a sum that f_e_f_x, f_e_tau_y share (factor_sums)
+    Scalar f_e_f_x_sum2;  // e_u5*phi_u5 + e_u7*phi_u7, a sum that f_e_f_x, f_e_tau_y share (factor_sums)
     Scalar f_e_f_x;  // `f_x` of f_e = sum direction phi e, eq. (28)
+    Scalar f_e_f_y_sum1;  // e_u2*phi_u2 + e_u4*phi_u4, a sum that f_e_f_y, f_e_tau_x share (factor_sums)
+    Scalar f_e_f_y_sum2;  // e_u6*phi_u6 + e_u8*phi_u8, a sum that f_e_f_y, f_e_tau_x share (factor_sums)
     Scalar f_e_f_y;  // `f_y` of f_e = sum direction phi e, eq. (28)
     Scalar f_e_tau_y;  // `tau_y` of f_e = sum direction phi e, eq. (28)
     Scalar f_e_tau_x;  // `tau_x` of f_e = sum direction phi e, eq. (28)
     Scalar qa_v_xG;  // component v_xG of q_a = 2 P B_c f_e + sum e g
+    Scalar qb_v_xG_sum1;  // e_u1*w_u1_v_xG + e_u3*w_u3_v_xG, a sum that qb_v_xG, qb_w_y share (factor_sums)
+    Scalar qb_v_xG_sum2;  // e_u5*w_u5_v_xG + e_u7*w_u7_v_xG, a sum that qb_v_xG, qb_w_y share (factor_sums)
     Scalar qb_v_xG;  // component v_xG of q_b = -sum e w
     Scalar qa_v_yG;  // component v_yG of q_a = 2 P B_c f_e + sum e g
+    Scalar qb_v_yG_sum1;  // e_u2*w_u2_v_yG + e_u4*w_u4_v_yG, a sum that qb_v_yG, qb_w_x share (factor_sums)
+    Scalar qb_v_yG_sum2;  // e_u6*w_u6_v_yG + e_u8*w_u8_v_yG, a sum that qb_v_yG, qb_w_x share (factor_sums)
     Scalar qb_v_yG;  // component v_yG of q_b = -sum e w
     Scalar qa_w_y;  // component w_y of q_a = 2 P B_c f_e + sum e g
     Scalar qb_w_y;  // component w_y of q_b = -sum e w
@@ -208,7 +212,7 @@ struct Memory {
 };
 
 // The control law at the measurements y and the controller's states in memory (does not change them: step() does).
-// 705 operations (arithmetic and calls, every mode's branch counted).
+// 689 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -336,183 +340,183 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t68 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = t11*df_star_tau_y_dt + t68;
     out.ds1_dt = ds1_dt;
+    const Scalar ds1_dv_xG_sum1 = t7*t7*t7 - t8*t8*t8;
+    out.ds1_dv_xG_sum1 = ds1_dv_xG_sum1;
     const Scalar t69 = Scalar(2)*t0*p.k;
-    const Scalar t70 = t8*t8*t8;
-    const Scalar t71 = t7*t7*t7;
-    const Scalar ds1_dv_xG = t69*t70 - t69*t71;
+    const Scalar ds1_dv_xG = -t69*ds1_dv_xG_sum1;
     out.ds1_dv_xG = ds1_dv_xG;
-    const Scalar t72 = Scalar(2)*t0*p.k*p.l;
-    const Scalar ds1_dw_y = t72*t70 - t72*t71;
+    const Scalar t70 = Scalar(2)*t0*p.k*p.l;
+    const Scalar ds1_dw_y = -t70*ds1_dv_xG_sum1;
     out.ds1_dw_y = ds1_dw_y;
-    const Scalar t73 = Scalar(0.5)*df_star_f_y_dt;
-    const Scalar ds2_dt = t73 - t11*df_star_tau_x_dt;
+    const Scalar t71 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = t71 - t11*df_star_tau_x_dt;
     out.ds2_dt = ds2_dt;
-    const Scalar t74 = t18*t18*t18;
-    const Scalar t75 = t19*t19*t19;
-    const Scalar ds2_dv_yG = t69*t74 - t69*t75;
+    const Scalar ds2_dv_yG_sum1 = t19*t19*t19 - t18*t18*t18;
+    out.ds2_dv_yG_sum1 = ds2_dv_yG_sum1;
+    const Scalar ds2_dv_yG = -t69*ds2_dv_yG_sum1;
     out.ds2_dv_yG = ds2_dv_yG;
-    const Scalar ds2_dw_x = t72*t75 - t72*t74;
+    const Scalar ds2_dw_x = t70*ds2_dv_yG_sum1;
     out.ds2_dw_x = ds2_dw_x;
     const Scalar ds3_dt = t68 - t11*df_star_tau_y_dt;
     out.ds3_dt = ds3_dt;
-    const Scalar t76 = t27*t27*t27;
-    const Scalar t77 = t28*t28*t28;
-    const Scalar ds3_dv_xG = t69*t76 - t69*t77;
+    const Scalar ds3_dv_xG_sum1 = t28*t28*t28 - t27*t27*t27;
+    out.ds3_dv_xG_sum1 = ds3_dv_xG_sum1;
+    const Scalar ds3_dv_xG = -t69*ds3_dv_xG_sum1;
     out.ds3_dv_xG = ds3_dv_xG;
-    const Scalar ds3_dw_y = t72*t77 - t72*t76;
+    const Scalar ds3_dw_y = t70*ds3_dv_xG_sum1;
     out.ds3_dw_y = ds3_dw_y;
-    const Scalar ds4_dt = t11*df_star_tau_x_dt + t73;
+    const Scalar ds4_dt = t11*df_star_tau_x_dt + t71;
     out.ds4_dt = ds4_dt;
-    const Scalar t78 = t35*t35*t35;
-    const Scalar t79 = t34*t34*t34;
-    const Scalar ds4_dv_yG = t69*t78 - t69*t79;
+    const Scalar ds4_dv_yG_sum1 = t34*t34*t34 - t35*t35*t35;
+    out.ds4_dv_yG_sum1 = ds4_dv_yG_sum1;
+    const Scalar ds4_dv_yG = -t69*ds4_dv_yG_sum1;
     out.ds4_dv_yG = ds4_dv_yG;
-    const Scalar ds4_dw_x = t72*t78 - t72*t79;
+    const Scalar ds4_dw_x = -t70*ds4_dv_yG_sum1;
     out.ds4_dw_x = ds4_dw_x;
-    const Scalar t80 = -p.eps;
-    const Scalar e_u1 = y[4] + t80 - xi_star_u1;
+    const Scalar t72 = -p.eps;
+    const Scalar e_u1 = y[4] + t72 - xi_star_u1;
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t10*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t81 = Scalar(1)/(root1*root2);
-    const Scalar t82 = root2*t81;
-    const Scalar t83 = root1*t81;
-    const Scalar h_u1 = Scalar(0.5)*t5*t45*t82*ds1_dt - (y[4] + t80)*p.R;
+    const Scalar t73 = Scalar(1)/(root1*root2);
+    const Scalar t74 = root2*t73;
+    const Scalar t75 = root1*t73;
+    const Scalar h_u1 = Scalar(0.5)*t5*t45*t74*ds1_dt - (y[4] + t72)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -(p.R + c.c_u1)*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t10*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar w_u1_v_xG = (t39 - Scalar(0.5)*t5*t45*ds1_dv_xG - t41)*t82;
+    const Scalar w_u1_v_xG = (t39 - Scalar(0.5)*t5*t45*ds1_dv_xG - t41)*t74;
     out.w_u1_v_xG = w_u1_v_xG;
-    const Scalar e_u2 = y[5] + t80 - xi_star_u2;
+    const Scalar e_u2 = y[5] + t72 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t21*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = Scalar(-0.5)*t16*t52*t83*ds2_dt - (y[5] + t80)*p.R;
+    const Scalar h_u2 = Scalar(-0.5)*t16*t52*t75*ds2_dt - (y[5] + t72)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -(p.R + c.c_u2)*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t21*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar w_u2_v_yG = (Scalar(0.5)*t16*t52*ds2_dv_yG - t49 + t47)*t83;
+    const Scalar w_u2_v_yG = (Scalar(0.5)*t16*t52*ds2_dv_yG - t49 + t47)*t75;
     out.w_u2_v_yG = w_u2_v_yG;
-    const Scalar e_u3 = y[6] + t80 - xi_star_u3;
+    const Scalar e_u3 = y[6] + t72 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t9*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar h_u3 = Scalar(0.5)*t3*t46*t82*ds1_dt - (y[6] + t80)*p.R;
+    const Scalar h_u3 = Scalar(0.5)*t3*t46*t74*ds1_dt - (y[6] + t72)*p.R;
     out.h_u3 = h_u3;
     const Scalar own_u3 = -(p.R + c.c_u3)*e_u3 - h_u3;
     out.own_u3 = own_u3;
     const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t9*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t40 - Scalar(0.5)*t3*t46*ds1_dv_xG + t39)*t82;
+    const Scalar w_u3_v_xG = (t40 - Scalar(0.5)*t3*t46*ds1_dv_xG + t39)*t74;
     out.w_u3_v_xG = w_u3_v_xG;
-    const Scalar e_u4 = y[7] + t80 - xi_star_u4;
+    const Scalar e_u4 = y[7] + t72 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t20*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar h_u4 = Scalar(-0.5)*t15*t53*t83*ds2_dt - (y[7] + t80)*p.R;
+    const Scalar h_u4 = Scalar(-0.5)*t15*t53*t75*ds2_dt - (y[7] + t72)*p.R;
     out.h_u4 = h_u4;
     const Scalar own_u4 = -(p.R + c.c_u4)*e_u4 - h_u4;
     out.own_u4 = own_u4;
     const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t20*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (Scalar(0.5)*t15*t53*ds2_dv_yG + t48 + t47)*t83;
+    const Scalar w_u4_v_yG = (Scalar(0.5)*t15*t53*ds2_dv_yG + t48 + t47)*t75;
     out.w_u4_v_yG = w_u4_v_yG;
-    const Scalar e_u5 = y[8] + t80 - xi_star_u5;
+    const Scalar e_u5 = y[8] + t72 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t30*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t84 = Scalar(1)/(root3*root4);
-    const Scalar t85 = root4*t84;
-    const Scalar t86 = root3*t84;
-    const Scalar h_u5 = Scalar(-0.5)*t25*t59*t85*ds3_dt - (y[8] + t80)*p.R;
+    const Scalar t76 = Scalar(1)/(root3*root4);
+    const Scalar t77 = root4*t76;
+    const Scalar t78 = root3*t76;
+    const Scalar h_u5 = Scalar(-0.5)*t25*t59*t77*ds3_dt - (y[8] + t72)*p.R;
     out.h_u5 = h_u5;
     const Scalar own_u5 = -(p.R + c.c_u5)*e_u5 - h_u5;
     out.own_u5 = own_u5;
     const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t30*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (Scalar(0.5)*t25*t59*ds3_dv_xG - t56 + t54)*t85;
+    const Scalar w_u5_v_xG = (Scalar(0.5)*t25*t59*ds3_dv_xG - t56 + t54)*t77;
     out.w_u5_v_xG = w_u5_v_xG;
-    const Scalar e_u6 = y[9] + t80 - xi_star_u6;
+    const Scalar e_u6 = y[9] + t72 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t37*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar h_u6 = Scalar(0.5)*t32*t66*t86*ds4_dt - (y[9] + t80)*p.R;
+    const Scalar h_u6 = Scalar(0.5)*t32*t66*t78*ds4_dt - (y[9] + t72)*p.R;
     out.h_u6 = h_u6;
     const Scalar own_u6 = -(p.R + c.c_u6)*e_u6 - h_u6;
     out.own_u6 = own_u6;
     const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t37*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (t61 - Scalar(0.5)*t32*t66*ds4_dv_yG - t63)*t86;
+    const Scalar w_u6_v_yG = (t61 - Scalar(0.5)*t32*t66*ds4_dv_yG - t63)*t78;
     out.w_u6_v_yG = w_u6_v_yG;
-    const Scalar e_u7 = y[10] + t80 - xi_star_u7;
+    const Scalar e_u7 = y[10] + t72 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t29*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar h_u7 = Scalar(-0.5)*t24*t60*t85*ds3_dt - (y[10] + t80)*p.R;
+    const Scalar h_u7 = Scalar(-0.5)*t24*t60*t77*ds3_dt - (y[10] + t72)*p.R;
     out.h_u7 = h_u7;
     const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
     out.own_u7 = own_u7;
     const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t29*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (Scalar(0.5)*t24*t60*ds3_dv_xG + t55 + t54)*t85;
+    const Scalar w_u7_v_xG = (Scalar(0.5)*t24*t60*ds3_dv_xG + t55 + t54)*t77;
     out.w_u7_v_xG = w_u7_v_xG;
-    const Scalar e_u8 = y[11] + t80 - xi_star_u8;
+    const Scalar e_u8 = y[11] + t72 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t36*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar h_u8 = Scalar(0.5)*t31*t67*t86*ds4_dt - (y[11] + t80)*p.R;
+    const Scalar h_u8 = Scalar(0.5)*t31*t67*t78*ds4_dt - (y[11] + t72)*p.R;
     out.h_u8 = h_u8;
     const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
     out.own_u8 = own_u8;
     const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t36*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t62 - Scalar(0.5)*t31*t67*ds4_dv_yG + t61)*t86;
+    const Scalar w_u8_v_yG = (t62 - Scalar(0.5)*t31*t67*ds4_dv_yG + t61)*t78;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar f_e_u1_u3 = e_u1*phi_u1 + e_u3*phi_u3;
-    out.f_e_u1_u3 = f_e_u1_u3;
-    const Scalar ew_u1_u3 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
-    out.ew_u1_u3 = ew_u1_u3;
-    const Scalar f_e_u2_u4 = e_u2*phi_u2 + e_u4*phi_u4;
-    out.f_e_u2_u4 = f_e_u2_u4;
-    const Scalar ew_u2_u4 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
-    out.ew_u2_u4 = ew_u2_u4;
-    const Scalar f_e_u5_u7 = e_u5*phi_u5 + e_u7*phi_u7;
-    out.f_e_u5_u7 = f_e_u5_u7;
-    const Scalar ew_u5_u7 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
-    out.ew_u5_u7 = ew_u5_u7;
-    const Scalar f_e_u6_u8 = e_u6*phi_u6 + e_u8*phi_u8;
-    out.f_e_u6_u8 = f_e_u6_u8;
-    const Scalar ew_u6_u8 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
-    out.ew_u6_u8 = ew_u6_u8;
-    const Scalar f_e_f_x = f_e_u1_u3 + f_e_u5_u7;
+    const Scalar f_e_f_x_sum1 = e_u1*phi_u1 + e_u3*phi_u3;
+    out.f_e_f_x_sum1 = f_e_f_x_sum1;
+    const Scalar f_e_f_x_sum2 = e_u5*phi_u5 + e_u7*phi_u7;
+    out.f_e_f_x_sum2 = f_e_f_x_sum2;
+    const Scalar f_e_f_x = f_e_f_x_sum1 + f_e_f_x_sum2;
     out.f_e_f_x = f_e_f_x;
-    const Scalar f_e_f_y = f_e_u2_u4 + f_e_u6_u8;
+    const Scalar f_e_f_y_sum1 = e_u2*phi_u2 + e_u4*phi_u4;
+    out.f_e_f_y_sum1 = f_e_f_y_sum1;
+    const Scalar f_e_f_y_sum2 = e_u6*phi_u6 + e_u8*phi_u8;
+    out.f_e_f_y_sum2 = f_e_f_y_sum2;
+    const Scalar f_e_f_y = f_e_f_y_sum1 + f_e_f_y_sum2;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (f_e_u1_u3 - f_e_u5_u7)*p.l;
+    const Scalar f_e_tau_y = (f_e_f_x_sum1 - f_e_f_x_sum2)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(f_e_u2_u4 - f_e_u6_u8)*p.l;
+    const Scalar f_e_tau_x = -(f_e_f_y_sum1 - f_e_f_y_sum2)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     out.qa_v_xG = qa_v_xG;
-    const Scalar t87 = -ew_u5_u7;
-    const Scalar qb_v_xG = t87 - ew_u1_u3;
+    const Scalar qb_v_xG_sum1 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
+    out.qb_v_xG_sum1 = qb_v_xG_sum1;
+    const Scalar qb_v_xG_sum2 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
+    out.qb_v_xG_sum2 = qb_v_xG_sum2;
+    const Scalar t79 = -qb_v_xG_sum2;
+    const Scalar qb_v_xG = t79 - qb_v_xG_sum1;
     out.qb_v_xG = qb_v_xG;
     const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     out.qa_v_yG = qa_v_yG;
-    const Scalar t88 = -ew_u6_u8;
-    const Scalar qb_v_yG = t88 - ew_u2_u4;
+    const Scalar qb_v_yG_sum1 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
+    out.qb_v_yG_sum1 = qb_v_yG_sum1;
+    const Scalar qb_v_yG_sum2 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
+    out.qb_v_yG_sum2 = qb_v_yG_sum2;
+    const Scalar t80 = -qb_v_yG_sum2;
+    const Scalar qb_v_yG = t80 - qb_v_yG_sum1;
     out.qb_v_yG = qb_v_yG;
     const Scalar qa_w_y = Scalar(-0.622976226252)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
-    const Scalar qb_w_y = -(ew_u1_u3 + t87)*p.l;
+    const Scalar qb_w_y = -(qb_v_xG_sum1 + t79)*p.l;
     out.qb_w_y = qb_w_y;
     const Scalar qa_w_x = Scalar(-0.622976226252)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
-    const Scalar qb_w_x = (ew_u2_u4 + t88)*p.l;
+    const Scalar qb_w_x = (qb_v_yG_sum1 + t80)*p.l;
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.006080128558116308)*f_e_f_x;
     out.bpq_f_x = bpq_f_x;
@@ -532,27 +536,27 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t89 = Scalar(-0.25084698551709905)*f_e_f_x;
-    const Scalar t90 = Scalar(63.18488922204508)*p.l;
-    const Scalar t91 = t89 - t90*f_e_tau_y;
-    const Scalar t92 = p.l*qw_w_y;
-    const Scalar t93 = t92 + qw_v_xG;
-    out.u[0] = t91*phi_u1 + t93*w_u1_v_xG + own_u1;
-    const Scalar t94 = Scalar(-0.25084698551709905)*f_e_f_y;
-    const Scalar t95 = t90*f_e_tau_x + t94;
-    const Scalar t96 = p.l*qw_w_x;
-    const Scalar t97 = t96 - qw_v_yG;
-    out.u[1] = t95*phi_u2 - t97*w_u2_v_yG + own_u2;
-    out.u[2] = t91*phi_u3 + t93*w_u3_v_xG + own_u3;
-    out.u[3] = t95*phi_u4 - t97*w_u4_v_yG + own_u4;
-    const Scalar t98 = t90*f_e_tau_y + t89;
-    const Scalar t99 = t92 - qw_v_xG;
-    out.u[4] = t98*phi_u5 - t99*w_u5_v_xG + own_u5;
-    const Scalar t100 = t94 - t90*f_e_tau_x;
-    const Scalar t101 = t96 + qw_v_yG;
-    out.u[5] = t100*phi_u6 + t101*w_u6_v_yG + own_u6;
-    out.u[6] = t98*phi_u7 - t99*w_u7_v_xG + own_u7;
-    out.u[7] = t100*phi_u8 + t101*w_u8_v_yG + own_u8;
+    const Scalar t81 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t82 = Scalar(63.18488922204508)*p.l;
+    const Scalar t83 = t81 - t82*f_e_tau_y;
+    const Scalar t84 = p.l*qw_w_y;
+    const Scalar t85 = t84 + qw_v_xG;
+    out.u[0] = t83*phi_u1 + t85*w_u1_v_xG + own_u1;
+    const Scalar t86 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t87 = t82*f_e_tau_x + t86;
+    const Scalar t88 = p.l*qw_w_x;
+    const Scalar t89 = t88 - qw_v_yG;
+    out.u[1] = t87*phi_u2 - t89*w_u2_v_yG + own_u2;
+    out.u[2] = t83*phi_u3 + t85*w_u3_v_xG + own_u3;
+    out.u[3] = t87*phi_u4 - t89*w_u4_v_yG + own_u4;
+    const Scalar t90 = t82*f_e_tau_y + t81;
+    const Scalar t91 = t84 - qw_v_xG;
+    out.u[4] = t90*phi_u5 - t91*w_u5_v_xG + own_u5;
+    const Scalar t92 = t86 - t82*f_e_tau_x;
+    const Scalar t93 = t88 + qw_v_yG;
+    out.u[5] = t92*phi_u6 + t93*w_u6_v_yG + own_u6;
+    out.u[6] = t90*phi_u7 - t91*w_u7_v_xG + own_u7;
+    out.u[7] = t92*phi_u8 + t93*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -560,7 +564,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 638 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 634 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const MeasurementVector<Scalar>& y, const Memory<Scalar>& memory) noexcept {
@@ -620,10 +624,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             Scalar(110282.958984375)*memory.xk_tau_y_2;
     const Scalar t37 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = t11*df_star_tau_y_dt + t37;
+    const Scalar ds1_dv_xG_sum1 = t7*t7*t7 - t8*t8*t8;
     const Scalar t38 = Scalar(2)*t0*p.k;
-    const Scalar ds1_dv_xG = t38*t8*t8*t8 - t38*t7*t7*t7;
+    const Scalar ds1_dv_xG = -t38*ds1_dv_xG_sum1;
     const Scalar ds3_dt = t37 - t11*df_star_tau_y_dt;
-    const Scalar ds3_dv_xG = t38*t17*t17*t17 - t38*t18*t18*t18;
+    const Scalar ds3_dv_xG_sum1 = t18*t18*t18 - t17*t17*t17;
+    const Scalar ds3_dv_xG = -t38*ds3_dv_xG_sum1;
     const Scalar t39 = -p.eps;
     const Scalar e_u1 = y[4] + t39 - xi_star_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t10*p.k;
@@ -648,15 +654,15 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar h_u7 = Scalar(-0.5)*t14*t36*t42*ds3_dt - (y[10] + t39)*p.R;
     const Scalar own_u7 = -(p.R + c.c_u7)*e_u7 - h_u7;
     const Scalar w_u7_v_xG = (Scalar(0.5)*t14*t36*ds3_dv_xG + t31 + t30)*t42;
-    const Scalar f_e_u1_u3 = e_u1*phi_u1 + e_u3*phi_u3;
-    const Scalar ew_u1_u3 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
-    const Scalar f_e_u5_u7 = e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar ew_u5_u7 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
-    const Scalar f_e_f_x = f_e_u1_u3 + f_e_u5_u7;
-    const Scalar f_e_tau_y = (f_e_u1_u3 - f_e_u5_u7)*p.l;
-    const Scalar t43 = -ew_u5_u7;
-    const Scalar qb_v_xG = t43 - ew_u1_u3;
-    const Scalar qb_w_y = -(ew_u1_u3 + t43)*p.l;
+    const Scalar f_e_f_x_sum1 = e_u1*phi_u1 + e_u3*phi_u3;
+    const Scalar f_e_f_x_sum2 = e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar f_e_f_x = f_e_f_x_sum1 + f_e_f_x_sum2;
+    const Scalar f_e_tau_y = (f_e_f_x_sum1 - f_e_f_x_sum2)*p.l;
+    const Scalar qb_v_xG_sum1 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
+    const Scalar qb_v_xG_sum2 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
+    const Scalar t43 = -qb_v_xG_sum2;
+    const Scalar qb_v_xG = t43 - qb_v_xG_sum1;
+    const Scalar qb_w_y = -(qb_v_xG_sum1 + t43)*p.l;
     const Scalar qw_v_xG = Scalar(0.25)*qb_v_xG - Scalar(0.49865390675514)*f_e_f_x;
     const Scalar qw_w_y = Scalar(0.25)*qb_w_y - Scalar(0.311488113126)*f_e_tau_y;
     const Scalar t44 = Scalar(-0.25084698551709905)*f_e_f_x;
@@ -717,9 +723,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             Scalar(110282.958984375)*memory.xk_tau_x_2;
     const Scalar t82 = Scalar(0.5)*df_star_f_y_dt;
     const Scalar ds2_dt = t82 - t11*df_star_tau_x_dt;
-    const Scalar ds2_dv_yG = t38*t56*t56*t56 - t38*t57*t57*t57;
+    const Scalar ds2_dv_yG_sum1 = t57*t57*t57 - t56*t56*t56;
+    const Scalar ds2_dv_yG = -t38*ds2_dv_yG_sum1;
     const Scalar ds4_dt = t11*df_star_tau_x_dt + t82;
-    const Scalar ds4_dv_yG = t38*t65*t65*t65 - t38*t64*t64*t64;
+    const Scalar ds4_dv_yG_sum1 = t64*t64*t64 - t65*t65*t65;
+    const Scalar ds4_dv_yG = -t38*ds4_dv_yG_sum1;
     const Scalar e_u2 = y[5] + t39 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t59*p.k;
     const Scalar t83 = Scalar(1)/(root2*root4);
@@ -743,15 +751,15 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar h_u8 = Scalar(0.5)*t61*t81*t85*ds4_dt - (y[11] + t39)*p.R;
     const Scalar own_u8 = -(p.R + c.c_u8)*e_u8 - h_u8;
     const Scalar w_u8_v_yG = (t76 - Scalar(0.5)*t61*t81*ds4_dv_yG + t75)*t85;
-    const Scalar f_e_u2_u4 = e_u2*phi_u2 + e_u4*phi_u4;
-    const Scalar ew_u2_u4 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
-    const Scalar f_e_u6_u8 = e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar ew_u6_u8 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
-    const Scalar f_e_f_y = f_e_u2_u4 + f_e_u6_u8;
-    const Scalar f_e_tau_x = -(f_e_u2_u4 - f_e_u6_u8)*p.l;
-    const Scalar t86 = -ew_u6_u8;
-    const Scalar qb_v_yG = t86 - ew_u2_u4;
-    const Scalar qb_w_x = (ew_u2_u4 + t86)*p.l;
+    const Scalar f_e_f_y_sum1 = e_u2*phi_u2 + e_u4*phi_u4;
+    const Scalar f_e_f_y_sum2 = e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_f_y = f_e_f_y_sum1 + f_e_f_y_sum2;
+    const Scalar f_e_tau_x = -(f_e_f_y_sum1 - f_e_f_y_sum2)*p.l;
+    const Scalar qb_v_yG_sum1 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
+    const Scalar qb_v_yG_sum2 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
+    const Scalar t86 = -qb_v_yG_sum2;
+    const Scalar qb_v_yG = t86 - qb_v_yG_sum1;
+    const Scalar qb_w_x = (qb_v_yG_sum1 + t86)*p.l;
     const Scalar qw_v_yG = Scalar(0.25)*qb_v_yG - Scalar(0.49865390675514)*f_e_f_y;
     const Scalar qw_w_x = Scalar(0.25)*qb_w_x - Scalar(0.311488113126)*f_e_tau_x;
     const Scalar t87 = Scalar(-0.25084698551709905)*f_e_f_y;
@@ -888,7 +896,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 678 operations (arithmetic and calls, every mode's branch counted).
+// 662 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1012,180 +1020,180 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t62 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = k.k2*df_star_tau_y_dt + t62;
     out.ds1_dt = ds1_dt;
-    const Scalar t63 = t5*t5*t5;
-    const Scalar t64 = t4*t4*t4;
-    const Scalar ds1_dv_xG = k.k6*t63 - k.k6*t64;
+    const Scalar ds1_dv_xG_sum1 = t4*t4*t4 - t5*t5*t5;
+    out.ds1_dv_xG_sum1 = ds1_dv_xG_sum1;
+    const Scalar ds1_dv_xG = -k.k6*ds1_dv_xG_sum1;
     out.ds1_dv_xG = ds1_dv_xG;
-    const Scalar ds1_dw_y = k.k7*t63 - k.k7*t64;
+    const Scalar ds1_dw_y = -k.k7*ds1_dv_xG_sum1;
     out.ds1_dw_y = ds1_dw_y;
-    const Scalar t65 = Scalar(0.5)*df_star_f_y_dt;
-    const Scalar ds2_dt = t65 - k.k2*df_star_tau_x_dt;
+    const Scalar t63 = Scalar(0.5)*df_star_f_y_dt;
+    const Scalar ds2_dt = t63 - k.k2*df_star_tau_x_dt;
     out.ds2_dt = ds2_dt;
-    const Scalar t66 = t14*t14*t14;
-    const Scalar t67 = t15*t15*t15;
-    const Scalar ds2_dv_yG = k.k6*t66 - k.k6*t67;
+    const Scalar ds2_dv_yG_sum1 = t15*t15*t15 - t14*t14*t14;
+    out.ds2_dv_yG_sum1 = ds2_dv_yG_sum1;
+    const Scalar ds2_dv_yG = -k.k6*ds2_dv_yG_sum1;
     out.ds2_dv_yG = ds2_dv_yG;
-    const Scalar ds2_dw_x = k.k7*t67 - k.k7*t66;
+    const Scalar ds2_dw_x = k.k7*ds2_dv_yG_sum1;
     out.ds2_dw_x = ds2_dw_x;
     const Scalar ds3_dt = t62 - k.k2*df_star_tau_y_dt;
     out.ds3_dt = ds3_dt;
-    const Scalar t68 = t23*t23*t23;
-    const Scalar t69 = t24*t24*t24;
-    const Scalar ds3_dv_xG = k.k6*t68 - k.k6*t69;
+    const Scalar ds3_dv_xG_sum1 = t24*t24*t24 - t23*t23*t23;
+    out.ds3_dv_xG_sum1 = ds3_dv_xG_sum1;
+    const Scalar ds3_dv_xG = -k.k6*ds3_dv_xG_sum1;
     out.ds3_dv_xG = ds3_dv_xG;
-    const Scalar ds3_dw_y = k.k7*t69 - k.k7*t68;
+    const Scalar ds3_dw_y = k.k7*ds3_dv_xG_sum1;
     out.ds3_dw_y = ds3_dw_y;
-    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t65;
+    const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t63;
     out.ds4_dt = ds4_dt;
-    const Scalar t70 = t31*t31*t31;
-    const Scalar t71 = t30*t30*t30;
-    const Scalar ds4_dv_yG = k.k6*t70 - k.k6*t71;
+    const Scalar ds4_dv_yG_sum1 = t30*t30*t30 - t31*t31*t31;
+    out.ds4_dv_yG_sum1 = ds4_dv_yG_sum1;
+    const Scalar ds4_dv_yG = -k.k6*ds4_dv_yG_sum1;
     out.ds4_dv_yG = ds4_dv_yG;
-    const Scalar ds4_dw_x = k.k7*t70 - k.k7*t71;
+    const Scalar ds4_dw_x = -k.k7*ds4_dv_yG_sum1;
     out.ds4_dw_x = ds4_dw_x;
     const Scalar e_u1 = y[4] + k.k8 - xi_star_u1;
     out.e_u1 = e_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t7*p.k;
     out.phi_u1 = phi_u1;
-    const Scalar t72 = Scalar(1)/(root1*root2);
-    const Scalar t73 = root2*t72;
-    const Scalar t74 = root1*t72;
-    const Scalar h_u1 = Scalar(0.5)*t2*t39*t73*ds1_dt - (y[4] + k.k8)*p.R;
+    const Scalar t64 = Scalar(1)/(root1*root2);
+    const Scalar t65 = root2*t64;
+    const Scalar t66 = root1*t64;
+    const Scalar h_u1 = Scalar(0.5)*t2*t39*t65*ds1_dt - (y[4] + k.k8)*p.R;
     out.h_u1 = h_u1;
     const Scalar own_u1 = -k.k9*e_u1 - h_u1;
     out.own_u1 = own_u1;
     const Scalar g_u1_v_xG = -(Scalar(2)*y[4] - e_u1)*t7*p.k;
     out.g_u1_v_xG = g_u1_v_xG;
-    const Scalar w_u1_v_xG = (t34 - Scalar(0.5)*t2*t39*ds1_dv_xG - t36)*t73;
+    const Scalar w_u1_v_xG = (t34 - Scalar(0.5)*t2*t39*ds1_dv_xG - t36)*t65;
     out.w_u1_v_xG = w_u1_v_xG;
     const Scalar e_u2 = y[5] + k.k8 - xi_star_u2;
     out.e_u2 = e_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t17*p.k;
     out.phi_u2 = phi_u2;
-    const Scalar h_u2 = Scalar(-0.5)*t12*t46*t74*ds2_dt - (y[5] + k.k8)*p.R;
+    const Scalar h_u2 = Scalar(-0.5)*t12*t46*t66*ds2_dt - (y[5] + k.k8)*p.R;
     out.h_u2 = h_u2;
     const Scalar own_u2 = -k.k10*e_u2 - h_u2;
     out.own_u2 = own_u2;
     const Scalar g_u2_v_yG = -(Scalar(2)*y[5] - e_u2)*t17*p.k;
     out.g_u2_v_yG = g_u2_v_yG;
-    const Scalar w_u2_v_yG = (Scalar(0.5)*t12*t46*ds2_dv_yG - t43 + t41)*t74;
+    const Scalar w_u2_v_yG = (Scalar(0.5)*t12*t46*ds2_dv_yG - t43 + t41)*t66;
     out.w_u2_v_yG = w_u2_v_yG;
     const Scalar e_u3 = y[6] + k.k8 - xi_star_u3;
     out.e_u3 = e_u3;
     const Scalar phi_u3 = -(y[6] + p.eps + xi_star_u3)*t6*p.k;
     out.phi_u3 = phi_u3;
-    const Scalar h_u3 = Scalar(0.5)*t1*t40*t73*ds1_dt - (y[6] + k.k8)*p.R;
+    const Scalar h_u3 = Scalar(0.5)*t1*t40*t65*ds1_dt - (y[6] + k.k8)*p.R;
     out.h_u3 = h_u3;
     const Scalar own_u3 = -k.k11*e_u3 - h_u3;
     out.own_u3 = own_u3;
     const Scalar g_u3_v_xG = (Scalar(2)*y[6] - e_u3)*t6*p.k;
     out.g_u3_v_xG = g_u3_v_xG;
-    const Scalar w_u3_v_xG = (t35 - Scalar(0.5)*t1*t40*ds1_dv_xG + t34)*t73;
+    const Scalar w_u3_v_xG = (t35 - Scalar(0.5)*t1*t40*ds1_dv_xG + t34)*t65;
     out.w_u3_v_xG = w_u3_v_xG;
     const Scalar e_u4 = y[7] + k.k8 - xi_star_u4;
     out.e_u4 = e_u4;
     const Scalar phi_u4 = -(y[7] + p.eps + xi_star_u4)*t16*p.k;
     out.phi_u4 = phi_u4;
-    const Scalar h_u4 = Scalar(-0.5)*t11*t47*t74*ds2_dt - (y[7] + k.k8)*p.R;
+    const Scalar h_u4 = Scalar(-0.5)*t11*t47*t66*ds2_dt - (y[7] + k.k8)*p.R;
     out.h_u4 = h_u4;
     const Scalar own_u4 = -k.k12*e_u4 - h_u4;
     out.own_u4 = own_u4;
     const Scalar g_u4_v_yG = (Scalar(2)*y[7] - e_u4)*t16*p.k;
     out.g_u4_v_yG = g_u4_v_yG;
-    const Scalar w_u4_v_yG = (Scalar(0.5)*t11*t47*ds2_dv_yG + t42 + t41)*t74;
+    const Scalar w_u4_v_yG = (Scalar(0.5)*t11*t47*ds2_dv_yG + t42 + t41)*t66;
     out.w_u4_v_yG = w_u4_v_yG;
     const Scalar e_u5 = y[8] + k.k8 - xi_star_u5;
     out.e_u5 = e_u5;
     const Scalar phi_u5 = (y[8] + p.eps + xi_star_u5)*t26*p.k;
     out.phi_u5 = phi_u5;
-    const Scalar t75 = Scalar(1)/(root3*root4);
-    const Scalar t76 = root4*t75;
-    const Scalar t77 = root3*t75;
-    const Scalar h_u5 = Scalar(-0.5)*t21*t53*t76*ds3_dt - (y[8] + k.k8)*p.R;
+    const Scalar t67 = Scalar(1)/(root3*root4);
+    const Scalar t68 = root4*t67;
+    const Scalar t69 = root3*t67;
+    const Scalar h_u5 = Scalar(-0.5)*t21*t53*t68*ds3_dt - (y[8] + k.k8)*p.R;
     out.h_u5 = h_u5;
     const Scalar own_u5 = -k.k13*e_u5 - h_u5;
     out.own_u5 = own_u5;
     const Scalar g_u5_v_xG = -(Scalar(2)*y[8] - e_u5)*t26*p.k;
     out.g_u5_v_xG = g_u5_v_xG;
-    const Scalar w_u5_v_xG = (Scalar(0.5)*t21*t53*ds3_dv_xG - t50 + t48)*t76;
+    const Scalar w_u5_v_xG = (Scalar(0.5)*t21*t53*ds3_dv_xG - t50 + t48)*t68;
     out.w_u5_v_xG = w_u5_v_xG;
     const Scalar e_u6 = y[9] + k.k8 - xi_star_u6;
     out.e_u6 = e_u6;
     const Scalar phi_u6 = (y[9] + p.eps + xi_star_u6)*t33*p.k;
     out.phi_u6 = phi_u6;
-    const Scalar h_u6 = Scalar(0.5)*t28*t60*t77*ds4_dt - (y[9] + k.k8)*p.R;
+    const Scalar h_u6 = Scalar(0.5)*t28*t60*t69*ds4_dt - (y[9] + k.k8)*p.R;
     out.h_u6 = h_u6;
     const Scalar own_u6 = -k.k14*e_u6 - h_u6;
     out.own_u6 = own_u6;
     const Scalar g_u6_v_yG = -(Scalar(2)*y[9] - e_u6)*t33*p.k;
     out.g_u6_v_yG = g_u6_v_yG;
-    const Scalar w_u6_v_yG = (t55 - Scalar(0.5)*t28*t60*ds4_dv_yG - t57)*t77;
+    const Scalar w_u6_v_yG = (t55 - Scalar(0.5)*t28*t60*ds4_dv_yG - t57)*t69;
     out.w_u6_v_yG = w_u6_v_yG;
     const Scalar e_u7 = y[10] + k.k8 - xi_star_u7;
     out.e_u7 = e_u7;
     const Scalar phi_u7 = -(y[10] + p.eps + xi_star_u7)*t25*p.k;
     out.phi_u7 = phi_u7;
-    const Scalar h_u7 = Scalar(-0.5)*t20*t54*t76*ds3_dt - (y[10] + k.k8)*p.R;
+    const Scalar h_u7 = Scalar(-0.5)*t20*t54*t68*ds3_dt - (y[10] + k.k8)*p.R;
     out.h_u7 = h_u7;
     const Scalar own_u7 = -k.k15*e_u7 - h_u7;
     out.own_u7 = own_u7;
     const Scalar g_u7_v_xG = (Scalar(2)*y[10] - e_u7)*t25*p.k;
     out.g_u7_v_xG = g_u7_v_xG;
-    const Scalar w_u7_v_xG = (Scalar(0.5)*t20*t54*ds3_dv_xG + t49 + t48)*t76;
+    const Scalar w_u7_v_xG = (Scalar(0.5)*t20*t54*ds3_dv_xG + t49 + t48)*t68;
     out.w_u7_v_xG = w_u7_v_xG;
     const Scalar e_u8 = y[11] + k.k8 - xi_star_u8;
     out.e_u8 = e_u8;
     const Scalar phi_u8 = -(y[11] + p.eps + xi_star_u8)*t32*p.k;
     out.phi_u8 = phi_u8;
-    const Scalar h_u8 = Scalar(0.5)*t27*t61*t77*ds4_dt - (y[11] + k.k8)*p.R;
+    const Scalar h_u8 = Scalar(0.5)*t27*t61*t69*ds4_dt - (y[11] + k.k8)*p.R;
     out.h_u8 = h_u8;
     const Scalar own_u8 = -k.k16*e_u8 - h_u8;
     out.own_u8 = own_u8;
     const Scalar g_u8_v_yG = (Scalar(2)*y[11] - e_u8)*t32*p.k;
     out.g_u8_v_yG = g_u8_v_yG;
-    const Scalar w_u8_v_yG = (t56 - Scalar(0.5)*t27*t61*ds4_dv_yG + t55)*t77;
+    const Scalar w_u8_v_yG = (t56 - Scalar(0.5)*t27*t61*ds4_dv_yG + t55)*t69;
     out.w_u8_v_yG = w_u8_v_yG;
-    const Scalar f_e_u1_u3 = e_u1*phi_u1 + e_u3*phi_u3;
-    out.f_e_u1_u3 = f_e_u1_u3;
-    const Scalar ew_u1_u3 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
-    out.ew_u1_u3 = ew_u1_u3;
-    const Scalar f_e_u2_u4 = e_u2*phi_u2 + e_u4*phi_u4;
-    out.f_e_u2_u4 = f_e_u2_u4;
-    const Scalar ew_u2_u4 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
-    out.ew_u2_u4 = ew_u2_u4;
-    const Scalar f_e_u5_u7 = e_u5*phi_u5 + e_u7*phi_u7;
-    out.f_e_u5_u7 = f_e_u5_u7;
-    const Scalar ew_u5_u7 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
-    out.ew_u5_u7 = ew_u5_u7;
-    const Scalar f_e_u6_u8 = e_u6*phi_u6 + e_u8*phi_u8;
-    out.f_e_u6_u8 = f_e_u6_u8;
-    const Scalar ew_u6_u8 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
-    out.ew_u6_u8 = ew_u6_u8;
-    const Scalar f_e_f_x = f_e_u1_u3 + f_e_u5_u7;
+    const Scalar f_e_f_x_sum1 = e_u1*phi_u1 + e_u3*phi_u3;
+    out.f_e_f_x_sum1 = f_e_f_x_sum1;
+    const Scalar f_e_f_x_sum2 = e_u5*phi_u5 + e_u7*phi_u7;
+    out.f_e_f_x_sum2 = f_e_f_x_sum2;
+    const Scalar f_e_f_x = f_e_f_x_sum1 + f_e_f_x_sum2;
     out.f_e_f_x = f_e_f_x;
-    const Scalar f_e_f_y = f_e_u2_u4 + f_e_u6_u8;
+    const Scalar f_e_f_y_sum1 = e_u2*phi_u2 + e_u4*phi_u4;
+    out.f_e_f_y_sum1 = f_e_f_y_sum1;
+    const Scalar f_e_f_y_sum2 = e_u6*phi_u6 + e_u8*phi_u8;
+    out.f_e_f_y_sum2 = f_e_f_y_sum2;
+    const Scalar f_e_f_y = f_e_f_y_sum1 + f_e_f_y_sum2;
     out.f_e_f_y = f_e_f_y;
-    const Scalar f_e_tau_y = (f_e_u1_u3 - f_e_u5_u7)*p.l;
+    const Scalar f_e_tau_y = (f_e_f_x_sum1 - f_e_f_x_sum2)*p.l;
     out.f_e_tau_y = f_e_tau_y;
-    const Scalar f_e_tau_x = -(f_e_u2_u4 - f_e_u6_u8)*p.l;
+    const Scalar f_e_tau_x = -(f_e_f_y_sum1 - f_e_f_y_sum2)*p.l;
     out.f_e_tau_x = f_e_tau_x;
     const Scalar qa_v_xG = Scalar(-0.99730781351028)*f_e_f_x;
     out.qa_v_xG = qa_v_xG;
-    const Scalar t78 = -ew_u5_u7;
-    const Scalar qb_v_xG = t78 - ew_u1_u3;
+    const Scalar qb_v_xG_sum1 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
+    out.qb_v_xG_sum1 = qb_v_xG_sum1;
+    const Scalar qb_v_xG_sum2 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
+    out.qb_v_xG_sum2 = qb_v_xG_sum2;
+    const Scalar t70 = -qb_v_xG_sum2;
+    const Scalar qb_v_xG = t70 - qb_v_xG_sum1;
     out.qb_v_xG = qb_v_xG;
     const Scalar qa_v_yG = Scalar(-0.99730781351028)*f_e_f_y;
     out.qa_v_yG = qa_v_yG;
-    const Scalar t79 = -ew_u6_u8;
-    const Scalar qb_v_yG = t79 - ew_u2_u4;
+    const Scalar qb_v_yG_sum1 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
+    out.qb_v_yG_sum1 = qb_v_yG_sum1;
+    const Scalar qb_v_yG_sum2 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
+    out.qb_v_yG_sum2 = qb_v_yG_sum2;
+    const Scalar t71 = -qb_v_yG_sum2;
+    const Scalar qb_v_yG = t71 - qb_v_yG_sum1;
     out.qb_v_yG = qb_v_yG;
     const Scalar qa_w_y = Scalar(-0.622976226252)*f_e_tau_y;
     out.qa_w_y = qa_w_y;
-    const Scalar qb_w_y = -(ew_u1_u3 + t78)*p.l;
+    const Scalar qb_w_y = -(qb_v_xG_sum1 + t70)*p.l;
     out.qb_w_y = qb_w_y;
     const Scalar qa_w_x = Scalar(-0.622976226252)*f_e_tau_x;
     out.qa_w_x = qa_w_x;
-    const Scalar qb_w_x = (ew_u2_u4 + t79)*p.l;
+    const Scalar qb_w_x = (qb_v_yG_sum1 + t71)*p.l;
     out.qb_w_x = qb_w_x;
     const Scalar bpq_f_x = Scalar(0.006080128558116308)*f_e_f_x;
     out.bpq_f_x = bpq_f_x;
@@ -1205,26 +1213,26 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.qw_w_x = qw_w_x;
     // regular: one coil of each pair above the bias, the other at it (the signs of the switching functions)
     out.mode = Mode::regular;
-    const Scalar t80 = Scalar(-0.25084698551709905)*f_e_f_x;
-    const Scalar t81 = t80 - k.k17*f_e_tau_y;
-    const Scalar t82 = p.l*qw_w_y;
-    const Scalar t83 = t82 + qw_v_xG;
-    out.u[0] = t81*phi_u1 + t83*w_u1_v_xG + own_u1;
-    const Scalar t84 = Scalar(-0.25084698551709905)*f_e_f_y;
-    const Scalar t85 = k.k17*f_e_tau_x + t84;
-    const Scalar t86 = p.l*qw_w_x;
-    const Scalar t87 = t86 - qw_v_yG;
-    out.u[1] = t85*phi_u2 - t87*w_u2_v_yG + own_u2;
-    out.u[2] = t81*phi_u3 + t83*w_u3_v_xG + own_u3;
-    out.u[3] = t85*phi_u4 - t87*w_u4_v_yG + own_u4;
-    const Scalar t88 = k.k17*f_e_tau_y + t80;
-    const Scalar t89 = t82 - qw_v_xG;
-    out.u[4] = t88*phi_u5 - t89*w_u5_v_xG + own_u5;
-    const Scalar t90 = t84 - k.k17*f_e_tau_x;
-    const Scalar t91 = t86 + qw_v_yG;
-    out.u[5] = t90*phi_u6 + t91*w_u6_v_yG + own_u6;
-    out.u[6] = t88*phi_u7 - t89*w_u7_v_xG + own_u7;
-    out.u[7] = t90*phi_u8 + t91*w_u8_v_yG + own_u8;
+    const Scalar t72 = Scalar(-0.25084698551709905)*f_e_f_x;
+    const Scalar t73 = t72 - k.k17*f_e_tau_y;
+    const Scalar t74 = p.l*qw_w_y;
+    const Scalar t75 = t74 + qw_v_xG;
+    out.u[0] = t73*phi_u1 + t75*w_u1_v_xG + own_u1;
+    const Scalar t76 = Scalar(-0.25084698551709905)*f_e_f_y;
+    const Scalar t77 = k.k17*f_e_tau_x + t76;
+    const Scalar t78 = p.l*qw_w_x;
+    const Scalar t79 = t78 - qw_v_yG;
+    out.u[1] = t77*phi_u2 - t79*w_u2_v_yG + own_u2;
+    out.u[2] = t73*phi_u3 + t75*w_u3_v_xG + own_u3;
+    out.u[3] = t77*phi_u4 - t79*w_u4_v_yG + own_u4;
+    const Scalar t80 = k.k17*f_e_tau_y + t72;
+    const Scalar t81 = t74 - qw_v_xG;
+    out.u[4] = t80*phi_u5 - t81*w_u5_v_xG + own_u5;
+    const Scalar t82 = t76 - k.k17*f_e_tau_x;
+    const Scalar t83 = t78 + qw_v_yG;
+    out.u[5] = t82*phi_u6 + t83*w_u6_v_yG + own_u6;
+    out.u[6] = t80*phi_u7 - t81*w_u7_v_xG + own_u7;
+    out.u[7] = t82*phi_u8 + t83*w_u8_v_yG + own_u8;
     if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
         fault(out);
         return out;
@@ -1232,7 +1240,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 614 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 610 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -1288,9 +1296,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
             Scalar(110282.958984375)*memory.xk_tau_y_2;
     const Scalar t31 = Scalar(0.5)*df_star_f_x_dt;
     const Scalar ds1_dt = k.k2*df_star_tau_y_dt + t31;
-    const Scalar ds1_dv_xG = k.k6*t5*t5*t5 - k.k6*t4*t4*t4;
+    const Scalar ds1_dv_xG_sum1 = t4*t4*t4 - t5*t5*t5;
+    const Scalar ds1_dv_xG = -k.k6*ds1_dv_xG_sum1;
     const Scalar ds3_dt = t31 - k.k2*df_star_tau_y_dt;
-    const Scalar ds3_dv_xG = k.k6*t13*t13*t13 - k.k6*t14*t14*t14;
+    const Scalar ds3_dv_xG_sum1 = t14*t14*t14 - t13*t13*t13;
+    const Scalar ds3_dv_xG = -k.k6*ds3_dv_xG_sum1;
     const Scalar e_u1 = y[4] + k.k8 - xi_star_u1;
     const Scalar phi_u1 = (y[4] + p.eps + xi_star_u1)*t7*p.k;
     const Scalar t32 = Scalar(1)/(root1*root3);
@@ -1314,15 +1324,15 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar h_u7 = Scalar(-0.5)*t10*t30*t34*ds3_dt - (y[10] + k.k8)*p.R;
     const Scalar own_u7 = -k.k15*e_u7 - h_u7;
     const Scalar w_u7_v_xG = (Scalar(0.5)*t10*t30*ds3_dv_xG + t25 + t24)*t34;
-    const Scalar f_e_u1_u3 = e_u1*phi_u1 + e_u3*phi_u3;
-    const Scalar ew_u1_u3 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
-    const Scalar f_e_u5_u7 = e_u5*phi_u5 + e_u7*phi_u7;
-    const Scalar ew_u5_u7 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
-    const Scalar f_e_f_x = f_e_u1_u3 + f_e_u5_u7;
-    const Scalar f_e_tau_y = (f_e_u1_u3 - f_e_u5_u7)*p.l;
-    const Scalar t35 = -ew_u5_u7;
-    const Scalar qb_v_xG = t35 - ew_u1_u3;
-    const Scalar qb_w_y = -(ew_u1_u3 + t35)*p.l;
+    const Scalar f_e_f_x_sum1 = e_u1*phi_u1 + e_u3*phi_u3;
+    const Scalar f_e_f_x_sum2 = e_u5*phi_u5 + e_u7*phi_u7;
+    const Scalar f_e_f_x = f_e_f_x_sum1 + f_e_f_x_sum2;
+    const Scalar f_e_tau_y = (f_e_f_x_sum1 - f_e_f_x_sum2)*p.l;
+    const Scalar qb_v_xG_sum1 = e_u1*w_u1_v_xG + e_u3*w_u3_v_xG;
+    const Scalar qb_v_xG_sum2 = e_u5*w_u5_v_xG + e_u7*w_u7_v_xG;
+    const Scalar t35 = -qb_v_xG_sum2;
+    const Scalar qb_v_xG = t35 - qb_v_xG_sum1;
+    const Scalar qb_w_y = -(qb_v_xG_sum1 + t35)*p.l;
     const Scalar qw_v_xG = Scalar(0.25)*qb_v_xG - Scalar(0.49865390675514)*f_e_f_x;
     const Scalar qw_w_y = Scalar(0.25)*qb_w_y - Scalar(0.311488113126)*f_e_tau_y;
     const Scalar t36 = Scalar(-0.25084698551709905)*f_e_f_x;
@@ -1382,9 +1392,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
             Scalar(110282.958984375)*memory.xk_tau_x_2;
     const Scalar t73 = Scalar(0.5)*df_star_f_y_dt;
     const Scalar ds2_dt = t73 - k.k2*df_star_tau_x_dt;
-    const Scalar ds2_dv_yG = k.k6*t47*t47*t47 - k.k6*t48*t48*t48;
+    const Scalar ds2_dv_yG_sum1 = t48*t48*t48 - t47*t47*t47;
+    const Scalar ds2_dv_yG = -k.k6*ds2_dv_yG_sum1;
     const Scalar ds4_dt = k.k2*df_star_tau_x_dt + t73;
-    const Scalar ds4_dv_yG = k.k6*t56*t56*t56 - k.k6*t55*t55*t55;
+    const Scalar ds4_dv_yG_sum1 = t55*t55*t55 - t56*t56*t56;
+    const Scalar ds4_dv_yG = -k.k6*ds4_dv_yG_sum1;
     const Scalar e_u2 = y[5] + k.k8 - xi_star_u2;
     const Scalar phi_u2 = (y[5] + p.eps + xi_star_u2)*t50*p.k;
     const Scalar t74 = Scalar(1)/(root2*root4);
@@ -1408,15 +1420,15 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar h_u8 = Scalar(0.5)*t52*t72*t76*ds4_dt - (y[11] + k.k8)*p.R;
     const Scalar own_u8 = -k.k16*e_u8 - h_u8;
     const Scalar w_u8_v_yG = (t67 - Scalar(0.5)*t52*t72*ds4_dv_yG + t66)*t76;
-    const Scalar f_e_u2_u4 = e_u2*phi_u2 + e_u4*phi_u4;
-    const Scalar ew_u2_u4 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
-    const Scalar f_e_u6_u8 = e_u6*phi_u6 + e_u8*phi_u8;
-    const Scalar ew_u6_u8 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
-    const Scalar f_e_f_y = f_e_u2_u4 + f_e_u6_u8;
-    const Scalar f_e_tau_x = -(f_e_u2_u4 - f_e_u6_u8)*p.l;
-    const Scalar t77 = -ew_u6_u8;
-    const Scalar qb_v_yG = t77 - ew_u2_u4;
-    const Scalar qb_w_x = (ew_u2_u4 + t77)*p.l;
+    const Scalar f_e_f_y_sum1 = e_u2*phi_u2 + e_u4*phi_u4;
+    const Scalar f_e_f_y_sum2 = e_u6*phi_u6 + e_u8*phi_u8;
+    const Scalar f_e_f_y = f_e_f_y_sum1 + f_e_f_y_sum2;
+    const Scalar f_e_tau_x = -(f_e_f_y_sum1 - f_e_f_y_sum2)*p.l;
+    const Scalar qb_v_yG_sum1 = e_u2*w_u2_v_yG + e_u4*w_u4_v_yG;
+    const Scalar qb_v_yG_sum2 = e_u6*w_u6_v_yG + e_u8*w_u8_v_yG;
+    const Scalar t77 = -qb_v_yG_sum2;
+    const Scalar qb_v_yG = t77 - qb_v_yG_sum1;
+    const Scalar qb_w_x = (qb_v_yG_sum1 + t77)*p.l;
     const Scalar qw_v_yG = Scalar(0.25)*qb_v_yG - Scalar(0.49865390675514)*f_e_f_y;
     const Scalar qw_w_x = Scalar(0.25)*qb_w_x - Scalar(0.311488113126)*f_e_tau_x;
     const Scalar t78 = Scalar(-0.25084698551709905)*f_e_f_y;

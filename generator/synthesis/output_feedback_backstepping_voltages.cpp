@@ -296,61 +296,17 @@ std::optional<ex> in_force_errors(const Design& d, const CoilSignals& s, const s
     return sum;
 }
 
-// The sums per pair, with several pairs whose coils pull along one direction
-// each: phi e of its two coils and e w (the coils of a pair share their gap,
-// so one w per pair and velocity), so that each product is added once, not
-// once per force it enters.
-struct PairSums {
-    std::vector<ex> error, rate;  // 0 where the pair has none
-};
-
-PairSums add_pair_sums(const Design& d, Law& law, const CoilSignals& s, const GapCombinations& gaps) {
-    const size_t nf = d.nf, nz = s.G.empty() ? 0 : s.G[0].size();
-    const std::vector<Coil>& coils = d.coils;
-    PairSums out{std::vector<ex>(nf), std::vector<ex>(nf)};
-    auto same_direction = [&](const Pair& pair) {
-        for (size_t k = 0; k < nf; ++k)
-            if (!vanishes(coils[pair.plus].direction[k] - coils[pair.minus].direction[k])) return false;
-        return true;
-    };
-    auto same_combination = [&](const Pair& pair) {
-        const std::vector<ex>&a = gaps.along[pair.plus], &b = gaps.along[pair.minus];
-        if (a.empty() || b.empty() || gaps.first[pair.plus] != gaps.first[pair.minus]) return false;
-        for (size_t i = 0; i < nz; ++i)
-            if (!vanishes(a[i] - b[i])) return false;
-        return true;
-    };
-    for (size_t p = 0; p < nf && nf > 1; ++p) {
-        const Pair& pair = d.pairs[p];
-        const std::string &plus = d.model.inputs[coils[pair.plus].input].name, &minus = d.model.inputs[coils[pair.minus].input].name;
-        const std::string name = plus + "_" + minus;
-        if (same_direction(pair))
-            out.error[p] = add_signal(law, "f_e_" + name, s.Phi[pair.plus] * s.E[pair.plus] + s.Phi[pair.minus] * s.E[pair.minus],
-                                      "phi e of `" + plus + "` and `" + minus + "`: the pair's part of f_e");
-        const size_t i = gaps.first[pair.plus];
-        if (same_combination(pair) && !(s.W[pair.plus][i].is_zero() && s.W[pair.minus][i].is_zero()))
-            out.rate[p] = add_signal(law, "ew_" + name, s.E[pair.plus] * s.W[pair.plus][i] + s.E[pair.minus] * s.W[pair.minus][i],
-                                     "e w of the pair at its first velocity: the pair's part of q_b there, over -1");
-    }
-    return out;
-}
-
-// f_e per force, sum direction phi e (28), through the pair sums where there are.
-std::vector<ex> add_force_errors(const Design& d, Law& law, const CoilSignals& s, const PairSums& pairs) {
-    const size_t nf = d.nf, nc = d.nc;
-    std::vector<ex> force_error(nf, ex(0));
-    for (size_t k = 0; k < nf; ++k) {
+// f_e per force, sum direction phi e (28), as the paper writes it: a sum
+// over the coils (the pass factor_sums names the sums the forces share, a
+// pair's phi e where its coils pull along one direction).
+std::vector<ex> add_force_errors(const Design& d, Law& law, const CoilSignals& s) {
+    std::vector<ex> force_error(d.nf, ex(0));
+    for (size_t k = 0; k < d.nf; ++k) {
         ex sum = 0;
-        std::vector<bool> counted(nc, false);
-        for (size_t p = 0; p < nf; ++p)
-            if (!pairs.error[p].is_zero() && !d.coils[d.pairs[p].plus].direction[k].is_zero()) {
-                sum += d.coils[d.pairs[p].plus].direction[k] * pairs.error[p];
-                counted[d.pairs[p].plus] = counted[d.pairs[p].minus] = true;
-            }
-        for (size_t m = 0; m < nc; ++m)
-            if (!counted[m] && !d.coils[m].direction[k].is_zero()) sum += d.coils[m].direction[k] * s.Phi[m] * s.E[m];
+        for (size_t m = 0; m < d.nc; ++m)
+            if (!d.coils[m].direction[k].is_zero()) sum += d.coils[m].direction[k] * s.Phi[m] * s.E[m];
         const std::string force = d.model.outputs[d.loops[k].force_output].name;
-        force_error[k] = add_signal(law, nf == 1 ? "f_e" : "f_e_" + force, sum, "`" + force + "` of f_e = sum direction phi e, eq. (28)");
+        force_error[k] = add_signal(law, d.nf == 1 ? "f_e" : "f_e_" + force, sum, "`" + force + "` of f_e = sum direction phi e, eq. (28)");
     }
     return force_error;
 }
@@ -362,21 +318,14 @@ struct QSums {
     std::vector<ex> qa, qb, coil_part;  // per zeta entry; coil_part: sum e g, 0 where no coil term enters
 };
 
-QSums add_q_sums(const Design& d, Law& law, const CoilSignals& s, const GapCombinations& gaps, const PairSums& pairs,
-                 const std::vector<ex>& force_error, const PBcMatrix& PBc) {
+QSums add_q_sums(const Design& d, Law& law, const CoilSignals& s, const std::vector<ex>& force_error, const PBcMatrix& PBc) {
     const size_t nf = d.nf, nc = d.nc, nr = d.nr, nz = PBc.size();
     QSums q{std::vector<ex>(nz, ex(0)), std::vector<ex>(nz, ex(0)), std::vector<ex>(nz, ex(0))};
     for (size_t i = 0; i < nz; ++i) {
         ex a = 0, b = 0;
-        std::vector<bool> counted(nc, false);
-        for (size_t p = 0; p < nf; ++p)
-            if (!pairs.rate[p].is_zero()) {
-                b -= gaps.along[d.pairs[p].plus][i] * pairs.rate[p];
-                counted[d.pairs[p].plus] = counted[d.pairs[p].minus] = true;
-            }
         for (size_t m = 0; m < nc; ++m) {
             q.coil_part[i] += s.E[m] * s.G[m][i];
-            if (!counted[m]) b -= s.E[m] * s.W[m][i];
+            b -= s.E[m] * s.W[m][i];
         }
         if (q.coil_part[i].is_zero()) continue;
         const std::optional<ex> through = in_force_errors(d, s, force_error, i);
@@ -457,9 +406,8 @@ std::vector<ex> firmware_voltages(const Design& d, Law& law, const Measured& mea
     const DesiredCurrentRates rates = desired_current_rates(d, measured, known, allocation);
     const GapCombinations gaps = gap_combinations(d, terms, nz);
     const CoilSignals s = add_coil_signals(CoilContext{d, measured, terms, known, rates, allocation, gaps}, law, gain, nz);
-    const PairSums pairs = add_pair_sums(d, law, s, gaps);
-    const std::vector<ex> force_error = add_force_errors(d, law, s, pairs);
-    const QSums q = add_q_sums(d, law, s, gaps, pairs, force_error, PBc);
+    const std::vector<ex> force_error = add_force_errors(d, law, s);
+    const QSums q = add_q_sums(d, law, s, force_error, PBc);
     return assemble_voltages(d, law, s, gaps, q, add_force_shares(d, law, q, force_error, PBc));
 }
 
