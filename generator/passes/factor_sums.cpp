@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <map>
 #include <optional>
@@ -152,6 +153,17 @@ int pair_cost(const Occurrence& o, const ex& a, const ex& b, const std::set<std:
     return multiplications(o.a_coefficient * a, parameters) + multiplications(o.b_coefficient * b, parameters);
 }
 
+// A ratio of two of the law's numbers may leave double's range, which the
+// checks of the law's numbers (generated_numbers.hpp) did not see: such a
+// pair stays as it is.
+bool printable_ratio(const ex& ratio) {
+    if (!is_a<numeric>(ratio)) return true;
+    const numeric& r = ex_to<numeric>(ratio);
+    if (!r.is_real()) return false;
+    const double magnitude = std::abs(r.to_double());
+    return magnitude > 1e-300 && magnitude < 1e300;
+}
+
 // The candidates of one group: its occurrences split by their ratio (the
 // zero test decides equal ratios), each scored by the multiplications it
 // removes: every occurrence's two products become one, c_a S, and S costs
@@ -173,7 +185,7 @@ void score_group(const ExPair& rests, const std::vector<Occurrence>& occurrences
     }
     const symbol S("S");
     for (Candidate& c : clusters) {
-        if (c.occurrences.size() < 2) continue;
+        if (c.occurrences.size() < 2 || !printable_ratio(c.ratio)) continue;
         c.saving = -multiplications(c.a + c.ratio * c.b, parameters);
         for (const Occurrence& o : c.occurrences)
             c.saving += pair_cost(o, c.a, c.b, parameters) - multiplications(o.a_coefficient * S, parameters);
