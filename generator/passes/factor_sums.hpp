@@ -31,7 +31,11 @@ int multiplications(const Law& law, const std::set<std::string>& parameters);
 // two or more sums among the signals and the modes' outputs hold with the
 // same ratio r = c_b/c_a becomes a signal S = t_a + r t_b, and each of those
 // sums reads c_a S, when that removes multiplications (every use counted, as
-// `multiplications` counts); repeated, so that pairs of sums nest. The new
+// `multiplications` counts); repeated, so that pairs of sums nest. Left
+// out: terms that are a lone quantity (the printer regroups them with the
+// terms it expands), signals not in the Output (printed inlined into their
+// readers, where a named sum would not stay shared), sums of more than 48
+// terms, and a ratio that is a number outside double's range. The new
 // signal is placed before its first reader and named after it
 // (`<reader>_sum<k>`), avoiding `reserved` and the law's own names; it is
 // in the Output, documented as the pass's. Choices follow canonical texts
