@@ -55,6 +55,8 @@ endforeach()
 # The function table (symbolic/functions) and the name policies of the backends (targets/).
 ctrlgen_test(test_functions test_functions.cpp)
 ctrlgen_test(test_name_policy test_name_policy.cpp)
+# The passes between synthesis and printing (generator/passes/).
+ctrlgen_test(test_factor_sums test_factor_sums.cpp)
 
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
