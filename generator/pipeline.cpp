@@ -45,16 +45,6 @@ std::map<std::string, std::string> spec_names_of(const Model& model) {
     return spec_names;
 }
 
-// The law as it is printed: its shared scaled sums named (passes/factor_sums.hpp),
-// the symbols that do not change within a call the model's parameters and the law's gains.
-Law printed_law(const Model& model, const Law& law) {
-    std::set<std::string> parameters, reserved;
-    for (const Parameter& p : model.parameters) parameters.insert(p.name);
-    for (const LawParameter& p : law.parameters) parameters.insert(p.name);
-    for (const auto& [name, what] : spec_names_of(model)) reserved.insert(name);
-    return factor_sums(law, parameters, reserved);
-}
-
 void check_law_names(const Model& model, const ControllerRequest& request, const Law& law) {
     const std::map<std::string, std::string> spec_names = spec_names_of(model);
     auto check = [&](const std::string& name, const char* what) {
@@ -277,6 +267,15 @@ SpecError beyond_double(const Model& model, bool underflow) {
 }
 
 }  // namespace
+
+Law printed_law(const Model& model, const Law& law) {
+    std::set<std::string> parameters, reserved;
+    for (const Parameter& p : model.parameters) parameters.insert(p.name);
+    for (const LawParameter& p : law.parameters) parameters.insert(p.name);
+    for (const auto& [name, what] : spec_names_of(model)) reserved.insert(name);
+    return factor_sums(law, parameters, reserved);
+}
+
 
 Compiled compile_model(Model model, const CompileOptions& options) {
     const Location spec{model.file, 0};

@@ -58,6 +58,12 @@ struct CompileOptions {
 Compiled compile_spec(const std::string& path, const CompileOptions& options = {});
 Compiled compile_model(Model model, const CompileOptions& options = {});
 
+// The law as every backend prints it: the passes after synthesis applied
+// (passes/factor_sums.hpp: its shared scaled sums named), the symbols that do
+// not change within a call the model's parameters and the law's gains.
+// analyze, eval and derivation.md read the method's own law.
+Law printed_law(const Model& model, const Law& law);
+
 // Relative path (NAME/file) and contents of every generated file; a
 // SpecError listing every refusal when a controller was refused.
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& compiled);
