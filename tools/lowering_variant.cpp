@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
             std::ofstream(folder / "model.hpp") << ctrlgen::cpp_model_header(ctrlgen::lower::lower_model(compiled.model, options));
             for (const ctrlgen::Law& law : compiled.laws)
                 std::ofstream(folder / (law.name + ".hpp"))
-                    << ctrlgen::cpp_law_header(ctrlgen::lower::lower_law(compiled.model, law, options));
+                    << ctrlgen::cpp_law_header(ctrlgen::lower::lower_law(compiled.model, ctrlgen::printed_law(compiled.model, law), options));
         }
     } catch (const std::exception& e) {
         std::cerr << e.what() << "\n";

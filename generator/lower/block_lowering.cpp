@@ -49,7 +49,7 @@ void LoweringBlock::plan(const std::vector<int>& roots) {
     // A varying base with two or more negative powers: its reciprocal once,
     // and its powers by products (amb_voltage4: 16 divisions fewer). In the
     // signals' block only: in a mode's branch it cost more on the target
-    // (docs/performance.md, "Reciprocals").
+    // (docs/performance.md, "Why the code looks as it does").
     std::map<int, std::set<long>> negative_powers;
     for (const auto& [id, n] : uses) {
         const auto& node = graph_.node(id);
