@@ -1,7 +1,7 @@
-// emit/: the C++ printer on its own: integer powers as products (repeated
+// print/: the C++ printer on its own, over the lowering of single expressions: integer powers as products (repeated
 // squaring beyond x^4), shared subexpressions as temporaries, folded
 // constants as exact rationals.
-#include "emit/cpp_block.hpp"
+#include "cpp_block.hpp"
 #include "emit/latex.hpp"
 #include "emit/printed_form.hpp"
 #include "spec/parse.hpp"

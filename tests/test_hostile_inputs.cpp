@@ -6,7 +6,7 @@
 // and a message that starts with FILE:LINE of the line that causes it and
 // names the key and the name; each accepted neighbour (the longest name that
 // fits) is generated and written.
-#include "emit/cpp_block.hpp"
+#include "cpp_block.hpp"
 #include "emit/printed_form.hpp"
 #include "run_ctrlgen.hpp"
 #include "spec/names.hpp"

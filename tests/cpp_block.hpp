@@ -1,7 +1,8 @@
-// A LoweringBlock (lower/block_lowering.hpp) printed as C++ as it goes: the
-// emitter's string-building code asks it for text. (The emitter is being
-// turned into a lowering to the program and a printer of it; until then
-// this adapter is where the two meet.)
+// For the printer's tests (test_emit, test_hostile_inputs): a LoweringBlock
+// (lower/block_lowering.hpp) whose statements and expressions are printed
+// as C++ as they are lowered, so that a test reads the C++ a single
+// expression becomes. The generator itself lowers whole modules and prints
+// them once (print/cpp_header.hpp).
 #pragma once
 
 #include "lower/block_lowering.hpp"
