@@ -117,36 +117,106 @@ struct LawCheck {
     }
 };
 
+// `at` and the coefficients read from k: what coefficients(p, c) computes.
+std::map<std::string, ex> with_coefficients(const lower::Module& module, const std::map<std::string, ex>& at) {
+    std::map<std::string, ex> with_k = at;
+    for (const lower::Function& f : module.functions)
+        if (f.name == "coefficients")
+            for (const lower::LiftedPath& path : lower::lift_paths(module.expressions, f.body, at))
+                for (const auto& [key, value] : path.values)
+                    if (key.rfind("k.", 0) == 0) with_k[key] = value;
+    return with_k;
+}
+
+std::vector<std::string> argument_names(const lower::Function& f, bool with_k) {
+    std::vector<std::string> names;
+    for (const lower::Argument& a : f.arguments)
+        if (with_k || a.name != "k") names.push_back(a.name);
+    return names;
+}
+
+// The function whose body computes `f`: f itself, or the twin f forwards to. Without k, f may compute
+// k = coefficients(p, c) and return f(k, <its arguments>); with k, it may return f(<its arguments but k>).
+// Either call must pass f's arguments on in order, to a function of the other variant that takes them.
+const lower::Function& computing(const lower::Module& module, const lower::Function& f) {
+    const lower::ExprPool& pool = module.expressions;
+    const bool with_k = f.variant == "coefficients";
+    const size_t lead = with_k ? 0 : 1;  // the statement before the call: k = coefficients(p, c)
+    if (f.body.size() != lead + 1 || f.body[lead].kind != lower::Statement::Kind::ret || !f.body[lead].value ||
+        pool[*f.body[lead].value].kind != lower::Expr::Kind::invoke)
+        return f;
+    if (!with_k) {
+        const lower::Statement& declare = f.body[0];
+        EXPECT_EQ(declare.kind, lower::Statement::Kind::declare);
+        EXPECT_EQ(declare.name, "k");
+        EXPECT_TRUE(declare.value && pool[*declare.value].kind == lower::Expr::Kind::invoke);
+        if (!declare.value || pool[*declare.value].kind != lower::Expr::Kind::invoke) return f;
+        const lower::Expr& k = pool[*declare.value];
+        EXPECT_EQ(k.name, "coefficients");
+        std::vector<std::string> read;
+        for (lower::ExprId a : k.args) read.push_back(lower::place_key(pool[a].place));
+        EXPECT_EQ(read, (std::vector<std::string>{"p", "c"}));
+    }
+    const lower::Expr& call = pool[*f.body[lead].value];
+    EXPECT_EQ(call.name, f.name);
+    std::vector<std::string> passed;
+    for (lower::ExprId a : call.args) passed.push_back(lower::place_key(pool[a].place));
+    std::vector<std::string> wanted = argument_names(f, false);
+    if (!with_k) wanted.insert(wanted.begin(), "k");
+    EXPECT_EQ(passed, wanted) << f.name;
+    for (const lower::Function& g : module.functions)
+        if (g.name == f.name && g.variant == (with_k ? "" : "coefficients") && !g.forwarding && argument_names(g, true) == wanted)
+            return g;
+    ADD_FAILURE() << f.name << " " << f.variant << " forwards to no twin that takes its arguments";
+    return f;
+}
+
+// Every form of the two variants' bodies.
+using Bodies = lower::LoweringOptions::Bodies;
+const lower::LoweringOptions kForms[] = {{Bodies::both}, {Bodies::plain_forwards}, {Bodies::k_forwards}, {Bodies::by_rule}};
+
+// Whether `form` makes `f` forward to its twin (by_rule: where coefficients() computes nothing, with k).
+bool forwards_in(const lower::LoweringOptions& form, const lower::Function& f, const lower::Module& module) {
+    const bool with_k = f.variant == "coefficients";
+    switch (form.bodies) {
+        case Bodies::both: return false;
+        case Bodies::plain_forwards: return !with_k;
+        case Bodies::k_forwards: return with_k;
+        case Bodies::by_rule: break;
+    }
+    for (const lower::Function& g : module.functions)
+        if (g.name == "coefficients") return with_k && lower::count_operations(module.expressions, g.body).total() == 0;
+    return false;
+}
+
 }  // namespace
 
 TEST(Lowering, EveryLawsProgramComputesTheLawOnEveryPath) {
     std::mt19937 rng(24);
-    int laws = 0, compared = 0;
+    int modules = 0, compared = 0;
     for (const std::string& file : spec_files()) {
         const Compiled compiled = compile_spec(file);
         for (const Law& law : compiled.laws) {
-            const lower::Module module = lower::lower_law(compiled.model, law);
-            LawCheck check{compiled.model, law, module, lower::signal_expressions(law), lower::folded_constants(compiled.model)};
-            std::map<std::string, ex> at = places(compiled.model, law);
-            // The coefficients read from k: what coefficients(p, c) computes.
-            std::map<std::string, ex> with_k = at;
-            for (const lower::Function& f : module.functions)
-                if (f.name == "coefficients")
-                    for (const lower::LiftedPath& path : lower::lift_paths(module.expressions, f.body, at))
-                        for (const auto& [key, value] : path.values)
-                            if (key.rfind("k.", 0) == 0) with_k[key] = value;
-            const lst point = random_point(compiled.model, law, rng);
-            int here = 0;
-            for (const lower::Function& f : module.functions)
-                if (!f.forwarding && (f.name == "evaluate" || f.name == "control"))
-                    here += check.check_body(f, f.variant.empty() ? at : with_k, point);
-            EXPECT_GE(here, 4 * static_cast<int>(law.plant_inputs.size())) << file << " " << law.name;  // 2 functions, 2 variants
-            compared += here;
-            ++laws;
+            for (const lower::LoweringOptions& form : kForms) {
+                const lower::Module module = lower::lower_law(compiled.model, law, form);
+                LawCheck check{compiled.model, law, module, lower::signal_expressions(law), lower::folded_constants(compiled.model)};
+                const std::map<std::string, ex> at = places(compiled.model, law), with_k = with_coefficients(module, at);
+                const lst point = random_point(compiled.model, law, rng);
+                int here = 0;
+                for (const lower::Function& f : module.functions)
+                    if (!f.forwarding && (f.name == "evaluate" || f.name == "control")) {
+                        const lower::Function& body = computing(module, f);
+                        EXPECT_EQ(&body != &f, forwards_in(form, f, module)) << law.name << " " << f.name << " " << f.variant;
+                        here += check.check_body(body, body.variant.empty() ? at : with_k, point);
+                    }
+                EXPECT_GE(here, 4 * static_cast<int>(law.plant_inputs.size())) << file << " " << law.name;  // 2 functions, 2 variants
+                compared += here;
+                ++modules;
+            }
         }
     }
-    EXPECT_GE(laws, 40);
-    EXPECT_GE(compared, 400);
+    EXPECT_GE(modules, 160);  // 40 laws, each in every form
+    EXPECT_GE(compared, 1600);
 }
 
 TEST(Lowering, ControllerRatesAreTheStatesDerivatives) {
@@ -156,25 +226,30 @@ TEST(Lowering, ControllerRatesAreTheStatesDerivatives) {
         const Compiled compiled = compile_spec(file);
         for (const Law& law : compiled.laws) {
             if (law.states.empty()) continue;
-            const lower::Module module = lower::lower_law(compiled.model, law);
-            std::map<std::string, ex> at = places(compiled.model, law);
-            for (size_t i = 0; i < law.states.size(); ++i) at[fmt::format("z[{}]", i)] = law.states[i].symbol;
-            for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) at[fmt::format("u[{}]", j)] = law.plant_input_symbols[j];
-            const lst signals = lower::signal_expressions(law), folded = lower::folded_constants(compiled.model);
-            const lst point = random_point(compiled.model, law, rng);
-            for (const lower::Function& f : module.functions) {
-                if (f.name != "controller_rates" || f.forwarding || !f.variant.empty()) continue;
-                const auto paths = lower::lift_paths(module.expressions, f.body, at);
-                ASSERT_EQ(paths.size(), 1u);
-                for (size_t i = 0; i < law.states.size(); ++i) {
-                    expect_equal(paths[0].values.at(fmt::format("out[{}]", i)), law.states[i].derivative.subs(signals).subs(folded),
-                                 point, law.name + " rate of " + law.states[i].name);
-                    ++checked;
+            for (const lower::LoweringOptions& form : kForms) {
+                const lower::Module module = lower::lower_law(compiled.model, law, form);
+                std::map<std::string, ex> at = places(compiled.model, law);
+                for (size_t i = 0; i < law.states.size(); ++i) at[fmt::format("z[{}]", i)] = law.states[i].symbol;
+                for (size_t j = 0; j < law.plant_input_symbols.size(); ++j) at[fmt::format("u[{}]", j)] = law.plant_input_symbols[j];
+                const std::map<std::string, ex> with_k = with_coefficients(module, at);
+                const lst signals = lower::signal_expressions(law), folded = lower::folded_constants(compiled.model);
+                const lst point = random_point(compiled.model, law, rng);
+                for (const lower::Function& f : module.functions) {
+                    if (f.name != "controller_rates" || f.forwarding) continue;
+                    const lower::Function& body = computing(module, f);
+                    EXPECT_EQ(&body != &f, forwards_in(form, f, module)) << law.name << " controller_rates " << f.variant;
+                    const auto paths = lower::lift_paths(module.expressions, body.body, body.variant.empty() ? at : with_k);
+                    ASSERT_EQ(paths.size(), 1u);
+                    for (size_t i = 0; i < law.states.size(); ++i) {
+                        expect_equal(paths[0].values.at(fmt::format("out[{}]", i)), law.states[i].derivative.subs(signals).subs(folded),
+                                     point, law.name + " rate of " + law.states[i].name);
+                        ++checked;
+                    }
                 }
             }
         }
     }
-    EXPECT_GE(checked, 20);
+    EXPECT_GE(checked, 160);  // both variants, every form
 }
 
 // The lowering's decisions, asserted as operation counts of the program (not as C++ text).

@@ -202,6 +202,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // computes them, once and again whenever a parameter or gain changes; the calls below take
 // them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
+// This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.
 template <typename Scalar>
 struct Coefficients {
 };
@@ -215,80 +216,41 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 9 operations (arithmetic and calls, every mode's branch counted).
+// evaluate(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    Output<Scalar> out{};
-    const Scalar error = r.R_th[0] - y[0];
-    out.error = error;
-    // automatic: PI on `R_th` driving `P`
-    out.mode = Mode::automatic;
-    out.u[0] = error*c.kp + memory.integral*c.ki + c.offset;
-    if (!ctrlgen::all_finite(out.u)) {
-        fault(out);
-        return out;
-    }
-    if (ctrlgen::limit(out.u[0], c.P_low, c.P_high)) out.mode = Mode::automatic_saturated;
-    return out;
+    return evaluate(p, c, y, r, memory);
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 9 operations.
+// control(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    Control<Scalar> out{};
-    const Scalar error = r.R_th[0] - y[0];
-    // automatic: PI on `R_th` driving `P`
-    out.mode = Mode::automatic;
-    out.u[0] = error*c.kp + memory.integral*c.ki + c.offset;
-    if (!ctrlgen::all_finite(out.u)) {
-        fault(out);
-        return out;
-    }
-    if (ctrlgen::limit(out.u[0], c.P_low, c.P_high)) out.mode = Mode::automatic_saturated;
-    return out;
+    return control(p, c, y, r, memory);
 }
 
-// d/dt of the controller's states z at the measurements y with the inputs u applied.
+// controller_rates(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, const ctrlgen::Vector<Scalar, 1>& u,
                                 const ControllerStateVector<Scalar>& z) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    static_cast<void>(c);
-    static_cast<void>(u);
-    static_cast<void>(z);
-    ControllerStateVector<Scalar> out{};
-    out[0] = r.R_th[0] - y[0];
-    return out;
+    return controller_rates(p, c, y, r, u, z);
 }
 
-// One control period: u = control(...) at y, applied and held for dt. The controller's
-// states are linear, z' = A z + B w with w = (y[0], r.R_th[0]) held over the
-// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
+// step(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
-    const Control<Scalar> out = control(k, p, c, y, r, memory);
-    if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
-    // z+ = Ad z + Bd w, the products that are not 0 for every dt.
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.hold_Ad(0, 0)*memory.integral + memory.hold_Bd(0, 0)*y[0] + memory.hold_Bd(0, 1)*r.R_th[0];
-    // An input at its limit: the integrating states hold (anti-windup).
-    const bool limited = out.mode == Mode::automatic_saturated;
-    if (!limited) memory.integral = z[0];
-    return out;
+    static_cast<void>(k);
+    return step(p, c, y, r, memory, dt);
 }
 
 // Regulation to y = 0: the calls above with the reference zero.

@@ -214,6 +214,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // computes them, once and again whenever a parameter or gain changes; the calls below take
 // them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
+// This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.
 template <typename Scalar>
 struct Coefficients {
 };
@@ -227,98 +228,41 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 37 operations (arithmetic and calls, every mode's branch counted).
+// evaluate(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    Output<Scalar> out{};
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar v_x_pos = r.x_pos[2] - (t0*memory.xi_v - r.x_pos[1])*c.alpha_x_pos_1 - (x[0] - r.x_pos[0])*
-            c.alpha_x_pos_0;
-    out.v_x_pos = v_x_pos;
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar v_y_pos = r.y_pos[2] - (t1*memory.xi_v - r.y_pos[1])*c.alpha_y_pos_1 - (x[1] - r.y_pos[0])*
-            c.alpha_y_pos_0;
-    out.v_y_pos = v_y_pos;
-    const Scalar t2 = t0*t0 + t1*t1;
-    const Scalar w_v = (t0*v_x_pos + t1*v_y_pos)/t2;
-    out.w_v = w_v;
-    // regular: u = A^-1 (v - b)
-    out.mode = Mode::regular;
-    out.u[0] = memory.xi_v;
-    out.u[1] = (t0*v_y_pos - t1*v_x_pos)/(t2*memory.xi_v);
-    if (!ctrlgen::all_finite(out.u, out.w_v)) {
-        fault(out);
-        return out;
-    }
-    return out;
+    return evaluate(p, c, x, r, memory);
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 38 operations.
+// control(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    Control<Scalar> out{};
-    // regular: u = A^-1 (v - b)
-    out.mode = Mode::regular;
-    out.u[0] = memory.xi_v;
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar v_x_pos = r.x_pos[2] - (t0*memory.xi_v - r.x_pos[1])*c.alpha_x_pos_1 - (x[0] - r.x_pos[0])*
-            c.alpha_x_pos_0;
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar v_y_pos = r.y_pos[2] - (t1*memory.xi_v - r.y_pos[1])*c.alpha_y_pos_1 - (x[1] - r.y_pos[0])*
-            c.alpha_y_pos_0;
-    const Scalar t2 = t0*t0 + t1*t1;
-    const Scalar t3 = Scalar(1)/t2;
-    out.u[1] = (t0*v_y_pos - t1*v_x_pos)*t3/memory.xi_v;
-    const Scalar w_v = (t0*v_x_pos + t1*v_y_pos)*t3;
-    out.w_v = w_v;
-    if (!ctrlgen::all_finite(out.u, out.w_v)) {
-        fault(out);
-        return out;
-    }
-    return out;
+    return control(p, c, x, r, memory);
 }
 
-// d/dt of the controller's states z at the measurements x with the inputs u applied.
+// controller_rates(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r, const ctrlgen::Vector<Scalar, 2>& u,
                                 const ControllerStateVector<Scalar>& z) noexcept {
     static_cast<void>(k);
-    static_cast<void>(p);
-    static_cast<void>(u);
-    ControllerStateVector<Scalar> out{};
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar t2 = t0*t0 + t1*t1;
-    out[0] = -(((t0*z[0] - r.x_pos[1])*c.alpha_x_pos_1 + (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - r.x_pos[2])*t0 +
-            ((t1*z[0] - r.y_pos[1])*c.alpha_y_pos_1 + (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - r.y_pos[2])*t1)/t2;
-    return out;
+    return controller_rates(p, c, x, r, u, z);
 }
 
-// One control period: u = control(...) at x, applied and held for dt. The controller's
-// states are linear, z' = A z + B w with w = (out.w_v) held over the
-// step, and advance by their exact discretisation z+ = Ad z + Bd w, computed when dt changes.
+// step(p, c, ...) above: this law's coefficients are parameters and gains as they are.
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
-    const Control<Scalar> out = control(k, p, c, x, r, memory);
-    if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
-    // z+ = Ad z + Bd w, the products that are not 0 for every dt.
-    ControllerStateVector<Scalar> z{};
-    z[0] = memory.hold_Ad(0, 0)*memory.xi_v + memory.hold_Bd(0, 0)*out.w_v;
-    memory.xi_v = z[0];
-    return out;
+    static_cast<void>(k);
+    return step(p, c, x, r, memory, dt);
 }
 
 // Regulation to y = 0: the calls above with the reference zero.

@@ -234,3 +234,75 @@ std::vector<Function> law_functions(LawContext& context, LawBody& body, Coeffici
 }
 
 }  // namespace ctrlgen::lower
+
+namespace ctrlgen::lower {
+
+namespace {
+
+bool has_own_body(const Function& f, bool with_k) {
+    return !f.forwarding && f.variant == (with_k ? "coefficients" : "") &&
+           (f.name == "evaluate" || f.name == "control" || f.name == "step" || f.name == "controller_rates");
+}
+
+// One body for both variants: `f`, without k, computes the coefficients and calls its twin with k, which has
+// the same arguments after k.
+void forward_through_coefficients(Function& f, ExprPool& pool) {
+    std::vector<ExprId> args{pool.root("k")};
+    for (Argument& a : f.arguments) {
+        args.push_back(pool.root(a.name));
+        a.used = true;
+    }
+    f.body = {Statement::declare(Type::record("Coefficients"), "k", pool.invoke("coefficients", {pool.root("p"), pool.root("c")})),
+              Statement::ret(pool.invoke(f.name, std::move(args)))};
+    f.result_name.clear();
+    f.outside_float.clear();  // coefficients() and the call with k hold the guard
+    f.operations = 0;
+    f.notes = {f.name + "(k, ...) above with k = coefficients(p, c), computed on every call."};
+}
+
+// One body for both variants: `f`, with k, calls its twin without k (the same arguments after k), which reads
+// p and c where f would read k.
+void forward_to_plain(Function& f, ExprPool& pool) {
+    std::vector<ExprId> args;
+    for (Argument& a : f.arguments) {
+        a.used = a.name != "k";
+        if (a.used) args.push_back(pool.root(a.name));
+    }
+    f.body = {Statement::ret(pool.invoke(f.name, std::move(args)))};
+    f.result_name.clear();
+    f.outside_float.clear();  // the call without k holds the guard
+    f.operations = 0;
+    f.notes = {f.name + "(p, c, ...) above: this law's coefficients are parameters and gains as they are."};
+}
+
+}  // namespace
+
+// `functions` (the calls without k), then coefficients(), then the calls with k, one body per function where
+// `bodies` says so: with plain_forwards the calls with k come first (with prepare(), which step(k, ...) calls,
+// before them), and the calls without k after them call them.
+void arrange_variants(std::vector<Function>& functions, std::vector<Function> with_k, Function compute,
+                      LoweringOptions::Bodies bodies, const std::string& note, ExprPool& pool) {
+    if (bodies == LoweringOptions::Bodies::k_forwards)
+        for (Function& f : with_k)
+            if (has_own_body(f, true)) forward_to_plain(f, pool);
+    if (bodies != LoweringOptions::Bodies::plain_forwards) {
+        functions.push_back(std::move(compute));
+        for (Function& f : with_k) functions.push_back(std::move(f));
+        return;
+    }
+    for (Function& f : with_k)
+        if (!f.forwarding && f.name == "evaluate") f.notes.insert(f.notes.begin(), note);
+    std::vector<Function> plain = std::move(functions);
+    functions.clear();
+    for (Function& f : plain)
+        if (f.name == "prepare" && !f.body.empty()) functions.push_back(f);
+    functions.push_back(std::move(compute));
+    for (Function& f : with_k) functions.push_back(std::move(f));
+    for (Function& f : plain) {
+        if (f.name == "prepare" && !f.body.empty()) continue;
+        if (has_own_body(f, false)) forward_through_coefficients(f, pool);
+        functions.push_back(std::move(f));
+    }
+}
+
+}  // namespace ctrlgen::lower

@@ -15,6 +15,8 @@ using namespace GiNaC;
 std::vector<Function> law_functions(LawContext& context, LawBody& body, CoefficientSet* coefficients,
                                     const std::optional<LinearStates>& linear, const std::optional<StepPlan>& plan,
                                     const std::string& note);
+void arrange_variants(std::vector<Function>& functions, std::vector<Function> with_k, Function compute,
+                      LoweringOptions::Bodies bodies, const std::string& note, ExprPool& pool);
 
 namespace {
 
@@ -173,9 +175,55 @@ Function measure(const LawContext& context) {
     return f;
 }
 
+// The Coefficients record, each field with its canonical form.
+Record coefficients_record(const CoefficientSet& coefficients, LoweringOptions::Bodies bodies) {
+    Record k{"Coefficients", {}, {}, true};
+    if (bodies == LoweringOptions::Bodies::plain_forwards)
+        k.doc = {"Runtime parameters: the law's parameter-only coefficients (its products, quotients and sums",
+                 "of parameters and gains). coefficients(p, c) computes them, once and again whenever a parameter",
+                 "or gain changes; the calls below take them as k, and read k.kN instead of computing it: with p",
+                 "and c in RAM, as firmware that tunes them has them, a call costs about what it does with the",
+                 "parameters folded as numbers. The calls without k, after them, compute k on every call."};
+    else
+        k.doc = {"Runtime parameters: the law's parameter-only coefficients (its products, quotients and sums",
+                 "of parameters and gains), which the calls above compute on every call. coefficients(p, c)",
+                 "computes them, once and again whenever a parameter or gain changes; the calls below take",
+                 "them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that",
+                 "tunes them has them, a call costs about what it does with the parameters folded as numbers."};
+    if (bodies == LoweringOptions::Bodies::k_forwards)
+        k.doc.push_back("This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.");
+    for (size_t i = 0; i < coefficients.size(); ++i)
+        k.fields.push_back({fmt::format("k{}", i), Type::scalar(), std::nullopt, coefficients.forms()[i], true, {}});
+    return k;
+}
+
+Function coefficients_function(const CoefficientSet& coefficients, const ExprPool& pool, const std::vector<std::string>& outside) {
+    Function compute;
+    compute.name = "coefficients";
+    compute.result = Type::record("Coefficients");
+    compute.result_name = "k";
+    compute.arguments = {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true}};
+    compute.body = coefficients.statements();
+    for (Argument& a : compute.arguments) a.used = reads(pool, compute.body, a.name);
+    compute.body.push_back(Statement::ret_named("k"));
+    compute.outside_float = outside;
+    compute.notes = {fmt::format("The {} parameter-only coefficients at p and c.", coefficients.size())};
+    compute.operations = count_operations(pool, compute.body).total();
+    return compute;
+}
+
+// Which variant keeps the body (docs/performance.md, "One body per variant", has the measurements): where
+// coefficients() computes nothing (no coefficient, or each a parameter or gain, perhaps negated), both bodies do
+// the same arithmetic, and the calls with k call the ones without, whose code is then what it was with two
+// bodies; elsewhere the forwarding call, measured, costs more than its own body on the target or on x86 for
+// half the laws (GCC inlines the chain differently; the arithmetic is the same or more), so both keep theirs.
+LoweringOptions::Bodies one_body_rule(const Function& compute) {
+    return compute.operations == 0 ? LoweringOptions::Bodies::k_forwards : LoweringOptions::Bodies::both;
+}
+
 }  // namespace
 
-Module lower_law(const Model& model, const Law& law) {
+Module lower_law(const Model& model, const Law& law, const LoweringOptions& options) {
     Module module;
     module.model = model.name;
     module.law = law.name;
@@ -232,26 +280,10 @@ Module lower_law(const Model& model, const Law& law) {
     for (std::vector<Function>* functions : {&module.functions, &with_k})
         for (Function& f : *functions)
             if (!f.forwarding && (f.name == "evaluate" || f.name == "control")) f.outside_float = outside;
-    Record k{"Coefficients", {}, {"Runtime parameters: the law's parameter-only coefficients (its products, quotients and sums",
-                                  "of parameters and gains), which the calls above compute on every call. coefficients(p, c)",
-                                  "computes them, once and again whenever a parameter or gain changes; the calls below take",
-                                  "them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that",
-                                  "tunes them has them, a call costs about what it does with the parameters folded as numbers."}, true};
-    for (size_t i = 0; i < coefficients.size(); ++i)
-        k.fields.push_back({fmt::format("k{}", i), Type::scalar(), std::nullopt, coefficients.forms()[i], true, {}});
-    module.records.push_back(k);
-    Function compute;
-    compute.name = "coefficients";
-    compute.result = Type::record("Coefficients");
-    compute.result_name = "k";
-    compute.arguments = {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true}};
-    compute.body = coefficients.statements();
-    for (Argument& a : compute.arguments) a.used = reads(pool, compute.body, a.name);
-    compute.body.push_back(Statement::ret_named("k"));
-    compute.outside_float = outside;
-    compute.notes = {fmt::format("The {} parameter-only coefficients at p and c.", coefficients.size())};
-    module.functions.push_back(compute);
-    for (Function& f : with_k) module.functions.push_back(std::move(f));
+    Function compute = coefficients_function(coefficients, pool, outside);
+    const LoweringOptions::Bodies bodies = options.bodies == LoweringOptions::Bodies::by_rule ? one_body_rule(compute) : options.bodies;
+    module.records.push_back(coefficients_record(coefficients, bodies));
+    arrange_variants(module.functions, std::move(with_k), std::move(compute), bodies, note, pool);
     module.functions.push_back(measure(context));
     module.functions.push_back(design_matches(model, law, module));
     module.constants.push_back({"", "kTracks", Type::boolean(), context.tracks ? "true" : "false",

@@ -209,10 +209,13 @@ std::string measure_text(const Module& module, const Function& f) {
 
 std::string cpp_law_header(const Module& module) {
     std::string s = head(module);
+    bool memory_printed = false;  // a law without states or mode: its Memory before the first call that takes one
     for (const Function& f : module.functions) {
         if (f.name == "coefficients") s += record_text(module, record(module, "Coefficients"));
-        if (f.forwarding && f.name == "evaluate" && f.variant.empty() && takes_unnamed_memory(f))
+        if (f.forwarding && f.name == "evaluate" && takes_unnamed_memory(f) && !memory_printed) {
             s += record_text(module, record(module, "Memory"));
+            memory_printed = true;
+        }
         if (f.name == "measure") s += measure_text(module, f);
         else if (f.name == "design_matches") s += design_check(module, f) + "\n";
         else s += function_text(module, f);
