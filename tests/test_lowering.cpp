@@ -175,7 +175,7 @@ const lower::Function& computing(const lower::Module& module, const lower::Funct
 using Bodies = lower::LoweringOptions::Bodies;
 const lower::LoweringOptions kForms[] = {{Bodies::both}, {Bodies::plain_forwards}, {Bodies::k_forwards}, {Bodies::by_rule}};
 
-// Whether `form` makes `f` forward to its twin (by_rule: where coefficients() computes nothing, with k).
+// Whether `form` makes `f` forward to its twin (by_rule: the calls with k of a law without coefficients).
 bool forwards_in(const lower::LoweringOptions& form, const lower::Function& f, const lower::Module& module) {
     const bool with_k = f.variant == "coefficients";
     switch (form.bodies) {
@@ -184,8 +184,8 @@ bool forwards_in(const lower::LoweringOptions& form, const lower::Function& f, c
         case Bodies::k_forwards: return with_k;
         case Bodies::by_rule: break;
     }
-    for (const lower::Function& g : module.functions)
-        if (g.name == "coefficients") return with_k && lower::count_operations(module.expressions, g.body).total() == 0;
+    for (const lower::Record& r : module.records)
+        if (r.name == "Coefficients") return with_k && r.fields.empty();
     return false;
 }
 

@@ -116,7 +116,6 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // computes them, once and again whenever a parameter or gain changes; the calls below take
 // them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
-// This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.
 template <typename Scalar>
 struct Coefficients {
     Scalar k0{};  // -q1_eq
@@ -131,22 +130,38 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// evaluate(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// 10 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
-    static_cast<void>(k);
-    return evaluate(p, c, x);
+    static_cast<void>(p);
+    Output<Scalar> out{};
+    // linear: u = u* - K (x - x*)
+    out.mode = Mode::linear;
+    out.u[0] = -(x[0] + k.k0)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
+    if (!ctrlgen::all_finite(out.u)) {
+        fault(out);
+        return out;
+    }
+    return out;
 }
 
-// control(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// The same law, u and the mode only: no diagnostic signal is stored. 10 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x) noexcept {
-    static_cast<void>(k);
-    return control(p, c, x);
+    static_cast<void>(p);
+    Control<Scalar> out{};
+    // linear: u = u* - K (x - x*)
+    out.mode = Mode::linear;
+    out.u[0] = -(x[0] + k.k0)*c.k_tau_q1 - c.k_tau_q2*x[1] - c.k_tau_w1*x[2] - c.k_tau_w2*x[3];
+    if (!ctrlgen::all_finite(out.u)) {
+        fault(out);
+        return out;
+    }
+    return out;
 }
 
 template <typename Scalar>

@@ -122,7 +122,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // computes them, once and again whenever a parameter or gain changes; the calls below take
 // them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
-// This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.
+// This law has none: the calls below ignore k and call the ones above.
 template <typename Scalar>
 struct Coefficients {
 };
@@ -136,7 +136,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// evaluate(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// evaluate(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,
@@ -145,7 +145,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return evaluate(p, c, x);
 }
 
-// control(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// control(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c,

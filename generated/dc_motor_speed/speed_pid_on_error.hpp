@@ -224,7 +224,7 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
 // computes them, once and again whenever a parameter or gain changes; the calls below take
 // them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that
 // tunes them has them, a call costs about what it does with the parameters folded as numbers.
-// This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.
+// This law has none: the calls below ignore k and call the ones above.
 template <typename Scalar>
 struct Coefficients {
 };
@@ -238,7 +238,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// evaluate(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// evaluate(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -247,7 +247,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return evaluate(p, c, y, r, memory);
 }
 
-// control(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// control(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -256,7 +256,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     return control(p, c, y, r, memory);
 }
 
-// controller_rates(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// controller_rates(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
@@ -266,7 +266,7 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     return controller_rates(p, c, y, r, u, z);
 }
 
-// step(p, c, ...) above: this law's coefficients are parameters and gains as they are.
+// step(p, c, ...) above, the same law; k is not read.
 template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,

@@ -272,7 +272,7 @@ void forward_to_plain(Function& f, ExprPool& pool) {
     f.result_name.clear();
     f.outside_float.clear();  // the call without k holds the guard
     f.operations = 0;
-    f.notes = {f.name + "(p, c, ...) above: this law's coefficients are parameters and gains as they are."};
+    f.notes = {f.name + "(p, c, ...) above, the same law; k is not read."};
 }
 
 }  // namespace

@@ -191,7 +191,8 @@ Record coefficients_record(const CoefficientSet& coefficients, LoweringOptions::
                  "them as k, and read k.kN instead of computing it: with p and c in RAM, as firmware that",
                  "tunes them has them, a call costs about what it does with the parameters folded as numbers."};
     if (bodies == LoweringOptions::Bodies::k_forwards)
-        k.doc.push_back("This law's coefficients need no arithmetic: the calls below ignore k and call the ones above.");
+        k.doc.push_back(coefficients.size() == 0 ? "This law has none: the calls below ignore k and call the ones above."
+                                                 : "The calls below ignore k and call the ones above.");
     for (size_t i = 0; i < coefficients.size(); ++i)
         k.fields.push_back({fmt::format("k{}", i), Type::scalar(), std::nullopt, coefficients.forms()[i], true, {}});
     return k;
@@ -212,13 +213,13 @@ Function coefficients_function(const CoefficientSet& coefficients, const ExprPoo
     return compute;
 }
 
-// Which variant keeps the body (docs/performance.md, "One body per variant", has the measurements): where
-// coefficients() computes nothing (no coefficient, or each a parameter or gain, perhaps negated), both bodies do
-// the same arithmetic, and the calls with k call the ones without, whose code is then what it was with two
-// bodies; elsewhere the forwarding call, measured, costs more than its own body on the target or on x86 for
-// half the laws (GCC inlines the chain differently; the arithmetic is the same or more), so both keep theirs.
-LoweringOptions::Bodies one_body_rule(const Function& compute) {
-    return compute.operations == 0 ? LoweringOptions::Bodies::k_forwards : LoweringOptions::Bodies::both;
+// Which variant keeps the body (docs/performance.md, "One body per variant", has the measurements): a law
+// without coefficients has one body twice, but for the k it does not read, and its calls with k call the ones
+// without, whose code is then what it was. Elsewhere both keep theirs: a call with k must read k (computed
+// ahead, not again), and the call without k forwarding to it, measured, costs more than its own body on the
+// target or on x86 for most such laws (GCC inlines the chain differently; the arithmetic is the same or more).
+LoweringOptions::Bodies one_body_rule(const CoefficientSet& coefficients) {
+    return coefficients.size() == 0 ? LoweringOptions::Bodies::k_forwards : LoweringOptions::Bodies::both;
 }
 
 }  // namespace
@@ -281,7 +282,7 @@ Module lower_law(const Model& model, const Law& law, const LoweringOptions& opti
         for (Function& f : *functions)
             if (!f.forwarding && (f.name == "evaluate" || f.name == "control")) f.outside_float = outside;
     Function compute = coefficients_function(coefficients, pool, outside);
-    const LoweringOptions::Bodies bodies = options.bodies == LoweringOptions::Bodies::by_rule ? one_body_rule(compute) : options.bodies;
+    const LoweringOptions::Bodies bodies = options.bodies == LoweringOptions::Bodies::by_rule ? one_body_rule(coefficients) : options.bodies;
     module.records.push_back(coefficients_record(coefficients, bodies));
     arrange_variants(module.functions, std::move(with_k), std::move(compute), bodies, note, pool);
     module.functions.push_back(measure(context));

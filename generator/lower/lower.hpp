@@ -22,7 +22,8 @@ struct LoweringOptions {
     // the coefficients): `both` (each body twice); `plain_forwards` (the call
     // without k computes k = coefficients(p, c) and calls the one with k);
     // `k_forwards` (the call with k calls the one without, p and c); or
-    // `by_rule`, as lower_law() decides per law (one_body_rule()).
+    // `by_rule`, as lower_law() decides per law (one_body_rule(): k_forwards
+    // for a law without coefficients, else both).
     enum class Bodies : std::uint8_t { by_rule, both, plain_forwards, k_forwards };
     Bodies bodies = Bodies::by_rule;
 };
