@@ -271,6 +271,16 @@ struct LoweringOptions {
     bool shared_reciprocals = true;    // 1/x, 1/x^2, 1/x^3 of one base: one division
     bool paired_reciprocals = true;    // 1/a and 1/b from one division, 1/(a b)
     bool grouped_inputs = true;        // control(): inputs that share no signal one group after the other
+    // Which of evaluate, control, step and controller_rates have a body of
+    // their own in both variants (without k, reading p and c; with k, reading
+    // the coefficients): `both` (each body twice); `plain_forwards` (the call
+    // without k computes k = coefficients(p, c) and calls the one with k);
+    // `k_forwards` (the call with k calls the one without, p and c); or
+    // `by_rule`, as lower_law() decides per law (one_body_rule(): k_forwards
+    // for a law without coefficients, else both: docs/performance.md, "One
+    // body per variant").
+    enum class Bodies : std::uint8_t { by_rule, both, plain_forwards, k_forwards };
+    Bodies bodies = Bodies::by_rule;
 };
 
 // The option named `name` (cost_driven_rewrites, ...), or nullptr.
