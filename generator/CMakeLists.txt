@@ -51,6 +51,8 @@ add_library(ctrlgen_core STATIC
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
   lower/program.cpp
+  lower/interpreter.cpp
+  lower/calls.cpp
   emit/expression_graph.cpp
   emit/layout.cpp
   emit/printed_form.cpp

@@ -105,6 +105,11 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 # method divides by, names too long for a file; through the executable.
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
 
+# The interpreter of the lowered program (generator/lower/interpreter.hpp) on
+# hand-built modules, and its kernels against runtime/ctrlgen/runtime.hpp.
+ctrlgen_test(test_interpreter test_interpreter.cpp)
+target_include_directories(test_interpreter PRIVATE ${PROJECT_SOURCE_DIR}/runtime)
+
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
 

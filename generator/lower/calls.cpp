@@ -1,0 +1,250 @@
+// evaluate_call(): the spec language's functions and the runtime's kernels
+// (runtime/ctrlgen/runtime.hpp) in the interpreter's Scalar, each written as
+// the runtime writes it, operation for operation, so that a float run rounds
+// where the float code rounds. The one place the interpreter knows a
+// function by its name; a table of functions (symbolic/functions.hpp) can
+// take its names from here.
+#include "lower/interpreter.hpp"
+
+#include <cmath>
+#include <map>
+
+namespace ctrlgen::lower {
+
+namespace {
+
+template <typename Scalar>
+using V = Value<Scalar>;
+
+template <typename Scalar>
+void need(const std::string& name, const std::vector<V<Scalar>>& args, size_t count) {
+    if (args.size() != count)
+        throw InterpreterError("interpreter: " + name + "() takes " + std::to_string(count) + " arguments, " +
+                               std::to_string(args.size()) + " given");
+}
+
+// The runtime's sign(), side(), project(), project_step(), saturate(), limit().
+template <typename Scalar>
+Scalar sign(Scalar x) {
+    return x > Scalar(0) ? Scalar(1) : (x < Scalar(0) ? Scalar(-1) : Scalar(0));
+}
+
+template <typename Scalar>
+Scalar side(Scalar x) {
+    return x < Scalar(0) ? Scalar(-1) : Scalar(1);
+}
+
+template <typename Scalar>
+Scalar project(Scalar rate, Scalar estimate, Scalar low, Scalar high) {
+    const bool stopped = (estimate >= high && rate >= Scalar(0)) || (estimate <= low && rate <= Scalar(0));
+    return stopped ? Scalar(0) : rate;
+}
+
+template <typename Scalar>
+Scalar project_step(Scalar estimate, Scalar increment, Scalar low, Scalar high) {
+    const Scalar next = estimate + project(increment, estimate, low, high);
+    if (next > high && estimate <= high) return high;
+    if (next < low && estimate >= low) return low;
+    return next;
+}
+
+template <typename Scalar>
+Scalar saturate(Scalar x, Scalar lo, Scalar hi) {
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+template <typename Scalar>
+bool limit(Scalar& u, Scalar low, Scalar high) {
+    if (u < low) {
+        u = low;
+        return true;
+    }
+    if (u > high) {
+        u = high;
+        return true;
+    }
+    return false;
+}
+
+// all_finite(v, more...): x - x summed from -0 over every entry of every
+// argument in order, 0 when all are finite.
+template <typename Scalar>
+bool all_finite(const std::vector<V<Scalar>>& args) {
+    if (args.empty()) throw InterpreterError("interpreter: all_finite() of nothing");
+    Scalar sum = Scalar(-0.0);
+    for (const V<Scalar>& a : args) {
+        if (a.kind != Type::Kind::scalar && a.kind != Type::Kind::vector)
+            throw InterpreterError("interpreter: all_finite() of " + a.kind_name());
+        for (Scalar x : a.numbers) sum += x - x;
+    }
+    return sum == Scalar(0);
+}
+
+template <typename Scalar>
+const V<Scalar>& matrix_argument(const std::vector<V<Scalar>>& args, size_t i, int rows, int cols, const char* what) {
+    const V<Scalar>& m = args[i];
+    if (m.kind != Type::Kind::matrix || m.rows != rows || m.cols != cols)
+        throw InterpreterError(std::string("interpreter: zero_order_hold(): ") + what + " is " + m.kind_name() +
+                               ", not a matrix of " + std::to_string(rows) + " x " + std::to_string(cols));
+    return m;
+}
+
+// The runtime's zero_order_hold(A, B, h, Ad, Bd): scaling and squaring of the
+// augmented exponential, 12 Taylor terms, the same loops in the same order.
+template <typename Scalar>
+void zero_order_hold(std::vector<V<Scalar>>& args) {
+    need<Scalar>("zero_order_hold", args, 5);
+    if (args[0].kind != Type::Kind::matrix) throw InterpreterError("interpreter: zero_order_hold(): A is " + args[0].kind_name());
+    const int N = args[0].rows, M = args[1].cols;
+    const V<Scalar>& Am = matrix_argument(args, 0, N, N, "A");
+    const V<Scalar>& Bm = matrix_argument(args, 1, N, M, "B");
+    matrix_argument(args, 3, N, N, "Ad");
+    matrix_argument(args, 4, N, M, "Bd");
+    const Scalar h = args[2].as_scalar();
+    const auto A = [&](int i, int j) { return Am.numbers[static_cast<size_t>(i * N + j)]; };
+    const auto B = [&](int i, int j) { return Bm.numbers[static_cast<size_t>(i * M + j)]; };
+    std::vector<Scalar> Ad(static_cast<size_t>(N * N), Scalar(0)), Bd(static_cast<size_t>(N * M), Scalar(0));
+    const auto at = [](std::vector<Scalar>& m, int cols, int i, int j) -> Scalar& { return m[static_cast<size_t>(i * cols + j)]; };
+    Scalar norm = Scalar(0);
+    for (int i = 0; i < N; ++i) {
+        Scalar row = Scalar(0);
+        for (int j = 0; j < N; ++j) row += std::abs(A(i, j) * h);
+        for (int j = 0; j < M; ++j) row += std::abs(B(i, j) * h);
+        norm = row > norm ? row : norm;
+    }
+    int squarings = 0;
+    Scalar scale = h;
+    while (norm > Scalar(0.5) && squarings < 60) norm /= Scalar(2), scale /= Scalar(2), ++squarings;
+    std::vector<Scalar> term(static_cast<size_t>(N * N), Scalar(0)), next = term;
+    for (int i = 0; i < N; ++i) at(term, N, i, i) = Scalar(1);
+    Ad = term;
+    for (int k = 1; k <= 12; ++k) {
+        const Scalar inverse_k = Scalar(1) / static_cast<Scalar>(k);
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < M; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += at(term, N, i, l) * B(l, j);
+                at(Bd, M, i, j) += sum * scale * inverse_k;
+            }
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < N; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += at(term, N, i, l) * A(l, j);
+                at(next, N, i, j) = sum * scale * inverse_k;
+            }
+        term = next;
+        for (int i = 0; i < N * N; ++i) Ad[static_cast<size_t>(i)] += term[static_cast<size_t>(i)];
+    }
+    for (int s = 0; s < squarings; ++s) {
+        std::vector<Scalar> Q(static_cast<size_t>(N * M), Scalar(0));
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < M; ++j) {
+                Scalar sum = at(Bd, M, i, j);
+                for (int l = 0; l < N; ++l) sum += at(Ad, N, i, l) * at(Bd, M, l, j);
+                at(Q, M, i, j) = sum;
+            }
+        for (int i = 0; i < N; ++i)
+            for (int j = 0; j < N; ++j) {
+                Scalar sum = Scalar(0);
+                for (int l = 0; l < N; ++l) sum += at(Ad, N, i, l) * at(Ad, N, l, j);
+                at(next, N, i, j) = sum;
+            }
+        Ad = next;
+        Bd = Q;
+    }
+    args[3] = V<Scalar>::matrix(N, N, std::move(Ad));
+    args[4] = V<Scalar>::matrix(N, M, std::move(Bd));
+}
+
+// The runtime's hold_step(Ad, Bd, z, w): Ad z + Bd w, row by row.
+template <typename Scalar>
+V<Scalar> hold_step(const std::vector<V<Scalar>>& args) {
+    need<Scalar>("hold_step", args, 4);
+    const V<Scalar>&z = args[2], &w = args[3];
+    if (z.kind != Type::Kind::vector || w.kind != Type::Kind::vector)
+        throw InterpreterError("interpreter: hold_step() of " + z.kind_name() + " and " + w.kind_name());
+    const int N = z.rows, M = w.rows;
+    const V<Scalar>& Ad = args[0];
+    const V<Scalar>& Bd = args[1];
+    if (Ad.kind != Type::Kind::matrix || Ad.rows != N || Ad.cols != N || Bd.kind != Type::Kind::matrix || Bd.rows != N ||
+        Bd.cols != M)
+        throw InterpreterError("interpreter: hold_step(): the matrices do not fit the vectors");
+    std::vector<Scalar> out(static_cast<size_t>(N), Scalar(0));
+    for (int i = 0; i < N; ++i) {
+        Scalar sum = Scalar(0);
+        for (int j = 0; j < N; ++j) sum += Ad.numbers[static_cast<size_t>(i * N + j)] * z.numbers[static_cast<size_t>(j)];
+        for (int j = 0; j < M; ++j) sum += Bd.numbers[static_cast<size_t>(i * M + j)] * w.numbers[static_cast<size_t>(j)];
+        out[static_cast<size_t>(i)] = sum;
+    }
+    return V<Scalar>::vector(std::move(out));
+}
+
+// The functions of one scalar argument, as <cmath> has them for Scalar.
+template <typename Scalar>
+const std::map<std::string, Scalar (*)(Scalar)>& unary_functions() {
+    static const std::map<std::string, Scalar (*)(Scalar)> table = {
+        {"abs", [](Scalar x) { return std::abs(x); }},   {"sqrt", [](Scalar x) { return std::sqrt(x); }},
+        {"exp", [](Scalar x) { return std::exp(x); }},   {"log", [](Scalar x) { return std::log(x); }},
+        {"sin", [](Scalar x) { return std::sin(x); }},   {"cos", [](Scalar x) { return std::cos(x); }},
+        {"tan", [](Scalar x) { return std::tan(x); }},   {"asin", [](Scalar x) { return std::asin(x); }},
+        {"acos", [](Scalar x) { return std::acos(x); }}, {"atan", [](Scalar x) { return std::atan(x); }},
+        {"sinh", [](Scalar x) { return std::sinh(x); }}, {"cosh", [](Scalar x) { return std::cosh(x); }},
+        {"tanh", [](Scalar x) { return std::tanh(x); }}, {"sign", &sign<Scalar>},
+        {"side", &side<Scalar>},
+    };
+    return table;
+}
+
+template <typename Scalar>
+Scalar scalar_of(const std::vector<V<Scalar>>& args, size_t i) {
+    return args[i].as_scalar();
+}
+
+}  // namespace
+
+const std::vector<size_t>& written_arguments(const std::string& name) {
+    static const std::vector<size_t> none, limit{0}, hold{3, 4};
+    if (name == "limit") return limit;
+    if (name == "zero_order_hold") return hold;
+    return none;
+}
+
+template <typename Scalar>
+Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args) {
+    const auto at = [&](size_t i) { return scalar_of(args, i); };
+    if (const auto f = unary_functions<Scalar>().find(name); f != unary_functions<Scalar>().end()) {
+        need<Scalar>(name, args, 1);
+        return V<Scalar>::scalar(f->second(at(0)));
+    }
+    if (name == "pow" || name == "atan2") {
+        need<Scalar>(name, args, 2);
+        return V<Scalar>::scalar(name == "pow" ? std::pow(at(0), at(1)) : std::atan2(at(0), at(1)));
+    }
+    if (name == "project" || name == "project_step") {
+        need<Scalar>(name, args, 4);
+        return V<Scalar>::scalar(name == "project" ? project(at(0), at(1), at(2), at(3)) : project_step(at(0), at(1), at(2), at(3)));
+    }
+    if (name == "saturate") {
+        need<Scalar>(name, args, 3);
+        return V<Scalar>::scalar(saturate(at(0), at(1), at(2)));
+    }
+    if (name == "limit") {
+        need<Scalar>(name, args, 3);
+        Scalar u = at(0);
+        const bool limited = limit(u, at(1), at(2));
+        args[0] = V<Scalar>::scalar(u);
+        return V<Scalar>::boolean(limited);
+    }
+    if (name == "all_finite") return V<Scalar>::boolean(all_finite(args));
+    if (name == "zero_order_hold") {
+        zero_order_hold(args);
+        return V<Scalar>::none();
+    }
+    if (name == "hold_step") return hold_step(args);
+    throw InterpreterError("interpreter: no function or kernel `" + name + "`");
+}
+
+template Value<float> evaluate_call(const std::string&, std::vector<Value<float>>&);
+template Value<double> evaluate_call(const std::string&, std::vector<Value<double>>&);
+
+}  // namespace ctrlgen::lower

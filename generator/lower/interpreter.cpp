@@ -1,0 +1,491 @@
+#include "lower/interpreter.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <optional>
+
+namespace ctrlgen::lower {
+
+std::string place_text(const Place& p) {
+    std::string s = p.root;
+    if (!p.field.empty()) s += "." + p.field;
+    if (p.index.size() == 1) s += "[" + std::to_string(p.index[0]) + "]";
+    if (p.index.size() == 2) s += "(" + std::to_string(p.index[0]) + ", " + std::to_string(p.index[1]) + ")";
+    return s;
+}
+
+namespace {
+
+// One activation of a function: its scopes (arguments, then one per block)
+// and the evaluation of its statements and expressions.
+template <typename Scalar>
+class Execution {
+public:
+    using V = Value<Scalar>;
+    Execution(const Interpreter<Scalar>& interpreter, const Function& f, int depth = 0)
+        : interpreter_(interpreter), pool_(interpreter.module().expressions), f_(f), depth_(depth) {}
+
+    typename Interpreter<Scalar>::Run run(typename Interpreter<Scalar>::Bindings arguments);
+    // An expression of no place (a field's initial value), of type t.
+    V value_of(ExprId id, const Type& t, const std::string& what) {
+        V v = evaluate(id);
+        check_type(t, v, "the initial value of `" + what + "`");
+        return v;
+    }
+
+private:
+    struct Local {
+        V value;
+        bool writable = false;
+    };
+    using Scope = std::map<std::string, Local>;
+
+    [[noreturn]] void fail(const std::string& what) const {
+        throw InterpreterError("interpreter: " + f_.name + (f_.variant.empty() ? "" : " (" + f_.variant + ")") + ": " +
+                               what);
+    }
+
+    // Executes a block in a scope of its own; the returned value when a
+    // return statement ran.
+    std::optional<V> execute(const Block& block);
+    std::optional<V> execute(const Statement& s);
+    void declare(const Statement& s);
+    V returned(const Statement& s);
+
+    V evaluate(ExprId id);
+    V sum(const Expr& e);
+    V product(const Expr& e);
+    V relation(const Expr& e);
+    V logical(const Expr& e);
+    V call(const std::string& name, const std::vector<ExprId>& args);
+    V call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values);
+    const Function* module_function(const std::string& name, const std::vector<V>& values) const;
+    Scalar literal(const GiNaC::numeric& n) const { return static_cast<Scalar>(double_of(n)); }
+
+    V read(const Place& p);
+    Local* find_local(const std::string& root);
+    size_t entry(const V& v, const Place& p, const char* doing) const;
+    const V* constant(const std::string& name);
+    void store(const Place& p, V value);
+    void check_type(const Type& t, const V& v, const std::string& what) const;
+
+    const Interpreter<Scalar>& interpreter_;
+    const ExprPool& pool_;
+    const Function& f_;
+    std::vector<Scope> scopes_;
+    std::map<std::string, V> constants_;  // the module's constants read so far
+    int depth_ = 0;                       // calls of module functions this one is nested in
+    static constexpr int kMaxDepth = 64;
+};
+
+template <typename Scalar>
+typename Interpreter<Scalar>::Run Execution<Scalar>::run(typename Interpreter<Scalar>::Bindings arguments) {
+    Scope bound;
+    for (const Argument& a : f_.arguments) {
+        auto it = arguments.find(a.name);
+        if (it == arguments.end()) continue;  // unbound: reading it throws
+        check_type(a.type, it->second, "the argument `" + a.name + "`");
+        bound[a.name] = Local{std::move(it->second), a.output};
+        arguments.erase(it);
+    }
+    if (!arguments.empty()) fail("no argument `" + arguments.begin()->first + "`");
+    scopes_.push_back(std::move(bound));
+    if (!f_.result_name.empty()) scopes_.back()[f_.result_name] = Local{interpreter_.zero(f_.result), true};
+    std::optional<V> result = execute(f_.body);
+    if (!result) {
+        if (f_.result.kind != Type::Kind::none) fail("ends without returning its result");
+        result = V::none();
+    }
+    check_type(f_.result, *result, "the result");
+    typename Interpreter<Scalar>::Run run{std::move(*result), {}};
+    for (const Argument& a : f_.arguments)
+        if (a.output) {
+            const auto it = scopes_.front().find(a.name);
+            if (it != scopes_.front().end()) run.outputs[a.name] = it->second.value;
+        }
+    return run;
+}
+
+template <typename Scalar>
+std::optional<Value<Scalar>> Execution<Scalar>::execute(const Block& block) {
+    scopes_.emplace_back();
+    for (const Statement& s : block) {
+        if (std::optional<V> r = execute(s)) {
+            scopes_.pop_back();
+            return r;
+        }
+    }
+    scopes_.pop_back();
+    return std::nullopt;
+}
+
+template <typename Scalar>
+std::optional<Value<Scalar>> Execution<Scalar>::execute(const Statement& s) {
+    switch (s.kind) {
+        case Statement::Kind::declare: declare(s); return std::nullopt;
+        case Statement::Kind::assign:
+            if (!s.value) fail("an assignment to " + place_text(s.place) + " of nothing");
+            store(s.place, evaluate(*s.value));
+            return std::nullopt;
+        case Statement::Kind::if_:
+            if (!s.value) fail("an if without a condition");
+            return evaluate(*s.value).as_boolean() ? execute(s.then_block) : execute(s.else_block);
+        case Statement::Kind::ret: return returned(s);
+        case Statement::Kind::call: call(s.name, s.args); return std::nullopt;
+        case Statement::Kind::comment: return std::nullopt;
+    }
+    fail("a statement of unknown kind");
+}
+
+template <typename Scalar>
+void Execution<Scalar>::declare(const Statement& s) {
+    if (!s.value) fail("the local `" + s.name + "` declared without a value");
+    V value = evaluate(*s.value);
+    check_type(s.type, value, "the local `" + s.name + "`");
+    if (scopes_.back().count(s.name)) fail("the local `" + s.name + "` declared twice");
+    scopes_.back()[s.name] = Local{std::move(value), s.mutable_local};
+}
+
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::returned(const Statement& s) {
+    if (!s.name.empty()) {
+        const Local* named = find_local(s.name);
+        if (!named) fail("returns `" + s.name + "`, which is not bound");
+        return named->value;
+    }
+    return s.value ? evaluate(*s.value) : V::none();
+}
+
+// Each argument's type against what it holds; a vector or matrix also by its size.
+template <typename Scalar>
+void Execution<Scalar>::check_type(const Type& t, const V& v, const std::string& what) const {
+    const auto wrong = [&] { fail(what + " is " + v.kind_name() + ", not of its type"); };
+    if (t.kind != v.kind) wrong();
+    if (t.kind == Type::Kind::vector && v.rows != t.rows) wrong();
+    if (t.kind == Type::Kind::matrix && (v.rows != t.rows || v.cols != t.cols)) wrong();
+    if (t.kind == Type::Kind::record && !v.record.empty() && v.record != t.name) wrong();
+}
+
+// ---------------------------------------------------------------- places
+
+template <typename Scalar>
+typename Execution<Scalar>::Local* Execution<Scalar>::find_local(const std::string& root) {
+    for (auto scope = scopes_.rbegin(); scope != scopes_.rend(); ++scope) {
+        const auto it = scope->find(root);
+        if (it != scope->end()) return &it->second;
+    }
+    return nullptr;
+}
+
+// The value a place reads: a local or argument (innermost scope first), else
+// a constant of the module; then its field; then its entry.
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::read(const Place& p) {
+    const V* v = nullptr;
+    if (const Local* local = find_local(p.root)) v = &local->value;
+    if (!v) v = constant(p.root);
+    if (!v) fail("reads " + place_text(p) + ", which is not bound");
+    if (!p.field.empty()) {
+        if (v->kind != Type::Kind::record) fail("reads " + place_text(p) + " of " + v->kind_name() + ", not a record");
+        v = v->find(p.field);
+        if (!v) fail("reads " + place_text(p) + ", which is not bound");
+    }
+    if (v->kind == Type::Kind::none) fail("reads " + place_text(p) + ", which holds nothing");
+    if (p.index.empty()) return *v;
+    return V::scalar(v->numbers[entry(*v, p, "reads")]);
+}
+
+// The offset of the entry p's index names in v, a vector (one index) or a
+// matrix (row, column), else an error.
+template <typename Scalar>
+size_t Execution<Scalar>::entry(const V& v, const Place& p, const char* doing) const {
+    const bool vector = v.kind == Type::Kind::vector && p.index.size() == 1;
+    const bool matrix = v.kind == Type::Kind::matrix && p.index.size() == 2;
+    if (!vector && !matrix) fail(std::string(doing) + " " + place_text(p) + ", an index into " + v.kind_name());
+    const int row = p.index[0], col = matrix ? p.index[1] : 0;
+    if (row < 0 || row >= v.rows || col < 0 || col >= v.cols)
+        fail(std::string(doing) + " " + place_text(p) + ", past the end of " + v.kind_name());
+    return static_cast<size_t>(row) * static_cast<size_t>(v.cols) + static_cast<size_t>(col);
+}
+
+// p = value: p's root must be a writable local, the result or an output
+// argument; a whole value keeps its kind and size, an entry takes a scalar.
+template <typename Scalar>
+void Execution<Scalar>::store(const Place& p, V value) {
+    Local* local = find_local(p.root);
+    if (!local) fail("writes " + place_text(p) + ", which is not bound");
+    if (!local->writable) fail("writes " + place_text(p) + ", which is read only");
+    V* target = &local->value;
+    if (!p.field.empty()) {
+        if (target->kind != Type::Kind::record) fail("writes " + place_text(p) + " of " + target->kind_name() + ", not a record");
+        V* field = target->find(p.field);
+        if (!field && p.index.empty()) {  // a field of a record the caller bound in part
+            target->set(p.field, std::move(value));
+            return;
+        }
+        if (!field) fail("writes " + place_text(p) + ", an entry of a field that is not bound");
+        target = field;
+    }
+    if (!p.index.empty()) {
+        target->numbers[entry(*target, p, "writes")] = value.as_scalar();
+        return;
+    }
+    const bool same_shape = target->kind == value.kind && target->rows == value.rows && target->cols == value.cols &&
+                            (target->kind != Type::Kind::record || value.record.empty() || target->record == value.record);
+    if (!same_shape) fail("writes " + value.kind_name() + " into " + place_text(p) + ", " + target->kind_name());
+    *target = std::move(value);
+}
+
+// A constant of the module as a value, parsed at its first read.
+template <typename Scalar>
+const Value<Scalar>* Execution<Scalar>::constant(const std::string& name) {
+    if (const auto it = constants_.find(name); it != constants_.end()) return &it->second;
+    for (const Constant& c : interpreter_.module().constants) {
+        if (c.name != name) continue;
+        V v;
+        switch (c.type.kind) {
+            case Type::Kind::integer: v = V::integer(std::stol(c.value)); break;
+            case Type::Kind::boolean: v = V::boolean(c.value == "true"); break;
+            case Type::Kind::scalar: v = V::scalar(static_cast<Scalar>(std::stod(c.value))); break;
+            default: fail("the constant `" + name + "` is of a type a constant cannot have");
+        }
+        return &constants_.emplace(name, std::move(v)).first->second;
+    }
+    return nullptr;
+}
+
+// ---------------------------------------------------------------- expressions
+
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::evaluate(ExprId id) {
+    if (id < 0 || static_cast<size_t>(id) >= pool_.size()) fail("an expression that is not in the pool");
+    const Expr& e = pool_[id];
+    const auto only_argument = [&] {
+        if (e.args.size() != 1) fail("a group or negation of " + std::to_string(e.args.size()) + " expressions");
+        return evaluate(e.args[0]);
+    };
+    switch (e.kind) {
+        case Expr::Kind::number: return V::scalar(literal(e.value));
+        case Expr::Kind::constant:
+            // As the printers spell it: the double nearest pi, as a Scalar.
+            if (e.name == "pi") return V::scalar(static_cast<Scalar>(3.141592653589793));
+            fail("the constant `" + e.name + "` is unknown");
+        case Expr::Kind::read: return read(e.place);
+        case Expr::Kind::sum: return sum(e);
+        case Expr::Kind::product: return product(e);
+        case Expr::Kind::group: return only_argument();
+        case Expr::Kind::call: return call(e.name, e.args);
+        case Expr::Kind::relation: return relation(e);
+        case Expr::Kind::logical: return logical(e);
+        case Expr::Kind::negation: return V::boolean(!only_argument().as_boolean());
+        case Expr::Kind::mode_value: return V::mode(interpreter_.mode_index(e.name));
+        case Expr::Kind::mode_index: {
+            const V mode = read(e.place);
+            if (mode.kind != Type::Kind::mode) fail("the mode index of " + place_text(e.place) + ", " + mode.kind_name());
+            return V::scalar(static_cast<Scalar>(mode.whole));
+        }
+    }
+    fail("an expression of unknown kind");
+}
+
+// Left to right, each term added or subtracted as it comes: ((a + b) - c) + d.
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::sum(const Expr& e) {
+    if (e.args.empty()) fail("an empty sum");
+    if (!e.negated.empty() && e.negated.size() != e.args.size()) fail("a sum whose signs are not one per term");
+    if (!e.negated.empty() && e.negated[0]) fail("a sum that subtracts its first term");
+    Scalar total = evaluate(e.args[0]).as_scalar();
+    for (size_t i = 1; i < e.args.size(); ++i) {
+        const Scalar term = evaluate(e.args[i]).as_scalar();
+        total = !e.negated.empty() && e.negated[i] ? total - term : total + term;
+    }
+    return V::scalar(total);
+}
+
+// -a*b*c/(d*e) is (((-a)*b)*c)/(d*e): the minus on the first factor, the
+// factors left to right, one division by the denominator's product.
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::product(const Expr& e) {
+    // Without its parentheses a/d*e divides by d only: not what the program says.
+    if (!e.grouped && e.denominator.size() > 1) fail("a product divided by several factors without their parentheses");
+    Scalar value = e.args.empty() ? Scalar(1) : evaluate(e.args[0]).as_scalar();
+    if (e.negative) value = -value;
+    for (size_t i = 1; i < e.args.size(); ++i) value = value * evaluate(e.args[i]).as_scalar();
+    if (e.denominator.empty()) return V::scalar(value);
+    Scalar divisor = evaluate(e.denominator[0]).as_scalar();
+    for (size_t i = 1; i < e.denominator.size(); ++i) divisor = divisor * evaluate(e.denominator[i]).as_scalar();
+    return V::scalar(value / divisor);
+}
+
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::relation(const Expr& e) {
+    if (e.args.size() != 2) fail("a relation of " + std::to_string(e.args.size()) + " expressions");
+    const V a = evaluate(e.args[0]), b = evaluate(e.args[1]);
+    if (a.kind != b.kind) fail("compares " + a.kind_name() + " with " + b.kind_name());
+    const auto compare = [&](auto x, auto y) {
+        if (e.name == "<") return x < y;
+        if (e.name == "<=") return x <= y;
+        if (e.name == ">") return x > y;
+        if (e.name == ">=") return x >= y;
+        if (e.name == "==") return x == y;
+        if (e.name == "!=") return x != y;
+        fail("the relation `" + e.name + "` is unknown");
+    };
+    if (a.kind == Type::Kind::scalar) return V::boolean(compare(a.numbers[0], b.numbers[0]));
+    if (a.kind == Type::Kind::mode || a.kind == Type::Kind::integer || a.kind == Type::Kind::boolean)
+        return V::boolean(compare(a.whole, b.whole));
+    fail("compares " + a.kind_name());
+}
+
+// && and || as C evaluates them: left to right, stopping at the first
+// operand that decides (a kernel with a side effect, limit(), runs only then).
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::logical(const Expr& e) {
+    if (e.name != "&&" && e.name != "||") fail("the logical operator `" + e.name + "` is unknown");
+    if (e.args.empty()) fail("a logical operator of no operands");
+    const bool deciding = e.name == "||";
+    for (ExprId a : e.args)
+        if (evaluate(a).as_boolean() == deciding) return V::boolean(deciding);
+    return V::boolean(!deciding);
+}
+
+// ---------------------------------------------------------------- calls
+
+// A function of the module by that name, its arguments of the values'
+// types; else a spec function or a kernel through evaluate_call(), whose
+// written arguments are stored back.
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::call(const std::string& name, const std::vector<ExprId>& args) {
+    std::vector<V> values;
+    values.reserve(args.size());
+    for (ExprId a : args) values.push_back(evaluate(a));
+    if (const Function* callee = module_function(name, values)) return call_function(*callee, args, std::move(values));
+    V result;
+    try {
+        result = evaluate_call<Scalar>(name, values);
+    } catch (const InterpreterError& error) {
+        fail(error.what());
+    }
+    for (size_t i : written_arguments(name)) {
+        if (pool_[args[i]].kind != Expr::Kind::read) fail(name + "() writes its argument " + std::to_string(i + 1) + ", not a place");
+        store(pool_[args[i]].place, std::move(values[i]));
+    }
+    return result;
+}
+
+template <typename Scalar>
+const Function* Execution<Scalar>::module_function(const std::string& name, const std::vector<V>& values) const {
+    bool named = false;
+    for (const Function& f : interpreter_.module().functions) {
+        if (f.name != name) continue;
+        named = true;
+        if (f.arguments.size() != values.size()) continue;
+        bool fits = true;
+        for (size_t i = 0; i < values.size() && fits; ++i) {
+            const Type& t = f.arguments[i].type;
+            const V& v = values[i];
+            fits = t.kind == v.kind && (t.kind != Type::Kind::record || v.record.empty() || t.name == v.record) &&
+                   ((t.kind != Type::Kind::vector && t.kind != Type::Kind::matrix) || (t.rows == v.rows && t.cols == v.cols));
+        }
+        if (fits) return &f;
+    }
+    if (named) fail("calls " + name + "() with arguments none of its variants takes");
+    return nullptr;
+}
+
+// The callee in an execution of its own, its arguments bound in order; its
+// output arguments (Memory&) stored back into the places they were read from.
+template <typename Scalar>
+Value<Scalar> Execution<Scalar>::call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values) {
+    if (depth_ >= kMaxDepth) fail("calls " + callee.name + "() nested " + std::to_string(kMaxDepth) + " deep (a recursion?)");
+    typename Interpreter<Scalar>::Bindings bindings;
+    for (size_t i = 0; i < values.size(); ++i) bindings[callee.arguments[i].name] = std::move(values[i]);
+    Execution inner(interpreter_, callee, depth_ + 1);
+    auto run = inner.run(std::move(bindings));
+    for (size_t i = 0; i < args.size(); ++i) {
+        const Argument& a = callee.arguments[i];
+        if (!a.output) continue;
+        if (pool_[args[i]].kind != Expr::Kind::read) fail(callee.name + "() writes its argument `" + a.name + "`, not a place");
+        store(pool_[args[i]].place, std::move(run.outputs.at(a.name)));
+    }
+    return std::move(run.result);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- the interpreter
+
+template <typename Scalar>
+typename Interpreter<Scalar>::Run Interpreter<Scalar>::run(const Function& f, Bindings arguments) const {
+    return Execution<Scalar>(*this, f).run(std::move(arguments));
+}
+
+template <typename Scalar>
+typename Interpreter<Scalar>::Run Interpreter<Scalar>::run(const std::string& name, Bindings arguments,
+                                                           const std::string& variant) const {
+    return run(function(name, variant), std::move(arguments));
+}
+
+template <typename Scalar>
+const Function& Interpreter<Scalar>::function(const std::string& name, const std::string& variant) const {
+    for (const Function& f : module_.functions)
+        if (f.name == name && f.variant == variant) return f;
+    throw InterpreterError("interpreter: the module has no function " + name +
+                           (variant.empty() ? "" : " (" + variant + ")"));
+}
+
+template <typename Scalar>
+Value<Scalar> Interpreter<Scalar>::zero(const Type& t) const {
+    using V = Value<Scalar>;
+    switch (t.kind) {
+        case Type::Kind::none: return V::none();
+        case Type::Kind::scalar: return V::scalar(Scalar(0));
+        case Type::Kind::boolean: return V::boolean(false);
+        case Type::Kind::integer: return V::integer(0);
+        case Type::Kind::mode: return V::mode(0);
+        case Type::Kind::vector: return V::vector(std::vector<Scalar>(static_cast<size_t>(t.rows), Scalar(0)));
+        case Type::Kind::matrix:
+            return V::matrix(t.rows, t.cols, std::vector<Scalar>(static_cast<size_t>(t.rows) * static_cast<size_t>(t.cols), Scalar(0)));
+        case Type::Kind::record: break;
+    }
+    for (const Record& r : module_.records) {
+        if (r.name != t.name) continue;
+        // The fields' initial values are numbers or modes; they are evaluated
+        // as an expression of a function of no arguments.
+        Function defaults;
+        defaults.name = "the defaults of " + r.name;
+        Execution<Scalar> initial(*this, defaults);
+        V value = V::record_of(r.name);
+        for (const Field& f : r.fields) value.set(f.name, f.initial ? initial.value_of(*f.initial, f.type, f.name) : zero(f.type));
+        return value;
+    }
+    throw InterpreterError("interpreter: the module has no record " + t.name + " (bind it by its fields)");
+}
+
+template <typename Scalar>
+const Enumeration& Interpreter<Scalar>::modes() const {
+    for (const Enumeration& e : module_.enumerations)
+        if (e.scope.empty() && e.name == "Mode") return e;
+    throw InterpreterError("interpreter: the module has no Mode enumeration");
+}
+
+template <typename Scalar>
+long Interpreter<Scalar>::mode_index(const std::string& enumerator) const {
+    const Enumeration& m = modes();
+    for (size_t i = 0; i < m.values.size(); ++i)
+        if (m.values[i] == enumerator) return static_cast<long>(i);
+    throw InterpreterError("interpreter: the Mode enumeration has no `" + enumerator + "`");
+}
+
+template <typename Scalar>
+const std::string& Interpreter<Scalar>::mode_name(long index) const {
+    const Enumeration& m = modes();
+    if (index < 0 || static_cast<size_t>(index) >= m.values.size())
+        throw InterpreterError("interpreter: no mode of index " + std::to_string(index));
+    return m.values[static_cast<size_t>(index)];
+}
+
+template class Interpreter<float>;
+template class Interpreter<double>;
+
+}  // namespace ctrlgen::lower
