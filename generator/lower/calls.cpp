@@ -75,6 +75,7 @@ bool all_finite(const std::vector<V<Scalar>>& args) {
     for (const V<Scalar>& a : args) {
         if (a.kind != Type::Kind::scalar && a.kind != Type::Kind::vector)
             throw InterpreterError("interpreter: all_finite() of " + a.kind_name());
+        if (a.kind == Type::Kind::scalar) sum += a.number - a.number;
         for (Scalar x : a.numbers) sum += x - x;
     }
     return sum == Scalar(0);

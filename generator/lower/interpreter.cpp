@@ -331,7 +331,7 @@ Value<Scalar> Execution<Scalar>::relation(const Expr& e) {
         if (e.name == "!=") return x != y;
         fail("the relation `" + e.name + "` is unknown");
     };
-    if (a.kind == Type::Kind::scalar) return V::boolean(compare(a.numbers[0], b.numbers[0]));
+    if (a.kind == Type::Kind::scalar) return V::boolean(compare(a.number, b.number));
     if (a.kind == Type::Kind::mode || a.kind == Type::Kind::integer || a.kind == Type::Kind::boolean)
         return V::boolean(compare(a.whole, b.whole));
     fail("compares " + a.kind_name());
@@ -426,10 +426,13 @@ typename Interpreter<Scalar>::Run Interpreter<Scalar>::run(const std::string& na
     return run(function(name, variant), std::move(arguments));
 }
 
+// A forwarding overload (default arguments) only where no other has the name.
 template <typename Scalar>
 const Function& Interpreter<Scalar>::function(const std::string& name, const std::string& variant) const {
+    const Function* found = nullptr;
     for (const Function& f : module_.functions)
-        if (f.name == name && f.variant == variant) return f;
+        if (f.name == name && f.variant == variant && (!found || (found->forwarding && !f.forwarding))) found = &f;
+    if (found) return *found;
     throw InterpreterError("interpreter: the module has no function " + name +
                            (variant.empty() ? "" : " (" + variant + ")"));
 }

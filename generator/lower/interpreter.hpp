@@ -42,7 +42,8 @@ public:
 template <typename Scalar>
 struct Value {
     Type::Kind kind = Type::Kind::none;
-    std::vector<Scalar> numbers;  // scalar: one; vector: rows; matrix: rows x cols, row-major
+    Scalar number = Scalar(0);    // scalar (held here, not in `numbers`: no allocation per operation)
+    std::vector<Scalar> numbers;  // vector: rows; matrix: rows x cols, row-major
     int rows = 0, cols = 0;
     long whole = 0;               // boolean (0 or 1), integer, mode
     std::string record;           // record: its name (may be empty: matches any record type)
@@ -53,7 +54,7 @@ struct Value {
     static Value scalar(Scalar s) {
         Value v;
         v.kind = Type::Kind::scalar;
-        v.numbers = {s};
+        v.number = s;
         return v;
     }
     static Value boolean(bool b) { return whole_of(Type::Kind::boolean, b ? 1 : 0); }
@@ -109,7 +110,7 @@ struct Value {
 
     Scalar as_scalar() const {
         if (kind != Type::Kind::scalar) throw InterpreterError("interpreter: a scalar expected, " + kind_name() + " given");
-        return numbers[0];
+        return number;
     }
     bool as_boolean() const {
         if (kind != Type::Kind::boolean) throw InterpreterError("interpreter: a boolean expected, " + kind_name() + " given");
@@ -168,7 +169,9 @@ public:
     // an argument left out is unbound (reading it throws), a binding that
     // names no argument throws.
     Run run(const Function& f, Bindings arguments) const;
-    // The function of that name and variant ("" or "coefficients").
+    // The function of that name and variant ("" or "coefficients"); of
+    // several, the first that does not forward to another (with default
+    // arguments), the one that takes every argument.
     Run run(const std::string& name, Bindings arguments, const std::string& variant = {}) const;
     const Function& function(const std::string& name, const std::string& variant = {}) const;
 
