@@ -68,9 +68,10 @@ Value<Scalar> vec(std::vector<double> v) {
     return Value<Scalar>::vector(s);
 }
 
-// f(p, x) = -x0*p.k/(p.m*x1) + 0.5*x2 - 3
+// f(p, x) = -x0*p.k/(p.m*x1) + 0.5*x2 - 3, x of kStates = 3 entries
 Builder arithmetic_module() {
     Builder b;
+    b.m.constants.push_back({"kStates", Type::integer(), "3", ""});
     const ExprId ratio = b.product({b.at("x", "", {0}), b.at("p", "k")}, {b.at("p", "m"), b.at("x", "", {1})}, true);
     const ExprId body = b.sum({ratio, b.product({b.rational(1, 2), b.at("x", "", {2})}), b.number(3)}, {false, false, true});
     Function& f = b.function("f", Type::scalar(), {{"p", Type::record("Params")}, {"x", Type::vector(3, "kStates")}});
@@ -163,11 +164,11 @@ namespace {
 //   twice(c, y, memory&) -> Output: evaluate(c, y, memory) then evaluate again
 Builder law_module() {
     Builder b;
-    b.m.enumerations.push_back({"Mode", "", {"small", "big", "big_saturated", "fault"}, {}, ""});
-    b.m.records.push_back({"Gains", {{"k", Type::scalar(), b.number(2), "gain"}, {"high", Type::scalar(), b.number(1), "limit"}}, "", true});
+    b.m.enumerations.push_back({"Mode", "", {"small", "big", "big_saturated", "fault"}, {}, {}});
+    b.m.records.push_back({"Gains", {{"k", Type::scalar(), b.number(2), "gain"}, {"high", Type::scalar(), b.number(1), "limit"}}, {}, true});
     b.m.records.push_back({"Output", {{"u", Type::vector(1), {}, ""}, {"mode", Type::mode(), {}, ""}, {"e", Type::scalar(), {}, ""},
-                                      {"previous", Type::scalar(), {}, ""}}, "", true});
-    b.m.records.push_back({"Memory", {{"mode", Type::mode(), b.pool().mode_value("small"), ""}}, "", false});
+                                      {"previous", Type::scalar(), {}, ""}}, {}, true});
+    b.m.records.push_back({"Memory", {{"mode", Type::mode(), b.pool().mode_value("small"), ""}}, {}, false});
     const Type output = Type::record("Output");
     Function& fault = b.function("fault", Type::none(), {{"out", output, true}});
     fault.body = {Statement::assign({"out", "u", {0}}, b.number(0)), Statement::assign({"out", "mode", {}}, b.pool().mode_value("fault"))};

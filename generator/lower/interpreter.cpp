@@ -68,6 +68,14 @@ private:
     const V* constant(const std::string& name);
     void store(const Place& p, V value);
     void check_type(const Type& t, const V& v, const std::string& what) const;
+    // Whether v is of type t: its kind, its record, its sizes where they are known.
+    bool fits(const Type& t, const V& v) const {
+        if (t.kind != v.kind) return false;
+        if (t.kind == Type::Kind::record) return v.record.empty() || v.record == t.name;
+        if (t.kind != Type::Kind::vector && t.kind != Type::Kind::matrix) return true;
+        const int rows = interpreter_.size(t.rows, t.rows_name), cols = t.kind == Type::Kind::vector ? 1 : interpreter_.size(t.cols, t.cols_name);
+        return (rows < 0 || rows == v.rows) && (cols < 0 || cols == v.cols);
+    }
 
     const Interpreter<Scalar>& interpreter_;
     const ExprPool& pool_;
@@ -159,11 +167,7 @@ Value<Scalar> Execution<Scalar>::returned(const Statement& s) {
 // Each argument's type against what it holds; a vector or matrix also by its size.
 template <typename Scalar>
 void Execution<Scalar>::check_type(const Type& t, const V& v, const std::string& what) const {
-    const auto wrong = [&] { fail(what + " is " + v.kind_name() + ", not of its type"); };
-    if (t.kind != v.kind) wrong();
-    if (t.kind == Type::Kind::vector && v.rows != t.rows) wrong();
-    if (t.kind == Type::Kind::matrix && (v.rows != t.rows || v.cols != t.cols)) wrong();
-    if (t.kind == Type::Kind::record && !v.record.empty() && v.record != t.name) wrong();
+    if (!fits(t, v)) fail(what + " is " + v.kind_name() + ", not of its type");
 }
 
 // ---------------------------------------------------------------- places
@@ -240,8 +244,8 @@ void Execution<Scalar>::store(const Place& p, V value) {
 template <typename Scalar>
 const Value<Scalar>* Execution<Scalar>::constant(const std::string& name) {
     if (const auto it = constants_.find(name); it != constants_.end()) return &it->second;
-    for (const Constant& c : interpreter_.module().constants) {
-        if (c.name != name) continue;
+    if (const Constant* found = interpreter_.constant(name)) {
+        const Constant& c = *found;
         V v;
         switch (c.type.kind) {
             case Type::Kind::integer: v = V::integer(std::stol(c.value)); break;
@@ -380,14 +384,9 @@ const Function* Execution<Scalar>::module_function(const std::string& name, cons
         if (f.name != name) continue;
         named = true;
         if (f.arguments.size() != values.size()) continue;
-        bool fits = true;
-        for (size_t i = 0; i < values.size() && fits; ++i) {
-            const Type& t = f.arguments[i].type;
-            const V& v = values[i];
-            fits = t.kind == v.kind && (t.kind != Type::Kind::record || v.record.empty() || t.name == v.record) &&
-                   ((t.kind != Type::Kind::vector && t.kind != Type::Kind::matrix) || (t.rows == v.rows && t.cols == v.cols));
-        }
-        if (fits) return &f;
+        bool takes = true;
+        for (size_t i = 0; i < values.size() && takes; ++i) takes = fits(f.arguments[i].type, values[i]);
+        if (takes) return &f;
     }
     if (named) fail("calls " + name + "() with arguments none of its variants takes");
     return nullptr;
@@ -446,9 +445,14 @@ Value<Scalar> Interpreter<Scalar>::zero(const Type& t) const {
         case Type::Kind::boolean: return V::boolean(false);
         case Type::Kind::integer: return V::integer(0);
         case Type::Kind::mode: return V::mode(0);
-        case Type::Kind::vector: return V::vector(std::vector<Scalar>(static_cast<size_t>(t.rows), Scalar(0)));
-        case Type::Kind::matrix:
-            return V::matrix(t.rows, t.cols, std::vector<Scalar>(static_cast<size_t>(t.rows) * static_cast<size_t>(t.cols), Scalar(0)));
+        case Type::Kind::vector:
+        case Type::Kind::matrix: {
+            const int rows = size(t.rows, t.rows_name), cols = t.kind == Type::Kind::vector ? 1 : size(t.cols, t.cols_name);
+            if (rows < 0 || cols < 0)
+                throw InterpreterError("interpreter: no constant " + (rows < 0 ? t.rows_name : t.cols_name) + " gives the size");
+            std::vector<Scalar> entries(static_cast<size_t>(rows) * static_cast<size_t>(cols), Scalar(0));
+            return t.kind == Type::Kind::vector ? V::vector(std::move(entries)) : V::matrix(rows, cols, std::move(entries));
+        }
         case Type::Kind::record: break;
     }
     for (const Record& r : module_.records) {
@@ -462,7 +466,28 @@ Value<Scalar> Interpreter<Scalar>::zero(const Type& t) const {
         for (const Field& f : r.fields) value.set(f.name, f.initial ? initial.value_of(*f.initial, f.type, f.name) : zero(f.type));
         return value;
     }
+    // A record of the model's module (Params): its own pool holds the defaults.
+    if (model_)
+        for (const Record& r : model_->records)
+            if (r.name == t.name) return Interpreter(*model_).zero(t);
     throw InterpreterError("interpreter: the module has no record " + t.name + " (bind it by its fields)");
+}
+
+template <typename Scalar>
+const Constant* Interpreter<Scalar>::constant(const std::string& name) const {
+    for (const Module* m : {&module_, model_})
+        if (m)
+            for (const Constant& c : m->constants)
+                if (c.name == name) return &c;
+    return nullptr;
+}
+
+template <typename Scalar>
+int Interpreter<Scalar>::size(int literal, const std::string& name) const {
+    if (name.empty()) return literal;
+    const Constant* c = constant(name);
+    if (!c || c->type.kind != Type::Kind::integer) return -1;
+    return std::stoi(c->value);
 }
 
 template <typename Scalar>

@@ -157,8 +157,9 @@ class Interpreter {
 public:
     using Bindings = std::map<std::string, Value<Scalar>>;
 
-    // The module must outlive the interpreter.
-    explicit Interpreter(const Module& module) : module_(module) {}
+    // The module (and the model's, which a law's module refers to for its
+    // sizes, kStates, and its Params) must outlive the interpreter.
+    explicit Interpreter(const Module& module, const Module* model = nullptr) : module_(module), model_(model) {}
 
     struct Run {
         Value<Scalar> result;  // what the function returned (none for a function of no result)
@@ -187,9 +188,16 @@ public:
 
     const Module& module() const { return module_; }
 
+    // A constant of the module, else of the model's; nullptr where neither has it.
+    const Constant* constant(const std::string& name) const;
+    // A size as a type gives it: the literal, or the integer constant named
+    // (kStates); -1 where the name is no constant of either module.
+    int size(int literal, const std::string& name) const;
+
 private:
     const Enumeration& modes() const;
     const Module& module_;
+    const Module* model_;
 };
 
 // What a place reads as text, for messages: p.m, x[0], out(0, 2).
