@@ -23,6 +23,8 @@
 //   - one output per spec in 5 runs of `ctrlgen generate`.
 // Which of these fail today, and why, is in tests/textbook/README.md.
 #include "analysis/analyses.hpp"
+#include "lower/interpreter.hpp"
+#include "lower/lower.hpp"
 #include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
@@ -535,37 +537,26 @@ const std::vector<ClosedLoopRun>& runs() {
     return table;
 }
 
-// The spec's rate, compiled for evaluation: states, inputs, parameters.
+// The plant's rate as the generated model.hpp computes it: the lowered
+// model's rate() (lower_model()) run by the interpreter, with Params at the
+// spec's values and no disturbance.
 class PlantRate {
 public:
-    explicit PlantRate(const Model& m) : model_(m), form_(rates(m), variables(m)) {
-        for (const Parameter& p : m.parameters) parameters_.push_back(p.value);
-    }
+    explicit PlantRate(const Model& m)
+        : module_(lower::lower_model(m)), program_(module_), rate_(program_.function("rate")),
+          params_(program_.defaults("Params")), no_disturbance_(program_.zero(rate_.arguments.at(3).type)) {}
+    PlantRate(const PlantRate&) = delete;  // program_ refers to module_
     std::vector<double> operator()(const std::vector<double>& x, const std::vector<double>& u) const {
-        std::vector<double> point = x;
-        point.insert(point.end(), u.begin(), u.end());
-        point.insert(point.end(), model_.disturbances.size(), 0.0);
-        point.insert(point.end(), parameters_.begin(), parameters_.end());
-        return form_.evaluate(point);
+        using V = lower::Value<double>;
+        return program_.run(rate_, {{"p", params_}, {"x", V::vector(x)}, {"u", V::vector(u)}, {"d", no_disturbance_}})
+            .result.numbers;
     }
 
 private:
-    static std::vector<ex> rates(const Model& m) {
-        std::vector<ex> r;
-        for (const State& s : m.states) r.push_back(s.rate);
-        return r;
-    }
-    static std::vector<ex> variables(const Model& m) {
-        std::vector<ex> v;
-        for (const State& s : m.states) v.push_back(s.symbol);
-        for (const Variable& u : m.inputs) v.push_back(u.symbol);
-        for (const Variable& d : m.disturbances) v.push_back(d.symbol);
-        for (const Parameter& p : m.parameters) v.push_back(p.symbol);
-        return v;
-    }
-    const Model& model_;
-    NumericForm form_;
-    std::vector<double> parameters_;
+    const lower::Module module_;
+    const lower::Interpreter<double> program_;
+    const lower::Function& rate_;
+    const lower::Value<double> params_, no_disturbance_;
 };
 
 // The law as GiNaC evaluates it (evaluate(law, point)), at a state and a time.
