@@ -260,6 +260,17 @@ TEST(Interpreter, RunsStatementsModesAndMemory) {
     EXPECT_EQ(r.previous, 2.0);
 }
 
+// One expression of the pool, as outside_float needs a parameter-only part:
+// -x0*p.k/(p.m*x1) at p.k = 3, p.m = 2, x = (1, 4, 6) is -3/8.
+TEST(Interpreter, EvaluatesOneExpressionWithItsPlacesBound) {
+    Builder b = arithmetic_module();
+    const ExprId whole = b.m.functions[0].body[0].value.value();
+    const ExprId first = b.m.expressions[whole].args[0];
+    const Interpreter<double> run(b.m);
+    EXPECT_EQ(run.evaluate(first, {{"p", params<double>(2, 3)}, {"x", vec<double>({1, 4, 6})}}).as_scalar(), -0.375);
+    EXPECT_THROW(run.evaluate(first, {{"p", params<double>(2, 3)}}), InterpreterError);  // x unbound
+}
+
 TEST(Interpreter, RefusesReadsOfUnboundPlaces) {
     const Builder b = arithmetic_module();
     const Interpreter<double> run(b.m);

@@ -26,6 +26,12 @@ public:
         : interpreter_(interpreter), pool_(interpreter.module().expressions), f_(f), depth_(depth) {}
 
     typename Interpreter<Scalar>::Run run(typename Interpreter<Scalar>::Bindings arguments);
+    V evaluate_in(ExprId id, typename Interpreter<Scalar>::Bindings places) {
+        Scope bound;
+        for (auto& [name, value] : places) bound[name] = Local{std::move(value), false};
+        scopes_.push_back(std::move(bound));
+        return evaluate(id);
+    }
     // An expression of no place (a field's initial value), of type t.
     V value_of(ExprId id, const Type& t, const std::string& what) {
         V v = evaluate(id);
@@ -423,6 +429,13 @@ template <typename Scalar>
 typename Interpreter<Scalar>::Run Interpreter<Scalar>::run(const std::string& name, Bindings arguments,
                                                            const std::string& variant) const {
     return run(function(name, variant), std::move(arguments));
+}
+
+template <typename Scalar>
+Value<Scalar> Interpreter<Scalar>::evaluate(ExprId expression, Bindings places) const {
+    Function context;
+    context.name = "an expression";
+    return Execution<Scalar>(*this, context).evaluate_in(expression, std::move(places));
 }
 
 // A forwarding overload (default arguments) only where no other has the name.

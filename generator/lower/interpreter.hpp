@@ -176,6 +176,11 @@ public:
     Run run(const std::string& name, Bindings arguments, const std::string& variant = {}) const;
     const Function& function(const std::string& name, const std::string& variant = {}) const;
 
+    // One expression of the module's pool with the places it reads bound
+    // (read only): the value of a parameter-only subexpression at the spec's
+    // values, say, as the code computes it.
+    Value<Scalar> evaluate(ExprId expression, Bindings places) const;
+
     // A value of type t as `T{}` makes it in the generated code: 0, false,
     // the first mode, zeros; a record of the module with each field at its
     // `initial` (Gains{}, Memory{}) or zero.
