@@ -314,7 +314,7 @@ TEST(Interpreter, RefusesIllFormedPrograms) {
     EXPECT_EQ(message("no_return"), "interpreter: no_return: ends without returning its result");
     EXPECT_EQ(message("kind"), "interpreter: kind: the result is a boolean, not of its type");
     EXPECT_EQ(message("local"), "interpreter: local: reads t0, which is not bound");
-    EXPECT_EQ(message("unknown"), "interpreter: unknown: interpreter: no function or kernel `cbrt`");
+    EXPECT_EQ(message("unknown"), "interpreter: unknown: no function or kernel `cbrt`");
     EXPECT_THROW(run.function("past_the_end", "coefficients"), InterpreterError);
 }
 
@@ -405,6 +405,49 @@ void hold_against_runtime() {
 }
 
 }  // namespace
+
+namespace {
+
+// rates(at) = (at1, -at0 - 0.5*at1) and step(z, dt) = KERNEL(rates(at), z, dt)
+// against the runtime's heun_step and rk4_step of the same rate.
+template <typename Scalar>
+void integrators_against_runtime() {
+    Builder b;
+    const ExprId second = b.sum({b.product({b.at("at", "", {0})}, {}, true), b.product({b.number(0.5), b.at("at", "", {1})})}, {false, true});
+    Function& rates = b.function("rates", Type::vector(2), {{"at", Type::vector(2)}});
+    rates.result_name = "out";
+    rates.body = {Statement::assign({"out", "", {0}}, b.at("at", "", {1})), Statement::assign({"out", "", {1}}, second),
+                  Statement::ret_named("out")};
+    const ExprId rate = b.pool().call("rates", {b.at("at")});
+    for (const char* kernel : {"heun_step", "rk4_step"})
+        b.function(kernel, Type::vector(2), {{"z", Type::vector(2)}, {"dt", Type::scalar()}}).body = {
+            Statement::ret(b.pool().call(kernel, {rate, b.at("z"), b.at("dt")}))};
+    const Interpreter<Scalar> program(b.m);
+    const auto f = [](Scalar, const ctrlgen::Vector<Scalar, 2>& x) {
+        return ctrlgen::Vector<Scalar, 2>{{x[1], -x[0] - Scalar(0.5) * x[1]}};
+    };
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    for (int k = 0; k < 100; ++k) {
+        const ctrlgen::Vector<Scalar, 2> z{{static_cast<Scalar>(unit(rng)), static_cast<Scalar>(unit(rng))}};
+        const Scalar dt = static_cast<Scalar>(0.1 * (1 + unit(rng)));
+        const typename Interpreter<Scalar>::Bindings at{{"z", Value<Scalar>::vector({z[0], z[1]})}, {"dt", Value<Scalar>::scalar(dt)}};
+        const auto heun = ctrlgen::heun_step(f, Scalar(0), z, dt), rk4 = ctrlgen::rk4_step(f, Scalar(0), z, dt);
+        const Value<Scalar> h = program.run("heun_step", at).result, r = program.run("rk4_step", at).result;
+        for (int i = 0; i < 2; ++i) {
+            EXPECT_TRUE(same(h.numbers[static_cast<size_t>(i)], heun[i])) << k << " heun " << i;
+            EXPECT_TRUE(same(r.numbers[static_cast<size_t>(i)], rk4[i])) << k << " rk4 " << i;
+        }
+        EXPECT_NE(h.numbers[0], r.numbers[0] + Scalar(1));  // both computed (not a stub)
+    }
+}
+
+}  // namespace
+
+TEST(Interpreter, IntegratorsStepAsTheRuntimeDoes) {
+    integrators_against_runtime<double>();
+    integrators_against_runtime<float>();
+}
 
 TEST(Interpreter, KernelsComputeWhatTheRuntimeComputes) {
     kernels_against_runtime<double>();

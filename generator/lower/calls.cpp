@@ -180,6 +180,47 @@ V<Scalar> hold_step(const std::vector<V<Scalar>>& args) {
     return V<Scalar>::vector(std::move(out));
 }
 
+// x + s*k, entry by entry, as the runtime's Vector operators compute it.
+template <typename Scalar>
+std::vector<Scalar> plus_scaled(const std::vector<Scalar>& x, Scalar s, const std::vector<Scalar>& k) {
+    std::vector<Scalar> out = x;
+    for (size_t i = 0; i < out.size(); ++i) out[i] += s * k[i];
+    return out;
+}
+
+template <typename Scalar>
+std::vector<Scalar> rate_at(const Rate<Scalar>& rate, const std::vector<Scalar>& x, const std::string& name) {
+    V<Scalar> r = rate(V<Scalar>::vector(x));
+    if (r.kind != Type::Kind::vector || r.numbers.size() != x.size())
+        throw InterpreterError("interpreter: " + name + "(): the rate is " + r.kind_name() + ", not a vector of " +
+                               std::to_string(x.size()));
+    return r.numbers;
+}
+
+// The runtime's heun_step(rate, t, x, h) and rk4_step(): the same stages,
+// the same sums in the same order (the rate does not read t).
+template <typename Scalar>
+V<Scalar> integrate(const std::string& name, std::vector<V<Scalar>>& args, const Rate<Scalar>& rate) {
+    need<Scalar>(name, args, 3);
+    if (!rate) throw InterpreterError("interpreter: " + name + "() without its rate");
+    if (args[1].kind != Type::Kind::vector) throw InterpreterError("interpreter: " + name + "() of " + args[1].kind_name());
+    const std::vector<Scalar>& x = args[1].numbers;
+    const Scalar h = args[2].as_scalar();
+    std::vector<Scalar> out = x;
+    if (name == "heun_step") {
+        const std::vector<Scalar> k1 = rate_at(rate, x, name), k2 = rate_at(rate, plus_scaled(x, h, k1), name);
+        const Scalar half = h / Scalar(2);
+        for (size_t i = 0; i < x.size(); ++i) out[i] += half * (k1[i] + k2[i]);
+        return V<Scalar>::vector(std::move(out));
+    }
+    const Scalar half = h / Scalar(2);
+    const std::vector<Scalar> k1 = rate_at(rate, x, name), k2 = rate_at(rate, plus_scaled(x, half, k1), name),
+                              k3 = rate_at(rate, plus_scaled(x, half, k2), name), k4 = rate_at(rate, plus_scaled(x, h, k3), name);
+    const Scalar sixth = h / Scalar(6);
+    for (size_t i = 0; i < x.size(); ++i) out[i] += sixth * (k1[i] + Scalar(2) * k2[i] + Scalar(2) * k3[i] + k4[i]);
+    return V<Scalar>::vector(std::move(out));
+}
+
 // The functions of one scalar argument, as <cmath> has them for Scalar.
 template <typename Scalar>
 const std::map<std::string, Scalar (*)(Scalar)>& unary_functions() {
@@ -210,8 +251,10 @@ const std::vector<size_t>& written_arguments(const std::string& name) {
     return none;
 }
 
+bool integrates(const std::string& name) { return name == "heun_step" || name == "rk4_step"; }
+
 template <typename Scalar>
-Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args) {
+Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args, const Rate<Scalar>& rate) {
     const auto at = [&](size_t i) { return scalar_of(args, i); };
     if (const auto f = unary_functions<Scalar>().find(name); f != unary_functions<Scalar>().end()) {
         need<Scalar>(name, args, 1);
@@ -242,10 +285,11 @@ Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>&
         return V<Scalar>::none();
     }
     if (name == "hold_step") return hold_step(args);
+    if (integrates(name)) return integrate(name, args, rate);
     throw InterpreterError("interpreter: no function or kernel `" + name + "`");
 }
 
-template Value<float> evaluate_call(const std::string&, std::vector<Value<float>>&);
-template Value<double> evaluate_call(const std::string&, std::vector<Value<double>>&);
+template Value<float> evaluate_call(const std::string&, std::vector<Value<float>>&, const Rate<float>&);
+template Value<double> evaluate_call(const std::string&, std::vector<Value<double>>&, const Rate<double>&);
 
 }  // namespace ctrlgen::lower

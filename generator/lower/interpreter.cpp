@@ -77,7 +77,8 @@ private:
     // Whether v is of type t: its kind, its record, its sizes where they are known.
     bool fits(const Type& t, const V& v) const {
         if (t.kind != v.kind) return false;
-        if (t.kind == Type::Kind::record) return v.record.empty() || v.record == t.name;
+        // A record type of no name takes any record (fault(Result& out) takes an Output or a Control).
+        if (t.kind == Type::Kind::record) return t.name.empty() || v.record.empty() || v.record == t.name;
         if (t.kind != Type::Kind::vector && t.kind != Type::Kind::matrix) return true;
         const int rows = interpreter_.size(t.rows, t.rows_name), cols = t.kind == Type::Kind::vector ? 1 : interpreter_.size(t.cols, t.cols_name);
         return (rows < 0 || rows == v.rows) && (cols < 0 || cols == v.cols);
@@ -368,13 +369,27 @@ template <typename Scalar>
 Value<Scalar> Execution<Scalar>::call(const std::string& name, const std::vector<ExprId>& args) {
     std::vector<V> values;
     values.reserve(args.size());
-    for (ExprId a : args) values.push_back(evaluate(a));
-    if (const Function* callee = module_function(name, values)) return call_function(*callee, args, std::move(values));
+    // An integrator's first argument is a rate of the state `at`: evaluated
+    // at each stage's state, not here.
+    const bool integrator = integrates(name) && !args.empty();
+    for (size_t i = 0; i < args.size(); ++i) values.push_back(integrator && i == 0 ? V::none() : evaluate(args[i]));
+    if (!integrator)
+        if (const Function* callee = module_function(name, values)) return call_function(*callee, args, std::move(values));
+    const Rate<Scalar> rate = [&](const V& at) {
+        scopes_.push_back(Scope{{"at", Local{at, false}}});
+        V r = evaluate(args[0]);
+        scopes_.pop_back();
+        return r;
+    };
     V result;
     try {
-        result = evaluate_call<Scalar>(name, values);
+        result = evaluate_call<Scalar>(name, values, integrator ? rate : Rate<Scalar>{});
     } catch (const InterpreterError& error) {
-        fail(error.what());
+        // The kernel's own message gets this function's name; one from the
+        // rate (evaluated here) has it already.
+        const std::string what = error.what(), own = "interpreter: ";
+        if (what.rfind(own + f_.name, 0) == 0) throw;
+        fail(what.rfind(own, 0) == 0 ? what.substr(own.size()) : what);
     }
     for (size_t i : written_arguments(name)) {
         if (pool_[args[i]].kind != Expr::Kind::read) fail(name + "() writes its argument " + std::to_string(i + 1) + ", not a place");

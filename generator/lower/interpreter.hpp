@@ -12,7 +12,7 @@
 // Calls go through one function, evaluate_call(): the spec language's
 // functions (sin, sqrt, abs, sign, pow, ...) and the runtime's kernels
 // (runtime/ctrlgen/runtime.hpp: limit, all_finite, side, project,
-// project_step, saturate, zero_order_hold, hold_step), each computing what
+// project_step, saturate, zero_order_hold, hold_step, heun_step, rk4_step), each computing what
 // the runtime computes, in the same operations; a call whose name is a
 // function of the module runs that function.
 //
@@ -24,6 +24,7 @@
 
 #include "lower/program.hpp"
 
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -145,8 +146,19 @@ private:
 // of written_arguments(name); the interpreter stores those back into the
 // places the call read them from. An unknown name or a wrong number or kind
 // of arguments is an InterpreterError.
+//
+// heun_step(rate, z, dt) and rk4_step(rate, z, dt) integrate over a rate
+// that is an expression of the state `at` (the program's
+// controller_rates(..., at)): args[0] is not a value (none), `rate` computes
+// it at a state.
 template <typename Scalar>
-Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args);
+using Rate = std::function<Value<Scalar>(const Value<Scalar>& at)>;
+
+template <typename Scalar>
+Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args, const Rate<Scalar>& rate = {});
+
+// The kernels whose first argument is a rate of the state `at`.
+bool integrates(const std::string& name);
 
 // The arguments a kernel writes (indices into its arguments); empty for the
 // pure functions.
