@@ -59,6 +59,7 @@ add_library(ctrlgen_core STATIC
   lower/model_lowering.cpp
   lower/interpreter.cpp
   lower/calls.cpp
+  lower/float_range.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp
