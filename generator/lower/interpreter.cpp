@@ -401,16 +401,17 @@ Value<Scalar> Execution<Scalar>::call(const std::string& name, const std::vector
 template <typename Scalar>
 const Function* Execution<Scalar>::module_function(const std::string& name, const std::vector<V>& values) const {
     bool named = false;
+    const Function* found = nullptr;  // of several that take the values, one that does not forward
     for (const Function& f : interpreter_.module().functions) {
         if (f.name != name) continue;
         named = true;
-        if (f.arguments.size() != values.size()) continue;
+        if (f.arguments.size() != values.size() || (found && !found->forwarding)) continue;
         bool takes = true;
         for (size_t i = 0; i < values.size() && takes; ++i) takes = fits(f.arguments[i].type, values[i]);
-        if (takes) return &f;
+        if (takes && (!found || !f.forwarding)) found = &f;
     }
-    if (named) fail("calls " + name + "() with arguments none of its variants takes");
-    return nullptr;
+    if (named && !found) fail("calls " + name + "() with arguments none of its variants takes");
+    return found;
 }
 
 // The callee in an execution of its own, its arguments bound in order; its
