@@ -51,8 +51,13 @@ private:
 
 std::vector<OutsideFloat> outside_float_range(const Module& module, const Function& f,
                                               const Interpreter<double>::Bindings& values) {
+    return outside_float_range(module, f.body, values);
+}
+
+std::vector<OutsideFloat> outside_float_range(const Module& module, const Block& block,
+                                              const Interpreter<double>::Bindings& values) {
     ParameterParts parts(module, values);
-    parts.visit(f.body);
+    parts.visit(block);
     const Interpreter<double> program(module);
     constexpr double largest = 3.4028234663852886e38, smallest_normal = 1.1754943508222875e-38;
     std::vector<OutsideFloat> found;

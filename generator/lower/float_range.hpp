@@ -25,5 +25,8 @@ struct OutsideFloat {
 // that writes its arguments.
 std::vector<OutsideFloat> outside_float_range(const Module& module, const Function& f,
                                               const Interpreter<double>::Bindings& values);
+// The same of statements not yet in a function (a block as it is lowered).
+std::vector<OutsideFloat> outside_float_range(const Module& module, const Block& block,
+                                              const Interpreter<double>::Bindings& values);
 
 }  // namespace ctrlgen::lower
