@@ -66,7 +66,6 @@ private:
     V call(const std::string& name, const std::vector<ExprId>& args);
     V call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values);
     const Function* module_function(const std::string& name, const std::vector<V>& values) const;
-    Scalar literal(const GiNaC::numeric& n) const { return static_cast<Scalar>(double_of(n)); }
 
     V read(const Place& p);
     Local* find_local(const std::string& root);
@@ -276,7 +275,7 @@ Value<Scalar> Execution<Scalar>::evaluate(ExprId id) {
         return evaluate(e.args[0]);
     };
     switch (e.kind) {
-        case Expr::Kind::number: return V::scalar(literal(e.value));
+        case Expr::Kind::number: return V::scalar(interpreter_.literal(id));
         case Expr::Kind::constant:
             // As the printers spell it: the double nearest pi, as a Scalar.
             if (e.name == "pi") return V::scalar(static_cast<Scalar>(3.141592653589793));
@@ -435,6 +434,15 @@ Value<Scalar> Execution<Scalar>::call_function(const Function& callee, const std
 }  // namespace
 
 // ---------------------------------------------------------------- the interpreter
+
+template <typename Scalar>
+Interpreter<Scalar>::Interpreter(const Module& module, const Module* model)
+    : module_(module), model_(model), literals_(module.expressions.size(), Scalar(0)) {
+    for (size_t id = 0; id < literals_.size(); ++id) {
+        const Expr& e = module.expressions[static_cast<ExprId>(id)];
+        if (e.kind == Expr::Kind::number) literals_[id] = static_cast<Scalar>(double_of(e.value));
+    }
+}
 
 template <typename Scalar>
 typename Interpreter<Scalar>::Run Interpreter<Scalar>::run(const Function& f, Bindings arguments) const {

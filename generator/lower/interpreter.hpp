@@ -171,7 +171,9 @@ public:
 
     // The module (and the model's, which a law's module refers to for its
     // sizes, kStates, and its Params) must outlive the interpreter.
-    explicit Interpreter(const Module& module, const Module* model = nullptr) : module_(module), model_(model) {}
+    // The module is not to change while the interpreter runs it (its numbers
+    // are converted to Scalar once, here).
+    explicit Interpreter(const Module& module, const Module* model = nullptr);
 
     struct Run {
         Value<Scalar> result;  // what the function returned (none for a function of no result)
@@ -204,6 +206,8 @@ public:
     const std::string& mode_name(long index) const;
 
     const Module& module() const { return module_; }
+    // The number node `id` as a Scalar literal: the double the printers spell, as Scalar(0.1) converts it.
+    Scalar literal(ExprId id) const { return literals_[static_cast<size_t>(id)]; }
 
     // A constant of the module, else of the model's; nullptr where neither has it.
     const Constant* constant(const std::string& name) const;
@@ -215,6 +219,7 @@ private:
     const Enumeration& modes() const;
     const Module& module_;
     const Module* model_;
+    std::vector<Scalar> literals_;  // per node of the pool: its number's value (0 for other nodes)
 };
 
 // What a place reads as text, for messages: p.m, x[0], out(0, 2).
