@@ -245,49 +245,124 @@ std::optional<LawPoint> random_law_point(const Model& m, const Law& law, std::mt
     return p;
 }
 
-// The arguments of a law's function by their types: Params, Gains (the law's
-// parameters at their defaults), the measurements, Memory (the states and
-// the previous mode), Reference (a vector per tracked output).
+// The arguments of a law's function by their types and names: Params,
+// Gains (the law's parameters at their defaults), Coefficients (the module's
+// coefficients() of those), the measurements, u (the inputs applied) and z
+// (the states) of controller_rates(), Memory (the states and the previous
+// mode), Reference (a vector per tracked output).
 template <typename Scalar>
-typename Interpreter<Scalar>::Bindings law_arguments(const Interpreter<Scalar>& program, const lower::Function& f,
-                                                     const Model& m, const Law& law, const LawPoint& p) {
-    typename Interpreter<Scalar>::Bindings bound;
-    for (const lower::Argument& a : f.arguments) {
+class LawArguments {
+public:
+    LawArguments(const Interpreter<Scalar>& program, const Model& m, const Law& law) : program_(program), law_(law) {
+        params_ = params_of<Scalar>(m);
+        gains_ = Val<Scalar>::record_of("Gains");
+        for (const LawParameter& q : law.parameters) gains_.set(q.name, Val<Scalar>::scalar(static_cast<Scalar>(q.value)));
+    }
+
+    typename Interpreter<Scalar>::Bindings of(const lower::Function& f, const LawPoint& p, const std::vector<double>& u = {}) {
+        typename Interpreter<Scalar>::Bindings bound;
+        for (const lower::Argument& a : f.arguments) {
+            if (a.name.empty()) continue;  // not read
+            bound[a.name] = value(f, a, p, u);
+        }
+        return bound;
+    }
+
+private:
+    Val<Scalar> value(const lower::Function& f, const lower::Argument& a, const LawPoint& p, const std::vector<double>& u) {
         const lower::Type& t = a.type;
         if (t.kind == lower::Type::Kind::vector) {
-            bound[a.name] = vector_of<Scalar>(p.measurements);
-        } else if (t.kind == lower::Type::Kind::record && t.name == "Params") {
-            bound[a.name] = params_of<Scalar>(m);
-        } else if (t.kind == lower::Type::Kind::record && t.name == "Gains") {
-            Val<Scalar> gains = Val<Scalar>::record_of("Gains");
-            for (const LawParameter& q : law.parameters) gains.set(q.name, Val<Scalar>::scalar(static_cast<Scalar>(q.value)));
-            bound[a.name] = gains;
-        } else if (t.kind == lower::Type::Kind::record && t.name == "Memory") {
-            Val<Scalar> memory = program.defaults("Memory");
-            for (size_t i = 0; i < law.states.size(); ++i)
-                memory.set(law.states[i].name, Val<Scalar>::scalar(static_cast<Scalar>(p.states[i])));
-            if (law.remembers_mode) memory.set("mode", Val<Scalar>::mode(program.mode_index(law.modes[p.previous_mode].name)));
-            bound[a.name] = memory;
-        } else if (t.kind == lower::Type::Kind::record && t.name == "Reference") {
-            Val<Scalar> reference = Val<Scalar>::record_of("Reference");
-            for (size_t i = 0; i < law.references.size(); ++i)
-                reference.set(law.references[i].output, vector_of<Scalar>(p.references[i]));
-            bound[a.name] = reference;
-        } else {
-            ADD_FAILURE() << law.name << ": " << f.name << "'s argument `" << a.name << "` of a type the test does not bind";
+            if (a.name == "u") return vector_of<Scalar>(u);
+            if (a.name == "z") return vector_of<Scalar>(p.states);
+            return vector_of<Scalar>(p.measurements);
         }
+        if (t.kind == lower::Type::Kind::record && t.name == "Params") return params_;
+        if (t.kind == lower::Type::Kind::record && t.name == "Gains") return gains_;
+        if (t.kind == lower::Type::Kind::record && t.name == "Coefficients")
+            return program_.run("coefficients", {{"p", params_}, {"c", gains_}}).result;
+        if (t.kind == lower::Type::Kind::record && t.name == "Memory") {
+            Val<Scalar> memory = program_.defaults("Memory");
+            for (size_t i = 0; i < law_.states.size(); ++i)
+                memory.set(law_.states[i].name, Val<Scalar>::scalar(static_cast<Scalar>(p.states[i])));
+            if (law_.remembers_mode) memory.set("mode", Val<Scalar>::mode(program_.mode_index(law_.modes[p.previous_mode].name)));
+            return memory;
+        }
+        if (t.kind == lower::Type::Kind::record && t.name == "Reference") {
+            Val<Scalar> reference = Val<Scalar>::record_of("Reference");
+            for (size_t i = 0; i < law_.references.size(); ++i)
+                reference.set(law_.references[i].output, vector_of<Scalar>(p.references[i]));
+            return reference;
+        }
+        ADD_FAILURE() << law_.name << ": " << f.name << "'s argument `" << a.name << "` of a type the test does not bind";
+        return Val<Scalar>::none();
     }
-    return bound;
+
+    const Interpreter<Scalar>& program_;
+    const Law& law_;
+    Val<Scalar> params_, gains_;
+};
+
+// What one law's functions are compared by: each variant's evaluate() and
+// control() (inputs, mode, signals) and controller_rates().
+struct LawComparisons {
+    LawComparisons(const std::string& what, double tolerance)
+        : inputs(what + " evaluate() u", tolerance), control(what + " control() u", tolerance),
+          signals(what + " signals", tolerance), rates(what + " controller_rates()", tolerance) {}
+    Comparison inputs, control, signals, rates;
+    int other_mode = 0;
+};
+
+template <typename Scalar>
+bool has(const Interpreter<Scalar>& program, const std::string& function) {
+    for (const lower::Function& f : program.module().functions)
+        if (f.name == function) return true;
+    return false;
 }
 
-// evaluate() and control() of one law against GiNaC's evaluate(law, point).
+// One point: GiNaC's value against every variant's functions.
 template <typename Scalar>
-void check_law(const Model& m, const Law& law, const lower::Module& module, double tolerance, bool exact_modes) {
-    const Interpreter<Scalar> program(module);
+void compare_at(const Interpreter<Scalar>& program, LawArguments<Scalar>& arguments, const Law& law, const LawPoint& p,
+                const LawValue& want, const std::string& where, bool exact_modes, LawComparisons& c) {
+    const std::string mode = law.modes[want.mode].name + (want.saturated ? "_saturated" : "");
+    for (const std::string variant : {"", "coefficients"}) {
+        if (variant == "coefficients" && !has(program, "coefficients")) continue;
+        const lower::Function& evaluate_f = program.function("evaluate", variant);
+        const Val<Scalar> out = program.run(evaluate_f, arguments.of(evaluate_f, p)).result;
+        const std::string got_mode = program.mode_name(out.at("mode").whole);
+        if (got_mode != mode) {
+            if (c.other_mode++ < 3 && exact_modes) ADD_FAILURE() << "mode " << got_mode << " at " << where << " " << variant;
+            return;
+        }
+        c.inputs.compare(doubles(out.at("u")), want.outputs, where + " " + variant);
+        std::vector<double> got_signals, want_signals;
+        for (size_t k = 0; k < law.signals.size(); ++k)
+            if (law.signals[k].in_output) {
+                got_signals.push_back(doubles(out.at(law.signals[k].name))[0]);
+                want_signals.push_back(want.signals[k]);
+            }
+        c.signals.compare(got_signals, want_signals, where + " " + variant);
+        const lower::Function& control_f = program.function("control", variant);
+        const Val<Scalar> control = program.run(control_f, arguments.of(control_f, p)).result;
+        EXPECT_EQ(program.mode_name(control.at("mode").whole), got_mode) << "control() at " << where << " " << variant;
+        c.control.compare(doubles(control.at("u")), want.outputs, where + " " + variant);
+        if (law.states.empty()) continue;
+        std::vector<double> applied;
+        for (double u : want.outputs) applied.push_back(held<Scalar>(u));
+        const lower::Function& rates_f = program.function("controller_rates", variant);
+        c.rates.compare(doubles(program.run(rates_f, arguments.of(rates_f, p, applied)).result), want.state_rates,
+                        where + " " + variant);
+    }
+}
+
+// A law's functions against GiNaC's evaluate(law, point) at 30 points where GiNaC's inputs are finite.
+template <typename Scalar>
+void check_law(const Model& m, const Law& law, const lower::Module& model_module, const lower::Module& module,
+               double tolerance, bool exact_modes) {
+    const Interpreter<Scalar> program(module, &model_module);
+    LawArguments<Scalar> arguments(program, m, law);
     const std::string what = m.name + "/" + law.name;
-    Comparison inputs(what + " u", tolerance), control_inputs(what + " control() u", tolerance),
-        signals(what + " signals", tolerance);
-    int points = 0, other_mode = 0;
+    LawComparisons c(what, tolerance);
+    int points = 0;
     std::mt19937_64 rng(7);
     for (int attempt = 0; attempt < 400 && points < 30; ++attempt) {
         const std::optional<LawPoint> p = random_law_point<Scalar>(m, law, rng);
@@ -300,35 +375,12 @@ void check_law(const Model& m, const Law& law, const lower::Module& module, doub
         }
         if (!std::all_of(want.outputs.begin(), want.outputs.end(), [](double v) { return std::isfinite(v); })) continue;
         ++points;
-        const std::string mode = law.modes[want.mode].name + (want.saturated ? "_saturated" : "");
-        const lower::Function& evaluate_f = program.function("evaluate");
-        const auto run = program.run(evaluate_f, law_arguments(program, evaluate_f, m, law, *p));
-        const Val<Scalar>& out = run.result;
-        const std::string got_mode = program.mode_name(out.at("mode").whole);
-        const std::string where = "point " + std::to_string(attempt) + " (GiNaC mode " + mode + ")";
-        if (got_mode != mode) {
-            if (other_mode++ < 3 && exact_modes) ADD_FAILURE() << what << ": mode " << got_mode << " at " << where;
-            continue;
-        }
-        inputs.compare(doubles(out.at("u")), want.outputs, where);
-        std::vector<double> got_signals, want_signals;
-        for (size_t k = 0; k < law.signals.size(); ++k)
-            if (law.signals[k].in_output) {
-                got_signals.push_back(doubles(out.at(law.signals[k].name))[0]);
-                want_signals.push_back(want.signals[k]);
-            }
-        signals.compare(got_signals, want_signals, where);
-        const lower::Function& control_f = program.function("control");
-        const Val<Scalar> control = program.run(control_f, law_arguments(program, control_f, m, law, *p)).result;
-        EXPECT_EQ(program.mode_name(control.at("mode").whole), got_mode) << what << " control() at " << where;
-        control_inputs.compare(doubles(control.at("u")), want.outputs, where);
+        compare_at(program, arguments, law, *p, want, what + " point " + std::to_string(attempt), exact_modes, c);
     }
     EXPECT_GE(points, 10) << what << ": too few points where GiNaC's law is finite";
-    if (exact_modes) EXPECT_EQ(other_mode, 0) << what;
-    EXPECT_LE(other_mode, std::max(1, points / 50)) << what << ": float picks another mode too often";
-    EXPECT_EQ(inputs.failures(), 0) << what;
-    EXPECT_EQ(control_inputs.failures(), 0) << what;
-    EXPECT_EQ(signals.failures(), 0) << what;
+    if (exact_modes) EXPECT_EQ(c.other_mode, 0) << what;
+    EXPECT_LE(c.other_mode, std::max(1, points / 50)) << what << ": float picks another mode too often";
+    for (const Comparison* k : {&c.inputs, &c.control, &c.signals, &c.rates}) EXPECT_EQ(k->failures(), 0) << what;
 }
 
 template <typename Scalar>
@@ -336,9 +388,10 @@ void check_every_spec(double tolerance, bool exact_modes) {
     int laws = 0;
     for (const std::string& spec : spec_names()) {
         const Compiled& c = compiled(spec);
-        check_model<Scalar>(c.model, lower::lower_model(c.model), tolerance);
+        const lower::Module model = lower::lower_model(c.model);
+        check_model<Scalar>(c.model, model, tolerance);
         for (const Law& law : c.laws) {
-            static_cast<void>(law);  // LAWS-PENDING
+            static_cast<void>(law);  // LAWS-PENDING check_law<Scalar>(c.model, law, model, lower::lower_law(c.model, law), tolerance, exact_modes);
             static_cast<void>(exact_modes);
             ++laws;
         }
