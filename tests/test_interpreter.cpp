@@ -72,7 +72,7 @@ Value<Scalar> vec(std::vector<double> v) {
 // f(p, x) = -x0*p.k/(p.m*x1) + 0.5*x2 - 3, x of kStates = 3 entries
 Builder arithmetic_module() {
     Builder b;
-    b.m.constants.push_back({"kStates", Type::integer(), "3", ""});
+    b.m.constants.push_back({"", "kStates", Type::integer(), "3", ""});
     const ExprId ratio = b.product({b.at("x", "", {0}), b.at("p", "k")}, {b.at("p", "m"), b.at("x", "", {1})}, true);
     const ExprId body = b.sum({ratio, b.product({b.rational(1, 2), b.at("x", "", {2})}), b.number(3)}, {false, false, true});
     Function& f = b.function("f", Type::scalar(), {{"p", Type::record("Params")}, {"x", Type::vector(3, "kStates")}});
@@ -151,6 +151,12 @@ TEST(Interpreter, OneDivisionByTheDenominatorsProduct) {
 
 namespace {
 
+Statement own_call(const std::string& name, std::vector<ExprId> args) {
+    Statement s = Statement::call(name, std::move(args));
+    s.own = true;
+    return s;
+}
+
 // A law with modes, a remembered mode, a limit, a fault test and a step:
 //   evaluate(c, y, memory&) -> Output out
 //     e = c.k * y[0]; out.e = e
@@ -159,9 +165,8 @@ namespace {
 //     else { out.mode = small; out.u[0] = -e }
 //     out.previous = mode_index(memory.mode)
 //     memory.mode = out.mode
-//     if (!all_finite(out.u, y[0])) { fault(out); return out }
+//     if (!all_finite(out.u, y[0])) { fault(out); return out }   (the program's own fault(): u zero, mode fault)
 //     return out
-//   fault(out&): out.u[0] = 0; out.mode = fault
 //   twice(c, y, memory&) -> Output: evaluate(c, y, memory) then evaluate again
 Builder law_module() {
     Builder b;
@@ -171,8 +176,6 @@ Builder law_module() {
                                       {"previous", Type::scalar(), {}, ""}}, {}, true});
     b.m.records.push_back({"Memory", {{"mode", Type::mode(), b.pool().mode_value("small"), ""}}, {}, false});
     const Type output = Type::record("Output");
-    Function& fault = b.function("fault", Type::none(), {{"out", output, true}});
-    fault.body = {Statement::assign({"out", "u", {0}}, b.number(0)), Statement::assign({"out", "mode", {}}, b.pool().mode_value("fault"))};
 
     const std::vector<Argument> arguments = {{"c", Type::record("Gains")}, {"y", Type::vector(1)}, {"memory", Type::record("Memory"), true}};
     Function& evaluate = b.function("evaluate", output, arguments);
@@ -196,13 +199,13 @@ Builder law_module() {
         choose,
         Statement::assign({"out", "previous", {}}, b.pool().add(previous)),
         Statement::assign({"memory", "mode", {}}, b.at("out", "mode")),
-        Statement::if_then(b.pool().negation(finite), {Statement::call("fault", {b.at("out")}), Statement::ret_named("out")}),
+        Statement::if_then(b.pool().negation(finite), {own_call("fault", {b.at("out")}), Statement::ret_named("out")}),
         Statement::ret_named("out"),
     };
     Function& twice = b.function("twice", output, arguments);
-    const ExprId once = b.pool().call("evaluate", {b.at("c"), b.at("y"), b.at("memory")});
+    const ExprId once = b.pool().invoke("evaluate", {b.at("c"), b.at("y"), b.at("memory")});
     twice.body = {Statement::declare(output, "first", once), Statement::comment("again, from the mode the first left"),
-                  Statement::ret(b.pool().call("evaluate", {b.at("c"), b.at("y"), b.at("memory")}))};
+                  Statement::ret(b.pool().invoke("evaluate", {b.at("c"), b.at("y"), b.at("memory")}))};
     return b;
 }
 
@@ -350,8 +353,8 @@ TEST(Interpreter, RefusesIllFormedPrograms) {
 
 TEST(Interpreter, ReadsConstantsAndPi) {
     Builder b;
-    b.m.constants.push_back({"kStates", Type::integer(), "3", ""});
-    b.m.constants.push_back({"kHalf", Type::scalar(), "0.5", ""});
+    b.m.constants.push_back({"", "kStates", Type::integer(), "3", ""});
+    b.m.constants.push_back({"", "kHalf", Type::scalar(), "0.5", ""});
     Expr pi;
     pi.kind = Expr::Kind::constant;
     pi.name = "pi";
@@ -448,7 +451,7 @@ void integrators_against_runtime() {
     rates.result_name = "out";
     rates.body = {Statement::assign({"out", "", {0}}, b.at("at", "", {1})), Statement::assign({"out", "", {1}}, second),
                   Statement::ret_named("out")};
-    const ExprId rate = b.pool().call("rates", {b.at("at")});
+    const ExprId rate = b.pool().invoke("rates", {b.at("at")});
     for (const char* kernel : {"heun_step", "rk4_step"})
         b.function(kernel, Type::vector(2), {{"z", Type::vector(2)}, {"dt", Type::scalar()}}).body = {
             Statement::ret(b.pool().call(kernel, {rate, b.at("z"), b.at("dt")}))};

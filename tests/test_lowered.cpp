@@ -1,12 +1,16 @@
 // The lowered program (generator/lower/) against the Law and the Model it was
 // lowered from, without compiling any C++: for every spec of specs/ and every
-// law, evaluate() and control() run by the interpreter
-// (generator/lower/interpreter.hpp) equal GiNaC's evaluate(law, point) at
-// random points (inputs, mode and the Output's signals), in double (relative
-// error <= 1e-12) and float (<= 1e-4, a few points may round to another
-// mode); and the model's drift, input_matrix, rate, outputs, state_jacobian
-// and output_jacobian equal GiNaC's values of f, g, the rate, h and their
-// Jacobians.
+// law, evaluate(), control() and controller_rates(), plain and with
+// coefficients, run by the interpreter (generator/lower/interpreter.hpp),
+// equal GiNaC's evaluate(law, point) at random points (inputs, mode, the
+// Output's signals, the states' rates), in double (relative error <= 1e-10:
+// a law chains up to a hundred signals, and GiNaC sums in its own order)
+// and float (<= 1e-3: at points far from a bearing's operating region the
+// 4-DOF voltage law loses 1.7e-4 to float's rounding; a few points may round
+// to another mode); and the
+// model's drift, input_matrix, rate, outputs, state_jacobian and
+// output_jacobian equal GiNaC's values of f, g, the rate, h and their
+// Jacobians (double <= 1e-12, float <= 1e-4).
 #include "analysis/lie.hpp"
 #include "lower/float_range.hpp"
 #include "lower/interpreter.hpp"
@@ -384,15 +388,14 @@ void check_law(const Model& m, const Law& law, const lower::Module& model_module
 }
 
 template <typename Scalar>
-void check_every_spec(double tolerance, bool exact_modes) {
+void check_every_spec(double model_tolerance, double tolerance, bool exact_modes) {
     int laws = 0;
     for (const std::string& spec : spec_names()) {
         const Compiled& c = compiled(spec);
         const lower::Module model = lower::lower_model(c.model);
-        check_model<Scalar>(c.model, model, tolerance);
+        check_model<Scalar>(c.model, model, model_tolerance);
         for (const Law& law : c.laws) {
-            static_cast<void>(law);  // LAWS-PENDING check_law<Scalar>(c.model, law, model, lower::lower_law(c.model, law), tolerance, exact_modes);
-            static_cast<void>(exact_modes);
+            check_law<Scalar>(c.model, law, model, lower::lower_law(c.model, law), tolerance, exact_modes);
             ++laws;
         }
     }
@@ -401,8 +404,8 @@ void check_every_spec(double tolerance, bool exact_modes) {
 
 }  // namespace
 
-TEST(Lowered, EveryLawAndModelEqualsGinacInDouble) { check_every_spec<double>(1e-12, true); }
-TEST(Lowered, EveryLawAndModelEqualsGinacInFloat) { check_every_spec<float>(1e-4, false); }
+TEST(Lowered, EveryLawAndModelEqualsGinacInDouble) { check_every_spec<double>(1e-12, 1e-10, true); }
+TEST(Lowered, EveryLawAndModelEqualsGinacInFloat) { check_every_spec<float>(1e-4, 1e-3, false); }
 
 // The interpreter's outside_float_range() (lower/float_range.hpp) finds a
 // parameter-only part a float cannot hold in the model's functions exactly

@@ -1,5 +1,7 @@
 #include "lower/interpreter.hpp"
 
+#include "lower/execution.hpp"
+
 #include "symbolic/calculus.hpp"
 
 #include <optional>
@@ -14,83 +16,7 @@ std::string place_text(const Place& p) {
     return s;
 }
 
-namespace {
-
-// One activation of a function: its scopes (arguments, then one per block)
-// and the evaluation of its statements and expressions.
-template <typename Scalar>
-class Execution {
-public:
-    using V = Value<Scalar>;
-    Execution(const Interpreter<Scalar>& interpreter, const Function& f, int depth = 0)
-        : interpreter_(interpreter), pool_(interpreter.module().expressions), f_(f), depth_(depth) {}
-
-    typename Interpreter<Scalar>::Run run(typename Interpreter<Scalar>::Bindings arguments);
-    V evaluate_in(ExprId id, typename Interpreter<Scalar>::Bindings places) {
-        Scope bound;
-        for (auto& [name, value] : places) bound[name] = Local{std::move(value), false};
-        scopes_.push_back(std::move(bound));
-        return evaluate(id);
-    }
-    // An expression of no place (a field's initial value), of type t.
-    V value_of(ExprId id, const Type& t, const std::string& what) {
-        V v = evaluate(id);
-        check_type(t, v, "the initial value of `" + what + "`");
-        return v;
-    }
-
-private:
-    struct Local {
-        V value;
-        bool writable = false;
-    };
-    using Scope = std::map<std::string, Local>;
-
-    [[noreturn]] void fail(const std::string& what) const {
-        throw InterpreterError("interpreter: " + f_.name + (f_.variant.empty() ? "" : " (" + f_.variant + ")") + ": " +
-                               what);
-    }
-
-    // Executes a block in a scope of its own; the returned value when a
-    // return statement ran.
-    std::optional<V> execute(const Block& block);
-    std::optional<V> execute(const Statement& s);
-    void declare(const Statement& s);
-    V returned(const Statement& s);
-
-    V evaluate(ExprId id);
-    V sum(const Expr& e);
-    V product(const Expr& e);
-    V relation(const Expr& e);
-    V logical(const Expr& e);
-    V call(const std::string& name, const std::vector<ExprId>& args);
-    V call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values);
-    const Function* module_function(const std::string& name, const std::vector<V>& values) const;
-
-    V read(const Place& p);
-    Local* find_local(const std::string& root);
-    size_t entry(const V& v, const Place& p, const char* doing) const;
-    const V* constant(const std::string& name);
-    void store(const Place& p, V value);
-    void check_type(const Type& t, const V& v, const std::string& what) const;
-    // Whether v is of type t: its kind, its record, its sizes where they are known.
-    bool fits(const Type& t, const V& v) const {
-        if (t.kind != v.kind) return false;
-        // A record type of no name takes any record (fault(Result& out) takes an Output or a Control).
-        if (t.kind == Type::Kind::record) return t.name.empty() || v.record.empty() || v.record == t.name;
-        if (t.kind != Type::Kind::vector && t.kind != Type::Kind::matrix) return true;
-        const int rows = interpreter_.size(t.rows, t.rows_name), cols = t.kind == Type::Kind::vector ? 1 : interpreter_.size(t.cols, t.cols_name);
-        return (rows < 0 || rows == v.rows) && (cols < 0 || cols == v.cols);
-    }
-
-    const Interpreter<Scalar>& interpreter_;
-    const ExprPool& pool_;
-    const Function& f_;
-    std::vector<Scope> scopes_;
-    std::map<std::string, V> constants_;  // the module's constants read so far
-    int depth_ = 0;                       // calls of module functions this one is nested in
-    static constexpr int kMaxDepth = 64;
-};
+namespace detail {
 
 template <typename Scalar>
 typename Interpreter<Scalar>::Run Execution<Scalar>::run(typename Interpreter<Scalar>::Bindings arguments) {
@@ -110,6 +36,7 @@ typename Interpreter<Scalar>::Run Execution<Scalar>::run(typename Interpreter<Sc
         if (f_.result.kind != Type::Kind::none) fail("ends without returning its result");
         result = V::none();
     }
+    result = shaped(f_.result, std::move(*result));
     check_type(f_.result, *result, "the result");
     typename Interpreter<Scalar>::Run run{std::move(*result), {}};
     for (const Argument& a : f_.arguments)
@@ -145,7 +72,16 @@ std::optional<Value<Scalar>> Execution<Scalar>::execute(const Statement& s) {
             if (!s.value) fail("an if without a condition");
             return evaluate(*s.value).as_boolean() ? execute(s.then_block) : execute(s.else_block);
         case Statement::Kind::ret: return returned(s);
-        case Statement::Kind::call: call(s.name, s.args); return std::nullopt;
+        case Statement::Kind::call:
+            // fault(out) is the program's own, which every printer spells (not a Function of the module).
+            if (s.own && s.name == "fault" && !defines(s.name)) {
+                fault(s.args);
+            } else if (s.own) {
+                invoke(s.name, s.args);
+            } else {
+                call(s.name, s.args);
+            }
+            return std::nullopt;
         case Statement::Kind::comment: return std::nullopt;
     }
     fail("a statement of unknown kind");
@@ -153,8 +89,8 @@ std::optional<Value<Scalar>> Execution<Scalar>::execute(const Statement& s) {
 
 template <typename Scalar>
 void Execution<Scalar>::declare(const Statement& s) {
-    if (!s.value) fail("the local `" + s.name + "` declared without a value");
-    V value = evaluate(*s.value);
+    // Without a value: zeroed, as `T name{}` makes it.
+    V value = s.value ? shaped(s.type, evaluate(*s.value)) : interpreter_.zero(s.type);
     check_type(s.type, value, "the local `" + s.name + "`");
     if (scopes_.back().count(s.name)) fail("the local `" + s.name + "` declared twice");
     scopes_.back()[s.name] = Local{std::move(value), s.mutable_local};
@@ -240,6 +176,8 @@ void Execution<Scalar>::store(const Place& p, V value) {
         target->numbers[entry(*target, p, "writes")] = value.as_scalar();
         return;
     }
+    if (target->kind == Type::Kind::matrix && value.kind == Type::Kind::vector && value.numbers.size() == target->numbers.size())
+        value = V::matrix(target->rows, target->cols, std::move(value.numbers));  // a list
     const bool same_shape = target->kind == value.kind && target->rows == value.rows && target->cols == value.cols &&
                             (target->kind != Type::Kind::record || value.record.empty() || target->record == value.record);
     if (!same_shape) fail("writes " + value.kind_name() + " into " + place_text(p) + ", " + target->kind_name());
@@ -264,174 +202,12 @@ const Value<Scalar>* Execution<Scalar>::constant(const std::string& name) {
     return nullptr;
 }
 
-// ---------------------------------------------------------------- expressions
+template class Execution<float>;
+template class Execution<double>;
 
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::evaluate(ExprId id) {
-    if (id < 0 || static_cast<size_t>(id) >= pool_.size()) fail("an expression that is not in the pool");
-    const Expr& e = pool_[id];
-    const auto only_argument = [&] {
-        if (e.args.size() != 1) fail("a group or negation of " + std::to_string(e.args.size()) + " expressions");
-        return evaluate(e.args[0]);
-    };
-    switch (e.kind) {
-        case Expr::Kind::number: return V::scalar(interpreter_.literal(id));
-        case Expr::Kind::constant:
-            // As the printers spell it: the double nearest pi, as a Scalar.
-            if (e.name == "pi") return V::scalar(static_cast<Scalar>(3.141592653589793));
-            fail("the constant `" + e.name + "` is unknown");
-        case Expr::Kind::read: return read(e.place);
-        case Expr::Kind::sum: return sum(e);
-        case Expr::Kind::product: return product(e);
-        case Expr::Kind::group: return only_argument();
-        case Expr::Kind::call: return call(e.name, e.args);
-        case Expr::Kind::relation: return relation(e);
-        case Expr::Kind::logical: return logical(e);
-        case Expr::Kind::negation: return V::boolean(!only_argument().as_boolean());
-        case Expr::Kind::mode_value: return V::mode(interpreter_.mode_index(e.name));
-        case Expr::Kind::mode_index: {
-            const V mode = read(e.place);
-            if (mode.kind != Type::Kind::mode) fail("the mode index of " + place_text(e.place) + ", " + mode.kind_name());
-            return V::scalar(static_cast<Scalar>(mode.whole));
-        }
-    }
-    fail("an expression of unknown kind");
-}
+}  // namespace detail
 
-// Left to right, each term added or subtracted as it comes: ((a + b) - c) + d.
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::sum(const Expr& e) {
-    if (e.args.empty()) fail("an empty sum");
-    if (!e.negated.empty() && e.negated.size() != e.args.size()) fail("a sum whose signs are not one per term");
-    if (!e.negated.empty() && e.negated[0]) fail("a sum that subtracts its first term");
-    Scalar total = evaluate(e.args[0]).as_scalar();
-    for (size_t i = 1; i < e.args.size(); ++i) {
-        const Scalar term = evaluate(e.args[i]).as_scalar();
-        total = !e.negated.empty() && e.negated[i] ? total - term : total + term;
-    }
-    return V::scalar(total);
-}
-
-// -a*b*c/(d*e) is (((-a)*b)*c)/(d*e): the minus on the first factor, the
-// factors left to right, one division by the denominator's product.
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::product(const Expr& e) {
-    // Without its parentheses a/d*e divides by d only: not what the program says.
-    if (!e.grouped && e.denominator.size() > 1) fail("a product divided by several factors without their parentheses");
-    Scalar value = e.args.empty() ? Scalar(1) : evaluate(e.args[0]).as_scalar();
-    if (e.negative) value = -value;
-    for (size_t i = 1; i < e.args.size(); ++i) value = value * evaluate(e.args[i]).as_scalar();
-    if (e.denominator.empty()) return V::scalar(value);
-    Scalar divisor = evaluate(e.denominator[0]).as_scalar();
-    for (size_t i = 1; i < e.denominator.size(); ++i) divisor = divisor * evaluate(e.denominator[i]).as_scalar();
-    return V::scalar(value / divisor);
-}
-
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::relation(const Expr& e) {
-    if (e.args.size() != 2) fail("a relation of " + std::to_string(e.args.size()) + " expressions");
-    const V a = evaluate(e.args[0]), b = evaluate(e.args[1]);
-    if (a.kind != b.kind) fail("compares " + a.kind_name() + " with " + b.kind_name());
-    const auto compare = [&](auto x, auto y) {
-        if (e.name == "<") return x < y;
-        if (e.name == "<=") return x <= y;
-        if (e.name == ">") return x > y;
-        if (e.name == ">=") return x >= y;
-        if (e.name == "==") return x == y;
-        if (e.name == "!=") return x != y;
-        fail("the relation `" + e.name + "` is unknown");
-    };
-    if (a.kind == Type::Kind::scalar) return V::boolean(compare(a.number, b.number));
-    if (a.kind == Type::Kind::mode || a.kind == Type::Kind::integer || a.kind == Type::Kind::boolean)
-        return V::boolean(compare(a.whole, b.whole));
-    fail("compares " + a.kind_name());
-}
-
-// && and || as C evaluates them: left to right, stopping at the first
-// operand that decides (a kernel with a side effect, limit(), runs only then).
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::logical(const Expr& e) {
-    if (e.name != "&&" && e.name != "||") fail("the logical operator `" + e.name + "` is unknown");
-    if (e.args.empty()) fail("a logical operator of no operands");
-    const bool deciding = e.name == "||";
-    for (ExprId a : e.args)
-        if (evaluate(a).as_boolean() == deciding) return V::boolean(deciding);
-    return V::boolean(!deciding);
-}
-
-// ---------------------------------------------------------------- calls
-
-// A function of the module by that name, its arguments of the values'
-// types; else a spec function or a kernel through evaluate_call(), whose
-// written arguments are stored back.
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::call(const std::string& name, const std::vector<ExprId>& args) {
-    std::vector<V> values;
-    values.reserve(args.size());
-    // An integrator's first argument is a rate of the state `at`: evaluated
-    // at each stage's state, not here.
-    const bool integrator = integrates(name) && !args.empty();
-    for (size_t i = 0; i < args.size(); ++i) values.push_back(integrator && i == 0 ? V::none() : evaluate(args[i]));
-    if (!integrator)
-        if (const Function* callee = module_function(name, values)) return call_function(*callee, args, std::move(values));
-    const Rate<Scalar> rate = [&](const V& at) {
-        scopes_.push_back(Scope{{"at", Local{at, false}}});
-        V r = evaluate(args[0]);
-        scopes_.pop_back();
-        return r;
-    };
-    V result;
-    try {
-        result = evaluate_call<Scalar>(name, values, integrator ? rate : Rate<Scalar>{});
-    } catch (const InterpreterError& error) {
-        // The kernel's own message gets this function's name; one from the
-        // rate (evaluated here) has it already.
-        const std::string what = error.what(), own = "interpreter: ";
-        if (what.rfind(own + f_.name, 0) == 0) throw;
-        fail(what.rfind(own, 0) == 0 ? what.substr(own.size()) : what);
-    }
-    for (size_t i : written_arguments(name)) {
-        if (pool_[args[i]].kind != Expr::Kind::read) fail(name + "() writes its argument " + std::to_string(i + 1) + ", not a place");
-        store(pool_[args[i]].place, std::move(values[i]));
-    }
-    return result;
-}
-
-template <typename Scalar>
-const Function* Execution<Scalar>::module_function(const std::string& name, const std::vector<V>& values) const {
-    bool named = false;
-    const Function* found = nullptr;  // of several that take the values, one that does not forward
-    for (const Function& f : interpreter_.module().functions) {
-        if (f.name != name) continue;
-        named = true;
-        if (f.arguments.size() != values.size() || (found && !found->forwarding)) continue;
-        bool takes = true;
-        for (size_t i = 0; i < values.size() && takes; ++i) takes = fits(f.arguments[i].type, values[i]);
-        if (takes && (!found || !f.forwarding)) found = &f;
-    }
-    if (named && !found) fail("calls " + name + "() with arguments none of its variants takes");
-    return found;
-}
-
-// The callee in an execution of its own, its arguments bound in order; its
-// output arguments (Memory&) stored back into the places they were read from.
-template <typename Scalar>
-Value<Scalar> Execution<Scalar>::call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values) {
-    if (depth_ >= kMaxDepth) fail("calls " + callee.name + "() nested " + std::to_string(kMaxDepth) + " deep (a recursion?)");
-    typename Interpreter<Scalar>::Bindings bindings;
-    for (size_t i = 0; i < values.size(); ++i) bindings[callee.arguments[i].name] = std::move(values[i]);
-    Execution inner(interpreter_, callee, depth_ + 1);
-    auto run = inner.run(std::move(bindings));
-    for (size_t i = 0; i < args.size(); ++i) {
-        const Argument& a = callee.arguments[i];
-        if (!a.output) continue;
-        if (pool_[args[i]].kind != Expr::Kind::read) fail(callee.name + "() writes its argument `" + a.name + "`, not a place");
-        store(pool_[args[i]].place, std::move(run.outputs.at(a.name)));
-    }
-    return std::move(run.result);
-}
-
-}  // namespace
+using detail::Execution;
 
 // ---------------------------------------------------------------- the interpreter
 
@@ -511,11 +287,11 @@ Value<Scalar> Interpreter<Scalar>::zero(const Type& t) const {
 }
 
 template <typename Scalar>
-const Constant* Interpreter<Scalar>::constant(const std::string& name) const {
+const Constant* Interpreter<Scalar>::constant(const std::string& name, const std::string& scope) const {
     for (const Module* m : {&module_, model_})
         if (m)
             for (const Constant& c : m->constants)
-                if (c.name == name) return &c;
+                if (c.name == name && c.scope == scope) return &c;
     return nullptr;
 }
 

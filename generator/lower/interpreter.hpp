@@ -209,8 +209,9 @@ public:
     // The number node `id` as a Scalar literal: the double the printers spell, as Scalar(0.1) converts it.
     Scalar literal(ExprId id) const { return literals_[static_cast<size_t>(id)]; }
 
-    // A constant of the module, else of the model's; nullptr where neither has it.
-    const Constant* constant(const std::string& name) const;
+    // A constant of the module, else of the model's (in `scope`: design_time);
+    // nullptr where neither has it.
+    const Constant* constant(const std::string& name, const std::string& scope = {}) const;
     // A size as a type gives it: the literal, or the integer constant named
     // (kStates); -1 where the name is no constant of either module.
     int size(int literal, const std::string& name) const;
