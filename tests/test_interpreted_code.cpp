@@ -2,13 +2,38 @@
 // by it (generator/lower/interpreter.hpp) gives the bits the compiled header
 // printed from the same program gives, in double and in float, at random
 // points: the same operations in the same order, each rounded alike. Here
-// for the plants whose headers the tests build (model.hpp of seven specs).
+// for the headers the tests build: model.hpp of seven specs, and 22 laws
+// over 25 control periods each (step() and evaluate(), plain and with
+// coefficients: the states advanced by the exact hold, Heun's method or the
+// projection, anti-windup, hysteresis, saturation and the fault test).
+#include "amb_flux3/fl.hpp"
+#include "amb_flux3/fl_paper.hpp"
+#include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
+#include "amb_flywheel/adaptive_xl.hpp"
+#include "amb_flywheel/adaptive_xu.hpp"
+#include "amb_flywheel/adaptive_yl.hpp"
+#include "amb_flywheel/adaptive_yu.hpp"
 #include "amb_flywheel/model.hpp"
+#include "amb_flywheel/pid_xl.hpp"
+#include "amb_flywheel/pid_xu.hpp"
+#include "amb_flywheel/pid_yl.hpp"
+#include "amb_flywheel/pid_yu.hpp"
+#include "amb_selfsensing4/currents.hpp"
+#include "amb_selfsensing4/flat.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
+#include "amb_switching_axis/adaptive.hpp"
+#include "amb_switching_axis/adaptive_track.hpp"
 #include "amb_switching_axis/model.hpp"
+#include "amb_switching_axis/pid.hpp"
+#include "amb_voltage1/backstepping.hpp"
 #include "amb_voltage1/model.hpp"
+#include "amb_voltage4/backstepping.hpp"
+#include "amb_voltage4/backstepping_spinning.hpp"
 #include "amb_voltage4/model.hpp"
+#include "planar_arm3/computed_torque.hpp"
 #include "planar_arm3/model.hpp"
 #include "lower/interpreter.hpp"
 #include "lower/lower.hpp"
@@ -131,7 +156,173 @@ void check_plants() {
     check_plant<Scalar, Arm>("planar_arm3.toml", 1.0);
 }
 
+// ---------------------------------------------------------------- laws
+
+// The function `name` (variant) of the module whose arguments are `names`
+// (an unnamed one, which the function does not read, stands for any).
+const lower::Function& function_of(const lower::Module& module, const std::string& name, const std::string& variant,
+                                   const std::vector<std::string>& names) {
+    for (const lower::Function& f : module.functions) {
+        if (f.name != name || f.variant != variant || f.arguments.size() != names.size()) continue;
+        bool same = true;
+        for (size_t i = 0; i < names.size(); ++i) same = same && (f.arguments[i].name == names[i] || f.arguments[i].name.empty());
+        if (same) return f;
+    }
+    throw std::runtime_error("no " + name + " (" + variant + ") of those arguments");
+}
+
+// The bindings f takes of `all` (an unnamed argument is not read: left unbound).
+template <typename Scalar>
+typename lower::Interpreter<Scalar>::Bindings taken(const lower::Function& f, const typename lower::Interpreter<Scalar>::Bindings& all) {
+    typename lower::Interpreter<Scalar>::Bindings out;
+    for (const lower::Argument& a : f.arguments)
+        if (const auto it = all.find(a.name); !a.name.empty() && it != all.end()) out.insert(*it);
+    return out;
+}
+
+// Compiled u and mode against the interpreted Output or Control.
+template <typename Scalar, typename Result>
+int differing_result(const Result& compiled_result, const lower::Interpreter<Scalar>& program, const Val<Scalar>& interpreted,
+                     const std::string& what) {
+    const Val<Scalar>& u = interpreted.at("u");
+    int differ = differing(compiled_result.u, u, static_cast<int>(u.numbers.size()), what + " u");
+    if (static_cast<long>(compiled_result.mode) != interpreted.at("mode").whole && differ++ < 3)
+        ADD_FAILURE() << what << ": compiled mode " << static_cast<int>(compiled_result.mode) << ", interpreted "
+                      << program.mode_name(interpreted.at("mode").whole);
+    return differ;
+}
+
+// A law over 25 control periods at random measurements (scale `scale`),
+// compiled and interpreted side by side from the same Memory{}: step()
+// (its Control, and through the next periods the Memory it left) and
+// evaluate() at every period; the plain calls and those with coefficients.
+template <typename Scalar, typename L>
+void check_law_steps(double scale) {
+    const Compiled& c = compiled(L::spec);
+    const Law* law = nullptr;
+    for (const Law& l : c.laws)
+        if (l.name == L::law) law = &l;
+    ASSERT_NE(law, nullptr) << L::law;
+    const lower::Module model = lower::lower_model(c.model), module = lower::lower_law(c.model, *law);
+    const lower::Interpreter<Scalar> program(module, &model);
+    const std::string y_name = law->reads_outputs ? "y" : "x";
+    const typename L::template Params<Scalar> p{};
+    const typename L::template Gains<Scalar> gains{};
+    const Val<Scalar> params = program.defaults("Params"), gains_value = program.defaults("Gains");
+    std::mt19937_64 rng(23);
+    int differ = 0, faults = 0;
+    for (const bool with_k : {false, true}) {
+        typename L::template Memory<Scalar> memory{};
+        Val<Scalar> memory_value = program.defaults("Memory");
+        const std::string variant = with_k ? "coefficients" : "";
+        std::vector<std::string> names = {"p", "c", y_name, "memory", "dt"};
+        if (with_k) names.insert(names.begin(), "k");
+        const lower::Function& step = function_of(module, "step", variant, names);
+        names.pop_back();
+        const lower::Function& evaluate = function_of(module, "evaluate", variant, names);
+        const auto k = L::coefficients(p, gains);
+        const Val<Scalar> k_value = program.run("coefficients", {{"p", params}, {"c", gains_value}}).result;
+        for (int period = 0; period < 25; ++period) {
+            const auto y = random_vector<typename L::template Measured<Scalar>>(rng, scale);
+            const Scalar dt = Scalar(1e-4);
+            typename lower::Interpreter<Scalar>::Bindings b{{"p", params}, {"c", gains_value}, {y_name, value_of(y, static_cast<int>(y.size()))},
+                                                            {"memory", memory_value}};
+            if (with_k) b["k"] = k_value;
+            const std::string what = std::string(L::spec) + " " + L::law + (with_k ? " (k)" : "") + " period " + std::to_string(period);
+            const auto out = with_k ? L::evaluate(k, p, gains, y, memory) : L::evaluate(p, gains, y, memory);
+            differ += differing_result(out, program, program.run(evaluate, taken<Scalar>(evaluate, b)).result, what + " evaluate()");
+            b["dt"] = Val<Scalar>::scalar(dt);
+            const auto control = with_k ? L::step(k, p, gains, y, memory, dt) : L::step(p, gains, y, memory, dt);
+            auto run = program.run(step, taken<Scalar>(step, b));
+            differ += differing_result(control, program, run.result, what + " step()");
+            if (run.outputs.count("memory")) memory_value = run.outputs.at("memory");
+            faults += program.mode_name(run.result.at("mode").whole) == "fault";
+        }
+    }
+    EXPECT_EQ(differ, 0) << L::spec << " " << L::law;
+    EXPECT_LT(faults, 25) << L::spec << " " << L::law << ": every period a fault";
+}
+
+#define LAW_TRAITS(NAME, SPEC, NS, LAW, MEMORY, MEASURED)                                                \
+    struct NAME {                                                                                          \
+        static constexpr const char* spec = SPEC;                                                          \
+        static constexpr const char* law = #LAW;                                                           \
+        template <typename S> using Params = NS::Params<S>;                                                \
+        template <typename S> using Gains = NS::LAW::Gains<S>;                                             \
+        template <typename S> using Memory = MEMORY;                                                       \
+        template <typename S> using Measured = MEASURED;                                                   \
+        template <typename... A> static auto coefficients(const A&... a) { return NS::LAW::coefficients(a...); } \
+        template <typename... A> static auto evaluate(A&&... a) { return NS::LAW::evaluate(a...); }       \
+        template <typename... A> static auto step(A&&... a) { return NS::LAW::step(a...); }               \
+    };
+LAW_TRAITS(Fl, "amb_flux3.toml", amb_flux3, fl, amb_flux3::fl::Memory, amb_flux3::StateVector<S>)
+LAW_TRAITS(FlPaper, "amb_flux3.toml", amb_flux3, fl_paper, amb_flux3::fl_paper::Memory, amb_flux3::StateVector<S>)
+LAW_TRAITS(FlSignBand, "amb_flux3.toml", amb_flux3, fl_sign_band, amb_flux3::fl_sign_band::Memory, amb_flux3::StateVector<S>)
+LAW_TRAITS(Currents, "amb_selfsensing4.toml", amb_selfsensing4, currents, amb_selfsensing4::currents::Memory,
+           amb_selfsensing4::StateVector<S>)
+LAW_TRAITS(Flat, "amb_selfsensing4.toml", amb_selfsensing4, flat, amb_selfsensing4::flat::Memory, amb_selfsensing4::StateVector<S>)
+LAW_TRAITS(FlatPlaced, "amb_selfsensing4.toml", amb_selfsensing4, flat_placed, amb_selfsensing4::flat_placed::Memory,
+           amb_selfsensing4::StateVector<S>)
+LAW_TRAITS(FlatX1X3, "amb_selfsensing4.toml", amb_selfsensing4, flat_x1_x3, amb_selfsensing4::flat_x1_x3::Memory,
+           amb_selfsensing4::StateVector<S>)
+LAW_TRAITS(AxisAdaptive, "amb_switching_axis.toml", amb_switching_axis, adaptive, amb_switching_axis::adaptive::Memory<S>,
+           amb_switching_axis::adaptive::MeasurementVector<S>)
+LAW_TRAITS(AxisAdaptiveTrack, "amb_switching_axis.toml", amb_switching_axis, adaptive_track,
+           amb_switching_axis::adaptive_track::Memory<S>, amb_switching_axis::adaptive_track::MeasurementVector<S>)
+LAW_TRAITS(AxisPid, "amb_switching_axis.toml", amb_switching_axis, pid, amb_switching_axis::pid::Memory<S>,
+           amb_switching_axis::pid::MeasurementVector<S>)
+LAW_TRAITS(AdaptiveXu, "amb_flywheel.toml", amb_flywheel, adaptive_xu, amb_flywheel::adaptive_xu::Memory<S>,
+           amb_flywheel::adaptive_xu::MeasurementVector<S>)
+LAW_TRAITS(AdaptiveXl, "amb_flywheel.toml", amb_flywheel, adaptive_xl, amb_flywheel::adaptive_xl::Memory<S>,
+           amb_flywheel::adaptive_xl::MeasurementVector<S>)
+LAW_TRAITS(AdaptiveYu, "amb_flywheel.toml", amb_flywheel, adaptive_yu, amb_flywheel::adaptive_yu::Memory<S>,
+           amb_flywheel::adaptive_yu::MeasurementVector<S>)
+LAW_TRAITS(AdaptiveYl, "amb_flywheel.toml", amb_flywheel, adaptive_yl, amb_flywheel::adaptive_yl::Memory<S>,
+           amb_flywheel::adaptive_yl::MeasurementVector<S>)
+LAW_TRAITS(PidXu, "amb_flywheel.toml", amb_flywheel, pid_xu, amb_flywheel::pid_xu::Memory<S>, amb_flywheel::pid_xu::MeasurementVector<S>)
+LAW_TRAITS(PidXl, "amb_flywheel.toml", amb_flywheel, pid_xl, amb_flywheel::pid_xl::Memory<S>, amb_flywheel::pid_xl::MeasurementVector<S>)
+LAW_TRAITS(PidYu, "amb_flywheel.toml", amb_flywheel, pid_yu, amb_flywheel::pid_yu::Memory<S>, amb_flywheel::pid_yu::MeasurementVector<S>)
+LAW_TRAITS(PidYl, "amb_flywheel.toml", amb_flywheel, pid_yl, amb_flywheel::pid_yl::Memory<S>, amb_flywheel::pid_yl::MeasurementVector<S>)
+LAW_TRAITS(Voltage1Law, "amb_voltage1.toml", amb_voltage1, backstepping, amb_voltage1::backstepping::Memory<S>,
+           amb_voltage1::backstepping::MeasurementVector<S>)
+LAW_TRAITS(Voltage4Law, "amb_voltage4.toml", amb_voltage4, backstepping, amb_voltage4::backstepping::Memory<S>,
+           amb_voltage4::backstepping::MeasurementVector<S>)
+LAW_TRAITS(Voltage4Spinning, "amb_voltage4.toml", amb_voltage4, backstepping_spinning,
+           amb_voltage4::backstepping_spinning::Memory<S>, amb_voltage4::backstepping_spinning::MeasurementVector<S>)
+LAW_TRAITS(ComputedTorque, "planar_arm3.toml", planar_arm3, computed_torque, planar_arm3::computed_torque::Memory,
+           planar_arm3::StateVector<S>)
+#undef LAW_TRAITS
+
+template <typename Scalar>
+void check_laws() {
+    const double gap = 2e-4;
+    check_law_steps<Scalar, Fl>(gap);
+    check_law_steps<Scalar, FlPaper>(gap);
+    check_law_steps<Scalar, FlSignBand>(gap);
+    check_law_steps<Scalar, Currents>(gap);
+    check_law_steps<Scalar, Flat>(gap);
+    check_law_steps<Scalar, FlatPlaced>(gap);
+    check_law_steps<Scalar, FlatX1X3>(gap);
+    check_law_steps<Scalar, AxisAdaptive>(gap);
+    check_law_steps<Scalar, AxisAdaptiveTrack>(gap);
+    check_law_steps<Scalar, AxisPid>(gap);
+    check_law_steps<Scalar, AdaptiveXu>(gap);
+    check_law_steps<Scalar, AdaptiveXl>(gap);
+    check_law_steps<Scalar, AdaptiveYu>(gap);
+    check_law_steps<Scalar, AdaptiveYl>(gap);
+    check_law_steps<Scalar, PidXu>(gap);
+    check_law_steps<Scalar, PidXl>(gap);
+    check_law_steps<Scalar, PidYu>(gap);
+    check_law_steps<Scalar, PidYl>(gap);
+    check_law_steps<Scalar, Voltage1Law>(gap);
+    check_law_steps<Scalar, Voltage4Law>(gap);
+    check_law_steps<Scalar, Voltage4Spinning>(gap);
+    check_law_steps<Scalar, ComputedTorque>(0.5);
+}
+
 }  // namespace
 
 TEST(InterpretedCode, PlantsBitForBitInDouble) { check_plants<double>(); }
 TEST(InterpretedCode, PlantsBitForBitInFloat) { check_plants<float>(); }
+TEST(InterpretedCode, LawsBitForBitInDouble) { check_laws<double>(); }
+TEST(InterpretedCode, LawsBitForBitInFloat) { check_laws<float>(); }
