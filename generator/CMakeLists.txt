@@ -65,6 +65,7 @@ add_library(ctrlgen_core STATIC
   lower/law_lowering.cpp
   lower/law_module.cpp
   lower/interpreter.cpp
+  lower/expressions.cpp
   lower/calls.cpp
   lower/float_range.cpp
   emit/layout.cpp
