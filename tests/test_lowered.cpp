@@ -1,7 +1,7 @@
 // The lowered program (generator/lower/) against the Law and the Model it was
 // lowered from, without compiling any C++: for every spec of specs/ and every
 // law, evaluate(), control() and controller_rates(), plain and with
-// coefficients, run by the interpreter (generator/lower/interpreter.hpp),
+// coefficients, and measure(), run by the interpreter (generator/lower/interpreter.hpp),
 // equal GiNaC's evaluate(law, point) at random points (inputs, mode, the
 // Output's signals, the states' rates), in double (relative error <= 1e-10:
 // a law chains up to a hundred signals, and GiNaC sums in its own order)
@@ -387,6 +387,34 @@ void check_law(const Model& m, const Law& law, const lower::Module& model_module
     for (const Comparison* k : {&c.inputs, &c.control, &c.signals, &c.rates}) EXPECT_EQ(k->failures(), 0) << what;
 }
 
+// measure(p, x): the states a law reads, or the outputs h(x) it measures
+// (through the model's outputs()), against GiNaC's values of them.
+template <typename Scalar>
+void check_measure(const Model& m, const Law& law, const lower::Module& model_module, const lower::Module& module,
+                   double tolerance) {
+    const Interpreter<Scalar> program(module, &model_module);
+    std::vector<ex> measured;
+    for (const Variable& y : law.measurements) {
+        measured.push_back(y.symbol);
+        if (law.reads_outputs)
+            for (const Output& o : m.outputs)
+                if (o.name == y.name) measured.back() = o.expr;
+    }
+    Comparison comparison(m.name + "/" + law.name + " measure()", tolerance);
+    std::mt19937_64 rng(5);
+    for (int k = 0; k < 10; ++k) {
+        std::vector<double> x = random_state(m, rng);
+        for (double& v : x) v = held<Scalar>(v);
+        lst at = held_parameters<Scalar>(m);
+        for (size_t i = 0; i < m.states.size(); ++i) at.append(m.states[i].symbol == numeric_of(x[i]));
+        std::vector<double> want;
+        for (const ex& e : measured) want.push_back(to_double(e, at));
+        const auto run = program.run("measure", {{"p", params_of<Scalar>(m)}, {"x", vector_of<Scalar>(x)}});
+        comparison.compare(doubles(run.result), want, "state " + std::to_string(k));
+    }
+    EXPECT_EQ(comparison.failures(), 0) << m.name << "/" << law.name;
+}
+
 template <typename Scalar>
 void check_every_spec(double model_tolerance, double tolerance, bool exact_modes) {
     int laws = 0;
@@ -395,7 +423,9 @@ void check_every_spec(double model_tolerance, double tolerance, bool exact_modes
         const lower::Module model = lower::lower_model(c.model);
         check_model<Scalar>(c.model, model, model_tolerance);
         for (const Law& law : c.laws) {
-            check_law<Scalar>(c.model, law, model, lower::lower_law(c.model, law), tolerance, exact_modes);
+            const lower::Module module = lower::lower_law(c.model, law);
+            check_law<Scalar>(c.model, law, model, module, tolerance, exact_modes);
+            check_measure<Scalar>(c.model, law, model, module, model_tolerance);
             ++laws;
         }
     }

@@ -62,8 +62,9 @@ private:
     void fault(const std::vector<ExprId>& args);
     V constant_value(const Expr& e);
     V list(const Expr& e);
-    V call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values);
-    const Function* module_function(const std::string& name, const std::vector<V>& values) const;
+    V call_function(const Interpreter<Scalar>& runner, const Function& callee, const std::vector<ExprId>& args,
+                    std::vector<V> values);
+    const Function* module_function(const Module& module, const std::string& name, const std::vector<V>& values) const;
     bool defines(const std::string& name) const;
 
     V read(const Place& p);

@@ -173,9 +173,15 @@ Value<Scalar> Execution<Scalar>::invoke(const std::string& name, const std::vect
     std::vector<V> values;
     values.reserve(args.size());
     for (ExprId a : args) values.push_back(evaluate(a));
-    const Function* callee = module_function(name, values);
-    if (!callee) fail("calls " + name + "(), which is no function of the module");
-    return call_function(*callee, args, std::move(values));
+    if (const Function* callee = module_function(interpreter_.module(), name, values))
+        return call_function(interpreter_, *callee, args, std::move(values));
+    // A law's function may call the model's (measure() calls outputs()).
+    if (const Module* model = interpreter_.model_module())
+        if (const Function* callee = module_function(*model, name, values)) {
+            const Interpreter<Scalar> model_program(*model);
+            return call_function(model_program, *callee, args, std::move(values));
+        }
+    fail("calls " + name + "(), which is no function of the module");
 }
 
 // fault(out): u zero, the mode `fault`, the rest of out as it was.
@@ -200,10 +206,11 @@ bool Execution<Scalar>::defines(const std::string& name) const {
 }
 
 template <typename Scalar>
-const Function* Execution<Scalar>::module_function(const std::string& name, const std::vector<V>& values) const {
+const Function* Execution<Scalar>::module_function(const Module& module, const std::string& name,
+                                                   const std::vector<V>& values) const {
     bool named = false;
     const Function* found = nullptr;  // of several that take the values, one that does not forward
-    for (const Function& f : interpreter_.module().functions) {
+    for (const Function& f : module.functions) {
         if (f.name != name) continue;
         named = true;
         if (f.arguments.size() != values.size() || (found && !found->forwarding)) continue;
@@ -215,15 +222,17 @@ const Function* Execution<Scalar>::module_function(const std::string& name, cons
     return found;
 }
 
-// The callee in an execution of its own, its arguments bound in order; its
-// output arguments (Memory&) stored back into the places they were read from.
+// The callee in an execution of its own (by `runner`, the interpreter of the
+// module it is in), its arguments bound in order; its output arguments
+// (Memory&) stored back into the places they were read from.
 template <typename Scalar>
-Value<Scalar> Execution<Scalar>::call_function(const Function& callee, const std::vector<ExprId>& args, std::vector<V> values) {
+Value<Scalar> Execution<Scalar>::call_function(const Interpreter<Scalar>& runner, const Function& callee,
+                                               const std::vector<ExprId>& args, std::vector<V> values) {
     if (depth_ >= kMaxDepth) fail("calls " + callee.name + "() nested " + std::to_string(kMaxDepth) + " deep (a recursion?)");
     typename Interpreter<Scalar>::Bindings bindings;
     for (size_t i = 0; i < values.size(); ++i)
         if (!callee.arguments[i].name.empty()) bindings[callee.arguments[i].name] = std::move(values[i]);  // unnamed: not read
-    Execution inner(interpreter_, callee, depth_ + 1);
+    Execution inner(runner, callee, depth_ + 1);
     auto run = inner.run(std::move(bindings));
     for (size_t i = 0; i < args.size(); ++i) {
         const Argument& a = callee.arguments[i];

@@ -206,6 +206,7 @@ public:
     const std::string& mode_name(long index) const;
 
     const Module& module() const { return module_; }
+    const Module* model_module() const { return model_; }
     // The number node `id` as a Scalar literal: the double the printers spell, as Scalar(0.1) converts it.
     Scalar literal(ExprId id) const { return literals_[static_cast<size_t>(id)]; }
 
