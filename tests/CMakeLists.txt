@@ -52,6 +52,12 @@ foreach(area IN ITEMS calculus definitions expression_growth names zero_test ran
   endif()
 endforeach()
 
+# The function table (symbolic/functions) and the name policies of the backends (targets/).
+ctrlgen_test(test_functions test_functions.cpp)
+ctrlgen_test(test_name_policy test_name_policy.cpp)
+# The passes between synthesis and printing (generator/passes/).
+ctrlgen_test(test_factor_sums test_factor_sums.cpp)
+
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
 find_package(nlohmann_json REQUIRED)
@@ -104,6 +110,10 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 # Hostile inputs (issue 22): numbers beyond double's range, design constants a
 # method divides by, names too long for a file; through the executable.
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
+ctrlgen_test(test_lowering test_lowering.cpp)
+
+# synthesise()'s post-condition on the laws' Lyapunov certificates (synthesis/lyapunov_check.hpp).
+ctrlgen_test(test_lyapunov_check test_lyapunov_check.cpp)
 
 # The interpreter of the lowered program (generator/lower/interpreter.hpp) on
 # hand-built modules, and its kernels against runtime/ctrlgen/runtime.hpp.

@@ -9,6 +9,7 @@
 #include "symbolic/symmetric_solve.hpp"
 
 #include "symbolic/calculus.hpp"
+#include "symbolic/functions.hpp"
 #include "symbolic/zero_test.hpp"
 #include "symbolic/canonical.hpp"
 #include "symbolic/double_range.hpp"
@@ -65,6 +66,14 @@ std::string table_owner(const toml::table& t, const std::string& kind) {
     const toml::node* name = t.get("name");
     const std::string owner = "[[" + kind + "]]";
     return name && name->is_string() ? owner + " `" + std::string(**name->as_string()) + "`" : owner;
+}
+
+// The role of a name the reader declares as `kind`.
+NameRole role_of(const std::string& kind) {
+    static const std::map<std::string, NameRole> roles = {
+        {"parameter", NameRole::parameter}, {"state", NameRole::state},   {"input", NameRole::input},
+        {"disturbance", NameRole::disturbance}, {"output", NameRole::output}, {"definition", NameRole::definition}};
+    return roles.at(kind);
 }
 
 // The name GiNaC's parser is given for a spec quantity called `I`.
@@ -172,6 +181,7 @@ ex parse_over(const symtab& table, const std::string& text, const Location& wher
     check_expression_characters(text, where, context);
     check_expression_nesting(text, where, context);
     check_function_nesting(text, where, context);
+    check_function_calls(text, where, context);
     const std::string spelled = spelled_for_ginac(with_signs_bound(text), table, where, context);
     try {
         symtab with_pi = table;
@@ -291,9 +301,10 @@ private:
     }
 
     void declare(const std::string& name, const std::string& kind, const Location& where) {
-        const std::string unusable = why_unusable(name, kind == "parameter" ? NameRole::parameter : NameRole::quantity);
+        const std::string unusable = why_unusable(name, role_of(kind));
         if (!unusable.empty()) throw SpecError(where, kind + " name `" + name + "` " + unusable);
-        if (spec_functions().count({name, 1}) || spec_functions().count({name, 2}) || name == "Pi" ||
+        const FunctionEntry* function = find_function(name);
+        if ((function && function->in_spec) || name == "Pi" ||
             name == "pi" || name == "Euler" || name == "Catalan")
             throw SpecError(where, kind + " name `" + name + "` is reserved (a function or constant of the expression language)");
         auto it = declared_.find(name);
