@@ -45,6 +45,8 @@ std::map<std::string, std::string> spec_names_of(const Model& model) {
     return spec_names;
 }
 
+}  // namespace
+
 // The law as it is printed: its shared scaled sums named (passes/factor_sums.hpp),
 // the symbols that do not change within a call the model's parameters and the law's gains.
 Law printed_law(const Model& model, const Law& law) {
@@ -54,6 +56,8 @@ Law printed_law(const Model& model, const Law& law) {
     for (const auto& [name, what] : spec_names_of(model)) reserved.insert(name);
     return factor_sums(law, parameters, reserved);
 }
+
+namespace {
 
 void check_law_names(const Model& model, const ControllerRequest& request, const Law& law) {
     const std::map<std::string, std::string> spec_names = spec_names_of(model);

@@ -62,4 +62,8 @@ Compiled compile_model(Model model, const CompileOptions& options = {});
 // SpecError listing every refusal when a controller was refused.
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& compiled);
 
+// The law as its header prints it, after the passes before the lowering
+// (the shared scaled sums named): what lower_law() of a generated file lowers.
+Law printed_law(const Model& model, const Law& law);
+
 }  // namespace ctrlgen

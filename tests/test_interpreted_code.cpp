@@ -203,7 +203,7 @@ void check_law_steps(double scale) {
     for (const Law& l : c.laws)
         if (l.name == L::law) law = &l;
     ASSERT_NE(law, nullptr) << L::law;
-    const lower::Module model = lower::lower_model(c.model), module = lower::lower_law(c.model, *law);
+    const lower::Module model = lower::lower_model(c.model), module = lower::lower_law(c.model, printed_law(c.model, *law));
     const lower::Interpreter<Scalar> program(module, &model);
     const std::string y_name = law->reads_outputs ? "y" : "x";
     const typename L::template Params<Scalar> p{};

@@ -8,6 +8,7 @@
 #include "lower/interpreter.hpp"
 
 #include "ctrlgen/runtime.hpp"
+#include "symbolic/functions.hpp"
 
 #include <gtest/gtest.h>
 
@@ -487,4 +488,26 @@ TEST(Interpreter, KernelsComputeWhatTheRuntimeComputes) {
     kernels_against_runtime<float>();
     hold_against_runtime<double>();
     hold_against_runtime<float>();
+}
+
+// Every function of the table (symbolic/functions.hpp) is computed here, and
+// in double at finite arguments to the bits of the table's own value (which
+// NumericForm and evaluate(law) compute with); only at NaN do sign and side
+// differ, where the code gives 0 and 1 and the table NaN.
+TEST(Interpreter, ComputesEveryFunctionOfTheTable) {
+    std::mt19937 rng(9);
+    std::uniform_real_distribution<double> unit(0.05, 0.95);
+    for (const ctrlgen::FunctionEntry& f : ctrlgen::function_table()) {
+        for (int k = 0; k < 50; ++k) {
+            std::vector<double> a;
+            for (unsigned i = 0; i < f.arity; ++i) a.push_back(k % 2 ? unit(rng) : -unit(rng));
+            if (std::string(f.name) == "project" || std::string(f.name) == "project_step") a[2] = -1, a[3] = 1;
+            EXPECT_TRUE(same(call1<double>(f.name, a), f.value(a.data()))) << f.name << " at " << a[0];
+            std::vector<float> b(a.begin(), a.end());
+            EXPECT_NO_THROW(call1<float>(f.name, b)) << f.name;
+        }
+    }
+    const double nan = std::nan("");
+    EXPECT_EQ(call1<double>("sign", {nan}), 0.0);
+    EXPECT_EQ(call1<double>("side", {nan}), 1.0);
 }

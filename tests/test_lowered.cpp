@@ -423,7 +423,7 @@ void check_every_spec(double model_tolerance, double tolerance, bool exact_modes
         const lower::Module model = lower::lower_model(c.model);
         check_model<Scalar>(c.model, model, model_tolerance);
         for (const Law& law : c.laws) {
-            const lower::Module module = lower::lower_law(c.model, law);
+            const lower::Module module = lower::lower_law(c.model, printed_law(c.model, law));  // as generated
             check_law<Scalar>(c.model, law, model, module, tolerance, exact_modes);
             check_measure<Scalar>(c.model, law, model, module, model_tolerance);
             ++laws;

@@ -1,10 +1,14 @@
-// evaluate_call(): the spec language's functions and the runtime's kernels
-// (runtime/ctrlgen/runtime.hpp) in the interpreter's Scalar, each written as
-// the runtime writes it, operation for operation, so that a float run rounds
-// where the float code rounds. The one place the interpreter knows a
-// function by its name; a table of functions (symbolic/functions.hpp) can
-// take its names from here.
+// evaluate_call(): the functions of the function table
+// (symbolic/functions.hpp: sin, sqrt, abs, sign, pow, project, ...) and the
+// runtime's other kernels (runtime/ctrlgen/runtime.hpp: limit, all_finite,
+// saturate, zero_order_hold, hold_step, heun_step, rk4_step) in the
+// interpreter's Scalar, each written as the runtime writes it, operation for
+// operation, so that a float run rounds where the float code rounds. The
+// table says which functions exist and their arities; their values here are
+// the code's (in float sinf, and sign(NaN) = 0 as the runtime has it).
 #include "lower/interpreter.hpp"
+
+#include "symbolic/functions.hpp"
 
 #include <cmath>
 #include <map>
@@ -221,20 +225,46 @@ V<Scalar> integrate(const std::string& name, std::vector<V<Scalar>>& args, const
     return V<Scalar>::vector(std::move(out));
 }
 
-// The functions of one scalar argument, as <cmath> has them for Scalar.
+// The table's functions as the generated code computes them in Scalar:
+// <cmath>'s overloads (sinf in float) and the runtime's kernels. Not the
+// table's `value`, which is NumericForm's: it makes sign(NaN) and side(NaN)
+// NaN (an undefined point stays undefined), where the runtime gives 0 and 1.
 template <typename Scalar>
-const std::map<std::string, Scalar (*)(Scalar)>& unary_functions() {
-    static const std::map<std::string, Scalar (*)(Scalar)> table = {
-        {"abs", [](Scalar x) { return std::abs(x); }},   {"sqrt", [](Scalar x) { return std::sqrt(x); }},
-        {"exp", [](Scalar x) { return std::exp(x); }},   {"log", [](Scalar x) { return std::log(x); }},
-        {"sin", [](Scalar x) { return std::sin(x); }},   {"cos", [](Scalar x) { return std::cos(x); }},
-        {"tan", [](Scalar x) { return std::tan(x); }},   {"asin", [](Scalar x) { return std::asin(x); }},
-        {"acos", [](Scalar x) { return std::acos(x); }}, {"atan", [](Scalar x) { return std::atan(x); }},
-        {"sinh", [](Scalar x) { return std::sinh(x); }}, {"cosh", [](Scalar x) { return std::cosh(x); }},
-        {"tanh", [](Scalar x) { return std::tanh(x); }}, {"sign", &sign<Scalar>},
-        {"side", &side<Scalar>},
+Scalar in_code(const std::string& name, const std::vector<Scalar>& x) {
+    using F = Scalar (*)(const std::vector<Scalar>&);
+    static const std::map<std::string, F> table = {
+        {"sin", [](const std::vector<Scalar>& a) { return std::sin(a[0]); }},
+        {"cos", [](const std::vector<Scalar>& a) { return std::cos(a[0]); }},
+        {"tan", [](const std::vector<Scalar>& a) { return std::tan(a[0]); }},
+        {"asin", [](const std::vector<Scalar>& a) { return std::asin(a[0]); }},
+        {"acos", [](const std::vector<Scalar>& a) { return std::acos(a[0]); }},
+        {"atan", [](const std::vector<Scalar>& a) { return std::atan(a[0]); }},
+        {"atan2", [](const std::vector<Scalar>& a) { return std::atan2(a[0], a[1]); }},
+        {"exp", [](const std::vector<Scalar>& a) { return std::exp(a[0]); }},
+        {"log", [](const std::vector<Scalar>& a) { return std::log(a[0]); }},
+        {"sinh", [](const std::vector<Scalar>& a) { return std::sinh(a[0]); }},
+        {"cosh", [](const std::vector<Scalar>& a) { return std::cosh(a[0]); }},
+        {"tanh", [](const std::vector<Scalar>& a) { return std::tanh(a[0]); }},
+        {"sqrt", [](const std::vector<Scalar>& a) { return std::sqrt(a[0]); }},
+        {"pow", [](const std::vector<Scalar>& a) { return std::pow(a[0], a[1]); }},
+        {"abs", [](const std::vector<Scalar>& a) { return std::abs(a[0]); }},
+        {"sign", [](const std::vector<Scalar>& a) { return sign(a[0]); }},
+        {"side", [](const std::vector<Scalar>& a) { return side(a[0]); }},
+        {"project", [](const std::vector<Scalar>& a) { return project(a[0], a[1], a[2], a[3]); }},
+        {"project_step", [](const std::vector<Scalar>& a) { return project_step(a[0], a[1], a[2], a[3]); }},
     };
-    return table;
+    const auto it = table.find(name);
+    if (it == table.end()) throw InterpreterError("interpreter: " + name + "() of the function table is not computed here (lower/calls.cpp)");
+    return it->second(x);
+}
+
+// A function of the table (which says it exists and its arity).
+template <typename Scalar>
+Scalar table_value(const FunctionEntry& f, const std::vector<V<Scalar>>& args) {
+    need<Scalar>(f.name, args, f.arity);
+    std::vector<Scalar> a;
+    for (const V<Scalar>& v : args) a.push_back(v.as_scalar());
+    return in_code<Scalar>(f.name, a);
 }
 
 template <typename Scalar>
@@ -256,18 +286,7 @@ bool integrates(const std::string& name) { return name == "heun_step" || name ==
 template <typename Scalar>
 Value<Scalar> evaluate_call(const std::string& name, std::vector<Value<Scalar>>& args, const Rate<Scalar>& rate) {
     const auto at = [&](size_t i) { return scalar_of(args, i); };
-    if (const auto f = unary_functions<Scalar>().find(name); f != unary_functions<Scalar>().end()) {
-        need<Scalar>(name, args, 1);
-        return V<Scalar>::scalar(f->second(at(0)));
-    }
-    if (name == "pow" || name == "atan2") {
-        need<Scalar>(name, args, 2);
-        return V<Scalar>::scalar(name == "pow" ? std::pow(at(0), at(1)) : std::atan2(at(0), at(1)));
-    }
-    if (name == "project" || name == "project_step") {
-        need<Scalar>(name, args, 4);
-        return V<Scalar>::scalar(name == "project" ? project(at(0), at(1), at(2), at(3)) : project_step(at(0), at(1), at(2), at(3)));
-    }
+    if (const FunctionEntry* f = find_function(name)) return V<Scalar>::scalar(table_value(*f, args));
     if (name == "saturate") {
         need<Scalar>(name, args, 3);
         return V<Scalar>::scalar(saturate(at(0), at(1), at(2)));
