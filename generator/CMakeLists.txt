@@ -71,6 +71,10 @@ add_library(ctrlgen_core STATIC
   lower/law_lowering.cpp
   lower/law_module.cpp
   lower/lift.cpp
+  lower/interpreter.cpp
+  lower/expressions.cpp
+  lower/calls.cpp
+  lower/float_range.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp
