@@ -184,3 +184,12 @@ add_test(NAME debug_build_same_bytes
   COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
           bash ${CMAKE_CURRENT_SOURCE_DIR}/debug_build_same_bytes.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/debug-generator)
 set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500)
+
+# Size limits of generator/ (docs/architecture.md, rule 6): no file over 600 lines, no function
+# (lambdas included) over 80; tools/function_lengths_allowed.txt lists what is still to split.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME function_lengths
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py
+            --allow ${PROJECT_SOURCE_DIR}/tools/function_lengths_allowed.txt ${PROJECT_SOURCE_DIR}/generator)
+endif()
