@@ -19,6 +19,13 @@ add_library(ctrlgen_core STATIC
   symbolic/factor_set.cpp
   symbolic/positivity.cpp
   spec/parse.cpp
+  spec/parse_expressions.cpp
+  spec/parse_parameters.cpp
+  spec/parse_variables.cpp
+  spec/parse_definitions.cpp
+  spec/parse_mass_matrices.cpp
+  spec/parse_controllers.cpp
+  spec/parse_affine.cpp
   spec/names.cpp
   targets/name_policy.cpp
   spec/expression_checks.cpp

@@ -1,0 +1,86 @@
+// [[controller]]: the name, the method and every other key as an untyped Value
+// tree; each method reads its own keys (synthesis/keys.hpp).
+#include "spec/spec_reader.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include "spec/names.hpp"
+
+#include "symbolic/double_range.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <set>
+
+namespace ctrlgen {
+
+using namespace GiNaC;
+
+namespace spec_reading {
+
+Value SpecReader::to_value(const toml::node& node, const std::string& file) {
+    Value v;
+    v.where = {file, line_of(node)};
+    if (node.is_number()) {
+        v.kind = Value::Kind::number;
+        v.number = number_of(node);
+        if (!std::isfinite(v.number))
+            throw SpecError(v.where, "a number of a [[controller]] must be finite (nan and inf are not gains, poles or limits)");
+        if (const std::string why = outside_double(numeric_of(v.number)); !why.empty())
+            throw SpecError(v.where, fmt::format("the number {} of a [[controller]] ", v.number) + why +
+                                         ": a gain, pole or limit of the generated code is a double (rescale the units)");
+    } else if (node.is_string()) {
+        v.kind = Value::Kind::string;
+        v.string = std::string(**node.as_string());
+    } else if (node.is_boolean()) {
+        v.kind = Value::Kind::boolean;
+        v.boolean = **node.as_boolean();
+    } else if (node.is_array()) {
+        v.kind = Value::Kind::array;
+        for (const toml::node& item : *node.as_array()) v.items.push_back(to_value(item, file));
+    } else if (node.is_table()) {
+        v.kind = Value::Kind::table;
+        for (auto&& [key, item] : *node.as_table()) {
+            Value child = to_value(item, file);
+            if (item.is_table()) child.where.line = line_of(key);
+            v.entries.emplace_back(std::string(key.str()), child);
+        }
+    } else {
+        throw SpecError({file, line_of(node)}, "dates and times have no meaning in a spec");
+    }
+    return v;
+}
+
+void SpecReader::read_controllers(const toml::table& root) {
+    const toml::array* array = array_of_tables(root, "controller");
+    if (!array) return;
+    std::set<std::string> names;
+    for (const toml::node& n : *array) {
+        const toml::table& t = *n.as_table();
+        ControllerRequest c;
+        c.where = at(line_of(t));
+        c.name = string_key(t, "name", "[[controller]]", line_of(t), true);
+        const Location name_where = at(line_of(*t.get("name")));
+        const std::string unusable = why_unusable(c.name, NameRole::controller);
+        if (!unusable.empty())
+            throw SpecError(name_where, "[[controller]] name `" + c.name + "` " + unusable + " (it names the generated header and namespace)");
+        if (!names.insert(c.name).second)
+            throw SpecError(name_where, "duplicate [[controller]] name `" + c.name + "`");
+        c.method = string_key(t, "method", "[[controller]] `" + c.name + "`", line_of(t), true);
+        c.method_where = at(line_of(*t.get("method")));
+        c.keys.kind = Value::Kind::table;
+        c.keys.where = c.where;
+        for (auto&& [key, item] : t) {
+            if (key.str() == "name" || key.str() == "method") continue;
+            Value child = to_value(item, model_.file);
+            child.where.line = line_of(key);
+            c.keys.entries.emplace_back(std::string(key.str()), child);
+        }
+        model_.controllers.push_back(c);
+    }
+}
+
+}  // namespace spec_reading
+
+}  // namespace ctrlgen
