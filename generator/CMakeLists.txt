@@ -39,6 +39,7 @@ add_library(ctrlgen_core STATIC
   analysis/derivation.cpp
   analysis/analyses.cpp
   analysis/flatness.cpp
+  analysis/one_forms.cpp
   analysis/dynamic_extension.cpp
   synthesis/extended_law.cpp
   synthesis/law.cpp

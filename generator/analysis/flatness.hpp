@@ -128,7 +128,7 @@ std::optional<GiNaC::ex> potential(const OneForm& omega, const GiNaC::lst& x);
 bool integrable(const OneForm& omega, const GiNaC::lst& x);
 
 // y and mu with dy = mu omega: mu = 1 when omega is exact, else the first of
-// the factors flatness.cpp tries (the denominators of the coefficients, their
+// the factors one_forms.cpp tries (the denominators of the coefficients, their
 // squares and product, the coefficients' reciprocals, a factor of one
 // variable for a form in two states) that makes it exact; each checked by
 // the zero test and y by differentiating back. Empty when omega is not
@@ -138,6 +138,14 @@ struct IntegratedForm {
     GiNaC::ex integrating_factor;
 };
 std::optional<IntegratedForm> integrate(const OneForm& omega, const GiNaC::lst& x);
+
+// The coefficients of dy: (dy/dx_1, ..., dy/dx_n).
+std::vector<GiNaC::ex> gradient_row(const GiNaC::ex& y, const GiNaC::lst& x);
+
+// y_1..y_r with dy_1..dy_r spanning H, for an integrable H, by flowing x along
+// the vector fields H annihilates to a section (one_forms.cpp says how); empty
+// when a flow has no closed form this file knows or the result does not check.
+std::optional<std::vector<GiNaC::ex>> first_integrals(const Codistribution& H, const GiNaC::lst& x);
 
 // "dx1 + 2*x2*dx2", in canonical order of the states.
 std::string to_text(const OneForm& omega, const GiNaC::lst& x);
