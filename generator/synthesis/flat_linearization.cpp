@@ -225,22 +225,25 @@ Law extended_flat_law(const ControllerKeys& keys, Analyses& analyses) {
     return extended_law(keys, extended, &flat_linearization);
 }
 
-}  // namespace
-
-Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
-    const ControllerKeys keys(model, request,
-                              {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking", "zero_dynamics", "dynamic_extension"});
-    if (keys.flag("dynamic_extension")) return extended_flat_law(keys, analyses);
-    std::vector<ReportItem> proposals;
-    const Value* rows = keys.get("alternatives");
+// The alternatives the law switches between: the spec's `alternatives` (one or
+// two), or the analysis' proposals (said in `proposals`). `rows` is where a
+// message about the alternatives together points: the key, or the controller.
+struct ChosenAlternatives {
     std::vector<Alternative> alternatives;
+    const Value* rows = nullptr;
+};
+ChosenAlternatives chosen_alternatives(const ControllerKeys& keys, Analyses& analyses, std::vector<ReportItem>& proposals) {
+    ChosenAlternatives chosen;
+    chosen.rows = keys.get("alternatives");
+    const Value* rows = chosen.rows;
+    std::vector<Alternative>& alternatives = chosen.alternatives;
     if (rows) {
         if (rows->kind != Value::Kind::array || rows->items.empty() || rows->items.size() > 2)
             keys.fail(*rows, "alternatives", "one or two choices of flat outputs (arrays of expressions)");
         for (size_t i = 0; i < rows->items.size(); ++i) alternatives.push_back(read_alternative(keys, rows->items[i], i));
     } else {
         alternatives = proposed_alternatives(keys, analyses.flatness(), proposals);
-        rows = &keys.request().keys;
+        chosen.rows = rows = &keys.request().keys;
     }
     if (alternatives.size() > 1)
         for (const Alternative& a : alternatives)
@@ -254,23 +257,14 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
         for (size_t i = 0; i < a.derivation.outputs.size(); ++i)
             if (*a.derivation.outputs[i].relative_degree != *alternatives[0].derivation.outputs[i].relative_degree)
                 keys.fail(*rows, "alternatives", "the alternatives' flat outputs must have the same relative degrees, position by position (the gains are shared)");
+    return chosen;
+}
 
-    Law law;
-    law.name = request.name;
-    law.method = request.method;
-    law.doc = "linearization with respect to flat outputs, switching between " + std::to_string(alternatives.size()) + " choice" +
-              (alternatives.size() > 1 ? "s" : "");
-    for (const State& s : model.states) law.measurements.push_back(s);
-    for (const Variable& u : model.inputs) law.plant_inputs.push_back(u.name);
-    law.report = proposals;
-
-    const auto alpha = gain_parameters(alternatives[0].derivation, read_gains(keys, alternatives[0].derivation, law.report));
-    for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());
-    // One reference per flat-output position, whichever alternative is active
-    // (their relative degrees agree position by position).
-    read_tracking(keys, alternatives[0].derivation, law);
-
-    // The band: every alternative's factor held at epsilon near its singular set.
+// The band: every alternative's factor held at epsilon near its singular set.
+// `singular_band.epsilon` as the law's parameter, or nothing when the key is
+// absent, which only alternatives without a singular set may leave out.
+std::optional<LawParameter> singular_band(const ControllerKeys& keys, const std::vector<Alternative>& alternatives, Law& law) {
+    const Model& model = keys.model();
     std::optional<LawParameter> epsilon;
     if (const Value* table = keys.get("singular_band")) {
         keys.check_table(*table, "singular_band", {"epsilon"});
@@ -295,14 +289,13 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
                 keys.fail("needs a `singular_band` with `epsilon`: the alternatives are singular where " + parts_text(a.parts) +
                           " = 0, and near both singular sets at once no alternative is defined");
     }
+    return epsilon;
+}
 
-    law.accepts_unstable_zero_dynamics = keys.accepts_unstable_zero_dynamics();
-    for (const Alternative& a : alternatives)
-        law.held_outputs.push_back({"flat outputs (" + joined(a.texts) + ")", a.derivation.zero_dynamics, epsilon ? a.factor : ex(0),
-                                    epsilon ? epsilon->value : 0.0});
-
-    // Distances from the singular sets; the law selects the larger one. An
-    // alternative with several parts (then the only one) has one per part.
+// Distances from the singular sets, as signals of the law, per alternative;
+// the law selects the larger one. An alternative with several parts (then the
+// only one) has one per part.
+std::vector<std::vector<ex>> distance_signals(const Model& model, const std::vector<Alternative>& alternatives, Law& law) {
     std::vector<std::vector<ex>> distances;
     for (size_t i = 0; i < alternatives.size(); ++i) {
         const Alternative& a = alternatives[i];
@@ -316,27 +309,63 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
             distances.back().push_back(law.signals.back().symbol);
         }
     }
+    return distances;
+}
 
-    // Each alternative's modes (its bands, then its regular law), derived
-    // once; the switching below only adds guards.
+// Each alternative's modes (its bands, then its regular law), derived once;
+// the switching only adds guards.
+std::vector<std::vector<Mode>> alternative_modes(const ControllerKeys& keys, const Value& rows,
+                                                 const std::vector<Alternative>& alternatives,
+                                                 const std::vector<std::vector<LawParameter>>& alpha,
+                                                 const std::vector<std::vector<ex>>& distances,
+                                                 const std::optional<LawParameter>& epsilon, const Law& law) {
     std::vector<std::vector<Mode>> modes_of;
     for (size_t i = 0; i < alternatives.size(); ++i) {
         const Alternative& a = alternatives[i];
         const matrix v = new_inputs(a.derivation, alpha, law.references);
         const std::vector<ex> u = linearizing_inputs(a.derivation, v);
         std::vector<Mode> modes;
-        if (epsilon && !a.factor.is_zero()) modes = band_modes(keys, *rows, a, i, distances[i], epsilon->symbol, u);
+        if (epsilon && !a.factor.is_zero()) modes = band_modes(keys, rows, a, i, distances[i], epsilon->symbol, u);
         modes.push_back({fmt::format("a{}", i + 1), {}, u, "flat outputs (" + joined(a.texts) + ")"});
         modes_of.push_back(modes);
     }
+    return modes_of;
+}
 
-    if (alternatives.size() == 1) {
-        law.modes = modes_of[0];
-        return law;
+// For the handover inside a band: an alternative whose own law drives its
+// singular factor towards zero is about to divide by it (for the bearing: the
+// force must change sign, the other coil has to take over). Per alternative
+// the signal factor * d/dt factor under its band law; they are computed only
+// inside a band: signals outside the Output.
+std::vector<ex> heading_signals(const Model& model, const std::vector<Alternative>& alternatives,
+                                const std::vector<std::vector<Mode>>& modes_of, Law& law) {
+    std::vector<ex> heading;
+    for (size_t i = 0; i < 2; ++i) {
+        const Alternative& a = alternatives[i];
+        const Mode& band = modes_of[i].front();
+        ex rate_of_factor = 0;
+        for (size_t k = 0; k < model.states.size(); ++k) {
+            ex rate = model.f(static_cast<unsigned>(k), 0);
+            for (size_t j = 0; j < model.inputs.size(); ++j)
+                rate += model.g(static_cast<unsigned>(k), static_cast<unsigned>(j)) * band.outputs[j];
+            rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) * rate;
+        }
+        const std::string name = fmt::format("heading_a{}", i + 1);
+        law.signals.push_back({name, realsymbol(name), simplify_nonsmooth(a.factor * rate_of_factor),
+                               to_text(a.factor) + " d/dt " + to_text(a.factor) + " under the band law of alternative " +
+                                   std::to_string(i + 1) + ": negative when it heads into its singular set",
+                               false});
+        heading.push_back(law.signals.back().symbol);
     }
+    return heading;
+}
 
-    // Hysteresis: the active alternative's distance counts `hysteresis` times,
-    // so a switch needs the other one to be that much farther from its set.
+// Two alternatives: the law remembers its mode and selects alternative 1 by
+// distance with hysteresis (the active alternative's distance counts
+// `hysteresis` times, so a switch needs the other one to be that much farther
+// from its set), or, inside a band, by handover.
+void add_switching(const ControllerKeys& keys, const std::vector<Alternative>& alternatives,
+                   const std::vector<std::vector<Mode>>& modes_of, const std::optional<LawParameter>& epsilon, Law& law) {
     const Value* h = keys.get("hysteresis");
     const double ratio = h ? keys.number(*h, "hysteresis") : 2.0;
     if (h && !(ratio >= 1)) keys.fail(*h, "hysteresis", "must be at least 1 (1: no hysteresis)");
@@ -351,30 +380,9 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
     if (!epsilon) {
         select.clauses = {{was_first, ratio_symbol * distance1 >= distance2}, {was_second, distance1 >= ratio_symbol * distance2}};
     } else {
-        // Handover: inside its band, an alternative whose own law drives its
-        // singular factor towards zero is about to divide by it (for the
-        // bearing: the force must change sign, the other coil has to take
-        // over). It hands over to the other alternative if that one's band
-        // law drives its factor away from zero. These rates are computed
-        // only inside a band: they are signals outside the Output.
-        std::vector<ex> heading;
-        for (size_t i = 0; i < 2; ++i) {
-            const Alternative& a = alternatives[i];
-            const Mode& band = modes_of[i].front();
-            ex rate_of_factor = 0;
-            for (size_t k = 0; k < model.states.size(); ++k) {
-                ex rate = model.f(static_cast<unsigned>(k), 0);
-                for (size_t j = 0; j < model.inputs.size(); ++j)
-                    rate += model.g(static_cast<unsigned>(k), static_cast<unsigned>(j)) * band.outputs[j];
-                rate_of_factor += derivative(a.factor, ex_to<symbol>(model.states[k].symbol)) * rate;
-            }
-            const std::string name = fmt::format("heading_a{}", i + 1);
-            law.signals.push_back({name, realsymbol(name), simplify_nonsmooth(a.factor * rate_of_factor),
-                                   to_text(a.factor) + " d/dt " + to_text(a.factor) + " under the band law of alternative " +
-                                       std::to_string(i + 1) + ": negative when it heads into its singular set",
-                                   false});
-            heading.push_back(law.signals.back().symbol);
-        }
+        // An alternative heading into its set hands over to the other one if
+        // that one's band law drives its factor away from zero.
+        const std::vector<ex> heading = heading_signals(keys.model(), alternatives, modes_of, law);
         // Outside the active alternative's band the distances decide, with
         // hysteresis; inside it only the handover (the distances there are
         // both tiny and would chatter).
@@ -405,6 +413,47 @@ Law flat_linearization(const Model& model, const ControllerRequest& request, Ana
                                       joined(alternatives[0].texts), joined(alternatives[1].texts), ratio,
                                       to_text(alternatives[1].factor), ratio, to_text(alternatives[0].factor)),
                           {}});
+}
+
+}  // namespace
+
+// The phases: the alternatives, the gains and tracking they share, the band,
+// the distances, each alternative's modes, and (with two) the switching.
+Law flat_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
+    const ControllerKeys keys(model, request,
+                              {"alternatives", "gains", "poles", "hysteresis", "singular_band", "tracking", "zero_dynamics", "dynamic_extension"});
+    if (keys.flag("dynamic_extension")) return extended_flat_law(keys, analyses);
+    std::vector<ReportItem> proposals;
+    const ChosenAlternatives chosen = chosen_alternatives(keys, analyses, proposals);
+    const std::vector<Alternative>& alternatives = chosen.alternatives;
+
+    Law law;
+    law.name = request.name;
+    law.method = request.method;
+    law.doc = "linearization with respect to flat outputs, switching between " + std::to_string(alternatives.size()) + " choice" +
+              (alternatives.size() > 1 ? "s" : "");
+    for (const State& s : model.states) law.measurements.push_back(s);
+    for (const Variable& u : model.inputs) law.plant_inputs.push_back(u.name);
+    law.report = proposals;
+
+    const auto alpha = gain_parameters(alternatives[0].derivation, read_gains(keys, alternatives[0].derivation, law.report));
+    for (const auto& row : alpha) law.parameters.insert(law.parameters.end(), row.begin(), row.end());
+    // One reference per flat-output position, whichever alternative is active
+    // (their relative degrees agree position by position).
+    read_tracking(keys, alternatives[0].derivation, law);
+
+    const std::optional<LawParameter> epsilon = singular_band(keys, alternatives, law);
+    law.accepts_unstable_zero_dynamics = keys.accepts_unstable_zero_dynamics();
+    for (const Alternative& a : alternatives)
+        law.held_outputs.push_back({"flat outputs (" + joined(a.texts) + ")", a.derivation.zero_dynamics, epsilon ? a.factor : ex(0),
+                                    epsilon ? epsilon->value : 0.0});
+    const std::vector<std::vector<ex>> distances = distance_signals(model, alternatives, law);
+    const std::vector<std::vector<Mode>> modes_of = alternative_modes(keys, *chosen.rows, alternatives, alpha, distances, epsilon, law);
+    if (alternatives.size() == 1) {
+        law.modes = modes_of[0];
+        return law;
+    }
+    add_switching(keys, alternatives, modes_of, epsilon, law);
     return law;
 }
 
