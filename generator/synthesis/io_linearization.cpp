@@ -66,6 +66,77 @@ HeldOutputs held_outputs(const Model& model, const Derivation& d, bool tracking)
     return held;
 }
 
+// The new inputs v_i = -sum_k alpha_i^k (L_f^k h_i - y_d) as named signals, so
+// that the law's modes read them by name; their symbols.
+matrix new_input_signals(const Derivation& d, const std::vector<std::vector<LawParameter>>& alpha, Law& law) {
+    const matrix v_expr = new_inputs(d, alpha, law.references);
+    matrix v(v_expr.rows(), 1);
+    for (unsigned i = 0; i < v_expr.rows(); ++i) {
+        const std::string name = "v_" + d.output_names[i];
+        law.signals.push_back({name, realsymbol(name), v_expr(i, 0), "new input: y_" + d.output_names[i] + "^(r) = v in the linearised loop"});
+        v(i, 0) = law.signals.back().symbol;
+    }
+    return v;
+}
+
+// The law as computed torque (computed_torque() found it): one mode, and no
+// singular set, so a `singular_band` is refused.
+void add_computed_torque(const ControllerKeys& keys, const std::vector<ex>& torque, Law& law) {
+    if (keys.get("singular_band"))
+        keys.fail(*keys.get("singular_band"), "singular_band",
+                  "the outputs are the positions of the [[mass_matrix]] block: the law is computed torque "
+                  "u = B^-1 (M v - F0), which is defined wherever M is (positive definite), so there is no singular set to surround");
+    law.doc = "computed torque u = B^-1 (M(x) v - F0(x)), the input-output linearization of the mass-matrix block";
+    law.report.push_back({"The outputs are the positions of the mass-matrix block M(x) w' = F0(x) + B u, so "
+                          "u = A^-1 (v - b) with A = M^-1 B, b = M^-1 F0 is computed torque, u = B^-1 (M v - F0) "
+                          "(M v + n for forces tau - n): the law multiplies by M and never inverts it, "
+                          "and has no singular set.",
+                          {}});
+    law.modes.push_back({"regular", {}, torque, "u = B^-1 (M v - F0)"});
+}
+
+// The modes with a singular band: inside it (|factor| <= epsilon) the
+// regularized law or u = -k sign(factor), outside it the regular law.
+void add_band_modes(const ControllerKeys& keys, const Band& band, const Mode& regular, Law& law) {
+    const Model& model = keys.model();
+    const std::string factor = to_text(band.factor);
+    const std::string meaning = band_meaning(model, band.factor, band.epsilon);
+    LawParameter eps{"epsilon", realsymbol("epsilon"), band.epsilon, "half-width of the singular band " + meaning};
+    law.parameters.push_back(eps);
+    Mode in_band{"band", {abs(band.factor) <= eps.symbol}, {}, ""};
+    if (band.law == "regularized") {
+        // The law with the factor held at the band's edge where it divides:
+        // continuous there, finite inside, and of the sign the outer loop
+        // asks for, so the trajectory crosses the band instead of being held in it.
+        for (const ex& u : regular.outputs) {
+            const auto held = regularized(u, band.factor, eps.symbol, model.state_symbols());
+            if (!held)
+                keys.fail(*band.where, "singular_band", "law = \"regularized\": the law " + to_text(u) +
+                                                            " divides by " + factor + " in a form the band cannot hold");
+            in_band.outputs.push_back(*held);
+        }
+        in_band.doc = "u = A^-1 (v - b) with |" + factor + "| held at epsilon where it divides";
+        law.report.push_back({"Singular band " + meaning + ": the law is evaluated with |" + factor +
+                                  "| = epsilon wherever it divides by it, so the input is continuous at the band's edge, "
+                                  "bounded inside it and pushes the flux through zero in the direction v asks for.",
+                              {}});
+    } else {
+        if (model.inputs.size() != 1) keys.fail(*band.where, "singular_band.law", "law = \"sign\" is defined for one input only");
+        LawParameter k{"k", realsymbol("k"), band.k, "gain of u = -k sign in the singular band"};
+        law.parameters.push_back(k);
+        in_band.outputs.push_back(-k.symbol * sign(band.factor));
+        in_band.doc = "u = -k sign(" + factor + "), eq. (14) of Mystkowski et al.";
+        law.report.push_back({"Singular band " + meaning + ": u = -k sign(" + factor +
+                                  ") as eq. (14) of Mystkowski et al. proposes. It drives the factor towards zero and "
+                                  "holds it there (see docs/paper-errata.md).",
+                              {}});
+    }
+    law.held_outputs.back().band_factor = band.factor;
+    law.held_outputs.back().band_epsilon = band.epsilon;
+    law.modes.push_back(in_band);
+    law.modes.push_back(regular);
+}
+
 }  // namespace
 
 Law io_linearization(const Model& model, const ControllerRequest& request, Analyses& analyses) {
@@ -90,25 +161,9 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
     read_tracking(keys, d, law);
     law.accepts_unstable_zero_dynamics = keys.accepts_unstable_zero_dynamics();
     law.held_outputs.push_back(held_outputs(model, d, !law.references.empty()));
-    const matrix v_expr = new_inputs(d, alpha, law.references);
-    matrix v(v_expr.rows(), 1);
-    for (unsigned i = 0; i < v_expr.rows(); ++i) {
-        const std::string name = "v_" + d.output_names[i];
-        law.signals.push_back({name, realsymbol(name), v_expr(i, 0), "new input: y_" + d.output_names[i] + "^(r) = v in the linearised loop"});
-        v(i, 0) = law.signals.back().symbol;
-    }
+    const matrix v = new_input_signals(d, alpha, law);
     if (const auto torque = computed_torque(model, d, v)) {
-        if (keys.get("singular_band"))
-            keys.fail(*keys.get("singular_band"), "singular_band",
-                      "the outputs are the positions of the [[mass_matrix]] block: the law is computed torque "
-                      "u = B^-1 (M v - F0), which is defined wherever M is (positive definite), so there is no singular set to surround");
-        law.doc = "computed torque u = B^-1 (M(x) v - F0(x)), the input-output linearization of the mass-matrix block";
-        law.report.push_back({"The outputs are the positions of the mass-matrix block M(x) w' = F0(x) + B u, so "
-                              "u = A^-1 (v - b) with A = M^-1 B, b = M^-1 F0 is computed torque, u = B^-1 (M v - F0) "
-                              "(M v + n for forces tau - n): the law multiplies by M and never inverts it, "
-                              "and has no singular set.",
-                              {}});
-        law.modes.push_back({"regular", {}, *torque, "u = B^-1 (M v - F0)"});
+        add_computed_torque(keys, *torque, law);
         return law;
     }
     Mode regular{"regular", {}, linearizing_inputs(d, v), "u = A^-1 (v - b)"};
@@ -126,42 +181,7 @@ Law io_linearization(const Model& model, const ControllerRequest& request, Analy
         return law;
     }
 
-    const std::string factor = to_text(band->factor);
-    const std::string meaning = band_meaning(model, band->factor, band->epsilon);
-    LawParameter eps{"epsilon", realsymbol("epsilon"), band->epsilon, "half-width of the singular band " + meaning};
-    law.parameters.push_back(eps);
-    Mode in_band{"band", {abs(band->factor) <= eps.symbol}, {}, ""};
-    if (band->law == "regularized") {
-        // The law with the factor held at the band's edge where it divides:
-        // continuous there, finite inside, and of the sign the outer loop
-        // asks for, so the trajectory crosses the band instead of being held in it.
-        for (const ex& u : regular.outputs) {
-            const auto held = regularized(u, band->factor, eps.symbol, model.state_symbols());
-            if (!held)
-                keys.fail(*band->where, "singular_band", "law = \"regularized\": the law " + to_text(u) +
-                                                             " divides by " + factor + " in a form the band cannot hold");
-            in_band.outputs.push_back(*held);
-        }
-        in_band.doc = "u = A^-1 (v - b) with |" + factor + "| held at epsilon where it divides";
-        law.report.push_back({"Singular band " + meaning + ": the law is evaluated with |" + factor +
-                                  "| = epsilon wherever it divides by it, so the input is continuous at the band's edge, "
-                                  "bounded inside it and pushes the flux through zero in the direction v asks for.",
-                              {}});
-    } else {
-        if (model.inputs.size() != 1) keys.fail(*band->where, "singular_band.law", "law = \"sign\" is defined for one input only");
-        LawParameter k{"k", realsymbol("k"), band->k, "gain of u = -k sign in the singular band"};
-        law.parameters.push_back(k);
-        in_band.outputs.push_back(-k.symbol * sign(band->factor));
-        in_band.doc = "u = -k sign(" + factor + "), eq. (14) of Mystkowski et al.";
-        law.report.push_back({"Singular band " + meaning + ": u = -k sign(" + factor +
-                                  ") as eq. (14) of Mystkowski et al. proposes. It drives the factor towards zero and "
-                                  "holds it there (see docs/paper-errata.md).",
-                              {}});
-    }
-    law.held_outputs.back().band_factor = band->factor;
-    law.held_outputs.back().band_epsilon = band->epsilon;
-    law.modes.push_back(in_band);
-    law.modes.push_back(regular);
+    add_band_modes(keys, *band, regular, law);
     return law;
 }
 
