@@ -34,22 +34,10 @@ void check_defined_at_zero(const ControllerKeys& keys, const Axis& axis, const s
     }
 }
 
-}  // namespace
-
-Axis read_axis(const ControllerKeys& keys) {
+// The inputs the law drives (`inputs`, else all) into axis.inputs; the others
+// held at zero, as substitutions.
+lst held_inputs(const ControllerKeys& keys, Axis& axis) {
     const Model& model = keys.model();
-    Axis axis;
-    if (const Value* v = keys.get("output")) {
-        const std::string name = keys.string(*v, "output");
-        while (axis.output < model.outputs.size() && model.outputs[axis.output].name != name) ++axis.output;
-        if (axis.output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
-    } else if (model.outputs.size() != 1) {
-        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
-    }
-    const Output& measured = model.outputs[axis.output];
-    axis.y = realsymbol(measured.name);
-
-    // The inputs driven; the others held at zero.
     lst held;
     if (const Value* v = keys.get("inputs")) {
         if (v->kind != Value::Kind::array || v->items.empty()) keys.fail(*v, "inputs", "an array of input names");
@@ -67,7 +55,13 @@ Axis read_axis(const ControllerKeys& keys) {
     }
     for (size_t j = 0; j < model.inputs.size(); ++j)
         if (std::find(axis.inputs.begin(), axis.inputs.end(), j) == axis.inputs.end()) held.append(model.inputs[j].symbol == 0);
-    // Parameters the design leaves out.
+    return held;
+}
+
+// Parameters the design leaves out (`neglect`), as substitutions by 0; each
+// must leave the model defined.
+lst neglected_parameters(const ControllerKeys& keys, Axis& axis) {
+    const Model& model = keys.model();
     lst neglected;
     if (const Value* v = keys.get("neglect")) {
         if (v->kind != Value::Kind::array) keys.fail(*v, "neglect", "an array of parameter names");
@@ -83,6 +77,26 @@ Axis read_axis(const ControllerKeys& keys) {
             axis.neglected += (axis.neglected.empty() ? "" : ", ") + name + " = 0";
         }
     }
+    return neglected;
+}
+
+}  // namespace
+
+Axis read_axis(const ControllerKeys& keys) {
+    const Model& model = keys.model();
+    Axis axis;
+    if (const Value* v = keys.get("output")) {
+        const std::string name = keys.string(*v, "output");
+        while (axis.output < model.outputs.size() && model.outputs[axis.output].name != name) ++axis.output;
+        if (axis.output == model.outputs.size()) keys.fail(*v, "output", "unknown output `" + name + "`");
+    } else if (model.outputs.size() != 1) {
+        keys.fail("the model has " + std::to_string(model.outputs.size()) + " outputs: name the measured one with `output`");
+    }
+    const Output& measured = model.outputs[axis.output];
+    axis.y = realsymbol(measured.name);
+
+    const lst held = held_inputs(keys, axis);
+    const lst neglected = neglected_parameters(keys, axis);
     auto design = [&](const ex& e) { return e.subs(held).subs(neglected); };
 
     const long ip = model.state_index(measured.expr);
