@@ -24,41 +24,49 @@ namespace ctrlgen {
 
 using namespace GiNaC;
 
-Law biased_pid(const Model& model, const ControllerRequest& request, Analyses&) {
-    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
-    const Axis axis = read_axis(keys);
-    if (axis.chain.size() != 2)
-        keys.fail("a position and its velocity: the inputs must drive d" + model.states[axis.velocity].name + "/dt (relative degree 2)");
-    if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
+namespace {
 
-    const double i0 = [&] {
-        const Value* v = keys.get("bias");
-        if (!v) keys.fail("missing key `bias` (the bias current i0, A)");
-        const double x = keys.number(*v, "bias");
-        if (!(x > 0)) keys.fail(*v, "bias", "must be positive");
-        return x;
-    }();
-    const Value* limit_value = keys.get("current_limit");
-    if (!limit_value) keys.fail("missing key `current_limit` (the largest coil current, A)");
-    const double limit = keys.number(*limit_value, "current_limit");
-    if (!(limit >= 2 * i0)) keys.fail(*limit_value, "current_limit", fmt::format("must be at least twice the bias ({})", 2 * i0));
-
-    // The acceleration with the drive, and its linearisation at y = 0, i = 0.
-    const realsymbol y = axis.y, i("i");
-    const ex acceleration = axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2);
-    const ex a = acceleration.subs(model.parameter_values());
-    lst zero;
-    zero.append(y == 0);
-    zero.append(i == 0);
-    const double k_i = to_double(diff(a, i), zero), k_x = to_double(diff(a, y), zero);
-    if (std::abs(to_double(a, zero)) > 1e-9 * std::abs(k_i))
+// The rotor's acceleration with the coil pair's currents i0 + i and i0 - i, and
+// its linearisation at y = 0, i = 0: d2y/dt2 = k_x y + k_i i.
+struct CoilPairLinearisation {
+    realsymbol i{"i"};  // the differential current
+    ex acceleration;    // over the model's parameters, y and i
+    lst zero;           // y = 0, i = 0
+    double k_i = 0, k_x = 0;
+};
+CoilPairLinearisation coil_pair_linearisation(const ControllerKeys& keys, const Axis& axis, double i0) {
+    CoilPairLinearisation lin;
+    const realsymbol y = axis.y;
+    const realsymbol& i = lin.i;
+    lin.acceleration = axis.drift + axis.gains[0] * pow(i0 + i, 2) + axis.gains[1] * pow(i0 - i, 2);
+    const ex a = lin.acceleration.subs(keys.model().parameter_values());
+    lin.zero.append(y == 0);
+    lin.zero.append(i == 0);
+    lin.k_i = to_double(diff(a, i), lin.zero);
+    lin.k_x = to_double(diff(a, y), lin.zero);
+    if (std::abs(to_double(a, lin.zero)) > 1e-9 * std::abs(lin.k_i))
         keys.fail("the bias alone must not accelerate the rotor at y = 0 (an unbalanced pair)");
-    if (k_i == 0) keys.fail("the differential current does not act at y = 0");
+    if (lin.k_i == 0) keys.fail("the differential current does not act at y = 0");
     // i > 0 energises the first input's coil more: the gains below carry
     // k_i's sign, so the law pushes the right way whichever coil that is.
+    return lin;
+}
 
-    double kp, ki, kd, omega = 0;
-    const double filter = [&] {
+// kp, ki, kd as given (`gains`) or placed from `bandwidth` (omega > 0 then),
+// and the derivative filter's pole.
+struct BiasedPidGains {
+    double kp = 0, ki = 0, kd = 0;
+    double omega = 0;        // the bandwidth the gains were placed at, 0 for given gains
+    double filter = 0;       // `filter`
+    double filter_rate = 0;  // the derivative filter's pole [1/s]
+};
+BiasedPidGains biased_pid_gains(const ControllerKeys& keys, double k_i, double k_x) {
+    BiasedPidGains gains;
+    double& kp = gains.kp;
+    double& ki = gains.ki;
+    double& kd = gains.kd;
+    double& omega = gains.omega;
+    const double filter = gains.filter = [&] {
         const Value* v = keys.get("filter");
         const double x = v ? keys.number(*v, "filter") : 10.0;
         if (v && !(x > 0)) keys.fail(*v, "filter", "must be positive");
@@ -84,24 +92,55 @@ Law biased_pid(const Model& model, const ControllerRequest& request, Analyses&) 
         kp = (w3 + 3 * omega * omega * p4 + k_x * F - k_i * ki) / (k_i * F);
         kd = (3 * omega * omega + 3 * omega * p4 + k_x - k_i * kp) / (k_i * F);
     }
-    const double filter_rate = omega > 0 ? filter * omega : filter;
+    gains.filter_rate = omega > 0 ? filter * omega : filter;
+    return gains;
+}
+
+// Placed gains are numbers of the linearisation at the spec's values: the
+// parameters k_x and k_i depend on, and those `neglect` set to 0, are
+// design-time. Given gains depend on none (the law reads no parameter).
+void add_design_time_parameters(const Model& model, const Axis& axis, const CoilPairLinearisation& lin, Law& law) {
+    const ex k_i_of = diff(lin.acceleration, lin.i).subs(lin.zero), k_x_of = diff(lin.acceleration, axis.y).subs(lin.zero);
+    for (const Parameter& q : model.parameters)
+        if (!vanishes(diff(k_i_of, q.symbol)) || !vanishes(diff(k_x_of, q.symbol)))
+            add_design_time(law, q, q.value,
+                            fmt::format("in the linearisation d2y/dt2 = k_x y + k_i i (k_x = {:.6g}, k_i = {:.6g}) that kp, ki "
+                                        "and kd were placed on",
+                                        lin.k_x, lin.k_i));
+    for (size_t q : axis.neglected_parameters)
+        add_design_time(law, model.parameters[q], 0,
+                        "neglected (`neglect`): 0 in the model the gains were placed on");
+}
+
+}  // namespace
+
+Law biased_pid(const Model& model, const ControllerRequest& request, Analyses&) {
+    const ControllerKeys keys(model, request, {"output", "inputs", "neglect", "bias", "bandwidth", "filter", "gains", "current_limit"});
+    const Axis axis = read_axis(keys);
+    if (axis.chain.size() != 2)
+        keys.fail("a position and its velocity: the inputs must drive d" + model.states[axis.velocity].name + "/dt (relative degree 2)");
+    if (axis.inputs.size() != 2) keys.fail("a coil pair: the law drives two inputs (the squared coil currents); name them with `inputs`");
+
+    const double i0 = [&] {
+        const Value* v = keys.get("bias");
+        if (!v) keys.fail("missing key `bias` (the bias current i0, A)");
+        const double x = keys.number(*v, "bias");
+        if (!(x > 0)) keys.fail(*v, "bias", "must be positive");
+        return x;
+    }();
+    const Value* limit_value = keys.get("current_limit");
+    if (!limit_value) keys.fail("missing key `current_limit` (the largest coil current, A)");
+    const double limit = keys.number(*limit_value, "current_limit");
+    if (!(limit >= 2 * i0)) keys.fail(*limit_value, "current_limit", fmt::format("must be at least twice the bias ({})", 2 * i0));
+
+    const CoilPairLinearisation lin = coil_pair_linearisation(keys, axis, i0);
+    const BiasedPidGains gains = biased_pid_gains(keys, lin.k_i, lin.k_x);
+    const double kp = gains.kp, ki = gains.ki, kd = gains.kd, omega = gains.omega, filter_rate = gains.filter_rate;
+    const double k_i = lin.k_i, k_x = lin.k_x;
+    const realsymbol y = axis.y;
 
     Law law = axis_law(keys, axis, fmt::format("biased PID, currents i0 +- i with i0 = {} A", i0));
-    // Placed gains are numbers of the linearisation at the spec's values: the
-    // parameters k_x and k_i depend on, and those `neglect` set to 0, are
-    // design-time. Given gains depend on none (the law reads no parameter).
-    if (omega > 0) {
-        const ex k_i_of = diff(acceleration, i).subs(zero), k_x_of = diff(acceleration, y).subs(zero);
-        for (const Parameter& q : model.parameters)
-            if (!vanishes(diff(k_i_of, q.symbol)) || !vanishes(diff(k_x_of, q.symbol)))
-                add_design_time(law, q, q.value,
-                                fmt::format("in the linearisation d2y/dt2 = k_x y + k_i i (k_x = {:.6g}, k_i = {:.6g}) that kp, ki "
-                                            "and kd were placed on",
-                                            k_x, k_i));
-        for (size_t q : axis.neglected_parameters)
-            add_design_time(law, model.parameters[q], 0,
-                            "neglected (`neglect`): 0 in the model the gains were placed on");
-    }
+    if (omega > 0) add_design_time_parameters(model, axis, lin, law);
     auto parameter = [&](const std::string& name, double value, const std::string& doc) { return add_parameter(law, name, value, doc); };
     const ex kp_s = parameter("kp", kp, "proportional gain [A/m]");
     const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
