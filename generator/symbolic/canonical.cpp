@@ -119,6 +119,75 @@ Term canonical_sum(Term sum, bool& flipped) {
     return sum;
 }
 
+// A product: its factors' terms flattened (nested products) and its numbers
+// multiplied into one coefficient.
+Term term_of_product(const ex& e) {
+    Term t;
+    // Factors that are sums (or integer powers of sums) in canonical sign;
+    // the signs they shed go to the coefficient.
+    t.op = Term::Op::mul;
+    numeric coefficient = 1;
+    for (size_t i = 0; i < e.nops(); ++i) {
+        Term a = to_term(e.op(i));
+        bool flipped = false;
+        if (a.op == Term::Op::add) {
+            a = canonical_sum(a, flipped);
+            if (flipped) coefficient = -coefficient;
+        } else if (a.op == Term::Op::power && a.args[0].op == Term::Op::add && a.value.is_integer()) {
+            a.args[0] = canonical_sum(a.args[0], flipped);
+            a.key = "(^ " + a.args[0].key + " " + numeric_text(a.value) + ")";
+            if (flipped && a.value.is_odd()) coefficient = -coefficient;
+        }
+        if (a.op == Term::Op::number) {
+            coefficient *= a.value;
+        } else if (a.op == Term::Op::mul) {
+            for (const Term& b : a.args) {
+                if (b.op == Term::Op::number) coefficient *= b.value;
+                else t.args.push_back(b);
+            }
+        } else {
+            t.args.push_back(a);
+        }
+    }
+    if (!coefficient.is_equal(numeric(1)) || t.args.empty()) t.args.push_back(number_term(coefficient));
+    if (t.args.size() == 1) return t.args[0];
+    if (coefficient.is_zero()) return number_term(0);
+    finish(t);
+    return t;
+}
+
+// A power: a numeric exponent as Op::power (an odd power of a sum in canonical
+// sign, the sign outside), any other as the call pow(base, exponent).
+Term term_of_power(const ex& e) {
+    Term t;
+    const ex exponent = e.op(1);
+    if (is_a<numeric>(exponent)) {
+        t.op = Term::Op::power;
+        t.value = ex_to<numeric>(exponent);
+        t.args.push_back(to_term(e.op(0)));
+        bool flipped = false;
+        if (t.args[0].op == Term::Op::add && t.value.is_integer()) {
+            t.args[0] = canonical_sum(t.args[0], flipped);
+            if (flipped && t.value.is_odd()) {
+                // (-s)^k = -(s^k) for odd k.
+                t.key = "(^ " + t.args[0].key + " " + numeric_text(t.value) + ")";
+                Term m;
+                m.op = Term::Op::mul;
+                m.args = {t, number_term(-1)};
+                finish(m);
+                return m;
+            }
+        }
+        t.key = "(^ " + t.args[0].key + " " + numeric_text(t.value) + ")";
+    } else {
+        t.op = Term::Op::call;
+        t.name = "pow";
+        t.args = {to_term(e.op(0)), to_term(exponent)};
+        t.key = "(pow " + t.args[0].key + " " + t.args[1].key + ")";
+    }
+    return t;
+}
+
 }  // namespace
 
 Term to_term(const ex& e) {
@@ -139,62 +208,9 @@ Term to_term(const ex& e) {
         for (size_t i = 0; i < e.nops(); ++i) t.args.push_back(to_term(e.op(i)));
         finish(t);
     } else if (is_a<mul>(e)) {
-        // Factors that are sums (or integer powers of sums) in canonical sign;
-        // the signs they shed go to the coefficient.
-        t.op = Term::Op::mul;
-        numeric coefficient = 1;
-        for (size_t i = 0; i < e.nops(); ++i) {
-            Term a = to_term(e.op(i));
-            bool flipped = false;
-            if (a.op == Term::Op::add) {
-                a = canonical_sum(a, flipped);
-                if (flipped) coefficient = -coefficient;
-            } else if (a.op == Term::Op::power && a.args[0].op == Term::Op::add && a.value.is_integer()) {
-                a.args[0] = canonical_sum(a.args[0], flipped);
-                a.key = "(^ " + a.args[0].key + " " + numeric_text(a.value) + ")";
-                if (flipped && a.value.is_odd()) coefficient = -coefficient;
-            }
-            if (a.op == Term::Op::number) {
-                coefficient *= a.value;
-            } else if (a.op == Term::Op::mul) {
-                for (const Term& b : a.args) {
-                    if (b.op == Term::Op::number) coefficient *= b.value;
-                    else t.args.push_back(b);
-                }
-            } else {
-                t.args.push_back(a);
-            }
-        }
-        if (!coefficient.is_equal(numeric(1)) || t.args.empty()) t.args.push_back(number_term(coefficient));
-        if (t.args.size() == 1) return t.args[0];
-        if (coefficient.is_zero()) return number_term(0);
-        finish(t);
+        return term_of_product(e);
     } else if (is_a<power>(e)) {
-        const ex exponent = e.op(1);
-        if (is_a<numeric>(exponent)) {
-            t.op = Term::Op::power;
-            t.value = ex_to<numeric>(exponent);
-            t.args.push_back(to_term(e.op(0)));
-            bool flipped = false;
-            if (t.args[0].op == Term::Op::add && t.value.is_integer()) {
-                t.args[0] = canonical_sum(t.args[0], flipped);
-                if (flipped && t.value.is_odd()) {
-                    // (-s)^k = -(s^k) for odd k.
-                    t.key = "(^ " + t.args[0].key + " " + numeric_text(t.value) + ")";
-                    Term m;
-                    m.op = Term::Op::mul;
-                    m.args = {t, number_term(-1)};
-                    finish(m);
-                    return m;
-                }
-            }
-            t.key = "(^ " + t.args[0].key + " " + numeric_text(t.value) + ")";
-        } else {
-            t.op = Term::Op::call;
-            t.name = "pow";
-            t.args = {to_term(e.op(0)), to_term(exponent)};
-            t.key = "(pow " + t.args[0].key + " " + t.args[1].key + ")";
-        }
+        return term_of_power(e);
     } else if (is_a<function>(e)) {
         t.op = Term::Op::call;
         t.name = ex_to<function>(e).get_name();
