@@ -57,16 +57,16 @@ CoilPairLinearisation coil_pair_linearisation(const ControllerKeys& keys, const 
 struct BiasedPidGains {
     double kp = 0, ki = 0, kd = 0;
     double omega = 0;        // the bandwidth the gains were placed at, 0 for given gains
-    double filter = 0;       // `filter`
     double filter_rate = 0;  // the derivative filter's pole [1/s]
 };
 BiasedPidGains biased_pid_gains(const ControllerKeys& keys, double k_i, double k_x) {
     BiasedPidGains gains;
+    // The names of the formulas below, bound to the fields they compute.
     double& kp = gains.kp;
     double& ki = gains.ki;
     double& kd = gains.kd;
     double& omega = gains.omega;
-    const double filter = gains.filter = [&] {
+    const double filter = [&] {
         const Value* v = keys.get("filter");
         const double x = v ? keys.number(*v, "filter") : 10.0;
         if (v && !(x > 0)) keys.fail(*v, "filter", "must be positive");
