@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 
 namespace ctrlgen {
 
@@ -171,6 +172,28 @@ std::vector<double> NumericForm::evaluate(const std::vector<double>& point) cons
     return out;
 }
 
+namespace {
+
+// x^k (k an integer) and a bound on its error, from x's bound ex.
+std::pair<double, double> bounded_integer_power(double x, double ex, long k) {
+    constexpr double u = unit_roundoff;
+    const double base = std::fabs(x), value = integer_power(x, k);
+    double error = 0;
+    if (k > 0) error = (integer_power(base + ex, k) - std::fabs(value)) * (1 + 4 * u);
+    else error = ex >= base ? infinity : (integer_power(base - ex, k) - std::fabs(value)) * (1 + 4 * u);
+    return {value, error + 2 * static_cast<double>(std::labs(k)) * u * std::fabs(value)};
+}
+
+// b^p and a bound on its error, from the bounds eb, ep.
+std::pair<double, double> bounded_power(double b, double eb, double p, double ep) {
+    const double value = std::pow(b, p);
+    if (!(eb < 0.5 * std::fabs(b))) return {value, infinity};
+    return {value, std::fabs(p * value / b) * eb * 2 + std::fabs(std::log(std::fabs(b)) * value) * ep * 2 +
+                       4 * unit_roundoff * std::fabs(value)};
+}
+
+}  // namespace
+
 std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vector<double>& point,
                                                                  const std::vector<double>& input_errors) const {
     if (point.size() != variables_.size() || (!input_errors.empty() && input_errors.size() != point.size()))
@@ -214,28 +237,8 @@ std::vector<NumericForm::Bounded> NumericForm::evaluate_bounded(const std::vecto
             error = (widened - exact) * (1 + 4 * u) + static_cast<double>(n.count) * u * exact;
             break;
         }
-        case Op::power_integer: {
-            const double base = std::fabs(a(0)), eb = e(0);
-            value = integer_power(a(0), n.exponent);
-            const double k = static_cast<double>(std::labs(n.exponent));
-            if (n.exponent > 0)
-                error = (integer_power(base + eb, n.exponent) - std::fabs(value)) * (1 + 4 * u);
-            else
-                error = eb >= base ? infinity : (integer_power(base - eb, n.exponent) - std::fabs(value)) * (1 + 4 * u);
-            error += 2 * k * u * std::fabs(value);
-            break;
-        }
-        case Op::power: {
-            const double b = a(0), p = a(1);
-            value = std::pow(b, p);
-            if (!(e(0) < 0.5 * std::fabs(b))) {
-                error = infinity;
-                break;
-            }
-            error = std::fabs(p * value / b) * e(0) * 2 + std::fabs(std::log(std::fabs(b)) * value) * e(1) * 2 +
-                    4 * u * std::fabs(value);
-            break;
-        }
+        case Op::power_integer: std::tie(value, error) = bounded_integer_power(a(0), e(0), n.exponent); break;
+        case Op::power: std::tie(value, error) = bounded_power(a(0), e(0), a(1), e(1)); break;
         case Op::call: {
             double args[kMaxArity], errors[kMaxArity];
             for (size_t k = 0; k < n.count; ++k) args[k] = a(k), errors[k] = e(k);
