@@ -174,3 +174,6 @@ add_test(NAME debug_build_same_bytes
   COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
           bash ${CMAKE_CURRENT_SOURCE_DIR}/debug_build_same_bytes.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/debug-generator)
 set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500)
+
+# The C99 backend: the C runtime twin, generated C laws (tests/c99/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)

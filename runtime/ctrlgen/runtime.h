@@ -1,0 +1,483 @@
+/* ctrlgen runtime, the C99 twin of runtime.hpp: the kernels generated C code
+ * calls, as static inline functions in a double (`_d`) and a float (`_f`)
+ * form. No heap, no variable-length arrays, no recursion. Each kernel does
+ * the floating-point operations of its C++ template in the same order, so
+ * its results are bit for bit the C++ kernel's (tests/c99/ links both and
+ * compares them at random inputs).
+ *
+ * A vector is an array of scalars with its length beside it; an R x C matrix
+ * an array of R * C scalars, row-major (entry (r, c) at r * C + c), as
+ * ctrlgen::Matrix stores it. Generated code passes constant sizes, so an
+ * inlined kernel's loops have known bounds.
+ *
+ * IEEE arithmetic is assumed, as by the C++ runtime: -ffast-math or
+ * -ffinite-math-only let the compiler assume the answer of all_finite.
+ *
+ * The float kernels are the double ones with float types, `f` literals and
+ * fabsf, nothing else (test_c_runtime checks the two halves agree so).
+ */
+#ifndef CTRLGEN_RUNTIME_H
+#define CTRLGEN_RUNTIME_H
+
+#include <math.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+/* The kernels' behaviour version: the C++ runtime's CTRLGEN_RUNTIME_VERSION
+ * this twin follows (the two change together; a test checks they agree). */
+#define CTRLGEN_RUNTIME_C_VERSION 5
+
+/* The most states (and inputs) zero_order_hold and heun_step take: their
+ * scratch is fixed arrays of this size (squared) on the stack. Define it
+ * before including this header to change it. */
+#ifndef CTRLGEN_MAX_STATES
+#define CTRLGEN_MAX_STATES 8
+#endif
+
+/* ---------------------------------------------------------------- double */
+
+/* True when every entry of v[0..n) is finite (no NaN, no infinity) and
+ * `more` is 0. `more` is the sum of x - x over further scalars x (0 for a
+ * finite x, NaN otherwise), or 0 when there are none: x - x tells for every
+ * x, so one sum starting at -0 and one comparison decide, as
+ * ctrlgen::all_finite (a sum of zeros and NaNs compared with 0, whose result
+ * does not depend on the order of the terms). */
+static inline bool ctrlgen_all_finite_d(const double *v, int n, double more)
+{
+    double sum = -0.0;
+    int i;
+    for (i = 0; i < n; ++i) {
+        sum += v[i] - v[i];
+    }
+    sum += more;
+    return sum == 0.0;
+}
+
+/* *u clamped to [low, high] in place; true when it was outside. */
+static inline bool ctrlgen_limit_d(double *u, double low, double high)
+{
+    bool clamped = false;
+    if (*u < low) {
+        *u = low;
+        clamped = true;
+    } else if (*u > high) {
+        *u = high;
+        clamped = true;
+    } else {
+        /* inside: unchanged */
+    }
+    return clamped;
+}
+
+/* sign(x) in {-1, 0, 1}; sign(NaN) = 0. */
+static inline double ctrlgen_sign_d(double x)
+{
+    return (x > 0.0) ? 1.0 : ((x < 0.0) ? -1.0 : 0.0);
+}
+
+/* side(x): 1 for x >= 0, -1 otherwise (never 0). */
+static inline double ctrlgen_side_d(double x)
+{
+    return (x < 0.0) ? -1.0 : 1.0;
+}
+
+/* The projection of an adaptation law: rate, or 0 where the estimate is at
+ * or beyond a bound of [low, high] and the rate points further out. */
+static inline double ctrlgen_project_d(double rate, double estimate, double low, double high)
+{
+    const bool stopped = ((estimate >= high) && (rate >= 0.0)) || ((estimate <= low) && (rate <= 0.0));
+    return stopped ? 0.0 : rate;
+}
+
+/* One step of a projected estimate: estimate + increment, held where
+ * project() stops the rate, stopped at a bound the step crosses from inside. */
+static inline double ctrlgen_project_step_d(double estimate, double increment, double low, double high)
+{
+    const double next = estimate + ctrlgen_project_d(increment, estimate, low, high);
+    double result = next;
+    if ((next > high) && (estimate <= high)) {
+        result = high;
+    } else if ((next < low) && (estimate >= low)) {
+        result = low;
+    } else {
+        /* within the bounds, or outside and not crossing one */
+    }
+    return result;
+}
+
+/* x clamped to [lo, hi]. */
+static inline double ctrlgen_saturate_d(double x, double lo, double hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+/* out (n entries) = Ad z + Bd w, Ad n x n, Bd n x m (ctrlgen::hold_step). */
+static inline void ctrlgen_hold_step_d(const double *ad, const double *bd, const double *z, const double *w, int n,
+                                       int m, double *out)
+{
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double sum = 0.0;
+        for (j = 0; j < n; ++j) {
+            sum += ad[(i * n) + j] * z[j];
+        }
+        for (j = 0; j < m; ++j) {
+            sum += bd[(i * m) + j] * w[j];
+        }
+        out[i] = sum;
+    }
+}
+
+/* The rate of a state x at t for ctrlgen_heun_step_d, written to dxdt. */
+typedef void (*ctrlgen_rate_d)(const void *context, double t, const double *x, double *dxdt);
+
+/* One step of Heun's method (ctrlgen::heun_step) of dx/dt = rate(t, x):
+ * x (n entries, n at most CTRLGEN_MAX_STATES) advanced in place from t to t + h. */
+static inline void ctrlgen_heun_step_d(ctrlgen_rate_d rate, const void *context, double t, double *x, int n,
+                                       double h)
+{
+    double k1[CTRLGEN_MAX_STATES] = {0.0};
+    double k2[CTRLGEN_MAX_STATES] = {0.0};
+    double xe[CTRLGEN_MAX_STATES] = {0.0};
+    int i;
+    rate(context, t, x, k1);
+    for (i = 0; i < n; ++i) {
+        xe[i] = x[i] + (h * k1[i]);
+    }
+    rate(context, t + h, xe, k2);
+    for (i = 0; i < n; ++i) {
+        x[i] = x[i] + ((h / 2.0) * (k1[i] + k2[i]));
+    }
+}
+
+/* The infinity norm of h [A B], A n x n, B n x m. */
+static inline double ctrlgen_hold_norm_d(const double *a, const double *b, int n, int m, double h)
+{
+    double norm = 0.0;
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double row = 0.0;
+        for (j = 0; j < n; ++j) {
+            row += fabs(a[(i * n) + j] * h);
+        }
+        for (j = 0; j < m; ++j) {
+            row += fabs(b[(i * m) + j] * h);
+        }
+        norm = (row > norm) ? row : norm;
+    }
+    return norm;
+}
+
+/* out (r x c) = (left (r x k) right (k x c)) * scale * inverse, each entry
+ * summed from 0 in the order of k (a Taylor term of zero_order_hold). */
+static inline void ctrlgen_hold_term_d(const double *left, const double *right, int r, int k, int c, double scale,
+                                       double inverse, double *out)
+{
+    int i, j, l;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < c; ++j) {
+            double sum = 0.0;
+            for (l = 0; l < k; ++l) {
+                sum += left[(i * k) + l] * right[(l * c) + j];
+            }
+            out[(i * c) + j] = (sum * scale) * inverse;
+        }
+    }
+}
+
+/* [[P, Q], [0, I]] squared in place: Q = P Q + Q (summed from Q), P = P P. */
+static inline void ctrlgen_hold_square_d(double *ad, double *bd, int n, int m)
+{
+    double p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
+    double q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
+    int i, j, l;
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < m; ++j) {
+            double sum = bd[(i * m) + j];
+            for (l = 0; l < n; ++l) {
+                sum += ad[(i * n) + l] * bd[(l * m) + j];
+            }
+            q[(i * m) + j] = sum;
+        }
+        for (j = 0; j < n; ++j) {
+            double sum = 0.0;
+            for (l = 0; l < n; ++l) {
+                sum += ad[(i * n) + l] * ad[(l * n) + j];
+            }
+            p[(i * n) + j] = sum;
+        }
+    }
+    for (i = 0; i < (n * n); ++i) {
+        ad[i] = p[i];
+    }
+    for (i = 0; i < (n * m); ++i) {
+        bd[i] = q[i];
+    }
+}
+
+/* Exact discretisation of z' = A z + B w with w held over a step h
+ * (ctrlgen::zero_order_hold): Ad = e^(A h), n x n, and Bd, n x m (m and n at
+ * most CTRLGEN_MAX_STATES), by the same scaling and squaring and 12 Taylor
+ * terms in the same order of operations. */
+static inline void ctrlgen_zero_order_hold_d(const double *a, const double *b, int n, int m, double h, double *ad,
+                                             double *bd)
+{
+    double term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
+    double next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
+    double norm = ctrlgen_hold_norm_d(a, b, n, m, h);
+    double scale = h;
+    int squarings = 0;
+    int i, k;
+    while ((norm > 0.5) && (squarings < 60)) {
+        norm /= 2.0;
+        scale /= 2.0;
+        ++squarings;
+    }
+    for (i = 0; i < (n * n); ++i) {
+        term[i] = ((i % (n + 1)) == 0) ? 1.0 : 0.0;
+        ad[i] = term[i];
+    }
+    for (i = 0; i < (n * m); ++i) {
+        bd[i] = 0.0;
+    }
+    for (k = 1; k <= 12; ++k) {
+        const double inverse_k = 1.0 / (double)k;
+        ctrlgen_hold_term_d(term, b, n, n, m, scale, inverse_k, next);
+        for (i = 0; i < (n * m); ++i) {
+            bd[i] += next[i];
+        }
+        ctrlgen_hold_term_d(term, a, n, n, n, scale, inverse_k, next);
+        for (i = 0; i < (n * n); ++i) {
+            term[i] = next[i];
+            ad[i] += term[i];
+        }
+    }
+    for (k = 0; k < squarings; ++k) {
+        ctrlgen_hold_square_d(ad, bd, n, m);
+    }
+}
+
+/* ---------------------------------------------------------------- float */
+
+/* True when every entry of v[0..n) is finite (no NaN, no infinity) and
+ * `more` is 0. `more` is the sum of x - x over further scalars x (0 for a
+ * finite x, NaN otherwise), or 0 when there are none: x - x tells for every
+ * x, so one sum starting at -0 and one comparison decide, as
+ * ctrlgen::all_finite (a sum of zeros and NaNs compared with 0, whose result
+ * does not depend on the order of the terms). */
+static inline bool ctrlgen_all_finite_f(const float *v, int n, float more)
+{
+    float sum = -0.0f;
+    int i;
+    for (i = 0; i < n; ++i) {
+        sum += v[i] - v[i];
+    }
+    sum += more;
+    return sum == 0.0f;
+}
+
+/* *u clamped to [low, high] in place; true when it was outside. */
+static inline bool ctrlgen_limit_f(float *u, float low, float high)
+{
+    bool clamped = false;
+    if (*u < low) {
+        *u = low;
+        clamped = true;
+    } else if (*u > high) {
+        *u = high;
+        clamped = true;
+    } else {
+        /* inside: unchanged */
+    }
+    return clamped;
+}
+
+/* sign(x) in {-1, 0, 1}; sign(NaN) = 0. */
+static inline float ctrlgen_sign_f(float x)
+{
+    return (x > 0.0f) ? 1.0f : ((x < 0.0f) ? -1.0f : 0.0f);
+}
+
+/* side(x): 1 for x >= 0, -1 otherwise (never 0). */
+static inline float ctrlgen_side_f(float x)
+{
+    return (x < 0.0f) ? -1.0f : 1.0f;
+}
+
+/* The projection of an adaptation law: rate, or 0 where the estimate is at
+ * or beyond a bound of [low, high] and the rate points further out. */
+static inline float ctrlgen_project_f(float rate, float estimate, float low, float high)
+{
+    const bool stopped = ((estimate >= high) && (rate >= 0.0f)) || ((estimate <= low) && (rate <= 0.0f));
+    return stopped ? 0.0f : rate;
+}
+
+/* One step of a projected estimate: estimate + increment, held where
+ * project() stops the rate, stopped at a bound the step crosses from inside. */
+static inline float ctrlgen_project_step_f(float estimate, float increment, float low, float high)
+{
+    const float next = estimate + ctrlgen_project_f(increment, estimate, low, high);
+    float result = next;
+    if ((next > high) && (estimate <= high)) {
+        result = high;
+    } else if ((next < low) && (estimate >= low)) {
+        result = low;
+    } else {
+        /* within the bounds, or outside and not crossing one */
+    }
+    return result;
+}
+
+/* x clamped to [lo, hi]. */
+static inline float ctrlgen_saturate_f(float x, float lo, float hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+/* out (n entries) = Ad z + Bd w, Ad n x n, Bd n x m (ctrlgen::hold_step). */
+static inline void ctrlgen_hold_step_f(const float *ad, const float *bd, const float *z, const float *w, int n,
+                                       int m, float *out)
+{
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        float sum = 0.0f;
+        for (j = 0; j < n; ++j) {
+            sum += ad[(i * n) + j] * z[j];
+        }
+        for (j = 0; j < m; ++j) {
+            sum += bd[(i * m) + j] * w[j];
+        }
+        out[i] = sum;
+    }
+}
+
+/* The rate of a state x at t for ctrlgen_heun_step_f, written to dxdt. */
+typedef void (*ctrlgen_rate_f)(const void *context, float t, const float *x, float *dxdt);
+
+/* One step of Heun's method (ctrlgen::heun_step) of dx/dt = rate(t, x):
+ * x (n entries, n at most CTRLGEN_MAX_STATES) advanced in place from t to t + h. */
+static inline void ctrlgen_heun_step_f(ctrlgen_rate_f rate, const void *context, float t, float *x, int n,
+                                       float h)
+{
+    float k1[CTRLGEN_MAX_STATES] = {0.0f};
+    float k2[CTRLGEN_MAX_STATES] = {0.0f};
+    float xe[CTRLGEN_MAX_STATES] = {0.0f};
+    int i;
+    rate(context, t, x, k1);
+    for (i = 0; i < n; ++i) {
+        xe[i] = x[i] + (h * k1[i]);
+    }
+    rate(context, t + h, xe, k2);
+    for (i = 0; i < n; ++i) {
+        x[i] = x[i] + ((h / 2.0f) * (k1[i] + k2[i]));
+    }
+}
+
+/* The infinity norm of h [A B], A n x n, B n x m. */
+static inline float ctrlgen_hold_norm_f(const float *a, const float *b, int n, int m, float h)
+{
+    float norm = 0.0f;
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        float row = 0.0f;
+        for (j = 0; j < n; ++j) {
+            row += fabsf(a[(i * n) + j] * h);
+        }
+        for (j = 0; j < m; ++j) {
+            row += fabsf(b[(i * m) + j] * h);
+        }
+        norm = (row > norm) ? row : norm;
+    }
+    return norm;
+}
+
+/* out (r x c) = (left (r x k) right (k x c)) * scale * inverse, each entry
+ * summed from 0 in the order of k (a Taylor term of zero_order_hold). */
+static inline void ctrlgen_hold_term_f(const float *left, const float *right, int r, int k, int c, float scale,
+                                       float inverse, float *out)
+{
+    int i, j, l;
+    for (i = 0; i < r; ++i) {
+        for (j = 0; j < c; ++j) {
+            float sum = 0.0f;
+            for (l = 0; l < k; ++l) {
+                sum += left[(i * k) + l] * right[(l * c) + j];
+            }
+            out[(i * c) + j] = (sum * scale) * inverse;
+        }
+    }
+}
+
+/* [[P, Q], [0, I]] squared in place: Q = P Q + Q (summed from Q), P = P P. */
+static inline void ctrlgen_hold_square_f(float *ad, float *bd, int n, int m)
+{
+    float p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
+    float q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
+    int i, j, l;
+    for (i = 0; i < n; ++i) {
+        for (j = 0; j < m; ++j) {
+            float sum = bd[(i * m) + j];
+            for (l = 0; l < n; ++l) {
+                sum += ad[(i * n) + l] * bd[(l * m) + j];
+            }
+            q[(i * m) + j] = sum;
+        }
+        for (j = 0; j < n; ++j) {
+            float sum = 0.0f;
+            for (l = 0; l < n; ++l) {
+                sum += ad[(i * n) + l] * ad[(l * n) + j];
+            }
+            p[(i * n) + j] = sum;
+        }
+    }
+    for (i = 0; i < (n * n); ++i) {
+        ad[i] = p[i];
+    }
+    for (i = 0; i < (n * m); ++i) {
+        bd[i] = q[i];
+    }
+}
+
+/* Exact discretisation of z' = A z + B w with w held over a step h
+ * (ctrlgen::zero_order_hold): Ad = e^(A h), n x n, and Bd, n x m (m and n at
+ * most CTRLGEN_MAX_STATES), by the same scaling and squaring and 12 Taylor
+ * terms in the same order of operations. */
+static inline void ctrlgen_zero_order_hold_f(const float *a, const float *b, int n, int m, float h, float *ad,
+                                             float *bd)
+{
+    float term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
+    float next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
+    float norm = ctrlgen_hold_norm_f(a, b, n, m, h);
+    float scale = h;
+    int squarings = 0;
+    int i, k;
+    while ((norm > 0.5f) && (squarings < 60)) {
+        norm /= 2.0f;
+        scale /= 2.0f;
+        ++squarings;
+    }
+    for (i = 0; i < (n * n); ++i) {
+        term[i] = ((i % (n + 1)) == 0) ? 1.0f : 0.0f;
+        ad[i] = term[i];
+    }
+    for (i = 0; i < (n * m); ++i) {
+        bd[i] = 0.0f;
+    }
+    for (k = 1; k <= 12; ++k) {
+        const float inverse_k = 1.0f / (float)k;
+        ctrlgen_hold_term_f(term, b, n, n, m, scale, inverse_k, next);
+        for (i = 0; i < (n * m); ++i) {
+            bd[i] += next[i];
+        }
+        ctrlgen_hold_term_f(term, a, n, n, n, scale, inverse_k, next);
+        for (i = 0; i < (n * n); ++i) {
+            term[i] = next[i];
+            ad[i] += term[i];
+        }
+    }
+    for (k = 0; k < squarings; ++k) {
+        ctrlgen_hold_square_f(ad, bd, n, m);
+    }
+}
+
+#endif /* CTRLGEN_RUNTIME_H */
