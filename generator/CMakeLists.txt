@@ -51,6 +51,9 @@ add_library(ctrlgen_core STATIC
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
   lower/program.cpp
+  print/c_names.cpp
+  print/c_function.cpp
+  print/c_printer.cpp
   emit/expression_graph.cpp
   emit/layout.cpp
   emit/printed_form.cpp

@@ -26,3 +26,7 @@ add_test(NAME c99_runtime_cortex_m4
           ${CTRLGEN_ARM_CC} ${c99_strict_flags} ${c99_cortex_m4_flags} -O2 -I${PROJECT_SOURCE_DIR}/runtime
           -c ${CMAKE_CURRENT_SOURCE_DIR}/c99/runtime_kernels.c -o ${CMAKE_CURRENT_BINARY_DIR}/c99_runtime_cortex_m4.o)
 set_tests_properties(c99_runtime_cortex_m4 PROPERTIES SKIP_RETURN_CODE 77)
+
+# The C printer on hand-built modules: the text compiles under the strict
+# flags (host and Cortex-M4F) and computes what the program says.
+ctrlgen_test(test_c_printer test_c_printer.cpp)

@@ -1,0 +1,92 @@
+#include "print/c_names.hpp"
+
+#include "symbolic/calculus.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace ctrlgen::print::c {
+
+Scalar double_scalar() { return {"double", "_d", false}; }
+Scalar float_scalar() { return {"float", "_f", true}; }
+
+Names::Names(const lower::Module& module)
+    : module_(module), prefix_(module.law.empty() ? module.model + "_" : module.model + "_" + module.law + "_") {}
+
+const lower::Record* Names::record(const std::string& name) const {
+    for (const lower::Record& r : module_.records)
+        if (r.name == name) return &r;
+    return nullptr;
+}
+
+std::string Names::record_type(const std::string& name, const Scalar& s) const {
+    const lower::Record* own = record(name);
+    // A record this module does not declare is its model's (a law reads Params).
+    const std::string prefix = own ? prefix_ : model_prefix();
+    const bool scalar_dependent = own ? own->scalar_dependent : true;
+    return prefix + name + (scalar_dependent ? s.suffix : "");
+}
+
+const lower::Constant* Names::constant(const std::string& name) const {
+    for (const lower::Constant& c : module_.constants)
+        if (c.name == name) return &c;
+    return nullptr;
+}
+
+std::string Names::function_name(const lower::Function& f, const Scalar& s) const {
+    return prefix_ + f.name + (f.variant == "coefficients" ? "_k" : "") + s.suffix;
+}
+
+const lower::Function* Names::function(const std::string& name, const std::string& variant) const {
+    for (const lower::Function& f : module_.functions)
+        if (f.name == name && f.variant == variant && !f.forwarding) return &f;
+    for (const lower::Function& f : module_.functions)
+        if (f.name == name && f.variant == variant) return &f;
+    return nullptr;
+}
+
+std::string Names::value_type(const lower::Type& t, const Scalar& s) const {
+    switch (t.kind) {
+        case lower::Type::Kind::none: return "void";
+        case lower::Type::Kind::scalar: return s.type;
+        case lower::Type::Kind::boolean: return "bool";
+        case lower::Type::Kind::integer: return "int";
+        case lower::Type::Kind::mode: return mode_type();
+        case lower::Type::Kind::record: return record_type(t.name, s);
+        case lower::Type::Kind::vector:
+        case lower::Type::Kind::matrix: return s.type;  // the entries' type; the caller adds the extent
+    }
+    throw std::logic_error("c printer: a type of no kind");
+}
+
+int entries(const lower::Type& t) {
+    if (t.kind == lower::Type::Kind::vector) return t.rows;
+    if (t.kind == lower::Type::Kind::matrix) return t.rows * t.cols;
+    return 1;
+}
+
+namespace {
+
+// A decimal without a point or an exponent ("2") is an integer in C: give it
+// a fractional part, so that it is a floating literal ("2.0").
+std::string floating(std::string digits) {
+    if (digits.find_first_of(".eEn") == std::string::npos) digits += ".0";
+    return digits;
+}
+
+}  // namespace
+
+std::string literal(const GiNaC::numeric& n, const Scalar& s) {
+    const bool small_integer = n.is_integer() && GiNaC::abs(n) < GiNaC::numeric(1000000000000000LL);
+    const double value = small_integer ? static_cast<double>(n.to_long()) : double_of(n);
+    if (!s.is_float) return floating(fmt::format("{}", value));
+    const float rounded = static_cast<float>(value);
+    // Beyond float's range (a law whose float instantiation is refused):
+    // the conversion spelled out, which -Werror=overflow refuses to compile.
+    if (std::isinf(rounded) && !std::isinf(value)) return "(float)" + floating(fmt::format("{}", value));
+    return floating(fmt::format("{}", rounded)) + "f";
+}
+
+}  // namespace ctrlgen::print::c

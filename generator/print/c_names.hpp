@@ -1,0 +1,64 @@
+// The C99 printer's names and types: how a lower::Module's records,
+// enumerations, constants and functions are spelled in C, where there are no
+// namespaces, no templates and no overloading. Everything the module
+// declares at file scope carries its prefix (`<model>_` for the model's
+// module, `<model>_<law>_` for a law's); everything that depends on the
+// scalar type carries a suffix, `_d` (double) or `_f` (float).
+#pragma once
+
+#include "lower/program.hpp"
+
+#include <string>
+
+namespace ctrlgen::print::c {
+
+// One of the two instantiations.
+struct Scalar {
+    std::string type;    // double, float
+    std::string suffix;  // _d, _f
+    bool is_float = false;
+};
+Scalar double_scalar();
+Scalar float_scalar();
+
+class Names {
+public:
+    explicit Names(const lower::Module& module);
+
+    const lower::Module& module() const { return module_; }
+    // `<model>_<law>_` (a law) or `<model>_` (the model).
+    const std::string& prefix() const { return prefix_; }
+    // The model's prefix, `<model>_`: the records a law reads of its model (Params).
+    std::string model_prefix() const { return module_.model + "_"; }
+
+    // The module's record `name`, or the model's when this module has none of that name.
+    const lower::Record* record(const std::string& name) const;
+    // `<prefix><Record><suffix>` (no suffix for a record without scalars).
+    std::string record_type(const std::string& name, const Scalar& s) const;
+    // The Mode enumeration's type and enumerators.
+    std::string mode_type() const { return prefix_ + "Mode"; }
+    std::string mode_value(const std::string& value) const { return prefix_ + "mode_" + value; }
+    // A module constant's spelling, or empty when `name` is no constant of the module.
+    const lower::Constant* constant(const std::string& name) const;
+    std::string constant_name(const std::string& name) const { return prefix_ + name; }
+    // `<prefix><function>[_k]<suffix>`: the coefficients variant has `_k`.
+    std::string function_name(const lower::Function& f, const Scalar& s) const;
+    // The module's function of this name (and variant), or null.
+    const lower::Function* function(const std::string& name, const std::string& variant) const;
+    // The C type of a scalar, boolean, integer, mode or record value (not an array).
+    std::string value_type(const lower::Type& t, const Scalar& s) const;
+
+private:
+    const lower::Module& module_;
+    std::string prefix_;
+};
+
+// The number of scalars of a vector or matrix type.
+int entries(const lower::Type& t);
+// A number as a literal of the scalar type, rounded as the C++ printer's
+// Scalar(literal) rounds it: integers below 10^15 exactly, others to the
+// nearest double, then (float) to the nearest float, spelled by the
+// shortest decimal that reads back to that float (`0.1f`).
+std::string literal(const GiNaC::numeric& n, const Scalar& s);
+
+}  // namespace ctrlgen::print::c
