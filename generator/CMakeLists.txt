@@ -51,10 +51,15 @@ add_library(ctrlgen_core STATIC
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
   lower/program.cpp
+  lower/expression_graph.cpp
+  lower/block_lowering.cpp
+  print/cpp_printer.cpp
+  print/cpp_header.cpp
+  lower/support.cpp
+  lower/model_lowering.cpp
   print/c_names.cpp
   print/c_function.cpp
   print/c_printer.cpp
-  emit/expression_graph.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp
