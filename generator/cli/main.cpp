@@ -7,6 +7,7 @@
 #include "cli/eval.hpp"
 #include "cli/point.hpp"
 #include "cli/usage.hpp"
+#include "generated_c.hpp"
 #include "output_folder.hpp"
 #include "pipeline.hpp"
 #include "spec/spec_file.hpp"
@@ -31,17 +32,19 @@ using ctrlgen::cli::UsageError;
 namespace {
 
 const char* const kUsage =
-    "usage: ctrlgen generate SPEC... [-o DIR]\n"
+    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n"
     "       ctrlgen analyze  SPEC [--at k=v,...] [--json] [--flatness]\n"
     "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n"
     "       ctrlgen VERB --help\n"
     "       ctrlgen --version\n";
 
 const char* const kGenerateHelp =
-    "usage: ctrlgen generate SPEC... [-o DIR]\n\n"
+    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n\n"
     "Emits, for every SPEC, DIR/NAME/model.hpp (the plant), DIR/NAME/CONTROLLER.hpp (one per\n"
     "[[controller]]) and DIR/NAME/derivation.md (the derivation, in LaTeX). DIR defaults to\n"
-    "generated/. The same spec always gives the same bytes. All files or none: when a spec\n"
+    "generated/. With --language c99, C99 instead of C++ (the default, cpp): model.h and\n"
+    "model.c, CONTROLLER.h and CONTROLLER.c (docs/c99-backend.md).\n"
+    "The same spec always gives the same bytes. All files or none: when a spec\n"
     "or a write fails, DIR stays as it was. Files an earlier run wrote in DIR/NAME/ that\n"
     "this one does not (a removed controller's header) are removed; other files stay. Two\n"
     "specs with one model name are an error. See docs/cli.md.\n";
@@ -94,12 +97,12 @@ std::string how_the_child_ended(int status) {
     return fmt::format("exited with code {}", WEXITSTATUS(status));
 }
 
-// The files of one spec, its laws' warnings on stderr.
-std::vector<std::pair<std::string, std::string>> files_of(const std::string& spec) {
+// The files of one spec in one language, its laws' warnings on stderr.
+std::vector<std::pair<std::string, std::string>> files_of(const std::string& spec, Language language) {
     const Compiled compiled = compile_spec(spec);
     for (const Law& law : compiled.laws)
         for (const std::string& warning : law.warnings) std::cerr << spec << ": warning: " << warning << "\n";
-    return generated_files(compiled);
+    return language == Language::c99 ? generated_c_files(compiled) : generated_files(compiled);
 }
 
 // The files of one spec, compiled in a child process: every spec starts
@@ -108,21 +111,22 @@ std::vector<std::pair<std::string, std::string>> files_of(const std::string& spe
 // in the same process could print differently than alone. The child reports
 // a bad spec on stderr itself (exit code 1); a child that dies without a word
 // is reported here. Either way this returns nothing.
-std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec) {
+std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_process(const std::string& spec,
+                                                                                   Language language) {
     std::cout.flush();
     int channel[2];
-    if (pipe(channel) != 0) return files_of(spec);
+    if (pipe(channel) != 0) return files_of(spec, language);
     const pid_t child = fork();
     if (child < 0) {
         close(channel[0]), close(channel[1]);
-        return files_of(spec);
+        return files_of(spec, language);
     }
     if (child == 0) {
         close(channel[0]);
         int code = 0;
         std::string bytes;
         try {
-            for (const auto& [path, text] : files_of(spec))
+            for (const auto& [path, text] : files_of(spec, language))
                 bytes += std::to_string(path.size()) + " " + std::to_string(text.size()) + "\n" + path + text;
         } catch (const SpecError& e) {
             std::cerr << e.what() << "\n";
@@ -172,11 +176,19 @@ std::optional<std::vector<std::pair<std::string, std::string>>> files_in_own_pro
 struct GenerateArguments {
     std::string out = "generated";
     std::vector<std::string> specs;
+    Language language = Language::cpp;
 };
+
+// --language's value: cpp (the default) or c99.
+Language language_of(const std::string& value) {
+    if (value == "cpp") return Language::cpp;
+    if (value == "c99") return Language::c99;
+    throw UsageError("generate: --language `" + value + "`: cpp or c99");
+}
 
 GenerateArguments generate_arguments(const std::vector<std::string>& args) {
     GenerateArguments parsed;
-    bool out_given = false;
+    bool out_given = false, language_given = false;
     for (size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "-o") {
             if (i + 1 >= args.size()) throw UsageError("generate: -o needs a directory");
@@ -186,6 +198,11 @@ GenerateArguments generate_arguments(const std::vector<std::string>& args) {
                                  "`): one invocation writes into one directory");
             parsed.out = args[++i];
             out_given = true;
+        } else if (args[i] == "--language") {
+            if (i + 1 >= args.size()) throw UsageError("generate: --language needs a value (cpp or c99)");
+            if (language_given) throw UsageError("generate: --language is given twice");
+            parsed.language = language_of(args[++i]);
+            language_given = true;
         } else if (!args[i].empty() && args[i][0] == '-') {
             throw UsageError("generate: unknown option `" + args[i] + "`");
         } else {
@@ -234,7 +251,7 @@ int run_generate(const GenerateArguments& arguments) {
     const std::vector<std::string> specs = distinct_files(arguments.specs);
     std::vector<ModelFiles> models;
     for (const auto& s : specs) {
-        const std::optional<std::vector<std::pair<std::string, std::string>>> one = files_in_own_process(s);
+        const std::optional<std::vector<std::pair<std::string, std::string>>> one = files_in_own_process(s, arguments.language);
         if (!one) return 1;  // said why
         models.push_back({one->front().first.substr(0, one->front().first.find('/')), *one});
     }

@@ -63,7 +63,7 @@ FunctionPrinter::FunctionPrinter(const Names& names, Scalar scalar, const lower:
 std::string FunctionPrinter::declarator(const Type& t, const std::string& name) const {
     const std::string type = names_.value_type(t, scalar_);
     if (!is_array(t)) return type + " " + name;
-    return type + " " + name + "[" + std::to_string(entries(t)) + "]";
+    return type + " " + name + names_.extent(t);
 }
 
 std::string FunctionPrinter::prototype() const {
@@ -91,7 +91,7 @@ std::string FunctionPrinter::definition() {
     // The named result, declared first and zeroed (an array result is the caller's: zeroed entry by entry).
     if (!function_.result_name.empty()) {
         if (result_is_array_)
-            for (int i = 0; i < entries(function_.result); ++i)
+            for (int i = 0; i < names_.entries(function_.result); ++i)
                 lines_ += "    " + function_.result_name + "[" + std::to_string(i) + "] = " +
                           literal(GiNaC::numeric(0), scalar_) + ";\n";
         else
@@ -153,7 +153,7 @@ void FunctionPrinter::set_array(const std::string& target, const Type& type, Exp
     if (e.kind != Expr::Kind::read)
         throw std::logic_error("c printer: an array set from neither a function's result nor an array: " + target);
     const std::string source = read(e);
-    for (int i = 0; i < entries(type); ++i)
+    for (int i = 0; i < names_.entries(type); ++i)
         lines_ += indent + target + "[" + std::to_string(i) + "] = " + source + "[" + std::to_string(i) + "];\n";
 }
 
@@ -280,8 +280,8 @@ std::string FunctionPrinter::kernel_call(const Expr& e) const {
         const Type b = type_of(names_.module().expressions[e.args[1]].place);
         add(expr(e.args[0]));
         add(expr(e.args[1]));
-        add(std::to_string(b.rows));
-        add(std::to_string(b.cols));
+        add(std::to_string(names_.rows(b)));
+        add(std::to_string(names_.cols(b)));
         for (size_t i = 2; i < 5; ++i) add(expr(e.args[i]));
     } else {
         throw std::logic_error("c printer: no C spelling of the kernel `" + e.name + "`");
@@ -292,7 +292,7 @@ std::string FunctionPrinter::kernel_call(const Expr& e) const {
 std::string FunctionPrinter::all_finite(const Expr& e) const {
     // all_finite(v, more...): v with its size, then the x - x of the more summed (0 when none).
     const Expr& vector = names_.module().expressions[e.args.at(0)];
-    const int size = vector.kind == Expr::Kind::read ? entries(type_of(vector.place)) : 1;
+    const int size = vector.kind == Expr::Kind::read ? names_.entries(type_of(vector.place)) : 1;
     std::string more;
     for (size_t i = 1; i < e.args.size(); ++i) {
         const std::string x = expr(e.args[i]);
@@ -336,7 +336,7 @@ std::string FunctionPrinter::place(const lower::Place& p) const {
         }
     if (!p.field.empty()) s += (bound != scope_.end() && bound->second.pointer ? "->" : ".") + p.field;
     if (p.index.size() == 1) s += "[" + std::to_string(p.index[0]) + "]";
-    if (p.index.size() == 2) s += "[" + std::to_string(p.index[0] * container_type(p).cols + p.index[1]) + "]";
+    if (p.index.size() == 2) s += "[" + std::to_string(p.index[0] * names_.cols(container_type(p)) + p.index[1]) + "]";
     return s;
 }
 

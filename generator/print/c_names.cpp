@@ -12,17 +12,55 @@ namespace ctrlgen::print::c {
 Scalar double_scalar() { return {"double", "_d", false}; }
 Scalar float_scalar() { return {"float", "_f", true}; }
 
-Names::Names(const lower::Module& module)
-    : module_(module), prefix_(module.law.empty() ? module.model + "_" : module.model + "_" + module.law + "_") {}
+Names::Names(const lower::Module& module, const lower::Module* model)
+    : module_(module), model_(model), prefix_(module.law.empty() ? module.model + "_" : module.model + "_" + module.law + "_") {}
 
 const lower::Record* Names::record(const std::string& name) const {
     for (const lower::Record& r : module_.records)
         if (r.name == name) return &r;
+    if (model_)
+        for (const lower::Record& r : model_->records)
+            if (r.name == name) return &r;
     return nullptr;
 }
 
+int Names::size(int size, const std::string& name) const {
+    if (size > 0 || name.empty()) return size;
+    for (const lower::Module* m : {&module_, model_})
+        if (m)
+            for (const lower::Constant& c : m->constants)
+                if (c.name == name) return std::stoi(c.value);
+    throw std::logic_error("c printer: no constant `" + name + "` gives a size");
+}
+
+std::string Names::size_text(int size, const std::string& name) const {
+    if (name.empty()) return std::to_string(size);
+    for (const lower::Constant& c : module_.constants)
+        if (c.name == name) return constant_name(name);
+    return model_prefix() + name;  // the model's constant (kStates)
+}
+
+int Names::rows(const lower::Type& t) const { return size(t.rows, t.rows_name); }
+int Names::cols(const lower::Type& t) const { return t.kind == lower::Type::Kind::matrix ? size(t.cols, t.cols_name) : 1; }
+
+int Names::entries(const lower::Type& t) const {
+    if (t.kind == lower::Type::Kind::vector) return rows(t);
+    if (t.kind == lower::Type::Kind::matrix) return rows(t) * cols(t);
+    return 1;
+}
+
+std::string Names::extent(const lower::Type& t) const {
+    // C has no empty array: one unused entry, as ctrlgen::Vector<Scalar, 0> holds.
+    if (entries(t) == 0) return "[1]";
+    const std::string r = size_text(t.rows, t.rows_name);
+    if (t.kind != lower::Type::Kind::matrix) return "[" + r + "]";
+    return "[" + r + " * " + size_text(t.cols, t.cols_name) + "]";
+}
+
 std::string Names::record_type(const std::string& name, const Scalar& s) const {
-    const lower::Record* own = record(name);
+    const lower::Record* own = nullptr;
+    for (const lower::Record& r : module_.records)
+        if (r.name == name) own = &r;
     // A record this module does not declare is its model's (a law reads Params).
     const std::string prefix = own ? prefix_ : model_prefix();
     const bool scalar_dependent = own ? own->scalar_dependent : true;
@@ -59,12 +97,6 @@ std::string Names::value_type(const lower::Type& t, const Scalar& s) const {
         case lower::Type::Kind::matrix: return s.type;  // the entries' type; the caller adds the extent
     }
     throw std::logic_error("c printer: a type of no kind");
-}
-
-int entries(const lower::Type& t) {
-    if (t.kind == lower::Type::Kind::vector) return t.rows;
-    if (t.kind == lower::Type::Kind::matrix) return t.rows * t.cols;
-    return 1;
 }
 
 namespace {

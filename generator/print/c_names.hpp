@@ -23,7 +23,9 @@ Scalar float_scalar();
 
 class Names {
 public:
-    explicit Names(const lower::Module& module);
+    // `model`: the model's module when `module` is a law's (its Params and
+    // its named sizes, kStates); null for the model's own.
+    Names(const lower::Module& module, const lower::Module* model);
 
     const lower::Module& module() const { return module_; }
     // `<model>_<law>_` (a law) or `<model>_` (the model).
@@ -33,6 +35,13 @@ public:
 
     // The module's record `name`, or the model's when this module has none of that name.
     const lower::Record* record(const std::string& name) const;
+    // The scalars a vector or matrix type holds (its sizes by value or by the
+    // name of a constant of this module or the model's); 1 for any other.
+    int entries(const lower::Type& t) const;
+    int rows(const lower::Type& t) const;
+    int cols(const lower::Type& t) const;
+    // An array's extent as C prints it: `[toy_kStates]`, `[toy_kStates * toy_kInputs]`, `[2]`.
+    std::string extent(const lower::Type& t) const;
     // `<prefix><Record><suffix>` (no suffix for a record without scalars).
     std::string record_type(const std::string& name, const Scalar& s) const;
     // The Mode enumeration's type and enumerators.
@@ -49,12 +58,15 @@ public:
     std::string value_type(const lower::Type& t, const Scalar& s) const;
 
 private:
+    // A size: `size` when it is not 0, else the named constant's value.
+    int size(int size, const std::string& name) const;
+    std::string size_text(int size, const std::string& name) const;
+
     const lower::Module& module_;
+    const lower::Module* model_;
     std::string prefix_;
 };
 
-// The number of scalars of a vector or matrix type.
-int entries(const lower::Type& t);
 // A number as a literal of the scalar type, rounded as the C++ printer's
 // Scalar(literal) rounds it: integers below 10^15 exactly, others to the
 // nearest double, then (float) to the nearest float, spelled by the

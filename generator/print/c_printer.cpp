@@ -3,6 +3,7 @@
 #include "emit/layout.hpp"
 #include "print/c_function.hpp"
 #include "print/c_names.hpp"
+#include "print/cpp_header.hpp"
 
 #include <cctype>
 #include <set>
@@ -23,14 +24,22 @@ std::string upper(std::string s) {
 // The C runtime version these files are printed for (runtime/ctrlgen/runtime.h).
 constexpr int kRuntimeVersion = 5;
 
+// The C++ header's first lines (which output_folder.hpp recognises as
+// ctrlgen's), then the module's paragraphs.
 std::string banner(const lower::Module& m) {
-    std::string s;
+    std::string s = cpp_banner(m.spec_identity);
     for (const std::string& paragraph : m.banner) s += comment("", paragraph);
     return s;
 }
 
 std::string doc_lines(const std::string& indent, const std::string& doc) {
     return doc.empty() ? std::string() : comment(indent, doc);
+}
+
+std::string doc_lines(const std::string& indent, const std::vector<std::string>& lines) {
+    std::string s;
+    for (const std::string& line : lines) s += comment(indent, line);
+    return s;
 }
 
 std::string field_line(const std::string& declaration, const std::string& doc) {
@@ -53,6 +62,7 @@ std::string constants(const Names& names) {
 }
 
 std::string enumeration(const Names& names, const lower::Enumeration& e) {
+    if (e.values.empty()) return "";  // C has no empty enumeration (a model without disturbances)
     const bool mode = e.name == "Mode";
     const std::string scope = mode ? "mode" : (e.scope.empty() ? e.name : e.scope);
     std::string s = doc_lines("", e.doc) + (mode || !e.name.empty() ? "typedef enum {\n" : "enum {\n");
@@ -72,10 +82,10 @@ std::string record(const Names& names, const lower::Record& r, const Scalar& s) 
         const std::string base = names.value_type(f.type, s);
         const bool array = f.type.kind == Type::Kind::vector || f.type.kind == Type::Kind::matrix;
         const std::string shape = f.type.kind == Type::Kind::matrix
-                                          ? std::to_string(f.type.rows) + " x " + std::to_string(f.type.cols) + ", row-major"
+                                          ? std::to_string(names.rows(f.type)) + " x " + std::to_string(names.cols(f.type)) + ", row-major"
                                           : std::string();
         const std::string doc = shape.empty() ? f.doc : (f.doc.empty() ? shape : f.doc + " (" + shape + ")");
-        text += field_line(base + " " + f.name + (array ? "[" + std::to_string(entries(f.type)) + "]" : ""), doc);
+        text += field_line(base + " " + f.name + (array ? names.extent(f.type) : ""), doc);
     }
     if (r.fields.empty()) text += field_line("uint8_t unused", "C has no empty struct");
     return text + "} " + type + ";\n\n";
@@ -177,8 +187,8 @@ std::string source(const Names& names, const std::string& header_name) {
 
 }  // namespace
 
-std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module) {
-    const Names names(module);
+std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module, const lower::Module* model) {
+    const Names names(module, model);
     const std::string stem = module.law.empty() ? "model" : module.law;
     return {{stem + ".h", header(names, stem + ".h")}, {stem + ".c", source(names, stem + ".h")}};
 }

@@ -30,7 +30,9 @@
 
 namespace ctrlgen::print {
 
-// The module's two files: (file name, contents), the header first.
-std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module);
+// The module's two files: (file name, contents), the header first. `model`:
+// the model's module, for a law's (the records and sizes it reads of its model).
+std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module,
+                                                         const lower::Module* model = nullptr);
 
 }  // namespace ctrlgen::print

@@ -30,3 +30,46 @@ set_tests_properties(c99_runtime_cortex_m4 PROPERTIES SKIP_RETURN_CODE 77)
 # The C printer on hand-built modules: the text compiles under the strict
 # flags (host and Cortex-M4F) and computes what the program says.
 ctrlgen_test(test_c_printer test_c_printer.cpp)
+
+# Every spec of specs/ in C99 (ctrlgen_add_controller LANGUAGE C99), compiled
+# under the strict flags for the host and a Cortex-M4F, and equal to the C++
+# of generated/ at random arguments, bit for bit (test_c99_equals_cpp, whose
+# calls compare_source.cpp prints from the lowered modules).
+file(GLOB c99_specs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/specs/*.toml)
+list(SORT c99_specs)
+set(c99_libraries "")
+foreach(spec IN LISTS c99_specs)
+  get_filename_component(stem ${spec} NAME_WE)
+  ctrlgen_add_controller(c99_${stem} ${spec} LANGUAGE C99 OUTPUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/c99_generated/${stem})
+  list(APPEND c99_libraries c99_${stem})
+endforeach()
+add_custom_target(c99_generated_all DEPENDS ${c99_libraries})
+
+add_executable(c99_compare_source c99/compare_source.cpp)
+target_link_libraries(c99_compare_source PRIVATE ctrlgen_core)
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp
+  COMMAND c99_compare_source ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp ${c99_specs}
+  DEPENDS c99_compare_source ${c99_specs}
+  COMMENT "c99: the C-against-C++ comparisons of every spec"
+  VERBATIM)
+add_executable(test_c99_equals_cpp ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp)
+target_include_directories(test_c99_equals_cpp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(test_c99_equals_cpp PRIVATE ctrlgen_generated ${c99_libraries} GTest::gtest_main)
+target_compile_features(test_c99_equals_cpp PRIVATE cxx_std_17)
+gtest_discover_tests(test_c99_equals_cpp DISCOVERY_TIMEOUT 120)
+
+# c99_compile_host / c99_compile_cortex_m4: every generated .c on its own
+# under the strict flags at -O2.
+foreach(target_kind IN ITEMS host cortex_m4)
+  if(target_kind STREQUAL "host")
+    set(cc ${CMAKE_C_COMPILER})
+    set(flags ${c99_strict_flags})
+  else()
+    set(cc ${CTRLGEN_ARM_CC})
+    set(flags ${c99_strict_flags} ${c99_cortex_m4_flags})
+  endif()
+  add_test(NAME c99_compile_${target_kind}
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/c99/compile_all.sh ${cc} ${CMAKE_CURRENT_BINARY_DIR}/c99_generated
+            ${PROJECT_SOURCE_DIR}/runtime ${flags} -O2)
+  set_tests_properties(c99_compile_${target_kind} PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()

@@ -1,0 +1,21 @@
+#include "generated_c.hpp"
+
+#include "lower/lower.hpp"
+#include "print/c_printer.hpp"
+
+namespace ctrlgen {
+
+std::vector<std::pair<std::string, std::string>> generated_c_files(const Compiled& compiled) {
+    // The C++ files first: their checks (refusals, printable numbers) are the
+    // C files' too, and the derivation report is the same for both.
+    const std::vector<std::pair<std::string, std::string>> cpp = generated_files(compiled);
+    const std::string folder = compiled.model.name + "/";
+    std::vector<std::pair<std::string, std::string>> files;
+    const lower::Module model = lower::lower_model(compiled.model);
+    for (auto& [name, text] : print::print_c(model)) files.emplace_back(folder + name, std::move(text));
+    for (const auto& [path, text] : cpp)
+        if (path == folder + "derivation.md") files.emplace_back(path, text);
+    return files;
+}
+
+}  // namespace ctrlgen

@@ -1,0 +1,23 @@
+// The files of `ctrlgen generate --language c99`: the C99 backend's
+// counterpart of generated_files() (pipeline.hpp), from the same lowered
+// program the C++ headers are printed from (docs/c99-backend.md).
+#pragma once
+
+#include "pipeline.hpp"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace ctrlgen {
+
+// The language `generate` writes.
+enum class Language { cpp, c99 };
+
+// Relative path (NAME/file) and contents of every file of the spec in C99:
+// NAME/model.h and NAME/model.c, NAME/LAW.h and NAME/LAW.c per law, and
+// NAME/derivation.md (the same report as for C++). The same refusals as
+// generated_files(): a SpecError listing every refused controller.
+std::vector<std::pair<std::string, std::string>> generated_c_files(const Compiled& compiled);
+
+}  // namespace ctrlgen

@@ -1,0 +1,191 @@
+// Writes the C++ source of test_c99_equals_cpp: for every spec given, every
+// function of its model's and its laws' lowered modules, double and float,
+// called through the C++ header (generated/) and through the C99 files
+// (`generate --language c99`) at the same random arguments, every result and
+// every argument the function writes compared bit for bit (two NaNs are
+// equal). The calls are printed from the modules' functions and records, so
+// a function, an argument or a field added to the program is compared
+// without anyone listing it.
+//
+//   c99_compare_source OUT.cpp SPEC...
+#include "lower/lower.hpp"
+#include "pipeline.hpp"
+#include "print/c_names.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <iostream>
+#include <set>
+
+using namespace ctrlgen;
+using lower::Type;
+namespace c = ctrlgen::print::c;
+
+namespace {
+
+bool is_array(const Type& t) { return t.kind == Type::Kind::vector || t.kind == Type::Kind::matrix; }
+
+// The C++ spellings of the module's types, for scalar type S.
+struct CppNames {
+    const lower::Module& module;
+    const c::Names& names;
+    std::string space(const std::string& record) const {
+        for (const lower::Record& r : module.records)
+            if (r.name == record) return "::" + module.model + (module.law.empty() ? "" : "::" + module.law) + "::";
+        return "::" + module.model + "::";
+    }
+    // The module's namespace: the model's, or the law's inside it.
+    std::string functions() const { return "::" + module.model + (module.law.empty() ? "" : "::" + module.law) + "::"; }
+    std::string type(const Type& t, const c::Scalar& s) const {
+        const std::string scalar = s.type;
+        switch (t.kind) {
+            case Type::Kind::scalar: return scalar;
+            case Type::Kind::boolean: return "bool";
+            case Type::Kind::integer: return "int";
+            case Type::Kind::mode: return functions() + "Mode";
+            case Type::Kind::vector: return fmt::format("ctrlgen::Vector<{}, {}>", scalar, names.rows(t));
+            case Type::Kind::matrix: return fmt::format("ctrlgen::Matrix<{}, {}, {}>", scalar, names.rows(t), names.cols(t));
+            case Type::Kind::record: {
+                const lower::Record* r = names.record(t.name);
+                return space(t.name) + t.name + (r && !r->scalar_dependent ? "" : "<" + scalar + ">");
+            }
+            case Type::Kind::none: return "void";
+        }
+        return "void";
+    }
+};
+
+int mode_count(const lower::Module& m) {
+    for (const lower::Enumeration& e : m.enumerations)
+        if (e.name == "Mode") return static_cast<int>(e.values.size());
+    return 1;
+}
+
+// Sets the C++ value `cpp` and the C value `cc` of type t to one random value.
+// `near_default`: the record's fields keep their defaults' magnitude (Params, Gains).
+std::string fill(const CppNames& n, const Type& t, const std::string& cpp, const std::string& cc, bool near_default,
+                 const c::Scalar& s) {
+    const std::string S = s.type;
+    switch (t.kind) {
+        case Type::Kind::scalar:
+            return near_default ? fmt::format("    r.near({}, {});\n", cpp, cc) : fmt::format("    r.any({}, {});\n", cpp, cc);
+        case Type::Kind::boolean: return fmt::format("    {} = {} = r.flip();\n", cpp, cc);
+        case Type::Kind::integer: return fmt::format("    {} = {} = r.index(4);\n", cpp, cc);
+        case Type::Kind::mode:
+            return fmt::format("    {{ const int m = r.index({}); {} = static_cast<{}>(m); {} = static_cast<{}>(m); }}\n",
+                               mode_count(n.module), cpp, n.type(t, s), cc, n.names.mode_type());
+        case Type::Kind::vector:
+        case Type::Kind::matrix:
+            return fmt::format("    for (int i = 0; i < {}; ++i) r.{}({}.data[i], {}[i]);\n", n.names.entries(t),
+                               near_default ? "near" : "any", cpp, cc);
+        case Type::Kind::record: {
+            std::string text;
+            if (const lower::Record* r = n.names.record(t.name))
+                for (const lower::Field& f : r->fields)
+                    text += fill(n, f.type, cpp + "." + f.name, cc + "." + f.name, near_default, s);
+            return text;
+        }
+        case Type::Kind::none: return "";
+    }
+    return "";
+}
+
+// Expects the C++ value and the C value of type t to be the same.
+std::string compare(const CppNames& n, const Type& t, const std::string& cpp, const std::string& cc, const std::string& what) {
+    switch (t.kind) {
+        case Type::Kind::scalar: return fmt::format("    expect_same({}, {}, \"{}\", trial);\n", cpp, cc, what);
+        case Type::Kind::boolean:
+        case Type::Kind::integer:
+        case Type::Kind::mode:
+            return fmt::format("    EXPECT_EQ(static_cast<int>({}), static_cast<int>({})) << \"{}\" << \" trial \" << trial;\n",
+                               cpp, cc, what);
+        case Type::Kind::vector:
+        case Type::Kind::matrix:
+            return fmt::format("    for (int i = 0; i < {}; ++i) expect_same({}.data[i], {}[i], \"{}\", trial, i);\n",
+                               n.names.entries(t), cpp, cc, what);
+        case Type::Kind::record: {
+            std::string text;
+            if (const lower::Record* r = n.names.record(t.name))
+                for (const lower::Field& f : r->fields)
+                    text += compare(n, f.type, cpp + "." + f.name, cc + "." + f.name, what + "." + f.name);
+            return text;
+        }
+        case Type::Kind::none: return "";
+    }
+    return "";
+}
+
+std::string c_declaration(const c::Names& names, const Type& t, const std::string& name, const c::Scalar& s) {
+    if (is_array(t)) return names.value_type(t, s) + " " + name + "[" + std::to_string(std::max(1, names.entries(t))) + "] = {0}";
+    if (t.kind == Type::Kind::record) return names.value_type(t, s) + " " + name + " = {}";
+    return names.value_type(t, s) + " " + name + " = {}";
+}
+
+// The body of one test: random arguments, both calls, the comparisons.
+std::string call_both(const CppNames& n, const lower::Function& f, const c::Scalar& s) {
+    std::string text, cpp_args, c_args;
+    for (const lower::Argument& a : f.arguments) {
+        const std::string cpp = a.name + "_cpp", cc = a.name + "_c";
+        text += "    " + n.type(a.type, s) + " " + cpp + "{};\n    " + c_declaration(n.names, a.type, cc, s) + ";\n";
+        const bool near = a.type.kind == Type::Kind::record && (a.type.name == "Params" || a.type.name == "Gains");
+        text += fill(n, a.type, cpp, cc, near, s);
+        if (a.type.kind == Type::Kind::scalar && a.name == "dt") text += "    dt_cpp = dt_c = r.step();\n";
+        cpp_args += (cpp_args.empty() ? "" : ", ") + cpp;
+        c_args += (c_args.empty() ? "" : ", ") + std::string(a.type.kind == Type::Kind::record ? "&" : "") + cc;
+    }
+    const std::string cpp_call = n.functions() + f.name + "(" + cpp_args + ")";
+    const std::string c_call = n.names.function_name(f, s);
+    if (f.result.kind == Type::Kind::none) {
+        text += "    " + cpp_call + ";\n    " + c_call + "(" + c_args + ");\n";
+    } else if (is_array(f.result)) {
+        text += "    const auto result_cpp = " + cpp_call + ";\n    " + c_declaration(n.names, f.result, "result_c", s) +
+                ";\n    " + c_call + "(" + c_args + (c_args.empty() ? "" : ", ") + "result_c);\n";
+    } else {
+        text += "    const auto result_cpp = " + cpp_call + ";\n    const auto result_c = " + c_call + "(" + c_args + ");\n";
+    }
+    if (f.result.kind != Type::Kind::none) text += compare(n, f.result, "result_cpp", "result_c", f.name);
+    for (const lower::Argument& a : f.arguments)
+        if (a.output) text += compare(n, a.type, a.name + "_cpp", a.name + "_c", f.name + ": " + a.name);
+    return text;
+}
+
+std::string module_tests(const lower::Module& m, const lower::Module* model) {
+    const c::Names names(m, model);
+    const CppNames n{m, names};
+    std::set<std::string> printed;  // a forwarding function's C twin may be left out
+    for (const lower::Function& f : m.functions)
+        if (!f.forwarding) printed.insert(f.name + "/" + f.variant);
+    std::string text;
+    for (const c::Scalar& s : {c::double_scalar(), c::float_scalar()})
+        for (const lower::Function& f : m.functions) {
+            if (f.forwarding || (s.is_float && !f.outside_float.empty())) continue;
+            const std::string test = fmt::format("{}_{}_{}{}{}", m.model, m.law.empty() ? "model" : m.law, f.name,
+                                                 f.variant.empty() ? "" : "_k", s.suffix);
+            text += "TEST(C99EqualsCpp, " + test + ") {\n  Random r(" + std::to_string(text.size() % 1000) +
+                    ");\n  for (int trial = 0; trial < kTrials; ++trial) {\n    r.scale_for(trial);\n" + call_both(n, f, s) +
+                    "  }\n}\n\n";
+        }
+    return text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 3) {
+        std::cerr << "usage: c99_compare_source OUT.cpp SPEC...\n";
+        return 2;
+    }
+    std::string includes, tests;
+    for (int i = 2; i < argc; ++i) {
+        const Compiled compiled = compile_spec(argv[i]);
+        const lower::Module model = lower::lower_model(compiled.model);
+        const std::string name = compiled.model.name;
+        includes += "#include \"" + name + "/model.hpp\"\n#include \"" + name + "/model.h\"\n";
+        tests += module_tests(model, nullptr);
+    }
+    std::ofstream out(argv[1]);
+    out << "// Written by tests/c99/compare_source.cpp: do not edit.\n#include \"c99/compare_support.hpp\"\n\n"
+        << includes << "\nnamespace {\n\n" << tests << "}  // namespace\n";
+    return out ? 0 : 1;
+}
