@@ -52,9 +52,10 @@ int Names::entries(const lower::Type& t) const {
 std::string Names::extent(const lower::Type& t) const {
     // C has no empty array: one unused entry, as ctrlgen::Vector<Scalar, 0> holds.
     if (entries(t) == 0) return "[1]";
-    const std::string r = size_text(t.rows, t.rows_name);
-    if (t.kind != lower::Type::Kind::matrix) return "[" + r + "]";
-    return "[" + r + " * " + size_text(t.cols, t.cols_name) + "]";
+    // A matrix's extent is a number: a product of two enumeration constants
+    // mixes essential types (MISRA C:2012 rule 10.4).
+    if (t.kind == lower::Type::Kind::matrix) return "[" + std::to_string(entries(t)) + "]";
+    return "[" + size_text(t.rows, t.rows_name) + "]";
 }
 
 std::string Names::record_type(const std::string& name, const Scalar& s) const {

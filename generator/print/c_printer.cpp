@@ -77,7 +77,7 @@ std::string enumeration(const Names& names, const lower::Enumeration& e) {
 
 std::string record(const Names& names, const lower::Record& r, const Scalar& s) {
     const std::string type = names.record_type(r.name, s);
-    std::string text = doc_lines("", r.doc) + "typedef struct " + type + " {\n";
+    std::string text = doc_lines("", r.doc) + "typedef struct {\n";
     for (const lower::Field& f : r.fields) {
         const std::string base = names.value_type(f.type, s);
         const bool array = f.type.kind == Type::Kind::vector || f.type.kind == Type::Kind::matrix;

@@ -115,7 +115,8 @@ static inline double ctrlgen_saturate_d(double x, double lo, double hi)
 static inline void ctrlgen_hold_step_d(const double *ad, const double *bd, const double *z, const double *w, int n,
                                        int m, double *out)
 {
-    int i, j;
+    int i;
+    int j;
     for (i = 0; i < n; ++i) {
         double sum = 0.0;
         for (j = 0; j < n; ++j) {
@@ -136,9 +137,9 @@ typedef void (*ctrlgen_rate_d)(const void *context, double t, const double *x, d
 static inline void ctrlgen_heun_step_d(ctrlgen_rate_d rate, const void *context, double t, double *x, int n,
                                        double h)
 {
-    double k1[CTRLGEN_MAX_STATES] = {0.0};
-    double k2[CTRLGEN_MAX_STATES] = {0.0};
-    double xe[CTRLGEN_MAX_STATES] = {0.0};
+    double k1[CTRLGEN_MAX_STATES] = {0};
+    double k2[CTRLGEN_MAX_STATES] = {0};
+    double xe[CTRLGEN_MAX_STATES] = {0};
     int i;
     rate(context, t, x, k1);
     for (i = 0; i < n; ++i) {
@@ -154,7 +155,8 @@ static inline void ctrlgen_heun_step_d(ctrlgen_rate_d rate, const void *context,
 static inline double ctrlgen_hold_norm_d(const double *a, const double *b, int n, int m, double h)
 {
     double norm = 0.0;
-    int i, j;
+    int i;
+    int j;
     for (i = 0; i < n; ++i) {
         double row = 0.0;
         for (j = 0; j < n; ++j) {
@@ -173,7 +175,9 @@ static inline double ctrlgen_hold_norm_d(const double *a, const double *b, int n
 static inline void ctrlgen_hold_term_d(const double *left, const double *right, int r, int k, int c, double scale,
                                        double inverse, double *out)
 {
-    int i, j, l;
+    int i;
+    int j;
+    int l;
     for (i = 0; i < r; ++i) {
         for (j = 0; j < c; ++j) {
             double sum = 0.0;
@@ -188,9 +192,11 @@ static inline void ctrlgen_hold_term_d(const double *left, const double *right, 
 /* [[P, Q], [0, I]] squared in place: Q = P Q + Q (summed from Q), P = P P. */
 static inline void ctrlgen_hold_square_d(double *ad, double *bd, int n, int m)
 {
-    double p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
-    double q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
-    int i, j, l;
+    double p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    double q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    int i;
+    int j;
+    int l;
     for (i = 0; i < n; ++i) {
         for (j = 0; j < m; ++j) {
             double sum = bd[(i * m) + j];
@@ -222,16 +228,20 @@ static inline void ctrlgen_hold_square_d(double *ad, double *bd, int n, int m)
 static inline void ctrlgen_zero_order_hold_d(const double *a, const double *b, int n, int m, double h, double *ad,
                                              double *bd)
 {
-    double term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
-    double next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0};
+    double term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    double next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
     double norm = ctrlgen_hold_norm_d(a, b, n, m, h);
     double scale = h;
-    int squarings = 0;
-    int i, k;
-    while ((norm > 0.5) && (squarings < 60)) {
+    int squarings;
+    int i;
+    int k;
+    /* Halved until the norm is at most 1/2 (a NaN norm stops too), at most 60 times. */
+    for (squarings = 0; squarings < 60; ++squarings) {
+        if (!(norm > 0.5)) {
+            break;
+        }
         norm /= 2.0;
         scale /= 2.0;
-        ++squarings;
     }
     for (i = 0; i < (n * n); ++i) {
         term[i] = ((i % (n + 1)) == 0) ? 1.0 : 0.0;
@@ -338,7 +348,8 @@ static inline float ctrlgen_saturate_f(float x, float lo, float hi)
 static inline void ctrlgen_hold_step_f(const float *ad, const float *bd, const float *z, const float *w, int n,
                                        int m, float *out)
 {
-    int i, j;
+    int i;
+    int j;
     for (i = 0; i < n; ++i) {
         float sum = 0.0f;
         for (j = 0; j < n; ++j) {
@@ -359,9 +370,9 @@ typedef void (*ctrlgen_rate_f)(const void *context, float t, const float *x, flo
 static inline void ctrlgen_heun_step_f(ctrlgen_rate_f rate, const void *context, float t, float *x, int n,
                                        float h)
 {
-    float k1[CTRLGEN_MAX_STATES] = {0.0f};
-    float k2[CTRLGEN_MAX_STATES] = {0.0f};
-    float xe[CTRLGEN_MAX_STATES] = {0.0f};
+    float k1[CTRLGEN_MAX_STATES] = {0};
+    float k2[CTRLGEN_MAX_STATES] = {0};
+    float xe[CTRLGEN_MAX_STATES] = {0};
     int i;
     rate(context, t, x, k1);
     for (i = 0; i < n; ++i) {
@@ -377,7 +388,8 @@ static inline void ctrlgen_heun_step_f(ctrlgen_rate_f rate, const void *context,
 static inline float ctrlgen_hold_norm_f(const float *a, const float *b, int n, int m, float h)
 {
     float norm = 0.0f;
-    int i, j;
+    int i;
+    int j;
     for (i = 0; i < n; ++i) {
         float row = 0.0f;
         for (j = 0; j < n; ++j) {
@@ -396,7 +408,9 @@ static inline float ctrlgen_hold_norm_f(const float *a, const float *b, int n, i
 static inline void ctrlgen_hold_term_f(const float *left, const float *right, int r, int k, int c, float scale,
                                        float inverse, float *out)
 {
-    int i, j, l;
+    int i;
+    int j;
+    int l;
     for (i = 0; i < r; ++i) {
         for (j = 0; j < c; ++j) {
             float sum = 0.0f;
@@ -411,9 +425,11 @@ static inline void ctrlgen_hold_term_f(const float *left, const float *right, in
 /* [[P, Q], [0, I]] squared in place: Q = P Q + Q (summed from Q), P = P P. */
 static inline void ctrlgen_hold_square_f(float *ad, float *bd, int n, int m)
 {
-    float p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
-    float q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
-    int i, j, l;
+    float p[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    float q[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    int i;
+    int j;
+    int l;
     for (i = 0; i < n; ++i) {
         for (j = 0; j < m; ++j) {
             float sum = bd[(i * m) + j];
@@ -445,16 +461,20 @@ static inline void ctrlgen_hold_square_f(float *ad, float *bd, int n, int m)
 static inline void ctrlgen_zero_order_hold_f(const float *a, const float *b, int n, int m, float h, float *ad,
                                              float *bd)
 {
-    float term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
-    float next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0.0f};
+    float term[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
+    float next[CTRLGEN_MAX_STATES * CTRLGEN_MAX_STATES] = {0};
     float norm = ctrlgen_hold_norm_f(a, b, n, m, h);
     float scale = h;
-    int squarings = 0;
-    int i, k;
-    while ((norm > 0.5f) && (squarings < 60)) {
+    int squarings;
+    int i;
+    int k;
+    /* Halved until the norm is at most 1/2 (a NaN norm stops too), at most 60 times. */
+    for (squarings = 0; squarings < 60; ++squarings) {
+        if (!(norm > 0.5f)) {
+            break;
+        }
         norm /= 2.0f;
         scale /= 2.0f;
-        ++squarings;
     }
     for (i = 0; i < (n * n); ++i) {
         term[i] = ((i % (n + 1)) == 0) ? 1.0f : 0.0f;
