@@ -73,3 +73,10 @@ foreach(target_kind IN ITEMS host cortex_m4)
             ${PROJECT_SOURCE_DIR}/runtime ${flags} -O2)
   set_tests_properties(c99_compile_${target_kind} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
+
+# c99_misra: cppcheck's MISRA C:2012 addon over every generated .c, passing
+# when it reports only the documented deviations (tests/c99/misra_deviations.txt).
+add_test(NAME c99_misra
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/c99/misra_check.sh ${CMAKE_CURRENT_BINARY_DIR}/c99_generated
+          ${PROJECT_SOURCE_DIR}/runtime ${CMAKE_CURRENT_SOURCE_DIR}/c99/misra_deviations.txt)
+set_tests_properties(c99_misra PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
