@@ -784,3 +784,30 @@ TEST(Cli, EvalTakesAReferenceByName) {
 }  // namespace
 }  // namespace ctrlgen::test
 
+
+// ---------------------------------------------------------------------------
+// generate --language (issue 24, item 5): C99 .h/.c pairs instead of .hpp.
+
+TEST(CliGenerate, LanguageUsageErrors) {
+    EXPECT_TRUE(usage_error({"generate", kFlux3, "--language", "fortran"}, "generate: --language `fortran`: cpp or c99"));
+    EXPECT_TRUE(usage_error({"generate", kFlux3, "--language"}, "generate: --language needs a value (cpp or c99)"));
+    EXPECT_TRUE(usage_error({"generate", kFlux3, "--language", "c99", "--language", "cpp"},
+                            "generate: --language is given twice"));
+}
+
+TEST(CliGenerate, C99WritesHeaderAndSourcePairs) {
+    const ScratchDir input, output;
+    const std::string spec = input.write("plant.toml", plant("plant", true));
+    const RunResult run = run_ctrlgen({"generate", spec, "-o", output.path(), "--language", "c99"});
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.out, lines({output.file("plant/model.h"), output.file("plant/model.c"), output.file("plant/c.h"),
+                              output.file("plant/c.c"), output.file("plant/d.h"), output.file("plant/d.c"),
+                              output.file("plant/derivation.md")}));
+    EXPECT_NE(file_bytes(output.file("plant/c.h")).find("plant_c_Output_d plant_c_evaluate_d("), std::string::npos);
+    // A controller removed from the spec: its .h and .c go, as a .hpp does.
+    input.write("plant.toml", plant("plant", false));
+    const RunResult again = run_ctrlgen({"generate", spec, "-o", output.path(), "--language", "c99"});
+    EXPECT_EQ(again.exit_code, 0) << again.err;
+    EXPECT_EQ(again.err, "ctrlgen: removed " + output.file("plant/d.h") + ": written by an earlier run, no longer generated from the spec\n" +
+                             "ctrlgen: removed " + output.file("plant/d.c") + ": written by an earlier run, no longer generated from the spec\n");
+}
