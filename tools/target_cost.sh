@@ -5,7 +5,7 @@
 # tools/target/trace_cost.cpp, code size, and the share of a 20 kHz period
 # at 168 MHz (8,400 cycles).
 #
-#   tools/target_cost.sh [--check BUDGETS] [--keep DIR] [LAW...]
+#   tools/target_cost.sh [--check BUDGETS] [--keep DIR] [--language c99 --build BUILD] [LAW...]
 #
 # A LAW is SPEC/CONTROLLER (float) or SPEC/CONTROLLER:double; default: every
 # controller in generated/ in float, and amb_flux3/fl in double. Prints a
@@ -25,14 +25,20 @@
 #
 # --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
 # budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
+# --language c99 measures the C99 law instead (`ctrlgen generate --language c99`
+# with BUILD/generator/ctrlgen, compiled by arm-none-eabi-gcc -std=c99 with the
+# same flags; measured() is then the C glue of BUILD/tests/c99_compare_source
+# --harness, calling the C step() on the measurement the harness writes).
 # Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-budgets= keep= laws=()
+budgets= keep= laws=() language=cpp build=
 while [[ $# -gt 0 ]]; do
     case $1 in
         --check) budgets=$2; shift 2 ;;
         --keep) keep=$2; shift 2 ;;
+        --language) language=$2; shift 2 ;;
+        --build) build=$2; shift 2 ;;
         -h|--help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
@@ -60,7 +66,29 @@ flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d1
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
        -I"$root/runtime" -I"$root/generated")
 
+if [[ $language != cpp && $language != c99 ]]; then
+    echo "target_cost: --language $language: cpp or c99" >&2
+    exit 2
+fi
+if [[ $language == c99 && ( -z $build || ! -x $build/generator/ctrlgen || ! -x $build/tests/c99_compare_source ) ]]; then
+    echo "target_cost: --language c99 needs --build BUILD with generator/ctrlgen and tests/c99_compare_source built" >&2
+    exit 2
+fi
+c_flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c99 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -I"$root/runtime")
+
+# The C glue of one law (SPEC CONTROLLER SCALAR OUT), compiled to OUT.o with
+# the law's C files; prints the object's path.
+c_glue() {
+    local spec=$1 controller=$2 scalar=$3 out=$4
+    "$build/generator/ctrlgen" generate "$root/specs/$spec.toml" -o "$work/c99" --language c99 > /dev/null 2> "$out.log" || { cat "$out.log" >&2; return 1; }
+    "$build/tests/c99_compare_source" --harness "$out.c" "$root/specs/$spec.toml" "$controller" "$scalar" 2>> "$out.log" || { cat "$out.log" >&2; return 1; }
+    arm-none-eabi-gcc "${c_flags[@]}" -I"$work/c99" -c "$out.c" -o "$out.o"
+    echo "$out.o"
+}
+
 # Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic".
+# MEASURED is the symbol of the measured function (measured() in C++, measured in C).
+measured_symbol='measured[(][)]$'
 measure() {
     local out=$1; shift
     arm-none-eabi-g++ "${flags[@]}" "$@" "$root/tools/target/harness.cpp" -o "$out.elf" -lm
@@ -69,7 +97,7 @@ measure() {
         -singlestep -d exec,nochain -D "$out.trace"
     arm-none-eabi-objdump -d "$out.elf" > "$out.dis"
     local entry returns text
-    entry=$(arm-none-eabi-nm -C "$out.elf" | awk '/measured\(\)$/ { print $1; exit }')
+    entry=$(arm-none-eabi-nm -C "$out.elf" | awk -v pattern="$measured_symbol" '$0 ~ pattern { print $1; exit }')
     [[ -n $entry ]] || { echo "target_cost: no measured() in $out.elf" >&2; return 1; }
     entry=$(printf '%x' $((16#$entry & ~1)))
     # The instruction after each call of measured().
@@ -97,9 +125,15 @@ for entry in "${laws[@]}"; do
     law=${entry%%:*} scalar=float
     [[ $entry == *:double ]] && scalar=double
     spec=${law%%/*} controller=${law##*/}
+    extra=()
+    if [[ $language == c99 ]]; then
+        glue=$(c_glue "$spec" "$controller" "$scalar" "$work/$spec-$controller-$scalar-glue") || { echo "target_cost: $entry: no C glue" >&2; exit 1; }
+        extra=(-DCTRLGEN_C99 "$glue")
+        measured_symbol=' measured$'
+    fi
     read -r calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic <<< "$(measure "$work/$spec-$controller-$scalar" \
         -DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\"" \
-        -DCTRLGEN_SCALAR="$scalar")"
+        -DCTRLGEN_SCALAR="$scalar" "${extra[@]}")"
     if [[ ${calls:-0} != 64 ]]; then
         echo "target_cost: $entry did not build or run (see above)" >&2
         exit 1

@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <set>
@@ -169,11 +170,81 @@ std::string module_tests(const lower::Module& m, const lower::Module* model) {
     return text;
 }
 
+// A law's lowered module. (Until the law lowering is on this branch: none.)
+lower::Module law_module(const Model& model, const Law& law) {
+    throw std::runtime_error("c99_compare_source: " + model.name + "/" + law.name + ": laws are not lowered yet");
+}
+
+// The C side of tools/target/harness.cpp for one law: the law's step() in C
+// called by measured(), a C function, with the parameters, gains and memory
+// in RAM (globals of external linkage, set at run time by
+// ctrlgen_harness_prepare()), the measurement harness.cpp writes into
+// ctrlgen_measurement, and u and the mode stored where it reads them. The
+// model's and the law's .c files are included, one translation unit, so that
+// step() can be inlined into measured() as the C++ harness inlines it.
+std::string harness_glue(const lower::Module& law, const lower::Module& model, const c::Scalar& s) {
+    const c::Names names(law, &model);
+    const lower::Function* step = nullptr;
+    for (const lower::Function& f : law.functions)
+        if (f.name == "step" && f.variant.empty() && !f.forwarding) step = &f;
+    if (!step) throw std::runtime_error(law.model + "/" + law.law + " has no step()");
+    std::string globals, prepare, args;
+    for (const lower::Argument& a : step->arguments) {
+        std::string value;
+        if (a.type.kind == Type::Kind::record) {
+            const std::string global = "ctrlgen_" + a.name;
+            const lower::Record* r = names.record(a.type.name);
+            bool defaults = false;
+            for (const lower::Field& f : r ? r->fields : std::vector<lower::Field>{}) defaults = defaults || f.initial;
+            globals += names.value_type(a.type, s) + " " + global + ";\n";
+            const bool own = std::any_of(law.records.begin(), law.records.end(),
+                                         [&](const lower::Record& l) { return l.name == a.type.name; });
+            const std::string prefix = own ? names.prefix() : names.model_prefix();
+            if (defaults) prepare += "    " + global + " = " + prefix + a.type.name + "_defaults" + (r->scalar_dependent ? s.suffix : "") + "();\n";
+            value = "&" + global;
+        } else if (is_array(a.type)) {
+            globals += s.type + " ctrlgen_measurement[" + std::to_string(std::max(1, names.entries(a.type))) + "];\n";
+            value = "ctrlgen_measurement";
+        } else {
+            value = c::literal(GiNaC::numeric(5, 100000), s);  // dt: 50 us, a 20 kHz period
+        }
+        args += (args.empty() ? "" : ", ") + value;
+    }
+    for (const lower::Function& f : law.functions)
+        if (f.name == "prepare" && !f.forwarding) prepare += "    " + names.function_name(f, s) + "(&ctrlgen_memory, " + c::literal(GiNaC::numeric(5, 100000), s) + ");\n";
+    std::string text = "/* Written by tests/c99/compare_source.cpp --harness: do not edit. */\n";
+    text += "#include \"" + law.model + "/model.c\"\n#include \"" + law.model + "/" + law.law + ".c\"\n\n" + globals;
+    int inputs = 1;
+    if (const lower::Record* control = step->result.kind == Type::Kind::record ? names.record(step->result.name) : nullptr)
+        for (const lower::Field& f : control->fields)
+            if (f.name == "u") inputs = names.entries(f.type);
+    text += s.type + " ctrlgen_u[" + std::to_string(inputs) + "];\nint ctrlgen_mode;\n\n";
+    text += "void ctrlgen_harness_prepare(void);\nvoid measured(void);\n\n";
+    text += "void ctrlgen_harness_prepare(void)\n{\n" + prepare + "}\n\n";
+    text += "__attribute__((noinline)) void measured(void)\n{\n    const " + names.value_type(step->result, s) + " out = " +
+            names.function_name(*step, s) + "(" + args + ");\n";
+    text += "    int i;\n    for (i = 0; i < (int)(sizeof out.u / sizeof out.u[0]); ++i) {\n        ctrlgen_u[i] = out.u[i];\n    }\n";
+    return text + "    ctrlgen_mode = (int)out.mode;\n}\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    if (argc == 6 && std::string(argv[1]) == "--harness") {
+        // c99_compare_source --harness OUT.c SPEC LAW float|double
+        const Compiled compiled = compile_spec(argv[3]);
+        const lower::Module model = lower::lower_model(compiled.model);
+        for (const Law& law : compiled.laws)
+            if (law.name == argv[4]) {
+                std::ofstream(argv[2]) << harness_glue(law_module(compiled.model, law), model,
+                                                       std::string(argv[5]) == "double" ? c::double_scalar() : c::float_scalar());
+                return 0;
+            }
+        std::cerr << "c99_compare_source: no law " << argv[4] << " in " << argv[3] << "\n";
+        return 1;
+    }
     if (argc < 3) {
-        std::cerr << "usage: c99_compare_source OUT.cpp SPEC...\n";
+        std::cerr << "usage: c99_compare_source OUT.cpp SPEC...\n       c99_compare_source --harness OUT.c SPEC LAW float|double\n";
         return 2;
     }
     std::string includes, tests;

@@ -15,7 +15,8 @@
 // the parameters and gains `const`, which the compiler folds into the code, as
 // in firmware whose parameters are fixed when it is built]; with
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
-// count, to validate the counting.
+// count, to validate the counting. With -DCTRLGEN_C99 the law called is the
+// C99 one (tools/target_cost.sh --language c99): measured() is then C, linked in.
 #include <cstdint>
 #include <type_traits>
 
@@ -191,6 +192,19 @@ decltype(law::step(params, gains, measurement, memory, Scalar(0)).mode) mode;
 law::Coefficients<Scalar> coefficients;
 #endif
 
+#ifdef CTRLGEN_C99
+}  // namespace
+// The law in C (tools/target_cost.sh --language c99): measured() and the
+// globals it reads and writes are the C glue's (tests/c99/compare_source.cpp
+// --harness), which calls the C law's step() on ctrlgen_measurement.
+extern "C" {
+void measured(void);
+void ctrlgen_harness_prepare(void);
+extern Scalar ctrlgen_measurement[];
+extern Scalar ctrlgen_u[];
+}
+namespace {
+#else
 __attribute__((noinline)) void measured() {
 #ifdef CTRLGEN_COEFFICIENTS
     const auto out = law::step(coefficients, params, gains, measurement, memory, Scalar(5e-5));
@@ -200,6 +214,7 @@ __attribute__((noinline)) void measured() {
     u = out.u;
     mode = out.mode;
 }
+#endif
 
 }  // namespace
 
@@ -216,6 +231,15 @@ int main() {
 #endif
     // What firmware does before its control loop: a law with linear states
     // computes their discretisation for the period here, not in a call.
+#ifdef CTRLGEN_C99
+    ctrlgen_harness_prepare();  // the C globals' defaults, and prepare() where the law has it
+    for (int i = 0; i < kCalls; ++i) {
+        measurement = law::measure(params, region<spec::Params<double>>(s));
+        for (int k = 0; k < measurement.size(); ++k) ctrlgen_measurement[k] = measurement[k];
+        measured();
+        sum += static_cast<float>(ctrlgen_u[0]);
+    }
+#else
     law::prepare(memory, Scalar(5e-5));
 #ifdef CTRLGEN_COEFFICIENTS
     coefficients = law::coefficients(params, gains);  // and again whenever a parameter or gain changes
@@ -225,6 +249,7 @@ int main() {
         measured();
         sum += static_cast<float>(u[0]);
     }
+#endif
     sink = sum;
     return 0;
 }
