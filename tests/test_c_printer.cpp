@@ -4,7 +4,9 @@
 // what the program says: the same formulas written here in C++ in the same
 // order of operations, bit for bit, in double and in float.
 #include "lower/program.hpp"
+#include "print/c_names.hpp"
 #include "print/c_printer.hpp"
+#include "symbolic/calculus.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -357,6 +360,28 @@ TEST(CPrinter, PrintedCComputesWhatTheProgramSays) {
         EXPECT_EQ(std::atoi(memory_mode.c_str()), e.mode);
         EXPECT_TRUE(same_bits(parse<double>(z), 0.0 + 0.5 * e.s) || std::isnan(e.s));
         EXPECT_TRUE(same_bits(parse<double>(ratio), 0.1 / 3.0));
+    }
+}
+
+// A literal reads back, as C reads it (strtod, strtof), as the C++
+// Scalar(double literal) converts: the double nearest the number, then the
+// float nearest that double. Random doubles of every magnitude float holds,
+// integers, and rationals that are no double.
+TEST(CPrinter, LiteralsRoundAsTheCppScalarConversion) {
+    std::mt19937_64 rng(3);
+    for (int trial = 0; trial < 20000; ++trial) {
+        const double mantissa = std::uniform_real_distribution<double>(-1.0, 1.0)(rng);
+        const double v = std::ldexp(mantissa, std::uniform_int_distribution<int>(-120, 120)(rng));
+        const GiNaC::numeric n = trial % 10 == 0 ? GiNaC::numeric(static_cast<long>(trial) * 7919 - 3000000)
+                                                 : (trial % 10 == 1 ? GiNaC::numeric(trial + 1, 3 * trial + 7)
+                                                                    : GiNaC::numeric(v));
+        const double nearest = ctrlgen::double_of(n);
+        const std::string d = ctrlgen::print::c::literal(n, ctrlgen::print::c::double_scalar());
+        const std::string f = ctrlgen::print::c::literal(n, ctrlgen::print::c::float_scalar());
+        ASSERT_TRUE(same_bits(std::strtod(d.c_str(), nullptr), nearest)) << d;
+        ASSERT_EQ(f.back(), 'f') << f;
+        ASSERT_TRUE(same_bits(std::strtof(f.c_str(), nullptr), static_cast<float>(nearest))) << f;
+        ASSERT_NE(d.find_first_of(".e"), std::string::npos) << d;  // a floating literal, never an int
     }
 }
 
