@@ -3,6 +3,7 @@
 // -Wconversion -Werror, for the host and a Cortex-M4F, and, run, compute
 // what the program says: the same formulas written here in C++ in the same
 // order of operations, bit for bit, in double and in float.
+#include "ctrlgen/runtime.hpp"
 #include "lower/program.hpp"
 #include "print/c_names.hpp"
 #include "print/c_printer.hpp"
@@ -123,7 +124,9 @@ Module toy_law() {
     m.records.push_back({"Output", {{"u", Type::vector(1), {}, "inputs"}, {"mode", Type::mode(), {}, ""}, scalar_field("s", {}, "s")},
                          {"Output"}, true});
     m.records.push_back({"Control", {{"u", Type::vector(1), {}, "inputs"}, {"mode", Type::mode(), {}, ""}}, {"Control"}, true});
-    m.records.push_back({"Memory", {scalar_field("z", b.num(0), "integral"), {"mode", Type::mode(), m.expressions.mode_value("regular"), "last mode"}},
+    m.records.push_back({"Memory",
+                         {scalar_field("z", b.num(0), "integral"), {"mode", Type::mode(), m.expressions.mode_value("regular"), "last mode"},
+                          {"hold_Ad", Type::matrix(2, 2), {}, "Ad"}, {"hold_Bd", Type::matrix(2, 1), {}, "Bd"}},
                          {"Memory"}, true});
     Function fault;
     fault.name = "fault";
@@ -174,7 +177,26 @@ Module toy_law() {
                  Statement::assign({"memory", "z"}, b.sum({b.at("memory", "z"), b.product(false, {b.at("dt"), b.at("o", "s")})}, {false, false})),
                  Statement::assign({"memory", "mode"}, b.at("o", "mode")),
                  Statement::ret_named("out")};
-    m.functions = {fault, evaluate, ratio, step};
+    // prepare(memory, dt): the exact discretisation of z' = A z + B w, A and B
+    // locals set entry by entry, and an if/else on dt.
+    Function prepare;
+    prepare.name = "prepare";
+    prepare.result = Type::none();
+    prepare.arguments = {{"memory", Type::record("Memory"), true}, {"dt", Type::scalar()}};
+    Statement positive = Statement::if_then(m.expressions.relation(">", b.at("dt"), b.num(0)),
+                                            {Statement::call("zero_order_hold", {b.at("A"), b.at("B"), b.at("dt"), b.at("memory", "hold_Ad"),
+                                                                                 b.at("memory", "hold_Bd")})},
+                                            "a step forward");
+    positive.else_block = {Statement::assign({"memory", "hold_Ad", {0, 0}}, b.num(1)), Statement::assign({"memory", "hold_Ad", {1, 1}}, b.num(1))};
+    Statement a_matrix = Statement::declare(Type::matrix(2, 2), "A", b.num(0));
+    a_matrix.value.reset();
+    Statement b_matrix = Statement::declare(Type::matrix(2, 1), "B", b.num(0));
+    b_matrix.value.reset();
+    prepare.body = {a_matrix, b_matrix,
+                    Statement::assign({"A", "", {0, 1}}, b.num(256)), Statement::assign({"A", "", {1, 0}}, b.num(-234.375)),
+                    Statement::assign({"A", "", {1, 1}}, b.num(-400)), Statement::assign({"B", "", {1, 0}}, b.num(2048)),
+                    positive};
+    m.functions = {fault, evaluate, ratio, step, prepare};
     return m;
 }
 
@@ -259,6 +281,11 @@ int main(int argc, char **argv) {
     printf("%a %a %d %a\n", (double)out_f.u[0], (double)out_f.s, (int)out_f.mode, (double)toy_energy_f(&pf, yf));
     control = toy_ctl_step_d(&p, &c, y, &memory, 0.5);
     printf("%a %d %a %d %a\n", control.u[0], (int)control.mode, memory.z, (int)memory.mode, toy_ctl_ratio_k_d(&p, &c, 1.0));
+    toy_ctl_prepare_d(&memory, 5e-5);
+    toy_ctl_prepare_f(&memory_f, 5e-5f);
+    printf("%a %a %a %a %a %a\n", memory.hold_Ad[0], memory.hold_Ad[1], memory.hold_Ad[2], memory.hold_Ad[3], memory.hold_Bd[0], memory.hold_Bd[1]);
+    printf("%a %a %a %a %a %a\n", (double)memory_f.hold_Ad[0], (double)memory_f.hold_Ad[1], (double)memory_f.hold_Ad[2],
+           (double)memory_f.hold_Ad[3], (double)memory_f.hold_Bd[0], (double)memory_f.hold_Bd[1]);
     return 0;
 }
 )";
@@ -319,6 +346,20 @@ bool same_bits(S a, S b) {
     return std::memcmp(&a, &b, sizeof(S)) == 0;
 }
 
+template <typename S>
+void expect_hold(std::istream& lines) {
+    ctrlgen::Matrix<S, 2, 2> A, Ad;
+    ctrlgen::Matrix<S, 2, 1> B, Bd;
+    A(0, 1) = S(256), A(1, 0) = S(-234.375), A(1, 1) = S(-400), B(1, 0) = S(2048);
+    ctrlgen::zero_order_hold(A, B, static_cast<S>(5e-5), Ad, Bd);
+    const S expected[6] = {Ad(0, 0), Ad(0, 1), Ad(1, 0), Ad(1, 1), Bd(0, 0), Bd(1, 0)};
+    for (const S e : expected) {
+        std::string word;
+        lines >> word;
+        EXPECT_TRUE(same_bits(parse<S>(word), e)) << word << " vs " << e;
+    }
+}
+
 TEST(CPrinter, PrintedCComputesWhatTheProgramSays) {
     const fs::path dir = print_toy("c_printer_run");
     write(dir / "driver.c", kDriver);
@@ -360,6 +401,9 @@ TEST(CPrinter, PrintedCComputesWhatTheProgramSays) {
         EXPECT_EQ(std::atoi(memory_mode.c_str()), e.mode);
         EXPECT_TRUE(same_bits(parse<double>(z), 0.0 + 0.5 * e.s) || std::isnan(e.s));
         EXPECT_TRUE(same_bits(parse<double>(ratio), 0.1 / 3.0));
+        // prepare(): the runtime's zero_order_hold of the C++ kernel, double and float.
+        expect_hold<double>(lines);
+        expect_hold<float>(lines);
     }
 }
 

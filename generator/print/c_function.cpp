@@ -128,7 +128,7 @@ static std::string with_trailing(std::string lines, const std::string& trailing)
 void FunctionPrinter::declare(const Statement& s, const std::string& indent) {
     scope_[s.name] = {s.type, false};
     if (is_array(s.type)) {
-        lines_ += indent + declarator(s.type, s.name) + " = {" + literal(GiNaC::numeric(0), scalar_) + "};\n";
+        lines_ += indent + declarator(s.type, s.name) + " = {0};\n";  // the form MISRA C:2012 rule 9.3 allows
         if (s.value) set_array(s.name, s.type, *s.value, indent);
         return;
     }

@@ -29,7 +29,7 @@ set_tests_properties(c99_runtime_cortex_m4 PROPERTIES SKIP_RETURN_CODE 77)
 
 # The C printer on hand-built modules: the text compiles under the strict
 # flags (host and Cortex-M4F) and computes what the program says.
-ctrlgen_test(test_c_printer test_c_printer.cpp)
+ctrlgen_test(test_c_printer test_c_printer.cpp LIBS ctrlgen_runtime)
 
 # Every spec of specs/ in C99 (ctrlgen_add_controller LANGUAGE C99), compiled
 # under the strict flags for the host and a Cortex-M4F, and equal to the C++
