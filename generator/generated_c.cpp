@@ -13,6 +13,9 @@ std::vector<std::pair<std::string, std::string>> generated_c_files(const Compile
     std::vector<std::pair<std::string, std::string>> files;
     const lower::Module model = lower::lower_model(compiled.model);
     for (auto& [name, text] : print::print_c(model)) files.emplace_back(folder + name, std::move(text));
+    for (const Law& law : compiled.laws)
+        for (auto& [name, text] : print::print_c(lower::lower_law(compiled.model, law), &model))
+            files.emplace_back(folder + name, std::move(text));
     for (const auto& [path, text] : cpp)
         if (path == folder + "derivation.md") files.emplace_back(path, text);
     return files;

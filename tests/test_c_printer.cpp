@@ -79,7 +79,7 @@ Module toy_model() {
     m.spec_identity = "toy.toml (a test)";
     m.banner = {"A toy plant"};
     Builder b{m.expressions};
-    m.constants.push_back({"kStates", Type::integer(), "2", "states of the plant"});
+    m.constants.push_back({"", "kStates", Type::integer(), "2", "states of the plant"});
     m.enumerations.push_back({"", "state", {"x1", "x2"}, {"position [m]", "velocity [m/s]"}, {"the states"}});
     m.records.push_back({"Params", {scalar_field("m", b.num(2), "mass [kg]"), scalar_field("k", b.num(0.1), "stiffness")},
                          {"Model parameters"}, true});
@@ -96,7 +96,7 @@ Module toy_model() {
     energy.name = "energy";
     energy.result = Type::scalar();
     energy.arguments = {{"p", Type::record("Params")}, {"x", Type::vector(2)}};
-    energy.body = {Statement::declare(Type::vector(2), "d", m.expressions.call("drift", {b.at("p"), b.at("x")})),
+    energy.body = {Statement::declare(Type::vector(2), "d", m.expressions.invoke("drift", {b.at("p"), b.at("x")})),
                    Statement::ret(b.sum({b.product(false, {b.at("d", "", {0}), b.at("d", "", {0})}),
                                          b.product(false, {b.at("d", "", {1}), b.at("d", "", {1}), b.pi()})},
                                         {false, false}))};
@@ -115,7 +115,7 @@ Module toy_law() {
     m.spec_identity = "toy.toml (a test)";
     m.banner = {"A toy plant"};
     Builder b{m.expressions};
-    m.constants.push_back({"design_m", Type::scalar(), "2", "m at design time"});
+    m.constants.push_back({"", "design_m", Type::scalar(), "2", "m at design time"});
     m.enumerations.push_back({"Mode", "", {"regular", "regular_saturated", "fault"}, {}, {"the law's modes"}});
     m.records.push_back({"Gains",
                          {scalar_field("g", b.num(3), "gain"), scalar_field("low", b.num(-1), "lowest u"),
@@ -128,11 +128,6 @@ Module toy_law() {
                          {scalar_field("z", b.num(0), "integral"), {"mode", Type::mode(), m.expressions.mode_value("regular"), "last mode"},
                           {"hold_Ad", Type::matrix(2, 2), {}, "Ad"}, {"hold_Bd", Type::matrix(2, 1), {}, "Bd"}},
                          {"Memory"}, true});
-    Function fault;
-    fault.name = "fault";
-    fault.result = Type::none();
-    fault.arguments = {{"out", Type::record("Output"), true}};
-    fault.body = {Statement::assign({"out", "u", {0}}, b.num(0)), Statement::assign({"out", "mode"}, m.expressions.mode_value("fault"))};
     Function evaluate;
     evaluate.name = "evaluate";
     evaluate.result = Type::record("Output");
@@ -171,7 +166,7 @@ Module toy_law() {
     step.arguments = {{"p", Type::record("Params")}, {"c", Type::record("Gains")}, {"y", Type::vector(2)},
                       {"memory", Type::record("Memory"), true}, {"dt", Type::scalar()}};
     step.body = {Statement::declare(Type::record("Output"), "o",
-                                    m.expressions.call("evaluate", {b.at("p"), b.at("c"), b.at("y"), b.at("memory")})),
+                                    m.expressions.invoke("evaluate", {b.at("p"), b.at("c"), b.at("y"), b.at("memory")})),
                  Statement::assign({"out", "u", {0}}, b.at("o", "u", {0})),
                  Statement::assign({"out", "mode"}, b.at("o", "mode")),
                  Statement::assign({"memory", "z"}, b.sum({b.at("memory", "z"), b.product(false, {b.at("dt"), b.at("o", "s")})}, {false, false})),
@@ -196,7 +191,7 @@ Module toy_law() {
                     Statement::assign({"A", "", {0, 1}}, b.num(256)), Statement::assign({"A", "", {1, 0}}, b.num(-234.375)),
                     Statement::assign({"A", "", {1, 1}}, b.num(-400)), Statement::assign({"B", "", {1, 0}}, b.num(2048)),
                     positive};
-    m.functions = {fault, evaluate, ratio, step, prepare};
+    m.functions = {evaluate, ratio, step, prepare};
     return m;
 }
 
@@ -317,7 +312,9 @@ TEST(CPrinter, PrintsAHeaderAndASourcePerModule) {
     EXPECT_NE(c.find("ctrlgen_limit_f(&out.u[0], c->low, c->high)"), std::string::npos) << c;
     EXPECT_NE(c.find("ctrlgen_all_finite_d(out.u, 1, (y[0] - y[0]) + (y[1] - y[1]))"), std::string::npos) << c;
     EXPECT_NE(c.find("0.1f*ctrlgen_sign_f(s)"), std::string::npos) << c;
-    EXPECT_NE(c.find("toy_ctl_fault_d(&out);"), std::string::npos) << c;
+    // fault(out): the C++ template, a helper per record and scalar type.
+    EXPECT_NE(c.find("static void toy_ctl_fault_Output_d(toy_ctl_Output_d *out)"), std::string::npos) << c;
+    EXPECT_NE(c.find("toy_ctl_fault_Output_d(&out);"), std::string::npos) << c;
     EXPECT_NE(c.find("y[1]*t0/(p->k*c->g)"), std::string::npos) << c;
     EXPECT_EQ(c.find("Scalar"), std::string::npos);
     EXPECT_EQ(c.find("std::"), std::string::npos);

@@ -781,10 +781,6 @@ TEST(Cli, EvalTakesAReferenceByName) {
     EXPECT_TRUE(usage_error({"eval", spec, "--at", "x1=0,q_d0=1"}, "--at: unknown state, input or disturbance or reference `q_d0`"));
 }
 
-}  // namespace
-}  // namespace ctrlgen::test
-
-
 // ---------------------------------------------------------------------------
 // generate --language (issue 24, item 5): C99 .h/.c pairs instead of .hpp.
 
@@ -808,6 +804,9 @@ TEST(CliGenerate, C99WritesHeaderAndSourcePairs) {
     input.write("plant.toml", plant("plant", false));
     const RunResult again = run_ctrlgen({"generate", spec, "-o", output.path(), "--language", "c99"});
     EXPECT_EQ(again.exit_code, 0) << again.err;
-    EXPECT_EQ(again.err, "ctrlgen: removed " + output.file("plant/d.h") + ": written by an earlier run, no longer generated from the spec\n" +
-                             "ctrlgen: removed " + output.file("plant/d.c") + ": written by an earlier run, no longer generated from the spec\n");
+    EXPECT_EQ(again.err, "ctrlgen: removed " + output.file("plant/d.c") + ": written by an earlier run, no longer generated from the spec\n" +
+                             "ctrlgen: removed " + output.file("plant/d.h") + ": written by an earlier run, no longer generated from the spec\n");
 }
+
+}  // namespace
+}  // namespace ctrlgen::test

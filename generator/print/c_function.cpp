@@ -53,11 +53,25 @@ std::string parameter_lines(const std::string& head, const std::vector<std::stri
 
 }  // namespace
 
+std::string fault_helper(const Names& names, const std::string& record, const Scalar& s) {
+    return names.prefix() + "fault_" + record + s.suffix;
+}
+
 FunctionPrinter::FunctionPrinter(const Names& names, Scalar scalar, const lower::Function& function)
     : names_(names), scalar_(std::move(scalar)), function_(function), result_is_array_(is_array(function.result)) {
-    for (const lower::Argument& a : function.arguments)
-        scope_[a.name] = {a.type, a.type.kind == Type::Kind::record};
+    for (size_t i = 0; i < function.arguments.size(); ++i)
+        scope_[argument_name(i)] = {function.arguments[i].type, function.arguments[i].type.kind == Type::Kind::record};
     if (!function.result_name.empty()) scope_[function.result_name] = {function.result, false};
+}
+
+std::string FunctionPrinter::argument_name(size_t i) const {
+    // C names every parameter of a definition (C++ leaves an unused one unnamed).
+    const std::string& name = function_.arguments[i].name;
+    return name.empty() ? "unused_" + std::to_string(i) : name;
+}
+
+std::string FunctionPrinter::result_array() const {
+    return function_.result_name.empty() ? "result" : function_.result_name;
 }
 
 std::string FunctionPrinter::declarator(const Type& t, const std::string& name) const {
@@ -68,17 +82,17 @@ std::string FunctionPrinter::declarator(const Type& t, const std::string& name) 
 
 std::string FunctionPrinter::prototype() const {
     std::vector<std::string> parameters;
-    for (const lower::Argument& a : function_.arguments) {
+    for (size_t i = 0; i < function_.arguments.size(); ++i) {
+        const lower::Argument& a = function_.arguments[i];
         std::string one;
         if (a.type.kind == Type::Kind::record)
-            one = (a.output ? "" : "const ") + names_.value_type(a.type, scalar_) + " *" + a.name;
+            one = (a.output ? "" : "const ") + names_.value_type(a.type, scalar_) + " *" + argument_name(i);
         else
-            one = (is_array(a.type) && !a.output ? "const " : "") + declarator(a.type, a.name);
+            one = (is_array(a.type) && !a.output ? "const " : "") + declarator(a.type, argument_name(i));
         parameters.push_back(one);
     }
     // An array result is written into a last argument (C returns no arrays).
-    if (result_is_array_)
-        parameters.push_back(declarator(function_.result, function_.result_name.empty() ? "result" : function_.result_name));
+    if (result_is_array_) parameters.push_back(declarator(function_.result, result_array()));
     if (parameters.empty()) parameters.push_back("void");
     const std::string result = result_is_array_ ? "void" : names_.value_type(function_.result, scalar_);
     return parameter_lines(result + " " + names_.function_name(function_, scalar_) + "(", parameters, ")");
@@ -86,8 +100,7 @@ std::string FunctionPrinter::prototype() const {
 
 std::string FunctionPrinter::definition() {
     lines_.clear();
-    for (const lower::Argument& a : function_.arguments)
-        if (!a.used) lines_ += "    (void)" + a.name + ";\n";
+    read_roots_.clear();
     // The named result, declared first and zeroed (an array result is the caller's: zeroed entry by entry).
     if (!function_.result_name.empty()) {
         if (result_is_array_)
@@ -98,7 +111,12 @@ std::string FunctionPrinter::definition() {
             lines_ += "    " + declarator(function_.result, function_.result_name) + " = {0};\n";
     }
     block(function_.body, "    ");
-    return prototype() + "\n{\n" + lines_ + "}\n";
+    // The arguments the body does not read: unused in the program, or passed
+    // on by a forwarding call C prints in its place (which may not read them).
+    std::string unused;
+    for (size_t i = 0; i < function_.arguments.size(); ++i)
+        if (!function_.arguments[i].used || !read_roots_.count(argument_name(i))) unused += "    (void)" + argument_name(i) + ";\n";
+    return prototype() + "\n{\n" + unused + lines_ + "}\n";
 }
 
 // ---------------------------------------------------------------- statements
@@ -128,6 +146,11 @@ static std::string with_trailing(std::string lines, const std::string& trailing)
 void FunctionPrinter::declare(const Statement& s, const std::string& indent) {
     scope_[s.name] = {s.type, false};
     if (is_array(s.type)) {
+        if (s.value && names_.module().expressions[*s.value].kind == Expr::Kind::list) {
+            lines_ += ctrlgen::statement(indent, (s.mutable_local ? "" : "const ") + declarator(s.type, s.name) + " = ",
+                                         expr(*s.value), ";");
+            return;
+        }
         lines_ += indent + declarator(s.type, s.name) + " = {0};\n";  // the form MISRA C:2012 rule 9.3 allows
         if (s.value) set_array(s.name, s.type, *s.value, indent);
         return;
@@ -145,11 +168,20 @@ void FunctionPrinter::assign(const Statement& s, const std::string& indent) {
 
 void FunctionPrinter::set_array(const std::string& target, const Type& type, ExprId value, const std::string& indent) {
     const Expr& e = names_.module().expressions[value];
+    if (e.kind == Expr::Kind::invoke) {
+        lines_ += ctrlgen::statement(indent, "", module_call(resolve(e.name, e.args), e.args, target), ";");
+        return;
+    }
     if (e.kind == Expr::Kind::call)
         if (const lower::Function* callee = names_.function(e.name, ""); callee && is_array(callee->result)) {
             lines_ += ctrlgen::statement(indent, "", module_call(*callee, e.args, target), ";");
             return;
         }
+    if (e.kind == Expr::Kind::list) {
+        for (size_t i = 0; i < e.args.size(); ++i)
+            lines_ += ctrlgen::statement(indent, target + "[" + std::to_string(i) + "] = ", expr(e.args[i]), ";");
+        return;
+    }
     if (e.kind != Expr::Kind::read)
         throw std::logic_error("c printer: an array set from neither a function's result nor an array: " + target);
     const std::string source = read(e);
@@ -172,7 +204,7 @@ void FunctionPrinter::if_(const Statement& s, const std::string& indent) {
 void FunctionPrinter::ret(const Statement& s, const std::string& indent) {
     // An array result is already in its argument.
     if (result_is_array_ || (!s.value && s.name.empty())) {
-        if (s.value) set_array(function_.result_name, function_.result, *s.value, indent);
+        if (s.value) set_array(result_array(), function_.result, *s.value, indent);
         lines_ += indent + "return;\n";
         return;
     }
@@ -180,6 +212,18 @@ void FunctionPrinter::ret(const Statement& s, const std::string& indent) {
 }
 
 void FunctionPrinter::call_statement(const Statement& s, const std::string& indent) {
+    if (s.name == "fault" && s.args.size() == 1) {
+        // fault(out): the C++ header's template over Output and Control, one helper per record here.
+        const Expr& out = names_.module().expressions[s.args[0]];
+        const lower::Argument parameter{"out", type_of(out.place), true, true};
+        lines_ += with_trailing(indent + fault_helper(names_, type_of(out.place).name, scalar_) + "(" +
+                                    argument_for(parameter, s.args[0]) + ");\n", s.trailing);
+        return;
+    }
+    if (s.own) {
+        lines_ += with_trailing(ctrlgen::statement(indent, "", module_call(resolve(s.name, s.args), s.args, ""), ";"), s.trailing);
+        return;
+    }
     Expr as_call;
     as_call.kind = Expr::Kind::call;
     as_call.name = s.name;
@@ -206,6 +250,8 @@ std::string FunctionPrinter::expr(ExprId id) const {
         case Expr::Kind::negation: return "!" + expr(e.args.at(0));
         case Expr::Kind::mode_value: return names_.mode_value(e.name);
         case Expr::Kind::mode_index: return mode_index(e);
+        case Expr::Kind::invoke: return module_call(resolve(e.name, e.args), e.args, "");
+        case Expr::Kind::list: return list(e);
     }
     throw std::logic_error("c printer: an expression of no kind");
 }
@@ -213,9 +259,15 @@ std::string FunctionPrinter::expr(ExprId id) const {
 std::string FunctionPrinter::number(const Expr& e) const { return literal(e.value, scalar_); }
 
 std::string FunctionPrinter::constant(const Expr& e) const {
-    if (e.name != "pi") throw std::logic_error("c printer: unknown constant `" + e.name + "`");
     // The C++ printer's Scalar(3.14159265358979323846): pi to double, then to the scalar.
-    return scalar_.is_float ? "3.1415927f" : "3.141592653589793";
+    if (e.name == "pi") return scalar_.is_float ? "3.1415927f" : "3.141592653589793";
+    if (e.name == "true" || e.name == "false") return e.name;
+    // A zero record (the Reference a forwarding call passes): a compound literal.
+    if (e.name == "zero") return "(" + names_.record_type(e.place.root, scalar_) + "){0}";
+    // A constant of a group (design_time::M): the #define, converted as Scalar(design_time::M) converts it.
+    if (!e.place.root.empty())
+        return (scalar_.is_float ? "(float)" : "") + names_.constant_name(e.place.root + "_" + e.place.field);
+    throw std::logic_error("c printer: unknown constant `" + e.name + "`");
 }
 
 std::string FunctionPrinter::read(const Expr& e) const { return place(e.place); }
@@ -246,6 +298,35 @@ std::string FunctionPrinter::logical(const Expr& e) const {
     std::string s;
     for (ExprId a : e.args) s += (s.empty() ? "" : " " + e.name + " ") + expr(a);
     return s;
+}
+
+std::string FunctionPrinter::list(const Expr& e) const {
+    std::string s;
+    for (ExprId a : e.args) s += (s.empty() ? "" : ", ") + expr(a);
+    return "{" + s + "}";
+}
+
+// The module's function `name` that takes these arguments: C++ picks the
+// overload (the coefficients variant takes k), C needs the one by its name.
+const lower::Function& FunctionPrinter::resolve(const std::string& name, const std::vector<ExprId>& args) const {
+    const lower::Function* best = nullptr;
+    for (const lower::Function* candidate : names_.callable()) {
+        const lower::Function& f = *candidate;
+        if (f.name != name || f.arguments.size() != args.size()) continue;
+        bool fits = true;
+        for (size_t i = 0; i < args.size(); ++i) {
+            const Expr& a = names_.module().expressions[args[i]];
+            if (a.kind != Expr::Kind::read || !a.place.field.empty() || !a.place.index.empty()) continue;
+            const auto bound = scope_.find(a.place.root);
+            if (bound == scope_.end()) continue;
+            const Type& given = bound->second.type;
+            const Type& wanted = f.arguments[i].type;
+            fits = fits && given.kind == wanted.kind && given.name == wanted.name;
+        }
+        if (fits && (!best || (best->forwarding && !f.forwarding))) best = &f;
+    }
+    if (!best) throw std::logic_error("c printer: no function `" + name + "` of these arguments");
+    return *best;
 }
 
 std::string FunctionPrinter::mode_index(const Expr& e) const {
@@ -305,6 +386,22 @@ std::string FunctionPrinter::all_finite(const Expr& e) const {
 
 std::string FunctionPrinter::module_call(const lower::Function& callee, const std::vector<ExprId>& args,
                                          const std::string& result_array) const {
+    // A forwarding function C leaves out (its name is another's): the call it forwards to, its arguments
+    // the caller's where it passes on its own (a zero Reference as it is).
+    if (callee.forwarding && !names_.is_printed(callee)) {
+        const Expr& inner = names_.module().expressions[*callee.body.back().value];
+        std::vector<ExprId> passed;
+        for (ExprId a : inner.args) {
+            const Expr& e = names_.module().expressions[a];
+            ExprId given = a;
+            for (size_t j = 0; j < callee.arguments.size(); ++j)
+                if (e.kind == Expr::Kind::read && !callee.arguments[j].name.empty() && e.place.root == callee.arguments[j].name &&
+                    e.place.field.empty() && e.place.index.empty())
+                    given = args.at(j);
+            passed.push_back(given);
+        }
+        return module_call(resolve(inner.name, passed), passed, result_array);
+    }
     std::string list;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string a = i < callee.arguments.size() ? argument_for(callee.arguments[i], args[i]) : expr(args[i]);
@@ -316,6 +413,7 @@ std::string FunctionPrinter::module_call(const lower::Function& callee, const st
 
 std::string FunctionPrinter::argument_for(const lower::Argument& parameter, ExprId value) const {
     const Expr& e = names_.module().expressions[value];
+    if (parameter.type.kind == Type::Kind::record && e.kind == Expr::Kind::constant) return "&" + expr(value);
     if (parameter.type.kind != Type::Kind::record || e.kind != Expr::Kind::read) return expr(value);
     // A record goes by address: a record argument is a pointer already, a local one is not.
     const auto bound = scope_.find(e.place.root);
@@ -326,6 +424,7 @@ std::string FunctionPrinter::argument_for(const lower::Argument& parameter, Expr
 // ---------------------------------------------------------------- places
 
 std::string FunctionPrinter::place(const lower::Place& p) const {
+    read_roots_.insert(p.root);
     std::string s = p.root;
     const auto bound = scope_.find(p.root);
     if (bound == scope_.end())
@@ -335,6 +434,7 @@ std::string FunctionPrinter::place(const lower::Place& p) const {
             if (c->type.kind == Type::Kind::scalar && scalar_.is_float) s = "(float)" + s;
         }
     if (!p.field.empty()) s += (bound != scope_.end() && bound->second.pointer ? "->" : ".") + p.field;
+    if (!p.index_scope.empty()) return s + "[" + names_.index_name(p.index_scope, p.index_name) + "]";
     if (p.index.size() == 1) s += "[" + std::to_string(p.index[0]) + "]";
     if (p.index.size() == 2) s += "[" + std::to_string(p.index[0] * names_.cols(container_type(p)) + p.index[1]) + "]";
     return s;

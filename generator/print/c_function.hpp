@@ -18,9 +18,13 @@
 #include "print/c_names.hpp"
 
 #include <map>
+#include <set>
 #include <string>
 
 namespace ctrlgen::print::c {
+
+// fault(out)'s C twin for the record `record` (Output, Control): u zeroed, the mode `fault`.
+std::string fault_helper(const Names& names, const std::string& record, const Scalar& s);
 
 class FunctionPrinter {
 public:
@@ -59,6 +63,8 @@ private:
     std::string relation(const lower::Expr& e) const;
     std::string logical(const lower::Expr& e) const;
     std::string mode_index(const lower::Expr& e) const;
+    std::string list(const lower::Expr& e) const;
+    const lower::Function& resolve(const std::string& name, const std::vector<lower::ExprId>& args) const;
     // Calls by what is called.
     std::string kernel_call(const lower::Expr& e) const;
     std::string all_finite(const lower::Expr& e) const;
@@ -71,12 +77,15 @@ private:
     lower::Type type_of(const lower::Place& p) const;         // an entry's, when indexed
     lower::Type container_type(const lower::Place& p) const;  // the root's or the field's, indices ignored
     std::string declarator(const lower::Type& t, const std::string& name) const;  // `double u[2]`
+    std::string argument_name(size_t i) const;  // the i-th argument's name, or unused_i for an unnamed one
+    std::string result_array() const;           // the argument an array result is written into
 
     const Names& names_;
     Scalar scalar_;
     const lower::Function& function_;
     bool result_is_array_ = false;
     std::map<std::string, Binding> scope_;
+    mutable std::set<std::string> read_roots_;  // the roots the printed body reads
     std::string lines_;
 };
 

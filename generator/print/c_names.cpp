@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <map>
 #include <stdexcept>
 
 namespace ctrlgen::print::c {
@@ -40,6 +41,12 @@ std::string Names::size_text(int size, const std::string& name) const {
     return model_prefix() + name;  // the model's constant (kStates)
 }
 
+std::string Names::index_name(const std::string& scope, const std::string& name) const {
+    for (const lower::Enumeration& e : module_.enumerations)
+        if (e.scope == scope) return prefix_ + scope + "_" + name;
+    return model_prefix() + scope + "_" + name;
+}
+
 int Names::rows(const lower::Type& t) const { return size(t.rows, t.rows_name); }
 int Names::cols(const lower::Type& t) const { return t.kind == lower::Type::Kind::matrix ? size(t.cols, t.cols_name) : 1; }
 
@@ -70,12 +77,16 @@ std::string Names::record_type(const std::string& name, const Scalar& s) const {
 
 const lower::Constant* Names::constant(const std::string& name) const {
     for (const lower::Constant& c : module_.constants)
-        if (c.name == name) return &c;
+        if (c.name == name && c.scope.empty()) return &c;
     return nullptr;
 }
 
 std::string Names::function_name(const lower::Function& f, const Scalar& s) const {
-    return prefix_ + f.name + (f.variant == "coefficients" ? "_k" : "") + s.suffix;
+    // A function of the model (outputs(), which a law's measure() calls) has the model's prefix.
+    bool of_model = false;
+    if (model_)
+        for (const lower::Function& m : model_->functions) of_model = of_model || &m == &f;
+    return (of_model ? model_prefix() : prefix_) + f.name + (f.variant == "coefficients" ? "_k" : "") + s.suffix;
 }
 
 const lower::Function* Names::function(const std::string& name, const std::string& variant) const {
@@ -84,6 +95,38 @@ const lower::Function* Names::function(const std::string& name, const std::strin
     for (const lower::Function& f : module_.functions)
         if (f.name == name && f.variant == variant) return &f;
     return nullptr;
+}
+
+std::vector<const lower::Function*> Names::printed() const {
+    const Scalar any = double_scalar();
+    std::map<std::string, const lower::Function*> kept;  // by C name
+    for (const lower::Function& f : module_.functions) {
+        const lower::Function*& k = kept[function_name(f, any)];
+        const bool better = !k || (k->forwarding && !f.forwarding) ||
+                            (k->forwarding == f.forwarding && f.arguments.size() > k->arguments.size());
+        if (better) k = &f;
+    }
+    std::vector<const lower::Function*> out;
+    for (const lower::Function& f : module_.functions)
+        if (kept[function_name(f, any)] == &f) out.push_back(&f);
+    return out;
+}
+
+bool Names::is_printed(const lower::Function& f) const {
+    bool of_module = false;
+    for (const lower::Function& m : module_.functions) of_module = of_module || &m == &f;
+    if (!of_module) return true;  // the model's
+    for (const lower::Function* p : printed())
+        if (p == &f) return true;
+    return false;
+}
+
+std::vector<const lower::Function*> Names::callable() const {
+    std::vector<const lower::Function*> out;
+    for (const lower::Function& f : module_.functions) out.push_back(&f);
+    if (model_)
+        for (const lower::Function& f : model_->functions) out.push_back(&f);
+    return out;
 }
 
 std::string Names::value_type(const lower::Type& t, const Scalar& s) const {

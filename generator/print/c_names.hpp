@@ -9,6 +9,7 @@
 #include "lower/program.hpp"
 
 #include <string>
+#include <vector>
 
 namespace ctrlgen::print::c {
 
@@ -50,8 +51,19 @@ public:
     // A module constant's spelling, or empty when `name` is no constant of the module.
     const lower::Constant* constant(const std::string& name) const;
     std::string constant_name(const std::string& name) const { return prefix_ + name; }
+    // An index by name (y[output::x1]): the enumerator of this module's
+    // enumeration of that scope, or of the model's.
+    std::string index_name(const std::string& scope, const std::string& name) const;
     // `<prefix><function>[_k]<suffix>`: the coefficients variant has `_k`.
     std::string function_name(const lower::Function& f, const Scalar& s) const;
+    // The module's functions C has, in the module's order: all but a
+    // forwarding function (a C++ convenience overload with default
+    // arguments) whose C name another has; of several forwarding ones of one
+    // name, the one with the most arguments (the general call) stays.
+    std::vector<const lower::Function*> printed() const;
+    bool is_printed(const lower::Function& f) const;
+    // Every function a call can name: the module's, then the model's.
+    std::vector<const lower::Function*> callable() const;
     // The module's function of this name (and variant), or null.
     const lower::Function* function(const std::string& name, const std::string& variant) const;
     // The C type of a scalar, boolean, integer, mode or record value (not an array).

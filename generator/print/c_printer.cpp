@@ -50,7 +50,7 @@ std::string constants(const Names& names) {
     std::string s;
     for (const lower::Constant& c : names.module().constants) {
         s += doc_lines("", c.doc);
-        const std::string name = names.constant_name(c.name);
+        const std::string name = names.constant_name(c.scope.empty() ? c.name : c.scope + "_" + c.name);
         if (c.type.kind == Type::Kind::integer) {
             s += "enum { " + name + " = " + c.value + " };\n";
         } else {
@@ -79,6 +79,7 @@ std::string record(const Names& names, const lower::Record& r, const Scalar& s) 
     const std::string type = names.record_type(r.name, s);
     std::string text = doc_lines("", r.doc) + "typedef struct {\n";
     for (const lower::Field& f : r.fields) {
+        text += doc_lines("    ", f.comment_above);
         const std::string base = names.value_type(f.type, s);
         const bool array = f.type.kind == Type::Kind::vector || f.type.kind == Type::Kind::matrix;
         const std::string shape = f.type.kind == Type::Kind::matrix
@@ -116,25 +117,18 @@ std::string defaults_definition(const Names& names, const lower::Record& r, cons
     return text + "    return r;\n}\n\n";
 }
 
-// The functions printed: every function and scalar type, but a forwarding
-// function whose C name another function has, and a float twin the C++
-// header refuses.
+// The functions printed: every function the name policy keeps (c_names.hpp)
+// in both scalar types, but a float twin the C++ header refuses.
 struct Printed {
     const lower::Function* function;
     Scalar scalar;
 };
 
 std::vector<Printed> printed_functions(const Names& names) {
-    std::set<std::string> taken;
-    for (const lower::Function& f : names.module().functions)
-        if (!f.forwarding) taken.insert(names.function_name(f, double_scalar()));
     std::vector<Printed> out;
     for (const Scalar& s : {double_scalar(), float_scalar()})
-        for (const lower::Function& f : names.module().functions) {
-            if (f.forwarding && taken.count(names.function_name(f, double_scalar()))) continue;
-            if (s.is_float && !f.outside_float.empty()) continue;
-            out.push_back({&f, s});
-        }
+        for (const lower::Function* f : names.printed())
+            if (!s.is_float || f->outside_float.empty()) out.push_back({f, s});
     return out;
 }
 
@@ -146,7 +140,8 @@ std::string prototypes(const Names& names) {
                 s += "// " + r.name + " with its fields' defaults.\n" + names.record_type(r.name, sc) + " " +
                      defaults_name(names, r, sc) + "(void);\n\n";
     for (const Printed& p : printed_functions(names))
-        s += doc_lines("", p.function->doc) + FunctionPrinter(names, p.scalar, *p.function).prototype() + ";\n\n";
+        s += doc_lines("", p.function->notes) + doc_lines("", p.function->doc) +
+             FunctionPrinter(names, p.scalar, *p.function).prototype() + ";\n\n";
     for (const lower::Function& f : names.module().functions)
         if (!f.outside_float.empty()) {
             std::string why = names.function_name(f, float_scalar()) + " is not generated: in float, ";
@@ -175,8 +170,47 @@ std::string header(const Names& names, const std::string& file) {
     return s + "#ifdef __cplusplus\n}\n#endif\n\n#endif  // " + guard + "\n";
 }
 
+// fault(out) of a record with the inputs u and the mode (Output, Control):
+// u zeroed, the mode `fault`. The C++ header's one template, a function per
+// record and scalar type here, of internal linkage.
+// The records a fault(out) of the module is called on: the named result's or an argument's type.
+void fault_records(const lower::Module& m, const lower::Function& f, const lower::Block& block, std::set<std::string>& out) {
+    for (const lower::Statement& st : block) {
+        if (st.kind == lower::Statement::Kind::call && st.name == "fault" && st.args.size() == 1) {
+            const std::string& root = m.expressions[st.args[0]].place.root;
+            if (root == f.result_name) out.insert(f.result.name);
+            for (const lower::Argument& a : f.arguments)
+                if (a.name == root) out.insert(a.type.name);
+        }
+        fault_records(m, f, st.then_block, out);
+        fault_records(m, f, st.else_block, out);
+    }
+}
+
+std::string fault_helpers(const Names& names, const Scalar& s) {
+    std::set<std::string> called;
+    for (const lower::Function* f : names.printed()) fault_records(names.module(), *f, f->body, called);
+    std::string text;
+    for (const lower::Record& r : names.module().records) {
+        if (!called.count(r.name)) continue;
+        const lower::Field* u = nullptr;
+        bool mode = false;
+        for (const lower::Field& f : r.fields) {
+            if (f.name == "u" && f.type.kind == Type::Kind::vector) u = &f;
+            mode = mode || (f.name == "mode" && f.type.kind == Type::Kind::mode);
+        }
+        if (!u || !mode) continue;
+        text += "static void " + fault_helper(names, r.name, s) + "(" + names.record_type(r.name, s) + " *out)\n{\n";
+        for (int i = 0; i < names.entries(u->type); ++i)
+            text += "    out->u[" + std::to_string(i) + "] = " + literal(GiNaC::numeric(0), s) + ";\n";
+        text += "    out->mode = " + names.mode_value("fault") + ";\n}\n\n";
+    }
+    return text;
+}
+
 std::string source(const Names& names, const std::string& header_name) {
     std::string s = banner(names.module()) + "#include \"" + header_name + "\"\n\n";
+    for (const Scalar& sc : {double_scalar(), float_scalar()}) s += fault_helpers(names, sc);
     for (const Scalar& sc : {double_scalar(), float_scalar()})
         for (const lower::Record& r : names.module().records)
             if (has_defaults(r) && (r.scalar_dependent || !sc.is_float)) s += defaults_definition(names, r, sc);

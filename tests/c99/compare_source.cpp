@@ -49,7 +49,7 @@ struct CppNames {
             case Type::Kind::matrix: return fmt::format("ctrlgen::Matrix<{}, {}, {}>", scalar, names.rows(t), names.cols(t));
             case Type::Kind::record: {
                 const lower::Record* r = names.record(t.name);
-                return space(t.name) + t.name + (r && !r->scalar_dependent ? "" : "<" + scalar + ">");
+                return space(t.name) + t.name + (t.scalar_free || (r && !r->scalar_dependent) ? "" : "<" + scalar + ">");
             }
             case Type::Kind::none: return "void";
         }
@@ -126,12 +126,14 @@ std::string c_declaration(const c::Names& names, const Type& t, const std::strin
 // The body of one test: random arguments, both calls, the comparisons.
 std::string call_both(const CppNames& n, const lower::Function& f, const c::Scalar& s) {
     std::string text, cpp_args, c_args;
-    for (const lower::Argument& a : f.arguments) {
-        const std::string cpp = a.name + "_cpp", cc = a.name + "_c";
+    for (size_t i = 0; i < f.arguments.size(); ++i) {
+        const lower::Argument& a = f.arguments[i];
+        const std::string name = a.name.empty() ? "unnamed" + std::to_string(i) : a.name;
+        const std::string cpp = name + "_cpp", cc = name + "_c";
         text += "    " + n.type(a.type, s) + " " + cpp + "{};\n    " + c_declaration(n.names, a.type, cc, s) + ";\n";
         const bool near = a.type.kind == Type::Kind::record && (a.type.name == "Params" || a.type.name == "Gains");
         text += fill(n, a.type, cpp, cc, near, s);
-        if (a.type.kind == Type::Kind::scalar && a.name == "dt") text += "    dt_cpp = dt_c = r.step();\n";
+        if (a.type.kind == Type::Kind::scalar && (a.name == "dt" || a.name.empty())) text += "    " + cpp + " = " + cc + " = r.step();\n";
         cpp_args += (cpp_args.empty() ? "" : ", ") + cpp;
         c_args += (c_args.empty() ? "" : ", ") + std::string(a.type.kind == Type::Kind::record ? "&" : "") + cc;
     }
@@ -146,33 +148,32 @@ std::string call_both(const CppNames& n, const lower::Function& f, const c::Scal
         text += "    const auto result_cpp = " + cpp_call + ";\n    const auto result_c = " + c_call + "(" + c_args + ");\n";
     }
     if (f.result.kind != Type::Kind::none) text += compare(n, f.result, "result_cpp", "result_c", f.name);
-    for (const lower::Argument& a : f.arguments)
-        if (a.output) text += compare(n, a.type, a.name + "_cpp", a.name + "_c", f.name + ": " + a.name);
+    for (size_t i = 0; i < f.arguments.size(); ++i) {
+        const lower::Argument& a = f.arguments[i];
+        const std::string name = a.name.empty() ? "unnamed" + std::to_string(i) : a.name;
+        if (a.output) text += compare(n, a.type, name + "_cpp", name + "_c", f.name + ": " + name);
+    }
     return text;
 }
 
 std::string module_tests(const lower::Module& m, const lower::Module* model) {
     const c::Names names(m, model);
     const CppNames n{m, names};
-    std::set<std::string> printed;  // a forwarding function's C twin may be left out
-    for (const lower::Function& f : m.functions)
-        if (!f.forwarding) printed.insert(f.name + "/" + f.variant);
     std::string text;
+    // Every function C has (a forwarding one whose C name is another's it leaves out), both scalars but a
+    // float twin the C++ refuses.
     for (const c::Scalar& s : {c::double_scalar(), c::float_scalar()})
-        for (const lower::Function& f : m.functions) {
-            if (f.forwarding || (s.is_float && !f.outside_float.empty())) continue;
+        for (const lower::Function* printed : names.printed()) {
+            const lower::Function& f = *printed;
+            if (s.is_float && !f.outside_float.empty()) continue;
             const std::string test = fmt::format("{}_{}_{}{}{}", m.model, m.law.empty() ? "model" : m.law, f.name,
                                                  f.variant.empty() ? "" : "_k", s.suffix);
+            if (f.compile_time && f.result.kind == Type::Kind::boolean && f.arguments.empty()) continue;
             text += "TEST(C99EqualsCpp, " + test + ") {\n  Random r(" + std::to_string(text.size() % 1000) +
-                    ");\n  for (int trial = 0; trial < kTrials; ++trial) {\n    r.scale_for(trial);\n" + call_both(n, f, s) +
-                    "  }\n}\n\n";
+                    ");\n  compared = {};\n  for (int trial = 0; trial < kTrials; ++trial) {\n    r.scale_for(trial);\n" +
+                    call_both(n, f, s) + "  }\n  report(compared);\n}\n\n";
         }
     return text;
-}
-
-// A law's lowered module. (Until the law lowering is on this branch: none.)
-lower::Module law_module(const Model& model, const Law& law) {
-    throw std::runtime_error("c99_compare_source: " + model.name + "/" + law.name + ": laws are not lowered yet");
 }
 
 // The C side of tools/target/harness.cpp for one law: the law's step() in C
@@ -236,7 +237,7 @@ int main(int argc, char** argv) {
         const lower::Module model = lower::lower_model(compiled.model);
         for (const Law& law : compiled.laws)
             if (law.name == argv[4]) {
-                std::ofstream(argv[2]) << harness_glue(law_module(compiled.model, law), model,
+                std::ofstream(argv[2]) << harness_glue(lower::lower_law(compiled.model, law), model,
                                                        std::string(argv[5]) == "double" ? c::double_scalar() : c::float_scalar());
                 return 0;
             }
@@ -254,6 +255,10 @@ int main(int argc, char** argv) {
         const std::string name = compiled.model.name;
         includes += "#include \"" + name + "/model.hpp\"\n#include \"" + name + "/model.h\"\n";
         tests += module_tests(model, nullptr);
+        for (const Law& law : compiled.laws) {
+            includes += "#include \"" + name + "/" + law.name + ".hpp\"\n#include \"" + name + "/" + law.name + ".h\"\n";
+            tests += module_tests(lower::lower_law(compiled.model, law), &model);
+        }
     }
     std::ofstream out(argv[1]);
     out << "// Written by tests/c99/compare_source.cpp: do not edit.\n#include \"c99/compare_support.hpp\"\n\n"

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
 
@@ -33,12 +34,30 @@ private:
     double scale_ = 1.0;
 };
 
+// How many scalars the current test compared, and how many of them were
+// finite: a comparison of NaN with NaN shows little, so each test expects
+// most of its values finite (compare_source.cpp prints the check).
+struct Compared {
+    int all = 0, finite = 0;
+};
+inline Compared compared;
+
 // Bit for bit, or both NaN (a NaN's payload is the hardware's, not the program's).
 template <typename S>
 void expect_same(S cpp, S c, const char* what, int trial, int index = -1) {
+    ++compared.all;
+    compared.finite += std::isfinite(cpp) ? 1 : 0;
     const bool same = std::memcmp(&cpp, &c, sizeof(S)) == 0 || (std::isnan(cpp) && std::isnan(c));
     EXPECT_TRUE(same) << what << (index >= 0 ? "[" + std::to_string(index) + "]" : std::string()) << " trial " << trial
                       << ": C++ " << cpp << ", C " << c << " (" << std::hexfloat << cpp << " vs " << c << std::defaultfloat << ")";
+}
+
+// The values a test compared: printed, and at least 40 % of them finite
+// (every test of specs/ has 49 % or more; the rest are NaN in both, at
+// arguments outside a law's domain, which show only that both are NaN).
+inline void report(const Compared& c) {
+    std::printf("compared %d values, %d finite\n", c.all, c.finite);
+    if (c.all > 0) EXPECT_GE(10 * c.finite, 4 * c.all) << "too few finite values compared: " << c.finite << " of " << c.all;
 }
 
 }  // namespace
