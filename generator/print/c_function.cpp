@@ -190,7 +190,19 @@ void FunctionPrinter::set_array(const std::string& target, const Type& type, Exp
 }
 
 void FunctionPrinter::if_(const Statement& s, const std::string& indent) {
-    std::string open = ctrlgen::statement(indent, "if (", expr(*s.value), ") {");
+    // `a | b` of booleans (every limit applied, none skipped) is an int in C (MISRA C:2012 rules 10.1 and
+    // 14.4): each operand into a bool first, in order, then their `||`.
+    const Expr& condition = names_.module().expressions[*s.value];
+    std::string test = expr(*s.value);
+    if (condition.kind == Expr::Kind::logical && condition.name == "|") {
+        test.clear();
+        for (ExprId a : condition.args) {
+            const std::string name = "either_" + std::to_string(either_++);
+            lines_ += ctrlgen::statement(indent, "const bool " + name + " = ", expr(a), ";");
+            test += (test.empty() ? "" : " || ") + name;
+        }
+    }
+    std::string open = ctrlgen::statement(indent, "if (", test, ") {");
     if (!s.text.empty()) open = with_trailing(open, s.text);
     lines_ += open;
     block(s.then_block, indent + "    ");

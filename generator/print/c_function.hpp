@@ -87,6 +87,7 @@ private:
     std::map<std::string, Binding> scope_;
     mutable std::set<std::string> read_roots_;  // the roots the printed body reads
     std::string lines_;
+    int either_ = 0;  // the booleans an `a | b` condition is split into
 };
 
 }  // namespace ctrlgen::print::c
