@@ -5,7 +5,7 @@
 # tools/target/trace_cost.cpp, code size, and the share of a 20 kHz period
 # at 168 MHz (8,400 cycles).
 #
-#   tools/target_cost.sh [--check BUDGETS] [--keep DIR] [--language c99 --build BUILD] [LAW...]
+#   tools/target_cost.sh [--check BUDGETS [--slack PERCENT]] [--keep DIR] [--language c99 --build BUILD] [LAW...]
 #
 # A LAW is SPEC/CONTROLLER (float) or SPEC/CONTROLLER:double; default: every
 # controller in generated/ in float, and amb_flux3/fl in double. Prints a
@@ -25,21 +25,25 @@
 #
 # --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
 # budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
+# --slack PERCENT allows that much over each budget (the C99 laws are held to
+# the C++ laws' budgets plus 5 %).
 # --language c99 measures the C99 law instead (`ctrlgen generate --language c99`
 # with BUILD/generator/ctrlgen, compiled by arm-none-eabi-gcc -std=c99 with the
-# same flags; measured() is then the C glue of BUILD/tests/c99_compare_source
+# same flags and -ffp-contract=fast, the C++ default, so that both fuse the
+# same multiply-adds; measured() is then the C glue of BUILD/tests/c99_compare_source
 # --harness, calling the C step() on the measurement the harness writes).
 # Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-budgets= keep= laws=() language=cpp build=
+budgets= keep= laws=() language=cpp build= slack=0
 while [[ $# -gt 0 ]]; do
     case $1 in
         --check) budgets=$2; shift 2 ;;
         --keep) keep=$2; shift 2 ;;
         --language) language=$2; shift 2 ;;
         --build) build=$2; shift 2 ;;
-        -h|--help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        --slack) slack=$2; shift 2 ;;
+        -h|--help) sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
@@ -74,7 +78,7 @@ if [[ $language == c99 && ( -z $build || ! -x $build/generator/ctrlgen || ! -x $
     echo "target_cost: --language c99 needs --build BUILD with generator/ctrlgen and tests/c99_compare_source built" >&2
     exit 2
 fi
-c_flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c99 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -I"$root/runtime")
+c_flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c99 -ffp-contract=fast -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -I"$root/runtime")
 
 # The C glue of one law (SPEC CONTROLLER SCALAR OUT), compiled to OUT.o with
 # the law's C files; prints the object's path.
@@ -143,7 +147,7 @@ for entry in "${laws[@]}"; do
     printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
         "$share" "$arithmetic" "$divisions" "$mac" "$memory" "$bytes"
     if [[ -n $budgets ]]; then
-        budget=$(awk -v l="$entry" '$1 == l && $1 !~ /^#/ { print $2 }' "$budgets")
+        budget=$(awk -v l="$entry" -v s="$slack" '$1 == l && $1 !~ /^#/ { print $2 * (1 + s / 100) }' "$budgets")
         if [[ -z $budget ]]; then
             echo "target_cost: $entry has no budget in $budgets" >&2
             status=1

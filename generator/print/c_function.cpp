@@ -116,7 +116,10 @@ std::string FunctionPrinter::definition() {
     std::string unused;
     for (size_t i = 0; i < function_.arguments.size(); ++i)
         if (!function_.arguments[i].used || !read_roots_.count(argument_name(i))) unused += "    (void)" + argument_name(i) + ";\n";
-    return prototype() + "\n{\n" + unused + lines_ + "}\n";
+    // CTRLGEN_C_INLINE (runtime.h: inline, always inlined by GCC and Clang, unless defined otherwise) lets
+    // the compiler inline the function within a file as the C++ header's inline functions are; the definition
+    // stays external (its header declares it without inline, C99 6.7.4).
+    return "CTRLGEN_C_INLINE " + prototype() + "\n{\n" + unused + lines_ + "}\n";
 }
 
 // ---------------------------------------------------------------- statements

@@ -27,6 +27,27 @@
  * this twin follows (the two change together; a test checks they agree). */
 #define CTRLGEN_RUNTIME_C_VERSION 5
 
+/* The specifier of every generated C function's definition: `inline`, and
+ * for GCC and Clang always inlined, so that within a translation unit that
+ * holds a law's .c file the compiler inlines its functions into each other
+ * and into the caller (step() and control() into the control loop), as it
+ * inlines the C++ header's inline functions; without it GCC keeps most of
+ * a law's functions as calls (an external function's body is emitted
+ * anyway, which its heuristics weigh against inlining): up to 1.3 times the
+ * C++ law's cycles on a Cortex-M4F (docs/c99-backend.md). Each definition
+ * stays an external one, called as any other from other files: the header
+ * declares it without `inline` (C99 6.7.4). MISRA C:2012 rule 8.10 asks an
+ * inline function to be static and rule 1.2 no language extension: define
+ * CTRLGEN_C_INLINE empty (-DCTRLGEN_C_INLINE=) for code held to them, at the
+ * cost of those calls. */
+#ifndef CTRLGEN_C_INLINE
+#if defined(__GNUC__)
+#define CTRLGEN_C_INLINE inline __attribute__((always_inline))
+#else
+#define CTRLGEN_C_INLINE inline
+#endif
+#endif
+
 /* The most states (and inputs) zero_order_hold and heun_step take: their
  * scratch is fixed arrays of this size (squared) on the stack. Define it
  * before including this header to change it. */

@@ -186,8 +186,8 @@ std::string module_tests(const lower::Module& m, const lower::Module* model) {
 std::string harness_glue(const lower::Module& law, const lower::Module& model, const c::Scalar& s) {
     const c::Names names(law, &model);
     const lower::Function* step = nullptr;
-    for (const lower::Function& f : law.functions)
-        if (f.name == "step" && f.variant.empty() && !f.forwarding) step = &f;
+    for (const lower::Function* f : names.printed())  // the step() C has (a forwarding one for a law without states)
+        if (f->name == "step" && f->variant.empty()) step = f;
     if (!step) throw std::runtime_error(law.model + "/" + law.law + " has no step()");
     std::string globals, prepare, args;
     for (const lower::Argument& a : step->arguments) {
@@ -212,7 +212,7 @@ std::string harness_glue(const lower::Module& law, const lower::Module& model, c
         args += (args.empty() ? "" : ", ") + value;
     }
     for (const lower::Function& f : law.functions)
-        if (f.name == "prepare" && !f.forwarding) prepare += "    " + names.function_name(f, s) + "(&ctrlgen_memory, " + c::literal(GiNaC::numeric(5, 100000), s) + ");\n";
+        if (f.name == "prepare" && names.is_printed(f)) prepare += "    " + names.function_name(f, s) + "(&ctrlgen_memory, " + c::literal(GiNaC::numeric(5, 100000), s) + ");\n";
     std::string text = "/* Written by tests/c99/compare_source.cpp --harness: do not edit. */\n";
     text += "#include \"" + law.model + "/model.c\"\n#include \"" + law.model + "/" + law.law + ".c\"\n\n" + globals;
     int inputs = 1;
