@@ -8,6 +8,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 # One folder per pipeline stage; the library is everything but the command line.
 add_library(ctrlgen_core STATIC
   symbolic/calculus.cpp
+  symbolic/functions.cpp
   symbolic/definition.cpp
   symbolic/expression_size.cpp
   symbolic/symmetric_solve.cpp
@@ -18,7 +19,15 @@ add_library(ctrlgen_core STATIC
   symbolic/factor_set.cpp
   symbolic/positivity.cpp
   spec/parse.cpp
+  spec/parse_expressions.cpp
+  spec/parse_parameters.cpp
+  spec/parse_variables.cpp
+  spec/parse_definitions.cpp
+  spec/parse_mass_matrices.cpp
+  spec/parse_controllers.cpp
+  spec/parse_affine.cpp
   spec/names.cpp
+  targets/name_policy.cpp
   spec/expression_checks.cpp
   spec/spec_file.cpp
   analysis/lie.cpp
@@ -30,6 +39,7 @@ add_library(ctrlgen_core STATIC
   analysis/derivation.cpp
   analysis/analyses.cpp
   analysis/flatness.cpp
+  analysis/one_forms.cpp
   analysis/dynamic_extension.cpp
   synthesis/extended_law.cpp
   synthesis/law.cpp
@@ -43,6 +53,9 @@ add_library(ctrlgen_core STATIC
   synthesis/pid.cpp
   synthesis/biased_pid.cpp
   synthesis/output_feedback_backstepping.cpp
+  synthesis/output_feedback_backstepping_plant.cpp
+  synthesis/output_feedback_backstepping_voltages.cpp
+  passes/factor_sums.cpp
   synthesis/linear_controller.cpp
   synthesis/backstepping.cpp
   synthesis/riccati.cpp
@@ -50,6 +63,7 @@ add_library(ctrlgen_core STATIC
   synthesis/linear_design.cpp
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
+  synthesis/lyapunov_check.cpp
   lower/program.cpp
   lower/expression_graph.cpp
   lower/block_lowering.cpp
@@ -64,6 +78,11 @@ add_library(ctrlgen_core STATIC
   lower/law_step.cpp
   lower/law_lowering.cpp
   lower/law_module.cpp
+  lower/lift.cpp
+  lower/interpreter.cpp
+  lower/expressions.cpp
+  lower/calls.cpp
+  lower/float_range.cpp
   print/c_names.cpp
   print/c_function.cpp
   print/c_printer.cpp
@@ -97,3 +116,7 @@ add_executable(ctrlgen
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
 target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)
+
+# What each of the lowering's decisions saves, measured by tools/pass_cost.sh.
+add_executable(ctrlgen_lowering_variant EXCLUDE_FROM_ALL ../tools/lowering_variant.cpp)
+target_link_libraries(ctrlgen_lowering_variant PRIVATE ctrlgen_core)

@@ -52,6 +52,12 @@ foreach(area IN ITEMS calculus definitions expression_growth names zero_test ran
   endif()
 endforeach()
 
+# The function table (symbolic/functions) and the name policies of the backends (targets/).
+ctrlgen_test(test_functions test_functions.cpp)
+ctrlgen_test(test_name_policy test_name_policy.cpp)
+# The passes between synthesis and printing (generator/passes/).
+ctrlgen_test(test_factor_sums test_factor_sums.cpp)
+
 # test_cli and test_point_decisions parse the executable's --json output (the generator's imported
 # target is not visible from this folder, hence the find_package).
 find_package(nlohmann_json REQUIRED)
@@ -104,6 +110,20 @@ ctrlgen_test(test_textbook test_textbook.cpp LABEL textbook)
 # Hostile inputs (issue 22): numbers beyond double's range, design constants a
 # method divides by, names too long for a file; through the executable.
 ctrlgen_test(test_hostile_inputs test_hostile_inputs.cpp)
+ctrlgen_test(test_lowering test_lowering.cpp)
+
+# synthesise()'s post-condition on the laws' Lyapunov certificates (synthesis/lyapunov_check.hpp).
+ctrlgen_test(test_lyapunov_check test_lyapunov_check.cpp)
+
+# The interpreter of the lowered program (generator/lower/interpreter.hpp) on
+# hand-built modules, and its kernels against runtime/ctrlgen/runtime.hpp.
+ctrlgen_test(test_interpreter test_interpreter.cpp)
+target_include_directories(test_interpreter PRIVATE ${PROJECT_SOURCE_DIR}/runtime)
+# The lowered program of every spec against its Law and Model, by the interpreter.
+ctrlgen_test(test_lowered test_lowered.cpp)
+# The interpreter against the compiled headers printed from the same program: bit for bit.
+ctrlgen_test(test_interpreted_code test_interpreted_code.cpp LIBS flux3_controllers selfsensing4_controllers
+             switching_axis_controllers flywheel_model voltage1_model voltage4_model arm_controllers)
 
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)
@@ -174,6 +194,15 @@ add_test(NAME debug_build_same_bytes
   COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
           bash ${CMAKE_CURRENT_SOURCE_DIR}/debug_build_same_bytes.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/debug-generator)
 set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500)
+
+# Size limits of generator/ (docs/architecture.md, rule 6): no file over 600 lines, no function
+# (lambdas included) over 80; tools/function_lengths_allowed.txt lists what is still to split.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME function_lengths
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py
+            --allow ${PROJECT_SOURCE_DIR}/tools/function_lengths_allowed.txt ${PROJECT_SOURCE_DIR}/generator)
+endif()
 
 # The C99 backend: the C runtime twin, generated C laws (tests/c99/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)

@@ -32,9 +32,12 @@
 # same flags and -ffp-contract=fast, the C++ default, so that both fuse the
 # same multiply-adds; measured() is then the C glue of BUILD/tests/c99_compare_source
 # --harness, calling the C step() on the measurement the harness writes).
+# CTRLGEN_GENERATED measures the headers of another folder than generated/
+# (tools/pass_cost.sh: the same laws lowered with a decision turned off).
 # Exits 77 (a skipped test) when qemu-system-arm or the ARM toolchain is missing.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+generated=${CTRLGEN_GENERATED:-$root/generated}
 budgets= keep= laws=() language=cpp build= slack=0
 while [[ $# -gt 0 ]]; do
     case $1 in
@@ -43,7 +46,7 @@ while [[ $# -gt 0 ]]; do
         --language) language=$2; shift 2 ;;
         --build) build=$2; shift 2 ;;
         --slack) slack=$2; shift 2 ;;
-        -h|--help) sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
@@ -54,7 +57,7 @@ for tool in arm-none-eabi-g++ arm-none-eabi-objdump arm-none-eabi-nm arm-none-ea
     fi
 done
 if [[ ${#laws[@]} -eq 0 ]]; then
-    for header in "$root"/generated/*/*.hpp; do
+    for header in "$generated"/*/*.hpp; do
         name=$(basename "$header" .hpp)
         [[ $name == model ]] && continue
         laws+=("$(basename "$(dirname "$header")")/$name")
@@ -68,7 +71,7 @@ mkdir -p "$work"
 c++ -std=c++17 -O2 "$root/tools/target/trace_cost.cpp" -o "$work/trace_cost"
 flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
-       -I"$root/runtime" -I"$root/generated")
+       -I"$root/runtime" -I"$generated")
 
 if [[ $language != cpp && $language != c99 ]]; then
     echo "target_cost: --language $language: cpp or c99" >&2
