@@ -6,15 +6,16 @@
 namespace ctrlgen {
 
 std::vector<std::pair<std::string, std::string>> generated_c_files(const Compiled& compiled) {
-    // The C++ files first: their checks (refusals, printable numbers) are the
-    // C files' too, and the derivation report is the same for both.
+    // The C++ files first: their checks (refusals, printable numbers) are the C files' too, and the
+    // derivation report is the same for both.
     const std::vector<std::pair<std::string, std::string>> cpp = generated_files(compiled);
     const std::string folder = compiled.model.name + "/";
     std::vector<std::pair<std::string, std::string>> files;
     const lower::Module model = lower::lower_model(compiled.model);
     for (auto& [name, text] : print::print_c(model)) files.emplace_back(folder + name, std::move(text));
+    // Each law as the C++ header prints it: after the passes over the Law (printed_law(), factor_sums).
     for (const Law& law : compiled.laws)
-        for (auto& [name, text] : print::print_c(lower::lower_law(compiled.model, law), &model))
+        for (auto& [name, text] : print::print_c(lower::lower_law(compiled.model, printed_law(compiled.model, law)), &model))
             files.emplace_back(folder + name, std::move(text));
     for (const auto& [path, text] : cpp)
         if (path == folder + "derivation.md") files.emplace_back(path, text);

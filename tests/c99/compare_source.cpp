@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
         const lower::Module model = lower::lower_model(compiled.model);
         for (const Law& law : compiled.laws)
             if (law.name == argv[4]) {
-                std::ofstream(argv[2]) << harness_glue(lower::lower_law(compiled.model, law), model,
+                std::ofstream(argv[2]) << harness_glue(lower::lower_law(compiled.model, printed_law(compiled.model, law)), model,
                                                        std::string(argv[5]) == "double" ? c::double_scalar() : c::float_scalar());
                 return 0;
             }
@@ -257,7 +257,7 @@ int main(int argc, char** argv) {
         tests += module_tests(model, nullptr);
         for (const Law& law : compiled.laws) {
             includes += "#include \"" + name + "/" + law.name + ".hpp\"\n#include \"" + name + "/" + law.name + ".h\"\n";
-            tests += module_tests(lower::lower_law(compiled.model, law), &model);
+            tests += module_tests(lower::lower_law(compiled.model, printed_law(compiled.model, law)), &model);
         }
     }
     std::ofstream out(argv[1]);
