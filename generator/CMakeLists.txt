@@ -83,6 +83,10 @@ add_library(ctrlgen_core STATIC
   lower/expressions.cpp
   lower/calls.cpp
   lower/float_range.cpp
+  print/c_names.cpp
+  print/c_function.cpp
+  print/c_printer.cpp
+  generated_c.cpp
   emit/layout.cpp
   emit/printed_form.cpp
   emit/latex.cpp

@@ -203,3 +203,6 @@ if(Python3_Interpreter_FOUND)
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py
             --allow ${PROJECT_SOURCE_DIR}/tools/function_lengths_allowed.txt ${PROJECT_SOURCE_DIR}/generator)
 endif()
+
+# The C99 backend: the C runtime twin, generated C laws (tests/c99/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)
