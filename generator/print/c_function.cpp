@@ -1,5 +1,7 @@
 #include "print/c_function.hpp"
 
+#include "symbolic/functions.hpp"
+
 #include "emit/layout.hpp"
 
 #include <set>
@@ -16,14 +18,6 @@ namespace {
 
 // The spec language's functions that C's <math.h> has, by their spec name:
 // the double function, whose float twin ends in `f` (sqrtf).
-const std::map<std::string, std::string>& math_functions() {
-    static const std::map<std::string, std::string> table = {
-        {"abs", "fabs"},   {"sqrt", "sqrt"}, {"pow", "pow"},   {"exp", "exp"},   {"log", "log"},
-        {"sin", "sin"},    {"cos", "cos"},   {"tan", "tan"},   {"asin", "asin"}, {"acos", "acos"},
-        {"atan", "atan"},  {"atan2", "atan2"}, {"sinh", "sinh"}, {"cosh", "cosh"}, {"tanh", "tanh"}};
-    return table;
-}
-
 // The runtime's kernels of scalars only (runtime/ctrlgen/runtime.h).
 const std::set<std::string>& scalar_kernels() {
     static const std::set<std::string> table = {"sign", "side", "project", "project_step", "saturate"};
@@ -350,10 +344,12 @@ std::string FunctionPrinter::mode_index(const Expr& e) const {
 }
 
 std::string FunctionPrinter::call(const Expr& e) const {
-    if (const auto math = math_functions().find(e.name); math != math_functions().end()) {
+    // A function of the spec language as the function table spells it in C (sinf, fabs); the
+    // runtime's kernels (ctrlgen_sign_f, ...) take their arguments as kernel_call() passes them.
+    if (find_function(e.name) && !scalar_kernels().count(e.name)) {
         std::string list;
         for (ExprId a : e.args) list += (list.empty() ? "" : ", ") + expr(a);
-        return math->second + (scalar_.is_float ? "f" : "") + "(" + list + ")";
+        return c_spelling(e.name, scalar_.is_float) + "(" + list + ")";
     }
     if (const lower::Function* callee = names_.function(e.name, "")) return module_call(*callee, e.args, "");
     return kernel_call(e);
