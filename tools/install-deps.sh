@@ -11,6 +11,7 @@ packages=(
   qemu-system-arm
   valgrind
   gnuplot-nox
+  python3 cppcheck
 )
 
 missing=()
