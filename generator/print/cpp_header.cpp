@@ -55,8 +55,9 @@ std::string indices(const lower::Enumeration& e) {
     return "namespace " + e.scope + " {\n" + s + "}  // namespace " + e.scope + "\n";
 }
 
-// static_assert(...) refusing float where a parameter-only coefficient overflows or underflows it.
-std::string float_guard(const std::vector<std::string>& outside, const std::string& what) {
+}  // namespace
+
+std::string cpp_float_guard(const std::vector<std::string>& outside, const std::string& what) {
     if (outside.empty()) return "";
     std::string list;
     for (size_t i = 0; i < outside.size() && i < 3; ++i) list += (i ? "; " : "") + outside[i];
@@ -66,6 +67,8 @@ std::string float_guard(const std::vector<std::string>& outside, const std::stri
     return "    static_assert(sizeof(Scalar) > sizeof(float), \"" + what + ": at the spec's parameters " + list +
            ", outside float's range (1.2e-38 to 3.4e38): instantiate with double, or rescale the spec's units\");\n";
 }
+
+namespace {
 
 std::string unused_arguments(const lower::Function& f) {
     std::string s;
@@ -82,7 +85,7 @@ std::string model_function(const Module& module, const lower::Function& f) {
     const std::string result = model_type(f.result);
     std::string t = "// " + f.doc + fmt::format(" {} operations.", f.operations) + "\ntemplate <typename Scalar>\n" +
                     statement("", "inline " + result + " " + f.name + "(", parameters, ") noexcept {");
-    t += float_guard(f.outside_float, module.model + "::" + f.name);
+    t += cpp_float_guard(f.outside_float, module.model + "::" + f.name);
     t += unused_arguments(f);
     t += "    " + result + " " + f.result_name + "{};\n" + cpp_statements(module.expressions, f.body, "    ") + "}\n\n";
     return t;

@@ -104,17 +104,6 @@ std::string step_signature(const Module& module, const Function& f) {
            "Memory<Scalar>& memory, Scalar dt) noexcept {\n";
 }
 
-std::string float_guard(const std::vector<std::string>& outside, const std::string& what) {
-    if (outside.empty()) return "";
-    std::string list;
-    for (size_t i = 0; i < outside.size() && i < 3; ++i) list += (i ? "; " : "") + outside[i];
-    if (outside.size() > 3) list += fmt::format("; and {} more", outside.size() - 3);
-    for (char& ch : list)
-        if (ch == '"' || ch == '\\') ch = '\'';
-    return "    static_assert(sizeof(Scalar) > sizeof(float), \"" + what + ": at the spec's parameters " + list +
-           ", outside float's range (1.2e-38 to 3.4e38): instantiate with double, or rescale the spec's units\");\n";
-}
-
 std::string function_text(const Module& module, const Function& f) {
     std::string s = lines(f.notes);
     if (!f.doc.empty()) s += comment("", f.doc);
@@ -125,7 +114,7 @@ std::string function_text(const Module& module, const Function& f) {
     else s += one_line_signature(f) + (f.body.empty() ? "}\n\n" : "\n");
     if (f.body.empty()) return s;
     if (f.forwarding) return s + "    return " + cpp_expression(module.expressions, *f.body[0].value) + ";\n}\n\n";
-    s += float_guard(f.outside_float, module.model + "::" + module.law);
+    s += cpp_float_guard(f.outside_float, module.model + "::" + module.law);
     for (const lower::Argument& a : f.arguments)
         if (!a.used && !a.name.empty()) s += "    static_cast<void>(" + a.name + ");\n";
     if (!f.result_name.empty()) s += "    " + cpp_type(f.result) + " " + f.result_name + "{};\n";
