@@ -4,6 +4,7 @@
 #include "lower/law_body.hpp"
 #include "lower/law_parts.hpp"
 #include "lower/support.hpp"
+#include "symbolic/calculus.hpp"
 
 #include <fmt/format.h>
 
@@ -28,7 +29,7 @@ Field scalar_field(const std::string& name, std::optional<ExprId> initial, const
 
 Record gains(const Law& law, ExprPool& pool) {
     Record r{"Gains", {}, {"Gains and design constants; the defaults are the spec's values."}, true};
-    for (const LawParameter& p : law.parameters) r.fields.push_back(scalar_field(p.name, pool.number(numeric(p.value)), p.doc));
+    for (const LawParameter& p : law.parameters) r.fields.push_back(scalar_field(p.name, pool.number(numeric_of(p.value)), p.doc));
     return r;
 }
 
@@ -78,7 +79,7 @@ Record memory(const Law& law, const std::optional<LinearStates>& linear, ExprPoo
     }
     r.doc = {std::string("The controller's own states") + (law.remembers_mode ? " and the mode it switched to last" : "") +
              "; the caller owns it, one per controller instance."};
-    for (const ControllerState& z : law.states) r.fields.push_back(scalar_field(z.name, pool.number(numeric(z.initial)), z.doc));
+    for (const ControllerState& z : law.states) r.fields.push_back(scalar_field(z.name, pool.number(numeric_of(z.initial)), z.doc));
     if (law.remembers_mode) r.fields.push_back({"mode", Type::mode(), mode, "", false, {}});
     if (linear)
         for (Field& f : linear_memory(law, *linear, pool)) r.fields.push_back(std::move(f));
@@ -134,7 +135,7 @@ Function design_matches(const Model& model, const Law& law, Module& module) {
             tests.push_back(pool.relation("==", field, pool.number(0)));
             continue;
         }
-        const ExprId tolerance = pool.number(numeric(std::stod(fmt::format("{:.6g}", std::abs(d->value) * 1e-6))));
+        const ExprId tolerance = pool.number(numeric_of(std::stod(fmt::format("{:.6g}", std::abs(d->value) * 1e-6))));
         tests.push_back(pool.relation("<=", pool.sum({field, at}, {false, true}), tolerance));
         tests.push_back(pool.relation("<=", pool.sum({at, field}, {false, true}), tolerance));
     }

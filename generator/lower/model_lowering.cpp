@@ -3,6 +3,7 @@
 #include "analysis/lie.hpp"
 #include "emit/sha256.hpp"
 #include "lower/support.hpp"
+#include "symbolic/calculus.hpp"
 
 #include <fmt/format.h>
 
@@ -47,7 +48,7 @@ Record params(const Model& model, ExprPool& pool) {
         if (p.fold) folded += (folded.empty() ? "" : ", ") + p.name + " = " + shortest(p.value);
     if (!folded.empty()) r.doc.push_back("Folded into the code as constants (fold = true in the spec): " + folded + ".");
     for (const Parameter& p : model.parameters)
-        if (!p.fold) r.fields.push_back({p.name, Type::scalar(), pool.number(numeric(p.value)), with_unit(p.unit, p.doc), false, {}});
+        if (!p.fold) r.fields.push_back({p.name, Type::scalar(), pool.number(numeric_of(p.value)), with_unit(p.unit, p.doc), false, {}});
     return r;
 }
 

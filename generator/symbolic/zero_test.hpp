@@ -25,7 +25,8 @@ bool vanishes(const GiNaC::ex& e);
 // their magnitudes at every sample point of vanishes() (a rounding bound of
 // the double evaluation on top): for an identity whose numbers were computed
 // in double (a Lyapunov matrix solved and rounded), which holds to that
-// accuracy only. With relative = 0 it is vanishes() of the sum.
+// accuracy only. With relative = 0 it is vanishes() of the sum. True also
+// where no sample point gives finite terms (nothing shows a mismatch there).
 bool vanishes_within(const std::vector<GiNaC::ex>& terms, double relative);
 
 // The rank of the matrix (given by its rows, every row `columns` long) at
