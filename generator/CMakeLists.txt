@@ -82,7 +82,6 @@ add_library(ctrlgen_core STATIC
   lower/interpreter.cpp
   lower/expressions.cpp
   lower/calls.cpp
-  lower/float_range.cpp
   print/c_names.cpp
   print/c_function.cpp
   print/c_printer.cpp

@@ -4,7 +4,6 @@
 // exactly where float rounds), statements, modes and memory, calls of the
 // module's own functions, refusals of unbound reads and ill-formed programs,
 // and every kernel of evaluate_call() bit for bit against the runtime's.
-#include "lower/float_range.hpp"
 #include "lower/interpreter.hpp"
 
 #include "ctrlgen/runtime.hpp"
@@ -274,35 +273,6 @@ TEST(Interpreter, EvaluatesOneExpressionWithItsPlacesBound) {
     const Interpreter<double> run(b.m);
     EXPECT_EQ(run.evaluate(first, {{"p", params<double>(2, 3)}, {"x", vec<double>({1, 4, 6})}}).as_scalar(), -0.375);
     EXPECT_THROW(run.evaluate(first, {{"p", params<double>(2, 3)}}), InterpreterError);  // x unbound
-}
-
-// g(p, x) = p.a*p.b + x*(p.c*1e-10) - 1e39 at a = b = 1e20, c = 1e-30: the
-// parameter-only parts p.a*p.b = 1e40 (beyond float), p.c*1e-10 = 1e-40 (a
-// float subnormal) and the literal 1e39 are what a float cannot hold; p.a,
-// p.c and the parts that read x are not reported.
-TEST(Interpreter, FindsTheParameterPartsAFloatCannotHold) {
-    Builder b;
-    const ExprId big = b.product({b.at("p", "a"), b.at("p", "b")});
-    const ExprId tiny = b.product({b.at("p", "c"), b.number(1e-10)});
-    const ExprId literal = b.number(1e39);
-    const ExprId body = b.sum({big, b.product({b.at("x"), b.pool().group(tiny)}), literal}, {false, false, true});
-    b.function("g", Type::scalar(), {{"p", Type::record("Params")}, {"x", Type::scalar()}}).body = {Statement::ret(body)};
-    const Value<double> p = Value<double>::record_of("Params")
-                                .set("a", Value<double>::scalar(1e20))
-                                .set("b", Value<double>::scalar(1e20))
-                                .set("c", Value<double>::scalar(1e-30));
-    const std::vector<OutsideFloat> found = outside_float_range(b.m, b.m.functions[0], {{"p", p}});
-    ASSERT_EQ(found.size(), 4u);  // the group around p.c*1e-10 is its own node
-    EXPECT_EQ(found[0].expression, big);
-    EXPECT_DOUBLE_EQ(found[0].value, 1e40);
-    EXPECT_EQ(found[1].expression, tiny);
-    EXPECT_DOUBLE_EQ(found[1].value, 1e-40);
-    EXPECT_EQ(b.m.expressions[found[2].expression].kind, Expr::Kind::group);
-    EXPECT_EQ(found[3].expression, literal);
-    // With a = 1 nothing is beyond float but the tiny part and the literal.
-    Value<double> q = p;
-    q.set("a", Value<double>::scalar(1));
-    EXPECT_EQ(outside_float_range(b.m, b.m.functions[0], {{"p", q}}).size(), 3u);
 }
 
 TEST(Interpreter, RefusesReadsOfUnboundPlaces) {

@@ -12,7 +12,6 @@
 // output_jacobian equal GiNaC's values of f, g, the rate, h and their
 // Jacobians (double <= 1e-12, float <= 1e-4).
 #include "analysis/lie.hpp"
-#include "lower/float_range.hpp"
 #include "lower/interpreter.hpp"
 #include "lower/lower.hpp"  // lower_model(), lower_law()
 #include "support.hpp"
@@ -437,26 +436,3 @@ void check_every_spec(double model_tolerance, double tolerance, bool exact_modes
 TEST(Lowered, EveryLawAndModelEqualsGinacInDouble) { check_every_spec<double>(1e-12, 1e-10, true); }
 TEST(Lowered, EveryLawAndModelEqualsGinacInFloat) { check_every_spec<float>(1e-4, 1e-3, false); }
 
-// The interpreter's outside_float_range() (lower/float_range.hpp) finds a
-// parameter-only part a float cannot hold in the model's functions exactly
-// where the expression graph's own walk did (Function::outside_float): in
-// none for the specs of specs/, in rate() for k^2/m = 1e-50.
-TEST(Lowered, OutsideFloatAgreesWithTheGraphsWalk) {
-    const auto agree = [](const Model& m) {
-        const lower::Module module = lower::lower_model(m);
-        const Interpreter<double> program(module);
-        int outside = 0;
-        for (const lower::Function& f : module.functions) {
-            const auto found = lower::outside_float_range(module, f, {{"p", program.defaults("Params")}});
-            EXPECT_EQ(found.empty(), f.outside_float.empty()) << m.name << " " << f.name;
-            outside += !found.empty();
-        }
-        return outside;
-    };
-    for (const std::string& spec : spec_names()) EXPECT_EQ(agree(compiled(spec).model), 0) << spec;
-    const std::filesystem::path tiny = std::filesystem::path(CTRLGEN_TEST_OUTPUT_DIR) / "lowered_tiny.toml";
-    std::ofstream(tiny) << "name = \"tiny\"\n[parameters]\nk = 1e-25\nm = 1\n"
-                           "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"k^2*u/m\"\n"
-                           "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n";
-    EXPECT_GE(agree(compile_spec(tiny.string()).model), 1);
-}

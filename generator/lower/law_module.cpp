@@ -21,8 +21,6 @@ void arrange_variants(std::vector<Function>& functions, std::vector<Function> wi
 
 namespace {
 
-std::string shortest(double v) { return fmt::format("{}", v); }
-
 Field scalar_field(const std::string& name, std::optional<ExprId> initial, const std::string& doc) {
     return {name, Type::scalar(), initial, doc, false, {}};
 }

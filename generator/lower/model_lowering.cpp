@@ -19,8 +19,6 @@ std::string spec_identity(const Model& model) {
 
 namespace {
 
-std::string shortest(double v) { return fmt::format("{}", v); }
-
 // A field's or an index's doc with its unit: "doc [unit]".
 std::string with_unit(const std::string& unit, const std::string& doc) {
     std::string s = doc;

@@ -19,6 +19,8 @@ std::map<std::string, std::string> model_access(const Model& model) {
     return a;
 }
 
+std::string shortest(double v) { return fmt::format("{}", v); }
+
 std::set<std::string> model_parameters(const Model& model) {
     std::set<std::string> names;
     for (const Parameter& p : model.parameters) names.insert(p.name);

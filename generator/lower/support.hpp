@@ -27,6 +27,9 @@ GiNaC::lst folded_constants(const Model& model);
 // the float-range check evaluates the parameter-only subexpressions at.
 std::map<std::string, double> spec_values(const Model& model, const Law* law = nullptr);
 
+// A double as its shortest text that reads back as it: 0.1, 2, 1e-06.
+std::string shortest(double v);
+
 // A target and its value: `target` a place ("out[0]", "out(1, 2)") or a new
 // local ("const Scalar next_z").
 struct Assignment {
