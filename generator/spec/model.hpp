@@ -58,8 +58,10 @@ struct Variable {
     std::string unit;
     std::string doc;
     Location where;
-    // Inputs only (spec: range = [low, high]): what the actuator can deliver.
-    // Every generated law saturates the input to it (docs/spec-format.md).
+    // Inputs (spec: range = [low, high]): what the actuator can deliver; every
+    // generated law saturates the input to it (docs/spec-format.md). States:
+    // the region the plant runs in, which a high-gain observer saturates its
+    // estimates to.
     std::optional<std::pair<double, double>> range;
 };
 
@@ -122,10 +124,11 @@ struct Output {
     Location expr_where;  // its key `expr`
 };
 
+// A [[controller]] or an [[observer]] table.
 struct ControllerRequest {
     std::string name;
     std::string method;
-    Location where;          // the [[controller]] table
+    Location where;          // the [[controller]] (or [[observer]]) table
     Location method_where;
     Value keys;              // every key of the table except name and method
 };
@@ -160,6 +163,9 @@ struct Model {
     std::vector<Variable> disturbances;
     std::vector<Output> outputs;
     std::vector<ControllerRequest> controllers;
+    // [[observer]] tables: estimators of the state from the measured outputs
+    // (key `measurements`) and the applied inputs (synthesis/observer.hpp).
+    std::vector<ControllerRequest> observers;
     OperatingPoint operating_point;
 
     // Control-affine split: rate = f + g u + (terms in the disturbances).

@@ -72,7 +72,7 @@ Model SpecReader::read() {
     }
     check_keys(root, "the top level",
                {"name", "title", "source", "parameters", "definitions", "state", "input", "disturbance",
-                "mass_matrix", "output", "controller", "operating_point"});
+                "mass_matrix", "output", "controller", "observer", "operating_point"});
     read_header(root);
     read_parameters(root);
     read_variables(root, "input", model_.inputs);
@@ -83,6 +83,7 @@ Model SpecReader::read() {
     read_rates();
     read_outputs(root);
     read_controllers(root);
+    read_observers(root);
     read_operating_point(root);
     split_affine();
     check_defined_at_parameters();

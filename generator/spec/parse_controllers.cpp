@@ -11,7 +11,6 @@
 #include <fmt/format.h>
 
 #include <cmath>
-#include <set>
 
 namespace ctrlgen {
 
@@ -52,22 +51,30 @@ Value SpecReader::to_value(const toml::node& node, const std::string& file) {
     return v;
 }
 
-void SpecReader::read_controllers(const toml::table& root) {
-    const toml::array* array = array_of_tables(root, "controller");
+void SpecReader::read_controllers(const toml::table& root) { read_requests(root, "controller", model_.controllers); }
+void SpecReader::read_observers(const toml::table& root) { read_requests(root, "observer", model_.observers); }
+
+// [[controller]] and [[observer]] tables alike: name and method, and every
+// other key for the method to read. A controller and an observer may not
+// share a name: each names a generated header of the model's folder.
+void SpecReader::read_requests(const toml::table& root, const std::string& kind, std::vector<ControllerRequest>& out) {
+    const toml::array* array = array_of_tables(root, kind);
     if (!array) return;
-    std::set<std::string> names;
+    const std::string table = "[[" + kind + "]]";
     for (const toml::node& n : *array) {
         const toml::table& t = *n.as_table();
         ControllerRequest c;
         c.where = at(line_of(t));
-        c.name = string_key(t, "name", "[[controller]]", line_of(t), true);
+        c.name = string_key(t, "name", table, line_of(t), true);
         const Location name_where = at(line_of(*t.get("name")));
         const std::string unusable = why_unusable(c.name, NameRole::controller);
         if (!unusable.empty())
-            throw SpecError(name_where, "[[controller]] name `" + c.name + "` " + unusable + " (it names the generated header and namespace)");
-        if (!names.insert(c.name).second)
-            throw SpecError(name_where, "duplicate [[controller]] name `" + c.name + "`");
-        c.method = string_key(t, "method", "[[controller]] `" + c.name + "`", line_of(t), true);
+            throw SpecError(name_where, table + " name `" + c.name + "` " + unusable + " (it names the generated header and namespace)");
+        for (const auto* others : {&model_.controllers, &model_.observers})
+            for (const ControllerRequest& other : *others)
+                if (other.name == c.name)
+                    throw SpecError(name_where, "duplicate " + table + " name `" + c.name + "` (also at " + other.where.str() + ")");
+        c.method = string_key(t, "method", table + " `" + c.name + "`", line_of(t), true);
         c.method_where = at(line_of(*t.get("method")));
         c.keys.kind = Value::Kind::table;
         c.keys.where = c.where;
@@ -77,7 +84,7 @@ void SpecReader::read_controllers(const toml::table& root) {
             child.where.line = line_of(key);
             c.keys.entries.emplace_back(std::string(key.str()), child);
         }
-        model_.controllers.push_back(c);
+        out.push_back(c);
     }
 }
 

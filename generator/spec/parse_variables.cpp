@@ -54,9 +54,9 @@ void SpecReader::read_variables(const toml::table& root, const std::string& kind
     }
 }
 
-// `range = [low, high]` of an input: finite numbers, low < high.
-std::pair<double, double> SpecReader::input_range(const toml::node& node, const std::string& input) {
-    const std::string owner = "input `" + input + "`: key `range`";
+// `range = [low, high]` of an input or a state: finite numbers, low < high.
+std::pair<double, double> SpecReader::input_range(const toml::node& node, const std::string& input, const std::string& kind) {
+    const std::string owner = kind + " `" + input + "`: key `range`";
     const toml::array* a = node.as_array();
     if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
         throw SpecError(at(line_of(node)), owner + ": must be [low, high], two numbers");
@@ -73,7 +73,10 @@ void SpecReader::read_state_names(const toml::table& root) {
         throw SpecError(at(1), "the spec declares no [[state]]: a model needs at least one state");
     for (const toml::node& n : *array) {
         const toml::table& t = *n.as_table();
-        State s = read_variable<State>(t, "state", {"name", "rate", "unit", "doc"});
+        State s = read_variable<State>(t, "state", {"name", "rate", "unit", "doc", "range"});
+        // The region the plant runs in (the gap's clearance, a tank's height): the
+        // high-gain observer saturates its estimates to it against peaking.
+        if (const toml::node* range = t.get("range")) s.range = input_range(*range, s.name, "state");
         model_.states.push_back(s);
         state_tables_.push_back(&t);
     }

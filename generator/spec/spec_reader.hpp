@@ -65,7 +65,7 @@ private:
     template <typename Variable_>
     Variable_ read_variable(const toml::table& t, const std::string& kind, const std::vector<std::string>& keys);
     void read_variables(const toml::table& root, const std::string& kind, std::vector<Variable>& out);
-    std::pair<double, double> input_range(const toml::node& node, const std::string& input);
+    std::pair<double, double> input_range(const toml::node& node, const std::string& input, const std::string& kind = "input");
     void read_state_names(const toml::table& root);
     void read_rates();
     void read_outputs(const toml::table& root);
@@ -82,6 +82,8 @@ private:
     // spec/parse_controllers.cpp: [[controller]], as untyped values
     static Value to_value(const toml::node& node, const std::string& file);
     void read_controllers(const toml::table& root);
+    void read_observers(const toml::table& root);
+    void read_requests(const toml::table& root, const std::string& kind, std::vector<ControllerRequest>& out);
 
     // spec/parse_affine.cpp: the split of the rates into f(x) + g(x) u
     AffineParts affine_parts(const GiNaC::ex& e, const std::string& quantity, const Location& where, const std::string& owner) const;

@@ -10,8 +10,9 @@
 namespace ctrlgen {
 
 
-ControllerKeys::ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed)
-    : model_(model), request_(request) {
+ControllerKeys::ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed,
+                               std::string table)
+    : model_(model), request_(request), table_(std::move(table)) {
     check_table(request.keys, "", allowed);
 }
 

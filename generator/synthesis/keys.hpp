@@ -12,11 +12,13 @@ namespace ctrlgen {
 
 class ControllerKeys {
 public:
-    // Rejects every key not in `allowed`.
-    ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed);
+    // Rejects every key not in `allowed`. `table`: what the messages call the
+    // table ("[[observer]]" for an observer's keys).
+    ControllerKeys(const Model& model, const ControllerRequest& request, std::vector<std::string> allowed,
+                   std::string table = "[[controller]]");
 
     const Value* get(const std::string& key) const { return request_.keys.find(key); }
-    std::string owner() const { return "[[controller]] `" + request_.name + "`"; }
+    std::string owner() const { return table_ + " `" + request_.name + "`"; }
     [[noreturn]] void fail(const Value& at, const std::string& key, const std::string& what) const;
     [[noreturn]] void fail(const std::string& what) const;
 
@@ -44,6 +46,7 @@ public:
 private:
     const Model& model_;
     const ControllerRequest& request_;
+    std::string table_;
 };
 
 // Coefficients alpha^0..alpha^(r-1) of prod (s - p) = s^r + alpha^(r-1) s^(r-1) + ... + alpha^0.
