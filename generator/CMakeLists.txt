@@ -41,6 +41,7 @@ add_library(ctrlgen_core STATIC
   analysis/flatness.cpp
   analysis/one_forms.cpp
   analysis/dynamic_extension.cpp
+  analysis/observability.cpp
   synthesis/extended_law.cpp
   synthesis/law.cpp
   synthesis/keys.cpp

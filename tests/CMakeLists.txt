@@ -52,6 +52,9 @@ foreach(area IN ITEMS calculus definitions expression_growth names zero_test ran
   endif()
 endforeach()
 
+# Observers: the observability analysis (analysis/observability) and the high_gain method.
+ctrlgen_test(test_observability test_observability.cpp)
+
 # The function table (symbolic/functions) and the name policies of the backends (targets/).
 ctrlgen_test(test_functions test_functions.cpp)
 ctrlgen_test(test_name_policy test_name_policy.cpp)
