@@ -42,6 +42,7 @@ add_library(ctrlgen_core STATIC
   analysis/one_forms.cpp
   analysis/dynamic_extension.cpp
   analysis/observability.cpp
+  synthesis/high_gain_observer.cpp
   synthesis/extended_law.cpp
   synthesis/law.cpp
   synthesis/keys.cpp

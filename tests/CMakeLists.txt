@@ -54,6 +54,7 @@ endforeach()
 
 # Observers: the observability analysis (analysis/observability) and the high_gain method.
 ctrlgen_test(test_observability test_observability.cpp)
+ctrlgen_test(test_high_gain test_high_gain.cpp)
 
 # The function table (symbolic/functions) and the name policies of the backends (targets/).
 ctrlgen_test(test_functions test_functions.cpp)

@@ -121,7 +121,7 @@ TEST(Observability, PendulumFromTheAngleHasFullRankEverywhere) {
     EXPECT_TRUE(o.normal_form.inputs_in_last_rows_only);
     EXPECT_TRUE(o.normal_form.singular_set.empty());
     expect_normal_form_holds(m, o.normal_form, 3.0, 2);
-    // Rows (1, 0) and (0, 1) scaled by the ranges' half-widths (3.5, 20) and
+    // Rows (1, 0) and (0, 1) scaled by the ranges' half-widths (3.5, 8) and
     // normalised: the identity, both singular values 1.
     const ObservabilityAtPoint at = observability_at(m, o, point_of(m, {0.3, -1}, {0.5}));
     EXPECT_EQ(at.rank, 2u);

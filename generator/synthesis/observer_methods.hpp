@@ -10,4 +10,8 @@ namespace ctrlgen {
 // Discrete extended Kalman filter (synthesis/ekf_observer.cpp).
 Observer ekf_observer(const Model& model, const ControllerRequest& request);
 
+// High-gain observer in the observability normal form, its estimates
+// projected onto the model's region (synthesis/high_gain_observer.cpp).
+Observer high_gain_observer(const Model& model, const ControllerRequest& request);
+
 }  // namespace ctrlgen

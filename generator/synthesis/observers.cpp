@@ -19,6 +19,7 @@ using Method = std::function<Observer(const Model&, const ControllerRequest&)>;
 const std::map<std::string, Method>& methods() {
     static const std::map<std::string, Method> registry{
         {"ekf", ekf_observer},
+        {"high_gain", high_gain_observer},
     };
     return registry;
 }
