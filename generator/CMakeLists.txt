@@ -113,7 +113,8 @@ add_executable(ctrlgen
   cli/point.cpp
   cli/linearization.cpp
   cli/analysis_view.cpp
-  cli/eval.cpp)
+  cli/eval.cpp
+  cli/observability_view.cpp)
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
 target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)

@@ -8,12 +8,15 @@
 // points.
 #include "analysis/observability.hpp"
 
+#include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 
 #include <random>
 
@@ -287,6 +290,33 @@ TEST(Observability, MeasuredOutputsOfAnObserverTable) {
     for (auto& [key, v] : unknown.keys.entries)
         if (key == "measurements") v.items[0].string = "nothing";
     EXPECT_FALSE(measured_outputs(c.model, unknown));
+}
+
+// The command line: analyze shows a section per [[observer]] and for
+// --measure, eval the rank and the scaled singular values at the point; an
+// unknown output is a usage error.
+TEST(Observability, AnalyzeAndEvalShowIt) {
+    const RunResult analyze = run_ctrlgen({"analyze", spec_path("amb_flux3.toml"), "--measure", "y", "--json"});
+    ASSERT_EQ(analyze.exit_code, 0) << analyze.err;
+    const nlohmann::json view = nlohmann::json::parse(analyze.out)["observability"];
+    ASSERT_EQ(view.size(), 1u);
+    EXPECT_EQ(view[0]["of"], "--measure");
+    EXPECT_EQ(view[0]["rank"], 3);
+    EXPECT_EQ(view[0]["drops_where"], nlohmann::json::array({"x3 = 0"}));
+    EXPECT_EQ(view[0]["normal_form"]["rates"][2], "0 + (2*abs(x3)/(N*kappa))*u");
+    const RunResult text = run_ctrlgen({"analyze", textbook_observer_spec("pendulum_angle.toml")});
+    ASSERT_EQ(text.exit_code, 0) << text.err;
+    EXPECT_NE(text.out.find("observability (observer `hg`) from [angle]:"), std::string::npos) << text.out;
+    EXPECT_NE(text.out.find("it has full rank everywhere"), std::string::npos) << text.out;
+    const RunResult at_zero = run_ctrlgen({"eval", spec_path("amb_flux3.toml"), "--at", "x3=0", "--measure", "y", "--json"});
+    ASSERT_EQ(at_zero.exit_code, 0) << at_zero.err;
+    const nlohmann::json here = nlohmann::json::parse(at_zero.out)["observability"][0];
+    EXPECT_EQ(here["rank"], 2);
+    EXPECT_EQ(here["generic_rank"], 3);
+    EXPECT_EQ(here["smallest_singular_value"], 0.0);
+    const RunResult unknown = run_ctrlgen({"analyze", spec_path("amb_flux3.toml"), "--measure", "y,gap"});
+    EXPECT_EQ(unknown.exit_code, 2);
+    EXPECT_NE(unknown.err.find("--measure: `gap` is not an output of the model (outputs: y)"), std::string::npos) << unknown.err;
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 // printed as JSON or as text from that view.
 #include "cli/analysis_view.hpp"
 #include "cli/eval.hpp"
+#include "cli/observability_view.hpp"
 #include "cli/point.hpp"
 #include "cli/usage.hpp"
 #include "generated_c.hpp"
@@ -33,8 +34,8 @@ namespace {
 
 const char* const kUsage =
     "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n"
-    "       ctrlgen analyze  SPEC [--at k=v,...] [--json] [--flatness]\n"
-    "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n"
+    "       ctrlgen analyze  SPEC [--at k=v,...] [--json] [--flatness] [--measure y1,...]\n"
+    "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness] [--measure y1,...]\n"
     "       ctrlgen VERB --help\n"
     "       ctrlgen --version\n";
 
@@ -50,7 +51,7 @@ const char* const kGenerateHelp =
     "specs with one model name are an error. See docs/cli.md.\n";
 
 const char* const kAnalyzeHelp =
-    "usage: ctrlgen analyze SPEC [--at k=v,...] [--json] [--flatness]\n\n"
+    "usage: ctrlgen analyze SPEC [--at k=v,...] [--json] [--flatness] [--measure y1,...]\n\n"
     "Prints the derivation for all outputs of SPEC: the definitions (and the intermediates\n"
     "of mass-matrix blocks) every expression below is written with, f and g, Lie\n"
     "derivatives, relative degrees, decoupling matrix and its determinant, singular set,\n"
@@ -68,10 +69,14 @@ const char* const kAnalyzeHelp =
     "disturbances not given are 0; parameters keep their spec values): A, B, C, the\n"
     "eigenvalues of A and the controllability and observability ranks. Without --at there\n"
     "is none: the origin need not be an equilibrium, nor off the singular set.\n"
+    "Observability, for each [[observer]] (its measurements) and for --measure's outputs:\n"
+    "the codistribution's rows (Lie derivatives along f + g u, the inputs as symbols held\n"
+    "constant, chosen by the observability indices), its generic rank, where it drops, and\n"
+    "the observability normal form with how the inputs enter it.\n"
     "--json prints the same as one object (see docs/cli.md).\n";
 
 const char* const kEvalHelp =
-    "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json] [--flatness]\n\n"
+    "usage: ctrlgen eval SPEC --at k=v,... [--set p=v,...] [--json] [--flatness] [--measure y1,...]\n\n"
     "Evaluates the derivation and every controller at a point. --at gives states, inputs\n"
     "and disturbances (those not given are 0); --set overrides parameters (those not\n"
     "given keep their spec values). Unknown names, a name given twice and --at or --set\n"
@@ -82,7 +87,9 @@ const char* const kEvalHelp =
     "eigenvalues of A, controllability_rank, observability_rank), flat_outputs (functions,\n"
     "relative_degrees, decoupling_matrix; when the flatness analysis ran, see analyze\n"
     "--help), controllers (u, mode and the law's signals; a law that switches with\n"
-    "hysteresis is evaluated as on its first call; a refused one: refused, its reason).\n";
+    "hysteresis is evaluated as on its first call; a refused one: refused, its reason),\n"
+    "observability (per [[observer]] and for --measure's outputs: the codistribution's rank\n"
+    "at the point and its singular values with each state scaled by half its range).\n";
 
 // How a child that compiled a spec ended, when it neither succeeded nor said
 // why it failed: killed by a signal (a stack overflow is SIGSEGV, the kernel's
@@ -274,6 +281,7 @@ struct InspectArguments {
     bool as_json = false;
     CompileOptions options;
     std::optional<std::string> at, set;
+    std::string measure;  // --measure y1,y2: outputs whose observability analyze and eval show
 };
 
 InspectArguments inspect_arguments(const std::string& verb, const std::vector<std::string>& args) {
@@ -284,6 +292,11 @@ InspectArguments inspect_arguments(const std::string& verb, const std::vector<st
         const bool point_option = args[i] == "--at" || (verb == "eval" && args[i] == "--set");
         if (args[i] == "--json") parsed.as_json = true;
         else if (args[i] == "--flatness") parsed.options.flatness = true;
+        else if (args[i] == "--measure") {
+            if (i + 1 >= args.size() || args[i + 1].empty()) throw UsageError(verb + ": --measure needs output names y1,y2,...");
+            if (!parsed.measure.empty()) throw UsageError(verb + ": --measure is given twice: give all its outputs in one --measure");
+            parsed.measure = args[++i];
+        }
         else if (point_option) {
             if (i + 1 >= args.size()) throw UsageError(verb + ": " + args[i] + " needs name=value,...");
             std::optional<std::string>& value = args[i] == "--at" ? parsed.at : parsed.set;
@@ -309,8 +322,9 @@ int run_analyze(const InspectArguments& arguments) {
     const Compiled c = compile_spec(arguments.spec, arguments.options);
     std::optional<cli::Point> at;
     if (arguments.at) at = cli::point_of(c.model, *arguments.at, "");
-    const nlohmann::json view = cli::analysis_view(c, at ? &*at : nullptr);
-    std::cout << (arguments.as_json ? view.dump(2) + "\n" : cli::analysis_text(view));
+    nlohmann::json view = cli::analysis_view(c, at ? &*at : nullptr);
+    view["observability"] = cli::observability_view(c.model, cli::measured_choices(c.model, arguments.measure, "analyze"));
+    std::cout << (arguments.as_json ? view.dump(2) + "\n" : cli::analysis_text(view) + cli::observability_text(view["observability"]));
     return 0;
 }
 
@@ -321,9 +335,10 @@ int run_eval(const InspectArguments& arguments) {
     for (const Law& law : c.laws)
         for (const Reference& r : law.references)
             for (const GiNaC::realsymbol& derivative : r.derivatives) references.push_back(derivative.get_name());
-    const nlohmann::json view =
-        cli::eval_view(c, cli::point_of(c.model, *arguments.at, arguments.set.value_or(""), references));
-    std::cout << (arguments.as_json ? view.dump(2) + "\n" : cli::eval_text(view));
+    const cli::Point point = cli::point_of(c.model, *arguments.at, arguments.set.value_or(""), references);
+    nlohmann::json view = cli::eval_view(c, point);
+    view["observability"] = cli::observability_at_view(c.model, cli::measured_choices(c.model, arguments.measure, "eval"), point);
+    std::cout << (arguments.as_json ? view.dump(2) + "\n" : cli::eval_text(view) + cli::observability_at_text(view["observability"]));
     return 0;
 }
 
