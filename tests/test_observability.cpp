@@ -8,6 +8,8 @@
 // points.
 #include "analysis/observability.hpp"
 
+#include "emit/report.hpp"
+
 #include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
@@ -317,6 +319,23 @@ TEST(Observability, AnalyzeAndEvalShowIt) {
     const RunResult unknown = run_ctrlgen({"analyze", spec_path("amb_flux3.toml"), "--measure", "y,gap"});
     EXPECT_EQ(unknown.exit_code, 2);
     EXPECT_NE(unknown.err.find("--measure: `gap` is not an output of the model (outputs: y)"), std::string::npos) << unknown.err;
+}
+
+// derivation.md: a section per [[observer]] with the summary, the rows, the
+// determinant and the normal form.
+TEST(Observability, DerivationReportHasASectionPerObserver) {
+    const Compiled c = compile_spec(textbook_observer_spec("pendulum_angle.toml"));
+    const std::string report = derivation_report(c.model, c.derivation, nullptr, c.laws);
+    const size_t section = report.find("Observability for observer `hg` (high_gain)");
+    ASSERT_NE(section, std::string::npos) << report;
+    const std::string rest = report.substr(section);
+    EXPECT_NE(rest.find("generic rank 2 of 2"), std::string::npos) << rest;
+    EXPECT_NE(rest.find("It has full rank everywhere"), std::string::npos) << rest;
+    EXPECT_NE(rest.find("$$\\det = 1$$"), std::string::npos) << rest;
+    EXPECT_NE(rest.find("$$z_{2} = \\omega$$"), std::string::npos) << rest;
+    // No observer, no section: the specs of specs/ keep their reports.
+    const Compiled& bearing = compiled("amb_flux3.toml");
+    EXPECT_EQ(derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws).find("Observability for observer"), std::string::npos);
 }
 
 }  // namespace

@@ -1,10 +1,15 @@
 #include "emit/report.hpp"
 
+#include "analysis/lie.hpp"
+#include "analysis/observability.hpp"
 #include "emit/cpp_emitter.hpp"
 #include "emit/latex.hpp"
 #include "symbolic/calculus.hpp"
 
 #include <fmt/format.h>
+
+#include <cctype>
+#include <optional>
 
 namespace ctrlgen {
 
@@ -244,6 +249,44 @@ std::string controller_section(const Model& model, const Law& law) {
     return s;
 }
 
+
+// An [[observer]]'s section: the observability of its measurements
+// (analysis/observability.hpp), the rows, where the rank drops, the normal form.
+std::string observability_section(const Model& model, const ControllerRequest& observer) {
+    const std::optional<std::vector<size_t>> measured = measured_outputs(model, observer);
+    if (!measured) return "Its `measurements` do not name outputs of the model.\n\n";
+    Observability o;
+    try {
+        o = observability(model, *measured);
+    } catch (const ExpressionTooLarge& e) {
+        return markdown_text(e.what()) + ".\n\n";
+    }
+    std::string s;
+    for (std::string sentence : o.summary) {
+        sentence[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(sentence[0])));
+        s += markdown_text(sentence) + ".\n\n";
+    }
+    s += "The functions whose differentials are the codistribution's rows (Lie derivatives along $F = f + g u$, the "
+         "inputs held constant), and the determinant of the rows:\n\n";
+    for (const ObservabilityRow& r : o.codistribution.rows)
+        s += display((r.order == 0 ? std::string() : r.order == 1 ? std::string("L_F ") : fmt::format("L_F^{{{}}} ", r.order)) +
+                         latex_symbol(o.names[r.output]),
+                     r.function);
+    if (o.full_rank) s += display("\\det", o.codistribution.determinant);
+    for (const DroppedFactor& f : o.codistribution.drops.dropped) s += "- $" + latex(f.factor) + "$ is left out: " + f.reason + "\n";
+    if (!o.codistribution.drops.dropped.empty()) s += "\n";
+    const ObservabilityNormalForm& nf = o.normal_form;
+    if (!nf.available) return s;
+    s += "Observability normal form $z = \\Phi(x)$:\n\n";
+    for (size_t r = 0; r < nf.coordinates.size(); ++r) s += display(fmt::format("z_{{{}}}", r + 1), nf.coordinates[r]);
+    for (size_t chain = 0; chain < nf.last_rows.size(); ++chain)
+        s += display(fmt::format("\\varphi_{{{}}}", latex_symbol(o.names[chain])), nf.last_rows[chain]);
+    for (unsigned r = 0; r < nf.input_gains.rows(); ++r)
+        for (unsigned j = 0; j < nf.input_gains.cols(); ++j)
+            if (!nf.input_gains(r, j).is_zero())
+                s += display(fmt::format("L_{{g_{{{}}}}} z_{{{}}}", j + 1, r + 1), nf.input_gains(r, j));
+    return s;
+}
 }  // namespace
 
 std::string derivation_report(const Model& model, const Derivation& d, const FlatnessAnalysis* flatness, const std::vector<Law>& laws) {
@@ -263,6 +306,10 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
     for (const Law& law : laws) {
         s += fmt::format("## {}. Controller `{}` ({})\n\n", section++, law.name, law.method);
         s += controller_section(model, law);
+    }
+    for (const ControllerRequest& observer : model.observers) {
+        s += fmt::format("## {}. Observability for observer `{}` ({})\n\n", section++, observer.name, observer.method);
+        s += observability_section(model, observer);
     }
     return s;
 }
