@@ -247,5 +247,97 @@ TEST(HighGain, SameExpressionsFromTwoParses) {
     EXPECT_EQ(first, texts());
 }
 
+// x1' = x2 + x1^2, x2' = u, y = x1: Phi = (x1, x2 + x1^2), dPhi/dx = [[1, 0],
+// [2 x1, 1]], its inverse [[1, 0], [-2 x1, 1]]: the correction of x2 is
+// (L_2 - 2 x1 L_1) e.
+TEST(HighGain, InverseOfATriangularJacobian) {
+    const Model m = parse_spec(R"spec(
+name = "square_chain"
+[[state]]
+name = "x1"
+rate = "x2 + x1^2"
+range = [-2, 2]
+[[state]]
+name = "x2"
+rate = "u"
+range = [-10, 10]
+[[input]]
+name = "u"
+[[output]]
+name = "y"
+expr = "x1"
+[[observer]]
+name = "hg"
+method = "high_gain"
+measurements = ["y"]
+poles = [-2, -3]
+epsilon = 0.1
+)spec", "square_chain.toml");
+    const Observer o = high_gain_observer(m, m.observers[0]);
+    const double x1 = 0.7, x2 = -0.4, u = 1.5, e = 0.05, l1 = 5 / 0.1, l2 = 6 / 0.01;
+    const Update up = update(m, o, {x1, x2, x1 + e}, {x1}, {u}, 1e-3);
+    EXPECT_NEAR(up.signals.at("rate1_x1"), x2 + x1 * x1 + l1 * e, 1e-12);
+    EXPECT_NEAR(up.signals.at("rate1_x2"), u + (l2 - 2 * x1 * l1) * e, 1e-10);
+    // Heun's step by hand: the predictor and the second stage (innovation 0 there: y = x1).
+    const double dt = 1e-3;
+    const double k1a = x2 + x1 * x1 + l1 * e, k1b = u + (l2 - 2 * x1 * l1) * e;
+    const double pa = x1 + dt * k1a, pb = x2 + dt * k1b, e2 = x1 - pa;
+    const double k2a = pb + pa * pa + l1 * e2, k2b = u + (l2 - 2 * pa * l1) * e2;
+    EXPECT_NEAR(up.memory[0], x1 + dt / 2 * (k1a + k2a), 1e-14);
+    EXPECT_NEAR(up.memory[1], x2 + dt / 2 * (k1b + k2b), 1e-12);
+}
+
+// Two measurements, one chain each: L block diagonal, the gains per chain.
+TEST(HighGain, TwoMeasurementsGiveOneChainEach) {
+    const Model m = parse_spec(R"spec(
+name = "two_chains"
+[[state]]
+name = "x1"
+rate = "x2"
+range = [-1, 1]
+[[state]]
+name = "x2"
+rate = "u1 + x3^2"
+range = [-1, 1]
+[[state]]
+name = "x3"
+rate = "x4"
+range = [-1, 1]
+[[state]]
+name = "x4"
+rate = "u2 - sin(x1)"
+range = [-1, 1]
+[[input]]
+name = "u1"
+[[input]]
+name = "u2"
+[[output]]
+name = "ya"
+expr = "x1"
+[[output]]
+name = "yb"
+expr = "x3"
+[[observer]]
+name = "hg"
+method = "high_gain"
+measurements = ["ya", "yb"]
+poles = [[-1, -2], [-3, -4]]
+epsilon = 0.5
+)spec", "two_chains.toml");
+    const Observer o = high_gain_observer(m, m.observers[0]);
+    std::map<std::string, double> alpha;
+    for (const LawParameter& p : o.parameters) alpha[p.name] = p.value;
+    EXPECT_NEAR(alpha.at("alpha_ya_1"), 3, 1e-12);
+    EXPECT_NEAR(alpha.at("alpha_ya_2"), 2, 1e-12);
+    EXPECT_NEAR(alpha.at("alpha_yb_1"), 7, 1e-12);
+    EXPECT_NEAR(alpha.at("alpha_yb_2"), 12, 1e-12);
+    const double ea = 0.1, eb = -0.2;
+    const Update up = update(m, o, {0.1, 0.2, 0.3, 0.4, 0.1 + ea, 0.3 + eb}, {0.0, 0.0}, {0.5, -0.5}, 1e-3);
+    EXPECT_NEAR(up.signals.at("rate1_x1"), 0.2 + 3 / 0.5 * ea, 1e-12);
+    EXPECT_NEAR(up.signals.at("rate1_x2"), 0.5 + 0.09 + 2 / 0.25 * ea, 1e-12);
+    EXPECT_NEAR(up.signals.at("rate1_x3"), 0.4 + 7 / 0.5 * eb, 1e-12);
+    EXPECT_NEAR(up.signals.at("rate1_x4"), -0.5 - std::sin(0.1) + 12 / 0.25 * eb, 1e-12);
+}
+
 }  // namespace
 }  // namespace ctrlgen::test
