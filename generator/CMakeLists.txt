@@ -64,6 +64,8 @@ add_library(ctrlgen_core STATIC
   synthesis/lqr.cpp
   synthesis/pole_placement.cpp
   synthesis/lyapunov_check.cpp
+  synthesis/observers.cpp
+  synthesis/ekf_observer.cpp
   lower/program.cpp
   lower/expression_graph.cpp
   lower/block_lowering.cpp
@@ -72,12 +74,14 @@ add_library(ctrlgen_core STATIC
   print/cpp_law.cpp
   lower/support.cpp
   lower/model_lowering.cpp
+  lower/observer_lowering.cpp
   lower/law_body.cpp
   lower/law_modes.cpp
   lower/law_linear.cpp
   lower/law_step.cpp
   lower/law_lowering.cpp
   lower/law_module.cpp
+  lower/law_loop.cpp
   lower/lift.cpp
   lower/interpreter.cpp
   lower/expressions.cpp

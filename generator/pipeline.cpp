@@ -288,9 +288,12 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         for (const ControllerRequest& request : model.controllers) flat = flat || request.method == "flat_linearization";
         // Run before the controllers, so that what the report shows is what they used.
         if (flat) analyses.flatness();
+        for (const ControllerRequest& request : model.observers) c.observers.push_back(synthesise_observer(model, request));
         for (const ControllerRequest& request : model.controllers) {
             try {
                 Law law = synthesise(model, request, analyses);
+                for (const Observer& o : c.observers)
+                    if (o.name == law.estimator) law.estimator_measurements = o.measured.size();
                 check_law_numbers(model, request, law);
                 check_law_names(model, request, law);
                 guard(model, request, law, analyses);
@@ -343,6 +346,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));
     for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, printed_law(c.model, law)));
+    for (const Observer& o : c.observers) files.emplace_back(folder + o.name + ".hpp", observer_header(c.model, o));
     files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws));
     return files;
 }

@@ -6,6 +6,7 @@
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 #include <optional>
 #include <string>
@@ -44,6 +45,7 @@ struct Compiled {
     // flat_linearization controller uses it or the caller asks for it.
     std::optional<FlatnessAnalysis> flatness;
     std::vector<Law> laws;      // one per [[controller]] not refused, in spec order
+    std::vector<Observer> observers;  // one per [[observer]], in spec order
     std::vector<Refusal> refusals;  // the others, in spec order
     std::vector<ExtendedOutputs> extensions;  // by choice of outputs (their indices' order)
 };

@@ -15,4 +15,8 @@ std::string model_header(const Model& model) { return cpp_model_header(lower::lo
 
 std::string controller_header(const Model& model, const Law& law) { return cpp_law_header(lower::lower_law(model, law)); }
 
+std::string observer_header(const Model& model, const Observer& observer) {
+    return cpp_observer_header(lower::lower_observer(model, observer));
+}
+
 }  // namespace ctrlgen

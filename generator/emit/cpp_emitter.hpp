@@ -5,6 +5,7 @@
 
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 #include <string>
 
@@ -12,6 +13,7 @@ namespace ctrlgen {
 
 std::string model_header(const Model& model);
 std::string controller_header(const Model& model, const Law& law);
+std::string observer_header(const Model& model, const Observer& observer);
 
 // "NAME.toml (sha256 ...)": which spec, which bytes.
 std::string spec_identity(const Model& model);

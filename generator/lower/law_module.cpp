@@ -291,6 +291,7 @@ Module lower_law(const Model& model, const Law& law, const LoweringOptions& opti
                                 context.tracks ? "evaluate(p, c, " + context.measured + ", r, ...) follows a Reference" : ""});
     module.constants.push_back({"", "kHasStates", Type::boolean(), context.dynamic ? "true" : "false",
                                 context.dynamic ? "step(p, c, " + context.measured + ", memory, dt) advances them" : "step() is control()"});
+    if (!law.estimator.empty()) add_loop(context, module);
     return module;
 }
 

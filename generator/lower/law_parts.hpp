@@ -84,4 +84,7 @@ std::vector<Field> linear_memory(const Law& law, const LinearStates& linear, Exp
 std::vector<Function> dynamics(const LawContext& context, const std::optional<LinearStates>& linear,
                                const std::optional<StepPlan>& plan, CoefficientSet* coefficients);
 
+// The loop step() and its Loop record, for a law with an estimator (law_loop.cpp).
+void add_loop(const LawContext& context, Module& module);
+
 }  // namespace ctrlgen::lower

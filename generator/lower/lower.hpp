@@ -6,6 +6,7 @@
 #include "lower/program.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 namespace ctrlgen::lower {
 
@@ -18,6 +19,10 @@ Module lower_model(const Model& model, const LoweringOptions& options = {});
 // for a law with states), coefficients(), measure() and design_matches(), in
 // two variants where the parameters' coefficients can be computed ahead.
 Module lower_law(const Model& model, const Law& law, const LoweringOptions& options = {});
+
+// An observer's module: Gains, Memory, Estimate, the Mode, the measurement
+// indices, prepare(memory, dt) and update(p, c, y, u, memory, dt).
+Module lower_observer(const Model& model, const Observer& observer);
 
 // "NAME.toml (sha256 ...)": which spec, which bytes.
 std::string spec_identity(const Model& model);

@@ -305,6 +305,7 @@ struct Module {
     std::string law;    // the law's name, empty for the model's module
     std::string spec_identity;        // "NAME.toml (sha256 ...)": which spec, which bytes
     std::vector<std::string> banner;  // comment paragraphs at the top, after the spec's identity
+    std::vector<std::string> includes;  // other generated files of the model it uses (a law's observer)
     std::vector<Constant> constants;
     std::vector<Enumeration> enumerations;
     std::vector<Record> records;

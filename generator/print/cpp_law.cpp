@@ -1,4 +1,4 @@
-// A law's module as CONTROLLER.hpp (print/cpp_header.hpp).
+// A law's module as CONTROLLER.hpp, an observer's as OBSERVER.hpp (print/cpp_header.hpp).
 #include "print/cpp_header.hpp"
 
 #include "emit/layout.hpp"
@@ -128,8 +128,9 @@ namespace {
 std::string head(const Module& module) {
     std::string s = cpp_banner(module.spec_identity);
     for (const std::string& paragraph : module.banner) s += comment("", paragraph);
-    s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n\n";
-    s += "namespace " + module.model + " {\nnamespace " + module.law + " {\n\n";
+    s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n";
+    for (const std::string& file : module.includes) s += "#include \"" + file + "\"\n";
+    s += "\nnamespace " + module.model + " {\nnamespace " + module.law + " {\n\n";
     s += record_text(module, record(module, "Gains"));
     if (const auto* reference = find_record(module, "Reference")) s += record_text(module, *reference);
     if (const auto* measured = find_enumeration(module, "measurement")) {
@@ -205,10 +206,28 @@ std::string cpp_law_header(const Module& module) {
             s += record_text(module, record(module, "Memory"));
             memory_printed = true;
         }
+        if (f.variant == "loop") s += record_text(module, record(module, "Loop"));
         if (f.name == "measure") s += measure_text(module, f);
         else if (f.name == "design_matches") s += design_check(module, f) + "\n";
         else s += function_text(module, f);
     }
+    return s + "}  // namespace " + module.law + "\n}  // namespace " + module.model + "\n";
+}
+
+std::string cpp_observer_header(const Module& module) {
+    std::string s = cpp_banner(module.spec_identity);
+    for (const std::string& paragraph : module.banner) s += comment("", paragraph);
+    s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n\n";
+    s += "namespace " + module.model + " {\nnamespace " + module.law + " {\n\n";
+    s += record_text(module, record(module, "Gains"));
+    const lower::Enumeration& measured = *find_enumeration(module, "measurement");
+    s += lines(measured.doc) + "constexpr int kMeasurements = " + constant(module, "kMeasurements").value + ";\nnamespace measurement {\n";
+    s += enumeration("enum : int { ", measured.values, " };") + "}  // namespace measurement\n";
+    s += "template <typename Scalar>\nusing MeasurementVector = ctrlgen::Vector<Scalar, kMeasurements>;\n\n";
+    const lower::Enumeration& modes = *find_enumeration(module, "");
+    s += lines(modes.doc) + enumeration("enum class Mode : std::uint8_t { ", modes.values, " };") + "\n";
+    s += record_text(module, record(module, "Memory")) + record_text(module, record(module, "Estimate"));
+    for (const Function& f : module.functions) s += function_text(module, f);
     return s + "}  // namespace " + module.law + "\n}  // namespace " + module.model + "\n";
 }
 

@@ -111,7 +111,7 @@ std::string cpp_expression(const ExprPool& pool, ExprId id) {
             return cpp_expression(pool, e.args[0]) + " " + e.name + " " + cpp_expression(pool, e.args[1]);
         case Expr::Kind::logical: return joined(pool, e.args, " " + e.name + " ");
         case Expr::Kind::negation: return "!" + cpp_expression(pool, e.args[0]);
-        case Expr::Kind::mode_value: return "Mode::" + e.name;
+        case Expr::Kind::mode_value: return e.name.find("::") == std::string::npos ? "Mode::" + e.name : e.name;
         case Expr::Kind::mode_index: return "static_cast<Scalar>(" + cpp_place(e.place) + ")";
         case Expr::Kind::invoke: return e.name + "(" + joined(pool, e.args, ", ") + ")";
         case Expr::Kind::list: return "{{" + joined(pool, e.args, ", ") + "}}";

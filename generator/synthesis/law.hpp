@@ -174,6 +174,14 @@ struct Law {
     // and the rate holds to this fraction of the chain rule's terms.
     double lyapunov_rate_tolerance = 0;
     std::optional<LinearisedClosedLoop> closed_loop;  // linear designs only
+    // Output feedback through an observer (`estimator = "NAME"`): the law
+    // reads the estimate of the state that [[observer]] NAME computes from
+    // its measurements, and the generated loop step() runs both in one call.
+    // `input_delay`: samples between the measurement and the input it
+    // computes acting on the plant (0: at once; 1: from the next sample).
+    std::string estimator;
+    size_t estimator_measurements = 0;
+    int input_delay = 1;
 
     // Guards and decisions may compare `previous_mode`, the index of the mode
     // of the previous call, with a mode's index, when the law remembers it

@@ -58,6 +58,38 @@ std::vector<std::string> method_names() {
     return names;
 }
 
+namespace {
+
+// `estimator = "NAME"` (an [[observer]] of the spec) and `input_delay = 0 | 1`, taken out of the request.
+void read_loop_keys(const Model& model, ControllerRequest& request, std::string& estimator, int& input_delay) {
+    const std::string owner = "[[controller]] `" + request.name + "`";
+    std::vector<std::pair<std::string, Value>> rest;
+    bool delay_given = false;
+    Location delay_where;
+    for (auto& [key, value] : request.keys.entries) {
+        if (key == "estimator") {
+            if (value.kind != Value::Kind::string) throw SpecError(value.where, owner + ": key `estimator`: must be the name of an [[observer]]");
+            bool known = false;
+            for (const ControllerRequest& o : model.observers) known = known || o.name == value.string;
+            if (!known) throw SpecError(value.where, owner + ": key `estimator`: the spec has no [[observer]] `" + value.string + "`");
+            estimator = value.string;
+        } else if (key == "input_delay") {
+            if (value.kind != Value::Kind::number || (value.number != 0 && value.number != 1))
+                throw SpecError(value.where, owner + ": key `input_delay`: must be 0 (the input acts at once) or 1 (from the next sample)");
+            input_delay = static_cast<int>(value.number);
+            delay_given = true;
+            delay_where = value.where;
+        } else {
+            rest.emplace_back(key, value);
+        }
+    }
+    if (delay_given && estimator.empty())
+        throw SpecError(delay_where, owner + ": key `input_delay`: only with `estimator` (it says what input the observer was given)");
+    request.keys.entries = std::move(rest);
+}
+
+}  // namespace
+
 Law synthesise(const Model& model, const ControllerRequest& request, Analyses& analyses) {
     const auto it = registry().find(request.method);
     if (it == registry().end()) {
@@ -67,7 +99,17 @@ Law synthesise(const Model& model, const ControllerRequest& request, Analyses& a
                                                   request.method + "` (known: " + known + ")");
     }
     try {
-        Law law = it->second(model, request, analyses);
+        // The loop's keys are every method's: read here, the method sees the rest.
+        ControllerRequest own = request;
+        std::string estimator;
+        int input_delay = 1;
+        read_loop_keys(model, own, estimator, input_delay);
+        Law law = it->second(model, own, analyses);
+        if (!estimator.empty() && law.reads_outputs)
+            throw SpecError(request.keys.find("estimator")->where, "[[controller]] `" + request.name + "`: key `estimator`: method " +
+                                                                    request.method + " measures outputs, not the state an observer estimates");
+        law.estimator = estimator;
+        law.input_delay = input_delay;
         check_lyapunov_rates(model, request, law);
         add_input_ranges(model, law);
         // The design-time parameters in the model's order, whatever order the method found them in.

@@ -39,7 +39,7 @@ struct Observer {
     std::string doc;
     Location where;                        // the [[observer]] table
     // The outputs it reads, in the key's order: indices into Model::outputs,
-    // and the symbols y_<output> their readings are (a measurement vector).
+    // and the symbols their readings are (named as the outputs) (a measurement vector).
     std::vector<size_t> measured;
     std::vector<GiNaC::realsymbol> measurement_symbols;
     // The plant's inputs it reads (every model input, in model order: the
@@ -52,12 +52,18 @@ struct Observer {
     // update(). A signal that reads only dt, the model's parameters and the
     // gains is computed by prepare(memory, dt) and kept in Memory instead.
     std::vector<Signal> signals;
-    std::vector<ObserverState> states;     // Memory, in print order
+    // Memory, in print order: the first Model::states.size() are the
+    // estimates of the model's states, in model order (what update() returns
+    // while it holds the estimate on a fault).
+    std::vector<ObserverState> states;
     // The estimate of every model state, in model order: in the states,
     // signals, measurements and inputs. A state the measurements determine
     // (a known relation, e.g. a flux from the current and the gap) is its
     // relation, not a state of the observer.
     std::vector<GiNaC::ex> estimate;
+    // Per measurement, what update() reports as its innovation (measured
+    // minus predicted); empty: not reported (zeros).
+    std::vector<GiNaC::ex> innovation;
     // Per model state, the range its estimate is clamped to before it is
     // returned (the high-gain observer's protection against peaking).
     std::vector<std::optional<std::pair<double, double>>> estimate_range;
@@ -70,7 +76,7 @@ struct Observer {
 
 // What every observer method starts from: name, method, table, the
 // measurements of the key `measurements` (required: a non-empty array of
-// [[output]] names, none twice) and their symbols y_<output>, and the
+// [[output]] names, none twice) and their symbols, and the
 // per-state vectors sized to the model.
 Observer start_observer(const Model& model, const ControllerRequest& request, const ControllerKeys& keys);
 // `key = [v1, ..., vN]`: one finite number per entry of `names` (states or

@@ -62,7 +62,7 @@ Observer start_observer(const Model& model, const ControllerRequest& request, co
         if (std::find(o.measured.begin(), o.measured.end(), index) != o.measured.end())
             keys.fail(item, "measurements", "`" + name + "` is listed twice");
         o.measured.push_back(index);
-        o.measurement_symbols.push_back(GiNaC::realsymbol("y_" + name));
+        o.measurement_symbols.push_back(GiNaC::realsymbol(name));
     }
     o.estimate.assign(model.states.size(), 0);
     o.estimate_range.assign(model.states.size(), std::nullopt);
