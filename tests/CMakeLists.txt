@@ -74,6 +74,9 @@ foreach(area IN ITEMS generated_numeric design_time fault jacobians closed_loop 
   endif()
 endforeach()
 
+# Observers in the loop the firmware runs (tests/observer_loop.hpp).
+ctrlgen_test(test_observer_loop test_observer_loop.cpp LIBS flux3_controllers selfsensing4_controllers)
+
 # Tracking and input limits: the lift-off of the zero-bias bearings.
 ctrlgen_test(test_liftoff test_liftoff.cpp LIBS liftoff3_controllers liftoff4_controllers)
 target_include_directories(test_liftoff PRIVATE ${PROJECT_SOURCE_DIR}/examples)

@@ -1,0 +1,141 @@
+// Output feedback through the generated observers: the loop the firmware
+// runs (observer, law, one sample of delay, zero-order hold, sensor noise)
+// against the generated plant at 20 kHz (tests/observer_loop.hpp).
+#include "amb_flux3/ekf.hpp"
+#include "amb_flux3/fl.hpp"
+#include "amb_flux3/fl_gap.hpp"
+#include "observer_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstring>
+#include <utility>
+
+namespace {
+
+constexpr double kPeriod = 1.0 / 20000;
+
+// amb_flux3 from the paper's initial condition: x1 = 250 um, x3 = 1 uWb.
+amb_flux3::StateVector<double> flux3_start() {
+    amb_flux3::StateVector<double> x{};
+    x[0] = 250e-6;
+    x[2] = 1e-6;
+    return x;
+}
+
+auto flux3_rate() {
+    return [](const amb_flux3::StateVector<double>& x, const amb_flux3::InputVector<double>& u) {
+        return amb_flux3::rate(amb_flux3::Params<double>{}, x, u, amb_flux3::DisturbanceVector<double>{});
+    };
+}
+
+auto flux3_gap() {
+    return [](const amb_flux3::StateVector<double>& x) {
+        ctrlgen::Vector<double, 1> y;
+        y[0] = x[0];
+        return y;
+    };
+}
+
+// fl on the true state, the loop otherwise the same (20 kHz, one sample of delay).
+observer_loop::Trace flux3_state_feedback() {
+    const amb_flux3::Params<double> p{};
+    const amb_flux3::fl::Gains<double> c{};
+    amb_flux3::StateVector<double> truth{};
+    return observer_loop::run<amb_flux3::StateVector<double>, amb_flux3::InputVector<double>>(
+        flux3_start(), kPeriod, 1.5, 4, 1, 0.0, 1, flux3_rate(),
+        [&](const amb_flux3::StateVector<double>& x) {
+            truth = x;
+            return flux3_gap()(x);
+        },
+        [&](const ctrlgen::Vector<double, 1>&) {
+            const auto out = amb_flux3::fl::control(p, c, truth);
+            return std::pair<amb_flux3::InputVector<double>, amb_flux3::StateVector<double>>{out.u, truth};
+        });
+}
+
+// fl_gap's loop step: the EKF on the gap (noise of `noise` m rms), fl on its estimate.
+observer_loop::Trace flux3_gap_only(double noise, double initial_flux_estimate) {
+    amb_flux3::fl_gap::Loop<double> loop{};
+    loop.estimator.xh_x1 = 250e-6;  // the first sample's gap; the velocity starts at 0
+    loop.estimator.xh_x3 = initial_flux_estimate;
+    const amb_flux3::Params<double> p{};
+    const amb_flux3::ekf::Gains<double> oc{};
+    const amb_flux3::fl_gap::Gains<double> c{};
+    return observer_loop::run<amb_flux3::StateVector<double>, amb_flux3::InputVector<double>>(
+        flux3_start(), kPeriod, 1.5, 4, 1, noise, 7, flux3_rate(), flux3_gap(), [&](const ctrlgen::Vector<double, 1>& y) {
+            const auto out = amb_flux3::fl_gap::step(p, c, oc, y, loop, kPeriod);
+            return std::pair<amb_flux3::InputVector<double>, amb_flux3::StateVector<double>>{out.u, loop.estimate};
+        });
+}
+
+}  // namespace
+
+// The gap sensor only (0.2 um rms noise, the observer's r), the observer
+// started from the gap and the flux the firmware has put into the coil (the
+// paper's 1 uWb): fl on the EKF's estimate settles within 1.2 times fl on the
+// true state, and the estimates stay within the stated bounds after 1 s.
+TEST(ObserverLoop, Flux3GapOnlySettlesWithinTwentyPercentOfStateFeedback) {
+    const double noise = 2e-7;
+    const observer_loop::Trace reference = flux3_state_feedback();
+    const observer_loop::Trace estimated = flux3_gap_only(noise, 1e-6);
+    ASSERT_TRUE(reference.finite);
+    ASSERT_TRUE(estimated.finite);
+    const double band = 0.02 * 250e-6;
+    const double t_state = observer_loop::settling_time(reference, 0, band);
+    const double t_estimate = observer_loop::settling_time(estimated, 0, band);
+    std::printf("amb_flux3 fl: settling %.4f s on the state, %.4f s on the EKF's estimate (gap only, 0.2 um noise)\n", t_state,
+                t_estimate);
+    const double e1 = observer_loop::estimate_error(estimated, 0, 1.0), e2 = observer_loop::estimate_error(estimated, 1, 1.0),
+                 e3 = observer_loop::estimate_error(estimated, 2, 1.0);
+    std::printf("  after 1 s: |x1 - x1^| <= %.3g m, |x2 - x2^| <= %.3g m/s, |x3 - x3^| <= %.3g Wb\n", e1, e2, e3);
+    ASSERT_GT(t_state, 0.0);
+    ASSERT_GT(t_estimate, 0.0) << "the loop on the estimate never settles";
+    EXPECT_LT(t_estimate, 1.2 * t_state);
+    EXPECT_LT(e1, 6 * noise) << "x1 is the measurement: its error is the sensor's noise";
+    EXPECT_LT(e2, 2e-3) << "velocity within 2 mm/s";
+    EXPECT_LT(e3, 1e-8) << "flux within 10 nWb (the band is 1 uWb)";
+}
+
+// What the observability analysis says of zero flux, in the loop: the gap
+// shows the flux only through the force x3 |x3| / kappa, whose derivative in
+// x3 vanishes at 0, so a filter started at zero flux sees no coupling and
+// keeps the flux it integrates from the known voltage: an initial flux error
+// does not decay. The loop still settles (slower), and the error stays the
+// initial one to within 20 %.
+TEST(ObserverLoop, Flux3ZeroFluxIsWeaklyObservableAnInitialFluxErrorPersists) {
+    const observer_loop::Trace estimated = flux3_gap_only(2e-7, 0.0);
+    ASSERT_TRUE(estimated.finite);
+    const double e3 = observer_loop::estimate_error(estimated, 2, 1.0);
+    EXPECT_GT(e3, 0.8e-6);
+    EXPECT_LT(e3, 1.2e-6);
+    EXPECT_GT(observer_loop::settling_time(estimated, 0, 0.02 * 250e-6), 0.0) << "settles all the same";
+}
+
+// A measurement that is not finite: the estimate is held, the mode is
+// fault, the memory unchanged; the next finite sample goes on from there.
+TEST(ObserverLoop, Flux3NonFiniteMeasurementHoldsTheEstimate) {
+    const amb_flux3::Params<double> p{};
+    const amb_flux3::ekf::Gains<double> oc{};
+    amb_flux3::ekf::Memory<double> memory{};
+    amb_flux3::InputVector<double> u{};
+    u[0] = 0.3;
+    ctrlgen::Vector<double, 1> y;
+    y[0] = 1e-5;
+    const auto first = amb_flux3::ekf::update(p, oc, y, u, memory, kPeriod);
+    ASSERT_EQ(first.mode, amb_flux3::ekf::Mode::estimating);
+    const amb_flux3::ekf::Memory<double> before = memory;
+    for (double bad : {std::nan(""), HUGE_VAL, -HUGE_VAL}) {
+        y[0] = bad;
+        const auto held = amb_flux3::ekf::update(p, oc, y, u, memory, kPeriod);
+        EXPECT_EQ(held.mode, amb_flux3::ekf::Mode::fault);
+        for (int i = 0; i < 3; ++i) EXPECT_EQ(held.x[i], first.x[i]);
+        EXPECT_EQ(std::memcmp(&before, &memory, sizeof memory), 0);
+    }
+    y[0] = 1e-5;
+    u[0] = std::nan("");
+    EXPECT_EQ(amb_flux3::ekf::update(p, oc, y, u, memory, kPeriod).mode, amb_flux3::ekf::Mode::fault) << "an input not finite";
+    u[0] = 0.3;
+    EXPECT_EQ(amb_flux3::ekf::update(p, oc, y, u, memory, kPeriod).mode, amb_flux3::ekf::Mode::estimating);
+}
