@@ -139,3 +139,65 @@ TEST(ObserverLoop, Flux3NonFiniteMeasurementHoldsTheEstimate) {
     u[0] = 0.3;
     EXPECT_EQ(amb_flux3::ekf::update(p, oc, y, u, memory, kPeriod).mode, amb_flux3::ekf::Mode::estimating);
 }
+
+namespace {
+
+// Positive definite by Cholesky, in double, of the float values as they are.
+template <int N>
+bool positive_definite(const double (&P)[N][N]) {
+    double L[N][N] = {};
+    for (int j = 0; j < N; ++j) {
+        double d = P[j][j];
+        for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+        if (!(d > 0)) return false;
+        L[j][j] = std::sqrt(d);
+        for (int i = j + 1; i < N; ++i) {
+            double s = P[i][j];
+            for (int k = 0; k < j; ++k) s -= L[i][k] * L[j][k];
+            L[i][j] = s / L[j][j];
+        }
+    }
+    return true;
+}
+
+}  // namespace
+
+// The covariance in float over 10^6 steps (50 s at 20 kHz) of the loop
+// fl_gap runs in float, from the paper's initial condition to rest at zero
+// flux (where the linearisation loses the flux): positive definite at every step (Joseph's form; only the upper
+// triangle is stored, so it is symmetric by construction), the filter never
+// in fault, and still tracking at the end.
+TEST(ObserverLoop, Flux3CovarianceStaysPositiveDefiniteInFloatOverAMillionSteps) {
+    amb_flux3::fl_gap::Loop<float> loop{};
+    loop.estimator.xh_x1 = 250e-6f;
+    loop.estimator.xh_x3 = 1e-6f;
+    const amb_flux3::Params<float> p{};
+    const amb_flux3::ekf::Gains<float> oc{};
+    const amb_flux3::fl_gap::Gains<float> c{};
+    long not_positive = 0, faults = 0, steps = 0;
+    const auto trace = observer_loop::run<amb_flux3::StateVector<double>, amb_flux3::InputVector<double>>(
+        flux3_start(), kPeriod, 1e6 * kPeriod, 1, 1, 2e-7, 11,
+        flux3_rate(), flux3_gap(),
+        [&](const ctrlgen::Vector<double, 1>& y) {
+            ctrlgen::Vector<float, 1> yf;
+            yf[0] = static_cast<float>(y[0]);
+            const auto out = amb_flux3::fl_gap::step(p, c, oc, yf, loop, static_cast<float>(kPeriod));
+            const auto& m = loop.estimator;
+            const double P[3][3] = {{m.P_x1_x1, m.P_x1_x2, m.P_x1_x3}, {m.P_x1_x2, m.P_x2_x2, m.P_x2_x3}, {m.P_x1_x3, m.P_x2_x3, m.P_x3_x3}};
+            not_positive += positive_definite(P) ? 0 : 1;
+            faults += out.mode == amb_flux3::fl_gap::Mode::fault ? 1 : 0;
+            ++steps;
+            amb_flux3::InputVector<double> u;
+            u[0] = out.u[0];
+            amb_flux3::StateVector<double> estimate;
+            for (int i = 0; i < 3; ++i) estimate[i] = loop.estimate[i];
+            return std::pair<amb_flux3::InputVector<double>, amb_flux3::StateVector<double>>{u, estimate};
+        });
+    ASSERT_TRUE(trace.finite);
+    EXPECT_EQ(steps, 1000000);
+    EXPECT_EQ(not_positive, 0);
+    EXPECT_EQ(faults, 0);
+    EXPECT_LT(std::abs(trace.x.back()[0]), 2e-6) << "the rotor still held";
+    EXPECT_LT(observer_loop::estimate_error(trace, 0, 45.0), 6 * 2e-7) << "x1 within the sensor's noise";
+    EXPECT_LT(observer_loop::estimate_error(trace, 1, 45.0), 2e-3) << "velocity within 2 mm/s";
+}
