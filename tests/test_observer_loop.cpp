@@ -4,6 +4,8 @@
 #include "amb_flux3/ekf.hpp"
 #include "amb_flux3/fl.hpp"
 #include "amb_flux3/fl_gap.hpp"
+#include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_placed_selfsensing.hpp"
 #include "observer_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -200,4 +202,93 @@ TEST(ObserverLoop, Flux3CovarianceStaysPositiveDefiniteInFloatOverAMillionSteps)
     EXPECT_LT(std::abs(trace.x.back()[0]), 2e-6) << "the rotor still held";
     EXPECT_LT(observer_loop::estimate_error(trace, 0, 45.0), 6 * 2e-7) << "x1 within the sensor's noise";
     EXPECT_LT(observer_loop::estimate_error(trace, 1, 45.0), 2e-3) << "velocity within 2 mm/s";
+}
+
+namespace {
+
+using X4 = amb_selfsensing4::StateVector<double>;
+using U4 = amb_selfsensing4::InputVector<double>;
+
+// The paper's initial condition: x1 = 250 um, both fluxes 1 uWb.
+X4 selfsensing_start() {
+    X4 x{};
+    x[0] = 250e-6;
+    x[2] = x[3] = 1e-6;
+    return x;
+}
+
+auto selfsensing_rate() {
+    return [](const X4& x, const U4& u) {
+        return amb_selfsensing4::rate(amb_selfsensing4::Params<double>{}, x, u, amb_selfsensing4::DisturbanceVector<double>{});
+    };
+}
+
+// The two coil currents, the only sensors.
+auto coil_currents() {
+    return [](const X4& x) {
+        const auto y = amb_selfsensing4::outputs(amb_selfsensing4::Params<double>{}, x);
+        ctrlgen::Vector<double, 2> out;
+        out[0] = y[0];
+        out[1] = y[1];
+        return out;
+    };
+}
+
+observer_loop::Trace selfsensing_loop(double initial_gap_estimate, double noise) {
+    amb_selfsensing4::flat_placed_selfsensing::Loop<double> loop{};
+    loop.estimator.xh_x1 = initial_gap_estimate;
+    loop.estimator.xh_x3 = loop.estimator.xh_x4 = 1e-6;  // the fluxes the firmware has put in (the currents give them too)
+    const amb_selfsensing4::Params<double> p{};
+    const amb_selfsensing4::selfsensing::Gains<double> oc{};
+    const amb_selfsensing4::flat_placed_selfsensing::Gains<double> c{};
+    return observer_loop::run<X4, U4>(selfsensing_start(), kPeriod, 2.0, 4, 1, noise, 3, selfsensing_rate(), coil_currents(),
+                                      [&](const ctrlgen::Vector<double, 2>& y) {
+                                          const auto out = amb_selfsensing4::flat_placed_selfsensing::step(p, c, oc, y, loop, kPeriod);
+                                          return std::pair<U4, X4>{out.u, loop.estimate};
+                                      });
+}
+
+}  // namespace
+
+// The self-sensing bearing: coil currents (10 uA rms noise) and the applied
+// voltages only, no position sensor; flat_placed on the EKF's estimate
+// levitates the rotor from the paper's initial condition and holds it, from
+// the resting gap known (250 um) or not at all (estimate started at 0).
+TEST(ObserverLoop, SelfSensingLevitatesAndHoldsTheRotorFromTheCurrentsOnly) {
+    const double noise = 1e-5, s0 = 0.00058;
+    X4 truth{};
+    amb_selfsensing4::flat_placed::Memory memory{};
+    const auto reference = observer_loop::run<X4, U4>(
+        selfsensing_start(), kPeriod, 2.0, 4, 1, 0.0, 1, selfsensing_rate(),
+        [&](const X4& x) {
+            truth = x;
+            return coil_currents()(x);
+        },
+        [&](const ctrlgen::Vector<double, 2>&) {
+            const auto out = amb_selfsensing4::flat_placed::control(amb_selfsensing4::Params<double>{},
+                                                                    amb_selfsensing4::flat_placed::Gains<double>{}, truth, memory);
+            return std::pair<U4, X4>{out.u, truth};
+        });
+    const double band = 0.02 * 250e-6;
+    const double t_state = observer_loop::settling_time(reference, 0, band);
+    for (double start : {250e-6, 0.0}) {
+        SCOPED_TRACE("gap estimate started at " + std::to_string(start));
+        const observer_loop::Trace t = selfsensing_loop(start, noise);
+        ASSERT_TRUE(t.finite);
+        double peak = 0, held = 0;
+        for (size_t k = 0; k < t.t.size(); ++k) {
+            peak = std::max(peak, std::abs(t.x[k][0]));
+            if (t.t[k] >= 1.5) held = std::max(held, std::abs(t.x[k][0]));
+        }
+        const double e1 = observer_loop::estimate_error(t, 0, 1.5), e2 = observer_loop::estimate_error(t, 1, 1.5),
+                     e3 = observer_loop::estimate_error(t, 2, 1.5);
+        std::printf("amb_selfsensing4 flat_placed, currents only (10 uA rms), gap estimate from %.0f um: settling %.3f s "
+                    "(%.3f s on the state); after 1.5 s |x1| <= %.3g m, |x1 - x1^| <= %.3g m, |x2 - x2^| <= %.3g m/s, "
+                    "|x3 - x3^| <= %.3g Wb\n",
+                    start * 1e6, observer_loop::settling_time(t, 0, band), t_state, held, e1, e2, e3);
+        EXPECT_LT(peak, s0) << "never touches down";
+        EXPECT_LT(held, 10e-6) << "held within 10 um of the centre";
+        EXPECT_LT(e1, 30e-6) << "gap estimate within 30 um";
+        EXPECT_LT(e3, 1e-7) << "fluxes within 0.1 uWb (the band's epsilon)";
+    }
 }
