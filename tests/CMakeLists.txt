@@ -54,7 +54,9 @@ endforeach()
 
 # Observers: the observability analysis (analysis/observability) and the high_gain method.
 ctrlgen_test(test_observability test_observability.cpp)
-ctrlgen_test(test_high_gain test_high_gain.cpp)
+# The pendulum's high-gain observer and the law on its estimate, generated and compiled.
+ctrlgen_add_controller(pendulum_observer_controllers ${PROJECT_SOURCE_DIR}/tests/textbook/observers/pendulum_angle.toml)
+ctrlgen_test(test_high_gain test_high_gain.cpp LIBS pendulum_observer_controllers)
 
 # The function table (symbolic/functions) and the name policies of the backends (targets/).
 ctrlgen_test(test_functions test_functions.cpp)

@@ -3,8 +3,12 @@
 // observer's rate against f + g u + dPhi/dx^-1 L e written out by hand, the
 // regularised inverse on and off the singular set of the zero-bias bearing,
 // the pendulum's estimate converging from a wrong start within a stated
-// bound with the peaking clamped to the region, the refusals, and the same
-// expressions from two parses.
+// bound with the peaking clamped to the region, the refusals, the same
+// expressions from two parses, and the generated observer in the compiled
+// loop with the law on its estimate.
+#include "observer_loop.hpp"
+#include "pendulum_angle/hg.hpp"
+#include "pendulum_angle/hold.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 #include "synthesis/observer.hpp"
@@ -56,6 +60,7 @@ Model bearing(const std::string& observer_keys) {
 struct Update {
     std::vector<double> memory;
     std::map<std::string, double> signals;
+    std::vector<double> estimate, innovation;
 };
 Update update(const Model& m, const Observer& o, const std::vector<double>& memory, const std::vector<double>& y,
               const std::vector<double>& u, double dt) {
@@ -72,6 +77,8 @@ Update update(const Model& m, const Observer& o, const std::vector<double>& memo
         at.append(s.symbol == v);
     }
     for (const ObserverState& s : o.states) out.memory.push_back(to_double(s.next, at));
+    for (const ex& e : o.estimate) out.estimate.push_back(to_double(e, at));
+    for (const ex& e : o.innovation) out.innovation.push_back(to_double(e, at));
     return out;
 }
 
@@ -94,7 +101,7 @@ TEST(HighGain, PendulumGainsAreAlphaOverEpsilonPowers) {
     EXPECT_NEAR(u.signals.at("l_angle_2"), 800, 1e-9);
     ASSERT_EQ(o.estimate_range.size(), 2u);
     EXPECT_EQ(o.estimate_range[1], (std::pair<double, double>(-8, 8)));
-    EXPECT_TRUE(same_expression(o.estimate[0], o.states[0].symbol));
+    EXPECT_TRUE(same_expression(o.estimate[0], o.states[0].next));  // the new estimate
 }
 
 // Phi = x for the pendulum: the stage-1 rate is f + g u + L (y_previous - theta^).
@@ -107,6 +114,10 @@ TEST(HighGain, PendulumRateIsTheModelPlusTheCorrection) {
     EXPECT_NEAR(up.signals.at("rate1_theta"), om + 60 * e, 1e-12);
     EXPECT_NEAR(up.signals.at("rate1_omega"), -9.81 * std::sin(th) - 0.2 * om + 10 * u + 800 * e, 1e-9);
     EXPECT_NEAR(up.memory[2], 0.6, 0);  // the new measurement is the next previous one
+    // update() returns the new estimate, and the innovation at the prediction.
+    EXPECT_EQ(up.estimate, std::vector<double>(up.memory.begin(), up.memory.begin() + 2));
+    ASSERT_EQ(up.innovation.size(), 1u);
+    EXPECT_NEAR(up.innovation[0], 0.6 - up.signals.at("predicted_theta"), 1e-15);
 }
 
 // Closed form for amb_flux3 from the gap: dPhi/dx = diag(1, 1, 2|x3|/kappa),
@@ -338,6 +349,95 @@ epsilon = 0.5
     EXPECT_NEAR(up.signals.at("rate1_x3"), 0.4 + 7 / 0.5 * eb, 1e-12);
     EXPECT_NEAR(up.signals.at("rate1_x4"), -0.5 - std::sin(0.1) + 12 / 0.25 * eb, 1e-12);
 }
+
+// The generated observer against GiNaC's map: one update of hg.hpp in double
+// from the same memory and measurement gives the same next memory.
+TEST(HighGain, GeneratedUpdateIsTheObserversMap) {
+    const Model m = parse_spec(read_text(kPendulum), "pendulum_angle.toml");
+    const Observer o = high_gain_observer(m, m.observers[0]);
+    const std::vector<double> memory{0.4, -1.5, 0.55};
+    const Update expected = update(m, o, memory, {0.6}, {0.3}, 1e-3);
+    pendulum_angle::hg::Memory<double> mem{};
+    mem.theta_hat = memory[0], mem.omega_hat = memory[1], mem.angle_previous = memory[2];
+    ctrlgen::Vector<double, 1> y;
+    y[0] = 0.6;
+    pendulum_angle::InputVector<double> u;
+    u[0] = 0.3;
+    const auto out = pendulum_angle::hg::update(pendulum_angle::Params<double>{}, pendulum_angle::hg::Gains<double>{}, y, u, mem, 1e-3);
+    EXPECT_TRUE(close(mem.theta_hat, expected.memory[0], 1e-14));
+    EXPECT_TRUE(close(mem.omega_hat, expected.memory[1], 1e-13));
+    EXPECT_EQ(mem.angle_previous, 0.6);
+    EXPECT_EQ(out.x[0], mem.theta_hat);
+    EXPECT_TRUE(close(out.innovation[0], expected.innovation[0], 1e-12));
+}
+
+// The loop the firmware runs: the angle sensor only (1e-4 rad rms noise),
+// 1 kHz, one sample of delay, the generated hg then `hold` (poles -3, -4)
+// on its estimate, from theta = 0.5 rad at rest with the estimate at 0: the
+// pendulum settles into |theta| <= 2e-3 rad within 1.2 times the law on the
+// true state (2.290 s; the loop 2.293 s), the estimates are within 3e-4 rad
+// and 3e-3 rad/s after 1 s (6.9e-5 and 7.5e-4 measured, the sensor's noise
+// filtered), and the estimate never leaves the region in the peaking, in
+// double and in float.
+template <typename Scalar>
+observer_loop::Trace pendulum_loop(double noise, bool through_the_observer) {
+    using namespace pendulum_angle;
+    hold::Loop<Scalar> loop{};
+    const Params<Scalar> p{};
+    const hold::Gains<Scalar> c{};
+    const hg::Gains<Scalar> oc{};
+    StateVector<double> start{};
+    start[0] = 0.5;
+    StateVector<double> truth{};
+    const auto rate = [](const StateVector<double>& x, const InputVector<double>& u) {
+        return pendulum_angle::rate(Params<double>{}, x, u, DisturbanceVector<double>{});
+    };
+    return observer_loop::run<StateVector<double>, InputVector<double>>(
+        start, 1e-3, 5.0, 10, 1, noise, 3, rate,
+        [&](const StateVector<double>& x) {
+            truth = x;
+            ctrlgen::Vector<double, 1> y;
+            y[0] = x[0];
+            return y;
+        },
+        [&](const ctrlgen::Vector<double, 1>& y) {
+            StateVector<double> estimate;
+            InputVector<double> u;
+            if (through_the_observer) {
+                ctrlgen::Vector<Scalar, 1> ys;
+                ys[0] = static_cast<Scalar>(y[0]);
+                const auto out = hold::step(p, c, oc, ys, loop, static_cast<Scalar>(1e-3));
+                for (int i = 0; i < 2; ++i) estimate[i] = static_cast<double>(loop.estimate[i]);
+                u[0] = static_cast<double>(out.u[0]);
+            } else {
+                StateVector<Scalar> xs;
+                for (int i = 0; i < 2; ++i) xs[i] = static_cast<Scalar>(truth[i]);
+                u[0] = static_cast<double>(hold::control(p, c, xs).u[0]);
+                estimate = truth;
+            }
+            return std::pair<InputVector<double>, StateVector<double>>{u, estimate};
+        });
+}
+
+template <typename Scalar>
+void expect_pendulum_loop_settles() {
+    const observer_loop::Trace state = pendulum_loop<Scalar>(0.0, false);
+    const observer_loop::Trace loop = pendulum_loop<Scalar>(1e-4, true);
+    ASSERT_TRUE(loop.finite);
+    const double state_settling = observer_loop::settling_time(state, 0, 2e-3);
+    const double loop_settling = observer_loop::settling_time(loop, 0, 2e-3);
+    EXPECT_GT(state_settling, 0.0);
+    EXPECT_GT(loop_settling, 0.0);
+    EXPECT_LE(loop_settling, 1.2 * state_settling) << "state feedback " << state_settling << " s, loop " << loop_settling << " s";
+    EXPECT_LT(observer_loop::estimate_error(loop, 0, 1.0), 3e-4);  // 6.9e-5 measured
+    EXPECT_LT(observer_loop::estimate_error(loop, 1, 1.0), 3e-3);  // 7.5e-4 measured
+    double peak = 0;
+    for (const auto& e : loop.estimate) peak = std::max(peak, std::abs(e[1]));
+    EXPECT_LE(peak, 8.0);
+}
+
+TEST(HighGain, CompiledLoopSettlesOnTheEstimateInDouble) { expect_pendulum_loop_settles<double>(); }
+TEST(HighGain, CompiledLoopSettlesOnTheEstimateInFloat) { expect_pendulum_loop_settles<float>(); }
 
 }  // namespace
 }  // namespace ctrlgen::test

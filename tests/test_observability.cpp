@@ -301,18 +301,21 @@ TEST(Observability, AnalyzeAndEvalShowIt) {
     const RunResult analyze = run_ctrlgen({"analyze", spec_path("amb_flux3.toml"), "--measure", "y", "--json"});
     ASSERT_EQ(analyze.exit_code, 0) << analyze.err;
     const nlohmann::json view = nlohmann::json::parse(analyze.out)["observability"];
-    ASSERT_EQ(view.size(), 1u);
-    EXPECT_EQ(view[0]["of"], "--measure");
-    EXPECT_EQ(view[0]["rank"], 3);
-    EXPECT_EQ(view[0]["drops_where"], nlohmann::json::array({"x3 = 0"}));
-    EXPECT_EQ(view[0]["normal_form"]["rates"][2], "0 + (2*abs(x3)/(N*kappa))*u");
+    ASSERT_EQ(view.size(), 2u);  // the spec's [[observer]] `ekf`, then --measure
+    EXPECT_EQ(view[0]["of"], "observer `ekf`");
+    EXPECT_EQ(view[1]["of"], "--measure");
+    for (const nlohmann::json& one : view) {
+        EXPECT_EQ(one["rank"], 3);
+        EXPECT_EQ(one["drops_where"], nlohmann::json::array({"x3 = 0"}));
+        EXPECT_EQ(one["normal_form"]["rates"][2], "0 + (2*abs(x3)/(N*kappa))*u");
+    }
     const RunResult text = run_ctrlgen({"analyze", textbook_observer_spec("pendulum_angle.toml")});
     ASSERT_EQ(text.exit_code, 0) << text.err;
     EXPECT_NE(text.out.find("observability (observer `hg`) from [angle]:"), std::string::npos) << text.out;
     EXPECT_NE(text.out.find("it has full rank everywhere"), std::string::npos) << text.out;
     const RunResult at_zero = run_ctrlgen({"eval", spec_path("amb_flux3.toml"), "--at", "x3=0", "--measure", "y", "--json"});
     ASSERT_EQ(at_zero.exit_code, 0) << at_zero.err;
-    const nlohmann::json here = nlohmann::json::parse(at_zero.out)["observability"][0];
+    const nlohmann::json here = nlohmann::json::parse(at_zero.out)["observability"][1];
     EXPECT_EQ(here["rank"], 2);
     EXPECT_EQ(here["generic_rank"], 3);
     EXPECT_EQ(here["smallest_singular_value"], 0.0);
@@ -333,9 +336,13 @@ TEST(Observability, DerivationReportHasASectionPerObserver) {
     EXPECT_NE(rest.find("It has full rank everywhere"), std::string::npos) << rest;
     EXPECT_NE(rest.find("$$\\det = 1$$"), std::string::npos) << rest;
     EXPECT_NE(rest.find("$$z_{2} = \\omega$$"), std::string::npos) << rest;
-    // No observer, no section: the specs of specs/ keep their reports.
+    // The bearing's ekf gets one, saying where the rank drops; a spec without observers none.
     const Compiled& bearing = compiled("amb_flux3.toml");
-    EXPECT_EQ(derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws).find("Observability for observer"), std::string::npos);
+    const std::string with_ekf = derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws);
+    EXPECT_NE(with_ekf.find("Observability for observer `ekf` (ekf)"), std::string::npos);
+    EXPECT_NE(with_ekf.find("It drops rank where x3 = 0"), std::string::npos);
+    const Compiled& tank = compiled("tank_level.toml");
+    EXPECT_EQ(derivation_report(tank.model, tank.derivation, nullptr, tank.laws).find("Observability for observer"), std::string::npos);
 }
 
 }  // namespace

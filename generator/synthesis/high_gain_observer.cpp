@@ -62,7 +62,7 @@ public:
         for (const Parameter& p : model.parameters) taken_.insert(p.name);
         for (const Definition& d : model.definitions) taken_.insert(d.name);
         for (const Definition& d : model.intermediates) taken_.insert(d.name);
-        for (const Output& y : model.outputs) taken_.insert("y_" + y.name);
+        for (const Output& y : model.outputs) taken_.insert(y.name);  // the measurements' symbols
         taken_.insert("dt");
     }
     std::string operator()(const std::string& base) {
@@ -152,10 +152,11 @@ struct Design {
 // by it), as signals `<prefix>_...`: the innovations, then per state
 // f + g u + dPhi/dx^-1 L e.
 std::vector<ex> observer_rate(Observer& o, const Model& model, const Design& d, const std::vector<ex>& at,
-                              const std::vector<ex>& measurements, const std::string& stage, Names& names) {
+                              const std::vector<ex>& measurements, const std::string& stage, Names& names,
+                              std::vector<ex>& innovation) {
     exmap to_estimate;
     for (size_t i = 0; i < model.states.size(); ++i) to_estimate[model.states[i].symbol] = at[i];
-    std::vector<ex> innovation;
+    innovation.clear();
     for (size_t i = 0; i < o.measured.size(); ++i) {
         const Output& y = model.outputs[o.measured[i]];
         const realsymbol s(names("innovation" + stage + "_" + y.name));
@@ -337,17 +338,24 @@ Observer high_gain_observer(const Model& model, const ControllerRequest& request
     }
     std::vector<ex> previous, current(o.measurement_symbols.begin(), o.measurement_symbols.end());
     for (size_t i = 0; i < o.measured.size(); ++i) previous.push_back(previous_measurement(o, model, i, names));
-    const std::vector<ex> k1 = observer_rate(o, model, d, estimate, previous, "1", names);
+    std::vector<ex> innovation;
+    const std::vector<ex> k1 = observer_rate(o, model, d, estimate, previous, "1", names, innovation);
     for (size_t i = 0; i < n; ++i) {
         const realsymbol p(names("predicted_" + model.states[i].name));
         o.signals.push_back({p.get_name(), p, in_region(estimate[i], o.dt * k1[i], d.region[i]),
                              "Heun's predictor of `" + model.states[i].name + "`, in the region", false});
         predicted.push_back(p);
     }
-    const std::vector<ex> k2 = observer_rate(o, model, d, predicted, current, "2", names);
+    const std::vector<ex> k2 = observer_rate(o, model, d, predicted, current, "2", names, innovation);
+    // update() returns the new estimate (what the memory keeps), and reports
+    // the second stage's innovations, y - h at the prediction.
+    o.innovation = innovation;
     for (size_t i = 0; i < n; ++i) {
-        o.states[i].next = in_region(estimate[i], o.dt * (k1[i] + k2[i]) / 2, d.region[i]);
-        o.estimate[i] = estimate[i];
+        const realsymbol next(names("next_" + model.states[i].name));
+        o.signals.push_back({next.get_name(), next, in_region(estimate[i], o.dt * (k1[i] + k2[i]) / 2, d.region[i]),
+                             "Heun's step of the estimate of `" + model.states[i].name + "`, in the region", false});
+        o.states[i].next = next;
+        o.estimate[i] = next;
         o.estimate_range[i] = d.region[i];
     }
     report(o, d, largest_pole, epsilon_value);
