@@ -9,6 +9,7 @@
 #include "observer_loop.hpp"
 #include "pendulum_angle/hg.hpp"
 #include "pendulum_angle/hold.hpp"
+#include "run_ctrlgen.hpp"
 #include "spec/parse.hpp"
 #include "support.hpp"
 #include "synthesis/observer.hpp"
@@ -16,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -236,6 +238,8 @@ TEST(HighGain, Refusals) {
     expect_refused(pendulum_with(table + "poles = [-1, -2]\nepsilon = 0.1\nregularization = 1e-3\n"), "invertible everywhere");
     expect_refused(pendulum_with(table + "poles = [-1, -2]\nepsilon = 0.1\ngain = 3\n"), "gain");
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 0.01\n"), "dPhi/dx is singular where");
+    expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 1e-120\nregularization = 1e-6\n"), "the gain L_3 = alpha_3 / epsilon^3 of `y` is");
+    expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 0.01\nregularization = 1e-170\n"), "its square");
     // The velocity alone does not see the angle's offset: not observable.
     expect_refused(pendulum_with("[[output]]\nname = \"speed\"\nexpr = \"omega\"\n[[observer]]\nname = \"hg\"\nmethod = \"high_gain\"\n"
                                  "measurements = [\"speed\"]\npoles = [-1, -2]\nepsilon = 0.1\n",
@@ -438,6 +442,48 @@ void expect_pendulum_loop_settles() {
 
 TEST(HighGain, CompiledLoopSettlesOnTheEstimateInDouble) { expect_pendulum_loop_settles<double>(); }
 TEST(HighGain, CompiledLoopSettlesOnTheEstimateInFloat) { expect_pendulum_loop_settles<float>(); }
+
+// Every file of the pendulum and of the bearing's high-gain observer (the
+// regularised inverse) the same bytes from four processes, each with its own
+// addresses and so its own GiNaC term order.
+TEST(HighGain, FourProcessesWriteTheSameBytes) {
+    ScratchDir scratch;
+    std::string bearing_text = read_text(spec_path("amb_flux3.toml"));
+    bearing_text = bearing_text.substr(0, bearing_text.find("[[controller]]"));
+    bearing_text.replace(bearing_text.find("unit = \"m\"\ndoc  = \"rotor position q\""), 0, "range = [-0.00058, 0.00058]\n");
+    bearing_text.replace(bearing_text.find("unit = \"m/s\""), 0, "range = [-0.5, 0.5]\n");
+    bearing_text.replace(bearing_text.find("unit = \"Wb\""), 0, "range = [-0.001, 0.001]\n");
+    bearing_text += "[[observer]]\nname = \"hg\"\nmethod = \"high_gain\"\nmeasurements = [\"y\"]\npoles = [-1, -2, -3]\n"
+                    "epsilon = 0.01\nregularization = 1e-6\n";
+    const std::string bearing = scratch.write("amb_flux3.toml", bearing_text);
+    std::vector<std::string> first;
+    for (int run = 0; run < 4; ++run) {
+        const std::string out = scratch.file("out" + std::to_string(run));
+        const RunResult r = run_ctrlgen({"generate", kPendulum, bearing, "-o", out});
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        std::vector<std::string> files;
+        for (const std::string& f : {"pendulum_angle/hg.hpp", "pendulum_angle/hold.hpp", "pendulum_angle/derivation.md",
+                                     "amb_flux3/hg.hpp", "amb_flux3/derivation.md"})
+            files.push_back(file_bytes(out + "/" + f));
+        EXPECT_FALSE(files[3].empty());
+        if (run == 0) first = files;
+        else EXPECT_EQ(files, first) << "run " << run;
+    }
+}
+
+// generate: a state without a range is an error at the observer's table, exit 1.
+TEST(HighGain, GenerateRefusesAStateWithoutRange) {
+    ScratchDir scratch;
+    std::string text = read_text(kPendulum);
+    text.replace(text.find("range = [-8.0, 8.0]\n"), std::string("range = [-8.0, 8.0]\n").size(), "");
+    const std::string spec = scratch.write("pendulum_angle.toml", text);
+    const RunResult r = run_ctrlgen({"generate", spec, "-o", scratch.file("out")});
+    EXPECT_EQ(r.exit_code, 1);
+    const size_t line = text.find("[[observer]]");
+    const int observer_line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(line), '\n'));
+    EXPECT_NE(r.err.find(spec + ":" + std::to_string(observer_line) + ": "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("give [[state]] `omega` a range"), std::string::npos) << r.err;
+}
 
 }  // namespace
 }  // namespace ctrlgen::test

@@ -38,6 +38,7 @@
 #include "analysis/observability.hpp"
 #include "symbolic/calculus.hpp"
 #include "symbolic/canonical.hpp"
+#include "symbolic/double_range.hpp"
 #include "symbolic/factor_set.hpp"
 
 #include <fmt/format.h>
@@ -227,6 +228,8 @@ matrix normal_form_inverse(const ControllerKeys& keys, const Model& model, Obser
     if (given) {
         const double value = keys.number(*given, "regularization");
         if (!(value > 0)) keys.fail(*given, "regularization", fmt::format("must be > 0, got {}", value));
+        const std::string why = outside_double(exact_rational(value) * exact_rational(value));
+        if (!why.empty()) keys.fail(*given, "regularization", "its square (the code computes delta^2) " + why);
         const realsymbol s(names("regularization"));
         o.parameters.push_back({s.get_name(), s, value, "delta of the regularised inverse of dPhi/dx near " + where});
         delta = s;
@@ -323,6 +326,15 @@ Observer high_gain_observer(const Model& model, const ControllerRequest& request
     if (!eps) keys.fail("missing key `epsilon`: the high-gain parameter (> 0; the gains are alpha_j / epsilon^j)");
     const double epsilon_value = keys.number(*eps, "epsilon");
     if (!(epsilon_value > 0)) keys.fail(*eps, "epsilon", fmt::format("must be > 0, got {}", epsilon_value));
+    // The gains the code computes, alpha_j / epsilon^j, must be doubles.
+    for (size_t chain = 0; chain < alpha.size(); ++chain)
+        for (size_t j = 0; j < alpha[chain].size(); ++j) {
+            const numeric gain = exact_rational(alpha[chain][j]) / exact_rational(epsilon_value).power(static_cast<long>(j + 1));
+            const std::string why = outside_double(gain);
+            if (!why.empty())
+                keys.fail(*eps, "epsilon", fmt::format("the gain L_{} = alpha_{} / epsilon^{} of `{}` is {} {}", j + 1, j + 1, j + 1,
+                                                       d.observability.names[chain], number_text(gain), why));
+        }
     const realsymbol epsilon(names("epsilon"));
     o.parameters.push_back({epsilon.get_name(), epsilon, epsilon_value, "the high-gain parameter: error poles are the poles over it"});
     gain_signals(o, d, alpha, epsilon, names);
