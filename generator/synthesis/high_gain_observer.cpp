@@ -308,37 +308,30 @@ void report(Observer& o, const Design& d, const std::vector<double>& largest_pol
 
 }  // namespace
 
-Observer high_gain_observer(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"measurements", "poles", "alpha", "epsilon", "regularization"}, "[[observer]]");
-    Observer o = start_observer(model, request, keys);
-    o.doc = "high-gain observer in the observability normal form, estimates projected onto the model's region";
-    Names names(model);
-    Design d;
-    d.region = region_of(keys, model);
-    d.observability = analysed(keys, model, o);
-    const ObservabilityNormalForm& nf = d.observability.normal_form;
-    if (!nf.inputs_in_last_rows_only && std::find(nf.triangular.begin(), nf.triangular.end(), false) != nf.triangular.end())
-        o.warnings.push_back("the normal form is not triangular in the inputs (" + nf.input_dependence +
-                             "): the high-gain observer's convergence is not guaranteed for every input");
-    std::vector<double> largest_pole;
-    const std::vector<std::vector<double>> alpha = chain_gains(keys, o, nf.indices, d.observability.names, largest_pole);
+namespace {
+
+// `epsilon`, > 0, with every gain alpha_j / epsilon^j the code computes a double.
+double read_epsilon(const ControllerKeys& keys, const std::vector<std::vector<double>>& alpha, const std::vector<std::string>& names) {
     const Value* eps = keys.get("epsilon");
     if (!eps) keys.fail("missing key `epsilon`: the high-gain parameter (> 0; the gains are alpha_j / epsilon^j)");
-    const double epsilon_value = keys.number(*eps, "epsilon");
-    if (!(epsilon_value > 0)) keys.fail(*eps, "epsilon", fmt::format("must be > 0, got {}", epsilon_value));
-    // The gains the code computes, alpha_j / epsilon^j, must be doubles.
+    const double epsilon = keys.number(*eps, "epsilon");
+    if (!(epsilon > 0)) keys.fail(*eps, "epsilon", fmt::format("must be > 0, got {}", epsilon));
     for (size_t chain = 0; chain < alpha.size(); ++chain)
         for (size_t j = 0; j < alpha[chain].size(); ++j) {
-            const numeric gain = exact_rational(alpha[chain][j]) / exact_rational(epsilon_value).power(static_cast<long>(j + 1));
+            const numeric gain = exact_rational(alpha[chain][j]) / exact_rational(epsilon).power(static_cast<long>(j + 1));
             const std::string why = outside_double(gain);
             if (!why.empty())
                 keys.fail(*eps, "epsilon", fmt::format("the gain L_{} = alpha_{} / epsilon^{} of `{}` is {} {}", j + 1, j + 1, j + 1,
-                                                       d.observability.names[chain], number_text(gain), why));
+                                                       names[chain], number_text(gain), why));
         }
-    const realsymbol epsilon(names("epsilon"));
-    o.parameters.push_back({epsilon.get_name(), epsilon, epsilon_value, "the high-gain parameter: error poles are the poles over it"});
-    gain_signals(o, d, alpha, epsilon, names);
-    d.inverse = normal_form_inverse(keys, model, o, nf, names);
+    return epsilon;
+}
+
+// Memory (the estimates, starting at 0 where the region holds it, else its
+// middle; then the previous measurements) and Heun's step: the rate at the
+// estimate with the previous measurement, the predictor, the rate there with
+// the new one, the step; each stage projected onto the region.
+void heun_step(Observer& o, const Model& model, const Design& d, Names& names) {
     const size_t n = model.states.size();
     std::vector<ex> estimate, predicted;
     for (size_t i = 0; i < n; ++i) {
@@ -370,6 +363,30 @@ Observer high_gain_observer(const Model& model, const ControllerRequest& request
         o.estimate[i] = next;
         o.estimate_range[i] = d.region[i];
     }
+}
+
+}  // namespace
+
+Observer high_gain_observer(const Model& model, const ControllerRequest& request) {
+    const ControllerKeys keys(model, request, {"measurements", "poles", "alpha", "epsilon", "regularization"}, "[[observer]]");
+    Observer o = start_observer(model, request, keys);
+    o.doc = "high-gain observer in the observability normal form, estimates projected onto the model's region";
+    Names names(model);
+    Design d;
+    d.region = region_of(keys, model);
+    d.observability = analysed(keys, model, o);
+    const ObservabilityNormalForm& nf = d.observability.normal_form;
+    if (!nf.inputs_in_last_rows_only && std::find(nf.triangular.begin(), nf.triangular.end(), false) != nf.triangular.end())
+        o.warnings.push_back("the normal form is not triangular in the inputs (" + nf.input_dependence +
+                             "): the high-gain observer's convergence is not guaranteed for every input");
+    std::vector<double> largest_pole;
+    const std::vector<std::vector<double>> alpha = chain_gains(keys, o, nf.indices, d.observability.names, largest_pole);
+    const double epsilon_value = read_epsilon(keys, alpha, d.observability.names);
+    const realsymbol epsilon(names("epsilon"));
+    o.parameters.push_back({epsilon.get_name(), epsilon, epsilon_value, "the high-gain parameter: error poles are the poles over it"});
+    gain_signals(o, d, alpha, epsilon, names);
+    d.inverse = normal_form_inverse(keys, model, o, nf, names);
+    heun_step(o, model, d, names);
     report(o, d, largest_pole, epsilon_value);
     return o;
 }
