@@ -328,7 +328,7 @@ TEST(Observability, AnalyzeAndEvalShowIt) {
 // determinant and the normal form.
 TEST(Observability, DerivationReportHasASectionPerObserver) {
     const Compiled c = compile_spec(textbook_observer_spec("pendulum_angle.toml"));
-    const std::string report = derivation_report(c.model, c.derivation, nullptr, c.laws);
+    const std::string report = derivation_report(c.model, c.derivation, nullptr, c.laws, c.observers);
     const size_t section = report.find("Observability for observer `hg` (high_gain)");
     ASSERT_NE(section, std::string::npos) << report;
     const std::string rest = report.substr(section);
@@ -336,6 +336,9 @@ TEST(Observability, DerivationReportHasASectionPerObserver) {
     EXPECT_NE(rest.find("It has full rank everywhere"), std::string::npos) << rest;
     EXPECT_NE(rest.find("$$\\det = 1$$"), std::string::npos) << rest;
     EXPECT_NE(rest.find("$$z_{2} = \\omega$$"), std::string::npos) << rest;
+    // The observer's own report: its gains and L_j = alpha_j / epsilon^j.
+    EXPECT_NE(rest.find("| $\\epsilon$ | 0.05 |"), std::string::npos) << rest;
+    EXPECT_NE(rest.find("$$L_{2} = \\frac{\\alpha_{angle,2}}{{\\epsilon}^{2}}$$"), std::string::npos) << rest;
     // The bearing's ekf gets one, saying where the rank drops; a spec without observers none.
     const Compiled& bearing = compiled("amb_flux3.toml");
     const std::string with_ekf = derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws);

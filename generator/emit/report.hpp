@@ -6,13 +6,17 @@
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 #include <string>
 #include <vector>
 
 namespace ctrlgen {
 
+// `observers`: the observers synthesised from the model's [[observer]]
+// tables; each table's section is the observability of its measurements and,
+// for the observer of that name, its parameters and report.
 std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
-                              const std::vector<Law>& laws);
+                              const std::vector<Law>& laws, const std::vector<Observer>& observers = {});
 
 }  // namespace ctrlgen

@@ -292,10 +292,11 @@ void report(Observer& o, const Design& d, const std::vector<double>& largest_pol
         for (unsigned j = 0; j < d.inverse.cols(); ++j)
             if (!d.inverse(i, j).is_zero()) jac.equations.emplace_back(fmt::format("(\\partial \\Phi / \\partial x)^{{-1}}_{{{}{}}}", i + 1, j + 1), d.inverse(i, j));
     o.report.push_back(jac);
-    ReportItem gains{"The gains L_j = alpha_j / epsilon^j per row of each chain (the error poles are the poles at epsilon = 1 "
-                     "divided by epsilon):", {}};
-    for (const Signal& s : o.signals)
-        if (s.name.rfind("l_", 0) == 0) gains.equations.emplace_back("L_{" + s.name.substr(2) + "}", s.expr);
+    ReportItem gains{"The gains L_r = alpha_j / epsilon^j of row r of the normal form, row j of its measurement's chain (the "
+                     "error poles are the poles at epsilon = 1 divided by epsilon):", {}};
+    for (size_t r = 0; r < d.gains.size(); ++r)
+        for (const Signal& s : o.signals)
+            if (d.gains[r].is_equal(s.symbol)) gains.equations.emplace_back(fmt::format("L_{{{}}}", r + 1), s.expr);
     o.report.push_back(gains);
     double largest = 0;
     for (double p : largest_pole) largest = std::max(largest, p);
