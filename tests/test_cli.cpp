@@ -157,7 +157,7 @@ TEST(Cli, AnalyzeJson) {
 
 TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     const json j = eval_json(kFlux3, "x1=0.00025,x3=1e-6");
-    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "decoupling", "linearization", "flat_outputs", "controllers"}));
+    EXPECT_EQ(keys_of(j), (std::set<std::string>{"model", "definitions", "f", "g", "outputs", "decoupling_matrix", "decoupling", "linearization", "flat_outputs", "controllers", "observability"}));
     // kappa = m mu0 Ag at the spec's parameters.
     EXPECT_DOUBLE_EQ(j.at("definitions").at("kappa").get<double>(), 2.5 * 1.25e-6 * 0.0014);
     ASSERT_EQ(j.at("outputs").size(), 1u);
