@@ -76,6 +76,7 @@ endforeach()
 
 # Observers in the loop the firmware runs (tests/observer_loop.hpp).
 ctrlgen_test(test_observer_loop test_observer_loop.cpp LIBS flux3_controllers selfsensing4_controllers)
+ctrlgen_test(test_ekf test_ekf.cpp LIBS flux3_controllers selfsensing4_controllers)
 
 # Tracking and input limits: the lift-off of the zero-bias bearings.
 ctrlgen_test(test_liftoff test_liftoff.cpp LIBS liftoff3_controllers liftoff4_controllers)

@@ -165,6 +165,7 @@ Block update_body(const Model& model, const Observer& o, const std::vector<bool>
     for (size_t j = 0; j < o.innovation.size(); ++j) targets.push_back({fmt::format("out.innovation[{}]", j), o.innovation[j]});
     AssignmentOptions options;
     options.operations = &operations;
+    options.locals_read_later = true;
     for (Statement& s : assignments(pool, observer_access(model, o, prepared), folded_constants(model), fixed_symbols(model, o), targets, options))
         body.push_back(std::move(s));
     std::vector<ExprId> results{pool.read(Place{"out", "x", {}})};

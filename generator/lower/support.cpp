@@ -53,12 +53,20 @@ Block assignments(ExprPool& pool, const std::map<std::string, std::string>& acce
     block.plan(roots);
     Block body;
     constexpr const char* kLocal = "const Scalar ";
+    if (options.locals_read_later) {
+        std::set<std::string> later;
+        for (const Assignment& a : targets)
+            if (a.target.rfind(kLocal, 0) == 0) later.insert(a.target.substr(13));
+        block.print_later(later);
+    }
     for (size_t i = 0; i < targets.size(); ++i) {
         const ExprId value = block.expression(roots[i]);
         for (Statement& t : block.take_statements()) body.push_back(std::move(t));
         const std::string& target = targets[i].target;
-        if (target.rfind(kLocal, 0) == 0) body.push_back(Statement::declare(Type::scalar(), target.substr(13), value));
-        else body.push_back(Statement::assign(place_of(target), value));
+        if (target.rfind(kLocal, 0) == 0) {
+            body.push_back(Statement::declare(Type::scalar(), target.substr(13), value));
+            block.printed(target.substr(13));
+        } else body.push_back(Statement::assign(place_of(target), value));
     }
     if (options.outside) *options.outside = graph.outside_float_range(options.values);
     if (options.operations) *options.operations = block.operations();

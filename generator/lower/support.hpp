@@ -43,6 +43,10 @@ struct AssignmentOptions {
     int* operations = nullptr;
     CoefficientSet* coefficients = nullptr;  // read the parameter-only coefficients from k
     LoweringOptions lowering;
+    // Locals the targets declare that later targets read (an observer's
+    // signals): names only from their declaration on, so no reciprocal pairs
+    // one of them before it exists.
+    bool locals_read_later = false;
 };
 
 // Statements computing every target, temporaries shared.
