@@ -347,7 +347,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     files.emplace_back(folder + "model.hpp", model_header(c.model));
     for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, printed_law(c.model, law)));
     for (const Observer& o : c.observers) files.emplace_back(folder + o.name + ".hpp", observer_header(c.model, o));
-    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws));
+    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws, c.observers));
     return files;
 }
 

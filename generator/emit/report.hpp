@@ -6,6 +6,7 @@
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 #include <string>
 #include <vector>
@@ -13,6 +14,6 @@
 namespace ctrlgen {
 
 std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
-                              const std::vector<Law>& laws);
+                              const std::vector<Law>& laws, const std::vector<Observer>& observers = {});
 
 }  // namespace ctrlgen
