@@ -189,7 +189,7 @@ TEST(SpecErrors, CycleInDefinitions) {
 TEST(SpecErrors, UnknownKeyInAState) {
     const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2\"\nunti = \"m\"");
     EXPECT_EQ(parse_error(spec), where(spec, "unti") +
-                                     "unknown key `unti` in [[state]] `x1` (expected `name`, `rate`, `unit` or `doc`)");
+                                     "unknown key `unti` in [[state]] `x1` (expected `name`, `rate`, `unit`, `doc` or `range`)");
 }
 
 TEST(SpecErrors, UnknownTopLevelKey) {
@@ -836,6 +836,71 @@ TEST(SpecErrors, InputRangeAndTracking) {
     EXPECT_TRUE(reported(compile_error(taken), where(taken, "y_d1 = 3"),
                          {"the parameter `y_d1` has the name of a reference of [[controller]] `c`"}));
     EXPECT_NO_THROW(compile_model(parse_spec(spec("range = [-24, 24]", "tracking = true"), "t.toml")));
+}
+
+}  // namespace
+}  // namespace ctrlgen::test
+
+// [[observer]] tables and the loop's keys: each error at its line, naming the table, the key and the name.
+namespace ctrlgen::test {
+namespace {
+
+const std::string kObserver = "\n[[observer]]\nname = \"o\"\nmethod = \"ekf\"\nmeasurements = [\"y\"]\nq = [0, 1, 1]\nr = [1e-6]\np0 = [1, 1, 1]\n";
+
+std::string with_observer(const std::string& from = "", const std::string& to = "") {
+    std::string spec = kValid + kObserver;
+    if (!from.empty()) spec.replace(unique_offset(spec, from), from.size(), to);
+    return spec;
+}
+
+TEST(SpecErrors, ObserverBaseIsValid) {
+    const Compiled c = compile_model(parse_spec(with_observer(), "good.toml"));
+    ASSERT_EQ(c.observers.size(), 1u);
+    EXPECT_EQ(c.observers[0].name, "o");
+    EXPECT_EQ(c.observers[0].determined_by[0], "x1 = y") << "the gap sensor determines x1";
+}
+
+TEST(SpecErrors, ObserverKeys) {
+    struct Case {
+        std::string from, to, needle;
+        std::vector<std::string> parts;
+    };
+    const std::vector<Case> cases = {
+        {"method = \"ekf\"", "method = \"luenberger\"", "method = \"luenberger\"", {"[[observer]] `o`", "unknown method `luenberger`", "ekf"}},
+        {"measurements = [\"y\"]\n", "", "[[observer]]", {"[[observer]] `o`", "missing key `measurements`"}},
+        {"measurements = [\"y\"]", "measurements = [\"z\"]", "measurements = [\"z\"]", {"key `measurements`", "`z` is not an [[output]]"}},
+        {"measurements = [\"y\"]", "measurements = [\"y\", \"y\"]", "measurements = [\"y\", \"y\"]", {"`y` is listed twice"}},
+        {"q = [0, 1, 1]", "q = [0, 1]", "q = [0, 1]", {"[[observer]] `o`", "key `q`", "3 numbers", "x1, x2, x3"}},
+        {"q = [0, 1, 1]", "q = [0, -1, 1]", "q = [0, -1, 1]", {"key `q`", "`x2` must be >= 0"}},
+        {"r = [1e-6]", "r = [0]", "r = [0]", {"key `r`", "`y` must be > 0"}},
+        {"p0 = [1, 1, 1]\n", "", "[[observer]]", {"missing key `p0`"}},
+        {"r = [1e-6]", "r = [1e-6]\nlag = 2", "lag = 2", {"[[observer]] `o`", "unknown key `lag`"}},
+        {"name = \"o\"", "name = \"c\"", "name = \"c\"\nmethod = \"ekf\"", {"duplicate [[observer]] name `c`"}},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.to);
+        const std::string spec = with_observer(c.from, c.to);
+        const std::string message = rejection([&] { compile_model(parse_spec(spec, "bad.toml")); });
+        EXPECT_TRUE(reported(message, where(spec, c.needle), c.parts));
+    }
+}
+
+TEST(SpecErrors, EstimatorKeys) {
+    const std::string unknown = valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\nestimator = \"nope\"") + kObserver;
+    EXPECT_TRUE(reported(compile_error(unknown), where(unknown, "estimator = \"nope\""), {"[[controller]] `c`", "key `estimator`", "no [[observer]] `nope`"}));
+    const std::string delay = valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\ninput_delay = 1");
+    EXPECT_TRUE(reported(compile_error(delay), where(delay, "input_delay = 1"), {"key `input_delay`", "only with `estimator`"}));
+    const std::string two = valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\nestimator = \"o\"\ninput_delay = 2") + kObserver;
+    EXPECT_TRUE(reported(compile_error(two), where(two, "input_delay = 2"), {"key `input_delay`", "must be 0"}));
+    const std::string good = valid_with("poles = [[-1, -2, -3]]", "poles = [[-1, -2, -3]]\nestimator = \"o\"") + kObserver;
+    const Compiled c = compile_model(parse_spec(good, "good.toml"));
+    EXPECT_EQ(c.laws[0].estimator, "o");
+    EXPECT_EQ(c.laws[0].input_delay, 1);
+}
+
+TEST(SpecErrors, StateRange) {
+    const std::string spec = valid_with("rate = \"x2\"", "rate = \"x2\"\nrange = [1, -1]");
+    EXPECT_TRUE(reported(parse_error(spec), where(spec, "range = [1, -1]"), {"state `x1`: key `range`", "low < high"}));
 }
 
 }  // namespace

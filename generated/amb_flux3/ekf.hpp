@@ -173,5 +173,14 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The measurements at the state x, noise-free: the outputs update() reads, in its order.
+template <typename Scalar>
+inline MeasurementVector<Scalar> measure(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
+    static_cast<void>(p);
+    MeasurementVector<Scalar> out{};
+    out[0] = x[0];
+    return out;
+}
+
 }  // namespace ekf
 }  // namespace amb_flux3

@@ -344,5 +344,15 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The measurements at the state x, noise-free: the outputs update() reads, in its order.
+template <typename Scalar>
+inline MeasurementVector<Scalar> measure(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
+    MeasurementVector<Scalar> out{};
+    const Scalar t0 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    out[0] = t0*(p.s0 - x[0])*x[2];
+    out[1] = t0*(p.s0 + x[0])*x[3];
+    return out;
+}
+
 }  // namespace selfsensing
 }  // namespace amb_selfsensing4

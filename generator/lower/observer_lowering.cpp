@@ -204,6 +204,23 @@ Function update(const Model& model, const Observer& o, const std::vector<bool>& 
     return f;
 }
 
+// measure(p, x): what the observer's sensors read at the state x (the outputs it measures), for simulations and tests.
+Function measure(const Model& model, const Observer& o, Module& m) {
+    Function f;
+    f.name = "measure";
+    f.result = Type::vector(static_cast<int>(o.measured.size()), "kMeasurements");
+    f.result_name = "out";
+    f.arguments = {argument("p", Type::record("Params")), argument("x", Type::vector(static_cast<int>(model.states.size()), "kStates"))};
+    f.doc = "The measurements at the state x, noise-free: the outputs update() reads, in its order.";
+    std::vector<Assignment> targets;
+    for (size_t j = 0; j < o.measured.size(); ++j) targets.push_back({fmt::format("out[{}]", j), model.outputs[o.measured[j]].expr});
+    f.body = assignments(m.expressions, model_access(model), folded_constants(model), model_parameters(model), targets);
+    f.arguments[0].used = reads(m.expressions, f.body, "p");
+    f.arguments[1].used = reads(m.expressions, f.body, "x");
+    f.body.push_back(Statement::ret_named("out"));
+    return f;
+}
+
 }  // namespace
 
 Module lower_observer(const Model& model, const Observer& observer) {
@@ -224,6 +241,7 @@ Module lower_observer(const Model& model, const Observer& observer) {
     declarations(model, observer, m);
     m.functions.push_back(prepare(model, observer, prepared, m));
     m.functions.push_back(update(model, observer, prepared, m));
+    m.functions.push_back(measure(model, observer, m));
     return m;
 }
 

@@ -181,5 +181,34 @@ TYPED_TEST_SUITE(HeapFree, Scalars);
         });                                                                                        \
     }
 
+// An observer's update() over a sequence of samples in the region (its memory evolving), and a loop's step().
+#define TEST_OBSERVER(spec, observer)                                                              \
+    TYPED_TEST(HeapFree, spec##_##observer) {                                                      \
+        using Scalar = TypeParam;                                                                  \
+        const spec::Params<Scalar> p{};                                                            \
+        const spec::observer::Gains<Scalar> c{};                                                   \
+        spec::observer::Memory<Scalar> memory{};                                                   \
+        expect_heap_free(#spec "::" #observer "::update", [&](Sequence& s) {                       \
+            const auto y = spec::observer::measure(p, spec##_region<Scalar>(s));                   \
+            const auto u = uniform_vector<spec::InputVector<Scalar>>(s, kMaxVoltage);              \
+            return checksum(spec::observer::update(p, c, y, u, memory, Scalar(5e-5)).x);           \
+        });                                                                                        \
+    }
+
+#define TEST_LOOP(spec, controller, observer)                                                      \
+    TYPED_TEST(HeapFree, spec##_##controller##_loop) {                                             \
+        using Scalar = TypeParam;                                                                  \
+        const spec::Params<Scalar> p{};                                                            \
+        const spec::controller::Gains<Scalar> c{};                                                 \
+        const spec::observer::Gains<Scalar> oc{};                                                  \
+        spec::controller::Loop<Scalar> loop{};                                                     \
+        expect_heap_free(#spec "::" #controller "::step(loop)", [&](Sequence& s) {                 \
+            const auto y = spec::observer::measure(p, spec##_region<Scalar>(s));                   \
+            return checksum(spec::controller::step(p, c, oc, y, loop, Scalar(5e-5)).u);            \
+        });                                                                                        \
+    }
+
 CTRLGEN_FOR_EACH_MODEL(TEST_MODEL)
 CTRLGEN_FOR_EACH_CONTROLLER(TEST_CONTROLLER)
+CTRLGEN_FOR_EACH_OBSERVER(TEST_OBSERVER)
+CTRLGEN_FOR_EACH_LOOP(TEST_LOOP)

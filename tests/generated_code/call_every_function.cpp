@@ -58,10 +58,37 @@
     }                                                                                        \
     }
 
+// An observer's update() and prepare(); expanded after every CALL_MODEL.
+#define CALL_OBSERVER(spec, observer)                                                        \
+    namespace spec {                                                                         \
+    namespace observer {                                                                     \
+    ::spec::observer::Gains<Scalar> gains{};                                                 \
+    ::spec::observer::Memory<Scalar> memory{};                                               \
+    auto update(const ::spec::observer::MeasurementVector<Scalar>& y,                        \
+                const ::spec::InputVector<Scalar>& u, Scalar dt) noexcept {                  \
+        return ::spec::observer::update(params, gains, y, u, memory, dt);                    \
+    }                                                                                        \
+    void prepare(Scalar dt) noexcept { ::spec::observer::prepare(memory, dt); }              \
+    }                                                                                        \
+    }
+
+// The loop step() of a controller with an estimator; after CALL_CONTROLLER and CALL_OBSERVER.
+#define CALL_LOOP(spec, controller, observer)                                                \
+    namespace spec {                                                                         \
+    namespace controller {                                                                   \
+    ::spec::controller::Loop<Scalar> loop{};                                                 \
+    auto loop_step(const ::spec::observer::MeasurementVector<Scalar>& y, Scalar dt) noexcept { \
+        return ::spec::controller::step(params, gains, observer::gains, y, loop, dt);          \
+    }                                                                                        \
+    }                                                                                        \
+    }
+
 namespace calls_float {
 using Scalar = float;
 CTRLGEN_FOR_EACH_MODEL(CALL_MODEL)
 CTRLGEN_FOR_EACH_CONTROLLER(CALL_CONTROLLER)
+CTRLGEN_FOR_EACH_OBSERVER(CALL_OBSERVER)
+CTRLGEN_FOR_EACH_LOOP(CALL_LOOP)
 }  // namespace calls_float
 
 // A Cortex-M4F has no double-precision FPU: double code there would be soft-float
@@ -71,5 +98,7 @@ namespace calls_double {
 using Scalar = double;
 CTRLGEN_FOR_EACH_MODEL(CALL_MODEL)
 CTRLGEN_FOR_EACH_CONTROLLER(CALL_CONTROLLER)
+CTRLGEN_FOR_EACH_OBSERVER(CALL_OBSERVER)
+CTRLGEN_FOR_EACH_LOOP(CALL_LOOP)
 }  // namespace calls_double
 #endif
