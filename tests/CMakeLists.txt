@@ -75,7 +75,8 @@ foreach(area IN ITEMS generated_numeric design_time fault jacobians closed_loop 
 endforeach()
 
 # Observers in the loop the firmware runs (tests/observer_loop.hpp).
-ctrlgen_test(test_observer_loop test_observer_loop.cpp LIBS flux3_controllers selfsensing4_controllers)
+ctrlgen_add_controller(pendulum_controllers ${PROJECT_SOURCE_DIR}/specs/pendulum.toml)
+ctrlgen_test(test_observer_loop test_observer_loop.cpp LIBS flux3_controllers selfsensing4_controllers pendulum_controllers)
 ctrlgen_test(test_ekf test_ekf.cpp LIBS flux3_controllers selfsensing4_controllers)
 
 # Tracking and input limits: the lift-off of the zero-bias bearings.

@@ -7,6 +7,8 @@
 #include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/flat_placed_selfsensing.hpp"
 #include "observer_loop.hpp"
+#include "pendulum/upright.hpp"
+#include "pendulum/upright_angle.hpp"
 
 #include <gtest/gtest.h>
 
@@ -291,4 +293,46 @@ TEST(ObserverLoop, SelfSensingLevitatesAndHoldsTheRotorFromTheCurrentsOnly) {
         EXPECT_LT(e1, 30e-6) << "gap estimate within 30 um";
         EXPECT_LT(e3, 1e-7) << "fluxes within 0.1 uWb (the band's epsilon)";
     }
+}
+
+// A textbook plant outside the bearings: Khalil's pendulum, inverted, held
+// upright from 0.5 rad with the encoder's angle only (1 mrad rms): upright
+// on the EKF's estimate settles within 1.2 times upright on the state, and
+// the velocity estimate is within 0.05 rad/s after 2 s.
+TEST(ObserverLoop, PendulumAngleOnlySettlesWithinTwentyPercentOfStateFeedback) {
+    using X = pendulum::StateVector<double>;
+    using U = pendulum::InputVector<double>;
+    const pendulum::Params<double> p{};
+    X start{};
+    start[0] = 0.5;
+    auto rate = [&](const X& x, const U& u) { return pendulum::rate(p, x, u, pendulum::DisturbanceVector<double>{}); };
+    auto angle = [&](const X& x) { return pendulum::ekf::measure(p, x); };
+    X truth{};
+    const auto reference = observer_loop::run<X, U>(
+        start, kPeriod, 3.0, 2, 1, 0.0, 1, rate,
+        [&](const X& x) {
+            truth = x;
+            return angle(x);
+        },
+        [&](const pendulum::ekf::MeasurementVector<double>&) {
+            return std::pair<U, X>{pendulum::upright::control(p, pendulum::upright::Gains<double>{}, truth).u, truth};
+        });
+    pendulum::upright_angle::Loop<double> loop{};
+    loop.estimator.xh_x1 = 0.5;  // the first reading
+    const auto estimated = observer_loop::run<X, U>(start, kPeriod, 3.0, 2, 1, 1e-3, 5, rate, angle,
+                                                    [&](const pendulum::ekf::MeasurementVector<double>& y) {
+                                                        const auto out = pendulum::upright_angle::step(
+                                                            p, pendulum::upright_angle::Gains<double>{}, pendulum::ekf::Gains<double>{}, y, loop, kPeriod);
+                                                        return std::pair<U, X>{out.u, loop.estimate};
+                                                    });
+    ASSERT_TRUE(reference.finite && estimated.finite);
+    const double t_state = observer_loop::settling_time(reference, 0, 0.01), t_estimate = observer_loop::settling_time(estimated, 0, 0.01);
+    const double e2 = observer_loop::estimate_error(estimated, 1, 2.0);
+    std::printf("pendulum upright: settling %.3f s on the state, %.3f s on the EKF's estimate (angle only, 1 mrad rms); "
+                "after 2 s |x1 - x1^| <= %.3g rad, |x2 - x2^| <= %.3g rad/s\n",
+                t_state, t_estimate, observer_loop::estimate_error(estimated, 0, 2.0), e2);
+    ASSERT_GT(t_state, 0.0);
+    ASSERT_GT(t_estimate, 0.0);
+    EXPECT_LT(t_estimate, 1.2 * t_state);
+    EXPECT_LT(e2, 0.05);
 }
