@@ -336,3 +336,48 @@ TEST(ObserverLoop, PendulumAngleOnlySettlesWithinTwentyPercentOfStateFeedback) {
     EXPECT_LT(t_estimate, 1.2 * t_state);
     EXPECT_LT(e2, 0.05);
 }
+
+// The self-sensing filter's covariance (4 states, two measurements, two
+// relations) in float over 10^6 steps of flat_placed_selfsensing in float,
+// from the gap unknown: positive definite at every step, never in fault, the
+// rotor held.
+TEST(ObserverLoop, SelfSensingCovarianceStaysPositiveDefiniteInFloatOverAMillionSteps) {
+    amb_selfsensing4::flat_placed_selfsensing::Loop<float> loop{};
+    loop.estimator.xh_x3 = loop.estimator.xh_x4 = 1e-6f;
+    const amb_selfsensing4::Params<float> p{};
+    const amb_selfsensing4::selfsensing::Gains<float> oc{};
+    const amb_selfsensing4::flat_placed_selfsensing::Gains<float> c{};
+    long not_positive = 0, faults = 0, steps = 0;
+    const auto trace = observer_loop::run<X4, U4>(
+        selfsensing_start(), kPeriod, 1e6 * kPeriod, 1, 1, 1e-5, 13, selfsensing_rate(), coil_currents(),
+        [&](const ctrlgen::Vector<double, 2>& y) {
+            ctrlgen::Vector<float, 2> yf;
+            yf[0] = static_cast<float>(y[0]);
+            yf[1] = static_cast<float>(y[1]);
+            const auto out = amb_selfsensing4::flat_placed_selfsensing::step(p, c, oc, yf, loop, static_cast<float>(kPeriod));
+            const auto& m = loop.estimator;
+            const double P[4][4] = {{m.P_x1_x1, m.P_x1_x2, m.P_x1_x3, m.P_x1_x4},
+                                    {m.P_x1_x2, m.P_x2_x2, m.P_x2_x3, m.P_x2_x4},
+                                    {m.P_x1_x3, m.P_x2_x3, m.P_x3_x3, m.P_x3_x4},
+                                    {m.P_x1_x4, m.P_x2_x4, m.P_x3_x4, m.P_x4_x4}};
+            not_positive += positive_definite(P) ? 0 : 1;
+            faults += out.mode == amb_selfsensing4::flat_placed_selfsensing::Mode::fault ? 1 : 0;
+            ++steps;
+            U4 u;
+            u[0] = out.u[0];
+            u[1] = out.u[1];
+            X4 estimate;
+            for (int i = 0; i < 4; ++i) estimate[i] = loop.estimate[i];
+            return std::pair<U4, X4>{u, estimate};
+        });
+    ASSERT_TRUE(trace.finite);
+    EXPECT_EQ(steps, 1000000);
+    EXPECT_EQ(not_positive, 0);
+    EXPECT_EQ(faults, 0);
+    double held = 0;
+    for (size_t k = 0; k < trace.t.size(); ++k)
+        if (trace.t[k] >= 10) held = std::max(held, std::abs(trace.x[k][0]));
+    std::printf("amb_selfsensing4 in float, 10^6 steps: |x1| <= %.3g m after 10 s, gap estimate within %.3g m after 10 s\n", held,
+                observer_loop::estimate_error(trace, 0, 10.0));
+    EXPECT_LT(held, 20e-6) << "the rotor held";
+}
