@@ -329,9 +329,10 @@ TEST(Observability, AnalyzeAndEvalShowIt) {
 TEST(Observability, DerivationReportHasASectionPerObserver) {
     const Compiled c = compile_spec(textbook_observer_spec("pendulum_angle.toml"));
     const std::string report = derivation_report(c.model, c.derivation, nullptr, c.laws, c.observers);
-    const size_t section = report.find("Observability for observer `hg` (high_gain)");
+    const size_t section = report.find("Observer `hg` (high_gain)");
     ASSERT_NE(section, std::string::npos) << report;
     const std::string rest = report.substr(section);
+    EXPECT_NE(rest.find("### Observability of its measurements"), std::string::npos) << rest;
     EXPECT_NE(rest.find("generic rank 2 of 2"), std::string::npos) << rest;
     EXPECT_NE(rest.find("It has full rank everywhere"), std::string::npos) << rest;
     EXPECT_NE(rest.find("$$\\det = 1$$"), std::string::npos) << rest;
@@ -341,11 +342,13 @@ TEST(Observability, DerivationReportHasASectionPerObserver) {
     EXPECT_NE(rest.find("$$L_{2} = \\frac{\\alpha_{angle,2}}{{\\epsilon}^{2}}$$"), std::string::npos) << rest;
     // The bearing's ekf gets one, saying where the rank drops; a spec without observers none.
     const Compiled& bearing = compiled("amb_flux3.toml");
-    const std::string with_ekf = derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws);
-    EXPECT_NE(with_ekf.find("Observability for observer `ekf` (ekf)"), std::string::npos);
-    EXPECT_NE(with_ekf.find("It drops rank where x3 = 0"), std::string::npos);
+    const std::string with_ekf = derivation_report(bearing.model, bearing.derivation, nullptr, bearing.laws, bearing.observers);
+    const size_t ekf = with_ekf.find("Observer `ekf` (ekf)");
+    ASSERT_NE(ekf, std::string::npos);
+    EXPECT_NE(with_ekf.find("It drops rank where x3 = 0", ekf), std::string::npos);
     const Compiled& tank = compiled("tank_level.toml");
-    EXPECT_EQ(derivation_report(tank.model, tank.derivation, nullptr, tank.laws).find("Observability for observer"), std::string::npos);
+    EXPECT_EQ(derivation_report(tank.model, tank.derivation, nullptr, tank.laws, tank.observers).find("Observability of its measurements"),
+              std::string::npos);
 }
 
 }  // namespace

@@ -9,7 +9,6 @@
 #include <fmt/format.h>
 
 #include <cctype>
-#include <optional>
 
 namespace ctrlgen {
 
@@ -35,6 +34,16 @@ std::string markdown_text(const std::string& text, bool in_table = false) {
 
 
 std::string display(const std::string& lhs, const ex& rhs) { return "$$" + lhs + " = " + latex(rhs) + "$$\n\n"; }
+
+// A method's paragraphs: text, then its equations.
+std::string report_items(const std::vector<ReportItem>& items) {
+    std::string s;
+    for (const ReportItem& item : items) {
+        s += markdown_text(item.text) + "\n\n";
+        for (const auto& [lhs, rhs] : item.equations) s += display(lhs, rhs);
+    }
+    return s;
+}
 
 std::string bmatrix(const matrix& M) {
     std::string s = "\\begin{bmatrix}";
@@ -242,22 +251,20 @@ std::string controller_section(const Model& model, const Law& law) {
              (mode.doc.empty() ? "" : ": " + markdown_text(mode.doc)) + "\n\n";
         for (size_t j = 0; j < mode.outputs.size(); ++j) s += display(latex_symbol(law.plant_inputs[j]), mode.outputs[j]);
     }
-    for (const ReportItem& item : law.report) {
-        s += markdown_text(item.text) + "\n\n";
-        for (const auto& [lhs, rhs] : item.equations) s += display(lhs, rhs);
-    }
+    if (!law.estimator.empty())
+        s += "Output feedback: the law reads the estimate of observer `" + law.estimator + "` (section Observer `" + law.estimator +
+             "`); the header's loop `step()` runs both, the input acting " +
+             (law.input_delay == 1 ? "from the next sample (`input_delay = 1`)" : "at once (`input_delay = 0`)") + ".\n\n";
+    s += report_items(law.report);
     return s;
 }
 
-
-// An [[observer]]'s section: the observability of its measurements
-// (analysis/observability.hpp), the rows, where the rank drops, the normal form.
-std::string observability_section(const Model& model, const ControllerRequest& observer) {
-    const std::optional<std::vector<size_t>> measured = measured_outputs(model, observer);
-    if (!measured) return "Its `measurements` do not name outputs of the model.\n\n";
+// The observability of an observer's measurements (analysis/observability.hpp):
+// the rows, where the rank drops, the normal form.
+std::string observability_section(const Model& model, const std::vector<size_t>& measured) {
     Observability o;
     try {
-        o = observability(model, *measured);
+        o = observability(model, measured);
     } catch (const ExpressionTooLarge& e) {
         return markdown_text(e.what()) + ".\n\n";
     }
@@ -288,22 +295,21 @@ std::string observability_section(const Model& model, const ControllerRequest& o
     return s;
 }
 
-// What an observer says of itself: doc, warnings, gains, its report.
-std::string observer_section(const Observer& o) {
-    std::string s = "The observer: " + markdown_text(o.doc) + ".\n\n";
-    for (const std::string& warning : o.warnings) s += "**Warning:** " + markdown_text(warning) + ".\n\n";
+std::string observer_section(const Model& model, const Observer& o) {
+    std::string measured;
+    for (size_t j : o.measured) measured += (measured.empty() ? "$" : ", $") + latex_symbol(model.outputs[j].name) + "$";
+    std::string s = "Method `" + o.method + "`, " + markdown_text(o.doc) + ", from the measurements " + measured +
+                    " and the applied inputs.\n\n";
     if (!o.parameters.empty()) {
         s += "| gain | value | meaning |\n|---|---|---|\n";
         for (const LawParameter& p : o.parameters)
             s += "| $" + latex_symbol(p.name) + "$ | " + fmt::format("{}", p.value) + " | " + markdown_text(p.doc, true) + " |\n";
         s += "\n";
     }
-    for (const ReportItem& item : o.report) {
-        s += markdown_text(item.text) + "\n\n";
-        for (const auto& [lhs, rhs] : item.equations) s += display(lhs, rhs);
-    }
-    return s;
+    for (const std::string& w : o.warnings) s += "**Warning:** " + markdown_text(w) + "\n\n";
+    return s + report_items(o.report);
 }
+
 }  // namespace
 
 std::string derivation_report(const Model& model, const Derivation& d, const FlatnessAnalysis* flatness, const std::vector<Law>& laws,
@@ -325,11 +331,10 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
         s += fmt::format("## {}. Controller `{}` ({})\n\n", section++, law.name, law.method);
         s += controller_section(model, law);
     }
-    for (const ControllerRequest& observer : model.observers) {
-        s += fmt::format("## {}. Observability for observer `{}` ({})\n\n", section++, observer.name, observer.method);
-        s += observability_section(model, observer);
-        for (const Observer& o : observers)
-            if (o.name == observer.name) s += observer_section(o);
+    for (const Observer& o : observers) {
+        s += fmt::format("## {}. Observer `{}` ({})\n\n", section++, o.name, o.method);
+        s += observer_section(model, o);
+        s += "### Observability of its measurements\n\n" + observability_section(model, o.measured);
     }
     return s;
 }

@@ -13,9 +13,8 @@
 
 namespace ctrlgen {
 
-// `observers`: the observers synthesised from the model's [[observer]]
-// tables; each table's section is the observability of its measurements and,
-// for the observer of that name, its parameters and report.
+// Per observer a section: its method, gains and account, then the
+// observability of its measurements (analysis/observability.hpp).
 std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
                               const std::vector<Law>& laws, const std::vector<Observer>& observers = {});
 
