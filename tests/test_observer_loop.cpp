@@ -289,6 +289,7 @@ TEST(ObserverLoop, SelfSensingLevitatesAndHoldsTheRotorFromTheCurrentsOnly) {
                     "|x3 - x3^| <= %.3g Wb\n",
                     start * 1e6, observer_loop::settling_time(t, 0, band), t_state, held, e1, e2, e3);
         EXPECT_LT(peak, s0) << "never touches down";
+        if (start > 0) EXPECT_LT(observer_loop::settling_time(t, 0, band), 1.2 * t_state) << "the resting gap known: as fast as on the state";
         EXPECT_LT(held, 10e-6) << "held within 10 um of the centre";
         EXPECT_LT(e1, 30e-6) << "gap estimate within 30 um";
         EXPECT_LT(e3, 1e-7) << "fluxes within 0.1 uWb (the band's epsilon)";

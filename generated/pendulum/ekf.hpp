@@ -100,16 +100,17 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar FP_x2_x1 = F_x2_x1*memory.P_x1_x1 + F_x2_x2*memory.P_x1_x2;
     const Scalar FP_x2_x2 = F_x2_x1*memory.P_x1_x2 + F_x2_x2*memory.P_x2_x2;
     const Scalar t5 = Scalar(500)*c.q_x2;
-    const Scalar Pp_x1_x1 = ((((t5*A_x2_x2*dt + Scalar(2500)*c.q_x2)*A_x2_x2 + (Scalar(4999999.999999999)*c.q_x1)*
-            A_x2_x1*A_x2_x1*dt)*dt + (Scalar(333333.3333333333)*c.q_x1)*A_x2_x1 + Scalar(3333.333333333333)*c.q_x2)*
-            t3 + Scalar(10000)*c.q_x1)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
+    const Scalar Pp_x1_x1 = ((((t5*A_x2_x2*dt + Scalar(2500)*c.q_x2)*A_x2_x2 + (Scalar(5000000)*c.q_x1)*A_x2_x1*A_x2_x1*
+            dt)*dt + (Scalar(333333.3333333333)*c.q_x1)*A_x2_x1 + Scalar(3333.3333333333335)*c.q_x2)*t3 + Scalar(10000)*
+            c.q_x1)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
     const Scalar t6 = Scalar(25)*c.q_x2;
-    const Scalar Pp_x1_x2 = (((((((Scalar(50000)*c.q_x1)*A_x2_x1 + t5)*A_x2_x1 + (Scalar(5)*c.q_x2)*t4)*dt + t6*
-            A_x2_x2)*dt + (Scalar(1666.6666666666665)*c.q_x1)*A_x2_x1 + Scalar(50)*c.q_x2)*A_x2_x2 +
-            ((Scalar(124999.99999999999)*c.q_x1)*A_x2_x1 + Scalar(1250)*c.q_x2)*A_x2_x1*dt)*dt + (Scalar(5000)*c.q_x1)*
-            A_x2_x1 + Scalar(50)*c.q_x2)*t3 + FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
+    const Scalar t7 = Scalar(50)*c.q_x2;
+    const Scalar Pp_x1_x2 = ((((Scalar(125000)*c.q_x1)*A_x2_x1 + Scalar(1250)*c.q_x2)*A_x2_x1*dt +
+            (((((Scalar(50000)*c.q_x1)*A_x2_x1 + t5)*A_x2_x1 + (Scalar(5)*c.q_x2)*t4)*dt + t6*A_x2_x2)*dt +
+            (Scalar(1666.6666666666667)*c.q_x1)*A_x2_x1 + t7)*A_x2_x2)*dt + (Scalar(5000)*c.q_x1)*A_x2_x1 + t7)*t3 +
+            FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
     const Scalar Pp_x2_x2 = ((((((((Scalar(500)*c.q_x1)*A_x2_x2*dt + Scalar(2500)*c.q_x1)*A_x2_x1 + (Scalar(10)*c.q_x2)*
-            A_x2_x2*dt + t6)*A_x2_x2 + t5*A_x2_x1*dt)*dt + (Scalar(3333.333333333333)*c.q_x1)*A_x2_x1 +
+            A_x2_x2*dt + t6)*A_x2_x2 + t5*A_x2_x1*dt)*dt + (Scalar(3333.3333333333335)*c.q_x1)*A_x2_x1 +
             Scalar(33.333333333333336)*c.q_x2)*A_x2_x1 +
             (((Scalar(0.05)*c.q_x2)*A_x2_x2*dt + Scalar(0.25)*c.q_x2)*A_x2_x2*dt + Scalar(0.6666666666666666)*c.q_x2)*
             t4)*dt + A_x2_x2*c.q_x2)*dt + c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
@@ -124,6 +125,152 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar MH_angle_x2 = Scalar(0.01)*M_angle_x2_x1;
     const Scalar Pc_angle_x2_x2 = (K_angle_x2*c.r_angle - MH_angle_x2)*K_angle_x2 + M_angle_x2_x2;
     const Scalar Pr_x1_x1 = Scalar(10000)*c.r_angle;
+    const Scalar next_xh_x1 = y[0];
+    const Scalar next_xh_x2 = xc_angle_x2;
+    const Scalar next_P_x1_x1 = Pr_x1_x1;
+    const Scalar next_P_x1_x2 = Scalar(0);
+    const Scalar next_P_x2_x2 = Pc_angle_x2_x2;
+    out.x[0] = y[0];
+    out.x[1] = xc_angle_x2;
+    out.innovation[0] = innovation_angle;
+    if (!ctrlgen::all_finite(out.x, next_xh_x1, next_xh_x2, next_P_x1_x1, next_P_x1_x2,
+            next_P_x2_x2)) {  // the update not finite (a covariance beyond the scalar's range): the estimate held
+        out.x[0] = memory.xh_x1;
+        out.x[1] = memory.xh_x2;
+        out.mode = Mode::fault;
+        return out;
+    }
+    memory.xh_x1 = next_xh_x1;
+    memory.xh_x2 = next_xh_x2;
+    memory.P_x1_x1 = next_P_x1_x1;
+    memory.P_x1_x2 = next_P_x1_x2;
+    memory.P_x2_x2 = next_P_x2_x2;
+    out.mode = Mode::estimating;
+    return out;
+}
+
+// Runtime parameters: the observer's parameter-only coefficients (products, quotients and
+// sums of parameters and gains). coefficients(p, c) computes them, once and again whenever
+// a parameter or gain changes; update(k, p, c, ...) reads k.kN instead of computing it.
+template <typename Scalar>
+struct Coefficients {
+    Scalar k0{};  // g/l
+    Scalar k1{};  // 1/(l^2*m)
+    Scalar k2{};  // k/m
+    Scalar k3{};  // g/(100*l)
+    Scalar k4{};  // -k/m
+    Scalar k5{};  // 500*q_x2
+    Scalar k6{};  // 2500*q_x2
+    Scalar k7{};  // 5000000*q_x1
+    Scalar k8{};  // 1000000*q_x1/3
+    Scalar k9{};  // 10000*q_x2/3
+    Scalar k10{};  // 10000*q_x1
+    Scalar k11{};  // 125000*q_x1
+    Scalar k12{};  // 1250*q_x2
+    Scalar k13{};  // 50000*q_x1
+    Scalar k14{};  // 5*q_x2
+    Scalar k15{};  // 25*q_x2
+    Scalar k16{};  // 5000*q_x1/3
+    Scalar k17{};  // 50*q_x2
+    Scalar k18{};  // 5000*q_x1
+    Scalar k19{};  // 500*q_x1
+    Scalar k20{};  // 2500*q_x1
+    Scalar k21{};  // 10*q_x2
+    Scalar k22{};  // 10000*q_x1/3
+    Scalar k23{};  // 100*q_x2/3
+    Scalar k24{};  // q_x2/20
+    Scalar k25{};  // q_x2/4
+    Scalar k26{};  // 2*q_x2/3
+    Scalar k27{};  // 10000*r_angle
+};
+
+// The 28 parameter-only coefficients at p and c.
+template <typename Scalar>
+inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
+    Coefficients<Scalar> k{};
+    k.k0 = p.g/p.l;
+    k.k1 = Scalar(1)/(p.l*p.l*p.m);
+    k.k2 = p.k/p.m;
+    k.k3 = Scalar(0.01)*p.g/p.l;
+    k.k4 = -p.k/p.m;
+    k.k5 = Scalar(500)*c.q_x2;
+    k.k6 = Scalar(2500)*c.q_x2;
+    k.k7 = Scalar(5000000)*c.q_x1;
+    k.k8 = Scalar(333333.3333333333)*c.q_x1;
+    k.k9 = Scalar(3333.3333333333335)*c.q_x2;
+    k.k10 = Scalar(10000)*c.q_x1;
+    k.k11 = Scalar(125000)*c.q_x1;
+    k.k12 = Scalar(1250)*c.q_x2;
+    k.k13 = Scalar(50000)*c.q_x1;
+    k.k14 = Scalar(5)*c.q_x2;
+    k.k15 = Scalar(25)*c.q_x2;
+    k.k16 = Scalar(1666.6666666666667)*c.q_x1;
+    k.k17 = Scalar(50)*c.q_x2;
+    k.k18 = Scalar(5000)*c.q_x1;
+    k.k19 = Scalar(500)*c.q_x1;
+    k.k20 = Scalar(2500)*c.q_x1;
+    k.k21 = Scalar(10)*c.q_x2;
+    k.k22 = Scalar(3333.3333333333335)*c.q_x1;
+    k.k23 = Scalar(33.333333333333336)*c.q_x2;
+    k.k24 = Scalar(0.05)*c.q_x2;
+    k.k25 = Scalar(0.25)*c.q_x2;
+    k.k26 = Scalar(0.6666666666666666)*c.q_x2;
+    k.k27 = Scalar(10000)*c.r_angle;
+    return k;
+}
+
+// update() with the parameter-only coefficients k = coefficients(p, c) computed ahead.
+template <typename Scalar>
+inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
+                                const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
+                                const InputVector<Scalar>& u, Memory<Scalar>& memory, Scalar dt) noexcept {
+    static_cast<void>(p);
+    Estimate<Scalar> out{};
+    if (!ctrlgen::all_finite(y, u[0])) {  // a measurement or an input not finite: the estimate held
+        out.x[0] = memory.xh_x1;
+        out.x[1] = memory.xh_x2;
+        out.mode = Mode::fault;
+        return out;
+    }
+    if (!(memory.step == dt)) prepare(memory, dt);
+    const Scalar t0 = k.k1*u[0];
+    const Scalar k1_x2 = k.k0*std::sin(memory.xh_x1) + t0 - k.k2*memory.xh_x2;
+    const Scalar xm_x1 = dt*memory.xh_x2 + memory.xh_x1;
+    const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
+    const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
+    const Scalar k2_x2 = k.k0*std::sin(xm_x1) + t0 - k.k2*xm_x2;
+    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
+    const Scalar A_x2_x1 = k.k3*std::cos(memory.xh_x1);
+    const Scalar A_x2_x2 = k.k4;
+    const Scalar t1 = dt*dt;
+    const Scalar F_x1_x1 = Scalar(1) + Scalar(50)*t1*A_x2_x1;
+    const Scalar F_x1_x2 = (Scalar(100) + Scalar(50)*A_x2_x2*dt)*dt;
+    const Scalar F_x2_x1 = (Scalar(1) + Scalar(0.5)*A_x2_x2*dt)*A_x2_x1*dt;
+    const Scalar t2 = A_x2_x2*A_x2_x2;
+    const Scalar F_x2_x2 = Scalar(1) + (Scalar(0.5)*t2 + Scalar(50)*A_x2_x1)*t1 + A_x2_x2*dt;
+    const Scalar FP_x1_x1 = F_x1_x1*memory.P_x1_x1 + F_x1_x2*memory.P_x1_x2;
+    const Scalar FP_x1_x2 = F_x1_x1*memory.P_x1_x2 + F_x1_x2*memory.P_x2_x2;
+    const Scalar FP_x2_x1 = F_x2_x1*memory.P_x1_x1 + F_x2_x2*memory.P_x1_x2;
+    const Scalar FP_x2_x2 = F_x2_x1*memory.P_x1_x2 + F_x2_x2*memory.P_x2_x2;
+    const Scalar Pp_x1_x1 = ((((k.k5*A_x2_x2*dt + k.k6)*A_x2_x2 + k.k7*A_x2_x1*A_x2_x1*dt)*dt + k.k8*A_x2_x1 + k.k9)*
+            t1 + k.k10)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
+    const Scalar Pp_x1_x2 = (((k.k11*A_x2_x1 + k.k12)*A_x2_x1*dt +
+            ((((k.k13*A_x2_x1 + k.k5)*A_x2_x1 + k.k14*t2)*dt + k.k15*A_x2_x2)*dt + k.k16*A_x2_x1 + k.k17)*A_x2_x2)*dt +
+            k.k18*A_x2_x1 + k.k17)*t1 + FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
+    const Scalar Pp_x2_x2 = (((((((k.k19*A_x2_x2*dt + k.k20)*A_x2_x1 + k.k21*A_x2_x2*dt + k.k15)*A_x2_x2 + k.k5*A_x2_x1*
+            dt)*dt + k.k22*A_x2_x1 + k.k23)*A_x2_x1 + ((k.k24*A_x2_x2*dt + k.k25)*A_x2_x2*dt + k.k26)*t2)*dt + A_x2_x2*
+            c.q_x2)*dt + c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
+    const Scalar innovation_angle = y[0] - xp_x1;
+    const Scalar PH_angle_x1 = Scalar(0.01)*Pp_x1_x1;
+    const Scalar PH_angle_x2 = Scalar(0.01)*Pp_x1_x2;
+    const Scalar S_angle = Scalar(0.01)*PH_angle_x1 + c.r_angle;
+    const Scalar K_angle_x2 = PH_angle_x2/S_angle;
+    const Scalar xc_angle_x2 = K_angle_x2*innovation_angle + xp_x2;
+    const Scalar M_angle_x2_x1 = Pp_x1_x2 - K_angle_x2*PH_angle_x1;
+    const Scalar M_angle_x2_x2 = Pp_x2_x2 - K_angle_x2*PH_angle_x2;
+    const Scalar MH_angle_x2 = Scalar(0.01)*M_angle_x2_x1;
+    const Scalar Pc_angle_x2_x2 = (K_angle_x2*c.r_angle - MH_angle_x2)*K_angle_x2 + M_angle_x2_x2;
+    const Scalar Pr_x1_x1 = k.k27;
     const Scalar next_xh_x1 = y[0];
     const Scalar next_xh_x2 = xc_angle_x2;
     const Scalar next_P_x1_x1 = Pr_x1_x1;

@@ -197,21 +197,6 @@ Record coefficients_record(const CoefficientSet& coefficients, LoweringOptions::
     return k;
 }
 
-Function coefficients_function(const CoefficientSet& coefficients, const ExprPool& pool, const std::vector<std::string>& outside) {
-    Function compute;
-    compute.name = "coefficients";
-    compute.result = Type::record("Coefficients");
-    compute.result_name = "k";
-    compute.arguments = {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true}};
-    compute.body = coefficients.statements();
-    for (Argument& a : compute.arguments) a.used = reads(pool, compute.body, a.name);
-    compute.body.push_back(Statement::ret_named("k"));
-    compute.outside_float = outside;
-    compute.notes = {fmt::format("The {} parameter-only coefficients at p and c.", coefficients.size())};
-    compute.operations = count_operations(pool, compute.body).total();
-    return compute;
-}
-
 // Which variant keeps the body (docs/performance.md, "One body per variant", has the measurements): a law
 // without coefficients has one body twice, but for the k it does not read, and its calls with k call the ones
 // without, whose code is then what it was. Elsewhere both keep theirs: a call with k must read k (computed

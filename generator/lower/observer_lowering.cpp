@@ -148,7 +148,8 @@ ExprId inputs_and(ExprPool& pool, const Model& model, ExprId first) {
     return pool.call("all_finite", args);
 }
 
-Block update_body(const Model& model, const Observer& o, const std::vector<bool>& prepared, Module& m, int& operations) {
+Block update_body(const Model& model, const Observer& o, const std::vector<bool>& prepared, Module& m, int& operations,
+                  CoefficientSet* coefficients) {
     const std::vector<bool> needed = needed_signals(o);
     ExprPool& pool = m.expressions;
     Block body;
@@ -166,6 +167,7 @@ Block update_body(const Model& model, const Observer& o, const std::vector<bool>
     AssignmentOptions options;
     options.operations = &operations;
     options.locals_read_later = true;
+    options.coefficients = coefficients;
     for (Statement& s : assignments(pool, observer_access(model, o, prepared), folded_constants(model), fixed_symbols(model, o), targets, options))
         body.push_back(std::move(s));
     std::vector<ExprId> results{pool.read(Place{"out", "x", {}})};
@@ -186,21 +188,25 @@ Block update_body(const Model& model, const Observer& o, const std::vector<bool>
     return body;
 }
 
-Function update(const Model& model, const Observer& o, const std::vector<bool>& prepared, Module& m) {
+// update(), or with `coefficients` its variant update(k, p, c, ...) reading the parameter-only coefficients from k.
+Function update(const Model& model, const Observer& o, const std::vector<bool>& prepared, Module& m, CoefficientSet* coefficients) {
     Function f;
     f.name = "update";
+    f.variant = coefficients ? "coefficients" : "";
     f.result = Type::record("Estimate");
     f.result_name = "out";
     f.arguments = {argument("p", Type::record("Params")), argument("c", Type::record("Gains")),
                    argument("y", Type::vector(static_cast<int>(o.measured.size()), "kMeasurements")),
                    argument("u", Type::vector(static_cast<int>(model.inputs.size()), "kInputs")),
                    argument("memory", Type::record("Memory"), true), argument("dt", Type::scalar())};
-    f.doc = "One sample: y measured now, u the input the plant received over the period that ended now (held), dt the "
-            "period. Predicts the state over the period, corrects it with y, keeps the result in memory and returns it.";
-    f.body = update_body(model, o, prepared, m, f.operations);
-    f.arguments[0].used = reads(m.expressions, f.body, "p");
-    f.arguments[1].used = reads(m.expressions, f.body, "c");
-    f.arguments[3].used = reads(m.expressions, f.body, "u") || !model.inputs.empty();
+    if (coefficients) f.arguments.insert(f.arguments.begin(), argument("k", Type::record("Coefficients")));
+    f.doc = coefficients ? "update() with the parameter-only coefficients k = coefficients(p, c) computed ahead."
+                         : "One sample: y measured now, u the input the plant received over the period that ended now (held), dt "
+                           "the period. Predicts the state over the period, corrects it with y, keeps the result in memory and "
+                           "returns it.";
+    f.body = update_body(model, o, prepared, m, f.operations, coefficients);
+    for (Argument& a : f.arguments)
+        if (a.name == "p" || a.name == "c" || a.name == "k") a.used = reads(m.expressions, f.body, a.name);
     return f;
 }
 
@@ -240,7 +246,18 @@ Module lower_observer(const Model& model, const Observer& observer) {
     records(model, observer, prepared, m);
     declarations(model, observer, m);
     m.functions.push_back(prepare(model, observer, prepared, m));
-    m.functions.push_back(update(model, observer, prepared, m));
+    m.functions.push_back(update(model, observer, prepared, m, nullptr));
+    // Runtime parameters: the parameter-only coefficients computed ahead, as a law's (firmware with p and c in RAM).
+    CoefficientSet coefficients(&m.expressions);
+    Function with_k = update(model, observer, prepared, m, &coefficients);
+    Record k{"Coefficients", {}, {"Runtime parameters: the observer's parameter-only coefficients (products, quotients and",
+                                  "sums of parameters and gains). coefficients(p, c) computes them, once and again whenever",
+                                  "a parameter or gain changes; update(k, p, c, ...) reads k.kN instead of computing it."}, true};
+    for (size_t i = 0; i < coefficients.size(); ++i)
+        k.fields.push_back({fmt::format("k{}", i), Type::scalar(), std::nullopt, coefficients.forms()[i], true, {}});
+    m.records.push_back(k);
+    m.functions.push_back(coefficients_function(coefficients, m.expressions, {}));
+    m.functions.push_back(std::move(with_k));
     m.functions.push_back(measure(model, observer, m));
     return m;
 }

@@ -74,6 +74,21 @@ Block assignments(ExprPool& pool, const std::map<std::string, std::string>& acce
     return body;
 }
 
+Function coefficients_function(const CoefficientSet& coefficients, const ExprPool& pool, const std::vector<std::string>& outside) {
+    Function compute;
+    compute.name = "coefficients";
+    compute.result = Type::record("Coefficients");
+    compute.result_name = "k";
+    compute.arguments = {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true}};
+    compute.body = coefficients.statements();
+    for (Argument& a : compute.arguments) a.used = reads(pool, compute.body, a.name);
+    compute.body.push_back(Statement::ret_named("k"));
+    compute.outside_float = outside;
+    compute.notes = {fmt::format("The {} parameter-only coefficients at p and c.", coefficients.size())};
+    compute.operations = count_operations(pool, compute.body).total();
+    return compute;
+}
+
 namespace {
 
 bool expression_reads(const ExprPool& pool, ExprId id, const std::string& root) {

@@ -54,6 +54,10 @@ Block assignments(ExprPool& pool, const std::map<std::string, std::string>& acce
                   const std::set<std::string>& parameters, const std::vector<Assignment>& targets,
                   const AssignmentOptions& options = {});
 
+// coefficients(p, c) of a module (a law's, an observer's): the statements of
+// `coefficients` (lowered into `pool`), returning k.
+Function coefficients_function(const CoefficientSet& coefficients, const ExprPool& pool, const std::vector<std::string>& outside);
+
 // Whether `block` reads `root` (an argument): its places, every branch.
 bool reads(const ExprPool& pool, const Block& block, const std::string& root);
 

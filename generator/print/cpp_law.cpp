@@ -227,7 +227,10 @@ std::string cpp_observer_header(const Module& module) {
     const lower::Enumeration& modes = *find_enumeration(module, "");
     s += lines(modes.doc) + enumeration("enum class Mode : std::uint8_t { ", modes.values, " };") + "\n";
     s += record_text(module, record(module, "Memory")) + record_text(module, record(module, "Estimate"));
-    for (const Function& f : module.functions) s += function_text(module, f);
+    for (const Function& f : module.functions) {
+        if (f.name == "coefficients") s += record_text(module, record(module, "Coefficients"));
+        s += function_text(module, f);
+    }
     return s + "}  // namespace " + module.law + "\n}  // namespace " + module.model + "\n";
 }
 

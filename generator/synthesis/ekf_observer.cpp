@@ -218,7 +218,11 @@ std::vector<Square> transition_series(Filter& f, bool& exact) {
 }
 
 // F = sum_k T_k dt^k and Qd = sum_kl T_k Q T_l^T dt^(k+l+1)/(k+l+1): the
-// covariance's prediction P- = F P F^T + Qd, its upper triangle.
+// covariance's prediction P- = F P F^T + Qd, its upper triangle. Every term
+// of Qd is kept, of the series as it is: where a state has no noise of its own
+// (q = 0 for a position), its variance grows only through the dt^3 term of
+// the velocity's, which a truncation to dt^2 would drop (the self-sensing
+// filter's settling went from 0.45 s to 1.75 s without it).
 Square predicted_covariance(Filter& f, const std::vector<Square>& series, const std::vector<ex>& q) {
     const ex dt = f.observer.dt;
     Square F(f.n, Vector(f.n, 0));
@@ -327,6 +331,15 @@ void apply_relations(Filter& f, const std::vector<Relation>& relations, Vector& 
     P = next;
 }
 
+// sqrt(p0): exact where the spec's decimal is a rational square (1e-8 -> 1/10^4), so that the
+// scaled coefficients read as the spec's numbers; else the double's square root.
+ex scale_of(double p0) {
+    const numeric exact = exact_decimal(p0);
+    const ex root = sqrt(exact);
+    if (is_a<numeric>(root) && ex_to<numeric>(root).is_rational()) return root;
+    return numeric_of(std::sqrt(p0));
+}
+
 ex gain(Filter& f, const std::string& name, double value, const std::string& doc) {
     LawParameter parameter;
     parameter.name = f.unique(name);
@@ -357,7 +370,7 @@ Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q
     f.taken.insert("dt");
     for (const realsymbol& y : o.measurement_symbols) f.taken.insert(y.get_name());
     for (size_t i = 0; i < f.n; ++i) {
-        f.scale.push_back(sqrt(numeric_of(p0[i])));
+        f.scale.push_back(scale_of(p0[i]));
         ObserverState s;
         s.name = f.unique("xh_" + f.state_name(i));
         s.symbol = realsymbol(s.name);
