@@ -240,6 +240,10 @@ TEST(HighGain, Refusals) {
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 0.01\n"), "dPhi/dx is singular where");
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 1e-120\nregularization = 1e-6\n"), "the gain L_3 = alpha_3 / epsilon^3 of `y` is");
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 0.01\nregularization = 1e-170\n"), "its square");
+    // A second sensor of the angle adds nothing: refused at `measurements`.
+    expect_refused(pendulum_with("[[output]]\nname = \"twice\"\nexpr = \"2*theta\"\n" + table.substr(0, table.find("measurements")) +
+                                 "measurements = [\"angle\", \"twice\"]\npoles = [[-1, -2], []]\nepsilon = 0.1\n"),
+                   "`twice` adds nothing the measurements before it do not show (observability index 0)");
     // The velocity alone does not see the angle's offset: not observable.
     expect_refused(pendulum_with("[[output]]\nname = \"speed\"\nexpr = \"omega\"\n[[observer]]\nname = \"hg\"\nmethod = \"high_gain\"\n"
                                  "measurements = [\"speed\"]\npoles = [-1, -2]\nepsilon = 0.1\n",

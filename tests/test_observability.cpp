@@ -196,6 +196,29 @@ expr = "x3"
     EXPECT_EQ(o.normal_form.coordinate_names, (std::vector<std::string>{"ya", "L_f ya", "yb", "L_f yb"}));
     EXPECT_TRUE(o.normal_form.inputs_in_last_rows_only);
     expect_normal_form_holds(m, o.normal_form, 2.0, 3);
+    // A second sensor of the same thing (y = 2 x1 beside x1) adds no row: index 0, no chain.
+    const Model twice = parse_spec(R"spec(
+name = "twice"
+[[state]]
+name = "x1"
+rate = "x2"
+[[state]]
+name = "x2"
+rate = "u"
+[[input]]
+name = "u"
+[[output]]
+name = "ya"
+expr = "x1"
+[[output]]
+name = "yb"
+expr = "2*x1"
+)spec", "twice.toml");
+    const Observability redundant = observability(twice, {0, 1});
+    EXPECT_EQ(redundant.codistribution.indices, (std::vector<int>{2, 0}));
+    ASSERT_TRUE(redundant.normal_form.available);
+    EXPECT_EQ(redundant.normal_form.indices, (std::vector<int>{2, 0}));
+    expect_normal_form_holds(twice, redundant.normal_form, 1.0, 6);
     // Measured in the other order: the chains follow the measurements.
     const Observability swapped = observability(m, {1, 0});
     EXPECT_EQ(swapped.normal_form.coordinate_names, (std::vector<std::string>{"yb", "L_f yb", "ya", "L_f ya"}));

@@ -119,8 +119,9 @@ ObservabilityNormalForm drift_normal_form(const Model& model, const std::vector<
     nf.singular_set = chains.drops.factors;
     nf.dropped = chains.drops.dropped;
     for (size_t i = 0; i < h.size(); ++i) {
+        // A measurement that adds no row (index 0) has no chain, and no phi.
         const auto last = std::find_if(chains.rows.rbegin(), chains.rows.rend(), [&](const ObservabilityRow& r) { return r.output == i; });
-        nf.last_rows.push_back(lie_derivative(last->function, model.f, x));
+        nf.last_rows.push_back(last == chains.rows.rend() ? ex(0) : lie_derivative(last->function, model.f, x));
     }
     input_dependence(nf, chains.rows, model);
     return nf;

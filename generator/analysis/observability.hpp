@@ -72,7 +72,7 @@ struct ObservabilityNormalForm {
     GiNaC::ex determinant;                  // det dPhi/dx
     std::vector<SingularFactor> singular_set;
     std::vector<DroppedFactor> dropped;
-    std::vector<GiNaC::ex> last_rows;       // phi_i(x), per output
+    std::vector<GiNaC::ex> last_rows;       // phi_i(x), per output (0 for one without rows, index 0)
     GiNaC::matrix input_gains;              // n x m: L_{g_j} Phi_r
     // Per row: its input gain is a function of the coordinates of order <= its
     // own (the triangular form under which the high-gain observer converges

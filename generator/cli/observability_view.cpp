@@ -46,7 +46,8 @@ json normal_form_json(const ObservabilityNormalForm& nf, const std::vector<std::
     j["singular_set"] = json::array();
     for (const SingularFactor& f : nf.singular_set) j["singular_set"].push_back(f.description);
     j["last_rows"] = json::array();
-    for (const GiNaC::ex& phi : nf.last_rows) j["last_rows"].push_back(to_text(phi));
+    for (size_t chain = 0; chain < nf.last_rows.size(); ++chain)
+        j["last_rows"].push_back(nf.indices[chain] > 0 ? json(to_text(nf.last_rows[chain])) : json(nullptr));
     j["input_dependence"] = nf.input_dependence;
     // Per coordinate its rate: the next coordinate of its chain, or the chain's
     // phi, plus L_g Phi_r u.

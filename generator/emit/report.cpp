@@ -287,7 +287,7 @@ std::string observability_section(const Model& model, const std::vector<size_t>&
     s += "Observability normal form $z = \\Phi(x)$:\n\n";
     for (size_t r = 0; r < nf.coordinates.size(); ++r) s += display(fmt::format("z_{{{}}}", r + 1), nf.coordinates[r]);
     for (size_t chain = 0; chain < nf.last_rows.size(); ++chain)
-        s += display(fmt::format("\\varphi_{{{}}}", latex_symbol(o.names[chain])), nf.last_rows[chain]);
+        if (nf.indices[chain] > 0) s += display(fmt::format("\\varphi_{{{}}}", latex_symbol(o.names[chain])), nf.last_rows[chain]);
     for (unsigned r = 0; r < nf.input_gains.rows(); ++r)
         for (unsigned j = 0; j < nf.input_gains.cols(); ++j)
             if (!nf.input_gains(r, j).is_zero())

@@ -207,6 +207,10 @@ Observability analysed(const ControllerKeys& keys, const Model& model, const Obs
         keys.fail(e.what());
     }
     if (!a.normal_form.available) keys.fail("no observability normal form from these measurements: " + a.normal_form.diagnostic);
+    for (size_t i = 0; i < a.names.size(); ++i)
+        if (a.normal_form.indices[i] == 0)
+            keys.fail(*keys.get("measurements"), "measurements",
+                      "`" + a.names[i] + "` adds nothing the measurements before it do not show (observability index 0): leave it out");
     return a;
 }
 
