@@ -235,7 +235,7 @@ TEST(HighGain, Refusals) {
     expect_refused(pendulum_with(table + "poles = [-1, -2, -3]\nepsilon = 0.1\n"), "observability index 2");
     expect_refused(pendulum_with(table + "alpha = [-3, 2]\nepsilon = 0.1\n"), "Hurwitz");
     expect_refused(pendulum_with(table + "epsilon = 0.1\n"), "give one of `poles`");
-    expect_refused(pendulum_with(table + "poles = [-1, -2]\nepsilon = 0.1\nregularization = 1e-3\n"), "invertible everywhere");
+    expect_refused(pendulum_with(table + "poles = [-1, -2]\nepsilon = 0.1\nregularization = 1e-3\n"), "nothing to regularise");
     expect_refused(pendulum_with(table + "poles = [-1, -2]\nepsilon = 0.1\ngain = 3\n"), "gain");
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 0.01\n"), "dPhi/dx is singular where");
     expect_refused(bearing("poles = [-1, -2, -3]\nepsilon = 1e-120\nregularization = 1e-6\n"), "the gain L_3 = alpha_3 / epsilon^3 of `y` is");

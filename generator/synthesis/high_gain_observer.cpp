@@ -215,36 +215,35 @@ Observability analysed(const ControllerKeys& keys, const Model& model, const Obs
 }
 
 // dPhi/dx^-1 = adj / det, each entry simplified, then regularised where it
-// may divide by 0 (needs `regularization` then, and only then).
+// may divide by 0: `regularization` is required then, and only then (a
+// singular dPhi/dx whose inverse divides by nothing needs none).
 matrix normal_form_inverse(const ControllerKeys& keys, const Model& model, Observer& o, const ObservabilityNormalForm& nf,
                            Names& names) {
     const matrix adjoint = adjugate(nf.jacobian);
     const unsigned n = adjoint.rows();
-    const Value* given = keys.get("regularization");
-    std::string where;
-    for (const SingularFactor& f : nf.singular_set) where += (where.empty() ? "" : " or ") + f.description;
-    if (!nf.singular_set.empty() && !given)
-        keys.fail("dPhi/dx is singular where " + where +
-                  ": give `regularization` = delta (1/F becomes F/(F^2 + delta^2) for each factor F of dPhi/dx's "
-                  "inverse that vanishes there, in F's units)");
-    if (nf.singular_set.empty() && given) keys.fail(*given, "regularization", "dPhi/dx is invertible everywhere: nothing to regularise");
-    ex delta = 0;
-    if (given) {
-        const double value = keys.number(*given, "regularization");
-        if (!(value > 0)) keys.fail(*given, "regularization", fmt::format("must be > 0, got {}", value));
-        const std::string why = outside_double(exact_rational(value) * exact_rational(value));
-        if (!why.empty()) keys.fail(*given, "regularization", "its square (the code computes delta^2) " + why);
-        const realsymbol s(names("regularization"));
-        o.parameters.push_back({s.get_name(), s, value, "delta of the regularised inverse of dPhi/dx near " + where});
-        delta = s;
-    }
+    const realsymbol delta(names("regularization"));
     matrix inverse(n, n);
-    bool any = false;
+    bool divides = false;
     for (unsigned i = 0; i < n; ++i)
         for (unsigned j = 0; j < n; ++j) {
             const ex entry = simplify_nonsmooth(adjoint(i, j) / nf.determinant);
-            inverse(i, j) = entry.is_zero() || !given ? entry : regularised_entry(entry, delta, model, any);
+            inverse(i, j) = entry.is_zero() ? entry : regularised_entry(entry, delta, model, divides);
         }
+    std::string where;
+    for (const SingularFactor& f : nf.singular_set) where += (where.empty() ? "" : " or ") + f.description;
+    const Value* given = keys.get("regularization");
+    if (divides && !given)
+        keys.fail("dPhi/dx is singular where " + where +
+                  ": give `regularization` = delta (1/F becomes F/(F^2 + delta^2) for each factor F of dPhi/dx's "
+                  "inverse that vanishes there, in F's units)");
+    if (!divides && given)
+        keys.fail(*given, "regularization", "the inverse of dPhi/dx divides by nothing that vanishes: nothing to regularise");
+    if (!divides) return inverse;
+    const double value = keys.number(*given, "regularization");
+    if (!(value > 0)) keys.fail(*given, "regularization", fmt::format("must be > 0, got {}", value));
+    const std::string why = outside_double(exact_rational(value) * exact_rational(value));
+    if (!why.empty()) keys.fail(*given, "regularization", "its square (the code computes delta^2) " + why);
+    o.parameters.push_back({delta.get_name(), delta, value, "delta of the regularised inverse of dPhi/dx near " + where});
     return inverse;
 }
 
