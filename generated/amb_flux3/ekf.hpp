@@ -88,7 +88,7 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = Scalar(1)/(p.Ag*p.m*p.mu0);
     const Scalar t1 = std::abs(memory.xh_x3);
     const Scalar k1_x2 = t0*t1*memory.xh_x3;
-    const Scalar t2 = u[0]/p.N;
+    const Scalar t2 = Scalar(1)/p.N*u[0];
     const Scalar k1_x3 = t2;
     const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
     const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
@@ -179,37 +179,39 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
 template <typename Scalar>
 struct Coefficients {
     Scalar k0{};  // 1/(Ag*m*mu0)
-    Scalar k1{};  // 1/(5000*Ag*m*mu0)
-    Scalar k2{};  // 500000000000000*q_x3
-    Scalar k3{};  // 100000000*q_x2/3
-    Scalar k4{};  // 100000000*q_x1
-    Scalar k5{};  // 12500000000000*q_x3
-    Scalar k6{};  // 500000*q_x2
-    Scalar k7{};  // 50000000000000*q_x3/3
-    Scalar k8{};  // 1000000000000*q_x3/3
-    Scalar k9{};  // 10000*q_x2
-    Scalar k10{};  // 500000000000*q_x3
-    Scalar k11{};  // 1000000000000*q_x3
-    Scalar k12{};  // 100000000*r_y
+    Scalar k1{};  // 1/N
+    Scalar k2{};  // 1/(5000*Ag*m*mu0)
+    Scalar k3{};  // 500000000000000*q_x3
+    Scalar k4{};  // 100000000*q_x2/3
+    Scalar k5{};  // 100000000*q_x1
+    Scalar k6{};  // 12500000000000*q_x3
+    Scalar k7{};  // 500000*q_x2
+    Scalar k8{};  // 50000000000000*q_x3/3
+    Scalar k9{};  // 1000000000000*q_x3/3
+    Scalar k10{};  // 10000*q_x2
+    Scalar k11{};  // 500000000000*q_x3
+    Scalar k12{};  // 1000000000000*q_x3
+    Scalar k13{};  // 100000000*r_y
 };
 
-// The 13 parameter-only coefficients at p and c.
+// The 14 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
     k.k0 = Scalar(1)/(p.Ag*p.m*p.mu0);
-    k.k1 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
-    k.k2 = Scalar(500000000000000)*c.q_x3;
-    k.k3 = Scalar(33333333.333333332)*c.q_x2;
-    k.k4 = Scalar(100000000)*c.q_x1;
-    k.k5 = Scalar(12500000000000)*c.q_x3;
-    k.k6 = Scalar(500000)*c.q_x2;
-    k.k7 = Scalar(16666666666666.666)*c.q_x3;
-    k.k8 = Scalar(333333333333.3333)*c.q_x3;
-    k.k9 = Scalar(10000)*c.q_x2;
-    k.k10 = Scalar(500000000000)*c.q_x3;
-    k.k11 = Scalar(1000000000000)*c.q_x3;
-    k.k12 = Scalar(100000000)*c.r_y;
+    k.k1 = Scalar(1)/p.N;
+    k.k2 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
+    k.k3 = Scalar(500000000000000)*c.q_x3;
+    k.k4 = Scalar(33333333.333333332)*c.q_x2;
+    k.k5 = Scalar(100000000)*c.q_x1;
+    k.k6 = Scalar(12500000000000)*c.q_x3;
+    k.k7 = Scalar(500000)*c.q_x2;
+    k.k8 = Scalar(16666666666666.666)*c.q_x3;
+    k.k9 = Scalar(333333333333.3333)*c.q_x3;
+    k.k10 = Scalar(10000)*c.q_x2;
+    k.k11 = Scalar(500000000000)*c.q_x3;
+    k.k12 = Scalar(1000000000000)*c.q_x3;
+    k.k13 = Scalar(100000000)*c.r_y;
     return k;
 }
 
@@ -218,6 +220,7 @@ template <typename Scalar>
 inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 const InputVector<Scalar>& u, Memory<Scalar>& memory, Scalar dt) noexcept {
+    static_cast<void>(p);
     Estimate<Scalar> out{};
     if (!ctrlgen::all_finite(y, u[0])) {  // a measurement or an input not finite: the estimate held
         out.x[0] = memory.xh_x1;
@@ -229,7 +232,7 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     if (!(memory.step == dt)) prepare(memory, dt);
     const Scalar t0 = std::abs(memory.xh_x3);
     const Scalar k1_x2 = k.k0*t0*memory.xh_x3;
-    const Scalar t1 = u[0]/p.N;
+    const Scalar t1 = k.k1*u[0];
     const Scalar k1_x3 = t1;
     const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
     const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
@@ -238,7 +241,7 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
     const Scalar k2_x3 = t1;
     const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
-    const Scalar A_x2_x3 = k.k1*t0;
+    const Scalar A_x2_x3 = k.k2*t0;
     const Scalar t2 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t2*A_x2_x3;
     const Scalar F_x2_x3 = A_x2_x3*dt;
@@ -248,12 +251,12 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar FP_x2_x2 = F_x2_x3*memory.P_x2_x3 + memory.P_x2_x2;
     const Scalar FP_x2_x3 = F_x2_x3*memory.P_x3_x3 + memory.P_x2_x3;
     const Scalar t3 = A_x2_x3*A_x2_x3;
-    const Scalar Pp_x1_x1 = ((k.k2*t3*t2 + k.k3)*t2 + k.k4)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*F_x1_x3 + FP_x1_x1;
-    const Scalar Pp_x1_x2 = (k.k5*t3*t2 + k.k6)*t2 + FP_x1_x3*F_x2_x3 + FP_x1_x2;
-    const Scalar Pp_x1_x3 = k.k7*dt*dt*dt*A_x2_x3 + FP_x1_x3;
-    const Scalar Pp_x2_x2 = (k.k8*t3*t2 + k.k9)*dt + FP_x2_x3*F_x2_x3 + FP_x2_x2;
-    const Scalar Pp_x2_x3 = k.k10*t2*A_x2_x3 + FP_x2_x3;
-    const Scalar Pp_x3_x3 = k.k11*dt + memory.P_x3_x3;
+    const Scalar Pp_x1_x1 = ((k.k3*t3*t2 + k.k4)*t2 + k.k5)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*F_x1_x3 + FP_x1_x1;
+    const Scalar Pp_x1_x2 = (k.k6*t3*t2 + k.k7)*t2 + FP_x1_x3*F_x2_x3 + FP_x1_x2;
+    const Scalar Pp_x1_x3 = k.k8*dt*dt*dt*A_x2_x3 + FP_x1_x3;
+    const Scalar Pp_x2_x2 = (k.k9*t3*t2 + k.k10)*dt + FP_x2_x3*F_x2_x3 + FP_x2_x2;
+    const Scalar Pp_x2_x3 = k.k11*t2*A_x2_x3 + FP_x2_x3;
+    const Scalar Pp_x3_x3 = k.k12*dt + memory.P_x3_x3;
     const Scalar innovation_y = y[0] - xp_x1;
     const Scalar PH_y_x1 = Scalar(0.0001)*Pp_x1_x1;
     const Scalar PH_y_x2 = Scalar(0.0001)*Pp_x1_x2;
@@ -275,7 +278,7 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pc_y_x2_x2 = t5*K_y_x2 + M_y_x2_x2;
     const Scalar Pc_y_x2_x3 = t5*K_y_x3 + M_y_x2_x3;
     const Scalar Pc_y_x3_x3 = (K_y_x3*c.r_y - MH_y_x3)*K_y_x3 + M_y_x3_x3;
-    const Scalar Pr_x1_x1 = k.k12;
+    const Scalar Pr_x1_x1 = k.k13;
     const Scalar next_xh_x1 = y[0];
     const Scalar next_xh_x2 = xc_y_x2;
     const Scalar next_xh_x3 = xc_y_x3;

@@ -103,10 +103,11 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
     const Scalar t2 = p.s0 - memory.xh_x1;
     const Scalar t3 = -u[0];
-    const Scalar k1_x3 = -(t1*t2*memory.xh_x3 + t3)/p.N;
-    const Scalar t4 = p.s0 + memory.xh_x1;
-    const Scalar t5 = -u[1];
-    const Scalar k1_x4 = -(t1*t4*memory.xh_x4 + t5)/p.N;
+    const Scalar t4 = Scalar(1)/p.N;
+    const Scalar k1_x3 = -(t1*t2*memory.xh_x3 + t3)*t4;
+    const Scalar t5 = p.s0 + memory.xh_x1;
+    const Scalar t6 = -u[1];
+    const Scalar k1_x4 = -(t1*t5*memory.xh_x4 + t6)*t4;
     const Scalar xm_x1 = dt*memory.xh_x2 + memory.xh_x1;
     const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
     const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
@@ -114,33 +115,33 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
     const Scalar k2_x2 = t0*(xm_x3*xm_x3 - xm_x4*xm_x4);
     const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
-    const Scalar k2_x3 = -(t1*(p.s0 - xm_x1)*xm_x3 + t3)/p.N;
+    const Scalar k2_x3 = -(t1*(p.s0 - xm_x1)*xm_x3 + t3)*t4;
     const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
-    const Scalar k2_x4 = -(t1*(p.s0 + xm_x1)*xm_x4 + t5)/p.N;
+    const Scalar k2_x4 = -(t1*(p.s0 + xm_x1)*xm_x4 + t6)*t4;
     const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.xh_x4;
-    const Scalar t6 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
-    const Scalar A_x2_x3 = t6*memory.xh_x3;
-    const Scalar A_x2_x4 = -t6*memory.xh_x4;
-    const Scalar t7 = Scalar(200)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    const Scalar A_x3_x1 = t7*memory.xh_x3;
-    const Scalar t8 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    const Scalar A_x3_x3 = -t8*t2;
-    const Scalar A_x4_x1 = -t7*memory.xh_x4;
-    const Scalar A_x4_x4 = -t8*t4;
-    const Scalar t9 = dt*dt;
-    const Scalar F_x1_x3 = Scalar(50)*t9*A_x2_x3;
-    const Scalar F_x1_x4 = Scalar(50)*t9*A_x2_x4;
-    const Scalar F_x2_x1 = Scalar(0.5)*(A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1)*t9;
-    const Scalar t10 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
-    const Scalar F_x2_x3 = t10*A_x2_x3*dt;
-    const Scalar t11 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
-    const Scalar F_x2_x4 = t11*A_x2_x4*dt;
-    const Scalar F_x3_x1 = t10*A_x3_x1*dt;
-    const Scalar F_x3_x2 = Scalar(50)*t9*A_x3_x1;
-    const Scalar F_x3_x3 = Scalar(1) + t10*A_x3_x3*dt;
-    const Scalar F_x4_x1 = t11*A_x4_x1*dt;
-    const Scalar F_x4_x2 = Scalar(50)*t9*A_x4_x1;
-    const Scalar F_x4_x4 = Scalar(1) + t11*A_x4_x4*dt;
+    const Scalar t7 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
+    const Scalar A_x2_x3 = t7*memory.xh_x3;
+    const Scalar A_x2_x4 = -t7*memory.xh_x4;
+    const Scalar t8 = Scalar(200)*p.R/(p.Ag*p.N*p.N*p.mu0);
+    const Scalar A_x3_x1 = t8*memory.xh_x3;
+    const Scalar t9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
+    const Scalar A_x3_x3 = -t9*t2;
+    const Scalar A_x4_x1 = -t8*memory.xh_x4;
+    const Scalar A_x4_x4 = -t9*t5;
+    const Scalar t10 = dt*dt;
+    const Scalar F_x1_x3 = Scalar(50)*t10*A_x2_x3;
+    const Scalar F_x1_x4 = Scalar(50)*t10*A_x2_x4;
+    const Scalar F_x2_x1 = Scalar(0.5)*(A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1)*t10;
+    const Scalar t11 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
+    const Scalar F_x2_x3 = t11*A_x2_x3*dt;
+    const Scalar t12 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
+    const Scalar F_x2_x4 = t12*A_x2_x4*dt;
+    const Scalar F_x3_x1 = t11*A_x3_x1*dt;
+    const Scalar F_x3_x2 = Scalar(50)*t10*A_x3_x1;
+    const Scalar F_x3_x3 = Scalar(1) + t11*A_x3_x3*dt;
+    const Scalar F_x4_x1 = t12*A_x4_x1*dt;
+    const Scalar F_x4_x2 = Scalar(50)*t10*A_x4_x1;
+    const Scalar F_x4_x4 = Scalar(1) + t12*A_x4_x4*dt;
     const Scalar FP_x1_x1 = memory.F_x1_x2*memory.P_x1_x2 + F_x1_x3*memory.P_x1_x3 + F_x1_x4*memory.P_x1_x4 +
             memory.P_x1_x1;
     const Scalar FP_x1_x2 = memory.F_x1_x2*memory.P_x2_x2 + F_x1_x3*memory.P_x2_x3 + F_x1_x4*memory.P_x2_x4 +
@@ -160,75 +161,75 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar FP_x4_x1 = F_x4_x1*memory.P_x1_x1 + F_x4_x2*memory.P_x1_x2 + F_x4_x4*memory.P_x1_x4;
     const Scalar FP_x4_x2 = F_x4_x1*memory.P_x1_x2 + F_x4_x2*memory.P_x2_x2 + F_x4_x4*memory.P_x2_x4;
     const Scalar FP_x4_x4 = F_x4_x1*memory.P_x1_x4 + F_x4_x2*memory.P_x2_x4 + F_x4_x4*memory.P_x4_x4;
-    const Scalar t12 = A_x2_x3*A_x2_x3;
-    const Scalar t13 = A_x2_x4*A_x2_x4;
-    const Scalar Pp_x1_x1 = ((((Scalar(500000000000000)*c.q_x3)*t12 + (Scalar(500000000000000)*c.q_x4)*t13)*t9 +
-            Scalar(33333333.333333332)*c.q_x2)*t9 + Scalar(100000000)*c.q_x1)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
+    const Scalar t13 = A_x2_x3*A_x2_x3;
+    const Scalar t14 = A_x2_x4*A_x2_x4;
+    const Scalar Pp_x1_x1 = ((((Scalar(500000000000000)*c.q_x3)*t13 + (Scalar(500000000000000)*c.q_x4)*t14)*t10 +
+            Scalar(33333333.333333332)*c.q_x2)*t10 + Scalar(100000000)*c.q_x1)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar t14 = (Scalar(2)*c.q_x3)*A_x3_x3*dt + Scalar(5)*c.q_x3;
-    const Scalar t15 = (Scalar(2)*c.q_x4)*A_x4_x4*dt + Scalar(5)*c.q_x4;
-    const Scalar t16 = Scalar(16666666.666666666)*c.q_x1;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t14*t12 + t15*t13)*dt + t16*A_x2_x3*A_x3_x1 + t16*A_x2_x4*A_x4_x1)*
-            dt + Scalar(500000)*c.q_x2)*t9 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t17 = (Scalar(12500000)*c.q_x2)*dt;
-    const Scalar t18 = Scalar(50000000)*c.q_x1;
-    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t14*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*A_x2_x3 +
-            (t16*A_x3_x3 + t17)*A_x3_x1)*dt + t18*A_x3_x1)*t9 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t15*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*A_x2_x4 +
-            (t16*A_x4_x4 + t17)*A_x4_x1)*dt + t18*A_x4_x1)*t9 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
-    const Scalar t19 = A_x3_x1*A_x3_x1;
-    const Scalar t20 = Scalar(2)*c.q_x1;
-    const Scalar t21 = A_x4_x1*A_x4_x1;
+    const Scalar t15 = (Scalar(2)*c.q_x3)*A_x3_x3*dt + Scalar(5)*c.q_x3;
+    const Scalar t16 = (Scalar(2)*c.q_x4)*A_x4_x4*dt + Scalar(5)*c.q_x4;
+    const Scalar t17 = Scalar(16666666.666666666)*c.q_x1;
+    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t15*t13 + t16*t14)*dt + t17*A_x2_x3*A_x3_x1 + t17*A_x2_x4*A_x4_x1)*
+            dt + Scalar(500000)*c.q_x2)*t10 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
+    const Scalar t18 = (Scalar(12500000)*c.q_x2)*dt;
+    const Scalar t19 = Scalar(50000000)*c.q_x1;
+    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t15*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*A_x2_x3 +
+            (t17*A_x3_x3 + t18)*A_x3_x1)*dt + t19*A_x3_x1)*t10 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
+    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t16*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*A_x2_x4 +
+            (t17*A_x4_x4 + t18)*A_x4_x1)*dt + t19*A_x4_x1)*t10 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
+    const Scalar t20 = A_x3_x1*A_x3_x1;
+    const Scalar t21 = Scalar(2)*c.q_x1;
+    const Scalar t22 = A_x4_x1*A_x4_x1;
     const Scalar Pp_x2_x2 = (((Scalar(5000000)*
-            (((t19*c.q_x1 + (Scalar(10000)*c.q_x3)*A_x3_x3*A_x3_x3)*A_x2_x3 + t20*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
-            (t21*c.q_x1 + (Scalar(10000)*c.q_x4)*A_x4_x4*A_x4_x4)*t13)*dt + (Scalar(250000000000)*c.q_x3)*t12*A_x3_x3 +
-            (Scalar(250000000000)*c.q_x4)*t13*A_x4_x4)*dt + (Scalar(333333333333.3333)*c.q_x3)*t12 +
-            (Scalar(333333333333.3333)*c.q_x4)*t13)*t9 + Scalar(10000)*c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*
+            (((t20*c.q_x1 + (Scalar(10000)*c.q_x3)*A_x3_x3*A_x3_x3)*A_x2_x3 + t21*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
+            (t22*c.q_x1 + (Scalar(10000)*c.q_x4)*A_x4_x4*A_x4_x4)*t14)*dt + (Scalar(250000000000)*c.q_x3)*t13*A_x3_x3 +
+            (Scalar(250000000000)*c.q_x4)*t14*A_x4_x4)*dt + (Scalar(333333333333.3333)*c.q_x3)*t13 +
+            (Scalar(333333333333.3333)*c.q_x4)*t14)*t10 + Scalar(10000)*c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*
             F_x2_x3 + FP_x2_x4*F_x2_x4 + FP_x2_x2;
-    const Scalar t22 = Scalar(5)*c.q_x1;
-    const Scalar t23 = Scalar(500000000000)*c.q_x3;
-    const Scalar t24 = Scalar(166666.66666666666)*c.q_x2;
+    const Scalar t23 = Scalar(5)*c.q_x1;
+    const Scalar t24 = Scalar(500000000000)*c.q_x3;
+    const Scalar t25 = Scalar(166666.66666666666)*c.q_x2;
     const Scalar Pp_x2_x3 = ((Scalar(2500000)*
-            (((((Scalar(20000)*c.q_x3)*A_x3_x3*dt + Scalar(100000)*c.q_x3)*A_x3_x3 + t20*t19*dt)*A_x3_x3 + t22*t19)*
-            A_x2_x3 + (t20*A_x3_x3*dt + t22)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + t23*A_x2_x3*A_x3_x3 + t24*A_x3_x1)*dt + t23*
-            A_x2_x3)*t9 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t25 = t20*A_x4_x4*dt + t22;
-    const Scalar t26 = Scalar(500000000000)*c.q_x4;
+            (((((Scalar(20000)*c.q_x3)*A_x3_x3*dt + Scalar(100000)*c.q_x3)*A_x3_x3 + t21*t20*dt)*A_x3_x3 + t23*t20)*
+            A_x2_x3 + (t21*A_x3_x3*dt + t23)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + t24*A_x2_x3*A_x3_x3 + t25*A_x3_x1)*dt + t24*
+            A_x2_x3)*t10 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
+    const Scalar t26 = t21*A_x4_x4*dt + t23;
+    const Scalar t27 = Scalar(500000000000)*c.q_x4;
     const Scalar Pp_x2_x4 = ((Scalar(2500000)*
-            (((((Scalar(20000)*c.q_x4)*A_x4_x4*dt + Scalar(100000)*c.q_x4)*A_x4_x4 + t20*t21*dt)*A_x4_x4 + t22*t21)*
-            A_x2_x4 + t25*A_x2_x3*A_x3_x1*A_x4_x1)*dt + t26*A_x2_x4*A_x4_x4 + t24*A_x4_x1)*dt + t26*A_x2_x4)*t9 +
+            (((((Scalar(20000)*c.q_x4)*A_x4_x4*dt + Scalar(100000)*c.q_x4)*A_x4_x4 + t21*t22*dt)*A_x4_x4 + t23*t22)*
+            A_x2_x4 + t26*A_x2_x3*A_x3_x1*A_x4_x1)*dt + t27*A_x2_x4*A_x4_x4 + t25*A_x4_x1)*dt + t27*A_x2_x4)*t10 +
             FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t27 = Scalar(3)*c.q_x1;
-    const Scalar t28 = Scalar(15)*c.q_x1;
-    const Scalar t29 = (Scalar(3)*c.q_x2)*t9 + Scalar(20)*c.q_x1;
-    const Scalar t30 = Scalar(1000000000000)*c.q_x3;
+    const Scalar t28 = Scalar(3)*c.q_x1;
+    const Scalar t29 = Scalar(15)*c.q_x1;
+    const Scalar t30 = (Scalar(3)*c.q_x2)*t10 + Scalar(20)*c.q_x1;
+    const Scalar t31 = Scalar(1000000000000)*c.q_x3;
     const Scalar Pp_x3_x3 = ((Scalar(1666666.6666666667)*
-            ((((((Scalar(30000)*c.q_x3)*A_x3_x3*dt + Scalar(150000)*c.q_x3)*A_x3_x3 + t27*t19*dt)*dt + Scalar(400000)*
-            c.q_x3)*A_x3_x3 + t28*t19*dt)*A_x3_x3 + t29*t19)*dt + t30*A_x3_x3)*dt + t30)*dt + FP_x3_x1*F_x3_x1 +
+            ((((((Scalar(30000)*c.q_x3)*A_x3_x3*dt + Scalar(150000)*c.q_x3)*A_x3_x3 + t28*t20*dt)*dt + Scalar(400000)*
+            c.q_x3)*A_x3_x3 + t29*t20*dt)*A_x3_x3 + t30*t20)*dt + t31*A_x3_x3)*dt + t31)*dt + FP_x3_x1*F_x3_x1 +
             FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t25*A_x3_x3 + (Scalar(12500000)*c.q_x1)*A_x4_x4 +
+    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t26*A_x3_x3 + (Scalar(12500000)*c.q_x1)*A_x4_x4 +
             (Scalar(5000000)*c.q_x2)*dt)*dt + Scalar(33333333.333333332)*c.q_x1)*dt*dt*dt*A_x3_x1*A_x4_x1 + FP_x3_x1*
             F_x4_x1 + FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
-    const Scalar t31 = Scalar(1000000000000)*c.q_x4;
+    const Scalar t32 = Scalar(1000000000000)*c.q_x4;
     const Scalar Pp_x4_x4 = ((Scalar(1666666.6666666667)*
-            ((((((Scalar(30000)*c.q_x4)*A_x4_x4*dt + Scalar(150000)*c.q_x4)*A_x4_x4 + t27*t21*dt)*dt + Scalar(400000)*
-            c.q_x4)*A_x4_x4 + t28*t21*dt)*A_x4_x4 + t29*t21)*dt + t31*A_x4_x4)*dt + t31)*dt + FP_x4_x1*F_x4_x1 +
+            ((((((Scalar(30000)*c.q_x4)*A_x4_x4*dt + Scalar(150000)*c.q_x4)*A_x4_x4 + t28*t22*dt)*dt + Scalar(400000)*
+            c.q_x4)*A_x4_x4 + t29*t22*dt)*A_x4_x4 + t30*t22)*dt + t32*A_x4_x4)*dt + t32)*dt + FP_x4_x1*F_x4_x1 +
             FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar t32 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    const Scalar H_y1_x1 = -t32*xp_x3;
-    const Scalar t33 = -xp_x1;
-    const Scalar t34 = p.s0 + t33;
-    const Scalar H_y1_x3 = t32*t34;
-    const Scalar innovation_y1 = y[0] - t32*t34*xp_x3;
+    const Scalar t33 = Scalar(2)*t4/(p.Ag*p.mu0);
+    const Scalar H_y1_x1 = -t33*xp_x3;
+    const Scalar t34 = -xp_x1;
+    const Scalar t35 = p.s0 + t34;
+    const Scalar H_y1_x3 = t33*t35;
+    const Scalar innovation_y1 = y[0] - t33*t35*xp_x3;
     const Scalar PH_y1_x1 = Scalar(0.0001)*H_y1_x1*Pp_x1_x1 + Scalar(1e-06)*H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = Scalar(0.0001)*H_y1_x1*Pp_x1_x2 + Scalar(1e-06)*H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = Scalar(0.0001)*H_y1_x1*Pp_x1_x3 + Scalar(1e-06)*H_y1_x3*Pp_x3_x3;
     const Scalar PH_y1_x4 = Scalar(0.0001)*H_y1_x1*Pp_x1_x4 + Scalar(1e-06)*H_y1_x3*Pp_x3_x4;
     const Scalar S_y1 = Scalar(0.0001)*H_y1_x1*PH_y1_x1 + Scalar(1e-06)*H_y1_x3*PH_y1_x3 + c.r_y1;
-    const Scalar t35 = Scalar(1)/S_y1;
-    const Scalar K_y1_x1 = t35*PH_y1_x1;
-    const Scalar K_y1_x2 = t35*PH_y1_x2;
-    const Scalar K_y1_x4 = t35*PH_y1_x4;
+    const Scalar t36 = Scalar(1)/S_y1;
+    const Scalar K_y1_x1 = t36*PH_y1_x1;
+    const Scalar K_y1_x2 = t36*PH_y1_x2;
+    const Scalar K_y1_x4 = t36*PH_y1_x4;
     const Scalar xc_y1_x1 = Scalar(0.0001)*K_y1_x1*innovation_y1 + xp_x1;
     const Scalar xc_y1_x2 = Scalar(0.01)*K_y1_x2*innovation_y1 + xp_x2;
     const Scalar xc_y1_x4 = Scalar(1e-06)*K_y1_x4*innovation_y1 + xp_x4;
@@ -246,25 +247,25 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar MH_y1_x1 = Scalar(0.0001)*H_y1_x1*M_y1_x1_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x1_x3;
     const Scalar MH_y1_x2 = Scalar(0.0001)*H_y1_x1*M_y1_x2_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x2_x3;
     const Scalar MH_y1_x4 = Scalar(0.0001)*H_y1_x1*M_y1_x4_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x4_x3;
-    const Scalar t36 = K_y1_x1*c.r_y1 - MH_y1_x1;
-    const Scalar Pc_y1_x1_x1 = t36*K_y1_x1 + M_y1_x1_x1;
-    const Scalar Pc_y1_x1_x2 = t36*K_y1_x2 + M_y1_x1_x2;
-    const Scalar Pc_y1_x1_x4 = t36*K_y1_x4 + M_y1_x1_x4;
-    const Scalar t37 = K_y1_x2*c.r_y1 - MH_y1_x2;
-    const Scalar Pc_y1_x2_x2 = t37*K_y1_x2 + M_y1_x2_x2;
-    const Scalar Pc_y1_x2_x4 = t37*K_y1_x4 + M_y1_x2_x4;
+    const Scalar t37 = K_y1_x1*c.r_y1 - MH_y1_x1;
+    const Scalar Pc_y1_x1_x1 = t37*K_y1_x1 + M_y1_x1_x1;
+    const Scalar Pc_y1_x1_x2 = t37*K_y1_x2 + M_y1_x1_x2;
+    const Scalar Pc_y1_x1_x4 = t37*K_y1_x4 + M_y1_x1_x4;
+    const Scalar t38 = K_y1_x2*c.r_y1 - MH_y1_x2;
+    const Scalar Pc_y1_x2_x2 = t38*K_y1_x2 + M_y1_x2_x2;
+    const Scalar Pc_y1_x2_x4 = t38*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = t32*xp_x4;
-    const Scalar t38 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = t32*t38;
-    const Scalar innovation_y2 = y[1] - t32*t38*xp_x4 - (xc_y1_x1 + t33)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
+    const Scalar H_y2_x1 = t33*xp_x4;
+    const Scalar t39 = p.s0 + xp_x1;
+    const Scalar H_y2_x4 = t33*t39;
+    const Scalar innovation_y2 = y[1] - t33*t39*xp_x4 - (xc_y1_x1 + t34)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x1 + Scalar(1e-06)*H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x2 + Scalar(1e-06)*H_y2_x4*Pc_y1_x2_x4;
     const Scalar PH_y2_x4 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x4 + Scalar(1e-06)*H_y2_x4*Pc_y1_x4_x4;
     const Scalar S_y2 = Scalar(0.0001)*H_y2_x1*PH_y2_x1 + Scalar(1e-06)*H_y2_x4*PH_y2_x4 + c.r_y2;
-    const Scalar t39 = Scalar(1)/S_y2;
-    const Scalar K_y2_x1 = t39*PH_y2_x1;
-    const Scalar K_y2_x2 = t39*PH_y2_x2;
+    const Scalar t40 = Scalar(1)/S_y2;
+    const Scalar K_y2_x1 = t40*PH_y2_x1;
+    const Scalar K_y2_x2 = t40*PH_y2_x2;
     const Scalar xc_y2_x1 = Scalar(0.0001)*K_y2_x1*innovation_y2 + xc_y1_x1;
     const Scalar xc_y2_x2 = Scalar(0.01)*K_y2_x2*innovation_y2 + xc_y1_x2;
     const Scalar M_y2_x1_x1 = Pc_y1_x1_x1 - K_y2_x1*PH_y2_x1;
@@ -275,21 +276,21 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
     const Scalar MH_y2_x1 = Scalar(0.0001)*H_y2_x1*M_y2_x1_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x1_x4;
     const Scalar MH_y2_x2 = Scalar(0.0001)*H_y2_x1*M_y2_x2_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x2_x4;
-    const Scalar t40 = K_y2_x1*c.r_y2 - MH_y2_x1;
-    const Scalar Pc_y2_x1_x1 = t40*K_y2_x1 + M_y2_x1_x1;
-    const Scalar Pc_y2_x1_x2 = t40*K_y2_x2 + M_y2_x1_x2;
+    const Scalar t41 = K_y2_x1*c.r_y2 - MH_y2_x1;
+    const Scalar Pc_y2_x1_x1 = t41*K_y2_x1 + M_y2_x1_x1;
+    const Scalar Pc_y2_x1_x2 = t41*K_y2_x2 + M_y2_x1_x2;
     const Scalar Pc_y2_x2_x2 = (K_y2_x2*c.r_y2 - MH_y2_x2)*K_y2_x2 + M_y2_x2_x2;
-    const Scalar t41 = Scalar(50)*p.Ag*p.N*p.mu0;
-    const Scalar t42 = p.s0 - xc_y2_x1;
-    const Scalar t43 = p.s0 + xc_y2_x1;
-    const Scalar t44 = Scalar(1)/(t42*t43);
-    const Scalar t45 = t43*t44;
-    const Scalar t46 = t42*t44;
-    const Scalar G_x3_x1 = t41*t45*t45*y[0];
-    const Scalar t47 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    const Scalar Gy_x3 = t47*t45;
-    const Scalar G_x4_x1 = -t41*t46*t46*y[1];
-    const Scalar Gy_x4 = t47*t46;
+    const Scalar t42 = Scalar(50)*p.Ag*p.N*p.mu0;
+    const Scalar t43 = p.s0 - xc_y2_x1;
+    const Scalar t44 = p.s0 + xc_y2_x1;
+    const Scalar t45 = Scalar(1)/(t43*t44);
+    const Scalar t46 = t44*t45;
+    const Scalar t47 = t43*t45;
+    const Scalar G_x3_x1 = t42*t46*t46*y[0];
+    const Scalar t48 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    const Scalar Gy_x3 = t48*t46;
+    const Scalar G_x4_x1 = -t42*t47*t47*y[1];
+    const Scalar Gy_x4 = t48*t47;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -297,9 +298,9 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar t48 = Scalar(0.5)*p.Ag*p.N*p.mu0;
-    const Scalar xr_x3 = t48*t45*y[0];
-    const Scalar xr_x4 = t48*t46*y[1];
+    const Scalar t49 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    const Scalar xr_x3 = t49*t46*y[0];
+    const Scalar xr_x4 = t49*t47*y[1];
     const Scalar next_xh_x1 = xc_y2_x1;
     const Scalar next_xh_x2 = xc_y2_x2;
     const Scalar next_xh_x3 = xr_x3;
@@ -355,118 +356,120 @@ template <typename Scalar>
 struct Coefficients {
     Scalar k0{};  // 1/(Ag*m*mu0)
     Scalar k1{};  // 2*R/(Ag*N*mu0)
-    Scalar k2{};  // 1/(5000*Ag*m*mu0)
-    Scalar k3{};  // 200*R/(Ag*N^2*mu0)
-    Scalar k4{};  // 2*R/(Ag*N^2*mu0)
-    Scalar k5{};  // 500000000000000*q_x3
-    Scalar k6{};  // 500000000000000*q_x4
-    Scalar k7{};  // 100000000*q_x2/3
-    Scalar k8{};  // 100000000*q_x1
-    Scalar k9{};  // 2*q_x3
-    Scalar k10{};  // 5*q_x3
-    Scalar k11{};  // 2*q_x4
-    Scalar k12{};  // 5*q_x4
-    Scalar k13{};  // 50000000*q_x1/3
-    Scalar k14{};  // 500000*q_x2
-    Scalar k15{};  // 50000000000000*q_x3/3
-    Scalar k16{};  // 12500000*q_x2
-    Scalar k17{};  // 50000000*q_x1
-    Scalar k18{};  // 50000000000000*q_x4/3
-    Scalar k19{};  // 10000*q_x3
-    Scalar k20{};  // 2*q_x1
-    Scalar k21{};  // 10000*q_x4
-    Scalar k22{};  // 250000000000*q_x3
-    Scalar k23{};  // 250000000000*q_x4
-    Scalar k24{};  // 1000000000000*q_x3/3
-    Scalar k25{};  // 1000000000000*q_x4/3
-    Scalar k26{};  // 10000*q_x2
-    Scalar k27{};  // 20000*q_x3
-    Scalar k28{};  // 100000*q_x3
-    Scalar k29{};  // 5*q_x1
-    Scalar k30{};  // 500000000000*q_x3
-    Scalar k31{};  // 500000*q_x2/3
-    Scalar k32{};  // 20000*q_x4
-    Scalar k33{};  // 100000*q_x4
-    Scalar k34{};  // 500000000000*q_x4
-    Scalar k35{};  // 30000*q_x3
-    Scalar k36{};  // 150000*q_x3
-    Scalar k37{};  // 3*q_x1
-    Scalar k38{};  // 400000*q_x3
-    Scalar k39{};  // 15*q_x1
-    Scalar k40{};  // 3*q_x2
-    Scalar k41{};  // 20*q_x1
-    Scalar k42{};  // 1000000000000*q_x3
-    Scalar k43{};  // 12500000*q_x1
-    Scalar k44{};  // 5000000*q_x2
-    Scalar k45{};  // 100000000*q_x1/3
-    Scalar k46{};  // 30000*q_x4
-    Scalar k47{};  // 150000*q_x4
-    Scalar k48{};  // 400000*q_x4
-    Scalar k49{};  // 1000000000000*q_x4
-    Scalar k50{};  // 2/(Ag*N*mu0)
-    Scalar k51{};  // 50*Ag*N*mu0
-    Scalar k52{};  // 500000*Ag*N*mu0
-    Scalar k53{};  // Ag*N*mu0/2
+    Scalar k2{};  // 1/N
+    Scalar k3{};  // 1/(5000*Ag*m*mu0)
+    Scalar k4{};  // 200*R/(Ag*N^2*mu0)
+    Scalar k5{};  // 2*R/(Ag*N^2*mu0)
+    Scalar k6{};  // 500000000000000*q_x3
+    Scalar k7{};  // 500000000000000*q_x4
+    Scalar k8{};  // 100000000*q_x2/3
+    Scalar k9{};  // 100000000*q_x1
+    Scalar k10{};  // 2*q_x3
+    Scalar k11{};  // 5*q_x3
+    Scalar k12{};  // 2*q_x4
+    Scalar k13{};  // 5*q_x4
+    Scalar k14{};  // 50000000*q_x1/3
+    Scalar k15{};  // 500000*q_x2
+    Scalar k16{};  // 50000000000000*q_x3/3
+    Scalar k17{};  // 12500000*q_x2
+    Scalar k18{};  // 50000000*q_x1
+    Scalar k19{};  // 50000000000000*q_x4/3
+    Scalar k20{};  // 10000*q_x3
+    Scalar k21{};  // 2*q_x1
+    Scalar k22{};  // 10000*q_x4
+    Scalar k23{};  // 250000000000*q_x3
+    Scalar k24{};  // 250000000000*q_x4
+    Scalar k25{};  // 1000000000000*q_x3/3
+    Scalar k26{};  // 1000000000000*q_x4/3
+    Scalar k27{};  // 10000*q_x2
+    Scalar k28{};  // 20000*q_x3
+    Scalar k29{};  // 100000*q_x3
+    Scalar k30{};  // 5*q_x1
+    Scalar k31{};  // 500000000000*q_x3
+    Scalar k32{};  // 500000*q_x2/3
+    Scalar k33{};  // 20000*q_x4
+    Scalar k34{};  // 100000*q_x4
+    Scalar k35{};  // 500000000000*q_x4
+    Scalar k36{};  // 30000*q_x3
+    Scalar k37{};  // 150000*q_x3
+    Scalar k38{};  // 3*q_x1
+    Scalar k39{};  // 400000*q_x3
+    Scalar k40{};  // 15*q_x1
+    Scalar k41{};  // 3*q_x2
+    Scalar k42{};  // 20*q_x1
+    Scalar k43{};  // 1000000000000*q_x3
+    Scalar k44{};  // 12500000*q_x1
+    Scalar k45{};  // 5000000*q_x2
+    Scalar k46{};  // 100000000*q_x1/3
+    Scalar k47{};  // 30000*q_x4
+    Scalar k48{};  // 150000*q_x4
+    Scalar k49{};  // 400000*q_x4
+    Scalar k50{};  // 1000000000000*q_x4
+    Scalar k51{};  // 2/(Ag*N*mu0)
+    Scalar k52{};  // 50*Ag*N*mu0
+    Scalar k53{};  // 500000*Ag*N*mu0
+    Scalar k54{};  // Ag*N*mu0/2
 };
 
-// The 54 parameter-only coefficients at p and c.
+// The 55 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
     k.k0 = Scalar(1)/(p.Ag*p.m*p.mu0);
     k.k1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    k.k2 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
-    k.k3 = Scalar(200)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    k.k4 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    k.k5 = Scalar(500000000000000)*c.q_x3;
-    k.k6 = Scalar(500000000000000)*c.q_x4;
-    k.k7 = Scalar(33333333.333333332)*c.q_x2;
-    k.k8 = Scalar(100000000)*c.q_x1;
-    k.k9 = Scalar(2)*c.q_x3;
-    k.k10 = Scalar(5)*c.q_x3;
-    k.k11 = Scalar(2)*c.q_x4;
-    k.k12 = Scalar(5)*c.q_x4;
-    k.k13 = Scalar(16666666.666666666)*c.q_x1;
-    k.k14 = Scalar(500000)*c.q_x2;
-    k.k15 = Scalar(16666666666666.666)*c.q_x3;
-    k.k16 = Scalar(12500000)*c.q_x2;
-    k.k17 = Scalar(50000000)*c.q_x1;
-    k.k18 = Scalar(16666666666666.666)*c.q_x4;
-    k.k19 = Scalar(10000)*c.q_x3;
-    k.k20 = Scalar(2)*c.q_x1;
-    k.k21 = Scalar(10000)*c.q_x4;
-    k.k22 = Scalar(250000000000)*c.q_x3;
-    k.k23 = Scalar(250000000000)*c.q_x4;
-    k.k24 = Scalar(333333333333.3333)*c.q_x3;
-    k.k25 = Scalar(333333333333.3333)*c.q_x4;
-    k.k26 = Scalar(10000)*c.q_x2;
-    k.k27 = Scalar(20000)*c.q_x3;
-    k.k28 = Scalar(100000)*c.q_x3;
-    k.k29 = Scalar(5)*c.q_x1;
-    k.k30 = Scalar(500000000000)*c.q_x3;
-    k.k31 = Scalar(166666.66666666666)*c.q_x2;
-    k.k32 = Scalar(20000)*c.q_x4;
-    k.k33 = Scalar(100000)*c.q_x4;
-    k.k34 = Scalar(500000000000)*c.q_x4;
-    k.k35 = Scalar(30000)*c.q_x3;
-    k.k36 = Scalar(150000)*c.q_x3;
-    k.k37 = Scalar(3)*c.q_x1;
-    k.k38 = Scalar(400000)*c.q_x3;
-    k.k39 = Scalar(15)*c.q_x1;
-    k.k40 = Scalar(3)*c.q_x2;
-    k.k41 = Scalar(20)*c.q_x1;
-    k.k42 = Scalar(1000000000000)*c.q_x3;
-    k.k43 = Scalar(12500000)*c.q_x1;
-    k.k44 = Scalar(5000000)*c.q_x2;
-    k.k45 = Scalar(33333333.333333332)*c.q_x1;
-    k.k46 = Scalar(30000)*c.q_x4;
-    k.k47 = Scalar(150000)*c.q_x4;
-    k.k48 = Scalar(400000)*c.q_x4;
-    k.k49 = Scalar(1000000000000)*c.q_x4;
-    k.k50 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    k.k51 = Scalar(50)*p.Ag*p.N*p.mu0;
-    k.k52 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    k.k53 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    k.k2 = Scalar(1)/p.N;
+    k.k3 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
+    k.k4 = Scalar(200)*p.R/(p.Ag*p.N*p.N*p.mu0);
+    k.k5 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
+    k.k6 = Scalar(500000000000000)*c.q_x3;
+    k.k7 = Scalar(500000000000000)*c.q_x4;
+    k.k8 = Scalar(33333333.333333332)*c.q_x2;
+    k.k9 = Scalar(100000000)*c.q_x1;
+    k.k10 = Scalar(2)*c.q_x3;
+    k.k11 = Scalar(5)*c.q_x3;
+    k.k12 = Scalar(2)*c.q_x4;
+    k.k13 = Scalar(5)*c.q_x4;
+    k.k14 = Scalar(16666666.666666666)*c.q_x1;
+    k.k15 = Scalar(500000)*c.q_x2;
+    k.k16 = Scalar(16666666666666.666)*c.q_x3;
+    k.k17 = Scalar(12500000)*c.q_x2;
+    k.k18 = Scalar(50000000)*c.q_x1;
+    k.k19 = Scalar(16666666666666.666)*c.q_x4;
+    k.k20 = Scalar(10000)*c.q_x3;
+    k.k21 = Scalar(2)*c.q_x1;
+    k.k22 = Scalar(10000)*c.q_x4;
+    k.k23 = Scalar(250000000000)*c.q_x3;
+    k.k24 = Scalar(250000000000)*c.q_x4;
+    k.k25 = Scalar(333333333333.3333)*c.q_x3;
+    k.k26 = Scalar(333333333333.3333)*c.q_x4;
+    k.k27 = Scalar(10000)*c.q_x2;
+    k.k28 = Scalar(20000)*c.q_x3;
+    k.k29 = Scalar(100000)*c.q_x3;
+    k.k30 = Scalar(5)*c.q_x1;
+    k.k31 = Scalar(500000000000)*c.q_x3;
+    k.k32 = Scalar(166666.66666666666)*c.q_x2;
+    k.k33 = Scalar(20000)*c.q_x4;
+    k.k34 = Scalar(100000)*c.q_x4;
+    k.k35 = Scalar(500000000000)*c.q_x4;
+    k.k36 = Scalar(30000)*c.q_x3;
+    k.k37 = Scalar(150000)*c.q_x3;
+    k.k38 = Scalar(3)*c.q_x1;
+    k.k39 = Scalar(400000)*c.q_x3;
+    k.k40 = Scalar(15)*c.q_x1;
+    k.k41 = Scalar(3)*c.q_x2;
+    k.k42 = Scalar(20)*c.q_x1;
+    k.k43 = Scalar(1000000000000)*c.q_x3;
+    k.k44 = Scalar(12500000)*c.q_x1;
+    k.k45 = Scalar(5000000)*c.q_x2;
+    k.k46 = Scalar(33333333.333333332)*c.q_x1;
+    k.k47 = Scalar(30000)*c.q_x4;
+    k.k48 = Scalar(150000)*c.q_x4;
+    k.k49 = Scalar(400000)*c.q_x4;
+    k.k50 = Scalar(1000000000000)*c.q_x4;
+    k.k51 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    k.k52 = Scalar(50)*p.Ag*p.N*p.mu0;
+    k.k53 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    k.k54 = Scalar(0.5)*p.Ag*p.N*p.mu0;
     return k;
 }
 
@@ -488,10 +491,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar k1_x2 = k.k0*(memory.xh_x3*memory.xh_x3 - memory.xh_x4*memory.xh_x4);
     const Scalar t0 = p.s0 - memory.xh_x1;
     const Scalar t1 = -u[0];
-    const Scalar k1_x3 = -(k.k1*t0*memory.xh_x3 + t1)/p.N;
+    const Scalar k1_x3 = -(k.k1*t0*memory.xh_x3 + t1)*k.k2;
     const Scalar t2 = p.s0 + memory.xh_x1;
     const Scalar t3 = -u[1];
-    const Scalar k1_x4 = -(k.k1*t2*memory.xh_x4 + t3)/p.N;
+    const Scalar k1_x4 = -(k.k1*t2*memory.xh_x4 + t3)*k.k2;
     const Scalar xm_x1 = dt*memory.xh_x2 + memory.xh_x1;
     const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
     const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
@@ -499,16 +502,16 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
     const Scalar k2_x2 = k.k0*(xm_x3*xm_x3 - xm_x4*xm_x4);
     const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
-    const Scalar k2_x3 = -(k.k1*(p.s0 - xm_x1)*xm_x3 + t1)/p.N;
+    const Scalar k2_x3 = -(k.k1*(p.s0 - xm_x1)*xm_x3 + t1)*k.k2;
     const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
-    const Scalar k2_x4 = -(k.k1*(p.s0 + xm_x1)*xm_x4 + t3)/p.N;
+    const Scalar k2_x4 = -(k.k1*(p.s0 + xm_x1)*xm_x4 + t3)*k.k2;
     const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.xh_x4;
-    const Scalar A_x2_x3 = k.k2*memory.xh_x3;
-    const Scalar A_x2_x4 = -k.k2*memory.xh_x4;
-    const Scalar A_x3_x1 = k.k3*memory.xh_x3;
-    const Scalar A_x3_x3 = -k.k4*t0;
-    const Scalar A_x4_x1 = -k.k3*memory.xh_x4;
-    const Scalar A_x4_x4 = -k.k4*t2;
+    const Scalar A_x2_x3 = k.k3*memory.xh_x3;
+    const Scalar A_x2_x4 = -k.k3*memory.xh_x4;
+    const Scalar A_x3_x1 = k.k4*memory.xh_x3;
+    const Scalar A_x3_x3 = -k.k5*t0;
+    const Scalar A_x4_x1 = -k.k4*memory.xh_x4;
+    const Scalar A_x4_x4 = -k.k5*t2;
     const Scalar t4 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t4*A_x2_x3;
     const Scalar F_x1_x4 = Scalar(50)*t4*A_x2_x4;
@@ -544,46 +547,46 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar FP_x4_x4 = F_x4_x1*memory.P_x1_x4 + F_x4_x2*memory.P_x2_x4 + F_x4_x4*memory.P_x4_x4;
     const Scalar t7 = A_x2_x3*A_x2_x3;
     const Scalar t8 = A_x2_x4*A_x2_x4;
-    const Scalar Pp_x1_x1 = (((k.k5*t7 + k.k6*t8)*t4 + k.k7)*t4 + k.k8)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
+    const Scalar Pp_x1_x1 = (((k.k6*t7 + k.k7*t8)*t4 + k.k8)*t4 + k.k9)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar t9 = k.k9*A_x3_x3*dt + k.k10;
-    const Scalar t10 = k.k11*A_x4_x4*dt + k.k12;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t9*t7 + t10*t8)*dt + k.k13*A_x2_x3*A_x3_x1 + k.k13*A_x2_x4*
-            A_x4_x1)*dt + k.k14)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t11 = k.k16*dt;
-    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t9*A_x3_x3*dt + k.k15)*A_x2_x3 + (k.k13*A_x3_x3 + t11)*A_x3_x1)*
-            dt + k.k17*A_x3_x1)*t4 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t10*A_x4_x4*dt + k.k18)*A_x2_x4 + (k.k13*A_x4_x4 + t11)*A_x4_x1)*
-            dt + k.k17*A_x4_x1)*t4 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
+    const Scalar t9 = k.k10*A_x3_x3*dt + k.k11;
+    const Scalar t10 = k.k12*A_x4_x4*dt + k.k13;
+    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t9*t7 + t10*t8)*dt + k.k14*A_x2_x3*A_x3_x1 + k.k14*A_x2_x4*
+            A_x4_x1)*dt + k.k15)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
+    const Scalar t11 = k.k17*dt;
+    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t9*A_x3_x3*dt + k.k16)*A_x2_x3 + (k.k14*A_x3_x3 + t11)*A_x3_x1)*
+            dt + k.k18*A_x3_x1)*t4 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
+    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t10*A_x4_x4*dt + k.k19)*A_x2_x4 + (k.k14*A_x4_x4 + t11)*A_x4_x1)*
+            dt + k.k18*A_x4_x1)*t4 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
     const Scalar t12 = A_x3_x1*A_x3_x1;
     const Scalar t13 = A_x4_x1*A_x4_x1;
     const Scalar Pp_x2_x2 = (((Scalar(5000000)*
-            (((t12*c.q_x1 + k.k19*A_x3_x3*A_x3_x3)*A_x2_x3 + k.k20*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
-            (t13*c.q_x1 + k.k21*A_x4_x4*A_x4_x4)*t8)*dt + k.k22*t7*A_x3_x3 + k.k23*t8*A_x4_x4)*dt + k.k24*t7 + k.k25*
-            t8)*t4 + k.k26)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + FP_x2_x2;
+            (((t12*c.q_x1 + k.k20*A_x3_x3*A_x3_x3)*A_x2_x3 + k.k21*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
+            (t13*c.q_x1 + k.k22*A_x4_x4*A_x4_x4)*t8)*dt + k.k23*t7*A_x3_x3 + k.k24*t8*A_x4_x4)*dt + k.k25*t7 + k.k26*
+            t8)*t4 + k.k27)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + FP_x2_x2;
     const Scalar Pp_x2_x3 = ((Scalar(2500000)*
-            ((((k.k27*A_x3_x3*dt + k.k28)*A_x3_x3 + k.k20*t12*dt)*A_x3_x3 + k.k29*t12)*A_x2_x3 +
-            (k.k20*A_x3_x3*dt + k.k29)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + k.k30*A_x2_x3*A_x3_x3 + k.k31*A_x3_x1)*dt + k.k30*
+            ((((k.k28*A_x3_x3*dt + k.k29)*A_x3_x3 + k.k21*t12*dt)*A_x3_x3 + k.k30*t12)*A_x2_x3 +
+            (k.k21*A_x3_x3*dt + k.k30)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + k.k31*A_x2_x3*A_x3_x3 + k.k32*A_x3_x1)*dt + k.k31*
             A_x2_x3)*t4 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t14 = k.k20*A_x4_x4*dt + k.k29;
+    const Scalar t14 = k.k21*A_x4_x4*dt + k.k30;
     const Scalar Pp_x2_x4 = ((Scalar(2500000)*
-            ((((k.k32*A_x4_x4*dt + k.k33)*A_x4_x4 + k.k20*t13*dt)*A_x4_x4 + k.k29*t13)*A_x2_x4 + t14*A_x2_x3*A_x3_x1*
-            A_x4_x1)*dt + k.k34*A_x2_x4*A_x4_x4 + k.k31*A_x4_x1)*dt + k.k34*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*
+            ((((k.k33*A_x4_x4*dt + k.k34)*A_x4_x4 + k.k21*t13*dt)*A_x4_x4 + k.k30*t13)*A_x2_x4 + t14*A_x2_x3*A_x3_x1*
+            A_x4_x1)*dt + k.k35*A_x2_x4*A_x4_x4 + k.k32*A_x4_x1)*dt + k.k35*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*
             F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t15 = k.k40*t4 + k.k41;
+    const Scalar t15 = k.k41*t4 + k.k42;
     const Scalar Pp_x3_x3 = ((Scalar(1666666.6666666667)*
-            (((((k.k35*A_x3_x3*dt + k.k36)*A_x3_x3 + k.k37*t12*dt)*dt + k.k38)*A_x3_x3 + k.k39*t12*dt)*A_x3_x3 + t15*
-            t12)*dt + k.k42*A_x3_x3)*dt + k.k42)*dt + FP_x3_x1*F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t14*A_x3_x3 + k.k43*A_x4_x4 + k.k44*dt)*dt + k.k45)*dt*dt*dt*A_x3_x1*
+            (((((k.k36*A_x3_x3*dt + k.k37)*A_x3_x3 + k.k38*t12*dt)*dt + k.k39)*A_x3_x3 + k.k40*t12*dt)*A_x3_x3 + t15*
+            t12)*dt + k.k43*A_x3_x3)*dt + k.k43)*dt + FP_x3_x1*F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
+    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t14*A_x3_x3 + k.k44*A_x4_x4 + k.k45*dt)*dt + k.k46)*dt*dt*dt*A_x3_x1*
             A_x4_x1 + FP_x3_x1*F_x4_x1 + FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
     const Scalar Pp_x4_x4 = ((Scalar(1666666.6666666667)*
-            (((((k.k46*A_x4_x4*dt + k.k47)*A_x4_x4 + k.k37*t13*dt)*dt + k.k48)*A_x4_x4 + k.k39*t13*dt)*A_x4_x4 + t15*
-            t13)*dt + k.k49*A_x4_x4)*dt + k.k49)*dt + FP_x4_x1*F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar H_y1_x1 = -k.k50*xp_x3;
+            (((((k.k47*A_x4_x4*dt + k.k48)*A_x4_x4 + k.k38*t13*dt)*dt + k.k49)*A_x4_x4 + k.k40*t13*dt)*A_x4_x4 + t15*
+            t13)*dt + k.k50*A_x4_x4)*dt + k.k50)*dt + FP_x4_x1*F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
+    const Scalar H_y1_x1 = -k.k51*xp_x3;
     const Scalar t16 = -xp_x1;
     const Scalar t17 = p.s0 + t16;
-    const Scalar H_y1_x3 = k.k50*t17;
-    const Scalar innovation_y1 = y[0] - k.k50*t17*xp_x3;
+    const Scalar H_y1_x3 = k.k51*t17;
+    const Scalar innovation_y1 = y[0] - k.k51*t17*xp_x3;
     const Scalar PH_y1_x1 = Scalar(0.0001)*H_y1_x1*Pp_x1_x1 + Scalar(1e-06)*H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = Scalar(0.0001)*H_y1_x1*Pp_x1_x2 + Scalar(1e-06)*H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = Scalar(0.0001)*H_y1_x1*Pp_x1_x3 + Scalar(1e-06)*H_y1_x3*Pp_x3_x3;
@@ -618,10 +621,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pc_y1_x2_x2 = t20*K_y1_x2 + M_y1_x2_x2;
     const Scalar Pc_y1_x2_x4 = t20*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = k.k50*xp_x4;
+    const Scalar H_y2_x1 = k.k51*xp_x4;
     const Scalar t21 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = k.k50*t21;
-    const Scalar innovation_y2 = y[1] - k.k50*t21*xp_x4 - (xc_y1_x1 + t16)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
+    const Scalar H_y2_x4 = k.k51*t21;
+    const Scalar innovation_y2 = y[1] - k.k51*t21*xp_x4 - (xc_y1_x1 + t16)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x1 + Scalar(1e-06)*H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x2 + Scalar(1e-06)*H_y2_x4*Pc_y1_x2_x4;
     const Scalar PH_y2_x4 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x4 + Scalar(1e-06)*H_y2_x4*Pc_y1_x4_x4;
@@ -648,10 +651,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar t26 = Scalar(1)/(t24*t25);
     const Scalar t27 = t25*t26;
     const Scalar t28 = t24*t26;
-    const Scalar G_x3_x1 = k.k51*t27*t27*y[0];
-    const Scalar Gy_x3 = k.k52*t27;
-    const Scalar G_x4_x1 = -k.k51*t28*t28*y[1];
-    const Scalar Gy_x4 = k.k52*t28;
+    const Scalar G_x3_x1 = k.k52*t27*t27*y[0];
+    const Scalar Gy_x3 = k.k53*t27;
+    const Scalar G_x4_x1 = -k.k52*t28*t28*y[1];
+    const Scalar Gy_x4 = k.k53*t28;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -659,8 +662,8 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar xr_x3 = k.k53*t27*y[0];
-    const Scalar xr_x4 = k.k53*t28*y[1];
+    const Scalar xr_x3 = k.k54*t27*y[0];
+    const Scalar xr_x4 = k.k54*t28*y[1];
     const Scalar next_xh_x1 = xc_y2_x1;
     const Scalar next_xh_x2 = xc_y2_x2;
     const Scalar next_xh_x3 = xr_x3;

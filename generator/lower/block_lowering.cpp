@@ -205,7 +205,7 @@ ExprId LoweringBlock::factor(int child) {
 }
 
 // A factor of a product, and whether it belongs to the denominator.
-ExprId LoweringBlock::product_part(int child, bool& denominator) {
+ExprId LoweringBlock::product_part(int child, bool& denominator, bool parameter_group) {
     const auto& c = graph_.node(child);
     denominator = false;
     // A reciprocal used more than once is computed once (a division), and
@@ -215,7 +215,7 @@ ExprId LoweringBlock::product_part(int child, bool& denominator) {
     // reciprocal read from k: 1/k.kN or 1/p.m divides, as the plain call and
     // the folded one do, and rounds as they do.)
     if (c.op == Term::Op::power && c.value.is_negative() && !named(child) && !(hoist_.count(child) && !c.fixed) &&
-        !(c.value.is_integer() && shares_reciprocal(c.args[0]))) {
+        !(c.value.is_integer() && shares_reciprocal(c.args[0])) && !(c.fixed && !parameter_group && graph_.options().parameter_reciprocals)) {
         denominator = true;
         const numeric e = -c.value;
         if (e.is_integer()) return e.is_equal(numeric(1)) ? factor(c.args[0]) : repeated(factor(c.args[0]), e.to_long());
@@ -239,7 +239,7 @@ ExprId LoweringBlock::product(const ExpressionGraph::Node& p, bool flip) {
             continue;
         }
         bool below = false;
-        const ExprId e = product_part(a, below);
+        const ExprId e = product_part(a, below, p.fixed);  // within a parameters' factor, one division for all
         (below ? denominator : numerator).push_back(e);
     }
     const bool minus = coefficient.is_equal(numeric(-1));

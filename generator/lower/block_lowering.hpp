@@ -50,7 +50,7 @@ private:
     lower::ExprId lower(int id);
     lower::ExprId node_expression(int id);
     lower::ExprId factor(int child);
-    lower::ExprId product_part(int child, bool& denominator);
+    lower::ExprId product_part(int child, bool& denominator, bool parameter_group = false);
     lower::ExprId product(const ExpressionGraph::Node& p, bool flip);
     lower::ExprId sum(const ExpressionGraph::Node& n);
     lower::ExprId power(const ExpressionGraph::Node& n);

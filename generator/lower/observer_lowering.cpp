@@ -168,6 +168,7 @@ Block update_body(const Model& model, const Observer& o, const std::vector<bool>
     options.operations = &operations;
     options.locals_read_later = true;
     options.coefficients = coefficients;
+    options.lowering.parameter_reciprocals = true;
     for (Statement& s : assignments(pool, observer_access(model, o, prepared), folded_constants(model), fixed_symbols(model, o), targets, options))
         body.push_back(std::move(s));
     std::vector<ExprId> results{pool.read(Place{"out", "x", {}})};

@@ -271,6 +271,12 @@ struct LoweringOptions {
     bool shared_reciprocals = true;    // 1/x, 1/x^2, 1/x^3 of one base: one division
     bool paired_reciprocals = true;    // 1/a and 1/b from one division, 1/(a b)
     bool grouped_inputs = true;        // control(): inputs that share no signal one group after the other
+    // A parameter-only denominator (1/p.N) as a factor of its own, computed
+    // once (a temporary, or k.kN with the coefficients ahead) and multiplied
+    // by, not divided by at each use: an observer's (its rate divides by
+    // parameters several times a sample). Off for laws, whose plain and
+    // folded calls divide as the spec writes it.
+    bool parameter_reciprocals = false;
     // Which of evaluate, control, step and controller_rates have a body of
     // their own in both variants (without k, reading p and c; with k, reading
     // the coefficients): `both` (each body twice); `plain_forwards` (the call
