@@ -579,5 +579,25 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The loop step() with the law's coefficients k = coefficients(p, c) and the observer's ok =
+// selfsensing::coefficients(p, oc) computed ahead.
+template <typename Scalar>
+inline Control<Scalar> step(const Coefficients<Scalar>& k,
+                                const selfsensing::Coefficients<Scalar>& ok, const Params<Scalar>& p,
+                                const Gains<Scalar>& c, const selfsensing::Gains<Scalar>& oc,
+                                const ctrlgen::Vector<Scalar, 2>& y, Loop<Scalar>& loop, Scalar dt) noexcept {
+    Control<Scalar> out{};
+    const selfsensing::Estimate<Scalar> estimate = selfsensing::update(ok, p, oc, y, loop.applied, loop.estimator, dt);
+    loop.estimate = estimate.x;
+    if (estimate.mode == selfsensing::Mode::fault) {
+        fault(out);
+    } else {
+        out = control(k, p, c, estimate.x, loop.law);
+    }
+    loop.applied = loop.pending;
+    loop.pending = out.u;
+    return out;
+}
+
 }  // namespace flat_placed_selfsensing
 }  // namespace amb_selfsensing4

@@ -253,5 +253,25 @@ inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
+// The loop step() with the law's coefficients k = coefficients(p, c) and the observer's ok = ekf::coefficients(p, oc)
+// computed ahead.
+template <typename Scalar>
+inline Control<Scalar> step(const Coefficients<Scalar>& k,
+                                const ekf::Coefficients<Scalar>& ok, const Params<Scalar>& p, const Gains<Scalar>& c,
+                                const ekf::Gains<Scalar>& oc, const ctrlgen::Vector<Scalar, 1>& y, Loop<Scalar>& loop,
+                                Scalar dt) noexcept {
+    Control<Scalar> out{};
+    const ekf::Estimate<Scalar> estimate = ekf::update(ok, p, oc, y, loop.applied, loop.estimator, dt);
+    loop.estimate = estimate.x;
+    if (estimate.mode == ekf::Mode::fault) {
+        fault(out);
+    } else {
+        out = control(k, p, c, estimate.x);
+    }
+    loop.applied = loop.pending;
+    loop.pending = out.u;
+    return out;
+}
+
 }  // namespace upright_angle
 }  // namespace pendulum

@@ -23,60 +23,72 @@ Record loop_record(const Law& law, const Model& model) {
     return r;
 }
 
-std::vector<Argument> loop_arguments(const LawContext& context) {
+std::vector<Argument> loop_arguments(const LawContext& context, bool coefficients) {
     const std::string& o = context.law.estimator;
-    std::vector<Argument> args{{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true},
+    std::vector<Argument> args;
+    if (coefficients)
+        args = {{"k", Type::record("Coefficients"), false, true}, {"ok", Type::record(o + "::Coefficients"), false, true}};
+    args.insert(args.end(), {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true},
                                {"oc", Type::record(o + "::Gains"), false, true},
-                               {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), o + "::kMeasurements"), false, true}};
+                               {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), o + "::kMeasurements"), false, true}});
     if (context.tracks) args.push_back({"r", Type::record("Reference"), false, true});
     args.push_back({"loop", Type::record("Loop"), true, true});
     args.push_back({"dt", Type::scalar(), false, true});
     return args;
 }
 
-// The law's call on the estimate: step() with states, control() without.
-ExprId law_call(const LawContext& context, ExprPool& pool) {
+// The law's call on the estimate: step() with states, control() without (with k, their variants that read it).
+ExprId law_call(const LawContext& context, ExprPool& pool, bool coefficients) {
     std::vector<ExprId> args{pool.root("p"), pool.root("c"), pool.read(Place{"estimate", "x", {}})};
+    if (coefficients) args.insert(args.begin(), pool.root("k"));
     if (context.tracks) args.push_back(pool.root("r"));
     if (context.dynamic || context.law.remembers_mode) args.push_back(pool.read(Place{"loop", "law", {}}));
     if (context.dynamic) args.push_back(pool.root("dt"));
     return pool.invoke(context.dynamic ? "step" : "control", args);
 }
 
-}  // namespace
-
-void add_loop(const LawContext& context, Module& module) {
+// The loop step(); with `coefficients`, its variant taking the law's k and the observer's ok, computed ahead.
+Function loop_step(const LawContext& context, ExprPool& pool, bool coefficients) {
     const Law& law = context.law;
     const std::string& o = law.estimator;
-    ExprPool& pool = module.expressions;
-    module.includes.push_back(o + ".hpp");
-    module.records.push_back(loop_record(law, context.model));
     Function f;
     f.name = "step";
-    f.variant = "loop";
+    f.variant = coefficients ? "loop_coefficients" : "loop";
     f.result = Type::record("Control");
     f.result_name = "out";
-    f.arguments = loop_arguments(context);
-    f.doc = "One period of the loop the firmware runs: the observer `" + o + "` updates its estimate from this sample's "
+    f.arguments = loop_arguments(context, coefficients);
+    f.doc = coefficients ? "The loop step() with the law's coefficients k = coefficients(p, c) and the observer's ok = " + o +
+                               "::coefficients(p, oc) computed ahead."
+                         : "One period of the loop the firmware runs: the observer `" + o + "` updates its estimate from this sample's "
             "measurement y and the input the plant received over the last period, then the law computes u from the "
             "estimate (the current sample's). " +
             std::string(law.input_delay == 1 ? "u acts from the next sample on (input_delay = 1): the observer is given it then."
                                              : "u acts at once (input_delay = 0).") +
             " A fault of the observer (y not finite) is a fault of the loop: u zero, the law's memory as it was.";
-    const ExprId update = pool.invoke(o + "::update", {pool.root("p"), pool.root("oc"), pool.root("y"), pool.read(Place{"loop", "applied", {}}),
-                                                       pool.read(Place{"loop", "estimator", {}}), pool.root("dt")});
-    f.body.push_back(Statement::declare(Type::record(o + "::Estimate"), "estimate", update));
+    std::vector<ExprId> update_args{pool.root("p"), pool.root("oc"), pool.root("y"), pool.read(Place{"loop", "applied", {}}),
+                                    pool.read(Place{"loop", "estimator", {}}), pool.root("dt")};
+    if (coefficients) update_args.insert(update_args.begin(), pool.root("ok"));
+    f.body.push_back(Statement::declare(Type::record(o + "::Estimate"), "estimate", pool.invoke(o + "::update", update_args)));
     f.body.push_back(Statement::assign(Place{"loop", "estimate", {}}, pool.read(Place{"estimate", "x", {}})));
     Statement choice = Statement::if_then(pool.relation("==", pool.read(Place{"estimate", "mode", {}}), pool.mode_value(o + "::Mode::fault")),
                                           {Statement::call("fault", {pool.root("out")})});
     choice.then_block.back().own = true;
-    choice.else_block.push_back(Statement::assign(Place{"out", "", {}}, law_call(context, pool)));
+    choice.else_block.push_back(Statement::assign(Place{"out", "", {}}, law_call(context, pool, coefficients)));
     f.body.push_back(std::move(choice));
     if (law.input_delay == 1)
         f.body.push_back(Statement::assign(Place{"loop", "applied", {}}, pool.read(Place{"loop", "pending", {}})));
     f.body.push_back(Statement::assign(Place{"loop", law.input_delay == 1 ? "pending" : "applied", {}}, pool.read(Place{"out", "u", {}})));
     f.body.push_back(Statement::ret_named("out"));
-    module.functions.push_back(std::move(f));
+    return f;
+}
+
+}  // namespace
+
+void add_loop(const LawContext& context, Module& module) {
+    module.includes.push_back(context.law.estimator + ".hpp");
+    module.records.push_back(loop_record(context.law, context.model));
+    module.functions.push_back(loop_step(context, module.expressions, false));
+    module.functions.push_back(loop_step(context, module.expressions, true));
 }
 
 }  // namespace ctrlgen::lower

@@ -206,7 +206,7 @@ std::string cpp_law_header(const Module& module) {
             s += record_text(module, record(module, "Memory"));
             memory_printed = true;
         }
-        if (f.variant == "loop") s += record_text(module, record(module, "Loop"));
+        if (f.variant == "loop") s += record_text(module, record(module, "Loop"));  // before the first loop step()
         if (f.name == "measure") s += measure_text(module, f);
         else if (f.name == "design_matches") s += design_check(module, f) + "\n";
         else s += function_text(module, f);

@@ -162,6 +162,12 @@ tank_level::StateVector<Scalar> tank_level_region(Sequence& s) noexcept {
     return {{s.uniform<Scalar>(0.05, 5)}};
 }
 
+// Within a quarter turn of upright, up to 5 rad/s either way (the spec's ranges are wider: a full turn).
+template <typename Scalar>
+pendulum::StateVector<Scalar> pendulum_region(Sequence& s) noexcept {
+    return {{s.uniform<Scalar>(-1.5, 1.5), s.uniform<Scalar>(-5, 5)}};
+}
+
 template <typename Scalar>
 dc_motor_speed::StateVector<Scalar> dc_motor_speed_region(Sequence& s) noexcept {
     return {{s.uniform<Scalar>(-3, 3), s.uniform<Scalar>(-30, 30)}};
