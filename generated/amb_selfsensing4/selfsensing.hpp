@@ -215,21 +215,23 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
             ((((((Scalar(30000)*c.q_x4)*A_x4_x4*dt + Scalar(150000)*c.q_x4)*A_x4_x4 + t28*t22*dt)*dt + Scalar(400000)*
             c.q_x4)*A_x4_x4 + t29*t22*dt)*A_x4_x4 + t30*t22)*dt + t32*A_x4_x4)*dt + t32)*dt + FP_x4_x1*F_x4_x1 +
             FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar t33 = Scalar(2)*t4/(p.Ag*p.mu0);
+    const Scalar t33 = Scalar(0.0002)*t4/(p.Ag*p.mu0);
     const Scalar H_y1_x1 = -t33*xp_x3;
-    const Scalar t34 = -xp_x1;
-    const Scalar t35 = p.s0 + t34;
-    const Scalar H_y1_x3 = t33*t35;
-    const Scalar innovation_y1 = y[0] - t33*t35*xp_x3;
-    const Scalar PH_y1_x1 = Scalar(0.0001)*H_y1_x1*Pp_x1_x1 + Scalar(1e-06)*H_y1_x3*Pp_x1_x3;
-    const Scalar PH_y1_x2 = Scalar(0.0001)*H_y1_x1*Pp_x1_x2 + Scalar(1e-06)*H_y1_x3*Pp_x2_x3;
-    const Scalar PH_y1_x3 = Scalar(0.0001)*H_y1_x1*Pp_x1_x3 + Scalar(1e-06)*H_y1_x3*Pp_x3_x3;
-    const Scalar PH_y1_x4 = Scalar(0.0001)*H_y1_x1*Pp_x1_x4 + Scalar(1e-06)*H_y1_x3*Pp_x3_x4;
-    const Scalar S_y1 = Scalar(0.0001)*H_y1_x1*PH_y1_x1 + Scalar(1e-06)*H_y1_x3*PH_y1_x3 + c.r_y1;
-    const Scalar t36 = Scalar(1)/S_y1;
-    const Scalar K_y1_x1 = t36*PH_y1_x1;
-    const Scalar K_y1_x2 = t36*PH_y1_x2;
-    const Scalar K_y1_x4 = t36*PH_y1_x4;
+    const Scalar t34 = Scalar(2e-06)*t4/(p.Ag*p.mu0);
+    const Scalar t35 = -xp_x1;
+    const Scalar t36 = p.s0 + t35;
+    const Scalar H_y1_x3 = t34*t36;
+    const Scalar t37 = Scalar(2)*t4/(p.Ag*p.mu0);
+    const Scalar innovation_y1 = y[0] - t37*t36*xp_x3;
+    const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
+    const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
+    const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
+    const Scalar PH_y1_x4 = H_y1_x1*Pp_x1_x4 + H_y1_x3*Pp_x3_x4;
+    const Scalar S_y1 = H_y1_x1*PH_y1_x1 + H_y1_x3*PH_y1_x3 + c.r_y1;
+    const Scalar t38 = Scalar(1)/S_y1;
+    const Scalar K_y1_x1 = t38*PH_y1_x1;
+    const Scalar K_y1_x2 = t38*PH_y1_x2;
+    const Scalar K_y1_x4 = t38*PH_y1_x4;
     const Scalar xc_y1_x1 = Scalar(0.0001)*K_y1_x1*innovation_y1 + xp_x1;
     const Scalar xc_y1_x2 = Scalar(0.01)*K_y1_x2*innovation_y1 + xp_x2;
     const Scalar xc_y1_x4 = Scalar(1e-06)*K_y1_x4*innovation_y1 + xp_x4;
@@ -244,28 +246,29 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar M_y1_x4_x1 = Pp_x1_x4 - K_y1_x4*PH_y1_x1;
     const Scalar M_y1_x4_x3 = Pp_x3_x4 - K_y1_x4*PH_y1_x3;
     const Scalar M_y1_x4_x4 = Pp_x4_x4 - K_y1_x4*PH_y1_x4;
-    const Scalar MH_y1_x1 = Scalar(0.0001)*H_y1_x1*M_y1_x1_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x1_x3;
-    const Scalar MH_y1_x2 = Scalar(0.0001)*H_y1_x1*M_y1_x2_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x2_x3;
-    const Scalar MH_y1_x4 = Scalar(0.0001)*H_y1_x1*M_y1_x4_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x4_x3;
-    const Scalar t37 = K_y1_x1*c.r_y1 - MH_y1_x1;
-    const Scalar Pc_y1_x1_x1 = t37*K_y1_x1 + M_y1_x1_x1;
-    const Scalar Pc_y1_x1_x2 = t37*K_y1_x2 + M_y1_x1_x2;
-    const Scalar Pc_y1_x1_x4 = t37*K_y1_x4 + M_y1_x1_x4;
-    const Scalar t38 = K_y1_x2*c.r_y1 - MH_y1_x2;
-    const Scalar Pc_y1_x2_x2 = t38*K_y1_x2 + M_y1_x2_x2;
-    const Scalar Pc_y1_x2_x4 = t38*K_y1_x4 + M_y1_x2_x4;
+    const Scalar MH_y1_x1 = H_y1_x1*M_y1_x1_x1 + H_y1_x3*M_y1_x1_x3;
+    const Scalar MH_y1_x2 = H_y1_x1*M_y1_x2_x1 + H_y1_x3*M_y1_x2_x3;
+    const Scalar MH_y1_x4 = H_y1_x1*M_y1_x4_x1 + H_y1_x3*M_y1_x4_x3;
+    const Scalar t39 = K_y1_x1*c.r_y1 - MH_y1_x1;
+    const Scalar Pc_y1_x1_x1 = t39*K_y1_x1 + M_y1_x1_x1;
+    const Scalar Pc_y1_x1_x2 = t39*K_y1_x2 + M_y1_x1_x2;
+    const Scalar Pc_y1_x1_x4 = t39*K_y1_x4 + M_y1_x1_x4;
+    const Scalar t40 = K_y1_x2*c.r_y1 - MH_y1_x2;
+    const Scalar Pc_y1_x2_x2 = t40*K_y1_x2 + M_y1_x2_x2;
+    const Scalar Pc_y1_x2_x4 = t40*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
     const Scalar H_y2_x1 = t33*xp_x4;
-    const Scalar t39 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = t33*t39;
-    const Scalar innovation_y2 = y[1] - t33*t39*xp_x4 - (xc_y1_x1 + t34)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
-    const Scalar PH_y2_x1 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x1 + Scalar(1e-06)*H_y2_x4*Pc_y1_x1_x4;
-    const Scalar PH_y2_x2 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x2 + Scalar(1e-06)*H_y2_x4*Pc_y1_x2_x4;
-    const Scalar PH_y2_x4 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x4 + Scalar(1e-06)*H_y2_x4*Pc_y1_x4_x4;
-    const Scalar S_y2 = Scalar(0.0001)*H_y2_x1*PH_y2_x1 + Scalar(1e-06)*H_y2_x4*PH_y2_x4 + c.r_y2;
-    const Scalar t40 = Scalar(1)/S_y2;
-    const Scalar K_y2_x1 = t40*PH_y2_x1;
-    const Scalar K_y2_x2 = t40*PH_y2_x2;
+    const Scalar t41 = p.s0 + xp_x1;
+    const Scalar H_y2_x4 = t34*t41;
+    const Scalar innovation_y2 = y[1] - t37*t41*xp_x4 - Scalar(10000)*(xc_y1_x1 + t35)*H_y2_x1 - Scalar(1000000)*
+            (xc_y1_x4 - xp_x4)*H_y2_x4;
+    const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
+    const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
+    const Scalar PH_y2_x4 = H_y2_x1*Pc_y1_x1_x4 + H_y2_x4*Pc_y1_x4_x4;
+    const Scalar S_y2 = H_y2_x1*PH_y2_x1 + H_y2_x4*PH_y2_x4 + c.r_y2;
+    const Scalar t42 = Scalar(1)/S_y2;
+    const Scalar K_y2_x1 = t42*PH_y2_x1;
+    const Scalar K_y2_x2 = t42*PH_y2_x2;
     const Scalar xc_y2_x1 = Scalar(0.0001)*K_y2_x1*innovation_y2 + xc_y1_x1;
     const Scalar xc_y2_x2 = Scalar(0.01)*K_y2_x2*innovation_y2 + xc_y1_x2;
     const Scalar M_y2_x1_x1 = Pc_y1_x1_x1 - K_y2_x1*PH_y2_x1;
@@ -274,23 +277,23 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar M_y2_x2_x1 = Pc_y1_x1_x2 - K_y2_x2*PH_y2_x1;
     const Scalar M_y2_x2_x2 = Pc_y1_x2_x2 - K_y2_x2*PH_y2_x2;
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
-    const Scalar MH_y2_x1 = Scalar(0.0001)*H_y2_x1*M_y2_x1_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x1_x4;
-    const Scalar MH_y2_x2 = Scalar(0.0001)*H_y2_x1*M_y2_x2_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x2_x4;
-    const Scalar t41 = K_y2_x1*c.r_y2 - MH_y2_x1;
-    const Scalar Pc_y2_x1_x1 = t41*K_y2_x1 + M_y2_x1_x1;
-    const Scalar Pc_y2_x1_x2 = t41*K_y2_x2 + M_y2_x1_x2;
+    const Scalar MH_y2_x1 = H_y2_x1*M_y2_x1_x1 + H_y2_x4*M_y2_x1_x4;
+    const Scalar MH_y2_x2 = H_y2_x1*M_y2_x2_x1 + H_y2_x4*M_y2_x2_x4;
+    const Scalar t43 = K_y2_x1*c.r_y2 - MH_y2_x1;
+    const Scalar Pc_y2_x1_x1 = t43*K_y2_x1 + M_y2_x1_x1;
+    const Scalar Pc_y2_x1_x2 = t43*K_y2_x2 + M_y2_x1_x2;
     const Scalar Pc_y2_x2_x2 = (K_y2_x2*c.r_y2 - MH_y2_x2)*K_y2_x2 + M_y2_x2_x2;
-    const Scalar t42 = Scalar(50)*p.Ag*p.N*p.mu0;
-    const Scalar t43 = p.s0 - xc_y2_x1;
-    const Scalar t44 = p.s0 + xc_y2_x1;
-    const Scalar t45 = Scalar(1)/(t43*t44);
-    const Scalar t46 = t44*t45;
-    const Scalar t47 = t43*t45;
-    const Scalar G_x3_x1 = t42*t46*t46*y[0];
-    const Scalar t48 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    const Scalar Gy_x3 = t48*t46;
-    const Scalar G_x4_x1 = -t42*t47*t47*y[1];
-    const Scalar Gy_x4 = t48*t47;
+    const Scalar t44 = Scalar(50)*p.Ag*p.N*p.mu0;
+    const Scalar t45 = p.s0 - xc_y2_x1;
+    const Scalar t46 = p.s0 + xc_y2_x1;
+    const Scalar t47 = Scalar(1)/(t45*t46);
+    const Scalar t48 = t46*t47;
+    const Scalar t49 = t45*t47;
+    const Scalar G_x3_x1 = t44*t48*t48*y[0];
+    const Scalar t50 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    const Scalar Gy_x3 = t50*t48;
+    const Scalar G_x4_x1 = -t44*t49*t49*y[1];
+    const Scalar Gy_x4 = t50*t49;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -298,9 +301,9 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar t49 = Scalar(0.5)*p.Ag*p.N*p.mu0;
-    const Scalar xr_x3 = t49*t46*y[0];
-    const Scalar xr_x4 = t49*t47*y[1];
+    const Scalar t51 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    const Scalar xr_x3 = t51*t48*y[0];
+    const Scalar xr_x4 = t51*t49*y[1];
     const Scalar next_xh_x1 = xc_y2_x1;
     const Scalar next_xh_x2 = xc_y2_x2;
     const Scalar next_xh_x3 = xr_x3;
@@ -405,13 +408,15 @@ struct Coefficients {
     Scalar k48{};  // 150000*q_x4
     Scalar k49{};  // 400000*q_x4
     Scalar k50{};  // 1000000000000*q_x4
-    Scalar k51{};  // 2/(Ag*N*mu0)
-    Scalar k52{};  // 50*Ag*N*mu0
-    Scalar k53{};  // 500000*Ag*N*mu0
-    Scalar k54{};  // Ag*N*mu0/2
+    Scalar k51{};  // 1/(5000*Ag*N*mu0)
+    Scalar k52{};  // 1/(500000*Ag*N*mu0)
+    Scalar k53{};  // 2/(Ag*N*mu0)
+    Scalar k54{};  // 50*Ag*N*mu0
+    Scalar k55{};  // 500000*Ag*N*mu0
+    Scalar k56{};  // Ag*N*mu0/2
 };
 
-// The 55 parameter-only coefficients at p and c.
+// The 57 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -466,10 +471,12 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k48 = Scalar(150000)*c.q_x4;
     k.k49 = Scalar(400000)*c.q_x4;
     k.k50 = Scalar(1000000000000)*c.q_x4;
-    k.k51 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    k.k52 = Scalar(50)*p.Ag*p.N*p.mu0;
-    k.k53 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    k.k54 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    k.k51 = Scalar(0.0002)/(p.Ag*p.N*p.mu0);
+    k.k52 = Scalar(2e-06)/(p.Ag*p.N*p.mu0);
+    k.k53 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    k.k54 = Scalar(50)*p.Ag*p.N*p.mu0;
+    k.k55 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    k.k56 = Scalar(0.5)*p.Ag*p.N*p.mu0;
     return k;
 }
 
@@ -585,13 +592,13 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar H_y1_x1 = -k.k51*xp_x3;
     const Scalar t16 = -xp_x1;
     const Scalar t17 = p.s0 + t16;
-    const Scalar H_y1_x3 = k.k51*t17;
-    const Scalar innovation_y1 = y[0] - k.k51*t17*xp_x3;
-    const Scalar PH_y1_x1 = Scalar(0.0001)*H_y1_x1*Pp_x1_x1 + Scalar(1e-06)*H_y1_x3*Pp_x1_x3;
-    const Scalar PH_y1_x2 = Scalar(0.0001)*H_y1_x1*Pp_x1_x2 + Scalar(1e-06)*H_y1_x3*Pp_x2_x3;
-    const Scalar PH_y1_x3 = Scalar(0.0001)*H_y1_x1*Pp_x1_x3 + Scalar(1e-06)*H_y1_x3*Pp_x3_x3;
-    const Scalar PH_y1_x4 = Scalar(0.0001)*H_y1_x1*Pp_x1_x4 + Scalar(1e-06)*H_y1_x3*Pp_x3_x4;
-    const Scalar S_y1 = Scalar(0.0001)*H_y1_x1*PH_y1_x1 + Scalar(1e-06)*H_y1_x3*PH_y1_x3 + c.r_y1;
+    const Scalar H_y1_x3 = k.k52*t17;
+    const Scalar innovation_y1 = y[0] - k.k53*t17*xp_x3;
+    const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
+    const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
+    const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
+    const Scalar PH_y1_x4 = H_y1_x1*Pp_x1_x4 + H_y1_x3*Pp_x3_x4;
+    const Scalar S_y1 = H_y1_x1*PH_y1_x1 + H_y1_x3*PH_y1_x3 + c.r_y1;
     const Scalar t18 = Scalar(1)/S_y1;
     const Scalar K_y1_x1 = t18*PH_y1_x1;
     const Scalar K_y1_x2 = t18*PH_y1_x2;
@@ -610,9 +617,9 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar M_y1_x4_x1 = Pp_x1_x4 - K_y1_x4*PH_y1_x1;
     const Scalar M_y1_x4_x3 = Pp_x3_x4 - K_y1_x4*PH_y1_x3;
     const Scalar M_y1_x4_x4 = Pp_x4_x4 - K_y1_x4*PH_y1_x4;
-    const Scalar MH_y1_x1 = Scalar(0.0001)*H_y1_x1*M_y1_x1_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x1_x3;
-    const Scalar MH_y1_x2 = Scalar(0.0001)*H_y1_x1*M_y1_x2_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x2_x3;
-    const Scalar MH_y1_x4 = Scalar(0.0001)*H_y1_x1*M_y1_x4_x1 + Scalar(1e-06)*H_y1_x3*M_y1_x4_x3;
+    const Scalar MH_y1_x1 = H_y1_x1*M_y1_x1_x1 + H_y1_x3*M_y1_x1_x3;
+    const Scalar MH_y1_x2 = H_y1_x1*M_y1_x2_x1 + H_y1_x3*M_y1_x2_x3;
+    const Scalar MH_y1_x4 = H_y1_x1*M_y1_x4_x1 + H_y1_x3*M_y1_x4_x3;
     const Scalar t19 = K_y1_x1*c.r_y1 - MH_y1_x1;
     const Scalar Pc_y1_x1_x1 = t19*K_y1_x1 + M_y1_x1_x1;
     const Scalar Pc_y1_x1_x2 = t19*K_y1_x2 + M_y1_x1_x2;
@@ -623,12 +630,13 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
     const Scalar H_y2_x1 = k.k51*xp_x4;
     const Scalar t21 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = k.k51*t21;
-    const Scalar innovation_y2 = y[1] - k.k51*t21*xp_x4 - (xc_y1_x1 + t16)*H_y2_x1 - (xc_y1_x4 - xp_x4)*H_y2_x4;
-    const Scalar PH_y2_x1 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x1 + Scalar(1e-06)*H_y2_x4*Pc_y1_x1_x4;
-    const Scalar PH_y2_x2 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x2 + Scalar(1e-06)*H_y2_x4*Pc_y1_x2_x4;
-    const Scalar PH_y2_x4 = Scalar(0.0001)*H_y2_x1*Pc_y1_x1_x4 + Scalar(1e-06)*H_y2_x4*Pc_y1_x4_x4;
-    const Scalar S_y2 = Scalar(0.0001)*H_y2_x1*PH_y2_x1 + Scalar(1e-06)*H_y2_x4*PH_y2_x4 + c.r_y2;
+    const Scalar H_y2_x4 = k.k52*t21;
+    const Scalar innovation_y2 = y[1] - k.k53*t21*xp_x4 - Scalar(10000)*(xc_y1_x1 + t16)*H_y2_x1 - Scalar(1000000)*
+            (xc_y1_x4 - xp_x4)*H_y2_x4;
+    const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
+    const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
+    const Scalar PH_y2_x4 = H_y2_x1*Pc_y1_x1_x4 + H_y2_x4*Pc_y1_x4_x4;
+    const Scalar S_y2 = H_y2_x1*PH_y2_x1 + H_y2_x4*PH_y2_x4 + c.r_y2;
     const Scalar t22 = Scalar(1)/S_y2;
     const Scalar K_y2_x1 = t22*PH_y2_x1;
     const Scalar K_y2_x2 = t22*PH_y2_x2;
@@ -640,8 +648,8 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar M_y2_x2_x1 = Pc_y1_x1_x2 - K_y2_x2*PH_y2_x1;
     const Scalar M_y2_x2_x2 = Pc_y1_x2_x2 - K_y2_x2*PH_y2_x2;
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
-    const Scalar MH_y2_x1 = Scalar(0.0001)*H_y2_x1*M_y2_x1_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x1_x4;
-    const Scalar MH_y2_x2 = Scalar(0.0001)*H_y2_x1*M_y2_x2_x1 + Scalar(1e-06)*H_y2_x4*M_y2_x2_x4;
+    const Scalar MH_y2_x1 = H_y2_x1*M_y2_x1_x1 + H_y2_x4*M_y2_x1_x4;
+    const Scalar MH_y2_x2 = H_y2_x1*M_y2_x2_x1 + H_y2_x4*M_y2_x2_x4;
     const Scalar t23 = K_y2_x1*c.r_y2 - MH_y2_x1;
     const Scalar Pc_y2_x1_x1 = t23*K_y2_x1 + M_y2_x1_x1;
     const Scalar Pc_y2_x1_x2 = t23*K_y2_x2 + M_y2_x1_x2;
@@ -651,10 +659,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar t26 = Scalar(1)/(t24*t25);
     const Scalar t27 = t25*t26;
     const Scalar t28 = t24*t26;
-    const Scalar G_x3_x1 = k.k52*t27*t27*y[0];
-    const Scalar Gy_x3 = k.k53*t27;
-    const Scalar G_x4_x1 = -k.k52*t28*t28*y[1];
-    const Scalar Gy_x4 = k.k53*t28;
+    const Scalar G_x3_x1 = k.k54*t27*t27*y[0];
+    const Scalar Gy_x3 = k.k55*t27;
+    const Scalar G_x4_x1 = -k.k54*t28*t28*y[1];
+    const Scalar Gy_x4 = k.k55*t28;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -662,8 +670,8 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar xr_x3 = k.k54*t27*y[0];
-    const Scalar xr_x4 = k.k54*t28*y[1];
+    const Scalar xr_x3 = k.k56*t27*y[0];
+    const Scalar xr_x4 = k.k56*t28*y[1];
     const Scalar next_xh_x1 = xc_y2_x1;
     const Scalar next_xh_x2 = xc_y2_x2;
     const Scalar next_xh_x3 = xr_x3;

@@ -259,10 +259,10 @@ void correct(Filter& f, size_t j, const Vector& prediction, Vector& x, Square& P
     const std::string& m = output.name;
     Vector H(f.n);
     ex residual = f.observer.measurement_symbols[j] - output.expr.subs(at);
+    // H~ = H D, the scaled row, named: the gain and Joseph's products read it (one product a use saved).
     for (size_t k = 0; k < f.n; ++k) {
-        const ex slope = f.signal("H_" + m + "_" + f.state_name(k), output.expr.diff(f.model.states[k].symbol).subs(at));
-        H[k] = slope * f.scale[k];
-        if (!(x[k] - prediction[k]).is_zero()) residual -= slope * (x[k] - prediction[k]);
+        H[k] = f.signal("H_" + m + "_" + f.state_name(k), output.expr.diff(f.model.states[k].symbol).subs(at) * f.scale[k]);
+        if (!(x[k] - prediction[k]).is_zero()) residual -= H[k] / f.scale[k] * (x[k] - prediction[k]);
     }
     const ex innovation = f.signal("innovation_" + m, residual, "measured minus predicted " + m);
     f.observer.innovation.push_back(innovation);
