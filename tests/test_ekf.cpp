@@ -159,7 +159,7 @@ TEST(Ekf, Flux3UpdateIsTheTextbookEkfWithTheExactTransition) {
         const VectorXd u = (VectorXd(1) << 2 * unit(g)).finished();
         const VectorXd y = (VectorXd(1) << f.x(0) + 1e-6 * unit(g)).finished();
         ekf::Memory<double> m{};
-        m.xh_x1 = f.x(0), m.xh_x2 = f.x(1), m.xh_x3 = f.x(2);
+        m.x1_hat = f.x(0), m.x2_hat = f.x(1), m.x3_hat = f.x(2);
         const MatrixXd Ps = scale.cwiseInverse().asDiagonal() * f.P * scale.cwiseInverse().asDiagonal();
         m.P_x1_x1 = Ps(0, 0), m.P_x1_x2 = Ps(0, 1), m.P_x1_x3 = Ps(0, 2), m.P_x2_x2 = Ps(1, 1), m.P_x2_x3 = Ps(1, 2), m.P_x3_x3 = Ps(2, 2);
         const auto out = ekf::update(p, c, ctrlgen::Vector<double, 1>{{y(0)}}, InputVector<double>{{u(0)}}, m, kPeriod);
@@ -216,7 +216,7 @@ TEST(Ekf, SelfSensingUpdateIsTheTextbookEkfToThirdOrder) {
         const VectorXd u = (VectorXd(2) << 2 * unit(g), 2 * unit(g)).finished();
         const VectorXd y = plant.h(f.x) + 1e-4 * (VectorXd(2) << unit(g), unit(g)).finished();
         selfsensing::Memory<double> m{};
-        m.xh_x1 = f.x(0), m.xh_x2 = f.x(1), m.xh_x3 = f.x(2), m.xh_x4 = f.x(3);
+        m.x1_hat = f.x(0), m.x2_hat = f.x(1), m.x3_hat = f.x(2), m.x4_hat = f.x(3);
         const MatrixXd Ps = scale.cwiseInverse().asDiagonal() * f.P * scale.cwiseInverse().asDiagonal();
         m.P_x1_x1 = Ps(0, 0), m.P_x1_x2 = Ps(0, 1), m.P_x1_x3 = Ps(0, 2), m.P_x1_x4 = Ps(0, 3);
         m.P_x2_x2 = Ps(1, 1), m.P_x2_x3 = Ps(1, 2), m.P_x2_x4 = Ps(1, 3);

@@ -9,6 +9,7 @@
 #include "observer_loop.hpp"
 #include "pendulum/upright.hpp"
 #include "pendulum/upright_angle.hpp"
+#include "pendulum/upright_hg.hpp"
 
 #include <gtest/gtest.h>
 
@@ -62,8 +63,8 @@ observer_loop::Trace flux3_state_feedback() {
 // fl_gap's loop step: the EKF on the gap (noise of `noise` m rms), fl on its estimate.
 observer_loop::Trace flux3_gap_only(double noise, double initial_flux_estimate) {
     amb_flux3::fl_gap::Loop<double> loop{};
-    loop.estimator.xh_x1 = 250e-6;  // the first sample's gap; the velocity starts at 0
-    loop.estimator.xh_x3 = initial_flux_estimate;
+    loop.estimator.x1_hat = 250e-6;  // the first sample's gap; the velocity starts at 0
+    loop.estimator.x3_hat = initial_flux_estimate;
     const amb_flux3::Params<double> p{};
     const amb_flux3::ekf::Gains<double> oc{};
     const amb_flux3::fl_gap::Gains<double> c{};
@@ -173,8 +174,8 @@ bool positive_definite(const double (&P)[N][N]) {
 // in fault, and still tracking at the end.
 TEST(ObserverLoop, Flux3CovarianceStaysPositiveDefiniteInFloatOverAMillionSteps) {
     amb_flux3::fl_gap::Loop<float> loop{};
-    loop.estimator.xh_x1 = 250e-6f;
-    loop.estimator.xh_x3 = 1e-6f;
+    loop.estimator.x1_hat = 250e-6f;
+    loop.estimator.x3_hat = 1e-6f;
     const amb_flux3::Params<float> p{};
     const amb_flux3::ekf::Gains<float> oc{};
     const amb_flux3::fl_gap::Gains<float> c{};
@@ -238,8 +239,8 @@ auto coil_currents() {
 
 observer_loop::Trace selfsensing_loop(double initial_gap_estimate, double noise) {
     amb_selfsensing4::flat_placed_selfsensing::Loop<double> loop{};
-    loop.estimator.xh_x1 = initial_gap_estimate;
-    loop.estimator.xh_x3 = loop.estimator.xh_x4 = 1e-6;  // the fluxes the firmware has put in (the currents give them too)
+    loop.estimator.x1_hat = initial_gap_estimate;
+    loop.estimator.x3_hat = loop.estimator.x4_hat = 1e-6;  // the fluxes the firmware has put in (the currents give them too)
     const amb_selfsensing4::Params<double> p{};
     const amb_selfsensing4::selfsensing::Gains<double> oc{};
     const amb_selfsensing4::flat_placed_selfsensing::Gains<double> c{};
@@ -322,7 +323,7 @@ TEST(ObserverLoop, PendulumAngleOnlySettlesWithinTwentyPercentOfStateFeedback) {
             return std::pair<U, X>{pendulum::upright::control(p, pendulum::upright::Gains<double>{}, truth).u, truth};
         });
     pendulum::upright_angle::Loop<double> loop{};
-    loop.estimator.xh_x1 = 0.5;  // the first reading
+    loop.estimator.x1_hat = 0.5;  // the first reading
     const auto estimated = observer_loop::run<X, U>(start, kPeriod, 3.0, 2, 1, 1e-3, 5, rate, angle,
                                                     [&](const pendulum::ekf::MeasurementVector<double>& y) {
                                                         const auto out = pendulum::upright_angle::step(
@@ -347,7 +348,7 @@ TEST(ObserverLoop, PendulumAngleOnlySettlesWithinTwentyPercentOfStateFeedback) {
 // rotor held.
 TEST(ObserverLoop, SelfSensingCovarianceStaysPositiveDefiniteInFloatOverAMillionSteps) {
     amb_selfsensing4::flat_placed_selfsensing::Loop<float> loop{};
-    loop.estimator.xh_x3 = loop.estimator.xh_x4 = 1e-6f;
+    loop.estimator.x3_hat = loop.estimator.x4_hat = 1e-6f;
     const amb_selfsensing4::Params<float> p{};
     const amb_selfsensing4::selfsensing::Gains<float> oc{};
     const amb_selfsensing4::flat_placed_selfsensing::Gains<float> c{};
@@ -384,4 +385,44 @@ TEST(ObserverLoop, SelfSensingCovarianceStaysPositiveDefiniteInFloatOverAMillion
     std::printf("amb_selfsensing4 in float, 10^6 steps: |x1| <= %.3g m after 10 s, gap estimate within %.3g m after 10 s\n", held,
                 observer_loop::estimate_error(trace, 0, 10.0));
     EXPECT_LT(held, 20e-6) << "the rotor held";
+}
+
+// The same pendulum from the high-gain observer (poles -50, -100), its
+// estimates clamped to the [[state]] ranges: settles within 1.2 times the
+// law on the state, with the angle's noise at 0.1 mrad (a high-gain
+// observer amplifies noise by 1/epsilon^2 on the velocity).
+TEST(ObserverLoop, PendulumHighGainSettlesWithinTwentyPercentOfStateFeedback) {
+    using X = pendulum::StateVector<double>;
+    using U = pendulum::InputVector<double>;
+    const pendulum::Params<double> p{};
+    X start{};
+    start[0] = 0.5;
+    auto rate = [&](const X& x, const U& u) { return pendulum::rate(p, x, u, pendulum::DisturbanceVector<double>{}); };
+    auto angle = [&](const X& x) { return pendulum::hg::measure(p, x); };
+    X truth{};
+    const auto reference = observer_loop::run<X, U>(
+        start, kPeriod, 3.0, 2, 1, 0.0, 1, rate,
+        [&](const X& x) {
+            truth = x;
+            return angle(x);
+        },
+        [&](const pendulum::hg::MeasurementVector<double>&) {
+            return std::pair<U, X>{pendulum::upright::control(p, pendulum::upright::Gains<double>{}, truth).u, truth};
+        });
+    pendulum::upright_hg::Loop<double> loop{};
+    loop.estimator.x1_hat = 0.5;
+    const auto estimated = observer_loop::run<X, U>(start, kPeriod, 3.0, 2, 1, 1e-4, 5, rate, angle,
+                                                    [&](const pendulum::hg::MeasurementVector<double>& y) {
+                                                        const auto out = pendulum::upright_hg::step(
+                                                            p, pendulum::upright_hg::Gains<double>{}, pendulum::hg::Gains<double>{}, y, loop, kPeriod);
+                                                        return std::pair<U, X>{out.u, loop.estimate};
+                                                    });
+    ASSERT_TRUE(reference.finite && estimated.finite);
+    const double t_state = observer_loop::settling_time(reference, 0, 0.01), t_estimate = observer_loop::settling_time(estimated, 0, 0.01);
+    std::printf("pendulum upright: settling %.3f s on the state, %.3f s on the high-gain estimate (0.1 mrad rms); after 2 s "
+                "|x2 - x2^| <= %.3g rad/s\n",
+                t_state, t_estimate, observer_loop::estimate_error(estimated, 1, 2.0));
+    ASSERT_GT(t_estimate, 0.0);
+    EXPECT_LT(t_estimate, 1.2 * t_state);
+    EXPECT_LT(observer_loop::estimate_error(estimated, 1, 2.0), 0.1);
 }

@@ -41,9 +41,9 @@ enum class Mode : std::uint8_t { estimating = 0, fault = 1 };
 // are the spec's initial estimate and covariance.
 template <typename Scalar>
 struct Memory {
-    Scalar xh_x1 = Scalar(0);  // estimate of x1 (rotor position q) [m]
-    Scalar xh_x2 = Scalar(0);  // estimate of x2 (rotor velocity) [m/s]
-    Scalar xh_x3 = Scalar(0);  // estimate of x3 (generalised flux phi = phi1 - phi2) [Wb]
+    Scalar x1_hat = Scalar(0);  // estimate of x1 (rotor position q) [m]
+    Scalar x2_hat = Scalar(0);  // estimate of x2 (rotor velocity) [m/s]
+    Scalar x3_hat = Scalar(0);  // estimate of x3 (generalised flux phi = phi1 - phi2) [Wb]
     Scalar P_x1_x1 = Scalar(1);  // covariance of x1, scaled by 1/p0
     Scalar P_x1_x2 = Scalar(0);  // covariance of x1 and x2, scaled
     Scalar P_x1_x3 = Scalar(0);  // covariance of x1 and x3, scaled
@@ -78,25 +78,25 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
     Estimate<Scalar> out{};
     if (!ctrlgen::all_finite(y, u[0])) {  // a measurement or an input not finite: the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
         out.mode = Mode::fault;
         return out;
     }
     if (!(memory.step == dt)) prepare(memory, dt);
     const Scalar t0 = Scalar(1)/(p.Ag*p.m*p.mu0);
-    const Scalar t1 = std::abs(memory.xh_x3);
-    const Scalar k1_x2 = t0*t1*memory.xh_x3;
+    const Scalar t1 = std::abs(memory.x3_hat);
+    const Scalar k1_x2 = t0*t1*memory.x3_hat;
     const Scalar t2 = Scalar(1)/p.N*u[0];
     const Scalar k1_x3 = t2;
-    const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
-    const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
+    const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
+    const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
+    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
     const Scalar k2_x2 = t0*std::abs(xm_x3)*xm_x3;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
+    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
     const Scalar k2_x3 = t2;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
+    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
     const Scalar A_x2_x3 = (Scalar(0.0002)/(p.Ag*p.m*p.mu0))*t1;
     const Scalar t3 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t3*A_x2_x3;
@@ -138,9 +138,9 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pc_y_x2_x3 = t6*K_y_x3 + M_y_x2_x3;
     const Scalar Pc_y_x3_x3 = (K_y_x3*c.r_y - MH_y_x3)*K_y_x3 + M_y_x3_x3;
     const Scalar Pr_x1_x1 = Scalar(100000000)*c.r_y;
-    const Scalar next_xh_x1 = y[0];
-    const Scalar next_xh_x2 = xc_y_x2;
-    const Scalar next_xh_x3 = xc_y_x3;
+    const Scalar next_x1_hat = y[0];
+    const Scalar next_x2_hat = xc_y_x2;
+    const Scalar next_x3_hat = xc_y_x3;
     const Scalar next_P_x1_x1 = Pr_x1_x1;
     const Scalar next_P_x1_x2 = Scalar(0);
     const Scalar next_P_x1_x3 = Scalar(0);
@@ -151,18 +151,18 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.x[1] = xc_y_x2;
     out.x[2] = xc_y_x3;
     out.innovation[0] = innovation_y;
-    if (!ctrlgen::all_finite(out.x, next_xh_x1, next_xh_x2, next_xh_x3, next_P_x1_x1, next_P_x1_x2, next_P_x1_x3,
+    if (!ctrlgen::all_finite(out.x, next_x1_hat, next_x2_hat, next_x3_hat, next_P_x1_x1, next_P_x1_x2, next_P_x1_x3,
             next_P_x2_x2, next_P_x2_x3,
             next_P_x3_x3)) {  // the update not finite (a covariance beyond the scalar's range): the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
         out.mode = Mode::fault;
         return out;
     }
-    memory.xh_x1 = next_xh_x1;
-    memory.xh_x2 = next_xh_x2;
-    memory.xh_x3 = next_xh_x3;
+    memory.x1_hat = next_x1_hat;
+    memory.x2_hat = next_x2_hat;
+    memory.x3_hat = next_x3_hat;
     memory.P_x1_x1 = next_P_x1_x1;
     memory.P_x1_x2 = next_P_x1_x2;
     memory.P_x1_x3 = next_P_x1_x3;
@@ -223,24 +223,24 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     static_cast<void>(p);
     Estimate<Scalar> out{};
     if (!ctrlgen::all_finite(y, u[0])) {  // a measurement or an input not finite: the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
         out.mode = Mode::fault;
         return out;
     }
     if (!(memory.step == dt)) prepare(memory, dt);
-    const Scalar t0 = std::abs(memory.xh_x3);
-    const Scalar k1_x2 = k.k0*t0*memory.xh_x3;
+    const Scalar t0 = std::abs(memory.x3_hat);
+    const Scalar k1_x2 = k.k0*t0*memory.x3_hat;
     const Scalar t1 = k.k1*u[0];
     const Scalar k1_x3 = t1;
-    const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
-    const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
+    const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
+    const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
+    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
     const Scalar k2_x2 = k.k0*std::abs(xm_x3)*xm_x3;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
+    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
     const Scalar k2_x3 = t1;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
+    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
     const Scalar A_x2_x3 = k.k2*t0;
     const Scalar t2 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t2*A_x2_x3;
@@ -279,9 +279,9 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pc_y_x2_x3 = t5*K_y_x3 + M_y_x2_x3;
     const Scalar Pc_y_x3_x3 = (K_y_x3*c.r_y - MH_y_x3)*K_y_x3 + M_y_x3_x3;
     const Scalar Pr_x1_x1 = k.k13;
-    const Scalar next_xh_x1 = y[0];
-    const Scalar next_xh_x2 = xc_y_x2;
-    const Scalar next_xh_x3 = xc_y_x3;
+    const Scalar next_x1_hat = y[0];
+    const Scalar next_x2_hat = xc_y_x2;
+    const Scalar next_x3_hat = xc_y_x3;
     const Scalar next_P_x1_x1 = Pr_x1_x1;
     const Scalar next_P_x1_x2 = Scalar(0);
     const Scalar next_P_x1_x3 = Scalar(0);
@@ -292,18 +292,18 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     out.x[1] = xc_y_x2;
     out.x[2] = xc_y_x3;
     out.innovation[0] = innovation_y;
-    if (!ctrlgen::all_finite(out.x, next_xh_x1, next_xh_x2, next_xh_x3, next_P_x1_x1, next_P_x1_x2, next_P_x1_x3,
+    if (!ctrlgen::all_finite(out.x, next_x1_hat, next_x2_hat, next_x3_hat, next_P_x1_x1, next_P_x1_x2, next_P_x1_x3,
             next_P_x2_x2, next_P_x2_x3,
             next_P_x3_x3)) {  // the update not finite (a covariance beyond the scalar's range): the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
         out.mode = Mode::fault;
         return out;
     }
-    memory.xh_x1 = next_xh_x1;
-    memory.xh_x2 = next_xh_x2;
-    memory.xh_x3 = next_xh_x3;
+    memory.x1_hat = next_x1_hat;
+    memory.x2_hat = next_x2_hat;
+    memory.x3_hat = next_x3_hat;
     memory.P_x1_x1 = next_P_x1_x1;
     memory.P_x1_x2 = next_P_x1_x2;
     memory.P_x1_x3 = next_P_x1_x3;

@@ -48,10 +48,10 @@ enum class Mode : std::uint8_t { estimating = 0, fault = 1 };
 // are the spec's initial estimate and covariance.
 template <typename Scalar>
 struct Memory {
-    Scalar xh_x1 = Scalar(0);  // estimate of x1 (rotor position q) [m]
-    Scalar xh_x2 = Scalar(0);  // estimate of x2 (rotor velocity) [m/s]
-    Scalar xh_x3 = Scalar(0);  // estimate of x3 (flux phi1 of coil 1) [Wb]
-    Scalar xh_x4 = Scalar(0);  // estimate of x4 (flux phi2 of coil 2) [Wb]
+    Scalar x1_hat = Scalar(0);  // estimate of x1 (rotor position q) [m]
+    Scalar x2_hat = Scalar(0);  // estimate of x2 (rotor velocity) [m/s]
+    Scalar x3_hat = Scalar(0);  // estimate of x3 (flux phi1 of coil 1) [Wb]
+    Scalar x4_hat = Scalar(0);  // estimate of x4 (flux phi2 of coil 2) [Wb]
     Scalar P_x1_x1 = Scalar(1);  // covariance of x1, scaled by 1/p0
     Scalar P_x1_x2 = Scalar(0);  // covariance of x1 and x2, scaled
     Scalar P_x1_x3 = Scalar(0);  // covariance of x1 and x3, scaled
@@ -90,43 +90,43 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
     Estimate<Scalar> out{};
     if (!ctrlgen::all_finite(y, u[0], u[1])) {  // a measurement or an input not finite: the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
-        out.x[3] = memory.xh_x4;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
+        out.x[3] = memory.x4_hat;
         out.mode = Mode::fault;
         return out;
     }
     if (!(memory.step == dt)) prepare(memory, dt);
     const Scalar t0 = Scalar(1)/(p.Ag*p.m*p.mu0);
-    const Scalar k1_x2 = t0*(memory.xh_x3*memory.xh_x3 - memory.xh_x4*memory.xh_x4);
+    const Scalar k1_x2 = t0*(memory.x3_hat*memory.x3_hat - memory.x4_hat*memory.x4_hat);
     const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    const Scalar t2 = p.s0 - memory.xh_x1;
+    const Scalar t2 = p.s0 - memory.x1_hat;
     const Scalar t3 = -u[0];
     const Scalar t4 = Scalar(1)/p.N;
-    const Scalar k1_x3 = -(t1*t2*memory.xh_x3 + t3)*t4;
-    const Scalar t5 = p.s0 + memory.xh_x1;
+    const Scalar k1_x3 = -(t1*t2*memory.x3_hat + t3)*t4;
+    const Scalar t5 = p.s0 + memory.x1_hat;
     const Scalar t6 = -u[1];
-    const Scalar k1_x4 = -(t1*t5*memory.xh_x4 + t6)*t4;
-    const Scalar xm_x1 = dt*memory.xh_x2 + memory.xh_x1;
-    const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
-    const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
-    const Scalar xm_x4 = dt*k1_x4 + memory.xh_x4;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
+    const Scalar k1_x4 = -(t1*t5*memory.x4_hat + t6)*t4;
+    const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
+    const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
+    const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
+    const Scalar xm_x4 = dt*k1_x4 + memory.x4_hat;
+    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
     const Scalar k2_x2 = t0*(xm_x3*xm_x3 - xm_x4*xm_x4);
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
+    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
     const Scalar k2_x3 = -(t1*(p.s0 - xm_x1)*xm_x3 + t3)*t4;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
+    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
     const Scalar k2_x4 = -(t1*(p.s0 + xm_x1)*xm_x4 + t6)*t4;
-    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.xh_x4;
+    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.x4_hat;
     const Scalar t7 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
-    const Scalar A_x2_x3 = t7*memory.xh_x3;
-    const Scalar A_x2_x4 = -t7*memory.xh_x4;
+    const Scalar A_x2_x3 = t7*memory.x3_hat;
+    const Scalar A_x2_x4 = -t7*memory.x4_hat;
     const Scalar t8 = Scalar(200)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    const Scalar A_x3_x1 = t8*memory.xh_x3;
+    const Scalar A_x3_x1 = t8*memory.x3_hat;
     const Scalar t9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
     const Scalar A_x3_x3 = -t9*t2;
-    const Scalar A_x4_x1 = -t8*memory.xh_x4;
+    const Scalar A_x4_x1 = -t8*memory.x4_hat;
     const Scalar A_x4_x4 = -t9*t5;
     const Scalar t10 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t10*A_x2_x3;
@@ -304,10 +304,10 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t51 = Scalar(0.5)*p.Ag*p.N*p.mu0;
     const Scalar xr_x3 = t51*t48*y[0];
     const Scalar xr_x4 = t51*t49*y[1];
-    const Scalar next_xh_x1 = xc_y2_x1;
-    const Scalar next_xh_x2 = xc_y2_x2;
-    const Scalar next_xh_x3 = xr_x3;
-    const Scalar next_xh_x4 = xr_x4;
+    const Scalar next_x1_hat = xc_y2_x1;
+    const Scalar next_x2_hat = xc_y2_x2;
+    const Scalar next_x3_hat = xr_x3;
+    const Scalar next_x4_hat = xr_x4;
     const Scalar next_P_x1_x1 = Pc_y2_x1_x1;
     const Scalar next_P_x1_x2 = Pc_y2_x1_x2;
     const Scalar next_P_x1_x3 = Pr_x1_x3;
@@ -324,20 +324,20 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.x[3] = xr_x4;
     out.innovation[0] = innovation_y1;
     out.innovation[1] = innovation_y2;
-    if (!ctrlgen::all_finite(out.x, next_xh_x1, next_xh_x2, next_xh_x3, next_xh_x4, next_P_x1_x1, next_P_x1_x2,
+    if (!ctrlgen::all_finite(out.x, next_x1_hat, next_x2_hat, next_x3_hat, next_x4_hat, next_P_x1_x1, next_P_x1_x2,
             next_P_x1_x3, next_P_x1_x4, next_P_x2_x2, next_P_x2_x3, next_P_x2_x4, next_P_x3_x3, next_P_x3_x4,
             next_P_x4_x4)) {  // the update not finite (a covariance beyond the scalar's range): the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
-        out.x[3] = memory.xh_x4;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
+        out.x[3] = memory.x4_hat;
         out.mode = Mode::fault;
         return out;
     }
-    memory.xh_x1 = next_xh_x1;
-    memory.xh_x2 = next_xh_x2;
-    memory.xh_x3 = next_xh_x3;
-    memory.xh_x4 = next_xh_x4;
+    memory.x1_hat = next_x1_hat;
+    memory.x2_hat = next_x2_hat;
+    memory.x3_hat = next_x3_hat;
+    memory.x4_hat = next_x4_hat;
     memory.P_x1_x1 = next_P_x1_x1;
     memory.P_x1_x2 = next_P_x1_x2;
     memory.P_x1_x3 = next_P_x1_x3;
@@ -487,37 +487,37 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
                                 const InputVector<Scalar>& u, Memory<Scalar>& memory, Scalar dt) noexcept {
     Estimate<Scalar> out{};
     if (!ctrlgen::all_finite(y, u[0], u[1])) {  // a measurement or an input not finite: the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
-        out.x[3] = memory.xh_x4;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
+        out.x[3] = memory.x4_hat;
         out.mode = Mode::fault;
         return out;
     }
     if (!(memory.step == dt)) prepare(memory, dt);
-    const Scalar k1_x2 = k.k0*(memory.xh_x3*memory.xh_x3 - memory.xh_x4*memory.xh_x4);
-    const Scalar t0 = p.s0 - memory.xh_x1;
+    const Scalar k1_x2 = k.k0*(memory.x3_hat*memory.x3_hat - memory.x4_hat*memory.x4_hat);
+    const Scalar t0 = p.s0 - memory.x1_hat;
     const Scalar t1 = -u[0];
-    const Scalar k1_x3 = -(k.k1*t0*memory.xh_x3 + t1)*k.k2;
-    const Scalar t2 = p.s0 + memory.xh_x1;
+    const Scalar k1_x3 = -(k.k1*t0*memory.x3_hat + t1)*k.k2;
+    const Scalar t2 = p.s0 + memory.x1_hat;
     const Scalar t3 = -u[1];
-    const Scalar k1_x4 = -(k.k1*t2*memory.xh_x4 + t3)*k.k2;
-    const Scalar xm_x1 = dt*memory.xh_x2 + memory.xh_x1;
-    const Scalar xm_x2 = dt*k1_x2 + memory.xh_x2;
-    const Scalar xm_x3 = dt*k1_x3 + memory.xh_x3;
-    const Scalar xm_x4 = dt*k1_x4 + memory.xh_x4;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.xh_x2 + xm_x2)*dt + memory.xh_x1;
+    const Scalar k1_x4 = -(k.k1*t2*memory.x4_hat + t3)*k.k2;
+    const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
+    const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
+    const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
+    const Scalar xm_x4 = dt*k1_x4 + memory.x4_hat;
+    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
     const Scalar k2_x2 = k.k0*(xm_x3*xm_x3 - xm_x4*xm_x4);
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.xh_x2;
+    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
     const Scalar k2_x3 = -(k.k1*(p.s0 - xm_x1)*xm_x3 + t1)*k.k2;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.xh_x3;
+    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
     const Scalar k2_x4 = -(k.k1*(p.s0 + xm_x1)*xm_x4 + t3)*k.k2;
-    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.xh_x4;
-    const Scalar A_x2_x3 = k.k3*memory.xh_x3;
-    const Scalar A_x2_x4 = -k.k3*memory.xh_x4;
-    const Scalar A_x3_x1 = k.k4*memory.xh_x3;
+    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.x4_hat;
+    const Scalar A_x2_x3 = k.k3*memory.x3_hat;
+    const Scalar A_x2_x4 = -k.k3*memory.x4_hat;
+    const Scalar A_x3_x1 = k.k4*memory.x3_hat;
     const Scalar A_x3_x3 = -k.k5*t0;
-    const Scalar A_x4_x1 = -k.k4*memory.xh_x4;
+    const Scalar A_x4_x1 = -k.k4*memory.x4_hat;
     const Scalar A_x4_x4 = -k.k5*t2;
     const Scalar t4 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t4*A_x2_x3;
@@ -672,10 +672,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
     const Scalar xr_x3 = k.k56*t27*y[0];
     const Scalar xr_x4 = k.k56*t28*y[1];
-    const Scalar next_xh_x1 = xc_y2_x1;
-    const Scalar next_xh_x2 = xc_y2_x2;
-    const Scalar next_xh_x3 = xr_x3;
-    const Scalar next_xh_x4 = xr_x4;
+    const Scalar next_x1_hat = xc_y2_x1;
+    const Scalar next_x2_hat = xc_y2_x2;
+    const Scalar next_x3_hat = xr_x3;
+    const Scalar next_x4_hat = xr_x4;
     const Scalar next_P_x1_x1 = Pc_y2_x1_x1;
     const Scalar next_P_x1_x2 = Pc_y2_x1_x2;
     const Scalar next_P_x1_x3 = Pr_x1_x3;
@@ -692,20 +692,20 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     out.x[3] = xr_x4;
     out.innovation[0] = innovation_y1;
     out.innovation[1] = innovation_y2;
-    if (!ctrlgen::all_finite(out.x, next_xh_x1, next_xh_x2, next_xh_x3, next_xh_x4, next_P_x1_x1, next_P_x1_x2,
+    if (!ctrlgen::all_finite(out.x, next_x1_hat, next_x2_hat, next_x3_hat, next_x4_hat, next_P_x1_x1, next_P_x1_x2,
             next_P_x1_x3, next_P_x1_x4, next_P_x2_x2, next_P_x2_x3, next_P_x2_x4, next_P_x3_x3, next_P_x3_x4,
             next_P_x4_x4)) {  // the update not finite (a covariance beyond the scalar's range): the estimate held
-        out.x[0] = memory.xh_x1;
-        out.x[1] = memory.xh_x2;
-        out.x[2] = memory.xh_x3;
-        out.x[3] = memory.xh_x4;
+        out.x[0] = memory.x1_hat;
+        out.x[1] = memory.x2_hat;
+        out.x[2] = memory.x3_hat;
+        out.x[3] = memory.x4_hat;
         out.mode = Mode::fault;
         return out;
     }
-    memory.xh_x1 = next_xh_x1;
-    memory.xh_x2 = next_xh_x2;
-    memory.xh_x3 = next_xh_x3;
-    memory.xh_x4 = next_xh_x4;
+    memory.x1_hat = next_x1_hat;
+    memory.x2_hat = next_x2_hat;
+    memory.x3_hat = next_x3_hat;
+    memory.x4_hat = next_x4_hat;
     memory.P_x1_x1 = next_P_x1_x1;
     memory.P_x1_x2 = next_P_x1_x2;
     memory.P_x1_x3 = next_P_x1_x3;

@@ -372,7 +372,7 @@ Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q
     for (size_t i = 0; i < f.n; ++i) {
         f.scale.push_back(scale_of(p0[i]));
         ObserverState s;
-        s.name = f.unique("xh_" + f.state_name(i));
+        s.name = f.unique(f.state_name(i) + "_hat");
         s.symbol = realsymbol(s.name);
         s.initial = initial[i];
         s.doc = "estimate of " + f.state_name(i) + (model.states[i].doc.empty() ? "" : " (" + model.states[i].doc + ")");
