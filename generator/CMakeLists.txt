@@ -78,6 +78,10 @@ add_library(ctrlgen_core STATIC
   lower/law_step.cpp
   lower/law_lowering.cpp
   lower/law_module.cpp
+  check/firmware_law.cpp
+  check/loop.cpp
+  check/loop_frequency.cpp
+  check/loop_text.cpp
   lower/lift.cpp
   lower/interpreter.cpp
   lower/expressions.cpp

@@ -206,3 +206,6 @@ endif()
 
 # The C99 backend: the C runtime twin, generated C laws (tests/c99/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)
+
+# The loop checked at the operating point (generator/check/): closed forms, an estimator block, the nonlinear loop.
+ctrlgen_test(test_loop test_loop.cpp)

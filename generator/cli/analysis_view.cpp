@@ -1,4 +1,5 @@
 #include "cli/analysis_view.hpp"
+#include "check/loop.hpp"
 
 #include "analysis/lie.hpp"
 #include "cli/linearization.hpp"
@@ -8,6 +9,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace ctrlgen::cli {
@@ -330,11 +332,39 @@ std::string flatness_text(const json& f) {
     return s;
 }
 
+// The loop checked at the operating point (check/loop.hpp): the numbers, and
+// the lines the text and derivation.md print.
+json loop_view(const Model& model, const check::LoopCheck& c) {
+    json out{{"checked", c.checked}, {"period", c.period}, {"lines", check::loop_lines(model, c)}};
+    if (!c.checked) {
+        out["why_not"] = c.why_not;
+        return out;
+    }
+    json values = json::array(), margins = json::array();
+    for (const auto& z : c.eigenvalues) values.push_back(json::array({z.real(), z.imag()}));
+    for (const check::InputMargins& m : c.margins) {
+        json one{{"input", m.input}, {"crossover_hz", m.crossover / (2 * M_PI)}};
+        one["upper_gain"] = m.upper_gain ? json(*m.upper_gain) : json(nullptr);
+        one["lower_gain"] = m.lower_gain ? json(*m.lower_gain) : json(nullptr);
+        one["phase_margin_deg"] = m.phase_margin_deg ? json(*m.phase_margin_deg) : json(nullptr);
+        one["delay_margin"] = m.delay_margin && std::isfinite(*m.delay_margin) ? json(*m.delay_margin) : json(nullptr);
+        margins.push_back(one);
+    }
+    out.update({{"at", c.at}, {"mode", c.mode}, {"eigenvalues", values}, {"stable", c.stable}, {"margins", margins},
+                {"input_peak", {{"value", c.input_peak.value}, {"hz", c.input_peak.omega / (2 * M_PI)}}},
+                {"sensor_peak", {{"value", c.sensor_peak.value}, {"hz", c.sensor_peak.omega / (2 * M_PI)}}},
+                {"zone", c.zone}});
+    return out;
+}
+
 // Per [[controller]], in spec order: name, method, and either the law's
 // warnings and the guard's verdict on each choice of outputs it holds, or why
 // it was refused.
 json controllers_view(const Compiled& c) {
     json out = json::array();
+    std::vector<Law> printed;
+    for (const Law& law : c.laws) printed.push_back(printed_law(c.model, law));
+    const std::vector<check::LoopCheck> loops = check::check_loops(c.model, printed);
     for (const ControllerRequest& request : c.model.controllers) {
         json one{{"name", request.name}, {"method", request.method}};
         for (const Refusal& r : c.refusals)
@@ -356,6 +386,7 @@ json controllers_view(const Compiled& c) {
                 one["closed_loop"] = {{"at", law.closed_loop->at}, {"discrete", law.closed_loop->discrete},
                                       {"period", law.closed_loop->period}, {"eigenvalues", values}};
             }
+            one["loop"] = loop_view(c.model, loops[static_cast<size_t>(&law - c.laws.data())]);
         }
         out.push_back(one);
     }
@@ -381,6 +412,8 @@ std::string controllers_text(const json& controllers) {
             s += "  closed-loop eigenvalues at " + string_of(loop["at"]) + " (" +
                  (loop["discrete"].get<bool>() ? "z, period " + values_text(loop["period"]) : std::string("s")) + "): " + values + "\n";
         }
+        if (one.contains("loop"))
+            for (const json& line : one["loop"]["lines"]) s += "  " + string_of(line) + "\n";
         for (const json& p : one["design_time"])
             s += "  design-time constant " + string_of(p["name"]) + " = " + values_text(p["value"]) + ": " + string_of(p["why"]) + "\n";
         if (!one["not_read"].empty()) s += "  not read by this law: " + joined(one["not_read"], ", ") + "\n";

@@ -1,0 +1,271 @@
+// FirmwareLaw: the law's lowered step() and the model's rate() and
+// outputs(), run by the interpreter (lower/interpreter.hpp), as the firmware
+// runs the generated headers.
+#include "analysis/linearization.hpp"
+#include "check/loop.hpp"
+#include "lower/lower.hpp"
+#include "symbolic/zero_test.hpp"
+
+namespace ctrlgen::check {
+
+using V = lower::Value<double>;
+
+double control_period(const Law& law) {
+    return law.closed_loop && law.closed_loop->discrete && law.closed_loop->period > 0 ? law.closed_loop->period : kDefaultPeriod;
+}
+
+namespace {
+
+std::vector<long> measured_indices(const Model& model, const Law& law) {
+    std::vector<long> out;
+    for (const Variable& v : law.measurements) {
+        long index = -1;
+        if (law.reads_outputs) {
+            for (size_t k = 0; k < model.outputs.size(); ++k)
+                if (model.outputs[k].name == v.name) index = -1 - static_cast<long>(k);
+        } else {
+            index = model.state_index(v.symbol);
+        }
+        if (index == -1 && !law.reads_outputs)
+            throw std::logic_error("loop check: the law's measurement " + v.name + " is no state of the model");
+        out.push_back(index);
+    }
+    return out;
+}
+
+// The bindings f takes of `all`: a function reads only its own arguments.
+lower::Interpreter<double>::Bindings taken(const lower::Function& f, const lower::Interpreter<double>::Bindings& all) {
+    lower::Interpreter<double>::Bindings out;
+    for (const lower::Argument& a : f.arguments) {
+        const auto it = all.find(a.name);
+        if (it != all.end()) out.insert(*it);
+    }
+    return out;
+}
+
+}  // namespace
+
+FirmwareLaw::FirmwareLaw(const Model& model, const Law& printed, double period)
+    : model_(model), law_(printed), period_(period), model_module_(lower::lower_model(model)),
+      law_module_(lower::lower_law(model, printed)), model_program_(model_module_), law_program_(law_module_, &model_module_),
+      step_(law_program_.function("step")), params_(law_program_.defaults("Params")), gains_(law_program_.defaults("Gains")),
+      memory_(law_program_.defaults("Memory")), measured_(measured_indices(model, printed)) {
+    if (!law_.references.empty()) reference_ = law_program_.defaults("Reference");
+    // prepare(memory, dt): the discretisation step() would compute in its first period.
+    const lower::Function& prepare = law_program_.function("prepare");
+    const lower::Interpreter<double>::Run prepared = law_program_.run(prepare, taken(prepare, {{"memory", memory_}, {"dt", V::scalar(period_)}}));
+    if (prepared.outputs.count("memory")) memory_ = prepared.outputs.at("memory");
+}
+
+std::vector<double> FirmwareLaw::rate(const std::vector<double>& x, const std::vector<double>& u) const {
+    const lower::Function& f = model_program_.function("rate");
+    return model_program_
+        .run(f, {{"p", params_}, {"x", V::vector(x)}, {"u", V::vector(u)}, {"d", model_program_.zero(f.arguments.at(3).type)}})
+        .result.numbers;
+}
+
+std::vector<double> FirmwareLaw::measured(const std::vector<double>& x) const {
+    std::vector<double> y, outputs;
+    for (long index : measured_) {
+        if (index >= 0) {
+            y.push_back(x[static_cast<size_t>(index)]);
+            continue;
+        }
+        if (outputs.empty()) outputs = model_program_.run("outputs", {{"p", params_}, {"x", V::vector(x)}}).result.numbers;
+        y.push_back(outputs.at(static_cast<size_t>(-1 - index)));
+    }
+    return y;
+}
+
+Eigen::MatrixXd FirmwareLaw::measurement_jacobian(const std::vector<double>& x) const {
+    const Eigen::Index n = static_cast<Eigen::Index>(model_.states.size());
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(measured_.size()), n);
+    std::vector<GiNaC::ex> outputs;
+    for (long index : measured_)
+        if (index < 0) outputs.push_back(model_.outputs[static_cast<size_t>(-1 - index)].expr);
+    if (outputs.empty()) {
+        for (size_t i = 0; i < measured_.size(); ++i) C(static_cast<Eigen::Index>(i), measured_[i]) = 1;
+        return C;
+    }
+    GiNaC::lst point = model_.parameter_values();
+    for (size_t i = 0; i < x.size(); ++i) point.append(model_.states[i].symbol == x[i]);
+    const GiNaC::matrix dh = linearization_expressions(model_, outputs).C;
+    unsigned row = 0;
+    for (size_t i = 0; i < measured_.size(); ++i) {
+        const Eigen::Index r = static_cast<Eigen::Index>(i);
+        if (measured_[i] >= 0) {
+            C(r, measured_[i]) = 1;
+            continue;
+        }
+        for (Eigen::Index j = 0; j < n; ++j) C(r, j) = exact_value_at(dh(row, static_cast<unsigned>(j)), point);
+        ++row;
+    }
+    return C;
+}
+
+lower::Interpreter<double>::Run FirmwareLaw::run_step(const std::vector<double>& y, const std::vector<double>& z) const {
+    V memory = memory_;
+    for (size_t i = 0; i < law_.states.size(); ++i) memory.set(law_.states[i].name, V::scalar(z[i]));
+    const std::string measured = law_.reads_outputs ? "y" : "x";
+    lower::Interpreter<double>::Bindings all{{"p", params_}, {"c", gains_},           {measured, V::vector(y)},
+                                             {"memory", memory}, {"dt", V::scalar(period_)}};
+    if (!law_.references.empty()) all["r"] = reference_;
+    return law_program_.run(step_, taken(step_, all));
+}
+
+FirmwareLaw::Step FirmwareLaw::step(const std::vector<double>& y, const std::vector<double>& z) const {
+    const lower::Interpreter<double>::Run run = run_step(y, z);
+    Step out{run.result.at("u").numbers, z, law_program_.mode_name(run.result.at("mode").whole)};
+    const auto left = run.outputs.find("memory");
+    for (size_t i = 0; i < law_.states.size() && left != run.outputs.end(); ++i)
+        out.z[i] = left->second.at(law_.states[i].name).as_scalar();
+    return out;
+}
+
+void FirmwareLaw::hold_memory(const std::vector<double>& y, const std::vector<double>& z) {
+    const lower::Interpreter<double>::Run run = run_step(y, z);
+    if (run.outputs.count("memory")) memory_ = run.outputs.at("memory");
+}
+
+void FirmwareLaw::set_reference(const std::vector<double>& set_point) {
+    for (size_t i = 0; i < law_.references.size(); ++i) {
+        std::vector<double> entries(law_.references[i].derivatives.size(), 0.0);
+        entries[0] = set_point.at(i);
+        reference_.set(law_.references[i].output, V::vector(entries));
+    }
+}
+
+std::vector<double> FirmwareLaw::initial_states() const {
+    std::vector<double> z;
+    for (const ControllerState& s : law_.states) z.push_back(s.initial);
+    return z;
+}
+
+FirmwareLoop::FirmwareLoop(const Model& model, const std::vector<const Law*>& laws, double period)
+    : model_(model), period_(period) {
+    std::vector<bool> driven(model.inputs.size(), false);
+    for (const Law* law : laws) {
+        laws_.push_back(std::make_unique<FirmwareLaw>(model, *law, period));
+        inputs_.emplace_back();
+        for (const std::string& name : law->plant_inputs)
+            for (size_t j = 0; j < model.inputs.size(); ++j)
+                if (model.inputs[j].name == name) inputs_.back().push_back(j), driven[j] = true;
+    }
+    for (size_t j = 0; j < driven.size(); ++j)
+        if (!driven[j]) held_.push_back(j);
+    held_values_.assign(model.inputs.size(), 0.0);
+}
+
+void FirmwareLoop::hold_inputs_at(const std::vector<double>& u) { held_values_ = u; }
+
+void FirmwareLoop::track_outputs_at(const std::vector<double>& x) {
+    GiNaC::lst point = model_.parameter_values();
+    for (size_t i = 0; i < x.size(); ++i) point.append(model_.states[i].symbol == x[i]);
+    for (const auto& law : laws_) {
+        std::vector<double> set_point;
+        for (const Reference& ref : law->law().references) {
+            double value = 0;
+            for (const Output& y : model_.outputs)
+                if (y.name == ref.output) value = exact_value_at(y.expr, point);
+            set_point.push_back(value);
+        }
+        law->set_reference(set_point);
+    }
+}
+
+size_t FirmwareLoop::law_states() const {
+    size_t q = 0;
+    for (const auto& law : laws_) q += law->law_states();
+    return q;
+}
+
+template <typename F>
+void FirmwareLoop::per_law(const std::vector<double>& y, const std::vector<double>& z, F&& f) const {
+    size_t iy = 0, iz = 0;
+    for (size_t k = 0; k < laws_.size(); ++k) {
+        const size_t r = laws_[k]->measurements(), q = laws_[k]->law_states();
+        f(k, std::vector<double>(y.begin() + static_cast<long>(iy), y.begin() + static_cast<long>(iy + r)),
+          std::vector<double>(z.begin() + static_cast<long>(iz), z.begin() + static_cast<long>(iz + q)));
+        iy += r, iz += q;
+    }
+}
+
+std::vector<double> FirmwareLoop::measured(const std::vector<double>& x) const {
+    std::vector<double> y;
+    for (const auto& law : laws_) {
+        const std::vector<double> part = law->measured(x);
+        y.insert(y.end(), part.begin(), part.end());
+    }
+    return y;
+}
+
+Eigen::MatrixXd FirmwareLoop::measurement_jacobian(const std::vector<double>& x) const {
+    std::vector<Eigen::MatrixXd> parts;
+    Eigen::Index rows = 0;
+    for (const auto& law : laws_) parts.push_back(law->measurement_jacobian(x)), rows += parts.back().rows();
+    Eigen::MatrixXd C(rows, static_cast<Eigen::Index>(x.size()));
+    Eigen::Index row = 0;
+    for (const Eigen::MatrixXd& part : parts) C.middleRows(row, part.rows()) = part, row += part.rows();
+    return C;
+}
+
+FirmwareLaw::Step FirmwareLoop::step(const std::vector<double>& y, const std::vector<double>& z) const {
+    FirmwareLaw::Step out{held_values_, {}, {}};
+    per_law(y, z, [&](size_t k, const std::vector<double>& yk, const std::vector<double>& zk) {
+        const FirmwareLaw::Step s = laws_[k]->step(yk, zk);
+        for (size_t i = 0; i < inputs_[k].size(); ++i) out.u[inputs_[k][i]] = s.u.at(i);
+        out.z.insert(out.z.end(), s.z.begin(), s.z.end());
+        out.mode += (k ? ", " : "") + s.mode;
+    });
+    return out;
+}
+
+void FirmwareLoop::hold_memory(const std::vector<double>& y, const std::vector<double>& z) {
+    per_law(y, z, [&](size_t k, const std::vector<double>& yk, const std::vector<double>& zk) { laws_[k]->hold_memory(yk, zk); });
+}
+
+std::vector<double> FirmwareLoop::initial_states() const {
+    std::vector<double> z;
+    for (const auto& law : laws_) {
+        const std::vector<double> part = law->initial_states();
+        z.insert(z.end(), part.begin(), part.end());
+    }
+    return z;
+}
+
+std::vector<std::string> FirmwareLoop::variable_names() const {
+    std::vector<std::string> measurements, states;
+    for (const auto& law : laws_) {
+        const std::string of = laws_.size() > 1 ? " of " + law->law().name : "";
+        for (const Variable& m : law->law().measurements) measurements.push_back("the measurement " + m.name + of);
+        for (const ControllerState& s : law->law().states) states.push_back("the law's state " + s.name + of);
+    }
+    measurements.insert(measurements.end(), states.begin(), states.end());
+    return measurements;
+}
+
+std::vector<size_t> companions(const Model& model, const std::vector<Law>& laws, size_t which) {
+    std::vector<bool> driven(model.inputs.size(), false);
+    const auto drives = [&](const Law& law, bool mark) {
+        bool any = false, clash = false;
+        for (const std::string& name : law.plant_inputs)
+            for (size_t j = 0; j < model.inputs.size(); ++j)
+                if (model.inputs[j].name == name) (driven[j] ? clash : any) = true;
+        if (mark && any && !clash)
+            for (const std::string& name : law.plant_inputs)
+                for (size_t j = 0; j < model.inputs.size(); ++j)
+                    if (model.inputs[j].name == name) driven[j] = true;
+        return any && !clash;
+    };
+    std::vector<size_t> out{which};
+    drives(laws[which], true);
+    for (const bool same_method : {true, false})
+        for (size_t k = 0; k < laws.size(); ++k)
+            if (k != which && (laws[k].method == laws[which].method) == same_method && drives(laws[k], false)) {
+                drives(laws[k], true);
+                out.push_back(k);
+            }
+    return out;
+}
+
+}  // namespace ctrlgen::check
