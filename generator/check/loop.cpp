@@ -208,6 +208,14 @@ std::optional<MatrixXd> differentiate(const Evaluated& f, const std::vector<doub
                                                           c.sided > 0 ? "below" : "above"));
         D.col(static_cast<Index>(j)) = c.estimates[best];
     }
+    // What a difference leaves of an exact 0 (a term rounding cancels: 1e-12 of the row's size) is 0: a
+    // defective eigenvalue at 1 (a double integrator the law does not move) splits by the root of such noise.
+    for (Index i = 0; i < D.rows(); ++i) {
+        double row = 0;
+        for (Index j = 0; j < D.cols(); ++j) row = std::max(row, std::abs(D(i, j)) * scale[static_cast<size_t>(j)]);
+        for (Index j = 0; j < D.cols(); ++j)
+            if (std::abs(D(i, j)) * scale[static_cast<size_t>(j)] <= 1e-9 * row) D(i, j) = 0;
+    }
     if (!one_sided.empty()) {
         std::string list;
         for (const std::string& s : one_sided) list += (list.empty() ? "" : "; ") + s;
@@ -272,11 +280,21 @@ void analyse(const Model& model, const FirmwareLoop& loop_of, LoopCheck& out) {
         const double ra = round_to_digits(std::abs(a), 10), rb = round_to_digits(std::abs(b), 10);
         return ra != rb ? ra > rb : a.imag() > b.imag();
     });
-    const auto within = [&](double bound) {
+    const auto within = [&](double bound) {  // every |z| below bound
         return std::all_of(out.eigenvalues.begin(), out.eigenvalues.end(), [&](std::complex<double> z) { return std::abs(z) < bound; });
     };
     out.stable = within(1 - 1e-9);
-    out.marginal = !out.stable && within(1 + 1e-9);
+    // Modes at z = 1 the linearised law does not move (an estimate any value holds, a rotor without force at
+    // zero bias: a double integrator) form a defective cluster there, which the differences' errors (1e-9)
+    // split by their square root: counted at 1 where A - I has a null space and they are within 1e-4.
+    const Eigen::JacobiSVD<MatrixXd> svd(loop.A - MatrixXd::Identity(loop.A.rows(), loop.A.cols()));
+    const double tolerance = 1e-7 * std::max(1.0, loop.A.norm());
+    out.at_one = 0;
+    if (svd.singularValues().size() && svd.singularValues().minCoeff() <= tolerance)
+        for (const std::complex<double>& z : out.eigenvalues) out.at_one += std::abs(z - 1.0) <= 1e-4;
+    out.marginal = !out.stable && std::all_of(out.eigenvalues.begin(), out.eigenvalues.end(), [&](std::complex<double> z) {
+        return std::abs(z) < 1 - 1e-9 || std::abs(z) < 1 + 1e-9 || (out.at_one > 0 && std::abs(z - 1.0) <= 1e-4);
+    });
     const std::vector<double> grid = frequency_grid(out.eigenvalues, out.period);
     for (size_t j = 0; j < model.inputs.size(); ++j) {
         const auto& held = loop_of.held_inputs();

@@ -214,7 +214,10 @@ struct LoopCheck {
     LinearLoop loop;
     std::vector<std::complex<double>> eigenvalues;  // z of the composed loop, largest |z| first
     bool stable = false;       // every |z| < 1 - 1e-9
-    bool marginal = false;     // not stable, every |z| < 1 + 1e-9: modes on the unit circle (an estimate any value holds)
+    // Not stable, every |z| < 1 + 1e-9 or in the cluster at 1: modes on the unit circle (an estimate any
+    // value holds, a rotor without force at zero bias); `at_one` eigenvalues counted at z = 1.
+    bool marginal = false;
+    size_t at_one = 0;
     std::vector<InputMargins> margins;   // per plant input
     Peak input_peak, sensor_peak;
     std::string zone;          // ISO 14839-3 of the input peak: A < 3, B < 4, C < 5, D

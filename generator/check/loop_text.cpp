@@ -81,12 +81,15 @@ std::vector<std::string> loop_lines(const Model& model, const LoopCheck& c) {
                     (held.empty() ? "" : ", inputs " + held + " held (no law drives them)") + ", one sample of delay; " + period +
                     "; equilibrium " + c.at + "; mode `" + c.mode + "`");
     for (const std::string& note : c.notes) lines.push_back(note);
+    const std::string at_one = c.at_one ? fmt::format(", {} within 1e-4 of z = 1, where A - I is singular: modes the linearised law "
+                                                      "does not move, whose stability its linearisation does not decide", c.at_one) : "";
     double largest = 0;
     for (const std::complex<double>& z : c.eigenvalues) largest = std::max(largest, std::abs(z));
     lines.push_back("closed-loop eigenvalues z: " + eigenvalues_text(c.eigenvalues, complex_of) + " (" +
-                    (c.stable ? "stable" : c.marginal ? "MARGINAL: modes on the unit circle" : "UNSTABLE") + ", largest |z| = " + stable_text(round_to_digits(largest, 8)) + ")");
+                    (c.stable ? "stable" : c.marginal ? "MARGINAL: modes on the unit circle" + at_one : "UNSTABLE" + at_one) + ", largest |z| = " + stable_text(round_to_digits(largest, 8)) + ")");
     lines.push_back("as s = ln(z)/T: " + eigenvalues_text(c.eigenvalues, [&](std::complex<double> z, bool) { return continuous_text(z, c.period); }));
-    for (const InputMargins& m : c.margins) lines.push_back(margins_text(m, c.period));
+    for (const InputMargins& m : c.margins)
+        lines.push_back(margins_text(m, c.period) + (c.stable ? "" : " (of a loop that is not stable: no distance to instability)"));
     lines.push_back("sensitivity peak at the plant input max|S| = " + number(c.input_peak.value) + " (" + decibels(c.input_peak.value) +
                     ") at " + hertz(c.input_peak.omega) + ": ISO 14839-3 zone " + c.zone + " (A < 3, B < 4, C < 5); at the sensors " +
                     number(c.sensor_peak.value) + " (" + decibels(c.sensor_peak.value) + ") at " + hertz(c.sensor_peak.omega));
