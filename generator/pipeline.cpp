@@ -345,9 +345,12 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     std::vector<std::pair<std::string, std::string>> files;
     const std::string folder = c.model.name + "/";
     files.emplace_back(folder + "model.hpp", model_header(c.model));
-    for (const Law& law : c.laws) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, printed_law(c.model, law)));
+    std::vector<Law> printed;
+    for (const Law& law : c.laws) printed.push_back(printed_law(c.model, law));
+    for (const Law& law : printed) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
     for (const Observer& o : c.observers) files.emplace_back(folder + o.name + ".hpp", observer_header(c.model, o));
-    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws, c.observers));
+    files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws,
+                                                                   c.observers, check::check_loops(c.model, printed)));
     return files;
 }
 

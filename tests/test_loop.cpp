@@ -152,17 +152,21 @@ struct Checked {
     const Compiled& c;
     std::vector<Law> laws;
     check::LoopCheck check;
+    std::vector<std::unique_ptr<check::FirmwareLaw>> lowered;
     std::unique_ptr<check::FirmwareLoop> loop;
 };
 
 Checked checked(const std::string& spec, const std::string& law, double period) {
     const Compiled& c = compiled(spec);
-    Checked out{c, printed_laws(c), {}, nullptr};
+    Checked out{c, printed_laws(c), {}, {}, nullptr};
     const size_t k = law_index(c, law);
     out.check = check::check_loop(c.model, out.laws, k, period);
     if (!out.check.checked) return out;
-    std::vector<const Law*> group;
-    for (size_t i : check::companions(c.model, out.laws, k)) group.push_back(&out.laws[i]);
+    std::vector<check::FirmwareLaw*> group;
+    for (size_t i : check::companions(c.model, out.laws, k)) {
+        out.lowered.push_back(std::make_unique<check::FirmwareLaw>(c.model, out.laws[i], out.check.period));
+        group.push_back(out.lowered.back().get());
+    }
     out.loop = std::make_unique<check::FirmwareLoop>(c.model, group, out.check.period);
     out.loop->hold_inputs_at(out.check.u);
     out.loop->track_outputs_at(out.check.x);

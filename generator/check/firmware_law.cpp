@@ -6,6 +6,8 @@
 #include "lower/lower.hpp"
 #include "symbolic/zero_test.hpp"
 
+#include <algorithm>
+
 namespace ctrlgen::check {
 
 using V = lower::Value<double>;
@@ -43,15 +45,36 @@ lower::Interpreter<double>::Bindings taken(const lower::Function& f, const lower
     return out;
 }
 
+// The law's own step(p, c, x|y, [r,] memory, dt) of the plain variant, the
+// one that takes every argument: not the loop step() of a law with an
+// estimator (which runs the observer too, on a Loop record).
+const lower::Function& law_step(const lower::Module& module) {
+    const lower::Function* found = nullptr;
+    const auto rank = [](const lower::Function& f) { return std::make_pair(!f.forwarding, f.arguments.size()); };
+    for (const lower::Function& f : module.functions) {
+        if (f.name != "step" || !f.variant.empty()) continue;
+        const bool reads_memory = std::any_of(f.arguments.begin(), f.arguments.end(), [](const lower::Argument& a) { return a.name == "memory"; });
+        if (reads_memory && (!found || rank(f) > rank(*found))) found = &f;
+    }
+    if (!found) throw std::logic_error("loop check: the law's module has no step(..., memory, dt)");
+    return *found;
+}
+
 }  // namespace
 
 FirmwareLaw::FirmwareLaw(const Model& model, const Law& printed, double period)
     : model_(model), law_(printed), period_(period), model_module_(lower::lower_model(model)),
       law_module_(lower::lower_law(model, printed)), model_program_(model_module_), law_program_(law_module_, &model_module_),
-      step_(law_program_.function("step")), params_(law_program_.defaults("Params")), gains_(law_program_.defaults("Gains")),
+      step_(law_step(law_module_)), params_(law_program_.defaults("Params")), gains_(law_program_.defaults("Gains")),
       memory_(law_program_.defaults("Memory")), measured_(measured_indices(model, printed)) {
-    if (!law_.references.empty()) reference_ = law_program_.defaults("Reference");
-    // prepare(memory, dt): the discretisation step() would compute in its first period.
+    reset(period);
+}
+
+void FirmwareLaw::reset(double period) {
+    period_ = period;
+    reference_ = law_.references.empty() ? V::none() : law_program_.defaults("Reference");
+    // Memory{}, then prepare(memory, dt): the discretisation step() would compute in its first period.
+    memory_ = law_program_.defaults("Memory");
     const lower::Function& prepare = law_program_.function("prepare");
     const lower::Interpreter<double>::Run prepared = law_program_.run(prepare, taken(prepare, {{"memory", memory_}, {"dt", V::scalar(period_)}}));
     if (prepared.outputs.count("memory")) memory_ = prepared.outputs.at("memory");
@@ -141,13 +164,13 @@ std::vector<double> FirmwareLaw::initial_states() const {
     return z;
 }
 
-FirmwareLoop::FirmwareLoop(const Model& model, const std::vector<const Law*>& laws, double period)
-    : model_(model), period_(period) {
+FirmwareLoop::FirmwareLoop(const Model& model, const std::vector<FirmwareLaw*>& laws, double period)
+    : model_(model), period_(period), laws_(laws) {
     std::vector<bool> driven(model.inputs.size(), false);
-    for (const Law* law : laws) {
-        laws_.push_back(std::make_unique<FirmwareLaw>(model, *law, period));
+    for (FirmwareLaw* law : laws_) {
+        law->reset(period);
         inputs_.emplace_back();
-        for (const std::string& name : law->plant_inputs)
+        for (const std::string& name : law->law().plant_inputs)
             for (size_t j = 0; j < model.inputs.size(); ++j)
                 if (model.inputs[j].name == name) inputs_.back().push_back(j), driven[j] = true;
     }

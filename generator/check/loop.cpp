@@ -165,6 +165,11 @@ Column column(const Evaluated& f, const std::vector<double>& v, const Evaluation
             } else {
                 c.estimates.push_back((4 * vector_of(p) - 3 * f0 - vector_of(m)) / (2 * wanted * h));
             }
+            // Three steps, the last two agreeing to 1e-9: settled (a hundredfold range of steps for the jump test).
+            const size_t e = c.estimates.size();
+            if (e >= 3 && (c.estimates[e - 1] - c.estimates[e - 2]).lpNorm<Eigen::Infinity>() <=
+                              1e-9 * c.estimates[e - 1].lpNorm<Eigen::Infinity>())
+                break;
         }
         if (!c.estimates.empty()) return c.sided = wanted, c;
     }
@@ -272,8 +277,12 @@ void analyse(const Model& model, const FirmwareLoop& loop_of, LoopCheck& out) {
     const ComposedLoop loop = compose(out.loop);
     const Eigen::EigenSolver<MatrixXd> solver(loop.A, false);
     for (Index i = 0; i < solver.eigenvalues().size(); ++i) {
+        // What the differences leave below 1e-9 (of 1, |z| at most about 1) is rounding: 0, so that the text does
+        // not follow the last bits of a solver.
         std::complex<double> z = solver.eigenvalues()(i);
-        if (std::abs(z.imag()) <= 1e-12 * std::max(1.0, std::abs(z))) z = {z.real(), 0};
+        if (std::abs(z.imag()) <= 1e-9) z = {z.real(), 0};
+        if (std::abs(z.real()) <= 1e-9) z = {0, z.imag()};
+        if (std::abs(z - 1.0) <= 1e-12) z = 1;
         out.eigenvalues.push_back(z);
     }
     std::sort(out.eigenvalues.begin(), out.eigenvalues.end(), [](std::complex<double> a, std::complex<double> b) {
@@ -308,6 +317,7 @@ void analyse(const Model& model, const FirmwareLoop& loop_of, LoopCheck& out) {
 }
 
 std::string equilibrium_of(const Model& model, const FirmwareLoop& loop, const LoopCheck& c) {
+    const auto stable_text = [](double v) { return ctrlgen::stable_text(v == 0 ? 0.0 : v); };  // -0 as 0
     std::string s;
     for (size_t i = 0; i < c.x.size(); ++i) s += fmt::format("{}{} = {}", i ? ", " : "", model.states[i].name, stable_text(round_to_digits(c.x[i], 8)));
     for (size_t j = 0; j < c.u.size(); ++j) s += fmt::format("{}{} = {}", j ? ", " : "; ", model.inputs[j].name, stable_text(round_to_digits(c.u[j], 8)));
@@ -320,14 +330,33 @@ std::string equilibrium_of(const Model& model, const FirmwareLoop& loop, const L
 }  // namespace
 
 LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period) {
+    try {
+        std::vector<std::unique_ptr<FirmwareLaw>> lowered;
+        std::vector<FirmwareLaw*> laws(printed.size(), nullptr);
+        for (size_t k : companions(model, printed, which)) {
+            lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k])));
+            laws[k] = lowered.back().get();
+        }
+        return check_loop(model, printed, which, period, laws);
+    } catch (const std::exception& e) {
+        LoopCheck out;
+        out.law = printed.at(which).name;
+        out.period = period > 0 ? period : control_period(printed.at(which));
+        out.why_not = std::string("the law cannot be lowered for the check: ") + e.what();
+        return out;
+    }
+}
+
+LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period,
+                     const std::vector<FirmwareLaw*>& lowered) {
     LoopCheck out;
     const Law& checked = printed.at(which);
     out.law = checked.name;
     out.period = period > 0 ? period : control_period(checked);
     try {
-        std::vector<const Law*> laws;
+        std::vector<FirmwareLaw*> laws;
         for (size_t k : companions(model, printed, which)) {
-            laws.push_back(&printed[k]);
+            laws.push_back(lowered.at(k));
             if (k != which) out.with.push_back(printed[k].name);
         }
         FirmwareLoop loop(model, laws, out.period);
@@ -340,6 +369,9 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
             out.why_not = "no closed-loop equilibrium: " + out.why_not;
             return out;
         }
+        const std::vector<double> scale = scales(model, xz, n);
+        for (size_t i = 0; i < xz.size(); ++i)  // what Newton leaves of an exact 0
+            if (std::abs(xz[i]) <= 1e-12 * scale[i]) xz[i] = 0;
         out.x.assign(xz.begin(), xz.begin() + static_cast<long>(n));
         out.z.assign(xz.begin() + static_cast<long>(n), xz.end());
         loop.hold_memory(loop.measured(out.x), out.z);
@@ -362,8 +394,25 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
 }
 
 std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed) {
+    std::vector<std::unique_ptr<FirmwareLaw>> lowered;
+    std::vector<FirmwareLaw*> laws;
+    std::string failed;  // a law the lowering refuses: every check says so
+    try {
+        for (const Law& law : printed) lowered.push_back(std::make_unique<FirmwareLaw>(model, law, control_period(law)));
+    } catch (const std::exception& e) {
+        failed = e.what();
+    }
+    for (const auto& law : lowered) laws.push_back(law.get());
     std::vector<LoopCheck> out;
-    for (size_t k = 0; k < printed.size(); ++k) out.push_back(check_loop(model, printed, k));
+    for (size_t k = 0; k < printed.size(); ++k) {
+        if (!failed.empty()) {
+            out.emplace_back();
+            out.back().law = printed[k].name, out.back().period = control_period(printed[k]);
+            out.back().why_not = "the laws cannot be lowered for the check: " + failed;
+            continue;
+        }
+        out.push_back(check_loop(model, printed, k, 0, laws));
+    }
     return out;
 }
 

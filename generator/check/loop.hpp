@@ -72,6 +72,8 @@ public:
     // The reference of a tracking law: per Law::references, y_d (its
     // derivatives 0): the set point the loop is checked at.
     void set_reference(const std::vector<double>& set_point);
+    // As constructed for the period: Memory{} prepared for it, the reference 0.
+    void reset(double period);
     std::vector<double> initial_states() const;
 
 private:
@@ -93,11 +95,13 @@ private:
 // measurements, states and inputs are its laws' in order, u in model order.
 class FirmwareLoop {
 public:
-    FirmwareLoop(const Model& model, const std::vector<const Law*>& laws, double period);
+    // The laws (owned by the caller, lowered once for all the checks of a
+    // spec) are reset() to the period.
+    FirmwareLoop(const Model& model, const std::vector<FirmwareLaw*>& laws, double period);
 
     double period() const { return period_; }
     size_t law_states() const;
-    const std::vector<std::unique_ptr<FirmwareLaw>>& laws() const { return laws_; }
+    const std::vector<FirmwareLaw*>& laws() const { return laws_; }
     // The inputs no law drives, held at `held_values()`.
     const std::vector<size_t>& held_inputs() const { return held_; }
     void hold_inputs_at(const std::vector<double>& u);
@@ -120,7 +124,7 @@ private:
     void per_law(const std::vector<double>& y, const std::vector<double>& z, F&& f) const;
     const Model& model_;
     double period_;
-    std::vector<std::unique_ptr<FirmwareLaw>> laws_;
+    std::vector<FirmwareLaw*> laws_;
     std::vector<std::vector<size_t>> inputs_;  // per law: its plant inputs' indices in the model
     std::vector<size_t> held_;
     std::vector<double> held_values_;
@@ -228,8 +232,20 @@ struct LoopCheck {
 // control_period()). Never throws for a law of a valid spec: what stops it
 // is in why_not.
 LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period = 0);
+// The same with the laws lowered already (one FirmwareLaw per law of `printed`).
+LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period,
+                     const std::vector<FirmwareLaw*>& lowered);
 // check_loop() of every law, in order.
 std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed);
+
+// |S| over frequency for a Bode plot (tools/sensitivity.sh): per point the
+// frequency (Hz) and the largest singular values of S at the plant input
+// and at the sensors, `points` log-spaced from the grid's lowest frequency
+// to pi/T. Empty for a loop not checked.
+struct SensitivityPoint {
+    double hz = 0, input = 0, sensors = 0;
+};
+std::vector<SensitivityPoint> sensitivity_curve(const LoopCheck& check, int points);
 
 // The check as text lines for analyze and derivation.md (one per item).
 std::vector<std::string> loop_lines(const Model& model, const LoopCheck& check);

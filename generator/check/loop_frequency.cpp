@@ -53,23 +53,55 @@ namespace {
 
 std::complex<double> on_circle(double period, double omega) { return std::polar(1.0, omega * period); }
 
+// C (zI - A)^-1 B for many z: A reduced once to Hessenberg form H = Q' A Q,
+// so that each z costs a Hessenberg solve (O(N^2)), not an LU (O(N^3)).
+class Resolvent {
+public:
+    Resolvent(const MatrixXd& A, const MatrixXd& B, const MatrixXd& C) {
+        const Eigen::HessenbergDecomposition<MatrixXd> hessenberg(A);
+        const MatrixXd Q = hessenberg.matrixQ();
+        H_ = hessenberg.matrixH();
+        QB_ = (Q.transpose() * B).cast<std::complex<double>>();
+        CQ_ = (C * Q).cast<std::complex<double>>();
+    }
+    MatrixXcd operator()(std::complex<double> z) const {
+        const Index N = H_.rows();
+        MatrixXcd M = -H_.cast<std::complex<double>>(), X = QB_;
+        M.diagonal().array() += z;
+        // Gaussian elimination of the one subdiagonal, pivoting between neighbouring rows.
+        for (Index k = 0; k + 1 < N; ++k) {
+            if (std::abs(M(k + 1, k)) > std::abs(M(k, k))) M.row(k).swap(M.row(k + 1)), X.row(k).swap(X.row(k + 1));
+            if (M(k + 1, k) == 0.0) continue;
+            const std::complex<double> factor = M(k + 1, k) / M(k, k);
+            M.row(k + 1).tail(N - k) -= factor * M.row(k).tail(N - k);
+            X.row(k + 1) -= factor * X.row(k);
+        }
+        return CQ_ * M.triangularView<Eigen::Upper>().solve(X);
+    }
+
+private:
+    MatrixXd H_;
+    MatrixXcd QB_, CQ_;
+};
+
 // I + C (zI - A)^-1 B at z = e^{jwT}.
-MatrixXcd sensitivity(const MatrixXd& A, const MatrixXd& B, const MatrixXd& C, double period, double omega) {
-    const Index N = A.rows();
-    const MatrixXcd resolvent = on_circle(period, omega) * MatrixXcd::Identity(N, N) - A.cast<std::complex<double>>();
-    const MatrixXcd X = resolvent.partialPivLu().solve(B.cast<std::complex<double>>());
-    return MatrixXcd::Identity(C.rows(), C.rows()) + C.cast<std::complex<double>>() * X;
+MatrixXcd sensitivity(const Resolvent& resolvent, double period, double omega) {
+    const MatrixXcd G = resolvent(on_circle(period, omega));
+    return MatrixXcd::Identity(G.rows(), G.rows()) + G;
 }
 
+// The square root of the largest eigenvalue of S* S (Hermitian): the largest singular value, for less than an SVD costs.
 double largest_singular_value(const MatrixXcd& S) {
     if (S.size() == 0) return 0;
-    return Eigen::JacobiSVD<MatrixXcd>(S).singularValues()(0);
+    if (S.size() == 1) return std::abs(S(0, 0));
+    const Eigen::SelfAdjointEigenSolver<MatrixXcd> solver(S.adjoint() * S, Eigen::EigenvaluesOnly);
+    return std::sqrt(std::max(0.0, solver.eigenvalues().maxCoeff()));
 }
 
 // The root of f between a and b (f(a), f(b) of opposite signs), in log w.
 double bisect(const std::function<double(double)>& f, double a, double b) {
     double fa = f(a);
-    for (int i = 0; i < 60; ++i) {
+    for (int i = 0; i < 45; ++i) {
         const double mid = std::sqrt(a * b), fm = f(mid);
         if ((fm < 0) == (fa < 0)) {
             a = mid, fa = fm;
@@ -93,20 +125,25 @@ std::optional<std::complex<double>> loop_gain_at_dc(const ComposedLoop& loop, si
 }  // namespace
 
 MatrixXcd input_sensitivity(const ComposedLoop& loop, double period, double omega) {
-    return sensitivity(loop.A, loop.B_input, loop.C_input, period, omega);
+    return sensitivity(Resolvent(loop.A, loop.B_input, loop.C_input), period, omega);
 }
 
 MatrixXcd sensor_sensitivity(const ComposedLoop& loop, double period, double omega) {
-    return sensitivity(loop.A, loop.B_sensor, loop.C_sensor, period, omega);
+    return sensitivity(Resolvent(loop.A, loop.B_sensor, loop.C_sensor), period, omega);
 }
 
+namespace {
+
+// Broken at input j: the plant receives the disturbance there, not v_j; L_j is minus what returns to v_j.
+Resolvent broken_at(const ComposedLoop& loop, size_t input) {
+    const Index j = static_cast<Index>(input);
+    return Resolvent(loop.A - loop.B_input.col(j) * loop.C_input.row(j), loop.B_input.col(j), loop.C_input.row(j));
+}
+
+}  // namespace
+
 std::complex<double> loop_gain(const ComposedLoop& loop, size_t input, double period, double omega) {
-    const Index j = static_cast<Index>(input), N = loop.A.rows();
-    // Broken at input j: the plant receives the disturbance there, not v_j; L_j is minus what returns to v_j.
-    const MatrixXd Aj = loop.A - loop.B_input.col(j) * loop.C_input.row(j);
-    const MatrixXcd resolvent = on_circle(period, omega) * MatrixXcd::Identity(N, N) - Aj.cast<std::complex<double>>();
-    const Eigen::VectorXcd X = resolvent.partialPivLu().solve(loop.B_input.col(j).cast<std::complex<double>>());
-    return -(loop.C_input.row(j).cast<std::complex<double>>() * X)(0);
+    return -broken_at(loop, input)(on_circle(period, omega))(0, 0);
 }
 
 std::vector<double> frequency_grid(const std::vector<std::complex<double>>& eigenvalues, double period) {
@@ -134,7 +171,8 @@ std::vector<double> frequency_grid(const std::vector<std::complex<double>>& eige
 
 InputMargins margins(const ComposedLoop& loop, size_t input, double period, const std::vector<double>& grid) {
     InputMargins out;
-    const auto L = [&](double w) { return loop_gain(loop, input, period, w); };
+    const Resolvent broken = broken_at(loop, input);
+    const auto L = [&](double w) { return -broken(on_circle(period, w))(0, 0); };
     // A crossing of the negative real axis at w: the gain may change by 1/|L| there.
     // A gain of a million or more (a near-integrator at DC) is left out: a lower margin of -120 dB says nothing.
     const auto phase_crossing = [&](std::complex<double> l) {
@@ -169,9 +207,8 @@ InputMargins margins(const ComposedLoop& loop, size_t input, double period, cons
 }
 
 Peak sensitivity_peak(const ComposedLoop& loop, double period, const std::vector<double>& grid, bool at_input) {
-    const auto sigma = [&](double w) {
-        return largest_singular_value(at_input ? input_sensitivity(loop, period, w) : sensor_sensitivity(loop, period, w));
-    };
+    const Resolvent resolvent = at_input ? Resolvent(loop.A, loop.B_input, loop.C_input) : Resolvent(loop.A, loop.B_sensor, loop.C_sensor);
+    const auto sigma = [&](double w) { return largest_singular_value(sensitivity(resolvent, period, w)); };
     std::vector<double> values;
     for (double w : grid) values.push_back(sigma(w));
     // The three largest local maxima of the grid, each refined by a golden-section search between its neighbours.
@@ -184,7 +221,7 @@ Peak sensitivity_peak(const ComposedLoop& loop, double period, const std::vector
         const size_t k = maxima[i];
         double a = std::log(grid[k == 0 ? 0 : k - 1]), b = std::log(grid[std::min(k + 1, grid.size() - 1)]);
         const double ratio = (std::sqrt(5.0) - 1) / 2;
-        for (int it = 0; it < 50 && b - a > 1e-12; ++it) {
+        for (int it = 0; it < 40 && b - a > 1e-12; ++it) {
             const double c = b - ratio * (b - a), d = a + ratio * (b - a);
             if (sigma(std::exp(c)) > sigma(std::exp(d))) b = d;
             else a = c;
@@ -193,6 +230,20 @@ Peak sensitivity_peak(const ComposedLoop& loop, double period, const std::vector
         if (v > best.value) best = {v, v == values[k] ? grid[k] : w};
     }
     return best;
+}
+
+std::vector<SensitivityPoint> sensitivity_curve(const LoopCheck& check, int points) {
+    if (!check.checked || points < 2) return {};
+    const ComposedLoop loop = compose(check.loop);
+    const Resolvent at_input(loop.A, loop.B_input, loop.C_input), at_sensors(loop.A, loop.B_sensor, loop.C_sensor);
+    const double low = frequency_grid(check.eigenvalues, check.period).front(), high = M_PI / check.period;
+    std::vector<SensitivityPoint> out;
+    for (int k = 0; k < points; ++k) {
+        const double w = low * std::pow(high / low, static_cast<double>(k) / (points - 1));
+        out.push_back({w / (2 * M_PI), largest_singular_value(sensitivity(at_input, check.period, w)),
+                       largest_singular_value(sensitivity(at_sensors, check.period, w))});
+    }
+    return out;
 }
 
 }  // namespace ctrlgen::check

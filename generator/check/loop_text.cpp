@@ -55,6 +55,7 @@ std::string margins_text(const InputMargins& m, double period) {
 
 std::string continuous_text(std::complex<double> z, double period) {
     if (std::abs(z) < 1e-300) return "-inf";
+    if (std::abs(z - 1.0) <= 1e-12) return "0";
     std::complex<double> s = std::log(z) / period;
     if (std::abs(s.imag()) <= 1e-9 * std::max(1.0, std::abs(s))) s = {s.real(), 0};
     return complex_of({s.real(), std::abs(s.imag())}, z.imag() > 0) + (z.imag() == 0 && z.real() < 0 ? " (z < 0)" : "");

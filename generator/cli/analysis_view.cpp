@@ -354,6 +354,9 @@ json loop_view(const Model& model, const check::LoopCheck& c) {
                 {"input_peak", {{"value", c.input_peak.value}, {"hz", c.input_peak.omega / (2 * M_PI)}}},
                 {"sensor_peak", {{"value", c.sensor_peak.value}, {"hz", c.sensor_peak.omega / (2 * M_PI)}}},
                 {"zone", c.zone}});
+    out["sensitivity"] = json::array();  // [hz, |S| at the input, at the sensors]: tools/sensitivity.sh plots it
+    for (const check::SensitivityPoint& p : check::sensitivity_curve(c, 200))
+        out["sensitivity"].push_back(json::array({p.hz, p.input, p.sensors}));
     return out;
 }
 

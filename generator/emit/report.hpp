@@ -6,6 +6,7 @@
 #include "analysis/flatness.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "check/loop.hpp"
 #include "synthesis/observer.hpp"
 
 #include <string>
@@ -14,6 +15,7 @@
 namespace ctrlgen {
 
 std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
-                              const std::vector<Law>& laws, const std::vector<Observer>& observers = {});
+                              const std::vector<Law>& laws, const std::vector<Observer>& observers = {},
+                              const std::vector<check::LoopCheck>& loops = {});
 
 }  // namespace ctrlgen
