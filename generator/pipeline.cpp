@@ -350,7 +350,7 @@ std::vector<std::pair<std::string, std::string>> generated_files(const Compiled&
     for (const Law& law : printed) files.emplace_back(folder + law.name + ".hpp", controller_header(c.model, law));
     for (const Observer& o : c.observers) files.emplace_back(folder + o.name + ".hpp", observer_header(c.model, o));
     files.emplace_back(folder + "derivation.md", derivation_report(c.model, c.derivation, c.flatness ? &*c.flatness : nullptr, c.laws,
-                                                                   c.observers, check::check_loops(c.model, printed)));
+                                                                   c.observers, check::check_loops(c.model, printed, c.observers)));
     return files;
 }
 

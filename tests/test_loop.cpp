@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <complex>
 
 namespace ctrlgen {
@@ -115,10 +117,17 @@ public:
     NonlinearLoop(const Model& model, const check::FirmwareLoop& loop, const check::LoopCheck& at, int substeps)
         : loop_(loop), x_(at.x), v_(at.u), z_(at.z), substeps_(substeps) {
         static_cast<void>(model);
+        if (loop.observer()) {  // the law's states, the observer's, the input of the period before
+            z_.insert(z_.end(), at.w.begin(), at.w.end());
+            z_.insert(z_.end(), at.u.begin(), at.u.end());
+        }
     }
     // One period: the law's step() at y_k, the plant over [t_k, t_k+1] with v + d held, then v = the law's u.
+    // With an estimator, the memory's last entries are the input the plant received over the period that
+    // ends with the next sample: v as commanded (the firmware does not know d).
     void period(const std::vector<double>& d) {
-        const check::FirmwareLaw::Step s = loop_.step(loop_.measured(x_), z_);
+        check::FirmwareLaw::Step s = loop_.step(loop_.measured(x_), z_);
+        if (loop_.observer()) std::copy(v_.begin(), v_.end(), s.z.end() - static_cast<long>(v_.size()));
         std::vector<double> applied = v_;
         for (size_t j = 0; j < d.size(); ++j) applied[j] += d[j];
         applied_ = applied;
@@ -153,14 +162,14 @@ struct Checked {
     std::vector<Law> laws;
     check::LoopCheck check;
     std::vector<std::unique_ptr<check::FirmwareLaw>> lowered;
+    std::unique_ptr<check::FirmwareObserver> observer;
     std::unique_ptr<check::FirmwareLoop> loop;
 };
 
-Checked checked(const std::string& spec, const std::string& law, double period) {
-    const Compiled& c = compiled(spec);
-    Checked out{c, printed_laws(c), {}, {}, nullptr};
+Checked checked_in(const Compiled& c, const std::string& law, double period) {
+    Checked out{c, printed_laws(c), {}, {}, nullptr, nullptr};
     const size_t k = law_index(c, law);
-    out.check = check::check_loop(c.model, out.laws, k, period);
+    out.check = check::check_loop(c.model, out.laws, k, period, c.observers);
     if (!out.check.checked) return out;
     std::vector<check::FirmwareLaw*> group;
     for (size_t i : check::companions(c.model, out.laws, k)) {
@@ -170,8 +179,16 @@ Checked checked(const std::string& spec, const std::string& law, double period) 
     out.loop = std::make_unique<check::FirmwareLoop>(c.model, group, out.check.period);
     out.loop->hold_inputs_at(out.check.u);
     out.loop->track_outputs_at(out.check.x);
+    for (const Observer& o : c.observers)
+        if (o.name == out.check.estimator) {
+            out.observer = std::make_unique<check::FirmwareObserver>(c.model, o, out.check.period);
+            out.observer->settle(out.observer->sensed(out.check.x), out.check.u, 2000);  // its covariance as the check held it
+            out.loop->estimate_with(out.observer.get());
+        }
     return out;
 }
+
+Checked checked(const std::string& spec, const std::string& law, double period) { return checked_in(compiled(spec), law, period); }
 
 // The deviation (x, v, z) - equilibrium, scaled by the check's state scale.
 double deviation(NonlinearLoop& run, const check::LoopCheck& at) {
@@ -237,8 +254,7 @@ double measured_sensitivity(Checked& c, int samples_per_cycle, double amplitude,
 
 // Laws sampled at their own `period` (a few hundred periods settle them):
 // at a low frequency, near the peak of |S| and near the Nyquist frequency.
-void expect_sensitivity_of_the_nonlinear_loop(const std::string& spec, const std::string& law, double amplitude, int settle) {
-    Checked c = checked(spec, law, 0);
+void expect_sensitivity_of_the_nonlinear_loop(Checked c, const std::string& spec, const std::string& law, double amplitude, int settle) {
     ASSERT_TRUE(c.check.checked) << c.check.why_not;
     ASSERT_TRUE(c.check.stable);
     const check::ComposedLoop composed = check::compose(c.check.loop);
@@ -253,8 +269,42 @@ void expect_sensitivity_of_the_nonlinear_loop(const std::string& spec, const std
 }
 
 TEST(Loop, TheSensitivityIsTheNonlinearLoopsFrequencyResponse) {
-    expect_sensitivity_of_the_nonlinear_loop("cart_pole_lqr.toml", "lqr_sampled", 1e-2, 1500);  // 100 Hz, peak near 7 Hz
-    expect_sensitivity_of_the_nonlinear_loop("tora_lqr.toml", "place_sampled", 1e-2, 600);      // 20 Hz, peak near 1.6 Hz
+    expect_sensitivity_of_the_nonlinear_loop(checked("cart_pole_lqr.toml", "lqr_sampled", 0), "cart_pole_lqr", "lqr_sampled", 1e-2,
+                                             1500);  // 100 Hz, peak near 7 Hz
+    expect_sensitivity_of_the_nonlinear_loop(checked("tora_lqr.toml", "place_sampled", 0), "tora_lqr", "place_sampled", 1e-2,
+                                             600);  // 20 Hz, peak near 1.6 Hz
+}
+
+// The cart-pole's sampled LQR on an EKF's estimate from the cart's position
+// alone: the check puts the observer's update() in the loop, whose |S| is the
+// nonlinear loop's, observer included. (Doyle's LQG example in a cart: the
+// state feedback's margins, |S| <= 1.25, are gone: |S| peaks above 100.)
+const Compiled& estimated_cart_pole() {
+    static const Compiled c = [] {
+        std::ifstream in(test::spec_path("cart_pole_lqr.toml"));
+        std::stringstream text;
+        text << in.rdbuf()
+             << "\n[[observer]]\nname = \"ekf\"\nmethod = \"ekf\"\nmeasurements = [\"y\"]\n"
+                "q = [1e-6, 1e-2, 1e-6, 1e-2]\nr = [1e-6]\np0 = [1e-4, 1e-2, 1e-4, 1e-2]\n"
+                "\n[[controller]]\nname = \"lqr_estimated\"\nmethod = \"lqr\"\nq = [1, 1, 10, 1]\nr = [0.1]\nperiod = 0.01\n"
+                "estimator = \"ekf\"\n";
+        return compile_model(parse_spec(text.str(), "cart_pole_estimated.toml"));
+    }();
+    return c;
+}
+
+TEST(Loop, AnEstimatorIsInTheLoopAndTheNonlinearLoopAgrees) {
+    const Compiled& c = estimated_cart_pole();
+    Checked state_feedback = checked_in(c, "lqr_sampled", 0), estimated = checked_in(c, "lqr_estimated", 0);
+    ASSERT_TRUE(estimated.check.checked) << estimated.check.why_not;
+    EXPECT_EQ(estimated.check.estimator, "ekf");
+    ASSERT_TRUE(estimated.check.stable);
+    ASSERT_TRUE(estimated.check.loop.estimator.has_value());
+    // The state-feedback loop's (plant and delay), the four estimates the measurement moves (not the
+    // covariance), and the input of the period before.
+    EXPECT_EQ(estimated.check.eigenvalues.size(), state_feedback.check.eigenvalues.size() + 4 + 1);
+    EXPECT_GT(estimated.check.input_peak.value, 10 * state_feedback.check.input_peak.value);
+    expect_sensitivity_of_the_nonlinear_loop(std::move(estimated), "cart_pole_estimated", "lqr_estimated", 1e-4, 2000);
 }
 
 }  // namespace

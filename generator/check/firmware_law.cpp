@@ -199,8 +199,21 @@ void FirmwareLoop::track_outputs_at(const std::vector<double>& x) {
 size_t FirmwareLoop::law_states() const {
     size_t q = 0;
     for (const auto& law : laws_) q += law->law_states();
-    return q;
+    return q + (observer_ ? observer_->states() + model_.inputs.size() : 0);
 }
+
+namespace {
+
+// z of a law on an estimate: (the law's states, the observer's, the input over the last period).
+struct EstimatedParts {
+    std::vector<double> law, observer, applied;
+};
+EstimatedParts parts_of(const std::vector<double>& z, size_t q, size_t e) {
+    const auto at = [&](size_t i) { return z.begin() + static_cast<long>(i); };
+    return {std::vector<double>(at(0), at(q)), std::vector<double>(at(q), at(q + e)), std::vector<double>(at(q + e), z.end())};
+}
+
+}  // namespace
 
 template <typename F>
 void FirmwareLoop::per_law(const std::vector<double>& y, const std::vector<double>& z, F&& f) const {
@@ -214,6 +227,7 @@ void FirmwareLoop::per_law(const std::vector<double>& y, const std::vector<doubl
 }
 
 std::vector<double> FirmwareLoop::measured(const std::vector<double>& x) const {
+    if (observer_) return observer_->sensed(x);
     std::vector<double> y;
     for (const auto& law : laws_) {
         const std::vector<double> part = law->measured(x);
@@ -223,6 +237,7 @@ std::vector<double> FirmwareLoop::measured(const std::vector<double>& x) const {
 }
 
 Eigen::MatrixXd FirmwareLoop::measurement_jacobian(const std::vector<double>& x) const {
+    if (observer_) return observer_->sensor_jacobian(x);
     std::vector<Eigen::MatrixXd> parts;
     Eigen::Index rows = 0;
     for (const auto& law : laws_) parts.push_back(law->measurement_jacobian(x)), rows += parts.back().rows();
@@ -233,6 +248,15 @@ Eigen::MatrixXd FirmwareLoop::measurement_jacobian(const std::vector<double>& x)
 }
 
 FirmwareLaw::Step FirmwareLoop::step(const std::vector<double>& y, const std::vector<double>& z) const {
+    if (observer_) {
+        const EstimatedParts parts = parts_of(z, laws_[0]->law_states(), observer_->states());
+        const FirmwareObserver::Update estimate = observer_->update(y, parts.applied, parts.observer);
+        const FirmwareLaw::Step s = laws_[0]->step(laws_[0]->measured(estimate.estimate), parts.law);
+        FirmwareLaw::Step out{s.u, s.z, s.mode + "; observer " + estimate.mode};
+        out.z.insert(out.z.end(), estimate.w.begin(), estimate.w.end());
+        out.z.insert(out.z.end(), s.u.begin(), s.u.end());
+        return out;
+    }
     FirmwareLaw::Step out{held_values_, {}, {}};
     per_law(y, z, [&](size_t k, const std::vector<double>& yk, const std::vector<double>& zk) {
         const FirmwareLaw::Step s = laws_[k]->step(yk, zk);
@@ -244,6 +268,12 @@ FirmwareLaw::Step FirmwareLoop::step(const std::vector<double>& y, const std::ve
 }
 
 void FirmwareLoop::hold_memory(const std::vector<double>& y, const std::vector<double>& z) {
+    if (observer_) {
+        const EstimatedParts parts = parts_of(z, laws_[0]->law_states(), observer_->states());
+        const FirmwareObserver::Update estimate = observer_->update(y, parts.applied, parts.observer);
+        laws_[0]->hold_memory(laws_[0]->measured(estimate.estimate), parts.law);
+        return;
+    }
     per_law(y, z, [&](size_t k, const std::vector<double>& yk, const std::vector<double>& zk) { laws_[k]->hold_memory(yk, zk); });
 }
 
@@ -252,6 +282,11 @@ std::vector<double> FirmwareLoop::initial_states() const {
     for (const auto& law : laws_) {
         const std::vector<double> part = law->initial_states();
         z.insert(z.end(), part.begin(), part.end());
+    }
+    if (observer_) {
+        const std::vector<double> w = observer_->initial_states();
+        z.insert(z.end(), w.begin(), w.end());
+        z.insert(z.end(), held_values_.begin(), held_values_.end());
     }
     return z;
 }
@@ -262,6 +297,12 @@ std::vector<std::string> FirmwareLoop::variable_names() const {
         const std::string of = laws_.size() > 1 ? " of " + law->law().name : "";
         for (const Variable& m : law->law().measurements) measurements.push_back("the measurement " + m.name + of);
         for (const ControllerState& s : law->law().states) states.push_back("the law's state " + s.name + of);
+    }
+    if (observer_) {
+        measurements.clear();
+        for (size_t k : observer_->observer().measured) measurements.push_back("the sensor " + model_.outputs[k].name);
+        for (size_t k = 0; k < observer_->states(); ++k) states.push_back("the observer's state " + observer_->state(k).name);
+        for (const Variable& u : model_.inputs) states.push_back("the input applied over the last period " + u.name);
     }
     measurements.insert(measurements.end(), states.begin(), states.end());
     return measurements;
@@ -289,6 +330,95 @@ std::vector<size_t> companions(const Model& model, const std::vector<Law>& laws,
                 out.push_back(k);
             }
     return out;
+}
+
+FirmwareObserver::FirmwareObserver(const Model& model, const Observer& observer, double period)
+    : model_(model), observer_(observer), period_(period), model_module_(lower::lower_model(model)),
+      module_(lower::lower_observer(model, observer)), model_program_(model_module_), program_(module_, &model_module_),
+      params_(program_.defaults("Params")), gains_(program_.defaults("Gains")) {
+    for (size_t k = 0; k < observer.states.size(); ++k) varied_.push_back(k);
+    reset(period);
+}
+
+double FirmwareObserver::settle(const std::vector<double>& y, const std::vector<double>& u, int periods) {
+    const lower::Function& f = program_.function("update");
+    const auto held = [&](const V& memory) {  // every state, compared below for those not varied
+        std::vector<double> values;
+        for (const ObserverState& state : observer_.states) values.push_back(memory.at(state.name).as_scalar());
+        return values;
+    };
+    std::vector<double> before;
+    for (int k = 0; k < periods; ++k) {
+        if (k == periods - periods / 10) before = held(memory_);
+        const lower::Interpreter<double>::Run run = program_.run(
+            f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(y)}, {"u", V::vector(u)}, {"memory", memory_}, {"dt", V::scalar(period_)}}));
+        if (run.outputs.count("memory")) memory_ = run.outputs.at("memory");
+    }
+    // The estimates are the states the measurement moves in one update (a covariance's next value does not
+    // read it): varied from here on.
+    const auto next = [&](const std::vector<double>& at) {
+        const lower::Interpreter<double>::Run run = program_.run(
+            f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(at)}, {"u", V::vector(u)}, {"memory", memory_}, {"dt", V::scalar(period_)}}));
+        return run.outputs.at("memory");
+    };
+    std::vector<double> moved = y;
+    for (double& v : moved) v += 1e-6 * std::max(std::abs(v), 1e-3);
+    const V at = next(y), after_moving = next(moved);
+    varied_.clear();
+    for (size_t k = 0; k < observer_.states.size(); ++k)
+        if (at.at(observer_.states[k].name).as_scalar() != after_moving.at(observer_.states[k].name).as_scalar()) varied_.push_back(k);
+    const std::vector<double> after = held(memory_);
+    double change = 0;
+    for (size_t i = 0; i < after.size() && i < before.size(); ++i)
+        if (std::find(varied_.begin(), varied_.end(), i) == varied_.end())
+            change = std::max(change, std::abs(after[i] - before[i]) / std::max(std::abs(after[i]), 1e-300));
+    return change;
+}
+
+void FirmwareObserver::reset(double period) {
+    period_ = period;
+    memory_ = program_.defaults("Memory");
+    const lower::Function& prepare = program_.function("prepare");
+    const lower::Interpreter<double>::Run prepared = program_.run(prepare, taken(prepare, {{"memory", memory_}, {"dt", V::scalar(period_)}}));
+    if (prepared.outputs.count("memory")) memory_ = prepared.outputs.at("memory");
+}
+
+std::vector<double> FirmwareObserver::sensed(const std::vector<double>& x) const {
+    const std::vector<double> outputs = model_program_.run("outputs", {{"p", params_}, {"x", V::vector(x)}}).result.numbers;
+    std::vector<double> y;
+    for (size_t k : observer_.measured) y.push_back(outputs.at(k));
+    return y;
+}
+
+Eigen::MatrixXd FirmwareObserver::sensor_jacobian(const std::vector<double>& x) const {
+    std::vector<GiNaC::ex> outputs;
+    for (size_t k : observer_.measured) outputs.push_back(model_.outputs[k].expr);
+    GiNaC::lst point = model_.parameter_values();
+    for (size_t i = 0; i < x.size(); ++i) point.append(model_.states[i].symbol == x[i]);
+    const GiNaC::matrix dh = linearization_expressions(model_, outputs).C;
+    Eigen::MatrixXd C(static_cast<Eigen::Index>(outputs.size()), static_cast<Eigen::Index>(x.size()));
+    for (Eigen::Index i = 0; i < C.rows(); ++i)
+        for (Eigen::Index j = 0; j < C.cols(); ++j) C(i, j) = exact_value_at(dh(static_cast<unsigned>(i), static_cast<unsigned>(j)), point);
+    return C;
+}
+
+FirmwareObserver::Update FirmwareObserver::update(const std::vector<double>& y, const std::vector<double>& u,
+                                                  const std::vector<double>& w) const {
+    V memory = memory_;
+    for (size_t i = 0; i < varied_.size(); ++i) memory.set(state(i).name, V::scalar(w[i]));
+    const lower::Function& f = program_.function("update");
+    const lower::Interpreter<double>::Run run = program_.run(
+        f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(y)}, {"u", V::vector(u)}, {"memory", memory}, {"dt", V::scalar(period_)}}));
+    Update out{run.result.at("x").numbers, w, program_.mode_name(run.result.at("mode").whole)};
+    const auto left = run.outputs.find("memory");
+    for (size_t i = 0; i < varied_.size() && left != run.outputs.end(); ++i) out.w[i] = left->second.at(state(i).name).as_scalar();
+    return out;
+}
+
+std::vector<double> FirmwareObserver::initial_states() const {
+    std::vector<double> w;
+    for (size_t i = 0; i < varied_.size(); ++i) w.push_back(memory_.at(state(i).name).as_scalar());
+    return w;
 }
 
 }  // namespace ctrlgen::check

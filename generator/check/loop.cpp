@@ -257,6 +257,62 @@ bool linearise_law(const Model& model, const FirmwareLoop& loop, LoopCheck& out)
     return true;
 }
 
+// A law on its estimator's estimate, as two blocks: the law alone at the
+// estimate (du/dx^, du/dz, dz+/dx^, dz+/dz) and the observer's update() at
+// (w*, y*, u*) (EstimatorBlock: its states' and the law's measurements'
+// derivatives in w, y and the input of the period before).
+bool linearise_estimated(const Model& model, const FirmwareLoop& loop, LoopCheck& out, const std::vector<double>& applied) {
+    const FirmwareLaw& law = *loop.laws()[0];
+    const FirmwareObserver& observer = *loop.observer();
+    const std::vector<double> y = observer.sensed(out.x);
+    const std::vector<double> estimated = law.measured(observer.update(y, applied, out.w).estimate);
+    const std::vector<double> state_scales = scales(model, out.x, out.x.size());
+    std::vector<double> v = estimated, scale;
+    v.insert(v.end(), out.z.begin(), out.z.end());
+    for (double value : v) scale.push_back(std::max(std::abs(value), 1e-3));
+    std::vector<std::string> names;
+    for (const Variable& m : law.law().measurements) names.push_back("the estimate of " + m.name);
+    for (const ControllerState& z : law.law().states) names.push_back("the law's state " + z.name);
+    const size_t r = estimated.size(), q = out.z.size(), e = out.w.size(), s = y.size(), m = applied.size();
+    const auto f = [&](const std::vector<double>& at) {
+        const FirmwareLaw::Step st = law.step(std::vector<double>(at.begin(), at.begin() + static_cast<long>(r)),
+                                              std::vector<double>(at.begin() + static_cast<long>(r), at.end()));
+        Evaluation ev{st.u, st.mode};
+        ev.values.insert(ev.values.end(), st.z.begin(), st.z.end());
+        return ev;
+    };
+    const std::optional<MatrixXd> D = differentiate(f, v, scale, names, out.notes, out.why_not);
+    if (!D) return false;
+    const Index R = static_cast<Index>(r), M = static_cast<Index>(m), Q = static_cast<Index>(q);
+    out.loop.Ky = D->block(0, 0, M, R), out.loop.Kz = D->block(0, R, M, Q);
+    out.loop.Zy = D->block(M, 0, Q, R), out.loop.Zz = D->block(M, R, Q, Q);
+    std::vector<double> w = out.w, wscale;
+    w.insert(w.end(), y.begin(), y.end());
+    w.insert(w.end(), applied.begin(), applied.end());
+    for (double value : w) wscale.push_back(std::max(std::abs(value), 1e-3));
+    std::vector<std::string> wnames;
+    for (size_t k = 0; k < observer.states(); ++k) wnames.push_back("the observer's state " + observer.state(k).name);
+    for (size_t k : observer.observer().measured) wnames.push_back("the sensor " + model.outputs[k].name);
+    for (const Variable& u : model.inputs) wnames.push_back("the input " + u.name + " of the period before");
+    const auto g = [&](const std::vector<double>& at) {
+        const auto cut = [&](size_t from, size_t count) {
+            return std::vector<double>(at.begin() + static_cast<long>(from), at.begin() + static_cast<long>(from + count));
+        };
+        const FirmwareObserver::Update u = observer.update(cut(e, s), cut(e + s, m), cut(0, e));
+        Evaluation ev{u.w, u.mode};
+        const std::vector<double> read = law.measured(u.estimate);
+        ev.values.insert(ev.values.end(), read.begin(), read.end());
+        return ev;
+    };
+    const std::optional<MatrixXd> W = differentiate(g, w, wscale, wnames, out.notes, out.why_not);
+    if (!W) return false;
+    const Index E = static_cast<Index>(e), S = static_cast<Index>(s);
+    out.loop.estimator = EstimatorBlock{observer.sensor_jacobian(out.x), W->block(0, 0, E, E), W->block(0, E, E, S),
+                                        W->block(0, E + S, E, M), W->block(E, 0, R, E), W->block(E, E, R, S), W->block(E, E + S, R, M)};
+    out.loop.C = MatrixXd::Zero(R, static_cast<Index>(out.x.size()));
+    return true;
+}
+
 // The plant at (x*, u*), exactly, and its zero-order hold for the period.
 void linearise_plant(const Model& model, LoopCheck& out) {
     GiNaC::lst point = model.parameter_values();
@@ -277,11 +333,11 @@ void analyse(const Model& model, const FirmwareLoop& loop_of, LoopCheck& out) {
     const ComposedLoop loop = compose(out.loop);
     const Eigen::EigenSolver<MatrixXd> solver(loop.A, false);
     for (Index i = 0; i < solver.eigenvalues().size(); ++i) {
-        // What the differences leave below 1e-9 (of 1, |z| at most about 1) is rounding: 0, so that the text does
-        // not follow the last bits of a solver.
+        // The differences are good to about 1e-8 (of 1, |z| at most about 1): a part below 1e-7 is theirs, 0,
+        // so that the text does not follow the last bits of a difference or a solver.
         std::complex<double> z = solver.eigenvalues()(i);
-        if (std::abs(z.imag()) <= 1e-9) z = {z.real(), 0};
-        if (std::abs(z.real()) <= 1e-9) z = {0, z.imag()};
+        if (std::abs(z.imag()) <= 1e-7) z = {z.real(), 0};
+        if (std::abs(z.real()) <= 1e-7) z = {0, z.imag()};
         if (std::abs(z - 1.0) <= 1e-12) z = 1;
         out.eigenvalues.push_back(z);
     }
@@ -301,6 +357,9 @@ void analyse(const Model& model, const FirmwareLoop& loop_of, LoopCheck& out) {
     out.at_one = 0;
     if (svd.singularValues().size() && svd.singularValues().minCoeff() <= tolerance)
         for (const std::complex<double>& z : out.eigenvalues) out.at_one += std::abs(z - 1.0) <= 1e-4;
+    if (out.at_one > 0)  // the cluster at 1, as it is counted
+        for (std::complex<double>& z : out.eigenvalues)
+            if (std::abs(z - 1.0) <= 1e-4) z = 1;
     out.marginal = !out.stable && std::all_of(out.eigenvalues.begin(), out.eigenvalues.end(), [&](std::complex<double> z) {
         return std::abs(z) < 1 - 1e-9 || std::abs(z) < 1 + 1e-9 || (out.at_one > 0 && std::abs(z - 1.0) <= 1e-4);
     });
@@ -327,9 +386,45 @@ std::string equilibrium_of(const Model& model, const FirmwareLoop& loop, const L
     return s;
 }
 
+// The observer's held states (a covariance) settled at the start: 2000
+// periods of update() at its measurements and inputs there; its estimates
+// start where that left them. Said in a note when they have not settled.
+void settle(const Model& model, const FirmwareLoop& loop, FirmwareObserver& observer, std::vector<double>& xz, LoopCheck& out) {
+    const size_t n = model.states.size(), q = loop.laws()[0]->law_states(), e = observer.states();
+    const std::vector<double> x(xz.begin(), xz.begin() + static_cast<long>(n)), u(xz.begin() + static_cast<long>(n + q + e), xz.end());
+    const double change = observer.settle(observer.sensed(x), u, 2000);
+    // (x, the law's states, the observer's varied ones, u).
+    const std::vector<double> w = observer.initial_states();
+    xz.resize(n + q);
+    xz.insert(xz.end(), w.begin(), w.end());
+    xz.insert(xz.end(), u.begin(), u.end());
+    if (!(change <= 1e-6))
+        out.notes.push_back(fmt::format("the observer's covariance has not settled in 2000 periods at the operating point (it changed "
+                                        "by {:.2g} of itself over the last 200): held where it was", change));
+}
+
+// The observer a law with an estimator runs on, lowered; null (and a note) where the check
+// cannot put it in the loop.
+std::unique_ptr<FirmwareObserver> estimator(const Model& model, const Law& law, size_t laws, const std::vector<Observer>& observers,
+                                            LoopCheck& out) {
+    if (law.estimator.empty()) return nullptr;
+    const auto o = std::find_if(observers.begin(), observers.end(), [&](const Observer& x) { return x.name == law.estimator; });
+    const char* why = o == observers.end() ? "its observer was not given to the check"
+                      : laws > 1            ? "the law runs with others"
+                      : law.input_delay != 1 ? "input_delay = 0"
+                                             : nullptr;
+    if (why) {
+        out.notes.push_back("the law's estimator `" + law.estimator + "` is not in this loop (" + why + "): checked on the measured state");
+        return nullptr;
+    }
+    out.estimator = law.estimator;
+    return std::make_unique<FirmwareObserver>(model, *o, out.period);
+}
+
 }  // namespace
 
-LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period) {
+LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period,
+                     const std::vector<Observer>& observers) {
     try {
         std::vector<std::unique_ptr<FirmwareLaw>> lowered;
         std::vector<FirmwareLaw*> laws(printed.size(), nullptr);
@@ -337,7 +432,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
             lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k])));
             laws[k] = lowered.back().get();
         }
-        return check_loop(model, printed, which, period, laws);
+        return check_loop(model, printed, which, period, laws, observers);
     } catch (const std::exception& e) {
         LoopCheck out;
         out.law = printed.at(which).name;
@@ -348,7 +443,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
 }
 
 LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period,
-                     const std::vector<FirmwareLaw*>& lowered) {
+                     const std::vector<FirmwareLaw*>& lowered, const std::vector<Observer>& observers) {
     LoopCheck out;
     const Law& checked = printed.at(which);
     out.law = checked.name;
@@ -361,8 +456,11 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
         }
         FirmwareLoop loop(model, laws, out.period);
         for (size_t j : loop.held_inputs()) out.held.push_back(model.inputs[j].name);
+        const std::unique_ptr<FirmwareObserver> observer = estimator(model, checked, laws.size(), observers, out);
+        loop.estimate_with(observer.get());
         std::vector<double> xz = start(model, loop);
         const size_t n = model.states.size();
+        if (observer) settle(model, loop, *observer, xz, out);
         std::string first_stage;  // the law's states alone; where that fails, the whole loop may still find them
         newton(loop, xz, n, scales(model, xz, n), n, first_stage);
         if (!newton(loop, xz, n, scales(model, xz, n), 0, out.why_not)) {
@@ -373,9 +471,14 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
         for (size_t i = 0; i < xz.size(); ++i)  // what Newton leaves of an exact 0
             if (std::abs(xz[i]) <= 1e-12 * scale[i]) xz[i] = 0;
         out.x.assign(xz.begin(), xz.begin() + static_cast<long>(n));
-        out.z.assign(xz.begin() + static_cast<long>(n), xz.end());
-        loop.hold_memory(loop.measured(out.x), out.z);
-        const FirmwareLaw::Step s = loop.step(loop.measured(out.x), out.z);
+        const size_t q = observer ? laws[0]->law_states() : xz.size() - n;
+        out.z.assign(xz.begin() + static_cast<long>(n), xz.begin() + static_cast<long>(n + q));
+        const size_t e = observer ? observer->states() : 0;
+        out.w.assign(xz.begin() + static_cast<long>(n + q), xz.begin() + static_cast<long>(n + q + e));
+        const std::vector<double> applied(xz.begin() + static_cast<long>(n + q + e), xz.end());
+        const std::vector<double> memory(xz.begin() + static_cast<long>(n), xz.end());
+        loop.hold_memory(loop.measured(out.x), memory);
+        const FirmwareLaw::Step s = loop.step(loop.measured(out.x), memory);
         out.u = s.u, out.mode = s.mode;
         out.at = equilibrium_of(model, loop, out);
         if (s.mode.find("fault") != std::string::npos) {
@@ -383,7 +486,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
             return out;
         }
         linearise_plant(model, out);
-        if (!linearise_law(model, loop, out)) return out;
+        if (!(observer ? linearise_estimated(model, loop, out, applied) : linearise_law(model, loop, out))) return out;
         analyse(model, loop, out);
         out.checked = true;
     } catch (const std::exception& e) {
@@ -393,7 +496,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
     return out;
 }
 
-std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed) {
+std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed, const std::vector<Observer>& observers) {
     std::vector<std::unique_ptr<FirmwareLaw>> lowered;
     std::vector<FirmwareLaw*> laws;
     std::string failed;  // a law the lowering refuses: every check says so
@@ -411,7 +514,7 @@ std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& p
             out.back().why_not = "the laws cannot be lowered for the check: " + failed;
             continue;
         }
-        out.push_back(check_loop(model, printed, k, 0, laws));
+        out.push_back(check_loop(model, printed, k, 0, laws, observers));
     }
     return out;
 }

@@ -18,6 +18,7 @@
 #include "lower/program.hpp"
 #include "spec/model.hpp"
 #include "synthesis/law.hpp"
+#include "synthesis/observer.hpp"
 
 #include <Eigen/Dense>
 
@@ -88,6 +89,47 @@ private:
     std::vector<long> measured_;  // per measurement: the state's index, or -1 - the output's index
 };
 
+// An estimator as the firmware runs it: the observer's lower_observer()
+// module, update(p, c, y, u, memory, dt) run by the interpreter at the
+// period, its states (Observer::states) the memory the check varies.
+class FirmwareObserver {
+public:
+    FirmwareObserver(const Model& model, const Observer& observer, double period);
+    FirmwareObserver(const FirmwareObserver&) = delete;
+    const Observer& observer() const { return observer_; }
+    // The states the check varies: after settle(), those the measurement
+    // moves in one update (the estimates, not a covariance). The others are
+    // held where settle() left them: at the equilibrium the innovation is 0,
+    // so that they do not enter the loop at first order.
+    size_t states() const { return varied_.size(); }
+    const ObserverState& state(size_t k) const { return observer_.states[varied_[k]]; }
+    // update() `periods` times at (y, u), every state advancing, then which
+    // are varied; the largest change of a held one over the last tenth of
+    // the periods, relative to it.
+    double settle(const std::vector<double>& y, const std::vector<double>& u, int periods);
+    // The measured outputs at x (the lowered model's outputs()) and their Jacobian, exactly.
+    std::vector<double> sensed(const std::vector<double>& x) const;
+    Eigen::MatrixXd sensor_jacobian(const std::vector<double>& x) const;
+    struct Update {
+        std::vector<double> estimate;  // of every model state
+        std::vector<double> w;         // the states after the update
+        std::string mode;
+    };
+    // u: the input the plant received over the period that ends with y.
+    Update update(const std::vector<double>& y, const std::vector<double>& u, const std::vector<double>& w) const;
+    std::vector<double> initial_states() const;
+    void reset(double period);
+
+private:
+    const Model& model_;
+    const Observer& observer_;
+    double period_;
+    lower::Module model_module_, module_;
+    lower::Interpreter<double> model_program_, program_;
+    lower::Value<double> params_, gains_, memory_;
+    std::vector<size_t> varied_;
+};
+
 // The laws that run together on the plant: the law checked and, where it
 // drives only some of the plant's inputs (one law per bearing axis), the
 // spec's other laws that drive the others (companions()); an input no law
@@ -118,7 +160,16 @@ public:
     // "the measurement x1", "the law's state integral" (with the law's name where there are several).
     std::vector<std::string> variable_names() const;
 
+    // A single law on its estimator's estimate (Law::estimator, input_delay 1):
+    // then the measurements are the observer's, and the states the law's, the
+    // observer's and the input the plant received over the period that ends
+    // with the measurement (which step() sets to the u it computes: equal at
+    // a fixed point).
+    void estimate_with(const FirmwareObserver* observer) { observer_ = observer; }
+    const FirmwareObserver* observer() const { return observer_; }
+
 private:
+    const FirmwareObserver* observer_ = nullptr;
     // Calls f(law, its slice of y, its slice of z) per law.
     template <typename F>
     void per_law(const std::vector<double>& y, const std::vector<double>& z, F&& f) const;
@@ -213,6 +264,8 @@ struct LoopCheck {
     bool checked = false;
     std::string why_not;       // when not checked: no equilibrium, not differentiable there (why)
     std::vector<double> x, u, z;  // the equilibrium: plant, inputs, law's states
+    std::string estimator;     // the observer checked in the loop (Law::estimator), empty for state feedback
+    std::vector<double> w;     // its states at the equilibrium
     std::string at;            // the equilibrium as text
     std::string mode;          // the law's mode there
     LinearLoop loop;
@@ -231,12 +284,14 @@ struct LoopCheck {
 // printed_law() of pipeline.hpp), at `period` (0: the law's own,
 // control_period()). Never throws for a law of a valid spec: what stops it
 // is in why_not.
-LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period = 0);
+LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period = 0,
+                     const std::vector<Observer>& observers = {});
 // The same with the laws lowered already (one FirmwareLaw per law of `printed`).
 LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t which, double period,
-                     const std::vector<FirmwareLaw*>& lowered);
+                     const std::vector<FirmwareLaw*>& lowered, const std::vector<Observer>& observers);
 // check_loop() of every law, in order.
-std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed);
+// A law with an estimator among `observers` is checked with it in the loop.
+std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& printed, const std::vector<Observer>& observers = {});
 
 // |S| over frequency for a Bode plot (tools/sensitivity.sh): per point the
 // frequency (Hz) and the largest singular values of S at the plant input

@@ -77,7 +77,8 @@ std::vector<std::string> loop_lines(const Model& model, const LoopCheck& c) {
     for (const std::string& name : c.with) with += (with.empty() ? "" : ", ") + name;
     std::string held;
     for (const std::string& name : c.held) held += (held.empty() ? "" : ", ") + name;
-    lines.push_back("loop at the operating point: plant (exact zero-order hold), law as its step() computes it" +
+    const std::string estimated = c.estimator.empty() ? "" : " on the estimate of observer `" + c.estimator + "` (its update() in the loop)";
+    lines.push_back("loop at the operating point: plant (exact zero-order hold), law as its step() computes it" + estimated +
                     (with.empty() ? "" : " with " + with + " (the laws driving the other inputs)") +
                     (held.empty() ? "" : ", inputs " + held + " held (no law drives them)") + ", one sample of delay; " + period +
                     "; equilibrium " + c.at + "; mode `" + c.mode + "`");

@@ -367,7 +367,7 @@ json controllers_view(const Compiled& c) {
     json out = json::array();
     std::vector<Law> printed;
     for (const Law& law : c.laws) printed.push_back(printed_law(c.model, law));
-    const std::vector<check::LoopCheck> loops = check::check_loops(c.model, printed);
+    const std::vector<check::LoopCheck> loops = check::check_loops(c.model, printed, c.observers);
     for (const ControllerRequest& request : c.model.controllers) {
         json one{{"name", request.name}, {"method", request.method}};
         for (const Refusal& r : c.refusals)
