@@ -350,7 +350,7 @@ json loop_view(const Model& model, const check::LoopCheck& c) {
         one["delay_margin"] = m.delay_margin && std::isfinite(*m.delay_margin) ? json(*m.delay_margin) : json(nullptr);
         margins.push_back(one);
     }
-    out.update({{"at", c.at}, {"mode", c.mode}, {"eigenvalues", values}, {"stable", c.stable}, {"margins", margins},
+    out.update({{"at", c.at}, {"mode", c.mode}, {"estimator", c.estimator}, {"eigenvalues", values}, {"stable", c.stable}, {"margins", margins},
                 {"input_peak", {{"value", c.input_peak.value}, {"hz", c.input_peak.omega / (2 * M_PI)}}},
                 {"sensor_peak", {{"value", c.sensor_peak.value}, {"hz", c.sensor_peak.omega / (2 * M_PI)}}},
                 {"zone", c.zone}});
