@@ -7,6 +7,8 @@
 #include "amb_selfsensing4/flat_placed.hpp"
 #include "amb_selfsensing4/flat_placed_selfsensing.hpp"
 #include "observer_loop.hpp"
+#include "pendulum/upright.hpp"
+#include "pendulum/upright_angle.hpp"
 
 #include <gtest/gtest.h>
 
@@ -287,8 +289,99 @@ TEST(ObserverLoop, SelfSensingLevitatesAndHoldsTheRotorFromTheCurrentsOnly) {
                     "|x3 - x3^| <= %.3g Wb\n",
                     start * 1e6, observer_loop::settling_time(t, 0, band), t_state, held, e1, e2, e3);
         EXPECT_LT(peak, s0) << "never touches down";
+        // Not asserted: the 2 % band (5 um) is about what the sensor noise leaves of the hold (|x1| up to 4-6 um), so
+        // the last exit from it moves with the noise's realisation and the last bits of the arithmetic.
+        EXPECT_GT(observer_loop::settling_time(t, 0, 2 * band), 0.0) << "within 10 um for good";
+        EXPECT_LT(observer_loop::settling_time(t, 0, 2 * band), 1.0) << "within 10 um for good before 1 s";
         EXPECT_LT(held, 10e-6) << "held within 10 um of the centre";
         EXPECT_LT(e1, 30e-6) << "gap estimate within 30 um";
         EXPECT_LT(e3, 1e-7) << "fluxes within 0.1 uWb (the band's epsilon)";
     }
+}
+
+// A textbook plant outside the bearings: Khalil's pendulum, inverted, held
+// upright from 0.5 rad with the encoder's angle only (1 mrad rms): upright
+// on the EKF's estimate settles within 1.2 times upright on the state, and
+// the velocity estimate is within 0.05 rad/s after 2 s.
+TEST(ObserverLoop, PendulumAngleOnlySettlesWithinTwentyPercentOfStateFeedback) {
+    using X = pendulum::StateVector<double>;
+    using U = pendulum::InputVector<double>;
+    const pendulum::Params<double> p{};
+    X start{};
+    start[0] = 0.5;
+    auto rate = [&](const X& x, const U& u) { return pendulum::rate(p, x, u, pendulum::DisturbanceVector<double>{}); };
+    auto angle = [&](const X& x) { return pendulum::ekf::measure(p, x); };
+    X truth{};
+    const auto reference = observer_loop::run<X, U>(
+        start, kPeriod, 3.0, 2, 1, 0.0, 1, rate,
+        [&](const X& x) {
+            truth = x;
+            return angle(x);
+        },
+        [&](const pendulum::ekf::MeasurementVector<double>&) {
+            return std::pair<U, X>{pendulum::upright::control(p, pendulum::upright::Gains<double>{}, truth).u, truth};
+        });
+    pendulum::upright_angle::Loop<double> loop{};
+    loop.estimator.xh_x1 = 0.5;  // the first reading
+    const auto estimated = observer_loop::run<X, U>(start, kPeriod, 3.0, 2, 1, 1e-3, 5, rate, angle,
+                                                    [&](const pendulum::ekf::MeasurementVector<double>& y) {
+                                                        const auto out = pendulum::upright_angle::step(
+                                                            p, pendulum::upright_angle::Gains<double>{}, pendulum::ekf::Gains<double>{}, y, loop, kPeriod);
+                                                        return std::pair<U, X>{out.u, loop.estimate};
+                                                    });
+    ASSERT_TRUE(reference.finite && estimated.finite);
+    const double t_state = observer_loop::settling_time(reference, 0, 0.01), t_estimate = observer_loop::settling_time(estimated, 0, 0.01);
+    const double e2 = observer_loop::estimate_error(estimated, 1, 2.0);
+    std::printf("pendulum upright: settling %.3f s on the state, %.3f s on the EKF's estimate (angle only, 1 mrad rms); "
+                "after 2 s |x1 - x1^| <= %.3g rad, |x2 - x2^| <= %.3g rad/s\n",
+                t_state, t_estimate, observer_loop::estimate_error(estimated, 0, 2.0), e2);
+    ASSERT_GT(t_state, 0.0);
+    ASSERT_GT(t_estimate, 0.0);
+    EXPECT_LT(t_estimate, 1.2 * t_state);
+    EXPECT_LT(e2, 0.05);
+}
+
+// The self-sensing filter's covariance (4 states, two measurements, two
+// relations) in float over 10^6 steps of flat_placed_selfsensing in float,
+// from the gap unknown: positive definite at every step, never in fault, the
+// rotor held.
+TEST(ObserverLoop, SelfSensingCovarianceStaysPositiveDefiniteInFloatOverAMillionSteps) {
+    amb_selfsensing4::flat_placed_selfsensing::Loop<float> loop{};
+    loop.estimator.xh_x3 = loop.estimator.xh_x4 = 1e-6f;
+    const amb_selfsensing4::Params<float> p{};
+    const amb_selfsensing4::selfsensing::Gains<float> oc{};
+    const amb_selfsensing4::flat_placed_selfsensing::Gains<float> c{};
+    long not_positive = 0, faults = 0, steps = 0;
+    const auto trace = observer_loop::run<X4, U4>(
+        selfsensing_start(), kPeriod, 1e6 * kPeriod, 1, 1, 1e-5, 13, selfsensing_rate(), coil_currents(),
+        [&](const ctrlgen::Vector<double, 2>& y) {
+            ctrlgen::Vector<float, 2> yf;
+            yf[0] = static_cast<float>(y[0]);
+            yf[1] = static_cast<float>(y[1]);
+            const auto out = amb_selfsensing4::flat_placed_selfsensing::step(p, c, oc, yf, loop, static_cast<float>(kPeriod));
+            const auto& m = loop.estimator;
+            const double P[4][4] = {{m.P_x1_x1, m.P_x1_x2, m.P_x1_x3, m.P_x1_x4},
+                                    {m.P_x1_x2, m.P_x2_x2, m.P_x2_x3, m.P_x2_x4},
+                                    {m.P_x1_x3, m.P_x2_x3, m.P_x3_x3, m.P_x3_x4},
+                                    {m.P_x1_x4, m.P_x2_x4, m.P_x3_x4, m.P_x4_x4}};
+            not_positive += positive_definite(P) ? 0 : 1;
+            faults += out.mode == amb_selfsensing4::flat_placed_selfsensing::Mode::fault ? 1 : 0;
+            ++steps;
+            U4 u;
+            u[0] = out.u[0];
+            u[1] = out.u[1];
+            X4 estimate;
+            for (int i = 0; i < 4; ++i) estimate[i] = loop.estimate[i];
+            return std::pair<U4, X4>{u, estimate};
+        });
+    ASSERT_TRUE(trace.finite);
+    EXPECT_EQ(steps, 1000000);
+    EXPECT_EQ(not_positive, 0);
+    EXPECT_EQ(faults, 0);
+    double held = 0;
+    for (size_t k = 0; k < trace.t.size(); ++k)
+        if (trace.t[k] >= 10) held = std::max(held, std::abs(trace.x[k][0]));
+    std::printf("amb_selfsensing4 in float, 10^6 steps: |x1| <= %.3g m after 10 s, gap estimate within %.3g m after 10 s\n", held,
+                observer_loop::estimate_error(trace, 0, 10.0));
+    EXPECT_LT(held, 20e-6) << "the rotor held";
 }
