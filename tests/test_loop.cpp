@@ -182,7 +182,7 @@ Checked checked_in(const Compiled& c, const std::string& law, double period) {
     for (const Observer& o : c.observers)
         if (o.name == out.check.estimator) {
             out.observer = std::make_unique<check::FirmwareObserver>(c.model, o, out.check.period);
-            out.observer->settle(out.observer->sensed(out.check.x), out.check.u, 2000);  // its covariance as the check held it
+            out.observer->settle(out.observer->sensed(out.check.x), out.check.u, 10000);  // its covariance as the check held it
             out.loop->estimate_with(out.observer.get());
         }
     return out;
