@@ -162,7 +162,7 @@ TEST(Cli, EvalJsonHasTheDocumentedKeys) {
     EXPECT_DOUBLE_EQ(j.at("definitions").at("kappa").get<double>(), 2.5 * 1.25e-6 * 0.0014);
     ASSERT_EQ(j.at("outputs").size(), 1u);
     EXPECT_EQ(keys_of(j.at("outputs").at(0)), (std::set<std::string>{"name", "relative_degree", "lie_f", "lg_lf"}));
-    EXPECT_EQ(keys_of(j.at("controllers")), (std::set<std::string>{"fl", "fl_paper", "fl_sign_band"}));
+    EXPECT_EQ(keys_of(j.at("controllers")), (std::set<std::string>{"fl", "fl_gap", "fl_paper", "fl_sign_band"}));
     for (const auto& [name, controller] : j.at("controllers").items()) {
         SCOPED_TRACE(name);
         EXPECT_EQ(controller.at("u").size(), 1u);
