@@ -11,11 +11,16 @@
 # controller in generated/ in float, and amb_flux3/fl in double. Prints a
 # Markdown table. Each law is built by arm-none-eabi-g++ 12 (-O2 -mcpu=cortex-m4
 # -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb, newlib's libm) into its own
-# program (tools/target/harness.cpp: 64 calls of step() from states of the
-# spec's operating region, memory carried over, parameters and gains in RAM),
-# run under qemu-system-arm -singlestep -d exec,nochain; a call is every
-# instruction from the entry of the function that calls step() to its return.
-# The counting is first checked on a routine of known count (24 instructions).
+# program (tools/target/harness.cpp: one call of step() per measurement of the
+# table tools/target/worst_inputs.cpp finds for the law on the host, at least 64
+# calls, every mode of the law at least 8 times: bands, handovers, saturated
+# modes, fault; memory carried over, parameters and gains in RAM), run under
+# qemu-system-arm -singlestep -d exec,nochain; a call is every instruction from
+# the entry of the function that calls step() to its return. The harness checks
+# that each call runs in the mode the host found (else this script stops). The
+# counting is first checked on a routine of known count (24 instructions).
+# Each law's row has the mean over its calls and the worst case: the most
+# estimated cycles of one call, and that call's mode.
 #
 # CTRLGEN_TARGET_FLAGS adds compiler flags (-fno-math-errno, say; -DCTRLGEN_COEFFICIENTS
 # calls step() with the coefficients computed ahead, law::coefficients(params, gains);
@@ -23,8 +28,9 @@
 # the code, where by default they are in RAM). TRACE_COST_MNEMONICS=1 prints, to
 # standard error, each mnemonic's count and cycles per call.
 #
-# --check BUDGETS: exit 1 unless every law's estimated cycles are at most its
-# budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", # comments).
+# --check BUDGETS: exit 1 unless every law's worst-case estimated cycles are at
+# most its budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", #
+# comments). --modes adds a column: the worst case in each mode.
 # --slack PERCENT allows that much over each budget (the C99 laws are held to
 # the C++ laws' budgets plus 5 %).
 # --language c99 measures the C99 law instead (`ctrlgen generate --language c99`
@@ -38,7 +44,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 generated=${CTRLGEN_GENERATED:-$root/generated}
-budgets= keep= laws=() language=cpp build= slack=0
+budgets= keep= laws=() language=cpp build= slack=0 by_mode=
 while [[ $# -gt 0 ]]; do
     case $1 in
         --check) budgets=$2; shift 2 ;;
@@ -46,7 +52,8 @@ while [[ $# -gt 0 ]]; do
         --language) language=$2; shift 2 ;;
         --build) build=$2; shift 2 ;;
         --slack) slack=$2; shift 2 ;;
-        -h|--help) sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        --modes) by_mode=1; shift ;;
+        -h|--help) sed -n '2,43p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
@@ -71,7 +78,13 @@ mkdir -p "$work"
 c++ -std=c++17 -O2 "$root/tools/target/trace_cost.cpp" -o "$work/trace_cost"
 flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c++20 -O2 -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -fno-exceptions -fno-rtti
        -nostartfiles -T "$root/tools/target/cortex_m4.ld" --specs=nosys.specs
-       -I"$root/runtime" -I"$generated")
+       -I"$root/runtime" -I"$generated" -I"$root/tools/target")
+# The host's search for the measurements is built with the same macros (of
+# CTRLGEN_TARGET_FLAGS, its -D options: the others are the target compiler's).
+host_flags=(-std=c++20 -O1 -I"$root/runtime" -I"$generated" -I"$root/tools/target")
+for flag in ${CTRLGEN_TARGET_FLAGS:-}; do
+    [[ $flag == -D* ]] && host_flags+=("$flag")
+done
 
 if [[ $language != cpp && $language != c99 ]]; then
     echo "target_cost: --language $language: cpp or c99" >&2
@@ -93,15 +106,30 @@ c_glue() {
     echo "$out.o"
 }
 
-# Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic".
+# The measurements of one law (HEADER OUT, then the law's -D options): OUT.inputs.hpp for
+# the harness and OUT.modes, a mode name per call, from tools/target/worst_inputs.cpp.
+search_inputs() {
+    local header=$1 out=$2; shift 2
+    c++ "${host_flags[@]}" "$@" "$root/tools/target/worst_inputs.cpp" -o "$out.search" &&
+        "$out.search" "$header" "$out.inputs.hpp" "$out.modes"
+}
+
+# Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes
+# arithmetic worst worst_call worst_instructions" (trace_cost's line) and writes each call's cost to OUT.calls.
 # MEASURED is the symbol of the measured function (measured() in C++, measured in C).
 measured_symbol='measured[(][)]$'
 measure() {
     local out=$1; shift
     arm-none-eabi-g++ "${flags[@]}" "$@" "$root/tools/target/harness.cpp" -o "$out.elf" -lm
+    local code=0
     timeout 600 qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none \
         -semihosting-config enable=on,target=native -kernel "$out.elf" \
-        -singlestep -d exec,nochain -D "$out.trace"
+        -singlestep -d exec,nochain -D "$out.trace" > "$out.console" 2>&1 || code=$?
+    if [[ $code != 0 ]]; then
+        cat "$out.console" >&2
+        echo "target_cost: $out.elf exited $code on the target (4: a call ran in another mode than the host found)" >&2
+        return 1
+    fi
     arm-none-eabi-objdump -d "$out.elf" > "$out.dis"
     local entry returns text
     entry=$(arm-none-eabi-nm -C "$out.elf" | awk -v pattern="$measured_symbol" '$0 ~ pattern { print $1; exit }')
@@ -114,7 +142,7 @@ measure() {
     done
     [[ -n $returns ]] || { echo "target_cost: no call of measured() in $out.elf" >&2; return 1; }
     # shellcheck disable=SC2086
-    "$work/trace_cost" "$out.dis" "$out.trace" "$entry" $returns
+    TRACE_COST_CALLS="$out.calls" "$work/trace_cost" "$out.dis" "$out.trace" "$entry" $returns
     rm -f "$out.trace"
 }
 
@@ -125,8 +153,17 @@ if [[ $calls != 64 || $known != 24.00 ]]; then
     exit 1
 fi
 
-echo "| law | scalar | instructions per call | estimated cycles | of 8,400 | FP arithmetic cycles | VDIV + VSQRT | multiply-adds | loads + stores | code run [bytes] |"
-echo "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+# The worst case in each mode of a measured law (OUT): "mode cycles, ..." in the order of the modes' first calls.
+worst_by_mode() {
+    paste -d' ' "$1.modes" "$1.calls" | awk '!($1 in worst) { order[++n] = $1; worst[$1] = 0 } $3 > worst[$1] { worst[$1] = $3 }
+        END { for (i = 1; i <= n; ++i) printf "%s%s %.0f", (i > 1 ? ", " : ""), order[i], worst[order[i]] }'
+}
+
+header="| law | scalar | instructions per call | estimated cycles | of 8,400 | FP arithmetic cycles | VDIV + VSQRT | multiply-adds | loads + stores | code run [bytes] | worst-case cycles | worst call's mode | calls |"
+rule="|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|"
+[[ -n $by_mode ]] && header+=" worst case per mode |" rule+="---|"
+echo "$header"
+echo "$rule"
 status=0
 for entry in "${laws[@]}"; do
     law=${entry%%:*} scalar=float
@@ -138,24 +175,31 @@ for entry in "${laws[@]}"; do
         extra=(-DCTRLGEN_C99 "$glue")
         measured_symbol=' measured$'
     fi
-    read -r calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic <<< "$(measure "$work/$spec-$controller-$scalar" \
-        -DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\"" \
-        -DCTRLGEN_SCALAR="$scalar" "${extra[@]}")"
-    if [[ ${calls:-0} != 64 ]]; then
+    out="$work/$spec-$controller-$scalar"
+    law_flags=(-DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\""
+               -DCTRLGEN_SCALAR="$scalar")
+    search_inputs "$generated/$spec/$controller.hpp" "$out" "${law_flags[@]}" ||
+        { echo "target_cost: $entry: no measurements reach every mode (see above)" >&2; exit 1; }
+    read -r calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic worst worst_call _ <<< "$(measure "$out" \
+        "${law_flags[@]}" -DCTRLGEN_INPUTS="\"$out.inputs.hpp\"" "${extra[@]}")"
+    if [[ ${calls:-0} != "$(wc -l < "$out.modes")" ]]; then
         echo "target_cost: $entry did not build or run (see above)" >&2
         exit 1
     fi
     share=$(awk -v c="$cycles" 'BEGIN { printf "%.1f %%", 100 * c / 8400 }')
     divisions=$(awk -v a="$vdiv" -v b="$vsqrt" 'BEGIN { printf "%.0f", a + b }')
-    printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d |\n' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
-        "$share" "$arithmetic" "$divisions" "$mac" "$memory" "$bytes"
+    worst_mode=$(sed -n "$((worst_call + 1))p" "$out.modes")
+    printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d | %.0f | %s | %d |' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
+        "$share" "$arithmetic" "$divisions" "$mac" "$memory" "$bytes" "$worst" "$worst_mode" "$calls"
+    [[ -n $by_mode ]] && printf ' %s |' "$(worst_by_mode "$out")"
+    echo
     if [[ -n $budgets ]]; then
         budget=$(awk -v l="$entry" -v s="$slack" '$1 == l && $1 !~ /^#/ { print $2 * (1 + s / 100) }' "$budgets")
         if [[ -z $budget ]]; then
             echo "target_cost: $entry has no budget in $budgets" >&2
             status=1
-        elif awk -v c="$cycles" -v b="$budget" 'BEGIN { exit !(c > b) }'; then
-            echo "target_cost: $entry needs $cycles estimated cycles per call, over its budget of $budget" >&2
+        elif awk -v c="$worst" -v b="$budget" 'BEGIN { exit !(c > b) }'; then
+            echo "target_cost: $entry needs $worst estimated cycles in its worst call (mode $worst_mode; $cycles on average), over its budget of $budget" >&2
             status=1
         fi
     fi

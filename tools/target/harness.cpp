@@ -1,14 +1,19 @@
 // One generated law on a bare Cortex-M4F (QEMU's mps2-an386), for
 // tools/target_cost.sh: startup, semihosting exit, and a driver that calls
-// the law's step() kCalls times from states of the spec's operating region,
-// its memory carried over from call to call (prepared for the period where
-// the law has prepare()), parameters and gains in RAM (so that they are
-// loaded, as in firmware that can change them: see main()). Every call goes
-// through measured(), which target_cost.sh finds in the trace; the states are
-// prepared outside it.
+// the law's step() once per row of the table of measurements
+// tools/target/worst_inputs.cpp wrote for it (inputs::kMeasurements, which
+// reach every mode of the law at least 8 times), its memory carried over
+// from call to call (prepared for the period where the law has prepare()),
+// parameters and gains in RAM (so that they are loaded, as in firmware that
+// can change them: see main()). Every call goes through measured(), which
+// target_cost.sh finds in the trace; the measurements are copied in outside
+// it. After each call the mode is compared with the one the host's search
+// found (inputs::kModes): where they differ, the target would measure other
+// modes than the ones searched, and main() says where and exits 4.
 //
 // Built with -DCTRLGEN_SPEC=amb_flux3 -DCTRLGEN_CONTROLLER=fl
-// -DCTRLGEN_HEADER='"amb_flux3/fl.hpp"' [-DCTRLGEN_SCALAR=double]
+// -DCTRLGEN_HEADER='"amb_flux3/fl.hpp"' -DCTRLGEN_INPUTS='"inputs.hpp"'
+// [-DCTRLGEN_SCALAR=double]
 // [-DCTRLGEN_COEFFICIENTS: step() with the law's parameter-only coefficients
 // computed ahead, law::coefficients(params, gains) once before the loop, in RAM
 // as firmware that tunes its parameters keeps them] [-DCTRLGEN_CONSTANT_PARAMETERS:
@@ -17,15 +22,13 @@
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
 // count, to validate the counting. With -DCTRLGEN_C99 the law called is the
 // C99 one (tools/target_cost.sh --language c99): measured() is then C, linked in.
+#include <bit>
 #include <cstdint>
 #include <type_traits>
 
 #ifndef CTRLGEN_KNOWN_COUNT
-#include CTRLGEN_HEADER
-#endif
-
-#ifndef CTRLGEN_SCALAR
-#define CTRLGEN_SCALAR float
+#include "law.hpp"
+#include CTRLGEN_INPUTS
 #endif
 
 extern "C" {
@@ -72,20 +75,11 @@ int* __errno() {
 
 namespace {
 
-constexpr int kCalls = 64;
-
-// x_{k+1} = 1664525 x_k + 1013904223: uniform numbers without libc.
-struct Sequence {
-    std::uint32_t state = 12345;
-    double uniform(double lo, double hi) {
-        state = 1664525u * state + 1013904223u;
-        return lo + (hi - lo) * static_cast<double>(state >> 8) / 16777216.0;
-    }
-};
-
 volatile float sink;
 
 #ifdef CTRLGEN_KNOWN_COUNT
+constexpr int kCalls = 64;
+
 // 3 + 5 * 4 + 1 = 24 instructions from the entry to the return, by construction.
 __attribute__((noinline, naked)) void measured() {
     asm volatile(
@@ -109,70 +103,7 @@ int main() {
 
 #else
 
-namespace spec = CTRLGEN_SPEC;
-namespace law = CTRLGEN_SPEC::CTRLGEN_CONTROLLER;
-using Scalar = CTRLGEN_SCALAR;
-
-// A state of the spec's operating region (as tests/allocation/test_allocation.cpp),
-// told apart by the spec's parameters and size.
-template <class P>
-spec::StateVector<Scalar> region(Sequence& s) {
-    spec::StateVector<Scalar> x{};
-    constexpr double gap = 0.9, velocity = 0.05, flux = 1.5e-3;
-    const P p{};
-    auto u = [&](double bound) { return static_cast<Scalar>(s.uniform(-bound, bound)); };
-    if constexpr (requires { p.mc; }) {  // cart_pole_lqr: a box around the upright
-        const double scale[4] = {1, 2, 0.9, 2};
-        for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
-    } else if constexpr (spec::kStates == 6 && requires { p.eps; }) {  // pvtol_hover: near hover
-        for (int i = 0; i < 6; ++i) x[i] = u(0.5);
-    } else if constexpr (requires { p.eps; }) {  // tora_lqr: a box around the origin
-        const double scale[4] = {5, 2, 3.14159, 2};
-        for (int i = 0; i < 4; ++i) x[i] = u(scale[i]);
-    } else if constexpr (requires { p.lc1; }) {  // acrobot_lqr: near the upright
-        x = {{static_cast<Scalar>(1.5708 + s.uniform(-0.3, 0.3)), u(0.3), u(2), u(2)}};
-    } else if constexpr (requires { p.s0; } && spec::kStates == 3) {  // amb_flux3: 1 in 8 in the band |x3| <= 1e-6
-        const double band = s.uniform(0, 1) < 0.125 ? 1e-6 : flux;
-        x = {{u(gap * p.s0), u(velocity), u(band)}};
-    } else if constexpr (requires { p.s0; }) {  // amb_selfsensing4
-        x = {{u(gap * p.s0), u(velocity), u(flux), u(flux)}};
-    } else if constexpr (requires { p.l1; } && spec::kStates == 4) {  // two_link_arm
-        for (int i = 0; i < 2; ++i) x[i] = u(3.1), x[i + 2] = u(3);
-    } else if constexpr (requires { p.L0; }) {  // levitated_ball, as regions.hpp: 1 in 4 in the band |x3| <= 0.01 A
-        const double gap = s.uniform(0.01, 0.1);
-        const bool band = s.uniform(0, 1) < 0.25;
-        const double holding = std::sqrt(2 * p.m * p.g0 / (p.L0 * p.a)) * (p.a + gap);
-        x = {{static_cast<Scalar>(gap), u(velocity * 10), band ? u(0.01) : static_cast<Scalar>(s.uniform(0, 2 * holding))}};
-    } else if constexpr (requires { p.l1; }) {  // planar_arm3
-        for (int i = 0; i < 3; ++i) x[i] = u(3.1), x[i + 3] = u(3);
-    } else if constexpr (requires { p.Km; }) {  // dc_motor_speed, as regions.hpp
-        x = {{u(3), u(30)}};
-    } else if constexpr (requires { p.R0; }) {  // thermal_plant, as regions.hpp: 280 K to 520 K
-        x = {{static_cast<Scalar>(s.uniform(280, 520))}};
-    } else if constexpr (requires { p.A; } && spec::kStates == 1) {  // tank_level: levels of 5 cm to 5 m
-        x = {{static_cast<Scalar>(s.uniform(0.05, 5))}};
-    } else if constexpr (requires { p.MgL; }) {  // flexible_joint, as regions.hpp: angles within 1 rad, rates 3 rad/s
-        x = {{u(1), u(3), u(1), u(3)}};
-    } else if constexpr (requires { p.Ix; }) {  // quadrotor, as regions.hpp: positions, attitudes within 0.5 rad
-        for (int i = 0; i < spec::kStates; ++i) x[i] = u(i < 3 ? 2 : i < 6 ? 0.5 : 1);
-    } else if constexpr (requires { p.eps; }) {  // pvtol
-        x = {{u(2), u(2), u(0.5), u(1), u(1), u(1)}};
-    } else if constexpr (std::is_empty_v<P> && spec::kStates == 3) {  // unicycle
-        x = {{u(5), u(5), u(3.14)}};
-    } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
-        x = {{u(gap * p.X0), u(velocity)}};
-    } else if constexpr (spec::kStates == 4) {  // amb_voltage1
-        x = {{u(gap * p.X0), u(velocity), u(1), u(1)}};
-    } else if constexpr (spec::kStates == 8) {  // amb_flywheel
-        for (int i = 0; i < 8; ++i) x[i] = i < 4 ? u(gap * 0.0005) : u(velocity);
-    } else {  // amb_voltage4
-        const double t = 0.4 * gap * p.X0, tilt = t / p.l;
-        const double scale[8] = {t, velocity, t, velocity, tilt, velocity / p.l, tilt, velocity / p.l};
-        for (int i = 0; i < 8; ++i) x[i] = u(scale[i]);
-        for (int i = 8; i < spec::kStates; ++i) x[i] = u(1);
-    }
-    return x;
-}
+using namespace target;
 
 #ifdef CTRLGEN_CONSTANT_PARAMETERS
 const spec::Params<Scalar> params;
@@ -183,14 +114,11 @@ law::Gains<Scalar> gains;
 #endif
 law::ControllerMemory<Scalar> memory{};
 law::Measurements<Scalar> measurement;
+Coefficients coefficients;
 // What firmware uses of a call: the inputs and the mode (the signals are
 // diagnostics, which the compiler drops where it inlines the law).
-decltype(law::step(params, gains, measurement, memory, Scalar(0)).u) u;
-decltype(law::step(params, gains, measurement, memory, Scalar(0)).mode) mode;
-
-#ifdef CTRLGEN_COEFFICIENTS
-law::Coefficients<Scalar> coefficients;
-#endif
+decltype(step_once(coefficients, params, gains, measurement, memory).u) u;
+decltype(step_once(coefficients, params, gains, measurement, memory).mode) mode;
 
 #ifdef CTRLGEN_C99
 }  // namespace
@@ -202,25 +130,51 @@ void measured(void);
 void ctrlgen_harness_prepare(void);
 extern Scalar ctrlgen_measurement[];
 extern Scalar ctrlgen_u[];
+extern int ctrlgen_mode;
+extern unsigned char ctrlgen_memory[];  // the C law's memory: the C++ one's fields, in their order
 }
 namespace {
 #else
 __attribute__((noinline)) void measured() {
-#ifdef CTRLGEN_COEFFICIENTS
-    const auto out = law::step(coefficients, params, gains, measurement, memory, Scalar(5e-5));
-#else
-    const auto out = law::step(params, gains, measurement, memory, Scalar(5e-5));
-#endif
+    const auto out = step_once(coefficients, params, gains, measurement, memory);
     u = out.u;
     mode = out.mode;
 }
 #endif
 
+// Row `call` of the table into the measurement the law reads, and the memory
+// seeded where the search seeded it (as firmware sets an integrator to its
+// actuator's present value: worst_inputs.cpp).
+void load(int call) {
+    static_assert(sizeof memory == inputs::kMemoryBytes);
+    if (inputs::kSeeds[call] >= 0) __builtin_memcpy(&memory, inputs::kSeedMemory[inputs::kSeeds[call]], sizeof memory);
+    using Bits = std::remove_cv_t<std::remove_reference_t<decltype(inputs::kMeasurements[0][0])>>;
+    static_assert(sizeof(Bits) == sizeof(Scalar) && inputs::kEntries == law::Measurements<Scalar>::size());
+    for (int k = 0; k < inputs::kEntries; ++k) measurement[k] = std::bit_cast<Scalar>(inputs::kMeasurements[call][k]);
+}
+
+// "call N: mode M, the host's search found K\n" on the semihosting console (SYS_WRITE0).
+void report_mode(int call, int found, int expected) {
+    char text[64];
+    int n = 0;
+    auto put = [&](const char* s) { while (*s && n < 60) text[n++] = *s++; };
+    auto number = [&](int v) {
+        char digits[12];
+        int d = 0;
+        do digits[d++] = static_cast<char>('0' + v % 10), v /= 10; while (v > 0 && d < 11);
+        while (d > 0 && n < 60) text[n++] = digits[--d];
+    };
+    put("harness: call "), number(call), put(": mode "), number(found), put(", the host's search found "), number(expected);
+    text[n++] = '\n';
+    text[n] = 0;
+    semihost(0x04, text);
+}
+
 }  // namespace
 
 int main() {
-    Sequence s;
     float sum = 0;
+    int status = 0;
 #ifndef CTRLGEN_CONSTANT_PARAMETERS
     // Firmware that can change its parameters writes them somewhere. Without
     // a write, GCC sees that these globals of this file keep their initial
@@ -234,24 +188,27 @@ int main() {
     // computes their discretisation for the period here, not in a call.
 #ifdef CTRLGEN_C99
     ctrlgen_harness_prepare();  // the C globals' defaults, and prepare() where the law has it
-    for (int i = 0; i < kCalls; ++i) {
-        measurement = law::measure(params, region<spec::Params<double>>(s));
+    for (int i = 0; i < inputs::kCalls; ++i) {
+        load(i);
         for (int k = 0; k < measurement.size(); ++k) ctrlgen_measurement[k] = measurement[k];
+        if (inputs::kSeeds[i] >= 0) __builtin_memcpy(ctrlgen_memory, &memory, sizeof memory);
         measured();
         sum += static_cast<float>(ctrlgen_u[0]);
+        if (ctrlgen_mode != inputs::kModes[i]) report_mode(i, ctrlgen_mode, inputs::kModes[i]), status = 4;
     }
 #else
-    law::prepare(memory, Scalar(5e-5));
+    law::prepare(memory, kPeriod);
 #ifdef CTRLGEN_COEFFICIENTS
     coefficients = law::coefficients(params, gains);  // and again whenever a parameter or gain changes
 #endif
-    for (int i = 0; i < kCalls; ++i) {
-        measurement = law::measure(params, region<spec::Params<double>>(s));
+    for (int i = 0; i < inputs::kCalls; ++i) {
+        load(i);
         measured();
         sum += static_cast<float>(u[0]);
+        if (static_cast<int>(mode) != inputs::kModes[i]) report_mode(i, static_cast<int>(mode), inputs::kModes[i]), status = 4;
     }
 #endif
     sink = sum;
-    return 0;
+    return status;
 }
 #endif

@@ -7,12 +7,15 @@
 // `-singlestep -d exec,nochain` log (one line per executed instruction), ENTRY
 // the function's address, RETURN the addresses calls to it return to (hex).
 // A call is every instruction from ENTRY up to, not including, the next
-// RETURN. Prints one line: calls, then per call: instructions, estimated
-// cycles, VDIV, VSQRT, multiply-accumulates, loads and stores (words and
-// floats, by instruction), taken branches; then the bytes of the functions
-// the calls ran (their whole code, from the disassembly's labels), and the
-// cycles of the floating-point arithmetic alone (VADD ... VDIV, VSQRT, VCVT,
-// VCMP: what the call costs if every load, store, move and branch were free).
+// RETURN. Prints one line: calls, then per call (the mean over the calls):
+// instructions, estimated cycles, VDIV, VSQRT, multiply-accumulates, loads and
+// stores (words and floats, by instruction), taken branches; then the bytes of
+// the functions the calls ran (their whole code, from the disassembly's
+// labels), the cycles of the floating-point arithmetic alone (VADD ... VDIV,
+// VSQRT, VCVT, VCMP: what the call costs if every load, store, move and branch
+// were free); then the worst case: the most estimated cycles of one call, that
+// call's number (from 0) and its instructions. With TRACE_COST_CALLS=FILE,
+// also writes each call's instructions and estimated cycles to FILE, a line each.
 // With TRACE_COST_MNEMONICS set, also writes to standard error, per call, each
 // mnemonic's count and estimated cycles, most cycles first: where a law's time goes.
 //
@@ -142,6 +145,7 @@ int main(int argc, char** argv) {
     Totals total;
     std::map<std::string, std::pair<double, double>> by_mnemonic;  // count, cycles
     long calls = 0;
+    std::vector<std::pair<double, double>> per_call;  // instructions, cycles of each call
     std::set<std::uint32_t> ran;  // functions, by start address
     bool inside = false, previous_memory = false;
     for (size_t k = 0; k < pcs.size(); ++k) {
@@ -151,6 +155,7 @@ int main(int argc, char** argv) {
             inside = true;
             previous_memory = false;
             ++calls;
+            per_call.emplace_back(0, 0);
         } else if (returns.count(pc)) {
             inside = false;
             continue;
@@ -196,6 +201,8 @@ int main(int argc, char** argv) {
         previous_memory = memory;
         total.instructions += 1;
         total.cycles += cycles;
+        per_call.back().first += 1;
+        per_call.back().second += cycles;
         by_mnemonic[m].first += 1;
         by_mnemonic[m].second += cycles;
     }
@@ -216,8 +223,15 @@ int main(int argc, char** argv) {
         for (const auto& [mnemonic, row] : rows)
             std::fprintf(stderr, "%-8s %8.2f instructions %8.2f cycles\n", mnemonic.c_str(), row.first / calls, row.second / calls);
     }
-    std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u %.2f\n", calls, total.instructions / calls, total.cycles / calls,
+    size_t worst = 0;  // the first of the calls that cost most
+    for (size_t i = 1; i < per_call.size(); ++i)
+        if (per_call[i].second > per_call[worst].second) worst = i;
+    if (const char* file = std::getenv("TRACE_COST_CALLS")) {
+        std::ofstream out(file);
+        for (const auto& [instructions, cycles] : per_call) out << instructions << " " << cycles << "\n";
+    }
+    std::printf("%ld %.2f %.2f %.2f %.2f %.2f %.2f %.2f %u %.2f %.0f %zu %.0f\n", calls, total.instructions / calls, total.cycles / calls,
                 total.vdiv / calls, total.vsqrt / calls, total.mac / calls, total.memory / calls, total.taken / calls, bytes,
-                total.arithmetic / calls);
+                total.arithmetic / calls, per_call[worst].second, worst, per_call[worst].first);
     return 0;
 }
