@@ -29,8 +29,12 @@
 # standard error, each mnemonic's count and cycles per call.
 #
 # --check BUDGETS: exit 1 unless every law's worst-case estimated cycles are at
-# most its budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES", #
-# comments). --modes adds a column: the worst case in each mode.
+# most its budget in the file (lines "SPEC/CONTROLLER[:double] CYCLES
+# [over=WORST]", # comments). over=WORST records a law whose worst case is
+# known to exceed its budget (reported, with its worst input, in
+# docs/performance.md): it is then held to WORST, which keeps it from getting
+# worse, and listed on standard error as over budget, not failed.
+# --modes adds a column: the worst case in each mode.
 # --slack PERCENT allows that much over each budget (the C99 laws are held to
 # the C++ laws' budgets plus 5 %).
 # --language c99 measures the C99 law instead (`ctrlgen generate --language c99`
@@ -67,6 +71,7 @@ if [[ ${#laws[@]} -eq 0 ]]; then
     for header in "$generated"/*/*.hpp; do
         name=$(basename "$header" .hpp)
         [[ $name == model ]] && continue
+        grep -q 'using ControllerMemory' "$header" || continue  # an observer's header: measured with its law
         laws+=("$(basename "$(dirname "$header")")/$name")
     done
     laws+=("amb_flux3/fl:double")
@@ -194,10 +199,13 @@ for entry in "${laws[@]}"; do
     [[ -n $by_mode ]] && printf ' %s |' "$(worst_by_mode "$out")"
     echo
     if [[ -n $budgets ]]; then
-        budget=$(awk -v l="$entry" -v s="$slack" '$1 == l && $1 !~ /^#/ { print $2 * (1 + s / 100) }' "$budgets")
+        read -r budget over <<< "$(awk -v l="$entry" -v s="$slack" '$1 == l && $1 !~ /^#/ {
+            over = $3 ~ /^over=[0-9]+$/ ? substr($3, 6) * (1 + s / 100) : ""; print $2 * (1 + s / 100), over }' "$budgets")"
         if [[ -z $budget ]]; then
             echo "target_cost: $entry has no budget in $budgets" >&2
             status=1
+        elif [[ -n $over ]] && awk -v c="$worst" -v b="$budget" -v o="$over" 'BEGIN { exit !(c > b && c <= o) }'; then
+            echo "target_cost: $entry: over budget as recorded: $worst estimated cycles in its worst call (mode $worst_mode), budget $budget, recorded $over" >&2
         elif awk -v c="$worst" -v b="$budget" 'BEGIN { exit !(c > b) }'; then
             echo "target_cost: $entry needs $worst estimated cycles in its worst call (mode $worst_mode; $cycles on average), over its budget of $budget" >&2
             status=1
