@@ -8,7 +8,11 @@
 #   tools/target_cost.sh [--check BUDGETS [--slack PERCENT]] [--keep DIR] [--language c99 --build BUILD] [LAW...]
 #
 # A LAW is SPEC/CONTROLLER (float) or SPEC/CONTROLLER:double; default: every
-# controller in generated/ in float, and amb_flux3/fl in double. Prints a
+# controller in generated/ in float, and amb_flux3/fl in double. A law whose
+# spec names an estimator is also SPEC/CONTROLLER+OBSERVER (amb_flux3/fl+ekf):
+# its loop step(p, c, oc, y, loop, dt), the observer's update() and the law in
+# one call, on the measurements the observer reads (in the default list where
+# the call is the plain C++ one). Prints a
 # Markdown table. Each law is built by arm-none-eabi-g++ 12 (-O2 -mcpu=cortex-m4
 # -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb, newlib's libm) into its own
 # program (tools/target/harness.cpp: one call of step() per measurement of the
@@ -73,6 +77,11 @@ if [[ ${#laws[@]} -eq 0 ]]; then
         [[ $name == model ]] && continue
         grep -q 'using ControllerMemory' "$header" || continue  # an observer's header: measured with its law
         laws+=("$(basename "$(dirname "$header")")/$name")
+        # The loop with its estimator, which has no C99 form measured here nor a call with the coefficients ahead.
+        observer=$(sed -n 's/^ *\([A-Za-z_0-9]*\)::Memory<Scalar> estimator{}.*/\1/p' "$header")
+        if [[ -n $observer && $language == cpp && ${CTRLGEN_TARGET_FLAGS:-} != *CTRLGEN_COEFFICIENTS* ]]; then
+            laws+=("$(basename "$(dirname "$header")")/$name+$observer")
+        fi
     done
     laws+=("amb_flux3/fl:double")
 fi
@@ -173,16 +182,27 @@ status=0
 for entry in "${laws[@]}"; do
     law=${entry%%:*} scalar=float
     [[ $entry == *:double ]] && scalar=double
-    spec=${law%%/*} controller=${law##*/}
+    spec=${law%%/*} controller=${law##*/} observer=
     extra=()
+    if [[ $controller == *+* ]]; then
+        observer=${controller#*+} controller=${controller%%+*}
+        [[ $language == cpp ]] || { echo "target_cost: $entry: a law with its estimator is measured in C++ only" >&2; exit 1; }
+        # The model's outputs the observer reads, in its order (its `measurement` enum).
+        measured=$(awk '/^namespace measurement \{/ { inside = 1; next } inside { text = text $0; if ($0 ~ /\}/) exit }
+            END { gsub(/.*\{|\}.*/, "", text); n = split(text, items, ","); for (i = 1; i <= n; ++i) { split(items[i], name, "=");
+                  gsub(/ /, "", name[1]); printf "%sspec::output::%s", (i > 1 ? "," : ""), name[1] } }' "$generated/$spec/$observer.hpp")
+        [[ -n $measured ]] || { echo "target_cost: $entry: no measurements in $generated/$spec/$observer.hpp" >&2; exit 1; }
+        extra=(-DCTRLGEN_OBSERVER="$observer" -DCTRLGEN_MEASURED="$measured")
+    fi
     if [[ $language == c99 ]]; then
         glue=$(c_glue "$spec" "$controller" "$scalar" "$work/$spec-$controller-$scalar-glue") || { echo "target_cost: $entry: no C glue" >&2; exit 1; }
         extra=(-DCTRLGEN_C99 "$glue")
         measured_symbol=' measured$'
     fi
-    out="$work/$spec-$controller-$scalar"
+    out="$work/$spec-$controller${observer:++$observer}-$scalar"
     law_flags=(-DCTRLGEN_SPEC="$spec" -DCTRLGEN_CONTROLLER="$controller" -DCTRLGEN_HEADER="\"$spec/$controller.hpp\""
                -DCTRLGEN_SCALAR="$scalar")
+    [[ -n $observer ]] && law_flags+=("${extra[@]}") extra=()
     search_inputs "$generated/$spec/$controller.hpp" "$out" "${law_flags[@]}" ||
         { echo "target_cost: $entry: no measurements reach every mode (see above)" >&2; exit 1; }
     read -r calls instructions cycles vdiv vsqrt mac memory taken bytes arithmetic worst worst_call _ <<< "$(measure "$out" \
@@ -194,7 +214,7 @@ for entry in "${laws[@]}"; do
     share=$(awk -v c="$cycles" 'BEGIN { printf "%.1f %%", 100 * c / 8400 }')
     divisions=$(awk -v a="$vdiv" -v b="$vsqrt" 'BEGIN { printf "%.0f", a + b }')
     worst_mode=$(sed -n "$((worst_call + 1))p" "$out.modes")
-    printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d | %.0f | %s | %d |' "$spec" "$controller" "$scalar" "$instructions" "$cycles" \
+    printf '| %s::%s | %s | %.0f | %.0f | %s | %.0f | %s | %.0f | %.0f | %d | %.0f | %s | %d |' "$spec" "$controller${observer:++$observer}" "$scalar" "$instructions" "$cycles" \
         "$share" "$arithmetic" "$divisions" "$mac" "$memory" "$bytes" "$worst" "$worst_mode" "$calls"
     [[ -n $by_mode ]] && printf ' %s |' "$(worst_by_mode "$out")"
     echo

@@ -22,6 +22,8 @@
 // -DCTRLGEN_KNOWN_COUNT instead, measured() is a routine of known instruction
 // count, to validate the counting. With -DCTRLGEN_C99 the law called is the
 // C99 one (tools/target_cost.sh --language c99): measured() is then C, linked in.
+// With -DCTRLGEN_OBSERVER=ekf -DCTRLGEN_MEASURED=... (law.hpp) the call is the
+// law's loop step(): its estimator's update() and the law, one budget line.
 #include <bit>
 #include <cstdint>
 #include <type_traits>
@@ -77,6 +79,10 @@ namespace {
 
 volatile float sink;
 
+#if defined(CTRLGEN_C99) && defined(CTRLGEN_OBSERVER)
+#error "the C99 law's loop step() is not measured here"
+#endif
+
 #ifdef CTRLGEN_KNOWN_COUNT
 constexpr int kCalls = 64;
 
@@ -112,13 +118,18 @@ const law::Gains<Scalar> gains;
 spec::Params<Scalar> params;
 law::Gains<Scalar> gains;
 #endif
-law::ControllerMemory<Scalar> memory{};
-law::Measurements<Scalar> measurement;
+#if defined(CTRLGEN_CONSTANT_PARAMETERS) && defined(CTRLGEN_OBSERVER)
+const ObserverGains observer_gains;
+#else
+ObserverGains observer_gains;
+#endif
+Memory memory{};
+Measurement measurement;
 Coefficients coefficients;
 // What firmware uses of a call: the inputs and the mode (the signals are
 // diagnostics, which the compiler drops where it inlines the law).
-decltype(step_once(coefficients, params, gains, measurement, memory).u) u;
-decltype(step_once(coefficients, params, gains, measurement, memory).mode) mode;
+decltype(step_once(coefficients, params, gains, observer_gains, measurement, memory).u) u;
+decltype(step_once(coefficients, params, gains, observer_gains, measurement, memory).mode) mode;
 
 #ifdef CTRLGEN_C99
 }  // namespace
@@ -136,7 +147,7 @@ extern unsigned char ctrlgen_memory[];  // the C law's memory: the C++ one's fie
 namespace {
 #else
 __attribute__((noinline)) void measured() {
-    const auto out = step_once(coefficients, params, gains, measurement, memory);
+    const auto out = step_once(coefficients, params, gains, observer_gains, measurement, memory);
     u = out.u;
     mode = out.mode;
 }
@@ -149,7 +160,7 @@ void load(int call) {
     static_assert(sizeof memory == inputs::kMemoryBytes);
     if (inputs::kSeeds[call] >= 0) __builtin_memcpy(&memory, inputs::kSeedMemory[inputs::kSeeds[call]], sizeof memory);
     using Bits = std::remove_cv_t<std::remove_reference_t<decltype(inputs::kMeasurements[0][0])>>;
-    static_assert(sizeof(Bits) == sizeof(Scalar) && inputs::kEntries == law::Measurements<Scalar>::size());
+    static_assert(sizeof(Bits) == sizeof(Scalar) && inputs::kEntries == Measurement::size());
     for (int k = 0; k < inputs::kEntries; ++k) measurement[k] = std::bit_cast<Scalar>(inputs::kMeasurements[call][k]);
 }
 
@@ -183,6 +194,9 @@ int main() {
     // code looks as it does: measurements"): a write it cannot rule out (sink
     // is volatile, and never negative) keeps them in RAM.
     if (sink < 0) params = spec::Params<Scalar>{}, gains = law::Gains<Scalar>{};
+#ifdef CTRLGEN_OBSERVER
+    if (sink < 0) observer_gains = ObserverGains{};
+#endif
 #endif
     // What firmware does before its control loop: a law with linear states
     // computes their discretisation for the period here, not in a call.
@@ -197,7 +211,7 @@ int main() {
         if (ctrlgen_mode != inputs::kModes[i]) report_mode(i, ctrlgen_mode, inputs::kModes[i]), status = 4;
     }
 #else
-    law::prepare(memory, kPeriod);
+    prepare_memory(memory);
 #ifdef CTRLGEN_COEFFICIENTS
     coefficients = law::coefficients(params, gains);  // and again whenever a parameter or gain changes
 #endif

@@ -4,7 +4,10 @@
 // operating region the search for inputs starts from. Built with the
 // harness's macros: -DCTRLGEN_SPEC=amb_flux3 -DCTRLGEN_CONTROLLER=fl
 // -DCTRLGEN_HEADER='"amb_flux3/fl.hpp"' [-DCTRLGEN_SCALAR=double]
-// [-DCTRLGEN_COEFFICIENTS].
+// [-DCTRLGEN_COEFFICIENTS] [-DCTRLGEN_OBSERVER=ekf
+// -DCTRLGEN_MEASURED=spec::output::y,...: the law's loop step(p, c, oc, y,
+// loop, dt), estimator and law in one call, on the observer's measurements y,
+// the model's outputs of those names].
 #pragma once
 
 #include <cmath>
@@ -32,16 +35,60 @@ using Coefficients = law::Coefficients<Scalar>;
 struct Coefficients {};  // the plain call has none
 #endif
 
+#ifdef CTRLGEN_OBSERVER
+#ifdef CTRLGEN_COEFFICIENTS
+#error "a law's loop step() has no variant with the coefficients computed ahead"
+#endif
+namespace observer = CTRLGEN_SPEC::CTRLGEN_OBSERVER;
+using ObserverGains = observer::Gains<Scalar>;
+using Measurement = observer::MeasurementVector<Scalar>;  // what the observer reads: y
+using Memory = law::Loop<Scalar>;                         // the law's memory, the observer's, the inputs in flight
+#else
+struct ObserverGains {};  // a law alone has no observer
+using Measurement = law::Measurements<Scalar>;
+using Memory = law::ControllerMemory<Scalar>;
+#endif
+
 // The call measured: step() with the coefficients computed ahead under
-// -DCTRLGEN_COEFFICIENTS, else the plain step(p, c, y, memory, dt). The host's
+// -DCTRLGEN_COEFFICIENTS, the loop step() with the observer under
+// -DCTRLGEN_OBSERVER, else the plain step(p, c, y, memory, dt). The host's
 // search for inputs calls the same, so that it sees the modes the target runs.
 inline auto step_once(const Coefficients& k, const spec::Params<Scalar>& p, const law::Gains<Scalar>& c,
-                      const law::Measurements<Scalar>& y, law::ControllerMemory<Scalar>& memory) noexcept {
-#ifdef CTRLGEN_COEFFICIENTS
+                      const ObserverGains& oc, const Measurement& y, Memory& memory) noexcept {
+    static_cast<void>(k), static_cast<void>(oc);
+#if defined(CTRLGEN_OBSERVER)
+    return law::step(p, c, oc, y, memory, kPeriod);
+#elif defined(CTRLGEN_COEFFICIENTS)
     return law::step(k, p, c, y, memory, kPeriod);
 #else
-    static_cast<void>(k);
     return law::step(p, c, y, memory, kPeriod);
+#endif
+}
+
+// What firmware does before its control loop: a law with linear states (or an observer)
+// computes its discretisation for the period.
+inline void prepare_memory(Memory& memory) noexcept {
+#ifdef CTRLGEN_OBSERVER
+    law::prepare(memory.law, kPeriod);
+    observer::prepare(memory.estimator, kPeriod);
+#else
+    law::prepare(memory, kPeriod);
+#endif
+}
+
+// What the call reads when the plant is in state x: the law's measure(), or the model's
+// outputs the observer measures.
+template <class Params>
+Measurement measure(const Params& p, const spec::StateVector<Scalar>& x) noexcept {
+#ifdef CTRLGEN_OBSERVER
+    constexpr int kMeasured[] = {CTRLGEN_MEASURED};
+    static_assert(sizeof kMeasured / sizeof kMeasured[0] == Measurement::size());
+    const auto all = spec::outputs(p, x);
+    Measurement y{};
+    for (int k = 0; k < y.size(); ++k) y[k] = all[kMeasured[k]];
+    return y;
+#else
+    return law::measure(p, x);
 #endif
 }
 

@@ -47,12 +47,19 @@
 namespace {
 
 using namespace target;
-using Measurement = law::Measurements<Scalar>;
-using Memory = law::ControllerMemory<Scalar>;
 using Bits = std::conditional_t<sizeof(Scalar) == 4, std::uint32_t, std::uint64_t>;
-// A memory the search may seed: Scalar words alone (the integrators of PIDs, adaptive laws and extensions).
-constexpr bool kSeedable = std::is_trivially_copyable_v<Memory> && sizeof(Memory) % sizeof(Scalar) == 0 &&
-                           alignof(Memory) == alignof(Scalar);
+// The part of the memory the search may seed: the law's (a loop's: the observer's, its estimate),
+// if it is of Scalar words alone (the integrators of PIDs, adaptive laws and extensions).
+auto& seeded_part(Memory& memory) {
+#ifdef CTRLGEN_OBSERVER
+    return memory.estimator;
+#else
+    return memory;
+#endif
+}
+using SeededPart = std::remove_reference_t<decltype(seeded_part(std::declval<Memory&>()))>;
+constexpr bool kSeedable = std::is_trivially_copyable_v<SeededPart> && sizeof(SeededPart) % sizeof(Scalar) == 0 &&
+                           alignof(SeededPart) == alignof(Scalar);
 
 constexpr int kPerMode = 8;      // calls in each mode, at least
 constexpr int kLeast = 64;       // calls in all, at least (as many as the mean was taken over before)
@@ -84,12 +91,13 @@ struct Law {
     spec::Params<Scalar> params{};
     law::Gains<Scalar> gains{};
     Coefficients coefficients{};
+    ObserverGains observer_gains{};
     Law() {
 #ifdef CTRLGEN_COEFFICIENTS
         coefficients = law::coefficients(params, gains);
 #endif
     }
-    int mode(const Measurement& y, Memory memory) const { return static_cast<int>(step_once(coefficients, params, gains, y, memory).mode); }
+    int mode(const Measurement& y, Memory memory) const { return static_cast<int>(step_once(coefficients, params, gains, observer_gains, y, memory).mode); }
     // The mode at y, or -1 where y's neighbours 1e-4 away (every entry scaled alike) run in another.
     int robust_mode(const Measurement& y, const Memory& memory) const {
         const int m = mode(y, memory);
@@ -119,7 +127,7 @@ Measurement candidate(const Law& l, Sequence& s, int draw) {
     if (draw >= 16)
         for (int i = 0; i < x.size(); ++i)
             if (s.uniform(0, 1) < 0.5) x[i] = static_cast<Scalar>(x[i] * scale(s, draw >= kCandidates / 2));
-    Measurement y = law::measure(l.params, x);
+    Measurement y = measure(l.params, x);
     if (s.uniform(0, 1) < 0.125) {
         const int k = static_cast<int>(s.uniform(0, y.size()));
         y[k] = s.uniform(0, 1) < 0.5 ? std::numeric_limits<Scalar>::quiet_NaN() : std::numeric_limits<Scalar>::infinity();
@@ -133,12 +141,13 @@ Measurement candidate(const Law& l, Sequence& s, int draw) {
 Memory seed(const Memory& initial, Sequence& s) {
     Memory seeded = initial;
     if constexpr (kSeedable) {
-        std::array<Scalar, sizeof(Memory) / sizeof(Scalar)> words;
-        std::memcpy(words.data(), &seeded, sizeof seeded);
+        SeededPart& part = seeded_part(seeded);
+        std::array<Scalar, sizeof(SeededPart) / sizeof(Scalar)> words;
+        std::memcpy(words.data(), &part, sizeof part);
         for (Scalar& w : words)
             if (s.uniform(0, 1) < 0.5) w = static_cast<Scalar>(w * scale(s, true));
-        std::memcpy(&seeded, words.data(), sizeof seeded);
-        law::prepare(seeded, kPeriod);
+        std::memcpy(&part, words.data(), sizeof part);
+        prepare_memory(seeded);
     }
     return seeded;
 }
@@ -211,7 +220,7 @@ int main(int argc, char** argv) {
     }
     const Law l;
     Memory initial{};
-    law::prepare(initial, kPeriod);
+    prepare_memory(initial);
     Memory memory = initial;
     Sequence s;
     std::vector<int> counts(names.size(), 0);
@@ -222,7 +231,7 @@ int main(int argc, char** argv) {
         Call call;
         if (!next_call(l, s, memory, initial, counts, call)) break;
         if (call.seeded) memory = call.memory;
-        step_once(l.coefficients, l.params, l.gains, call.y, memory);
+        step_once(l.coefficients, l.params, l.gains, l.observer_gains, call.y, memory);
         ++counts[call.mode];
         calls.push_back(call);
     }
