@@ -83,6 +83,91 @@ struct Totals {
     double arithmetic = 0;  // cycles of floating-point arithmetic (VADD ... VSQRT, VCVT): the floor without moves
 };
 
+// The disassembly: each instruction by address, and where each function starts.
+void read_program(const char* path, std::map<std::uint32_t, Instruction>& program, std::map<std::uint32_t, std::string>& functions) {
+    std::ifstream in(path);
+    std::string line;
+    while (std::getline(in, line)) {
+        // "00000478 <name>:" starts a function.
+        if (line.size() > 10 && line[8] == ' ' && line[9] == '<' && line.back() == ':') {
+            functions[static_cast<std::uint32_t>(std::stoul(line.substr(0, 8), nullptr, 16))] = line.substr(10, line.size() - 12);
+            continue;
+        }
+        // "     478:\tb580      \tpush\t{r7, lr}"
+        const auto colon = line.find(":\t");
+        if (colon == std::string::npos) continue;
+        std::uint32_t address = 0;
+        try {
+            address = static_cast<std::uint32_t>(std::stoul(line.substr(0, colon), nullptr, 16));
+        } catch (...) {
+            continue;
+        }
+        std::stringstream fields(line.substr(colon + 2));
+        std::string bytes, mnemonic, operands;
+        if (!std::getline(fields, bytes, '\t') || !std::getline(fields, mnemonic, '\t')) continue;
+        std::getline(fields, operands);
+        Instruction ins;
+        ins.mnemonic = mnemonic;
+        ins.operands = operands;
+        std::stringstream words(bytes);
+        std::string word;
+        unsigned size = 0;
+        while (words >> word) size += static_cast<unsigned>(word.size() / 2);
+        ins.size = size ? size : 2;
+        program[address] = ins;
+    }
+}
+
+// The program counters of QEMU's trace, in the order they ran.
+std::vector<std::uint32_t> read_trace(const char* path) {
+    std::vector<std::uint32_t> pcs;
+    std::ifstream in(path);
+    std::string line;
+    while (std::getline(in, line)) {
+        // "Trace 0: 0x7f... [00800408/0000007c/00000110/ff000201] name"
+        const auto open = line.find('['), slash = line.find('/', line.find('[') + 1);
+        if (open == std::string::npos || slash == std::string::npos) continue;
+        const auto end = line.find('/', slash + 1);
+        pcs.push_back(static_cast<std::uint32_t>(std::stoul(line.substr(slash + 1, end - slash - 1), nullptr, 16)));
+    }
+    return pcs;
+}
+
+// The estimated cycles of one executed instruction (mnemonic m) by the model above; `memory`
+// says whether it loads or stores, and the counts of its kind are added to total.
+double cycles_of(const Instruction& ins, const std::string& m, bool previous_memory, bool next_is_sequential, bool& memory,
+                 Totals& total) {
+    double cycles = 1;
+    memory = false;
+    if (m == "ldrd" || m == "strd") {
+        cycles = 3, memory = true;
+    } else if (starts(m, "ldm") || starts(m, "stm") || m == "push" || m == "pop" || starts(m, "vldm") || starts(m, "vstm") ||
+               m == "vpush" || m == "vpop") {
+        cycles = 1 + register_count(ins.operands), memory = true;
+    } else if (starts(m, "ldr") || starts(m, "str") || m == "vldr" || m == "vstr") {
+        cycles = previous_memory ? 1 : 2, memory = true;
+    } else if (m == "vmla" || m == "vmls" || m == "vnmla" || m == "vnmls" || m == "vfma" || m == "vfms" || m == "vfnma" || m == "vfnms") {
+        cycles = 3, total.mac += 1;
+    } else if (m == "vdiv") {
+        cycles = 14, total.vdiv += 1;
+    } else if (m == "vsqrt") {
+        cycles = 14, total.vsqrt += 1;
+    } else if (m == "mla" || m == "mls" || m == "smlal" || m == "umlal") {
+        cycles = 2;
+    } else if (m == "sdiv" || m == "udiv") {
+        cycles = 7;
+    }
+    static const std::set<std::string> fp_arithmetic = {"vadd", "vsub", "vmul", "vnmul", "vneg", "vabs", "vdiv", "vsqrt",
+                                                        "vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms",
+                                                        "vcvt", "vcmp", "vcmpe"};
+    if (fp_arithmetic.count(m)) total.arithmetic += cycles;
+    const bool branch = starts(m, "b") && m != "bic" && m != "bfi" && m != "bfc" && m != "bkpt";
+    const bool writes_pc = ((m == "pop" || starts(m, "ldm")) && ins.operands.find("pc") != std::string::npos) ||
+                           (starts(m, "ldr") && starts(ins.operands, "pc"));
+    if ((branch || m == "cbz" || m == "cbnz" || writes_pc) && !next_is_sequential) cycles += 2, total.taken += 1;
+    return cycles;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -92,55 +177,12 @@ int main(int argc, char** argv) {
     }
     std::map<std::uint32_t, Instruction> program;
     std::map<std::uint32_t, std::string> functions;  // start address -> name
-    {
-        std::ifstream in(argv[1]);
-        std::string line;
-        while (std::getline(in, line)) {
-            // "00000478 <name>:" starts a function.
-            if (line.size() > 10 && line[8] == ' ' && line[9] == '<' && line.back() == ':') {
-                functions[static_cast<std::uint32_t>(std::stoul(line.substr(0, 8), nullptr, 16))] = line.substr(10, line.size() - 12);
-                continue;
-            }
-            // "     478:\tb580      \tpush\t{r7, lr}"
-            const auto colon = line.find(":\t");
-            if (colon == std::string::npos) continue;
-            std::uint32_t address = 0;
-            try {
-                address = static_cast<std::uint32_t>(std::stoul(line.substr(0, colon), nullptr, 16));
-            } catch (...) {
-                continue;
-            }
-            std::stringstream fields(line.substr(colon + 2));
-            std::string bytes, mnemonic, operands;
-            if (!std::getline(fields, bytes, '\t') || !std::getline(fields, mnemonic, '\t')) continue;
-            std::getline(fields, operands);
-            Instruction ins;
-            ins.mnemonic = mnemonic;
-            ins.operands = operands;
-            std::stringstream words(bytes);
-            std::string word;
-            unsigned size = 0;
-            while (words >> word) size += static_cast<unsigned>(word.size() / 2);
-            ins.size = size ? size : 2;
-            program[address] = ins;
-        }
-    }
+    read_program(argv[1], program, functions);
     const std::uint32_t entry = static_cast<std::uint32_t>(std::stoul(argv[3], nullptr, 16));
     std::set<std::uint32_t> returns;
     for (int i = 4; i < argc; ++i) returns.insert(static_cast<std::uint32_t>(std::stoul(argv[i], nullptr, 16)));
 
-    std::vector<std::uint32_t> pcs;
-    {
-        std::ifstream in(argv[2]);
-        std::string line;
-        while (std::getline(in, line)) {
-            // "Trace 0: 0x7f... [00800408/0000007c/00000110/ff000201] name"
-            const auto open = line.find('['), slash = line.find('/', line.find('[') + 1);
-            if (open == std::string::npos || slash == std::string::npos) continue;
-            const auto end = line.find('/', slash + 1);
-            pcs.push_back(static_cast<std::uint32_t>(std::stoul(line.substr(slash + 1, end - slash - 1), nullptr, 16)));
-        }
-    }
+    const std::vector<std::uint32_t> pcs = read_trace(argv[2]);
 
     Totals total;
     std::map<std::string, std::pair<double, double>> by_mnemonic;  // count, cycles
@@ -169,34 +211,8 @@ int main(int argc, char** argv) {
         if (auto f = functions.upper_bound(pc); f != functions.begin()) ran.insert(std::prev(f)->first);
         const std::string m = base_of(ins.mnemonic);
         const bool next_is_sequential = k + 1 < pcs.size() && pcs[k + 1] == pc + ins.size;
-        double cycles = 1;
         bool memory = false;
-        if (m == "ldrd" || m == "strd") {
-            cycles = 3, memory = true;
-        } else if (starts(m, "ldm") || starts(m, "stm") || m == "push" || m == "pop" || starts(m, "vldm") || starts(m, "vstm") ||
-                   m == "vpush" || m == "vpop") {
-            cycles = 1 + register_count(ins.operands), memory = true;
-        } else if (starts(m, "ldr") || starts(m, "str") || m == "vldr" || m == "vstr") {
-            cycles = previous_memory ? 1 : 2, memory = true;
-        } else if (m == "vmla" || m == "vmls" || m == "vnmla" || m == "vnmls" || m == "vfma" || m == "vfms" || m == "vfnma" || m == "vfnms") {
-            cycles = 3, total.mac += 1;
-        } else if (m == "vdiv") {
-            cycles = 14, total.vdiv += 1;
-        } else if (m == "vsqrt") {
-            cycles = 14, total.vsqrt += 1;
-        } else if (m == "mla" || m == "mls" || m == "smlal" || m == "umlal") {
-            cycles = 2;
-        } else if (m == "sdiv" || m == "udiv") {
-            cycles = 7;
-        }
-        static const std::set<std::string> fp_arithmetic = {"vadd", "vsub", "vmul", "vnmul", "vneg", "vabs", "vdiv", "vsqrt",
-                                                            "vmla", "vmls", "vnmla", "vnmls", "vfma", "vfms", "vfnma", "vfnms",
-                                                            "vcvt", "vcmp", "vcmpe"};
-        if (fp_arithmetic.count(m)) total.arithmetic += cycles;
-        const bool branch = starts(m, "b") && m != "bic" && m != "bfi" && m != "bfc" && m != "bkpt";
-        const bool writes_pc = ((m == "pop" || starts(m, "ldm")) && ins.operands.find("pc") != std::string::npos) ||
-                               (starts(m, "ldr") && starts(ins.operands, "pc"));
-        if ((branch || m == "cbz" || m == "cbnz" || writes_pc) && !next_is_sequential) cycles += 2, total.taken += 1;
+        const double cycles = cycles_of(ins, m, previous_memory, next_is_sequential, memory, total);
         total.memory += memory ? 1 : 0;
         previous_memory = memory;
         total.instructions += 1;
