@@ -102,3 +102,6 @@ add_test(NAME target_cost_coefficients
   COMMAND ${CMAKE_COMMAND} -E env CTRLGEN_TARGET_FLAGS=-DCTRLGEN_COEFFICIENTS
           bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets_coefficients.txt)
 set_tests_properties(target_cost_coefficients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+# worst_inputs: the search for the target tests' inputs (tools/target/worst_inputs.cpp) on two
+# hand-written laws of known modes: every mode reached 8 times, or the unreachable one named.
+add_test(NAME worst_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target/worst_inputs_test.sh)

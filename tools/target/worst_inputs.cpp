@@ -34,6 +34,7 @@
 #include <array>
 #include <bit>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -143,10 +144,10 @@ Memory seed(const Memory& initial, Sequence& s) {
     if constexpr (kSeedable) {
         SeededPart& part = seeded_part(seeded);
         std::array<Scalar, sizeof(SeededPart) / sizeof(Scalar)> words;
-        std::memcpy(words.data(), &part, sizeof part);
+        std::memcpy(words.data(), static_cast<const void*>(&part), sizeof part);
         for (Scalar& w : words)
             if (s.uniform(0, 1) < 0.5) w = static_cast<Scalar>(w * scale(s, true));
-        std::memcpy(&part, words.data(), sizeof part);
+        std::memcpy(static_cast<void*>(&part), words.data(), sizeof part);
         prepare_memory(seeded);
     }
     return seeded;
@@ -174,7 +175,11 @@ bool next_call(const Law& l, Sequence& s, const Memory& memory, const Memory& in
             const Memory from = seeding ? seed(initial, s) : memory;
             const Measurement y = candidate(l, s, draw);
             const int m = l.robust_mode(y, from);
-            if (m < 0 || m >= static_cast<int>(counts.size()) || found[m].mode >= 0) continue;
+            if (m >= static_cast<int>(counts.size())) {  // the enum read from the header is not the law's
+                std::cerr << "worst_inputs: the law returned mode " << m << ", which its header's Mode enum does not name\n";
+                std::exit(1);
+            }
+            if (m < 0 || found[m].mode >= 0) continue;
             found[m] = Call{y, m, seeding, from};
             if (m == wanted.front()) break;
         }
