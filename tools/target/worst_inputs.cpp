@@ -21,11 +21,13 @@
 // Where no candidate reaches a mode from the memory the sequence has reached
 // (an integrator of a dynamic extension that would take thousands of calls to
 // wind up to its input's range), the search seeds the memory as firmware sets
-// it before a first call, to "the actuator's present value": the law's initial memory with its
-// Scalar words scaled as the measurements are (only a memory of Scalar words
-// alone, as the integrators' are; a law that switches keeps its mode byte and
-// is never seeded). The harness copies a seed into the memory before the call,
-// outside measured(); the call's cost is then that of the law's own memory.
+// it before a first call, to "the actuator's present value": the law's
+// initial memory with its Scalar words scaled as the measurements are, then
+// prepared for the period again (only a memory of Scalar words alone, as the
+// integrators' are, or a loop's observer memory; a law that switches keeps its
+// mode byte and is never seeded). The harness copies a seed into the memory
+// before the call, outside measured(); the call's cost is then that of the
+// law's own memory.
 // A candidate counts only if its mode is the same with the measurement 1e-4
 // larger and smaller: the target's arithmetic (fused multiply-adds, newlib's
 // libm) differs from the host's in the last bits, and the harness checks on
