@@ -100,68 +100,62 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
         const Scalar t0 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
         const Scalar t1 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t2 = ctrlgen::side(x[3]);
         if ((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
                 (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t0*r.flat1[0] + t0*x[0] - t1*
                 r.flat1[1] + t1*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
-                x[3] >= Scalar(0)) select_a1 = true;
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
     }
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t3 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t4 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t5 = ctrlgen::side(x[2]);
+        const Scalar t2 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t3 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         if ((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t3*r.flat1[0] - t3*x[0] + t4*
-                r.flat1[1] - t4*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t5 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) select_a1 = true;
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t2*r.flat1[0] - t2*x[0] + t3*
+                r.flat1[1] - t3*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
     }
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t6 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t7 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
+        const Scalar t4 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t5 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        if (((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t6*r.flat1[0] - t6*x[0] + t7*
-                r.flat1[1] - t7*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t8 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) {
-            const Scalar t9 = ctrlgen::side(x[3]);
-            if ((Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*
-                    r.flat1[1] + t7*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*
-                    x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t4*r.flat1[0] - t4*x[0] + t5*
+                r.flat1[1] - t5*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+                ((Scalar(0.5)*
+                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t4*r.flat1[0] + t4*x[0] - t5*
+                r.flat1[1] + t5*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t12 = ctrlgen::side(x[3]);
+        const Scalar t6 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t7 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2] +
                 (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t10*r.flat1[0] + t10*x[0] - t11*
-                r.flat1[1] + t11*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])/t12;
+                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
+                t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
+                r.flat1[3])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -175,14 +169,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t13 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+        const Scalar t8 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+        const Scalar t9 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
                 r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t13*r.flat1[0] + t13*x[0] - t14*r.flat1[1] + t14*x[1] -
-                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+                x[3]*x[3] - t8*r.flat1[0] + t8*x[0] - t9*r.flat1[1] + t9*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+                r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -194,16 +188,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t16 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t17 = ctrlgen::side(x[2]);
+        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         out.u[0] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3] +
                 (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t15*r.flat1[0] - t15*x[0] + t16*
-                r.flat1[1] - t16*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])/t17;
+                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t10*r.flat1[0] - t10*x[0] + t11*
+                r.flat1[1] - t11*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
@@ -217,13 +210,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    const Scalar t12 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    const Scalar t13 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
     out.u[0] = Scalar(0.5)*
             ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
             (Scalar(2)*p.N)*r.flat2[1])*x[3] +
             ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+            x[2] + t12*r.flat1[0] - t12*x[0] + t13*r.flat1[1] - t13*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
             r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
@@ -250,68 +243,62 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
         const Scalar t0 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
         const Scalar t1 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t2 = ctrlgen::side(x[3]);
         if ((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
                 (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t0*r.flat1[0] + t0*x[0] - t1*
                 r.flat1[1] + t1*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
-                x[3] >= Scalar(0)) select_a1 = true;
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
     }
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t3 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t4 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t5 = ctrlgen::side(x[2]);
+        const Scalar t2 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t3 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         if ((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t3*r.flat1[0] - t3*x[0] + t4*
-                r.flat1[1] - t4*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t5 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) select_a1 = true;
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t2*r.flat1[0] - t2*x[0] + t3*
+                r.flat1[1] - t3*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
     }
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t6 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t7 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
+        const Scalar t4 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t5 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        if (((Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                 (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t6*r.flat1[0] - t6*x[0] + t7*
-                r.flat1[1] - t7*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t8 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) {
-            const Scalar t9 = ctrlgen::side(x[3]);
-            if ((Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*
-                    r.flat1[1] + t7*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])/t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*
-                    x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t4*r.flat1[0] - t4*x[0] + t5*
+                r.flat1[1] - t5*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+                ((Scalar(0.5)*
+                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t4*r.flat1[0] + t4*x[0] - t5*
+                r.flat1[1] + t5*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
+                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t12 = ctrlgen::side(x[3]);
+        const Scalar t6 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t7 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2] +
                 (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t10*r.flat1[0] + t10*x[0] - t11*
-                r.flat1[1] + t11*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])/t12;
+                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
+                t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
+                r.flat1[3])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -325,14 +312,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t13 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+        const Scalar t8 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+        const Scalar t9 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
                 r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t13*r.flat1[0] + t13*x[0] - t14*r.flat1[1] + t14*x[1] -
-                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+                x[3]*x[3] - t8*r.flat1[0] + t8*x[0] - t9*r.flat1[1] + t9*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+                r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -344,16 +331,15 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t16 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t17 = ctrlgen::side(x[2]);
+        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         out.u[0] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3] +
                 (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t15*r.flat1[0] - t15*x[0] + t16*
-                r.flat1[1] - t16*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])/t17;
+                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t10*r.flat1[0] - t10*x[0] + t11*
+                r.flat1[1] - t11*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
@@ -367,13 +353,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    const Scalar t12 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    const Scalar t13 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
     out.u[0] = Scalar(0.5)*
             ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
             (Scalar(2)*p.N)*r.flat2[1])*x[3] +
             ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+            x[2] + t12*r.flat1[0] - t12*x[0] + t13*r.flat1[1] - t13*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
             r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
@@ -504,42 +490,34 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])/t0 - k.k9*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])/t1 - k.k9*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
+            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])/t2 - k.k9*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if ((Scalar(0.5)*
-                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])/t3 - k.k9*
-                    (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
+            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = Scalar(0.5)*
                 ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/t4;
+                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
+                ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -566,10 +544,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t5 = ctrlgen::side(x[2]);
         out.u[0] = Scalar(0.5)*
                 ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/t5;
+                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
+                ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -607,42 +585,34 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])/t0 - k.k9*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])/t1 - k.k9*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
+            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if ((Scalar(0.5)*
-                ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])/t2 - k.k9*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if ((Scalar(0.5)*
-                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])/t3 - k.k9*
-                    (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((Scalar(0.5)*
+            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
+            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = Scalar(0.5)*
                 ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/t4;
+                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
+                ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -669,10 +639,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t5 = ctrlgen::side(x[2]);
         out.u[0] = Scalar(0.5)*
                 ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/t5;
+                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
+                ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);

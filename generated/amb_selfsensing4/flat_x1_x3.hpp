@@ -67,12 +67,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a1 <= c.epsilon) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        const Scalar t0 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[3])) {
             fault(out);
             return out;
@@ -81,9 +80,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a1: flat outputs (x1, x3)
     out.mode = Mode::a1;
-    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (t1*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-    out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t1*x[0])*x[3]*x[3] +
+    const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+    out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
@@ -103,12 +102,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a1 <= c.epsilon) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        const Scalar t0 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[3])) {
             fault(out);
             return out;
@@ -117,9 +115,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a1: flat outputs (x1, x3)
     out.mode = Mode::a1;
-    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (t1*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-    out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t1*x[0])*x[3]*x[3] +
+    const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+    out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
@@ -207,8 +205,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a1 <= c.epsilon) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
-        const Scalar t0 = ctrlgen::side(x[3]);
-        out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])/t0;
+        out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[3])) {
             fault(out);
             return out;
@@ -236,8 +233,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a1 <= c.epsilon) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
-        const Scalar t0 = ctrlgen::side(x[3]);
-        out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])/t0;
+        out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[3])) {
             fault(out);
             return out;

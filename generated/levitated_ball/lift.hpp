@@ -78,11 +78,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t2 = t1/t0 + p.L1;
         const Scalar t3 = Scalar(1)/(t0*t0);
         const Scalar t4 = x[2]*x[2];
-        const Scalar t5 = ctrlgen::side(x[2]);
         out.u[0] = -(Scalar(0.5)*p.m/(p.L0*p.a*c.epsilon))*t2*
                 (((Scalar(2)*p.L0*p.L0*p.a*p.a/p.m)*t3*x[1] - Scalar(2)*p.L0*p.R*p.a/p.m)*t3*t4/t2 - (p.k/(p.m*p.m))*
                 (t1*t3*t4 + (Scalar(2)*p.k)*x[1]) - (Scalar(2)*p.L0*p.a/p.m)*t4*x[1]/(t0*t0*t0) + Scalar(2)*p.g0*p.k/
-                p.m + Scalar(2)*v_y)*t0*t0/t5;
+                p.m + Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
         if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
@@ -92,12 +91,12 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t6 = p.L0*p.a;
-    const Scalar t7 = t6/t0 + p.L1;
-    const Scalar t8 = Scalar(1)/(t0*t0);
-    const Scalar t9 = x[2]*x[2];
-    out.u[0] = t7*
-            ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t6*t8*t9 + (Scalar(2)*p.k)*x[1]) - (t6*t8*x[1] - p.R)*t8*t9/t7 + t9*x[1]/
+    const Scalar t5 = p.L0*p.a;
+    const Scalar t6 = t5/t0 + p.L1;
+    const Scalar t7 = Scalar(1)/(t0*t0);
+    const Scalar t8 = x[2]*x[2];
+    out.u[0] = t6*
+            ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t5*t7*t8 + (Scalar(2)*p.k)*x[1]) - (t5*t7*x[1] - p.R)*t7*t8/t6 + t8*x[1]/
             (t0*t0*t0) - p.g0*p.k/(p.L0*p.a) - (p.m/(p.L0*p.a))*v_y)*t0*t0/x[2];
     if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);
@@ -122,11 +121,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t2 = t1/t0 + p.L1;
         const Scalar t3 = Scalar(1)/(t0*t0);
         const Scalar t4 = x[2]*x[2];
-        const Scalar t5 = ctrlgen::side(x[2]);
         out.u[0] = -(Scalar(0.5)*p.m/(p.L0*p.a*c.epsilon))*t2*
                 (((Scalar(2)*p.L0*p.L0*p.a*p.a/p.m)*t3*x[1] - Scalar(2)*p.L0*p.R*p.a/p.m)*t3*t4/t2 - (p.k/(p.m*p.m))*
                 (t1*t3*t4 + (Scalar(2)*p.k)*x[1]) - (Scalar(2)*p.L0*p.a/p.m)*t4*x[1]/(t0*t0*t0) + Scalar(2)*p.g0*p.k/
-                p.m + Scalar(2)*v_y)*t0*t0/t5;
+                p.m + Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
         if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
@@ -136,12 +134,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t6 = p.L0*p.a;
-    const Scalar t7 = t6/t0 + p.L1;
-    const Scalar t8 = Scalar(1)/(t0*t0);
-    const Scalar t9 = x[2]*x[2];
-    out.u[0] = t7*
-            ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t6*t8*t9 + (Scalar(2)*p.k)*x[1]) - (t6*t8*x[1] - p.R)*t8*t9/t7 + t9*x[1]/
+    const Scalar t5 = p.L0*p.a;
+    const Scalar t6 = t5/t0 + p.L1;
+    const Scalar t7 = Scalar(1)/(t0*t0);
+    const Scalar t8 = x[2]*x[2];
+    out.u[0] = t6*
+            ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t5*t7*t8 + (Scalar(2)*p.k)*x[1]) - (t5*t7*x[1] - p.R)*t7*t8/t6 + t8*x[1]/
             (t0*t0*t0) - p.g0*p.k/(p.L0*p.a) - (p.m/(p.L0*p.a))*v_y)*t0*t0/x[2];
     if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);
@@ -269,10 +267,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         const Scalar t1 = k.k1/t0 + p.L1;
         const Scalar t2 = Scalar(1)/(t0*t0);
         const Scalar t3 = x[2]*x[2];
-        const Scalar t4 = ctrlgen::side(x[2]);
         out.u[0] = -k.k4*t1*
                 ((k.k5*t2*x[1] + k.k6)*t2*t3/t1 - k.k7*(k.k1*t2*t3 + k.k2*x[1]) - k.k8*t3*x[1]/(t0*t0*t0) + k.k9 +
-                Scalar(2)*v_y)*t0*t0/t4;
+                Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
         if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
@@ -282,11 +279,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t5 = k.k1/t0 + p.L1;
-    const Scalar t6 = Scalar(1)/(t0*t0);
-    const Scalar t7 = x[2]*x[2];
-    out.u[0] = t5*
-            (k.k10*(k.k1*t6*t7 + k.k2*x[1]) - (k.k1*t6*x[1] + k.k11)*t6*t7/t5 + t7*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
+    const Scalar t4 = k.k1/t0 + p.L1;
+    const Scalar t5 = Scalar(1)/(t0*t0);
+    const Scalar t6 = x[2]*x[2];
+    out.u[0] = t4*
+            (k.k10*(k.k1*t5*t6 + k.k2*x[1]) - (k.k1*t5*x[1] + k.k11)*t5*t6/t4 + t6*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
             t0*t0/x[2];
     if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);
@@ -310,10 +307,9 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         const Scalar t1 = k.k1/t0 + p.L1;
         const Scalar t2 = Scalar(1)/(t0*t0);
         const Scalar t3 = x[2]*x[2];
-        const Scalar t4 = ctrlgen::side(x[2]);
         out.u[0] = -k.k4*t1*
                 ((k.k5*t2*x[1] + k.k6)*t2*t3/t1 - k.k7*(k.k1*t2*t3 + k.k2*x[1]) - k.k8*t3*x[1]/(t0*t0*t0) + k.k9 +
-                Scalar(2)*v_y)*t0*t0/t4;
+                Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
         if (!ctrlgen::all_finite(out.u, x[2])) {
             fault(out);
             return out;
@@ -323,11 +319,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    const Scalar t5 = k.k1/t0 + p.L1;
-    const Scalar t6 = Scalar(1)/(t0*t0);
-    const Scalar t7 = x[2]*x[2];
-    out.u[0] = t5*
-            (k.k10*(k.k1*t6*t7 + k.k2*x[1]) - (k.k1*t6*x[1] + k.k11)*t6*t7/t5 + t7*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
+    const Scalar t4 = k.k1/t0 + p.L1;
+    const Scalar t5 = Scalar(1)/(t0*t0);
+    const Scalar t6 = x[2]*x[2];
+    out.u[0] = t4*
+            (k.k10*(k.k1*t5*t6 + k.k2*x[1]) - (k.k1*t5*x[1] + k.k11)*t5*t6/t4 + t6*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
             t0*t0/x[2];
     if (!ctrlgen::all_finite(out.u, x[2])) {
         fault(out);

@@ -72,6 +72,15 @@ ex side_evalf(const ex& arg) {
     return side(arg).hold();
 }
 
+// side(x)^k for an integer k: side() is +1 or -1, so an odd power is side(x)
+// and an even one 1. A band law held at epsilon side(x) then multiplies by
+// side(x) where it divided (a VDIV of 14 cycles on a Cortex-M4F, a VMUL of 1).
+ex side_power(const ex& arg, const ex& exponent) {
+    if (is_exactly_a<numeric>(exponent) && ex_to<numeric>(exponent).is_integer())
+        return ex_to<numeric>(exponent).is_odd() ? side(arg).hold() : ex(1);
+    return power(side(arg).hold(), exponent).hold();
+}
+
 void side_print_latex(const ex& arg, const print_context& c) {
     c.s << "\\operatorname{side}(";
     arg.print(c);
@@ -151,6 +160,7 @@ void project_step_print_latex(const ex& z, const ex& d, const ex& l, const ex& h
 
 REGISTER_FUNCTION(side, eval_func(side_eval)
                             .evalf_func(side_evalf)
+                            .power_func(side_power)
                             .derivative_func(sign_derivative)
                             .print_func<print_latex>(side_print_latex))
 
