@@ -61,7 +61,7 @@ while [[ $# -gt 0 ]]; do
         --build) build=$2; shift 2 ;;
         --slack) slack=$2; shift 2 ;;
         --modes) by_mode=1; shift ;;
-        -h|--help) sed -n '2,43p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,51p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) laws+=("$1"); shift ;;
     esac
 done
