@@ -140,9 +140,11 @@ Measurement candidate(const Law& l, Sequence& s, int draw) {
 
 // A seed: the law's initial memory with each Scalar word scaled by scale() with probability 1/2,
 // then prepared for the period again (which restores a discretisation the scaling changed: the
-// harness prepares once, before its calls).
-Memory seed(const Memory& initial, Sequence& s) {
-    Memory seeded = initial;
+// harness prepares once, before its calls). A template, so that a memory not seedable
+// (a mode byte) leaves the copies below uncompiled.
+template <class M>
+M seed(const M& initial, Sequence& s) {
+    M seeded = initial;
     if constexpr (kSeedable) {
         SeededPart& part = seeded_part(seeded);
         std::array<Scalar, sizeof(SeededPart) / sizeof(Scalar)> words;
