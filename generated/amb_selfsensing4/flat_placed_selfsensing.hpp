@@ -83,52 +83,43 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t3 -
-                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -138,9 +129,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t5 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t5*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t5*x[0])*x[3]*x[3] +
+        const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+        out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
@@ -153,12 +144,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t6 = ctrlgen::side(x[2]);
         out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3]*x[3] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -169,12 +159,12 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t7 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t7*x[0])*x[2]*x[2] +
+    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t1*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
-    out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    out.u[1] = (t1*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
@@ -193,52 +183,43 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t0 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t3 -
-                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
+            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        const Scalar t4 = ctrlgen::side(x[3]);
         out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t4;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -248,9 +229,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t5 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t5*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t5*x[0])*x[3]*x[3] +
+        const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+        out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
@@ -263,12 +244,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t6 = ctrlgen::side(x[2]);
         out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3]*x[3] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])/t6;
+                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -279,12 +259,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t7 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t7*x[0])*x[2]*x[2] +
+    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t1*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
-    out.u[1] = (t7*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    out.u[1] = (t1*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
@@ -368,32 +348,23 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])/t0 - k.k5*(p.s0 + x[0])*x[3])*
-                x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])/t1 - k.k5*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])/t2 - k.k5*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])/t3 - k.k5*(p.s0 + x[0])*x[3])*
-                    x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        const Scalar t4 = ctrlgen::side(x[3]);
-        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])/t4;
+        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -414,8 +385,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t5 = ctrlgen::side(x[2]);
-        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])/t5;
+        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -447,32 +417,23 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = ctrlgen::side(x[3]);
-        if ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])/t0 - k.k5*(p.s0 + x[0])*x[3])*
-                x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t1 = ctrlgen::side(x[2]);
-        if ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])/t1 - k.k5*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t2 = ctrlgen::side(x[2]);
-        if ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])/t2 - k.k5*(p.s0 - x[0])*x[2])*
-                x[2] < Scalar(0)) {
-            const Scalar t3 = ctrlgen::side(x[3]);
-            if ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])/t3 - k.k5*(p.s0 + x[0])*x[3])*
-                    x[3] >= Scalar(0)) select_a1 = true;
-        }
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
+            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
+            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        const Scalar t4 = ctrlgen::side(x[3]);
-        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])/t4;
+        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -493,8 +454,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t5 = ctrlgen::side(x[2]);
-        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])/t5;
+        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
