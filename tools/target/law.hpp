@@ -147,6 +147,8 @@ spec::StateVector<Scalar> region(Sequence& s) {
         x = {{u(2), u(2), u(0.5), u(1), u(1), u(1)}};
     } else if constexpr (std::is_empty_v<P> && spec::kStates == 3) {  // unicycle
         x = {{u(5), u(5), u(3.14)}};
+    } else if constexpr (requires { p.g; p.l; } && spec::kStates == 2) {  // pendulum: its [[state]] ranges
+        x = {{u(3.2), u(20)}};
     } else if constexpr (spec::kStates == 2) {  // amb_switching_axis
         x = {{u(gap * p.X0), u(velocity)}};
     } else if constexpr (spec::kStates == 4) {  // amb_voltage1

@@ -51,6 +51,14 @@ namespace {
 
 using namespace target;
 using Bits = std::conditional_t<sizeof(Scalar) == 4, std::uint32_t, std::uint64_t>;
+// A loop's memory is copied in before every call: an observer amplifies the last bits in which the
+// target's arithmetic differs from the host's, call after call, until the estimate (and with it the
+// law's mode) is not the host's; each call then starts from the memory the host's sequence reached.
+#ifdef CTRLGEN_OBSERVER
+constexpr bool kSynchronised = true;
+#else
+constexpr bool kSynchronised = false;
+#endif
 // The part of the memory the search may seed: the law's (a loop's: the observer's, its estimate),
 // if it is of Scalar words alone (the integrators of PIDs, adaptive laws and extensions).
 auto& seeded_part(Memory& memory) {
@@ -63,6 +71,19 @@ auto& seeded_part(Memory& memory) {
 using SeededPart = std::remove_reference_t<decltype(seeded_part(std::declval<Memory&>()))>;
 constexpr bool kSeedable = std::is_trivially_copyable_v<SeededPart> && sizeof(SeededPart) % sizeof(Scalar) == 0 &&
                            alignof(SeededPart) == alignof(Scalar);
+
+// Each Scalar word w of the seedable part of memory replaced by change(w). A template, so that a
+// memory not seedable (a mode byte) leaves the copies uncompiled.
+template <class M, class Change>
+void change_words(M& memory, Change change) {
+    if constexpr (kSeedable) {
+        SeededPart& part = seeded_part(memory);
+        std::array<Scalar, sizeof(SeededPart) / sizeof(Scalar)> words;
+        std::memcpy(words.data(), static_cast<const void*>(&part), sizeof part);
+        for (Scalar& w : words) w = change(w);
+        std::memcpy(static_cast<void*>(&part), words.data(), sizeof part);
+    }
+}
 
 constexpr int kPerMode = 8;      // calls in each mode, at least
 constexpr int kLeast = 64;       // calls in all, at least (as many as the mean was taken over before)
@@ -101,7 +122,8 @@ struct Law {
 #endif
     }
     int mode(const Measurement& y, Memory memory) const { return static_cast<int>(step_once(coefficients, params, gains, observer_gains, y, memory).mode); }
-    // The mode at y, or -1 where y's neighbours 1e-4 away (every entry scaled alike) run in another.
+    // The mode at y, or -1 where y's neighbours 1e-4 away (every entry scaled alike) run in another,
+    // or, for a loop, the memory's neighbours 1e-5 away (its observer's estimate and covariance).
     int robust_mode(const Measurement& y, const Memory& memory) const {
         const int m = mode(y, memory);
         for (const double factor : {1 + 1e-4, 1 - 1e-4}) {
@@ -109,6 +131,12 @@ struct Law {
             for (int k = 0; k < near.size(); ++k) near[k] = static_cast<Scalar>(near[k] * factor);
             if (mode(near, memory) != m) return -1;
         }
+        if constexpr (kSynchronised)
+            for (const double factor : {1 + 1e-5, 1 - 1e-5}) {
+                Memory near = memory;
+                change_words(near, [&](Scalar w) { return static_cast<Scalar>(w * factor); });
+                if (mode(y, near) != m) return -1;
+            }
         return m;
     }
 };
@@ -140,20 +168,11 @@ Measurement candidate(const Law& l, Sequence& s, int draw) {
 
 // A seed: the law's initial memory with each Scalar word scaled by scale() with probability 1/2,
 // then prepared for the period again (which restores a discretisation the scaling changed: the
-// harness prepares once, before its calls). A template, so that a memory not seedable
-// (a mode byte) leaves the copies below uncompiled.
-template <class M>
-M seed(const M& initial, Sequence& s) {
-    M seeded = initial;
-    if constexpr (kSeedable) {
-        SeededPart& part = seeded_part(seeded);
-        std::array<Scalar, sizeof(SeededPart) / sizeof(Scalar)> words;
-        std::memcpy(words.data(), static_cast<const void*>(&part), sizeof part);
-        for (Scalar& w : words)
-            if (s.uniform(0, 1) < 0.5) w = static_cast<Scalar>(w * scale(s, true));
-        std::memcpy(static_cast<void*>(&part), words.data(), sizeof part);
-        prepare_memory(seeded);
-    }
+// harness prepares once, before its calls).
+Memory seed(const Memory& initial, Sequence& s) {
+    Memory seeded = initial;
+    change_words(seeded, [&](Scalar w) { return s.uniform(0, 1) < 0.5 ? static_cast<Scalar>(w * scale(s, true)) : w; });
+    prepare_memory(seeded);
     return seeded;
 }
 
@@ -240,6 +259,7 @@ int main(int argc, char** argv) {
         Call call;
         if (!next_call(l, s, memory, initial, counts, call)) break;
         if (call.seeded) memory = call.memory;
+        if (kSynchronised && !call.seeded) call.seeded = true, call.memory = memory;
         step_once(l.coefficients, l.params, l.gains, l.observer_gains, call.y, memory);
         ++counts[call.mode];
         calls.push_back(call);
