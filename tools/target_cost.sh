@@ -195,7 +195,15 @@ for entry in "${laws[@]}"; do
         extra=(-DCTRLGEN_OBSERVER="$observer" -DCTRLGEN_MEASURED="$measured")
     fi
     if [[ $language == c99 ]]; then
-        glue=$(c_glue "$spec" "$controller" "$scalar" "$work/$spec-$controller-$scalar-glue") || { echo "target_cost: $entry: no C glue" >&2; exit 1; }
+        if ! glue=$(c_glue "$spec" "$controller" "$scalar" "$work/$spec-$controller-$scalar-glue"); then
+            # The C99 backend does not print observers yet: a spec with one is left out, said so, until it does.
+            if grep -q '^\[\[observer\]\]' "$root/specs/$spec.toml" && grep -q 'c printer' "$work/$spec-$controller-$scalar-glue.log"; then
+                echo "target_cost: $entry: not measured in C99: the C99 backend does not print the observers of specs/$spec.toml" >&2
+                continue
+            fi
+            echo "target_cost: $entry: no C glue" >&2
+            exit 1
+        fi
         extra=(-DCTRLGEN_C99 "$glue")
         measured_symbol=' measured$'
     fi

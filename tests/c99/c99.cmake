@@ -83,7 +83,8 @@ set_tests_properties(c99_misra PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 
 # target_cost_c99: every C99 law built for a Cortex-M4F and run under QEMU as
 # target_cost runs the C++ ones (tools/target_cost.sh --language c99), within
-# 5 % of the C++ law's budget in tools/target/budgets.txt.
+# 5 % of the C++ law's budget in tools/target/budgets.txt, worst case. A spec
+# whose observers the C99 backend cannot print yet is left out, and said so.
 add_test(NAME target_cost_c99
   COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --language c99 --build ${PROJECT_BINARY_DIR}
           --check ${PROJECT_SOURCE_DIR}/tools/target/budgets.txt --slack 5)
