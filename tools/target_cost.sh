@@ -121,12 +121,14 @@ c_glue() {
 }
 
 # The measurements of one law (HEADER OUT, then the law's -D options): OUT.inputs.hpp for
-# the harness and OUT.modes, a mode name per call, from tools/target/worst_inputs.cpp.
+# the harness and OUT.modes, a mode name per call, from tools/target/worst_inputs.cpp (compiled
+# once, below) linked with the law's part, worst_inputs_law.cpp.
 search_inputs() {
     local header=$1 out=$2; shift 2
-    c++ "${host_flags[@]}" "$@" "$root/tools/target/worst_inputs.cpp" -o "$out.search" &&
+    c++ "${host_flags[@]}" "$@" "$root/tools/target/worst_inputs_law.cpp" "$work/worst_inputs.o" -o "$out.search" &&
         "$out.search" "$header" "$out.inputs.hpp" "$out.modes"
 }
+c++ "${host_flags[@]}" -c "$root/tools/target/worst_inputs.cpp" -o "$work/worst_inputs.o"
 
 # Builds, runs and measures one program; prints "calls instructions cycles vdiv vsqrt mac memory taken bytes
 # arithmetic worst worst_call worst_instructions" (trace_cost's line) and writes each call's cost to OUT.calls.

@@ -15,6 +15,7 @@
 #include <type_traits>
 
 #include CTRLGEN_HEADER
+#include "sequence.hpp"
 
 #ifndef CTRLGEN_SCALAR
 #define CTRLGEN_SCALAR float
@@ -91,15 +92,6 @@ Measurement measure(const Params& p, const spec::StateVector<Scalar>& x) noexcep
     return law::measure(p, x);
 #endif
 }
-
-// x_{k+1} = 1664525 x_k + 1013904223: uniform numbers without libc.
-struct Sequence {
-    std::uint32_t state = 12345;
-    double uniform(double lo, double hi) {
-        state = 1664525u * state + 1013904223u;
-        return lo + (hi - lo) * static_cast<double>(state >> 8) / 16777216.0;
-    }
-};
 
 // A state of the spec's operating region (as tests/allocation/test_allocation.cpp),
 // told apart by the spec's parameters and size.

@@ -13,9 +13,11 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 header="$root/tools/target/worst_inputs_test.hpp"
 # The search for law $1 of header $2 (in tools/target).
+flags=(-std=c++20 -O1 -Wall -Wextra -Wconversion -Werror -I"$root/runtime" -I"$root/tools/target")
+c++ "${flags[@]}" -c "$root/tools/target/worst_inputs.cpp" -o "$work/worst_inputs.o"
 build() {
-    c++ -std=c++20 -O1 -Wall -Wextra -Werror -I"$root/runtime" -I"$root/tools/target" -DCTRLGEN_SPEC=worst_inputs_test \
-        -DCTRLGEN_CONTROLLER="$1" -DCTRLGEN_HEADER="\"$2\"" "$root/tools/target/worst_inputs.cpp" -o "$work/$1"
+    c++ "${flags[@]}" -DCTRLGEN_SPEC=worst_inputs_test -DCTRLGEN_CONTROLLER="$1" -DCTRLGEN_HEADER="\"$2\"" \
+        "$root/tools/target/worst_inputs_law.cpp" "$work/worst_inputs.o" -o "$work/$1"
 }
 fail() { echo "worst_inputs_test: $*" >&2; exit 1; }
 
