@@ -56,6 +56,21 @@ TEST(Calculus, DerivativeAgreesWithFiniteDifference) {
     }
 }
 
+// side() is +1 or -1 (side(0) = 1): an integer power of it is side() itself (odd) or 1 (even), so
+// that a band law held at epsilon side(x) multiplies where it divided (on the Cortex-M4F a VMUL
+// of 1 cycle where a VDIV took 14).
+TEST(Calculus, SidePowersAreSideOrOne) {
+    EXPECT_TRUE(ex(pow(side(x), -1)).is_equal(side(x)));
+    EXPECT_TRUE(ex(pow(side(x), 3)).is_equal(side(x)));
+    EXPECT_TRUE(ex(pow(side(x), -2)).is_equal(1));
+    EXPECT_TRUE(same_expression(y / (a * side(x)), y * side(x) / a));
+    EXPECT_TRUE(is_a<power>(ex(pow(side(x), numeric(1, 2)))));  // not an integer power: kept
+    for (const double v : {-2.0, 0.0, 3.0}) {
+        const ex at = (y / side(x)).subs(lst{x == v, y == 5}).evalf();
+        EXPECT_EQ(ex_to<numeric>(at).to_double(), v < 0 ? -5.0 : 5.0) << v;
+    }
+}
+
 TEST(Calculus, VanishesAlmostEverywhere) {
     EXPECT_TRUE(vanishes(abs(x) * abs(x) - x * x));
     EXPECT_TRUE(vanishes((x * x - 1) / (x - 1) - x - 1));
