@@ -11,8 +11,8 @@
 # controller in generated/ in float, and amb_flux3/fl in double. A law whose
 # spec names an estimator is also SPEC/CONTROLLER+OBSERVER (amb_flux3/fl+ekf):
 # its loop step(p, c, oc, y, loop, dt), the observer's update() and the law in
-# one call, on the measurements the observer reads (in the default list where
-# the call is the plain C++ one). Prints a
+# one call, on the measurements the observer reads (in the default list of C++
+# laws; with -DCTRLGEN_COEFFICIENTS, step(k, ok, p, c, oc, y, loop, dt)). Prints a
 # Markdown table. Each law is built by arm-none-eabi-g++ 12 (-O2 -mcpu=cortex-m4
 # -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb, newlib's libm) into its own
 # program (tools/target/harness.cpp: one call of step() per measurement of the
@@ -77,9 +77,9 @@ if [[ ${#laws[@]} -eq 0 ]]; then
         [[ $name == model ]] && continue
         grep -q 'using ControllerMemory' "$header" || continue  # an observer's header: measured with its law
         laws+=("$(basename "$(dirname "$header")")/$name")
-        # The loop with its estimator, which has no C99 form measured here nor a call with the coefficients ahead.
+        # The loop with its estimator, whose C99 form is not measured here.
         observer=$(sed -n 's/^ *\([A-Za-z_0-9]*\)::Memory<Scalar> estimator{}.*/\1/p' "$header")
-        if [[ -n $observer && $language == cpp && ${CTRLGEN_TARGET_FLAGS:-} != *CTRLGEN_COEFFICIENTS* ]]; then
+        if [[ -n $observer && $language == cpp ]]; then
             laws+=("$(basename "$(dirname "$header")")/$name+$observer")
         fi
     done

@@ -213,7 +213,7 @@ int main() {
 #else
     prepare_memory(memory);
 #ifdef CTRLGEN_COEFFICIENTS
-    coefficients = law::coefficients(params, gains);  // and again whenever a parameter or gain changes
+    coefficients = coefficients_of(params, gains, observer_gains);  // and again whenever a parameter or gain changes
 #endif
     for (int i = 0; i < inputs::kCalls; ++i) {
         load(i);

@@ -30,16 +30,7 @@ using Scalar = CTRLGEN_SCALAR;
 // The control period the harness runs the law at: 20 kHz.
 constexpr Scalar kPeriod = Scalar(5e-5);
 
-#ifdef CTRLGEN_COEFFICIENTS
-using Coefficients = law::Coefficients<Scalar>;
-#else
-struct Coefficients {};  // the plain call has none
-#endif
-
 #ifdef CTRLGEN_OBSERVER
-#ifdef CTRLGEN_COEFFICIENTS
-#error "a law's loop step() has no variant with the coefficients computed ahead"
-#endif
 namespace observer = CTRLGEN_SPEC::CTRLGEN_OBSERVER;
 using ObserverGains = observer::Gains<Scalar>;
 using Measurement = observer::MeasurementVector<Scalar>;  // what the observer reads: y
@@ -50,14 +41,38 @@ using Measurement = law::Measurements<Scalar>;
 using Memory = law::ControllerMemory<Scalar>;
 #endif
 
+// The coefficients computed ahead (-DCTRLGEN_COEFFICIENTS), as firmware computes them when a
+// parameter or gain changes: the law's k, and for a loop the observer's ok beside it.
+#if defined(CTRLGEN_COEFFICIENTS) && defined(CTRLGEN_OBSERVER)
+struct Coefficients {
+    law::Coefficients<Scalar> k;
+    observer::Coefficients<Scalar> ok;
+};
+inline Coefficients coefficients_of(const spec::Params<Scalar>& p, const law::Gains<Scalar>& c,
+                                    const ObserverGains& oc) noexcept {
+    return {law::coefficients(p, c), observer::coefficients(p, oc)};
+}
+#elif defined(CTRLGEN_COEFFICIENTS)
+using Coefficients = law::Coefficients<Scalar>;
+inline Coefficients coefficients_of(const spec::Params<Scalar>& p, const law::Gains<Scalar>& c,
+                                    const ObserverGains&) noexcept {
+    return law::coefficients(p, c);
+}
+#else
+struct Coefficients {};  // the plain call has none
+#endif
+
 // The call measured: step() with the coefficients computed ahead under
 // -DCTRLGEN_COEFFICIENTS, the loop step() with the observer under
-// -DCTRLGEN_OBSERVER, else the plain step(p, c, y, memory, dt). The host's
+// -DCTRLGEN_OBSERVER (with both, step(k, ok, p, c, oc, y, loop, dt)), else the
+// plain step(p, c, y, memory, dt). The host's
 // search for inputs calls the same, so that it sees the modes the target runs.
 inline auto step_once(const Coefficients& k, const spec::Params<Scalar>& p, const law::Gains<Scalar>& c,
                       const ObserverGains& oc, const Measurement& y, Memory& memory) noexcept {
     static_cast<void>(k), static_cast<void>(oc);
-#if defined(CTRLGEN_OBSERVER)
+#if defined(CTRLGEN_OBSERVER) && defined(CTRLGEN_COEFFICIENTS)
+    return law::step(k.k, k.ok, p, c, oc, y, memory, kPeriod);
+#elif defined(CTRLGEN_OBSERVER)
     return law::step(p, c, oc, y, memory, kPeriod);
 #elif defined(CTRLGEN_COEFFICIENTS)
     return law::step(k, p, c, y, memory, kPeriod);

@@ -56,7 +56,7 @@ struct Law {
     ObserverGains observer_gains{};
     Law() {
 #ifdef CTRLGEN_COEFFICIENTS
-        coefficients = law::coefficients(params, gains);
+        coefficients = coefficients_of(params, gains, observer_gains);
 #endif
     }
 };
