@@ -41,6 +41,8 @@ add_library(ctrlgen_core STATIC
   analysis/flatness.cpp
   analysis/one_forms.cpp
   analysis/dynamic_extension.cpp
+  analysis/observability.cpp
+  synthesis/high_gain_observer.cpp
   synthesis/extended_law.cpp
   synthesis/law.cpp
   synthesis/keys.cpp
@@ -115,7 +117,8 @@ add_executable(ctrlgen
   cli/point.cpp
   cli/linearization.cpp
   cli/analysis_view.cpp
-  cli/eval.cpp)
+  cli/eval.cpp
+  cli/observability_view.cpp)
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
 target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)

@@ -1,10 +1,14 @@
 #include "emit/report.hpp"
 
+#include "analysis/lie.hpp"
+#include "analysis/observability.hpp"
 #include "emit/cpp_emitter.hpp"
 #include "emit/latex.hpp"
 #include "symbolic/calculus.hpp"
 
 #include <fmt/format.h>
+
+#include <cctype>
 
 namespace ctrlgen {
 
@@ -255,6 +259,42 @@ std::string controller_section(const Model& model, const Law& law) {
     return s;
 }
 
+// The observability of an observer's measurements (analysis/observability.hpp):
+// the rows, where the rank drops, the normal form.
+std::string observability_section(const Model& model, const std::vector<size_t>& measured) {
+    Observability o;
+    try {
+        o = observability(model, measured);
+    } catch (const ExpressionTooLarge& e) {
+        return markdown_text(e.what()) + ".\n\n";
+    }
+    std::string s;
+    for (std::string sentence : o.summary) {
+        sentence[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(sentence[0])));
+        s += markdown_text(sentence) + ".\n\n";
+    }
+    s += "The functions whose differentials are the codistribution's rows (Lie derivatives along $F = f + g u$, the "
+         "inputs held constant), and the determinant of the rows:\n\n";
+    for (const ObservabilityRow& r : o.codistribution.rows)
+        s += display((r.order == 0 ? std::string() : r.order == 1 ? std::string("L_F ") : fmt::format("L_F^{{{}}} ", r.order)) +
+                         latex_symbol(o.names[r.output]),
+                     r.function);
+    if (o.full_rank) s += display("\\det", o.codistribution.determinant);
+    for (const DroppedFactor& f : o.codistribution.drops.dropped) s += "- $" + latex(f.factor) + "$ is left out: " + f.reason + "\n";
+    if (!o.codistribution.drops.dropped.empty()) s += "\n";
+    const ObservabilityNormalForm& nf = o.normal_form;
+    if (!nf.available) return s;
+    s += "Observability normal form $z = \\Phi(x)$:\n\n";
+    for (size_t r = 0; r < nf.coordinates.size(); ++r) s += display(fmt::format("z_{{{}}}", r + 1), nf.coordinates[r]);
+    for (size_t chain = 0; chain < nf.last_rows.size(); ++chain)
+        if (nf.indices[chain] > 0) s += display(fmt::format("\\varphi_{{{}}}", latex_symbol(o.names[chain])), nf.last_rows[chain]);
+    for (unsigned r = 0; r < nf.input_gains.rows(); ++r)
+        for (unsigned j = 0; j < nf.input_gains.cols(); ++j)
+            if (!nf.input_gains(r, j).is_zero())
+                s += display(fmt::format("L_{{g_{{{}}}}} z_{{{}}}", j + 1, r + 1), nf.input_gains(r, j));
+    return s;
+}
+
 std::string observer_section(const Model& model, const Observer& o) {
     std::string measured;
     for (size_t j : o.measured) measured += (measured.empty() ? "$" : ", $") + latex_symbol(model.outputs[j].name) + "$";
@@ -294,6 +334,7 @@ std::string derivation_report(const Model& model, const Derivation& d, const Fla
     for (const Observer& o : observers) {
         s += fmt::format("## {}. Observer `{}` ({})\n\n", section++, o.name, o.method);
         s += observer_section(model, o);
+        s += "### Observability of its measurements\n\n" + observability_section(model, o.measured);
     }
     return s;
 }

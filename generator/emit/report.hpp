@@ -13,6 +13,8 @@
 
 namespace ctrlgen {
 
+// Per observer a section: its method, gains and account, then the
+// observability of its measurements (analysis/observability.hpp).
 std::string derivation_report(const Model& model, const Derivation& derivation, const FlatnessAnalysis* flatness,
                               const std::vector<Law>& laws, const std::vector<Observer>& observers = {});
 
