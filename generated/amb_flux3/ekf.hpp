@@ -51,6 +51,7 @@ struct Memory {
     Scalar P_x2_x3 = Scalar(0);  // covariance of x2 and x3, scaled
     Scalar P_x3_x3 = Scalar(1);  // covariance of x3, scaled by 1/p0
     Scalar step = Scalar(0);  // the dt prepare() computed the fields below for (0: not yet)
+    Scalar half_dt = Scalar(0);  // dt/2
     Scalar F_x1_x2 = Scalar(0);  // computed by prepare() for the step `step`
 };
 
@@ -66,6 +67,7 @@ struct Estimate {
 // What update() needs of a step length, computed when dt changes (update() calls it then).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.half_dt = Scalar(0.5)*dt;
     memory.F_x1_x2 = Scalar(100)*dt;
     memory.step = dt;
 }
@@ -92,11 +94,11 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar k1_x3 = t2;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = t0*std::abs(xm_x3)*xm_x3;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar k2_x3 = t2;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
+    const Scalar xp_x3 = (k1_x3 + k2_x3)*memory.half_dt + memory.x3_hat;
     const Scalar A_x2_x3 = (Scalar(0.0002)/(p.Ag*p.m*p.mu0))*t1;
     const Scalar t3 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t3*A_x2_x3;
@@ -236,11 +238,11 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar k1_x3 = t1;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = k.k0*std::abs(xm_x3)*xm_x3;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar k2_x3 = t1;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
+    const Scalar xp_x3 = (k1_x3 + k2_x3)*memory.half_dt + memory.x3_hat;
     const Scalar A_x2_x3 = k.k2*t0;
     const Scalar t2 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t2*A_x2_x3;

@@ -63,6 +63,7 @@ struct Memory {
     Scalar P_x3_x4 = Scalar(0);  // covariance of x3 and x4, scaled
     Scalar P_x4_x4 = Scalar(1);  // covariance of x4, scaled by 1/p0
     Scalar step = Scalar(0);  // the dt prepare() computed the fields below for (0: not yet)
+    Scalar half_dt = Scalar(0);  // dt/2
     Scalar F_x1_x2 = Scalar(0);  // computed by prepare() for the step `step`
 };
 
@@ -78,6 +79,7 @@ struct Estimate {
 // What update() needs of a step length, computed when dt changes (update() calls it then).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.half_dt = Scalar(0.5)*dt;
     memory.F_x1_x2 = Scalar(100)*dt;
     memory.step = dt;
 }
@@ -112,13 +114,13 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
     const Scalar xm_x4 = dt*k1_x4 + memory.x4_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = t0*(xm_x3*xm_x3 - xm_x4*xm_x4);
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar k2_x3 = -(t1*(p.s0 - xm_x1)*xm_x3 + t3)*t4;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
+    const Scalar xp_x3 = (k1_x3 + k2_x3)*memory.half_dt + memory.x3_hat;
     const Scalar k2_x4 = -(t1*(p.s0 + xm_x1)*xm_x4 + t6)*t4;
-    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.x4_hat;
+    const Scalar xp_x4 = (k1_x4 + k2_x4)*memory.half_dt + memory.x4_hat;
     const Scalar t7 = Scalar(0.0002)/(p.Ag*p.m*p.mu0);
     const Scalar A_x2_x3 = t7*memory.x3_hat;
     const Scalar A_x2_x4 = -t7*memory.x4_hat;
@@ -131,17 +133,18 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t10 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t10*A_x2_x3;
     const Scalar F_x1_x4 = Scalar(50)*t10*A_x2_x4;
-    const Scalar F_x2_x1 = Scalar(0.5)*(A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1)*t10;
-    const Scalar t11 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
-    const Scalar F_x2_x3 = t11*A_x2_x3*dt;
-    const Scalar t12 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
-    const Scalar F_x2_x4 = t12*A_x2_x4*dt;
-    const Scalar F_x3_x1 = t11*A_x3_x1*dt;
+    const Scalar t11 = A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1;
+    const Scalar F_x2_x1 = Scalar(0.5)*t11*t10;
+    const Scalar t12 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
+    const Scalar F_x2_x3 = t12*A_x2_x3*dt;
+    const Scalar t13 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
+    const Scalar F_x2_x4 = t13*A_x2_x4*dt;
+    const Scalar F_x3_x1 = t12*A_x3_x1*dt;
     const Scalar F_x3_x2 = Scalar(50)*t10*A_x3_x1;
-    const Scalar F_x3_x3 = Scalar(1) + t11*A_x3_x3*dt;
-    const Scalar F_x4_x1 = t12*A_x4_x1*dt;
+    const Scalar F_x3_x3 = Scalar(1) + t12*A_x3_x3*dt;
+    const Scalar F_x4_x1 = t13*A_x4_x1*dt;
     const Scalar F_x4_x2 = Scalar(50)*t10*A_x4_x1;
-    const Scalar F_x4_x4 = Scalar(1) + t12*A_x4_x4*dt;
+    const Scalar F_x4_x4 = Scalar(1) + t13*A_x4_x4*dt;
     const Scalar FP_x1_x1 = memory.F_x1_x2*memory.P_x1_x2 + F_x1_x3*memory.P_x1_x3 + F_x1_x4*memory.P_x1_x4 +
             memory.P_x1_x1;
     const Scalar FP_x1_x2 = memory.F_x1_x2*memory.P_x2_x2 + F_x1_x3*memory.P_x2_x3 + F_x1_x4*memory.P_x2_x4 +
@@ -161,77 +164,71 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar FP_x4_x1 = F_x4_x1*memory.P_x1_x1 + F_x4_x2*memory.P_x1_x2 + F_x4_x4*memory.P_x1_x4;
     const Scalar FP_x4_x2 = F_x4_x1*memory.P_x1_x2 + F_x4_x2*memory.P_x2_x2 + F_x4_x4*memory.P_x2_x4;
     const Scalar FP_x4_x4 = F_x4_x1*memory.P_x1_x4 + F_x4_x2*memory.P_x2_x4 + F_x4_x4*memory.P_x4_x4;
-    const Scalar t13 = A_x2_x3*A_x2_x3;
-    const Scalar t14 = A_x2_x4*A_x2_x4;
-    const Scalar Pp_x1_x1 = ((((Scalar(500000000000000)*c.q_x3)*t13 + (Scalar(500000000000000)*c.q_x4)*t14)*t10 +
+    const Scalar t14 = A_x2_x3*A_x2_x3;
+    const Scalar t15 = A_x2_x4*A_x2_x4;
+    const Scalar Pp_x1_x1 = ((((Scalar(500000000000000)*c.q_x3)*t14 + (Scalar(500000000000000)*c.q_x4)*t15)*t10 +
             Scalar(33333333.333333332)*c.q_x2)*t10 + Scalar(100000000)*c.q_x1)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar t15 = (Scalar(2)*c.q_x3)*A_x3_x3*dt + Scalar(5)*c.q_x3;
-    const Scalar t16 = (Scalar(2)*c.q_x4)*A_x4_x4*dt + Scalar(5)*c.q_x4;
-    const Scalar t17 = Scalar(16666666.666666666)*c.q_x1;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t15*t13 + t16*t14)*dt + t17*A_x2_x3*A_x3_x1 + t17*A_x2_x4*A_x4_x1)*
+    const Scalar t16 = Scalar(16666666.666666666)*c.q_x1;
+    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*
+            (((Scalar(2)*c.q_x3)*A_x3_x3*dt + Scalar(5)*c.q_x3)*t14 +
+            ((Scalar(2)*c.q_x4)*A_x4_x4*dt + Scalar(5)*c.q_x4)*t15)*dt + t16*A_x2_x3*A_x3_x1 + t16*A_x2_x4*A_x4_x1)*
             dt + Scalar(500000)*c.q_x2)*t10 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t18 = (Scalar(12500000)*c.q_x2)*dt;
-    const Scalar t19 = Scalar(50000000)*c.q_x1;
-    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t15*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*A_x2_x3 +
-            (t17*A_x3_x3 + t18)*A_x3_x1)*dt + t19*A_x3_x1)*t10 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t16*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*A_x2_x4 +
-            (t17*A_x4_x4 + t18)*A_x4_x1)*dt + t19*A_x4_x1)*t10 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
-    const Scalar t20 = A_x3_x1*A_x3_x1;
-    const Scalar t21 = Scalar(2)*c.q_x1;
-    const Scalar t22 = A_x4_x1*A_x4_x1;
-    const Scalar Pp_x2_x2 = (((Scalar(5000000)*
-            (((t20*c.q_x1 + (Scalar(10000)*c.q_x3)*A_x3_x3*A_x3_x3)*A_x2_x3 + t21*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
-            (t22*c.q_x1 + (Scalar(10000)*c.q_x4)*A_x4_x4*A_x4_x4)*t14)*dt + (Scalar(250000000000)*c.q_x3)*t13*A_x3_x3 +
-            (Scalar(250000000000)*c.q_x4)*t14*A_x4_x4)*dt + (Scalar(333333333333.3333)*c.q_x3)*t13 +
-            (Scalar(333333333333.3333)*c.q_x4)*t14)*t10 + Scalar(10000)*c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*
-            F_x2_x3 + FP_x2_x4*F_x2_x4 + FP_x2_x2;
+    const Scalar t17 = (Scalar(12500000)*c.q_x2)*dt;
+    const Scalar t18 = Scalar(50000000)*c.q_x1;
+    const Scalar Pp_x1_x3 = ((((Scalar(12500000000000)*c.q_x3)*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*
+            A_x2_x3 + (t16*A_x3_x3 + t17)*A_x3_x1)*dt + t18*A_x3_x1)*t10 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 +
+            FP_x1_x3*F_x3_x3;
+    const Scalar Pp_x1_x4 = ((((Scalar(12500000000000)*c.q_x4)*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*
+            A_x2_x4 + (t16*A_x4_x4 + t17)*A_x4_x1)*dt + t18*A_x4_x1)*t10 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 +
+            FP_x1_x4*F_x4_x4;
+    const Scalar t19 = dt*dt*dt;
+    const Scalar t20 = dt*dt;
+    const Scalar t21 = t20*t20;
+    const Scalar Pp_x2_x2 = ((Scalar(250000000000)*c.q_x3)*A_x3_x3*dt + Scalar(333333333333.3333)*c.q_x3)*t14*t19 +
+            ((Scalar(250000000000)*c.q_x4)*A_x4_x4*dt + Scalar(333333333333.3333)*c.q_x4)*t15*t19 +
+            (Scalar(5000000)*c.q_x1)*t11*t11*dt*t21 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 +
+            (Scalar(10000)*c.q_x2)*dt + FP_x2_x2;
+    const Scalar t22 = Scalar(2)*c.q_x1;
     const Scalar t23 = Scalar(5)*c.q_x1;
-    const Scalar t24 = Scalar(500000000000)*c.q_x3;
+    const Scalar t24 = t22*A_x3_x3*dt + t23;
     const Scalar t25 = Scalar(166666.66666666666)*c.q_x2;
-    const Scalar Pp_x2_x3 = ((Scalar(2500000)*
-            (((((Scalar(20000)*c.q_x3)*A_x3_x3*dt + Scalar(100000)*c.q_x3)*A_x3_x3 + t21*t20*dt)*A_x3_x3 + t23*t20)*
-            A_x2_x3 + (t21*A_x3_x3*dt + t23)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + t24*A_x2_x3*A_x3_x3 + t25*A_x3_x1)*dt + t24*
-            A_x2_x3)*t10 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t26 = t21*A_x4_x4*dt + t23;
-    const Scalar t27 = Scalar(500000000000)*c.q_x4;
-    const Scalar Pp_x2_x4 = ((Scalar(2500000)*
-            (((((Scalar(20000)*c.q_x4)*A_x4_x4*dt + Scalar(100000)*c.q_x4)*A_x4_x4 + t21*t22*dt)*A_x4_x4 + t23*t22)*
-            A_x2_x4 + t26*A_x2_x3*A_x3_x1*A_x4_x1)*dt + t27*A_x2_x4*A_x4_x4 + t25*A_x4_x1)*dt + t27*A_x2_x4)*t10 +
-            FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t28 = Scalar(3)*c.q_x1;
-    const Scalar t29 = Scalar(15)*c.q_x1;
-    const Scalar t30 = (Scalar(3)*c.q_x2)*t10 + Scalar(20)*c.q_x1;
-    const Scalar t31 = Scalar(1000000000000)*c.q_x3;
-    const Scalar Pp_x3_x3 = ((Scalar(1666666.6666666667)*
-            ((((((Scalar(30000)*c.q_x3)*A_x3_x3*dt + Scalar(150000)*c.q_x3)*A_x3_x3 + t28*t20*dt)*dt + Scalar(400000)*
-            c.q_x3)*A_x3_x3 + t29*t20*dt)*A_x3_x3 + t30*t20)*dt + t31*A_x3_x3)*dt + t31)*dt + FP_x3_x1*F_x3_x1 +
-            FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t26*A_x3_x3 + (Scalar(12500000)*c.q_x1)*A_x4_x4 +
-            (Scalar(5000000)*c.q_x2)*dt)*dt + Scalar(33333333.333333332)*c.q_x1)*dt*dt*dt*A_x3_x1*A_x4_x1 + FP_x3_x1*
-            F_x4_x1 + FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
-    const Scalar t32 = Scalar(1000000000000)*c.q_x4;
-    const Scalar Pp_x4_x4 = ((Scalar(1666666.6666666667)*
-            ((((((Scalar(30000)*c.q_x4)*A_x4_x4*dt + Scalar(150000)*c.q_x4)*A_x4_x4 + t28*t22*dt)*dt + Scalar(400000)*
-            c.q_x4)*A_x4_x4 + t29*t22*dt)*A_x4_x4 + t30*t22)*dt + t32*A_x4_x4)*dt + t32)*dt + FP_x4_x1*F_x4_x1 +
-            FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar t33 = Scalar(0.0002)*t4/(p.Ag*p.mu0);
-    const Scalar H_y1_x1 = -t33*xp_x3;
-    const Scalar t34 = Scalar(2e-06)*t4/(p.Ag*p.mu0);
-    const Scalar t35 = -xp_x1;
-    const Scalar t36 = p.s0 + t35;
-    const Scalar H_y1_x3 = t34*t36;
-    const Scalar t37 = Scalar(2)*t4/(p.Ag*p.mu0);
-    const Scalar innovation_y1 = y[0] - t37*t36*xp_x3;
+    const Scalar t26 = Scalar(500000000000)*c.q_x3;
+    const Scalar Pp_x2_x3 = (((Scalar(2500000)*(t24*A_x2_x3*A_x3_x1 + t24*A_x2_x4*A_x4_x1)*dt + t25)*A_x3_x1 + t26*
+            A_x2_x3*A_x3_x3)*dt + t26*A_x2_x3)*t10 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
+    const Scalar t27 = t22*A_x4_x4*dt + t23;
+    const Scalar t28 = Scalar(500000000000)*c.q_x4;
+    const Scalar Pp_x2_x4 = (((Scalar(2500000)*(t27*A_x2_x3*A_x3_x1 + t27*A_x2_x4*A_x4_x1)*dt + t25)*A_x4_x1 + t28*
+            A_x2_x4*A_x4_x4)*dt + t28*A_x2_x4)*t10 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
+    const Scalar t29 = Scalar(25000000)*c.q_x1;
+    const Scalar t30 = (Scalar(5000000)*c.q_x2)*dt;
+    const Scalar t31 = Scalar(33333333.333333332)*c.q_x1;
+    const Scalar t32 = Scalar(1000000000000)*c.q_x3;
+    const Scalar Pp_x3_x3 = ((((t29*A_x3_x3 + t30)*dt + t31)*A_x3_x1*A_x3_x1*dt + t32*A_x3_x3)*dt + t32)*dt + FP_x3_x1*
+            F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
+    const Scalar t33 = Scalar(12500000)*c.q_x1;
+    const Scalar Pp_x3_x4 = ((t33*A_x3_x3 + t33*A_x4_x4 + t30)*dt + t31)*t19*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
+            FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
+    const Scalar t34 = Scalar(1000000000000)*c.q_x4;
+    const Scalar Pp_x4_x4 = ((((t29*A_x4_x4 + t30)*dt + t31)*A_x4_x1*A_x4_x1*dt + t34*A_x4_x4)*dt + t34)*dt + FP_x4_x1*
+            F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
+    const Scalar t35 = Scalar(0.0002)*t4/(p.Ag*p.mu0);
+    const Scalar H_y1_x1 = -t35*xp_x3;
+    const Scalar t36 = Scalar(2e-06)*t4/(p.Ag*p.mu0);
+    const Scalar t37 = -xp_x1;
+    const Scalar t38 = p.s0 + t37;
+    const Scalar H_y1_x3 = t36*t38;
+    const Scalar t39 = Scalar(2)*t4/(p.Ag*p.mu0);
+    const Scalar innovation_y1 = y[0] - t39*t38*xp_x3;
     const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
     const Scalar PH_y1_x4 = H_y1_x1*Pp_x1_x4 + H_y1_x3*Pp_x3_x4;
     const Scalar S_y1 = H_y1_x1*PH_y1_x1 + H_y1_x3*PH_y1_x3 + c.r_y1;
-    const Scalar t38 = Scalar(1)/S_y1;
-    const Scalar K_y1_x1 = t38*PH_y1_x1;
-    const Scalar K_y1_x2 = t38*PH_y1_x2;
-    const Scalar K_y1_x4 = t38*PH_y1_x4;
+    const Scalar t40 = Scalar(1)/S_y1;
+    const Scalar K_y1_x1 = t40*PH_y1_x1;
+    const Scalar K_y1_x2 = t40*PH_y1_x2;
+    const Scalar K_y1_x4 = t40*PH_y1_x4;
     const Scalar xc_y1_x1 = Scalar(0.0001)*K_y1_x1*innovation_y1 + xp_x1;
     const Scalar xc_y1_x2 = Scalar(0.01)*K_y1_x2*innovation_y1 + xp_x2;
     const Scalar xc_y1_x4 = Scalar(1e-06)*K_y1_x4*innovation_y1 + xp_x4;
@@ -249,26 +246,26 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar MH_y1_x1 = H_y1_x1*M_y1_x1_x1 + H_y1_x3*M_y1_x1_x3;
     const Scalar MH_y1_x2 = H_y1_x1*M_y1_x2_x1 + H_y1_x3*M_y1_x2_x3;
     const Scalar MH_y1_x4 = H_y1_x1*M_y1_x4_x1 + H_y1_x3*M_y1_x4_x3;
-    const Scalar t39 = K_y1_x1*c.r_y1 - MH_y1_x1;
-    const Scalar Pc_y1_x1_x1 = t39*K_y1_x1 + M_y1_x1_x1;
-    const Scalar Pc_y1_x1_x2 = t39*K_y1_x2 + M_y1_x1_x2;
-    const Scalar Pc_y1_x1_x4 = t39*K_y1_x4 + M_y1_x1_x4;
-    const Scalar t40 = K_y1_x2*c.r_y1 - MH_y1_x2;
-    const Scalar Pc_y1_x2_x2 = t40*K_y1_x2 + M_y1_x2_x2;
-    const Scalar Pc_y1_x2_x4 = t40*K_y1_x4 + M_y1_x2_x4;
+    const Scalar t41 = K_y1_x1*c.r_y1 - MH_y1_x1;
+    const Scalar Pc_y1_x1_x1 = t41*K_y1_x1 + M_y1_x1_x1;
+    const Scalar Pc_y1_x1_x2 = t41*K_y1_x2 + M_y1_x1_x2;
+    const Scalar Pc_y1_x1_x4 = t41*K_y1_x4 + M_y1_x1_x4;
+    const Scalar t42 = K_y1_x2*c.r_y1 - MH_y1_x2;
+    const Scalar Pc_y1_x2_x2 = t42*K_y1_x2 + M_y1_x2_x2;
+    const Scalar Pc_y1_x2_x4 = t42*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = t33*xp_x4;
-    const Scalar t41 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = t34*t41;
-    const Scalar innovation_y2 = y[1] - t37*t41*xp_x4 - Scalar(10000)*(xc_y1_x1 + t35)*H_y2_x1 - Scalar(1000000)*
+    const Scalar H_y2_x1 = t35*xp_x4;
+    const Scalar t43 = p.s0 + xp_x1;
+    const Scalar H_y2_x4 = t36*t43;
+    const Scalar innovation_y2 = y[1] - t39*t43*xp_x4 - Scalar(10000)*(xc_y1_x1 + t37)*H_y2_x1 - Scalar(1000000)*
             (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
     const Scalar PH_y2_x4 = H_y2_x1*Pc_y1_x1_x4 + H_y2_x4*Pc_y1_x4_x4;
     const Scalar S_y2 = H_y2_x1*PH_y2_x1 + H_y2_x4*PH_y2_x4 + c.r_y2;
-    const Scalar t42 = Scalar(1)/S_y2;
-    const Scalar K_y2_x1 = t42*PH_y2_x1;
-    const Scalar K_y2_x2 = t42*PH_y2_x2;
+    const Scalar t44 = Scalar(1)/S_y2;
+    const Scalar K_y2_x1 = t44*PH_y2_x1;
+    const Scalar K_y2_x2 = t44*PH_y2_x2;
     const Scalar xc_y2_x1 = Scalar(0.0001)*K_y2_x1*innovation_y2 + xc_y1_x1;
     const Scalar xc_y2_x2 = Scalar(0.01)*K_y2_x2*innovation_y2 + xc_y1_x2;
     const Scalar M_y2_x1_x1 = Pc_y1_x1_x1 - K_y2_x1*PH_y2_x1;
@@ -279,21 +276,21 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
     const Scalar MH_y2_x1 = H_y2_x1*M_y2_x1_x1 + H_y2_x4*M_y2_x1_x4;
     const Scalar MH_y2_x2 = H_y2_x1*M_y2_x2_x1 + H_y2_x4*M_y2_x2_x4;
-    const Scalar t43 = K_y2_x1*c.r_y2 - MH_y2_x1;
-    const Scalar Pc_y2_x1_x1 = t43*K_y2_x1 + M_y2_x1_x1;
-    const Scalar Pc_y2_x1_x2 = t43*K_y2_x2 + M_y2_x1_x2;
+    const Scalar t45 = K_y2_x1*c.r_y2 - MH_y2_x1;
+    const Scalar Pc_y2_x1_x1 = t45*K_y2_x1 + M_y2_x1_x1;
+    const Scalar Pc_y2_x1_x2 = t45*K_y2_x2 + M_y2_x1_x2;
     const Scalar Pc_y2_x2_x2 = (K_y2_x2*c.r_y2 - MH_y2_x2)*K_y2_x2 + M_y2_x2_x2;
-    const Scalar t44 = Scalar(50)*p.Ag*p.N*p.mu0;
-    const Scalar t45 = p.s0 - xc_y2_x1;
-    const Scalar t46 = p.s0 + xc_y2_x1;
-    const Scalar t47 = Scalar(1)/(t45*t46);
-    const Scalar t48 = t46*t47;
-    const Scalar t49 = t45*t47;
-    const Scalar G_x3_x1 = t44*t48*t48*y[0];
-    const Scalar t50 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    const Scalar Gy_x3 = t50*t48;
-    const Scalar G_x4_x1 = -t44*t49*t49*y[1];
-    const Scalar Gy_x4 = t50*t49;
+    const Scalar t46 = Scalar(50)*p.Ag*p.N*p.mu0;
+    const Scalar t47 = p.s0 - xc_y2_x1;
+    const Scalar t48 = p.s0 + xc_y2_x1;
+    const Scalar t49 = Scalar(1)/(t47*t48);
+    const Scalar t50 = t48*t49;
+    const Scalar t51 = t47*t49;
+    const Scalar G_x3_x1 = t46*t50*t50*y[0];
+    const Scalar t52 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    const Scalar Gy_x3 = t52*t50;
+    const Scalar G_x4_x1 = -t46*t51*t51*y[1];
+    const Scalar Gy_x4 = t52*t51;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -301,9 +298,9 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar t51 = Scalar(0.5)*p.Ag*p.N*p.mu0;
-    const Scalar xr_x3 = t51*t48*y[0];
-    const Scalar xr_x4 = t51*t49*y[1];
+    const Scalar t53 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    const Scalar xr_x3 = t53*t50*y[0];
+    const Scalar xr_x4 = t53*t51*y[1];
     const Scalar next_x1_hat = xc_y2_x1;
     const Scalar next_x2_hat = xc_y2_x2;
     const Scalar next_x3_hat = xr_x3;
@@ -373,50 +370,38 @@ struct Coefficients {
     Scalar k13{};  // 5*q_x4
     Scalar k14{};  // 50000000*q_x1/3
     Scalar k15{};  // 500000*q_x2
-    Scalar k16{};  // 50000000000000*q_x3/3
-    Scalar k17{};  // 12500000*q_x2
-    Scalar k18{};  // 50000000*q_x1
-    Scalar k19{};  // 50000000000000*q_x4/3
-    Scalar k20{};  // 10000*q_x3
-    Scalar k21{};  // 2*q_x1
-    Scalar k22{};  // 10000*q_x4
-    Scalar k23{};  // 250000000000*q_x3
+    Scalar k16{};  // 12500000000000*q_x3
+    Scalar k17{};  // 50000000000000*q_x3/3
+    Scalar k18{};  // 12500000*q_x2
+    Scalar k19{};  // 50000000*q_x1
+    Scalar k20{};  // 12500000000000*q_x4
+    Scalar k21{};  // 50000000000000*q_x4/3
+    Scalar k22{};  // 250000000000*q_x3
+    Scalar k23{};  // 1000000000000*q_x3/3
     Scalar k24{};  // 250000000000*q_x4
-    Scalar k25{};  // 1000000000000*q_x3/3
-    Scalar k26{};  // 1000000000000*q_x4/3
+    Scalar k25{};  // 1000000000000*q_x4/3
+    Scalar k26{};  // 5000000*q_x1
     Scalar k27{};  // 10000*q_x2
-    Scalar k28{};  // 20000*q_x3
-    Scalar k29{};  // 100000*q_x3
-    Scalar k30{};  // 5*q_x1
+    Scalar k28{};  // 2*q_x1
+    Scalar k29{};  // 5*q_x1
+    Scalar k30{};  // 500000*q_x2/3
     Scalar k31{};  // 500000000000*q_x3
-    Scalar k32{};  // 500000*q_x2/3
-    Scalar k33{};  // 20000*q_x4
-    Scalar k34{};  // 100000*q_x4
-    Scalar k35{};  // 500000000000*q_x4
-    Scalar k36{};  // 30000*q_x3
-    Scalar k37{};  // 150000*q_x3
-    Scalar k38{};  // 3*q_x1
-    Scalar k39{};  // 400000*q_x3
-    Scalar k40{};  // 15*q_x1
-    Scalar k41{};  // 3*q_x2
-    Scalar k42{};  // 20*q_x1
-    Scalar k43{};  // 1000000000000*q_x3
-    Scalar k44{};  // 12500000*q_x1
-    Scalar k45{};  // 5000000*q_x2
-    Scalar k46{};  // 100000000*q_x1/3
-    Scalar k47{};  // 30000*q_x4
-    Scalar k48{};  // 150000*q_x4
-    Scalar k49{};  // 400000*q_x4
-    Scalar k50{};  // 1000000000000*q_x4
-    Scalar k51{};  // 1/(5000*Ag*N*mu0)
-    Scalar k52{};  // 1/(500000*Ag*N*mu0)
-    Scalar k53{};  // 2/(Ag*N*mu0)
-    Scalar k54{};  // 50*Ag*N*mu0
-    Scalar k55{};  // 500000*Ag*N*mu0
-    Scalar k56{};  // Ag*N*mu0/2
+    Scalar k32{};  // 500000000000*q_x4
+    Scalar k33{};  // 25000000*q_x1
+    Scalar k34{};  // 5000000*q_x2
+    Scalar k35{};  // 100000000*q_x1/3
+    Scalar k36{};  // 1000000000000*q_x3
+    Scalar k37{};  // 12500000*q_x1
+    Scalar k38{};  // 1000000000000*q_x4
+    Scalar k39{};  // 1/(5000*Ag*N*mu0)
+    Scalar k40{};  // 1/(500000*Ag*N*mu0)
+    Scalar k41{};  // 2/(Ag*N*mu0)
+    Scalar k42{};  // 50*Ag*N*mu0
+    Scalar k43{};  // 500000*Ag*N*mu0
+    Scalar k44{};  // Ag*N*mu0/2
 };
 
-// The 57 parameter-only coefficients at p and c.
+// The 45 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -436,47 +421,35 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k13 = Scalar(5)*c.q_x4;
     k.k14 = Scalar(16666666.666666666)*c.q_x1;
     k.k15 = Scalar(500000)*c.q_x2;
-    k.k16 = Scalar(16666666666666.666)*c.q_x3;
-    k.k17 = Scalar(12500000)*c.q_x2;
-    k.k18 = Scalar(50000000)*c.q_x1;
-    k.k19 = Scalar(16666666666666.666)*c.q_x4;
-    k.k20 = Scalar(10000)*c.q_x3;
-    k.k21 = Scalar(2)*c.q_x1;
-    k.k22 = Scalar(10000)*c.q_x4;
-    k.k23 = Scalar(250000000000)*c.q_x3;
+    k.k16 = Scalar(12500000000000)*c.q_x3;
+    k.k17 = Scalar(16666666666666.666)*c.q_x3;
+    k.k18 = Scalar(12500000)*c.q_x2;
+    k.k19 = Scalar(50000000)*c.q_x1;
+    k.k20 = Scalar(12500000000000)*c.q_x4;
+    k.k21 = Scalar(16666666666666.666)*c.q_x4;
+    k.k22 = Scalar(250000000000)*c.q_x3;
+    k.k23 = Scalar(333333333333.3333)*c.q_x3;
     k.k24 = Scalar(250000000000)*c.q_x4;
-    k.k25 = Scalar(333333333333.3333)*c.q_x3;
-    k.k26 = Scalar(333333333333.3333)*c.q_x4;
+    k.k25 = Scalar(333333333333.3333)*c.q_x4;
+    k.k26 = Scalar(5000000)*c.q_x1;
     k.k27 = Scalar(10000)*c.q_x2;
-    k.k28 = Scalar(20000)*c.q_x3;
-    k.k29 = Scalar(100000)*c.q_x3;
-    k.k30 = Scalar(5)*c.q_x1;
+    k.k28 = Scalar(2)*c.q_x1;
+    k.k29 = Scalar(5)*c.q_x1;
+    k.k30 = Scalar(166666.66666666666)*c.q_x2;
     k.k31 = Scalar(500000000000)*c.q_x3;
-    k.k32 = Scalar(166666.66666666666)*c.q_x2;
-    k.k33 = Scalar(20000)*c.q_x4;
-    k.k34 = Scalar(100000)*c.q_x4;
-    k.k35 = Scalar(500000000000)*c.q_x4;
-    k.k36 = Scalar(30000)*c.q_x3;
-    k.k37 = Scalar(150000)*c.q_x3;
-    k.k38 = Scalar(3)*c.q_x1;
-    k.k39 = Scalar(400000)*c.q_x3;
-    k.k40 = Scalar(15)*c.q_x1;
-    k.k41 = Scalar(3)*c.q_x2;
-    k.k42 = Scalar(20)*c.q_x1;
-    k.k43 = Scalar(1000000000000)*c.q_x3;
-    k.k44 = Scalar(12500000)*c.q_x1;
-    k.k45 = Scalar(5000000)*c.q_x2;
-    k.k46 = Scalar(33333333.333333332)*c.q_x1;
-    k.k47 = Scalar(30000)*c.q_x4;
-    k.k48 = Scalar(150000)*c.q_x4;
-    k.k49 = Scalar(400000)*c.q_x4;
-    k.k50 = Scalar(1000000000000)*c.q_x4;
-    k.k51 = Scalar(0.0002)/(p.Ag*p.N*p.mu0);
-    k.k52 = Scalar(2e-06)/(p.Ag*p.N*p.mu0);
-    k.k53 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    k.k54 = Scalar(50)*p.Ag*p.N*p.mu0;
-    k.k55 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    k.k56 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    k.k32 = Scalar(500000000000)*c.q_x4;
+    k.k33 = Scalar(25000000)*c.q_x1;
+    k.k34 = Scalar(5000000)*c.q_x2;
+    k.k35 = Scalar(33333333.333333332)*c.q_x1;
+    k.k36 = Scalar(1000000000000)*c.q_x3;
+    k.k37 = Scalar(12500000)*c.q_x1;
+    k.k38 = Scalar(1000000000000)*c.q_x4;
+    k.k39 = Scalar(0.0002)/(p.Ag*p.N*p.mu0);
+    k.k40 = Scalar(2e-06)/(p.Ag*p.N*p.mu0);
+    k.k41 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    k.k42 = Scalar(50)*p.Ag*p.N*p.mu0;
+    k.k43 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    k.k44 = Scalar(0.5)*p.Ag*p.N*p.mu0;
     return k;
 }
 
@@ -506,13 +479,13 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xm_x3 = dt*k1_x3 + memory.x3_hat;
     const Scalar xm_x4 = dt*k1_x4 + memory.x4_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = k.k0*(xm_x3*xm_x3 - xm_x4*xm_x4);
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar k2_x3 = -(k.k1*(p.s0 - xm_x1)*xm_x3 + t1)*k.k2;
-    const Scalar xp_x3 = Scalar(0.5)*(k1_x3 + k2_x3)*dt + memory.x3_hat;
+    const Scalar xp_x3 = (k1_x3 + k2_x3)*memory.half_dt + memory.x3_hat;
     const Scalar k2_x4 = -(k.k1*(p.s0 + xm_x1)*xm_x4 + t3)*k.k2;
-    const Scalar xp_x4 = Scalar(0.5)*(k1_x4 + k2_x4)*dt + memory.x4_hat;
+    const Scalar xp_x4 = (k1_x4 + k2_x4)*memory.half_dt + memory.x4_hat;
     const Scalar A_x2_x3 = k.k3*memory.x3_hat;
     const Scalar A_x2_x4 = -k.k3*memory.x4_hat;
     const Scalar A_x3_x1 = k.k4*memory.x3_hat;
@@ -522,17 +495,18 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar t4 = dt*dt;
     const Scalar F_x1_x3 = Scalar(50)*t4*A_x2_x3;
     const Scalar F_x1_x4 = Scalar(50)*t4*A_x2_x4;
-    const Scalar F_x2_x1 = Scalar(0.5)*(A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1)*t4;
-    const Scalar t5 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
-    const Scalar F_x2_x3 = t5*A_x2_x3*dt;
-    const Scalar t6 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
-    const Scalar F_x2_x4 = t6*A_x2_x4*dt;
-    const Scalar F_x3_x1 = t5*A_x3_x1*dt;
+    const Scalar t5 = A_x2_x3*A_x3_x1 + A_x2_x4*A_x4_x1;
+    const Scalar F_x2_x1 = Scalar(0.5)*t5*t4;
+    const Scalar t6 = Scalar(1) + Scalar(0.5)*A_x3_x3*dt;
+    const Scalar F_x2_x3 = t6*A_x2_x3*dt;
+    const Scalar t7 = Scalar(1) + Scalar(0.5)*A_x4_x4*dt;
+    const Scalar F_x2_x4 = t7*A_x2_x4*dt;
+    const Scalar F_x3_x1 = t6*A_x3_x1*dt;
     const Scalar F_x3_x2 = Scalar(50)*t4*A_x3_x1;
-    const Scalar F_x3_x3 = Scalar(1) + t5*A_x3_x3*dt;
-    const Scalar F_x4_x1 = t6*A_x4_x1*dt;
+    const Scalar F_x3_x3 = Scalar(1) + t6*A_x3_x3*dt;
+    const Scalar F_x4_x1 = t7*A_x4_x1*dt;
     const Scalar F_x4_x2 = Scalar(50)*t4*A_x4_x1;
-    const Scalar F_x4_x4 = Scalar(1) + t6*A_x4_x4*dt;
+    const Scalar F_x4_x4 = Scalar(1) + t7*A_x4_x4*dt;
     const Scalar FP_x1_x1 = memory.F_x1_x2*memory.P_x1_x2 + F_x1_x3*memory.P_x1_x3 + F_x1_x4*memory.P_x1_x4 +
             memory.P_x1_x1;
     const Scalar FP_x1_x2 = memory.F_x1_x2*memory.P_x2_x2 + F_x1_x3*memory.P_x2_x3 + F_x1_x4*memory.P_x2_x4 +
@@ -552,57 +526,50 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar FP_x4_x1 = F_x4_x1*memory.P_x1_x1 + F_x4_x2*memory.P_x1_x2 + F_x4_x4*memory.P_x1_x4;
     const Scalar FP_x4_x2 = F_x4_x1*memory.P_x1_x2 + F_x4_x2*memory.P_x2_x2 + F_x4_x4*memory.P_x2_x4;
     const Scalar FP_x4_x4 = F_x4_x1*memory.P_x1_x4 + F_x4_x2*memory.P_x2_x4 + F_x4_x4*memory.P_x4_x4;
-    const Scalar t7 = A_x2_x3*A_x2_x3;
-    const Scalar t8 = A_x2_x4*A_x2_x4;
-    const Scalar Pp_x1_x1 = (((k.k6*t7 + k.k7*t8)*t4 + k.k8)*t4 + k.k9)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
+    const Scalar t8 = A_x2_x3*A_x2_x3;
+    const Scalar t9 = A_x2_x4*A_x2_x4;
+    const Scalar Pp_x1_x1 = (((k.k6*t8 + k.k7*t9)*t4 + k.k8)*t4 + k.k9)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar t9 = k.k10*A_x3_x3*dt + k.k11;
-    const Scalar t10 = k.k12*A_x4_x4*dt + k.k13;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*(t9*t7 + t10*t8)*dt + k.k14*A_x2_x3*A_x3_x1 + k.k14*A_x2_x4*
-            A_x4_x1)*dt + k.k15)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t11 = k.k17*dt;
-    const Scalar Pp_x1_x3 = (((Scalar(2500000000000)*t9*A_x3_x3*dt + k.k16)*A_x2_x3 + (k.k14*A_x3_x3 + t11)*A_x3_x1)*
-            dt + k.k18*A_x3_x1)*t4 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = (((Scalar(2500000000000)*t10*A_x4_x4*dt + k.k19)*A_x2_x4 + (k.k14*A_x4_x4 + t11)*A_x4_x1)*
-            dt + k.k18*A_x4_x1)*t4 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
-    const Scalar t12 = A_x3_x1*A_x3_x1;
-    const Scalar t13 = A_x4_x1*A_x4_x1;
-    const Scalar Pp_x2_x2 = (((Scalar(5000000)*
-            (((t12*c.q_x1 + k.k20*A_x3_x3*A_x3_x3)*A_x2_x3 + k.k21*A_x2_x4*A_x3_x1*A_x4_x1)*A_x2_x3 +
-            (t13*c.q_x1 + k.k22*A_x4_x4*A_x4_x4)*t8)*dt + k.k23*t7*A_x3_x3 + k.k24*t8*A_x4_x4)*dt + k.k25*t7 + k.k26*
-            t8)*t4 + k.k27)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + FP_x2_x2;
-    const Scalar Pp_x2_x3 = ((Scalar(2500000)*
-            ((((k.k28*A_x3_x3*dt + k.k29)*A_x3_x3 + k.k21*t12*dt)*A_x3_x3 + k.k30*t12)*A_x2_x3 +
-            (k.k21*A_x3_x3*dt + k.k30)*A_x2_x4*A_x3_x1*A_x4_x1)*dt + k.k31*A_x2_x3*A_x3_x3 + k.k32*A_x3_x1)*dt + k.k31*
-            A_x2_x3)*t4 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t14 = k.k21*A_x4_x4*dt + k.k30;
-    const Scalar Pp_x2_x4 = ((Scalar(2500000)*
-            ((((k.k33*A_x4_x4*dt + k.k34)*A_x4_x4 + k.k21*t13*dt)*A_x4_x4 + k.k30*t13)*A_x2_x4 + t14*A_x2_x3*A_x3_x1*
-            A_x4_x1)*dt + k.k35*A_x2_x4*A_x4_x4 + k.k32*A_x4_x1)*dt + k.k35*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*
-            F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t15 = k.k41*t4 + k.k42;
-    const Scalar Pp_x3_x3 = ((Scalar(1666666.6666666667)*
-            (((((k.k36*A_x3_x3*dt + k.k37)*A_x3_x3 + k.k38*t12*dt)*dt + k.k39)*A_x3_x3 + k.k40*t12*dt)*A_x3_x3 + t15*
-            t12)*dt + k.k43*A_x3_x3)*dt + k.k43)*dt + FP_x3_x1*F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar Pp_x3_x4 = ((Scalar(2500000)*t14*A_x3_x3 + k.k44*A_x4_x4 + k.k45*dt)*dt + k.k46)*dt*dt*dt*A_x3_x1*
-            A_x4_x1 + FP_x3_x1*F_x4_x1 + FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
-    const Scalar Pp_x4_x4 = ((Scalar(1666666.6666666667)*
-            (((((k.k47*A_x4_x4*dt + k.k48)*A_x4_x4 + k.k38*t13*dt)*dt + k.k49)*A_x4_x4 + k.k40*t13*dt)*A_x4_x4 + t15*
-            t13)*dt + k.k50*A_x4_x4)*dt + k.k50)*dt + FP_x4_x1*F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar H_y1_x1 = -k.k51*xp_x3;
-    const Scalar t16 = -xp_x1;
-    const Scalar t17 = p.s0 + t16;
-    const Scalar H_y1_x3 = k.k52*t17;
-    const Scalar innovation_y1 = y[0] - k.k53*t17*xp_x3;
+    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*((k.k10*A_x3_x3*dt + k.k11)*t8 + (k.k12*A_x4_x4*dt + k.k13)*t9)*
+            dt + k.k14*A_x2_x3*A_x3_x1 + k.k14*A_x2_x4*A_x4_x1)*dt + k.k15)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 +
+            FP_x1_x4*F_x2_x4 + FP_x1_x2;
+    const Scalar t10 = k.k18*dt;
+    const Scalar Pp_x1_x3 = (((k.k16*A_x3_x3*dt + k.k17)*A_x2_x3 + (k.k14*A_x3_x3 + t10)*A_x3_x1)*dt + k.k19*A_x3_x1)*
+            t4 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
+    const Scalar Pp_x1_x4 = (((k.k20*A_x4_x4*dt + k.k21)*A_x2_x4 + (k.k14*A_x4_x4 + t10)*A_x4_x1)*dt + k.k19*A_x4_x1)*
+            t4 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
+    const Scalar t11 = dt*dt*dt;
+    const Scalar t12 = dt*dt;
+    const Scalar t13 = t12*t12;
+    const Scalar Pp_x2_x2 = (k.k22*A_x3_x3*dt + k.k23)*t8*t11 + (k.k24*A_x4_x4*dt + k.k25)*t9*t11 + k.k26*t5*t5*dt*
+            t13 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + k.k27*dt + FP_x2_x2;
+    const Scalar t14 = k.k28*A_x3_x3*dt + k.k29;
+    const Scalar Pp_x2_x3 = (((Scalar(2500000)*(t14*A_x2_x3*A_x3_x1 + t14*A_x2_x4*A_x4_x1)*dt + k.k30)*A_x3_x1 + k.k31*
+            A_x2_x3*A_x3_x3)*dt + k.k31*A_x2_x3)*t4 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
+    const Scalar t15 = k.k28*A_x4_x4*dt + k.k29;
+    const Scalar Pp_x2_x4 = (((Scalar(2500000)*(t15*A_x2_x3*A_x3_x1 + t15*A_x2_x4*A_x4_x1)*dt + k.k30)*A_x4_x1 + k.k32*
+            A_x2_x4*A_x4_x4)*dt + k.k32*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
+    const Scalar t16 = k.k34*dt;
+    const Scalar Pp_x3_x3 = ((((k.k33*A_x3_x3 + t16)*dt + k.k35)*A_x3_x1*A_x3_x1*dt + k.k36*A_x3_x3)*dt + k.k36)*dt +
+            FP_x3_x1*F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
+    const Scalar Pp_x3_x4 = ((k.k37*A_x3_x3 + k.k37*A_x4_x4 + t16)*dt + k.k35)*t11*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
+            FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
+    const Scalar Pp_x4_x4 = ((((k.k33*A_x4_x4 + t16)*dt + k.k35)*A_x4_x1*A_x4_x1*dt + k.k38*A_x4_x4)*dt + k.k38)*dt +
+            FP_x4_x1*F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
+    const Scalar H_y1_x1 = -k.k39*xp_x3;
+    const Scalar t17 = -xp_x1;
+    const Scalar t18 = p.s0 + t17;
+    const Scalar H_y1_x3 = k.k40*t18;
+    const Scalar innovation_y1 = y[0] - k.k41*t18*xp_x3;
     const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
     const Scalar PH_y1_x4 = H_y1_x1*Pp_x1_x4 + H_y1_x3*Pp_x3_x4;
     const Scalar S_y1 = H_y1_x1*PH_y1_x1 + H_y1_x3*PH_y1_x3 + c.r_y1;
-    const Scalar t18 = Scalar(1)/S_y1;
-    const Scalar K_y1_x1 = t18*PH_y1_x1;
-    const Scalar K_y1_x2 = t18*PH_y1_x2;
-    const Scalar K_y1_x4 = t18*PH_y1_x4;
+    const Scalar t19 = Scalar(1)/S_y1;
+    const Scalar K_y1_x1 = t19*PH_y1_x1;
+    const Scalar K_y1_x2 = t19*PH_y1_x2;
+    const Scalar K_y1_x4 = t19*PH_y1_x4;
     const Scalar xc_y1_x1 = Scalar(0.0001)*K_y1_x1*innovation_y1 + xp_x1;
     const Scalar xc_y1_x2 = Scalar(0.01)*K_y1_x2*innovation_y1 + xp_x2;
     const Scalar xc_y1_x4 = Scalar(1e-06)*K_y1_x4*innovation_y1 + xp_x4;
@@ -620,26 +587,26 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar MH_y1_x1 = H_y1_x1*M_y1_x1_x1 + H_y1_x3*M_y1_x1_x3;
     const Scalar MH_y1_x2 = H_y1_x1*M_y1_x2_x1 + H_y1_x3*M_y1_x2_x3;
     const Scalar MH_y1_x4 = H_y1_x1*M_y1_x4_x1 + H_y1_x3*M_y1_x4_x3;
-    const Scalar t19 = K_y1_x1*c.r_y1 - MH_y1_x1;
-    const Scalar Pc_y1_x1_x1 = t19*K_y1_x1 + M_y1_x1_x1;
-    const Scalar Pc_y1_x1_x2 = t19*K_y1_x2 + M_y1_x1_x2;
-    const Scalar Pc_y1_x1_x4 = t19*K_y1_x4 + M_y1_x1_x4;
-    const Scalar t20 = K_y1_x2*c.r_y1 - MH_y1_x2;
-    const Scalar Pc_y1_x2_x2 = t20*K_y1_x2 + M_y1_x2_x2;
-    const Scalar Pc_y1_x2_x4 = t20*K_y1_x4 + M_y1_x2_x4;
+    const Scalar t20 = K_y1_x1*c.r_y1 - MH_y1_x1;
+    const Scalar Pc_y1_x1_x1 = t20*K_y1_x1 + M_y1_x1_x1;
+    const Scalar Pc_y1_x1_x2 = t20*K_y1_x2 + M_y1_x1_x2;
+    const Scalar Pc_y1_x1_x4 = t20*K_y1_x4 + M_y1_x1_x4;
+    const Scalar t21 = K_y1_x2*c.r_y1 - MH_y1_x2;
+    const Scalar Pc_y1_x2_x2 = t21*K_y1_x2 + M_y1_x2_x2;
+    const Scalar Pc_y1_x2_x4 = t21*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = k.k51*xp_x4;
-    const Scalar t21 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = k.k52*t21;
-    const Scalar innovation_y2 = y[1] - k.k53*t21*xp_x4 - Scalar(10000)*(xc_y1_x1 + t16)*H_y2_x1 - Scalar(1000000)*
+    const Scalar H_y2_x1 = k.k39*xp_x4;
+    const Scalar t22 = p.s0 + xp_x1;
+    const Scalar H_y2_x4 = k.k40*t22;
+    const Scalar innovation_y2 = y[1] - k.k41*t22*xp_x4 - Scalar(10000)*(xc_y1_x1 + t17)*H_y2_x1 - Scalar(1000000)*
             (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
     const Scalar PH_y2_x4 = H_y2_x1*Pc_y1_x1_x4 + H_y2_x4*Pc_y1_x4_x4;
     const Scalar S_y2 = H_y2_x1*PH_y2_x1 + H_y2_x4*PH_y2_x4 + c.r_y2;
-    const Scalar t22 = Scalar(1)/S_y2;
-    const Scalar K_y2_x1 = t22*PH_y2_x1;
-    const Scalar K_y2_x2 = t22*PH_y2_x2;
+    const Scalar t23 = Scalar(1)/S_y2;
+    const Scalar K_y2_x1 = t23*PH_y2_x1;
+    const Scalar K_y2_x2 = t23*PH_y2_x2;
     const Scalar xc_y2_x1 = Scalar(0.0001)*K_y2_x1*innovation_y2 + xc_y1_x1;
     const Scalar xc_y2_x2 = Scalar(0.01)*K_y2_x2*innovation_y2 + xc_y1_x2;
     const Scalar M_y2_x1_x1 = Pc_y1_x1_x1 - K_y2_x1*PH_y2_x1;
@@ -650,19 +617,19 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
     const Scalar MH_y2_x1 = H_y2_x1*M_y2_x1_x1 + H_y2_x4*M_y2_x1_x4;
     const Scalar MH_y2_x2 = H_y2_x1*M_y2_x2_x1 + H_y2_x4*M_y2_x2_x4;
-    const Scalar t23 = K_y2_x1*c.r_y2 - MH_y2_x1;
-    const Scalar Pc_y2_x1_x1 = t23*K_y2_x1 + M_y2_x1_x1;
-    const Scalar Pc_y2_x1_x2 = t23*K_y2_x2 + M_y2_x1_x2;
+    const Scalar t24 = K_y2_x1*c.r_y2 - MH_y2_x1;
+    const Scalar Pc_y2_x1_x1 = t24*K_y2_x1 + M_y2_x1_x1;
+    const Scalar Pc_y2_x1_x2 = t24*K_y2_x2 + M_y2_x1_x2;
     const Scalar Pc_y2_x2_x2 = (K_y2_x2*c.r_y2 - MH_y2_x2)*K_y2_x2 + M_y2_x2_x2;
-    const Scalar t24 = p.s0 - xc_y2_x1;
-    const Scalar t25 = p.s0 + xc_y2_x1;
-    const Scalar t26 = Scalar(1)/(t24*t25);
-    const Scalar t27 = t25*t26;
-    const Scalar t28 = t24*t26;
-    const Scalar G_x3_x1 = k.k54*t27*t27*y[0];
-    const Scalar Gy_x3 = k.k55*t27;
-    const Scalar G_x4_x1 = -k.k54*t28*t28*y[1];
-    const Scalar Gy_x4 = k.k55*t28;
+    const Scalar t25 = p.s0 - xc_y2_x1;
+    const Scalar t26 = p.s0 + xc_y2_x1;
+    const Scalar t27 = Scalar(1)/(t25*t26);
+    const Scalar t28 = t26*t27;
+    const Scalar t29 = t25*t27;
+    const Scalar G_x3_x1 = k.k42*t28*t28*y[0];
+    const Scalar Gy_x3 = k.k43*t28;
+    const Scalar G_x4_x1 = -k.k42*t29*t29*y[1];
+    const Scalar Gy_x4 = k.k43*t29;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -670,8 +637,8 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar xr_x3 = k.k56*t27*y[0];
-    const Scalar xr_x4 = k.k56*t28*y[1];
+    const Scalar xr_x3 = k.k44*t28*y[0];
+    const Scalar xr_x4 = k.k44*t29*y[1];
     const Scalar next_x1_hat = xc_y2_x1;
     const Scalar next_x2_hat = xc_y2_x2;
     const Scalar next_x3_hat = xr_x3;

@@ -47,6 +47,7 @@ struct Memory {
     Scalar P_x1_x2 = Scalar(0);  // covariance of x1 and x2, scaled
     Scalar P_x2_x2 = Scalar(1);  // covariance of x2, scaled by 1/p0
     Scalar step = Scalar(0);  // the dt prepare() computed the fields below for (0: not yet)
+    Scalar half_dt = Scalar(0);  // dt/2
 };
 
 // What update() returns: the estimate of every model state, the mode, and per measurement
@@ -61,6 +62,7 @@ struct Estimate {
 // What update() needs of a step length, computed when dt changes (update() calls it then).
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.half_dt = Scalar(0.5)*dt;
     memory.step = dt;
 }
 
@@ -84,36 +86,27 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar k1_x2 = t0*std::sin(memory.x1_hat) + t1 - t2*memory.x2_hat;
     const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = t0*std::sin(xm_x1) + t1 - t2*xm_x2;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar A_x2_x1 = (Scalar(0.01)*p.g/p.l)*std::cos(memory.x1_hat);
     const Scalar A_x2_x2 = -p.k/p.m;
     const Scalar t3 = dt*dt;
     const Scalar F_x1_x1 = Scalar(1) + Scalar(50)*t3*A_x2_x1;
     const Scalar F_x1_x2 = (Scalar(100) + Scalar(50)*A_x2_x2*dt)*dt;
     const Scalar F_x2_x1 = (Scalar(1) + Scalar(0.5)*A_x2_x2*dt)*A_x2_x1*dt;
-    const Scalar t4 = A_x2_x2*A_x2_x2;
-    const Scalar F_x2_x2 = Scalar(1) + (Scalar(0.5)*t4 + Scalar(50)*A_x2_x1)*t3 + A_x2_x2*dt;
+    const Scalar F_x2_x2 = Scalar(1) + (Scalar(0.5)*A_x2_x2*A_x2_x2 + Scalar(50)*A_x2_x1)*t3 + A_x2_x2*dt;
     const Scalar FP_x1_x1 = F_x1_x1*memory.P_x1_x1 + F_x1_x2*memory.P_x1_x2;
     const Scalar FP_x1_x2 = F_x1_x1*memory.P_x1_x2 + F_x1_x2*memory.P_x2_x2;
     const Scalar FP_x2_x1 = F_x2_x1*memory.P_x1_x1 + F_x2_x2*memory.P_x1_x2;
     const Scalar FP_x2_x2 = F_x2_x1*memory.P_x1_x2 + F_x2_x2*memory.P_x2_x2;
-    const Scalar t5 = Scalar(500)*c.q_x2;
-    const Scalar Pp_x1_x1 = ((((t5*A_x2_x2*dt + Scalar(2500)*c.q_x2)*A_x2_x2 + (Scalar(5000000)*c.q_x1)*A_x2_x1*A_x2_x1*
-            dt)*dt + (Scalar(333333.3333333333)*c.q_x1)*A_x2_x1 + Scalar(3333.3333333333335)*c.q_x2)*t3 + Scalar(10000)*
+    const Scalar Pp_x1_x1 = (((Scalar(2500)*c.q_x2)*A_x2_x2*dt + Scalar(3333.3333333333335)*c.q_x2)*t3 + Scalar(10000)*
             c.q_x1)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
-    const Scalar t6 = Scalar(25)*c.q_x2;
-    const Scalar t7 = Scalar(50)*c.q_x2;
-    const Scalar Pp_x1_x2 = ((((Scalar(125000)*c.q_x1)*A_x2_x1 + Scalar(1250)*c.q_x2)*A_x2_x1*dt +
-            (((((Scalar(50000)*c.q_x1)*A_x2_x1 + t5)*A_x2_x1 + (Scalar(5)*c.q_x2)*t4)*dt + t6*A_x2_x2)*dt +
-            (Scalar(1666.6666666666667)*c.q_x1)*A_x2_x1 + t7)*A_x2_x2)*dt + (Scalar(5000)*c.q_x1)*A_x2_x1 + t7)*t3 +
-            FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
-    const Scalar Pp_x2_x2 = ((((((((Scalar(500)*c.q_x1)*A_x2_x2*dt + Scalar(2500)*c.q_x1)*A_x2_x1 + (Scalar(10)*c.q_x2)*
-            A_x2_x2*dt + t6)*A_x2_x2 + t5*A_x2_x1*dt)*dt + (Scalar(3333.3333333333335)*c.q_x1)*A_x2_x1 +
-            Scalar(33.333333333333336)*c.q_x2)*A_x2_x1 +
-            (((Scalar(0.05)*c.q_x2)*A_x2_x2*dt + Scalar(0.25)*c.q_x2)*A_x2_x2*dt + Scalar(0.6666666666666666)*c.q_x2)*
-            t4)*dt + A_x2_x2*c.q_x2)*dt + c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
+    const Scalar t4 = Scalar(50)*c.q_x2;
+    const Scalar Pp_x1_x2 = (((Scalar(1666.6666666666667)*c.q_x1)*A_x2_x2*dt + Scalar(5000)*c.q_x1)*A_x2_x1 + t4*
+            A_x2_x2*dt + t4)*t3 + FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
+    const Scalar Pp_x2_x2 = ((((Scalar(2500)*c.q_x1)*A_x2_x2*dt + Scalar(3333.3333333333335)*c.q_x1)*A_x2_x1*A_x2_x1*
+            dt + A_x2_x2*c.q_x2)*dt + c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
     const Scalar innovation_angle = y[0] - xp_x1;
     const Scalar PH_angle_x1 = Scalar(0.01)*Pp_x1_x1;
     const Scalar PH_angle_x2 = Scalar(0.01)*Pp_x1_x2;
@@ -159,32 +152,18 @@ struct Coefficients {
     Scalar k2{};  // k/m
     Scalar k3{};  // g/(100*l)
     Scalar k4{};  // -k/m
-    Scalar k5{};  // 500*q_x2
-    Scalar k6{};  // 2500*q_x2
-    Scalar k7{};  // 5000000*q_x1
-    Scalar k8{};  // 1000000*q_x1/3
-    Scalar k9{};  // 10000*q_x2/3
-    Scalar k10{};  // 10000*q_x1
-    Scalar k11{};  // 125000*q_x1
-    Scalar k12{};  // 1250*q_x2
-    Scalar k13{};  // 50000*q_x1
-    Scalar k14{};  // 5*q_x2
-    Scalar k15{};  // 25*q_x2
-    Scalar k16{};  // 5000*q_x1/3
-    Scalar k17{};  // 50*q_x2
-    Scalar k18{};  // 5000*q_x1
-    Scalar k19{};  // 500*q_x1
-    Scalar k20{};  // 2500*q_x1
-    Scalar k21{};  // 10*q_x2
-    Scalar k22{};  // 10000*q_x1/3
-    Scalar k23{};  // 100*q_x2/3
-    Scalar k24{};  // q_x2/20
-    Scalar k25{};  // q_x2/4
-    Scalar k26{};  // 2*q_x2/3
-    Scalar k27{};  // 10000*r_angle
+    Scalar k5{};  // 2500*q_x2
+    Scalar k6{};  // 10000*q_x2/3
+    Scalar k7{};  // 10000*q_x1
+    Scalar k8{};  // 5000*q_x1/3
+    Scalar k9{};  // 5000*q_x1
+    Scalar k10{};  // 50*q_x2
+    Scalar k11{};  // 2500*q_x1
+    Scalar k12{};  // 10000*q_x1/3
+    Scalar k13{};  // 10000*r_angle
 };
 
-// The 28 parameter-only coefficients at p and c.
+// The 14 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -193,29 +172,15 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k2 = p.k/p.m;
     k.k3 = Scalar(0.01)*p.g/p.l;
     k.k4 = -p.k/p.m;
-    k.k5 = Scalar(500)*c.q_x2;
-    k.k6 = Scalar(2500)*c.q_x2;
-    k.k7 = Scalar(5000000)*c.q_x1;
-    k.k8 = Scalar(333333.3333333333)*c.q_x1;
-    k.k9 = Scalar(3333.3333333333335)*c.q_x2;
-    k.k10 = Scalar(10000)*c.q_x1;
-    k.k11 = Scalar(125000)*c.q_x1;
-    k.k12 = Scalar(1250)*c.q_x2;
-    k.k13 = Scalar(50000)*c.q_x1;
-    k.k14 = Scalar(5)*c.q_x2;
-    k.k15 = Scalar(25)*c.q_x2;
-    k.k16 = Scalar(1666.6666666666667)*c.q_x1;
-    k.k17 = Scalar(50)*c.q_x2;
-    k.k18 = Scalar(5000)*c.q_x1;
-    k.k19 = Scalar(500)*c.q_x1;
-    k.k20 = Scalar(2500)*c.q_x1;
-    k.k21 = Scalar(10)*c.q_x2;
-    k.k22 = Scalar(3333.3333333333335)*c.q_x1;
-    k.k23 = Scalar(33.333333333333336)*c.q_x2;
-    k.k24 = Scalar(0.05)*c.q_x2;
-    k.k25 = Scalar(0.25)*c.q_x2;
-    k.k26 = Scalar(0.6666666666666666)*c.q_x2;
-    k.k27 = Scalar(10000)*c.r_angle;
+    k.k5 = Scalar(2500)*c.q_x2;
+    k.k6 = Scalar(3333.3333333333335)*c.q_x2;
+    k.k7 = Scalar(10000)*c.q_x1;
+    k.k8 = Scalar(1666.6666666666667)*c.q_x1;
+    k.k9 = Scalar(5000)*c.q_x1;
+    k.k10 = Scalar(50)*c.q_x2;
+    k.k11 = Scalar(2500)*c.q_x1;
+    k.k12 = Scalar(3333.3333333333335)*c.q_x1;
+    k.k13 = Scalar(10000)*c.r_angle;
     return k;
 }
 
@@ -237,29 +202,25 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar k1_x2 = k.k0*std::sin(memory.x1_hat) + t0 - k.k2*memory.x2_hat;
     const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
-    const Scalar xp_x1 = Scalar(0.5)*(memory.x2_hat + xm_x2)*dt + memory.x1_hat;
+    const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
     const Scalar k2_x2 = k.k0*std::sin(xm_x1) + t0 - k.k2*xm_x2;
-    const Scalar xp_x2 = Scalar(0.5)*(k1_x2 + k2_x2)*dt + memory.x2_hat;
+    const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
     const Scalar A_x2_x1 = k.k3*std::cos(memory.x1_hat);
     const Scalar A_x2_x2 = k.k4;
     const Scalar t1 = dt*dt;
     const Scalar F_x1_x1 = Scalar(1) + Scalar(50)*t1*A_x2_x1;
     const Scalar F_x1_x2 = (Scalar(100) + Scalar(50)*A_x2_x2*dt)*dt;
     const Scalar F_x2_x1 = (Scalar(1) + Scalar(0.5)*A_x2_x2*dt)*A_x2_x1*dt;
-    const Scalar t2 = A_x2_x2*A_x2_x2;
-    const Scalar F_x2_x2 = Scalar(1) + (Scalar(0.5)*t2 + Scalar(50)*A_x2_x1)*t1 + A_x2_x2*dt;
+    const Scalar F_x2_x2 = Scalar(1) + (Scalar(0.5)*A_x2_x2*A_x2_x2 + Scalar(50)*A_x2_x1)*t1 + A_x2_x2*dt;
     const Scalar FP_x1_x1 = F_x1_x1*memory.P_x1_x1 + F_x1_x2*memory.P_x1_x2;
     const Scalar FP_x1_x2 = F_x1_x1*memory.P_x1_x2 + F_x1_x2*memory.P_x2_x2;
     const Scalar FP_x2_x1 = F_x2_x1*memory.P_x1_x1 + F_x2_x2*memory.P_x1_x2;
     const Scalar FP_x2_x2 = F_x2_x1*memory.P_x1_x2 + F_x2_x2*memory.P_x2_x2;
-    const Scalar Pp_x1_x1 = ((((k.k5*A_x2_x2*dt + k.k6)*A_x2_x2 + k.k7*A_x2_x1*A_x2_x1*dt)*dt + k.k8*A_x2_x1 + k.k9)*
-            t1 + k.k10)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
-    const Scalar Pp_x1_x2 = (((k.k11*A_x2_x1 + k.k12)*A_x2_x1*dt +
-            ((((k.k13*A_x2_x1 + k.k5)*A_x2_x1 + k.k14*t2)*dt + k.k15*A_x2_x2)*dt + k.k16*A_x2_x1 + k.k17)*A_x2_x2)*dt +
-            k.k18*A_x2_x1 + k.k17)*t1 + FP_x1_x1*F_x2_x1 + FP_x1_x2*F_x2_x2;
-    const Scalar Pp_x2_x2 = (((((((k.k19*A_x2_x2*dt + k.k20)*A_x2_x1 + k.k21*A_x2_x2*dt + k.k15)*A_x2_x2 + k.k5*A_x2_x1*
-            dt)*dt + k.k22*A_x2_x1 + k.k23)*A_x2_x1 + ((k.k24*A_x2_x2*dt + k.k25)*A_x2_x2*dt + k.k26)*t2)*dt + A_x2_x2*
-            c.q_x2)*dt + c.q_x2)*dt + FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
+    const Scalar Pp_x1_x1 = ((k.k5*A_x2_x2*dt + k.k6)*t1 + k.k7)*dt + FP_x1_x1*F_x1_x1 + FP_x1_x2*F_x1_x2;
+    const Scalar Pp_x1_x2 = ((k.k8*A_x2_x2*dt + k.k9)*A_x2_x1 + k.k10*A_x2_x2*dt + k.k10)*t1 + FP_x1_x1*F_x2_x1 +
+            FP_x1_x2*F_x2_x2;
+    const Scalar Pp_x2_x2 = (((k.k11*A_x2_x2*dt + k.k12)*A_x2_x1*A_x2_x1*dt + A_x2_x2*c.q_x2)*dt + c.q_x2)*dt +
+            FP_x2_x1*F_x2_x1 + FP_x2_x2*F_x2_x2;
     const Scalar innovation_angle = y[0] - xp_x1;
     const Scalar PH_angle_x1 = Scalar(0.01)*Pp_x1_x1;
     const Scalar PH_angle_x2 = Scalar(0.01)*Pp_x1_x2;
@@ -270,7 +231,7 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar M_angle_x2_x2 = Pp_x2_x2 - K_angle_x2*PH_angle_x2;
     const Scalar MH_angle_x2 = Scalar(0.01)*M_angle_x2_x1;
     const Scalar Pc_angle_x2_x2 = (K_angle_x2*c.r_angle - MH_angle_x2)*K_angle_x2 + M_angle_x2_x2;
-    const Scalar Pr_x1_x1 = k.k27;
+    const Scalar Pr_x1_x1 = k.k13;
     const Scalar next_x1_hat = y[0];
     const Scalar next_x2_hat = xc_angle_x2;
     const Scalar next_P_x1_x1 = Pr_x1_x1;

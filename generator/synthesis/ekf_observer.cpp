@@ -178,9 +178,10 @@ Vector predicted_state(Filter& f) {
     const ex dt = f.observer.dt;
     for (size_t i = 0; i < f.n; ++i) k1[i] = f.signal("k1_" + f.state_name(i), f.model.rate(i, 0).subs(f.at(f.estimate)));
     for (size_t i = 0; i < f.n; ++i) middle[i] = f.signal("xm_" + f.state_name(i), f.estimate[i] + dt * k1[i]);
+    const ex half_step = f.signal("half_dt", dt / 2, "dt/2");  // of dt alone: prepare() computes it
     for (size_t i = 0; i < f.n; ++i) {
         const ex k2 = f.signal("k2_" + f.state_name(i), f.model.rate(i, 0).subs(f.at(middle)));
-        prediction[i] = f.signal("xp_" + f.state_name(i), f.estimate[i] + dt / 2 * (k1[i] + k2),
+        prediction[i] = f.signal("xp_" + f.state_name(i), f.estimate[i] + half_step * (k1[i] + k2),
                                  "predicted " + f.state_name(i) + " (Heun, u held)");
     }
     return prediction;
@@ -223,7 +224,26 @@ std::vector<Square> transition_series(Filter& f, bool& exact) {
 // (q = 0 for a position), its variance grows only through the dt^3 term of
 // the velocity's, which a truncation to dt^2 would drop (the self-sensing
 // filter's settling went from 0.45 s to 1.75 s without it).
-Square predicted_covariance(Filter& f, const std::vector<Square>& series, const std::vector<ex>& q) {
+// Noise k's part of Qd_ij, over q_k: sum_ab T_a[i][k] T_b[j][k] dt^(a+b+1)/(a+b+1). Every term where the
+// series is exact; else the two lowest orders in dt that are there, which is the second order F keeps (the
+// leading term may be of dt^3 or dt^5: a position without noise of its own gets its variance from the
+// velocity's or the flux's through the chain).
+ex noise_terms(const std::vector<Square>& series, const ex& dt, size_t i, size_t j, size_t k, bool exact) {
+    size_t lowest = 2 * series.size();
+    for (size_t a = 0; a < series.size(); ++a)
+        for (size_t b = 0; b < series.size(); ++b)
+            if (!(series[a][i][k] * series[b][j][k]).is_zero()) lowest = std::min(lowest, a + b);
+    ex sum = 0;
+    for (size_t a = 0; a < series.size(); ++a)
+        for (size_t b = 0; b < series.size(); ++b) {
+            const ex term = series[a][i][k] * series[b][j][k];
+            if (term.is_zero() || (!exact && a + b > lowest + 1)) continue;
+            sum += term * pow(dt, static_cast<int>(a + b + 1)) / static_cast<long>(a + b + 1);
+        }
+    return sum;
+}
+
+Square predicted_covariance(Filter& f, const std::vector<Square>& series, const std::vector<ex>& q, bool exact) {
     const ex dt = f.observer.dt;
     Square F(f.n, Vector(f.n, 0));
     for (size_t k = 0; k < series.size(); ++k)
@@ -239,12 +259,7 @@ Square predicted_covariance(Filter& f, const std::vector<Square>& series, const 
         for (size_t j = i; j < f.n; ++j) {
             ex e = 0;
             for (size_t k = 0; k < f.n; ++k) e += FP[i][k] * F[j][k];
-            for (size_t a = 0; a < series.size(); ++a)
-                for (size_t b = 0; b < series.size(); ++b)
-                    for (size_t k = 0; k < f.n; ++k) {
-                        const ex term = series[a][i][k] * series[b][j][k];
-                        if (!term.is_zero()) e += term * q[k] * pow(dt, static_cast<int>(a + b + 1)) / static_cast<long>(a + b + 1);
-                    }
+            for (size_t k = 0; k < f.n; ++k) e += noise_terms(series, dt, i, j, k, exact) * q[k];
             predicted[i][j] = predicted[j][i] =
                 f.signal("Pp_" + f.state_name(i) + "_" + f.state_name(j), e);
         }
@@ -392,7 +407,7 @@ Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q
     bool exact = false;
     const std::vector<Square> series = transition_series(f, exact);
     // The series' terms read A~ at the estimate: F, Qd follow from them.
-    Square P = predicted_covariance(f, series, q_scaled);
+    Square P = predicted_covariance(f, series, q_scaled, exact);
     Vector x = prediction;
     for (size_t j = 0; j < o.measured.size(); ++j) correct(f, j, prediction, x, P, r_symbols[j]);
     apply_relations(f, relations, x, P, r_symbols);
