@@ -12,7 +12,7 @@ Record loop_record(const Law& law, const Model& model) {
     Record r{"Loop", {}, {"What the loop step() below keeps between calls: the law's memory, the observer's, the",
                           "inputs in flight and the last estimate. The caller owns it, one per loop."}, true};
     r.fields.push_back({"law", memory_type(law), std::nullopt, "the law's Memory", true, {}});
-    r.fields.push_back({"estimator", Type::record(o + "::Memory"), std::nullopt, "the observer's Memory", false, {}});
+    r.fields.push_back({"estimator", Type::record("Memory").of_module(o), std::nullopt, "the observer's Memory", false, {}});
     r.fields.back().zeroed = true;
     const Type inputs = Type::vector(static_cast<int>(model.inputs.size()), "kInputs");
     r.fields.push_back({"applied", inputs, std::nullopt, "the input the plant received over the last period", true, {}});
@@ -26,8 +26,8 @@ Record loop_record(const Law& law, const Model& model) {
 std::vector<Argument> loop_arguments(const LawContext& context) {
     const std::string& o = context.law.estimator;
     std::vector<Argument> args{{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true},
-                               {"oc", Type::record(o + "::Gains"), false, true},
-                               {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), o + "::kMeasurements"), false, true}};
+                               {"oc", Type::record("Gains").of_module(o), false, true},
+                               {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), "kMeasurements").of_module(o), false, true}};
     if (context.tracks) args.push_back({"r", Type::record("Reference"), false, true});
     args.push_back({"loop", Type::record("Loop"), true, true});
     args.push_back({"dt", Type::scalar(), false, true});
@@ -49,7 +49,7 @@ void add_loop(const LawContext& context, Module& module) {
     const Law& law = context.law;
     const std::string& o = law.estimator;
     ExprPool& pool = module.expressions;
-    module.includes.push_back(o + ".hpp");
+    module.uses.push_back(o);
     module.records.push_back(loop_record(law, context.model));
     Function f;
     f.name = "step";
@@ -63,11 +63,12 @@ void add_loop(const LawContext& context, Module& module) {
             std::string(law.input_delay == 1 ? "u acts from the next sample on (input_delay = 1): the observer is given it then."
                                              : "u acts at once (input_delay = 0).") +
             " A fault of the observer (y not finite) is a fault of the loop: u zero, the law's memory as it was.";
-    const ExprId update = pool.invoke(o + "::update", {pool.root("p"), pool.root("oc"), pool.root("y"), pool.read(Place{"loop", "applied", {}}),
-                                                       pool.read(Place{"loop", "estimator", {}}), pool.root("dt")});
-    f.body.push_back(Statement::declare(Type::record(o + "::Estimate"), "estimate", update));
+    const ExprId update = pool.invoke("update", {pool.root("p"), pool.root("oc"), pool.root("y"), pool.read(Place{"loop", "applied", {}}),
+                                                 pool.read(Place{"loop", "estimator", {}}), pool.root("dt")},
+                                      o);
+    f.body.push_back(Statement::declare(Type::record("Estimate").of_module(o), "estimate", update));
     f.body.push_back(Statement::assign(Place{"loop", "estimate", {}}, pool.read(Place{"estimate", "x", {}})));
-    Statement choice = Statement::if_then(pool.relation("==", pool.read(Place{"estimate", "mode", {}}), pool.mode_value(o + "::Mode::fault")),
+    Statement choice = Statement::if_then(pool.relation("==", pool.read(Place{"estimate", "mode", {}}), pool.mode_value("fault", o)),
                                           {Statement::call("fault", {pool.root("out")})});
     choice.then_block.back().own = true;
     choice.else_block.push_back(Statement::assign(Place{"out", "", {}}, law_call(context, pool)));

@@ -75,10 +75,11 @@ ExprId ExprPool::negation(ExprId inner) {
     return add(std::move(e));
 }
 
-ExprId ExprPool::mode_value(std::string name) {
+ExprId ExprPool::mode_value(std::string name, std::string module) {
     Expr e;
     e.kind = Expr::Kind::mode_value;
     e.name = std::move(name);
+    e.module = std::move(module);
     return add(std::move(e));
 }
 
@@ -121,10 +122,11 @@ bool ExprPool::multiplies(ExprId id) const {
     return false;
 }
 
-ExprId ExprPool::invoke(std::string function, std::vector<ExprId> args) {
+ExprId ExprPool::invoke(std::string function, std::vector<ExprId> args, std::string module) {
     Expr e;
     e.kind = Expr::Kind::invoke;
     e.name = std::move(function);
+    e.module = std::move(module);
     e.args = std::move(args);
     return add(std::move(e));
 }

@@ -49,20 +49,31 @@ struct Type {
     int rows = 0, cols = 0;
     std::string rows_name, cols_name;  // named sizes (kStates), empty for a literal size
     bool scalar_free = false;          // record: one without scalar fields (a Memory holding a mode only)
+    // Another module of the model that declares it (Module::uses): a record
+    // of that module (the observer "ekf"'s Memory), a vector whose named size
+    // is that module's constant (ekf's kMeasurements). Empty: this module's,
+    // or the model's.
+    std::string module;
 
-    static Type none() { return {Kind::none, {}, 0, 0, {}, {}, false}; }
+    static Type none() { return {Kind::none, {}, 0, 0, {}, {}, false, {}}; }
     static Type scalar() { return {}; }
-    static Type boolean() { return {Kind::boolean, {}, 0, 0, {}, {}, false}; }
-    static Type integer() { return {Kind::integer, {}, 0, 0, {}, {}, false}; }
-    static Type mode() { return {Kind::mode, {}, 0, 0, {}, {}, false}; }
+    static Type boolean() { return {Kind::boolean, {}, 0, 0, {}, {}, false, {}}; }
+    static Type integer() { return {Kind::integer, {}, 0, 0, {}, {}, false, {}}; }
+    static Type mode() { return {Kind::mode, {}, 0, 0, {}, {}, false, {}}; }
     static Type vector(int size, std::string size_name = {}) {
-        return {Kind::vector, {}, size, 1, std::move(size_name), {}, false};
+        return {Kind::vector, {}, size, 1, std::move(size_name), {}, false, {}};
     }
     static Type matrix(int rows, int cols, std::string rows_name = {}, std::string cols_name = {}) {
-        return {Kind::matrix, {}, rows, cols, std::move(rows_name), std::move(cols_name), false};
+        return {Kind::matrix, {}, rows, cols, std::move(rows_name), std::move(cols_name), false, {}};
     }
     static Type record(std::string name, bool scalar_free = false) {
-        return {Kind::record, std::move(name), 0, 0, {}, {}, scalar_free};
+        return {Kind::record, std::move(name), 0, 0, {}, {}, scalar_free, {}};
+    }
+    // This type, declared by the module `of` (a record, a named size).
+    Type of_module(std::string of) const {
+        Type t = *this;
+        t.module = std::move(of);
+        return t;
     }
 };
 
@@ -103,9 +114,10 @@ struct Expr {
         relation,   // args[0] `name` args[1], name one of < <= > >= == !=
         logical,    // args joined by `name` (&& or ||), each as it is (Group them where needed)
         negation,   // !args[0]
-        mode_value, // the Mode enumerator `name`
+        mode_value, // the Mode enumerator `name` (of `module`'s Mode when it is given)
         mode_index, // the mode in `place` as a scalar (the previous mode in a guard)
-        invoke,     // a function of this module, `name`, of args (whole arguments: reads of a root)
+        invoke,     // a function of this module, `name`, of args (whole arguments: reads of a root);
+                    // of another module of the model when `module` names it (ekf's update)
         list,       // the numbers args as an initializer, row-major (a matrix of numbers)
     };
     Kind kind = Kind::number;
@@ -117,6 +129,7 @@ struct Expr {
     bool negative = false;               // product
     std::vector<ExprId> denominator;     // product
     bool grouped = false;                // product: the denominator in parentheses
+    std::string module;                  // invoke, mode_value: the other module that declares it (Module::uses)
 };
 
 // The expressions of a module: one pool, nodes referred to by index. A node
@@ -138,8 +151,8 @@ public:
     ExprId relation(std::string op, ExprId lhs, ExprId rhs);
     ExprId logical(std::string op, std::vector<ExprId> args);
     ExprId negation(ExprId e);
-    ExprId mode_value(std::string name);
-    ExprId invoke(std::string function, std::vector<ExprId> args);
+    ExprId mode_value(std::string name, std::string module = {});
+    ExprId invoke(std::string function, std::vector<ExprId> args, std::string module = {});
     ExprId root(const std::string& name) { return read(Place{name, {}, {}}); }
     // A product: a factor that is itself a product without sign and
     // denominator (x*x, a power) joins the list, so that the program's order
@@ -305,7 +318,9 @@ struct Module {
     std::string law;    // the law's name, empty for the model's module
     std::string spec_identity;        // "NAME.toml (sha256 ...)": which spec, which bytes
     std::vector<std::string> banner;  // comment paragraphs at the top, after the spec's identity
-    std::vector<std::string> includes;  // other generated files of the model it uses (a law's observer)
+    // The other modules of the model it refers to by Type::module and
+    // Expr::module (a law's observer, "ekf"): each printer includes their file.
+    std::vector<std::string> uses;
     std::vector<Constant> constants;
     std::vector<Enumeration> enumerations;
     std::vector<Record> records;

@@ -129,7 +129,7 @@ std::string head(const Module& module) {
     std::string s = cpp_banner(module.spec_identity);
     for (const std::string& paragraph : module.banner) s += comment("", paragraph);
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n#include \"model.hpp\"\n";
-    for (const std::string& file : module.includes) s += "#include \"" + file + "\"\n";
+    for (const std::string& used : module.uses) s += "#include \"" + used + ".hpp\"\n";
     s += "\nnamespace " + module.model + " {\nnamespace " + module.law + " {\n\n";
     s += record_text(module, record(module, "Gains"));
     if (const auto* reference = find_record(module, "Reference")) s += record_text(module, *reference);

@@ -35,13 +35,17 @@ std::string cpp_type(const lower::Type& t) {
             static const std::map<std::string, std::string> named = {
                 {"kStates", "StateVector"}, {"kInputs", "InputVector"}, {"kDisturbances", "DisturbanceVector"},
                 {"kOutputs", "OutputVector"}, {"kControllerStates", "ControllerStateVector"}, {"kMeasurements", "MeasurementVector"}};
-            if (const auto it = named.find(t.rows_name); it != named.end()) return it->second + "<Scalar>";
+            // A size of another module (ekf's kMeasurements) by its value: the alias is that module's.
+            if (const auto it = named.find(t.rows_name); it != named.end() && t.module.empty()) return it->second + "<Scalar>";
             return fmt::format("ctrlgen::Vector<Scalar, {}>", t.rows);
         }
         case Kind::matrix:
             return "ctrlgen::Matrix<Scalar, " + (t.rows_name.empty() ? std::to_string(t.rows) : t.rows_name) + ", " +
                    (t.cols_name.empty() ? std::to_string(t.cols) : t.cols_name) + ">";
-        case Kind::record: return t.scalar_free ? t.name : t.name + "<Scalar>";
+        case Kind::record: {
+            const std::string name = t.module.empty() ? t.name : t.module + "::" + t.name;
+            return t.scalar_free ? name : name + "<Scalar>";
+        }
     }
     throw std::logic_error("unknown type");
 }
@@ -111,9 +115,9 @@ std::string cpp_expression(const ExprPool& pool, ExprId id) {
             return cpp_expression(pool, e.args[0]) + " " + e.name + " " + cpp_expression(pool, e.args[1]);
         case Expr::Kind::logical: return joined(pool, e.args, " " + e.name + " ");
         case Expr::Kind::negation: return "!" + cpp_expression(pool, e.args[0]);
-        case Expr::Kind::mode_value: return e.name.find("::") == std::string::npos ? "Mode::" + e.name : e.name;
+        case Expr::Kind::mode_value: return (e.module.empty() ? "" : e.module + "::") + "Mode::" + e.name;
         case Expr::Kind::mode_index: return "static_cast<Scalar>(" + cpp_place(e.place) + ")";
-        case Expr::Kind::invoke: return e.name + "(" + joined(pool, e.args, ", ") + ")";
+        case Expr::Kind::invoke: return (e.module.empty() ? "" : e.module + "::") + e.name + "(" + joined(pool, e.args, ", ") + ")";
         case Expr::Kind::list: return "{{" + joined(pool, e.args, ", ") + "}}";
     }
     throw std::logic_error("unknown expression kind");
