@@ -3,6 +3,7 @@
 // program the C++ headers are printed from (docs/c99-backend.md).
 #pragma once
 
+#include "lower/program.hpp"
 #include "pipeline.hpp"
 
 #include <string>
@@ -15,9 +16,14 @@ namespace ctrlgen {
 enum class Language { cpp, c99 };
 
 // Relative path (NAME/file) and contents of every file of the spec in C99:
-// NAME/model.h and NAME/model.c, NAME/LAW.h and NAME/LAW.c per law, and
+// NAME/model.h and NAME/model.c, NAME/OBSERVER.h and NAME/OBSERVER.c per
+// observer, NAME/LAW.h and NAME/LAW.c per law, and
 // NAME/derivation.md (the same report as for C++). The same refusals as
 // generated_files(): a SpecError listing every refused controller.
 std::vector<std::pair<std::string, std::string>> generated_c_files(const Compiled& compiled);
+
+// The modules of `observers` (lower_observer()'s) that `module` uses (Module::uses: a loop's observer), in
+// the order it names them: what print_c() and the interpreter are given beside it.
+std::vector<const lower::Module*> used_modules(const lower::Module& module, const std::vector<lower::Module>& observers);
 
 }  // namespace ctrlgen

@@ -166,7 +166,7 @@ void FunctionPrinter::assign(const Statement& s, const std::string& indent) {
 void FunctionPrinter::set_array(const std::string& target, const Type& type, ExprId value, const std::string& indent) {
     const Expr& e = names_.module().expressions[value];
     if (e.kind == Expr::Kind::invoke) {
-        lines_ += ctrlgen::statement(indent, "", module_call(resolve(e.name, e.args), e.args, target), ";");
+        lines_ += ctrlgen::statement(indent, "", module_call(resolve(e.name, e.args, e.module), e.args, target), ";");
         return;
     }
     if (e.kind == Expr::Kind::call)
@@ -257,9 +257,9 @@ std::string FunctionPrinter::expr(ExprId id) const {
         case Expr::Kind::relation: return relation(e);
         case Expr::Kind::logical: return logical(e);
         case Expr::Kind::negation: return "!" + expr(e.args.at(0));
-        case Expr::Kind::mode_value: return names_.mode_value(e.name);
+        case Expr::Kind::mode_value: return names_.mode_value(e.name, e.module);
         case Expr::Kind::mode_index: return mode_index(e);
-        case Expr::Kind::invoke: return module_call(resolve(e.name, e.args), e.args, "");
+        case Expr::Kind::invoke: return module_call(resolve(e.name, e.args, e.module), e.args, "");
         case Expr::Kind::list: return list(e);
     }
     throw std::logic_error("c printer: an expression of no kind");
@@ -317,9 +317,10 @@ std::string FunctionPrinter::list(const Expr& e) const {
 
 // The module's function `name` that takes these arguments: C++ picks the
 // overload (the coefficients variant takes k), C needs the one by its name.
-const lower::Function& FunctionPrinter::resolve(const std::string& name, const std::vector<ExprId>& args) const {
+const lower::Function& FunctionPrinter::resolve(const std::string& name, const std::vector<ExprId>& args,
+                                                const std::string& of) const {
     const lower::Function* best = nullptr;
-    for (const lower::Function* candidate : names_.callable()) {
+    for (const lower::Function* candidate : names_.callable(of)) {
         const lower::Function& f = *candidate;
         if (f.name != name || f.arguments.size() != args.size()) continue;
         bool fits = true;
@@ -460,7 +461,7 @@ Type FunctionPrinter::container_type(const lower::Place& p) const {
     if (bound == scope_.end()) return Type::scalar();
     Type t = bound->second.type;
     if (!p.field.empty()) {
-        const lower::Record* r = t.kind == Type::Kind::record ? names_.record(t.name) : nullptr;
+        const lower::Record* r = t.kind == Type::Kind::record ? names_.record(t.name, t.module) : nullptr;
         t = Type::scalar();  // a field of the model's Params, which this module does not declare: a scalar
         if (r)
             for (const lower::Field& f : r->fields)

@@ -64,7 +64,9 @@ private:
     std::string logical(const lower::Expr& e) const;
     std::string mode_index(const lower::Expr& e) const;
     std::string list(const lower::Expr& e) const;
-    const lower::Function& resolve(const std::string& name, const std::vector<lower::ExprId>& args) const;
+    // The function `name` these arguments fit, of this module (and the model's) or of the used module `of`.
+    const lower::Function& resolve(const std::string& name, const std::vector<lower::ExprId>& args,
+                                   const std::string& of = {}) const;
     // Calls by what is called.
     std::string kernel_call(const lower::Expr& e) const;
     std::string all_finite(const lower::Expr& e) const;

@@ -13,10 +13,24 @@ namespace ctrlgen::print::c {
 Scalar double_scalar() { return {"double", "_d", false}; }
 Scalar float_scalar() { return {"float", "_f", true}; }
 
-Names::Names(const lower::Module& module, const lower::Module* model)
-    : module_(module), model_(model), prefix_(module.law.empty() ? module.model + "_" : module.model + "_" + module.law + "_") {}
+Names::Names(const lower::Module& module, const lower::Module* model, std::vector<const lower::Module*> used)
+    : module_(module), model_(model), used_(std::move(used)),
+      prefix_(module.law.empty() ? module.model + "_" : module.model + "_" + module.law + "_") {}
 
-const lower::Record* Names::record(const std::string& name) const {
+const lower::Module& Names::used(const std::string& name) const {
+    for (const lower::Module* m : used_)
+        if (m->law == name) return *m;
+    throw std::logic_error("c printer: " + prefix_ + " refers to the module `" + name + "`, which it was not given");
+}
+
+std::string Names::prefix_of(const std::string& of) const { return of.empty() ? prefix_ : module_.model + "_" + of + "_"; }
+
+const lower::Record* Names::record(const std::string& name, const std::string& of) const {
+    if (!of.empty()) {
+        for (const lower::Record& r : used(of).records)
+            if (r.name == name) return &r;
+        return nullptr;
+    }
     for (const lower::Record& r : module_.records)
         if (r.name == name) return &r;
     if (model_)
@@ -25,17 +39,18 @@ const lower::Record* Names::record(const std::string& name) const {
     return nullptr;
 }
 
-int Names::size(int size, const std::string& name) const {
+int Names::size(int size, const std::string& name, const std::string& of) const {
     if (size > 0 || name.empty()) return size;
-    for (const lower::Module* m : {&module_, model_})
+    for (const lower::Module* m : {of.empty() ? &module_ : &used(of), of.empty() ? model_ : nullptr})
         if (m)
             for (const lower::Constant& c : m->constants)
                 if (c.name == name) return std::stoi(c.value);
     throw std::logic_error("c printer: no constant `" + name + "` gives a size");
 }
 
-std::string Names::size_text(int size, const std::string& name) const {
+std::string Names::size_text(int size, const std::string& name, const std::string& of) const {
     if (name.empty()) return std::to_string(size);
+    if (!of.empty()) return prefix_of(of) + name;  // the used module's constant (ekf's kMeasurements)
     for (const lower::Constant& c : module_.constants)
         if (c.name == name) return constant_name(name);
     return model_prefix() + name;  // the model's constant (kStates)
@@ -47,8 +62,10 @@ std::string Names::index_name(const std::string& scope, const std::string& name)
     return model_prefix() + scope + "_" + name;
 }
 
-int Names::rows(const lower::Type& t) const { return size(t.rows, t.rows_name); }
-int Names::cols(const lower::Type& t) const { return t.kind == lower::Type::Kind::matrix ? size(t.cols, t.cols_name) : 1; }
+int Names::rows(const lower::Type& t) const { return size(t.rows, t.rows_name, t.module); }
+int Names::cols(const lower::Type& t) const {
+    return t.kind == lower::Type::Kind::matrix ? size(t.cols, t.cols_name, t.module) : 1;
+}
 
 int Names::entries(const lower::Type& t) const {
     if (t.kind == lower::Type::Kind::vector) return rows(t);
@@ -62,15 +79,15 @@ std::string Names::extent(const lower::Type& t) const {
     // A matrix's extent is a number: a product of two enumeration constants
     // mixes essential types (MISRA C:2012 rule 10.4).
     if (t.kind == lower::Type::Kind::matrix) return "[" + std::to_string(entries(t)) + "]";
-    return "[" + size_text(t.rows, t.rows_name) + "]";
+    return "[" + size_text(t.rows, t.rows_name, t.module) + "]";
 }
 
-std::string Names::record_type(const std::string& name, const Scalar& s) const {
+std::string Names::record_type(const std::string& name, const Scalar& s, const std::string& of) const {
     const lower::Record* own = nullptr;
-    for (const lower::Record& r : module_.records)
+    for (const lower::Record& r : of.empty() ? module_.records : used(of).records)
         if (r.name == name) own = &r;
     // A record this module does not declare is its model's (a law reads Params).
-    const std::string prefix = own ? prefix_ : model_prefix();
+    const std::string prefix = own ? prefix_of(of) : model_prefix();
     const bool scalar_dependent = own ? own->scalar_dependent : true;
     return prefix + name + (scalar_dependent ? s.suffix : "");
 }
@@ -82,11 +99,17 @@ const lower::Constant* Names::constant(const std::string& name) const {
 }
 
 std::string Names::function_name(const lower::Function& f, const Scalar& s) const {
-    // A function of the model (outputs(), which a law's measure() calls) has the model's prefix.
-    bool of_model = false;
+    // A function of the model (outputs(), which a law's measure() calls) has the model's prefix, one of a
+    // used module (the observer's update()) that module's.
+    std::string prefix = prefix_;
     if (model_)
-        for (const lower::Function& m : model_->functions) of_model = of_model || &m == &f;
-    return (of_model ? model_prefix() : prefix_) + f.name + (f.variant == "coefficients" ? "_k" : "") + s.suffix;
+        for (const lower::Function& m : model_->functions)
+            if (&m == &f) prefix = model_prefix();
+    for (const lower::Module* used : used_)
+        for (const lower::Function& m : used->functions)
+            if (&m == &f) prefix = prefix_of(used->law);
+    const std::string variant = f.variant.empty() ? "" : (f.variant == "coefficients" ? "_k" : "_" + f.variant);
+    return prefix + f.name + variant + s.suffix;
 }
 
 const lower::Function* Names::function(const std::string& name, const std::string& variant) const {
@@ -95,6 +118,22 @@ const lower::Function* Names::function(const std::string& name, const std::strin
     for (const lower::Function& f : module_.functions)
         if (f.name == name && f.variant == variant) return &f;
     return nullptr;
+}
+
+const lower::Record* Names::field_record(const lower::Field& f) const {
+    return f.type.kind == lower::Type::Kind::record ? record(f.type.name, f.type.module) : nullptr;
+}
+
+bool Names::has_defaults(const lower::Record& r) const {
+    for (const lower::Field& f : r.fields) {
+        if (f.initial) return true;
+        if (const lower::Record* inner = field_record(f); inner && inner != &r && has_defaults(*inner)) return true;
+    }
+    return false;
+}
+
+std::string Names::defaults_function(const lower::Record& r, const Scalar& s, const std::string& of) const {
+    return prefix_of(of) + r.name + "_defaults" + (r.scalar_dependent ? s.suffix : "");
 }
 
 std::vector<const lower::Function*> Names::printed() const {
@@ -121,8 +160,12 @@ bool Names::is_printed(const lower::Function& f) const {
     return false;
 }
 
-std::vector<const lower::Function*> Names::callable() const {
+std::vector<const lower::Function*> Names::callable(const std::string& of) const {
     std::vector<const lower::Function*> out;
+    if (!of.empty()) {
+        for (const lower::Function& f : used(of).functions) out.push_back(&f);
+        return out;
+    }
     for (const lower::Function& f : module_.functions) out.push_back(&f);
     if (model_)
         for (const lower::Function& f : model_->functions) out.push_back(&f);
@@ -136,7 +179,7 @@ std::string Names::value_type(const lower::Type& t, const Scalar& s) const {
         case lower::Type::Kind::boolean: return "bool";
         case lower::Type::Kind::integer: return "int";
         case lower::Type::Kind::mode: return mode_type();
-        case lower::Type::Kind::record: return record_type(t.name, s);
+        case lower::Type::Kind::record: return record_type(t.name, s, t.module);
         case lower::Type::Kind::vector:
         case lower::Type::Kind::matrix: return s.type;  // the entries' type; the caller adds the extent
     }

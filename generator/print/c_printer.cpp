@@ -92,21 +92,15 @@ std::string record(const Names& names, const lower::Record& r, const Scalar& s) 
     return text + "} " + type + ";\n\n";
 }
 
-bool has_defaults(const lower::Record& r) {
-    for (const lower::Field& f : r.fields)
-        if (f.initial) return true;
-    return false;
-}
-
-std::string defaults_name(const Names& names, const lower::Record& r, const Scalar& s) {
-    return names.prefix() + r.name + "_defaults" + (r.scalar_dependent ? s.suffix : "");
-}
-
 // The record with its fields' defaults (a number or a Mode enumerator each), the rest zero.
 std::string defaults_definition(const Names& names, const lower::Record& r, const Scalar& s) {
     const std::string type = names.record_type(r.name, s);
-    std::string text = type + " " + defaults_name(names, r, s) + "(void)\n{\n    " + type + " r = {0};\n";
+    std::string text = type + " " + names.defaults_function(r, s) + "(void)\n{\n    " + type + " r = {0};\n";
     for (const lower::Field& f : r.fields) {
+        if (const lower::Record* inner = names.field_record(f); !f.initial && inner && names.has_defaults(*inner)) {
+            text += "    r." + f.name + " = " + names.defaults_function(*inner, s, f.type.module) + "();\n";
+            continue;
+        }
         if (!f.initial) continue;
         const lower::Expr& e = names.module().expressions[*f.initial];
         const std::string value = e.kind == lower::Expr::Kind::mode_value ? names.mode_value(e.name) : literal(e.value, s);
@@ -136,9 +130,9 @@ std::string prototypes(const Names& names) {
     std::string s;
     for (const Scalar& sc : {double_scalar(), float_scalar()})
         for (const lower::Record& r : names.module().records)
-            if (has_defaults(r) && (r.scalar_dependent || !sc.is_float))
+            if (names.has_defaults(r) && (r.scalar_dependent || !sc.is_float))
                 s += "// " + r.name + " with its fields' defaults.\n" + names.record_type(r.name, sc) + " " +
-                     defaults_name(names, r, sc) + "(void);\n\n";
+                     names.defaults_function(r, sc) + "(void);\n\n";
     for (const Printed& p : printed_functions(names))
         s += doc_lines("", p.function->notes) + doc_lines("", p.function->doc) +
              FunctionPrinter(names, p.scalar, *p.function).prototype() + ";\n\n";
@@ -157,6 +151,7 @@ std::string header(const Names& names, const std::string& file) {
     std::string s = banner(m) + "#ifndef " + guard + "\n#define " + guard + "\n\n";
     s += "#include <math.h>\n#include <stdbool.h>\n#include <stdint.h>\n\n#include \"ctrlgen/runtime.h\"\n";
     if (!m.law.empty()) s += "#include \"model.h\"\n";
+    for (const std::string& used : m.uses) s += "#include \"" + used + ".h\"\n";
     const std::string version = std::to_string(kRuntimeVersion);
     s += "\n#if CTRLGEN_RUNTIME_C_VERSION != " + version + "\n#error \"" + file +
          " was generated for ctrlgen's C runtime version " + version + "\"\n#endif\n\n";
@@ -213,7 +208,7 @@ std::string source(const Names& names, const std::string& header_name) {
     for (const Scalar& sc : {double_scalar(), float_scalar()}) s += fault_helpers(names, sc);
     for (const Scalar& sc : {double_scalar(), float_scalar()})
         for (const lower::Record& r : names.module().records)
-            if (has_defaults(r) && (r.scalar_dependent || !sc.is_float)) s += defaults_definition(names, r, sc);
+            if (names.has_defaults(r) && (r.scalar_dependent || !sc.is_float)) s += defaults_definition(names, r, sc);
     for (const Printed& p : printed_functions(names)) s += FunctionPrinter(names, p.scalar, *p.function).definition() + "\n";
     while (s.size() > 1 && s[s.size() - 2] == '\n') s.pop_back();
     return s;
@@ -221,8 +216,9 @@ std::string source(const Names& names, const std::string& header_name) {
 
 }  // namespace
 
-std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module, const lower::Module* model) {
-    const Names names(module, model);
+std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module, const lower::Module* model,
+                                                         std::vector<const lower::Module*> used) {
+    const Names names(module, model, std::move(used));
     const std::string stem = module.law.empty() ? "model" : module.law;
     return {{stem + ".h", header(names, stem + ".h")}, {stem + ".c", source(names, stem + ".h")}};
 }

@@ -6,7 +6,8 @@
 // What it prints, and why (docs/c99-backend.md has the whole list):
 // - records are typedef'd structs, one per scalar type; a record with field
 //   defaults has `<Record>_defaults_<d|f>()` returning them (C has no
-//   default member initialisers);
+//   default member initialisers), and so has a record with a field of such
+//   a record (a loop's Loop: the law's and the observer's Memory);
 // - the Mode is a typedef'd enum with prefixed enumerators (`<prefix>mode_regular`);
 //   index enumerations (state, input, measurement) are anonymous enums;
 // - integer constants are enumeration constants (constant expressions of
@@ -31,8 +32,11 @@
 namespace ctrlgen::print {
 
 // The module's two files: (file name, contents), the header first. `model`:
-// the model's module, for a law's (the records and sizes it reads of its model).
+// the model's module, for a law's or an observer's (the records and sizes it
+// reads of its model); `used`: the modules `module.uses` names (a loop's
+// observer), whose header the module's includes and whose functions it calls.
 std::vector<std::pair<std::string, std::string>> print_c(const lower::Module& module,
-                                                         const lower::Module* model = nullptr);
+                                                         const lower::Module* model = nullptr,
+                                                         std::vector<const lower::Module*> used = {});
 
 }  // namespace ctrlgen::print

@@ -8,6 +8,7 @@
 // without anyone listing it.
 //
 //   c99_compare_source OUT.cpp SPEC...
+#include "generated_c.hpp"
 #include "lower/lower.hpp"
 #include "pipeline.hpp"
 #include "print/c_names.hpp"
@@ -31,7 +32,9 @@ bool is_array(const Type& t) { return t.kind == Type::Kind::vector || t.kind == 
 struct CppNames {
     const lower::Module& module;
     const c::Names& names;
-    std::string space(const std::string& record) const {
+    // The namespace of a record of this module (`of` empty) or of the used module `of`, else of the model.
+    std::string space(const std::string& record, const std::string& of = {}) const {
+        if (!of.empty()) return "::" + module.model + "::" + of + "::";
         for (const lower::Record& r : module.records)
             if (r.name == record) return "::" + module.model + (module.law.empty() ? "" : "::" + module.law) + "::";
         return "::" + module.model + "::";
@@ -48,8 +51,8 @@ struct CppNames {
             case Type::Kind::vector: return fmt::format("ctrlgen::Vector<{}, {}>", scalar, names.rows(t));
             case Type::Kind::matrix: return fmt::format("ctrlgen::Matrix<{}, {}, {}>", scalar, names.rows(t), names.cols(t));
             case Type::Kind::record: {
-                const lower::Record* r = names.record(t.name);
-                return space(t.name) + t.name + (t.scalar_free || (r && !r->scalar_dependent) ? "" : "<" + scalar + ">");
+                const lower::Record* r = names.record(t.name, t.module);
+                return space(t.name, t.module) + t.name + (t.scalar_free || (r && !r->scalar_dependent) ? "" : "<" + scalar + ">");
             }
             case Type::Kind::none: return "void";
         }
@@ -82,7 +85,7 @@ std::string fill(const CppNames& n, const Type& t, const std::string& cpp, const
                                near_default ? "near" : "any", cpp, cc);
         case Type::Kind::record: {
             std::string text;
-            if (const lower::Record* r = n.names.record(t.name))
+            if (const lower::Record* r = n.names.record(t.name, t.module))
                 for (const lower::Field& f : r->fields)
                     text += fill(n, f.type, cpp + "." + f.name, cc + "." + f.name, near_default, s);
             return text;
@@ -107,7 +110,7 @@ std::string compare(const CppNames& n, const Type& t, const std::string& cpp, co
                                n.names.entries(t), cpp, cc, what);
         case Type::Kind::record: {
             std::string text;
-            if (const lower::Record* r = n.names.record(t.name))
+            if (const lower::Record* r = n.names.record(t.name, t.module))
                 for (const lower::Field& f : r->fields)
                     text += compare(n, f.type, cpp + "." + f.name, cc + "." + f.name, what + "." + f.name);
             return text;
@@ -156,22 +159,75 @@ std::string call_both(const CppNames& n, const lower::Function& f, const c::Scal
     return text;
 }
 
-std::string module_tests(const lower::Module& m, const lower::Module* model) {
-    const c::Names names(m, model);
+// The function's name in a test's: evaluate, evaluate_k (the coefficients variant), step_loop.
+std::string test_stem(const lower::Function& f) {
+    if (f.variant.empty()) return f.name;
+    return f.name + (f.variant == "coefficients" ? "_k" : "_" + f.variant);
+}
+
+// Whether the function carries its state from call to call in an output record: an observer's update()
+// (its Memory), a loop's step() (its Loop).
+bool carries_state(const lower::Function& f) { return f.name == "update" || f.variant == "loop"; }
+
+// The body of a sequence test of such a function: kSequences runs of kSteps calls, each run from the
+// defaults of the carried record (C++ `T{}`, C `T_defaults()`: compared first), the records read near
+// their defaults for the run, the vectors and scalars read random per call, the measurement y not finite
+// at every 7th call (a NaN, then an infinity: the fault mode), dt drawn per run and again half way (the
+// observer's prepare() again); the result and the carried record compared after every call.
+std::string sequence_both(const CppNames& n, const lower::Function& f, const c::Scalar& s) {
+    std::string setup, defaults, per_call, cpp_args, c_args, carried;
+    for (const lower::Argument& a : f.arguments) {
+        const std::string cpp = a.name + "_cpp", cc = a.name + "_c";
+        cpp_args += (cpp_args.empty() ? "" : ", ") + cpp;
+        c_args += (c_args.empty() ? "" : ", ") + std::string(a.type.kind == Type::Kind::record ? "&" : "") + cc;
+        if (a.output && a.type.kind == Type::Kind::record) {
+            const lower::Record* r = n.names.record(a.type.name, a.type.module);
+            const bool given = r && n.names.has_defaults(*r);
+            setup += "    " + n.type(a.type, s) + " " + cpp + "{};\n    " + n.names.value_type(a.type, s) + " " + cc + " = " +
+                     (given ? n.names.defaults_function(*r, s, a.type.module) + "()" : "{}") + ";\n";
+            defaults += compare(n, a.type, cpp, cc, f.name + " defaults: " + a.name);
+            carried += compare(n, a.type, cpp, cc, f.name + ": " + a.name);
+            continue;
+        }
+        setup += "    " + n.type(a.type, s) + " " + cpp + "{};\n    " + c_declaration(n.names, a.type, cc, s) + ";\n";
+        if (a.type.kind == Type::Kind::record) {
+            setup += fill(n, a.type, cpp, cc, a.type.name == "Params" || a.type.name == "Gains", s);
+        } else if (a.type.kind == Type::Kind::scalar && a.name == "dt") {
+            setup += "    " + cpp + " = " + cc + " = r.step();\n";
+            per_call += "      if (step == kSteps / 2) " + cpp + " = " + cc + " = r.step();\n";
+        } else {
+            per_call += fill(n, a.type, cpp, cc, false, s);
+            if (a.name == "y" && is_array(a.type))
+                per_call += fmt::format("      if (step % 7 == 6) {0}.data[step % {2}] = {1}[step % {2}] = non_finite<{3}>(step);\n", cpp, cc,
+                                        n.names.entries(a.type), s.type);
+        }
+    }
+    const std::string call = "    const auto result_cpp = " + n.functions() + f.name + "(" + cpp_args + ");\n    const auto result_c = " +
+                             n.names.function_name(f, s) + "(" + c_args + ");\n";
+    return "  for (int run = 0; run < kSequences; ++run) {\n    r.scale_for(run);\n" + setup + "    {\n    const int trial = -1;\n" +
+           defaults + "    }\n    for (int step = 0; step < kSteps; ++step) {\n    const int trial = run * kSteps + step;\n" +
+           per_call + call + compare(n, f.result, "result_cpp", "result_c", f.name) + carried + "    }\n  }\n";
+}
+
+// `used`: the modules m uses (a loop's observer), in m.uses' order.
+std::string module_tests(const lower::Module& m, const lower::Module* model, const std::vector<const lower::Module*>& used = {}) {
+    const c::Names names(m, model, used);
     const CppNames n{m, names};
     std::string text;
     // Every function C has (a forwarding one whose C name is another's it leaves out), both scalars but a
-    // float twin the C++ refuses.
+    // float twin the C++ refuses; a function that carries its state, also in sequence.
     for (const c::Scalar& s : {c::double_scalar(), c::float_scalar()})
         for (const lower::Function* printed : names.printed()) {
             const lower::Function& f = *printed;
             if (s.is_float && !f.outside_float.empty()) continue;
-            const std::string test = fmt::format("{}_{}_{}{}{}", m.model, m.law.empty() ? "model" : m.law, f.name,
-                                                 f.variant.empty() ? "" : "_k", s.suffix);
+            const std::string test = fmt::format("{}_{}_{}{}", m.model, m.law.empty() ? "model" : m.law, test_stem(f), s.suffix);
             if (f.compile_time && f.result.kind == Type::Kind::boolean && f.arguments.empty()) continue;
             text += "TEST(C99EqualsCpp, " + test + ") {\n  Random r(" + std::to_string(text.size() % 1000) +
                     ");\n  compared = {};\n  for (int trial = 0; trial < kTrials; ++trial) {\n    r.scale_for(trial);\n" +
                     call_both(n, f, s) + "  }\n  report(compared);\n}\n\n";
+            if (carries_state(f))
+                text += "TEST(C99EqualsCpp, " + test + "_in_sequence) {\n  Random r(" + std::to_string(text.size() % 1000) +
+                        ");\n  compared = {};\n" + sequence_both(n, f, s) + "  report(compared);\n}\n\n";
         }
     return text;
 }
@@ -255,9 +311,16 @@ int main(int argc, char** argv) {
         const std::string name = compiled.model.name;
         includes += "#include \"" + name + "/model.hpp\"\n#include \"" + name + "/model.h\"\n";
         tests += module_tests(model, nullptr);
+        std::vector<lower::Module> observers;
+        for (const Observer& o : compiled.observers) {
+            observers.push_back(lower::lower_observer(compiled.model, o));
+            includes += "#include \"" + name + "/" + o.name + ".hpp\"\n#include \"" + name + "/" + o.name + ".h\"\n";
+            tests += module_tests(observers.back(), &model);
+        }
         for (const Law& law : compiled.laws) {
             includes += "#include \"" + name + "/" + law.name + ".hpp\"\n#include \"" + name + "/" + law.name + ".h\"\n";
-            tests += module_tests(lower::lower_law(compiled.model, printed_law(compiled.model, law)), &model);
+            const lower::Module module = lower::lower_law(compiled.model, printed_law(compiled.model, law));
+            tests += module_tests(module, &model, used_modules(module, observers));
         }
     }
     std::ofstream out(argv[1]);

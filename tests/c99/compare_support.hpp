@@ -7,11 +7,22 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <random>
 
 namespace {
 
 constexpr int kTrials = 200;
+// The sequence tests of a function that carries its state (an observer's update(), a loop's step()):
+// runs, and calls per run.
+constexpr int kSequences = 12;
+constexpr int kSteps = 50;
+
+// A measurement a sensor fault gives: a NaN at one call, an infinity at the next such call.
+template <typename S>
+S non_finite(int step) {
+    return step % 14 == 6 ? std::numeric_limits<S>::quiet_NaN() : std::numeric_limits<S>::infinity();
+}
 
 // Random values: of several magnitudes (the trial picks one: 1e-4 for a
 // bearing's gap, 1 for an angle, 30 for a wide range), or near a default.
