@@ -5,8 +5,12 @@
 // for the headers the tests build: model.hpp of seven specs, and 22 laws
 // over 25 control periods each (step() and evaluate(), plain and with
 // coefficients: the states advanced by the exact hold, Heun's method or the
-// projection, anti-windup, hysteresis, saturation and the fault test).
+// projection, anti-windup, hysteresis, saturation and the fault test); and
+// the observers with their loops over 100 samples each (update(), and the
+// loop's step(), which calls the observer's module bound to the interpreter).
+#include "amb_flux3/ekf.hpp"
 #include "amb_flux3/fl.hpp"
+#include "amb_flux3/fl_gap.hpp"
 #include "amb_flux3/fl_paper.hpp"
 #include "amb_flux3/fl_sign_band.hpp"
 #include "amb_flux3/model.hpp"
@@ -22,8 +26,10 @@
 #include "amb_selfsensing4/currents.hpp"
 #include "amb_selfsensing4/flat.hpp"
 #include "amb_selfsensing4/flat_placed.hpp"
+#include "amb_selfsensing4/flat_placed_selfsensing.hpp"
 #include "amb_selfsensing4/flat_x1_x3.hpp"
 #include "amb_selfsensing4/model.hpp"
+#include "amb_selfsensing4/selfsensing.hpp"
 #include "amb_switching_axis/adaptive.hpp"
 #include "amb_switching_axis/adaptive_track.hpp"
 #include "amb_switching_axis/model.hpp"
@@ -35,6 +41,7 @@
 #include "amb_voltage4/model.hpp"
 #include "planar_arm3/computed_torque.hpp"
 #include "planar_arm3/model.hpp"
+#include "generated_c.hpp"
 #include "lower/interpreter.hpp"
 #include "lower/lower.hpp"
 #include "support.hpp"
@@ -320,9 +327,119 @@ void check_laws() {
     check_law_steps<Scalar, ComputedTorque>(0.5);
 }
 
+// ---------------------------------------------------------------- observers and loops
+
+// The compiled observer's Estimate against the interpreted one: x, the innovation and the mode.
+template <typename Scalar, typename Estimate>
+int differing_estimate(const Estimate& compiled_estimate, const lower::Interpreter<Scalar>& observer, const Val<Scalar>& interpreted,
+                       const std::string& what) {
+    int differ = differing(compiled_estimate.x, interpreted.at("x"), compiled_estimate.x.size(), what + " x");
+    differ += differing(compiled_estimate.innovation, interpreted.at("innovation"), compiled_estimate.innovation.size(),
+                        what + " innovation");
+    if (static_cast<long>(compiled_estimate.mode) != interpreted.at("mode").whole && differ++ < 3)
+        ADD_FAILURE() << what << ": compiled mode " << static_cast<int>(compiled_estimate.mode) << ", interpreted "
+                      << observer.mode_name(interpreted.at("mode").whole);
+    return differ;
+}
+
+// An observer's update() and its loop's step() over 100 samples each, compiled and interpreted side by side from
+// Memory{} and Loop{}: the measurements the model's outputs at a random state (each state of `scale`) plus noise
+// of a hundredth of them, a random input (of `input`) to update(), one measurement not finite at every 9th sample
+// (the fault mode, the estimate held). The loop's module is interpreted with the observer's bound to it.
+template <typename Scalar, typename O>
+void check_observer_loop(double scale, double input) {
+    const Compiled& c = compiled(O::spec);
+    const Observer* observer = nullptr;
+    for (const Observer& o : c.observers)
+        if (o.name == O::observer) observer = &o;
+    const Law* law = nullptr;
+    for (const Law& l : c.laws)
+        if (l.name == O::loop) law = &l;
+    ASSERT_NE(observer, nullptr) << O::observer;
+    ASSERT_NE(law, nullptr) << O::loop;
+    const lower::Module model = lower::lower_model(c.model);
+    const std::vector<lower::Module> observers{lower::lower_observer(c.model, *observer)};
+    const lower::Module loop_module = lower::lower_law(c.model, printed_law(c.model, *law));
+    ASSERT_EQ(used_modules(loop_module, observers).size(), 1u) << O::loop << " uses " << O::observer;
+    const lower::Interpreter<Scalar> estimator(observers[0], &model);
+    lower::Interpreter<Scalar> loop_program(loop_module, &model);
+    loop_program.bind(observers[0]);
+    const typename O::template Params<Scalar> p{};
+    const typename O::template ObserverGains<Scalar> oc{};
+    const typename O::template LawGains<Scalar> lc{};
+    typename O::template Memory<Scalar> memory{};
+    typename O::template Loop<Scalar> loop{};
+    const Val<Scalar> params = estimator.defaults("Params"), oc_value = estimator.defaults("Gains");
+    const Val<Scalar> lc_value = loop_program.defaults("Gains");
+    Val<Scalar> memory_value = estimator.defaults("Memory"), loop_value = loop_program.defaults("Loop");
+    std::mt19937_64 rng(29);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    int differ = 0, faults = 0, estimating = 0;
+    for (int sample = 0; sample < 100; ++sample) {
+        const auto x = random_vector<typename O::template State<Scalar>>(rng, scale);
+        const auto outputs = O::outputs(p, x);
+        typename O::template Measured<Scalar> y{};
+        for (int j = 0; j < y.size(); ++j) {
+            const Scalar clean = outputs[static_cast<int>(observer->measured[static_cast<size_t>(j)])];
+            y[j] = static_cast<Scalar>(clean * (1.0 + noise(rng)));
+        }
+        if (sample % 9 == 8) y[sample % y.size()] = std::numeric_limits<Scalar>::quiet_NaN();
+        const auto u = random_vector<typename O::template Input<Scalar>>(rng, input);
+        const Scalar dt = Scalar(5e-5);
+        const std::string what = std::string(O::spec) + " sample " + std::to_string(sample);
+        const auto estimate = O::update(p, oc, y, u, memory, dt);
+        auto run = estimator.run("update", {{"p", params}, {"c", oc_value}, {"y", value_of(y, y.size())}, {"u", value_of(u, u.size())},
+                                           {"memory", memory_value}, {"dt", Val<Scalar>::scalar(dt)}});
+        differ += differing_estimate(estimate, estimator, run.result, what + " " + O::observer + " update()");
+        memory_value = run.outputs.at("memory");
+        faults += estimator.mode_name(run.result.at("mode").whole) == "fault";
+        estimating += estimator.mode_name(run.result.at("mode").whole) == "estimating";
+        const auto control = O::step(p, lc, oc, y, loop, dt);
+        auto step = loop_program.run(loop_program.function("step", "loop"), {{"p", params}, {"c", lc_value}, {"oc", oc_value},
+                                                                          {"y", value_of(y, y.size())}, {"loop", loop_value},
+                                                                          {"dt", Val<Scalar>::scalar(dt)}});
+        differ += differing_result(control, loop_program, step.result, what + " " + O::loop + " step()");
+        loop_value = step.outputs.at("loop");
+        differ += differing(loop.estimate, loop_value.at("estimate"), loop.estimate.size(), what + " loop.estimate");
+        differ += differing(loop.applied, loop_value.at("applied"), loop.applied.size(), what + " loop.applied");
+    }
+    EXPECT_EQ(differ, 0) << O::spec << " " << O::observer << ", " << O::loop;
+    EXPECT_EQ(faults, 11) << "every 9th sample not finite: the fault mode, and no other";
+    EXPECT_GT(estimating, 0);
+}
+
+#define OBSERVER_TRAITS(NAME, SPEC, NS, OBSERVER, LOOP)                                                    \
+    struct NAME {                                                                                          \
+        static constexpr const char* spec = SPEC;                                                          \
+        static constexpr const char* observer = #OBSERVER;                                                 \
+        static constexpr const char* loop = #LOOP;                                                         \
+        template <typename S> using Params = NS::Params<S>;                                                \
+        template <typename S> using State = NS::StateVector<S>;                                            \
+        template <typename S> using Input = NS::InputVector<S>;                                            \
+        template <typename S> using Measured = NS::OBSERVER::MeasurementVector<S>;                         \
+        template <typename S> using ObserverGains = NS::OBSERVER::Gains<S>;                                \
+        template <typename S> using Memory = NS::OBSERVER::Memory<S>;                                      \
+        template <typename S> using LawGains = NS::LOOP::Gains<S>;                                         \
+        template <typename S> using Loop = NS::LOOP::Loop<S>;                                              \
+        template <typename... A> static auto outputs(const A&... a) { return NS::outputs(a...); }         \
+        template <typename... A> static auto update(A&&... a) { return NS::OBSERVER::update(a...); }      \
+        template <typename... A> static auto step(A&&... a) { return NS::LOOP::step(a...); }              \
+    };
+OBSERVER_TRAITS(FluxGap, "amb_flux3.toml", amb_flux3, ekf, fl_gap)
+OBSERVER_TRAITS(SelfSensing, "amb_selfsensing4.toml", amb_selfsensing4, selfsensing, flat_placed_selfsensing)
+#undef OBSERVER_TRAITS
+
+template <typename Scalar>
+void check_observers() {
+    check_observer_loop<Scalar, FluxGap>(2e-4, 4.0);
+    check_observer_loop<Scalar, SelfSensing>(2e-4, 4.0);
+}
+
 }  // namespace
 
 TEST(InterpretedCode, PlantsBitForBitInDouble) { check_plants<double>(); }
 TEST(InterpretedCode, PlantsBitForBitInFloat) { check_plants<float>(); }
 TEST(InterpretedCode, LawsBitForBitInDouble) { check_laws<double>(); }
 TEST(InterpretedCode, LawsBitForBitInFloat) { check_laws<float>(); }
+TEST(InterpretedCode, ObserversAndLoopsBitForBitInDouble) { check_observers<double>(); }
+TEST(InterpretedCode, ObserversAndLoopsBitForBitInFloat) { check_observers<float>(); }

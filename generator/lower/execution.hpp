@@ -58,7 +58,7 @@ private:
     V relation(const Expr& e);
     V logical(const Expr& e);
     V call(const std::string& name, const std::vector<ExprId>& args);
-    V invoke(const std::string& name, const std::vector<ExprId>& args);
+    V invoke(const std::string& name, const std::vector<ExprId>& args, const std::string& of = {});
     void fault(const std::vector<ExprId>& args);
     V constant_value(const Expr& e);
     V list(const Expr& e);

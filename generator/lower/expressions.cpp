@@ -19,7 +19,7 @@ Value<Scalar> Execution<Scalar>::evaluate(ExprId id) {
     switch (e.kind) {
         case Expr::Kind::number: return V::scalar(interpreter_.literal(id));
         case Expr::Kind::constant: return constant_value(e);
-        case Expr::Kind::invoke: return invoke(e.name, e.args);
+        case Expr::Kind::invoke: return invoke(e.name, e.args, e.module);
         case Expr::Kind::list: return list(e);
         case Expr::Kind::read: return read(e.place);
         case Expr::Kind::sum: return sum(e);
@@ -29,7 +29,8 @@ Value<Scalar> Execution<Scalar>::evaluate(ExprId id) {
         case Expr::Kind::relation: return relation(e);
         case Expr::Kind::logical: return logical(e);
         case Expr::Kind::negation: return V::boolean(!only_argument().as_boolean());
-        case Expr::Kind::mode_value: return V::mode(interpreter_.mode_index(e.name));
+        case Expr::Kind::mode_value:
+            return V::mode((e.module.empty() ? interpreter_ : interpreter_.used(e.module)).mode_index(e.name));
         case Expr::Kind::mode_index: {
             const V mode = read(e.place);
             if (mode.kind != Type::Kind::mode) fail("the mode index of " + place_text(e.place) + ", " + mode.kind_name());
@@ -167,12 +168,19 @@ Value<Scalar> Execution<Scalar>::call(const std::string& name, const std::vector
     return result;
 }
 
-// A function of the module by that name, of the arguments' types.
+// A function of the module by that name, of the arguments' types; of the
+// bound module `of` when that is given (a loop's call of its observer).
 template <typename Scalar>
-Value<Scalar> Execution<Scalar>::invoke(const std::string& name, const std::vector<ExprId>& args) {
+Value<Scalar> Execution<Scalar>::invoke(const std::string& name, const std::vector<ExprId>& args, const std::string& of) {
     std::vector<V> values;
     values.reserve(args.size());
     for (ExprId a : args) values.push_back(evaluate(a));
+    if (!of.empty()) {
+        const Interpreter<Scalar>& used = interpreter_.used(of);
+        if (const Function* callee = module_function(used.module(), name, values))
+            return call_function(used, *callee, args, std::move(values));
+        fail("calls " + of + "::" + name + "(), which is no function of the module " + of);
+    }
     if (const Function* callee = module_function(interpreter_.module(), name, values))
         return call_function(interpreter_, *callee, args, std::move(values));
     // A law's function may call the model's (measure() calls outputs()).

@@ -250,8 +250,22 @@ const Function& Interpreter<Scalar>::function(const std::string& name, const std
 }
 
 template <typename Scalar>
+void Interpreter<Scalar>::bind(const Module& used) {
+    used_[used.law] = std::make_shared<const Interpreter>(used, model_);
+}
+
+template <typename Scalar>
+const Interpreter<Scalar>& Interpreter<Scalar>::used(const std::string& name) const {
+    const auto it = used_.find(name);
+    if (it == used_.end()) throw InterpreterError("interpreter: the module `" + name + "` is not bound (bind() it)");
+    return *it->second;
+}
+
+template <typename Scalar>
 Value<Scalar> Interpreter<Scalar>::zero(const Type& t) const {
     using V = Value<Scalar>;
+    // A record of a bound module (a Loop's observer Memory): that module's defaults.
+    if (t.kind == Type::Kind::record && !t.module.empty()) return used(t.module).zero(Type::record(t.name, t.scalar_free));
     switch (t.kind) {
         case Type::Kind::none: return V::none();
         case Type::Kind::scalar: return V::scalar(Scalar(0));

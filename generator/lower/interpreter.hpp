@@ -14,7 +14,9 @@
 // (runtime/ctrlgen/runtime.hpp: limit, all_finite, side, project,
 // project_step, saturate, zero_order_hold, hold_step, heun_step, rk4_step), each computing what
 // the runtime computes, in the same operations; a call whose name is a
-// function of the module runs that function.
+// function of the module runs that function, and an invoke qualified by
+// another module (Expr::module: a loop's call of its observer's update())
+// runs that module's function, once the module is bound (bind()).
 //
 // A read of a place nothing bound (an argument left out, a record field not
 // given, an index past the end, a local not declared) is an InterpreterError,
@@ -26,6 +28,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -175,6 +178,15 @@ public:
     // are converted to Scalar once, here).
     explicit Interpreter(const Module& module, const Module* model = nullptr);
 
+    // Binds another module of the model that this one uses (Module::uses,
+    // by its name Module::law: a loop's observer), which must outlive the
+    // interpreter: an invoke and a Mode enumerator qualified by that module
+    // (Expr::module) are that module's, as a record of it is (Type::module),
+    // run and made by an interpreter of it (with this one's model).
+    void bind(const Module& used);
+    // The interpreter of the bound module `name`; an InterpreterError when none is bound by that name.
+    const Interpreter& used(const std::string& name) const;
+
     struct Run {
         Value<Scalar> result;  // what the function returned (none for a function of no result)
         Bindings outputs;      // every output argument (Memory&) as the function left it
@@ -222,6 +234,7 @@ private:
     const Module& module_;
     const Module* model_;
     std::vector<Scalar> literals_;  // per node of the pool: its number's value (0 for other nodes)
+    std::map<std::string, std::shared_ptr<const Interpreter>> used_;  // the bound modules', by name
 };
 
 // What a place reads as text, for messages: p.m, x[0], out(0, 2).

@@ -204,9 +204,14 @@ std::string sequence_both(const CppNames& n, const lower::Function& f, const c::
     }
     const std::string call = "    const auto result_cpp = " + n.functions() + f.name + "(" + cpp_args + ");\n    const auto result_c = " +
                              n.names.function_name(f, s) + "(" + c_args + ");\n";
-    return "  for (int run = 0; run < kSequences; ++run) {\n    r.scale_for(run);\n" + setup + "    {\n    const int trial = -1;\n" +
-           defaults + "    }\n    for (int step = 0; step < kSteps; ++step) {\n    const int trial = run * kSteps + step;\n" +
-           per_call + call + compare(n, f.result, "result_cpp", "result_c", f.name) + carried + "    }\n  }\n";
+    // The fault mode reached (a non-finite y) and another one too: the sequence is not all faults.
+    const std::string fault = "static_cast<int>(" + n.functions() + "Mode::fault)";
+    const std::string modes = "      (static_cast<int>(result_cpp.mode) == " + fault + " ? faults : others) += 1;\n";
+    return "  int faults = 0, others = 0;\n  for (int run = 0; run < kSequences; ++run) {\n    r.scale_for(run);\n" + setup +
+           "    {\n    const int trial = -1;\n" + defaults + "    }\n    for (int step = 0; step < kSteps; ++step) {\n" +
+           "    const int trial = run * kSteps + step;\n" + per_call + call + compare(n, f.result, "result_cpp", "result_c", f.name) +
+           carried + modes + "    }\n  }\n  EXPECT_GE(faults, kSequences * (kSteps / 7)) << \"a fault at every non-finite y\";\n" +
+           "  EXPECT_GT(others, 0) << \"every call a fault\";\n";
 }
 
 // `used`: the modules m uses (a loop's observer), in m.uses' order.
@@ -270,7 +275,10 @@ std::string harness_glue(const lower::Module& law, const lower::Module& model, c
     for (const lower::Function& f : law.functions)
         if (f.name == "prepare" && names.is_printed(f)) prepare += "    " + names.function_name(f, s) + "(&ctrlgen_memory, " + c::literal(GiNaC::numeric(5, 100000), s) + ");\n";
     std::string text = "/* Written by tests/c99/compare_source.cpp --harness: do not edit. */\n";
-    text += "#include \"" + law.model + "/model.c\"\n#include \"" + law.model + "/" + law.law + ".c\"\n\n" + globals;
+    text += "#include \"" + law.model + "/model.c\"\n";
+    // The modules the law calls into (a loop's observer): their definitions in the one translation unit too.
+    for (const std::string& used : law.uses) text += "#include \"" + law.model + "/" + used + ".c\"\n";
+    text += "#include \"" + law.model + "/" + law.law + ".c\"\n\n" + globals;
     int inputs = 1;
     if (const lower::Record* control = step->result.kind == Type::Kind::record ? names.record(step->result.name) : nullptr)
         for (const lower::Field& f : control->fields)
