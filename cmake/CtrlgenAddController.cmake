@@ -9,7 +9,8 @@
 #
 # LANGUAGE C99 generates C instead (`ctrlgen generate --language c99`,
 # docs/c99-backend.md) and makes TARGET a static library of the generated .c
-# files, whose consumers `#include "NAME/CONTROLLER.h"`; the project must have
+# files (an observer's NAME/OBSERVER.c too, which a loop's CONTROLLER.c
+# calls), whose consumers `#include "NAME/CONTROLLER.h"`; the project must have
 # enabled C (project(... LANGUAGES C ...) or enable_language(C)). Which .c
 # files a spec gives is known only once it is generated, so they are compiled
 # as one translation unit, TARGET_sources.c, which the build writes after
