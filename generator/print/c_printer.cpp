@@ -92,7 +92,8 @@ std::string record(const Names& names, const lower::Record& r, const Scalar& s) 
     return text + "} " + type + ";\n\n";
 }
 
-// The record with its fields' defaults (a number or a Mode enumerator each), the rest zero.
+// The record with its fields' defaults (a number or a Mode enumerator each; a field of a record with
+// defaults, that record's defaults function), the rest zero.
 std::string defaults_definition(const Names& names, const lower::Record& r, const Scalar& s) {
     const std::string type = names.record_type(r.name, s);
     std::string text = type + " " + names.defaults_function(r, s) + "(void)\n{\n    " + type + " r = {0};\n";
