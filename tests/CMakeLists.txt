@@ -128,7 +128,8 @@ target_include_directories(test_interpreter PRIVATE ${PROJECT_SOURCE_DIR}/runtim
 ctrlgen_test(test_lowered test_lowered.cpp)
 # The interpreter against the compiled headers printed from the same program: bit for bit.
 ctrlgen_test(test_interpreted_code test_interpreted_code.cpp LIBS flux3_controllers selfsensing4_controllers
-             switching_axis_controllers flywheel_model voltage1_model voltage4_model arm_controllers)
+             switching_axis_controllers flywheel_model voltage1_model voltage4_model arm_controllers
+             pendulum_controllers)
 
 # The usage example of the README runs as a test, so it cannot rot.
 add_test(NAME example_use_controller COMMAND use_controller)

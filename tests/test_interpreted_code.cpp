@@ -6,7 +6,7 @@
 // over 25 control periods each (step() and evaluate(), plain and with
 // coefficients: the states advanced by the exact hold, Heun's method or the
 // projection, anti-windup, hysteresis, saturation and the fault test); and
-// the observers with their loops over 100 samples each (update(), and the
+// the three observers with their loops over 100 samples each (update(), and the
 // loop's step(), which calls the observer's module bound to the interpreter).
 #include "amb_flux3/ekf.hpp"
 #include "amb_flux3/fl.hpp"
@@ -39,6 +39,9 @@
 #include "amb_voltage4/backstepping.hpp"
 #include "amb_voltage4/backstepping_spinning.hpp"
 #include "amb_voltage4/model.hpp"
+#include "pendulum/ekf.hpp"
+#include "pendulum/model.hpp"
+#include "pendulum/upright_angle.hpp"
 #include "planar_arm3/computed_torque.hpp"
 #include "planar_arm3/model.hpp"
 #include "generated_c.hpp"
@@ -427,12 +430,14 @@ void check_observer_loop(double scale, double input) {
     };
 OBSERVER_TRAITS(FluxGap, "amb_flux3.toml", amb_flux3, ekf, fl_gap)
 OBSERVER_TRAITS(SelfSensing, "amb_selfsensing4.toml", amb_selfsensing4, selfsensing, flat_placed_selfsensing)
+OBSERVER_TRAITS(Pendulum, "pendulum.toml", pendulum, ekf, upright_angle)
 #undef OBSERVER_TRAITS
 
 template <typename Scalar>
 void check_observers() {
     check_observer_loop<Scalar, FluxGap>(2e-4, 4.0);
     check_observer_loop<Scalar, SelfSensing>(2e-4, 4.0);
+    check_observer_loop<Scalar, Pendulum>(0.5, 1.0);
 }
 
 }  // namespace
