@@ -366,6 +366,7 @@ void check_observer_loop(double scale, double input) {
     ASSERT_EQ(used_modules(loop_module, observers).size(), 1u) << O::loop << " uses " << O::observer;
     const lower::Interpreter<Scalar> estimator(observers[0], &model);
     lower::Interpreter<Scalar> loop_program(loop_module, &model);
+    const lower::Interpreter<Scalar> unbound(loop_module, &model);
     loop_program.bind(observers[0]);
     const typename O::template Params<Scalar> p{};
     const typename O::template ObserverGains<Scalar> oc{};
@@ -375,6 +376,15 @@ void check_observer_loop(double scale, double input) {
     const Val<Scalar> params = estimator.defaults("Params"), oc_value = estimator.defaults("Gains");
     const Val<Scalar> lc_value = loop_program.defaults("Gains");
     Val<Scalar> memory_value = estimator.defaults("Memory"), loop_value = loop_program.defaults("Loop");
+    // Without the observer's module bound, its update() is no function to run: an error that says so.
+    try {
+        const std::vector<Scalar> y0(observer->measured.size(), Scalar(0));
+        unbound.run(unbound.function("step", "loop"), {{"p", params}, {"c", lc_value}, {"oc", oc_value}, {"y", Val<Scalar>::vector(y0)},
+                                                       {"loop", loop_value}, {"dt", Val<Scalar>::scalar(Scalar(5e-5))}});
+        ADD_FAILURE() << O::loop << ": the loop step ran without its observer bound";
+    } catch (const lower::InterpreterError& e) {
+        EXPECT_NE(std::string(e.what()).find("not bound"), std::string::npos) << e.what();
+    }
     std::mt19937_64 rng(29);
     std::normal_distribution<double> noise(0.0, 0.01);
     int differ = 0, faults = 0, estimating = 0;
