@@ -108,8 +108,10 @@ std::string Names::function_name(const lower::Function& f, const Scalar& s) cons
     for (const lower::Module* used : used_)
         for (const lower::Function& m : used->functions)
             if (&m == &f) prefix = prefix_of(used->law);
-    const std::string variant = f.variant.empty() ? "" : (f.variant == "coefficients" ? "_k" : "_" + f.variant);
-    return prefix + f.name + variant + s.suffix;
+    // A variant in the name, `coefficients` spelled `k`: evaluate_k, step_loop, step_loop_k.
+    std::string variant = f.variant;
+    if (const size_t at = variant.find("coefficients"); at != std::string::npos) variant.replace(at, 12, "k");
+    return prefix + f.name + (variant.empty() ? "" : "_" + variant) + s.suffix;
 }
 
 const lower::Function* Names::function(const std::string& name, const std::string& variant) const {

@@ -61,8 +61,8 @@ public:
     // An index by name (y[output::x1]): the enumerator of this module's
     // enumeration of that scope, or of the model's.
     std::string index_name(const std::string& scope, const std::string& name) const;
-    // `<prefix><function>[_k]<suffix>`: the coefficients variant has `_k`, another variant `_<variant>`
-    // (the loop step: step_loop); a function of a used module has that module's prefix.
+    // `<prefix><function>[_<variant>]<suffix>`, `coefficients` spelled `k` (evaluate_k, the loop step
+    // step_loop and step_loop_k); a function of a used module has that module's prefix.
     std::string function_name(const lower::Function& f, const Scalar& s) const;
     // The record of a field of record type (of this module, the model's or a used one's), else null.
     const lower::Record* field_record(const lower::Field& f) const;

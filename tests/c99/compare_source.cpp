@@ -159,15 +159,18 @@ std::string call_both(const CppNames& n, const lower::Function& f, const c::Scal
     return text;
 }
 
-// The function's name in a test's: evaluate, evaluate_k (the coefficients variant), step_loop.
-std::string test_stem(const lower::Function& f) {
-    if (f.variant.empty()) return f.name;
-    return f.name + (f.variant == "coefficients" ? "_k" : "_" + f.variant);
+// The function's name in a test's: its C name without the prefix and the scalar's suffix (evaluate_k, step_loop).
+std::string test_stem(const c::Names& names, const lower::Function& f) {
+    const std::string name = names.function_name(f, c::double_scalar());
+    return name.substr(names.prefix().size(), name.size() - names.prefix().size() - 2);
 }
 
 // Whether the function carries its state from call to call in an output record: an observer's update()
-// (its Memory), a loop's step() (its Loop).
-bool carries_state(const lower::Function& f) { return f.name == "update" || f.variant == "loop"; }
+// (its Memory), a loop's step() (its Loop). Their variants with coefficients ahead are compared at random
+// arguments only (a sequence would need k computed from p and c).
+bool carries_state(const lower::Function& f) {
+    return f.variant.empty() ? f.name == "update" : f.variant == "loop";
+}
 
 // The body of a sequence test of such a function: kSequences runs of kSteps calls, each run from the
 // defaults of the carried record (C++ `T{}`, C `T_defaults()`: compared first), the records read near
@@ -225,7 +228,7 @@ std::string module_tests(const lower::Module& m, const lower::Module* model, con
         for (const lower::Function* printed : names.printed()) {
             const lower::Function& f = *printed;
             if (s.is_float && !f.outside_float.empty()) continue;
-            const std::string test = fmt::format("{}_{}_{}{}", m.model, m.law.empty() ? "model" : m.law, test_stem(f), s.suffix);
+            const std::string test = fmt::format("{}_{}_{}{}", m.model, m.law.empty() ? "model" : m.law, test_stem(names, f), s.suffix);
             if (f.compile_time && f.result.kind == Type::Kind::boolean && f.arguments.empty()) continue;
             text += "TEST(C99EqualsCpp, " + test + ") {\n  Random r(" + std::to_string(text.size() % 1000) +
                     ");\n  compared = {};\n  for (int trial = 0; trial < kTrials; ++trial) {\n    r.scale_for(trial);\n" +
