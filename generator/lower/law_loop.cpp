@@ -12,7 +12,7 @@ Record loop_record(const Law& law, const Model& model) {
     Record r{"Loop", {}, {"What the loop step() below keeps between calls: the law's memory, the observer's, the",
                           "inputs in flight and the last estimate. The caller owns it, one per loop."}, true};
     r.fields.push_back({"law", memory_type(law), std::nullopt, "the law's Memory", true, {}});
-    r.fields.push_back({"estimator", Type::record(o + "::Memory"), std::nullopt, "the observer's Memory", false, {}});
+    r.fields.push_back({"estimator", Type::record("Memory").of_module(o), std::nullopt, "the observer's Memory", false, {}});
     r.fields.back().zeroed = true;
     const Type inputs = Type::vector(static_cast<int>(model.inputs.size()), "kInputs");
     r.fields.push_back({"applied", inputs, std::nullopt, "the input the plant received over the last period", true, {}});
@@ -27,10 +27,11 @@ std::vector<Argument> loop_arguments(const LawContext& context, bool coefficient
     const std::string& o = context.law.estimator;
     std::vector<Argument> args;
     if (coefficients)
-        args = {{"k", Type::record("Coefficients"), false, true}, {"ok", Type::record(o + "::Coefficients"), false, true}};
+        args = {{"k", Type::record("Coefficients"), false, true}, {"ok", Type::record("Coefficients").of_module(o), false, true}};
     args.insert(args.end(), {{"p", Type::record("Params"), false, true}, {"c", Type::record("Gains"), false, true},
-                               {"oc", Type::record(o + "::Gains"), false, true},
-                               {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), o + "::kMeasurements"), false, true}});
+                             {"oc", Type::record("Gains").of_module(o), false, true},
+                             {"y", Type::vector(static_cast<int>(context.law.estimator_measurements), "kMeasurements").of_module(o),
+                              false, true}});
     if (context.tracks) args.push_back({"r", Type::record("Reference"), false, true});
     args.push_back({"loop", Type::record("Loop"), true, true});
     args.push_back({"dt", Type::scalar(), false, true});
@@ -68,9 +69,9 @@ Function loop_step(const LawContext& context, ExprPool& pool, bool coefficients)
     std::vector<ExprId> update_args{pool.root("p"), pool.root("oc"), pool.root("y"), pool.read(Place{"loop", "applied", {}}),
                                     pool.read(Place{"loop", "estimator", {}}), pool.root("dt")};
     if (coefficients) update_args.insert(update_args.begin(), pool.root("ok"));
-    f.body.push_back(Statement::declare(Type::record(o + "::Estimate"), "estimate", pool.invoke(o + "::update", update_args)));
+    f.body.push_back(Statement::declare(Type::record("Estimate").of_module(o), "estimate", pool.invoke("update", update_args, o)));
     f.body.push_back(Statement::assign(Place{"loop", "estimate", {}}, pool.read(Place{"estimate", "x", {}})));
-    Statement choice = Statement::if_then(pool.relation("==", pool.read(Place{"estimate", "mode", {}}), pool.mode_value(o + "::Mode::fault")),
+    Statement choice = Statement::if_then(pool.relation("==", pool.read(Place{"estimate", "mode", {}}), pool.mode_value("fault", o)),
                                           {Statement::call("fault", {pool.root("out")})});
     choice.then_block.back().own = true;
     choice.else_block.push_back(Statement::assign(Place{"out", "", {}}, law_call(context, pool, coefficients)));
@@ -85,7 +86,7 @@ Function loop_step(const LawContext& context, ExprPool& pool, bool coefficients)
 }  // namespace
 
 void add_loop(const LawContext& context, Module& module) {
-    module.includes.push_back(context.law.estimator + ".hpp");
+    module.uses.push_back(context.law.estimator);
     module.records.push_back(loop_record(context.law, context.model));
     module.functions.push_back(loop_step(context, module.expressions, false));
     module.functions.push_back(loop_step(context, module.expressions, true));
