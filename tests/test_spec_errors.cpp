@@ -866,11 +866,11 @@ TEST(SpecErrors, ObserverKeys) {
         std::vector<std::string> parts;
     };
     const std::vector<Case> cases = {
-        {"method = \"ekf\"", "method = \"luenberger\"", "method = \"luenberger\"", {"[[observer]] `o`", "unknown method `luenberger`", "ekf"}},
+        {"method = \"ekf\"", "method = \"luenberger\"", "method = \"luenberger\"", {"[[observer]] `o`", "unknown method `luenberger`", "`ekf` or `high_gain`"}},
         {"measurements = [\"y\"]\n", "", "[[observer]]", {"[[observer]] `o`", "missing key `measurements`"}},
         {"measurements = [\"y\"]", "measurements = [\"z\"]", "measurements = [\"z\"]", {"key `measurements`", "`z` is not an [[output]]"}},
         {"measurements = [\"y\"]", "measurements = [\"y\", \"y\"]", "measurements = [\"y\", \"y\"]", {"`y` is listed twice"}},
-        {"q = [0, 1, 1]", "q = [0, 1]", "q = [0, 1]", {"[[observer]] `o`", "key `q`", "3 numbers", "x1, x2, x3"}},
+        {"q = [0, 1, 1]", "q = [0, 1]", "q = [0, 1]", {"[[observer]] `o`", "key `q`", "3 numbers", "`x1`, `x2` or `x3`"}},
         {"q = [0, 1, 1]", "q = [0, -1, 1]", "q = [0, -1, 1]", {"key `q`", "`x2` must be >= 0"}},
         {"r = [1e-6]", "r = [0]", "r = [0]", {"key `r`", "`y` must be > 0"}},
         {"p0 = [1, 1, 1]\n", "", "[[observer]]", {"missing key `p0`"}},

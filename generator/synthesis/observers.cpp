@@ -3,6 +3,8 @@
 
 #include "synthesis/observer_methods.hpp"
 
+#include "spec/parse.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -24,12 +26,6 @@ const std::map<std::string, Method>& methods() {
     return registry;
 }
 
-std::string listed(const std::vector<std::string>& names) {
-    std::string s;
-    for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
-    return s;
-}
-
 }  // namespace
 
 std::vector<std::string> observer_method_names() {
@@ -42,7 +38,7 @@ Observer synthesise_observer(const Model& model, const ControllerRequest& reques
     const auto found = methods().find(request.method);
     if (found == methods().end())
         throw SpecError(request.method_where, "[[observer]] `" + request.name + "`: unknown method `" + request.method +
-                                                  "` (expected one of " + listed(observer_method_names()) + ")");
+                                                  "` (expected " + one_of(observer_method_names()) + ")");
     return found->second(model, request);
 }
 
@@ -75,11 +71,11 @@ std::vector<double> numbers_per(const ControllerKeys& keys, const std::string& k
                                 const std::optional<double>& fallback, bool positive) {
     const Value* v = keys.get(key);
     if (!v) {
-        if (!fallback) keys.fail(fmt::format("missing key `{}`: one number per entry of ({})", key, listed(names)));
+        if (!fallback) keys.fail(fmt::format("missing key `{}`: one number for each of {}", key, one_of(names)));
         return std::vector<double>(names.size(), *fallback);
     }
     if (v->kind != Value::Kind::array || v->items.size() != names.size())
-        keys.fail(*v, key, fmt::format("must be an array of {} numbers, one per entry of ({})", names.size(), listed(names)));
+        keys.fail(*v, key, fmt::format("must be an array of {} numbers, one for each of {}", names.size(), one_of(names)));
     std::vector<double> out;
     for (size_t i = 0; i < names.size(); ++i) {
         const double x = keys.number(v->items[i], key);
