@@ -83,7 +83,9 @@ endforeach()
 # Observers in the loop the firmware runs (tests/observer_loop.hpp).
 ctrlgen_add_controller(pendulum_controllers ${PROJECT_SOURCE_DIR}/specs/pendulum.toml)
 ctrlgen_test(test_observer_loop test_observer_loop.cpp LIBS flux3_controllers selfsensing4_controllers pendulum_controllers)
-ctrlgen_test(test_ekf test_ekf.cpp LIBS flux3_controllers selfsensing4_controllers)
+# A linear plant's EKF (tests/textbook/observers/dc_motor_current.toml): the Kalman filter of the exact hold.
+ctrlgen_add_controller(dc_motor_observer_controllers ${PROJECT_SOURCE_DIR}/tests/textbook/observers/dc_motor_current.toml)
+ctrlgen_test(test_ekf test_ekf.cpp LIBS flux3_controllers selfsensing4_controllers dc_motor_observer_controllers)
 
 # Tracking and input limits: the lift-off of the zero-bias bearings.
 ctrlgen_test(test_liftoff test_liftoff.cpp LIBS liftoff3_controllers liftoff4_controllers)

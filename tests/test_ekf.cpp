@@ -7,9 +7,12 @@
 // covariance. At random estimates, covariances, inputs and measurements, in
 // double. amb_flux3's Jacobian is nilpotent (the generated F and Qd are
 // exact: agreement to rounding); amb_selfsensing4's is not (second order:
-// agreement to the third-order terms, (|A| dt)^3).
+// agreement to the third-order terms, (|A| dt)^3); the DC motor's rate is
+// linear (F, Qd and the prediction exact to double's rounding: the discrete
+// Kalman filter of the plant's zero-order hold).
 #include "amb_flux3/ekf.hpp"
 #include "amb_selfsensing4/selfsensing.hpp"
+#include "dc_motor_current/ekf.hpp"
 
 #include <Eigen/Dense>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -34,6 +37,7 @@ struct Relation {
 };
 
 struct Plant {
+    bool linear = false;  // the prediction the exact one, x + int_0^dt e^(A s) ds rate(x, u), not Heun's
     std::function<VectorXd(const VectorXd&, const VectorXd&)> rate;
     std::function<MatrixXd(const VectorXd&, const VectorXd&)> A;
     std::function<VectorXd(const VectorXd&)> h;      // the measured outputs
@@ -50,8 +54,15 @@ Filter reference_update(const Plant& plant, Filter f, const VectorXd& q, const V
                         double dt) {
     const long n = f.x.size();
     const VectorXd k1 = plant.rate(f.x, u), k2 = plant.rate(f.x + dt * k1, u);
-    const VectorXd prediction = f.x + dt / 2 * (k1 + k2);
+    VectorXd prediction = f.x + dt / 2 * (k1 + k2);
     const MatrixXd A = plant.A(f.x, u);
+    if (plant.linear) {  // int_0^dt e^(A s) ds: the upper right block of e^([A I; 0 0] dt)
+        MatrixXd M = MatrixXd::Zero(2 * n, 2 * n);
+        M.topLeftCorner(n, n) = A;
+        M.topRightCorner(n, n) = MatrixXd::Identity(n, n);
+        const MatrixXd E = (M * dt).exp();
+        prediction = f.x + E.topRightCorner(n, n) * k1;
+    }
     const MatrixXd F = (A * dt).exp();
     MatrixXd Qd = MatrixXd::Zero(n, n);
     const int intervals = 200;
@@ -235,4 +246,53 @@ TEST(Ekf, SelfSensingUpdateIsTheTextbookEkfToThirdOrder) {
     EXPECT_LT(worst_P, 1e-7) << "covariance, relative";
     std::printf("amb_selfsensing4 ekf against the textbook EKF: worst estimate difference %.3g sqrt(p0), covariance %.3g relative\n",
                 worst_x, worst_P);
+}
+
+// A linear plant whose Jacobian is not nilpotent: the generated filter is the
+// discrete Kalman filter of the exact zero-order hold, to double's rounding,
+// at the period the spec states (1 kHz) and at 20 kHz.
+TEST(Ekf, LinearPlantIsTheDiscreteKalmanFilterOfItsExactHold) {
+    using namespace dc_motor_current;
+    const Params<double> p{};
+    const ekf::Gains<double> c{};
+    Plant plant;
+    plant.linear = true;
+    plant.rate = [&](const VectorXd& x, const VectorXd& u) {
+        return to_eigen<2>(rate(p, StateVector<double>{{x(0), x(1)}}, InputVector<double>{{u(0)}}, DisturbanceVector<double>{}));
+    };
+    plant.A = [&](const VectorXd&, const VectorXd&) {
+        MatrixXd A(2, 2);
+        A << -p.bf / p.J, p.Km / p.J, -p.Km / p.La, -p.R / p.La;  // the tutorial's matrix, typed from its equations
+        return A;
+    };
+    plant.h = [](const VectorXd& x) { return (VectorXd(1) << x(0)).finished(); };
+    plant.H = [](const VectorXd&) { return (MatrixXd(1, 2) << 1, 0).finished(); };
+    plant.relations = {{0, 0, [](const VectorXd&, double y) { return y; }}};  // the speed sensor determines w
+    const VectorXd scale = VectorXd::Ones(2);  // p0 = [1, 1]
+    const VectorXd q = (VectorXd(2) << c.q_w, c.q_i).finished(), r = (VectorXd(1) << c.r_speed).finished();
+    std::mt19937 g(3);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    for (const double dt : {1e-3, 5e-5}) {
+        double worst_x = 0, worst_P = 0;
+        for (int trial = 0; trial < 200; ++trial) {
+            Filter f{(VectorXd(2) << 10 * unit(g), 2 * unit(g)).finished(), random_covariance(g, scale)};
+            const VectorXd u = (VectorXd(1) << 12 * unit(g)).finished();
+            const VectorXd y = (VectorXd(1) << f.x(0) + 0.1 * unit(g)).finished();
+            ekf::Memory<double> m{};
+            m.w_hat = f.x(0), m.i_hat = f.x(1);
+            m.P_w_w = f.P(0, 0), m.P_w_i = f.P(0, 1), m.P_i_i = f.P(1, 1);
+            const auto out = ekf::update(p, c, ctrlgen::Vector<double, 1>{{y(0)}}, InputVector<double>{{u(0)}}, m, dt);
+            ASSERT_EQ(out.mode, ekf::Mode::estimating);
+            const Filter expected = reference_update(plant, f, q, r, y, u, dt);
+            MatrixXd P(2, 2);
+            P << m.P_w_w, m.P_w_i, m.P_w_i, m.P_i_i;
+            for (int i = 0; i < 2; ++i) worst_x = std::max(worst_x, std::abs(out.x[i] - expected.x(i)) / (1 + std::abs(expected.x(i))));
+            worst_P = std::max(worst_P, relative_difference(P, expected.P));
+        }
+        // Rounding only: Heun's prediction and a second-order F would differ by (|A| dt)^3 / 6 ~ 2e-7 at 1 kHz.
+        EXPECT_LT(worst_x, 1e-13) << "dt " << dt;
+        EXPECT_LT(worst_P, 1e-12) << "dt " << dt;
+        std::printf("dc_motor_current ekf against the Kalman filter of the exact hold at dt %g: estimate %.3g, covariance %.3g relative\n",
+                    dt, worst_x, worst_P);
+    }
 }

@@ -876,6 +876,7 @@ TEST(SpecErrors, ObserverKeys) {
         {"p0 = [1, 1, 1]\n", "", "[[observer]]", {"missing key `p0`"}},
         {"r = [1e-6]", "r = [1e-6]\nlag = 2", "lag = 2", {"[[observer]] `o`", "unknown key `lag`"}},
         {"name = \"o\"", "name = \"c\"", "name = \"c\"\nmethod = \"ekf\"", {"duplicate [[observer]] name `c`"}},
+        {"r = [1e-6]", "r = [1e-6]\nperiod = -1e-3", "period = -1e-3", {"[[observer]] `o`", "key `period`", "positive"}},
     };
     for (const Case& c : cases) {
         SCOPED_TRACE(c.to);
@@ -883,6 +884,20 @@ TEST(SpecErrors, ObserverKeys) {
         const std::string message = rejection([&] { compile_model(parse_spec(spec, "bad.toml")); });
         EXPECT_TRUE(reported(message, where(spec, c.needle), c.parts));
     }
+}
+
+// A linear rate's series is taken to the order exact at `period`: a period
+// too long for 12 terms is refused at the key, and the header states the order.
+TEST(SpecErrors, ObserverPeriodOfALinearRate) {
+    const std::string linear = "name = \"lin\"\n[parameters]\na = { value = 3.0 }\n"
+                               "[[state]]\nname = \"x1\"\nrate = \"x2\"\n[[state]]\nname = \"x2\"\nrate = \"-a*x1 - x2 + u\"\n"
+                               "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x1\"\n"
+                               "[[observer]]\nname = \"o\"\nmethod = \"ekf\"\nmeasurements = [\"y\"]\nq = [0, 1]\nr = [1e-6]\np0 = [1, 1]\n";
+    const Compiled c = compile_model(parse_spec(linear, "lin.toml"));
+    ASSERT_EQ(c.observers.size(), 1u);
+    EXPECT_NE(c.observers[0].report[0].text.find("series to order"), std::string::npos) << c.observers[0].report[0].text;
+    const std::string slow = linear + "period = 10\n";
+    EXPECT_TRUE(reported(compile_error(slow), where(slow, "period = 10"), {"[[observer]] `o`", "key `period`", "more than 12 terms"}));
 }
 
 TEST(SpecErrors, EstimatorKeys) {

@@ -4,9 +4,13 @@
 // - Prediction: Heun's step of the model's rate with u held (disturbances
 //   0); the covariance through F = e^(A dt), A the rate's Jacobian at the
 //   estimate: exact where A is nilpotent (the series ends: chains of
-//   integrators, the bearings' position-velocity-flux chains), else to second
-//   order; Qd = integral_0^dt F(t) Q F(t)^T dt of the same series (Q the
-//   spec's spectral densities `q`).
+//   integrators, the bearings' position-velocity-flux chains); where the
+//   rate is linear in the state (A constant), the series to the order whose
+//   remainder is below double's rounding for dt up to the key `period`, and
+//   the state's prediction the exact one of the linear rate with u held,
+//   x + (sum_k A^k dt^(k+1)/(k+1)!) rate(x, u), instead of Heun's; else F to
+//   second order; Qd = integral_0^dt F(t) Q F(t)^T dt of the same series (Q
+//   the spec's spectral densities `q`).
 // - Correction: one measurement at a time (R diagonal, the spec's `r`: no
 //   matrix inverse), linearised at the prediction, the covariance in Joseph's
 //   form (I - K H) P (I - K H)^T + r K K^T, which keeps P positive
@@ -44,6 +48,10 @@ namespace {
 
 using Vector = std::vector<ex>;
 using Square = std::vector<std::vector<ex>>;
+
+// The longest period the filter is run at, unless the spec says (key
+// `period`): 20 kHz, the bearings' control rate.
+constexpr double kDefaultObserverPeriod = 5e-5;
 
 // The filter under construction: its signals in order, a signal only for an
 // expression that is not a number or a symbol (structural zeros vanish).
@@ -187,9 +195,21 @@ Vector predicted_state(Filter& f) {
     return prediction;
 }
 
+// The series of e^(A~ t) the filter keeps, and how far: to its end where A~
+// is nilpotent; to `order` where the rate is linear in the state; else the
+// second order.
+struct Transition {
+    enum class Kind { nilpotent, linear, second_order };
+    std::vector<Square> terms;  // T_k = A~^k / k!
+    Kind kind = Kind::second_order;
+    size_t order = 2;
+    bool exact() const { return kind != Kind::second_order; }
+};
+
 // A~ = D^-1 A D at the estimate, its entries signals; the terms of the series
-// of e^(A~ t): A~^k / k!, as many as A~ is nilpotent, else three.
-std::vector<Square> transition_series(Filter& f, bool& exact) {
+// of e^(A~ t): A~^k / k!, as many as A~ is nilpotent, else up to
+// `linear_order` (a linear rate) or the second.
+Transition transition_series(Filter& f, std::optional<size_t> linear_order) {
     matrix rates(static_cast<unsigned>(f.n), 1);
     for (size_t i = 0; i < f.n; ++i) rates(static_cast<unsigned>(i), 0) = f.model.rate(i, 0);
     const matrix A = jacobian(rates, f.model.state_symbols());
@@ -201,21 +221,61 @@ std::vector<Square> transition_series(Filter& f, bool& exact) {
         }
     Square identity(f.n, Vector(f.n, 0));
     for (size_t i = 0; i < f.n; ++i) identity[i][i] = 1;
-    std::vector<Square> terms{identity};
-    exact = false;
-    for (size_t k = 1; k <= f.n; ++k) {
-        Square next = product(terms.back(), scaled);
+    Transition t;
+    t.terms = {identity};
+    t.kind = linear_order ? Transition::Kind::linear : Transition::Kind::second_order;
+    t.order = linear_order.value_or(2);
+    // Nilpotency is looked for up to A~^max(n, order) (for a nonlinear rate: A~^3 at most).
+    for (size_t k = 1; k <= std::max(f.n, t.order); ++k) {
+        Square next = product(t.terms.back(), scaled);
         for (Vector& row : next)
             for (ex& e : row) e = e / static_cast<long>(k);
         if (all_zero(next)) {
-            exact = true;
+            t.kind = Transition::Kind::nilpotent;
             break;
         }
-        if (k == 3) break;  // not nilpotent within the order kept: second order
-        terms.push_back(next);
+        if (k > t.order) break;  // not nilpotent within the order kept
+        t.terms.push_back(next);
     }
-    if (!exact && terms.size() > 3) terms.resize(3);
-    return terms;
+    t.order = t.terms.size() - 1;
+    return t;
+}
+
+// Whether the rate is linear in the state with u held (disturbances 0): its
+// Jacobian reads no state and no input.
+bool linear_rate(const Model& model) {
+    matrix rates(static_cast<unsigned>(model.states.size()), 1);
+    for (size_t i = 0; i < model.states.size(); ++i) rates(static_cast<unsigned>(i), 0) = model.rate(i, 0);
+    lst no_disturbance;
+    for (const Variable& d : model.disturbances) no_disturbance.append(d.symbol == 0);
+    const matrix A = jacobian(rates, model.state_symbols());
+    for (size_t i = 0; i < A.nops(); ++i) {
+        const ex a = A.op(i).subs(no_disturbance);
+        for (const State& s : model.states)
+            if (a.has(s.symbol)) return false;
+        for (const Variable& u : model.inputs)
+            if (a.has(u.symbol)) return false;
+    }
+    return true;
+}
+
+// The exact prediction of a linear rate with u held over dt: x- = x^ + G
+// rate(x^, u), G = sum_k A^k dt^(k+1)/(k+1)! = D (sum_k T_k dt^(k+1)/(k+1)) D^-1
+// (to the series' order, as F).
+Vector linear_prediction(Filter& f, const std::vector<Square>& terms) {
+    const ex dt = f.observer.dt;
+    Vector rate(f.n), prediction(f.n);
+    for (size_t i = 0; i < f.n; ++i) rate[i] = f.signal("k1_" + f.state_name(i), f.model.rate(i, 0).subs(f.at(f.estimate)));
+    for (size_t i = 0; i < f.n; ++i) {
+        ex e = f.estimate[i];
+        for (size_t j = 0; j < f.n; ++j) {
+            ex g = 0;
+            for (size_t k = 0; k < terms.size(); ++k) g += terms[k][i][j] * pow(dt, static_cast<int>(k + 1)) / static_cast<long>(k + 1);
+            if (!g.is_zero()) e += f.scale[i] / f.scale[j] * g * rate[j];
+        }
+        prediction[i] = f.signal("xp_" + f.state_name(i), e, "predicted " + f.state_name(i) + " (exact for the linear rate, u held)");
+    }
+    return prediction;
 }
 
 // F = sum_k T_k dt^k and Qd = sum_kl T_k Q T_l^T dt^(k+l+1)/(k+l+1): the
@@ -228,7 +288,8 @@ std::vector<Square> transition_series(Filter& f, bool& exact) {
 // series is exact; else the two lowest orders in dt that are there, which is the second order F keeps (the
 // leading term may be of dt^3 or dt^5: a position without noise of its own gets its variance from the
 // velocity's or the flux's through the chain).
-ex noise_terms(const std::vector<Square>& series, const ex& dt, size_t i, size_t j, size_t k, bool exact) {
+ex noise_terms(const Transition& t, const ex& dt, size_t i, size_t j, size_t k) {
+    const std::vector<Square>& series = t.terms;
     size_t lowest = 2 * series.size();
     for (size_t a = 0; a < series.size(); ++a)
         for (size_t b = 0; b < series.size(); ++b)
@@ -237,14 +298,17 @@ ex noise_terms(const std::vector<Square>& series, const ex& dt, size_t i, size_t
     for (size_t a = 0; a < series.size(); ++a)
         for (size_t b = 0; b < series.size(); ++b) {
             const ex term = series[a][i][k] * series[b][j][k];
-            if (term.is_zero() || (!exact && a + b > lowest + 1)) continue;
+            const size_t kept = t.kind == Transition::Kind::nilpotent ? a + b
+                              : t.kind == Transition::Kind::linear ? t.order : lowest + 1;
+            if (term.is_zero() || a + b > kept) continue;
             sum += term * pow(dt, static_cast<int>(a + b + 1)) / static_cast<long>(a + b + 1);
         }
     return sum;
 }
 
-Square predicted_covariance(Filter& f, const std::vector<Square>& series, const std::vector<ex>& q, bool exact) {
+Square predicted_covariance(Filter& f, const Transition& t, const std::vector<ex>& q) {
     const ex dt = f.observer.dt;
+    const std::vector<Square>& series = t.terms;
     Square F(f.n, Vector(f.n, 0));
     for (size_t k = 0; k < series.size(); ++k)
         for (size_t i = 0; i < f.n; ++i)
@@ -259,7 +323,7 @@ Square predicted_covariance(Filter& f, const std::vector<Square>& series, const 
         for (size_t j = i; j < f.n; ++j) {
             ex e = 0;
             for (size_t k = 0; k < f.n; ++k) e += FP[i][k] * F[j][k];
-            for (size_t k = 0; k < f.n; ++k) e += noise_terms(series, dt, i, j, k, exact) * q[k];
+            for (size_t k = 0; k < f.n; ++k) e += noise_terms(t, dt, i, j, k) * q[k];
             predicted[i][j] = predicted[j][i] =
                 f.signal("Pp_" + f.state_name(i) + "_" + f.state_name(j), e);
         }
@@ -365,12 +429,19 @@ ex gain(Filter& f, const std::string& name, double value, const std::string& doc
     return parameter.symbol;
 }
 
-void report(Observer& o, const Model& model, const std::vector<Relation>& relations, bool exact) {
+void report(Observer& o, const Model& model, const std::vector<Relation>& relations, const Transition& t, double period) {
     std::string text = fmt::format("Discrete extended Kalman filter on the {} states from the measurements (", model.states.size());
     for (size_t j = 0; j < o.measured.size(); ++j) text += (j ? ", " : "") + model.outputs[o.measured[j]].name;
     text += "), one at a time, the covariance in Joseph's form, scaled by D = diag(sqrt(p0)). ";
-    text += exact ? "The rate's Jacobian is nilpotent: F = e^(A dt) and Qd are exact." :
-                    "F = e^(A dt) and Qd are kept to second order in dt (the Jacobian is not nilpotent).";
+    if (t.kind == Transition::Kind::nilpotent)
+        text += "The rate's Jacobian is nilpotent: F = e^(A dt) and Qd are exact.";
+    else if (t.kind == Transition::Kind::linear)
+        text += fmt::format("The rate is linear in the state: the prediction is the exact one with u held, and F = e^(A dt) and "
+                            "Qd are the series to order {}, whose remainder is below double's rounding for dt up to {:g} s "
+                            "(the key `period`).",
+                            t.order, period);
+    else
+        text += "F = e^(A dt) and Qd are kept to second order in dt (the Jacobian is not nilpotent).";
     o.report.push_back({text, {}});
     for (const Relation& rel : relations)
         o.report.push_back({"Known relation: the measurement " + model.outputs[o.measured[rel.measurement]].name + " determines " +
@@ -380,7 +451,8 @@ void report(Observer& o, const Model& model, const std::vector<Relation>& relati
 }
 
 Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q, const std::vector<double>& r,
-                    const std::vector<double>& p0, const std::vector<double>& initial, bool use_relations) {
+                    const std::vector<double>& p0, const std::vector<double>& initial, bool use_relations,
+                    std::optional<size_t> linear_order, double period) {
     Filter f{model, o, model_names(model), model.states.size(), {}, {}, {}};
     f.taken.insert("dt");
     for (const realsymbol& y : o.measurement_symbols) f.taken.insert(y.get_name());
@@ -403,11 +475,14 @@ Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q
     for (size_t j = 0; j < o.measured.size(); ++j)
         r_symbols.push_back(gain(f, "r_" + model.outputs[o.measured[j]].name, r[j], "noise variance of " + model.outputs[o.measured[j]].name));
     const std::vector<Relation> relations = use_relations ? known_relations(model, o) : std::vector<Relation>{};
-    const Vector prediction = predicted_state(f);
-    bool exact = false;
-    const std::vector<Square> series = transition_series(f, exact);
+    // A nonlinear rate: Heun's prediction, then the series at the estimate; a
+    // linear one: the series first, its prediction the series' own.
+    Vector prediction;
+    if (!linear_order) prediction = predicted_state(f);
+    const Transition transition = transition_series(f, linear_order);
+    if (linear_order) prediction = linear_prediction(f, transition.terms);
     // The series' terms read A~ at the estimate: F, Qd follow from them.
-    Square P = predicted_covariance(f, series, q_scaled, exact);
+    Square P = predicted_covariance(f, transition, q_scaled);
     Vector x = prediction;
     for (size_t j = 0; j < o.measured.size(); ++j) correct(f, j, prediction, x, P, r_symbols[j]);
     apply_relations(f, relations, x, P, r_symbols);
@@ -420,15 +495,48 @@ Observer ekf_filter(const Model& model, Observer o, const std::vector<double>& q
     for (const Relation& rel : relations) {
         o.determined_by[rel.state] = model.states[rel.state].name + " = " + to_text(rel.psi);
     }
-    report(o, model, relations, exact);
+    report(o, model, relations, transition, period);
     o.doc = "extended Kalman filter";
     return o;
+}
+
+// The order N of the series of e^(A~ dt) for a linear rate: the least
+// N >= 2 whose remainder, h^(N+1)/(N+1)! e^h with h = |A~|_inf dt at the spec's
+// parameter values, is below double's unit roundoff 2^-53 for dt up to
+// `period`; nullopt where the rate is not linear. Refused beyond 12 terms.
+std::optional<size_t> linear_series_order(const Model& model, const std::vector<double>& p0, double period,
+                                          const ControllerKeys& keys) {
+    if (!linear_rate(model)) return std::nullopt;
+    const size_t n = model.states.size();
+    double norm = 0;
+    for (size_t i = 0; i < n; ++i) {
+        double row = 0;
+        for (size_t j = 0; j < n; ++j) {
+            const ex a = evalf((model.rate(i, 0).diff(model.states[j].symbol) * scale_of(p0[j]) / scale_of(p0[i]))
+                                   .subs(model.parameter_values()));
+            if (!is_a<numeric>(a)) return std::nullopt;  // not a number at the parameters' values: kept to second order
+            row += std::abs(ex_to<numeric>(a).to_double());
+        }
+        norm = std::max(norm, row);
+    }
+    const double h = norm * period;
+    double remainder = h * std::exp(h);  // h^(N+1)/(N+1)! e^h, from N = 0
+    for (size_t order = 1; order <= 12; ++order) {
+        remainder *= h / static_cast<double>(order + 1);
+        if (order >= 2 && remainder < std::ldexp(1.0, -53)) return order;
+    }
+    const std::string what =
+        fmt::format("the rate is linear, |A| period = {:g}: the series of e^(A dt) would need more than 12 terms to be "
+                          "exact at this period; give a shorter `period` (the longest dt update() is called with)",
+                          h);
+    if (keys.get("period")) keys.fail(*keys.get("period"), "period", what);
+    keys.fail("key `period` absent (" + fmt::format("{:g}", period) + " s): " + what);
 }
 
 }  // namespace
 
 Observer ekf_observer(const Model& model, const ControllerRequest& request) {
-    const ControllerKeys keys(model, request, {"measurements", "q", "r", "p0", "initial", "known_relations"}, "[[observer]]");
+    const ControllerKeys keys(model, request, {"measurements", "q", "r", "p0", "initial", "known_relations", "period"}, "[[observer]]");
     Observer o = start_observer(model, request, keys);
     std::vector<std::string> states, measurements;
     for (const State& s : model.states) states.push_back(s.name);
@@ -442,7 +550,9 @@ Observer ekf_observer(const Model& model, const ControllerRequest& request) {
     for (const auto& [i, v] : model.operating_point.states) initial[i] = v;
     if (keys.get("initial")) initial = numbers_per(keys, "initial", states, std::nullopt, false);
     const bool use_relations = !keys.get("known_relations") || keys.boolean(*keys.get("known_relations"), "known_relations");
-    return ekf_filter(model, std::move(o), q, r, p0, initial, use_relations);
+    const double period = keys.get("period") ? keys.number(*keys.get("period"), "period") : kDefaultObserverPeriod;
+    if (!(period > 0)) keys.fail(*keys.get("period"), "period", "must be a positive number of seconds");
+    return ekf_filter(model, std::move(o), q, r, p0, initial, use_relations, linear_series_order(model, p0, period, keys), period);
 }
 
 }  // namespace ctrlgen
