@@ -266,6 +266,15 @@ SpecError beyond_double(const Model& model, bool underflow) {
                                                  extreme->name, extreme->value, what, underflow ? "smallest" : "largest"));
 }
 
+// A law on the estimate of an observer that was refused has no estimate to
+// act on: refused too, saying why.
+void refuse_on_refused_estimator(const ControllerRequest& request, const Law& law, const std::vector<Refusal>& refusals) {
+    for (const Refusal& r : refusals)
+        if (r.observer && r.controller == law.estimator)
+            throw SpecError(request.where, "[[controller]] `" + request.name + "`: refused: its estimator, [[observer]] `" +
+                                               r.controller + "`, was refused (" + r.message + ")");
+}
+
 }  // namespace
 
 Law printed_law(const Model& model, const Law& law) {
@@ -288,10 +297,18 @@ Compiled compile_model(Model model, const CompileOptions& options) {
         for (const ControllerRequest& request : model.controllers) flat = flat || request.method == "flat_linearization";
         // Run before the controllers, so that what the report shows is what they used.
         if (flat) analyses.flatness();
-        for (const ControllerRequest& request : model.observers) c.observers.push_back(synthesise_observer(model, request));
+        for (const ControllerRequest& request : model.observers) {
+            try {
+                c.observers.push_back(synthesise_observer(model, request));
+            } catch (const SpecError& e) {
+                if (!options.keep_refusals) throw;
+                c.refusals.push_back({request.name, e.what(), true});
+            }
+        }
         for (const ControllerRequest& request : model.controllers) {
             try {
                 Law law = synthesise(model, request, analyses);
+                refuse_on_refused_estimator(request, law, c.refusals);
                 for (const Observer& o : c.observers)
                     if (o.name == law.estimator) law.estimator_measurements = o.measured.size();
                 check_law_numbers(model, request, law);

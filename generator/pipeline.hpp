@@ -17,10 +17,14 @@ namespace ctrlgen {
 
 // A [[controller]] the pipeline did not turn into a law: a key it cannot
 // read, a method that does not apply, or the guard's verdict (zero dynamics,
-// an operating point on the singular set). `message` starts with FILE:LINE.
+// an operating point on the singular set); or an [[observer]] its method
+// could not build (`observer` true: no normal form, a key it cannot read),
+// which refuses every controller that names it as `estimator` too.
+// `message` starts with FILE:LINE.
 struct Refusal {
-    std::string controller;
+    std::string controller;  // the table's name
     std::string message;
+    bool observer = false;
 };
 
 // generated_files() of a spec with refused controllers: every refusal's
@@ -46,14 +50,15 @@ struct Compiled {
     std::optional<FlatnessAnalysis> flatness;
     std::vector<Law> laws;      // one per [[controller]] not refused, in spec order
     std::vector<Observer> observers;  // one per [[observer]], in spec order
-    std::vector<Refusal> refusals;  // the others, in spec order
+    std::vector<Refusal> refusals;  // the others, in spec order: observers first, then controllers
     std::vector<ExtendedOutputs> extensions;  // by choice of outputs (their indices' order)
 };
 
 struct CompileOptions {
     bool flatness = false;      // run the flatness analysis even if no controller uses it
-    // Keep going past a refused controller, listing it in Compiled::refusals
-    // (analyze, eval); otherwise the first refusal throws its SpecError.
+    // Keep going past a refused controller or observer, listing it in
+    // Compiled::refusals (analyze, eval); otherwise the first refusal throws
+    // its SpecError.
     bool keep_refusals = false;
 };
 

@@ -374,5 +374,40 @@ TEST(Observability, DerivationReportHasASectionPerObserver) {
               std::string::npos);
 }
 
+// An observer its method cannot build (here: x1 is not observable from y, so
+// there is no normal form for a high-gain observer) is a refusal like a
+// controller's: analyze lists it and the controller that names it as its
+// estimator, and exits 0; generate exits 1 with the observer's message.
+TEST(Observability, ARefusedObserverIsListedAndRefusesItsLaw) {
+    const std::string spec = "name = \"unobservable\"\n"
+                             "[[state]]\nname = \"x1\"\nrate = \"-x1\"\nrange = [-1, 1]\n"
+                             "[[state]]\nname = \"x2\"\nrate = \"-x2 + u\"\nrange = [-1, 1]\n"
+                             "[[input]]\nname = \"u\"\n[[output]]\nname = \"y\"\nexpr = \"x2\"\n"
+                             "[[observer]]\nname = \"hg\"\nmethod = \"high_gain\"\nmeasurements = [\"y\"]\npoles = [-1, -2]\nepsilon = 0.05\n"
+                             "[[controller]]\nname = \"on_estimate\"\nmethod = \"io_linearization\"\npoles = [[-3]]\nestimator = \"hg\"\n"
+                             "[[controller]]\nname = \"on_state\"\nmethod = \"io_linearization\"\npoles = [[-3]]\n";
+    const ScratchDir dir;
+    const std::string path = dir.write("unobservable.toml", spec);
+    const RunResult analyze = run_ctrlgen({"analyze", path, "--json"});
+    ASSERT_EQ(analyze.exit_code, 0) << analyze.err;
+    const nlohmann::json view = nlohmann::json::parse(analyze.out);
+    ASSERT_EQ(view["observers"].size(), 1u);
+    const std::string refused = view["observers"][0]["refused"];
+    EXPECT_NE(refused.find("unobservable.toml:15: [[observer]] `hg`"), std::string::npos) << refused;
+    EXPECT_NE(refused.find("not observable from these outputs (rank 1 < n = 2)"), std::string::npos) << refused;
+    ASSERT_EQ(view["controllers"].size(), 2u);
+    const std::string law = view["controllers"][0]["refused"];
+    EXPECT_NE(law.find("[[controller]] `on_estimate`: refused: its estimator, [[observer]] `hg`, was refused"), std::string::npos) << law;
+    EXPECT_FALSE(view["controllers"][1].contains("refused")) << "the law on the state is generated";
+    const RunResult text = run_ctrlgen({"analyze", path});
+    EXPECT_NE(text.out.find("observer hg (high_gain): REFUSED"), std::string::npos) << text.out;
+    const RunResult eval = run_ctrlgen({"eval", path, "--at", "x1=0"});
+    ASSERT_EQ(eval.exit_code, 0) << eval.err;
+    EXPECT_NE(eval.out.find("observer hg: refused:"), std::string::npos) << eval.out;
+    const RunResult generate = run_ctrlgen({"generate", path, "-o", dir.file("out")});
+    EXPECT_EQ(generate.exit_code, 1);
+    EXPECT_NE(generate.err.find("[[observer]] `hg`: no observability normal form"), std::string::npos) << generate.err;
+}
+
 }  // namespace
 }  // namespace ctrlgen::test

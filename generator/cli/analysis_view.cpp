@@ -396,6 +396,44 @@ json controllers_view(const Compiled& c) {
     return out;
 }
 
+// Per [[observer]], in spec order: name, method, and either what the filter
+// is (its report's first paragraph, the states its measurements determine)
+// or why it was refused.
+json observers_view(const Compiled& c) {
+    json out = json::array();
+    for (const ControllerRequest& request : c.model.observers) {
+        json one{{"name", request.name}, {"method", request.method}};
+        for (const Refusal& r : c.refusals)
+            if (r.observer && r.controller == request.name) one["refused"] = r.message;
+        for (const Observer& o : c.observers) {
+            if (o.name != request.name) continue;
+            one["what"] = o.report.empty() ? json(nullptr) : json(o.report.front().text);
+            one["determined_by"] = json::array();
+            for (const std::string& d : o.determined_by)
+                if (!d.empty()) one["determined_by"].push_back(d);
+            one["warnings"] = o.warnings;
+        }
+        out.push_back(one);
+    }
+    return out;
+}
+
+std::string observers_text(const json& observers) {
+    std::string s;
+    for (const json& one : observers) {
+        s += "\nobserver " + string_of(one["name"]) + " (" + string_of(one["method"]) + "): ";
+        if (one.contains("refused")) {
+            s += "REFUSED\n  " + string_of(one["refused"]) + "\n";
+            continue;
+        }
+        s += "generated\n";
+        if (!one["what"].is_null()) s += "  " + string_of(one["what"]) + "\n";
+        for (const json& d : one["determined_by"]) s += "  determined by the measurements: " + string_of(d) + "\n";
+        for (const json& w : one["warnings"]) s += "  warning: " + string_of(w) + "\n";
+    }
+    return s;
+}
+
 std::string controllers_text(const json& controllers) {
     std::string s;
     for (const json& one : controllers) {
@@ -498,6 +536,7 @@ json analysis_view(const Compiled& c, const Point* at) {
     j["flatness"] = flatness_view(c);
     j["dynamic_extension"] = extensions_view(c);
     if (at) j["linearization"] = linearization_view(c.model, *at);
+    j["observers"] = observers_view(c);
     j["controllers"] = controllers_view(c);
     return j;
 }
@@ -510,6 +549,7 @@ std::string analysis_text(const json& j) {
     s += flatness_text(j["flatness"]);
     s += extensions_text(j["dynamic_extension"]);
     if (j.contains("linearization")) s += "\n" + linearization_text(j["linearization"]);
+    s += observers_text(j["observers"]);
     s += controllers_text(j["controllers"]);
     return s;
 }

@@ -125,7 +125,9 @@ json eval_view(const Compiled& c, const Point& point) {
     }
     j["controllers"] = json::object();
     for (const Law& law : c.laws) j["controllers"][law.name] = controller_view(law, point);
-    for (const Refusal& r : c.refusals) j["controllers"][r.controller] = {{"u", nullptr}, {"refused", r.message}};
+    for (const Refusal& r : c.refusals)
+        if (r.observer) j["observers"][r.controller] = {{"refused", r.message}};
+        else j["controllers"][r.controller] = {{"u", nullptr}, {"refused", r.message}};
     return j;
 }
 
@@ -148,6 +150,8 @@ std::string eval_text(const json& j) {
     for (const json& o : j["flat_outputs"])
         s += "flat outputs " + values_text(o["functions"]) + ": relative degrees " + values_text(o["relative_degrees"]) +
              ", decoupling matrix " + values_text(o["decoupling_matrix"]) + "\n";
+    if (j.contains("observers"))
+        for (const auto& [name, o] : j["observers"].items()) s += "observer " + name + ": refused: " + values_text(o["refused"]) + "\n";
     for (const auto& [name, c] : j["controllers"].items()) {
         s += "controller " + name + ": ";
         if (c["u"].is_null()) {
