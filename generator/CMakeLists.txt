@@ -95,6 +95,7 @@ add_library(ctrlgen_core STATIC
   print/c_names.cpp
   print/c_function.cpp
   print/c_printer.cpp
+  print/python_bindings.cpp
   generated_c.cpp
   emit/layout.cpp
   emit/printed_form.cpp

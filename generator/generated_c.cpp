@@ -2,6 +2,7 @@
 
 #include "lower/lower.hpp"
 #include "print/c_printer.hpp"
+#include "print/python_bindings.hpp"
 
 namespace ctrlgen {
 
@@ -34,6 +35,19 @@ std::vector<std::pair<std::string, std::string>> generated_c_files(const Compile
     }
     for (const auto& [path, text] : cpp)
         if (path == folder + "derivation.md") files.emplace_back(path, text);
+    return files;
+}
+
+std::vector<std::pair<std::string, std::string>> generated_python_files(const Compiled& compiled) {
+    std::vector<std::pair<std::string, std::string>> files = generated_files(compiled);
+    const lower::Module model = lower::lower_model(compiled.model);
+    std::vector<lower::Module> observers, laws;
+    for (const Observer& o : compiled.observers) observers.push_back(lower::lower_observer(compiled.model, o));
+    for (const Law& law : compiled.laws) laws.push_back(lower::lower_law(compiled.model, printed_law(compiled.model, law)));
+    std::vector<const lower::Module*> observer_modules, law_modules;
+    for (const lower::Module& o : observers) observer_modules.push_back(&o);
+    for (const lower::Module& l : laws) law_modules.push_back(&l);
+    files.emplace_back(compiled.model.name + "/python_module.cpp", print::python_module_source(model, observer_modules, law_modules));
     return files;
 }
 

@@ -12,8 +12,9 @@
 
 namespace ctrlgen {
 
-// The language `generate` writes.
-enum class Language { cpp, c99 };
+// The language `generate` writes: C++ headers, C99 files, or the C++
+// headers with a Python extension module's source beside them (--python).
+enum class Language { cpp, c99, python };
 
 // Relative path (NAME/file) and contents of every file of the spec in C99:
 // NAME/model.h and NAME/model.c, NAME/OBSERVER.h and NAME/OBSERVER.c per
@@ -21,6 +22,10 @@ enum class Language { cpp, c99 };
 // NAME/derivation.md (the same report as for C++). The same refusals as
 // generated_files(): a SpecError listing every refused controller.
 std::vector<std::pair<std::string, std::string>> generated_c_files(const Compiled& compiled);
+
+// generated_files() and NAME/python_module.cpp, the pybind11 module that binds those headers
+// (print/python_bindings.hpp, docs/python.md).
+std::vector<std::pair<std::string, std::string>> generated_python_files(const Compiled& compiled);
 
 // The modules of `observers` (lower_observer()'s) that `module` uses (Module::uses: a loop's observer), in
 // the order it names them: what print_c() and the interpreter are given beside it.

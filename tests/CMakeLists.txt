@@ -221,5 +221,8 @@ endif()
 # The C99 backend: the C runtime twin, generated C laws (tests/c99/).
 include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)
 
+# The Python component (optional): bindings per spec, closed loops in SciPy (tests/python/).
+include(${CMAKE_CURRENT_SOURCE_DIR}/python/python.cmake)
+
 # The loop checked at the operating point (generator/check/): closed forms, an estimator block, the nonlinear loop.
 ctrlgen_test(test_loop test_loop.cpp)

@@ -33,18 +33,20 @@ using ctrlgen::cli::UsageError;
 namespace {
 
 const char* const kUsage =
-    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n"
+    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99] [--python]\n"
     "       ctrlgen analyze  SPEC [--at k=v,...] [--json] [--flatness] [--measure y1,...]\n"
     "       ctrlgen eval     SPEC --at k=v,... [--set p=v,...] [--json] [--flatness] [--measure y1,...]\n"
     "       ctrlgen VERB --help\n"
     "       ctrlgen --version\n";
 
 const char* const kGenerateHelp =
-    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n\n"
+    "usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99] [--python]\n\n"
     "Emits, for every SPEC, DIR/NAME/model.hpp (the plant), DIR/NAME/CONTROLLER.hpp (one per\n"
     "[[controller]]) and DIR/NAME/derivation.md (the derivation, in LaTeX). DIR defaults to\n"
     "generated/. With --language c99, C99 instead of C++ (the default, cpp): model.h and\n"
-    "model.c, CONTROLLER.h and CONTROLLER.c (docs/c99-backend.md).\n"
+    "model.c, CONTROLLER.h and CONTROLLER.c (docs/c99-backend.md). With --python, the C++\n"
+    "headers and DIR/NAME/python_module.cpp, a pybind11 module binding them for Python\n"
+    "(docs/python.md; python3 -m ctrlgen build SPEC builds and imports it).\n"
     "The same spec always gives the same bytes. All files or none: when a spec\n"
     "or a write fails, DIR stays as it was. Files an earlier run wrote in DIR/NAME/ that\n"
     "this one does not (a removed controller's header) are removed; other files stay. Two\n"
@@ -109,7 +111,8 @@ std::vector<std::pair<std::string, std::string>> files_of(const std::string& spe
     const Compiled compiled = compile_spec(spec);
     for (const Law& law : compiled.laws)
         for (const std::string& warning : law.warnings) std::cerr << spec << ": warning: " << warning << "\n";
-    return language == Language::c99 ? generated_c_files(compiled) : generated_files(compiled);
+    if (language == Language::c99) return generated_c_files(compiled);
+    return language == Language::python ? generated_python_files(compiled) : generated_files(compiled);
 }
 
 // The files of one spec, compiled in a child process, for crash isolation
@@ -199,7 +202,7 @@ Language language_of(const std::string& value) {
 
 GenerateArguments generate_arguments(const std::vector<std::string>& args) {
     GenerateArguments parsed;
-    bool out_given = false, language_given = false;
+    bool out_given = false, language_given = false, python = false;
     for (size_t i = 0; i < args.size(); ++i) {
         if (args[i] == "-o") {
             if (i + 1 >= args.size()) throw UsageError("generate: -o needs a directory");
@@ -214,6 +217,9 @@ GenerateArguments generate_arguments(const std::vector<std::string>& args) {
             if (language_given) throw UsageError("generate: --language is given twice");
             parsed.language = language_of(args[++i]);
             language_given = true;
+        } else if (args[i] == "--python") {
+            if (python) throw UsageError("generate: --python is given twice");
+            python = true;
         } else if (!args[i].empty() && args[i][0] == '-') {
             throw UsageError("generate: unknown option `" + args[i] + "`");
         } else {
@@ -221,6 +227,9 @@ GenerateArguments generate_arguments(const std::vector<std::string>& args) {
         }
     }
     if (parsed.specs.empty()) throw UsageError("generate: no SPEC given");
+    if (python && parsed.language == Language::c99)
+        throw UsageError("generate: --python binds the C++ headers: it does not go with --language c99");
+    if (python) parsed.language = Language::python;
     std::error_code ec;
     if (std::filesystem::exists(parsed.out, ec) && !std::filesystem::is_directory(parsed.out, ec))
         throw UsageError("generate: -o `" + parsed.out + "` is a file, not a directory");
