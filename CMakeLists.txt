@@ -47,6 +47,9 @@ include(CMakePackageConfigHelpers)
 install(TARGETS ctrlgen ctrlgen_runtime EXPORT ctrlgenTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY runtime/ctrlgen DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# The Python package (docs/python.md): on Debian's sys.path for /usr/local; it finds PREFIX/bin/ctrlgen
+# and PREFIX/include from where it is.
+install(DIRECTORY python/ctrlgen DESTINATION lib/python3/dist-packages PATTERN "__pycache__" EXCLUDE)
 install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/ctrlgen)
 install(FILES runtime/LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/ctrlgen RENAME LICENSE.runtime)
 set(CTRLGEN_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ctrlgen)

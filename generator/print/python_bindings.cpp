@@ -161,6 +161,18 @@ std::string module_binding(const Module& module) {
     return s + (law ? "}  // namespace " + module.law + "\n" : "") + "}  // namespace " + module.model + "\n\n";
 }
 
+// The preprocessor condition under which a law's or an observer's submodule is compiled: always, unless
+// CTRLGEN_PYTHON_SELECT is defined; then where CTRLGEN_PYTHON_<name> is, or that of a law whose loop
+// uses it (ctrlgen.build(spec, laws=[...]): a module of the laws a script needs compiles in a fraction
+// of the time).
+std::string selected(const Module& module, const std::vector<const Module*>& laws) {
+    std::string condition = "!defined(CTRLGEN_PYTHON_SELECT) || defined(CTRLGEN_PYTHON_" + module.law + ")";
+    for (const Module* law : laws)
+        for (const std::string& used : law->uses)
+            if (used == module.law) condition += " || defined(CTRLGEN_PYTHON_" + law->law + ")";
+    return condition;
+}
+
 std::string submodule_doc(const Module& module) {
     std::string doc = (module.law.empty() ? module.model : module.law) + " (" + module.spec_identity + ")";
     for (const std::string& paragraph : module.banner) doc += "\n\n" + paragraph;
@@ -187,18 +199,19 @@ std::string python_module_source(const Module& model, const std::vector<const Mo
     s += "    m.doc() = " + submodule_doc(model) + ";\n";
     s += "    py::module_ f32 = m.def_submodule(\"f32\", \"the same in float (Scalar = float)\");\n";
     s += "    " + model.model + "::bind_python<double>(m, m);\n";
-    s += "    " + model.model + "::bind_python<float>(f32, m);\n";
+    s += "#ifndef CTRLGEN_PYTHON_DOUBLE_ONLY\n    " + model.model + "::bind_python<float>(f32, m);\n#endif\n";
     for (const Module* module : modules) {
         const std::string name = module->law, qualified = model.model + "::" + name;
+        s += "#if " + selected(*module, laws) + "\n";
         s += "    {\n        py::module_ sub = m.def_submodule(\"" + name + "\", " + submodule_doc(*module) + ");\n";
         s += "        " + qualified + "::bind_python<double>(sub, sub);\n";
         if (refuses_float(*module))
             s += "        sub.attr(\"float_refused\") = py::str(\"its C++ header refuses float: a parameter-only value beyond "
                  "float's range\");\n";
         else
-            s += "        py::module_ sub32 = f32.def_submodule(\"" + name + "\", " + submodule_doc(*module) + ");\n        " +
-                 qualified + "::bind_python<float>(sub32, sub);\n";
-        s += "    }\n";
+            s += "#ifndef CTRLGEN_PYTHON_DOUBLE_ONLY\n        py::module_ sub32 = f32.def_submodule(\"" + name + "\", " +
+                 submodule_doc(*module) + ");\n        " + qualified + "::bind_python<float>(sub32, sub);\n#endif\n";
+        s += "    }\n#endif\n";
     }
     return s + "}\n";
 }

@@ -121,12 +121,29 @@ def _import(folder):
     return module
 
 
-def build(spec, *, cache=None, generator=None, cxx=None, flags=DEFAULT_FLAGS):
+def _selection(laws, double_only):
+    """The -D flags that leave out of the module what the caller does not need (python_module.cpp's #if)."""
+    flags = []
+    if laws is not None:
+        flags.append("-DCTRLGEN_PYTHON_SELECT")
+        for name in laws:
+            if not name.isidentifier():
+                raise BuildError(f"laws: `{name}` is not a controller or observer name")
+            flags.append(f"-DCTRLGEN_PYTHON_{name}")
+    if double_only:
+        flags.append("-DCTRLGEN_PYTHON_DOUBLE_ONLY")
+    return flags
+
+
+def build(spec, *, laws=None, double_only=False, cache=None, generator=None, cxx=None, flags=DEFAULT_FLAGS):
     """The Python module of `spec` (a path to its TOML file), built if the cache does not hold it.
 
-    cache: the cache folder (default $CTRLGEN_CACHE, else ~/.cache/ctrlgen/python); generator: the
-    ctrlgen executable; cxx: the C++ compiler (default $CXX, else c++). Raises BuildError with the
-    generator's or the compiler's message when either fails.
+    laws: the controllers and observers to bind (default all; a law's estimator comes with it): a
+    module of the one law a script needs compiles in a fraction of the time of all of them;
+    double_only: leave out the float module f32. cache: the cache folder (default $CTRLGEN_CACHE,
+    else ~/.cache/ctrlgen/python); generator: the ctrlgen executable; cxx: the C++ compiler
+    (default $CXX, else c++). Raises BuildError with the generator's or the compiler's message when
+    either fails, and where a law asked for is not in the spec.
     """
     spec = Path(spec)
     try:
@@ -135,7 +152,7 @@ def build(spec, *, cache=None, generator=None, cxx=None, flags=DEFAULT_FLAGS):
         raise BuildError(f"{spec}: cannot be read: {e.strerror}") from e
     exe, runtime = _generator(generator), _runtime_dir()
     cxx = cxx or os.environ.get("CXX") or "c++"
-    flags = tuple(flags)
+    flags = tuple(flags) + tuple(_selection(laws, double_only))
     key = _key(spec_bytes, exe, runtime, cxx, flags)
     if key in _loaded:
         return _loaded[key]
@@ -153,5 +170,8 @@ def build(spec, *, cache=None, generator=None, cxx=None, flags=DEFAULT_FLAGS):
         finally:
             shutil.rmtree(work, ignore_errors=True)
     module = _import(folder)
+    missing = [name for name in (laws or ()) if not hasattr(module, name)]
+    if missing:
+        raise BuildError(f"{spec}: no controller or observer {', '.join(missing)}")
     _loaded[key] = module
     return module

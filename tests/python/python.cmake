@@ -81,3 +81,17 @@ set_tests_properties(python_closed_loops_cpp PROPERTIES FIXTURES_REQUIRED python
 add_test(NAME python_closed_loops COMMAND ${CTRLGEN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_closed_loops.py)
 set_tests_properties(python_closed_loops PROPERTIES FIXTURES_REQUIRED python_loops TIMEOUT 900
                      ENVIRONMENT "${python_environment};CTRLGEN_CLOSED_LOOPS=${python_loops}")
+
+# ctrlgen_add_controller(... PYTHON): the module built by CMake, imported.
+set(CTRLGEN_PYTHON_EXECUTABLE ${CTRLGEN_PYTHON})
+ctrlgen_add_controller(tank_level_py ${PROJECT_SOURCE_DIR}/specs/tank_level.toml PYTHON)
+add_test(NAME python_cmake_module
+         COMMAND ${CTRLGEN_PYTHON} -c
+                 "import sys; sys.path.insert(0, '${CMAKE_CURRENT_BINARY_DIR}/ctrlgen/tank_level_py/python'); import tank_level as m; out = m.level_pi.evaluate(m.Params(), m.level_pi.Gains(), [0.5], m.level_pi.Memory()); assert out.mode in (m.level_pi.Mode.automatic, m.level_pi.Mode.automatic_saturated), out; print(out)")
+
+# The examples of docs/python.md write their figures.
+foreach(example IN ITEMS gain_sweep lift_off)
+  add_test(NAME python_example_${example}
+           COMMAND ${CTRLGEN_PYTHON} ${PROJECT_SOURCE_DIR}/docs/examples/${example}.py ${CMAKE_CURRENT_BINARY_DIR}/python_figures)
+  set_tests_properties(python_example_${example} PROPERTIES TIMEOUT 600 ENVIRONMENT "${python_environment}")
+endforeach()

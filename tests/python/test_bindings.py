@@ -41,6 +41,14 @@ def laws(m):
     return sorted(p.stem.split(".", 1)[1] for p in VALUES.glob(SPEC + ".*.bin") if not p.stem.endswith(".model"))
 
 
+def shape_of(m, law):
+    """What the law reads and computes: its measurement's size and its inputs' (a bearing axis's law drives
+    two of the model's coils, not all of them)."""
+    p = m.Params()
+    y = law.measure(p, np.zeros(m.kStates))
+    return len(y), len(law.evaluate(p, law.Gains(), y, law.Memory()).u)
+
+
 def same_bits(a, b):
     return np.array_equal(np.asarray(a, dtype=np.float64).view(np.uint64), np.asarray(b, dtype=np.float64).view(np.uint64))
 
@@ -71,8 +79,8 @@ class Bindings(unittest.TestCase):
         for name in names:
             law = getattr(m, name)
             c = law.Gains()
-            y_size = len(law.measure(p, np.zeros(m.kStates)))
-            table = rows(VALUES / f"{SPEC}.{name}.bin", y_size + m.kInputs + 1)
+            y_size, u_size = shape_of(m, law)
+            table = rows(VALUES / f"{SPEC}.{name}.bin", y_size + u_size + 1)
             for row in table:
                 y = row[:y_size]
                 out = law.evaluate(p, c, y, law.Memory())
@@ -89,8 +97,8 @@ class Bindings(unittest.TestCase):
                 continue
             law32 = getattr(m.f32, name)
             c64, c32 = law64.Gains(), law32.Gains()
-            y_size = len(law64.measure(p64, np.zeros(m.kStates)))
-            table = rows(VALUES / f"{SPEC}.{name}.bin", y_size + m.kInputs + 1)[:200]
+            y_size, u_size = shape_of(m, law64)
+            table = rows(VALUES / f"{SPEC}.{name}.bin", y_size + u_size + 1)[:200]
             same_mode = 0
             for row in table:
                 y = row[:y_size]
@@ -106,6 +114,22 @@ class Bindings(unittest.TestCase):
                 self.assertTrue(np.all(np.abs(out32.u - out64.u) <= 1e-3 * scale * np.max(scale)),
                                 f"{name} at y = {y}: float {out32.u}, double {out64.u}")
             self.assertGreaterEqual(same_mode, 0.9 * len(table), f"{name}: float and double in one mode")
+
+    def test_wrong_calls_are_python_exceptions_naming_the_field(self):
+        m = self.m
+        p = m.Params()
+        x, u, d = np.zeros(m.kStates), np.zeros(m.kInputs), np.zeros(m.kDisturbances)
+        with self.assertRaisesRegex(ValueError, rf"^x: expected shape \({m.kStates},\), got \({m.kStates + 1},\)$"):
+            m.rate(p, np.zeros(m.kStates + 1), u, d)
+        bad = x.copy()
+        bad[-1] = np.nan
+        with self.assertRaisesRegex(ValueError, rf"^x\[{m.kStates - 1}\] = nan is not finite$"):
+            m.outputs(p, bad)
+        first = p._fields[0]
+        with self.assertRaisesRegex(ValueError, rf"^Params\.{first} = inf is not finite$"):
+            setattr(p, first, float("inf"))
+        with self.assertRaises(TypeError):
+            m.rate(p, x, u)  # d missing: no overload
 
     def test_records_carry_the_specs_names_and_docs(self):
         m = self.m
