@@ -146,8 +146,8 @@ std::vector<fs::path> stale_files(const fs::path& folder, const std::set<fs::pat
 
 bool is_generated_file(const std::string& path) {
     const fs::path p(path);
-    // The C++ header, and the C99 backend's header and source (the same banner).
-    if (p.extension() == ".hpp" || p.extension() == ".h" || p.extension() == ".c") {
+    // The C++ header, the C99 backend's header and source, and the Python module's source (the same banner).
+    if (p.extension() == ".hpp" || p.extension() == ".h" || p.extension() == ".c" || p.filename() == "python_module.cpp") {
         const std::string start = file_start(p, 1024);
         return start.rfind(kHeaderMarker, 0) == 0 && start.find(kHeaderDoNotEdit) != std::string::npos;
     }

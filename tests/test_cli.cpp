@@ -678,6 +678,27 @@ TEST(CliGenerate, OneSpecGivenTwiceIsWrittenOnce) {
     EXPECT_EQ(run.out, lines({output.file("plant/model.hpp"), output.file("plant/c.hpp"), output.file("plant/derivation.md")}));
 }
 
+// --python: the C++ files and NAME/python_module.cpp, the same bytes on every run; a run without it
+// removes the module's source as a stale file of ctrlgen's; not with --language c99.
+TEST(CliGenerate, PythonAddsTheModulesSource) {
+    const ScratchDir input, first, second;
+    const std::string a = input.write("a.toml", plant("plant", true));
+    const RunResult run = run_ctrlgen({"generate", "--python", a, "-o", first.path()});
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_EQ(run.out, lines({first.file("plant/model.hpp"), first.file("plant/c.hpp"), first.file("plant/d.hpp"),
+                              first.file("plant/derivation.md"), first.file("plant/python_module.cpp")}));
+    ASSERT_EQ(run_ctrlgen({"generate", a, "--python", "-o", second.path()}).exit_code, 0);
+    const std::string module = file_bytes(first.file("plant/python_module.cpp"));
+    EXPECT_EQ(module, file_bytes(second.file("plant/python_module.cpp")));
+    EXPECT_NE(module.find("PYBIND11_MODULE(plant, m)"), std::string::npos);
+    EXPECT_NE(module.find("#if !defined(CTRLGEN_PYTHON_SELECT) || defined(CTRLGEN_PYTHON_c)"), std::string::npos);
+    ASSERT_EQ(run_ctrlgen({"generate", a, "-o", first.path()}).exit_code, 0);
+    EXPECT_FALSE(std::filesystem::exists(first.file("plant/python_module.cpp")));
+    EXPECT_TRUE(usage_error({"generate", "--python", kFlux3, "--language", "c99"},
+                            "generate: --python binds the C++ headers: it does not go with --language c99"));
+    EXPECT_TRUE(usage_error({"generate", "--python", "--python", kFlux3}, "generate: --python is given twice"));
+}
+
 // Controller `d` removed from the spec: its header goes, the user's files
 // in the folder (and ctrlgen's in other models' folders) stay.
 TEST(CliGenerate, RemovesTheHeadersOfRemovedControllers) {
