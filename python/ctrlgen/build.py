@@ -114,6 +114,11 @@ def _compile(spec, generator, runtime, cxx, flags, folder):
 def _import(folder):
     name = (folder / "module.txt").read_text().strip()
     path = folder / (name + sysconfig.get_config_var("EXT_SUFFIX"))
+    # pybind11 creates the submodules (NAME.law) through sys.modules: those of an earlier module of this
+    # name (another spec's bytes, another selection) would be taken for this one's. Whoever holds the
+    # earlier module keeps it working; sys.modules forgets it.
+    for entry in [k for k in sys.modules if k == name or k.startswith(name + ".")]:
+        del sys.modules[entry]
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
     module = importlib.util.module_from_spec(spec)

@@ -95,3 +95,6 @@ foreach(example IN ITEMS gain_sweep lift_off)
            COMMAND ${CTRLGEN_PYTHON} ${PROJECT_SOURCE_DIR}/docs/examples/${example}.py ${CMAKE_CURRENT_BINARY_DIR}/python_figures)
   set_tests_properties(python_example_${example} PROPERTIES TIMEOUT 600 ENVIRONMENT "${python_environment}")
 endforeach()
+
+add_test(NAME python_build COMMAND ${CTRLGEN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_build.py)
+set_tests_properties(python_build PROPERTIES TIMEOUT 600 ENVIRONMENT "${python_environment}")
