@@ -12,6 +12,7 @@ binds the generated C++ headers: `flux3.fl` is the law `fl` in double, `flux3.f3
 `ctrlgen.simulate` closes the loop with SciPy. See docs/python.md.
 """
 
+from . import build as build_module
 from .build import build, BuildError
 
-__all__ = ["build", "BuildError"]
+__all__ = ["build", "BuildError", "build_module"]

@@ -28,7 +28,10 @@ VALUES = Path(os.environ.get("CTRLGEN_LAW_VALUES", "."))
 
 
 def module():
-    return ctrlgen.build(Path(os.environ["CTRLGEN_SPECS"]) / (SPEC + ".toml"))
+    # -O0: a quarter less compile time than build()'s -O1, and the same bits (x86-64's SSE2 double rounds
+    # alike at every optimisation level: no contraction into multiply-adds, no x87).
+    flags = ("-O0",) + tuple(f for f in ctrlgen.build_module.DEFAULT_FLAGS if not f.startswith("-O"))
+    return ctrlgen.build(Path(os.environ["CTRLGEN_SPECS"]) / (SPEC + ".toml"), flags=flags)
 
 
 def rows(path, width):
