@@ -62,11 +62,19 @@ set_tests_properties(python_law_values_written PROPERTIES FIXTURES_REQUIRED pyth
 
 file(GLOB python_specs RELATIVE ${PROJECT_SOURCE_DIR}/specs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/specs/*.toml)
 list(SORT python_specs)
+# The float module is checked on specs that hold every kind of law and function (a bearing's band law and
+# EKF, trig and observers, tracking with limits, a computed torque, a PI with its integral); every module in
+# float too would double the compile time of these tests for nothing new.
+set(python_float_specs amb_flux3 pendulum levitated_ball two_link_arm tank_level)
 foreach(spec_file IN LISTS python_specs)
   get_filename_component(spec ${spec_file} NAME_WE)
+  set(float 0)
+  if(spec IN_LIST python_float_specs)
+    set(float 1)
+  endif()
   add_test(NAME python_bindings_${spec} COMMAND ${CTRLGEN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_bindings.py ${spec})
   set_tests_properties(python_bindings_${spec} PROPERTIES FIXTURES_REQUIRED python_values TIMEOUT 900
-                       ENVIRONMENT "${python_environment};CTRLGEN_TEST_SPEC=${spec}")
+                       ENVIRONMENT "${python_environment};CTRLGEN_TEST_SPEC=${spec};CTRLGEN_TEST_FLOAT=${float}")
 endforeach()
 
 add_executable(closed_loops ${CMAKE_CURRENT_SOURCE_DIR}/python/closed_loops.cpp)

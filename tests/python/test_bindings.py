@@ -9,7 +9,8 @@ and law of generated/ at 10^4 states of its operating region, evaluated by the C
 - the model's rate and outputs, and every law's measure() and evaluate() (u and the mode), equal
   the C++ values bit for bit in double at every point;
 - the float module (f32) gives float32 arrays within float's rounding of the double law where
-  the two are in one mode (and in one mode at almost every point);
+  the two are in one mode (and in one mode at almost every point): for the specs CTest runs with
+  CTRLGEN_TEST_FLOAT=1;
 - Params, Gains and the law's records carry the spec's names and docs; Mode is an enum.
 """
 
@@ -24,6 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "python"))
 import ctrlgen  # noqa: E402
 
 SPEC = os.environ.get("CTRLGEN_TEST_SPEC", "")
+# The float module is built and checked where CTRLGEN_TEST_FLOAT is 1 (tests/python/python.cmake: a few
+# specs that reach every kind of law; the module of every spec in float doubles the compile time).
+FLOAT = os.environ.get("CTRLGEN_TEST_FLOAT", "1") == "1"
 VALUES = Path(os.environ.get("CTRLGEN_LAW_VALUES", "."))
 
 
@@ -31,7 +35,7 @@ def module():
     # -O0: a quarter less compile time than build()'s -O1, and the same bits (x86-64's SSE2 double rounds
     # alike at every optimisation level: no contraction into multiply-adds, no x87).
     flags = ("-O0",) + tuple(f for f in ctrlgen.build_module.DEFAULT_FLAGS if not f.startswith("-O"))
-    return ctrlgen.build(Path(os.environ["CTRLGEN_SPECS"]) / (SPEC + ".toml"), flags=flags)
+    return ctrlgen.build(Path(os.environ["CTRLGEN_SPECS"]) / (SPEC + ".toml"), flags=flags, double_only=not FLOAT)
 
 
 def rows(path, width):
@@ -44,11 +48,17 @@ def laws(m):
     return sorted(p.stem.split(".", 1)[1] for p in VALUES.glob(SPEC + ".*.bin") if not p.stem.endswith(".model"))
 
 
+def region_state(m):
+    """A state of the spec's operating region: the C++ table's first (the origin may be outside the
+    model's domain: a thermistor at 0 K)."""
+    return np.fromfile(VALUES / f"{SPEC}.model.bin", dtype=np.float64)[:m.kStates]
+
+
 def shape_of(m, law):
     """What the law reads and computes: its measurement's size and its inputs' (a bearing axis's law drives
     two of the model's coils, not all of them)."""
     p = m.Params()
-    y = law.measure(p, np.zeros(m.kStates))
+    y = law.measure(p, region_state(m))
     return len(y), len(law.evaluate(p, law.Gains(), y, law.Memory()).u)
 
 
@@ -91,6 +101,8 @@ class Bindings(unittest.TestCase):
                 self.assertEqual(int(out.mode), int(row[-1]), f"{name}: mode at y = {y}")
 
     def test_float_module_agrees_within_floats_rounding(self):
+        if not FLOAT:
+            self.skipTest("the float module of this spec is not built (CTRLGEN_TEST_FLOAT=0)")
         m = self.m
         p64, p32 = m.Params(), m.f32.Params()
         for name in laws(m):
@@ -128,9 +140,10 @@ class Bindings(unittest.TestCase):
         bad[-1] = np.nan
         with self.assertRaisesRegex(ValueError, rf"^x\[{m.kStates - 1}\] = nan is not finite$"):
             m.outputs(p, bad)
-        first = p._fields[0]
-        with self.assertRaisesRegex(ValueError, rf"^Params\.{first} = inf is not finite$"):
-            setattr(p, first, float("inf"))
+        if p._fields:  # a model without parameters (the unicycle) has none to refuse
+            first = p._fields[0]
+            with self.assertRaisesRegex(ValueError, rf"^Params\.{first} = inf is not finite$"):
+                setattr(p, first, float("inf"))
         with self.assertRaises(TypeError):
             m.rate(p, x, u)  # d missing: no overload
 
@@ -144,7 +157,7 @@ class Bindings(unittest.TestCase):
         for name in laws(m):
             law = getattr(m, name)
             self.assertIn("fault", law.Mode.__members__, name)
-            out = law.evaluate(p, law.Gains(), law.measure(p, np.zeros(m.kStates)), law.Memory())
+            out = law.evaluate(p, law.Gains(), law.measure(p, region_state(m)), law.Memory())
             self.assertIsInstance(out.mode, law.Mode)
 
 
