@@ -114,6 +114,13 @@ target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
 # that builds strings; the generated code is checked with the full set.
 target_compile_options(ctrlgen_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
+# GiNaC's headers parsed once for the library's hundred files, not once each (12-40 % of a file's compile
+# time, most of a clean build's: CI and tests/debug_build_same_bytes.sh build from scratch). Not under a
+# compiler launcher: ccache does not cache a build that reads a precompiled header unless configured to,
+# and a developer's incremental builds gain more from ccache.
+if(NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  target_precompile_headers(ctrlgen_core PRIVATE <Eigen/Dense> <ginac/ginac.h> <fmt/format.h> <map> <set> <string> <vector>)
+endif()
 
 # The command line: each verb builds one structured view (cli/analysis_view,
 # cli/eval) and renders it as JSON or as text.
