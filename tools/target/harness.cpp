@@ -146,9 +146,14 @@ extern unsigned char ctrlgen_memory[];  // the C law's memory: the C++ one's fie
 }
 namespace {
 #else
+// The inputs are taken one by one, as firmware hands each to its actuator:
+// `u = out.u`, a copy of the Vector as one aggregate, went through the stack
+// (GCC copies a struct by integer registers, so each float in an FPU register
+// was stored, loaded and stored again: 4 to 11 estimated cycles a call that
+// were the harness's, not the law's).
 __attribute__((noinline)) void measured() {
     const auto out = step_once(coefficients, params, gains, observer_gains, measurement, memory);
-    u = out.u;
+    for (int j = 0; j < out.u.size(); ++j) u[j] = out.u[j];
     mode = out.mode;
 }
 #endif
