@@ -79,6 +79,10 @@ Function linear_prepare(const LawContext& context, const LinearStates& linear) {
     f.notes = {"The discretisation for the step dt, into memory: what step() computes when dt differs from",
                "the last call's. Call it before the control loop starts, so that the first period costs",
                "what the others do."};
+    // dt stored first: stored after the calls of zero_order_hold, dt was live across
+    // them, and step(), which inlines prepare(), saved and restored a register for it
+    // on every call.
+    f.body.push_back(Statement::assign(Place{"memory", "hold_step", {}}, pool.root("dt")));
     const bool several = linear.blocks.size() > 1;
     for (const LinearBlock& block : linear.blocks) {
         if (block.same_as >= 0) continue;
@@ -109,7 +113,6 @@ Function linear_prepare(const LawContext& context, const LinearStates& linear) {
                                                                  memory_Ad, pool.root("Bd" + number)}));
         }
     }
-    f.body.push_back(Statement::assign(Place{"memory", "hold_step", {}}, pool.root("dt")));
     return f;
 }
 
@@ -350,10 +353,15 @@ Function linear_step(const LawContext& context, const LinearStates& linear, bool
     if (linear.blocks.size() > 1)
         f.notes.push_back(fmt::format("A is block diagonal: {} blocks of states that advance independently (equal ones share Ad, Bd).",
                                       linear.blocks.size()));
-    f.body = step_start(context, coefficients);
+    // The discretisation for a new dt first, before control(): a call made with
+    // values of control() still to be used after it made the compiler keep
+    // them in callee-saved registers, saved and restored on every call (10
+    // estimated cycles on the Cortex-M4F: tank_level::level_pi, the PIDs on an
+    // output). Ad and Bd are no state: a fault still leaves the states as they were.
     Statement prepare = own_call("prepare", {pool.root("memory"), pool.root("dt")});
     f.body.push_back(Statement::if_then(
         pool.negation(pool.group(pool.relation("==", pool.read(Place{"memory", "hold_step", {}}), pool.root("dt")))), {prepare}));
+    for (Statement& s : step_start(context, coefficients)) f.body.push_back(std::move(s));
     for (Statement& s : linear_update(context, linear)) f.body.push_back(std::move(s));
     for (Statement& s : store_states(context, false)) f.body.push_back(std::move(s));
     return f;
