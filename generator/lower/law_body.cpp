@@ -28,13 +28,43 @@ lst step_signal_expressions(const Law& law) {
 
 namespace {
 
-// The measurements a NaN could hide in: a finite u computed from a NaN
-// measurement. Arithmetic carries a NaN into u, which the fault test sees;
+// The arguments of sign(), side() and project() (which stops an infinite rate at a bound) in e.
+std::vector<ex> masking_arguments(const ex& e) {
+    std::vector<ex> masking;
+    for (const_preorder_iterator it = e.preorder_begin(); it != e.preorder_end(); ++it) {
+        if (!is_a<function>(*it)) continue;
+        const std::string name = ex_to<function>(*it).get_name();
+        if (name == "sign" || name == "side" || name == "project")
+            for (size_t k = 0; k < it->nops(); ++k) masking.push_back(it->op(k));
+    }
+    return masking;
+}
+
+// e with every sign(), side() and project() replaced by 0: what of e arithmetic
+// carries a NaN through.
+ex outside_masking(const ex& e) {
+    struct Outside : map_function {
+        ex operator()(const ex& x) override {
+            if (is_a<function>(x)) {
+                const std::string name = ex_to<function>(x).get_name();
+                if (name == "sign" || name == "side" || name == "project") return 0;
+            }
+            return x.map(*this);
+        }
+    } outside;
+    return outside(e);
+}
+
+// Per mode, the measurements a NaN could hide in: a finite u computed from a
+// NaN measurement. Arithmetic carries a NaN into u, which the fault test sees;
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
 // So: a measurement the mode's choice reads (guards, decisions) that some
-// mode's inputs do not use, and a measurement under a sign() or side().
+// mode's inputs do not use, and a measurement under a sign() or side(); of
+// those, each mode tests the ones its own inputs do not carry by arithmetic
+// (amb_flux3::fl_paper's regular mode divides by |x3|: a NaN x3 is a NaN u
+// there, and only its band, u = -k sign(x3), tests x3 itself).
 // Only those are tested with u, so that a law without branches pays for u.
-std::vector<std::string> maskable_measurements(const Law& law, const std::string& measured) {
+std::vector<std::vector<std::string>> maskable_measurements(const Law& law, const std::string& measured) {
     const lst signals = signal_expressions(law);
     auto expanded = [&](const ex& e) { return e.subs(signals); };
     std::vector<ex> choice, uses;
@@ -47,23 +77,21 @@ std::vector<std::string> maskable_measurements(const Law& law, const std::string
         for (const ex& u : m.outputs) all += expanded(u);
         uses.push_back(all);
     }
-    // The arguments of sign(), side() and project() (which stops an infinite rate at a bound).
     std::vector<ex> masking;
     for (const ex& u : uses)
-        for (const_preorder_iterator it = u.preorder_begin(); it != u.preorder_end(); ++it) {
-            if (!is_a<function>(*it)) continue;
-            const std::string name = ex_to<function>(*it).get_name();
-            if (name == "sign" || name == "side" || name == "project")
-                for (size_t k = 0; k < it->nops(); ++k) masking.push_back(it->op(k));
-        }
-    std::vector<std::string> out;
+        for (const ex& a : masking_arguments(u)) masking.push_back(a);
+    std::vector<ex> carried;
+    for (const ex& u : uses) carried.push_back(outside_masking(u));
+    std::vector<std::vector<std::string>> out(law.modes.size());
     for (size_t i = 0; i < law.measurements.size(); ++i) {
         const ex& y = law.measurements[i].symbol;
         bool chosen_by = false, unused_somewhere = false, masked = false;
         for (const ex& c : choice) chosen_by = chosen_by || c.has(y);
         for (const ex& u : uses) unused_somewhere = unused_somewhere || !u.has(y);
         for (const ex& a : masking) masked = masked || a.has(y);
-        if ((chosen_by && unused_somewhere) || masked) out.push_back(fmt::format("{}[{}]", measured, i));
+        if (!((chosen_by && unused_somewhere) || masked)) continue;
+        for (size_t m = 0; m < law.modes.size(); ++m)
+            if (!carried[m].has(y)) out[m].push_back(fmt::format("{}[{}]", measured, i));
     }
     return out;
 }

@@ -58,7 +58,7 @@ private:
     Block mode(size_t i);
     Block mode_end(size_t i);
     std::optional<Statement> saturation(const Mode& mode);
-    ExprId fault_test();
+    ExprId fault_test(size_t mode);
     ExprId conjunction(const std::vector<ExprId>& relations);
 
     const Law& law_;
@@ -67,7 +67,7 @@ private:
     int operations_ = 0;
     int counter_ = 0;
     ExpressionGraph graph_;
-    std::vector<std::string> maskable_;
+    std::vector<std::vector<std::string>> maskable_;  // per mode: the measurements its fault test reads
     std::unique_ptr<LoweringBlock> top_;
     std::map<const GiNaC::basic*, int> nodes_;  // keys: the law's own expressions, which outlive this
     std::map<const GiNaC::basic*, GiNaC::ex> substituted_;

@@ -116,7 +116,7 @@ Block LawBody::mode_end(size_t i) {
     const Mode& mode = law_.modes[i];
     Statement fault = Statement::call("fault", {pool_.root("out")});
     fault.own = true;
-    Block body{Statement::if_then(pool_.negation(fault_test()), {fault, Statement::ret_named("out")})};
+    Block body{Statement::if_then(pool_.negation(fault_test(i)), {fault, Statement::ret_named("out")})};
     if (auto limits = saturation(mode)) body.push_back(std::move(*limits));
     if (law_.remembers_mode) body.push_back(Statement::assign(Place{"memory", "mode", {}}, pool_.mode_value(mode.name)));
     body.push_back(Statement::ret_named("out"));
@@ -138,10 +138,10 @@ std::optional<Statement> LawBody::saturation(const Mode& mode) {
     return Statement::if_then(any, {Statement::assign(Place{"out", "mode", {}}, pool_.mode_value(mode.name + "_saturated"))});
 }
 
-// all_finite(out.u, the measurements a NaN could hide in, the held signals).
-ExprId LawBody::fault_test() {
+// all_finite(out.u, the measurements a NaN could hide in from mode `mode`'s u, the held signals).
+ExprId LawBody::fault_test(size_t mode) {
     std::vector<ExprId> args{pool_.read(Place{"out", "u", {}})};
-    for (const std::string& y : maskable_) args.push_back(pool_.read(place_of(y)));
+    for (const std::string& y : maskable_[mode]) args.push_back(pool_.read(place_of(y)));
     // A held signal drives the states in step(): not finite, it is a fault, as an input is.
     for (const Signal& sig : law_.signals)
         if (sig.held) args.push_back(pool_.read(Place{"out", sig.name, {}}));
