@@ -163,8 +163,11 @@ Block LawBody::statements(bool signals, CoefficientSet* coefficients) {
     for (size_t i = 0; i < reported.size(); ++i) signal(body, *reported[i], common[i]);
     for (const Decision& d : law_.decisions)
         for (Statement& s : decision(d)) body.push_back(std::move(s));
-    for (size_t i = 0; i < law_.modes.size(); ++i)
-        for (Statement& s : mode(i)) body.push_back(std::move(s));
+    if (bisects())
+        for (Statement& s : bisected_modes()) body.push_back(std::move(s));
+    else
+        for (size_t i = 0; i < law_.modes.size(); ++i)
+            for (Statement& s : mode(i)) body.push_back(std::move(s));
     operations_ += top_->operations();
     return body;
 }

@@ -56,6 +56,9 @@ private:
     std::optional<ExprId> special(const GiNaC::ex& relation);
     Block decision(const Decision& d);
     Block mode(size_t i);
+    Block bisected_modes();
+    Block bisection(const std::vector<ExprId>& guards, std::vector<Block>& branches, size_t lo, size_t hi);
+    bool bisects();
     Block mode_end(size_t i);
     std::optional<Statement> saturation(const Mode& mode);
     ExprId fault_test(size_t mode);

@@ -111,6 +111,58 @@ Block LawBody::mode(size_t i) {
     return body;
 }
 
+// The modes of a law with nested guards (Law::nested_guards), the first whose
+// guard holds found by bisection: the guards' temporaries first, then a test
+// of the middle guard that halves the modes left, down to one mode. Each mode
+// costs about log2(modes) tests, not up to all of them (amb_flywheel::pid_xl:
+// second_only was its fourth test, now its third, first_limited its second).
+// The modes' branches are mode()'s; a mode's comment opens its branch.
+Block LawBody::bisected_modes() {
+    Block head;
+    std::vector<ExprId> guards;
+    std::vector<Block> branches;
+    for (size_t i = 0; i < law_.modes.size(); ++i) {
+        Block lines = mode(i);
+        if (i + 1 == law_.modes.size()) {
+            branches.push_back(std::move(lines));
+            break;
+        }
+        Statement test = std::move(lines.back());
+        lines.pop_back();
+        for (Statement& s : lines) head.push_back(std::move(s));
+        guards.push_back(*test.value);
+        Block branch;
+        if (!test.text.empty()) branch.push_back(Statement::comment(law_.modes[i].name + ": " + test.text));
+        for (Statement& s : test.then_block) branch.push_back(std::move(s));
+        branches.push_back(std::move(branch));
+    }
+    for (Statement& s : bisection(guards, branches, 0, branches.size())) head.push_back(std::move(s));
+    return head;
+}
+
+// Modes lo .. hi - 1, one of which is the call's (the guard of hi - 1 holds,
+// or it is the last mode): the guard of the middle one splits them.
+Block LawBody::bisection(const std::vector<ExprId>& guards, std::vector<Block>& branches, size_t lo, size_t hi) {
+    if (hi - lo == 1) return std::move(branches[lo]);
+    const size_t middle = (lo + hi - 2) / 2;
+    // The test's comment names the modes it leads to, where the branch's own comment does not.
+    const std::string& first = law_.modes[lo].name;
+    const std::string& last = law_.modes[middle].name;
+    const std::string text = middle == lo ? "" : first + (middle == lo + 1 ? " or " : " .. ") + last;
+    Block body{Statement::if_then(guards[middle], bisection(guards, branches, lo, middle + 1), text)};
+    for (Statement& s : bisection(guards, branches, middle + 1, hi)) body.push_back(std::move(s));
+    return body;
+}
+
+// Whether the modes are found by bisection: nested guards, one per mode, none
+// a decision or the remembered mode.
+bool LawBody::bisects() {
+    if (!law_.nested_guards || law_.modes.size() < 3) return false;
+    for (size_t i = 0; i + 1 < law_.modes.size(); ++i)
+        if (law_.modes[i].guards.size() != 1 || special(law_.modes[i].guards[0])) return false;
+    return true;
+}
+
 // A mode's statements after its inputs: the fault test, the limits, the return.
 Block LawBody::mode_end(size_t i) {
     const Mode& mode = law_.modes[i];

@@ -146,8 +146,8 @@ Law biased_pid(const Model& model, const ControllerRequest& request, Analyses&) 
     const ex ki_s = parameter("ki", ki, "integral gain [A/(m s)]");
     const ex kd_s = parameter("kd", kd, "derivative gain [A s/m]");
     const ex rate = parameter("filter_rate", filter_rate, "pole of the derivative filter [1/s]");
-    const ex bias = parameter("bias", i0, "bias current i0 [A]");
-    const ex i_max = parameter("current_limit", limit, "largest coil current [A]");
+    const ex bias = parameter("bias", i0, "bias current i0 [A], positive");
+    const ex i_max = parameter("current_limit", limit, "largest coil current [A], at least 2 bias (the modes' order assumes it)");
     const ex integral = add_state(law, "integral", 0, "integral of y [m s]");
     law.states[0].derivative = y;
     law.states[0].integrates = true;  // held while a coil is at its limit (anti-windup)
@@ -164,6 +164,9 @@ Law biased_pid(const Model& model, const ControllerRequest& request, Analyses&) 
         {"second_only", {di > bias - i_max}, currents(0, bias - di), "first coil off"},
         {"second_limited", {}, currents(0, i_max), "second coil at the current limit, first off", true},
     };
+    // i_max - bias >= bias > -bias >= bias - i_max while i_max >= 2 bias > 0 (checked above for the
+    // spec's values; the Gains' comment asks it of values set at run time).
+    law.nested_guards = true;
     law.report.push_back({fmt::format("Linearised at y = 0 with the bias{}: d2y/dt2 = {} y + {} i. ",
                                       axis.neglected.empty() ? "" : " and " + axis.neglected, k_x, k_i) +
                               (omega > 0 ? fmt::format("Gains for the closed loop (s + {})^3 (s + {}) with the derivative filter at {} 1/s: "

@@ -189,6 +189,15 @@ struct Law {
     bool remembers_mode = false;
     GiNaC::realsymbol previous_mode{"previous_mode"};
     size_t initial_mode = 0;
+
+    // The modes' guards are nested: every mode but the last has one guard, a
+    // comparison that may be computed anywhere (no division), and where mode
+    // k's holds, so does mode k+1's, for every value of the gains the method
+    // allows (thresholds of one signal in decreasing order: biased_pid's, with
+    // current_limit >= 2 bias > 0). A NaN makes every guard false, as in turn.
+    // The first mode whose guard holds is then found by bisection
+    // (lower/law_modes.cpp), not by testing the guards in turn.
+    bool nested_guards = false;
 };
 
 // Appends a law parameter (a state) and returns its symbol.
