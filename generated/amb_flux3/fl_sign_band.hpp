@@ -74,7 +74,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -100,7 +100,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = (Scalar(0.5)*p.Ag*p.N*p.m*p.mu0)*v_y/t0;
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -176,7 +176,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = k.k1*v_y/t0;
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -204,7 +204,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = k.k1*v_y/t0;
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

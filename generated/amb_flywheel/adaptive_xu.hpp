@@ -140,7 +140,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t5*t5*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -161,7 +161,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t6*t6*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -197,7 +197,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -218,7 +218,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -349,7 +349,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -370,7 +370,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -405,7 +405,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t3*t3*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -426,7 +426,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t4*t4*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

@@ -26,8 +26,8 @@ struct Gains {
     Scalar ki = Scalar(7687.113821129804);  // integral gain [A/(m s)]
     Scalar kd = Scalar(54.45972765406829);  // derivative gain [A s/m]
     Scalar filter_rate = Scalar(210);  // pole of the derivative filter [1/s]
-    Scalar bias = Scalar(0.5);  // bias current i0 [A]
-    Scalar current_limit = Scalar(2);  // largest coil current [A]
+    Scalar bias = Scalar(0.5);  // bias current i0 [A], positive
+    Scalar current_limit = Scalar(2);  // largest coil current [A], at least 2 bias (the modes' order assumes it)
 };
 
 // What the law measures: these of the model's outputs, in this order.
@@ -92,45 +92,49 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar i = -memory.integral*c.ki - c.kd*y_rate - c.kp*y[0];
     out.i = i;
     const Scalar t0 = -c.bias;
-    if (i >= t0 + c.current_limit) {  // first coil at the current limit, second off
-        out.mode = Mode::first_limited;
-        out.u[0] = c.current_limit*c.current_limit;
-        out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
-            fault(out);
+    if (i >= c.bias) {  // first_limited or first_only
+        if (i >= t0 + c.current_limit) {
+            // first_limited: first coil at the current limit, second off
+            out.mode = Mode::first_limited;
+            out.u[0] = c.current_limit*c.current_limit;
+            out.u[1] = Scalar(0);
+            if (!ctrlgen::all_finite(out.u, y[0])) {
+                fault(out);
+                return out;
+            }
             return out;
         }
-        return out;
-    }
-    if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
+        // first_only: second coil's current i0 - i would be negative: off
         out.mode = Mode::first_only;
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > t0) {  // currents i0 + i and i0 - i
+    if (i > t0) {
+        // both: currents i0 + i and i0 - i
         out.mode = Mode::both;
         const Scalar t2 = c.bias + i;
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > c.bias - c.current_limit) {  // first coil off
+    if (i > c.bias - c.current_limit) {
+        // second_only: first coil off
         out.mode = Mode::second_only;
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -156,45 +160,49 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar y_rate = -(memory.filtered - y[0])*c.filter_rate;
     const Scalar i = -memory.integral*c.ki - c.kd*y_rate - c.kp*y[0];
     const Scalar t0 = -c.bias;
-    if (i >= t0 + c.current_limit) {  // first coil at the current limit, second off
-        out.mode = Mode::first_limited;
-        out.u[0] = c.current_limit*c.current_limit;
-        out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
-            fault(out);
+    if (i >= c.bias) {  // first_limited or first_only
+        if (i >= t0 + c.current_limit) {
+            // first_limited: first coil at the current limit, second off
+            out.mode = Mode::first_limited;
+            out.u[0] = c.current_limit*c.current_limit;
+            out.u[1] = Scalar(0);
+            if (!ctrlgen::all_finite(out.u, y[0])) {
+                fault(out);
+                return out;
+            }
             return out;
         }
-        return out;
-    }
-    if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
+        // first_only: second coil's current i0 - i would be negative: off
         out.mode = Mode::first_only;
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > t0) {  // currents i0 + i and i0 - i
+    if (i > t0) {
+        // both: currents i0 + i and i0 - i
         out.mode = Mode::both;
         const Scalar t2 = c.bias + i;
         out.u[0] = t2*t2;
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > c.bias - c.current_limit) {  // first coil off
+    if (i > c.bias - c.current_limit) {
+        // second_only: first coil off
         out.mode = Mode::second_only;
         out.u[0] = Scalar(0);
         const Scalar t4 = c.bias - i;
         out.u[1] = t4*t4;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -285,45 +293,49 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.y_rate = y_rate;
     const Scalar i = -memory.integral*c.ki - c.kd*y_rate - c.kp*y[0];
     out.i = i;
-    if (i >= k.k0) {  // first coil at the current limit, second off
-        out.mode = Mode::first_limited;
-        out.u[0] = k.k1;
-        out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
-            fault(out);
+    if (i >= c.bias) {  // first_limited or first_only
+        if (i >= k.k0) {
+            // first_limited: first coil at the current limit, second off
+            out.mode = Mode::first_limited;
+            out.u[0] = k.k1;
+            out.u[1] = Scalar(0);
+            if (!ctrlgen::all_finite(out.u, y[0])) {
+                fault(out);
+                return out;
+            }
             return out;
         }
-        return out;
-    }
-    if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
+        // first_only: second coil's current i0 - i would be negative: off
         out.mode = Mode::first_only;
         const Scalar t0 = c.bias + i;
         out.u[0] = t0*t0;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > k.k2) {  // currents i0 + i and i0 - i
+    if (i > k.k2) {
+        // both: currents i0 + i and i0 - i
         out.mode = Mode::both;
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         const Scalar t2 = c.bias - i;
         out.u[1] = t2*t2;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > k.k3) {  // first coil off
+    if (i > k.k3) {
+        // second_only: first coil off
         out.mode = Mode::second_only;
         out.u[0] = Scalar(0);
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -349,45 +361,49 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar y_rate = -(memory.filtered - y[0])*c.filter_rate;
     const Scalar i = -memory.integral*c.ki - c.kd*y_rate - c.kp*y[0];
-    if (i >= k.k0) {  // first coil at the current limit, second off
-        out.mode = Mode::first_limited;
-        out.u[0] = k.k1;
-        out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
-            fault(out);
+    if (i >= c.bias) {  // first_limited or first_only
+        if (i >= k.k0) {
+            // first_limited: first coil at the current limit, second off
+            out.mode = Mode::first_limited;
+            out.u[0] = k.k1;
+            out.u[1] = Scalar(0);
+            if (!ctrlgen::all_finite(out.u, y[0])) {
+                fault(out);
+                return out;
+            }
             return out;
         }
-        return out;
-    }
-    if (i >= c.bias) {  // second coil's current i0 - i would be negative: off
+        // first_only: second coil's current i0 - i would be negative: off
         out.mode = Mode::first_only;
         const Scalar t0 = c.bias + i;
         out.u[0] = t0*t0;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > k.k2) {  // currents i0 + i and i0 - i
+    if (i > k.k2) {
+        // both: currents i0 + i and i0 - i
         out.mode = Mode::both;
         const Scalar t1 = c.bias + i;
         out.u[0] = t1*t1;
         const Scalar t2 = c.bias - i;
         out.u[1] = t2*t2;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
         return out;
     }
-    if (i > k.k3) {  // first coil off
+    if (i > k.k3) {
+        // second_only: first coil off
         out.mode = Mode::second_only;
         out.u[0] = Scalar(0);
         const Scalar t3 = c.bias - i;
         out.u[1] = t3*t3;
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

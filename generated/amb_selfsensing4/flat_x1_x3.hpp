@@ -86,7 +86,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
-    if (!ctrlgen::all_finite(out.u, x[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -121,7 +121,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] + (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[3];
-    if (!ctrlgen::all_finite(out.u, x[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -216,7 +216,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::a1;
     out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
     out.u[1] = ((k.k7 + k.k0*x[0])*x[3]*x[3] + k.k8*x[2]*x[2] + k.k9*x[0] + k.k10*x[1])/x[3];
-    if (!ctrlgen::all_finite(out.u, x[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -244,7 +244,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::a1;
     out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
     out.u[1] = ((k.k7 + k.k0*x[0])*x[3]*x[3] + k.k8*x[2]*x[2] + k.k9*x[0] + k.k10*x[1])/x[3];
-    if (!ctrlgen::all_finite(out.u, x[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

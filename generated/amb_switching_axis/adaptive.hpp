@@ -138,7 +138,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t5*t5*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -159,7 +159,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t6*t6*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -195,7 +195,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -216,7 +216,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -347,7 +347,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -368,7 +368,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -403,7 +403,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t3*t3*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -424,7 +424,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t4*t4*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

@@ -148,7 +148,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t7*t7*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -169,7 +169,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t8*t8*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -208,7 +208,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::plus;
         out.u[0] = t6*t6*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -229,7 +229,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t7*t7*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -392,7 +392,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t5*t5*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -413,7 +413,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t6*t6*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -449,7 +449,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::plus;
         out.u[0] = t4*t4*beta_u;
         out.u[1] = Scalar(0);
-        if (!ctrlgen::all_finite(out.u, y[0])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -470,7 +470,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::minus;
     out.u[0] = Scalar(0);
     out.u[1] = -t5*t5*beta_u;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

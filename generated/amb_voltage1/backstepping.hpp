@@ -183,7 +183,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = qw_x2*w_u1_x2 - Scalar(0.25084698551709905)*f_e*phi_u1 + own_u1;
     out.u[1] = qw_x2*w_u2_x2 - Scalar(0.25084698551709905)*f_e*phi_u2 + own_u2;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -241,7 +241,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = qw_x2*w_u1_x2 - Scalar(0.25084698551709905)*f_e*phi_u1 + own_u1;
     out.u[1] = qw_x2*w_u2_x2 - Scalar(0.25084698551709905)*f_e*phi_u2 + own_u2;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -253,10 +253,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
 // what the others do.
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.hold_step = dt;
     const ctrlgen::Matrix<Scalar, 2, 2> A{{Scalar(0), Scalar(256), Scalar(-234.375), Scalar(-400)}};
     const ctrlgen::Matrix<Scalar, 2, 1> B{{Scalar(0), Scalar(2048)}};
     ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
-    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -279,9 +279,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad(0, 0)*memory.xk1 + memory.hold_Ad(0, 1)*memory.xk2 + memory.hold_Bd(0, 0)*y[0];
@@ -401,7 +401,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.mode = Mode::regular;
     out.u[0] = qw_x2*w_u1_x2 - Scalar(0.25084698551709905)*f_e*phi_u1 + own_u1;
     out.u[1] = qw_x2*w_u2_x2 - Scalar(0.25084698551709905)*f_e*phi_u2 + own_u2;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -456,7 +456,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::regular;
     out.u[0] = qw_x2*w_u1_x2 - Scalar(0.25084698551709905)*f_e*phi_u1 + own_u1;
     out.u[1] = qw_x2*w_u2_x2 - Scalar(0.25084698551709905)*f_e*phi_u2 + own_u2;
-    if (!ctrlgen::all_finite(out.u, y[0])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -485,9 +485,9 @@ template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad(0, 0)*memory.xk1 + memory.hold_Ad(0, 1)*memory.xk2 + memory.hold_Bd(0, 0)*y[0];

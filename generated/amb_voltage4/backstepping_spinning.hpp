@@ -557,7 +557,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[5] = t92*phi_u6 + t93*w_u6_v_yG + own_u6;
     out.u[6] = t90*phi_u7 - t91*w_u7_v_xG + own_u7;
     out.u[7] = t92*phi_u8 + t93*w_u8_v_yG + own_u8;
-    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -772,7 +772,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t92 = t89 + qw_v_yG;
     out.u[5] = t91*phi_u6 + t92*w_u6_v_yG + own_u6;
     out.u[7] = t91*phi_u8 + t92*w_u8_v_yG + own_u8;
-    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -784,12 +784,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
 // what the others do.
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.hold_step = dt;
     // xk_f_x_1, xk_f_x_2 from y[0], and with the same A and B: xk_f_y_1, xk_f_y_2 from y[1]; xk_tau_y_1, xk_tau_y_2
     // from y[2]; xk_tau_x_1, xk_tau_x_2 from y[3].
     const ctrlgen::Matrix<Scalar, 2, 2> A{{Scalar(0), Scalar(256), Scalar(-234.375), Scalar(-400)}};
     const ctrlgen::Matrix<Scalar, 2, 1> B{{Scalar(0), Scalar(2048)}};
     ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
-    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -819,9 +819,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w in 4 independent blocks, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad(0, 0)*memory.xk_f_x_1 + memory.hold_Ad(0, 1)*memory.xk_f_x_2 + memory.hold_Bd(0, 0)*y[0];
@@ -1233,7 +1233,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.u[5] = t82*phi_u6 + t83*w_u6_v_yG + own_u6;
     out.u[6] = t80*phi_u7 - t81*w_u7_v_xG + own_u7;
     out.u[7] = t82*phi_u8 + t83*w_u8_v_yG + own_u8;
-    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -1441,7 +1441,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t83 = t80 + qw_v_yG;
     out.u[5] = t82*phi_u6 + t83*w_u6_v_yG + own_u6;
     out.u[7] = t82*phi_u8 + t83*w_u8_v_yG + own_u8;
-    if (!ctrlgen::all_finite(out.u, y[0], y[1], y[2], y[3])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -1477,9 +1477,9 @@ template <typename Scalar>
 inline Control<Scalar> step(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                                 Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(k, p, c, y, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w in 4 independent blocks, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad(0, 0)*memory.xk_f_x_1 + memory.hold_Ad(0, 1)*memory.xk_f_x_2 + memory.hold_Bd(0, 0)*y[0];

@@ -147,6 +147,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
 // what the others do.
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.hold_step = dt;
     // integral from y[0], r.speed[0].
     const ctrlgen::Matrix<Scalar, 1, 1> A0{{Scalar(0)}};
     const ctrlgen::Matrix<Scalar, 1, 2> B0{{Scalar(-1), Scalar(1)}};
@@ -155,7 +156,6 @@ inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
     const ctrlgen::Matrix<Scalar, 1, 1> A1{{Scalar(-100)}};
     const ctrlgen::Matrix<Scalar, 1, 2> B1{{Scalar(-100), Scalar(100)}};
     ctrlgen::zero_order_hold(A1, B1, dt, memory.hold_Ad1, memory.hold_Bd1);
-    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -179,9 +179,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w in 2 independent blocks, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad0(0, 0)*memory.integral + memory.hold_Bd0(0, 0)*y[0] + memory.hold_Bd0(0, 1)*r.speed[0];

@@ -98,7 +98,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t6*
             ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t5*t7*t8 + (Scalar(2)*p.k)*x[1]) - (t5*t7*x[1] - p.R)*t7*t8/t6 + t8*x[1]/
             (t0*t0*t0) - p.g0*p.k/(p.L0*p.a) - (p.m/(p.L0*p.a))*v_y)*t0*t0/x[2];
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -141,7 +141,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.u[0] = t6*
             ((Scalar(0.5)*p.k/(p.L0*p.a*p.m))*(t5*t7*t8 + (Scalar(2)*p.k)*x[1]) - (t5*t7*x[1] - p.R)*t7*t8/t6 + t8*x[1]/
             (t0*t0*t0) - p.g0*p.k/(p.L0*p.a) - (p.m/(p.L0*p.a))*v_y)*t0*t0/x[2];
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -285,7 +285,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.u[0] = t4*
             (k.k10*(k.k1*t5*t6 + k.k2*x[1]) - (k.k1*t5*x[1] + k.k11)*t5*t6/t4 + t6*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
             t0*t0/x[2];
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }
@@ -325,7 +325,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.u[0] = t4*
             (k.k10*(k.k1*t5*t6 + k.k2*x[1]) - (k.k1*t5*x[1] + k.k11)*t5*t6/t4 + t6*x[1]/(t0*t0*t0) + k.k12 - k.k13*v_y)*
             t0*t0/x[2];
-    if (!ctrlgen::all_finite(out.u, x[2])) {
+    if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
     }

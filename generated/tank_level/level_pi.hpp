@@ -133,10 +133,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
 // what the others do.
 template <typename Scalar>
 inline void prepare(Memory<Scalar>& memory, Scalar dt) noexcept {
+    memory.hold_step = dt;
     const ctrlgen::Matrix<Scalar, 1, 1> A{{Scalar(0)}};
     const ctrlgen::Matrix<Scalar, 1, 2> B{{Scalar(-1), Scalar(1)}};
     ctrlgen::zero_order_hold(A, B, dt, memory.hold_Ad, memory.hold_Bd);
-    memory.hold_step = dt;
 }
 
 // d/dt of the controller's states z at the measurements y with the inputs u applied.
@@ -159,9 +159,9 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
 template <typename Scalar>
 inline Control<Scalar> step(const Params<Scalar>& p, const Gains<Scalar>& c, const MeasurementVector<Scalar>& y,
                            const Reference<Scalar>& r, Memory<Scalar>& memory, Scalar dt) noexcept {
+    if (!(memory.hold_step == dt)) prepare(memory, dt);
     const Control<Scalar> out = control(p, c, y, r, memory);
     if (out.mode == Mode::fault) return out;  // the states stay as they were
-    if (!(memory.hold_step == dt)) prepare(memory, dt);
     // z+ = Ad z + Bd w, the products that are not 0 for every dt.
     ControllerStateVector<Scalar> z{};
     z[0] = memory.hold_Ad(0, 0)*memory.integral + memory.hold_Bd(0, 0)*y[0] + memory.hold_Bd(0, 1)*r.level[0];
