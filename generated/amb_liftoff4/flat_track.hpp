@@ -156,7 +156,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
                 t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
                 r.flat1[3])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -199,7 +199,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -299,7 +299,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
                 t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
                 r.flat1[3])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -342,7 +342,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -518,7 +518,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                 ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
                 r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
                 ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -549,7 +549,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                 r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
                 ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -613,7 +613,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
                 ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
                 r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
                 ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -644,7 +644,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
                 r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
                 ctrlgen::side(x[2]);
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

@@ -119,7 +119,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -149,7 +149,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -219,7 +219,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -249,7 +249,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -364,7 +364,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
         out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -386,7 +386,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a2_band;
         out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -433,7 +433,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
         out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -455,7 +455,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a2_band;
         out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

@@ -120,7 +120,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -150,7 +150,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -220,7 +220,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -250,7 +250,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -365,7 +365,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
         out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -387,7 +387,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a2_band;
         out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -434,7 +434,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
         out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -456,7 +456,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a2_band;
         out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

@@ -72,7 +72,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -107,7 +107,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -206,7 +206,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
         out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -234,7 +234,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a1_band;
         out.u[0] = (k.k0*(p.s0 - x[0]) + k.k1)*x[2];
         out.u[1] = ((k.k2 + k.k3*x[0])*x[3]*x[3] + k.k4*x[2]*x[2] + k.k5*x[0] + k.k6*x[1])*ctrlgen::side(x[3]);
-        if (!ctrlgen::all_finite(out.u, x[3])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

@@ -82,7 +82,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (((Scalar(2)*p.L0*p.L0*p.a*p.a/p.m)*t3*x[1] - Scalar(2)*p.L0*p.R*p.a/p.m)*t3*t4/t2 - (p.k/(p.m*p.m))*
                 (t1*t3*t4 + (Scalar(2)*p.k)*x[1]) - (Scalar(2)*p.L0*p.a/p.m)*t4*x[1]/(t0*t0*t0) + Scalar(2)*p.g0*p.k/
                 p.m + Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -125,7 +125,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (((Scalar(2)*p.L0*p.L0*p.a*p.a/p.m)*t3*x[1] - Scalar(2)*p.L0*p.R*p.a/p.m)*t3*t4/t2 - (p.k/(p.m*p.m))*
                 (t1*t3*t4 + (Scalar(2)*p.k)*x[1]) - (Scalar(2)*p.L0*p.a/p.m)*t4*x[1]/(t0*t0*t0) + Scalar(2)*p.g0*p.k/
                 p.m + Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -270,7 +270,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.u[0] = -k.k4*t1*
                 ((k.k5*t2*x[1] + k.k6)*t2*t3/t1 - k.k7*(k.k1*t2*t3 + k.k2*x[1]) - k.k8*t3*x[1]/(t0*t0*t0) + k.k9 +
                 Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }
@@ -310,7 +310,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.u[0] = -k.k4*t1*
                 ((k.k5*t2*x[1] + k.k6)*t2*t3/t1 - k.k7*(k.k1*t2*t3 + k.k2*x[1]) - k.k8*t3*x[1]/(t0*t0*t0) + k.k9 +
                 Scalar(2)*v_y)*t0*t0*ctrlgen::side(x[2]);
-        if (!ctrlgen::all_finite(out.u, x[2])) {
+        if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
         }

@@ -40,19 +40,21 @@ std::vector<ex> masking_arguments(const ex& e) {
     return masking;
 }
 
-// e with every sign(), side() and project() replaced by 0: what of e arithmetic
-// carries a NaN through.
-ex outside_masking(const ex& e) {
-    struct Outside : map_function {
-        ex operator()(const ex& x) override {
-            if (is_a<function>(x)) {
-                const std::string name = ex_to<function>(x).get_name();
-                if (name == "sign" || name == "side" || name == "project") return 0;
-            }
-            return x.map(*this);
-        }
-    } outside;
-    return outside(e);
+// Whether e carries a NaN or an infinite y into its value: y reached from the
+// root through sums, products, positive powers and functions whose value at a
+// NaN or infinite argument is not finite (a division by y, exp(-y), atan(y),
+// sign(y) may give a finite number: not through those).
+bool carries(const ex& e, const ex& y) {
+    if (e.is_equal(y)) return true;
+    if (is_a<add>(e) || is_a<mul>(e)) {
+        for (size_t k = 0; k < e.nops(); ++k)
+            if (carries(e.op(k), y)) return true;
+        return false;
+    }
+    if (is_a<power>(e)) return e.op(1).info(info_flags::positive) && carries(e.op(0), y);
+    if (!is_a<function>(e)) return false;
+    static const std::set<std::string> unbounded = {"abs", "sqrt", "sin", "cos", "tan", "asin", "acos", "sinh", "cosh", "log"};
+    return unbounded.count(ex_to<function>(e).get_name()) && e.nops() == 1 && carries(e.op(0), y);
 }
 
 // Per mode, the measurements a NaN could hide in: a finite u computed from a
@@ -60,9 +62,10 @@ ex outside_masking(const ex& e) {
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
 // So: a measurement the mode's choice reads (guards, decisions) that some
 // mode's inputs do not use, and a measurement under a sign() or side(); of
-// those, each mode tests the ones its own inputs do not carry by arithmetic
-// (amb_flux3::fl_paper's regular mode divides by |x3|: a NaN x3 is a NaN u
-// there, and only its band, u = -k sign(x3), tests x3 itself).
+// those, each mode tests the ones its own inputs do not carry (carries()):
+// amb_flux3::fl_paper's regular mode computes u from |x3| x3, where a NaN or
+// infinite x3 is a NaN or infinite u, and only its band, u = -k sign(x3),
+// tests x3 itself.
 // Only those are tested with u, so that a law without branches pays for u.
 std::vector<std::vector<std::string>> maskable_measurements(const Law& law, const std::string& measured) {
     const lst signals = signal_expressions(law);
@@ -80,8 +83,6 @@ std::vector<std::vector<std::string>> maskable_measurements(const Law& law, cons
     std::vector<ex> masking;
     for (const ex& u : uses)
         for (const ex& a : masking_arguments(u)) masking.push_back(a);
-    std::vector<ex> carried;
-    for (const ex& u : uses) carried.push_back(outside_masking(u));
     std::vector<std::vector<std::string>> out(law.modes.size());
     for (size_t i = 0; i < law.measurements.size(); ++i) {
         const ex& y = law.measurements[i].symbol;
@@ -91,7 +92,7 @@ std::vector<std::vector<std::string>> maskable_measurements(const Law& law, cons
         for (const ex& a : masking) masked = masked || a.has(y);
         if (!((chosen_by && unused_somewhere) || masked)) continue;
         for (size_t m = 0; m < law.modes.size(); ++m)
-            if (!carried[m].has(y)) out[m].push_back(fmt::format("{}[{}]", measured, i));
+            if (!carries(uses[m], y)) out[m].push_back(fmt::format("{}[{}]", measured, i));
     }
     return out;
 }
