@@ -28,13 +28,46 @@ lst step_signal_expressions(const Law& law) {
 
 namespace {
 
-// The measurements a NaN could hide in: a finite u computed from a NaN
-// measurement. Arithmetic carries a NaN into u, which the fault test sees;
+// The arguments of sign(), side() and project() (which stops an infinite rate at a bound) in e.
+std::vector<ex> masking_arguments(const ex& e) {
+    std::vector<ex> masking;
+    for (const_preorder_iterator it = e.preorder_begin(); it != e.preorder_end(); ++it) {
+        if (!is_a<function>(*it)) continue;
+        const std::string name = ex_to<function>(*it).get_name();
+        if (name == "sign" || name == "side" || name == "project")
+            for (size_t k = 0; k < it->nops(); ++k) masking.push_back(it->op(k));
+    }
+    return masking;
+}
+
+// Whether e carries a NaN or an infinite y into its value: y reached from the
+// root through sums, products, positive powers and functions whose value at a
+// NaN or infinite argument is not finite (a division by y, exp(-y), atan(y),
+// sign(y) may give a finite number: not through those).
+bool carries(const ex& e, const ex& y) {
+    if (e.is_equal(y)) return true;
+    if (is_a<add>(e) || is_a<mul>(e)) {
+        for (size_t k = 0; k < e.nops(); ++k)
+            if (carries(e.op(k), y)) return true;
+        return false;
+    }
+    if (is_a<power>(e)) return e.op(1).info(info_flags::positive) && carries(e.op(0), y);
+    if (!is_a<function>(e)) return false;
+    static const std::set<std::string> unbounded = {"abs", "sqrt", "sin", "cos", "tan", "asin", "acos", "sinh", "cosh", "log"};
+    return unbounded.count(ex_to<function>(e).get_name()) && e.nops() == 1 && carries(e.op(0), y);
+}
+
+// Per mode, the measurements a NaN could hide in: a finite u computed from a
+// NaN measurement. Arithmetic carries a NaN into u, which the fault test sees;
 // a comparison does not (it is false), nor do sign() and side() (0 and 1).
 // So: a measurement the mode's choice reads (guards, decisions) that some
-// mode's inputs do not use, and a measurement under a sign() or side().
+// mode's inputs do not use, and a measurement under a sign() or side(); of
+// those, each mode tests the ones its own inputs do not carry (carries()):
+// amb_flux3::fl_paper's regular mode computes u from |x3| x3, where a NaN or
+// infinite x3 is a NaN or infinite u, and only its band, u = -k sign(x3),
+// tests x3 itself.
 // Only those are tested with u, so that a law without branches pays for u.
-std::vector<std::string> maskable_measurements(const Law& law, const std::string& measured) {
+std::vector<std::vector<std::string>> maskable_measurements(const Law& law, const std::string& measured) {
     const lst signals = signal_expressions(law);
     auto expanded = [&](const ex& e) { return e.subs(signals); };
     std::vector<ex> choice, uses;
@@ -47,23 +80,19 @@ std::vector<std::string> maskable_measurements(const Law& law, const std::string
         for (const ex& u : m.outputs) all += expanded(u);
         uses.push_back(all);
     }
-    // The arguments of sign(), side() and project() (which stops an infinite rate at a bound).
     std::vector<ex> masking;
     for (const ex& u : uses)
-        for (const_preorder_iterator it = u.preorder_begin(); it != u.preorder_end(); ++it) {
-            if (!is_a<function>(*it)) continue;
-            const std::string name = ex_to<function>(*it).get_name();
-            if (name == "sign" || name == "side" || name == "project")
-                for (size_t k = 0; k < it->nops(); ++k) masking.push_back(it->op(k));
-        }
-    std::vector<std::string> out;
+        for (const ex& a : masking_arguments(u)) masking.push_back(a);
+    std::vector<std::vector<std::string>> out(law.modes.size());
     for (size_t i = 0; i < law.measurements.size(); ++i) {
         const ex& y = law.measurements[i].symbol;
         bool chosen_by = false, unused_somewhere = false, masked = false;
         for (const ex& c : choice) chosen_by = chosen_by || c.has(y);
         for (const ex& u : uses) unused_somewhere = unused_somewhere || !u.has(y);
         for (const ex& a : masking) masked = masked || a.has(y);
-        if ((chosen_by && unused_somewhere) || masked) out.push_back(fmt::format("{}[{}]", measured, i));
+        if (!((chosen_by && unused_somewhere) || masked)) continue;
+        for (size_t m = 0; m < law.modes.size(); ++m)
+            if (!carries(uses[m], y)) out[m].push_back(fmt::format("{}[{}]", measured, i));
     }
     return out;
 }
@@ -135,8 +164,11 @@ Block LawBody::statements(bool signals, CoefficientSet* coefficients) {
     for (size_t i = 0; i < reported.size(); ++i) signal(body, *reported[i], common[i]);
     for (const Decision& d : law_.decisions)
         for (Statement& s : decision(d)) body.push_back(std::move(s));
-    for (size_t i = 0; i < law_.modes.size(); ++i)
-        for (Statement& s : mode(i)) body.push_back(std::move(s));
+    if (bisects())
+        for (Statement& s : bisected_modes()) body.push_back(std::move(s));
+    else
+        for (size_t i = 0; i < law_.modes.size(); ++i)
+            for (Statement& s : mode(i)) body.push_back(std::move(s));
     operations_ += top_->operations();
     return body;
 }
