@@ -221,3 +221,20 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/c99/c99.cmake)
 
 # The loop checked at the operating point (generator/check/): closed forms, an estimator block, the nonlinear loop.
 ctrlgen_test(test_loop test_loop.cpp)
+
+# The runtime's sine and cosine (test_trig.cpp): every float of the reduced range. The C twin
+# (tests/trig/trig_kernels.c) is built three times: as generated C is on the host (plain), with
+# every multiply-add fused as for a Cortex-M4F (fused: -mfma on x86-64; the test skips elsewhere),
+# and with the C library's trig (libm: -DCTRLGEN_LIBM_TRIG).
+foreach(variant IN ITEMS plain fused libm)
+  add_library(ctrlgen_trig_c_${variant} STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trig/trig_kernels.c)
+  target_include_directories(ctrlgen_trig_c_${variant} PRIVATE ${PROJECT_SOURCE_DIR}/runtime)
+  set_target_properties(ctrlgen_trig_c_${variant} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(ctrlgen_trig_c_${variant} PRIVATE -Wall -Wextra -Wpedantic -Wconversion -Werror)
+  target_compile_definitions(ctrlgen_trig_c_${variant} PRIVATE TRIG_C_VARIANT=${variant})
+endforeach()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_options(ctrlgen_trig_c_fused PRIVATE -mfma -ffp-contract=fast)
+endif()
+target_compile_definitions(ctrlgen_trig_c_libm PRIVATE CTRLGEN_LIBM_TRIG)
+ctrlgen_test(test_trig test_trig.cpp LIBS ctrlgen_runtime ctrlgen_trig_c_plain ctrlgen_trig_c_fused ctrlgen_trig_c_libm)

@@ -22,10 +22,11 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
+#include <string.h>
 
 /* The kernels' behaviour version: the C++ runtime's CTRLGEN_RUNTIME_VERSION
  * this twin follows (the two change together; a test checks they agree). */
-#define CTRLGEN_RUNTIME_C_VERSION 5
+#define CTRLGEN_RUNTIME_C_VERSION 6
 
 /* The specifier of every generated C function's definition: `inline`, and
  * for GCC and Clang always inlined, so that within a translation unit that
@@ -54,6 +55,133 @@
 #ifndef CTRLGEN_MAX_STATES
 #define CTRLGEN_MAX_STATES 8
 #endif
+
+/* ------------------------------------------------------- sine, cosine */
+
+/* Sine and cosine of bounded cost, ctrlgen::sin and ctrlgen::cos of the C++
+ * runtime (runtime.hpp says why and how; docs/performance.md, "A sine and
+ * cosine of bounded cost"): in float, for |x| <= CTRLGEN_TRIG_REDUCED_LIMIT,
+ * a reduction by pi/2 in three parts and minimax polynomials on
+ * [-pi/4, pi/4], the same operations in the same order as the C++ kernels
+ * (bit for bit their results, and at most 0.97 ulp from the true value:
+ * test_trig checks both); beyond it, and for NaN and infinity, sinf and
+ * cosf. The double ones are sin and cos. -DCTRLGEN_LIBM_TRIG makes every
+ * call the C library's. */
+#define CTRLGEN_TRIG_REDUCED_LIMIT 256.0f
+
+/* Always inlined (GCC, Clang), so that where a law takes the sine and the
+ * cosine of one angle the compiler computes the reduction and both
+ * polynomials once for the two (each call computes both, branch-free; the
+ * quadrant picks). Static: an unused one is no warning, and not an external
+ * function (the MISRA build's empty CTRLGEN_C_INLINE does not apply here). */
+#if defined(__GNUC__)
+#define CTRLGEN_TRIG_INLINE static inline __attribute__((always_inline))
+#else
+#define CTRLGEN_TRIG_INLINE static inline
+#endif
+
+/* y = j pi/2 + r + lo for y = |x|, j the integer nearest y 2/pi, |r| <= pi/4,
+ * lo the part below r's last bit; quadrant = j mod 4, the last two bits of
+ * rounded = y 2/pi + 1.5 * 2^23 (ctrlgen::trig_detail::quarter_turns; the
+ * sign of x is a quadrant). */
+struct ctrlgen_quarter_turns {
+    float r;
+    float lo;
+    uint32_t quadrant;
+};
+
+/* The bits of a float: one move to a core register. */
+static inline uint32_t ctrlgen_bits_of_f(float x)
+{
+    uint32_t bits;
+    (void)memcpy(&bits, &x, sizeof bits);
+    return bits;
+}
+
+/* The bits of CTRLGEN_TRIG_REDUCED_LIMIT: |x| is at most the limit where x's
+ * bits without the sign are at most these (NaN's and infinity's are more). */
+#define CTRLGEN_TRIG_REDUCED_LIMIT_BITS 0x43800000u
+
+static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
+{
+    const float two_over_pi = 0x1.45f306p-1f;
+    const float rounder = 0x1.8p23f;
+    const float half_pi1 = 0x1.922p+0f;
+    const float half_pi2 = -0x1.2aeep-18f;
+    const float half_pi3 = -0x1.e973dcp-35f;
+    const float rounded = (y * two_over_pi) + rounder;
+    const float j = rounded - rounder;
+    const float a = y - (j * half_pi1);
+    struct ctrlgen_quarter_turns t;
+    t.r = a - (j * half_pi2);
+    t.lo = ((a - t.r) - (j * half_pi2)) - (j * half_pi3);
+    t.quadrant = ctrlgen_bits_of_f(rounded) & 3u;
+    return t;
+}
+
+/* sin(r + lo) for |r| <= pi/4. */
+static inline float ctrlgen_sin_polynomial_f(float r, float lo)
+{
+    const float w = r * r;
+    const float p = (r * w) * (-1.6666654611e-1f + (w * (8.3321608736e-3f + (w * -1.9515295891e-4f))));
+    return r + (p + lo);
+}
+
+/* cos(r + lo) for |r| <= pi/4, the rounding of 1 - r^2/2 carried in tail. */
+static inline float ctrlgen_cos_polynomial_f(float r, float lo)
+{
+    const float w = r * r;
+    const float half = 0.5f * w;
+    const float head = 1.0f - half;
+    const float tail = (1.0f - head) - half;
+    const float q = (w * w) * (4.166664568298827e-2f + (w * (-1.388731625493765e-3f + (w * 2.443315711809948e-5f))));
+    return head + ((q + tail) - (r * lo));
+}
+
+/* sin(x + turns pi/2) from x's quarter turns. */
+static inline float ctrlgen_turned_sin_f(struct ctrlgen_quarter_turns t, uint32_t turns)
+{
+    const uint32_t quadrant = (t.quadrant + turns) & 3u;
+    const float sine = ctrlgen_sin_polynomial_f(t.r, t.lo);
+    const float cosine = ctrlgen_cos_polynomial_f(t.r, t.lo);
+    const float value = ((quadrant & 1u) != 0u) ? cosine : sine;
+    return ((quadrant & 2u) != 0u) ? -value : value;
+}
+
+CTRLGEN_TRIG_INLINE float ctrlgen_sin_f(float x)
+{
+    float result;
+#ifndef CTRLGEN_LIBM_TRIG
+    const uint32_t bits = ctrlgen_bits_of_f(x);
+    if ((bits & 0x7fffffffu) <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
+        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), (bits >> 31) * 2u);
+    } else {
+        result = sinf(x);
+    }
+#else
+    result = sinf(x);
+#endif
+    return result;
+}
+
+CTRLGEN_TRIG_INLINE float ctrlgen_cos_f(float x)
+{
+    float result;
+#ifndef CTRLGEN_LIBM_TRIG
+    if ((ctrlgen_bits_of_f(x) & 0x7fffffffu) <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
+        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), 1u);
+    } else {
+        result = cosf(x);
+    }
+#else
+    result = cosf(x);
+#endif
+    return result;
+}
+
+static inline double ctrlgen_sin_d(double x) { return sin(x); }
+
+static inline double ctrlgen_cos_d(double x) { return cos(x); }
 
 /* ---------------------------------------------------------------- double */
 

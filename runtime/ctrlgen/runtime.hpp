@@ -1,14 +1,16 @@
 // ctrlgen runtime: what generated code and simulations share. Header-only,
 // C++17, no heap, no exceptions: fixed-size vectors, sign and saturation,
-// fixed-step RK4 and Heun integrators and the exact discretisation of linear
-// states.
+// fixed-step RK4 and Heun integrators, the exact discretisation of linear
+// states, and a sine and cosine of bounded cost.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <type_traits>
 #include <utility>
 
-#define CTRLGEN_RUNTIME_VERSION 5
+#define CTRLGEN_RUNTIME_VERSION 6
 
 namespace ctrlgen {
 
@@ -126,6 +128,139 @@ constexpr Scalar project_step(Scalar estimate, Scalar increment, Scalar low, Sca
 template <typename Scalar>
 constexpr Scalar saturate(Scalar x, Scalar lo, Scalar hi) noexcept {
     return x < lo ? lo : (x > hi ? hi : x);
+}
+
+// Sine and cosine whose cost does not depend on the argument (issue 25: the
+// budgets hold in the worst call). A C library's sinf costs little up to
+// pi/4 and several times that beyond (newlib's argument reduction: ~50
+// against ~130 cycles on a Cortex-M4F), and an angle of a law's operating
+// region goes beyond. In float, |x| <= kTrigReducedLimit is reduced here by
+// pi/2 (Cody-Waite, pi/2 in three parts) to r + lo in [-pi/4, pi/4] and a
+// quadrant, and sin or cos of r + lo is a minimax polynomial: at most 0.97 ulp
+// from the true value for every float of that range (test_trig checks each
+// one against double). Beyond it, and for NaN and infinity, the C library's
+// sinf/cosf answers (NaN for NaN and +-inf). double forwards to std::sin and
+// std::cos (a Cortex-M4F has no double unit: a double law pays the software
+// arithmetic anyway). runtime.h's ctrlgen_sin_f and ctrlgen_cos_f do the same
+// operations in the same order: the C and C++ laws agree bit for bit.
+// -DCTRLGEN_LIBM_TRIG makes every call the C library's (std::sin in float,
+// for firmware that wants its libm's accuracy or code size); the generator's
+// interpreter and checks then no longer match the code bit for bit.
+// IEEE float arithmetic is assumed, as by all_finite() (no -ffast-math: the
+// rounding by 1.5 * 2^23 must not be reassociated away).
+inline constexpr float kTrigReducedLimit = 256.0f;
+
+// sin and cos are always inlined (GCC, Clang): where a law takes the sine and
+// the cosine of one angle, the compiler then computes the reduction and both
+// polynomials once for the two (each call computes both, branch-free, and
+// the quadrant picks): a pair costs little more than one call.
+#if defined(__GNUC__)
+#define CTRLGEN_TRIG_INLINE inline __attribute__((always_inline))
+#else
+#define CTRLGEN_TRIG_INLINE inline
+#endif
+
+namespace trig_detail {
+
+// y = j pi/2 + r + lo for y = |x| and j the integer nearest y 2/pi, |r| <=
+// pi/4 (a little more where y 2/pi rounds to a half), lo the part of the
+// remainder below r's last bit, and quadrant = j mod 4. For y <= 256, j <=
+// 163 (8 bits): j kHalfPi1 (12 bits) and j kHalfPi2 (16 bits) are exact, a
+// is exact (y and j kHalfPi1 are within a factor 2), (a - r) - j kHalfPi2 is
+// the rounding error of r (Fast2Sum), and j kHalfPi3 (the rest of pi/2 to
+// 2e-21) rounds far below r's last bit. That the whole is accurate enough is
+// what test_trig checks. |x|, not x, so that sin(-x) = -sin(x) and cos(-x) =
+// cos(x) bit for bit, sin(-0) = -0 included (the sign is a quadrant: sin(-y)
+// = sin(y + 2 pi/2)).
+struct QuarterTurns {
+    float r;
+    float lo;
+    std::uint32_t quadrant;
+};
+
+// The bits of a float (sign, exponent, mantissa): one move to a core register.
+inline std::uint32_t bits_of(float x) noexcept {
+    std::uint32_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    return bits;
+}
+
+// The float kTrigReducedLimit's bits: |x| <= the limit where x's bits without
+// the sign are at most these (NaN's and infinity's are more).
+inline constexpr std::uint32_t kTrigReducedLimitBits = 0x43800000u;  // 256.0f
+
+// rounded = y 2/pi + 1.5 * 2^23 is 1.5 * 2^23 + j with a last place of 1, so
+// that j is rounded - 1.5 * 2^23 and its last two bits are j mod 4.
+inline QuarterTurns quarter_turns(float y) noexcept {
+    constexpr float kTwoOverPi = 0x1.45f306p-1f, kRounder = 0x1.8p23f;
+    constexpr float kHalfPi1 = 0x1.922p+0f, kHalfPi2 = -0x1.2aeep-18f, kHalfPi3 = -0x1.e973dcp-35f;
+    const float rounded = y * kTwoOverPi + kRounder;
+    const float j = rounded - kRounder;
+    const float a = y - j * kHalfPi1;
+    const float r = a - j * kHalfPi2;
+    const float lo = ((a - r) - j * kHalfPi2) - j * kHalfPi3;
+    return {r, lo, bits_of(rounded) & 3u};
+}
+
+// sin(r + lo) for |r| <= pi/4: r + r^3 P(r^2), P of degree 2 (minimax
+// coefficients in float), plus lo (cos(r) = 1 to float's precision where lo matters).
+inline float sin_polynomial(float r, float lo) noexcept {
+    constexpr float kS1 = -1.6666654611e-1f, kS2 = 8.3321608736e-3f, kS3 = -1.9515295891e-4f;
+    const float w = r * r;
+    const float p = (r * w) * (kS1 + w * (kS2 + w * kS3));
+    return r + (p + lo);
+}
+
+// cos(r + lo) for |r| <= pi/4: 1 - r^2/2 + r^4 Q(r^2), Q of degree 2, the
+// rounding of 1 - r^2/2 carried in `tail` (exact: 1 >= r^2/2), minus r lo.
+inline float cos_polynomial(float r, float lo) noexcept {
+    constexpr float kC1 = 4.166664568298827e-2f, kC2 = -1.388731625493765e-3f, kC3 = 2.443315711809948e-5f;
+    const float w = r * r;
+    const float half = 0.5f * w;
+    const float head = 1.0f - half;
+    const float tail = (1.0f - head) - half;
+    const float q = (w * w) * (kC1 + w * (kC2 + w * kC3));
+    return head + ((q + tail) - r * lo);
+}
+
+// sin(x + turns pi/2) from x's quarter turns: sin(r), cos(r), -sin(r) or
+// -cos(r) by the quadrant (cos x = sin(x + pi/2)). Both polynomials, then a
+// choice: the same work for sin and cos of x, which the compiler shares.
+inline float turned_sin(const QuarterTurns& t, std::uint32_t turns) noexcept {
+    const std::uint32_t quadrant = (t.quadrant + turns) & 3u;
+    const float sine = sin_polynomial(t.r, t.lo), cosine = cos_polynomial(t.r, t.lo);
+    const float value = (quadrant & 1u) != 0u ? cosine : sine;
+    return (quadrant & 2u) != 0u ? -value : value;
+}
+
+}  // namespace trig_detail
+
+// sin(x): in float the bounded kernel above for |x| <= kTrigReducedLimit,
+// else (and in double, and for other Scalars) std::sin.
+template <typename Scalar>
+CTRLGEN_TRIG_INLINE Scalar sin(Scalar x) noexcept {
+#ifndef CTRLGEN_LIBM_TRIG
+    if constexpr (std::is_same<Scalar, float>::value) {
+        const std::uint32_t bits = trig_detail::bits_of(x);
+        if ((bits & 0x7fffffffu) <= trig_detail::kTrigReducedLimitBits)
+            return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), (bits >> 31) * 2u);
+    }
+#endif
+    using std::sin;
+    return sin(x);
+}
+
+// cos(x), as sin(x).
+template <typename Scalar>
+CTRLGEN_TRIG_INLINE Scalar cos(Scalar x) noexcept {
+#ifndef CTRLGEN_LIBM_TRIG
+    if constexpr (std::is_same<Scalar, float>::value) {
+        if ((trig_detail::bits_of(x) & 0x7fffffffu) <= trig_detail::kTrigReducedLimitBits)
+            return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), 1u);
+    }
+#endif
+    using std::cos;
+    return cos(x);
 }
 
 // One classical Runge-Kutta step of dx/dt = rate(t, x) from t to t + h.
