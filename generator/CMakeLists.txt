@@ -113,6 +113,8 @@ target_compile_features(ctrlgen_core PUBLIC cxx_std_20)
 # that builds strings; the generated code is checked with the full set.
 target_compile_options(ctrlgen_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus::tomlplusplus Eigen3::Eigen)
+# The interpreter (lower/calls.cpp) calls the runtime's sin and cos, so that it computes what the code does.
+target_link_libraries(ctrlgen_core PRIVATE ctrlgen_runtime)
 
 # The command line: each verb builds one structured view (cli/analysis_view,
 # cli/eval) and renders it as JSON or as text.

@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace acrobot_lqr {
 
@@ -67,13 +67,13 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     out[0] = x[2];
     out[1] = x[3];
     const Scalar t0 = p.l1*p.lc2*p.m2;
-    const Scalar t1 = std::sin(x[1]);
+    const Scalar t1 = ctrlgen::sin(x[1]);
     const Scalar t2 = p.g0*p.lc2*p.m2;
-    const Scalar t3 = std::cos(x[0] + x[1]);
-    const Scalar t4 = t0*(Scalar(2)*x[2] + x[3])*t1*x[3] - ((p.l1*p.m2 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) - t2*t3;
+    const Scalar t3 = ctrlgen::cos(x[0] + x[1]);
+    const Scalar t4 = t0*(Scalar(2)*x[2] + x[3])*t1*x[3] - ((p.l1*p.m2 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) - t2*t3;
     const Scalar t5 = p.lc2*p.lc2;
     const Scalar t6 = t5*p.m2;
-    const Scalar t7 = std::cos(x[1]);
+    const Scalar t7 = ctrlgen::cos(x[1]);
     const Scalar t8 = (p.l1*p.l1*p.m2 + p.lc1*p.lc1*p.m1 + t6 + p.I1 + p.I2) + (Scalar(2)*p.l1*p.lc2*p.m2)*t7;
     const Scalar t9 = Scalar(1)/t8;
     const Scalar t10 = (t6 + p.I2) + t0*t7;
@@ -94,7 +94,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(1, 0) = Scalar(0);
     const Scalar t0 = p.lc2*p.lc2;
     const Scalar t1 = t0*p.m2;
-    const Scalar t2 = std::cos(x[1]);
+    const Scalar t2 = ctrlgen::cos(x[1]);
     const Scalar t3 = (t1 + p.I2) + (p.l1*p.lc2*p.m2)*t2;
     const Scalar t4 = (p.l1*p.l1*p.m2 + p.lc1*p.lc1*p.m1 + t1 + p.I1 + p.I2) + (Scalar(2)*p.l1*p.lc2*p.m2)*t2;
     const Scalar t5 = Scalar(1)/t4;
@@ -114,13 +114,13 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[0] = x[2];
     out[1] = x[3];
     const Scalar t0 = p.l1*p.lc2*p.m2;
-    const Scalar t1 = std::sin(x[1]);
+    const Scalar t1 = ctrlgen::sin(x[1]);
     const Scalar t2 = p.g0*p.lc2*p.m2;
-    const Scalar t3 = std::cos(x[0] + x[1]);
-    const Scalar t4 = t0*(Scalar(2)*x[2] + x[3])*t1*x[3] - ((p.l1*p.m2 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) - t2*t3;
+    const Scalar t3 = ctrlgen::cos(x[0] + x[1]);
+    const Scalar t4 = t0*(Scalar(2)*x[2] + x[3])*t1*x[3] - ((p.l1*p.m2 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) - t2*t3;
     const Scalar t5 = p.lc2*p.lc2;
     const Scalar t6 = t5*p.m2;
-    const Scalar t7 = std::cos(x[1]);
+    const Scalar t7 = ctrlgen::cos(x[1]);
     const Scalar t8 = (p.l1*p.l1*p.m2 + p.lc1*p.lc1*p.m1 + t6 + p.I1 + p.I2) + (Scalar(2)*p.l1*p.lc2*p.m2)*t7;
     const Scalar t9 = Scalar(1)/t8;
     const Scalar t10 = (t6 + p.I2) + t0*t7;
@@ -158,13 +158,13 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t0 = (p.l1*p.m2 + p.lc1*p.m1)*p.g0;
     const Scalar t1 = p.g0*p.lc2*p.m2;
     const Scalar t2 = x[0] + x[1];
-    const Scalar t3 = std::sin(t2);
+    const Scalar t3 = ctrlgen::sin(t2);
     const Scalar t4 = t1*t3;
-    const Scalar t5 = t0*std::sin(x[0]) + t4;
+    const Scalar t5 = t0*ctrlgen::sin(x[0]) + t4;
     const Scalar t6 = p.lc2*p.lc2;
     const Scalar t7 = t6*p.m2;
     const Scalar t8 = Scalar(2)*p.l1*p.lc2*p.m2;
-    const Scalar t9 = std::cos(x[1]);
+    const Scalar t9 = ctrlgen::cos(x[1]);
     const Scalar t10 = (p.l1*p.l1*p.m2 + p.lc1*p.lc1*p.m1 + t7 + p.I1 + p.I2) + t8*t9;
     const Scalar t11 = Scalar(1)/t10;
     const Scalar t12 = p.l1*p.lc2*p.m2;
@@ -175,9 +175,9 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t17 = Scalar(1)/t15;
     out(2, 0) = t5*t11 - t16*t13*t17*t11;
     const Scalar t18 = (t8*x[2] + t12*x[3])*t9*x[3] + t4;
-    const Scalar t19 = std::sin(x[1]);
-    const Scalar t20 = std::cos(t2);
-    const Scalar t21 = t12*(Scalar(2)*x[2] + x[3])*t19*x[3] - t0*std::cos(x[0]) - t1*t20;
+    const Scalar t19 = ctrlgen::sin(x[1]);
+    const Scalar t20 = ctrlgen::cos(t2);
+    const Scalar t21 = t12*(Scalar(2)*x[2] + x[3])*t19*x[3] - t0*ctrlgen::cos(x[0]) - t1*t20;
     const Scalar t22 = x[2]*x[2];
     const Scalar t23 = t21*t13*t11 + t12*t22*t19 + t1*t20 - u[0];
     const Scalar t24 = t8*t13*t11;

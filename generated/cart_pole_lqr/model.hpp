@@ -11,7 +11,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace cart_pole_lqr {
 
@@ -65,10 +65,10 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t0 = p.mc + p.mp;
     const Scalar t1 = p.l*p.mp/t0;
     const Scalar t2 = x[3]*x[3];
-    const Scalar t3 = std::sin(x[2]);
+    const Scalar t3 = ctrlgen::sin(x[2]);
     const Scalar t4 = p.l*p.l;
     const Scalar t5 = t4*p.mp*p.mp/t0;
-    const Scalar t6 = std::cos(x[2]);
+    const Scalar t6 = ctrlgen::cos(x[2]);
     const Scalar t7 = t1*t2*t6 - p.g0;
     const Scalar t8 = t5*t6*t6 - t4*p.mp;
     const Scalar t9 = Scalar(1)/t8;
@@ -88,7 +88,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t1 = Scalar(1)/t0;
     const Scalar t2 = p.l*p.l;
     const Scalar t3 = p.mp*p.mp;
-    const Scalar t4 = std::cos(x[2]);
+    const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = t4*t4;
     const Scalar t6 = (t1*t2*t3)*t5 - t2*p.mp;
     const Scalar t7 = Scalar(1)/t6;
@@ -106,12 +106,12 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = x[3]*x[3];
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = p.mc + p.mp;
     const Scalar t3 = p.l*p.mp/t2;
     const Scalar t4 = p.l*p.l;
     const Scalar t5 = t4*p.mp*p.mp/t2;
-    const Scalar t6 = std::cos(x[2]);
+    const Scalar t6 = ctrlgen::cos(x[2]);
     const Scalar t7 = (t5*t0*t6 - p.g0*p.l*p.mp)*t1 + t3*t6*u[0];
     const Scalar t8 = t5*t6*t6 - t4*p.mp;
     const Scalar t9 = Scalar(1)/t8;
@@ -148,9 +148,9 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t3 = p.mp*p.mp;
     const Scalar t4 = t2*t3/t0;
     const Scalar t5 = x[3]*x[3];
-    const Scalar t6 = std::cos(x[2]);
+    const Scalar t6 = ctrlgen::cos(x[2]);
     const Scalar t7 = t4*t5*t6 - p.g0*p.l*p.mp;
-    const Scalar t8 = std::sin(x[2]);
+    const Scalar t8 = ctrlgen::sin(x[2]);
     const Scalar t9 = t7*t8 + t1*t6*u[0];
     const Scalar t10 = t6*t6;
     const Scalar t11 = t4*t10 - t2*p.mp;

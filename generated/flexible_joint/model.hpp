@@ -11,7 +11,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace flexible_joint {
 
@@ -63,7 +63,7 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = x[0] - x[2];
-    out[1] = -(p.k/p.I)*t0 - (p.MgL/p.I)*std::sin(x[0]);
+    out[1] = -(p.k/p.I)*t0 - (p.MgL/p.I)*ctrlgen::sin(x[0]);
     out[2] = x[3];
     out[3] = (p.k/p.J)*t0;
     return out;
@@ -90,7 +90,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     StateVector<Scalar> out{};
     out[0] = x[1];
     const Scalar t0 = x[0] - x[2];
-    out[1] = -(p.k/p.I)*t0 - (p.MgL/p.I)*std::sin(x[0]);
+    out[1] = -(p.k/p.I)*t0 - (p.MgL/p.I)*ctrlgen::sin(x[0]);
     out[2] = x[3];
     out[3] = (p.k/p.J)*t0 + u[0]/p.J;
     return out;
@@ -116,7 +116,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(0, 1) = Scalar(1);
     out(0, 2) = Scalar(0);
     out(0, 3) = Scalar(0);
-    out(1, 0) = -(p.MgL/p.I)*std::cos(x[0]) - p.k/p.I;
+    out(1, 0) = -(p.MgL/p.I)*ctrlgen::cos(x[0]) - p.k/p.I;
     out(1, 1) = Scalar(0);
     out(1, 2) = p.k/p.I;
     out(1, 3) = Scalar(0);

@@ -80,7 +80,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar z2 = x[1] - alpha1;
     out.z2 = z2;
     const Scalar t0 = p.I/p.k;
-    const Scalar t1 = std::sin(x[0]);
+    const Scalar t1 = ctrlgen::sin(x[0]);
     const Scalar t2 = (p.MgL/p.I)*t1;
     const Scalar t3 = p.k/p.I;
     const Scalar t4 = t3*x[0];
@@ -91,7 +91,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t5 = Scalar(1) + c.c1*c.c2;
     const Scalar t6 = t5*p.I/p.k;
     const Scalar t7 = p.MgL/p.k;
-    const Scalar t8 = std::cos(x[0]);
+    const Scalar t8 = ctrlgen::cos(x[0]);
     const Scalar t9 = c.c1 + c.c2;
     const Scalar t10 = t9*p.I/p.k;
     const Scalar alpha3 = t6*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t7*t8)*x[1] + (t9*p.MgL/p.k)*t1 + t10*r.y[2] +
@@ -125,7 +125,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar alpha1 = r.y[1] - c.c1*z1;
     const Scalar z2 = x[1] - alpha1;
     const Scalar t0 = p.I/p.k;
-    const Scalar t1 = std::sin(x[0]);
+    const Scalar t1 = ctrlgen::sin(x[0]);
     const Scalar t2 = (p.MgL/p.I)*t1;
     const Scalar t3 = p.k/p.I;
     const Scalar t4 = t3*x[0];
@@ -134,7 +134,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t5 = Scalar(1) + c.c1*c.c2;
     const Scalar t6 = t5*p.I/p.k;
     const Scalar t7 = p.MgL/p.k;
-    const Scalar t8 = std::cos(x[0]);
+    const Scalar t8 = ctrlgen::cos(x[0]);
     const Scalar t9 = c.c1 + c.c2;
     const Scalar t10 = t9*p.I/p.k;
     const Scalar alpha3 = t6*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t7*t8)*x[1] + (t9*p.MgL/p.k)*t1 + t10*r.y[2] +
@@ -282,14 +282,14 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.alpha1 = alpha1;
     const Scalar z2 = x[1] - alpha1;
     out.z2 = z2;
-    const Scalar t0 = std::sin(x[0]);
+    const Scalar t0 = ctrlgen::sin(x[0]);
     const Scalar t1 = k.k1*t0;
     const Scalar t2 = k.k2*x[0];
     const Scalar alpha2 = k.k0*(t1 + t2 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
     out.alpha2 = alpha2;
     const Scalar z3 = x[2] - alpha2;
     out.z3 = z3;
-    const Scalar t3 = std::cos(x[0]);
+    const Scalar t3 = ctrlgen::cos(x[0]);
     const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t3)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*x[0] - k.k8*x[2] - k.k2*
             z2 + k.k0*r.y[3] - c.c3*z3;
     out.alpha3 = alpha3;
@@ -319,12 +319,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar z1 = x[0] - r.y[0];
     const Scalar alpha1 = r.y[1] - c.c1*z1;
     const Scalar z2 = x[1] - alpha1;
-    const Scalar t0 = std::sin(x[0]);
+    const Scalar t0 = ctrlgen::sin(x[0]);
     const Scalar t1 = k.k1*t0;
     const Scalar t2 = k.k2*x[0];
     const Scalar alpha2 = k.k0*(t1 + t2 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
     const Scalar z3 = x[2] - alpha2;
-    const Scalar t3 = std::cos(x[0]);
+    const Scalar t3 = ctrlgen::cos(x[0]);
     const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t3)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*x[0] - k.k8*x[2] - k.k2*
             z2 + k.k0*r.y[3] - c.c3*z3;
     const Scalar z4 = x[3] - alpha3;

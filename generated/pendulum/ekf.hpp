@@ -83,13 +83,13 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = p.g/p.l;
     const Scalar t1 = (Scalar(1)/(p.l*p.l*p.m))*u[0];
     const Scalar t2 = p.k/p.m;
-    const Scalar k1_x2 = t0*std::sin(memory.x1_hat) + t1 - t2*memory.x2_hat;
+    const Scalar k1_x2 = t0*ctrlgen::sin(memory.x1_hat) + t1 - t2*memory.x2_hat;
     const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
-    const Scalar k2_x2 = t0*std::sin(xm_x1) + t1 - t2*xm_x2;
+    const Scalar k2_x2 = t0*ctrlgen::sin(xm_x1) + t1 - t2*xm_x2;
     const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
-    const Scalar A_x2_x1 = (Scalar(0.01)*p.g/p.l)*std::cos(memory.x1_hat);
+    const Scalar A_x2_x1 = (Scalar(0.01)*p.g/p.l)*ctrlgen::cos(memory.x1_hat);
     const Scalar A_x2_x2 = -p.k/p.m;
     const Scalar t3 = dt*dt;
     const Scalar F_x1_x1 = Scalar(1) + Scalar(50)*t3*A_x2_x1;
@@ -199,13 +199,13 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     }
     if (!(memory.step == dt)) prepare(memory, dt);
     const Scalar t0 = k.k1*u[0];
-    const Scalar k1_x2 = k.k0*std::sin(memory.x1_hat) + t0 - k.k2*memory.x2_hat;
+    const Scalar k1_x2 = k.k0*ctrlgen::sin(memory.x1_hat) + t0 - k.k2*memory.x2_hat;
     const Scalar xm_x1 = dt*memory.x2_hat + memory.x1_hat;
     const Scalar xm_x2 = dt*k1_x2 + memory.x2_hat;
     const Scalar xp_x1 = (memory.x2_hat + xm_x2)*memory.half_dt + memory.x1_hat;
-    const Scalar k2_x2 = k.k0*std::sin(xm_x1) + t0 - k.k2*xm_x2;
+    const Scalar k2_x2 = k.k0*ctrlgen::sin(xm_x1) + t0 - k.k2*xm_x2;
     const Scalar xp_x2 = (k1_x2 + k2_x2)*memory.half_dt + memory.x2_hat;
-    const Scalar A_x2_x1 = k.k3*std::cos(memory.x1_hat);
+    const Scalar A_x2_x1 = k.k3*ctrlgen::cos(memory.x1_hat);
     const Scalar A_x2_x2 = k.k4;
     const Scalar t1 = dt*dt;
     const Scalar F_x1_x1 = Scalar(1) + Scalar(50)*t1*A_x2_x1;

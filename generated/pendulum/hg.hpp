@@ -88,12 +88,12 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = p.g/p.l;
     const Scalar t1 = (Scalar(1)/(p.l*p.l*p.m))*u[0];
     const Scalar t2 = p.k/p.m;
-    const Scalar rate1_x2 = t0*std::sin(memory.x1_hat) + t1 - t2*memory.x2_hat + innovation1_angle*l_angle_2;
+    const Scalar rate1_x2 = t0*ctrlgen::sin(memory.x1_hat) + t1 - t2*memory.x2_hat + innovation1_angle*l_angle_2;
     const Scalar predicted_x1 = ctrlgen::project_step(memory.x1_hat, dt*rate1_x1, Scalar(-3.2), Scalar(3.2));
     const Scalar predicted_x2 = ctrlgen::project_step(memory.x2_hat, dt*rate1_x2, Scalar(-20), Scalar(20));
     const Scalar innovation2_angle = y[0] - predicted_x1;
     const Scalar rate2_x1 = innovation2_angle*l_angle_1 + predicted_x2;
-    const Scalar rate2_x2 = t0*std::sin(predicted_x1) + t1 - t2*predicted_x2 + innovation2_angle*l_angle_2;
+    const Scalar rate2_x2 = t0*ctrlgen::sin(predicted_x1) + t1 - t2*predicted_x2 + innovation2_angle*l_angle_2;
     const Scalar next_x1 = ctrlgen::project_step(memory.x1_hat, Scalar(0.5)*(rate1_x1 + rate2_x1)*dt, Scalar(-3.2),
             Scalar(3.2));
     const Scalar next_x2 = ctrlgen::project_step(memory.x2_hat, Scalar(0.5)*(rate1_x2 + rate2_x2)*dt, Scalar(-20),
@@ -164,12 +164,12 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar innovation1_angle = memory.angle_previous - memory.x1_hat;
     const Scalar rate1_x1 = innovation1_angle*l_angle_1 + memory.x2_hat;
     const Scalar t0 = k.k3*u[0];
-    const Scalar rate1_x2 = k.k2*std::sin(memory.x1_hat) + t0 - k.k4*memory.x2_hat + innovation1_angle*l_angle_2;
+    const Scalar rate1_x2 = k.k2*ctrlgen::sin(memory.x1_hat) + t0 - k.k4*memory.x2_hat + innovation1_angle*l_angle_2;
     const Scalar predicted_x1 = ctrlgen::project_step(memory.x1_hat, dt*rate1_x1, Scalar(-3.2), Scalar(3.2));
     const Scalar predicted_x2 = ctrlgen::project_step(memory.x2_hat, dt*rate1_x2, Scalar(-20), Scalar(20));
     const Scalar innovation2_angle = y[0] - predicted_x1;
     const Scalar rate2_x1 = innovation2_angle*l_angle_1 + predicted_x2;
-    const Scalar rate2_x2 = k.k2*std::sin(predicted_x1) + t0 - k.k4*predicted_x2 + innovation2_angle*l_angle_2;
+    const Scalar rate2_x2 = k.k2*ctrlgen::sin(predicted_x1) + t0 - k.k4*predicted_x2 + innovation2_angle*l_angle_2;
     const Scalar next_x1 = ctrlgen::project_step(memory.x1_hat, Scalar(0.5)*(rate1_x1 + rate2_x1)*dt, Scalar(-3.2),
             Scalar(3.2));
     const Scalar next_x2 = ctrlgen::project_step(memory.x2_hat, Scalar(0.5)*(rate1_x2 + rate2_x2)*dt, Scalar(-20),

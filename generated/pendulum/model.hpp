@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace pendulum {
 
@@ -59,7 +59,7 @@ template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
-    out[1] = (p.g/p.l)*std::sin(x[0]) - (p.k/p.m)*x[1];
+    out[1] = (p.g/p.l)*ctrlgen::sin(x[0]) - (p.k/p.m)*x[1];
     return out;
 }
 
@@ -81,7 +81,7 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     static_cast<void>(d);
     StateVector<Scalar> out{};
     out[0] = x[1];
-    out[1] = (p.g/p.l)*std::sin(x[0]) + (Scalar(1)/(p.l*p.l*p.m))*u[0] - (p.k/p.m)*x[1];
+    out[1] = (p.g/p.l)*ctrlgen::sin(x[0]) + (Scalar(1)/(p.l*p.l*p.m))*u[0] - (p.k/p.m)*x[1];
     return out;
 }
 
@@ -103,7 +103,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     ctrlgen::Matrix<Scalar, kStates, kStates> out{};
     out(0, 0) = Scalar(0);
     out(0, 1) = Scalar(1);
-    out(1, 0) = (p.g/p.l)*std::cos(x[0]);
+    out(1, 0) = (p.g/p.l)*ctrlgen::cos(x[0]);
     out(1, 1) = -p.k/p.m;
     return out;
 }

@@ -59,7 +59,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.v_angle = v_angle;
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    out.u[0] = -(p.l*p.l*p.m)*((p.g/p.l)*std::sin(x[0]) - (p.k/p.m)*x[1] - v_angle);
+    out.u[0] = -(p.l*p.l*p.m)*((p.g/p.l)*ctrlgen::sin(x[0]) - (p.k/p.m)*x[1] - v_angle);
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -76,7 +76,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar v_angle = -c.alpha_angle_0*x[0] - c.alpha_angle_1*x[1];
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    out.u[0] = -(p.l*p.l*p.m)*((p.g/p.l)*std::sin(x[0]) - (p.k/p.m)*x[1] - v_angle);
+    out.u[0] = -(p.l*p.l*p.m)*((p.g/p.l)*ctrlgen::sin(x[0]) - (p.k/p.m)*x[1] - v_angle);
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -146,7 +146,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.v_angle = v_angle;
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    out.u[0] = -k.k0*(k.k1*std::sin(x[0]) - k.k2*x[1] - v_angle);
+    out.u[0] = -k.k0*(k.k1*ctrlgen::sin(x[0]) - k.k2*x[1] - v_angle);
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -165,7 +165,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar v_angle = -c.alpha_angle_0*x[0] - c.alpha_angle_1*x[1];
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
-    out.u[0] = -k.k0*(k.k1*std::sin(x[0]) - k.k2*x[1] - v_angle);
+    out.u[0] = -k.k0*(k.k1*ctrlgen::sin(x[0]) - k.k2*x[1] - v_angle);
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;

@@ -72,12 +72,12 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t3 = t0 + t1 + t2 + p.I2 + p.I3;
     const Scalar t4 = p.l2*p.m3 + p.lc2*p.m2;
     const Scalar t5 = t4*p.l1;
-    const Scalar t6 = std::cos(x[1]);
+    const Scalar t6 = ctrlgen::cos(x[1]);
     const Scalar t7 = p.l1*p.lc3*p.m3;
     const Scalar t8 = x[1] + x[2];
-    const Scalar t9 = std::cos(t8);
+    const Scalar t9 = ctrlgen::cos(t8);
     const Scalar t10 = t7*t9;
-    const Scalar t11 = std::cos(x[2]);
+    const Scalar t11 = ctrlgen::cos(x[2]);
     const Scalar t12 = (Scalar(2)*p.l2*p.lc3*p.m3)*t11;
     const Scalar t13 = (t3) + t5*t6 + t10 + t12;
     const Scalar t14 = p.m2 + p.m3;
@@ -86,13 +86,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t17 = t16*t11;
     const Scalar t18 = (t15) + t10 + t17;
     const Scalar t19 = Scalar(2)*x[3];
-    const Scalar t20 = std::sin(x[2]);
+    const Scalar t20 = ctrlgen::sin(x[2]);
     const Scalar t21 = -t16*(t19 + Scalar(2)*x[4] + x[5])*t20*x[5];
-    const Scalar t22 = std::sin(t8);
-    const Scalar t23 = std::sin(x[1]);
-    const Scalar t24 = (t4*p.g0)*std::cos(x[0] + x[1]);
-    const Scalar t25 = (p.g0*p.lc3*p.m3)*std::cos(x[0] + x[1] + x[2]);
-    out.u[0] = t13*v_y2 + ((t14*p.l1 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) + t18*v_y3 +
+    const Scalar t22 = ctrlgen::sin(t8);
+    const Scalar t23 = ctrlgen::sin(x[1]);
+    const Scalar t24 = (t4*p.g0)*ctrlgen::cos(x[0] + x[1]);
+    const Scalar t25 = (p.g0*p.lc3*p.m3)*ctrlgen::cos(x[0] + x[1] + x[2]);
+    out.u[0] = t13*v_y2 + ((t14*p.l1 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) + t18*v_y3 +
             ((t14*p.l1*p.l1 + t0 + p.lc1*p.lc1*p.m1 + t1 + t2 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t4*p.l1)*t6 +
             (Scalar(2)*p.l1*p.lc3*p.m3)*t9 + t12)*v_y1 + t21 - t7*(t19 + x[4] + x[5])*(x[4] + x[5])*t22 - t5*
             (t19 + x[4])*t23*x[4] + t24 + t25 + p.fv*x[3];
@@ -124,12 +124,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t3 = t0 + t1 + t2 + p.I2 + p.I3;
     const Scalar t4 = p.l2*p.m3 + p.lc2*p.m2;
     const Scalar t5 = t4*p.l1;
-    const Scalar t6 = std::cos(x[1]);
+    const Scalar t6 = ctrlgen::cos(x[1]);
     const Scalar t7 = p.l1*p.lc3*p.m3;
     const Scalar t8 = x[1] + x[2];
-    const Scalar t9 = std::cos(t8);
+    const Scalar t9 = ctrlgen::cos(t8);
     const Scalar t10 = t7*t9;
-    const Scalar t11 = std::cos(x[2]);
+    const Scalar t11 = ctrlgen::cos(x[2]);
     const Scalar t12 = (Scalar(2)*p.l2*p.lc3*p.m3)*t11;
     const Scalar t13 = (t3) + t5*t6 + t10 + t12;
     const Scalar t14 = p.m2 + p.m3;
@@ -138,13 +138,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t17 = t16*t11;
     const Scalar t18 = (t15) + t10 + t17;
     const Scalar t19 = Scalar(2)*x[3];
-    const Scalar t20 = std::sin(x[2]);
+    const Scalar t20 = ctrlgen::sin(x[2]);
     const Scalar t21 = -t16*(t19 + Scalar(2)*x[4] + x[5])*t20*x[5];
-    const Scalar t22 = std::sin(t8);
-    const Scalar t23 = std::sin(x[1]);
-    const Scalar t24 = (t4*p.g0)*std::cos(x[0] + x[1]);
-    const Scalar t25 = (p.g0*p.lc3*p.m3)*std::cos(x[0] + x[1] + x[2]);
-    out.u[0] = t13*v_y2 + ((t14*p.l1 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) + t18*v_y3 +
+    const Scalar t22 = ctrlgen::sin(t8);
+    const Scalar t23 = ctrlgen::sin(x[1]);
+    const Scalar t24 = (t4*p.g0)*ctrlgen::cos(x[0] + x[1]);
+    const Scalar t25 = (p.g0*p.lc3*p.m3)*ctrlgen::cos(x[0] + x[1] + x[2]);
+    out.u[0] = t13*v_y2 + ((t14*p.l1 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) + t18*v_y3 +
             ((t14*p.l1*p.l1 + t0 + p.lc1*p.lc1*p.m1 + t1 + t2 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t4*p.l1)*t6 +
             (Scalar(2)*p.l1*p.lc3*p.m3)*t9 + t12)*v_y1 + t21 - t7*(t19 + x[4] + x[5])*(x[4] + x[5])*t22 - t5*
             (t19 + x[4])*t23*x[4] + t24 + t25 + p.fv*x[3];
@@ -247,23 +247,23 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.v_y3 = v_y3;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
-    const Scalar t0 = std::cos(x[1]);
+    const Scalar t0 = ctrlgen::cos(x[1]);
     const Scalar t1 = x[1] + x[2];
-    const Scalar t2 = std::cos(t1);
+    const Scalar t2 = ctrlgen::cos(t1);
     const Scalar t3 = k.k2*t2;
-    const Scalar t4 = std::cos(x[2]);
+    const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = k.k3*t4;
     const Scalar t6 = k.k0 + k.k1*t0 + t3 + t5;
     const Scalar t7 = k.k6*t4;
     const Scalar t8 = k.k5 + t3 + t7;
     const Scalar t9 = Scalar(2)*x[3];
-    const Scalar t10 = std::sin(x[2]);
+    const Scalar t10 = ctrlgen::sin(x[2]);
     const Scalar t11 = -k.k6*(t9 + Scalar(2)*x[4] + x[5])*t10*x[5];
-    const Scalar t12 = std::sin(t1);
-    const Scalar t13 = std::sin(x[1]);
-    const Scalar t14 = k.k10*std::cos(x[0] + x[1]);
-    const Scalar t15 = k.k11*std::cos(x[0] + x[1] + x[2]);
-    out.u[0] = t6*v_y2 + k.k4*std::cos(x[0]) + t8*v_y3 + (k.k7 + k.k8*t0 + k.k9*t2 + t5)*v_y1 + t11 - k.k2*
+    const Scalar t12 = ctrlgen::sin(t1);
+    const Scalar t13 = ctrlgen::sin(x[1]);
+    const Scalar t14 = k.k10*ctrlgen::cos(x[0] + x[1]);
+    const Scalar t15 = k.k11*ctrlgen::cos(x[0] + x[1] + x[2]);
+    out.u[0] = t6*v_y2 + k.k4*ctrlgen::cos(x[0]) + t8*v_y3 + (k.k7 + k.k8*t0 + k.k9*t2 + t5)*v_y1 + t11 - k.k2*
             (t9 + x[4] + x[5])*(x[4] + x[5])*t12 - k.k1*(t9 + x[4])*t13*x[4] + t14 + t15 + p.fv*x[3];
     const Scalar t16 = x[3]*x[3];
     const Scalar t17 = k.k5 + t7;
@@ -288,23 +288,23 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar v_y3 = -c.alpha_y3_0*x[2] - c.alpha_y3_1*x[5];
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
-    const Scalar t0 = std::cos(x[1]);
+    const Scalar t0 = ctrlgen::cos(x[1]);
     const Scalar t1 = x[1] + x[2];
-    const Scalar t2 = std::cos(t1);
+    const Scalar t2 = ctrlgen::cos(t1);
     const Scalar t3 = k.k2*t2;
-    const Scalar t4 = std::cos(x[2]);
+    const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = k.k3*t4;
     const Scalar t6 = k.k0 + k.k1*t0 + t3 + t5;
     const Scalar t7 = k.k6*t4;
     const Scalar t8 = k.k5 + t3 + t7;
     const Scalar t9 = Scalar(2)*x[3];
-    const Scalar t10 = std::sin(x[2]);
+    const Scalar t10 = ctrlgen::sin(x[2]);
     const Scalar t11 = -k.k6*(t9 + Scalar(2)*x[4] + x[5])*t10*x[5];
-    const Scalar t12 = std::sin(t1);
-    const Scalar t13 = std::sin(x[1]);
-    const Scalar t14 = k.k10*std::cos(x[0] + x[1]);
-    const Scalar t15 = k.k11*std::cos(x[0] + x[1] + x[2]);
-    out.u[0] = t6*v_y2 + k.k4*std::cos(x[0]) + t8*v_y3 + (k.k7 + k.k8*t0 + k.k9*t2 + t5)*v_y1 + t11 - k.k2*
+    const Scalar t12 = ctrlgen::sin(t1);
+    const Scalar t13 = ctrlgen::sin(x[1]);
+    const Scalar t14 = k.k10*ctrlgen::cos(x[0] + x[1]);
+    const Scalar t15 = k.k11*ctrlgen::cos(x[0] + x[1] + x[2]);
+    out.u[0] = t6*v_y2 + k.k4*ctrlgen::cos(x[0]) + t8*v_y3 + (k.k7 + k.k8*t0 + k.k9*t2 + t5)*v_y1 + t11 - k.k2*
             (t9 + x[4] + x[5])*(x[4] + x[5])*t12 - k.k1*(t9 + x[4])*t13*x[4] + t14 + t15 + p.fv*x[3];
     const Scalar t16 = x[3]*x[3];
     const Scalar t17 = k.k5 + t7;

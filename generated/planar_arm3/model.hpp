@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace planar_arm3 {
 
@@ -78,19 +78,19 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t1 = p.l2*p.lc3*p.m3;
     const Scalar t2 = Scalar(2)*x[3];
     const Scalar t3 = t2 + Scalar(2)*x[4] + x[5];
-    const Scalar t4 = std::sin(x[2]);
+    const Scalar t4 = ctrlgen::sin(x[2]);
     const Scalar t5 = p.l1*p.lc3*p.m3;
     const Scalar t6 = x[1] + x[2];
-    const Scalar t7 = std::sin(t6);
+    const Scalar t7 = ctrlgen::sin(t6);
     const Scalar t8 = p.l2*p.m3 + p.lc2*p.m2;
     const Scalar t9 = t8*p.l1;
-    const Scalar t10 = std::sin(x[1]);
+    const Scalar t10 = ctrlgen::sin(x[1]);
     const Scalar t11 = t8*p.g0;
-    const Scalar t12 = std::cos(x[0] + x[1]);
+    const Scalar t12 = ctrlgen::cos(x[0] + x[1]);
     const Scalar t13 = p.g0*p.lc3*p.m3;
-    const Scalar t14 = std::cos(x[0] + x[1] + x[2]);
+    const Scalar t14 = ctrlgen::cos(x[0] + x[1] + x[2]);
     const Scalar t15 = t13*t14;
-    const Scalar t16 = ((t0*p.l1 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) - t1*t3*t4*x[5] - t5*(t2 + x[4] + x[5])*
+    const Scalar t16 = ((t0*p.l1 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) - t1*t3*t4*x[5] - t5*(t2 + x[4] + x[5])*
             (x[4] + x[5])*t7 - t9*(t2 + x[4])*t10*x[4] + t11*t12 + t15 + p.fv*x[3];
     const Scalar t17 = p.l2*p.l2;
     const Scalar t18 = t17*p.m3;
@@ -98,11 +98,11 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     const Scalar t20 = t19*p.m2;
     const Scalar t21 = p.lc3*p.lc3;
     const Scalar t22 = t21*p.m3;
-    const Scalar t23 = std::cos(x[1]);
-    const Scalar t24 = std::cos(t6);
+    const Scalar t23 = ctrlgen::cos(x[1]);
+    const Scalar t24 = ctrlgen::cos(t6);
     const Scalar t25 = t5*t24;
     const Scalar t26 = Scalar(2)*p.l2*p.lc3*p.m3;
-    const Scalar t27 = std::cos(x[2]);
+    const Scalar t27 = ctrlgen::cos(x[2]);
     const Scalar t28 = t26*t27;
     const Scalar t29 = (t18 + t20 + t22 + p.I2 + p.I3) + t9*t23 + t25 + t28;
     const Scalar t30 = (t0*p.l1*p.l1 + t18 + p.lc1*p.lc1*p.m1 + t20 + t22 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t8*p.l1)*
@@ -151,11 +151,11 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     const Scalar t6 = t5*p.m2;
     const Scalar t7 = t0*p.m3;
     const Scalar t8 = p.l2*p.m3 + p.lc2*p.m2;
-    const Scalar t9 = std::cos(x[1]);
-    const Scalar t10 = std::cos(x[1] + x[2]);
+    const Scalar t9 = ctrlgen::cos(x[1]);
+    const Scalar t10 = ctrlgen::cos(x[1] + x[2]);
     const Scalar t11 = (p.l1*p.lc3*p.m3)*t10;
     const Scalar t12 = Scalar(2)*p.l2*p.lc3*p.m3;
-    const Scalar t13 = std::cos(x[2]);
+    const Scalar t13 = ctrlgen::cos(x[2]);
     const Scalar t14 = t12*t13;
     const Scalar t15 = (t4 + t6 + t7 + p.I2 + p.I3) + (t8*p.l1)*t9 + t11 + t14;
     const Scalar t16 = t7 + p.I3;
@@ -198,19 +198,19 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t1 = p.l2*p.lc3*p.m3;
     const Scalar t2 = Scalar(2)*x[3];
     const Scalar t3 = t2 + Scalar(2)*x[4] + x[5];
-    const Scalar t4 = std::sin(x[2]);
+    const Scalar t4 = ctrlgen::sin(x[2]);
     const Scalar t5 = p.l1*p.lc3*p.m3;
     const Scalar t6 = x[1] + x[2];
-    const Scalar t7 = std::sin(t6);
+    const Scalar t7 = ctrlgen::sin(t6);
     const Scalar t8 = p.l2*p.m3 + p.lc2*p.m2;
     const Scalar t9 = t8*p.l1;
-    const Scalar t10 = std::sin(x[1]);
+    const Scalar t10 = ctrlgen::sin(x[1]);
     const Scalar t11 = t8*p.g0;
-    const Scalar t12 = std::cos(x[0] + x[1]);
+    const Scalar t12 = ctrlgen::cos(x[0] + x[1]);
     const Scalar t13 = p.g0*p.lc3*p.m3;
-    const Scalar t14 = std::cos(x[0] + x[1] + x[2]);
+    const Scalar t14 = ctrlgen::cos(x[0] + x[1] + x[2]);
     const Scalar t15 = t13*t14;
-    const Scalar t16 = ((t0*p.l1 + p.lc1*p.m1)*p.g0)*std::cos(x[0]) - t1*t3*t4*x[5] - t5*(t2 + x[4] + x[5])*
+    const Scalar t16 = ((t0*p.l1 + p.lc1*p.m1)*p.g0)*ctrlgen::cos(x[0]) - t1*t3*t4*x[5] - t5*(t2 + x[4] + x[5])*
             (x[4] + x[5])*t7 - t9*(t2 + x[4])*t10*x[4] + t11*t12 + t15 + p.fv*x[3] - u[0];
     const Scalar t17 = p.l2*p.l2;
     const Scalar t18 = t17*p.m3;
@@ -218,11 +218,11 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     const Scalar t20 = t19*p.m2;
     const Scalar t21 = p.lc3*p.lc3;
     const Scalar t22 = t21*p.m3;
-    const Scalar t23 = std::cos(x[1]);
-    const Scalar t24 = std::cos(t6);
+    const Scalar t23 = ctrlgen::cos(x[1]);
+    const Scalar t24 = ctrlgen::cos(t6);
     const Scalar t25 = t5*t24;
     const Scalar t26 = Scalar(2)*p.l2*p.lc3*p.m3;
-    const Scalar t27 = std::cos(x[2]);
+    const Scalar t27 = ctrlgen::cos(x[2]);
     const Scalar t28 = t26*t27;
     const Scalar t29 = (t18 + t20 + t22 + p.I2 + p.I3) + t9*t23 + t25 + t28;
     const Scalar t30 = (t0*p.l1*p.l1 + t18 + p.lc1*p.lc1*p.m1 + t20 + t22 + p.I1 + p.I2 + p.I3) + (Scalar(2)*t8*p.l1)*
@@ -283,14 +283,14 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(2, 3) = Scalar(0);
     out(2, 4) = Scalar(0);
     out(2, 5) = Scalar(1);
-    const Scalar t0 = std::sin(x[0]);
+    const Scalar t0 = ctrlgen::sin(x[0]);
     const Scalar t1 = p.g0*p.l2*p.m3 + p.g0*p.lc2*p.m2;
     const Scalar t2 = x[0] + x[1];
-    const Scalar t3 = std::sin(t2);
+    const Scalar t3 = ctrlgen::sin(t2);
     const Scalar t4 = t1*t3;
     const Scalar t5 = p.g0*p.lc3*p.m3;
     const Scalar t6 = x[0] + x[1] + x[2];
-    const Scalar t7 = std::sin(t6);
+    const Scalar t7 = ctrlgen::sin(t6);
     const Scalar t8 = t5*t7;
     const Scalar t9 = (p.g0*p.l1*p.m2 + p.g0*p.l1*p.m3 + p.g0*p.lc1*p.m1)*t0 + t4 + t8;
     const Scalar t10 = p.l2*p.l2;
@@ -301,14 +301,14 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t15 = t14*p.m3;
     const Scalar t16 = p.l2*p.m3 + p.lc2*p.m2;
     const Scalar t17 = t16*p.l1;
-    const Scalar t18 = std::cos(x[1]);
+    const Scalar t18 = ctrlgen::cos(x[1]);
     const Scalar t19 = t17*t18;
     const Scalar t20 = p.l1*p.lc3*p.m3;
     const Scalar t21 = x[1] + x[2];
-    const Scalar t22 = std::cos(t21);
+    const Scalar t22 = ctrlgen::cos(t21);
     const Scalar t23 = t20*t22;
     const Scalar t24 = Scalar(2)*p.l2*p.lc3*p.m3;
-    const Scalar t25 = std::cos(x[2]);
+    const Scalar t25 = ctrlgen::cos(x[2]);
     const Scalar t26 = t24*t25;
     const Scalar t27 = (t11 + t13 + t15 + p.I2 + p.I3) + t19 + t23 + t26;
     const Scalar t28 = p.m2 + p.m3;
@@ -336,17 +336,17 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t47 = (t28*p.l1 + p.lc1*p.m1)*p.g0;
     const Scalar t48 = Scalar(2)*x[3];
     const Scalar t49 = t48 + Scalar(2)*x[4] + x[5];
-    const Scalar t50 = std::sin(x[2]);
+    const Scalar t50 = ctrlgen::sin(x[2]);
     const Scalar t51 = t48 + x[4] + x[5];
     const Scalar t52 = x[4] + x[5];
-    const Scalar t53 = std::sin(t21);
+    const Scalar t53 = ctrlgen::sin(t21);
     const Scalar t54 = t48 + x[4];
-    const Scalar t55 = std::sin(x[1]);
+    const Scalar t55 = ctrlgen::sin(x[1]);
     const Scalar t56 = t16*p.g0;
-    const Scalar t57 = std::cos(t2);
-    const Scalar t58 = std::cos(t6);
+    const Scalar t57 = ctrlgen::cos(t2);
+    const Scalar t58 = ctrlgen::cos(t6);
     const Scalar t59 = t5*t58;
-    const Scalar t60 = t47*std::cos(x[0]) - t39*t49*t50*x[5] - t20*t51*t52*t53 - t17*t54*t55*x[4] + t56*t57 + t59 +
+    const Scalar t60 = t47*ctrlgen::cos(x[0]) - t39*t49*t50*x[5] - t20*t51*t52*t53 - t17*t54*t55*x[4] + t56*t57 + t59 +
             p.fv*x[3] - u[0];
     const Scalar t61 = t20*t53;
     const Scalar t62 = t17*t55 + t61;

@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace pvtol {
 
@@ -82,9 +82,9 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(1, 1) = Scalar(0);
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(0);
-    const Scalar t0 = std::sin(x[2]);
+    const Scalar t0 = ctrlgen::sin(x[2]);
     out(3, 0) = -t0;
-    const Scalar t1 = std::cos(x[2]);
+    const Scalar t1 = ctrlgen::cos(x[2]);
     out(3, 1) = t1*p.eps;
     out(4, 0) = t1;
     out(4, 1) = t0*p.eps;
@@ -102,8 +102,8 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[0] = x[3];
     out[1] = x[4];
     out[2] = x[5];
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     out[3] = t0*p.eps*u[1] - t1*u[0];
     out[4] = t0*u[0] + t1*p.eps*u[1] - p.g0;
     out[5] = u[1];
@@ -114,8 +114,8 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
 template <typename Scalar>
 inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     OutputVector<Scalar> out{};
-    out[0] = x[0] - std::sin(x[2])*p.eps;
-    out[1] = std::cos(x[2])*p.eps + x[1];
+    out[0] = x[0] - ctrlgen::sin(x[2])*p.eps;
+    out[1] = ctrlgen::cos(x[2])*p.eps + x[1];
     return out;
 }
 
@@ -145,8 +145,8 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(2, 5) = Scalar(1);
     out(3, 0) = Scalar(0);
     out(3, 1) = Scalar(0);
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     out(3, 2) = -t0*u[0] - t1*p.eps*u[1];
     out(3, 3) = Scalar(0);
     out(3, 4) = Scalar(0);
@@ -173,13 +173,13 @@ inline ctrlgen::Matrix<Scalar, kOutputs, kStates> output_jacobian(const Params<S
     ctrlgen::Matrix<Scalar, kOutputs, kStates> out{};
     out(0, 0) = Scalar(1);
     out(0, 1) = Scalar(0);
-    out(0, 2) = -std::cos(x[2])*p.eps;
+    out(0, 2) = -ctrlgen::cos(x[2])*p.eps;
     out(0, 3) = Scalar(0);
     out(0, 4) = Scalar(0);
     out(0, 5) = Scalar(0);
     out(1, 0) = Scalar(0);
     out(1, 1) = Scalar(1);
-    out(1, 2) = -std::sin(x[2])*p.eps;
+    out(1, 2) = -ctrlgen::sin(x[2])*p.eps;
     out(1, 3) = Scalar(0);
     out(1, 4) = Scalar(0);
     out(1, 5) = Scalar(0);

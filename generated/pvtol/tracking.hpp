@@ -90,8 +90,8 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar t2 = std::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
+    const Scalar t2 = ctrlgen::cos(x[2]);
     const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
             ((c.alpha_y1_2*p.eps)*t0 - c.alpha_y1_0*p.eps - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*
             t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*
@@ -129,8 +129,8 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar t2 = std::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
+    const Scalar t2 = ctrlgen::cos(x[2]);
     const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
             ((c.alpha_y1_2*p.eps)*t0 - c.alpha_y1_0*p.eps - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*
             t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*
@@ -162,10 +162,10 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     ControllerStateVector<Scalar> out{};
     out[0] = (Scalar(2)*p.eps)*u[1]*x[5] + z[1];
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = t0*p.eps;
     const Scalar t3 = -z[0];
-    const Scalar t4 = std::cos(x[2]);
+    const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = t4*t4 + t1*t1;
     out[1] = (((((c.alpha_y2_1*p.eps - c.alpha_y1_1*p.eps) + (c.alpha_y1_3*p.eps - c.alpha_y2_3*p.eps)*t0 -
             (c.alpha_y1_3 - c.alpha_y2_3)*z[0])*t1 - (t2 - c.alpha_y2_2*p.eps + t3)*t4*x[5])*x[5] -
@@ -282,8 +282,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar t2 = std::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
+    const Scalar t2 = ctrlgen::cos(x[2]);
     const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
             (k.k0*t0 + k.k1 - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*t1 -
             (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*
@@ -320,8 +320,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
-    const Scalar t2 = std::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
+    const Scalar t2 = ctrlgen::cos(x[2]);
     const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
             (k.k0*t0 + k.k1 - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*t1 -
             (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*
@@ -353,10 +353,10 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     ControllerStateVector<Scalar> out{};
     out[0] = k.k9*u[1]*x[5] + z[1];
     const Scalar t0 = x[5]*x[5];
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = t0*p.eps;
     const Scalar t3 = -z[0];
-    const Scalar t4 = std::cos(x[2]);
+    const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = t4*t4 + t1*t1;
     out[1] = ((((k.k10 + k.k11*t0 - k.k12*z[0])*t1 - (t2 + k.k13 + t3)*t4*x[5])*x[5] -
             (k.k14 + c.alpha_y2_2*z[0] + c.alpha_y2_3*z[1])*t4 - c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] -

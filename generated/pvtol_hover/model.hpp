@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace pvtol_hover {
 
@@ -75,9 +75,9 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     ctrlgen::Matrix<Scalar, kStates, kInputs> out{};
     out(0, 0) = Scalar(0);
     out(0, 1) = Scalar(0);
-    const Scalar t0 = std::sin(x[4]);
+    const Scalar t0 = ctrlgen::sin(x[4]);
     out(1, 0) = -t0;
-    const Scalar t1 = std::cos(x[4]);
+    const Scalar t1 = ctrlgen::cos(x[4]);
     out(1, 1) = t1*p.eps;
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(0);
@@ -97,8 +97,8 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     static_cast<void>(d);
     StateVector<Scalar> out{};
     out[0] = x[1];
-    const Scalar t0 = std::cos(x[4]);
-    const Scalar t1 = std::sin(x[4]);
+    const Scalar t0 = ctrlgen::cos(x[4]);
+    const Scalar t1 = ctrlgen::sin(x[4]);
     out[1] = t0*p.eps*u[1] - t1*u[0];
     out[2] = x[3];
     out[3] = t0*u[0] + t1*p.eps*u[1] - p.g0;
@@ -133,8 +133,8 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(1, 1) = Scalar(0);
     out(1, 2) = Scalar(0);
     out(1, 3) = Scalar(0);
-    const Scalar t0 = std::cos(x[4]);
-    const Scalar t1 = std::sin(x[4]);
+    const Scalar t0 = ctrlgen::cos(x[4]);
+    const Scalar t1 = ctrlgen::sin(x[4]);
     out(1, 4) = -t0*u[0] - t1*p.eps*u[1];
     out(1, 5) = Scalar(0);
     out(2, 0) = Scalar(0);

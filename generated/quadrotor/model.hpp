@@ -9,7 +9,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace quadrotor {
 
@@ -118,11 +118,11 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(5, 1) = Scalar(0);
     out(5, 2) = Scalar(0);
     out(5, 3) = Scalar(0);
-    const Scalar t0 = std::cos(x[3]);
-    const Scalar t1 = std::cos(x[5]);
-    const Scalar t2 = std::sin(x[4]);
-    const Scalar t3 = std::sin(x[3]);
-    const Scalar t4 = std::sin(x[5]);
+    const Scalar t0 = ctrlgen::cos(x[3]);
+    const Scalar t1 = ctrlgen::cos(x[5]);
+    const Scalar t2 = ctrlgen::sin(x[4]);
+    const Scalar t3 = ctrlgen::sin(x[3]);
+    const Scalar t4 = ctrlgen::sin(x[5]);
     out(6, 0) = (t0*t1*t2 + t3*t4)/p.m;
     out(6, 1) = Scalar(0);
     out(6, 2) = Scalar(0);
@@ -131,7 +131,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(7, 1) = Scalar(0);
     out(7, 2) = Scalar(0);
     out(7, 3) = Scalar(0);
-    out(8, 0) = t0*std::cos(x[4])/p.m;
+    out(8, 0) = t0*ctrlgen::cos(x[4])/p.m;
     out(8, 1) = Scalar(0);
     out(8, 2) = Scalar(0);
     out(8, 3) = Scalar(0);
@@ -162,14 +162,14 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[3] = x[9];
     out[4] = x[10];
     out[5] = x[11];
-    const Scalar t0 = std::cos(x[3]);
-    const Scalar t1 = std::cos(x[5]);
-    const Scalar t2 = std::sin(x[4]);
-    const Scalar t3 = std::sin(x[3]);
-    const Scalar t4 = std::sin(x[5]);
+    const Scalar t0 = ctrlgen::cos(x[3]);
+    const Scalar t1 = ctrlgen::cos(x[5]);
+    const Scalar t2 = ctrlgen::sin(x[4]);
+    const Scalar t3 = ctrlgen::sin(x[3]);
+    const Scalar t4 = ctrlgen::sin(x[5]);
     out[6] = (t0*t1*t2 + t3*t4)*u[0]/p.m;
     out[7] = (t0*t4*t2 - t1*t3)*u[0]/p.m;
-    out[8] = t0*std::cos(x[4])*u[0]/p.m - p.g0;
+    out[8] = t0*ctrlgen::cos(x[4])*u[0]/p.m - p.g0;
     out[9] = u[1]/p.Ix;
     out[10] = u[2]/p.Iy;
     out[11] = u[3]/p.Iz;
@@ -269,13 +269,13 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(6, 0) = Scalar(0);
     out(6, 1) = Scalar(0);
     out(6, 2) = Scalar(0);
-    const Scalar t0 = std::cos(x[3]);
-    const Scalar t1 = std::sin(x[5]);
-    const Scalar t2 = std::cos(x[5]);
-    const Scalar t3 = std::sin(x[3]);
-    const Scalar t4 = std::sin(x[4]);
+    const Scalar t0 = ctrlgen::cos(x[3]);
+    const Scalar t1 = ctrlgen::sin(x[5]);
+    const Scalar t2 = ctrlgen::cos(x[5]);
+    const Scalar t3 = ctrlgen::sin(x[3]);
+    const Scalar t4 = ctrlgen::sin(x[4]);
     out(6, 3) = (t0*t1 - t2*t3*t4)*u[0]/p.m;
-    const Scalar t5 = std::cos(x[4]);
+    const Scalar t5 = ctrlgen::cos(x[4]);
     out(6, 4) = t0*t2*t5*u[0]/p.m;
     out(6, 5) = -(t0*t1*t4 - t2*t3)*u[0]/p.m;
     out(6, 6) = Scalar(0);

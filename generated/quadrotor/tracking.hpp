@@ -109,13 +109,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
     const Scalar t0 = c.alpha_x_pos_3/p.m;
-    const Scalar t1 = std::cos(x[4]);
+    const Scalar t1 = ctrlgen::cos(x[4]);
     const Scalar t2 = c.alpha_x_pos_2/p.m;
-    const Scalar t3 = std::sin(x[4]);
-    const Scalar t4 = std::cos(x[5]);
-    const Scalar t5 = std::sin(x[5]);
-    const Scalar t6 = std::cos(x[3]);
-    const Scalar t7 = std::sin(x[3]);
+    const Scalar t3 = ctrlgen::sin(x[4]);
+    const Scalar t4 = ctrlgen::cos(x[5]);
+    const Scalar t5 = ctrlgen::sin(x[5]);
+    const Scalar t6 = ctrlgen::cos(x[3]);
+    const Scalar t7 = ctrlgen::sin(x[3]);
     const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
             (((t0*t1*x[10] + t2*t3)*t4 - (t0*t3*x[11] - t0*x[9])*t5)*t6 - ((t0*t3*x[9] - t0*x[11])*t4 - t2*t5)*t7)*
             memory.xi_u1 - (t0*t6*t4*t3 + t0*t7*t5)*memory.xi_u1_1 - c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] +
@@ -216,13 +216,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
     const Scalar t0 = c.alpha_x_pos_3/p.m;
-    const Scalar t1 = std::cos(x[4]);
+    const Scalar t1 = ctrlgen::cos(x[4]);
     const Scalar t2 = c.alpha_x_pos_2/p.m;
-    const Scalar t3 = std::sin(x[4]);
-    const Scalar t4 = std::cos(x[5]);
-    const Scalar t5 = std::sin(x[5]);
-    const Scalar t6 = std::cos(x[3]);
-    const Scalar t7 = std::sin(x[3]);
+    const Scalar t3 = ctrlgen::sin(x[4]);
+    const Scalar t4 = ctrlgen::cos(x[5]);
+    const Scalar t5 = ctrlgen::sin(x[5]);
+    const Scalar t6 = ctrlgen::cos(x[3]);
+    const Scalar t7 = ctrlgen::sin(x[3]);
     const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
             (((t0*t1*x[10] + t2*t3)*t4 - (t0*t3*x[11] - t0*x[9])*t5)*t6 - ((t0*t3*x[9] - t0*x[11])*t4 - t2*t5)*t7)*
             memory.xi_u1 - (t0*t6*t4*t3 + t0*t7*t5)*memory.xi_u1_1 - c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] +
@@ -324,20 +324,20 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     const Scalar t1 = x[11]*x[11];
     const Scalar t2 = t1/p.m;
     const Scalar t3 = x[10]*x[10]/p.m;
-    const Scalar t4 = std::sin(x[4]);
+    const Scalar t4 = ctrlgen::sin(x[4]);
     const Scalar t5 = c.alpha_x_pos_3/p.m;
-    const Scalar t6 = std::cos(x[4]);
+    const Scalar t6 = ctrlgen::cos(x[4]);
     const Scalar t7 = Scalar(2)/p.m;
     const Scalar t8 = -t7*x[9]*x[11];
-    const Scalar t9 = std::cos(x[5]);
+    const Scalar t9 = ctrlgen::cos(x[5]);
     const Scalar t10 = t7*t6*x[10];
     const Scalar t11 = t10 + t5*t4;
-    const Scalar t12 = std::sin(x[5]);
-    const Scalar t13 = std::cos(x[3]);
+    const Scalar t12 = ctrlgen::sin(x[5]);
+    const Scalar t13 = ctrlgen::cos(x[3]);
     const Scalar t14 = t7*t4*x[11];
     const Scalar t15 = (t14 - x[9]/p.m)*x[9];
     const Scalar t16 = -t1/p.m;
-    const Scalar t17 = std::sin(x[3]);
+    const Scalar t17 = ctrlgen::sin(x[3]);
     const Scalar t18 = t7*t4*x[9] - t7*x[11];
     const Scalar t19 = t14 - t7*x[9];
     const Scalar t20 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
@@ -481,12 +481,12 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
                                 const Reference<Scalar>& r, const Memory<Scalar>& memory) noexcept {
     Output<Scalar> out{};
-    const Scalar t0 = std::cos(x[4]);
-    const Scalar t1 = std::sin(x[4]);
-    const Scalar t2 = std::cos(x[5]);
-    const Scalar t3 = std::sin(x[5]);
-    const Scalar t4 = std::cos(x[3]);
-    const Scalar t5 = std::sin(x[3]);
+    const Scalar t0 = ctrlgen::cos(x[4]);
+    const Scalar t1 = ctrlgen::sin(x[4]);
+    const Scalar t2 = ctrlgen::cos(x[5]);
+    const Scalar t3 = ctrlgen::sin(x[5]);
+    const Scalar t4 = ctrlgen::cos(x[3]);
+    const Scalar t5 = ctrlgen::sin(x[3]);
     const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
             (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t1*x[11] - k.k0*x[9])*t3)*t4 -
             ((k.k0*t1*x[9] - k.k0*x[11])*t2 - k.k1*t3)*t5)*memory.xi_u1 - (k.k0*t4*t2*t1 + k.k0*t5*t3)*memory.xi_u1_1 -
@@ -577,12 +577,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
-    const Scalar t0 = std::cos(x[4]);
-    const Scalar t1 = std::sin(x[4]);
-    const Scalar t2 = std::cos(x[5]);
-    const Scalar t3 = std::sin(x[5]);
-    const Scalar t4 = std::cos(x[3]);
-    const Scalar t5 = std::sin(x[3]);
+    const Scalar t0 = ctrlgen::cos(x[4]);
+    const Scalar t1 = ctrlgen::sin(x[4]);
+    const Scalar t2 = ctrlgen::cos(x[5]);
+    const Scalar t3 = ctrlgen::sin(x[5]);
+    const Scalar t4 = ctrlgen::cos(x[3]);
+    const Scalar t5 = ctrlgen::sin(x[3]);
     const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
             (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t1*x[11] - k.k0*x[9])*t3)*t4 -
             ((k.k0*t1*x[9] - k.k0*x[11])*t2 - k.k1*t3)*t5)*memory.xi_u1 - (k.k0*t4*t2*t1 + k.k0*t5*t3)*memory.xi_u1_1 -
@@ -665,18 +665,18 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     const Scalar t1 = x[11]*x[11];
     const Scalar t2 = t1/p.m;
     const Scalar t3 = x[10]*x[10]/p.m;
-    const Scalar t4 = std::sin(x[4]);
-    const Scalar t5 = std::cos(x[4]);
+    const Scalar t4 = ctrlgen::sin(x[4]);
+    const Scalar t5 = ctrlgen::cos(x[4]);
     const Scalar t6 = -k.k7*x[9]*x[11];
-    const Scalar t7 = std::cos(x[5]);
+    const Scalar t7 = ctrlgen::cos(x[5]);
     const Scalar t8 = k.k7*t5*x[10];
     const Scalar t9 = t8 + k.k0*t4;
-    const Scalar t10 = std::sin(x[5]);
-    const Scalar t11 = std::cos(x[3]);
+    const Scalar t10 = ctrlgen::sin(x[5]);
+    const Scalar t11 = ctrlgen::cos(x[3]);
     const Scalar t12 = k.k7*t4*x[11];
     const Scalar t13 = (t12 - x[9]/p.m)*x[9];
     const Scalar t14 = -t1/p.m;
-    const Scalar t15 = std::sin(x[3]);
+    const Scalar t15 = ctrlgen::sin(x[3]);
     const Scalar t16 = k.k7*t4*x[9] - k.k7*x[11];
     const Scalar t17 = t12 - k.k7*x[9];
     const Scalar t18 = t5*t5;

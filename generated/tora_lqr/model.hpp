@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace tora_lqr {
 
@@ -56,10 +56,10 @@ template <typename Scalar>
 inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scalar>& x) noexcept {
     StateVector<Scalar> out{};
     out[0] = x[1];
-    const Scalar t0 = x[3]*x[3]*std::sin(x[2])*p.eps;
+    const Scalar t0 = x[3]*x[3]*ctrlgen::sin(x[2])*p.eps;
     const Scalar t1 = -x[0];
     const Scalar t2 = t0 + t1;
-    const Scalar t3 = std::cos(x[2]);
+    const Scalar t3 = ctrlgen::cos(x[2]);
     const Scalar t4 = t3*t3;
     const Scalar t5 = p.eps*p.eps;
     const Scalar t6 = Scalar(1) - t4*t5;
@@ -76,7 +76,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
         const StateVector<Scalar>& x) noexcept {
     ctrlgen::Matrix<Scalar, kStates, kInputs> out{};
     out(0, 0) = Scalar(0);
-    const Scalar t0 = std::cos(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
     const Scalar t1 = Scalar(1) - t0*t0*p.eps*p.eps;
     const Scalar t2 = Scalar(1)/t1;
     out(1, 0) = -t2*t0*p.eps;
@@ -92,9 +92,9 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     static_cast<void>(d);
     StateVector<Scalar> out{};
     out[0] = x[1];
-    const Scalar t0 = x[3]*x[3]*std::sin(x[2])*p.eps;
+    const Scalar t0 = x[3]*x[3]*ctrlgen::sin(x[2])*p.eps;
     const Scalar t1 = -x[0];
-    const Scalar t2 = std::cos(x[2]);
+    const Scalar t2 = ctrlgen::cos(x[2]);
     const Scalar t3 = (t0 + t1)*t2*p.eps - u[0];
     const Scalar t4 = Scalar(1) - t2*t2*p.eps*p.eps;
     const Scalar t5 = Scalar(1)/t4;
@@ -123,7 +123,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(0, 1) = Scalar(1);
     out(0, 2) = Scalar(0);
     out(0, 3) = Scalar(0);
-    const Scalar t0 = std::cos(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
     const Scalar t1 = t0*t0;
     const Scalar t2 = p.eps*p.eps;
     const Scalar t3 = Scalar(1) - t1*t2;
@@ -131,7 +131,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(1, 0) = Scalar(-1) - t4*t1*t2;
     out(1, 1) = Scalar(0);
     const Scalar t5 = x[3]*x[3];
-    const Scalar t6 = std::sin(x[2]);
+    const Scalar t6 = ctrlgen::sin(x[2]);
     const Scalar t7 = t5*t6*p.eps - x[0];
     const Scalar t8 = t7*t0*p.eps - u[0];
     const Scalar t9 = Scalar(2)*p.eps;

@@ -78,13 +78,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     const Scalar t0 = p.l1*p.l1;
     const Scalar t1 = Scalar(0.3333333333333333)*p.l2*p.l2*p.m2;
-    const Scalar t2 = std::cos(x[1]);
+    const Scalar t2 = ctrlgen::cos(x[1]);
     const Scalar t3 = Scalar(0.5)*p.l1*p.l2*p.m2;
     const Scalar t4 = t1 + t3*t2;
-    const Scalar t5 = std::sin(x[1]);
-    const Scalar t6 = (Scalar(0.5)*p.g0*p.l2*p.m2)*std::cos(x[0] + x[1]);
+    const Scalar t5 = ctrlgen::sin(x[1]);
+    const Scalar t6 = (Scalar(0.5)*p.g0*p.l2*p.m2)*ctrlgen::cos(x[0] + x[1]);
     out.u[0] = ((Scalar(0.3333333333333333)*t0*p.m1 + t0*p.m2 + t1) + (p.l1*p.l2*p.m2)*t2)*v_y1 + t4*v_y2 - t3*
-            (Scalar(2)*x[2] + x[3])*t5*x[3] + (Scalar(0.5)*(p.l1*p.m1 + Scalar(2)*p.l1*p.m2)*p.g0)*std::cos(x[0]) +
+            (Scalar(2)*x[2] + x[3])*t5*x[3] + (Scalar(0.5)*(p.l1*p.m1 + Scalar(2)*p.l1*p.m2)*p.g0)*ctrlgen::cos(x[0]) +
             t6 + p.fv*x[2];
     out.u[1] = t4*v_y1 + t1*v_y2 + t3*x[2]*x[2]*t5 + t6 + p.fv*x[3];
     if (!ctrlgen::all_finite(out.u)) {
@@ -107,13 +107,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.mode = Mode::regular;
     const Scalar t0 = p.l1*p.l1;
     const Scalar t1 = Scalar(0.3333333333333333)*p.l2*p.l2*p.m2;
-    const Scalar t2 = std::cos(x[1]);
+    const Scalar t2 = ctrlgen::cos(x[1]);
     const Scalar t3 = Scalar(0.5)*p.l1*p.l2*p.m2;
     const Scalar t4 = t1 + t3*t2;
-    const Scalar t5 = std::sin(x[1]);
-    const Scalar t6 = (Scalar(0.5)*p.g0*p.l2*p.m2)*std::cos(x[0] + x[1]);
+    const Scalar t5 = ctrlgen::sin(x[1]);
+    const Scalar t6 = (Scalar(0.5)*p.g0*p.l2*p.m2)*ctrlgen::cos(x[0] + x[1]);
     out.u[0] = ((Scalar(0.3333333333333333)*t0*p.m1 + t0*p.m2 + t1) + (p.l1*p.l2*p.m2)*t2)*v_y1 + t4*v_y2 - t3*
-            (Scalar(2)*x[2] + x[3])*t5*x[3] + (Scalar(0.5)*(p.l1*p.m1 + Scalar(2)*p.l1*p.m2)*p.g0)*std::cos(x[0]) +
+            (Scalar(2)*x[2] + x[3])*t5*x[3] + (Scalar(0.5)*(p.l1*p.m1 + Scalar(2)*p.l1*p.m2)*p.g0)*ctrlgen::cos(x[0]) +
             t6 + p.fv*x[2];
     out.u[1] = t4*v_y1 + t1*v_y2 + t3*x[2]*x[2]*t5 + t6 + p.fv*x[3];
     if (!ctrlgen::all_finite(out.u)) {
@@ -227,12 +227,12 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.v_y2 = v_y2;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
-    const Scalar t0 = std::cos(x[1]);
+    const Scalar t0 = ctrlgen::cos(x[1]);
     const Scalar t1 = k.k2 + k.k3*t0;
-    const Scalar t2 = std::sin(x[1]);
-    const Scalar t3 = k.k5*std::cos(x[0] + x[1]);
-    out.u[0] = (k.k0 + k.k1*t0)*v_y1 + t1*v_y2 - k.k3*(Scalar(2)*x[2] + x[3])*t2*x[3] + k.k4*std::cos(x[0]) + t3 + p.fv*
-            x[2];
+    const Scalar t2 = ctrlgen::sin(x[1]);
+    const Scalar t3 = k.k5*ctrlgen::cos(x[0] + x[1]);
+    out.u[0] = (k.k0 + k.k1*t0)*v_y1 + t1*v_y2 - k.k3*(Scalar(2)*x[2] + x[3])*t2*x[3] + k.k4*ctrlgen::cos(x[0]) + t3 +
+            p.fv*x[2];
     out.u[1] = t1*v_y1 + k.k2*v_y2 + k.k3*x[2]*x[2]*t2 + t3 + p.fv*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -253,12 +253,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar v_y2 = r.y2[2] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[3] - r.y2[1])*c.alpha_y2_1;
     // regular: u = B^-1 (M v - F0)
     out.mode = Mode::regular;
-    const Scalar t0 = std::cos(x[1]);
+    const Scalar t0 = ctrlgen::cos(x[1]);
     const Scalar t1 = k.k2 + k.k3*t0;
-    const Scalar t2 = std::sin(x[1]);
-    const Scalar t3 = k.k5*std::cos(x[0] + x[1]);
-    out.u[0] = (k.k0 + k.k1*t0)*v_y1 + t1*v_y2 - k.k3*(Scalar(2)*x[2] + x[3])*t2*x[3] + k.k4*std::cos(x[0]) + t3 + p.fv*
-            x[2];
+    const Scalar t2 = ctrlgen::sin(x[1]);
+    const Scalar t3 = k.k5*ctrlgen::cos(x[0] + x[1]);
+    out.u[0] = (k.k0 + k.k1*t0)*v_y1 + t1*v_y2 - k.k3*(Scalar(2)*x[2] + x[3])*t2*x[3] + k.k4*ctrlgen::cos(x[0]) + t3 +
+            p.fv*x[2];
     out.u[1] = t1*v_y1 + k.k2*v_y2 + k.k3*x[2]*x[2]*t2 + t3 + p.fv*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

@@ -11,7 +11,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace two_link_arm {
 
@@ -69,16 +69,16 @@ inline StateVector<Scalar> drift(const Params<Scalar>& p, const StateVector<Scal
     out[1] = x[3];
     const Scalar t0 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
     const Scalar t1 = Scalar(1.5)*t0*p.g0;
-    const Scalar t2 = std::cos(x[0]);
+    const Scalar t2 = ctrlgen::cos(x[0]);
     const Scalar t3 = Scalar(1.5)*p.l1*p.l2*p.m2;
     const Scalar t4 = Scalar(2)*x[2] + x[3];
-    const Scalar t5 = std::sin(x[1]);
+    const Scalar t5 = ctrlgen::sin(x[1]);
     const Scalar t6 = Scalar(1.5)*p.g0*p.l2*p.m2;
-    const Scalar t7 = std::cos(x[0] + x[1]);
+    const Scalar t7 = ctrlgen::cos(x[0] + x[1]);
     const Scalar t8 = Scalar(3)*p.fv;
     const Scalar t9 = p.l2*p.l2;
     const Scalar t10 = Scalar(3)*p.l1*p.l2*p.m2;
-    const Scalar t11 = t10*std::cos(x[1]);
+    const Scalar t11 = t10*ctrlgen::cos(x[1]);
     const Scalar t12 = Scalar(2)*t9*p.m2 + t11;
     const Scalar t13 = p.l1*p.l1;
     const Scalar t14 = (t13*p.m1 + Scalar(3)*t13*p.m2 + t9*p.m2) + t11;
@@ -106,7 +106,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     out(1, 1) = Scalar(0);
     const Scalar t0 = p.l1*p.l1;
     const Scalar t1 = p.l2*p.l2;
-    const Scalar t2 = (Scalar(3)*p.l1*p.l2*p.m2)*std::cos(x[1]);
+    const Scalar t2 = (Scalar(3)*p.l1*p.l2*p.m2)*ctrlgen::cos(x[1]);
     const Scalar t3 = (t0*p.m1 + Scalar(3)*t0*p.m2 + t1*p.m2) + t2;
     const Scalar t4 = Scalar(1)/t3;
     const Scalar t5 = Scalar(2)*t1*p.m2 + t2;
@@ -131,16 +131,16 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[1] = x[3];
     const Scalar t0 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
     const Scalar t1 = Scalar(1.5)*t0*p.g0;
-    const Scalar t2 = std::cos(x[0]);
+    const Scalar t2 = ctrlgen::cos(x[0]);
     const Scalar t3 = Scalar(1.5)*p.l1*p.l2*p.m2;
     const Scalar t4 = Scalar(2)*x[2] + x[3];
-    const Scalar t5 = std::sin(x[1]);
+    const Scalar t5 = ctrlgen::sin(x[1]);
     const Scalar t6 = Scalar(1.5)*p.g0*p.l2*p.m2;
-    const Scalar t7 = std::cos(x[0] + x[1]);
+    const Scalar t7 = ctrlgen::cos(x[0] + x[1]);
     const Scalar t8 = Scalar(3)*p.fv;
     const Scalar t9 = p.l2*p.l2;
     const Scalar t10 = Scalar(3)*p.l1*p.l2*p.m2;
-    const Scalar t11 = t10*std::cos(x[1]);
+    const Scalar t11 = t10*ctrlgen::cos(x[1]);
     const Scalar t12 = Scalar(2)*t9*p.m2 + t11;
     const Scalar t13 = p.l1*p.l1;
     const Scalar t14 = (t13*p.m1 + Scalar(3)*t13*p.m2 + t9*p.m2) + t11;
@@ -184,14 +184,14 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(1, 3) = Scalar(1);
     const Scalar t0 = Scalar(1.5)*p.g0*p.l2*p.m2;
     const Scalar t1 = x[0] + x[1];
-    const Scalar t2 = std::sin(t1);
+    const Scalar t2 = ctrlgen::sin(t1);
     const Scalar t3 = -t0*t2;
     const Scalar t4 = p.l1*p.m1 + Scalar(2)*p.l1*p.m2;
     const Scalar t5 = Scalar(1.5)*t4*p.g0;
-    const Scalar t6 = std::sin(x[0]);
+    const Scalar t6 = ctrlgen::sin(x[0]);
     const Scalar t7 = p.l2*p.l2;
     const Scalar t8 = Scalar(3)*p.l1*p.l2*p.m2;
-    const Scalar t9 = std::cos(x[1]);
+    const Scalar t9 = ctrlgen::cos(x[1]);
     const Scalar t10 = t8*t9;
     const Scalar t11 = Scalar(2)*t7*p.m2 + t10;
     const Scalar t12 = p.l1*p.l1;
@@ -205,11 +205,11 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t19 = p.l1*p.l2*p.m2;
     const Scalar t20 = t19*t11*t14;
     const Scalar t21 = t20 - p.l1*p.l2*p.m2;
-    const Scalar t22 = std::cos(x[0]);
+    const Scalar t22 = ctrlgen::cos(x[0]);
     const Scalar t23 = Scalar(4.5)*p.l1*p.l2*p.m2;
     const Scalar t24 = Scalar(2)*x[2] + x[3];
-    const Scalar t25 = std::sin(x[1]);
-    const Scalar t26 = std::cos(t1);
+    const Scalar t25 = ctrlgen::sin(x[1]);
+    const Scalar t26 = ctrlgen::cos(t1);
     const Scalar t27 = Scalar(9)*p.l1*p.l2*p.m2;
     const Scalar t28 = x[2]*x[2];
     const Scalar t29 = Scalar(9)*p.g0*p.l2*p.m2;

@@ -10,7 +10,7 @@
 
 #include "ctrlgen/runtime.hpp"
 
-static_assert(CTRLGEN_RUNTIME_VERSION == 5, "generated for ctrlgen runtime version 5");
+static_assert(CTRLGEN_RUNTIME_VERSION == 6, "generated for ctrlgen runtime version 6");
 
 namespace unicycle {
 
@@ -71,9 +71,9 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
         const StateVector<Scalar>& x) noexcept {
     static_cast<void>(p);
     ctrlgen::Matrix<Scalar, kStates, kInputs> out{};
-    out(0, 0) = std::cos(x[2]);
+    out(0, 0) = ctrlgen::cos(x[2]);
     out(0, 1) = Scalar(0);
-    out(1, 0) = std::sin(x[2]);
+    out(1, 0) = ctrlgen::sin(x[2]);
     out(1, 1) = Scalar(0);
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(1);
@@ -87,8 +87,8 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     static_cast<void>(p);
     static_cast<void>(d);
     StateVector<Scalar> out{};
-    out[0] = std::cos(x[2])*u[0];
-    out[1] = std::sin(x[2])*u[0];
+    out[0] = ctrlgen::cos(x[2])*u[0];
+    out[1] = ctrlgen::sin(x[2])*u[0];
     out[2] = u[1];
     return out;
 }
@@ -112,10 +112,10 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     ctrlgen::Matrix<Scalar, kStates, kStates> out{};
     out(0, 0) = Scalar(0);
     out(0, 1) = Scalar(0);
-    out(0, 2) = -std::sin(x[2])*u[0];
+    out(0, 2) = -ctrlgen::sin(x[2])*u[0];
     out(1, 0) = Scalar(0);
     out(1, 1) = Scalar(0);
-    out(1, 2) = std::cos(x[2])*u[0];
+    out(1, 2) = ctrlgen::cos(x[2])*u[0];
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(0);
     out(2, 2) = Scalar(0);

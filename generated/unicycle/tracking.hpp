@@ -90,11 +90,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const Memory<Scalar>& memory) noexcept {
     static_cast<void>(p);
     Output<Scalar> out{};
-    const Scalar t0 = std::cos(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
     const Scalar v_x_pos = r.x_pos[2] - (t0*memory.xi_v - r.x_pos[1])*c.alpha_x_pos_1 - (x[0] - r.x_pos[0])*
             c.alpha_x_pos_0;
     out.v_x_pos = v_x_pos;
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar v_y_pos = r.y_pos[2] - (t1*memory.xi_v - r.y_pos[1])*c.alpha_y_pos_1 - (x[1] - r.y_pos[0])*
             c.alpha_y_pos_0;
     out.v_y_pos = v_y_pos;
@@ -122,10 +122,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = memory.xi_v;
-    const Scalar t0 = std::cos(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
     const Scalar v_x_pos = r.x_pos[2] - (t0*memory.xi_v - r.x_pos[1])*c.alpha_x_pos_1 - (x[0] - r.x_pos[0])*
             c.alpha_x_pos_0;
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar v_y_pos = r.y_pos[2] - (t1*memory.xi_v - r.y_pos[1])*c.alpha_y_pos_1 - (x[1] - r.y_pos[0])*
             c.alpha_y_pos_0;
     const Scalar t2 = t0*t0 + t1*t1;
@@ -159,8 +159,8 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     static_cast<void>(p);
     static_cast<void>(u);
     ControllerStateVector<Scalar> out{};
-    const Scalar t0 = std::cos(x[2]);
-    const Scalar t1 = std::sin(x[2]);
+    const Scalar t0 = ctrlgen::cos(x[2]);
+    const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = t0*t0 + t1*t1;
     out[0] = -(((t0*z[0] - r.x_pos[1])*c.alpha_x_pos_1 + (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - r.x_pos[2])*t0 +
             ((t1*z[0] - r.y_pos[1])*c.alpha_y_pos_1 + (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - r.y_pos[2])*t1)/t2;

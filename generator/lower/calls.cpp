@@ -5,10 +5,14 @@
 // interpreter's Scalar, each written as the runtime writes it, operation for
 // operation, so that a float run rounds where the float code rounds. The
 // table says which functions exist and their arities; their values here are
-// the code's (in float sinf, and sign(NaN) = 0 as the runtime has it).
+// the code's (sign(NaN) = 0 as the runtime has it). sin and cos are the
+// runtime's own ctrlgen::sin and ctrlgen::cos, called here, not rewritten:
+// their reduction and polynomials are the code's bit for bit, in float too.
 #include "lower/interpreter.hpp"
 
 #include "symbolic/functions.hpp"
+
+#include "ctrlgen/runtime.hpp"
 
 #include <cmath>
 #include <map>
@@ -226,15 +230,16 @@ V<Scalar> integrate(const std::string& name, std::vector<V<Scalar>>& args, const
 }
 
 // The table's functions as the generated code computes them in Scalar:
-// <cmath>'s overloads (sinf in float) and the runtime's kernels. Not the
+// <cmath>'s overloads (sqrtf in float, ...), the runtime's sin and cos and
+// its kernels. Not the
 // table's `value`, which is NumericForm's: it makes sign(NaN) and side(NaN)
 // NaN (an undefined point stays undefined), where the runtime gives 0 and 1.
 template <typename Scalar>
 Scalar in_code(const std::string& name, const std::vector<Scalar>& x) {
     using F = Scalar (*)(const std::vector<Scalar>&);
     static const std::map<std::string, F> table = {
-        {"sin", [](const std::vector<Scalar>& a) { return std::sin(a[0]); }},
-        {"cos", [](const std::vector<Scalar>& a) { return std::cos(a[0]); }},
+        {"sin", [](const std::vector<Scalar>& a) { return ctrlgen::sin(a[0]); }},
+        {"cos", [](const std::vector<Scalar>& a) { return ctrlgen::cos(a[0]); }},
         {"tan", [](const std::vector<Scalar>& a) { return std::tan(a[0]); }},
         {"asin", [](const std::vector<Scalar>& a) { return std::asin(a[0]); }},
         {"acos", [](const std::vector<Scalar>& a) { return std::acos(a[0]); }},

@@ -345,7 +345,7 @@ std::string FunctionPrinter::mode_index(const Expr& e) const {
 }
 
 std::string FunctionPrinter::call(const Expr& e) const {
-    // A function of the spec language as the function table spells it in C (sinf, fabs); the
+    // A function of the spec language as the function table spells it in C (sqrtf, fabs, ctrlgen_sin_f); the
     // runtime's kernels (ctrlgen_sign_f, ...) take their arguments as kernel_call() passes them.
     if (find_function(e.name) && !scalar_kernels().count(e.name)) {
         std::string list;

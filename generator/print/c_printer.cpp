@@ -22,7 +22,7 @@ std::string upper(std::string s) {
 }
 
 // The C runtime version these files are printed for (runtime/ctrlgen/runtime.h).
-constexpr int kRuntimeVersion = 5;
+constexpr int kRuntimeVersion = 6;
 
 // The C++ header's first lines (which output_folder.hpp recognises as
 // ctrlgen's), then the module's paragraphs.

@@ -107,7 +107,7 @@ std::string cpp_model_header(const Module& module) {
     s += comment("", module.banner[0]);
     for (size_t i = 1; i < module.banner.size(); ++i) s += "// " + module.banner[i] + "\n";
     s += "#pragma once\n\n#include <cmath>\n#include <cstdint>\n\n#include \"ctrlgen/runtime.hpp\"\n\n";
-    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 5, \"generated for ctrlgen runtime version 5\");\n\n";
+    s += "static_assert(CTRLGEN_RUNTIME_VERSION == 6, \"generated for ctrlgen runtime version 6\");\n\n";
     s += "namespace " + module.model + " {\n\n";
     for (const lower::Constant& c : module.constants) s += "constexpr int " + c.name + " = " + c.value + ";\n";
     s += "\n";

@@ -62,7 +62,7 @@ std::string cpp_place(const lower::Place& place) {
 namespace {
 
 // A function of the spec language as the function table spells it
-// (std::sin, ctrlgen::sign); the runtime's other kernels are ctrlgen::.
+// (std::sqrt, ctrlgen::sin, ctrlgen::sign); the runtime's other kernels are ctrlgen::.
 std::string function_name(const std::string& name) {
     if (find_function(name)) return cpp_spelling(name);
     return "ctrlgen::" + name;

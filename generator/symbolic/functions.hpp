@@ -50,9 +50,9 @@ struct FunctionEntry {
     // LaTeX: the text before the arguments (joined by ", ") and after them.
     const char* latex_open;
     const char* latex_close;
-    const char* cpp;       // the C++ printer's call: std::sin, ctrlgen::sign
-    const char* c_double;  // the C99 printer's call in double: sin, fabs, ctrlgen_sign_d
-    const char* c_float;   // and in float: sinf, fabsf, ctrlgen_sign_f
+    const char* cpp;       // the C++ printer's call: std::sqrt, ctrlgen::sin, ctrlgen::sign
+    const char* c_double;  // the C99 printer's call in double: sqrt, fabs, ctrlgen_sin_d, ctrlgen_sign_d
+    const char* c_float;   // and in float: sqrtf, fabsf, ctrlgen_sin_f, ctrlgen_sign_f
 };
 
 // Every entry, in the order of the spec-format documentation: the spec's
