@@ -80,6 +80,18 @@
 #define CTRLGEN_TRIG_INLINE static inline
 #endif
 
+/* a * b, rounded before the sum it enters: not fused into a multiply-add
+ * where the compiler can be told (GCC 12's __builtin_assoc_barrier), as in
+ * runtime.hpp: the kernels round as without FMA on a Cortex-M4F too (and a
+ * VMUL and a VADD cost 2 cycles there, a VFMA 3). Elsewhere, or with
+ * -DCTRLGEN_TRIG_FUSED, a compiler may fuse them (test_trig checks that
+ * build's error too). */
+#if defined(__GNUC__) && !defined(__clang__) && (__GNUC__ >= 12) && !defined(CTRLGEN_TRIG_FUSED)
+#define CTRLGEN_TRIG_PRODUCT(a, b) __builtin_assoc_barrier((a) * (b))
+#else
+#define CTRLGEN_TRIG_PRODUCT(a, b) ((a) * (b))
+#endif
+
 /* y = j pi/2 + r + lo for y = |x|, j the integer nearest y 2/pi, |r| <= pi/4,
  * lo the part below r's last bit; quadrant = j mod 4, the last two bits of
  * rounded = y 2/pi + 1.5 * 2^23 (ctrlgen::trig_detail::quarter_turns; the
@@ -102,6 +114,20 @@ static inline uint32_t ctrlgen_bits_of_f(float x)
  * bits without the sign are at most these (NaN's and infinity's are more). */
 #define CTRLGEN_TRIG_REDUCED_LIMIT_BITS 0x43800000u
 
+/* Up to 0.75 (< pi/4) the reduction is skipped: j = 0, r = |x|, lo = +0,
+ * the bits it would give (ctrlgen::trig_detail::kTrigUnreducedBits). */
+#define CTRLGEN_TRIG_UNREDUCED_BITS 0x3f400000u
+
+/* The quarter turns of y <= 0.75: none. */
+static inline struct ctrlgen_quarter_turns ctrlgen_no_turns_f(float y)
+{
+    struct ctrlgen_quarter_turns t;
+    t.r = y;
+    t.lo = 0.0f;
+    t.quadrant = 0u;
+    return t;
+}
+
 static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
 {
     const float two_over_pi = 0x1.45f306p-1f;
@@ -109,12 +135,12 @@ static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
     const float half_pi1 = 0x1.922p+0f;
     const float half_pi2 = -0x1.2aeep-18f;
     const float half_pi3 = -0x1.e973dcp-35f;
-    const float rounded = (y * two_over_pi) + rounder;
+    const float rounded = CTRLGEN_TRIG_PRODUCT(y, two_over_pi) + rounder;
     const float j = rounded - rounder;
-    const float a = y - (j * half_pi1);
+    const float a = y - CTRLGEN_TRIG_PRODUCT(j, half_pi1);
     struct ctrlgen_quarter_turns t;
-    t.r = a - (j * half_pi2);
-    t.lo = ((a - t.r) - (j * half_pi2)) - (j * half_pi3);
+    t.r = a - CTRLGEN_TRIG_PRODUCT(j, half_pi2);
+    t.lo = ((a - t.r) - CTRLGEN_TRIG_PRODUCT(j, half_pi2)) - CTRLGEN_TRIG_PRODUCT(j, half_pi3);
     t.quadrant = ctrlgen_bits_of_f(rounded) & 3u;
     return t;
 }
@@ -123,7 +149,8 @@ static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
 static inline float ctrlgen_sin_polynomial_f(float r, float lo)
 {
     const float w = r * r;
-    const float p = (r * w) * (-1.6666654611e-1f + (w * (8.3321608736e-3f + (w * -1.9515295891e-4f))));
+    const float p = CTRLGEN_TRIG_PRODUCT(
+        r * w, -1.6666654611e-1f + CTRLGEN_TRIG_PRODUCT(w, 8.3321608736e-3f + CTRLGEN_TRIG_PRODUCT(w, -1.9515295891e-4f)));
     return r + (p + lo);
 }
 
@@ -131,11 +158,12 @@ static inline float ctrlgen_sin_polynomial_f(float r, float lo)
 static inline float ctrlgen_cos_polynomial_f(float r, float lo)
 {
     const float w = r * r;
-    const float half = 0.5f * w;
+    const float half = CTRLGEN_TRIG_PRODUCT(0.5f, w);
     const float head = 1.0f - half;
     const float tail = (1.0f - head) - half;
-    const float q = (w * w) * (4.166664568298827e-2f + (w * (-1.388731625493765e-3f + (w * 2.443315711809948e-5f))));
-    return head + ((q + tail) - (r * lo));
+    const float q = CTRLGEN_TRIG_PRODUCT(
+        w * w, 4.166664568298827e-2f + CTRLGEN_TRIG_PRODUCT(w, -1.388731625493765e-3f + CTRLGEN_TRIG_PRODUCT(w, 2.443315711809948e-5f)));
+    return head + ((q + tail) - CTRLGEN_TRIG_PRODUCT(r, lo));
 }
 
 /* sin(x + turns pi/2) from x's quarter turns. */
@@ -153,8 +181,12 @@ CTRLGEN_TRIG_INLINE float ctrlgen_sin_f(float x)
     float result;
 #ifndef CTRLGEN_LIBM_TRIG
     const uint32_t bits = ctrlgen_bits_of_f(x);
-    if ((bits & 0x7fffffffu) <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
-        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), (bits >> 31) * 2u);
+    const uint32_t magnitude = bits & 0x7fffffffu;
+    const uint32_t sign_turns = (bits >> 31) * 2u;
+    if (magnitude <= CTRLGEN_TRIG_UNREDUCED_BITS) {
+        result = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), sign_turns);
+    } else if (magnitude <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
+        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), sign_turns);
     } else {
         result = sinf(x);
     }
@@ -168,7 +200,10 @@ CTRLGEN_TRIG_INLINE float ctrlgen_cos_f(float x)
 {
     float result;
 #ifndef CTRLGEN_LIBM_TRIG
-    if ((ctrlgen_bits_of_f(x) & 0x7fffffffu) <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
+    const uint32_t magnitude = ctrlgen_bits_of_f(x) & 0x7fffffffu;
+    if (magnitude <= CTRLGEN_TRIG_UNREDUCED_BITS) {
+        result = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), 1u);
+    } else if (magnitude <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
         result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), 1u);
     } else {
         result = cosf(x);

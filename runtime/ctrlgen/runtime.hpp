@@ -156,8 +156,24 @@ inline constexpr float kTrigReducedLimit = 256.0f;
 // the quadrant picks): a pair costs little more than one call.
 #if defined(__GNUC__)
 #define CTRLGEN_TRIG_INLINE inline __attribute__((always_inline))
+#define CTRLGEN_TRIG_LIKELY(condition) __builtin_expect((condition), 1)
 #else
 #define CTRLGEN_TRIG_INLINE inline
+#define CTRLGEN_TRIG_LIKELY(condition) (condition)
+#endif
+
+// a * b, rounded before the sum it enters: not fused into a multiply-add
+// where the compiler can be told (GCC 12's __builtin_assoc_barrier), so that
+// the kernels round as on a machine without FMA (the host's, the
+// interpreter's) on a Cortex-M4F too, and cost less there (a VMUL and a VADD
+// are 2 cycles, a VFMA 3). Elsewhere, or with -DCTRLGEN_TRIG_FUSED, a
+// compiler may fuse them (-ffp-contract=fast, GCC's default), and the
+// results differ in the last bit at some arguments: test_trig checks that
+// build's error too. runtime.h has the same.
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 12 && !defined(CTRLGEN_TRIG_FUSED)
+#define CTRLGEN_TRIG_PRODUCT(a, b) __builtin_assoc_barrier((a) * (b))
+#else
+#define CTRLGEN_TRIG_PRODUCT(a, b) ((a) * (b))
 #endif
 
 namespace trig_detail {
@@ -188,17 +204,28 @@ inline std::uint32_t bits_of(float x) noexcept {
 // The float kTrigReducedLimit's bits: |x| <= the limit where x's bits without
 // the sign are at most these (NaN's and infinity's are more).
 inline constexpr std::uint32_t kTrigReducedLimitBits = 0x43800000u;  // 256.0f
+// Below 0.75 (< pi/4), j is 0, r = |x| and lo = +0 exactly: the reduction is
+// skipped, its result the same bits. A C library's sinf has this fast path
+// too; without it, a law whose angles stay small (the pendulum's observer)
+// costs more than with newlib. reduced() is one subtraction and one compare
+// (both constants immediates of the instructions), the path that falls
+// through: the worst case pays no more for the fast path than that.
+inline constexpr std::uint32_t kTrigUnreducedBits = 0x3f400000u;  // 0.75f
+
+inline bool reduced(std::uint32_t magnitude) noexcept {
+    return CTRLGEN_TRIG_LIKELY(magnitude - kTrigUnreducedBits <= kTrigReducedLimitBits - kTrigUnreducedBits);
+}
 
 // rounded = y 2/pi + 1.5 * 2^23 is 1.5 * 2^23 + j with a last place of 1, so
 // that j is rounded - 1.5 * 2^23 and its last two bits are j mod 4.
 inline QuarterTurns quarter_turns(float y) noexcept {
     constexpr float kTwoOverPi = 0x1.45f306p-1f, kRounder = 0x1.8p23f;
     constexpr float kHalfPi1 = 0x1.922p+0f, kHalfPi2 = -0x1.2aeep-18f, kHalfPi3 = -0x1.e973dcp-35f;
-    const float rounded = y * kTwoOverPi + kRounder;
+    const float rounded = CTRLGEN_TRIG_PRODUCT(y, kTwoOverPi) + kRounder;
     const float j = rounded - kRounder;
-    const float a = y - j * kHalfPi1;
-    const float r = a - j * kHalfPi2;
-    const float lo = ((a - r) - j * kHalfPi2) - j * kHalfPi3;
+    const float a = y - CTRLGEN_TRIG_PRODUCT(j, kHalfPi1);
+    const float r = a - CTRLGEN_TRIG_PRODUCT(j, kHalfPi2);
+    const float lo = ((a - r) - CTRLGEN_TRIG_PRODUCT(j, kHalfPi2)) - CTRLGEN_TRIG_PRODUCT(j, kHalfPi3);
     return {r, lo, bits_of(rounded) & 3u};
 }
 
@@ -207,7 +234,7 @@ inline QuarterTurns quarter_turns(float y) noexcept {
 inline float sin_polynomial(float r, float lo) noexcept {
     constexpr float kS1 = -1.6666654611e-1f, kS2 = 8.3321608736e-3f, kS3 = -1.9515295891e-4f;
     const float w = r * r;
-    const float p = (r * w) * (kS1 + w * (kS2 + w * kS3));
+    const float p = CTRLGEN_TRIG_PRODUCT(r * w, kS1 + CTRLGEN_TRIG_PRODUCT(w, kS2 + CTRLGEN_TRIG_PRODUCT(w, kS3)));
     return r + (p + lo);
 }
 
@@ -216,11 +243,11 @@ inline float sin_polynomial(float r, float lo) noexcept {
 inline float cos_polynomial(float r, float lo) noexcept {
     constexpr float kC1 = 4.166664568298827e-2f, kC2 = -1.388731625493765e-3f, kC3 = 2.443315711809948e-5f;
     const float w = r * r;
-    const float half = 0.5f * w;
+    const float half = CTRLGEN_TRIG_PRODUCT(0.5f, w);
     const float head = 1.0f - half;
     const float tail = (1.0f - head) - half;
-    const float q = (w * w) * (kC1 + w * (kC2 + w * kC3));
-    return head + ((q + tail) - r * lo);
+    const float q = CTRLGEN_TRIG_PRODUCT(w * w, kC1 + CTRLGEN_TRIG_PRODUCT(w, kC2 + CTRLGEN_TRIG_PRODUCT(w, kC3)));
+    return head + ((q + tail) - CTRLGEN_TRIG_PRODUCT(r, lo));
 }
 
 // sin(x + turns pi/2) from x's quarter turns: sin(r), cos(r), -sin(r) or
@@ -241,9 +268,9 @@ template <typename Scalar>
 CTRLGEN_TRIG_INLINE Scalar sin(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
     if constexpr (std::is_same<Scalar, float>::value) {
-        const std::uint32_t bits = trig_detail::bits_of(x);
-        if ((bits & 0x7fffffffu) <= trig_detail::kTrigReducedLimitBits)
-            return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), (bits >> 31) * 2u);
+        const std::uint32_t bits = trig_detail::bits_of(x), magnitude = bits & 0x7fffffffu, sign_turns = (bits >> 31) * 2u;
+        if (trig_detail::reduced(magnitude)) return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), sign_turns);
+        if (magnitude < trig_detail::kTrigUnreducedBits) return trig_detail::turned_sin({std::fabs(x), 0.0f, 0u}, sign_turns);
     }
 #endif
     using std::sin;
@@ -255,8 +282,9 @@ template <typename Scalar>
 CTRLGEN_TRIG_INLINE Scalar cos(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
     if constexpr (std::is_same<Scalar, float>::value) {
-        if ((trig_detail::bits_of(x) & 0x7fffffffu) <= trig_detail::kTrigReducedLimitBits)
-            return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), 1u);
+        const std::uint32_t magnitude = trig_detail::bits_of(x) & 0x7fffffffu;
+        if (trig_detail::reduced(magnitude)) return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), 1u);
+        if (magnitude < trig_detail::kTrigUnreducedBits) return trig_detail::turned_sin({std::fabs(x), 0.0f, 0u}, 1u);
     }
 #endif
     using std::cos;
