@@ -130,13 +130,14 @@ constexpr Scalar saturate(Scalar x, Scalar lo, Scalar hi) noexcept {
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-// Sine and cosine whose cost does not depend on the argument (issue 25: the
-// budgets hold in the worst call). A C library's sinf costs little up to
-// pi/4 and several times that beyond (newlib's argument reduction: ~50
-// against ~130 cycles on a Cortex-M4F), and an angle of a law's operating
-// region goes beyond. In float, |x| <= kTrigReducedLimit is reduced here by
-// pi/2 (Cody-Waite, pi/2 in three parts) to r + lo in [-pi/4, pi/4] and a
-// quadrant, and sin or cos of r + lo is a minimax polynomial: at most 0.97 ulp
+// Sine and cosine of a cost bounded over the argument, and small (issue 25:
+// the budgets hold in the worst call). A C library's sinf costs little up to
+// pi/4 and more beyond (newlib's argument reduction: ~50 against up to ~130
+// cycles on a Cortex-M4F), and an angle of a law's operating region goes
+// beyond. In float, |x| <= kTrigReducedLimit is reduced here by pi/2
+// (Cody-Waite, pi/2 in three parts; skipped below 0.75) to r + lo in
+// [-pi/4, pi/4] and a quadrant, and sin or cos of r + lo is a minimax
+// polynomial: at most 0.97 ulp
 // from the true value for every float of that range (test_trig checks each
 // one against double). Beyond it, and for NaN and infinity, the C library's
 // sinf/cosf answers (NaN for NaN and +-inf). double forwards to std::sin and
