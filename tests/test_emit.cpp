@@ -50,7 +50,7 @@ TEST(Emit, LargeIntegerPowersAreRepeatedSquares) {
 TEST(Emit, SharedSubexpressionsBecomeTemporaries) {
     const ex shared = sin(x + y);
     // t0^2 + 2 t0 in Horner form: (2 + t0) t0, one operation less.
-    EXPECT_EQ(printed(shared * shared + 2 * shared), "const Scalar t0 = std::sin(x[0] + x[1]);\n= (Scalar(2) + t0)*t0");
+    EXPECT_EQ(printed(shared * shared + 2 * shared), "const Scalar t0 = ctrlgen::sin(x[0] + x[1]);\n= (Scalar(2) + t0)*t0");
 }
 
 TEST(Emit, ParameterFactorsAreGroupedToFold) {
@@ -270,5 +270,5 @@ TEST(Emit, ASumLeadsWithATermThatIsNotNegative) {
     EXPECT_NE(text.find(" - Scalar(0.5)*x[0]*x[1]"), std::string::npos) << text;
     // All negative: nothing to lead with.
     const std::string negative = printed(-x * y / 2 - sin(y));
-    EXPECT_EQ(negative.find("= Scalar(-0.5)*x[0]*x[1] - std::sin(x[1])"), 0u) << negative;
+    EXPECT_EQ(negative.find("= Scalar(-0.5)*x[0]*x[1] - ctrlgen::sin(x[1])"), 0u) << negative;
 }

@@ -158,7 +158,9 @@ TEST(FunctionTable, NumericFormEvaluatesThroughTheTable) {
 }
 
 TEST(FunctionTable, PrintersSpellEveryCall) {
-    EXPECT_EQ(cpp_spelling("sin"), "std::sin");
+    EXPECT_EQ(cpp_spelling("sin"), "ctrlgen::sin");  // the runtime's, of bounded cost (runtime.hpp)
+    EXPECT_EQ(cpp_spelling("sqrt"), "std::sqrt");
+    EXPECT_EQ(c_spelling("cos", true), "ctrlgen_cos_f");
     EXPECT_EQ(cpp_spelling("sign"), "ctrlgen::sign");
     EXPECT_EQ(c_spelling("abs", false), "fabs");
     EXPECT_EQ(c_spelling("abs", true), "fabsf");
