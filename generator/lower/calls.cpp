@@ -230,10 +230,10 @@ V<Scalar> integrate(const std::string& name, std::vector<V<Scalar>>& args, const
 }
 
 // The table's functions as the generated code computes them in Scalar:
-// <cmath>'s overloads (sqrtf in float, ...), the runtime's sin and cos and
-// its kernels. Not the
-// table's `value`, which is NumericForm's: it makes sign(NaN) and side(NaN)
-// NaN (an undefined point stays undefined), where the runtime gives 0 and 1.
+// <cmath>'s overloads (sqrtf in float, ...), the runtime's sin and cos, and
+// its kernels. Not the table's `value`, which is NumericForm's: it makes
+// sign(NaN) and side(NaN) NaN (an undefined point stays undefined), where
+// the runtime gives 0 and 1.
 template <typename Scalar>
 Scalar in_code(const std::string& name, const std::vector<Scalar>& x) {
     using F = Scalar (*)(const std::vector<Scalar>&);

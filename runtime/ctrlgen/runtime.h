@@ -75,9 +75,9 @@
  * quadrant picks). Static: an unused one is no warning, and not an external
  * function (the MISRA build's empty CTRLGEN_C_INLINE does not apply here). */
 #if defined(__GNUC__)
-#define CTRLGEN_TRIG_INLINE static inline __attribute__((always_inline))
+#define CTRLGEN_C_TRIG_INLINE static inline __attribute__((always_inline))
 #else
-#define CTRLGEN_TRIG_INLINE static inline
+#define CTRLGEN_C_TRIG_INLINE static inline
 #endif
 
 /* a * b, rounded before the sum it enters: not fused into a multiply-add
@@ -87,9 +87,9 @@
  * -DCTRLGEN_TRIG_FUSED, a compiler may fuse them (test_trig checks that
  * build's error too). */
 #if defined(__GNUC__) && !defined(__clang__) && (__GNUC__ >= 12) && !defined(CTRLGEN_TRIG_FUSED)
-#define CTRLGEN_TRIG_PRODUCT(a, b) __builtin_assoc_barrier((a) * (b))
+#define CTRLGEN_C_TRIG_PRODUCT(a, b) __builtin_assoc_barrier((a) * (b))
 #else
-#define CTRLGEN_TRIG_PRODUCT(a, b) ((a) * (b))
+#define CTRLGEN_C_TRIG_PRODUCT(a, b) ((a) * (b))
 #endif
 
 /* y = j pi/2 + r + lo for y = |x|, j the integer nearest y 2/pi, |r| <= pi/4,
@@ -135,12 +135,12 @@ static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
     const float half_pi1 = 0x1.922p+0f;
     const float half_pi2 = -0x1.2aeep-18f;
     const float half_pi3 = -0x1.e973dcp-35f;
-    const float rounded = CTRLGEN_TRIG_PRODUCT(y, two_over_pi) + rounder;
+    const float rounded = CTRLGEN_C_TRIG_PRODUCT(y, two_over_pi) + rounder;
     const float j = rounded - rounder;
-    const float a = y - CTRLGEN_TRIG_PRODUCT(j, half_pi1);
+    const float a = y - CTRLGEN_C_TRIG_PRODUCT(j, half_pi1);
     struct ctrlgen_quarter_turns t;
-    t.r = a - CTRLGEN_TRIG_PRODUCT(j, half_pi2);
-    t.lo = ((a - t.r) - CTRLGEN_TRIG_PRODUCT(j, half_pi2)) - CTRLGEN_TRIG_PRODUCT(j, half_pi3);
+    t.r = a - CTRLGEN_C_TRIG_PRODUCT(j, half_pi2);
+    t.lo = ((a - t.r) - CTRLGEN_C_TRIG_PRODUCT(j, half_pi2)) - CTRLGEN_C_TRIG_PRODUCT(j, half_pi3);
     t.quadrant = ctrlgen_bits_of_f(rounded) & 3u;
     return t;
 }
@@ -148,22 +148,26 @@ static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
 /* sin(r + lo) for |r| <= pi/4. */
 static inline float ctrlgen_sin_polynomial_f(float r, float lo)
 {
+    const float s1 = -1.6666654611e-1f;
+    const float s2 = 8.3321608736e-3f;
+    const float s3 = -1.9515295891e-4f;
     const float w = r * r;
-    const float p = CTRLGEN_TRIG_PRODUCT(
-        r * w, -1.6666654611e-1f + CTRLGEN_TRIG_PRODUCT(w, 8.3321608736e-3f + CTRLGEN_TRIG_PRODUCT(w, -1.9515295891e-4f)));
+    const float p = CTRLGEN_C_TRIG_PRODUCT(r * w, s1 + CTRLGEN_C_TRIG_PRODUCT(w, s2 + CTRLGEN_C_TRIG_PRODUCT(w, s3)));
     return r + (p + lo);
 }
 
 /* cos(r + lo) for |r| <= pi/4, the rounding of 1 - r^2/2 carried in tail. */
 static inline float ctrlgen_cos_polynomial_f(float r, float lo)
 {
+    const float c1 = 4.166664568298827e-2f;
+    const float c2 = -1.388731625493765e-3f;
+    const float c3 = 2.443315711809948e-5f;
     const float w = r * r;
-    const float half = CTRLGEN_TRIG_PRODUCT(0.5f, w);
+    const float half = CTRLGEN_C_TRIG_PRODUCT(0.5f, w);
     const float head = 1.0f - half;
     const float tail = (1.0f - head) - half;
-    const float q = CTRLGEN_TRIG_PRODUCT(
-        w * w, 4.166664568298827e-2f + CTRLGEN_TRIG_PRODUCT(w, -1.388731625493765e-3f + CTRLGEN_TRIG_PRODUCT(w, 2.443315711809948e-5f)));
-    return head + ((q + tail) - CTRLGEN_TRIG_PRODUCT(r, lo));
+    const float q = CTRLGEN_C_TRIG_PRODUCT(w * w, c1 + CTRLGEN_C_TRIG_PRODUCT(w, c2 + CTRLGEN_C_TRIG_PRODUCT(w, c3)));
+    return head + ((q + tail) - CTRLGEN_C_TRIG_PRODUCT(r, lo));
 }
 
 /* sin(x + turns pi/2) from x's quarter turns. */
@@ -176,18 +180,28 @@ static inline float ctrlgen_turned_sin_f(struct ctrlgen_quarter_turns t, uint32_
     return ((quadrant & 2u) != 0u) ? -value : value;
 }
 
-CTRLGEN_TRIG_INLINE float ctrlgen_sin_f(float x)
+/* sin(x + turns pi/2) into *value for |x| <= CTRLGEN_TRIG_REDUCED_LIMIT,
+ * and true; false beyond it, and for NaN and infinity
+ * (ctrlgen::trig_detail::bounded_sin). */
+CTRLGEN_C_TRIG_INLINE bool ctrlgen_bounded_sin_f(float x, uint32_t turns, float *value)
 {
-    float result;
-#ifndef CTRLGEN_LIBM_TRIG
-    const uint32_t bits = ctrlgen_bits_of_f(x);
-    const uint32_t magnitude = bits & 0x7fffffffu;
-    const uint32_t sign_turns = (bits >> 31) * 2u;
-    if (magnitude <= CTRLGEN_TRIG_UNREDUCED_BITS) {
-        result = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), sign_turns);
-    } else if (magnitude <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
-        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), sign_turns);
+    const uint32_t magnitude = ctrlgen_bits_of_f(x) & 0x7fffffffu;
+    bool bounded = true;
+    if ((magnitude - CTRLGEN_TRIG_UNREDUCED_BITS) <= (CTRLGEN_TRIG_REDUCED_LIMIT_BITS - CTRLGEN_TRIG_UNREDUCED_BITS)) {
+        *value = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), turns);
+    } else if (magnitude < CTRLGEN_TRIG_UNREDUCED_BITS) {
+        *value = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), turns);
     } else {
+        bounded = false;
+    }
+    return bounded;
+}
+
+CTRLGEN_C_TRIG_INLINE float ctrlgen_sin_f(float x)
+{
+    float result = 0.0f;
+#ifndef CTRLGEN_LIBM_TRIG
+    if (!ctrlgen_bounded_sin_f(x, (ctrlgen_bits_of_f(x) >> 31) * 2u, &result)) {
         result = sinf(x);
     }
 #else
@@ -196,16 +210,12 @@ CTRLGEN_TRIG_INLINE float ctrlgen_sin_f(float x)
     return result;
 }
 
-CTRLGEN_TRIG_INLINE float ctrlgen_cos_f(float x)
+/* cos x = sin(x + pi/2). */
+CTRLGEN_C_TRIG_INLINE float ctrlgen_cos_f(float x)
 {
-    float result;
+    float result = 0.0f;
 #ifndef CTRLGEN_LIBM_TRIG
-    const uint32_t magnitude = ctrlgen_bits_of_f(x) & 0x7fffffffu;
-    if (magnitude <= CTRLGEN_TRIG_UNREDUCED_BITS) {
-        result = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), 1u);
-    } else if (magnitude <= CTRLGEN_TRIG_REDUCED_LIMIT_BITS) {
-        result = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), 1u);
-    } else {
+    if (!ctrlgen_bounded_sin_f(x, 1u, &result)) {
         result = cosf(x);
     }
 #else

@@ -263,30 +263,39 @@ inline float turned_sin(const QuarterTurns& t, std::uint32_t turns) noexcept {
 
 }  // namespace trig_detail
 
+namespace trig_detail {
+
+// sin(x + turns pi/2) for |x| <= kTrigReducedLimit; beyond it, and for NaN
+// and infinity, library(x). (The caller's turns: 1 for cos, the sign of x as
+// 0 or 2 for sin; its library: std::sin or std::cos.)
+template <typename Library>
+CTRLGEN_TRIG_INLINE float turned_sin_or(float x, std::uint32_t turns, Library library) noexcept {
+    const std::uint32_t magnitude = bits_of(x) & 0x7fffffffu;
+    if (reduced(magnitude)) return turned_sin(quarter_turns(std::fabs(x)), turns);
+    if (magnitude < kTrigUnreducedBits) return turned_sin({std::fabs(x), 0.0f, 0u}, turns);
+    return library(x);
+}
+
+}  // namespace trig_detail
+
 // sin(x): in float the bounded kernel above for |x| <= kTrigReducedLimit,
 // else (and in double, and for other Scalars) std::sin.
 template <typename Scalar>
 CTRLGEN_TRIG_INLINE Scalar sin(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
-    if constexpr (std::is_same<Scalar, float>::value) {
-        const std::uint32_t bits = trig_detail::bits_of(x), magnitude = bits & 0x7fffffffu, sign_turns = (bits >> 31) * 2u;
-        if (trig_detail::reduced(magnitude)) return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), sign_turns);
-        if (magnitude < trig_detail::kTrigUnreducedBits) return trig_detail::turned_sin({std::fabs(x), 0.0f, 0u}, sign_turns);
-    }
+    if constexpr (std::is_same<Scalar, float>::value)
+        return trig_detail::turned_sin_or(x, (trig_detail::bits_of(x) >> 31) * 2u, [](float y) { return std::sin(y); });
 #endif
     using std::sin;
     return sin(x);
 }
 
-// cos(x), as sin(x).
+// cos(x), as sin(x): cos x = sin(x + pi/2).
 template <typename Scalar>
 CTRLGEN_TRIG_INLINE Scalar cos(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
-    if constexpr (std::is_same<Scalar, float>::value) {
-        const std::uint32_t magnitude = trig_detail::bits_of(x) & 0x7fffffffu;
-        if (trig_detail::reduced(magnitude)) return trig_detail::turned_sin(trig_detail::quarter_turns(std::fabs(x)), 1u);
-        if (magnitude < trig_detail::kTrigUnreducedBits) return trig_detail::turned_sin({std::fabs(x), 0.0f, 0u}, 1u);
-    }
+    if constexpr (std::is_same<Scalar, float>::value)
+        return trig_detail::turned_sin_or(x, 1u, [](float y) { return std::cos(y); });
 #endif
     using std::cos;
     return cos(x);
