@@ -229,7 +229,7 @@ ctrlgen_test(test_loop test_loop.cpp)
 
 # The runtime's sine and cosine (test_trig.cpp): every float of the reduced range. The C twin
 # (tests/trig/trig_kernels.c) is built three times: as generated C is on the host (plain), with
-# every multiply-add fused as for a Cortex-M4F (fused: -mfma on x86-64; the test skips elsewhere),
+# every multiply-add fused (fused: -DCTRLGEN_TRIG_FUSED, -mfma on x86-64; the test skips elsewhere),
 # and with the C library's trig (libm: -DCTRLGEN_LIBM_TRIG).
 foreach(variant IN ITEMS plain fused libm)
   add_library(ctrlgen_trig_c_${variant} STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trig/trig_kernels.c)

@@ -3,7 +3,7 @@
 // range |x| <= kTrigReducedLimit from 2^-12 on (and every 16th below) against the exact value (double's sin and
 // cos, or their Taylor series near 0), within the error docs/performance.md
 // states; the C kernels bit for bit the C++ ones there; the kernels compiled
-// with every multiply-add fused (as for a Cortex-M4F) within a bound too; odd
+// with every multiply-add fused (-DCTRLGEN_TRIG_FUSED) within a bound too; odd
 // and even exactly; and beyond the range, NaN, infinity, double and
 // -DCTRLGEN_LIBM_TRIG the C library's values.
 #include "ctrlgen/runtime.hpp"
@@ -144,9 +144,10 @@ TEST(Trig, CKernelsEqualTheCppKernelsBitForBit) {
     EXPECT_EQ(differ, 0u) << "first at " << hex(first);
 }
 
-// A compiler that fuses multiply-adds (arm-none-eabi-gcc for a Cortex-M4F:
-// -ffp-contract=fast is GCC's default) rounds differently; the C kernels built
-// so (with -mfma on an x86-64 host that has it) are within kMaxUlpsFused.
+// A compiler that fuses multiply-adds where the kernels cannot tell it not to
+// (without GCC 12's __builtin_assoc_barrier, or with -DCTRLGEN_TRIG_FUSED; on a
+// Cortex-M4F -ffp-contract=fast is GCC's default) rounds differently; the C
+// kernels built so (with -mfma on an x86-64 host that has it) are within kMaxUlpsFused.
 TEST(Trig, FusedMultiplyAddsWithinTheStatedUlps) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
     if (!__builtin_cpu_supports("fma")) GTEST_SKIP() << "this processor has no FMA unit";

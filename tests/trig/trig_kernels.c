@@ -2,8 +2,8 @@
  * functions, compiled as C99, for test_trig.cpp. Built three times, each with
  * its own TRIG_C_VARIANT: `plain` as generated C is compiled on the host,
  * `fused` with every multiply-add the compiler may fuse fused
- * (-ffp-contract=fast on an FMA unit, as arm-none-eabi-gcc compiles for a
- * Cortex-M4F), and `libm` with -DCTRLGEN_LIBM_TRIG. The kernels are static
+ * (-DCTRLGEN_TRIG_FUSED, -ffp-contract=fast on an FMA unit: what a compiler
+ * without __builtin_assoc_barrier makes for a Cortex-M4F), and `libm` with -DCTRLGEN_LIBM_TRIG. The kernels are static
  * inline, so each object has its own copy: the three cannot be merged. */
 #include "ctrlgen/runtime.h"
 
