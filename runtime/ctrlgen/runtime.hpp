@@ -279,26 +279,26 @@ CTRLGEN_TRIG_INLINE float turned_sin_or(float x, std::uint32_t turns, Library li
 }  // namespace trig_detail
 
 // sin(x): in float the bounded kernel above for |x| <= kTrigReducedLimit,
-// else (and in double, and for other Scalars) std::sin.
+// else (and in double and long double) std::sin. For floating-point types
+// only, so that code with `using namespace ctrlgen` calling sin() of
+// another type (GiNaC's, say) still finds that type's own.
 template <typename Scalar>
-CTRLGEN_TRIG_INLINE Scalar sin(Scalar x) noexcept {
+CTRLGEN_TRIG_INLINE std::enable_if_t<std::is_floating_point<Scalar>::value, Scalar> sin(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
     if constexpr (std::is_same<Scalar, float>::value)
         return trig_detail::turned_sin_or(x, (trig_detail::bits_of(x) >> 31) * 2u, [](float y) { return std::sin(y); });
 #endif
-    using std::sin;
-    return sin(x);
+    return std::sin(x);
 }
 
 // cos(x), as sin(x): cos x = sin(x + pi/2).
 template <typename Scalar>
-CTRLGEN_TRIG_INLINE Scalar cos(Scalar x) noexcept {
+CTRLGEN_TRIG_INLINE std::enable_if_t<std::is_floating_point<Scalar>::value, Scalar> cos(Scalar x) noexcept {
 #ifndef CTRLGEN_LIBM_TRIG
     if constexpr (std::is_same<Scalar, float>::value)
         return trig_detail::turned_sin_or(x, 1u, [](float y) { return std::cos(y); });
 #endif
-    using std::cos;
-    return cos(x);
+    return std::cos(x);
 }
 
 // One classical Runge-Kutta step of dx/dt = rate(t, x) from t to t + h.
