@@ -121,6 +121,8 @@ target_link_libraries(ctrlgen_core PUBLIC PkgConfig::GINAC fmt::fmt tomlplusplus
 if(NOT CMAKE_CXX_COMPILER_LAUNCHER)
   target_precompile_headers(ctrlgen_core PRIVATE <Eigen/Dense> <ginac/ginac.h> <fmt/format.h> <map> <set> <string> <vector>)
 endif()
+# The interpreter (lower/calls.cpp) calls the runtime's sin and cos, so that it computes what the code does.
+target_link_libraries(ctrlgen_core PRIVATE ctrlgen_runtime)
 
 # The command line: each verb builds one structured view (cli/analysis_view,
 # cli/eval) and renders it as JSON or as text.

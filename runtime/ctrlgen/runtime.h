@@ -22,10 +22,11 @@
 #include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
+#include <string.h>
 
 /* The kernels' behaviour version: the C++ runtime's CTRLGEN_RUNTIME_VERSION
  * this twin follows (the two change together; a test checks they agree). */
-#define CTRLGEN_RUNTIME_C_VERSION 5
+#define CTRLGEN_RUNTIME_C_VERSION 6
 
 /* The specifier of every generated C function's definition: `inline`, and
  * for GCC and Clang always inlined, so that within a translation unit that
@@ -54,6 +55,178 @@
 #ifndef CTRLGEN_MAX_STATES
 #define CTRLGEN_MAX_STATES 8
 #endif
+
+/* ------------------------------------------------------- sine, cosine */
+
+/* Sine and cosine of bounded cost, ctrlgen::sin and ctrlgen::cos of the C++
+ * runtime (runtime.hpp says why and how; docs/performance.md, "A sine and
+ * cosine of bounded cost"): in float, for |x| <= CTRLGEN_TRIG_REDUCED_LIMIT,
+ * a reduction by pi/2 in three parts and minimax polynomials on
+ * [-pi/4, pi/4], the same operations in the same order as the C++ kernels
+ * (bit for bit their results, and at most 0.97 ulp from the true value:
+ * test_trig checks both); beyond it, and for NaN and infinity, sinf and
+ * cosf. The double ones are sin and cos. -DCTRLGEN_LIBM_TRIG makes every
+ * call the C library's. */
+#define CTRLGEN_TRIG_REDUCED_LIMIT 256.0f
+
+/* Always inlined (GCC, Clang), so that where a law takes the sine and the
+ * cosine of one angle the compiler computes the reduction and both
+ * polynomials once for the two (each call computes both, branch-free; the
+ * quadrant picks). Static: an unused one is no warning, and not an external
+ * function (the MISRA build's empty CTRLGEN_C_INLINE does not apply here). */
+#if defined(__GNUC__)
+#define CTRLGEN_C_TRIG_INLINE static inline __attribute__((always_inline))
+#else
+#define CTRLGEN_C_TRIG_INLINE static inline
+#endif
+
+/* a * b, rounded before the sum it enters: not fused into a multiply-add
+ * where the compiler can be told (GCC 12's __builtin_assoc_barrier), as in
+ * runtime.hpp: the kernels round as without FMA on a Cortex-M4F too (and a
+ * VMUL and a VADD cost 2 cycles there, a VFMA 3). Elsewhere, or with
+ * -DCTRLGEN_TRIG_FUSED, a compiler may fuse them (test_trig checks that
+ * build's error too). */
+#if defined(__GNUC__) && !defined(__clang__) && (__GNUC__ >= 12) && !defined(CTRLGEN_TRIG_FUSED)
+#define CTRLGEN_C_TRIG_PRODUCT(a, b) __builtin_assoc_barrier((a) * (b))
+#else
+#define CTRLGEN_C_TRIG_PRODUCT(a, b) ((a) * (b))
+#endif
+
+/* y = j pi/2 + r + lo for y = |x|, j the integer nearest y 2/pi, |r| <= pi/4,
+ * lo the part below r's last bit; quadrant = j mod 4, the last two bits of
+ * rounded = y 2/pi + 1.5 * 2^23 (ctrlgen::trig_detail::quarter_turns; the
+ * sign of x is a quadrant). */
+struct ctrlgen_quarter_turns {
+    float r;
+    float lo;
+    uint32_t quadrant;
+};
+
+/* The bits of a float: one move to a core register. */
+static inline uint32_t ctrlgen_bits_of_f(float x)
+{
+    uint32_t bits;
+    (void)memcpy(&bits, &x, sizeof bits);
+    return bits;
+}
+
+/* The bits of CTRLGEN_TRIG_REDUCED_LIMIT: |x| is at most the limit where x's
+ * bits without the sign are at most these (NaN's and infinity's are more). */
+#define CTRLGEN_TRIG_REDUCED_LIMIT_BITS 0x43800000u
+
+/* Up to 0.75 (< pi/4) the reduction is skipped: j = 0, r = |x|, lo = +0,
+ * the bits it would give (ctrlgen::trig_detail::kTrigUnreducedBits). */
+#define CTRLGEN_TRIG_UNREDUCED_BITS 0x3f400000u
+
+/* The quarter turns of y <= 0.75: none. */
+static inline struct ctrlgen_quarter_turns ctrlgen_no_turns_f(float y)
+{
+    struct ctrlgen_quarter_turns t;
+    t.r = y;
+    t.lo = 0.0f;
+    t.quadrant = 0u;
+    return t;
+}
+
+static inline struct ctrlgen_quarter_turns ctrlgen_quarter_turns_f(float y)
+{
+    const float two_over_pi = 0x1.45f306p-1f;
+    const float rounder = 0x1.8p23f;
+    const float half_pi1 = 0x1.922p+0f;
+    const float half_pi2 = -0x1.2aeep-18f;
+    const float half_pi3 = -0x1.e973dcp-35f;
+    const float rounded = CTRLGEN_C_TRIG_PRODUCT(y, two_over_pi) + rounder;
+    const float j = rounded - rounder;
+    const float a = y - CTRLGEN_C_TRIG_PRODUCT(j, half_pi1);
+    struct ctrlgen_quarter_turns t;
+    t.r = a - CTRLGEN_C_TRIG_PRODUCT(j, half_pi2);
+    t.lo = ((a - t.r) - CTRLGEN_C_TRIG_PRODUCT(j, half_pi2)) - CTRLGEN_C_TRIG_PRODUCT(j, half_pi3);
+    t.quadrant = ctrlgen_bits_of_f(rounded) & 3u;
+    return t;
+}
+
+/* sin(r + lo) for |r| <= pi/4. */
+static inline float ctrlgen_sin_polynomial_f(float r, float lo)
+{
+    const float s1 = -1.6666654611e-1f;
+    const float s2 = 8.3321608736e-3f;
+    const float s3 = -1.9515295891e-4f;
+    const float w = r * r;
+    const float p = CTRLGEN_C_TRIG_PRODUCT(r * w, s1 + CTRLGEN_C_TRIG_PRODUCT(w, s2 + CTRLGEN_C_TRIG_PRODUCT(w, s3)));
+    return r + (p + lo);
+}
+
+/* cos(r + lo) for |r| <= pi/4, the rounding of 1 - r^2/2 carried in tail. */
+static inline float ctrlgen_cos_polynomial_f(float r, float lo)
+{
+    const float c1 = 4.166664568298827e-2f;
+    const float c2 = -1.388731625493765e-3f;
+    const float c3 = 2.443315711809948e-5f;
+    const float w = r * r;
+    const float half = CTRLGEN_C_TRIG_PRODUCT(0.5f, w);
+    const float head = 1.0f - half;
+    const float tail = (1.0f - head) - half;
+    const float q = CTRLGEN_C_TRIG_PRODUCT(w * w, c1 + CTRLGEN_C_TRIG_PRODUCT(w, c2 + CTRLGEN_C_TRIG_PRODUCT(w, c3)));
+    return head + ((q + tail) - CTRLGEN_C_TRIG_PRODUCT(r, lo));
+}
+
+/* sin(x + turns pi/2) from x's quarter turns. */
+static inline float ctrlgen_turned_sin_f(struct ctrlgen_quarter_turns t, uint32_t turns)
+{
+    const uint32_t quadrant = (t.quadrant + turns) & 3u;
+    const float sine = ctrlgen_sin_polynomial_f(t.r, t.lo);
+    const float cosine = ctrlgen_cos_polynomial_f(t.r, t.lo);
+    const float value = ((quadrant & 1u) != 0u) ? cosine : sine;
+    return ((quadrant & 2u) != 0u) ? -value : value;
+}
+
+/* sin(x + turns pi/2) into *value for |x| <= CTRLGEN_TRIG_REDUCED_LIMIT,
+ * and true; false beyond it, and for NaN and infinity
+ * (ctrlgen::trig_detail::bounded_sin). */
+CTRLGEN_C_TRIG_INLINE bool ctrlgen_bounded_sin_f(float x, uint32_t turns, float *value)
+{
+    const uint32_t magnitude = ctrlgen_bits_of_f(x) & 0x7fffffffu;
+    bool bounded = true;
+    if ((magnitude - CTRLGEN_TRIG_UNREDUCED_BITS) <= (CTRLGEN_TRIG_REDUCED_LIMIT_BITS - CTRLGEN_TRIG_UNREDUCED_BITS)) {
+        *value = ctrlgen_turned_sin_f(ctrlgen_quarter_turns_f(fabsf(x)), turns);
+    } else if (magnitude < CTRLGEN_TRIG_UNREDUCED_BITS) {
+        *value = ctrlgen_turned_sin_f(ctrlgen_no_turns_f(fabsf(x)), turns);
+    } else {
+        bounded = false;
+    }
+    return bounded;
+}
+
+CTRLGEN_C_TRIG_INLINE float ctrlgen_sin_f(float x)
+{
+    float result = 0.0f;
+#ifndef CTRLGEN_LIBM_TRIG
+    if (!ctrlgen_bounded_sin_f(x, (ctrlgen_bits_of_f(x) >> 31) * 2u, &result)) {
+        result = sinf(x);
+    }
+#else
+    result = sinf(x);
+#endif
+    return result;
+}
+
+/* cos x = sin(x + pi/2). */
+CTRLGEN_C_TRIG_INLINE float ctrlgen_cos_f(float x)
+{
+    float result = 0.0f;
+#ifndef CTRLGEN_LIBM_TRIG
+    if (!ctrlgen_bounded_sin_f(x, 1u, &result)) {
+        result = cosf(x);
+    }
+#else
+    result = cosf(x);
+#endif
+    return result;
+}
+
+static inline double ctrlgen_sin_d(double x) { return sin(x); }
+
+static inline double ctrlgen_cos_d(double x) { return cos(x); }
 
 /* ---------------------------------------------------------------- double */
 
