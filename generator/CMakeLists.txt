@@ -79,6 +79,7 @@ add_library(ctrlgen_core STATIC
   lower/observer_lowering.cpp
   lower/law_body.cpp
   lower/law_modes.cpp
+  lower/shared_values.cpp
   lower/law_linear.cpp
   lower/law_step.cpp
   lower/law_lowering.cpp

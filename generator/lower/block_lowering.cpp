@@ -29,9 +29,26 @@ bool LoweringBlock::named(int id) const {
     return false;
 }
 
+const std::pair<int, int>* LoweringBlock::scaled(int id) const {
+    for (const LoweringBlock* b = this; b; b = b->parent_)
+        if (const auto it = b->scaled_.find(id); it != b->scaled_.end()) return &it->second;
+    return nullptr;
+}
+
+// factor * shared, the factor grouped as a product's parameter factor is.
+ExprId LoweringBlock::scaled_expression(const std::pair<int, int>& scale) {
+    const ExprId shared = lower(scale.second);
+    if (scale.first < 0) return shared;
+    const auto& factor = graph_.node(scale.first);
+    ++operations_;
+    if (factor.op == Term::Op::number) return pool_.product(false, {pool_.number(factor.value), shared});
+    const ExprId e = lower(scale.first);
+    return pool_.product(false, {factor.op == Term::Op::mul && !defined(scale.first) ? pool_.group(e) : e, shared});
+}
+
 void LoweringBlock::count(int id, std::map<int, int>& uses, std::set<int>& seen) const {
     ++uses[id];
-    if (!seen.insert(id).second || defined(id)) return;
+    if (!seen.insert(id).second || defined(id) || scaled(id)) return;
     for (int a : graph_.node(id).args) count(a, uses, seen);
 }
 
@@ -189,6 +206,7 @@ ExprId LoweringBlock::lower(int id) {
         const auto it = b->names_.find(id);
         if (it != b->names_.end()) return read_local(it->second);
     }
+    if (const auto* scale = scaled(id)) return scaled_expression(*scale);
     if (const auto& n = graph_.node(id); integer_power(n) && n.value.is_equal(numeric(-1)) && shares_reciprocal(n.args[0]))
         return reciprocal(n.args[0]);
     if (hoist_.count(id)) {
@@ -254,7 +272,7 @@ ExprId LoweringBlock::product(const ExpressionGraph::Node& p, bool flip) {
 
 bool LoweringBlock::negative(int child) const {
     const auto& c = graph_.node(child);
-    if (defined(child) || hoist_.count(child)) return false;
+    if (defined(child) || hoist_.count(child) || scaled(child)) return false;
     if (c.op == Term::Op::number) return c.value.is_negative();
     if (c.op == Term::Op::mul)
         for (int a : c.args)

@@ -31,6 +31,9 @@ public:
     lower::ExprId expression(int root);
     // The same, without making `root` itself a temporary.
     lower::ExprId unnamed_expression(int root);
+    // Node `root` computed from its operands even where it is named (the
+    // value a named local holds, computed again where it was not set).
+    lower::ExprId computed_expression(int root) { return node_expression(root); }
     // The statements (temporaries) declared so far, and none after.
     lower::Block take_statements();
     int operations() const { return operations_; }
@@ -45,6 +48,14 @@ public:
     // Reciprocals pair only with partners among the nodes `roots` reach
     // (what is lowered next), so that no pair pulls a later part forward.
     void pair_within(const std::vector<int>& roots);
+    // A value computed ahead into the local `local` (lower/shared_values.cpp:
+    // what the mode selection computes and a mode's body reads): node `id`
+    // is read from it here and in the blocks made with this one as parent.
+    void name_node(int id, const std::string& local) { names_[id] = local; }
+    // Node `id` is `factor` times node `shared` (proved on their canonical
+    // terms, lower/shared_values.cpp): lowered as that product, `factor`
+    // parameter-only (-1: none), `shared` a named local.
+    void scale_of(int id, int factor, int shared) { scaled_[id] = {factor, shared}; }
 
 private:
     lower::ExprId lower(int id);
@@ -66,6 +77,8 @@ private:
     lower::ExprId repeated(lower::ExprId base, long k);
     lower::ExprId declare(lower::ExprId value, bool boolean = false);
     lower::ExprId read_local(const std::string& name);
+    const std::pair<int, int>* scaled(int id) const;
+    lower::ExprId scaled_expression(const std::pair<int, int>& scale);
 
     const ExpressionGraph& graph_;
     lower::ExprPool& pool_;
@@ -74,6 +87,7 @@ private:
     int* counter_;
     std::set<int> hoist_;
     std::map<int, std::string> names_;
+    std::map<int, std::pair<int, int>> scaled_;  // see scale_of()
     // Bases with several negative powers (1/x, 1/x^2, 1/x^3): one division,
     // 1/x, named in reciprocal_names_ where first lowered, and its powers.
     std::set<int> shared_reciprocal_;

@@ -83,6 +83,8 @@ LawBody::LawBody(const Model& model, const Law& law, std::map<std::string, std::
                  const LoweringOptions& options)
     : law_(law), pool_(pool), graph_(std::move(access), folded_constants(model), parameter_names(model, law), options),
       maskable_(maskable_measurements(law, law.reads_outputs ? "y" : "x")) {
+    for (const Parameter& p : model.parameters) parameter_symbols_.emplace(p.name, p.symbol);
+    for (const LawParameter& p : law.parameters) parameter_symbols_.emplace(p.name, p.symbol);
     // Signals outside the Output are names for their expressions only.
     for (const Signal& sig : law.signals)
         if (!sig.in_output) inline_.append(sig.symbol == sig.expr.subs(inline_));
@@ -133,6 +135,8 @@ Block LawBody::statements(bool signals, CoefficientSet* coefficients) {
     if (groups.size() > 1) return grouped_inputs(groups, reported, common);
     Block body;
     for (size_t i = 0; i < reported.size(); ++i) signal(body, *reported[i], common[i]);
+    if (!law_.decisions.empty())
+        for (Statement& s : shared_statements()) body.push_back(std::move(s));
     for (const Decision& d : law_.decisions)
         for (Statement& s : decision(d)) body.push_back(std::move(s));
     for (size_t i = 0; i < law_.modes.size(); ++i)
@@ -255,14 +259,9 @@ std::set<std::string> LawBody::signals_needed() const {
 // the previous mode compared with a mode's index.
 std::optional<ExprId> LawBody::special(const ex& relation) {
     if (!is_a<relational>(relation)) return std::nullopt;
-    const ex lhs = relation.op(0), rhs = relation.op(1);
-    for (const Decision& d : law_.decisions)
-        if (relation.is_equal(is_true(d))) return pool_.root(d.name);
-    if (law_.remembers_mode && lhs.is_equal(law_.previous_mode) && rhs.info(info_flags::nonnegint) &&
-        ex_to<numeric>(rhs).to_long() < static_cast<long>(law_.modes.size())) {
-        const std::string& mode = law_.modes[static_cast<size_t>(ex_to<numeric>(rhs).to_long())].name;
-        return pool_.relation(to_term(relation).name, pool_.read(Place{"memory", "mode", {}}), pool_.mode_value(mode));
-    }
+    if (const Decision* d = tested_decision(relation)) return pool_.root(d->name);
+    if (const auto mode = compared_mode(relation))
+        return pool_.relation(to_term(relation).name, pool_.read(Place{"memory", "mode", {}}), pool_.mode_value(law_.modes[*mode].name));
     return std::nullopt;
 }
 

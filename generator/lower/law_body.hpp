@@ -14,6 +14,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace ctrlgen::lower {
@@ -60,6 +61,30 @@ private:
     std::optional<Statement> saturation(const Mode& mode);
     ExprId fault_test();
     ExprId conjunction(const std::vector<ExprId>& relations);
+
+    // What the mode selection computes and a mode's body reads again (lower/shared_values.cpp).
+    struct SharedValue {
+        int node;                                  // computed once, ahead of the selection
+        std::vector<std::vector<GiNaC::ex>> when;  // where: any of these conjunctions of relations
+        std::vector<std::pair<int, int>> scaled;   // body nodes that are (factor node or -1) times it
+        std::vector<size_t> modes;                 // the modes whose inputs read it
+    };
+    struct Use;
+    std::vector<SharedValue> plan_shared_values();
+    bool shared_when(const std::vector<Use>& selection, const std::vector<int>& candidates, SharedValue& value);
+    void shared_modes(const std::map<size_t, std::vector<std::pair<int, int>>>& multiples, SharedValue& value);
+    std::vector<int> selection_candidates(const std::vector<Use>& selection) const;
+    std::vector<std::tuple<int, int, int>> multiples(int root, const std::vector<int>& candidates);
+    ExprId condition(const std::vector<std::vector<GiNaC::ex>>& when);
+    Block shared_statements();
+    Block shared_fallback(size_t mode, const LoweringBlock& branch);
+    int factor_node(const std::map<std::string, std::pair<int, GiNaC::numeric>>& powers, const GiNaC::numeric& coefficient);
+    const Decision* tested_decision(const GiNaC::ex& relation) const;
+    std::optional<size_t> compared_mode(const GiNaC::ex& relation) const;
+    bool special_relation(const GiNaC::ex& relation) const;
+    std::optional<std::vector<SharedValue>> shared_;
+    std::map<int, std::pair<std::string, std::string>> shared_conditions_;  // node -> (its local, its condition's)
+    std::map<std::string, GiNaC::ex> parameter_symbols_;  // the model's and the law's, by name
 
     const Law& law_;
     ExprPool& pool_;

@@ -92,6 +92,7 @@ Block LawBody::mode(size_t i) {
     for (const ex& e : mode.outputs) roots.push_back(node(e));
     branch.plan(roots);
     branch_body.push_back(Statement::assign(Place{"out", "mode", {}}, pool_.mode_value(mode.name)));
+    for (Statement& s : shared_fallback(i, branch)) branch_body.push_back(std::move(s));
     for (size_t j = 0; j < roots.size(); ++j) {
         const ExprId value = branch.expression(roots[j]);
         for (Statement& t : branch.take_statements()) branch_body.push_back(std::move(t));

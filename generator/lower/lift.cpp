@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <optional>
 #include <stdexcept>
 
 namespace ctrlgen::lower {
@@ -90,6 +91,15 @@ struct Walk {
     size_t limit;
     std::vector<LiftedPath> returned;
 
+    // A condition that reads a local (`t0`, true) or its negation (`!t0`, false).
+    std::optional<std::pair<std::string, bool>> tested_local(ExprId condition) const {
+        bool holds = true;
+        const Expr* e = &pool[condition];
+        if (e->kind == Expr::Kind::negation) holds = false, e = &pool[e->args[0]];
+        if (e->kind != Expr::Kind::read || !e->place.field.empty() || !e->place.index.empty()) return std::nullopt;
+        return std::make_pair(e->place.root, holds);
+    }
+
     void check() const {
         if (returned.size() > limit) throw std::length_error("lift_paths: more paths than the limit");
     }
@@ -112,14 +122,21 @@ struct Walk {
             case Statement::Kind::assign:
                 if (pool[*s.value].kind == Expr::Kind::mode_value) path.mode = pool[*s.value].name;
                 else path.values[place_key(s.place)] = lift(pool, *s.value, path.values);
+                path.decided.erase(place_key(s.place));
                 break;
             case Statement::Kind::call:
                 if (s.own && s.name == "fault") path.mode = "fault";
                 break;
             case Statement::Kind::ret: returned.push_back(path); check(); return;
             case Statement::Kind::if_: {
-                for (LiftedPath& p : run(s.then_block, path)) next.push_back(std::move(p));
-                for (LiftedPath& p : run(s.else_block, path)) next.push_back(std::move(p));
+                const auto local = tested_local(*s.value);
+                const auto known = local ? path.decided.find(local->first) : path.decided.end();
+                for (const bool then : {true, false}) {
+                    if (known != path.decided.end() && known->second != (then == local->second)) continue;
+                    LiftedPath way = path;
+                    if (local) way.decided[local->first] = then == local->second;
+                    for (LiftedPath& p : run(then ? s.then_block : s.else_block, std::move(way))) next.push_back(std::move(p));
+                }
                 return;
             }
             case Statement::Kind::comment: break;

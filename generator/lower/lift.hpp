@@ -28,10 +28,15 @@ GiNaC::ex lift(const ExprPool& pool, ExprId e, const std::map<std::string, GiNaC
 struct LiftedPath {
     std::map<std::string, GiNaC::ex> values;
     std::string mode;
+    // The boolean locals an `if` on the local itself (or on its negation)
+    // has decided on this path, until the local is assigned again.
+    std::map<std::string, bool> decided;
 };
 
 // Every path through `block` that returns, both ways at each `if` (its
-// condition is not decided: a path is what one choice of branches computes).
+// condition is not decided: a path is what one choice of branches computes),
+// but one way at an `if` on a boolean local an earlier `if` on this path decided
+// (a value computed ahead where a local holds, and again where it does not).
 // Throws std::length_error beyond `limit` paths.
 std::vector<LiftedPath> lift_paths(const ExprPool& pool, const Block& block, std::map<std::string, GiNaC::ex> values,
                                    size_t limit = 4096);
