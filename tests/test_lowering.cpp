@@ -328,3 +328,67 @@ TEST(Lowering, ReciprocalsOfOneBaseShareOneDivision) {
     const lst point{x == numeric(3, 7), y == numeric(5, 11), a == 2, b == numeric(-1, 3), k == 5};
     EXPECT_TRUE((back.subs(point) - e.subs(point)).is_zero()) << back;
 }
+
+// The band bodies of a switched law read what the mode selection computed
+// (lower/shared_values.cpp): flat_placed's band input u1 = N side(x3) Q, where
+// the handover test computes Q side(x3). With the decision on, the band
+// branch multiplies once; without, it computes the quadratic form again.
+namespace {
+
+const lower::Function& control_with_k(const lower::Module& module) {
+    for (const lower::Function& f : module.functions)
+        if (f.name == "control" && f.variant == "coefficients" && !f.forwarding) return f;
+    throw std::logic_error("no control(k, ...)");
+}
+
+// The branch of `body` that sets out.mode to `mode`.
+const lower::Block* branch_of(const lower::ExprPool& pool, const lower::Block& body, const std::string& mode) {
+    for (const lower::Statement& s : body) {
+        if (s.kind != lower::Statement::Kind::if_) continue;
+        for (const lower::Statement& t : s.then_block)
+            if (t.kind == lower::Statement::Kind::assign && lower::place_key(t.place) == "out.mode" && pool[*t.value].name == mode)
+                return &s.then_block;
+    }
+    return nullptr;
+}
+
+lower::OperationCounts input_operations(const lower::ExprPool& pool, const lower::Block& branch, const std::string& input) {
+    for (const lower::Statement& s : branch)
+        if (s.kind == lower::Statement::Kind::assign && lower::place_key(s.place) == input) return lower::count_operations(pool, *s.value);
+    throw std::logic_error("no " + input);
+}
+
+}  // namespace
+
+TEST(Lowering, BandBodiesReadWhatTheSelectionComputed) {
+    const Compiled compiled = compile_spec(std::string(CTRLGEN_SOURCE_DIR) + "/specs/amb_selfsensing4.toml");
+    const Law* law = nullptr;
+    for (const Law& l : compiled.laws)
+        if (l.name == "flat_placed") law = &l;
+    ASSERT_NE(law, nullptr);
+    lower::LoweringOptions off;
+    off.shared_selection = false;
+    const lower::Module shared = lower::lower_law(compiled.model, *law), apart = lower::lower_law(compiled.model, *law, off);
+    const lower::Function &with = control_with_k(shared), &without = control_with_k(apart);
+    for (const char* mode : {"a1_band", "a2_band"}) {
+        const lower::Block* a = branch_of(shared.expressions, with.body, mode);
+        const lower::Block* b = branch_of(apart.expressions, without.body, mode);
+        ASSERT_TRUE(a && b) << mode;
+        const std::string input = std::string(mode) == "a1_band" ? "out.u[1]" : "out.u[0]";
+        const lower::OperationCounts read = input_operations(shared.expressions, *a, input);
+        const lower::OperationCounts computed = input_operations(apart.expressions, *b, input);
+        EXPECT_EQ(read.multiplications, 1) << mode;  // N times the selection's value
+        EXPECT_EQ(read.additions, 0) << mode;
+        EXPECT_EQ(read.calls, 0) << mode;  // side() is in the shared value
+        EXPECT_GE(computed.multiplications, 7) << mode;
+        EXPECT_GE(computed.additions, 4) << mode;
+        EXPECT_EQ(computed.calls, 1) << mode;
+    }
+    // Computed once ahead of the selection, under the memory and band tests: two values (one per alternative).
+    int ahead = 0;
+    for (const lower::Statement& s : with.body)
+        if (s.kind == lower::Statement::Kind::declare && s.mutable_local && s.type.kind == lower::Type::Kind::scalar) ++ahead;
+    EXPECT_EQ(ahead, 2);
+    for (const lower::Statement& s : without.body)
+        EXPECT_FALSE(s.kind == lower::Statement::Kind::declare && s.mutable_local && s.type.kind == lower::Type::Kind::scalar);
+}

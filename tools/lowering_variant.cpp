@@ -2,7 +2,7 @@
 // DIR/NAME/CONTROLLER.hpp of each SPEC with one of the lowering's decisions
 // that save operations turned off (lower/program.hpp, LoweringOptions:
 // cost_driven_rewrites, parameter_grouping, shared_temporaries,
-// shared_reciprocals, paired_reciprocals, grouped_inputs), or with all of
+// shared_reciprocals, paired_reciprocals, grouped_inputs, shared_selection), or with all of
 // them on (`none`). For tools/pass_cost.sh, which measures what each
 // decision saves on the target; not a way to generate code for use.
 #include "lower/lower.hpp"

@@ -25,7 +25,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 echo "| decision turned off | law | estimated cycles | instructions | VDIV + VSQRT |"
 echo "|---|---|---:|---:|---:|"
-for decision in none cost_driven_rewrites parameter_grouping shared_temporaries shared_reciprocals paired_reciprocals grouped_inputs; do
+for decision in none cost_driven_rewrites parameter_grouping shared_temporaries shared_reciprocals paired_reciprocals grouped_inputs shared_selection; do
     "$build/generator/ctrlgen_lowering_variant" "$decision" "$work/$decision" "${specs[@]}"
     set +e
     CTRLGEN_GENERATED="$work/$decision" "$root/tools/target_cost.sh" "${laws[@]}" > "$work/$decision.md"

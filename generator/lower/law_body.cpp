@@ -135,7 +135,7 @@ Block LawBody::statements(bool signals, CoefficientSet* coefficients) {
     if (groups.size() > 1) return grouped_inputs(groups, reported, common);
     Block body;
     for (size_t i = 0; i < reported.size(); ++i) signal(body, *reported[i], common[i]);
-    if (!law_.decisions.empty())
+    if (!law_.decisions.empty() && graph_.options().shared_selection)
         for (Statement& s : shared_statements()) body.push_back(std::move(s));
     for (const Decision& d : law_.decisions)
         for (Statement& s : decision(d)) body.push_back(std::move(s));

@@ -193,6 +193,7 @@ bool* lowering_option(LoweringOptions& options, const std::string& name) {
     if (name == "shared_reciprocals") return &options.shared_reciprocals;
     if (name == "paired_reciprocals") return &options.paired_reciprocals;
     if (name == "grouped_inputs") return &options.grouped_inputs;
+    if (name == "shared_selection") return &options.shared_selection;
     return nullptr;
 }
 

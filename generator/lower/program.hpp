@@ -284,6 +284,7 @@ struct LoweringOptions {
     bool shared_reciprocals = true;    // 1/x, 1/x^2, 1/x^3 of one base: one division
     bool paired_reciprocals = true;    // 1/a and 1/b from one division, 1/(a b)
     bool grouped_inputs = true;        // control(): inputs that share no signal one group after the other
+    bool shared_selection = true;      // what the mode selection computes, a mode's body reads (lower/shared_values.cpp)
     // A parameter-only denominator (1/p.N) as a factor of its own, computed
     // once (a temporary, or k.kN with the coefficients ahead) and multiplied
     // by, not divided by at each use: an observer's (its rate divides by

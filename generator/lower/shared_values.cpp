@@ -228,21 +228,24 @@ std::vector<LawBody::SharedValue> LawBody::plan_shared_values() {
                 found[s][mode].emplace_back(b, factor);
             }
     std::vector<SharedValue> planned;
-    std::set<int> taken;  // the planned values' nodes: none is computed from another (a body computes each again alone)
+    std::set<int> taken;  // what the planned values are read at: none computed from another's (a body computes each again alone)
     for (int s : order) {
         SharedValue value{s, {}, {}, {}};
         if (!shared_when(selection, candidates, value)) continue;
         shared_modes(found.at(s), value);
         std::set<int> reading{s};
         for (const auto& [b, factor] : value.scaled) reading.insert(b);
-        bool guarded = !reaches(graph_, s, taken);
-        for (int t : taken) guarded = guarded && !reaches(graph_, t, {s});
+        // Every place that reads it is one the condition covers, or a mode's body that computes it again.
+        bool guarded = !value.modes.empty();
+        for (int r : reading) guarded = guarded && !reaches(graph_, r, taken);
+        for (int t : taken) guarded = guarded && !reaches(graph_, t, reading);
         for (int root : unguarded) guarded = guarded && !reaches(graph_, root, reading);
+        for (const Use& use : selection) guarded = guarded && (reaches(graph_, use.root, {s}) || !reaches(graph_, use.root, reading));
         for (size_t mode = 0; mode < law_.modes.size(); ++mode)
             if (std::find(value.modes.begin(), value.modes.end(), mode) == value.modes.end())
                 for (const ex& u : law_.modes[mode].outputs) guarded = guarded && !reaches(graph_, node(u), reading);
-        if (!guarded || value.modes.empty()) continue;
-        taken.insert(s);
+        if (!guarded) continue;
+        taken.insert(reading.begin(), reading.end());
         planned.push_back(std::move(value));
     }
     return planned;
