@@ -85,7 +85,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 662 operations (arithmetic and calls, every mode's branch counted).
+// 486 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -94,68 +94,55 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t11 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+        const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+        const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
+        const Scalar t5 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
+        const Scalar t6 = Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t7 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+        const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
+        t1 = Scalar(0.5)*
+                ((t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*r.flat1[1] + t8*
+                x[1] - t9*r.flat1[2] - t10*r.flat1[3])*ctrlgen::side(x[3]);
+        t11 = Scalar(0.5)*
+                ((t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*r.flat1[1] - t8*
+                x[1] + t9*r.flat1[2] + t10*r.flat1[3])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t1 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t0*r.flat1[0] + t0*x[0] - t1*
-                r.flat1[1] + t1*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t2 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t3 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t2*r.flat1[0] - t2*x[0] + t3*
-                r.flat1[1] - t3*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t4 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t5 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if (((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t4*r.flat1[0] - t4*x[0] + t5*
-                r.flat1[1] - t5*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-                ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t4*r.flat1[0] + t4*x[0] - t5*
-                r.flat1[1] + t5*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            const Scalar t12 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t13 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = Scalar(0.5)*
+                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t12*r.flat1[0] + t12*x[0] - t13*
+                    r.flat1[1] + t13*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]);
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t6 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t7 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        out.u[1] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2] +
-                (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
-                t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
-                r.flat1[3])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -169,14 +156,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t8 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t9 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
                 r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t8*r.flat1[0] + t8*x[0] - t9*r.flat1[1] + t9*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
-                r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+                x[3]*x[3] - t14*r.flat1[0] + t14*x[0] - t15*r.flat1[1] + t15*x[1] -
+                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -188,15 +175,18 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        out.u[0] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3] +
-                (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t10*r.flat1[0] - t10*x[0] + t11*
-                r.flat1[1] - t11*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t11 = Scalar(0.5)*
+                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t16*r.flat1[0] - t16*x[0] + t17*
+                    r.flat1[1] - t17*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t11;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
@@ -210,13 +200,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t12 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t13 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
     out.u[0] = Scalar(0.5)*
             ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
             (Scalar(2)*p.N)*r.flat2[1])*x[3] +
             ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t12*r.flat1[0] - t12*x[0] + t13*r.flat1[1] - t13*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
             r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
@@ -230,75 +220,62 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 662 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 486 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t11 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+        const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+        const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
+        const Scalar t5 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
+        const Scalar t6 = Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t7 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+        const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
+        t1 = Scalar(0.5)*
+                ((t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*r.flat1[1] + t8*
+                x[1] - t9*r.flat1[2] - t10*r.flat1[3])*ctrlgen::side(x[3]);
+        t11 = Scalar(0.5)*
+                ((t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*r.flat1[1] - t8*
+                x[1] + t9*r.flat1[2] + t10*r.flat1[3])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t0 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t1 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t0*r.flat1[0] + t0*x[0] - t1*
-                r.flat1[1] + t1*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
-    }
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) {
-        const Scalar t2 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t3 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t2*r.flat1[0] - t2*x[0] + t3*
-                r.flat1[1] - t3*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
+            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon)) {
-        const Scalar t4 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t5 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        if (((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t4*r.flat1[0] - t4*x[0] + t5*
-                r.flat1[1] - t5*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-                ((Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
-                (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t4*r.flat1[0] + t4*x[0] - t5*
-                r.flat1[1] + t5*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]) - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*
-                (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    }
+    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
+            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            const Scalar t12 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t13 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = Scalar(0.5)*
+                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t12*r.flat1[0] + t12*x[0] - t13*
+                    r.flat1[1] + t13*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]);
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t6 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t7 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        out.u[1] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2] +
-                (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t6*r.flat1[0] + t6*x[0] - t7*r.flat1[1] +
-                t7*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0/c.epsilon)*
-                r.flat1[3])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -312,14 +289,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t8 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t9 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
         out.u[1] = Scalar(0.5)*
                 ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
                 r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
                 ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t8*r.flat1[0] + t8*x[0] - t9*r.flat1[1] + t9*x[1] - (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
-                r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+                x[3]*x[3] - t14*r.flat1[0] + t14*x[0] - t15*r.flat1[1] + t15*x[1] -
+                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -331,15 +308,18 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        const Scalar t10 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        out.u[0] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3] +
-                (Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)*p.N/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t10*r.flat1[0] - t10*x[0] + t11*
-                r.flat1[1] - t11*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.N*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t11 = Scalar(0.5)*
+                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t16*r.flat1[0] - t16*x[0] + t17*
+                    r.flat1[1] - t17*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t11;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
@@ -353,13 +333,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t12 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t13 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
     out.u[0] = Scalar(0.5)*
             ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
             (Scalar(2)*p.N)*r.flat2[1])*x[3] +
             ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t12*r.flat1[0] - t12*x[0] + t13*r.flat1[1] - t13*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
+            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
             r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
@@ -421,27 +401,18 @@ struct Coefficients {
     Scalar k7{};  // Ag*alpha_flat1_2*m*mu0/epsilon
     Scalar k8{};  // Ag*m*mu0/epsilon
     Scalar k9{};  // 2*R/(Ag*N^2*mu0)
-    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/epsilon
-    Scalar k11{};  // 2*N*alpha_flat2_0/epsilon
-    Scalar k12{};  // 2*N/epsilon
-    Scalar k13{};  // 4*R*s0/(Ag*N*epsilon*mu0) - N*alpha_flat1_2/epsilon
-    Scalar k14{};  // 4*R/(Ag*N*epsilon*mu0)
-    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0/epsilon
-    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0/epsilon
-    Scalar k17{};  // Ag*N*alpha_flat1_2*m*mu0/epsilon
-    Scalar k18{};  // Ag*N*m*mu0/epsilon
-    Scalar k19{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N
-    Scalar k20{};  // 2*N*alpha_flat2_0
-    Scalar k21{};  // 2*N
-    Scalar k22{};  // 4*R*s0/(Ag*N*mu0) - N*alpha_flat1_2
-    Scalar k23{};  // 4*R/(Ag*N*mu0)
-    Scalar k24{};  // Ag*N*alpha_flat1_0*m*mu0
-    Scalar k25{};  // Ag*N*alpha_flat1_1*m*mu0
-    Scalar k26{};  // Ag*N*alpha_flat1_2*m*mu0
-    Scalar k27{};  // Ag*N*m*mu0
+    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N
+    Scalar k11{};  // 2*N*alpha_flat2_0
+    Scalar k12{};  // 2*N
+    Scalar k13{};  // 4*R*s0/(Ag*N*mu0) - N*alpha_flat1_2
+    Scalar k14{};  // 4*R/(Ag*N*mu0)
+    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0
+    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0
+    Scalar k17{};  // Ag*N*alpha_flat1_2*m*mu0
+    Scalar k18{};  // Ag*N*m*mu0
 };
 
-// The 28 parameter-only coefficients at p and c.
+// The 19 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -456,28 +427,19 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k7 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
     k.k8 = p.Ag*p.m*p.mu0/c.epsilon;
     k.k9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    k.k10 = t0*p.N/c.epsilon;
-    k.k11 = Scalar(2)*p.N*c.alpha_flat2_0/c.epsilon;
-    k.k12 = Scalar(2)*p.N/c.epsilon;
-    k.k13 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - p.N*c.alpha_flat1_2/c.epsilon;
-    k.k14 = Scalar(4)*p.R/(p.Ag*p.N*c.epsilon*p.mu0);
-    k.k15 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-    k.k16 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-    k.k17 = p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-    k.k18 = p.Ag*p.N*p.m*p.mu0/c.epsilon;
-    k.k19 = t0*p.N;
-    k.k20 = Scalar(2)*p.N*c.alpha_flat2_0;
-    k.k21 = Scalar(2)*p.N;
-    k.k22 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2;
-    k.k23 = Scalar(4)*p.R/(p.Ag*p.N*p.mu0);
-    k.k24 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    k.k25 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-    k.k26 = p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0;
-    k.k27 = p.Ag*p.N*p.m*p.mu0;
+    k.k10 = t0*p.N;
+    k.k11 = Scalar(2)*p.N*c.alpha_flat2_0;
+    k.k12 = Scalar(2)*p.N;
+    k.k13 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2;
+    k.k14 = Scalar(4)*p.R/(p.Ag*p.N*p.mu0);
+    k.k15 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    k.k16 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    k.k17 = p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0;
+    k.k18 = p.Ag*p.N*p.m*p.mu0;
     return k;
 }
 
-// 322 operations (arithmetic and calls, every mode's branch counted).
+// 264 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -487,37 +449,42 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t4 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = k.k1*r.flat2[0];
+        const Scalar t3 = k.k2*r.flat2[1];
+        t1 = Scalar(0.5)*
+                ((k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] - k.k6*
+                r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]);
+        t4 = Scalar(0.5)*
+                ((k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] + k.k6*
+                r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
-            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
-            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = Scalar(0.5)*
+                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*
+                    ctrlgen::side(x[3]);
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*
-                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
-                ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -531,8 +498,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
         out.u[1] = Scalar(0.5)*
-                ((k.k19*x[2] + k.k20*r.flat2[0] + k.k21*r.flat2[1])*x[2] + (k.k22 + k.k23*x[0])*x[3]*x[3] - k.k24*
-                r.flat1[0] + k.k24*x[0] - k.k25*r.flat1[1] + k.k25*x[1] - k.k26*r.flat1[2] - k.k27*r.flat1[3])/x[3];
+                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
+                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -544,10 +511,13 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = Scalar(0.5)*
-                ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
-                ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t4 = Scalar(0.5)*
+                    ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*
+                    ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -561,8 +531,8 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     out.u[0] = Scalar(0.5)*
-            ((k.k19*x[3] + k.k20*r.flat2[0] + k.k21*r.flat2[1])*x[3] + (k.k22 - k.k23*x[0])*x[2]*x[2] + k.k24*
-            r.flat1[0] - k.k24*x[0] + k.k25*r.flat1[1] - k.k25*x[1] + k.k26*r.flat1[2] + k.k27*r.flat1[3])/x[2];
+            ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
+            r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
@@ -574,7 +544,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 322 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 264 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -582,37 +552,42 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t4 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = k.k1*r.flat2[0];
+        const Scalar t3 = k.k2*r.flat2[1];
+        t1 = Scalar(0.5)*
+                ((k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] - k.k6*
+                r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]);
+        t4 = Scalar(0.5)*
+                ((k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] + k.k6*
+                r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
-            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-            k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]) - k.k9*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((Scalar(0.5)*
-            ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] +
-            k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]) - k.k9*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = Scalar(0.5)*
+                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*
+                    ctrlgen::side(x[3]);
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*
-                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])*
-                ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -626,8 +601,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
         out.mode = Mode::a1;
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
         out.u[1] = Scalar(0.5)*
-                ((k.k19*x[2] + k.k20*r.flat2[0] + k.k21*r.flat2[1])*x[2] + (k.k22 + k.k23*x[0])*x[3]*x[3] - k.k24*
-                r.flat1[0] + k.k24*x[0] - k.k25*r.flat1[1] + k.k25*x[1] - k.k26*r.flat1[2] - k.k27*r.flat1[3])/x[3];
+                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
+                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -639,10 +614,13 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = Scalar(0.5)*
-                ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-                r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])*
-                ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t4 = Scalar(0.5)*
+                    ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*
+                    ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -656,8 +634,8 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     out.u[0] = Scalar(0.5)*
-            ((k.k19*x[3] + k.k20*r.flat2[0] + k.k21*r.flat2[1])*x[3] + (k.k22 - k.k23*x[0])*x[2]*x[2] + k.k24*
-            r.flat1[0] - k.k24*x[0] + k.k25*r.flat1[1] - k.k25*x[1] + k.k26*r.flat1[2] + k.k27*r.flat1[3])/x[2];
+            ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
+            r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);

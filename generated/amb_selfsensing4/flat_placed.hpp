@@ -70,7 +70,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 458 operations (arithmetic and calls, every mode's branch counted).
+// 328 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
@@ -79,46 +79,44 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t9 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
+        const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t4 = x[3]*x[3];
+        const Scalar t5 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+        const Scalar t6 = x[2]*x[2];
+        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        t1 = (((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1])*ctrlgen::side(x[3]);
+        t9 = ((t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+        }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -128,9 +126,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
+        const Scalar t10 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+        out.u[0] = (t10*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t10*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
@@ -143,11 +141,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t9 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t9;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -158,12 +159,12 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t1*x[0])*x[2]*x[2] +
+    const Scalar t11 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t11*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
-    out.u[1] = (t1*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    out.u[1] = (t11*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
@@ -172,53 +173,51 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 458 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 328 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t9 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
+        const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t4 = x[3]*x[3];
+        const Scalar t5 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+        const Scalar t6 = x[2]*x[2];
+        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        t1 = (((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1])*ctrlgen::side(x[3]);
+        t9 = ((t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            (((((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-            (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]) -
-            (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+        }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) +
-                (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -228,9 +227,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t0 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t0*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t0*x[0])*x[3]*x[3] +
+        const Scalar t10 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+        out.u[0] = (t10*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t10*x[0])*x[3]*x[3] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
                 (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
@@ -243,11 +242,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon) -
-                (Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N/c.epsilon)*x[3]*x[3] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t9 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t9;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -258,12 +260,12 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t1 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t1*x[0])*x[2]*x[2] +
+    const Scalar t11 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
+    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t11*x[0])*x[2]*x[2] +
             (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
             (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
             x[1])/x[2];
-    out.u[1] = (t1*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    out.u[1] = (t11*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
         return out;
@@ -298,18 +300,13 @@ struct Coefficients {
     Scalar k5{};  // 2*R/(Ag*N^2*mu0)
     Scalar k6{};  // 2*R/(Ag*N*mu0)
     Scalar k7{};  // -N*alpha_flat2_0
-    Scalar k8{};  // 2*R*s0/(Ag*N*epsilon*mu0) - N*alpha_flat1_2/(2*epsilon)
-    Scalar k9{};  // 2*R/(Ag*N*epsilon*mu0)
-    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/(2*epsilon)
-    Scalar k11{};  // Ag*N*alpha_flat1_0*m*mu0/(2*epsilon)
-    Scalar k12{};  // Ag*N*alpha_flat1_1*m*mu0/(2*epsilon)
-    Scalar k13{};  // 2*R*s0/(Ag*N*mu0) - N*alpha_flat1_2/2
-    Scalar k14{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/2
-    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0/2
-    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0/2
+    Scalar k8{};  // 2*R*s0/(Ag*N*mu0) - N*alpha_flat1_2/2
+    Scalar k9{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/2
+    Scalar k10{};  // Ag*N*alpha_flat1_0*m*mu0/2
+    Scalar k11{};  // Ag*N*alpha_flat1_1*m*mu0/2
 };
 
-// The 17 parameter-only coefficients at p and c.
+// The 12 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -322,19 +319,14 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k5 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
     k.k6 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
     k.k7 = -p.N*c.alpha_flat2_0;
-    k.k8 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*c.epsilon*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2/c.epsilon;
-    k.k9 = Scalar(2)*p.R/(p.Ag*p.N*c.epsilon*p.mu0);
-    k.k10 = Scalar(0.5)*t0*p.N/c.epsilon;
-    k.k11 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-    k.k12 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-    k.k13 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2;
-    k.k14 = Scalar(0.5)*t0*p.N;
-    k.k15 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    k.k16 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    k.k8 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2;
+    k.k9 = Scalar(0.5)*t0*p.N;
+    k.k10 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
+    k.k11 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
     return k;
 }
 
-// 174 operations (arithmetic and calls, every mode's branch counted).
+// 144 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -344,26 +336,35 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t4 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = x[3]*x[3];
+        const Scalar t3 = x[2]*x[2];
+        t1 = ((k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+        t4 = ((k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = ((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+        }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -374,7 +375,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k13 + k.k6*x[0])*x[3]*x[3] + k.k14*x[2]*x[2] + k.k15*x[0] + k.k16*x[1])/x[3];
+        out.u[1] = ((k.k8 + k.k6*x[0])*x[3]*x[3] + k.k9*x[2]*x[2] + k.k10*x[0] + k.k11*x[1])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -384,7 +385,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t4 = ((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t4;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -395,7 +399,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = ((k.k13 - k.k6*x[0])*x[2]*x[2] + k.k14*x[3]*x[3] - k.k15*x[0] - k.k16*x[1])/x[2];
+    out.u[0] = ((k.k8 - k.k6*x[0])*x[2]*x[2] + k.k9*x[3]*x[3] - k.k10*x[0] - k.k11*x[1])/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
@@ -405,7 +409,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 174 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 144 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -413,26 +417,35 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
+    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
+            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    Scalar t1 = Scalar(0);
+    Scalar t4 = Scalar(0);
+    if (t0) {
+        const Scalar t2 = x[3]*x[3];
+        const Scalar t3 = x[2]*x[2];
+        t1 = ((k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+        t4 = ((k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+    }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]) - k.k5*
-            (p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]) - k.k5*
-            (p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
+        if (!t0) {  // the selection did not compute it
+            t1 = ((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+        }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k8 + k.k9*x[0])*x[3]*x[3] + k.k10*x[2]*x[2] + k.k11*x[0] + k.k12*x[1])*ctrlgen::side(x[3]);
+        out.u[1] = p.N*t1;
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -443,7 +456,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k13 + k.k6*x[0])*x[3]*x[3] + k.k14*x[2]*x[2] + k.k15*x[0] + k.k16*x[1])/x[3];
+        out.u[1] = ((k.k8 + k.k6*x[0])*x[3]*x[3] + k.k9*x[2]*x[2] + k.k10*x[0] + k.k11*x[1])/x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
             return out;
@@ -453,7 +466,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
-        out.u[0] = ((k.k8 - k.k9*x[0])*x[2]*x[2] + k.k10*x[3]*x[3] - k.k11*x[0] - k.k12*x[1])*ctrlgen::side(x[2]);
+        if (!t0) {  // the selection did not compute it
+            t4 = ((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+        }
+        out.u[0] = p.N*t4;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
             fault(out);
@@ -464,7 +480,7 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = ((k.k13 - k.k6*x[0])*x[2]*x[2] + k.k14*x[3]*x[3] - k.k15*x[0] - k.k16*x[1])/x[2];
+    out.u[0] = ((k.k8 - k.k6*x[0])*x[2]*x[2] + k.k9*x[3]*x[3] - k.k10*x[0] - k.k11*x[1])/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u, x[2], x[3])) {
         fault(out);
