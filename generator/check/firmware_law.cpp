@@ -340,39 +340,97 @@ FirmwareObserver::FirmwareObserver(const Model& model, const Observer& observer,
     reset(period);
 }
 
-double FirmwareObserver::settle(const std::vector<double>& y, const std::vector<double>& u, int periods) {
+std::vector<double> FirmwareObserver::every_state(const V& memory) const {
+    std::vector<double> values;
+    for (const ObserverState& state : observer_.states) values.push_back(memory.at(state.name).as_scalar());
+    return values;
+}
+
+V FirmwareObserver::advanced(const std::vector<double>& y, const std::vector<double>& u, const V& memory) const {
     const lower::Function& f = program_.function("update");
-    const auto held = [&](const V& memory) {  // every state, compared below for those not varied
-        std::vector<double> values;
-        for (const ObserverState& state : observer_.states) values.push_back(memory.at(state.name).as_scalar());
-        return values;
+    const lower::Interpreter<double>::Run run = program_.run(
+        f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(y)}, {"u", V::vector(u)}, {"memory", memory}, {"dt", V::scalar(period_)}}));
+    return run.outputs.count("memory") ? run.outputs.at("memory") : memory;
+}
+
+// Newton's method on w = update(w) at (y, u) over every state, from memory_:
+// the Jacobian by central differences of update() (steps 1e-7 of each
+// state's size, at least 1e-3, as the loop's own fixed point takes them).
+// The memory at the fixed point, where every state's residual is within
+// 1e-12 of its size (at least 1e-3) and the fixed point attracts (every
+// eigenvalue of the Jacobian inside the unit circle: the covariance the
+// filter tends to, not another root of its Riccati equation); nullopt where
+// the residual stops falling. `radius`: the largest |eigenvalue| of the
+// Jacobian at memory_ (at least 1: a covariance that grows without bound
+// where a mode is not observable, or tends to 0 where a state has no
+// process noise, and has no steady state to find).
+std::optional<V> FirmwareObserver::fixed_point(const std::vector<double>& y, const std::vector<double>& u, double& radius) const {
+    const auto with = [&](const std::vector<double>& w) {
+        V memory = memory_;
+        for (size_t k = 0; k < w.size(); ++k) memory.set(observer_.states[k].name, V::scalar(w[k]));
+        return memory;
     };
-    std::vector<double> before;
-    for (int k = 0; k < periods; ++k) {
-        if (k == periods - periods / 10) before = held(memory_);
-        const lower::Interpreter<double>::Run run = program_.run(
-            f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(y)}, {"u", V::vector(u)}, {"memory", memory_}, {"dt", V::scalar(period_)}}));
-        if (run.outputs.count("memory")) memory_ = run.outputs.at("memory");
+    const auto next = [&](const std::vector<double>& w) { return every_state(advanced(y, u, with(w))); };
+    const auto vector = [](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())); };
+    std::vector<double> w = every_state(memory_);
+    const Eigen::Index e = static_cast<Eigen::Index>(w.size());
+    double last = INFINITY;  // the scaled residual of the iterate before
+    for (int iteration = 0; iteration < 30; ++iteration) {
+        const Eigen::VectorXd r = vector(next(w)) - vector(w);
+        Eigen::MatrixXd J(e, e);
+        for (Eigen::Index j = 0; j < e; ++j) {
+            const double h = 1e-7 * std::max(std::abs(w[static_cast<size_t>(j)]), 1e-3);
+            std::vector<double> plus = w, minus = w;
+            plus[static_cast<size_t>(j)] += h, minus[static_cast<size_t>(j)] -= h;
+            J.col(j) = (vector(next(plus)) - vector(next(minus))) / (2 * h);
+        }
+        if (!r.allFinite() || !J.allFinite()) return std::nullopt;
+        const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(J, false).eigenvalues();
+        const double largest = z.size() ? z.cwiseAbs().maxCoeff() : 0.0;
+        if (iteration == 0) radius = largest;
+        double scaled = 0;
+        for (Eigen::Index i = 0; i < e; ++i) scaled = std::max(scaled, std::abs(r(i)) / std::max(std::abs(w[static_cast<size_t>(i)]), 1e-3));
+        if (scaled <= 1e-12) return largest < 1 ? std::optional<V>(with(w)) : std::nullopt;
+        if (!(scaled < last)) return std::nullopt;
+        last = scaled;
+        const Eigen::VectorXd step = (Eigen::MatrixXd::Identity(e, e) - J).completeOrthogonalDecomposition().solve(r);
+        for (Eigen::Index i = 0; i < e; ++i) w[static_cast<size_t>(i)] += step(i);
     }
+    return std::nullopt;
+}
+
+FirmwareObserver::Settling FirmwareObserver::settle(const std::vector<double>& y, const std::vector<double>& u, int periods) {
+    Settling out;
+    // A few periods into Newton's basin; where Newton finds no fixed point, plain periods follow, to
+    // `periods` in all, or to a fifth of them where the filter has no steady state there.
+    const int warmup = std::min(kNewtonAfter, periods / 5 - periods / 50);
+    int k = 0;
+    for (; k < warmup; ++k) memory_ = advanced(y, u, memory_);
+    const std::optional<V> fixed = fixed_point(y, u, out.radius);
+    out.steady = fixed.has_value();
+    out.periods = out.steady ? k : out.radius >= 1 - 1e-6 ? periods / 5 : periods;
+    std::vector<double> before;
+    if (fixed) memory_ = *fixed;
+    for (; !fixed && k < out.periods; ++k) {
+        if (k == out.periods - out.periods / 10) before = every_state(memory_);
+        memory_ = advanced(y, u, memory_);
+    }
+    if (fixed) before = every_state(memory_), memory_ = advanced(y, u, memory_);  // one period at the fixed point
     // The estimates are the states the measurement moves in one update (a covariance's next value does not
     // read it): varied from here on.
-    const auto next = [&](const std::vector<double>& at) {
-        const lower::Interpreter<double>::Run run = program_.run(
-            f, taken(f, {{"p", params_}, {"c", gains_}, {"y", V::vector(at)}, {"u", V::vector(u)}, {"memory", memory_}, {"dt", V::scalar(period_)}}));
-        return run.outputs.at("memory");
-    };
     std::vector<double> moved = y;
     for (double& v : moved) v += 1e-6 * std::max(std::abs(v), 1e-3);
-    const V at = next(y), after_moving = next(moved);
+    const V at = advanced(y, u, memory_), after_moving = advanced(moved, u, memory_);
     varied_.clear();
-    for (size_t k = 0; k < observer_.states.size(); ++k)
-        if (at.at(observer_.states[k].name).as_scalar() != after_moving.at(observer_.states[k].name).as_scalar()) varied_.push_back(k);
-    const std::vector<double> after = held(memory_);
-    double change = 0;
+    for (size_t i = 0; i < observer_.states.size(); ++i)
+        if (at.at(observer_.states[i].name).as_scalar() != after_moving.at(observer_.states[i].name).as_scalar()) varied_.push_back(i);
+    // At the fixed point its residual, relative to the state's size as Newton took it (a covariance's
+    // exact 0 that Newton leaves at 1e-27); else relative to the state itself.
+    const std::vector<double> after = every_state(memory_);
     for (size_t i = 0; i < after.size() && i < before.size(); ++i)
         if (std::find(varied_.begin(), varied_.end(), i) == varied_.end())
-            change = std::max(change, std::abs(after[i] - before[i]) / std::max(std::abs(after[i]), 1e-300));
-    return change;
+            out.change = std::max(out.change, std::abs(after[i] - before[i]) / std::max(std::abs(after[i]), fixed ? 1e-3 : 1e-300));
+    return out;
 }
 
 void FirmwareObserver::reset(double period) {

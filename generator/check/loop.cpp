@@ -386,24 +386,32 @@ std::string equilibrium_of(const Model& model, const FirmwareLoop& loop, const L
     return s;
 }
 
-// The observer's held states (a covariance) settled at the start:
-// kSettlingPeriods of update() at its measurements and inputs there; its
-// estimates start where that left them. Said in a note when they have not
-// settled (to 1e-6 of themselves over the last tenth).
+// The observer's held states (a covariance) settled at the start: at the
+// fixed point of update() at its measurements and inputs there
+// (FirmwareObserver::settle(): Newton's method after a hundred periods, at
+// most kSettlingPeriods of update() where it finds none); its estimates
+// start where that left them. Said in a note when they have not settled (to
+// 1e-6 of themselves over the last tenth).
 constexpr int kSettlingPeriods = 10000;
 void settle(const Model& model, const FirmwareLoop& loop, FirmwareObserver& observer, std::vector<double>& xz, LoopCheck& out) {
     const size_t n = model.states.size(), q = loop.laws()[0]->law_states(), e = observer.states();
     const std::vector<double> x(xz.begin(), xz.begin() + static_cast<long>(n)), u(xz.begin() + static_cast<long>(n + q + e), xz.end());
-    const double change = observer.settle(observer.sensed(x), u, kSettlingPeriods);
+    const FirmwareObserver::Settling settled = observer.settle(observer.sensed(x), u, kSettlingPeriods);
     // (x, the law's states, the observer's varied ones, u).
     const std::vector<double> w = observer.initial_states();
     xz.resize(n + q);
     xz.insert(xz.end(), w.begin(), w.end());
     xz.insert(xz.end(), u.begin(), u.end());
-    if (!(change <= 1e-6))
+    if (settled.steady || settled.change <= 1e-6) return;
+    if (settled.radius >= 1 - 1e-6)
+        out.notes.push_back(fmt::format("the observer's covariance has no steady state at the operating point (update() has a mode "
+                                        "that does not decay there: |eigenvalue| {:.6g}); held where {} periods leave it (it changed "
+                                        "by {:.2g} of itself over the last {})", settled.radius, settled.periods, settled.change,
+                                        settled.periods / 10));
+    else
         out.notes.push_back(fmt::format("the observer's covariance has not settled in {} periods at the operating point (it changed "
-                                        "by {:.2g} of itself over the last {}): held where it was", kSettlingPeriods, change,
-                                        kSettlingPeriods / 10));
+                                        "by {:.2g} of itself over the last {}): held where it was", settled.periods, settled.change,
+                                        settled.periods / 10));
 }
 
 // The observer a law with an estimator runs on, lowered; null (and a note) where the check

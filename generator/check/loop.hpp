@@ -103,10 +103,23 @@ public:
     // so that they do not enter the loop at first order.
     size_t states() const { return varied_.size(); }
     const ObserverState& state(size_t k) const { return observer_.states[varied_[k]]; }
-    // update() `periods` times at (y, u), every state advancing, then which
-    // are varied; the largest change of a held one over the last tenth of
-    // the periods, relative to it.
-    double settle(const std::vector<double>& y, const std::vector<double>& u, int periods);
+    // The memory update() tends to at (y, u), then which states are varied:
+    // kNewtonAfter periods, every state advancing, then Newton's method on
+    // its fixed point (fixed_point()); where that finds none, update() on to
+    // `periods` periods in all, or to periods / 5 where update() has a mode
+    // that does not decay (no steady state: a covariance growing without
+    // bound in a direction the sensors do not see there, whose held value
+    // the loop's first order does not read).
+    struct Settling {
+        bool steady = false;  // at the fixed point
+        int periods = 0;      // update()s run (not counting Newton's)
+        double radius = 0;    // the largest |eigenvalue| of update()'s Jacobian after kNewtonAfter periods
+        // The largest change of a held state: over one period at the fixed point, relative to its size
+        // (at least 1e-3); else over the last tenth of the periods, relative to it.
+        double change = 0;
+    };
+    Settling settle(const std::vector<double>& y, const std::vector<double>& u, int periods);
+    static constexpr int kNewtonAfter = 100;
     // The measured outputs at x (the lowered model's outputs()) and their Jacobian, exactly.
     std::vector<double> sensed(const std::vector<double>& x) const;
     Eigen::MatrixXd sensor_jacobian(const std::vector<double>& x) const;
@@ -121,6 +134,10 @@ public:
     void reset(double period);
 
 private:
+    std::vector<double> every_state(const lower::Value<double>& memory) const;
+    // The memory after one update() at (y, u) from `memory`.
+    lower::Value<double> advanced(const std::vector<double>& y, const std::vector<double>& u, const lower::Value<double>& memory) const;
+    std::optional<lower::Value<double>> fixed_point(const std::vector<double>& y, const std::vector<double>& u, double& radius) const;
     const Model& model_;
     const Observer& observer_;
     double period_;
