@@ -62,9 +62,16 @@ const lower::Function& law_step(const lower::Module& module) {
 
 }  // namespace
 
-FirmwareLaw::FirmwareLaw(const Model& model, const Law& printed, double period)
-    : model_(model), law_(printed), period_(period), model_module_(lower::lower_model(model)),
-      law_module_(lower::lower_law(model, printed)), model_program_(model_module_), law_program_(law_module_, &model_module_),
+namespace {
+// The model's module, lowered where the caller has none.
+std::shared_ptr<const lower::Module> model_module_or_lowered(const Model& model, std::shared_ptr<const lower::Module> module) {
+    return module ? module : std::make_shared<const lower::Module>(lower::lower_model(model));
+}
+}  // namespace
+
+FirmwareLaw::FirmwareLaw(const Model& model, const Law& printed, double period, std::shared_ptr<const lower::Module> model_module)
+    : model_(model), law_(printed), period_(period), model_module_(model_module_or_lowered(model, std::move(model_module))),
+      law_module_(lower::lower_law(model, printed)), model_program_(*model_module_), law_program_(law_module_, model_module_.get()),
       step_(law_step(law_module_)), params_(law_program_.defaults("Params")), gains_(law_program_.defaults("Gains")),
       memory_(law_program_.defaults("Memory")), measured_(measured_indices(model, printed)) {
     reset(period);
@@ -332,9 +339,10 @@ std::vector<size_t> companions(const Model& model, const std::vector<Law>& laws,
     return out;
 }
 
-FirmwareObserver::FirmwareObserver(const Model& model, const Observer& observer, double period)
-    : model_(model), observer_(observer), period_(period), model_module_(lower::lower_model(model)),
-      module_(lower::lower_observer(model, observer)), model_program_(model_module_), program_(module_, &model_module_),
+FirmwareObserver::FirmwareObserver(const Model& model, const Observer& observer, double period,
+                                   std::shared_ptr<const lower::Module> model_module)
+    : model_(model), observer_(observer), period_(period), model_module_(model_module_or_lowered(model, std::move(model_module))),
+      module_(lower::lower_observer(model, observer)), model_program_(*model_module_), program_(module_, model_module_.get()),
       params_(program_.defaults("Params")), gains_(program_.defaults("Gains")) {
     for (size_t k = 0; k < observer.states.size(); ++k) varied_.push_back(k);
     reset(period);

@@ -5,6 +5,7 @@
 
 #include "analysis/equilibrium.hpp"
 #include "analysis/linearization.hpp"
+#include "lower/lower.hpp"
 #include "symbolic/zero_test.hpp"
 #include "synthesis/linear_design.hpp"
 
@@ -417,7 +418,7 @@ void settle(const Model& model, const FirmwareLoop& loop, FirmwareObserver& obse
 // The observer a law with an estimator runs on, lowered; null (and a note) where the check
 // cannot put it in the loop.
 std::unique_ptr<FirmwareObserver> estimator(const Model& model, const Law& law, size_t laws, const std::vector<Observer>& observers,
-                                            LoopCheck& out) {
+                                            const std::shared_ptr<const lower::Module>& model_module, LoopCheck& out) {
     if (law.estimator.empty()) return nullptr;
     const auto o = std::find_if(observers.begin(), observers.end(), [&](const Observer& x) { return x.name == law.estimator; });
     const char* why = o == observers.end() ? "its observer was not given to the check"
@@ -429,7 +430,7 @@ std::unique_ptr<FirmwareObserver> estimator(const Model& model, const Law& law, 
         return nullptr;
     }
     out.estimator = law.estimator;
-    return std::make_unique<FirmwareObserver>(model, *o, out.period);
+    return std::make_unique<FirmwareObserver>(model, *o, out.period, model_module);
 }
 
 }  // namespace
@@ -439,8 +440,9 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
     try {
         std::vector<std::unique_ptr<FirmwareLaw>> lowered;
         std::vector<FirmwareLaw*> laws(printed.size(), nullptr);
+        const auto model_module = std::make_shared<const lower::Module>(lower::lower_model(model));
         for (size_t k : companions(model, printed, which)) {
-            lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k])));
+            lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k]), model_module));
             laws[k] = lowered.back().get();
         }
         return check_loop(model, printed, which, period, laws, observers);
@@ -467,7 +469,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
         }
         FirmwareLoop loop(model, laws, out.period);
         for (size_t j : loop.held_inputs()) out.held.push_back(model.inputs[j].name);
-        const std::unique_ptr<FirmwareObserver> observer = estimator(model, checked, laws.size(), observers, out);
+        const std::unique_ptr<FirmwareObserver> observer = estimator(model, checked, laws.size(), observers, laws[0]->model_module(), out);
         loop.estimate_with(observer.get());
         std::vector<double> xz = start(model, loop);
         const size_t n = model.states.size();
@@ -512,7 +514,8 @@ std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& p
     std::vector<FirmwareLaw*> laws;
     std::string failed;  // a law the lowering refuses: every check says so
     try {
-        for (const Law& law : printed) lowered.push_back(std::make_unique<FirmwareLaw>(model, law, control_period(law)));
+        const auto model_module = std::make_shared<const lower::Module>(lower::lower_model(model));  // once for every law
+        for (const Law& law : printed) lowered.push_back(std::make_unique<FirmwareLaw>(model, law, control_period(law), model_module));
     } catch (const std::exception& e) {
         failed = e.what();
     }

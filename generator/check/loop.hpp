@@ -42,7 +42,9 @@ double control_period(const Law& law);
 class FirmwareLaw {
 public:
     // `printed`: printed_law(model, law) of pipeline.hpp, the law every backend prints.
-    FirmwareLaw(const Model& model, const Law& printed, double period);
+    // `model_module`: lower_model(model), lowered once for all the laws and
+    // observers of a spec (null: lowered here).
+    FirmwareLaw(const Model& model, const Law& printed, double period, std::shared_ptr<const lower::Module> model_module = nullptr);
     FirmwareLaw(const FirmwareLaw&) = delete;  // the interpreters refer to the modules
 
     size_t measurements() const { return measured_.size(); }
@@ -50,6 +52,7 @@ public:
     size_t inputs() const { return model_.inputs.size(); }
     double period() const { return period_; }
     const Law& law() const { return law_; }
+    const std::shared_ptr<const lower::Module>& model_module() const { return model_module_; }
 
     // The model's rate at (x, u), no disturbance (the lowered model's rate()).
     std::vector<double> rate(const std::vector<double>& x, const std::vector<double>& u) const;
@@ -82,7 +85,8 @@ private:
     const Model& model_;
     const Law& law_;
     double period_;
-    lower::Module model_module_, law_module_;
+    std::shared_ptr<const lower::Module> model_module_;
+    lower::Module law_module_;
     lower::Interpreter<double> model_program_, law_program_;
     const lower::Function& step_;
     lower::Value<double> params_, gains_, reference_, memory_;
@@ -94,7 +98,8 @@ private:
 // period, its states (Observer::states) the memory the check varies.
 class FirmwareObserver {
 public:
-    FirmwareObserver(const Model& model, const Observer& observer, double period);
+    FirmwareObserver(const Model& model, const Observer& observer, double period,
+                     std::shared_ptr<const lower::Module> model_module = nullptr);
     FirmwareObserver(const FirmwareObserver&) = delete;
     const Observer& observer() const { return observer_; }
     // The states the check varies: after settle(), those the measurement
@@ -141,7 +146,8 @@ private:
     const Model& model_;
     const Observer& observer_;
     double period_;
-    lower::Module model_module_, module_;
+    std::shared_ptr<const lower::Module> model_module_;
+    lower::Module module_;
     lower::Interpreter<double> model_program_, program_;
     lower::Value<double> params_, gains_, memory_;
     std::vector<size_t> varied_;
