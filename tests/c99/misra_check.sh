@@ -19,8 +19,11 @@ trap 'rm -f "$report"' EXIT
 count=0
 for source in "$dir"/*/*/*.c; do
     [ -e "$source" ] || continue
-    # The addon's own failure (no misra.py) is not a pass.
-    if ! cppcheck --addon=misra --std=c99 --quiet --template='{file}:{line}: {id}' \
+    # The addon's own failure (no misra.py) is not a pass. -D__GNUC__: the one configuration the
+    # compilers of the build (gcc, arm-none-eabi-gcc) see; without it cppcheck and the addon check
+    # runtime.h's other one too (CTRLGEN_C_INLINE without the attribute), which reports the same
+    # findings, line for line, at a quarter more CPU time.
+    if ! cppcheck --addon=misra --std=c99 -D__GNUC__ --quiet --template='{file}:{line}: {id}' \
             -I"$runtime" -I"$(dirname "$source")" "$source" 2>> "$report"; then
         echo "misra: cppcheck failed on $source"
         exit 1
