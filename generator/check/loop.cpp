@@ -5,6 +5,7 @@
 
 #include "analysis/equilibrium.hpp"
 #include "analysis/linearization.hpp"
+#include "lower/lower.hpp"
 #include "symbolic/zero_test.hpp"
 #include "synthesis/linear_design.hpp"
 
@@ -386,30 +387,38 @@ std::string equilibrium_of(const Model& model, const FirmwareLoop& loop, const L
     return s;
 }
 
-// The observer's held states (a covariance) settled at the start:
-// kSettlingPeriods of update() at its measurements and inputs there; its
-// estimates start where that left them. Said in a note when they have not
-// settled (to 1e-6 of themselves over the last tenth).
+// The observer's held states (a covariance) settled at the start: at the
+// fixed point of update() at its measurements and inputs there
+// (FirmwareObserver::settle(): Newton's method after a hundred periods, at
+// most kSettlingPeriods of update() where it finds none); its estimates
+// start where that left them. Said in a note when they have not settled (to
+// 1e-6 of themselves over the last tenth).
 constexpr int kSettlingPeriods = 10000;
 void settle(const Model& model, const FirmwareLoop& loop, FirmwareObserver& observer, std::vector<double>& xz, LoopCheck& out) {
     const size_t n = model.states.size(), q = loop.laws()[0]->law_states(), e = observer.states();
     const std::vector<double> x(xz.begin(), xz.begin() + static_cast<long>(n)), u(xz.begin() + static_cast<long>(n + q + e), xz.end());
-    const double change = observer.settle(observer.sensed(x), u, kSettlingPeriods);
+    const FirmwareObserver::Settling settled = observer.settle(observer.sensed(x), u, kSettlingPeriods);
     // (x, the law's states, the observer's varied ones, u).
     const std::vector<double> w = observer.initial_states();
     xz.resize(n + q);
     xz.insert(xz.end(), w.begin(), w.end());
     xz.insert(xz.end(), u.begin(), u.end());
-    if (!(change <= 1e-6))
+    if (settled.steady || settled.change <= 1e-6) return;
+    if (settled.radius >= 1 - 1e-6)
+        out.notes.push_back(fmt::format("the observer's covariance has no steady state at the operating point (update() has a mode "
+                                        "that does not decay there: |eigenvalue| {:.6g}); held where {} periods leave it (it changed "
+                                        "by {:.2g} of itself over the last {})", settled.radius, settled.periods, settled.change,
+                                        settled.periods / 10));
+    else
         out.notes.push_back(fmt::format("the observer's covariance has not settled in {} periods at the operating point (it changed "
-                                        "by {:.2g} of itself over the last {}): held where it was", kSettlingPeriods, change,
-                                        kSettlingPeriods / 10));
+                                        "by {:.2g} of itself over the last {}): held where it was", settled.periods, settled.change,
+                                        settled.periods / 10));
 }
 
 // The observer a law with an estimator runs on, lowered; null (and a note) where the check
 // cannot put it in the loop.
 std::unique_ptr<FirmwareObserver> estimator(const Model& model, const Law& law, size_t laws, const std::vector<Observer>& observers,
-                                            LoopCheck& out) {
+                                            const std::shared_ptr<const lower::Module>& model_module, LoopCheck& out) {
     if (law.estimator.empty()) return nullptr;
     const auto o = std::find_if(observers.begin(), observers.end(), [&](const Observer& x) { return x.name == law.estimator; });
     const char* why = o == observers.end() ? "its observer was not given to the check"
@@ -421,7 +430,7 @@ std::unique_ptr<FirmwareObserver> estimator(const Model& model, const Law& law, 
         return nullptr;
     }
     out.estimator = law.estimator;
-    return std::make_unique<FirmwareObserver>(model, *o, out.period);
+    return std::make_unique<FirmwareObserver>(model, *o, out.period, model_module);
 }
 
 }  // namespace
@@ -431,8 +440,9 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
     try {
         std::vector<std::unique_ptr<FirmwareLaw>> lowered;
         std::vector<FirmwareLaw*> laws(printed.size(), nullptr);
+        const auto model_module = std::make_shared<const lower::Module>(lower::lower_model(model));
         for (size_t k : companions(model, printed, which)) {
-            lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k])));
+            lowered.push_back(std::make_unique<FirmwareLaw>(model, printed[k], control_period(printed[k]), model_module));
             laws[k] = lowered.back().get();
         }
         return check_loop(model, printed, which, period, laws, observers);
@@ -459,7 +469,7 @@ LoopCheck check_loop(const Model& model, const std::vector<Law>& printed, size_t
         }
         FirmwareLoop loop(model, laws, out.period);
         for (size_t j : loop.held_inputs()) out.held.push_back(model.inputs[j].name);
-        const std::unique_ptr<FirmwareObserver> observer = estimator(model, checked, laws.size(), observers, out);
+        const std::unique_ptr<FirmwareObserver> observer = estimator(model, checked, laws.size(), observers, laws[0]->model_module(), out);
         loop.estimate_with(observer.get());
         std::vector<double> xz = start(model, loop);
         const size_t n = model.states.size();
@@ -504,7 +514,8 @@ std::vector<LoopCheck> check_loops(const Model& model, const std::vector<Law>& p
     std::vector<FirmwareLaw*> laws;
     std::string failed;  // a law the lowering refuses: every check says so
     try {
-        for (const Law& law : printed) lowered.push_back(std::make_unique<FirmwareLaw>(model, law, control_period(law)));
+        const auto model_module = std::make_shared<const lower::Module>(lower::lower_model(model));  // once for every law
+        for (const Law& law : printed) lowered.push_back(std::make_unique<FirmwareLaw>(model, law, control_period(law), model_module));
     } catch (const std::exception& e) {
         failed = e.what();
     }

@@ -42,7 +42,9 @@ double control_period(const Law& law);
 class FirmwareLaw {
 public:
     // `printed`: printed_law(model, law) of pipeline.hpp, the law every backend prints.
-    FirmwareLaw(const Model& model, const Law& printed, double period);
+    // `model_module`: lower_model(model), lowered once for all the laws and
+    // observers of a spec (null: lowered here).
+    FirmwareLaw(const Model& model, const Law& printed, double period, std::shared_ptr<const lower::Module> model_module = nullptr);
     FirmwareLaw(const FirmwareLaw&) = delete;  // the interpreters refer to the modules
 
     size_t measurements() const { return measured_.size(); }
@@ -50,6 +52,7 @@ public:
     size_t inputs() const { return model_.inputs.size(); }
     double period() const { return period_; }
     const Law& law() const { return law_; }
+    const std::shared_ptr<const lower::Module>& model_module() const { return model_module_; }
 
     // The model's rate at (x, u), no disturbance (the lowered model's rate()).
     std::vector<double> rate(const std::vector<double>& x, const std::vector<double>& u) const;
@@ -82,7 +85,8 @@ private:
     const Model& model_;
     const Law& law_;
     double period_;
-    lower::Module model_module_, law_module_;
+    std::shared_ptr<const lower::Module> model_module_;
+    lower::Module law_module_;
     lower::Interpreter<double> model_program_, law_program_;
     const lower::Function& step_;
     lower::Value<double> params_, gains_, reference_, memory_;
@@ -94,7 +98,8 @@ private:
 // period, its states (Observer::states) the memory the check varies.
 class FirmwareObserver {
 public:
-    FirmwareObserver(const Model& model, const Observer& observer, double period);
+    FirmwareObserver(const Model& model, const Observer& observer, double period,
+                     std::shared_ptr<const lower::Module> model_module = nullptr);
     FirmwareObserver(const FirmwareObserver&) = delete;
     const Observer& observer() const { return observer_; }
     // The states the check varies: after settle(), those the measurement
@@ -103,10 +108,23 @@ public:
     // so that they do not enter the loop at first order.
     size_t states() const { return varied_.size(); }
     const ObserverState& state(size_t k) const { return observer_.states[varied_[k]]; }
-    // update() `periods` times at (y, u), every state advancing, then which
-    // are varied; the largest change of a held one over the last tenth of
-    // the periods, relative to it.
-    double settle(const std::vector<double>& y, const std::vector<double>& u, int periods);
+    // The memory update() tends to at (y, u), then which states are varied:
+    // kNewtonAfter periods, every state advancing, then Newton's method on
+    // its fixed point (fixed_point()); where that finds none, update() on to
+    // `periods` periods in all, or to periods / 5 where update() has a mode
+    // that does not decay (no steady state: a covariance growing without
+    // bound in a direction the sensors do not see there, whose held value
+    // the loop's first order does not read).
+    struct Settling {
+        bool steady = false;  // at the fixed point
+        int periods = 0;      // update()s run (not counting Newton's)
+        double radius = 0;    // the largest |eigenvalue| of update()'s Jacobian after kNewtonAfter periods
+        // The largest change of a held state: over one period at the fixed point, relative to its size
+        // (at least 1e-3); else over the last tenth of the periods, relative to it.
+        double change = 0;
+    };
+    Settling settle(const std::vector<double>& y, const std::vector<double>& u, int periods);
+    static constexpr int kNewtonAfter = 100;
     // The measured outputs at x (the lowered model's outputs()) and their Jacobian, exactly.
     std::vector<double> sensed(const std::vector<double>& x) const;
     Eigen::MatrixXd sensor_jacobian(const std::vector<double>& x) const;
@@ -121,10 +139,15 @@ public:
     void reset(double period);
 
 private:
+    std::vector<double> every_state(const lower::Value<double>& memory) const;
+    // The memory after one update() at (y, u) from `memory`.
+    lower::Value<double> advanced(const std::vector<double>& y, const std::vector<double>& u, const lower::Value<double>& memory) const;
+    std::optional<lower::Value<double>> fixed_point(const std::vector<double>& y, const std::vector<double>& u, double& radius) const;
     const Model& model_;
     const Observer& observer_;
     double period_;
-    lower::Module model_module_, module_;
+    std::shared_ptr<const lower::Module> model_module_;
+    lower::Module module_;
     lower::Interpreter<double> model_program_, program_;
     lower::Value<double> params_, gains_, memory_;
     std::vector<size_t> varied_;
