@@ -100,7 +100,7 @@ std::vector<double> monic_coefficients(const std::vector<double>& poles) {
 TEST(Cli, HelpWithoutVerb) {
     const RunResult run = run_ctrlgen({"--help"});
     EXPECT_EQ(run.exit_code, 0);
-    EXPECT_EQ(run.out.rfind("usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99]\n", 0), 0u) << run.out;
+    EXPECT_EQ(run.out.rfind("usage: ctrlgen generate SPEC... [-o DIR] [--language cpp|c99] [--python]\n", 0), 0u) << run.out;
     EXPECT_NE(run.out.find("ctrlgen eval"), std::string::npos) << run.out;
 }
 
