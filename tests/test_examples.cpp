@@ -5,6 +5,8 @@
 // - specs/levitated_ball.toml: the ball lifted from rest by its tracking law
 //   through a 0..24 V amplifier, and regulated from rest.
 #include "closed_loop_setups.hpp"
+#include "levitated_ball/lift.hpp"
+#include "levitated_ball/model.hpp"
 #include "support.hpp"
 #include "symbolic/definition.hpp"
 #include "symbolic/numeric_form.hpp"
