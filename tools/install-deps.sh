@@ -12,7 +12,7 @@ packages=(
   valgrind
   gnuplot-nox
   python3 cppcheck
-  python3-dev python3-numpy python3-scipy python3-matplotlib python3-pybind11 pybind11-dev
+  python3-dev python3-numpy python3-scipy python3-matplotlib python3-pil python3-pybind11 pybind11-dev
 )
 
 missing=()
