@@ -247,3 +247,32 @@ TEST(ExpressionGrowth, DeepDefinitionsGoThroughAnalyzeAndAreRefusedByTheGenerato
         << generated.err;
     EXPECT_FALSE(std::filesystem::exists(dir.file("out40/deep/fl.hpp")));
 }
+
+// expanded_terms bounds what expand() writes before it pays for it (analysis/lie.cpp expands a derivative
+// only where the count is at most 20,000: GiNaC builds a sum in time quadratic in its terms, and a random
+// 7-state plant's dynamic extension spent minutes in one): exact where no like terms combine, an upper
+// bound where they do, saturated at the limit.
+TEST(ExpressionGrowth, ExpandedTermsCountWhatExpandWritesBeforeItPays) {
+    const realsymbol a("a"), b("b"), c("c"), d("d"), e("e");
+    const std::vector<ex> distinct = {(a + b) * (c + d + e), pow(a + b + c, 3), pow(a + b, 2) * (c + d), sin(a + b) * (c + d),
+                                      (a + b) * pow(c + d, -1), pow(a + b, numeric(1, 2)) * (c + e), a * b * c, (a + 1) * (b + 2)};
+    const auto terms = [](const ex& x) { return is_a<add>(x) ? x.nops() : size_t{1}; };
+    for (const ex& x : distinct) EXPECT_EQ(expanded_terms(x, 1000), terms(x.expand())) << x;
+    // Like terms combine: (a + b)(a - b) = a^2 - b^2 is counted 4, written 2.
+    EXPECT_EQ(expanded_terms((a + b) * (a - b), 1000), 4u);
+    EXPECT_EQ(terms(((a + b) * (a - b)).expand()), 2u);
+    // Saturated: (a + b + c + d + e)^40 has C(44, 40) = 135,751 terms.
+    EXPECT_EQ(expanded_terms(pow(a + b + c + d + e, 40), 1000), 1001u);
+    EXPECT_EQ(expanded_terms(pow(a + b + c + d + e, 40), 200000), 135751u);
+    ex sum = 0;
+    for (const ex& s : {a, b, c, d, e}) sum += s;
+    sum += 1;
+    const ex cubed = (sum + 1) * (sum + 2) * (sum + 3);
+    EXPECT_EQ(expanded_terms(cubed, 100000), 216u);  // 6 terms each (5 symbols and a number)
+    // A shared subexpression counted at each place it occurs: d_(k+1) = d_k (d_k + 1) has t_k (t_k + 1) terms,
+    // 2, 6, 42, 1806, then beyond the limit.
+    ex nested = a + b;
+    std::vector<size_t> counts;
+    for (int k = 0; k < 5; ++k, nested = nested * (nested + 1)) counts.push_back(expanded_terms(nested, 20000));
+    EXPECT_EQ(counts, (std::vector<size_t>{2, 6, 42, 1806, 20001}));
+}

@@ -28,10 +28,16 @@ ex within_bound(ex e, const char* what) {
 // sin(x1) along a chain of integrators: 627 after 20 steps). Expanded only
 // where that is smaller: the factored forms of a bearing's model, (s0 -
 // x1)^2, print shorter and lose less in float than their expansion.
+//
+// Not where the expansion would have more than kMaxExpandedTerms terms before like terms combine: GiNaC
+// builds such a sum in time quadratic in its terms (a random 7-state plant's dynamic extension spent
+// minutes in one), and so many terms would have to cancel for it to be the smaller form.
 ex smaller_of_expanded(const ex& e) {
     constexpr size_t kExpandAbove = 64;  // tree nodes; below, expanding cannot pay
+    constexpr size_t kMaxExpandedTerms = 20000;
     const size_t written = tree_size(e, kMaxDerivedNodes);
     if (written <= kExpandAbove) return e;
+    if (expanded_terms(e, kMaxExpandedTerms) > kMaxExpandedTerms) return e;
     const ex expanded = simplify_nonsmooth(e.expand());
     return tree_size(expanded, written) < written ? expanded : e;
 }
