@@ -383,7 +383,8 @@ std::string FunctionPrinter::kernel_call(const Expr& e) const {
 }
 
 std::string FunctionPrinter::all_finite(const Expr& e) const {
-    // all_finite(v, more...): v with its size, then the x - x of the more summed (0 when none).
+    // all_finite(v, more...): v with its size, then the x - x of the more summed (-0 when none: the
+    // compiler drops sum + -0, which is exact for every sum, but must add +0, which turns -0 into +0).
     const Expr& vector = names_.module().expressions[e.args.at(0)];
     const int size = vector.kind == Expr::Kind::read ? names_.entries(type_of(vector.place)) : 1;
     std::string more;
@@ -391,7 +392,7 @@ std::string FunctionPrinter::all_finite(const Expr& e) const {
         const std::string x = expr(e.args[i]);
         more += (more.empty() ? "(" : " + (") + x + " - " + x + ")";
     }
-    if (more.empty()) more = literal(GiNaC::numeric(0), scalar_);
+    if (more.empty()) more = "-" + literal(GiNaC::numeric(0), scalar_);
     return "ctrlgen_all_finite" + scalar_.suffix + "(" + expr(e.args[0]) + ", " + std::to_string(size) + ", " +
            more + ")";
 }

@@ -231,8 +231,10 @@ static inline double ctrlgen_cos_d(double x) { return cos(x); }
 /* ---------------------------------------------------------------- double */
 
 /* True when every entry of v[0..n) is finite (no NaN, no infinity) and
- * `more` is 0. `more` is the sum of x - x over further scalars x (0 for a
- * finite x, NaN otherwise), or 0 when there are none: x - x tells for every
+ * `more` is 0 or -0. `more` is the sum of x - x over further scalars x (0 for
+ * a finite x, NaN otherwise), or -0 when there are none (sum + -0 is exact and
+ * dropped where the call is inlined; sum + 0 must be computed, as it turns -0
+ * into +0): x - x tells for every
  * x, so one sum starting at -0 and one comparison decide, as
  * ctrlgen::all_finite (a sum of zeros and NaNs compared with 0, whose result
  * does not depend on the order of the terms). */
@@ -464,8 +466,10 @@ static inline void ctrlgen_zero_order_hold_d(const double *a, const double *b, i
 /* ---------------------------------------------------------------- float */
 
 /* True when every entry of v[0..n) is finite (no NaN, no infinity) and
- * `more` is 0. `more` is the sum of x - x over further scalars x (0 for a
- * finite x, NaN otherwise), or 0 when there are none: x - x tells for every
+ * `more` is 0 or -0. `more` is the sum of x - x over further scalars x (0 for
+ * a finite x, NaN otherwise), or -0 when there are none (sum + -0 is exact and
+ * dropped where the call is inlined; sum + 0 must be computed, as it turns -0
+ * into +0): x - x tells for every
  * x, so one sum starting at -0 and one comparison decide, as
  * ctrlgen::all_finite (a sum of zeros and NaNs compared with 0, whose result
  * does not depend on the order of the terms). */
