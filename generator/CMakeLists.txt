@@ -137,6 +137,9 @@ add_executable(ctrlgen
 target_link_libraries(ctrlgen PRIVATE ctrlgen_core nlohmann_json::nlohmann_json)
 target_compile_definitions(ctrlgen PRIVATE CTRLGEN_VERSION="${PROJECT_VERSION}")
 target_compile_options(ctrlgen PRIVATE -Wall -Wextra)
+if(NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  target_precompile_headers(ctrlgen REUSE_FROM ctrlgen_core)
+endif()
 
 # What each of the lowering's decisions saves, measured by tools/pass_cost.sh.
 add_executable(ctrlgen_lowering_variant EXCLUDE_FROM_ALL ../tools/lowering_variant.cpp)

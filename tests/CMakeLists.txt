@@ -1,6 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests' own code at -O1 in a Release build (the generator they test stays at the build's level):
+# a fifth less compile time for sixty files, and no test measures speed (the benchmarks of bench/ do).
+# What they compute is the same bits: x86-64 rounds each operation in SSE at any level and has no fused
+# multiply-add to contract into.
+string(REPLACE "-O3" "-O1" CMAKE_CXX_FLAGS_RELEASE "${CMAKE_CXX_FLAGS_RELEASE}")
+
 # The project's own build regenerates its controllers with the same CMake
 # function users call; tests compile against these fresh headers, and
 # test_determinism checks they equal the checked-in generated/.
@@ -38,6 +44,11 @@ function(ctrlgen_test name)
     CTRLGEN_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
     CTRLGEN_CXX="${CMAKE_CXX_COMPILER}")
   add_dependencies(${name} ctrlgen)
+  # ctrlgen_core's precompiled GiNaC, Eigen and fmt (generator/CMakeLists.txt): a test file parses
+  # them in a second or two, and there are sixty.
+  if(NOT CMAKE_CXX_COMPILER_LAUNCHER)
+    target_precompile_headers(${name} REUSE_FROM ctrlgen_core)
+  endif()
   if(ARG_LABEL)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600 LABELS ${ARG_LABEL})
   else()
@@ -195,7 +206,7 @@ set(fuzz_seeds
   ${PROJECT_SOURCE_DIR}/specs/levitated_ball.toml
   ${PROJECT_SOURCE_DIR}/specs/amb_liftoff3.toml)
 add_test(NAME fuzz_minute COMMAND ctrlgen_fuzz --seconds 60 --seed 1 --save ${CMAKE_CURRENT_BINARY_DIR}/fuzz-found ${fuzz_seeds})
-set_tests_properties(fuzz_minute PROPERTIES TIMEOUT 300)
+set_tests_properties(fuzz_minute PROPERTIES TIMEOUT 300 COST 60)
 
 # The installed package: cmake --install, then a project that uses only the
 # install tree (find_package(ctrlgen), ctrlgen_add_controller, the runtime).
@@ -207,7 +218,9 @@ add_test(NAME installed_package
 add_test(NAME debug_build_same_bytes
   COMMAND ${CMAKE_COMMAND} -E env --unset=MAKEFLAGS
           bash ${CMAKE_CURRENT_SOURCE_DIR}/debug_build_same_bytes.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/debug-generator)
-set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500)
+# COST: the longest tests first (a clean clone has no timings of its own for CTest to order by), so that
+# the short ones fill the other core instead of the long ones running alone at the end.
+set_tests_properties(debug_build_same_bytes PROPERTIES TIMEOUT 1500 COST 300)
 
 # Size limits of generator/ (docs/architecture.md, rule 6): no file over 600 lines, no function
 # (lambdas included) over 80; tools/function_lengths_allowed.txt lists what is still to split.

@@ -8,7 +8,10 @@ set -euo pipefail
 source=$1
 work=$2
 mkdir -p "$work"
-cmake -S "$source" -B "$work/build" -DCMAKE_BUILD_TYPE=Debug -DCTRLGEN_BUILD_TESTS=OFF -DCTRLGEN_BUILD_BENCH=OFF \
+# -O0 without -g: the optimisation and the assertions of a Debug build, whose bytes are the question, without
+# its debug information, which cannot change what the generator writes and costs a quarter of the compile.
+cmake -S "$source" -B "$work/build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0 \
+      -DCTRLGEN_BUILD_TESTS=OFF -DCTRLGEN_BUILD_BENCH=OFF \
       > "$work/configure.log"
 cmake --build "$work/build" --target ctrlgen -j2 > "$work/build.log" || { tail -30 "$work/build.log" >&2; exit 1; }
 rm -rf "$work/out"

@@ -107,13 +107,13 @@ set_tests_properties(firmware PROPERTIES SKIP_RETURN_CODE 77)
 # Skipped (77) where qemu-system-arm or the ARM toolchain is missing.
 add_test(NAME target_cost
   COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets.txt)
-set_tests_properties(target_cost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+set_tests_properties(target_cost PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 COST 40)
 # The same with the coefficients computed ahead (law::coefficients(p, c)), the
 # call firmware with its parameters in RAM makes, for every law.
 add_test(NAME target_cost_coefficients
   COMMAND ${CMAKE_COMMAND} -E env CTRLGEN_TARGET_FLAGS=-DCTRLGEN_COEFFICIENTS
           bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --check ${PROJECT_SOURCE_DIR}/tools/target/budgets_coefficients.txt)
-set_tests_properties(target_cost_coefficients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+set_tests_properties(target_cost_coefficients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 COST 40)
 # worst_inputs: the search for the target tests' inputs (tools/target/worst_inputs.cpp) on two
 # hand-written laws of known modes: every mode reached 8 times, or the unreachable one named.
 add_test(NAME worst_inputs COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target/worst_inputs_test.sh)

@@ -114,7 +114,11 @@ c_flags=(${CTRLGEN_TARGET_FLAGS:-} -std=c99 -ffp-contract=fast -O2 -mcpu=cortex-
 # the law's C files; prints the object's path.
 c_glue() {
     local spec=$1 controller=$2 scalar=$3 out=$4
-    "$build/generator/ctrlgen" generate "$root/specs/$spec.toml" -o "$work/c99" --language c99 > /dev/null 2> "$out.log" || { cat "$out.log" >&2; return 1; }
+    # A spec's C is generated once, for all of its laws.
+    if [[ ! -d $work/c99/$spec ]]; then
+        "$build/generator/ctrlgen" generate "$root/specs/$spec.toml" -o "$work/c99" --language c99 > /dev/null 2> "$out.log" ||
+            { cat "$out.log" >&2; return 1; }
+    fi
     "$build/tests/c99_compare_source" --harness "$out.c" "$root/specs/$spec.toml" "$controller" "$scalar" 2>> "$out.log" || { cat "$out.log" >&2; return 1; }
     arm-none-eabi-gcc "${c_flags[@]}" -I"$work/c99" -c "$out.c" -o "$out.o"
     echo "$out.o"

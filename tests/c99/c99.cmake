@@ -47,15 +47,28 @@ add_custom_target(c99_generated_all DEPENDS ${c99_libraries})
 
 add_executable(c99_compare_source c99/compare_source.cpp)
 target_link_libraries(c99_compare_source PRIVATE ctrlgen_core)
-add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp
-  COMMAND c99_compare_source ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp ${c99_specs}
-  DEPENDS c99_compare_source ${c99_specs}
-  COMMENT "c99: the C-against-C++ comparisons of every spec"
-  VERBATIM)
-add_executable(test_c99_equals_cpp ${CMAKE_CURRENT_BINARY_DIR}/test_c99_equals_cpp.cpp)
+# One source a spec: the comparisons of all specs in one file were a 50,000-line translation unit that
+# compiled for minutes on one core at the end of the build; a spec each, they compile side by side.
+set(c99_comparisons "")
+foreach(spec IN LISTS c99_specs)
+  get_filename_component(stem ${spec} NAME_WE)
+  set(comparison ${CMAKE_CURRENT_BINARY_DIR}/c99_equals_cpp/${stem}.cpp)
+  add_custom_command(OUTPUT ${comparison}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/c99_equals_cpp
+    COMMAND c99_compare_source ${comparison} ${spec}
+    DEPENDS c99_compare_source ${spec}
+    COMMENT "c99: the C-against-C++ comparisons of ${stem}"
+    VERBATIM)
+  list(APPEND c99_comparisons ${comparison})
+endforeach()
+add_executable(test_c99_equals_cpp ${c99_comparisons})
 target_include_directories(test_c99_equals_cpp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(test_c99_equals_cpp PRIVATE ctrlgen_generated ${c99_libraries} GTest::gtest_main)
 target_compile_features(test_c99_equals_cpp PRIVATE cxx_std_17)
+# -O0: the comparisons' bodies are long and run 200 trials; optimised they compiled five times slower for
+# no difference in a bit (x86-64 rounds every double and float operation in SSE at any level, and has no
+# fused multiply-add to contract into), and the C they are compared with is the optimised build's.
+target_compile_options(test_c99_equals_cpp PRIVATE -O0)
 gtest_discover_tests(test_c99_equals_cpp DISCOVERY_TIMEOUT 120)
 
 # c99_compile_host / c99_compile_cortex_m4: every generated .c on its own
@@ -79,7 +92,7 @@ endforeach()
 add_test(NAME c99_misra
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/c99/misra_check.sh ${CMAKE_CURRENT_BINARY_DIR}/c99_generated
           ${PROJECT_SOURCE_DIR}/runtime ${CMAKE_CURRENT_SOURCE_DIR}/c99/misra_deviations.txt)
-set_tests_properties(c99_misra PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+set_tests_properties(c99_misra PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 COST 60)
 
 # target_cost_c99: every C99 law built for a Cortex-M4F and run under QEMU as
 # target_cost runs the C++ ones (tools/target_cost.sh --language c99), within
@@ -88,4 +101,4 @@ set_tests_properties(c99_misra PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 add_test(NAME target_cost_c99
   COMMAND bash ${PROJECT_SOURCE_DIR}/tools/target_cost.sh --language c99 --build ${PROJECT_BINARY_DIR}
           --check ${PROJECT_SOURCE_DIR}/tools/target/budgets.txt --slack 5)
-set_tests_properties(target_cost_c99 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+set_tests_properties(target_cost_c99 PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 COST 80)

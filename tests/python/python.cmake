@@ -87,7 +87,7 @@ add_test(NAME python_closed_loops_cpp COMMAND closed_loops ${python_loops})
 set_tests_properties(python_closed_loops_written PROPERTIES FIXTURES_SETUP python_loops_folder)
 set_tests_properties(python_closed_loops_cpp PROPERTIES FIXTURES_REQUIRED python_loops_folder FIXTURES_SETUP python_loops)
 add_test(NAME python_closed_loops COMMAND ${CTRLGEN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/test_closed_loops.py)
-set_tests_properties(python_closed_loops PROPERTIES FIXTURES_REQUIRED python_loops TIMEOUT 900
+set_tests_properties(python_closed_loops PROPERTIES FIXTURES_REQUIRED python_loops TIMEOUT 900 COST 40
                      ENVIRONMENT "${python_environment};CTRLGEN_CLOSED_LOOPS=${python_loops}")
 
 # ctrlgen_add_controller(... PYTHON): the module built by CMake, imported.
