@@ -41,7 +41,7 @@ def main():
     for name, seconds in rows:
         print(f"| {name} | {seconds * 1e9:.0f} |")
     if len(sys.argv) > 1:
-        done = subprocess.run([sys.argv[1], "--benchmark_filter=amb_flux3::fl/", "--benchmark_min_time=0.2"],
+        done = subprocess.run([sys.argv[1], "--benchmark_filter=^amb_flux3/fl/", "--benchmark_min_time=0.2"],
                               capture_output=True, text=True)
         print("\nC++ in the same run (bench_laws):\n" + done.stdout)
 
