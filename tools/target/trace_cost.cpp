@@ -18,6 +18,7 @@
 // also writes each call's instructions and estimated cycles to FILE, a line each.
 // With TRACE_COST_MNEMONICS set, also writes to standard error, per call, each
 // mnemonic's count and estimated cycles, most cycles first: where a law's time goes.
+// With TRACE_COST_CALL=N, call N's instructions and each one's estimated cycles.
 //
 // The cycle model (Cortex-M4 Technical Reference Manual, r0p1, ch. 3 and the
 // FPU's ch. 7; no wait states, no interrupts): 1 per instruction, except
@@ -190,6 +191,8 @@ int main(int argc, char** argv) {
     std::vector<std::pair<double, double>> per_call;  // instructions, cycles of each call
     std::set<std::uint32_t> ran;  // functions, by start address
     bool inside = false, previous_memory = false;
+    // TRACE_COST_CALL=N: call N's instructions (from 0), each with its estimated cycles, to standard error.
+    const long watched = std::getenv("TRACE_COST_CALL") ? std::atol(std::getenv("TRACE_COST_CALL")) : -1;
     for (size_t k = 0; k < pcs.size(); ++k) {
         const std::uint32_t pc = pcs[k];
         if (!inside) {
@@ -219,6 +222,7 @@ int main(int argc, char** argv) {
         total.cycles += cycles;
         per_call.back().first += 1;
         per_call.back().second += cycles;
+        if (watched == calls - 1) std::fprintf(stderr, "%8x %-8s %-40s %5.1f\n", pc, ins.mnemonic.c_str(), ins.operands.c_str(), cycles);
         by_mnemonic[m].first += 1;
         by_mnemonic[m].second += cycles;
     }
