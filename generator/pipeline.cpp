@@ -222,31 +222,6 @@ void check_printable(const GiNaC::ex& e, const Location& where, const std::strin
                                    "cannot be generated: use each definition fewer times in the next (analyze still works)");
 }
 
-void check_printable(const Compiled& c) {
-    const Model& m = c.model;
-    GiNaC::matrix rates(static_cast<unsigned>(m.states.size()), 1);
-    for (size_t i = 0; i < m.states.size(); ++i) {
-        check_printable(m.states[i].rate, m.states[i].rate_where, "the rate of state `" + m.states[i].name + "`");
-        rates(static_cast<unsigned>(i), 0) = m.states[i].rate;
-    }
-    for (const Output& y : m.outputs) check_printable(y.expr, y.expr_where, "output `" + y.name + "`");
-    // The model header's Jacobians, where derivatives of definitions are written out too.
-    const GiNaC::matrix A = jacobian(rates, m.state_symbols());
-    for (unsigned i = 0; i < A.rows(); ++i)
-        for (unsigned j = 0; j < A.cols(); ++j)
-            check_printable(A(i, j), m.states[i].rate_where, "the Jacobian of the rate of state `" + m.states[i].name + "`");
-    for (const Law& law : c.laws) {
-        Location where{m.file, 0};
-        for (const ControllerRequest& r : m.controllers)
-            if (r.name == law.name) where = r.where;
-        const std::string what = "[[controller]] `" + law.name + "` (" + law.method + ")";
-        for (const Signal& sig : law.signals) check_printable(sig.expr, where, what + ", its signal `" + sig.name + "`");
-        for (const ControllerState& z : law.states) check_printable(z.derivative, where, what + ", its state `" + z.name + "`");
-        for (const Mode& mode : law.modes)
-            for (const GiNaC::ex& u : mode.outputs) check_printable(u, where, what + ", its mode `" + mode.name + "`");
-    }
-}
-
 // A number of the derivation past double's range in CLN's floats, which
 // say nowhere where it came from: at the line of the parameter with the
 // smallest nonzero magnitude (underflow) or the largest (overflow), the
@@ -276,6 +251,31 @@ void refuse_on_refused_estimator(const ControllerRequest& request, const Law& la
 }
 
 }  // namespace
+
+void check_printable(const Compiled& c) {
+    const Model& m = c.model;
+    GiNaC::matrix rates(static_cast<unsigned>(m.states.size()), 1);
+    for (size_t i = 0; i < m.states.size(); ++i) {
+        check_printable(m.states[i].rate, m.states[i].rate_where, "the rate of state `" + m.states[i].name + "`");
+        rates(static_cast<unsigned>(i), 0) = m.states[i].rate;
+    }
+    for (const Output& y : m.outputs) check_printable(y.expr, y.expr_where, "output `" + y.name + "`");
+    // The model header's Jacobians, where derivatives of definitions are written out too.
+    const GiNaC::matrix A = jacobian(rates, m.state_symbols());
+    for (unsigned i = 0; i < A.rows(); ++i)
+        for (unsigned j = 0; j < A.cols(); ++j)
+            check_printable(A(i, j), m.states[i].rate_where, "the Jacobian of the rate of state `" + m.states[i].name + "`");
+    for (const Law& law : c.laws) {
+        Location where{m.file, 0};
+        for (const ControllerRequest& r : m.controllers)
+            if (r.name == law.name) where = r.where;
+        const std::string what = "[[controller]] `" + law.name + "` (" + law.method + ")";
+        for (const Signal& sig : law.signals) check_printable(sig.expr, where, what + ", its signal `" + sig.name + "`");
+        for (const ControllerState& z : law.states) check_printable(z.derivative, where, what + ", its state `" + z.name + "`");
+        for (const Mode& mode : law.modes)
+            for (const GiNaC::ex& u : mode.outputs) check_printable(u, where, what + ", its mode `" + mode.name + "`");
+    }
+}
 
 Law printed_law(const Model& model, const Law& law) {
     std::set<std::string> parameters, reserved;

@@ -71,6 +71,11 @@ Compiled compile_model(Model model, const CompileOptions& options = {});
 // analyze, eval and derivation.md read the method's own law.
 Law printed_law(const Model& model, const Law& law);
 
+// The SpecError generate gives, at the expression's line, where an expression written out with the
+// definitions it uses is too large to print; analyze and eval skip the loop check there (it lowers
+// what the printer prints, as long).
+void check_printable(const Compiled& compiled);
+
 // Relative path (NAME/file) and contents of every generated file; a
 // SpecError listing every refusal when a controller was refused.
 std::vector<std::pair<std::string, std::string>> generated_files(const Compiled& compiled);

@@ -238,6 +238,9 @@ TEST(ExpressionGrowth, DeepDefinitionsGoThroughAnalyzeAndAreRefusedByTheGenerato
     const std::string deep = dir.write("deep.toml", deep_text);
     const RunResult analyzed = run_ctrlgen({"analyze", deep});
     EXPECT_EQ(analyzed.exit_code, 0) << analyzed.err;
+    // Its loop check is skipped, not run on the definitions written out (which took a minute to lower).
+    EXPECT_NE(analyzed.out.find("not checked: the laws cannot be printed, so not lowered for the check: " + deep + ":"),
+              std::string::npos) << analyzed.out;
     const RunResult generated = run_ctrlgen({"generate", deep, "-o", dir.file("out40")});
     EXPECT_EQ(generated.exit_code, 1);
     const size_t rate_line =

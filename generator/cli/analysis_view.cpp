@@ -360,6 +360,24 @@ json loop_view(const Model& model, const check::LoopCheck& c) {
     return out;
 }
 
+// The loop checks, or none where generate refuses to print the spec: the check lowers the laws as the
+// printer prints them, with every definition written out (a chain of definitions each used three times
+// in the next took a minute to lower, where generate refuses it at once).
+std::vector<check::LoopCheck> loop_checks(const Compiled& c, const std::vector<Law>& printed) {
+    try {
+        check_printable(c);
+    } catch (const SpecError& e) {
+        std::vector<check::LoopCheck> out(printed.size());
+        for (size_t k = 0; k < printed.size(); ++k) {
+            out[k].law = printed[k].name;
+            out[k].period = check::control_period(printed[k]);
+            out[k].why_not = std::string("the laws cannot be printed, so not lowered for the check: ") + e.what();
+        }
+        return out;
+    }
+    return check::check_loops(c.model, printed, c.observers);
+}
+
 // Per [[controller]], in spec order: name, method, and either the law's
 // warnings and the guard's verdict on each choice of outputs it holds, or why
 // it was refused.
@@ -367,7 +385,7 @@ json controllers_view(const Compiled& c) {
     json out = json::array();
     std::vector<Law> printed;
     for (const Law& law : c.laws) printed.push_back(printed_law(c.model, law));
-    const std::vector<check::LoopCheck> loops = check::check_loops(c.model, printed, c.observers);
+    const std::vector<check::LoopCheck> loops = loop_checks(c, printed);
     for (const ControllerRequest& request : c.model.controllers) {
         json one{{"name", request.name}, {"method", request.method}};
         for (const Refusal& r : c.refusals)
