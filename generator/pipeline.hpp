@@ -72,8 +72,8 @@ Compiled compile_model(Model model, const CompileOptions& options = {});
 Law printed_law(const Model& model, const Law& law);
 
 // The SpecError generate gives, at the expression's line, where an expression written out with the
-// definitions it uses is too large to print; analyze and eval skip the loop check there (it lowers
-// what the printer prints, as long).
+// definitions it uses is too large to print; analyze skips the loop check there (it lowers what the
+// printer prints, as long).
 void check_printable(const Compiled& compiled);
 
 // Relative path (NAME/file) and contents of every generated file; a

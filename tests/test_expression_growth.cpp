@@ -266,7 +266,7 @@ TEST(ExpressionGrowth, ExpandedTermsCountWhatExpandWritesBeforeItPays) {
     EXPECT_EQ(terms(((a + b) * (a - b)).expand()), 2u);
     // Saturated: (a + b + c + d + e)^40 has C(44, 40) = 135,751 terms.
     EXPECT_EQ(expanded_terms(pow(a + b + c + d + e, 40), 1000), 1001u);
-    EXPECT_EQ(expanded_terms(pow(a + b + c + d + e, 40), 200000), 135751u);
+    EXPECT_EQ(expanded_terms(pow(a + b + c + d + e, 40), 200000), static_cast<size_t>(binomial(numeric(44), numeric(40)).to_long()));
     ex sum = 0;
     for (const ex& s : {a, b, c, d, e}) sum += s;
     sum += 1;

@@ -49,7 +49,7 @@ public:
     explicit ExpandedTerms(size_t limit) : limit_(limit) {}
 
     size_t of(const ex& e) {
-        if (e.nops() == 0 || is_exactly_a<definition>(e) || !(is_exactly_a<add>(e) || is_exactly_a<mul>(e) || is_exactly_a<power>(e)))
+        if (!(is_exactly_a<add>(e) || is_exactly_a<mul>(e) || is_exactly_a<power>(e)))
             return 1;  // a symbol, a number, a definition's name, a function: one term (its arguments expand inside it)
         const void* node = &ex_to<basic>(e);
         if (const auto found = known_.find(node); found != known_.end()) return found->second;
