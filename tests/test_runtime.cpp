@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <random>
 
@@ -241,6 +243,30 @@ void check_all_finite() {
         EXPECT_FALSE(ctrlgen::all_finite(v, b, Scalar(1))) << b;
         EXPECT_FALSE(ctrlgen::all_finite(v, Scalar(1), b)) << b;
     }
+}
+
+// finite_bits, all_finite's test where the arithmetic is software (double on
+// a Cortex-M4F): the exponent's bits, against std::isfinite over every
+// exponent and sign with a spread of fractions (zero, one bit, all bits).
+template <typename Scalar, typename Bits>
+void check_finite_bits(int fraction_bits) {
+    const int exponents = 1 << (8 * int(sizeof(Scalar)) - 1 - fraction_bits);
+    const Bits all = (Bits(1) << fraction_bits) - 1;
+    for (Bits sign : {Bits(0), Bits(1)})
+        for (int e = 0; e < exponents; ++e)
+            for (Bits fraction : {Bits(0), Bits(1), Bits(all >> 1), all}) {
+                const Bits bits = (sign << (8 * sizeof(Scalar) - 1)) | (Bits(e) << fraction_bits) | fraction;
+                Scalar x;
+                std::memcpy(&x, &bits, sizeof x);
+                EXPECT_EQ(ctrlgen::finite_bits(x), std::isfinite(x)) << "bits " << std::hex << bits;
+            }
+}
+
+TEST(Runtime, FiniteBitsIsIsfiniteForEveryExponent) {
+    check_finite_bits<float, std::uint32_t>(23);
+    check_finite_bits<double, std::uint64_t>(52);
+    EXPECT_FALSE(ctrlgen::software_arithmetic<double>());  // the host has both precisions in hardware
+    EXPECT_FALSE(ctrlgen::software_arithmetic<float>());
 }
 
 TEST(Runtime, AllFiniteFindsANaNOrAnInfinityAnywhere) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <utility>
 
@@ -57,6 +58,40 @@ struct Matrix {
 // loop: GCC keeps a longer loop as a loop, through the stack with a branch an
 // entry, and unrolls shorter ones itself (docs/performance.md, "Why the code
 // looks as it does: measurements").
+// Whether Scalar's arithmetic runs in software on this target: an ARM core
+// whose FPU lacks that precision (a Cortex-M4F's is single precision only,
+// __ARM_FP 4; a Cortex-M0 or M3 has none). There x - x and a comparison are
+// two library calls (about 90 cycles in double on a Cortex-M4F), where a test
+// of the exponent's bits is a few integer instructions.
+template <typename Scalar>
+constexpr bool software_arithmetic() noexcept {
+#if defined(__arm__) || defined(__thumb__)
+#if defined(__ARM_FP)
+    constexpr int hardware = __ARM_FP;  // bit 2: single precision, bit 3: double
+#else
+    constexpr int hardware = 0;
+#endif
+    return std::numeric_limits<Scalar>::is_iec559 &&
+           ((sizeof(Scalar) == 8 && !(hardware & 8)) || (sizeof(Scalar) == 4 && !(hardware & 4)));
+#else
+    return false;
+#endif
+}
+
+// x finite: its exponent's bits not all ones (IEEE binary32 or binary64).
+template <typename Scalar>
+inline bool finite_bits(Scalar x) noexcept {
+    if constexpr (sizeof(Scalar) == 8) {
+        std::uint64_t bits = 0;
+        std::memcpy(&bits, &x, sizeof bits);
+        return (bits & 0x7ff0000000000000u) != 0x7ff0000000000000u;
+    } else {
+        std::uint32_t bits = 0;
+        std::memcpy(&bits, &x, sizeof bits);
+        return (bits & 0x7f800000u) != 0x7f800000u;
+    }
+}
+
 template <typename Scalar, int N, int... I, typename... More>
 constexpr bool all_finite_at(const Vector<Scalar, N>& v, std::integer_sequence<int, I...>, More... more) noexcept {
     Scalar sum = Scalar(-0.0);
@@ -67,7 +102,12 @@ constexpr bool all_finite_at(const Vector<Scalar, N>& v, std::integer_sequence<i
 
 template <typename Scalar, int N, typename... More>
 constexpr bool all_finite(const Vector<Scalar, N>& v, More... more) noexcept {
-    if constexpr (N >= 4) {
+    if constexpr (software_arithmetic<Scalar>()) {
+        bool finite = true;  // & of every test, no branch per entry
+        for (int i = 0; i < N; ++i) finite &= finite_bits(v.data[i]);
+        ((finite &= finite_bits(Scalar(more))), ...);
+        return finite;
+    } else if constexpr (N >= 4) {
         return all_finite_at(v, std::make_integer_sequence<int, N>{}, more...);
     } else {
         Scalar sum = Scalar(-0.0);
