@@ -384,11 +384,28 @@ TEST(Lowering, BandBodiesReadWhatTheSelectionComputed) {
         EXPECT_GE(computed.additions, 4) << mode;
         EXPECT_EQ(computed.calls, 1) << mode;
     }
-    // Computed once ahead of the selection, under the memory and band tests: two values (one per alternative).
+    // The regular modes read the band value's numerator (after a handover inside a band the
+    // selection has it): a factor times it over the divisor, where they computed the sum apart.
+    for (const char* mode : {"a1", "a2"}) {  // a2, the last, is the body's own end
+        const bool last = std::string(mode) == "a2";
+        const lower::Block* a = last ? &with.body : branch_of(shared.expressions, with.body, mode);
+        const lower::Block* b = last ? &without.body : branch_of(apart.expressions, without.body, mode);
+        ASSERT_TRUE(a && b) << mode;
+        const std::string input = std::string(mode) == "a1" ? "out.u[1]" : "out.u[0]";
+        const lower::OperationCounts read = input_operations(shared.expressions, *a, input);
+        const lower::OperationCounts computed = input_operations(apart.expressions, *b, input);
+        EXPECT_LE(read.multiplications, 1) << mode;  // the factor times the shared numerator
+        EXPECT_EQ(read.divisions, 1) << mode;
+        EXPECT_EQ(read.additions, 0) << mode;
+        EXPECT_GE(computed.multiplications, 5) << mode;
+        EXPECT_GE(computed.additions, 4) << mode;
+    }
+    // Computed once ahead of the selection, under the memory and band tests: four values, per
+    // alternative its band value and the numerator it is made of.
     int ahead = 0;
     for (const lower::Statement& s : with.body)
         if (s.kind == lower::Statement::Kind::declare && s.mutable_local && s.type.kind == lower::Type::Kind::scalar) ++ahead;
-    EXPECT_EQ(ahead, 2);
+    EXPECT_EQ(ahead, 4);
     for (const lower::Statement& s : without.body)
         EXPECT_FALSE(s.kind == lower::Statement::Kind::declare && s.mutable_local && s.type.kind == lower::Type::Kind::scalar);
 }

@@ -85,7 +85,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 486 operations (arithmetic and calls, every mode's branch counted).
+// 498 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -97,7 +97,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t11 = Scalar(0);
+    Scalar t12 = Scalar(0);
+    Scalar t13 = Scalar(0);
+    Scalar t15 = Scalar(0);
     if (t0) {
         const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
         const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
@@ -108,41 +110,43 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
         const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
-        t1 = Scalar(0.5)*
-                ((t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*r.flat1[1] + t8*
-                x[1] - t9*r.flat1[2] - t10*r.flat1[3])*ctrlgen::side(x[3]);
-        t11 = Scalar(0.5)*
-                ((t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*r.flat1[1] - t8*
-                x[1] + t9*r.flat1[2] + t10*r.flat1[3])*ctrlgen::side(x[2]);
+        const Scalar t11 = (t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*
+                r.flat1[1] + t8*x[1] - t9*r.flat1[2] - t10*r.flat1[3];
+        t1 = t11;
+        t12 = Scalar(0.5)*t11*ctrlgen::side(x[3]);
+        const Scalar t14 = (t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*
+                r.flat1[1] - t8*x[1] + t9*r.flat1[2] + t10*r.flat1[3];
+        t13 = t14;
+        t15 = Scalar(0.5)*t14*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t12 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t13 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
                     ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t12*r.flat1[0] + t12*x[0] - t13*
-                    r.flat1[1] + t13*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]);
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t16*r.flat1[0] + t16*x[0] - t17*
+                    r.flat1[1] + t17*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t12 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t12;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -154,16 +158,19 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            const Scalar t18 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t19 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t18*r.flat1[0] + t18*x[0] - t19*
+                    r.flat1[1] + t19*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-        out.u[1] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
-                r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t14*r.flat1[0] + t14*x[0] - t15*r.flat1[1] + t15*x[1] -
-                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+        out.u[1] = Scalar(0.5)*((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -176,17 +183,17 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t11 = Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+            const Scalar t20 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t21 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                     ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t16*r.flat1[0] - t16*x[0] + t17*
-                    r.flat1[1] - t17*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t20*r.flat1[0] - t20*x[0] + t21*
+                    r.flat1[1] - t21*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t15 = Scalar(0.5)*t13*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t11;
+        out.u[0] = p.N*t15;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -200,14 +207,17 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-    out.u[0] = Scalar(0.5)*
-            ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
-            (Scalar(2)*p.N)*r.flat2[1])*x[3] +
-            ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
-            r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
+    if (!t0) {  // the selection did not compute it
+        const Scalar t22 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t23 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
+                r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
+                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t22*r.flat1[0] - t22*x[0] + t23*
+                r.flat1[1] - t23*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+    }
+    out.u[0] = Scalar(0.5)*((p.N*c.epsilon)*t13)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -220,7 +230,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 486 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 498 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -230,7 +240,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t11 = Scalar(0);
+    Scalar t12 = Scalar(0);
+    Scalar t13 = Scalar(0);
+    Scalar t15 = Scalar(0);
     if (t0) {
         const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
         const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
@@ -241,41 +253,43 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
         const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
         const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
-        t1 = Scalar(0.5)*
-                ((t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*r.flat1[1] + t8*
-                x[1] - t9*r.flat1[2] - t10*r.flat1[3])*ctrlgen::side(x[3]);
-        t11 = Scalar(0.5)*
-                ((t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*r.flat1[1] - t8*
-                x[1] + t9*r.flat1[2] + t10*r.flat1[3])*ctrlgen::side(x[2]);
+        const Scalar t11 = (t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*
+                r.flat1[1] + t8*x[1] - t9*r.flat1[2] - t10*r.flat1[3];
+        t1 = t11;
+        t12 = Scalar(0.5)*t11*ctrlgen::side(x[3]);
+        const Scalar t14 = (t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*
+                r.flat1[1] - t8*x[1] + t9*r.flat1[2] + t10*r.flat1[3];
+        t13 = t14;
+        t15 = Scalar(0.5)*t14*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t11 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t12 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t13 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
                     ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t12*r.flat1[0] + t12*x[0] - t13*
-                    r.flat1[1] + t13*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[3]);
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t16*r.flat1[0] + t16*x[0] - t17*
+                    r.flat1[1] + t17*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t12 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t12;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -287,16 +301,19 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            const Scalar t18 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t19 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+                    (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
+                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t18*r.flat1[0] + t18*x[0] - t19*
+                    r.flat1[1] + t19*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        const Scalar t14 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-        const Scalar t15 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-        out.u[1] = Scalar(0.5)*
-                ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2] + (Scalar(2)*p.N*c.alpha_flat2_0)*
-                r.flat2[0] + (Scalar(2)*p.N)*r.flat2[1])*x[2] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) + (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*
-                x[3]*x[3] - t14*r.flat1[0] + t14*x[0] - t15*r.flat1[1] + t15*x[1] -
-                (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*r.flat1[2] - (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[3];
+        out.u[1] = Scalar(0.5)*((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -309,17 +326,17 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t11 = Scalar(0.5)*
-                    ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+            const Scalar t20 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+            const Scalar t21 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+            t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                     ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t16*r.flat1[0] - t16*x[0] + t17*
-                    r.flat1[1] - t17*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3])*ctrlgen::side(x[2]);
+                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t20*r.flat1[0] - t20*x[0] + t21*
+                    r.flat1[1] - t21*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t15 = Scalar(0.5)*t13*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t11;
+        out.u[0] = p.N*t15;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -333,14 +350,17 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t18 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    const Scalar t19 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-    out.u[0] = Scalar(0.5)*
-            ((((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3] + (Scalar(2)*p.N*c.alpha_flat2_0)*r.flat2[0] +
-            (Scalar(2)*p.N)*r.flat2[1])*x[3] +
-            ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2) - (Scalar(4)*p.R/(p.Ag*p.N*p.mu0))*x[0])*x[2]*
-            x[2] + t18*r.flat1[0] - t18*x[0] + t19*r.flat1[1] - t19*x[1] + (p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0)*
-            r.flat1[2] + (p.Ag*p.N*p.m*p.mu0)*r.flat1[3])/x[2];
+    if (!t0) {  // the selection did not compute it
+        const Scalar t22 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t23 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
+                r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
+                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
+                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t22*r.flat1[0] - t22*x[0] + t23*
+                r.flat1[1] - t23*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+    }
+    out.u[0] = Scalar(0.5)*((p.N*c.epsilon)*t13)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -401,23 +421,14 @@ struct Coefficients {
     Scalar k7{};  // Ag*alpha_flat1_2*m*mu0/epsilon
     Scalar k8{};  // Ag*m*mu0/epsilon
     Scalar k9{};  // 2*R/(Ag*N^2*mu0)
-    Scalar k10{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N
-    Scalar k11{};  // 2*N*alpha_flat2_0
-    Scalar k12{};  // 2*N
-    Scalar k13{};  // 4*R*s0/(Ag*N*mu0) - N*alpha_flat1_2
-    Scalar k14{};  // 4*R/(Ag*N*mu0)
-    Scalar k15{};  // Ag*N*alpha_flat1_0*m*mu0
-    Scalar k16{};  // Ag*N*alpha_flat1_1*m*mu0
-    Scalar k17{};  // Ag*N*alpha_flat1_2*m*mu0
-    Scalar k18{};  // Ag*N*m*mu0
+    Scalar k10{};  // N*epsilon
 };
 
-// The 19 parameter-only coefficients at p and c.
+// The 11 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
-    const Scalar t0 = c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0;
-    k.k0 = t0/c.epsilon;
+    k.k0 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
     k.k1 = Scalar(2)*c.alpha_flat2_0/c.epsilon;
     k.k2 = Scalar(2)/c.epsilon;
     k.k3 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
@@ -427,19 +438,11 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k7 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
     k.k8 = p.Ag*p.m*p.mu0/c.epsilon;
     k.k9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
-    k.k10 = t0*p.N;
-    k.k11 = Scalar(2)*p.N*c.alpha_flat2_0;
-    k.k12 = Scalar(2)*p.N;
-    k.k13 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.mu0) - p.N*c.alpha_flat1_2;
-    k.k14 = Scalar(4)*p.R/(p.Ag*p.N*p.mu0);
-    k.k15 = p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    k.k16 = p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
-    k.k17 = p.Ag*p.N*c.alpha_flat1_2*p.m*p.mu0;
-    k.k18 = p.Ag*p.N*p.m*p.mu0;
+    k.k10 = p.N*c.epsilon;
     return k;
 }
 
-// 264 operations (arithmetic and calls, every mode's branch counted).
+// 266 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -452,39 +455,42 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t4 = Scalar(0);
+    Scalar t5 = Scalar(0);
+    Scalar t6 = Scalar(0);
+    Scalar t8 = Scalar(0);
     if (t0) {
         const Scalar t2 = k.k1*r.flat2[0];
         const Scalar t3 = k.k2*r.flat2[1];
-        t1 = Scalar(0.5)*
-                ((k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] - k.k6*
-                r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]);
-        t4 = Scalar(0.5)*
-                ((k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] + k.k6*
-                r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]);
+        const Scalar t4 = (k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] -
+                k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        t1 = t4;
+        t5 = Scalar(0.5)*t4*ctrlgen::side(x[3]);
+        const Scalar t7 = (k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] +
+                k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t6 = t7;
+        t8 = Scalar(0.5)*t7*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = Scalar(0.5)*
-                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*
-                    ctrlgen::side(x[3]);
+            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t5 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t5;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -496,10 +502,12 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*
-                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/x[3];
+        out.u[1] = Scalar(0.5)*(k.k10*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -512,12 +520,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t4 = Scalar(0.5)*
-                    ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*
-                    ctrlgen::side(x[2]);
+            t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+            t8 = Scalar(0.5)*t6*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t4;
+        out.u[0] = p.N*t8;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -530,9 +537,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = Scalar(0.5)*
-            ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-            r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/x[2];
+    if (!t0) {  // the selection did not compute it
+        t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+                k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+    }
+    out.u[0] = Scalar(0.5)*(k.k10*t6)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -544,7 +553,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 264 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 266 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -555,39 +564,42 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t4 = Scalar(0);
+    Scalar t5 = Scalar(0);
+    Scalar t6 = Scalar(0);
+    Scalar t8 = Scalar(0);
     if (t0) {
         const Scalar t2 = k.k1*r.flat2[0];
         const Scalar t3 = k.k2*r.flat2[1];
-        t1 = Scalar(0.5)*
-                ((k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] - k.k6*
-                r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*ctrlgen::side(x[3]);
-        t4 = Scalar(0.5)*
-                ((k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] + k.k6*
-                r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*ctrlgen::side(x[2]);
+        const Scalar t4 = (k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] -
+                k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        t1 = t4;
+        t5 = Scalar(0.5)*t4*ctrlgen::side(x[3]);
+        const Scalar t7 = (k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] +
+                k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t6 = t7;
+        t8 = Scalar(0.5)*t7*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = Scalar(0.5)*
-                    ((k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3])*
-                    ctrlgen::side(x[3]);
+            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t5 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t5;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -599,10 +611,12 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*
-                ((k.k10*x[2] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[2] + (k.k13 + k.k14*x[0])*x[3]*x[3] - k.k15*
-                r.flat1[0] + k.k15*x[0] - k.k16*r.flat1[1] + k.k16*x[1] - k.k17*r.flat1[2] - k.k18*r.flat1[3])/x[3];
+        out.u[1] = Scalar(0.5)*(k.k10*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -615,12 +629,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t4 = Scalar(0.5)*
-                    ((k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3])*
-                    ctrlgen::side(x[2]);
+            t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+            t8 = Scalar(0.5)*t6*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t4;
+        out.u[0] = p.N*t8;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -633,9 +646,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = Scalar(0.5)*
-            ((k.k10*x[3] + k.k11*r.flat2[0] + k.k12*r.flat2[1])*x[3] + (k.k13 - k.k14*x[0])*x[2]*x[2] + k.k15*
-            r.flat1[0] - k.k15*x[0] + k.k16*r.flat1[1] - k.k16*x[1] + k.k17*r.flat1[2] + k.k18*r.flat1[3])/x[2];
+    if (!t0) {  // the selection did not compute it
+        t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
+                k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+    }
+    out.u[0] = Scalar(0.5)*(k.k10*t6)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

@@ -70,7 +70,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 328 operations (arithmetic and calls, every mode's branch counted).
+// 348 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
@@ -82,7 +82,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t9 = Scalar(0);
+    Scalar t10 = Scalar(0);
+    Scalar t11 = Scalar(0);
+    Scalar t13 = Scalar(0);
     if (t0) {
         const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
         const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
@@ -91,32 +93,37 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t6 = x[2]*x[2];
         const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
         const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        t1 = (((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1])*ctrlgen::side(x[3]);
-        t9 = ((t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1])*ctrlgen::side(x[2]);
+        const Scalar t9 = ((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1];
+        t1 = t9;
+        t10 = t9*ctrlgen::side(x[3]);
+        const Scalar t12 = (t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1];
+        t11 = t12;
+        t13 = t12*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            t1 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+            t10 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t10;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -126,12 +133,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t10 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t10*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t10*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
+        if (!t0) {  // the selection did not compute it
+            t1 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+        }
+        out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = ((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -142,13 +152,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t9 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+            t13 = t11*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t9;
+        out.u[0] = p.N*t13;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -159,12 +170,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t11 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t11*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
-            x[1])/x[2];
-    out.u[1] = (t11*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    if (!t0) {  // the selection did not compute it
+        t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+    }
+    out.u[0] = ((p.N*c.epsilon)*t11)/x[2];
+    out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -173,7 +187,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 328 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 348 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
@@ -183,7 +197,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t9 = Scalar(0);
+    Scalar t10 = Scalar(0);
+    Scalar t11 = Scalar(0);
+    Scalar t13 = Scalar(0);
     if (t0) {
         const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
         const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
@@ -192,32 +208,37 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
         const Scalar t6 = x[2]*x[2];
         const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
         const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        t1 = (((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1])*ctrlgen::side(x[3]);
-        t9 = ((t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1])*ctrlgen::side(x[2]);
+        const Scalar t9 = ((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1];
+        t1 = t9;
+        t10 = t9*ctrlgen::side(x[3]);
+        const Scalar t12 = (t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1];
+        t11 = t12;
+        t13 = t12*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t9 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+            t1 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[3]);
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+            t10 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t10;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -227,12 +248,15 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
-        const Scalar t10 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-        out.u[0] = (t10*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) + t10*x[0])*x[3]*x[3] +
-                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[2]*x[2] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] +
-                (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*x[1])/x[3];
+        if (!t0) {  // the selection did not compute it
+            t1 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] +
+                    (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+        }
+        out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
+        out.u[1] = ((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -243,13 +267,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t9 = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
-                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1])*ctrlgen::side(x[2]);
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+            t13 = t11*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t9;
+        out.u[0] = p.N*t13;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -260,12 +285,15 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    const Scalar t11 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
-    out.u[0] = (((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2) - t11*x[0])*x[2]*x[2] +
-            (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)*p.N)*x[3]*x[3] -
-            (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0)*x[0] - (Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0)*
-            x[1])/x[2];
-    out.u[1] = (t11*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
+    if (!t0) {  // the selection did not compute it
+        t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
+    }
+    out.u[0] = ((p.N*c.epsilon)*t11)/x[2];
+    out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
         return out;
@@ -300,33 +328,26 @@ struct Coefficients {
     Scalar k5{};  // 2*R/(Ag*N^2*mu0)
     Scalar k6{};  // 2*R/(Ag*N*mu0)
     Scalar k7{};  // -N*alpha_flat2_0
-    Scalar k8{};  // 2*R*s0/(Ag*N*mu0) - N*alpha_flat1_2/2
-    Scalar k9{};  // (alpha_flat1_2 - 2*alpha_flat2_0)*N/2
-    Scalar k10{};  // Ag*N*alpha_flat1_0*m*mu0/2
-    Scalar k11{};  // Ag*N*alpha_flat1_1*m*mu0/2
+    Scalar k8{};  // N*epsilon
 };
 
-// The 12 parameter-only coefficients at p and c.
+// The 9 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
     k.k0 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
     k.k1 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-    const Scalar t0 = c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0;
-    k.k2 = Scalar(0.5)*t0/c.epsilon;
+    k.k2 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
     k.k3 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
     k.k4 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
     k.k5 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
     k.k6 = Scalar(2)*p.R/(p.Ag*p.N*p.mu0);
     k.k7 = -p.N*c.alpha_flat2_0;
-    k.k8 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.mu0) - Scalar(0.5)*p.N*c.alpha_flat1_2;
-    k.k9 = Scalar(0.5)*t0*p.N;
-    k.k10 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_0*p.m*p.mu0;
-    k.k11 = Scalar(0.5)*p.Ag*p.N*c.alpha_flat1_1*p.m*p.mu0;
+    k.k8 = p.N*c.epsilon;
     return k;
 }
 
-// 144 operations (arithmetic and calls, every mode's branch counted).
+// 146 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -339,32 +360,39 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t4 = Scalar(0);
+    Scalar t5 = Scalar(0);
+    Scalar t6 = Scalar(0);
+    Scalar t8 = Scalar(0);
     if (t0) {
         const Scalar t2 = x[3]*x[3];
         const Scalar t3 = x[2]*x[2];
-        t1 = ((k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
-        t4 = ((k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+        const Scalar t4 = (k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1];
+        t1 = t4;
+        t5 = t4*ctrlgen::side(x[3]);
+        const Scalar t7 = (k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1];
+        t6 = t7;
+        t8 = t7*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = ((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+            t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
+            t5 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t5;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -374,8 +402,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
+        }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k8 + k.k6*x[0])*x[3]*x[3] + k.k9*x[2]*x[2] + k.k10*x[0] + k.k11*x[1])/x[3];
+        out.u[1] = (k.k8*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -386,9 +417,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t4 = ((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+            t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+            t8 = t6*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t4;
+        out.u[0] = p.N*t8;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -399,7 +431,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = ((k.k8 - k.k6*x[0])*x[2]*x[2] + k.k9*x[3]*x[3] - k.k10*x[0] - k.k11*x[1])/x[2];
+    if (!t0) {  // the selection did not compute it
+        t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+    }
+    out.u[0] = (k.k8*t6)/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -409,7 +444,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 144 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 146 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -420,32 +455,39 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t4 = Scalar(0);
+    Scalar t5 = Scalar(0);
+    Scalar t6 = Scalar(0);
+    Scalar t8 = Scalar(0);
     if (t0) {
         const Scalar t2 = x[3]*x[3];
         const Scalar t3 = x[2]*x[2];
-        t1 = ((k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
-        t4 = ((k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+        const Scalar t4 = (k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1];
+        t1 = t4;
+        t5 = t4*ctrlgen::side(x[3]);
+        const Scalar t7 = (k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1];
+        t6 = t7;
+        t8 = t7*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t1 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = ((k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1])*ctrlgen::side(x[3]);
+            t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
+            t5 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = p.N*t1;
+        out.u[1] = p.N*t5;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -455,8 +497,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
+        if (!t0) {  // the selection did not compute it
+            t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
+        }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = ((k.k8 + k.k6*x[0])*x[3]*x[3] + k.k9*x[2]*x[2] + k.k10*x[0] + k.k11*x[1])/x[3];
+        out.u[1] = (k.k8*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -467,9 +512,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t4 = ((k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1])*ctrlgen::side(x[2]);
+            t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+            t8 = t6*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t4;
+        out.u[0] = p.N*t8;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -480,7 +526,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     }
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
-    out.u[0] = ((k.k8 - k.k6*x[0])*x[2]*x[2] + k.k9*x[3]*x[3] - k.k10*x[0] - k.k11*x[1])/x[2];
+    if (!t0) {  // the selection did not compute it
+        t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+    }
+    out.u[0] = (k.k8*t6)/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

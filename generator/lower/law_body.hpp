@@ -75,6 +75,14 @@ private:
     struct Use;
     std::vector<SharedValue> plan_shared_values();
     bool shared_when(const std::vector<Use>& selection, const std::vector<int>& candidates, SharedValue& value);
+    std::set<int> readers(const SharedValue& value) const;
+    bool guarded(const SharedValue& value, const std::set<int>& reading, const std::set<int>& taken,
+                 const std::vector<Use>& selection, const std::vector<int>& unguarded);
+    std::vector<SharedValue> with_numerators(std::vector<SharedValue> planned,
+                                             const std::map<int, std::map<size_t, std::vector<std::pair<int, int>>>>& found,
+                                             const std::vector<int>& order, const std::vector<Use>& selection,
+                                             const std::vector<int>& candidates, const std::vector<int>& unguarded,
+                                             std::set<int> taken);
     void shared_modes(const std::map<size_t, std::vector<std::pair<int, int>>>& multiples, SharedValue& value);
     std::vector<int> selection_candidates(const std::vector<Use>& selection) const;
     std::vector<std::tuple<int, int, int>> multiples(int root, const std::vector<int>& candidates);

@@ -233,22 +233,80 @@ std::vector<LawBody::SharedValue> LawBody::plan_shared_values() {
         SharedValue value{s, {}, {}, {}};
         if (!shared_when(selection, candidates, value)) continue;
         shared_modes(found.at(s), value);
-        std::set<int> reading{s};
-        for (const auto& [b, factor] : value.scaled) reading.insert(b);
-        // Every place that reads it is one the condition covers, or a mode's body that computes it again.
-        bool guarded = !value.modes.empty();
-        for (int r : reading) guarded = guarded && !reaches(graph_, r, taken);
-        for (int t : taken) guarded = guarded && !reaches(graph_, t, reading);
-        for (int root : unguarded) guarded = guarded && !reaches(graph_, root, reading);
-        for (const Use& use : selection) guarded = guarded && (reaches(graph_, use.root, {s}) || !reaches(graph_, use.root, reading));
-        for (size_t mode = 0; mode < law_.modes.size(); ++mode)
-            if (std::find(value.modes.begin(), value.modes.end(), mode) == value.modes.end())
-                for (const ex& u : law_.modes[mode].outputs) guarded = guarded && !reaches(graph_, node(u), reading);
-        if (!guarded) continue;
+        const std::set<int> reading = readers(value);
+        if (!guarded(value, reading, taken, selection, unguarded)) continue;
         taken.insert(reading.begin(), reading.end());
         planned.push_back(std::move(value));
     }
-    return planned;
+    return with_numerators(std::move(planned), found, order, selection, candidates, unguarded, taken);
+}
+
+// The nodes that read a shared value: itself and its multiples in the bodies.
+std::set<int> LawBody::readers(const SharedValue& value) const {
+    std::set<int> reading{value.node};
+    for (const auto& [b, factor] : value.scaled) reading.insert(b);
+    return reading;
+}
+
+// Whether every place that reads `value` (`reading`) is one its condition
+// covers, or a mode's body that computes it again: none reached from what is
+// evaluated unguarded, from the other planned values (`taken`), from a use of
+// the selection that does not read it, or from a mode that does not.
+bool LawBody::guarded(const SharedValue& value, const std::set<int>& reading, const std::set<int>& taken,
+                      const std::vector<Use>& selection, const std::vector<int>& unguarded) {
+    bool guarded = !value.modes.empty();
+    for (int r : reading) guarded = guarded && !reaches(graph_, r, taken);
+    for (int t : taken) guarded = guarded && !reaches(graph_, t, reading);
+    for (int root : unguarded) guarded = guarded && !reaches(graph_, root, reading);
+    for (const Use& use : selection)
+        guarded = guarded && (reaches(graph_, use.root, {value.node}) || !reaches(graph_, use.root, reading));
+    for (size_t mode = 0; mode < law_.modes.size(); ++mode)
+        if (std::find(value.modes.begin(), value.modes.end(), mode) == value.modes.end())
+            for (const ex& u : law_.modes[mode].outputs) guarded = guarded && !reaches(graph_, node(u), reading);
+    return guarded;
+}
+
+// A shared value's sum where other modes read that sum alone: the band law
+// of a switched law divides the regular law's numerator by the band's edge
+// (u = N side(x3)/epsilon in the band, N/x3 outside: flat_track's
+// alternatives), so that after a handover inside a band the regular law
+// would compute again the numerator the selection has. The sum is then a
+// shared value of its own, under the same condition, computed first (the
+// value it is inside reads its local, in the block ahead and in each body
+// that computes them again), read by the value's modes and by the others
+// whose bodies hold a multiple of it (each computes it again where the
+// condition did not hold).
+std::vector<LawBody::SharedValue> LawBody::with_numerators(
+    std::vector<SharedValue> planned, const std::map<int, std::map<size_t, std::vector<std::pair<int, int>>>>& found,
+    const std::vector<int>& order, const std::vector<Use>& selection, const std::vector<int>& candidates,
+    const std::vector<int>& unguarded, std::set<int> taken) {
+    std::vector<SharedValue> out;
+    for (SharedValue& value : planned) {
+        for (int inner : order) {
+            if (inner == value.node || taken.count(inner) || !reaches(graph_, value.node, {inner})) continue;
+            SharedValue sum{inner, {}, {}, value.modes};
+            if (!shared_when(selection, candidates, sum) || sum.when.size() != value.when.size()) continue;
+            bool same = true;
+            for (size_t k = 0; k < sum.when.size(); ++k) same = same && keys_of(sum.when[k]) == keys_of(value.when[k]);
+            for (const auto& [mode, multiples] : found.at(inner)) {
+                if (std::find(value.modes.begin(), value.modes.end(), mode) != value.modes.end()) continue;
+                sum.modes.push_back(mode);
+                for (const auto& scaled : multiples)
+                    if (scaled.first != inner) sum.scaled.push_back(scaled);
+            }
+            if (!same || sum.modes.size() == value.modes.size()) continue;
+            std::sort(sum.modes.begin(), sum.modes.end());
+            // Its readers: the other modes' multiples; the value itself reads it, and is read where it was.
+            std::set<int> reading = readers(sum), others = taken;
+            for (int r : readers(value)) others.erase(r);
+            if (!guarded(sum, reading, others, selection, unguarded)) continue;
+            taken.insert(reading.begin(), reading.end());
+            out.push_back(std::move(sum));
+            break;
+        }
+        out.push_back(std::move(value));
+    }
+    return out;
 }
 
 // Where the selection evaluates `value`: per use, what holds there (but the
@@ -394,20 +452,28 @@ Block LawBody::shared_statements() {
 
 // At the start of mode `mode`'s branch: each shared value its inputs read,
 // computed again where the selection's condition did not hold.
+// Values under one condition in one block, in the order planned (a sum before the value it is inside).
 Block LawBody::shared_fallback(size_t mode, const LoweringBlock& branch) {
     Block out;
     if (!shared_) return out;
+    std::string open;  // the condition of the block being filled
+    Block then;
+    auto close = [&] {
+        if (!open.empty()) out.push_back(Statement::if_then(pool_.negation(pool_.root(open)), std::move(then), "the selection did not compute it"));
+        then.clear();
+    };
     for (const SharedValue& value : *shared_) {
         if (std::find(value.modes.begin(), value.modes.end(), mode) == value.modes.end()) continue;
         const auto& [name, held] = shared_conditions_.at(value.node);
+        if (held != open) close(), open = held;
         LoweringBlock again(graph_, pool_, &branch, &counter_);
         again.plan(graph_.node(value.node).args);
         const ExprId e = again.computed_expression(value.node);
-        Block then = again.take_statements();
+        for (Statement& t : again.take_statements()) then.push_back(std::move(t));
         then.push_back(Statement::assign(Place{name, {}, {}}, e));
         operations_ += again.operations();
-        out.push_back(Statement::if_then(pool_.negation(pool_.root(held)), std::move(then), "the selection did not compute it"));
     }
+    close();
     return out;
 }
 
