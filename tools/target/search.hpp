@@ -14,14 +14,16 @@ namespace target::search {
 constexpr int kPerMode = 8;        // calls in each mode, at least
 constexpr int kLeast = 64;         // calls in all, at least (as many as the mean was taken over before)
 constexpr int kCandidates = 4000;  // candidates drawn per call, at most
+constexpr int kPerHandover = 2;    // calls of each handover (previous mode, mode) a candidate reaches, where the mode is remembered
 
 // What the law is: a measurement of `entries` Scalars of `scalar_bytes` each, a
 // memory of `memory_bytes`; `seedable` when the search may seed the memory (the
 // law's Scalar words alone, or a loop's observer memory); `synchronised` for a
-// loop, whose memory is copied in before every call.
+// loop, whose memory is copied in before every call; `remembers_mode` for a law whose memory holds
+// its mode (a switched law's hysteresis and band handovers: its path depends on the previous mode).
 struct Shape {
     int entries = 0, scalar_bytes = 0, memory_bytes = 0;
-    bool seedable = false, synchronised = false;
+    bool seedable = false, synchronised = false, remembers_mode = false;
 };
 
 // Defined by worst_inputs_law.cpp, for the law it is compiled with.

@@ -29,6 +29,13 @@
 // mode byte and is never seeded). The harness copies a seed into the memory
 // before the call, outside measured(); the call's cost is then that of the
 // law's own memory.
+// A law whose memory holds its mode (a switched law: hysteresis, a band's
+// handover) takes a path through its selection that depends on the previous
+// call's mode too: for it the search goes on, once every mode is reached, to
+// take each handover (previous mode, mode) that a candidate reaches at least
+// kPerHandover times, trying every candidate once from each mode to see the
+// handovers there and moving to modes with handovers left (greedily; it
+// stops when none is left that it can reach, or after a bound of calls).
 // A candidate counts only if its mode is the same with the measurement 1e-4
 // larger and smaller: the target's arithmetic (fused multiply-adds, newlib's
 // libm) differs from the host's in the last bits, and the harness checks on
@@ -40,6 +47,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -81,16 +89,46 @@ struct Call {
     Bytes memory;
 };
 
-// The next call: the first robust candidate in the mode reached fewest times (of those that
-// any candidate reaches from this memory, or else from a seeded one); none when no candidate
-// is robust.
+// What the search has taken and seen of the handovers (previous mode, mode) of a law that
+// remembers its mode, whose path through the selection depends on both (the band handovers of a
+// switched law): taken[c][m], the calls from c into m; seen[c][m], a candidate from c reached m;
+// looked[c], the candidates were all tried from c once.
+struct Handovers {
+    std::vector<std::vector<int>> taken, seen;
+    std::vector<bool> looked;
+    explicit Handovers(size_t modes) : taken(modes, std::vector<int>(modes)), seen(taken), looked(modes) {}
+    // Whether from m there is a handover left to take, or to look for.
+    bool open_from(int m) const {
+        if (!looked[m]) return true;
+        for (size_t n = 0; n < taken.size(); ++n)
+            if (seen[m][n] && taken[m][n] < kPerHandover) return true;
+        return false;
+    }
+};
+
+// How much the search wants a call into mode m after one in `previous` (-1: none), lowest first: a
+// mode reached fewer than kPerMode times (0), a handover not taken kPerHandover times (1), a mode with
+// handovers left from it (2), else 3.
+int want(const Shape& law, const std::vector<int>& counts, const Handovers& h, int previous, int m) {
+    if (counts[m] < kPerMode) return 0;
+    if (!law.remembers_mode || previous < 0) return 3;
+    if (h.taken[previous][m] < kPerHandover) return 1;
+    return h.open_from(m) ? 2 : 3;
+}
+
+// The next call: the first robust candidate in the mode wanted most (want(), then reached fewest
+// times; of those that any candidate reaches from this memory, or else from a seeded one); none when
+// no candidate is robust, or when `enough` and only modes of want() 3 are left. A law that remembers
+// its mode tries every candidate from it, to see every handover it can take.
 bool next_call(const Shape& law, Sequence& s, const Bytes& memory, const Bytes& initial, const std::vector<int>& counts,
-               Call& chosen) {
-    std::vector<int> wanted(counts.size());
-    for (size_t m = 0; m < counts.size(); ++m) wanted[m] = static_cast<int>(m);
-    std::stable_sort(wanted.begin(), wanted.end(), [&](int a, int b) { return counts[a] < counts[b]; });
+               Handovers& h, int previous, bool enough, Call& chosen) {
     std::vector<Call> found(counts.size());
     Bytes y(static_cast<size_t>(law.entries * law.scalar_bytes)), from = memory;
+    const bool look = law.remembers_mode && previous >= 0 && !h.looked[previous];
+    auto rank = [&](int m) { return std::make_pair(want(law, counts, h, previous, m), counts[m]); };
+    std::vector<int> wanted(counts.size());
+    for (size_t m = 0; m < counts.size(); ++m) wanted[m] = static_cast<int>(m);
+    std::stable_sort(wanted.begin(), wanted.end(), [&](int a, int b) { return rank(a) < rank(b); });
     for (const bool seeding : {false, true}) {
         if (seeding && (!law.seedable || found[wanted.front()].mode >= 0 || counts[wanted.front()] >= kPerMode)) break;
         for (int draw = 0; draw < kCandidates; ++draw) {
@@ -103,11 +141,15 @@ bool next_call(const Shape& law, Sequence& s, const Bytes& memory, const Bytes& 
             }
             if (m < 0 || found[m].mode >= 0) continue;
             found[m] = Call{y, m, seeding, from};
-            if (m == wanted.front()) break;
+            if (!seeding && law.remembers_mode && previous >= 0) h.seen[previous][m] = 1;
+            if (m == wanted.front() && !look) break;
         }
     }
+    if (look) h.looked[previous] = true;
+    std::stable_sort(wanted.begin(), wanted.end(), [&](int a, int b) { return rank(a) < rank(b); });
     for (const int m : wanted)
         if (found[m].mode >= 0) {
+            if (enough && want(law, counts, h, previous, m) == 3) return false;
             chosen = found[m];
             return true;
         }
@@ -139,9 +181,14 @@ void write_bytes(std::ostream& out, const Bytes& bytes) {
 // The table for the harness (namespace inputs).
 void write_table(std::ostream& inputs, const std::string& name, const Shape& law, const std::vector<Call>& calls) {
     int switches = 0;
-    for (size_t i = 1; i < calls.size(); ++i) switches += calls[i].mode != calls[i - 1].mode;
+    std::set<std::pair<int, int>> handovers;
+    for (size_t i = 1; i < calls.size(); ++i) {
+        switches += calls[i].mode != calls[i - 1].mode;
+        handovers.emplace(calls[i - 1].mode, calls[i].mode);
+    }
     inputs << "// Written by tools/target/worst_inputs.cpp for " << name << ": do not edit.\n"
            << "// " << calls.size() << " calls, every mode at least " << kPerMode << " times, " << switches << " switches of mode, "
+           << (law.remembers_mode ? std::to_string(handovers.size()) + " handovers (previous mode, mode) of a remembered mode, " : "")
            << std::count_if(calls.begin(), calls.end(), [](const Call& c) { return c.seeded; }) << " seeded memories.\n"
            << "namespace inputs {\n"
            << "constexpr int kCalls = " << calls.size() << ";\n"
@@ -188,15 +235,19 @@ int main(int argc, char** argv) {
     Sequence s;
     std::vector<int> counts(names.size(), 0);
     std::vector<Call> calls;
-    const int most = std::max(kLeast, 4 * kPerMode * static_cast<int>(names.size()));
-    auto done = [&] { return static_cast<int>(calls.size()) >= kLeast && *std::min_element(counts.begin(), counts.end()) >= kPerMode; };
-    while (!done() && static_cast<int>(calls.size()) < most) {
+    const int mode_count = static_cast<int>(names.size());
+    const int most = std::max(kLeast, 4 * kPerMode * mode_count + (law.remembers_mode ? 2 * kPerHandover * mode_count * mode_count : 0));
+    Handovers handovers(names.size());
+    auto enough = [&] { return static_cast<int>(calls.size()) >= kLeast && *std::min_element(counts.begin(), counts.end()) >= kPerMode; };
+    while (static_cast<int>(calls.size()) < most && (law.remembers_mode || !enough())) {
         Call call;
-        if (!next_call(law, s, memory, initial, counts, call)) break;
+        const int previous = calls.empty() ? -1 : calls.back().mode;
+        if (!next_call(law, s, memory, initial, counts, handovers, previous, enough(), call)) break;
         if (call.seeded) memory = call.memory;
         if (law.synchronised && !call.seeded) call.seeded = true, call.memory = memory;
         step(call.y.data(), memory.data());
         ++counts[call.mode];
+        if (previous >= 0) ++handovers.taken[previous][call.mode];
         calls.push_back(call);
     }
     int status = 0;

@@ -35,6 +35,13 @@ using SeededPart = std::remove_reference_t<decltype(seeded_part(std::declval<Mem
 constexpr bool kSeedable = std::is_trivially_copyable_v<SeededPart> && sizeof(SeededPart) % sizeof(Scalar) == 0 &&
                            alignof(SeededPart) == alignof(Scalar);
 
+// Whether the law's memory holds its mode (memory.mode), not a loop's: its handovers are searched.
+template <class M, class = void>
+struct HoldsMode : std::false_type {};
+template <class M>
+struct HoldsMode<M, std::void_t<decltype(std::declval<M&>().mode)>> : std::true_type {};
+constexpr bool kRemembersMode = HoldsMode<Memory>::value && !kSynchronised;
+
 // Each Scalar word w of the seedable part of memory replaced by change(w). A template, so that a
 // memory not seedable (a mode byte) leaves the copies uncompiled.
 template <class M, class Change>
@@ -91,7 +98,10 @@ void to_bytes(const T& value, unsigned char* bytes) {
 
 namespace search {
 
-Shape shape() { return {Measurement::size(), static_cast<int>(sizeof(Scalar)), static_cast<int>(sizeof(Memory)), kSeedable, kSynchronised}; }
+Shape shape() {
+    return {Measurement::size(), static_cast<int>(sizeof(Scalar)), static_cast<int>(sizeof(Memory)), kSeedable, kSynchronised,
+            kRemembersMode};
+}
 
 void initial_memory(unsigned char* memory) {
     Memory initial{};

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The search of tools/target/worst_inputs.cpp on the two hand-written laws of
-# tools/target/worst_inputs_test.hpp and worst_inputs_unreachable.hpp, whose modes are known: `reachable` must
+# The search of tools/target/worst_inputs.cpp on the three hand-written laws of
+# tools/target/worst_inputs_test.hpp, worst_inputs_handover.hpp and worst_inputs_unreachable.hpp, whose
+# modes are known: `handover`, which remembers its mode, must give a table with every handover it can take
+# at least twice; `reachable` must
 # give a table with every mode at least 8 times (a band it must scale into, a
 # limit it must scale out to, a mode it must seed the memory for, the fault),
 # its modes as the law computes them on the host again; `unreachable` must fail,
@@ -58,9 +60,28 @@ c++ -std=c++20 -O1 -I"$root/runtime" -I"$root/tools/target" -I"$work" -DCTRLGEN_
     -DCTRLGEN_HEADER='"worst_inputs_test.hpp"' -include cstdint "$work/replay.cpp" -o "$work/replay"
 "$work/replay" || fail "reachable: the table replayed gives other modes"
 
+# A law that remembers its mode: every handover (previous mode, mode) it can take, at least twice,
+# in the table; none into `jump` but from `high` (the law's own rule, checked as a check of the test).
+build handover worst_inputs_handover.hpp
+"$work/handover" "$root/tools/target/worst_inputs_handover.hpp" "$work/handover.hpp" "$work/handover.modes" ||
+    fail "handover: the search failed"
+for from in low high jump fault; do
+    for to in low high jump fault; do
+        count=$(awk -v a="$from" -v b="$to" 'NR > 1 && previous == a && $0 == b { n++ } { previous = $0 } END { print n + 0 }' \
+            "$work/handover.modes")
+        if [[ $to == jump && $from != high ]]; then
+            [[ $count -eq 0 ]] || fail "handover: $from -> jump $count times, which the law never takes"
+        else
+            [[ $count -ge 2 ]] || fail "handover: $from -> $to $count times, fewer than 2"
+        fi
+    done
+done
+grep -q '13 handovers (previous mode, mode) of a remembered mode' "$work/handover.hpp" ||
+    fail "handover: the table does not count the 13 handovers"
+
 build unreachable worst_inputs_unreachable.hpp
 if "$work/unreachable" "$root/tools/target/worst_inputs_unreachable.hpp" "$work/unreachable.hpp" "$work/unreachable.modes" 2> "$work/unreachable.err"; then
     fail "unreachable: the search succeeded, though no input reaches \`never\`"
 fi
 grep -q 'mode `never` reached 0 times' "$work/unreachable.err" || { cat "$work/unreachable.err" >&2; fail "unreachable: the failure does not name \`never\`"; }
-echo "worst_inputs_test: reachable ($calls calls, every mode at least 8 times) and unreachable (never: refused) as expected"
+echo "worst_inputs_test: reachable ($calls calls, every mode at least 8 times), handover (every handover twice) and unreachable (never: refused) as expected"
