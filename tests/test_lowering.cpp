@@ -16,7 +16,10 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <iterator>
+#include <set>
 #include <random>
 
 using namespace GiNaC;
@@ -314,6 +317,67 @@ TEST(Lowering, SharedSubexpressionsAreComputedOnce) {
     EXPECT_EQ(counts(l).multiplications, 1);  // (2 + t0)*t0
     const ex back = lower::lift(l.pool, l.root, {{"t0", shared}, {"x[0]", x}, {"x[1]", y}});
     EXPECT_TRUE((back - (shared * shared + 2 * shared)).expand().is_zero()) << back;
+}
+
+namespace {
+
+// The keys of the graph's nodes below `id` (itself included).
+std::set<std::string> keys_below(const ExpressionGraph& graph, int id) {
+    std::set<std::string> keys;
+    std::vector<int> open{id};
+    while (!open.empty()) {
+        const ExpressionGraph::Node& n = graph.node(open.back());
+        open.pop_back();
+        if (keys.insert(n.key).second) open.insert(open.end(), n.args.begin(), n.args.end());
+    }
+    return keys;
+}
+
+}  // namespace
+
+// k x - k y is k (x - y): one product, not two (the expanded form of a
+// tracking error); the difference has one sign for k x - k y and k y - k x,
+// so that both read one x - y.
+TEST(Lowering, TermsOfOneCoefficientShareItsProduct) {
+    const ex error = k * x - k * y + a * sin(x);
+    const Lowered l = lowered(error);
+    EXPECT_EQ(counts(l).multiplications, 2);  // k (x - y), a sin x
+    EXPECT_EQ(counts(l).additions, 2);
+    const ex back = lower::lift(l.pool, l.root, {{"x[0]", x}, {"x[1]", y}, {"p.k", k}, {"p.a", a}});
+    EXPECT_TRUE((back - error).expand().is_zero()) << back;
+    static const std::set<std::string> parameters = {"a", "b", "k"};
+    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    const std::set<std::string> one = keys_below(graph, graph.add(k * x - k * y + sin(x)));
+    const std::set<std::string> other = keys_below(graph, graph.add(k * y - k * x + cos(y)));
+    EXPECT_TRUE(one.count(to_term(x - y).key) || one.count(to_term(y - x).key));
+    std::vector<std::string> both;
+    std::set_intersection(one.begin(), one.end(), other.begin(), other.end(), std::back_inserter(both));
+    EXPECT_TRUE(std::find(both.begin(), both.end(), to_term(x - y).key) != both.end() ||
+                std::find(both.begin(), both.end(), to_term(y - x).key) != both.end());
+}
+
+// A number beside a sum whose terms are products with sums of terms with
+// constants of their own goes into those sums: 1/2 sin y ((a x + b y) sin x
+// + (k x + b y) cos y) is sin y ((a/2 x + b/2 y) sin x + (k/2 x + b/2 y) cos y),
+// the halves joining the coefficients (computed ahead: no product of its
+// own). Not where it would leave a division by a parameter: 1/2 of 2/a y is
+// not y/a (2/a is a coefficient; y/a divides).
+TEST(Lowering, ANumberGoesIntoNestedSumsButMakesNoDivision) {
+    static const std::set<std::string> parameters = {"a", "b", "k"};
+    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    const ex e = numeric(1, 2) * sin(y) * ((a * x + b * y) * sin(x) + (k * x + b * y) * cos(y));
+    const std::set<std::string> into = keys_below(graph, graph.add(e));
+    for (const ex& half : {a / 2, b / 2, k / 2}) EXPECT_TRUE(into.count(to_term(half).key)) << half;
+    const Lowered l = lowered(e);
+    std::map<std::string, ex> values{{"x[0]", x}, {"x[1]", y}, {"p.a", a}, {"p.b", b}, {"p.k", k}};
+    for (const lower::Statement& s : l.statements)
+        if (s.kind == lower::Statement::Kind::declare) values[s.name] = lower::lift(l.pool, *s.value, values);
+    const ex back = lower::lift(l.pool, l.root, values);
+    EXPECT_TRUE((back - e).expand().is_zero()) << back;
+    const ex reciprocal = numeric(1, 2) * sin(y) * ((2 * y / a + 3 * x) * sin(x) + (6 * x + 8 * y) * cos(y));
+    const std::set<std::string> keys = keys_below(graph, graph.add(reciprocal));
+    EXPECT_FALSE(keys.count(to_term(y / a).key)) << "y/a: a division where 2/a was a coefficient";
+    EXPECT_TRUE(keys.count(to_term(2 / a).key)) << fmt::format("{}", fmt::join(keys, "\n"));
 }
 
 TEST(Lowering, ReciprocalsOfOneBaseShareOneDivision) {

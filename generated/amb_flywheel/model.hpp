@@ -199,7 +199,7 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 97 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 101 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
@@ -209,32 +209,32 @@ inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scala
     out[2] = x[6];
     out[3] = x[7];
     const Scalar t0 = p.X0 - x[1];
-    const Scalar t1 = p.K*u[4]/(t0*t0);
+    const Scalar t1 = u[4]/(t0*t0);
     const Scalar t2 = p.X0 - x[0];
-    const Scalar t3 = p.K*u[0]/(t2*t2);
+    const Scalar t3 = u[0]/(t2*t2);
     const Scalar t4 = p.X0 + x[1];
-    const Scalar t5 = -p.K*u[6]/(t4*t4);
+    const Scalar t5 = -u[6]/(t4*t4);
     const Scalar t6 = p.X0 + x[0];
-    const Scalar t7 = -p.K*u[2]/(t6*t6);
-    const Scalar t8 = (t1 + t3 + t5 + t7)/p.M;
+    const Scalar t7 = -u[2]/(t6*t6);
+    const Scalar t8 = ((t1 + t3 + t5 + t7)*p.K)/p.M;
     const Scalar t9 = p.l_l/p.I_r;
     const Scalar t10 = p.l_u/p.I_r;
     const Scalar t11 = p.l_l + p.l_u;
     const Scalar t12 = p.I_a*p.omega/(t11*p.I_r);
-    const Scalar t13 = t9*(t1 + t5) - t10*(t3 + t7) + t12*(x[7] - x[6]);
+    const Scalar t13 = t9*((t1 + t5)*p.K) - t10*((t3 + t7)*p.K) + t12*(x[7] - x[6]);
     const Scalar t14 = -d[0];
     out[4] = t8 - t13*p.l_u + t14;
     out[5] = t13*p.l_l + t8 + t14;
     const Scalar t15 = p.Y0 - x[3];
-    const Scalar t16 = p.K*u[5]/(t15*t15);
+    const Scalar t16 = u[5]/(t15*t15);
     const Scalar t17 = p.Y0 - x[2];
-    const Scalar t18 = p.K*u[1]/(t17*t17);
+    const Scalar t18 = u[1]/(t17*t17);
     const Scalar t19 = p.Y0 + x[3];
-    const Scalar t20 = -p.K*u[7]/(t19*t19);
+    const Scalar t20 = -u[7]/(t19*t19);
     const Scalar t21 = p.Y0 + x[2];
-    const Scalar t22 = -p.K*u[3]/(t21*t21);
-    const Scalar t23 = (t16 + t18 + t20 + t22)/p.M;
-    const Scalar t24 = t9*(t16 + t20) - t10*(t18 + t22) - t12*(x[5] - x[4]);
+    const Scalar t22 = -u[3]/(t21*t21);
+    const Scalar t23 = ((t16 + t18 + t20 + t22)*p.K)/p.M;
+    const Scalar t24 = t9*((t16 + t20)*p.K) - t10*((t18 + t22)*p.K) - t12*(x[5] - x[4]);
     const Scalar t25 = -d[1];
     out[6] = t23 - t24*p.l_u + t25;
     out[7] = t24*p.l_l + t23 + t25;

@@ -85,7 +85,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 498 operations (arithmetic and calls, every mode's branch counted).
+// 519 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -97,56 +97,59 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t12 = Scalar(0);
-    Scalar t13 = Scalar(0);
+    Scalar t14 = Scalar(0);
     Scalar t15 = Scalar(0);
+    Scalar t17 = Scalar(0);
     if (t0) {
         const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
         const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
         const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
-        const Scalar t5 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
-        const Scalar t6 = Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t7 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-        const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = (t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*
-                r.flat1[1] + t8*x[1] - t9*r.flat1[2] - t10*r.flat1[3];
-        t1 = t11;
-        t12 = Scalar(0.5)*t11*ctrlgen::side(x[3]);
-        const Scalar t14 = (t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*
-                r.flat1[1] - t8*x[1] + t9*r.flat1[2] + t10*r.flat1[3];
-        t13 = t14;
-        t15 = Scalar(0.5)*t14*ctrlgen::side(x[2]);
+        const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
+        const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = r.flat1[0] - x[0];
+        const Scalar t9 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        const Scalar t10 = r.flat1[1] - x[1];
+        const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+        const Scalar t12 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+        const Scalar t13 = Scalar(0.5)*(t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*t8 - t9*t10 - t11*
+                r.flat1[2] - t12*r.flat1[3];
+        t1 = t13;
+        t14 = t13*ctrlgen::side(x[3]);
+        const Scalar t16 = Scalar(0.5)*(t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*t8 + t9*t10 + t11*
+                r.flat1[2] + t12*r.flat1[3];
+        t15 = t16;
+        t17 = t16*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            t1 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t16*r.flat1[0] + t16*x[0] - t17*
-                    r.flat1[1] + t17*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t12 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t14 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t12;
+        out.u[1] = p.N*t14;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -159,18 +162,19 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         if (!t0) {  // the selection did not compute it
-            const Scalar t18 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t19 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            t1 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t18*r.flat1[0] + t18*x[0] - t19*
-                    r.flat1[1] + t19*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*((p.N*c.epsilon)*t1)/x[3];
+        out.u[1] = ((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -183,17 +187,18 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t20 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t21 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+            t15 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t20*r.flat1[0] - t20*x[0] + t21*
-                    r.flat1[1] - t21*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t15 = Scalar(0.5)*t13*ctrlgen::side(x[2]);
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t17 = t15*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t15;
+        out.u[0] = p.N*t17;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -208,16 +213,17 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        const Scalar t22 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t23 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
+        t15 = Scalar(0.5)*
+                (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
                 r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t22*r.flat1[0] - t22*x[0] + t23*
-                r.flat1[1] - t23*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+                ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
     }
-    out.u[0] = Scalar(0.5)*((p.N*c.epsilon)*t13)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t15)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -230,7 +236,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 498 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 519 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -240,56 +246,59 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t12 = Scalar(0);
-    Scalar t13 = Scalar(0);
+    Scalar t14 = Scalar(0);
     Scalar t15 = Scalar(0);
+    Scalar t17 = Scalar(0);
     if (t0) {
         const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
         const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
         const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
-        const Scalar t5 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
-        const Scalar t6 = Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t7 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t9 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-        const Scalar t10 = p.Ag*p.m*p.mu0/c.epsilon;
-        const Scalar t11 = (t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*r.flat1[0] + t7*x[0] - t8*
-                r.flat1[1] + t8*x[1] - t9*r.flat1[2] - t10*r.flat1[3];
-        t1 = t11;
-        t12 = Scalar(0.5)*t11*ctrlgen::side(x[3]);
-        const Scalar t14 = (t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*r.flat1[0] - t7*x[0] + t8*
-                r.flat1[1] - t8*x[1] + t9*r.flat1[2] + t10*r.flat1[3];
-        t13 = t14;
-        t15 = Scalar(0.5)*t14*ctrlgen::side(x[2]);
+        const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
+        const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+        const Scalar t8 = r.flat1[0] - x[0];
+        const Scalar t9 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+        const Scalar t10 = r.flat1[1] - x[1];
+        const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+        const Scalar t12 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+        const Scalar t13 = Scalar(0.5)*(t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*t8 - t9*t10 - t11*
+                r.flat1[2] - t12*r.flat1[3];
+        t1 = t13;
+        t14 = t13*ctrlgen::side(x[3]);
+        const Scalar t16 = Scalar(0.5)*(t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*t8 + t9*t10 + t11*
+                r.flat1[2] + t12*r.flat1[3];
+        t15 = t16;
+        t17 = t16*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t15 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t12 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t16 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t17 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            t1 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t16*r.flat1[0] + t16*x[0] - t17*
-                    r.flat1[1] + t17*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t12 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t14 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t12;
+        out.u[1] = p.N*t14;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -302,18 +311,19 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         if (!t0) {  // the selection did not compute it
-            const Scalar t18 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t19 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t1 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
+            t1 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[2] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) +
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] - t18*r.flat1[0] + t18*x[0] - t19*
-                    r.flat1[1] + t19*x[1] - (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) +
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[3]*x[3] -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*((p.N*c.epsilon)*t1)/x[3];
+        out.u[1] = ((p.N*c.epsilon)*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -326,17 +336,18 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            const Scalar t20 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-            const Scalar t21 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-            t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
+            t15 = Scalar(0.5)*
+                    (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                    ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                    (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t20*r.flat1[0] - t20*x[0] + t21*
-                    r.flat1[1] - t21*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                    (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t15 = Scalar(0.5)*t13*ctrlgen::side(x[2]);
+                    ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                    (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
+                    (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                    (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+            t17 = t15*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t15;
+        out.u[0] = p.N*t17;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -351,16 +362,17 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        const Scalar t22 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t23 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        t13 = (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
+        t15 = Scalar(0.5)*
+                (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
                 r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
-                ((Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon) -
-                (Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] + t22*r.flat1[0] - t22*x[0] + t23*
-                r.flat1[1] - t23*x[1] + (p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
-                (p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
+                ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+                (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*(r.flat1[0] - x[0]) +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
+                (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
+                (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
     }
-    out.u[0] = Scalar(0.5)*((p.N*c.epsilon)*t13)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t15)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -414,12 +426,12 @@ struct Coefficients {
     Scalar k0{};  // (alpha_flat1_2 - 2*alpha_flat2_0)/epsilon
     Scalar k1{};  // 2*alpha_flat2_0/epsilon
     Scalar k2{};  // 2/epsilon
-    Scalar k3{};  // 4*R*s0/(Ag*N^2*epsilon*mu0) - alpha_flat1_2/epsilon
-    Scalar k4{};  // 4*R/(Ag*N^2*epsilon*mu0)
-    Scalar k5{};  // Ag*alpha_flat1_0*m*mu0/epsilon
-    Scalar k6{};  // Ag*alpha_flat1_1*m*mu0/epsilon
-    Scalar k7{};  // Ag*alpha_flat1_2*m*mu0/epsilon
-    Scalar k8{};  // Ag*m*mu0/epsilon
+    Scalar k3{};  // 2*R*s0/(Ag*N^2*epsilon*mu0) - alpha_flat1_2/(2*epsilon)
+    Scalar k4{};  // 2*R/(Ag*N^2*epsilon*mu0)
+    Scalar k5{};  // Ag*alpha_flat1_0*m*mu0/(2*epsilon)
+    Scalar k6{};  // Ag*alpha_flat1_1*m*mu0/(2*epsilon)
+    Scalar k7{};  // Ag*alpha_flat1_2*m*mu0/(2*epsilon)
+    Scalar k8{};  // Ag*m*mu0/(2*epsilon)
     Scalar k9{};  // 2*R/(Ag*N^2*mu0)
     Scalar k10{};  // N*epsilon
 };
@@ -431,18 +443,18 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k0 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
     k.k1 = Scalar(2)*c.alpha_flat2_0/c.epsilon;
     k.k2 = Scalar(2)/c.epsilon;
-    k.k3 = Scalar(4)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - c.alpha_flat1_2/c.epsilon;
-    k.k4 = Scalar(4)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-    k.k5 = p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-    k.k6 = p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-    k.k7 = p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-    k.k8 = p.Ag*p.m*p.mu0/c.epsilon;
+    k.k3 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
+    k.k4 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+    k.k5 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+    k.k6 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+    k.k7 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+    k.k8 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
     k.k9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0);
     k.k10 = p.N*c.epsilon;
     return k;
 }
 
-// 266 operations (arithmetic and calls, every mode's branch counted).
+// 262 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -455,42 +467,44 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t5 = Scalar(0);
-    Scalar t6 = Scalar(0);
+    Scalar t7 = Scalar(0);
     Scalar t8 = Scalar(0);
+    Scalar t10 = Scalar(0);
     if (t0) {
         const Scalar t2 = k.k1*r.flat2[0];
         const Scalar t3 = k.k2*r.flat2[1];
-        const Scalar t4 = (k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] -
-                k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-        t1 = t4;
-        t5 = Scalar(0.5)*t4*ctrlgen::side(x[3]);
-        const Scalar t7 = (k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] +
-                k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-        t6 = t7;
-        t8 = Scalar(0.5)*t7*ctrlgen::side(x[2]);
+        const Scalar t4 = r.flat1[0] - x[0];
+        const Scalar t5 = r.flat1[1] - x[1];
+        const Scalar t6 = Scalar(0.5)*(k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t4 - k.k6*t5 -
+                k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        t1 = t6;
+        t7 = t6*ctrlgen::side(x[3]);
+        const Scalar t9 = Scalar(0.5)*(k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t4 + k.k6*t5 +
+                k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t8 = t9;
+        t10 = t9*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-            t5 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
+            t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t7 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t5;
+        out.u[1] = p.N*t7;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -503,11 +517,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         if (!t0) {  // the selection did not compute it
-            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*(k.k10*t1)/x[3];
+        out.u[1] = (k.k10*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -520,11 +534,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-            t8 = Scalar(0.5)*t6*ctrlgen::side(x[2]);
+            t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+            t10 = t8*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t8;
+        out.u[0] = p.N*t10;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -538,10 +552,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-                k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
     }
-    out.u[0] = Scalar(0.5)*(k.k10*t6)/x[2];
+    out.u[0] = (k.k10*t8)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -553,7 +567,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 266 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 262 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -564,42 +578,44 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
             ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
     Scalar t1 = Scalar(0);
-    Scalar t5 = Scalar(0);
-    Scalar t6 = Scalar(0);
+    Scalar t7 = Scalar(0);
     Scalar t8 = Scalar(0);
+    Scalar t10 = Scalar(0);
     if (t0) {
         const Scalar t2 = k.k1*r.flat2[0];
         const Scalar t3 = k.k2*r.flat2[1];
-        const Scalar t4 = (k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*r.flat1[0] + k.k5*x[0] -
-                k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-        t1 = t4;
-        t5 = Scalar(0.5)*t4*ctrlgen::side(x[3]);
-        const Scalar t7 = (k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] - k.k5*x[0] +
-                k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-        t6 = t7;
-        t8 = Scalar(0.5)*t7*ctrlgen::side(x[2]);
+        const Scalar t4 = r.flat1[0] - x[0];
+        const Scalar t5 = r.flat1[1] - x[1];
+        const Scalar t6 = Scalar(0.5)*(k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t4 - k.k6*t5 -
+                k.k7*r.flat1[2] - k.k8*r.flat1[3];
+        t1 = t6;
+        t7 = t6*ctrlgen::side(x[3]);
+        const Scalar t9 = Scalar(0.5)*(k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t4 + k.k6*t5 +
+                k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t8 = t9;
+        t10 = t9*ctrlgen::side(x[2]);
     }
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
     bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
             (distance_a1*c.hysteresis >= distance_a2);
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
+            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
             (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
     if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t8 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t5 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
+            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
-            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-            t5 = Scalar(0.5)*t1*ctrlgen::side(x[3]);
+            t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t7 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t5;
+        out.u[1] = p.N*t7;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -612,11 +628,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (select_a1) {  // flat outputs (x1, x3)
         out.mode = Mode::a1;
         if (!t0) {  // the selection did not compute it
-            t1 = (k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
-                    r.flat1[0] + k.k5*x[0] - k.k6*r.flat1[1] + k.k6*x[1] - k.k7*r.flat1[2] - k.k8*r.flat1[3];
+            t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
+                    (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = Scalar(0.5)*(k.k10*t1)/x[3];
+        out.u[1] = (k.k10*t1)/x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -629,11 +645,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
-                    r.flat1[0] - k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-            t8 = Scalar(0.5)*t6*ctrlgen::side(x[2]);
+            t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                    (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+            t10 = t8*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t8;
+        out.u[0] = p.N*t10;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -647,10 +663,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t6 = (k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*r.flat1[0] -
-                k.k5*x[0] + k.k6*r.flat1[1] - k.k6*x[1] + k.k7*r.flat1[2] + k.k8*r.flat1[3];
+        t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+                (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
     }
-    out.u[0] = Scalar(0.5)*(k.k10*t6)/x[2];
+    out.u[0] = (k.k10*t8)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

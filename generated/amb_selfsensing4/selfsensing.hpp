@@ -169,66 +169,63 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pp_x1_x1 = ((((Scalar(500000000000000)*c.q_x3)*t14 + (Scalar(500000000000000)*c.q_x4)*t15)*t10 +
             Scalar(33333333.333333332)*c.q_x2)*t10 + Scalar(100000000)*c.q_x1)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar t16 = Scalar(16666666.666666666)*c.q_x1;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*
-            (((Scalar(2)*c.q_x3)*A_x3_x3*dt + Scalar(5)*c.q_x3)*t14 +
-            ((Scalar(2)*c.q_x4)*A_x4_x4*dt + Scalar(5)*c.q_x4)*t15)*dt + t16*A_x2_x3*A_x3_x1 + t16*A_x2_x4*A_x4_x1)*
-            dt + Scalar(500000)*c.q_x2)*t10 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t17 = (Scalar(12500000)*c.q_x2)*dt;
-    const Scalar t18 = Scalar(50000000)*c.q_x1;
-    const Scalar Pp_x1_x3 = ((((Scalar(12500000000000)*c.q_x3)*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*
-            A_x2_x3 + (t16*A_x3_x3 + t17)*A_x3_x1)*dt + t18*A_x3_x1)*t10 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 +
-            FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = ((((Scalar(12500000000000)*c.q_x4)*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*
-            A_x2_x4 + (t16*A_x4_x4 + t17)*A_x4_x1)*dt + t18*A_x4_x1)*t10 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 +
-            FP_x1_x4*F_x4_x4;
-    const Scalar t19 = dt*dt*dt;
-    const Scalar t20 = dt*dt;
-    const Scalar t21 = t20*t20;
-    const Scalar Pp_x2_x2 = ((Scalar(250000000000)*c.q_x3)*A_x3_x3*dt + Scalar(333333333333.3333)*c.q_x3)*t14*t19 +
-            ((Scalar(250000000000)*c.q_x4)*A_x4_x4*dt + Scalar(333333333333.3333)*c.q_x4)*t15*t19 +
-            (Scalar(5000000)*c.q_x1)*t11*t11*dt*t21 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 +
-            (Scalar(10000)*c.q_x2)*dt + FP_x2_x2;
-    const Scalar t22 = Scalar(2)*c.q_x1;
-    const Scalar t23 = Scalar(5)*c.q_x1;
-    const Scalar t24 = t22*A_x3_x3*dt + t23;
-    const Scalar t25 = Scalar(166666.66666666666)*c.q_x2;
-    const Scalar t26 = Scalar(500000000000)*c.q_x3;
-    const Scalar Pp_x2_x3 = (((Scalar(2500000)*(t24*A_x2_x3*A_x3_x1 + t24*A_x2_x4*A_x4_x1)*dt + t25)*A_x3_x1 + t26*
-            A_x2_x3*A_x3_x3)*dt + t26*A_x2_x3)*t10 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t27 = t22*A_x4_x4*dt + t23;
-    const Scalar t28 = Scalar(500000000000)*c.q_x4;
-    const Scalar Pp_x2_x4 = (((Scalar(2500000)*(t27*A_x2_x3*A_x3_x1 + t27*A_x2_x4*A_x4_x1)*dt + t25)*A_x4_x1 + t28*
-            A_x2_x4*A_x4_x4)*dt + t28*A_x2_x4)*t10 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t29 = Scalar(25000000)*c.q_x1;
-    const Scalar t30 = (Scalar(5000000)*c.q_x2)*dt;
-    const Scalar t31 = Scalar(33333333.333333332)*c.q_x1;
-    const Scalar t32 = Scalar(1000000000000)*c.q_x3;
-    const Scalar Pp_x3_x3 = ((((t29*A_x3_x3 + t30)*dt + t31)*A_x3_x1*A_x3_x1*dt + t32*A_x3_x3)*dt + t32)*dt + FP_x3_x1*
+    const Scalar t16 = Scalar(12500000000000)*c.q_x3;
+    const Scalar t17 = Scalar(12500000000000)*c.q_x4;
+    const Scalar t18 = Scalar(16666666.666666666)*c.q_x1;
+    const Scalar Pp_x1_x2 = (((((Scalar(5000000000000)*c.q_x3)*A_x3_x3*dt + t16)*t14 +
+            ((Scalar(5000000000000)*c.q_x4)*A_x4_x4*dt + t17)*t15)*dt + t18*t11)*dt + Scalar(500000)*c.q_x2)*t10 +
+            FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
+    const Scalar t19 = (Scalar(12500000)*c.q_x2)*dt;
+    const Scalar t20 = Scalar(50000000)*c.q_x1;
+    const Scalar Pp_x1_x3 = (((t16*A_x3_x3*dt + Scalar(16666666666666.666)*c.q_x3)*A_x2_x3 + (t18*A_x3_x3 + t19)*
+            A_x3_x1)*dt + t20*A_x3_x1)*t10 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
+    const Scalar Pp_x1_x4 = (((t17*A_x4_x4*dt + Scalar(16666666666666.666)*c.q_x4)*A_x2_x4 + (t18*A_x4_x4 + t19)*
+            A_x4_x1)*dt + t20*A_x4_x1)*t10 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
+    const Scalar t21 = dt*dt*dt;
+    const Scalar t22 = Scalar(5000000)*c.q_x1;
+    const Scalar t23 = dt*dt;
+    const Scalar t24 = t23*t23;
+    const Scalar Pp_x2_x2 = ((Scalar(250000000000)*c.q_x3)*A_x3_x3*dt + Scalar(333333333333.3333)*c.q_x3)*t14*t21 +
+            ((Scalar(250000000000)*c.q_x4)*A_x4_x4*dt + Scalar(333333333333.3333)*c.q_x4)*t15*t21 + t22*t11*t11*dt*
+            t24 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + (Scalar(10000)*c.q_x2)*dt + FP_x2_x2;
+    const Scalar t25 = Scalar(12500000)*c.q_x1;
+    const Scalar t26 = t22*A_x3_x3*dt + t25;
+    const Scalar t27 = Scalar(166666.66666666666)*c.q_x2;
+    const Scalar t28 = Scalar(500000000000)*c.q_x3;
+    const Scalar Pp_x2_x3 = ((((t26*A_x2_x3*A_x3_x1 + t26*A_x2_x4*A_x4_x1)*dt + t27)*A_x3_x1 + t28*A_x2_x3*A_x3_x3)*
+            dt + t28*A_x2_x3)*t10 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
+    const Scalar t29 = t22*A_x4_x4*dt + t25;
+    const Scalar t30 = Scalar(500000000000)*c.q_x4;
+    const Scalar Pp_x2_x4 = ((((t29*A_x2_x3*A_x3_x1 + t29*A_x2_x4*A_x4_x1)*dt + t27)*A_x4_x1 + t30*A_x2_x4*A_x4_x4)*
+            dt + t30*A_x2_x4)*t10 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
+    const Scalar t31 = Scalar(25000000)*c.q_x1;
+    const Scalar t32 = (Scalar(5000000)*c.q_x2)*dt;
+    const Scalar t33 = Scalar(33333333.333333332)*c.q_x1;
+    const Scalar t34 = Scalar(1000000000000)*c.q_x3;
+    const Scalar Pp_x3_x3 = ((((t31*A_x3_x3 + t32)*dt + t33)*A_x3_x1*A_x3_x1*dt + t34*A_x3_x3)*dt + t34)*dt + FP_x3_x1*
             F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar t33 = Scalar(12500000)*c.q_x1;
-    const Scalar Pp_x3_x4 = ((t33*A_x3_x3 + t33*A_x4_x4 + t30)*dt + t31)*t19*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
+    const Scalar Pp_x3_x4 = ((t25*(A_x3_x3 + A_x4_x4) + t32)*dt + t33)*t21*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
             FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
-    const Scalar t34 = Scalar(1000000000000)*c.q_x4;
-    const Scalar Pp_x4_x4 = ((((t29*A_x4_x4 + t30)*dt + t31)*A_x4_x1*A_x4_x1*dt + t34*A_x4_x4)*dt + t34)*dt + FP_x4_x1*
+    const Scalar t35 = Scalar(1000000000000)*c.q_x4;
+    const Scalar Pp_x4_x4 = ((((t31*A_x4_x4 + t32)*dt + t33)*A_x4_x1*A_x4_x1*dt + t35*A_x4_x4)*dt + t35)*dt + FP_x4_x1*
             F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar t35 = Scalar(0.0002)*t4/(p.Ag*p.mu0);
-    const Scalar H_y1_x1 = -t35*xp_x3;
-    const Scalar t36 = Scalar(2e-06)*t4/(p.Ag*p.mu0);
-    const Scalar t37 = -xp_x1;
-    const Scalar t38 = p.s0 + t37;
-    const Scalar H_y1_x3 = t36*t38;
-    const Scalar t39 = Scalar(2)*t4/(p.Ag*p.mu0);
-    const Scalar innovation_y1 = y[0] - t39*t38*xp_x3;
+    const Scalar t36 = Scalar(0.0002)*t4/(p.Ag*p.mu0);
+    const Scalar H_y1_x1 = -t36*xp_x3;
+    const Scalar t37 = Scalar(2e-06)*t4/(p.Ag*p.mu0);
+    const Scalar t38 = -xp_x1;
+    const Scalar t39 = p.s0 + t38;
+    const Scalar H_y1_x3 = t37*t39;
+    const Scalar t40 = Scalar(2)*t4/(p.Ag*p.mu0);
+    const Scalar innovation_y1 = y[0] - t40*t39*xp_x3;
     const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
     const Scalar PH_y1_x4 = H_y1_x1*Pp_x1_x4 + H_y1_x3*Pp_x3_x4;
     const Scalar S_y1 = H_y1_x1*PH_y1_x1 + H_y1_x3*PH_y1_x3 + c.r_y1;
-    const Scalar t40 = Scalar(1)/S_y1;
-    const Scalar K_y1_x1 = t40*PH_y1_x1;
-    const Scalar K_y1_x2 = t40*PH_y1_x2;
-    const Scalar K_y1_x4 = t40*PH_y1_x4;
+    const Scalar t41 = Scalar(1)/S_y1;
+    const Scalar K_y1_x1 = t41*PH_y1_x1;
+    const Scalar K_y1_x2 = t41*PH_y1_x2;
+    const Scalar K_y1_x4 = t41*PH_y1_x4;
     const Scalar xc_y1_x1 = Scalar(0.0001)*K_y1_x1*innovation_y1 + xp_x1;
     const Scalar xc_y1_x2 = Scalar(0.01)*K_y1_x2*innovation_y1 + xp_x2;
     const Scalar xc_y1_x4 = Scalar(1e-06)*K_y1_x4*innovation_y1 + xp_x4;
@@ -246,26 +243,26 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar MH_y1_x1 = H_y1_x1*M_y1_x1_x1 + H_y1_x3*M_y1_x1_x3;
     const Scalar MH_y1_x2 = H_y1_x1*M_y1_x2_x1 + H_y1_x3*M_y1_x2_x3;
     const Scalar MH_y1_x4 = H_y1_x1*M_y1_x4_x1 + H_y1_x3*M_y1_x4_x3;
-    const Scalar t41 = K_y1_x1*c.r_y1 - MH_y1_x1;
-    const Scalar Pc_y1_x1_x1 = t41*K_y1_x1 + M_y1_x1_x1;
-    const Scalar Pc_y1_x1_x2 = t41*K_y1_x2 + M_y1_x1_x2;
-    const Scalar Pc_y1_x1_x4 = t41*K_y1_x4 + M_y1_x1_x4;
-    const Scalar t42 = K_y1_x2*c.r_y1 - MH_y1_x2;
-    const Scalar Pc_y1_x2_x2 = t42*K_y1_x2 + M_y1_x2_x2;
-    const Scalar Pc_y1_x2_x4 = t42*K_y1_x4 + M_y1_x2_x4;
+    const Scalar t42 = K_y1_x1*c.r_y1 - MH_y1_x1;
+    const Scalar Pc_y1_x1_x1 = t42*K_y1_x1 + M_y1_x1_x1;
+    const Scalar Pc_y1_x1_x2 = t42*K_y1_x2 + M_y1_x1_x2;
+    const Scalar Pc_y1_x1_x4 = t42*K_y1_x4 + M_y1_x1_x4;
+    const Scalar t43 = K_y1_x2*c.r_y1 - MH_y1_x2;
+    const Scalar Pc_y1_x2_x2 = t43*K_y1_x2 + M_y1_x2_x2;
+    const Scalar Pc_y1_x2_x4 = t43*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = t35*xp_x4;
-    const Scalar t43 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = t36*t43;
-    const Scalar innovation_y2 = y[1] - t39*t43*xp_x4 - Scalar(10000)*(xc_y1_x1 + t37)*H_y2_x1 - Scalar(1000000)*
+    const Scalar H_y2_x1 = t36*xp_x4;
+    const Scalar t44 = p.s0 + xp_x1;
+    const Scalar H_y2_x4 = t37*t44;
+    const Scalar innovation_y2 = y[1] - t40*t44*xp_x4 - Scalar(10000)*(xc_y1_x1 + t38)*H_y2_x1 - Scalar(1000000)*
             (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
     const Scalar PH_y2_x4 = H_y2_x1*Pc_y1_x1_x4 + H_y2_x4*Pc_y1_x4_x4;
     const Scalar S_y2 = H_y2_x1*PH_y2_x1 + H_y2_x4*PH_y2_x4 + c.r_y2;
-    const Scalar t44 = Scalar(1)/S_y2;
-    const Scalar K_y2_x1 = t44*PH_y2_x1;
-    const Scalar K_y2_x2 = t44*PH_y2_x2;
+    const Scalar t45 = Scalar(1)/S_y2;
+    const Scalar K_y2_x1 = t45*PH_y2_x1;
+    const Scalar K_y2_x2 = t45*PH_y2_x2;
     const Scalar xc_y2_x1 = Scalar(0.0001)*K_y2_x1*innovation_y2 + xc_y1_x1;
     const Scalar xc_y2_x2 = Scalar(0.01)*K_y2_x2*innovation_y2 + xc_y1_x2;
     const Scalar M_y2_x1_x1 = Pc_y1_x1_x1 - K_y2_x1*PH_y2_x1;
@@ -276,21 +273,21 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar M_y2_x2_x4 = Pc_y1_x2_x4 - K_y2_x2*PH_y2_x4;
     const Scalar MH_y2_x1 = H_y2_x1*M_y2_x1_x1 + H_y2_x4*M_y2_x1_x4;
     const Scalar MH_y2_x2 = H_y2_x1*M_y2_x2_x1 + H_y2_x4*M_y2_x2_x4;
-    const Scalar t45 = K_y2_x1*c.r_y2 - MH_y2_x1;
-    const Scalar Pc_y2_x1_x1 = t45*K_y2_x1 + M_y2_x1_x1;
-    const Scalar Pc_y2_x1_x2 = t45*K_y2_x2 + M_y2_x1_x2;
+    const Scalar t46 = K_y2_x1*c.r_y2 - MH_y2_x1;
+    const Scalar Pc_y2_x1_x1 = t46*K_y2_x1 + M_y2_x1_x1;
+    const Scalar Pc_y2_x1_x2 = t46*K_y2_x2 + M_y2_x1_x2;
     const Scalar Pc_y2_x2_x2 = (K_y2_x2*c.r_y2 - MH_y2_x2)*K_y2_x2 + M_y2_x2_x2;
-    const Scalar t46 = Scalar(50)*p.Ag*p.N*p.mu0;
-    const Scalar t47 = p.s0 - xc_y2_x1;
-    const Scalar t48 = p.s0 + xc_y2_x1;
-    const Scalar t49 = Scalar(1)/(t47*t48);
-    const Scalar t50 = t48*t49;
-    const Scalar t51 = t47*t49;
-    const Scalar G_x3_x1 = t46*t50*t50*y[0];
-    const Scalar t52 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    const Scalar Gy_x3 = t52*t50;
-    const Scalar G_x4_x1 = -t46*t51*t51*y[1];
-    const Scalar Gy_x4 = t52*t51;
+    const Scalar t47 = Scalar(50)*p.Ag*p.N*p.mu0;
+    const Scalar t48 = p.s0 - xc_y2_x1;
+    const Scalar t49 = p.s0 + xc_y2_x1;
+    const Scalar t50 = Scalar(1)/(t48*t49);
+    const Scalar t51 = t49*t50;
+    const Scalar t52 = t48*t50;
+    const Scalar G_x3_x1 = t47*t51*t51*y[0];
+    const Scalar t53 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    const Scalar Gy_x3 = t53*t51;
+    const Scalar G_x4_x1 = -t47*t52*t52*y[1];
+    const Scalar Gy_x4 = t53*t52;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -298,9 +295,9 @@ inline Estimate<Scalar> update(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar t53 = Scalar(0.5)*p.Ag*p.N*p.mu0;
-    const Scalar xr_x3 = t53*t50*y[0];
-    const Scalar xr_x4 = t53*t51*y[1];
+    const Scalar t54 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    const Scalar xr_x3 = t54*t51*y[0];
+    const Scalar xr_x4 = t54*t52*y[1];
     const Scalar next_x1_hat = xc_y2_x1;
     const Scalar next_x2_hat = xc_y2_x2;
     const Scalar next_x3_hat = xr_x3;
@@ -364,44 +361,40 @@ struct Coefficients {
     Scalar k7{};  // 500000000000000*q_x4
     Scalar k8{};  // 100000000*q_x2/3
     Scalar k9{};  // 100000000*q_x1
-    Scalar k10{};  // 2*q_x3
-    Scalar k11{};  // 5*q_x3
-    Scalar k12{};  // 2*q_x4
-    Scalar k13{};  // 5*q_x4
+    Scalar k10{};  // 5000000000000*q_x3
+    Scalar k11{};  // 12500000000000*q_x3
+    Scalar k12{};  // 5000000000000*q_x4
+    Scalar k13{};  // 12500000000000*q_x4
     Scalar k14{};  // 50000000*q_x1/3
     Scalar k15{};  // 500000*q_x2
-    Scalar k16{};  // 12500000000000*q_x3
-    Scalar k17{};  // 50000000000000*q_x3/3
-    Scalar k18{};  // 12500000*q_x2
-    Scalar k19{};  // 50000000*q_x1
-    Scalar k20{};  // 12500000000000*q_x4
-    Scalar k21{};  // 50000000000000*q_x4/3
-    Scalar k22{};  // 250000000000*q_x3
-    Scalar k23{};  // 1000000000000*q_x3/3
-    Scalar k24{};  // 250000000000*q_x4
-    Scalar k25{};  // 1000000000000*q_x4/3
-    Scalar k26{};  // 5000000*q_x1
-    Scalar k27{};  // 10000*q_x2
-    Scalar k28{};  // 2*q_x1
-    Scalar k29{};  // 5*q_x1
-    Scalar k30{};  // 500000*q_x2/3
-    Scalar k31{};  // 500000000000*q_x3
-    Scalar k32{};  // 500000000000*q_x4
-    Scalar k33{};  // 25000000*q_x1
-    Scalar k34{};  // 5000000*q_x2
-    Scalar k35{};  // 100000000*q_x1/3
-    Scalar k36{};  // 1000000000000*q_x3
-    Scalar k37{};  // 12500000*q_x1
-    Scalar k38{};  // 1000000000000*q_x4
-    Scalar k39{};  // 1/(5000*Ag*N*mu0)
-    Scalar k40{};  // 1/(500000*Ag*N*mu0)
-    Scalar k41{};  // 2/(Ag*N*mu0)
-    Scalar k42{};  // 50*Ag*N*mu0
-    Scalar k43{};  // 500000*Ag*N*mu0
-    Scalar k44{};  // Ag*N*mu0/2
+    Scalar k16{};  // 50000000000000*q_x3/3
+    Scalar k17{};  // 12500000*q_x2
+    Scalar k18{};  // 50000000*q_x1
+    Scalar k19{};  // 50000000000000*q_x4/3
+    Scalar k20{};  // 250000000000*q_x3
+    Scalar k21{};  // 1000000000000*q_x3/3
+    Scalar k22{};  // 250000000000*q_x4
+    Scalar k23{};  // 1000000000000*q_x4/3
+    Scalar k24{};  // 5000000*q_x1
+    Scalar k25{};  // 10000*q_x2
+    Scalar k26{};  // 12500000*q_x1
+    Scalar k27{};  // 500000*q_x2/3
+    Scalar k28{};  // 500000000000*q_x3
+    Scalar k29{};  // 500000000000*q_x4
+    Scalar k30{};  // 25000000*q_x1
+    Scalar k31{};  // 5000000*q_x2
+    Scalar k32{};  // 100000000*q_x1/3
+    Scalar k33{};  // 1000000000000*q_x3
+    Scalar k34{};  // 1000000000000*q_x4
+    Scalar k35{};  // 1/(5000*Ag*N*mu0)
+    Scalar k36{};  // 1/(500000*Ag*N*mu0)
+    Scalar k37{};  // 2/(Ag*N*mu0)
+    Scalar k38{};  // 50*Ag*N*mu0
+    Scalar k39{};  // 500000*Ag*N*mu0
+    Scalar k40{};  // Ag*N*mu0/2
 };
 
-// The 45 parameter-only coefficients at p and c.
+// The 41 parameter-only coefficients at p and c.
 template <typename Scalar>
 inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Scalar>& c) noexcept {
     Coefficients<Scalar> k{};
@@ -415,41 +408,37 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k7 = Scalar(500000000000000)*c.q_x4;
     k.k8 = Scalar(33333333.333333332)*c.q_x2;
     k.k9 = Scalar(100000000)*c.q_x1;
-    k.k10 = Scalar(2)*c.q_x3;
-    k.k11 = Scalar(5)*c.q_x3;
-    k.k12 = Scalar(2)*c.q_x4;
-    k.k13 = Scalar(5)*c.q_x4;
+    k.k10 = Scalar(5000000000000)*c.q_x3;
+    k.k11 = Scalar(12500000000000)*c.q_x3;
+    k.k12 = Scalar(5000000000000)*c.q_x4;
+    k.k13 = Scalar(12500000000000)*c.q_x4;
     k.k14 = Scalar(16666666.666666666)*c.q_x1;
     k.k15 = Scalar(500000)*c.q_x2;
-    k.k16 = Scalar(12500000000000)*c.q_x3;
-    k.k17 = Scalar(16666666666666.666)*c.q_x3;
-    k.k18 = Scalar(12500000)*c.q_x2;
-    k.k19 = Scalar(50000000)*c.q_x1;
-    k.k20 = Scalar(12500000000000)*c.q_x4;
-    k.k21 = Scalar(16666666666666.666)*c.q_x4;
-    k.k22 = Scalar(250000000000)*c.q_x3;
-    k.k23 = Scalar(333333333333.3333)*c.q_x3;
-    k.k24 = Scalar(250000000000)*c.q_x4;
-    k.k25 = Scalar(333333333333.3333)*c.q_x4;
-    k.k26 = Scalar(5000000)*c.q_x1;
-    k.k27 = Scalar(10000)*c.q_x2;
-    k.k28 = Scalar(2)*c.q_x1;
-    k.k29 = Scalar(5)*c.q_x1;
-    k.k30 = Scalar(166666.66666666666)*c.q_x2;
-    k.k31 = Scalar(500000000000)*c.q_x3;
-    k.k32 = Scalar(500000000000)*c.q_x4;
-    k.k33 = Scalar(25000000)*c.q_x1;
-    k.k34 = Scalar(5000000)*c.q_x2;
-    k.k35 = Scalar(33333333.333333332)*c.q_x1;
-    k.k36 = Scalar(1000000000000)*c.q_x3;
-    k.k37 = Scalar(12500000)*c.q_x1;
-    k.k38 = Scalar(1000000000000)*c.q_x4;
-    k.k39 = Scalar(0.0002)/(p.Ag*p.N*p.mu0);
-    k.k40 = Scalar(2e-06)/(p.Ag*p.N*p.mu0);
-    k.k41 = Scalar(2)/(p.Ag*p.N*p.mu0);
-    k.k42 = Scalar(50)*p.Ag*p.N*p.mu0;
-    k.k43 = Scalar(500000)*p.Ag*p.N*p.mu0;
-    k.k44 = Scalar(0.5)*p.Ag*p.N*p.mu0;
+    k.k16 = Scalar(16666666666666.666)*c.q_x3;
+    k.k17 = Scalar(12500000)*c.q_x2;
+    k.k18 = Scalar(50000000)*c.q_x1;
+    k.k19 = Scalar(16666666666666.666)*c.q_x4;
+    k.k20 = Scalar(250000000000)*c.q_x3;
+    k.k21 = Scalar(333333333333.3333)*c.q_x3;
+    k.k22 = Scalar(250000000000)*c.q_x4;
+    k.k23 = Scalar(333333333333.3333)*c.q_x4;
+    k.k24 = Scalar(5000000)*c.q_x1;
+    k.k25 = Scalar(10000)*c.q_x2;
+    k.k26 = Scalar(12500000)*c.q_x1;
+    k.k27 = Scalar(166666.66666666666)*c.q_x2;
+    k.k28 = Scalar(500000000000)*c.q_x3;
+    k.k29 = Scalar(500000000000)*c.q_x4;
+    k.k30 = Scalar(25000000)*c.q_x1;
+    k.k31 = Scalar(5000000)*c.q_x2;
+    k.k32 = Scalar(33333333.333333332)*c.q_x1;
+    k.k33 = Scalar(1000000000000)*c.q_x3;
+    k.k34 = Scalar(1000000000000)*c.q_x4;
+    k.k35 = Scalar(0.0002)/(p.Ag*p.N*p.mu0);
+    k.k36 = Scalar(2e-06)/(p.Ag*p.N*p.mu0);
+    k.k37 = Scalar(2)/(p.Ag*p.N*p.mu0);
+    k.k38 = Scalar(50)*p.Ag*p.N*p.mu0;
+    k.k39 = Scalar(500000)*p.Ag*p.N*p.mu0;
+    k.k40 = Scalar(0.5)*p.Ag*p.N*p.mu0;
     return k;
 }
 
@@ -530,37 +519,36 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar t9 = A_x2_x4*A_x2_x4;
     const Scalar Pp_x1_x1 = (((k.k6*t8 + k.k7*t9)*t4 + k.k8)*t4 + k.k9)*dt + FP_x1_x2*memory.F_x1_x2 + FP_x1_x3*
             F_x1_x3 + FP_x1_x4*F_x1_x4 + FP_x1_x1;
-    const Scalar Pp_x1_x2 = ((Scalar(2500000000000)*((k.k10*A_x3_x3*dt + k.k11)*t8 + (k.k12*A_x4_x4*dt + k.k13)*t9)*
-            dt + k.k14*A_x2_x3*A_x3_x1 + k.k14*A_x2_x4*A_x4_x1)*dt + k.k15)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 +
-            FP_x1_x4*F_x2_x4 + FP_x1_x2;
-    const Scalar t10 = k.k18*dt;
-    const Scalar Pp_x1_x3 = (((k.k16*A_x3_x3*dt + k.k17)*A_x2_x3 + (k.k14*A_x3_x3 + t10)*A_x3_x1)*dt + k.k19*A_x3_x1)*
+    const Scalar Pp_x1_x2 = ((((k.k10*A_x3_x3*dt + k.k11)*t8 + (k.k12*A_x4_x4*dt + k.k13)*t9)*dt + k.k14*t5)*dt +
+            k.k15)*t4 + FP_x1_x1*F_x2_x1 + FP_x1_x3*F_x2_x3 + FP_x1_x4*F_x2_x4 + FP_x1_x2;
+    const Scalar t10 = k.k17*dt;
+    const Scalar Pp_x1_x3 = (((k.k11*A_x3_x3*dt + k.k16)*A_x2_x3 + (k.k14*A_x3_x3 + t10)*A_x3_x1)*dt + k.k18*A_x3_x1)*
             t4 + FP_x1_x1*F_x3_x1 + FP_x1_x2*F_x3_x2 + FP_x1_x3*F_x3_x3;
-    const Scalar Pp_x1_x4 = (((k.k20*A_x4_x4*dt + k.k21)*A_x2_x4 + (k.k14*A_x4_x4 + t10)*A_x4_x1)*dt + k.k19*A_x4_x1)*
+    const Scalar Pp_x1_x4 = (((k.k13*A_x4_x4*dt + k.k19)*A_x2_x4 + (k.k14*A_x4_x4 + t10)*A_x4_x1)*dt + k.k18*A_x4_x1)*
             t4 + FP_x1_x1*F_x4_x1 + FP_x1_x2*F_x4_x2 + FP_x1_x4*F_x4_x4;
     const Scalar t11 = dt*dt*dt;
     const Scalar t12 = dt*dt;
     const Scalar t13 = t12*t12;
-    const Scalar Pp_x2_x2 = (k.k22*A_x3_x3*dt + k.k23)*t8*t11 + (k.k24*A_x4_x4*dt + k.k25)*t9*t11 + k.k26*t5*t5*dt*
-            t13 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + k.k27*dt + FP_x2_x2;
-    const Scalar t14 = k.k28*A_x3_x3*dt + k.k29;
-    const Scalar Pp_x2_x3 = (((Scalar(2500000)*(t14*A_x2_x3*A_x3_x1 + t14*A_x2_x4*A_x4_x1)*dt + k.k30)*A_x3_x1 + k.k31*
-            A_x2_x3*A_x3_x3)*dt + k.k31*A_x2_x3)*t4 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
-    const Scalar t15 = k.k28*A_x4_x4*dt + k.k29;
-    const Scalar Pp_x2_x4 = (((Scalar(2500000)*(t15*A_x2_x3*A_x3_x1 + t15*A_x2_x4*A_x4_x1)*dt + k.k30)*A_x4_x1 + k.k32*
-            A_x2_x4*A_x4_x4)*dt + k.k32*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
-    const Scalar t16 = k.k34*dt;
-    const Scalar Pp_x3_x3 = ((((k.k33*A_x3_x3 + t16)*dt + k.k35)*A_x3_x1*A_x3_x1*dt + k.k36*A_x3_x3)*dt + k.k36)*dt +
+    const Scalar Pp_x2_x2 = (k.k20*A_x3_x3*dt + k.k21)*t8*t11 + (k.k22*A_x4_x4*dt + k.k23)*t9*t11 + k.k24*t5*t5*dt*
+            t13 + FP_x2_x1*F_x2_x1 + FP_x2_x3*F_x2_x3 + FP_x2_x4*F_x2_x4 + k.k25*dt + FP_x2_x2;
+    const Scalar t14 = k.k24*A_x3_x3*dt + k.k26;
+    const Scalar Pp_x2_x3 = ((((t14*A_x2_x3*A_x3_x1 + t14*A_x2_x4*A_x4_x1)*dt + k.k27)*A_x3_x1 + k.k28*A_x2_x3*A_x3_x3)*
+            dt + k.k28*A_x2_x3)*t4 + FP_x2_x1*F_x3_x1 + FP_x2_x2*F_x3_x2 + FP_x2_x3*F_x3_x3;
+    const Scalar t15 = k.k24*A_x4_x4*dt + k.k26;
+    const Scalar Pp_x2_x4 = ((((t15*A_x2_x3*A_x3_x1 + t15*A_x2_x4*A_x4_x1)*dt + k.k27)*A_x4_x1 + k.k29*A_x2_x4*A_x4_x4)*
+            dt + k.k29*A_x2_x4)*t4 + FP_x2_x1*F_x4_x1 + FP_x2_x2*F_x4_x2 + FP_x2_x4*F_x4_x4;
+    const Scalar t16 = k.k31*dt;
+    const Scalar Pp_x3_x3 = ((((k.k30*A_x3_x3 + t16)*dt + k.k32)*A_x3_x1*A_x3_x1*dt + k.k33*A_x3_x3)*dt + k.k33)*dt +
             FP_x3_x1*F_x3_x1 + FP_x3_x2*F_x3_x2 + FP_x3_x3*F_x3_x3;
-    const Scalar Pp_x3_x4 = ((k.k37*A_x3_x3 + k.k37*A_x4_x4 + t16)*dt + k.k35)*t11*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
+    const Scalar Pp_x3_x4 = ((k.k26*(A_x3_x3 + A_x4_x4) + t16)*dt + k.k32)*t11*A_x3_x1*A_x4_x1 + FP_x3_x1*F_x4_x1 +
             FP_x3_x2*F_x4_x2 + FP_x3_x4*F_x4_x4;
-    const Scalar Pp_x4_x4 = ((((k.k33*A_x4_x4 + t16)*dt + k.k35)*A_x4_x1*A_x4_x1*dt + k.k38*A_x4_x4)*dt + k.k38)*dt +
+    const Scalar Pp_x4_x4 = ((((k.k30*A_x4_x4 + t16)*dt + k.k32)*A_x4_x1*A_x4_x1*dt + k.k34*A_x4_x4)*dt + k.k34)*dt +
             FP_x4_x1*F_x4_x1 + FP_x4_x2*F_x4_x2 + FP_x4_x4*F_x4_x4;
-    const Scalar H_y1_x1 = -k.k39*xp_x3;
+    const Scalar H_y1_x1 = -k.k35*xp_x3;
     const Scalar t17 = -xp_x1;
     const Scalar t18 = p.s0 + t17;
-    const Scalar H_y1_x3 = k.k40*t18;
-    const Scalar innovation_y1 = y[0] - k.k41*t18*xp_x3;
+    const Scalar H_y1_x3 = k.k36*t18;
+    const Scalar innovation_y1 = y[0] - k.k37*t18*xp_x3;
     const Scalar PH_y1_x1 = H_y1_x1*Pp_x1_x1 + H_y1_x3*Pp_x1_x3;
     const Scalar PH_y1_x2 = H_y1_x1*Pp_x1_x2 + H_y1_x3*Pp_x2_x3;
     const Scalar PH_y1_x3 = H_y1_x1*Pp_x1_x3 + H_y1_x3*Pp_x3_x3;
@@ -595,10 +583,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pc_y1_x2_x2 = t21*K_y1_x2 + M_y1_x2_x2;
     const Scalar Pc_y1_x2_x4 = t21*K_y1_x4 + M_y1_x2_x4;
     const Scalar Pc_y1_x4_x4 = (K_y1_x4*c.r_y1 - MH_y1_x4)*K_y1_x4 + M_y1_x4_x4;
-    const Scalar H_y2_x1 = k.k39*xp_x4;
+    const Scalar H_y2_x1 = k.k35*xp_x4;
     const Scalar t22 = p.s0 + xp_x1;
-    const Scalar H_y2_x4 = k.k40*t22;
-    const Scalar innovation_y2 = y[1] - k.k41*t22*xp_x4 - Scalar(10000)*(xc_y1_x1 + t17)*H_y2_x1 - Scalar(1000000)*
+    const Scalar H_y2_x4 = k.k36*t22;
+    const Scalar innovation_y2 = y[1] - k.k37*t22*xp_x4 - Scalar(10000)*(xc_y1_x1 + t17)*H_y2_x1 - Scalar(1000000)*
             (xc_y1_x4 - xp_x4)*H_y2_x4;
     const Scalar PH_y2_x1 = H_y2_x1*Pc_y1_x1_x1 + H_y2_x4*Pc_y1_x1_x4;
     const Scalar PH_y2_x2 = H_y2_x1*Pc_y1_x1_x2 + H_y2_x4*Pc_y1_x2_x4;
@@ -626,10 +614,10 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar t27 = Scalar(1)/(t25*t26);
     const Scalar t28 = t26*t27;
     const Scalar t29 = t25*t27;
-    const Scalar G_x3_x1 = k.k42*t28*t28*y[0];
-    const Scalar Gy_x3 = k.k43*t28;
-    const Scalar G_x4_x1 = -k.k42*t29*t29*y[1];
-    const Scalar Gy_x4 = k.k43*t29;
+    const Scalar G_x3_x1 = k.k38*t28*t28*y[0];
+    const Scalar Gy_x3 = k.k39*t28;
+    const Scalar G_x4_x1 = -k.k38*t29*t29*y[1];
+    const Scalar Gy_x4 = k.k39*t29;
     const Scalar Pr_x1_x3 = G_x3_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x3 = G_x3_x1*Pc_y2_x1_x2;
     const Scalar Pr_x3_x3 = G_x3_x1*G_x3_x1*Pc_y2_x1_x1 + Gy_x3*Gy_x3*c.r_y1;
@@ -637,8 +625,8 @@ inline Estimate<Scalar> update(const Coefficients<Scalar>& k,
     const Scalar Pr_x1_x4 = G_x4_x1*Pc_y2_x1_x1;
     const Scalar Pr_x2_x4 = G_x4_x1*Pc_y2_x1_x2;
     const Scalar Pr_x4_x4 = G_x4_x1*G_x4_x1*Pc_y2_x1_x1 + Gy_x4*Gy_x4*c.r_y2;
-    const Scalar xr_x3 = k.k44*t28*y[0];
-    const Scalar xr_x4 = k.k44*t29*y[1];
+    const Scalar xr_x3 = k.k40*t28*y[0];
+    const Scalar xr_x4 = k.k40*t29*y[1];
     const Scalar next_x1_hat = xc_y2_x1;
     const Scalar next_x2_hat = xc_y2_x2;
     const Scalar next_x3_hat = xr_x3;

@@ -130,7 +130,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 104 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 103 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -150,17 +150,17 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t5 = x[3]*x[3];
     const Scalar t6 = ctrlgen::cos(x[2]);
     const Scalar t7 = t4*t5*t6 - p.g0*p.l*p.mp;
-    const Scalar t8 = ctrlgen::sin(x[2]);
-    const Scalar t9 = t7*t8 + t1*t6*u[0];
+    const Scalar t8 = t7*t6;
+    const Scalar t9 = ctrlgen::sin(x[2]);
     const Scalar t10 = t6*t6;
     const Scalar t11 = t4*t10 - t2*p.mp;
     const Scalar t12 = Scalar(1)/t11;
-    const Scalar t13 = t7*t6;
-    out(1, 2) = t1*t9*t12*t8 - t1*
-            (t13 +
-            ((Scalar(2)*p.l*p.mp/t0)*(((p.l*p.l*p.l*p.mp*p.mp*p.mp/t0)*t5*t6 - t2*t3*p.g0)*t8 + t4*t6*u[0])*t12*t6 - t4*
-            t5*t8 - t1*u[0])*t8)*t12*t6 + t1*t5*t6;
-    out(1, 3) = -(Scalar(2)*p.l*p.mp)*((t2*t3/(t0*t0))*t12*t10 - Scalar(1)/t0)*t8*x[3];
+    const Scalar t13 = t7*t9 + t1*t6*u[0];
+    out(1, 2) = -t1*
+            ((t8 +
+            ((Scalar(2)*p.l*p.mp/t0)*(((p.l*p.l*p.l*p.mp*p.mp*p.mp/t0)*t5*t6 - t2*t3*p.g0)*t9 + t4*t6*u[0])*t12*t6 - t4*
+            t5*t9 - t1*u[0])*t9)*t12*t6 - t13*t12*t9 - t5*t6);
+    out(1, 3) = -(Scalar(2)*p.l*p.mp)*((t2*t3/(t0*t0))*t12*t10 - Scalar(1)/t0)*t9*x[3];
     out(2, 0) = Scalar(0);
     out(2, 1) = Scalar(0);
     out(2, 2) = Scalar(0);
@@ -168,8 +168,8 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     out(3, 0) = Scalar(0);
     out(3, 1) = Scalar(0);
     const Scalar t14 = Scalar(2)*t2*t3/t0;
-    out(3, 2) = (t14*t9*t12*t6*t8 + t13 - (t4*t5*t8 + t1*u[0])*t8)*t12;
-    out(3, 3) = t14*t12*t6*t8*x[3];
+    out(3, 2) = (t14*t13*t12*t6*t9 + t8 - (t4*t5*t9 + t1*u[0])*t9)*t12;
+    out(3, 3) = t14*t12*t6*t9*x[3];
     return out;
 }
 

@@ -68,7 +68,7 @@ constexpr void fault(Result& out) noexcept {
 }
 
 // The control law at the measured state x.
-// 160 operations (arithmetic and calls, every mode's branch counted).
+// 157 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
@@ -83,27 +83,27 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t1 = ctrlgen::sin(x[0]);
     const Scalar t2 = (p.MgL/p.I)*t1;
     const Scalar t3 = p.k/p.I;
-    const Scalar t4 = t3*x[0];
-    const Scalar alpha2 = t0*(t2 + t4 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
+    const Scalar alpha2 = t0*(t2 + t3*x[0] - (x[1] - r.y[1])*c.c1 - c.c2*z2 + r.y[2] - z1);
     out.alpha2 = alpha2;
     const Scalar z3 = x[2] - alpha2;
     out.z3 = z3;
-    const Scalar t5 = Scalar(1) + c.c1*c.c2;
-    const Scalar t6 = t5*p.I/p.k;
-    const Scalar t7 = p.MgL/p.k;
-    const Scalar t8 = ctrlgen::cos(x[0]);
-    const Scalar t9 = c.c1 + c.c2;
-    const Scalar t10 = t9*p.I/p.k;
-    const Scalar alpha3 = t6*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t7*t8)*x[1] + (t9*p.MgL/p.k)*t1 + t10*r.y[2] +
-            t9*x[0] - t9*x[2] - t3*z2 + t0*r.y[3] - c.c3*z3;
+    const Scalar t4 = Scalar(1) + c.c1*c.c2;
+    const Scalar t5 = t4*p.I/p.k;
+    const Scalar t6 = p.MgL/p.k;
+    const Scalar t7 = ctrlgen::cos(x[0]);
+    const Scalar t8 = c.c1 + c.c2;
+    const Scalar t9 = t8*p.I/p.k;
+    const Scalar t10 = x[0] - x[2];
+    const Scalar alpha3 = t5*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t6*t7)*x[1] + (t8*p.MgL/p.k)*t1 + t9*r.y[2] +
+            t8*t10 - t3*z2 + t0*r.y[3] - c.c3*z3;
     out.alpha3 = alpha3;
     const Scalar z4 = x[3] - alpha3;
     out.z4 = z4;
     const Scalar alpha4 = (((c.c1 - c.c1*p.k/p.I - p.I*c.c1*c.c2*c.c3/p.k - p.I*c.c3/p.k + c.c2 + c.c3) +
-            ((p.MgL*c.c1 + p.MgL*c.c2 + p.MgL*c.c3)/p.k)*t8 - t7*t1*x[1])*x[1] + (t5*p.I*c.c3/p.k + c.c1*p.k/p.I)*
-            r.y[1] + (t6 + t9*p.I*c.c3/p.k + t3)*r.y[2] + (t10 + p.I*c.c3/p.k)*r.y[3] - (t2 + t4 - t3*x[2])*
-            ((Scalar(1) - t9*p.I*c.c3/p.k - p.k/p.I - p.I*c.c1*c.c2/p.k - p.I/p.k) + t7*t8) - (c.c1 + c.c2 + c.c3)*
-            x[3] - (p.k/p.J)*(x[0] - x[2]) + t0*r.y[4] - c.c4*z4 - z3)*p.J;
+            ((p.MgL*c.c1 + p.MgL*c.c2 + p.MgL*c.c3)/p.k)*t7 - t6*t1*x[1])*x[1] + (t4*p.I*c.c3/p.k + c.c1*p.k/p.I)*
+            r.y[1] + (t5 + t8*p.I*c.c3/p.k + t3)*r.y[2] + (t9 + p.I*c.c3/p.k)*r.y[3] - (t2 + t3*t10)*
+            ((Scalar(1) - t8*p.I*c.c3/p.k - p.k/p.I - p.I*c.c1*c.c2/p.k - p.I/p.k) + t6*t7) - (c.c1 + c.c2 + c.c3)*
+            x[3] - (p.k/p.J)*t10 + t0*r.y[4] - c.c4*z4 - z3)*p.J;
     out.alpha4 = alpha4;
     // regular: u = alpha4
     out.mode = Mode::regular;
@@ -116,7 +116,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 160 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 157 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r) noexcept {
@@ -128,23 +128,23 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t1 = ctrlgen::sin(x[0]);
     const Scalar t2 = (p.MgL/p.I)*t1;
     const Scalar t3 = p.k/p.I;
-    const Scalar t4 = t3*x[0];
-    const Scalar alpha2 = t0*(t2 + t4 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
+    const Scalar alpha2 = t0*(t2 + t3*x[0] - (x[1] - r.y[1])*c.c1 - c.c2*z2 + r.y[2] - z1);
     const Scalar z3 = x[2] - alpha2;
-    const Scalar t5 = Scalar(1) + c.c1*c.c2;
-    const Scalar t6 = t5*p.I/p.k;
-    const Scalar t7 = p.MgL/p.k;
-    const Scalar t8 = ctrlgen::cos(x[0]);
-    const Scalar t9 = c.c1 + c.c2;
-    const Scalar t10 = t9*p.I/p.k;
-    const Scalar alpha3 = t6*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t7*t8)*x[1] + (t9*p.MgL/p.k)*t1 + t10*r.y[2] +
-            t9*x[0] - t9*x[2] - t3*z2 + t0*r.y[3] - c.c3*z3;
+    const Scalar t4 = Scalar(1) + c.c1*c.c2;
+    const Scalar t5 = t4*p.I/p.k;
+    const Scalar t6 = p.MgL/p.k;
+    const Scalar t7 = ctrlgen::cos(x[0]);
+    const Scalar t8 = c.c1 + c.c2;
+    const Scalar t9 = t8*p.I/p.k;
+    const Scalar t10 = x[0] - x[2];
+    const Scalar alpha3 = t5*r.y[1] - ((p.I*c.c1*c.c2 + p.I - p.k)/p.k - t6*t7)*x[1] + (t8*p.MgL/p.k)*t1 + t9*r.y[2] +
+            t8*t10 - t3*z2 + t0*r.y[3] - c.c3*z3;
     const Scalar z4 = x[3] - alpha3;
     const Scalar alpha4 = (((c.c1 - c.c1*p.k/p.I - p.I*c.c1*c.c2*c.c3/p.k - p.I*c.c3/p.k + c.c2 + c.c3) +
-            ((p.MgL*c.c1 + p.MgL*c.c2 + p.MgL*c.c3)/p.k)*t8 - t7*t1*x[1])*x[1] + (t5*p.I*c.c3/p.k + c.c1*p.k/p.I)*
-            r.y[1] + (t6 + t9*p.I*c.c3/p.k + t3)*r.y[2] + (t10 + p.I*c.c3/p.k)*r.y[3] - (t2 + t4 - t3*x[2])*
-            ((Scalar(1) - t9*p.I*c.c3/p.k - p.k/p.I - p.I*c.c1*c.c2/p.k - p.I/p.k) + t7*t8) - (c.c1 + c.c2 + c.c3)*
-            x[3] - (p.k/p.J)*(x[0] - x[2]) + t0*r.y[4] - c.c4*z4 - z3)*p.J;
+            ((p.MgL*c.c1 + p.MgL*c.c2 + p.MgL*c.c3)/p.k)*t7 - t6*t1*x[1])*x[1] + (t4*p.I*c.c3/p.k + c.c1*p.k/p.I)*
+            r.y[1] + (t5 + t8*p.I*c.c3/p.k + t3)*r.y[2] + (t9 + p.I*c.c3/p.k)*r.y[3] - (t2 + t3*t10)*
+            ((Scalar(1) - t8*p.I*c.c3/p.k - p.k/p.I - p.I*c.c1*c.c2/p.k - p.I/p.k) + t6*t7) - (c.c1 + c.c2 + c.c3)*
+            x[3] - (p.k/p.J)*t10 + t0*r.y[4] - c.c4*z4 - z3)*p.J;
     // regular: u = alpha4
     out.mode = Mode::regular;
     out.u[0] = alpha4;
@@ -270,7 +270,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 84 operations (arithmetic and calls, every mode's branch counted).
+// 81 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -284,20 +284,19 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.z2 = z2;
     const Scalar t0 = ctrlgen::sin(x[0]);
     const Scalar t1 = k.k1*t0;
-    const Scalar t2 = k.k2*x[0];
-    const Scalar alpha2 = k.k0*(t1 + t2 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
+    const Scalar alpha2 = k.k0*(t1 + k.k2*x[0] - (x[1] - r.y[1])*c.c1 - c.c2*z2 + r.y[2] - z1);
     out.alpha2 = alpha2;
     const Scalar z3 = x[2] - alpha2;
     out.z3 = z3;
-    const Scalar t3 = ctrlgen::cos(x[0]);
-    const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t3)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*x[0] - k.k8*x[2] - k.k2*
-            z2 + k.k0*r.y[3] - c.c3*z3;
+    const Scalar t2 = ctrlgen::cos(x[0]);
+    const Scalar t3 = x[0] - x[2];
+    const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t2)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*t3 - k.k2*z2 + k.k0*
+            r.y[3] - c.c3*z3;
     out.alpha3 = alpha3;
     const Scalar z4 = x[3] - alpha3;
     out.z4 = z4;
-    const Scalar alpha4 = ((k.k9 + k.k10*t3 - k.k5*t0*x[1])*x[1] + k.k11*r.y[1] + k.k12*r.y[2] + k.k13*r.y[3] -
-            (t1 + t2 - k.k2*x[2])*(k.k14 + k.k5*t3) - k.k15*x[3] - k.k16*(x[0] - x[2]) + k.k0*r.y[4] - c.c4*z4 - z3)*
-            p.J;
+    const Scalar alpha4 = ((k.k9 + k.k10*t2 - k.k5*t0*x[1])*x[1] + k.k11*r.y[1] + k.k12*r.y[2] + k.k13*r.y[3] -
+            (t1 + k.k2*t3)*(k.k14 + k.k5*t2) - k.k15*x[3] - k.k16*t3 + k.k0*r.y[4] - c.c4*z4 - z3)*p.J;
     out.alpha4 = alpha4;
     // regular: u = alpha4
     out.mode = Mode::regular;
@@ -310,7 +309,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 84 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 81 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -321,16 +320,15 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar z2 = x[1] - alpha1;
     const Scalar t0 = ctrlgen::sin(x[0]);
     const Scalar t1 = k.k1*t0;
-    const Scalar t2 = k.k2*x[0];
-    const Scalar alpha2 = k.k0*(t1 + t2 - c.c1*x[1] + c.c1*r.y[1] - c.c2*z2 + r.y[2] - z1);
+    const Scalar alpha2 = k.k0*(t1 + k.k2*x[0] - (x[1] - r.y[1])*c.c1 - c.c2*z2 + r.y[2] - z1);
     const Scalar z3 = x[2] - alpha2;
-    const Scalar t3 = ctrlgen::cos(x[0]);
-    const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t3)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*x[0] - k.k8*x[2] - k.k2*
-            z2 + k.k0*r.y[3] - c.c3*z3;
+    const Scalar t2 = ctrlgen::cos(x[0]);
+    const Scalar t3 = x[0] - x[2];
+    const Scalar alpha3 = k.k3*r.y[1] - (k.k4 - k.k5*t2)*x[1] + k.k6*t0 + k.k7*r.y[2] + k.k8*t3 - k.k2*z2 + k.k0*
+            r.y[3] - c.c3*z3;
     const Scalar z4 = x[3] - alpha3;
-    const Scalar alpha4 = ((k.k9 + k.k10*t3 - k.k5*t0*x[1])*x[1] + k.k11*r.y[1] + k.k12*r.y[2] + k.k13*r.y[3] -
-            (t1 + t2 - k.k2*x[2])*(k.k14 + k.k5*t3) - k.k15*x[3] - k.k16*(x[0] - x[2]) + k.k0*r.y[4] - c.c4*z4 - z3)*
-            p.J;
+    const Scalar alpha4 = ((k.k9 + k.k10*t2 - k.k5*t0*x[1])*x[1] + k.k11*r.y[1] + k.k12*r.y[2] + k.k13*r.y[3] -
+            (t1 + k.k2*t3)*(k.k14 + k.k5*t2) - k.k15*x[3] - k.k16*t3 + k.k0*r.y[4] - c.c4*z4 - z3)*p.J;
     // regular: u = alpha4
     out.mode = Mode::regular;
     out.u[0] = alpha4;

@@ -259,7 +259,7 @@ inline OutputVector<Scalar> outputs(const Params<Scalar>& p, const StateVector<S
     return out;
 }
 
-// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 812 operations.
+// A = d(dx/dt)/dx at (x, u, d), the state Jacobian of rate() (B = d(dx/dt)/du is input_matrix). 835 operations.
 template <typename Scalar>
 inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Scalar>& p, const StateVector<Scalar>& x,
         const InputVector<Scalar>& u, const DisturbanceVector<Scalar>& d) noexcept {
@@ -382,65 +382,71 @@ inline ctrlgen::Matrix<Scalar, kStates, kStates> state_jacobian(const Params<Sca
     const Scalar t88 = t39*t50;
     const Scalar t89 = t61 + t88;
     const Scalar t90 = Scalar(1) - Scalar(2)*t40*t34;
-    const Scalar t91 = t20*t27*t34;
-    const Scalar t92 = -p.l1*p.lc3*p.m3;
-    const Scalar t93 = Scalar(-2)*p.l2*p.lc3*p.m3;
-    const Scalar t94 = (t91 + t92)*t53 + (t39*t27*t34 + t93)*t50;
-    const Scalar t95 = Scalar(2)*t94*t27*t34 + t86;
-    const Scalar t96 = t41*t95*t43 + (t91 - t40*(t30*t27*t34 + t92)*t34)*t53 -
-            (t40*(t24*t27*t34 + t93)*t34 - t39*t27*t34 + t39)*t50;
-    const Scalar t97 = t60*t87*t34 - t85*t27*t34 + t84 + t81 + t8;
-    const Scalar t98 = Scalar(2)*((t94*t27*t34 + t88)*t42*t74 - t41*t96*t43 + t40*t89*t90*t34 + t89*t44*t80)*t67*t46 +
-            t64*t96*t43 - t97*t41*t43 - t60*t89*t90*t34 - t85*t40*t34 - t39*t66*t25 + t81 + t8;
-    const Scalar t99 = t64*t95*t74 - t67*t96*t46*t43 - t97*t43 - t41*t98*t46*t43;
-    out(3, 2) = t85*t34 - t68*t87*t34 - t67*t89*t90*t46*t34 - Scalar(2)*t60*t89*t80 - t27*t99*t34 - t40*t98*t46*t34;
-    const Scalar t100 = t29*t55*x[4];
-    const Scalar t101 = t24*t50*x[5];
-    const Scalar t102 = -p.fv;
-    const Scalar t103 = (t30*x[4] + t30*x[5])*t53 + t100 + t101 + t102;
-    const Scalar t104 = Scalar(2)*t62*x[3];
-    const Scalar t105 = -t24*t50*x[5];
-    const Scalar t106 = t27*t103*t34 + t104 + t105;
-    const Scalar t107 = (-t24*x[3] - t24*x[4])*t50;
-    const Scalar t108 = -t30*t53*x[3];
-    out(3, 3) = (((t41*t106*t43 - Scalar(2)*t40*t103*t34 + t107 + t108)*t27*t34 + t40*(t101 - Scalar(2)*t62*x[3])*t34)*
-            t41*t43 + (t40*t103*t34 + (t24*x[3] + t24*x[4])*t50 + t30*t53*x[3])*t40*t34)*t46 - t106*t27*t43*t34 + t103*
-            t34;
-    const Scalar t109 = (t20*x[3] + t20*x[4] + t20*x[5])*t53;
-    const Scalar t110 = (t17*x[3] + t17*x[4])*t55 + t109 + t39*t50*x[5];
-    const Scalar t111 = Scalar(2)*t110*t27*t34 + t105 + p.fv;
-    const Scalar t112 = t41*t111*t43;
-    const Scalar t113 = t39*x[3];
-    const Scalar t114 = t39*x[4];
-    out(3, 4) = (((t112 - Scalar(4)*t110*t40*t34 + t107)*t27*t34 + t40*(t101 + t102)*t34)*t41*t43 + Scalar(2)*
-            (t110*t40*t34 + (t113 + t114)*t50)*t40*t34)*t46 + Scalar(2)*t110*t34 - t27*t111*t43*t34;
-    const Scalar t115 = t113 + t114 + t39*x[5];
-    const Scalar t116 = t109 + t115*t50;
-    const Scalar t117 = t116*t27*t34 - t115*t50;
-    const Scalar t118 = Scalar(2)*t117*t41*t43;
-    out(3, 5) = (t41*(t27*(t118 - Scalar(4)*t116*t40*t34 + t102)*t34 + Scalar(2)*t40*t115*t34*t50)*t43 + t40*
-            (Scalar(2)*t116*t40*t34 + p.fv)*t34)*t46 - Scalar(2)*t117*t27*t43*t34 + Scalar(2)*t116*t34;
-    const Scalar t119 = t47*t0 + t76 + t8;
-    const Scalar t120 = t119*t27*t34 + t78 + t36;
-    const Scalar t121 = t120*t41*t43 - t119*t40*t34 + t8;
-    out(4, 0) = t120*t43 - t121*t41*t46*t43;
+    const Scalar t91 = t30*t27*t34;
+    const Scalar t92 = t24*t27*t34;
+    const Scalar t93 = t27*((t91 - Scalar(2)*p.l1*p.lc3*p.m3)*t53 + (t92 - Scalar(4)*p.l2*p.lc3*p.m3)*t50)*t34 + t86;
+    const Scalar t94 = t20*t27*t34;
+    const Scalar t95 = -p.l1*p.lc3*p.m3;
+    const Scalar t96 = Scalar(-2)*p.l2*p.lc3*p.m3;
+    const Scalar t97 = t41*t93*t43 + (t94 - t40*(t91 + t95)*t34)*t53 - (t40*(t92 + t96)*t34 - t39*t27*t34 + t39)*t50;
+    const Scalar t98 = t60*t87*t34 - t85*t27*t34 + t84 + t81 + t8;
+    const Scalar t99 = Scalar(2)*
+            ((((t94 + t95)*t53 + (t39*t27*t34 + t96)*t50)*t27*t34 + t88)*t42*t74 - t41*t97*t43 + t40*t89*t90*t34 + t89*
+            t44*t80)*t67*t46 + t64*t97*t43 - t98*t41*t43 - t60*t89*t90*t34 - t85*t40*t34 - t39*t66*t25 + t81 + t8;
+    const Scalar t100 = t64*t93*t74 - t67*t97*t46*t43 - t98*t43 - t41*t99*t46*t43;
+    out(3, 2) = t85*t34 - t68*t87*t34 - t67*t89*t90*t46*t34 - Scalar(2)*t60*t89*t80 - t27*t100*t34 - t40*t99*t46*t34;
+    const Scalar t101 = t29*t55*x[4];
+    const Scalar t102 = t24*t50*x[5];
+    const Scalar t103 = -p.fv;
+    const Scalar t104 = (t30*t52)*t53 + t101 + t102 + t103;
+    const Scalar t105 = Scalar(2)*t62*x[3];
+    const Scalar t106 = -t24*t50*x[5];
+    const Scalar t107 = t27*t104*t34 + t105 + t106;
+    const Scalar t108 = (-t24*t65)*t50;
+    const Scalar t109 = -t30*t53*x[3];
+    const Scalar t110 = (t24*t65)*t50;
+    out(3, 3) = (((t41*t107*t43 - Scalar(2)*t40*t104*t34 + t108 + t109)*t27*t34 + t40*(t102 - Scalar(2)*t62*x[3])*t34)*
+            t41*t43 + (t40*t104*t34 + t110 + t30*t53*x[3])*t40*t34)*t46 - t107*t27*t43*t34 + t104*t34;
+    const Scalar t111 = x[3] + x[4] + x[5];
+    const Scalar t112 = (t30*t111)*t53;
+    const Scalar t113 = (t29*t65)*t55 + t112 + t102;
+    const Scalar t114 = t27*t113*t34 + t106 + p.fv;
+    const Scalar t115 = t41*t114*t43;
+    const Scalar t116 = (-(Scalar(4)*p.l1*p.lc3*p.m3)*t111)*t53;
+    const Scalar t117 = Scalar(4)*p.l2*p.lc3*p.m3;
+    out(3, 4) = (((t115 + t40*((-(Scalar(4)*t16*p.l1)*t65)*t55 + t116 - t117*t50*x[5])*t34 + t108)*t27*t34 + t40*
+            (t102 + t103)*t34)*t41*t43 + t40*(t40*t113*t34 + t110)*t34)*t46 + t113*t34 - t27*t114*t43*t34;
+    const Scalar t118 = t24*t111;
+    const Scalar t119 = t118*t50;
+    const Scalar t120 = t112 + t119;
+    const Scalar t121 = (-t24*t111)*t50;
+    const Scalar t122 = t27*t120*t34 + t121;
+    const Scalar t123 = t41*t122*t43;
+    const Scalar t124 = (-t30*t111)*t53;
+    const Scalar t125 = t124 + t121;
+    out(3, 5) = (t41*(t27*(t123 + t40*(t116 + (-t117*t111)*t50)*t34 + t103)*t34 + t40*t118*t34*t50)*t43 + t40*
+            (t40*t120*t34 + p.fv)*t34)*t46 + t27*(t27*t125*t34 + t119)*t43*t34 + t120*t34;
+    const Scalar t126 = t47*t0 + t76 + t8;
+    const Scalar t127 = t126*t27*t34 + t78 + t36;
+    const Scalar t128 = t127*t41*t43 - t126*t40*t34 + t8;
+    out(4, 0) = t127*t43 - t128*t41*t46*t43;
     out(4, 1) = t83;
-    out(4, 2) = t99;
-    const Scalar t122 = t100 + t30*t52*t53 + t101 + t102;
-    const Scalar t123 = t27*t122*t34 + t104 + t105;
-    const Scalar t124 = -t24*t65*t50;
-    const Scalar t125 = t41*t123*t43 - t40*t122*t34 + t124 + t108;
-    out(4, 3) = t123*t43 - t125*t41*t46*t43;
-    const Scalar t126 = t112 - Scalar(2)*t110*t40*t34 + t124;
-    out(4, 4) = t111*t43 - t126*t41*t46*t43;
-    const Scalar t127 = t118 - Scalar(2)*t116*t40*t34 + t102;
-    out(4, 5) = Scalar(2)*t117*t43 - t41*t127*t46*t43;
-    out(5, 0) = t121*t46;
+    out(4, 2) = t100;
+    const Scalar t129 = t101 + t30*t52*t53 + t102 + t103;
+    const Scalar t130 = t27*t129*t34 + t105 + t106;
+    const Scalar t131 = -t24*t65*t50;
+    const Scalar t132 = t41*t130*t43 - t40*t129*t34 + t131 + t109;
+    out(4, 3) = t130*t43 - t132*t41*t46*t43;
+    const Scalar t133 = t115 + t40*((-t29*t65)*t55 + t124 + t106)*t34 + t131;
+    out(4, 4) = t114*t43 - t133*t41*t46*t43;
+    const Scalar t134 = t123 + t40*t125*t34 + t103;
+    out(4, 5) = t122*t43 - t41*t134*t46*t43;
+    out(5, 0) = t128*t46;
     out(5, 1) = t82*t46;
-    out(5, 2) = t98*t46;
-    out(5, 3) = t125*t46;
-    out(5, 4) = t126*t46;
-    out(5, 5) = t127*t46;
+    out(5, 2) = t99*t46;
+    out(5, 3) = t132*t46;
+    out(5, 4) = t133*t46;
+    out(5, 5) = t134*t46;
     return out;
 }
 

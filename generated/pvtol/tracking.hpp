@@ -92,15 +92,15 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = x[5]*x[5];
     const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = ctrlgen::cos(x[2]);
-    const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
+    const Scalar v_y1 = c.alpha_y1_2*r.y1[2] -
             ((c.alpha_y1_2*p.eps)*t0 - c.alpha_y1_0*p.eps - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*
-            t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*
-            x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*r.y1[1] + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4];
+            t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - (x[0] - r.y1[0])*
+            c.alpha_y1_0 - (x[3] - r.y1[1])*c.alpha_y1_1 + c.alpha_y1_3*r.y1[3] + r.y1[4];
     out.v_y1 = v_y1;
-    const Scalar v_y2 = ((c.alpha_y2_2*p.eps)*t0 - c.alpha_y2_0*p.eps - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*
-            memory.xi_u1_1)*t2 - ((c.alpha_y2_3*p.eps)*t0 - c.alpha_y2_1*p.eps - c.alpha_y2_3*memory.xi_u1)*t1*x[5] -
-            c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] - c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + c.alpha_y2_2*p.g0 +
-            c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
+    const Scalar v_y2 = c.alpha_y2_2*p.g0 +
+            ((c.alpha_y2_2*p.eps)*t0 - c.alpha_y2_0*p.eps - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*
+            t2 - ((c.alpha_y2_3*p.eps)*t0 - c.alpha_y2_1*p.eps - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - (x[1] - r.y2[0])*
+            c.alpha_y2_0 - (x[4] - r.y2[1])*c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
     out.v_y2 = v_y2;
     const Scalar t3 = t0*p.eps - memory.xi_u1;
     const Scalar t4 = t2*t2;
@@ -131,14 +131,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t0 = x[5]*x[5];
     const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = ctrlgen::cos(x[2]);
-    const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
+    const Scalar v_y1 = c.alpha_y1_2*r.y1[2] -
             ((c.alpha_y1_2*p.eps)*t0 - c.alpha_y1_0*p.eps - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*
-            t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*
-            x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*r.y1[1] + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4];
-    const Scalar v_y2 = ((c.alpha_y2_2*p.eps)*t0 - c.alpha_y2_0*p.eps - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*
-            memory.xi_u1_1)*t2 - ((c.alpha_y2_3*p.eps)*t0 - c.alpha_y2_1*p.eps - c.alpha_y2_3*memory.xi_u1)*t1*x[5] -
-            c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] - c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + c.alpha_y2_2*p.g0 +
-            c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
+            t1 - ((c.alpha_y1_3*p.eps)*t0 - c.alpha_y1_1*p.eps - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - (x[0] - r.y1[0])*
+            c.alpha_y1_0 - (x[3] - r.y1[1])*c.alpha_y1_1 + c.alpha_y1_3*r.y1[3] + r.y1[4];
+    const Scalar v_y2 = c.alpha_y2_2*p.g0 +
+            ((c.alpha_y2_2*p.eps)*t0 - c.alpha_y2_0*p.eps - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*
+            t2 - ((c.alpha_y2_3*p.eps)*t0 - c.alpha_y2_1*p.eps - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - (x[1] - r.y2[0])*
+            c.alpha_y2_0 - (x[4] - r.y2[1])*c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
     const Scalar t3 = t0*p.eps - memory.xi_u1;
     const Scalar t4 = t2*t2;
     const Scalar t5 = t1*t1;
@@ -167,14 +167,14 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     const Scalar t3 = -z[0];
     const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = t4*t4 + t1*t1;
-    out[1] = (((((c.alpha_y2_1*p.eps - c.alpha_y1_1*p.eps) + (c.alpha_y1_3*p.eps - c.alpha_y2_3*p.eps)*t0 -
+    out[1] = ((c.alpha_y2_2*p.g0 +
+            (((c.alpha_y2_1*p.eps - c.alpha_y1_1*p.eps) + (c.alpha_y1_3*p.eps - c.alpha_y2_3*p.eps)*t0 -
             (c.alpha_y1_3 - c.alpha_y2_3)*z[0])*t1 - (t2 - c.alpha_y2_2*p.eps + t3)*t4*x[5])*x[5] -
-            (c.alpha_y2_0*p.eps + c.alpha_y2_2*z[0] + c.alpha_y2_3*z[1])*t4 - c.alpha_y2_0*x[1] + c.alpha_y2_0*
-            r.y2[0] - c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + c.alpha_y2_2*p.g0 + c.alpha_y2_2*r.y2[2] +
-            c.alpha_y2_3*r.y2[3] + r.y2[4])*t4 -
+            (c.alpha_y2_0*p.eps + c.alpha_y2_2*z[0] + c.alpha_y2_3*z[1])*t4 - (x[1] - r.y2[0])*c.alpha_y2_0 -
+            (x[4] - r.y2[1])*c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4])*t4 -
             (((t2 - c.alpha_y1_2*p.eps + t3)*t0 + c.alpha_y1_0*p.eps + c.alpha_y1_2*z[0] + c.alpha_y1_3*z[1])*t1 -
-            c.alpha_y1_0*x[0] + c.alpha_y1_0*r.y1[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*r.y1[1] + c.alpha_y1_2*
-            r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4])*t1)/t5;
+            (x[0] - r.y1[0])*c.alpha_y1_0 - (x[3] - r.y1[1])*c.alpha_y1_1 + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*
+            r.y1[3] + r.y1[4])*t1)/t5;
     return out;
 }
 
@@ -236,11 +236,11 @@ struct Coefficients {
     Scalar k1{};  // -alpha_y1_0*eps
     Scalar k2{};  // alpha_y1_3*eps
     Scalar k3{};  // -alpha_y1_1*eps
-    Scalar k4{};  // alpha_y2_2*eps
-    Scalar k5{};  // -alpha_y2_0*eps
-    Scalar k6{};  // alpha_y2_3*eps
-    Scalar k7{};  // -alpha_y2_1*eps
-    Scalar k8{};  // alpha_y2_2*g0
+    Scalar k4{};  // alpha_y2_2*g0
+    Scalar k5{};  // alpha_y2_2*eps
+    Scalar k6{};  // -alpha_y2_0*eps
+    Scalar k7{};  // alpha_y2_3*eps
+    Scalar k8{};  // -alpha_y2_1*eps
     Scalar k9{};  // 2*eps
     Scalar k10{};  // -alpha_y1_1*eps + alpha_y2_1*eps
     Scalar k11{};  // alpha_y1_3*eps - alpha_y2_3*eps
@@ -259,11 +259,11 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k1 = -c.alpha_y1_0*p.eps;
     k.k2 = c.alpha_y1_3*p.eps;
     k.k3 = -c.alpha_y1_1*p.eps;
-    k.k4 = c.alpha_y2_2*p.eps;
-    k.k5 = -c.alpha_y2_0*p.eps;
-    k.k6 = c.alpha_y2_3*p.eps;
-    k.k7 = -c.alpha_y2_1*p.eps;
-    k.k8 = c.alpha_y2_2*p.g0;
+    k.k4 = c.alpha_y2_2*p.g0;
+    k.k5 = c.alpha_y2_2*p.eps;
+    k.k6 = -c.alpha_y2_0*p.eps;
+    k.k7 = c.alpha_y2_3*p.eps;
+    k.k8 = -c.alpha_y2_1*p.eps;
     k.k9 = Scalar(2)*p.eps;
     k.k10 = c.alpha_y2_1*p.eps - c.alpha_y1_1*p.eps;
     k.k11 = c.alpha_y1_3*p.eps - c.alpha_y2_3*p.eps;
@@ -284,14 +284,14 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t0 = x[5]*x[5];
     const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = ctrlgen::cos(x[2]);
-    const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
+    const Scalar v_y1 = c.alpha_y1_2*r.y1[2] -
             (k.k0*t0 + k.k1 - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*t1 -
-            (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*
-            r.y1[1] + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4];
+            (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[3] - r.y1[1])*
+            c.alpha_y1_1 + c.alpha_y1_3*r.y1[3] + r.y1[4];
     out.v_y1 = v_y1;
-    const Scalar v_y2 = (k.k4*t0 + k.k5 - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*t2 -
-            (k.k6*t0 + k.k7 - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] -
-            c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + k.k8 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
+    const Scalar v_y2 = k.k4 + (k.k5*t0 + k.k6 - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*t2 -
+            (k.k7*t0 + k.k8 - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[4] - r.y2[1])*
+            c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
     out.v_y2 = v_y2;
     const Scalar t3 = t0*p.eps - memory.xi_u1;
     const Scalar t4 = t2*t2;
@@ -322,13 +322,13 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t0 = x[5]*x[5];
     const Scalar t1 = ctrlgen::sin(x[2]);
     const Scalar t2 = ctrlgen::cos(x[2]);
-    const Scalar v_y1 = c.alpha_y1_0*r.y1[0] -
+    const Scalar v_y1 = c.alpha_y1_2*r.y1[2] -
             (k.k0*t0 + k.k1 - c.alpha_y1_2*memory.xi_u1 - c.alpha_y1_3*memory.xi_u1_1)*t1 -
-            (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - c.alpha_y1_0*x[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*
-            r.y1[1] + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4];
-    const Scalar v_y2 = (k.k4*t0 + k.k5 - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*t2 -
-            (k.k6*t0 + k.k7 - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] -
-            c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + k.k8 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
+            (k.k2*t0 + k.k3 - c.alpha_y1_3*memory.xi_u1)*t2*x[5] - (x[0] - r.y1[0])*c.alpha_y1_0 - (x[3] - r.y1[1])*
+            c.alpha_y1_1 + c.alpha_y1_3*r.y1[3] + r.y1[4];
+    const Scalar v_y2 = k.k4 + (k.k5*t0 + k.k6 - c.alpha_y2_2*memory.xi_u1 - c.alpha_y2_3*memory.xi_u1_1)*t2 -
+            (k.k7*t0 + k.k8 - c.alpha_y2_3*memory.xi_u1)*t1*x[5] - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[4] - r.y2[1])*
+            c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4];
     const Scalar t3 = t0*p.eps - memory.xi_u1;
     const Scalar t4 = t2*t2;
     const Scalar t5 = t1*t1;
@@ -358,13 +358,12 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     const Scalar t3 = -z[0];
     const Scalar t4 = ctrlgen::cos(x[2]);
     const Scalar t5 = t4*t4 + t1*t1;
-    out[1] = ((((k.k10 + k.k11*t0 - k.k12*z[0])*t1 - (t2 + k.k13 + t3)*t4*x[5])*x[5] -
-            (k.k14 + c.alpha_y2_2*z[0] + c.alpha_y2_3*z[1])*t4 - c.alpha_y2_0*x[1] + c.alpha_y2_0*r.y2[0] -
-            c.alpha_y2_1*x[4] + c.alpha_y2_1*r.y2[1] + k.k8 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4])*
-            t4 -
-            (((t2 + k.k15 + t3)*t0 + k.k16 + c.alpha_y1_2*z[0] + c.alpha_y1_3*z[1])*t1 - c.alpha_y1_0*x[0] +
-            c.alpha_y1_0*r.y1[0] - c.alpha_y1_1*x[3] + c.alpha_y1_1*r.y1[1] + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*
-            r.y1[3] + r.y1[4])*t1)/t5;
+    out[1] = ((k.k4 + ((k.k10 + k.k11*t0 - k.k12*z[0])*t1 - (t2 + k.k13 + t3)*t4*x[5])*x[5] -
+            (k.k14 + c.alpha_y2_2*z[0] + c.alpha_y2_3*z[1])*t4 - (x[1] - r.y2[0])*c.alpha_y2_0 - (x[4] - r.y2[1])*
+            c.alpha_y2_1 + c.alpha_y2_2*r.y2[2] + c.alpha_y2_3*r.y2[3] + r.y2[4])*t4 -
+            (((t2 + k.k15 + t3)*t0 + k.k16 + c.alpha_y1_2*z[0] + c.alpha_y1_3*z[1])*t1 - (x[0] - r.y1[0])*
+            c.alpha_y1_0 - (x[3] - r.y1[1])*c.alpha_y1_1 + c.alpha_y1_2*r.y1[2] + c.alpha_y1_3*r.y1[3] + r.y1[4])*t1)/
+            t5;
     return out;
 }
 

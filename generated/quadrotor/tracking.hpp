@@ -102,7 +102,7 @@ struct Memory {
 };
 
 // The control law at the measurements x and the controller's states in memory (does not change them: step() does).
-// 578 operations (arithmetic and calls, every mode's branch counted).
+// 557 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r,
@@ -113,91 +113,85 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = c.alpha_x_pos_2/p.m;
     const Scalar t3 = ctrlgen::sin(x[4]);
     const Scalar t4 = ctrlgen::cos(x[5]);
-    const Scalar t5 = ctrlgen::sin(x[5]);
-    const Scalar t6 = ctrlgen::cos(x[3]);
-    const Scalar t7 = ctrlgen::sin(x[3]);
-    const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
-            (((t0*t1*x[10] + t2*t3)*t4 - (t0*t3*x[11] - t0*x[9])*t5)*t6 - ((t0*t3*x[9] - t0*x[11])*t4 - t2*t5)*t7)*
-            memory.xi_u1 - (t0*t6*t4*t3 + t0*t7*t5)*memory.xi_u1_1 - c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] +
-            c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
+    const Scalar t5 = t3*x[11] - x[9];
+    const Scalar t6 = ctrlgen::sin(x[5]);
+    const Scalar t7 = ctrlgen::cos(x[3]);
+    const Scalar t8 = t3*x[9] - x[11];
+    const Scalar t9 = ctrlgen::sin(x[3]);
+    const Scalar v_x_pos = c.alpha_x_pos_2*r.x_pos[2] -
+            (((t0*t1*x[10] + t2*t3)*t4 - (t0*t5)*t6)*t7 - ((t0*t8)*t4 - t2*t6)*t9)*memory.xi_u1 -
+            (t0*(t7*t4*t3 + t9*t6))*memory.xi_u1_1 - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - (x[6] - r.x_pos[1])*
+            c.alpha_x_pos_1 + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
     out.v_x_pos = v_x_pos;
-    const Scalar t8 = c.alpha_y_pos_3/p.m;
-    const Scalar t9 = c.alpha_y_pos_2/p.m;
-    const Scalar v_y_pos = c.alpha_y_pos_0*r.y_pos[0] -
-            (((t8*t1*x[10] + t9*t3)*t5 + (t8*t3*x[11] - t8*x[9])*t4)*t6 - ((t8*t3*x[9] - t8*x[11])*t5 + t9*t4)*t7)*
-            memory.xi_u1 - (t8*t6*t5*t3 - t8*t4*t7)*memory.xi_u1_1 - c.alpha_y_pos_0*x[1] - c.alpha_y_pos_1*x[7] +
-            c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
+    const Scalar t10 = c.alpha_y_pos_3/p.m;
+    const Scalar t11 = c.alpha_y_pos_2/p.m;
+    const Scalar v_y_pos = c.alpha_y_pos_2*r.y_pos[2] -
+            (((t10*t1*x[10] + t11*t3)*t6 + (t10*t5)*t4)*t7 - ((t10*t8)*t6 + t11*t4)*t9)*memory.xi_u1 -
+            (t10*(t7*t6*t3 - t4*t9))*memory.xi_u1_1 - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - (x[7] - r.y_pos[1])*
+            c.alpha_y_pos_1 + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
     out.v_y_pos = v_y_pos;
-    const Scalar t10 = c.alpha_z_pos_3/p.m;
-    const Scalar v_z_pos = t10*t1*t7*x[9]*memory.xi_u1 -
-            (((c.alpha_z_pos_2/p.m)*memory.xi_u1 + t10*memory.xi_u1_1)*t1 - t10*t3*x[10]*memory.xi_u1)*t6 -
-            c.alpha_z_pos_0*x[2] + c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*r.z_pos[1] +
-            c.alpha_z_pos_2*p.g0 + c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
+    const Scalar t12 = c.alpha_z_pos_3/p.m;
+    const Scalar v_z_pos = c.alpha_z_pos_2*p.g0 -
+            (((c.alpha_z_pos_2/p.m)*memory.xi_u1 + t12*memory.xi_u1_1)*t1 - t12*t3*x[10]*memory.xi_u1)*t7 + t12*t1*t9*
+            x[9]*memory.xi_u1 - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*c.alpha_z_pos_1 +
+            c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
     out.v_z_pos = v_z_pos;
     const Scalar v_yaw = r.yaw[2] - (x[5] - r.yaw[0])*c.alpha_yaw_0 - (x[11] - r.yaw[1])*c.alpha_yaw_1;
     out.v_yaw = v_yaw;
-    const Scalar t11 = x[9]*x[9]/p.m;
-    const Scalar t12 = x[11]*x[11];
-    const Scalar t13 = x[10]*x[10]/p.m;
-    const Scalar t14 = Scalar(2)/p.m;
-    const Scalar t15 = (t11 + t12/p.m + t13)*t3 - t14*x[9]*x[11];
-    const Scalar t16 = -x[9]/p.m;
-    const Scalar t17 = (t14*t3*x[11] + t16)*x[9] - t12/p.m;
-    const Scalar t18 = t3*x[11]/p.m + t16;
-    const Scalar t19 = t3*x[9]/p.m - x[11]/p.m;
+    const Scalar t13 = x[9]*x[9];
+    const Scalar t14 = x[11]*x[11];
+    const Scalar t15 = x[10]*x[10];
+    const Scalar t16 = Scalar(2)/p.m;
+    const Scalar t17 = ((t13 + t14 + t15)/p.m)*t3 - t16*x[9]*x[11];
+    const Scalar t18 = (t16*t3*x[11] - x[9]/p.m)*x[9] - t14/p.m;
+    const Scalar t19 = t16*t8;
     const Scalar t20 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
-    const Scalar t21 = t1*t1;
-    const Scalar t22 = t3*t3;
-    const Scalar t23 = t20*t21 + t20*t22;
-    const Scalar t24 = t4*t4;
-    const Scalar t25 = t5*t5;
-    const Scalar t26 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t27 = t26*t21;
-    const Scalar t28 = t26*t22;
-    const Scalar t29 = t27 + t28 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t30 = t27 + t28;
-    const Scalar t31 = t30*t24 + t30*t25;
-    const Scalar t32 = t31*t6*t6 + t31*t7*t7;
-    const Scalar w_u1 = ((((t15*t4 + t14*t1*t5*x[11]*x[10])*t6 - (t17*t5 - t14*t4*t1*x[9]*x[10])*t7)*memory.xi_u1 +
-            Scalar(2)*((t18*t5 - t4*t1*x[10]/p.m)*t6 + t19*t4*t7)*memory.xi_u1_1 + v_x_pos)*
-            (t23*t7*t5 + t20*t6*t4*t3) -
-            (((t15*t5 - t14*t4*t1*x[11]*x[10])*t6 + (t17*t4 + t14*t1*t5*x[9]*x[10])*t7)*memory.xi_u1 - Scalar(2)*
-            ((t18*t4 + t1*t5*x[10]/p.m)*t6 - t19*t7*t5)*memory.xi_u1_1 + v_y_pos)*(t23*t4*t7 - t20*t6*t5*t3) +
-            (((t11 + t13)*t1*memory.xi_u1 + t14*t3*x[10]*memory.xi_u1_1)*t6 +
-            (t14*t1*memory.xi_u1_1 - t14*t3*x[10]*memory.xi_u1)*t7*x[9] + v_z_pos)*(t20*t24 + t20*t25)*t6*t1 +
-            (t29*t24 + t29*t25)*t6*t7*t3*v_yaw*memory.xi_u1)/t32;
+    const Scalar t21 = t1*t1 + t3*t3;
+    const Scalar t22 = t20*t21;
+    const Scalar t23 = t4*t4;
+    const Scalar t24 = t6*t6;
+    const Scalar t25 = (Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m))*t21;
+    const Scalar t26 = t25 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
+    const Scalar t27 = t25;
+    const Scalar t28 = t27*t23 + t27*t24;
+    const Scalar t29 = t28*t7*t7 + t28*t9*t9;
+    const Scalar w_u1 = ((((t17*t4 + t16*t1*t6*x[11]*x[10])*t7 - (t18*t6 - t16*t4*t1*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((t16*t5)*t6 - t16*t4*t1*x[10])*t7 + t19*t4*t9)*memory.xi_u1_1 + v_x_pos)*(t22*t9*t6 + t20*t7*t4*t3) -
+            (((t17*t6 - t16*t4*t1*x[11]*x[10])*t7 + (t18*t4 + t16*t1*t6*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((-t16*t5)*t4 - t16*t1*t6*x[10])*t7 + t19*t9*t6)*memory.xi_u1_1 + v_y_pos)*(t22*t4*t9 - t20*t7*t6*t3) +
+            ((((t13 + t15)/p.m)*t1*memory.xi_u1 + t16*t3*x[10]*memory.xi_u1_1)*t7 +
+            (t16*(t1*memory.xi_u1_1 - t3*x[10]*memory.xi_u1))*t9*x[9] + v_z_pos)*(t20*(t23 + t24))*t7*t1 +
+            (t26*t23 + t26*t24)*t7*t9*t3*v_yaw*memory.xi_u1)/t29;
     out.w_u1 = w_u1;
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
-    const Scalar t33 = ((t15*t4 + t14*t1*t5*x[11]*x[10])*t6 - (t17*t5 - t14*t4*t1*x[9]*x[10])*t7)*memory.xi_u1 +
-            Scalar(2)*((t18*t5 - t4*t1*x[10]/p.m)*t6 + t19*t4*t7)*memory.xi_u1_1 + v_x_pos;
-    const Scalar t34 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m);
-    const Scalar t35 = t34*t21 + t34*t22;
-    const Scalar t36 = ((t15*t5 - t14*t4*t1*x[11]*x[10])*t6 + (t17*t4 + t14*t1*t5*x[9]*x[10])*t7)*memory.xi_u1 -
-            Scalar(2)*((t18*t4 + t1*t5*x[10]/p.m)*t6 - t19*t7*t5)*memory.xi_u1_1 + v_y_pos;
-    const Scalar t37 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t38 = t37*t21 + t37*t22;
-    const Scalar t39 = t6*t6;
-    const Scalar t40 = t7*t7;
-    const Scalar t41 = ((t11 + t13)*t1*memory.xi_u1 + t14*t3*x[10]*memory.xi_u1_1)*t6 +
-            (t14*t1*memory.xi_u1_1 - t14*t3*x[10]*memory.xi_u1)*t7*x[9] + v_z_pos;
-    const Scalar t42 = Scalar(1)/t32;
-    const Scalar t43 = Scalar(1)/memory.xi_u1;
-    out.u[1] = (t33*(t35*t6*t5 - t34*t4*t7*t3) - t36*(t35*t6*t4 + t34*t7*t5*t3) +
-            ((t38*t24 + t38*t25)*t39 + (t37*t24 + t37*t25)*t40)*t3*v_yaw*memory.xi_u1 - t41*(t34*t24 + t34*t25)*t1*t7)*
-            t42*t43;
-    const Scalar t44 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m);
-    const Scalar t45 = t44*t39 + t44*t40;
-    const Scalar t46 = t44*t24 + t44*t25;
-    const Scalar t47 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m*p.m);
-    const Scalar t48 = t47*t24 + t47*t25;
-    out.u[2] = (t33*t45*t4*t1 + t36*t45*t1*t5 - t41*(t46*t39 + t46*t40)*t3 - (t48*t39 + t48*t40)*t1*t7*v_yaw*
-            memory.xi_u1)*t42*t43/t6;
-    const Scalar t49 = Scalar(1)/(p.Ix*p.Iy*p.m*p.m*p.m);
-    const Scalar t50 = t49*t21 + t49*t22;
-    const Scalar t51 = t50*t24 + t50*t25;
-    out.u[3] = (t51*t39 + t51*t40)*t42*v_yaw;
+    const Scalar t30 = ((t17*t4 + t16*t1*t6*x[11]*x[10])*t7 - (t18*t6 - t16*t4*t1*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((t16*t5)*t6 - t16*t4*t1*x[10])*t7 + t19*t4*t9)*memory.xi_u1_1 + v_x_pos;
+    const Scalar t31 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m);
+    const Scalar t32 = t31*t21;
+    const Scalar t33 = ((t17*t6 - t16*t4*t1*x[11]*x[10])*t7 + (t18*t4 + t16*t1*t6*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((-t16*t5)*t4 - t16*t1*t6*x[10])*t7 + t19*t9*t6)*memory.xi_u1_1 + v_y_pos;
+    const Scalar t34 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m*p.m);
+    const Scalar t35 = t34*t21;
+    const Scalar t36 = t7*t7;
+    const Scalar t37 = t23 + t24;
+    const Scalar t38 = t9*t9;
+    const Scalar t39 = (((t13 + t15)/p.m)*t1*memory.xi_u1 + t16*t3*x[10]*memory.xi_u1_1)*t7 +
+            (t16*(t1*memory.xi_u1_1 - t3*x[10]*memory.xi_u1))*t9*x[9] + v_z_pos;
+    const Scalar t40 = Scalar(1)/t29;
+    const Scalar t41 = Scalar(1)/memory.xi_u1;
+    out.u[1] = (t30*(t32*t7*t6 - t31*t4*t9*t3) - t33*(t32*t7*t4 + t31*t9*t6*t3) +
+            ((t35*t23 + t35*t24)*t36 + (t34*t37)*t38)*t3*v_yaw*memory.xi_u1 - t39*(t31*t37)*t1*t9)*t40*t41;
+    const Scalar t42 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m);
+    const Scalar t43 = t42*(t36 + t38);
+    const Scalar t44 = t42*t37;
+    const Scalar t45 = (Scalar(1)/(p.Ix*p.Iz*p.m*p.m*p.m))*t37;
+    out.u[2] = (t30*t43*t4*t1 + t33*t43*t1*t6 - t39*(t44*t36 + t44*t38)*t3 - (t45*t36 + t45*t38)*t1*t9*v_yaw*
+            memory.xi_u1)*t40*t41/t7;
+    const Scalar t46 = (Scalar(1)/(p.Ix*p.Iy*p.m*p.m*p.m))*t21;
+    const Scalar t47 = t46*t23 + t46*t24;
+    out.u[3] = (t47*t36 + t47*t38)*t40*v_yaw;
     if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
@@ -206,7 +200,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 488 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 461 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r,
@@ -220,78 +214,73 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     const Scalar t2 = c.alpha_x_pos_2/p.m;
     const Scalar t3 = ctrlgen::sin(x[4]);
     const Scalar t4 = ctrlgen::cos(x[5]);
-    const Scalar t5 = ctrlgen::sin(x[5]);
-    const Scalar t6 = ctrlgen::cos(x[3]);
-    const Scalar t7 = ctrlgen::sin(x[3]);
-    const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
-            (((t0*t1*x[10] + t2*t3)*t4 - (t0*t3*x[11] - t0*x[9])*t5)*t6 - ((t0*t3*x[9] - t0*x[11])*t4 - t2*t5)*t7)*
-            memory.xi_u1 - (t0*t6*t4*t3 + t0*t7*t5)*memory.xi_u1_1 - c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] +
-            c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
-    const Scalar t8 = c.alpha_y_pos_3/p.m;
-    const Scalar t9 = c.alpha_y_pos_2/p.m;
-    const Scalar v_y_pos = c.alpha_y_pos_0*r.y_pos[0] -
-            (((t8*t1*x[10] + t9*t3)*t5 + (t8*t3*x[11] - t8*x[9])*t4)*t6 - ((t8*t3*x[9] - t8*x[11])*t5 + t9*t4)*t7)*
-            memory.xi_u1 - (t8*t6*t5*t3 - t8*t4*t7)*memory.xi_u1_1 - c.alpha_y_pos_0*x[1] - c.alpha_y_pos_1*x[7] +
-            c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
-    const Scalar t10 = c.alpha_z_pos_3/p.m;
-    const Scalar v_z_pos = t10*t1*t7*x[9]*memory.xi_u1 -
-            (((c.alpha_z_pos_2/p.m)*memory.xi_u1 + t10*memory.xi_u1_1)*t1 - t10*t3*x[10]*memory.xi_u1)*t6 -
-            c.alpha_z_pos_0*x[2] + c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*r.z_pos[1] +
-            c.alpha_z_pos_2*p.g0 + c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
+    const Scalar t5 = t3*x[11] - x[9];
+    const Scalar t6 = ctrlgen::sin(x[5]);
+    const Scalar t7 = ctrlgen::cos(x[3]);
+    const Scalar t8 = t3*x[9] - x[11];
+    const Scalar t9 = ctrlgen::sin(x[3]);
+    const Scalar v_x_pos = c.alpha_x_pos_2*r.x_pos[2] -
+            (((t0*t1*x[10] + t2*t3)*t4 - (t0*t5)*t6)*t7 - ((t0*t8)*t4 - t2*t6)*t9)*memory.xi_u1 -
+            (t0*(t7*t4*t3 + t9*t6))*memory.xi_u1_1 - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - (x[6] - r.x_pos[1])*
+            c.alpha_x_pos_1 + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
+    const Scalar t10 = c.alpha_y_pos_3/p.m;
+    const Scalar t11 = c.alpha_y_pos_2/p.m;
+    const Scalar v_y_pos = c.alpha_y_pos_2*r.y_pos[2] -
+            (((t10*t1*x[10] + t11*t3)*t6 + (t10*t5)*t4)*t7 - ((t10*t8)*t6 + t11*t4)*t9)*memory.xi_u1 -
+            (t10*(t7*t6*t3 - t4*t9))*memory.xi_u1_1 - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - (x[7] - r.y_pos[1])*
+            c.alpha_y_pos_1 + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
+    const Scalar t12 = c.alpha_z_pos_3/p.m;
+    const Scalar v_z_pos = c.alpha_z_pos_2*p.g0 -
+            (((c.alpha_z_pos_2/p.m)*memory.xi_u1 + t12*memory.xi_u1_1)*t1 - t12*t3*x[10]*memory.xi_u1)*t7 + t12*t1*t9*
+            x[9]*memory.xi_u1 - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*c.alpha_z_pos_1 +
+            c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
     const Scalar v_yaw = r.yaw[2] - (x[5] - r.yaw[0])*c.alpha_yaw_0 - (x[11] - r.yaw[1])*c.alpha_yaw_1;
-    const Scalar t11 = x[9]*x[9]/p.m;
-    const Scalar t12 = x[11]*x[11];
-    const Scalar t13 = x[10]*x[10]/p.m;
-    const Scalar t14 = Scalar(2)/p.m;
-    const Scalar t15 = (t11 + t12/p.m + t13)*t3 - t14*x[9]*x[11];
-    const Scalar t16 = -x[9]/p.m;
-    const Scalar t17 = (t14*t3*x[11] + t16)*x[9] - t12/p.m;
-    const Scalar t18 = t3*x[11]/p.m + t16;
-    const Scalar t19 = t3*x[9]/p.m - x[11]/p.m;
-    const Scalar t20 = ((t15*t4 + t14*t1*t5*x[11]*x[10])*t6 - (t17*t5 - t14*t4*t1*x[9]*x[10])*t7)*memory.xi_u1 +
-            Scalar(2)*((t18*t5 - t4*t1*x[10]/p.m)*t6 + t19*t4*t7)*memory.xi_u1_1 + v_x_pos;
+    const Scalar t13 = x[9]*x[9];
+    const Scalar t14 = x[11]*x[11];
+    const Scalar t15 = x[10]*x[10];
+    const Scalar t16 = Scalar(2)/p.m;
+    const Scalar t17 = ((t13 + t14 + t15)/p.m)*t3 - t16*x[9]*x[11];
+    const Scalar t18 = (t16*t3*x[11] - x[9]/p.m)*x[9] - t14/p.m;
+    const Scalar t19 = t16*t8;
+    const Scalar t20 = ((t17*t4 + t16*t1*t6*x[11]*x[10])*t7 - (t18*t6 - t16*t4*t1*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((t16*t5)*t6 - t16*t4*t1*x[10])*t7 + t19*t4*t9)*memory.xi_u1_1 + v_x_pos;
     const Scalar t21 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m);
-    const Scalar t22 = t1*t1;
-    const Scalar t23 = t3*t3;
-    const Scalar t24 = t21*t22 + t21*t23;
-    const Scalar t25 = ((t15*t5 - t14*t4*t1*x[11]*x[10])*t6 + (t17*t4 + t14*t1*t5*x[9]*x[10])*t7)*memory.xi_u1 -
-            Scalar(2)*((t18*t4 + t1*t5*x[10]/p.m)*t6 - t19*t7*t5)*memory.xi_u1_1 + v_y_pos;
-    const Scalar t26 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t27 = t26*t22 + t26*t23;
-    const Scalar t28 = t4*t4;
-    const Scalar t29 = t5*t5;
-    const Scalar t30 = t6*t6;
-    const Scalar t31 = t7*t7;
-    const Scalar t32 = ((t11 + t13)*t1*memory.xi_u1 + t14*t3*x[10]*memory.xi_u1_1)*t6 +
-            (t14*t1*memory.xi_u1_1 - t14*t3*x[10]*memory.xi_u1)*t7*x[9] + v_z_pos;
-    const Scalar t33 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t34 = t33*t22;
-    const Scalar t35 = t33*t23;
-    const Scalar t36 = t34 + t35;
-    const Scalar t37 = t36*t28 + t36*t29;
-    const Scalar t38 = t37*t30 + t37*t31;
-    const Scalar t39 = Scalar(1)/(t38*memory.xi_u1);
-    const Scalar t40 = memory.xi_u1*t39;
-    const Scalar t41 = t38*t39;
-    out.u[1] = (t20*(t24*t6*t5 - t21*t4*t7*t3) - t25*(t24*t6*t4 + t21*t7*t5*t3) +
-            ((t27*t28 + t27*t29)*t30 + (t26*t28 + t26*t29)*t31)*t3*v_yaw*memory.xi_u1 - t32*(t21*t28 + t21*t29)*t1*t7)*
-            t40*t41;
-    const Scalar t42 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m);
-    const Scalar t43 = t42*t30 + t42*t31;
-    const Scalar t44 = t42*t28 + t42*t29;
-    const Scalar t45 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m*p.m);
-    const Scalar t46 = t45*t28 + t45*t29;
-    out.u[2] = (t20*t43*t4*t1 + t25*t43*t1*t5 - t32*(t44*t30 + t44*t31)*t3 - (t46*t30 + t46*t31)*t1*t7*v_yaw*
-            memory.xi_u1)*t40*t41/t6;
-    const Scalar t47 = Scalar(1)/(p.Ix*p.Iy*p.m*p.m*p.m);
-    const Scalar t48 = t47*t22 + t47*t23;
-    const Scalar t49 = t48*t28 + t48*t29;
-    out.u[3] = (t49*t30 + t49*t31)*t40*v_yaw;
-    const Scalar t50 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
-    const Scalar t51 = t50*t22 + t50*t23;
-    const Scalar t52 = t34 + t35 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar w_u1 = (t20*(t51*t7*t5 + t50*t6*t4*t3) - t25*(t51*t4*t7 - t50*t6*t5*t3) + t32*(t50*t28 + t50*t29)*t6*
-            t1 + (t52*t28 + t52*t29)*t6*t7*t3*v_yaw*memory.xi_u1)*t40;
+    const Scalar t22 = t1*t1 + t3*t3;
+    const Scalar t23 = t21*t22;
+    const Scalar t24 = ((t17*t6 - t16*t4*t1*x[11]*x[10])*t7 + (t18*t4 + t16*t1*t6*x[9]*x[10])*t9)*memory.xi_u1 +
+            (((-t16*t5)*t4 - t16*t1*t6*x[10])*t7 + t19*t9*t6)*memory.xi_u1_1 + v_y_pos;
+    const Scalar t25 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m*p.m);
+    const Scalar t26 = t25*t22;
+    const Scalar t27 = t4*t4;
+    const Scalar t28 = t6*t6;
+    const Scalar t29 = t7*t7;
+    const Scalar t30 = t27 + t28;
+    const Scalar t31 = t9*t9;
+    const Scalar t32 = (((t13 + t15)/p.m)*t1*memory.xi_u1 + t16*t3*x[10]*memory.xi_u1_1)*t7 +
+            (t16*(t1*memory.xi_u1_1 - t3*x[10]*memory.xi_u1))*t9*x[9] + v_z_pos;
+    const Scalar t33 = (Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m))*t22;
+    const Scalar t34 = t33;
+    const Scalar t35 = t34*t27 + t34*t28;
+    const Scalar t36 = t35*t29 + t35*t31;
+    const Scalar t37 = Scalar(1)/(t36*memory.xi_u1);
+    const Scalar t38 = memory.xi_u1*t37;
+    const Scalar t39 = t36*t37;
+    out.u[1] = (t20*(t23*t7*t6 - t21*t4*t9*t3) - t24*(t23*t7*t4 + t21*t9*t6*t3) +
+            ((t26*t27 + t26*t28)*t29 + (t25*t30)*t31)*t3*v_yaw*memory.xi_u1 - t32*(t21*t30)*t1*t9)*t38*t39;
+    const Scalar t40 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m);
+    const Scalar t41 = t40*(t29 + t31);
+    const Scalar t42 = t40*t30;
+    const Scalar t43 = (Scalar(1)/(p.Ix*p.Iz*p.m*p.m*p.m))*t30;
+    out.u[2] = (t20*t41*t4*t1 + t24*t41*t1*t6 - t32*(t42*t29 + t42*t31)*t3 - (t43*t29 + t43*t31)*t1*t9*v_yaw*
+            memory.xi_u1)*t38*t39/t7;
+    const Scalar t44 = (Scalar(1)/(p.Ix*p.Iy*p.m*p.m*p.m))*t22;
+    const Scalar t45 = t44*t27 + t44*t28;
+    out.u[3] = (t45*t29 + t45*t31)*t38*v_yaw;
+    const Scalar t46 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
+    const Scalar t47 = t46*t22;
+    const Scalar t48 = t33 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
+    const Scalar w_u1 = (t20*(t47*t9*t6 + t46*t7*t4*t3) - t24*(t47*t4*t9 - t46*t7*t6*t3) + t32*(t46*t30)*t7*t1 +
+            (t48*t27 + t48*t28)*t7*t9*t3*v_yaw*memory.xi_u1)*t38;
     out.w_u1 = w_u1;
     if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
@@ -320,10 +309,10 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     static_cast<void>(u);
     ControllerStateVector<Scalar> out{};
     out[0] = z[1];
-    const Scalar t0 = x[9]*x[9]/p.m;
+    const Scalar t0 = x[9]*x[9];
     const Scalar t1 = x[11]*x[11];
-    const Scalar t2 = t1/p.m;
-    const Scalar t3 = x[10]*x[10]/p.m;
+    const Scalar t2 = x[10]*x[10];
+    const Scalar t3 = (t0 + t1 + t2)/p.m;
     const Scalar t4 = ctrlgen::sin(x[4]);
     const Scalar t5 = c.alpha_x_pos_3/p.m;
     const Scalar t6 = ctrlgen::cos(x[4]);
@@ -334,44 +323,40 @@ inline ControllerStateVector<Scalar> controller_rates(const Params<Scalar>& p, c
     const Scalar t11 = t10 + t5*t4;
     const Scalar t12 = ctrlgen::sin(x[5]);
     const Scalar t13 = ctrlgen::cos(x[3]);
-    const Scalar t14 = t7*t4*x[11];
-    const Scalar t15 = (t14 - x[9]/p.m)*x[9];
-    const Scalar t16 = -t1/p.m;
-    const Scalar t17 = ctrlgen::sin(x[3]);
-    const Scalar t18 = t7*t4*x[9] - t7*x[11];
-    const Scalar t19 = t14 - t7*x[9];
-    const Scalar t20 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
-    const Scalar t21 = t6*t6;
-    const Scalar t22 = t4*t4;
-    const Scalar t23 = t20*t21 + t20*t22;
-    const Scalar t24 = c.alpha_y_pos_3/p.m;
-    const Scalar t25 = t10 + t24*t4;
-    const Scalar t26 = c.alpha_z_pos_3/p.m;
-    const Scalar t27 = t26*z[0] + t7*z[1];
-    const Scalar t28 = t9*t9;
-    const Scalar t29 = t12*t12;
-    const Scalar t30 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t31 = t30*t21;
-    const Scalar t32 = t30*t22;
-    const Scalar t33 = t31 + t32 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    const Scalar t34 = t31 + t32;
-    const Scalar t35 = t34*t28 + t34*t29;
-    const Scalar t36 = t35*t13*t13 + t35*t17*t17;
-    out[1] = ((((((t0 + t2 + t3 - c.alpha_x_pos_2/p.m)*t4 - t5*t6*x[10] + t8)*t9 + (t11*x[11] - t5*x[9])*t12)*t13 +
-            ((t11*x[9] - t5*x[11])*t9 - (t15 + t16 + c.alpha_x_pos_2/p.m)*t12)*t17)*z[0] +
-            ((t18*t9 - t5*t12)*t17 + (t19*t12 - t11*t9)*t13)*z[1] - c.alpha_x_pos_0*x[0] + c.alpha_x_pos_0*r.x_pos[0] -
-            c.alpha_x_pos_1*x[6] + c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] + c.alpha_x_pos_3*
-            r.x_pos[3] + r.x_pos[4])*(t23*t17*t12 + t20*t13*t9*t4) -
-            (((((t0 + t2 + t3 - c.alpha_y_pos_2/p.m)*t4 - t24*t6*x[10] + t8)*t12 - (t25*x[11] - t24*x[9])*t9)*t13 +
-            ((t25*x[9] - t24*x[11])*t12 + (t15 + t16 + c.alpha_y_pos_2/p.m)*t9)*t17)*z[0] +
-            ((t18*t12 + t24*t9)*t17 - (t19*t9 + t25*t12)*t13)*z[1] - c.alpha_y_pos_0*x[1] + c.alpha_y_pos_0*
-            r.y_pos[0] - c.alpha_y_pos_1*x[7] + c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] +
-            c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4])*(t23*t9*t17 - t20*t13*t12*t4) +
-            ((((t0 + t3 - c.alpha_z_pos_2/p.m)*z[0] - t26*z[1])*t6 + t27*t4*x[10])*t13 + (t27*t6 - t7*t4*x[10]*z[0])*
-            t17*x[9] - c.alpha_z_pos_0*x[2] + c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*
-            r.z_pos[1] + c.alpha_z_pos_2*p.g0 + c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4])*
-            (t20*t28 + t20*t29)*t13*t6 - (t33*t28 + t33*t29)*
-            ((x[5] - r.yaw[0])*c.alpha_yaw_0 + (x[11] - r.yaw[1])*c.alpha_yaw_1 - r.yaw[2])*t13*t17*t4*z[0])/t36;
+    const Scalar t14 = (t7*t4*x[11] - x[9]/p.m)*x[9];
+    const Scalar t15 = -t1/p.m;
+    const Scalar t16 = ctrlgen::sin(x[3]);
+    const Scalar t17 = t7*(t4*x[9] - x[11]);
+    const Scalar t18 = t7*(t4*x[11] - x[9]);
+    const Scalar t19 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
+    const Scalar t20 = t6*t6 + t4*t4;
+    const Scalar t21 = t19*t20;
+    const Scalar t22 = c.alpha_y_pos_3/p.m;
+    const Scalar t23 = t10 + t22*t4;
+    const Scalar t24 = c.alpha_z_pos_3/p.m;
+    const Scalar t25 = t24*z[0] + t7*z[1];
+    const Scalar t26 = t9*t9;
+    const Scalar t27 = t12*t12;
+    const Scalar t28 = (Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m))*t20;
+    const Scalar t29 = t28 - Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
+    const Scalar t30 = t28;
+    const Scalar t31 = t30*t26 + t30*t27;
+    const Scalar t32 = t31*t13*t13 + t31*t16*t16;
+    out[1] = ((((((t3 - c.alpha_x_pos_2/p.m)*t4 - t5*t6*x[10] + t8)*t9 + (t11*x[11] - t5*x[9])*t12)*t13 +
+            ((t11*x[9] - t5*x[11])*t9 - (t14 + t15 + c.alpha_x_pos_2/p.m)*t12)*t16)*z[0] +
+            ((t17*t9 - t5*t12)*t16 + (t18*t12 - t11*t9)*t13)*z[1] - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 -
+            (x[6] - r.x_pos[1])*c.alpha_x_pos_1 + c.alpha_x_pos_2*r.x_pos[2] + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4])*
+            (t21*t16*t12 + t19*t13*t9*t4) -
+            (((((t3 - c.alpha_y_pos_2/p.m)*t4 - t22*t6*x[10] + t8)*t12 - (t23*x[11] - t22*x[9])*t9)*t13 +
+            ((t23*x[9] - t22*x[11])*t12 + (t14 + t15 + c.alpha_y_pos_2/p.m)*t9)*t16)*z[0] +
+            ((t17*t12 + t22*t9)*t16 - (t18*t9 + t23*t12)*t13)*z[1] - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 -
+            (x[7] - r.y_pos[1])*c.alpha_y_pos_1 + c.alpha_y_pos_2*r.y_pos[2] + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4])*
+            (t21*t9*t16 - t19*t13*t12*t4) +
+            (c.alpha_z_pos_2*p.g0 + ((((t0 + t2)/p.m - c.alpha_z_pos_2/p.m)*z[0] - t24*z[1])*t6 + t25*t4*x[10])*t13 +
+            (t25*t6 - t7*t4*x[10]*z[0])*t16*x[9] - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*
+            c.alpha_z_pos_1 + c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4])*(t19*(t26 + t27))*
+            t13*t6 - (t29*t26 + t29*t27)*
+            ((x[5] - r.yaw[0])*c.alpha_yaw_0 + (x[11] - r.yaw[1])*c.alpha_yaw_1 - r.yaw[2])*t13*t16*t4*z[0])/t32;
     return out;
 }
 
@@ -432,13 +417,13 @@ struct Coefficients {
     Scalar k1{};  // alpha_x_pos_2/m
     Scalar k2{};  // alpha_y_pos_3/m
     Scalar k3{};  // alpha_y_pos_2/m
-    Scalar k4{};  // alpha_z_pos_3/m
+    Scalar k4{};  // alpha_z_pos_2*g0
     Scalar k5{};  // alpha_z_pos_2/m
-    Scalar k6{};  // alpha_z_pos_2*g0
+    Scalar k6{};  // alpha_z_pos_3/m
     Scalar k7{};  // 2/m
     Scalar k8{};  // 1/(Ix*Iy*Iz*m^2)
-    Scalar k9{};  // 1/(Ix*Iy*Iz*m^3)
-    Scalar k10{};  // -1/(Ix*Iy*Iz*m^3)
+    Scalar k9{};  // -1/(Ix*Iy*Iz*m^3)
+    Scalar k10{};  // 1/(Ix*Iy*Iz*m^3)
     Scalar k11{};  // 1/(Iy*Iz*m^2)
     Scalar k12{};  // 1/(Iy*Iz*m^3)
     Scalar k13{};  // 1/(Ix*Iz*m^2)
@@ -457,13 +442,13 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     k.k1 = c.alpha_x_pos_2/p.m;
     k.k2 = c.alpha_y_pos_3/p.m;
     k.k3 = c.alpha_y_pos_2/p.m;
-    k.k4 = c.alpha_z_pos_3/p.m;
+    k.k4 = c.alpha_z_pos_2*p.g0;
     k.k5 = c.alpha_z_pos_2/p.m;
-    k.k6 = c.alpha_z_pos_2*p.g0;
+    k.k6 = c.alpha_z_pos_3/p.m;
     k.k7 = Scalar(2)/p.m;
     k.k8 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m);
-    k.k9 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
-    k.k10 = -Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
+    k.k9 = -Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
+    k.k10 = Scalar(1)/(p.Ix*p.Iy*p.Iz*p.m*p.m*p.m);
     k.k11 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m);
     k.k12 = Scalar(1)/(p.Iy*p.Iz*p.m*p.m*p.m);
     k.k13 = Scalar(1)/(p.Ix*p.Iz*p.m*p.m);
@@ -475,7 +460,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 535 operations (arithmetic and calls, every mode's branch counted).
+// 514 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -484,82 +469,76 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     const Scalar t0 = ctrlgen::cos(x[4]);
     const Scalar t1 = ctrlgen::sin(x[4]);
     const Scalar t2 = ctrlgen::cos(x[5]);
-    const Scalar t3 = ctrlgen::sin(x[5]);
-    const Scalar t4 = ctrlgen::cos(x[3]);
-    const Scalar t5 = ctrlgen::sin(x[3]);
-    const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
-            (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t1*x[11] - k.k0*x[9])*t3)*t4 -
-            ((k.k0*t1*x[9] - k.k0*x[11])*t2 - k.k1*t3)*t5)*memory.xi_u1 - (k.k0*t4*t2*t1 + k.k0*t5*t3)*memory.xi_u1_1 -
-            c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] + c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] +
-            c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
+    const Scalar t3 = t1*x[11] - x[9];
+    const Scalar t4 = ctrlgen::sin(x[5]);
+    const Scalar t5 = ctrlgen::cos(x[3]);
+    const Scalar t6 = t1*x[9] - x[11];
+    const Scalar t7 = ctrlgen::sin(x[3]);
+    const Scalar v_x_pos = c.alpha_x_pos_2*r.x_pos[2] -
+            (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t3)*t4)*t5 - ((k.k0*t6)*t2 - k.k1*t4)*t7)*memory.xi_u1 -
+            (k.k0*(t5*t2*t1 + t7*t4))*memory.xi_u1_1 - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - (x[6] - r.x_pos[1])*
+            c.alpha_x_pos_1 + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
     out.v_x_pos = v_x_pos;
-    const Scalar v_y_pos = c.alpha_y_pos_0*r.y_pos[0] -
-            (((k.k2*t0*x[10] + k.k3*t1)*t3 + (k.k2*t1*x[11] - k.k2*x[9])*t2)*t4 -
-            ((k.k2*t1*x[9] - k.k2*x[11])*t3 + k.k3*t2)*t5)*memory.xi_u1 - (k.k2*t4*t3*t1 - k.k2*t2*t5)*memory.xi_u1_1 -
-            c.alpha_y_pos_0*x[1] - c.alpha_y_pos_1*x[7] + c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] +
-            c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
+    const Scalar v_y_pos = c.alpha_y_pos_2*r.y_pos[2] -
+            (((k.k2*t0*x[10] + k.k3*t1)*t4 + (k.k2*t3)*t2)*t5 - ((k.k2*t6)*t4 + k.k3*t2)*t7)*memory.xi_u1 -
+            (k.k2*(t5*t4*t1 - t2*t7))*memory.xi_u1_1 - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - (x[7] - r.y_pos[1])*
+            c.alpha_y_pos_1 + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
     out.v_y_pos = v_y_pos;
-    const Scalar v_z_pos = k.k4*t0*t5*x[9]*memory.xi_u1 -
-            ((k.k5*memory.xi_u1 + k.k4*memory.xi_u1_1)*t0 - k.k4*t1*x[10]*memory.xi_u1)*t4 - c.alpha_z_pos_0*x[2] +
-            c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*r.z_pos[1] + k.k6 + c.alpha_z_pos_2*
-            r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
+    const Scalar v_z_pos = k.k4 - ((k.k5*memory.xi_u1 + k.k6*memory.xi_u1_1)*t0 - k.k6*t1*x[10]*memory.xi_u1)*t5 + k.k6*
+            t0*t7*x[9]*memory.xi_u1 - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*c.alpha_z_pos_1 +
+            c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
     out.v_z_pos = v_z_pos;
     const Scalar v_yaw = r.yaw[2] - (x[5] - r.yaw[0])*c.alpha_yaw_0 - (x[11] - r.yaw[1])*c.alpha_yaw_1;
     out.v_yaw = v_yaw;
-    const Scalar t6 = x[9]*x[9]/p.m;
-    const Scalar t7 = x[11]*x[11];
-    const Scalar t8 = x[10]*x[10]/p.m;
-    const Scalar t9 = (t6 + t7/p.m + t8)*t1 - k.k7*x[9]*x[11];
-    const Scalar t10 = -x[9]/p.m;
-    const Scalar t11 = (k.k7*t1*x[11] + t10)*x[9] - t7/p.m;
-    const Scalar t12 = t1*x[11]/p.m + t10;
-    const Scalar t13 = t1*x[9]/p.m - x[11]/p.m;
-    const Scalar t14 = t0*t0;
-    const Scalar t15 = t1*t1;
-    const Scalar t16 = k.k8*t14 + k.k8*t15;
-    const Scalar t17 = t2*t2;
-    const Scalar t18 = t3*t3;
-    const Scalar t19 = k.k9*t14;
-    const Scalar t20 = k.k9*t15;
-    const Scalar t21 = t19 + t20 + k.k10;
-    const Scalar t22 = t19 + t20;
-    const Scalar t23 = t22*t17 + t22*t18;
-    const Scalar t24 = t23*t4*t4 + t23*t5*t5;
-    const Scalar w_u1 = ((((t9*t2 + k.k7*t0*t3*x[11]*x[10])*t4 - (t11*t3 - k.k7*t2*t0*x[9]*x[10])*t5)*memory.xi_u1 +
-            Scalar(2)*((t12*t3 - t2*t0*x[10]/p.m)*t4 + t13*t2*t5)*memory.xi_u1_1 + v_x_pos)*
-            (t16*t5*t3 + k.k8*t4*t2*t1) -
-            (((t9*t3 - k.k7*t2*t0*x[11]*x[10])*t4 + (t11*t2 + k.k7*t0*t3*x[9]*x[10])*t5)*memory.xi_u1 - Scalar(2)*
-            ((t12*t2 + t0*t3*x[10]/p.m)*t4 - t13*t5*t3)*memory.xi_u1_1 + v_y_pos)*(t16*t2*t5 - k.k8*t4*t3*t1) +
-            (((t6 + t8)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t4 +
-            (k.k7*t0*memory.xi_u1_1 - k.k7*t1*x[10]*memory.xi_u1)*t5*x[9] + v_z_pos)*(k.k8*t17 + k.k8*t18)*t4*t0 +
-            (t21*t17 + t21*t18)*t4*t5*t1*v_yaw*memory.xi_u1)/t24;
+    const Scalar t8 = x[9]*x[9];
+    const Scalar t9 = x[11]*x[11];
+    const Scalar t10 = x[10]*x[10];
+    const Scalar t11 = ((t8 + t9 + t10)/p.m)*t1 - k.k7*x[9]*x[11];
+    const Scalar t12 = (k.k7*t1*x[11] - x[9]/p.m)*x[9] - t9/p.m;
+    const Scalar t13 = k.k7*t6;
+    const Scalar t14 = t0*t0 + t1*t1;
+    const Scalar t15 = k.k8*t14;
+    const Scalar t16 = t2*t2;
+    const Scalar t17 = t4*t4;
+    const Scalar t18 = k.k10*t14;
+    const Scalar t19 = k.k9 + t18;
+    const Scalar t20 = t18;
+    const Scalar t21 = t20*t16 + t20*t17;
+    const Scalar t22 = t21*t5*t5 + t21*t7*t7;
+    const Scalar w_u1 = ((((t11*t2 + k.k7*t0*t4*x[11]*x[10])*t5 - (t12*t4 - k.k7*t2*t0*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((k.k7*t3)*t4 - k.k7*t2*t0*x[10])*t5 + t13*t2*t7)*memory.xi_u1_1 + v_x_pos)*(t15*t7*t4 + k.k8*t5*t2*t1) -
+            (((t11*t4 - k.k7*t2*t0*x[11]*x[10])*t5 + (t12*t2 + k.k7*t0*t4*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((-k.k7*t3)*t2 - k.k7*t0*t4*x[10])*t5 + t13*t7*t4)*memory.xi_u1_1 + v_y_pos)*(t15*t2*t7 - k.k8*t5*t4*t1) +
+            ((((t8 + t10)/p.m)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t5 +
+            (k.k7*(t0*memory.xi_u1_1 - t1*x[10]*memory.xi_u1))*t7*x[9] + v_z_pos)*(k.k8*(t16 + t17))*t5*t0 +
+            (t19*t16 + t19*t17)*t5*t7*t1*v_yaw*memory.xi_u1)/t22;
     out.w_u1 = w_u1;
     // regular: u = A^-1 (v - b)
     out.mode = Mode::regular;
     out.u[0] = memory.xi_u1;
-    const Scalar t25 = ((t9*t2 + k.k7*t0*t3*x[11]*x[10])*t4 - (t11*t3 - k.k7*t2*t0*x[9]*x[10])*t5)*memory.xi_u1 +
-            Scalar(2)*((t12*t3 - t2*t0*x[10]/p.m)*t4 + t13*t2*t5)*memory.xi_u1_1 + v_x_pos;
-    const Scalar t26 = k.k11*t14 + k.k11*t15;
-    const Scalar t27 = ((t9*t3 - k.k7*t2*t0*x[11]*x[10])*t4 + (t11*t2 + k.k7*t0*t3*x[9]*x[10])*t5)*memory.xi_u1 -
-            Scalar(2)*((t12*t2 + t0*t3*x[10]/p.m)*t4 - t13*t5*t3)*memory.xi_u1_1 + v_y_pos;
-    const Scalar t28 = k.k12*t14 + k.k12*t15;
-    const Scalar t29 = t4*t4;
-    const Scalar t30 = t5*t5;
-    const Scalar t31 = ((t6 + t8)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t4 +
-            (k.k7*t0*memory.xi_u1_1 - k.k7*t1*x[10]*memory.xi_u1)*t5*x[9] + v_z_pos;
-    const Scalar t32 = Scalar(1)/t24;
-    const Scalar t33 = Scalar(1)/memory.xi_u1;
-    out.u[1] = (t25*(t26*t4*t3 - k.k11*t2*t5*t1) - t27*(t26*t4*t2 + k.k11*t5*t3*t1) +
-            ((t28*t17 + t28*t18)*t29 + (k.k12*t17 + k.k12*t18)*t30)*t1*v_yaw*memory.xi_u1 - t31*(k.k11*t17 + k.k11*t18)*
-            t0*t5)*t32*t33;
-    const Scalar t34 = k.k13*t29 + k.k13*t30;
-    const Scalar t35 = k.k13*t17 + k.k13*t18;
-    const Scalar t36 = k.k14*t17 + k.k14*t18;
-    out.u[2] = (t25*t34*t2*t0 + t27*t34*t0*t3 - t31*(t35*t29 + t35*t30)*t1 - (t36*t29 + t36*t30)*t0*t5*v_yaw*
-            memory.xi_u1)*t32*t33/t4;
-    const Scalar t37 = k.k15*t14 + k.k15*t15;
-    const Scalar t38 = t37*t17 + t37*t18;
-    out.u[3] = (t38*t29 + t38*t30)*t32*v_yaw;
+    const Scalar t23 = ((t11*t2 + k.k7*t0*t4*x[11]*x[10])*t5 - (t12*t4 - k.k7*t2*t0*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((k.k7*t3)*t4 - k.k7*t2*t0*x[10])*t5 + t13*t2*t7)*memory.xi_u1_1 + v_x_pos;
+    const Scalar t24 = k.k11*t14;
+    const Scalar t25 = ((t11*t4 - k.k7*t2*t0*x[11]*x[10])*t5 + (t12*t2 + k.k7*t0*t4*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((-k.k7*t3)*t2 - k.k7*t0*t4*x[10])*t5 + t13*t7*t4)*memory.xi_u1_1 + v_y_pos;
+    const Scalar t26 = k.k12*t14;
+    const Scalar t27 = t5*t5;
+    const Scalar t28 = t16 + t17;
+    const Scalar t29 = t7*t7;
+    const Scalar t30 = (((t8 + t10)/p.m)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t5 +
+            (k.k7*(t0*memory.xi_u1_1 - t1*x[10]*memory.xi_u1))*t7*x[9] + v_z_pos;
+    const Scalar t31 = Scalar(1)/t22;
+    const Scalar t32 = Scalar(1)/memory.xi_u1;
+    out.u[1] = (t23*(t24*t5*t4 - k.k11*t2*t7*t1) - t25*(t24*t5*t2 + k.k11*t7*t4*t1) +
+            ((t26*t16 + t26*t17)*t27 + (k.k12*t28)*t29)*t1*v_yaw*memory.xi_u1 - t30*(k.k11*t28)*t0*t7)*t31*t32;
+    const Scalar t33 = k.k13*(t27 + t29);
+    const Scalar t34 = k.k13*t28;
+    const Scalar t35 = k.k14*t28;
+    out.u[2] = (t23*t33*t2*t0 + t25*t33*t0*t4 - t30*(t34*t27 + t34*t29)*t1 - (t35*t27 + t35*t29)*t0*t7*v_yaw*
+            memory.xi_u1)*t31*t32/t5;
+    const Scalar t36 = k.k15*t14;
+    const Scalar t37 = t36*t16 + t36*t17;
+    out.u[3] = (t37*t27 + t37*t29)*t31*v_yaw;
     if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
         return out;
@@ -568,7 +547,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 445 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 418 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -580,69 +559,64 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     const Scalar t0 = ctrlgen::cos(x[4]);
     const Scalar t1 = ctrlgen::sin(x[4]);
     const Scalar t2 = ctrlgen::cos(x[5]);
-    const Scalar t3 = ctrlgen::sin(x[5]);
-    const Scalar t4 = ctrlgen::cos(x[3]);
-    const Scalar t5 = ctrlgen::sin(x[3]);
-    const Scalar v_x_pos = c.alpha_x_pos_0*r.x_pos[0] -
-            (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t1*x[11] - k.k0*x[9])*t3)*t4 -
-            ((k.k0*t1*x[9] - k.k0*x[11])*t2 - k.k1*t3)*t5)*memory.xi_u1 - (k.k0*t4*t2*t1 + k.k0*t5*t3)*memory.xi_u1_1 -
-            c.alpha_x_pos_0*x[0] - c.alpha_x_pos_1*x[6] + c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] +
-            c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
-    const Scalar v_y_pos = c.alpha_y_pos_0*r.y_pos[0] -
-            (((k.k2*t0*x[10] + k.k3*t1)*t3 + (k.k2*t1*x[11] - k.k2*x[9])*t2)*t4 -
-            ((k.k2*t1*x[9] - k.k2*x[11])*t3 + k.k3*t2)*t5)*memory.xi_u1 - (k.k2*t4*t3*t1 - k.k2*t2*t5)*memory.xi_u1_1 -
-            c.alpha_y_pos_0*x[1] - c.alpha_y_pos_1*x[7] + c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] +
-            c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
-    const Scalar v_z_pos = k.k4*t0*t5*x[9]*memory.xi_u1 -
-            ((k.k5*memory.xi_u1 + k.k4*memory.xi_u1_1)*t0 - k.k4*t1*x[10]*memory.xi_u1)*t4 - c.alpha_z_pos_0*x[2] +
-            c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*r.z_pos[1] + k.k6 + c.alpha_z_pos_2*
-            r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
+    const Scalar t3 = t1*x[11] - x[9];
+    const Scalar t4 = ctrlgen::sin(x[5]);
+    const Scalar t5 = ctrlgen::cos(x[3]);
+    const Scalar t6 = t1*x[9] - x[11];
+    const Scalar t7 = ctrlgen::sin(x[3]);
+    const Scalar v_x_pos = c.alpha_x_pos_2*r.x_pos[2] -
+            (((k.k0*t0*x[10] + k.k1*t1)*t2 - (k.k0*t3)*t4)*t5 - ((k.k0*t6)*t2 - k.k1*t4)*t7)*memory.xi_u1 -
+            (k.k0*(t5*t2*t1 + t7*t4))*memory.xi_u1_1 - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 - (x[6] - r.x_pos[1])*
+            c.alpha_x_pos_1 + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4];
+    const Scalar v_y_pos = c.alpha_y_pos_2*r.y_pos[2] -
+            (((k.k2*t0*x[10] + k.k3*t1)*t4 + (k.k2*t3)*t2)*t5 - ((k.k2*t6)*t4 + k.k3*t2)*t7)*memory.xi_u1 -
+            (k.k2*(t5*t4*t1 - t2*t7))*memory.xi_u1_1 - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 - (x[7] - r.y_pos[1])*
+            c.alpha_y_pos_1 + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4];
+    const Scalar v_z_pos = k.k4 - ((k.k5*memory.xi_u1 + k.k6*memory.xi_u1_1)*t0 - k.k6*t1*x[10]*memory.xi_u1)*t5 + k.k6*
+            t0*t7*x[9]*memory.xi_u1 - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*c.alpha_z_pos_1 +
+            c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4];
     const Scalar v_yaw = r.yaw[2] - (x[5] - r.yaw[0])*c.alpha_yaw_0 - (x[11] - r.yaw[1])*c.alpha_yaw_1;
-    const Scalar t6 = x[9]*x[9]/p.m;
-    const Scalar t7 = x[11]*x[11];
-    const Scalar t8 = x[10]*x[10]/p.m;
-    const Scalar t9 = (t6 + t7/p.m + t8)*t1 - k.k7*x[9]*x[11];
-    const Scalar t10 = -x[9]/p.m;
-    const Scalar t11 = (k.k7*t1*x[11] + t10)*x[9] - t7/p.m;
-    const Scalar t12 = t1*x[11]/p.m + t10;
-    const Scalar t13 = t1*x[9]/p.m - x[11]/p.m;
-    const Scalar t14 = ((t9*t2 + k.k7*t0*t3*x[11]*x[10])*t4 - (t11*t3 - k.k7*t2*t0*x[9]*x[10])*t5)*memory.xi_u1 +
-            Scalar(2)*((t12*t3 - t2*t0*x[10]/p.m)*t4 + t13*t2*t5)*memory.xi_u1_1 + v_x_pos;
-    const Scalar t15 = t0*t0;
-    const Scalar t16 = t1*t1;
-    const Scalar t17 = k.k11*t15 + k.k11*t16;
-    const Scalar t18 = ((t9*t3 - k.k7*t2*t0*x[11]*x[10])*t4 + (t11*t2 + k.k7*t0*t3*x[9]*x[10])*t5)*memory.xi_u1 -
-            Scalar(2)*((t12*t2 + t0*t3*x[10]/p.m)*t4 - t13*t5*t3)*memory.xi_u1_1 + v_y_pos;
-    const Scalar t19 = k.k12*t15 + k.k12*t16;
-    const Scalar t20 = t2*t2;
-    const Scalar t21 = t3*t3;
-    const Scalar t22 = t4*t4;
-    const Scalar t23 = t5*t5;
-    const Scalar t24 = ((t6 + t8)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t4 +
-            (k.k7*t0*memory.xi_u1_1 - k.k7*t1*x[10]*memory.xi_u1)*t5*x[9] + v_z_pos;
-    const Scalar t25 = k.k9*t15;
-    const Scalar t26 = k.k9*t16;
-    const Scalar t27 = t25 + t26;
-    const Scalar t28 = t27*t20 + t27*t21;
-    const Scalar t29 = t28*t22 + t28*t23;
-    const Scalar t30 = Scalar(1)/(t29*memory.xi_u1);
-    const Scalar t31 = memory.xi_u1*t30;
-    const Scalar t32 = t29*t30;
-    out.u[1] = (t14*(t17*t4*t3 - k.k11*t2*t5*t1) - t18*(t17*t4*t2 + k.k11*t5*t3*t1) +
-            ((t19*t20 + t19*t21)*t22 + (k.k12*t20 + k.k12*t21)*t23)*t1*v_yaw*memory.xi_u1 - t24*(k.k11*t20 + k.k11*t21)*
-            t0*t5)*t31*t32;
-    const Scalar t33 = k.k13*t22 + k.k13*t23;
-    const Scalar t34 = k.k13*t20 + k.k13*t21;
-    const Scalar t35 = k.k14*t20 + k.k14*t21;
-    out.u[2] = (t14*t33*t2*t0 + t18*t33*t0*t3 - t24*(t34*t22 + t34*t23)*t1 - (t35*t22 + t35*t23)*t0*t5*v_yaw*
-            memory.xi_u1)*t31*t32/t4;
-    const Scalar t36 = k.k15*t15 + k.k15*t16;
-    const Scalar t37 = t36*t20 + t36*t21;
-    out.u[3] = (t37*t22 + t37*t23)*t31*v_yaw;
-    const Scalar t38 = k.k8*t15 + k.k8*t16;
-    const Scalar t39 = t25 + t26 + k.k10;
-    const Scalar w_u1 = (t14*(t38*t5*t3 + k.k8*t4*t2*t1) - t18*(t38*t2*t5 - k.k8*t4*t3*t1) + t24*(k.k8*t20 + k.k8*t21)*
-            t4*t0 + (t39*t20 + t39*t21)*t4*t5*t1*v_yaw*memory.xi_u1)*t31;
+    const Scalar t8 = x[9]*x[9];
+    const Scalar t9 = x[11]*x[11];
+    const Scalar t10 = x[10]*x[10];
+    const Scalar t11 = ((t8 + t9 + t10)/p.m)*t1 - k.k7*x[9]*x[11];
+    const Scalar t12 = (k.k7*t1*x[11] - x[9]/p.m)*x[9] - t9/p.m;
+    const Scalar t13 = k.k7*t6;
+    const Scalar t14 = ((t11*t2 + k.k7*t0*t4*x[11]*x[10])*t5 - (t12*t4 - k.k7*t2*t0*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((k.k7*t3)*t4 - k.k7*t2*t0*x[10])*t5 + t13*t2*t7)*memory.xi_u1_1 + v_x_pos;
+    const Scalar t15 = t0*t0 + t1*t1;
+    const Scalar t16 = k.k11*t15;
+    const Scalar t17 = ((t11*t4 - k.k7*t2*t0*x[11]*x[10])*t5 + (t12*t2 + k.k7*t0*t4*x[9]*x[10])*t7)*memory.xi_u1 +
+            (((-k.k7*t3)*t2 - k.k7*t0*t4*x[10])*t5 + t13*t7*t4)*memory.xi_u1_1 + v_y_pos;
+    const Scalar t18 = k.k12*t15;
+    const Scalar t19 = t2*t2;
+    const Scalar t20 = t4*t4;
+    const Scalar t21 = t5*t5;
+    const Scalar t22 = t19 + t20;
+    const Scalar t23 = t7*t7;
+    const Scalar t24 = (((t8 + t10)/p.m)*t0*memory.xi_u1 + k.k7*t1*x[10]*memory.xi_u1_1)*t5 +
+            (k.k7*(t0*memory.xi_u1_1 - t1*x[10]*memory.xi_u1))*t7*x[9] + v_z_pos;
+    const Scalar t25 = k.k10*t15;
+    const Scalar t26 = t25;
+    const Scalar t27 = t26*t19 + t26*t20;
+    const Scalar t28 = t27*t21 + t27*t23;
+    const Scalar t29 = Scalar(1)/(t28*memory.xi_u1);
+    const Scalar t30 = memory.xi_u1*t29;
+    const Scalar t31 = t28*t29;
+    out.u[1] = (t14*(t16*t5*t4 - k.k11*t2*t7*t1) - t17*(t16*t5*t2 + k.k11*t7*t4*t1) +
+            ((t18*t19 + t18*t20)*t21 + (k.k12*t22)*t23)*t1*v_yaw*memory.xi_u1 - t24*(k.k11*t22)*t0*t7)*t30*t31;
+    const Scalar t32 = k.k13*(t21 + t23);
+    const Scalar t33 = k.k13*t22;
+    const Scalar t34 = k.k14*t22;
+    out.u[2] = (t14*t32*t2*t0 + t17*t32*t0*t4 - t24*(t33*t21 + t33*t23)*t1 - (t34*t21 + t34*t23)*t0*t7*v_yaw*
+            memory.xi_u1)*t30*t31/t5;
+    const Scalar t35 = k.k15*t15;
+    const Scalar t36 = t35*t19 + t35*t20;
+    out.u[3] = (t36*t21 + t36*t23)*t30*v_yaw;
+    const Scalar t37 = k.k8*t15;
+    const Scalar t38 = k.k9 + t25;
+    const Scalar w_u1 = (t14*(t37*t7*t4 + k.k8*t5*t2*t1) - t17*(t37*t2*t7 - k.k8*t5*t4*t1) + t24*(k.k8*t22)*t5*t0 +
+            (t38*t19 + t38*t20)*t5*t7*t1*v_yaw*memory.xi_u1)*t30;
     out.w_u1 = w_u1;
     if (!ctrlgen::all_finite(out.u, out.w_u1)) {
         fault(out);
@@ -661,10 +635,10 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     static_cast<void>(u);
     ControllerStateVector<Scalar> out{};
     out[0] = z[1];
-    const Scalar t0 = x[9]*x[9]/p.m;
+    const Scalar t0 = x[9]*x[9];
     const Scalar t1 = x[11]*x[11];
-    const Scalar t2 = t1/p.m;
-    const Scalar t3 = x[10]*x[10]/p.m;
+    const Scalar t2 = x[10]*x[10];
+    const Scalar t3 = (t0 + t1 + t2)/p.m;
     const Scalar t4 = ctrlgen::sin(x[4]);
     const Scalar t5 = ctrlgen::cos(x[4]);
     const Scalar t6 = -k.k7*x[9]*x[11];
@@ -673,40 +647,36 @@ inline ControllerStateVector<Scalar> controller_rates(const Coefficients<Scalar>
     const Scalar t9 = t8 + k.k0*t4;
     const Scalar t10 = ctrlgen::sin(x[5]);
     const Scalar t11 = ctrlgen::cos(x[3]);
-    const Scalar t12 = k.k7*t4*x[11];
-    const Scalar t13 = (t12 - x[9]/p.m)*x[9];
-    const Scalar t14 = -t1/p.m;
-    const Scalar t15 = ctrlgen::sin(x[3]);
-    const Scalar t16 = k.k7*t4*x[9] - k.k7*x[11];
-    const Scalar t17 = t12 - k.k7*x[9];
-    const Scalar t18 = t5*t5;
-    const Scalar t19 = t4*t4;
-    const Scalar t20 = k.k8*t18 + k.k8*t19;
-    const Scalar t21 = t8 + k.k2*t4;
-    const Scalar t22 = k.k4*z[0] + k.k7*z[1];
-    const Scalar t23 = t7*t7;
-    const Scalar t24 = t10*t10;
-    const Scalar t25 = k.k9*t18;
-    const Scalar t26 = k.k9*t19;
-    const Scalar t27 = t25 + t26 + k.k10;
-    const Scalar t28 = t25 + t26;
-    const Scalar t29 = t28*t23 + t28*t24;
-    const Scalar t30 = t29*t11*t11 + t29*t15*t15;
-    out[1] = ((((((t0 + t2 + t3 + k.k16)*t4 - k.k0*t5*x[10] + t6)*t7 + (t9*x[11] - k.k0*x[9])*t10)*t11 +
-            ((t9*x[9] - k.k0*x[11])*t7 - (t13 + t14 + k.k1)*t10)*t15)*z[0] +
-            ((t16*t7 - k.k0*t10)*t15 + (t17*t10 - t9*t7)*t11)*z[1] - c.alpha_x_pos_0*x[0] + c.alpha_x_pos_0*
-            r.x_pos[0] - c.alpha_x_pos_1*x[6] + c.alpha_x_pos_1*r.x_pos[1] + c.alpha_x_pos_2*r.x_pos[2] +
-            c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4])*(t20*t15*t10 + k.k8*t11*t7*t4) -
-            (((((t0 + t2 + t3 + k.k17)*t4 - k.k2*t5*x[10] + t6)*t10 - (t21*x[11] - k.k2*x[9])*t7)*t11 +
-            ((t21*x[9] - k.k2*x[11])*t10 + (t13 + t14 + k.k3)*t7)*t15)*z[0] +
-            ((t16*t10 + k.k2*t7)*t15 - (t17*t7 + t21*t10)*t11)*z[1] - c.alpha_y_pos_0*x[1] + c.alpha_y_pos_0*
-            r.y_pos[0] - c.alpha_y_pos_1*x[7] + c.alpha_y_pos_1*r.y_pos[1] + c.alpha_y_pos_2*r.y_pos[2] +
-            c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4])*(t20*t7*t15 - k.k8*t11*t10*t4) +
-            ((((t0 + t3 + k.k18)*z[0] - k.k4*z[1])*t5 + t22*t4*x[10])*t11 + (t22*t5 - k.k7*t4*x[10]*z[0])*t15*x[9] -
-            c.alpha_z_pos_0*x[2] + c.alpha_z_pos_0*r.z_pos[0] - c.alpha_z_pos_1*x[8] + c.alpha_z_pos_1*r.z_pos[1] +
-            k.k6 + c.alpha_z_pos_2*r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4])*(k.k8*t23 + k.k8*t24)*t11*t5 -
-            (t27*t23 + t27*t24)*((x[5] - r.yaw[0])*c.alpha_yaw_0 + (x[11] - r.yaw[1])*c.alpha_yaw_1 - r.yaw[2])*t11*t15*
-            t4*z[0])/t30;
+    const Scalar t12 = (k.k7*t4*x[11] - x[9]/p.m)*x[9];
+    const Scalar t13 = -t1/p.m;
+    const Scalar t14 = ctrlgen::sin(x[3]);
+    const Scalar t15 = k.k7*(t4*x[9] - x[11]);
+    const Scalar t16 = k.k7*(t4*x[11] - x[9]);
+    const Scalar t17 = t5*t5 + t4*t4;
+    const Scalar t18 = k.k8*t17;
+    const Scalar t19 = t8 + k.k2*t4;
+    const Scalar t20 = k.k6*z[0] + k.k7*z[1];
+    const Scalar t21 = t7*t7;
+    const Scalar t22 = t10*t10;
+    const Scalar t23 = k.k10*t17;
+    const Scalar t24 = k.k9 + t23;
+    const Scalar t25 = t23;
+    const Scalar t26 = t25*t21 + t25*t22;
+    const Scalar t27 = t26*t11*t11 + t26*t14*t14;
+    out[1] = ((((((k.k16 + t3)*t4 - k.k0*t5*x[10] + t6)*t7 + (t9*x[11] - k.k0*x[9])*t10)*t11 +
+            ((t9*x[9] - k.k0*x[11])*t7 - (t12 + t13 + k.k1)*t10)*t14)*z[0] +
+            ((t15*t7 - k.k0*t10)*t14 + (t16*t10 - t9*t7)*t11)*z[1] - (x[0] - r.x_pos[0])*c.alpha_x_pos_0 -
+            (x[6] - r.x_pos[1])*c.alpha_x_pos_1 + c.alpha_x_pos_2*r.x_pos[2] + c.alpha_x_pos_3*r.x_pos[3] + r.x_pos[4])*
+            (t18*t14*t10 + k.k8*t11*t7*t4) -
+            (((((k.k17 + t3)*t4 - k.k2*t5*x[10] + t6)*t10 - (t19*x[11] - k.k2*x[9])*t7)*t11 +
+            ((t19*x[9] - k.k2*x[11])*t10 + (t12 + t13 + k.k3)*t7)*t14)*z[0] +
+            ((t15*t10 + k.k2*t7)*t14 - (t16*t7 + t19*t10)*t11)*z[1] - (x[1] - r.y_pos[0])*c.alpha_y_pos_0 -
+            (x[7] - r.y_pos[1])*c.alpha_y_pos_1 + c.alpha_y_pos_2*r.y_pos[2] + c.alpha_y_pos_3*r.y_pos[3] + r.y_pos[4])*
+            (t18*t7*t14 - k.k8*t11*t10*t4) +
+            (k.k4 + (((k.k18 + (t0 + t2)/p.m)*z[0] - k.k6*z[1])*t5 + t20*t4*x[10])*t11 + (t20*t5 - k.k7*t4*x[10]*z[0])*
+            t14*x[9] - (x[2] - r.z_pos[0])*c.alpha_z_pos_0 - (x[8] - r.z_pos[1])*c.alpha_z_pos_1 + c.alpha_z_pos_2*
+            r.z_pos[2] + c.alpha_z_pos_3*r.z_pos[3] + r.z_pos[4])*(k.k8*(t21 + t22))*t11*t5 - (t24*t21 + t24*t22)*
+            ((x[5] - r.yaw[0])*c.alpha_yaw_0 + (x[11] - r.yaw[1])*c.alpha_yaw_1 - r.yaw[2])*t11*t14*t4*z[0])/t27;
     return out;
 }
 

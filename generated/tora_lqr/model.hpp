@@ -85,22 +85,23 @@ inline ctrlgen::Matrix<Scalar, kStates, kInputs> input_matrix(const Params<Scala
     return out;
 }
 
-// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 24 operations.
+// dx/dt of the plant, disturbances included: what closed-loop simulations integrate. 26 operations.
 template <typename Scalar>
 inline StateVector<Scalar> rate(const Params<Scalar>& p, const StateVector<Scalar>& x, const InputVector<Scalar>& u,
         const DisturbanceVector<Scalar>& d) noexcept {
     static_cast<void>(d);
     StateVector<Scalar> out{};
     out[0] = x[1];
-    const Scalar t0 = x[3]*x[3]*ctrlgen::sin(x[2])*p.eps;
-    const Scalar t1 = -x[0];
-    const Scalar t2 = ctrlgen::cos(x[2]);
-    const Scalar t3 = (t0 + t1)*t2*p.eps - u[0];
-    const Scalar t4 = Scalar(1) - t2*t2*p.eps*p.eps;
-    const Scalar t5 = Scalar(1)/t4;
-    out[1] = t3*t5*t2*p.eps + t0 + t1;
+    const Scalar t0 = x[3]*x[3];
+    const Scalar t1 = ctrlgen::sin(x[2]);
+    const Scalar t2 = -x[0];
+    const Scalar t3 = ctrlgen::cos(x[2]);
+    const Scalar t4 = (t0*t1*p.eps + t2)*t3*p.eps - u[0];
+    const Scalar t5 = Scalar(1) - t3*t3*p.eps*p.eps;
+    const Scalar t6 = Scalar(1)/t5;
+    out[1] = (t4*t6*t3 + t0*t1)*p.eps + t2;
     out[2] = x[3];
-    out[3] = -t3*t5;
+    out[3] = -t4*t6;
     return out;
 }
 

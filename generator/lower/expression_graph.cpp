@@ -131,7 +131,8 @@ bool fits_double(const Term& t) {
 
 // GiNaC keeps a number outside a sum (1/2 (a x + b y)); inside, it combines
 // with the terms' constants (a x/2 + b y/2 costs no product), unless two or
-// more terms have none.
+// more terms have none (a term's sum factor of such terms counts as one:
+// absorbs()).
 std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) const {
     numeric coefficient = 1;
     const Term* sum = nullptr;
@@ -156,11 +157,8 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
     if (!sum || abs(coefficient).is_equal(numeric(1))) return std::nullopt;
     int bare_terms = 0;
     for (const Term& a : sum->args) {
-        bool has_constant = fixed(a);
-        if (a.op == Term::Op::mul)
-            for (const Term& f : a.args)
-                has_constant = has_constant || (f.op == Term::Op::number ? !abs(f.value).is_equal(numeric(1)) : fixed(f));
-        bare_terms += has_constant ? 0 : 1;
+        if (divides_after(a, coefficient)) return std::nullopt;
+        bare_terms += absorbs(a, coefficient) ? 0 : 1;
     }
     if (bare_terms > 1) return std::nullopt;
     std::vector<Term> terms;
@@ -170,6 +168,44 @@ std::optional<Term> ExpressionGraph::coefficient_into_sum(const Term& product) c
     }
     others.push_back(sum_term(std::move(terms)));
     return others.size() == 1 ? others[0] : product_term(std::move(others));
+}
+
+// Whether t times the number `by` divides by a parameter, where t
+// multiplies by a coefficient: 2/epsilon r times 1/2 is r/epsilon.
+bool ExpressionGraph::divides_after(const Term& t, const numeric& by) const {
+    if (t.op != Term::Op::mul) return false;
+    numeric number = by;
+    const Term* constant = nullptr;
+    for (const Term& f : t.args) {
+        if (f.op == Term::Op::number) number *= f.value;
+        else if (fixed(f) && constant) return false;  // two parameters stay a coefficient
+        else if (fixed(f)) constant = &f;
+    }
+    return constant && abs(number).is_equal(numeric(1)) && constant->op == Term::Op::power && constant->value.is_negative();
+}
+
+// Whether the number `by` multiplies t at no cost: t has a constant of its
+// own that the number combines with (a number, a parameter), or is a product
+// with a sum of such terms, which the number goes on into (1/2 of
+// (a x + b r) x is (a/2 x + b/2 r) x). Not where the product would be left
+// dividing by a parameter (1/2 of 2/epsilon r is r/epsilon, a division,
+// where 2/epsilon was a coefficient computed ahead).
+bool ExpressionGraph::absorbs(const Term& t, const numeric& by) const {
+    if (fixed(t)) return true;
+    if (t.op != Term::Op::mul) return false;
+    numeric number = 1;
+    std::vector<const Term*> constants, sums;
+    for (const Term& f : t.args) {
+        if (f.op == Term::Op::number) number *= f.value;
+        else if (fixed(f)) constants.push_back(&f);
+        else if (f.op == Term::Op::add) sums.push_back(&f);
+    }
+    if (divides_after(t, by)) return false;
+    if (!constants.empty() || !abs(number).is_equal(numeric(1))) return true;
+    for (const Term* f : sums)
+        if (!by_key_.count(f->key) && std::all_of(f->args.begin(), f->args.end(), [&](const Term& a) { return absorbs(a, by); }))
+            return true;
+    return false;
 }
 
 // The operands of a product: its sign, then the product of its factors that
@@ -197,8 +233,55 @@ std::vector<int> ExpressionGraph::product_factors(const Term& product) {
     return args;
 }
 
+// A varying term as its coefficient (its parameters and its number's
+// magnitude; none without a parameter) and the rest with the number's sign.
+std::optional<std::pair<Term, Term>> ExpressionGraph::coefficient_of(const Term& t) const {
+    if (t.op != Term::Op::mul) return std::nullopt;
+    numeric number = 1;
+    std::vector<Term> coefficient, rest;
+    for (const Term& a : t.args) {
+        if (a.op == Term::Op::number) number *= a.value;
+        else (fixed(a) ? coefficient : rest).push_back(a);
+    }
+    // A number alone is no coefficient here: coefficient_into_sum() moves numbers into sums, and
+    // taking them out again would undo it, over and over.
+    if (coefficient.empty() || rest.empty()) return std::nullopt;
+    coefficient.push_back(number_term(abs(number)));
+    rest.push_back(number_term(number.is_negative() ? -1 : 1));
+    return std::make_pair(product_term(std::move(coefficient)), product_term(std::move(rest)));
+}
+
+// The varying terms of a sum in their order, those of one coefficient up to
+// its sign as that coefficient times the sum of their rests, at the first's
+// place: k x1 - k r1 is k (x1 - r1), one product less (a tracking error,
+// which the expanded form splits into a term per signal).
+std::vector<Term> ExpressionGraph::common_coefficients(const std::vector<const Term*>& varying) const {
+    std::map<std::string, std::vector<size_t>> members;  // coefficient's key -> its terms
+    std::vector<std::optional<std::pair<Term, Term>>> split;
+    for (size_t i = 0; i < varying.size(); ++i) {
+        split.push_back(coefficient_of(*varying[i]));
+        if (split.back()) members[split.back()->first.key].push_back(i);
+    }
+    std::vector<Term> out;
+    for (size_t i = 0; i < varying.size(); ++i) {
+        const std::vector<size_t>* group = split[i] ? &members.at(split[i]->first.key) : nullptr;
+        if (!group || group->size() < 2) {
+            out.push_back(*varying[i]);
+        } else if (group->front() == i) {
+            std::vector<Term> rests;
+            for (size_t j : *group) rests.push_back(split[j]->second);
+            // In the sign a product gives it, so that k (x1 - r1) and -k (x1 - r1) share x1 - r1.
+            bool flipped = false;
+            const Term rest = signed_sum(sum_term(std::move(rests)), flipped);
+            out.push_back(product_term({number_term(flipped ? -1 : 1), split[i]->first, rest}));
+        }
+    }
+    return out;
+}
+
 // The operands of a sum: the sum of its terms that do not change within a
-// call first (one number when the parameters are constants), then the others.
+// call first (one number when the parameters are constants), then the others,
+// those of one coefficient grouped (common_coefficients).
 std::vector<int> ExpressionGraph::sum_terms(const Term& sum) {
     std::vector<Term> fixed_terms;
     std::vector<const Term*> varying;
@@ -206,13 +289,18 @@ std::vector<int> ExpressionGraph::sum_terms(const Term& sum) {
         if (fixed(a)) fixed_terms.push_back(a);
         else varying.push_back(&a);
     }
+    const std::vector<Term> grouped = common_coefficients(varying);
     std::vector<int> args;
     if (varying.empty() || fixed_terms.size() < 2) {
-        for (const Term& a : sum.args) args.push_back(add(a));
-        return args;
+        if (grouped.size() == varying.size()) {
+            for (const Term& a : sum.args) args.push_back(add(a));
+            return args;
+        }
+        for (const Term& a : fixed_terms) args.push_back(add(a));
+    } else {
+        args.push_back(add(sum_term(std::move(fixed_terms))));
     }
-    args.push_back(add(sum_term(std::move(fixed_terms))));
-    for (const Term* a : varying) args.push_back(add(*a));
+    for (const Term& a : grouped) args.push_back(add(a));
     return args;
 }
 

@@ -69,6 +69,10 @@ private:
     std::vector<int> product_factors(const Term& product);
     std::vector<int> sum_terms(const Term& sum);
     std::optional<Term> coefficient_into_sum(const Term& product) const;
+    bool absorbs(const Term& t, const GiNaC::numeric& by) const;
+    bool divides_after(const Term& t, const GiNaC::numeric& by) const;
+    std::optional<std::pair<Term, Term>> coefficient_of(const Term& t) const;
+    std::vector<Term> common_coefficients(const std::vector<const Term*>& varying) const;
     bool fixed(const Term& t) const;
     std::vector<Node> nodes_;
     std::map<std::string, int> by_key_;

@@ -377,6 +377,8 @@ Term sum_term(std::vector<Term> terms) {
 
 Term scaled_term(const Term& t, const numeric& factor) { return scaled(t, factor); }
 
+Term signed_sum(const Term& sum, bool& flipped) { return canonical_sum(sum, flipped); }
+
 std::string to_text(const ex& e) { return to_text(to_term(e)); }
 
 bool canonical_less(const ex& a, const ex& b) { return to_term(a).key < to_term(b).key; }

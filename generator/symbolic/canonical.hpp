@@ -28,6 +28,9 @@ Term number_term(const GiNaC::numeric& n);
 Term product_term(std::vector<Term> factors);
 Term sum_term(std::vector<Term> terms);
 Term scaled_term(const Term& t, const GiNaC::numeric& factor);  // factor * t
+// A sum in the sign it has as a product's factor (its lead term's
+// coefficient positive); `flipped` when that is the sum negated.
+Term signed_sum(const Term& sum, bool& flipped);
 
 // Plain text in GiNaC's input syntax (parseable back), deterministic.
 std::string to_text(const GiNaC::ex& e);
