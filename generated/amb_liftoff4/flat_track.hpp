@@ -85,7 +85,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 519 operations (arithmetic and calls, every mode's branch counted).
+// 614 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
@@ -94,45 +94,75 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t14 = Scalar(0);
-    Scalar t15 = Scalar(0);
-    Scalar t17 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
-        const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
-        const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
-        const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
-        const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = r.flat1[0] - x[0];
-        const Scalar t9 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t10 = r.flat1[1] - x[1];
-        const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-        const Scalar t12 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
-        const Scalar t13 = Scalar(0.5)*(t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*t8 - t9*t10 - t11*
-                r.flat1[2] - t12*r.flat1[3];
-        t1 = t13;
-        t14 = t13*ctrlgen::side(x[3]);
-        const Scalar t16 = Scalar(0.5)*(t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*t8 + t9*t10 + t11*
-                r.flat1[2] + t12*r.flat1[3];
-        t15 = t16;
-        t17 = t16*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t6 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+                const Scalar t7 = (Scalar(2)/c.epsilon)*r.flat2[1];
+                const Scalar t8 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t10 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t11 = r.flat1[0] - x[0];
+                const Scalar t12 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                const Scalar t13 = r.flat1[1] - x[1];
+                const Scalar t14 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+                const Scalar t15 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+                t1 = Scalar(0.5)*(t5*x[2] + t6 + t7)*x[2] + ((t8) + t9*x[0])*x[3]*x[3] - t10*t11 - t12*t13 - t14*
+                        r.flat1[2] - t15*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(t5*x[3] + t6 + t7)*x[3] + (t8 - t9*x[0])*x[2]*x[2] + t10*t11 + t12*t13 + t14*
+                        r.flat1[2] + t15*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
+                            x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t16 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t17 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+                const Scalar t18 = (Scalar(2)/c.epsilon)*r.flat2[1];
+                const Scalar t19 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t20 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t21 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t22 = r.flat1[0] - x[0];
+                const Scalar t23 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                const Scalar t24 = r.flat1[1] - x[1];
+                const Scalar t25 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+                const Scalar t26 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+                t1 = Scalar(0.5)*(t16*x[2] + t17 + t18)*x[2] + ((t19) + t20*x[0])*x[3]*x[3] - t21*t22 - t23*t24 - t25*
+                        r.flat1[2] - t26*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(t16*x[3] + t17 + t18)*x[3] + (t19 - t20*x[0])*x[2]*x[2] + t21*t22 + t23*t24 + t25*
+                        r.flat1[2] + t26*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
+                            x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
@@ -145,11 +175,11 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
                     (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t14 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t14;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -187,7 +217,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t15 = Scalar(0.5)*
+            t3 = Scalar(0.5)*
                     (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                     ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
@@ -196,9 +226,9 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
                     (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t17 = t15*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t17;
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -213,7 +243,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t15 = Scalar(0.5)*
+        t3 = Scalar(0.5)*
                 (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
                 r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
@@ -223,7 +253,7 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
                 (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
     }
-    out.u[0] = ((p.N*c.epsilon)*t15)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t3)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -236,52 +266,82 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 519 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 614 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, const Reference<Scalar>& r, Memory& memory) noexcept {
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t14 = Scalar(0);
-    Scalar t15 = Scalar(0);
-    Scalar t17 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
-        const Scalar t3 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
-        const Scalar t4 = (Scalar(2)/c.epsilon)*r.flat2[1];
-        const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
-        const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = r.flat1[0] - x[0];
-        const Scalar t9 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t10 = r.flat1[1] - x[1];
-        const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
-        const Scalar t12 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
-        const Scalar t13 = Scalar(0.5)*(t2*x[2] + t3 + t4)*x[2] + ((t5) + t6*x[0])*x[3]*x[3] - t7*t8 - t9*t10 - t11*
-                r.flat1[2] - t12*r.flat1[3];
-        t1 = t13;
-        t14 = t13*ctrlgen::side(x[3]);
-        const Scalar t16 = Scalar(0.5)*(t2*x[3] + t3 + t4)*x[3] + (t5 - t6*x[0])*x[2]*x[2] + t7*t8 + t9*t10 + t11*
-                r.flat1[2] + t12*r.flat1[3];
-        t15 = t16;
-        t17 = t16*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t17 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t14 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t6 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+                const Scalar t7 = (Scalar(2)/c.epsilon)*r.flat2[1];
+                const Scalar t8 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t9 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t10 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t11 = r.flat1[0] - x[0];
+                const Scalar t12 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                const Scalar t13 = r.flat1[1] - x[1];
+                const Scalar t14 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+                const Scalar t15 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+                t1 = Scalar(0.5)*(t5*x[2] + t6 + t7)*x[2] + ((t8) + t9*x[0])*x[3]*x[3] - t10*t11 - t12*t13 - t14*
+                        r.flat1[2] - t15*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(t5*x[3] + t6 + t7)*x[3] + (t8 - t9*x[0])*x[2]*x[2] + t10*t11 + t12*t13 + t14*
+                        r.flat1[2] + t15*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
+                            x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t16 = (c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t17 = (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0];
+                const Scalar t18 = (Scalar(2)/c.epsilon)*r.flat2[1];
+                const Scalar t19 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t20 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t21 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t22 = r.flat1[0] - x[0];
+                const Scalar t23 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                const Scalar t24 = r.flat1[1] - x[1];
+                const Scalar t25 = Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon;
+                const Scalar t26 = Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon;
+                t1 = Scalar(0.5)*(t16*x[2] + t17 + t18)*x[2] + ((t19) + t20*x[0])*x[3]*x[3] - t21*t22 - t23*t24 - t25*
+                        r.flat1[2] - t26*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(t16*x[3] + t17 + t18)*x[3] + (t19 - t20*x[0])*x[2]*x[2] + t21*t22 + t23*t24 + t25*
+                        r.flat1[2] + t26*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
+                            x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
@@ -294,11 +354,11 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] -
                     (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t14 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2] +
                 r.flat2[1])*p.N;
-        out.u[1] = p.N*t14;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -336,7 +396,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t15 = Scalar(0.5)*
+            t3 = Scalar(0.5)*
                     (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] +
                     (Scalar(2)*c.alpha_flat2_0/c.epsilon)*r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                     ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
@@ -345,9 +405,9 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*(r.flat1[1] - x[1]) +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
                     (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
-            t17 = t15*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t17;
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
                 r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
@@ -362,7 +422,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t15 = Scalar(0.5)*
+        t3 = Scalar(0.5)*
                 (((c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3] + (Scalar(2)*c.alpha_flat2_0/c.epsilon)*
                 r.flat2[0] + (Scalar(2)/c.epsilon)*r.flat2[1])*x[3] +
                 ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
@@ -372,7 +432,7 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_2*p.m*p.mu0/c.epsilon)*r.flat1[2] +
                 (Scalar(0.5)*p.Ag*p.m*p.mu0/c.epsilon)*r.flat1[3];
     }
-    out.u[0] = ((p.N*c.epsilon)*t15)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t3)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3] +
             r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
@@ -454,7 +514,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 262 operations (arithmetic and calls, every mode's branch counted).
+// 314 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -464,47 +524,66 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t7 = Scalar(0);
-    Scalar t8 = Scalar(0);
-    Scalar t10 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = k.k1*r.flat2[0];
-        const Scalar t3 = k.k2*r.flat2[1];
-        const Scalar t4 = r.flat1[0] - x[0];
-        const Scalar t5 = r.flat1[1] - x[1];
-        const Scalar t6 = Scalar(0.5)*(k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t4 - k.k6*t5 -
-                k.k7*r.flat1[2] - k.k8*r.flat1[3];
-        t1 = t6;
-        t7 = t6*ctrlgen::side(x[3]);
-        const Scalar t9 = Scalar(0.5)*(k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t4 + k.k6*t5 +
-                k.k7*r.flat1[2] + k.k8*r.flat1[3];
-        t8 = t9;
-        t10 = t9*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = k.k1*r.flat2[0];
+                const Scalar t6 = k.k2*r.flat2[1];
+                const Scalar t7 = r.flat1[0] - x[0];
+                const Scalar t8 = r.flat1[1] - x[1];
+                t1 = Scalar(0.5)*(k.k0*x[2] + t5 + t6)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t7 - k.k6*t8 - k.k7*
+                        r.flat1[2] - k.k8*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(k.k0*x[3] + t5 + t6)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t7 + k.k6*t8 + k.k7*
+                        r.flat1[2] + k.k8*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t9 = k.k1*r.flat2[0];
+                const Scalar t10 = k.k2*r.flat2[1];
+                const Scalar t11 = r.flat1[0] - x[0];
+                const Scalar t12 = r.flat1[1] - x[1];
+                t1 = Scalar(0.5)*(k.k0*x[2] + t9 + t10)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t11 - k.k6*t12 -
+                        k.k7*r.flat1[2] - k.k8*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(k.k0*x[3] + t9 + t10)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t11 + k.k6*t12 +
+                        k.k7*r.flat1[2] + k.k8*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
             t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
                     (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-            t7 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t7;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -534,11 +613,11 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+            t3 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
                     (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-            t10 = t8*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t10;
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -552,10 +631,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+        t3 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
                 (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
     }
-    out.u[0] = (k.k10*t8)/x[2];
+    out.u[0] = (k.k10*t3)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -567,7 +646,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 262 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 314 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -575,47 +654,66 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t7 = Scalar(0);
-    Scalar t8 = Scalar(0);
-    Scalar t10 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = k.k1*r.flat2[0];
-        const Scalar t3 = k.k2*r.flat2[1];
-        const Scalar t4 = r.flat1[0] - x[0];
-        const Scalar t5 = r.flat1[1] - x[1];
-        const Scalar t6 = Scalar(0.5)*(k.k0*x[2] + t2 + t3)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t4 - k.k6*t5 -
-                k.k7*r.flat1[2] - k.k8*r.flat1[3];
-        t1 = t6;
-        t7 = t6*ctrlgen::side(x[3]);
-        const Scalar t9 = Scalar(0.5)*(k.k0*x[3] + t2 + t3)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t4 + k.k6*t5 +
-                k.k7*r.flat1[2] + k.k8*r.flat1[3];
-        t8 = t9;
-        t10 = t9*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t10 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t7 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = k.k1*r.flat2[0];
+                const Scalar t6 = k.k2*r.flat2[1];
+                const Scalar t7 = r.flat1[0] - x[0];
+                const Scalar t8 = r.flat1[1] - x[1];
+                t1 = Scalar(0.5)*(k.k0*x[2] + t5 + t6)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t7 - k.k6*t8 - k.k7*
+                        r.flat1[2] - k.k8*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(k.k0*x[3] + t5 + t6)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t7 + k.k6*t8 + k.k7*
+                        r.flat1[2] + k.k8*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t9 = k.k1*r.flat2[0];
+                const Scalar t10 = k.k2*r.flat2[1];
+                const Scalar t11 = r.flat1[0] - x[0];
+                const Scalar t12 = r.flat1[1] - x[1];
+                t1 = Scalar(0.5)*(k.k0*x[2] + t9 + t10)*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*t11 - k.k6*t12 -
+                        k.k7*r.flat1[2] - k.k8*r.flat1[3];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = Scalar(0.5)*(k.k0*x[3] + t9 + t10)*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*t11 + k.k6*t12 +
+                        k.k7*r.flat1[2] + k.k8*r.flat1[3];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - k.k9*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - k.k9*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
             t1 = Scalar(0.5)*(k.k0*x[2] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[2] + (k.k3 + k.k4*x[0])*x[3]*x[3] - k.k5*
                     (r.flat1[0] - x[0]) - k.k6*(r.flat1[1] - x[1]) - k.k7*r.flat1[2] - k.k8*r.flat1[3];
-            t7 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((r.flat2[0] - x[2])*c.alpha_flat2_0 + k.k9*(p.s0 - x[0])*x[2] + r.flat2[1])*p.N;
-        out.u[1] = p.N*t7;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -645,11 +743,11 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+            t3 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
                     (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
-            t10 = t8*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t10;
+        out.u[0] = p.N*t4;
         out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -663,10 +761,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t8 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
+        t3 = Scalar(0.5)*(k.k0*x[3] + k.k1*r.flat2[0] + k.k2*r.flat2[1])*x[3] + (k.k3 - k.k4*x[0])*x[2]*x[2] + k.k5*
                 (r.flat1[0] - x[0]) + k.k6*(r.flat1[1] - x[1]) + k.k7*r.flat1[2] + k.k8*r.flat1[3];
     }
-    out.u[0] = (k.k10*t8)/x[2];
+    out.u[0] = (k.k10*t3)/x[2];
     out.u[1] = ((r.flat2[0] - x[3])*c.alpha_flat2_0 + k.k9*(p.s0 + x[0])*x[3] + r.flat2[1])*p.N;
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

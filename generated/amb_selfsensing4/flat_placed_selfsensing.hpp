@@ -71,7 +71,7 @@ struct Memory {
 };
 
 // The control law at the measured state x; reads and updates memory.
-// 348 operations (arithmetic and calls, every mode's branch counted).
+// 408 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
@@ -80,39 +80,63 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t10 = Scalar(0);
-    Scalar t11 = Scalar(0);
-    Scalar t13 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
-        const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t4 = x[3]*x[3];
-        const Scalar t5 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
-        const Scalar t6 = x[2]*x[2];
-        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t9 = ((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1];
-        t1 = t9;
-        t10 = t9*ctrlgen::side(x[3]);
-        const Scalar t12 = (t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1];
-        t11 = t12;
-        t13 = t12*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t7 = x[3]*x[3];
+                const Scalar t8 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t9 = x[2]*x[2];
+                const Scalar t10 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                t1 = ((t5) + t6*x[0])*t7 + t8*t9 + t10*x[0] + t11*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (t5 - t6*x[0])*t9 + t8*t7 - t10*x[0] - t11*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
+                            x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t12 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t13 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t14 = x[3]*x[3];
+                const Scalar t15 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t16 = x[2]*x[2];
+                const Scalar t17 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t18 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                t1 = ((t12) + t13*x[0])*t14 + t15*t16 + t17*x[0] + t18*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (t12 - t13*x[0])*t16 + t15*t14 - t17*x[0] - t18*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
+                            x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
@@ -121,10 +145,10 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
-            t10 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = p.N*t10;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -153,14 +177,14 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            t3 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
-            t13 = t11*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t13;
+        out.u[0] = p.N*t4;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -172,13 +196,13 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+        t3 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
     }
-    out.u[0] = ((p.N*c.epsilon)*t11)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t3)/x[2];
     out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -188,46 +212,70 @@ inline Output<Scalar> evaluate(const Params<Scalar>& p, const Gains<Scalar>& c,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 348 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 408 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                                 const StateVector<Scalar>& x, Memory& memory) noexcept {
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t10 = Scalar(0);
-    Scalar t11 = Scalar(0);
-    Scalar t13 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon;
-        const Scalar t3 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
-        const Scalar t4 = x[3]*x[3];
-        const Scalar t5 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
-        const Scalar t6 = x[2]*x[2];
-        const Scalar t7 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
-        const Scalar t8 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
-        const Scalar t9 = ((t2) + t3*x[0])*t4 + t5*t6 + t7*x[0] + t8*x[1];
-        t1 = t9;
-        t10 = t9*ctrlgen::side(x[3]);
-        const Scalar t12 = (t2 - t3*x[0])*t6 + t5*t4 - t7*x[0] - t8*x[1];
-        t11 = t12;
-        t13 = t12*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t13 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t10 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t6 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t7 = x[3]*x[3];
+                const Scalar t8 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t9 = x[2]*x[2];
+                const Scalar t10 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t11 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                t1 = ((t5) + t6*x[0])*t7 + t8*t9 + t10*x[0] + t11*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (t5 - t6*x[0])*t9 + t8*t7 - t10*x[0] - t11*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*
+                            x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t12 = Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/
+                        c.epsilon;
+                const Scalar t13 = Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0);
+                const Scalar t14 = x[3]*x[3];
+                const Scalar t15 = Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon;
+                const Scalar t16 = x[2]*x[2];
+                const Scalar t17 = Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon;
+                const Scalar t18 = Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon;
+                t1 = ((t12) + t13*x[0])*t14 + t15*t16 + t17*x[0] + t18*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (t12 - t13*x[0])*t16 + t15*t14 - t17*x[0] - t18*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - (Scalar(2)*p.R/(p.Ag*p.N*p.N*p.mu0))*(p.s0 + x[0])*x[3])*
+                            x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
@@ -236,10 +284,10 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[2]*x[2] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] +
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
-            t10 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 - x[0]) - p.N*c.alpha_flat2_0)*x[2];
-        out.u[1] = p.N*t10;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -268,14 +316,14 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+            t3 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                     (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                     (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                     (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
-            t13 = t11*ctrlgen::side(x[2]);
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t13;
+        out.u[0] = p.N*t4;
         out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -287,13 +335,13 @@ inline Control<Scalar> control(const Params<Scalar>& p, const Gains<Scalar>& c,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t11 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
+        t3 = ((Scalar(2)*p.R*p.s0/(p.Ag*p.N*p.N*c.epsilon*p.mu0) - Scalar(0.5)*c.alpha_flat1_2/c.epsilon) -
                 (Scalar(2)*p.R/(p.Ag*p.N*p.N*c.epsilon*p.mu0))*x[0])*x[2]*x[2] +
                 (Scalar(0.5)*(c.alpha_flat1_2 - Scalar(2)*c.alpha_flat2_0)/c.epsilon)*x[3]*x[3] -
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_0*p.m*p.mu0/c.epsilon)*x[0] -
                 (Scalar(0.5)*p.Ag*c.alpha_flat1_1*p.m*p.mu0/c.epsilon)*x[1];
     }
-    out.u[0] = ((p.N*c.epsilon)*t11)/x[2];
+    out.u[0] = ((p.N*c.epsilon)*t3)/x[2];
     out.u[1] = ((Scalar(2)*p.R/(p.Ag*p.N*p.mu0))*(p.s0 + x[0]) - p.N*c.alpha_flat2_0)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -348,7 +396,7 @@ inline Coefficients<Scalar> coefficients(const Params<Scalar>& p, const Gains<Sc
     return k;
 }
 
-// 146 operations (arithmetic and calls, every mode's branch counted).
+// 174 operations (arithmetic and calls, every mode's branch counted).
 template <typename Scalar>
 inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -358,42 +406,57 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     out.distance_a1 = distance_a1;
     const Scalar distance_a2 = std::abs(x[2]);
     out.distance_a2 = distance_a2;
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t5 = Scalar(0);
-    Scalar t6 = Scalar(0);
-    Scalar t8 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = x[3]*x[3];
-        const Scalar t3 = x[2]*x[2];
-        const Scalar t4 = (k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1];
-        t1 = t4;
-        t5 = t4*ctrlgen::side(x[3]);
-        const Scalar t7 = (k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1];
-        t6 = t7;
-        t8 = t7*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = x[3]*x[3];
+                const Scalar t6 = x[2]*x[2];
+                t1 = (k.k0 + k.k1*x[0])*t5 + k.k2*t6 + k.k3*x[0] + k.k4*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (k.k0 - k.k1*x[0])*t6 + k.k2*t5 - k.k3*x[0] - k.k4*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t7 = x[3]*x[3];
+                const Scalar t8 = x[2]*x[2];
+                t1 = (k.k0 + k.k1*x[0])*t7 + k.k2*t8 + k.k3*x[0] + k.k4*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (k.k0 - k.k1*x[0])*t8 + k.k2*t7 - k.k3*x[0] - k.k4*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
             t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
-            t5 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = p.N*t5;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -418,10 +481,10 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
-            t8 = t6*ctrlgen::side(x[2]);
+            t3 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t8;
+        out.u[0] = p.N*t4;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -433,9 +496,9 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+        t3 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
     }
-    out.u[0] = (k.k8*t6)/x[2];
+    out.u[0] = (k.k8*t3)/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);
@@ -445,7 +508,7 @@ inline Output<Scalar> evaluate(const Coefficients<Scalar>& k,
     return out;
 }
 
-// The same law, u and the mode only: no diagnostic signal is stored. 146 operations.
+// The same law, u and the mode only: no diagnostic signal is stored. 174 operations.
 template <typename Scalar>
 inline Control<Scalar> control(const Coefficients<Scalar>& k,
                                 const Params<Scalar>& p, const Gains<Scalar>& c, const StateVector<Scalar>& x,
@@ -453,42 +516,57 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     Control<Scalar> out{};
     const Scalar distance_a1 = std::abs(x[3]);
     const Scalar distance_a2 = std::abs(x[2]);
-    const bool t0 = ((memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon)) ||
-            ((memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon));
+    bool t0 = false;
     Scalar t1 = Scalar(0);
-    Scalar t5 = Scalar(0);
-    Scalar t6 = Scalar(0);
-    Scalar t8 = Scalar(0);
-    if (t0) {
-        const Scalar t2 = x[3]*x[3];
-        const Scalar t3 = x[2]*x[2];
-        const Scalar t4 = (k.k0 + k.k1*x[0])*t2 + k.k2*t3 + k.k3*x[0] + k.k4*x[1];
-        t1 = t4;
-        t5 = t4*ctrlgen::side(x[3]);
-        const Scalar t7 = (k.k0 - k.k1*x[0])*t3 + k.k2*t2 - k.k3*x[0] - k.k4*x[1];
-        t6 = t7;
-        t8 = t7*ctrlgen::side(x[2]);
-    }
+    Scalar t2 = Scalar(0);
+    Scalar t3 = Scalar(0);
+    Scalar t4 = Scalar(0);
     // select_a1: alternative 1, by distance with hysteresis, or by handover inside a band
-    bool select_a1 = (memory.mode < Mode::a2_band) && (distance_a1 > c.epsilon) &&
-            (distance_a1*c.hysteresis >= distance_a2);
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode < Mode::a2_band) && (distance_a1 <= c.epsilon) &&
-            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0))) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 > c.epsilon) &&
-            (distance_a1 >= distance_a2*c.hysteresis)) select_a1 = true;
-    if ((!select_a1) && (memory.mode >= Mode::a2_band) && (distance_a2 <= c.epsilon) &&
-            ((t8 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) &&
-            ((t5 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0))) select_a1 = true;
+    bool select_a1 = false;
+    if (memory.mode < Mode::a2_band) {
+        if (distance_a1 > c.epsilon) {
+            if (distance_a1*c.hysteresis >= distance_a2) select_a1 = true;
+        } else {
+            if (distance_a1 <= c.epsilon) {
+                t0 = true;
+                const Scalar t5 = x[3]*x[3];
+                const Scalar t6 = x[2]*x[2];
+                t1 = (k.k0 + k.k1*x[0])*t5 + k.k2*t6 + k.k3*x[0] + k.k4*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (k.k0 - k.k1*x[0])*t6 + k.k2*t5 - k.k3*x[0] - k.k4*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t2 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                if (!select_a1) {
+                    if ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    } else {
+        if (distance_a2 > c.epsilon) {
+            if (distance_a1 >= distance_a2*c.hysteresis) select_a1 = true;
+        } else {
+            if (distance_a2 <= c.epsilon) {
+                t0 = true;
+                const Scalar t7 = x[3]*x[3];
+                const Scalar t8 = x[2]*x[2];
+                t1 = (k.k0 + k.k1*x[0])*t7 + k.k2*t8 + k.k3*x[0] + k.k4*x[1];
+                t2 = t1*ctrlgen::side(x[3]);
+                t3 = (k.k0 - k.k1*x[0])*t8 + k.k2*t7 - k.k3*x[0] - k.k4*x[1];
+                t4 = t3*ctrlgen::side(x[2]);
+                if ((t4 - k.k5*(p.s0 - x[0])*x[2])*x[2] < Scalar(0)) {
+                    if ((t2 - k.k5*(p.s0 + x[0])*x[3])*x[3] >= Scalar(0)) select_a1 = true;
+                }
+            }
+        }
+    }
     if ((select_a1) && (distance_a1 <= c.epsilon)) {  // flat outputs (x1, x3), x4 held at +-epsilon
         out.mode = Mode::a1_band;
         if (!t0) {  // the selection did not compute it
             t1 = (k.k0 + k.k1*x[0])*x[3]*x[3] + k.k2*x[2]*x[2] + k.k3*x[0] + k.k4*x[1];
-            t5 = t1*ctrlgen::side(x[3]);
+            t2 = t1*ctrlgen::side(x[3]);
         }
         out.u[0] = (k.k6*(p.s0 - x[0]) + k.k7)*x[2];
-        out.u[1] = p.N*t5;
+        out.u[1] = p.N*t2;
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
             return out;
@@ -513,10 +591,10 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     if (distance_a2 <= c.epsilon) {  // flat outputs (x1, x4), x3 held at +-epsilon
         out.mode = Mode::a2_band;
         if (!t0) {  // the selection did not compute it
-            t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
-            t8 = t6*ctrlgen::side(x[2]);
+            t3 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+            t4 = t3*ctrlgen::side(x[2]);
         }
-        out.u[0] = p.N*t8;
+        out.u[0] = p.N*t4;
         out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
         if (!ctrlgen::all_finite(out.u)) {
             fault(out);
@@ -528,9 +606,9 @@ inline Control<Scalar> control(const Coefficients<Scalar>& k,
     // a2: flat outputs (x1, x4)
     out.mode = Mode::a2;
     if (!t0) {  // the selection did not compute it
-        t6 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
+        t3 = (k.k0 - k.k1*x[0])*x[2]*x[2] + k.k2*x[3]*x[3] - k.k3*x[0] - k.k4*x[1];
     }
-    out.u[0] = (k.k8*t6)/x[2];
+    out.u[0] = (k.k8*t3)/x[2];
     out.u[1] = (k.k6*(p.s0 + x[0]) + k.k7)*x[3];
     if (!ctrlgen::all_finite(out.u)) {
         fault(out);

@@ -164,10 +164,16 @@ Block LawBody::statements(bool signals, CoefficientSet* coefficients) {
     if (groups.size() > 1) return grouped_inputs(groups, reported, common);
     Block body;
     for (size_t i = 0; i < reported.size(); ++i) signal(body, *reported[i], common[i]);
-    if (!law_.decisions.empty() && graph_.options().shared_selection)
-        for (Statement& s : shared_statements()) body.push_back(std::move(s));
-    for (const Decision& d : law_.decisions)
-        for (Statement& s : decision(d)) body.push_back(std::move(s));
+    const bool sharing = !law_.decisions.empty() && graph_.options().shared_selection;
+    if (sharing && law_.decisions.size() == 1 && shared_in_tree(clause_tree(law_.decisions[0]))) {
+        for (Statement& s : shared_declarations()) body.push_back(std::move(s));
+        for (Statement& s : tree_decision(law_.decisions[0])) body.push_back(std::move(s));
+    } else {
+        if (sharing)
+            for (Statement& s : shared_statements()) body.push_back(std::move(s));
+        for (const Decision& d : law_.decisions)
+            for (Statement& s : decision(d)) body.push_back(std::move(s));
+    }
     if (bisects())
         for (Statement& s : bisected_modes()) body.push_back(std::move(s));
     else

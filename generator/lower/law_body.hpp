@@ -56,6 +56,20 @@ private:
     std::set<std::string> signals_needed() const;
     std::optional<ExprId> special(const GiNaC::ex& relation);
     Block decision(const Decision& d);
+    // A decision's clauses as a tree of their leading relations (lower/law_modes.cpp): clauses
+    // that begin alike test their common relations once, and a shared value is computed in the
+    // branch whose relations are its condition.
+    struct Branch {
+        GiNaC::ex relation;
+        std::vector<Branch> below;
+        bool ends = false;  // a clause ends here: the decision is yes
+    };
+    std::vector<Branch> clause_tree(const Decision& d) const;
+    Block tree_decision(const Decision& d);
+    void tree_level(const Decision& d, const std::vector<Branch>& level, const LoweringBlock* parent,
+                    std::vector<std::string>& path, Block& out);
+    bool shared_in_tree(const std::vector<Branch>& tree);
+    bool negation_of(const GiNaC::ex& a, const GiNaC::ex& b, bool& exact) const;
     Block mode(size_t i);
     Block bisected_modes();
     Block bisection(const std::vector<ExprId>& guards, std::vector<Block>& branches, size_t lo, size_t hi);
@@ -88,6 +102,8 @@ private:
     std::vector<std::tuple<int, int, int>> multiples(int root, const std::vector<int>& candidates);
     ExprId condition(const std::vector<std::vector<GiNaC::ex>>& when);
     Block shared_statements();
+    Block shared_declarations();
+    Block shared_site(const std::vector<std::string>& path, const LoweringBlock& parent);
     Block shared_fallback(size_t mode, const LoweringBlock& branch);
     int factor_node(const std::map<std::string, std::pair<int, GiNaC::numeric>>& powers, const GiNaC::numeric& coefficient);
     const Decision* tested_decision(const GiNaC::ex& relation) const;

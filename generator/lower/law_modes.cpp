@@ -1,20 +1,15 @@
 // LawBody's decisions and modes (lower/law_body.hpp).
 #include "lower/law_body.hpp"
 
+#include <algorithm>
 #include <deque>
+#include <memory>
 
 namespace ctrlgen::lower {
 
 using namespace GiNaC;
 
 namespace {
-
-ExprId truth(ExprPool& pool, bool value) {
-    Expr e;
-    e.kind = Expr::Kind::constant;
-    e.name = value ? "true" : "false";
-    return pool.add(e);
-}
 
 Statement mutable_bool(const std::string& name, ExprId value) {
     Statement s = Statement::declare(Type::boolean(), name, value);
@@ -61,13 +56,126 @@ Block LawBody::decision(const Decision& d) {
             declared = true;
             continue;
         }
-        current->push_back(Statement::if_then(conjunction(pending), {Statement::assign(Place{d.name, {}, {}}, truth(pool_, true))}));
+        current->push_back(Statement::if_then(conjunction(pending), {Statement::assign(Place{d.name, {}, {}}, pool_.truth(true))}));
     }
     Block head;
     head.push_back(Statement::comment(d.name + ": " + d.doc));
-    if (!declared) head.push_back(mutable_bool(d.name, truth(pool_, false)));
+    if (!declared) head.push_back(mutable_bool(d.name, pool_.truth(false)));
     for (Statement& s : out) head.push_back(std::move(s));
     return head;
+}
+
+// The clauses as a tree: a clause's relations a path from a root, clauses
+// that begin with the same relations (by canonical key) sharing their
+// branches, in the order the clauses first reach them. A clause that ends
+// where another goes on makes the branch an end (the decision is yes there,
+// whatever follows).
+std::vector<LawBody::Branch> LawBody::clause_tree(const Decision& d) const {
+    std::vector<Branch> roots;
+    for (const std::vector<ex>& clause : d.clauses) {
+        std::vector<Branch>* level = &roots;
+        Branch* at = nullptr;
+        for (const ex& r : clause) {
+            const std::string key = to_term(r).key;
+            auto it = std::find_if(level->begin(), level->end(), [&](const Branch& b) { return to_term(b.relation).key == key; });
+            if (it == level->end()) it = level->insert(level->end(), Branch{r, {}, false});
+            at = &*it;
+            level = &at->below;
+        }
+        if (at) at->ends = true;
+    }
+    return roots;
+}
+
+// `bool name = false;` and the tree: each branch `if (relation) {...}`, a
+// later one at a level `if (!name && relation)` (the clauses are tried in
+// order, the first that holds decides), an end `name = true`. A branch whose
+// path is a shared value's condition computes the value first
+// (shared_site()). The same decision as decision(), relation for relation.
+Block LawBody::tree_decision(const Decision& d) {
+    Block out;
+    out.push_back(Statement::comment(d.name + ": " + d.doc));
+    out.push_back(mutable_bool(d.name, pool_.truth(false)));
+    std::vector<std::string> path;
+    tree_level(d, clause_tree(d), top_.get(), path, out);
+    return out;
+}
+
+// Whether b is the negation of a (x > y and x <= y; mode < 3 and mode >= 3):
+// then b is tested in a's `else`, where the decision is still no when a is
+// the first of its level. Exactly (`exact`): for the remembered mode, an
+// integer; a float relation keeps its test there, as a NaN makes both false.
+bool LawBody::negation_of(const ex& a, const ex& b, bool& exact) const {
+    if (!is_a<relational>(a) || !is_a<relational>(b)) return false;
+    static const std::pair<unsigned, relational::operators> opposite[] = {
+        {info_flags::relation_less, relational::greater_or_equal}, {info_flags::relation_greater_or_equal, relational::less},
+        {info_flags::relation_greater, relational::less_or_equal}, {info_flags::relation_less_or_equal, relational::greater},
+        {info_flags::relation_equal, relational::not_equal}, {info_flags::relation_not_equal, relational::equal}};
+    ex negated;
+    for (const auto& [flag, op] : opposite)
+        if (a.info(flag)) negated = relational(a.lhs(), a.rhs(), op);
+    if (to_term(negated).key != to_term(b).key) return false;
+    exact = compared_mode(a).has_value() && compared_mode(b).has_value();
+    return true;
+}
+
+void LawBody::tree_level(const Decision& d, const std::vector<Branch>& level, const LoweringBlock* parent,
+                         std::vector<std::string>& path, Block& out) {
+    for (size_t i = 0; i < level.size(); ++i) {
+        const Branch& b = level[i];
+        Block* current = &out;
+        bool exact = false;
+        if (i == 1 && !out.empty() && out.back().kind == Statement::Kind::if_ && out.back().else_block.empty() &&
+            negation_of(level[0].relation, b.relation, exact)) {
+            current = &out.back().else_block;  // the first branch's else: the decision is still no
+            if (exact) {
+                path.push_back(to_term(b.relation).key);
+                for (Statement& s : shared_site(path, *parent)) current->push_back(std::move(s));
+                if (b.ends) current->push_back(Statement::assign(Place{d.name, {}, {}}, pool_.truth(true)));
+                else tree_level(d, b.below, parent, path, *current);
+                path.pop_back();
+                continue;
+            }
+        } else if (i > 0) {  // an earlier branch of this level may have decided
+            current->push_back(Statement::if_then(pool_.negation(pool_.root(d.name)), {}));
+            current = &current->back().then_block;
+        }
+        auto block = std::make_unique<LoweringBlock>(graph_, pool_, parent, &counter_);  // what is read below it
+        ExprId test;
+        if (const auto relation = special(b.relation)) {
+            test = *relation;
+        } else {
+            const int id = node(b.relation);
+            block->plan({id});
+            test = block->expression(id);
+            for (Statement& s : block->take_statements()) current->push_back(std::move(s));
+            operations_ += block->operations();
+        }
+        Block then;
+        path.push_back(to_term(b.relation).key);
+        for (Statement& s : shared_site(path, *block)) then.push_back(std::move(s));
+        if (b.ends) then.push_back(Statement::assign(Place{d.name, {}, {}}, pool_.truth(true)));
+        else tree_level(d, b.below, block.get(), path, then);
+        path.pop_back();
+        current->push_back(Statement::if_then(test, std::move(then)));
+    }
+}
+
+// Whether every condition of every shared value is a path of the tree (its relations, in order).
+bool LawBody::shared_in_tree(const std::vector<Branch>& tree) {
+    if (!shared_) shared_ = plan_shared_values();
+    for (const SharedValue& value : *shared_)
+        for (const std::vector<ex>& conjunction : value.when) {
+            const std::vector<Branch>* level = &tree;
+            for (size_t k = 0; k < conjunction.size(); ++k) {
+                const std::string key = to_term(conjunction[k]).key;
+                const auto it = std::find_if(level->begin(), level->end(), [&](const Branch& b) { return to_term(b.relation).key == key; });
+                // Not there, or an end with more to test (what is below an end is not lowered).
+                if (it == level->end() || (it->ends && k + 1 < conjunction.size())) return false;
+                level = &it->below;
+            }
+        }
+    return true;
 }
 
 Block LawBody::mode(size_t i) {

@@ -137,10 +137,7 @@ Function design_matches(const Model& model, const Law& law, Module& module) {
         tests.push_back(pool.relation("<=", pool.sum({field, at}, {false, true}), tolerance));
         tests.push_back(pool.relation("<=", pool.sum({at, field}, {false, true}), tolerance));
     }
-    Expr truth;
-    truth.kind = Expr::Kind::constant;
-    truth.name = "true";
-    Statement ret = Statement::ret(tests.empty() ? pool.add(truth) : tests.size() == 1 ? tests[0] : pool.logical("&&", tests));
+    Statement ret = Statement::ret(tests.empty() ? pool.truth(true) : tests.size() == 1 ? tests[0] : pool.logical("&&", tests));
     ret.layout = Statement::Layout::operand_per_line;
     f.body.push_back(ret);
     return f;

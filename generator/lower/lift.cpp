@@ -116,13 +116,23 @@ struct Walk {
         return current;
     }
 
+    // A local set to true or false: the ifs that test it on this path take that way only.
+    void remember_truth(const std::string& local, const std::optional<ExprId>& value, LiftedPath& path) const {
+        path.decided.erase(local);
+        if (!value || pool[*value].kind != Expr::Kind::constant) return;
+        if (pool[*value].name == "true" || pool[*value].name == "false") path.decided[local] = pool[*value].name == "true";
+    }
+
     void step(const Statement& s, LiftedPath& path, std::vector<LiftedPath>& next) {
         switch (s.kind) {
-            case Statement::Kind::declare: path.values[s.name] = s.value ? lift(pool, *s.value, path.values) : ex(0); break;
+            case Statement::Kind::declare:
+                path.values[s.name] = s.value ? lift(pool, *s.value, path.values) : ex(0);
+                remember_truth(s.name, s.value, path);
+                break;
             case Statement::Kind::assign:
                 if (pool[*s.value].kind == Expr::Kind::mode_value) path.mode = pool[*s.value].name;
                 else path.values[place_key(s.place)] = lift(pool, *s.value, path.values);
-                path.decided.erase(place_key(s.place));
+                remember_truth(place_key(s.place), s.value, path);
                 break;
             case Statement::Kind::call:
                 if (s.own && s.name == "fault") path.mode = "fault";

@@ -29,7 +29,8 @@ struct LiftedPath {
     std::map<std::string, GiNaC::ex> values;
     std::string mode;
     // The boolean locals an `if` on the local itself (or on its negation)
-    // has decided on this path, until the local is assigned again.
+    // has decided on this path, or that were set to true or false on it,
+    // until the local is assigned again.
     std::map<std::string, bool> decided;
 };
 

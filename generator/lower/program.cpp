@@ -30,6 +30,13 @@ ExprId ExprPool::number(const GiNaC::numeric& v) {
     return add(std::move(e));
 }
 
+ExprId ExprPool::truth(bool value) {
+    Expr e;
+    e.kind = Expr::Kind::constant;
+    e.name = value ? "true" : "false";
+    return add(std::move(e));
+}
+
 ExprId ExprPool::read(Place p) {
     Expr e;
     e.kind = Expr::Kind::read;

@@ -145,6 +145,7 @@ public:
     size_t size() const { return nodes_.size(); }
 
     ExprId number(const GiNaC::numeric& v);
+    ExprId truth(bool value);  // the constant true or false
     ExprId read(Place p);
     ExprId group(ExprId e);
     ExprId call(std::string name, std::vector<ExprId> args);

@@ -450,6 +450,66 @@ Block LawBody::shared_statements() {
     return out;
 }
 
+// For the tree of the decision (tree_decision()): the locals of every shared
+// value and of each condition, `Scalar tN = 0;` and `bool tM = false;`,
+// ahead of the selection; the values are computed in the branches their
+// conditions are (shared_site()).
+Block LawBody::shared_declarations() {
+    if (!shared_) shared_ = plan_shared_values();
+    shared_conditions_.clear();
+    Block out;
+    std::map<std::string, std::string> held_of;  // a condition's keys -> its local
+    for (const SharedValue& value : *shared_) {
+        std::string keys;
+        for (const std::vector<ex>& w : value.when)
+            for (const std::string& k : keys_of(w)) keys += k + (&k == &keys_of(w).back() ? "|" : "&");
+        auto [it, fresh] = held_of.emplace(keys, "");
+        if (fresh) {
+            it->second = "t" + std::to_string(counter_++);
+            Statement held = Statement::declare(Type::boolean(), it->second, pool_.truth(false));
+            held.mutable_local = true;
+            out.push_back(std::move(held));
+        }
+        const std::string name = "t" + std::to_string(counter_++);
+        Statement declared = Statement::declare(Type::scalar(), name, pool_.number(0));
+        declared.mutable_local = true;
+        out.push_back(std::move(declared));
+        top_->name_node(value.node, name);
+        for (const auto& [b, factor] : value.scaled) top_->scale_of(b, factor, value.node);
+        shared_conditions_[value.node] = {name, it->second};
+    }
+    return out;
+}
+
+// In the branch of the tree reached by `path` (its relations' keys): the
+// values whose condition is that path, computed in the order planned (a sum
+// before the value it is inside), and their condition's local set.
+Block LawBody::shared_site(const std::vector<std::string>& path, const LoweringBlock& parent) {
+    Block out;
+    std::vector<const SharedValue*> here;
+    std::vector<int> roots;
+    for (const SharedValue& value : *shared_)
+        for (const std::vector<ex>& w : value.when)
+            if (keys_of(w) == path) {
+                here.push_back(&value);
+                for (int a : graph_.node(value.node).args) roots.push_back(a);  // the value itself is named
+                break;
+            }
+    if (here.empty()) return out;
+    LoweringBlock computed(graph_, pool_, &parent, &counter_);
+    computed.plan(roots);
+    std::set<std::string> set;
+    for (const SharedValue* value : here) {
+        const auto& [name, held] = shared_conditions_.at(value->node);
+        if (set.insert(held).second) out.push_back(Statement::assign(Place{held, {}, {}}, pool_.truth(true)));
+        const ExprId e = computed.computed_expression(value->node);
+        for (Statement& t : computed.take_statements()) out.push_back(std::move(t));
+        out.push_back(Statement::assign(Place{name, {}, {}}, e));
+    }
+    operations_ += computed.operations();
+    return out;
+}
+
 // At the start of mode `mode`'s branch: each shared value its inputs read,
 // computed again where the selection's condition did not hold.
 // Values under one condition in one block, in the order planned (a sum before the value it is inside).
