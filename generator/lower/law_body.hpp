@@ -81,7 +81,7 @@ private:
 
     // What the mode selection computes and a mode's body reads again (lower/shared_values.cpp).
     struct SharedValue {
-        int node;                                  // computed once, ahead of the selection
+        int node;                                  // computed once, in the selection or ahead of it
         std::vector<std::vector<GiNaC::ex>> when;  // where: any of these conjunctions of relations
         std::vector<std::pair<int, int>> scaled;   // body nodes that are (factor node or -1) times it
         std::vector<size_t> modes;                 // the modes whose inputs read it

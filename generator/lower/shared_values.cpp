@@ -4,13 +4,15 @@
 // set: a quadratic form of the state that the band law's input is made of,
 // up to a parameter-only factor (flat_placed: u1 = N side(x3) Q, where the
 // handover test reads Q side(x3)). Lowered apart, the selection and the body
-// computed it twice on every band call. Here it is computed once, ahead of
-// the selection, into a local that both read; the body reads `factor *
-// local` where the canonical terms prove the body's node to be that product
-// (equal keys, exponents of equal bases, numbers: never GiNaC's term order).
-// The local is computed under the disjunction of one guard per use (a
-// relation that holds wherever that use is evaluated), so no path reads it
-// unset and no path outside the bands pays for it.
+// computed it twice on every band call. Here it is computed once into a
+// local that both read; the body reads `factor * local` where the canonical
+// terms prove the body's node to be that product (equal keys, exponents of
+// equal bases, numbers: never GiNaC's term order). The local is computed
+// where the relations that hold at each use hold: in that branch of the
+// selection's tree (shared_site()), or, where the decision is not one tree,
+// ahead of the selection under the disjunction of those conditions
+// (shared_statements()); so no path reads it unset and no path outside the
+// bands pays for it.
 #include "lower/law_body.hpp"
 
 #include "symbolic/canonical.hpp"
