@@ -270,9 +270,13 @@ struct Lowered {
     lower::ExprId root = 0;
 };
 
+// The graph of these tests: states x and y, parameters a, b and k.
+ExpressionGraph test_graph() {
+    return ExpressionGraph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, {"a", "b", "k"});
+}
+
 Lowered lowered(const ex& e) {
-    static const std::set<std::string> parameters = {"a", "b", "k"};
-    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    ExpressionGraph graph = test_graph();
     Lowered out;
     const int id = graph.add(e);
     LoweringBlock block(graph, out.pool);
@@ -345,8 +349,7 @@ TEST(Lowering, TermsOfOneCoefficientShareItsProduct) {
     EXPECT_EQ(counts(l).additions, 2);
     const ex back = lower::lift(l.pool, l.root, {{"x[0]", x}, {"x[1]", y}, {"p.k", k}, {"p.a", a}});
     EXPECT_TRUE((back - error).expand().is_zero()) << back;
-    static const std::set<std::string> parameters = {"a", "b", "k"};
-    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    ExpressionGraph graph = test_graph();
     const std::set<std::string> one = keys_below(graph, graph.add(k * x - k * y + sin(x)));
     const std::set<std::string> other = keys_below(graph, graph.add(k * y - k * x + cos(y)));
     EXPECT_TRUE(one.count(to_term(x - y).key) || one.count(to_term(y - x).key));
@@ -363,8 +366,7 @@ TEST(Lowering, TermsOfOneCoefficientShareItsProduct) {
 // own). Not where it would leave a division by a parameter: 1/2 of 2/a y is
 // not y/a (2/a is a coefficient; y/a divides).
 TEST(Lowering, ANumberGoesIntoNestedSumsButMakesNoDivision) {
-    static const std::set<std::string> parameters = {"a", "b", "k"};
-    ExpressionGraph graph({{"x", "x[0]"}, {"y", "x[1]"}, {"a", "p.a"}, {"b", "p.b"}, {"k", "p.k"}}, {}, parameters);
+    ExpressionGraph graph = test_graph();
     const ex e = numeric(1, 2) * sin(y) * ((a * x + b * y) * sin(x) + (k * x + b * y) * cos(y));
     const std::set<std::string> into = keys_below(graph, graph.add(e));
     for (const ex& half : {a / 2, b / 2, k / 2}) EXPECT_TRUE(into.count(to_term(half).key)) << half;

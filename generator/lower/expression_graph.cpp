@@ -192,18 +192,12 @@ bool ExpressionGraph::divides_after(const Term& t, const numeric& by) const {
 // where 2/epsilon was a coefficient computed ahead).
 bool ExpressionGraph::absorbs(const Term& t, const numeric& by) const {
     if (fixed(t)) return true;
-    if (t.op != Term::Op::mul) return false;
-    numeric number = 1;
-    std::vector<const Term*> constants, sums;
-    for (const Term& f : t.args) {
-        if (f.op == Term::Op::number) number *= f.value;
-        else if (fixed(f)) constants.push_back(&f);
-        else if (f.op == Term::Op::add) sums.push_back(&f);
-    }
-    if (divides_after(t, by)) return false;
-    if (!constants.empty() || !abs(number).is_equal(numeric(1))) return true;
-    for (const Term* f : sums)
-        if (!by_key_.count(f->key) && std::all_of(f->args.begin(), f->args.end(), [&](const Term& a) { return absorbs(a, by); }))
+    if (t.op != Term::Op::mul || divides_after(t, by)) return false;
+    for (const Term& f : t.args)
+        if (f.op == Term::Op::number ? !abs(f.value).is_equal(numeric(1)) : fixed(f)) return true;  // a constant of its own
+    for (const Term& f : t.args)
+        if (f.op == Term::Op::add && !by_key_.count(f.key) &&
+            std::all_of(f.args.begin(), f.args.end(), [&](const Term& a) { return absorbs(a, by); }))
             return true;
     return false;
 }

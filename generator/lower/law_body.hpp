@@ -61,6 +61,7 @@ private:
     // branch whose relations are its condition.
     struct Branch {
         GiNaC::ex relation;
+        std::string key;  // the relation's canonical key
         std::vector<Branch> below;
         bool ends = false;  // a clause ends here: the decision is yes
     };
@@ -68,8 +69,9 @@ private:
     Block tree_decision(const Decision& d);
     void tree_level(const Decision& d, const std::vector<Branch>& level, const LoweringBlock* parent,
                     std::vector<std::string>& path, Block& out);
+    Block tree_branch(const Decision& d, const Branch& b, const LoweringBlock& block, std::vector<std::string>& path);
     bool shared_in_tree(const std::vector<Branch>& tree);
-    bool negation_of(const GiNaC::ex& a, const GiNaC::ex& b, bool& exact) const;
+    bool negation_of(const Branch& a, const Branch& b, bool& exact) const;
     Block mode(size_t i);
     Block bisected_modes();
     Block bisection(const std::vector<ExprId>& guards, std::vector<Block>& branches, size_t lo, size_t hi);

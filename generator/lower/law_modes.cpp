@@ -11,6 +11,12 @@ using namespace GiNaC;
 
 namespace {
 
+// The branch of `level` that tests the relation of canonical key `key`, or the end.
+template <class Level>
+auto branch_of(Level& level, const std::string& key) {
+    return std::find_if(level.begin(), level.end(), [&](const auto& b) { return b.key == key; });
+}
+
 Statement mutable_bool(const std::string& name, ExprId value) {
     Statement s = Statement::declare(Type::boolean(), name, value);
     s.mutable_local = true;
@@ -77,8 +83,8 @@ std::vector<LawBody::Branch> LawBody::clause_tree(const Decision& d) const {
         Branch* at = nullptr;
         for (const ex& r : clause) {
             const std::string key = to_term(r).key;
-            auto it = std::find_if(level->begin(), level->end(), [&](const Branch& b) { return to_term(b.relation).key == key; });
-            if (it == level->end()) it = level->insert(level->end(), Branch{r, {}, false});
+            auto it = branch_of(*level, key);
+            if (it == level->end()) it = level->insert(level->end(), Branch{r, key, {}, false});
             at = &*it;
             level = &at->below;
         }
@@ -105,8 +111,9 @@ Block LawBody::tree_decision(const Decision& d) {
 // then b is tested in a's `else`, where the decision is still no when a is
 // the first of its level. Exactly (`exact`): for the remembered mode, an
 // integer; a float relation keeps its test there, as a NaN makes both false.
-bool LawBody::negation_of(const ex& a, const ex& b, bool& exact) const {
-    if (!is_a<relational>(a) || !is_a<relational>(b)) return false;
+bool LawBody::negation_of(const Branch& first, const Branch& b, bool& exact) const {
+    const ex& a = first.relation;
+    if (!is_a<relational>(a) || !is_a<relational>(b.relation)) return false;
     static const std::pair<unsigned, relational::operators> opposite[] = {
         {info_flags::relation_less, relational::greater_or_equal}, {info_flags::relation_greater_or_equal, relational::less},
         {info_flags::relation_greater, relational::less_or_equal}, {info_flags::relation_less_or_equal, relational::greater},
@@ -114,8 +121,8 @@ bool LawBody::negation_of(const ex& a, const ex& b, bool& exact) const {
     ex negated;
     for (const auto& [flag, op] : opposite)
         if (a.info(flag)) negated = relational(a.lhs(), a.rhs(), op);
-    if (to_term(negated).key != to_term(b).key) return false;
-    exact = compared_mode(a).has_value() && compared_mode(b).has_value();
+    if (to_term(negated).key != b.key) return false;
+    exact = compared_mode(a).has_value() && compared_mode(b.relation).has_value();
     return true;
 }
 
@@ -126,14 +133,10 @@ void LawBody::tree_level(const Decision& d, const std::vector<Branch>& level, co
         Block* current = &out;
         bool exact = false;
         if (i == 1 && !out.empty() && out.back().kind == Statement::Kind::if_ && out.back().else_block.empty() &&
-            negation_of(level[0].relation, b.relation, exact)) {
+            negation_of(level[0], b, exact)) {
             current = &out.back().else_block;  // the first branch's else: the decision is still no
-            if (exact) {
-                path.push_back(to_term(b.relation).key);
-                for (Statement& s : shared_site(path, *parent)) current->push_back(std::move(s));
-                if (b.ends) current->push_back(Statement::assign(Place{d.name, {}, {}}, pool_.truth(true)));
-                else tree_level(d, b.below, parent, path, *current);
-                path.pop_back();
+            if (exact) {  // no test: the else is the branch
+                *current = tree_branch(d, b, *parent, path);
                 continue;
             }
         } else if (i > 0) {  // an earlier branch of this level may have decided
@@ -151,14 +154,20 @@ void LawBody::tree_level(const Decision& d, const std::vector<Branch>& level, co
             for (Statement& s : block->take_statements()) current->push_back(std::move(s));
             operations_ += block->operations();
         }
-        Block then;
-        path.push_back(to_term(b.relation).key);
-        for (Statement& s : shared_site(path, *block)) then.push_back(std::move(s));
-        if (b.ends) then.push_back(Statement::assign(Place{d.name, {}, {}}, pool_.truth(true)));
-        else tree_level(d, b.below, block.get(), path, then);
-        path.pop_back();
-        current->push_back(Statement::if_then(test, std::move(then)));
+        current->push_back(Statement::if_then(test, tree_branch(d, b, *block, path)));
     }
+}
+
+// What branch b does where its relation holds (`block` has lowered it): the
+// shared values of its path, then `name = true` at an end, else its branches.
+Block LawBody::tree_branch(const Decision& d, const Branch& b, const LoweringBlock& block, std::vector<std::string>& path) {
+    Block then;
+    path.push_back(b.key);
+    for (Statement& s : shared_site(path, block)) then.push_back(std::move(s));
+    if (b.ends) then.push_back(Statement::assign(Place{d.name, {}, {}}, pool_.truth(true)));
+    else tree_level(d, b.below, &block, path, then);
+    path.pop_back();
+    return then;
 }
 
 // Whether every condition of every shared value is a path of the tree (its relations, in order).
@@ -168,8 +177,7 @@ bool LawBody::shared_in_tree(const std::vector<Branch>& tree) {
         for (const std::vector<ex>& conjunction : value.when) {
             const std::vector<Branch>* level = &tree;
             for (size_t k = 0; k < conjunction.size(); ++k) {
-                const std::string key = to_term(conjunction[k]).key;
-                const auto it = std::find_if(level->begin(), level->end(), [&](const Branch& b) { return to_term(b.relation).key == key; });
+                const auto it = branch_of(*level, to_term(conjunction[k]).key);
                 // Not there, or an end with more to test (what is below an end is not lowered).
                 if (it == level->end() || (it->ends && k + 1 < conjunction.size())) return false;
                 level = &it->below;

@@ -167,6 +167,13 @@ std::vector<std::string> keys_of(const std::vector<ex>& relations) {
     return keys;
 }
 
+// A condition (a disjunction of conjunctions) by its relations' keys: equal for one condition.
+std::vector<std::vector<std::string>> keys_of(const std::vector<std::vector<ex>>& when) {
+    std::vector<std::vector<std::string>> keys;
+    for (const std::vector<ex>& conjunction : when) keys.push_back(keys_of(conjunction));
+    return keys;
+}
+
 }  // namespace
 
 // A root the selection lowers, with the relations (law expressions) that hold wherever it is evaluated.
@@ -287,16 +294,14 @@ std::vector<LawBody::SharedValue> LawBody::with_numerators(
         for (int inner : order) {
             if (inner == value.node || taken.count(inner) || !reaches(graph_, value.node, {inner})) continue;
             SharedValue sum{inner, {}, {}, value.modes};
-            if (!shared_when(selection, candidates, sum) || sum.when.size() != value.when.size()) continue;
-            bool same = true;
-            for (size_t k = 0; k < sum.when.size(); ++k) same = same && keys_of(sum.when[k]) == keys_of(value.when[k]);
+            if (!shared_when(selection, candidates, sum) || keys_of(sum.when) != keys_of(value.when)) continue;
             for (const auto& [mode, multiples] : found.at(inner)) {
                 if (std::find(value.modes.begin(), value.modes.end(), mode) != value.modes.end()) continue;
                 sum.modes.push_back(mode);
                 for (const auto& scaled : multiples)
                     if (scaled.first != inner) sum.scaled.push_back(scaled);
             }
-            if (!same || sum.modes.size() == value.modes.size()) continue;
+            if (sum.modes.size() == value.modes.size()) continue;  // no other mode reads the sum
             std::sort(sum.modes.begin(), sum.modes.end());
             // Its readers: the other modes' multiples; the value itself reads it, and is read where it was.
             std::set<int> reading = readers(sum), others = taken;
@@ -417,14 +422,11 @@ Block LawBody::shared_statements() {
     for (size_t i = 0; i < shared_->size(); ++i) {
         if (done[i]) continue;
         const std::vector<std::vector<ex>>& when = (*shared_)[i].when;
+        const std::vector<std::vector<std::string>> keys = keys_of(when);
         std::vector<size_t> group;
         std::vector<int> roots;
         for (size_t j = i; j < shared_->size(); ++j)
-            if (!done[j] && (*shared_)[j].when.size() == when.size()) {
-                bool same = true;
-                for (size_t k = 0; k < when.size(); ++k) same = same && keys_of((*shared_)[j].when[k]) == keys_of(when[k]);
-                if (same) group.push_back(j), roots.push_back((*shared_)[j].node), done[j] = true;
-            }
+            if (!done[j] && keys_of((*shared_)[j].when) == keys) group.push_back(j), roots.push_back((*shared_)[j].node), done[j] = true;
         ExprId test = condition(when);
         for (Statement& t : top_->take_statements()) out.push_back(std::move(t));
         const std::string held = "t" + std::to_string(counter_++);
@@ -460,12 +462,9 @@ Block LawBody::shared_declarations() {
     if (!shared_) shared_ = plan_shared_values();
     shared_conditions_.clear();
     Block out;
-    std::map<std::string, std::string> held_of;  // a condition's keys -> its local
+    std::map<std::vector<std::vector<std::string>>, std::string> held_of;  // a condition's keys -> its local
     for (const SharedValue& value : *shared_) {
-        std::string keys;
-        for (const std::vector<ex>& w : value.when)
-            for (const std::string& k : keys_of(w)) keys += k + (&k == &keys_of(w).back() ? "|" : "&");
-        auto [it, fresh] = held_of.emplace(keys, "");
+        auto [it, fresh] = held_of.emplace(keys_of(value.when), "");
         if (fresh) {
             it->second = "t" + std::to_string(counter_++);
             Statement held = Statement::declare(Type::boolean(), it->second, pool_.truth(false));
@@ -500,10 +499,10 @@ Block LawBody::shared_site(const std::vector<std::string>& path, const LoweringB
     if (here.empty()) return out;
     LoweringBlock computed(graph_, pool_, &parent, &counter_);
     computed.plan(roots);
-    std::set<std::string> set;
+    std::set<std::string> raised;  // the conditions' locals set here
     for (const SharedValue* value : here) {
         const auto& [name, held] = shared_conditions_.at(value->node);
-        if (set.insert(held).second) out.push_back(Statement::assign(Place{held, {}, {}}, pool_.truth(true)));
+        if (raised.insert(held).second) out.push_back(Statement::assign(Place{held, {}, {}}, pool_.truth(true)));
         const ExprId e = computed.computed_expression(value->node);
         for (Statement& t : computed.take_statements()) out.push_back(std::move(t));
         out.push_back(Statement::assign(Place{name, {}, {}}, e));
@@ -513,8 +512,9 @@ Block LawBody::shared_site(const std::vector<std::string>& path, const LoweringB
 }
 
 // At the start of mode `mode`'s branch: each shared value its inputs read,
-// computed again where the selection's condition did not hold.
-// Values under one condition in one block, in the order planned (a sum before the value it is inside).
+// computed again where the selection's condition did not hold; the values of
+// one condition in one block, in the order planned (a sum before the value
+// it is inside).
 Block LawBody::shared_fallback(size_t mode, const LoweringBlock& branch) {
     Block out;
     if (!shared_) return out;

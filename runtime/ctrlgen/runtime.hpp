@@ -46,18 +46,6 @@ struct Matrix {
     constexpr const Scalar& operator()(int r, int c) const noexcept { return data[r * C + c]; }
 };
 
-// True when every entry of v and every further scalar is finite (no NaN,
-// no infinity). x - x is 0 for a finite x and NaN otherwise, so one sum
-// tells for all: two additions an entry and one comparison, no branch per
-// entry (each mode of a generated law tests its inputs and the measurements
-// a NaN could hide in with it, once per call). The sum starts at -0, which
-// adding x leaves x (a compiler may drop that addition; from +0 it may not).
-// It needs IEEE arithmetic: -ffast-math or -ffinite-math-only let the
-// compiler assume the answer.
-// From 4 entries on they are summed by a fold over their indices, not a
-// loop: GCC keeps a longer loop as a loop, through the stack with a branch an
-// entry, and unrolls shorter ones itself (docs/performance.md, "Why the code
-// looks as it does: measurements").
 // Whether Scalar's arithmetic runs in software on this target: an ARM core
 // whose FPU lacks that precision (a Cortex-M4F's is single precision only,
 // __ARM_FP 4; a Cortex-M0 or M3 has none). There x - x and a comparison are
@@ -92,6 +80,19 @@ inline bool finite_bits(Scalar x) noexcept {
     }
 }
 
+// True when every entry of v and every further scalar is finite (no NaN,
+// no infinity). x - x is 0 for a finite x and NaN otherwise, so one sum
+// tells for all: two additions an entry and one comparison, no branch per
+// entry (each mode of a generated law tests its inputs and the measurements
+// a NaN could hide in with it, once per call). The sum starts at -0, which
+// adding x leaves x (a compiler may drop that addition; from +0 it may not).
+// It needs IEEE arithmetic: -ffast-math or -ffinite-math-only let the
+// compiler assume the answer. Where the scalar's arithmetic is software
+// (software_arithmetic()), each entry's exponent bits are tested instead.
+// From 4 entries on they are summed by a fold over their indices, not a
+// loop: GCC keeps a longer loop as a loop, through the stack with a branch an
+// entry, and unrolls shorter ones itself (docs/performance.md, "Why the code
+// looks as it does: measurements").
 template <typename Scalar, int N, int... I, typename... More>
 constexpr bool all_finite_at(const Vector<Scalar, N>& v, std::integer_sequence<int, I...>, More... more) noexcept {
     Scalar sum = Scalar(-0.0);

@@ -126,9 +126,10 @@ bool next_call(const Shape& law, Sequence& s, const Bytes& memory, const Bytes& 
     Bytes y(static_cast<size_t>(law.entries * law.scalar_bytes)), from = memory;
     const bool look = law.remembers_mode && previous >= 0 && !h.looked[previous];
     auto rank = [&](int m) { return std::make_pair(want(law, counts, h, previous, m), counts[m]); };
+    auto by_rank = [&](int a, int b) { return rank(a) < rank(b); };
     std::vector<int> wanted(counts.size());
     for (size_t m = 0; m < counts.size(); ++m) wanted[m] = static_cast<int>(m);
-    std::stable_sort(wanted.begin(), wanted.end(), [&](int a, int b) { return rank(a) < rank(b); });
+    std::stable_sort(wanted.begin(), wanted.end(), by_rank);
     for (const bool seeding : {false, true}) {
         if (seeding && (!law.seedable || found[wanted.front()].mode >= 0 || counts[wanted.front()] >= kPerMode)) break;
         for (int draw = 0; draw < kCandidates; ++draw) {
@@ -146,7 +147,7 @@ bool next_call(const Shape& law, Sequence& s, const Bytes& memory, const Bytes& 
         }
     }
     if (look) h.looked[previous] = true;
-    std::stable_sort(wanted.begin(), wanted.end(), [&](int a, int b) { return rank(a) < rank(b); });
+    std::stable_sort(wanted.begin(), wanted.end(), by_rank);  // what was seen from here changes want()
     for (const int m : wanted)
         if (found[m].mode >= 0) {
             if (enough && want(law, counts, h, previous, m) == 3) return false;
